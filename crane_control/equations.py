@@ -1,0 +1,349 @@
+"""The crane's equations, written once as scalar functions.
+
+Everything that integrates the crane (the ``NonlinearIOSystem`` blocks, the
+event-driven simulator and the fused fast kernel) calls these functions, so
+the paths cannot drift apart.  They take plain floats and a packed parameter
+vector (:func:`pack_parameters`) and are compiled with numba when it is
+available (see :mod:`crane_control._jit`).
+
+Notes
+-----
+Coordinates ``q = (xi, gamma, l)``: trolley position, swing angle, rope
+length.  From the Lagrangian (see ``docs/errata.md``) ``M(q) q'' = f`` with::
+
+    M = [[ m_j,          -m_p l cos g,  -m_p sin g ],
+         [ -m_p l cos g,  m_p l^2,       0         ],
+         [ -m_p sin g,    0,             m_l       ]]
+    f1 = k_tj I_t - F_n + 2 m_p l' g' cos g - m_p l g'^2 sin g
+    f2 = -2 m_p l l' g' - m_p g l sin g
+    f3 = k_tl I_h + m_p l g'^2 + m_p g cos g
+
+which corrects eqs. (1)-(3) of the paper.  The system is solved in closed
+form by eliminating rows 2 and 3 (``M22``, ``M33`` are never zero for
+``l > 0``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._jit import njit
+
+__all__ = [
+    "P_MJ", "P_MP", "P_ML", "P_G", "P_KTJ", "P_KTL", "P_FS", "P_FC", "P_FV",
+    "FRICTION_NONE", "FRICTION_EXACT", "FRICTION_KARNOPP", "FRICTION_SMOOTH",
+    "MODE_STICK", "MODE_SLIP_POS", "MODE_SLIP_NEG", "MODE_AUTO",
+    "pack_parameters", "accelerations", "stuck_accelerations", "total_force",
+    "friction_force", "crane_rhs", "mechanical_energy", "basis_functions",
+    "adaptive_rate", "servo_input_gain", "servo_rhs",
+    "emod_rate", "projection_rate", "tracking_signal",
+]
+
+# Layout of the packed parameter vector.
+P_MJ, P_MP, P_ML, P_G, P_KTJ, P_KTL, P_FS, P_FC, P_FV = range(9)
+
+# Friction variants (integer codes for the compiled paths).
+FRICTION_NONE = 0
+FRICTION_EXACT = 1
+FRICTION_KARNOPP = 2
+FRICTION_SMOOTH = 3
+
+# Friction modes of the exact law.  MODE_AUTO infers the mode from the state
+# (used when the exact block runs outside the event-driven simulator).
+MODE_STICK = 0
+MODE_SLIP_POS = 1
+MODE_SLIP_NEG = -1
+MODE_AUTO = 2
+
+
+def pack_parameters(params) -> np.ndarray:
+    """Pack a :class:`~crane_control.CraneParameters` into a float64 vector.
+
+    Layout: ``[m_j, m_p, m_l, g, k_tj, k_tl, f_s, f_c, f_v]`` (indices
+    ``P_MJ`` ... ``P_FV``).
+    """
+    return np.array(
+        [params.m_j, params.m_p, params.m_l, params.g, params.k_tj, params.k_tl,
+         params.f_s, params.f_c, params.f_v],
+        dtype=np.float64,
+    )
+
+
+@njit
+def accelerations(P, gamma, l, gamma_dot, l_dot, I_t, I_h, F_n):
+    """Solve ``M(q) q'' = f`` for ``(xi'', gamma'', l'')`` given the friction ``F_n``.
+
+    Notes
+    -----
+    Rows 2 and 3 give ``gamma'' = (f2 - M21 xi'')/M22`` and
+    ``l'' = (f3 - M31 xi'')/M33``; substituting into row 1 leaves the scalar
+    ``(m_j - m_p cos^2 g - m_p^2 sin^2 g / m_l) xi'' = f1 - M21 f2/M22 - M31 f3/M33``,
+    whose coefficient is positive because ``m_j > m_p`` and ``m_l > m_p``.
+    """
+    m_j = P[P_MJ]
+    m_p = P[P_MP]
+    m_l = P[P_ML]
+    g = P[P_G]
+    s = math.sin(gamma)
+    c = math.cos(gamma)
+    M21 = -m_p * l * c
+    M22 = m_p * l * l
+    M31 = -m_p * s
+    M33 = m_l
+    f1 = P[P_KTJ] * I_t - F_n + 2.0 * m_p * l_dot * gamma_dot * c - m_p * l * gamma_dot**2 * s
+    f2 = -2.0 * m_p * l * l_dot * gamma_dot - m_p * g * l * s
+    f3 = P[P_KTL] * I_h + m_p * l * gamma_dot**2 + m_p * g * c
+    denom = m_j - M21 * M21 / M22 - M31 * M31 / M33
+    xi_dd = (f1 - M21 * f2 / M22 - M31 * f3 / M33) / denom
+    gamma_dd = (f2 - M21 * xi_dd) / M22
+    l_dd = (f3 - M31 * xi_dd) / M33
+    return xi_dd, gamma_dd, l_dd
+
+
+@njit
+def stuck_accelerations(P, gamma, l, gamma_dot, l_dot, I_t, I_h):
+    """Accelerations and joint force while the trolley is held (``xi'' = 0``).
+
+    Returns ``(gamma'', l'', F_total)`` where ``F_total`` is the force the
+    stuck joint must carry so that row 1 of ``M q'' = f`` holds with
+    ``xi'' = 0``.
+
+    Notes
+    -----
+    Row 1 with ``xi'' = 0`` gives ``F_total = k_tj I_t - m_p g sin g cos g
+    - m_p l g'^2 sin g + m_p l'' sin g`` (paper, text under eq. (4)); the
+    ``2 m_p l' g' cos g`` terms of rows 1 and 2 cancel.
+    """
+    m_p = P[P_MP]
+    g = P[P_G]
+    s = math.sin(gamma)
+    c = math.cos(gamma)
+    gamma_dd = (-2.0 * l_dot * gamma_dot - g * s) / l
+    l_dd = (P[P_KTL] * I_h + m_p * l * gamma_dot**2 + m_p * g * c) / P[P_ML]
+    F_total = P[P_KTJ] * I_t - m_p * g * s * c - m_p * l * gamma_dot**2 * s + m_p * l_dd * s
+    return gamma_dd, l_dd, F_total
+
+
+@njit
+def total_force(P, gamma, l, gamma_dot, l_dot, I_t, I_h):
+    """``F_total``: the force a stuck trolley joint must carry (eq. (4))."""
+    return stuck_accelerations(P, gamma, l, gamma_dot, l_dot, I_t, I_h)[2]
+
+
+@njit
+def friction_force(P, friction, mode, reg, xi_dot, F_total):
+    """Friction force ``F_n`` and whether the trolley is held.
+
+    Parameters
+    ----------
+    P : ndarray
+        Packed parameters.
+    friction : int
+        ``FRICTION_NONE``, ``FRICTION_EXACT``, ``FRICTION_KARNOPP`` or
+        ``FRICTION_SMOOTH``.
+    mode : int
+        For the exact law: ``MODE_STICK``, ``MODE_SLIP_POS``,
+        ``MODE_SLIP_NEG`` or ``MODE_AUTO`` (infer from ``xi_dot`` and
+        ``F_total``).  Ignored by the other variants.
+    reg : float
+        Velocity scale of the regularised variants [m/s]: the stick band
+        half-width ``v_band`` (karnopp) or the tanh width (smooth).
+    xi_dot, F_total : float
+        Trolley velocity and the force the joint would carry if held.
+
+    Returns
+    -------
+    F_n : float
+    held : bool
+        True when the trolley is held (``xi'' = 0`` and ``xi' = 0``), i.e.
+        exact stick.
+
+    Notes
+    -----
+    Eq. (4): slip ``F_n = f_c sgn(xi') + f_v xi'``; stick ``F_n = F_total``
+    while ``|F_total| <= f_s``, breakaway in the direction of ``F_total``.
+    Karnopp: inside ``|xi'| < v_band`` the friction is ``sat(F_total, f_s)``.
+    Smooth: ``f_c tanh(xi'/reg) + f_v xi'``.
+    """
+    f_s = P[P_FS]
+    f_c = P[P_FC]
+    f_v = P[P_FV]
+    if friction == FRICTION_NONE:
+        return 0.0, False
+    if friction == FRICTION_SMOOTH:
+        return f_c * math.tanh(xi_dot / reg) + f_v * xi_dot, False
+    if friction == FRICTION_KARNOPP:
+        if abs(xi_dot) < reg:
+            if F_total > f_s:
+                return f_s, False
+            if F_total < -f_s:
+                return -f_s, False
+            return F_total, False
+        return f_c * math.copysign(1.0, xi_dot) + f_v * xi_dot, False
+    # exact
+    if mode == MODE_AUTO:
+        if xi_dot > 0.0:
+            mode = MODE_SLIP_POS
+        elif xi_dot < 0.0:
+            mode = MODE_SLIP_NEG
+        elif abs(F_total) <= f_s:
+            mode = MODE_STICK
+        elif F_total > 0.0:
+            mode = MODE_SLIP_POS
+        else:
+            mode = MODE_SLIP_NEG
+    if mode == MODE_STICK:
+        return F_total, True
+    if mode == MODE_SLIP_POS:
+        return f_c + f_v * xi_dot, False
+    return -f_c + f_v * xi_dot, False
+
+
+@njit
+def crane_rhs(P, friction, mode, reg, xi, gamma, l, xi_dot, gamma_dot, l_dot, I_t, I_h):
+    """Right-hand side of the crane, eqs. (1)-(4) as corrected.
+
+    Returns ``(xi', gamma', l', xi'', gamma'', l'', F_n, F_total)``.  In exact
+    stick the trolley is held: ``xi' = xi'' = 0`` are returned exactly, and
+    ``F_n = F_total``.
+    """
+    gdd_s, ldd_s, F_total = stuck_accelerations(P, gamma, l, gamma_dot, l_dot, I_t, I_h)
+    F_n, held = friction_force(P, friction, mode, reg, xi_dot, F_total)
+    if held:
+        return 0.0, gamma_dot, l_dot, 0.0, gdd_s, ldd_s, F_n, F_total
+    xi_dd, gamma_dd, l_dd = accelerations(P, gamma, l, gamma_dot, l_dot, I_t, I_h, F_n)
+    return xi_dot, gamma_dot, l_dot, xi_dd, gamma_dd, l_dd, F_n, F_total
+
+
+@njit
+def mechanical_energy(P, gamma, l, xi_dot, gamma_dot, l_dot):
+    """Kinetic plus potential energy ``T + V`` [J] (the hoist work is not included).
+
+    Notes
+    -----
+    ``T = 1/2 m_j' xi'^2 + 1/2 m_p (x_p'^2 + z_p'^2) + 1/2 (J_phi/r_r^2) l'^2``
+    with ``m_j' = m_j - m_p`` and ``(m_l - m_p) = J_phi / r_r^2``;
+    ``V = -m_p g l cos g`` (height measured downward from the jib).
+    """
+    m_j = P[P_MJ]
+    m_p = P[P_MP]
+    m_l = P[P_ML]
+    s = math.sin(gamma)
+    c = math.cos(gamma)
+    xp_dot = xi_dot - l_dot * s - l * gamma_dot * c
+    zp_dot = l_dot * c - l * gamma_dot * s
+    T = 0.5 * (m_j - m_p) * xi_dot**2 + 0.5 * m_p * (xp_dot**2 + zp_dot**2) + 0.5 * (m_l - m_p) * l_dot**2
+    V = -m_p * P[P_G] * l * c
+    return T + V
+
+
+@njit
+def basis_functions(f_cv, k_tj, x_e, xi_dot):
+    """Basis functions phi of the adaptive law, eq. (20).
+
+    ``phi1 = -|x_e| tanh(f_cv k_tj x_e)``, ``phi2 = -tanh(f_cv xi')``,
+    ``phi3 = -xi'``.
+    """
+    return (-abs(x_e) * math.tanh(f_cv * k_tj * x_e), -math.tanh(f_cv * xi_dot), -xi_dot)
+
+
+@njit
+def servo_input_gain(P):
+    """``b0 = k_tj / (m_j - m_p)``: ``B_s(l) = b0 [0, 0, 1, 1/l, 0]^T`` (eq. (9))."""
+    return P[P_KTJ] / (P[P_MJ] - P[P_MP])
+
+
+@njit
+def servo_rhs(P, l, x0, x1, x2, x3, x4, u, r):
+    """Frozen-l servo model ``A_s(l) x + B_s(l) u + e5 r``, eqs. (9)-(10).
+
+    Returns the five derivatives.  Used by the reference model (with
+    ``u = K x_r``) so that it is the same linear model as ``servo_matrices``.
+    """
+    m_j = P[P_MJ]
+    m_p = P[P_MP]
+    g = P[P_G]
+    dm = m_j - m_p
+    b0 = P[P_KTJ] / dm
+    d2 = -m_p * g / dm * x1 + b0 * u
+    d3 = -m_j * g / (dm * l) * x1 + b0 / l * u
+    d4 = -(x0 - l * x1) + r
+    return x2, x3, d2, d3, d4
+
+
+@njit
+def adaptive_rate(g1, g2, g3, sigma, phi1, phi2, phi3, s, W1, W2, W3):
+    """σ-modified adaptive law, eq. (22): ``W' = -Γ φ s - σ W``.
+
+    ``s = e_t^T P B_s(l)`` is the scalar projection of the tracking error.
+    """
+    return (-g1 * phi1 * s - sigma * W1, -g2 * phi2 * s - sigma * W2, -g3 * phi3 * s - sigma * W3)
+
+
+# --- adaptive-law variants (mrac) ---
+
+
+@njit
+def emod_rate(g1, g2, g3, sigma_e, phi1, phi2, phi3, s, W1, W2, W3):
+    """e-modified adaptive law: ``W' = -Γ (φ s + σ_e |s| W)``.
+
+    ``s = e_t^T P B_s(l)`` as in :func:`adaptive_rate`.
+
+    Notes
+    -----
+    Narendra & Annaswamy (1987), "A new adaptive law for robust adaptation
+    without persistent excitation", IEEE TAC 32(2): the leakage is scaled by
+    the size of the error, so it vanishes when the tracking error does.
+    """
+    a = sigma_e * abs(s)
+    return (-g1 * (phi1 * s + a * W1), -g2 * (phi2 * s + a * W2), -g3 * (phi3 * s + a * W3))
+
+
+@njit
+def projection_rate(g1, g2, g3, W_max, eps, phi1, phi2, phi3, s, W1, W2, W3):
+    """Adaptive law with the smooth Γ-projection onto ``||W|| <= W_max``.
+
+    ``W' = Proj_Γ(W, -φ s)``: with ``y = -φ s`` and the convex function
+    ``f(W) = ((1 + eps) ||W||^2 - W_max^2) / (eps W_max^2)``,
+    ``Proj_Γ(W, y) = Γ y - f Γ W (W^T Γ y) / (W^T Γ W)`` when ``f > 0`` and
+    ``W^T Γ y > 0``, else ``Γ y``.
+
+    Notes
+    -----
+    Lavretsky & Wise (2013), *Robust and Adaptive Control*, Springer,
+    sec. 11.4 (projection operator, Γ-weighted form).  ``f = 0`` on
+    ``||W|| = W_max / sqrt(1 + eps)`` and ``f = 1`` on ``||W|| = W_max``;
+    along the boundary ``W^T W' = (1 - f) W^T Γ y <= 0`` so the ball
+    ``||W|| <= W_max`` is invariant, and the Lyapunov term
+    ``(W - W*)^T Γ^{-1} (W' - Γ y) <= 0`` whenever ``||W*|| <= W_max/sqrt(1+eps)``.
+    """
+    y1 = -phi1 * s
+    y2 = -phi2 * s
+    y3 = -phi3 * s
+    gy1 = g1 * y1
+    gy2 = g2 * y2
+    gy3 = g3 * y3
+    n2 = W1 * W1 + W2 * W2 + W3 * W3
+    wm2 = W_max * W_max
+    f = ((1.0 + eps) * n2 - wm2) / (eps * wm2)
+    wgy = W1 * gy1 + W2 * gy2 + W3 * gy3
+    if f > 0.0 and wgy > 0.0:
+        den = g1 * W1 * W1 + g2 * W2 * W2 + g3 * W3 * W3
+        c = f * wgy / den
+        return (gy1 - c * g1 * W1, gy2 - c * g2 * W2, gy3 - c * g3 * W3)
+    return (gy1, gy2, gy3)
+
+
+@njit
+def tracking_signal(PB, l, e0, e1, e2, e3, e4):
+    """Scalar error signal ``s = e_t^T P B_s(l)`` of the adaptive laws.
+
+    ``PB`` is the (2, 5) array ``[b0 P[:, 2], b0 P[:, 3]]`` (precomputed once
+    per design), so that with ``B_s(l) = b0 [0, 0, 1, 1/l, 0]^T`` (eq. (9))
+    ``s = e_t . PB[0] + (e_t . PB[1]) / l``.
+    """
+    a = PB[0, 0] * e0 + PB[0, 1] * e1 + PB[0, 2] * e2 + PB[0, 3] * e3 + PB[0, 4] * e4
+    b = PB[1, 0] * e0 + PB[1, 1] * e1 + PB[1, 2] * e2 + PB[1, 3] * e3 + PB[1, 4] * e4
+    return a + b / l

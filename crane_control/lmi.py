@@ -1,0 +1,259 @@
+"""LMI helpers shared by the H∞ and MRAC designs.
+
+The designs are solved with cvxpy (Clarabel by default).  The helpers here
+run a solve so that nothing fails silently: a status other than optimal, a
+solver exception or a solver warning becomes :class:`LMIError`; and they
+re-check the result with NumPy eigenvalues, independently of the solver.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import cvxpy as cp
+import numpy as np
+
+__all__ = [
+    "LMIError",
+    "LMIInfeasibleError",
+    "he",
+    "sym",
+    "max_eig",
+    "min_eig",
+    "available_solvers",
+    "resolve_solver",
+    "solve_problem",
+    "SolveInfo",
+    "pole_region_blocks",
+    "gain_bound_blocks",
+]
+
+
+class LMIError(RuntimeError):
+    """An LMI problem could not be solved reliably.
+
+    Attributes
+    ----------
+    problem : str
+        Which design raised it.
+    status : str
+        The solver's status (or ``"check failed"`` when the NumPy re-check
+        rejected a solution the solver called optimal).
+    solver : str
+    vertex : object or None
+        The vertex whose condition failed, when known.
+    """
+
+    def __init__(self, message: str, *, problem: str = "", status: str = "", solver: str = "",
+                 vertex: object = None) -> None:
+        super().__init__(message)
+        self.problem = problem
+        self.status = status
+        self.solver = solver
+        self.vertex = vertex
+
+
+class LMIInfeasibleError(LMIError):
+    """The solver reports the LMI infeasible (or the re-check shows it is)."""
+
+
+def he(M):
+    """``He{M} = M + M^T`` (paper notation); works on NumPy arrays and cvxpy expressions."""
+    return M + M.T
+
+
+def sym(M):
+    """Symmetric part ``(M + M^T)/2`` of a cvxpy expression or array (removes round-off asymmetry)."""
+    return (M + M.T) / 2
+
+
+def max_eig(M: np.ndarray) -> float:
+    """Largest eigenvalue of the symmetric part of ``M``."""
+    M = np.asarray(M, dtype=float)
+    return float(np.linalg.eigvalsh((M + M.T) / 2).max())
+
+
+def min_eig(M: np.ndarray) -> float:
+    """Smallest eigenvalue of the symmetric part of ``M``."""
+    M = np.asarray(M, dtype=float)
+    return float(np.linalg.eigvalsh((M + M.T) / 2).min())
+
+
+def available_solvers() -> list[str]:
+    """SDP-capable cvxpy solvers installed here, in order of preference."""
+    installed = set(cp.installed_solvers())
+    return [s for s in ("CLARABEL", "MOSEK", "SCS", "CVXOPT") if s in installed]
+
+
+def resolve_solver(solver: str | None) -> str:
+    """Return the solver name to use; ``None`` means Clarabel (or the first SDP solver present)."""
+    avail = available_solvers()
+    if not avail:
+        raise LMIError("no SDP solver is installed for cvxpy (install clarabel)", status="no solver")
+    if solver is None:
+        return avail[0]
+    name = str(solver).upper()
+    if name not in avail:
+        raise ValueError(f"solver {solver!r} is not available; installed SDP solvers: {avail}")
+    return name
+
+
+@dataclass(frozen=True)
+class SolveInfo:
+    """What the solver reported."""
+
+    solver: str
+    status: str
+    optimal_value: float
+    solve_time: float | None
+    iterations: int | None
+
+
+def solve_problem(problem: cp.Problem, solver: str | None, what: str, **solver_options) -> SolveInfo:
+    """Solve ``problem`` and raise :class:`LMIError` unless it is solved to optimality.
+
+    Solver warnings (e.g. "solution may be inaccurate") are turned into
+    errors: ``optimal_inaccurate`` is not accepted.
+    """
+    name = resolve_solver(solver)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            problem.solve(solver=name, **solver_options)
+        except cp.error.SolverError as exc:
+            raise LMIError(f"{what}: solver {name} failed: {exc}", problem=what, status="solver error",
+                           solver=name) from exc
+    status = str(problem.status)
+    relevant = [w for w in caught if not issubclass(w.category, DeprecationWarning)]
+    if status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE, cp.UNBOUNDED, cp.UNBOUNDED_INACCURATE):
+        raise LMIInfeasibleError(f"{what}: the LMIs are infeasible (solver {name}: {status})",
+                                 problem=what, status=status, solver=name)
+    if status != cp.OPTIMAL:
+        msg = "; ".join(str(w.message) for w in relevant)
+        raise LMIError(f"{what}: solver {name} returned status {status!r}{': ' + msg if msg else ''}",
+                       problem=what, status=status, solver=name)
+    if relevant:
+        msg = "; ".join(str(w.message) for w in relevant)
+        raise LMIError(f"{what}: solver {name} warned: {msg}", problem=what, status=status, solver=name)
+    stats = problem.solver_stats
+    return SolveInfo(
+        solver=name,
+        status=status,
+        optimal_value=float(problem.value),
+        solve_time=getattr(stats, "solve_time", None),
+        iterations=getattr(stats, "num_iters", None),
+    )
+
+
+# -- generic LMI blocks (work on NumPy arrays and on cvxpy expressions) -------------------------
+
+
+def _is_cvx(*items) -> bool:
+    return any(isinstance(m, cp.Expression) for m in items)
+
+
+def _bmat(blocks):
+    """``np.block`` or ``cp.bmat`` depending on whether a cvxpy expression is among the blocks."""
+    flat = [b for row in blocks for b in row]
+    if _is_cvx(*flat):
+        return cp.bmat(blocks)
+    return np.block([[np.asarray(b, dtype=float) for b in row] for row in blocks])
+
+
+def pole_region_blocks(
+    AX,
+    X,
+    *,
+    decay_rate: float | None = None,
+    cone_angle: float | None = None,
+    max_speed: float | None = None,
+) -> list[tuple[str, object]]:
+    """Chilali–Gahinet LMI-region conditions for ``A_cl X`` with a common ``X``.
+
+    Each returned matrix must be negative definite (``≺ 0``).  With
+    ``AX = A_cl X`` (or ``A X + B Y`` in a synthesis, ``A_cl = A + B Y X^{-1}``)
+    and ``X ≻ 0`` the eigenvalues of ``A_cl`` lie in the intersection of the
+    requested regions.
+
+    Parameters
+    ----------
+    AX : (n, n) ndarray or cvxpy expression
+        ``A X + B Y``.
+    X : (n, n) ndarray or cvxpy expression
+        The (symmetric, positive definite) Lyapunov variable.
+    decay_rate : float or None
+        ``alpha >= 0``: region ``Re s < -alpha``.
+    cone_angle : float or None
+        ``theta`` in radians, ``0 < theta < pi/2``: the sector
+        ``|Im s| < tan(theta) (-Re s)``, i.e. damping ratio ``> cos(theta)``.
+    max_speed : float or None
+        ``rho > 0``: the disk ``|s| < rho``.
+
+    Returns
+    -------
+    list of (name, matrix)
+        ``("decay", ...)``, ``("cone", ...)``, ``("speed", ...)`` as requested.
+
+    Notes
+    -----
+    M. Chilali and P. Gahinet, "H∞ design with pole placement constraints: an
+    LMI approach", IEEE TAC 41(3), 1996: an LMI region
+    ``{s : L + M s + M^T s̄ ≺ 0}`` contains the eigenvalues of ``A`` iff there
+    is ``X ≻ 0`` with ``L ⊗ X + M ⊗ (A X) + M^T ⊗ (A X)^T ≺ 0``.  The blocks are
+
+    - decay: ``He{A X} + 2 alpha X``;
+    - disk: ``[[-rho X, A X], [(A X)^T, -rho X]]``;
+    - cone: ``[[sin θ He{A X}, cos θ (A X - (A X)^T)],
+      [cos θ ((A X)^T - A X), sin θ He{A X}]]``.
+
+    The conditions are affine in ``(A, B)`` for fixed ``X``, so they hold on a
+    polytope when they hold at its vertices.
+    """
+    out: list[tuple[str, object]] = []
+    if decay_rate is not None:
+        out.append(("decay", sym(he(AX) + 2.0 * float(decay_rate) * X)))
+    if cone_angle is not None:
+        s, c = np.sin(float(cone_angle)), np.cos(float(cone_angle))
+        D = AX - AX.T
+        out.append(("cone", sym(_bmat([[s * he(AX), c * D], [-c * D, s * he(AX)]]))))
+    if max_speed is not None:
+        r = float(max_speed)
+        out.append(("speed", sym(_bmat([[-r * X, AX], [AX.T, -r * X]]))))
+    return out
+
+
+def gain_bound_blocks(X, Y, k_max: float, nu, weight=None) -> list[tuple[str, object]]:
+    """LMIs bounding the spectral norm of ``K = Y X^{-1}`` by ``k_max``.
+
+    Each returned matrix must be positive semidefinite (``⪰ 0``):
+    ``X - nu W`` and ``[[X, Y^T], [Y, k_max^2 nu I]]``, with a scalar
+    variable (or value) ``nu > 0``.
+
+    Parameters
+    ----------
+    X : (n, n)
+        Lyapunov variable, ``X ≻ 0``.
+    Y : (m, n)
+        ``Y = K X``.
+    k_max : float
+        Bound on ``||K W^{-1/2}||_2``.
+    nu : cvxpy scalar variable or float
+        Free positive scalar.
+    weight : (n, n) ndarray or None
+        Symmetric positive definite ``W`` (identity when None).  Use it when
+        ``X`` lives in scaled coordinates.
+
+    Notes
+    -----
+    Schur complement: ``[[X, Y^T], [Y, k^2 nu I]] ⪰ 0`` gives
+    ``K X K^T ⪯ k^2 nu I``, and ``X ⪰ nu W`` then gives
+    ``K W K^T ⪯ k^2 I`` (cf. Boyd et al., *LMIs in System and Control
+    Theory*, 1994, §7.2.3).  The bound is sufficient, not necessary.
+    """
+    n = X.shape[0]
+    m = Y.shape[0]
+    W = np.eye(n) if weight is None else np.asarray(weight, dtype=float)
+    first = sym(X - nu * W)
+    second = sym(_bmat([[X, Y.T], [Y, (float(k_max) ** 2) * nu * np.eye(m)]]))
+    return [("gain_x", first), ("gain", second)]
