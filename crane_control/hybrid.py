@@ -121,10 +121,16 @@ def _input_function(sys, timepts: np.ndarray, inputs) -> Callable[[float], np.nd
             return u
         return f
     U = np.asarray(inputs, dtype=float)
-    if U.ndim == 0 or (U.ndim == 1 and U.shape[0] == m and m != timepts.size):
+    if U.ndim == 0 or (U.ndim == 1 and U.shape[0] == m and (m > 1 or timepts.size != m)):
         const = np.broadcast_to(U, (m,)).astype(float).copy()
         return lambda t: const
-    U = U.reshape(m, -1) if U.ndim == 1 else U
+    if U.ndim == 1:
+        if m != 1:
+            raise ValueError(
+                f"inputs must be None, a callable, a constant of {m} values or an array of shape "
+                f"({m}, {timepts.size}); got shape {U.shape}"
+            )
+        U = U.reshape(1, -1)
     if U.shape != (m, timepts.size):
         raise ValueError(
             f"inputs must be None, a callable, a constant of {m} values or an array of shape "
@@ -335,7 +341,7 @@ def simulate_hybrid(
         output_labels=list(sys.output_labels) + ["friction_mode"],
         state_labels=list(sys.state_labels), input_labels=list(sys.input_labels),
         sysname=sys.name, params=base_params, title=f"Hybrid simulation of {sys.name}",
-        success=True, message=f"{len(switch_times)} friction switches",
+        success=True, message=f"{len(switch_times)} friction switches", issiso=False,
     )
     resp.switch_times = np.array(switch_times)
     resp.switch_modes = np.array(switch_modes, dtype=int)

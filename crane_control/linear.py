@@ -118,7 +118,7 @@ def trolley_ss(params: CraneParameters | None = None, l: float = 0.4, name: str 
     return ct.ss(
         A, np.hstack([B, -B_f]), C, np.zeros((1, 2)),
         inputs=["I_t", "F_n"], outputs=["x_p"], states=list(TROLLEY_STATES),
-        name=name or f"trolley(l={float(l):g})",
+        name=name or f"trolley_l{float(l):g}".replace(".", "p"),
     )
 
 
@@ -135,7 +135,7 @@ def servo_ss(params: CraneParameters | None = None, l: float = 0.4, name: str | 
     return ct.ss(
         A_s, np.hstack([B_s, B_ef, e5]), C, np.zeros((6, 3)),
         inputs=["u_rc", "w", "r"], outputs=["y"] + [f"x_s[{i}]" for i in range(5)],
-        states=list(SERVO_STATES), name=name or f"servo(l={float(l):g})",
+        states=list(SERVO_STATES), name=name or f"servo_l{float(l):g}".replace(".", "p"),
     )
 
 
@@ -164,5 +164,5 @@ def generalized_plant(
     return ct.ss(
         A_s, np.hstack([B_ef, B_s]), C, D,
         inputs=["w", "u_rc"], outputs=[f"z[{i}]" for i in range(nz)] + [f"x_s[{i}]" for i in range(5)],
-        states=list(SERVO_STATES), name=name or f"generalized_plant(l={float(l):g})",
+        states=list(SERVO_STATES), name=name or f"generalized_plant_l{float(l):g}".replace(".", "p"),
     )

@@ -18,8 +18,6 @@ CRANE_STATES = ("xi", "gamma", "l", "xi_dot", "gamma_dot", "l_dot")
 CRANE_INPUTS = ("I_t", "I_h")
 CRANE_OUTPUTS = CRANE_STATES + ("x_p", "F_n", "F_total")
 
-_CRANE_PARAM_KEYS = ("crane_mode", "crane_v_band", "crane_v_smooth")
-
 
 def _check_state(x, u, name: str, t: float) -> None:
     l = x[2]
@@ -97,7 +95,11 @@ def jib_crane(
     fm = friction_model(friction, v_band=v_band, v_smooth=v_smooth)
     P = eq.pack_parameters(p)
     code = fm.code
-    checker = ParamChecker("crane_", _CRANE_PARAM_KEYS, name)
+    # Each variant accepts only the keys it reads, so e.g. a crane_mode given to a
+    # smooth-friction crane is an error rather than silently ignored.
+    allowed = {"exact": ("crane_mode",), "karnopp": ("crane_v_band",), "smooth": ("crane_v_smooth",),
+               "none": ()}[fm.name]
+    checker = ParamChecker("crane_", allowed, name)
     default_params = {"crane_mode": None} if fm.hybrid else {}
     if fm.name == "karnopp":
         default_params["crane_v_band"] = fm.reg
@@ -115,8 +117,8 @@ def jib_crane(
                 reg = float(params.get("crane_v_smooth", fm.reg))
             else:
                 reg = 1.0
-            if not reg > 0.0:
-                raise ValueError(f"{name}: the friction velocity scale must be > 0, got {reg!r}")
+            if not (reg > 0.0 and math.isfinite(reg)):
+                raise ValueError(f"{name}: the friction velocity scale must be finite and > 0, got {reg!r}")
             cache.update(params=params, mode=mode, reg=reg)
         return cache["mode"], cache["reg"]
 

@@ -1,0 +1,99 @@
+"""Shared fixtures for the crane_control tests."""
+
+import functools
+
+import numpy as np
+import pytest
+
+from crane_control.parameters import CraneParameters
+
+
+@pytest.fixture
+def params():
+    """The default crane (DESIGN.md section 5)."""
+    return CraneParameters()
+
+
+@pytest.fixture
+def rng():
+    """A seeded generator, so that every failure can be reproduced."""
+    return np.random.default_rng(20240611)
+
+
+def holding_current(p):
+    """Hoist current that holds the load static at gamma = 0: k_tl I_h = -m_p g (row 3)."""
+    return -p.m_p * p.g / p.k_tl
+
+
+@functools.cache
+def derive_lagrange():
+    """Equations of motion derived from the Lagrangian with sympy (DESIGN.md section 1).
+
+    Independent of the package: it starts from the raw Table 1 fields. Returns a
+    namespace with the symbols, the Euler-Lagrange left-hand sides ``EL`` (so that
+    ``EL = Q``), ``M`` and ``f`` with ``M q'' = f``, the accelerations ``acc`` and the
+    energy ``E = T + V``.
+    """
+    import types
+
+    import sympy as sp
+
+    t = sp.Symbol("t")
+    fields = CraneParameters.field_names()
+    par = {name: sp.Symbol(name, positive=True) for name in fields}
+    I_t, I_h, F_n = sp.symbols("I_t I_h F_n", real=True)
+    xi_f, ga_f, l_f = (sp.Function(n)(t) for n in ("xi", "gamma", "l"))
+    q_f = [xi_f, ga_f, l_f]
+
+    m_p, g = par["m_p"], par["g"]
+    m_j1 = par["m_t"] + par["J_psi"] * par["K_gj"] ** 2 / par["r_jp"] ** 2  # m_j'
+    k_tj = par["eta_gj"] * par["K_gj"] * par["eta_mj"] * par["K_tj"] / par["r_jp"]
+    k_tl = par["eta_gz"] * par["K_gz"] * par["eta_mz"] * par["K_tz"] / par["r_r"]
+    J_red = par["J_phi"] / par["r_r"] ** 2
+
+    x_p = xi_f - l_f * sp.sin(ga_f)
+    z_p = l_f * sp.cos(ga_f)  # measured downward from the jib
+    T = (m_j1 * xi_f.diff(t) ** 2 / 2 + m_p * (x_p.diff(t) ** 2 + z_p.diff(t) ** 2) / 2
+         + J_red * l_f.diff(t) ** 2 / 2)
+    V = -m_p * g * l_f * sp.cos(ga_f)
+    Lag = T - V
+    Q = [k_tj * I_t - F_n, sp.Integer(0), k_tl * I_h]
+
+    q = sp.symbols("xi gamma l", real=True)
+    qd = sp.symbols("xi_dot gamma_dot l_dot", real=True)
+    qdd = sp.symbols("xi_ddot gamma_ddot l_ddot", real=True)
+    plain = {}
+    for i in range(3):
+        plain[q_f[i].diff(t, 2)] = qdd[i]
+    for i in range(3):
+        plain[q_f[i].diff(t)] = qd[i]
+    for i in range(3):
+        plain[q_f[i]] = q[i]
+
+    def to_plain(expr):
+        return sp.expand(sp.trigsimp(sp.expand(expr.subs(plain))))
+
+    EL = [to_plain(Lag.diff(qf.diff(t)).diff(t) - Lag.diff(qf)) for qf in q_f]
+    M = sp.Matrix(3, 3, lambda i, j: sp.diff(EL[i], qdd[j]))
+    rest = [sp.expand(EL[i] - sum(M[i, j] * qdd[j] for j in range(3))) for i in range(3)]
+    f = sp.Matrix([Q[i] - rest[i] for i in range(3)])
+    acc = M.LUsolve(f)
+    E = to_plain(T + V)
+    return types.SimpleNamespace(
+        sp=sp, par=par, q=q, qd=qd, qdd=qdd, I_t=I_t, I_h=I_h, F_n=F_n, Q=Q, EL=EL, M=M, f=f,
+        acc=acc, E=E, m_j=m_j1 + m_p, k_tj=k_tj, k_tl=k_tl, m_l=m_p + J_red,
+    )
+
+
+@pytest.fixture(scope="session")
+def lagrange():
+    """The sympy derivation of :func:`derive_lagrange` (computed once)."""
+    return derive_lagrange()
+
+
+def lambdify_for(lagrange, p, exprs):
+    """Substitute the fields of ``p`` and lambdify ``exprs`` in (q, q', I_t, I_h, F_n)."""
+    sp = lagrange.sp
+    subs = {sym: getattr(p, name) for name, sym in lagrange.par.items()}
+    args = [*lagrange.q, *lagrange.qd, lagrange.I_t, lagrange.I_h, lagrange.F_n]
+    return sp.lambdify(args, [sp.sympify(e).subs(subs) for e in exprs], modules="numpy")

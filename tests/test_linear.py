@@ -1,0 +1,325 @@
+"""Frozen-l linear models (eqs. 8-10, 12) against the nonlinear plant and the Lagrangian."""
+
+import math
+
+import control as ct
+import numpy as np
+import pytest
+from conftest import holding_current
+
+from crane_control.linear import (
+    SERVO_STATES,
+    TROLLEY_STATES,
+    check_rope_length,
+    generalized_plant,
+    servo_matrices,
+    servo_ss,
+    trolley_matrices,
+    trolley_ss,
+)
+from crane_control.parameters import CraneParameters
+from crane_control.plant import jib_crane
+
+L_GRID = [0.1, 0.25, 0.4, 0.55, 0.7]
+TROLLEY_IDX = [0, 1, 3, 4]  # (xi, gamma, xi', gamma') among the plant's six states
+
+
+def central_jacobian(f, z0, eps):
+    """Central differences, step eps * max(1, |z_j|): truncation O(eps^2)."""
+    z0 = np.asarray(z0, dtype=float)
+    cols = []
+    for j in range(z0.size):
+        h = eps * max(1.0, abs(z0[j]))
+        zp, zm = z0.copy(), z0.copy()
+        zp[j] += h
+        zm[j] -= h
+        cols.append((np.asarray(f(zp)) - np.asarray(f(zm))) / (2 * h))
+    return np.column_stack(cols)
+
+
+def plant_jacobians(p, l, eps=1e-5):
+    sys = jib_crane(p, friction="none")
+    x0 = np.array([0.0, 0.0, l, 0.0, 0.0, 0.0])
+    u0 = np.array([0.0, holding_current(p)])
+    A = central_jacobian(lambda x: sys.dynamics(0.0, x, u0), x0, eps)
+    B = central_jacobian(lambda u: sys.dynamics(0.0, x0, u), u0, eps)
+    C = central_jacobian(lambda x: sys.output(0.0, x, u0), x0, eps)
+    return sys, x0, u0, A, B, C
+
+
+@pytest.mark.parametrize("scale", [(1.0, 1.0), (1000.0, 10.0)])
+@pytest.mark.parametrize("l", L_GRID)
+def test_trolley_matrices_equal_plant_linearisation(l, scale):
+    mass, length = scale
+    p = CraneParameters().scaled(mass=mass, length=length)
+    l = l * length
+    sys, x0, u0, A, B, C = plant_jacobians(p, l)
+    # the operating point is an equilibrium: the hoist current holds the load
+    np.testing.assert_allclose(sys.dynamics(0.0, x0, u0), 0.0, atol=1e-14)
+    A_p, B_p, B_f, C_p = trolley_matrices(p, l)
+    ix = np.ix_(TROLLEY_IDX, TROLLEY_IDX)
+    # central differences of a smooth function: error ~ eps^2 |f'''| + 1e-16 |f| / eps, far below 1e-7
+    tol = 1e-7 * max(1.0, np.abs(A_p).max())
+    np.testing.assert_allclose(A[ix], A_p, atol=tol, rtol=1e-7)
+    np.testing.assert_allclose(B[TROLLEY_IDX, :1], B_p, atol=1e-7 * np.abs(B_p).max(), rtol=1e-7)
+    np.testing.assert_allclose(C[6:7, TROLLEY_IDX], C_p, atol=1e-9, rtol=1e-9)  # x_p = xi - l sin(gamma)
+    # the trolley block decouples from the hoist at the operating point
+    others = [2, 5]
+    np.testing.assert_allclose(A[np.ix_(TROLLEY_IDX, others)], 0.0, atol=tol)
+    np.testing.assert_allclose(A[np.ix_(others, TROLLEY_IDX)], 0.0, atol=tol)
+    np.testing.assert_allclose(B[TROLLEY_IDX, 1], 0.0, atol=1e-7 * np.abs(B_p).max())
+
+
+@pytest.mark.parametrize("l", L_GRID)
+def test_friction_input_matrix_is_matched(params, l):
+    """B_f is the plant's sensitivity to F_n: d(q'')/dF_n = -B_f (friction enters as -F_n)."""
+    from crane_control import equations as eq
+
+    P = params.packed()
+    u_h = holding_current(params)
+    J = central_jacobian(lambda F: np.array(eq.accelerations(P, 0.0, l, 0.0, 0.0, 0.0, u_h, F[0])),
+                         [0.0], 1e-4)
+    _, B_p, B_f, _ = trolley_matrices(params, l)
+    np.testing.assert_allclose(-J[:2, 0], B_f[2:, 0], rtol=1e-9)
+    np.testing.assert_allclose(B_f, B_p / params.k_tj, rtol=1e-15)
+    np.testing.assert_array_equal(B_f[:2], 0.0)
+
+
+@pytest.mark.parametrize("l", [0.1, 0.4, 0.7])
+def test_ct_linearize_agrees(params, l):
+    """The same with python-control's (forward-difference) linearize: error ~ eps |f''|."""
+    sys = jib_crane(params, friction="none")
+    x0 = [0.0, 0.0, l, 0.0, 0.0, 0.0]
+    lin = ct.linearize(sys, x0, [0.0, holding_current(params)], eps=1e-7)
+    A_p, B_p, _, C_p = trolley_matrices(params, l)
+    ix = np.ix_(TROLLEY_IDX, TROLLEY_IDX)
+    np.testing.assert_allclose(lin.A[ix], A_p, rtol=1e-5, atol=1e-5 * np.abs(A_p).max())
+    np.testing.assert_allclose(lin.B[TROLLEY_IDX, :1], B_p, rtol=1e-5)
+    np.testing.assert_allclose(lin.C[6:7, TROLLEY_IDX], C_p, rtol=1e-6, atol=1e-8)
+
+
+def test_exact_jacobian_from_lagrangian(lagrange):
+    """Symbolic Jacobian of the derived accelerations at gamma = 0, l' = 0, hoist holding."""
+    sp = lagrange.sp
+    xi, ga, l = lagrange.q
+    xd, gd, ld = lagrange.qd
+    acc = lagrange.acc
+    m_p, g = lagrange.par["m_p"], lagrange.par["g"]
+    op = {ga: 0, gd: 0, ld: 0, xd: 0, lagrange.I_t: 0, lagrange.F_n: 0, lagrange.I_h: -m_p * g / lagrange.k_tl}
+    rows = [acc[0], acc[1]]
+    A_lower = sp.Matrix([[sp.diff(r, v) for v in (xi, ga, xd, gd)] for r in rows]).subs(op)
+    B_lower = sp.Matrix([sp.diff(r, lagrange.I_t) for r in rows]).subs(op)
+    Bf_lower = sp.Matrix([-sp.diff(r, lagrange.F_n) for r in rows]).subs(op)
+    m_j, k_tj = lagrange.m_j, lagrange.k_tj
+    dm = m_j - m_p
+    A_design = sp.Matrix([[0, -m_p * g / dm, 0, 0], [0, -m_j * g / (dm * l), 0, 0]])
+    assert sp.simplify(A_lower - A_design) == sp.zeros(2, 4)
+    assert sp.simplify(B_lower - k_tj / dm * sp.Matrix([1, 1 / l])) == sp.zeros(2, 1)
+    assert sp.simplify(Bf_lower - B_lower / k_tj) == sp.zeros(2, 1)
+    # ... and the package's numbers are these expressions
+    for mass, length in [(1.0, 1.0), (1000.0, 10.0)]:
+        p = CraneParameters().scaled(mass=mass, length=length)
+        subs = {sym: getattr(p, name) for name, sym in lagrange.par.items()}
+        for lv in np.array(L_GRID) * length:
+            A_p, B_p, B_f, _ = trolley_matrices(p, lv)
+            s = {**subs, l: float(lv)}
+            np.testing.assert_allclose(A_p[2:], np.array(A_lower.subs(s), dtype=float), rtol=1e-13)
+            np.testing.assert_allclose(B_p[2:], np.array(B_lower.subs(s), dtype=float), rtol=1e-13)
+            np.testing.assert_allclose(B_f[2:], np.array(Bf_lower.subs(s), dtype=float), rtol=1e-13)
+
+
+# --- errata (8) and (9): the printed matrices ----------------------------------------------
+
+
+def _paper_matrices(lagrange):
+    sp = lagrange.sp
+    l = lagrange.q[2]
+    m_p, g = lagrange.par["m_p"], lagrange.par["g"]
+    E_m = sp.Matrix([[lagrange.m_j, -m_p * l], [-m_p, m_p * l]])
+    F_m = sp.Matrix([[0, 0], [0, m_p * g]])
+    G_m = sp.Matrix([lagrange.k_tj, 0])
+    H_m = sp.Matrix([1, 0])
+    return E_m, F_m, G_m, H_m
+
+
+def test_erratum_eq8_from_eqs5_6(lagrange):
+    """Eq. (8) follows from (5) and row 2 / l of (6) with l' = l'' = 0: E_m, F_m, G_m, H_m as printed."""
+    sp = lagrange.sp
+    xi, ga, l = lagrange.q
+    _, gd, ld = lagrange.qd
+    xdd, gdd, ldd = lagrange.qdd
+
+    def lin(expr):
+        e = sp.expand(expr.subs({sp.sin(ga): ga, sp.cos(ga): 1}).subs(gd**2, 0))
+        return sp.expand(e.subs({ld: 0, ldd: 0}))
+
+    rows = [lin(lagrange.EL[0] - lagrange.Q[0]), sp.expand(lin(lagrange.EL[1] - lagrange.Q[1]) / l)]
+    E = sp.Matrix([[sp.diff(r, v) for v in (xdd, gdd)] for r in rows])
+    F = sp.Matrix([[sp.diff(r, v) for v in (xi, ga)] for r in rows])
+    G = -sp.Matrix([sp.diff(r, lagrange.I_t) for r in rows])
+    H = sp.Matrix([sp.diff(r, lagrange.F_n) for r in rows])
+    E_m, F_m, G_m, H_m = _paper_matrices(lagrange)
+    assert sp.simplify(E - E_m) == sp.zeros(2, 2)
+    assert sp.simplify(F - F_m) == sp.zeros(2, 2)
+    assert sp.simplify(G - G_m) == sp.zeros(2, 1)
+    assert sp.simplify(H - H_m) == sp.zeros(2, 1)
+    # nothing is left over: E q'' + F q - G I_t + H F_n is the whole of each row
+    residual = [sp.expand(rows[i] - (E[i, :] * sp.Matrix([xdd, gdd]))[0] - (F[i, :] * sp.Matrix([xi, ga]))[0]
+                          + G[i] * lagrange.I_t - H[i] * lagrange.F_n) for i in range(2)]
+    assert residual == [0, 0]
+
+
+def test_erratum_eq9_friction_input(lagrange, params):
+    """A_p, B_p as printed; B_f must be [0; E_m^-1 H_m] = B_p / k_tj, not [0; H_m]."""
+    l = lagrange.q[2]
+    E_m, F_m, G_m, H_m = _paper_matrices(lagrange)
+    Einv = E_m.inv()
+    subs = {sym: getattr(params, name) for name, sym in lagrange.par.items()}
+    for lv in L_GRID:
+        s = {**subs, l: float(lv)}
+        A_p, B_p, B_f, C_p = trolley_matrices(params, lv)
+        np.testing.assert_allclose(A_p[2:, :2], np.array((-Einv * F_m).subs(s), dtype=float), rtol=1e-13)
+        np.testing.assert_allclose(B_p[2:], np.array((Einv * G_m).subs(s), dtype=float), rtol=1e-13)
+        np.testing.assert_allclose(B_f[2:], np.array((Einv * H_m).subs(s), dtype=float), rtol=1e-13)
+        printed = np.array(H_m, dtype=float)
+        assert np.abs(B_f[2:] - printed).max() > 0.1  # the printed B_f is not the model's
+        np.testing.assert_array_equal(A_p[:2], [[0, 0, 1, 0], [0, 0, 0, 1]])
+        np.testing.assert_array_equal(C_p, [[1.0, -lv, 0.0, 0.0]])
+
+
+def test_design_formulas(params):
+    """DESIGN.md section 1 closed forms, entry by entry."""
+    p = params
+    dm = p.m_j - p.m_p
+    for l in L_GRID:
+        A_p, B_p, B_f, C_p = trolley_matrices(p, l)
+        A = np.zeros((4, 4))
+        A[0, 2] = A[1, 3] = 1
+        A[2, 1] = -p.m_p * p.g / dm
+        A[3, 1] = -p.m_j * p.g / (dm * l)
+        np.testing.assert_allclose(A_p, A, rtol=1e-15)
+        np.testing.assert_allclose(B_p[:, 0], p.k_tj / dm * np.array([0, 0, 1, 1 / l]), rtol=1e-15)
+        A_s, B_s, B_ef, C_s = servo_matrices(p, l)
+        np.testing.assert_array_equal(A_s[:4, :4], A_p)
+        np.testing.assert_array_equal(A_s[4], [-1.0, l, 0, 0, 0])
+        np.testing.assert_array_equal(A_s[:, 4], 0.0)
+        np.testing.assert_array_equal(B_s, np.vstack([B_p, [[0]]]))
+        np.testing.assert_array_equal(B_ef, np.vstack([B_f, [[0]]]))
+        np.testing.assert_array_equal(C_s, np.hstack([C_p, [[0]]]))
+
+
+def test_trolley_model_poles(params):
+    """The frozen-l pendulum: double integrator and swing at omega^2 = m_j g / ((m_j - m_p) l)."""
+    for l in L_GRID:
+        A_p = trolley_matrices(params, l)[0]
+        w2 = params.m_j * params.g / ((params.m_j - params.m_p) * l)
+        ev = np.sort_complex(np.linalg.eigvals(A_p))
+        np.testing.assert_allclose(np.sort(np.abs(ev.imag)), [0, 0, math.sqrt(w2), math.sqrt(w2)], atol=1e-6)
+        np.testing.assert_allclose(ev.real, 0.0, atol=1e-6)
+
+
+# --- state-space objects: names and shapes --------------------------------------------------
+
+
+def test_trolley_ss(params):
+    sys = trolley_ss(params, l=0.3, name="tr")
+    assert sys.name == "tr"
+    assert sys.input_labels == ["I_t", "F_n"] and sys.output_labels == ["x_p"]
+    assert sys.state_labels == list(TROLLEY_STATES)
+    assert (sys.nstates, sys.ninputs, sys.noutputs) == (4, 2, 1)
+    A_p, B_p, B_f, C_p = trolley_matrices(params, 0.3)
+    np.testing.assert_array_equal(sys.B, np.hstack([B_p, -B_f]))  # F_n enters with a minus sign
+    np.testing.assert_array_equal(sys.C, C_p)
+    np.testing.assert_array_equal(sys.D, 0.0)
+    # DC path from F_n to I_t: a friction force cancels k_tj times the current
+    s = 1j * 0.7
+    G = sys(s)
+    assert G[0, 1] == pytest.approx(-G[0, 0] / params.k_tj, rel=1e-12)
+
+
+def test_servo_ss(params):
+    sys = servo_ss(params, l=0.3, name="sv")
+    assert sys.input_labels == ["u_rc", "w", "r"]
+    assert sys.output_labels == ["y"] + [f"x_s[{i}]" for i in range(5)]
+    assert sys.state_labels == list(SERVO_STATES)
+    assert sys.A.shape == (5, 5) and sys.B.shape == (5, 3) and sys.C.shape == (6, 5)
+    A_s, B_s, B_ef, C_s = servo_matrices(params, 0.3)
+    np.testing.assert_array_equal(sys.B[:, 0:1], B_s)
+    np.testing.assert_array_equal(sys.B[:, 1:2], B_ef)  # w = -F_n
+    np.testing.assert_array_equal(sys.B[:, 2], [0, 0, 0, 0, 1])  # x_e' = r - y (missing from eq. 10)
+    np.testing.assert_array_equal(sys.C[0:1], C_s)
+    np.testing.assert_array_equal(sys.C[1:], np.eye(5))
+
+
+def test_servo_integrator_integrates_error(params):
+    """From rest, a constant r makes x_e grow as r t at first (x_e' = r - C_p x)."""
+    sys = servo_ss(params, l=0.4, name="sv")
+    T = np.linspace(0, 0.01, 11)
+    resp = ct.forced_response(sys, T, np.vstack([np.zeros(11), np.zeros(11), 0.5 * np.ones(11)]))
+    np.testing.assert_allclose(resp.states[4], 0.5 * T, rtol=1e-6, atol=1e-12)
+
+
+def test_generalized_plant(params):
+    Cz = np.array([[1, 0, 0, 0, 0], [0, 1, 0, 0, 0], [0, 0, 0, 0, 2.0]])
+    Dz = [0.0, 0.0, 0.3]
+    sys = generalized_plant(params, 0.3, Cz, Dz, name="gp")
+    assert sys.input_labels == ["w", "u_rc"]
+    assert sys.output_labels == ["z[0]", "z[1]", "z[2]"] + [f"x_s[{i}]" for i in range(5)]
+    assert sys.state_labels == list(SERVO_STATES)
+    A_s, B_s, B_ef, _ = servo_matrices(params, 0.3)
+    np.testing.assert_array_equal(sys.A, A_s)
+    np.testing.assert_array_equal(sys.B, np.hstack([B_ef, B_s]))
+    np.testing.assert_array_equal(sys.C[:3], Cz)
+    np.testing.assert_array_equal(sys.C[3:], np.eye(5))
+    np.testing.assert_array_equal(sys.D[:3, 1], Dz)
+    np.testing.assert_array_equal(sys.D[:3, 0], 0.0)
+    np.testing.assert_array_equal(sys.D[3:], 0.0)
+    one = generalized_plant(params, 0.3, [1, 0, 0, 0, 0], 0.1, name="gp1")  # a single row, 1-D input
+    assert one.noutputs == 6
+    with pytest.raises(ValueError, match=r"Cz must be \(nz, 5\) and Dz \(nz, 1\)"):
+        generalized_plant(params, 0.3, np.eye(4), [0, 0, 0, 0], name="bad")
+    with pytest.raises(ValueError, match=r"Cz must be \(nz, 5\)"):
+        generalized_plant(params, 0.3, Cz, [0.0, 1.0], name="bad")
+
+
+@pytest.mark.parametrize("factory", [trolley_ss, servo_ss])
+@pytest.mark.parametrize("l", [0.1, 0.4, 0.7, 1.0])
+def test_default_names_are_valid(params, factory, l):
+    """Every frozen-l model gets a default name, whatever l is (python-control forbids '.')."""
+    sys = factory(params, l=l)
+    assert isinstance(sys.name, str) and sys.name
+    assert factory(params, l=l).name == sys.name  # deterministic
+
+
+def test_generalized_plant_default_name(params):
+    sys = generalized_plant(params, 0.4, np.eye(5), np.zeros(5))
+    assert isinstance(sys.name, str) and sys.name
+
+
+def test_defaults_and_parameter_type():
+    A, *_ = trolley_matrices(None, 0.4)
+    np.testing.assert_array_equal(A, trolley_matrices(CraneParameters(), 0.4)[0])
+    with pytest.raises(TypeError, match="params must be a CraneParameters"):
+        trolley_matrices({"m_p": 1}, 0.4)
+
+
+# --- check_rope_length ----------------------------------------------------------------------
+
+
+def test_check_rope_length():
+    assert check_rope_length(0.4) == 0.4
+    assert check_rope_length(np.float32(0.5)) == pytest.approx(0.5)
+    assert isinstance(check_rope_length(1), float)
+    for bad in (0.0, -0.1, math.nan, math.inf, -math.inf):
+        with pytest.raises(ValueError, match=r"l_min = .* m is invalid: the rope length must be finite and > 0"):
+            check_rope_length(bad, where="l_min")
+    for bad in ("long", None, [0.4, 0.5]):
+        with pytest.raises(TypeError, match="l must be a real number"):
+            check_rope_length(bad)
+
+
+@pytest.mark.parametrize("func", [trolley_matrices, servo_matrices])
+@pytest.mark.parametrize("l", [0.0, -0.4, math.nan])
+def test_matrices_reject_bad_rope_length(params, func, l):
+    with pytest.raises(ValueError, match="rope length must be finite and > 0"):
+        func(params, l)
