@@ -37,7 +37,8 @@ __all__ = [
     "MODE_STICK", "MODE_SLIP_POS", "MODE_SLIP_NEG", "MODE_AUTO",
     "pack_parameters", "accelerations", "stuck_accelerations", "total_force",
     "friction_force", "crane_rhs", "mechanical_energy", "basis_functions",
-    "adaptive_rate", "servo_input_gain", "servo_rhs",
+    "adaptive_rate", "servo_input_gain", "servo_rhs", "position_reference", "rope_profile",
+    "hoist_current",
     "emod_rate", "projection_rate", "tracking_signal",
 ]
 
@@ -237,6 +238,40 @@ def mechanical_energy(P, gamma, l, xi_dot, gamma_dot, l_dot):
     T = 0.5 * (m_j - m_p) * xi_dot**2 + 0.5 * m_p * (xp_dot**2 + zp_dot**2) + 0.5 * (m_l - m_p) * l_dot**2
     V = -m_p * P[P_G] * l * c
     return T + V
+
+
+@njit
+def position_reference(r_final, rate, t):
+    """Load-position reference ``r (1 - exp(-a t^3))``, eq. (29) (zero for ``t <= 0``)."""
+    if t <= 0.0:
+        return 0.0
+    return r_final * (1.0 - math.exp(-rate * t * t * t))
+
+
+@njit
+def rope_profile(l_start, l_end, t_start, duration, t):
+    """Cycloidal rope-length ramp: ``(l, l', l'')`` at time ``t``.
+
+    ``l = l_start + (l_end - l_start)(tau - sin(2 pi tau)/(2 pi))``,
+    ``tau = (t - t_start)/duration`` clipped to [0, 1].
+    """
+    tau = (t - t_start) / duration
+    if tau <= 0.0:
+        return l_start, 0.0, 0.0
+    if tau >= 1.0:
+        return l_end, 0.0, 0.0
+    dl = l_end - l_start
+    w = 2.0 * math.pi
+    return (l_start + dl * (tau - math.sin(w * tau) / w),
+            dl / duration * (1.0 - math.cos(w * tau)),
+            dl / (duration * duration) * w * math.sin(w * tau))
+
+
+@njit
+def hoist_current(P, omega, zeta, l, l_dot, l_ref, l_ref_dot, l_ref_ddot):
+    """Hoist servo: ``(m_l (l_ref'' + 2 zeta omega (l_ref' - l') + omega^2 (l_ref - l)) - m_p g) / k_tl``."""
+    a = l_ref_ddot + 2.0 * zeta * omega * (l_ref_dot - l_dot) + omega * omega * (l_ref - l)
+    return (P[P_ML] * a - P[P_MP] * P[P_G]) / P[P_KTL]
 
 
 @njit

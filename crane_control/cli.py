@@ -1,0 +1,156 @@
+"""Command-line interface: ``crane-control reproduce`` (and more subcommands later)."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import json
+import math
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["main", "reproduce"]
+
+
+def _jsonable(obj: Any, depth: int = 0) -> Any:
+    if depth > 8:
+        return repr(obj)
+    if isinstance(obj, (str, bool)) or obj is None:
+        return obj
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        v = float(obj)
+        return v if math.isfinite(v) else str(v)
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist(), depth + 1)
+    if isinstance(obj, dict) or hasattr(obj, "items"):
+        return {str(k): _jsonable(v, depth + 1) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v, depth + 1) for v in obj]
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: _jsonable(getattr(obj, f.name), depth + 1) for f in dataclasses.fields(obj)
+                if f.name not in ("hinf", "params")}
+    return repr(obj)
+
+
+def _fmt(v: float) -> str:
+    if isinstance(v, float) and not math.isfinite(v):
+        return str(v)
+    return f"{v:.4g}"
+
+
+def reproduce(out: str | Path, *, polytope: str = "affine", quiet: bool = False) -> dict[str, dict[str, float]]:
+    """Reproduce the paper's section 4: designs, both simulations, figures and tables.
+
+    Writes into ``out``: ``fig2_rope_length.png``, ``fig3_load_position.png``,
+    ``fig4_swing_angle.png``, ``metrics.csv``, ``metrics.md`` and
+    ``design.json``.  Returns the metrics of both methods.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .metrics import METRIC_NAMES, METRIC_UNITS, metrics
+    from .plotting import plot_load_position, plot_rope_length, plot_swing_angle
+    from .scenario import paper_scenario
+    from .simulate import simulate
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    say = (lambda *a: None) if quiet else print
+    scenario = paper_scenario(polytope=polytope)
+    t0 = time.perf_counter()
+    hinf, mrac = scenario.designs()
+    say(f"designs in {time.perf_counter() - t0:.2f} s")
+    say(str(hinf.certificate))
+    say(str(mrac.certificate))
+    responses = {}
+    for method in ("conventional", "proposed"):
+        t1 = time.perf_counter()
+        responses[method] = simulate(scenario, method=method)
+        say(f"simulated {method} in {time.perf_counter() - t1:.2f} s "
+            f"({len(responses[method].switch_times)} friction switches)")
+    conv, prop = responses["conventional"], responses["proposed"]
+    figs = {
+        "fig2_rope_length.png": plot_rope_length(conv, prop),
+        "fig3_load_position.png": plot_load_position(conv, prop),
+        "fig4_swing_angle.png": plot_swing_angle(conv, prop),
+    }
+    for fname, cplt in figs.items():
+        cplt.figure.savefig(out / fname, dpi=130)
+        plt.close(cplt.figure)
+    table = {m: metrics(r, scenario) for m, r in responses.items()}
+    with open(out / "metrics.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["metric", "unit", "conventional", "proposed"])
+        for name in METRIC_NAMES:
+            w.writerow([name, METRIC_UNITS[name], repr(table["conventional"][name]), repr(table["proposed"][name])])
+    lines = ["| metric | unit | conventional | proposed |", "|---|---|---:|---:|"]
+    for name in METRIC_NAMES:
+        lines.append(f"| {name} | {METRIC_UNITS[name]} | {_fmt(table['conventional'][name])} | "
+                     f"{_fmt(table['proposed'][name])} |")
+    (out / "metrics.md").write_text("\n".join(lines) + "\n")
+    design = {
+        "hinf": {"K": hinf.K, "gamma": hinf.gamma, "polytope": hinf.polytope, "l_range": hinf.l_range,
+                 "vertices": hinf.vertices, "certificate": str(hinf.certificate)},
+        "mrac": {"P": mrac.P, "Gamma": mrac.Gamma, "sigma": mrac.sigma, "f_cv": mrac.f_cv,
+                 "certificate": str(mrac.certificate)},
+        "scenario": scenario.describe(),
+    }
+    (out / "design.json").write_text(json.dumps(_jsonable(design), indent=2))
+    say("\n".join(lines))
+    say(f"wrote {', '.join(sorted(p.name for p in out.iterdir()))} to {out}")
+    return table
+
+
+def _build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="crane-control",
+        description="Robust H∞ + MRAC control of a jib crane with rope hoisting (python-control extension).",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    rep = sub.add_parser(
+        "reproduce",
+        help="reproduce the paper's load transfer: designs, figures 2-4, metrics",
+        description=(
+            "Design the robust H∞ controller (Theorem 1) and the MRAC law (Theorem 2), print their "
+            "certificates, simulate the paper's load transfer with exact stick-slip friction for the "
+            "conventional (H∞ only) and proposed (H∞ + MRAC) methods, and write fig2/fig3/fig4 as PNG, "
+            "the metrics as CSV and Markdown, and the design as JSON into --out."
+        ),
+    )
+    rep.add_argument("--out", required=True, help="output folder (created if missing)")
+    rep.add_argument("--polytope", choices=("affine", "paper"), default="affine",
+                     help="rope-length polytope of the designs (default: affine, a sound proof over l)")
+    rep.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``crane-control`` console script; returns the exit status."""
+    parser = _build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help(sys.stderr)
+        return 2
+    try:
+        if args.command == "reproduce":
+            reproduce(args.out, polytope=args.polytope, quiet=args.quiet)
+            return 0
+    except Exception as exc:  # the CLI reports every failure as a message and a non-zero status
+        print(f"crane-control {args.command}: error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 1
+    parser.error(f"unknown command {args.command!r}")
+    return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,225 @@
+"""The paper's load-transfer scenario (section 4) with every choice in one place."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+
+from .friction import DEFAULT_V_BAND, DEFAULT_V_SMOOTH, FRICTION_VARIANTS
+from .parameters import CraneParameters
+from .references import PositionReference, RopeProfile
+
+__all__ = ["Scenario", "paper_scenario", "PolytopeExitWarning"]
+
+
+class PolytopeExitWarning(UserWarning):
+    """The rope length left the polytope the controller was designed for."""
+
+
+def _frozen(mapping: Mapping[str, Any] | None) -> Mapping[str, Any]:
+    return MappingProxyType(dict(mapping or {}))
+
+
+_DESIGN_CACHE: dict[str, tuple[Any, Any]] = {}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A load-transfer scenario: crane, references, designs' options, simulation settings.
+
+    Attributes
+    ----------
+    params : CraneParameters
+        The simulated crane (Table 1 defaults; friction of section 4).
+    design_params : CraneParameters or None
+        The crane the controllers are designed for (None: ``params``).  The
+        friction values never enter the design (they are "unknown in
+        controller design", section 4).
+    horizon : float
+        Simulated time [s] (10 s, as the paper's figures).
+    position_reference : PositionReference
+        ``y_ref = 0.6 (1 - exp(-8.33 t^3))`` m, eq. (29).
+    rope : RopeProfile
+        Rope-length profile (the paper does not print Fig. 2's data): a
+        cycloidal hoist from 0.6 m to 0.2 m over the first 2 s, i.e. during
+        the transfer and its settling, inside the polytope.
+    l_range : (float, float)
+        Design polytope of the rope length [m]: [0.1, 0.7] (section 4).
+    polytope : {"affine", "paper"}
+        ``"affine"`` (default) makes the vertex proof sound for every l in
+        ``l_range``; ``"paper"`` uses the paper's two vertices.
+    hinf_options : mapping
+        Extra keyword arguments of :func:`~crane_control.design_hinf`
+        (weights, limits, solver); empty means its documented defaults.
+    mrac_options : mapping
+        Extra keyword arguments of :func:`~crane_control.design_mrac`
+        (Gamma, sigma, f_cv); empty means its documented defaults.
+    adaptive_law : {"sigma", "emod", "projection"}
+        Adaptive-law variant (the paper's σ-modification by default).
+    hoist_omega, hoist_zeta : float
+        Hoist servo PD tuning (see :func:`~crane_control.hoist_servo`).
+    friction : {"exact", "karnopp", "smooth", "none"}
+        Friction law of the simulated plant (exact stick-slip by default).
+    v_band, v_smooth : float
+        Regularisation of the karnopp and smooth variants [m/s].
+    n_points : int
+        Output samples over the horizon (2001: 5 ms spacing).
+    method : str
+        ``solve_ivp`` method (DOP853: an 8th-order method suits the tight
+        tolerances the stick-slip events need).
+    rtol, atol : float
+        Integration tolerances (1e-8, 1e-10; the self-convergence test
+        reports what they buy).
+    max_step : float
+        Largest integration step [s] (0.02 s, so no breakaway event can hide
+        inside one step).
+    on_polytope_exit : {"warn", "raise", "ignore"}
+        What a simulation does when the rope leaves ``l_range``.
+    """
+
+    params: CraneParameters = field(default_factory=CraneParameters)
+    design_params: CraneParameters | None = None
+    horizon: float = 10.0
+    position_reference: PositionReference = field(default_factory=PositionReference)
+    rope: RopeProfile = field(default_factory=RopeProfile)
+    l_range: tuple[float, float] = (0.1, 0.7)
+    polytope: str = "affine"
+    hinf_options: Mapping[str, Any] = field(default_factory=dict)
+    mrac_options: Mapping[str, Any] = field(default_factory=dict)
+    adaptive_law: str = "sigma"
+    hoist_omega: float = 20.0
+    hoist_zeta: float = 1.0
+    friction: str = "exact"
+    v_band: float = DEFAULT_V_BAND
+    v_smooth: float = DEFAULT_V_SMOOTH
+    n_points: int = 2001
+    method: str = "DOP853"
+    rtol: float = 1e-8
+    atol: float = 1e-10
+    max_step: float = 0.02
+    on_polytope_exit: str = "warn"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "hinf_options", _frozen(self.hinf_options))
+        object.__setattr__(self, "mrac_options", _frozen(self.mrac_options))
+        object.__setattr__(self, "l_range", tuple(float(v) for v in self.l_range))
+        if not isinstance(self.params, CraneParameters):
+            raise TypeError(f"Scenario.params must be a CraneParameters, got {type(self.params).__name__}")
+        lo, hi = self.l_range
+        if not (len(self.l_range) == 2 and 0 < lo < hi and math.isfinite(hi)):
+            raise ValueError(f"Scenario.l_range = {self.l_range!r} must be (l_min, l_max) with 0 < l_min < l_max")
+        rlo, rhi = self.rope.bounds
+        if rlo < lo or rhi > hi:
+            raise ValueError(
+                f"the rope profile spans [{rlo:g}, {rhi:g}] m, outside the design polytope "
+                f"l_range = [{lo:g}, {hi:g}] m"
+            )
+        if self.polytope not in ("affine", "paper"):
+            raise ValueError(f"Scenario.polytope = {self.polytope!r}; valid: 'affine', 'paper'")
+        if self.friction not in FRICTION_VARIANTS:
+            raise ValueError(f"Scenario.friction = {self.friction!r}; valid: {list(FRICTION_VARIANTS)}")
+        if self.adaptive_law not in ("sigma", "emod", "projection"):
+            raise ValueError(f"Scenario.adaptive_law = {self.adaptive_law!r}; valid: 'sigma', 'emod', 'projection'")
+        if self.on_polytope_exit not in ("warn", "raise", "ignore"):
+            raise ValueError(
+                f"Scenario.on_polytope_exit = {self.on_polytope_exit!r}; valid: 'warn', 'raise', 'ignore'"
+            )
+        for name in ("horizon", "hoist_omega", "hoist_zeta", "v_band", "v_smooth", "rtol", "atol", "max_step"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"Scenario.{name} = {v!r} must be a finite number > 0")
+        if not (isinstance(self.n_points, int) and self.n_points >= 2):
+            raise ValueError(f"Scenario.n_points = {self.n_points!r} must be an integer >= 2")
+
+    # -- convenience ----------------------------------------------------------
+    def replace(self, **changes: Any) -> Scenario:
+        """A validated copy with some fields changed (unknown names are refused)."""
+        names = {f.name for f in dataclasses.fields(self)}
+        unknown = sorted(set(changes) - names)
+        if unknown:
+            raise KeyError(f"unknown Scenario field(s) {unknown}; valid: {sorted(names)}")
+        return dataclasses.replace(self, **changes)
+
+    @property
+    def timepts(self) -> np.ndarray:
+        """Output time grid over the horizon."""
+        return np.linspace(0.0, self.horizon, self.n_points)
+
+    @property
+    def r_final(self) -> float:
+        """Final target position of the load [m]."""
+        return self.position_reference.r_final
+
+    @property
+    def nominal_params(self) -> CraneParameters:
+        """The crane the controllers are designed for."""
+        return self.design_params if self.design_params is not None else self.params
+
+    def _design_key(self) -> str:
+        return repr((self.nominal_params, self.l_range, self.polytope,
+                     sorted(self.hinf_options.items()), sorted(self.mrac_options.items())))
+
+    def designs(self):
+        """The H∞ and MRAC designs of this scenario, ``(HinfDesign, MracDesign)``.
+
+        Designed once per distinct (crane, polytope, options) and cached for
+        the session; the friction parameters do not enter the design.
+        """
+        key = self._design_key()
+        if key not in _DESIGN_CACHE:
+            from .hinf import design_hinf
+            from .mrac import design_mrac
+
+            p = self.nominal_params
+            hinf = design_hinf(p, l_range=self.l_range, polytope=self.polytope, **dict(self.hinf_options))
+            mrac = design_mrac(hinf, p, **dict(self.mrac_options))
+            _DESIGN_CACHE[key] = (hinf, mrac)
+        return _DESIGN_CACHE[key]
+
+    def describe(self) -> dict[str, Any]:
+        """The scenario's choices as plain data (for JSON reports)."""
+        return {
+            "params": self.params.as_dict(),
+            "design_params": None if self.design_params is None else self.design_params.as_dict(),
+            "horizon": self.horizon,
+            "position_reference": dataclasses.asdict(self.position_reference),
+            "rope": dataclasses.asdict(self.rope),
+            "l_range": list(self.l_range),
+            "polytope": self.polytope,
+            "hinf_options": {k: repr(v) for k, v in self.hinf_options.items()},
+            "mrac_options": {k: repr(v) for k, v in self.mrac_options.items()},
+            "adaptive_law": self.adaptive_law,
+            "hoist": {"omega": self.hoist_omega, "zeta": self.hoist_zeta},
+            "friction": self.friction,
+            "v_band": self.v_band,
+            "v_smooth": self.v_smooth,
+            "solver": {"method": self.method, "rtol": self.rtol, "atol": self.atol,
+                       "max_step": self.max_step, "n_points": self.n_points},
+        }
+
+
+def paper_scenario(**changes: Any) -> Scenario:
+    """The load-transfer scenario of the paper's section 4, with the package's documented choices.
+
+    Parameters
+    ----------
+    **changes
+        Fields of :class:`Scenario` to override.
+
+    Notes
+    -----
+    From the paper: horizon 10 s, ``xi(0) = 0``, load at rest, ``r = 0.6`` m,
+    ``y_ref`` of eq. (29), ``l in [0.1, 0.7]`` m, ``f_s = 2.3`` N,
+    ``f_c = 2.2`` N, ``f_v = 6.2`` N s/m, ``f_cv = 1e4``.  Chosen here
+    because the paper does not print them: Table 1 values
+    (:class:`CraneParameters`), the rope profile, the H∞ weights and limits,
+    the adaptive gains, the hoist servo and the solver settings; each is
+    documented on :class:`Scenario` and the design functions.
+    """
+    return Scenario(**changes) if changes else Scenario()
