@@ -10,7 +10,8 @@ Python.
 from __future__ import annotations
 
 import os
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 __all__ = ["njit", "NUMBA_AVAILABLE", "NUMBA_ENABLED"]
 
