@@ -1,19 +1,86 @@
 """crane_control: robust H∞ and adaptive (MRAC) control of a jib crane with rope hoisting.
 
-A python-control extension reproducing and extending "Adaptive Control for
-Jib Crane System with Rope Hoisting and Uncertain Parameters".
+A python-control extension that reproduces and extends "Adaptive Control for
+Jib Crane System with Rope Hoisting and Uncertain Parameters": the nonlinear
+crane with exact stick-slip friction, a robust H∞ state-feedback servo
+designed by LMIs over the rope-length polytope (Theorem 1), an MRAC law with
+σ-modification and its LMI certificate (Theorem 2), and the paper's
+load-transfer simulation.
 """
 
+from .analysis import (
+    HinfNormResult,
+    bode_vertices,
+    frequency_responses,
+    frozen_tracking,
+    hinf_norms,
+    open_loop,
+    pole_map,
+    servo_closed_loop,
+)
+from .blocks import (
+    closed_loop,
+    current_summer,
+    hinf_gain,
+    hoist_servo,
+    reference_generator,
+    servo_augmentation,
+)
+from .friction import FrictionModel, friction_model
+from .hinf import (
+    HinfCertificate,
+    HinfDesign,
+    HinfLimits,
+    default_weights,
+    design_hinf,
+    hinf_riccati_infimum,
+    polytope_vertices,
+)
+from .hinf import check_certificate as check_hinf_certificate
+from .hybrid import HybridSimulationError, simulate_hybrid
 from .linear import generalized_plant, servo_matrices, servo_ss, trolley_matrices, trolley_ss
+from .lmi import LMIError, LMIInfeasibleError
+from .metrics import METRIC_NAMES, metrics
+from .mrac import (
+    ADAPTIVE_LAWS,
+    MracCertificate,
+    MracDesign,
+    PhiBounds,
+    adaptive_law,
+    adaptive_signal,
+    basis_functions,
+    design_mrac,
+    ideal_weights,
+    reference_model,
+)
+from .mrac import check_certificate as check_mrac_certificate
 from .parameters import CraneParameters
+from .plant import jib_crane
+from .plotting import plot_load_position, plot_rope_length, plot_swing_angle
+from .references import PositionReference, RopeProfile
+from .scenario import PolytopeExitWarning, Scenario, paper_scenario
+from .simulate import simulate
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "CraneParameters",
-    "trolley_matrices",
-    "servo_matrices",
-    "trolley_ss",
-    "servo_ss",
-    "generalized_plant",
+    # parameters and models
+    "CraneParameters", "jib_crane", "FrictionModel", "friction_model",
+    "trolley_matrices", "servo_matrices", "trolley_ss", "servo_ss", "generalized_plant",
+    # H∞ design (Theorem 1) and analysis
+    "design_hinf", "HinfDesign", "HinfLimits", "HinfCertificate", "check_hinf_certificate",
+    "default_weights", "hinf_riccati_infimum", "polytope_vertices",
+    "servo_closed_loop", "open_loop", "frequency_responses", "bode_vertices", "hinf_norms",
+    "HinfNormResult", "pole_map", "frozen_tracking",
+    "LMIError", "LMIInfeasibleError",
+    # MRAC (eqs. (17)-(28), Theorem 2)
+    "design_mrac", "MracDesign", "MracCertificate", "PhiBounds", "check_mrac_certificate",
+    "reference_model", "adaptive_law", "basis_functions", "adaptive_signal", "ideal_weights",
+    "ADAPTIVE_LAWS",
+    # closed loop and simulation
+    "servo_augmentation", "hinf_gain", "hoist_servo", "reference_generator", "current_summer",
+    "closed_loop", "PositionReference", "RopeProfile", "Scenario", "paper_scenario",
+    "PolytopeExitWarning", "simulate", "simulate_hybrid", "HybridSimulationError",
+    "metrics", "METRIC_NAMES",
+    "plot_rope_length", "plot_load_position", "plot_swing_angle",
 ]

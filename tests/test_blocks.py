@@ -3,8 +3,14 @@ import numpy as np
 import pytest
 
 from crane_control import CraneParameters
-from crane_control.blocks import closed_loop, current_summer, hinf_gain, hoist_servo, reference_generator, \
-    servo_augmentation
+from crane_control.blocks import (
+    closed_loop,
+    current_summer,
+    hinf_gain,
+    hoist_servo,
+    reference_generator,
+    servo_augmentation,
+)
 from crane_control.references import PositionReference, RopeProfile
 
 

@@ -1,0 +1,292 @@
+"""Frozen-rope-length analysis of an H∞ servo design: systems, Bode plots, H∞ norms, pole maps.
+
+Everything here freezes the rope length ``l`` and uses the linear models of
+:mod:`crane_control.linear`; the hoisting dynamics (``l'``, ``l''``) are not
+covered.  The results are python-control objects (``StateSpace``,
+``FrequencyResponseData``, ``ControlPlot``, ``TimeResponseData``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import control as ct
+import matplotlib.pyplot as plt
+import numpy as np
+
+from .hinf import HinfDesign
+from .linear import SERVO_STATES, check_rope_length, generalized_plant, servo_matrices
+
+__all__ = [
+    "open_loop",
+    "servo_closed_loop",
+    "vertex_lengths",
+    "frequency_responses",
+    "bode_vertices",
+    "HinfNormResult",
+    "hinf_norms",
+    "pole_map",
+    "paper_reference",
+    "frozen_tracking",
+]
+
+
+def _design(design) -> HinfDesign:
+    if not isinstance(design, HinfDesign):
+        raise TypeError(f"design must be a HinfDesign, got {type(design).__name__}")
+    return design
+
+
+def vertex_lengths(design: HinfDesign) -> list[float]:
+    """The rope lengths of the polytope: ``[l_min, l_max]``."""
+    return [float(design.l_range[0]), float(design.l_range[1])]
+
+
+def open_loop(design: HinfDesign, l: float, name: str | None = None) -> ct.StateSpace:
+    """Frozen-l generalized plant (12) with the design's weights.
+
+    Inputs ``w, u_rc``; outputs ``z[0..nz-1], x_s[0..4]``.
+    """
+    d = _design(design)
+    l = check_rope_length(l)
+    return generalized_plant(d.params, l, d.Cz, d.Dz, name=name or f"P_l{l * 1000:.0f}mm")
+
+
+def servo_closed_loop(design: HinfDesign, l: float, name: str | None = None) -> ct.StateSpace:
+    """Frozen-l closed servo loop ``u_rc = K x_s``.
+
+    Inputs ``r`` (reference, enters the integrator) and ``w`` (``-F_n``);
+    outputs ``y`` (load position ``x_p``), ``I_t`` (``= K x_s``) and
+    ``z[0..nz-1]``; states ``xi, gamma, xi_dot, gamma_dot, x_e``.
+
+    Notes
+    -----
+    ``x_s' = (A_s + B_s K) x_s + e_5 r + B_ef w``, eqs. (10) and (12).
+    """
+    d = _design(design)
+    l = check_rope_length(l)
+    A_s, B_s, B_ef, C_s = servo_matrices(d.params, l)
+    e5 = np.zeros((5, 1))
+    e5[4, 0] = 1.0
+    Cz = d.Cz + d.Dz @ d.K
+    nz = Cz.shape[0]
+    C = np.vstack([C_s, d.K, Cz])
+    return ct.ss(A_s + B_s @ d.K, np.hstack([e5, B_ef]), C, np.zeros((C.shape[0], 2)),
+                 inputs=["r", "w"], outputs=["y", "I_t"] + [f"z[{i}]" for i in range(nz)],
+                 states=list(SERVO_STATES), name=name or f"servo_cl_l{l * 1000:.0f}mm")
+
+
+def _lengths(design: HinfDesign, ls) -> list[float]:
+    if ls is None:
+        return vertex_lengths(design)
+    if isinstance(ls, (int, np.integer)) and not isinstance(ls, bool):
+        if ls < 2:
+            raise ValueError(f"ls = {ls!r}: give at least 2 grid points or explicit lengths")
+        return list(np.linspace(design.l_range[0], design.l_range[1], int(ls)))
+    return [check_rope_length(v, "ls[i]") for v in np.atleast_1d(ls)]
+
+
+def frequency_responses(design: HinfDesign, ls=None, omega: np.ndarray | None = None,
+                        which: str = "closed") -> list[ct.FrequencyResponseData]:
+    """Frequency responses at frozen rope lengths.
+
+    Parameters
+    ----------
+    design : HinfDesign
+    ls : None, int or array_like
+        Rope lengths: None → the vertices ``l_min, l_max``; an int → that
+        many points on ``l_range``; or explicit lengths.
+    omega : ndarray or None
+        Frequencies [rad/s] (``logspace(-2, 3, 500)`` when None).
+    which : {"closed", "open"}
+        ``"closed"``: ``G_zw`` of the design (``HinfDesign.closed_loop``);
+        ``"open"``: ``w -> z`` of the generalized plant without feedback.
+
+    Returns
+    -------
+    list of control.FrequencyResponseData
+        One per length, labelled ``l=...``.
+    """
+    d = _design(design)
+    if which not in ("closed", "open"):
+        raise ValueError(f"which = {which!r} is unknown; valid: 'closed', 'open'")
+    w = np.logspace(-2, 3, 500) if omega is None else np.asarray(omega, dtype=float)
+    out = []
+    for l in _lengths(d, ls):
+        if which == "closed":
+            sys = d.closed_loop(l, name=f"l={l * 1000:.0f}mm")
+        else:
+            full = open_loop(d, l)
+            nz = d.Cz.shape[0]
+            sys = ct.ss(full.A, full.B[:, :1], full.C[:nz], full.D[:nz, :1], inputs=["w"],
+                        outputs=[f"z[{i}]" for i in range(nz)], states=list(SERVO_STATES),
+                        name=f"open l={l * 1000:.0f}mm")
+        out.append(ct.frequency_response(sys, w))
+    return out
+
+
+def bode_vertices(design: HinfDesign, ls=None, omega: np.ndarray | None = None, which: str = "closed",
+                  **kwargs) -> ct.ControlPlot:
+    """Bode magnitude plot of ``G_zw`` at the vertices (or at ``ls``).
+
+    Returns the ``control.ControlPlot`` of ``control.bode_plot``;
+    extra keywords are passed to it.
+    """
+    kwargs.setdefault("plot_phase", False)
+    return ct.bode_plot(frequency_responses(design, ls, omega, which), **kwargs)
+
+
+@dataclass(frozen=True, eq=False)
+class HinfNormResult:
+    """Frozen-l closed-loop H∞ norms on a set of rope lengths.
+
+    Attributes
+    ----------
+    l : ndarray
+    norm : ndarray
+        ``||G_zw(l)||∞`` (``inf`` where unstable).
+    max_real_pole : ndarray
+    peak_frequency : ndarray
+        Frequency [rad/s] of the peak.
+    gamma : float
+        The design's bound γ∞.
+    """
+
+    l: np.ndarray
+    norm: np.ndarray
+    max_real_pole: np.ndarray
+    peak_frequency: np.ndarray
+    gamma: float
+
+    @property
+    def worst_l(self) -> float:
+        return float(self.l[int(np.argmax(self.norm))])
+
+    @property
+    def worst_norm(self) -> float:
+        return float(np.max(self.norm))
+
+    @property
+    def stable(self) -> bool:
+        return bool(np.all(self.max_real_pole < 0))
+
+    @property
+    def within_bound(self) -> bool:
+        """Stable everywhere and ``norm <= gamma (1 + 1e-6)``."""
+        return self.stable and bool(np.all(self.norm <= self.gamma * (1 + 1e-6)))
+
+    def __str__(self) -> str:
+        return (f"HinfNormResult: {self.l.size} lengths in [{self.l.min():g}, {self.l.max():g}] m, worst "
+                f"||G_zw|| = {self.worst_norm:.6g} at l = {self.worst_l:.4g} m, gamma = {self.gamma:.6g}, "
+                f"{'within' if self.within_bound else 'NOT within'} the bound")
+
+
+def hinf_norms(design: HinfDesign, ls=200) -> HinfNormResult:
+    """``||G_zw||∞`` of the frozen closed loop on a grid (default 200 points) or at given lengths.
+
+    Notes
+    -----
+    ``control.linfnorm`` (SLICOT AB13DD, tolerance 1e-10).
+    """
+    d = _design(design)
+    L = np.asarray(_lengths(d, ls), dtype=float)
+    norm = np.empty(L.size)
+    fpk = np.empty(L.size)
+    mr = np.empty(L.size)
+    for i, l in enumerate(L):
+        sys = d.closed_loop(l)
+        mr[i] = float(np.max(sys.poles().real))
+        if mr[i] >= 0:
+            norm[i], fpk[i] = math.inf, math.nan
+        else:
+            g, f = ct.linfnorm(sys, tol=1e-10)
+            norm[i], fpk[i] = float(g), float(f)
+    return HinfNormResult(l=L, norm=norm, max_real_pole=mr, peak_frequency=fpk, gamma=float(d.gamma))
+
+
+def pole_map(design: HinfDesign, ls=60, ax=None, show_region: bool = True):
+    """Closed-loop pole map over frozen rope lengths, coloured by ``l``.
+
+    Returns
+    -------
+    fig : matplotlib.figure.Figure
+    ax : matplotlib.axes.Axes
+    poles : ndarray, shape (len(ls), 5)
+        The poles, one row per length (``ls`` as in :func:`frequency_responses`).
+
+    Notes
+    -----
+    The boundaries of the design's pole region (decay rate, cone, disk) are
+    drawn when ``show_region``.
+    """
+    d = _design(design)
+    L = np.asarray(_lengths(d, ls), dtype=float)
+    P = np.array([np.sort_complex(d.poles(l)) for l in L])
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(6, 4.5))
+    else:
+        fig = ax.figure
+    sc = ax.scatter(P.real.ravel(), P.imag.ravel(), c=np.repeat(L, P.shape[1]), cmap="viridis", s=10,
+                    marker="x")
+    fig.colorbar(sc, ax=ax, label="rope length l [m]")
+    lim = d.limits
+    if show_region:
+        ymax = max(1.0, float(np.max(np.abs(P.imag))) * 1.2)
+        xmin = min(-1.0, float(np.min(P.real)) * 1.2)
+        if lim.decay_rate is not None:
+            ax.axvline(-lim.decay_rate, color="C3", ls="--", lw=1, label=f"Re s = -{lim.decay_rate:g}")
+        if lim.cone_angle is not None:
+            t = math.tan(math.radians(lim.cone_angle))
+            x = np.array([0.0, xmin])
+            ax.plot(x, -t * x, color="C1", ls="--", lw=1, label=f"cone {lim.cone_angle:g} deg")
+            ax.plot(x, t * x, color="C1", ls="--", lw=1)
+        if lim.max_pole_speed is not None:
+            th = np.linspace(math.pi / 2, 3 * math.pi / 2, 200)
+            ax.plot(lim.max_pole_speed * np.cos(th), lim.max_pole_speed * np.sin(th), color="C2", ls="--",
+                    lw=1, label=f"|s| = {lim.max_pole_speed:g}")
+        ax.set_xlim(xmin, max(0.5, -0.05 * xmin))
+        ax.set_ylim(-ymax, ymax)
+        if lim.active:
+            ax.legend(loc="best", fontsize="small")
+    ax.axvline(0.0, color="k", lw=0.5)
+    ax.axhline(0.0, color="k", lw=0.5)
+    ax.set_xlabel("Re s [1/s]")
+    ax.set_ylabel("Im s [rad/s]")
+    ax.set_title("Frozen-l closed-loop poles")
+    return fig, ax, P
+
+
+def paper_reference(t: np.ndarray, r: float = 0.6, a: float = 8.33) -> np.ndarray:
+    """The paper's reference ``y_ref = r (1 - exp(-a t^3))`` [m], eq. (29)."""
+    t = np.asarray(t, dtype=float)
+    return r * (1.0 - np.exp(-a * t**3))
+
+
+def frozen_tracking(design: HinfDesign, l: float, t: np.ndarray | None = None,
+                    reference: np.ndarray | None = None) -> ct.TimeResponseData:
+    """Linear frozen-l response of the servo loop to the reference (no friction).
+
+    Parameters
+    ----------
+    design : HinfDesign
+    l : float
+        Frozen rope length [m].
+    t : ndarray or None
+        Time grid (``linspace(0, 10, 2001)`` s when None).
+    reference : ndarray or None
+        ``r(t)``; :func:`paper_reference` when None.
+
+    Returns
+    -------
+    control.TimeResponseData
+        Outputs ``y``, ``I_t`` and ``z[...]``.  ``max |I_t|`` is an estimate
+        of the trolley current the design asks for (add ``f_c / k_tj`` for
+        the Coulomb friction the real loop must overcome).
+    """
+    d = _design(design)
+    T = np.linspace(0.0, 10.0, 2001) if t is None else np.asarray(t, dtype=float)
+    R = paper_reference(T) if reference is None else np.asarray(reference, dtype=float)
+    sys = servo_closed_loop(d, l)[:, "r"]
+    return ct.forced_response(sys, T, R)
+

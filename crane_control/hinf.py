@@ -1,0 +1,1199 @@
+"""Robust H∞ state-feedback servo design over the rope-length polytope (Theorem 1).
+
+The design solves the LMIs (14)–(16) of the paper with cvxpy, optionally with
+well-posed limits (a gain bound and a Chilali–Gahinet pole region), re-checks
+the solution with NumPy eigenvalues independently of the solver and checks the
+closed loop on a dense grid of frozen rope lengths with python-control.
+
+Two polytopes are offered (DESIGN.md section 1):
+
+``"affine"``
+    The entries of ``A_s``, ``B_s`` and ``B_ef`` are affine in
+    ``(θ1, θ2) = (l, 1/l)``.  The box
+    ``[l_min, l_max] × [1/l_max, 1/l_min]`` contains the curve
+    ``θ2 = 1/θ1``, so the LMIs at its four corners certify every frozen
+    ``l`` in the range.
+``"paper"``
+    The paper's two vertices ``l ∈ {l_min, l_max}``.  The matrices are not
+    affine in ``l`` alone, so this certifies the two vertices only; the
+    interior is checked on a grid and reported as it is.
+"""
+
+from __future__ import annotations
+
+import html
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import control as ct
+import cvxpy as cp
+import numpy as np
+import scipy.linalg as sla
+
+from .linear import SERVO_STATES, check_rope_length, servo_matrices
+from .lmi import (
+    LMIError,
+    LMIInfeasibleError,
+    SolveInfo,
+    gain_bound_blocks,
+    he,
+    max_eig,
+    min_eig,
+    pole_region_blocks,
+    resolve_solver,
+    solve_problem,
+    sym,
+)
+from .parameters import CraneParameters
+
+__all__ = [
+    "HinfLimits",
+    "LMIScaling",
+    "HinfLMIResult",
+    "HinfCertificate",
+    "HinfDesign",
+    "RiccatiInfimum",
+    "POLYTOPES",
+    "default_weights",
+    "design_hinf",
+    "check_certificate",
+    "hinf_lmi_state_feedback",
+    "hinf_riccati_infimum",
+    "polytope_vertices",
+]
+
+POLYTOPES = ("affine", "paper")
+DEFAULT_MARGIN = 1e-7
+DEFAULT_GRID = 200
+# Clarabel stalls at a relative gap of ~1e-7 on the near-degenerate optima of these problems
+# ("AlmostSolved" -> optimal_inaccurate); 1e-7 is ample because every solution is re-checked
+# with NumPy against the explicit margins.
+# The first attempt whose solution the solver calls optimal (no warning) AND that passes the NumPy
+# re-check is kept; if none does, the last error is raised.
+_SOLVER_ATTEMPTS: dict[str, list[dict]] = {
+    "CLARABEL": [
+        {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7},
+        {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "chordal_decomposition_enable": False},
+        {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "chordal_decomposition_enable": False,
+         "equilibrate_enable": False},
+        {"chordal_decomposition_enable": False},
+    ],
+    "SCS": [{"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iters": 20000}],
+}
+GRID_RTOL = 1e-6
+
+
+# ---------------------------------------------------------------------------------------------
+# limits
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class HinfLimits:
+    """Well-posed limits of the H∞ synthesis, imposed as LMIs with the common ``X``.
+
+    Parameters
+    ----------
+    decay_rate : float or None
+        ``α`` [1/s]: every frozen closed-loop pole has ``Re s < -α``.
+    cone_angle : float or None
+        ``θ`` [deg], ``0 < θ < 90``: poles in the sector of half-angle ``θ``
+        around the negative real axis, i.e. damping ratio ``> cos θ``.
+    max_pole_speed : float or None
+        ``ρ`` [rad/s]: poles in the disk ``|s| < ρ``.
+    max_gain : float or None
+        Bound on the spectral norm ``||K||_2`` of the physical gain
+        (``I_t`` in A per SI unit of ``x_s``).
+
+    Notes
+    -----
+    The defaults (``α = 0.8 s⁻¹``, ``θ = 60°`` i.e. ζ > 0.5, ``ρ = 30 rad/s``, no
+    gain bound) are about the most demanding region for which a common ``X``
+    exists over the whole default range ``l ∈ [0.1, 0.7]`` m; see
+    :func:`design_hinf`.  ``HinfLimits.none()`` removes every limit: the
+    matched friction then drives ``||K|| → ∞`` (DESIGN.md section 2).
+
+    The pole-region LMIs are Chilali & Gahinet (1996); the gain bound is the
+    Schur-complement pair of :func:`crane_control.lmi.gain_bound_blocks`.
+    """
+
+    decay_rate: float | None = 0.8
+    cone_angle: float | None = 60.0
+    max_pole_speed: float | None = 30.0
+    max_gain: float | None = None
+
+    def __post_init__(self) -> None:
+        checks = {
+            "decay_rate": (lambda v: v >= 0.0, ">= 0 [1/s]"),
+            "cone_angle": (lambda v: 0.0 < v < 90.0, "in (0, 90) degrees"),
+            "max_pole_speed": (lambda v: v > 0.0, "> 0 [rad/s]"),
+            "max_gain": (lambda v: v > 0.0, "> 0"),
+        }
+        for name, (ok, valid) in checks.items():
+            value = getattr(self, name)
+            if value is None:
+                continue
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+                raise TypeError(f"HinfLimits.{name} must be a real number or None, got {value!r}")
+            value = float(value)
+            if not math.isfinite(value) or not ok(value):
+                raise ValueError(f"HinfLimits.{name} = {value!r} is invalid: it must be {valid} or None")
+            object.__setattr__(self, name, value)
+
+    @classmethod
+    def none(cls) -> HinfLimits:
+        """No limits at all (the paper's plain Theorem 1)."""
+        return cls(decay_rate=None, cone_angle=None, max_pole_speed=None, max_gain=None)
+
+    @property
+    def active(self) -> bool:
+        """True when at least one limit is set."""
+        return any(v is not None for v in
+                   (self.decay_rate, self.cone_angle, self.max_pole_speed, self.max_gain))
+
+    @property
+    def min_damping(self) -> float | None:
+        """Damping ratio guaranteed by the cone, ``cos θ``."""
+        return None if self.cone_angle is None else math.cos(math.radians(self.cone_angle))
+
+    def region_contains(self, poles: np.ndarray, rtol: float = 1e-9) -> bool:
+        """Whether all ``poles`` lie in the (closed) pole region."""
+        p = np.atleast_1d(np.asarray(poles, dtype=complex))
+        ok = True
+        if self.decay_rate is not None:
+            ok &= bool(np.all(p.real <= -self.decay_rate * (1 - rtol)))
+        if self.cone_angle is not None:
+            t = math.tan(math.radians(self.cone_angle))
+            ok &= bool(np.all(np.abs(p.imag) <= t * (-p.real) * (1 + rtol) + 1e-12))
+        if self.max_pole_speed is not None:
+            ok &= bool(np.all(np.abs(p) <= self.max_pole_speed * (1 + rtol)))
+        return ok
+
+    def describe(self) -> str:
+        """One-line human description."""
+        if not self.active:
+            return "no limits"
+        parts = []
+        if self.decay_rate is not None:
+            parts.append(f"Re s < -{self.decay_rate:g} 1/s")
+        if self.cone_angle is not None:
+            parts.append(f"cone {self.cone_angle:g} deg (zeta > {self.min_damping:.3f})")
+        if self.max_pole_speed is not None:
+            parts.append(f"|s| < {self.max_pole_speed:g} rad/s")
+        if self.max_gain is not None:
+            parts.append(f"||K|| <= {self.max_gain:g}")
+        return ", ".join(parts)
+
+
+def _limits(limits: HinfLimits | None | str) -> HinfLimits:
+    if limits is None or (isinstance(limits, str) and limits == "none"):
+        return HinfLimits.none()
+    if isinstance(limits, str) and limits == "default":
+        return HinfLimits()
+    if not isinstance(limits, HinfLimits):
+        raise TypeError(f"limits must be a HinfLimits, None, 'default' or 'none'; got {limits!r}")
+    return limits
+
+
+# ---------------------------------------------------------------------------------------------
+# scaling and the generic LMI
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class LMIScaling:
+    """Change of units under which the LMIs are solved.
+
+    ``x = diag(state) x̃``, ``u = input ũ``, ``w = disturbance w̃``,
+    ``z = output z̃`` and ``t = time t̃``.  The LMIs are solved for the
+    tilde system, whose entries are O(1) for any crane size; the gain, γ and
+    ``X``, ``Y`` are mapped back exactly:
+    ``K = input K̃ diag(state)⁻¹``, ``γ = γ̃ output / disturbance``,
+    ``X = time disturbance² S X̃ S``, ``Y = time disturbance² input Ỹ S``.
+    """
+
+    state: np.ndarray
+    input: float = 1.0
+    disturbance: float = 1.0
+    output: float = 1.0
+    time: float = 1.0
+
+    @classmethod
+    def identity(cls, n: int) -> LMIScaling:
+        return cls(state=np.ones(n))
+
+    @property
+    def S(self) -> np.ndarray:
+        return np.diag(self.state)
+
+    def system(self, A, B2, B1):
+        Si = 1.0 / self.state
+        At = self.time * (Si[:, None] * A * self.state[None, :])
+        B2t = self.time * self.input * (Si[:, None] * B2)
+        B1t = self.time * self.disturbance * (Si[:, None] * B1)
+        return At, B2t, B1t
+
+    def output_map(self, C1, D12):
+        return C1 * self.state[None, :] / self.output, D12 * self.input / self.output
+
+    def gain_to_physical(self, Kt):
+        return self.input * Kt / self.state[None, :]
+
+    def gain_to_scaled(self, K):
+        return K * self.state[None, :] / self.input
+
+    def x_factor(self) -> float:
+        return self.time * self.disturbance**2
+
+    def X_to_physical(self, Xt):
+        return self.x_factor() * (self.state[:, None] * Xt * self.state[None, :])
+
+    def X_to_scaled(self, X):
+        Si = 1.0 / self.state
+        return (Si[:, None] * X * Si[None, :]) / self.x_factor()
+
+    def gamma_to_physical(self, gt: float) -> float:
+        return gt * self.output / self.disturbance
+
+    def gamma_to_scaled(self, g: float) -> float:
+        return g * self.disturbance / self.output
+
+
+def _as_matrix(M, name: str, shape: tuple[int | None, int | None]) -> np.ndarray:
+    try:
+        arr = np.asarray(M, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a real matrix, got {M!r}") from None
+    if arr.ndim == 1:
+        arr = arr.reshape(-1, 1) if shape[1] == 1 else arr.reshape(1, -1)
+    if arr.ndim != 2 or any(s is not None and a != s for a, s in zip(arr.shape, shape, strict=True)):
+        want = "x".join("n" if s is None else str(s) for s in shape)
+        raise ValueError(f"{name} has shape {arr.shape}; it must be ({want})")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {arr!r}")
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class HinfLMIResult:
+    """Result of :func:`hinf_lmi_state_feedback` (physical units)."""
+
+    K: np.ndarray
+    gamma: float
+    X: np.ndarray
+    Y: np.ndarray
+    info: SolveInfo
+    scaling: LMIScaling
+    max_violation: float
+
+
+def _region_scaled(limits: HinfLimits, tau: float) -> dict[str, float | None]:
+    return {
+        "decay_rate": None if limits.decay_rate is None else limits.decay_rate * tau,
+        "cone_angle": None if limits.cone_angle is None else math.radians(limits.cone_angle),
+        "max_speed": None if limits.max_pole_speed is None else limits.max_pole_speed * tau,
+    }
+
+
+def _hinf_block(AXBY, B1, M, gamma2):
+    """The matrix of eq. (15) for given (scaled) data; NumPy or cvxpy."""
+    nw = B1.shape[1]
+    nz = M.shape[0]
+    n = AXBY.shape[0]
+    if isinstance(gamma2, cp.Expression) or isinstance(AXBY, cp.Expression):
+        return sym(cp.bmat([
+            [he(AXBY), B1, M.T],
+            [B1.T, -np.eye(nw), np.zeros((nw, nz))],
+            [M, np.zeros((nz, nw)), -gamma2 * np.eye(nz)],
+        ]))
+    return sym(np.block([
+        [he(AXBY), B1, M.T],
+        [B1.T, -np.eye(nw), np.zeros((nw, nz))],
+        [M, np.zeros((nz, nw)), -gamma2 * np.eye(nz)],
+    ])) if n else None
+
+
+def _build_problem(svertices, C1t, D12t, limits: HinfLimits, scaling: LMIScaling, margin: float):
+    n = svertices[0][0].shape[0]
+    m = svertices[0][1].shape[1]
+    X = cp.Variable((n, n), symmetric=True)
+    Y = cp.Variable((m, n))
+    g2 = cp.Variable(nonneg=True)
+    region = _region_scaled(limits, scaling.time)
+    cons = [X >> margin * np.eye(n)]
+    M = C1t @ X + D12t @ Y
+    for At, B2t, B1t in svertices:
+        AXBY = At @ X + B2t @ Y
+        blk = _hinf_block(AXBY, B1t, M, g2)
+        cons.append(blk << -margin * np.eye(blk.shape[0]))
+        for _, R in pole_region_blocks(AXBY, X, **region):
+            cons.append(R << -margin * np.eye(R.shape[0]))
+    if limits.max_gain is not None:
+        nu = cp.Variable(nonneg=True)
+        cons.append(nu >= margin)
+        W = np.diag(1.0 / scaling.state**2)
+        for _, G in gain_bound_blocks(X, Y, limits.max_gain / scaling.input, nu, weight=W):
+            cons.append(G >> 0)
+    return cp.Problem(cp.Minimize(g2), cons), X, Y, g2
+
+
+def hinf_lmi_state_feedback(
+    vertices: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray]],
+    C1: np.ndarray,
+    D12: np.ndarray,
+    *,
+    limits: HinfLimits | None = None,
+    margin: float = DEFAULT_MARGIN,
+    solver: str | None = None,
+    scaling: LMIScaling | None = None,
+    what: str = "H-infinity state-feedback LMI",
+    solver_options: dict | None = None,
+) -> HinfLMIResult:
+    """Polytopic H∞ state feedback by LMIs: minimise γ² over a common ``X``.
+
+    Parameters
+    ----------
+    vertices : sequence of (A, B2, B1)
+        The system ``x' = A x + B2 u + B1 w`` at each vertex.
+    C1, D12 : ndarray
+        Performance output ``z = C1 x + D12 u``.
+    limits : HinfLimits or None
+        Gain bound and pole region (none when None).
+    margin : float
+        Strictness margin ``ε``: every strict inequality ``≺ 0`` is imposed
+        as ``⪯ -ε I`` (and ``X ⪰ ε I``) in the scaled coordinates.
+    solver : str or None
+        cvxpy solver name (Clarabel when None).
+    scaling : LMIScaling or None
+        Units in which to solve (identity when None).
+
+    Returns
+    -------
+    HinfLMIResult
+        ``K`` with ``u = K x``, ``gamma`` (not squared), physical ``X``, ``Y``.
+
+    Raises
+    ------
+    LMIInfeasibleError, LMIError
+        When the solver does not report an optimal solution, or warns.
+
+    Notes
+    -----
+    Theorem 1, eqs. (14)–(16): minimise ``γ²`` subject to ``X ≻ 0`` and
+    ``[[He{A X + B2 Y}, B1, Mᵀ], [B1ᵀ, -I, 0], [M, 0, -γ² I]] ≺ 0``,
+    ``M = C1 X + D12 Y`` at every vertex; ``K = Y X⁻¹``.  The pole region
+    adds the Chilali–Gahinet (1996) blocks with the same ``X``.
+    """
+    lim = HinfLimits.none() if limits is None else _limits(limits)
+    if not (isinstance(margin, (int, float)) and math.isfinite(margin) and 0.0 <= margin < 1e-2):
+        raise ValueError(f"margin = {margin!r} is invalid: it must be a float in [0, 1e-2)")
+    if len(vertices) == 0:
+        raise ValueError("vertices is empty: give at least one (A, B2, B1)")
+    A0 = _as_matrix(vertices[0][0], "A", (None, None))
+    n = A0.shape[0]
+    if A0.shape != (n, n):
+        raise ValueError(f"A has shape {A0.shape}; it must be square")
+    phys = []
+    for i, v in enumerate(vertices):
+        if len(v) != 3:
+            raise ValueError(f"vertex {i} must be a tuple (A, B2, B1), got {len(v)} items")
+        A = _as_matrix(v[0], f"A (vertex {i})", (n, n))
+        B2 = _as_matrix(v[1], f"B2 (vertex {i})", (n, None))
+        B1 = _as_matrix(v[2], f"B1 (vertex {i})", (n, None))
+        phys.append((A, B2, B1))
+    m = phys[0][1].shape[1]
+    C1 = _as_matrix(C1, "C1", (None, n))
+    D12 = _as_matrix(D12, "D12", (C1.shape[0], m))
+    sc = LMIScaling.identity(n) if scaling is None else scaling
+    svertices = [sc.system(*v) for v in phys]
+    C1t, D12t = sc.output_map(C1, D12)
+    name = resolve_solver(solver)
+    if solver_options is not None:
+        attempts = [dict(solver_options)]
+    else:
+        attempts = [dict(o) for o in _SOLVER_ATTEMPTS.get(name, [{}])]
+    region = _region_scaled(lim, sc.time)
+    last: LMIError | None = None
+    for opts in attempts:
+        prob, Xv, Yv, g2 = _build_problem(svertices, C1t, D12t, lim, sc, float(margin))
+        try:
+            info = solve_problem(prob, name, what, **opts)
+        except LMIInfeasibleError as exc:
+            if exc.status == cp.INFEASIBLE:
+                raise
+            last = exc
+            continue
+        except LMIError as exc:
+            last = exc
+            continue
+        if Xv.value is None or Yv.value is None or g2.value is None:
+            last = LMIError(f"{what}: solver {name} returned no values", problem=what,
+                            status=info.status, solver=name)
+            continue
+        Xt = (Xv.value + Xv.value.T) / 2
+        if not min_eig(Xt) > 0:
+            last = LMIError(f"{what}: solver {name} returned X with min eigenvalue {min_eig(Xt):.3g} <= 0",
+                            problem=what, status="check failed", solver=name)
+            continue
+        Kt = np.linalg.solve(Xt.T, Yv.value.T).T
+        Yt = Kt @ Xt
+        gt2 = float(g2.value)
+        bad = None
+        for i, (At, B2t, B1t) in enumerate(svertices):
+            AXBY = At @ Xt + B2t @ Yt
+            vals = [max_eig(_hinf_block(AXBY, B1t, C1t @ Xt + D12t @ Yt, gt2))]
+            vals += [max_eig(R) for _, R in pole_region_blocks(AXBY, Xt, **region)]
+            if not max(vals) < 0:
+                bad = (i, max(vals))
+                break
+        if bad is not None:
+            last = LMIError(f"{what}: solver {name} reported {info.status!r} but the NumPy re-check fails at "
+                            f"vertex {bad[0]} (max eig {bad[1]:.3e})", problem=what, status="check failed",
+                            solver=name, vertex=bad[0])
+            continue
+        break
+    else:
+        assert last is not None
+        raise last
+    viol = max(float(np.max(np.atleast_1d(c.violation()))) for c in prob.constraints)
+    return HinfLMIResult(
+        K=sc.gain_to_physical(Kt),
+        gamma=sc.gamma_to_physical(math.sqrt(max(float(g2.value), 0.0))),
+        X=sc.X_to_physical(Xt),
+        Y=sc.x_factor() * sc.input * (Yv.value * sc.state[None, :]),
+        info=info,
+        scaling=sc,
+        max_violation=viol,
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# the crane's polytope
+# ---------------------------------------------------------------------------------------------
+
+
+def _servo_matrices_theta(params: CraneParameters, theta1: float, theta2: float):
+    """``(A_s, B_s, B_ef)`` as the affine map of ``(θ1, θ2)``; equals eq. (10) at ``θ2 = 1/θ1``.
+
+    ``θ1 = l`` enters ``A_s[4, 1]`` (through ``-C_p = [-1, l, 0, 0]``),
+    ``θ2 = 1/l`` enters ``A_s[3, 1]``, ``B_s[3]`` and ``B_ef[3]``.
+    """
+    p = params
+    dm = p.m_j - p.m_p
+    A = np.zeros((5, 5))
+    A[0, 2] = A[1, 3] = 1.0
+    A[2, 1] = -p.m_p * p.g / dm
+    A[3, 1] = -p.m_j * p.g / dm * theta2
+    A[4, 0] = -1.0
+    A[4, 1] = theta1
+    B = (p.k_tj / dm) * np.array([[0.0], [0.0], [1.0], [theta2], [0.0]])
+    B_ef = B / p.k_tj
+    return A, B, B_ef
+
+
+def _check_l_range(l_range) -> tuple[float, float]:
+    try:
+        lo, hi = (float(v) for v in l_range)
+    except (TypeError, ValueError):
+        raise ValueError(f"l_range must be a pair (l_min, l_max) of rope lengths [m], got {l_range!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi):
+        raise ValueError(
+            f"l_range = {tuple(l_range)!r} is invalid: it must be (l_min, l_max) with 0 < l_min < l_max, finite [m]"
+        )
+    return lo, hi
+
+
+def polytope_vertices(l_range: tuple[float, float], polytope: str = "affine") -> list[tuple[float, float]]:
+    """Vertices ``(θ1, θ2) = (l, 1/l)``-coordinates of the rope-length polytope.
+
+    ``"affine"``: the four corners of ``[l_min, l_max] × [1/l_max, 1/l_min]``;
+    ``"paper"``: ``(l_min, 1/l_min)`` and ``(l_max, 1/l_max)``.
+    """
+    lo, hi = _check_l_range(l_range)
+    if polytope == "affine":
+        return [(lo, 1 / hi), (lo, 1 / lo), (hi, 1 / hi), (hi, 1 / lo)]
+    if polytope == "paper":
+        return [(lo, 1 / lo), (hi, 1 / hi)]
+    raise ValueError(f"polytope = {polytope!r} is unknown; valid polytopes: {list(POLYTOPES)}")
+
+
+def _crane_scaling(p: CraneParameters, l_range: tuple[float, float], Cz, Dz) -> LMIScaling:
+    """Units from the crane's own size: length L, time sqrt(L/g), current m_j g / k_tj."""
+    L = math.sqrt(l_range[0] * l_range[1])
+    tau = math.sqrt(L / p.g)
+    state = np.array([L, 1.0, L / tau, 1.0 / tau, L * tau])
+    su = p.m_j * p.g / p.k_tj
+    sw = su * p.k_tj
+    sz = max(float(np.linalg.norm(Cz * state[None, :], 2)), float(np.linalg.norm(Dz * su, 2)), 1e-300)
+    return LMIScaling(state=state, input=su, disturbance=sw, output=sz, time=tau)
+
+
+def default_weights(params: CraneParameters | None = None,
+                    l_range: tuple[float, float] = (0.1, 0.7)) -> tuple[np.ndarray, np.ndarray]:
+    """Default H∞ weights ``(C_z, D_z)``: ``z = [ξ/0.05 m, γ/0.05 rad, x_e/0.02 m s, I_t/1 A]``.
+
+    Parameters
+    ----------
+    params : CraneParameters or None
+        Crane (the scales follow its size, see Notes).
+    l_range : (float, float)
+        Rope-length range; its upper end sets the length scale.
+
+    Returns
+    -------
+    Cz : (4, 5) ndarray
+    Dz : (4, 1) ndarray
+
+    Notes
+    -----
+    Each output is a state or the current divided by an "acceptable size"
+    (Bryson's rule): trolley position 0.05 m, swing 0.05 rad, integrated
+    error 0.02 m s and trolley current 1 A for the default crane, whose size
+    is ``L = l_max = 0.7`` m.  For another crane the position scales go with
+    ``l_max / 0.7`` (and the integrated error with ``(l_max/0.7)^1.5``, a time
+    ``sqrt(L/g)`` times a length) and the current with the force per ampere
+    needed to accelerate the trolley as the default one, so that a scaled
+    crane receives the scaled controller.  ``C_z`` rows are orthogonal to
+    ``D_z`` (no cross term).
+    """
+    p = CraneParameters() if params is None else params
+    lo, hi = _check_l_range(l_range)
+    ref = CraneParameters()
+    s = hi / 0.7
+    cur = (p.m_j / p.k_tj) / (ref.m_j / ref.k_tj) * s  # same acceleration per unit of length
+    Cz = np.zeros((4, 5))
+    Cz[0, 0] = 1.0 / (0.05 * s)
+    Cz[1, 1] = 1.0 / 0.05
+    Cz[2, 4] = 1.0 / (0.02 * s**1.5)
+    Dz = np.zeros((4, 1))
+    Dz[3, 0] = 1.0 / (1.0 * cur)
+    return Cz, Dz
+
+
+# ---------------------------------------------------------------------------------------------
+# certificate
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class HinfCertificate:
+    """What the H∞ design proves, re-checked with NumPy independently of the solver.
+
+    Attributes
+    ----------
+    polytope : str
+    vertices : tuple of (float, float)
+        ``(θ1, θ2) = (l, 1/l)``-coordinates of the vertices.
+    gamma : float
+        The bound γ∞ being certified.
+    vertex_max_eig : tuple of float
+        Largest eigenvalue of the eq. (15) matrix at each vertex, evaluated
+        from ``K``, ``X`` and ``γ`` (scaled coordinates; negative proves it).
+    region_max_eig : tuple of dict
+        Largest eigenvalue of each pole-region block at each vertex.
+    x_min_eig : float
+        Smallest eigenvalue of ``X`` (scaled coordinates; positive proves it).
+    gain_norm, max_gain : float, float or None
+        ``||K||_2`` and the bound asked for.
+    margin : float
+        Strictness margin used in the solve.
+    solver, status : str
+    solve_time : float or None
+    max_violation : float
+        Largest constraint residual that cvxpy reports for the solution.
+    grid_l, grid_norm, grid_max_real : ndarray
+        Dense-grid check: frozen rope lengths, ``||G_zw||∞`` (python-control
+        ``linfnorm``, ``inf`` when unstable) and the largest real part of the
+        closed-loop poles.
+    """
+
+    polytope: str
+    vertices: tuple
+    gamma: float
+    vertex_max_eig: tuple
+    region_max_eig: tuple
+    x_min_eig: float
+    gain_norm: float
+    max_gain: float | None
+    margin: float
+    solver: str
+    status: str
+    solve_time: float | None
+    max_violation: float
+    grid_l: np.ndarray = field(repr=False)
+    grid_norm: np.ndarray = field(repr=False)
+    grid_max_real: np.ndarray = field(repr=False)
+    grid_rtol: float = GRID_RTOL
+
+    # -- verdicts -----------------------------------------------------------------------------
+    @property
+    def vertices_ok(self) -> bool:
+        """Every vertex LMI (H∞ and pole region) is negative definite and ``X ≻ 0``."""
+        regions = all(v < 0 for d in self.region_max_eig for v in d.values())
+        return bool(all(v < 0 for v in self.vertex_max_eig) and regions and self.x_min_eig > 0)
+
+    @property
+    def gain_ok(self) -> bool:
+        return self.max_gain is None or self.gain_norm <= self.max_gain * (1 + 1e-6)
+
+    @property
+    def grid_stable(self) -> bool:
+        return bool(self.grid_l.size == 0 or np.all(self.grid_max_real < 0))
+
+    @property
+    def grid_ok(self) -> bool:
+        """All frozen closed loops on the grid are stable with ``||G_zw||∞ ≤ γ (1 + rtol)``."""
+        return bool(self.grid_stable and (self.grid_l.size == 0 or
+                                          np.all(self.grid_norm <= self.gamma * (1 + self.grid_rtol))))
+
+    @property
+    def worst_index(self) -> int | None:
+        return None if self.grid_l.size == 0 else int(np.argmax(self.grid_norm))
+
+    @property
+    def worst_l(self) -> float:
+        i = self.worst_index
+        return math.nan if i is None else float(self.grid_l[i])
+
+    @property
+    def worst_norm(self) -> float:
+        i = self.worst_index
+        return math.nan if i is None else float(self.grid_norm[i])
+
+    @property
+    def passed(self) -> bool:
+        """The vertex proof holds (and the gain bound, when one was asked)."""
+        return self.vertices_ok and self.gain_ok
+
+    @property
+    def proves(self) -> str:
+        """Plain statement of what is proven."""
+        lo, hi = self.vertices[0][0], self.vertices[-1][0]
+        if not self.passed:
+            return "NOTHING: the vertex LMIs do not hold for this K, X and gamma."
+        if self.polytope == "affine":
+            return (f"||G_zw||_inf < {self.gamma:.6g} and the pole region for EVERY frozen rope length "
+                    f"l in [{lo:g}, {hi:g}] m (the (l, 1/l) box contains the curve; the matrices are "
+                    "affine in (l, 1/l)). Time variation of l is not covered.")
+        return (f"||G_zw||_inf < {self.gamma:.6g} at the two vertices l = {lo:g} and l = {hi:g} m ONLY "
+                "(the matrices are not affine in l); the interior is checked on the grid below, "
+                "not proven.")
+
+    # -- reports ------------------------------------------------------------------------------
+    def _rows(self) -> list[tuple[str, str]]:
+        rows = [
+            ("polytope", f"{self.polytope} ({len(self.vertices)} vertices)"),
+            ("gamma_inf", f"{self.gamma:.6g}"),
+            ("proves", self.proves),
+            ("solver", f"{self.solver}: {self.status}"
+             + (f", {self.solve_time:.3g} s" if self.solve_time is not None else "")),
+            ("max constraint residual", f"{self.max_violation:.2e}"),
+            ("margin", f"{self.margin:.1e} (scaled units)"),
+            ("min eig X", f"{self.x_min_eig:.3e}"),
+        ]
+        for (t1, t2), v, r in zip(self.vertices, self.vertex_max_eig, self.region_max_eig, strict=True):
+            reg = ", ".join(f"{k} {x:.2e}" for k, x in r.items())
+            rows.append((f"vertex (l={t1:.4g}, 1/l={t2:.4g})",
+                         f"max eig H-inf LMI {v:.3e}" + (f"; {reg}" if reg else "")))
+        rows.append(("gain ||K||", f"{self.gain_norm:.4g}" +
+                     (f" (bound {self.max_gain:g}: {'ok' if self.gain_ok else 'VIOLATED'})"
+                      if self.max_gain is not None else "")))
+        if self.grid_l.size:
+            rows.append(("grid", f"{self.grid_l.size} frozen l in [{self.grid_l[0]:g}, {self.grid_l[-1]:g}] m"))
+            rows.append(("grid worst ||G_zw||_inf", f"{self.worst_norm:.6g} at l = {self.worst_l:.4g} m "
+                         f"({self.worst_norm / self.gamma:.6f} gamma)"))
+            rows.append(("grid max Re(pole)", f"{float(np.max(self.grid_max_real)):.4g} 1/s"))
+            rows.append(("grid verdict", "OK: stable and <= gamma" if self.grid_ok else
+                         ("UNSTABLE somewhere" if not self.grid_stable else "EXCEEDS gamma somewhere")))
+        rows.append(("verdict", "PASSED" if self.passed else "FAILED"))
+        return rows
+
+    def summary(self) -> str:
+        """Terminal-readable report."""
+        rows = self._rows()
+        w = max(len(k) for k, _ in rows)
+        return "H-infinity certificate\n" + "\n".join(f"  {k:<{w}}  {v}" for k, v in rows)
+
+    def __str__(self) -> str:
+        return self.summary()
+
+    def _repr_html_(self) -> str:
+        body = "".join(f"<tr><th style='text-align:left'>{html.escape(k)}</th>"
+                       f"<td style='text-align:left'>{html.escape(v)}</td></tr>" for k, v in self._rows())
+        return f"<table><caption>H&infin; certificate</caption>{body}</table>"
+
+
+def _grid_check(params, K, Cz, Dz, ls: np.ndarray):
+    norms = np.empty(ls.size)
+    maxre = np.empty(ls.size)
+    Ccl = Cz + Dz @ K
+    for i, l in enumerate(ls):
+        A_s, B_s, B_ef, _ = servo_matrices(params, l)
+        Acl = A_s + B_s @ K
+        maxre[i] = float(np.max(np.linalg.eigvals(Acl).real))
+        if maxre[i] >= 0:
+            norms[i] = math.inf
+        else:
+            norms[i] = float(ct.linfnorm(ct.ss(Acl, B_ef, Ccl, np.zeros((Ccl.shape[0], 1))), tol=1e-10)[0])
+    return norms, maxre
+
+
+def _vertex_values(params, vertices, Cz, Dz, K, X, gamma, limits, scaling):
+    Xt = scaling.X_to_scaled(np.asarray(X, dtype=float))
+    Kt = scaling.gain_to_scaled(np.asarray(K, dtype=float))
+    Yt = Kt @ Xt
+    g2 = scaling.gamma_to_scaled(gamma) ** 2
+    C1t, D12t = scaling.output_map(Cz, Dz)
+    region = _region_scaled(limits, scaling.time)
+    vmax, rmax = [], []
+    for t1, t2 in vertices:
+        At, B2t, B1t = scaling.system(*_servo_matrices_theta(params, t1, t2))
+        AXBY = At @ Xt + B2t @ Yt
+        vmax.append(max_eig(_hinf_block(AXBY, B1t, C1t @ Xt + D12t @ Yt, g2)))
+        rmax.append({name: max_eig(R) for name, R in pole_region_blocks(AXBY, Xt, **region)})
+    return tuple(vmax), tuple(rmax), min_eig(Xt)
+
+
+def _certificate(design_like, K, X, gamma, info_solver, info_status, solve_time, max_violation,
+                 grid) -> HinfCertificate:
+    d = design_like
+    vmax, rmax, xmin = _vertex_values(d.params, d.vertices, d.Cz, d.Dz, K, X, gamma, d.limits, d.scaling)
+    if grid is None or grid is False:
+        ls = np.empty(0)
+    elif grid is True:
+        ls = np.linspace(d.l_range[0], d.l_range[1], DEFAULT_GRID)
+    elif isinstance(grid, (int, np.integer)):
+        if grid < 2:
+            raise ValueError(f"grid = {grid!r} is invalid: give at least 2 points (or False)")
+        ls = np.linspace(d.l_range[0], d.l_range[1], int(grid))
+    else:
+        ls = np.asarray(grid, dtype=float).ravel()
+    norms, maxre = _grid_check(d.params, K, d.Cz, d.Dz, ls)
+    return HinfCertificate(
+        polytope=d.polytope, vertices=tuple(d.vertices), gamma=float(gamma), vertex_max_eig=vmax,
+        region_max_eig=rmax, x_min_eig=xmin, gain_norm=float(np.linalg.norm(K, 2)),
+        max_gain=d.limits.max_gain, margin=d.margin, solver=info_solver, status=info_status,
+        solve_time=solve_time, max_violation=max_violation, grid_l=ls, grid_norm=norms, grid_max_real=maxre,
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# the design
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class HinfDesign:
+    """A robust H∞ servo design (Theorem 1) and its certificate.
+
+    Attributes
+    ----------
+    K : (1, 5) ndarray
+        State-feedback gain, ``u_rc = I_t = K x_s`` [A per SI unit].
+    gamma : float
+        Certified bound γ∞ on ``||G_zw||∞`` (not squared).
+    X, Y : ndarray
+        LMI variables in physical units, ``K = Y X⁻¹``.
+    Cz, Dz : ndarray
+        Weights of ``z = C_z x_s + D_z u_rc``.
+    vertices : list of (float, float)
+        ``(l, 1/l)``-coordinates of the polytope vertices.
+    certificate : HinfCertificate
+    params : CraneParameters
+    l_range : (float, float)
+    polytope : str
+    limits : HinfLimits
+    solve_info : SolveInfo
+    margin : float
+    scaling : LMIScaling
+    """
+
+    K: np.ndarray
+    gamma: float
+    X: np.ndarray
+    Y: np.ndarray
+    Cz: np.ndarray
+    Dz: np.ndarray
+    vertices: list
+    certificate: HinfCertificate
+    params: CraneParameters
+    l_range: tuple[float, float]
+    polytope: str
+    limits: HinfLimits
+    solve_info: SolveInfo
+    margin: float
+    scaling: LMIScaling = field(repr=False)
+
+    @property
+    def solver(self) -> str:
+        return self.solve_info.solver
+
+    def A_cl(self, l: float) -> np.ndarray:
+        """Frozen-l closed-loop matrix ``A_s(l) + B_s(l) K``."""
+        A_s, B_s, _, _ = servo_matrices(self.params, check_rope_length(l))
+        return A_s + B_s @ self.K
+
+    def poles(self, l: float) -> np.ndarray:
+        """Frozen-l closed-loop poles."""
+        return np.linalg.eigvals(self.A_cl(l))
+
+    def closed_loop(self, l: float, name: str | None = None) -> ct.StateSpace:
+        """Frozen-l closed loop ``G_zw`` from ``w = -F_n`` to ``z[0..nz-1]``.
+
+        States ``xi, gamma, xi_dot, gamma_dot, x_e``; input ``w``.
+        """
+        l = check_rope_length(l)
+        _, _, B_ef, _ = servo_matrices(self.params, l)
+        C = self.Cz + self.Dz @ self.K
+        nz = C.shape[0]
+        return ct.ss(self.A_cl(l), B_ef, C, np.zeros((nz, 1)), inputs=["w"],
+                     outputs=[f"z[{i}]" for i in range(nz)], states=list(SERVO_STATES),
+                     name=name or f"G_zw_l{l * 1000:.0f}mm")
+
+    def check(self, K=None, X=None, gamma=None, grid=True) -> HinfCertificate:
+        """Re-run the certificate (see :func:`check_certificate`)."""
+        return check_certificate(self, K=K, X=X, gamma=gamma, grid=grid)
+
+    def summary(self) -> str:
+        k = ", ".join(f"{v:.4g}" for v in self.K.ravel())
+        head = (f"HinfDesign: polytope {self.polytope!r}, l in [{self.l_range[0]:g}, {self.l_range[1]:g}] m, "
+                f"limits: {self.limits.describe()}\n  K = [{k}]  (u_rc = K x_s, A per SI unit)\n"
+                f"  gamma_inf = {self.gamma:.6g}\n")
+        return head + self.certificate.summary()
+
+    def __str__(self) -> str:
+        return self.summary()
+
+    def _repr_html_(self) -> str:
+        k = ", ".join(f"{v:.4g}" for v in self.K.ravel())
+        return (f"<p><b>HinfDesign</b> polytope <code>{self.polytope}</code>, l &isin; "
+                f"[{self.l_range[0]:g}, {self.l_range[1]:g}] m, limits: {html.escape(self.limits.describe())}"
+                f"<br>K = [{k}]<br>&gamma;<sub>&infin;</sub> = {self.gamma:.6g}</p>"
+                + self.certificate._repr_html_())
+
+
+def check_certificate(design: HinfDesign, K: np.ndarray | None = None, X: np.ndarray | None = None,
+                      gamma: float | None = None, grid=True) -> HinfCertificate:
+    """Re-check a design's certificate with NumPy eigenvalues, optionally for another K, X or γ.
+
+    Parameters
+    ----------
+    design : HinfDesign
+    K, X, gamma : optional
+        Replace the design's gain, Lyapunov variable or bound (``Y = K X``).
+        A perturbed ``K`` or ``X`` normally makes the check fail.
+    grid : bool, int or array_like
+        Dense-grid check: True (200 points), a number of points, explicit
+        rope lengths, or False to skip.
+
+    Returns
+    -------
+    HinfCertificate
+        Look at ``.passed`` (vertex proof) and ``.grid_ok``.
+
+    Notes
+    -----
+    Evaluates the matrix of eq. (15) at every vertex with ``Y = K X`` and
+    takes its largest eigenvalue (``numpy.linalg.eigvalsh``), plus the
+    Chilali–Gahinet blocks and ``λ_min(X)``.  Nothing from the solver is
+    reused except the numbers passed in.
+    """
+    if not isinstance(design, HinfDesign):
+        raise TypeError(f"design must be a HinfDesign, got {type(design).__name__}")
+    K = design.K if K is None else _as_matrix(K, "K", design.K.shape)
+    X = design.X if X is None else _as_matrix(X, "X", design.X.shape)
+    g = design.gamma if gamma is None else float(gamma)
+    info = design.solve_info
+    return _certificate(design, K, X, g, info.solver, info.status, info.solve_time,
+                        design.certificate.max_violation, grid)
+
+
+@dataclass(frozen=True)
+class _Spec:
+    params: CraneParameters
+    vertices: list
+    Cz: np.ndarray
+    Dz: np.ndarray
+    limits: HinfLimits
+    scaling: LMIScaling
+    l_range: tuple
+    polytope: str
+    margin: float
+
+
+def _diagnose_infeasible(spec: _Spec, solver: str) -> str:
+    """Which vertices are infeasible on their own (a quick feasibility solve per vertex)."""
+    bad = []
+    for t1, t2 in spec.vertices:
+        try:
+            hinf_lmi_state_feedback([_servo_matrices_theta(spec.params, t1, t2)], spec.Cz, spec.Dz,
+                                    limits=spec.limits, margin=spec.margin, solver=solver,
+                                    scaling=spec.scaling)
+        except LMIError as exc:
+            bad.append(f"(l={t1:.4g}, 1/l={t2:.4g}): {exc.status}")
+    if bad:
+        return "infeasible on its own at vertex " + "; ".join(bad)
+    return "each vertex is feasible alone; no common X exists for all vertices together"
+
+
+def design_hinf(
+    params: CraneParameters | None = None,
+    l_range: tuple[float, float] = (0.1, 0.7),
+    Cz: np.ndarray | None = None,
+    Dz: np.ndarray | None = None,
+    polytope: str = "affine",
+    solver: str | None = None,
+    *,
+    limits: HinfLimits | None | str = "default",
+    margin: float = DEFAULT_MARGIN,
+    grid: bool | int | np.ndarray = True,
+    solver_options: dict | None = None,
+) -> HinfDesign:
+    """Robust H∞ state-feedback servo gain over the rope-length polytope (Theorem 1).
+
+    Parameters
+    ----------
+    params : CraneParameters or None
+        Crane (defaults when None).
+    l_range : (float, float)
+        Rope-length range ``(l_min, l_max)`` [m], ``0 < l_min < l_max``.
+    Cz, Dz : ndarray or None
+        Weights of ``z = C_z x_s + D_z u_rc``, shapes ``(nz, 5)`` and
+        ``(nz, 1)``; :func:`default_weights` when both are None.
+    polytope : {"affine", "paper"}
+        ``"affine"``: four vertices of the ``(l, 1/l)`` box, a proof for
+        every frozen ``l`` in range.  ``"paper"``: the two vertices in ``l``.
+    solver : str or None
+        ``"CLARABEL"`` (default), ``"SCS"``, ``"MOSEK"`` when installed.
+    limits : HinfLimits, None, "default" or "none"
+        Pole region and gain bound; ``"default"`` is ``HinfLimits()``,
+        None or ``"none"`` the unlimited Theorem 1.
+    margin : float
+        Strictness margin (scaled units): ``≺ 0`` is imposed as ``⪯ -ε I``.
+    grid : bool, int or array_like
+        Dense-grid check of the certificate (200 points when True).
+    solver_options : dict or None
+        Passed to ``cvxpy.Problem.solve``.
+
+    Returns
+    -------
+    HinfDesign
+
+    Raises
+    ------
+    ValueError
+        Bad weights, range, polytope or solver name.
+    LMIInfeasibleError
+        The LMIs are infeasible; the message names the vertices that are
+        infeasible on their own, if any.
+    LMIError
+        The solver failed or warned, or the NumPy re-check rejects the
+        solution at a vertex (named in the message and ``.vertex``).
+
+    Notes
+    -----
+    Theorem 1, eqs. (12)–(16): minimise ``γ∞²`` subject to ``X ≻ 0`` and
+    ``[[He{A_s X + B_s Y}, B_ef, M_sᵀ], [B_efᵀ, -I, 0], [M_s, 0, -γ∞² I]] ≺ 0``
+    with ``M_s = C_z X + D_z Y`` at every vertex; ``K = Y X⁻¹``,
+    ``u_rc = K x_s``.  ``B_ef`` depends on ``1/l`` as well (it is
+    ``B_s / k_tj``) and is evaluated at each vertex.  The LMIs are solved in
+    units built from the crane (length ``sqrt(l_min l_max)``, time
+    ``sqrt(L/g)``, current ``m_j g / k_tj``), see :class:`LMIScaling`.
+
+    Why limits.  The friction is matched (``B_ef = B_s / k_tj``), so a large
+    gain cancels it: without limits the frozen-l infimum of γ∞ is
+    ``||D_z|| / k_tj`` and is approached only as ``||K|| → ∞`` (the
+    unlimited solve returns ``||K|| ≈ 3e7``).
+
+    Default choice.  Weights :func:`default_weights` (Bryson-style: 5 cm
+    position, 0.05 rad swing, 2 cm s integrated error, 1 A current) and the
+    pole region ``Re s < -0.8 s⁻¹``, 60° cone (ζ > 0.5), ``|s| < 30 rad/s``.
+    The H∞ optimum is then set by the region, not by the weights (the
+    low-frequency ``w → x_e`` gain dominates ``||G_zw||∞``), giving
+    ``K ≈ [-4.69, -6.07, -3.66, -0.94, 2.51]`` and ``γ∞ ≈ 64.6``.  Reason:
+    with one common ``X`` over the four vertices, quadratic D-stability is
+    infeasible for a decay rate above about 1.1 s⁻¹ or a 45° cone with a
+    useful decay rate; 0.8 s⁻¹ / 60° / 30 rad/s keeps a margin.  The
+    resulting loop is slow: in frozen-l linear simulations of the paper's
+    reference (eq. (29), 0.6 m) the load lags the reference by about 1-2 s
+    and the peak current is only about 0.15-0.17 A for ``l ∈ [0.2, 0.6]``
+    m, plus ``f_c / k_tj ≈ 0.8`` A for the Coulomb friction — well inside
+    the IP02 drive's rating but below the 2-4 A a tight tracking of eq.
+    (29) would need (its peak acceleration, about 5 m/s², needs about 3 A).
+    Faster robust designs need a narrower rope range, a feedforward or a
+    parameter-dependent Lyapunov function.  The frozen poles have
+    ``Re s ≤ -1.06`` and ζ > 0.5 on the whole range.
+    """
+    p = CraneParameters() if params is None else params
+    if not isinstance(p, CraneParameters):
+        raise TypeError(f"params must be a CraneParameters or None, got {type(p).__name__}")
+    l_range = _check_l_range(l_range)
+    if polytope not in POLYTOPES:
+        raise ValueError(f"polytope = {polytope!r} is unknown; valid polytopes: {list(POLYTOPES)}")
+    solver_name = resolve_solver(solver)
+    lim = _limits(limits)
+    if (Cz is None) != (Dz is None):
+        raise ValueError("give both Cz and Dz, or neither (the defaults of default_weights())")
+    if Cz is None:
+        Cz, Dz = default_weights(p, l_range)
+    Cz = _as_matrix(Cz, "Cz", (None, 5))
+    Dz = _as_matrix(Dz, "Dz", (Cz.shape[0], 1))
+    if not np.any(Dz):
+        raise ValueError("Dz is zero: the input must be weighted (Dz != 0), else the H-infinity problem "
+                         "is singular")
+    vertices = polytope_vertices(l_range, polytope)
+    scaling = _crane_scaling(p, l_range, Cz, Dz)
+    spec = _Spec(p, vertices, Cz, Dz, lim, scaling, l_range, polytope, float(margin))
+    what = f"design_hinf(polytope={polytope!r}, l_range={l_range})"
+    try:
+        res = hinf_lmi_state_feedback([_servo_matrices_theta(p, t1, t2) for t1, t2 in vertices], Cz, Dz,
+                                      limits=lim, margin=margin, solver=solver_name, scaling=scaling,
+                                      what=what, solver_options=solver_options)
+    except LMIInfeasibleError as exc:
+        diag = _diagnose_infeasible(spec, solver_name)
+        raise LMIInfeasibleError(f"{exc}; {diag}", problem=what, status=exc.status, solver=exc.solver,
+                                 vertex=None) from exc
+    cert = _certificate(spec, res.K, res.X, res.gamma, res.info.solver, res.info.status,
+                        res.info.solve_time, res.max_violation, grid)
+    for (t1, t2), v, r in zip(vertices, cert.vertex_max_eig, cert.region_max_eig, strict=True):
+        bad = {k: x for k, x in r.items() if not x < 0}
+        if not v < 0 or bad:
+            raise LMIError(
+                f"{what}: solver {res.info.solver} reported {res.info.status!r}, but the NumPy re-check "
+                f"fails at vertex (l={t1:.4g}, 1/l={t2:.4g}): max eig of the H-inf LMI {v:.3e}"
+                + (f", pole-region blocks {bad}" if bad else "") + "; the gain is not certified",
+                problem=what, status="check failed", solver=res.info.solver, vertex=(t1, t2))
+    if not cert.x_min_eig > 0:
+        raise LMIError(f"{what}: NumPy re-check: X is not positive definite (min eig {cert.x_min_eig:.3e})",
+                       problem=what, status="check failed", solver=res.info.solver)
+    if not cert.gain_ok:
+        raise LMIError(f"{what}: ||K|| = {cert.gain_norm:.6g} exceeds max_gain = {lim.max_gain:g}",
+                       problem=what, status="check failed", solver=res.info.solver)
+    if polytope == "affine" and cert.grid_l.size and not cert.grid_ok:
+        raise LMIError(
+            f"{what}: the vertex proof holds but the grid check contradicts it: worst ||G_zw|| "
+            f"{cert.worst_norm:.6g} > gamma {res.gamma:.6g} at l = {cert.worst_l:.4g} m (numerically unreliable)",
+            problem=what, status="check failed", solver=res.info.solver, vertex=(cert.worst_l, 1 / cert.worst_l))
+    return HinfDesign(K=res.K, gamma=res.gamma, X=res.X, Y=res.Y, Cz=Cz, Dz=Dz, vertices=vertices,
+                      certificate=cert, params=p, l_range=l_range, polytope=polytope, limits=lim,
+                      solve_info=res.info, margin=float(margin), scaling=scaling)
+
+
+# ---------------------------------------------------------------------------------------------
+# Riccati cross-check
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class RiccatiInfimum:
+    """Result of :func:`hinf_riccati_infimum`.
+
+    ``gamma`` is the smallest feasible γ found (upper end of the final
+    bracket), ``gamma_low`` the largest infeasible one; ``P`` and ``K``
+    (``u = K x``) belong to ``gamma``.
+    """
+
+    gamma: float
+    gamma_low: float
+    P: np.ndarray
+    K: np.ndarray
+    iterations: int
+
+
+def _riccati_at(gamma: float, A, B1, B2, C1, D12, tol: float):
+    n = A.shape[0]
+    R = D12.T @ D12
+    Ri = np.linalg.inv(R)
+    At = A - B2 @ Ri @ D12.T @ C1
+    Q = C1.T @ (np.eye(C1.shape[0]) - D12 @ Ri @ D12.T) @ C1
+    G = B2 @ Ri @ B2.T - B1 @ B1.T / gamma**2
+    H = np.block([[At, -G], [-sym(Q), -At.T]])
+    scale = max(np.linalg.norm(H, 1), 1.0)
+    ev = np.linalg.eigvals(H)
+    if np.min(np.abs(ev.real)) < tol * scale:
+        return None
+    T, U, sdim = sla.schur(H, output="real", sort="lhp")
+    if sdim != n:
+        return None
+    U11, U21 = U[:n, :n], U[n:, :n]
+    if np.linalg.cond(U11) > 1.0 / (tol * 1e-3):
+        return None
+    P = sym(np.linalg.solve(U11.T, U21.T).T)
+    if min_eig(P) < -tol * max(1.0, np.linalg.norm(P, 2)):
+        return None
+    K = -Ri @ (B2.T @ P + D12.T @ C1)
+    if np.max(np.linalg.eigvals(A + B2 @ K).real) >= 0:
+        return None
+    return P, K
+
+
+def hinf_riccati_infimum(
+    A: np.ndarray,
+    B1: np.ndarray,
+    B2: np.ndarray,
+    C1: np.ndarray,
+    D12: np.ndarray,
+    *,
+    rtol: float = 1e-7,
+    gamma_max: float | None = None,
+    tol: float = 1e-10,
+    max_iter: int = 200,
+) -> RiccatiInfimum:
+    """State-feedback H∞ infimum of γ by bisection on the Riccati equation (one frozen system).
+
+    Parameters
+    ----------
+    A, B1, B2, C1, D12 : ndarray
+        ``x' = A x + B1 w + B2 u``, ``z = C1 x + D12 u`` (``D11 = 0``);
+        ``D12ᵀ D12`` must be nonsingular; cross terms ``C1ᵀ D12 ≠ 0`` are handled.
+    rtol : float
+        Relative width of the final bracket.
+    gamma_max : float or None
+        Starting upper bound (found by doubling when None).
+    tol : float
+        Tolerance of the Hamiltonian tests.
+
+    Returns
+    -------
+    RiccatiInfimum
+
+    Notes
+    -----
+    γ is feasible iff the ARE
+    ``AᵀP + PA + C1ᵀC1 − (PB2 + C1ᵀD12) R⁻¹ (B2ᵀP + D12ᵀC1) + γ⁻² P B1 B1ᵀ P = 0``,
+    ``R = D12ᵀD12``, has a stabilising solution ``P ⪰ 0`` (Doyle, Glover,
+    Khargonekar & Francis 1989; Zhou, Doyle & Glover 1996, ch. 16).  It is
+    solved through the stable invariant subspace of the Hamiltonian
+    ``[[Ã, −(B2 R⁻¹ B2ᵀ − γ⁻² B1 B1ᵀ)], [−Q̃, −Ãᵀ]]``, ``Ã = A − B2 R⁻¹ D12ᵀ C1``,
+    ``Q̃ = C1ᵀ (I − D12 R⁻¹ D12ᵀ) C1`` (ordered real Schur form).  The
+    infimum is bracketed by doubling and then bisected (geometric midpoint).
+    """
+    A = _as_matrix(A, "A", (None, None))
+    n = A.shape[0]
+    B1 = _as_matrix(B1, "B1", (n, None))
+    B2 = _as_matrix(B2, "B2", (n, None))
+    C1 = _as_matrix(C1, "C1", (None, n))
+    D12 = _as_matrix(D12, "D12", (C1.shape[0], B2.shape[1]))
+    if np.linalg.matrix_rank(D12.T @ D12) < B2.shape[1]:
+        raise ValueError("D12ᵀ D12 is singular: every input must be weighted (D12 full column rank)")
+    hi = 1.0 if gamma_max is None else float(gamma_max)
+    it = 0
+    sol = _riccati_at(hi, A, B1, B2, C1, D12, tol)
+    while sol is None:
+        hi *= 2.0
+        it += 1
+        if it > 80:
+            raise ValueError("no feasible gamma found up to 2^80: is (A, B2) stabilisable and are the "
+                             "imaginary-axis modes observable through C1?")
+        sol = _riccati_at(hi, A, B1, B2, C1, D12, tol)
+    lo = 0.0
+    while it < max_iter and (hi - lo) > rtol * hi:
+        mid = math.sqrt(lo * hi) if lo > 0 else hi / 2
+        s = _riccati_at(mid, A, B1, B2, C1, D12, tol)
+        if s is None:
+            lo = mid
+        else:
+            hi, sol = mid, s
+        it += 1
+    return RiccatiInfimum(gamma=hi, gamma_low=lo, P=sol[0], K=sol[1], iterations=it)

@@ -1,0 +1,1290 @@
+"""Model reference adaptive control with σ-modification, eqs. (17)-(28).
+
+The adaptive compensator of the paper's section 3.2 cancels the matched
+friction that the robust H∞ servo (:mod:`crane_control.hinf`) leaves::
+
+    x_s' = A_s(l) x_s + B_s(l) (u + W^T φ(x_s))                 (17)
+    u    = K x_s - u_ad,   u_ad = Ŵ^T φ(x_s)                      (18), (19)
+    φ    = [-|x_e| tanh(f_cv k_tj x_e), -tanh(f_cv ξ'), -ξ']^T    (20)
+    x_r' = A_rm(l) x_r + B_rm r,  A_rm = A_s + B_s K, B_rm = e_5  (21)
+    Ŵ'   = -Γ φ (e_t^T P B_s(l)) - σ Ŵ,   e_t = x_r - x_s          (22)
+    P > 0,  He{P A_rm(θ)} < 0 at the polytope vertices           (23)
+
+and Theorem 2 (eqs. (26)-(28)): ``X > 0`` with ``He{X Ā(θ, φ)} < 0`` over the
+vertices of θ and of the box Φ of basis-function values, where
+``ζ = [e_t; W̃]``, ``W̃ = Ŵ - W`` and::
+
+    Ā = [[A_rm(θ),            B_s(θ) φ^T],
+         [-Γ φ B_s(θ)^T P,    -σ I      ]]
+
+What this module provides:
+
+* :func:`basis_functions` and :func:`adaptive_signal`: φ (20) and ``u_ad``
+  (19) on arrays (wrappers of the scalar
+  :func:`crane_control.equations.basis_functions`);
+* :func:`design_mrac`: P from (23) by LMI (cvxpy) with a NumPy re-check at
+  the vertices and on a dense rope-length grid, default adaptive gains, and
+  the Theorem 2 certificate, both as a vertex LMI with ``X`` a decision
+  variable and as the structural certificate ``X = blkdiag(P, Γ^{-1})``;
+* :func:`reference_model` and :func:`adaptive_law`: the blocks, as
+  ``control.NonlinearIOSystem`` with named signals, ready for
+  ``ct.interconnect``; the adaptive law offers σ-modification (the paper),
+  e-modification and the smooth projection operator.
+
+The H∞ design is duck-typed: :func:`design_mrac` needs only an object with
+attributes ``K`` (1x5, ``u_rc = K x_s``), ``params``
+(:class:`~crane_control.CraneParameters`), ``l_range`` (``(l_min, l_max)``
+[m]) and ``polytope`` (``"affine"`` or ``"paper"``), such as
+:class:`crane_control.hinf.HinfDesign`.
+"""
+
+from __future__ import annotations
+
+import html
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import control as ct
+import cvxpy as cp
+import numpy as np
+
+from . import equations as eq
+from ._params import ParamChecker
+from .linear import check_rope_length, servo_matrices
+from .lmi import LMIError, LMIInfeasibleError, he, max_eig, min_eig, resolve_solver, solve_problem, sym
+from .parameters import CraneParameters
+
+__all__ = [
+    "ADAPTIVE_LAWS",
+    "DEFAULT_F_CV",
+    "DEFAULT_SIGMA",
+    "DEFAULT_ADAPTATION_TIME",
+    "PhiBounds",
+    "MracCertificate",
+    "MracDesign",
+    "basis_functions",
+    "adaptive_signal",
+    "ideal_weights",
+    "servo_affine_terms",
+    "theta_vertices",
+    "reference_model",
+    "adaptive_law",
+    "design_mrac",
+    "check_certificate",
+]
+
+#: Names accepted by ``adaptive_law(law=...)``.
+ADAPTIVE_LAWS = ("sigma", "emod", "projection")
+
+#: Coefficient of the tanh basis functions (paper, section 4).
+DEFAULT_F_CV = 1e4
+
+#: Default σ-modification gain [1/s].  The leakage time constant 1/σ = 20 s
+#: is twice the 10 s scenario horizon, so it barely biases Ŵ during a
+#: transfer, yet it bounds Ŵ under non-parametric disturbances.
+DEFAULT_SIGMA = 0.05
+
+#: Default (nominal, quasi-static) adaptation time τ_ad [s] used to size Γ (see :func:`design_mrac`).
+DEFAULT_ADAPTATION_TIME = 0.01
+
+#: Default e-modification gain σ_e [1/A] (relative bias σ_e |W| ≈ 4 % on W_2).
+DEFAULT_SIGMA_E = 0.05
+
+#: Default projection tolerance ε of the smooth projection operator.
+DEFAULT_PROJ_EPS = 0.1
+
+_SERVO_NAMES = [f"x_s[{i}]" for i in range(5)]
+_REF_NAMES = [f"x_r[{i}]" for i in range(5)]
+_W_NAMES = [f"W_hat[{i}]" for i in range(3)]
+
+_LAW_KEYS = {
+    "sigma": ("mrac_Gamma", "mrac_f_cv", "mrac_sigma"),
+    "emod": ("mrac_Gamma", "mrac_f_cv", "mrac_sigma_e"),
+    "projection": ("mrac_Gamma", "mrac_f_cv", "mrac_W_max", "mrac_eps"),
+}
+
+
+# ---------------------------------------------------------------------------
+# validation helpers
+# ---------------------------------------------------------------------------
+def _positive(value: Any, what: str, *, allow_zero: bool = False) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise TypeError(f"{what} must be a real number, got {value!r}") from None
+    if not math.isfinite(v) or v < 0.0 or (v == 0.0 and not allow_zero):
+        bound = ">= 0" if allow_zero else "> 0"
+        raise ValueError(f"{what} = {value!r} is invalid: it must be finite and {bound}")
+    return v
+
+
+def _gamma_diag(Gamma: Any, what: str = "Gamma") -> np.ndarray:
+    """Return the diagonal (3,) of a positive-definite diagonal adaptive gain."""
+    arr = np.asarray(Gamma, dtype=float)
+    if arr.ndim == 0:
+        d = np.full(3, float(arr))
+    elif arr.shape == (3,):
+        d = arr.copy()
+    elif arr.shape == (3, 3):
+        off = arr - np.diag(np.diag(arr))
+        if np.any(off != 0.0):
+            raise ValueError(
+                f"{what} must be diagonal (Γ = diag(γ_s1, γ_s2, γ_s3), eq. (22)); got off-diagonal "
+                f"entries {arr.tolist()}"
+            )
+        d = np.diag(arr).copy()
+    else:
+        raise ValueError(
+            f"{what} must be a scalar, a 3-vector (the diagonal) or a diagonal 3x3 matrix; "
+            f"got shape {arr.shape}"
+        )
+    if not np.all(np.isfinite(d)) or np.any(d <= 0.0):
+        raise ValueError(
+            f"{what} = {d.tolist()} is not positive definite: every γ_si must be finite and > 0"
+        )
+    return d
+
+
+def _check_K(K: Any) -> np.ndarray:
+    try:
+        arr = np.asarray(K, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"K must be a real 1x5 array (u_rc = K x_s), got {K!r}") from None
+    if arr.shape not in ((1, 5), (5,)):
+        raise ValueError(f"K must have shape (1, 5) (u_rc = K x_s, x_s has 5 states); got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"K must be finite, got {arr.tolist()}")
+    return arr.reshape(1, 5)
+
+
+def _check_params(params: Any) -> CraneParameters:
+    if params is None:
+        return CraneParameters()
+    if not isinstance(params, CraneParameters):
+        raise TypeError(f"params must be a CraneParameters, got {type(params).__name__}")
+    return params
+
+
+def _check_l_range(l_range: Any) -> tuple[float, float]:
+    try:
+        lo, hi = (float(v) for v in l_range)
+    except (TypeError, ValueError):
+        raise ValueError(f"l_range must be a pair (l_min, l_max) [m], got {l_range!r}") from None
+    check_rope_length(lo, "l_range[0]")
+    check_rope_length(hi, "l_range[1]")
+    if not lo < hi:
+        raise ValueError(f"l_range = {l_range!r} is invalid: it needs l_min < l_max")
+    return lo, hi
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a = np.array(a, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
+# ---------------------------------------------------------------------------
+# basis functions, eq. (20), and the adaptive signal, eq. (19)
+# ---------------------------------------------------------------------------
+_basis_vec = np.vectorize(eq.basis_functions, otypes=[float, float, float])
+
+
+def basis_functions(
+    x_s: Any, f_cv: float = DEFAULT_F_CV, params: CraneParameters | None = None
+) -> np.ndarray:
+    """Basis functions φ(x_s) of the adaptive law, eq. (20).
+
+    Parameters
+    ----------
+    x_s : array_like, shape (5,) or (5, N)
+        Servo state ``[ξ, γ, ξ', γ', x_e]`` (or a trajectory of it, one
+        column per time, as in ``TimeResponseData.states``).
+    f_cv : float
+        Coefficient of the tanh approximations of the signum functions.
+    params : CraneParameters, optional
+        Supplies ``k_tj`` (defaults when None).
+
+    Returns
+    -------
+    ndarray, shape (3,) or (3, N)
+        ``[φ1, φ2, φ3] = [-|x_e| tanh(f_cv k_tj x_e), -tanh(f_cv ξ'), -ξ']``.
+
+    Notes
+    -----
+    Eq. (20).  φ1 replaces ``-sgn(F_total) min(|F_total|, f_s)`` in stick,
+    φ2 replaces ``-sgn(ξ')`` and φ3 is the viscous regressor in slip.  The
+    values come from the scalar :func:`crane_control.equations.basis_functions`
+    that the blocks and the fused kernel use.
+    """
+    p = _check_params(params)
+    f_cv = _positive(f_cv, "f_cv")
+    x = np.asarray(x_s, dtype=float)
+    if x.shape[:1] != (5,):
+        raise ValueError(f"x_s must have 5 rows [xi, gamma, xi_dot, gamma_dot, x_e]; got shape {x.shape}")
+    return np.stack(_basis_vec(f_cv, p.k_tj, x[4], x[2]))
+
+
+def adaptive_signal(
+    W_hat: Any, x_s: Any, f_cv: float = DEFAULT_F_CV, params: CraneParameters | None = None
+) -> np.ndarray:
+    """Adaptive signal ``u_ad = Ŵ^T φ(x_s)`` [A], eq. (19).
+
+    ``W_hat`` is (3,) or (3, N) (one column per time, matching ``x_s``).
+    """
+    phi = basis_functions(x_s, f_cv, params)
+    W = np.asarray(W_hat, dtype=float)
+    if W.shape[:1] != (3,):
+        raise ValueError(f"W_hat must have 3 rows; got shape {W.shape}")
+    if W.ndim == 1 and phi.ndim > 1:
+        W = W.reshape((3,) + (1,) * (phi.ndim - 1))
+    if W.ndim == 1:
+        return float(W @ phi)
+    return np.sum(W * phi, axis=0)
+
+
+def ideal_weights(params: CraneParameters | None = None) -> np.ndarray:
+    """Ideal weights ``W*`` that represent slip friction exactly: ``[0, f_c/k_tj, f_v/k_tj]``.
+
+    Notes
+    -----
+    In slip ``-F_n = -f_c sgn(ξ') - f_v ξ' = k_tj (W_2 φ2 + W_3 φ3)`` with
+    ``tanh(f_cv ξ') ≈ sgn(ξ')``, so ``W_2 = f_c/k_tj`` and ``W_3 = f_v/k_tj``
+    [A].  The stick term has no ideal constant weight: the stick force is
+    ``F_total`` (up to ``f_s``), a function of the whole crane state and the
+    current, not a multiple of ``φ1 = -|x_e| tanh(f_cv k_tj x_e)``; φ1 only
+    gives the adaptive law a regressor that grows with the integrated error
+    while the trolley is stuck.  ``W_1* = 0`` is reported for analysis.
+    """
+    p = _check_params(params)
+    return np.array([0.0, p.f_c / p.k_tj, p.f_v / p.k_tj])
+
+
+# ---------------------------------------------------------------------------
+# polytope in (l, 1/l)
+# ---------------------------------------------------------------------------
+def servo_affine_terms(params: CraneParameters | None = None) -> dict[str, tuple[np.ndarray, ...]]:
+    """Affine decomposition of the servo model in ``θ = (l, ρ)``, ``ρ = 1/l``.
+
+    Returns ``{"A": (A0, A_l, A_rho), "B": (B0, B_l, B_rho)}`` such that
+    ``A_s(l) = A0 + l A_l + (1/l) A_rho`` and likewise ``B_s``.
+
+    Notes
+    -----
+    The terms are identified from :func:`~crane_control.linear.servo_matrices`
+    at three rope lengths (the functions 1, l, 1/l are linearly independent)
+    and verified at a fourth, so they are the same model.  Evaluating the map
+    at ``(l, ρ)`` off the curve ``ρ = 1/l`` gives the corners of the
+    ``"affine"`` polytope (DESIGN section 1).
+    """
+    p = _check_params(params)
+    ls = (0.25, 0.5, 1.0)
+    V = np.array([[1.0, x, 1.0 / x] for x in ls])
+    mats = [servo_matrices(p, x) for x in ls]
+    out = {}
+    for key, idx in (("A", 0), ("B", 1)):
+        stack = np.stack([m[idx] for m in mats])
+        coef = np.linalg.solve(V, stack.reshape(3, -1)).reshape((3,) + stack.shape[1:])
+        out[key] = tuple(coef)
+    lt = 0.37
+    A_t, B_t = servo_matrices(p, lt)[:2]
+    A_a = out["A"][0] + lt * out["A"][1] + out["A"][2] / lt
+    B_a = out["B"][0] + lt * out["B"][1] + out["B"][2] / lt
+    if not (np.allclose(A_a, A_t, rtol=1e-10, atol=1e-10) and np.allclose(B_a, B_t, rtol=1e-10, atol=1e-10)):
+        raise RuntimeError("servo_matrices is not affine in (l, 1/l); the 'affine' polytope is not valid")
+    return out
+
+
+def theta_vertices(l_range: Sequence[float], polytope: str = "affine") -> np.ndarray:
+    """Vertices ``(l, ρ)`` of the rope-length polytope.
+
+    ``"affine"``: the four corners of ``[l_min, l_max] x [1/l_max, 1/l_min]``
+    (sound: the models are affine in ``(l, ρ)``); ``"paper"``: the two points
+    ``(l_min, 1/l_min)``, ``(l_max, 1/l_max)`` used by the paper (not a proof
+    for the interior).
+    """
+    lo, hi = _check_l_range(l_range)
+    if polytope == "affine":
+        return np.array([[lo, 1 / hi], [lo, 1 / lo], [hi, 1 / hi], [hi, 1 / lo]])
+    if polytope == "paper":
+        return np.array([[lo, 1 / lo], [hi, 1 / hi]])
+    raise ValueError(f"polytope must be 'affine' or 'paper', got {polytope!r}")
+
+
+def _vertex_models(terms, K: np.ndarray, verts: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    A0, Al, Ar = terms["A"]
+    B0, Bl, Br = terms["B"]
+    out = []
+    for l, rho in verts:
+        A = A0 + l * Al + rho * Ar
+        B = B0 + l * Bl + rho * Br
+        out.append((A + B @ K, B))
+    return out
+
+
+# ---------------------------------------------------------------------------
+# basis-function box Φ
+# ---------------------------------------------------------------------------
+@dataclass(frozen=True)
+class PhiBounds:
+    """Bounds of the basis functions, the box Φ of Theorem 2.
+
+    Parameters
+    ----------
+    x_e_max : float
+        Bound on the servo integrator ``|x_e|`` [m s]; ``|φ1| <= x_e_max``
+        because ``|tanh| <= 1``.  Default 0.5 m s.
+    v_max : float
+        Bound on the trolley speed ``|ξ'|`` [m/s]; ``|φ3| <= v_max``.
+        Default 2 m/s.
+
+    Notes
+    -----
+    ``φ2 = -tanh(f_cv ξ') ∈ [-1, 1]`` always.  The other two bounds are
+    properties of the trajectories, chosen for the paper scenario (section
+    4): the load moves 0.6 m in about 1 s along eq. (29), so the trolley's
+    peak speed is about 1.2 m/s (``v_max = 2`` m/s leaves margin for the
+    swing-damping motion); the servo integrates ``r - x_p`` with
+    ``|r - x_p| <= 0.6`` m mostly during the ~1 s transfer, so
+    ``|x_e| <= 0.5`` m s.  They can be checked on a simulated trajectory
+    with :meth:`contains`.  The structural certificate
+    ``X = blkdiag(P, Γ^{-1})`` does not need them (it holds for every φ);
+    the vertex LMI with ``X`` free does.
+    """
+
+    x_e_max: float = 0.5
+    v_max: float = 2.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "x_e_max", _positive(self.x_e_max, "PhiBounds.x_e_max"))
+        object.__setattr__(self, "v_max", _positive(self.v_max, "PhiBounds.v_max"))
+
+    def box(self) -> np.ndarray:
+        """``[[φ1_min, φ1_max], [φ2_min, φ2_max], [φ3_min, φ3_max]]``."""
+        return np.array([[-self.x_e_max, self.x_e_max], [-1.0, 1.0], [-self.v_max, self.v_max]])
+
+    def vertices(self) -> np.ndarray:
+        """The 8 vertices of Φ, shape (8, 3)."""
+        b = self.box()
+        return np.array([[b[0, i], b[1, j], b[2, k]] for i in (0, 1) for j in (0, 1) for k in (0, 1)])
+
+    def contains(self, x_s: Any) -> bool:
+        """Whether a servo trajectory (5,) or (5, N) stays inside the bounds."""
+        x = np.asarray(x_s, dtype=float)
+        return bool(np.all(np.abs(x[4]) <= self.x_e_max) and np.all(np.abs(x[2]) <= self.v_max))
+
+
+def _phi_bounds(value: Any) -> PhiBounds:
+    if value is None:
+        return PhiBounds()
+    if isinstance(value, PhiBounds):
+        return value
+    if isinstance(value, Mapping):
+        return PhiBounds(**value)
+    try:
+        x_e_max, v_max = value
+    except (TypeError, ValueError):
+        raise TypeError(
+            f"phi_bounds must be a PhiBounds, a dict or a pair (x_e_max, v_max); got {value!r}"
+        ) from None
+    return PhiBounds(x_e_max, v_max)
+
+
+def _abar(A_rm: np.ndarray, B: np.ndarray, P: np.ndarray, g: np.ndarray, sigma: float,
+          phi: np.ndarray) -> np.ndarray:
+    """Ā(θ, φ) of eq. (26)."""
+    top = np.hstack([A_rm, B @ phi[None, :]])
+    bot = np.hstack([-(g * phi)[:, None] @ (B.T @ P), -sigma * np.eye(3)])
+    return np.vstack([top, bot])
+
+
+# ---------------------------------------------------------------------------
+# certificate
+# ---------------------------------------------------------------------------
+@dataclass(frozen=True)
+class MracCertificate:
+    """What the MRAC design certifies, re-checked with NumPy eigenvalues.
+
+    Attributes
+    ----------
+    polytope, l_range : str, tuple
+        The rope-length polytope.
+    theta_vertices : ndarray (nv, 2)
+        Its vertices ``(l, 1/l-coordinate ρ)``.
+    phi_vertices : ndarray (8, 3)
+        Vertices of the basis-function box Φ.
+    decay : float
+        Decay margin α of eq. (23) as solved: ``He{P A_rm} + 2 α P <= 0``.
+    P_vertex_max_eig : ndarray (nv,)
+        ``λ_max(He{P A_rm(θ_v)})`` at each vertex (all < 0).
+    l_grid, P_grid_max_eig : ndarray
+        Dense rope-length grid and ``λ_max(He{P A_rm(l)})`` on it.
+    P_cond : float
+        Condition number of P.
+    X : ndarray (8, 8)
+        The Theorem 2 matrix: the vertex-LMI solution when solved, else the
+        structural ``blkdiag(P, Γ^{-1})``.
+    lmi_status : str
+        ``"solved"``, or why the vertex LMI was not solved.
+    lmi_X : ndarray or None
+        Vertex-LMI solution (``X`` a decision variable).
+    lmi_max_eig : float
+        ``max_v λ_max(He{X Ā_v})`` over θ x Φ vertices for ``lmi_X`` (nan if
+        not solved).
+    lmi_margin : float
+        Margin m of the vertex LMI in the scaled coordinates
+        ``ζ̂ = blkdiag(P^{1/2}, Γ^{-1/2}) ζ``: ``He{X̂ Â_v} <= -m I`` with
+        ``I <= X̂``; ``lmi_decay = m / λ_max(X̂)`` is a guaranteed decay rate of
+        ``V = ζ^T X ζ`` [1/s] (nan if not solved).
+    struct_X : ndarray (8, 8)
+        ``blkdiag(P, Γ^{-1})``.
+    struct_max_eig : float
+        ``max λ_max(He{X Ā})`` over θ x Φ vertices for ``struct_X``: equals
+        ``max(max_v λ_max(He{P A_rm}), -2 σ / γ_max)``.
+    struct_cross_residual : float
+        Largest cross-term entry of ``He{struct_X Ā}`` (0 up to round-off).
+    struct_decay : float
+        Guaranteed decay rate of ``V = ζ^T X ζ`` for the structural X:
+        ``min(decay of P, 2 σ)`` [1/s], from the generalized eigenvalues.
+    strict : bool
+        True when the structural certificate is strict (σ > 0); with σ = 0
+        it is only negative semidefinite.
+    tol : float
+        Round-off tolerance used for the semidefinite (σ = 0) check.
+    solver : str
+    """
+
+    polytope: str
+    l_range: tuple[float, float]
+    theta_vertices: np.ndarray
+    phi_vertices: np.ndarray
+    decay: float
+    P_vertex_max_eig: np.ndarray
+    l_grid: np.ndarray
+    P_grid_max_eig: np.ndarray
+    P_cond: float
+    lmi_status: str
+    lmi_X: np.ndarray | None
+    lmi_max_eig: float
+    lmi_margin: float
+    lmi_decay: float
+    struct_X: np.ndarray
+    struct_max_eig: float
+    struct_cross_residual: float
+    struct_decay: float
+    strict: bool
+    tol: float
+    solver: str
+
+    @property
+    def X(self) -> np.ndarray:
+        """The Theorem 2 ``X``: the vertex-LMI solution if solved, else the structural one."""
+        return self.lmi_X if self.lmi_X is not None else self.struct_X
+
+    @property
+    def grid_ok(self) -> bool:
+        """``He{P A_rm(l)} < 0`` at every grid point."""
+        return bool(np.all(self.P_grid_max_eig < 0.0))
+
+    @property
+    def ok(self) -> bool:
+        """Eq. (23) at the vertices and on the grid, and the strict structural Theorem 2 certificate."""
+        p_ok = bool(np.all(self.P_vertex_max_eig < 0.0)) and self.grid_ok
+        return p_ok and self.strict and self.struct_max_eig < 0.0
+
+    @property
+    def lmi_ok(self) -> bool:
+        """The vertex LMI with X free was solved and passes the NumPy re-check."""
+        return self.lmi_X is not None and self.lmi_max_eig < 0.0
+
+    def summary(self) -> str:
+        """Plain-text report of what is certified and the margins."""
+        lo, hi = self.l_range
+        nv = len(self.theta_vertices)
+        sound = ("sound for the whole interval (models affine in (l, 1/l))" if self.polytope == "affine"
+                 else "NOT a proof for the interior (paper's two l vertices)")
+        lines = [
+            f"MRAC certificate (polytope {self.polytope!r}, l in [{lo:g}, {hi:g}] m, {nv} vertices: {sound})",
+            f"  eq. (23) P: cond(P) = {self.P_cond:.3g}, decay margin α = {self.decay:.3g} 1/s",
+            f"    max_v λmax(He{{P A_rm}}) = {self.P_vertex_max_eig.max():.4g} at the vertices",
+            f"    max λmax(He{{P A_rm(l)}}) = {self.P_grid_max_eig.max():.4g} on {self.l_grid.size} grid points"
+            f" ({'ok' if self.grid_ok else 'FAILS'})",
+            f"  Theorem 2 over {nv} θ x {len(self.phi_vertices)} Φ vertices:",
+        ]
+        if self.lmi_X is not None:
+            lines.append(
+                f"    vertex LMI ({self.solver}, X free): margin m = {self.lmi_margin:.4g} (scaled), "
+                f"decay of V >= {self.lmi_decay:.4g} 1/s, max λmax(He{{X Ā}}) = {self.lmi_max_eig:.4g}, "
+                f"cond(X) = {np.linalg.cond(self.lmi_X):.3g}"
+            )
+        else:
+            lines.append(f"    vertex LMI: {self.lmi_status}")
+        kind = "strict" if self.strict else "only negative SEMIdefinite (σ = 0)"
+        lines.append(
+            f"    structural X = blkdiag(P, Γ^-1): max λmax(He{{X Ā}}) = {self.struct_max_eig:.4g} ({kind}),"
+            f" decay of V >= {self.struct_decay:.4g} 1/s, cross-term residual {self.struct_cross_residual:.2g}"
+        )
+        lines.append(f"  overall: {'CERTIFIED' if self.ok else 'NOT certified'}"
+                     f" (vertex LMI {'passes' if self.lmi_ok else 'not available'})")
+        return "\n".join(lines)
+
+    def __str__(self) -> str:
+        return self.summary()
+
+    def _repr_html_(self) -> str:
+        return "<pre>" + html.escape(self.summary()) + "</pre>"
+
+
+# ---------------------------------------------------------------------------
+# the design
+# ---------------------------------------------------------------------------
+@dataclass(frozen=True)
+class MracDesign:
+    """MRAC design: Lyapunov matrix, adaptive gains and certificate.
+
+    Attributes
+    ----------
+    K : ndarray (1, 5)
+        State-feedback gain of the reference model, ``A_rm = A_s + B_s K``.
+    params : CraneParameters
+    l_range : tuple of float
+    polytope : {"affine", "paper"}
+    P : ndarray (5, 5)
+        Solution of eq. (23).
+    Gamma : ndarray (3, 3)
+        Diagonal adaptive gain Γ of eq. (22).
+    sigma : float
+        σ-modification gain [1/s].
+    f_cv : float
+        Coefficient of the tanh basis functions.
+    sigma_e : float
+        e-modification gain (``law="emod"``).
+    W_max, proj_eps : float
+        Radius and tolerance of the projection operator (``law="projection"``).
+    phi_bounds : PhiBounds
+        The box Φ of Theorem 2.
+    adaptation_time : float or None
+        τ_ad used to size the default Γ (None when Γ was given).
+    certificate : MracCertificate
+    """
+
+    K: np.ndarray
+    params: CraneParameters
+    l_range: tuple[float, float]
+    polytope: str
+    P: np.ndarray
+    Gamma: np.ndarray
+    sigma: float
+    f_cv: float
+    sigma_e: float
+    W_max: float
+    proj_eps: float
+    phi_bounds: PhiBounds
+    adaptation_time: float | None
+    certificate: MracCertificate = field(repr=False)
+
+    @property
+    def gamma_s(self) -> np.ndarray:
+        """Diagonal ``[γ_s1, γ_s2, γ_s3]`` of Γ."""
+        return np.diag(self.Gamma).copy()
+
+    @property
+    def PB(self) -> np.ndarray:
+        """``[b0 P[:, 2], b0 P[:, 3]]`` (2, 5): ``P B_s(l) = PB[0] + PB[1]/l``."""
+        b0 = eq.servo_input_gain(eq.pack_parameters(self.params))
+        return np.ascontiguousarray(b0 * self.P[:, 2:4].T)
+
+    def A_rm(self, l: float) -> np.ndarray:
+        """Reference-model matrix ``A_s(l) + B_s(l) K`` (eq. (21))."""
+        A, B = servo_matrices(self.params, l)[:2]
+        return A + B @ self.K
+
+    def ideal_weights(self, params: CraneParameters | None = None) -> np.ndarray:
+        """``W* = [0, f_c/k_tj, f_v/k_tj]`` for ``params`` (default the design's); see :func:`ideal_weights`."""
+        return ideal_weights(self.params if params is None else params)
+
+    def check_certificate(self, **kwargs: Any) -> MracCertificate:
+        """Re-run the NumPy checks; see :func:`check_certificate`."""
+        return check_certificate(self, **kwargs)
+
+    def summary(self) -> str:
+        g = ", ".join(f"{v:.4g}" for v in self.gamma_s)
+        head = (f"MracDesign: Γ = diag({g}), σ = {self.sigma:g}, f_cv = {self.f_cv:g}, "
+                f"σ_e = {self.sigma_e:g}, W_max = {self.W_max:.3g}, ε = {self.proj_eps:g}\n"
+                f"  Φ bounds: |x_e| <= {self.phi_bounds.x_e_max:g} m s, |ξ'| <= {self.phi_bounds.v_max:g} m/s")
+        return head + "\n" + self.certificate.summary()
+
+    def __str__(self) -> str:
+        return self.summary()
+
+    def _repr_html_(self) -> str:
+        return "<pre>" + html.escape(self.summary()) + "</pre>"
+
+
+def _solve_P(models, decay: float, solver: str | None, polytope: str, verts: np.ndarray):
+    n = 5
+    P = cp.Variable((n, n), symmetric=True)
+    t = cp.Variable()
+    cons = [P >> np.eye(n), P << t * np.eye(n)]
+    for A, _ in models:
+        cons.append(sym(P @ A + A.T @ P + 2 * decay * P) << 0)
+    prob = cp.Problem(cp.Minimize(t), cons)
+    info = solve_problem(prob, solver, f"MRAC eq. (23) P (polytope {polytope!r}, decay {decay:g})")
+    Pv = np.asarray(P.value)
+    return (Pv + Pv.T) / 2, info
+
+
+# The vertex LMI has large skew-symmetric entries (Γ^{1/2} φ B_s) against a small
+# margin; Clarabel's default tolerances then end "optimal_inaccurate".
+_TIGHT = {
+    "CLARABEL": {"max_iter": 500, "tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "tol_feas": 1e-7},
+    "SCS": {"eps": 1e-7, "max_iters": 20000},
+}
+
+
+def _theorem2_lmi(models, P, g, sigma, phis, kappa, solver):
+    """Vertex LMI (28) with X free: maximise the margin m.
+
+    Solved in the coordinates ``ζ̂ = T ζ``, ``T = blkdiag(P^{1/2}, Γ^{-1/2})``
+    (well conditioned), with ``I <= X̂ <= κ I`` and ``He{X̂ Â_v} <= -m I``;
+    returns ``X = T X̂ T`` in the original coordinates.
+    """
+    w, V = np.linalg.eigh(P)
+    Ph = V @ np.diag(np.sqrt(w)) @ V.T
+    Phi = V @ np.diag(1.0 / np.sqrt(w)) @ V.T
+    T = np.zeros((8, 8))
+    T[:5, :5] = Ph
+    T[5:, 5:] = np.diag(1.0 / np.sqrt(g))
+    Tinv = np.zeros((8, 8))
+    Tinv[:5, :5] = Phi
+    Tinv[5:, 5:] = np.diag(np.sqrt(g))
+    Xh = cp.Variable((8, 8), symmetric=True)
+    m = cp.Variable()
+    cons = [Xh >> np.eye(8), Xh << kappa * np.eye(8)]
+    abars = []
+    for A, B in models:
+        for phi in phis:
+            Ab = _abar(A, B, P, g, sigma, phi)
+            abars.append(Ab)
+            Ah = T @ Ab @ Tinv
+            cons.append(sym(Xh @ Ah + Ah.T @ Xh) + m * np.eye(8) << 0)
+    prob = cp.Problem(cp.Maximize(m), cons)
+    opts = _TIGHT.get(resolve_solver(solver), {})
+    info = solve_problem(prob, solver, "MRAC Theorem 2 vertex LMI (28)", **opts)
+    Xv = np.asarray(Xh.value)
+    Xv = (Xv + Xv.T) / 2
+    X = T @ Xv @ T
+    return (X + X.T) / 2, abars, float(m.value), float(np.linalg.eigvalsh(Xv).max()), info
+
+
+def _lmi_max(X: np.ndarray, abars) -> float:
+    return max(max_eig(he(X @ Ab)) for Ab in abars)
+
+
+def design_mrac(
+    hinf: Any,
+    params: CraneParameters | None = None,
+    Gamma: Any = None,
+    sigma: float | None = None,
+    f_cv: float = DEFAULT_F_CV,
+    solver: str | None = None,
+    *,
+    sigma_e: float = DEFAULT_SIGMA_E,
+    W_max: float | None = None,
+    proj_eps: float = DEFAULT_PROJ_EPS,
+    phi_bounds: Any = None,
+    adaptation_time: float = DEFAULT_ADAPTATION_TIME,
+    decay: float | None = None,
+    n_grid: int = 401,
+    theorem2_lmi: bool = True,
+) -> MracDesign:
+    """Design the MRAC law for a robust servo gain: P (23), Γ, σ and Theorem 2.
+
+    Parameters
+    ----------
+    hinf : object
+        Anything with attributes ``K`` (1x5, ``u_rc = K x_s``), ``params``
+        (CraneParameters), ``l_range`` (``(l_min, l_max)`` [m]) and
+        ``polytope`` (``"affine"`` or ``"paper"``), e.g. a
+        :class:`crane_control.hinf.HinfDesign`.
+    params : CraneParameters, optional
+        Crane parameters of the reference model; default ``hinf.params``.
+    Gamma : scalar, 3-vector or diagonal 3x3, optional
+        Adaptive gain Γ.  Default: sized from ``adaptation_time`` (Notes).
+    sigma : float, optional
+        σ-modification gain [1/s], >= 0.  Default :data:`DEFAULT_SIGMA`
+        (0.05).  ``sigma=0`` is allowed (pure gradient law); the Theorem 2
+        certificate is then only semidefinite.
+    f_cv : float
+        Coefficient of the tanh basis functions (eq. (20)).
+    solver : str, optional
+        cvxpy SDP solver (Clarabel by default).
+    sigma_e : float
+        e-modification gain (``law="emod"``).
+    W_max : float, optional
+        Projection radius (``law="projection"``); default
+        ``2 ||W*(params)||`` (prior knowledge: friction at most twice its
+        nominal value).
+    proj_eps : float
+        Projection tolerance ε > 0.
+    phi_bounds : PhiBounds, dict or (x_e_max, v_max), optional
+        Box Φ of Theorem 2; default ``PhiBounds()`` (0.5 m s, 2 m/s).
+    adaptation_time : float
+        τ_ad [s] used to size the default Γ.
+    decay : float, optional
+        Decay margin α of eq. (23): ``He{P A_rm} + 2 α P <= 0`` at every
+        vertex.  Default ``min(0.1, 0.2 min_v |Re λ(A_rm,v)|)``; when that
+        is infeasible it is reduced tenfold twice before giving up.
+    n_grid : int
+        Points of the dense rope-length check.
+    theorem2_lmi : bool
+        Also solve the Theorem 2 vertex LMI with ``X`` a decision variable.
+
+    Returns
+    -------
+    MracDesign
+
+    Raises
+    ------
+    LMIInfeasibleError
+        A vertex reference model is not Hurwitz (the message names the
+        vertex and its eigenvalue), or no common P exists.
+    LMIError
+        The solver failed, or the NumPy re-check rejected its answer.
+
+    Notes
+    -----
+    *P, eq. (23).*  Minimise ``t`` subject to ``I <= P <= t I`` and
+    ``He{P A_rm(θ_v)} + 2 α P <= 0`` at every vertex θ_v (so P has the
+    smallest condition number for the margin α).  For ``"affine"`` the
+    vertices are the four corners of ``(l, ρ) ∈ [l_min, l_max] x
+    [1/l_max, 1/l_min]`` with ``A_rm(l, ρ) = A_s(l, ρ) + B_s(ρ) K`` from the
+    affine map of :func:`servo_affine_terms`; since A_rm is affine in
+    ``(l, ρ)`` the vertex inequalities hold on the whole box, which contains
+    the curve ``ρ = 1/l``.  For ``"paper"`` only ``l_min`` and ``l_max``.
+    The result is re-checked with NumPy eigenvalues at the vertices and on
+    ``n_grid`` rope lengths.
+
+    *Theorem 2, eqs. (26)-(28).*  ``Ā(θ, φ)`` is multi-affine in
+    ``(l, ρ, φ1, φ2, φ3)`` (the products ``B_s(ρ) φ^T`` are affine in each
+    factor), so ``He{X Ā} < 0`` at the vertices of the θ polytope x Φ box
+    implies it on the whole box (a multi-affine function is a convex
+    combination of its vertex values), for arbitrarily time-varying θ, φ.
+    Two certificates are reported: (i) the vertex LMI with X free, solved
+    in the scaled coordinates ``blkdiag(I, Γ^{-1/2}) ζ`` with ``I <= X̂ <= tI``
+    and ``He{X Ā} + 2 β X <= 0``, ``β = min(α, σ)/2``; (ii) the structural
+    ``X = blkdiag(P, Γ^{-1})``, for which the cross terms cancel for every
+    θ and φ: ``He{X Ā} = blkdiag(He{P A_rm}, -2 σ Γ^{-1})``.  It needs
+    σ > 0 for strictness; with σ = 0, ``Ā`` is singular (its lower-left block
+    has rank one) and no X gives a strict inequality — the vertex LMI is
+    then skipped and (ii) holds only as ``<= 0`` (stability of e_t, not
+    exponential stability of ζ).
+
+    *Default Γ.*  With Ŵ frozen, ``s = e_t^T P B_s`` responds to a mismatch
+    ``W̃^T φ`` through ``G(s) = B_s^T P (sI - A_rm)^{-1} B_s``, which is
+    positive real because ``He{P A_rm} < 0``; its DC gain
+    ``g0 = B_s^T P (-A_rm)^{-1} B_s > 0`` (at mid l) sets the quasi-static
+    adaptation rate ``γ_j g0 c_j^2`` of a weight whose regressor has size
+    ``c_j``.  The default is ``γ_j = 1 / (τ_ad g0 c_j^2)`` with
+    ``c = (x_e_max/10, 1, v_max/4)`` — typical, not peak, sizes of φ in the
+    scenario — so that each weight would adapt with time constant τ_ad if
+    e_t were quasi-static.  It is not (the transfer is short, and the
+    integral action of K absorbs part of the friction), so τ_ad = 0.01 s was
+    calibrated with a linear-servo simulation (l = 0.4 m, smooth friction,
+    eq. (29) reference, LQR gain): Ŵ_2 then reaches 90 % of f_c/k_tj
+    0.16 s after slip onset, with no chattering beyond the φ2 sign switch
+    at velocity reversals (τ_ad = 0.1 s: Ŵ_2 only reaches 0.13 A).
+    Being normalised by g0, the rule does not depend on the scaling of P or
+    on K.  σ = 0.05 1/s is small against 1/τ_ad (relative bias ≈ σ τ_ad).
+    """
+    for attr in ("K", "params", "l_range", "polytope"):
+        if not hasattr(hinf, attr):
+            raise TypeError(
+                f"hinf must provide K, params, l_range and polytope (e.g. a HinfDesign); "
+                f"{type(hinf).__name__} has no attribute {attr!r}"
+            )
+    K = _check_K(hinf.K)
+    p = _check_params(params if params is not None else hinf.params)
+    l_range = _check_l_range(hinf.l_range)
+    polytope = hinf.polytope
+    if polytope not in ("affine", "paper"):
+        raise ValueError(f"hinf.polytope must be 'affine' or 'paper', got {polytope!r}")
+    sigma = DEFAULT_SIGMA if sigma is None else _positive(sigma, "sigma", allow_zero=True)
+    f_cv = _positive(f_cv, "f_cv")
+    sigma_e = _positive(sigma_e, "sigma_e", allow_zero=True)
+    proj_eps = _positive(proj_eps, "proj_eps")
+    bounds = _phi_bounds(phi_bounds)
+    n_grid = int(n_grid)
+    if n_grid < 2:
+        raise ValueError(f"n_grid must be >= 2, got {n_grid}")
+    W_max = 2.0 * float(np.linalg.norm(ideal_weights(p))) if W_max is None else _positive(W_max, "W_max")
+
+    terms = servo_affine_terms(p)
+    verts = theta_vertices(l_range, polytope)
+    models = _vertex_models(terms, K, verts)
+    absc = []
+    for (l, rho), (A, _) in zip(verts, models, strict=True):
+        ev = np.linalg.eigvals(A)
+        a = float(ev.real.max())
+        if not a < 0.0:
+            raise LMIInfeasibleError(
+                f"MRAC eq. (23): A_rm = A_s + B_s K is not Hurwitz at the vertex (l, 1/l) = ({l:g}, {rho:g}) "
+                f"of the {polytope!r} polytope (max Re λ = {a:.4g}); no P > 0 with He{{P A_rm}} < 0 exists. "
+                "Use a gain K that stabilises every vertex.",
+                problem="MRAC eq. (23)", status="vertex not Hurwitz", vertex=(float(l), float(rho)),
+            )
+        absc.append(-a)
+
+    # --- eq. (23) ---------------------------------------------------------
+    if decay is None:
+        alphas = [min(0.1, 0.2 * min(absc))]
+        alphas += [alphas[0] / 10, alphas[0] / 100]
+    else:
+        alphas = [_positive(decay, "decay", allow_zero=True)]
+    last: LMIError | None = None
+    for alpha in alphas:
+        try:
+            P, info = _solve_P(models, alpha, solver, polytope, verts)
+            break
+        except LMIInfeasibleError as exc:
+            last = exc
+    else:
+        raise LMIInfeasibleError(
+            f"MRAC eq. (23): no common P > 0 with He{{P A_rm}} + 2αP <= 0 at the {len(verts)} vertices "
+            f"(l, 1/l) = {[tuple(round(float(v), 4) for v in vt) for vt in verts]} of the {polytope!r} polytope "
+            f"for decay α in {alphas} (solver: {last.status if last else '?'}); every vertex is Hurwitz "
+            "but they share no quadratic Lyapunov function.",
+            problem="MRAC eq. (23)", status=last.status if last else "", solver=last.solver if last else "",
+        ) from last
+
+    # --- default Γ ----------------------------------------------------------
+    if Gamma is None:
+        tau = _positive(adaptation_time, "adaptation_time")
+        l_mid = 0.5 * (l_range[0] + l_range[1])
+        A_s, B_s = servo_matrices(p, l_mid)[:2]
+        A_mid = A_s + B_s @ K
+        g0 = float((B_s.T @ P @ np.linalg.solve(-A_mid, B_s))[0, 0])
+        if not g0 > 0.0:
+            raise LMIError(f"MRAC: DC gain B_s^T P (-A_rm)^-1 B_s = {g0:g} is not > 0; cannot size Γ")
+        c = np.array([bounds.x_e_max / 10.0, 1.0, bounds.v_max / 4.0])
+        g = 1.0 / (tau * g0 * c**2)
+        adaptation = tau
+    else:
+        g = _gamma_diag(Gamma)
+        adaptation = None
+
+    cert = _certify(K, p, l_range, polytope, P, g, sigma, bounds, alpha, n_grid, solver, theorem2_lmi,
+                    terms=terms, info_solver=info.solver)
+    design = MracDesign(
+        K=_readonly(K), params=p, l_range=l_range, polytope=polytope, P=_readonly(P),
+        Gamma=_readonly(np.diag(g)), sigma=sigma, f_cv=f_cv, sigma_e=sigma_e, W_max=W_max,
+        proj_eps=proj_eps, phi_bounds=bounds, adaptation_time=adaptation, certificate=cert,
+    )
+    _raise_if_failed(cert, polytope)
+    return design
+
+
+def _certify(K, p, l_range, polytope, P, g, sigma, bounds, alpha, n_grid, solver, theorem2_lmi, *,
+             terms=None, info_solver="") -> MracCertificate:
+    terms = servo_affine_terms(p) if terms is None else terms
+    verts = theta_vertices(l_range, polytope)
+    models = _vertex_models(terms, K, verts)
+    P = (np.asarray(P, dtype=float) + np.asarray(P, dtype=float).T) / 2
+    pv = np.array([max_eig(he(P @ A)) for A, _ in models])
+    grid = np.linspace(l_range[0], l_range[1], n_grid)
+    pg = np.empty(n_grid)
+    for i, l in enumerate(grid):
+        A, B = servo_matrices(p, l)[:2]
+        pg[i] = max_eig(he(P @ (A + B @ K)))
+    lam = np.linalg.eigvalsh(P)
+    p_cond = float(lam[-1] / lam[0]) if lam[0] > 0 else math.inf
+    phis = bounds.vertices()
+    Xs = np.zeros((8, 8))
+    Xs[:5, :5] = P
+    Xs[5:, 5:] = np.diag(1.0 / g)
+    abars = [_abar(A, B, P, g, sigma, phi) for A, B in models for phi in phis]
+    hs = [he(Xs @ Ab) for Ab in abars]
+    s_max = max(max_eig(H) for H in hs)
+    cross = max(float(np.abs(H[:5, 5:]).max()) for H in hs)
+    scale = max(float(np.abs(H).max()) for H in hs)
+    tol = 1e-10 * max(scale, 1.0)
+    strict = sigma > 0.0 and lam[0] > 0.0
+    # decay rate of V for the structural X: generalized eigenvalues of (-He{X Ā}, X)
+    if lam[0] > 0.0:
+        Li = np.linalg.inv(np.linalg.cholesky(Xs))
+        s_decay = min(float(np.linalg.eigvalsh(-Li @ H @ Li.T).min()) for H in hs)
+    else:
+        s_decay = math.nan
+    lmi_X = None
+    lmi_max = lmi_margin = lmi_decay = math.nan
+    if not theorem2_lmi:
+        status = "not requested"
+    elif sigma == 0.0:
+        status = ("not solved: with σ = 0, Ā has a zero eigenvalue for every φ (its lower-left block "
+                  "-Γ φ B_s^T P has rank one), so no X satisfies the strict inequality (28)")
+    elif lam[0] <= 0.0:
+        status = "not solved: P is not positive definite"
+    else:
+        # the user's solver (Clarabel by default); SCS as a fallback when it ends inaccurate
+        chain = [solver] if solver is not None else [None, "SCS"]
+        status = ""
+        for sv in chain:
+            try:
+                lmi_X, abars2, lmi_margin, xmax, info = _theorem2_lmi(models, P, g, sigma, phis, 2.0, sv)
+            except LMIInfeasibleError as exc:
+                status = f"failed: {exc}"
+                break
+            except (LMIError, ValueError) as exc:
+                status = (status + "; " if status else "") + f"failed: {exc}"
+                continue
+            lmi_max = _lmi_max(lmi_X, abars2)
+            lmi_decay = lmi_margin / xmax
+            status = "solved"
+            info_solver = info.solver
+            break
+    if cross > 1e3 * tol:
+        # the structural identity is exact algebra; a residual means a bug or an asymmetric P
+        s_max = max(s_max, cross)
+    return MracCertificate(
+        polytope=polytope, l_range=tuple(l_range), theta_vertices=_readonly(verts),
+        phi_vertices=_readonly(phis), decay=float(alpha), P_vertex_max_eig=_readonly(pv),
+        l_grid=_readonly(grid), P_grid_max_eig=_readonly(pg), P_cond=p_cond, lmi_status=status,
+        lmi_X=None if lmi_X is None else _readonly(lmi_X), lmi_max_eig=float(lmi_max),
+        lmi_margin=float(lmi_margin), lmi_decay=float(lmi_decay), struct_X=_readonly(Xs),
+        struct_max_eig=float(s_max), struct_cross_residual=cross, struct_decay=float(s_decay),
+        strict=bool(strict), tol=float(tol), solver=info_solver or str(solver or ""),
+    )
+
+
+def _raise_if_failed(cert: MracCertificate, polytope: str) -> None:
+    bad = np.flatnonzero(cert.P_vertex_max_eig >= 0.0)
+    if bad.size:
+        v = tuple(float(x) for x in cert.theta_vertices[bad[0]])
+        raise LMIError(
+            f"MRAC eq. (23) check failed: λmax(He{{P A_rm}}) = {cert.P_vertex_max_eig[bad[0]]:.4g} >= 0 at the "
+            f"vertex (l, 1/l) = {v}", problem="MRAC eq. (23)", status="check failed", vertex=v,
+        )
+    if not cert.grid_ok:
+        i = int(np.argmax(cert.P_grid_max_eig))
+        msg = (f"MRAC eq. (23) grid check failed: λmax(He{{P A_rm(l)}}) = {cert.P_grid_max_eig[i]:.4g} >= 0 at "
+               f"l = {cert.l_grid[i]:.4g} m")
+        if polytope == "affine":
+            raise LMIError(msg, problem="MRAC eq. (23)", status="check failed", vertex=float(cert.l_grid[i]))
+        import warnings
+
+        warnings.warn(msg + " (the 'paper' polytope does not cover the interior; use polytope='affine')",
+                      UserWarning, stacklevel=3)
+    if cert.struct_max_eig > cert.tol or (cert.strict and cert.struct_max_eig >= 0.0):
+        raise LMIError(
+            f"MRAC Theorem 2 check failed: structural max λmax(He{{X Ā}}) = {cert.struct_max_eig:.4g}",
+            problem="MRAC Theorem 2", status="check failed",
+        )
+    if cert.lmi_X is not None:
+        if not (cert.lmi_max_eig < 0.0 and min_eig(cert.lmi_X) > 0.0):
+            raise LMIError(
+                f"MRAC Theorem 2 vertex LMI: the solver's X fails the NumPy re-check "
+                f"(max λmax(He{{X Ā}}) = {cert.lmi_max_eig:.4g}, λmin(X) = {min_eig(cert.lmi_X):.4g})",
+                problem="MRAC Theorem 2", status="check failed",
+            )
+
+
+def check_certificate(
+    design: MracDesign,
+    *,
+    P: Any = None,
+    Gamma: Any = None,
+    sigma: float | None = None,
+    X: Any = None,
+    n_grid: int | None = None,
+) -> MracCertificate:
+    """Re-run the NumPy eigenvalue checks of a design, optionally with replaced matrices.
+
+    Parameters
+    ----------
+    design : MracDesign
+    P, Gamma, sigma : optional
+        Replace the design's values (e.g. a perturbed P) before checking.
+    X : (8, 8) array, optional
+        A Theorem 2 matrix to check at the θ x Φ vertices instead of the
+        design's vertex-LMI solution.
+    n_grid : int, optional
+        Grid size (default the design's).
+
+    Returns
+    -------
+    MracCertificate
+        The recomputed certificate (no LMI is solved).
+
+    Raises
+    ------
+    LMIError
+        With ``status="check failed"`` when ``P`` is not positive definite,
+        ``He{P A_rm} < 0`` fails at a vertex or on the grid, or the
+        Theorem 2 matrix fails at a θ x Φ vertex; the message names the
+        vertex or rope length.
+
+    Notes
+    -----
+    Independent of the solver: plain ``numpy.linalg.eigvalsh`` on
+    ``He{P A_rm}`` (eq. (23)) and ``He{X Ā(θ, φ)}`` (eq. (28)).
+    """
+    Pm = np.asarray(design.P if P is None else P, dtype=float)
+    if Pm.shape != (5, 5):
+        raise ValueError(f"P must be 5x5, got shape {Pm.shape}")
+    if not np.allclose(Pm, Pm.T, rtol=1e-10, atol=1e-12):
+        raise LMIError("MRAC check failed: P is not symmetric", problem="MRAC eq. (23)", status="check failed")
+    if min_eig(Pm) <= 0.0:
+        raise LMIError(f"MRAC check failed: P is not positive definite (λmin = {min_eig(Pm):.4g})",
+                       problem="MRAC eq. (23)", status="check failed")
+    g = design.gamma_s if Gamma is None else _gamma_diag(Gamma)
+    s = design.sigma if sigma is None else _positive(sigma, "sigma", allow_zero=True)
+    grid_n = design.certificate.l_grid.size if n_grid is None else int(n_grid)
+    cert = _certify(design.K, design.params, design.l_range, design.polytope, Pm, g, s, design.phi_bounds,
+                    design.certificate.decay, grid_n, None, False, info_solver="numpy")
+    # keep the design's vertex-LMI solution (or the given X) in the recheck
+    Xc = design.certificate.lmi_X if X is None else np.asarray(X, dtype=float)
+    if Xc is not None and (P is None or X is not None):
+        if Xc.shape != (8, 8):
+            raise ValueError(f"X must be 8x8, got shape {Xc.shape}")
+        models = _vertex_models(servo_affine_terms(design.params), design.K, cert.theta_vertices)
+        worst, where = -math.inf, None
+        for (l, rho), (A, B) in zip(cert.theta_vertices, models, strict=True):
+            for phi in cert.phi_vertices:
+                m = max_eig(he(Xc @ _abar(A, B, Pm, g, s, phi)))
+                if m > worst:
+                    worst, where = m, (float(l), float(rho), tuple(float(v) for v in phi))
+        if not (worst < 0.0 and min_eig(Xc) > 0.0):
+            raise LMIError(
+                f"MRAC Theorem 2 check failed: λmax(He{{X Ā}}) = {worst:.4g} at (l, ρ, φ) = {where}",
+                problem="MRAC Theorem 2", status="check failed", vertex=where,
+            )
+        cert = _replace(cert, lmi_X=_readonly(Xc), lmi_max_eig=float(worst), lmi_status="re-checked")
+    _raise_if_failed(cert, design.polytope)
+    return cert
+
+
+def _replace(cert: MracCertificate, **changes: Any) -> MracCertificate:
+    import dataclasses
+
+    return dataclasses.replace(cert, **changes)
+
+
+# ---------------------------------------------------------------------------
+# blocks
+# ---------------------------------------------------------------------------
+def _bad_l(name: str, l: float, t: float) -> ValueError:
+    return ValueError(
+        f"{name}: rope length input l = {l!r} m at t = {t!r} is invalid; it must be finite and > 0"
+    )
+
+
+def reference_model(design: Any, params: CraneParameters | None = None, name: str = "refmodel"
+                    ) -> ct.NonlinearIOSystem:
+    """Reference model (21) as a ``NonlinearIOSystem``.
+
+    Parameters
+    ----------
+    design : MracDesign or any object with ``K`` (1x5) and ``params``
+        Supplies the gain K of ``A_rm = A_s + B_s K``.
+    params : CraneParameters, optional
+        Default ``design.params``.
+    name : str
+        System name.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        Inputs ``r`` (servo reference [m]) and ``l`` (measured rope length
+        [m]); states and outputs ``x_r[0]..x_r[4]``.  It reads no block
+        parameters; ``refmodel_*`` keys and keys without a role prefix are
+        rejected.
+
+    Raises
+    ------
+    ValueError
+        At evaluation, when ``l`` is not finite and > 0.
+
+    Notes
+    -----
+    Eq. (21): ``x_r' = A_rm(l) x_r + B_rm r``, ``A_rm = A_s(l) + B_s(l) K``,
+    ``B_rm = e_5``, evaluated as ``equations.servo_rhs(P, l, x_r, K x_r, r)``
+    (the same scalar model as :func:`~crane_control.linear.servo_matrices`
+    and the fused kernel).  ``l`` is an input so the model follows the
+    hoisting rope (frozen-l model evaluated at the current l).
+    """
+    K = _check_K(getattr(design, "K", None))
+    p = _check_params(params if params is not None else getattr(design, "params", None))
+    Pk = eq.pack_parameters(p)
+    k0, k1, k2, k3, k4 = (float(v) for v in K[0])
+    checker = ParamChecker("refmodel_", (), name)
+    rhs = eq.servo_rhs
+    inf = math.inf
+
+    def updfcn(t, x, u, params):
+        checker(params)
+        l = u[1]
+        if not (0.0 < l < inf):
+            raise _bad_l(name, l, t)
+        x0, x1, x2, x3, x4 = x[0], x[1], x[2], x[3], x[4]
+        uc = k0 * x0 + k1 * x1 + k2 * x2 + k3 * x3 + k4 * x4
+        return np.array(rhs(Pk, l, x0, x1, x2, x3, x4, uc, u[0]))
+
+    sys = ct.nlsys(updfcn, None, name=name, inputs=["r", "l"], states=list(_REF_NAMES),
+                   outputs=list(_REF_NAMES), params={})
+    sys.K = K
+    sys.crane_params = p
+    return sys
+
+
+def _law(law: str) -> str:
+    if law not in ADAPTIVE_LAWS:
+        raise ValueError(f"unknown adaptive law {law!r}; valid laws are {list(ADAPTIVE_LAWS)}")
+    return law
+
+
+def adaptive_law(mrac: MracDesign, law: str = "sigma", name: str = "mrac") -> ct.NonlinearIOSystem:
+    """Adaptive law (22) and the adaptive signal (19) as a ``NonlinearIOSystem``.
+
+    Parameters
+    ----------
+    mrac : MracDesign
+        Supplies P, Γ, σ, f_cv (and σ_e, W_max, ε for the variants).
+    law : {"sigma", "emod", "projection"}
+        ``"sigma"``: σ-modification, the paper's eq. (22),
+        ``Ŵ' = -Γ φ s - σ Ŵ``.
+        ``"emod"``: e-modification, ``Ŵ' = -Γ (φ s + σ_e |s| Ŵ)``.
+        ``"projection"``: ``Ŵ' = Proj_Γ(Ŵ, -φ s)``, the smooth projection
+        onto ``||Ŵ|| <= W_max`` with tolerance ε.
+        Here ``s = e_t^T P B_s(l)``, ``e_t = x_r - x_s``.
+    name : str
+        System name.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        States ``W_hat[0]..W_hat[2]`` (Ŵ(0) = 0 unless ``X0`` says
+        otherwise); inputs ``x_s[0]..x_s[4]``, ``x_r[0]..x_r[4]``, ``l``;
+        outputs ``u_ad`` (= Ŵ^T φ(x_s) [A], to be subtracted from
+        ``K x_s``, eq. (18)) and ``W_hat[0]..W_hat[2]``.
+
+        Block parameters (defaults from ``mrac``): ``mrac_Gamma`` (scalar,
+        3-vector diagonal or diagonal 3x3, > 0), ``mrac_f_cv`` (> 0) and
+        ``mrac_sigma`` (>= 0, law "sigma"), ``mrac_sigma_e`` (>= 0, law
+        "emod"), ``mrac_W_max`` (> 0) and ``mrac_eps`` (> 0, law
+        "projection").  Other ``mrac_*`` keys (including those of another
+        law) and keys without a role prefix raise ``KeyError``.
+
+    Notes
+    -----
+    σ-modification: Ioannou & Kokotovic (1983), *Adaptive Systems with
+    Reduced Models*, Springer; paper eq. (22).  e-modification: Narendra &
+    Annaswamy (1987), IEEE TAC 32(2):134-145.  Projection: Lavretsky & Wise
+    (2013), *Robust and Adaptive Control*, Springer, sec. 11.4 (Γ-weighted
+    smooth projection with ``f(W) = ((1+ε)||W||^2 - W_max^2)/(ε W_max^2)``;
+    ``||Ŵ(t)|| <= W_max`` when ``||Ŵ(0)|| <= W_max``).  The right-hand sides
+    call the scalar functions of :mod:`crane_control.equations`
+    (``basis_functions``, ``tracking_signal``, ``adaptive_rate``,
+    ``emod_rate``, ``projection_rate``); ``P B_s`` is precomputed as
+    ``[b0 P[:,2], b0 P[:,3]]`` so that ``s`` costs ten multiplications.
+    """
+    law = _law(law)
+    for attr in ("P", "Gamma", "f_cv", "params"):
+        if not hasattr(mrac, attr):
+            raise TypeError(f"mrac must be a MracDesign; {type(mrac).__name__} has no attribute {attr!r}")
+    p = _check_params(mrac.params)
+    Pm = np.asarray(mrac.P, dtype=float)
+    if Pm.shape != (5, 5):
+        raise ValueError(f"mrac.P must be 5x5, got shape {Pm.shape}")
+    Pk = eq.pack_parameters(p)
+    b0 = eq.servo_input_gain(Pk)
+    k_tj = float(Pk[eq.P_KTJ])
+    PB = np.ascontiguousarray(b0 * Pm[:, 2:4].T)
+    defaults: dict[str, Any] = {
+        "mrac_Gamma": np.diag(np.asarray(mrac.Gamma, dtype=float)).copy()
+        if np.ndim(mrac.Gamma) == 2 else _gamma_diag(mrac.Gamma),
+        "mrac_f_cv": float(mrac.f_cv),
+    }
+    if law == "sigma":
+        defaults["mrac_sigma"] = float(mrac.sigma)
+    elif law == "emod":
+        defaults["mrac_sigma_e"] = float(getattr(mrac, "sigma_e", DEFAULT_SIGMA_E))
+    else:
+        defaults["mrac_W_max"] = float(mrac.W_max)
+        defaults["mrac_eps"] = float(getattr(mrac, "proj_eps", DEFAULT_PROJ_EPS))
+    keys = _LAW_KEYS[law]
+    checker = ParamChecker("mrac_", keys, name)
+
+    def parse(params: Mapping[str, Any]) -> tuple[float, ...]:
+        checker(params)
+        get = params.get if params else defaults.get
+        g = _gamma_diag(get("mrac_Gamma", defaults["mrac_Gamma"]), f"{name}: mrac_Gamma")
+        f = _positive(get("mrac_f_cv", defaults["mrac_f_cv"]), f"{name}: mrac_f_cv")
+        if law == "sigma":
+            extra = (_positive(get("mrac_sigma", defaults["mrac_sigma"]), f"{name}: mrac_sigma", allow_zero=True),)
+        elif law == "emod":
+            extra = (_positive(get("mrac_sigma_e", defaults["mrac_sigma_e"]), f"{name}: mrac_sigma_e",
+                               allow_zero=True),)
+        else:
+            extra = (_positive(get("mrac_W_max", defaults["mrac_W_max"]), f"{name}: mrac_W_max"),
+                     _positive(get("mrac_eps", defaults["mrac_eps"]), f"{name}: mrac_eps"))
+        return (float(g[0]), float(g[1]), float(g[2]), f) + extra
+
+    parse(defaults)  # validate the defaults now
+    cache: dict[str, Any] = {"params": None, "vals": None}
+
+    def settings(params):
+        if params is not cache["params"] or cache["vals"] is None:
+            cache["vals"] = parse(params)
+            cache["params"] = params
+        return cache["vals"]
+
+    basis = eq.basis_functions
+    track = eq.tracking_signal
+    inf = math.inf
+
+    def error_signal(t, u):
+        l = u[10]
+        if not (0.0 < l < inf):
+            raise _bad_l(name, l, t)
+        return track(PB, l, u[5] - u[0], u[6] - u[1], u[7] - u[2], u[8] - u[3], u[9] - u[4])
+
+    if law == "sigma":
+        rate = eq.adaptive_rate
+
+        def updfcn(t, x, u, params):
+            g1, g2, g3, f, a = settings(params)
+            s = error_signal(t, u)
+            f1, f2, f3 = basis(f, k_tj, u[4], u[2])
+            return np.array(rate(g1, g2, g3, a, f1, f2, f3, s, x[0], x[1], x[2]))
+    elif law == "emod":
+        rate = eq.emod_rate
+
+        def updfcn(t, x, u, params):
+            g1, g2, g3, f, a = settings(params)
+            s = error_signal(t, u)
+            f1, f2, f3 = basis(f, k_tj, u[4], u[2])
+            return np.array(rate(g1, g2, g3, a, f1, f2, f3, s, x[0], x[1], x[2]))
+    else:
+        rate = eq.projection_rate
+
+        def updfcn(t, x, u, params):
+            g1, g2, g3, f, wm, ep = settings(params)
+            s = error_signal(t, u)
+            f1, f2, f3 = basis(f, k_tj, u[4], u[2])
+            return np.array(rate(g1, g2, g3, wm, ep, f1, f2, f3, s, x[0], x[1], x[2]))
+
+    def outfcn(t, x, u, params):
+        f = settings(params)[3]
+        f1, f2, f3 = basis(f, k_tj, u[4], u[2])
+        return np.array([x[0] * f1 + x[1] * f2 + x[2] * f3, x[0], x[1], x[2]])
+
+    sys = ct.nlsys(
+        updfcn, outfcn, name=name, states=list(_W_NAMES),
+        inputs=list(_SERVO_NAMES) + list(_REF_NAMES) + ["l"], outputs=["u_ad"] + list(_W_NAMES),
+        params=defaults,
+    )
+    sys.law = law
+    sys.PB = PB
+    sys.crane_params = p
+    return sys

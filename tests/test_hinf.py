@@ -1,0 +1,306 @@
+"""Tests of the robust H∞ servo design (Theorem 1) and its certificate."""
+
+from __future__ import annotations
+
+import warnings
+
+import control as ct
+import numpy as np
+import pytest
+
+from crane_control.hinf import (
+    HinfDesign,
+    HinfLimits,
+    _crane_scaling,
+    _servo_matrices_theta,
+    check_certificate,
+    default_weights,
+    design_hinf,
+    hinf_lmi_state_feedback,
+    hinf_riccati_infimum,
+    polytope_vertices,
+)
+from crane_control.linear import servo_matrices
+from crane_control.lmi import LMIError, LMIInfeasibleError
+from crane_control.parameters import CraneParameters
+
+
+@pytest.fixture(scope="module")
+def design() -> HinfDesign:
+    return design_hinf()
+
+
+@pytest.fixture(scope="module")
+def paper_design() -> HinfDesign:
+    return design_hinf(polytope="paper")
+
+
+@pytest.fixture(scope="module")
+def runaway() -> HinfDesign:
+    return design_hinf(limits=None, polytope="paper", grid=40)
+
+
+# -- the affine map -------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("l", [0.05, 0.1, 0.37, 0.7, 3.0])
+def test_affine_map_equals_servo_matrices_on_curve(l):
+    p = CraneParameters().replace(m_p=0.7)
+    A, B, Be = _servo_matrices_theta(p, l, 1.0 / l)
+    A0, B0, Be0, _ = servo_matrices(p, l)
+    np.testing.assert_allclose(A, A0, rtol=1e-14, atol=1e-14)
+    np.testing.assert_allclose(B, B0, rtol=1e-14)
+    np.testing.assert_allclose(Be, Be0, rtol=1e-14)
+
+
+def test_affine_map_is_affine_and_box_contains_curve():
+    p = CraneParameters()
+    verts = polytope_vertices((0.1, 0.7), "affine")
+    assert len(verts) == 4 and len(polytope_vertices((0.1, 0.7), "paper")) == 2
+    # the midpoint of the map is the map of the midpoint
+    a = np.array(verts[0])
+    b = np.array(verts[3])
+    m = 0.5 * (a + b)
+    mid = [0.5 * (x + y) for x, y in zip(_servo_matrices_theta(p, *a), _servo_matrices_theta(p, *b),
+                                         strict=True)]
+    for x, y in zip(mid, _servo_matrices_theta(p, *m), strict=True):
+        np.testing.assert_allclose(x, y, rtol=1e-13, atol=1e-13)
+    t1 = [v[0] for v in verts]
+    t2 = [v[1] for v in verts]
+    for l in np.linspace(0.1, 0.7, 50):
+        assert min(t1) <= l <= max(t1) and min(t2) <= 1 / l <= max(t2) * (1 + 1e-15)
+
+
+# -- Riccati vs LMI ---------------------------------------------------------------------------
+
+TEXTBOOK = dict(
+    A=np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [-1.0, -2.0, -0.5]]),
+    B1=np.array([[1.0], [0.0], [0.0]]),  # unmatched: enters the first integrator
+    B2=np.array([[0.0], [0.0], [1.0]]),
+    C1=np.array([[1.0, 0.0, 0.0], [0.0, 0.3, 0.0], [0.0, 0.0, 0.0]]),
+    D12=np.array([[0.0], [0.0], [1.0]]),
+)
+
+
+def test_riccati_textbook_against_closed_loop_norm():
+    r = hinf_riccati_infimum(**TEXTBOOK)
+    assert r.gamma_low < r.gamma <= r.gamma_low * (1 + 1e-6)
+    # independent: the Riccati gain achieves (just about) its gamma, by python-control
+    A, B1, B2, C1, D12 = (TEXTBOOK[k] for k in ("A", "B1", "B2", "C1", "D12"))
+    cl = ct.ss(A + B2 @ r.K, B1, C1 + D12 @ r.K, 0)
+    assert ct.linfnorm(cl)[0] <= r.gamma * (1 + 1e-4)
+    assert np.linalg.norm(r.K) < 1e3  # regular problem: finite optimal gain
+
+
+def test_lmi_equals_riccati_textbook_and_limits_never_below():
+    r = hinf_riccati_infimum(**TEXTBOOK)
+    t = TEXTBOOK
+    lmi = hinf_lmi_state_feedback([(t["A"], t["B2"], t["B1"])], t["C1"], t["D12"])
+    assert abs(lmi.gamma - r.gamma) <= 0.01 * r.gamma
+    lim = hinf_lmi_state_feedback([(t["A"], t["B2"], t["B1"])], t["C1"], t["D12"],
+                                  limits=HinfLimits(decay_rate=1.0, cone_angle=45.0, max_pole_speed=10.0))
+    assert lim.gamma >= r.gamma * (1 - 1e-6)
+    assert lim.gamma > lmi.gamma
+
+
+@pytest.mark.parametrize("l", [0.1, 0.4, 0.7])
+def test_lmi_equals_riccati_on_the_crane_single_vertex(l):
+    p = CraneParameters()
+    Cz, Dz = default_weights(p)
+    A, B, Be = _servo_matrices_theta(p, l, 1 / l)
+    r = hinf_riccati_infimum(A, Be, B, Cz, Dz)
+    sc = _crane_scaling(p, (0.1, 0.7), Cz, Dz)
+    lmi = hinf_lmi_state_feedback([(A, B, Be)], Cz, Dz, scaling=sc)
+    assert abs(lmi.gamma - r.gamma) <= 0.01 * r.gamma
+    # matched friction: the infimum is ||Dz|| / k_tj
+    assert r.gamma == pytest.approx(np.linalg.norm(Dz) / p.k_tj, rel=1e-3)
+    lim = hinf_lmi_state_feedback([(A, B, Be)], Cz, Dz, scaling=sc, limits=HinfLimits())
+    assert lim.gamma >= r.gamma * (1 - 1e-6)
+
+
+def test_riccati_handles_cross_terms():
+    # z = C1 x + D12 u with C1^T D12 != 0 is equivalent to a change of input u = v - R^-1 D12^T C1 x
+    t = dict(TEXTBOOK)
+    C1 = t["C1"].copy()
+    C1[2] = [0.4, 0.0, 0.2]
+    r = hinf_riccati_infimum(t["A"], t["B1"], t["B2"], C1, t["D12"])
+    cl = ct.ss(t["A"] + t["B2"] @ r.K, t["B1"], C1 + t["D12"] @ r.K, 0)
+    assert ct.linfnorm(cl)[0] <= r.gamma * (1 + 1e-4)
+    lmi = hinf_lmi_state_feedback([(t["A"], t["B2"], t["B1"])], C1, t["D12"])
+    assert abs(lmi.gamma - r.gamma) <= 0.01 * r.gamma
+
+
+# -- the default design -----------------------------------------------------------------------
+
+
+def test_default_design_is_certified(design):
+    c = design.certificate
+    assert design.K.shape == (1, 5) and np.isfinite(design.gamma)
+    assert c.passed and c.vertices_ok and c.x_min_eig > 0
+    assert all(v < 0 for v in c.vertex_max_eig)
+    assert c.grid_l.size == 200 and c.grid_ok
+    assert "EVERY frozen rope length" in c.proves
+
+
+def test_default_grid_independently(design):
+    """python-control norms and poles at lengths off the certificate grid."""
+    for l in np.linspace(0.1, 0.7, 23) + 0.0013 * np.sin(np.arange(23)):
+        l = float(np.clip(l, 0.1, 0.7))
+        A, B, Be, _ = servo_matrices(design.params, l)
+        Acl = A + B @ design.K
+        ev = np.linalg.eigvals(Acl)
+        assert design.limits.region_contains(ev)
+        sys = ct.ss(Acl, Be, design.Cz + design.Dz @ design.K, 0)
+        assert ct.system_norm(sys, p="inf") <= design.gamma * (1 + 1e-6)
+
+
+def test_default_design_is_moderate(design):
+    """The documented choice: moderate gain, damped poles, small currents (see design_hinf Notes)."""
+    assert np.linalg.norm(design.K) < 50
+    assert design.K.ravel() == pytest.approx([-4.686, -6.070, -3.660, -0.9446, 2.510], rel=0.05)
+    from crane_control.analysis import frozen_tracking
+
+    for l in (0.2, 0.4, 0.6):
+        resp = frozen_tracking(design, l)
+        peak = np.max(np.abs(resp.outputs[1]))
+        assert 0.05 < peak < 4.0
+        assert resp.outputs[0][-1] == pytest.approx(0.6, abs=2e-3)
+
+
+def test_paper_polytope_grid_pinned(paper_design):
+    c = paper_design.certificate
+    assert c.passed
+    assert "ONLY" in c.proves
+    # pinned for the defaults: the grid stays below the two-vertex bound, by a wide margin
+    assert c.grid_ok
+    assert 0.05 < c.worst_norm / paper_design.gamma < 0.5
+    assert paper_design.gamma == pytest.approx(61.1, rel=0.05)
+    assert c.worst_l == pytest.approx(0.1, abs=0.02)
+
+
+def test_runaway_without_limits(runaway, design):
+    """Matched friction: gamma's infimum ||Dz||/k_tj is approached only with a huge gain."""
+    p = runaway.params
+    assert np.linalg.norm(runaway.K) > 1e5
+    assert runaway.certificate.passed
+    # the frozen norms approach ||Dz|| / k_tj, far below the moderate design's
+    assert runaway.certificate.worst_norm == pytest.approx(np.linalg.norm(runaway.Dz) / p.k_tj, rel=0.05)
+    assert runaway.gamma < design.gamma
+
+
+# -- certificate checking ---------------------------------------------------------------------
+
+
+def test_check_certificate_reproduces(design):
+    c = check_certificate(design, grid=False)
+    assert c.passed
+    np.testing.assert_allclose(c.vertex_max_eig, design.certificate.vertex_max_eig, rtol=1e-6, atol=1e-12)
+
+
+@pytest.mark.parametrize("factor", [1.02, 0.98])
+def test_check_certificate_fails_for_perturbed_K(design, factor):
+    K = design.K.copy()
+    K[0, 4] *= factor
+    assert not check_certificate(design, K=K, grid=False).passed
+
+
+def test_check_certificate_fails_for_perturbed_X(design):
+    rng = np.random.default_rng(0)
+    E = rng.standard_normal((5, 5))
+    X = design.X + 0.02 * np.linalg.norm(design.X) * (E + E.T) / 2
+    assert not check_certificate(design, X=X, grid=False).passed
+    assert not check_certificate(design, gamma=0.9 * design.gamma, grid=False).passed
+
+
+def test_reports(design):
+    s = design.summary()
+    assert "PASSED" in s and "gamma_inf" in s
+    h = design._repr_html_()
+    assert "<table>" in h
+    bad = check_certificate(design, K=1.1 * design.K, grid=False)
+    assert "FAILED" in str(bad) and "NOTHING" in bad.proves
+
+
+def test_closed_loop_signals(design):
+    sys = design.closed_loop(0.4)
+    assert sys.input_labels == ["w"]
+    assert sys.output_labels == ["z[0]", "z[1]", "z[2]", "z[3]"]
+    assert sys.state_labels[0] == "xi"
+    np.testing.assert_allclose(np.sort_complex(sys.poles()), np.sort_complex(design.poles(0.4)))
+
+
+# -- far-away cranes ---------------------------------------------------------------------------
+
+FAR = [
+    ("big", CraneParameters().scaled(mass=1000, length=10), (1.0, 7.0)),
+    ("light", CraneParameters().replace(m_p=0.01), (0.1, 0.7)),
+    ("narrow", CraneParameters(), (0.39, 0.41)),
+    ("wide", CraneParameters(), (0.05, 3.0)),
+]
+
+
+@pytest.mark.parametrize("limits", ["default", None])
+@pytest.mark.parametrize(("name", "params", "l_range"), FAR, ids=[f[0] for f in FAR])
+def test_far_cranes_design_or_raise(name, params, l_range, limits):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        try:
+            d = design_hinf(params, l_range, limits=limits, grid=40)
+        except LMIInfeasibleError as exc:
+            assert "vertex" in str(exc)
+            return
+    c = d.certificate
+    assert c.passed and c.grid_ok
+    assert np.all(np.isfinite(d.K))
+
+
+def test_big_crane_without_limits_scales():
+    """A 1000x heavier, 10x larger crane: the unlimited design still solves and certifies."""
+    d = design_hinf(CraneParameters().scaled(mass=1000, length=10), (1.0, 7.0), limits=None, grid=20)
+    assert d.certificate.passed and d.certificate.grid_ok
+
+
+@pytest.mark.slow
+def test_scs_designs_or_raises():
+    try:
+        d = design_hinf(solver="SCS", grid=10)
+    except LMIError as exc:
+        assert exc.solver == "SCS" and exc.status
+    else:
+        assert d.certificate.passed
+
+
+def test_infeasible_names_the_problem():
+    with pytest.raises(LMIInfeasibleError, match="vertex") as info:
+        design_hinf(limits=HinfLimits(decay_rate=5.0, cone_angle=30.0, max_pole_speed=6.0), grid=False)
+    assert info.value.status
+
+
+# -- bad input ---------------------------------------------------------------------------------
+
+
+def test_bad_inputs():
+    Cz, Dz = default_weights()
+    with pytest.raises(ValueError, match=r"Cz has shape \(4, 4\)"):
+        design_hinf(Cz=Cz[:, :4], Dz=Dz)
+    with pytest.raises(ValueError, match=r"Dz has shape"):
+        design_hinf(Cz=Cz, Dz=np.ones((3, 1)))
+    with pytest.raises(ValueError, match="both Cz and Dz"):
+        design_hinf(Cz=Cz)
+    with pytest.raises(ValueError, match="Dz is zero"):
+        design_hinf(Cz=Cz, Dz=np.zeros((4, 1)))
+    for bad in [(0.7, 0.1), (-0.1, 0.7), (0.0, 0.7), (0.4, 0.4), (0.1, float("inf"))]:
+        with pytest.raises(ValueError, match="l_range"):
+            design_hinf(l_range=bad)
+    with pytest.raises(ValueError, match="l_range"):
+        design_hinf(l_range=0.4)
+    with pytest.raises(ValueError, match=r"polytope = 'box' is unknown; valid polytopes: \['affine', 'paper'\]"):
+        design_hinf(polytope="box")
+    with pytest.raises(ValueError, match="solver 'NOPE' is not available"):
+        design_hinf(solver="NOPE")
+    with pytest.raises(ValueError, match="cone_angle"):
+        HinfLimits(cone_angle=95.0)
+    with pytest.raises(ValueError, match="decay_rate"):
+        HinfLimits(decay_rate=-1.0)
+    with pytest.raises(ValueError, match="margin"):
+        design_hinf(margin=-1.0)

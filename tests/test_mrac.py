@@ -1,0 +1,373 @@
+"""Tests of crane_control.mrac: MRAC with σ-modification, eqs. (17)-(28)."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import control as ct
+import numpy as np
+import pytest
+
+from crane_control import equations as eq
+from crane_control import mrac
+from crane_control.linear import servo_matrices
+from crane_control.lmi import LMIError, LMIInfeasibleError
+from crane_control.parameters import CraneParameters
+
+P0 = CraneParameters()
+L_RANGE = (0.1, 0.7)
+
+
+def _stabilising_gain(p=P0):
+    A, B, _, _ = servo_matrices(p, 0.1)
+    K, _, _ = ct.lqr(A, B, np.diag([10.0, 10.0, 1.0, 1.0, 100.0]), 1.0)
+    return -np.asarray(K)
+
+
+def _manual_servo(p, l, rho):
+    """A_s, B_s at (l, ρ) written out independently from the physical parameters (eq. (9)-(10))."""
+    dm = p.m_j - p.m_p
+    A = np.zeros((5, 5))
+    A[0, 2] = A[1, 3] = 1.0
+    A[2, 1] = -p.m_p * p.g / dm
+    A[3, 1] = -p.m_j * p.g / dm * rho
+    A[4, 0] = -1.0
+    A[4, 1] = l
+    B = p.k_tj / dm * np.array([[0.0], [0.0], [1.0], [rho], [0.0]])
+    return A, B
+
+
+@pytest.fixture(scope="module")
+def hinf_like():
+    K = _stabilising_gain()
+    # independent check that the gain stabilises every vertex and a grid
+    for l in np.linspace(*L_RANGE, 61):
+        A, B, _, _ = servo_matrices(P0, l)
+        assert np.linalg.eigvals(A + B @ K).real.max() < 0
+    return SimpleNamespace(K=K, params=P0, l_range=L_RANGE, polytope="affine")
+
+
+@pytest.fixture(scope="module")
+def design(hinf_like):
+    return mrac.design_mrac(hinf_like)
+
+
+# --- basis functions, affine map ------------------------------------------------
+def test_basis_functions_arrays():
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=(5, 7)) * 0.1
+    phi = mrac.basis_functions(x, f_cv=30.0)
+    ref = np.array([-np.abs(x[4]) * np.tanh(30.0 * P0.k_tj * x[4]), -np.tanh(30.0 * x[2]), -x[2]])
+    np.testing.assert_allclose(phi, ref, rtol=1e-13, atol=1e-15)
+    np.testing.assert_allclose(mrac.basis_functions(x[:, 3], 30.0), ref[:, 3])
+    W = np.array([0.1, 0.8, 2.2])
+    np.testing.assert_allclose(mrac.adaptive_signal(W, x, 30.0), W @ ref)
+    with pytest.raises(ValueError, match="5 rows"):
+        mrac.basis_functions(np.zeros(4))
+
+
+def test_ideal_weights():
+    np.testing.assert_allclose(mrac.ideal_weights(P0), [0.0, 2.2 / P0.k_tj, 6.2 / P0.k_tj])
+    assert abs(mrac.ideal_weights()[1] - 0.79) < 0.01
+
+
+def test_affine_terms_match_independent_model():
+    terms = mrac.servo_affine_terms(P0)
+    rng = np.random.default_rng(1)
+    for l, rho in rng.uniform([0.05, 0.5], [1.0, 20.0], size=(5, 2)):
+        A = terms["A"][0] + l * terms["A"][1] + rho * terms["A"][2]
+        B = terms["B"][0] + l * terms["B"][1] + rho * terms["B"][2]
+        Am, Bm = _manual_servo(P0, l, rho)
+        np.testing.assert_allclose(A, Am, atol=1e-10)
+        np.testing.assert_allclose(B, Bm, atol=1e-10)
+    v = mrac.theta_vertices(L_RANGE, "affine")
+    expect = {(0.1, 1 / 0.7), (0.1, 10.0), (0.7, 1 / 0.7), (0.7, 10.0)}
+    assert {tuple(np.round(x, 6)) for x in v} == {tuple(np.round(x, 6)) for x in expect}
+    assert len(mrac.theta_vertices(L_RANGE, "paper")) == 2
+
+
+# --- blocks against eqs. (21), (22) --------------------------------------------
+def test_reference_model_dynamics_eq21(design):
+    ref = mrac.reference_model(design)
+    assert ref.input_labels == ["r", "l"]
+    assert ref.state_labels == [f"x_r[{i}]" for i in range(5)]
+    assert ref.output_labels == [f"x_r[{i}]" for i in range(5)]
+    rng = np.random.default_rng(2)
+    K = np.asarray(design.K)
+    for _ in range(5):
+        x = rng.normal(size=5)
+        r, l = rng.normal(), rng.uniform(0.1, 0.7)
+        A_s, B_s, _, _ = servo_matrices(P0, l)
+        expect = (A_s + B_s @ K) @ x + np.array([0, 0, 0, 0, 1.0]) * r
+        np.testing.assert_allclose(ref.dynamics(0.0, x, [r, l]), expect, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(ref.output(0.0, x, [r, l]), x)
+    for bad in (0.0, -0.2, np.inf, np.nan):
+        with pytest.raises(ValueError, match="rope length"):
+            ref.dynamics(0.0, np.zeros(5), [0.0, bad])
+    with pytest.raises(KeyError):
+        ref.dynamics(0.0, np.zeros(5), [0.0, 0.3], {"refmodel_bogus": 1})
+
+
+def _numpy_rates(design, law, x, u, params=None):
+    params = params or {}
+    g = np.asarray(params.get("mrac_Gamma", design.gamma_s), dtype=float)
+    f_cv = params.get("mrac_f_cv", design.f_cv)
+    x_s, x_r, l = u[:5], u[5:10], u[10]
+    _, B_s, _, _ = servo_matrices(P0, l)
+    s = float((x_r - x_s) @ np.asarray(design.P) @ B_s[:, 0])
+    phi = np.array([-abs(x_s[4]) * np.tanh(f_cv * P0.k_tj * x_s[4]), -np.tanh(f_cv * x_s[2]), -x_s[2]])
+    if law == "sigma":
+        return -g * phi * s - params.get("mrac_sigma", design.sigma) * x, phi
+    if law == "emod":
+        return -g * (phi * s + params.get("mrac_sigma_e", design.sigma_e) * abs(s) * x), phi
+    y = -phi * s
+    wm, ep = params.get("mrac_W_max", design.W_max), params.get("mrac_eps", design.proj_eps)
+    f = ((1 + ep) * x @ x - wm**2) / (ep * wm**2)
+    gy = g * y
+    if f > 0 and x @ gy > 0:
+        return gy - f * (g * x) * (x @ gy) / (x @ (g * x)), phi
+    return gy, phi
+
+
+@pytest.mark.parametrize("law", mrac.ADAPTIVE_LAWS)
+def test_adaptive_law_dynamics_eq22(design, law):
+    sys = mrac.adaptive_law(design, law=law)
+    assert sys.state_labels == [f"W_hat[{i}]" for i in range(3)]
+    assert sys.output_labels == ["u_ad"] + [f"W_hat[{i}]" for i in range(3)]
+    assert sys.input_labels == [f"x_s[{i}]" for i in range(5)] + [f"x_r[{i}]" for i in range(5)] + ["l"]
+    rng = np.random.default_rng(3)
+    for k in range(8):
+        x = rng.normal(size=3) * (3.0 if k % 2 else 0.5)  # inside and outside the projection ball
+        u = np.concatenate([rng.normal(size=10) * 0.2, [rng.uniform(0.1, 0.7)]])
+        if law == "projection" and k % 2:
+            x *= design.W_max / np.linalg.norm(x) * 0.99  # inside the ball, f > 0
+        expect, phi = _numpy_rates(design, law, x, u)
+        np.testing.assert_allclose(sys.dynamics(0.0, x, u), expect, rtol=1e-11, atol=1e-12)
+        np.testing.assert_allclose(sys.output(0.0, x, u), np.concatenate([[x @ phi], x]), rtol=1e-12)
+    # parameters override the design's defaults
+    prm = {"mrac_Gamma": [1.0, 2.0, 3.0], "mrac_f_cv": 7.0, "crane_mode": None,
+           {"sigma": "mrac_sigma", "emod": "mrac_sigma_e", "projection": "mrac_eps"}[law]: 0.3}
+    x, u = rng.normal(size=3), np.concatenate([rng.normal(size=10), [0.3]])
+    expect, _ = _numpy_rates(design, law, x, u, prm)
+    np.testing.assert_allclose(sys.dynamics(0.0, x, u, prm), expect, rtol=1e-11, atol=1e-12)
+
+
+def test_adaptive_law_parameter_errors(design):
+    sys = mrac.adaptive_law(design)
+    x, u = np.zeros(3), np.concatenate([np.zeros(10), [0.3]])
+    with pytest.raises(KeyError, match="mrac_gamma"):
+        sys.dynamics(0.0, x, u, {"mrac_gamma": 1.0})
+    with pytest.raises(KeyError, match="mrac_W_max"):  # a parameter of another law
+        sys.dynamics(0.0, x, u, {"mrac_W_max": 1.0})
+    with pytest.raises(KeyError, match="sigma"):  # no role prefix
+        sys.dynamics(0.0, x, u, {"sigma": 1.0})
+    sys.dynamics(0.0, x, u, {"crane_mode": None, "hinf_foo": 1})  # other roles are ignored
+    with pytest.raises(ValueError, match="positive definite"):
+        sys.dynamics(0.0, x, u, {"mrac_Gamma": [1.0, -1.0, 1.0]})
+    with pytest.raises(ValueError, match="mrac_sigma"):
+        sys.dynamics(0.0, x, u, {"mrac_sigma": -0.1})
+    with pytest.raises(ValueError, match="rope length"):
+        sys.dynamics(0.0, x, np.concatenate([np.zeros(10), [0.0]]))
+    with pytest.raises(ValueError, match="unknown adaptive law"):
+        mrac.adaptive_law(design, law="sigma-mod")
+
+
+# --- eq. (23) and Theorem 2 ------------------------------------------------------
+def test_P_lmi_vertices_and_dense_grid(design):
+    P = np.asarray(design.P)
+    K = np.asarray(design.K)
+    assert np.linalg.eigvalsh(P).min() > 0
+    lo, hi = L_RANGE
+    for l in (lo, hi):
+        for rho in (1 / hi, 1 / lo):
+            A, B = _manual_servo(P0, l, rho)
+            M = P @ (A + B @ K)
+            assert np.linalg.eigvalsh(M + M.T).max() < 0
+    for l in np.linspace(lo, hi, 2001):
+        A, B = _manual_servo(P0, l, 1 / l)
+        M = P @ (A + B @ K)
+        assert np.linalg.eigvalsh(M + M.T).max() < 0
+    cert = design.certificate
+    assert cert.ok and cert.grid_ok
+    print(f"\ncond(P) = {cert.P_cond:.3g}, decay α = {cert.decay:.3g}, "
+          f"max vertex λ = {cert.P_vertex_max_eig.max():.3g}, grid λ = {cert.P_grid_max_eig.max():.3g}")
+
+
+def _abar_np(A, B, P, g, sigma, phi):
+    return np.block([[A, B @ phi[None, :]], [-np.outer(g * phi, B[:, 0] @ P), -sigma * np.eye(3)]])
+
+
+def test_theorem2_certificates(design):
+    cert = design.certificate
+    P, g, s, K = np.asarray(design.P), design.gamma_s, design.sigma, np.asarray(design.K)
+    assert cert.lmi_X is not None, cert.lmi_status
+    Xs = np.block([[P, np.zeros((5, 3))], [np.zeros((3, 5)), np.diag(1 / g)]])
+    np.testing.assert_allclose(cert.struct_X, Xs)
+    lo, hi = L_RANGE
+    worst = {"lmi": -np.inf, "struct": -np.inf}
+    box = design.phi_bounds.box()
+    for l in (lo, hi):
+        for rho in (1 / hi, 1 / lo):
+            A, B = _manual_servo(P0, l, rho)
+            for phi in design.phi_bounds.vertices():
+                Ab = _abar_np(A + B @ K, B, P, g, s, phi)
+                for key, X in (("lmi", cert.lmi_X), ("struct", Xs)):
+                    H = X @ Ab + (X @ Ab).T
+                    worst[key] = max(worst[key], np.linalg.eigvalsh(H).max())
+                H = Xs @ Ab + (Xs @ Ab).T
+                np.testing.assert_allclose(H[:5, 5:], 0, atol=1e-9)  # cross terms cancel
+    assert worst["lmi"] < 0 and worst["struct"] < 0
+    np.testing.assert_allclose(worst["struct"], max(cert.P_vertex_max_eig.max(), -2 * s / g.max()), rtol=1e-6)
+    # multi-affine: interior points of θ x Φ are implied
+    rng = np.random.default_rng(4)
+    for _ in range(50):
+        l, rho = rng.uniform([lo, 1 / hi], [hi, 1 / lo])
+        phi = rng.uniform(box[:, 0], box[:, 1])
+        A, B = _manual_servo(P0, l, rho)
+        H = cert.lmi_X @ _abar_np(A + B @ K, B, P, g, s, phi)
+        assert np.linalg.eigvalsh(H + H.T).max() < 0
+    print(f"\nTheorem 2: vertex LMI max λ = {worst['lmi']:.3g} (decay {cert.lmi_decay:.3g}), "
+          f"structural max λ = {worst['struct']:.3g} (decay {cert.struct_decay:.3g})")
+    assert "CERTIFIED" in str(cert) and "<pre>" in cert._repr_html_()
+
+
+def test_check_certificate_fails_for_perturbed_P(design):
+    design.check_certificate()  # passes as designed
+    P = np.asarray(design.P)
+    bad = P.copy()
+    bad[2, 4] = bad[4, 2] = P[2, 4] + 0.5 * np.sqrt(P[2, 2] * P[4, 4])
+    with pytest.raises(LMIError, match="check failed"):
+        mrac.check_certificate(design, P=bad)
+    with pytest.raises(LMIError, match="positive definite"):
+        mrac.check_certificate(design, P=P - 2 * np.eye(5) * np.linalg.eigvalsh(P).min())
+    X = np.array(design.certificate.lmi_X)
+    X[0, 5] = X[5, 0] = X[0, 5] + 0.2 * np.sqrt(X[0, 0] * X[5, 5])
+    with pytest.raises(LMIError, match="Theorem 2"):
+        mrac.check_certificate(design, X=X)
+
+
+def test_sigma_zero_only_semidefinite(hinf_like):
+    d = mrac.design_mrac(hinf_like, sigma=0.0)
+    c = d.certificate
+    assert not c.strict and not c.ok and c.lmi_X is None and "σ = 0" in c.lmi_status
+    assert abs(c.struct_max_eig) <= c.tol
+    assert "SEMIdefinite" in c.summary()
+
+
+def test_paper_polytope(hinf_like):
+    d = mrac.design_mrac(SimpleNamespace(**{**vars(hinf_like), "polytope": "paper"}), theorem2_lmi=False)
+    assert len(d.certificate.theta_vertices) == 2 and "NOT a proof" in d.certificate.summary()
+
+
+def test_design_errors(hinf_like):
+    with pytest.raises(ValueError, match="positive definite"):
+        mrac.design_mrac(hinf_like, Gamma=[1.0, 0.0, 1.0])
+    with pytest.raises(ValueError, match="diagonal"):
+        mrac.design_mrac(hinf_like, Gamma=np.ones((3, 3)))
+    with pytest.raises(ValueError, match="sigma"):
+        mrac.design_mrac(hinf_like, sigma=-0.01)
+    with pytest.raises(ValueError, match=r"shape \(1, 5\)"):
+        mrac.design_mrac(SimpleNamespace(**{**vars(hinf_like), "K": np.ones((1, 4))}))
+    with pytest.raises(TypeError, match="l_range"):
+        mrac.design_mrac(SimpleNamespace(K=hinf_like.K, params=P0, polytope="affine"))
+    bad = np.asarray(hinf_like.K).copy()
+    bad[0, 4] = -bad[0, 4]  # positive feedback of the integrator: unstable at the vertices
+    with pytest.raises(LMIInfeasibleError, match=r"not Hurwitz at the vertex \(l, 1/l\)") as info:
+        mrac.design_mrac(SimpleNamespace(**{**vars(hinf_like), "K": bad}))
+    assert info.value.vertex is not None
+    # every vertex Hurwitz but no common P: LQR at l = 0.4 on the affine box
+    A, B, _, _ = servo_matrices(P0, 0.4)
+    K4 = -ct.lqr(A, B, np.diag([10.0, 10.0, 1.0, 1.0, 100.0]), 1.0)[0]
+    with pytest.raises(LMIInfeasibleError, match="no common P"):
+        mrac.design_mrac(SimpleNamespace(**{**vars(hinf_like), "K": K4}))
+
+
+def test_default_gains_documented(design):
+    assert design.sigma == mrac.DEFAULT_SIGMA and design.adaptation_time == mrac.DEFAULT_ADAPTATION_TIME
+    assert np.all(design.gamma_s > 0) and design.W_max > np.linalg.norm(design.ideal_weights())
+    assert design.phi_bounds == mrac.PhiBounds(0.5, 2.0)
+
+
+# --- closed loop against the theory ---------------------------------------------
+L0 = 0.4
+
+
+def _closed_loop(d, law, W, f_cv, d0=0.0):
+    A_s, B_s, _, _ = servo_matrices(P0, L0)
+    K = np.asarray(d.K)[0]
+
+    def upd(t, x, u, params):
+        ph = eq.basis_functions(f_cv, P0.k_tj, x[4], x[2])
+        v = u[0] + W[0] * ph[0] + W[1] * ph[1] + W[2] * ph[2] + d0
+        dx = A_s @ x + B_s[:, 0] * v
+        dx[4] += u[1]
+        return dx
+
+    names = [f"x_s[{i}]" for i in range(5)]
+    plant = ct.nlsys(upd, None, inputs=["u", "r"], states=names, outputs=names, name="plant")
+    ctrl = ct.nlsys(None, lambda t, x, u, params: np.array([K @ u[:5] - u[5]]),
+                    inputs=names + ["u_ad"], outputs=["u"], name="ctrl")
+    lsrc = ct.nlsys(None, lambda t, x, u, params: np.array([L0]), inputs=0, outputs=["l"], name="rope")
+    return ct.interconnect(
+        [plant, ctrl, mrac.reference_model(d), mrac.adaptive_law(d, law), lsrc], inplist=["r"], inputs=["r"],
+        outlist=names + [f"x_r[{i}]" for i in range(5)] + [f"W_hat[{i}]" for i in range(3)],
+    )
+
+
+def _run(cl, T, r):
+    res = ct.input_output_response(cl, T, r, solve_ivp_method="LSODA",
+                                   solve_ivp_kwargs={"rtol": 1e-7, "atol": 1e-9})
+    return res.outputs
+
+
+def test_convergence_sigma_zero_persistent_excitation(hinf_like):
+    # smooth basis (f_cv small): φ3 = -ξ' is the excited regressor; W* = [0, 0, 2.2]
+    f_cv = 1e-3
+    d = mrac.design_mrac(hinf_like, sigma=0.0, f_cv=f_cv, Gamma=[1.0, 1.0, 50.0], theorem2_lmi=False)
+    W = np.array([0.0, 0.0, 2.2])
+    T = np.linspace(0.0, 30.0, 3001)
+    r = 0.4 * np.sin(1.1 * T) + 0.3 * np.sin(2.3 * T) + 0.3 * np.sin(0.5 * T)
+    y = _run(_closed_loop(d, "sigma", W, f_cv), T, r)
+    e = y[5:10] - y[:5]
+    e_early, e_late = np.abs(e[:, T < 5]).max(), np.abs(e[:, T > 25]).max()
+    print(f"\nconvergence: max|e_t| {e_early:.3g} (t<5) -> {e_late:.3g} (t>25); W_hat(30) = {y[10:, -1]}")
+    assert e_late < 1e-5 * max(e_early, 1e-3) / 1e-3 and e_late < 1e-6
+    np.testing.assert_allclose(y[10:, -1], W, atol=1e-3)
+
+
+@pytest.mark.slow
+def test_sigma_modification_prevents_drift(hinf_like):
+    # no excitation (r = 0) and a bounded disturbance d0 that no W^T φ represents:
+    # the integrator holds x_e ≠ 0, φ1 s has a sign, and with σ = 0 Ŵ_1 drifts without bound
+    T = np.linspace(0.0, 60.0, 1201)
+    r = np.zeros_like(T)
+    norms = {}
+    for key, law, sigma in (("sigma=0", "sigma", 0.0), ("sigma=0.05", "sigma", 0.05), ("emod", "emod", 0.05),
+                            ("projection", "projection", 0.05)):
+        d = mrac.design_mrac(hinf_like, sigma=sigma, theorem2_lmi=False)
+        y = _run(_closed_loop(d, law, np.zeros(3), d.f_cv, d0=0.3), T, r)
+        norms[key] = np.linalg.norm(y[10:], axis=0)
+        if law == "projection":
+            assert norms[key].max() <= d.W_max * (1 + d.proj_eps)
+            assert norms[key].max() <= d.W_max * (1 + 1e-6)
+    q = [np.searchsorted(T, t) for t in (15, 30, 45, 60 - 1e-9)]
+    print("\n||W_hat|| at t = 15, 30, 45, 60 s:")
+    for key, n in norms.items():
+        print(f"  {key:11s}", " ".join(f"{n[i]:8.3f}" for i in q))
+    n0, ns, ne = norms["sigma=0"], norms["sigma=0.05"], norms["emod"]
+    assert np.all(np.diff(n0[q]) > 0.05 * n0[q][:-1])  # σ = 0 keeps growing
+    assert n0[-1] > 2 * ns[-1] and n0[-1] > 50 * ne[-1]
+    half = T >= 30
+    assert ns[half].max() <= 1.3 * ns[~half].max()  # σ > 0 stays bounded
+    assert ne[half].max() <= 2.0 * ne[~half].max() and ne.max() < 5.0
+
+
+def test_with_hinf_design_if_available():
+    hinf = pytest.importorskip("crane_control.hinf")
+    try:
+        h = hinf.design_hinf()
+    except Exception as exc:  # the H∞ module is developed in parallel
+        pytest.skip(f"design_hinf() not usable yet: {exc}")
+    d = mrac.design_mrac(h)
+    assert d.certificate.ok
+    np.testing.assert_allclose(d.K, np.asarray(h.K).reshape(1, 5))
