@@ -1,0 +1,41 @@
+"""Execute every notebook headless and check what it shows."""
+
+from pathlib import Path
+
+import nbclient
+import nbformat
+import pytest
+
+NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
+
+# notebook -> (strings its printed output must contain, minimum number of figures)
+EXPECTED = {
+    "01_reproduce_paper.ipynb": (["friction switches", "max |x_p smooth - x_p exact|"], 4),
+    "02_hinf_design.ipynb": (["PASSED", "||K|| ="], 1),
+}
+
+
+def _execute(path: Path):
+    nb = nbformat.read(path, as_version=4)
+    client = nbclient.NotebookClient(nb, kernel_name="python3", timeout=600,
+                                     resources={"metadata": {"path": str(path.parent)}})
+    client.execute()
+    outputs = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])]
+    text = "".join(o.get("text", "") for o in outputs)
+    text += "".join(o.get("data", {}).get("text/plain", "") for o in outputs)
+    images = sum(1 for o in outputs if "image/png" in o.get("data", {}))
+    return text, images
+
+
+def test_every_notebook_is_tested():
+    assert sorted(p.name for p in NOTEBOOKS.glob("*.ipynb")) == sorted(EXPECTED)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(EXPECTED))
+def test_notebook_executes(name):
+    text, images = _execute(NOTEBOOKS / name)
+    strings, min_images = EXPECTED[name]
+    for s in strings:
+        assert s in text, f"{name}: {s!r} not in its output"
+    assert images >= min_images, f"{name}: {images} figures, expected >= {min_images}"
