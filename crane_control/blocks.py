@@ -218,20 +218,22 @@ def closed_loop(scenario=None, method: str = "proposed", friction: str | None = 
         d_hinf, d_mrac = scenario.designs()
         hinf = hinf if hinf is not None else d_hinf
         mrac = mrac if mrac is not None else d_mrac
+    # The crane is the true plant; the controller blocks only know the nominal crane.
     p = scenario.params
+    nominal = scenario.nominal_params
     crane = jib_crane(p, friction=friction, name="crane", v_band=scenario.v_band, v_smooth=scenario.v_smooth)
     blocks = [
         crane,
         servo_augmentation(),
         hinf_gain(hinf.K),
-        hoist_servo(p, omega=scenario.hoist_omega, zeta=scenario.hoist_zeta),
+        hoist_servo(nominal, omega=scenario.hoist_omega, zeta=scenario.hoist_zeta),
         reference_generator(scenario.position_reference, scenario.rope),
     ]
     outputs = list(CLOSED_LOOP_OUTPUTS)
     if method == "proposed":
         from .mrac import adaptive_law, reference_model
 
-        blocks += [reference_model(hinf, p, name="refmodel"),
+        blocks += [reference_model(hinf, nominal, name="refmodel"),
                    adaptive_law(mrac, law=scenario.adaptive_law, name="mrac"),
                    current_summer(adaptive=True)]
         outputs += ["u_ad", "W_hat[0]", "W_hat[1]", "W_hat[2]"]

@@ -305,14 +305,17 @@ def simulate_hybrid(
                             rtol=rtol, atol=atol, max_step=max_step)
         except ValueError as exc:
             raise HybridSimulationError(f"{sys.name}: integration failed at t ≈ {t:g} s: {exc}") from exc
+        # solve_ivp returns plain (empty) lists when no output time falls in the segment
+        seg_t = np.asarray(sol.t, dtype=float)
+        seg_y = np.asarray(sol.y, dtype=float).reshape(sys.nstates, -1)
         if sol.status == -1:
-            raise HybridSimulationError(f"{sys.name}: solver failed at t ≈ {sol.t[-1] if sol.t.size else t:g} s: "
+            raise HybridSimulationError(f"{sys.name}: solver failed at t ≈ {seg_t[-1] if seg_t.size else t:g} s: "
                                         f"{sol.message}")
         set_mode(mode)  # event evaluations may have changed it
-        if sol.t.size:
-            if not np.all(np.isfinite(sol.y)):
+        if seg_t.size:
+            if not np.all(np.isfinite(seg_y)):
                 raise HybridSimulationError(f"{sys.name}: non-finite state after t = {t:g} s")
-            record(sol.t, sol.y, mode)
+            record(seg_t, seg_y, mode)
         if sol.status == 0:
             break
         te = float(sol.t_events[0][0])

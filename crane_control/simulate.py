@@ -14,7 +14,7 @@ from .scenario import PolytopeExitWarning, Scenario, paper_scenario
 
 __all__ = ["simulate", "initial_state", "ENGINES"]
 
-ENGINES = ("blocks",)
+ENGINES = ("blocks", "fast")
 
 
 def initial_state(sys: ct.InterconnectedSystem, scenario: Scenario) -> np.ndarray:
@@ -58,9 +58,13 @@ def simulate(
         Default :func:`~crane_control.paper_scenario`.
     method : {"proposed", "conventional"}
         H∞ + MRAC, or H∞ only (same gain K).
-    engine : {"blocks"}
+    engine : {"blocks", "fast"}
         ``"blocks"`` runs the ``ct.interconnect`` closed loop of
-        :func:`~crane_control.closed_loop`.
+        :func:`~crane_control.closed_loop`; ``"fast"`` runs the fused kernel
+        of :mod:`crane_control.kernel` (the same shared equations, compiled
+        with numba when installed, one compiled call per run; solver
+        methods "DOP853" or "RK45").  The two are pinned to each other by
+        tests.
     friction : str, optional
         Override the scenario's friction law.  ``"exact"`` runs the
         event-driven simulator :func:`~crane_control.simulate_hybrid`; the
@@ -110,6 +114,14 @@ def simulate(
     atol = scenario.atol if atol is None else atol
     solver_method = solver_method or scenario.method
     max_step = scenario.max_step if max_step is None else max_step
+
+    if engine == "fast":
+        from .kernel import simulate_fast
+
+        resp = simulate_fast(scenario, method, hinf=hinf, mrac=mrac, friction=friction, timepts=T,
+                             rtol=rtol, atol=atol, max_step=max_step, solver_method=solver_method)
+        _check_polytope(resp, scenario, exit_policy)
+        return resp
 
     sys = closed_loop(scenario, method=method, friction=friction, hinf=hinf, mrac=mrac)
     x0 = initial_state(sys, scenario)

@@ -1,0 +1,271 @@
+"""The fused compiled kernel (crane_control.kernel) against the block path.
+
+The kernel is a second implementation of the closed loop and of the
+event-driven simulator, so it is pinned to the first: its right-hand side and
+outputs to ``closed_loop(...)._rhs``/``_out`` at random states, and whole runs
+to ``simulate(engine="blocks")`` (same switching sequence, same trajectories).
+"""
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+from crane_control import kernel as kn
+from crane_control.blocks import closed_loop
+from crane_control.equations import pack_parameters
+from crane_control.parameters import CraneParameters
+from crane_control.references import PositionReference, RopeProfile
+from crane_control.scenario import paper_scenario
+from crane_control.simulate import simulate
+
+METHODS = ("proposed", "conventional")
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return paper_scenario()
+
+
+@pytest.fixture(scope="module")
+def off_nominal():
+    """A plant that differs from the design crane (masses and friction), with a perturbed reference."""
+    p = CraneParameters().replace(m_p=0.55, m_t=0.93, f_s=2.6, f_c=2.0, f_v=5.1)
+    return paper_scenario(params=p, design_params=CraneParameters(),
+                          position_reference=PositionReference(r_final=0.45, rate=6.0),
+                          rope=RopeProfile(l_start=0.5, l_end=0.3, t_start=0.2, duration=1.5))
+
+
+def _y(resp, label):
+    return resp.outputs[resp.output_labels.index(label)]
+
+
+# ---------------------------------------------------------------------------
+# structure and the fused right-hand side
+# ---------------------------------------------------------------------------
+@pytest.mark.parametrize("method", METHODS)
+def test_labels_match_closed_loop(scenario, method):
+    sys_ = closed_loop(scenario, method)
+    packed = kn.pack_loop(scenario, method)
+    assert packed.state_labels == list(sys_.state_labels)
+    assert packed.output_labels == list(sys_.output_labels)
+
+
+@pytest.mark.parametrize("friction", ["exact", "karnopp", "smooth", "none"])
+@pytest.mark.parametrize(("method", "law"), [("proposed", "sigma"), ("proposed", "emod"),
+                                             ("proposed", "projection"), ("conventional", "sigma")])
+def test_fused_rhs_matches_block_rhs(off_nominal, rng, method, friction, law):
+    """At random states the fused rhs and outputs equal the interconnected blocks' (every mode)."""
+    sc = off_nominal.replace(adaptive_law=law)
+    sys_ = closed_loop(sc, method, friction=friction)
+    packed = kn.pack_loop(sc, method, friction=friction)
+    modes = ["stick", "slip+", "slip-", None] if friction == "exact" else [None]
+    u = np.zeros(0)
+    for mode in modes:
+        if friction == "exact":
+            sys_._update_params({"crane_mode": mode})
+        for _ in range(20):
+            x = 0.3 * rng.normal(size=sys_.nstates)
+            x[2] = rng.uniform(0.12, 0.7)
+            if mode == "stick":
+                x[3] = 0.0
+            elif friction == "karnopp" and rng.random() < 0.5:
+                x[3] = 0.5 * sc.v_band * rng.uniform(-1, 1)  # inside the stick band
+            if method == "proposed" and law == "projection":
+                x[12:15] *= 0.1  # both sides of the projection boundary
+            t = rng.uniform(0.0, 3.0)
+            dx, F = kn.fused_rhs(packed, t, x, mode)
+            y = kn.fused_outputs(packed, t, x, mode)
+            np.testing.assert_allclose(dx, sys_._rhs(t, x, u), rtol=1e-12, atol=1e-12)
+            ref_out = sys_._out(t, x, u)
+            np.testing.assert_allclose(y, ref_out, rtol=1e-12, atol=1e-12)
+            assert F == pytest.approx(ref_out[sys_.find_output("F_total")], rel=1e-12, abs=1e-12)
+
+
+def test_packing_follows_closed_loop_blocks(off_nominal):
+    """The parameters the kernel hands each block are the ones closed_loop hands them."""
+    sys_ = closed_loop(off_nominal, "proposed")
+    packed = kn.pack_loop(off_nominal, "proposed")
+    crane = next(s for s in sys_.syslist if s.name == "crane")
+    ref = next(s for s in sys_.syslist if s.name == "refmodel")
+    law = next(s for s in sys_.syslist if s.name == "mrac")
+    np.testing.assert_array_equal(packed.Pc, crane.packed_params)
+    np.testing.assert_array_equal(packed.K, np.asarray(sys_.hinf.K).ravel())
+    np.testing.assert_array_equal(packed.PB, law.PB)
+    assert packed.f_s == crane.crane_params.f_s
+    assert packed.S[kn.S_KTJ] == law.crane_params.k_tj
+    np.testing.assert_array_equal(packed.Pr, pack_parameters(ref.crane_params))
+
+
+# ---------------------------------------------------------------------------
+# whole runs against the block path
+# ---------------------------------------------------------------------------
+def _compare(fast, blocks, tol_x=1e-6, tol_t=1e-6):
+    np.testing.assert_array_equal(fast.switch_modes, blocks.switch_modes)
+    np.testing.assert_allclose(fast.switch_times, blocks.switch_times, rtol=0, atol=tol_t)
+    assert fast.output_labels == blocks.output_labels
+    assert fast.state_labels == blocks.state_labels
+    assert np.max(np.abs(_y(fast, "x_p") - _y(blocks, "x_p"))) < tol_x
+    assert np.max(np.abs(_y(fast, "gamma") - _y(blocks, "gamma"))) < tol_x
+    np.testing.assert_allclose(fast.states, blocks.states, rtol=0, atol=1e-5)
+    np.testing.assert_array_equal(_y(fast, "friction_mode")[1:], _y(blocks, "friction_mode")[1:])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("method", METHODS)
+def test_fast_matches_blocks_paper_scenario(scenario, method):
+    """Paper scenario, exact stick-slip: same switches and trajectories as simulate(engine="blocks").
+
+    Both paths run solve_ivp's DOP853 at the scenario's tolerances (the kernel
+    ports its step-size control), so they take the same steps and agree far
+    below their truncation error; a tighter tolerance would only slow the
+    block path down.
+    """
+    fast = kn.simulate_fast(scenario, method)
+    blocks = simulate(scenario, method, engine="blocks")
+    assert fast.switch_modes.size >= 2
+    _compare(fast, blocks)
+    assert abs(fast.nfev - blocks.nfev) <= 0.02 * blocks.nfev
+
+
+def _random_scenarios(n):
+    rng = np.random.default_rng(7)
+    out = []
+    for _ in range(n):
+        f_c = rng.uniform(1.6, 2.6)
+        p = CraneParameters().replace(m_p=rng.uniform(0.4, 0.6), m_t=rng.uniform(0.8, 1.2), f_c=f_c,
+                                      f_s=f_c + rng.uniform(0.0, 0.5), f_v=rng.uniform(4.0, 8.0))
+        lo, hi = np.sort(rng.uniform(0.15, 0.65, size=2))
+        start, end = (lo, hi) if rng.random() < 0.5 else (hi, lo)
+        rope = RopeProfile(l_start=start, l_end=end, t_start=rng.uniform(0.0, 0.5),
+                           duration=rng.uniform(1.0, 2.0))
+        out.append(paper_scenario(params=p, design_params=CraneParameters(), horizon=3.0, n_points=601,
+                                  rope=rope, position_reference=PositionReference(r_final=rng.uniform(0.3, 0.8))))
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", [(0, "proposed"), (1, "proposed"), (2, "conventional")],
+                         ids=["rand0-proposed", "rand1-proposed", "rand2-conventional"])
+def test_fast_matches_blocks_randomised(case):
+    sc = _random_scenarios(3)[case[0]]
+    fast = kn.simulate_fast(sc, case[1])
+    blocks = simulate(sc, case[1], engine="blocks", on_polytope_exit="ignore")
+    _compare(fast, blocks)
+
+
+def test_regularised_friction_matches_input_output_response(scenario):
+    """Smooth friction: the kernel (no events) against ct.input_output_response on the same loop."""
+    sc = scenario.replace(horizon=1.5, n_points=301)
+    fast = kn.simulate_fast(sc, "conventional", friction="smooth")
+    blocks = simulate(sc, "conventional", engine="blocks", friction="smooth")
+    assert fast.switch_times.size == 0
+    np.testing.assert_allclose(fast.states, blocks.states, rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(_y(fast, "friction_mode"), _y(blocks, "friction_mode"))
+
+
+# ---------------------------------------------------------------------------
+# accuracy, errors, the plain-Python path
+# ---------------------------------------------------------------------------
+@pytest.mark.parametrize("method", METHODS)
+def test_self_convergence(scenario, method):
+    """Default tolerances vs a tight reference: same switching, sub-micrometre trajectories."""
+    ref = kn.simulate_fast(scenario, method, rtol=1e-12, atol=1e-14)
+    run = kn.simulate_fast(scenario, method)
+    np.testing.assert_array_equal(run.switch_modes, ref.switch_modes)
+    assert np.max(np.abs(_y(run, "x_p") - _y(ref, "x_p"))) < 1e-9
+    assert np.max(np.abs(_y(run, "gamma") - _y(ref, "gamma"))) < 1e-9
+    rk45 = kn.simulate_fast(scenario, method, solver_method="RK45", rtol=1e-10, atol=1e-12)
+    np.testing.assert_array_equal(rk45.switch_modes, ref.switch_modes)
+    assert np.max(np.abs(_y(rk45, "x_p") - _y(ref, "x_p"))) < 1e-9
+
+
+def test_response_attributes(scenario):
+    r = kn.simulate_fast(scenario, "proposed")
+    assert r.engine == "fast" and r.method == "proposed" and r.friction == "exact"
+    assert r.output_labels[-1] == "friction_mode"
+    assert r.nfev > 0 and r.nsegments == r.switch_times.size + 1
+    assert np.all(np.diff(r.switch_times) > 0)
+    assert set(np.unique(_y(r, "friction_mode"))) <= {-1.0, 0.0, 1.0}
+    stuck = _y(r, "friction_mode") == 0
+    assert np.all(_y(r, "xi_dot")[stuck] == 0.0)
+    assert np.all(np.abs(_y(r, "F_total")[stuck]) <= scenario.params.f_s + 1e-9)
+
+
+def test_switch_log_grows(scenario, monkeypatch):
+    full = kn.simulate_fast(scenario, "proposed")
+    monkeypatch.setattr(kn, "_SWITCH_BUFFER", 2)
+    small = kn.simulate_fast(scenario, "proposed")
+    assert full.switch_times.size > 2
+    np.testing.assert_array_equal(small.switch_times, full.switch_times)
+    np.testing.assert_array_equal(small.switch_modes, full.switch_modes)
+    np.testing.assert_array_equal(small.outputs, full.outputs)
+
+
+def test_errors(scenario):
+    with pytest.raises(kn.FastSimulationError, match="too many friction switches"):
+        kn.simulate_fast(scenario, "proposed", max_switches=1)
+    x0 = np.zeros(7)
+    x0[2] = -0.1
+    with pytest.raises(kn.FastSimulationError, match="rope length"):
+        kn.simulate_fast(scenario, "conventional", initial_state=x0)
+    with pytest.raises(ValueError, match="solver_method"):
+        kn.simulate_fast(scenario, "conventional", solver_method="LSODA")
+    with pytest.raises(ValueError, match="unknown method"):
+        kn.pack_loop(scenario, "pid")
+    hinf, _ = scenario.designs()
+
+    class Wild:
+        K = -1e3 * np.asarray(hinf.K)
+
+    with pytest.raises(kn.FastSimulationError):
+        kn.simulate_fast(scenario, "conventional", hinf=Wild(), max_step=0.02)
+
+
+_PLAIN_SCRIPT = textwrap.dedent("""
+    import json, sys
+    import numpy as np
+    from crane_control import kernel as kn
+    from crane_control.scenario import paper_scenario
+    assert not kn.NUMBA_ENABLED
+    sc = paper_scenario(horizon=2.0, n_points=401)
+    out = {}
+    for method in ("proposed", "conventional"):
+        r = kn.simulate_fast(sc, method)
+        out[method] = {"outputs": r.outputs.tolist(), "switch_times": r.switch_times.tolist(),
+                       "nfev": r.nfev}
+    json.dump(out, open(sys.argv[1], "w"))
+""")
+
+
+@pytest.mark.skipif(not kn.NUMBA_ENABLED, reason="numba not active: nothing to compare the plain path with")
+def test_plain_python_path_is_identical(tmp_path):
+    """CRANE_CONTROL_NO_NUMBA=1 runs the same source as plain Python, with the same numbers."""
+    path = tmp_path / "plain.json"
+    env = dict(os.environ, CRANE_CONTROL_NO_NUMBA="1")
+    subprocess.run([sys.executable, "-c", _PLAIN_SCRIPT, str(path)], env=env, check=True, timeout=300)
+    plain = json.loads(path.read_text())
+    sc = paper_scenario(horizon=2.0, n_points=401)
+    for method in ("proposed", "conventional"):
+        r = kn.simulate_fast(sc, method)
+        p = plain[method]
+        assert p["nfev"] == r.nfev
+        np.testing.assert_allclose(p["switch_times"], r.switch_times, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(np.asarray(p["outputs"]), r.outputs, rtol=1e-12, atol=1e-12)
+
+
+def test_py_func_available():
+    """The compiled functions keep their Python source reachable (both modes of _jit.njit)."""
+    for fn in (kn.loop_rhs, kn.loop_outputs, kn.run_loop):
+        assert callable(fn.py_func)
+
+
+def test_simulate_dispatches_fast(scenario):
+    r = simulate(scenario, "conventional", engine="fast")
+    ref = kn.simulate_fast(scenario, "conventional")
+    assert r.engine == "fast"
+    np.testing.assert_array_equal(r.outputs, ref.outputs)
