@@ -26,6 +26,17 @@ from .blocks import (
     reference_generator,
     servo_augmentation,
 )
+from .campaign import (
+    UncertaintyRanges,
+    latin_hypercube,
+    paired_statistics,
+    paired_table,
+    plot_distributions,
+    plot_paired,
+    plot_worst_cases,
+    run_campaign,
+    sample_scenario,
+)
 from .friction import FrictionModel, friction_model
 from .hinf import (
     HinfCertificate,
@@ -83,4 +94,7 @@ __all__ = [
     "PolytopeExitWarning", "simulate", "simulate_hybrid", "HybridSimulationError",
     "metrics", "METRIC_NAMES",
     "plot_rope_length", "plot_load_position", "plot_swing_angle",
+    # robustness campaigns
+    "UncertaintyRanges", "latin_hypercube", "sample_scenario", "run_campaign", "paired_table",
+    "paired_statistics", "plot_distributions", "plot_paired", "plot_worst_cases",
 ]

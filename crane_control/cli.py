@@ -131,7 +131,69 @@ def _build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--polytope", choices=("affine", "paper"), default="affine",
                      help="rope-length polytope of the designs (default: affine, a sound proof over l)")
     rep.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    _add_campaign_parser(sub)
     return parser
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} must be >= 1")
+    return value
+
+
+def _nonnegative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{value} must be >= 0")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"{value} must be finite and > 0")
+    return value
+
+
+def _add_campaign_parser(sub) -> None:
+    camp = sub.add_parser(
+        "campaign",
+        help="robustness campaign: seeded Latin-hypercube samples, paired runs, statistics, plots",
+        description=(
+            "Draw N seeded Latin-hypercube samples of friction, masses, rope profile and target, run the "
+            "conventional and the proposed method on each, and write the table (campaign.csv, "
+            "campaign.parquet), the paired statistics (statistics.csv, statistics.md) and the plots "
+            "(distributions.png, paired.png, worst_cases.png) into --out, with a checkpoint per chunk "
+            "(--resume continues an interrupted campaign)."
+        ),
+    )
+    camp.add_argument("--n", type=_positive_int, required=True, help="number of samples")
+    camp.add_argument("--seed", type=_nonnegative_int, default=0, help="seed of the Latin hypercube (default 0)")
+    camp.add_argument("--out", required=True, help="output folder (created if missing)")
+    where = camp.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=_positive_int, default=1,
+                       help="local worker processes (default 1: in-process)")
+    where.add_argument("--scheduler", default=None, help="address of a dask.distributed scheduler")
+    camp.add_argument("--resume", action="store_true", help="continue the campaign already in --out")
+    camp.add_argument("--chunk-size", type=_positive_int, default=4, help="samples per task and checkpoint")
+    camp.add_argument("--design", choices=("nominal", "per_sample"), default="nominal",
+                      help="design once for the nominal crane (default) or for each sampled crane")
+    camp.add_argument("--horizon", type=_positive_float, default=None,
+                      help="simulated time [s] (default the paper's 10 s)")
+    camp.add_argument("--engine", default=None,
+                      help="simulation engine (default 'fast' when available, else 'blocks')")
+    camp.add_argument("--no-progress", action="store_true", help="no progress bar")
+    camp.add_argument("--quiet", action="store_true", help="print nothing but errors")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -144,6 +206,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if args.command == "reproduce":
             reproduce(args.out, polytope=args.polytope, quiet=args.quiet)
+            return 0
+        if args.command == "campaign":
+            import matplotlib
+
+            matplotlib.use("Agg")
+            from .campaign import campaign_report
+
+            campaign_report(args.out, args.n, args.seed, workers=args.workers, scheduler=args.scheduler,
+                            resume=args.resume, chunk_size=args.chunk_size, design=args.design,
+                            horizon=args.horizon, engine=args.engine, progress=not args.no_progress,
+                            quiet=args.quiet)
             return 0
     except Exception as exc:  # the CLI reports every failure as a message and a non-zero status
         print(f"crane-control {args.command}: error: {type(exc).__name__}: {exc}", file=sys.stderr)

@@ -11,7 +11,9 @@ NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
 # notebook -> (strings its printed output must contain, minimum number of figures)
 EXPECTED = {
     "01_reproduce_paper.ipynb": (["friction switches", "max |x_p smooth - x_p exact|"], 4),
-    "02_hinf_design.ipynb": (["PASSED", "||K|| ="], 1),
+    "02_hinf_design.ipynb": (["PASSED", "||K|| ="], 3),
+    "03_campaign.ipynb": (["Dask table == resumed process-pool table: PASSED",
+                           "failure recorded, other rows intact: PASSED", "every factor stratified"], 0),
 }
 
 
