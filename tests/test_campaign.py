@@ -8,6 +8,7 @@ import pickle
 
 import numpy as np
 import pandas as pd
+import pandas.testing as pd_testing  # noqa: E402
 import pytest
 import scipy.stats
 
@@ -24,8 +25,6 @@ from crane_control.campaign import (
 )
 from crane_control.metrics import METRIC_NAMES
 from crane_control.scenario import paper_scenario
-
-pd_testing = pytest.importorskip("pandas.testing")
 
 # A short horizon keeps every run cheap on either engine; 4 samples in 2 chunks of 2.
 N, SEED, CHUNK = 4, 11, 2
@@ -128,7 +127,7 @@ def test_process_pool_matches_serial(base, serial):
 
 @pytest.mark.slow
 def test_dask_local_cluster_matches_serial(base, serial):
-    distributed = pytest.importorskip("distributed")
+    import distributed
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
                                   dashboard_address=None) as cluster, distributed.Client(cluster) as client:
         table = run_campaign(N, SEED, scenario=base, chunk_size=1, client=client, progress=False)

@@ -362,12 +362,10 @@ def test_sigma_modification_prevents_drift(hinf_like):
     assert ne[half].max() <= 2.0 * ne[~half].max() and ne.max() < 5.0
 
 
-def test_with_hinf_design_if_available():
-    hinf = pytest.importorskip("crane_control.hinf")
-    try:
-        h = hinf.design_hinf()
-    except Exception as exc:  # the H∞ module is developed in parallel
-        pytest.skip(f"design_hinf() not usable yet: {exc}")
+def test_with_hinf_design():
+    from crane_control.hinf import design_hinf
+
+    h = design_hinf()
     d = mrac.design_mrac(h)
     assert d.certificate.ok
     np.testing.assert_allclose(d.K, np.asarray(h.K).reshape(1, 5))
