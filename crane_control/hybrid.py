@@ -19,7 +19,6 @@ mode is set through the block parameter ``crane_mode``.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -354,6 +353,3 @@ def simulate_hybrid(
     set_mode(None if spec.exact else None)
     return resp
 
-
-def _sgn(v: float) -> float:  # pragma: no cover - kept for readability of callers
-    return math.copysign(1.0, v)

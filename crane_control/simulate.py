@@ -129,7 +129,6 @@ def simulate(
     if friction == "exact":
         resp = simulate_hybrid(sys, T, None, x0, method=solver_method, rtol=rtol, atol=atol, max_step=max_step)
     else:
-        nfev = [0]
         base = ct.input_output_response(
             sys, T, 0.0, x0, solve_ivp_method=solver_method,
             solve_ivp_kwargs={"rtol": rtol, "atol": atol, "max_step": max_step},
@@ -147,7 +146,7 @@ def simulate(
         )
         resp.switch_times = np.array([])
         resp.switch_modes = np.array([], dtype=int)
-        resp.nfev = nfev[0] or None
+        resp.nfev = None  # ct.input_output_response does not report it
     resp.wall_time = time.perf_counter() - start
     resp.scenario = scenario
     resp.method = method
