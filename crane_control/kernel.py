@@ -257,6 +257,41 @@ def pack_loop(scenario=None, method: str = "proposed", *, hinf=None, mrac=None,
 # fused right-hand side and outputs
 # -----------------------------------------------------------------------------
 @njit
+def _loop_signals(t, x, mode, Pc, Ph, K, S, friction, adaptive):
+    """The static signals of the loop and the crane's derivatives, shared by rhs and outputs.
+
+    Returns ``(ok, r, l_ref, u_rc, u_ad, I_t, I_h, phi1, phi2, phi3, crane)``
+    with ``crane`` the tuple of :func:`crane_control.equations.crane_rhs`;
+    ``ok`` is False when ``l <= 0`` or non-finite (the rest is then zeros).
+    """
+    xi = x[0]
+    ga = x[1]
+    l = x[2]
+    xd = x[3]
+    gd = x[4]
+    ld = x[5]
+    xe = x[6]
+    if not (0.0 < l < math.inf):
+        zero = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, zero
+    r = eq.position_reference(S[S_RFINAL], S[S_RATE], t)
+    lr, lrd, lrdd = eq.rope_profile(S[S_L0], S[S_L1], S[S_T0], S[S_DUR], t)
+    u_rc = K[0] * xi + K[1] * ga + K[2] * xd + K[3] * gd + K[4] * xe
+    I_h = eq.hoist_current(Ph, S[S_OMEGA], S[S_ZETA], l, ld, lr, lrd, lrdd)
+    p1 = 0.0
+    p2 = 0.0
+    p3 = 0.0
+    u_ad = 0.0
+    I_t = u_rc
+    if adaptive:
+        p1, p2, p3 = eq.basis_functions(S[S_FCV], S[S_KTJ], xe, xd)
+        u_ad = x[12] * p1 + x[13] * p2 + x[14] * p3
+        I_t = u_rc - u_ad
+    crane = eq.crane_rhs(Pc, friction, mode, S[S_REG], xi, ga, l, xd, gd, ld, I_t, I_h)
+    return True, r, lr, u_rc, u_ad, I_t, I_h, p1, p2, p3, crane
+
+
+@njit
 def loop_rhs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, dx):
     """Fused closed-loop right-hand side; writes ``x'`` into ``dx``.
 
@@ -280,35 +315,15 @@ def loop_rhs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, dx):
     reference model (21) and the adaptive law (22) or its variants, all
     through the scalar functions of :mod:`crane_control.equations`.
     """
+    ok, r, _lr, _u_rc, _u_ad, _I_t, _I_h, p1, p2, p3, crane = _loop_signals(
+        t, x, mode, Pc, Ph, K, S, friction, adaptive)
+    if not ok:
+        return math.nan, False
+    for i in range(6):
+        dx[i] = crane[i]
     xi = x[0]
     ga = x[1]
     l = x[2]
-    xd = x[3]
-    gd = x[4]
-    ld = x[5]
-    xe = x[6]
-    if not (0.0 < l < math.inf):
-        return math.nan, False
-    r = eq.position_reference(S[S_RFINAL], S[S_RATE], t)
-    lr, lrd, lrdd = eq.rope_profile(S[S_L0], S[S_L1], S[S_T0], S[S_DUR], t)
-    u_rc = K[0] * xi + K[1] * ga + K[2] * xd + K[3] * gd + K[4] * xe
-    I_h = eq.hoist_current(Ph, S[S_OMEGA], S[S_ZETA], l, ld, lr, lrd, lrdd)
-    p1 = 0.0
-    p2 = 0.0
-    p3 = 0.0
-    I_t = u_rc
-    if adaptive:
-        p1, p2, p3 = eq.basis_functions(S[S_FCV], S[S_KTJ], xe, xd)
-        u_ad = x[12] * p1 + x[13] * p2 + x[14] * p3
-        I_t = u_rc - u_ad
-    d0, d1, d2, d3, d4, d5, F_n, F_total = eq.crane_rhs(Pc, friction, mode, S[S_REG], xi, ga, l, xd, gd, ld,
-                                                       I_t, I_h)
-    dx[0] = d0
-    dx[1] = d1
-    dx[2] = d2
-    dx[3] = d3
-    dx[4] = d4
-    dx[5] = d5
     dx[6] = r - (xi - l * math.sin(ga))
     if adaptive:
         r0 = x[7]
@@ -323,7 +338,7 @@ def loop_rhs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, dx):
         dx[9] = e2
         dx[10] = e3
         dx[11] = e4
-        s = eq.tracking_signal(PB, l, r0 - xi, r1 - ga, r2 - xd, r3 - gd, r4 - xe)
+        s = eq.tracking_signal(PB, l, r0 - xi, r1 - ga, r2 - x[3], r3 - x[4], r4 - x[6])
         if law == 0:
             w1, w2, w3 = eq.adaptive_rate(S[S_G1], S[S_G2], S[S_G3], S[S_LAWA], p1, p2, p3, s,
                                           x[12], x[13], x[14])
@@ -336,7 +351,7 @@ def loop_rhs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, dx):
         dx[12] = w1
         dx[13] = w2
         dx[14] = w3
-    return F_total, True
+    return crane[7], True
 
 
 @njit
@@ -348,40 +363,20 @@ def loop_outputs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, y):
     and, when ``adaptive``, ``u_ad, W_hat[0..2]``.  Returns False when
     ``l <= 0`` or non-finite.
     """
-    xi = x[0]
-    ga = x[1]
-    l = x[2]
-    xd = x[3]
-    gd = x[4]
-    ld = x[5]
-    xe = x[6]
-    if not (0.0 < l < math.inf):
+    ok, r, lr, u_rc, u_ad, I_t, I_h, _p1, _p2, _p3, crane = _loop_signals(
+        t, x, mode, Pc, Ph, K, S, friction, adaptive)
+    if not ok:
         return False
-    r = eq.position_reference(S[S_RFINAL], S[S_RATE], t)
-    lr, lrd, lrdd = eq.rope_profile(S[S_L0], S[S_L1], S[S_T0], S[S_DUR], t)
-    u_rc = K[0] * xi + K[1] * ga + K[2] * xd + K[3] * gd + K[4] * xe
-    I_h = eq.hoist_current(Ph, S[S_OMEGA], S[S_ZETA], l, ld, lr, lrd, lrdd)
-    I_t = u_rc
-    u_ad = 0.0
-    if adaptive:
-        p1, p2, p3 = eq.basis_functions(S[S_FCV], S[S_KTJ], xe, xd)
-        u_ad = x[12] * p1 + x[13] * p2 + x[14] * p3
-        I_t = u_rc - u_ad
-    res = eq.crane_rhs(Pc, friction, mode, S[S_REG], xi, ga, l, xd, gd, ld, I_t, I_h)
-    y[0] = xi - l * math.sin(ga)
-    y[1] = xi
-    y[2] = ga
-    y[3] = l
-    y[4] = xd
-    y[5] = gd
-    y[6] = ld
+    y[0] = x[0] - x[2] * math.sin(x[1])
+    for i in range(6):
+        y[1 + i] = x[i]
     y[7] = I_t
     y[8] = I_h
-    y[9] = res[6]
-    y[10] = res[7]
+    y[9] = crane[6]
+    y[10] = crane[7]
     y[11] = r
     y[12] = lr
-    y[13] = xe
+    y[13] = x[6]
     y[14] = u_rc
     if adaptive:
         y[15] = u_ad
