@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections import OrderedDict
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -26,7 +27,10 @@ def _frozen(mapping: Mapping[str, Any] | None) -> Mapping[str, Any]:
     return MappingProxyType(dict(mapping or {}))
 
 
-_DESIGN_CACHE: dict[str, tuple[Any, Any]] = {}
+# Designs per distinct (crane, polytope, options), least recently used dropped
+# first, so a per-sample campaign does not keep every design in memory.
+_DESIGN_CACHE: OrderedDict[str, tuple[Any, Any]] = OrderedDict()
+_DESIGN_CACHE_SIZE = 32
 
 
 @dataclass(frozen=True)
@@ -39,8 +43,9 @@ class Scenario:
         The simulated crane (Table 1 defaults; friction of section 4).
     design_params : CraneParameters or None
         The crane the controllers are designed for (None: ``params``).  The
-        friction values never enter the design (they are "unknown in
-        controller design", section 4).
+        gains never depend on friction ("unknown in controller design",
+        section 4); only the default projection bound W_max is sized from
+        the design crane's friction.
     horizon : float
         Simulated time [s] (10 s, as the paper's figures).
     position_reference : PositionReference
@@ -168,11 +173,17 @@ class Scenario:
     def designs(self):
         """The H∞ and MRAC designs of this scenario, ``(HinfDesign, MracDesign)``.
 
-        Designed once per distinct (crane, polytope, options) and cached for
-        the session; the friction parameters do not enter the design.
+        Designed once per distinct (crane, polytope, options) and kept in a
+        small least-recently-used cache (32 entries).  The gains K, P, Γ, σ
+        do not depend on friction; only the default projection bound
+        ``W_max`` of :func:`~crane_control.design_mrac` is sized from the
+        nominal crane's friction (set ``design_params`` to keep the
+        simulated friction out of the design).
         """
         key = self._design_key()
-        if key not in _DESIGN_CACHE:
+        if key in _DESIGN_CACHE:
+            _DESIGN_CACHE.move_to_end(key)
+        else:
             from .hinf import design_hinf
             from .mrac import design_mrac
 
@@ -180,6 +191,8 @@ class Scenario:
             hinf = design_hinf(p, l_range=self.l_range, polytope=self.polytope, **dict(self.hinf_options))
             mrac = design_mrac(hinf, p, **dict(self.mrac_options))
             _DESIGN_CACHE[key] = (hinf, mrac)
+            while len(_DESIGN_CACHE) > _DESIGN_CACHE_SIZE:
+                _DESIGN_CACHE.popitem(last=False)
         return _DESIGN_CACHE[key]
 
     def describe(self) -> dict[str, Any]:
