@@ -1,0 +1,114 @@
+"""The one sign convention of the package's state-feedback gains.
+
+The paper writes the servo feedback as ``u_rc = K x_s`` (eq. (14)), and so
+does this package: :attr:`HinfDesign.K <crane_control.HinfDesign>` is in
+that convention.  python-control's :func:`control.lqr`, :func:`control.place`
+and :func:`control.create_statefbk_iosystem` use ``u = -K x``.  A bare array
+cannot say which it means, so wherever a gain is expected the package takes
+a design object or a :class:`ServoGain`, and refuses a bare array with a
+message that names both conventions.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+__all__ = ["ServoGain", "servo_gain", "GAIN_CONVENTION"]
+
+N_SERVO = 5
+
+#: The convention, stated once; error messages quote it.
+GAIN_CONVENTION = (
+    "the package's gains act as u = K x_s (the paper's eq. (14)), x_s = [xi, gamma, xi_dot, gamma_dot, x_e]; "
+    "python-control's ct.lqr / ct.place gains act as u = -K x. Pass a design (HinfDesign, LpvDesign), "
+    "ServoGain(K) for a gain in the package's convention, or ServoGain.from_python_control(K) for a "
+    "ct.lqr / ct.place gain"
+)
+
+
+def _as_row(K: Any, what: str) -> np.ndarray:
+    arr = np.array(K, dtype=float)
+    if arr.size != N_SERVO:
+        raise ValueError(f"{what} must have {N_SERVO} entries (a 1x{N_SERVO} gain on x_s), got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{what} must be finite, got {arr.reshape(-1)}")
+    arr = arr.reshape(1, N_SERVO)
+    arr.setflags(write=False)
+    return arr
+
+
+class ServoGain:
+    """A constant servo gain in the package's convention, ``u_rc = K x_s``.
+
+    Parameters
+    ----------
+    K : array_like, shape (1, 5) or (5,)
+        Gain [A per unit of each servo state] in the convention
+        ``u_rc = K x_s``.
+    name : str, optional
+        What the gain is (shown in reprs and error messages).
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> import numpy as np
+    >>> from crane_control import servo_ss
+    >>> sys = servo_ss(l=0.4)
+    >>> K_ct, _, _ = ct.lqr(sys.A, sys.B, np.eye(5), np.eye(1))
+    >>> gain = ServoGain.from_python_control(K_ct)
+    >>> bool(np.allclose(gain.K, -K_ct))
+    True
+
+    Notes
+    -----
+    The closed loop is ``A_s + B_s K`` (eq. (14)).  A python-control gain
+    ``K_ct`` gives the same loop as ``ServoGain(-K_ct)``.
+    """
+
+    def __init__(self, K: Any, name: str = "gain") -> None:
+        self.K = _as_row(K, "K")
+        self.name = str(name)
+
+    @classmethod
+    def from_python_control(cls, K: Any, name: str = "python-control gain") -> ServoGain:
+        """A gain from :func:`control.lqr` or :func:`control.place` (``u = -K x``)."""
+        return cls(-np.asarray(K, dtype=float), name=name)
+
+    @property
+    def python_control(self) -> np.ndarray:
+        """The same gain in python-control's convention (``u = -K x``)."""
+        return -self.K
+
+    def K_at(self, l: float) -> np.ndarray:
+        """The gain at rope length ``l`` (constant)."""
+        return self.K
+
+    def __repr__(self) -> str:
+        return f"ServoGain({np.array2string(self.K.reshape(-1), precision=4)}, name={self.name!r})"
+
+
+def servo_gain(obj: Any, what: str = "gain") -> ServoGain:
+    """The :class:`ServoGain` of a design or gain object; a bare array is refused.
+
+    Parameters
+    ----------
+    obj : HinfDesign, ServoGain, or any object with a ``K`` attribute of 5 entries
+        The gain's source.
+    what : str
+        The argument's name, for the message.
+
+    Raises
+    ------
+    TypeError
+        For a bare array or list (ambiguous sign), naming the convention.
+    """
+    if isinstance(obj, ServoGain):
+        return obj
+    if isinstance(obj, (np.ndarray, list, tuple)) or np.isscalar(obj):
+        raise TypeError(f"{what}: a bare array is ambiguous about its sign; {GAIN_CONVENTION}")
+    K = getattr(obj, "K", None)
+    if K is None or callable(K):
+        raise TypeError(f"{what}: expected a design or ServoGain, got {type(obj).__name__}; {GAIN_CONVENTION}")
+    return ServoGain(K, name=type(obj).__name__)

@@ -1,0 +1,112 @@
+"""The package's simulation result: a documented ``TimeResponseData`` subclass."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import control as ct
+import numpy as np
+
+__all__ = ["CraneResponse", "MODE_LABELS"]
+
+#: Friction mode codes of :attr:`CraneResponse.friction_mode`.
+MODE_LABELS = {0: "stick", 1: "slip+", -1: "slip-"}
+
+
+class CraneResponse(ct.TimeResponseData):
+    """Result of :func:`~crane_control.simulate` and :func:`~crane_control.simulate_hybrid`.
+
+    A :class:`control.TimeResponseData` (so ``resp.outputs["x_p"]``,
+    ``resp.time``, ``resp.plot()`` and ``resp.to_pandas()`` work as in
+    python-control) that also declares what a stick-slip simulation knows.
+
+    Parameters
+    ----------
+    time, outputs, states, inputs : array_like
+        As for :class:`control.TimeResponseData` (one trace, signals by row).
+    output_labels, state_labels, input_labels : list of str
+        Signal names.
+    friction_mode : array_like, optional
+        Friction mode at each output time: 0 stick, +1 slip+, -1 slip-
+        (:data:`MODE_LABELS`).  For a regularised friction law it is the sign
+        of the trolley velocity (0 inside a Karnopp band); NaN where the
+        simulated system has no exact-friction crane.
+    switch_times, switch_modes : array_like, optional
+        Times of the friction mode switches and the mode entered at each.
+    nfev, nsteps : int, optional
+        Right-hand-side evaluations and accepted integration steps (None
+        where the integrator does not report them).
+    wall_time : float, optional
+        Wall-clock time of the simulation [s].
+    engine : str, optional
+        ``"fast"`` (fused kernel) or ``"blocks"`` (interconnected blocks).
+    scenario, method, friction, hinf, mrac : optional
+        What the run was built from (None for a user-built system).
+    l_bounds : tuple of float, optional
+        Smallest and largest rope length of the run [m].
+    success : bool
+        False when the run failed (solver failure, non-finite state, state
+        outside its physical bounds, budget exhausted); ``message`` then
+        says where and why, and the metrics of the run are NaN.
+    message : str
+        What happened.
+    sysname, title, params : optional
+        As for :class:`control.TimeResponseData`.
+    """
+
+    def __init__(
+        self,
+        time: Any,
+        outputs: Any,
+        states: Any = None,
+        inputs: Any = None,
+        *,
+        output_labels: list[str] | None = None,
+        state_labels: list[str] | None = None,
+        input_labels: list[str] | None = None,
+        friction_mode: Any = None,
+        switch_times: Any = (),
+        switch_modes: Any = (),
+        nfev: int | None = None,
+        nsteps: int | None = None,
+        wall_time: float | None = None,
+        engine: str | None = None,
+        scenario: Any = None,
+        method: str | None = None,
+        friction: str | None = None,
+        hinf: Any = None,
+        mrac: Any = None,
+        l_bounds: tuple[float, float] | None = None,
+        success: bool = True,
+        message: str = "",
+        sysname: str | None = None,
+        title: str | None = None,
+        params: dict | None = None,
+    ) -> None:
+        super().__init__(
+            time, outputs, states, inputs, issiso=False,
+            output_labels=output_labels, state_labels=state_labels, input_labels=input_labels,
+            title=title, sysname=sysname, params=params, success=success, message=message,
+        )
+        n = np.asarray(time).size
+        self.friction_mode = (np.full(n, np.nan) if friction_mode is None
+                              else np.asarray(friction_mode, dtype=float).reshape(-1))
+        if self.friction_mode.size != n:
+            raise ValueError(f"friction_mode has {self.friction_mode.size} entries for {n} time points")
+        self.switch_times = np.asarray(switch_times, dtype=float).reshape(-1)
+        self.switch_modes = np.asarray(switch_modes, dtype=int).reshape(-1)
+        self.nfev = nfev
+        self.nsteps = nsteps
+        self.wall_time = wall_time
+        self.engine = engine
+        self.scenario = scenario
+        self.method = method
+        self.friction = friction
+        self.hinf = hinf
+        self.mrac = mrac
+        self.l_bounds = l_bounds
+
+    @property
+    def nswitches(self) -> int:
+        """Number of friction mode switches."""
+        return int(self.switch_times.size)
