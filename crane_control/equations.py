@@ -35,6 +35,7 @@ __all__ = [
     "P_MJ", "P_MP", "P_ML", "P_G", "P_KTJ", "P_KTL", "P_FS", "P_FC", "P_FV",
     "FRICTION_NONE", "FRICTION_EXACT", "FRICTION_KARNOPP", "FRICTION_SMOOTH",
     "MODE_STICK", "MODE_SLIP_POS", "MODE_SLIP_NEG", "MODE_AUTO",
+    "mode_at_rest", "mode_from_state",
     "pack_parameters", "accelerations", "stuck_accelerations", "total_force",
     "friction_force", "crane_rhs", "mechanical_energy", "basis_functions",
     "adaptive_rate", "servo_input_gain", "servo_rhs", "position_reference", "rope_profile",
@@ -134,6 +135,33 @@ def total_force(P, gamma, l, gamma_dot, l_dot, I_t, I_h):
 
 
 @njit
+def mode_at_rest(f_s, F_total):
+    """The one stick/slip decision of eq. (4) for a trolley at rest.
+
+    Returns ``MODE_STICK`` while the joint can hold the trolley
+    (``|F_total| <= f_s``), otherwise the slip mode in the direction of
+    ``F_total`` (breakaway).  Every simulator (the blocks, the event-driven
+    simulator and the fused kernel) decides with this function: at a
+    velocity zero during slip, and at breakaway from stick.
+    """
+    if abs(F_total) <= f_s:
+        return MODE_STICK
+    if F_total > 0.0:
+        return MODE_SLIP_POS
+    return MODE_SLIP_NEG
+
+
+@njit
+def mode_from_state(f_s, xi_dot, F_total):
+    """Friction mode from the state: slip along a non-zero velocity, else :func:`mode_at_rest`."""
+    if xi_dot > 0.0:
+        return MODE_SLIP_POS
+    if xi_dot < 0.0:
+        return MODE_SLIP_NEG
+    return mode_at_rest(f_s, F_total)
+
+
+@njit
 def friction_force(P, friction, mode, reg, xi_dot, F_total):
     """Friction force ``F_n`` and whether the trolley is held.
 
@@ -185,16 +213,7 @@ def friction_force(P, friction, mode, reg, xi_dot, F_total):
         return f_c * math.copysign(1.0, xi_dot) + f_v * xi_dot, False
     # exact
     if mode == MODE_AUTO:
-        if xi_dot > 0.0:
-            mode = MODE_SLIP_POS
-        elif xi_dot < 0.0:
-            mode = MODE_SLIP_NEG
-        elif abs(F_total) <= f_s:
-            mode = MODE_STICK
-        elif F_total > 0.0:
-            mode = MODE_SLIP_POS
-        else:
-            mode = MODE_SLIP_NEG
+        mode = mode_from_state(f_s, xi_dot, F_total)
     if mode == MODE_STICK:
         return F_total, True
     if mode == MODE_SLIP_POS:
