@@ -31,13 +31,22 @@ import cvxpy as cp
 import numpy as np
 import scipy.linalg as sla
 
-from .linear import SERVO_STATES, check_rope_length, servo_matrices
+from .linear import (
+    POLYTOPES,
+    SERVO_STATES,
+    check_l_range,
+    check_rope_length,
+    polytope_vertices,
+    servo_matrices,
+    servo_matrices_theta,
+)
 from .lmi import (
     LMIError,
     LMIInfeasibleError,
+    LMIScaling,
     SolveInfo,
+    bounded_real_matrix,
     gain_bound_blocks,
-    he,
     max_eig,
     min_eig,
     pole_region_blocks,
@@ -63,7 +72,6 @@ __all__ = [
     "polytope_vertices",
 ]
 
-POLYTOPES = ("affine", "paper")
 DEFAULT_MARGIN = 1e-7
 DEFAULT_GRID = 200
 # Clarabel stalls at a relative gap of ~1e-7 on the near-degenerate optima of these problems
@@ -201,65 +209,6 @@ def _limits(limits: HinfLimits | None | str) -> HinfLimits:
 # ---------------------------------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
-class LMIScaling:
-    """Change of units under which the LMIs are solved.
-
-    ``x = diag(state) x̃``, ``u = input ũ``, ``w = disturbance w̃``,
-    ``z = output z̃`` and ``t = time t̃``.  The LMIs are solved for the
-    tilde system, whose entries are O(1) for any crane size; the gain, γ and
-    ``X``, ``Y`` are mapped back exactly:
-    ``K = input K̃ diag(state)⁻¹``, ``γ = γ̃ output / disturbance``,
-    ``X = time disturbance² S X̃ S``, ``Y = time disturbance² input Ỹ S``.
-    """
-
-    state: np.ndarray
-    input: float = 1.0
-    disturbance: float = 1.0
-    output: float = 1.0
-    time: float = 1.0
-
-    @classmethod
-    def identity(cls, n: int) -> LMIScaling:
-        return cls(state=np.ones(n))
-
-    @property
-    def S(self) -> np.ndarray:
-        return np.diag(self.state)
-
-    def system(self, A, B2, B1):
-        Si = 1.0 / self.state
-        At = self.time * (Si[:, None] * A * self.state[None, :])
-        B2t = self.time * self.input * (Si[:, None] * B2)
-        B1t = self.time * self.disturbance * (Si[:, None] * B1)
-        return At, B2t, B1t
-
-    def output_map(self, C1, D12):
-        return C1 * self.state[None, :] / self.output, D12 * self.input / self.output
-
-    def gain_to_physical(self, Kt):
-        return self.input * Kt / self.state[None, :]
-
-    def gain_to_scaled(self, K):
-        return K * self.state[None, :] / self.input
-
-    def x_factor(self) -> float:
-        return self.time * self.disturbance**2
-
-    def X_to_physical(self, Xt):
-        return self.x_factor() * (self.state[:, None] * Xt * self.state[None, :])
-
-    def X_to_scaled(self, X):
-        Si = 1.0 / self.state
-        return (Si[:, None] * X * Si[None, :]) / self.x_factor()
-
-    def gamma_to_physical(self, gt: float) -> float:
-        return gt * self.output / self.disturbance
-
-    def gamma_to_scaled(self, g: float) -> float:
-        return g * self.disturbance / self.output
-
-
 def _as_matrix(M, name: str, shape: tuple[int | None, int | None]) -> np.ndarray:
     try:
         arr = np.asarray(M, dtype=float)
@@ -296,24 +245,6 @@ def _region_scaled(limits: HinfLimits, tau: float) -> dict[str, float | None]:
     }
 
 
-def _hinf_block(AXBY, B1, M, gamma2):
-    """The matrix of eq. (15) for given (scaled) data; NumPy or cvxpy."""
-    nw = B1.shape[1]
-    nz = M.shape[0]
-    n = AXBY.shape[0]
-    if isinstance(gamma2, cp.Expression) or isinstance(AXBY, cp.Expression):
-        return sym(cp.bmat([
-            [he(AXBY), B1, M.T],
-            [B1.T, -np.eye(nw), np.zeros((nw, nz))],
-            [M, np.zeros((nz, nw)), -gamma2 * np.eye(nz)],
-        ]))
-    return sym(np.block([
-        [he(AXBY), B1, M.T],
-        [B1.T, -np.eye(nw), np.zeros((nw, nz))],
-        [M, np.zeros((nz, nw)), -gamma2 * np.eye(nz)],
-    ])) if n else None
-
-
 def _build_problem(svertices, C1t, D12t, limits: HinfLimits, scaling: LMIScaling, margin: float):
     n = svertices[0][0].shape[0]
     m = svertices[0][1].shape[1]
@@ -325,7 +256,7 @@ def _build_problem(svertices, C1t, D12t, limits: HinfLimits, scaling: LMIScaling
     M = C1t @ X + D12t @ Y
     for At, B2t, B1t in svertices:
         AXBY = At @ X + B2t @ Y
-        blk = _hinf_block(AXBY, B1t, M, g2)
+        blk = bounded_real_matrix(AXBY, B1t, M, g2)
         cons.append(blk << -margin * np.eye(blk.shape[0]))
         for _, R in pole_region_blocks(AXBY, X, **region):
             cons.append(R << -margin * np.eye(R.shape[0]))
@@ -442,7 +373,7 @@ def hinf_lmi_state_feedback(
         bad = None
         for i, (At, B2t, B1t) in enumerate(svertices):
             AXBY = At @ Xt + B2t @ Yt
-            vals = [max_eig(_hinf_block(AXBY, B1t, C1t @ Xt + D12t @ Yt, gt2))]
+            vals = [max_eig(bounded_real_matrix(AXBY, B1t, C1t @ Xt + D12t @ Yt, gt2))]
             vals += [max_eig(R) for _, R in pole_region_blocks(AXBY, Xt, **region)]
             if not max(vals) < 0:
                 bad = (i, max(vals))
@@ -461,7 +392,7 @@ def hinf_lmi_state_feedback(
         K=sc.gain_to_physical(Kt),
         gamma=sc.gamma_to_physical(math.sqrt(max(float(g2.value), 0.0))),
         X=sc.X_to_physical(Xt),
-        Y=sc.x_factor() * sc.input * (Yv.value * sc.state[None, :]),
+        Y=sc.Y_to_physical(Yt),
         info=info,
         scaling=sc,
         max_violation=viol,
@@ -473,49 +404,8 @@ def hinf_lmi_state_feedback(
 # ---------------------------------------------------------------------------------------------
 
 
-def _servo_matrices_theta(params: CraneParameters, theta1: float, theta2: float):
-    """``(A_s, B_s, B_ef)`` as the affine map of ``(θ1, θ2)``; equals eq. (10) at ``θ2 = 1/θ1``.
-
-    ``θ1 = l`` enters ``A_s[4, 1]`` (through ``-C_p = [-1, l, 0, 0]``),
-    ``θ2 = 1/l`` enters ``A_s[3, 1]``, ``B_s[3]`` and ``B_ef[3]``.
-    """
-    p = params
-    dm = p.m_j - p.m_p
-    A = np.zeros((5, 5))
-    A[0, 2] = A[1, 3] = 1.0
-    A[2, 1] = -p.m_p * p.g / dm
-    A[3, 1] = -p.m_j * p.g / dm * theta2
-    A[4, 0] = -1.0
-    A[4, 1] = theta1
-    B = (p.k_tj / dm) * np.array([[0.0], [0.0], [1.0], [theta2], [0.0]])
-    B_ef = B / p.k_tj
-    return A, B, B_ef
-
-
-def _check_l_range(l_range) -> tuple[float, float]:
-    try:
-        lo, hi = (float(v) for v in l_range)
-    except (TypeError, ValueError):
-        raise ValueError(f"l_range must be a pair (l_min, l_max) of rope lengths [m], got {l_range!r}") from None
-    if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi):
-        raise ValueError(
-            f"l_range = {tuple(l_range)!r} is invalid: it must be (l_min, l_max) with 0 < l_min < l_max, finite [m]"
-        )
-    return lo, hi
-
-
-def polytope_vertices(l_range: tuple[float, float], polytope: str = "affine") -> list[tuple[float, float]]:
-    """Vertices ``(θ1, θ2) = (l, 1/l)``-coordinates of the rope-length polytope.
-
-    ``"affine"``: the four corners of ``[l_min, l_max] × [1/l_max, 1/l_min]``;
-    ``"paper"``: ``(l_min, 1/l_min)`` and ``(l_max, 1/l_max)``.
-    """
-    lo, hi = _check_l_range(l_range)
-    if polytope == "affine":
-        return [(lo, 1 / hi), (lo, 1 / lo), (hi, 1 / hi), (hi, 1 / lo)]
-    if polytope == "paper":
-        return [(lo, 1 / lo), (hi, 1 / hi)]
-    raise ValueError(f"polytope = {polytope!r} is unknown; valid polytopes: {list(POLYTOPES)}")
+# kept for existing notebooks; the one home is crane_control.linear.servo_matrices_theta
+_servo_matrices_theta = servo_matrices_theta
 
 
 def _crane_scaling(p: CraneParameters, l_range: tuple[float, float], Cz, Dz) -> LMIScaling:
@@ -558,7 +448,7 @@ def default_weights(params: CraneParameters | None = None,
     ``D_z`` (no cross term).
     """
     p = CraneParameters() if params is None else params
-    lo, hi = _check_l_range(l_range)
+    lo, hi = check_l_range(l_range)
     ref = CraneParameters()
     s = hi / 0.7
     cur = (p.m_j / p.k_tj) / (ref.m_j / ref.k_tj) * s  # same acceleration per unit of length
@@ -739,26 +629,30 @@ def _grid_check(params, K, Cz, Dz, ls: np.ndarray):
     return norms, maxre
 
 
-def _vertex_values(params, vertices, Cz, Dz, K, X, gamma, limits, scaling):
-    Xt = scaling.X_to_scaled(np.asarray(X, dtype=float))
-    Kt = scaling.gain_to_scaled(np.asarray(K, dtype=float))
-    Yt = Kt @ Xt
-    g2 = scaling.gamma_to_scaled(gamma) ** 2
-    C1t, D12t = scaling.output_map(Cz, Dz)
-    region = _region_scaled(limits, scaling.time)
+def _vertex_values(params, vertices, Cz, Dz, K, X, gamma, limits):
+    """The printed LMIs in physical units at every vertex: largest eigenvalues (NumPy ``eigvalsh``).
+
+    Eq. (15) with ``Y = K X``: ``[[He{A_s X + B_s Y}, B_ef, Mᵀ], [B_efᵀ, -I, 0], [M, 0, -γ² I]]``,
+    ``M = C_z X + D_z Y``, and the Chilali–Gahinet blocks with the physical ``α`` [1/s] and ``ρ``
+    [rad/s].  Nothing from the solver or its scaling is used.
+    """
+    X = sym(np.asarray(X, dtype=float))
+    Y = np.asarray(K, dtype=float) @ X
+    region = _region_scaled(limits, 1.0)
+    M = Cz @ X + Dz @ Y
     vmax, rmax = [], []
     for t1, t2 in vertices:
-        At, B2t, B1t = scaling.system(*_servo_matrices_theta(params, t1, t2))
-        AXBY = At @ Xt + B2t @ Yt
-        vmax.append(max_eig(_hinf_block(AXBY, B1t, C1t @ Xt + D12t @ Yt, g2)))
-        rmax.append({name: max_eig(R) for name, R in pole_region_blocks(AXBY, Xt, **region)})
-    return tuple(vmax), tuple(rmax), min_eig(Xt)
+        A, B, B_ef = servo_matrices_theta(params, t1, t2)
+        AXBY = A @ X + B @ Y
+        vmax.append(max_eig(bounded_real_matrix(AXBY, B_ef, M, float(gamma) ** 2)))
+        rmax.append({name: max_eig(R) for name, R in pole_region_blocks(AXBY, X, **region)})
+    return tuple(vmax), tuple(rmax), min_eig(X)
 
 
 def _certificate(design_like, K, X, gamma, info_solver, info_status, solve_time, max_violation,
                  grid) -> HinfCertificate:
     d = design_like
-    vmax, rmax, xmin = _vertex_values(d.params, d.vertices, d.Cz, d.Dz, K, X, gamma, d.limits, d.scaling)
+    vmax, rmax, xmin = _vertex_values(d.params, d.vertices, d.Cz, d.Dz, K, X, gamma, d.limits)
     if grid is None or grid is False:
         ls = np.empty(0)
     elif grid is True:
@@ -1028,7 +922,7 @@ def design_hinf(
     p = CraneParameters() if params is None else params
     if not isinstance(p, CraneParameters):
         raise TypeError(f"params must be a CraneParameters or None, got {type(p).__name__}")
-    l_range = _check_l_range(l_range)
+    l_range = check_l_range(l_range)
     if polytope not in POLYTOPES:
         raise ValueError(f"polytope = {polytope!r} is unknown; valid polytopes: {list(POLYTOPES)}")
     solver_name = resolve_solver(solver)

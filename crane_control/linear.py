@@ -1,8 +1,20 @@
-"""Frozen-rope-length linear models: trolley (9), servo (10), generalized plant (12)."""
+"""Frozen-rope-length linear models: trolley (9), servo (10), generalized plant (12), polytopes.
+
+This module is the one home of the frozen-l servo model.  Its entries depend
+on ``l`` and ``1/l`` only, affinely::
+
+    A_s(l) = A0 + l A1 + A2 / l,   B_s(l) = b0 + b2 / l,   B_ef = B_s / k_tj
+
+(:func:`servo_affine_terms`).  Evaluating the map at ``(θ1, θ2)`` off the
+curve ``θ2 = 1/θ1`` (:func:`servo_matrices_theta`) gives the vertices of the
+rope-length polytopes (:func:`polytope_vertices`) that the H∞ and MRAC
+certificates use.
+"""
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import control as ct
 import numpy as np
@@ -12,16 +24,26 @@ from .parameters import CraneParameters
 __all__ = [
     "trolley_matrices",
     "servo_matrices",
+    "servo_matrices_theta",
+    "servo_affine_terms",
+    "ServoAffineTerms",
     "trolley_ss",
     "servo_ss",
     "generalized_plant",
+    "closed_loop_zw",
     "check_rope_length",
+    "check_l_range",
+    "polytope_vertices",
+    "POLYTOPES",
     "TROLLEY_STATES",
     "SERVO_STATES",
 ]
 
 TROLLEY_STATES = ("xi", "gamma", "xi_dot", "gamma_dot")
 SERVO_STATES = ("xi", "gamma", "xi_dot", "gamma_dot", "x_e")
+
+#: Rope-length polytopes in the ``(θ1, θ2) = (l, 1/l)`` plane, see :func:`polytope_vertices`.
+POLYTOPES = ("affine", "paper", "tangent")
 
 
 def check_rope_length(l: float, where: str = "l") -> float:
@@ -35,12 +57,130 @@ def check_rope_length(l: float, where: str = "l") -> float:
     return value
 
 
+def check_l_range(l_range, where: str = "l_range") -> tuple[float, float]:
+    """Return ``(l_min, l_max)`` as floats; ``ValueError`` unless ``0 < l_min < l_max``, finite [m]."""
+    try:
+        lo, hi = (float(v) for v in l_range)
+    except (TypeError, ValueError):
+        raise ValueError(f"{where} must be a pair (l_min, l_max) of rope lengths [m], got {l_range!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi):
+        raise ValueError(
+            f"{where} = {tuple(l_range)!r} is invalid: it must be (l_min, l_max) with 0 < l_min < l_max, "
+            "finite [m]"
+        )
+    return lo, hi
+
+
 def _params(params: CraneParameters | None) -> CraneParameters:
     if params is None:
         return CraneParameters()
     if not isinstance(params, CraneParameters):
         raise TypeError(f"params must be a CraneParameters, got {type(params).__name__}")
     return params
+
+
+class ServoAffineTerms(NamedTuple):
+    """Affine terms of the servo model: ``A_s = A0 + θ1 A1 + θ2 A2``, ``B_s = b0 + θ2 b2``, ``θ = (l, 1/l)``.
+
+    Attributes
+    ----------
+    A0, A1, A2 : (5, 5) ndarray
+    b0, b2 : (5, 1) ndarray
+    k_tj : float
+        Force per ampere [N/A]: ``B_ef = B_s / k_tj`` (matched friction).
+    """
+
+    A0: np.ndarray
+    A1: np.ndarray
+    A2: np.ndarray
+    b0: np.ndarray
+    b2: np.ndarray
+    k_tj: float
+
+    def A(self, theta1: float, theta2: float) -> np.ndarray:
+        """``A_s(θ1, θ2) = A0 + θ1 A1 + θ2 A2``."""
+        return self.A0 + theta1 * self.A1 + theta2 * self.A2
+
+    def B(self, theta2: float) -> np.ndarray:
+        """``B_s(θ2) = b0 + θ2 b2`` (input ``u_rc`` [A])."""
+        return self.b0 + theta2 * self.b2
+
+    def B_ef(self, theta2: float) -> np.ndarray:
+        """``B_ef(θ2) = B_s(θ2) / k_tj`` (input ``w = -F_n`` [N])."""
+        return self.B(theta2) / self.k_tj
+
+    def matrices(self, theta1: float, theta2: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(A_s, B_s, B_ef)`` at ``(θ1, θ2)``; eq. (10) when ``θ2 = 1/θ1``."""
+        return self.A(theta1, theta2), self.B(theta2), self.B_ef(theta2)
+
+
+def servo_affine_terms(params: CraneParameters | None = None) -> ServoAffineTerms:
+    """Analytic affine terms of the servo model (10) in ``θ = (l, 1/l)``.
+
+    Parameters
+    ----------
+    params : CraneParameters or None
+        Crane parameters (defaults when None).
+
+    Returns
+    -------
+    ServoAffineTerms
+        ``A_s(l) = A0 + l A1 + A2 / l``, ``B_s(l) = b0 + b2 / l``,
+        ``B_ef = B_s / k_tj``.
+
+    Notes
+    -----
+    From eq. (9) with ``dm = m_j - m_p``: ``A_p[2, 1] = -m_p g / dm``,
+    ``A_p[3, 1] = -(m_j g / dm) / l``, ``B_p = (k_tj / dm) [0, 0, 1, 1/l]``;
+    the servo row ``x_e' = r - C_p x = r - ξ + l γ`` (eq. (10)) carries the
+    only term in ``l``.  Friction is matched (``B_f = B_p / k_tj``, see
+    ``docs/errata.md``).
+    """
+    p = _params(params)
+    dm = p.m_j - p.m_p
+    A0 = np.zeros((5, 5))
+    A0[0, 2] = A0[1, 3] = 1.0
+    A0[2, 1] = -p.m_p * p.g / dm
+    A0[4, 0] = -1.0
+    A1 = np.zeros((5, 5))
+    A1[4, 1] = 1.0
+    A2 = np.zeros((5, 5))
+    A2[3, 1] = -p.m_j * p.g / dm
+    b0 = np.zeros((5, 1))
+    b0[2, 0] = p.k_tj / dm
+    b2 = np.zeros((5, 1))
+    b2[3, 0] = p.k_tj / dm
+    return ServoAffineTerms(A0, A1, A2, b0, b2, float(p.k_tj))
+
+
+def servo_matrices_theta(
+    params: CraneParameters | None, theta1: float, theta2: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(A_s, B_s, B_ef)`` at a point ``(θ1, θ2)`` of the ``(l, 1/l)`` plane (the affine map).
+
+    Equals :func:`servo_matrices` at ``θ2 = 1/θ1``; off the curve it gives
+    the vertices of a polytope (:func:`polytope_vertices`).
+    """
+    return servo_affine_terms(params).matrices(float(theta1), float(theta2))
+
+
+def servo_matrices(
+    params: CraneParameters | None, l: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Servo-augmented model ``(A_s, B_s, B_ef, C_s)``, eq. (10).
+
+    State ``x_s = [xi, gamma, xi', gamma', x_e]`` with ``x_e' = r - C_p x``.
+
+    Notes
+    -----
+    ``A_s = [[A_p, 0], [-C_p, 0]]``, ``B_s = [B_p; 0]``, ``B_ef = [B_f; 0]``,
+    ``C_s = [C_p, 0]``, evaluated from :func:`servo_affine_terms` at
+    ``(l, 1/l)``.
+    """
+    l = check_rope_length(l)
+    A_s, B_s, B_ef = servo_affine_terms(params).matrices(l, 1.0 / l)
+    C_s = np.array([[1.0, -l, 0.0, 0.0, 0.0]])
+    return A_s, B_s, B_ef, C_s
 
 
 def trolley_matrices(
@@ -71,41 +211,57 @@ def trolley_matrices(
     State ``x = [xi, gamma, xi', gamma']``.  Eq. (8) with
     ``E_m = [[m_j, -m_p l], [-m_p, m_p l]]`` gives
     ``E_m^{-1} F_m``, ``E_m^{-1} G_m`` and, corrected (``docs/errata.md``),
-    ``B_f = [0; E_m^{-1} H_m] = B_p / k_tj``: the friction is matched.
+    ``B_f = [0; E_m^{-1} H_m] = B_p / k_tj``: the friction is matched.  These
+    are the trolley blocks of :func:`servo_matrices`.
     """
-    p = _params(params)
-    l = check_rope_length(l)
-    dm = p.m_j - p.m_p
-    A = np.zeros((4, 4))
-    A[0, 2] = A[1, 3] = 1.0
-    A[2, 1] = -p.m_p * p.g / dm
-    A[3, 1] = -p.m_j * p.g / (dm * l)
-    B = (p.k_tj / dm) * np.array([[0.0], [0.0], [1.0], [1.0 / l]])
-    B_f = B / p.k_tj
-    C = np.array([[1.0, -l, 0.0, 0.0]])
-    return A, B, B_f, C
+    A_s, B_s, B_ef, C_s = servo_matrices(params, l)
+    return A_s[:4, :4].copy(), B_s[:4].copy(), B_ef[:4].copy(), C_s[:, :4].copy()
 
 
-def servo_matrices(
-    params: CraneParameters | None, l: float
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Servo-augmented model ``(A_s, B_s, B_ef, C_s)``, eq. (10).
+def polytope_vertices(l_range: tuple[float, float], polytope: str = "affine") -> np.ndarray:
+    """Vertices ``(θ1, θ2)`` in the ``(l, 1/l)`` plane of a rope-length polytope, shape ``(nv, 2)``.
 
-    State ``x_s = [xi, gamma, xi', gamma', x_e]`` with ``x_e' = r - C_p x``.
+    Parameters
+    ----------
+    l_range : (float, float)
+        ``(l_min, l_max)`` [m].
+    polytope : {"affine", "paper", "tangent"}
+        ``"affine"``: the four corners of the box
+        ``[l_min, l_max] x [1/l_max, 1/l_min]``.
+        ``"paper"``: the two points ``(l_min, 1/l_min)``, ``(l_max, 1/l_max)``
+        (the paper's vertices; not a proof for the interior).
+        ``"tangent"``: the triangle bounded by the chord of the curve
+        ``θ2 = 1/θ1`` and its tangents at both ends: ``(l_min, 1/l_min)``,
+        ``(l_h, 1/l_min + 1/l_max - l_h/(l_min l_max))`` with the harmonic mean
+        ``l_h = 2 l_min l_max / (l_min + l_max)`` (where the tangents meet),
+        and ``(l_max, 1/l_max)``.
+
+    Returns
+    -------
+    ndarray, shape (nv, 2)
+        Read-only; rows ``(θ1, θ2)``.
 
     Notes
     -----
-    ``A_s = [[A_p, 0], [-C_p, 0]]``, ``B_s = [B_p; 0]``, ``B_ef = [B_f; 0]``,
-    ``C_s = [C_p, 0]``.
+    The servo matrices are affine in ``(θ1, θ2)``, so a vertex proof covers
+    the convex hull of the vertices.  "affine" and "tangent" both contain the
+    curve ``θ2 = 1/θ1`` on the range (``1/l`` is convex: above its tangents,
+    below its chord), so they certify every frozen ``l``; the triangle is the
+    smaller of the two (a less conservative common ``X``).
     """
-    A, B, B_f, C = trolley_matrices(params, l)
-    A_s = np.zeros((5, 5))
-    A_s[:4, :4] = A
-    A_s[4, :4] = -C[0]
-    B_s = np.vstack([B, [[0.0]]])
-    B_ef = np.vstack([B_f, [[0.0]]])
-    C_s = np.hstack([C, [[0.0]]])
-    return A_s, B_s, B_ef, C_s
+    lo, hi = check_l_range(l_range)
+    if polytope == "affine":
+        v = [(lo, 1 / hi), (lo, 1 / lo), (hi, 1 / hi), (hi, 1 / lo)]
+    elif polytope == "paper":
+        v = [(lo, 1 / lo), (hi, 1 / hi)]
+    elif polytope == "tangent":
+        lh = 2.0 * lo * hi / (lo + hi)
+        v = [(lo, 1 / lo), (lh, 1 / lo + 1 / hi - lh / (lo * hi)), (hi, 1 / hi)]
+    else:
+        raise ValueError(f"polytope = {polytope!r} is unknown; valid polytopes: {list(POLYTOPES)}")
+    out = np.array(v, dtype=float)
+    out.setflags(write=False)
+    return out
 
 
 def trolley_ss(params: CraneParameters | None = None, l: float = 0.4, name: str | None = None) -> ct.StateSpace:
@@ -166,3 +322,46 @@ def generalized_plant(
         inputs=["w", "u_rc"], outputs=[f"z[{i}]" for i in range(nz)] + [f"x_s[{i}]" for i in range(5)],
         states=list(SERVO_STATES), name=name or f"generalized_plant_l{float(l):g}".replace(".", "p"),
     )
+
+
+def closed_loop_zw(
+    params: CraneParameters | None,
+    l: float,
+    K: np.ndarray,
+    Cz: np.ndarray,
+    Dz: np.ndarray,
+    name: str | None = None,
+) -> ct.StateSpace:
+    """Frozen-l closed loop ``G_zw`` of the servo with ``u_rc = K x_s``: input ``w``, outputs ``z``.
+
+    Parameters
+    ----------
+    params : CraneParameters or None
+    l : float
+        Frozen rope length [m].
+    K : (1, 5) ndarray
+        Gain in the package's convention ``u_rc = K x_s``.
+    Cz, Dz : ndarray
+        Weights of ``z = C_z x_s + D_z u_rc``.
+    name : str or None
+
+    Returns
+    -------
+    control.StateSpace
+        Input ``w`` (``= -F_n``, the friction disturbance), outputs
+        ``z[0..nz-1]``, states ``xi, gamma, xi_dot, gamma_dot, x_e``: exactly
+        the system whose H∞ norm Theorem 1 bounds.
+
+    Notes
+    -----
+    ``A_cl = A_s + B_s K``, ``B_cl = B_ef``, ``C_cl = C_z + D_z K``, ``D = 0``
+    (eq. (12) closed by eq. (14)).
+    """
+    l = check_rope_length(l)
+    A_s, B_s, B_ef, _ = servo_matrices(params, l)
+    K = np.atleast_2d(np.asarray(K, dtype=float))
+    C = np.asarray(Cz, dtype=float) + np.asarray(Dz, dtype=float).reshape(-1, 1) @ K
+    nz = C.shape[0]
+    return ct.ss(A_s + B_s @ K, B_ef, C, np.zeros((nz, 1)), inputs=["w"],
+                 outputs=[f"z[{i}]" for i in range(nz)], states=list(SERVO_STATES),
+                 name=name or f"G_zw_l{l * 1000:.0f}mm")

@@ -25,6 +25,8 @@ __all__ = [
     "resolve_solver",
     "solve_problem",
     "SolveInfo",
+    "LMIScaling",
+    "bounded_real_matrix",
     "pole_region_blocks",
     "gain_bound_blocks",
 ]
@@ -146,6 +148,85 @@ def solve_problem(problem: cp.Problem, solver: str | None, what: str, **solver_o
     )
 
 
+@dataclass(frozen=True)
+class LMIScaling:
+    """Change of units under which an LMI is solved.
+
+    ``x = diag(state) x̃``, ``u = input ũ``, ``w = disturbance w̃``,
+    ``z = output z̃`` and ``t = time t̃``.  The LMIs are solved for the tilde
+    system, whose entries are O(1) for any plant size; the gain, γ and the
+    bounded-real variables are mapped back exactly (Notes).
+
+    Notes
+    -----
+    With ``S = diag(state)``, ``τ = time``, ``d = disturbance``,
+    ``s_u = input``, ``s_z = output``:
+    ``K = s_u K̃ S⁻¹``, ``γ = γ̃ s_z / d`` and
+
+        X = S X̃ S / (τ d²),   Y = s_u Ỹ S / (τ d²).
+
+    Then the physical bounded-real matrix of eq. (15) equals
+    ``(1/τ) T M̃ Tᵀ`` with ``T = blkdiag(S, τ d I, τ s_z I)``: a congruence
+    times a positive number, so it is negative definite exactly when the
+    scaled one is (Sylvester's law of inertia), and ``(X, Y, γ)`` satisfy the
+    printed inequality in physical units.
+    """
+
+    state: np.ndarray
+    input: float = 1.0
+    disturbance: float = 1.0
+    output: float = 1.0
+    time: float = 1.0
+
+    @classmethod
+    def identity(cls, n: int) -> LMIScaling:
+        """No change of units."""
+        return cls(state=np.ones(n))
+
+    @property
+    def S(self) -> np.ndarray:
+        """``diag(state)``."""
+        return np.diag(self.state)
+
+    def system(self, A, B2, B1):
+        """Scaled ``(Ã, B̃2, B̃1)`` of ``x' = A x + B2 u + B1 w``."""
+        Si = 1.0 / self.state
+        At = self.time * (Si[:, None] * A * self.state[None, :])
+        B2t = self.time * self.input * (Si[:, None] * B2)
+        B1t = self.time * self.disturbance * (Si[:, None] * B1)
+        return At, B2t, B1t
+
+    def output_map(self, C1, D12):
+        """Scaled ``(C̃1, D̃12)`` of ``z = C1 x + D12 u``."""
+        return C1 * self.state[None, :] / self.output, D12 * self.input / self.output
+
+    def gain_to_physical(self, Kt):
+        return self.input * Kt / self.state[None, :]
+
+    def gain_to_scaled(self, K):
+        return K * self.state[None, :] / self.input
+
+    def x_factor(self) -> float:
+        """``1 / (τ d²)``: the factor of ``S X̃ S`` in the physical ``X``."""
+        return 1.0 / (self.time * self.disturbance**2)
+
+    def X_to_physical(self, Xt):
+        return self.x_factor() * (self.state[:, None] * Xt * self.state[None, :])
+
+    def X_to_scaled(self, X):
+        Si = 1.0 / self.state
+        return (Si[:, None] * X * Si[None, :]) / self.x_factor()
+
+    def Y_to_physical(self, Yt):
+        return self.x_factor() * self.input * (Yt * self.state[None, :])
+
+    def gamma_to_physical(self, gt: float) -> float:
+        return gt * self.output / self.disturbance
+
+    def gamma_to_scaled(self, g: float) -> float:
+        return g * self.disturbance / self.output
+
+
 # -- generic LMI blocks (work on NumPy arrays and on cvxpy expressions) -------------------------
 
 
@@ -257,3 +338,18 @@ def gain_bound_blocks(X, Y, k_max: float, nu, weight=None) -> list[tuple[str, ob
     first = sym(X - nu * W)
     second = sym(_bmat([[X, Y.T], [Y, (float(k_max) ** 2) * nu * np.eye(m)]]))
     return [("gain_x", first), ("gain", second)]
+
+
+def bounded_real_matrix(AXBY, B1, M, gamma2):
+    """The matrix of the bounded-real LMI (eq. (15)): ``[[He{AX+BY}, B1, Mᵀ], [B1ᵀ, -I, 0], [M, 0, -γ² I]]``.
+
+    Works on NumPy arrays and on cvxpy expressions (``≺ 0`` is the condition).
+    ``AXBY = A X + B2 Y``, ``M = C1 X + D12 Y``, ``gamma2 = γ²``.
+    """
+    nw = B1.shape[1]
+    nz = M.shape[0]
+    return sym(_bmat([
+        [he(AXBY), B1, M.T],
+        [B1.T, -np.eye(nw), np.zeros((nw, nz))],
+        [M, np.zeros((nz, nw)), -gamma2 * np.eye(nz)],
+    ]))

@@ -42,7 +42,7 @@ from __future__ import annotations
 
 import html
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -52,7 +52,14 @@ import numpy as np
 
 from . import equations as eq
 from ._params import ParamChecker
-from .linear import check_rope_length, servo_matrices
+from .linear import (
+    POLYTOPES,
+    ServoAffineTerms,
+    check_l_range,
+    polytope_vertices,
+    servo_affine_terms,
+    servo_matrices,
+)
 from .lmi import LMIError, LMIInfeasibleError, he, max_eig, min_eig, resolve_solver, solve_problem, sym
 from .parameters import CraneParameters
 
@@ -167,18 +174,6 @@ def _check_params(params: Any) -> CraneParameters:
     return params
 
 
-def _check_l_range(l_range: Any) -> tuple[float, float]:
-    try:
-        lo, hi = (float(v) for v in l_range)
-    except (TypeError, ValueError):
-        raise ValueError(f"l_range must be a pair (l_min, l_max) [m], got {l_range!r}") from None
-    check_rope_length(lo, "l_range[0]")
-    check_rope_length(hi, "l_range[1]")
-    if not lo < hi:
-        raise ValueError(f"l_range = {l_range!r} is invalid: it needs l_min < l_max")
-    return lo, hi
-
-
 def _readonly(a: np.ndarray) -> np.ndarray:
     a = np.array(a, dtype=float)
     a.setflags(write=False)
@@ -264,61 +259,14 @@ def ideal_weights(params: CraneParameters | None = None) -> np.ndarray:
 # ---------------------------------------------------------------------------
 # polytope in (l, 1/l)
 # ---------------------------------------------------------------------------
-def servo_affine_terms(params: CraneParameters | None = None) -> dict[str, tuple[np.ndarray, ...]]:
-    """Affine decomposition of the servo model in ``θ = (l, ρ)``, ``ρ = 1/l``.
-
-    Returns ``{"A": (A0, A_l, A_rho), "B": (B0, B_l, B_rho)}`` such that
-    ``A_s(l) = A0 + l A_l + (1/l) A_rho`` and likewise ``B_s``.
-
-    Notes
-    -----
-    The terms are identified from :func:`~crane_control.linear.servo_matrices`
-    at three rope lengths (the functions 1, l, 1/l are linearly independent)
-    and verified at a fourth, so they are the same model.  Evaluating the map
-    at ``(l, ρ)`` off the curve ``ρ = 1/l`` gives the corners of the
-    ``"affine"`` polytope (DESIGN section 1).
-    """
-    p = _check_params(params)
-    ls = (0.25, 0.5, 1.0)
-    V = np.array([[1.0, x, 1.0 / x] for x in ls])
-    mats = [servo_matrices(p, x) for x in ls]
-    out = {}
-    for key, idx in (("A", 0), ("B", 1)):
-        stack = np.stack([m[idx] for m in mats])
-        coef = np.linalg.solve(V, stack.reshape(3, -1)).reshape((3,) + stack.shape[1:])
-        out[key] = tuple(coef)
-    lt = 0.37
-    A_t, B_t = servo_matrices(p, lt)[:2]
-    A_a = out["A"][0] + lt * out["A"][1] + out["A"][2] / lt
-    B_a = out["B"][0] + lt * out["B"][1] + out["B"][2] / lt
-    if not (np.allclose(A_a, A_t, rtol=1e-10, atol=1e-10) and np.allclose(B_a, B_t, rtol=1e-10, atol=1e-10)):
-        raise RuntimeError("servo_matrices is not affine in (l, 1/l); the 'affine' polytope is not valid")
-    return out
+#: The rope-length polytope's vertices (one home: :func:`crane_control.linear.polytope_vertices`).
+theta_vertices = polytope_vertices
 
 
-def theta_vertices(l_range: Sequence[float], polytope: str = "affine") -> np.ndarray:
-    """Vertices ``(l, ρ)`` of the rope-length polytope.
-
-    ``"affine"``: the four corners of ``[l_min, l_max] x [1/l_max, 1/l_min]``
-    (sound: the models are affine in ``(l, ρ)``); ``"paper"``: the two points
-    ``(l_min, 1/l_min)``, ``(l_max, 1/l_max)`` used by the paper (not a proof
-    for the interior).
-    """
-    lo, hi = _check_l_range(l_range)
-    if polytope == "affine":
-        return np.array([[lo, 1 / hi], [lo, 1 / lo], [hi, 1 / hi], [hi, 1 / lo]])
-    if polytope == "paper":
-        return np.array([[lo, 1 / lo], [hi, 1 / hi]])
-    raise ValueError(f"polytope must be 'affine' or 'paper', got {polytope!r}")
-
-
-def _vertex_models(terms, K: np.ndarray, verts: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
-    A0, Al, Ar = terms["A"]
-    B0, Bl, Br = terms["B"]
+def _vertex_models(terms: ServoAffineTerms, K: np.ndarray, verts: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
     out = []
     for l, rho in verts:
-        A = A0 + l * Al + rho * Ar
-        B = B0 + l * Bl + rho * Br
+        A, B = terms.A(l, rho), terms.B(rho)
         out.append((A + B @ K, B))
     return out
 
@@ -502,7 +450,7 @@ class MracCertificate:
         """Plain-text report of what is certified and the margins."""
         lo, hi = self.l_range
         nv = len(self.theta_vertices)
-        sound = ("sound for the whole interval (models affine in (l, 1/l))" if self.polytope == "affine"
+        sound = ("sound for the whole interval (models affine in (l, 1/l))" if self.polytope != "paper"
                  else "NOT a proof for the interior (paper's two l vertices)")
         lines = [
             f"MRAC certificate (polytope {self.polytope!r}, l in [{lo:g}, {hi:g}] m, {nv} vertices: {sound})",
@@ -549,7 +497,7 @@ class MracDesign:
         State-feedback gain of the reference model, ``A_rm = A_s + B_s K``.
     params : CraneParameters
     l_range : tuple of float
-    polytope : {"affine", "paper"}
+    polytope : {"affine", "paper", "tangent"}
     P : ndarray (5, 5)
         Solution of eq. (23).
     Gamma : ndarray (3, 3)
@@ -806,10 +754,10 @@ def design_mrac(
             )
     K = _check_K(hinf.K)
     p = _check_params(params if params is not None else hinf.params)
-    l_range = _check_l_range(hinf.l_range)
+    l_range = check_l_range(hinf.l_range)
     polytope = hinf.polytope
-    if polytope not in ("affine", "paper"):
-        raise ValueError(f"hinf.polytope must be 'affine' or 'paper', got {polytope!r}")
+    if polytope not in POLYTOPES:
+        raise ValueError(f"hinf.polytope = {polytope!r} is unknown; valid polytopes: {list(POLYTOPES)}")
     sigma = DEFAULT_SIGMA if sigma is None else _positive(sigma, "sigma", allow_zero=True)
     f_cv = _positive(f_cv, "f_cv")
     sigma_e = _positive(sigma_e, "sigma_e", allow_zero=True)
@@ -969,7 +917,7 @@ def _raise_if_failed(cert: MracCertificate, polytope: str) -> None:
         i = int(np.argmax(cert.P_grid_max_eig))
         msg = (f"MRAC eq. (23) grid check failed: λmax(He{{P A_rm(l)}}) = {cert.P_grid_max_eig[i]:.4g} >= 0 at "
                f"l = {cert.l_grid[i]:.4g} m")
-        if polytope == "affine":
+        if polytope != "paper":
             raise LMIError(msg, problem="MRAC eq. (23)", status="check failed", vertex=float(cert.l_grid[i]))
         import warnings
 

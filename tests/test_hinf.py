@@ -229,6 +229,53 @@ def test_closed_loop_signals(design):
     np.testing.assert_allclose(np.sort_complex(sys.poles()), np.sort_complex(design.poles(0.4)))
 
 
+def _printed_lmi_max_eig(d: HinfDesign) -> list[float]:
+    """Largest eigenvalue of the printed eq. (15) at each vertex, from d.X, d.Y, d.gamma only.
+
+    Independent of the package's helpers: the vertex matrices are written out from eq. (9)-(10).
+    """
+    p = d.params
+    dm = p.m_j - p.m_p
+    out = []
+    X, Y, g = d.X, d.Y, d.gamma
+    for l, rho in d.vertices:
+        A = np.zeros((5, 5))
+        A[0, 2] = A[1, 3] = 1.0
+        A[2, 1] = -p.m_p * p.g / dm
+        A[3, 1] = -p.m_j * p.g / dm * rho
+        A[4, 0], A[4, 1] = -1.0, l
+        B = p.k_tj / dm * np.array([[0.0], [0.0], [1.0], [rho], [0.0]])
+        Be = B / p.k_tj
+        M = d.Cz @ X + d.Dz @ Y
+        nz = M.shape[0]
+        H = A @ X + B @ Y
+        L = np.block([[H + H.T, Be, M.T], [Be.T, -np.eye(1), np.zeros((1, nz))],
+                      [M, np.zeros((nz, 1)), -g**2 * np.eye(nz)]])
+        out.append(float(np.linalg.eigvalsh((L + L.T) / 2).max()))
+    return out
+
+
+@pytest.mark.parametrize("which", ["design", "paper_design"])
+def test_physical_X_Y_gamma_satisfy_printed_lmi_at_every_vertex(which, request):
+    d = request.getfixturevalue(which)
+    eigs = _printed_lmi_max_eig(d)
+    assert all(e < 0 for e in eigs), eigs
+    # Y = K X and X > 0 in physical units
+    np.testing.assert_allclose(d.Y, d.K @ d.X, rtol=1e-10, atol=1e-14 * np.abs(d.Y).max())
+    assert np.linalg.eigvalsh(d.X).min() > 0
+    # the certificate reports the same physical numbers
+    np.testing.assert_allclose(d.certificate.vertex_max_eig, eigs, rtol=1e-6, atol=1e-12)
+    # a slightly smaller gamma violates the printed inequality somewhere (the bound is tight)
+    smaller = HinfDesign(**{**d.__dict__, "gamma": d.gamma * (1 - 1e-3)})
+    assert max(_printed_lmi_max_eig(smaller)) > 0
+
+
+def test_default_gain_unchanged(design):
+    ref = np.array([[-4.686, -6.070, -3.660, -0.945, 2.510]])
+    np.testing.assert_allclose(design.K, ref, rtol=2e-3)
+    assert design.gamma == pytest.approx(64.6, rel=2e-3)
+
+
 # -- far-away cranes ---------------------------------------------------------------------------
 
 FAR = [
@@ -294,7 +341,8 @@ def test_bad_inputs():
             design_hinf(l_range=bad)
     with pytest.raises(ValueError, match="l_range"):
         design_hinf(l_range=0.4)
-    with pytest.raises(ValueError, match=r"polytope = 'box' is unknown; valid polytopes: \['affine', 'paper'\]"):
+    valid = r"valid polytopes: \['affine', 'paper', 'tangent'\]"
+    with pytest.raises(ValueError, match=r"polytope = 'box' is unknown; " + valid):
         design_hinf(polytope="box")
     with pytest.raises(ValueError, match="solver 'NOPE' is not available"):
         design_hinf(solver="NOPE")

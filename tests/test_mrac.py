@@ -75,8 +75,8 @@ def test_affine_terms_match_independent_model():
     terms = mrac.servo_affine_terms(P0)
     rng = np.random.default_rng(1)
     for l, rho in rng.uniform([0.05, 0.5], [1.0, 20.0], size=(5, 2)):
-        A = terms["A"][0] + l * terms["A"][1] + rho * terms["A"][2]
-        B = terms["B"][0] + l * terms["B"][1] + rho * terms["B"][2]
+        A = terms.A0 + l * terms.A1 + rho * terms.A2
+        B = terms.b0 + rho * terms.b2
         Am, Bm = _manual_servo(P0, l, rho)
         np.testing.assert_allclose(A, Am, atol=1e-10)
         np.testing.assert_allclose(B, Bm, atol=1e-10)
