@@ -17,6 +17,7 @@ from .analysis import (
     open_loop,
     pole_map,
     servo_closed_loop,
+    servo_tracking_loop,
 )
 from .blocks import (
     closed_loop,
@@ -81,7 +82,7 @@ __all__ = [
     # H∞ design (Theorem 1) and analysis
     "design_hinf", "HinfDesign", "HinfLimits", "HinfCertificate", "check_hinf_certificate",
     "default_weights", "hinf_riccati_infimum", "polytope_vertices",
-    "servo_closed_loop", "open_loop", "frequency_responses", "bode_vertices", "hinf_norms",
+    "servo_closed_loop", "servo_tracking_loop", "open_loop", "frequency_responses", "bode_vertices", "hinf_norms",
     "HinfNormResult", "pole_map", "frozen_tracking",
     "LMIError", "LMIInfeasibleError",
     # MRAC (eqs. (17)-(28), Theorem 2)

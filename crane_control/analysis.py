@@ -15,12 +15,14 @@ import control as ct
 import matplotlib.pyplot as plt
 import numpy as np
 
+from .certificates import frozen_hinf_norms
 from .hinf import HinfDesign
-from .linear import SERVO_STATES, check_rope_length, generalized_plant, servo_matrices
+from .linear import SERVO_STATES, check_rope_length, closed_loop_zw, generalized_plant, servo_matrices
 
 __all__ = [
     "open_loop",
     "servo_closed_loop",
+    "servo_tracking_loop",
     "vertex_lengths",
     "frequency_responses",
     "bode_vertices",
@@ -54,7 +56,25 @@ def open_loop(design: HinfDesign, l: float, name: str | None = None) -> ct.State
 
 
 def servo_closed_loop(design: HinfDesign, l: float, name: str | None = None) -> ct.StateSpace:
-    """Frozen-l closed servo loop ``u_rc = K x_s``.
+    """Frozen-l closed loop ``G_zw`` of the design: exactly the system Theorem 1 bounds.
+
+    Input ``w`` (``= -F_n``, the friction disturbance); outputs
+    ``z[0..nz-1]``; states ``xi, gamma, xi_dot, gamma_dot, x_e``.
+    ``control.linfnorm(servo_closed_loop(design, l))`` is the frozen norm that
+    the certificate's grid reports.  For the reference, load position and
+    current channels use :func:`servo_tracking_loop`.
+
+    Notes
+    -----
+    ``x_s' = (A_s + B_s K) x_s + B_ef w``, ``z = (C_z + D_z K) x_s``, eqs. (10),
+    (12) and (14).
+    """
+    d = _design(design)
+    return closed_loop_zw(d.params, l, d.K, d.Cz, d.Dz, name=name or f"G_zw_l{check_rope_length(l) * 1000:.0f}mm")
+
+
+def servo_tracking_loop(design: HinfDesign, l: float, name: str | None = None) -> ct.StateSpace:
+    """Frozen-l closed servo loop ``u_rc = K x_s`` with every channel.
 
     Inputs ``r`` (reference, enters the integrator) and ``w`` (``-F_n``);
     outputs ``y`` (load position ``x_p``), ``I_t`` (``= K x_s``) and
@@ -62,7 +82,8 @@ def servo_closed_loop(design: HinfDesign, l: float, name: str | None = None) -> 
 
     Notes
     -----
-    ``x_s' = (A_s + B_s K) x_s + e_5 r + B_ef w``, eqs. (10) and (12).
+    ``x_s' = (A_s + B_s K) x_s + e_5 r + B_ef w``, eqs. (10) and (12).  The
+    ``w -> z`` channel is :func:`servo_closed_loop`.
     """
     d = _design(design)
     l = check_rope_length(l)
@@ -190,35 +211,38 @@ def hinf_norms(design: HinfDesign, ls=200) -> HinfNormResult:
     ``control.linfnorm`` (SLICOT AB13DD, tolerance 1e-10).
     """
     d = _design(design)
-    L = np.asarray(_lengths(d, ls), dtype=float)
-    norm = np.empty(L.size)
-    fpk = np.empty(L.size)
-    mr = np.empty(L.size)
-    for i, l in enumerate(L):
-        sys = d.closed_loop(l)
-        mr[i] = float(np.max(sys.poles().real))
-        if mr[i] >= 0:
-            norm[i], fpk[i] = math.inf, math.nan
-        else:
-            g, f = ct.linfnorm(sys, tol=1e-10)
-            norm[i], fpk[i] = float(g), float(f)
-    return HinfNormResult(l=L, norm=norm, max_real_pole=mr, peak_frequency=fpk, gamma=float(d.gamma))
+    fn = frozen_hinf_norms(d.params, d.K, d.Cz, d.Dz, _lengths(d, ls))
+    return HinfNormResult(l=fn.l, norm=fn.norm, max_real_pole=fn.max_real_pole, peak_frequency=fn.peak_frequency,
+                          gamma=float(d.gamma))
 
 
-def pole_map(design: HinfDesign, ls=60, ax=None, show_region: bool = True):
+def pole_map(design: HinfDesign, ls=60, ax=None, show_region: bool = True, **kwargs) -> ct.ControlPlot:
     """Closed-loop pole map over frozen rope lengths, coloured by ``l``.
+
+    Parameters
+    ----------
+    design : HinfDesign
+    ls : None, int or array_like
+        Rope lengths, as in :func:`frequency_responses` (default 60 points).
+    ax : matplotlib.axes.Axes or None
+        Axes to draw in (a new figure when None).
+    show_region : bool
+        Draw the boundaries of the design's pole region (decay rate, cone,
+        disk).
+    **kwargs
+        Passed to ``matplotlib.axes.Axes.scatter`` (e.g. ``s``, ``marker``,
+        ``cmap``).
 
     Returns
     -------
-    fig : matplotlib.figure.Figure
-    ax : matplotlib.axes.Axes
-    poles : ndarray, shape (len(ls), 5)
-        The poles, one row per length (``ls`` as in :func:`frequency_responses`).
+    control.ControlPlot
+        ``.lines`` is a (1, 1) array holding the list of artists,
+        ``.axes`` the (1, 1) axes array, ``.figure`` the figure; the poles
+        are in ``.poles`` (one row of 5 per length) and the lengths in ``.l``.
 
     Notes
     -----
-    The boundaries of the design's pole region (decay rate, cone, disk) are
-    drawn when ``show_region``.
+    Frozen-l eigenvalues of ``A_s(l) + B_s(l) K``.
     """
     d = _design(design)
     L = np.asarray(_lengths(d, ls), dtype=float)
@@ -227,24 +251,26 @@ def pole_map(design: HinfDesign, ls=60, ax=None, show_region: bool = True):
         fig, ax = plt.subplots(figsize=(6, 4.5))
     else:
         fig = ax.figure
-    sc = ax.scatter(P.real.ravel(), P.imag.ravel(), c=np.repeat(L, P.shape[1]), cmap="viridis", s=10,
-                    marker="x")
+    style = {"cmap": "viridis", "s": 10, "marker": "x", **kwargs}
+    sc = ax.scatter(P.real.ravel(), P.imag.ravel(), c=np.repeat(L, P.shape[1]), **style)
+    artists: list = [sc]
     fig.colorbar(sc, ax=ax, label="rope length l [m]")
     lim = d.limits
     if show_region:
         ymax = max(1.0, float(np.max(np.abs(P.imag))) * 1.2)
         xmin = min(-1.0, float(np.min(P.real)) * 1.2)
         if lim.decay_rate is not None:
-            ax.axvline(-lim.decay_rate, color="C3", ls="--", lw=1, label=f"Re s = -{lim.decay_rate:g}")
+            artists.append(ax.axvline(-lim.decay_rate, color="C3", ls="--", lw=1,
+                                      label=f"Re s = -{lim.decay_rate:g}"))
         if lim.cone_angle is not None:
             t = math.tan(math.radians(lim.cone_angle))
             x = np.array([0.0, xmin])
-            ax.plot(x, -t * x, color="C1", ls="--", lw=1, label=f"cone {lim.cone_angle:g} deg")
-            ax.plot(x, t * x, color="C1", ls="--", lw=1)
+            artists += ax.plot(x, -t * x, color="C1", ls="--", lw=1, label=f"cone {lim.cone_angle:g} deg")
+            artists += ax.plot(x, t * x, color="C1", ls="--", lw=1)
         if lim.max_pole_speed is not None:
             th = np.linspace(math.pi / 2, 3 * math.pi / 2, 200)
-            ax.plot(lim.max_pole_speed * np.cos(th), lim.max_pole_speed * np.sin(th), color="C2", ls="--",
-                    lw=1, label=f"|s| = {lim.max_pole_speed:g}")
+            artists += ax.plot(lim.max_pole_speed * np.cos(th), lim.max_pole_speed * np.sin(th), color="C2",
+                               ls="--", lw=1, label=f"|s| = {lim.max_pole_speed:g}")
         ax.set_xlim(xmin, max(0.5, -0.05 * xmin))
         ax.set_ylim(-ymax, ymax)
         if lim.active:
@@ -254,7 +280,14 @@ def pole_map(design: HinfDesign, ls=60, ax=None, show_region: bool = True):
     ax.set_xlabel("Re s [1/s]")
     ax.set_ylabel("Im s [rad/s]")
     ax.set_title("Frozen-l closed-loop poles")
-    return fig, ax, P
+    lines = np.empty((1, 1), dtype=object)
+    lines[0, 0] = artists
+    axes = np.empty((1, 1), dtype=object)
+    axes[0, 0] = ax
+    cplt = ct.ControlPlot(lines, axes, fig)
+    cplt.poles = P
+    cplt.l = L
+    return cplt
 
 
 def paper_reference(t: np.ndarray, r: float = 0.6, a: float = 8.33) -> np.ndarray:
@@ -287,6 +320,6 @@ def frozen_tracking(design: HinfDesign, l: float, t: np.ndarray | None = None,
     d = _design(design)
     T = np.linspace(0.0, 10.0, 2001) if t is None else np.asarray(t, dtype=float)
     R = paper_reference(T) if reference is None else np.asarray(reference, dtype=float)
-    sys = servo_closed_loop(d, l)[:, "r"]
+    sys = servo_tracking_loop(d, l)[:, "r"]
     return ct.forced_response(sys, T, R)
 

@@ -31,11 +31,12 @@ import cvxpy as cp
 import numpy as np
 import scipy.linalg as sla
 
+from .certificates import HinfCertificate, frozen_hinf_norms, hinf_vertex_eigenvalues
 from .linear import (
     POLYTOPES,
-    SERVO_STATES,
     check_l_range,
     check_rope_length,
+    closed_loop_zw,
     polytope_vertices,
     servo_matrices,
     servo_matrices_theta,
@@ -89,7 +90,6 @@ _SOLVER_ATTEMPTS: dict[str, list[dict]] = {
     ],
     "SCS": [{"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iters": 20000}],
 }
-GRID_RTOL = 1e-6
 
 
 # ---------------------------------------------------------------------------------------------
@@ -466,187 +466,10 @@ def default_weights(params: CraneParameters | None = None,
 # ---------------------------------------------------------------------------------------------
 
 
-@dataclass(frozen=True, eq=False)
-class HinfCertificate:
-    """What the H∞ design proves, re-checked with NumPy independently of the solver.
-
-    Attributes
-    ----------
-    polytope : str
-    vertices : tuple of (float, float)
-        ``(θ1, θ2) = (l, 1/l)``-coordinates of the vertices.
-    gamma : float
-        The bound γ∞ being certified.
-    vertex_max_eig : tuple of float
-        Largest eigenvalue of the eq. (15) matrix at each vertex, evaluated
-        from ``K``, ``X`` and ``γ`` (scaled coordinates; negative proves it).
-    region_max_eig : tuple of dict
-        Largest eigenvalue of each pole-region block at each vertex.
-    x_min_eig : float
-        Smallest eigenvalue of ``X`` (scaled coordinates; positive proves it).
-    gain_norm, max_gain : float, float or None
-        ``||K||_2`` and the bound asked for.
-    margin : float
-        Strictness margin used in the solve.
-    solver, status : str
-    solve_time : float or None
-    max_violation : float
-        Largest constraint residual that cvxpy reports for the solution.
-    grid_l, grid_norm, grid_max_real : ndarray
-        Dense-grid check: frozen rope lengths, ``||G_zw||∞`` (python-control
-        ``linfnorm``, ``inf`` when unstable) and the largest real part of the
-        closed-loop poles.
-    """
-
-    polytope: str
-    vertices: tuple
-    gamma: float
-    vertex_max_eig: tuple
-    region_max_eig: tuple
-    x_min_eig: float
-    gain_norm: float
-    max_gain: float | None
-    margin: float
-    solver: str
-    status: str
-    solve_time: float | None
-    max_violation: float
-    grid_l: np.ndarray = field(repr=False)
-    grid_norm: np.ndarray = field(repr=False)
-    grid_max_real: np.ndarray = field(repr=False)
-    grid_rtol: float = GRID_RTOL
-
-    # -- verdicts -----------------------------------------------------------------------------
-    @property
-    def vertices_ok(self) -> bool:
-        """Every vertex LMI (H∞ and pole region) is negative definite and ``X ≻ 0``."""
-        regions = all(v < 0 for d in self.region_max_eig for v in d.values())
-        return bool(all(v < 0 for v in self.vertex_max_eig) and regions and self.x_min_eig > 0)
-
-    @property
-    def gain_ok(self) -> bool:
-        return self.max_gain is None or self.gain_norm <= self.max_gain * (1 + 1e-6)
-
-    @property
-    def grid_stable(self) -> bool:
-        return bool(self.grid_l.size == 0 or np.all(self.grid_max_real < 0))
-
-    @property
-    def grid_ok(self) -> bool:
-        """All frozen closed loops on the grid are stable with ``||G_zw||∞ ≤ γ (1 + rtol)``."""
-        return bool(self.grid_stable and (self.grid_l.size == 0 or
-                                          np.all(self.grid_norm <= self.gamma * (1 + self.grid_rtol))))
-
-    @property
-    def worst_index(self) -> int | None:
-        return None if self.grid_l.size == 0 else int(np.argmax(self.grid_norm))
-
-    @property
-    def worst_l(self) -> float:
-        i = self.worst_index
-        return math.nan if i is None else float(self.grid_l[i])
-
-    @property
-    def worst_norm(self) -> float:
-        i = self.worst_index
-        return math.nan if i is None else float(self.grid_norm[i])
-
-    @property
-    def passed(self) -> bool:
-        """The vertex proof holds (and the gain bound, when one was asked)."""
-        return self.vertices_ok and self.gain_ok
-
-    @property
-    def proves(self) -> str:
-        """Plain statement of what is proven."""
-        lo, hi = self.vertices[0][0], self.vertices[-1][0]
-        if not self.passed:
-            return "NOTHING: the vertex LMIs do not hold for this K, X and gamma."
-        if self.polytope == "affine":
-            return (f"||G_zw||_inf < {self.gamma:.6g} and the pole region for EVERY frozen rope length "
-                    f"l in [{lo:g}, {hi:g}] m (the (l, 1/l) box contains the curve; the matrices are "
-                    "affine in (l, 1/l)). Time variation of l is not covered.")
-        return (f"||G_zw||_inf < {self.gamma:.6g} at the two vertices l = {lo:g} and l = {hi:g} m ONLY "
-                "(the matrices are not affine in l); the interior is checked on the grid below, "
-                "not proven.")
-
-    # -- reports ------------------------------------------------------------------------------
-    def _rows(self) -> list[tuple[str, str]]:
-        rows = [
-            ("polytope", f"{self.polytope} ({len(self.vertices)} vertices)"),
-            ("gamma_inf", f"{self.gamma:.6g}"),
-            ("proves", self.proves),
-            ("solver", f"{self.solver}: {self.status}"
-             + (f", {self.solve_time:.3g} s" if self.solve_time is not None else "")),
-            ("max constraint residual", f"{self.max_violation:.2e}"),
-            ("margin", f"{self.margin:.1e} (scaled units)"),
-            ("min eig X", f"{self.x_min_eig:.3e}"),
-        ]
-        for (t1, t2), v, r in zip(self.vertices, self.vertex_max_eig, self.region_max_eig, strict=True):
-            reg = ", ".join(f"{k} {x:.2e}" for k, x in r.items())
-            rows.append((f"vertex (l={t1:.4g}, 1/l={t2:.4g})",
-                         f"max eig H-inf LMI {v:.3e}" + (f"; {reg}" if reg else "")))
-        rows.append(("gain ||K||", f"{self.gain_norm:.4g}" +
-                     (f" (bound {self.max_gain:g}: {'ok' if self.gain_ok else 'VIOLATED'})"
-                      if self.max_gain is not None else "")))
-        if self.grid_l.size:
-            rows.append(("grid", f"{self.grid_l.size} frozen l in [{self.grid_l[0]:g}, {self.grid_l[-1]:g}] m"))
-            rows.append(("grid worst ||G_zw||_inf", f"{self.worst_norm:.6g} at l = {self.worst_l:.4g} m "
-                         f"({self.worst_norm / self.gamma:.6f} gamma)"))
-            rows.append(("grid max Re(pole)", f"{float(np.max(self.grid_max_real)):.4g} 1/s"))
-            rows.append(("grid verdict", "OK: stable and <= gamma" if self.grid_ok else
-                         ("UNSTABLE somewhere" if not self.grid_stable else "EXCEEDS gamma somewhere")))
-        rows.append(("verdict", "PASSED" if self.passed else "FAILED"))
-        return rows
-
-    def summary(self) -> str:
-        """Terminal-readable report."""
-        rows = self._rows()
-        w = max(len(k) for k, _ in rows)
-        return "H-infinity certificate\n" + "\n".join(f"  {k:<{w}}  {v}" for k, v in rows)
-
-    def __str__(self) -> str:
-        return self.summary()
-
-    def _repr_html_(self) -> str:
-        body = "".join(f"<tr><th style='text-align:left'>{html.escape(k)}</th>"
-                       f"<td style='text-align:left'>{html.escape(v)}</td></tr>" for k, v in self._rows())
-        return f"<table><caption>H&infin; certificate</caption>{body}</table>"
-
-
-def _grid_check(params, K, Cz, Dz, ls: np.ndarray):
-    norms = np.empty(ls.size)
-    maxre = np.empty(ls.size)
-    Ccl = Cz + Dz @ K
-    for i, l in enumerate(ls):
-        A_s, B_s, B_ef, _ = servo_matrices(params, l)
-        Acl = A_s + B_s @ K
-        maxre[i] = float(np.max(np.linalg.eigvals(Acl).real))
-        if maxre[i] >= 0:
-            norms[i] = math.inf
-        else:
-            norms[i] = float(ct.linfnorm(ct.ss(Acl, B_ef, Ccl, np.zeros((Ccl.shape[0], 1))), tol=1e-10)[0])
-    return norms, maxre
-
-
 def _vertex_values(params, vertices, Cz, Dz, K, X, gamma, limits):
-    """The printed LMIs in physical units at every vertex: largest eigenvalues (NumPy ``eigvalsh``).
-
-    Eq. (15) with ``Y = K X``: ``[[He{A_s X + B_s Y}, B_ef, Mᵀ], [B_efᵀ, -I, 0], [M, 0, -γ² I]]``,
-    ``M = C_z X + D_z Y``, and the Chilali–Gahinet blocks with the physical ``α`` [1/s] and ``ρ``
-    [rad/s].  Nothing from the solver or its scaling is used.
-    """
-    X = sym(np.asarray(X, dtype=float))
-    Y = np.asarray(K, dtype=float) @ X
     region = _region_scaled(limits, 1.0)
-    M = Cz @ X + Dz @ Y
-    vmax, rmax = [], []
-    for t1, t2 in vertices:
-        A, B, B_ef = servo_matrices_theta(params, t1, t2)
-        AXBY = A @ X + B @ Y
-        vmax.append(max_eig(bounded_real_matrix(AXBY, B_ef, M, float(gamma) ** 2)))
-        rmax.append({name: max_eig(R) for name, R in pole_region_blocks(AXBY, X, **region)})
-    return tuple(vmax), tuple(rmax), min_eig(X)
+    return hinf_vertex_eigenvalues(params, vertices, Cz, Dz, K, X, gamma, decay_rate=region["decay_rate"],
+                                   cone_angle=region["cone_angle"], max_speed=region["max_speed"])
 
 
 def _certificate(design_like, K, X, gamma, info_solver, info_status, solve_time, max_violation,
@@ -663,7 +486,8 @@ def _certificate(design_like, K, X, gamma, info_solver, info_status, solve_time,
         ls = np.linspace(d.l_range[0], d.l_range[1], int(grid))
     else:
         ls = np.asarray(grid, dtype=float).ravel()
-    norms, maxre = _grid_check(d.params, K, d.Cz, d.Dz, ls)
+    fn = frozen_hinf_norms(d.params, K, d.Cz, d.Dz, ls)
+    norms, maxre = fn.norm, fn.max_real_pole
     return HinfCertificate(
         polytope=d.polytope, vertices=tuple(d.vertices), gamma=float(gamma), vertex_max_eig=vmax,
         region_max_eig=rmax, x_min_eig=xmin, gain_norm=float(np.linalg.norm(K, 2)),
@@ -735,15 +559,11 @@ class HinfDesign:
     def closed_loop(self, l: float, name: str | None = None) -> ct.StateSpace:
         """Frozen-l closed loop ``G_zw`` from ``w = -F_n`` to ``z[0..nz-1]``.
 
-        States ``xi, gamma, xi_dot, gamma_dot, x_e``; input ``w``.
+        States ``xi, gamma, xi_dot, gamma_dot, x_e``; input ``w``.  Its
+        ``control.linfnorm`` is the frozen norm of the certificate's grid
+        (:func:`crane_control.linear.closed_loop_zw`).
         """
-        l = check_rope_length(l)
-        _, _, B_ef, _ = servo_matrices(self.params, l)
-        C = self.Cz + self.Dz @ self.K
-        nz = C.shape[0]
-        return ct.ss(self.A_cl(l), B_ef, C, np.zeros((nz, 1)), inputs=["w"],
-                     outputs=[f"z[{i}]" for i in range(nz)], states=list(SERVO_STATES),
-                     name=name or f"G_zw_l{l * 1000:.0f}mm")
+        return closed_loop_zw(self.params, l, self.K, self.Cz, self.Dz, name=name)
 
     def check(self, K=None, X=None, gamma=None, grid=True) -> HinfCertificate:
         """Re-run the certificate (see :func:`check_certificate`)."""

@@ -52,6 +52,7 @@ import numpy as np
 
 from . import equations as eq
 from ._params import ParamChecker
+from .certificates import MracCertificate
 from .linear import (
     POLYTOPES,
     ServoAffineTerms,
@@ -350,140 +351,6 @@ def _abar(A_rm: np.ndarray, B: np.ndarray, P: np.ndarray, g: np.ndarray, sigma: 
 # ---------------------------------------------------------------------------
 # certificate
 # ---------------------------------------------------------------------------
-@dataclass(frozen=True)
-class MracCertificate:
-    """What the MRAC design certifies, re-checked with NumPy eigenvalues.
-
-    Attributes
-    ----------
-    polytope, l_range : str, tuple
-        The rope-length polytope.
-    theta_vertices : ndarray (nv, 2)
-        Its vertices ``(l, 1/l-coordinate ρ)``.
-    phi_vertices : ndarray (8, 3)
-        Vertices of the basis-function box Φ.
-    decay : float
-        Decay margin α of eq. (23) as solved: ``He{P A_rm} + 2 α P <= 0``.
-    P_vertex_max_eig : ndarray (nv,)
-        ``λ_max(He{P A_rm(θ_v)})`` at each vertex (all < 0).
-    l_grid, P_grid_max_eig : ndarray
-        Dense rope-length grid and ``λ_max(He{P A_rm(l)})`` on it.
-    P_cond : float
-        Condition number of P.
-    X : ndarray (8, 8)
-        The Theorem 2 matrix: the vertex-LMI solution when solved, else the
-        structural ``blkdiag(P, Γ^{-1})``.
-    lmi_status : str
-        ``"solved"``, or why the vertex LMI was not solved.
-    lmi_X : ndarray or None
-        Vertex-LMI solution (``X`` a decision variable).
-    lmi_max_eig : float
-        ``max_v λ_max(He{X Ā_v})`` over θ x Φ vertices for ``lmi_X`` (nan if
-        not solved).
-    lmi_margin : float
-        Margin m of the vertex LMI in the scaled coordinates
-        ``ζ̂ = blkdiag(P^{1/2}, Γ^{-1/2}) ζ``: ``He{X̂ Â_v} <= -m I`` with
-        ``I <= X̂``; ``lmi_decay = m / λ_max(X̂)`` is a guaranteed decay rate of
-        ``V = ζ^T X ζ`` [1/s] (nan if not solved).
-    struct_X : ndarray (8, 8)
-        ``blkdiag(P, Γ^{-1})``.
-    struct_max_eig : float
-        ``max λ_max(He{X Ā})`` over θ x Φ vertices for ``struct_X``: equals
-        ``max(max_v λ_max(He{P A_rm}), -2 σ / γ_max)``.
-    struct_cross_residual : float
-        Largest cross-term entry of ``He{struct_X Ā}`` (0 up to round-off).
-    struct_decay : float
-        Guaranteed decay rate of ``V = ζ^T X ζ`` for the structural X:
-        ``min(decay of P, 2 σ)`` [1/s], from the generalized eigenvalues.
-    strict : bool
-        True when the structural certificate is strict (σ > 0); with σ = 0
-        it is only negative semidefinite.
-    tol : float
-        Round-off tolerance used for the semidefinite (σ = 0) check.
-    solver : str
-    """
-
-    polytope: str
-    l_range: tuple[float, float]
-    theta_vertices: np.ndarray
-    phi_vertices: np.ndarray
-    decay: float
-    P_vertex_max_eig: np.ndarray
-    l_grid: np.ndarray
-    P_grid_max_eig: np.ndarray
-    P_cond: float
-    lmi_status: str
-    lmi_X: np.ndarray | None
-    lmi_max_eig: float
-    lmi_margin: float
-    lmi_decay: float
-    struct_X: np.ndarray
-    struct_max_eig: float
-    struct_cross_residual: float
-    struct_decay: float
-    strict: bool
-    tol: float
-    solver: str
-
-    @property
-    def X(self) -> np.ndarray:
-        """The Theorem 2 ``X``: the vertex-LMI solution if solved, else the structural one."""
-        return self.lmi_X if self.lmi_X is not None else self.struct_X
-
-    @property
-    def grid_ok(self) -> bool:
-        """``He{P A_rm(l)} < 0`` at every grid point."""
-        return bool(np.all(self.P_grid_max_eig < 0.0))
-
-    @property
-    def ok(self) -> bool:
-        """Eq. (23) at the vertices and on the grid, and the strict structural Theorem 2 certificate."""
-        p_ok = bool(np.all(self.P_vertex_max_eig < 0.0)) and self.grid_ok
-        return p_ok and self.strict and self.struct_max_eig < 0.0
-
-    @property
-    def lmi_ok(self) -> bool:
-        """The vertex LMI with X free was solved and passes the NumPy re-check."""
-        return self.lmi_X is not None and self.lmi_max_eig < 0.0
-
-    def summary(self) -> str:
-        """Plain-text report of what is certified and the margins."""
-        lo, hi = self.l_range
-        nv = len(self.theta_vertices)
-        sound = ("sound for the whole interval (models affine in (l, 1/l))" if self.polytope != "paper"
-                 else "NOT a proof for the interior (paper's two l vertices)")
-        lines = [
-            f"MRAC certificate (polytope {self.polytope!r}, l in [{lo:g}, {hi:g}] m, {nv} vertices: {sound})",
-            f"  eq. (23) P: cond(P) = {self.P_cond:.3g}, decay margin α = {self.decay:.3g} 1/s",
-            f"    max_v λmax(He{{P A_rm}}) = {self.P_vertex_max_eig.max():.4g} at the vertices",
-            f"    max λmax(He{{P A_rm(l)}}) = {self.P_grid_max_eig.max():.4g} on {self.l_grid.size} grid points"
-            f" ({'ok' if self.grid_ok else 'FAILS'})",
-            f"  Theorem 2 over {nv} θ x {len(self.phi_vertices)} Φ vertices:",
-        ]
-        if self.lmi_X is not None:
-            lines.append(
-                f"    vertex LMI ({self.solver}, X free): margin m = {self.lmi_margin:.4g} (scaled), "
-                f"decay of V >= {self.lmi_decay:.4g} 1/s, max λmax(He{{X Ā}}) = {self.lmi_max_eig:.4g}, "
-                f"cond(X) = {np.linalg.cond(self.lmi_X):.3g}"
-            )
-        else:
-            lines.append(f"    vertex LMI: {self.lmi_status}")
-        kind = "strict" if self.strict else "only negative SEMIdefinite (σ = 0)"
-        lines.append(
-            f"    structural X = blkdiag(P, Γ^-1): max λmax(He{{X Ā}}) = {self.struct_max_eig:.4g} ({kind}),"
-            f" decay of V >= {self.struct_decay:.4g} 1/s, cross-term residual {self.struct_cross_residual:.2g}"
-        )
-        lines.append(f"  overall: {'CERTIFIED' if self.ok else 'NOT certified'}"
-                     f" (vertex LMI {'passes' if self.lmi_ok else 'not available'})")
-        return "\n".join(lines)
-
-    def __str__(self) -> str:
-        return self.summary()
-
-    def _repr_html_(self) -> str:
-        return "<pre>" + html.escape(self.summary()) + "</pre>"
-
-
 # ---------------------------------------------------------------------------
 # the design
 # ---------------------------------------------------------------------------

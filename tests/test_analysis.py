@@ -19,8 +19,10 @@ from crane_control.analysis import (  # noqa: E402
     paper_reference,
     pole_map,
     servo_closed_loop,
+    servo_tracking_loop,
 )
 from crane_control.hinf import design_hinf  # noqa: E402
+from crane_control.linear import servo_matrices  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -28,8 +30,24 @@ def design():
     return design_hinf(grid=False)
 
 
-def test_servo_closed_loop_signals_and_integral_action(design):
-    sys = servo_closed_loop(design, 0.4)
+def test_servo_closed_loop_is_exactly_G_zw():
+    d = design_hinf(grid=[0.1, 0.4, 0.7])
+    for l, n in zip(d.certificate.grid_l, d.certificate.grid_norm, strict=True):
+        sys = servo_closed_loop(d, l)
+        assert sys.input_labels == ["w"]
+        assert sys.output_labels == [f"z[{i}]" for i in range(d.Cz.shape[0])]
+        assert ct.linfnorm(sys)[0] == pytest.approx(n, rel=1e-6)
+        # independent: the G_zw matrices written out from eq. (12) closed with u = K x_s
+        A_s, B_s, B_ef, _ = servo_matrices(d.params, l)
+        np.testing.assert_allclose(sys.A, A_s + B_s @ d.K)
+        np.testing.assert_allclose(sys.B, B_ef)
+        np.testing.assert_allclose(sys.C, d.Cz + d.Dz @ d.K)
+        assert not np.any(sys.D)
+        assert n <= d.gamma
+
+
+def test_servo_tracking_loop_signals_and_integral_action(design):
+    sys = servo_tracking_loop(design, 0.4)
     assert sys.input_labels == ["r", "w"]
     assert sys.output_labels[:2] == ["y", "I_t"]
     dc = ct.dcgain(sys)
@@ -75,8 +93,12 @@ def test_frequency_responses_and_bode(design):
 
 
 def test_pole_map(design):
-    fig, ax, P = pole_map(design, ls=10)
+    cplt = pole_map(design, ls=10, s=4)
+    assert isinstance(cplt, ct.ControlPlot)
+    P, ax = cplt.poles, cplt.axes[0, 0]
     assert P.shape == (10, 5)
+    np.testing.assert_allclose(np.sort_complex(P[0]), np.sort_complex(design.poles(design.l_range[0])))
+    assert cplt.figure is ax.figure
     assert np.all(P.real < -design.limits.decay_rate * (1 - 1e-6))
     assert ax.get_xlabel().startswith("Re")
 

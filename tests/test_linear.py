@@ -323,3 +323,44 @@ def test_check_rope_length():
 def test_matrices_reject_bad_rope_length(params, func, l):
     with pytest.raises(ValueError, match="rope length must be finite and > 0"):
         func(params, l)
+
+
+@pytest.mark.parametrize("scale", [1.0, 10.0])
+def test_servo_rhs_scalar_kernel_is_servo_matrices(scale, rng):
+    """equations.servo_rhs (the kernel's scalar copy) equals A_s x + B_s u + e5 r at random states."""
+    from crane_control import equations as eq
+
+    p = CraneParameters().scaled(mass=scale, length=scale)
+    P = eq.pack_parameters(p)
+    for _ in range(20):
+        l = rng.uniform(0.05, 2.0) * scale
+        x = rng.normal(size=5)
+        u, r = rng.normal(size=2)
+        A_s, B_s, _, _ = servo_matrices(p, l)
+        want = A_s @ x + B_s[:, 0] * u + np.array([0, 0, 0, 0, r])
+        np.testing.assert_allclose(eq.servo_rhs(P, l, *x, u, r), want, rtol=1e-12, atol=1e-12)
+
+
+def test_affine_terms_are_the_servo_model(params, rng):
+    from crane_control.linear import servo_affine_terms
+
+    t = servo_affine_terms(params)
+    for l in rng.uniform(0.05, 3.0, size=10):
+        A_s, B_s, B_ef, _ = servo_matrices(params, l)
+        np.testing.assert_allclose(t.A0 + l * t.A1 + t.A2 / l, A_s, rtol=1e-14, atol=1e-14)
+        np.testing.assert_allclose(t.b0 + t.b2 / l, B_s, rtol=1e-14)
+        np.testing.assert_allclose(B_s / params.k_tj, B_ef, rtol=1e-14)
+
+
+def test_tangent_polytope_contains_the_curve():
+    from crane_control.linear import polytope_vertices
+
+    v = polytope_vertices((0.1, 0.7), "tangent")
+    np.testing.assert_allclose(v, [[0.1, 10.0], [0.175, 2.5], [0.7, 1 / 0.7]], rtol=1e-12)
+    # every (l, 1/l) is a convex combination of the three vertices (barycentric weights >= 0)
+    T = np.vstack([v.T, np.ones(3)])
+    for l in np.linspace(0.1, 0.7, 301):
+        w = np.linalg.solve(T, [l, 1 / l, 1.0])
+        assert np.all(w >= -1e-12)
+    with pytest.raises(ValueError, match="valid polytopes"):
+        polytope_vertices((0.1, 0.7), "box")

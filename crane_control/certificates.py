@@ -1,0 +1,400 @@
+"""Certificates of the designs and what proves them, re-checkable with NumPy in physical units.
+
+:class:`HinfCertificate` (Theorem 1) and :class:`MracCertificate` (eq. (23)
+and Theorem 2) hold the numbers a reader can re-check: the largest
+eigenvalue of every printed inequality at every vertex, evaluated with
+``numpy.linalg.eigvalsh`` from the physical matrices, and the dense-grid
+frozen-l checks.  :func:`hinf_vertex_eigenvalues` and
+:func:`frozen_hinf_norms` compute them.
+"""
+
+from __future__ import annotations
+
+import html
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import control as ct
+import numpy as np
+
+from .linear import closed_loop_zw, servo_matrices_theta
+from .lmi import bounded_real_matrix, max_eig, min_eig, pole_region_blocks, sym
+from .parameters import CraneParameters
+
+__all__ = [
+    "HinfCertificate",
+    "MracCertificate",
+    "FrozenNorms",
+    "frozen_hinf_norms",
+    "hinf_vertex_eigenvalues",
+    "GRID_RTOL",
+]
+
+#: Relative tolerance of the grid verdict ``||G_zw(l)||∞ <= γ (1 + rtol)``.
+GRID_RTOL = 1e-6
+
+
+@dataclass(frozen=True, eq=False)
+class FrozenNorms:
+    """``||G_zw(l)||∞`` on a set of frozen rope lengths (``inf`` where unstable)."""
+
+    l: np.ndarray
+    norm: np.ndarray
+    max_real_pole: np.ndarray
+    peak_frequency: np.ndarray
+
+
+def frozen_hinf_norms(params: CraneParameters, K: np.ndarray, Cz: np.ndarray, Dz: np.ndarray,
+                      ls: Sequence[float] | np.ndarray, tol: float = 1e-10) -> FrozenNorms:
+    """Frozen-l closed-loop ``||G_zw||∞`` with python-control on the rope lengths ``ls``.
+
+    Notes
+    -----
+    ``G_zw`` is :func:`crane_control.linear.closed_loop_zw`; the norm is
+    ``control.linfnorm`` (SLICOT AB13DD) with tolerance ``tol``.  Unstable
+    loops get ``inf`` (and a nan peak frequency).
+    """
+    L = np.asarray(ls, dtype=float).ravel()
+    norm = np.empty(L.size)
+    fpk = np.empty(L.size)
+    mr = np.empty(L.size)
+    for i, l in enumerate(L):
+        sys = closed_loop_zw(params, l, K, Cz, Dz)
+        mr[i] = float(np.max(np.linalg.eigvals(sys.A).real))
+        if mr[i] >= 0:
+            norm[i], fpk[i] = math.inf, math.nan
+        else:
+            g, f = ct.linfnorm(sys, tol=tol)
+            norm[i], fpk[i] = float(g), float(f)
+    return FrozenNorms(l=L, norm=norm, max_real_pole=mr, peak_frequency=fpk)
+
+
+def hinf_vertex_eigenvalues(params: CraneParameters, vertices, Cz, Dz, K, X, gamma, *,
+                            decay_rate: float | None = None, cone_angle: float | None = None,
+                            max_speed: float | None = None):
+    """The printed LMIs of Theorem 1 in physical units at every vertex: largest eigenvalues.
+
+    Parameters
+    ----------
+    params : CraneParameters
+    vertices : sequence of (θ1, θ2)
+        ``(l, 1/l)``-coordinates.
+    Cz, Dz, K, X : ndarray
+        Physical weights, gain (``u = K x_s``) and Lyapunov variable; ``Y = K X``.
+    gamma : float
+        The bound γ∞ (not squared).
+    decay_rate, cone_angle, max_speed : float or None
+        The pole region: ``α`` [1/s], ``θ`` [rad], ``ρ`` [rad/s].
+
+    Returns
+    -------
+    vertex_max_eig : tuple of float
+        ``λ_max`` of eq. (15) at each vertex.
+    region_max_eig : tuple of dict
+        ``λ_max`` of each Chilali–Gahinet block at each vertex.
+    x_min_eig : float
+        ``λ_min(X)``.
+
+    Notes
+    -----
+    Eq. (15): ``[[He{A_s X + B_s Y}, B_ef, Mᵀ], [B_efᵀ, -I, 0], [M, 0, -γ² I]]``,
+    ``M = C_z X + D_z Y``, with ``numpy.linalg.eigvalsh``; nothing from the
+    solver or its units is used.
+    """
+    X = sym(np.asarray(X, dtype=float))
+    Y = np.asarray(K, dtype=float) @ X
+    M = Cz @ X + Dz @ Y
+    region = {"decay_rate": decay_rate, "cone_angle": cone_angle, "max_speed": max_speed}
+    vmax, rmax = [], []
+    for t1, t2 in vertices:
+        A, B, B_ef = servo_matrices_theta(params, t1, t2)
+        AXBY = A @ X + B @ Y
+        vmax.append(max_eig(bounded_real_matrix(AXBY, B_ef, M, float(gamma) ** 2)))
+        rmax.append({name: max_eig(R) for name, R in pole_region_blocks(AXBY, X, **region)})
+    return tuple(vmax), tuple(rmax), min_eig(X)
+
+
+@dataclass(frozen=True, eq=False)
+class HinfCertificate:
+    """What the H∞ design proves, re-checked with NumPy independently of the solver.
+
+    Attributes
+    ----------
+    polytope : str
+    vertices : tuple of (float, float)
+        ``(θ1, θ2) = (l, 1/l)``-coordinates of the vertices.
+    gamma : float
+        The bound γ∞ being certified.
+    vertex_max_eig : tuple of float
+        Largest eigenvalue of the eq. (15) matrix at each vertex, evaluated
+        from the physical ``X``, ``Y = K X`` and ``γ`` (negative proves it).
+    region_max_eig : tuple of dict
+        Largest eigenvalue of each pole-region block at each vertex.
+    x_min_eig : float
+        Smallest eigenvalue of the physical ``X`` (positive proves it).
+    gain_norm, max_gain : float, float or None
+        ``||K||_2`` and the bound asked for.
+    margin : float
+        Strictness margin used in the solve.
+    solver, status : str
+    solve_time : float or None
+    max_violation : float
+        Largest constraint residual that cvxpy reports for the solution.
+    grid_l, grid_norm, grid_max_real : ndarray
+        Dense-grid check: frozen rope lengths, ``||G_zw||∞`` (python-control
+        ``linfnorm``, ``inf`` when unstable) and the largest real part of the
+        closed-loop poles.
+    """
+
+    polytope: str
+    vertices: tuple
+    gamma: float
+    vertex_max_eig: tuple
+    region_max_eig: tuple
+    x_min_eig: float
+    gain_norm: float
+    max_gain: float | None
+    margin: float
+    solver: str
+    status: str
+    solve_time: float | None
+    max_violation: float
+    grid_l: np.ndarray = field(repr=False)
+    grid_norm: np.ndarray = field(repr=False)
+    grid_max_real: np.ndarray = field(repr=False)
+    grid_rtol: float = GRID_RTOL
+
+    # -- verdicts -----------------------------------------------------------------------------
+    @property
+    def vertices_ok(self) -> bool:
+        """Every vertex LMI (H∞ and pole region) is negative definite and ``X ≻ 0``."""
+        regions = all(v < 0 for d in self.region_max_eig for v in d.values())
+        return bool(all(v < 0 for v in self.vertex_max_eig) and regions and self.x_min_eig > 0)
+
+    @property
+    def gain_ok(self) -> bool:
+        return self.max_gain is None or self.gain_norm <= self.max_gain * (1 + 1e-6)
+
+    @property
+    def grid_stable(self) -> bool:
+        return bool(self.grid_l.size == 0 or np.all(self.grid_max_real < 0))
+
+    @property
+    def grid_ok(self) -> bool:
+        """All frozen closed loops on the grid are stable with ``||G_zw||∞ ≤ γ (1 + rtol)``."""
+        return bool(self.grid_stable and (self.grid_l.size == 0 or
+                                          np.all(self.grid_norm <= self.gamma * (1 + self.grid_rtol))))
+
+    @property
+    def worst_index(self) -> int | None:
+        return None if self.grid_l.size == 0 else int(np.argmax(self.grid_norm))
+
+    @property
+    def worst_l(self) -> float:
+        i = self.worst_index
+        return math.nan if i is None else float(self.grid_l[i])
+
+    @property
+    def worst_norm(self) -> float:
+        i = self.worst_index
+        return math.nan if i is None else float(self.grid_norm[i])
+
+    @property
+    def passed(self) -> bool:
+        """The vertex proof holds (and the gain bound, when one was asked)."""
+        return self.vertices_ok and self.gain_ok
+
+    @property
+    def proves(self) -> str:
+        """Plain statement of what is proven."""
+        lo = min(float(v[0]) for v in self.vertices)
+        hi = max(float(v[0]) for v in self.vertices)
+        if not self.passed:
+            return "NOTHING: the vertex LMIs do not hold for this K, X and gamma."
+        if self.polytope != "paper":
+            shape = "box" if self.polytope == "affine" else "tangent triangle"
+            return (f"||G_zw||_inf < {self.gamma:.6g} and the pole region for EVERY frozen rope length "
+                    f"l in [{lo:g}, {hi:g}] m (the (l, 1/l) {shape} contains the curve; the matrices are "
+                    "affine in (l, 1/l)). Time variation of l is not covered.")
+        return (f"||G_zw||_inf < {self.gamma:.6g} at the two vertices l = {lo:g} and l = {hi:g} m ONLY "
+                "(the matrices are not affine in l); the interior is checked on the grid below, "
+                "not proven.")
+
+    # -- reports ------------------------------------------------------------------------------
+    def _rows(self) -> list[tuple[str, str]]:
+        rows = [
+            ("polytope", f"{self.polytope} ({len(self.vertices)} vertices)"),
+            ("gamma_inf", f"{self.gamma:.6g}"),
+            ("proves", self.proves),
+            ("solver", f"{self.solver}: {self.status}"
+             + (f", {self.solve_time:.3g} s" if self.solve_time is not None else "")),
+            ("max constraint residual", f"{self.max_violation:.2e}"),
+            ("margin", f"{self.margin:.1e} (solver units)"),
+            ("min eig X", f"{self.x_min_eig:.3e}"),
+        ]
+        for (t1, t2), v, r in zip(self.vertices, self.vertex_max_eig, self.region_max_eig, strict=True):
+            reg = ", ".join(f"{k} {x:.2e}" for k, x in r.items())
+            rows.append((f"vertex (l={t1:.4g}, 1/l={t2:.4g})",
+                         f"max eig H-inf LMI {v:.3e}" + (f"; {reg}" if reg else "")))
+        rows.append(("gain ||K||", f"{self.gain_norm:.4g}" +
+                     (f" (bound {self.max_gain:g}: {'ok' if self.gain_ok else 'VIOLATED'})"
+                      if self.max_gain is not None else "")))
+        if self.grid_l.size:
+            rows.append(("grid", f"{self.grid_l.size} frozen l in [{self.grid_l[0]:g}, {self.grid_l[-1]:g}] m"))
+            rows.append(("grid worst ||G_zw||_inf", f"{self.worst_norm:.6g} at l = {self.worst_l:.4g} m "
+                         f"({self.worst_norm / self.gamma:.6f} gamma)"))
+            rows.append(("grid max Re(pole)", f"{float(np.max(self.grid_max_real)):.4g} 1/s"))
+            rows.append(("grid verdict", "OK: stable and <= gamma" if self.grid_ok else
+                         ("UNSTABLE somewhere" if not self.grid_stable else "EXCEEDS gamma somewhere")))
+        rows.append(("verdict", "PASSED" if self.passed else "FAILED"))
+        return rows
+
+    def summary(self) -> str:
+        """Terminal-readable report."""
+        rows = self._rows()
+        w = max(len(k) for k, _ in rows)
+        return "H-infinity certificate\n" + "\n".join(f"  {k:<{w}}  {v}" for k, v in rows)
+
+    def __str__(self) -> str:
+        return self.summary()
+
+    def _repr_html_(self) -> str:
+        body = "".join(f"<tr><th style='text-align:left'>{html.escape(k)}</th>"
+                       f"<td style='text-align:left'>{html.escape(v)}</td></tr>" for k, v in self._rows())
+        return f"<table><caption>H&infin; certificate</caption>{body}</table>"
+
+
+
+@dataclass(frozen=True)
+class MracCertificate:
+    """What the MRAC design certifies, re-checked with NumPy eigenvalues.
+
+    Attributes
+    ----------
+    polytope, l_range : str, tuple
+        The rope-length polytope.
+    theta_vertices : ndarray (nv, 2)
+        Its vertices ``(l, 1/l-coordinate ρ)``.
+    phi_vertices : ndarray (8, 3)
+        Vertices of the basis-function box Φ.
+    decay : float
+        Decay margin α of eq. (23) as solved: ``He{P A_rm} + 2 α P <= 0``.
+    P_vertex_max_eig : ndarray (nv,)
+        ``λ_max(He{P A_rm(θ_v)})`` at each vertex (all < 0).
+    l_grid, P_grid_max_eig : ndarray
+        Dense rope-length grid and ``λ_max(He{P A_rm(l)})`` on it.
+    P_cond : float
+        Condition number of P.
+    X : ndarray (8, 8)
+        The Theorem 2 matrix: the vertex-LMI solution when solved, else the
+        structural ``blkdiag(P, Γ^{-1})``.
+    lmi_status : str
+        ``"solved"``, or why the vertex LMI was not solved.
+    lmi_X : ndarray or None
+        Vertex-LMI solution (``X`` a decision variable).
+    lmi_max_eig : float
+        ``max_v λ_max(He{X Ā_v})`` over θ x Φ vertices for ``lmi_X`` (nan if
+        not solved).
+    lmi_margin : float
+        Margin m of the vertex LMI in the scaled coordinates
+        ``ζ̂ = blkdiag(P^{1/2}, Γ^{-1/2}) ζ``: ``He{X̂ Â_v} <= -m I`` with
+        ``I <= X̂``; ``lmi_decay = m / λ_max(X̂)`` is a guaranteed decay rate of
+        ``V = ζ^T X ζ`` [1/s] (nan if not solved).
+    struct_X : ndarray (8, 8)
+        ``blkdiag(P, Γ^{-1})``.
+    struct_max_eig : float
+        ``max λ_max(He{X Ā})`` over θ x Φ vertices for ``struct_X``: equals
+        ``max(max_v λ_max(He{P A_rm}), -2 σ / γ_max)``.
+    struct_cross_residual : float
+        Largest cross-term entry of ``He{struct_X Ā}`` (0 up to round-off).
+    struct_decay : float
+        Guaranteed decay rate of ``V = ζ^T X ζ`` for the structural X:
+        ``min(decay of P, 2 σ)`` [1/s], from the generalized eigenvalues.
+    strict : bool
+        True when the structural certificate is strict (σ > 0); with σ = 0
+        it is only negative semidefinite.
+    tol : float
+        Round-off tolerance used for the semidefinite (σ = 0) check.
+    solver : str
+    """
+
+    polytope: str
+    l_range: tuple[float, float]
+    theta_vertices: np.ndarray
+    phi_vertices: np.ndarray
+    decay: float
+    P_vertex_max_eig: np.ndarray
+    l_grid: np.ndarray
+    P_grid_max_eig: np.ndarray
+    P_cond: float
+    lmi_status: str
+    lmi_X: np.ndarray | None
+    lmi_max_eig: float
+    lmi_margin: float
+    lmi_decay: float
+    struct_X: np.ndarray
+    struct_max_eig: float
+    struct_cross_residual: float
+    struct_decay: float
+    strict: bool
+    tol: float
+    solver: str
+
+    @property
+    def X(self) -> np.ndarray:
+        """The Theorem 2 ``X``: the vertex-LMI solution if solved, else the structural one."""
+        return self.lmi_X if self.lmi_X is not None else self.struct_X
+
+    @property
+    def grid_ok(self) -> bool:
+        """``He{P A_rm(l)} < 0`` at every grid point."""
+        return bool(np.all(self.P_grid_max_eig < 0.0))
+
+    @property
+    def ok(self) -> bool:
+        """Eq. (23) at the vertices and on the grid, and the strict structural Theorem 2 certificate."""
+        p_ok = bool(np.all(self.P_vertex_max_eig < 0.0)) and self.grid_ok
+        return p_ok and self.strict and self.struct_max_eig < 0.0
+
+    @property
+    def lmi_ok(self) -> bool:
+        """The vertex LMI with X free was solved and passes the NumPy re-check."""
+        return self.lmi_X is not None and self.lmi_max_eig < 0.0
+
+    def summary(self) -> str:
+        """Plain-text report of what is certified and the margins."""
+        lo, hi = self.l_range
+        nv = len(self.theta_vertices)
+        sound = ("sound for the whole interval (models affine in (l, 1/l))" if self.polytope != "paper"
+                 else "NOT a proof for the interior (paper's two l vertices)")
+        lines = [
+            f"MRAC certificate (polytope {self.polytope!r}, l in [{lo:g}, {hi:g}] m, {nv} vertices: {sound})",
+            f"  eq. (23) P: cond(P) = {self.P_cond:.3g}, decay margin α = {self.decay:.3g} 1/s",
+            f"    max_v λmax(He{{P A_rm}}) = {self.P_vertex_max_eig.max():.4g} at the vertices",
+            f"    max λmax(He{{P A_rm(l)}}) = {self.P_grid_max_eig.max():.4g} on {self.l_grid.size} grid points"
+            f" ({'ok' if self.grid_ok else 'FAILS'})",
+            f"  Theorem 2 over {nv} θ x {len(self.phi_vertices)} Φ vertices:",
+        ]
+        if self.lmi_X is not None:
+            lines.append(
+                f"    vertex LMI ({self.solver}, X free): margin m = {self.lmi_margin:.4g} (scaled), "
+                f"decay of V >= {self.lmi_decay:.4g} 1/s, max λmax(He{{X Ā}}) = {self.lmi_max_eig:.4g}, "
+                f"cond(X) = {np.linalg.cond(self.lmi_X):.3g}"
+            )
+        else:
+            lines.append(f"    vertex LMI: {self.lmi_status}")
+        kind = "strict" if self.strict else "only negative SEMIdefinite (σ = 0)"
+        lines.append(
+            f"    structural X = blkdiag(P, Γ^-1): max λmax(He{{X Ā}}) = {self.struct_max_eig:.4g} ({kind}),"
+            f" decay of V >= {self.struct_decay:.4g} 1/s, cross-term residual {self.struct_cross_residual:.2g}"
+        )
+        lines.append(f"  overall: {'CERTIFIED' if self.ok else 'NOT certified'}"
+                     f" (vertex LMI {'passes' if self.lmi_ok else 'not available'})")
+        return "\n".join(lines)
+
+    def __str__(self) -> str:
+        return self.summary()
+
+    def _repr_html_(self) -> str:
+        return "<pre>" + html.escape(self.summary()) + "</pre>"
