@@ -232,7 +232,7 @@ def polytope_vertices(l_range: tuple[float, float], polytope: str = "affine") ->
         (the paper's vertices; not a proof for the interior).
         ``"tangent"``: the triangle bounded by the chord of the curve
         ``θ2 = 1/θ1`` and its tangents at both ends: ``(l_min, 1/l_min)``,
-        ``(l_h, 1/l_min + 1/l_max - l_h/(l_min l_max))`` with the harmonic mean
+        ``(l_h, 2/(l_min + l_max))`` with the harmonic mean
         ``l_h = 2 l_min l_max / (l_min + l_max)`` (where the tangents meet),
         and ``(l_max, 1/l_max)``.
 
@@ -256,7 +256,7 @@ def polytope_vertices(l_range: tuple[float, float], polytope: str = "affine") ->
         v = [(lo, 1 / lo), (hi, 1 / hi)]
     elif polytope == "tangent":
         lh = 2.0 * lo * hi / (lo + hi)
-        v = [(lo, 1 / lo), (lh, 1 / lo + 1 / hi - lh / (lo * hi)), (hi, 1 / hi)]
+        v = [(lo, 1 / lo), (lh, 2.0 / (lo + hi)), (hi, 1 / hi)]
     else:
         raise ValueError(f"polytope = {polytope!r} is unknown; valid polytopes: {list(POLYTOPES)}")
     out = np.array(v, dtype=float)
