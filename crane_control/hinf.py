@@ -29,7 +29,6 @@ from dataclasses import dataclass, field
 import control as ct
 import cvxpy as cp
 import numpy as np
-import scipy.linalg as sla
 
 from .certificates import HinfCertificate, frozen_hinf_norms, hinf_vertex_eigenvalues
 from .linear import (
@@ -53,9 +52,9 @@ from .lmi import (
     pole_region_blocks,
     resolve_solver,
     solve_problem,
-    sym,
 )
 from .parameters import CraneParameters
+from .riccati import RiccatiInfimum, hinf_riccati_infimum
 
 __all__ = [
     "HinfLimits",
@@ -675,9 +674,12 @@ def design_hinf(
     Cz, Dz : ndarray or None
         Weights of ``z = C_z x_s + D_z u_rc``, shapes ``(nz, 5)`` and
         ``(nz, 1)``; :func:`default_weights` when both are None.
-    polytope : {"affine", "paper"}
+    polytope : {"affine", "paper", "tangent"}
         ``"affine"``: four vertices of the ``(l, 1/l)`` box, a proof for
-        every frozen ``l`` in range.  ``"paper"``: the two vertices in ``l``.
+        every frozen ``l`` in range.  ``"tangent"``: the three vertices of
+        the triangle between the chord of ``1/l`` and its end tangents, also
+        a proof for every frozen ``l`` and less conservative (default crane:
+        γ∞ 61.1 instead of 64.6).  ``"paper"``: the two vertices in ``l``.
     solver : str or None
         ``"CLARABEL"`` (default), ``"SCS"``, ``"MOSEK"`` when installed.
     limits : HinfLimits, None, "default" or "none"
@@ -784,7 +786,7 @@ def design_hinf(
     if not cert.gain_ok:
         raise LMIError(f"{what}: ||K|| = {cert.gain_norm:.6g} exceeds max_gain = {lim.max_gain:g}",
                        problem=what, status="check failed", solver=res.info.solver)
-    if polytope == "affine" and cert.grid_l.size and not cert.grid_ok:
+    if polytope != "paper" and cert.grid_l.size and not cert.grid_ok:
         raise LMIError(
             f"{what}: the vertex proof holds but the grid check contradicts it: worst ||G_zw|| "
             f"{cert.worst_norm:.6g} > gamma {res.gamma:.6g} at l = {cert.worst_l:.4g} m (numerically unreliable)",
@@ -792,122 +794,3 @@ def design_hinf(
     return HinfDesign(K=res.K, gamma=res.gamma, X=res.X, Y=res.Y, Cz=Cz, Dz=Dz, vertices=vertices,
                       certificate=cert, params=p, l_range=l_range, polytope=polytope, limits=lim,
                       solve_info=res.info, margin=float(margin), scaling=scaling)
-
-
-# ---------------------------------------------------------------------------------------------
-# Riccati cross-check
-# ---------------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True, eq=False)
-class RiccatiInfimum:
-    """Result of :func:`hinf_riccati_infimum`.
-
-    ``gamma`` is the smallest feasible γ found (upper end of the final
-    bracket), ``gamma_low`` the largest infeasible one; ``P`` and ``K``
-    (``u = K x``) belong to ``gamma``.
-    """
-
-    gamma: float
-    gamma_low: float
-    P: np.ndarray
-    K: np.ndarray
-    iterations: int
-
-
-def _riccati_at(gamma: float, A, B1, B2, C1, D12, tol: float):
-    n = A.shape[0]
-    R = D12.T @ D12
-    Ri = np.linalg.inv(R)
-    At = A - B2 @ Ri @ D12.T @ C1
-    Q = C1.T @ (np.eye(C1.shape[0]) - D12 @ Ri @ D12.T) @ C1
-    G = B2 @ Ri @ B2.T - B1 @ B1.T / gamma**2
-    H = np.block([[At, -G], [-sym(Q), -At.T]])
-    scale = max(np.linalg.norm(H, 1), 1.0)
-    ev = np.linalg.eigvals(H)
-    if np.min(np.abs(ev.real)) < tol * scale:
-        return None
-    T, U, sdim = sla.schur(H, output="real", sort="lhp")
-    if sdim != n:
-        return None
-    U11, U21 = U[:n, :n], U[n:, :n]
-    if np.linalg.cond(U11) > 1.0 / (tol * 1e-3):
-        return None
-    P = sym(np.linalg.solve(U11.T, U21.T).T)
-    if min_eig(P) < -tol * max(1.0, np.linalg.norm(P, 2)):
-        return None
-    K = -Ri @ (B2.T @ P + D12.T @ C1)
-    if np.max(np.linalg.eigvals(A + B2 @ K).real) >= 0:
-        return None
-    return P, K
-
-
-def hinf_riccati_infimum(
-    A: np.ndarray,
-    B1: np.ndarray,
-    B2: np.ndarray,
-    C1: np.ndarray,
-    D12: np.ndarray,
-    *,
-    rtol: float = 1e-7,
-    gamma_max: float | None = None,
-    tol: float = 1e-10,
-    max_iter: int = 200,
-) -> RiccatiInfimum:
-    """State-feedback H∞ infimum of γ by bisection on the Riccati equation (one frozen system).
-
-    Parameters
-    ----------
-    A, B1, B2, C1, D12 : ndarray
-        ``x' = A x + B1 w + B2 u``, ``z = C1 x + D12 u`` (``D11 = 0``);
-        ``D12ᵀ D12`` must be nonsingular; cross terms ``C1ᵀ D12 ≠ 0`` are handled.
-    rtol : float
-        Relative width of the final bracket.
-    gamma_max : float or None
-        Starting upper bound (found by doubling when None).
-    tol : float
-        Tolerance of the Hamiltonian tests.
-
-    Returns
-    -------
-    RiccatiInfimum
-
-    Notes
-    -----
-    γ is feasible iff the ARE
-    ``AᵀP + PA + C1ᵀC1 − (PB2 + C1ᵀD12) R⁻¹ (B2ᵀP + D12ᵀC1) + γ⁻² P B1 B1ᵀ P = 0``,
-    ``R = D12ᵀD12``, has a stabilising solution ``P ⪰ 0`` (Doyle, Glover,
-    Khargonekar & Francis 1989; Zhou, Doyle & Glover 1996, ch. 16).  It is
-    solved through the stable invariant subspace of the Hamiltonian
-    ``[[Ã, −(B2 R⁻¹ B2ᵀ − γ⁻² B1 B1ᵀ)], [−Q̃, −Ãᵀ]]``, ``Ã = A − B2 R⁻¹ D12ᵀ C1``,
-    ``Q̃ = C1ᵀ (I − D12 R⁻¹ D12ᵀ) C1`` (ordered real Schur form).  The
-    infimum is bracketed by doubling and then bisected (geometric midpoint).
-    """
-    A = _as_matrix(A, "A", (None, None))
-    n = A.shape[0]
-    B1 = _as_matrix(B1, "B1", (n, None))
-    B2 = _as_matrix(B2, "B2", (n, None))
-    C1 = _as_matrix(C1, "C1", (None, n))
-    D12 = _as_matrix(D12, "D12", (C1.shape[0], B2.shape[1]))
-    if np.linalg.matrix_rank(D12.T @ D12) < B2.shape[1]:
-        raise ValueError("D12ᵀ D12 is singular: every input must be weighted (D12 full column rank)")
-    hi = 1.0 if gamma_max is None else float(gamma_max)
-    it = 0
-    sol = _riccati_at(hi, A, B1, B2, C1, D12, tol)
-    while sol is None:
-        hi *= 2.0
-        it += 1
-        if it > 80:
-            raise ValueError("no feasible gamma found up to 2^80: is (A, B2) stabilisable and are the "
-                             "imaginary-axis modes observable through C1?")
-        sol = _riccati_at(hi, A, B1, B2, C1, D12, tol)
-    lo = 0.0
-    while it < max_iter and (hi - lo) > rtol * hi:
-        mid = math.sqrt(lo * hi) if lo > 0 else hi / 2
-        s = _riccati_at(mid, A, B1, B2, C1, D12, tol)
-        if s is None:
-            lo = mid
-        else:
-            hi, sol = mid, s
-        it += 1
-    return RiccatiInfimum(gamma=hi, gamma_low=lo, P=sol[0], K=sol[1], iterations=it)

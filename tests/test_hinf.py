@@ -110,12 +110,29 @@ def test_lmi_equals_riccati_on_the_crane_single_vertex(l):
     A, B, Be = _servo_matrices_theta(p, l, 1 / l)
     r = hinf_riccati_infimum(A, Be, B, Cz, Dz)
     sc = _crane_scaling(p, (0.1, 0.7), Cz, Dz)
-    lmi = hinf_lmi_state_feedback([(A, B, Be)], Cz, Dz, scaling=sc)
-    assert abs(lmi.gamma - r.gamma) <= 0.01 * r.gamma
-    # matched friction: the infimum is ||Dz|| / k_tj
-    assert r.gamma == pytest.approx(np.linalg.norm(Dz) / p.k_tj, rel=1e-3)
+    lmi = hinf_lmi_state_feedback([(A, B, Be)], Cz, Dz, scaling=sc, margin=1e-9)
+    # matched friction: the infimum is ||Dz|| / k_tj (= 0.35888 for the default weights)
+    analytic = np.linalg.norm(Dz) / p.k_tj
+    assert r.gamma == pytest.approx(analytic, rel=1e-6)
+    assert lmi.gamma == pytest.approx(r.gamma, rel=1e-6)
+    assert lmi.gamma >= r.gamma_low
     lim = hinf_lmi_state_feedback([(A, B, Be)], Cz, Dz, scaling=sc, limits=HinfLimits())
     assert lim.gamma >= r.gamma * (1 - 1e-6)
+
+
+def test_riccati_solution_solves_the_game_riccati_equation():
+    from crane_control.riccati import hinf_riccati_solution
+
+    t = TEXTBOOK
+    r = hinf_riccati_infimum(**t)
+    g = 1.5 * r.gamma
+    P, K = hinf_riccati_solution(g, t["A"], t["B1"], t["B2"], t["C1"], t["D12"])
+    A, B1, B2, C1, D12 = (t[k] for k in ("A", "B1", "B2", "C1", "D12"))
+    R = D12.T @ D12
+    F = P @ B2 + C1.T @ D12
+    res = A.T @ P + P @ A + C1.T @ C1 - F @ np.linalg.solve(R, F.T) + P @ B1 @ B1.T @ P / g**2
+    assert np.abs(res).max() <= 1e-9 * max(1.0, np.abs(P).max())
+    assert hinf_riccati_solution(0.99 * r.gamma_low, A, B1, B2, C1, D12) is None
 
 
 def test_riccati_handles_cross_terms():
