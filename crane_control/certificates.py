@@ -19,7 +19,7 @@ import control as ct
 import numpy as np
 
 from .linear import closed_loop_zw, servo_matrices_theta
-from .lmi import bounded_real_matrix, max_eig, min_eig, pole_region_blocks, sym
+from .lmi import bounded_real_matrix, equilibrated_max_eig, max_eig, min_eig, pole_region_blocks, sym
 from .parameters import CraneParameters
 
 __all__ = [
@@ -91,8 +91,11 @@ def hinf_vertex_eigenvalues(params: CraneParameters, vertices, Cz, Dz, K, X, gam
     -------
     vertex_max_eig : tuple of float
         ``λ_max`` of eq. (15) at each vertex.
+    vertex_rel_max_eig : tuple of float
+        ``λ_max`` of the same matrix equilibrated by its diagonal
+        (:func:`crane_control.lmi.equilibrated_max_eig`): same sign, unit-free.
     region_max_eig : tuple of dict
-        ``λ_max`` of each Chilali–Gahinet block at each vertex.
+        Equilibrated ``λ_max`` of each Chilali–Gahinet block at each vertex.
     x_min_eig : float
         ``λ_min(X)``.
 
@@ -106,13 +109,15 @@ def hinf_vertex_eigenvalues(params: CraneParameters, vertices, Cz, Dz, K, X, gam
     Y = np.asarray(K, dtype=float) @ X
     M = Cz @ X + Dz @ Y
     region = {"decay_rate": decay_rate, "cone_angle": cone_angle, "max_speed": max_speed}
-    vmax, rmax = [], []
+    vmax, vrel, rmax = [], [], []
     for t1, t2 in vertices:
         A, B, B_ef = servo_matrices_theta(params, t1, t2)
         AXBY = A @ X + B @ Y
-        vmax.append(max_eig(bounded_real_matrix(AXBY, B_ef, M, float(gamma) ** 2)))
-        rmax.append({name: max_eig(R) for name, R in pole_region_blocks(AXBY, X, **region)})
-    return tuple(vmax), tuple(rmax), min_eig(X)
+        L = bounded_real_matrix(AXBY, B_ef, M, float(gamma) ** 2)
+        vmax.append(max_eig(L))
+        vrel.append(equilibrated_max_eig(L))
+        rmax.append({name: equilibrated_max_eig(R) for name, R in pole_region_blocks(AXBY, X, **region)})
+    return tuple(vmax), tuple(vrel), tuple(rmax), min_eig(X)
 
 
 @dataclass(frozen=True, eq=False)
@@ -129,8 +134,12 @@ class HinfCertificate:
     vertex_max_eig : tuple of float
         Largest eigenvalue of the eq. (15) matrix at each vertex, evaluated
         from the physical ``X``, ``Y = K X`` and ``γ`` (negative proves it).
+    vertex_rel_max_eig : tuple of float
+        The same for the matrix equilibrated by its diagonal (congruent, so
+        the same sign, but unit-free); the verdict uses these, whose sign is
+        safe from round-off for any crane size.
     region_max_eig : tuple of dict
-        Largest eigenvalue of each pole-region block at each vertex.
+        Equilibrated largest eigenvalue of each pole-region block at each vertex.
     x_min_eig : float
         Smallest eigenvalue of the physical ``X`` (positive proves it).
     gain_norm, max_gain : float, float or None
@@ -151,6 +160,7 @@ class HinfCertificate:
     vertices: tuple
     gamma: float
     vertex_max_eig: tuple
+    vertex_rel_max_eig: tuple
     region_max_eig: tuple
     x_min_eig: float
     gain_norm: float
@@ -170,7 +180,7 @@ class HinfCertificate:
     def vertices_ok(self) -> bool:
         """Every vertex LMI (H∞ and pole region) is negative definite and ``X ≻ 0``."""
         regions = all(v < 0 for d in self.region_max_eig for v in d.values())
-        return bool(all(v < 0 for v in self.vertex_max_eig) and regions and self.x_min_eig > 0)
+        return bool(all(v < 0 for v in self.vertex_rel_max_eig) and regions and self.x_min_eig > 0)
 
     @property
     def gain_ok(self) -> bool:
@@ -233,10 +243,12 @@ class HinfCertificate:
             ("margin", f"{self.margin:.1e} (solver units)"),
             ("min eig X", f"{self.x_min_eig:.3e}"),
         ]
-        for (t1, t2), v, r in zip(self.vertices, self.vertex_max_eig, self.region_max_eig, strict=True):
+        for (t1, t2), v, vr, r in zip(self.vertices, self.vertex_max_eig, self.vertex_rel_max_eig,
+                                      self.region_max_eig, strict=True):
             reg = ", ".join(f"{k} {x:.2e}" for k, x in r.items())
             rows.append((f"vertex (l={t1:.4g}, 1/l={t2:.4g})",
-                         f"max eig H-inf LMI {v:.3e}" + (f"; {reg}" if reg else "")))
+                         f"max eig H-inf LMI {v:.3e} (equilibrated {vr:.3e})"
+                         + (f"; region (equilibrated) {reg}" if reg else "")))
         rows.append(("gain ||K||", f"{self.gain_norm:.4g}" +
                      (f" (bound {self.max_gain:g}: {'ok' if self.gain_ok else 'VIOLATED'})"
                       if self.max_gain is not None else "")))

@@ -5,7 +5,7 @@ well-posed limits (a gain bound and a Chilali–Gahinet pole region), re-checks
 the solution with NumPy eigenvalues independently of the solver and checks the
 closed loop on a dense grid of frozen rope lengths with python-control.
 
-Two polytopes are offered (DESIGN.md section 1):
+Three polytopes are offered (vertices from :func:`crane_control.linear.polytope_vertices`):
 
 ``"affine"``
     The entries of ``A_s``, ``B_s`` and ``B_ef`` are affine in
@@ -13,6 +13,10 @@ Two polytopes are offered (DESIGN.md section 1):
     ``[l_min, l_max] × [1/l_max, 1/l_min]`` contains the curve
     ``θ2 = 1/θ1``, so the LMIs at its four corners certify every frozen
     ``l`` in the range.
+``"tangent"``
+    The triangle between the chord of ``θ2 = 1/θ1`` and its two end
+    tangents: it also contains the curve (three vertices, a proof for every
+    frozen ``l``) and is smaller than the box, so it is less conservative.
 ``"paper"``
     The paper's two vertices ``l ∈ {l_min, l_max}``.  The matrices are not
     affine in ``l`` alone, so this certifies the two vertices only; the
@@ -87,7 +91,6 @@ _SOLVER_ATTEMPTS: dict[str, list[dict]] = {
          "equilibrate_enable": False},
         {"chordal_decomposition_enable": False},
     ],
-    "SCS": [{"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iters": 20000}],
 }
 
 
@@ -119,7 +122,9 @@ class HinfLimits:
     gain bound) are about the most demanding region for which a common ``X``
     exists over the whole default range ``l ∈ [0.1, 0.7]`` m; see
     :func:`design_hinf`.  ``HinfLimits.none()`` removes every limit: the
-    matched friction then drives ``||K|| → ∞`` (DESIGN.md section 2).
+    matched friction then drives ``||K|| → ∞`` (see :func:`design_hinf`, "Why limits").
+    :meth:`for_crane` scales the rates to another crane; it is what
+    ``design_hinf(limits="default")`` uses.
 
     The pole-region LMIs are Chilali & Gahinet (1996); the gain bound is the
     Schur-complement pair of :func:`crane_control.lmi.gain_bound_blocks`.
@@ -147,6 +152,45 @@ class HinfLimits:
             if not math.isfinite(value) or not ok(value):
                 raise ValueError(f"HinfLimits.{name} = {value!r} is invalid: it must be {valid} or None")
             object.__setattr__(self, name, value)
+
+    @classmethod
+    def for_crane(cls, params: CraneParameters | None = None,
+                  l_range: tuple[float, float] = (0.1, 0.7)) -> HinfLimits:
+        """The default limits scaled to a crane: rates in units of its pendulum frequency.
+
+        Parameters
+        ----------
+        params : CraneParameters or None
+            The crane (defaults when None).
+        l_range : (float, float)
+            Rope-length range [m]; its geometric mean ``L = sqrt(l_min l_max)``
+            sets the pendulum frequency ``sqrt(g / L)``.
+
+        Returns
+        -------
+        HinfLimits
+            ``decay_rate = 0.8 s``, ``max_pole_speed = 30 s`` [1/s, rad/s],
+            ``cone_angle = 60°``, no gain bound, with
+            ``s = sqrt(g / L) / sqrt(9.81 / L_lab)``, ``L_lab = sqrt(0.1 · 0.7)`` m.
+
+        Notes
+        -----
+        The factor is the mid-range pendulum frequency ``sqrt(g / L)`` (the
+        inverse of the time unit in which the LMIs are solved) measured in
+        that of the laboratory crane with its default range, which therefore
+        gets exactly ``HinfLimits()`` (``s = 1``): its design is unchanged.  A crane of tens of metres of
+        rope swings slower; absolute rates would ask for a pole region its
+        common Lyapunov function cannot reach (the LMIs are infeasible).
+        The cone angle (a damping ratio) has no unit and is kept.
+        """
+        p = CraneParameters() if params is None else params
+        if not isinstance(p, CraneParameters):
+            raise TypeError(f"params must be a CraneParameters or None, got {type(p).__name__}")
+        lo, hi = check_l_range(l_range)
+        s = math.sqrt((p.g / math.sqrt(lo * hi)) / (_LAB_G / math.sqrt(_LAB_L_RANGE[0] * _LAB_L_RANGE[1])))
+        base = cls()
+        return cls(decay_rate=base.decay_rate * s, cone_angle=base.cone_angle,
+                   max_pole_speed=base.max_pole_speed * s, max_gain=None)
 
     @classmethod
     def none(cls) -> HinfLimits:
@@ -193,11 +237,17 @@ class HinfLimits:
         return ", ".join(parts)
 
 
-def _limits(limits: HinfLimits | None | str) -> HinfLimits:
+# The laboratory crane the absolute HinfLimits() values were chosen for (g [m/s²], l_range [m]).
+_LAB_G = 9.81
+_LAB_L_RANGE = (0.1, 0.7)
+
+
+def _limits(limits: HinfLimits | None | str, params: CraneParameters | None = None,
+            l_range: tuple[float, float] = (0.1, 0.7)) -> HinfLimits:
     if limits is None or (isinstance(limits, str) and limits == "none"):
         return HinfLimits.none()
     if isinstance(limits, str) and limits == "default":
-        return HinfLimits()
+        return HinfLimits.for_crane(params, l_range)
     if not isinstance(limits, HinfLimits):
         raise TypeError(f"limits must be a HinfLimits, None, 'default' or 'none'; got {limits!r}")
     return limits
@@ -474,7 +524,7 @@ def _vertex_values(params, vertices, Cz, Dz, K, X, gamma, limits):
 def _certificate(design_like, K, X, gamma, info_solver, info_status, solve_time, max_violation,
                  grid) -> HinfCertificate:
     d = design_like
-    vmax, rmax, xmin = _vertex_values(d.params, d.vertices, d.Cz, d.Dz, K, X, gamma, d.limits)
+    vmax, vrel, rmax, xmin = _vertex_values(d.params, d.vertices, d.Cz, d.Dz, K, X, gamma, d.limits)
     if grid is None or grid is False:
         ls = np.empty(0)
     elif grid is True:
@@ -489,6 +539,7 @@ def _certificate(design_like, K, X, gamma, info_solver, info_status, solve_time,
     norms, maxre = fn.norm, fn.max_real_pole
     return HinfCertificate(
         polytope=d.polytope, vertices=tuple(d.vertices), gamma=float(gamma), vertex_max_eig=vmax,
+        vertex_rel_max_eig=vrel,
         region_max_eig=rmax, x_min_eig=xmin, gain_norm=float(np.linalg.norm(K, 2)),
         max_gain=d.limits.max_gain, margin=d.margin, solver=info_solver, status=info_status,
         solve_time=solve_time, max_violation=max_violation, grid_l=ls, grid_norm=norms, grid_max_real=maxre,
@@ -681,9 +732,13 @@ def design_hinf(
         a proof for every frozen ``l`` and less conservative (default crane:
         γ∞ 61.1 instead of 64.6).  ``"paper"``: the two vertices in ``l``.
     solver : str or None
-        ``"CLARABEL"`` (default), ``"SCS"``, ``"MOSEK"`` when installed.
+        ``"CLARABEL"`` (default) or ``"MOSEK"`` when installed (see
+        :data:`crane_control.lmi.SUPPORTED_SOLVERS`; SCS is refused: it ends
+        ``optimal_inaccurate`` on these LMIs).
     limits : HinfLimits, None, "default" or "none"
-        Pole region and gain bound; ``"default"`` is ``HinfLimits()``,
+        Pole region and gain bound; ``"default"`` is
+        :meth:`HinfLimits.for_crane` (``HinfLimits()`` for the laboratory
+        crane, rates scaled by its pendulum frequency for another crane),
         None or ``"none"`` the unlimited Theorem 1.
     margin : float
         Strictness margin (scaled units): ``≺ 0`` is imposed as ``⪯ -ε I``.
@@ -748,7 +803,7 @@ def design_hinf(
     if polytope not in POLYTOPES:
         raise ValueError(f"polytope = {polytope!r} is unknown; valid polytopes: {list(POLYTOPES)}")
     solver_name = resolve_solver(solver)
-    lim = _limits(limits)
+    lim = _limits(limits, p, l_range)
     if (Cz is None) != (Dz is None):
         raise ValueError("give both Cz and Dz, or neither (the defaults of default_weights())")
     if Cz is None:
@@ -772,7 +827,7 @@ def design_hinf(
                                  vertex=None) from exc
     cert = _certificate(spec, res.K, res.X, res.gamma, res.info.solver, res.info.status,
                         res.info.solve_time, res.max_violation, grid)
-    for (t1, t2), v, r in zip(vertices, cert.vertex_max_eig, cert.region_max_eig, strict=True):
+    for (t1, t2), v, r in zip(vertices, cert.vertex_rel_max_eig, cert.region_max_eig, strict=True):
         bad = {k: x for k, x in r.items() if not x < 0}
         if not v < 0 or bad:
             raise LMIError(

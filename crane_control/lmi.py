@@ -20,8 +20,10 @@ __all__ = [
     "he",
     "sym",
     "max_eig",
+    "equilibrated_max_eig",
     "min_eig",
     "available_solvers",
+    "SUPPORTED_SOLVERS",
     "resolve_solver",
     "solve_problem",
     "SolveInfo",
@@ -82,22 +84,46 @@ def min_eig(M: np.ndarray) -> float:
     return float(np.linalg.eigvalsh((M + M.T) / 2).min())
 
 
+def equilibrated_max_eig(M: np.ndarray) -> float:
+    """Largest eigenvalue of ``D M D``, ``D = diag(|M_ii|)^{-1/2}`` (the unit-free sign test of ``M ≺ 0``).
+
+    ``D M D`` is congruent to ``M``, so it has the same inertia (Sylvester's
+    law): it is negative definite exactly when ``M`` is.  Its diagonal is
+    ``±1``, so its eigenvalues are O(1) whatever the units of ``M``, and their
+    sign is not lost in round-off as it can be for a matrix whose blocks
+    differ by many orders of magnitude (a crane of tonnes in SI units).
+    """
+    M = np.asarray(M, dtype=float)
+    M = (M + M.T) / 2
+    d = np.sqrt(np.abs(np.diag(M)))
+    d[d == 0.0] = 1.0
+    return float(np.linalg.eigvalsh(M / d[:, None] / d[None, :]).max())
+
+
+#: SDP solvers the designs accept, in order of preference.  SCS and CVXOPT are not offered: SCS ends
+#: ``optimal_inaccurate`` on the H∞ LMIs after about a minute (first-order method against margins of
+#: 1e-7), and CVXOPT's interior point has not been validated on them.
+SUPPORTED_SOLVERS = ("CLARABEL", "MOSEK")
+
+
 def available_solvers() -> list[str]:
-    """SDP-capable cvxpy solvers installed here, in order of preference."""
+    """The supported SDP solvers installed here, in order of preference (see ``SUPPORTED_SOLVERS``)."""
     installed = set(cp.installed_solvers())
-    return [s for s in ("CLARABEL", "MOSEK", "SCS", "CVXOPT") if s in installed]
+    return [s for s in SUPPORTED_SOLVERS if s in installed]
 
 
 def resolve_solver(solver: str | None) -> str:
-    """Return the solver name to use; ``None`` means Clarabel (or the first SDP solver present)."""
+    """Return the solver name to use; ``None`` means Clarabel (or the first supported solver present)."""
     avail = available_solvers()
     if not avail:
-        raise LMIError("no SDP solver is installed for cvxpy (install clarabel)", status="no solver")
+        raise LMIError(f"no supported SDP solver is installed for cvxpy (install clarabel); supported: "
+                       f"{list(SUPPORTED_SOLVERS)}", status="no solver")
     if solver is None:
         return avail[0]
     name = str(solver).upper()
     if name not in avail:
-        raise ValueError(f"solver {solver!r} is not available; installed SDP solvers: {avail}")
+        why = (" (SCS stops at 'optimal_inaccurate' on these LMIs)" if name == "SCS" else "")
+        raise ValueError(f"solver {solver!r} is not available{why}; solvers that work here: {avail}")
     return name
 
 

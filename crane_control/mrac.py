@@ -451,10 +451,14 @@ def _solve_P(models, decay: float, solver: str | None, polytope: str, verts: np.
 
 
 # The vertex LMI has large skew-symmetric entries (Γ^{1/2} φ B_s) against a small
-# margin; Clarabel's default tolerances then end "optimal_inaccurate".
-_TIGHT = {
-    "CLARABEL": {"max_iter": 500, "tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "tol_feas": 1e-7},
-    "SCS": {"eps": 1e-7, "max_iters": 20000},
+# margin; Clarabel's default tolerances then end "optimal_inaccurate".  The attempts are tried
+# in order; the first accurate one is kept (its X is then re-checked with NumPy eigenvalues,
+# so the looser second attempt cannot pass a wrong certificate).
+_THEOREM2_ATTEMPTS = {
+    "CLARABEL": [
+        {"max_iter": 500, "tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "tol_feas": 1e-7},
+        {"max_iter": 500, "tol_gap_abs": 1e-6, "tol_gap_rel": 1e-6, "tol_feas": 1e-6},
+    ],
 }
 
 
@@ -485,8 +489,16 @@ def _theorem2_lmi(models, P, g, sigma, phis, kappa, solver):
             Ah = T @ Ab @ Tinv
             cons.append(sym(Xh @ Ah + Ah.T @ Xh) + m * np.eye(8) << 0)
     prob = cp.Problem(cp.Maximize(m), cons)
-    opts = _TIGHT.get(resolve_solver(solver), {})
-    info = solve_problem(prob, solver, "MRAC Theorem 2 vertex LMI (28)", **opts)
+    attempts = _THEOREM2_ATTEMPTS.get(resolve_solver(solver), [{}])
+    for i, opts in enumerate(attempts):
+        try:
+            info = solve_problem(prob, solver, "MRAC Theorem 2 vertex LMI (28)", **opts)
+            break
+        except LMIInfeasibleError:
+            raise
+        except LMIError:
+            if i == len(attempts) - 1:
+                raise
     Xv = np.asarray(Xh.value)
     Xv = (Xv + Xv.T) / 2
     X = T @ Xv @ T
@@ -741,8 +753,8 @@ def _certify(K, p, l_range, polytope, P, g, sigma, bounds, alpha, n_grid, solver
     elif lam[0] <= 0.0:
         status = "not solved: P is not positive definite"
     else:
-        # the user's solver (Clarabel by default); SCS as a fallback when it ends inaccurate
-        chain = [solver] if solver is not None else [None, "SCS"]
+        # the user's solver (Clarabel by default); an inaccurate end is reported in the status
+        chain = [solver]
         status = ""
         for sv in chain:
             try:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import warnings
 
 import control as ct
@@ -21,7 +22,8 @@ from crane_control.hinf import (
     polytope_vertices,
 )
 from crane_control.linear import servo_matrices
-from crane_control.lmi import LMIError, LMIInfeasibleError
+from crane_control.lmi import LMIInfeasibleError
+from crane_control.mrac import design_mrac
 from crane_control.parameters import CraneParameters
 
 
@@ -246,10 +248,11 @@ def test_closed_loop_signals(design):
     np.testing.assert_allclose(np.sort_complex(sys.poles()), np.sort_complex(design.poles(0.4)))
 
 
-def _printed_lmi_max_eig(d: HinfDesign) -> list[float]:
+def _printed_lmi_max_eig(d: HinfDesign, equilibrate: bool = False) -> list[float]:
     """Largest eigenvalue of the printed eq. (15) at each vertex, from d.X, d.Y, d.gamma only.
 
     Independent of the package's helpers: the vertex matrices are written out from eq. (9)-(10).
+    ``equilibrate``: of D L D with D = diag(|L_ii|)^-1/2 (congruent: the same sign).
     """
     p = d.params
     dm = p.m_j - p.m_p
@@ -268,7 +271,11 @@ def _printed_lmi_max_eig(d: HinfDesign) -> list[float]:
         H = A @ X + B @ Y
         L = np.block([[H + H.T, Be, M.T], [Be.T, -np.eye(1), np.zeros((1, nz))],
                       [M, np.zeros((nz, 1)), -g**2 * np.eye(nz)]])
-        out.append(float(np.linalg.eigvalsh((L + L.T) / 2).max()))
+        L = (L + L.T) / 2
+        if equilibrate:
+            dd = 1 / np.sqrt(np.abs(np.diag(L)))
+            L = L * dd[:, None] * dd[None, :]
+        out.append(float(np.linalg.eigvalsh(L).max()))
     return out
 
 
@@ -295,27 +302,59 @@ def test_default_gain_unchanged(design):
 
 # -- far-away cranes ---------------------------------------------------------------------------
 
+INDUSTRIAL = (CraneParameters().scaled(mass=1000, length=10), (2.0, 14.0))
+
+# (name, params, l_range, expected outcome with the default limits)
 FAR = [
-    ("big", CraneParameters().scaled(mass=1000, length=10), (1.0, 7.0)),
-    ("light", CraneParameters().replace(m_p=0.01), (0.1, 0.7)),
-    ("narrow", CraneParameters(), (0.39, 0.41)),
-    ("wide", CraneParameters(), (0.05, 3.0)),
+    ("big", CraneParameters().scaled(mass=1000, length=10), (1.0, 7.0), "certified"),
+    ("industrial", *INDUSTRIAL, "certified"),
+    ("light", CraneParameters().replace(m_p=0.01), (0.1, 0.7), "certified"),
+    ("narrow", CraneParameters(), (0.39, 0.41), "certified"),
+    ("wide", CraneParameters(), (0.05, 3.0), "infeasible"),
 ]
 
 
 @pytest.mark.parametrize("limits", ["default", None])
-@pytest.mark.parametrize(("name", "params", "l_range"), FAR, ids=[f[0] for f in FAR])
-def test_far_cranes_design_or_raise(name, params, l_range, limits):
+@pytest.mark.parametrize(("name", "params", "l_range", "outcome"), FAR, ids=[f[0] for f in FAR])
+def test_far_cranes(name, params, l_range, outcome, limits):
+    if limits is None:
+        outcome = "certified"  # without limits every range is feasible (gain runaway, see runaway)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        try:
-            d = design_hinf(params, l_range, limits=limits, grid=40)
-        except LMIInfeasibleError as exc:
-            assert "vertex" in str(exc)
+        if outcome == "infeasible":
+            with pytest.raises(LMIInfeasibleError, match="no common X exists") as info:
+                design_hinf(params, l_range, limits=limits, grid=40)
+            assert info.value.status == "infeasible"
             return
+        d = design_hinf(params, l_range, limits=limits, grid=40)
     c = d.certificate
     assert c.passed and c.grid_ok
     assert np.all(np.isfinite(d.K))
+    assert all(e < 0 for e in _printed_lmi_max_eig(d))
+
+
+def test_industrial_crane_designs_with_the_defaults():
+    """Tonnes of payload, tens of metres of rope: the default limits scale with the crane."""
+    p, l_range = INDUSTRIAL
+    assert math.sqrt(p.g / l_range[1]) < 1.0  # pendulum slower than 1 rad/s
+    with pytest.raises(LMIInfeasibleError):
+        design_hinf(p, l_range, limits=HinfLimits(), grid=False)  # the laboratory's absolute rates
+    d = design_hinf(p, l_range, grid=40)
+    assert d.certificate.passed and d.certificate.grid_ok
+    s = math.sqrt(p.g / math.sqrt(l_range[0] * l_range[1])) / math.sqrt(9.81 / math.sqrt(0.07))
+    assert d.limits.decay_rate == pytest.approx(0.8 * s) and d.limits.max_pole_speed == pytest.approx(30 * s)
+    poles = np.concatenate([d.poles(l) for l in np.linspace(*l_range, 30)])
+    assert d.limits.region_contains(poles)
+    # the printed LMI in physical units, plain eigenvalues and diagonally equilibrated (same inertia)
+    assert all(e < 0 for e in _printed_lmi_max_eig(d))
+    assert all(e < 0 for e in _printed_lmi_max_eig(d, equilibrate=True))
+    m = design_mrac(d)
+    assert m.certificate.ok
+
+
+def test_default_limits_are_the_laboratory_limits():
+    assert HinfLimits.for_crane() == HinfLimits()
+    assert HinfLimits.for_crane(CraneParameters(), (0.1, 0.7)) == HinfLimits()
 
 
 def test_big_crane_without_limits_scales():
@@ -324,14 +363,14 @@ def test_big_crane_without_limits_scales():
     assert d.certificate.passed and d.certificate.grid_ok
 
 
-@pytest.mark.slow
-def test_scs_designs_or_raises():
-    try:
-        d = design_hinf(solver="SCS", grid=10)
-    except LMIError as exc:
-        assert exc.solver == "SCS" and exc.status
-    else:
-        assert d.certificate.passed
+def test_scs_is_not_offered():
+    from crane_control.lmi import available_solvers
+
+    assert "SCS" not in available_solvers() and "CLARABEL" in available_solvers()
+    with pytest.raises(ValueError, match=r"solver 'SCS' is not available.*solvers that work here: \['CLARABEL'"):
+        design_hinf(solver="SCS", grid=False)
+    with pytest.raises(ValueError, match="solvers that work here"):
+        design_mrac(design_hinf(grid=False), solver="scs")
 
 
 def test_infeasible_names_the_problem():
