@@ -796,13 +796,27 @@ def design_hinf(
     parameter-dependent Lyapunov function.  The frozen poles have
     ``Re s ≤ -1.06`` and ζ > 0.5 on the whole range.
     """
+    spec = _design_spec(params, l_range, Cz, Dz, polytope, limits, margin)
+    solver_name = resolve_solver(solver)
+    what = f"design_hinf(polytope={spec.polytope!r}, l_range={spec.l_range})"
+    res = _solve_theorem1(spec, solver_name, what, solver_options)
+    cert = _certificate(spec, res.K, res.X, res.gamma, res.info.solver, res.info.status,
+                        res.info.solve_time, res.max_violation, grid)
+    _raise_unless_certified(spec, cert, res, what)
+    return HinfDesign(K=res.K, gamma=res.gamma, X=res.X, Y=res.Y, Cz=spec.Cz, Dz=spec.Dz,
+                      vertices=spec.vertices, certificate=cert, params=spec.params, l_range=spec.l_range,
+                      polytope=spec.polytope, limits=spec.limits, solve_info=res.info, margin=spec.margin,
+                      scaling=spec.scaling)
+
+
+def _design_spec(params, l_range, Cz, Dz, polytope, limits, margin) -> _Spec:
+    """Validate the inputs of :func:`design_hinf` and collect the problem data (weights, vertices, units)."""
     p = CraneParameters() if params is None else params
     if not isinstance(p, CraneParameters):
         raise TypeError(f"params must be a CraneParameters or None, got {type(p).__name__}")
     l_range = check_l_range(l_range)
     if polytope not in POLYTOPES:
         raise ValueError(f"polytope = {polytope!r} is unknown; valid polytopes: {list(POLYTOPES)}")
-    solver_name = resolve_solver(solver)
     lim = _limits(limits, p, l_range)
     if (Cz is None) != (Dz is None):
         raise ValueError("give both Cz and Dz, or neither (the defaults of default_weights())")
@@ -815,19 +829,25 @@ def design_hinf(
                          "is singular")
     vertices = polytope_vertices(l_range, polytope)
     scaling = _crane_scaling(p, l_range, Cz, Dz)
-    spec = _Spec(p, vertices, Cz, Dz, lim, scaling, l_range, polytope, float(margin))
-    what = f"design_hinf(polytope={polytope!r}, l_range={l_range})"
+    return _Spec(p, vertices, Cz, Dz, lim, scaling, l_range, polytope, float(margin))
+
+
+def _solve_theorem1(spec: _Spec, solver_name: str, what: str, solver_options) -> HinfLMIResult:
+    """Solve the vertex LMIs; an infeasible problem names the vertices infeasible on their own."""
     try:
-        res = hinf_lmi_state_feedback([_servo_matrices_theta(p, t1, t2) for t1, t2 in vertices], Cz, Dz,
-                                      limits=lim, margin=margin, solver=solver_name, scaling=scaling,
-                                      what=what, solver_options=solver_options)
+        return hinf_lmi_state_feedback([servo_matrices_theta(spec.params, t1, t2) for t1, t2 in spec.vertices],
+                                       spec.Cz, spec.Dz, limits=spec.limits, margin=spec.margin,
+                                       solver=solver_name, scaling=spec.scaling, what=what,
+                                       solver_options=solver_options)
     except LMIInfeasibleError as exc:
         diag = _diagnose_infeasible(spec, solver_name)
         raise LMIInfeasibleError(f"{exc}; {diag}", problem=what, status=exc.status, solver=exc.solver,
                                  vertex=None) from exc
-    cert = _certificate(spec, res.K, res.X, res.gamma, res.info.solver, res.info.status,
-                        res.info.solve_time, res.max_violation, grid)
-    for (t1, t2), v, r in zip(vertices, cert.vertex_rel_max_eig, cert.region_max_eig, strict=True):
+
+
+def _raise_unless_certified(spec: _Spec, cert: HinfCertificate, res: HinfLMIResult, what: str) -> None:
+    """Turn a failed NumPy re-check (vertex, X, gain bound, grid) into an LMIError naming the culprit."""
+    for (t1, t2), v, r in zip(spec.vertices, cert.vertex_rel_max_eig, cert.region_max_eig, strict=True):
         bad = {k: x for k, x in r.items() if not x < 0}
         if not v < 0 or bad:
             raise LMIError(
@@ -839,13 +859,10 @@ def design_hinf(
         raise LMIError(f"{what}: NumPy re-check: X is not positive definite (min eig {cert.x_min_eig:.3e})",
                        problem=what, status="check failed", solver=res.info.solver)
     if not cert.gain_ok:
-        raise LMIError(f"{what}: ||K|| = {cert.gain_norm:.6g} exceeds max_gain = {lim.max_gain:g}",
+        raise LMIError(f"{what}: ||K|| = {cert.gain_norm:.6g} exceeds max_gain = {spec.limits.max_gain:g}",
                        problem=what, status="check failed", solver=res.info.solver)
-    if polytope != "paper" and cert.grid_l.size and not cert.grid_ok:
+    if spec.polytope != "paper" and cert.grid_l.size and not cert.grid_ok:
         raise LMIError(
             f"{what}: the vertex proof holds but the grid check contradicts it: worst ||G_zw|| "
             f"{cert.worst_norm:.6g} > gamma {res.gamma:.6g} at l = {cert.worst_l:.4g} m (numerically unreliable)",
             problem=what, status="check failed", solver=res.info.solver, vertex=(cert.worst_l, 1 / cert.worst_l))
-    return HinfDesign(K=res.K, gamma=res.gamma, X=res.X, Y=res.Y, Cz=Cz, Dz=Dz, vertices=vertices,
-                      certificate=cert, params=p, l_range=l_range, polytope=polytope, limits=lim,
-                      solve_info=res.info, margin=float(margin), scaling=scaling)

@@ -509,6 +509,58 @@ def _lmi_max(X: np.ndarray, abars) -> float:
     return max(max_eig(he(X @ Ab)) for Ab in abars)
 
 
+def _vertex_abscissae(models, verts: np.ndarray, polytope: str) -> list[float]:
+    """``-max Re λ(A_rm)`` at each vertex; raises when a vertex reference model is not Hurwitz."""
+    absc = []
+    for (l, rho), (A, _) in zip(verts, models, strict=True):
+        a = float(np.linalg.eigvals(A).real.max())
+        if not a < 0.0:
+            raise LMIInfeasibleError(
+                f"MRAC eq. (23): A_rm = A_s + B_s K is not Hurwitz at the vertex (l, 1/l) = ({l:g}, {rho:g}) "
+                f"of the {polytope!r} polytope (max Re λ = {a:.4g}); no P > 0 with He{{P A_rm}} < 0 exists. "
+                "Use a gain K that stabilises every vertex.",
+                problem="MRAC eq. (23)", status="vertex not Hurwitz", vertex=(float(l), float(rho)),
+            )
+        absc.append(-a)
+    return absc
+
+
+def _solve_P_decay(models, absc, decay, solver, polytope: str, verts: np.ndarray):
+    """Eq. (23) for the requested decay, or the default ``min(0.1, 0.2 min|Re λ|)`` reduced tenfold twice."""
+    if decay is None:
+        alphas = [min(0.1, 0.2 * min(absc))]
+        alphas += [alphas[0] / 10, alphas[0] / 100]
+    else:
+        alphas = [_positive(decay, "decay", allow_zero=True)]
+    last: LMIError | None = None
+    for alpha in alphas:
+        try:
+            P, info = _solve_P(models, alpha, solver, polytope, verts)
+            return P, alpha, info
+        except LMIInfeasibleError as exc:
+            last = exc
+    raise LMIInfeasibleError(
+        f"MRAC eq. (23): no common P > 0 with He{{P A_rm}} + 2αP <= 0 at the {len(verts)} vertices "
+        f"(l, 1/l) = {[tuple(round(float(v), 4) for v in vt) for vt in verts]} of the {polytope!r} polytope "
+        f"for decay α in {alphas} (solver: {last.status if last else '?'}); every vertex is Hurwitz "
+        "but they share no quadratic Lyapunov function.",
+        problem="MRAC eq. (23)", status=last.status if last else "", solver=last.solver if last else "",
+    ) from last
+
+
+def _default_gamma(p: CraneParameters, K: np.ndarray, P: np.ndarray, l_range, bounds: PhiBounds,
+                   tau: float) -> np.ndarray:
+    """``γ_j = 1 / (τ_ad g0 c_j²)`` with the DC gain ``g0 = B_sᵀ P (-A_rm)⁻¹ B_s`` at mid range (see design_mrac)."""
+    l_mid = 0.5 * (l_range[0] + l_range[1])
+    A_s, B_s = servo_matrices(p, l_mid)[:2]
+    A_mid = A_s + B_s @ K
+    g0 = float((B_s.T @ P @ np.linalg.solve(-A_mid, B_s))[0, 0])
+    if not g0 > 0.0:
+        raise LMIError(f"MRAC: DC gain B_s^T P (-A_rm)^-1 B_s = {g0:g} is not > 0; cannot size Γ")
+    c = np.array([bounds.x_e_max / 10.0, 1.0, bounds.v_max / 4.0])
+    return 1.0 / (tau * g0 * c**2)
+
+
 def design_mrac(
     hinf: Any,
     params: CraneParameters | None = None,
@@ -650,52 +702,11 @@ def design_mrac(
     terms = servo_affine_terms(p)
     verts = theta_vertices(l_range, polytope)
     models = _vertex_models(terms, K, verts)
-    absc = []
-    for (l, rho), (A, _) in zip(verts, models, strict=True):
-        ev = np.linalg.eigvals(A)
-        a = float(ev.real.max())
-        if not a < 0.0:
-            raise LMIInfeasibleError(
-                f"MRAC eq. (23): A_rm = A_s + B_s K is not Hurwitz at the vertex (l, 1/l) = ({l:g}, {rho:g}) "
-                f"of the {polytope!r} polytope (max Re λ = {a:.4g}); no P > 0 with He{{P A_rm}} < 0 exists. "
-                "Use a gain K that stabilises every vertex.",
-                problem="MRAC eq. (23)", status="vertex not Hurwitz", vertex=(float(l), float(rho)),
-            )
-        absc.append(-a)
-
-    # --- eq. (23) ---------------------------------------------------------
-    if decay is None:
-        alphas = [min(0.1, 0.2 * min(absc))]
-        alphas += [alphas[0] / 10, alphas[0] / 100]
-    else:
-        alphas = [_positive(decay, "decay", allow_zero=True)]
-    last: LMIError | None = None
-    for alpha in alphas:
-        try:
-            P, info = _solve_P(models, alpha, solver, polytope, verts)
-            break
-        except LMIInfeasibleError as exc:
-            last = exc
-    else:
-        raise LMIInfeasibleError(
-            f"MRAC eq. (23): no common P > 0 with He{{P A_rm}} + 2αP <= 0 at the {len(verts)} vertices "
-            f"(l, 1/l) = {[tuple(round(float(v), 4) for v in vt) for vt in verts]} of the {polytope!r} polytope "
-            f"for decay α in {alphas} (solver: {last.status if last else '?'}); every vertex is Hurwitz "
-            "but they share no quadratic Lyapunov function.",
-            problem="MRAC eq. (23)", status=last.status if last else "", solver=last.solver if last else "",
-        ) from last
-
-    # --- default Γ ----------------------------------------------------------
+    absc = _vertex_abscissae(models, verts, polytope)
+    P, alpha, info = _solve_P_decay(models, absc, decay, solver, polytope, verts)
     if Gamma is None:
         tau = _positive(adaptation_time, "adaptation_time")
-        l_mid = 0.5 * (l_range[0] + l_range[1])
-        A_s, B_s = servo_matrices(p, l_mid)[:2]
-        A_mid = A_s + B_s @ K
-        g0 = float((B_s.T @ P @ np.linalg.solve(-A_mid, B_s))[0, 0])
-        if not g0 > 0.0:
-            raise LMIError(f"MRAC: DC gain B_s^T P (-A_rm)^-1 B_s = {g0:g} is not > 0; cannot size Γ")
-        c = np.array([bounds.x_e_max / 10.0, 1.0, bounds.v_max / 4.0])
-        g = 1.0 / (tau * g0 * c**2)
+        g = _default_gamma(p, K, P, l_range, bounds, tau)
         adaptation = tau
     else:
         g = _gamma_diag(Gamma)
