@@ -8,11 +8,15 @@ re-check the result with NumPy eigenvalues, independently of the solver.
 
 from __future__ import annotations
 
+import functools
+import math
 import warnings
 from dataclasses import dataclass
 
+import clarabel
 import cvxpy as cp
 import numpy as np
+import scipy.sparse as sp
 
 __all__ = [
     "LMIError",
@@ -29,6 +33,8 @@ __all__ = [
     "SolveInfo",
     "LMIScaling",
     "bounded_real_matrix",
+    "AffineLMIProgram",
+    "sym_from_vec",
     "pole_region_blocks",
     "gain_bound_blocks",
 ]
@@ -379,3 +385,134 @@ def bounded_real_matrix(AXBY, B1, M, gamma2):
         [B1.T, -np.eye(nw), np.zeros((nw, nz))],
         [M, np.zeros((nz, nw)), -gamma2 * np.eye(nz)],
     ]))
+
+
+# -- a compiled affine LMI program for Clarabel (no cvxpy canonicalisation) ----------------------
+
+
+def sym_from_vec(v: np.ndarray, n: int) -> np.ndarray:
+    """Symmetric ``(n, n)`` matrix from its ``n(n+1)/2`` upper-triangle entries, column by column."""
+    S = np.zeros((n, n))
+    S[_triu_index(n)] = v
+    return S + np.triu(S, 1).T
+
+
+@functools.lru_cache(maxsize=32)
+def _triu_index(n: int) -> tuple[np.ndarray, np.ndarray]:
+    rows = np.concatenate([np.arange(j + 1) for j in range(n)])
+    cols = np.concatenate([np.full(j + 1, j) for j in range(n)])
+    return rows, cols
+
+
+def _svec(M: np.ndarray) -> np.ndarray:
+    """Clarabel's PSD-triangle vectorisation: upper triangle by columns, off-diagonals × √2."""
+    n = M.shape[0]
+    r, c = _triu_index(n)
+    return np.where(r == c, 1.0, math.sqrt(2.0)) * M[r, c]
+
+
+_CLARABEL_STATUS = {
+    "Solved": "optimal",
+    "AlmostSolved": "optimal_inaccurate",
+    "PrimalInfeasible": "infeasible",
+    "AlmostPrimalInfeasible": "infeasible_inaccurate",
+    "DualInfeasible": "unbounded",
+    "AlmostDualInfeasible": "unbounded_inaccurate",
+}
+
+
+@dataclass(frozen=True, eq=False)
+class AffineLMIProgram:
+    """``minimise cᵀx`` subject to ``F_k(x) ⪰ 0``, every ``F_k`` affine in ``x``, compiled for Clarabel.
+
+    Build it with :meth:`from_blocks`, which evaluates a NumPy function
+    ``blocks(x) -> list of symmetric matrices`` at ``x = 0`` and at the unit
+    vectors to extract the affine coefficients (exact: the function is
+    affine).  1x1 blocks become a nonnegative cone, the others PSD-triangle
+    cones.  :meth:`solve` runs ``clarabel.DefaultSolver`` on
+    ``A x + s = b, s ∈ K``.
+
+    Notes
+    -----
+    This is the same problem cvxpy would hand to Clarabel, without the
+    cost of cvxpy's canonicalisation (about 85 % of a design's time);
+    it is pinned to the cvxpy path by a test.
+    """
+
+    c: np.ndarray
+    A: object
+    b: np.ndarray
+    cones: tuple
+    nvar: int
+
+    @classmethod
+    def from_blocks(cls, nvar: int, blocks, c: np.ndarray) -> AffineLMIProgram:
+        F0 = [np.asarray(F, dtype=float) for F in blocks(np.zeros(nvar))]
+        scalar = [i for i, F in enumerate(F0) if F.shape == (1, 1)]
+        psd = [i for i, F in enumerate(F0) if F.shape != (1, 1)]
+        order = scalar + psd
+
+        def vec(Fs):
+            return np.concatenate([Fs[i].ravel() if i in scalar else _svec(Fs[i]) for i in order])
+
+        b = vec(F0)
+        cols = []
+        eye = np.eye(nvar)
+        for i in range(nvar):
+            Fi = [np.asarray(F, dtype=float) for F in blocks(eye[i])]
+            cols.append(-(vec(Fi) - b))
+        A = sp.csc_matrix(np.column_stack(cols))
+        A.eliminate_zeros()
+        cones: list = []
+        if scalar:
+            cones.append(("nonneg", len(scalar)))
+        cones += [("psd", F0[i].shape[0]) for i in psd]
+        return cls(c=np.asarray(c, dtype=float), A=A, b=b, cones=tuple(cones), nvar=nvar)
+
+    def solve(self, what: str, **settings) -> tuple[np.ndarray, SolveInfo]:
+        """Solve with Clarabel; raise :class:`LMIError` unless the status is ``Solved``."""
+        opts = clarabel.DefaultSettings()
+        opts.verbose = False
+        for key, value in settings.items():
+            if not hasattr(opts, key):
+                raise ValueError(f"{what}: unknown Clarabel setting {key!r}")
+            setattr(opts, key, value)
+        cones = [clarabel.NonnegativeConeT(n) if kind == "nonneg" else clarabel.PSDTriangleConeT(n)
+                 for kind, n in self.cones]
+        P = sp.csc_matrix((self.nvar, self.nvar))
+        try:
+            sol = clarabel.DefaultSolver(P, self.c, self.A, self.b, cones, opts).solve()
+        except Exception as exc:  # Clarabel raises plain exceptions on bad data
+            raise LMIError(f"{what}: solver CLARABEL failed: {exc}", problem=what, status="solver error",
+                           solver="CLARABEL") from exc
+        raw = str(sol.status)
+        status = _CLARABEL_STATUS.get(raw, raw)
+        if status in ("infeasible", "infeasible_inaccurate", "unbounded", "unbounded_inaccurate"):
+            raise LMIInfeasibleError(f"{what}: the LMIs are infeasible (solver CLARABEL: {status})",
+                                     problem=what, status=status, solver="CLARABEL")
+        if status != "optimal":
+            raise LMIError(f"{what}: solver CLARABEL returned status {status!r} (Clarabel: {raw})",
+                           problem=what, status=status, solver="CLARABEL")
+        x = np.asarray(sol.x, dtype=float)
+        info = SolveInfo(solver="CLARABEL", status=status, optimal_value=float(self.c @ x),
+                         solve_time=float(sol.solve_time), iterations=int(sol.iterations))
+        return x, info
+
+    def violation(self, x: np.ndarray) -> float:
+        """Largest cone residual of ``s = b - A x`` (negative eigenvalue or negative entry), >= 0."""
+        s = self.b - self.A @ x
+        worst, k = 0.0, 0
+        for kind, n in self.cones:
+            if kind == "nonneg":
+                worst = max(worst, float(np.max(-s[k:k + n], initial=0.0)))
+                k += n
+            else:
+                m = n * (n + 1) // 2
+                v = s[k:k + m]
+                r, c = _triu_index(n)
+                S = np.zeros((n, n))
+                S[r, c] = v / np.where(r == c, 1.0, math.sqrt(2.0))
+                S = S + np.triu(S, 1).T
+                worst = max(worst, -min_eig(S))
+                k += m
+        return worst

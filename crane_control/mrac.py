@@ -61,7 +61,18 @@ from .linear import (
     servo_affine_terms,
     servo_matrices,
 )
-from .lmi import LMIError, LMIInfeasibleError, he, max_eig, min_eig, resolve_solver, solve_problem, sym
+from .lmi import (
+    AffineLMIProgram,
+    LMIError,
+    LMIInfeasibleError,
+    he,
+    max_eig,
+    min_eig,
+    resolve_solver,
+    solve_problem,
+    sym,
+    sym_from_vec,
+)
 from .parameters import CraneParameters
 
 __all__ = [
@@ -437,15 +448,30 @@ class MracDesign:
         return "<pre>" + html.escape(self.summary()) + "</pre>"
 
 
-def _solve_P(models, decay: float, solver: str | None, polytope: str, verts: np.ndarray):
+def _solve_P(models, decay: float, solver: str | None, polytope: str, verts: np.ndarray,
+             backend: str = "cvxpy"):
     n = 5
+    what = f"MRAC eq. (23) P (polytope {polytope!r}, decay {decay:g})"
+    if backend == "direct":
+        _direct_only(solver)
+        nx = n * (n + 1) // 2
+        eye = np.eye(n)
+
+        def blocks(x):
+            Pm, t = sym_from_vec(x[:nx], n), float(x[nx])
+            return [Pm - eye, t * eye - Pm] + [-sym(Pm @ A + A.T @ Pm + 2 * decay * Pm) for A, _ in models]
+
+        c = np.zeros(nx + 1)
+        c[nx] = 1.0
+        x, info = AffineLMIProgram.from_blocks(nx + 1, blocks, c).solve(what)
+        return sym_from_vec(x[:nx], n), info
     P = cp.Variable((n, n), symmetric=True)
     t = cp.Variable()
     cons = [P >> np.eye(n), P << t * np.eye(n)]
     for A, _ in models:
         cons.append(sym(P @ A + A.T @ P + 2 * decay * P) << 0)
     prob = cp.Problem(cp.Minimize(t), cons)
-    info = solve_problem(prob, solver, f"MRAC eq. (23) P (polytope {polytope!r}, decay {decay:g})")
+    info = solve_problem(prob, solver, what)
     Pv = np.asarray(P.value)
     return (Pv + Pv.T) / 2, info
 
@@ -462,7 +488,36 @@ _THEOREM2_ATTEMPTS = {
 }
 
 
-def _theorem2_lmi(models, P, g, sigma, phis, kappa, solver):
+def _direct_only(solver) -> None:
+    if resolve_solver(solver) != "CLARABEL":
+        raise ValueError(f"backend 'direct' compiles for Clarabel only, not for solver {solver!r}")
+
+
+def _theorem2_direct(ahats, kappa: float, attempts):
+    """Theorem 2 vertex LMI compiled for Clarabel: ``(X̂, m, info)``."""
+    nx = 36
+    eye = np.eye(8)
+
+    def blocks(x):
+        Xh, m = sym_from_vec(x[:nx], 8), float(x[nx])
+        return [Xh - eye, kappa * eye - Xh] + [-sym(Xh @ Ah + Ah.T @ Xh) - m * eye for Ah in ahats]
+
+    c = np.zeros(nx + 1)
+    c[nx] = -1.0
+    prog = AffineLMIProgram.from_blocks(nx + 1, blocks, c)
+    for i, opts in enumerate(attempts):
+        try:
+            x, info = prog.solve("MRAC Theorem 2 vertex LMI (28)", **opts)
+            return sym_from_vec(x[:nx], 8), float(x[nx]), info
+        except LMIInfeasibleError:
+            raise
+        except LMIError:
+            if i == len(attempts) - 1:
+                raise
+    raise AssertionError("unreachable")
+
+
+def _theorem2_lmi(models, P, g, sigma, phis, kappa, solver, backend: str = "cvxpy"):
     """Vertex LMI (28) with X free: maximise the margin m.
 
     Solved in the coordinates ``ζ̂ = T ζ``, ``T = blkdiag(P^{1/2}, Γ^{-1/2})``
@@ -478,6 +533,13 @@ def _theorem2_lmi(models, P, g, sigma, phis, kappa, solver):
     Tinv = np.zeros((8, 8))
     Tinv[:5, :5] = Phi
     Tinv[5:, 5:] = np.diag(np.sqrt(g))
+    if backend == "direct":
+        _direct_only(solver)
+        abars = [_abar(A, B, P, g, sigma, phi) for A, B in models for phi in phis]
+        Xv, mv, info = _theorem2_direct([T @ Ab @ Tinv for Ab in abars], kappa,
+                                        _THEOREM2_ATTEMPTS.get("CLARABEL", [{}]))
+        X = T @ Xv @ T
+        return (X + X.T) / 2, abars, mv, float(np.linalg.eigvalsh(Xv).max()), info
     Xh = cp.Variable((8, 8), symmetric=True)
     m = cp.Variable()
     cons = [Xh >> np.eye(8), Xh << kappa * np.eye(8)]
@@ -525,7 +587,7 @@ def _vertex_abscissae(models, verts: np.ndarray, polytope: str) -> list[float]:
     return absc
 
 
-def _solve_P_decay(models, absc, decay, solver, polytope: str, verts: np.ndarray):
+def _solve_P_decay(models, absc, decay, solver, polytope: str, verts: np.ndarray, backend: str = "cvxpy"):
     """Eq. (23) for the requested decay, or the default ``min(0.1, 0.2 min|Re λ|)`` reduced tenfold twice."""
     if decay is None:
         alphas = [min(0.1, 0.2 * min(absc))]
@@ -535,7 +597,7 @@ def _solve_P_decay(models, absc, decay, solver, polytope: str, verts: np.ndarray
     last: LMIError | None = None
     for alpha in alphas:
         try:
-            P, info = _solve_P(models, alpha, solver, polytope, verts)
+            P, info = _solve_P(models, alpha, solver, polytope, verts, backend)
             return P, alpha, info
         except LMIInfeasibleError as exc:
             last = exc
@@ -577,6 +639,7 @@ def design_mrac(
     decay: float | None = None,
     n_grid: int = 401,
     theorem2_lmi: bool = True,
+    backend: str = "cvxpy",
 ) -> MracDesign:
     """Design the MRAC law for a robust servo gain: P (23), Γ, σ and Theorem 2.
 
@@ -619,6 +682,10 @@ def design_mrac(
         Points of the dense rope-length check.
     theorem2_lmi : bool
         Also solve the Theorem 2 vertex LMI with ``X`` a decision variable.
+    backend : {"cvxpy", "direct"}
+        ``"direct"`` compiles the LMIs of eq. (23) and Theorem 2 straight
+        into Clarabel's matrices (:class:`crane_control.lmi.AffineLMIProgram`),
+        skipping cvxpy; same problems, several times faster.
 
     Returns
     -------
@@ -703,7 +770,9 @@ def design_mrac(
     verts = theta_vertices(l_range, polytope)
     models = _vertex_models(terms, K, verts)
     absc = _vertex_abscissae(models, verts, polytope)
-    P, alpha, info = _solve_P_decay(models, absc, decay, solver, polytope, verts)
+    if backend not in ("cvxpy", "direct"):
+        raise ValueError(f"backend = {backend!r} is unknown; valid: 'cvxpy', 'direct'")
+    P, alpha, info = _solve_P_decay(models, absc, decay, solver, polytope, verts, backend)
     if Gamma is None:
         tau = _positive(adaptation_time, "adaptation_time")
         g = _default_gamma(p, K, P, l_range, bounds, tau)
@@ -713,7 +782,7 @@ def design_mrac(
         adaptation = None
 
     cert = _certify(K, p, l_range, polytope, P, g, sigma, bounds, alpha, n_grid, solver, theorem2_lmi,
-                    terms=terms, info_solver=info.solver)
+                    terms=terms, info_solver=info.solver, backend=backend)
     design = MracDesign(
         K=_readonly(K), params=p, l_range=l_range, polytope=polytope, P=_readonly(P),
         Gamma=_readonly(np.diag(g)), sigma=sigma, f_cv=f_cv, sigma_e=sigma_e, W_max=W_max,
@@ -724,7 +793,7 @@ def design_mrac(
 
 
 def _certify(K, p, l_range, polytope, P, g, sigma, bounds, alpha, n_grid, solver, theorem2_lmi, *,
-             terms=None, info_solver="") -> MracCertificate:
+             terms=None, info_solver="", backend: str = "cvxpy") -> MracCertificate:
     terms = servo_affine_terms(p) if terms is None else terms
     verts = theta_vertices(l_range, polytope)
     models = _vertex_models(terms, K, verts)
@@ -769,7 +838,7 @@ def _certify(K, p, l_range, polytope, P, g, sigma, bounds, alpha, n_grid, solver
         status = ""
         for sv in chain:
             try:
-                lmi_X, abars2, lmi_margin, xmax, info = _theorem2_lmi(models, P, g, sigma, phis, 2.0, sv)
+                lmi_X, abars2, lmi_margin, xmax, info = _theorem2_lmi(models, P, g, sigma, phis, 2.0, sv, backend)
             except LMIInfeasibleError as exc:
                 status = f"failed: {exc}"
                 break

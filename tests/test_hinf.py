@@ -294,6 +294,17 @@ def test_physical_X_Y_gamma_satisfy_printed_lmi_at_every_vertex(which, request):
     assert max(_printed_lmi_max_eig(smaller)) > 0
 
 
+def test_direct_backend_is_pinned_to_cvxpy(design):
+    """The direct Clarabel compilation solves the same problem as the cvxpy path."""
+    d = design_hinf(grid=20, backend="direct")
+    assert d.certificate.passed and d.certificate.grid_ok
+    assert d.gamma == pytest.approx(design.gamma, rel=1e-8)
+    # K is only determined to ~1e-4 by the (flat) optimum: Clarabel's equilibration alone moves it that much
+    np.testing.assert_allclose(d.K, design.K, rtol=1e-4)
+    with pytest.raises(ValueError, match="backend"):
+        design_hinf(grid=False, backend="nope")
+
+
 def test_default_gain_unchanged(design):
     ref = np.array([[-4.686, -6.070, -3.660, -0.945, 2.510]])
     np.testing.assert_allclose(design.K, ref, rtol=2e-3)

@@ -72,3 +72,34 @@ def test_gain_bound_blocks_imply_norm_bound():
         # and a smaller k violates the second block
         b2 = dict(gain_bound_blocks(X, Y, 0.99 * k / 1.0001, nu))
         assert min_eig(b2["gain"]) < 0
+
+
+def test_affine_lmi_program_largest_eigenvalue():
+    """min t s.t. t I - M >= 0 is lambda_max(M); min t s.t. [[t, v^T], [v, I]] >= 0 is ||v||^2."""
+    from crane_control.lmi import AffineLMIProgram
+
+    r = np.random.default_rng(3)
+    M = r.normal(size=(6, 6))
+    M = M + M.T
+    prog = AffineLMIProgram.from_blocks(1, lambda x: [x[0] * np.eye(6) - M], np.array([1.0]))
+    x, info = prog.solve("test")
+    assert info.status == "optimal"
+    assert x[0] == pytest.approx(np.linalg.eigvalsh(M).max(), rel=1e-7)
+    v = r.normal(size=(3, 1))
+    prog = AffineLMIProgram.from_blocks(1, lambda x: [np.block([[x[:1, None], v.T], [v, np.eye(3)]])],
+                                        np.array([1.0]))
+    x, _ = prog.solve("test")
+    assert x[0] == pytest.approx((v.T @ v).item(), rel=1e-7)
+    assert prog.violation(x) < 1e-7
+
+
+def test_affine_lmi_program_infeasible_and_symmetric_variables():
+    from crane_control.lmi import AffineLMIProgram, LMIInfeasibleError, sym_from_vec
+
+    S = sym_from_vec(np.arange(1.0, 7.0), 3)
+    np.testing.assert_array_equal(S, [[1, 2, 4], [2, 3, 5], [4, 5, 6]])
+    # x >= 1 and -x >= 0 (1x1 blocks go to the nonnegative cone)
+    prog = AffineLMIProgram.from_blocks(1, lambda x: [np.array([[x[0] - 1.0]]), np.array([[-x[0]]])],
+                                        np.array([1.0]))
+    with pytest.raises(LMIInfeasibleError, match="infeasible"):
+        prog.solve("test")

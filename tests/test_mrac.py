@@ -231,6 +231,14 @@ def test_theorem2_certificates(design):
     assert "CERTIFIED" in str(cert) and "<pre>" in cert._repr_html_()
 
 
+def test_direct_backend_is_pinned_to_cvxpy(design, hinf_like):
+    d = mrac.design_mrac(hinf_like, backend="direct")
+    assert d.certificate.ok and d.certificate.lmi_ok
+    np.testing.assert_allclose(d.P, design.P, rtol=1e-4, atol=1e-4 * np.abs(design.P).max())
+    np.testing.assert_allclose(d.gamma_s, design.gamma_s, rtol=1e-4)
+    assert d.certificate.lmi_margin == pytest.approx(design.certificate.lmi_margin, rel=1e-4)
+
+
 def test_check_certificate_fails_for_perturbed_P(design):
     design.check_certificate()  # passes as designed
     P = np.asarray(design.P)
