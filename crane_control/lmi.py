@@ -8,11 +8,15 @@ re-check the result with NumPy eigenvalues, independently of the solver.
 
 from __future__ import annotations
 
+import functools
+import math
 import warnings
 from dataclasses import dataclass
 
+import clarabel
 import cvxpy as cp
 import numpy as np
+import scipy.sparse as sp
 
 __all__ = [
     "LMIError",
@@ -20,11 +24,17 @@ __all__ = [
     "he",
     "sym",
     "max_eig",
+    "equilibrated_max_eig",
     "min_eig",
     "available_solvers",
+    "SUPPORTED_SOLVERS",
     "resolve_solver",
     "solve_problem",
     "SolveInfo",
+    "LMIScaling",
+    "bounded_real_matrix",
+    "AffineLMIProgram",
+    "sym_from_vec",
     "pole_region_blocks",
     "gain_bound_blocks",
 ]
@@ -80,22 +90,46 @@ def min_eig(M: np.ndarray) -> float:
     return float(np.linalg.eigvalsh((M + M.T) / 2).min())
 
 
+def equilibrated_max_eig(M: np.ndarray) -> float:
+    """Largest eigenvalue of ``D M D``, ``D = diag(|M_ii|)^{-1/2}`` (the unit-free sign test of ``M ≺ 0``).
+
+    ``D M D`` is congruent to ``M``, so it has the same inertia (Sylvester's
+    law): it is negative definite exactly when ``M`` is.  Its diagonal is
+    ``±1``, so its eigenvalues are O(1) whatever the units of ``M``, and their
+    sign is not lost in round-off as it can be for a matrix whose blocks
+    differ by many orders of magnitude (a crane of tonnes in SI units).
+    """
+    M = np.asarray(M, dtype=float)
+    M = (M + M.T) / 2
+    d = np.sqrt(np.abs(np.diag(M)))
+    d[d == 0.0] = 1.0
+    return float(np.linalg.eigvalsh(M / d[:, None] / d[None, :]).max())
+
+
+#: SDP solvers the designs accept, in order of preference.  SCS and CVXOPT are not offered: SCS ends
+#: ``optimal_inaccurate`` on the H∞ LMIs after about a minute (first-order method against margins of
+#: 1e-7), and CVXOPT's interior point has not been validated on them.
+SUPPORTED_SOLVERS = ("CLARABEL", "MOSEK")
+
+
 def available_solvers() -> list[str]:
-    """SDP-capable cvxpy solvers installed here, in order of preference."""
+    """The supported SDP solvers installed here, in order of preference (see ``SUPPORTED_SOLVERS``)."""
     installed = set(cp.installed_solvers())
-    return [s for s in ("CLARABEL", "MOSEK", "SCS", "CVXOPT") if s in installed]
+    return [s for s in SUPPORTED_SOLVERS if s in installed]
 
 
 def resolve_solver(solver: str | None) -> str:
-    """Return the solver name to use; ``None`` means Clarabel (or the first SDP solver present)."""
+    """Return the solver name to use; ``None`` means Clarabel (or the first supported solver present)."""
     avail = available_solvers()
     if not avail:
-        raise LMIError("no SDP solver is installed for cvxpy (install clarabel)", status="no solver")
+        raise LMIError(f"no supported SDP solver is installed for cvxpy (install clarabel); supported: "
+                       f"{list(SUPPORTED_SOLVERS)}", status="no solver")
     if solver is None:
         return avail[0]
     name = str(solver).upper()
     if name not in avail:
-        raise ValueError(f"solver {solver!r} is not available; installed SDP solvers: {avail}")
+        why = (" (SCS stops at 'optimal_inaccurate' on these LMIs)" if name == "SCS" else "")
+        raise ValueError(f"solver {solver!r} is not available{why}; solvers that work here: {avail}")
     return name
 
 
@@ -144,6 +178,85 @@ def solve_problem(problem: cp.Problem, solver: str | None, what: str, **solver_o
         solve_time=getattr(stats, "solve_time", None),
         iterations=getattr(stats, "num_iters", None),
     )
+
+
+@dataclass(frozen=True)
+class LMIScaling:
+    """Change of units under which an LMI is solved.
+
+    ``x = diag(state) x̃``, ``u = input ũ``, ``w = disturbance w̃``,
+    ``z = output z̃`` and ``t = time t̃``.  The LMIs are solved for the tilde
+    system, whose entries are O(1) for any plant size; the gain, γ and the
+    bounded-real variables are mapped back exactly (Notes).
+
+    Notes
+    -----
+    With ``S = diag(state)``, ``τ = time``, ``d = disturbance``,
+    ``s_u = input``, ``s_z = output``:
+    ``K = s_u K̃ S⁻¹``, ``γ = γ̃ s_z / d`` and
+
+        X = S X̃ S / (τ d²),   Y = s_u Ỹ S / (τ d²).
+
+    Then the physical bounded-real matrix of eq. (15) equals
+    ``(1/τ) T M̃ Tᵀ`` with ``T = blkdiag(S, τ d I, τ s_z I)``: a congruence
+    times a positive number, so it is negative definite exactly when the
+    scaled one is (Sylvester's law of inertia), and ``(X, Y, γ)`` satisfy the
+    printed inequality in physical units.
+    """
+
+    state: np.ndarray
+    input: float = 1.0
+    disturbance: float = 1.0
+    output: float = 1.0
+    time: float = 1.0
+
+    @classmethod
+    def identity(cls, n: int) -> LMIScaling:
+        """No change of units."""
+        return cls(state=np.ones(n))
+
+    @property
+    def S(self) -> np.ndarray:
+        """``diag(state)``."""
+        return np.diag(self.state)
+
+    def system(self, A, B2, B1):
+        """Scaled ``(Ã, B̃2, B̃1)`` of ``x' = A x + B2 u + B1 w``."""
+        Si = 1.0 / self.state
+        At = self.time * (Si[:, None] * A * self.state[None, :])
+        B2t = self.time * self.input * (Si[:, None] * B2)
+        B1t = self.time * self.disturbance * (Si[:, None] * B1)
+        return At, B2t, B1t
+
+    def output_map(self, C1, D12):
+        """Scaled ``(C̃1, D̃12)`` of ``z = C1 x + D12 u``."""
+        return C1 * self.state[None, :] / self.output, D12 * self.input / self.output
+
+    def gain_to_physical(self, Kt):
+        return self.input * Kt / self.state[None, :]
+
+    def gain_to_scaled(self, K):
+        return K * self.state[None, :] / self.input
+
+    def x_factor(self) -> float:
+        """``1 / (τ d²)``: the factor of ``S X̃ S`` in the physical ``X``."""
+        return 1.0 / (self.time * self.disturbance**2)
+
+    def X_to_physical(self, Xt):
+        return self.x_factor() * (self.state[:, None] * Xt * self.state[None, :])
+
+    def X_to_scaled(self, X):
+        Si = 1.0 / self.state
+        return (Si[:, None] * X * Si[None, :]) / self.x_factor()
+
+    def Y_to_physical(self, Yt):
+        return self.x_factor() * self.input * (Yt * self.state[None, :])
+
+    def gamma_to_physical(self, gt: float) -> float:
+        return gt * self.output / self.disturbance
+
+    def gamma_to_scaled(self, g: float) -> float:
+        return g * self.disturbance / self.output
 
 
 # -- generic LMI blocks (work on NumPy arrays and on cvxpy expressions) -------------------------
@@ -257,3 +370,149 @@ def gain_bound_blocks(X, Y, k_max: float, nu, weight=None) -> list[tuple[str, ob
     first = sym(X - nu * W)
     second = sym(_bmat([[X, Y.T], [Y, (float(k_max) ** 2) * nu * np.eye(m)]]))
     return [("gain_x", first), ("gain", second)]
+
+
+def bounded_real_matrix(AXBY, B1, M, gamma2):
+    """The matrix of the bounded-real LMI (eq. (15)): ``[[He{AX+BY}, B1, Mᵀ], [B1ᵀ, -I, 0], [M, 0, -γ² I]]``.
+
+    Works on NumPy arrays and on cvxpy expressions (``≺ 0`` is the condition).
+    ``AXBY = A X + B2 Y``, ``M = C1 X + D12 Y``, ``gamma2 = γ²``.
+    """
+    nw = B1.shape[1]
+    nz = M.shape[0]
+    return sym(_bmat([
+        [he(AXBY), B1, M.T],
+        [B1.T, -np.eye(nw), np.zeros((nw, nz))],
+        [M, np.zeros((nz, nw)), -gamma2 * np.eye(nz)],
+    ]))
+
+
+# -- a compiled affine LMI program for Clarabel (no cvxpy canonicalisation) ----------------------
+
+
+def sym_from_vec(v: np.ndarray, n: int) -> np.ndarray:
+    """Symmetric ``(n, n)`` matrix from its ``n(n+1)/2`` upper-triangle entries, column by column."""
+    S = np.zeros((n, n))
+    S[_triu_index(n)] = v
+    return S + np.triu(S, 1).T
+
+
+@functools.lru_cache(maxsize=32)
+def _triu_index(n: int) -> tuple[np.ndarray, np.ndarray]:
+    rows = np.concatenate([np.arange(j + 1) for j in range(n)])
+    cols = np.concatenate([np.full(j + 1, j) for j in range(n)])
+    return rows, cols
+
+
+def _svec(M: np.ndarray) -> np.ndarray:
+    """Clarabel's PSD-triangle vectorisation: upper triangle by columns, off-diagonals × √2."""
+    n = M.shape[0]
+    r, c = _triu_index(n)
+    return np.where(r == c, 1.0, math.sqrt(2.0)) * M[r, c]
+
+
+_CLARABEL_STATUS = {
+    "Solved": "optimal",
+    "AlmostSolved": "optimal_inaccurate",
+    "PrimalInfeasible": "infeasible",
+    "AlmostPrimalInfeasible": "infeasible_inaccurate",
+    "DualInfeasible": "unbounded",
+    "AlmostDualInfeasible": "unbounded_inaccurate",
+}
+
+
+@dataclass(frozen=True, eq=False)
+class AffineLMIProgram:
+    """``minimise cᵀx`` subject to ``F_k(x) ⪰ 0``, every ``F_k`` affine in ``x``, compiled for Clarabel.
+
+    Build it with :meth:`from_blocks`, which evaluates a NumPy function
+    ``blocks(x) -> list of symmetric matrices`` at ``x = 0`` and at the unit
+    vectors to extract the affine coefficients (exact: the function is
+    affine).  1x1 blocks become a nonnegative cone, the others PSD-triangle
+    cones.  :meth:`solve` runs ``clarabel.DefaultSolver`` on
+    ``A x + s = b, s ∈ K``.
+
+    Notes
+    -----
+    This is the same problem cvxpy would hand to Clarabel, without the
+    cost of cvxpy's canonicalisation (about 85 % of a design's time);
+    it is pinned to the cvxpy path by a test.
+    """
+
+    c: np.ndarray
+    A: object
+    b: np.ndarray
+    cones: tuple
+    nvar: int
+
+    @classmethod
+    def from_blocks(cls, nvar: int, blocks, c: np.ndarray) -> AffineLMIProgram:
+        F0 = [np.asarray(F, dtype=float) for F in blocks(np.zeros(nvar))]
+        scalar = [i for i, F in enumerate(F0) if F.shape == (1, 1)]
+        psd = [i for i, F in enumerate(F0) if F.shape != (1, 1)]
+        order = scalar + psd
+
+        def vec(Fs):
+            return np.concatenate([Fs[i].ravel() if i in scalar else _svec(Fs[i]) for i in order])
+
+        b = vec(F0)
+        cols = []
+        eye = np.eye(nvar)
+        for i in range(nvar):
+            Fi = [np.asarray(F, dtype=float) for F in blocks(eye[i])]
+            cols.append(-(vec(Fi) - b))
+        A = sp.csc_matrix(np.column_stack(cols))
+        A.eliminate_zeros()
+        cones: list = []
+        if scalar:
+            cones.append(("nonneg", len(scalar)))
+        cones += [("psd", F0[i].shape[0]) for i in psd]
+        return cls(c=np.asarray(c, dtype=float), A=A, b=b, cones=tuple(cones), nvar=nvar)
+
+    def solve(self, what: str, **settings) -> tuple[np.ndarray, SolveInfo]:
+        """Solve with Clarabel; raise :class:`LMIError` unless the status is ``Solved``."""
+        opts = clarabel.DefaultSettings()
+        opts.verbose = False
+        for key, value in settings.items():
+            if not hasattr(opts, key):
+                raise ValueError(f"{what}: unknown Clarabel setting {key!r}")
+            setattr(opts, key, value)
+        cones = [clarabel.NonnegativeConeT(n) if kind == "nonneg" else clarabel.PSDTriangleConeT(n)
+                 for kind, n in self.cones]
+        P = sp.csc_matrix((self.nvar, self.nvar))
+        try:
+            sol = clarabel.DefaultSolver(P, self.c, self.A, self.b, cones, opts).solve()
+        except Exception as exc:  # Clarabel raises plain exceptions on bad data
+            raise LMIError(f"{what}: solver CLARABEL failed: {exc}", problem=what, status="solver error",
+                           solver="CLARABEL") from exc
+        raw = str(sol.status)
+        status = _CLARABEL_STATUS.get(raw, raw)
+        if status in ("infeasible", "infeasible_inaccurate", "unbounded", "unbounded_inaccurate"):
+            raise LMIInfeasibleError(f"{what}: the LMIs are infeasible (solver CLARABEL: {status})",
+                                     problem=what, status=status, solver="CLARABEL")
+        if status != "optimal":
+            raise LMIError(f"{what}: solver CLARABEL returned status {status!r} (Clarabel: {raw})",
+                           problem=what, status=status, solver="CLARABEL")
+        x = np.asarray(sol.x, dtype=float)
+        info = SolveInfo(solver="CLARABEL", status=status, optimal_value=float(self.c @ x),
+                         solve_time=float(sol.solve_time), iterations=int(sol.iterations))
+        return x, info
+
+    def violation(self, x: np.ndarray) -> float:
+        """Largest cone residual of ``s = b - A x`` (negative eigenvalue or negative entry), >= 0."""
+        s = self.b - self.A @ x
+        worst, k = 0.0, 0
+        for kind, n in self.cones:
+            if kind == "nonneg":
+                worst = max(worst, float(np.max(-s[k:k + n], initial=0.0)))
+                k += n
+            else:
+                m = n * (n + 1) // 2
+                v = s[k:k + m]
+                r, c = _triu_index(n)
+                S = np.zeros((n, n))
+                S[r, c] = v / np.where(r == c, 1.0, math.sqrt(2.0))
+                S = S + np.triu(S, 1).T
+                worst = max(worst, -min_eig(S))
+                k += m
+        return worst

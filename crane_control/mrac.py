@@ -42,7 +42,7 @@ from __future__ import annotations
 
 import html
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -52,8 +52,27 @@ import numpy as np
 
 from . import equations as eq
 from ._params import ParamChecker
-from .linear import check_rope_length, servo_matrices
-from .lmi import LMIError, LMIInfeasibleError, he, max_eig, min_eig, resolve_solver, solve_problem, sym
+from .certificates import MracCertificate
+from .linear import (
+    POLYTOPES,
+    ServoAffineTerms,
+    check_l_range,
+    polytope_vertices,
+    servo_affine_terms,
+    servo_matrices,
+)
+from .lmi import (
+    AffineLMIProgram,
+    LMIError,
+    LMIInfeasibleError,
+    he,
+    max_eig,
+    min_eig,
+    resolve_solver,
+    solve_problem,
+    sym,
+    sym_from_vec,
+)
 from .parameters import CraneParameters
 
 __all__ = [
@@ -167,18 +186,6 @@ def _check_params(params: Any) -> CraneParameters:
     return params
 
 
-def _check_l_range(l_range: Any) -> tuple[float, float]:
-    try:
-        lo, hi = (float(v) for v in l_range)
-    except (TypeError, ValueError):
-        raise ValueError(f"l_range must be a pair (l_min, l_max) [m], got {l_range!r}") from None
-    check_rope_length(lo, "l_range[0]")
-    check_rope_length(hi, "l_range[1]")
-    if not lo < hi:
-        raise ValueError(f"l_range = {l_range!r} is invalid: it needs l_min < l_max")
-    return lo, hi
-
-
 def _readonly(a: np.ndarray) -> np.ndarray:
     a = np.array(a, dtype=float)
     a.setflags(write=False)
@@ -264,61 +271,14 @@ def ideal_weights(params: CraneParameters | None = None) -> np.ndarray:
 # ---------------------------------------------------------------------------
 # polytope in (l, 1/l)
 # ---------------------------------------------------------------------------
-def servo_affine_terms(params: CraneParameters | None = None) -> dict[str, tuple[np.ndarray, ...]]:
-    """Affine decomposition of the servo model in ``θ = (l, ρ)``, ``ρ = 1/l``.
-
-    Returns ``{"A": (A0, A_l, A_rho), "B": (B0, B_l, B_rho)}`` such that
-    ``A_s(l) = A0 + l A_l + (1/l) A_rho`` and likewise ``B_s``.
-
-    Notes
-    -----
-    The terms are identified from :func:`~crane_control.linear.servo_matrices`
-    at three rope lengths (the functions 1, l, 1/l are linearly independent)
-    and verified at a fourth, so they are the same model.  Evaluating the map
-    at ``(l, ρ)`` off the curve ``ρ = 1/l`` gives the corners of the
-    ``"affine"`` polytope (DESIGN section 1).
-    """
-    p = _check_params(params)
-    ls = (0.25, 0.5, 1.0)
-    V = np.array([[1.0, x, 1.0 / x] for x in ls])
-    mats = [servo_matrices(p, x) for x in ls]
-    out = {}
-    for key, idx in (("A", 0), ("B", 1)):
-        stack = np.stack([m[idx] for m in mats])
-        coef = np.linalg.solve(V, stack.reshape(3, -1)).reshape((3,) + stack.shape[1:])
-        out[key] = tuple(coef)
-    lt = 0.37
-    A_t, B_t = servo_matrices(p, lt)[:2]
-    A_a = out["A"][0] + lt * out["A"][1] + out["A"][2] / lt
-    B_a = out["B"][0] + lt * out["B"][1] + out["B"][2] / lt
-    if not (np.allclose(A_a, A_t, rtol=1e-10, atol=1e-10) and np.allclose(B_a, B_t, rtol=1e-10, atol=1e-10)):
-        raise RuntimeError("servo_matrices is not affine in (l, 1/l); the 'affine' polytope is not valid")
-    return out
+#: The rope-length polytope's vertices (one home: :func:`crane_control.linear.polytope_vertices`).
+theta_vertices = polytope_vertices
 
 
-def theta_vertices(l_range: Sequence[float], polytope: str = "affine") -> np.ndarray:
-    """Vertices ``(l, ρ)`` of the rope-length polytope.
-
-    ``"affine"``: the four corners of ``[l_min, l_max] x [1/l_max, 1/l_min]``
-    (sound: the models are affine in ``(l, ρ)``); ``"paper"``: the two points
-    ``(l_min, 1/l_min)``, ``(l_max, 1/l_max)`` used by the paper (not a proof
-    for the interior).
-    """
-    lo, hi = _check_l_range(l_range)
-    if polytope == "affine":
-        return np.array([[lo, 1 / hi], [lo, 1 / lo], [hi, 1 / hi], [hi, 1 / lo]])
-    if polytope == "paper":
-        return np.array([[lo, 1 / lo], [hi, 1 / hi]])
-    raise ValueError(f"polytope must be 'affine' or 'paper', got {polytope!r}")
-
-
-def _vertex_models(terms, K: np.ndarray, verts: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
-    A0, Al, Ar = terms["A"]
-    B0, Bl, Br = terms["B"]
+def _vertex_models(terms: ServoAffineTerms, K: np.ndarray, verts: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
     out = []
     for l, rho in verts:
-        A = A0 + l * Al + rho * Ar
-        B = B0 + l * Bl + rho * Br
+        A, B = terms.A(l, rho), terms.B(rho)
         out.append((A + B @ K, B))
     return out
 
@@ -402,140 +362,6 @@ def _abar(A_rm: np.ndarray, B: np.ndarray, P: np.ndarray, g: np.ndarray, sigma: 
 # ---------------------------------------------------------------------------
 # certificate
 # ---------------------------------------------------------------------------
-@dataclass(frozen=True)
-class MracCertificate:
-    """What the MRAC design certifies, re-checked with NumPy eigenvalues.
-
-    Attributes
-    ----------
-    polytope, l_range : str, tuple
-        The rope-length polytope.
-    theta_vertices : ndarray (nv, 2)
-        Its vertices ``(l, 1/l-coordinate ρ)``.
-    phi_vertices : ndarray (8, 3)
-        Vertices of the basis-function box Φ.
-    decay : float
-        Decay margin α of eq. (23) as solved: ``He{P A_rm} + 2 α P <= 0``.
-    P_vertex_max_eig : ndarray (nv,)
-        ``λ_max(He{P A_rm(θ_v)})`` at each vertex (all < 0).
-    l_grid, P_grid_max_eig : ndarray
-        Dense rope-length grid and ``λ_max(He{P A_rm(l)})`` on it.
-    P_cond : float
-        Condition number of P.
-    X : ndarray (8, 8)
-        The Theorem 2 matrix: the vertex-LMI solution when solved, else the
-        structural ``blkdiag(P, Γ^{-1})``.
-    lmi_status : str
-        ``"solved"``, or why the vertex LMI was not solved.
-    lmi_X : ndarray or None
-        Vertex-LMI solution (``X`` a decision variable).
-    lmi_max_eig : float
-        ``max_v λ_max(He{X Ā_v})`` over θ x Φ vertices for ``lmi_X`` (nan if
-        not solved).
-    lmi_margin : float
-        Margin m of the vertex LMI in the scaled coordinates
-        ``ζ̂ = blkdiag(P^{1/2}, Γ^{-1/2}) ζ``: ``He{X̂ Â_v} <= -m I`` with
-        ``I <= X̂``; ``lmi_decay = m / λ_max(X̂)`` is a guaranteed decay rate of
-        ``V = ζ^T X ζ`` [1/s] (nan if not solved).
-    struct_X : ndarray (8, 8)
-        ``blkdiag(P, Γ^{-1})``.
-    struct_max_eig : float
-        ``max λ_max(He{X Ā})`` over θ x Φ vertices for ``struct_X``: equals
-        ``max(max_v λ_max(He{P A_rm}), -2 σ / γ_max)``.
-    struct_cross_residual : float
-        Largest cross-term entry of ``He{struct_X Ā}`` (0 up to round-off).
-    struct_decay : float
-        Guaranteed decay rate of ``V = ζ^T X ζ`` for the structural X:
-        ``min(decay of P, 2 σ)`` [1/s], from the generalized eigenvalues.
-    strict : bool
-        True when the structural certificate is strict (σ > 0); with σ = 0
-        it is only negative semidefinite.
-    tol : float
-        Round-off tolerance used for the semidefinite (σ = 0) check.
-    solver : str
-    """
-
-    polytope: str
-    l_range: tuple[float, float]
-    theta_vertices: np.ndarray
-    phi_vertices: np.ndarray
-    decay: float
-    P_vertex_max_eig: np.ndarray
-    l_grid: np.ndarray
-    P_grid_max_eig: np.ndarray
-    P_cond: float
-    lmi_status: str
-    lmi_X: np.ndarray | None
-    lmi_max_eig: float
-    lmi_margin: float
-    lmi_decay: float
-    struct_X: np.ndarray
-    struct_max_eig: float
-    struct_cross_residual: float
-    struct_decay: float
-    strict: bool
-    tol: float
-    solver: str
-
-    @property
-    def X(self) -> np.ndarray:
-        """The Theorem 2 ``X``: the vertex-LMI solution if solved, else the structural one."""
-        return self.lmi_X if self.lmi_X is not None else self.struct_X
-
-    @property
-    def grid_ok(self) -> bool:
-        """``He{P A_rm(l)} < 0`` at every grid point."""
-        return bool(np.all(self.P_grid_max_eig < 0.0))
-
-    @property
-    def ok(self) -> bool:
-        """Eq. (23) at the vertices and on the grid, and the strict structural Theorem 2 certificate."""
-        p_ok = bool(np.all(self.P_vertex_max_eig < 0.0)) and self.grid_ok
-        return p_ok and self.strict and self.struct_max_eig < 0.0
-
-    @property
-    def lmi_ok(self) -> bool:
-        """The vertex LMI with X free was solved and passes the NumPy re-check."""
-        return self.lmi_X is not None and self.lmi_max_eig < 0.0
-
-    def summary(self) -> str:
-        """Plain-text report of what is certified and the margins."""
-        lo, hi = self.l_range
-        nv = len(self.theta_vertices)
-        sound = ("sound for the whole interval (models affine in (l, 1/l))" if self.polytope == "affine"
-                 else "NOT a proof for the interior (paper's two l vertices)")
-        lines = [
-            f"MRAC certificate (polytope {self.polytope!r}, l in [{lo:g}, {hi:g}] m, {nv} vertices: {sound})",
-            f"  eq. (23) P: cond(P) = {self.P_cond:.3g}, decay margin α = {self.decay:.3g} 1/s",
-            f"    max_v λmax(He{{P A_rm}}) = {self.P_vertex_max_eig.max():.4g} at the vertices",
-            f"    max λmax(He{{P A_rm(l)}}) = {self.P_grid_max_eig.max():.4g} on {self.l_grid.size} grid points"
-            f" ({'ok' if self.grid_ok else 'FAILS'})",
-            f"  Theorem 2 over {nv} θ x {len(self.phi_vertices)} Φ vertices:",
-        ]
-        if self.lmi_X is not None:
-            lines.append(
-                f"    vertex LMI ({self.solver}, X free): margin m = {self.lmi_margin:.4g} (scaled), "
-                f"decay of V >= {self.lmi_decay:.4g} 1/s, max λmax(He{{X Ā}}) = {self.lmi_max_eig:.4g}, "
-                f"cond(X) = {np.linalg.cond(self.lmi_X):.3g}"
-            )
-        else:
-            lines.append(f"    vertex LMI: {self.lmi_status}")
-        kind = "strict" if self.strict else "only negative SEMIdefinite (σ = 0)"
-        lines.append(
-            f"    structural X = blkdiag(P, Γ^-1): max λmax(He{{X Ā}}) = {self.struct_max_eig:.4g} ({kind}),"
-            f" decay of V >= {self.struct_decay:.4g} 1/s, cross-term residual {self.struct_cross_residual:.2g}"
-        )
-        lines.append(f"  overall: {'CERTIFIED' if self.ok else 'NOT certified'}"
-                     f" (vertex LMI {'passes' if self.lmi_ok else 'not available'})")
-        return "\n".join(lines)
-
-    def __str__(self) -> str:
-        return self.summary()
-
-    def _repr_html_(self) -> str:
-        return "<pre>" + html.escape(self.summary()) + "</pre>"
-
-
 # ---------------------------------------------------------------------------
 # the design
 # ---------------------------------------------------------------------------
@@ -549,7 +375,7 @@ class MracDesign:
         State-feedback gain of the reference model, ``A_rm = A_s + B_s K``.
     params : CraneParameters
     l_range : tuple of float
-    polytope : {"affine", "paper"}
+    polytope : {"affine", "paper", "tangent"}
     P : ndarray (5, 5)
         Solution of eq. (23).
     Gamma : ndarray (3, 3)
@@ -622,28 +448,76 @@ class MracDesign:
         return "<pre>" + html.escape(self.summary()) + "</pre>"
 
 
-def _solve_P(models, decay: float, solver: str | None, polytope: str, verts: np.ndarray):
+def _solve_P(models, decay: float, solver: str | None, polytope: str, verts: np.ndarray,
+             backend: str = "cvxpy"):
     n = 5
+    what = f"MRAC eq. (23) P (polytope {polytope!r}, decay {decay:g})"
+    if backend == "direct":
+        _direct_only(solver)
+        nx = n * (n + 1) // 2
+        eye = np.eye(n)
+
+        def blocks(x):
+            Pm, t = sym_from_vec(x[:nx], n), float(x[nx])
+            return [Pm - eye, t * eye - Pm] + [-sym(Pm @ A + A.T @ Pm + 2 * decay * Pm) for A, _ in models]
+
+        c = np.zeros(nx + 1)
+        c[nx] = 1.0
+        x, info = AffineLMIProgram.from_blocks(nx + 1, blocks, c).solve(what)
+        return sym_from_vec(x[:nx], n), info
     P = cp.Variable((n, n), symmetric=True)
     t = cp.Variable()
     cons = [P >> np.eye(n), P << t * np.eye(n)]
     for A, _ in models:
         cons.append(sym(P @ A + A.T @ P + 2 * decay * P) << 0)
     prob = cp.Problem(cp.Minimize(t), cons)
-    info = solve_problem(prob, solver, f"MRAC eq. (23) P (polytope {polytope!r}, decay {decay:g})")
+    info = solve_problem(prob, solver, what)
     Pv = np.asarray(P.value)
     return (Pv + Pv.T) / 2, info
 
 
 # The vertex LMI has large skew-symmetric entries (Γ^{1/2} φ B_s) against a small
-# margin; Clarabel's default tolerances then end "optimal_inaccurate".
-_TIGHT = {
-    "CLARABEL": {"max_iter": 500, "tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "tol_feas": 1e-7},
-    "SCS": {"eps": 1e-7, "max_iters": 20000},
+# margin; Clarabel's default tolerances then end "optimal_inaccurate".  The attempts are tried
+# in order; the first accurate one is kept (its X is then re-checked with NumPy eigenvalues,
+# so the looser second attempt cannot pass a wrong certificate).
+_THEOREM2_ATTEMPTS = {
+    "CLARABEL": [
+        {"max_iter": 500, "tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "tol_feas": 1e-7},
+        {"max_iter": 500, "tol_gap_abs": 1e-6, "tol_gap_rel": 1e-6, "tol_feas": 1e-6},
+    ],
 }
 
 
-def _theorem2_lmi(models, P, g, sigma, phis, kappa, solver):
+def _direct_only(solver) -> None:
+    if resolve_solver(solver) != "CLARABEL":
+        raise ValueError(f"backend 'direct' compiles for Clarabel only, not for solver {solver!r}")
+
+
+def _theorem2_direct(ahats, kappa: float, attempts):
+    """Theorem 2 vertex LMI compiled for Clarabel: ``(X̂, m, info)``."""
+    nx = 36
+    eye = np.eye(8)
+
+    def blocks(x):
+        Xh, m = sym_from_vec(x[:nx], 8), float(x[nx])
+        return [Xh - eye, kappa * eye - Xh] + [-sym(Xh @ Ah + Ah.T @ Xh) - m * eye for Ah in ahats]
+
+    c = np.zeros(nx + 1)
+    c[nx] = -1.0
+    prog = AffineLMIProgram.from_blocks(nx + 1, blocks, c)
+    for i, opts in enumerate(attempts):
+        try:
+            x, info = prog.solve("MRAC Theorem 2 vertex LMI (28)", **opts)
+            return sym_from_vec(x[:nx], 8), float(x[nx]), info
+        except LMIInfeasibleError:
+            raise
+        except LMIError:
+            if i == len(attempts) - 1:
+                raise
+    raise AssertionError("unreachable")
+
+
+def _theorem2_lmi(models, P, g, sigma, phis, kappa, solver, backend: str = "cvxpy"):
     """Vertex LMI (28) with X free: maximise the margin m.
 
     Solved in the coordinates ``ζ̂ = T ζ``, ``T = blkdiag(P^{1/2}, Γ^{-1/2})``
@@ -659,6 +533,13 @@ def _theorem2_lmi(models, P, g, sigma, phis, kappa, solver):
     Tinv = np.zeros((8, 8))
     Tinv[:5, :5] = Phi
     Tinv[5:, 5:] = np.diag(np.sqrt(g))
+    if backend == "direct":
+        _direct_only(solver)
+        abars = [_abar(A, B, P, g, sigma, phi) for A, B in models for phi in phis]
+        Xv, mv, info = _theorem2_direct([T @ Ab @ Tinv for Ab in abars], kappa,
+                                        _THEOREM2_ATTEMPTS.get("CLARABEL", [{}]))
+        X = T @ Xv @ T
+        return (X + X.T) / 2, abars, mv, float(np.linalg.eigvalsh(Xv).max()), info
     Xh = cp.Variable((8, 8), symmetric=True)
     m = cp.Variable()
     cons = [Xh >> np.eye(8), Xh << kappa * np.eye(8)]
@@ -670,8 +551,16 @@ def _theorem2_lmi(models, P, g, sigma, phis, kappa, solver):
             Ah = T @ Ab @ Tinv
             cons.append(sym(Xh @ Ah + Ah.T @ Xh) + m * np.eye(8) << 0)
     prob = cp.Problem(cp.Maximize(m), cons)
-    opts = _TIGHT.get(resolve_solver(solver), {})
-    info = solve_problem(prob, solver, "MRAC Theorem 2 vertex LMI (28)", **opts)
+    attempts = _THEOREM2_ATTEMPTS.get(resolve_solver(solver), [{}])
+    for i, opts in enumerate(attempts):
+        try:
+            info = solve_problem(prob, solver, "MRAC Theorem 2 vertex LMI (28)", **opts)
+            break
+        except LMIInfeasibleError:
+            raise
+        except LMIError:
+            if i == len(attempts) - 1:
+                raise
     Xv = np.asarray(Xh.value)
     Xv = (Xv + Xv.T) / 2
     X = T @ Xv @ T
@@ -680,6 +569,58 @@ def _theorem2_lmi(models, P, g, sigma, phis, kappa, solver):
 
 def _lmi_max(X: np.ndarray, abars) -> float:
     return max(max_eig(he(X @ Ab)) for Ab in abars)
+
+
+def _vertex_abscissae(models, verts: np.ndarray, polytope: str) -> list[float]:
+    """``-max Re λ(A_rm)`` at each vertex; raises when a vertex reference model is not Hurwitz."""
+    absc = []
+    for (l, rho), (A, _) in zip(verts, models, strict=True):
+        a = float(np.linalg.eigvals(A).real.max())
+        if not a < 0.0:
+            raise LMIInfeasibleError(
+                f"MRAC eq. (23): A_rm = A_s + B_s K is not Hurwitz at the vertex (l, 1/l) = ({l:g}, {rho:g}) "
+                f"of the {polytope!r} polytope (max Re λ = {a:.4g}); no P > 0 with He{{P A_rm}} < 0 exists. "
+                "Use a gain K that stabilises every vertex.",
+                problem="MRAC eq. (23)", status="vertex not Hurwitz", vertex=(float(l), float(rho)),
+            )
+        absc.append(-a)
+    return absc
+
+
+def _solve_P_decay(models, absc, decay, solver, polytope: str, verts: np.ndarray, backend: str = "cvxpy"):
+    """Eq. (23) for the requested decay, or the default ``min(0.1, 0.2 min|Re λ|)`` reduced tenfold twice."""
+    if decay is None:
+        alphas = [min(0.1, 0.2 * min(absc))]
+        alphas += [alphas[0] / 10, alphas[0] / 100]
+    else:
+        alphas = [_positive(decay, "decay", allow_zero=True)]
+    last: LMIError | None = None
+    for alpha in alphas:
+        try:
+            P, info = _solve_P(models, alpha, solver, polytope, verts, backend)
+            return P, alpha, info
+        except LMIInfeasibleError as exc:
+            last = exc
+    raise LMIInfeasibleError(
+        f"MRAC eq. (23): no common P > 0 with He{{P A_rm}} + 2αP <= 0 at the {len(verts)} vertices "
+        f"(l, 1/l) = {[tuple(round(float(v), 4) for v in vt) for vt in verts]} of the {polytope!r} polytope "
+        f"for decay α in {alphas} (solver: {last.status if last else '?'}); every vertex is Hurwitz "
+        "but they share no quadratic Lyapunov function.",
+        problem="MRAC eq. (23)", status=last.status if last else "", solver=last.solver if last else "",
+    ) from last
+
+
+def _default_gamma(p: CraneParameters, K: np.ndarray, P: np.ndarray, l_range, bounds: PhiBounds,
+                   tau: float) -> np.ndarray:
+    """``γ_j = 1 / (τ_ad g0 c_j²)`` with the DC gain ``g0 = B_sᵀ P (-A_rm)⁻¹ B_s`` at mid range (see design_mrac)."""
+    l_mid = 0.5 * (l_range[0] + l_range[1])
+    A_s, B_s = servo_matrices(p, l_mid)[:2]
+    A_mid = A_s + B_s @ K
+    g0 = float((B_s.T @ P @ np.linalg.solve(-A_mid, B_s))[0, 0])
+    if not g0 > 0.0:
+        raise LMIError(f"MRAC: DC gain B_s^T P (-A_rm)^-1 B_s = {g0:g} is not > 0; cannot size Γ")
+    c = np.array([bounds.x_e_max / 10.0, 1.0, bounds.v_max / 4.0])
+    return 1.0 / (tau * g0 * c**2)
 
 
 def design_mrac(
@@ -698,6 +639,7 @@ def design_mrac(
     decay: float | None = None,
     n_grid: int = 401,
     theorem2_lmi: bool = True,
+    backend: str = "cvxpy",
 ) -> MracDesign:
     """Design the MRAC law for a robust servo gain: P (23), Γ, σ and Theorem 2.
 
@@ -740,6 +682,10 @@ def design_mrac(
         Points of the dense rope-length check.
     theorem2_lmi : bool
         Also solve the Theorem 2 vertex LMI with ``X`` a decision variable.
+    backend : {"cvxpy", "direct"}
+        ``"direct"`` compiles the LMIs of eq. (23) and Theorem 2 straight
+        into Clarabel's matrices (:class:`crane_control.lmi.AffineLMIProgram`),
+        skipping cvxpy; same problems, several times faster.
 
     Returns
     -------
@@ -806,10 +752,10 @@ def design_mrac(
             )
     K = _check_K(hinf.K)
     p = _check_params(params if params is not None else hinf.params)
-    l_range = _check_l_range(hinf.l_range)
+    l_range = check_l_range(hinf.l_range)
     polytope = hinf.polytope
-    if polytope not in ("affine", "paper"):
-        raise ValueError(f"hinf.polytope must be 'affine' or 'paper', got {polytope!r}")
+    if polytope not in POLYTOPES:
+        raise ValueError(f"hinf.polytope = {polytope!r} is unknown; valid polytopes: {list(POLYTOPES)}")
     sigma = DEFAULT_SIGMA if sigma is None else _positive(sigma, "sigma", allow_zero=True)
     f_cv = _positive(f_cv, "f_cv")
     sigma_e = _positive(sigma_e, "sigma_e", allow_zero=True)
@@ -823,59 +769,20 @@ def design_mrac(
     terms = servo_affine_terms(p)
     verts = theta_vertices(l_range, polytope)
     models = _vertex_models(terms, K, verts)
-    absc = []
-    for (l, rho), (A, _) in zip(verts, models, strict=True):
-        ev = np.linalg.eigvals(A)
-        a = float(ev.real.max())
-        if not a < 0.0:
-            raise LMIInfeasibleError(
-                f"MRAC eq. (23): A_rm = A_s + B_s K is not Hurwitz at the vertex (l, 1/l) = ({l:g}, {rho:g}) "
-                f"of the {polytope!r} polytope (max Re λ = {a:.4g}); no P > 0 with He{{P A_rm}} < 0 exists. "
-                "Use a gain K that stabilises every vertex.",
-                problem="MRAC eq. (23)", status="vertex not Hurwitz", vertex=(float(l), float(rho)),
-            )
-        absc.append(-a)
-
-    # --- eq. (23) ---------------------------------------------------------
-    if decay is None:
-        alphas = [min(0.1, 0.2 * min(absc))]
-        alphas += [alphas[0] / 10, alphas[0] / 100]
-    else:
-        alphas = [_positive(decay, "decay", allow_zero=True)]
-    last: LMIError | None = None
-    for alpha in alphas:
-        try:
-            P, info = _solve_P(models, alpha, solver, polytope, verts)
-            break
-        except LMIInfeasibleError as exc:
-            last = exc
-    else:
-        raise LMIInfeasibleError(
-            f"MRAC eq. (23): no common P > 0 with He{{P A_rm}} + 2αP <= 0 at the {len(verts)} vertices "
-            f"(l, 1/l) = {[tuple(round(float(v), 4) for v in vt) for vt in verts]} of the {polytope!r} polytope "
-            f"for decay α in {alphas} (solver: {last.status if last else '?'}); every vertex is Hurwitz "
-            "but they share no quadratic Lyapunov function.",
-            problem="MRAC eq. (23)", status=last.status if last else "", solver=last.solver if last else "",
-        ) from last
-
-    # --- default Γ ----------------------------------------------------------
+    absc = _vertex_abscissae(models, verts, polytope)
+    if backend not in ("cvxpy", "direct"):
+        raise ValueError(f"backend = {backend!r} is unknown; valid: 'cvxpy', 'direct'")
+    P, alpha, info = _solve_P_decay(models, absc, decay, solver, polytope, verts, backend)
     if Gamma is None:
         tau = _positive(adaptation_time, "adaptation_time")
-        l_mid = 0.5 * (l_range[0] + l_range[1])
-        A_s, B_s = servo_matrices(p, l_mid)[:2]
-        A_mid = A_s + B_s @ K
-        g0 = float((B_s.T @ P @ np.linalg.solve(-A_mid, B_s))[0, 0])
-        if not g0 > 0.0:
-            raise LMIError(f"MRAC: DC gain B_s^T P (-A_rm)^-1 B_s = {g0:g} is not > 0; cannot size Γ")
-        c = np.array([bounds.x_e_max / 10.0, 1.0, bounds.v_max / 4.0])
-        g = 1.0 / (tau * g0 * c**2)
+        g = _default_gamma(p, K, P, l_range, bounds, tau)
         adaptation = tau
     else:
         g = _gamma_diag(Gamma)
         adaptation = None
 
     cert = _certify(K, p, l_range, polytope, P, g, sigma, bounds, alpha, n_grid, solver, theorem2_lmi,
-                    terms=terms, info_solver=info.solver)
+                    terms=terms, info_solver=info.solver, backend=backend)
     design = MracDesign(
         K=_readonly(K), params=p, l_range=l_range, polytope=polytope, P=_readonly(P),
         Gamma=_readonly(np.diag(g)), sigma=sigma, f_cv=f_cv, sigma_e=sigma_e, W_max=W_max,
@@ -886,7 +793,7 @@ def design_mrac(
 
 
 def _certify(K, p, l_range, polytope, P, g, sigma, bounds, alpha, n_grid, solver, theorem2_lmi, *,
-             terms=None, info_solver="") -> MracCertificate:
+             terms=None, info_solver="", backend: str = "cvxpy") -> MracCertificate:
     terms = servo_affine_terms(p) if terms is None else terms
     verts = theta_vertices(l_range, polytope)
     models = _vertex_models(terms, K, verts)
@@ -926,12 +833,12 @@ def _certify(K, p, l_range, polytope, P, g, sigma, bounds, alpha, n_grid, solver
     elif lam[0] <= 0.0:
         status = "not solved: P is not positive definite"
     else:
-        # the user's solver (Clarabel by default); SCS as a fallback when it ends inaccurate
-        chain = [solver] if solver is not None else [None, "SCS"]
+        # the user's solver (Clarabel by default); an inaccurate end is reported in the status
+        chain = [solver]
         status = ""
         for sv in chain:
             try:
-                lmi_X, abars2, lmi_margin, xmax, info = _theorem2_lmi(models, P, g, sigma, phis, 2.0, sv)
+                lmi_X, abars2, lmi_margin, xmax, info = _theorem2_lmi(models, P, g, sigma, phis, 2.0, sv, backend)
             except LMIInfeasibleError as exc:
                 status = f"failed: {exc}"
                 break
@@ -969,7 +876,7 @@ def _raise_if_failed(cert: MracCertificate, polytope: str) -> None:
         i = int(np.argmax(cert.P_grid_max_eig))
         msg = (f"MRAC eq. (23) grid check failed: λmax(He{{P A_rm(l)}}) = {cert.P_grid_max_eig[i]:.4g} >= 0 at "
                f"l = {cert.l_grid[i]:.4g} m")
-        if polytope == "affine":
+        if polytope != "paper":
             raise LMIError(msg, problem="MRAC eq. (23)", status="check failed", vertex=float(cert.l_grid[i]))
         import warnings
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import warnings
 
 import control as ct
@@ -21,7 +22,8 @@ from crane_control.hinf import (
     polytope_vertices,
 )
 from crane_control.linear import servo_matrices
-from crane_control.lmi import LMIError, LMIInfeasibleError
+from crane_control.lmi import LMIInfeasibleError
+from crane_control.mrac import design_mrac
 from crane_control.parameters import CraneParameters
 
 
@@ -110,12 +112,29 @@ def test_lmi_equals_riccati_on_the_crane_single_vertex(l):
     A, B, Be = _servo_matrices_theta(p, l, 1 / l)
     r = hinf_riccati_infimum(A, Be, B, Cz, Dz)
     sc = _crane_scaling(p, (0.1, 0.7), Cz, Dz)
-    lmi = hinf_lmi_state_feedback([(A, B, Be)], Cz, Dz, scaling=sc)
-    assert abs(lmi.gamma - r.gamma) <= 0.01 * r.gamma
-    # matched friction: the infimum is ||Dz|| / k_tj
-    assert r.gamma == pytest.approx(np.linalg.norm(Dz) / p.k_tj, rel=1e-3)
+    lmi = hinf_lmi_state_feedback([(A, B, Be)], Cz, Dz, scaling=sc, margin=1e-9)
+    # matched friction: the infimum is ||Dz|| / k_tj (= 0.35888 for the default weights)
+    analytic = np.linalg.norm(Dz) / p.k_tj
+    assert r.gamma == pytest.approx(analytic, rel=1e-6)
+    assert lmi.gamma == pytest.approx(r.gamma, rel=1e-6)
+    assert lmi.gamma >= r.gamma_low
     lim = hinf_lmi_state_feedback([(A, B, Be)], Cz, Dz, scaling=sc, limits=HinfLimits())
     assert lim.gamma >= r.gamma * (1 - 1e-6)
+
+
+def test_riccati_solution_solves_the_game_riccati_equation():
+    from crane_control.riccati import hinf_riccati_solution
+
+    t = TEXTBOOK
+    r = hinf_riccati_infimum(**t)
+    g = 1.5 * r.gamma
+    P, K = hinf_riccati_solution(g, t["A"], t["B1"], t["B2"], t["C1"], t["D12"])
+    A, B1, B2, C1, D12 = (t[k] for k in ("A", "B1", "B2", "C1", "D12"))
+    R = D12.T @ D12
+    F = P @ B2 + C1.T @ D12
+    res = A.T @ P + P @ A + C1.T @ C1 - F @ np.linalg.solve(R, F.T) + P @ B1 @ B1.T @ P / g**2
+    assert np.abs(res).max() <= 1e-9 * max(1.0, np.abs(P).max())
+    assert hinf_riccati_solution(0.99 * r.gamma_low, A, B1, B2, C1, D12) is None
 
 
 def test_riccati_handles_cross_terms():
@@ -229,29 +248,124 @@ def test_closed_loop_signals(design):
     np.testing.assert_allclose(np.sort_complex(sys.poles()), np.sort_complex(design.poles(0.4)))
 
 
+def _printed_lmi_max_eig(d: HinfDesign, equilibrate: bool = False) -> list[float]:
+    """Largest eigenvalue of the printed eq. (15) at each vertex, from d.X, d.Y, d.gamma only.
+
+    Independent of the package's helpers: the vertex matrices are written out from eq. (9)-(10).
+    ``equilibrate``: of D L D with D = diag(|L_ii|)^-1/2 (congruent: the same sign).
+    """
+    p = d.params
+    dm = p.m_j - p.m_p
+    out = []
+    X, Y, g = d.X, d.Y, d.gamma
+    for l, rho in d.vertices:
+        A = np.zeros((5, 5))
+        A[0, 2] = A[1, 3] = 1.0
+        A[2, 1] = -p.m_p * p.g / dm
+        A[3, 1] = -p.m_j * p.g / dm * rho
+        A[4, 0], A[4, 1] = -1.0, l
+        B = p.k_tj / dm * np.array([[0.0], [0.0], [1.0], [rho], [0.0]])
+        Be = B / p.k_tj
+        M = d.Cz @ X + d.Dz @ Y
+        nz = M.shape[0]
+        H = A @ X + B @ Y
+        L = np.block([[H + H.T, Be, M.T], [Be.T, -np.eye(1), np.zeros((1, nz))],
+                      [M, np.zeros((nz, 1)), -g**2 * np.eye(nz)]])
+        L = (L + L.T) / 2
+        if equilibrate:
+            dd = 1 / np.sqrt(np.abs(np.diag(L)))
+            L = L * dd[:, None] * dd[None, :]
+        out.append(float(np.linalg.eigvalsh(L).max()))
+    return out
+
+
+@pytest.mark.parametrize("which", ["design", "paper_design"])
+def test_physical_X_Y_gamma_satisfy_printed_lmi_at_every_vertex(which, request):
+    d = request.getfixturevalue(which)
+    eigs = _printed_lmi_max_eig(d)
+    assert all(e < 0 for e in eigs), eigs
+    # Y = K X and X > 0 in physical units
+    np.testing.assert_allclose(d.Y, d.K @ d.X, rtol=1e-10, atol=1e-14 * np.abs(d.Y).max())
+    assert np.linalg.eigvalsh(d.X).min() > 0
+    # the certificate reports the same physical numbers
+    np.testing.assert_allclose(d.certificate.vertex_max_eig, eigs, rtol=1e-6, atol=1e-12)
+    # a slightly smaller gamma violates the printed inequality somewhere (the bound is tight)
+    smaller = HinfDesign(**{**d.__dict__, "gamma": d.gamma * (1 - 1e-3)})
+    assert max(_printed_lmi_max_eig(smaller)) > 0
+
+
+def test_direct_backend_is_pinned_to_cvxpy(design):
+    """The direct Clarabel compilation solves the same problem as the cvxpy path."""
+    d = design_hinf(grid=20, backend="direct")
+    assert d.certificate.passed and d.certificate.grid_ok
+    assert d.gamma == pytest.approx(design.gamma, rel=1e-8)
+    # K is only determined to ~1e-4 by the (flat) optimum: Clarabel's equilibration alone moves it that much
+    np.testing.assert_allclose(d.K, design.K, rtol=1e-4)
+    with pytest.raises(ValueError, match="backend"):
+        design_hinf(grid=False, backend="nope")
+
+
+def test_default_gain_unchanged(design):
+    ref = np.array([[-4.686, -6.070, -3.660, -0.945, 2.510]])
+    np.testing.assert_allclose(design.K, ref, rtol=2e-3)
+    assert design.gamma == pytest.approx(64.6, rel=2e-3)
+
+
 # -- far-away cranes ---------------------------------------------------------------------------
 
+INDUSTRIAL = (CraneParameters().scaled(mass=1000, length=10), (2.0, 14.0))
+
+# (name, params, l_range, expected outcome with the default limits)
 FAR = [
-    ("big", CraneParameters().scaled(mass=1000, length=10), (1.0, 7.0)),
-    ("light", CraneParameters().replace(m_p=0.01), (0.1, 0.7)),
-    ("narrow", CraneParameters(), (0.39, 0.41)),
-    ("wide", CraneParameters(), (0.05, 3.0)),
+    ("big", CraneParameters().scaled(mass=1000, length=10), (1.0, 7.0), "certified"),
+    ("industrial", *INDUSTRIAL, "certified"),
+    ("light", CraneParameters().replace(m_p=0.01), (0.1, 0.7), "certified"),
+    ("narrow", CraneParameters(), (0.39, 0.41), "certified"),
+    ("wide", CraneParameters(), (0.05, 3.0), "infeasible"),
 ]
 
 
 @pytest.mark.parametrize("limits", ["default", None])
-@pytest.mark.parametrize(("name", "params", "l_range"), FAR, ids=[f[0] for f in FAR])
-def test_far_cranes_design_or_raise(name, params, l_range, limits):
+@pytest.mark.parametrize(("name", "params", "l_range", "outcome"), FAR, ids=[f[0] for f in FAR])
+def test_far_cranes(name, params, l_range, outcome, limits):
+    if limits is None:
+        outcome = "certified"  # without limits every range is feasible (gain runaway, see runaway)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        try:
-            d = design_hinf(params, l_range, limits=limits, grid=40)
-        except LMIInfeasibleError as exc:
-            assert "vertex" in str(exc)
+        if outcome == "infeasible":
+            with pytest.raises(LMIInfeasibleError, match="no common X exists") as info:
+                design_hinf(params, l_range, limits=limits, grid=40)
+            assert info.value.status == "infeasible"
             return
+        d = design_hinf(params, l_range, limits=limits, grid=40)
     c = d.certificate
     assert c.passed and c.grid_ok
     assert np.all(np.isfinite(d.K))
+    assert all(e < 0 for e in _printed_lmi_max_eig(d))
+
+
+def test_industrial_crane_designs_with_the_defaults():
+    """Tonnes of payload, tens of metres of rope: the default limits scale with the crane."""
+    p, l_range = INDUSTRIAL
+    assert math.sqrt(p.g / l_range[1]) < 1.0  # pendulum slower than 1 rad/s
+    with pytest.raises(LMIInfeasibleError):
+        design_hinf(p, l_range, limits=HinfLimits(), grid=False)  # the laboratory's absolute rates
+    d = design_hinf(p, l_range, grid=40)
+    assert d.certificate.passed and d.certificate.grid_ok
+    s = math.sqrt(p.g / math.sqrt(l_range[0] * l_range[1])) / math.sqrt(9.81 / math.sqrt(0.07))
+    assert d.limits.decay_rate == pytest.approx(0.8 * s) and d.limits.max_pole_speed == pytest.approx(30 * s)
+    poles = np.concatenate([d.poles(l) for l in np.linspace(*l_range, 30)])
+    assert d.limits.region_contains(poles)
+    # the printed LMI in physical units, plain eigenvalues and diagonally equilibrated (same inertia)
+    assert all(e < 0 for e in _printed_lmi_max_eig(d))
+    assert all(e < 0 for e in _printed_lmi_max_eig(d, equilibrate=True))
+    m = design_mrac(d)
+    assert m.certificate.ok
+
+
+def test_default_limits_are_the_laboratory_limits():
+    assert HinfLimits.for_crane() == HinfLimits()
+    assert HinfLimits.for_crane(CraneParameters(), (0.1, 0.7)) == HinfLimits()
 
 
 def test_big_crane_without_limits_scales():
@@ -260,14 +374,14 @@ def test_big_crane_without_limits_scales():
     assert d.certificate.passed and d.certificate.grid_ok
 
 
-@pytest.mark.slow
-def test_scs_designs_or_raises():
-    try:
-        d = design_hinf(solver="SCS", grid=10)
-    except LMIError as exc:
-        assert exc.solver == "SCS" and exc.status
-    else:
-        assert d.certificate.passed
+def test_scs_is_not_offered():
+    from crane_control.lmi import available_solvers
+
+    assert "SCS" not in available_solvers() and "CLARABEL" in available_solvers()
+    with pytest.raises(ValueError, match=r"solver 'SCS' is not available.*solvers that work here: \['CLARABEL'"):
+        design_hinf(solver="SCS", grid=False)
+    with pytest.raises(ValueError, match="solvers that work here"):
+        design_mrac(design_hinf(grid=False), solver="scs")
 
 
 def test_infeasible_names_the_problem():
@@ -294,7 +408,8 @@ def test_bad_inputs():
             design_hinf(l_range=bad)
     with pytest.raises(ValueError, match="l_range"):
         design_hinf(l_range=0.4)
-    with pytest.raises(ValueError, match=r"polytope = 'box' is unknown; valid polytopes: \['affine', 'paper'\]"):
+    valid = r"valid polytopes: \['affine', 'paper', 'tangent'\]"
+    with pytest.raises(ValueError, match=r"polytope = 'box' is unknown; " + valid):
         design_hinf(polytope="box")
     with pytest.raises(ValueError, match="solver 'NOPE' is not available"):
         design_hinf(solver="NOPE")

@@ -75,8 +75,8 @@ def test_affine_terms_match_independent_model():
     terms = mrac.servo_affine_terms(P0)
     rng = np.random.default_rng(1)
     for l, rho in rng.uniform([0.05, 0.5], [1.0, 20.0], size=(5, 2)):
-        A = terms["A"][0] + l * terms["A"][1] + rho * terms["A"][2]
-        B = terms["B"][0] + l * terms["B"][1] + rho * terms["B"][2]
+        A = terms.A0 + l * terms.A1 + rho * terms.A2
+        B = terms.b0 + rho * terms.b2
         Am, Bm = _manual_servo(P0, l, rho)
         np.testing.assert_allclose(A, Am, atol=1e-10)
         np.testing.assert_allclose(B, Bm, atol=1e-10)
@@ -229,6 +229,14 @@ def test_theorem2_certificates(design):
     print(f"\nTheorem 2: vertex LMI max λ = {worst['lmi']:.3g} (decay {cert.lmi_decay:.3g}), "
           f"structural max λ = {worst['struct']:.3g} (decay {cert.struct_decay:.3g})")
     assert "CERTIFIED" in str(cert) and "<pre>" in cert._repr_html_()
+
+
+def test_direct_backend_is_pinned_to_cvxpy(design, hinf_like):
+    d = mrac.design_mrac(hinf_like, backend="direct")
+    assert d.certificate.ok and d.certificate.lmi_ok
+    np.testing.assert_allclose(d.P, design.P, rtol=1e-4, atol=1e-4 * np.abs(design.P).max())
+    np.testing.assert_allclose(d.gamma_s, design.gamma_s, rtol=1e-4)
+    assert d.certificate.lmi_margin == pytest.approx(design.certificate.lmi_margin, rel=1e-4)
 
 
 def test_check_certificate_fails_for_perturbed_P(design):
