@@ -19,11 +19,15 @@ from .analysis import (
     servo_closed_loop,
 )
 from .blocks import (
-    closed_loop,
+    CLOSED_LOOP_OUTPUTS,
+    METHODS,
+    adaptive_law,
+    closed_loop_outputs,
     current_summer,
     hinf_gain,
     hoist_servo,
     reference_generator,
+    reference_model,
     servo_augmentation,
 )
 from .campaign import (
@@ -37,7 +41,8 @@ from .campaign import (
     run_campaign,
     sample_scenario,
 )
-from .friction import FrictionModel, friction_model
+from .friction import ExactFrictionWarning, FrictionModel, friction_model
+from .gains import ServoGain, servo_gain
 from .hinf import (
     HinfCertificate,
     HinfDesign,
@@ -48,7 +53,7 @@ from .hinf import (
     polytope_vertices,
 )
 from .hinf import check_certificate as check_hinf_certificate
-from .hybrid import HybridSimulationError, simulate_hybrid
+from .hybrid import HybridSimulationError, StateBounds, simulate_hybrid
 from .linear import generalized_plant, servo_matrices, servo_ss, trolley_matrices, trolley_ss
 from .lmi import LMIError, LMIInfeasibleError
 from .metrics import METRIC_NAMES, metrics
@@ -57,20 +62,19 @@ from .mrac import (
     MracCertificate,
     MracDesign,
     PhiBounds,
-    adaptive_law,
     adaptive_signal,
     basis_functions,
     design_mrac,
     ideal_weights,
-    reference_model,
 )
 from .mrac import check_certificate as check_mrac_certificate
 from .parameters import CraneParameters
 from .plant import jib_crane
 from .plotting import plot_load_position, plot_rope_length, plot_swing_angle
 from .references import PositionReference, RopeProfile
+from .response import CraneResponse
 from .scenario import PolytopeExitWarning, Scenario, paper_scenario
-from .simulate import simulate
+from .simulate import closed_loop, simulate
 
 __version__ = "0.1.0"
 
@@ -90,7 +94,9 @@ __all__ = [
     "ADAPTIVE_LAWS",
     # closed loop and simulation
     "servo_augmentation", "hinf_gain", "hoist_servo", "reference_generator", "current_summer",
-    "closed_loop", "PositionReference", "RopeProfile", "Scenario", "paper_scenario",
+    "closed_loop", "closed_loop_outputs", "CLOSED_LOOP_OUTPUTS", "METHODS", "ServoGain", "servo_gain",
+    "CraneResponse", "StateBounds", "ExactFrictionWarning",
+    "PositionReference", "RopeProfile", "Scenario", "paper_scenario",
     "PolytopeExitWarning", "simulate", "simulate_hybrid", "HybridSimulationError",
     "metrics", "METRIC_NAMES",
     "plot_rope_length", "plot_load_position", "plot_swing_angle",

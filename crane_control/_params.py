@@ -1,70 +1,151 @@
-"""Validation of block parameters.
+"""Block parameters that compose like python-control's.
 
-python-control hands the whole parameter dict of an interconnected system to
-every block.  Each of our blocks therefore reads only keys prefixed by its
-role (``crane_``, ``servo_``, ``hinf_``, ``refmodel_``, ``mrac_``, ``hoist_``,
-``ref_``) and rejects keys with its own prefix that it does not know, and
-keys with no known prefix at all, so a misspelt parameter never passes
-silently.
+python-control hands every block of an interconnection the union of all the
+parameters (the defaults each block declares, updated with the ``params=``
+of the call).  Each block of this package therefore
+
+* reads only the keys with its own role prefix (``crane_``, ``servo_``,
+  ``hinf_``, ``refmodel_``, ``mrac_``, ``hoist_``, ``ref_``),
+* raises ``KeyError`` for a key with its own prefix that it does not know
+  (naming the key and the keys it accepts), so a misspelt parameter of the
+  block never passes silently, and
+* ignores every other key: those belong to other blocks, including a user's
+  own blocks with unprefixed names such as ``"gain"``.
+
+A key that no block of a system declares (e.g. ``"gian"`` for ``"gain"``)
+is refused by the package's own simulators, which see the whole system
+(:func:`check_system_params`).
+
+Validation is done once per distinct set of the block's own values, not on
+every right-hand-side call: python-control may copy the dict between calls
+(``sys.dynamics`` does), but the copies hold the same value objects, so a
+comparison by identity of the values is enough and stays cheap.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from typing import Any
 
-__all__ = ["ROLE_PREFIXES", "check_block_params", "ParamChecker"]
+__all__ = ["ROLE_PREFIXES", "check_block_params", "check_system_params", "BlockParams"]
 
-ROLE_PREFIXES = ("crane_", "servo_", "hinf_", "refmodel_", "mrac_", "hoist_", "ref_", "sim_")
+ROLE_PREFIXES = ("crane_", "servo_", "hinf_", "refmodel_", "mrac_", "hoist_", "ref_")
 
 
 def check_block_params(params: Mapping[str, Any] | None, prefix: str, allowed: Iterable[str], block: str) -> None:
-    """Raise ``KeyError`` for a parameter key that block ``block`` cannot accept.
+    """Raise ``KeyError`` for a key with the block's prefix that the block does not accept.
 
     Parameters
     ----------
     params : mapping or None
-        The parameters the block received.
+        The parameters the block received (the whole shared dict).
     prefix : str
         The block's role prefix, e.g. ``"crane_"``.
     allowed : iterable of str
         The keys the block reads (all starting with ``prefix``).
     block : str
         The block's name, for the message.
+
+    Notes
+    -----
+    Keys with another prefix, or none, belong to other blocks and are
+    ignored, as python-control's own blocks ignore them.
     """
     if not params:
         return
     allowed = set(allowed)
     for key in params:
+        if isinstance(key, str) and key.startswith(prefix) and key not in allowed:
+            raise KeyError(f"{block}: unknown parameter {key!r}; this block accepts {sorted(allowed)}")
+
+
+def check_system_params(sys: Any, params: Mapping[str, Any] | None) -> None:
+    """Raise ``KeyError`` for a key that no block of ``sys`` declares.
+
+    Parameters
+    ----------
+    sys : control.InputOutputSystem
+        The whole simulated system; ``sys.params`` is the union of the
+        parameters its blocks declare (python-control builds it so).
+    params : mapping or None
+        The parameters of the simulation call.
+
+    Notes
+    -----
+    Keys with one of the package's role prefixes are left to the blocks
+    (which name their valid keys); this check catches what no block would:
+    a misspelt key of a user's block.
+    """
+    if not params:
+        return
+    known = getattr(sys, "params", None) or {}
+    for key in params:
         if not isinstance(key, str):
-            raise KeyError(f"{block}: parameter keys must be strings, got {key!r}")
-        if key.startswith(prefix):
-            if key not in allowed:
-                raise KeyError(
-                    f"{block}: unknown parameter {key!r}; this block accepts {sorted(allowed)}"
-                )
-        elif not key.startswith(ROLE_PREFIXES):
+            raise KeyError(f"{sys.name}: parameter keys must be strings, got {key!r}")
+        if key not in known and not key.startswith(ROLE_PREFIXES):
             raise KeyError(
-                f"{block}: unknown parameter {key!r}; parameters must start with one of "
-                f"{list(ROLE_PREFIXES)} (this block accepts {sorted(allowed)})"
+                f"{sys.name}: unknown parameter {key!r}; no block declares it "
+                f"(declared: {sorted(known)})"
             )
 
 
-class ParamChecker:
-    """Cache of the last validated parameter dict.
+class BlockParams:
+    """A block's view of the shared parameter dict: its own keys, validated and parsed.
 
-    python-control passes the same dict object to every call of a simulation;
-    validating it once per object keeps the right-hand side cheap.
+    Parameters
+    ----------
+    prefix : str
+        The block's role prefix.
+    defaults : mapping
+        Every key the block reads with its default value (also what the block
+        declares in ``params=``, so ``sys.params`` lists them).
+    block : str
+        The block's name, for messages.
+    parse : callable
+        ``parse(values) -> settings``: validates the block's values (a dict
+        with every key of ``defaults``) and returns what the right-hand side
+        needs.  Called once per distinct set of values.
+
+    Calling the object with the params dict of a right-hand-side call returns
+    the parsed settings.
     """
 
-    def __init__(self, prefix: str, allowed: Iterable[str], block: str) -> None:
+    def __init__(self, prefix: str, defaults: Mapping[str, Any], block: str,
+                 parse: Callable[[dict[str, Any]], Any]) -> None:
+        bad = [k for k in defaults if not k.startswith(prefix)]
+        if bad:
+            raise ValueError(f"{block}: parameter names {bad} lack the block's prefix {prefix!r}")
         self.prefix = prefix
-        self.allowed = frozenset(allowed)
+        self.defaults = dict(defaults)
+        self.allowed = frozenset(self.defaults)
         self.block = block
-        self._last: Mapping[str, Any] | None = None  # keeps the object alive, so ids are not reused
+        self._parse = parse
+        self._last_dict: Mapping[str, Any] | None = None
+        self._last_items: tuple[tuple[str, Any], ...] | None = None
+        self._last_value: Any = None
+        self.default_settings = self._evaluate(())  # validates the defaults now
 
-    def __call__(self, params: Mapping[str, Any] | None) -> None:
-        if params is self._last:
-            return
+    def _evaluate(self, items: tuple[tuple[str, Any], ...]) -> Any:
+        values = dict(self.defaults)
+        values.update(items)
+        return self._parse(values)
+
+    def _own_items(self, params: Mapping[str, Any]) -> tuple[tuple[str, Any], ...]:
+        prefix = self.prefix
+        return tuple((k, v) for k, v in params.items() if isinstance(k, str) and k.startswith(prefix))
+
+    def __call__(self, params: Mapping[str, Any] | None) -> Any:
+        if params is self._last_dict and params is not None:
+            return self._last_value
+        if not params:
+            return self.default_settings
+        items = self._own_items(params)
+        last = self._last_items
+        if last is not None and len(items) == len(last) and all(
+                a[0] == b[0] and a[1] is b[1] for a, b in zip(items, last, strict=True)):
+            self._last_dict = params  # keep it alive, so its id is not reused
+            return self._last_value
         check_block_params(params, self.prefix, self.allowed, self.block)
-        self._last = params
+        value = self._evaluate(items)
+        self._last_items, self._last_value, self._last_dict = items, value, params
+        return value

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from .equations import (
     FRICTION_EXACT,
     FRICTION_KARNOPP,
@@ -13,6 +15,7 @@ from .equations import (
     MODE_SLIP_NEG,
     MODE_SLIP_POS,
     MODE_STICK,
+    mode_from_state,
 )
 
 __all__ = [
@@ -20,6 +23,8 @@ __all__ = [
     "FrictionModel",
     "friction_model",
     "parse_mode",
+    "mode_trace",
+    "ExactFrictionWarning",
     "MODE_NAMES",
     "DEFAULT_V_BAND",
     "DEFAULT_V_SMOOTH",
@@ -36,6 +41,20 @@ FRICTION_VARIANTS = {
     "smooth": FRICTION_SMOOTH,
     "none": FRICTION_NONE,
 }
+
+class ExactFrictionWarning(UserWarning):
+    """An exact-friction crane is integrated without the event-driven simulator.
+
+    With ``crane_mode`` None/"auto" the block infers the stick/slip mode from
+    the state at every call; a general-purpose integrator such as
+    ``ct.input_output_response`` then grinds through the discontinuity of
+    eq. (4) with tiny steps (minutes for a closed loop) and never truly
+    sticks.  :func:`crane_control.simulate_hybrid` (or
+    :func:`crane_control.simulate`) integrates the law mode by mode with
+    events; ``"karnopp"`` and ``"smooth"`` friction suit
+    ``ct.input_output_response``.
+    """
+
 
 MODE_NAMES = {MODE_STICK: "stick", MODE_SLIP_POS: "slip+", MODE_SLIP_NEG: "slip-", MODE_AUTO: "auto"}
 _MODE_BY_NAME = {v: k for k, v in MODE_NAMES.items()}
@@ -115,3 +134,33 @@ def parse_mode(mode) -> int:
     raise ValueError(
         f"unknown friction mode {mode!r}; valid: None, {list(_MODE_BY_NAME)} or {sorted(MODE_NAMES)}"
     )
+
+
+def mode_trace(f_s: float, xi_dot, F_total, band: float = 0.0) -> np.ndarray:
+    """Friction mode along a trajectory of a regularised friction law.
+
+    Parameters
+    ----------
+    f_s : float
+        Maximum static friction [N].
+    xi_dot, F_total : array_like
+        Trolley velocity [m/s] and the joint force ``F_total`` [N] at each
+        output time.
+    band : float
+        Velocities with ``|xi_dot| < band`` count as rest (the Karnopp stick
+        band); 0 for the smooth and frictionless variants.
+
+    Returns
+    -------
+    ndarray of float
+        0 (stick), +1 (slip+) or -1 (slip-) at each time, decided by
+        :func:`crane_control.equations.mode_from_state`, the one stick/slip
+        decision of the package: slip along a non-zero velocity, and at rest
+        stick while ``|F_total| <= f_s``.
+    """
+    v = np.asarray(xi_dot, dtype=float).reshape(-1)
+    F = np.asarray(F_total, dtype=float).reshape(-1)
+    if v.shape != F.shape:
+        raise ValueError(f"xi_dot and F_total must have the same length, got {v.size} and {F.size}")
+    rest = np.abs(v) < band
+    return np.array([float(mode_from_state(f_s, 0.0 if r else vi, Fi)) for vi, Fi, r in zip(v, F, rest, strict=True)])

@@ -13,12 +13,30 @@ and the switches are located as events:
 
 The simulator runs any python-control system that contains one exact-friction
 crane block (:func:`~crane_control.jib_crane`): the crane alone, or a closed
-loop built with ``ct.interconnect`` whose outputs include ``F_total``.  The
-mode is set through the block parameter ``crane_mode``.
+loop built with ``ct.interconnect`` whose outputs include ``F_total``.  It
+uses python-control's public interface only: ``sys.dynamics(t, x, u,
+params)`` and ``sys.output(t, x, u, params)``, with the mode passed through
+the block parameter ``crane_mode`` of the params dict.  Every stick/slip
+decision is :func:`crane_control.equations.mode_at_rest`.
+
+Physical bounds
+---------------
+A run ends early, with ``success=False`` and a message saying when and why,
+when its state becomes non-finite, when the crane block refuses its state
+(rope length ``l <= 0``), or when it leaves the bounds of
+:class:`StateBounds`: the swing angle must stay inside
+``|gamma| < gamma_max`` (default pi/2: the load below the jib, where the
+model's pendulum is meaningful), the rope longer than ``l_min`` (default
+0 m) and the trolley inside ``|xi| < xi_max`` (default unbounded;
+:func:`~crane_control.simulate` sets it from the scenario).  Misuse (a bad
+system, bad arguments) raises; :class:`HybridSimulationError` is kept for an
+internal inconsistency of the simulator.
 """
 
 from __future__ import annotations
 
+import math
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -26,14 +44,53 @@ import control as ct
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from . import equations as eq
+from ._params import check_system_params
 from .equations import MODE_SLIP_NEG, MODE_SLIP_POS, MODE_STICK
-from .friction import MODE_NAMES, parse_mode
+from .friction import parse_mode
+from .response import CraneResponse
 
-__all__ = ["simulate_hybrid", "HybridSpec", "hybrid_spec", "HybridSimulationError"]
+__all__ = ["simulate_hybrid", "HybridSpec", "hybrid_spec", "HybridSimulationError", "StateBounds"]
 
 
 class HybridSimulationError(RuntimeError):
-    """The event-driven integration failed (solver failure, non-finite state, too many switches)."""
+    """The event-driven simulator was misused or found itself inconsistent.
+
+    A run that fails (non-finite state, state outside its
+    :class:`StateBounds`, solver failure, too many switches) does not raise:
+    it returns a :class:`~crane_control.CraneResponse` with
+    ``success=False`` and a message.
+    """
+
+
+@dataclass(frozen=True)
+class StateBounds:
+    """Physical bounds of a crane run; leaving them ends the run with ``success=False``.
+
+    Attributes
+    ----------
+    gamma_max : float
+        Largest swing angle magnitude [rad] (default pi/2: beyond it the load
+        is above the jib and the run has long lost any physical meaning).
+    l_min : float
+        Smallest rope length [m] (default 0: the model needs ``l > 0``).
+    xi_max : float
+        Largest trolley position magnitude [m] (default inf).
+        :func:`~crane_control.simulate` uses ten times the sum of the
+        target distance and the longest rope of the scenario.
+    """
+
+    gamma_max: float = math.pi / 2
+    l_min: float = 0.0
+    xi_max: float = math.inf
+
+    def __post_init__(self) -> None:
+        if not (0.0 < self.gamma_max <= math.pi / 2):
+            raise ValueError(f"StateBounds.gamma_max = {self.gamma_max!r} rad must lie in (0, pi/2]")
+        if not (math.isfinite(self.l_min) and self.l_min >= 0.0):
+            raise ValueError(f"StateBounds.l_min = {self.l_min!r} m must be finite and >= 0")
+        if not self.xi_max > 0.0:
+            raise ValueError(f"StateBounds.xi_max = {self.xi_max!r} m must be > 0")
 
 
 @dataclass(frozen=True)
@@ -47,10 +104,15 @@ class HybridSpec:
     F_total_output : int
         Index of ``F_total`` in the system's outputs.
     f_s : float
-        Maximum static friction [N].
+        Maximum static friction of the crane as built [N] (a ``crane_f_s``
+        block parameter of the run overrides it).
     exact : bool
         Whether the crane block uses the exact (hybrid) friction law.
     crane_name : str
+    xi_state, gamma_state, l_state : int
+        Indices of ``xi``, ``gamma`` and ``l`` in the state vector.
+    crane : control.NonlinearIOSystem or None
+        The crane block itself.
     """
 
     xi_dot_state: int
@@ -58,10 +120,14 @@ class HybridSpec:
     f_s: float
     exact: bool
     crane_name: str
+    xi_state: int = -1
+    gamma_state: int = -1
+    l_state: int = -1
+    crane: object = None
 
 
 def _is_crane(sys) -> bool:
-    return hasattr(sys, "friction") and hasattr(sys, "crane_params")
+    return hasattr(sys, "friction") and hasattr(sys, "crane_params") and hasattr(sys, "block_params")
 
 
 def hybrid_spec(sys: ct.InputOutputSystem) -> HybridSpec:
@@ -92,18 +158,21 @@ def hybrid_spec(sys: ct.InputOutputSystem) -> HybridSpec:
             f"system {getattr(sys, 'name', sys)!r} is neither a jib_crane() block nor an "
             "interconnection containing one"
         )
-    idx = crane.find_state("xi_dot")
     F_idx = sys.find_output("F_total")
     if F_idx is None:
         raise ValueError(
             f"system {sys.name!r} must have an output named 'F_total' (add the crane's F_total to outlist)"
         )
     return HybridSpec(
-        xi_dot_state=offset + idx,
+        xi_dot_state=offset + crane.find_state("xi_dot"),
         F_total_output=F_idx,
         f_s=float(crane.crane_params.f_s),
         exact=crane.friction.hybrid,
         crane_name=crane.name,
+        xi_state=offset + crane.find_state("xi"),
+        gamma_state=offset + crane.find_state("gamma"),
+        l_state=offset + crane.find_state("l"),
+        crane=crane,
     )
 
 
@@ -142,6 +211,57 @@ def _input_function(sys, timepts: np.ndarray, inputs) -> Callable[[float], np.nd
     return interp
 
 
+def _input_function(sys, timepts: np.ndarray, inputs) -> Callable[[float], np.ndarray]:
+    m = sys.ninputs
+    if inputs is None:
+        zero = np.zeros(m)
+        return lambda t: zero
+    if callable(inputs):
+        def f(t):
+            u = np.asarray(inputs(t), dtype=float).reshape(-1)
+            if u.shape != (m,):
+                raise ValueError(f"inputs(t) must return {m} values, got shape {u.shape}")
+            return u
+        return f
+    U = np.asarray(inputs, dtype=float)
+    if U.ndim == 0 or (U.ndim == 1 and U.shape[0] == m and (m > 1 or timepts.size != m)):
+        const = np.broadcast_to(U, (m,)).astype(float).copy()
+        return lambda t: const
+    if U.ndim == 1:
+        if m != 1:
+            raise ValueError(
+                f"inputs must be None, a callable, a constant of {m} values or an array of shape "
+                f"({m}, {timepts.size}); got shape {U.shape}"
+            )
+        U = U.reshape(1, -1)
+    if U.shape != (m, timepts.size):
+        raise ValueError(
+            f"inputs must be None, a callable, a constant of {m} values or an array of shape "
+            f"({m}, {timepts.size}); got shape {U.shape}"
+        )
+
+    def interp(t):
+        return np.array([np.interp(t, timepts, U[i]) for i in range(m)])
+
+    return interp
+
+
+class _RunFailed(Exception):
+    """Internal: the run left its physical domain; carries the time and the reason."""
+
+    def __init__(self, t: float, why: str) -> None:
+        super().__init__(why)
+        self.t = t
+        self.why = why
+
+
+# How far past a breakaway event the decision is repeated when the event's root
+# landed on the holding side of |F_total| = f_s (relative to max(1, |t|)) [s].
+_BREAKAWAY_NUDGE = 1e-9
+# Consecutive breakaway events without a mode change before the run is declared stalled.
+_MAX_STALLS = 50
+
+
 def simulate_hybrid(
     sys: ct.InputOutputSystem,
     timepts: Sequence[float] | np.ndarray,
@@ -156,7 +276,8 @@ def simulate_hybrid(
     max_step: float = 0.05,
     max_switches: int = 100_000,
     spec: HybridSpec | None = None,
-) -> ct.TimeResponseData:
+    bounds: StateBounds | None = None,
+) -> CraneResponse:
     """Simulate a system containing an exact-friction crane, with events at every friction switch.
 
     Parameters
@@ -172,35 +293,55 @@ def simulate_hybrid(
     initial_state : array_like, optional
         Initial state (zeros when None; note the crane needs ``l > 0``).
     params : dict, optional
-        Block parameters, as for ``ct.input_output_response``.
+        Block parameters, as for ``ct.input_output_response``: one dict for
+        every block (``crane_m_p``, ``crane_f_s``, ``hoist_omega``, a user
+        block's own keys, ...).  A key that no block declares raises
+        ``KeyError``; ``crane_mode`` is the simulator's (use
+        ``initial_mode``).
     initial_mode : {None, "stick", "slip+", "slip-"}
-        Initial friction mode; by default it follows from the initial
-        velocity and, at rest, from ``|F_total| <= f_s``.
+        Initial friction mode; by default it follows from the initial state
+        by :func:`crane_control.equations.mode_from_state`.
     method, rtol, atol, max_step :
         Passed to :func:`scipy.integrate.solve_ivp`.
     max_switches : int
-        Abort (``HybridSimulationError``) after this many mode switches.
+        The run ends with ``success=False`` after this many mode switches
+        (chattering).
     spec : HybridSpec, optional
         Where the crane is; found automatically by :func:`hybrid_spec`.
+    bounds : StateBounds, optional
+        Physical bounds of the state (default :class:`StateBounds`).
 
     Returns
     -------
-    control.TimeResponseData
-        Outputs are those of ``sys`` plus ``friction_mode`` (0 stick, 1
-        slip+, -1 slip-; NaN for a non-exact friction variant).  Extra
-        attributes: ``switch_times``, ``switch_modes`` (the mode entered),
-        ``nfev`` (right-hand-side evaluations), ``nsegments``.
+    CraneResponse
+        Outputs, states and inputs of ``sys`` at ``timepts``;
+        ``friction_mode`` (0 stick, 1 slip+, -1 slip-; NaN for a non-exact
+        friction variant), ``switch_times``, ``switch_modes`` (the mode
+        entered), ``nfev`` (right-hand-side evaluations), ``nsegments``,
+        ``wall_time``.  A run that fails (non-finite or out-of-bounds state,
+        solver failure, too many switches) has ``success=False``, a
+        ``message`` giving the time and the reason, and NaN after the
+        failure.
+
+    Raises
+    ------
+    ValueError, KeyError, TypeError
+        For misuse: a system without one exact crane and ``F_total``, bad
+        times, initial state, inputs or parameters (including an initial
+        state the blocks refuse).
 
     Notes
     -----
-    Eq. (4) with the stick condition of DESIGN.md section 1: at a velocity
-    zero during slip the trolley sticks if ``|F_total| <= f_s`` and slips on
-    in the direction of ``F_total`` otherwise; in stick, breakaway occurs when
-    ``|F_total|`` exceeds ``f_s``.  On entering stick the velocity state is
-    set to exactly zero (it is zero to the event tolerance).  For a
-    non-exact friction variant the system is integrated in one segment
-    without events, with the same solver.
+    Eq. (4): at a velocity zero during slip the trolley sticks if
+    ``|F_total| <= f_s`` and slips on in the direction of ``F_total``
+    otherwise; in stick, breakaway occurs when ``|F_total|`` rises through
+    ``f_s``.  Both decisions are :func:`crane_control.equations.mode_at_rest`.
+    On entering stick the velocity state is set to exactly zero (it is zero
+    to the event tolerance).  For a non-exact friction variant the system is
+    integrated in one segment without friction events, with the same solver
+    and bounds.
     """
+    wall_start = time.perf_counter()
     spec = spec or hybrid_spec(sys)
     T = np.asarray(timepts, dtype=float).reshape(-1)
     if T.size < 2 or not np.all(np.diff(T) > 0) or not np.all(np.isfinite(T)):
@@ -211,145 +352,200 @@ def simulate_hybrid(
     if not np.all(np.isfinite(x0)):
         raise ValueError(f"initial_state must be finite, got {x0}")
     ufun = _input_function(sys, T, inputs)
+    ufun(T[0])  # a callable input of the wrong shape is misuse: raise now
     base_params = dict(params or {})
     if "crane_mode" in base_params:
         raise ValueError("crane_mode is set by the hybrid simulator; pass initial_mode instead")
+    check_system_params(sys, base_params)
+    bounds = bounds if bounds is not None else StateBounds()
+    if spec.crane is not None:
+        f_s = float(spec.crane.block_params(base_params)[0][eq.P_FS])  # validates the crane_* keys
+    else:
+        f_s = spec.f_s
+    iv, ixi, ig, il = spec.xi_dot_state, spec.xi_state, spec.gamma_state, spec.l_state
 
-    def set_mode(mode: int | None) -> None:
-        p = dict(base_params)
-        if spec.exact:
-            p["crane_mode"] = mode
-        sys._update_params(p)
-
+    # One dict per mode, built once: the blocks validate a dict's values once.
+    if spec.exact:
+        mode_params = {m: {**base_params, "crane_mode": m} for m in (MODE_STICK, MODE_SLIP_POS, MODE_SLIP_NEG)}
+    else:
+        mode_params = {None: base_params}
+    current = {"params": mode_params[MODE_STICK] if spec.exact else base_params}
     nfev = 0
+    last_t = float(T[0])
 
     def rhs(t, x):
-        nonlocal nfev
+        nonlocal nfev, last_t
         nfev += 1
-        return sys._rhs(t, x, ufun(t))
+        last_t = t
+        return sys.dynamics(t, x, ufun(t), current["params"])
+
+    def output(t, x, mode):
+        return sys.output(t, x, ufun(t), mode_params[mode])
 
     def F_total(t, x) -> float:
-        return float(sys._out(t, x, ufun(t))[spec.F_total_output])
+        return float(output(t, x, MODE_STICK)[spec.F_total_output])
 
-    iv = spec.xi_dot_state
-    f_s = spec.f_s
-
-    def mode_at_rest(t, x) -> int:
-        set_mode(MODE_STICK)
-        F = F_total(t, x)
-        if abs(F) <= f_s:
-            return MODE_STICK
-        return MODE_SLIP_POS if F > 0 else MODE_SLIP_NEG
-
-    if not spec.exact:
+    # misuse of the initial state or of a block's parameters raises here, not deep in the solver
+    if spec.exact:
         mode = None
-    elif initial_mode is not None:
-        mode = parse_mode(initial_mode)
-        if mode not in (MODE_STICK, MODE_SLIP_POS, MODE_SLIP_NEG):
-            raise ValueError(f"initial_mode must be 'stick', 'slip+' or 'slip-', got {initial_mode!r}")
-        if mode == MODE_STICK and x0[iv] != 0.0:
-            raise ValueError(f"initial_mode 'stick' needs xi_dot = 0, got {x0[iv]!r}")
-    elif x0[iv] > 0:
-        mode = MODE_SLIP_POS
-    elif x0[iv] < 0:
-        mode = MODE_SLIP_NEG
+        if initial_mode is not None:
+            mode = parse_mode(initial_mode)
+            if mode not in (MODE_STICK, MODE_SLIP_POS, MODE_SLIP_NEG):
+                raise ValueError(f"initial_mode must be 'stick', 'slip+' or 'slip-', got {initial_mode!r}")
+            if mode == MODE_STICK and x0[iv] != 0.0:
+                raise ValueError(f"initial_mode 'stick' needs xi_dot = 0, got {x0[iv]!r}")
+        else:
+            mode = int(eq.mode_from_state(f_s, x0[iv], F_total(T[0], x0)))
     else:
-        mode = mode_at_rest(T[0], x0)
+        mode = None
+        if initial_mode is not None:
+            raise ValueError(f"initial_mode applies to exact friction only; the crane's friction is "
+                             f"{spec.crane.friction.name if spec.crane is not None else 'not exact'!r}")
+    current["params"] = mode_params[mode]
+    sys.dynamics(T[0], x0, ufun(T[0]), current["params"])
+    output(T[0], x0, mode)
 
-    Y = np.empty((sys.noutputs, T.size))
-    X = np.empty((sys.nstates, T.size))
-    U = np.empty((sys.ninputs, T.size))
+    def bound_events():
+        evs = []
+
+        def ev_gamma(tt, xx):
+            return bounds.gamma_max - abs(xx[ig])
+        ev_gamma.terminal, ev_gamma.direction = True, -1.0
+        ev_gamma.why = f"the swing angle reached |gamma| = {bounds.gamma_max:g} rad (bound gamma_max)"
+        evs.append(ev_gamma)
+
+        def ev_l(tt, xx):
+            return xx[il] - bounds.l_min
+        ev_l.terminal, ev_l.direction = True, -1.0
+        ev_l.why = f"the rope length fell to l = {bounds.l_min:g} m (bound l_min)"
+        evs.append(ev_l)
+        if math.isfinite(bounds.xi_max):
+            def ev_xi(tt, xx):
+                return bounds.xi_max - abs(xx[ixi])
+            ev_xi.terminal, ev_xi.direction = True, -1.0
+            ev_xi.why = f"the trolley reached |xi| = {bounds.xi_max:g} m (bound xi_max)"
+            evs.append(ev_xi)
+        return evs
+
+    limits = bound_events() if ig >= 0 else []
+    for x_start in (x0,):
+        if ig >= 0 and (abs(x_start[ig]) >= bounds.gamma_max or x_start[il] <= bounds.l_min
+                        or abs(x_start[ixi]) >= bounds.xi_max):
+            raise ValueError(f"initial_state is outside the physical bounds {bounds}: xi = {x_start[ixi]!r}, "
+                             f"gamma = {x_start[ig]!r}, l = {x_start[il]!r}")
+
+    nout, nx, nu = sys.noutputs, sys.nstates, sys.ninputs
+    Y = np.full((nout, T.size), np.nan)
+    X = np.full((nx, T.size), np.nan)
+    U = np.full((nu, T.size), np.nan)
     modes = np.full(T.size, np.nan)
     switch_times: list[float] = []
     switch_modes: list[int] = []
     nseg = 0
-    t, x = T[0], x0.copy()
+    stalls = 0
+    t, x = float(T[0]), x0.copy()
     k = 0  # next output index to fill
 
     def record(ts, xs, seg_mode):
         nonlocal k
-        set_mode(seg_mode)
         for j in range(ts.size):
             u = ufun(ts[j])
             X[:, k] = xs[:, j]
             U[:, k] = u
-            Y[:, k] = sys._out(ts[j], xs[:, j], u)
+            Y[:, k] = sys.output(ts[j], xs[:, j], u, mode_params[seg_mode])
             modes[k] = np.nan if seg_mode is None else seg_mode
             k += 1
 
-    while True:
-        nseg += 1
-        set_mode(mode)
-        events = None
-        if mode == MODE_STICK:
-            def ev(tt, xx):
-                return abs(F_total(tt, xx)) - f_s
-            ev.terminal, ev.direction = True, 1.0
-            events = [ev]
-        elif mode in (MODE_SLIP_POS, MODE_SLIP_NEG):
-            def ev(tt, xx):
-                return xx[iv]
-            ev.terminal = True
-            ev.direction = -1.0 if mode == MODE_SLIP_POS else 1.0
-            events = [ev]
-        t_eval = T[k:]
-        if t_eval.size and t_eval[0] < t:
+    success, message = True, ""
+    try:
+        while True:
+            nseg += 1
+            current["params"] = mode_params[mode]
+            events = []
+            if mode == MODE_STICK:
+                def ev(tt, xx):
+                    return abs(F_total(tt, xx)) - f_s
+                ev.terminal, ev.direction = True, 1.0
+                events.append(ev)
+            elif mode in (MODE_SLIP_POS, MODE_SLIP_NEG):
+                def ev(tt, xx):
+                    return xx[iv]
+                ev.terminal = True
+                ev.direction = -1.0 if mode == MODE_SLIP_POS else 1.0
+                events.append(ev)
+            n_mode_events = len(events)
+            events += limits
+            t_eval = T[k:]
             t_eval = t_eval[t_eval >= t]
-        if t >= T[-1]:
-            if k < T.size:
-                record(np.array([t]), x.reshape(-1, 1), mode)
-            break
-        try:
-            sol = solve_ivp(rhs, (t, T[-1]), x, method=method, t_eval=t_eval, events=events,
-                            rtol=rtol, atol=atol, max_step=max_step)
-        except ValueError as exc:
-            raise HybridSimulationError(f"{sys.name}: integration failed at t ≈ {t:g} s: {exc}") from exc
-        # solve_ivp returns plain (empty) lists when no output time falls in the segment
-        seg_t = np.asarray(sol.t, dtype=float)
-        seg_y = np.asarray(sol.y, dtype=float).reshape(sys.nstates, -1)
-        if sol.status == -1:
-            raise HybridSimulationError(f"{sys.name}: solver failed at t ≈ {seg_t[-1] if seg_t.size else t:g} s: "
-                                        f"{sol.message}")
-        set_mode(mode)  # event evaluations may have changed it
-        if seg_t.size:
-            if not np.all(np.isfinite(seg_y)):
-                raise HybridSimulationError(f"{sys.name}: non-finite state after t = {t:g} s")
-            record(seg_t, seg_y, mode)
-        if sol.status == 0:
-            break
-        te = float(sol.t_events[0][0])
-        xe = np.array(sol.y_events[0][0], dtype=float)
-        if mode == MODE_STICK:
-            set_mode(MODE_STICK)
-            F = F_total(te, xe)
-            new_mode = MODE_SLIP_POS if F > 0 else MODE_SLIP_NEG
-        else:
-            xe[iv] = 0.0
-            new_mode = mode_at_rest(te, xe)
-        switch_times.append(te)
-        switch_modes.append(new_mode)
-        if len(switch_times) > max_switches:
-            raise HybridSimulationError(
-                f"{sys.name}: more than {max_switches} friction switches by t = {te:g} s "
-                "(chattering); raise max_switches or check the controller"
-            )
-        t, x, mode = te, xe, new_mode
-
-    if k != T.size:  # pragma: no cover - defensive
-        raise HybridSimulationError(f"{sys.name}: filled {k} of {T.size} output points")
-    outputs = np.vstack([Y, modes])
-    resp = ct.TimeResponseData(
-        T, outputs, X, U,
-        output_labels=list(sys.output_labels) + ["friction_mode"],
-        state_labels=list(sys.state_labels), input_labels=list(sys.input_labels),
-        sysname=sys.name, params=base_params, title=f"Hybrid simulation of {sys.name}",
-        success=True, message=f"{len(switch_times)} friction switches", issiso=False,
+            if t >= T[-1]:
+                if k < T.size:
+                    record(np.array([t]), x.reshape(-1, 1), mode)
+                break
+            try:
+                sol = solve_ivp(rhs, (t, T[-1]), x, method=method, t_eval=t_eval, events=events or None,
+                                rtol=rtol, atol=atol, max_step=max_step, dense_output=mode == MODE_STICK)
+            except ValueError as exc:  # a block refused the state (non-finite, l <= 0, ...)
+                raise _RunFailed(last_t, str(exc)) from exc
+            seg_t = np.asarray(sol.t, dtype=float)
+            seg_y = np.asarray(sol.y, dtype=float).reshape(nx, -1)
+            if seg_t.size:
+                finite = np.all(np.isfinite(seg_y), axis=0)
+                if not finite.all():
+                    bad = int(np.argmin(finite))
+                    record(seg_t[:bad], seg_y[:, :bad], mode)
+                    raise _RunFailed(float(seg_t[bad]), "the state became non-finite")
+                record(seg_t, seg_y, mode)
+            if sol.status == -1:
+                raise _RunFailed(last_t, f"the solver failed: {sol.message}")
+            if sol.status == 0:
+                break
+            # which terminal event ended the segment (the earliest)
+            fired = [(float(te[0]), i) for i, te in enumerate(sol.t_events) if len(te)]
+            te, which = min(fired)
+            xe = np.array(sol.y_events[which][0], dtype=float)
+            if which >= n_mode_events:
+                if k < T.size and T[k] == te:
+                    record(np.array([te]), xe.reshape(-1, 1), mode)
+                raise _RunFailed(te, events[which].why)
+            if mode == MODE_STICK:
+                new_mode = eq.mode_at_rest(f_s, F_total(te, xe))
+                if new_mode == MODE_STICK:
+                    # the root landed on the holding side of |F_total| = f_s: decide a hair later
+                    ta = te + _BREAKAWAY_NUDGE * max(1.0, abs(te))
+                    new_mode = eq.mode_at_rest(f_s, F_total(ta, sol.sol(ta)))
+                if new_mode == MODE_STICK:
+                    stalls += 1
+                    if stalls > _MAX_STALLS:
+                        raise _RunFailed(te, f"the breakaway at |F_total| = f_s = {f_s:g} N could not be resolved")
+                    t, x = te, xe
+                    continue
+            else:
+                xe[iv] = 0.0
+                new_mode = eq.mode_at_rest(f_s, F_total(te, xe))
+            stalls = 0
+            new_mode = int(new_mode)
+            switch_times.append(te)
+            switch_modes.append(new_mode)
+            if len(switch_times) > max_switches:
+                raise _RunFailed(te, f"more than {max_switches} friction switches (chattering); "
+                                     "raise max_switches or check the controller")
+            t, x, mode = te, xe, new_mode
+    except _RunFailed as fail:
+        success = False
+        message = f"{sys.name}: run stopped at t = {fail.t:.6g} s: {fail.why}"
+    else:
+        if k != T.size:
+            raise HybridSimulationError(f"{sys.name}: filled {k} of {T.size} output points")
+        message = f"{len(switch_times)} friction switches"
+    resp = CraneResponse(
+        T, Y, X, U,
+        output_labels=list(sys.output_labels), state_labels=list(sys.state_labels),
+        input_labels=list(sys.input_labels), friction_mode=modes,
+        switch_times=switch_times, switch_modes=switch_modes, nfev=nfev,
+        wall_time=time.perf_counter() - wall_start,
+        friction=spec.crane.friction.name if spec.crane is not None else None,
+        success=success, message=message, sysname=sys.name, params=base_params,
+        title=f"Hybrid simulation of {sys.name}",
     )
-    resp.switch_times = np.array(switch_times)
-    resp.switch_modes = np.array(switch_modes, dtype=int)
-    resp.nfev = nfev
     resp.nsegments = nseg
-    resp.mode_names = dict(MODE_NAMES)
-    set_mode(None if spec.exact else None)
     return resp
-

@@ -26,10 +26,9 @@ What this module provides:
   the vertices and on a dense rope-length grid, default adaptive gains, and
   the Theorem 2 certificate, both as a vertex LMI with ``X`` a decision
   variable and as the structural certificate ``X = blkdiag(P, Γ^{-1})``;
-* :func:`reference_model` and :func:`adaptive_law`: the blocks, as
-  ``control.NonlinearIOSystem`` with named signals, ready for
-  ``ct.interconnect``; the adaptive law offers σ-modification (the paper),
-  e-modification and the smooth projection operator.
+* the blocks (:func:`~crane_control.reference_model` and
+  :func:`~crane_control.adaptive_law`) live in :mod:`crane_control.blocks`
+  with the other controller blocks.
 
 The H∞ design is duck-typed: :func:`design_mrac` needs only an object with
 attributes ``K`` (1x5, ``u_rc = K x_s``), ``params``
@@ -46,12 +45,10 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-import control as ct
 import cvxpy as cp
 import numpy as np
 
 from . import equations as eq
-from ._params import ParamChecker
 from .linear import check_rope_length, servo_matrices
 from .lmi import LMIError, LMIInfeasibleError, he, max_eig, min_eig, resolve_solver, solve_problem, sym
 from .parameters import CraneParameters
@@ -69,8 +66,6 @@ __all__ = [
     "ideal_weights",
     "servo_affine_terms",
     "theta_vertices",
-    "reference_model",
-    "adaptive_law",
     "design_mrac",
     "check_certificate",
 ]
@@ -1068,223 +1063,3 @@ def _replace(cert: MracCertificate, **changes: Any) -> MracCertificate:
     import dataclasses
 
     return dataclasses.replace(cert, **changes)
-
-
-# ---------------------------------------------------------------------------
-# blocks
-# ---------------------------------------------------------------------------
-def _bad_l(name: str, l: float, t: float) -> ValueError:
-    return ValueError(
-        f"{name}: rope length input l = {l!r} m at t = {t!r} is invalid; it must be finite and > 0"
-    )
-
-
-def reference_model(design: Any, params: CraneParameters | None = None, name: str = "refmodel"
-                    ) -> ct.NonlinearIOSystem:
-    """Reference model (21) as a ``NonlinearIOSystem``.
-
-    Parameters
-    ----------
-    design : MracDesign or any object with ``K`` (1x5) and ``params``
-        Supplies the gain K of ``A_rm = A_s + B_s K``.
-    params : CraneParameters, optional
-        Default ``design.params``.
-    name : str
-        System name.
-
-    Returns
-    -------
-    control.NonlinearIOSystem
-        Inputs ``r`` (servo reference [m]) and ``l`` (measured rope length
-        [m]); states and outputs ``x_r[0]..x_r[4]``.  It reads no block
-        parameters; ``refmodel_*`` keys and keys without a role prefix are
-        rejected.
-
-    Raises
-    ------
-    ValueError
-        At evaluation, when ``l`` is not finite and > 0.
-
-    Notes
-    -----
-    Eq. (21): ``x_r' = A_rm(l) x_r + B_rm r``, ``A_rm = A_s(l) + B_s(l) K``,
-    ``B_rm = e_5``, evaluated as ``equations.servo_rhs(P, l, x_r, K x_r, r)``
-    (the same scalar model as :func:`~crane_control.linear.servo_matrices`
-    and the fused kernel).  ``l`` is an input so the model follows the
-    hoisting rope (frozen-l model evaluated at the current l).
-    """
-    K = _check_K(getattr(design, "K", None))
-    p = _check_params(params if params is not None else getattr(design, "params", None))
-    Pk = eq.pack_parameters(p)
-    k0, k1, k2, k3, k4 = (float(v) for v in K[0])
-    checker = ParamChecker("refmodel_", (), name)
-    rhs = eq.servo_rhs
-    inf = math.inf
-
-    def updfcn(t, x, u, params):
-        checker(params)
-        l = u[1]
-        if not (0.0 < l < inf):
-            raise _bad_l(name, l, t)
-        x0, x1, x2, x3, x4 = x[0], x[1], x[2], x[3], x[4]
-        uc = k0 * x0 + k1 * x1 + k2 * x2 + k3 * x3 + k4 * x4
-        return np.array(rhs(Pk, l, x0, x1, x2, x3, x4, uc, u[0]))
-
-    sys = ct.nlsys(updfcn, None, name=name, inputs=["r", "l"], states=list(_REF_NAMES),
-                   outputs=list(_REF_NAMES), params={})
-    sys.K = K
-    sys.crane_params = p
-    return sys
-
-
-def _law(law: str) -> str:
-    if law not in ADAPTIVE_LAWS:
-        raise ValueError(f"unknown adaptive law {law!r}; valid laws are {list(ADAPTIVE_LAWS)}")
-    return law
-
-
-def adaptive_law(mrac: MracDesign, law: str = "sigma", name: str = "mrac") -> ct.NonlinearIOSystem:
-    """Adaptive law (22) and the adaptive signal (19) as a ``NonlinearIOSystem``.
-
-    Parameters
-    ----------
-    mrac : MracDesign
-        Supplies P, Γ, σ, f_cv (and σ_e, W_max, ε for the variants).
-    law : {"sigma", "emod", "projection"}
-        ``"sigma"``: σ-modification, the paper's eq. (22),
-        ``Ŵ' = -Γ φ s - σ Ŵ``.
-        ``"emod"``: e-modification, ``Ŵ' = -Γ (φ s + σ_e |s| Ŵ)``.
-        ``"projection"``: ``Ŵ' = Proj_Γ(Ŵ, -φ s)``, the smooth projection
-        onto ``||Ŵ|| <= W_max`` with tolerance ε.
-        Here ``s = e_t^T P B_s(l)``, ``e_t = x_r - x_s``.
-    name : str
-        System name.
-
-    Returns
-    -------
-    control.NonlinearIOSystem
-        States ``W_hat[0]..W_hat[2]`` (Ŵ(0) = 0 unless ``X0`` says
-        otherwise); inputs ``x_s[0]..x_s[4]``, ``x_r[0]..x_r[4]``, ``l``;
-        outputs ``u_ad`` (= Ŵ^T φ(x_s) [A], to be subtracted from
-        ``K x_s``, eq. (18)) and ``W_hat[0]..W_hat[2]``.
-
-        Block parameters (defaults from ``mrac``): ``mrac_Gamma`` (scalar,
-        3-vector diagonal or diagonal 3x3, > 0), ``mrac_f_cv`` (> 0) and
-        ``mrac_sigma`` (>= 0, law "sigma"), ``mrac_sigma_e`` (>= 0, law
-        "emod"), ``mrac_W_max`` (> 0) and ``mrac_eps`` (> 0, law
-        "projection").  Other ``mrac_*`` keys (including those of another
-        law) and keys without a role prefix raise ``KeyError``.
-
-    Notes
-    -----
-    σ-modification: Ioannou & Kokotovic (1983), *Adaptive Systems with
-    Reduced Models*, Springer; paper eq. (22).  e-modification: Narendra &
-    Annaswamy (1987), IEEE TAC 32(2):134-145.  Projection: Lavretsky & Wise
-    (2013), *Robust and Adaptive Control*, Springer, sec. 11.4 (Γ-weighted
-    smooth projection with ``f(W) = ((1+ε)||W||^2 - W_max^2)/(ε W_max^2)``;
-    ``||Ŵ(t)|| <= W_max`` when ``||Ŵ(0)|| <= W_max``).  The right-hand sides
-    call the scalar functions of :mod:`crane_control.equations`
-    (``basis_functions``, ``tracking_signal``, ``adaptive_rate``,
-    ``emod_rate``, ``projection_rate``); ``P B_s`` is precomputed as
-    ``[b0 P[:,2], b0 P[:,3]]`` so that ``s`` costs ten multiplications.
-    """
-    law = _law(law)
-    for attr in ("P", "Gamma", "f_cv", "params"):
-        if not hasattr(mrac, attr):
-            raise TypeError(f"mrac must be a MracDesign; {type(mrac).__name__} has no attribute {attr!r}")
-    p = _check_params(mrac.params)
-    Pm = np.asarray(mrac.P, dtype=float)
-    if Pm.shape != (5, 5):
-        raise ValueError(f"mrac.P must be 5x5, got shape {Pm.shape}")
-    Pk = eq.pack_parameters(p)
-    b0 = eq.servo_input_gain(Pk)
-    k_tj = float(Pk[eq.P_KTJ])
-    PB = np.ascontiguousarray(b0 * Pm[:, 2:4].T)
-    defaults: dict[str, Any] = {
-        "mrac_Gamma": np.diag(np.asarray(mrac.Gamma, dtype=float)).copy()
-        if np.ndim(mrac.Gamma) == 2 else _gamma_diag(mrac.Gamma),
-        "mrac_f_cv": float(mrac.f_cv),
-    }
-    if law == "sigma":
-        defaults["mrac_sigma"] = float(mrac.sigma)
-    elif law == "emod":
-        defaults["mrac_sigma_e"] = float(getattr(mrac, "sigma_e", DEFAULT_SIGMA_E))
-    else:
-        defaults["mrac_W_max"] = float(mrac.W_max)
-        defaults["mrac_eps"] = float(getattr(mrac, "proj_eps", DEFAULT_PROJ_EPS))
-    keys = _LAW_KEYS[law]
-    checker = ParamChecker("mrac_", keys, name)
-
-    def parse(params: Mapping[str, Any]) -> tuple[float, ...]:
-        checker(params)
-        get = params.get if params else defaults.get
-        g = _gamma_diag(get("mrac_Gamma", defaults["mrac_Gamma"]), f"{name}: mrac_Gamma")
-        f = _positive(get("mrac_f_cv", defaults["mrac_f_cv"]), f"{name}: mrac_f_cv")
-        if law == "sigma":
-            extra = (_positive(get("mrac_sigma", defaults["mrac_sigma"]), f"{name}: mrac_sigma", allow_zero=True),)
-        elif law == "emod":
-            extra = (_positive(get("mrac_sigma_e", defaults["mrac_sigma_e"]), f"{name}: mrac_sigma_e",
-                               allow_zero=True),)
-        else:
-            extra = (_positive(get("mrac_W_max", defaults["mrac_W_max"]), f"{name}: mrac_W_max"),
-                     _positive(get("mrac_eps", defaults["mrac_eps"]), f"{name}: mrac_eps"))
-        return (float(g[0]), float(g[1]), float(g[2]), f) + extra
-
-    parse(defaults)  # validate the defaults now
-    cache: dict[str, Any] = {"params": None, "vals": None}
-
-    def settings(params):
-        if params is not cache["params"] or cache["vals"] is None:
-            cache["vals"] = parse(params)
-            cache["params"] = params
-        return cache["vals"]
-
-    basis = eq.basis_functions
-    track = eq.tracking_signal
-    inf = math.inf
-
-    def error_signal(t, u):
-        l = u[10]
-        if not (0.0 < l < inf):
-            raise _bad_l(name, l, t)
-        return track(PB, l, u[5] - u[0], u[6] - u[1], u[7] - u[2], u[8] - u[3], u[9] - u[4])
-
-    if law == "sigma":
-        rate = eq.adaptive_rate
-
-        def updfcn(t, x, u, params):
-            g1, g2, g3, f, a = settings(params)
-            s = error_signal(t, u)
-            f1, f2, f3 = basis(f, k_tj, u[4], u[2])
-            return np.array(rate(g1, g2, g3, a, f1, f2, f3, s, x[0], x[1], x[2]))
-    elif law == "emod":
-        rate = eq.emod_rate
-
-        def updfcn(t, x, u, params):
-            g1, g2, g3, f, a = settings(params)
-            s = error_signal(t, u)
-            f1, f2, f3 = basis(f, k_tj, u[4], u[2])
-            return np.array(rate(g1, g2, g3, a, f1, f2, f3, s, x[0], x[1], x[2]))
-    else:
-        rate = eq.projection_rate
-
-        def updfcn(t, x, u, params):
-            g1, g2, g3, f, wm, ep = settings(params)
-            s = error_signal(t, u)
-            f1, f2, f3 = basis(f, k_tj, u[4], u[2])
-            return np.array(rate(g1, g2, g3, wm, ep, f1, f2, f3, s, x[0], x[1], x[2]))
-
-    def outfcn(t, x, u, params):
-        f = settings(params)[3]
-        f1, f2, f3 = basis(f, k_tj, u[4], u[2])
-        return np.array([x[0] * f1 + x[1] * f2 + x[2] * f3, x[0], x[1], x[2]])
-
-    sys = ct.nlsys(
-        updfcn, outfcn, name=name, states=list(_W_NAMES),
-        inputs=list(_SERVO_NAMES) + list(_REF_NAMES) + ["l"], outputs=["u_ad"] + list(_W_NAMES),
-        params=defaults,
-    )
-    sys.law = law
-    sys.PB = PB
-    sys.crane_params = p
-    return sys

@@ -3,20 +3,50 @@
 from __future__ import annotations
 
 import math
+import warnings
 
 import control as ct
 import numpy as np
 
 from . import equations as eq
-from ._params import ParamChecker
-from .friction import DEFAULT_V_BAND, DEFAULT_V_SMOOTH, friction_model, parse_mode
+from ._params import BlockParams
+from .friction import (
+    DEFAULT_V_BAND,
+    DEFAULT_V_SMOOTH,
+    ExactFrictionWarning,
+    FrictionModel,
+    friction_model,
+    parse_mode,
+)
 from .parameters import CraneParameters
 
-__all__ = ["jib_crane", "CRANE_STATES", "CRANE_INPUTS", "CRANE_OUTPUTS"]
+__all__ = ["jib_crane", "crane_param_defaults", "CRANE_STATES", "CRANE_INPUTS", "CRANE_OUTPUTS"]
 
 CRANE_STATES = ("xi", "gamma", "l", "xi_dot", "gamma_dot", "l_dot")
 CRANE_INPUTS = ("I_t", "I_h")
 CRANE_OUTPUTS = CRANE_STATES + ("x_p", "F_n", "F_total")
+
+PREFIX = "crane_"
+
+# The block parameter holding each friction variant's velocity scale.
+_REG_KEY = {"karnopp": "crane_v_band", "smooth": "crane_v_smooth"}
+
+
+def crane_param_defaults(params: CraneParameters, friction: FrictionModel) -> dict[str, object]:
+    """The block parameters of a crane and their defaults.
+
+    ``crane_<field>`` for every :class:`CraneParameters` field, plus
+    ``crane_mode`` (exact friction), ``crane_v_band`` (karnopp) or
+    ``crane_v_smooth`` (smooth): each variant declares only the key it reads,
+    so e.g. a ``crane_mode`` given to a smooth-friction crane is an error
+    rather than silently ignored.
+    """
+    d: dict[str, object] = {PREFIX + f: getattr(params, f) for f in CraneParameters.field_names()}
+    if friction.hybrid:
+        d["crane_mode"] = None
+    if friction.name in _REG_KEY:
+        d[_REG_KEY[friction.name]] = friction.reg
+    return d
 
 
 def _check_state(x, u, name: str, t: float) -> None:
@@ -64,15 +94,31 @@ def jib_crane(
         states, ``x_p = xi - l sin(gamma)``, the friction ``F_n`` and
         ``F_total``, the force the joint must carry to hold the trolley.
 
-        Block parameters: ``crane_mode`` (exact friction only: ``None`` or
-        ``"auto"`` to infer the mode from the state, or ``"stick"``,
-        ``"slip+"``, ``"slip-"`` as set by the event-driven simulator),
-        ``crane_v_band``, ``crane_v_smooth``.  Other ``crane_*`` keys and
-        keys without a role prefix are rejected.
+        Block parameters (``params=`` of ``ct.input_output_response`` or
+        of :func:`~crane_control.simulate_hybrid`; ``sys.params`` lists them
+        with their defaults): ``crane_<field>`` for every
+        :class:`CraneParameters` field (``crane_m_p``, ``crane_f_s``,
+        ``crane_f_c``, ``crane_f_v``, ``crane_m_t``, ...), validated as a
+        whole by :class:`CraneParameters`; ``crane_mode`` (exact friction
+        only: ``None`` or ``"auto"`` to infer the mode from the state, or
+        ``"stick"``, ``"slip+"``, ``"slip-"`` as set by the event-driven
+        simulator); ``crane_v_band`` (karnopp only); ``crane_v_smooth``
+        (smooth only).  Another ``crane_*`` key raises ``KeyError`` naming
+        the valid ones; keys of other blocks are ignored.
 
-        The system also carries ``crane_params`` (the CraneParameters),
-        ``friction`` (a :class:`~crane_control.friction.FrictionModel`) and
-        ``packed_params`` as attributes for the simulators.
+        The system also carries ``crane_params`` (the CraneParameters it was
+        built with), ``friction`` (a
+        :class:`~crane_control.friction.FrictionModel`), ``packed_params``
+        and ``block_params`` (``block_params(params)`` returns the packed
+        parameter vector, friction mode and velocity scale a params dict
+        selects) as attributes for the simulators.
+
+    Warns
+    -----
+    ExactFrictionWarning
+        Once per block, when an exact-friction crane's dynamics are evaluated
+        with ``crane_mode`` None/"auto", i.e. outside the event-driven
+        simulator (see :class:`~crane_control.friction.ExactFrictionWarning`).
 
     Notes
     -----
@@ -93,43 +139,42 @@ def jib_crane(
     if not isinstance(p, CraneParameters):
         raise TypeError(f"params must be a CraneParameters, got {type(p).__name__}")
     fm = friction_model(friction, v_band=v_band, v_smooth=v_smooth)
-    P = eq.pack_parameters(p)
     code = fm.code
-    # Each variant accepts only the keys it reads, so e.g. a crane_mode given to a
-    # smooth-friction crane is an error rather than silently ignored.
-    allowed = {"exact": ("crane_mode",), "karnopp": ("crane_v_band",), "smooth": ("crane_v_smooth",),
-               "none": ()}[fm.name]
-    checker = ParamChecker("crane_", allowed, name)
-    default_params = {"crane_mode": None} if fm.hybrid else {}
-    if fm.name == "karnopp":
-        default_params["crane_v_band"] = fm.reg
-    elif fm.name == "smooth":
-        default_params["crane_v_smooth"] = fm.reg
-    cache = {"params": None, "mode": eq.MODE_AUTO, "reg": fm.reg}
+    defaults = crane_param_defaults(p, fm)
+    fields = CraneParameters.field_names()
 
-    def settings(params):
-        if params is not cache["params"]:
-            checker(params)
-            mode = parse_mode(params.get("crane_mode")) if fm.hybrid else eq.MODE_AUTO
-            if fm.name == "karnopp":
-                reg = float(params.get("crane_v_band", fm.reg))
-            elif fm.name == "smooth":
-                reg = float(params.get("crane_v_smooth", fm.reg))
-            else:
-                reg = 1.0
-            if not (reg > 0.0 and math.isfinite(reg)):
-                raise ValueError(f"{name}: the friction velocity scale must be finite and > 0, got {reg!r}")
-            cache.update(params=params, mode=mode, reg=reg)
-        return cache["mode"], cache["reg"]
+    def parse(values):
+        changes = {f: values[PREFIX + f] for f in fields if values[PREFIX + f] is not getattr(p, f)}
+        try:
+            crane = p.replace(**changes) if changes else p
+        except (TypeError, ValueError) as exc:
+            raise type(exc)(f"{name}: {exc}") from exc
+        mode = parse_mode(values["crane_mode"]) if fm.hybrid else eq.MODE_AUTO
+        reg = float(values.get(_REG_KEY.get(fm.name, ""), fm.reg))
+        if not (reg > 0.0 and math.isfinite(reg)):
+            raise ValueError(f"{name}: the friction velocity scale must be finite and > 0, got {reg!r}")
+        return eq.pack_parameters(crane), mode, reg
+
+    settings = BlockParams(PREFIX, defaults, name, parse)
+    warned = [not fm.hybrid]
 
     def updfcn(t, x, u, params):
-        mode, reg = settings(params)
+        P, mode, reg = settings(params)
+        if mode == eq.MODE_AUTO and not warned[0]:
+            warned[0] = True
+            warnings.warn(
+                f"{name}: exact friction integrated with crane_mode None/'auto' (the mode inferred from the "
+                "state at every call); a general-purpose integrator such as ct.input_output_response grinds "
+                "through the stick-slip discontinuity (minutes for a closed loop). Use "
+                "crane_control.simulate_hybrid (or simulate), or friction 'karnopp'/'smooth'",
+                ExactFrictionWarning, stacklevel=2,
+            )
         _check_state(x, u, name, t)
         r = eq.crane_rhs(P, code, mode, reg, x[0], x[1], x[2], x[3], x[4], x[5], u[0], u[1])
         return np.array(r[:6])
 
     def outfcn(t, x, u, params):
-        mode, reg = settings(params)
+        P, mode, reg = settings(params)
         _check_state(x, u, name, t)
         r = eq.crane_rhs(P, code, mode, reg, x[0], x[1], x[2], x[3], x[4], x[5], u[0], u[1])
         x_p = x[0] - x[2] * math.sin(x[1])
@@ -138,9 +183,10 @@ def jib_crane(
     sys = ct.nlsys(
         updfcn, outfcn, name=name,
         states=list(CRANE_STATES), inputs=list(CRANE_INPUTS), outputs=list(CRANE_OUTPUTS),
-        params=default_params,
+        params=defaults,
     )
     sys.crane_params = p
     sys.friction = fm
-    sys.packed_params = P
+    sys.packed_params = settings.default_settings[0]
+    sys.block_params = settings
     return sys

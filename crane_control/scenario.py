@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import math
 from collections import OrderedDict
 from collections.abc import Mapping
@@ -13,14 +14,39 @@ from typing import Any
 import numpy as np
 
 from .friction import DEFAULT_V_BAND, DEFAULT_V_SMOOTH, FRICTION_VARIANTS
+from .hinf import design_hinf
+from .mrac import ADAPTIVE_LAWS, design_mrac
 from .parameters import CraneParameters
 from .references import PositionReference, RopeProfile
 
-__all__ = ["Scenario", "paper_scenario", "PolytopeExitWarning"]
+__all__ = ["Scenario", "paper_scenario", "PolytopeExitWarning", "HINF_OPTIONS", "MRAC_OPTIONS"]
 
 
 class PolytopeExitWarning(UserWarning):
     """The rope length left the polytope the controller was designed for."""
+
+
+def _option_names(func: Any, set_by_scenario: tuple[str, ...]) -> tuple[str, ...]:
+    """Keyword names of a design function that a scenario's options may set."""
+    sig = inspect.signature(func)
+    return tuple(n for n, par in sig.parameters.items()
+                 if n not in set_by_scenario and par.kind in (par.POSITIONAL_OR_KEYWORD, par.KEYWORD_ONLY))
+
+
+#: Names :attr:`Scenario.hinf_options` accepts: the keywords of
+#: :func:`~crane_control.design_hinf` the scenario does not set itself.
+HINF_OPTIONS = _option_names(design_hinf, ("params", "l_range", "polytope"))
+#: Names :attr:`Scenario.mrac_options` accepts: the keywords of
+#: :func:`~crane_control.design_mrac` the scenario does not set itself.
+MRAC_OPTIONS = _option_names(design_mrac, ("hinf", "params"))
+
+
+def _check_options(what: str, options: Mapping[str, Any], valid: tuple[str, ...], func: str) -> None:
+    unknown = sorted(set(options) - set(valid))
+    if unknown:
+        raise ValueError(
+            f"Scenario.{what} has unknown option(s) {unknown}; valid keyword arguments of {func}: {list(valid)}"
+        )
 
 
 def _frozen(mapping: Mapping[str, Any] | None) -> Mapping[str, Any]:
@@ -62,9 +88,11 @@ class Scenario:
     hinf_options : mapping
         Extra keyword arguments of :func:`~crane_control.design_hinf`
         (weights, limits, solver); empty means its documented defaults.
+        Names are checked at construction against :data:`HINF_OPTIONS`.
     mrac_options : mapping
         Extra keyword arguments of :func:`~crane_control.design_mrac`
         (Gamma, sigma, f_cv); empty means its documented defaults.
+        Names are checked at construction against :data:`MRAC_OPTIONS`.
     adaptive_law : {"sigma", "emod", "projection"}
         Adaptive-law variant (the paper's σ-modification by default).
     hoist_omega, hoist_zeta : float
@@ -114,6 +142,8 @@ class Scenario:
         object.__setattr__(self, "hinf_options", _frozen(self.hinf_options))
         object.__setattr__(self, "mrac_options", _frozen(self.mrac_options))
         object.__setattr__(self, "l_range", tuple(float(v) for v in self.l_range))
+        _check_options("hinf_options", self.hinf_options, HINF_OPTIONS, "design_hinf")
+        _check_options("mrac_options", self.mrac_options, MRAC_OPTIONS, "design_mrac")
         if not isinstance(self.params, CraneParameters):
             raise TypeError(f"Scenario.params must be a CraneParameters, got {type(self.params).__name__}")
         lo, hi = self.l_range
@@ -129,8 +159,8 @@ class Scenario:
             raise ValueError(f"Scenario.polytope = {self.polytope!r}; valid: 'affine', 'paper'")
         if self.friction not in FRICTION_VARIANTS:
             raise ValueError(f"Scenario.friction = {self.friction!r}; valid: {list(FRICTION_VARIANTS)}")
-        if self.adaptive_law not in ("sigma", "emod", "projection"):
-            raise ValueError(f"Scenario.adaptive_law = {self.adaptive_law!r}; valid: 'sigma', 'emod', 'projection'")
+        if self.adaptive_law not in ADAPTIVE_LAWS:
+            raise ValueError(f"Scenario.adaptive_law = {self.adaptive_law!r}; valid: {list(ADAPTIVE_LAWS)}")
         if self.on_polytope_exit not in ("warn", "raise", "ignore"):
             raise ValueError(
                 f"Scenario.on_polytope_exit = {self.on_polytope_exit!r}; valid: 'warn', 'raise', 'ignore'"
@@ -184,9 +214,6 @@ class Scenario:
         if key in _DESIGN_CACHE:
             _DESIGN_CACHE.move_to_end(key)
         else:
-            from .hinf import design_hinf
-            from .mrac import design_mrac
-
             p = self.nominal_params
             hinf = design_hinf(p, l_range=self.l_range, polytope=self.polytope, **dict(self.hinf_options))
             mrac = design_mrac(hinf, p, **dict(self.mrac_options))
