@@ -2,6 +2,7 @@
 along trajectories, energy, and the simulator's input handling and errors."""
 
 import math
+import re
 
 import control as ct
 import numpy as np
@@ -9,8 +10,9 @@ import pytest
 from conftest import holding_current
 
 from crane_control import equations as eq
-from crane_control.hybrid import HybridSimulationError, hybrid_spec, simulate_hybrid
+from crane_control.hybrid import hybrid_spec, simulate_hybrid
 from crane_control.plant import jib_crane
+from crane_control.response import MODE_LABELS, CraneResponse
 
 L0 = 0.5
 REST = np.array([0.0, 0.0, L0, 0.0, 0.0, 0.0])
@@ -18,8 +20,8 @@ TIGHT = dict(rtol=1e-11, atol=1e-12)
 
 
 def sigs(resp, *names):
-    labels = list(resp.output_labels)
-    return [resp.outputs[labels.index(n)] for n in names]
+    """Signals by name; ``friction_mode`` is an attribute of the response, not an output."""
+    return [resp.friction_mode if n == "friction_mode" else resp.outputs[n] for n in names]
 
 
 def hoist_energy(p, resp, I_h):
@@ -320,12 +322,14 @@ def test_response_layout(params):
     sys = jib_crane(params, "exact")
     T = np.linspace(0.0, 1.0, 11)
     resp = simulate_hybrid(sys, T, [0.0, holding_current(params)], REST)
-    assert isinstance(resp, ct.TimeResponseData)
-    assert list(resp.output_labels) == list(sys.output_labels) + ["friction_mode"]
+    assert isinstance(resp, CraneResponse) and isinstance(resp, ct.TimeResponseData)
+    assert list(resp.output_labels) == list(sys.output_labels)
     assert list(resp.state_labels) == list(sys.state_labels)
-    assert resp.outputs.shape == (10, 11) and resp.states.shape == (6, 11) and resp.inputs.shape == (2, 11)
+    assert resp.outputs.shape == (9, 11) and resp.states.shape == (6, 11) and resp.inputs.shape == (2, 11)
+    assert resp.friction_mode.shape == (11,) and resp.success and resp.friction == "exact"
     np.testing.assert_array_equal(resp.time, T)
-    assert resp.mode_names[eq.MODE_STICK] == "stick"
+    assert MODE_LABELS[int(resp.friction_mode[0])] == "stick"
+    assert resp.nfev > 0 and resp.wall_time > 0
 
 
 def test_input_errors(params):
@@ -397,13 +401,22 @@ def test_bad_params(params):
         simulate_hybrid(sys, T, None, REST, params={"crane_mode": "stick"})
     with pytest.raises(KeyError, match="unknown parameter 'crane_foo'"):
         simulate_hybrid(sys, T, None, REST, params={"crane_foo": 1})
-    with pytest.raises(KeyError, match="unknown parameter 'foo'"):
+    # a key that no block of the system declares is a misspelling the simulator catches
+    with pytest.raises(KeyError, match=r"unknown parameter 'foo'; no block declares it"):
         simulate_hybrid(sys, T, None, REST, params={"foo": 1})
+    with pytest.raises(ValueError, match=r"CraneParameters.f_s = 1.0 N is below f_c"):
+        simulate_hybrid(sys, T, None, REST, params={"crane_f_s": 1.0})
 
 
 def test_too_many_switches(params):
     amp = 1.5 * params.f_s / params.k_tj
     I_h = holding_current(params)
-    with pytest.raises(HybridSimulationError, match=r"more than 3 friction switches"):
-        simulate_hybrid(jib_crane(params, "exact"), np.linspace(0, 6, 61),
-                        lambda t: [amp * math.sin(math.pi * t), I_h], REST, max_switches=3)
+    resp = simulate_hybrid(jib_crane(params, "exact"), np.linspace(0, 6, 61),
+                           lambda t: [amp * math.sin(math.pi * t), I_h], REST, max_switches=3)
+    assert not resp.success
+    assert re.search(r"run stopped at t = [0-9.]+ s: more than 3 friction switches", resp.message)
+    assert resp.switch_times.size == 4
+    # the run is recorded up to the failure and NaN after it
+    t_fail = resp.switch_times[-1]
+    assert np.all(np.isfinite(resp.states[:, resp.time < t_fail]))
+    assert np.all(np.isnan(resp.states[:, resp.time > t_fail]))

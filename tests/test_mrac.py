@@ -8,8 +8,8 @@ import control as ct
 import numpy as np
 import pytest
 
+from crane_control import blocks, mrac
 from crane_control import equations as eq
-from crane_control import mrac
 from crane_control.linear import servo_matrices
 from crane_control.lmi import LMIError, LMIInfeasibleError
 from crane_control.parameters import CraneParameters
@@ -84,92 +84,6 @@ def test_affine_terms_match_independent_model():
     expect = {(0.1, 1 / 0.7), (0.1, 10.0), (0.7, 1 / 0.7), (0.7, 10.0)}
     assert {tuple(np.round(x, 6)) for x in v} == {tuple(np.round(x, 6)) for x in expect}
     assert len(mrac.theta_vertices(L_RANGE, "paper")) == 2
-
-
-# --- blocks against eqs. (21), (22) --------------------------------------------
-def test_reference_model_dynamics_eq21(design):
-    ref = mrac.reference_model(design)
-    assert ref.input_labels == ["r", "l"]
-    assert ref.state_labels == [f"x_r[{i}]" for i in range(5)]
-    assert ref.output_labels == [f"x_r[{i}]" for i in range(5)]
-    rng = np.random.default_rng(2)
-    K = np.asarray(design.K)
-    for _ in range(5):
-        x = rng.normal(size=5)
-        r, l = rng.normal(), rng.uniform(0.1, 0.7)
-        A_s, B_s, _, _ = servo_matrices(P0, l)
-        expect = (A_s + B_s @ K) @ x + np.array([0, 0, 0, 0, 1.0]) * r
-        np.testing.assert_allclose(ref.dynamics(0.0, x, [r, l]), expect, rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(ref.output(0.0, x, [r, l]), x)
-    for bad in (0.0, -0.2, np.inf, np.nan):
-        with pytest.raises(ValueError, match="rope length"):
-            ref.dynamics(0.0, np.zeros(5), [0.0, bad])
-    with pytest.raises(KeyError):
-        ref.dynamics(0.0, np.zeros(5), [0.0, 0.3], {"refmodel_bogus": 1})
-
-
-def _numpy_rates(design, law, x, u, params=None):
-    params = params or {}
-    g = np.asarray(params.get("mrac_Gamma", design.gamma_s), dtype=float)
-    f_cv = params.get("mrac_f_cv", design.f_cv)
-    x_s, x_r, l = u[:5], u[5:10], u[10]
-    _, B_s, _, _ = servo_matrices(P0, l)
-    s = float((x_r - x_s) @ np.asarray(design.P) @ B_s[:, 0])
-    phi = np.array([-abs(x_s[4]) * np.tanh(f_cv * P0.k_tj * x_s[4]), -np.tanh(f_cv * x_s[2]), -x_s[2]])
-    if law == "sigma":
-        return -g * phi * s - params.get("mrac_sigma", design.sigma) * x, phi
-    if law == "emod":
-        return -g * (phi * s + params.get("mrac_sigma_e", design.sigma_e) * abs(s) * x), phi
-    y = -phi * s
-    wm, ep = params.get("mrac_W_max", design.W_max), params.get("mrac_eps", design.proj_eps)
-    f = ((1 + ep) * x @ x - wm**2) / (ep * wm**2)
-    gy = g * y
-    if f > 0 and x @ gy > 0:
-        return gy - f * (g * x) * (x @ gy) / (x @ (g * x)), phi
-    return gy, phi
-
-
-@pytest.mark.parametrize("law", mrac.ADAPTIVE_LAWS)
-def test_adaptive_law_dynamics_eq22(design, law):
-    sys = mrac.adaptive_law(design, law=law)
-    assert sys.state_labels == [f"W_hat[{i}]" for i in range(3)]
-    assert sys.output_labels == ["u_ad"] + [f"W_hat[{i}]" for i in range(3)]
-    assert sys.input_labels == [f"x_s[{i}]" for i in range(5)] + [f"x_r[{i}]" for i in range(5)] + ["l"]
-    rng = np.random.default_rng(3)
-    for k in range(8):
-        x = rng.normal(size=3) * (3.0 if k % 2 else 0.5)  # inside and outside the projection ball
-        u = np.concatenate([rng.normal(size=10) * 0.2, [rng.uniform(0.1, 0.7)]])
-        if law == "projection" and k % 2:
-            x *= design.W_max / np.linalg.norm(x) * 0.99  # inside the ball, f > 0
-        expect, phi = _numpy_rates(design, law, x, u)
-        np.testing.assert_allclose(sys.dynamics(0.0, x, u), expect, rtol=1e-11, atol=1e-12)
-        np.testing.assert_allclose(sys.output(0.0, x, u), np.concatenate([[x @ phi], x]), rtol=1e-12)
-    # parameters override the design's defaults
-    prm = {"mrac_Gamma": [1.0, 2.0, 3.0], "mrac_f_cv": 7.0, "crane_mode": None,
-           {"sigma": "mrac_sigma", "emod": "mrac_sigma_e", "projection": "mrac_eps"}[law]: 0.3}
-    x, u = rng.normal(size=3), np.concatenate([rng.normal(size=10), [0.3]])
-    expect, _ = _numpy_rates(design, law, x, u, prm)
-    np.testing.assert_allclose(sys.dynamics(0.0, x, u, prm), expect, rtol=1e-11, atol=1e-12)
-
-
-def test_adaptive_law_parameter_errors(design):
-    sys = mrac.adaptive_law(design)
-    x, u = np.zeros(3), np.concatenate([np.zeros(10), [0.3]])
-    with pytest.raises(KeyError, match="mrac_gamma"):
-        sys.dynamics(0.0, x, u, {"mrac_gamma": 1.0})
-    with pytest.raises(KeyError, match="mrac_W_max"):  # a parameter of another law
-        sys.dynamics(0.0, x, u, {"mrac_W_max": 1.0})
-    with pytest.raises(KeyError, match="sigma"):  # no role prefix
-        sys.dynamics(0.0, x, u, {"sigma": 1.0})
-    sys.dynamics(0.0, x, u, {"crane_mode": None, "hinf_foo": 1})  # other roles are ignored
-    with pytest.raises(ValueError, match="positive definite"):
-        sys.dynamics(0.0, x, u, {"mrac_Gamma": [1.0, -1.0, 1.0]})
-    with pytest.raises(ValueError, match="mrac_sigma"):
-        sys.dynamics(0.0, x, u, {"mrac_sigma": -0.1})
-    with pytest.raises(ValueError, match="rope length"):
-        sys.dynamics(0.0, x, np.concatenate([np.zeros(10), [0.0]]))
-    with pytest.raises(ValueError, match="unknown adaptive law"):
-        mrac.adaptive_law(design, law="sigma-mod")
 
 
 # --- eq. (23) and Theorem 2 ------------------------------------------------------
@@ -309,7 +223,7 @@ def _closed_loop(d, law, W, f_cv, d0=0.0):
                     inputs=names + ["u_ad"], outputs=["u"], name="ctrl")
     lsrc = ct.nlsys(None, lambda t, x, u, params: np.array([L0]), inputs=0, outputs=["l"], name="rope")
     return ct.interconnect(
-        [plant, ctrl, mrac.reference_model(d), mrac.adaptive_law(d, law), lsrc], inplist=["r"], inputs=["r"],
+        [plant, ctrl, blocks.reference_model(d), blocks.adaptive_law(d, law), lsrc], inplist=["r"], inputs=["r"],
         outlist=names + [f"x_r[{i}]" for i in range(5)] + [f"W_hat[{i}]" for i in range(3)],
     )
 

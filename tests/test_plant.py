@@ -1,13 +1,14 @@
 """The jib_crane block: signals, friction plumbing, block parameters and bad input."""
 
 import math
+import warnings
 
 import control as ct
 import numpy as np
 import pytest
 from conftest import holding_current
 
-from crane_control.friction import FrictionModel
+from crane_control.friction import ExactFrictionWarning, FrictionModel
 from crane_control.parameters import CraneParameters
 from crane_control.plant import CRANE_INPUTS, CRANE_OUTPUTS, CRANE_STATES, jib_crane
 
@@ -28,6 +29,8 @@ def test_signals_and_attributes(params, friction):
     np.testing.assert_array_equal(sys.packed_params, params.packed())
     expected = {"exact": {"crane_mode": None}, "karnopp": {"crane_v_band": 1e-4},
                 "smooth": {"crane_v_smooth": 1e-3}, "none": {}}[friction]
+    # every physical parameter is a block parameter, declared with its value
+    expected |= {f"crane_{f}": getattr(params, f) for f in CraneParameters.field_names()}
     assert sys.params == expected
 
 
@@ -53,6 +56,7 @@ def test_outputs(params, rng):
         assert y[8] == pytest.approx(F_total, rel=1e-12, abs=1e-14)
 
 
+@pytest.mark.filterwarnings("ignore::crane_control.friction.ExactFrictionWarning")
 def test_exact_auto_mode_holds_below_breakaway(params):
     """Outside the hybrid simulator the exact block infers the mode; at xi' = 0 it holds."""
     sys = jib_crane(params, friction="exact")
@@ -63,6 +67,7 @@ def test_exact_auto_mode_holds_below_breakaway(params):
     assert y[7] == y[8] == pytest.approx(0.9 * params.f_s, rel=1e-14)
 
 
+@pytest.mark.filterwarnings("ignore::crane_control.friction.ExactFrictionWarning")
 @pytest.mark.parametrize("sign", [1.0, -1.0])
 def test_exact_auto_mode_breaks_away_in_direction_of_force(params, sign):
     sys = jib_crane(params, friction="exact")
@@ -74,6 +79,7 @@ def test_exact_auto_mode_breaks_away_in_direction_of_force(params, sign):
     assert dx[3] == pytest.approx(sign * (1.1 * params.f_s - params.f_c) / (params.m_j - params.m_p), rel=1e-12)
 
 
+@pytest.mark.filterwarnings("ignore::crane_control.friction.ExactFrictionWarning")
 def test_exact_mode_parameter(params):
     sys = jib_crane(params, friction="exact")
     x = X_REST.copy()
@@ -190,8 +196,8 @@ def test_bad_regularisation_rejected(params, kw):
 @pytest.mark.parametrize("friction", ["exact", "karnopp", "smooth", "none"])
 @pytest.mark.parametrize(
     "bad,msg",
-    [({"crane_foo": 1}, r"jc: unknown parameter 'crane_foo'; this block accepts"),
-     ({"foo": 1}, r"jc: unknown parameter 'foo'; parameters must start with one of")],
+    [({"crane_foo": 1}, r"jc: unknown parameter 'crane_foo'; this block accepts \['crane_J_phi'"),
+     ({"crane_mp": 1.0}, r"jc: unknown parameter 'crane_mp'; this block accepts .*'crane_m_p'")],
 )
 def test_unknown_block_parameter_rejected(params, friction, bad, msg):
     sys = jib_crane(params, friction=friction, name="jc")
@@ -200,14 +206,70 @@ def test_unknown_block_parameter_rejected(params, friction, bad, msg):
     with pytest.raises(KeyError, match=msg):
         ct.input_output_response(sys, [0.0, 0.01], np.zeros((2, 2)), X_REST, params=bad)
     # a rejected dict leaves the block usable
-    assert np.all(np.isfinite(sys.dynamics(0.0, X_REST, [0.0, 0.0])))
+    assert np.all(np.isfinite(sys.dynamics(0.0, X_REST, [0.0, 0.0], params={"crane_mode": "stick"}
+                                           if friction == "exact" else None)))
 
 
-def test_other_roles_parameters_pass_through(params):
-    """Keys of other blocks (servo_, mrac_, ...) reach every block of an interconnection."""
+@pytest.mark.parametrize("others", [{"mrac_sigma": 0.1, "servo_x": 1}, {"gain": 2.0, "foo": "bar"}])
+def test_other_blocks_parameters_are_ignored(params, others):
+    """Keys of other blocks (servo_, mrac_, a user's unprefixed ones) reach every block and are ignored."""
     sys = jib_crane(params, friction="smooth")
-    dx = sys.dynamics(0.0, X_REST, [0.0, 0.0], params={"mrac_sigma": 0.1, "servo_x": 1})
-    np.testing.assert_array_equal(dx, sys.dynamics(0.0, X_REST, [0.0, 0.0]))
+    dx = sys.dynamics(0.0, X_REST, [0.5, 0.0], params=others)
+    np.testing.assert_array_equal(dx, sys.dynamics(0.0, X_REST, [0.5, 0.0]))
+    y = sys.output(0.0, X_REST, [0.5, 0.0], params=others)
+    np.testing.assert_array_equal(y, sys.output(0.0, X_REST, [0.5, 0.0]))
+
+
+@pytest.mark.parametrize("friction", ["exact", "karnopp", "smooth", "none"])
+def test_physical_parameters_at_evaluation_equal_a_block_built_with_them(params, rng, friction):
+    """crane_<field> in params gives exactly the right-hand side of a crane built with those values."""
+    changes = {"m_p": 1.0, "f_s": 3.0, "f_c": 2.5, "f_v": 4.0, "m_t": 1.7, "K_tj": 9e-3, "J_phi": 1.1e-4}
+    built = jib_crane(params.replace(**changes), friction=friction)
+    runtime = jib_crane(params, friction=friction)
+    given = {f"crane_{k}": v for k, v in changes.items()}
+    if friction == "exact":
+        given["crane_mode"] = built_mode = "slip+"
+    for _ in range(5):
+        x = np.array([rng.normal(), rng.uniform(-0.5, 0.5), rng.uniform(0.1, 0.7), rng.normal(), rng.normal(), 0.1])
+        u = rng.normal(size=2)
+        ref = {"crane_mode": built_mode} if friction == "exact" else None
+        np.testing.assert_array_equal(runtime.dynamics(0.0, x, u, params=given), built.dynamics(0.0, x, u, ref))
+        np.testing.assert_array_equal(runtime.output(0.0, x, u, params=given), built.output(0.0, x, u, ref))
+
+
+def test_physical_parameters_are_validated_by_crane_parameters(params):
+    sys = jib_crane(params, friction="smooth", name="jc")
+    with pytest.raises(ValueError, match=r"jc: CraneParameters.m_p = -1.0 \[kg\] is invalid"):
+        sys.dynamics(0.0, X_REST, [0.0, 0.0], params={"crane_m_p": -1.0})
+    with pytest.raises(ValueError, match=r"jc: CraneParameters.f_s = 1.0 N is below f_c"):
+        sys.dynamics(0.0, X_REST, [0.0, 0.0], params={"crane_f_s": 1.0})
+    with pytest.raises(TypeError, match=r"jc: CraneParameters.g must be a real number"):
+        sys.dynamics(0.0, X_REST, [0.0, 0.0], params={"crane_g": "9.81"})
+
+
+def test_parameters_are_validated_once_per_set_of_values(params, monkeypatch):
+    """The rhs stays cheap: python-control's dict copies with the same values reuse the packed vector."""
+    sys = jib_crane(params, friction="smooth")
+    calls = []
+    real = CraneParameters.replace
+    monkeypatch.setattr(CraneParameters, "replace", lambda self, **kw: calls.append(kw) or real(self, **kw))
+    given = {"crane_m_p": 1.0}
+    for _ in range(10):
+        sys.dynamics(0.0, X_REST, [0.0, 0.0], params=given)  # a fresh copy of ``given`` each call
+    assert len(calls) == 1
+    sys.dynamics(0.0, X_REST, [0.0, 0.0], params={"crane_m_p": 1.5})
+    assert len(calls) == 2
+
+
+def test_exact_crane_in_input_output_response_warns_once(params):
+    sys = jib_crane(params, friction="exact")
+    u = np.tile(np.array([[0.1], [holding_current(params)]]), 3)
+    with pytest.warns(ExactFrictionWarning, match="Use crane_control.simulate_hybrid"):
+        ct.input_output_response(sys, [0.0, 0.01, 0.02], u, X_REST)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        ct.input_output_response(sys, [0.0, 0.01, 0.02], u, X_REST)  # once per block
+        jib_crane(params, friction="smooth").dynamics(0.0, X_REST, [0.0, 0.0])
 
 
 def test_input_output_response_matches_direct_integration(params):
