@@ -323,15 +323,18 @@ def _regularised_response(sys, scenario, friction, T, x0, params, solver_method,
     out = {s: Y[sys.find_output(s)] for s in ("xi", "gamma", "l")}
     bad = (~np.all(np.isfinite(Y), axis=0) | (np.abs(out["gamma"]) >= bounds.gamma_max)
            | (out["l"] <= bounds.l_min) | (np.abs(out["xi"]) >= bounds.xi_max))
+    mode = mode_trace(f_s, np.nan_to_num(xi_dot), np.nan_to_num(F_total), band)
+    X = np.array(base.states, dtype=float)
     if bad.any():
         i = int(np.argmax(bad))
         success = False
         message = (f"{sys.name}: run left its physical bounds at t = {T[i]:.6g} s "
                    f"(xi = {out['xi'][i]:.4g} m, gamma = {out['gamma'][i]:.4g} rad, l = {out['l'][i]:.4g} m; "
                    f"{bounds})")
-    mode = mode_trace(f_s, np.nan_to_num(xi_dot), np.nan_to_num(F_total), band)
+        Y, X = Y.copy(), X.copy()
+        Y[:, i + 1:] = X[:, i + 1:] = mode[i + 1:] = np.nan  # as the event-driven path: NaN after the failure
     return CraneResponse(
-        base.time, Y, base.states, np.zeros((0, T.size)), **labels, friction_mode=mode,
+        base.time, Y, X, np.zeros((0, T.size)), **labels, friction_mode=mode,
         success=success, message=message, sysname=sys.name, params=params or {},
     )
 
@@ -345,8 +348,8 @@ def _check_polytope(resp: ct.TimeResponseData, scenario: Scenario, policy: str) 
         return
     l_min, l_max = float(np.min(finite)), float(np.max(finite))
     resp.l_bounds = (l_min, l_max)
-    if l_min >= lo and l_max <= hi or policy == "ignore":
-        return
+    if l_min >= lo and l_max <= hi or policy == "ignore" or not getattr(resp, "success", True):
+        return  # a failed run says why in its message; its rope excursion is a consequence
     msg = (f"the rope length left the design polytope: l in [{l_min:.4g}, {l_max:.4g}] m, "
            f"l_range = [{lo:g}, {hi:g}] m; the H∞ certificate does not cover this run")
     if policy == "raise":

@@ -1,5 +1,9 @@
+import inspect
+
+import pytest
+
 import crane_control.scenario as sc
-from crane_control import CraneParameters, paper_scenario
+from crane_control import CraneParameters, design_hinf, design_mrac, paper_scenario
 
 
 def test_designs_are_cached_and_the_cache_is_bounded(monkeypatch):
@@ -17,3 +21,26 @@ def test_designs_are_cached_and_the_cache_is_bounded(monkeypatch):
 def test_describe_is_plain_data():
     d = paper_scenario().describe()
     assert d["horizon"] == 10.0 and d["rope"]["l_end"] == 0.2 and d["l_range"] == [0.1, 0.7]
+
+
+@pytest.mark.parametrize("field,valid", [("hinf_options", sc.HINF_OPTIONS), ("mrac_options", sc.MRAC_OPTIONS)])
+def test_unknown_design_options_are_refused_at_construction(field, valid):
+    with pytest.raises(ValueError, match=rf"Scenario.{field} has unknown option\(s\) \['foo'\]; valid") as info:
+        paper_scenario(**{field: {"foo": 1}})
+    assert str(list(valid)) in str(info.value)
+    # the scenario sets these itself, so they are not options
+    with pytest.raises(ValueError, match="unknown option"):
+        paper_scenario(**{field: {"params": CraneParameters()}})
+
+
+def test_option_names_are_the_design_functions_keywords():
+    hinf_kw = set(inspect.signature(design_hinf).parameters) - {"params", "l_range", "polytope"}
+    mrac_kw = set(inspect.signature(design_mrac).parameters) - {"hinf", "params"}
+    assert set(sc.HINF_OPTIONS) == hinf_kw and {"Cz", "Dz", "limits", "solver"} <= hinf_kw
+    assert set(sc.MRAC_OPTIONS) == mrac_kw and {"Gamma", "sigma", "f_cv"} <= mrac_kw
+    paper_scenario(hinf_options={"margin": 1e-6}, mrac_options={"sigma": 0.1})  # valid names pass
+
+
+def test_bad_adaptive_law_names_the_valid_ones():
+    with pytest.raises(ValueError, match=r"adaptive_law = 'sigma-mod'; valid: \['sigma', 'emod', 'projection'\]"):
+        paper_scenario(adaptive_law="sigma-mod")

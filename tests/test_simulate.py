@@ -1,22 +1,40 @@
 """Closed-loop simulation of the paper scenario (issue 5)."""
 
+import math
+import re
 import warnings
 
+import control as ct
 import numpy as np
 import pytest
 
-from crane_control import PolytopeExitWarning, closed_loop, metrics, paper_scenario, simulate
+import crane_control.scenario as scenario_module
+from crane_control import (
+    CraneParameters,
+    CraneResponse,
+    ExactFrictionWarning,
+    PolytopeExitWarning,
+    ServoGain,
+    closed_loop,
+    metrics,
+    paper_scenario,
+    simulate,
+)
+from crane_control.gains import GAIN_CONVENTION
 from crane_control.references import RopeProfile
+from crane_control.simulate import initial_state, state_bounds
 
 
 def _sig(resp, name):
+    if name == "friction_mode" and hasattr(resp, "friction_mode"):
+        return resp.friction_mode
     return resp.outputs[resp.output_labels.index(name)]
 
 
 @pytest.fixture(scope="module")
 def paper_runs():
     s = paper_scenario()
-    return s, {m: simulate(s, method=m) for m in ("conventional", "proposed")}
+    return s, {m: simulate(s, method=m, engine="blocks") for m in ("conventional", "proposed")}
 
 
 @pytest.mark.slow
@@ -71,8 +89,8 @@ def test_proposed_outputs_and_adaptation(paper_runs):
 def test_self_convergence_at_tighter_tolerances():
     s = paper_scenario(horizon=3.0, n_points=301)
     for method in ("conventional", "proposed"):
-        base = simulate(s, method=method)
-        tight = simulate(s, method=method, rtol=1e-11, atol=1e-13)
+        base = simulate(s, method=method, engine="blocks")
+        tight = simulate(s, method=method, engine="blocks", rtol=1e-11, atol=1e-13)
         dx = np.abs(_sig(base, "x_p") - _sig(tight, "x_p")).max()
         dg = np.abs(_sig(base, "gamma") - _sig(tight, "gamma")).max()
         print(method, "self-convergence: max|dx_p| =", dx, "max|dgamma| =", dg)
@@ -83,10 +101,11 @@ def test_self_convergence_at_tighter_tolerances():
 
 def test_karnopp_approaches_exact_as_band_shrinks():
     s = paper_scenario(horizon=3.0, n_points=301)
-    exact = _sig(simulate(s, method="conventional"), "x_p")
+    exact = _sig(simulate(s, method="conventional", engine="blocks"), "x_p")
     errs = []
     for band in (1e-2, 1e-3, 1e-4):
-        r = simulate(s.replace(v_band=band), method="conventional", friction="karnopp", solver_method="LSODA")
+        r = simulate(s.replace(v_band=band), method="conventional", engine="blocks", friction="karnopp",
+                     solver_method="LSODA")
         errs.append(float(np.abs(_sig(r, "x_p") - exact).max()))
     print("karnopp max|x_p - exact| for bands 1e-2, 1e-3, 1e-4:", errs)
     assert errs[0] > errs[1] > errs[2]
@@ -95,9 +114,11 @@ def test_karnopp_approaches_exact_as_band_shrinks():
 
 def test_smooth_friction_runs_in_input_output_response():
     s = paper_scenario(horizon=1.0, n_points=101, friction="smooth", v_smooth=1e-2)
-    r = simulate(s, method="conventional")
+    r = simulate(s, method="conventional", engine="blocks")
+    assert isinstance(r, CraneResponse) and r.success and r.engine == "blocks"
     assert r.friction == "smooth"
     assert np.all(np.isfinite(r.outputs))
+    assert "friction_mode" not in r.output_labels and r.friction_mode.shape == r.time.shape
 
 
 def test_polytope_exit_warns_or_raises():
@@ -105,12 +126,12 @@ def test_polytope_exit_warns_or_raises():
     s = paper_scenario(horizon=3.0, n_points=301, l_range=(0.2, 0.7), hoist_zeta=0.1,
                        rope=RopeProfile(0.6, 0.2, 0.0, 1.0))
     with pytest.warns(PolytopeExitWarning, match="left the design polytope"):
-        simulate(s, method="conventional")
+        simulate(s, method="conventional", engine="blocks")
     with pytest.raises(ValueError, match="left the design polytope"):
-        simulate(s, method="conventional", on_polytope_exit="raise")
+        simulate(s, method="conventional", engine="blocks", on_polytope_exit="raise")
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        simulate(s, method="conventional", on_polytope_exit="ignore")
+        simulate(s, method="conventional", engine="blocks", on_polytope_exit="ignore")
 
 
 def test_scenario_refuses_rope_profile_outside_polytope():
@@ -125,6 +146,8 @@ def test_bad_arguments():
         simulate(engine="gpu")
     with pytest.raises(KeyError, match="unknown Scenario field"):
         paper_scenario().replace(horizn=3.0)
+    with pytest.raises(ValueError, match=r"unknown friction 'smoth'; valid: \['exact', 'karnopp', 'smooth', 'none'\]"):
+        simulate(friction="smoth")
 
 
 def test_closed_loop_is_an_interconnect_of_named_blocks():
@@ -135,3 +158,79 @@ def test_closed_loop_is_an_interconnect_of_named_blocks():
     conv = closed_loop(method="conventional", friction="smooth")
     # the same gain K in both methods
     np.testing.assert_array_equal(sys.hinf.K, conv.hinf.K)
+
+
+def test_default_engine_is_the_fast_kernel():
+    s = paper_scenario(horizon=0.5, n_points=51)
+    assert simulate(s, method="conventional").engine == "fast"
+
+
+# --- parameters at simulation time --------------------------------------------------------------
+
+
+@pytest.mark.parametrize("friction", ["exact", "karnopp", "smooth"])
+def test_physical_parameters_at_simulation_time_equal_a_loop_built_with_them(friction):
+    """params={"crane_m_p": 1.0, "crane_f_s": 3.0, "hoist_omega": 15} is the crane built with those values."""
+    nominal = CraneParameters()
+    s = paper_scenario(horizon=1.5, n_points=151, friction=friction, v_band=1e-3, v_smooth=1e-2,
+                       design_params=nominal)
+    given = {"crane_m_p": 1.0, "crane_f_s": 3.0, "hoist_omega": 15.0, "mrac_sigma": 0.1}
+    built = s.replace(params=nominal.replace(m_p=1.0, f_s=3.0), hoist_omega=15.0,
+                      mrac_options={"sigma": 0.1})
+    kw = dict(method="proposed", engine="blocks", solver_method="LSODA" if friction == "karnopp" else None)
+    a = simulate(s, params=given, **kw)
+    b = simulate(built, **kw)
+    assert a.success and b.success
+    np.testing.assert_allclose(a.states, b.states, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(a.outputs, b.outputs, rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(a.friction_mode, b.friction_mode)
+    np.testing.assert_allclose(a.switch_times, b.switch_times, rtol=0, atol=1e-9)
+    # and the parameters did change the run
+    c = simulate(s, **kw)
+    assert np.abs(c.outputs["x_p"] - a.outputs["x_p"]).max() > 1e-4
+
+
+def test_exact_closed_loop_in_plain_input_output_response_warns():
+    sys = closed_loop(paper_scenario(), method="conventional", friction="exact")
+    s = paper_scenario()
+    with pytest.warns(ExactFrictionWarning, match="simulate_hybrid"):
+        ct.input_output_response(sys, [0.0, 1e-3], 0.0, initial_state(sys, s))
+
+
+# --- failed runs and the gain convention ------------------------------------------------------
+
+
+@pytest.mark.parametrize("friction", ["exact", "smooth"])
+def test_destabilising_gain_ends_with_success_false(friction):
+    s = paper_scenario(friction=friction, v_smooth=1e-2)
+    K = s.designs()[0].K
+    r = simulate(s, method="conventional", engine="blocks", hinf=ServoGain(-K))
+    assert not r.success
+    assert re.search(r"at t = [0-9.]+ s", r.message) and ("gamma" in r.message)
+    t_fail = float(re.search(r"at t = ([0-9.]+) s", r.message).group(1))
+    assert 0 < t_fail < s.horizon
+    assert np.all(np.isnan(r.outputs["x_p"][r.time > t_fail + 0.01]))
+    m = metrics(r, s)
+    assert all(math.isnan(v) for k, v in m.items() if k in ("final_error", "residual_swing"))
+
+
+def test_state_bounds_come_from_the_scenario():
+    b = state_bounds(paper_scenario())
+    assert b.gamma_max == pytest.approx(math.pi / 2) and b.l_min == 0.0
+    assert b.xi_max == pytest.approx(10 * (0.6 + 0.7))
+
+
+@pytest.mark.parametrize("engine", ["fast", "blocks"])
+def test_bare_array_gain_is_refused(engine, monkeypatch):
+    monkeypatch.setattr(scenario_module.Scenario, "designs", lambda self: (_ for _ in ()).throw(AssertionError))
+    with pytest.raises(TypeError, match="bare array is ambiguous") as info:
+        simulate(method="conventional", engine=engine, hinf=np.array([[1.0, 2.0, 3.0, 4.0, 5.0]]))
+    assert GAIN_CONVENTION in str(info.value)
+
+
+def test_servo_gain_runs_like_its_design():
+    s = paper_scenario(horizon=1.0, n_points=101)
+    h = s.designs()[0]
+    a = simulate(s, method="conventional", engine="blocks", hinf=ServoGain(h.K))
+    b = simulate(s, method="conventional", engine="blocks")
+    np.testing.assert_array_equal(a.states, b.states)
