@@ -140,6 +140,8 @@ class BlockParams:
         if not params:
             return self.default_settings
         items = self._own_items(params)
+        if not items:
+            return self.default_settings
         last = self._last_items
         if last is not None and len(items) == len(last) and all(
                 a[0] == b[0] and a[1] is b[1] for a, b in zip(items, last, strict=True)):

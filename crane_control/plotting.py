@@ -1,18 +1,38 @@
 """The paper's figures (Figs. 2-4) from closed-loop responses.
 
-Each function returns a ``control.ControlPlot`` (``.lines``, ``.axes``,
-``.figure``, ``.legend``), like python-control's own plotting functions.
-Line styles follow the paper: dotted reference, dashed conventional, solid
-proposed.
+As in python-control, computing and plotting are split: the simulation
+(:func:`~crane_control.simulate`) returns the data, a
+:class:`~crane_control.CraneResponse`; :func:`figure_data` picks the traces
+of a figure from responses (plain arrays, usable without matplotlib); and
+:func:`plot_figure` draws them, returning a ``control.ControlPlot``
+(``.lines``, ``.axes``, ``.figure``, ``.legend``) like python-control's own
+plotting functions.  :func:`plot_rope_length`, :func:`plot_load_position`
+and :func:`plot_swing_angle` do both.  Line styles follow the paper: dotted
+reference, dashed conventional, solid proposed; keyword arguments reach
+matplotlib's ``Axes.plot`` and override them.
 """
 
 from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
 
 import control as ct
 import matplotlib.pyplot as plt
 import numpy as np
 
-__all__ = ["plot_rope_length", "plot_load_position", "plot_swing_angle", "STYLES"]
+__all__ = [
+    "FigureData",
+    "Trace",
+    "figure_data",
+    "plot_figure",
+    "plot_rope_length",
+    "plot_load_position",
+    "plot_swing_angle",
+    "FIGURES",
+    "STYLES",
+]
 
 STYLES = {
     "reference": {"linestyle": ":", "color": "k", "label": "reference"},
@@ -20,52 +40,200 @@ STYLES = {
     "proposed": {"linestyle": "-", "color": "tab:red", "label": "proposed"},
 }
 
+#: The paper's figures: (output signal, reference signal or None, y label, title).
+FIGURES = {
+    "rope_length": ("l", None, "rope length l [m]", "Fig. 2  Rope length"),
+    "load_position": ("x_p", "r", "load position x_p [m]", "Fig. 3  Load position"),
+    "swing_angle": ("gamma", None, "swing angle γ [rad]", "Fig. 4  Swing angle"),
+}
 
-def _signal(resp, name: str) -> np.ndarray:
+
+@dataclass(frozen=True)
+class Trace:
+    """One line of a figure: its name (a key of :data:`STYLES` or free text), times and values."""
+
+    name: str
+    time: np.ndarray
+    values: np.ndarray
+
+
+@dataclass(frozen=True)
+class FigureData:
+    """The traces of one figure, ready to plot (see :func:`plot_figure`).
+
+    Attributes
+    ----------
+    traces : tuple of Trace
+        The reference first (when the figure has one), then one per response.
+    ylabel, title : str
+        Axis label and title.
+    """
+
+    traces: tuple[Trace, ...]
+    ylabel: str
+    title: str
+
+
+def _signal(resp: Any, name: str) -> np.ndarray:
     labels = list(resp.output_labels)
     if name not in labels:
         raise KeyError(f"the response has no output {name!r}; it has {labels}")
-    return np.asarray(resp.outputs[labels.index(name)])
+    return np.asarray(resp.outputs[labels.index(name)], dtype=float)
 
 
-def _plot(responses: dict, signal: str, ylabel: str, title: str, reference: str | None = None, ax=None,
-          scale: float = 1.0) -> ct.ControlPlot:
+def figure_data(figure: str, conventional: Any = None, proposed: Any = None, *,
+                responses: Mapping[str, Any] | None = None, degrees: bool = False) -> FigureData:
+    """The traces of one of the paper's figures, from simulation responses.
+
+    Parameters
+    ----------
+    figure : {"rope_length", "load_position", "swing_angle"}
+        Fig. 2, 3 or 4 (:data:`FIGURES`).
+    conventional, proposed : TimeResponseData, optional
+        Responses of the two methods (either may be omitted).
+    responses : mapping of str to TimeResponseData, optional
+        Further responses by label (e.g. ``{"scheduled": resp}``).
+    degrees : bool
+        Swing angle in degrees (Fig. 4 only).
+
+    Returns
+    -------
+    FigureData
+
+    Raises
+    ------
+    ValueError
+        For an unknown figure, or when no response is given.
+    KeyError
+        When a response lacks the figure's signal.
+    """
+    if figure not in FIGURES:
+        raise ValueError(f"unknown figure {figure!r}; valid: {list(FIGURES)}")
+    signal, reference, ylabel, title = FIGURES[figure]
+    given = {"conventional": conventional, "proposed": proposed, **dict(responses or {})}
+    given = {k: v for k, v in given.items() if v is not None}
+    if not given:
+        raise ValueError(f"figure_data({figure!r}) needs at least one response (conventional=, proposed= or "
+                         "responses=)")
+    scale = 180.0 / np.pi if degrees and figure == "swing_angle" else 1.0
+    if scale != 1.0:
+        ylabel = "swing angle γ [deg]"
+    traces = []
+    if reference is not None:
+        first = next(iter(given.values()))
+        traces.append(Trace("reference", np.asarray(first.time, dtype=float), _signal(first, reference) * scale))
+    for name, resp in given.items():
+        traces.append(Trace(name, np.asarray(resp.time, dtype=float), _signal(resp, signal) * scale))
+    return FigureData(tuple(traces), ylabel, title)
+
+
+def plot_figure(data: FigureData, ax: Any = None, *, title: str | None = None, legend_loc: str = "best",
+                **kwargs: Any) -> ct.ControlPlot:
+    """Draw a :class:`FigureData`.
+
+    Parameters
+    ----------
+    data : FigureData
+        From :func:`figure_data`.
+    ax : matplotlib.axes.Axes, optional
+        Axes to draw into (a new figure when None).
+    title : str, optional
+        Title instead of the paper's.
+    legend_loc : str
+        Legend location (matplotlib's ``loc``).
+    **kwargs
+        Passed to every ``Axes.plot`` call, over the paper's styles
+        (:data:`STYLES`), e.g. ``linewidth=2``.
+
+    Returns
+    -------
+    control.ControlPlot
+        ``lines`` (a 1x1 array holding the list of lines), ``axes`` (1x1),
+        ``figure`` and ``legend``.
+    """
     if ax is None:
         fig, ax = plt.subplots(figsize=(6.4, 3.6))
     else:
         fig = ax.figure
     lines = []
-    if reference is not None:
-        first = next(iter(responses.values()))
-        lines += ax.plot(first.time, _signal(first, reference) * scale, **STYLES["reference"])
-    for method, resp in responses.items():
-        if resp is None:
-            continue
-        style = STYLES.get(method, {"label": method})
-        lines += ax.plot(resp.time, _signal(resp, signal) * scale, **style)
+    for trace in data.traces:
+        style = dict(STYLES.get(trace.name, {"label": trace.name}))
+        style.update(kwargs)
+        lines += ax.plot(trace.time, trace.values, **style)
     ax.set_xlabel("time t [s]")
-    ax.set_ylabel(ylabel)
-    ax.set_title(title)
+    ax.set_ylabel(data.ylabel)
+    ax.set_title(data.title if title is None else title)
     ax.grid(True, alpha=0.3)
-    legend = ax.legend(loc="best")
+    legend = ax.legend(loc=legend_loc)
     fig.tight_layout()
-    return ct.ControlPlot(np.array([lines], dtype=object), axes=np.array([[ax]]), figure=fig, legend=legend)
+    line_array = np.empty((1, 1), dtype=object)
+    line_array[0, 0] = lines
+    return ct.ControlPlot(line_array, axes=np.array([[ax]]), figure=fig, legend=legend)
 
 
-def plot_rope_length(conventional=None, proposed=None, ax=None) -> ct.ControlPlot:
-    """Fig. 2: rope length ``l`` (dashed conventional, solid proposed)."""
-    return _plot({"conventional": conventional, "proposed": proposed}, "l", "rope length l [m]",
-                 "Fig. 2  Rope length", ax=ax)
+def plot_rope_length(conventional: Any = None, proposed: Any = None, ax: Any = None, **kwargs: Any) -> ct.ControlPlot:
+    """Fig. 2: rope length ``l`` (dashed conventional, solid proposed).
+
+    Parameters
+    ----------
+    conventional, proposed : TimeResponseData, optional
+        Responses to draw (at least one).
+    ax : matplotlib.axes.Axes, optional
+        Axes to draw into.
+    **kwargs
+        ``responses=``, ``title=``, ``legend_loc=`` or matplotlib line
+        properties (see :func:`plot_figure`).
+
+    Returns
+    -------
+    control.ControlPlot
+    """
+    responses = kwargs.pop("responses", None)
+    return plot_figure(figure_data("rope_length", conventional, proposed, responses=responses), ax, **kwargs)
 
 
-def plot_load_position(conventional=None, proposed=None, ax=None) -> ct.ControlPlot:
-    """Fig. 3: load position ``x_p`` with the reference (dotted) of eq. (29)."""
-    return _plot({"conventional": conventional, "proposed": proposed}, "x_p", "load position x_p [m]",
-                 "Fig. 3  Load position", reference="r", ax=ax)
+def plot_load_position(conventional: Any = None, proposed: Any = None, ax: Any = None,
+                       **kwargs: Any) -> ct.ControlPlot:
+    """Fig. 3: load position ``x_p`` with the reference (dotted) of eq. (29).
+
+    Parameters
+    ----------
+    conventional, proposed : TimeResponseData, optional
+        Responses to draw (at least one); the reference is the first one's ``r``.
+    ax : matplotlib.axes.Axes, optional
+        Axes to draw into.
+    **kwargs
+        ``responses=``, ``title=``, ``legend_loc=`` or matplotlib line
+        properties (see :func:`plot_figure`).
+
+    Returns
+    -------
+    control.ControlPlot
+    """
+    responses = kwargs.pop("responses", None)
+    return plot_figure(figure_data("load_position", conventional, proposed, responses=responses), ax, **kwargs)
 
 
-def plot_swing_angle(conventional=None, proposed=None, ax=None, degrees: bool = False) -> ct.ControlPlot:
-    """Fig. 4: swing angle ``gamma`` (dashed conventional, solid proposed)."""
-    return _plot({"conventional": conventional, "proposed": proposed}, "gamma",
-                 "swing angle γ [deg]" if degrees else "swing angle γ [rad]", "Fig. 4  Swing angle",
-                 ax=ax, scale=180 / np.pi if degrees else 1.0)
+def plot_swing_angle(conventional: Any = None, proposed: Any = None, ax: Any = None, degrees: bool = False,
+                     **kwargs: Any) -> ct.ControlPlot:
+    """Fig. 4: swing angle ``gamma`` (dashed conventional, solid proposed).
+
+    Parameters
+    ----------
+    conventional, proposed : TimeResponseData, optional
+        Responses to draw (at least one).
+    ax : matplotlib.axes.Axes, optional
+        Axes to draw into.
+    degrees : bool
+        Plot in degrees instead of radians.
+    **kwargs
+        ``responses=``, ``title=``, ``legend_loc=`` or matplotlib line
+        properties (see :func:`plot_figure`).
+
+    Returns
+    -------
+    control.ControlPlot
+    """
+    responses = kwargs.pop("responses", None)
+    return plot_figure(figure_data("swing_angle", conventional, proposed, responses=responses, degrees=degrees),
+                       ax, **kwargs)

@@ -10,7 +10,7 @@ from crane_control.parameters import CraneParameters
 
 @pytest.fixture
 def params():
-    """The default crane (DESIGN.md section 5)."""
+    """The default crane (the Table 1 defaults of CraneParameters)."""
     return CraneParameters()
 
 
@@ -27,7 +27,7 @@ def holding_current(p):
 
 @functools.cache
 def derive_lagrange():
-    """Equations of motion derived from the Lagrangian with sympy (DESIGN.md section 1).
+    """Equations of motion derived from the Lagrangian with sympy (see docs/errata.md).
 
     Independent of the package: it starts from the raw Table 1 fields. Returns a
     namespace with the symbols, the Euler-Lagrange left-hand sides ``EL`` (so that

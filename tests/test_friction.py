@@ -194,3 +194,16 @@ def test_parse_mode():
     for bad in ("slip", "STICK", 3, -2, 1.5, True, False, [0], object()):
         with pytest.raises(ValueError, match="unknown friction mode"):
             parse_mode(bad)
+
+
+def test_mode_trace_follows_the_friction_law():
+    """Slip along a non-zero velocity; at rest (or inside the band) stick iff |F_total| <= f_s."""
+    from crane_control.friction import mode_trace
+
+    f_s = 2.3
+    v = np.array([0.1, -0.1, 0.0, 0.0, 0.0, 5e-5, -5e-5, 5e-5])
+    F = np.array([9.0, -9.0, 1.0, 3.0, -3.0, 1.0, 1.0, -2.4])
+    np.testing.assert_array_equal(mode_trace(f_s, v, F), [1, -1, 0, 1, -1, 1, -1, 1])
+    np.testing.assert_array_equal(mode_trace(f_s, v, F, band=1e-4), [1, -1, 0, 1, -1, 0, 0, -1])
+    with pytest.raises(ValueError, match="same length"):
+        mode_trace(f_s, v, F[:3])

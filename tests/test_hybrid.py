@@ -10,7 +10,7 @@ import pytest
 from conftest import holding_current
 
 from crane_control import equations as eq
-from crane_control.hybrid import hybrid_spec, simulate_hybrid
+from crane_control.hybrid import StateBounds, hybrid_spec, simulate_hybrid
 from crane_control.plant import jib_crane
 from crane_control.response import MODE_LABELS, CraneResponse
 
@@ -420,3 +420,60 @@ def test_too_many_switches(params):
     t_fail = resp.switch_times[-1]
     assert np.all(np.isfinite(resp.states[:, resp.time < t_fail]))
     assert np.all(np.isnan(resp.states[:, resp.time > t_fail]))
+
+
+# --- physical bounds: a failed run says where and why -----------------------------------------
+
+
+def test_leaving_the_trolley_bound_ends_the_run(params):
+    u = [3.0 * params.f_s / params.k_tj, holding_current(params)]
+    T = np.linspace(0.0, 5.0, 501)
+    resp = simulate_hybrid(jib_crane(params, "exact"), T, u, REST, bounds=StateBounds(xi_max=0.5))
+    assert not resp.success
+    m = re.search(r"run stopped at t = ([0-9.]+) s: the trolley reached \|xi\| = 0.5 m", resp.message)
+    assert m, resp.message
+    t_fail = float(m.group(1))
+    before = resp.time <= t_fail
+    assert np.all(np.abs(resp.states[0, before]) <= 0.5 + 1e-9)
+    assert np.all(np.isnan(resp.states[:, ~before])) and np.all(np.isnan(resp.friction_mode[~before]))
+    # the same run without the bound passes the point where it stopped, on the same trajectory
+    free = simulate_hybrid(jib_crane(params, "exact"), T, u, REST)
+    assert free.success and free.states[0, -1] > 0.5
+    np.testing.assert_allclose(resp.states[:, before], free.states[:, before], rtol=0, atol=1e-12)
+
+
+def test_rope_bound_ends_the_run(params):
+    u = [0.0, 2.0 * holding_current(params)]  # the hoist pulls the load up: l decreases
+    resp = simulate_hybrid(jib_crane(params, "exact"), np.linspace(0.0, 3.0, 301), u, REST,
+                           bounds=StateBounds(l_min=0.3))
+    assert not resp.success and "the rope length fell to l = 0.3 m (bound l_min)" in resp.message
+    assert np.nanmin(resp.states[2]) >= 0.3 - 1e-9
+
+
+def test_state_bounds_validation_and_initial_state_outside():
+    with pytest.raises(ValueError, match=r"gamma_max = 2.0 rad must lie in \(0, pi/2\]"):
+        StateBounds(gamma_max=2.0)
+    with pytest.raises(ValueError, match="l_min"):
+        StateBounds(l_min=-1.0)
+    with pytest.raises(ValueError, match="xi_max"):
+        StateBounds(xi_max=0.0)
+    with pytest.raises(ValueError, match="initial_state is outside the physical bounds"):
+        simulate_hybrid(jib_crane(), [0.0, 1.0], None, REST, bounds=StateBounds(l_min=0.6))
+
+
+def test_physical_parameters_at_simulation_time_are_a_crane_built_with_them(params):
+    amp = 1.5 * 3.0 / params.k_tj
+    I_h = holding_current(params.replace(m_p=1.0))
+    T = np.linspace(0.0, 3.0, 301)
+
+    def u(t):
+        return [amp * math.sin(math.pi * t), I_h]
+
+    given = {"crane_m_p": 1.0, "crane_f_s": 3.0, "crane_f_c": 2.5}
+    a = simulate_hybrid(jib_crane(params, "exact"), T, u, REST, params=given)
+    b = simulate_hybrid(jib_crane(params.replace(m_p=1.0, f_s=3.0, f_c=2.5), "exact"), T, u, REST)
+    assert a.switch_times.size > 2 and a.success and b.success
+    np.testing.assert_allclose(a.states, b.states, rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(a.friction_mode, b.friction_mode)
+    np.testing.assert_allclose(a.switch_times, b.switch_times, rtol=0, atol=1e-9)
+    assert a.params == given
