@@ -15,6 +15,8 @@ from typing import Any
 
 import numpy as np
 
+from .equations import pack_parameters
+
 __all__ = ["CraneParameters"]
 
 
@@ -216,6 +218,4 @@ class CraneParameters:
 
     def packed(self) -> np.ndarray:
         """The float64 vector the compiled equations read (see ``equations``)."""
-        from .equations import pack_parameters
-
         return pack_parameters(self)
