@@ -17,10 +17,12 @@ hoist          l, l_dot, l_ref, l_ref_dot, l_ref_ddot  I_h
 ref            (time)                                  r, l_ref, l_ref_dot, l_ref_ddot
 =============  ======================================  =======================
 
-Each block reads the block parameters with its own prefix from the one
-``params`` dict python-control hands to every block of an interconnection,
-refuses an unknown key with its own prefix and ignores the others (see
-``docs/blocks.md``).
+Each block reads the block parameters with its own prefix (``servo_``,
+``hinf_``, ``refmodel_``, ``mrac_``, ``hoist_``, ``ref_``; the crane reads
+``crane_``) from the one ``params`` dict python-control hands to every block
+of an interconnection, declares them with their defaults in ``sys.params``,
+raises ``KeyError`` for an unknown key with its own prefix (naming the valid
+ones) and ignores the keys of other blocks, a user's blocks included.
 """
 
 from __future__ import annotations

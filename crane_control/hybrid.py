@@ -28,7 +28,7 @@ when its state becomes non-finite, when the crane block refuses its state
 ``|gamma| < gamma_max`` (default pi/2: the load below the jib, where the
 model's pendulum is meaningful), the rope longer than ``l_min`` (default
 0 m) and the trolley inside ``|xi| < xi_max`` (default unbounded;
-:func:`~crane_control.simulate` sets it from the scenario).  Misuse (a bad
+:meth:`StateBounds.from_scenario` sets it from the scenario).  Misuse (a bad
 system, bad arguments) raises; :class:`HybridSimulationError` is kept for an
 internal inconsistency of the simulator.
 """
@@ -39,6 +39,7 @@ import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import control as ct
 import numpy as np
@@ -50,7 +51,11 @@ from .equations import MODE_SLIP_NEG, MODE_SLIP_POS, MODE_STICK
 from .friction import parse_mode
 from .response import CraneResponse
 
-__all__ = ["simulate_hybrid", "HybridSpec", "hybrid_spec", "HybridSimulationError", "StateBounds"]
+__all__ = ["simulate_hybrid", "HybridSpec", "hybrid_spec", "HybridSimulationError", "StateBounds", "XI_BOUND_FACTOR"]
+
+#: The trolley bound of a scenario's run is this many times the target distance
+#: plus the longest rope (:meth:`StateBounds.from_scenario`).
+XI_BOUND_FACTOR = 10.0
 
 
 class HybridSimulationError(RuntimeError):
@@ -76,13 +81,26 @@ class StateBounds:
         Smallest rope length [m] (default 0: the model needs ``l > 0``).
     xi_max : float
         Largest trolley position magnitude [m] (default inf).
-        :func:`~crane_control.simulate` uses ten times the sum of the
-        target distance and the longest rope of the scenario.
+        :meth:`from_scenario` uses :data:`XI_BOUND_FACTOR` times the sum of
+        the target distance and the longest rope of the scenario.
     """
 
     gamma_max: float = math.pi / 2
     l_min: float = 0.0
     xi_max: float = math.inf
+
+    @classmethod
+    def from_scenario(cls, scenario: Any) -> StateBounds:
+        """The bounds of a scenario's run: ``|gamma| < pi/2``, ``l > 0``, ``|xi| < xi_max``.
+
+        ``xi_max = XI_BOUND_FACTOR (|r| + l_max)``, with ``r`` the target
+        (``scenario.r_final``) and ``l_max`` the larger of the design
+        polytope's and the rope profile's longest rope: a trolley ten
+        transfer distances away has diverged.  Every simulator of a scenario
+        (block path and fused kernel) uses these bounds.
+        """
+        reach = abs(float(scenario.r_final)) + max(float(scenario.l_range[1]), float(scenario.rope.bounds[1]))
+        return cls(xi_max=XI_BOUND_FACTOR * reach)
 
     def __post_init__(self) -> None:
         if not (0.0 < self.gamma_max <= math.pi / 2):
@@ -428,11 +446,9 @@ def simulate_hybrid(
         return evs
 
     limits = bound_events() if ig >= 0 else []
-    for x_start in (x0,):
-        if ig >= 0 and (abs(x_start[ig]) >= bounds.gamma_max or x_start[il] <= bounds.l_min
-                        or abs(x_start[ixi]) >= bounds.xi_max):
-            raise ValueError(f"initial_state is outside the physical bounds {bounds}: xi = {x_start[ixi]!r}, "
-                             f"gamma = {x_start[ig]!r}, l = {x_start[il]!r}")
+    if ig >= 0 and (abs(x0[ig]) >= bounds.gamma_max or x0[il] <= bounds.l_min or abs(x0[ixi]) >= bounds.xi_max):
+        raise ValueError(f"initial_state is outside the physical bounds {bounds}: xi = {x0[ixi]!r}, "
+                         f"gamma = {x0[ig]!r}, l = {x0[il]!r}")
 
     nout, nx, nu = sys.noutputs, sys.nstates, sys.ninputs
     Y = np.full((nout, T.size), np.nan)

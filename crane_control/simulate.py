@@ -38,14 +38,10 @@ from .plant import jib_crane
 from .response import CraneResponse
 from .scenario import PolytopeExitWarning, Scenario, paper_scenario
 
-__all__ = ["simulate", "closed_loop", "initial_state", "state_bounds", "ENGINES", "XI_BOUND_FACTOR"]
+__all__ = ["simulate", "closed_loop", "initial_state", "ENGINES"]
 
 #: Simulation engines of :func:`simulate`.
 ENGINES = ("fast", "blocks")
-
-#: The trolley bound of a scenario's run is this many times the target
-#: distance plus the longest rope (see :func:`state_bounds`).
-XI_BOUND_FACTOR = 10.0
 
 _EXIT_POLICIES = ("warn", "raise", "ignore")
 
@@ -165,17 +161,6 @@ def initial_state(sys: ct.InterconnectedSystem, scenario: Scenario) -> np.ndarra
     return x0
 
 
-def state_bounds(scenario: Scenario) -> StateBounds:
-    """The physical bounds of a scenario's run (see :class:`~crane_control.hybrid.StateBounds`).
-
-    ``|gamma| < pi/2``, ``l > 0`` and ``|xi| < XI_BOUND_FACTOR (|r| + l_max)``
-    with ``r`` the target and ``l_max`` the largest rope length of the
-    design polytope: a trolley ten transfer distances away has diverged.
-    """
-    reach = abs(scenario.r_final) + max(scenario.l_range[1], scenario.rope.bounds[1])
-    return StateBounds(xi_max=XI_BOUND_FACTOR * reach)
-
-
 def simulate(
     scenario: Scenario | None = None,
     method: str = "proposed",
@@ -236,7 +221,7 @@ def simulate(
         ``scenario``, ``method``, ``engine``, ``friction``, ``hinf``,
         ``mrac``, ``switch_times``, ``switch_modes``, ``nfev``,
         ``wall_time``, ``l_bounds``.  A run that diverges (non-finite state,
-        state outside :func:`state_bounds`) has ``success=False`` and a
+        state outside ``StateBounds.from_scenario(scenario)``) has ``success=False`` and a
         ``message`` saying when and why.
 
     Raises
@@ -282,7 +267,7 @@ def simulate(
     start = time.perf_counter()
     if friction == "exact":
         resp = simulate_hybrid(sys, T, None, x0, params=params, method=solver_method, rtol=rtol, atol=atol,
-                               max_step=max_step, bounds=state_bounds(scenario))
+                               max_step=max_step, bounds=StateBounds.from_scenario(scenario))
     else:
         resp = _regularised_response(sys, scenario, friction, T, x0, params, solver_method, rtol, atol, max_step)
     resp.wall_time = time.perf_counter() - start
@@ -319,7 +304,7 @@ def _regularised_response(sys, scenario, friction, T, x0, params, solver_method,
     f_s = float((params or {}).get("crane_f_s", scenario.params.f_s))
     band = scenario.v_band if friction == "karnopp" else 0.0
     success, message = bool(base.success), str(base.message or "")
-    bounds = state_bounds(scenario)
+    bounds = StateBounds.from_scenario(scenario)
     out = {s: Y[sys.find_output(s)] for s in ("xi", "gamma", "l")}
     bad = (~np.all(np.isfinite(Y), axis=0) | (np.abs(out["gamma"]) >= bounds.gamma_max)
            | (out["l"] <= bounds.l_min) | (np.abs(out["xi"]) >= bounds.xi_max))

@@ -138,6 +138,7 @@ def test_smooth_width_parameter(params):
 
 @pytest.mark.parametrize("l", [0.0, -0.1, math.nan, -math.inf])
 @pytest.mark.parametrize("friction", ["exact", "none"])
+@pytest.mark.filterwarnings("ignore::crane_control.friction.ExactFrictionWarning")
 def test_non_positive_rope_length_rejected(params, l, friction):
     sys = jib_crane(params, friction=friction, name="jc")
     x = X_REST.copy()

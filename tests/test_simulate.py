@@ -21,8 +21,9 @@ from crane_control import (
     simulate,
 )
 from crane_control.gains import GAIN_CONVENTION
+from crane_control.hybrid import StateBounds
 from crane_control.references import RopeProfile
-from crane_control.simulate import initial_state, state_bounds
+from crane_control.simulate import initial_state
 
 
 def _sig(resp, name):
@@ -215,7 +216,7 @@ def test_destabilising_gain_ends_with_success_false(friction):
 
 
 def test_state_bounds_come_from_the_scenario():
-    b = state_bounds(paper_scenario())
+    b = StateBounds.from_scenario(paper_scenario())
     assert b.gamma_max == pytest.approx(math.pi / 2) and b.l_min == 0.0
     assert b.xi_max == pytest.approx(10 * (0.6 + 0.7))
 
