@@ -212,8 +212,8 @@ def hoist_servo(
     control.NonlinearIOSystem
         No states; inputs ``l``, ``l_dot``, ``l_ref``, ``l_ref_dot``,
         ``l_ref_ddot``; output ``I_h`` [A].  Sign of ``I_h``: a positive
-        current pays rope out (it accelerates ``l`` upwards, row 3 of the
-        equations); holding the load at rest needs
+        current pays rope out (it adds ``k_tl I_h / m_l`` to ``l''``, row 3
+        of the equations, lowering the load); holding the load at rest needs
         ``I_h = -m_p g / k_tl < 0``.  Block parameters ``hoist_omega`` and
         ``hoist_zeta`` (finite, > 0), declared in ``sys.params``.
 

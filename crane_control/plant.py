@@ -90,7 +90,9 @@ def jib_crane(
     -------
     control.NonlinearIOSystem
         States ``xi, gamma, l, xi_dot, gamma_dot, l_dot``; inputs ``I_t``
-        (trolley current [A]) and ``I_h`` (hoist current [A]); outputs the
+        (trolley current [A], positive pushes the trolley towards positive
+        ``xi``) and ``I_h`` (hoist current [A], positive pays rope out:
+        holding the load needs ``I_h = -m_p g / k_tl``); outputs the
         states, ``x_p = xi - l sin(gamma)``, the friction ``F_n`` and
         ``F_total``, the force the joint must carry to hold the trolley.
 

@@ -19,6 +19,7 @@ from typing import Any
 import control as ct
 import numpy as np
 
+from ._params import check_system_params
 from .blocks import (
     METHODS,
     adaptive_law,
@@ -263,6 +264,7 @@ def simulate(
         return resp
 
     sys = closed_loop(scenario, method=method, friction=friction, hinf=hinf, mrac=mrac)
+    check_system_params(sys, params)
     x0 = initial_state(sys, scenario)
     start = time.perf_counter()
     if friction == "exact":

@@ -235,3 +235,16 @@ def test_servo_gain_runs_like_its_design():
     a = simulate(s, method="conventional", engine="blocks", hinf=ServoGain(h.K))
     b = simulate(s, method="conventional", engine="blocks")
     np.testing.assert_array_equal(a.states, b.states)
+
+
+@pytest.mark.parametrize("friction", ["exact", "smooth"])
+def test_misspelt_block_parameters_are_refused(friction):
+    s = paper_scenario(horizon=0.2, n_points=21, friction=friction)
+    with pytest.raises(KeyError, match=r"unknown parameter 'crane_mp'; this block accepts"):
+        simulate(s, method="conventional", engine="blocks", params={"crane_mp": 1.0})
+    with pytest.raises(KeyError, match=r"unknown parameter 'hoist_omga'"):
+        simulate(s, method="conventional", engine="blocks", params={"hoist_omga": 1.0})
+    with pytest.raises(KeyError, match=r"unknown parameter 'omega'; no block declares it"):
+        simulate(s, method="conventional", engine="blocks", params={"omega": 1.0})
+    with pytest.raises(ValueError, match=r"params \(block parameters\) apply to engine='blocks'"):
+        simulate(s, method="conventional", params={"crane_m_p": 1.0})
