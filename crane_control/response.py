@@ -28,9 +28,13 @@ class CraneResponse(ct.TimeResponseData):
         Signal names.
     friction_mode : array_like, optional
         Friction mode at each output time: 0 stick, +1 slip+, -1 slip-
-        (:data:`MODE_LABELS`).  For a regularised friction law it is the sign
-        of the trolley velocity (0 inside a Karnopp band); NaN where the
-        simulated system has no exact-friction crane.
+        (:data:`MODE_LABELS`), as an attribute, not an output row.  For a
+        regularised friction law it is decided from the velocity by
+        :func:`~crane_control.friction.mode_trace` (slip along a non-zero
+        velocity; at rest, or inside a Karnopp band, stick while
+        ``|F_total| <= f_s``); NaN where the simulator has no mode (a
+        non-exact crane in :func:`~crane_control.simulate_hybrid`, or the
+        time points after a failure).
     switch_times, switch_modes : array_like, optional
         Times of the friction mode switches and the mode entered at each.
     nfev, nsteps : int, optional
