@@ -70,7 +70,7 @@ from .mrac import (
 from .mrac import check_certificate as check_mrac_certificate
 from .parameters import CraneParameters
 from .plant import jib_crane
-from .plotting import plot_load_position, plot_rope_length, plot_swing_angle
+from .plotting import figure_data, plot_figure, plot_load_position, plot_rope_length, plot_swing_angle
 from .references import PositionReference, RopeProfile
 from .response import CraneResponse
 from .scenario import PolytopeExitWarning, Scenario, paper_scenario
@@ -99,7 +99,7 @@ __all__ = [
     "PositionReference", "RopeProfile", "Scenario", "paper_scenario",
     "PolytopeExitWarning", "simulate", "simulate_hybrid", "HybridSimulationError",
     "metrics", "METRIC_NAMES",
-    "plot_rope_length", "plot_load_position", "plot_swing_angle",
+    "plot_rope_length", "plot_load_position", "plot_swing_angle", "figure_data", "plot_figure",
     # robustness campaigns
     "UncertaintyRanges", "latin_hypercube", "sample_scenario", "run_campaign", "paired_table",
     "paired_statistics", "plot_distributions", "plot_paired", "plot_worst_cases",
