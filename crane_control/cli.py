@@ -3,17 +3,28 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import dataclasses
 import json
 import math
+import signal
 import sys
+import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
+import matplotlib
+import matplotlib.pyplot as plt
 import numpy as np
+
+from .campaign import CONNECT_TIMEOUT, CampaignInterrupted, campaign_report
+from .metrics import METRIC_NAMES, METRIC_UNITS, metrics
+from .plotting import plot_load_position, plot_rope_length, plot_swing_angle
+from .scenario import paper_scenario
+from .simulate import simulate
 
 __all__ = ["main", "reproduce"]
 
@@ -46,36 +57,58 @@ def _fmt(v: float) -> str:
     return f"{v:.4g}"
 
 
-def reproduce(out: str | Path, *, polytope: str = "affine", quiet: bool = False) -> dict[str, dict[str, float]]:
+#: A step of ``reproduce`` running longer than this [s] gets a progress line on stderr.
+PROGRESS_AFTER = 1.0
+
+
+@contextlib.contextmanager
+def _progress(what: str, quiet: bool, after: float = PROGRESS_AFTER) -> Iterator[None]:
+    """Print ``what ...`` on stderr once the step has run ``after`` seconds, and its time when it ends."""
+    started = time.perf_counter()
+    shown = threading.Event()
+
+    def announce() -> None:
+        shown.set()
+        print(f"crane-control reproduce: {what} ...", file=sys.stderr, flush=True)
+
+    timer = threading.Timer(after, announce)
+    timer.daemon = True
+    if not quiet:
+        timer.start()
+    try:
+        yield
+    finally:
+        timer.cancel()
+        if shown.is_set():
+            print(f"crane-control reproduce: {what} done in {time.perf_counter() - started:.1f} s",
+                  file=sys.stderr, flush=True)
+
+
+def reproduce(out: str | Path, *, polytope: str = "affine", quiet: bool = False,
+              engine: str = "fast") -> dict[str, dict[str, float]]:
     """Reproduce the paper's section 4: designs, both simulations, figures and tables.
 
     Writes into ``out``: ``fig2_rope_length.png``, ``fig3_load_position.png``,
     ``fig4_swing_angle.png``, ``metrics.csv``, ``metrics.md`` and
-    ``design.json``.  Returns the metrics of both methods.
+    ``design.json``.  Simulates on the fast engine by default.  Every step
+    running longer than :data:`PROGRESS_AFTER` seconds prints a progress
+    line on stderr (unless ``quiet``).  Returns the metrics of both methods.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from .metrics import METRIC_NAMES, METRIC_UNITS, metrics
-    from .plotting import plot_load_position, plot_rope_length, plot_swing_angle
-    from .scenario import paper_scenario
-    from .simulate import simulate
-
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     say = (lambda *a: None) if quiet else print
     scenario = paper_scenario(polytope=polytope)
     t0 = time.perf_counter()
-    hinf, mrac = scenario.designs()
+    with _progress("designing the H∞ controller and the MRAC law", quiet):
+        hinf, mrac = scenario.designs()
     say(f"designs in {time.perf_counter() - t0:.2f} s")
     say(str(hinf.certificate))
     say(str(mrac.certificate))
     responses = {}
     for method in ("conventional", "proposed"):
         t1 = time.perf_counter()
-        responses[method] = simulate(scenario, method=method)
+        with _progress(f"simulating the {method} method ({engine} engine)", quiet):
+            responses[method] = simulate(scenario, method=method, engine=engine)
         say(f"simulated {method} in {time.perf_counter() - t1:.2f} s "
             f"({len(responses[method].switch_times)} friction switches)")
     conv, prop = responses["conventional"], responses["proposed"]
@@ -84,9 +117,10 @@ def reproduce(out: str | Path, *, polytope: str = "affine", quiet: bool = False)
         "fig3_load_position.png": plot_load_position(conv, prop),
         "fig4_swing_angle.png": plot_swing_angle(conv, prop),
     }
-    for fname, cplt in figs.items():
-        cplt.figure.savefig(out / fname, dpi=130)
-        plt.close(cplt.figure)
+    with _progress("writing the figures", quiet):
+        for fname, cplt in figs.items():
+            cplt.figure.savefig(out / fname, dpi=130)
+            plt.close(cplt.figure)
     table = {m: metrics(r, scenario) for m, r in responses.items()}
     with open(out / "metrics.csv", "w", newline="") as fh:
         w = csv.writer(fh)
@@ -130,6 +164,8 @@ def _build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--out", required=True, help="output folder (created if missing)")
     rep.add_argument("--polytope", choices=("affine", "paper"), default="affine",
                      help="rope-length polytope of the designs (default: affine, a sound proof over l)")
+    rep.add_argument("--engine", choices=("fast", "blocks"), default="fast",
+                     help="simulation engine (default: fast, the fused kernel pinned to the blocks)")
     rep.add_argument("--quiet", action="store_true", help="print nothing but errors")
     _add_campaign_parser(sub)
     return parser
@@ -176,6 +212,8 @@ def _add_campaign_parser(sub) -> None:
     where.add_argument("--workers", type=_positive_int, default=1,
                        help="local worker processes (default 1: in-process)")
     where.add_argument("--scheduler", default=None, help="address of a dask.distributed scheduler")
+    camp.add_argument("--connect-timeout", type=_positive_float, default=CONNECT_TIMEOUT,
+                      help=f"seconds to wait for --scheduler before giving up (default {CONNECT_TIMEOUT:g})")
     camp.add_argument("--resume", action="store_true", help="continue the campaign already in --out")
     camp.add_argument("--chunk-size", type=_positive_int, default=4, help="samples per task and checkpoint")
     camp.add_argument("--design", choices=("nominal", "per_sample"), default="nominal",
@@ -192,24 +230,30 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``crane-control`` console script; returns the exit status."""
     parser = _build_parser()
     args = parser.parse_args(argv)
+    matplotlib.use("Agg")  # a command line writes files; it never opens windows
     if args.command is None:
         parser.print_help(sys.stderr)
         return 2
     try:
         if args.command == "reproduce":
-            reproduce(args.out, polytope=args.polytope, quiet=args.quiet)
+            out = Path(args.out)
+            if out.exists() and not out.is_dir():
+                raise ValueError(f"--out {str(out)!r} is a file; give a folder (created if missing)")
+            reproduce(out, polytope=args.polytope, quiet=args.quiet, engine=args.engine)
             return 0
         if args.command == "campaign":
-            import matplotlib
-
-            matplotlib.use("Agg")
-            from .campaign import campaign_report
-
             campaign_report(args.out, args.n, args.seed, workers=args.workers, scheduler=args.scheduler,
                             resume=args.resume, chunk_size=args.chunk_size, design=args.design,
                             horizon=args.horizon, engine=args.engine, progress=not args.no_progress,
-                            quiet=args.quiet)
+                            quiet=args.quiet, connect_timeout=args.connect_timeout)
             return 0
+    except CampaignInterrupted as exc:
+        print(f"crane-control {args.command}: interrupted by {signal.Signals(exc.signum).name}: {exc.saved} of "
+              f"{exc.total} chunk(s) saved in {args.out}; continue with --resume", file=sys.stderr)
+        return 128 + exc.signum
+    except KeyboardInterrupt:
+        print(f"crane-control {args.command}: interrupted", file=sys.stderr)
+        return 128 + signal.SIGINT
     except Exception as exc:  # the CLI reports every failure as a message and a non-zero status
         print(f"crane-control {args.command}: error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 1

@@ -1,7 +1,8 @@
-"""The scenario metrics (DESIGN.md section 5), defined once.
+"""The scenario metrics, defined once.
 
 Everything that reports a number (CLI, notebooks, campaigns, tests) uses
-:func:`metrics`.
+:func:`metrics`.  Every metric is an error, a cost, a duration or a count:
+lower is better for all of them.
 """
 
 from __future__ import annotations
@@ -9,10 +10,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.integrate import trapezoid
 
 __all__ = ["metrics", "METRIC_NAMES", "METRIC_UNITS", "final_error", "overshoot", "settling_time",
-           "residual_swing", "swing_rms", "peak_current", "effort", "ise", "stuck_fraction", "rope_rms"]
+           "residual_swing", "swing_rms", "peak_current", "effort", "ise", "stuck_fraction", "rope_rms",
+           "switches_after", "current_rms_after", "peak_current_after"]
 
+#: Unit of every metric, in the order of :data:`METRIC_NAMES`.
 METRIC_UNITS = {
     "final_error": "m",
     "overshoot": "m",
@@ -24,12 +28,12 @@ METRIC_UNITS = {
     "ise": "m^2 s",
     "stuck_fraction": "-",
     "rope_rms": "m",
+    "switches_after_settling": "-",
+    "current_rms_after_settling": "A",
+    "peak_current_after_settling": "A",
 }
+#: The metric names, in report order.
 METRIC_NAMES = tuple(METRIC_UNITS)
-
-
-def _trapz(y: np.ndarray, t: np.ndarray) -> float:
-    return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(t)))
 
 
 def _window(t: np.ndarray, last: float) -> np.ndarray:
@@ -77,37 +81,98 @@ def peak_current(I_t) -> float:
 
 
 def effort(t, I_t) -> float:
-    """``int I_t^2 dt`` [A^2 s] (trapezoidal)."""
-    return _trapz(np.asarray(I_t) ** 2, t)
+    """``int I_t^2 dt`` [A^2 s] (trapezoidal rule, :func:`scipy.integrate.trapezoid`)."""
+    return float(trapezoid(np.asarray(I_t) ** 2, t))
 
 
 def ise(t, y_ref, x_p) -> float:
-    """``int (y_ref - x_p)^2 dt`` [m^2 s] (trapezoidal)."""
-    return _trapz((np.asarray(y_ref) - x_p) ** 2, t)
+    """``int (y_ref - x_p)^2 dt`` [m^2 s] (trapezoidal rule, :func:`scipy.integrate.trapezoid`)."""
+    return float(trapezoid((np.asarray(y_ref) - x_p) ** 2, t))
 
 
 def stuck_fraction(t, mode) -> float:
-    """Share of the horizon spent in stick mode (``friction_mode == 0``) [-]."""
+    """Share of the horizon spent in stick mode (``friction_mode == 0``) [-]; NaN without modes."""
     mode = np.asarray(mode, dtype=float)
     if np.all(np.isnan(mode)):
         return math.nan
     stuck = (mode == 0).astype(float)
-    return _trapz(stuck, t) / float(t[-1] - t[0])
+    return float(trapezoid(stuck, t)) / float(t[-1] - t[0])
 
 
 def rope_rms(l, l_ref) -> float:
-    """RMS rope-length tracking error [m]."""
+    """RMS rope-length tracking error ``l - l_ref`` over the horizon [m].
+
+    Notes
+    -----
+    The hoist servo compensates gravity with the load mass it was designed
+    for and closes a PD loop on the rope length, so an off-design load
+    ``m_p`` leaves the steady offset ``l - l_ref = (m_p - m_p,design) g /
+    (m_l,design omega^2)`` (``omega`` the servo's natural frequency).  On the
+    design crane the RMS is well below a micrometre; with a heavier or
+    lighter load it is millimetres, which is what a campaign with
+    ``design="nominal"`` reports.
+    """
     return float(np.sqrt(np.mean((np.asarray(l) - l_ref) ** 2)))
 
 
+def switches_after(switch_times, t_settle: float) -> float:
+    """Number of friction-mode switches strictly after ``t_settle`` [-]; NaN if ``t_settle`` is inf/NaN.
+
+    A settled trolley that keeps switching between stick and slip is
+    *hunting* (the integrator against static friction).
+    """
+    if not math.isfinite(t_settle):
+        return math.nan
+    return float(np.count_nonzero(np.asarray(switch_times, dtype=float) > t_settle))
+
+
+def current_rms_after(t, I_t, t_settle: float) -> float:
+    """RMS of the trolley current ``I_t`` over ``[t_settle, t_end]`` [A]; NaN if it never settles.
+
+    A time-weighted RMS, ``sqrt(int I_t^2 dt / (t_end - t_settle))``
+    (trapezoidal rule); ``|I_t(t_end)|`` when it settles at the last sample.
+    """
+    t = np.asarray(t, dtype=float)
+    if not math.isfinite(t_settle):
+        return math.nan
+    w = t >= t_settle
+    tw, iw = t[w], np.asarray(I_t, dtype=float)[w]
+    if tw.size < 2 or tw[-1] <= tw[0]:
+        return float(np.abs(iw[-1]))
+    return float(np.sqrt(trapezoid(iw**2, tw) / (tw[-1] - tw[0])))
+
+
+def peak_current_after(t, I_t, t_settle: float) -> float:
+    """``max |I_t|`` over ``[t_settle, t_end]`` [A]; NaN if it never settles."""
+    if not math.isfinite(t_settle):
+        return math.nan
+    w = np.asarray(t, dtype=float) >= t_settle
+    return float(np.max(np.abs(np.asarray(I_t, dtype=float)[w])))
+
+
+def _friction_mode(response, t: np.ndarray) -> np.ndarray:
+    """The mode trace: the ``friction_mode`` attribute, else (older results) the output row, else NaN."""
+    mode = getattr(response, "friction_mode", None)
+    if mode is not None:
+        mode = np.asarray(mode, dtype=float)
+        if mode.shape == t.shape:
+            return mode
+    if "friction_mode" in list(response.output_labels):
+        return np.asarray(response.outputs["friction_mode"], dtype=float)
+    return np.full(t.shape, np.nan)
+
+
 def metrics(response, scenario=None) -> dict[str, float]:
-    """All metrics of DESIGN.md section 5 for one closed-loop response.
+    """All scenario metrics for one closed-loop response.
 
     Parameters
     ----------
-    response : control.TimeResponseData
-        From :func:`~crane_control.simulate` (needs outputs ``x_p``,
-        ``gamma``, ``I_t``, ``r``, ``l``, ``l_ref`` and ``friction_mode``).
+    response : CraneResponse or control.TimeResponseData
+        From :func:`~crane_control.simulate`; needs the outputs ``x_p``,
+        ``gamma``, ``I_t``, ``r``, ``l`` and ``l_ref``.  The friction mode is
+        read from ``response.friction_mode`` (or, for older results, an
+        output row of that name; NaN when neither exists), the switch times
+        from ``response.switch_times`` (no switches when absent).
     scenario : Scenario, optional
         Supplies the final target ``r``; by default ``response.scenario``,
         or the last value of the ``r`` output.
@@ -115,40 +180,58 @@ def metrics(response, scenario=None) -> dict[str, float]:
     Returns
     -------
     dict
-        ``final_error`` [m], ``overshoot`` [m], ``settling_time`` [s],
-        ``residual_swing`` [rad], ``swing_rms`` [rad], ``peak_current`` [A],
-        ``effort`` [A^2 s], ``ise`` [m^2 s], ``stuck_fraction`` [-],
-        ``rope_rms`` [m].
+        ``final_error`` [m], ``overshoot`` [m], ``settling_time`` [s]
+        (``inf`` if never), ``residual_swing`` [rad], ``swing_rms`` [rad],
+        ``peak_current`` [A], ``effort`` [A^2 s], ``ise`` [m^2 s],
+        ``stuck_fraction`` [-], ``rope_rms`` [m], and the hunting metrics
+        after ``settling_time``: ``switches_after_settling`` [-] (friction
+        switches), ``current_rms_after_settling`` [A] and
+        ``peak_current_after_settling`` [A] (NaN when it never settles).
+        Every value is NaN when the run failed (``response.success`` is
+        False): a failed run has no performance, and zeros would read as a
+        perfect one.
+
+    Raises
+    ------
+    KeyError
+        When a needed output is missing (naming it and the outputs present).
 
     Notes
     -----
     ``x_p`` is the load position and ``r`` the final target; ``ise`` is
     taken against the time-varying reference ``y_ref`` of eq. (29).
+    Integrals use the trapezoidal rule on the output times.
     """
+    if getattr(response, "success", True) is False:
+        return {name: math.nan for name in METRIC_NAMES}
     labels = list(response.output_labels)
 
-    def sig(name):
+    def sig(name: str) -> np.ndarray:
         if name not in labels:
             raise KeyError(f"the response has no output {name!r}; it has {labels}")
-        return np.asarray(response.outputs[labels.index(name)], dtype=float)
+        return np.asarray(response.outputs[name], dtype=float)
 
     t = np.asarray(response.time, dtype=float)
     scenario = scenario if scenario is not None else getattr(response, "scenario", None)
     y_ref = sig("r")
     r = scenario.r_final if scenario is not None else float(y_ref[-1])
     x_p = sig("x_p")
-    gamma = sig("gamma")
     I_t = sig("I_t")
-    mode = sig("friction_mode") if "friction_mode" in labels else np.full(t.shape, np.nan)
+    t_settle = settling_time(t, x_p, r)
+    switch_times = getattr(response, "switch_times", None)
+    switch_times = np.asarray(switch_times if switch_times is not None else (), dtype=float)
     return {
         "final_error": final_error(t, x_p, r),
         "overshoot": overshoot(x_p, r),
-        "settling_time": settling_time(t, x_p, r),
-        "residual_swing": residual_swing(t, gamma),
-        "swing_rms": swing_rms(t, gamma),
+        "settling_time": t_settle,
+        "residual_swing": residual_swing(t, sig("gamma")),
+        "swing_rms": swing_rms(t, sig("gamma")),
         "peak_current": peak_current(I_t),
         "effort": effort(t, I_t),
         "ise": ise(t, y_ref, x_p),
-        "stuck_fraction": stuck_fraction(t, mode),
+        "stuck_fraction": stuck_fraction(t, _friction_mode(response, t)),
         "rope_rms": rope_rms(sig("l"), sig("l_ref")),
+        "switches_after_settling": switches_after(switch_times, t_settle),
+        "current_rms_after_settling": current_rms_after(t, I_t, t_settle),
+        "peak_current_after_settling": peak_current_after(t, I_t, t_settle),
     }

@@ -2,16 +2,23 @@
 
 from __future__ import annotations
 
-import importlib
 import math
+import os
 import pickle
+import signal
+import subprocess
+import sys
+import time
+import warnings
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import pandas.testing as pd_testing  # noqa: E402
+import pandas.testing as pd_testing
 import pytest
 import scipy.stats
 
+import crane_control
 from crane_control import campaign as cmp
 from crane_control.campaign import (
     FACTOR_COLUMNS,
@@ -21,6 +28,7 @@ from crane_control.campaign import (
     latin_hypercube,
     paired_statistics,
     run_campaign,
+    runner,
     sample_scenario,
 )
 from crane_control.metrics import METRIC_NAMES
@@ -37,8 +45,18 @@ def base():
 
 @pytest.fixture(scope="module")
 def serial(base):
-    """The reference: the serial, in-process campaign."""
-    return run_campaign(N, SEED, scenario=base, chunk_size=CHUNK, workers=1, progress=False)
+    """The reference: the serial, in-process campaign on the fast engine (shared by the module)."""
+    return run_campaign(N, SEED, scenario=base, engine="fast", chunk_size=CHUNK, workers=1, progress=False)
+
+
+@pytest.fixture(scope="module")
+def paper_campaign():
+    """Four samples on the paper's full 10 s horizon: every conventional run stays stuck off target."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)  # the campaign and its statistics raise none
+        table = run_campaign(4, 0, engine="fast", chunk_size=4, progress=False)
+        stats = paired_statistics(table)
+    return table, stats
 
 
 def assert_same(a: pd.DataFrame, b: pd.DataFrame) -> None:
@@ -149,14 +167,14 @@ def test_interrupted_campaign_resumes_to_the_same_table(base, serial, tmp_path):
         run_campaign(N, SEED + 1, scenario=base, chunk_size=CHUNK, out_dir=out, resume=True, progress=False)
 
     calls = []
-    real = cmp.run_samples
+    real = runner.run_samples
 
     def spy(samples, *args):
         calls.append(samples["sample"].tolist())
         return real(samples, *args)
 
     mp = pytest.MonkeyPatch()
-    mp.setattr(cmp, "run_samples", spy)
+    mp.setattr(runner, "run_samples", spy)
     try:
         resumed = run_campaign(N, SEED, scenario=base, chunk_size=CHUNK, out_dir=out, resume=True, progress=False)
     finally:
@@ -165,18 +183,126 @@ def test_interrupted_campaign_resumes_to_the_same_table(base, serial, tmp_path):
     assert_same(resumed, serial)
     # a damaged checkpoint is recomputed, not trusted
     (out / "chunks" / "chunk_000001.pkl").write_bytes(b"garbage")
-    again = run_campaign(N, SEED, scenario=base, chunk_size=CHUNK, out_dir=out, resume=True, progress=False)
+    with pytest.warns(cmp.CheckpointWarning, match="chunk_000001.*recomputing chunk 1"):
+        again = run_campaign(N, SEED, scenario=base, chunk_size=CHUNK, out_dir=out, resume=True, progress=False)
     assert_same(again, serial)
+    assert again.attrs["recomputed_chunks"] == 1 and resumed.attrs["recomputed_chunks"] == 0
     with open(out / "chunks" / "chunk_000001.pkl", "rb") as fh:
-        assert_same(pickle.load(fh), serial.iloc[4:].reset_index(drop=True))
+        assert_same(pickle.load(fh)["table"], serial.iloc[4:].reset_index(drop=True))
+
+
+def test_resume_refuses_a_missing_or_foreign_manifest_and_foreign_chunks(base, tmp_path):
+    """Deleting campaign.json of a seed-3 run, then resuming with seed 4, must not reuse seed-3 chunks."""
+    kw = dict(scenario=base, chunk_size=1, progress=False)
+    out = tmp_path / "seed3"
+    run_campaign(2, 3, out_dir=out, **kw)
+    (out / "campaign.json").unlink()
+    with pytest.raises(ValueError, match="2 chunk.*no manifest campaign.json"):
+        run_campaign(2, 4, out_dir=out, resume=True, **kw)
+    with pytest.raises(ValueError, match="already holds a campaign"):
+        run_campaign(2, 4, out_dir=out, **kw)
+    # a folder of seed 4 (manifest, no chunk yet) with a seed-3 chunk copied in: the chunk is refused
+    other = tmp_path / "seed4"
+    run_campaign(2, 4, out_dir=other, max_chunks=0, **kw)
+    (other / "chunks" / "chunk_000000.pkl").write_bytes((out / "chunks" / "chunk_000000.pkl").read_bytes())
+    with pytest.raises(ValueError, match="chunk_000000.pkl belongs to another campaign"):
+        run_campaign(2, 4, out_dir=other, resume=True, **kw)
+    # an unreadable manifest is named, not a JSONDecodeError traceback
+    (other / "campaign.json").write_text("{not json")
+    with pytest.raises(ValueError, match="manifest .*campaign.json is not readable.*JSONDecodeError"):
+        run_campaign(2, 4, out_dir=other, resume=True, **kw)
+    # every chunk carries the fingerprint of its campaign
+    with open(out / "chunks" / "chunk_000001.pkl", "rb") as fh:
+        record = pickle.load(fh)
+    assert record["chunk"] == 1 and record["samples"] == [1] and len(record["fingerprint"]) == 64
+
+
+def test_out_dir_must_be_a_writable_folder(base, tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    with pytest.raises(ValueError, match="is a file, not a folder"):
+        run_campaign(1, 0, scenario=base, out_dir=blocker, progress=False)
+    with pytest.raises(ValueError, match="cannot create the folder"):
+        run_campaign(1, 0, scenario=base, out_dir=blocker / "sub", progress=False)
+
+
+def test_size_is_checked_before_allocating():
+    with pytest.raises(ValueError, match=r"n = 100000000000 samples would need .* GiB"):
+        run_campaign(100_000_000_000, 0, progress=False)
+    with pytest.raises(ValueError, match="GiB"):
+        latin_hypercube(100_000_000_000, 0)
+
+
+def test_unreachable_scheduler_fails_fast_and_writes_nothing(base, tmp_path):
+    out = tmp_path / "never"
+    start = time.monotonic()
+    with pytest.raises(ConnectionError, match="cannot reach the Dask scheduler.*nothing was run or written"):
+        run_campaign(2, 0, scenario=base, scheduler="tcp://127.0.0.1:9", out_dir=out, connect_timeout=2.0,
+                     progress=False)
+    assert time.monotonic() - start < 30  # bounded by the timeout, not a hang
+    assert not out.exists()
+
+
+def _children(pid: int) -> set[int]:
+    """Every descendant of ``pid`` (from /proc: this test runs on Linux)."""
+    found, todo = set(), [pid]
+    while todo:
+        p = todo.pop()
+        for task in Path(f"/proc/{p}/task").glob("*"):
+            try:
+                kids = {int(k) for k in (task / "children").read_text().split()}
+            except OSError:
+                continue
+            todo.extend(kids - found)
+            found |= kids
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
+def test_killed_campaign_leaves_no_worker_and_consistent_checkpoints(tmp_path, signum):
+    out = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "crane_control.cli", "campaign", "--n", "12", "--workers", "2", "--chunk-size",
+           "1", "--horizon", "2", "--out", str(out), "--no-progress"]
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    workers: set[int] = set()
+    deadline = time.monotonic() + 240
+    while time.monotonic() < deadline and proc.poll() is None:
+        workers |= _children(proc.pid)
+        if len(workers) >= 2 and list((out / "chunks").glob("chunk_*.pkl")):
+            break
+        time.sleep(0.1)
+    assert proc.poll() is None, f"the campaign ended before it could be interrupted: {proc.communicate()}"
+    workers |= _children(proc.pid)
+    proc.send_signal(signum)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode != 0 and "interrupted" in err and "--resume" in err, err
+    time.sleep(0.5)
+    assert not [w for w in workers if _alive(w)], "a worker process outlived the campaign"
+    assert not list(out.rglob("*.tmp*")), "a half-written checkpoint was left behind"
+    saved = sorted(out.glob("chunks/chunk_*.pkl"))
+    assert 1 <= len(saved) < 12
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", cmp.CheckpointWarning)  # every saved chunk is intact
+        table = run_campaign(12, 0, scenario=paper_scenario(horizon=2.0, n_points=401), chunk_size=1,
+                             out_dir=out, resume=True, max_chunks=0, progress=False)
+    assert len(table) == 2 * len(saved) and table.attrs["recomputed_chunks"] == 0
 
 
 # --------------------------------------------------------------------------- failures
 def test_failing_samples_are_recorded(base, monkeypatch):
     samples = latin_hypercube(3, 2)
     samples.loc[1, "l_end"] = 0.05  # leaves the polytope [0.1, 0.7]: the realisation is invalid
-    sim = importlib.import_module("crane_control.simulate")  # the package name `simulate` is the function
-    real = sim.simulate
+    real = runner.simulate
 
     def flaky(scenario, method="proposed", *args, **kwargs):
         if method == "proposed" and scenario.r_final == samples.loc[2, "r_final"]:
@@ -185,7 +311,7 @@ def test_failing_samples_are_recorded(base, monkeypatch):
             raise HybridSimulationError("injected divergence")
         return real(scenario, method, *args, **kwargs)
 
-    monkeypatch.setattr(sim, "simulate", flaky)
+    monkeypatch.setattr(runner, "simulate", flaky)
     table = run_campaign(3, 0, samples=samples, scenario=base.replace(on_polytope_exit="raise"), chunk_size=2,
                          progress=False)
     assert table["status"].tolist() == ["ok", "ok", "error", "error", "ok", "error"]
@@ -199,7 +325,7 @@ def test_failing_samples_are_recorded(base, monkeypatch):
     clean = run_campaign(1, 0, samples=samples.iloc[[0]], scenario=base, progress=False)
     assert_same(table.iloc[:2].reset_index(drop=True), clean)
     stats = paired_statistics(table)
-    assert (stats["n_pairs"] == 1).all() and (stats["n_failed"] == 2).all()
+    assert (stats["n_pairs"] + stats["n_missing"] == 1).all() and (stats["n_failed"] == 2).all()
 
 
 def test_infeasible_per_sample_design_is_recorded(base, monkeypatch):
@@ -240,13 +366,14 @@ def test_paired_statistics_against_direct_computation():
                         {"ise": p, "overshoot": [0.1] * 8, "settling_time": [2.0, math.inf, 3.0] + [2.0] * 5})
     stats = paired_statistics(table, ["ise", "overshoot", "settling_time"], n_boot=500, seed=3).set_index("metric")
     ise = stats.loc["ise"]
-    assert ise["n_pairs"] == 8
+    assert ise["n_pairs"] == 8 and ise["note"] == ""
     assert ise["median_diff"] == pytest.approx(np.median(p - c))
     assert ise["median_conventional"] == pytest.approx(np.median(c))
     assert ise["median_proposed"] == pytest.approx(np.median(p))
     assert ise["win_rate"] == pytest.approx(5 / 8)  # five negative differences: proposed lower
     assert ise["tie_rate"] == pytest.approx(1 / 8)
     assert ise["wilcoxon_p"] == pytest.approx(scipy.stats.wilcoxon(p - c).pvalue)
+    # the percentile bootstrap of the median difference, resampling pairs, written out by hand
     rng = np.random.default_rng(3)
     boot = np.median(d[rng.integers(0, 8, size=(500, 8))], axis=1)
     assert ise["ci_low"] == pytest.approx(np.quantile(boot, 0.025))
@@ -256,24 +383,82 @@ def test_paired_statistics_against_direct_computation():
     ov = stats.loc["overshoot"]
     assert ov["median_diff"] == 0 and ov["win_rate"] == 0 and ov["wilcoxon_p"] == 1.0
     assert ov["ci_low"] == ov["ci_high"] == 0
-    # inf vs inf is a tie; inf vs finite is a (large) difference
+    # inf vs inf is a tie; inf vs finite is an order, not a number
     st = stats.loc["settling_time"]
     assert st["tie_rate"] == pytest.approx(6 / 8) and st["win_rate"] == pytest.approx(1 / 8)  # inf -> 3 s wins
-    assert np.isfinite(st["wilcoxon_p"])
+    assert st["n_censored_conventional"] == 2 and st["n_censored_proposed"] == 1
+    assert st["median_diff"] == 0.0  # the middle pairs are ties (2 s vs 2 s)
+    assert math.isnan(st["ci_low"]) and math.isnan(st["ci_high"]) and "censored" in st["note"]
+    assert np.isfinite(st["wilcoxon_p"]) and "ranks the censored" in st["note"]
     # deterministic in the seed
     pd_testing.assert_frame_equal(paired_statistics(table, ["ise"], n_boot=500, seed=3),
                                   paired_statistics(table, ["ise"], n_boot=500, seed=3))
 
 
-def test_plots_return_figures(serial, tmp_path):
+def test_statistics_of_runs_that_never_settle_are_censored_not_numbers():
+    """Every conventional run never settles: no -inf median, no NaN interval without a reason."""
+    n = 9
+    conv = {"settling_time": [math.inf] * n, "ise": np.arange(1.0, n + 1)}
+    prop = {"settling_time": np.linspace(3.0, 5.0, n), "ise": np.arange(1.0, n + 1) - 0.5}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no "invalid value encountered in subtract" from inf - inf
+        stats = paired_statistics(_hand_table(conv, prop), ["settling_time", "ise"]).set_index("metric")
+    st = stats.loc["settling_time"]
+    assert st["median_conventional"] == math.inf  # "more than the horizon", the censored median
+    assert st["median_proposed"] == pytest.approx(4.0)
+    assert math.isnan(st["median_diff"]) and math.isnan(st["ci_low"]) and math.isnan(st["ci_high"])
+    assert st["win_rate"] == 1.0 and st["n_censored_conventional"] == n and st["n_censored_proposed"] == 0
+    assert "not defined" in st["note"] and "no bootstrap interval" in st["note"]
+    # a fully defined metric next to it has a number and an interval and no note
+    ise = stats.loc["ise"]
+    assert ise["median_diff"] == -0.5 and ise["ci_low"] == ise["ci_high"] == -0.5 and ise["note"] == ""
+    md = cmp.statistics_markdown(stats.reset_index())
+    assert "censored conventional" in md and "- settling_time:" in md
+
+
+def test_paper_campaign_has_censored_settling_and_no_runtime_warning(paper_campaign):
+    table, stats = paper_campaign
+    conv = table[table["method"] == "conventional"]
+    assert np.isinf(conv["settling_time"]).all(), "the premise: conventional runs stay stuck off target"
+    st = stats.set_index("metric").loc["settling_time"]
+    assert math.isnan(st["ci_low"]) and st["note"] and st["n_censored_conventional"] == 4
+    assert np.isfinite(stats.set_index("metric").loc["ise", ["ci_low", "ci_high"]].astype(float)).all()
+    # the after-settling metrics exist only for runs that settled
+    settled = np.isfinite(table["settling_time"])
+    assert table.loc[settled, "switches_after_settling"].notna().all()
+    assert table.loc[~settled, "current_rms_after_settling"].isna().all()
+
+
+def test_campaign_rope_rms_is_the_hoist_servos_offset_for_an_off_design_load(paper_campaign):
+    """The hoist servo compensates the design load's weight and closes a PD loop on l, so a sampled load
+    m_p leaves the steady offset l - l_ref = (m_p - m_p,design) g / (m_l,design omega^2): millimetres,
+    against well under a micrometre on the design crane."""
+    table, _ = paper_campaign
+    p = paper_scenario().nominal_params
+    omega = 20.0  # the hoist servo's default natural frequency [rad/s]
+    offset = np.abs(table["m_p"] - p.m_p) * p.g / (p.m_l * omega**2)
+    np.testing.assert_allclose(table["rope_rms"], offset, rtol=0.05)
+    nominal = crane_control.metrics(crane_control.simulate(paper_scenario(), "conventional", engine="fast"))
+    assert nominal["rope_rms"] < 1e-5
+
+
+def test_plots_return_control_plots(serial, tmp_path):
+    import control as ct
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    for fig in (cmp.plot_distributions(serial), cmp.plot_paired(serial), cmp.plot_worst_cases(serial, "ise", 2)):
-        assert isinstance(fig, matplotlib.figure.Figure)
-        plt.close(fig)
+    dist = cmp.plot_distributions(serial, ["ise", "effort"], widths=0.3)
+    paired = cmp.plot_paired(serial, ["ise"], marker="x")
+    worst = cmp.plot_worst_cases(serial, "ise", 2, alpha=0.5)
+    for cplt in (dist, paired, worst):
+        assert isinstance(cplt, ct.ControlPlot) and isinstance(cplt.figure, matplotlib.figure.Figure)
+        assert cplt.lines.shape == cplt.axes.shape
+    assert dist.axes.size == 2 and len(dist.lines[0, 0]) > 0  # the box plots' lines
+    assert all(bar.get_alpha() == 0.5 for bar in worst.axes[0, 0].patches)  # kwargs reach matplotlib
+    for cplt in (dist, paired, worst):
+        plt.close(cplt.figure)
     paths = cmp.save_campaign(serial, tmp_path)
     assert {"csv", "statistics_csv", "statistics_md", "distributions", "paired", "worst_cases"} <= set(paths)
     assert all(p.exists() for p in paths.values())
@@ -283,6 +468,27 @@ def test_plots_return_figures(serial, tmp_path):
         pd_testing.assert_frame_equal(pd.read_parquet(paths["parquet"])[list(METRIC_NAMES)],
                                       serial[list(METRIC_NAMES)])
     assert "| ise |" in paths["statistics_md"].read_text()
+
+
+def test_worst_cases_are_the_largest_changes_and_the_title_says_which():
+    """The worst samples for the proposed method are the largest proposed - conventional; when even they
+    improved the title must say "smallest improvements", when one got worse "largest degradations"."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    c = np.array([5.0, 5.0, 5.0, 5.0, 5.0])
+    improved = _hand_table({"ise": c}, {"ise": c - np.array([1.0, 0.1, 2.0, 0.3, 0.2])})
+    cplt = cmp.plot_worst_cases(improved, "ise", 2)
+    assert cplt.worst_samples == [1, 4] and cplt.worst_changes == pytest.approx([-0.1, -0.2])
+    assert "smallest improvements" in cplt.axes[0, 0].get_title()
+    plt.close(cplt.figure)
+    worse = _hand_table({"ise": c}, {"ise": c + np.array([-1.0, 0.4, -2.0, 0.0, 0.2])})
+    cplt = cmp.plot_worst_cases(worse, "ise", 3)
+    assert cplt.worst_samples == [1, 4, 3] and cplt.worst_changes == pytest.approx([0.4, 0.2, 0.0])
+    assert "largest degradations" in cplt.axes[0, 0].get_title()
+    plt.close(cplt.figure)
 
 
 # --------------------------------------------------------------------------- CLI

@@ -2,9 +2,12 @@
 
 import csv
 import json
+import os
 import shutil
 import subprocess
 import sys
+import time
+from pathlib import Path
 
 import pytest
 
@@ -16,8 +19,10 @@ from crane_control.metrics import METRIC_NAMES
 def test_reproduce_end_to_end(tmp_path, capsys):
     out = tmp_path / "run"
     assert main(["reproduce", "--out", str(out)]) == 0
-    printed = capsys.readouterr().out
+    captured = capsys.readouterr()
+    printed = captured.out
     assert "H-infinity certificate" in printed and "| final_error |" in printed
+    assert "(fast engine)" in printed or "fast engine" in captured.err
     for name in ("fig2_rope_length.png", "fig3_load_position.png", "fig4_swing_angle.png"):
         data = (out / name).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
@@ -54,11 +59,76 @@ def test_help_and_bad_arguments(tmp_path, capsys):
     assert "error" in capsys.readouterr().err
 
 
+def test_reproduce_prints_progress_for_slow_steps(monkeypatch, capsys):
+    """A step running longer than PROGRESS_AFTER announces itself on stderr, a quick one does not."""
+    from crane_control import cli
+
+    with cli._progress("a slow step", quiet=False, after=0.05):
+        time.sleep(0.3)
+    with cli._progress("a quick step", quiet=False, after=5.0):
+        pass
+    with cli._progress("a quiet step", quiet=True, after=0.05):
+        time.sleep(0.2)
+    err = capsys.readouterr().err.splitlines()
+    assert err[0] == "crane-control reproduce: a slow step ..."
+    assert err[1].startswith("crane-control reproduce: a slow step done in 0.")
+    assert len(err) == 2
+
+
+def _campaign(tmp_path, *extra):
+    return ["campaign", "--n", "2", "--horizon", "0.5", "--chunk-size", "1", "--no-progress", "--quiet", *extra]
+
+
+def test_campaign_errors_are_messages_not_tracebacks(tmp_path, capsys):
+    out = tmp_path / "c"
+    assert main([*_campaign(tmp_path), "--out", str(out), "--seed", "3"]) == 0
+    capsys.readouterr()
+    # a corrupt manifest
+    (out / "campaign.json").write_text('{"fingerprint": ')
+    assert main([*_campaign(tmp_path), "--out", str(out), "--seed", "3", "--resume"]) == 1
+    err = capsys.readouterr().err
+    assert "campaign.json is not readable" in err and "JSONDecodeError" in err and "Traceback" not in err
+    # a missing manifest: the chunks of seed 3 are not reused for seed 4
+    (out / "campaign.json").unlink()
+    assert main([*_campaign(tmp_path), "--out", str(out), "--seed", "4", "--resume"]) == 1
+    assert "no manifest" in capsys.readouterr().err
+    # --out is a file, or lies under one
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert main([*_campaign(tmp_path), "--out", str(blocker)]) == 1
+    assert "is a file, not a folder" in capsys.readouterr().err
+    assert main([*_campaign(tmp_path), "--out", str(blocker / "sub")]) == 1
+    assert "is a file" in capsys.readouterr().err
+    assert main([*_campaign(tmp_path), "--out", "/proc/crane_control_campaign"]) == 1  # unwritable, even for root
+    err = capsys.readouterr().err
+    assert "cannot" in err and "'/proc/crane_control_campaign'" in err and "Traceback" not in err
+    # too many samples: refused before anything is allocated
+    big = ["campaign", "--n", "100000000000", "--out", str(tmp_path / "big"), "--quiet"]
+    assert main(big) == 1
+    assert "GiB" in capsys.readouterr().err and not (tmp_path / "big").exists()
+
+
+def test_unreachable_scheduler_fails_fast_and_leaves_nothing(tmp_path, capsys):
+    out = tmp_path / "d"
+    start = time.monotonic()
+    assert main([*_campaign(tmp_path), "--out", str(out), "--scheduler", "tcp://127.0.0.1:9",
+                 "--connect-timeout", "2"]) == 1
+    assert time.monotonic() - start < 30
+    err = capsys.readouterr().err
+    assert "cannot reach the Dask scheduler 'tcp://127.0.0.1:9'" in err and "Traceback" not in err
+    assert not out.exists()
+
+
 def test_console_script_is_installed():
-    exe = shutil.which("crane-control")
-    if exe is None:  # running from a source tree without the entry point on PATH
-        exe_cmd = [sys.executable, "-m", "crane_control.cli"]
-    else:
-        exe_cmd = [exe]
-    res = subprocess.run(exe_cmd + ["--help"], capture_output=True, text=True, timeout=120)
-    assert res.returncode == 0 and "reproduce" in res.stdout
+    """The entry point itself, installed next to this interpreter, not a ``python -m`` stand-in."""
+    bindir = Path(sys.executable).parent
+    exe = shutil.which("crane-control", path=str(bindir))
+    assert exe is not None, f"no crane-control console script in {bindir}: pip install -e . first"
+    assert Path(exe).parent == bindir
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
+    res = subprocess.run([exe, "--help"], capture_output=True, text=True, timeout=120, env=env)
+    assert res.returncode == 0, res.stderr
+    assert "reproduce" in res.stdout and "campaign" in res.stdout
+    res = subprocess.run([exe, "campaign", "--n", "0", "--out", "x"], capture_output=True, text=True, timeout=120,
+                         env=env)
+    assert res.returncode == 2 and "must be finite and > 0" in res.stderr
