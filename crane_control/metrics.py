@@ -155,7 +155,7 @@ def _friction_mode(response, t: np.ndarray) -> np.ndarray:
     mode = getattr(response, "friction_mode", None)
     if mode is not None:
         mode = np.asarray(mode, dtype=float)
-        if mode.shape == t.shape:
+        if mode.shape == t.shape and not np.all(np.isnan(mode)):
             return mode
     if "friction_mode" in list(response.output_labels):
         return np.asarray(response.outputs["friction_mode"], dtype=float)
