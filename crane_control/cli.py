@@ -109,7 +109,7 @@ def reproduce(out: str | Path, *, polytope: str = "affine", quiet: bool = False,
         t1 = time.perf_counter()
         with _progress(f"simulating the {method} method ({engine} engine)", quiet):
             responses[method] = simulate(scenario, method=method, engine=engine)
-        say(f"simulated {method} in {time.perf_counter() - t1:.2f} s "
+        say(f"simulated {method} on the {responses[method].engine} engine in {time.perf_counter() - t1:.2f} s "
             f"({len(responses[method].switch_times)} friction switches)")
     conv, prop = responses["conventional"], responses["proposed"]
     figs = {

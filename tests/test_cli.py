@@ -22,7 +22,7 @@ def test_reproduce_end_to_end(tmp_path, capsys):
     captured = capsys.readouterr()
     printed = captured.out
     assert "H-infinity certificate" in printed and "| final_error |" in printed
-    assert "(fast engine)" in printed or "fast engine" in captured.err
+    assert printed.count("on the fast engine") == 2  # reproduce simulates on the fast engine
     for name in ("fig2_rope_length.png", "fig3_load_position.png", "fig4_swing_angle.png"):
         data = (out / name).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
