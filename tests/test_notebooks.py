@@ -13,7 +13,8 @@ EXPECTED = {
     "01_reproduce_paper.ipynb": (["friction switches", "max |x_p smooth - x_p exact|"], 4),
     "02_hinf_design.ipynb": (["PASSED", "||K|| ="], 3),
     "03_campaign.ipynb": (["Dask table == resumed process-pool table: PASSED",
-                           "failure recorded, other rows intact: PASSED", "every factor stratified"], 0),
+                           "failure recorded, other rows intact: PASSED", "every factor stratified",
+                           "worst samples for the proposed method"], 0),
 }
 
 
