@@ -328,6 +328,26 @@ def test_failing_samples_are_recorded(base, monkeypatch):
     assert (stats["n_pairs"] + stats["n_missing"] == 1).all() and (stats["n_failed"] == 2).all()
 
 
+def test_a_response_that_failed_is_recorded_as_an_error(base, monkeypatch):
+    """simulate() may return success=False instead of raising: the row is an error with NaN metrics."""
+    from crane_control.response import CraneResponse
+
+    real = runner.simulate
+
+    def failing(scenario, method="proposed", *args, **kwargs):
+        if method == "conventional":
+            good = real(scenario, method, *args, **kwargs)
+            return CraneResponse(good.time, good.outputs, output_labels=list(good.output_labels), success=False,
+                                 message="solver gave up at t = 0.3 s")
+        return real(scenario, method, *args, **kwargs)
+
+    monkeypatch.setattr(runner, "simulate", failing)
+    table = run_campaign(1, 0, scenario=base, progress=False)
+    assert table["status"].tolist() == ["error", "ok"]
+    assert table.loc[0, "error"] == "SimulationFailed: solver gave up at t = 0.3 s"
+    assert table.loc[0, list(METRIC_NAMES)].isna().all()
+
+
 def test_infeasible_per_sample_design_is_recorded(base, monkeypatch):
     from crane_control.lmi import LMIError
 
