@@ -138,11 +138,35 @@ class CraneParameters:
                     f"CraneParameters.{f.name} = {value!r} [{f.metadata['unit']}] is invalid: "
                     "friction coefficients must be >= 0"
                 )
+        self._check_derived()
         if self.f_s < self.f_c:
             raise ValueError(
                 f"CraneParameters.f_s = {self.f_s!r} N is below f_c = {self.f_c!r} N: "
                 "the static friction must be >= the Coulomb friction"
             )
+
+    _DERIVED_FROM = {
+        "m_j": ("m_p", "m_t", "J_psi", "K_gj", "r_jp"),
+        "k_tj": ("eta_gj", "K_gj", "eta_mj", "K_tj", "r_jp"),
+        "m_l": ("m_p", "J_phi", "r_r"),
+        "k_tl": ("eta_gz", "K_gz", "eta_mz", "K_tz", "r_r"),
+    }
+
+    def _check_derived(self) -> None:
+        # Each field can be valid alone while a derived quantity over- or underflows
+        # (r_jp = 1e308 makes J_psi K_gj^2 / r_jp^2 overflow); refuse such a crane here,
+        # not deep inside a simulation.
+        for name, sources in self._DERIVED_FROM.items():
+            try:
+                value = getattr(self, name)
+            except (OverflowError, ZeroDivisionError):
+                value = math.inf
+            if not (math.isfinite(value) and value > 0.0):
+                given = ", ".join(f"{f}={getattr(self, f)!r}" for f in sources)
+                raise ValueError(
+                    f"CraneParameters: the derived {name} = {value!r} is not finite and > 0; "
+                    f"it is computed from {given}"
+                )
 
     # -- derived quantities -------------------------------------------------
     @property

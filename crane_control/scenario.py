@@ -15,9 +15,16 @@ import numpy as np
 
 from .friction import DEFAULT_V_BAND, DEFAULT_V_SMOOTH, FRICTION_VARIANTS
 from .hinf import design_hinf
+from .linear import POLYTOPES, check_l_range
 from .mrac import ADAPTIVE_LAWS, design_mrac
 from .parameters import CraneParameters
 from .references import PositionReference, RopeProfile
+
+#: ``solve_ivp`` methods a scenario may name; the fast engine runs ``"DOP853"`` and ``"RK45"``.
+SOLVER_METHODS = ("DOP853", "RK45", "RK23", "Radau", "BDF", "LSODA")
+
+#: What a simulation may do when the rope leaves the design range.
+EXIT_POLICIES = ("warn", "raise", "ignore")
 
 __all__ = ["Scenario", "paper_scenario", "PolytopeExitWarning", "HINF_OPTIONS", "MRAC_OPTIONS"]
 
@@ -82,9 +89,9 @@ class Scenario:
         the transfer and its settling, inside the polytope.
     l_range : (float, float)
         Design polytope of the rope length [m]: [0.1, 0.7] (section 4).
-    polytope : {"affine", "paper"}
-        ``"affine"`` (default) makes the vertex proof sound for every l in
-        ``l_range``; ``"paper"`` uses the paper's two vertices.
+    polytope : {"affine", "tangent", "paper"}
+        ``"affine"`` (default) and ``"tangent"`` make the vertex proof sound
+        for every l in ``l_range``; ``"paper"`` uses the paper's two vertices.
     hinf_options : mapping
         Extra keyword arguments of :func:`~crane_control.design_hinf`
         (weights, limits, solver); empty means its documented defaults.
@@ -139,37 +146,40 @@ class Scenario:
     on_polytope_exit: str = "warn"
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "hinf_options", _frozen(self.hinf_options))
-        object.__setattr__(self, "mrac_options", _frozen(self.mrac_options))
-        object.__setattr__(self, "l_range", tuple(float(v) for v in self.l_range))
+        for name in ("hinf_options", "mrac_options"):
+            value = getattr(self, name)
+            if value is not None and not isinstance(value, Mapping):
+                raise TypeError(f"Scenario.{name} must be a mapping of keyword arguments, got {value!r}")
+            object.__setattr__(self, name, _frozen(value))
+        object.__setattr__(self, "l_range", check_l_range(self.l_range, "Scenario.l_range"))
+        for name, kind in (("position_reference", PositionReference), ("rope", RopeProfile)):
+            if not isinstance(getattr(self, name), kind):
+                raise TypeError(f"Scenario.{name} must be a {kind.__name__}, got {getattr(self, name)!r}")
+        if self.design_params is not None and not isinstance(self.design_params, CraneParameters):
+            raise TypeError(
+                f"Scenario.design_params must be a CraneParameters or None, got {type(self.design_params).__name__}"
+            )
+        for name, valid in (("method", SOLVER_METHODS), ("polytope", POLYTOPES), ("friction", FRICTION_VARIANTS),
+                            ("adaptive_law", ADAPTIVE_LAWS), ("on_polytope_exit", EXIT_POLICIES)):
+            value = getattr(self, name)
+            if not isinstance(value, str) or value not in valid:
+                raise ValueError(f"Scenario.{name} = {value!r}; valid: {list(valid)}")
         _check_options("hinf_options", self.hinf_options, HINF_OPTIONS, "design_hinf")
         _check_options("mrac_options", self.mrac_options, MRAC_OPTIONS, "design_mrac")
         if not isinstance(self.params, CraneParameters):
             raise TypeError(f"Scenario.params must be a CraneParameters, got {type(self.params).__name__}")
         lo, hi = self.l_range
-        if not (len(self.l_range) == 2 and 0 < lo < hi and math.isfinite(hi)):
-            raise ValueError(f"Scenario.l_range = {self.l_range!r} must be (l_min, l_max) with 0 < l_min < l_max")
         rlo, rhi = self.rope.bounds
         if rlo < lo or rhi > hi:
             raise ValueError(
                 f"the rope profile spans [{rlo:g}, {rhi:g}] m, outside the design polytope "
                 f"l_range = [{lo:g}, {hi:g}] m"
             )
-        if self.polytope not in ("affine", "paper"):
-            raise ValueError(f"Scenario.polytope = {self.polytope!r}; valid: 'affine', 'paper'")
-        if self.friction not in FRICTION_VARIANTS:
-            raise ValueError(f"Scenario.friction = {self.friction!r}; valid: {list(FRICTION_VARIANTS)}")
-        if self.adaptive_law not in ADAPTIVE_LAWS:
-            raise ValueError(f"Scenario.adaptive_law = {self.adaptive_law!r}; valid: {list(ADAPTIVE_LAWS)}")
-        if self.on_polytope_exit not in ("warn", "raise", "ignore"):
-            raise ValueError(
-                f"Scenario.on_polytope_exit = {self.on_polytope_exit!r}; valid: 'warn', 'raise', 'ignore'"
-            )
         for name in ("horizon", "hoist_omega", "hoist_zeta", "v_band", "v_smooth", "rtol", "atol", "max_step"):
             v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ValueError(f"Scenario.{name} = {v!r} must be a finite number > 0")
-        if not (isinstance(self.n_points, int) and self.n_points >= 2):
+        if isinstance(self.n_points, bool) or not (isinstance(self.n_points, int) and self.n_points >= 2):
             raise ValueError(f"Scenario.n_points = {self.n_points!r} must be an integer >= 2")
 
     # -- convenience ----------------------------------------------------------
