@@ -35,7 +35,7 @@ __all__ = [
     "P_MJ", "P_MP", "P_ML", "P_G", "P_KTJ", "P_KTL", "P_FS", "P_FC", "P_FV",
     "FRICTION_NONE", "FRICTION_EXACT", "FRICTION_KARNOPP", "FRICTION_SMOOTH",
     "MODE_STICK", "MODE_SLIP_POS", "MODE_SLIP_NEG", "MODE_AUTO",
-    "mode_at_rest", "mode_from_state",
+    "mode_at_rest", "mode_from_state", "mode_at_breakaway",
     "pack_parameters", "accelerations", "stuck_accelerations", "total_force",
     "friction_force", "crane_rhs", "mechanical_energy", "basis_functions",
     "adaptive_rate", "servo_input_gain", "servo_rhs", "position_reference", "rope_profile",
@@ -146,6 +146,20 @@ def mode_at_rest(f_s, F_total):
     """
     if abs(F_total) <= f_s:
         return MODE_STICK
+    if F_total > 0.0:
+        return MODE_SLIP_POS
+    return MODE_SLIP_NEG
+
+
+@njit
+def mode_at_breakaway(F_total):
+    """Slip direction when a held trolley breaks away: the direction of ``F_total`` (eq. (4)).
+
+    The breakaway event is ``|F_total| = f_s`` crossed upwards, so at the
+    located event time ``|F_total|`` equals ``f_s`` to the event tolerance and
+    :func:`mode_at_rest` could still answer "stick"; the direction is all
+    that is left to decide.
+    """
     if F_total > 0.0:
         return MODE_SLIP_POS
     return MODE_SLIP_NEG

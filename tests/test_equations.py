@@ -284,3 +284,18 @@ def test_erratum_eq7_is_right(lagrange):
     printed = -m_p * xdd * ga + lagrange.m_l * ldd - m_p * g
     lin = _small_angle(lagrange, lagrange.EL[2])
     assert sp.expand(lin - printed) == 0
+
+
+def test_stick_slip_decisions():
+    """eq. (4): hold while |F_total| <= f_s, else slip along F_total; a moving trolley slips along its velocity."""
+    f_s = 2.3
+    assert eq.mode_at_rest(f_s, 2.3) == eq.MODE_STICK
+    assert eq.mode_at_rest(f_s, -2.3) == eq.MODE_STICK
+    assert eq.mode_at_rest(f_s, 2.3000001) == eq.MODE_SLIP_POS
+    assert eq.mode_at_rest(f_s, -2.3000001) == eq.MODE_SLIP_NEG
+    assert eq.mode_from_state(f_s, 1e-12, -100.0) == eq.MODE_SLIP_POS
+    assert eq.mode_from_state(f_s, -1e-12, 100.0) == eq.MODE_SLIP_NEG
+    assert eq.mode_from_state(f_s, 0.0, 1.0) == eq.MODE_STICK
+    # at a located breakaway |F_total| = f_s to rounding: only the direction is decided
+    assert eq.mode_at_breakaway(f_s) == eq.MODE_SLIP_POS
+    assert eq.mode_at_breakaway(-f_s) == eq.MODE_SLIP_NEG

@@ -6,11 +6,14 @@ outputs to ``closed_loop(...)._rhs``/``_out`` at random states, and whole runs
 to ``simulate(engine="blocks")`` (same switching sequence, same trajectories).
 """
 
+import _thread
 import json
 import os
 import subprocess
 import sys
 import textwrap
+import threading
+import time
 
 import numpy as np
 import pytest
@@ -18,8 +21,10 @@ import pytest
 from crane_control import kernel as kn
 from crane_control.blocks import closed_loop
 from crane_control.equations import pack_parameters
+from crane_control.gains import ServoGain
 from crane_control.parameters import CraneParameters
 from crane_control.references import PositionReference, RopeProfile
+from crane_control.response import CraneResponse
 from crane_control.scenario import paper_scenario
 from crane_control.simulate import simulate
 
@@ -42,6 +47,17 @@ def off_nominal():
 
 def _y(resp, label):
     return resp.outputs[resp.output_labels.index(label)]
+
+
+def _fmode(resp):
+    """Friction mode of a response: the attribute, or the output row of a plain TimeResponseData."""
+    if isinstance(resp, CraneResponse):
+        return resp.friction_mode
+    return _y(resp, "friction_mode")
+
+
+def _signals(resp):
+    return [s for s in resp.output_labels if s != "friction_mode"]
 
 
 # ---------------------------------------------------------------------------
@@ -107,12 +123,12 @@ def test_packing_follows_closed_loop_blocks(off_nominal):
 def _compare(fast, blocks, tol_x=1e-6, tol_t=1e-6):
     np.testing.assert_array_equal(fast.switch_modes, blocks.switch_modes)
     np.testing.assert_allclose(fast.switch_times, blocks.switch_times, rtol=0, atol=tol_t)
-    assert fast.output_labels == blocks.output_labels
+    assert _signals(fast) == _signals(blocks)
     assert fast.state_labels == blocks.state_labels
     assert np.max(np.abs(_y(fast, "x_p") - _y(blocks, "x_p"))) < tol_x
     assert np.max(np.abs(_y(fast, "gamma") - _y(blocks, "gamma"))) < tol_x
     np.testing.assert_allclose(fast.states, blocks.states, rtol=0, atol=1e-5)
-    np.testing.assert_array_equal(_y(fast, "friction_mode")[1:], _y(blocks, "friction_mode")[1:])
+    np.testing.assert_array_equal(_fmode(fast)[1:], _fmode(blocks)[1:])
 
 
 @pytest.mark.slow
@@ -165,7 +181,7 @@ def test_regularised_friction_matches_input_output_response(scenario):
     blocks = simulate(sc, "conventional", engine="blocks", friction="smooth")
     assert fast.switch_times.size == 0
     np.testing.assert_allclose(fast.states, blocks.states, rtol=0, atol=1e-9)
-    np.testing.assert_array_equal(_y(fast, "friction_mode"), _y(blocks, "friction_mode"))
+    np.testing.assert_array_equal(_fmode(fast), _fmode(blocks))
 
 
 # ---------------------------------------------------------------------------
@@ -186,19 +202,40 @@ def test_self_convergence(scenario, method):
 
 def test_response_attributes(scenario):
     r = kn.simulate_fast(scenario, "proposed")
+    assert isinstance(r, CraneResponse) and r.success
+    hinf, mrac = scenario.designs()
     assert r.engine == "fast" and r.method == "proposed" and r.friction == "exact"
-    assert r.output_labels[-1] == "friction_mode"
-    assert r.nfev > 0 and r.nsegments == r.switch_times.size + 1
+    assert r.scenario is scenario and r.hinf is hinf and r.mrac is mrac
+    assert "friction_mode" not in r.output_labels and r.friction_mode.size == r.time.size
+    assert r.nfev > 0 and r.nsteps > 0 and r.wall_time > 0
     assert np.all(np.diff(r.switch_times) > 0)
-    assert set(np.unique(_y(r, "friction_mode"))) <= {-1.0, 0.0, 1.0}
-    stuck = _y(r, "friction_mode") == 0
-    assert np.all(_y(r, "xi_dot")[stuck] == 0.0)
-    assert np.all(np.abs(_y(r, "F_total")[stuck]) <= scenario.params.f_s + 1e-9)
+    assert set(np.unique(r.friction_mode)) <= {-1.0, 0.0, 1.0}
+    stuck = r.friction_mode == 0
+    assert np.all(r.outputs["xi_dot"][stuck] == 0.0)
+    assert np.all(np.abs(r.outputs["F_total"][stuck]) <= scenario.params.f_s + 1e-9)
+    run = kn.run_packed(kn.pack_loop(scenario, "proposed"), scenario.timepts, r.states[:, 0],
+                        rtol=scenario.rtol, atol=scenario.atol, max_step=scenario.max_step)
+    assert run.nsegments == r.switch_times.size + 1 and run.nfev == r.nfev
+
+
+def test_conventional_has_no_mrac(scenario):
+    r = kn.simulate_fast(scenario, "conventional")
+    assert r.mrac is None and "u_ad" not in r.output_labels
+
+
+def test_gain_convention_is_enforced(scenario):
+    """hinf takes a design or a ServoGain; a bare array (ambiguous sign) is refused."""
+    hinf, _ = scenario.designs()
+    with pytest.raises(TypeError, match="convention|ambiguous"):
+        kn.simulate_fast(scenario, "conventional", hinf=np.asarray(hinf.K))
+    same = kn.simulate_fast(scenario, "conventional", hinf=ServoGain(hinf.K))
+    ref = kn.simulate_fast(scenario, "conventional")
+    np.testing.assert_array_equal(same.outputs, ref.outputs)
 
 
 def test_switch_log_grows(scenario, monkeypatch):
     full = kn.simulate_fast(scenario, "proposed")
-    monkeypatch.setattr(kn, "_SWITCH_BUFFER", 2)
+    monkeypatch.setattr(kn.driver, "_SWITCH_BUFFER", 1)
     small = kn.simulate_fast(scenario, "proposed")
     assert full.switch_times.size > 2
     np.testing.assert_array_equal(small.switch_times, full.switch_times)
@@ -206,24 +243,89 @@ def test_switch_log_grows(scenario, monkeypatch):
     np.testing.assert_array_equal(small.outputs, full.outputs)
 
 
+@pytest.mark.parametrize("method", METHODS)
+def test_chunks_resume_exactly(scenario, method):
+    """The compiled integration returns to Python every few steps and resumes bit for bit."""
+    packed = kn.pack_loop(scenario, method)
+    x0 = np.zeros(packed.nstates)
+    x0[2] = scenario.rope.l_start
+    kw = dict(rtol=scenario.rtol, atol=scenario.atol, max_step=scenario.max_step)
+    whole = kn.run_packed(packed, scenario.timepts, x0, chunk_steps=10**9, **kw)
+    chunked = kn.run_packed(packed, scenario.timepts, x0, chunk_steps=7, **kw)
+    assert whole.success and chunked.success
+    np.testing.assert_array_equal(chunked.X, whole.X)
+    np.testing.assert_array_equal(chunked.modes, whole.modes)
+    np.testing.assert_array_equal(chunked.switch_times, whole.switch_times)
+    assert (chunked.nfev, chunked.nsteps, chunked.nrejected) == (whole.nfev, whole.nsteps, whole.nrejected)
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_destabilising_gain_fails_cleanly(scenario, method):
+    """The design's K with the sign flipped: success=False with time and reason, no absurd numbers."""
+    hinf, _ = scenario.designs()
+    r = kn.simulate_fast(scenario, method, hinf=ServoGain(-np.asarray(hinf.K), name="-K"))
+    assert not r.success
+    assert "failed at t = " in r.message and "unstable" in r.message
+    ok = np.isfinite(r.states[0])
+    assert 0 < ok.sum() < r.time.size  # the samples before the failure, NaN after
+    assert np.all(np.abs(r.states[1, ok]) < np.pi / 2)
+    assert np.all(np.abs(r.states[0, ok]) <= kn.travel_bound(scenario))
+    assert np.all(np.isnan(r.outputs["x_p"][~ok])) and np.all(np.isnan(r.friction_mode[~ok]))
+    with pytest.raises(kn.FastSimulationError, match="failed at t = "):
+        kn.simulate_fast(scenario, method, hinf=ServoGain(-np.asarray(hinf.K)), raise_on_failure=True)
+
+
+def test_step_budget_ends_a_run(scenario):
+    r = kn.simulate_fast(scenario, "proposed", max_steps=200)
+    assert not r.success and "step budget" in r.message and "max_steps = 200" in r.message
+    t_fail = float(r.message.split("failed at t = ")[1].split(" s")[0])
+    assert 0 < t_fail < scenario.horizon
+
+
+def test_travel_bound_ends_a_run(scenario):
+    """Starting beyond the travel bound is caught by the first accepted step."""
+    x0 = np.zeros(7)
+    x0[2] = 0.6
+    x0[0] = 1.01 * kn.travel_bound(scenario)
+    r = kn.simulate_fast(scenario, "conventional", initial_state=x0)
+    assert not r.success and "travel bound" in r.message
+
+
+def test_keyboard_interrupt_stops_a_run(scenario):
+    """Ctrl-C (SIGINT in the main thread) stops a long compiled run between chunks."""
+    long = scenario.replace(horizon=20_000.0, n_points=2001)
+    kn.simulate_fast(scenario.replace(horizon=0.1, n_points=3), "conventional")  # compiled already
+    fired = []
+
+    def interrupt():
+        fired.append(time.perf_counter())
+        _thread.interrupt_main()
+
+    timer = threading.Timer(0.3, interrupt)
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            kn.simulate_fast(long, "conventional", max_steps=10**9)
+        stopped = time.perf_counter()
+    finally:
+        timer.cancel()
+    assert fired and stopped - fired[0] < 2.0  # the whole run would take minutes
+
+
 def test_errors(scenario):
-    with pytest.raises(kn.FastSimulationError, match="too many friction switches"):
-        kn.simulate_fast(scenario, "proposed", max_switches=1)
+    r = kn.simulate_fast(scenario, "proposed", max_switches=1)
+    assert not r.success and "too many friction switches" in r.message
     x0 = np.zeros(7)
     x0[2] = -0.1
-    with pytest.raises(kn.FastSimulationError, match="rope length"):
+    with pytest.raises(ValueError, match="rope length"):
         kn.simulate_fast(scenario, "conventional", initial_state=x0)
     with pytest.raises(ValueError, match="solver_method"):
         kn.simulate_fast(scenario, "conventional", solver_method="LSODA")
     with pytest.raises(ValueError, match="unknown method"):
         kn.pack_loop(scenario, "pid")
     hinf, _ = scenario.designs()
-
-    class Wild:
-        K = -1e3 * np.asarray(hinf.K)
-
-    with pytest.raises(kn.FastSimulationError):
-        kn.simulate_fast(scenario, "conventional", hinf=Wild(), max_step=0.02)
+    wild = kn.simulate_fast(scenario, "conventional", hinf=ServoGain(-1e3 * np.asarray(hinf.K)), max_step=0.02)
+    assert not wild.success
 
 
 _PLAIN_SCRIPT = textwrap.dedent("""
@@ -260,7 +362,7 @@ def test_plain_python_path_is_identical(tmp_path):
 
 def test_py_func_available():
     """The compiled functions keep their Python source reachable (both modes of _jit.njit)."""
-    for fn in (kn.loop_rhs, kn.loop_outputs, kn.run_loop):
+    for fn in (kn.loop_rhs, kn.loop_outputs, kn.run_chunk):
         assert callable(fn.py_func)
 
 

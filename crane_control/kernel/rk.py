@@ -1,0 +1,645 @@
+"""Compiled, resumable Runge-Kutta integration with exact stick-slip events.
+
+A port of :func:`scipy.integrate.solve_ivp`'s explicit Runge-Kutta solvers
+(``"RK45"`` and ``"DOP853"``: step-size control, initial-step heuristic, RMS
+error norm, dense output) with the event logic of
+:func:`~crane_control.simulate_hybrid`, split into its named steps:
+
+* :func:`start_segment` - derivative and initial step at a segment start;
+* :func:`attempt_step` - one accepted step (rejecting and shrinking as needed);
+* :func:`build_dense` / :func:`dense_eval` - the step's continuous extension;
+* :func:`locate_event` - Illinois regula falsi on the dense output;
+* :func:`emit_outputs` - the states at the output times inside the step;
+* :func:`switch_mode` - the friction mode entered at an event;
+* :func:`check_bounds` - the physical bounds every accepted state must meet;
+* :func:`run_chunk` - the driver loop, which returns after ``chunk_steps``
+  steps so that Python can react (Ctrl-C, growing the switch log) and then
+  resume bit for bit from the saved integrator state.
+
+The model enters only through :func:`~crane_control.kernel.loop.model_rhs`
+(the fused closed loop) and the packed ``args`` tuple.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.integrate import DOP853, RK45
+
+from .. import equations as eq
+from .._jit import njit
+from .loop import model_rhs
+
+__all__ = [
+    "SOLVERS", "ERROR_MESSAGES", "PAUSED", "tableau", "new_work", "new_state",
+    "start_segment", "attempt_step", "build_dense", "dense_eval", "event_value", "locate_event",
+    "emit_outputs", "switch_mode", "check_bounds", "run_chunk",
+]
+
+#: Integration methods (codes).
+SOLVERS = {"RK45": 0, "DOP853": 1}
+
+# --- return codes -------------------------------------------------------------
+PAUSED = -1
+ERR_OK = 0
+ERR_NONFINITE = 1
+ERR_STEP_TOO_SMALL = 2
+ERR_MAX_SWITCHES = 3
+ERR_ROPE = 4
+ERR_SWING = 5
+ERR_TRAVEL = 6
+ERR_BUDGET = 7
+
+#: Meaning of the return codes of :func:`run_chunk`.
+ERROR_MESSAGES = {
+    ERR_OK: "ok",
+    ERR_NONFINITE: "non-finite state",
+    ERR_STEP_TOO_SMALL: "required step size is less than spacing between numbers",
+    ERR_MAX_SWITCHES: "too many friction switches (chattering); raise max_switches or check the controller",
+    ERR_ROPE: "rope length l <= 0 or non-finite (the model needs l > 0)",
+    ERR_SWING: "swing angle |gamma| >= pi/2 (the load is at or above the jib: the loop is unstable)",
+    ERR_TRAVEL: "trolley position |xi| beyond the travel bound (the loop is unstable)",
+    ERR_BUDGET: "step budget exhausted (max_steps accepted plus rejected steps)",
+}
+
+# --- layout of the saved integrator state -----------------------------------
+I_MODE, I_K, I_FRESH, I_NSW, I_NFEV, I_NSTEPS, I_NREJ, I_NSEG, I_NEVT, I_CODE = range(10)
+N_ISTATE = 10
+F_T, F_HABS, F_GOLD = range(3)
+N_FSTATE = 3
+
+# Step-size control of scipy's RungeKutta (Hairer-Norsett-Wanner II.4).
+_SAFETY = 0.9
+_MIN_FACTOR = 0.2
+_MAX_FACTOR = 10.0
+_EPS = float(np.finfo(float).eps)
+_HALF_PI = 0.5 * math.pi
+
+
+def tableau(name: str) -> tuple:
+    """``(meth, n_stages, err_order, A, B, C, E, E3, E5, P, A_extra, C_extra, D)`` of scipy's solver ``name``.
+
+    Unused entries are dummies, so both methods pass the same tuple type.
+    """
+    z1 = np.zeros(1)
+    z2 = np.zeros((1, 1))
+
+    def c(a):
+        return np.ascontiguousarray(a, dtype=float)
+
+    if name == "RK45":
+        return (0, 6, 4.0, c(RK45.A), c(RK45.B), c(RK45.C), c(RK45.E), z1, z1, c(RK45.P), z2, z1, z2)
+    if name == "DOP853":
+        return (1, 12, 7.0, c(DOP853.A), c(DOP853.B), c(DOP853.C), z1, c(DOP853.E3), c(DOP853.E5), z2,
+                c(DOP853.A_EXTRA), c(DOP853.C_EXTRA), c(DOP853.D))
+    raise ValueError(f"engine 'fast' supports solver_method {sorted(SOLVERS)}, got {name!r}")
+
+
+def new_work(n: int) -> tuple:
+    """Scratch arrays ``(Kst, Fd, y_new, y_old, ytmp, f_new, scale, err, ye, scratch)`` for ``n`` states."""
+    return (np.empty((16, n)), np.empty((7, n)), *(np.empty(n) for _ in range(8)))
+
+
+def new_state(t0: float, mode: int) -> tuple[np.ndarray, np.ndarray]:
+    """Fresh saved state ``(ist, fst)``: at ``t0`` in ``mode``, a segment to start."""
+    ist = np.zeros(N_ISTATE, dtype=np.int64)
+    fst = np.zeros(N_FSTATE)
+    ist[I_MODE] = mode
+    ist[I_FRESH] = 1
+    fst[F_T] = t0
+    return ist, fst
+
+
+@njit
+def _rms_scaled(v, scale):
+    acc = 0.0
+    for i in range(v.size):
+        q = v[i] / scale[i]
+        acc += q * q
+    return math.sqrt(acc / v.size)
+
+
+@njit
+def event_value(mode, t, y, f_s, args, scratch):
+    """Event function of ``mode``: stick ``|F_total| - f_s`` (breakaway); slip ``xi_dot`` (velocity zero)."""
+    if mode != eq.MODE_STICK:
+        return y[3]
+    F, ok = model_rhs(t, y, mode, args, scratch)
+    return abs(F) - f_s
+
+
+@njit
+def start_segment(t, y, f, mode, args, tab, t_end, rtol, atol, max_step, work):
+    """Derivative ``f(t, y)`` (into ``f``) and the initial step of a segment (scipy's ``select_initial_step``).
+
+    Returns ``(ok, h_abs, F_total)``; two right-hand-side evaluations.
+    """
+    err_order = tab[2]
+    ytmp = work[4]
+    scale = work[6]
+    err = work[7]
+    scratch = work[9]
+    n = y.size
+    F_cur, ok = model_rhs(t, y, mode, args, f)
+    if not ok:
+        return False, 0.0, F_cur
+    interval = abs(t_end - t)
+    for i in range(n):
+        scale[i] = atol + abs(y[i]) * rtol
+    d0 = _rms_scaled(y, scale)
+    d1 = _rms_scaled(f, scale)
+    if d0 < 1e-5 or d1 < 1e-5:
+        h0 = 1e-6
+    else:
+        h0 = 0.01 * d0 / d1
+    h0 = min(h0, interval)
+    for i in range(n):
+        ytmp[i] = y[i] + h0 * f[i]
+    _, ok = model_rhs(t + h0, ytmp, mode, args, scratch)
+    if not ok:
+        return False, 0.0, F_cur
+    for i in range(n):
+        err[i] = scratch[i] - f[i]
+    d2 = _rms_scaled(err, scale) / h0
+    if d1 <= 1e-15 and d2 <= 1e-15:
+        h1 = max(1e-6, h0 * 1e-3)
+    else:
+        h1 = (0.01 / max(d1, d2)) ** (1.0 / (err_order + 1.0))
+    return True, min(100.0 * h0, h1, interval, max_step), F_cur
+
+
+@njit
+def _rk_stages(t, y, f, h, mode, args, tab, work):
+    """Stages and the new state of one step of size ``h`` (scipy's ``rk_step``).
+
+    Fills ``Kst``, ``y_new``, ``f_new``; returns ``(ok, F_total(t + h), nfev)``.
+    """
+    n_stages = tab[1]
+    A = tab[3]
+    B = tab[4]
+    Cn = tab[5]
+    Kst, _, y_new, _, ytmp, f_new, _, _, _, scratch = work
+    n = y.size
+    for i in range(n):
+        Kst[0, i] = f[i]
+    nfev = 0
+    for s in range(1, n_stages):
+        for i in range(n):
+            acc = 0.0
+            for j in range(s):
+                acc += Kst[j, i] * A[s, j]
+            ytmp[i] = y[i] + acc * h
+        _, ok = model_rhs(t + Cn[s] * h, ytmp, mode, args, scratch)
+        nfev += 1
+        if not ok:
+            return False, 0.0, nfev
+        for i in range(n):
+            Kst[s, i] = scratch[i]
+    for i in range(n):
+        acc = 0.0
+        for j in range(n_stages):
+            acc += Kst[j, i] * B[j]
+        y_new[i] = y[i] + h * acc
+    F_new, ok = model_rhs(t + h, y_new, mode, args, f_new)
+    nfev += 1
+    return ok, F_new, nfev
+
+
+@njit
+def _error_norm(h, y, tab, rtol, atol, work):
+    """scipy's error norm of the step just computed by :func:`_rk_stages` (NaN becomes inf)."""
+    meth = tab[0]
+    n_stages = tab[1]
+    E = tab[6]
+    E3 = tab[7]
+    E5 = tab[8]
+    Kst, _, y_new, _, _, f_new, scale, err, _, _ = work
+    n = y.size
+    for i in range(n):
+        Kst[n_stages, i] = f_new[i]
+        scale[i] = atol + max(abs(y[i]), abs(y_new[i])) * rtol
+    if meth == 0:
+        for i in range(n):
+            acc = 0.0
+            for j in range(n_stages + 1):
+                acc += Kst[j, i] * E[j]
+            err[i] = acc * h
+        error_norm = _rms_scaled(err, scale)
+    else:
+        e5 = 0.0
+        e3 = 0.0
+        for i in range(n):
+            a5 = 0.0
+            a3 = 0.0
+            for j in range(n_stages + 1):
+                a5 += Kst[j, i] * E5[j]
+                a3 += Kst[j, i] * E3[j]
+            q5 = a5 / scale[i]
+            q3 = a3 / scale[i]
+            e5 += q5 * q5
+            e3 += q3 * q3
+        if e5 == 0.0 and e3 == 0.0:
+            error_norm = 0.0
+        else:
+            error_norm = abs(h) * e5 / math.sqrt((e5 + 0.01 * e3) * n)
+    if not (error_norm == error_norm):  # NaN
+        return math.inf
+    return error_norm
+
+
+@njit
+def attempt_step(t, y, f, h_abs, mode, args, tab, t_end, rtol, atol, max_step, work):
+    """Take one accepted step from ``(t, y)``, rejecting and shrinking as scipy's ``RungeKutta._step_impl``.
+
+    Returns ``(code, t_new, h, h_abs_next, F_new, nfev, nrej)``; on success
+    the new state and derivative are in ``work`` (``y_new``, ``f_new``).
+    """
+    err_exp = -1.0 / (tab[2] + 1.0)
+    min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
+    if h_abs > max_step:
+        h_abs = max_step
+    elif h_abs < min_step:
+        h_abs = min_step
+    rejected = False
+    nonfinite = False
+    nfev = 0
+    nrej = 0
+    while True:
+        if h_abs < min_step:
+            code = ERR_NONFINITE if nonfinite else ERR_STEP_TOO_SMALL
+            return code, t, 0.0, h_abs, 0.0, nfev, nrej
+        t_new = t + h_abs
+        if t_new - t_end > 0.0:
+            t_new = t_end
+        h = t_new - t
+        h_abs = abs(h)
+        ok, F_new, nf = _rk_stages(t, y, f, h, mode, args, tab, work)
+        nfev += nf
+        if ok:
+            error_norm = _error_norm(h, y, tab, rtol, atol, work)
+            if error_norm == math.inf:
+                nonfinite = True
+        else:
+            error_norm = math.inf
+            nonfinite = True
+        if error_norm < 1.0:
+            if error_norm == 0.0:
+                factor = _MAX_FACTOR
+            else:
+                factor = min(_MAX_FACTOR, _SAFETY * error_norm ** err_exp)
+            if rejected:
+                factor = min(1.0, factor)
+            return ERR_OK, t_new, h, h_abs * factor, F_new, nfev, nrej
+        fac = _SAFETY * error_norm ** err_exp if error_norm < math.inf else 0.0
+        h_abs *= max(_MIN_FACTOR, fac)
+        rejected = True
+        nrej += 1
+
+
+@njit
+def build_dense(t_old, h, y_old, y, f, mode, args, tab, work):
+    """Dense-output coefficients of the last step into ``Fd`` (scipy's ``_dense_output_impl``).
+
+    RK45: ``Q = K^T P`` (Shampine 1986 quartic); DOP853: the three extra
+    stages and ``F`` of Hairer-Nørsett-Wanner's continuous extension.
+    Returns the number of right-hand-side evaluations (3 for DOP853).
+    """
+    meth = tab[0]
+    n_stages = tab[1]
+    Pdense = tab[9]
+    A_ex = tab[10]
+    C_ex = tab[11]
+    D = tab[12]
+    Kst, Fd, _, _, ytmp, _, _, _, _, scratch = work
+    n = y.size
+    if meth == 0:
+        for m in range(4):
+            for i in range(n):
+                acc = 0.0
+                for j in range(n_stages + 1):
+                    acc += Kst[j, i] * Pdense[j, m]
+                Fd[m, i] = acc
+        return 0
+    for e in range(3):
+        s = n_stages + 1 + e
+        for i in range(n):
+            acc = 0.0
+            for j in range(s):
+                acc += Kst[j, i] * A_ex[e, j]
+            ytmp[i] = y_old[i] + acc * h
+        model_rhs(t_old + C_ex[e] * h, ytmp, mode, args, scratch)
+        for i in range(n):
+            Kst[s, i] = scratch[i]
+    for i in range(n):
+        dy = y[i] - y_old[i]
+        Fd[0, i] = dy
+        Fd[1, i] = h * Kst[0, i] - dy
+        Fd[2, i] = 2.0 * dy - h * (f[i] + Kst[0, i])
+    for m in range(4):
+        for i in range(n):
+            acc = 0.0
+            for j in range(16):
+                acc += D[m, j] * Kst[j, i]
+            Fd[3 + m, i] = h * acc
+    return 3
+
+
+@njit
+def dense_eval(meth, t, t_old, h, y_old, Fd, out):
+    """Dense output at ``t`` of the last step (scipy's RkDenseOutput / Dop853DenseOutput)."""
+    n = y_old.size
+    x = (t - t_old) / h
+    if meth == 0:
+        # y = y_old + h * Q @ [x, x^2, x^3, x^4]; Fd[j] holds column j of Q.
+        x2 = x * x
+        x3 = x2 * x
+        x4 = x3 * x
+        for i in range(n):
+            out[i] = y_old[i] + h * (Fd[0, i] * x + Fd[1, i] * x2 + Fd[2, i] * x3 + Fd[3, i] * x4)
+    else:
+        # Horner-like scheme over the reversed F, alternating factors x and 1 - x.
+        for i in range(n):
+            acc = 0.0
+            for j in range(7):
+                acc += Fd[6 - j, i]
+                if j % 2 == 0:
+                    acc *= x
+                else:
+                    acc *= 1.0 - x
+            out[i] = acc + y_old[i]
+
+
+@njit
+def locate_event(t_old, t, g_old, g_new, h, y_old, mode, f_s, args, tab, work):
+    """Event time in ``[t_old, t]`` by the Illinois variant of regula falsi on the dense output.
+
+    ``g_old``, ``g_new`` are the event values at the ends (a sign change).
+    The returned time keeps the side of ``g_new`` (the event has happened
+    there), to ``4 eps`` absolute plus relative tolerance as ``solve_ivp``'s
+    ``brentq``.  Returns ``(te, nevt)``; the state at ``te`` is left in
+    ``ye``.
+    """
+    meth = tab[0]
+    Fd = work[1]
+    ye = work[8]
+    scratch = work[9]
+    a_ = t_old
+    fa = g_old
+    b_ = t
+    fb = g_new
+    nevt = 0
+    if fa == 0.0:
+        te = a_
+    elif fb == 0.0:
+        te = b_
+    else:
+        side = 0
+        for it in range(200):
+            tol = 4.0 * _EPS + 4.0 * _EPS * abs(b_)
+            if abs(b_ - a_) <= 2.0 * tol:
+                break
+            if it < 100:
+                c = (a_ * fb - b_ * fa) / (fb - fa)
+                if not (min(a_, b_) < c < max(a_, b_)):
+                    c = 0.5 * (a_ + b_)
+            else:
+                c = 0.5 * (a_ + b_)
+            dense_eval(meth, c, t_old, h, y_old, Fd, ye)
+            fc = event_value(mode, c, ye, f_s, args, scratch)
+            nevt += 1
+            if fc == 0.0:
+                b_ = c
+                a_ = c
+                break
+            if (fc > 0.0) == (fb > 0.0):
+                b_ = c
+                fb = fc
+                if side == -1:
+                    fa *= 0.5
+                side = -1
+            else:
+                a_ = c
+                fa = fc
+                if side == 1:
+                    fb *= 0.5
+                side = 1
+        te = b_
+    dense_eval(meth, te, t_old, h, y_old, Fd, ye)
+    return te, nevt
+
+
+@njit
+def emit_outputs(T, k, t_lim, t_old, h, y_old, mode, meth, Fd, X, modes, ye):
+    """States at the output times ``T[k] <= t_lim`` of the step from ``t_old``; returns the next ``k``."""
+    n = y_old.size
+    while k < T.size and T[k] <= t_lim:
+        dense_eval(meth, T[k], t_old, h, y_old, Fd, ye)
+        for i in range(n):
+            X[i, k] = ye[i]
+        modes[k] = mode
+        k += 1
+    return k
+
+
+@njit
+def switch_mode(te, ye, mode, f_s, args, scratch):
+    """The friction mode entered at an event at ``(te, ye)``: the decisions of :mod:`crane_control.equations`.
+
+    From stick (breakaway) slip in the direction of ``F_total``
+    (:func:`~crane_control.equations.mode_at_breakaway`); at a velocity zero
+    ``xi_dot := 0`` and :func:`~crane_control.equations.mode_at_rest`.
+    Returns ``(new_mode, ok)``.
+    """
+    if mode == eq.MODE_STICK:
+        F, ok = model_rhs(te, ye, eq.MODE_STICK, args, scratch)
+        return eq.mode_at_breakaway(F), ok
+    ye[3] = 0.0
+    F, ok = model_rhs(te, ye, eq.MODE_STICK, args, scratch)
+    return eq.mode_at_rest(f_s, F), ok
+
+
+@njit
+def check_bounds(y, xi_max):
+    """``ERR_OK`` when the accepted state is physical, else the code of the first bound it breaks.
+
+    Bounds: every state finite; rope length ``l > 0``; swing angle
+    ``|gamma| < pi/2`` (the load below the jib); trolley ``|xi| <= xi_max``.
+    """
+    for i in range(y.size):
+        if not math.isfinite(y[i]):
+            return ERR_NONFINITE
+    if not y[2] > 0.0:
+        return ERR_ROPE
+    if abs(y[1]) >= _HALF_PI:
+        return ERR_SWING
+    if abs(y[0]) > xi_max:
+        return ERR_TRAVEL
+    return ERR_OK
+
+
+@njit
+def _finish(ist, code):
+    ist[I_CODE] = code
+    return code
+
+
+@njit
+def run_chunk(T, y, f, ist, fst, args, tab, work, rtol, atol, max_step, max_switches, max_steps,
+              chunk_steps, xi_max, X, modes, sw_t, sw_m):
+    """Integrate from the saved state ``(y, f, ist, fst)`` for at most ``chunk_steps`` steps.
+
+    Parameters
+    ----------
+    T : ndarray (N,)
+        Increasing output times; the run spans ``[T[0], T[-1]]``.
+    y, f : ndarray (n,)
+        State and (within a segment) its derivative; updated in place.
+    ist, fst : ndarray
+        Saved integrator state (:func:`new_state`): mode, next output index,
+        segment-start flag, counters; time, next step size, last event value.
+    args, tab, work : tuple
+        Packed loop (:meth:`PackedLoop.args`), :func:`tableau`, :func:`new_work`.
+    rtol, atol, max_step : float
+        As for :func:`scipy.integrate.solve_ivp`.
+    max_switches, max_steps : int
+        Error after this many friction switches / accepted plus rejected steps.
+    chunk_steps : int
+        Return :data:`PAUSED` after this many steps (and before a segment
+        start when the switch log ``sw_t`` is full), to be called again.
+    xi_max : float
+        Travel bound of :func:`check_bounds` [m].
+    X, modes : ndarray (n, N), (N,)
+        Output: states at ``T`` and the friction mode of the segment that
+        produced each.
+    sw_t, sw_m : ndarray
+        Output: switch times and the mode entered.
+
+    Returns
+    -------
+    int
+        :data:`PAUSED`, ``ERR_OK`` when ``T[-1]`` is reached, or an error
+        code (:data:`ERROR_MESSAGES`); ``fst[F_T]`` is then where it happened.
+
+    Notes
+    -----
+    Explicit embedded Runge-Kutta pairs of Dormand & Prince (1980), J.
+    Comput. Appl. Math. 6(1), and DOP853 of Hairer, Nørsett & Wanner,
+    *Solving Ordinary Differential Equations I*, sec. II.4-II.6, II.10.
+    The mode logic is :func:`~crane_control.simulate_hybrid`'s: in slip the
+    event is ``xi'`` reaching zero (falling in slip+, rising in slip-), in
+    stick ``|F_total| - f_s`` rising through zero.  Each segment restarts the
+    solver as ``solve_ivp`` does (fresh initial step).
+    """
+    N = T.size
+    t_end = T[N - 1]
+    exact = args[6] == eq.FRICTION_EXACT
+    f_s = args[0][eq.P_FS]
+    meth = tab[0]
+    Fd = work[1]
+    y_new = work[2]
+    y_old = work[3]
+    f_new = work[5]
+    ye = work[8]
+    scratch = work[9]
+    n = y.size
+    mode = ist[I_MODE]
+    k = ist[I_K]
+    t = fst[F_T]
+    h_abs = fst[F_HABS]
+    g_old = fst[F_GOLD]
+    steps = 0
+    code = PAUSED
+    while True:
+        if ist[I_FRESH]:
+            if ist[I_NSW] >= sw_t.size:
+                break  # switch log full: Python grows it and calls again
+            ist[I_NSEG] += 1
+            if t >= t_end:
+                if k < N:
+                    for i in range(n):
+                        X[i, k] = y[i]
+                    modes[k] = mode
+                    k += 1
+                code = ERR_OK
+                break
+            ok, h_abs, F_cur = start_segment(t, y, f, mode, args, tab, t_end, rtol, atol, max_step, work)
+            ist[I_NFEV] += 2 if ok else 1
+            if not ok:
+                code = ERR_ROPE
+                break
+            g_old = (abs(F_cur) - f_s if mode == eq.MODE_STICK else y[3]) if exact else 0.0
+            ist[I_FRESH] = 0
+        if steps >= chunk_steps:
+            break
+        if ist[I_NSTEPS] + ist[I_NREJ] >= max_steps:
+            code = ERR_BUDGET
+            break
+        # --- attempt step
+        code, t_new, h, h_abs, F_new, nf, nr = attempt_step(t, y, f, h_abs, mode, args, tab, t_end, rtol, atol,
+                                                            max_step, work)
+        ist[I_NFEV] += nf
+        ist[I_NREJ] += nr
+        steps += 1 + nr
+        if code != ERR_OK:
+            break
+        ist[I_NSTEPS] += 1
+        t_old = t
+        for i in range(n):
+            y_old[i] = y[i]
+            y[i] = y_new[i]
+            f[i] = f_new[i]
+        t = t_new
+        code = check_bounds(y, xi_max)
+        if code != ERR_OK:
+            break
+        # --- event detection (solve_ivp's find_active_events with the mode's direction)
+        hit = False
+        te = t
+        g_new = 0.0
+        if exact:
+            g_new = abs(F_new) - f_s if mode == eq.MODE_STICK else y[3]
+            rising = mode == eq.MODE_STICK or mode == eq.MODE_SLIP_NEG
+            hit = (g_old <= 0.0 and g_new >= 0.0) if rising else (g_old >= 0.0 and g_new <= 0.0)
+        t_lim = t
+        if hit or (k < N and T[k] <= t):
+            ist[I_NFEV] += build_dense(t_old, h, y_old, y, f, mode, args, tab, work)
+        if hit:
+            # --- locate event
+            te, nevt = locate_event(t_old, t, g_old, g_new, h, y_old, mode, f_s, args, tab, work)
+            ist[I_NEVT] += nevt
+            t_lim = te
+        # --- emit outputs in (t_old, t_lim]
+        k = emit_outputs(T, k, t_lim, t_old, h, y_old, mode, meth, Fd, X, modes, scratch)
+        if hit:
+            # --- switch mode (the state at te is in ye)
+            new_mode, ok = switch_mode(te, ye, mode, f_s, args, scratch)
+            ist[I_NEVT] += 1
+            if not ok:
+                code = ERR_ROPE
+                break
+            sw_t[ist[I_NSW]] = te
+            sw_m[ist[I_NSW]] = new_mode
+            ist[I_NSW] += 1
+            if ist[I_NSW] > max_switches:
+                code = ERR_MAX_SWITCHES
+                t = te
+                break
+            t = te
+            for i in range(n):
+                y[i] = ye[i]
+            mode = new_mode
+            ist[I_FRESH] = 1
+        elif t >= t_end:
+            code = ERR_OK
+            break
+        g_old = g_new
+        code = PAUSED
+    ist[I_MODE] = mode
+    ist[I_K] = k
+    fst[F_T] = t
+    fst[F_HABS] = h_abs
+    fst[F_GOLD] = g_old
+    if code == ERR_OK and k != N:
+        code = ERR_NONFINITE
+    return _finish(ist, code)
