@@ -59,6 +59,9 @@ MODE_SLIP_POS = 1
 MODE_SLIP_NEG = -1
 MODE_AUTO = 2
 
+# exp(-x) == 0.0 exactly in IEEE double for x > 745.14 (below the smallest subnormal).
+_EXP_UNDERFLOW = 746.0
+
 
 def pack_parameters(params) -> np.ndarray:
     """Pack a :class:`~crane_control.CraneParameters` into a float64 vector.
@@ -84,12 +87,16 @@ def accelerations(P, gamma, l, gamma_dot, l_dot, I_t, I_h, F_n):
     ``(m_j - m_p cos^2 g - m_p^2 sin^2 g / m_l) xi'' = f1 - M21 f2/M22 - M31 f3/M33``,
     whose coefficient is positive because ``m_j > m_p`` and ``m_l > m_p``.
     """
+    return _accelerations_sc(P, math.sin(gamma), math.cos(gamma), l, gamma_dot, l_dot, I_t, I_h, F_n)
+
+
+@njit
+def _accelerations_sc(P, s, c, l, gamma_dot, l_dot, I_t, I_h, F_n):
+    """:func:`accelerations` with ``s = sin(gamma)``, ``c = cos(gamma)`` given (computed once per rhs)."""
     m_j = P[P_MJ]
     m_p = P[P_MP]
     m_l = P[P_ML]
     g = P[P_G]
-    s = math.sin(gamma)
-    c = math.cos(gamma)
     M21 = -m_p * l * c
     M22 = m_p * l * l
     M31 = -m_p * s
@@ -118,10 +125,14 @@ def stuck_accelerations(P, gamma, l, gamma_dot, l_dot, I_t, I_h):
     - m_p l g'^2 sin g + m_p l'' sin g`` (paper, text under eq. (4)); the
     ``2 m_p l' g' cos g`` terms of rows 1 and 2 cancel.
     """
+    return _stuck_accelerations_sc(P, math.sin(gamma), math.cos(gamma), l, gamma_dot, l_dot, I_t, I_h)
+
+
+@njit
+def _stuck_accelerations_sc(P, s, c, l, gamma_dot, l_dot, I_t, I_h):
+    """:func:`stuck_accelerations` with ``s = sin(gamma)``, ``c = cos(gamma)`` given."""
     m_p = P[P_MP]
     g = P[P_G]
-    s = math.sin(gamma)
-    c = math.cos(gamma)
     gamma_dd = (-2.0 * l_dot * gamma_dot - g * s) / l
     l_dd = (P[P_KTL] * I_h + m_p * l * gamma_dot**2 + m_p * g * c) / P[P_ML]
     F_total = P[P_KTJ] * I_t - m_p * g * s * c - m_p * l * gamma_dot**2 * s + m_p * l_dd * s
@@ -243,11 +254,13 @@ def crane_rhs(P, friction, mode, reg, xi, gamma, l, xi_dot, gamma_dot, l_dot, I_
     stick the trolley is held: ``xi' = xi'' = 0`` are returned exactly, and
     ``F_n = F_total``.
     """
-    gdd_s, ldd_s, F_total = stuck_accelerations(P, gamma, l, gamma_dot, l_dot, I_t, I_h)
+    s = math.sin(gamma)  # once for both the held and the free accelerations
+    c = math.cos(gamma)
+    gdd_s, ldd_s, F_total = _stuck_accelerations_sc(P, s, c, l, gamma_dot, l_dot, I_t, I_h)
     F_n, held = friction_force(P, friction, mode, reg, xi_dot, F_total)
     if held:
         return 0.0, gamma_dot, l_dot, 0.0, gdd_s, ldd_s, F_n, F_total
-    xi_dd, gamma_dd, l_dd = accelerations(P, gamma, l, gamma_dot, l_dot, I_t, I_h, F_n)
+    xi_dd, gamma_dd, l_dd = _accelerations_sc(P, s, c, l, gamma_dot, l_dot, I_t, I_h, F_n)
     return xi_dot, gamma_dot, l_dot, xi_dd, gamma_dd, l_dd, F_n, F_total
 
 
@@ -278,7 +291,10 @@ def position_reference(r_final, rate, t):
     """Load-position reference ``r (1 - exp(-a t^3))``, eq. (29) (zero for ``t <= 0``)."""
     if t <= 0.0:
         return 0.0
-    return r_final * (1.0 - math.exp(-rate * t * t * t))
+    a = rate * t * t * t
+    if a > _EXP_UNDERFLOW:
+        return r_final  # exp(-a) is exactly 0.0 here; skipping libm's slow underflow path
+    return r_final * (1.0 - math.exp(-a))
 
 
 @njit

@@ -174,10 +174,8 @@ def run_packed(packed: PackedLoop, T: np.ndarray, x0: np.ndarray, *, rtol: float
 
 
 @njit
-def _fill_outputs(T, X, modes, filled, args, Y):
+def _fill_outputs(T, X, modes, filled, args, Y, x, y):
     n = X.shape[0]
-    x = np.empty(n)
-    y = np.empty(Y.shape[0])
     for k in range(filled):
         for i in range(n):
             x[i] = X[i, k]
@@ -330,7 +328,8 @@ def simulate_fast(
     run = run_packed(packed, T, x0, rtol=rtol, atol=atol, max_step=max_step, solver_method=solver_method,
                      max_switches=max_switches, max_steps=max_steps, xi_max=xi_max)
     Y = np.full((packed.noutputs, T.size), np.nan)
-    _fill_outputs(T, run.X, run.modes, run.filled, packed.args(), Y)
+    _fill_outputs(T, run.X, run.modes, run.filled, packed.args(), Y, np.empty(packed.nstates),
+                  np.empty(packed.noutputs))
     if run.success:
         message = f"{run.switch_times.size} friction switches"
     else:

@@ -121,6 +121,24 @@ def _rms_scaled(v, scale):
 
 
 @njit
+def _combine(Kst, w, m, out):
+    """``out[i] = sum_j Kst[j, i] w[j]`` over ``j < m``, summed in ``j`` order, zero weights skipped.
+
+    Row by row so the inner loop runs over the contiguous state index (the
+    compiler vectorises it); every ``out[i]`` is still accumulated in
+    ascending ``j``, as a scalar loop would.
+    """
+    n = out.size
+    for i in range(n):
+        out[i] = 0.0
+    for j in range(m):
+        wj = w[j]
+        if wj != 0.0:
+            for i in range(n):
+                out[i] += Kst[j, i] * wj
+
+
+@njit
 def event_value(mode, t, y, f_s, args, scratch):
     """Event function of ``mode``: stick ``|F_total| - f_s`` (breakaway); slip ``xi_dot`` (velocity zero)."""
     if mode != eq.MODE_STICK:
@@ -179,28 +197,24 @@ def _rk_stages(t, y, f, h, mode, args, tab, work):
     A = tab[3]
     B = tab[4]
     Cn = tab[5]
-    Kst, _, y_new, _, ytmp, f_new, _, _, _, scratch = work
+    Kst, _, y_new, _, ytmp, f_new, _, acc, _, scratch = work
     n = y.size
     for i in range(n):
         Kst[0, i] = f[i]
     nfev = 0
     for s in range(1, n_stages):
+        _combine(Kst, A[s], s, acc)
         for i in range(n):
-            acc = 0.0
-            for j in range(s):
-                acc += Kst[j, i] * A[s, j]
-            ytmp[i] = y[i] + acc * h
+            ytmp[i] = y[i] + acc[i] * h
         _, ok = model_rhs(t + Cn[s] * h, ytmp, mode, args, scratch)
         nfev += 1
         if not ok:
             return False, 0.0, nfev
         for i in range(n):
             Kst[s, i] = scratch[i]
+    _combine(Kst, B, n_stages, acc)
     for i in range(n):
-        acc = 0.0
-        for j in range(n_stages):
-            acc += Kst[j, i] * B[j]
-        y_new[i] = y[i] + h * acc
+        y_new[i] = y[i] + h * acc[i]
     F_new, ok = model_rhs(t + h, y_new, mode, args, f_new)
     nfev += 1
     return ok, F_new, nfev
@@ -214,29 +228,24 @@ def _error_norm(h, y, tab, rtol, atol, work):
     E = tab[6]
     E3 = tab[7]
     E5 = tab[8]
-    Kst, _, y_new, _, _, f_new, scale, err, _, _ = work
+    Kst, _, y_new, _, _, f_new, scale, err, a3, _ = work
     n = y.size
     for i in range(n):
         Kst[n_stages, i] = f_new[i]
         scale[i] = atol + max(abs(y[i]), abs(y_new[i])) * rtol
     if meth == 0:
+        _combine(Kst, E, n_stages + 1, err)
         for i in range(n):
-            acc = 0.0
-            for j in range(n_stages + 1):
-                acc += Kst[j, i] * E[j]
-            err[i] = acc * h
+            err[i] *= h
         error_norm = _rms_scaled(err, scale)
     else:
+        _combine(Kst, E5, n_stages + 1, err)
+        _combine(Kst, E3, n_stages + 1, a3)
         e5 = 0.0
         e3 = 0.0
         for i in range(n):
-            a5 = 0.0
-            a3 = 0.0
-            for j in range(n_stages + 1):
-                a5 += Kst[j, i] * E5[j]
-                a3 += Kst[j, i] * E3[j]
-            q5 = a5 / scale[i]
-            q3 = a3 / scale[i]
+            q5 = err[i] / scale[i]
+            q3 = a3[i] / scale[i]
             e5 += q5 * q5
             e3 += q3 * q3
         if e5 == 0.0 and e3 == 0.0:
@@ -311,23 +320,17 @@ def build_dense(t_old, h, y_old, y, f, mode, args, tab, work):
     A_ex = tab[10]
     C_ex = tab[11]
     D = tab[12]
-    Kst, Fd, _, _, ytmp, _, _, _, _, scratch = work
+    Kst, Fd, _, _, ytmp, _, _, acc, _, scratch = work
     n = y.size
     if meth == 0:
         for m in range(4):
-            for i in range(n):
-                acc = 0.0
-                for j in range(n_stages + 1):
-                    acc += Kst[j, i] * Pdense[j, m]
-                Fd[m, i] = acc
+            _combine(Kst, Pdense[:, m], n_stages + 1, Fd[m])
         return 0
     for e in range(3):
         s = n_stages + 1 + e
+        _combine(Kst, A_ex[e], s, acc)
         for i in range(n):
-            acc = 0.0
-            for j in range(s):
-                acc += Kst[j, i] * A_ex[e, j]
-            ytmp[i] = y_old[i] + acc * h
+            ytmp[i] = y_old[i] + acc[i] * h
         model_rhs(t_old + C_ex[e] * h, ytmp, mode, args, scratch)
         for i in range(n):
             Kst[s, i] = scratch[i]
@@ -337,11 +340,9 @@ def build_dense(t_old, h, y_old, y, f, mode, args, tab, work):
         Fd[1, i] = h * Kst[0, i] - dy
         Fd[2, i] = 2.0 * dy - h * (f[i] + Kst[0, i])
     for m in range(4):
+        _combine(Kst, D[m], 16, acc)
         for i in range(n):
-            acc = 0.0
-            for j in range(16):
-                acc += D[m, j] * Kst[j, i]
-            Fd[3 + m, i] = h * acc
+            Fd[3 + m, i] = h * acc[i]
     return 3
 
 
