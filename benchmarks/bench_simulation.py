@@ -8,13 +8,22 @@ Times, on one machine in one run:
 (c) the fused kernel with numba (cold in a fresh process without a cache,
     cold with the on-disk cache, warm);
 (d) the fused kernel as plain Python (``CRANE_CONTROL_NO_NUMBA=1``, subprocess);
+(e) ``scipy.integrate.solve_ivp`` with events, segment by segment, over the same
+    compiled right-hand side (the middle baseline between (b) and (c));
+(f) with ``--baseline DIR``: the fast path of another checkout (e.g. the
+    commit before a change), in a fresh process, in the same run;
 
-plus right-hand-side evaluation counts, accuracy against a tight-tolerance
-reference, peak memory, the LMI design time and a 10,000-run projection.
+plus right-hand-side evaluation counts, the floor (evaluations x cost of one
+compiled evaluation), accuracy against a tight-tolerance reference, peak
+memory, the LMI design time and a 10,000-run projection on the campaign path
+(``simulate(engine="fast")`` plus ``metrics``).
+
+Only the simulation sections of the output file are rewritten; sections from
+"## Campaign throughput" on are kept.
 
 Usage::
 
-    python benchmarks/bench_simulation.py [--quick] [--out benchmarks/RESULTS.md]
+    python benchmarks/bench_simulation.py [--quick] [--baseline DIR] [--out benchmarks/RESULTS.md]
 """
 
 from __future__ import annotations
@@ -52,11 +61,32 @@ reps = int(sys.argv[1])
 out = {"compiled": kn.NUMBA_ENABLED, "import": t_import, "design": t_design}
 for method in ("proposed", "conventional"):
     t0 = time.perf_counter(); r = kn.simulate_fast(sc, method); first = time.perf_counter() - t0
-    ts = []
+    ts, cs = [], []
     for _ in range(reps):
-        t0 = time.perf_counter(); r = kn.simulate_fast(sc, method); ts.append(time.perf_counter() - t0)
-    out[method] = {"first": first, "times": ts, "nfev": r.nfev,
+        c0 = time.process_time(); t0 = time.perf_counter(); r = kn.simulate_fast(sc, method)
+        ts.append(time.perf_counter() - t0); cs.append(time.process_time() - c0)
+    out[method] = {"first": first, "times": ts, "cpu": cs, "nfev": r.nfev,
                    "x_p": r.outputs[0].tolist(), "gamma": r.outputs[2].tolist()}
+n_mc = int(sys.argv[2]) if len(sys.argv) > 2 else 0
+if n_mc:
+    from crane_control.metrics import metrics
+    from crane_control.parameters import CraneParameters
+    from crane_control.simulate import simulate
+    import warnings
+    warnings.simplefilter("ignore")
+    rng = np.random.default_rng(1)
+    base = CraneParameters()
+    cs, ts = [], []
+    for _ in range(n_mc):
+        f_c = base.f_c * rng.uniform(0.9, 1.1)
+        p = base.replace(m_p=base.m_p * rng.uniform(0.9, 1.1), m_t=base.m_t * rng.uniform(0.9, 1.1),
+                         f_c=f_c, f_s=max(f_c, base.f_s * rng.uniform(0.9, 1.1)),
+                         f_v=base.f_v * rng.uniform(0.9, 1.1))
+        c0 = time.process_time(); t0 = time.perf_counter()
+        s_ = sc.replace(params=p, design_params=base)
+        metrics(simulate(s_, "proposed", engine="fast"), s_)
+        ts.append(time.perf_counter() - t0); cs.append(time.process_time() - c0)
+    out["campaign_path"] = {"n": n_mc, "wall_mean": float(np.mean(ts)), "cpu_mean": float(np.mean(cs))}
 print(json.dumps(out))
 """
 
@@ -116,7 +146,16 @@ def machine() -> dict[str, Any]:
         affinity = len(os.sched_getaffinity(0))
     except AttributeError:  # pragma: no cover
         affinity = os.cpu_count()
+    try:
+        nproc = subprocess.run(["nproc"], capture_output=True, text=True, check=True).stdout.strip()
+        lscpu = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout.splitlines()
+    except (OSError, subprocess.CalledProcessError):  # pragma: no cover
+        nproc, lscpu = "?", []
+    keep = ("Architecture", "Model name", "CPU(s):", "Thread(s) per core", "Core(s) per socket",
+            "Hypervisor vendor", "L1d cache", "L2 cache", "L3 cache", "CPU max MHz")
+    lscpu = [" ".join(line.split()) for line in lscpu if line.strip().startswith(keep)]
     return {
+        "nproc": nproc, "lscpu": lscpu,
         "cpu": cpu, "logical_cores": os.cpu_count(), "usable_cores": affinity,
         "platform": platform.platform(), "python": platform.python_version(), "numpy": np.__version__,
         "numba": numba_v, "scipy": scipy.__version__, "control": control.__version__,
@@ -138,11 +177,11 @@ def _timed(fn, reps: int) -> tuple[list[float], Any, list[float]]:
     return ts, res, cs
 
 
-def _child(env_extra: dict[str, str], reps: int) -> dict[str, Any]:
+def _child(env_extra: dict[str, str], reps: int, n_mc: int = 0) -> dict[str, Any]:
     env = dict(os.environ, **env_extra)
     t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-c", _CHILD, str(reps)], env=env, capture_output=True, text=True,
-                          check=True, timeout=1800)
+    proc = subprocess.run([sys.executable, "-c", _CHILD, str(reps), str(n_mc)], env=env, capture_output=True,
+                          text=True, check=True, timeout=1800)
     res = json.loads(proc.stdout.strip().splitlines()[-1])
     res["process_wall"] = time.perf_counter() - t0
     return res
@@ -209,7 +248,111 @@ def monte_carlo(n: int, seed: int = 1) -> dict[str, float]:
             "switches_mean": float(np.mean(nsw)), "switches_max": int(np.max(nsw))}
 
 
-def run(quick: bool = False) -> dict[str, Any]:
+def solve_ivp_events(sc, method: str) -> dict[str, Any]:
+    """(e) ``solve_ivp`` (DOP853, events) over the compiled fused right-hand side, mode by mode.
+
+    The same segment logic as :func:`~crane_control.simulate_hybrid` (and the
+    same decisions of :mod:`crane_control.equations`), but every right-hand
+    side and event evaluation is one call from Python into the compiled
+    ``loop_rhs``; outputs by the compiled ``loop_outputs``.
+    """
+    from scipy.integrate import solve_ivp
+
+    from crane_control import equations as eq
+    from crane_control import kernel as kn
+
+    packed = kn.pack_loop(sc, method)
+    args = packed.args()
+    f_s = packed.f_s
+    n = packed.nstates
+    T = sc.timepts
+    scratch = np.empty(n)
+    x = np.zeros(n)
+    x[2] = sc.rope.l_start
+    nfev = [0]
+    t0 = time.perf_counter()
+    F0, _ = kn.loop_rhs(0.0, x, eq.MODE_STICK, *args, scratch)
+    mode = eq.mode_from_state(f_s, x[3], F0)
+    X = np.empty((n, T.size))
+    modes = np.empty(T.size, dtype=np.int64)
+    t, k, switches = float(T[0]), 0, []
+    while True:
+        m = mode
+
+        def rhs(tt, yy, m=m):
+            nfev[0] += 1
+            dx = np.empty(n)
+            kn.loop_rhs(tt, yy, m, *args, dx)
+            return dx
+
+        if m == eq.MODE_STICK:
+            def ev(tt, yy):
+                return abs(kn.loop_rhs(tt, yy, eq.MODE_STICK, *args, scratch)[0]) - f_s
+            ev.direction = 1.0
+        else:
+            def ev(tt, yy):
+                return yy[3]
+            ev.direction = -1.0 if m == eq.MODE_SLIP_POS else 1.0
+        ev.terminal = True
+        sol = solve_ivp(rhs, (t, T[-1]), x, method="DOP853", t_eval=T[k:][T[k:] >= t], events=[ev],
+                        rtol=sc.rtol, atol=sc.atol, max_step=sc.max_step)
+        j = len(sol.t)
+        X[:, k:k + j] = sol.y
+        modes[k:k + j] = m
+        k += j
+        if sol.status != 1:
+            break
+        te = float(sol.t_events[0][0])
+        xe = np.array(sol.y_events[0][0])
+        if m == eq.MODE_STICK:
+            mode = eq.mode_at_breakaway(kn.loop_rhs(te, xe, eq.MODE_STICK, *args, scratch)[0])
+        else:
+            xe[3] = 0.0
+            mode = eq.mode_at_rest(f_s, kn.loop_rhs(te, xe, eq.MODE_STICK, *args, scratch)[0])
+        switches.append(te)
+        t, x = te, xe
+    Y = np.empty((packed.noutputs, T.size))
+    for i in range(T.size):
+        kn.loop_outputs(T[i], X[:, i].copy(), modes[i], *args, Y[:, i])
+    return {"wall": time.perf_counter() - t0, "nfev": nfev[0], "x_p": Y[0], "switches": len(switches),
+            "complete": k == T.size}
+
+
+def rhs_cost(sc, method: str, reps: int = 200) -> float:
+    """Cost of one compiled fused right-hand-side evaluation [s], over the states of a run.
+
+    A compiled loop evaluates ``loop_rhs`` at every output state of the run
+    (in its friction mode), ``reps`` times; no integrator work is included.
+    """
+    import numba
+
+    from crane_control import kernel as kn
+
+    r = kn.simulate_fast(sc, method)
+    X = np.ascontiguousarray(r.states)
+    modes = r.friction_mode.astype(np.int64)
+    args = kn.pack_loop(sc, method).args()
+
+    @numba.njit(_nrt=False)  # as the kernel is compiled (crane_control._jit)
+    def sweep(T, X, modes, args, dx, x, reps):
+        acc = 0.0
+        for _ in range(reps):
+            for k in range(T.size):
+                for i in range(x.size):
+                    x[i] = X[i, k]
+                Pc, Ph, Pr, K, S, PB, fr, ad, law = args
+                F, ok = kn.loop_rhs(T[k], x, modes[k], Pc, Ph, Pr, K, S, PB, fr, ad, law, dx)
+                acc += dx[3]
+        return acc
+
+    n = X.shape[0]
+    sweep(r.time, X, modes, args, np.empty(n), np.empty(n), 1)
+    c0 = time.process_time()
+    sweep(r.time, X, modes, args, np.empty(n), np.empty(n), reps)
+    return (time.process_time() - c0) / (reps * r.time.size)
+
+
+def run(quick: bool = False, baseline: str | None = None) -> dict[str, Any]:
     import control as ct
 
     from crane_control import kernel as kn
@@ -229,17 +372,37 @@ def run(quick: bool = False) -> dict[str, Any]:
     # -- (c) fast path: cold without cache (fresh process, empty NUMBA_CACHE_DIR), cold with cache, warm
     with tempfile.TemporaryDirectory() as cache:
         out["fast_cold_nocache"] = _child({"NUMBA_CACHE_DIR": cache}, 1)
-    out["fast_cold_cache"] = _child({}, 1)
+    n_mc = 50 if quick else 200
+    out["fast_cold_cache"] = _child({}, reps_fast, n_mc)
+    if baseline:
+        out["baseline"] = _child({"PYTHONPATH": str(Path(baseline).resolve())}, reps_fast, n_mc)
+        out["baseline"]["path"] = str(baseline)
+        with tempfile.TemporaryDirectory() as cache:
+            out["baseline_cold_nocache"] = _child({"PYTHONPATH": str(Path(baseline).resolve()),
+                                                   "NUMBA_CACHE_DIR": cache}, 1)
     fast = {}
     for method in ("proposed", "conventional"):
         kn.simulate_fast(sc, method)
         ts, r, cs = _timed(lambda m=method: kn.simulate_fast(sc, m), reps_fast)
+        x0 = np.zeros(len(r.state_labels))
+        x0[2] = sc.rope.l_start
+        raw = kn.run_packed(kn.pack_loop(sc, method), sc.timepts, x0, rtol=sc.rtol, atol=sc.atol,
+                            max_step=sc.max_step)
         fast[method] = {"median": statistics.median(ts), "min": min(ts), "cpu_median": statistics.median(cs),
-                        "nfev": r.nfev, "nsteps": r.nsteps,
-                        "nrejected": r.nrejected, "switches": r.switch_times.size,
+                        "nfev": r.nfev, "nsteps": r.nsteps, "rhs_cost": rhs_cost(sc, method),
+                        "nrejected": raw.nrejected, "switches": r.switch_times.size,
                         "switch_modes": r.switch_modes.tolist(), "switch_times": r.switch_times.tolist(),
                         "resp": r}
     out["fast"] = fast
+
+    # -- (e) solve_ivp with events over the same compiled rhs
+    ivp = {}
+    for method in ("proposed", "conventional"):
+        solve_ivp_events(sc, method)  # warm the dispatchers
+        e = solve_ivp_events(sc, method)
+        e["dx_p_vs_fast"] = _maxdiff(e.pop("x_p"), _y(fast[method]["resp"], "x_p"))
+        ivp[method] = e
+    out["solve_ivp"] = ivp
 
     # -- (d) plain Python kernel
     out["fast_plain"] = _child({"CRANE_CONTROL_NO_NUMBA": "1"}, 1 if quick else 2)
@@ -326,8 +489,8 @@ def run(quick: bool = False) -> dict[str, Any]:
     mem["process_maxrss"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     out["memory"] = mem
 
-    # -- 10,000-run projection
-    out["monte_carlo"] = monte_carlo(50 if quick else 200)
+    # -- 10,000-run projection (fast kernel alone; the campaign path is measured in the child above)
+    out["monte_carlo"] = monte_carlo(n_mc)
     for d in (fast, blocks):
         for v in d.values():
             v.pop("resp", None)
@@ -346,6 +509,57 @@ def _full(r: dict[str, Any]) -> str:
     return f"finished in {_ms(r['wall'])}" + ("" if r.get("success") else " (solver reported failure)")
 
 
+def _cpu_median(child: dict[str, Any], method: str) -> float:
+    return statistics.median(child[method].get("cpu", child[method]["times"]))
+
+
+def _before_after(res: dict[str, Any]) -> list[str]:
+    f = res["fast"]
+    new = res["fast_cold_cache"]
+    lines = ["## Floor of the fast path", ""]
+    for method in ("proposed", "conventional"):
+        c = f[method]["rhs_cost"]
+        lines.append(f"- {method}: {f[method]['nfev']} rhs evaluations × {c * 1e9:.0f} ns (one compiled fused rhs "
+                     f"evaluation at the run's states, CPU time) = **{_ms(f[method]['nfev'] * c)}** floor, against "
+                     f"{_ms(f[method]['cpu_median'])} CPU for the whole run ({f[method]['nsteps']} steps, "
+                     f"{f[method]['nrejected']} rejected)")
+    lines += [""]
+    b = res.get("baseline")
+    if not b:
+        return lines
+    lines += [
+        f"## Before / after (same run, fresh processes; before = `{b['path']}`)",
+        "",
+        "| | before | after | ratio |",
+        "|---|---|---|---|",
+    ]
+    for method in ("proposed", "conventional"):
+        bb, aa = _cpu_median(b, method), _cpu_median(new, method)
+        lines.append(f"| fast path, {method}, warm, CPU median of {len(b[method]['times'])} | {_ms(bb)} | "
+                     f"{_ms(aa)} | {bb / aa:.2f}× |")
+    bc, ac = b.get("campaign_path"), new.get("campaign_path")
+    if bc and ac:
+        lines.append(f"| campaign path (`simulate(engine=\"fast\")` + `metrics`), proposed, {ac['n']} runs "
+                     f"±10 % plants, mean CPU per run | {_ms(bc['cpu_mean'])} | {_ms(ac['cpu_mean'])} | "
+                     f"{bc['cpu_mean'] / ac['cpu_mean']:.2f}× |")
+        lines.append(f"| → 10,000 proposed runs on one core (CPU) | {bc['cpu_mean'] * 1e4:.0f} s | "
+                     f"{ac['cpu_mean'] * 1e4:.0f} s | |")
+        lines.append(f"| → same from the mean wall time | {bc['wall_mean'] * 1e4:.0f} s | "
+                     f"{ac['wall_mean'] * 1e4:.0f} s | |")
+    bn = res.get("baseline_cold_nocache")
+    if bn:
+        lines.append(f"| first call, empty numba cache (compiles), proposed | {_ms(bn['proposed']['first'])} | "
+                     f"{_ms(res['fast_cold_nocache']['proposed']['first'])} | |")
+    lines.append(f"| first call, warm on-disk cache, proposed | {_ms(b['proposed']['first'])} | "
+                 f"{_ms(new['proposed']['first'])} | |")
+    lines += ["", "Same rhs evaluations before and after: "
+              f"{b['proposed']['nfev']} / {new['proposed']['nfev']} (proposed), "
+              f"{b['conventional']['nfev']} / {new['conventional']['nfev']} (conventional); max |Δx_p| "
+              f"{_maxdiff(b['proposed']['x_p'], new['proposed']['x_p']):.1e} m (proposed), "
+              f"{_maxdiff(b['conventional']['x_p'], new['conventional']['x_p']):.1e} m (conventional).", ""]
+    return lines
+
+
 def report(res: dict[str, Any]) -> str:
     m = res["machine"]
     f, b, a, k = res["fast"], res["blocks"], res["accuracy"], res["karnopp"]
@@ -360,8 +574,9 @@ def report(res: dict[str, Any]) -> str:
         "",
         "## Machine",
         "",
-        f"- CPU: {m['cpu']} ({m['logical_cores']} logical cores, {m['usable_cores']} usable); "
-        "every timing is single-threaded, one core",
+        f"- CPU: {m['cpu']} ({m['logical_cores']} logical cores, {m['usable_cores']} usable, `nproc` = "
+        f"{m.get('nproc', '?')}); every timing is single-threaded, one core",
+        "- `lscpu`: " + "; ".join(m.get("lscpu", [])),
         f"- {m['platform']}",
         f"- Python {m['python']}, numpy {m['numpy']}, numba {m['numba']}, scipy {m['scipy']}, "
         f"control {m['control']}",
@@ -387,6 +602,10 @@ def report(res: dict[str, Any]) -> str:
         f"{_ms(cold_c['proposed']['first'])} | {_ms(cold_c['conventional']['first'])} | |",
         f"| (c) fused kernel, numba, first call, empty cache (compiles) | {_ms(cold_nc['proposed']['first'])} | "
         f"{_ms(cold_nc['conventional']['first'])} | |",
+        f"| (e) `solve_ivp` DOP853 with events over the compiled fused rhs | "
+        f"{_ms(res['solve_ivp']['proposed']['wall'])} | {_ms(res['solve_ivp']['conventional']['wall'])} | "
+        f"{res['solve_ivp']['proposed']['nfev']} / "
+        f"{res['solve_ivp']['conventional']['nfev']} |",
         f"| (d) fused kernel, plain Python (`CRANE_CONTROL_NO_NUMBA=1`) | "
         f"{_ms(statistics.median(plain['proposed']['times']))} | "
         f"{_ms(statistics.median(plain['conventional']['times']))} | {plain['proposed']['nfev']} / "
@@ -400,6 +619,11 @@ def report(res: dict[str, Any]) -> str:
         f"{b['conventional']['median'] / f['conventional']['median']:.0f}×",
         f"- karnopp LSODA (extrapolated) / fast: {k['proposed']['per_10s'] / f['proposed']['median']:.0f}× / "
         f"{k['conventional']['per_10s'] / f['conventional']['median']:.0f}×",
+        f"- solve_ivp with events over the compiled rhs / fast: "
+        f"{res['solve_ivp']['proposed']['wall'] / f['proposed']['median']:.0f}× / "
+        f"{res['solve_ivp']['conventional']['wall'] / f['conventional']['median']:.0f}× (its trajectory differs "
+        f"from the kernel's by max |Δx_p| {res['solve_ivp']['proposed']['dx_p_vs_fast']:.1e} / "
+        f"{res['solve_ivp']['conventional']['dx_p_vs_fast']:.1e} m)",
         f"- plain Python / numba: {statistics.median(plain['proposed']['times']) / f['proposed']['median']:.0f}× / "
         f"{statistics.median(plain['conventional']['times']) / f['conventional']['median']:.0f}×",
         f"- per rhs evaluation: block path {b['proposed']['median'] / b['proposed']['nfev'] * 1e6:.0f} µs, "
@@ -420,6 +644,7 @@ def report(res: dict[str, Any]) -> str:
         f"{_ms(cold_c['process_wall'])}; with an empty numba cache the first call compiles the kernel "
         f"(whole process {_ms(cold_nc['process_wall'])}).",
         "",
+        *_before_after(res),
         "## Accuracy",
         "",
         "Against a tight reference (fused kernel, DOP853 rtol 1e-11, atol 1e-13) at the 2001 output points:",
@@ -483,10 +708,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="fewer repetitions and a shorter karnopp horizon")
     ap.add_argument("--out", default=str(HERE / "RESULTS.md"))
     ap.add_argument("--json", default=None, help="also write the raw numbers to this file")
+    ap.add_argument("--baseline", default=None,
+                    help="a checkout of crane_control to measure as 'before' (e.g. a git worktree of an older commit)")
     args = ap.parse_args(argv)
-    res = run(quick=args.quick)
+    res = run(quick=args.quick, baseline=args.baseline)
     text = report(res)
-    Path(args.out).write_text(text)
+    out = Path(args.out)
+    old = out.read_text() if out.exists() else ""
+    keep = old.find("\n## Campaign throughput")
+    out.write_text(text + (old[keep:] if keep >= 0 else ""))
     if args.json:
         Path(args.json).write_text(json.dumps(res, indent=2, default=float))
     print(text)
