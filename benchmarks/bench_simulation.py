@@ -318,6 +318,58 @@ def solve_ivp_events(sc, method: str) -> dict[str, Any]:
             "complete": k == T.size}
 
 
+def step_analysis(sc, method: str = "proposed") -> dict[str, Any]:
+    """Where the fast path's steps go: step sizes, the sharp basis term, the loop's fastest eigenvalue.
+
+    The compiled integrator is run one step per call (it resumes bit for bit),
+    so every accepted step's time is seen. For each step: is the argument of
+    the sharp basis term ``tanh(f_cv k_tj x_e)`` inside ``|.| < 5`` (where
+    the term is not saturated)? At a few times, the largest ``|lambda|`` of a
+    central-difference Jacobian of the fused rhs: ``h |lambda|`` near the
+    method's stability limit means the step is limited by stability, not by
+    accuracy.
+    """
+    from crane_control import kernel as kn
+    from crane_control.kernel import driver, rk
+
+    packed = kn.pack_loop(sc, method)
+    T = sc.timepts
+    n = packed.nstates
+    y = np.zeros(n)
+    y[2] = sc.rope.l_start
+    f = np.zeros(n)
+    ist, fst = rk.new_state(0.0, driver._initial_mode(packed, 0.0, y))
+    X = np.full((n, T.size), np.nan)
+    modes = np.zeros(T.size, dtype=np.int64)
+    sw_t = np.zeros(4096)
+    sw_m = np.zeros(4096, dtype=np.int64)
+    ts, xe = [0.0], [y[6]]
+    while rk.run_chunk(T, y, f, ist, fst, packed.args(), rk.tableau(sc.method), rk.new_work(n), sc.rtol, sc.atol,
+                       sc.max_step, 100_000, 10**7, 1, np.inf, X, modes, sw_t, sw_m) == rk.PAUSED:
+        ts.append(fst[rk.F_T])
+        xe.append(y[6])
+    ts.append(fst[rk.F_T])  # the last step, which ended the run
+    xe.append(y[6])
+    h = np.diff(ts)
+    arg = np.abs(packed.S[kn.S_KTJ] * packed.S[kn.packing.S_FCV] * np.asarray(xe[1:])) if packed.adaptive \
+        else np.full(h.size, np.inf)
+    lam = {}
+    for t in (1.0, 3.0, 6.0, 9.5):
+        k = int(np.searchsorted(T, t))
+        x, mode = X[:, k], int(modes[k])
+        J = np.empty((n, n))
+        for j in range(n):
+            d = 1e-7 * max(1.0, abs(x[j]))
+            e = np.zeros(n)
+            e[j] = d
+            J[:, j] = (kn.fused_rhs(packed, t, x + e, mode)[0] - kn.fused_rhs(packed, t, x - e, mode)[0]) / (2 * d)
+        lam[t] = float(np.max(np.abs(np.linalg.eigvals(J))))
+        i = min(int(np.searchsorted(ts, t)), h.size - 1)
+        lam[t] = (lam[t], float(h[i]))
+    return {"nsteps": int(h.size), "median_h": float(np.median(h)), "max_step": sc.max_step,
+            "sharp_steps": int(np.sum(arg < 5.0)), "lambda": lam}
+
+
 def rhs_cost(sc, method: str, reps: int = 200) -> float:
     """Cost of one compiled fused right-hand-side evaluation [s], over the states of a run.
 
@@ -394,6 +446,8 @@ def run(quick: bool = False, baseline: str | None = None) -> dict[str, Any]:
                         "switch_modes": r.switch_modes.tolist(), "switch_times": r.switch_times.tolist(),
                         "resp": r}
     out["fast"] = fast
+
+    out["steps"] = {m: step_analysis(sc, m) for m in ("proposed", "conventional")}
 
     # -- (e) solve_ivp with events over the same compiled rhs
     ivp = {}
@@ -523,6 +577,24 @@ def _before_after(res: dict[str, Any]) -> list[str]:
                      f"evaluation at the run's states, CPU time) = **{_ms(f[method]['nfev'] * c)}** floor, against "
                      f"{_ms(f[method]['cpu_median'])} CPU for the whole run ({f[method]['nsteps']} steps, "
                      f"{f[method]['nrejected']} rejected)")
+    st = res.get("steps")
+    if st:
+        p, c = st["proposed"], st["conventional"]
+        lam = "; ".join(f"t = {t:g} s: |λ|max {v[0]:.0f} 1/s, h {v[1] * 1e3:.2f} ms, h|λ| {v[0] * v[1]:.1f}"
+                        for t, v in p["lambda"].items())
+        lines += [
+            "",
+            f"Where the steps go: the proposed loop takes {p['nsteps']} steps (median h "
+            f"{p['median_h'] * 1e3:.2f} ms), the conventional {c['nsteps']} (median h {c['median_h'] * 1e3:.2f} ms, "
+            f"max_step {c['max_step'] * 1e3:g} ms). Only {p['sharp_steps']} of the proposed steps have the sharp "
+            "basis term tanh(f_cv k_tj x_e) unsaturated (|argument| < 5): it does not set the step. The largest "
+            f"eigenvalue of the fused rhs's Jacobian does — {lam} — h|λ| sits at DOP853's stability limit "
+            "(about 4-6 along the imaginary axis): the adaptive loop (Γ1 · φ1², φ1 = -|x_e| tanh(...)) is "
+            "stiff, so an explicit method's step is bounded by stability, not accuracy. Fewer evaluations "
+            "would need an implicit (or Rosenbrock) method: a different integrator, whose trajectories would no "
+            "longer match the block path to rounding. The floor above is therefore evaluations × cost with "
+            "the model and the pinned step control as they are.",
+        ]
     lines += [""]
     b = res.get("baseline")
     if not b:
