@@ -58,7 +58,8 @@ t_import = time.perf_counter() - t0
 sc = paper_scenario()
 t0 = time.perf_counter(); sc.designs(); t_design = time.perf_counter() - t0
 reps = int(sys.argv[1])
-out = {"compiled": kn.NUMBA_ENABLED, "import": t_import, "design": t_design}
+import crane_control
+out = {"compiled": kn.NUMBA_ENABLED, "import": t_import, "design": t_design, "package": crane_control.__file__}
 for method in ("proposed", "conventional"):
     t0 = time.perf_counter(); r = kn.simulate_fast(sc, method); first = time.perf_counter() - t0
     ts, cs = [], []
@@ -177,11 +178,12 @@ def _timed(fn, reps: int) -> tuple[list[float], Any, list[float]]:
     return ts, res, cs
 
 
-def _child(env_extra: dict[str, str], reps: int, n_mc: int = 0) -> dict[str, Any]:
+def _child(env_extra: dict[str, str], reps: int, n_mc: int = 0, cwd: str | None = None) -> dict[str, Any]:
+    """Run ``_CHILD`` in a fresh process; ``cwd`` first on its path (``python -c`` imports from there)."""
     env = dict(os.environ, **env_extra)
     t0 = time.perf_counter()
     proc = subprocess.run([sys.executable, "-c", _CHILD, str(reps), str(n_mc)], env=env, capture_output=True,
-                          text=True, check=True, timeout=1800)
+                          text=True, check=True, timeout=1800, cwd=cwd or str(HERE.parent))
     res = json.loads(proc.stdout.strip().splitlines()[-1])
     res["process_wall"] = time.perf_counter() - t0
     return res
@@ -427,11 +429,11 @@ def run(quick: bool = False, baseline: str | None = None) -> dict[str, Any]:
     n_mc = 50 if quick else 200
     out["fast_cold_cache"] = _child({}, reps_fast, n_mc)
     if baseline:
-        out["baseline"] = _child({"PYTHONPATH": str(Path(baseline).resolve())}, reps_fast, n_mc)
+        where = str(Path(baseline).resolve())
+        out["baseline"] = _child({"PYTHONPATH": where}, reps_fast, n_mc, cwd=where)
         out["baseline"]["path"] = str(baseline)
         with tempfile.TemporaryDirectory() as cache:
-            out["baseline_cold_nocache"] = _child({"PYTHONPATH": str(Path(baseline).resolve()),
-                                                   "NUMBA_CACHE_DIR": cache}, 1)
+            out["baseline_cold_nocache"] = _child({"PYTHONPATH": where, "NUMBA_CACHE_DIR": cache}, 1, cwd=where)
     fast = {}
     for method in ("proposed", "conventional"):
         kn.simulate_fast(sc, method)
@@ -600,7 +602,8 @@ def _before_after(res: dict[str, Any]) -> list[str]:
     if not b:
         return lines
     lines += [
-        f"## Before / after (same run, fresh processes; before = `{b['path']}`)",
+        f"## Before / after (same run, fresh processes; before = `{b['path']}`, package "
+        f"`{b.get('package', '?')}`; after `{new.get('package', '?')}`)",
         "",
         "| | before | after | ratio |",
         "|---|---|---|---|",
