@@ -29,13 +29,24 @@ NUMBA_ENABLED = NUMBA_AVAILABLE and os.environ.get("CRANE_CONTROL_NO_NUMBA", "")
 def njit(func: Callable[..., Any] | None = None, *, inline: bool = False) -> Any:
     """Compile ``func`` with ``numba.njit(cache=True)`` when enabled.
 
-    ``@njit`` or ``@njit(inline=True)``.  ``inline=True`` inlines the
-    function into its compiled callers at numba's IR level: a call that passes
-    arrays otherwise costs an atomic reference-count increment and decrement
-    per array, which dominated the kernel's inner loop.  The compiler keeps
-    IEEE semantics (no fastmath), and division by zero follows IEEE (NumPy's
-    error model) instead of raising, so the compiled arithmetic is that of
-    the plain-Python source.
+    ``@njit`` or ``@njit(inline=True)`` (inline into compiled callers at
+    numba's IR level; unused by the package: it multiplied the compile time
+    without a measurable gain).  The compiler keeps IEEE semantics (no
+    fastmath), and division by zero follows IEEE (NumPy's error model)
+    instead of raising, so the compiled arithmetic is that of the
+    plain-Python source.
+
+    The compiled functions are built without numba's runtime (``_nrt=False``):
+    none of them allocates (an allocation would be a compile error), and
+    without the runtime no call pays atomic reference counts on the arrays
+    it passes, which were a quarter of the kernel's time.
+
+    ``cache=True`` keeps the machine code on disk (``__pycache__``), so a
+    second process, e.g. a warm ``crane-control reproduce``, does not
+    recompile.  numba invalidates a cached function when its own source file
+    changes, not when a function it calls in another module does: after
+    editing :mod:`crane_control.equations` in a development checkout, delete
+    the ``*.nbi``/``*.nbc`` files (installed packages are not affected).
 
     The original Python function stays reachable as ``func.py_func`` in both
     cases, so tests can pin the compiled and the plain path to each other.
