@@ -26,13 +26,10 @@ except ImportError:  # pragma: no cover
 NUMBA_ENABLED = NUMBA_AVAILABLE and os.environ.get("CRANE_CONTROL_NO_NUMBA", "") in ("", "0")
 
 
-def njit(func: Callable[..., Any] | None = None, *, inline: bool = False) -> Any:
+def njit(func: Callable[..., Any]) -> Callable[..., Any]:
     """Compile ``func`` with ``numba.njit(cache=True)`` when enabled.
 
-    ``@njit`` or ``@njit(inline=True)`` (inline into compiled callers at
-    numba's IR level; unused by the package: it multiplied the compile time
-    without a measurable gain).  The compiler keeps IEEE semantics (no
-    fastmath), and division by zero follows IEEE (NumPy's error model)
+    The compiler keeps IEEE semantics (no fastmath), and division by zero follows IEEE (NumPy's error model)
     instead of raising, so the compiled arithmetic is that of the
     plain-Python source.
 
@@ -51,11 +48,7 @@ def njit(func: Callable[..., Any] | None = None, *, inline: bool = False) -> Any
     The original Python function stays reachable as ``func.py_func`` in both
     cases, so tests can pin the compiled and the plain path to each other.
     """
-    def wrap(f: Callable[..., Any]) -> Callable[..., Any]:
-        if NUMBA_ENABLED:
-            return _numba.njit(cache=True, fastmath=False, error_model="numpy", _nrt=False,
-                               inline="always" if inline else "never")(f)
-        f.py_func = f  # type: ignore[attr-defined]
-        return f
-
-    return wrap(func) if func is not None else wrap
+    if NUMBA_ENABLED:
+        return _numba.njit(cache=True, fastmath=False, error_model="numpy", _nrt=False)(func)
+    func.py_func = func  # type: ignore[attr-defined]
+    return func
