@@ -29,11 +29,26 @@ NUMBA_ENABLED = NUMBA_AVAILABLE and os.environ.get("CRANE_CONTROL_NO_NUMBA", "")
 def njit(func: Callable[..., Any]) -> Callable[..., Any]:
     """Compile ``func`` with ``numba.njit(cache=True)`` when enabled.
 
+    The compiler keeps IEEE semantics (no fastmath), and division by zero follows IEEE (NumPy's error model)
+    instead of raising, so the compiled arithmetic is that of the
+    plain-Python source.
+
+    The compiled functions are built without numba's runtime (``_nrt=False``):
+    none of them allocates (an allocation would be a compile error), and
+    without the runtime no call pays atomic reference counts on the arrays
+    it passes, which were a quarter of the kernel's time.
+
+    ``cache=True`` keeps the machine code on disk (``__pycache__``), so a
+    second process, e.g. a warm ``crane-control reproduce``, does not
+    recompile.  numba invalidates a cached function when its own source file
+    changes, not when a function it calls in another module does: after
+    editing :mod:`crane_control.equations` in a development checkout, delete
+    the ``*.nbi``/``*.nbc`` files (installed packages are not affected).
+
     The original Python function stays reachable as ``func.py_func`` in both
     cases, so tests can pin the compiled and the plain path to each other.
     """
     if NUMBA_ENABLED:
-        compiled = _numba.njit(cache=True, fastmath=False)(func)
-        return compiled
+        return _numba.njit(cache=True, fastmath=False, error_model="numpy", _nrt=False)(func)
     func.py_func = func  # type: ignore[attr-defined]
     return func
