@@ -25,6 +25,23 @@ except ImportError:  # pragma: no cover
 
 NUMBA_ENABLED = NUMBA_AVAILABLE and os.environ.get("CRANE_CONTROL_NO_NUMBA", "") in ("", "0")
 
+# ``_nrt=False`` is not part of numba's documented options: use it only on the
+# releases it was measured and tested on, and compile with numba's defaults on
+# any other, so a numba upgrade costs speed, never correctness.
+_NRT_TESTED = ((0, 58), (0, 68))
+
+
+def _compile_options() -> dict[str, Any]:
+    options: dict[str, Any] = {"cache": True, "fastmath": False, "error_model": "numpy"}
+    if NUMBA_AVAILABLE:
+        version = tuple(int(v) for v in _numba.__version__.split(".")[:2])
+        if _NRT_TESTED[0] <= version <= _NRT_TESTED[1]:
+            options["_nrt"] = False
+    return options
+
+
+_OPTIONS = _compile_options() if NUMBA_ENABLED else {}
+
 
 def njit(func: Callable[..., Any]) -> Callable[..., Any]:
     """Compile ``func`` with ``numba.njit(cache=True)`` when enabled.
@@ -33,7 +50,8 @@ def njit(func: Callable[..., Any]) -> Callable[..., Any]:
     instead of raising, so the compiled arithmetic is that of the
     plain-Python source.
 
-    The compiled functions are built without numba's runtime (``_nrt=False``):
+    On the numba releases it was tested with (0.58 to 0.68) the compiled
+    functions are built without numba's runtime (``_nrt=False``):
     none of them allocates (an allocation would be a compile error), and
     without the runtime no call pays atomic reference counts on the arrays
     it passes, which were a quarter of the kernel's time.
@@ -49,6 +67,6 @@ def njit(func: Callable[..., Any]) -> Callable[..., Any]:
     cases, so tests can pin the compiled and the plain path to each other.
     """
     if NUMBA_ENABLED:
-        return _numba.njit(cache=True, fastmath=False, error_model="numpy", _nrt=False)(func)
+        return _numba.njit(**_OPTIONS)(func)
     func.py_func = func  # type: ignore[attr-defined]
     return func

@@ -273,11 +273,6 @@ class _RunFailed(Exception):
         self.why = why
 
 
-# How far past a breakaway event the decision is repeated when the event's root
-# landed on the holding side of |F_total| = f_s (relative to max(1, |t|)) [s].
-_BREAKAWAY_NUDGE = 1e-9
-# Consecutive breakaway events without a mode change before the run is declared stalled.
-_MAX_STALLS = 50
 
 
 def simulate_hybrid(
@@ -353,7 +348,9 @@ def simulate_hybrid(
     Eq. (4): at a velocity zero during slip the trolley sticks if
     ``|F_total| <= f_s`` and slips on in the direction of ``F_total``
     otherwise; in stick, breakaway occurs when ``|F_total|`` rises through
-    ``f_s``.  Both decisions are :func:`crane_control.equations.mode_at_rest`.
+    ``f_s``, in the direction of ``F_total``.  The decisions are
+    :func:`crane_control.equations.mode_at_rest` and
+    :func:`crane_control.equations.mode_at_breakaway`, as in the fused kernel.
     On entering stick the velocity state is set to exactly zero (it is zero
     to the event tolerance).  For a non-exact friction variant the system is
     integrated in one segment without friction events, with the same solver
@@ -458,7 +455,6 @@ def simulate_hybrid(
     switch_times: list[float] = []
     switch_modes: list[int] = []
     nseg = 0
-    stalls = 0
     t, x = float(T[0]), x0.copy()
     k = 0  # next output index to fill
 
@@ -524,21 +520,11 @@ def simulate_hybrid(
                     record(np.array([te]), xe.reshape(-1, 1), mode)
                 raise _RunFailed(te, events[which].why)
             if mode == MODE_STICK:
-                new_mode = eq.mode_at_rest(f_s, F_total(te, xe))
-                if new_mode == MODE_STICK:
-                    # the root landed on the holding side of |F_total| = f_s: decide a hair later
-                    ta = te + _BREAKAWAY_NUDGE * max(1.0, abs(te))
-                    new_mode = eq.mode_at_rest(f_s, F_total(ta, sol.sol(ta)))
-                if new_mode == MODE_STICK:
-                    stalls += 1
-                    if stalls > _MAX_STALLS:
-                        raise _RunFailed(te, f"the breakaway at |F_total| = f_s = {f_s:g} N could not be resolved")
-                    t, x = te, xe
-                    continue
+                # |F_total| = f_s at the located root: only the direction is left to decide
+                new_mode = eq.mode_at_breakaway(F_total(te, xe))
             else:
                 xe[iv] = 0.0
                 new_mode = eq.mode_at_rest(f_s, F_total(te, xe))
-            stalls = 0
             new_mode = int(new_mode)
             switch_times.append(te)
             switch_modes.append(new_mode)

@@ -19,14 +19,13 @@ import numpy as np
 import pytest
 
 from crane_control import kernel as kn
-from crane_control.blocks import closed_loop
 from crane_control.equations import pack_parameters
 from crane_control.gains import ServoGain
 from crane_control.parameters import CraneParameters
 from crane_control.references import PositionReference, RopeProfile
 from crane_control.response import CraneResponse
 from crane_control.scenario import paper_scenario
-from crane_control.simulate import simulate
+from crane_control.simulate import closed_loop, simulate
 
 METHODS = ("proposed", "conventional")
 

@@ -12,6 +12,7 @@ import numpy as np
 from .. import equations as eq
 from .._jit import njit
 from ..friction import parse_mode
+from ..hybrid import StateBounds
 from ..response import CraneResponse
 from ..scenario import Scenario, paper_scenario
 from .loop import loop_outputs, loop_rhs, model_outputs, model_rhs
@@ -60,14 +61,12 @@ def _tableau(name: str) -> tuple:
 
 
 def travel_bound(scenario: Scenario) -> float:
-    """Largest physical trolley excursion of a scenario, ``10 (|r_final| + l_max)`` [m].
+    """Largest physical trolley excursion of a scenario [m]: ``StateBounds.from_scenario(scenario).xi_max``.
 
-    Ten times the farthest the scenario can ask the trolley to go (the load
-    target plus the longest rope of the design polytope, the load hanging
-    at most one rope length from the trolley): a trolley beyond it has left
-    any stable response.
+    The same bound as the block path's (:class:`~crane_control.hybrid.StateBounds`),
+    so both engines call the same run a failure.
     """
-    return 10.0 * (abs(scenario.position_reference.r_final) + float(scenario.l_range[1]))
+    return StateBounds.from_scenario(scenario).xi_max
 
 
 def default_max_steps(span: float, max_step: float) -> int:
