@@ -2,7 +2,7 @@
 
 The kernel is a second implementation of the closed loop and of the
 event-driven simulator, so it is pinned to the first: its right-hand side and
-outputs to ``closed_loop(...)._rhs``/``_out`` at random states, and whole runs
+outputs to ``closed_loop(...).dynamics``/``output`` at random states, and whole runs
 to ``simulate(engine="blocks")`` (same switching sequence, same trajectories).
 """
 
@@ -14,12 +14,14 @@ import sys
 import textwrap
 import threading
 import time
+import warnings
 
 import numpy as np
 import pytest
 
 from crane_control import kernel as kn
 from crane_control.equations import pack_parameters
+from crane_control.friction import ExactFrictionWarning
 from crane_control.gains import ServoGain
 from crane_control.parameters import CraneParameters
 from crane_control.references import PositionReference, RopeProfile
@@ -81,8 +83,7 @@ def test_fused_rhs_matches_block_rhs(off_nominal, rng, method, friction, law):
     modes = ["stick", "slip+", "slip-", None] if friction == "exact" else [None]
     u = np.zeros(0)
     for mode in modes:
-        if friction == "exact":
-            sys_._update_params({"crane_mode": mode})
+        params = {"crane_mode": mode} if friction == "exact" else {}
         for _ in range(20):
             x = 0.3 * rng.normal(size=sys_.nstates)
             x[2] = rng.uniform(0.12, 0.7)
@@ -95,8 +96,12 @@ def test_fused_rhs_matches_block_rhs(off_nominal, rng, method, friction, law):
             t = rng.uniform(0.0, 3.0)
             dx, F = kn.fused_rhs(packed, t, x, mode)
             y = kn.fused_outputs(packed, t, x, mode)
-            np.testing.assert_allclose(dx, sys_._rhs(t, x, u), rtol=1e-12, atol=1e-12)
-            ref_out = sys_._out(t, x, u)
+            with warnings.catch_warnings():
+                # mode None deliberately evaluates the state-inferred exact law
+                warnings.simplefilter("ignore", ExactFrictionWarning)
+                ref_dx = sys_.dynamics(t, x, u, params)
+                ref_out = sys_.output(t, x, u, params)
+            np.testing.assert_allclose(dx, ref_dx, rtol=1e-12, atol=1e-12)
             np.testing.assert_allclose(y, ref_out, rtol=1e-12, atol=1e-12)
             assert F == pytest.approx(ref_out[sys_.find_output("F_total")], rel=1e-12, abs=1e-12)
 
