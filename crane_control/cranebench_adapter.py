@@ -1,0 +1,451 @@
+"""The package's controllers on the cranebench benchmark (optional extra ``bench``).
+
+`cranebench <https://pypi.org/project/cranebench/>`_ fixes a planar crane
+with hoisting (1,500 kg trolley, 4,000 kg payload, 12 m rope, force inputs
+with slew-rate and saturation limits, Kaimal wind), a paired Latin-hypercube
+uncertainty design, a fixed-step runner and a frozen metric module.  This
+module puts the package's methods on that bench as cranebench
+``Controller`` objects, and uses cranebench's code unmodified for the plant,
+the wind, the design, the integration and the metrics.
+
+Importing this module imports cranebench; ``crane_control`` itself does not
+import this module, so cranebench stays an optional dependency.
+
+Mapping of the plant
+--------------------
+cranebench's :class:`~cranebench.plants.planar.PlanarCrane` has the state
+``[x, l, θ, x', l', θ']`` and the inputs ``[F_x, F_l]`` [N] (trolley force,
+hoist force).  The package's crane has ``q = (ξ, γ, l)`` and drive currents
+``I_t, I_h`` with the forces ``k_tj I_t`` and ``k_tl I_h``.  The mapping
+(:func:`crane_parameters`):
+
+* ``ξ = x``, ``l = l`` and ``γ = -θ``: cranebench's payload is at
+  ``x + l sin θ``, the package's at ``ξ - l sin γ``.  The equations of
+  motion then coincide term by term (checked in
+  ``tests/test_cranebench_adapter.py`` against cranebench's own
+  ``dynamics``).
+* Force drives without a motor model: every gear ratio, efficiency, pinion
+  and reel radius and torque constant is 1, so ``k_tj = k_tl = 1 N/A`` and
+  the package's "currents" ARE the forces in newtons.  The trolley rotor
+  inertia is set to 1e-9 kg m² (it must be > 0) so ``m_j = m_t + m_p`` to
+  1e-9 kg; the hoist inertia ``J_phi = m_winch`` [kg m² at a 1 m reel]
+  gives ``m_l = m_p + m_winch``.
+* Friction: cranebench's trolley drive has viscous damping ``b_x`` and no
+  Coulomb or static friction, so ``f_v = b_x`` and ``f_s = f_c = 0``.  This
+  enters the package's design as its matched friction disturbance, and the
+  MRAC's third weight (``W_3* = f_v / k_tj``) adapts to it.
+* Not represented in the package's model, hence unmodelled for our
+  designs: the hoist damping ``b_l`` (120 N s/m), the swing damping
+  ``c_theta`` (40 N m s/rad), the wind drag on the payload, the slew-rate
+  limit and the saturation of the forces.  The runner applies all of them
+  to every controller alike.
+
+The designs are made once, for the NOMINAL cranebench parameters, over a
+rope range (:func:`rope_range`) that covers the uncertainty design's rope
+factors and the hoisting of the manoeuvres; each realisation's true
+parameters are not given to our controllers (cranebench's LQR baseline
+re-linearises on each realisation's true plant, our methods do not).
+
+Controller states
+-----------------
+The controller keeps the servo integrator ``x_e = ∫(r - y)``, the MRAC
+reference model ``x_r`` and the adaptive weights ``Ŵ`` between calls.  The
+runner calls it on its control grid (10 ms); between two calls the
+controller ODEs are integrated with ``substeps`` classical RK4 substeps, with
+the measured plant state (and hence ``y``, ``l`` and the regressor's ``ξ'``)
+held at its value of the previous call (a zero-order hold of the
+measurement, so the law is causal) and the reference ``r(t)`` evaluated
+continuously.  The command is then computed from the new measurement.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from cranebench.controllers import BASELINES, Controller
+from cranebench.plants.planar import G, PlanarParams
+from cranebench.reference import Manoeuvre
+from cranebench.uncertainty import DEFAULT_FACTORS
+
+from . import equations as eq
+from .gains import servo_gain
+from .hinf import HinfDesign, HinfLimits, design_hinf
+from .mrac import ADAPTIVE_LAWS, MracDesign, design_mrac
+from .parameters import CraneParameters
+
+__all__ = [
+    "crane_parameters",
+    "rope_range",
+    "bench_scale",
+    "scaled_limits",
+    "BenchDesigns",
+    "design_for_bench",
+    "PackageController",
+    "package_controllers",
+    "all_controllers",
+    "hoisting_manoeuvre",
+    "REFERENCE_LENGTH",
+    "BENCH_ADAPTATION_TIME",
+]
+
+#: Geometric-mean rope length [m] of the package's default design range (0.1, 0.7) m, the
+#: length at which the default H∞ pole region and MRAC sizes were chosen.
+REFERENCE_LENGTH = math.sqrt(0.1 * 0.7)
+
+#: Hoist-servo natural frequency of the laboratory crane [rad/s] (``blocks.hoist_servo``).
+_LAB_HOIST_OMEGA = 20.0
+
+#: MRAC adaptation time τ_ad [s] on the bench.  The laboratory's 0.01 s carried over by the time
+#: scale (0.01/κ ≈ 0.07 s) makes Ŵ diverge under cranebench's 10 ms held command and force slew
+#: limit (peak swing 87 deg on the nominal realisation); 0.5 s diverges too, 1 s is stable but
+#: chatters (command total variation 25x the H∞ loop's); 2 s is the smallest value tried
+#: (0.07, 0.5, 1, 2 s) that neither diverges nor chatters on the nominal realisation of either
+#: manoeuvre.  It was chosen on the nominal plant, before the campaign.
+BENCH_ADAPTATION_TIME = 2.0
+
+#: Rotor inertia standing in for "no motor" (must be > 0) [kg m^2 at a 1 m pinion].
+_NO_ROTOR = 1e-9
+
+
+def crane_parameters(plant_params: PlanarParams | None = None) -> CraneParameters:
+    """The package's :class:`CraneParameters` for a cranebench planar crane.
+
+    Parameters
+    ----------
+    plant_params : cranebench.plants.planar.PlanarParams, optional
+        Default: cranebench's nominal crane.
+
+    Returns
+    -------
+    CraneParameters
+        ``m_p = m_payload``, ``m_t = m_trolley``, ``g`` = cranebench's
+        9.80665 m/s², unit drives (``k_tj = k_tl = 1`` N/A, so the currents
+        are forces in N), ``m_l = m_p + m_winch``, ``f_v = b_x``,
+        ``f_s = f_c = 0``.  See the module notes for what is not mapped.
+    """
+    pp = PlanarParams() if plant_params is None else plant_params
+    if not isinstance(pp, PlanarParams):
+        raise TypeError(f"plant_params must be a cranebench PlanarParams, got {type(pp).__name__}")
+    return CraneParameters(
+        m_p=pp.m_payload, m_t=pp.m_trolley, g=G,
+        r_jp=1.0, K_gj=1.0, eta_gj=1.0, eta_mj=1.0, K_tj=1.0, J_psi=_NO_ROTOR,
+        r_r=1.0, K_gz=1.0, eta_gz=1.0, eta_mz=1.0, K_tz=1.0, J_phi=pp.m_winch,
+        f_s=0.0, f_c=0.0, f_v=pp.b_x,
+    )
+
+
+def hoisting_manoeuvre(fraction: float = 1.0 / 3.0, plant_params: PlanarParams | None = None,
+                       **kwargs: Any) -> Manoeuvre:
+    """cranebench's default manoeuvre, lowering the payload by ``fraction`` of the nominal rope.
+
+    ``Manoeuvre(hoist=fraction * l0, **kwargs)``; the hoisting follows the
+    same quintic profile as the transfer (cranebench's convention).
+    """
+    if not (math.isfinite(fraction) and -1.0 < fraction):
+        raise ValueError(f"fraction = {fraction!r} is invalid: it must be finite and > -1 (rope stays > 0)")
+    pp = PlanarParams() if plant_params is None else plant_params
+    return Manoeuvre(hoist=float(fraction) * pp.l0, **kwargs)
+
+
+def rope_range(manoeuvres: Iterable[Manoeuvre] | Manoeuvre | None = None,
+               plant_params: PlanarParams | None = None,
+               factors: Mapping[str, tuple[float, float]] | None = None,
+               margin: float = 0.05) -> tuple[float, float]:
+    """Rope range ``(l_min, l_max)`` [m] covering the uncertainty design and the hoisting.
+
+    The initial rope is ``l0`` times the design's ``"l0"`` factor (default
+    cranebench's (0.75, 1.25)); each manoeuvre changes it by ``hoist``.  The
+    range is widened by ``margin`` (relative) on both sides and rounded
+    outward to whole metres.
+    """
+    pp = PlanarParams() if plant_params is None else plant_params
+    if manoeuvres is None:
+        manoeuvres = [Manoeuvre()]
+    elif isinstance(manoeuvres, Manoeuvre):
+        manoeuvres = [manoeuvres]
+    f_lo, f_hi = (factors if factors is not None else DEFAULT_FACTORS).get("l0", (1.0, 1.0))
+    lo, hi = math.inf, -math.inf
+    for man in manoeuvres:
+        for f in (f_lo, f_hi):
+            start = pp.l0 * f
+            for l in (start, start + man.hoist):
+                lo, hi = min(lo, l), max(hi, l)
+    if not lo > 0:
+        raise ValueError(f"the manoeuvres take the rope to {lo:g} m; it must stay > 0")
+    # whole-metre ends: a readable range (and the LMI solver is happier with round vertices)
+    return float(math.floor(lo * (1.0 - margin))), float(math.ceil(hi * (1.0 + margin)))
+
+
+def bench_scale(l_range: tuple[float, float]) -> float:
+    """Time-scale ratio ``κ = sqrt(L_ref / L)``, ``L = sqrt(l_min l_max)``.
+
+    Pendulum frequencies scale with ``sqrt(g / l)``; κ maps a frequency
+    chosen for the package's laboratory range (``L_ref`` =
+    :data:`REFERENCE_LENGTH`) to the same multiple of the pendulum
+    frequency on a crane of rope length ``L``.
+    """
+    lo, hi = float(l_range[0]), float(l_range[1])
+    if not (0 < lo < hi and math.isfinite(hi)):
+        raise ValueError(f"l_range = {l_range!r} is invalid: need 0 < l_min < l_max")
+    return math.sqrt(REFERENCE_LENGTH / math.sqrt(lo * hi))
+
+
+def scaled_limits(l_range: tuple[float, float], base: HinfLimits | None = None) -> HinfLimits:
+    """The H∞ pole region of ``base`` (default ``HinfLimits()``) scaled by ``sqrt(g/l)``.
+
+    Decay rate and pole speed are multiplied by :func:`bench_scale`; the cone
+    (a damping ratio) and the gain bound are kept.  ``design_hinf``'s
+    default limits are absolute (0.8 1/s, 30 rad/s, chosen for ropes of
+    0.1-0.7 m) and are infeasible for a 12 m rope, hence the explicit
+    scaling.
+    """
+    b = HinfLimits() if base is None else base
+    k = bench_scale(l_range)
+    return HinfLimits(
+        decay_rate=None if b.decay_rate is None else b.decay_rate * k,
+        cone_angle=b.cone_angle,
+        max_pole_speed=None if b.max_pole_speed is None else b.max_pole_speed * k,
+        max_gain=b.max_gain,
+    )
+
+
+@dataclass(frozen=True)
+class BenchDesigns:
+    """The designs used on the bench: crane, rope range, H∞ and MRAC."""
+
+    params: CraneParameters
+    l_range: tuple[float, float]
+    hinf: HinfDesign
+    mrac: MracDesign
+    scale: float
+
+
+def design_for_bench(plant_params: PlanarParams | None = None,
+                     manoeuvres: Iterable[Manoeuvre] | Manoeuvre | None = None,
+                     l_range: tuple[float, float] | None = None,
+                     limits: HinfLimits | None = None,
+                     adaptation_time: float = BENCH_ADAPTATION_TIME) -> BenchDesigns:
+    """Design H∞ (Theorem 1) and MRAC for the nominal cranebench crane.
+
+    Parameters
+    ----------
+    plant_params : PlanarParams, optional
+        Nominal crane (default cranebench's).
+    manoeuvres : Manoeuvre or iterable, optional
+        Manoeuvres whose hoisting the rope range must cover (default: the
+        default manoeuvre and :func:`hoisting_manoeuvre`).
+    l_range : (float, float), optional
+        Overrides :func:`rope_range`.
+    limits : HinfLimits, optional
+        Overrides :func:`scaled_limits`.
+    adaptation_time : float
+        τ_ad [s] sizing the MRAC's Γ (see :data:`BENCH_ADAPTATION_TIME`).
+
+    Notes
+    -----
+    ``design_hinf(params, l_range, limits=scaled_limits(l_range))`` with the
+    package's default weights (which scale with the crane), then
+    ``design_mrac(hinf, params)`` with the laboratory's box Φ (0.5 m s,
+    2 m/s) carried over by the time scale ``1/κ`` (:func:`bench_scale`) and
+    the length scale ``1/κ²``: ``x_e_max = 0.5/κ³`` m s, ``v_max = 2/κ``
+    m/s, and the adaptation time ``adaptation_time``.
+    """
+    p = crane_parameters(plant_params)
+    if manoeuvres is None:
+        manoeuvres = [Manoeuvre(), hoisting_manoeuvre(plant_params=plant_params)]
+    lr = rope_range(manoeuvres, plant_params) if l_range is None else (float(l_range[0]), float(l_range[1]))
+    k = bench_scale(lr)
+    hinf = design_hinf(p, l_range=lr, limits=scaled_limits(lr) if limits is None else limits)
+    mrac = design_mrac(hinf, p, adaptation_time=adaptation_time, phi_bounds=(0.5 / k**3, 2.0 / k))
+    return BenchDesigns(params=p, l_range=lr, hinf=hinf, mrac=mrac, scale=k)
+
+
+class PackageController(Controller):
+    """A package method (H∞ servo, optionally with MRAC) as a cranebench ``Controller``.
+
+    Parameters
+    ----------
+    gain : HinfDesign, ServoGain or any object with ``K_at(l)``
+        The servo gain, ``u_rc = K x_s`` (the package's convention, eq. (14)),
+        ``x_s = [ξ, γ, ξ', γ', x_e]``.  An object with ``K_at(l)`` (a
+        rope-scheduled gain) is evaluated at the measured rope length.
+    params : CraneParameters
+        The crane the controller is designed for (:func:`crane_parameters`):
+        its nominal payload for the hoist's gravity compensation and its
+        model for the MRAC reference model.
+    mrac : MracDesign, optional
+        With it, the proposed method ``I_t = K x_s - Ŵ^T φ(x_s)`` (eqs.
+        (18)-(22)); without it the conventional method ``I_t = K x_s``.
+    law : {"sigma", "emod", "projection"}
+        Adaptive law (the paper's is "sigma").
+    hoist_omega, hoist_zeta : float
+        Rope-length servo (the package's ``hoist_servo`` law, gravity
+        compensation + acceleration feedforward + PD): natural frequency
+        [rad/s] (default the laboratory's 20 rad/s times
+        :func:`bench_scale` of the design's rope range) and damping ratio.
+    substeps : int
+        RK4 substeps of the controller ODEs per control period.
+    name : str, optional
+
+    Notes
+    -----
+    Trolley force ``F_x = k_tj I_t`` with ``k_tj = 1``: the command is
+    ``I_t`` itself.  Hoist force ``F_l = k_tl I_h`` with
+    ``I_h = (m_l (l_r'' + 2 ζ ω (l_r' - l') + ω² (l_r - l)) - m_p g) / k_tl``
+    (:func:`crane_control.equations.hoist_current`); ``l_r`` is the
+    manoeuvre's ``rope(t, l0)``, ``l_r'`` its ``rope_rate`` and ``l_r''``
+    a central difference of ``rope_rate`` (h = 1 ms).  The servo reference is
+    ``r = x0 + position(t)`` of the manoeuvre, the output the true payload
+    position ``y = ξ - l sin γ``.
+    """
+
+    def __init__(self, gain: Any, params: CraneParameters, mrac: MracDesign | None = None,
+                 law: str = "sigma", hoist_omega: float | None = None, hoist_zeta: float = 1.0,
+                 substeps: int = 4, name: str | None = None) -> None:
+        if not isinstance(params, CraneParameters):
+            raise TypeError(f"params must be a CraneParameters, got {type(params).__name__}")
+        if law not in ADAPTIVE_LAWS:
+            raise ValueError(f"unknown adaptive law {law!r}; valid laws are {list(ADAPTIVE_LAWS)}")
+        if int(substeps) < 1:
+            raise ValueError(f"substeps = {substeps!r} is invalid: it must be an integer >= 1")
+        self._gain = gain if callable(getattr(gain, "K_at", None)) else servo_gain(gain, "gain")
+        self.params = params
+        self.mrac = mrac
+        self.law = law
+        l_range = getattr(gain, "l_range", None) or (mrac.l_range if mrac is not None else None)
+        if hoist_omega is None:
+            hoist_omega = _LAB_HOIST_OMEGA * (bench_scale(l_range) if l_range is not None else 1.0)
+        if not (math.isfinite(hoist_omega) and hoist_omega > 0 and math.isfinite(hoist_zeta) and hoist_zeta > 0):
+            raise ValueError(f"hoist_omega = {hoist_omega!r} and hoist_zeta = {hoist_zeta!r} must be finite and > 0")
+        self.hoist_omega = float(hoist_omega)
+        self.hoist_zeta = float(hoist_zeta)
+        self.substeps = int(substeps)
+        self.name = name or ("proposed" if mrac is not None else "conventional")
+        self._P = eq.pack_parameters(params)
+        if mrac is not None:
+            self._PB = np.ascontiguousarray(mrac.PB)
+            self._Gamma = np.diag(np.asarray(mrac.Gamma, dtype=float)).copy()
+            self._Kr = np.asarray(mrac.K, dtype=float).reshape(5)
+        self._z = np.zeros(9)
+
+    # -- cranebench interface ------------------------------------------------------------
+    def reset(self, plant, manoeuvre) -> None:
+        super().reset(plant, manoeuvre)
+        names = list(plant.state_names)
+        for required in ("x", "l", "theta"):
+            if required not in names:
+                raise ValueError(f"PackageController needs a planar crane with states x, l, theta; "
+                                 f"got {tuple(names)}")
+        nq = len(names) // 2
+        self._idx = tuple(names.index(s) for s in ("x", "l", "theta"))
+        self._nq = nq
+        self._z = np.zeros(9)  # x_e, x_r[0..4], W_hat[0..2]
+        self._t_prev: float | None = None
+        self._meas_prev: tuple[float, ...] | None = None
+
+    def _measure(self, x: np.ndarray) -> tuple[float, float, float, float, float, float]:
+        ix, il, ith = self._idx
+        nq = self._nq
+        xi = float(x[ix]) - float(self.x0[ix])
+        l = float(x[il])
+        gamma = -float(x[ith])
+        return xi, gamma, float(x[nq + ix]), -float(x[nq + ith]), l, float(x[nq + il])
+
+    def _K(self, l: float) -> np.ndarray:
+        return np.asarray(self._gain.K_at(l), dtype=float).reshape(5)
+
+    def _rates(self, tau: float, z: np.ndarray, meas) -> np.ndarray:
+        xi, gamma, xi_dot, gamma_dot, l, _ = meas
+        r = self.man.position(tau)
+        y = xi - l * math.sin(gamma)
+        dz = np.zeros(9)
+        dz[0] = r - y
+        if self.mrac is not None:
+            P = self._P
+            xr = z[1:6]
+            Kr = self._Kr
+            uc = float(Kr @ xr)
+            dz[1:6] = eq.servo_rhs(P, l, xr[0], xr[1], xr[2], xr[3], xr[4], uc, r)
+            xs = (xi, gamma, xi_dot, gamma_dot, z[0])
+            s = eq.tracking_signal(self._PB, l, *(xr[i] - xs[i] for i in range(5)))
+            f1, f2, f3 = eq.basis_functions(self.mrac.f_cv, P[eq.P_KTJ], z[0], xi_dot)
+            g1, g2, g3 = self._Gamma
+            W1, W2, W3 = z[6], z[7], z[8]
+            if self.law == "sigma":
+                w = eq.adaptive_rate(g1, g2, g3, self.mrac.sigma, f1, f2, f3, s, W1, W2, W3)
+            elif self.law == "emod":
+                w = eq.emod_rate(g1, g2, g3, self.mrac.sigma_e, f1, f2, f3, s, W1, W2, W3)
+            else:
+                w = eq.projection_rate(g1, g2, g3, self.mrac.W_max, self.mrac.proj_eps, f1, f2, f3, s,
+                                       W1, W2, W3)
+            dz[6:9] = w
+        return dz
+
+    def _advance(self, t0: float, t1: float, meas) -> None:
+        h = (t1 - t0) / self.substeps
+        z = self._z
+        t = t0
+        for _ in range(self.substeps):
+            k1 = self._rates(t, z, meas)
+            k2 = self._rates(t + 0.5 * h, z + 0.5 * h * k1, meas)
+            k3 = self._rates(t + 0.5 * h, z + 0.5 * h * k2, meas)
+            k4 = self._rates(t + h, z + h * k3, meas)
+            z = z + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            t += h
+        if not np.all(np.isfinite(z)):
+            raise FloatingPointError(f"{self.name}: controller state became non-finite at t = {t1:g} s: {z}")
+        self._z = z
+
+    def _rope_reference(self, t: float) -> tuple[float, float, float]:
+        man = self.man
+        l0 = float(self.x0[self._idx[1]])
+        h = 1e-3
+        acc = (man.rope_rate(t + h) - man.rope_rate(t - h)) / (2 * h)
+        return man.rope(t, l0), man.rope_rate(t), acc
+
+    def __call__(self, t: float, x: np.ndarray) -> np.ndarray:
+        t = float(t)
+        if self._t_prev is not None and t > self._t_prev:
+            self._advance(self._t_prev, t, self._meas_prev)
+        meas = self._measure(x)
+        self._t_prev, self._meas_prev = t, meas
+        xi, gamma, xi_dot, gamma_dot, l, l_dot = meas
+        x_e = float(self._z[0])
+        K = self._K(l)
+        I_t = float(K @ np.array([xi, gamma, xi_dot, gamma_dot, x_e]))
+        if self.mrac is not None:
+            f1, f2, f3 = eq.basis_functions(self.mrac.f_cv, self._P[eq.P_KTJ], x_e, xi_dot)
+            W = self._z[6:9]
+            I_t -= float(W[0] * f1 + W[1] * f2 + W[2] * f3)
+        l_ref, l_ref_dot, l_ref_ddot = self._rope_reference(t)
+        I_h = eq.hoist_current(self._P, self.hoist_omega, self.hoist_zeta, l, l_dot, l_ref, l_ref_dot,
+                               l_ref_ddot)
+        return np.array([self._P[eq.P_KTJ] * I_t, self._P[eq.P_KTL] * I_h])
+
+    # -- introspection --------------------------------------------------------------------
+    @property
+    def states(self) -> dict[str, np.ndarray]:
+        """The controller's states: ``x_e``, ``x_r`` (5) and ``W_hat`` (3)."""
+        return {"x_e": self._z[:1].copy(), "x_r": self._z[1:6].copy(), "W_hat": self._z[6:9].copy()}
+
+
+def package_controllers(designs: BenchDesigns | None = None, law: str = "sigma",
+                        substeps: int = 4) -> dict[str, PackageController]:
+    """The package's methods for the bench: ``{"conventional": H∞, "proposed": H∞ + MRAC}``."""
+    d = design_for_bench() if designs is None else designs
+    return {
+        "conventional": PackageController(d.hinf, d.params, substeps=substeps, name="conventional"),
+        "proposed": PackageController(d.hinf, d.params, mrac=d.mrac, law=law, substeps=substeps,
+                                      name="proposed"),
+    }
+
+
+def all_controllers(designs: BenchDesigns | None = None, **kwargs: Any) -> dict[str, Controller]:
+    """cranebench's five baselines (default tuning) followed by :func:`package_controllers`."""
+    out: dict[str, Controller] = {k: cls() for k, cls in BASELINES.items()}
+    out.update(package_controllers(designs, **kwargs))
+    return out
