@@ -18,6 +18,13 @@ from .analysis import (
     pole_map,
     servo_closed_loop,
 )
+from .baselines import (
+    ShapedReference,
+    coulomb_feedforward,
+    lqr_integral_gain,
+    zvd_reference,
+    zvd_shaper,
+)
 from .blocks import (
     closed_loop,
     current_summer,
@@ -94,6 +101,8 @@ __all__ = [
     "PolytopeExitWarning", "simulate", "simulate_hybrid", "HybridSimulationError",
     "metrics", "METRIC_NAMES",
     "plot_rope_length", "plot_load_position", "plot_swing_angle",
+    # standard baselines (LQR servo, ZVD shaping, Coulomb feedforward)
+    "lqr_integral_gain", "zvd_shaper", "zvd_reference", "ShapedReference", "coulomb_feedforward",
     # robustness campaigns
     "UncertaintyRanges", "latin_hypercube", "sample_scenario", "run_campaign", "paired_table",
     "paired_statistics", "plot_distributions", "plot_paired", "plot_worst_cases",

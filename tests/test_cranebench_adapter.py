@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -27,6 +31,8 @@ from crane_control.cranebench_adapter import (
 )
 from crane_control.gains import ServoGain
 from crane_control.hinf import HinfLimits
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -163,3 +169,9 @@ def test_short_paired_campaign_every_controller(designs, man, tmp_path):
         assert np.all(packed[name]["bound_ok"] == 1.0)
         # the load arrives (within 0.5 m of 20 m over the last 5 s) even though the servo lags
         assert np.all(packed[name]["final_pos_err"] < 0.5)
+
+
+def test_the_package_does_not_import_cranebench():
+    """cranebench is an optional extra: ``import crane_control`` must not pull it in."""
+    code = "import sys, crane_control; assert 'cranebench' not in sys.modules, 'cranebench imported'"
+    subprocess.run([sys.executable, "-c", code], check=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
