@@ -11,7 +11,8 @@ with the payload lowered by a third of the nominal rope.
 Writes ``cranebench_results.md`` (medians with bootstrap CIs, the paired
 comparison against the best baseline per metric from cranebench's
 ``paired_summary``, the swing-bound count, the metric hash) and
-``cranebench.png`` to the output directory (default: this folder).
+``cranebench.png`` and the raw per-realisation metrics ``cranebench_metrics.json``
+to the output directory (default: this folder).
 
 Usage::
 
@@ -92,6 +93,11 @@ def _trajectory_job(tag: str, cname: str, seed: int, hoist_fraction: float):
     return tag, cname, t[::10], np.degrees(X[::10, 2])
 
 
+def _slowest_pole(designs) -> float:
+    ls = np.linspace(*designs.l_range, 61)
+    return float(max(designs.hinf.poles(l).real.max() for l in ls))
+
+
 def median_ci(x: np.ndarray) -> tuple[float, float, float]:
     x = x[np.isfinite(x)]
     if x.size < 2 or np.ptp(x) == 0:
@@ -129,10 +135,27 @@ def report(results, walls, ledgers, n, seed, hoist_fraction, total_wall, designs
         f"`proposed` = H∞ + MRAC (σ-modification, τ_ad = {BENCH_ADAPTATION_TIME:g} s).",
         f"  K = {np.array2string(designs.hinf.K.ravel(), precision=4)} (u = K x_s, N per SI unit), "
         f"γ∞ = {designs.hinf.gamma:.4g}.",
+        f"  Slowest frozen closed-loop pole over the rope range: Re s = {_slowest_pole(designs):.3f} 1/s "
+        "(the pole region's decay bound scaled from the laboratory crane); the servo acts on the "
+        "integrated load-position error only, with no reference feedforward, so it lags the 20 s transfer.",
         f"* Machine: {platform.machine()}, {platform.python_implementation()} {platform.python_version()}; "
         f"total wall time {total_wall:.0f} s.",
         "",
     ]
+    lines += ["## Summary", ""]
+    for tag, per in results.items():
+        ok = {c: (int(np.nansum(per[c]["bound_ok"])), int(np.isfinite(per[c]["bound_ok"]).sum())) for c in per}
+        over = [f"{c} {n - k}/{n}" for c, (k, n) in ok.items() if k < n]
+        wins = {c: [m for m in METRICS
+                    if all(np.nanmedian(per[c][m]) <= np.nanmedian(per[b][m]) for b in BASELINES)] for c in OURS}
+        lines.append(
+            f"* `{tag}`: our methods stay inside the {SWING_BOUND:g} deg swing bound on "
+            + ", ".join(f"{ok[c][0]}/{ok[c][1]} (`{c}`)" for c in OURS)
+            + " realisations; realisations over the bound: " + (", ".join(over) if over else "none") + ". "
+            + " ".join(f"`{c}` has the lowest median of all controllers on {', '.join(w) if w else 'no metric'};"
+                       for c, w in wins.items())
+            + " on every other metric at least one baseline is better (listed per manoeuvre below).")
+    lines.append("")
     for tag, per in results.items():
         man = manoeuvres(hoist_fraction)[tag]
         lines += [f"## Manoeuvre `{tag}` (distance {man.distance:g} m, hoist {man.hoist:g} m)", "",
@@ -260,6 +283,11 @@ def main(argv=None) -> int:
     md = report(results, walls, ledgers, args.n, args.seed, args.hoist_fraction, total, designs)
     (args.out / "cranebench_results.md").write_text(md, encoding="utf-8")
     figure(results, trajectories, args.out / "cranebench.png")
+    raw = {"metric_hash": METRIC_HASH, "n": args.n, "seed": args.seed, "hoist_fraction": args.hoist_fraction,
+           "metrics": {tag: {c: {m: [None if not np.isfinite(v) else float(v) for v in arr]
+                                 for m, arr in per.items()} for c, per in by_ctrl.items()}
+                       for tag, by_ctrl in results.items()}}
+    (args.out / "cranebench_metrics.json").write_text(json.dumps(raw, indent=1), encoding="utf-8")
     print(md)
     return 0
 
