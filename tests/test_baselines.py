@@ -21,6 +21,7 @@ from crane_control.baselines import (
     zvd_reference,
     zvd_shaper,
 )
+from crane_control.blocks import reference_generator
 from crane_control.gains import ServoGain
 
 # --- LQR -------------------------------------------------------------------------------------
@@ -170,3 +171,11 @@ def test_coulomb_feedforward_block():
     assert ff0.output(0.0, [], [0.5 * DEFAULT_FF_V_BAND, 0.0])[0] == 0.0
     with pytest.raises(ValueError, match="f_c_nominal"):
         coulomb_feedforward(p, f_c_nominal=-1.0)
+
+
+def test_shaped_reference_drives_the_package_reference_block():
+    """The conventional loop's reference generator accepts the shaped reference as is."""
+    ref = zvd_reference()
+    gen = reference_generator(position=ref)
+    for t in (0.0, 0.3, 0.9, 3.0):
+        assert gen.output(t, [], [])[0] == pytest.approx(ref.value(t), rel=1e-14)
