@@ -1,0 +1,980 @@
+"""Gain scheduling in the rope length with a rate-bounded, rope-length-dependent Lyapunov function.
+
+The frozen-``l`` servo model (eq. (10)) is affine in ``{1, l, 1/l}``:
+``A_s(l) = A0 + l A1 + A2 / l``, ``B_s(l) = b0 + b2 / l``, ``B_ef = B_s / k_tj``.
+For a gain ``K(l)`` (constant or scheduled) the closed loop is
+``A_cl = A_s + B_s K``, ``C_cl = C_z + D_z K`` with the package's convention
+``u_rc = K x_s`` (eq. (14); a python-control gain ``K_ct``, ``u = -K_ct x``, is
+``ServoGain.from_python_control(K_ct)``).
+
+:func:`certify_lpv` proves a bound ``γ`` on the L2 gain from the friction
+``w`` to ``z`` for every rope-length trajectory with ``l(t) ∈ [l_min, l_max]``
+and ``|l̇| ≤ ρ`` with ``V = x_sᵀ P(l) x_s``, exactly in ``l`` (not on a grid):
+the inequality is multiplied by a power of ``l`` to become a matrix polynomial
+and its definiteness on the interval is certified by a Gram (sum-of-squares)
+representation.  :func:`design_lpv` synthesises a scheduled gain
+``K(l) = Y(l) X(l)⁻¹`` with an H2 objective, an effort weight and a certified
+decay rate, and returns it with its H∞ certificate.
+"""
+
+from __future__ import annotations
+
+import html
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import control as ct
+import cvxpy as cp
+import numpy as np
+
+from .gains import servo_gain
+from .hinf import LMIScaling, default_weights
+from .linear import servo_matrices
+from .lmi import LMIError, LMIInfeasibleError, resolve_solver, solve_problem, sym
+from .parameters import CraneParameters
+
+__all__ = [
+    "BASIS_FUNCTIONS",
+    "AffineServoModel",
+    "LpvCheck",
+    "LpvCertificate",
+    "LpvDesign",
+    "affine_servo_model",
+    "certify_lpv",
+    "design_lpv",
+    "scheduled_gain_block",
+]
+
+#: Basis functions of the parameter-dependent matrices, by name, and their power of ``l``.
+BASIS_FUNCTIONS: dict[str, int] = {"1/l^2": -2, "1/l": -1, "1": 0, "l": 1, "l^2": 2}
+DEFAULT_BASIS = ("1/l", "1", "l")
+DEFAULT_MARGIN = 1e-5
+DEFAULT_GRID = 400
+SERVO_SIGNALS = [f"x_s[{i}]" for i in range(5)]
+# Clarabel stalls near a relative gap of 3e-8 on these Gram problems ("AlmostSolved"); 1e-7 is ample
+# because every certificate is re-checked with NumPy on a dense grid.  Tried in order.
+_SOLVER_ATTEMPTS: dict[str, list[dict]] = {
+    "CLARABEL": [{"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7},
+                 {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "static_regularization_constant": 1e-7},
+                 {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "max_step_fraction": 0.9},
+                 {"tol_gap_abs": 1e-6, "tol_gap_rel": 1e-6, "static_regularization_constant": 1e-7}],
+}
+
+
+# ---------------------------------------------------------------------------------------------
+# input checks
+# ---------------------------------------------------------------------------------------------
+
+
+def _check_l_range(l_range) -> tuple[float, float]:
+    try:
+        lo, hi = (float(v) for v in l_range)
+    except (TypeError, ValueError):
+        raise ValueError(f"l_range must be a pair (l_min, l_max) of rope lengths [m], got {l_range!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi):
+        raise ValueError(f"l_range = {tuple(l_range)!r} is invalid: it must be (l_min, l_max) with "
+                         "0 < l_min < l_max, finite [m]")
+    return lo, hi
+
+
+def _check_positive(value, name: str, *, allow_zero: bool = False, allow_none: bool = False) -> float | None:
+    if value is None and allow_none:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(f"{name} must be a real number, got {value!r}")
+    v = float(value)
+    ok = v >= 0.0 if allow_zero else v > 0.0
+    if not (math.isfinite(v) and ok):
+        raise ValueError(f"{name} = {value!r} is invalid: it must be finite and {'>= 0' if allow_zero else '> 0'}")
+    return v
+
+
+def _check_basis(basis) -> tuple[str, ...]:
+    if isinstance(basis, str):
+        basis = (basis,)
+    try:
+        names = tuple(str(b).replace(" ", "") for b in basis)
+    except TypeError:
+        raise TypeError(f"basis must be a sequence of names from {list(BASIS_FUNCTIONS)}, got {basis!r}") from None
+    bad = [b for b in names if b not in BASIS_FUNCTIONS]
+    if bad or not names:
+        raise ValueError(f"basis = {basis!r} is invalid: give one or more of {list(BASIS_FUNCTIONS)} "
+                         f"(unknown: {bad})")
+    if len(set(names)) != len(names):
+        raise ValueError(f"basis = {basis!r} repeats a function")
+    return tuple(sorted(names, key=BASIS_FUNCTIONS.__getitem__))
+
+
+def _check_params(params) -> CraneParameters:
+    p = CraneParameters() if params is None else params
+    if not isinstance(p, CraneParameters):
+        raise TypeError(f"params must be a CraneParameters or None, got {type(p).__name__}")
+    return p
+
+
+def _check_weights(p: CraneParameters, l_range, Cz, Dz) -> tuple[np.ndarray, np.ndarray]:
+    if (Cz is None) != (Dz is None):
+        raise ValueError("give both Cz and Dz, or neither (the defaults of default_weights())")
+    if Cz is None:
+        Cz, Dz = default_weights(p, l_range)
+    Cz = np.atleast_2d(np.asarray(Cz, dtype=float))
+    Dz = np.asarray(Dz, dtype=float).reshape(-1, 1)
+    if Cz.shape[1] != 5 or Dz.shape[0] != Cz.shape[0]:
+        raise ValueError(f"Cz must be (nz, 5) and Dz (nz, 1); got Cz {Cz.shape} and Dz {Dz.shape}")
+    if not (np.all(np.isfinite(Cz)) and np.all(np.isfinite(Dz))):
+        raise ValueError("Cz and Dz must be finite")
+    return Cz, Dz
+
+
+# ---------------------------------------------------------------------------------------------
+# the affine model
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class AffineServoModel:
+    """``A_s(l) = A0 + l A1 + A2 / l``, ``B_s(l) = b0 + b2 / l``, ``B_ef(l) = B_s(l) / k_tj``."""
+
+    A0: np.ndarray
+    A1: np.ndarray
+    A2: np.ndarray
+    b0: np.ndarray
+    b2: np.ndarray
+    e0: np.ndarray
+    e2: np.ndarray
+
+    def matrices(self, l: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(A_s, B_s, B_ef)`` at rope length ``l``."""
+        return (self.A0 + l * self.A1 + self.A2 / l, self.b0 + self.b2 / l, self.e0 + self.e2 / l)
+
+
+def affine_servo_model(params: CraneParameters | None = None) -> AffineServoModel:
+    """The affine terms of the servo model, from :func:`servo_matrices` at three lengths.
+
+    Notes
+    -----
+    Every entry of eq. (10) is ``c0 + c1 l + c2 / l``; three distinct lengths
+    determine ``(c0, c1, c2)`` through a 3x3 Vandermonde-like solve, exactly
+    up to round-off (the lengths 0.5, 1, 2 keep the system well conditioned).
+    """
+    p = _check_params(params)
+    ls = (0.5, 1.0, 2.0)
+    V = np.array([[1.0, l, 1.0 / l] for l in ls])
+    mats = [servo_matrices(p, l) for l in ls]
+    out = []
+    for idx in range(3):
+        stack = np.stack([m[idx if idx < 2 else 2] for m in mats])
+        coef = np.linalg.solve(V, stack.reshape(3, -1)).reshape((3,) + stack.shape[1:])
+        coef[np.abs(coef) < 1e-13 * max(1.0, float(np.max(np.abs(coef))))] = 0.0
+        out.append(coef)
+    (A0, A1, A2), (b0, b1, b2), (e0, e1, e2) = out
+    if np.any(b1) or np.any(e1):
+        raise RuntimeError("servo_matrices: B_s is not of the form b0 + b2 / l")
+    return AffineServoModel(A0, A1, A2, b0, b2, e0, e2)
+
+
+# ---------------------------------------------------------------------------------------------
+# Laurent matrix polynomials in the normalised rope length s = l / L (NumPy or cvxpy coefficients)
+# ---------------------------------------------------------------------------------------------
+
+
+class _Poly:
+    """``Σ_k c_k s^k`` with matrix coefficients (ndarray or cvxpy expressions) of one shape."""
+
+    def __init__(self, coeffs: dict[int, Any], shape: tuple[int, int]) -> None:
+        self.c = {k: v for k, v in coeffs.items()}
+        self.shape = shape
+
+    @classmethod
+    def const(cls, M) -> _Poly:
+        M = np.atleast_2d(M)
+        return cls({0: M}, M.shape)
+
+    @classmethod
+    def zero(cls, shape) -> _Poly:
+        return cls({}, shape)
+
+    def __add__(self, other: _Poly) -> _Poly:
+        out = dict(self.c)
+        for k, v in other.c.items():
+            out[k] = out[k] + v if k in out else v
+        return _Poly(out, self.shape)
+
+    def __neg__(self) -> _Poly:
+        return _Poly({k: -v for k, v in self.c.items()}, self.shape)
+
+    def __sub__(self, other: _Poly) -> _Poly:
+        return self + (-other)
+
+    def scale(self, a) -> _Poly:
+        return _Poly({k: a * v for k, v in self.c.items()}, self.shape)
+
+    def __matmul__(self, other: _Poly) -> _Poly:
+        out: dict[int, Any] = {}
+        for i, a in self.c.items():
+            for j, b in other.c.items():
+                term = a @ b
+                out[i + j] = out[i + j] + term if i + j in out else term
+        return _Poly(out, (self.shape[0], other.shape[1]))
+
+    @property
+    def T(self) -> _Poly:
+        return _Poly({k: v.T for k, v in self.c.items()}, (self.shape[1], self.shape[0]))
+
+    def deriv(self) -> _Poly:
+        return _Poly({k - 1: k * v for k, v in self.c.items() if k != 0}, self.shape)
+
+    def __call__(self, s: float) -> np.ndarray:
+        out = np.zeros(self.shape)
+        for k, v in self.c.items():
+            out = out + np.asarray(v, dtype=float) * s**k
+        return out
+
+    @property
+    def powers(self) -> tuple[int, int]:
+        return min(self.c), max(self.c)
+
+
+def _bmat(rows: list[list[_Poly]]) -> _Poly:
+    """Block matrix of polynomials, coefficient by coefficient."""
+    ks = sorted({k for row in rows for b in row for k in b.c})
+    heights = [row[0].shape[0] for row in rows]
+    widths = [b.shape[1] for b in rows[0]]
+    out = {}
+    for k in ks:
+        out[k] = cp.bmat([[b.c.get(k, np.zeros(b.shape)) for b in row] for row in rows])
+    return _Poly(out, (sum(heights), sum(widths)))
+
+
+def _sos_on_interval(F: _Poly, a: float, b: float, margin: float) -> list:
+    """Constraints making ``F(s) ⪰ margin s^{p_min} I`` for every ``s ∈ [a, b]``, ``0 < a``.
+
+    ``G(s) = s^{-p_min} F(s)`` is a matrix polynomial of degree ``D``.  Matrix
+    Lukács/Markov form: ``D = 2d``: ``G - εI = S0 + (s-a)(b-s) S1`` with ``S0``
+    of degree ``2d`` and ``S1`` of degree ``2d-2``; ``D = 2d+1``:
+    ``G - εI = (s-a) S0 + (b-s) S1``, both of degree ``2d``.  Each ``S`` is
+    ``Z(s)ᵀ Q Z(s)``, ``Z = [I, sI, ..., s^d I]``, ``Q ⪰ 0`` (Gram matrix).
+    """
+    lo, hi = F.powers
+    m = F.shape[0]
+    D = hi - lo
+    G = {k - lo: v for k, v in F.c.items()}
+    G[0] = G.get(0, 0) - margin * np.eye(m)
+    cons = []
+    terms: dict[int, Any] = {}
+
+    def add(k, expr):
+        terms[k] = terms[k] + expr if k in terms else expr
+
+    def gram(deg_half: int, multiplier: dict[int, float]):
+        Q = cp.Variable((m * (deg_half + 1), m * (deg_half + 1)), PSD=True)
+        for i in range(deg_half + 1):
+            for j in range(deg_half + 1):
+                blk = Q[i * m:(i + 1) * m, j * m:(j + 1) * m]
+                for p, c in multiplier.items():
+                    add(i + j + p, c * blk)
+
+    if D % 2 == 0:
+        d = D // 2
+        gram(d, {0: 1.0})
+        if d >= 1:
+            gram(d - 1, {0: -a * b, 1: a + b, 2: -1.0})
+    else:
+        d = (D - 1) // 2
+        gram(d, {0: -a, 1: 1.0})
+        gram(d, {0: b, 1: -1.0})
+    iu = np.triu_indices(m)
+    for k in range(D + 1):
+        lhs = G.get(k, np.zeros((m, m)))
+        rhs = terms.get(k, np.zeros((m, m)))
+        diff = lhs - rhs
+        if isinstance(diff, cp.Expression):
+            cons.append(diff[iu] == 0)
+        elif np.any(np.abs(diff) > 0):
+            raise LMIError("internal: a constant coefficient has no Gram term to match")
+    return cons
+
+
+# ---------------------------------------------------------------------------------------------
+# scaling
+# ---------------------------------------------------------------------------------------------
+
+
+def _scaling(p: CraneParameters, l_range, Cz, Dz) -> tuple[LMIScaling, float]:
+    """Units from the crane: length ``L = sqrt(l_min l_max)``, time ``sqrt(L/g)``, current ``m_j g / k_tj``."""
+    L = math.sqrt(l_range[0] * l_range[1])
+    tau = math.sqrt(L / p.g)
+    state = np.array([L, 1.0, L / tau, 1.0 / tau, L * tau])
+    su = p.m_j * p.g / p.k_tj
+    sw = su * p.k_tj
+    sz = max(float(np.linalg.norm(Cz * state[None, :], 2)), float(np.linalg.norm(Dz * su, 2)), 1e-300)
+    return LMIScaling(state=state, input=su, disturbance=sw, output=sz, time=tau), L
+
+
+def _scaled_model(model: AffineServoModel, sc: LMIScaling, L: float):
+    """``(A(s), B(s), E(s))`` in scaled units as polynomials in ``s = l / L``."""
+    def sys(A, B, E):
+        return sc.system(A, B, E)
+    A0, b0, e0 = sys(model.A0, model.b0, model.e0)
+    A1, _, _ = sys(model.A1, model.b0 * 0, model.e0 * 0)
+    A2, b2, e2 = sys(model.A2, model.b2, model.e2)
+    A = _Poly({0: A0, 1: L * A1, -1: A2 / L}, A0.shape)
+    B = _Poly({0: b0, -1: b2 / L}, b0.shape)
+    E = _Poly({0: e0, -1: e2 / L}, e0.shape)
+    return A, B, E
+
+
+def _basis_poly(names: Sequence[str], make: Callable[[int], Any], shape) -> tuple[_Poly, dict[int, Any]]:
+    coeffs = {BASIS_FUNCTIONS[n]: make(BASIS_FUNCTIONS[n]) for n in names}
+    return _Poly(coeffs, shape), coeffs
+
+
+# ---------------------------------------------------------------------------------------------
+# the certificate
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class LpvCheck:
+    """NumPy re-check of an :class:`LpvCertificate` on a dense grid at both rate extremes.
+
+    Attributes
+    ----------
+    l : ndarray
+        Rope lengths checked [m].
+    max_eig : ndarray, shape (n, 2)
+        Largest eigenvalue of the certificate's matrix at ``(l, -ρ)`` and
+        ``(l, +ρ)`` (physical units).
+    max_eig_relative : ndarray, shape (n, 2)
+        The same divided by the matrix's spectral norm.
+    p_min_eig : ndarray
+        Smallest eigenvalue of ``P(l)``.
+    passed : bool
+        ``max_eig < 0`` and ``p_min_eig > 0`` everywhere.
+    """
+
+    l: np.ndarray
+    max_eig: np.ndarray
+    max_eig_relative: np.ndarray
+    p_min_eig: np.ndarray
+    passed: bool
+
+    def __str__(self) -> str:
+        return (f"LpvCheck on {self.l.size} lengths x 2 rate extremes: "
+                f"max eig {float(self.max_eig.max()):.3e} (relative {float(self.max_eig_relative.max()):.3e}), "
+                f"min eig P {float(self.p_min_eig.min()):.3e} -> {'passed' if self.passed else 'FAILED'}")
+
+
+@dataclass(frozen=True, eq=False)
+class LpvCertificate:
+    """A rate-bounded, rope-length-dependent H∞ certificate, re-checkable with NumPy.
+
+    It states: for every ``l ∈ [l_min, l_max]`` and ``l̇ ∈ {-ρ, +ρ}``
+
+    ``[[A_clᵀP + P A_cl + l̇ dP/dl + C_clᵀC_cl, P B_ef], [B_efᵀP, -γ² I]] ≺ 0``
+    and ``P(l) ≻ 0``,
+
+    with ``A_cl = A_s(l) + B_s(l) K(l)``, ``C_cl = C_z + D_z K(l)`` in physical
+    units (``x_s`` in m, rad, m/s, rad/s, m s; ``w`` in N; ``u_rc`` in A).
+    The matrix is affine in ``l̇``, so the two extremes cover ``|l̇| ≤ ρ``;
+    then ``V = x_sᵀ P(l) x_s`` proves ``||z||₂ ≤ γ ||w||₂`` from rest for every
+    rope-length trajectory in range with ``|l̇| ≤ ρ``.
+
+    Attributes
+    ----------
+    gamma : float
+        The certified bound.
+    rate_bound : float
+        ``ρ`` [m/s].
+    l_range : (float, float)
+    basis : tuple of str
+        Basis of the parameter-dependent matrix: of ``P(l)`` (``form == "P"``)
+        or of ``X(l) ∝ P(l)⁻¹`` (``form == "X"``, a scheduled gain).
+    form : {"P", "X"}
+    Cz, Dz : ndarray
+    gain : ServoGain or LpvDesign
+        The gain certified.
+    solve_time : float
+        Wall time of the cvxpy solve (canonicalisation and Clarabel) [s].
+    solver_time : float or None
+        Time reported by the solver [s].
+    margin : float
+        Strictness margin of the Gram representation (scaled units).
+    """
+
+    gamma: float
+    rate_bound: float
+    l_range: tuple[float, float]
+    basis: tuple[str, ...]
+    form: str
+    Cz: np.ndarray
+    Dz: np.ndarray
+    gain: Any
+    params: CraneParameters
+    solve_time: float
+    solver_time: float | None
+    solver: str
+    status: str
+    margin: float
+    _P: Callable[[float], np.ndarray] = field(repr=False)
+    _dP: Callable[[float], np.ndarray] = field(repr=False)
+
+    def P(self, l: float) -> np.ndarray:
+        """``P(l)`` (physical units, symmetric positive definite)."""
+        return self._P(float(l))
+
+    def dP(self, l: float) -> np.ndarray:
+        """``dP/dl`` [per m]."""
+        return self._dP(float(l))
+
+    def K(self, l: float) -> np.ndarray:
+        """The certified gain at ``l`` (1x5, ``u_rc = K x_s``)."""
+        return _gain_at(self.gain, l)
+
+    def matrix(self, l: float, l_dot: float) -> np.ndarray:
+        """The certificate's matrix at ``(l, l̇)``, from :func:`servo_matrices` (physical units)."""
+        A_s, B_s, B_ef, _ = servo_matrices(self.params, l)
+        K = self.K(l)
+        A_cl = A_s + B_s @ K
+        C_cl = self.Cz + self.Dz @ K
+        P = self.P(l)
+        top = A_cl.T @ P + P @ A_cl + l_dot * self.dP(l) + C_cl.T @ C_cl
+        PB = P @ B_ef
+        M = np.block([[top, PB], [PB.T, -self.gamma**2 * np.eye(B_ef.shape[1])]])
+        return sym(M)
+
+    def check(self, n: int = DEFAULT_GRID) -> LpvCheck:
+        """Re-check on ``n`` rope lengths (uniform, ends included) at ``l̇ = ±ρ`` with NumPy.
+
+        Returns
+        -------
+        LpvCheck
+            ``.passed`` when the matrix is negative definite and ``P ≻ 0`` at every point.
+        """
+        n = int(n)
+        if n < 2:
+            raise ValueError(f"n = {n} is invalid: the grid needs at least 2 points")
+        ls = np.linspace(*self.l_range, n)
+        mx = np.empty((n, 2))
+        rel = np.empty((n, 2))
+        pmin = np.empty(n)
+        for i, l in enumerate(ls):
+            for j, ld in enumerate((-self.rate_bound, self.rate_bound)):
+                ev = np.linalg.eigvalsh(self.matrix(l, ld))
+                mx[i, j] = ev.max()
+                rel[i, j] = ev.max() / np.abs(ev).max()
+            pmin[i] = np.linalg.eigvalsh(self.P(l)).min()
+        passed = bool(np.all(mx < 0) and np.all(pmin > 0))
+        return LpvCheck(l=ls, max_eig=mx, max_eig_relative=rel, p_min_eig=pmin, passed=passed)
+
+    def summary(self) -> str:
+        """Plain-text summary."""
+        what = "P(l)" if self.form == "P" else "X(l) = gamma^2 P(l)^-1 (up to scale)"
+        return (f"LpvCertificate: gamma = {self.gamma:.6g} for l in [{self.l_range[0]:g}, {self.l_range[1]:g}] m, "
+                f"|l_dot| <= {self.rate_bound:g} m/s\n"
+                f"  {what} in basis {{{', '.join(self.basis)}}}, exact in l (Gram/SOS on the interval, "
+                f"margin {self.margin:g})\n"
+                f"  solver {self.solver} ({self.status}), {self.solve_time:.3f} s")
+
+    def __str__(self) -> str:
+        return self.summary()
+
+    def _repr_html_(self) -> str:
+        return "<pre>" + html.escape(self.summary()) + "</pre>"
+
+
+def _gain_at(gain, l: float) -> np.ndarray:
+    if isinstance(gain, LpvDesign):
+        return gain.K(l)
+    return gain.K
+
+
+def _gain_source(design_or_gain):
+    """(kind, object): ``("scheduled", LpvDesign)`` or ``("constant", ServoGain)``."""
+    if isinstance(design_or_gain, LpvDesign):
+        return "scheduled", design_or_gain
+    return "constant", servo_gain(design_or_gain, "design_or_gain")
+
+
+def _solve(prob: cp.Problem, solver: str, what: str):
+    t0 = time.perf_counter()
+    attempts = _SOLVER_ATTEMPTS.get(solver, [{}])
+    for i, opts in enumerate(attempts):
+        try:
+            info = solve_problem(prob, solver, what, **opts)
+            break
+        except LMIError as exc:
+            if isinstance(exc, LMIInfeasibleError) and exc.status == cp.INFEASIBLE or i == len(attempts) - 1:
+                raise
+    return info, time.perf_counter() - t0
+
+
+def certify_lpv(
+    design_or_gain,
+    *,
+    params: CraneParameters | None = None,
+    l_range: tuple[float, float] | None = None,
+    rate_bound: float | None = None,
+    Cz: np.ndarray | None = None,
+    Dz: np.ndarray | None = None,
+    basis: Sequence[str] = DEFAULT_BASIS,
+    solver: str | None = None,
+    margin: float = DEFAULT_MARGIN,
+    check: int | bool = DEFAULT_GRID,
+) -> LpvCertificate:
+    """Minimise γ of a rate-bounded, rope-length-dependent H∞ certificate, exact in ``l``.
+
+    Parameters
+    ----------
+    design_or_gain : HinfDesign, ServoGain or LpvDesign
+        The gain: constant (``u_rc = K x_s``) or scheduled (``K(l)``).  A bare
+        array is refused (its sign convention is ambiguous).
+    params : CraneParameters or None
+        Crane (the design's, else the defaults).
+    l_range : (float, float) or None
+        Rope-length range [m] (the design's, else ``(0.1, 0.7)``).
+    rate_bound : float or None
+        ``ρ ≥ 0`` [m/s]: ``|l̇| ≤ ρ`` (an LpvDesign's own bound, else 0.4).
+    Cz, Dz : ndarray or None
+        Performance output ``z = C_z x_s + D_z u_rc`` (the design's, else
+        :func:`~crane_control.default_weights`).
+    basis : sequence of str
+        Basis of ``P(l) = Σ P_i b_i(l)``, from ``"1/l^2", "1/l", "1", "l",
+        "l^2"``; ``("1",)`` is a constant ``P`` (common quadratic Lyapunov
+        function, rate independent).  For a scheduled gain (LpvDesign) the
+        certificate uses the design's ``X(l)``, ``P(l) ∝ X(l)⁻¹``, and this
+        argument is ignored.
+    solver : str or None
+        cvxpy solver (Clarabel by default).
+    margin : float
+        Strictness: the Gram identity is ``G(l) - ε I = S0 + ...`` in scaled units.
+    check : int or bool
+        Grid re-check with this many points (raise when it fails); False to skip.
+
+    Returns
+    -------
+    LpvCertificate
+
+    Raises
+    ------
+    LMIInfeasibleError
+        No certificate of this form exists (e.g. an unstable frozen loop).
+    LMIError
+        The solver failed, or the NumPy re-check contradicts it.
+
+    Notes
+    -----
+    The inequality proved, for all ``l ∈ [l_min, l_max]`` and ``l̇ = ±ρ``::
+
+        [A_clᵀP + P A_cl + l̇ dP/dl + C_clᵀC_cl,  P B_ef]
+        [B_efᵀ P,                              -γ² I ]   ≺ 0,    P(l) ≻ 0,
+
+    ``A_cl = A_s + B_s K``, ``C_cl = C_z + D_z K``.  With
+    ``A_s = A0 + l A1 + A2/l``, ``B_s = b0 + b2/l`` and ``P(l) = Σ P_k l^k``
+    the negated matrix times ``l^q`` (``q`` the most negative power) is a
+    matrix polynomial ``G(l)``; ``G(l) ⪰ ε I`` on the interval is imposed by
+    the matrix Lukács form ``G - εI = S0(l) + (l - l_min)(l_max - l) S1(l)``
+    (even degree) or ``(l - l_min) S0 + (l_max - l) S1`` (odd degree), each
+    ``S = Z(l)ᵀ Q Z(l)`` with a Gram matrix ``Q ⪰ 0`` — a proof for every
+    ``l`` in the interval, not a grid.  The polynomials are written in
+    ``s = l / sqrt(l_min l_max)`` and the LMIs in crane units
+    (:class:`~crane_control.hinf.LMIScaling`); the certificate is returned in
+    physical units.  One cvxpy problem, minimising ``γ²``.
+
+    For a scheduled gain ``K = Y X⁻¹`` the congruence ``diag(X, I)`` and a
+    Schur complement turn the inequality into the synthesis form
+    ``[[c He{A_s X + B_s Y} - c l̇ dX/dl, B_ef, c Mᵀ], [B_efᵀ, -I, 0], [c M, 0, -γ² I]] ≺ 0``,
+    ``M = C_z X + D_z Y``, polynomial in ``l`` with the design's ``X(l)``,
+    ``Y(l)`` and a free scale ``c > 0``; then ``P = γ² (c X)⁻¹``.
+    """
+    kind, gain = _gain_source(design_or_gain)
+    source = design_or_gain
+    p = params if params is not None else getattr(source, "params", None)
+    p = _check_params(p)
+    if l_range is None:
+        l_range = getattr(source, "l_range", (0.1, 0.7))
+    lo, hi = _check_l_range(l_range)
+    if rate_bound is None:
+        rate_bound = source.rate_bound if kind == "scheduled" else 0.4
+    rho = _check_positive(rate_bound, "rate_bound", allow_zero=True)
+    if Cz is None and Dz is None and hasattr(source, "Cz"):
+        Cz, Dz = source.Cz, source.Dz
+    Cz, Dz = _check_weights(p, (lo, hi), Cz, Dz)
+    names = _check_basis(basis) if kind == "constant" else gain.basis
+    margin = _check_positive(margin, "margin", allow_zero=True)
+    solver_name = resolve_solver(solver)
+    sc, L = _scaling(p, (lo, hi), Cz, Dz)
+    model = affine_servo_model(p)
+    A, B, E = _scaled_model(model, sc, L)
+    Czt, Dzt = sc.output_map(Cz, Dz)
+    a, b = lo / L, hi / L
+    rho_t = rho * sc.time / L  # ds/dt~ for s = l / L, t~ = t / tau
+    n, nz = 5, Cz.shape[0]
+    what = f"certify_lpv(l_range={(lo, hi)}, rate_bound={rho:g}, basis={names})"
+    def attempt(margin: float) -> LpvCertificate:
+        g2 = cp.Variable(nonneg=True)
+        cons = []
+        if kind == "constant":
+            Kt = sc.gain_to_scaled(gain.K)
+            Kp = _Poly.const(Kt)
+            Acl = A + B @ Kp
+            Ccl = _Poly.const(Czt + Dzt @ Kt)
+            Pvars = {k: cp.Variable((n, n), symmetric=True) for k in (BASIS_FUNCTIONS[nm] for nm in names)}
+            P = _Poly(dict(Pvars), (n, n))
+            dP = P.deriv()
+            CC = _Poly.const(Ccl.c[0].T @ Ccl.c[0])
+            for r in (-rho_t, rho_t) if rho_t > 0 else (0.0,):
+                top = P @ Acl
+                top = top + top.T + CC
+                if r != 0.0 and dP.c:
+                    top = top + dP.scale(r)
+                PE = P @ E
+                g_blk = _Poly({0: -g2 * np.eye(1)}, (1, 1))
+                Mx = _bmat([[top, PE], [PE.T, g_blk]])
+                cons += _sos_on_interval(-Mx, a, b, margin)
+            cons += _sos_on_interval(P, a, b, margin)
+        else:
+            Xd, Yd = gain._X_scaled, gain._Y_scaled
+            c = cp.Variable(nonneg=True)
+            cons.append(c >= 1e-6)
+            AXBY = A @ Xd + B @ Yd
+            Mz = _Poly.const(Czt) @ Xd + _Poly.const(Dzt) @ Yd
+            He = AXBY + AXBY.T
+            dX = Xd.deriv()
+            for r in (-rho_t, rho_t) if rho_t > 0 else (0.0,):
+                top = He - dX.scale(r) if (r != 0.0 and dX.c) else He
+                top = top.scale(c)
+                Mx = _bmat([
+                    [top, E, Mz.T.scale(c)],
+                    [E.T, _Poly.const(-np.eye(1)), _Poly.zero((1, nz))],
+                    [Mz.scale(c), _Poly.zero((nz, 1)), _Poly({0: -g2 * np.eye(nz)}, (nz, nz))],
+                ])
+                cons += _sos_on_interval(-Mx, a, b, margin)
+        prob = cp.Problem(cp.Minimize(g2), cons)
+        info, wall = _solve(prob, solver_name, what)
+        gt = math.sqrt(max(float(g2.value), 0.0))
+        gamma = sc.gamma_to_physical(gt)
+        Si = 1.0 / sc.state
+        fac = sc.time * sc.output**2  # P = tau sz^2 S^-1 P~ S^-1
+
+        if kind == "constant":
+            Pnum = _Poly({k: sym(v.value) for k, v in Pvars.items()}, (n, n))
+            dPnum = Pnum.deriv()
+
+            def P_phys(l):
+                return fac * (Si[:, None] * Pnum(l / L) * Si[None, :])
+
+            def dP_phys(l):
+                if not dPnum.c:
+                    return np.zeros((n, n))
+                return fac * (Si[:, None] * dPnum(l / L) * Si[None, :]) / L
+        else:
+            cval = float(c.value)
+            g2val = float(g2.value)
+            dXd = Xd.deriv()
+
+            def Pt(l):
+                return g2val * np.linalg.inv(cval * Xd(l / L))
+
+            def P_phys(l):
+                return sym(fac * (Si[:, None] * Pt(l) * Si[None, :]))
+
+            def dP_phys(l):
+                Ptl = Pt(l)
+                dPt = -Ptl @ (cval * dXd(l / L)) @ Ptl / g2val if dXd.c else np.zeros((n, n))
+                return sym(fac * (Si[:, None] * dPt * Si[None, :]) / L)
+
+        cert = LpvCertificate(gamma=gamma, rate_bound=rho, l_range=(lo, hi), basis=names, form="P" if kind ==
+                              "constant" else "X", Cz=Cz, Dz=Dz, gain=gain, params=p, solve_time=wall,
+                              solver_time=info.solve_time, solver=info.solver, status=info.status,
+                              margin=float(margin), _P=P_phys, _dP=dP_phys)
+        return cert
+
+    grid = DEFAULT_GRID if check is True else int(check)
+    tried = []
+    for factor in (1.0, 10.0, 100.0) if check else (1.0,):
+        cert = attempt(margin * factor)
+        if not check:
+            return cert
+        res = cert.check(grid)
+        if res.passed:
+            return cert
+        tried.append(f"margin {margin * factor:g}: {res}")
+    raise LMIError(f"{what}: solver {cert.solver} reported {cert.status!r} but the NumPy grid re-check fails "
+                   f"even with a larger margin: " + "; ".join(tried), problem=what, status="check failed",
+                   solver=cert.solver)
+
+
+# ---------------------------------------------------------------------------------------------
+# synthesis
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class LpvDesign:
+    """A gain scheduled in the rope length, ``u_rc = K(l) x_s``, ``K(l) = Y(l) X(l)⁻¹``.
+
+    Attributes
+    ----------
+    l_range, rate_bound, basis, params, Cz, Dz
+        What it was designed for.
+    effort_weight : float
+        The speed-versus-current knob used (see :func:`design_lpv`).
+    decay : float or None
+        Certified decay rate ``α`` [1/s]: ``V̇ ≤ -2α V`` for ``w = 0``.
+    h2_bound : float
+        Certified bound on the frozen-``l`` H2 norm from ``[w, r]`` to the
+        effort-weighted ``z``.
+    certificate : LpvCertificate
+        The H∞ certificate (:func:`certify_lpv` of this design).
+    solve_time : float
+        Wall time of the synthesis solve [s].
+    """
+
+    l_range: tuple[float, float]
+    rate_bound: float
+    basis: tuple[str, ...]
+    params: CraneParameters
+    Cz: np.ndarray
+    Dz: np.ndarray
+    effort_weight: float
+    decay: float | None
+    k_max: float | None
+    h2_bound: float
+    solve_time: float
+    solver: str
+    _X_scaled: _Poly = field(repr=False)
+    _Y_scaled: _Poly = field(repr=False)
+    _scaling: LMIScaling = field(repr=False)
+    _L: float = field(repr=False)
+    certificate: LpvCertificate | None = field(default=None, repr=False)
+
+    def X(self, l: float) -> np.ndarray:
+        """``X(l)`` in physical units (``K = Y X⁻¹``)."""
+        sc = self._scaling
+        return sc.X_to_physical(sym(self._X_scaled(float(l) / self._L)))
+
+    def K(self, l: float) -> np.ndarray:
+        """The gain at rope length ``l`` [m], 1x5, ``u_rc = K(l) x_s``."""
+        s = float(l) / self._L
+        Xt = self._X_scaled(s)
+        Kt = np.linalg.solve(Xt.T, self._Y_scaled(s).T).T
+        return self._scaling.gain_to_physical(Kt)
+
+    def K_at(self, l: float) -> np.ndarray:
+        """Alias of :meth:`K` (the name :class:`~crane_control.ServoGain` uses)."""
+        return self.K(l)
+
+    def A_cl(self, l: float) -> np.ndarray:
+        """Frozen closed-loop matrix ``A_s(l) + B_s(l) K(l)``."""
+        A_s, B_s, _, _ = servo_matrices(self.params, l)
+        return A_s + B_s @ self.K(l)
+
+    def poles(self, l: float) -> np.ndarray:
+        """Frozen closed-loop poles at ``l``."""
+        return np.linalg.eigvals(self.A_cl(l))
+
+    def max_gain_norm(self, n: int = 200) -> float:
+        """``max_l ||K(l)||_2`` on ``n`` rope lengths."""
+        return float(max(np.linalg.norm(self.K(l)) for l in np.linspace(*self.l_range, int(n))))
+
+    @property
+    def gamma(self) -> float:
+        """The certified H∞ bound (of :attr:`certificate`)."""
+        return math.nan if self.certificate is None else self.certificate.gamma
+
+    def summary(self) -> str:
+        lines = [f"LpvDesign: K(l) = Y(l) X(l)^-1, basis {{{', '.join(self.basis)}}}, l in "
+                 f"[{self.l_range[0]:g}, {self.l_range[1]:g}] m, |l_dot| <= {self.rate_bound:g} m/s",
+                 f"  effort_weight {self.effort_weight:g}, decay {self.decay} 1/s, H2 bound {self.h2_bound:.6g}, "
+                 f"max ||K(l)|| {self.max_gain_norm():.4g}",
+                 f"  synthesis {self.solve_time:.3f} s ({self.solver})"]
+        if self.certificate is not None:
+            lines.append("  " + self.certificate.summary().replace("\n", "\n  "))
+        return "\n".join(lines)
+
+    def __str__(self) -> str:
+        return self.summary()
+
+    def _repr_html_(self) -> str:
+        return "<pre>" + html.escape(self.summary()) + "</pre>"
+
+
+def design_lpv(
+    params: CraneParameters | None = None,
+    l_range: tuple[float, float] = (0.1, 0.7),
+    rate_bound: float = 0.4,
+    *,
+    effort_weight: float = 0.05,
+    decay: float | None = 2.0,
+    k_max: float | None = None,
+    Cz: np.ndarray | None = None,
+    Dz: np.ndarray | None = None,
+    basis: Sequence[str] = DEFAULT_BASIS,
+    reference_weight: float = 1.0,
+    solver: str | None = None,
+    margin: float = DEFAULT_MARGIN,
+    certify: bool = True,
+) -> LpvDesign:
+    """Scheduled servo gain ``K(l) = Y(l) X(l)⁻¹`` with a rate-bounded, ``l``-dependent Lyapunov function.
+
+    Parameters
+    ----------
+    params : CraneParameters or None
+    l_range : (float, float)
+        Rope-length range [m].
+    rate_bound : float
+        ``ρ`` [m/s], ``|l̇| ≤ ρ`` (the paper scenario hoists at up to 0.4 m/s).
+    effort_weight : float
+        THE speed-versus-current knob: the current's row of ``D_z`` is
+        multiplied by it in the H2 cost.  Smaller is faster and draws more
+        current (larger gains); 1 weighs the current as
+        :func:`~crane_control.default_weights` does.
+    decay : float or None
+        Certified decay rate ``α`` [1/s]: ``V̇ ≤ -2αV`` along every rope
+        trajectory with ``|l̇| ≤ ρ`` (a lower bound on speed; None for none).
+    k_max : float or None
+        Bound on ``||K(l)||_2`` [A per SI unit of x_s] for every ``l``.
+    Cz, Dz : ndarray or None
+        Weights (:func:`~crane_control.default_weights` when None).
+    basis : sequence of str
+        Basis of ``X(l)`` and ``Y(l)`` (default ``("1/l", "1", "l")``).
+    reference_weight : float
+        The reference ``r`` (entering ``x_e``) joins the friction ``w`` as an
+        H2 input with this weight [per m, relative to ``sqrt(l_min l_max)``];
+        0 for friction only.
+    solver : str or None
+    margin : float
+    certify : bool
+        Compute :attr:`LpvDesign.certificate` (``certify_lpv``).
+
+    Returns
+    -------
+    LpvDesign
+
+    Notes
+    -----
+    Variables ``X(l) = Σ X_k b_k(l)``, ``Y(l) = Σ Y_k b_k(l)``, ``W``; with
+    ``M = C_z X + D_z' Y`` (``D_z' = effort_weight D_z``), for all
+    ``l ∈ [l_min, l_max]`` and ``l̇ = ±ρ`` (Gram/SOS, exact in ``l`` as in
+    :func:`certify_lpv`)::
+
+        He{A_s X + B_s Y} - l̇ dX/dl + B_w B_wᵀ ≺ 0
+        He{A_s X + B_s Y} - l̇ dX/dl + 2α X     ≺ 0
+        [[W, M], [Mᵀ, X]] ⪰ 0,   minimise trace W,
+
+    ``B_w = [B_ef, reference_weight e5]``.  ``X = P⁻¹`` turns
+    ``A_clᵀP + P A_cl + l̇ dP/dl`` into ``He{A_cl X} - l̇ dX/dl`` (since
+    ``dP/dl = -P dX/dl P``), hence the minus sign.  The first and third
+    bound the H2 norm of every frozen loop by ``sqrt(trace W)``; the second
+    certifies the decay rate.  Plain min γ∞ is ill-posed here (the friction
+    is matched, its infimum is reached only as ``||K|| → ∞``); the H2 cost
+    with a current weight is attained.  The returned certificate is the H∞
+    analysis of the resulting ``K(l)`` in physical units.
+    """
+    p = _check_params(params)
+    lo, hi = _check_l_range(l_range)
+    rho = _check_positive(rate_bound, "rate_bound", allow_zero=True)
+    ew = _check_positive(effort_weight, "effort_weight")
+    alpha = _check_positive(decay, "decay", allow_zero=True, allow_none=True)
+    kmax = _check_positive(k_max, "k_max", allow_none=True)
+    rw = _check_positive(reference_weight, "reference_weight", allow_zero=True)
+    Cz, Dz = _check_weights(p, (lo, hi), Cz, Dz)
+    names = _check_basis(basis)
+    margin = _check_positive(margin, "margin", allow_zero=True)
+    solver_name = resolve_solver(solver)
+    sc, L = _scaling(p, (lo, hi), Cz, Dz)
+    model = affine_servo_model(p)
+    A, B, E = _scaled_model(model, sc, L)
+    Czt, Dzt = sc.output_map(Cz, Dz * ew)
+    a, b = lo / L, hi / L
+    rho_t = rho * sc.time / L
+    n, nz = 5, Cz.shape[0]
+    Bw = E
+    if rw > 0:
+        e5 = np.zeros((n, 1))
+        e5[4, 0] = rw * sc.time * L / sc.state[4]  # r in units of L
+        Bw = _bmat([[E, _Poly.const(e5)]])
+    what = f"design_lpv(l_range={(lo, hi)}, rate_bound={rho:g}, effort_weight={ew:g}, decay={alpha})"
+    Xv = {BASIS_FUNCTIONS[nm]: cp.Variable((n, n), symmetric=True) for nm in names}
+    Yv = {BASIS_FUNCTIONS[nm]: cp.Variable((1, n)) for nm in names}
+    X = _Poly(dict(Xv), (n, n))
+    Y = _Poly(dict(Yv), (1, n))
+    W = cp.Variable((nz, nz), symmetric=True)
+    AXBY = A @ X + B @ Y
+    He = AXBY + AXBY.T
+    dX = X.deriv()
+    BB = Bw @ Bw.T
+    tau = sc.time
+    cons = []
+    for r in (-rho_t, rho_t) if rho_t > 0 else (0.0,):
+        lyap = He - dX.scale(r) if (r != 0.0 and dX.c) else He
+        cons += _sos_on_interval(-(lyap + BB), a, b, margin)
+        if alpha is not None and alpha > 0:
+            cons += _sos_on_interval(-(lyap + X.scale(2.0 * alpha * tau)), a, b, margin)
+    Mz = _Poly.const(Czt) @ X + _Poly.const(Dzt) @ Y
+    cons += _sos_on_interval(_bmat([[_Poly({0: W}, (nz, nz)), Mz], [Mz.T, X]]), a, b, 0.0)
+    cons += _sos_on_interval(X, a, b, margin)
+    if kmax is not None:
+        nu = cp.Variable(nonneg=True)
+        Wk = np.diag(1.0 / sc.state**2)
+        cons += _sos_on_interval(X - _Poly.const(Wk).scale(nu), a, b, 0.0)
+        cons += _sos_on_interval(_bmat([[X, Y.T], [Y, _Poly({0: (kmax / sc.input) ** 2 * nu * np.eye(1)},
+                                                               (1, 1))]]), a, b, 0.0)
+        cons.append(nu >= margin)
+    prob = cp.Problem(cp.Minimize(cp.trace(W)), cons)
+    info, wall = _solve(prob, solver_name, what)
+    Xs = _Poly({k: sym(v.value) for k, v in Xv.items()}, (n, n))
+    Ys = _Poly({k: np.asarray(v.value) for k, v in Yv.items()}, (1, n))
+    h2 = math.sqrt(max(float(np.trace(W.value)), 0.0)) * sc.output * math.sqrt(1.0 / tau)
+    design = LpvDesign(l_range=(lo, hi), rate_bound=rho, basis=names, params=p, Cz=Cz, Dz=Dz,
+                       effort_weight=ew, decay=alpha, k_max=kmax, h2_bound=h2, solve_time=wall,
+                       solver=info.solver, _X_scaled=Xs, _Y_scaled=Ys, _scaling=sc, _L=L)
+    for l in np.linspace(lo, hi, 50):
+        if not np.all(np.linalg.eigvals(design.A_cl(l)).real < 0):
+            raise LMIError(f"{what}: solver {info.solver} reported {info.status!r} but the frozen loop at "
+                           f"l = {l:.4g} m is unstable", problem=what, status="check failed", solver=info.solver)
+    if certify:
+        cert = certify_lpv(design, solver=solver_name, margin=margin)
+        object.__setattr__(design, "certificate", cert)
+    return design
+
+
+# ---------------------------------------------------------------------------------------------
+# simulation block
+# ---------------------------------------------------------------------------------------------
+
+
+def scheduled_gain_block(design, name: str = "hinf") -> ct.NonlinearIOSystem:
+    """Scheduled state feedback ``u_rc = K(l) x_s`` as a python-control block.
+
+    Parameters
+    ----------
+    design : LpvDesign, HinfDesign or ServoGain
+        The gain (a constant gain gives ``u_rc = K x_s`` for every ``l``).
+    name : str
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        No states; inputs ``x_s[0..4]``, ``l``; output ``u_rc``.
+    """
+    if isinstance(design, LpvDesign):
+        gain_at = design.K
+    else:
+        g = servo_gain(design, "design")
+
+        def gain_at(l):
+            return g.K
+
+    def outfcn(t, x, u, params):
+        l = float(u[5])
+        if not (math.isfinite(l) and l > 0):
+            raise ValueError(f"{name}: rope length l = {l!r} is invalid for the scheduled gain")
+        return gain_at(l) @ np.asarray(u[:5], dtype=float)
+
+    return ct.nlsys(None, outfcn, name=name, inputs=SERVO_SIGNALS + ["l"], outputs=["u_rc"])
+
