@@ -808,7 +808,7 @@ def design_lpv(
     l_range: tuple[float, float] = (0.1, 0.7),
     rate_bound: float = 0.4,
     *,
-    effort_weight: float = 0.05,
+    effort_weight: float = 1.0,
     decay: float | None = 2.0,
     k_max: float | None = None,
     Cz: np.ndarray | None = None,
@@ -961,20 +961,29 @@ def scheduled_gain_block(design, name: str = "hinf") -> ct.NonlinearIOSystem:
     -------
     control.NonlinearIOSystem
         No states; inputs ``x_s[0..4]``, ``l``; output ``u_rc``.
+
+    Notes
+    -----
+    Outside the design range the schedule is held at the nearest end,
+    ``K(clip(l, l_min, l_max))``: the certificate covers only the range (a
+    simulation reports a rope leaving it), and python-control evaluates
+    static blocks with provisional zero inputs while it resolves an
+    interconnection.  A non-finite ``l`` raises ``ValueError``.
     """
     if isinstance(design, LpvDesign):
+        lo, hi = design.l_range
         gain_at = design.K
     else:
         g = servo_gain(design, "design")
+        lo, hi = 0.0, math.inf
 
         def gain_at(l):
             return g.K
 
     def outfcn(t, x, u, params):
         l = float(u[5])
-        if not (math.isfinite(l) and l > 0):
-            raise ValueError(f"{name}: rope length l = {l!r} is invalid for the scheduled gain")
-        return gain_at(l) @ np.asarray(u[:5], dtype=float)
+        if not math.isfinite(l):
+            raise ValueError(f"{name}: rope length l = {l!r} is not finite; the scheduled gain needs a real l")
+        return (gain_at(min(max(l, lo), hi)) @ np.asarray(u[:5], dtype=float)).reshape(1)
 
     return ct.nlsys(None, outfcn, name=name, inputs=SERVO_SIGNALS + ["l"], outputs=["u_rc"])
-

@@ -1,0 +1,113 @@
+"""Timings and figures of the gain-scheduled design (crane_control.lpv).
+
+Run from the repository root::
+
+    python benchmarks/bench_lpv.py            # certificates and designs
+    python benchmarks/bench_lpv.py --scenario  # plus the paper scenario with the scheduled gain alone
+
+Prints the certified γ of the default constant gain (rate-bounded, frozen,
+constant P), the wall times, the scheduled designs' γ, max ||K(l)||, frozen
+poles and, with ``--scenario``, the paper-scenario metrics with exact
+stick-slip friction.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import control as ct
+import numpy as np
+
+import crane_control as cc
+from crane_control import lpv
+from crane_control.blocks import (
+    CLOSED_LOOP_OUTPUTS,
+    current_summer,
+    hoist_servo,
+    reference_generator,
+    servo_augmentation,
+)
+from crane_control.hybrid import simulate_hybrid
+from crane_control.metrics import metrics
+from crane_control.plant import jib_crane
+from crane_control.simulate import initial_state
+
+
+def scheduled_loop(scenario, design, friction="exact"):
+    """The paper loop with the scheduled gain alone (no MRAC), wired as blocks.closed_loop does."""
+    nominal = scenario.nominal_params
+    blocks = [
+        jib_crane(scenario.params, friction=friction, name="crane", v_band=scenario.v_band,
+                  v_smooth=scenario.v_smooth),
+        servo_augmentation(),
+        lpv.scheduled_gain_block(design, name="hinf"),
+        hoist_servo(nominal, omega=scenario.hoist_omega, zeta=scenario.hoist_zeta),
+        reference_generator(scenario.position_reference, scenario.rope),
+        current_summer(adaptive=False),
+    ]
+    outputs = list(CLOSED_LOOP_OUTPUTS)
+    outlist = ["servo.x_s[4]" if s == "x_e" else s for s in outputs]
+    return ct.interconnect(blocks, inplist=[], outlist=outlist, outputs=outputs, name="lpv_loop",
+                           warn_duplicate=False)
+
+
+def run_scenario(design, scenario=None):
+    scenario = scenario or cc.paper_scenario()
+    sys = scheduled_loop(scenario, design)
+    x0 = initial_state(sys, scenario)
+    t0 = time.perf_counter()
+    resp = simulate_hybrid(sys, scenario.timepts, None, x0, method=scenario.method, rtol=scenario.rtol,
+                           atol=scenario.atol, max_step=scenario.max_step)
+    wall = time.perf_counter() - t0
+    resp.scenario = scenario
+    m = metrics(resp, scenario)
+    l_dot = np.asarray(resp.outputs[list(resp.output_labels).index("l_dot")])
+    m["peak_l_dot"] = float(np.max(np.abs(l_dot)))
+    m["wall_time"] = wall
+    return m
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--scenario", action="store_true")
+    args = ap.parse_args()
+    d = cc.design_hinf()
+    print("default constant gain K =", np.round(d.K, 4))
+    for rho, basis in ((0.4, ("1/l", "1", "l")), (1e-6, ("1/l", "1", "l")), (0.4, ("1",))):
+        t = time.perf_counter()
+        c = lpv.certify_lpv(d, rate_bound=rho, basis=basis)
+        wall = time.perf_counter() - t
+        print(f"certify_lpv(rate_bound={rho:g}, basis={basis}): gamma = {c.gamma:.5g}  "
+              f"(solve {c.solve_time:.3f} s, total with 400-point re-check {wall:.3f} s)")
+    ls = np.linspace(0.1, 0.7, 400)
+    worst = max(ct.linfnorm(ct.ss(*_gzw(d, l)))[0] for l in ls)
+    print(f"frozen-grid worst ||G_zw||_inf (ct.linfnorm, 400 lengths): {worst:.5g}")
+    designs = []
+    for ew, decay in ((1.0, 2.0), (0.3, 2.0), (0.1, 2.0)):
+        t = time.perf_counter()
+        D = lpv.design_lpv(effort_weight=ew, decay=decay)
+        wall = time.perf_counter() - t
+        poles = np.concatenate([D.poles(l) for l in ls[::20]])
+        print(f"design_lpv(effort_weight={ew:g}, decay={decay:g}): gamma = {D.gamma:.4g}, "
+              f"max||K(l)|| = {D.max_gain_norm():.4g} ({D.max_gain_norm() / np.linalg.norm(d.K):.0f}x today's), "
+              f"slowest frozen pole Re {poles.real.max():.3f}, fastest |s| {np.abs(poles).max():.1f}; "
+              f"synthesis {D.solve_time:.3f} s, total {wall:.3f} s")
+        designs.append(((ew, decay), D))
+    if args.scenario:
+        for (ew, decay), D in designs:
+            m = run_scenario(D)
+            print(f"paper scenario, scheduled gain alone (effort_weight={ew:g}, decay={decay:g}): "
+                  + ", ".join(f"{k} {v:.4g}" for k, v in m.items()))
+        m = run_scenario(d)
+        print("paper scenario, default constant gain through the same block: "
+              + ", ".join(f"{k} {v:.4g}" for k, v in m.items()))
+
+
+def _gzw(d, l):
+    A_s, B_s, B_ef, _ = cc.servo_matrices(d.params, l)
+    return A_s + B_s @ d.K, B_ef, d.Cz + d.Dz @ d.K, np.zeros((d.Cz.shape[0], 1))
+
+
+if __name__ == "__main__":
+    main()
