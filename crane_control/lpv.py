@@ -725,9 +725,11 @@ class LpvDesign:
         The speed-versus-current knob used (see :func:`design_lpv`).
     decay : float or None
         Certified decay rate ``α`` [1/s]: ``V̇ ≤ -2α V`` for ``w = 0``.
+    reference_weight : float
+        Weight of the reference among the H2 inputs.
     h2_bound : float
-        Certified bound on the frozen-``l`` H2 norm from ``[w, r]`` to the
-        effort-weighted ``z``.
+        Certified bound on the frozen-``l`` H2 norm of the cost of
+        :meth:`h2_plant`.
     certificate : LpvCertificate
         The H∞ certificate (:func:`certify_lpv` of this design).
     solve_time : float
@@ -741,6 +743,7 @@ class LpvDesign:
     Cz: np.ndarray
     Dz: np.ndarray
     effort_weight: float
+    reference_weight: float
     decay: float | None
     k_max: float | None
     h2_bound: float
@@ -776,6 +779,20 @@ class LpvDesign:
     def poles(self, l: float) -> np.ndarray:
         """Frozen closed-loop poles at ``l``."""
         return np.linalg.eigvals(self.A_cl(l))
+
+    def h2_plant(self, l: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(A_s, B_s, B_w, C_z, D_z')`` of the H2 cost at ``l``, physical units.
+
+        ``B_w = [B_ef m_j g, reference_weight sqrt(l_min l_max) e5]`` (friction in
+        units of the load's weight, reference in units of the range's mean length)
+        and ``D_z' = effort_weight D_z``; :attr:`h2_bound` bounds the H2 norm of
+        ``(A_s + B_s K, B_w, C_z + D_z' K)`` at every ``l`` in range.
+        """
+        A_s, B_s, B_ef, _ = servo_matrices(self.params, l)
+        e5 = np.zeros((5, 1))
+        e5[4, 0] = self.reference_weight * self._L
+        B_w = np.hstack([B_ef * self._scaling.disturbance] + ([e5] if self.reference_weight > 0 else []))
+        return A_s, B_s, B_w, self.Cz, self.Dz * self.effort_weight
 
     def max_gain_norm(self, n: int = 200) -> float:
         """``max_l ||K(l)||_2`` on ``n`` rope lengths."""
@@ -931,7 +948,7 @@ def design_lpv(
     Ys = _Poly({k: np.asarray(v.value) for k, v in Yv.items()}, (1, n))
     h2 = math.sqrt(max(float(np.trace(W.value)), 0.0)) * sc.output * math.sqrt(1.0 / tau)
     design = LpvDesign(l_range=(lo, hi), rate_bound=rho, basis=names, params=p, Cz=Cz, Dz=Dz,
-                       effort_weight=ew, decay=alpha, k_max=kmax, h2_bound=h2, solve_time=wall,
+                       effort_weight=ew, reference_weight=rw, decay=alpha, k_max=kmax, h2_bound=h2, solve_time=wall,
                        solver=info.solver, _X_scaled=Xs, _Y_scaled=Ys, _scaling=sc, _L=L)
     for l in np.linspace(lo, hi, 50):
         if not np.all(np.linalg.eigvals(design.A_cl(l)).real < 0):

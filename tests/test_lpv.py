@@ -1,0 +1,309 @@
+"""Tests of the rate-bounded, rope-length-dependent certificates and the scheduled design (lpv.py).
+
+Each result is checked against something computed another way: dense-grid
+eigenvalues of the printed inequality, python-control's frozen-l H∞ and H2
+norms, an independent common-P LMI on a grid and on the affine box, the H2
+Riccati solution, finite differences.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import control as ct
+import cvxpy as cp
+import numpy as np
+import pytest
+import scipy.linalg as sla
+
+from crane_control.blocks import closed_loop
+from crane_control.gains import ServoGain
+from crane_control.hinf import design_hinf
+from crane_control.linear import servo_matrices
+from crane_control.lmi import LMIError
+from crane_control.lpv import (
+    LpvDesign,
+    affine_servo_model,
+    certify_lpv,
+    design_lpv,
+    scheduled_gain_block,
+)
+from crane_control.scenario import paper_scenario
+
+L_RANGE = (0.1, 0.7)
+
+
+@pytest.fixture(scope="module")
+def hinf():
+    return design_hinf()
+
+
+@pytest.fixture(scope="module")
+def cert(hinf):
+    return certify_lpv(hinf, rate_bound=0.4)
+
+
+@pytest.fixture(scope="module")
+def frozen_cert(hinf):
+    return certify_lpv(hinf, rate_bound=1e-6)
+
+
+@pytest.fixture(scope="module")
+def constant_cert(hinf):
+    return certify_lpv(hinf, rate_bound=0.4, basis=("1",))
+
+
+@pytest.fixture(scope="module")
+def scheduled():
+    return design_lpv()
+
+
+def frozen_hinf_norm(params, K_of_l, Cz, Dz, l):
+    A_s, B_s, B_ef, _ = servo_matrices(params, l)
+    K = K_of_l(l)
+    sys = ct.ss(A_s + B_s @ K, B_ef, Cz + Dz @ K, np.zeros((Cz.shape[0], 1)))
+    return float(ct.linfnorm(sys)[0])
+
+
+# ---------------------------------------------------------------------------------------------
+# the affine model
+# ---------------------------------------------------------------------------------------------
+
+
+def test_affine_model_equals_servo_matrices_at_other_lengths(params, rng):
+    model = affine_servo_model(params)
+    for l in rng.uniform(0.05, 3.0, 7):
+        A_s, B_s, B_ef, _ = servo_matrices(params, l)
+        A, B, E = model.matrices(l)
+        np.testing.assert_allclose(A, A_s, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(B, B_s, rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(E, B_ef, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(model.e0 * params.k_tj, model.b0, rtol=1e-12)  # matched friction
+
+
+# ---------------------------------------------------------------------------------------------
+# certify_lpv on the default constant gain
+# ---------------------------------------------------------------------------------------------
+
+
+def test_default_gain_rate_bounded_certificate(cert, hinf):
+    assert cert.gamma <= 7.6
+    assert cert.rate_bound == 0.4 and cert.l_range == L_RANGE and cert.basis == ("1/l", "1", "l")
+    np.testing.assert_allclose(cert.K(0.3), hinf.K)
+    assert cert.Cz.shape == (4, 5) and cert.Dz.shape == (4, 1)
+
+
+def test_certificate_passes_a_denser_grid_and_interior_rates(cert, rng):
+    assert cert.check(n=1500).passed
+    # The matrix is affine in l_dot: every rate between the extremes, and lengths off the grid, hold too.
+    for l in rng.uniform(*L_RANGE, 40):
+        for ld in rng.uniform(-cert.rate_bound, cert.rate_bound, 3):
+            assert np.linalg.eigvalsh(cert.matrix(l, ld)).max() < 0
+        assert np.linalg.eigvalsh(cert.P(l)).min() > 0
+
+
+def test_certificate_matrix_is_the_printed_inequality(cert, params):
+    l, ld = 0.37, -0.21
+    A_s, B_s, B_ef, _ = servo_matrices(params, l)
+    K = cert.K(l)
+    Acl, Ccl, P = A_s + B_s @ K, cert.Cz + cert.Dz @ K, cert.P(l)
+    M = np.block([[Acl.T @ P + P @ Acl + ld * cert.dP(l) + Ccl.T @ Ccl, P @ B_ef],
+                  [B_ef.T @ P, -cert.gamma**2 * np.eye(1)]])
+    np.testing.assert_allclose(cert.matrix(l, ld), M, rtol=1e-12, atol=1e-9 * np.abs(M).max())
+
+
+def test_dP_is_the_derivative_of_P(cert, scheduled):
+    for c in (cert, scheduled.certificate):
+        for l in (0.12, 0.4, 0.66):
+            h = 1e-6
+            fd = (c.P(l + h) - c.P(l - h)) / (2 * h)
+            np.testing.assert_allclose(c.dP(l), fd, rtol=1e-5, atol=1e-6 * np.abs(c.P(l)).max())
+
+
+def test_a_smaller_gamma_fails_the_check(cert):
+    # the re-check can fail: the same P with 0.9 gamma is rejected somewhere on the grid
+    assert not dataclasses.replace(cert, gamma=0.9 * cert.gamma).check(400).passed
+
+
+def test_vanishing_rate_approaches_the_frozen_grid_worst_norm(frozen_cert, cert, hinf, params):
+    ls = np.linspace(*L_RANGE, 301)
+    worst = max(frozen_hinf_norm(params, lambda l: hinf.K, hinf.Cz, hinf.Dz, l) for l in ls)
+    # a proof for every frozen l cannot be below the worst frozen norm, and is tight
+    assert worst * (1 - 1e-6) <= frozen_cert.gamma <= worst * 1.005
+    assert frozen_cert.check(800).passed
+    assert frozen_cert.gamma < cert.gamma  # the rate costs something
+
+
+def _common_p_gamma(params, K, Cz, Dz, ls=None, thetas=None):
+    """Independent common-P bounded-real LMI on explicit systems (a grid or the (l, 1/l) box)."""
+    systems = []
+    if ls is not None:
+        systems = [servo_matrices(params, l)[:3] for l in ls]
+    else:
+        model = affine_servo_model(params)
+        for t1, t2 in thetas:
+            A = model.A0 + t1 * model.A1 + t2 * model.A2
+            systems.append((A, model.b0 + t2 * model.b2, model.e0 + t2 * model.e2))
+    S = np.diag([0.26, 1.0, 1.6, 6.1, 0.043])  # units, so that the LMI is well conditioned
+    Pt = cp.Variable((5, 5), symmetric=True)
+    g2 = cp.Variable(nonneg=True)
+    cons = [Pt >> 1e-9 * np.eye(5)]
+    Ccl = (Cz + Dz @ K) @ S
+    for A, B, E in systems:
+        Acl = np.linalg.solve(S, (A + B @ K) @ S)
+        Et = np.linalg.solve(S, E)
+        blk = cp.bmat([[Acl.T @ Pt + Pt @ Acl + Ccl.T @ Ccl, Pt @ Et], [Et.T @ Pt, -g2 * np.eye(1)]])
+        cons.append((blk + blk.T) / 2 << -1e-9 * np.eye(6))
+    cp.Problem(cp.Minimize(g2), cons).solve(solver="CLARABEL")
+    return float(np.sqrt(g2.value))
+
+
+def test_constant_basis_is_the_common_quadratic_certificate(constant_cert, hinf, params):
+    lo, hi = L_RANGE
+    on_grid = _common_p_gamma(params, hinf.K, hinf.Cz, hinf.Dz, ls=np.linspace(lo, hi, 40))
+    on_box = _common_p_gamma(params, hinf.K, hinf.Cz, hinf.Dz,
+                             thetas=[(lo, 1 / hi), (lo, 1 / lo), (hi, 1 / hi), (hi, 1 / lo)])
+    # grid (a relaxation) <= exact in l <= the affine box (which contains the curve (l, 1/l))
+    assert on_grid * (1 - 1e-3) <= constant_cert.gamma <= on_box * (1 + 1e-3)
+    assert constant_cert.gamma <= on_grid * 1.01
+    np.testing.assert_allclose(constant_cert.dP(0.3), 0.0)
+    np.testing.assert_allclose(constant_cert.P(0.1), constant_cert.P(0.7))
+
+
+def test_constant_basis_does_not_depend_on_the_rate(constant_cert, hinf):
+    fast = certify_lpv(hinf, rate_bound=50.0, basis=("1",))
+    np.testing.assert_allclose(fast.gamma, constant_cert.gamma, rtol=1e-3)
+    # and a rope-dependent P can only do better than the constant one at any rate
+    assert certify_lpv(hinf, rate_bound=50.0).gamma <= constant_cert.gamma * (1 + 1e-4)
+
+
+def test_python_control_gain_gives_the_same_certificate(cert, hinf):
+    other = certify_lpv(ServoGain.from_python_control(-hinf.K), rate_bound=0.4)
+    np.testing.assert_allclose(other.gamma, cert.gamma, rtol=1e-4)
+
+
+# ---------------------------------------------------------------------------------------------
+# design_lpv
+# ---------------------------------------------------------------------------------------------
+
+
+def test_scheduled_design_certificate_rechecks(scheduled, params):
+    c = scheduled.certificate
+    assert c.form == "X" and c.rate_bound == scheduled.rate_bound == 0.4
+    assert c.check(1200).passed
+    ls = np.linspace(*L_RANGE, 101)
+    worst = max(frozen_hinf_norm(params, scheduled.K, c.Cz, c.Dz, l) for l in ls)
+    assert worst <= c.gamma * (1 + 1e-6)
+    assert scheduled.gamma == c.gamma
+
+
+def test_scheduled_design_decay_and_gain_shape(scheduled):
+    for l in np.linspace(*L_RANGE, 41):
+        K = scheduled.K(l)
+        assert K.shape == (1, 5)
+        assert np.max(scheduled.poles(l).real) < -scheduled.decay
+    assert np.isfinite(scheduled.max_gain_norm())
+
+
+def test_frozen_h2_norm_between_riccati_optimum_and_certified_bound(scheduled):
+    for l in (0.1, 0.27, 0.5, 0.7):
+        A, B, Bw, Cz, Dz = scheduled.h2_plant(l)
+        K = scheduled.K(l)
+        Acl, Ccl = A + B @ K, Cz + Dz @ K
+        h2 = float(np.sqrt(np.trace(Ccl @ ct.lyap(Acl, Bw @ Bw.T) @ Ccl.T)))
+        P = sla.solve_continuous_are(A, B, Cz.T @ Cz, Dz.T @ Dz)  # Cz rows are orthogonal to Dz
+        h2_opt = float(np.sqrt(np.trace(Bw.T @ P @ Bw)))
+        assert h2_opt * (1 - 1e-9) <= h2 <= scheduled.h2_bound * (1 + 1e-6)
+
+
+@pytest.mark.parametrize("basis", [("1",), ("1/l", "1", "l")])
+def test_point_design_is_the_h2_riccati_gain(basis):
+    l_mid = 0.40005
+    d = design_lpv(l_range=(0.4, 0.4001), rate_bound=0.0, decay=None, basis=basis, certify=False)
+    A, B, Bw, Cz, Dz = d.h2_plant(l_mid)
+    P = sla.solve_continuous_are(A, B, Cz.T @ Cz, Dz.T @ Dz)
+    K_riccati = -np.linalg.solve(Dz.T @ Dz, B.T @ P)  # u = K x (package convention)
+    np.testing.assert_allclose(d.K(l_mid), K_riccati, rtol=2e-3, atol=2e-3 * np.abs(K_riccati).max())
+    np.testing.assert_allclose(d.h2_bound, np.sqrt(np.trace(Bw.T @ P @ Bw)), rtol=1e-3)
+
+
+def test_effort_weight_trades_gain_for_speed():
+    soft = design_lpv(effort_weight=3.0, certify=False)
+    hard = design_lpv(effort_weight=0.3, certify=False)
+    assert soft.max_gain_norm() < hard.max_gain_norm()
+
+
+def test_gain_bound_is_respected():
+    d = design_lpv(k_max=300.0, certify=False)
+    assert d.max_gain_norm(400) <= 300.0 * (1 + 1e-6)
+
+
+# ---------------------------------------------------------------------------------------------
+# the block
+# ---------------------------------------------------------------------------------------------
+
+
+def test_scheduled_gain_block_output(scheduled, rng):
+    blk = scheduled_gain_block(scheduled)
+    assert list(blk.input_labels) == [f"x_s[{i}]" for i in range(5)] + ["l"]
+    assert list(blk.output_labels) == ["u_rc"]
+    for l in (0.15, 0.5):
+        x = rng.normal(size=5)
+        y = blk.output(0.0, [], np.concatenate([x, [l]]))
+        np.testing.assert_allclose(y, scheduled.K(l) @ x, rtol=1e-12)
+    x = rng.normal(size=5)
+    np.testing.assert_allclose(blk.output(0.0, [], np.concatenate([x, [0.9]])), scheduled.K(0.7) @ x)
+    with pytest.raises(ValueError, match="not finite"):
+        blk.output(0.0, [], np.concatenate([x, [np.nan]]))
+
+
+def test_constant_gain_through_the_scheduled_block_is_the_conventional_loop(hinf):
+    # the loop assembled with the scheduled block reproduces blocks.closed_loop (conventional)
+    scenario = paper_scenario()
+    ref = closed_loop(scenario, method="conventional", friction="smooth", hinf=hinf)
+    blocks = [b for b in ref.syslist if b.name != "hinf"]
+    assert len(blocks) == len(ref.syslist) - 1
+    outputs = list(ref.output_labels)
+    sched = ct.interconnect(blocks + [scheduled_gain_block(ServoGain(hinf.K))], inplist=[],
+                            outlist=["servo.x_s[4]" if s == "x_e" else s for s in outputs],
+                            outputs=outputs, warn_duplicate=False)
+    T = np.linspace(0.0, 1.5, 151)
+    x0 = np.zeros(ref.nstates)
+    x0[ref.find_state("crane_l")] = scenario.rope.value(0.0)[0]
+    kw = {"solve_ivp_kwargs": {"rtol": 1e-9, "atol": 1e-11, "max_step": 0.01}}
+    a = ct.input_output_response(ref, T, 0.0, x0, **kw)
+    b = ct.input_output_response(sched, T, 0.0, x0, **kw)
+    scale = np.abs(a.outputs).max(axis=1, keepdims=True) + 1e-300
+    np.testing.assert_allclose(b.outputs / scale, a.outputs / scale, rtol=0, atol=1e-7)
+    assert np.abs(a.outputs[ref.find_output("x_p")]).max() > 1e-3  # it moved
+    assert ref.state_labels == sched.state_labels
+
+
+# ---------------------------------------------------------------------------------------------
+# bad input
+# ---------------------------------------------------------------------------------------------
+
+
+def test_bad_input_is_refused(hinf):
+    with pytest.raises(TypeError, match="ambiguous"):
+        certify_lpv(np.asarray(hinf.K))
+    with pytest.raises(ValueError, match="basis"):
+        certify_lpv(hinf, basis=("l^3",))
+    with pytest.raises(ValueError, match="rate_bound"):
+        certify_lpv(hinf, rate_bound=-0.1)
+    with pytest.raises(ValueError, match="l_range"):
+        design_lpv(l_range=(0.7, 0.1))
+    with pytest.raises(ValueError, match="effort_weight"):
+        design_lpv(effort_weight=0.0)
+    with pytest.raises(TypeError, match="params"):
+        design_lpv(params={"m_p": 1.0})
+
+
+def test_unstable_gain_cannot_be_certified(hinf):
+    with pytest.raises(LMIError):
+        certify_lpv(ServoGain(-hinf.K), rate_bound=0.4)
+
+
+def test_lpv_design_type(scheduled):
+    assert isinstance(scheduled, LpvDesign)
+    assert "LpvDesign" in scheduled.summary() and "gamma" in str(scheduled.certificate)
