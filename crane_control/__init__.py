@@ -51,6 +51,7 @@ from .hinf import check_certificate as check_hinf_certificate
 from .hybrid import HybridSimulationError, simulate_hybrid
 from .linear import generalized_plant, servo_matrices, servo_ss, trolley_matrices, trolley_ss
 from .lmi import LMIError, LMIInfeasibleError
+from .lpv import LpvCertificate, LpvDesign, certify_lpv, design_lpv, scheduled_gain_block
 from .metrics import METRIC_NAMES, metrics
 from .mrac import (
     ADAPTIVE_LAWS,
@@ -84,6 +85,8 @@ __all__ = [
     "servo_closed_loop", "open_loop", "frequency_responses", "bode_vertices", "hinf_norms",
     "HinfNormResult", "pole_map", "frozen_tracking",
     "LMIError", "LMIInfeasibleError",
+    # gain scheduling in the rope length (rate-bounded, l-dependent Lyapunov function)
+    "design_lpv", "LpvDesign", "certify_lpv", "LpvCertificate", "scheduled_gain_block",
     # MRAC (eqs. (17)-(28), Theorem 2)
     "design_mrac", "MracDesign", "MracCertificate", "PhiBounds", "check_mrac_certificate",
     "reference_model", "adaptive_law", "basis_functions", "adaptive_signal", "ideal_weights",
