@@ -641,17 +641,16 @@ def certify_lpv(
             c = cp.Variable(nonneg=True)
             cons.append(c >= 1e-6)
             AXBY = A @ Xd + B @ Yd
+            EE = E @ E.T
             Mz = _Poly.const(Czt) @ Xd + _Poly.const(Dzt) @ Yd
             He = AXBY + AXBY.T
             dX = Xd.deriv()
             for r in (-rho_t, rho_t) if rho_t > 0 else (0.0,):
                 top = He - dX.scale(r) if (r != 0.0 and dX.c) else He
                 top = top.scale(c)
-                Mx = _bmat([
-                    [top, E, Mz.T.scale(c)],
-                    [E.T, _Poly.const(-np.eye(1)), _Poly.zero((1, nz))],
-                    [Mz.scale(c), _Poly.zero((nz, 1)), _Poly({0: -g2 * np.eye(nz)}, (nz, nz))],
-                ])
+                # the -I block is eliminated (Schur complement), which keeps the Gram matrices smaller
+                Mx = _bmat([[top + EE, Mz.T.scale(c)],
+                            [Mz.scale(c), _Poly({0: -g2 * np.eye(nz)}, (nz, nz))]])
                 cons += _sos_on_interval(-Mx, a, b, margin)
         prob = cp.Problem(cp.Minimize(g2), cons)
         info, wall = _solve(prob, solver_name, what)
@@ -933,8 +932,8 @@ def design_lpv(
         if alpha is not None and alpha > 0:
             cons += _sos_on_interval(-(lyap + X.scale(2.0 * alpha * tau)), a, b, margin)
     Mz = _Poly.const(Czt) @ X + _Poly.const(Dzt) @ Y
-    cons += _sos_on_interval(_bmat([[_Poly({0: W}, (nz, nz)), Mz], [Mz.T, X]]), a, b, 0.0)
-    cons += _sos_on_interval(X, a, b, margin)
+    # with the margin this also makes X(l) positive definite
+    cons += _sos_on_interval(_bmat([[_Poly({0: W}, (nz, nz)), Mz], [Mz.T, X]]), a, b, margin)
     if kmax is not None:
         nu = cp.Variable(nonneg=True)
         Wk = np.diag(1.0 / sc.state**2)
