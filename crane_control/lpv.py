@@ -550,9 +550,13 @@ def certify_lpv(
     solver : str or None
         cvxpy solver (Clarabel by default).
     margin : float
-        Strictness: the Gram identity is ``G(l) - ε I = S0 + ...`` in scaled units.
+        Strictness ``ε``: the Gram identity is ``G(l) - ε I = S0 + ...`` in
+        scaled units.  When the grid re-check fails (the solver's equalities
+        hold only to its tolerance) the problem is solved again with 10 ε and
+        100 ε; :attr:`LpvCertificate.margin` is the one used.
     check : int or bool
-        Grid re-check with this many points (raise when it fails); False to skip.
+        Grid re-check with this many points (``LMIError`` when it fails for
+        every margin); False to skip it and the retries.
 
     Returns
     -------
@@ -845,13 +849,16 @@ def design_lpv(
     rate_bound : float
         ``ρ`` [m/s], ``|l̇| ≤ ρ`` (the paper scenario hoists at up to 0.4 m/s).
     effort_weight : float
-        THE speed-versus-current knob: the current's row of ``D_z`` is
-        multiplied by it in the H2 cost.  Smaller is faster and draws more
-        current (larger gains); 1 weighs the current as
-        :func:`~crane_control.default_weights` does.
+        THE speed-versus-current knob: ``D_z`` (the current's weight) is
+        multiplied by it in the H2 cost.  Smaller is faster and stiffer and
+        draws more current (larger gains); 1 weighs the current as
+        :func:`~crane_control.default_weights` does.  See Notes for measured
+        values.
     decay : float or None
-        Certified decay rate ``α`` [1/s]: ``V̇ ≤ -2αV`` along every rope
-        trajectory with ``|l̇| ≤ ρ`` (a lower bound on speed; None for none).
+        Certified decay rate ``α`` [1/s]: ``V̇ ≤ -2αV``, ``V = x_sᵀX(l)⁻¹x_s``,
+        along every rope trajectory with ``|l̇| ≤ ρ`` and ``w = 0`` (a floor
+        on speed; None for none).  The default 2 s⁻¹ matches the settling
+        time of about 2 s that the paper's reference (eq. (29)) asks for.
     k_max : float or None
         Bound on ``||K(l)||_2`` [A per SI unit of x_s] for every ``l``.
     Cz, Dz : ndarray or None
@@ -882,7 +889,8 @@ def design_lpv(
         He{A_s X + B_s Y} - l̇ dX/dl + 2α X     ≺ 0
         [[W, M], [Mᵀ, X]] ⪰ 0,   minimise trace W,
 
-    ``B_w = [B_ef, reference_weight e5]``.  ``X = P⁻¹`` turns
+    ``B_w = [B_ef m_j g, reference_weight sqrt(l_min l_max) e5]``
+    (:meth:`LpvDesign.h2_plant`).  ``X = P⁻¹`` turns
     ``A_clᵀP + P A_cl + l̇ dP/dl`` into ``He{A_cl X} - l̇ dX/dl`` (since
     ``dP/dl = -P dX/dl P``), hence the minus sign.  The first and third
     bound the H2 norm of every frozen loop by ``sqrt(trace W)``; the second
@@ -890,6 +898,23 @@ def design_lpv(
     is matched, its infimum is reached only as ``||K|| → ∞``); the H2 cost
     with a current weight is attained.  The returned certificate is the H∞
     analysis of the resulting ``K(l)`` in physical units.
+
+    Measured on the default crane (``ρ = 0.4`` m/s, ``α = 2``), paper
+    scenario with exact stick-slip friction and the scheduled gain alone
+    (no MRAC): ``effort_weight = 1``: ``max ||K(l)|| ≈ 615``, γ∞ ≈ 1.01,
+    settling 2.27 s, overshoot 3.9 mm, residual swing 3e-4 rad, peak
+    current 2.13 A; ``0.3``: ``||K|| ≈ 1290``, 2.18 s; ``0.1``:
+    ``||K|| ≈ 3150``, 2.16 s (peak current about 2.1 A in all three: it
+    is set by the reference's acceleration and the friction).
+
+    Raises
+    ------
+    LMIInfeasibleError
+        No such ``X(l)``, ``Y(l)`` exist (e.g. a decay rate too large for
+        the rate bound).
+    LMIError
+        The solver failed, a frozen loop of the result is unstable, or the
+        certificate's re-check fails.
     """
     p = _check_params(params)
     lo, hi = _check_l_range(l_range)
