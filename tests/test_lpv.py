@@ -19,6 +19,7 @@ import scipy.linalg as sla
 from crane_control.blocks import closed_loop
 from crane_control.gains import ServoGain
 from crane_control.hinf import design_hinf
+from crane_control.hybrid import simulate_hybrid
 from crane_control.linear import servo_matrices
 from crane_control.lmi import LMIError
 from crane_control.lpv import (
@@ -28,6 +29,7 @@ from crane_control.lpv import (
     design_lpv,
     scheduled_gain_block,
 )
+from crane_control.metrics import metrics
 from crane_control.scenario import paper_scenario
 
 L_RANGE = (0.1, 0.7)
@@ -277,6 +279,37 @@ def test_constant_gain_through_the_scheduled_block_is_the_conventional_loop(hinf
     np.testing.assert_allclose(b.outputs / scale, a.outputs / scale, rtol=0, atol=1e-7)
     assert np.abs(a.outputs[ref.find_output("x_p")]).max() > 1e-3  # it moved
     assert ref.state_labels == sched.state_labels
+
+
+def _with_gain_block(loop, block):
+    """The closed loop of ``blocks.closed_loop`` with its gain block replaced."""
+    outputs = list(loop.output_labels)
+    blocks = [b for b in loop.syslist if b.name != "hinf"] + [block]
+    return ct.interconnect(blocks, inplist=[], outlist=["servo.x_s[4]" if s == "x_e" else s for s in outputs],
+                           outputs=outputs, warn_duplicate=False)
+
+
+@pytest.mark.slow
+def test_paper_scenario_with_the_scheduled_gain_alone(scheduled, hinf):
+    # exact stick-slip friction, no MRAC: the scheduled gain settles where the constant one does not
+    scenario = paper_scenario()
+    loop = closed_loop(scenario, method="conventional", friction="exact", hinf=hinf)
+    x0 = np.zeros(loop.nstates)
+    x0[loop.find_state("crane_l")] = scenario.rope.value(0.0)[0]
+    out = {}
+    for name, block in (("scheduled", scheduled_gain_block(scheduled)), ("constant", scheduled_gain_block(hinf))):
+        resp = simulate_hybrid(_with_gain_block(loop, block), scenario.timepts, None, x0, method=scenario.method,
+                               rtol=scenario.rtol, atol=scenario.atol, max_step=scenario.max_step)
+        out[name] = metrics(resp, scenario)
+        l_dot = resp.outputs[list(resp.output_labels).index("l_dot")]
+        out[name]["peak_l_dot"] = float(np.max(np.abs(l_dot)))
+    s, c = out["scheduled"], out["constant"]
+    assert s["settling_time"] < 3.0 < c["settling_time"]
+    assert s["final_error"] < 1e-3 * scenario.r_final
+    assert s["peak_current"] < 3.0
+    assert s["residual_swing"] < 0.1 * c["residual_swing"]
+    # the scenario's hoisting rate is the certificate's bound (to the hoist servo's tracking error)
+    assert s["peak_l_dot"] <= scheduled.rate_bound * 1.01
 
 
 # ---------------------------------------------------------------------------------------------
