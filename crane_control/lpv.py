@@ -44,6 +44,8 @@ __all__ = [
     "LpvDesign",
     "affine_servo_model",
     "certify_lpv",
+    "default_decay",
+    "default_rate_bound",
     "design_lpv",
     "scheduled_gain_block",
 ]
@@ -78,6 +80,26 @@ def _check_l_range(l_range) -> tuple[float, float]:
         raise ValueError(f"l_range = {tuple(l_range)!r} is invalid: it must be (l_min, l_max) with "
                          "0 < l_min < l_max, finite [m]")
     return lo, hi
+
+
+def _crane_size(l_range) -> float:
+    """``l_max / 0.7``: the crane's size relative to the laboratory crane (as in ``default_weights``)."""
+    return l_range[1] / 0.7
+
+
+def default_rate_bound(l_range=(0.1, 0.7)) -> float:
+    """Default rate bound [m/s]: 0.4 m/s for the laboratory crane, scaled with ``sqrt(l_max / 0.7)``.
+
+    The paper scenario hoists from 0.6 m to 0.2 m along a 2 s cycloid, peak
+    rate 0.4 m/s; a crane ``s`` times larger moves ``s`` times as far in
+    ``sqrt(s)`` times the time (the pendulum's time scale).
+    """
+    return 0.4 * math.sqrt(_crane_size(_check_l_range(l_range)))
+
+
+def default_decay(l_range=(0.1, 0.7)) -> float:
+    """Default certified decay rate [1/s]: 2 s⁻¹ for the laboratory crane, scaled with ``sqrt(0.7 / l_max)``."""
+    return 2.0 / math.sqrt(_crane_size(_check_l_range(l_range)))
 
 
 def _check_positive(value, name: str, *, allow_zero: bool = False, allow_none: bool = False) -> float | None:
@@ -537,7 +559,7 @@ def certify_lpv(
     l_range : (float, float) or None
         Rope-length range [m] (the design's, else ``(0.1, 0.7)``).
     rate_bound : float or None
-        ``ρ ≥ 0`` [m/s]: ``|l̇| ≤ ρ`` (an LpvDesign's own bound, else 0.4).
+        ``ρ ≥ 0`` [m/s]: ``|l̇| ≤ ρ`` (an LpvDesign's own bound, else :func:`default_rate_bound`).
     Cz, Dz : ndarray or None
         Performance output ``z = C_z x_s + D_z u_rc`` (the design's, else
         :func:`~crane_control.default_weights`).
@@ -602,7 +624,7 @@ def certify_lpv(
         l_range = getattr(source, "l_range", (0.1, 0.7))
     lo, hi = _check_l_range(l_range)
     if rate_bound is None:
-        rate_bound = source.rate_bound if kind == "scheduled" else 0.4
+        rate_bound = source.rate_bound if kind == "scheduled" else default_rate_bound((lo, hi))
     rho = _check_positive(rate_bound, "rate_bound", allow_zero=True)
     if Cz is None and Dz is None and hasattr(source, "Cz"):
         Cz, Dz = source.Cz, source.Dz
@@ -726,7 +748,8 @@ class LpvDesign:
         What it was designed for.
     effort_weight : float
         The speed-versus-current knob used (see :func:`design_lpv`).
-    decay : float or None
+    decay : float, None or "default"
+        ``"default"``: :func:`default_decay` (2 s⁻¹ for the laboratory crane).
         Certified decay rate ``α`` [1/s]: ``V̇ ≤ -2α V`` for ``w = 0``.
     reference_weight : float
         Weight of the reference among the H2 inputs.
@@ -826,10 +849,10 @@ class LpvDesign:
 def design_lpv(
     params: CraneParameters | None = None,
     l_range: tuple[float, float] = (0.1, 0.7),
-    rate_bound: float = 0.4,
+    rate_bound: float | None = None,
     *,
     effort_weight: float = 1.0,
-    decay: float | None = 2.0,
+    decay: float | None | str = "default",
     k_max: float | None = None,
     Cz: np.ndarray | None = None,
     Dz: np.ndarray | None = None,
@@ -847,14 +870,16 @@ def design_lpv(
     l_range : (float, float)
         Rope-length range [m].
     rate_bound : float
-        ``ρ`` [m/s], ``|l̇| ≤ ρ`` (the paper scenario hoists at up to 0.4 m/s).
+        ``ρ`` [m/s], ``|l̇| ≤ ρ``; None: :func:`default_rate_bound` (0.4 m/s,
+        the paper scenario's peak hoisting rate, for the laboratory crane).
     effort_weight : float
         THE speed-versus-current knob: ``D_z`` (the current's weight) is
         multiplied by it in the H2 cost.  Smaller is faster and stiffer and
         draws more current (larger gains); 1 weighs the current as
         :func:`~crane_control.default_weights` does.  See Notes for measured
         values.
-    decay : float or None
+    decay : float, None or "default"
+        ``"default"``: :func:`default_decay` (2 s⁻¹ for the laboratory crane).
         Certified decay rate ``α`` [1/s]: ``V̇ ≤ -2αV``, ``V = x_sᵀX(l)⁻¹x_s``,
         along every rope trajectory with ``|l̇| ≤ ρ`` and ``w = 0`` (a floor
         on speed; None for none).  The default 2 s⁻¹ matches the settling
@@ -918,7 +943,13 @@ def design_lpv(
     """
     p = _check_params(params)
     lo, hi = _check_l_range(l_range)
+    if rate_bound is None:
+        rate_bound = default_rate_bound((lo, hi))
     rho = _check_positive(rate_bound, "rate_bound", allow_zero=True)
+    if isinstance(decay, str):
+        if decay != "default":
+            raise ValueError(f"decay = {decay!r} is invalid: give a rate [1/s] >= 0, None or 'default'")
+        decay = default_decay((lo, hi))
     ew = _check_positive(effort_weight, "effort_weight")
     alpha = _check_positive(decay, "decay", allow_zero=True, allow_none=True)
     kmax = _check_positive(k_max, "k_max", allow_none=True)

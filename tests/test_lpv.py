@@ -26,6 +26,8 @@ from crane_control.lpv import (
     LpvDesign,
     affine_servo_model,
     certify_lpv,
+    default_decay,
+    default_rate_bound,
     design_lpv,
     scheduled_gain_block,
 )
@@ -340,3 +342,14 @@ def test_unstable_gain_cannot_be_certified(hinf):
 def test_lpv_design_type(scheduled):
     assert isinstance(scheduled, LpvDesign)
     assert "LpvDesign" in scheduled.summary() and "gamma" in str(scheduled.certificate)
+
+
+def test_a_crane_of_tonnes_designs_and_certifies(params):
+    big = params.scaled(mass=1000, length=10)
+    l_range = (1.0, 7.0)
+    d = design_lpv(big, l_range)
+    assert d.rate_bound == pytest.approx(default_rate_bound(l_range)) == pytest.approx(0.4 * np.sqrt(10))
+    assert d.decay == pytest.approx(default_decay(l_range)) == pytest.approx(2.0 / np.sqrt(10))
+    assert d.certificate.check(600).passed
+    for l in np.linspace(*l_range, 15):
+        assert np.max(d.poles(l).real) < -d.decay
