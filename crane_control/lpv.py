@@ -456,17 +456,27 @@ class LpvCertificate:
         """The certified gain at ``l`` (1x5, ``u_rc = K x_s``)."""
         return _gain_at(self.gain, l)
 
-    def matrix(self, l: float, l_dot: float) -> np.ndarray:
-        """The certificate's matrix at ``(l, l̇)``, from :func:`servo_matrices` (physical units)."""
+    def _parts(self, l: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(M(l, 0), blkdiag(dP/dl, 0), P(l))``: the matrix is ``M(l, 0) + l̇ blkdiag(dP/dl, 0)``."""
         A_s, B_s, B_ef, _ = servo_matrices(self.params, l)
         K = self.K(l)
         A_cl = A_s + B_s @ K
         C_cl = self.Cz + self.Dz @ K
         P = self.P(l)
-        top = A_cl.T @ P + P @ A_cl + l_dot * self.dP(l) + C_cl.T @ C_cl
         PB = P @ B_ef
-        M = np.block([[top, PB], [PB.T, -self.gamma**2 * np.eye(B_ef.shape[1])]])
-        return sym(M)
+        nw = B_ef.shape[1]
+        M0 = np.block([[A_cl.T @ P + P @ A_cl + C_cl.T @ C_cl, PB], [PB.T, -self.gamma**2 * np.eye(nw)]])
+        D = np.zeros_like(M0)
+        D[:5, :5] = self.dP(l)
+        return M0, D, P
+
+    def matrix(self, l: float, l_dot: float) -> np.ndarray:
+        """The certificate's matrix at ``(l, l̇)``, from :func:`servo_matrices` (physical units).
+
+        ``[[A_clᵀP + P A_cl + l̇ dP/dl + C_clᵀC_cl, P B_ef], [B_efᵀP, -γ² I]]``.
+        """
+        M0, D, _ = self._parts(float(l))
+        return sym(M0 + float(l_dot) * D)
 
     def check(self, n: int = DEFAULT_GRID) -> LpvCheck:
         """Re-check on ``n`` rope lengths (uniform, ends included) at ``l̇ = ±ρ`` with NumPy.
@@ -480,15 +490,15 @@ class LpvCertificate:
         if n < 2:
             raise ValueError(f"n = {n} is invalid: the grid needs at least 2 points")
         ls = np.linspace(*self.l_range, n)
-        mx = np.empty((n, 2))
-        rel = np.empty((n, 2))
-        pmin = np.empty(n)
-        for i, l in enumerate(ls):
-            for j, ld in enumerate((-self.rate_bound, self.rate_bound)):
-                ev = np.linalg.eigvalsh(self.matrix(l, ld))
-                mx[i, j] = ev.max()
-                rel[i, j] = ev.max() / np.abs(ev).max()
-            pmin[i] = np.linalg.eigvalsh(self.P(l)).min()
+        mats, ps = [], []
+        for l in ls:
+            M0, D, P = self._parts(l)
+            mats += [sym(M0 - self.rate_bound * D), sym(M0 + self.rate_bound * D)]
+            ps.append(sym(P))
+        ev = np.linalg.eigvalsh(np.array(mats)).reshape(n, 2, -1)
+        mx = ev.max(axis=2)
+        rel = mx / np.abs(ev).max(axis=2)
+        pmin = np.linalg.eigvalsh(np.array(ps)).min(axis=1)
         passed = bool(np.all(mx < 0) and np.all(pmin > 0))
         return LpvCheck(l=ls, max_eig=mx, max_eig_relative=rel, p_min_eig=pmin, passed=passed)
 
