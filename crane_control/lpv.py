@@ -188,7 +188,7 @@ def affine_servo_model(params: CraneParameters | None = None) -> AffineServoMode
     mats = [servo_matrices(p, l) for l in ls]
     out = []
     for idx in range(3):
-        stack = np.stack([m[idx if idx < 2 else 2] for m in mats])
+        stack = np.stack([m[idx] for m in mats])
         coef = np.linalg.solve(V, stack.reshape(3, -1)).reshape((3,) + stack.shape[1:])
         coef[np.abs(coef) < 1e-13 * max(1.0, float(np.max(np.abs(coef))))] = 0.0
         out.append(coef)
