@@ -33,6 +33,8 @@ from crane_control.metrics import metrics
 from crane_control.plant import jib_crane
 from crane_control.simulate import initial_state
 
+REPEAT = 3
+
 
 def scheduled_loop(scenario, design, friction="exact"):
     """The paper loop with the scheduled gain alone (no MRAC), wired as blocks.closed_loop does."""
@@ -75,24 +77,29 @@ def main() -> None:
     d = cc.design_hinf()
     print("default constant gain K =", np.round(d.K, 4))
     for rho, basis in ((0.4, ("1/l", "1", "l")), (1e-6, ("1/l", "1", "l")), (0.4, ("1",))):
-        t = time.perf_counter()
-        c = lpv.certify_lpv(d, rate_bound=rho, basis=basis)
-        wall = time.perf_counter() - t
+        walls = []
+        for _ in range(REPEAT):
+            t = time.perf_counter()
+            c = lpv.certify_lpv(d, rate_bound=rho, basis=basis)
+            walls.append(time.perf_counter() - t)
         print(f"certify_lpv(rate_bound={rho:g}, basis={basis}): gamma = {c.gamma:.5g}  "
-              f"(solve {c.solve_time:.3f} s, total with 400-point re-check {wall:.3f} s)")
+              f"(best of {REPEAT}: solve {c.solve_time:.3f} s, total with 400-point re-check {min(walls):.3f} s)")
     ls = np.linspace(0.1, 0.7, 400)
     worst = max(ct.linfnorm(ct.ss(*_gzw(d, l)))[0] for l in ls)
     print(f"frozen-grid worst ||G_zw||_inf (ct.linfnorm, 400 lengths): {worst:.5g}")
     designs = []
     for ew, decay in ((1.0, 2.0), (0.3, 2.0), (0.1, 2.0)):
-        t = time.perf_counter()
-        D = lpv.design_lpv(effort_weight=ew, decay=decay)
-        wall = time.perf_counter() - t
+        walls = []
+        for _ in range(REPEAT):
+            t = time.perf_counter()
+            D = lpv.design_lpv(effort_weight=ew, decay=decay)
+            walls.append(time.perf_counter() - t)
+        wall = min(walls)
         poles = np.concatenate([D.poles(l) for l in ls[::20]])
         print(f"design_lpv(effort_weight={ew:g}, decay={decay:g}): gamma = {D.gamma:.4g}, "
               f"max||K(l)|| = {D.max_gain_norm():.4g} ({D.max_gain_norm() / np.linalg.norm(d.K):.0f}x today's), "
               f"slowest frozen pole Re {poles.real.max():.3f}, fastest |s| {np.abs(poles).max():.1f}; "
-              f"synthesis {D.solve_time:.3f} s, total {wall:.3f} s")
+              f"synthesis {D.solve_time:.3f} s, total with certificate {wall:.3f} s (best of {REPEAT})")
         designs.append(((ew, decay), D))
     if args.scenario:
         for (ew, decay), D in designs:

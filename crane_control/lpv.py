@@ -796,6 +796,38 @@ class LpvDesign:
         sc = self._scaling
         return sc.X_to_physical(sym(self._X_scaled(float(l) / self._L)))
 
+    def dX(self, l: float) -> np.ndarray:
+        """``dX/dl`` in physical units [per m]."""
+        return self._scaling.X_to_physical(sym(self._X_scaled.deriv()(float(l) / self._L))) / self._L
+
+    def check_decay(self, n: int = DEFAULT_GRID) -> LpvCheck:
+        """NumPy re-check of the certified decay rate on ``n`` lengths at ``l̇ = ±ρ``.
+
+        The matrix is ``He{A_cl X} - l̇ dX/dl + 2α X`` (physical units), which
+        is ``X (A_clᵀP + P A_cl + l̇ dP/dl + 2α P) X`` with ``P = X⁻¹``: negative
+        definite means ``V̇ < -2αV`` for ``V = x_sᵀ X(l)⁻¹ x_s``.  ``p_min_eig``
+        holds ``λ_min(X)``.
+        """
+        if self.decay is None:
+            raise ValueError("this design has no decay-rate constraint (decay=None)")
+        n = int(n)
+        if n < 2:
+            raise ValueError(f"n = {n} is invalid: the grid needs at least 2 points")
+        ls = np.linspace(*self.l_range, n)
+        mats, xs = [], []
+        for l in ls:
+            X = self.X(l)
+            AX = self.A_cl(l) @ X
+            base = AX + AX.T + 2.0 * self.decay * X
+            dX = self.dX(l)
+            mats += [sym(base + self.rate_bound * dX), sym(base - self.rate_bound * dX)]
+            xs.append(X)
+        ev = np.linalg.eigvalsh(np.array(mats)).reshape(n, 2, -1)
+        mx = ev.max(axis=2)
+        xmin = np.linalg.eigvalsh(np.array(xs)).min(axis=1)
+        return LpvCheck(l=ls, max_eig=mx, max_eig_relative=mx / np.abs(ev).max(axis=2), p_min_eig=xmin,
+                        passed=bool(np.all(mx < 0) and np.all(xmin > 0)))
+
     def K(self, l: float) -> np.ndarray:
         """The gain at rope length ``l`` [m], 1x5, ``u_rc = K(l) x_s``."""
         s = float(l) / self._L

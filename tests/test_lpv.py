@@ -209,6 +209,14 @@ def test_scheduled_design_decay_and_gain_shape(scheduled):
     assert np.isfinite(scheduled.max_gain_norm())
 
 
+def test_decay_certificate_rechecks(scheduled):
+    assert scheduled.check_decay(800).passed
+    # and it can fail: a decay rate well above the slowest frozen pole is refuted
+    slowest = min(-np.max(scheduled.poles(l).real) for l in np.linspace(*L_RANGE, 61))
+    faster = dataclasses.replace(scheduled, decay=1.05 * slowest)
+    assert not faster.check_decay(200).passed
+
+
 def test_frozen_h2_norm_between_riccati_optimum_and_certified_bound(scheduled):
     for l in (0.1, 0.27, 0.5, 0.7):
         A, B, Bw, Cz, Dz = scheduled.h2_plant(l)
