@@ -15,6 +15,14 @@ and its definiteness on the interval is certified by a Gram (sum-of-squares)
 representation.  :func:`design_lpv` synthesises a scheduled gain
 ``K(l) = Y(l) X(l)⁻¹`` with an H2 objective, an effort weight and a certified
 decay rate, and returns it with its H∞ certificate.
+
+References: the rate-bounded parameter-dependent Lyapunov function is that of
+F. Wu, X. H. Yang, A. Packard and G. Becker, "Induced L2-norm control for LPV
+systems with bounded parameter variation rates", Int. J. Robust Nonlinear
+Control 6 (1996); the LMI description of matrix polynomials positive on an
+interval (Gram matrices, Lukács/Markov form) follows Y. Genin, Y. Hachez,
+Yu. Nesterov and P. Van Dooren, "Optimization problems over positive
+pseudopolynomial matrices", SIAM J. Matrix Anal. Appl. 25 (2003).
 """
 
 from __future__ import annotations
@@ -32,7 +40,7 @@ import numpy as np
 
 from .gains import servo_gain
 from .hinf import LMIScaling, default_weights
-from .linear import servo_matrices
+from .linear import SERVO_STATES, servo_matrices
 from .lmi import LMIError, LMIInfeasibleError, resolve_solver, solve_problem, sym
 from .parameters import CraneParameters
 
@@ -843,6 +851,15 @@ class LpvDesign:
         """Frozen closed-loop matrix ``A_s(l) + B_s(l) K(l)``."""
         A_s, B_s, _, _ = servo_matrices(self.params, l)
         return A_s + B_s @ self.K(l)
+
+    def closed_loop(self, l: float, name: str | None = None) -> ct.StateSpace:
+        """Frozen-``l`` closed loop ``w -> z`` (``A_cl, B_ef, C_z + D_z K(l)``) as ``ct.StateSpace``."""
+        _, _, B_ef, _ = servo_matrices(self.params, l)
+        K = self.K(l)
+        nz = self.Cz.shape[0]
+        return ct.ss(self.A_cl(l), B_ef, self.Cz + self.Dz @ K, np.zeros((nz, 1)), inputs=["w"],
+                     outputs=[f"z[{i}]" for i in range(nz)], states=list(SERVO_STATES),
+                     name=name or f"lpv_closed_loop_l{float(l):g}".replace(".", "p"))
 
     def poles(self, l: float) -> np.ndarray:
         """Frozen closed-loop poles at ``l``."""

@@ -198,6 +198,8 @@ def test_scheduled_design_certificate_rechecks(scheduled, params):
     ls = np.linspace(*L_RANGE, 101)
     worst = max(frozen_hinf_norm(params, scheduled.K, c.Cz, c.Dz, l) for l in ls)
     assert worst <= c.gamma * (1 + 1e-6)
+    np.testing.assert_allclose(ct.linfnorm(scheduled.closed_loop(0.3))[0],
+                               frozen_hinf_norm(params, scheduled.K, c.Cz, c.Dz, 0.3), rtol=1e-9)
     assert scheduled.gamma == c.gamma
 
 
