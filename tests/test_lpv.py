@@ -16,7 +16,6 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from crane_control.blocks import closed_loop
 from crane_control.gains import ServoGain
 from crane_control.hinf import design_hinf
 from crane_control.hybrid import simulate_hybrid
@@ -33,6 +32,7 @@ from crane_control.lpv import (
 )
 from crane_control.metrics import metrics
 from crane_control.scenario import paper_scenario
+from crane_control.simulate import closed_loop
 
 L_RANGE = (0.1, 0.7)
 
