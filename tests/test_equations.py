@@ -8,6 +8,7 @@ erratum tests at the end compare it with the equations as printed in the paper
 """
 
 import math
+import os
 
 import numpy as np
 import pytest
@@ -184,10 +185,15 @@ CASES = [(eq.FRICTION_NONE, eq.MODE_AUTO, 1.0), (eq.FRICTION_KARNOPP, eq.MODE_AU
 
 
 def test_numba_is_active():
+    # numba is a test dependency: the suite must exercise the compiled path unless
+    # the plain path is asked for explicitly.
     assert hasattr(eq.crane_rhs, "py_func")
-    if _jit.NUMBA_ENABLED:
+    if os.environ.get("CRANE_CONTROL_NO_NUMBA", "") in ("", "0"):
+        assert _jit.NUMBA_AVAILABLE and _jit.NUMBA_ENABLED
         assert eq.crane_rhs.py_func is not eq.crane_rhs
         assert type(eq.crane_rhs).__name__ == "CPUDispatcher"
+    else:
+        assert not _jit.NUMBA_ENABLED and eq.crane_rhs.py_func is eq.crane_rhs
 
 
 @pytest.mark.parametrize("code,mode,reg", CASES)
