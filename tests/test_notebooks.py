@@ -42,3 +42,13 @@ def test_notebook_executes(name):
     for s in strings:
         assert s in text, f"{name}: {s!r} not in its output"
     assert images >= min_images, f"{name}: {images} figures, expected >= {min_images}"
+
+
+@pytest.mark.parametrize("name", sorted(EXPECTED))
+def test_notebook_is_stored_executed(name):
+    # A reader of the repository page sees the figures without running anything.
+    nb = nbformat.read(NOTEBOOKS / name, as_version=4)
+    code = [c for c in nb.cells if c.cell_type == "code"]
+    assert code and all(c.get("execution_count") for c in code), f"{name}: cells stored without execution"
+    images = sum(1 for c in code for o in c.get("outputs", []) if "image/png" in o.get("data", {}))
+    assert images >= EXPECTED[name][1], f"{name}: {images} stored figures"

@@ -52,12 +52,35 @@ def test_no_private_python_control_name_is_used():
     assert not offences, "python-control private API used:\n" + "\n".join(offences)
 
 
+def _private_uses(tree: ast.AST, where: str) -> list[str]:
+    private = _private_control_names()
+    hits = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Attribute) and node.attr in private:
+            hits.append(f"{where}:{node.lineno}: .{node.attr}")
+        if isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] in ("control",
+                                                                                            "crane_control"):
+            hits += [f"{where}:{node.lineno}: from {node.module} import {a.name}"
+                     for a in node.names if a.name.startswith("_")]
+    return hits
+
+
+def test_notebooks_use_no_private_names():
+    import nbformat
+
+    offences = []
+    for path in sorted((PACKAGE.parent / "notebooks").glob("*.ipynb")):
+        nb = nbformat.read(path, as_version=4)
+        for k, cell in enumerate(c for c in nb.cells if c.cell_type == "code"):
+            source = "\n".join(line for line in cell.source.splitlines() if not line.lstrip().startswith(("%", "!")))
+            offences += _private_uses(ast.parse(source), f"{path.name}[{k}]")
+    assert not offences, offences
+
+
 def test_the_scan_finds_a_private_use():
     # The scanner itself must be able to fail.
-    tree = ast.parse("sys._rhs(t, x, u)\nct._private()\n")
-    private = _private_control_names()
-    hits = [n for n in ast.walk(tree) if isinstance(n, ast.Attribute) and (n.attr in private or n.attr == "_private")]
-    assert len(hits) == 2
+    tree = ast.parse("sys._rhs(t, x, u)\nfrom crane_control.hinf import _servo\n")
+    assert len(_private_uses(tree, "example")) == 2
 
 
 def test_no_docstring_points_outside_the_repository():
