@@ -229,41 +229,6 @@ def _input_function(sys, timepts: np.ndarray, inputs) -> Callable[[float], np.nd
     return interp
 
 
-def _input_function(sys, timepts: np.ndarray, inputs) -> Callable[[float], np.ndarray]:
-    m = sys.ninputs
-    if inputs is None:
-        zero = np.zeros(m)
-        return lambda t: zero
-    if callable(inputs):
-        def f(t):
-            u = np.asarray(inputs(t), dtype=float).reshape(-1)
-            if u.shape != (m,):
-                raise ValueError(f"inputs(t) must return {m} values, got shape {u.shape}")
-            return u
-        return f
-    U = np.asarray(inputs, dtype=float)
-    if U.ndim == 0 or (U.ndim == 1 and U.shape[0] == m and (m > 1 or timepts.size != m)):
-        const = np.broadcast_to(U, (m,)).astype(float).copy()
-        return lambda t: const
-    if U.ndim == 1:
-        if m != 1:
-            raise ValueError(
-                f"inputs must be None, a callable, a constant of {m} values or an array of shape "
-                f"({m}, {timepts.size}); got shape {U.shape}"
-            )
-        U = U.reshape(1, -1)
-    if U.shape != (m, timepts.size):
-        raise ValueError(
-            f"inputs must be None, a callable, a constant of {m} values or an array of shape "
-            f"({m}, {timepts.size}); got shape {U.shape}"
-        )
-
-    def interp(t):
-        return np.array([np.interp(t, timepts, U[i]) for i in range(m)])
-
-    return interp
-
-
 class _RunFailed(Exception):
     """Internal: the run left its physical domain; carries the time and the reason."""
 
