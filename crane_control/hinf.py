@@ -57,7 +57,7 @@ from .lmi import (
     pole_region_blocks,
     resolve_solver,
     solve_problem,
-    sym_from_vec,
+    sym_stack,
 )
 from .parameters import CraneParameters
 from .riccati import RiccatiInfimum, hinf_riccati_infimum
@@ -323,40 +323,54 @@ def _build_problem(svertices, C1t, D12t, limits: HinfLimits, scaling: LMIScaling
 def _build_program(svertices, C1t, D12t, limits: HinfLimits, scaling: LMIScaling, margin: float):
     """The problem of :func:`_build_problem` compiled directly for Clarabel (no cvxpy).
 
-    Variables ``x = [upper triangle of X (by columns), vec(Y) (row-major), γ², ν?]``.
-    Returns the program and a function mapping ``x`` to ``(X, Y, γ²)``.
+    Variables in cvxpy's order, ``x = [γ², ν?, X (upper triangle row by row), vec(Y) (column-major)]``,
+    and the constraints in its order (nonnegative ones first), so that Clarabel receives the same
+    matrices as from :func:`_build_problem`.  Returns the program and a function mapping ``x`` to
+    ``(X, Y, γ²)``.
     """
     n = svertices[0][0].shape[0]
     m = svertices[0][1].shape[1]
     nx = n * (n + 1) // 2
     ny = m * n
     gain = limits.max_gain is not None
-    nvar = nx + ny + 1 + (1 if gain else 0)
+    nvar = 1 + nx + ny + (1 if gain else 0)
     region = _region_scaled(limits, scaling.time)
     W = np.diag(1.0 / scaling.state**2)
-    eye_n = np.eye(n)
+
+    k = 2 if gain else 1  # first entry of X
+
+    def unpack_stack(x):
+        X = sym_stack(x[:, k:k + nx], n)
+        Y = x[:, k + nx:k + nx + ny].reshape(-1, n, m).swapaxes(-1, -2)
+        return X, Y, x[:, :1, None]
 
     def unpack(x):
-        return sym_from_vec(x[:nx], n), x[nx:nx + ny].reshape(m, n), float(x[nx + ny])
+        X, Y, g2 = unpack_stack(np.asarray(x, dtype=float)[None, :])
+        return X[0], Y[0], float(g2[0, 0, 0])
 
+    # (block, shift) in cvxpy's order: γ² >= 0 (attribute), [ν >= 0 (attribute), ν >= ε,] X >= ε I,
+    # the vertex blocks <= -ε I, then the gain-bound blocks >= 0
     def blocks(x):
-        X, Y, g2 = unpack(x)
-        out = [np.array([[g2]]), X - margin * eye_n]
+        X, Y, g2 = unpack_stack(x)
+        out = [(g2, 0.0)]
+        if gain:
+            nu = x[:, 1:2, None]
+            out += [(nu, 0.0), (nu, margin)]
+        out.append((X, margin))
         M = C1t @ X + D12t @ Y
         for At, B2t, B1t in svertices:
             AXBY = At @ X + B2t @ Y
-            blk = bounded_real_matrix(AXBY, B1t, M, g2)
-            out.append(-blk - margin * np.eye(blk.shape[0]))
-            out += [-R - margin * np.eye(R.shape[0]) for _, R in pole_region_blocks(AXBY, X, **region)]
+            out.append((-bounded_real_matrix(AXBY, B1t, M, g2), margin))
+            out += [(-R, margin) for _, R in pole_region_blocks(AXBY, X, **region)]
         if gain:
-            nu = float(x[-1])
-            out.append(np.array([[nu - margin]]))
-            out += [G for _, G in gain_bound_blocks(X, Y, limits.max_gain / scaling.input, nu, weight=W)]
+            out += [(G, 0.0) for _, G in gain_bound_blocks(X, Y, limits.max_gain / scaling.input, nu, weight=W)]
         return out
 
+    shifts = [s for _, s in blocks(np.zeros((1, nvar)))]
     c = np.zeros(nvar)
-    c[nx + ny] = 1.0
-    return AffineLMIProgram.from_blocks(nvar, blocks, c), unpack
+    c[0] = 1.0
+    prog = AffineLMIProgram.from_blocks(nvar, lambda x: [F for F, _ in blocks(x)], c, shifts=shifts, batched=True)
+    return prog, unpack
 
 
 def _solve_attempt(backend: str, svertices, C1t, D12t, lim, sc, margin, name, what, opts, compiled=None):

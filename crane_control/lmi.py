@@ -35,6 +35,8 @@ __all__ = [
     "bounded_real_matrix",
     "AffineLMIProgram",
     "sym_from_vec",
+    "sym_variable_index",
+    "sym_stack",
     "pole_region_blocks",
     "gain_bound_blocks",
 ]
@@ -68,14 +70,21 @@ class LMIInfeasibleError(LMIError):
     """The solver reports the LMI infeasible (or the re-check shows it is)."""
 
 
+def _t(M):
+    """Transpose of a matrix, a cvxpy expression or a stack of matrices (the last two axes)."""
+    if isinstance(M, np.ndarray) and M.ndim > 2:
+        return np.swapaxes(M, -1, -2)
+    return M.T
+
+
 def he(M):
-    """``He{M} = M + M^T`` (paper notation); works on NumPy arrays and cvxpy expressions."""
-    return M + M.T
+    """``He{M} = M + M^T`` (paper notation); works on NumPy arrays (or stacks) and cvxpy expressions."""
+    return M + _t(M)
 
 
 def sym(M):
     """Symmetric part ``(M + M^T)/2`` of a cvxpy expression or array (removes round-off asymmetry)."""
-    return (M + M.T) / 2
+    return (M + _t(M)) / 2
 
 
 def max_eig(M: np.ndarray) -> float:
@@ -267,11 +276,20 @@ def _is_cvx(*items) -> bool:
 
 
 def _bmat(blocks):
-    """``np.block`` or ``cp.bmat`` depending on whether a cvxpy expression is among the blocks."""
+    """``np.block`` or ``cp.bmat`` depending on whether a cvxpy expression is among the blocks.
+
+    NumPy blocks may be stacks of matrices (leading axes); constant blocks are
+    broadcast to the stack, so a block function can be evaluated at many
+    points at once.
+    """
     flat = [b for row in blocks for b in row]
     if _is_cvx(*flat):
         return cp.bmat(blocks)
-    return np.block([[np.asarray(b, dtype=float) for b in row] for row in blocks])
+    arrs = [[np.asarray(b, dtype=float) for b in row] for row in blocks]
+    batch = np.broadcast_shapes(*(a.shape[:-2] for row in arrs for a in row))
+    if batch:
+        arrs = [[np.broadcast_to(a, batch + a.shape[-2:]) for a in row] for row in arrs]
+    return np.block(arrs)
 
 
 def pole_region_blocks(
@@ -328,11 +346,11 @@ def pole_region_blocks(
         out.append(("decay", sym(he(AX) + 2.0 * float(decay_rate) * X)))
     if cone_angle is not None:
         s, c = np.sin(float(cone_angle)), np.cos(float(cone_angle))
-        D = AX - AX.T
+        D = AX - _t(AX)
         out.append(("cone", sym(_bmat([[s * he(AX), c * D], [-c * D, s * he(AX)]]))))
     if max_speed is not None:
         r = float(max_speed)
-        out.append(("speed", sym(_bmat([[-r * X, AX], [AX.T, -r * X]]))))
+        out.append(("speed", sym(_bmat([[-r * X, AX], [_t(AX), -r * X]]))))
     return out
 
 
@@ -364,11 +382,11 @@ def gain_bound_blocks(X, Y, k_max: float, nu, weight=None) -> list[tuple[str, ob
     ``K W K^T ⪯ k^2 I`` (cf. Boyd et al., *LMIs in System and Control
     Theory*, 1994, §7.2.3).  The bound is sufficient, not necessary.
     """
-    n = X.shape[0]
-    m = Y.shape[0]
+    n = X.shape[-1]
+    m = Y.shape[-2]
     W = np.eye(n) if weight is None else np.asarray(weight, dtype=float)
     first = sym(X - nu * W)
-    second = sym(_bmat([[X, Y.T], [Y, (float(k_max) ** 2) * nu * np.eye(m)]]))
+    second = sym(_bmat([[X, _t(Y)], [Y, (float(k_max) ** 2) * nu * np.eye(m)]]))
     return [("gain_x", first), ("gain", second)]
 
 
@@ -378,11 +396,11 @@ def bounded_real_matrix(AXBY, B1, M, gamma2):
     Works on NumPy arrays and on cvxpy expressions (``≺ 0`` is the condition).
     ``AXBY = A X + B2 Y``, ``M = C1 X + D12 Y``, ``gamma2 = γ²``.
     """
-    nw = B1.shape[1]
-    nz = M.shape[0]
+    nw = B1.shape[-1]
+    nz = M.shape[-2]
     return sym(_bmat([
-        [he(AXBY), B1, M.T],
-        [B1.T, -np.eye(nw), np.zeros((nw, nz))],
+        [he(AXBY), B1, _t(M)],
+        [_t(B1), -np.eye(nw), np.zeros((nw, nz))],
         [M, np.zeros((nz, nw)), -gamma2 * np.eye(nz)],
     ]))
 
@@ -395,6 +413,35 @@ def sym_from_vec(v: np.ndarray, n: int) -> np.ndarray:
     S = np.zeros((n, n))
     S[_triu_index(n)] = v
     return S + np.triu(S, 1).T
+
+
+def sym_variable_index(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(rows, cols)`` of the entries of a symmetric ``(n, n)`` variable in cvxpy's order.
+
+    cvxpy (and so the cvxpy path of the designs) lays a symmetric variable
+    out as its upper triangle row by row, i.e. ``numpy.triu_indices(n)``.
+    :class:`AffineLMIProgram` programs use the same order so that Clarabel
+    receives the very same matrices from both paths (see its Notes).
+    """
+    return _cvxpy_sym_index(n)
+
+
+@functools.lru_cache(maxsize=32)
+def _cvxpy_sym_index(n: int) -> tuple[np.ndarray, np.ndarray]:
+    r, c = np.triu_indices(n)
+    r.setflags(write=False)
+    c.setflags(write=False)
+    return r, c
+
+
+def sym_stack(v: np.ndarray, n: int) -> np.ndarray:
+    """Stack of symmetric matrices ``(k, n, n)`` from ``(k, n(n+1)/2)`` entries in cvxpy's order."""
+    v = np.asarray(v, dtype=float)
+    r, c = _cvxpy_sym_index(n)
+    S = np.zeros(v.shape[:-1] + (n, n))
+    S[..., r, c] = v
+    S[..., c, r] = v
+    return S
 
 
 @functools.lru_cache(maxsize=32)
@@ -411,6 +458,41 @@ def _svec(M: np.ndarray) -> np.ndarray:
     return np.where(r == c, 1.0, math.sqrt(2.0)) * M[r, c]
 
 
+@dataclass(frozen=True, eq=False)
+class _Layout:
+    """The data-independent part of a program: cone order and the gather of every block's svec."""
+
+    order: tuple[int, ...]          # block indices, scalar blocks first
+    sizes: tuple[int, ...]          # block sizes in that order
+    gather: tuple[np.ndarray, ...]  # flat indices (r * n + c) of each block's svec entries
+    scale: tuple[np.ndarray, ...]   # 1 on the diagonal, √2 off it
+    eye: np.ndarray                 # svec of the identities (for the shifts), concatenated
+    cones: tuple
+    nrows: int
+
+
+@functools.lru_cache(maxsize=64)
+def _layout(sizes: tuple[int, ...]) -> _Layout:
+    """Structure of a program whose blocks have these sizes (cached: built once per problem shape)."""
+    scalar = [i for i, n in enumerate(sizes) if n == 1]
+    psd = [i for i, n in enumerate(sizes) if n != 1]
+    order = tuple(scalar + psd)
+    gather, scale, eye = [], [], []
+    for i in order:
+        n = sizes[i]
+        r, c = _triu_index(n)
+        gather.append(r * n + c)
+        scale.append(np.where(r == c, 1.0, math.sqrt(2.0)))
+        eye.append((r == c).astype(float))
+    cones: list = []
+    if scalar:
+        cones.append(("nonneg", len(scalar)))
+    cones += [("psd", sizes[i]) for i in psd]
+    return _Layout(order=order, sizes=tuple(sizes[i] for i in order), gather=tuple(gather),
+                   scale=tuple(scale), eye=np.concatenate(eye), cones=tuple(cones),
+                   nrows=int(sum(g.size for g in gather)))
+
+
 _CLARABEL_STATUS = {
     "Solved": "optimal",
     "AlmostSolved": "optimal_inaccurate",
@@ -423,7 +505,7 @@ _CLARABEL_STATUS = {
 
 @dataclass(frozen=True, eq=False)
 class AffineLMIProgram:
-    """``minimise cᵀx`` subject to ``F_k(x) ⪰ 0``, every ``F_k`` affine in ``x``, compiled for Clarabel.
+    """``minimise cᵀx`` subject to ``F_k(x) - s_k I ⪰ 0``, every ``F_k`` affine in ``x``, compiled for Clarabel.
 
     Build it with :meth:`from_blocks`, which evaluates a NumPy function
     ``blocks(x) -> list of symmetric matrices`` at ``x = 0`` and at the unit
@@ -435,8 +517,16 @@ class AffineLMIProgram:
     Notes
     -----
     This is the same problem cvxpy would hand to Clarabel, without the
-    cost of cvxpy's canonicalisation (about 85 % of a design's time);
-    it is pinned to the cvxpy path by a test.
+    cost of cvxpy's canonicalisation.  With the variables in cvxpy's order
+    (the objective's scalar first, symmetric variables as
+    :func:`sym_variable_index`, matrices column-major) and the strictness
+    margins passed as ``shifts`` rather than inside ``blocks``, the matrices
+    are the very ones cvxpy builds, bit for bit: the coefficient of a
+    variable is the block evaluated at its unit vector minus the block at
+    zero, and that difference is exact when the constant entries are
+    integers or sit where no variable does (a margin ``1e-7`` added to a
+    coefficient ``2`` would round).  Clarabel then takes the same steps from
+    both paths; tests pin the matrices to cvxpy's.
     """
 
     c: np.ndarray
@@ -446,28 +536,50 @@ class AffineLMIProgram:
     nvar: int
 
     @classmethod
-    def from_blocks(cls, nvar: int, blocks, c: np.ndarray) -> AffineLMIProgram:
-        F0 = [np.asarray(F, dtype=float) for F in blocks(np.zeros(nvar))]
-        scalar = [i for i, F in enumerate(F0) if F.shape == (1, 1)]
-        psd = [i for i, F in enumerate(F0) if F.shape != (1, 1)]
-        order = scalar + psd
+    def from_blocks(cls, nvar: int, blocks, c: np.ndarray, *, shifts=None,
+                    batched: bool = False) -> AffineLMIProgram:
+        """Compile ``F_k(x) - shifts[k] I ⪰ 0`` (``F_k = blocks(x)[k]``), minimising ``cᵀx``.
 
-        def vec(Fs):
-            return np.concatenate([Fs[i].ravel() if i in scalar else _svec(Fs[i]) for i in order])
-
-        b = vec(F0)
-        cols = []
-        eye = np.eye(nvar)
-        for i in range(nvar):
-            Fi = [np.asarray(F, dtype=float) for F in blocks(eye[i])]
-            cols.append(-(vec(Fi) - b))
-        A = sp.csc_matrix(np.column_stack(cols))
+        Parameters
+        ----------
+        nvar : int
+            Number of scalar variables.
+        blocks : callable
+            ``blocks(x)``: list of symmetric matrices, affine in ``x``.  With
+            ``batched=True`` it receives a stack ``x`` of shape ``(k, nvar)``
+            and returns stacks ``(k, n_i, n_i)`` (one evaluation for all unit
+            vectors; the helpers of this module accept stacks).
+        c : (nvar,) ndarray
+            Objective.
+        shifts : sequence of float or None
+            ``s_k`` per block (0 when None), e.g. a strictness margin.
+        batched : bool
+            Whether ``blocks`` evaluates stacks.
+        """
+        if batched:
+            pts = np.vstack([np.zeros((1, nvar)), np.eye(nvar)])
+            F = [np.asarray(Fk, dtype=float) for Fk in blocks(pts)]
+            F = [np.broadcast_to(Fk, (nvar + 1,) + Fk.shape[-2:]) for Fk in F]
+        else:
+            evals = [[np.asarray(Fk, dtype=float) for Fk in blocks(x)]
+                     for x in np.vstack([np.zeros((1, nvar)), np.eye(nvar)])]
+            F = [np.stack([e[k] for e in evals]) for k in range(len(evals[0]))]
+        sizes = tuple(int(Fk.shape[-1]) for Fk in F)
+        lay = _layout(sizes)
+        rows = []
+        for i, g, sc in zip(lay.order, lay.gather, lay.scale, strict=True):
+            n = sizes[i]
+            rows.append(sc * F[i].reshape(nvar + 1, n * n)[:, g])
+        V = np.hstack(rows)                # (nvar + 1, nrows): F(0), F(e_1), ..., F(e_nvar)
+        b = V[0].copy()
+        if shifts is not None:
+            if len(shifts) != len(sizes):
+                raise ValueError(f"shifts has {len(shifts)} entries for {len(sizes)} blocks")
+            s = np.repeat(np.asarray([float(shifts[i]) for i in lay.order]), [g.size for g in lay.gather])
+            b -= s * lay.eye
+        A = sp.csc_matrix(-(V[1:] - V[0]).T)
         A.eliminate_zeros()
-        cones: list = []
-        if scalar:
-            cones.append(("nonneg", len(scalar)))
-        cones += [("psd", F0[i].shape[0]) for i in psd]
-        return cls(c=np.asarray(c, dtype=float), A=A, b=b, cones=tuple(cones), nvar=nvar)
+        return cls(c=np.asarray(c, dtype=float), A=A, b=b, cones=lay.cones, nvar=nvar)
 
     def solve(self, what: str, **settings) -> tuple[np.ndarray, SolveInfo]:
         """Solve with Clarabel; raise :class:`LMIError` unless the status is ``Solved``."""

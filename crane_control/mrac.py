@@ -68,7 +68,7 @@ from .lmi import (
     resolve_solver,
     solve_problem,
     sym,
-    sym_from_vec,
+    sym_stack,
 )
 from .parameters import CraneParameters
 
@@ -442,23 +442,9 @@ def _solve_P(models, decay: float, solver: str | None, polytope: str, verts: np.
     what = f"MRAC eq. (23) P (polytope {polytope!r}, decay {decay:g})"
     if backend == "direct":
         _direct_only(solver)
-        nx = n * (n + 1) // 2
-        eye = np.eye(n)
-
-        def blocks(x):
-            Pm, t = sym_from_vec(x[:nx], n), float(x[nx])
-            return [Pm - eye, t * eye - Pm] + [-sym(Pm @ A + A.T @ Pm + 2 * decay * Pm) for A, _ in models]
-
-        c = np.zeros(nx + 1)
-        c[nx] = 1.0
-        x, info = AffineLMIProgram.from_blocks(nx + 1, blocks, c).solve(what)
-        return sym_from_vec(x[:nx], n), info
-    P = cp.Variable((n, n), symmetric=True)
-    t = cp.Variable()
-    cons = [P >> np.eye(n), P << t * np.eye(n)]
-    for A, _ in models:
-        cons.append(sym(P @ A + A.T @ P + 2 * decay * P) << 0)
-    prob = cp.Problem(cp.Minimize(t), cons)
+        x, info = _P_program(tuple(A for A, _ in models), float(decay)).solve(what)
+        return sym_stack(x[1:], n), info
+    prob, P = _P_problem(tuple(A for A, _ in models), float(decay))
     info = solve_problem(prob, solver, what)
     Pv = np.asarray(P.value)
     return (Pv + Pv.T) / 2, info
@@ -481,22 +467,61 @@ def _direct_only(solver) -> None:
         raise ValueError(f"backend 'direct' compiles for Clarabel only, not for solver {solver!r}")
 
 
-def _theorem2_direct(ahats, kappa: float, attempts):
-    """Theorem 2 vertex LMI compiled for Clarabel: ``(X̂, m, info)``."""
-    nx = 36
+def _P_problem(A_rms, decay: float):
+    """Eq. (23) as a cvxpy problem: ``(problem, P)``."""
+    n = A_rms[0].shape[0]
+    P = cp.Variable((n, n), symmetric=True)
+    t = cp.Variable()
+    cons = [P >> np.eye(n), P << t * np.eye(n)]
+    for A in A_rms:
+        cons.append(sym(P @ A + A.T @ P + 2 * decay * P) << 0)
+    return cp.Problem(cp.Minimize(t), cons), P
+
+
+def _theorem2_problem(ahats, kappa: float):
+    """Theorem 2 vertex LMI in the scaled coordinates as a cvxpy problem: ``(problem, X̂, m)``."""
+    Xh = cp.Variable((8, 8), symmetric=True)
+    m = cp.Variable()
+    cons = [Xh >> np.eye(8), Xh << kappa * np.eye(8)]
+    for Ah in ahats:
+        cons.append(sym(Xh @ Ah + Ah.T @ Xh) + m * np.eye(8) << 0)
+    return cp.Problem(cp.Maximize(m), cons), Xh, m
+
+
+def _P_program(A_rms, decay: float) -> AffineLMIProgram:
+    """Eq. (23) compiled for Clarabel, variables in cvxpy's order ``[t, P]`` (see :func:`_solve_P`)."""
+    n = A_rms[0].shape[0]
+    eye = np.eye(n)
+
+    def blocks(x):
+        Pm, t = sym_stack(x[:, 1:], n), x[:, :1, None]
+        return [Pm - eye, t * eye - Pm] + [-sym(Pm @ A + A.T @ Pm + 2 * decay * Pm) for A in A_rms]
+
+    c = np.zeros(1 + n * (n + 1) // 2)
+    c[0] = 1.0
+    return AffineLMIProgram.from_blocks(c.size, blocks, c, batched=True)
+
+
+def _theorem2_program(ahats, kappa: float) -> AffineLMIProgram:
+    """Theorem 2 vertex LMI compiled for Clarabel, variables in cvxpy's order ``[m, X̂]``."""
     eye = np.eye(8)
 
     def blocks(x):
-        Xh, m = sym_from_vec(x[:nx], 8), float(x[nx])
-        return [Xh - eye, kappa * eye - Xh] + [-sym(Xh @ Ah + Ah.T @ Xh) - m * eye for Ah in ahats]
+        Xh, m = sym_stack(x[:, 1:], 8), x[:, :1, None]
+        return [Xh - eye, kappa * eye - Xh] + [-(sym(Xh @ Ah + Ah.T @ Xh) + m * eye) for Ah in ahats]
 
-    c = np.zeros(nx + 1)
-    c[nx] = -1.0
-    prog = AffineLMIProgram.from_blocks(nx + 1, blocks, c)
+    c = np.zeros(1 + 36)
+    c[0] = -1.0
+    return AffineLMIProgram.from_blocks(c.size, blocks, c, batched=True)
+
+
+def _theorem2_direct(ahats, kappa: float, attempts):
+    """Theorem 2 vertex LMI compiled for Clarabel: ``(X̂, m, info)``."""
+    prog = _theorem2_program(ahats, kappa)
     for i, opts in enumerate(attempts):
         try:
             x, info = prog.solve("MRAC Theorem 2 vertex LMI (28)", **opts)
-            return sym_from_vec(x[:nx], 8), float(x[nx]), info
+            return sym_stack(x[1:], 8), float(x[0]), info
         except LMIInfeasibleError:
             raise
         except LMIError:
@@ -528,17 +553,8 @@ def _theorem2_lmi(models, P, g, sigma, phis, kappa, solver, backend: str = "cvxp
                                         _THEOREM2_ATTEMPTS.get("CLARABEL", [{}]))
         X = T @ Xv @ T
         return (X + X.T) / 2, abars, mv, float(np.linalg.eigvalsh(Xv).max()), info
-    Xh = cp.Variable((8, 8), symmetric=True)
-    m = cp.Variable()
-    cons = [Xh >> np.eye(8), Xh << kappa * np.eye(8)]
-    abars = []
-    for A, B in models:
-        for phi in phis:
-            Ab = _abar(A, B, P, g, sigma, phi)
-            abars.append(Ab)
-            Ah = T @ Ab @ Tinv
-            cons.append(sym(Xh @ Ah + Ah.T @ Xh) + m * np.eye(8) << 0)
-    prob = cp.Problem(cp.Maximize(m), cons)
+    abars = [_abar(A, B, P, g, sigma, phi) for A, B in models for phi in phis]
+    prob, Xh, m = _theorem2_problem([T @ Ab @ Tinv for Ab in abars], kappa)
     attempts = _THEOREM2_ATTEMPTS.get(resolve_solver(solver), [{}])
     for i, opts in enumerate(attempts):
         try:
