@@ -55,6 +55,7 @@ from .lmi import (
     max_eig,
     min_eig,
     pole_region_blocks,
+    resolve_backend,
     resolve_solver,
     solve_problem,
     sym_stack,
@@ -84,11 +85,14 @@ DEFAULT_GRID = 200
 # ("AlmostSolved" -> optimal_inaccurate); 1e-7 is ample because every solution is re-checked
 # with NumPy against the explicit margins.
 # The first attempt whose solution the solver calls optimal (no warning) AND that passes the NumPy
-# re-check is kept; if none does, the last error is raised.
+# re-check is kept; if none does, the last error is raised.  Chordal decomposition is off in the
+# first attempt: with it the default design (and the "tangent" one) ends "AlmostSolved" after its 20
+# iterations, a whole wasted solve; some problems need it (a 1000x crane on l in [1, 7] m solves only
+# with it), so it is the second attempt.
 _SOLVER_ATTEMPTS: dict[str, list[dict]] = {
     "CLARABEL": [
-        {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7},
         {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "chordal_decomposition_enable": False},
+        {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7},
         {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "chordal_decomposition_enable": False,
          "equilibrate_enable": False},
         {"chordal_decomposition_enable": False},
@@ -405,7 +409,7 @@ def hinf_lmi_state_feedback(
     scaling: LMIScaling | None = None,
     what: str = "H-infinity state-feedback LMI",
     solver_options: dict | None = None,
-    backend: str = "cvxpy",
+    backend: str = "auto",
 ) -> HinfLMIResult:
     """Polytopic H∞ state feedback by LMIs: minimise γ² over a common ``X``.
 
@@ -426,13 +430,15 @@ def hinf_lmi_state_feedback(
         Units in which to solve (identity when None).
     solver_options : dict or None
         Solver settings (replace the default attempts).
-    backend : {"cvxpy", "direct"}
-        ``"cvxpy"`` (default) builds a cvxpy problem (any supported solver);
-        ``"direct"`` compiles the same LMIs straight into Clarabel's matrices
+    backend : {"auto", "direct", "cvxpy"}
+        ``"direct"`` compiles the LMIs straight into Clarabel's matrices
         (:class:`crane_control.lmi.AffineLMIProgram`), several times faster
-        (no cvxpy canonicalisation).  Both give the same γ (to ~1e-9); ``K``
-        agrees to ~2e-5 relative, the level at which the optimum itself is
-        flat (switching Clarabel's equilibration moves ``K`` by ~1e-4).
+        than ``"cvxpy"``, which builds a cvxpy problem (any supported
+        solver).  ``"auto"`` (default): direct for Clarabel, cvxpy otherwise
+        (:func:`crane_control.lmi.resolve_backend`).  Both hand Clarabel the
+        very same matrices, so they return the same ``K`` and γ; this matters
+        because the optimum is flat: a last-bit change of the data (or
+        switching Clarabel's equilibration) moves ``K`` by 1e-6 to 1e-4.
 
     Returns
     -------
@@ -479,10 +485,7 @@ def hinf_lmi_state_feedback(
         attempts = [dict(solver_options)]
     else:
         attempts = [dict(o) for o in _SOLVER_ATTEMPTS.get(name, [{}])]
-    if backend not in ("direct", "cvxpy"):
-        raise ValueError(f"backend = {backend!r} is unknown; valid: 'cvxpy', 'direct'")
-    if backend == "direct" and name != "CLARABEL":
-        raise ValueError(f"backend 'direct' compiles for Clarabel only, not for solver {name!r}")
+    backend = resolve_backend(backend, name)
     region = _region_scaled(lim, sc.time)
     last: LMIError | None = None
     compiled: dict = {}
@@ -799,7 +802,7 @@ def design_hinf(
     margin: float = DEFAULT_MARGIN,
     grid: bool | int | np.ndarray = True,
     solver_options: dict | None = None,
-    backend: str = "cvxpy",
+    backend: str = "auto",
 ) -> HinfDesign:
     """Robust H∞ state-feedback servo gain over the rope-length polytope (Theorem 1).
 
@@ -833,9 +836,11 @@ def design_hinf(
         Dense-grid check of the certificate (200 points when True).
     solver_options : dict or None
         Solver settings (passed to ``cvxpy.Problem.solve`` or to Clarabel).
-    backend : {"cvxpy", "direct"}
+    backend : {"auto", "direct", "cvxpy"}
         How the LMIs reach the solver, see :func:`hinf_lmi_state_feedback`;
-        ``"direct"`` (Clarabel only) skips cvxpy and is several times faster.
+        ``"auto"`` (default) compiles them directly for Clarabel, skipping
+        cvxpy (same matrices, same answer, several times faster), and uses
+        cvxpy for any other solver.
 
     Returns
     -------

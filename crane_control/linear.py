@@ -24,6 +24,7 @@ from .parameters import CraneParameters
 __all__ = [
     "trolley_matrices",
     "servo_matrices",
+    "servo_matrices_stack",
     "servo_matrices_theta",
     "servo_affine_terms",
     "ServoAffineTerms",
@@ -181,6 +182,27 @@ def servo_matrices(
     A_s, B_s, B_ef = servo_affine_terms(params).matrices(l, 1.0 / l)
     C_s = np.array([[1.0, -l, 0.0, 0.0, 0.0]])
     return A_s, B_s, B_ef, C_s
+
+
+def servo_matrices_stack(params: CraneParameters | None, ls) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`servo_matrices` at many rope lengths at once: stacks ``(A_s, B_s, B_ef)`` of shape ``(k, 5, ·)``.
+
+    Notes
+    -----
+    The same arithmetic as :func:`servo_matrices` at each length (the affine
+    map of :func:`servo_affine_terms` at ``(l, 1/l)``), entry by entry, so the
+    matrices are identical; used by the dense-grid checks of the certificates.
+    """
+    L = np.asarray(ls, dtype=float).ravel()
+    bad = ~(np.isfinite(L) & (L > 0.0))
+    if bad.any():
+        check_rope_length(L[np.argmax(bad)])
+    t = servo_affine_terms(params)
+    l3 = L[:, None, None]
+    r3 = (1.0 / L)[:, None, None]
+    A = t.A0 + l3 * t.A1 + r3 * t.A2
+    B = t.b0 + r3 * t.b2
+    return A, B, B / t.k_tj
 
 
 def trolley_matrices(

@@ -24,11 +24,14 @@ __all__ = [
     "he",
     "sym",
     "max_eig",
+    "max_eigs",
     "equilibrated_max_eig",
     "min_eig",
     "available_solvers",
     "SUPPORTED_SOLVERS",
     "resolve_solver",
+    "BACKENDS",
+    "resolve_backend",
     "solve_problem",
     "SolveInfo",
     "LMIScaling",
@@ -93,6 +96,15 @@ def max_eig(M: np.ndarray) -> float:
     return float(np.linalg.eigvalsh((M + M.T) / 2).max())
 
 
+def max_eigs(M: np.ndarray) -> np.ndarray:
+    """Largest eigenvalue of the symmetric part of every matrix of a stack ``(k, n, n)``: shape ``(k,)``.
+
+    The batched form of :func:`max_eig` (one LAPACK call per matrix, as there).
+    """
+    M = np.asarray(M, dtype=float)
+    return np.linalg.eigvalsh((M + np.swapaxes(M, -1, -2)) / 2)[..., -1]
+
+
 def min_eig(M: np.ndarray) -> float:
     """Smallest eigenvalue of the symmetric part of ``M``."""
     M = np.asarray(M, dtype=float)
@@ -123,8 +135,15 @@ SUPPORTED_SOLVERS = ("CLARABEL", "MOSEK")
 
 def available_solvers() -> list[str]:
     """The supported SDP solvers installed here, in order of preference (see ``SUPPORTED_SOLVERS``)."""
+    return list(_available_solvers())
+
+
+@functools.lru_cache(maxsize=1)
+def _available_solvers() -> tuple[str, ...]:
+    # cvxpy finds the installed solvers by trying to import every solver it knows (~8 ms a call);
+    # the set cannot change within a process, so it is asked once
     installed = set(cp.installed_solvers())
-    return [s for s in SUPPORTED_SOLVERS if s in installed]
+    return tuple(s for s in SUPPORTED_SOLVERS if s in installed)
 
 
 def resolve_solver(solver: str | None) -> str:
@@ -140,6 +159,30 @@ def resolve_solver(solver: str | None) -> str:
         why = (" (SCS stops at 'optimal_inaccurate' on these LMIs)" if name == "SCS" else "")
         raise ValueError(f"solver {solver!r} is not available{why}; solvers that work here: {avail}")
     return name
+
+
+#: How the LMIs reach the solver: "auto" (direct for Clarabel, else cvxpy), "direct", "cvxpy".
+BACKENDS = ("auto", "direct", "cvxpy")
+
+
+def resolve_backend(backend: str, solver: str | None) -> str:
+    """``"direct"`` or ``"cvxpy"`` for a design's ``backend`` option and solver.
+
+    ``"direct"`` compiles the LMIs straight into Clarabel's matrices
+    (:class:`AffineLMIProgram`); ``"cvxpy"`` builds a cvxpy problem (any
+    supported solver).  ``"auto"`` (the designs' default) is ``"direct"``
+    when the solver is Clarabel and ``"cvxpy"`` otherwise.  Both give
+    Clarabel the same matrices, hence the same solution.
+    """
+    if backend not in BACKENDS:
+        raise ValueError(f"backend = {backend!r} is unknown; valid: {', '.join(map(repr, BACKENDS))}")
+    name = resolve_solver(solver)
+    if backend == "auto":
+        return "direct" if name == "CLARABEL" else "cvxpy"
+    if backend == "direct" and name != "CLARABEL":
+        raise ValueError(f"backend 'direct' compiles for Clarabel only, not for solver {name!r}; "
+                         "use backend='cvxpy' (or 'auto')")
+    return backend
 
 
 @dataclass(frozen=True)

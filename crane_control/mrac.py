@@ -57,6 +57,7 @@ from .linear import (
     polytope_vertices,
     servo_affine_terms,
     servo_matrices,
+    servo_matrices_stack,
 )
 from .lmi import (
     AffineLMIProgram,
@@ -64,7 +65,9 @@ from .lmi import (
     LMIInfeasibleError,
     he,
     max_eig,
+    max_eigs,
     min_eig,
+    resolve_backend,
     resolve_solver,
     solve_problem,
     sym,
@@ -572,7 +575,7 @@ def _theorem2_lmi(models, P, g, sigma, phis, kappa, solver, backend: str = "cvxp
 
 
 def _lmi_max(X: np.ndarray, abars) -> float:
-    return max(max_eig(he(X @ Ab)) for Ab in abars)
+    return float(max_eigs(he(X @ np.stack(abars))).max())
 
 
 def _vertex_abscissae(models, verts: np.ndarray, polytope: str) -> list[float]:
@@ -643,7 +646,7 @@ def design_mrac(
     decay: float | None = None,
     n_grid: int = 401,
     theorem2_lmi: bool = True,
-    backend: str = "cvxpy",
+    backend: str = "auto",
 ) -> MracDesign:
     """Design the MRAC law for a robust servo gain: P (23), Γ, σ and Theorem 2.
 
@@ -686,10 +689,12 @@ def design_mrac(
         Points of the dense rope-length check.
     theorem2_lmi : bool
         Also solve the Theorem 2 vertex LMI with ``X`` a decision variable.
-    backend : {"cvxpy", "direct"}
+    backend : {"auto", "direct", "cvxpy"}
         ``"direct"`` compiles the LMIs of eq. (23) and Theorem 2 straight
         into Clarabel's matrices (:class:`crane_control.lmi.AffineLMIProgram`),
-        skipping cvxpy; same problems, several times faster.
+        skipping cvxpy: the same matrices as ``"cvxpy"`` builds, so the same
+        answer, several times faster.  ``"auto"`` (default): direct for
+        Clarabel, cvxpy for any other solver.
 
     Returns
     -------
@@ -774,8 +779,7 @@ def design_mrac(
     verts = theta_vertices(l_range, polytope)
     models = _vertex_models(terms, K, verts)
     absc = _vertex_abscissae(models, verts, polytope)
-    if backend not in ("cvxpy", "direct"):
-        raise ValueError(f"backend = {backend!r} is unknown; valid: 'cvxpy', 'direct'")
+    backend = resolve_backend(backend, solver)
     P, alpha, info = _solve_P_decay(models, absc, decay, solver, polytope, verts, backend)
     if Gamma is None:
         tau = _positive(adaptation_time, "adaptation_time")
@@ -804,10 +808,8 @@ def _certify(K, p, l_range, polytope, P, g, sigma, bounds, alpha, n_grid, solver
     P = (np.asarray(P, dtype=float) + np.asarray(P, dtype=float).T) / 2
     pv = np.array([max_eig(he(P @ A)) for A, _ in models])
     grid = np.linspace(l_range[0], l_range[1], n_grid)
-    pg = np.empty(n_grid)
-    for i, l in enumerate(grid):
-        A, B = servo_matrices(p, l)[:2]
-        pg[i] = max_eig(he(P @ (A + B @ K)))
+    A_g, B_g, _ = servo_matrices_stack(p, grid)
+    pg = max_eigs(he(P @ (A_g + B_g @ K)))  # eigenvalues of the whole grid in one batched call
     lam = np.linalg.eigvalsh(P)
     p_cond = float(lam[-1] / lam[0]) if lam[0] > 0 else math.inf
     phis = bounds.vertices()
@@ -815,16 +817,16 @@ def _certify(K, p, l_range, polytope, P, g, sigma, bounds, alpha, n_grid, solver
     Xs[:5, :5] = P
     Xs[5:, 5:] = np.diag(1.0 / g)
     abars = [_abar(A, B, P, g, sigma, phi) for A, B in models for phi in phis]
-    hs = [he(Xs @ Ab) for Ab in abars]
-    s_max = max(max_eig(H) for H in hs)
-    cross = max(float(np.abs(H[:5, 5:]).max()) for H in hs)
-    scale = max(float(np.abs(H).max()) for H in hs)
+    hs = he(Xs @ np.stack(abars))  # every θ x Φ vertex at once
+    s_max = float(max_eigs(hs).max())
+    cross = float(np.abs(hs[:, :5, 5:]).max())
+    scale = float(np.abs(hs).max())
     tol = 1e-10 * max(scale, 1.0)
     strict = sigma > 0.0 and lam[0] > 0.0
     # decay rate of V for the structural X: generalized eigenvalues of (-He{X Ā}, X)
     if lam[0] > 0.0:
         Li = np.linalg.inv(np.linalg.cholesky(Xs))
-        s_decay = min(float(np.linalg.eigvalsh(-Li @ H @ Li.T).min()) for H in hs)
+        s_decay = float(np.linalg.eigvalsh(-Li @ hs @ Li.T).min())
     else:
         s_decay = math.nan
     lmi_X = None

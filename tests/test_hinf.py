@@ -194,7 +194,9 @@ def test_paper_polytope_grid_pinned(paper_design):
     assert c.grid_ok
     assert 0.05 < c.worst_norm / paper_design.gamma < 0.5
     assert paper_design.gamma == pytest.approx(61.1, rel=0.05)
-    assert c.worst_l == pytest.approx(0.1, abs=0.02)
+    # the frozen norm is the DC gain w -> x_e, the same for every l: flat on the grid (so where the
+    # grid's maximum falls is round-off, not a property of the design)
+    assert np.ptp(c.grid_norm) < 1e-9 * c.worst_norm
 
 
 def test_runaway_without_limits(runaway, design):
