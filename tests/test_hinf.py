@@ -297,14 +297,30 @@ def test_physical_X_Y_gamma_satisfy_printed_lmi_at_every_vertex(which, request):
 
 
 def test_direct_backend_is_pinned_to_cvxpy(design):
-    """The direct Clarabel compilation solves the same problem as the cvxpy path."""
-    d = design_hinf(grid=20, backend="direct")
-    assert d.certificate.passed and d.certificate.grid_ok
-    assert d.gamma == pytest.approx(design.gamma, rel=1e-8)
-    # K is only determined to ~1e-4 by the (flat) optimum: Clarabel's equilibration alone moves it that much
-    np.testing.assert_allclose(d.K, design.K, rtol=1e-4)
+    """The default (direct Clarabel compilation) returns what the cvxpy path returns: the same K and γ."""
+    ref = design_hinf(grid=20, backend="cvxpy")
+    assert design.solve_info.solver == ref.solve_info.solver == "CLARABEL"
+    assert ref.certificate.passed and ref.certificate.grid_ok
+    # the same matrices reach Clarabel (test_lmi pins them bit for bit), so the same iterates
+    np.testing.assert_allclose(design.K, ref.K, rtol=1e-9)
+    assert design.gamma == pytest.approx(ref.gamma, rel=1e-12)
+    np.testing.assert_allclose(design.X, ref.X, rtol=1e-9, atol=1e-12 * np.abs(ref.X).max())
+    direct = design_hinf(grid=False, backend="direct")
+    np.testing.assert_array_equal(direct.K, design.K)
     with pytest.raises(ValueError, match="backend"):
         design_hinf(grid=False, backend="nope")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kw", [{"polytope": "tangent"}, {"polytope": "paper"}, {"limits": None},
+                                {"limits": HinfLimits(max_gain=40.0)},
+                                {"params": CraneParameters().scaled(mass=1000, length=10), "l_range": (1.0, 7.0)}])
+def test_direct_backend_is_pinned_to_cvxpy_off_default(kw):
+    """Other polytopes, no limits, a gain bound and a crane that needs the second solver attempt."""
+    a = design_hinf(grid=False, backend="direct", **kw)
+    b = design_hinf(grid=False, backend="cvxpy", **kw)
+    np.testing.assert_allclose(a.K, b.K, rtol=1e-6)
+    assert a.gamma == pytest.approx(b.gamma, rel=1e-9)
 
 
 def test_default_gain_unchanged(design):

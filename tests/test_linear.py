@@ -364,3 +364,18 @@ def test_tangent_polytope_contains_the_curve():
         assert np.all(w >= -1e-12)
     with pytest.raises(ValueError, match="valid polytopes"):
         polytope_vertices((0.1, 0.7), "box")
+
+
+def test_servo_matrices_stack_equals_servo_matrices():
+    from crane_control.linear import servo_matrices_stack
+
+    p = CraneParameters().replace(m_p=0.7)
+    ls = np.linspace(0.05, 3.0, 37)
+    A, B, Be = servo_matrices_stack(p, ls)
+    for i, l in enumerate(ls):
+        A0, B0, Be0, _ = servo_matrices(p, l)
+        np.testing.assert_array_equal(A[i], A0)
+        np.testing.assert_array_equal(B[i], B0)
+        np.testing.assert_array_equal(Be[i], Be0)
+    with pytest.raises(ValueError, match="rope length"):
+        servo_matrices_stack(p, [0.3, -1.0])

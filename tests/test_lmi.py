@@ -103,3 +103,102 @@ def test_affine_lmi_program_infeasible_and_symmetric_variables():
                                         np.array([1.0]))
     with pytest.raises(LMIInfeasibleError, match="infeasible"):
         prog.solve("test")
+
+
+# -- the direct compilation is cvxpy's problem, bit for bit --------------------------------------
+
+
+def _hinf_data(**kw):
+    from crane_control import hinf
+    from crane_control.linear import servo_matrices_theta
+
+    spec = hinf._design_spec(kw.get("params"), kw.get("l_range", (0.1, 0.7)), None, None,
+                             kw.get("polytope", "affine"), kw.get("limits", "default"), 1e-7)
+    sc = spec.scaling
+    sv = [sc.system(*servo_matrices_theta(spec.params, t1, t2)) for t1, t2 in spec.vertices]
+    C1t, D12t = sc.output_map(spec.Cz, spec.Dz)
+    prob, *_ = hinf._build_problem(sv, C1t, D12t, spec.limits, sc, spec.margin)
+    prog, _ = hinf._build_program(sv, C1t, D12t, spec.limits, sc, spec.margin)
+    return prob, prog
+
+
+def _assert_same_clarabel_data(prob, prog):
+    """cvxpy's own matrices for Clarabel (``get_problem_data``) equal the compiled program's exactly."""
+    import scipy.sparse as sp
+
+    data, _, _ = prob.get_problem_data(cp.CLARABEL)
+    A = sp.csc_matrix(data["A"])
+    assert A.shape == prog.A.shape
+    assert (A != prog.A).nnz == 0
+    assert A.nnz == prog.A.nnz  # the same sparsity pattern (Clarabel keeps explicit zeros)
+    np.testing.assert_array_equal(data["b"], prog.b)
+    np.testing.assert_array_equal(data["c"], prog.c)
+    dims = data["dims"]
+    want = [("nonneg", dims.nonneg)] if dims.nonneg else []
+    assert list(prog.cones) == want + [("psd", n) for n in dims.psd]
+
+
+@pytest.mark.parametrize("kw", [{}, {"polytope": "tangent"}, {"polytope": "paper"}, {"limits": "none"},
+                                {"limits": "gain"}])
+def test_hinf_program_is_cvxpy_problem_bit_for_bit(kw):
+    from crane_control.hinf import HinfLimits
+
+    if kw.get("limits") == "gain":
+        kw = {"limits": HinfLimits(max_gain=20.0)}
+    _assert_same_clarabel_data(*_hinf_data(**kw))
+
+
+def test_mrac_programs_are_cvxpy_problems_bit_for_bit():
+    from crane_control import mrac
+    from crane_control.hinf import design_hinf
+
+    d = design_hinf(grid=False)
+    models = mrac._vertex_models(mrac.servo_affine_terms(d.params), d.K, mrac.theta_vertices(d.l_range, "affine"))
+    A_rms = tuple(A for A, _ in models)
+    prob, _ = mrac._P_problem(A_rms, 0.1)
+    _assert_same_clarabel_data(prob, mrac._P_program(A_rms, 0.1))
+    rng = np.random.default_rng(5)
+    ahats = [rng.normal(size=(8, 8)) for _ in range(6)]
+    prob, _, _ = mrac._theorem2_problem(ahats, 2.0)
+    _assert_same_clarabel_data(prob, mrac._theorem2_program(ahats, 2.0))
+
+
+def test_batched_compilation_equals_one_point_at_a_time():
+    from crane_control.lmi import AffineLMIProgram, sym_stack
+
+    rng = np.random.default_rng(7)
+    A = rng.normal(size=(4, 4))
+
+    def blocks(x):
+        x = np.atleast_2d(x)
+        X, t = sym_stack(x[:, 1:], 4), x[:, :1, None]
+        out = [X - np.eye(4), t * np.eye(4) - X, -(A @ X + (A @ X).swapaxes(-1, -2)), t]
+        return out if x.shape[0] > 1 else [F[0] for F in out]
+
+    c = np.zeros(11)
+    c[0] = 1.0
+    a = AffineLMIProgram.from_blocks(11, blocks, c, shifts=[0, 0, 1e-7, 0], batched=True)
+    b = AffineLMIProgram.from_blocks(11, blocks, c, shifts=[0, 0, 1e-7, 0])
+    assert (a.A != b.A).nnz == 0 and a.cones == b.cones == (("nonneg", 1), ("psd", 4), ("psd", 4), ("psd", 4))
+    np.testing.assert_array_equal(a.b, b.b)
+    # the shift enters b only, exactly: b of block 3 on the diagonal is -1e-7
+    assert a.b[1 + 2 * 10] == -1e-7
+    with pytest.raises(ValueError, match="shifts"):
+        AffineLMIProgram.from_blocks(11, blocks, c, shifts=[0.0], batched=True)
+
+
+def test_max_eigs_equals_max_eig_per_matrix():
+    from crane_control.lmi import max_eigs
+
+    M = np.random.default_rng(2).normal(size=(9, 6, 6))
+    np.testing.assert_array_equal(max_eigs(M), [max_eig(m) for m in M])
+
+
+def test_resolve_backend():
+    from crane_control.lmi import resolve_backend
+
+    assert resolve_backend("auto", None) == "direct"
+    assert resolve_backend("cvxpy", None) == "cvxpy"
+    assert resolve_backend("direct", "clarabel") == "direct"
+    with pytest.raises(ValueError, match="'auto', 'direct', 'cvxpy'"):
+        resolve_backend("fast", None)

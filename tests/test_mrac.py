@@ -146,11 +146,37 @@ def test_theorem2_certificates(design):
 
 
 def test_direct_backend_is_pinned_to_cvxpy(design, hinf_like):
-    d = mrac.design_mrac(hinf_like, backend="direct")
+    """The default (direct Clarabel compilation) and the cvxpy path: same P, Γ and Theorem 2 solution."""
+    d = mrac.design_mrac(hinf_like, backend="cvxpy")
     assert d.certificate.ok and d.certificate.lmi_ok
-    np.testing.assert_allclose(d.P, design.P, rtol=1e-4, atol=1e-4 * np.abs(design.P).max())
-    np.testing.assert_allclose(d.gamma_s, design.gamma_s, rtol=1e-4)
-    assert d.certificate.lmi_margin == pytest.approx(design.certificate.lmi_margin, rel=1e-4)
+    np.testing.assert_allclose(design.P, d.P, rtol=1e-9, atol=1e-12 * np.abs(d.P).max())
+    np.testing.assert_allclose(design.gamma_s, d.gamma_s, rtol=1e-9)
+    assert design.certificate.lmi_margin == pytest.approx(d.certificate.lmi_margin, rel=1e-9)
+    np.testing.assert_allclose(design.certificate.lmi_X, d.certificate.lmi_X, rtol=1e-9,
+                               atol=1e-12 * np.abs(d.certificate.lmi_X).max())
+    with pytest.raises(ValueError, match="backend"):
+        mrac.design_mrac(hinf_like, backend="nope")
+
+
+def test_batched_checks_equal_the_per_point_computation(design):
+    """The grid and Theorem 2 checks (batched eigenvalues) equal a plain loop over the points."""
+    cert = design.certificate
+    P, K = np.asarray(design.P), np.asarray(design.K)
+    loop = []
+    for l in cert.l_grid:
+        A, B = servo_matrices(P0, l)[:2]
+        H = P @ (A + B @ K)
+        loop.append(np.linalg.eigvalsh(H + H.T).max())
+    np.testing.assert_allclose(cert.P_grid_max_eig, loop, rtol=1e-12, atol=1e-12 * np.abs(loop).max())
+    g, s = design.gamma_s, design.sigma
+    Xs = cert.struct_X
+    worst = -np.inf
+    for l, rho in cert.theta_vertices:
+        A, B = _manual_servo(P0, l, rho)
+        for phi in cert.phi_vertices:
+            H = Xs @ _abar_np(A + B @ K, B, P, g, s, phi)
+            worst = max(worst, np.linalg.eigvalsh(H + H.T).max())
+    assert cert.struct_max_eig == pytest.approx(worst, rel=1e-10)
 
 
 def test_check_certificate_fails_for_perturbed_P(design):
