@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import control as ct
 import numpy as np
 
-from .linear import closed_loop_zw, servo_matrices_theta
+from .linear import servo_matrices_stack, servo_matrices_theta
 from .lmi import bounded_real_matrix, equilibrated_max_eig, max_eig, min_eig, pole_region_blocks, sym
 from .parameters import CraneParameters
 
@@ -53,20 +53,25 @@ def frozen_hinf_norms(params: CraneParameters, K: np.ndarray, Cz: np.ndarray, Dz
     -----
     ``G_zw`` is :func:`crane_control.linear.closed_loop_zw`; the norm is
     ``control.linfnorm`` (SLICOT AB13DD) with tolerance ``tol``.  Unstable
-    loops get ``inf`` (and a nan peak frequency).
+    loops get ``inf`` (and a nan peak frequency).  The closed-loop matrices
+    and their eigenvalues are computed for all lengths at once (the same
+    arithmetic as :func:`~crane_control.linear.closed_loop_zw`, entry by
+    entry); only the norm itself is one call per length.
     """
     L = np.asarray(ls, dtype=float).ravel()
-    norm = np.empty(L.size)
-    fpk = np.empty(L.size)
-    mr = np.empty(L.size)
-    for i, l in enumerate(L):
-        sys = closed_loop_zw(params, l, K, Cz, Dz)
-        mr[i] = float(np.max(np.linalg.eigvals(sys.A).real))
-        if mr[i] >= 0:
-            norm[i], fpk[i] = math.inf, math.nan
-        else:
-            g, f = ct.linfnorm(sys, tol=tol)
-            norm[i], fpk[i] = float(g), float(f)
+    norm = np.full(L.size, math.inf)
+    fpk = np.full(L.size, math.nan)
+    if L.size == 0:
+        return FrozenNorms(l=L, norm=norm, max_real_pole=np.empty(0), peak_frequency=fpk)
+    K = np.atleast_2d(np.asarray(K, dtype=float))
+    A_s, B_s, B_ef = servo_matrices_stack(params, L)
+    A_cl = A_s + B_s @ K
+    C = np.asarray(Cz, dtype=float) + np.asarray(Dz, dtype=float).reshape(-1, 1) @ K
+    D = np.zeros((C.shape[0], 1))
+    mr = np.linalg.eigvals(A_cl).real.max(axis=-1)
+    for i in np.flatnonzero(mr < 0):
+        g, f = ct.linfnorm(ct.ss(A_cl[i], B_ef[i], C, D), tol=tol)
+        norm[i], fpk[i] = float(g), float(f)
     return FrozenNorms(l=L, norm=norm, max_real_pole=mr, peak_frequency=fpk)
 
 

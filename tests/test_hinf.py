@@ -437,3 +437,20 @@ def test_bad_inputs():
         HinfLimits(decay_rate=-1.0)
     with pytest.raises(ValueError, match="margin"):
         design_hinf(margin=-1.0)
+
+
+def test_frozen_norms_equal_the_per_point_python_control_computation(design):
+    """The batched grid check equals closed_loop_zw + control.linfnorm at each length."""
+    from crane_control.certificates import frozen_hinf_norms
+    from crane_control.linear import closed_loop_zw
+
+    ls = np.linspace(0.1, 0.7, 13)
+    fn = frozen_hinf_norms(design.params, design.K, design.Cz, design.Dz, ls)
+    for i, l in enumerate(ls):
+        sys = closed_loop_zw(design.params, l, design.K, design.Cz, design.Dz)
+        g, f = ct.linfnorm(sys, tol=1e-10)
+        assert fn.norm[i] == g and fn.peak_frequency[i] == f
+        assert fn.max_real_pole[i] == np.max(np.linalg.eigvals(sys.A).real)
+    # an unstable loop is reported as inf
+    bad = frozen_hinf_norms(design.params, -design.K, design.Cz, design.Dz, [0.3])
+    assert bad.norm[0] == math.inf and bad.max_real_pole[0] > 0
