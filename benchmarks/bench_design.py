@@ -1,21 +1,23 @@
 """Benchmark of the designs: Theorem 1 (design_hinf), eq. (23) P and Theorem 2 (design_mrac), uncached.
 
-Measures, in fresh processes pinned to one core when possible, the wall time of
-``design_hinf(grid=False)`` followed by ``design_mrac(design)`` for
+Measures, in fresh processes pinned to one core (``taskset -c 0``, single-threaded BLAS), the wall time
+of ``design_hinf(grid=False)`` followed by ``design_mrac(design)`` for
 
-* "before": the package at a given git revision (default: the commit this
-  branch started from), checked out into a temporary worktree;
-* "after, cvxpy": this tree, default backend;
-* "after, direct": this tree, ``backend="direct"`` (LMIs compiled straight
-  into Clarabel's matrices).
+* "before": the package at a given git revision (default ``b72805b``), checked out into a temporary
+  worktree, with its default backend (cvxpy);
+* "after, default": this tree with its default (``backend="auto"``: the LMIs compiled straight into
+  Clarabel's matrices);
+* "after, backend='cvxpy'": this tree through cvxpy (the reference the fast path is pinned to).
 
-It also records γ∞, K and the largest eigenvalue of the printed LMI (15)
-at the vertices evaluated from the design's physical X, Y and γ, and writes
-everything to ``benchmarks/RESULTS_design.md``.
+In the same runs it measures the floor: the time Clarabel itself spends (constructor, i.e. its setup,
+plus ``solve``) on the problems of the design, read by wrapping ``clarabel.DefaultSolver``; and the
+default ``design_hinf()`` (with its 200-point ``control.linfnorm`` grid check) + ``design_mrac``.
+It also records γ∞, K and the largest eigenvalue of the printed LMI (15) at the vertices evaluated from
+the design's physical X, Y and γ, and writes everything to ``benchmarks/RESULTS_design.md``.
 
 Usage::
 
-    python benchmarks/bench_design.py [--before REV] [--repeat N]
+    python benchmarks/bench_design.py [--before REV] [--repeat N] [--rounds R]
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ import argparse
 import json
 import os
 import platform
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -33,16 +36,29 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 
 PROBE = r"""
-import json, statistics, sys, time
+import json, sys, time
+import clarabel
 import numpy as np
+_orig = clarabel.DefaultSolver
+calls = []
+class _Timed:
+    def __init__(self, *args):
+        t = time.perf_counter(); self._s = _orig(*args); self._setup = time.perf_counter() - t
+        self._rows = args[2].shape[0]
+    def solve(self):
+        t = time.perf_counter(); sol = self._s.solve(); dt = time.perf_counter() - t
+        calls.append({"rows": self._rows, "status": str(sol.status), "setup": self._setup, "solve": dt,
+                      "iterations": int(sol.iterations)})
+        return sol
+clarabel.DefaultSolver = _Timed
 import crane_control as cc
-from crane_control.linear import servo_matrices
 backend = sys.argv[1]
 repeat = int(sys.argv[2])
 kw = {} if backend == "none" else {"backend": backend}
-cc.design_hinf(grid=False, **kw)  # warm-up: imports, numba, solver start
-times_h, times_m = [], []
+cc.design_mrac(cc.design_hinf(grid=False, **kw), **kw)  # warm-up: imports, numba, solver start
+times_h, times_m, floor, wasted, ncalls = [], [], [], [], []
 for _ in range(repeat):
+    calls.clear()
     t0 = time.perf_counter()
     d = cc.design_hinf(grid=False, **kw)
     t1 = time.perf_counter()
@@ -50,6 +66,15 @@ for _ in range(repeat):
     t2 = time.perf_counter()
     times_h.append(t1 - t0)
     times_m.append(t2 - t1)
+    floor.append(sum(c["setup"] + c["solve"] for c in calls if c["status"] == "Solved"))
+    wasted.append(sum(c["setup"] + c["solve"] for c in calls if c["status"] != "Solved"))
+    ncalls.append(len(calls))
+last_calls = list(calls)
+times_g = []
+for _ in range(repeat):
+    t0 = time.perf_counter()
+    cc.design_mrac(cc.design_hinf(**kw), **kw)  # the default 200-point grid check included
+    times_g.append(time.perf_counter() - t0)
 # the printed LMI (15) at every vertex from the physical X, Y, gamma (matrices written out here)
 p = d.params
 dm = p.m_j - p.m_p
@@ -63,57 +88,134 @@ for l, rho in d.vertices:
     L = np.block([[H + H.T, Be, M.T], [Be.T, -np.eye(1), np.zeros((1, nz))],
                   [M, np.zeros((nz, 1)), -g**2 * np.eye(nz)]])
     eig.append(float(np.linalg.eigvalsh((L + L.T) / 2).max()))
-print(json.dumps({"hinf": statistics.median(times_h), "mrac": statistics.median(times_m),
-                  "total": statistics.median([a + b for a, b in zip(times_h, times_m)]),
-                  "gamma": d.gamma, "K": d.K.ravel().tolist(), "vertex_max_eig": eig,
-                  "mrac_ok": bool(m.certificate.ok)}))
+print(json.dumps({"hinf": times_h, "mrac": times_m, "floor": floor, "wasted": wasted, "calls": last_calls,
+                  "with_grid": times_g, "gamma": d.gamma, "K": d.K.ravel().tolist(),
+                  "vertex_max_eig": eig, "mrac_ok": bool(m.certificate.ok),
+                  "lmi_margin": float(m.certificate.lmi_margin), "P": np.asarray(m.P).ravel().tolist()}))
 """
+
+
+def _pinned() -> list[str]:
+    if hasattr(os, "sched_setaffinity") and subprocess.run(["which", "taskset"], capture_output=True).returncode == 0:
+        return ["taskset", "-c", "0"]
+    return []
 
 
 def _run(tree: Path, backend: str, repeat: int) -> dict:
     env = dict(os.environ, PYTHONPATH=str(tree), OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1",
                MKL_NUM_THREADS="1", RAYON_NUM_THREADS="1")
-    cmd = [sys.executable, "-c", PROBE, backend, str(repeat)]
-    if hasattr(os, "sched_setaffinity") and subprocess.run(["which", "taskset"], capture_output=True).returncode == 0:
-        cmd = ["taskset", "-c", "0"] + cmd
+    cmd = _pinned() + [sys.executable, "-c", PROBE, backend, str(repeat)]
     out = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True, cwd=tempfile.gettempdir())
     return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def _merge(runs: list[dict]) -> dict:
+    """Pool the timings of several processes of one configuration; medians and minima."""
+    r = dict(runs[-1])
+    for key in ("hinf", "mrac", "floor", "wasted", "with_grid"):
+        r[key] = [v for run in runs for v in run[key]]
+    total = [a + b for a, b in zip(r["hinf"], r["mrac"], strict=True)]
+    med = statistics.median
+    return {**r, "hinf": med(r["hinf"]), "mrac": med(r["mrac"]), "total": med(total), "total_min": min(total),
+            "floor": med(r["floor"]), "floor_min": min(r["floor"]), "wasted": med(r["wasted"]),
+            "with_grid": med(r["with_grid"]), "n": len(total)}
+
+
+def _machine() -> str:
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    import clarabel
+    import cvxpy
+    import numpy
+
+    return (f"{cpu}, {os.cpu_count()} logical cores, {platform.platform()}, Python {platform.python_version()}, "
+            f"NumPy {numpy.__version__}, cvxpy {cvxpy.__version__}, Clarabel {clarabel.__version__}")
+
+
+def _load() -> str:
+    try:
+        return " ".join(Path("/proc/loadavg").read_text().split()[:3])
+    except OSError:
+        return "n/a"
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--before", default="b72805b", help="git revision measured as 'before'")
-    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--repeat", type=int, default=5, help="timed runs per process")
+    ap.add_argument("--rounds", type=int, default=3, help="processes per configuration, interleaved")
     args = ap.parse_args()
+    load0 = _load()
+    names = [f"before ({args.before}), its default (cvxpy)", "after, default (backend='auto': direct)",
+             "after, backend='cvxpy'"]
+    runs: dict[str, list[dict]] = {n: [] for n in names}
     with tempfile.TemporaryDirectory() as tmp:
         before_tree = Path(tmp) / "before"
         subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(before_tree), args.before],
                        check=True, capture_output=True)
         try:
-            rows = {"before (" + args.before + ")": _run(before_tree, "none", args.repeat)}
+            # rounds interleave the configurations so that a change of the machine's load hits all alike
+            for _ in range(args.rounds):
+                runs[names[0]].append(_run(before_tree, "none", args.repeat))
+                runs[names[1]].append(_run(ROOT, "none", args.repeat))
+                runs[names[2]].append(_run(ROOT, "cvxpy", args.repeat))
         finally:
             subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(before_tree)],
                            check=False, capture_output=True)
-    rows["after, backend='cvxpy' (default)"] = _run(ROOT, "cvxpy", args.repeat)
-    rows["after, backend='direct'"] = _run(ROOT, "direct", args.repeat)
-    ref = next(iter(rows.values()))["K"]
+    rows = {n: _merge(runs[n]) for n in names}
+    load1 = _load()
+    ref = next(iter(rows.values()))
+    target = 0.1
     lines = [
         "## Designs: Theorem 1 + eq. (23) P + Theorem 2, uncached",
         "",
-        f"Machine: {platform.machine()}, {platform.processor() or platform.platform()}, "
-        f"Python {platform.python_version()}, one core (taskset -c 0, single-threaded BLAS); "
-        f"median of {args.repeat} runs after one warm-up, shared machine (other jobs running).",
-        f"Command: `python benchmarks/bench_design.py --before {args.before} --repeat {args.repeat}`",
+        f"Machine: {_machine()}.",
+        f"One core (`taskset -c 0`, single-threaded BLAS); {args.rounds} fresh processes per configuration, "
+        f"interleaved, {args.repeat} timed runs each after one warm-up: medians (and minima) of "
+        f"{args.rounds * args.repeat} runs; shared machine, load average {load0} before and {load1} after.",
+        f"Command: `python benchmarks/bench_design.py --before {args.before} --repeat {args.repeat} "
+        f"--rounds {args.rounds}`",
         "",
-        "| code | design_hinf [s] | design_mrac [s] | total [s] | γ∞ | max rel. K change | "
-        "max eig of printed LMI (15) at the vertices |",
-        "|---|---|---|---|---|---|---|",
+        "`design_hinf(grid=False)` then `design_mrac(design)`. Floor: time Clarabel itself spends (its setup "
+        "and solve) on the solves that succeed; 'wasted': on attempts that end inaccurate and are retried. "
+        "'with grid': the default `design_hinf()` (200-point `control.linfnorm` check) + `design_mrac`.",
+        "",
+        "| code | design_hinf [s] | design_mrac [s] | total [s] (min) | Clarabel floor [s] | wasted [s] | "
+        "rest [s] | with grid [s] | γ∞ | max rel. K change | max rel. P change | max eig of printed LMI (15) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, r in rows.items():
-        dk = max(abs(a / b - 1) for a, b in zip(r["K"], ref, strict=True))
-        lines.append(f"| {name} | {r['hinf']:.3f} | {r['mrac']:.3f} | {r['total']:.3f} | {r['gamma']:.8g} | "
-                     f"{dk:.1e} | {max(r['vertex_max_eig']):+.2e} |")
-    lines += ["", "K (before): [" + ", ".join(f"{v:.6f}" for v in ref) + "]", ""]
+        dk = max(abs(a / b - 1) for a, b in zip(r["K"], ref["K"], strict=True))
+        dp = max(abs(a - b) for a, b in zip(r["P"], ref["P"], strict=True)) / max(abs(b) for b in ref["P"])
+        rest = r["total"] - r["floor"] - r["wasted"]
+        lines.append(f"| {name} | {r['hinf']:.3f} | {r['mrac']:.3f} | {r['total']:.3f} ({r['total_min']:.3f}) | "
+                     f"{r['floor']:.3f} | {r['wasted']:.3f} | {rest:.3f} | {r['with_grid']:.3f} | "
+                     f"{r['gamma']:.8g} | {dk:.1e} | {dp:.1e} | {max(r['vertex_max_eig']):+.2e} |")
+    fast = rows["after, default (backend='auto': direct)"]
+    lines += [
+        "",
+        f"Target {target:g} s: the default is at {fast['total']:.3f} s (best run {fast['total_min']:.3f} s), "
+        f"{fast['total'] - target:+.3f} s from it; Clarabel alone needs {fast['floor']:.3f} s "
+        f"(best {fast['floor_min']:.3f} s) for the three problems, the package's own work is "
+        f"{fast['total'] - fast['floor'] - fast['wasted']:.3f} s.",
+        "",
+        "Clarabel calls of the default (last run): "
+        + "; ".join(f"{c['rows']} rows, {c['status']}, {c['iterations']} it, setup {c['setup'] * 1e3:.1f} ms, "
+                    f"solve {c['solve'] * 1e3:.1f} ms" for c in fast["calls"]),
+        "",
+        "Clarabel calls before (last run): "
+        + "; ".join(f"{c['rows']} rows, {c['status']}, {c['iterations']} it, setup {c['setup'] * 1e3:.1f} ms, "
+                    f"solve {c['solve'] * 1e3:.1f} ms" for c in ref["calls"]),
+        "",
+        "K (before): [" + ", ".join(f"{v:.6f}" for v in ref["K"]) + "]",
+        "",
+    ]
     (HERE / "RESULTS_design.md").write_text("\n".join(lines))
     print("\n".join(lines))
 
