@@ -55,9 +55,10 @@ from .lmi import (
     max_eig,
     min_eig,
     pole_region_blocks,
+    resolve_backend,
     resolve_solver,
     solve_problem,
-    sym_from_vec,
+    sym_stack,
 )
 from .parameters import CraneParameters
 from .riccati import RiccatiInfimum, hinf_riccati_infimum
@@ -84,11 +85,14 @@ DEFAULT_GRID = 200
 # ("AlmostSolved" -> optimal_inaccurate); 1e-7 is ample because every solution is re-checked
 # with NumPy against the explicit margins.
 # The first attempt whose solution the solver calls optimal (no warning) AND that passes the NumPy
-# re-check is kept; if none does, the last error is raised.
+# re-check is kept; if none does, the last error is raised.  Chordal decomposition is off in the
+# first attempt: with it the default design (and the "tangent" one) ends "AlmostSolved" after its 20
+# iterations, a whole wasted solve; some problems need it (a 1000x crane on l in [1, 7] m solves only
+# with it), so it is the second attempt.
 _SOLVER_ATTEMPTS: dict[str, list[dict]] = {
     "CLARABEL": [
-        {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7},
         {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "chordal_decomposition_enable": False},
+        {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7},
         {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "chordal_decomposition_enable": False,
          "equilibrate_enable": False},
         {"chordal_decomposition_enable": False},
@@ -323,40 +327,54 @@ def _build_problem(svertices, C1t, D12t, limits: HinfLimits, scaling: LMIScaling
 def _build_program(svertices, C1t, D12t, limits: HinfLimits, scaling: LMIScaling, margin: float):
     """The problem of :func:`_build_problem` compiled directly for Clarabel (no cvxpy).
 
-    Variables ``x = [upper triangle of X (by columns), vec(Y) (row-major), γ², ν?]``.
-    Returns the program and a function mapping ``x`` to ``(X, Y, γ²)``.
+    Variables in cvxpy's order, ``x = [γ², ν?, X (upper triangle row by row), vec(Y) (column-major)]``,
+    and the constraints in its order (nonnegative ones first), so that Clarabel receives the same
+    matrices as from :func:`_build_problem`.  Returns the program and a function mapping ``x`` to
+    ``(X, Y, γ²)``.
     """
     n = svertices[0][0].shape[0]
     m = svertices[0][1].shape[1]
     nx = n * (n + 1) // 2
     ny = m * n
     gain = limits.max_gain is not None
-    nvar = nx + ny + 1 + (1 if gain else 0)
+    nvar = 1 + nx + ny + (1 if gain else 0)
     region = _region_scaled(limits, scaling.time)
     W = np.diag(1.0 / scaling.state**2)
-    eye_n = np.eye(n)
+
+    k = 2 if gain else 1  # first entry of X
+
+    def unpack_stack(x):
+        X = sym_stack(x[:, k:k + nx], n)
+        Y = x[:, k + nx:k + nx + ny].reshape(-1, n, m).swapaxes(-1, -2)
+        return X, Y, x[:, :1, None]
 
     def unpack(x):
-        return sym_from_vec(x[:nx], n), x[nx:nx + ny].reshape(m, n), float(x[nx + ny])
+        X, Y, g2 = unpack_stack(np.asarray(x, dtype=float)[None, :])
+        return X[0], Y[0], float(g2[0, 0, 0])
 
+    # (block, shift) in cvxpy's order: γ² >= 0 (attribute), [ν >= 0 (attribute), ν >= ε,] X >= ε I,
+    # the vertex blocks <= -ε I, then the gain-bound blocks >= 0
     def blocks(x):
-        X, Y, g2 = unpack(x)
-        out = [np.array([[g2]]), X - margin * eye_n]
+        X, Y, g2 = unpack_stack(x)
+        out = [(g2, 0.0)]
+        if gain:
+            nu = x[:, 1:2, None]
+            out += [(nu, 0.0), (nu, margin)]
+        out.append((X, margin))
         M = C1t @ X + D12t @ Y
         for At, B2t, B1t in svertices:
             AXBY = At @ X + B2t @ Y
-            blk = bounded_real_matrix(AXBY, B1t, M, g2)
-            out.append(-blk - margin * np.eye(blk.shape[0]))
-            out += [-R - margin * np.eye(R.shape[0]) for _, R in pole_region_blocks(AXBY, X, **region)]
+            out.append((-bounded_real_matrix(AXBY, B1t, M, g2), margin))
+            out += [(-R, margin) for _, R in pole_region_blocks(AXBY, X, **region)]
         if gain:
-            nu = float(x[-1])
-            out.append(np.array([[nu - margin]]))
-            out += [G for _, G in gain_bound_blocks(X, Y, limits.max_gain / scaling.input, nu, weight=W)]
+            out += [(G, 0.0) for _, G in gain_bound_blocks(X, Y, limits.max_gain / scaling.input, nu, weight=W)]
         return out
 
+    shifts = [s for _, s in blocks(np.zeros((1, nvar)))]
     c = np.zeros(nvar)
-    c[nx + ny] = 1.0
-    return AffineLMIProgram.from_blocks(nvar, blocks, c), unpack
+    c[0] = 1.0
+    prog = AffineLMIProgram.from_blocks(nvar, lambda x: [F for F, _ in blocks(x)], c, shifts=shifts, batched=True)
+    return prog, unpack
 
 
 def _solve_attempt(backend: str, svertices, C1t, D12t, lim, sc, margin, name, what, opts, compiled=None):
@@ -391,7 +409,7 @@ def hinf_lmi_state_feedback(
     scaling: LMIScaling | None = None,
     what: str = "H-infinity state-feedback LMI",
     solver_options: dict | None = None,
-    backend: str = "cvxpy",
+    backend: str = "auto",
 ) -> HinfLMIResult:
     """Polytopic H∞ state feedback by LMIs: minimise γ² over a common ``X``.
 
@@ -412,13 +430,15 @@ def hinf_lmi_state_feedback(
         Units in which to solve (identity when None).
     solver_options : dict or None
         Solver settings (replace the default attempts).
-    backend : {"cvxpy", "direct"}
-        ``"cvxpy"`` (default) builds a cvxpy problem (any supported solver);
-        ``"direct"`` compiles the same LMIs straight into Clarabel's matrices
+    backend : {"auto", "direct", "cvxpy"}
+        ``"direct"`` compiles the LMIs straight into Clarabel's matrices
         (:class:`crane_control.lmi.AffineLMIProgram`), several times faster
-        (no cvxpy canonicalisation).  Both give the same γ (to ~1e-9); ``K``
-        agrees to ~2e-5 relative, the level at which the optimum itself is
-        flat (switching Clarabel's equilibration moves ``K`` by ~1e-4).
+        than ``"cvxpy"``, which builds a cvxpy problem (any supported
+        solver).  ``"auto"`` (default): direct for Clarabel, cvxpy otherwise
+        (:func:`crane_control.lmi.resolve_backend`).  Both hand Clarabel the
+        very same matrices, so they return the same ``K`` and γ; this matters
+        because the optimum is flat: a last-bit change of the data (or
+        switching Clarabel's equilibration) moves ``K`` by 1e-6 to 1e-4.
 
     Returns
     -------
@@ -465,10 +485,7 @@ def hinf_lmi_state_feedback(
         attempts = [dict(solver_options)]
     else:
         attempts = [dict(o) for o in _SOLVER_ATTEMPTS.get(name, [{}])]
-    if backend not in ("direct", "cvxpy"):
-        raise ValueError(f"backend = {backend!r} is unknown; valid: 'cvxpy', 'direct'")
-    if backend == "direct" and name != "CLARABEL":
-        raise ValueError(f"backend 'direct' compiles for Clarabel only, not for solver {name!r}")
+    backend = resolve_backend(backend, name)
     region = _region_scaled(lim, sc.time)
     last: LMIError | None = None
     compiled: dict = {}
@@ -785,7 +802,7 @@ def design_hinf(
     margin: float = DEFAULT_MARGIN,
     grid: bool | int | np.ndarray = True,
     solver_options: dict | None = None,
-    backend: str = "cvxpy",
+    backend: str = "auto",
 ) -> HinfDesign:
     """Robust H∞ state-feedback servo gain over the rope-length polytope (Theorem 1).
 
@@ -819,9 +836,11 @@ def design_hinf(
         Dense-grid check of the certificate (200 points when True).
     solver_options : dict or None
         Solver settings (passed to ``cvxpy.Problem.solve`` or to Clarabel).
-    backend : {"cvxpy", "direct"}
+    backend : {"auto", "direct", "cvxpy"}
         How the LMIs reach the solver, see :func:`hinf_lmi_state_feedback`;
-        ``"direct"`` (Clarabel only) skips cvxpy and is several times faster.
+        ``"auto"`` (default) compiles them directly for Clarabel, skipping
+        cvxpy (same matrices, same answer, several times faster), and uses
+        cvxpy for any other solver.
 
     Returns
     -------

@@ -57,6 +57,7 @@ from .linear import (
     polytope_vertices,
     servo_affine_terms,
     servo_matrices,
+    servo_matrices_stack,
 )
 from .lmi import (
     AffineLMIProgram,
@@ -64,11 +65,13 @@ from .lmi import (
     LMIInfeasibleError,
     he,
     max_eig,
+    max_eigs,
     min_eig,
+    resolve_backend,
     resolve_solver,
     solve_problem,
     sym,
-    sym_from_vec,
+    sym_stack,
 )
 from .parameters import CraneParameters
 
@@ -442,23 +445,9 @@ def _solve_P(models, decay: float, solver: str | None, polytope: str, verts: np.
     what = f"MRAC eq. (23) P (polytope {polytope!r}, decay {decay:g})"
     if backend == "direct":
         _direct_only(solver)
-        nx = n * (n + 1) // 2
-        eye = np.eye(n)
-
-        def blocks(x):
-            Pm, t = sym_from_vec(x[:nx], n), float(x[nx])
-            return [Pm - eye, t * eye - Pm] + [-sym(Pm @ A + A.T @ Pm + 2 * decay * Pm) for A, _ in models]
-
-        c = np.zeros(nx + 1)
-        c[nx] = 1.0
-        x, info = AffineLMIProgram.from_blocks(nx + 1, blocks, c).solve(what)
-        return sym_from_vec(x[:nx], n), info
-    P = cp.Variable((n, n), symmetric=True)
-    t = cp.Variable()
-    cons = [P >> np.eye(n), P << t * np.eye(n)]
-    for A, _ in models:
-        cons.append(sym(P @ A + A.T @ P + 2 * decay * P) << 0)
-    prob = cp.Problem(cp.Minimize(t), cons)
+        x, info = _P_program(tuple(A for A, _ in models), float(decay)).solve(what)
+        return sym_stack(x[1:], n), info
+    prob, P = _P_problem(tuple(A for A, _ in models), float(decay))
     info = solve_problem(prob, solver, what)
     Pv = np.asarray(P.value)
     return (Pv + Pv.T) / 2, info
@@ -481,22 +470,61 @@ def _direct_only(solver) -> None:
         raise ValueError(f"backend 'direct' compiles for Clarabel only, not for solver {solver!r}")
 
 
-def _theorem2_direct(ahats, kappa: float, attempts):
-    """Theorem 2 vertex LMI compiled for Clarabel: ``(X̂, m, info)``."""
-    nx = 36
+def _P_problem(A_rms, decay: float):
+    """Eq. (23) as a cvxpy problem: ``(problem, P)``."""
+    n = A_rms[0].shape[0]
+    P = cp.Variable((n, n), symmetric=True)
+    t = cp.Variable()
+    cons = [P >> np.eye(n), P << t * np.eye(n)]
+    for A in A_rms:
+        cons.append(sym(P @ A + A.T @ P + 2 * decay * P) << 0)
+    return cp.Problem(cp.Minimize(t), cons), P
+
+
+def _theorem2_problem(ahats, kappa: float):
+    """Theorem 2 vertex LMI in the scaled coordinates as a cvxpy problem: ``(problem, X̂, m)``."""
+    Xh = cp.Variable((8, 8), symmetric=True)
+    m = cp.Variable()
+    cons = [Xh >> np.eye(8), Xh << kappa * np.eye(8)]
+    for Ah in ahats:
+        cons.append(sym(Xh @ Ah + Ah.T @ Xh) + m * np.eye(8) << 0)
+    return cp.Problem(cp.Maximize(m), cons), Xh, m
+
+
+def _P_program(A_rms, decay: float) -> AffineLMIProgram:
+    """Eq. (23) compiled for Clarabel, variables in cvxpy's order ``[t, P]`` (see :func:`_solve_P`)."""
+    n = A_rms[0].shape[0]
+    eye = np.eye(n)
+
+    def blocks(x):
+        Pm, t = sym_stack(x[:, 1:], n), x[:, :1, None]
+        return [Pm - eye, t * eye - Pm] + [-sym(Pm @ A + A.T @ Pm + 2 * decay * Pm) for A in A_rms]
+
+    c = np.zeros(1 + n * (n + 1) // 2)
+    c[0] = 1.0
+    return AffineLMIProgram.from_blocks(c.size, blocks, c, batched=True)
+
+
+def _theorem2_program(ahats, kappa: float) -> AffineLMIProgram:
+    """Theorem 2 vertex LMI compiled for Clarabel, variables in cvxpy's order ``[m, X̂]``."""
     eye = np.eye(8)
 
     def blocks(x):
-        Xh, m = sym_from_vec(x[:nx], 8), float(x[nx])
-        return [Xh - eye, kappa * eye - Xh] + [-sym(Xh @ Ah + Ah.T @ Xh) - m * eye for Ah in ahats]
+        Xh, m = sym_stack(x[:, 1:], 8), x[:, :1, None]
+        return [Xh - eye, kappa * eye - Xh] + [-(sym(Xh @ Ah + Ah.T @ Xh) + m * eye) for Ah in ahats]
 
-    c = np.zeros(nx + 1)
-    c[nx] = -1.0
-    prog = AffineLMIProgram.from_blocks(nx + 1, blocks, c)
+    c = np.zeros(1 + 36)
+    c[0] = -1.0
+    return AffineLMIProgram.from_blocks(c.size, blocks, c, batched=True)
+
+
+def _theorem2_direct(ahats, kappa: float, attempts):
+    """Theorem 2 vertex LMI compiled for Clarabel: ``(X̂, m, info)``."""
+    prog = _theorem2_program(ahats, kappa)
     for i, opts in enumerate(attempts):
         try:
             x, info = prog.solve("MRAC Theorem 2 vertex LMI (28)", **opts)
-            return sym_from_vec(x[:nx], 8), float(x[nx]), info
+            return sym_stack(x[1:], 8), float(x[0]), info
         except LMIInfeasibleError:
             raise
         except LMIError:
@@ -528,17 +556,8 @@ def _theorem2_lmi(models, P, g, sigma, phis, kappa, solver, backend: str = "cvxp
                                         _THEOREM2_ATTEMPTS.get("CLARABEL", [{}]))
         X = T @ Xv @ T
         return (X + X.T) / 2, abars, mv, float(np.linalg.eigvalsh(Xv).max()), info
-    Xh = cp.Variable((8, 8), symmetric=True)
-    m = cp.Variable()
-    cons = [Xh >> np.eye(8), Xh << kappa * np.eye(8)]
-    abars = []
-    for A, B in models:
-        for phi in phis:
-            Ab = _abar(A, B, P, g, sigma, phi)
-            abars.append(Ab)
-            Ah = T @ Ab @ Tinv
-            cons.append(sym(Xh @ Ah + Ah.T @ Xh) + m * np.eye(8) << 0)
-    prob = cp.Problem(cp.Maximize(m), cons)
+    abars = [_abar(A, B, P, g, sigma, phi) for A, B in models for phi in phis]
+    prob, Xh, m = _theorem2_problem([T @ Ab @ Tinv for Ab in abars], kappa)
     attempts = _THEOREM2_ATTEMPTS.get(resolve_solver(solver), [{}])
     for i, opts in enumerate(attempts):
         try:
@@ -556,7 +575,7 @@ def _theorem2_lmi(models, P, g, sigma, phis, kappa, solver, backend: str = "cvxp
 
 
 def _lmi_max(X: np.ndarray, abars) -> float:
-    return max(max_eig(he(X @ Ab)) for Ab in abars)
+    return float(max_eigs(he(X @ np.stack(abars))).max())
 
 
 def _vertex_abscissae(models, verts: np.ndarray, polytope: str) -> list[float]:
@@ -627,7 +646,7 @@ def design_mrac(
     decay: float | None = None,
     n_grid: int = 401,
     theorem2_lmi: bool = True,
-    backend: str = "cvxpy",
+    backend: str = "auto",
 ) -> MracDesign:
     """Design the MRAC law for a robust servo gain: P (23), Γ, σ and Theorem 2.
 
@@ -670,10 +689,12 @@ def design_mrac(
         Points of the dense rope-length check.
     theorem2_lmi : bool
         Also solve the Theorem 2 vertex LMI with ``X`` a decision variable.
-    backend : {"cvxpy", "direct"}
+    backend : {"auto", "direct", "cvxpy"}
         ``"direct"`` compiles the LMIs of eq. (23) and Theorem 2 straight
         into Clarabel's matrices (:class:`crane_control.lmi.AffineLMIProgram`),
-        skipping cvxpy; same problems, several times faster.
+        skipping cvxpy: the same matrices as ``"cvxpy"`` builds, so the same
+        answer, several times faster.  ``"auto"`` (default): direct for
+        Clarabel, cvxpy for any other solver.
 
     Returns
     -------
@@ -758,8 +779,7 @@ def design_mrac(
     verts = theta_vertices(l_range, polytope)
     models = _vertex_models(terms, K, verts)
     absc = _vertex_abscissae(models, verts, polytope)
-    if backend not in ("cvxpy", "direct"):
-        raise ValueError(f"backend = {backend!r} is unknown; valid: 'cvxpy', 'direct'")
+    backend = resolve_backend(backend, solver)
     P, alpha, info = _solve_P_decay(models, absc, decay, solver, polytope, verts, backend)
     if Gamma is None:
         tau = _positive(adaptation_time, "adaptation_time")
@@ -788,10 +808,8 @@ def _certify(K, p, l_range, polytope, P, g, sigma, bounds, alpha, n_grid, solver
     P = (np.asarray(P, dtype=float) + np.asarray(P, dtype=float).T) / 2
     pv = np.array([max_eig(he(P @ A)) for A, _ in models])
     grid = np.linspace(l_range[0], l_range[1], n_grid)
-    pg = np.empty(n_grid)
-    for i, l in enumerate(grid):
-        A, B = servo_matrices(p, l)[:2]
-        pg[i] = max_eig(he(P @ (A + B @ K)))
+    A_g, B_g, _ = servo_matrices_stack(p, grid)
+    pg = max_eigs(he(P @ (A_g + B_g @ K)))  # eigenvalues of the whole grid in one batched call
     lam = np.linalg.eigvalsh(P)
     p_cond = float(lam[-1] / lam[0]) if lam[0] > 0 else math.inf
     phis = bounds.vertices()
@@ -799,16 +817,16 @@ def _certify(K, p, l_range, polytope, P, g, sigma, bounds, alpha, n_grid, solver
     Xs[:5, :5] = P
     Xs[5:, 5:] = np.diag(1.0 / g)
     abars = [_abar(A, B, P, g, sigma, phi) for A, B in models for phi in phis]
-    hs = [he(Xs @ Ab) for Ab in abars]
-    s_max = max(max_eig(H) for H in hs)
-    cross = max(float(np.abs(H[:5, 5:]).max()) for H in hs)
-    scale = max(float(np.abs(H).max()) for H in hs)
+    hs = he(Xs @ np.stack(abars))  # every θ x Φ vertex at once
+    s_max = float(max_eigs(hs).max())
+    cross = float(np.abs(hs[:, :5, 5:]).max())
+    scale = float(np.abs(hs).max())
     tol = 1e-10 * max(scale, 1.0)
     strict = sigma > 0.0 and lam[0] > 0.0
     # decay rate of V for the structural X: generalized eigenvalues of (-He{X Ā}, X)
     if lam[0] > 0.0:
         Li = np.linalg.inv(np.linalg.cholesky(Xs))
-        s_decay = min(float(np.linalg.eigvalsh(-Li @ H @ Li.T).min()) for H in hs)
+        s_decay = float(np.linalg.eigvalsh(-Li @ hs @ Li.T).min())
     else:
         s_decay = math.nan
     lmi_X = None

@@ -194,7 +194,9 @@ def test_paper_polytope_grid_pinned(paper_design):
     assert c.grid_ok
     assert 0.05 < c.worst_norm / paper_design.gamma < 0.5
     assert paper_design.gamma == pytest.approx(61.1, rel=0.05)
-    assert c.worst_l == pytest.approx(0.1, abs=0.02)
+    # the frozen norm is the DC gain w -> x_e, the same for every l: flat on the grid (so where the
+    # grid's maximum falls is round-off, not a property of the design)
+    assert np.ptp(c.grid_norm) < 1e-9 * c.worst_norm
 
 
 def test_runaway_without_limits(runaway, design):
@@ -295,14 +297,30 @@ def test_physical_X_Y_gamma_satisfy_printed_lmi_at_every_vertex(which, request):
 
 
 def test_direct_backend_is_pinned_to_cvxpy(design):
-    """The direct Clarabel compilation solves the same problem as the cvxpy path."""
-    d = design_hinf(grid=20, backend="direct")
-    assert d.certificate.passed and d.certificate.grid_ok
-    assert d.gamma == pytest.approx(design.gamma, rel=1e-8)
-    # K is only determined to ~1e-4 by the (flat) optimum: Clarabel's equilibration alone moves it that much
-    np.testing.assert_allclose(d.K, design.K, rtol=1e-4)
+    """The default (direct Clarabel compilation) returns what the cvxpy path returns: the same K and γ."""
+    ref = design_hinf(grid=20, backend="cvxpy")
+    assert design.solve_info.solver == ref.solve_info.solver == "CLARABEL"
+    assert ref.certificate.passed and ref.certificate.grid_ok
+    # the same matrices reach Clarabel (test_lmi pins them bit for bit), so the same iterates
+    np.testing.assert_allclose(design.K, ref.K, rtol=1e-9)
+    assert design.gamma == pytest.approx(ref.gamma, rel=1e-12)
+    np.testing.assert_allclose(design.X, ref.X, rtol=1e-9, atol=1e-12 * np.abs(ref.X).max())
+    direct = design_hinf(grid=False, backend="direct")
+    np.testing.assert_array_equal(direct.K, design.K)
     with pytest.raises(ValueError, match="backend"):
         design_hinf(grid=False, backend="nope")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kw", [{"polytope": "tangent"}, {"polytope": "paper"}, {"limits": None},
+                                {"limits": HinfLimits(max_gain=40.0)},
+                                {"params": CraneParameters().scaled(mass=1000, length=10), "l_range": (1.0, 7.0)}])
+def test_direct_backend_is_pinned_to_cvxpy_off_default(kw):
+    """Other polytopes, no limits, a gain bound and a crane that needs the second solver attempt."""
+    a = design_hinf(grid=False, backend="direct", **kw)
+    b = design_hinf(grid=False, backend="cvxpy", **kw)
+    np.testing.assert_allclose(a.K, b.K, rtol=1e-6)
+    assert a.gamma == pytest.approx(b.gamma, rel=1e-9)
 
 
 def test_default_gain_unchanged(design):
@@ -419,3 +437,20 @@ def test_bad_inputs():
         HinfLimits(decay_rate=-1.0)
     with pytest.raises(ValueError, match="margin"):
         design_hinf(margin=-1.0)
+
+
+def test_frozen_norms_equal_the_per_point_python_control_computation(design):
+    """The batched grid check equals closed_loop_zw + control.linfnorm at each length."""
+    from crane_control.certificates import frozen_hinf_norms
+    from crane_control.linear import closed_loop_zw
+
+    ls = np.linspace(0.1, 0.7, 13)
+    fn = frozen_hinf_norms(design.params, design.K, design.Cz, design.Dz, ls)
+    for i, l in enumerate(ls):
+        sys = closed_loop_zw(design.params, l, design.K, design.Cz, design.Dz)
+        g, f = ct.linfnorm(sys, tol=1e-10)
+        assert fn.norm[i] == g and fn.peak_frequency[i] == f
+        assert fn.max_real_pole[i] == np.max(np.linalg.eigvals(sys.A).real)
+    # an unstable loop is reported as inf
+    bad = frozen_hinf_norms(design.params, -design.K, design.Cz, design.Dz, [0.3])
+    assert bad.norm[0] == math.inf and bad.max_real_pole[0] > 0
