@@ -11,7 +11,12 @@ scales as the package's H∞ design, with its tuning stated:
   middle rope length, applied to the position reference of the conventional
   (H∞-only) servo;
 * :func:`coulomb_feedforward` and :func:`coulomb_ff_current` — the static
-  Coulomb friction feedforward ``I_ff = (f_c/k_tj) sign(·)``.
+  Coulomb friction feedforward ``I_ff = (f_c/k_tj) sign(·)`` (the block lives
+  in :mod:`crane_control.blocks` with every controller block, the scalar law
+  in :mod:`crane_control.equations`; both are re-exported here).
+
+Each is a method of :func:`~crane_control.closed_loop` and
+:func:`~crane_control.simulate`: ``"lqr"``, ``"zvd"`` and ``"coulomb_ff"``.
 """
 
 from __future__ import annotations
@@ -24,8 +29,9 @@ from typing import Any
 import control as ct
 import numpy as np
 
-from ._jit import njit
-from ._params import BlockParams
+from . import equations as eq
+from .blocks import DEFAULT_FF_V_BAND, coulomb_feedforward
+from .equations import coulomb_ff_current
 from .gains import ServoGain
 from .hinf import default_weights
 from .linear import check_rope_length, servo_ss
@@ -48,8 +54,6 @@ __all__ = [
 #: The package's default design range of the rope length [m] (the paper's section 4).
 DEFAULT_L_RANGE = (0.1, 0.7)
 
-#: Default velocity band [m/s] inside which the feedforward follows the reference direction.
-DEFAULT_FF_V_BAND = 1e-3
 
 
 def _params(params: CraneParameters | None) -> CraneParameters:
@@ -256,82 +260,6 @@ def zvd_reference(base: PositionReference | None = None, params: CraneParameters
     return ShapedReference(PositionReference() if base is None else base, tuple(amps), tuple(times))
 
 
-# ---------------------------------------------------------------------------------------------
-# Coulomb friction feedforward
-# ---------------------------------------------------------------------------------------------
-
-
-@njit
-def coulomb_ff_current(i_c, v_band, xi_dot, r_dot):
-    """Static Coulomb feedforward current ``I_ff = i_c sign(·)`` [A], ``i_c = f_c / k_tj``.
-
-    ``sign(ξ')`` when ``|ξ'| > v_band``.  Inside the band (the trolley at or
-    near rest, where ``sign(ξ')`` would chatter on measurement noise and is
-    undefined at 0) it follows the direction the trolley is commanded to
-    move, ``sign(r')`` when ``|r'| > v_band``, and is 0 when both are inside
-    the band (at rest with nothing commanded, no force is fed forward).
-    """
-    if xi_dot > v_band:
-        return i_c
-    if xi_dot < -v_band:
-        return -i_c
-    if r_dot > v_band:
-        return i_c
-    if r_dot < -v_band:
-        return -i_c
-    return 0.0
-
-
-def coulomb_feedforward(params_nominal: CraneParameters | None = None, f_c_nominal: float | None = None,
-                        v_band: float = DEFAULT_FF_V_BAND, name: str = "ff") -> ct.NonlinearIOSystem:
-    """Static Coulomb friction feedforward as a python-control block.
-
-    Parameters
-    ----------
-    params_nominal : CraneParameters, optional
-        Supplies the force constant ``k_tj`` (and ``f_c`` when
-        ``f_c_nominal`` is None).
-    f_c_nominal : float, optional
-        The practitioner's estimate of the Coulomb friction [N], >= 0.
-    v_band : float
-        Velocity band [m/s] of :func:`coulomb_ff_current`, > 0.
-    name : str
-        System name.
-
-    Returns
-    -------
-    control.NonlinearIOSystem
-        No states; inputs ``xi_dot`` (trolley velocity [m/s]) and ``r_dot``
-        (reference velocity [m/s], see :func:`reference_rate`); output
-        ``u_ff`` [A], to be ADDED to the servo current
-        (``I_t = u_rc + u_ff``).  Block parameters ``ff_f_c`` [N] and
-        ``ff_v_band`` [m/s]; other ``ff_*`` keys and keys without a known
-        role prefix raise ``KeyError``.
-    """
-    p = _params(params_nominal)
-    f_c = p.f_c if f_c_nominal is None else float(f_c_nominal)
-    for label, v, ok in (("f_c_nominal", f_c, f_c >= 0), ("v_band", float(v_band), v_band > 0)):
-        if not (math.isfinite(v) and ok):
-            raise ValueError(f"coulomb_feedforward: {label} = {v!r} is invalid: it must be finite and "
-                             + (">= 0 [N]" if label == "f_c_nominal" else "> 0 [m/s]"))
-    k_tj = p.k_tj
-    def parse(values):
-        i_c, band = float(values["ff_f_c"]) / k_tj, float(values["ff_v_band"])
-        if not (math.isfinite(i_c) and i_c >= 0 and math.isfinite(band) and band > 0):
-            raise ValueError(f"{name}: ff_f_c must be finite and >= 0 [N] and ff_v_band finite and > 0 [m/s], "
-                             f"got {values['ff_f_c']!r}, {values['ff_v_band']!r}")
-        return i_c, band
-
-    settings = BlockParams("ff_", {"ff_f_c": f_c, "ff_v_band": float(v_band)}, name, parse)
-    defaults = dict(settings.defaults)
-
-    def outfcn(t, x, u, params):
-        i_c, band = settings(params)
-        return np.array([coulomb_ff_current(i_c, band, u[0], u[1])])
-
-    return ct.nlsys(None, outfcn, name=name, inputs=["xi_dot", "r_dot"], outputs=["u_ff"], params=defaults)
-
-
 def reference_rate(reference: Any, h: float | None = None) -> Callable[[float], float]:
     """``r'(t)`` of a position reference: exact for eq. (29), else a central difference.
 
@@ -346,8 +274,7 @@ def reference_rate(reference: Any, h: float | None = None) -> Callable[[float], 
         r, a = reference.r_final, reference.rate
 
         def rate(t: float) -> float:
-            t = float(t)
-            return 0.0 if t <= 0.0 else 3.0 * a * r * t * t * math.exp(-a * t**3)
+            return eq.position_reference_rate(r, a, float(t))
 
         return rate
     if isinstance(reference, ShapedReference):

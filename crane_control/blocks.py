@@ -9,16 +9,17 @@ block          inputs                                  outputs
 =============  ======================================  =======================
 crane          I_t, I_h                                xi ... l_dot, x_p, F_n, F_total
 servo          r, xi, gamma, xi_dot, gamma_dot, x_p    x_s[0..4]
-hinf           x_s[0..4]                               u_rc
+hinf           x_s[0..4] (and l, scheduled gain)       u_rc
+ff             xi_dot, r_dot                           u_ff (Coulomb feedforward)
 refmodel       r, l                                    x_r[0..4]
 mrac           x_s[0..4], x_r[0..4], l                 u_ad, W_hat[0..2]
-current        u_rc, u_ad                              I_t = u_rc - u_ad
+current        u_rc, u_ad or u_ff                      I_t = u_rc - u_ad (+ u_ff)
 hoist          l, l_dot, l_ref, l_ref_dot, l_ref_ddot  I_h
-ref            (time)                                  r, l_ref, l_ref_dot, l_ref_ddot
+ref            (time)                                  r, l_ref, l_ref_dot, l_ref_ddot (, r_dot)
 =============  ======================================  =======================
 
 Each block reads the block parameters with its own prefix (``servo_``,
-``hinf_``, ``refmodel_``, ``mrac_``, ``hoist_``, ``ref_``; the crane reads
+``hinf_``, ``refmodel_``, ``mrac_``, ``hoist_``, ``ref_``, ``ff_``; the crane reads
 ``crane_``) from the one ``params`` dict python-control hands to every block
 of an interconnection, declares them with their defaults in ``sys.params``,
 raises ``KeyError`` for an unknown key with its own prefix (naming the valid
@@ -28,7 +29,8 @@ ones) and ignores the keys of other blocks, a user's blocks included.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import control as ct
@@ -44,6 +46,11 @@ from .references import PositionReference, RopeProfile
 __all__ = [
     "servo_augmentation",
     "hinf_gain",
+    "scheduled_gain",
+    "BasisMatrix",
+    "ScheduledGain",
+    "coulomb_feedforward",
+    "DEFAULT_FF_V_BAND",
     "hoist_servo",
     "reference_generator",
     "reference_model",
@@ -52,14 +59,24 @@ __all__ = [
     "closed_loop_outputs",
     "CLOSED_LOOP_OUTPUTS",
     "ADAPTIVE_OUTPUTS",
+    "FEEDFORWARD_OUTPUTS",
+    "BASIS_POWERS",
     "METHODS",
+    "ADAPTIVE_METHODS",
     "SERVO_SIGNALS",
     "REFMODEL_SIGNALS",
     "WEIGHT_SIGNALS",
 ]
 
-#: Control methods of the closed loop: H∞ + MRAC, or H∞ only (the same gain K).
-METHODS = ("proposed", "conventional")
+#: Control methods of the closed loop.  ``"proposed"``: H∞ + MRAC; ``"conventional"``: H∞ only
+#: (the same gain K); the standard baselines ``"lqr"`` (LQR servo gain), ``"zvd"`` (H∞ gain,
+#: ZVD-shaped reference) and ``"coulomb_ff"`` (H∞ gain plus static Coulomb feedforward); and
+#: ``"scheduled_hinf"`` (the rope-length-scheduled gain K(l) alone, no MRAC).
+METHODS = ("proposed", "conventional", "lqr", "zvd", "coulomb_ff", "scheduled_hinf")
+#: Methods with the adaptive loop (reference model and adaptive law).
+ADAPTIVE_METHODS = ("proposed",)
+#: Default velocity band [m/s] inside which the feedforward follows the reference direction.
+DEFAULT_FF_V_BAND = 1e-3
 
 #: The servo state vector x_s = [xi, gamma, xi_dot, gamma_dot, x_e] as signals.
 SERVO_SIGNALS = tuple(f"x_s[{i}]" for i in range(5))
@@ -75,23 +92,31 @@ CLOSED_LOOP_OUTPUTS = (
 )
 #: Outputs the proposed method adds.
 ADAPTIVE_OUTPUTS = ("u_ad",) + WEIGHT_SIGNALS
+#: Output the feedforward method adds.
+FEEDFORWARD_OUTPUTS = ("u_ff",)
 
 def closed_loop_outputs(method: str) -> tuple[str, ...]:
     """The output labels of the closed loop of ``method``, in order.
 
     Parameters
     ----------
-    method : {"proposed", "conventional"}
+    method : str
+        One of :data:`METHODS`.
 
     Returns
     -------
     tuple of str
         :data:`CLOSED_LOOP_OUTPUTS`, followed by :data:`ADAPTIVE_OUTPUTS`
-        for the proposed method.  Every simulator's response uses this order.
+        for the adaptive methods and by ``u_ff`` for ``"coulomb_ff"``.
+        Every simulator's response uses this order.
     """
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; valid: {list(METHODS)}")
-    return CLOSED_LOOP_OUTPUTS + (ADAPTIVE_OUTPUTS if method == "proposed" else ())
+    if method in ADAPTIVE_METHODS:
+        return CLOSED_LOOP_OUTPUTS + ADAPTIVE_OUTPUTS
+    if method == "coulomb_ff":
+        return CLOSED_LOOP_OUTPUTS + FEEDFORWARD_OUTPUTS
+    return CLOSED_LOOP_OUTPUTS
 
 
 def _no_params(prefix: str, name: str) -> BlockParams:
@@ -162,7 +187,8 @@ def hinf_gain(gain: Any, name: str = "hinf") -> ct.StateSpace:
                  inputs=list(SERVO_SIGNALS), outputs=["u_rc"], name=name)
 
 
-def current_summer(adaptive: bool = True, name: str = "current") -> ct.InputOutputSystem:
+def current_summer(adaptive: bool = True, name: str = "current", feedforward: bool = False
+                   ) -> ct.InputOutputSystem:
     """Trolley current ``I_t = u_rc - u_ad`` (eq. (18)); ``I_t = u_rc`` without adaptation.
 
     Parameters
@@ -171,14 +197,20 @@ def current_summer(adaptive: bool = True, name: str = "current") -> ct.InputOutp
         Whether the adaptive signal ``u_ad`` is subtracted.
     name : str
         System name.
+    feedforward : bool
+        Whether a feedforward current ``u_ff`` is added (``I_t = u_rc + u_ff``
+        without adaptation).
 
     Returns
     -------
     control.InputOutputSystem
-        A ``ct.summing_junction`` with inputs ``u_rc`` (and ``u_ad``) [A] and
-        output ``I_t`` [A] (positive drives the trolley towards positive xi).
+        A ``ct.summing_junction`` with inputs ``u_rc`` (and ``u_ad``, ``u_ff``)
+        [A] and output ``I_t`` [A] (positive drives the trolley towards
+        positive xi).
     """
     inputs = ["u_rc", "-u_ad"] if adaptive else ["u_rc"]
+    if feedforward:
+        inputs.append("u_ff")
     return ct.summing_junction(inputs=inputs, output="I_t", name=name)
 
 
@@ -252,40 +284,57 @@ def hoist_servo(
 
 
 def reference_generator(
-    position: PositionReference | None = None,
+    position: Any = None,
     rope: RopeProfile | None = None,
     name: str = "ref",
+    rate: Callable[[float], float] | None = None,
 ) -> ct.NonlinearIOSystem:
     """Reference generators: load position (29) and rope-length profile.
 
     Parameters
     ----------
-    position : PositionReference, optional
-        Load-position reference (default: the paper's eq. (29)).
+    position : PositionReference or ShapedReference, optional
+        Load-position reference (default: the paper's eq. (29)); any object
+        with ``value(t)`` (e.g. a ZVD-shaped eq. (29)).
     rope : RopeProfile, optional
         Rope-length profile (default: the package's cycloidal hoist).
     name : str
         System name.
+    rate : callable, optional
+        ``r'(t)`` of the position reference (e.g.
+        :func:`~crane_control.baselines.reference_rate`); when given, the
+        block has the extra output ``r_dot`` [m/s].
 
     Returns
     -------
     control.NonlinearIOSystem
         No states or inputs; outputs ``r`` (= y_ref, eq. (29)) [m],
-        ``l_ref`` [m], ``l_ref_dot`` [m/s], ``l_ref_ddot`` [m/s^2].  It reads
-        no block parameters (a ``ref_*`` key raises ``KeyError``).  The
-        references are kept as ``position_reference`` and ``rope_profile``.
+        ``l_ref`` [m], ``l_ref_dot`` [m/s], ``l_ref_ddot`` [m/s^2] (and
+        ``r_dot``).  It reads no block parameters (a ``ref_*`` key raises
+        ``KeyError``).  The references are kept as ``position_reference`` and
+        ``rope_profile``.
     """
-    position = position or PositionReference()
+    position = position if position is not None else PositionReference()
+    if not callable(getattr(position, "value", None)):
+        raise TypeError(f"reference_generator: position must have a value(t) method, got {position!r}")
     rope = rope or RopeProfile()
     check = _no_params("ref_", name)
+    outputs = ["r", "l_ref", "l_ref_dot", "l_ref_ddot"]
 
-    def outfcn(t, x, u, params):
-        check(params)
-        l, ld, ldd = rope.value(float(t))
-        return np.array([position.value(float(t)), l, ld, ldd])
+    if rate is None:
+        def outfcn(t, x, u, params):
+            check(params)
+            l, ld, ldd = rope.value(float(t))
+            return np.array([position.value(float(t)), l, ld, ldd])
+    else:
+        outputs.append("r_dot")
 
-    sys = ct.nlsys(None, outfcn, name=name, inputs=[],
-                   outputs=["r", "l_ref", "l_ref_dot", "l_ref_ddot"])
+        def outfcn(t, x, u, params):
+            check(params)
+            l, ld, ldd = rope.value(float(t))
+            return np.array([position.value(float(t)), l, ld, ldd, rate(float(t))])
+
+    sys = ct.nlsys(None, outfcn, name=name, inputs=[], outputs=outputs)
     sys.position_reference = position
     sys.rope_profile = rope
     return sys
@@ -502,4 +551,270 @@ def adaptive_law(mrac: Any, law: str = "sigma", name: str = "mrac") -> ct.Nonlin
     sys.law = law
     sys.PB = PB
     sys.crane_params = p
+    return sys
+
+
+# ---------------------------------------------------------------------------------------------
+# the rope-length-scheduled gain
+# ---------------------------------------------------------------------------------------------
+
+#: Basis functions of a scheduled matrix, by name, and their power of ``l``.
+BASIS_POWERS: dict[str, int] = {"1/l^2": -2, "1/l": -1, "1": 0, "l": 1, "l^2": 2}
+
+
+@dataclass(frozen=True, eq=False)
+class BasisMatrix:
+    """A matrix Laurent polynomial in the rope length, ``M(l) = Σ_k l^{p_k} C_k``.
+
+    Attributes
+    ----------
+    powers : tuple of int
+        Distinct powers ``p_k`` of ``l`` (e.g. ``(-1, 0, 1)`` for the basis
+        ``("1/l", "1", "l")``).
+    coeffs : ndarray (len(powers), rows, cols)
+        The coefficient matrices ``C_k`` in physical units.
+    """
+
+    powers: tuple[int, ...]
+    coeffs: np.ndarray
+
+    def __post_init__(self) -> None:
+        powers = tuple(int(p) for p in self.powers)
+        C = np.array(self.coeffs, dtype=float)
+        if C.ndim == 2:
+            C = C[:, :, None]
+        if not powers or len(set(powers)) != len(powers) or C.ndim != 3 or C.shape[0] != len(powers):
+            raise ValueError(f"BasisMatrix needs distinct powers and one coefficient matrix per power; got "
+                             f"powers {powers} and coefficients of shape {C.shape}")
+        if not np.all(np.isfinite(C)):
+            raise ValueError("BasisMatrix coefficients must be finite")
+        object.__setattr__(self, "powers", powers)
+        object.__setattr__(self, "coeffs", np.ascontiguousarray(C))
+
+    @classmethod
+    def constant(cls, M) -> BasisMatrix:
+        """The constant matrix ``M`` (the single power 0)."""
+        return cls((0,), np.asarray(M, dtype=float)[None])
+
+    @classmethod
+    def fit(cls, func: Callable[[float], Any], powers: Sequence[int], l_range: Sequence[float],
+            rtol: float = 1e-9, what: str = "matrix") -> BasisMatrix:
+        """The coefficients of ``func(l) = Σ_k l^{p_k} C_k`` from evaluations, verified.
+
+        ``func`` is evaluated at ``len(powers)`` Chebyshev points of
+        ``l_range`` and the coefficients solved for exactly (a Vandermonde
+        system in ``l^{p_k}``); the fit is then checked at nine further
+        lengths across the range.
+
+        Raises
+        ------
+        ValueError
+            When ``func`` is not of that form: the fitted polynomial differs
+            from ``func`` at a check length by more than ``rtol`` relative to
+            the largest entry.
+        """
+        powers = tuple(int(p) for p in powers)
+        lo, hi = (float(v) for v in l_range)
+        if not (0.0 < lo < hi and math.isfinite(hi)):
+            raise ValueError(f"l_range = {tuple(l_range)!r} is invalid: need 0 < l_min < l_max")
+        n = len(powers)
+        j = np.arange(n)
+        nodes = 0.5 * (lo + hi) + 0.5 * (hi - lo) * np.cos((2 * j + 1) * np.pi / (2 * n))
+        V = nodes[:, None] ** np.array(powers, dtype=float)[None, :]
+        vals = np.array([np.atleast_2d(np.asarray(func(float(l)), dtype=float)) for l in nodes])
+        C = np.linalg.solve(V, vals.reshape(n, -1)).reshape((n,) + vals.shape[1:])
+        fitted = cls(powers, C)
+        for l in np.linspace(lo, hi, 9):
+            ref = np.atleast_2d(np.asarray(func(float(l)), dtype=float))
+            err = float(np.max(np.abs(fitted(l) - ref)))
+            scale = float(np.max(np.abs(ref))) or 1.0
+            if not err <= rtol * scale:
+                raise ValueError(
+                    f"the {what} is not a combination of the powers {powers} of l: the fitted coefficients "
+                    f"miss it by {err:.3g} (relative {err / scale:.3g} > rtol {rtol:g}) at l = {l:.6g} m")
+        return fitted
+
+    def __call__(self, l: float) -> np.ndarray:
+        """``M(l)``."""
+        l = float(l)
+        return np.tensordot(np.array([l ** p for p in self.powers]), self.coeffs, axes=1)
+
+
+@dataclass(frozen=True, eq=False)
+class ScheduledGain:
+    """A gain scheduled in the rope length, ``K(l) = Y(l) X(l)⁻¹``, package convention ``u_rc = K(l) x_s``.
+
+    Attributes
+    ----------
+    X : BasisMatrix
+        ``X(l)``, 5x5, symmetric positive definite on ``l_range``.
+    Y : BasisMatrix
+        ``Y(l)``, 1x5, in the same powers.
+    l_range : (float, float)
+        Where the schedule is defined; outside it the gain is held at the
+        nearest end (``K(clip(l, l_min, l_max))``).
+    name : str
+    """
+
+    X: BasisMatrix
+    Y: BasisMatrix
+    l_range: tuple[float, float]
+    name: str = "scheduled gain"
+
+    def __post_init__(self) -> None:
+        if self.X.coeffs.shape[1:] != (5, 5) or self.Y.coeffs.shape[1:] != (1, 5):
+            raise ValueError(f"ScheduledGain needs X(l) 5x5 and Y(l) 1x5, got {self.X.coeffs.shape[1:]} and "
+                             f"{self.Y.coeffs.shape[1:]}")
+        if self.X.powers != self.Y.powers:
+            raise ValueError(f"X and Y must share their powers of l, got {self.X.powers} and {self.Y.powers}")
+        lo, hi = (float(v) for v in self.l_range)
+        if not (0.0 < lo < hi and math.isfinite(hi)):
+            raise ValueError(f"l_range = {tuple(self.l_range)!r} is invalid: need 0 < l_min < l_max")
+        object.__setattr__(self, "l_range", (lo, hi))
+
+    @classmethod
+    def from_design(cls, design: Any, rtol: float = 1e-9) -> ScheduledGain:
+        """The schedule of an :class:`~crane_control.lpv.LpvDesign` from its public evaluations.
+
+        ``X`` is fitted from ``design.X(l)`` and ``Y`` from
+        ``design.K(l) @ design.X(l)`` in the powers of ``design.basis``
+        (:meth:`BasisMatrix.fit`, verified at nine further lengths), so the
+        packed coefficients reproduce ``design.K(l)``; a clear ``ValueError``
+        says when they do not.
+        """
+        for attr in ("X", "K", "basis", "l_range"):
+            if not hasattr(design, attr):
+                raise TypeError(f"design must be an LpvDesign; {type(design).__name__} has no attribute {attr!r}")
+        try:
+            powers = tuple(BASIS_POWERS[str(b).replace(" ", "")] for b in design.basis)
+        except KeyError:
+            raise ValueError(f"design.basis = {design.basis!r}: valid basis functions are "
+                             f"{list(BASIS_POWERS)}") from None
+        X = BasisMatrix.fit(design.X, powers, design.l_range, rtol, "design's X(l)")
+        Y = BasisMatrix.fit(lambda l: design.K(l) @ design.X(l), powers, design.l_range, rtol,
+                            "design's Y(l) = K(l) X(l)")
+        gain = cls(X, Y, tuple(design.l_range), name=f"scheduled K(l), basis {tuple(design.basis)}")
+        for l in np.linspace(*gain.l_range, 7):
+            ref = np.asarray(design.K(l), dtype=float)
+            err = float(np.max(np.abs(gain.K(l) - ref)))
+            if not err <= 1e3 * rtol * float(np.max(np.abs(ref))):
+                raise ValueError(f"the packed schedule misses design.K({l:.6g}) by {err:.3g}")
+        return gain
+
+    def K(self, l: float) -> np.ndarray:
+        """The gain at rope length ``l`` [m] (held at the nearest end outside ``l_range``), 1x5."""
+        lo, hi = self.l_range
+        lc = min(max(float(l), lo), hi)
+        return np.linalg.solve(self.X(lc).T, self.Y(lc).T).T
+
+    def K_at(self, l: float) -> np.ndarray:
+        """Alias of :meth:`K`."""
+        return self.K(l)
+
+
+def scheduled_gain(gain: Any, name: str = "hinf") -> ct.NonlinearIOSystem:
+    """Scheduled state feedback ``u_rc = K(l) x_s`` as a python-control block.
+
+    Parameters
+    ----------
+    gain : ScheduledGain or LpvDesign
+        The schedule ``K(l) = Y(l) X(l)⁻¹`` (an ``LpvDesign`` is packed by
+        :meth:`ScheduledGain.from_design`).
+    name : str
+        System name.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        No states; inputs ``x_s[0..4]``, ``l``; output ``u_rc`` [A].  It
+        reads no block parameters (a ``hinf_*`` key raises ``KeyError``).
+        Attribute ``gain`` is the :class:`ScheduledGain`.
+
+    Notes
+    -----
+    Outside the design range the schedule is held at the nearest end: the
+    certificate covers only the range (a simulation reports a rope leaving
+    it), and python-control evaluates static blocks with provisional zero
+    inputs while it resolves an interconnection.  A non-finite ``l`` raises
+    ``ValueError``.  The fused kernel evaluates the same coefficients with
+    an allocation-free 5x5 solve.
+    """
+    g = gain if isinstance(gain, ScheduledGain) else ScheduledGain.from_design(gain)
+    check = _no_params("hinf_", name)
+
+    def outfcn(t, x, u, params):
+        check(params)
+        l = float(u[5])
+        if not math.isfinite(l):
+            raise ValueError(f"{name}: rope length l = {l!r} is not finite; the scheduled gain needs a real l")
+        return (g.K(l) @ np.asarray(u[:5], dtype=float)).reshape(1)
+
+    sys = ct.nlsys(None, outfcn, name=name, inputs=list(SERVO_SIGNALS) + ["l"], outputs=["u_rc"], params={})
+    sys.gain = g
+    return sys
+
+
+# ---------------------------------------------------------------------------------------------
+# the Coulomb friction feedforward
+# ---------------------------------------------------------------------------------------------
+
+
+def coulomb_feedforward(params_nominal: CraneParameters | None = None, f_c_nominal: float | None = None,
+                        v_band: float = DEFAULT_FF_V_BAND, name: str = "ff") -> ct.NonlinearIOSystem:
+    """Static Coulomb friction feedforward as a python-control block.
+
+    Parameters
+    ----------
+    params_nominal : CraneParameters, optional
+        Supplies the force constant ``k_tj`` (and ``f_c`` when
+        ``f_c_nominal`` is None).
+    f_c_nominal : float, optional
+        The practitioner's estimate of the Coulomb friction [N], >= 0.
+    v_band : float
+        Velocity band [m/s] of :func:`~crane_control.equations.coulomb_ff_current`, > 0.
+    name : str
+        System name.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        No states; inputs ``xi_dot`` (trolley velocity [m/s]) and ``r_dot``
+        (reference velocity [m/s], see
+        :func:`~crane_control.baselines.reference_rate`); output ``u_ff``
+        [A], to be ADDED to the servo current (``I_t = u_rc + u_ff``).  Block
+        parameters ``ff_f_c`` [N] and ``ff_v_band`` [m/s]; other ``ff_*`` keys
+        raise ``KeyError``.
+
+    Notes
+    -----
+    ``I_ff = (f_c / k_tj) sign(ξ')``, following ``sign(r')`` inside the
+    velocity band (:func:`~crane_control.equations.coulomb_ff_current`).
+    """
+    p = _crane_params(params_nominal, "coulomb_feedforward params_nominal")
+    f_c = p.f_c if f_c_nominal is None else float(f_c_nominal)
+    for label, v, ok in (("f_c_nominal", f_c, f_c >= 0), ("v_band", float(v_band), v_band > 0)):
+        if not (math.isfinite(v) and ok):
+            raise ValueError(f"coulomb_feedforward: {label} = {v!r} is invalid: it must be finite and "
+                             + (">= 0 [N]" if label == "f_c_nominal" else "> 0 [m/s]"))
+    k_tj = p.k_tj
+
+    def parse(values):
+        i_c, band = float(values["ff_f_c"]) / k_tj, float(values["ff_v_band"])
+        if not (math.isfinite(i_c) and i_c >= 0 and math.isfinite(band) and band > 0):
+            raise ValueError(f"{name}: ff_f_c must be finite and >= 0 [N] and ff_v_band finite and > 0 [m/s], "
+                             f"got {values['ff_f_c']!r}, {values['ff_v_band']!r}")
+        return i_c, band
+
+    settings = BlockParams("ff_", {"ff_f_c": f_c, "ff_v_band": float(v_band)}, name, parse)
+    ff = eq.coulomb_ff_current
+
+    def outfcn(t, x, u, params):
+        i_c, band = settings(params)
+        return np.array([ff(i_c, band, u[0], u[1])])
+
+    sys = ct.nlsys(None, outfcn, name=name, inputs=["xi_dot", "r_dot"], outputs=["u_ff"],
+                   params=dict(settings.defaults))
+    sys.f_c = f_c
+    sys.k_tj = k_tj
+    sys.v_band = float(v_band)
     return sys

@@ -41,6 +41,7 @@ __all__ = [
     "adaptive_rate", "servo_input_gain", "servo_rhs", "position_reference", "rope_profile",
     "hoist_current",
     "emod_rate", "projection_rate", "tracking_signal",
+    "position_reference_rate", "coulomb_ff_current",
 ]
 
 # Layout of the packed parameter vector.
@@ -295,6 +296,38 @@ def position_reference(r_final, rate, t):
     if a > _EXP_UNDERFLOW:
         return r_final  # exp(-a) is exactly 0.0 here; skipping libm's slow underflow path
     return r_final * (1.0 - math.exp(-a))
+
+
+@njit
+def position_reference_rate(r_final, rate, t):
+    """Rate ``r' = 3 a r t² exp(-a t³)`` of the reference (29) [m/s] (zero for ``t <= 0``)."""
+    if t <= 0.0:
+        return 0.0
+    a = rate * t * t * t
+    if a > _EXP_UNDERFLOW:
+        return 0.0
+    return 3.0 * rate * r_final * t * t * math.exp(-a)
+
+
+@njit
+def coulomb_ff_current(i_c, v_band, xi_dot, r_dot):
+    """Static Coulomb feedforward current ``I_ff = i_c sign(·)`` [A], ``i_c = f_c / k_tj``.
+
+    ``sign(ξ')`` when ``|ξ'| > v_band``.  Inside the band (the trolley at or
+    near rest, where ``sign(ξ')`` would chatter on measurement noise and is
+    undefined at 0) it follows the direction the trolley is commanded to
+    move, ``sign(r')`` when ``|r'| > v_band``, and is 0 when both are inside
+    the band (at rest with nothing commanded, no force is fed forward).
+    """
+    if xi_dot > v_band:
+        return i_c
+    if xi_dot < -v_band:
+        return -i_c
+    if r_dot > v_band:
+        return i_c
+    if r_dot < -v_band:
+        return -i_c
+    return 0.0
 
 
 @njit

@@ -20,21 +20,23 @@ import control as ct
 import numpy as np
 
 from ._params import check_system_params
+from .baselines import reference_rate
 from .blocks import (
-    METHODS,
     adaptive_law,
     closed_loop_outputs,
+    coulomb_feedforward,
     current_summer,
     hinf_gain,
     hoist_servo,
     reference_generator,
     reference_model,
+    scheduled_gain,
     servo_augmentation,
 )
 from .friction import FRICTION_VARIANTS, mode_trace
-from .gains import servo_gain
 from .hybrid import StateBounds, simulate_hybrid
 from .kernel import simulate_fast
+from .methods import check_method, method_setup
 from .plant import jib_crane
 from .response import CraneResponse
 from .scenario import PolytopeExitWarning, Scenario, paper_scenario
@@ -53,23 +55,6 @@ def _check_friction(friction: Any) -> str:
     return friction
 
 
-def _check_method(method: Any) -> str:
-    if method not in METHODS:
-        raise ValueError(f"unknown method {method!r}; valid: {list(METHODS)}")
-    return method
-
-
-def _resolve_designs(scenario: Any, method: str, hinf: Any, mrac: Any) -> tuple[Any, Any]:
-    """The gain (a design or ServoGain, never a bare array) and the MRAC design of a run."""
-    if hinf is not None:
-        servo_gain(hinf, "hinf")  # refuses a bare array before any design is computed
-    if hinf is None or (method == "proposed" and mrac is None):
-        d_hinf, d_mrac = scenario.designs()
-        hinf = hinf if hinf is not None else d_hinf
-        mrac = mrac if mrac is not None else d_mrac
-    return hinf, (mrac if method == "proposed" else None)
-
-
 def closed_loop(scenario: Scenario | None = None, method: str = "proposed", friction: str | None = None,
                 name: str | None = None, *, hinf: Any = None, mrac: Any = None) -> ct.InterconnectedSystem:
     """The crane's closed loop, assembled with ``ct.interconnect``.
@@ -81,22 +66,29 @@ def closed_loop(scenario: Scenario | None = None, method: str = "proposed", fric
         Read duck-typed: ``params``, ``nominal_params``, ``friction``,
         ``v_band``, ``v_smooth``, ``hoist_omega``, ``hoist_zeta``,
         ``position_reference``, ``rope``, ``adaptive_law`` and ``designs()``.
-    method : {"proposed", "conventional"}
-        ``"proposed"``: H∞ feedback plus MRAC (eqs. (18)-(22));
-        ``"conventional"``: H∞ feedback only.  Both use the same gain K.
+    method : str
+        One of :data:`~crane_control.blocks.METHODS` (parts in
+        :mod:`crane_control.methods`).  ``"proposed"``: H∞ feedback plus
+        MRAC (eqs. (18)-(22)); ``"conventional"``: H∞ feedback only (the
+        same gain K); ``"lqr"``: the LQR servo gain; ``"zvd"``: the H∞ gain
+        tracking the ZVD-shaped reference; ``"coulomb_ff"``: the H∞ gain plus
+        the static Coulomb feedforward ``I_t = u_rc + u_ff`` (the reference
+        block then also gives ``r_dot``); ``"scheduled_hinf"``: the
+        scheduled gain ``u_rc = K(l) x_s`` alone.
     friction : {"exact", "karnopp", "smooth", "none"}, optional
         Friction law of the plant (default: the scenario's).  The exact law
         needs the event-driven :func:`~crane_control.simulate_hybrid` (or
         :func:`simulate`); the others run in ``ct.input_output_response``.
     name : str, optional
         System name (default ``"<method>_loop"``).
-    hinf : HinfDesign or ServoGain, optional
-        Gain to use instead of the scenario's design, in the package's
+    hinf : HinfDesign, ServoGain or LpvDesign, optional
+        Gain to use instead of the method's design, in the package's
         convention ``u_rc = K x_s``; a python-control gain enters as
         ``ServoGain.from_python_control(K)``.  A bare array is refused.
+        ``"scheduled_hinf"`` takes an ``LpvDesign`` or ``ScheduledGain``.
     mrac : MracDesign, optional
         Adaptive design instead of the scenario's (ignored for the
-        conventional method).
+        non-adaptive methods).
 
     Returns
     -------
@@ -117,28 +109,33 @@ def closed_loop(scenario: Scenario | None = None, method: str = "proposed", fric
     TypeError
         For a bare-array gain.
     """
-    method = _check_method(method)
+    method = check_method(method)
     if friction is not None:
         _check_friction(friction)
     scenario = scenario if scenario is not None else paper_scenario()
     friction = _check_friction(friction if friction is not None else scenario.friction)
-    hinf, mrac = _resolve_designs(scenario, method, hinf, mrac)
+    setup = method_setup(scenario, method, hinf, mrac)
+    hinf, mrac = setup.hinf, setup.mrac
     # The crane is the true plant; the controller blocks only know the nominal crane.
     nominal = scenario.nominal_params
+    feedforward = setup.ff_f_c is not None
     blocks = [
         jib_crane(scenario.params, friction=friction, name="crane", v_band=scenario.v_band,
                   v_smooth=scenario.v_smooth),
         servo_augmentation(),
-        hinf_gain(hinf),
+        scheduled_gain(setup.gain) if setup.scheduled else hinf_gain(setup.gain),
         hoist_servo(nominal, omega=scenario.hoist_omega, zeta=scenario.hoist_zeta),
-        reference_generator(scenario.position_reference, scenario.rope),
+        reference_generator(setup.position, scenario.rope,
+                            rate=reference_rate(setup.position) if feedforward else None),
     ]
-    if method == "proposed":
-        blocks += [reference_model(hinf, nominal, name="refmodel"),
+    if feedforward:
+        blocks.append(coulomb_feedforward(nominal, setup.ff_f_c, v_band=setup.ff_v_band))
+    if setup.adaptive:
+        blocks += [reference_model(setup.gain, nominal, name="refmodel"),
                    adaptive_law(mrac, law=scenario.adaptive_law, name="mrac"),
                    current_summer(adaptive=True)]
     else:
-        blocks.append(current_summer(adaptive=False))
+        blocks.append(current_summer(adaptive=False, feedforward=feedforward))
     outputs = list(closed_loop_outputs(method))
     outlist = ["servo.x_s[4]" if s == "x_e" else s for s in outputs]
     sys = ct.interconnect(blocks, inplist=[], outlist=outlist, outputs=outputs,
@@ -148,6 +145,7 @@ def closed_loop(scenario: Scenario | None = None, method: str = "proposed", fric
     sys.friction = friction
     sys.hinf = hinf
     sys.mrac = mrac
+    sys.setup = setup
     return sys
 
 
@@ -184,8 +182,8 @@ def simulate(
     ----------
     scenario : Scenario, optional
         Default :func:`~crane_control.paper_scenario`.
-    method : {"proposed", "conventional"}
-        H∞ + MRAC, or H∞ only (same gain K).
+    method : str
+        One of :data:`~crane_control.blocks.METHODS` (see :func:`closed_loop`).
     engine : {"fast", "blocks"}
         ``"fast"`` (default) runs the fused kernel of
         :mod:`crane_control.kernel` (the same shared equations, compiled with
@@ -238,7 +236,7 @@ def simulate(
     Section 4 of the paper; the exact friction law (4) is integrated mode by
     mode with events at every switch (see :mod:`crane_control.hybrid`).
     """
-    method = _check_method(method)
+    method = check_method(method)
     if engine not in ENGINES:
         raise ValueError(f"unknown engine {engine!r}; valid: {list(ENGINES)}")
     if friction is not None:
@@ -255,7 +253,8 @@ def simulate(
     atol = scenario.atol if atol is None else atol
     solver_method = solver_method or scenario.method
     max_step = scenario.max_step if max_step is None else max_step
-    hinf, mrac = _resolve_designs(scenario, method, hinf, mrac)
+    setup = method_setup(scenario, method, hinf, mrac)
+    hinf, mrac = setup.hinf, setup.mrac
 
     if engine == "fast":
         resp = simulate_fast(scenario, method, hinf=hinf, mrac=mrac, friction=friction, timepts=T,

@@ -251,8 +251,9 @@ def simulate_fast(
     ----------
     scenario : Scenario, optional
         Default :func:`~crane_control.paper_scenario`.
-    method : {"proposed", "conventional"}
-    hinf : HinfDesign or ServoGain, optional
+    method : str
+        One of :data:`~crane_control.blocks.METHODS`.
+    hinf : HinfDesign, ServoGain or LpvDesign, optional
         The H∞ gain (default the scenario's design); a bare array is refused
         (:func:`~crane_control.gains.servo_gain`).
     mrac : MracDesign, optional

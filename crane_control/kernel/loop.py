@@ -15,6 +15,8 @@ from .._jit import njit
 from .packing import (
     S_DUR,
     S_FCV,
+    S_FFBAND,
+    S_FFIC,
     S_G1,
     S_G2,
     S_G3,
@@ -23,6 +25,8 @@ from .packing import (
     S_L1,
     S_LAWA,
     S_LAWB,
+    S_LMAX,
+    S_LMIN,
     S_OMEGA,
     S_RATE,
     S_REG,
@@ -31,16 +35,94 @@ from .packing import (
     S_ZETA,
 )
 
-__all__ = ["loop_rhs", "loop_outputs", "model_rhs", "model_outputs"]
+__all__ = ["loop_rhs", "loop_outputs", "model_rhs", "model_outputs", "shaped_reference", "shaped_reference_rate",
+           "scheduled_gain_at", "laurent_tracking_signal"]
 
 
 @njit
-def _loop_signals(t, x, mode, Pc, Ph, K, S, friction, adaptive):
+def shaped_reference(S, SH, t):
+    """``r(t) = Σ a_i y_ref(t - t_i)`` of eq. (29) with the impulses ``SH[i] = (a_i, t_i)``."""
+    r = 0.0
+    for i in range(SH.shape[0]):
+        r += SH[i, 0] * eq.position_reference(S[S_RFINAL], S[S_RATE], t - SH[i, 1])
+    return r
+
+
+@njit
+def shaped_reference_rate(S, SH, t):
+    """``r'(t) = Σ a_i y_ref'(t - t_i)``."""
+    r = 0.0
+    for i in range(SH.shape[0]):
+        r += SH[i, 0] * eq.position_reference_rate(S[S_RFINAL], S[S_RATE], t - SH[i, 1])
+    return r
+
+
+@njit
+def scheduled_gain_at(GX, GY, GP, l_min, l_max, l, W):
+    """``K(l) = Y(l) X(l)⁻¹`` as five scalars, held at the range's ends, by an in-place 5x5 solve.
+
+    ``W`` (5, 6) is the scratch: ``[X(l)ᵀ | Y(l)ᵀ]`` is assembled into it and
+    reduced by Gaussian elimination with partial pivoting (no allocation, as
+    the kernel is compiled without numba's runtime), giving ``k`` with
+    ``X(l)ᵀ kᵀ = Y(l)ᵀ``, i.e. ``k = Y X⁻¹``.
+    """
+    lc = min(max(l, l_min), l_max)
+    for i in range(5):
+        for j in range(6):
+            W[i, j] = 0.0
+    for k in range(GP.shape[0]):
+        w = lc ** GP[k]
+        for i in range(5):
+            for j in range(5):
+                W[j, i] += w * GX[k, i, j]
+            W[i, 5] += w * GY[k, i]
+    for c in range(5):
+        piv = c
+        big = abs(W[c, c])
+        for i in range(c + 1, 5):
+            if abs(W[i, c]) > big:
+                big = abs(W[i, c])
+                piv = i
+        if piv != c:
+            for j in range(c, 6):
+                tmp = W[c, j]
+                W[c, j] = W[piv, j]
+                W[piv, j] = tmp
+        for i in range(c + 1, 5):
+            f = W[i, c] / W[c, c]
+            for j in range(c + 1, 6):
+                W[i, j] -= f * W[c, j]
+    for i in range(4, -1, -1):
+        acc = W[i, 5]
+        for j in range(i + 1, 5):
+            acc -= W[i, j] * W[j, 5]
+        W[i, 5] = acc / W[i, i]
+    return W[0, 5], W[1, 5], W[2, 5], W[3, 5], W[4, 5]
+
+
+@njit
+def laurent_tracking_signal(PBC, PBP, l, e0, e1, e2, e3, e4):
+    """``s = e_tᵀ P(l) B_s(l) = Σ_k l^{p_k} (e_t·PBC[k, 0] + e_t·PBC[k, 1] / l)``.
+
+    The constant ``P`` (one power 0) is exactly
+    :func:`~crane_control.equations.tracking_signal`.
+    """
+    if PBP.shape[0] == 1 and PBP[0] == 0.0:
+        return eq.tracking_signal(PBC[0], l, e0, e1, e2, e3, e4)
+    s = 0.0
+    for k in range(PBP.shape[0]):
+        s += l ** PBP[k] * eq.tracking_signal(PBC[k], l, e0, e1, e2, e3, e4)
+    return s
+
+
+@njit
+def _loop_signals(t, x, mode, Pc, Ph, K, S, friction, adaptive, SH, GX, GY, GP, W, feedforward, scheduled):
     """The static signals of the loop and the crane's derivatives, shared by rhs and outputs.
 
-    Returns ``(ok, r, l_ref, u_rc, u_ad, I_t, I_h, phi1, phi2, phi3, crane)``
-    with ``crane`` the tuple of :func:`crane_control.equations.crane_rhs`;
-    ``ok`` is False when ``l <= 0`` or non-finite (the rest is then zeros).
+    Returns ``(ok, r, l_ref, u_rc, u_ad, u_ff, I_t, I_h, phi1, phi2, phi3, crane, gain)``
+    with ``crane`` the tuple of :func:`crane_control.equations.crane_rhs`
+    and ``gain`` the five gains used at this ``l``; ``ok`` is False when
+    ``l <= 0`` or non-finite (the rest is then zeros).
     """
     xi = x[0]
     ga = x[1]
@@ -51,26 +133,35 @@ def _loop_signals(t, x, mode, Pc, Ph, K, S, friction, adaptive):
     xe = x[6]
     if not (0.0 < l < math.inf):
         zero = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, zero
-    r = eq.position_reference(S[S_RFINAL], S[S_RATE], t)
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, zero, (0.0, 0.0, 0.0, 0.0, 0.0)
+    r = shaped_reference(S, SH, t)
     lr, lrd, lrdd = eq.rope_profile(S[S_L0], S[S_L1], S[S_T0], S[S_DUR], t)
-    u_rc = K[0] * xi + K[1] * ga + K[2] * xd + K[3] * gd + K[4] * xe
+    if scheduled:
+        gain = scheduled_gain_at(GX, GY, GP, S[S_LMIN], S[S_LMAX], l, W)
+    else:
+        gain = (K[0], K[1], K[2], K[3], K[4])
+    u_rc = gain[0] * xi + gain[1] * ga + gain[2] * xd + gain[3] * gd + gain[4] * xe
     I_h = eq.hoist_current(Ph, S[S_OMEGA], S[S_ZETA], l, ld, lr, lrd, lrdd)
     p1 = 0.0
     p2 = 0.0
     p3 = 0.0
     u_ad = 0.0
+    u_ff = 0.0
     I_t = u_rc
     if adaptive:
         p1, p2, p3 = eq.basis_functions(S[S_FCV], S[S_KTJ], xe, xd)
         u_ad = x[12] * p1 + x[13] * p2 + x[14] * p3
         I_t = u_rc - u_ad
+    if feedforward:
+        u_ff = eq.coulomb_ff_current(S[S_FFIC], S[S_FFBAND], xd, shaped_reference_rate(S, SH, t))
+        I_t = I_t + u_ff
     crane = eq.crane_rhs(Pc, friction, mode, S[S_REG], xi, ga, l, xd, gd, ld, I_t, I_h)
-    return True, r, lr, u_rc, u_ad, I_t, I_h, p1, p2, p3, crane
+    return True, r, lr, u_rc, u_ad, u_ff, I_t, I_h, p1, p2, p3, crane, gain
 
 
 @njit
-def loop_rhs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, dx):
+def loop_rhs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, GX, GY, GP, PBC, PBP, W,
+             feedforward, scheduled, dx):
     """Fused closed-loop right-hand side; writes ``x'`` into ``dx``.
 
     State order (as ``closed_loop(...).state_labels``): ``xi, gamma, l,
@@ -91,10 +182,15 @@ def loop_rhs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, dx):
     ``u_ad = Ŵ^T φ`` (19)-(20), ``I_t = u_rc - u_ad`` (18), the hoist
     servo, the crane (1)-(4), the servo integrator ``x_e' = r - x_p``, the
     reference model (21) and the adaptive law (22) or its variants, all
-    through the scalar functions of :mod:`crane_control.equations`.
+    through the scalar functions of :mod:`crane_control.equations`.  The
+    baselines: a shaped reference ``Σ a_i y_ref(t - t_i)`` (``SH``), the
+    Coulomb feedforward ``I_t = u_rc + u_ff`` (``feedforward``), the
+    scheduled gain ``K(l) = Y(l) X(l)⁻¹`` (``scheduled``, also used by the
+    reference model when adaptive) and the adaptive law's ``P(l) B_s(l)``
+    from Laurent coefficients (``PBC``, ``PBP``).
     """
-    ok, r, _lr, _u_rc, _u_ad, _I_t, _I_h, p1, p2, p3, crane = _loop_signals(
-        t, x, mode, Pc, Ph, K, S, friction, adaptive)
+    ok, r, _lr, _u_rc, _u_ad, _u_ff, _I_t, _I_h, p1, p2, p3, crane, gain = _loop_signals(
+        t, x, mode, Pc, Ph, K, S, friction, adaptive, SH, GX, GY, GP, W, feedforward, scheduled)
     if not ok:
         return math.nan, False
     for i in range(6):
@@ -109,14 +205,14 @@ def loop_rhs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, dx):
         r2 = x[9]
         r3 = x[10]
         r4 = x[11]
-        uc = K[0] * r0 + K[1] * r1 + K[2] * r2 + K[3] * r3 + K[4] * r4
+        uc = gain[0] * r0 + gain[1] * r1 + gain[2] * r2 + gain[3] * r3 + gain[4] * r4
         e0, e1, e2, e3, e4 = eq.servo_rhs(Pr, l, r0, r1, r2, r3, r4, uc, r)
         dx[7] = e0
         dx[8] = e1
         dx[9] = e2
         dx[10] = e3
         dx[11] = e4
-        s = eq.tracking_signal(PB, l, r0 - xi, r1 - ga, r2 - x[3], r3 - x[4], r4 - x[6])
+        s = laurent_tracking_signal(PBC, PBP, l, r0 - xi, r1 - ga, r2 - x[3], r3 - x[4], r4 - x[6])
         if law == 0:
             w1, w2, w3 = eq.adaptive_rate(S[S_G1], S[S_G2], S[S_G3], S[S_LAWA], p1, p2, p3, s,
                                           x[12], x[13], x[14])
@@ -133,16 +229,17 @@ def loop_rhs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, dx):
 
 
 @njit
-def loop_outputs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, y):
+def loop_outputs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, GX, GY, GP, PBC, PBP, W,
+                 feedforward, scheduled, y):
     """Fused closed-loop outputs; writes them into ``y``.
 
     Order (as ``closed_loop(...).output_labels``): ``x_p, xi, gamma, l,
     xi_dot, gamma_dot, l_dot, I_t, I_h, F_n, F_total, r, l_ref, x_e, u_rc``
-    and, when ``adaptive``, ``u_ad, W_hat[0..2]``.  Returns False when
-    ``l <= 0`` or non-finite.
+    and, when ``adaptive``, ``u_ad, W_hat[0..2]``, else when
+    ``feedforward``, ``u_ff``.  Returns False when ``l <= 0`` or non-finite.
     """
-    ok, r, lr, u_rc, u_ad, I_t, I_h, _p1, _p2, _p3, crane = _loop_signals(
-        t, x, mode, Pc, Ph, K, S, friction, adaptive)
+    ok, r, lr, u_rc, u_ad, u_ff, I_t, I_h, _p1, _p2, _p3, crane, _gain = _loop_signals(
+        t, x, mode, Pc, Ph, K, S, friction, adaptive, SH, GX, GY, GP, W, feedforward, scheduled)
     if not ok:
         return False
     y[0] = x[0] - x[2] * math.sin(x[1])
@@ -161,18 +258,24 @@ def loop_outputs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, y):
         y[16] = x[12]
         y[17] = x[13]
         y[18] = x[14]
+    elif feedforward:
+        y[15] = u_ff
     return True
 
 
 @njit
 def model_rhs(t, x, mode, args, dx):
     """:func:`loop_rhs` with the packed loop as one tuple (:meth:`PackedLoop.args`)."""
-    Pc, Ph, Pr, K, S, PB, friction, adaptive, law = args
-    return loop_rhs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, dx)
+    (Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, GX, GY, GP, PBC, PBP, W, feedforward,
+     scheduled) = args
+    return loop_rhs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, GX, GY, GP, PBC, PBP, W,
+                    feedforward, scheduled, dx)
 
 
 @njit
 def model_outputs(t, x, mode, args, y):
     """:func:`loop_outputs` with the packed loop as one tuple (:meth:`PackedLoop.args`)."""
-    Pc, Ph, Pr, K, S, PB, friction, adaptive, law = args
-    return loop_outputs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, y)
+    (Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, GX, GY, GP, PBC, PBP, W, feedforward,
+     scheduled) = args
+    return loop_outputs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, GX, GY, GP, PBC, PBP, W,
+                        feedforward, scheduled, y)

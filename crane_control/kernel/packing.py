@@ -7,20 +7,23 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import equations as eq
-from ..blocks import METHODS
+from ..blocks import BasisMatrix, closed_loop_outputs
 from ..friction import friction_model
-from ..gains import ServoGain, servo_gain
+from ..methods import check_method, method_setup, shaped_impulses
 from ..mrac import DEFAULT_PROJ_EPS, DEFAULT_SIGMA_E, _gamma_diag
 from ..scenario import Scenario, paper_scenario
 
-__all__ = ["PackedLoop", "pack_loop", "resolve_designs", "LAW_CODES", "N_SCALARS",
+__all__ = ["PackedLoop", "pack_loop", "resolve_designs", "pack_tracking_weights", "LAW_CODES", "N_SCALARS",
            "S_REG", "S_RFINAL", "S_RATE", "S_L0", "S_L1", "S_T0", "S_DUR", "S_OMEGA", "S_ZETA",
-           "S_G1", "S_G2", "S_G3", "S_FCV", "S_KTJ", "S_LAWA", "S_LAWB"]
+           "S_G1", "S_G2", "S_G3", "S_FCV", "S_KTJ", "S_LAWA", "S_LAWB", "S_FFIC", "S_FFBAND",
+           "S_LMIN", "S_LMAX"]
 
 # --- layout of the scalar configuration vector S -----------------------------
 S_REG, S_RFINAL, S_RATE, S_L0, S_L1, S_T0, S_DUR, S_OMEGA, S_ZETA = range(9)
 S_G1, S_G2, S_G3, S_FCV, S_KTJ, S_LAWA, S_LAWB = range(9, 16)
-N_SCALARS = 16
+# feedforward current f_c/k_tj and band; the scheduled gain's range (held at its ends)
+S_FFIC, S_FFBAND, S_LMIN, S_LMAX = range(16, 20)
+N_SCALARS = 20
 
 #: Adaptive-law codes of the kernel.
 LAW_CODES = {"sigma": 0, "emod": 1, "projection": 2}
@@ -29,9 +32,23 @@ _STATE_LABELS_CONV = ["crane_xi", "crane_gamma", "crane_l", "crane_xi_dot", "cra
                       "crane_l_dot", "servo_x_e"]
 _STATE_LABELS_PROP = (_STATE_LABELS_CONV + [f"refmodel_x_r[{i}]" for i in range(5)]
                       + [f"mrac_W_hat[{i}]" for i in range(3)])
-_OUTPUTS_CONV = ["x_p", "xi", "gamma", "l", "xi_dot", "gamma_dot", "l_dot", "I_t", "I_h", "F_n",
-                 "F_total", "r", "l_ref", "x_e", "u_rc"]
-_OUTPUTS_PROP = _OUTPUTS_CONV + ["u_ad", "W_hat[0]", "W_hat[1]", "W_hat[2]"]
+
+
+
+def pack_tracking_weights(P: BasisMatrix, b0: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(PBC, PBP)``: the adaptive law's ``P(l) B_s(l)`` as Laurent coefficients in ``l``.
+
+    With ``P(l) = Σ_k l^{p_k} P_k`` and ``B_s(l) = b0 [0, 0, 1, 1/l, 0]ᵀ``
+    (eq. (9)), ``s = e_tᵀ P(l) B_s(l) = Σ_k l^{p_k} (e_t·PBC[k, 0] +
+    e_t·PBC[k, 1] / l)`` with ``PBC[k] = [b0 P_k[:, 2], b0 P_k[:, 3]]`` and
+    ``PBP[k] = p_k``.  A constant ``P`` is the single power 0, where this is
+    :func:`~crane_control.equations.tracking_signal` of ``PBC[0]``.
+    """
+    C = P.coeffs
+    if C.shape[1:] != (5, 5):
+        raise ValueError(f"P(l) must be 5x5, got {C.shape[1:]}")
+    PBC = np.ascontiguousarray(b0 * np.transpose(C[:, :, 2:4], (0, 2, 1)))
+    return PBC, np.array(P.powers, dtype=float)
 
 
 @dataclass(frozen=True)
@@ -54,10 +71,24 @@ class PackedLoop:
         design and the law's constants (σ; σ_e; or W_max and ε).
     PB : ndarray (2, 5)
         ``[b0 P[:, 2], b0 P[:, 3]]`` of the adaptive law (zeros for the
-        conventional method).
+        non-adaptive methods); ``PBC[0]`` of a constant ``P``.
     friction, adaptive, law : int
-        Friction code (``equations.FRICTION_*``), 1 for the proposed method
+        Friction code (``equations.FRICTION_*``), 1 for the adaptive methods
         (MRAC on), adaptive-law code (:data:`LAW_CODES`).
+    SH : ndarray (n, 2)
+        The position reference's impulses ``(a_i, t_i)``:
+        ``r(t) = Σ a_i y_ref(t - t_i)`` (one unit impulse at 0 unshaped).
+    GX, GY, GP : ndarray (m, 5, 5), (m, 5), (m,)
+        Scheduled gain ``K(l) = Y(l) X(l)⁻¹`` with ``X(l) = Σ l^{GP[k]} GX[k]``
+        and ``Y(l)ᵀ = Σ l^{GP[k]} GY[k]`` (zeros unless ``scheduled``).
+    PBC, PBP : ndarray (q, 2, 5), (q,)
+        ``P(l) B_s(l)`` of the adaptive law as Laurent coefficients
+        (:func:`pack_tracking_weights`); ``PBC[0] = PB``, ``PBP = [0]`` for
+        a constant ``P``.
+    W : ndarray (5, 6)
+        Scratch of the in-kernel 5x5 solve (the kernel allocates nothing).
+    feedforward, scheduled : int
+        1 when the Coulomb feedforward is on / the gain is scheduled.
     method, friction_name : str
     state_labels, output_labels : list of str
         Those of ``closed_loop(scenario, method)``.
@@ -76,6 +107,15 @@ class PackedLoop:
     friction_name: str
     state_labels: list
     output_labels: list
+    SH: np.ndarray
+    GX: np.ndarray
+    GY: np.ndarray
+    GP: np.ndarray
+    PBC: np.ndarray
+    PBP: np.ndarray
+    W: np.ndarray
+    feedforward: int = 0
+    scheduled: int = 0
 
     @property
     def nstates(self) -> int:
@@ -91,17 +131,16 @@ class PackedLoop:
         return float(self.Pc[eq.P_FS])
 
     def args(self) -> tuple:
-        """The kernel's model tuple ``(Pc, Ph, Pr, K, S, PB, friction, adaptive, law)``."""
-        return (self.Pc, self.Ph, self.Pr, self.K, self.S, self.PB, self.friction, self.adaptive, self.law)
+        """The kernel's model tuple ``(Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, GX, GY, GP, PBC,
+        PBP, W, feedforward, scheduled)``."""
+        return (self.Pc, self.Ph, self.Pr, self.K, self.S, self.PB, self.friction, self.adaptive, self.law,
+                self.SH, self.GX, self.GY, self.GP, self.PBC, self.PBP, self.W, self.feedforward, self.scheduled)
 
 
 def resolve_designs(scenario: Scenario, method: str, hinf, mrac):
-    """The designs a run uses: the given ones, else the scenario's (``mrac`` only for "proposed")."""
-    if hinf is None or (method == "proposed" and mrac is None):
-        d_hinf, d_mrac = scenario.designs()
-        hinf = hinf if hinf is not None else d_hinf
-        mrac = mrac if mrac is not None else d_mrac
-    return hinf, (mrac if method == "proposed" else None)
+    """The designs a run uses: the given ones, else the method's (``mrac`` only for adaptive methods)."""
+    setup = method_setup(scenario, method, hinf, mrac)
+    return setup.hinf, setup.mrac
 
 
 def _law_constants(S: np.ndarray, law: int, mrac) -> None:
@@ -115,22 +154,28 @@ def _law_constants(S: np.ndarray, law: int, mrac) -> None:
 
 
 def pack_loop(scenario: Scenario | None = None, method: str = "proposed", *, hinf=None, mrac=None,
-              friction: str | None = None) -> PackedLoop:
+              friction: str | None = None, tracking_weights: BasisMatrix | None = None) -> PackedLoop:
     """Pack the closed loop of ``scenario`` into flat float64 arrays.
 
     Parameters
     ----------
     scenario : Scenario, optional
         Default :func:`~crane_control.paper_scenario`.
-    method : {"proposed", "conventional"}
-    hinf : HinfDesign or ServoGain, optional
-        The H∞ gain (default the scenario's design), read through
+    method : str
+        One of :data:`~crane_control.blocks.METHODS`; its parts come from
+        :func:`~crane_control.methods.method_setup`, as on the block path.
+    hinf : HinfDesign, ServoGain or LpvDesign, optional
+        The gain (default the method's design), read through
         :func:`~crane_control.gains.servo_gain`: a bare array is refused
         because it cannot say which sign convention it follows.
     mrac : MracDesign, optional
-        Default the scenario's design (proposed method only).
+        Default the scenario's design (adaptive methods only).
     friction : {"exact", "karnopp", "smooth", "none"}, optional
         Default the scenario's.
+    tracking_weights : BasisMatrix, optional
+        A rope-length-dependent ``P(l)`` of the adaptive law (the hook of a
+        scheduled MRAC; adaptive methods only): ``s = e_tᵀ P(l) B_s(l)``
+        (:func:`pack_tracking_weights`).  Default the constant ``mrac.P``.
 
     Returns
     -------
@@ -146,26 +191,43 @@ def pack_loop(scenario: Scenario | None = None, method: str = "proposed", *, hin
     them.  ``tests/test_kernel.py`` pins the fused right-hand side to the
     block closed loop at random states.
     """
-    if method not in METHODS:
-        raise ValueError(f"unknown method {method!r}; valid: {list(METHODS)}")
+    method = check_method(method)
     scenario = scenario if scenario is not None else paper_scenario()
     friction = friction if friction is not None else scenario.friction
     fm = friction_model(friction, v_band=scenario.v_band, v_smooth=scenario.v_smooth)
-    hinf, mrac = resolve_designs(scenario, method, hinf, mrac)
-    gain: ServoGain = servo_gain(hinf, "hinf")
-    K = np.ascontiguousarray(gain.K.reshape(-1), dtype=float)
+    setup = method_setup(scenario, method, hinf, mrac)
+    mrac = setup.mrac
     Pc = eq.pack_parameters(scenario.params)
     # controller blocks (hoist servo, reference model) know only the nominal crane, as in closed_loop
     Pn = eq.pack_parameters(scenario.nominal_params)
     S = np.zeros(N_SCALARS)
     S[S_REG] = fm.reg
-    pos, rope = scenario.position_reference, scenario.rope
-    S[S_RFINAL], S[S_RATE] = pos.r_final, pos.rate
+    base, amps, times = shaped_impulses(setup.position)
+    SH = np.ascontiguousarray(np.column_stack([amps, times]), dtype=float)
+    rope = scenario.rope
+    S[S_RFINAL], S[S_RATE] = base.r_final, base.rate
     S[S_L0], S[S_L1], S[S_T0], S[S_DUR] = rope.l_start, rope.l_end, rope.t_start, rope.duration
     S[S_OMEGA], S[S_ZETA] = scenario.hoist_omega, scenario.hoist_zeta
+    GX, GY, GP = np.zeros((1, 5, 5)), np.zeros((1, 5)), np.zeros(1)
+    if setup.scheduled:
+        g = setup.gain
+        K = np.zeros(5)
+        GX = np.ascontiguousarray(g.X.coeffs)
+        GY = np.ascontiguousarray(g.Y.coeffs[:, 0, :])
+        GP = np.array(g.X.powers, dtype=float)
+        S[S_LMIN], S[S_LMAX] = g.l_range
+    else:
+        K = np.ascontiguousarray(setup.gain.K.reshape(-1), dtype=float)
+    feedforward = 1 if setup.ff_f_c is not None else 0
+    if feedforward:
+        S[S_FFIC] = setup.ff_f_c / float(Pn[eq.P_KTJ])
+        S[S_FFBAND] = setup.ff_v_band
     PB = np.zeros((2, 5))
+    PBC, PBP = np.zeros((1, 2, 5)), np.zeros(1)
     law = LAW_CODES.get(scenario.adaptive_law, 0)
-    adaptive = 1 if method == "proposed" else 0
+    adaptive = 1 if setup.adaptive else 0
+    if tracking_weights is not None and not adaptive:
+        raise ValueError(f"tracking_weights apply to an adaptive method, not {method!r}")
     if adaptive:
         Pm = eq.pack_parameters(mrac.params)
         G = np.asarray(mrac.Gamma, dtype=float)
@@ -174,10 +236,14 @@ def pack_loop(scenario: Scenario | None = None, method: str = "proposed", *, hin
         S[S_KTJ] = Pm[eq.P_KTJ]
         _law_constants(S, law, mrac)
         b0 = eq.servo_input_gain(Pm)
-        PB = np.ascontiguousarray(b0 * np.asarray(mrac.P, dtype=float)[:, 2:4].T)
+        P = tracking_weights if tracking_weights is not None else BasisMatrix.constant(mrac.P)
+        PBC, PBP = pack_tracking_weights(P, b0)
+        PB = np.ascontiguousarray(PBC[0]) if tracking_weights is None else np.zeros((2, 5))
+    outputs = list(closed_loop_outputs(method))
     return PackedLoop(
         Pc=Pc, Ph=Pn.copy(), Pr=Pn.copy(), K=K, S=S, PB=PB,
         friction=int(fm.code), adaptive=adaptive, law=law, method=method, friction_name=friction,
         state_labels=list(_STATE_LABELS_PROP if adaptive else _STATE_LABELS_CONV),
-        output_labels=list(_OUTPUTS_PROP if adaptive else _OUTPUTS_CONV),
+        output_labels=outputs, SH=SH, GX=GX, GY=GY, GP=GP, PBC=PBC, PBP=PBP, W=np.zeros((5, 6)),
+        feedforward=feedforward, scheduled=1 if setup.scheduled else 0,
     )

@@ -1,0 +1,177 @@
+"""What each control method of the closed loop is made of, designed once per scenario.
+
+:func:`method_setup` resolves a method of :data:`~crane_control.blocks.METHODS`
+on a scenario into its parts — the feedback gain, the adaptive design, the
+position reference the servo tracks and the feedforward — so that the block
+path (:func:`~crane_control.closed_loop`) and the fused kernel
+(:func:`~crane_control.kernel.pack_loop`) build the same loop from one place.
+
+=================  ==========================================================
+method             parts
+=================  ==========================================================
+``proposed``       H∞ gain K, MRAC (eqs. (18)-(22))
+``conventional``   H∞ gain K
+``lqr``            LQR servo gain (:func:`~crane_control.baselines.lqr_integral_gain`)
+``zvd``            H∞ gain K, ZVD-shaped eq. (29) (:func:`~crane_control.baselines.zvd_reference`)
+``coulomb_ff``     H∞ gain K plus ``I_ff = (f_c/k_tj) sign(·)`` with the nominal ``f_c``
+``scheduled_hinf`` scheduled gain ``K(l) = Y(l) X(l)⁻¹`` (:func:`~crane_control.lpv.design_lpv`)
+=================  ==========================================================
+
+Every baseline is designed on the scenario's design crane
+(``scenario.nominal_params``) and rope range ``scenario.l_range`` with the
+tuning its design function documents; none is detuned.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from dataclasses import dataclass
+from typing import Any
+
+from .baselines import ShapedReference, lqr_integral_gain, zvd_reference
+from .blocks import ADAPTIVE_METHODS, DEFAULT_FF_V_BAND, METHODS, ScheduledGain
+from .gains import servo_gain
+from .lpv import LpvDesign, design_lpv
+from .references import PositionReference
+from .scenario import Scenario
+
+__all__ = ["MethodSetup", "method_setup", "check_method", "scheduled_design"]
+
+_CACHE: OrderedDict[tuple, Any] = OrderedDict()
+_CACHE_SIZE = 32
+
+
+def _cached(kind: str, scenario: Scenario, make):
+    key = (kind, repr((scenario.nominal_params, scenario.l_range)))
+    if key in _CACHE:
+        _CACHE.move_to_end(key)
+    else:
+        _CACHE[key] = make()
+        while len(_CACHE) > _CACHE_SIZE:
+            _CACHE.popitem(last=False)
+    return _CACHE[key]
+
+
+def check_method(method: Any) -> str:
+    """``method`` if it is one of :data:`~crane_control.blocks.METHODS`, else ``ValueError``."""
+    if not isinstance(method, str) or method not in METHODS:
+        raise ValueError(f"unknown method {method!r}; valid: {list(METHODS)}")
+    return method
+
+
+def scheduled_design(scenario: Scenario) -> tuple[LpvDesign, ScheduledGain]:
+    """The scenario's scheduled H∞ design and its packed schedule, designed once (cached).
+
+    ``design_lpv(scenario.nominal_params, scenario.l_range)`` with its
+    documented defaults (rate bound, decay, basis ``("1/l", "1", "l")``).
+    """
+    def make():
+        design = design_lpv(scenario.nominal_params, scenario.l_range)
+        return design, ScheduledGain.from_design(design)
+    return _cached("lpv", scenario, make)
+
+
+@dataclass(frozen=True, eq=False)
+class MethodSetup:
+    """The parts of one method's closed loop.
+
+    Attributes
+    ----------
+    method : str
+    hinf : HinfDesign, ServoGain or LpvDesign
+        The feedback design as given or designed (recorded on responses).
+    gain : ServoGain or ScheduledGain
+        The feedback in the package's convention ``u_rc = K x_s`` (or ``K(l) x_s``).
+    mrac : MracDesign or None
+        The adaptive design (adaptive methods only).
+    position : PositionReference or ShapedReference
+        The position reference the servo tracks.
+    ff_f_c : float or None
+        Nominal Coulomb friction of the feedforward [N] (``"coulomb_ff"`` only).
+    ff_v_band : float
+        Its velocity band [m/s].
+    """
+
+    method: str
+    hinf: Any
+    gain: Any
+    mrac: Any
+    position: Any
+    ff_f_c: float | None = None
+    ff_v_band: float = DEFAULT_FF_V_BAND
+
+    @property
+    def adaptive(self) -> bool:
+        return self.mrac is not None
+
+    @property
+    def scheduled(self) -> bool:
+        return isinstance(self.gain, ScheduledGain)
+
+
+def method_setup(scenario: Scenario, method: str, hinf: Any = None, mrac: Any = None) -> MethodSetup:
+    """Resolve ``method`` on ``scenario`` into its parts (designs cached per scenario).
+
+    Parameters
+    ----------
+    scenario : Scenario
+    method : str
+        One of :data:`~crane_control.blocks.METHODS`.
+    hinf : HinfDesign, ServoGain or LpvDesign, optional
+        A feedback to use instead of the method's own (a bare array is
+        refused); for ``"scheduled_hinf"`` an ``LpvDesign`` or a
+        :class:`~crane_control.blocks.ScheduledGain`.
+    mrac : MracDesign, optional
+        Adaptive design instead of the scenario's (adaptive methods only).
+
+    Notes
+    -----
+    ``"lqr"``: :func:`~crane_control.baselines.lqr_integral_gain` on the
+    design crane at the middle of ``l_range`` with its Bryson weights.
+    ``"zvd"``: :func:`~crane_control.baselines.zvd_reference` of the
+    scenario's eq. (29) at the pendulum frequency ``sqrt(g/l)`` of the
+    middle rope length, undamped.  ``"coulomb_ff"``: the design crane's
+    ``f_c`` (the paper's 2.2 N by default) and a 1 mm/s band.
+    """
+    method = check_method(method)
+    if hinf is not None and not isinstance(hinf, (LpvDesign, ScheduledGain)):
+        servo_gain(hinf, "hinf")  # refuses a bare array before any design is computed
+    position: Any = scenario.position_reference
+    ff_f_c = None
+    d_mrac = None
+    if method == "scheduled_hinf":
+        if hinf is None:
+            hinf, gain = scheduled_design(scenario)
+        else:
+            gain = hinf if isinstance(hinf, ScheduledGain) else ScheduledGain.from_design(hinf)
+        return MethodSetup(method, hinf, gain, None, position)
+    if isinstance(hinf, (LpvDesign, ScheduledGain)):
+        raise TypeError(f"method {method!r} takes a constant gain (HinfDesign or ServoGain), "
+                        f"got {type(hinf).__name__}; the scheduled gain is method 'scheduled_hinf'")
+    if method == "lqr" and hinf is None:
+        hinf = _cached("lqr", scenario, lambda: lqr_integral_gain(scenario.nominal_params,
+                                                                  l_range=scenario.l_range))
+    if hinf is None or (method in ADAPTIVE_METHODS and mrac is None):
+        d_hinf, d_mrac = scenario.designs()
+        hinf = hinf if hinf is not None else d_hinf
+    if method in ADAPTIVE_METHODS:
+        mrac = mrac if mrac is not None else d_mrac
+    else:
+        mrac = None
+    if method == "zvd":
+        position = zvd_reference(scenario.position_reference, scenario.nominal_params,
+                                 l_range=scenario.l_range)
+    if method == "coulomb_ff":
+        ff_f_c = float(scenario.nominal_params.f_c)
+    return MethodSetup(method, hinf, servo_gain(hinf, "hinf"), mrac, position, ff_f_c)
+
+
+def shaped_impulses(position: Any) -> tuple[PositionReference, tuple[float, ...], tuple[float, ...]]:
+    """``(base, amplitudes, times)`` of a position reference: one unit impulse for an unshaped one."""
+    if isinstance(position, ShapedReference):
+        if not isinstance(position.base, PositionReference):
+            raise TypeError(f"the fused kernel shapes eq. (29) only; the base is {type(position.base).__name__}")
+        return position.base, position.amplitudes, position.times
+    if isinstance(position, PositionReference):
+        return position, (1.0,), (0.0,)
+    raise TypeError(f"position reference must be a PositionReference or ShapedReference, got {position!r}")
