@@ -315,7 +315,7 @@ def test_closed_loop_outputs_have_one_definition():
     prop = closed_loop(method="proposed", friction="smooth")
     assert tuple(conv.output_labels) == closed_loop_outputs("conventional") == CLOSED_LOOP_OUTPUTS
     assert tuple(prop.output_labels) == closed_loop_outputs("proposed") == CLOSED_LOOP_OUTPUTS + ADAPTIVE_OUTPUTS
-    with pytest.raises(ValueError, match=r"unknown method 'best'; valid: \['proposed', 'conventional'\]"):
+    with pytest.raises(ValueError, match=r"unknown method 'best'; valid: \['proposed', 'conventional', 'lqr'"):
         closed_loop_outputs("best")
 
 

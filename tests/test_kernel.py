@@ -20,9 +20,14 @@ import numpy as np
 import pytest
 
 from crane_control import kernel as kn
+from crane_control.baselines import lqr_integral_gain, zvd_reference, zvd_shaper
+from crane_control.blocks import BasisMatrix
 from crane_control.equations import pack_parameters
 from crane_control.friction import ExactFrictionWarning
 from crane_control.gains import ServoGain
+from crane_control.kernel.loop import laurent_tracking_signal, scheduled_gain_at
+from crane_control.linear import servo_matrices
+from crane_control.methods import scheduled_design
 from crane_control.parameters import CraneParameters
 from crane_control.references import PositionReference, RopeProfile
 from crane_control.response import CraneResponse
@@ -336,6 +341,11 @@ _PLAIN_SCRIPT = textwrap.dedent("""
     import json, sys
     import numpy as np
     from crane_control import kernel as kn
+from crane_control.baselines import lqr_integral_gain, zvd_reference, zvd_shaper
+from crane_control.blocks import BasisMatrix
+from crane_control.kernel.loop import laurent_tracking_signal, scheduled_gain_at
+from crane_control.linear import servo_matrices
+from crane_control.methods import scheduled_design
     from crane_control.scenario import paper_scenario
     assert not kn.NUMBA_ENABLED
     sc = paper_scenario(horizon=2.0, n_points=401)
@@ -375,3 +385,117 @@ def test_simulate_dispatches_fast(scenario):
     ref = kn.simulate_fast(scenario, "conventional")
     assert r.engine == "fast"
     np.testing.assert_array_equal(r.outputs, ref.outputs)
+
+
+# ---------------------------------------------------------------------------
+# the baselines and the scheduled gain on the fused path
+# ---------------------------------------------------------------------------
+NEW_METHODS = ("lqr", "zvd", "coulomb_ff", "scheduled_hinf")
+
+
+@pytest.mark.parametrize("friction", ["exact", "karnopp"])
+@pytest.mark.parametrize("method", NEW_METHODS)
+def test_baseline_rhs_matches_block_rhs(off_nominal, rng, method, friction):
+    """At random states (rope also outside the schedule's range) the fused rhs equals the blocks'."""
+    sys_ = closed_loop(off_nominal, method, friction=friction)
+    packed = kn.pack_loop(off_nominal, method, friction=friction)
+    assert packed.state_labels == list(sys_.state_labels)
+    assert packed.output_labels == list(sys_.output_labels)
+    modes = ["stick", "slip+", "slip-"] if friction == "exact" else [None]
+    # the 5x5 solve of K(l) = Y X^-1 rounds differently from LAPACK's: a few ulps of the solve's conditioning
+    rtol = 1e-11 if method == "scheduled_hinf" else 1e-12
+    for mode in modes:
+        params = {"crane_mode": mode} if friction == "exact" else {}
+        for _ in range(15):
+            x = 0.3 * rng.normal(size=sys_.nstates)
+            x[2] = rng.uniform(0.05, 0.8)
+            x[3] = 0.0 if mode == "stick" else (2e-3 * rng.uniform(-1, 1) if rng.random() < 0.3 else x[3])
+            t = rng.uniform(0.0, 3.0)
+            dx, F = kn.fused_rhs(packed, t, x, mode)
+            y = kn.fused_outputs(packed, t, x, mode)
+            np.testing.assert_allclose(dx, sys_.dynamics(t, x, [], params), rtol=rtol, atol=1e-12)
+            np.testing.assert_allclose(y, sys_.output(t, x, [], params), rtol=rtol, atol=1e-12)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("method", NEW_METHODS)
+def test_baseline_runs_match_blocks(scenario, method):
+    """Whole runs: the same switching sequence and x_p to ~1e-12 on both engines."""
+    fast = simulate(scenario, method, engine="fast")
+    blocks = simulate(scenario, method, engine="blocks")
+    assert fast.success and blocks.success
+    assert fast.method == blocks.method == method
+    _compare(fast, blocks, tol_x=1e-11, tol_t=1e-9)
+    np.testing.assert_allclose(fast.states, blocks.states, rtol=0, atol=1e-8)
+
+
+def test_baseline_parts_are_the_designs(scenario):
+    """The packed parts are the baselines' own designs, checked against the design functions."""
+    p = scenario.nominal_params
+    lqr = kn.pack_loop(scenario, "lqr")
+    np.testing.assert_array_equal(lqr.K, lqr_integral_gain(p, l_range=scenario.l_range).K.ravel())
+    zvd = kn.pack_loop(scenario, "zvd")
+    amps, times = zvd_shaper(np.sqrt(p.g / 0.4))
+    np.testing.assert_allclose(zvd.SH, np.column_stack([amps, times]), rtol=1e-15)
+    ff = kn.pack_loop(scenario, "coulomb_ff")
+    assert ff.feedforward == 1 and ff.S[kn.packing.S_FFIC] == pytest.approx(p.f_c / p.k_tj, rel=1e-15)
+    conv = kn.pack_loop(scenario, "conventional")
+    np.testing.assert_array_equal(zvd.K, conv.K)
+    np.testing.assert_array_equal(conv.SH, [[1.0, 0.0]])
+
+
+def test_shaped_reference_and_feedforward_signals(scenario):
+    """r is Σ a_i y_ref(t - t_i) and I_t = u_rc + (f_c/k_tj) sign(ξ') outside the band, from the outputs."""
+    zvd = simulate(scenario, "zvd")
+    shaped = zvd_reference(scenario.position_reference, scenario.nominal_params, l_range=scenario.l_range)
+    np.testing.assert_allclose(_y(zvd, "r"), shaped(zvd.time), rtol=0, atol=1e-15)
+    ff = simulate(scenario, "coulomb_ff")
+    p = scenario.nominal_params
+    xd, u_ff = _y(ff, "xi_dot"), _y(ff, "u_ff")
+    out = np.abs(xd) > 1e-3
+    np.testing.assert_array_equal(u_ff[out], np.sign(xd[out]) * p.f_c / p.k_tj)
+    np.testing.assert_allclose(_y(ff, "I_t"), _y(ff, "u_rc") + u_ff, rtol=0, atol=1e-15)
+
+
+def test_scheduled_gain_in_kernel_is_the_design(scenario, rng):
+    """The in-kernel solve reproduces LpvDesign.K(l) (its own evaluation), held at the range's ends."""
+    design, _ = scheduled_design(scenario)
+    packed = kn.pack_loop(scenario, "scheduled_hinf")
+    lo, hi = design.l_range
+    for l in np.concatenate([rng.uniform(lo, hi, 20), [lo, hi, 0.5 * lo, 2 * hi]]):
+        k = np.array(scheduled_gain_at(packed.GX, packed.GY, packed.GP, lo, hi, l, packed.W))
+        ref = design.K(min(max(l, lo), hi)).ravel()
+        np.testing.assert_allclose(k, ref, rtol=1e-10, atol=1e-10 * np.max(np.abs(ref)))
+
+
+def test_tracking_weights_hook(scenario, rng):
+    """P(l)B_s(l) from Laurent coefficients: a constant P is today's law bit for bit; a varying P is e_tᵀP(l)B_s(l)."""
+    _, mrac = scenario.designs()
+    plain = kn.pack_loop(scenario, "proposed")
+    hooked = kn.pack_loop(scenario, "proposed", tracking_weights=BasisMatrix.constant(mrac.P))
+    np.testing.assert_array_equal(hooked.PBC[0], plain.PB)
+    for _ in range(10):
+        x = 0.3 * rng.normal(size=plain.nstates)
+        x[2] = rng.uniform(0.1, 0.7)
+        t = rng.uniform(0, 3)
+        np.testing.assert_array_equal(kn.fused_rhs(hooked, t, x, "slip+")[0], kn.fused_rhs(plain, t, x, "slip+")[0])
+    P0 = np.asarray(mrac.P)
+    A = rng.normal(size=(5, 5))
+    Pl = BasisMatrix((-2, 0, 1), np.array([0.01 * (A + A.T), P0, 0.5 * P0]))
+    b0 = kn.packing.eq.servo_input_gain(pack_parameters(mrac.params))
+    PBC, PBP = kn.packing.pack_tracking_weights(Pl, b0)
+    for _ in range(10):
+        l = rng.uniform(0.1, 0.7)
+        e = rng.normal(size=5)
+        B_s = servo_matrices(mrac.params, l)[1][:, 0]
+        expected = e @ Pl(l) @ B_s
+        assert laurent_tracking_signal(PBC, PBP, l, *e) == pytest.approx(expected, rel=1e-12)
+    with pytest.raises(ValueError, match="adaptive method"):
+        kn.pack_loop(scenario, "conventional", tracking_weights=Pl)
+
+
+def test_basis_fit_refuses_a_function_outside_the_basis():
+    fit = BasisMatrix.fit(lambda l: np.array([[2.0 / l + 3.0 * l]]), (-1, 0, 1), (0.1, 0.7))
+    np.testing.assert_allclose(fit.coeffs.ravel(), [2.0, 0.0, 3.0], atol=1e-12)
+    with pytest.raises(ValueError, match="not a combination of the powers"):
+        BasisMatrix.fit(lambda l: np.array([[np.exp(l)]]), (-1, 0, 1), (0.1, 0.7))
