@@ -13,13 +13,18 @@ from crane_control import CraneParameters, ServoGain, closed_loop, mrac
 from crane_control.blocks import (
     ADAPTIVE_OUTPUTS,
     CLOSED_LOOP_OUTPUTS,
+    METHODS,
+    BasisMatrix,
+    ScheduledGain,
     adaptive_law,
     closed_loop_outputs,
+    coulomb_feedforward,
     current_summer,
     hinf_gain,
     hoist_servo,
     reference_generator,
     reference_model,
+    scheduled_gain,
     servo_augmentation,
 )
 from crane_control.gains import GAIN_CONVENTION
@@ -346,3 +351,72 @@ def test_closed_loop_refuses_a_bare_array_gain(monkeypatch):
     monkeypatch.setattr(scenario_module.Scenario, "designs", lambda self: (_ for _ in ()).throw(AssertionError))
     with pytest.raises(TypeError, match="bare array is ambiguous"):
         closed_loop(method="conventional", friction="smooth", hinf=np.ones((1, 5)))
+
+
+# --- the baselines' and the scheduled gain's blocks ---------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def schedule():
+    """A schedule K(l) = Y(l) X(l)^-1 with X(l) = X0 + l X1 (SPD on the range) and Y(l) = Y0 / l + Y1."""
+    rng = np.random.default_rng(3)
+    A = rng.normal(size=(5, 5))
+    X0 = A @ A.T + 5 * np.eye(5)
+    X1 = np.diag(rng.uniform(0.5, 1.0, 5))
+    Y0, Y1 = rng.normal(size=(1, 5)), rng.normal(size=(1, 5))
+    X = BasisMatrix((-1, 0, 1), np.array([np.zeros((5, 5)), X0, X1]))
+    Y = BasisMatrix((-1, 0, 1), np.array([Y0, Y1, np.zeros((1, 5))]))
+    K = lambda l: np.linalg.solve((X0 + l * X1).T, (Y0 / l + Y1).T).T  # noqa: E731
+    return ScheduledGain(X, Y, L_RANGE), K
+
+
+def test_scheduled_gain_block_is_k_of_l_times_x(schedule, rng):
+    gain, K = schedule
+    blk = scheduled_gain(gain)
+    assert blk.input_labels == SERVO + ["l"] and blk.output_labels == ["u_rc"]
+    for _ in range(10):
+        x, l = rng.normal(size=5), rng.uniform(*L_RANGE)
+        np.testing.assert_allclose(blk.output(0.0, [], np.r_[x, l]), K(l) @ x, rtol=1e-12)
+    x = rng.normal(size=5)
+    np.testing.assert_allclose(blk.output(0.0, [], np.r_[x, 2.0]), K(L_RANGE[1]) @ x, rtol=1e-12)  # held
+    with pytest.raises(ValueError, match="not finite"):
+        blk.output(0.0, [], np.r_[x, np.nan])
+    with pytest.raises(KeyError, match="hinf_"):
+        blk.output(0.0, [], np.r_[x, 0.3], params={"hinf_K": 1.0})
+
+
+def test_scheduled_gain_from_a_design_is_refused_when_not_reproduced():
+    class NotInBasis:
+        basis, l_range = ("1", "l"), L_RANGE
+
+        def X(self, l):
+            return np.exp(l) * np.eye(5)
+
+        def K(self, l):
+            return np.ones((1, 5))
+
+    with pytest.raises(ValueError, match="not a combination of the powers"):
+        ScheduledGain.from_design(NotInBasis())
+    with pytest.raises(TypeError, match="LpvDesign"):
+        ScheduledGain.from_design(object())
+
+
+def test_feedforward_summer_and_reference_rate():
+    summer = current_summer(adaptive=False, feedforward=True)
+    assert summer.input_labels == ["u_rc", "u_ff"]
+    assert summer.output(0.0, [], [1.5, 0.25])[0] == pytest.approx(1.75)
+    ref = PositionReference()
+    gen = reference_generator(ref, rate=lambda t: 2.0 * t)
+    assert gen.output_labels[-1] == "r_dot"
+    assert gen.output(0.5, [], [])[-1] == 1.0
+    ff = coulomb_feedforward(P0)
+    assert ff.output(0.0, [], [0.2, 0.0])[0] == P0.f_c / P0.k_tj
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_every_method_builds_an_interconnect_with_its_outputs(method):
+    sys = closed_loop(method=method, friction="smooth")
+    assert tuple(sys.output_labels) == closed_loop_outputs(method)
+    names = {s.name for s in sys.syslist}
+    assert ("ff" in names) == (method == "coulomb_ff")
+    assert ("mrac" in names) == (method == "proposed")

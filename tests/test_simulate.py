@@ -22,6 +22,7 @@ from crane_control import (
 )
 from crane_control.gains import GAIN_CONVENTION
 from crane_control.hybrid import StateBounds
+from crane_control.methods import scheduled_design
 from crane_control.references import RopeProfile
 from crane_control.simulate import initial_state
 
@@ -248,3 +249,16 @@ def test_misspelt_block_parameters_are_refused(friction):
         simulate(s, method="conventional", engine="blocks", params={"omega": 1.0})
     with pytest.raises(ValueError, match=r"params \(block parameters\) apply to engine='blocks'"):
         simulate(s, method="conventional", params={"crane_m_p": 1.0})
+
+
+def test_methods_refuse_the_wrong_kind_of_gain():
+    s = paper_scenario(horizon=0.5, n_points=51)
+    hinf, _ = s.designs()
+    with pytest.raises(TypeError, match="scheduled_hinf"):
+        simulate(s, method="conventional", hinf=scheduled_design(s)[0])
+    with pytest.raises(ValueError, match="unknown method 'pid'"):
+        simulate(s, method="pid")
+    # an explicit gain replaces the method's own, for the baselines too
+    a = simulate(s, method="lqr", hinf=hinf)
+    b = simulate(s, method="conventional")
+    np.testing.assert_array_equal(a.outputs["x_p"], b.outputs["x_p"])
