@@ -20,7 +20,8 @@ import matplotlib
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .campaign import CONNECT_TIMEOUT, CampaignInterrupted, campaign_report
+from .blocks import METHODS
+from .campaign import CONNECT_TIMEOUT, METHOD_ORDER, CampaignInterrupted, campaign_report, check_methods
 from .metrics import METRIC_NAMES, METRIC_UNITS, metrics
 from .plotting import plot_load_position, plot_rope_length, plot_swing_angle
 from .scenario import paper_scenario
@@ -188,6 +189,15 @@ def _number_type(kind: type, minimum: float, strict: bool):
     return parse
 
 
+def _method_list(text: str) -> tuple[str, ...]:
+    """An argparse ``type=`` for ``--methods``: comma-separated names of METHODS."""
+    names = tuple(m.strip() for m in text.split(",") if m.strip())
+    try:
+        return check_methods(names)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 _positive_int = _number_type(int, 0, strict=True)
 _nonnegative_int = _number_type(int, 0, strict=False)
 _positive_float = _number_type(float, 0.0, strict=True)
@@ -199,7 +209,7 @@ def _add_campaign_parser(sub) -> None:
         help="robustness campaign: seeded Latin-hypercube samples, paired runs, statistics, plots",
         description=(
             "Draw N seeded Latin-hypercube samples of friction, masses, rope profile and target, run the "
-            "conventional and the proposed method on each, and write the table (campaign.csv, "
+            "conventional and the proposed method (or --methods) on each, and write the table (campaign.csv, "
             "campaign.parquet), the paired statistics (statistics.csv, statistics.md) and the plots "
             "(distributions.png, paired.png, worst_cases.png) into --out, with a checkpoint per chunk "
             "(--resume continues an interrupted campaign)."
@@ -222,6 +232,9 @@ def _add_campaign_parser(sub) -> None:
                       help="simulated time [s] (default the paper's 10 s)")
     camp.add_argument("--engine", default=None,
                       help="simulation engine (default 'fast' when available, else 'blocks')")
+    camp.add_argument("--methods", type=_method_list, default=METHOD_ORDER,
+                      help=("comma-separated methods to run on every sample (default conventional,proposed); "
+                            f"any of {','.join(METHODS)}; every method is compared with proposed"))
     camp.add_argument("--no-progress", action="store_true", help="no progress bar")
     camp.add_argument("--quiet", action="store_true", help="print nothing but errors")
 
@@ -245,7 +258,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             campaign_report(args.out, args.n, args.seed, workers=args.workers, scheduler=args.scheduler,
                             resume=args.resume, chunk_size=args.chunk_size, design=args.design,
                             horizon=args.horizon, engine=args.engine, progress=not args.no_progress,
-                            quiet=args.quiet, connect_timeout=args.connect_timeout)
+                            quiet=args.quiet, connect_timeout=args.connect_timeout, methods=args.methods)
             return 0
     except CampaignInterrupted as exc:
         print(f"crane-control {args.command}: interrupted by {signal.Signals(exc.signum).name}: {exc.saved} of "

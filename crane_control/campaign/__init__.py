@@ -2,8 +2,9 @@
 
 A campaign draws ``n`` uncertain realisations of the crane and its task
 (friction, masses, rope profile, target) from a seeded Latin hypercube, runs
-the conventional (H∞ only) and the proposed (H∞ + MRAC) method on every
-realisation, and compares them pairwise.
+the conventional (H∞ only) and the proposed (H∞ + MRAC) method — and, on
+request (``methods=``), the standard baselines and the scheduled gain — on
+every realisation, and compares them pairwise with "proposed".
 
 * :mod:`~crane_control.campaign.sampling`: :class:`UncertaintyRanges` (a
   validated ``(low, high)`` range per factor), :func:`latin_hypercube` (the
@@ -45,14 +46,16 @@ from .sampling import (
     sample_scenario,
 )
 from .statistics import (
+    COMPARISON_COLUMNS,
     LOWER_IS_BETTER,
     STATISTICS_COLUMNS,
+    compare_methods,
     paired_differences,
     paired_statistics,
     paired_table,
     statistics_markdown,
 )
-from .table import METHOD_ORDER, TABLE_COLUMNS
+from .table import METHOD_ORDER, TABLE_COLUMNS, TABLE_METHOD_ORDER, check_methods
 
 __all__ = [
     "UncertaintyRanges",
@@ -60,6 +63,10 @@ __all__ = [
     "FACTOR_COLUMNS",
     "TABLE_COLUMNS",
     "METHOD_ORDER",
+    "TABLE_METHOD_ORDER",
+    "check_methods",
+    "COMPARISON_COLUMNS",
+    "compare_methods",
     "LOWER_IS_BETTER",
     "STATISTICS_COLUMNS",
     "RECORDED_ERRORS",

@@ -18,8 +18,8 @@ from ..scenario import Scenario, paper_scenario
 from ..simulate import simulate
 from .runner import default_engine, run_campaign
 from .sampling import sample_scenario
-from .statistics import paired_differences, paired_statistics, paired_table, statistics_markdown
-from .table import METHOD_ORDER
+from .statistics import compare_methods, paired_differences, paired_statistics, paired_table, statistics_markdown
+from .table import METHOD_ORDER, table_methods
 
 __all__ = ["plot_distributions", "plot_paired", "plot_worst_cases", "save_campaign", "campaign_report"]
 
@@ -38,6 +38,18 @@ def _control_plot(fig, axes: np.ndarray, legend=None) -> ct.ControlPlot:
     for idx, ax in np.ndenumerate(axes):
         lines[idx] = list(ax.get_lines())
     return ct.ControlPlot(lines, axes=axes, figure=fig, legend=legend)
+
+
+def _style(method: str, index: int) -> dict[str, Any]:
+    """The method's plotting style (the paper's pair), else a colour of the default cycle."""
+    return STYLES.get(method, {"color": f"C{index + 2}", "linestyle": "-."})
+
+
+def _table_statistics(table: pd.DataFrame) -> pd.DataFrame:
+    """The pair's :func:`paired_statistics`, or :func:`compare_methods` when the table holds more methods."""
+    if table_methods(table) == METHOD_ORDER:
+        return paired_statistics(table)
+    return compare_methods(table)
 
 
 def _names(metrics: Iterable[str] | None) -> list[str]:
@@ -59,16 +71,20 @@ def plot_distributions(table: pd.DataFrame, metrics: Iterable[str] | None = None
     names = _names(metrics)
     fig, axes = _grid(len(names))
     ok = table[table["status"] == "ok"]
+    methods = table_methods(table)
     for ax, name in zip(axes.flat, names, strict=False):
-        values = [ok.loc[ok["method"] == m, name].to_numpy(dtype=float) for m in METHOD_ORDER]
+        values = [ok.loc[ok["method"] == m, name].to_numpy(dtype=float) for m in methods]
         n_out = [int(np.sum(~np.isfinite(v))) for v in values]
         if any(n_out):
-            ax.text(0.5, 0.97, f"inf/NaN (not shown): {n_out[0]} conv., {n_out[1]} prop.",
+            text = (f"{n_out[0]} conv., {n_out[1]} prop." if methods == METHOD_ORDER
+                    else ", ".join(f"{n} {m}" for m, n in zip(methods, n_out, strict=True) if n))
+            ax.text(0.5, 0.97, f"inf/NaN (not shown): {text}",
                     transform=ax.transAxes, ha="center", va="top", fontsize=7)
         bp = ax.boxplot([v[np.isfinite(v)] for v in values], patch_artist=True, **kwargs)
-        ax.set_xticks([1, 2], list(METHOD_ORDER))
-        for patch, method in zip(bp["boxes"], METHOD_ORDER, strict=True):
-            patch.set_facecolor(STYLES[method]["color"])
+        ax.set_xticks(list(range(1, len(methods) + 1)), list(methods),
+                      rotation=0 if len(methods) <= 2 else 45)
+        for i, (patch, method) in enumerate(zip(bp["boxes"], methods, strict=True)):
+            patch.set_facecolor(_style(method, i)["color"])
             patch.set_alpha(0.4)
         ax.set_title(f"{name} [{METRIC_UNITS[name]}]", fontsize=9)
         ax.tick_params(labelsize=8)
@@ -203,14 +219,16 @@ def save_campaign(table: pd.DataFrame, out_dir: str | Path, *, stats: pd.DataFra
     else:
         paths["parquet"] = out_dir / "campaign.parquet"
         table.to_parquet(paths["parquet"], index=False)
-    stats = stats if stats is not None else paired_statistics(table)
+    stats = stats if stats is not None else _table_statistics(table)
     paths["statistics_csv"] = out_dir / "statistics.csv"
     stats.to_csv(paths["statistics_csv"], index=False)
     paths["statistics_md"] = out_dir / "statistics.md"
     paths["statistics_md"].write_text(statistics_markdown(stats))
     if plots:
-        for name, cplt in (("distributions", plot_distributions(table)), ("paired", plot_paired(table)),
-                           ("worst_cases", plot_worst_cases(table, worst_metric, k_worst))):
+        figures = [("distributions", plot_distributions)]
+        if set(METHOD_ORDER) <= set(table_methods(table)):  # the pair's scatter and worst cases
+            figures += [("paired", plot_paired), ("worst_cases", lambda t: plot_worst_cases(t, worst_metric, k_worst))]
+        for name, cplt in ((name, make(table)) for name, make in figures):
             paths[name] = out_dir / f"{name}.png"
             cplt.figure.savefig(paths[name], dpi=110)
             plt.close(cplt.figure)
@@ -231,6 +249,7 @@ def campaign_report(
     engine: str | None = None,
     progress: bool = True,
     quiet: bool = False,
+    methods: Any = METHOD_ORDER,
     **run_options: Any,
 ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Run a campaign on the paper scenario and write everything into ``out`` (the CLI's ``campaign``).
@@ -239,8 +258,10 @@ def campaign_report(
     spacing.  Writes the checkpoints (``out/chunks``, ``out/campaign.json``)
     and the files of :func:`save_campaign`; prints a summary (failed
     samples, recomputed damaged checkpoints) and the statistics.  Other
-    keywords go to :func:`~crane_control.campaign.run_campaign`.  Returns
-    ``(table, stats)``.
+    keywords go to :func:`~crane_control.campaign.run_campaign`.  With
+    methods beyond the paper's pair the statistics are
+    :func:`~crane_control.campaign.compare_methods` (every method against
+    "proposed").  Returns ``(table, stats)``.
     """
     say = (lambda *a: None) if quiet else print
     base = paper_scenario()
@@ -250,11 +271,11 @@ def campaign_report(
         base = base.replace(horizon=float(horizon), n_points=int(round(horizon / 0.005)) + 1)
     table = run_campaign(n, seed, scenario=base, design=design, engine=engine, chunk_size=chunk_size,
                          workers=workers, scheduler=scheduler, out_dir=out, resume=resume,
-                         progress=progress and not quiet, **run_options)
-    stats = paired_statistics(table)
+                         progress=progress and not quiet, methods=methods, **run_options)
+    stats = _table_statistics(table)
     paths = save_campaign(table, out, stats=stats)
     n_err = int(table.loc[table["status"] != "ok", "sample"].nunique())
-    say(f"{n} samples x {len(METHOD_ORDER)} methods (seed {seed}, design {design}, engine "
+    say(f"{n} samples x {len(table_methods(table))} methods (seed {seed}, design {design}, engine "
         f"{table.attrs['engine']}, horizon {base.horizon:g} s); {n_err} sample(s) with a failed run; "
         f"{table.attrs['recomputed_chunks']} damaged checkpoint(s) recomputed")
     say(statistics_markdown(stats))

@@ -37,11 +37,12 @@ import pandas as pd
 
 from ..hybrid import HybridSimulationError
 from ..lmi import LMIError
+from ..methods import method_setup
 from ..metrics import metrics
 from ..scenario import Scenario, paper_scenario
 from ..simulate import ENGINES, simulate
 from .sampling import FACTOR_COLUMNS, UncertaintyRanges, check_sample_count, latin_hypercube, sample_scenario
-from .table import METHOD_ORDER, TABLE_COLUMNS, empty_row, sort_table, table_frame
+from .table import METHOD_ORDER, TABLE_COLUMNS, check_methods, empty_row, sort_table, table_frame
 
 __all__ = [
     "RECORDED_ERRORS",
@@ -115,8 +116,14 @@ def _run_method(scenario: Scenario, method: str, engine: str, hinf: Any, mrac: A
     row.update(metrics(resp, scenario))
 
 
-def run_samples(samples: pd.DataFrame, scenario_state: dict[str, Any], design: str, engine: str) -> pd.DataFrame:
-    """Run both methods on every sample of ``samples``; the task of one chunk.
+def run_samples(samples: pd.DataFrame, scenario_state: dict[str, Any], design: str, engine: str,
+                methods: tuple[str, ...] = METHOD_ORDER) -> pd.DataFrame:
+    """Run ``methods`` (default conventional and proposed) on every sample of ``samples``; one chunk's task.
+
+    The conventional and proposed methods share the scenario's H∞ and MRAC
+    designs; each baseline is designed by
+    :func:`~crane_control.methods.method_setup` on the same (nominal or
+    sampled) crane.
 
     A failure in :data:`RECORDED_ERRORS` (while building the scenario,
     designing or simulating) or a response with ``success=False`` is
@@ -133,7 +140,7 @@ def run_samples(samples: pd.DataFrame, scenario_state: dict[str, Any], design: s
     base = Scenario(**scenario_state)
     rows: list[dict[str, Any]] = []
     for rec in samples.to_dict("records"):
-        pair = {m: empty_row(rec, m) for m in METHOD_ORDER}
+        pair = {m: empty_row(rec, m) for m in methods}
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             try:
@@ -150,7 +157,8 @@ def run_samples(samples: pd.DataFrame, scenario_state: dict[str, Any], design: s
                 continue
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
-                _run_method(scenario, method, engine, hinf, mrac, row)
+                shared = method in METHOD_ORDER  # the baselines design their own gains (method_setup)
+                _run_method(scenario, method, engine, hinf if shared else None, mrac if shared else None, row)
             row["warning"] = _joined(setup_warnings + [str(w.message) for w in caught])
         rows.extend(pair.values())
     return table_frame(rows)
@@ -493,13 +501,14 @@ def run_campaign(
     samples: pd.DataFrame | None = None,
     mp_context: str | None = None,
     connect_timeout: float = CONNECT_TIMEOUT,
+    methods: Any = METHOD_ORDER,
 ) -> pd.DataFrame:
-    """Run a paired robustness campaign (conventional vs proposed on the same realisations).
+    """Run a paired robustness campaign (conventional vs proposed, and any baselines, on the same realisations).
 
     Parameters
     ----------
     n : int
-        Number of samples (each runs both methods).
+        Number of samples (each runs every method).
     seed : int
         Seed of the Latin hypercube (:func:`~crane_control.campaign.latin_hypercube`);
         the only randomness of a campaign.
@@ -546,6 +555,14 @@ def run_campaign(
         default the platform's.
     connect_timeout : float
         Seconds to wait for ``scheduler`` (default :data:`CONNECT_TIMEOUT`).
+    methods : sequence of str
+        Methods of :data:`~crane_control.blocks.METHODS` to run on every
+        sample (default :data:`~crane_control.campaign.METHOD_ORDER`, the
+        paper's pair; e.g. add ``"lqr", "zvd", "coulomb_ff",
+        "scheduled_hinf"``).  The default keeps the pair's campaigns as they
+        were (tables, checkpoints) and their cost: ``"scheduled_hinf"`` adds
+        a semidefinite design per crane, i.e. per sample with
+        ``design="per_sample"``.
 
     Returns
     -------
@@ -589,6 +606,7 @@ def run_campaign(
     engine = engine if engine is not None else default_engine()
     _check_options(n, scenario, ranges, design, engine, chunk_size, workers, max_chunks, client, scheduler,
                    out_dir)
+    methods = check_methods(methods)
     samples = latin_hypercube(n, seed, ranges) if samples is None else _given_samples(samples, n)
 
     # --- the executor's cluster first: an unreachable scheduler fails before anything is written
@@ -598,11 +616,15 @@ def run_campaign(
             # one design serves every sample: design it here, so that an infeasible nominal design stops the
             # campaign at once (instead of failing every sample) and forked workers inherit the cached design
             scenario.designs()
+            for method in methods:
+                method_setup(scenario, method)
         state = _scenario_state(scenario)
         chunks = [samples.iloc[i:i + chunk_size].reset_index(drop=True)
                   for i in range(0, len(samples), chunk_size)]
         config = {"n": int(n), "seed": int(seed), "design": design, "engine": engine,
                   "chunk_size": int(chunk_size), "ranges": ranges.as_dict(), "scenario": repr(sorted(state.items()))}
+        if methods != METHOD_ORDER:  # the pair's checkpoints keep their fingerprint
+            config["methods"] = list(methods)
 
         # --- checkpoints: the manifest, and the chunks a resume reuses
         checkpoint = None
@@ -619,7 +641,7 @@ def run_campaign(
             pending = pending[:max_chunks]
 
         # --- run the pending chunks on one executor
-        _run_pending(chunks, pending, results, checkpoint, (state, design, engine), workers, dask_client,
+        _run_pending(chunks, pending, results, checkpoint, (state, design, engine, methods), workers, dask_client,
                      mp_context, progress, len(samples))
     finally:
         if own_client:
@@ -628,7 +650,7 @@ def run_campaign(
     # --- the table
     parts = [results[k] for k in sorted(results)]
     table = sort_table(pd.concat(parts, ignore_index=True) if parts else table_frame([]))
-    table.attrs.update(seed=int(seed), n=int(n), design=design, engine=engine,
+    table.attrs.update(seed=int(seed), n=int(n), design=design, engine=engine, methods=list(methods),
                        complete=len(results) == len(chunks),
                        recomputed_chunks=len(checkpoint.recomputed) if checkpoint is not None else 0)
     return table

@@ -21,10 +21,10 @@ from scipy.stats import bootstrap, wilcoxon
 
 from ..metrics import METRIC_NAMES, METRIC_UNITS
 from .sampling import FACTOR_COLUMNS
-from .table import METHOD_ORDER
+from .table import table_methods
 
-__all__ = ["LOWER_IS_BETTER", "STATISTICS_COLUMNS", "paired_table", "paired_differences", "paired_statistics",
-           "statistics_markdown"]
+__all__ = ["LOWER_IS_BETTER", "STATISTICS_COLUMNS", "COMPARISON_COLUMNS", "paired_table", "paired_differences",
+           "paired_statistics", "compare_methods", "statistics_markdown"]
 
 #: Every metric is an error, a cost, a duration or a count: lower is better.
 LOWER_IS_BETTER = {name: True for name in METRIC_NAMES}
@@ -32,33 +32,47 @@ LOWER_IS_BETTER = {name: True for name in METRIC_NAMES}
 STATISTICS_COLUMNS = ("metric", "unit", "n_pairs", "n_failed", "n_missing", "n_censored_conventional",
                       "n_censored_proposed", "median_conventional", "median_proposed", "median_diff", "ci_low",
                       "ci_high", "win_rate", "tie_rate", "wilcoxon_p", "note")
+#: Columns of :func:`compare_methods`: ``method`` is the method compared with "proposed".
+COMPARISON_COLUMNS = ("method",) + tuple(c.replace("_conventional", "_method") for c in STATISTICS_COLUMNS)
 
 
 def paired_table(table: pd.DataFrame) -> pd.DataFrame:
     """One row per sample: the factors, ``status_<method>``, ``error_<method>`` and ``<metric>_<method>``."""
     factors = table.drop_duplicates("sample").set_index("sample")[list(FACTOR_COLUMNS)]
     parts = [factors]
-    for method in METHOD_ORDER:
+    for method in table_methods(table):
         sub = table[table["method"] == method].set_index("sample")
         cols = ["status", "error", *[m for m in METRIC_NAMES if m in sub.columns]]
         parts.append(sub[cols].add_suffix(f"_{method}"))
     return pd.concat(parts, axis=1).sort_index().reset_index()
 
 
-def paired_differences(table: pd.DataFrame, metric: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Values of both methods on the samples where both succeeded and neither value is NaN.
+def _check_pair(table: pd.DataFrame, method: str) -> None:
+    present = table_methods(table)
+    for m in ("proposed", method):
+        if m not in present:
+            raise ValueError(f"the table has no runs of method {m!r}; it has {list(present)}")
+    if method == "proposed":
+        raise ValueError("compare 'proposed' with another method, not with itself")
+
+
+def paired_differences(table: pd.DataFrame, metric: str, method: str = "conventional",
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Values of ``method`` and "proposed" on the samples where both succeeded and neither value is NaN.
 
     Returns
     -------
-    samples, conventional, proposed, difference : numpy.ndarray
-        ``difference = proposed - conventional``, except that two equal
-        values (including ``inf`` and ``inf``: both censored) give 0, never
+    samples, other, proposed, difference : numpy.ndarray
+        ``difference = proposed - other`` (``other`` the values of
+        ``method``, default "conventional"), except that two equal values
+        (including ``inf`` and ``inf``: both censored) give 0, never
         ``inf - inf = NaN``.
     """
+    _check_pair(table, method)
     wide = paired_table(table)
-    c = wide[f"{metric}_conventional"].to_numpy(dtype=float)
+    c = wide[f"{metric}_{method}"].to_numpy(dtype=float)
     p = wide[f"{metric}_proposed"].to_numpy(dtype=float)
-    ok = ((wide["status_conventional"] == "ok") & (wide["status_proposed"] == "ok")).to_numpy(dtype=bool)
+    ok = ((wide[f"status_{method}"] == "ok") & (wide["status_proposed"] == "ok")).to_numpy(dtype=bool)
     ok = ok & ~(np.isnan(c) | np.isnan(p))
     c, p = c[ok], p[ok]
     d = np.zeros_like(c)
@@ -158,11 +172,15 @@ def paired_statistics(
     n_boot: int = 2000,
     confidence: float = 0.95,
     seed: int = 0,
+    method: str = "conventional",
 ) -> pd.DataFrame:
     """Paired comparison of the methods per metric (differences proposed − conventional).
 
     Only samples where both methods succeeded and the metric is not NaN
-    enter the pairs.
+    enter the pairs.  ``method`` names the method compared with "proposed"
+    (default "conventional"; the columns keep the names ``*_conventional``
+    whichever it is — :func:`compare_methods` gives every method of a
+    table, with a ``method`` column).
 
     Parameters
     ----------
@@ -216,18 +234,61 @@ def paired_statistics(
     unknown = [m for m in names if m not in table.columns]
     if unknown:
         raise KeyError(f"unknown metric(s) {unknown}; the table has {[m for m in METRIC_NAMES if m in table]}")
+    _check_pair(table, method)
     wide = paired_table(table)
-    both_ok = (wide["status_conventional"] == "ok") & (wide["status_proposed"] == "ok")
+    both_ok = (wide[f"status_{method}"] == "ok") & (wide["status_proposed"] == "ok")
     n_failed = int((~both_ok).sum())
     rows = []
     for name in names:
-        _, c, p, d = paired_differences(table, name)
+        _, c, p, d = paired_differences(table, name, method)
         n_missing = int(both_ok.sum()) - int(d.size)
         row = {"metric": name, "unit": METRIC_UNITS.get(name, ""), "n_pairs": int(d.size), "n_failed": n_failed,
                "n_missing": n_missing}
         row.update(_one_metric(name, c, p, d, n_boot, confidence, seed, n_missing))
         rows.append(row)
     return pd.DataFrame(rows, columns=list(STATISTICS_COLUMNS))
+
+
+def compare_methods(
+    table: pd.DataFrame,
+    metrics: Iterable[str] | None = None,
+    methods: Iterable[str] | None = None,
+    **options: Any,
+) -> pd.DataFrame:
+    """Every method of a campaign against "proposed", paired by sample.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        A campaign table holding "proposed" and at least one other method.
+    metrics : iterable of str, optional
+        Default :data:`~crane_control.metrics.METRIC_NAMES`.
+    methods : iterable of str, optional
+        The methods compared with "proposed" (default every other method of
+        the table, in table order).
+    **options
+        ``n_boot``, ``confidence``, ``seed`` of :func:`paired_statistics`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns :data:`COMPARISON_COLUMNS`: ``method`` and the columns of
+        :func:`paired_statistics` for "proposed" against it, with
+        ``*_conventional`` named ``*_method``; differences are proposed −
+        method and ``win_rate`` is the share of samples where proposed is
+        better, so a ``win_rate`` below 0.5 says the method beats proposed.
+    """
+    present = table_methods(table)
+    others = [m for m in present if m != "proposed"] if methods is None else list(methods)
+    if not others:
+        raise ValueError(f"the table holds no method besides 'proposed' to compare: {list(present)}")
+    frames = []
+    for m in others:
+        st = paired_statistics(table, metrics, method=m, **options)
+        st = st.rename(columns=lambda c: c.replace("_conventional", "_method"))
+        st.insert(0, "method", m)
+        frames.append(st)
+    return pd.concat(frames, ignore_index=True)[list(COMPARISON_COLUMNS)]
 
 
 def _fmt(v: Any) -> str:
@@ -237,14 +298,17 @@ def _fmt(v: Any) -> str:
 
 
 def statistics_markdown(stats: pd.DataFrame) -> str:
-    """The statistics of :func:`paired_statistics` as a Markdown table, the notes listed below it."""
+    """The statistics of :func:`paired_statistics` (or :func:`compare_methods`) as Markdown, notes below it."""
     cols = ["metric", "unit", "n_pairs", "n_censored_conventional", "n_censored_proposed", "median_conventional",
             "median_proposed", "median_diff", "ci_low", "ci_high", "win_rate", "wilcoxon_p"]
+    if "method" in stats.columns:
+        cols = ["method"] + [c.replace("_conventional", "_method") for c in cols]
     head = [c.replace("n_censored_", "censored ") for c in cols]
     lines = ["| " + " | ".join(head) + " |", "|" + "|".join(["---"] * 2 + ["---:"] * (len(cols) - 2)) + "|"]
     for _, r in stats.iterrows():
         lines.append("| " + " | ".join(_fmt(r[c]) for c in cols) + " |")
-    notes = [f"- {r['metric']}: {r['note']}" for _, r in stats.iterrows() if r.get("note")]
+    notes = [f"- {r['method'] + ' ' if 'method' in stats.columns else ''}{r['metric']}: {r['note']}"
+             for _, r in stats.iterrows() if r.get("note")]
     if notes:
         lines += ["", "Notes (censored: the value is inf, e.g. never settled within the horizon):", *notes]
     return "\n".join(lines) + "\n"

@@ -1,7 +1,8 @@
 """The layout of a campaign table, shared by the runner, the statistics and the report.
 
-ONE ROW PER (SAMPLE, METHOD), sorted by ``sample`` then ``method``
-(``"conventional"`` before ``"proposed"``), with the columns
+ONE ROW PER (SAMPLE, METHOD), sorted by ``sample`` then ``method`` (in the
+order of :data:`TABLE_METHOD_ORDER`: ``"conventional"`` before
+``"proposed"``, then the baselines), with the columns
 :data:`TABLE_COLUMNS`: ``sample``, ``method``, ``status`` (``"ok"`` or
 ``"error"``), ``error`` (``"Type: message"``, empty when ok), ``warning``
 (warnings the run raised, ``" | "``-joined, empty if none), the factors
@@ -17,13 +18,37 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from ..blocks import METHODS
 from ..metrics import METRIC_NAMES
 from .sampling import FACTOR_COLUMNS
 
-__all__ = ["METHOD_ORDER", "TABLE_COLUMNS", "empty_row", "table_frame", "sort_table"]
+__all__ = ["METHOD_ORDER", "TABLE_METHOD_ORDER", "TABLE_COLUMNS", "empty_row", "table_frame", "sort_table",
+           "check_methods", "table_methods"]
 
-#: Methods of every pair, in table order.
+#: The methods a campaign runs by default (the paper's pair), in table order.
 METHOD_ORDER = ("conventional", "proposed")
+#: Every method, in table order: the paper's pair first, then the others of ``METHODS``.
+TABLE_METHOD_ORDER = METHOD_ORDER + tuple(m for m in METHODS if m not in METHOD_ORDER)
+
+
+def check_methods(methods: Any) -> tuple[str, ...]:
+    """The methods of a campaign, validated, in table order (each of :data:`~crane_control.blocks.METHODS`)."""
+    if isinstance(methods, str):
+        methods = (methods,)
+    try:
+        given = tuple(methods)
+    except TypeError:
+        raise TypeError(f"methods must be a sequence of method names, got {methods!r}") from None
+    unknown = [m for m in given if m not in METHODS]
+    if unknown or not given or len(set(given)) != len(given):
+        raise ValueError(f"methods = {given!r} is invalid: give distinct names from {list(METHODS)}")
+    return tuple(m for m in TABLE_METHOD_ORDER if m in given)
+
+
+def table_methods(table: pd.DataFrame) -> tuple[str, ...]:
+    """The methods a campaign table holds, in table order."""
+    present = set(table["method"].unique()) if len(table) else set(METHOD_ORDER)
+    return tuple(m for m in TABLE_METHOD_ORDER if m in present)
 #: Columns of the campaign table, in order.
 TABLE_COLUMNS = ("sample", "method", "status", "error", "warning", *FACTOR_COLUMNS, *METRIC_NAMES)
 
@@ -49,7 +74,7 @@ def table_frame(rows: list[dict[str, Any]]) -> pd.DataFrame:
 
 
 def sort_table(table: pd.DataFrame) -> pd.DataFrame:
-    """Sort by sample, then by method in :data:`METHOD_ORDER`."""
-    order = table["method"].map({m: i for i, m in enumerate(METHOD_ORDER)})
+    """Sort by sample, then by method in :data:`TABLE_METHOD_ORDER`."""
+    order = table["method"].map({m: i for i, m in enumerate(TABLE_METHOD_ORDER)})
     idx = np.lexsort((order.to_numpy(), table["sample"].to_numpy()))
     return table.iloc[idx].reset_index(drop=True)
