@@ -31,7 +31,8 @@ from crane_control.campaign import (
     runner,
     sample_scenario,
 )
-from crane_control.metrics import METRIC_NAMES
+from crane_control.cli import main as cli_main
+from crane_control.metrics import METRIC_NAMES, metrics
 from crane_control.scenario import paper_scenario
 
 # A short horizon keeps every run cheap on either engine; 4 samples in 2 chunks of 2.
@@ -540,3 +541,73 @@ def test_cli_campaign_writes_everything(tmp_path, capsys):
     assert main(args) == 1  # the folder holds a campaign: --resume is needed
     assert "--resume" in capsys.readouterr().err
     assert main([*args, "--resume", "--quiet"]) == 0
+
+
+# --------------------------------------------------------------------------- baselines in a campaign
+ALL_METHODS = ("conventional", "proposed", "lqr", "zvd", "coulomb_ff", "scheduled_hinf")
+
+
+@pytest.fixture(scope="module")
+def every_method(base):
+    return run_campaign(N, SEED, scenario=base, engine="fast", chunk_size=CHUNK, progress=False,
+                        methods=("scheduled_hinf", "lqr", "proposed", "conventional", "coulomb_ff", "zvd"))
+
+
+def test_campaign_with_every_method_runs_them_on_the_same_samples(base, serial, every_method):
+    table = every_method
+    assert table["method"].tolist() == list(ALL_METHODS) * N  # table order, whatever the order asked
+    assert (table["status"] == "ok").all(), table["error"].tolist()
+    for col in FACTOR_COLUMNS:
+        assert (table.groupby("sample")[col].nunique() == 1).all()
+    # the pair's rows are the pair campaign's, bit for bit
+    pair = table[table["method"].isin(["conventional", "proposed"])].reset_index(drop=True)
+    assert_same(pair, serial)
+    # each baseline's row is a plain simulation of that method on the sampled scenario
+    rec = table[(table["sample"] == 1) & (table["method"] == "lqr")].iloc[0]
+    sc = sample_scenario(base, rec)
+    resp = crane_control.simulate(sc, method="lqr", on_polytope_exit="ignore")
+    assert rec["ise"] == metrics(resp, sc)["ise"]
+    assert table.attrs["methods"] == list(ALL_METHODS)
+
+
+def test_compare_methods_pairs_every_method_with_proposed(every_method):
+    stats = cmp.compare_methods(every_method, ["ise", "overshoot"], n_boot=200, seed=1)
+    assert list(stats.columns) == list(cmp.COMPARISON_COLUMNS)
+    assert stats["method"].tolist() == [m for m in ALL_METHODS if m != "proposed" for _ in range(2)]
+    for method in ("conventional", "lqr", "scheduled_hinf"):
+        row = stats[(stats["method"] == method) & (stats["metric"] == "ise")].iloc[0]
+        wide = cmp.paired_table(every_method)
+        d = wide["ise_proposed"].to_numpy() - wide[f"ise_{method}"].to_numpy()
+        assert row["median_diff"] == pytest.approx(np.median(d))
+        assert row["median_method"] == pytest.approx(np.median(wide[f"ise_{method}"]))
+        assert row["win_rate"] == pytest.approx(np.mean(d < 0))
+    # the conventional rows are paired_statistics of the pair
+    conv = stats[stats["method"] == "conventional"].drop(columns="method").reset_index(drop=True)
+    direct = paired_statistics(every_method, ["ise", "overshoot"], n_boot=200, seed=1)
+    assert conv.to_numpy().tolist() == direct.to_numpy().tolist()
+    assert "| method |" in cmp.statistics_markdown(stats)
+    with pytest.raises(ValueError, match="no runs of method 'lqr'"):
+        paired_statistics(every_method[every_method["method"] != "lqr"], method="lqr")
+
+
+def test_methods_are_checked(base):
+    with pytest.raises(ValueError, match="distinct names from"):
+        run_campaign(2, 0, scenario=base, methods=("proposed", "pid"), progress=False)
+    with pytest.raises(ValueError, match="distinct names from"):
+        run_campaign(2, 0, scenario=base, methods=(), progress=False)
+    assert cmp.check_methods("lqr") == ("lqr",)
+
+
+def test_cli_campaign_with_methods(tmp_path, capsys):
+    out = tmp_path / "camp"
+    args = ["campaign", "--n", "2", "--horizon", "0.5", "--chunk-size", "2", "--no-progress", "--quiet",
+            "--out", str(out), "--methods", "proposed,lqr,zvd"]
+    assert cli_main(args) == 0
+    table = pd.read_csv(out / "campaign.csv")
+    assert table["method"].tolist() == ["proposed", "lqr", "zvd"] * 2
+    stats = pd.read_csv(out / "statistics.csv")
+    assert set(stats["method"]) == {"lqr", "zvd"}
+    assert (out / "distributions.png").exists() and not (out / "paired.png").exists()
+    with pytest.raises(SystemExit) as exit_info:
+        cli_main([*args[:-1], "proposed,pid"])
+    assert exit_info.value.code == 2 and "distinct names" in capsys.readouterr().err

@@ -44,7 +44,7 @@ def paired_table(table: pd.DataFrame) -> pd.DataFrame:
         sub = table[table["method"] == method].set_index("sample")
         cols = ["status", "error", *[m for m in METRIC_NAMES if m in sub.columns]]
         parts.append(sub[cols].add_suffix(f"_{method}"))
-    return pd.concat(parts, axis=1).sort_index().reset_index()
+    return pd.concat(parts, axis=1).sort_index().copy().reset_index()  # copy: one block per dtype
 
 
 def _check_pair(table: pd.DataFrame, method: str) -> None:
