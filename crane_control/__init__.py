@@ -29,6 +29,8 @@ from .baselines import (
 from .blocks import (
     CLOSED_LOOP_OUTPUTS,
     METHODS,
+    BasisMatrix,
+    ScheduledGain,
     adaptive_law,
     closed_loop_outputs,
     current_summer,
@@ -36,10 +38,12 @@ from .blocks import (
     hoist_servo,
     reference_generator,
     reference_model,
+    scheduled_gain,
     servo_augmentation,
 )
 from .campaign import (
     UncertaintyRanges,
+    compare_methods,
     latin_hypercube,
     paired_statistics,
     paired_table,
@@ -104,7 +108,7 @@ __all__ = [
     "reference_model", "adaptive_law", "basis_functions", "adaptive_signal", "ideal_weights",
     "ADAPTIVE_LAWS",
     # closed loop and simulation
-    "servo_augmentation", "hinf_gain", "hoist_servo", "reference_generator", "current_summer",
+    "servo_augmentation", "hinf_gain", "scheduled_gain", "ScheduledGain", "BasisMatrix", "hoist_servo", "reference_generator", "current_summer",
     "closed_loop", "closed_loop_outputs", "CLOSED_LOOP_OUTPUTS", "METHODS", "ServoGain", "servo_gain",
     "CraneResponse", "StateBounds", "ExactFrictionWarning",
     "PositionReference", "RopeProfile", "Scenario", "paper_scenario",
@@ -115,5 +119,5 @@ __all__ = [
     "lqr_integral_gain", "zvd_shaper", "zvd_reference", "ShapedReference", "coulomb_feedforward",
     # robustness campaigns
     "UncertaintyRanges", "latin_hypercube", "sample_scenario", "run_campaign", "paired_table",
-    "paired_statistics", "plot_distributions", "plot_paired", "plot_worst_cases",
+    "paired_statistics", "compare_methods", "plot_distributions", "plot_paired", "plot_worst_cases",
 ]
