@@ -14,7 +14,9 @@ EXPECTED = {
     "02_hinf_design.ipynb": (["PASSED", "||K|| ="], 3),
     "03_campaign.ipynb": (["Dask table == resumed process-pool table: PASSED",
                            "failure recorded, other rows intact: PASSED", "every factor stratified",
-                           "worst samples for the proposed method"], 0),
+                           "worst samples for the proposed method",
+                           "the pair's rows are the pair campaign's: PASSED",
+                           "baselines beating proposed on ise (win_rate < 0.5): ['lqr', 'scheduled_hinf']"], 0),
 }
 
 

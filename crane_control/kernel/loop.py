@@ -58,6 +58,16 @@ def shaped_reference_rate(S, SH, t):
 
 
 @njit
+def _int_power(l, p):
+    """``l**p`` for an integral ``p`` (stored as float) by multiplications: no libm ``pow`` in the rhs."""
+    n = int(p)
+    w = 1.0
+    for _ in range(abs(n)):
+        w *= l
+    return w if n >= 0 else 1.0 / w
+
+
+@njit
 def scheduled_gain_at(GX, GY, GP, l_min, l_max, l, W):
     """``K(l) = Y(l) X(l)⁻¹`` as five scalars, held at the range's ends, by an in-place 5x5 solve.
 
@@ -67,15 +77,18 @@ def scheduled_gain_at(GX, GY, GP, l_min, l_max, l, W):
     ``X(l)ᵀ kᵀ = Y(l)ᵀ``, i.e. ``k = Y X⁻¹``.
     """
     lc = min(max(l, l_min), l_max)
-    for i in range(5):
-        for j in range(6):
-            W[i, j] = 0.0
     for k in range(GP.shape[0]):
-        w = lc ** GP[k]
-        for i in range(5):
-            for j in range(5):
-                W[j, i] += w * GX[k, i, j]
-            W[i, 5] += w * GY[k, i]
+        w = _int_power(lc, GP[k])
+        if k == 0:
+            for i in range(5):
+                for j in range(5):
+                    W[j, i] = w * GX[k, i, j]
+                W[i, 5] = w * GY[k, i]
+        else:
+            for i in range(5):
+                for j in range(5):
+                    W[j, i] += w * GX[k, i, j]
+                W[i, 5] += w * GY[k, i]
     for c in range(5):
         piv = c
         big = abs(W[c, c])
@@ -111,7 +124,7 @@ def laurent_tracking_signal(PBC, PBP, l, e0, e1, e2, e3, e4):
         return eq.tracking_signal(PBC[0], l, e0, e1, e2, e3, e4)
     s = 0.0
     for k in range(PBP.shape[0]):
-        s += l ** PBP[k] * eq.tracking_signal(PBC[k], l, e0, e1, e2, e3, e4)
+        s += _int_power(l, PBP[k]) * eq.tracking_signal(PBC[k], l, e0, e1, e2, e3, e4)
     return s
 
 
