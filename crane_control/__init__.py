@@ -108,7 +108,8 @@ __all__ = [
     "reference_model", "adaptive_law", "basis_functions", "adaptive_signal", "ideal_weights",
     "ADAPTIVE_LAWS",
     # closed loop and simulation
-    "servo_augmentation", "hinf_gain", "scheduled_gain", "ScheduledGain", "BasisMatrix", "hoist_servo", "reference_generator", "current_summer",
+    "servo_augmentation", "hinf_gain", "scheduled_gain", "ScheduledGain", "BasisMatrix",
+    "hoist_servo", "reference_generator", "current_summer",
     "closed_loop", "closed_loop_outputs", "CLOSED_LOOP_OUTPUTS", "METHODS", "ServoGain", "servo_gain",
     "CraneResponse", "StateBounds", "ExactFrictionWarning",
     "PositionReference", "RopeProfile", "Scenario", "paper_scenario",
