@@ -29,7 +29,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from .baselines import ShapedReference, lqr_integral_gain, zvd_reference
-from .blocks import ADAPTIVE_METHODS, DEFAULT_FF_V_BAND, METHODS, ScheduledGain
+from .blocks import ADAPTIVE_METHODS, DEFAULT_FF_V_BAND, METHODS, BasisMatrix, ScheduledGain
 from .gains import servo_gain
 from .lpv import LpvDesign, design_lpv
 from .references import PositionReference
@@ -90,6 +90,10 @@ class MethodSetup:
         Nominal Coulomb friction of the feedforward [N] (``"coulomb_ff"`` only).
     ff_v_band : float
         Its velocity band [m/s].
+    tracking_weights : BasisMatrix or None
+        A rope-length-dependent ``P(l)`` of the adaptive law (a scheduled
+        MRAC), packed by the kernel as Laurent coefficients; None: the
+        constant ``mrac.P``.
     """
 
     method: str
@@ -99,6 +103,7 @@ class MethodSetup:
     position: Any
     ff_f_c: float | None = None
     ff_v_band: float = DEFAULT_FF_V_BAND
+    tracking_weights: BasisMatrix | None = None
 
     @property
     def adaptive(self) -> bool:

@@ -175,7 +175,8 @@ def pack_loop(scenario: Scenario | None = None, method: str = "proposed", *, hin
     tracking_weights : BasisMatrix, optional
         A rope-length-dependent ``P(l)`` of the adaptive law (the hook of a
         scheduled MRAC; adaptive methods only): ``s = e_tᵀ P(l) B_s(l)``
-        (:func:`pack_tracking_weights`).  Default the constant ``mrac.P``.
+        (:func:`pack_tracking_weights`).  Default the method's
+        (``MethodSetup.tracking_weights``), else the constant ``mrac.P``.
 
     Returns
     -------
@@ -226,6 +227,8 @@ def pack_loop(scenario: Scenario | None = None, method: str = "proposed", *, hin
     PBC, PBP = np.zeros((1, 2, 5)), np.zeros(1)
     law = LAW_CODES.get(scenario.adaptive_law, 0)
     adaptive = 1 if setup.adaptive else 0
+    if tracking_weights is None:
+        tracking_weights = setup.tracking_weights
     if tracking_weights is not None and not adaptive:
         raise ValueError(f"tracking_weights apply to an adaptive method, not {method!r}")
     if adaptive:
