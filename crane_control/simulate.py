@@ -95,7 +95,7 @@ def closed_loop(scenario: Scenario | None = None, method: str = "proposed", fric
     control.InterconnectedSystem
         No external inputs; outputs ``closed_loop_outputs(method)``
         (:data:`~crane_control.blocks.CLOSED_LOOP_OUTPUTS`, plus ``u_ad`` and
-        ``W_hat[0..2]`` for the proposed method).  States are named
+        ``W_hat[0..2]`` for the proposed method, ``u_ff`` for ``"coulomb_ff"``).  States are named
         ``<block>_<state>`` (``crane_xi``, ``servo_x_e``, ``refmodel_x_r[0]``,
         ``mrac_W_hat[0]``, ...).  ``sys.params`` lists every block parameter
         with its default (``crane_m_p``, ..., ``hoist_omega``, ``mrac_Gamma``,
@@ -214,7 +214,7 @@ def simulate(
     CraneResponse
         Outputs ``closed_loop_outputs(method)``: ``x_p, xi, gamma, l, xi_dot,
         gamma_dot, l_dot, I_t, I_h, F_n, F_total, r, l_ref, x_e, u_rc`` (+
-        ``u_ad, W_hat[0..2]`` for the proposed method); ``friction_mode`` as
+        ``u_ad, W_hat[0..2]`` for the proposed method, ``u_ff`` for ``"coulomb_ff"``); ``friction_mode`` as
         an attribute (0 stick, +1/-1 slip; for the regularised variants
         decided from the velocity by :func:`~crane_control.friction.mode_trace`);
         ``scenario``, ``method``, ``engine``, ``friction``, ``hinf``,
