@@ -360,9 +360,10 @@ def reference_model(design: Any, params: CraneParameters | None = None, name: st
 
     Parameters
     ----------
-    design : HinfDesign, MracDesign or ServoGain
+    design : HinfDesign, MracDesign, ServoGain or ScheduledGain
         Supplies the gain K of ``A_rm = A_s + B_s K`` in the package's
-        convention ``u_rc = K x_s`` (a bare array is refused).
+        convention ``u_rc = K x_s`` (a bare array is refused); a
+        :class:`ScheduledGain` gives ``A_rm(l) = A_s(l) + B_s(l) K(l)``.
     params : CraneParameters, optional
         The nominal crane of the model (default ``design.params``, else the
         default crane).
@@ -389,10 +390,11 @@ def reference_model(design: Any, params: CraneParameters | None = None, name: st
     and the fused kernel).  ``l`` is an input so the model follows the
     hoisting rope (frozen-l model evaluated at the current l).
     """
-    K = servo_gain(design, "reference_model").K
+    scheduled = design if isinstance(design, ScheduledGain) else None
+    K = servo_gain(design, "reference_model").K if scheduled is None else None
     p = _crane_params(params if params is not None else getattr(design, "params", None), "reference_model params")
     Pk = eq.pack_parameters(p)
-    k0, k1, k2, k3, k4 = (float(v) for v in K[0])
+    k0, k1, k2, k3, k4 = (float(v) for v in K[0]) if K is not None else (0.0,) * 5
     check = _no_params("refmodel_", name)
     rhs = eq.servo_rhs
     inf = math.inf
@@ -403,12 +405,16 @@ def reference_model(design: Any, params: CraneParameters | None = None, name: st
         if not (0.0 < l < inf):
             raise _bad_l(name, l, t)
         x0, x1, x2, x3, x4 = x[0], x[1], x[2], x[3], x[4]
-        uc = k0 * x0 + k1 * x1 + k2 * x2 + k3 * x3 + k4 * x4
+        if scheduled is None:
+            uc = k0 * x0 + k1 * x1 + k2 * x2 + k3 * x3 + k4 * x4
+        else:  # the scheduled gain at the current rope length, as the fused kernel
+            g = scheduled.K(l)[0]
+            uc = g[0] * x0 + g[1] * x1 + g[2] * x2 + g[3] * x3 + g[4] * x4
         return np.array(rhs(Pk, l, x0, x1, x2, x3, x4, uc, u[0]))
 
     sys = ct.nlsys(updfcn, None, name=name, inputs=["r", "l"], states=list(REFMODEL_SIGNALS),
                    outputs=list(REFMODEL_SIGNALS), params={})
-    sys.K = K
+    sys.K = K if scheduled is None else scheduled
     sys.crane_params = p
     return sys
 
@@ -419,7 +425,8 @@ def _law(law: str) -> str:
     return law
 
 
-def adaptive_law(mrac: Any, law: str = "sigma", name: str = "mrac") -> ct.NonlinearIOSystem:
+def adaptive_law(mrac: Any, law: str = "sigma", name: str = "mrac", tracking_weights: BasisMatrix | None = None
+                 ) -> ct.NonlinearIOSystem:
     """Adaptive law (22) and the adaptive signal (19) as a ``NonlinearIOSystem``.
 
     Parameters
@@ -435,6 +442,11 @@ def adaptive_law(mrac: Any, law: str = "sigma", name: str = "mrac") -> ct.Nonlin
         Here ``s = e_t^T P B_s(l)``, ``e_t = x_r - x_s``.
     name : str
         System name.
+    tracking_weights : BasisMatrix, optional
+        A rope-length-dependent ``P(l) = Σ_k l^{p_k} P_k`` (a scheduled
+        MRAC): ``s = e_t^T P(l) B_s(l) = Σ_k l^{p_k} (e_t·PB_k[0] +
+        e_t·PB_k[1]/l)``, as the fused kernel evaluates it.  Default the
+        constant ``mrac.P``.
 
     Returns
     -------
@@ -507,11 +519,27 @@ def adaptive_law(mrac: Any, law: str = "sigma", name: str = "mrac") -> ct.Nonlin
     track = eq.tracking_signal
     inf = math.inf
 
-    def error_signal(t, u):
-        l = u[10]
-        if not (0.0 < l < inf):
-            raise _bad_l(name, l, t)
-        return track(PB, l, u[5] - u[0], u[6] - u[1], u[7] - u[2], u[8] - u[3], u[9] - u[4])
+    if tracking_weights is None:
+        def error_signal(t, u):
+            l = u[10]
+            if not (0.0 < l < inf):
+                raise _bad_l(name, l, t)
+            return track(PB, l, u[5] - u[0], u[6] - u[1], u[7] - u[2], u[8] - u[3], u[9] - u[4])
+    else:
+        if not isinstance(tracking_weights, BasisMatrix) or tracking_weights.coeffs.shape[1:] != (5, 5):
+            raise TypeError(f"{name}: tracking_weights must be a 5x5 BasisMatrix P(l), got {tracking_weights!r}")
+        PBk = [np.ascontiguousarray(b0 * C[:, 2:4].T) for C in tracking_weights.coeffs]
+        powers = tracking_weights.powers
+
+        def error_signal(t, u):
+            l = u[10]
+            if not (0.0 < l < inf):
+                raise _bad_l(name, l, t)
+            e = (u[5] - u[0], u[6] - u[1], u[7] - u[2], u[8] - u[3], u[9] - u[4])
+            s = 0.0
+            for p_k, PB_k in zip(powers, PBk, strict=True):
+                s += l ** p_k * track(PB_k, l, *e)
+            return s
 
     if law == "sigma":
         rate = eq.adaptive_rate
@@ -550,6 +578,7 @@ def adaptive_law(mrac: Any, law: str = "sigma", name: str = "mrac") -> ct.Nonlin
     )
     sys.law = law
     sys.PB = PB
+    sys.tracking_weights = tracking_weights
     sys.crane_params = p
     return sys
 

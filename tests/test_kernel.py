@@ -21,7 +21,7 @@ import pytest
 
 from crane_control import kernel as kn
 from crane_control.baselines import lqr_integral_gain, zvd_reference, zvd_shaper
-from crane_control.blocks import BasisMatrix
+from crane_control.blocks import BasisMatrix, adaptive_law, reference_model
 from crane_control.equations import pack_parameters
 from crane_control.friction import ExactFrictionWarning
 from crane_control.gains import ServoGain
@@ -498,3 +498,35 @@ def test_basis_fit_refuses_a_function_outside_the_basis():
     np.testing.assert_allclose(fit.coeffs.ravel(), [2.0, 0.0, 3.0], atol=1e-12)
     with pytest.raises(ValueError, match="not a combination of the powers"):
         BasisMatrix.fit(lambda l: np.array([[np.exp(l)]]), (-1, 0, 1), (0.1, 0.7))
+
+
+def test_block_side_of_the_scheduled_mrac_hook(scenario, rng):
+    """adaptive_law(tracking_weights=P(l)) and reference_model(ScheduledGain) compute what the kernel does."""
+    _, mrac = scenario.designs()
+    _, gain = scheduled_design(scenario)
+    P0 = np.asarray(mrac.P)
+    A = rng.normal(size=(5, 5))
+    Pl = BasisMatrix((-1, 0, 1), np.array([0.01 * (A + A.T), P0, 0.5 * P0]))
+    b0 = kn.packing.eq.servo_input_gain(pack_parameters(mrac.params))
+    PBC, PBP = kn.packing.pack_tracking_weights(Pl, b0)
+    plain = adaptive_law(mrac)
+    const = adaptive_law(mrac, tracking_weights=BasisMatrix.constant(P0))
+    varying = adaptive_law(mrac, tracking_weights=Pl)
+    refmodel = reference_model(gain, scenario.nominal_params)
+    Pn = pack_parameters(scenario.nominal_params)
+    packed = kn.pack_loop(scenario, "scheduled_hinf")
+    for _ in range(10):
+        w, u = 0.3 * rng.normal(size=3), 0.3 * rng.normal(size=11)
+        u[10] = rng.uniform(0.1, 0.7)
+        np.testing.assert_array_equal(const.dynamics(0.0, w, u), plain.dynamics(0.0, w, u))
+        e = u[5:10] - u[0:5]
+        s = laurent_tracking_signal(PBC, PBP, u[10], *e)
+        phi = kn.packing.eq.basis_functions(mrac.f_cv, mrac.params.k_tj, u[4], u[2])
+        G = np.asarray(mrac.Gamma, dtype=float)
+        g = np.diag(G) if G.ndim == 2 else np.broadcast_to(G, 3)
+        expected = kn.packing.eq.adaptive_rate(*g, mrac.sigma, *phi, s, *w)
+        np.testing.assert_allclose(varying.dynamics(0.0, w, u), expected, rtol=1e-12, atol=1e-14)
+        xr, r, l = rng.normal(size=5), rng.uniform(0, 0.6), rng.uniform(0.1, 0.7)
+        k = scheduled_gain_at(packed.GX, packed.GY, packed.GP, *gain.l_range, l, packed.W)
+        ref = kn.packing.eq.servo_rhs(Pn, l, *xr, float(np.dot(k, xr)), r)
+        np.testing.assert_allclose(refmodel.dynamics(0.0, xr, [r, l]), ref, rtol=1e-11, atol=1e-12)
