@@ -132,7 +132,8 @@ def closed_loop(scenario: Scenario | None = None, method: str = "proposed", fric
         blocks.append(coulomb_feedforward(nominal, setup.ff_f_c, v_band=setup.ff_v_band))
     if setup.adaptive:
         blocks += [reference_model(setup.gain, nominal, name="refmodel"),
-                   adaptive_law(mrac, law=scenario.adaptive_law, name="mrac"),
+                   adaptive_law(mrac, law=scenario.adaptive_law, name="mrac",
+                                tracking_weights=setup.tracking_weights),
                    current_summer(adaptive=True)]
     else:
         blocks.append(current_summer(adaptive=False, feedforward=feedforward))
