@@ -16,7 +16,7 @@ EXPECTED = {
                            "failure recorded, other rows intact: PASSED", "every factor stratified",
                            "worst samples for the proposed method",
                            "the pair's rows are the pair campaign's: PASSED",
-                           "baselines beating proposed on ise (win_rate < 0.5): ['lqr', 'scheduled_hinf']"], 0),
+                           "baselines beating proposed on ise (win_rate < 0.5): ['lqr', 'scheduled_hinf']"], 3),
 }
 
 
