@@ -43,6 +43,8 @@ from .hinf import LMIScaling, default_weights
 from .linear import SERVO_STATES, servo_matrices
 from .lmi import LMIError, LMIInfeasibleError, resolve_solver, solve_problem, sym
 from .parameters import CraneParameters
+from .sos import MatrixPolynomial as Poly
+from .sos import block_matrix, nonnegative_on_interval
 
 __all__ = [
     "BASIS_FUNCTIONS",
@@ -207,128 +209,6 @@ def affine_servo_model(params: CraneParameters | None = None) -> AffineServoMode
 
 
 # ---------------------------------------------------------------------------------------------
-# Laurent matrix polynomials in the normalised rope length s = l / L (NumPy or cvxpy coefficients)
-# ---------------------------------------------------------------------------------------------
-
-
-class _Poly:
-    """``Σ_k c_k s^k`` with matrix coefficients (ndarray or cvxpy expressions) of one shape."""
-
-    def __init__(self, coeffs: dict[int, Any], shape: tuple[int, int]) -> None:
-        self.c = {k: v for k, v in coeffs.items()}
-        self.shape = shape
-
-    @classmethod
-    def const(cls, M) -> _Poly:
-        M = np.atleast_2d(M)
-        return cls({0: M}, M.shape)
-
-    @classmethod
-    def zero(cls, shape) -> _Poly:
-        return cls({}, shape)
-
-    def __add__(self, other: _Poly) -> _Poly:
-        out = dict(self.c)
-        for k, v in other.c.items():
-            out[k] = out[k] + v if k in out else v
-        return _Poly(out, self.shape)
-
-    def __neg__(self) -> _Poly:
-        return _Poly({k: -v for k, v in self.c.items()}, self.shape)
-
-    def __sub__(self, other: _Poly) -> _Poly:
-        return self + (-other)
-
-    def scale(self, a) -> _Poly:
-        return _Poly({k: a * v for k, v in self.c.items()}, self.shape)
-
-    def __matmul__(self, other: _Poly) -> _Poly:
-        out: dict[int, Any] = {}
-        for i, a in self.c.items():
-            for j, b in other.c.items():
-                term = a @ b
-                out[i + j] = out[i + j] + term if i + j in out else term
-        return _Poly(out, (self.shape[0], other.shape[1]))
-
-    @property
-    def T(self) -> _Poly:
-        return _Poly({k: v.T for k, v in self.c.items()}, (self.shape[1], self.shape[0]))
-
-    def deriv(self) -> _Poly:
-        return _Poly({k - 1: k * v for k, v in self.c.items() if k != 0}, self.shape)
-
-    def __call__(self, s: float) -> np.ndarray:
-        out = np.zeros(self.shape)
-        for k, v in self.c.items():
-            out = out + np.asarray(v, dtype=float) * s**k
-        return out
-
-    @property
-    def powers(self) -> tuple[int, int]:
-        return min(self.c), max(self.c)
-
-
-def _bmat(rows: list[list[_Poly]]) -> _Poly:
-    """Block matrix of polynomials, coefficient by coefficient."""
-    ks = sorted({k for row in rows for b in row for k in b.c})
-    heights = [row[0].shape[0] for row in rows]
-    widths = [b.shape[1] for b in rows[0]]
-    out = {}
-    for k in ks:
-        out[k] = cp.bmat([[b.c.get(k, np.zeros(b.shape)) for b in row] for row in rows])
-    return _Poly(out, (sum(heights), sum(widths)))
-
-
-def _sos_on_interval(F: _Poly, a: float, b: float, margin: float) -> list:
-    """Constraints making ``F(s) ⪰ margin s^{p_min} I`` for every ``s ∈ [a, b]``, ``0 < a``.
-
-    ``G(s) = s^{-p_min} F(s)`` is a matrix polynomial of degree ``D``.  Matrix
-    Lukács/Markov form: ``D = 2d``: ``G - εI = S0 + (s-a)(b-s) S1`` with ``S0``
-    of degree ``2d`` and ``S1`` of degree ``2d-2``; ``D = 2d+1``:
-    ``G - εI = (s-a) S0 + (b-s) S1``, both of degree ``2d``.  Each ``S`` is
-    ``Z(s)ᵀ Q Z(s)``, ``Z = [I, sI, ..., s^d I]``, ``Q ⪰ 0`` (Gram matrix).
-    """
-    lo, hi = F.powers
-    m = F.shape[0]
-    D = hi - lo
-    G = {k - lo: v for k, v in F.c.items()}
-    G[0] = G.get(0, 0) - margin * np.eye(m)
-    cons = []
-    terms: dict[int, Any] = {}
-
-    def add(k, expr):
-        terms[k] = terms[k] + expr if k in terms else expr
-
-    def gram(deg_half: int, multiplier: dict[int, float]):
-        Q = cp.Variable((m * (deg_half + 1), m * (deg_half + 1)), PSD=True)
-        for i in range(deg_half + 1):
-            for j in range(deg_half + 1):
-                blk = Q[i * m:(i + 1) * m, j * m:(j + 1) * m]
-                for p, c in multiplier.items():
-                    add(i + j + p, c * blk)
-
-    if D % 2 == 0:
-        d = D // 2
-        gram(d, {0: 1.0})
-        if d >= 1:
-            gram(d - 1, {0: -a * b, 1: a + b, 2: -1.0})
-    else:
-        d = (D - 1) // 2
-        gram(d, {0: -a, 1: 1.0})
-        gram(d, {0: b, 1: -1.0})
-    iu = np.triu_indices(m)
-    for k in range(D + 1):
-        lhs = G.get(k, np.zeros((m, m)))
-        rhs = terms.get(k, np.zeros((m, m)))
-        diff = lhs - rhs
-        if isinstance(diff, cp.Expression):
-            cons.append(diff[iu] == 0)
-        elif np.any(np.abs(diff) > 0):
-            raise LMIError("internal: a constant coefficient has no Gram term to match")
-    return cons
-
-
-# ---------------------------------------------------------------------------------------------
 # scaling
 # ---------------------------------------------------------------------------------------------
 
@@ -351,15 +231,10 @@ def _scaled_model(model: AffineServoModel, sc: LMIScaling, L: float):
     A0, b0, e0 = sys(model.A0, model.b0, model.e0)
     A1, _, _ = sys(model.A1, model.b0 * 0, model.e0 * 0)
     A2, b2, e2 = sys(model.A2, model.b2, model.e2)
-    A = _Poly({0: A0, 1: L * A1, -1: A2 / L}, A0.shape)
-    B = _Poly({0: b0, -1: b2 / L}, b0.shape)
-    E = _Poly({0: e0, -1: e2 / L}, e0.shape)
+    A = Poly({0: A0, 1: L * A1, -1: A2 / L}, A0.shape)
+    B = Poly({0: b0, -1: b2 / L}, b0.shape)
+    E = Poly({0: e0, -1: e2 / L}, e0.shape)
     return A, B, E
-
-
-def _basis_poly(names: Sequence[str], make: Callable[[int], Any], shape) -> tuple[_Poly, dict[int, Any]]:
-    coeffs = {BASIS_FUNCTIONS[n]: make(BASIS_FUNCTIONS[n]) for n in names}
-    return _Poly(coeffs, shape), coeffs
 
 
 # ---------------------------------------------------------------------------------------------
@@ -552,6 +427,102 @@ def _solve(prob: cp.Problem, solver: str, what: str):
     return info, time.perf_counter() - t0
 
 
+@dataclass(frozen=True)
+class _ScaledProblem:
+    """The affine model and weights in scaled units, as polynomials in ``s = l / L``."""
+
+    A: Poly
+    B: Poly
+    E: Poly
+    Czt: np.ndarray
+    Dzt: np.ndarray
+    a: float
+    b: float
+    rho_t: float
+    sc: LMIScaling
+    L: float
+
+    @property
+    def rates(self) -> tuple[float, ...]:
+        """The rate extremes ``±ρ`` in scaled units (one point for a frozen certificate)."""
+        return (-self.rho_t, self.rho_t) if self.rho_t > 0 else (0.0,)
+
+    def to_physical(self, Pt: np.ndarray) -> np.ndarray:
+        """``P = τ s_z² S⁻¹ P̃ S⁻¹`` (scaled to physical units)."""
+        Si = 1.0 / self.sc.state
+        return self.sc.time * self.sc.output**2 * (Si[:, None] * Pt * Si[None, :])
+
+
+def _constant_gain_lmis(ctx: _ScaledProblem, gain, names, g2, margin: float):
+    """Bounded-real SOS constraints with ``P(l) = Σ P_k b_k(l)`` free, constant ``K``."""
+    n = 5
+    Kt = ctx.sc.gain_to_scaled(gain.K)
+    Acl = ctx.A + ctx.B @ Poly.const(Kt)
+    Ccl = ctx.Czt + ctx.Dzt @ Kt
+    Pvars = {BASIS_FUNCTIONS[nm]: cp.Variable((n, n), symmetric=True) for nm in names}
+    P = Poly(dict(Pvars), (n, n))
+    dP = P.deriv()
+    cons = []
+    for r in ctx.rates:
+        top = P @ Acl
+        top = top + top.T + Poly.const(Ccl.T @ Ccl)
+        if r != 0.0 and dP.c:
+            top = top + dP.scale(r)
+        PE = P @ ctx.E
+        Mx = block_matrix([[top, PE], [PE.T, Poly({0: -g2 * np.eye(1)}, (1, 1))]])
+        cons += nonnegative_on_interval(-Mx, ctx.a, ctx.b, margin)
+    cons += nonnegative_on_interval(P, ctx.a, ctx.b, margin)
+
+    def physical():
+        Pnum = Poly({k: sym(v.value) for k, v in Pvars.items()}, (n, n))
+        dPnum = Pnum.deriv()
+
+        def P_phys(l):
+            return ctx.to_physical(Pnum(l / ctx.L))
+
+        def dP_phys(l):
+            return ctx.to_physical(dPnum(l / ctx.L)) / ctx.L if dPnum.c else np.zeros((n, n))
+        return P_phys, dP_phys
+
+    return cons, physical
+
+
+def _scheduled_gain_lmis(ctx: _ScaledProblem, gain, g2, margin: float):
+    """Bounded-real SOS constraints in synthesis form with the design's ``X(l)``, ``Y(l)`` and a free scale."""
+    n, nz = 5, ctx.Czt.shape[0]
+    Xd, Yd = gain._X_scaled, gain._Y_scaled
+    c = cp.Variable(nonneg=True)
+    cons = [c >= 1e-6]
+    AXBY = ctx.A @ Xd + ctx.B @ Yd
+    He = AXBY + AXBY.T
+    EE = ctx.E @ ctx.E.T
+    Mz = Poly.const(ctx.Czt) @ Xd + Poly.const(ctx.Dzt) @ Yd
+    dX = Xd.deriv()
+    for r in ctx.rates:
+        top = (He - dX.scale(r) if (r != 0.0 and dX.c) else He).scale(c)
+        # the -I block is eliminated (Schur complement), which keeps the Gram matrices smaller
+        Mx = block_matrix([[top + EE, Mz.T.scale(c)], [Mz.scale(c), Poly({0: -g2 * np.eye(nz)}, (nz, nz))]])
+        cons += nonnegative_on_interval(-Mx, ctx.a, ctx.b, margin)
+
+    def physical():
+        cval, g2val = float(c.value), float(g2.value)
+
+        def Pt(l):
+            return g2val * np.linalg.inv(cval * Xd(l / ctx.L))
+
+        def P_phys(l):
+            return sym(ctx.to_physical(Pt(l)))
+
+        def dP_phys(l):
+            Ptl = Pt(l)
+            dPt = -Ptl @ (cval * dX(l / ctx.L)) @ Ptl / g2val if dX.c else np.zeros((n, n))
+            return sym(ctx.to_physical(dPt) / ctx.L)
+        return P_phys, dP_phys
+
+    return cons, physical
+
+
+
 def certify_lpv(
     design_or_gain,
     *,
@@ -656,85 +627,23 @@ def certify_lpv(
     Czt, Dzt = sc.output_map(Cz, Dz)
     a, b = lo / L, hi / L
     rho_t = rho * sc.time / L  # ds/dt~ for s = l / L, t~ = t / tau
-    n, nz = 5, Cz.shape[0]
     what = f"certify_lpv(l_range={(lo, hi)}, rate_bound={rho:g}, basis={names})"
+    ctx = _ScaledProblem(A=A, B=B, E=E, Czt=Czt, Dzt=Dzt, a=a, b=b, rho_t=rho_t, sc=sc, L=L)
+
     def attempt(margin: float) -> LpvCertificate:
         g2 = cp.Variable(nonneg=True)
-        cons = []
         if kind == "constant":
-            Kt = sc.gain_to_scaled(gain.K)
-            Kp = _Poly.const(Kt)
-            Acl = A + B @ Kp
-            Ccl = _Poly.const(Czt + Dzt @ Kt)
-            Pvars = {k: cp.Variable((n, n), symmetric=True) for k in (BASIS_FUNCTIONS[nm] for nm in names)}
-            P = _Poly(dict(Pvars), (n, n))
-            dP = P.deriv()
-            CC = _Poly.const(Ccl.c[0].T @ Ccl.c[0])
-            for r in (-rho_t, rho_t) if rho_t > 0 else (0.0,):
-                top = P @ Acl
-                top = top + top.T + CC
-                if r != 0.0 and dP.c:
-                    top = top + dP.scale(r)
-                PE = P @ E
-                g_blk = _Poly({0: -g2 * np.eye(1)}, (1, 1))
-                Mx = _bmat([[top, PE], [PE.T, g_blk]])
-                cons += _sos_on_interval(-Mx, a, b, margin)
-            cons += _sos_on_interval(P, a, b, margin)
+            cons, physical = _constant_gain_lmis(ctx, gain, names, g2, margin)
         else:
-            Xd, Yd = gain._X_scaled, gain._Y_scaled
-            c = cp.Variable(nonneg=True)
-            cons.append(c >= 1e-6)
-            AXBY = A @ Xd + B @ Yd
-            EE = E @ E.T
-            Mz = _Poly.const(Czt) @ Xd + _Poly.const(Dzt) @ Yd
-            He = AXBY + AXBY.T
-            dX = Xd.deriv()
-            for r in (-rho_t, rho_t) if rho_t > 0 else (0.0,):
-                top = He - dX.scale(r) if (r != 0.0 and dX.c) else He
-                top = top.scale(c)
-                # the -I block is eliminated (Schur complement), which keeps the Gram matrices smaller
-                Mx = _bmat([[top + EE, Mz.T.scale(c)],
-                            [Mz.scale(c), _Poly({0: -g2 * np.eye(nz)}, (nz, nz))]])
-                cons += _sos_on_interval(-Mx, a, b, margin)
+            cons, physical = _scheduled_gain_lmis(ctx, gain, g2, margin)
         prob = cp.Problem(cp.Minimize(g2), cons)
         info, wall = _solve(prob, solver_name, what)
-        gt = math.sqrt(max(float(g2.value), 0.0))
-        gamma = sc.gamma_to_physical(gt)
-        Si = 1.0 / sc.state
-        fac = sc.time * sc.output**2  # P = tau sz^2 S^-1 P~ S^-1
-
-        if kind == "constant":
-            Pnum = _Poly({k: sym(v.value) for k, v in Pvars.items()}, (n, n))
-            dPnum = Pnum.deriv()
-
-            def P_phys(l):
-                return fac * (Si[:, None] * Pnum(l / L) * Si[None, :])
-
-            def dP_phys(l):
-                if not dPnum.c:
-                    return np.zeros((n, n))
-                return fac * (Si[:, None] * dPnum(l / L) * Si[None, :]) / L
-        else:
-            cval = float(c.value)
-            g2val = float(g2.value)
-            dXd = Xd.deriv()
-
-            def Pt(l):
-                return g2val * np.linalg.inv(cval * Xd(l / L))
-
-            def P_phys(l):
-                return sym(fac * (Si[:, None] * Pt(l) * Si[None, :]))
-
-            def dP_phys(l):
-                Ptl = Pt(l)
-                dPt = -Ptl @ (cval * dXd(l / L)) @ Ptl / g2val if dXd.c else np.zeros((n, n))
-                return sym(fac * (Si[:, None] * dPt * Si[None, :]) / L)
-
-        cert = LpvCertificate(gamma=gamma, rate_bound=rho, l_range=(lo, hi), basis=names, form="P" if kind ==
-                              "constant" else "X", Cz=Cz, Dz=Dz, gain=gain, params=p, solve_time=wall,
-                              solver_time=info.solve_time, solver=info.solver, status=info.status,
-                              margin=float(margin), _P=P_phys, _dP=dP_phys)
-        return cert
+        gamma = sc.gamma_to_physical(math.sqrt(max(float(g2.value), 0.0)))
+        P_phys, dP_phys = physical()
+        return LpvCertificate(gamma=gamma, rate_bound=rho, l_range=(lo, hi), basis=names,
+                              form="P" if kind == "constant" else "X", Cz=Cz, Dz=Dz, gain=gain, params=p,
+                              solve_time=wall, solver_time=info.solve_time, solver=info.solver,
+                              status=info.status, margin=float(margin), _P=P_phys, _dP=dP_phys)
 
     grid = DEFAULT_GRID if check is True else int(check)
     tried = []
@@ -793,8 +702,8 @@ class LpvDesign:
     h2_bound: float
     solve_time: float
     solver: str
-    _X_scaled: _Poly = field(repr=False)
-    _Y_scaled: _Poly = field(repr=False)
+    _X_scaled: Poly = field(repr=False)
+    _Y_scaled: Poly = field(repr=False)
     _scaling: LMIScaling = field(repr=False)
     _L: float = field(repr=False)
     certificate: LpvCertificate | None = field(default=None, repr=False)
@@ -903,6 +812,40 @@ class LpvDesign:
 
     def _repr_html_(self) -> str:
         return "<pre>" + html.escape(self.summary()) + "</pre>"
+
+
+def _synthesis_lmis(ctx: _ScaledProblem, Bw: Poly, names, alpha: float | None, kmax: float | None,
+                    margin: float):
+    """SOS constraints of :func:`design_lpv` (scaled units): H2 bound, decay rate, optional gain bound.
+
+    Returns ``(X, Y, W, constraints)`` with ``X(s)``, ``Y(s)`` polynomials of cvxpy variables.
+    """
+    n, nz = 5, ctx.Czt.shape[0]
+    a, b = ctx.a, ctx.b
+    X = Poly({BASIS_FUNCTIONS[nm]: cp.Variable((n, n), symmetric=True) for nm in names}, (n, n))
+    Y = Poly({BASIS_FUNCTIONS[nm]: cp.Variable((1, n)) for nm in names}, (1, n))
+    W = cp.Variable((nz, nz), symmetric=True)
+    AXBY = ctx.A @ X + ctx.B @ Y
+    He = AXBY + AXBY.T
+    dX = X.deriv()
+    BB = Bw @ Bw.T
+    cons = []
+    for r in ctx.rates:
+        lyap = He - dX.scale(r) if (r != 0.0 and dX.c) else He
+        cons += nonnegative_on_interval(-(lyap + BB), a, b, margin)
+        if alpha is not None and alpha > 0:
+            cons += nonnegative_on_interval(-(lyap + X.scale(2.0 * alpha * ctx.sc.time)), a, b, margin)
+    Mz = Poly.const(ctx.Czt) @ X + Poly.const(ctx.Dzt) @ Y
+    # with the margin this also makes X(l) positive definite
+    cons += nonnegative_on_interval(block_matrix([[Poly({0: W}, (nz, nz)), Mz], [Mz.T, X]]), a, b, margin)
+    if kmax is not None:
+        # ||K(l)|| <= k_max from X >= nu S^-2 and [[X, Y^T], [Y, k_max^2 nu]] >= 0 (scaled units)
+        nu = cp.Variable(nonneg=True)
+        cons += nonnegative_on_interval(X - Poly.const(np.diag(1.0 / ctx.sc.state**2)).scale(nu), a, b, 0.0)
+        k_blk = Poly({0: (kmax / ctx.sc.input) ** 2 * nu * np.eye(1)}, (1, 1))
+        cons += nonnegative_on_interval(block_matrix([[X, Y.T], [Y, k_blk]]), a, b, 0.0)
+        cons.append(nu >= margin)
+    return X, Y, W, cons
 
 
 def design_lpv(
@@ -1023,44 +966,20 @@ def design_lpv(
     Czt, Dzt = sc.output_map(Cz, Dz * ew)
     a, b = lo / L, hi / L
     rho_t = rho * sc.time / L
-    n, nz = 5, Cz.shape[0]
+    n = 5
     Bw = E
     if rw > 0:
         e5 = np.zeros((n, 1))
         e5[4, 0] = rw * sc.time * L / sc.state[4]  # r in units of L
-        Bw = _bmat([[E, _Poly.const(e5)]])
+        Bw = block_matrix([[E, Poly.const(e5)]])
+    ctx = _ScaledProblem(A=A, B=B, E=E, Czt=Czt, Dzt=Dzt, a=a, b=b, rho_t=rho_t, sc=sc, L=L)
     what = f"design_lpv(l_range={(lo, hi)}, rate_bound={rho:g}, effort_weight={ew:g}, decay={alpha})"
-    Xv = {BASIS_FUNCTIONS[nm]: cp.Variable((n, n), symmetric=True) for nm in names}
-    Yv = {BASIS_FUNCTIONS[nm]: cp.Variable((1, n)) for nm in names}
-    X = _Poly(dict(Xv), (n, n))
-    Y = _Poly(dict(Yv), (1, n))
-    W = cp.Variable((nz, nz), symmetric=True)
-    AXBY = A @ X + B @ Y
-    He = AXBY + AXBY.T
-    dX = X.deriv()
-    BB = Bw @ Bw.T
-    tau = sc.time
-    cons = []
-    for r in (-rho_t, rho_t) if rho_t > 0 else (0.0,):
-        lyap = He - dX.scale(r) if (r != 0.0 and dX.c) else He
-        cons += _sos_on_interval(-(lyap + BB), a, b, margin)
-        if alpha is not None and alpha > 0:
-            cons += _sos_on_interval(-(lyap + X.scale(2.0 * alpha * tau)), a, b, margin)
-    Mz = _Poly.const(Czt) @ X + _Poly.const(Dzt) @ Y
-    # with the margin this also makes X(l) positive definite
-    cons += _sos_on_interval(_bmat([[_Poly({0: W}, (nz, nz)), Mz], [Mz.T, X]]), a, b, margin)
-    if kmax is not None:
-        nu = cp.Variable(nonneg=True)
-        Wk = np.diag(1.0 / sc.state**2)
-        cons += _sos_on_interval(X - _Poly.const(Wk).scale(nu), a, b, 0.0)
-        cons += _sos_on_interval(_bmat([[X, Y.T], [Y, _Poly({0: (kmax / sc.input) ** 2 * nu * np.eye(1)},
-                                                               (1, 1))]]), a, b, 0.0)
-        cons.append(nu >= margin)
+    X, Y, W, cons = _synthesis_lmis(ctx, Bw, names, alpha, kmax, margin)
     prob = cp.Problem(cp.Minimize(cp.trace(W)), cons)
     info, wall = _solve(prob, solver_name, what)
-    Xs = _Poly({k: sym(v.value) for k, v in Xv.items()}, (n, n))
-    Ys = _Poly({k: np.asarray(v.value) for k, v in Yv.items()}, (1, n))
-    h2 = math.sqrt(max(float(np.trace(W.value)), 0.0)) * sc.output * math.sqrt(1.0 / tau)
+    Xs = Poly({k: sym(v.value) for k, v in X.c.items()}, (n, n))
+    Ys = Poly({k: np.asarray(v.value) for k, v in Y.c.items()}, (1, n))
+    h2 = math.sqrt(max(float(np.trace(W.value)), 0.0)) * sc.output * math.sqrt(1.0 / sc.time)
     design = LpvDesign(l_range=(lo, hi), rate_bound=rho, basis=names, params=p, Cz=Cz, Dz=Dz,
                        effort_weight=ew, reference_weight=rw, decay=alpha, k_max=kmax, h2_bound=h2, solve_time=wall,
                        solver=info.solver, _X_scaled=Xs, _Y_scaled=Ys, _scaling=sc, _L=L)

@@ -1,0 +1,196 @@
+"""Matrix polynomials in one variable and their sum-of-squares certificates on an interval.
+
+A :class:`MatrixPolynomial` is ``F(s) = Σ_k F_k s^k`` with integer (possibly
+negative) powers ``k`` and matrix coefficients that are NumPy arrays or cvxpy
+expressions, so the same object describes a numerical matrix function and an
+LMI's decision variables.  :func:`nonnegative_on_interval` returns the cvxpy
+constraints that make a symmetric ``F(s) ⪰ ε s^{p_min} I`` for EVERY ``s`` in
+``[a, b]`` (``0 < a < b``), by a Gram (sum-of-squares) representation; this
+is exact in ``s``, not a grid.  :mod:`crane_control.lpv` and
+:mod:`crane_control.scheduled_mrac` build their rope-length-dependent
+inequalities with it.
+
+References: the matrix Lukács/Markov representation of matrix polynomials
+nonnegative on an interval and its Gram-matrix LMI are those of Y. Genin,
+Y. Hachez, Yu. Nesterov and P. Van Dooren, "Optimization problems over
+positive pseudopolynomial matrices", SIAM J. Matrix Anal. Appl. 25 (2003);
+see also C. W. Scherer and C. W. J. Hol, "Matrix sum-of-squares relaxations
+for robust semi-definite programs", Math. Program. 107 (2006).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import cvxpy as cp
+import numpy as np
+
+from .lmi import LMIError
+
+__all__ = ["MatrixPolynomial", "block_matrix", "nonnegative_on_interval"]
+
+
+class MatrixPolynomial:
+    """``F(s) = Σ_k c_k s^k`` with matrix coefficients (ndarray or cvxpy expressions) of one shape.
+
+    Parameters
+    ----------
+    coeffs : dict[int, array or cvxpy expression]
+        Coefficient of each power ``k`` (negative powers allowed: a Laurent polynomial).
+    shape : (int, int)
+        Shape of every coefficient.
+    """
+
+    def __init__(self, coeffs: dict[int, Any], shape: tuple[int, int]) -> None:
+        self.c = {int(k): v for k, v in coeffs.items()}
+        self.shape = (int(shape[0]), int(shape[1]))
+
+    @classmethod
+    def const(cls, M) -> MatrixPolynomial:
+        """The constant polynomial ``M``."""
+        M = np.atleast_2d(M)
+        return cls({0: M}, M.shape)
+
+    @classmethod
+    def zero(cls, shape) -> MatrixPolynomial:
+        return cls({}, shape)
+
+    def __add__(self, other: MatrixPolynomial) -> MatrixPolynomial:
+        if other.shape != self.shape:
+            raise ValueError(f"cannot add polynomials of shapes {self.shape} and {other.shape}")
+        out = dict(self.c)
+        for k, v in other.c.items():
+            out[k] = out[k] + v if k in out else v
+        return MatrixPolynomial(out, self.shape)
+
+    def __neg__(self) -> MatrixPolynomial:
+        return MatrixPolynomial({k: -v for k, v in self.c.items()}, self.shape)
+
+    def __sub__(self, other: MatrixPolynomial) -> MatrixPolynomial:
+        return self + (-other)
+
+    def scale(self, a) -> MatrixPolynomial:
+        """``a F(s)`` for a scalar (number or cvxpy scalar expression) ``a``."""
+        return MatrixPolynomial({k: a * v for k, v in self.c.items()}, self.shape)
+
+    def __matmul__(self, other: MatrixPolynomial) -> MatrixPolynomial:
+        if self.shape[1] != other.shape[0]:
+            raise ValueError(f"cannot multiply polynomials of shapes {self.shape} and {other.shape}")
+        out: dict[int, Any] = {}
+        for i, a in self.c.items():
+            for j, b in other.c.items():
+                term = a @ b
+                out[i + j] = out[i + j] + term if i + j in out else term
+        return MatrixPolynomial(out, (self.shape[0], other.shape[1]))
+
+    @property
+    def T(self) -> MatrixPolynomial:
+        return MatrixPolynomial({k: v.T for k, v in self.c.items()}, (self.shape[1], self.shape[0]))
+
+    def deriv(self) -> MatrixPolynomial:
+        """``dF/ds``."""
+        return MatrixPolynomial({k - 1: k * v for k, v in self.c.items() if k != 0}, self.shape)
+
+    def __call__(self, s: float) -> np.ndarray:
+        """``F(s)`` as an ndarray (cvxpy coefficients must have been solved: their ``.value`` is used)."""
+        out = np.zeros(self.shape)
+        for k, v in self.c.items():
+            val = v.value if isinstance(v, cp.Expression) else v
+            out = out + np.asarray(val, dtype=float) * s**k
+        return out
+
+    def value(self) -> MatrixPolynomial:
+        """The same polynomial with every cvxpy coefficient replaced by its solved value."""
+        return MatrixPolynomial({k: np.asarray(v.value if isinstance(v, cp.Expression) else v, dtype=float)
+                                 for k, v in self.c.items()}, self.shape)
+
+    @property
+    def powers(self) -> tuple[int, int]:
+        """``(lowest, highest)`` power present."""
+        if not self.c:
+            raise ValueError("the zero polynomial has no powers")
+        return min(self.c), max(self.c)
+
+
+def block_matrix(rows: list[list[MatrixPolynomial]]) -> MatrixPolynomial:
+    """Block matrix of polynomials, coefficient by coefficient (cvxpy ``bmat`` of each power)."""
+    ks = sorted({k for row in rows for b in row for k in b.c})
+    heights = [row[0].shape[0] for row in rows]
+    widths = [b.shape[1] for b in rows[0]]
+    out = {}
+    for k in ks:
+        out[k] = cp.bmat([[b.c.get(k, np.zeros(b.shape)) for b in row] for row in rows])
+    return MatrixPolynomial(out, (sum(heights), sum(widths)))
+
+
+def nonnegative_on_interval(F: MatrixPolynomial, a: float, b: float, margin: float) -> list:
+    """Constraints making ``F(s) ⪰ margin s^{p_min} I`` for every ``s ∈ [a, b]``, ``0 < a < b``.
+
+    Parameters
+    ----------
+    F : MatrixPolynomial
+        Square, symmetric coefficients (cvxpy expressions or arrays).
+    a, b : float
+        The interval.
+    margin : float
+        Strictness ``ε ≥ 0``.
+
+    Returns
+    -------
+    list of cvxpy constraints
+        Gram matrices ``Q ⪰ 0`` and the coefficient identities.
+
+    Notes
+    -----
+    ``G(s) = s^{-p_min} F(s)`` is a matrix polynomial of degree ``D``
+    (``s^{-p_min} > 0`` on the interval, so ``G ⪰ εI ⇔ F ⪰ ε s^{p_min} I``).
+    Matrix Lukács/Markov form: ``D = 2d``: ``G - εI = S0 + (s-a)(b-s) S1``
+    with ``S0`` of degree ``2d`` and ``S1`` of degree ``2d-2``;
+    ``D = 2d+1``: ``G - εI = (s-a) S0 + (b-s) S1``, both of degree ``2d``.
+    Each ``S`` is ``Z(s)ᵀ Q Z(s)``, ``Z = [I, sI, ..., s^d I]``, ``Q ⪰ 0``
+    (Gram matrix).  Every term is ``⪰ 0`` on ``[a, b]``, so feasibility is a
+    proof for every ``s`` in the interval; for matrix polynomials on an
+    interval the representation is also necessary (Genin et al. 2003).
+    """
+    if not 0.0 < a < b:
+        raise ValueError(f"the interval [{a!r}, {b!r}] is invalid: it needs 0 < a < b")
+    if F.shape[0] != F.shape[1]:
+        raise ValueError(f"F must be square, got shape {F.shape}")
+    lo, hi = F.powers
+    m = F.shape[0]
+    D = hi - lo
+    G = {k - lo: v for k, v in F.c.items()}
+    G[0] = G.get(0, 0) - margin * np.eye(m)
+    cons = []
+    terms: dict[int, Any] = {}
+
+    def add(k, expr):
+        terms[k] = terms[k] + expr if k in terms else expr
+
+    def gram(deg_half: int, multiplier: dict[int, float]):
+        Q = cp.Variable((m * (deg_half + 1), m * (deg_half + 1)), PSD=True)
+        for i in range(deg_half + 1):
+            for j in range(deg_half + 1):
+                blk = Q[i * m:(i + 1) * m, j * m:(j + 1) * m]
+                for p, c in multiplier.items():
+                    add(i + j + p, c * blk)
+
+    if D % 2 == 0:
+        d = D // 2
+        gram(d, {0: 1.0})
+        if d >= 1:
+            gram(d - 1, {0: -a * b, 1: a + b, 2: -1.0})
+    else:
+        d = (D - 1) // 2
+        gram(d, {0: -a, 1: 1.0})
+        gram(d, {0: b, 1: -1.0})
+    iu = np.triu_indices(m)
+    for k in range(D + 1):
+        lhs = G.get(k, np.zeros((m, m)))
+        rhs = terms.get(k, np.zeros((m, m)))
+        diff = lhs - rhs
+        if isinstance(diff, cp.Expression):
+            cons.append(diff[iu] == 0)
+        elif np.any(np.abs(diff) > 0):
+            raise LMIError("internal: a constant coefficient has no Gram term to match")
+    return cons
