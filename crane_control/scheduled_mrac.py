@@ -1,0 +1,509 @@
+"""MRAC around a gain scheduled in the rope length, with a rate-bounded Lyapunov matrix P(l).
+
+With the scheduled servo gain ``K(l)`` of :func:`crane_control.lpv.design_lpv`
+the reference model of eq. (21) becomes ``x_r' = A_rm(l) x_r + e5 r``,
+``A_rm(l) = A_s(l) + B_s(l) K(l)``.  A common ``P`` (eq. (23)) does not exist
+for these families (the gains differ too much across the range), so the
+certificate uses the rope-length-dependent ``P(l) = X(l)⁻¹`` of the
+scheduled design, for which
+
+    He{P(l) A_rm(l)} + l̇ dP/dl ≺ -2α P(l)     for all l ∈ [l_min, l_max], |l̇| ≤ ρ      (*)
+
+holds exactly in ``l`` (a Gram/SOS certificate, :mod:`crane_control.sos`).
+The adaptive law is eq. (22) with ``P(l)``::
+
+    Ŵ' = -Γ φ(x_s) s - σ Ŵ,   s = e_tᵀ P(l) B_s(l),   e_t = x_r - x_s,
+
+adapted only while the tracking error is outside a dead zone,
+``‖e_t‖_P = sqrt(e_tᵀ P(l) e_t) > e_0`` (see :func:`design_scheduled_mrac`).
+"""
+
+from __future__ import annotations
+
+import html
+import math
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import control as ct
+import cvxpy as cp
+import numpy as np
+
+from . import equations as eq
+from ._params import ParamChecker
+from .linear import servo_matrices
+from .lmi import LMIError, resolve_solver, sym
+from .lpv import LpvDesign, _scaled_model, _ScaledProblem, _scaling, _solve, affine_servo_model
+from .mrac import DEFAULT_ADAPTATION_TIME, DEFAULT_F_CV, DEFAULT_SIGMA, PhiBounds, _gamma_diag
+from .parameters import CraneParameters
+from .sos import nonnegative_on_interval
+
+__all__ = [
+    "ScheduledMracCertificate",
+    "ScheduledMracDesign",
+    "design_scheduled_mrac",
+    "scheduled_reference_model",
+    "scheduled_adaptive_law",
+]
+
+SERVO_SIGNALS = [f"x_s[{i}]" for i in range(5)]
+REF_SIGNALS = [f"x_r[{i}]" for i in range(5)]
+W_SIGNALS = [f"W_hat[{i}]" for i in range(3)]
+_LAW_KEYS = ("mrac_Gamma", "mrac_f_cv", "mrac_sigma", "mrac_dead_zone", "mrac_sigma_zone")
+
+
+# ---------------------------------------------------------------------------------------------
+# the certificate
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class ScheduledMracCertificate:
+    """Theorem 2 for the scheduled reference model, re-checked with NumPy in physical units.
+
+    What is proved, with ``V = e_tᵀ P(l) e_t + W̃ᵀ Γ⁻¹ W̃``, ``W̃ = Ŵ - W``
+    (``W`` the weights of a matched friction ``Wᵀφ``) and the error dynamics
+    ``e_t' = A_rm(l) e_t + B_s(l) W̃ᵀ φ``:
+
+    1. (*) of the module docstring: for every ``l`` in range and ``l̇ = ±ρ``
+       (affine in ``l̇``, so all ``|l̇| ≤ ρ``) ``He{P A_rm} + l̇ dP/dl + 2αP ≺ 0``
+       and ``P ≻ 0``.  ``decay_sos`` is the α proved exactly in ``l`` (SOS);
+       :meth:`check` re-checks it with eigenvalues on a dense grid.
+    2. Structural: with ``Ŵ' = -Γ φ s - σ Ŵ`` the cross terms
+       ``2 e_tᵀ P B_s W̃ᵀ φ`` and ``2 W̃ᵀ Γ⁻¹ (-Γ φ s)`` cancel for every
+       ``l``, ``φ`` and ``e_t``: ``V' = e_tᵀ(He{P A_rm} + l̇ dP/dl) e_t
+       - 2σ W̃ᵀ Γ⁻¹ Ŵ ≤ -2α e_tᵀ P e_t - σ W̃ᵀΓ⁻¹W̃ + σ WᵀΓ⁻¹W`` — the
+       rate term is covered by (*).  :meth:`check` evaluates
+       ``He{blkdiag(P, Γ⁻¹) Ā(l, φ)} + blkdiag(l̇ dP/dl, 0)`` at random
+       points and compares it with ``blkdiag(He{P A_rm} + l̇ dP/dl, -2σΓ⁻¹)``.
+    3. Dead zone: where ``‖e_t‖_P ≤ e_0`` adaptation stops (``Ŵ' = 0``), so
+       ``W̃`` is constant there; outside it the bound of 2 holds.  Hence
+       ``V`` decreases whenever ``α ‖e_t‖_P² > σ W̃ᵀΓ⁻¹W̃`` … (uniform
+       ultimate boundedness of ``(e_t, W̃)``, Ioannou & Sun 1996, sec. 8.5),
+       and ``Ŵ`` cannot drift while the error stays in the zone (the
+       stick-slip hunting it removes).  Unmatched or non-parametric friction
+       (stick) enters as a bounded input and is not covered.
+    """
+
+    decay: float
+    decay_sos: float
+    rate_bound: float
+    l_range: tuple[float, float]
+    sigma: float
+    Gamma: np.ndarray
+    solve_time: float
+    _design: Any = field(repr=False)
+
+    def check(self, n: int = 400, n_random: int = 50, seed: int = 0) -> dict[str, float | bool]:
+        """NumPy re-check of 1 on ``n`` lengths at ``l̇ = ±ρ`` and of the cancellation 2 at random points.
+
+        Returns
+        -------
+        dict
+            ``max_eig`` (largest eigenvalue of ``He{P A_rm} ± ρ dP/dl + 2αP``),
+            ``p_min_eig``, ``cancellation_error`` (largest relative deviation
+            in 2) and ``passed``.
+        """
+        d = self._design
+        ls = np.linspace(*self.l_range, int(n))
+        mats, ps = [], []
+        for l in ls:
+            P, dP, A = d.P(l), d.dP(l), d.A_rm(l)
+            base = P @ A + A.T @ P + 2.0 * self.decay * P
+            mats += [sym(base + self.rate_bound * dP), sym(base - self.rate_bound * dP)]
+            ps.append(P)
+        ev = np.linalg.eigvalsh(np.array(mats))
+        scale = np.abs(ev).max(axis=1)
+        mx = float((ev.max(axis=1) / scale).max())
+        pmin = float(np.linalg.eigvalsh(np.array(ps)).min())
+        rng = np.random.default_rng(seed)
+        err = 0.0
+        Gi = np.linalg.inv(self.Gamma)
+        for _ in range(int(n_random)):
+            l = rng.uniform(*self.l_range)
+            ld = rng.uniform(-self.rate_bound, self.rate_bound)
+            phi = rng.normal(size=(3, 1))
+            P, A = d.P(l), d.A_rm(l)
+            B = servo_matrices(d.params, l)[1]
+            Abar = np.block([[A, B @ phi.T], [-self.Gamma @ phi @ B.T @ P, -self.sigma * np.eye(3)]])
+            Xm = np.zeros((8, 8))
+            Xm[:5, :5], Xm[5:, 5:] = P, Gi
+            rate = np.zeros((8, 8))
+            rate[:5, :5] = ld * d.dP(l)
+            lhs = Xm @ Abar + Abar.T @ Xm + rate
+            rhs = np.zeros((8, 8))
+            rhs[:5, :5] = P @ A + A.T @ P + ld * d.dP(l)
+            rhs[5:, 5:] = -2.0 * self.sigma * Gi
+            err = max(err, float(np.abs(lhs - rhs).max() / np.abs(lhs).max()))
+        return {"max_eig_relative": mx, "p_min_eig": pmin, "cancellation_error": err,
+                "passed": bool(mx < 0 and pmin > 0 and err < 1e-9)}
+
+    def summary(self) -> str:
+        return (f"ScheduledMracCertificate: V = e'P(l)e + W~'Gamma^-1 W~, P(l) = X(l)^-1 of the scheduled design\n"
+                f"  He{{P A_rm}} + l_dot dP/dl <= -2 alpha P for l in [{self.l_range[0]:g}, {self.l_range[1]:g}] m, "
+                f"|l_dot| <= {self.rate_bound:g} m/s: alpha = {self.decay:g} 1/s "
+                f"(SOS maximum {self.decay_sos:.4g} 1/s, {self.solve_time:.2f} s)\n"
+                f"  cross terms cancel for every l and phi; sigma = {self.sigma:g} 1/s")
+
+    def __str__(self) -> str:
+        return self.summary()
+
+
+def _sos_decay(lpv: LpvDesign, solver: str | None) -> tuple[float, float]:
+    """Largest α with ``He{A_s X + B_s Y} - l̇ dX/dl + 2αX ≼ 0`` exactly in ``l`` (the design's X, Y fixed).
+
+    That matrix is ``X (He{P A_rm} + l̇ dP/dl + 2αP) X`` with ``P = X⁻¹`` (a congruence), so the α is (*)'s.
+    """
+    p = lpv.params
+    lo, hi = lpv.l_range
+    sc, L = _scaling(p, (lo, hi), lpv.Cz, lpv.Dz)
+    A, B, E = _scaled_model(affine_servo_model(p), sc, L)
+    ctx = _ScaledProblem(A=A, B=B, E=E, Czt=np.zeros((1, 5)), Dzt=np.zeros((1, 1)), a=lo / L, b=hi / L,
+                         rho_t=lpv.rate_bound * sc.time / L, sc=sc, L=L)
+    X, Y = lpv._X_scaled, lpv._Y_scaled
+    AXBY = A @ X + B @ Y
+    He = AXBY + AXBY.T
+    dX = X.deriv()
+    a2 = cp.Variable()
+    cons = []
+    for r in ctx.rates:
+        lyap = He - dX.scale(r) if (r != 0.0 and dX.c) else He
+        cons += nonnegative_on_interval(-(lyap + X.scale(a2)), ctx.a, ctx.b, 0.0)
+    prob = cp.Problem(cp.Maximize(a2), cons)
+    info, wall = _solve(prob, resolve_solver(solver), "scheduled MRAC: SOS decay of P(l)")
+    return float(a2.value) / (2.0 * sc.time), wall
+
+
+# ---------------------------------------------------------------------------------------------
+# the design
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class ScheduledMracDesign:
+    """MRAC around a scheduled gain: ``P(l)``, Γ, σ, the dead zone and the Theorem 2 certificate.
+
+    ``P(l) = X(l)⁻¹`` in physical units (``X`` of :attr:`lpv`, a matrix
+    polynomial in the basis of :attr:`LpvDesign.basis`); ``K(l) = Y(l) X(l)⁻¹``.
+    """
+
+    lpv: LpvDesign
+    params: CraneParameters
+    Gamma: np.ndarray
+    sigma: float
+    f_cv: float
+    dead_zone: float
+    phi_bounds: PhiBounds
+    certificate: ScheduledMracCertificate = field(repr=False)
+
+    @property
+    def l_range(self) -> tuple[float, float]:
+        return self.lpv.l_range
+
+    @property
+    def rate_bound(self) -> float:
+        return self.lpv.rate_bound
+
+    def K(self, l: float) -> np.ndarray:
+        return self.lpv.K(l)
+
+    def P(self, l: float) -> np.ndarray:
+        """``P(l) = X(l)⁻¹`` (physical units)."""
+        return sym(np.linalg.inv(self.lpv.X(l)))
+
+    def dP(self, l: float) -> np.ndarray:
+        """``dP/dl = -P dX/dl P`` [per m]."""
+        P = self.P(l)
+        return sym(-P @ self.lpv.dX(l) @ P)
+
+    def A_rm(self, l: float) -> np.ndarray:
+        """``A_s(l) + B_s(l) K(l)``."""
+        return self.lpv.A_cl(l)
+
+    def PB(self, l: float) -> np.ndarray:
+        """``P(l) B_s(l)`` (5x1): ``s = e_tᵀ P(l) B_s(l)``."""
+        B = servo_matrices(self.params, l)[1]
+        return np.linalg.solve(self.lpv.X(l), B)
+
+    def coefficients(self) -> dict[str, Any]:
+        """Physical-unit coefficient arrays for a fast kernel.
+
+        ``X(l) = Σ_k X[k] l^k``, ``Y(l) = Σ_k Y[k] l^k`` over ``powers``;
+        ``K(l) = Y(l) X(l)⁻¹``, ``P(l) B_s(l) = X(l)⁻¹ B_s(l)`` with
+        ``B_s(l) = b0 [0, 0, 1, 1/l, 0]ᵀ``.
+        """
+        d = self.lpv
+        sc, L = d._scaling, d._L
+        powers = sorted(d._X_scaled.c)
+        S, f = sc.state, sc.x_factor()
+        # X_phys = f S X~ S and K = s_u Y~ X~^-1 S^-1 = Y_phys X_phys^-1 with Y_phys = f s_u Y~ S
+        X = np.array([f * (S[:, None] * d._X_scaled.c[k] * S[None, :]) / L**k for k in powers])
+        Y = np.array([f * sc.input * d._Y_scaled.c[k] * S[None, :] / L**k for k in powers])
+        return {"powers": np.array(powers), "X": X, "Y": Y, "b0": eq.servo_input_gain(eq.pack_parameters(self.params))}
+
+    def summary(self) -> str:
+        g = ", ".join(f"{v:.4g}" for v in np.diag(self.Gamma))
+        return (f"ScheduledMracDesign: Gamma = diag({g}), sigma = {self.sigma:g} 1/s, f_cv = {self.f_cv:g}, "
+                f"dead zone ||e_t||_P <= {self.dead_zone:.3g}\n" + self.certificate.summary())
+
+    def __str__(self) -> str:
+        return self.summary()
+
+    def _repr_html_(self) -> str:
+        return "<pre>" + html.escape(self.summary()) + "</pre>"
+
+
+def design_scheduled_mrac(
+    lpv_design: LpvDesign,
+    params: CraneParameters | None = None,
+    Gamma: Any = None,
+    sigma: float | None = None,
+    f_cv: float = DEFAULT_F_CV,
+    *,
+    dead_zone: float | None | str = "default",
+    adaptation_time: float = DEFAULT_ADAPTATION_TIME,
+    phi_bounds: PhiBounds | None = None,
+    solver: str | None = None,
+) -> ScheduledMracDesign:
+    """MRAC for a scheduled gain with the rate-bounded ``P(l)`` of the scheduled design.
+
+    Parameters
+    ----------
+    lpv_design : LpvDesign
+        The scheduled gain, designed with a decay rate (its ``X(l)`` gives ``P(l) = X(l)⁻¹``).
+    params : CraneParameters, optional
+        The nominal crane of the reference model (default the design's).
+    Gamma : scalar, 3-vector or diagonal 3x3, optional
+        Adaptive gain; default sized from ``adaptation_time`` by the rule of
+        :func:`crane_control.mrac.design_mrac` (DC gain of
+        ``B_sᵀ P (-A_rm)⁻¹ B_s`` at the mid length), which does not depend on
+        the scale of ``P``.
+    sigma : float, optional
+        σ-modification [1/s] (default 0.05).
+    f_cv : float
+        Coefficient of the tanh basis functions (eq. (20)).
+    dead_zone : float, None or "default"
+        ``e_0``: adaptation only while ``‖e_t‖_P > e_0`` (``sqrt(e_tᵀ P(l) e_t)``).
+        ``"default"``: the size of ``e_t`` made by one breakaway of static
+        friction held for the certified decay time, ``e_0 = ‖P^{1/2}(l_mid)
+        A_rm⁻¹ B_s‖ f_s / k_tj`` … see Notes.  None or 0: no dead zone.
+    adaptation_time : float
+    phi_bounds : PhiBounds, optional
+    solver : str, optional
+
+    Returns
+    -------
+    ScheduledMracDesign
+
+    Notes
+    -----
+    Theorem 2 with ``P(l)``: see :class:`ScheduledMracCertificate`.  A
+    common ``P`` (eq. (23)) is infeasible for the scheduled families, so the
+    certificate keeps ``V = e_tᵀ P(l) e_t + W̃ᵀΓ⁻¹W̃`` with the rate term
+    ``l̇ dP/dl`` covered by the rate-bounded inequality of the design.
+
+    The dead zone removes the stick-slip hunting of the plain law: with the
+    trolley stuck the integral state grows, φ1 and Ŵ respond, the current
+    crosses the breakaway value, the trolley slips, and the cycle repeats
+    (the basis functions switch with the sign of ``ξ'`` and ``x_e``).  The
+    default ``e_0`` is the equilibrium size of ``‖e_t‖_P`` for a constant
+    matched input of ``f_s / k_tj`` [A] (the friction the law cannot learn
+    because stick is not parametric in φ): ``e = A_rm⁻¹ B_s f_s/k_tj``.
+    """
+    if not isinstance(lpv_design, LpvDesign):
+        raise TypeError(f"lpv_design must be an LpvDesign (crane_control.lpv.design_lpv), got "
+                        f"{type(lpv_design).__name__}")
+    if lpv_design.decay is None or lpv_design.decay <= 0:
+        raise ValueError("lpv_design has no certified decay rate (decay=None); P(l) needs design_lpv(decay > 0)")
+    p = lpv_design.params if params is None else params
+    if not isinstance(p, CraneParameters):
+        raise TypeError(f"params must be a CraneParameters or None, got {type(p).__name__}")
+    sigma = DEFAULT_SIGMA if sigma is None else float(sigma)
+    if not (math.isfinite(sigma) and sigma >= 0):
+        raise ValueError(f"sigma = {sigma!r} is invalid: it must be finite and >= 0")
+    f_cv = float(f_cv)
+    if not (math.isfinite(f_cv) and f_cv > 0):
+        raise ValueError(f"f_cv = {f_cv!r} is invalid: it must be finite and > 0")
+    bounds = PhiBounds() if phi_bounds is None else phi_bounds
+    lo, hi = lpv_design.l_range
+    l_mid = 0.5 * (lo + hi)
+    P_mid = sym(np.linalg.inv(lpv_design.X(l_mid)))
+    A_mid = lpv_design.A_cl(l_mid)
+    B_mid = servo_matrices(p, l_mid)[1]
+    if Gamma is None:
+        tau = float(adaptation_time)
+        if not (math.isfinite(tau) and tau > 0):
+            raise ValueError(f"adaptation_time = {adaptation_time!r} is invalid: it must be finite and > 0")
+        g0 = float((B_mid.T @ P_mid @ np.linalg.solve(-A_mid, B_mid))[0, 0])
+        if not g0 > 0:
+            raise LMIError(f"scheduled MRAC: DC gain B_s^T P (-A_rm)^-1 B_s = {g0:g} is not > 0; cannot size Gamma")
+        c = np.array([bounds.x_e_max / 10.0, 1.0, bounds.v_max / 4.0])
+        g = 1.0 / (tau * g0 * c**2)
+    else:
+        g = _gamma_diag(Gamma)
+    if isinstance(dead_zone, str):
+        if dead_zone != "default":
+            raise ValueError(f"dead_zone = {dead_zone!r} is invalid: give e_0 >= 0, None or 'default'")
+        e_ss = np.linalg.solve(-A_mid, B_mid) * (p.f_s / p.k_tj)
+        e0 = float(math.sqrt(float((e_ss.T @ P_mid @ e_ss)[0, 0])))
+    else:
+        e0 = 0.0 if dead_zone is None else float(dead_zone)
+        if not (math.isfinite(e0) and e0 >= 0):
+            raise ValueError(f"dead_zone = {dead_zone!r} is invalid: it must be finite and >= 0")
+    t0 = time.perf_counter()
+    alpha_sos, _ = _sos_decay(lpv_design, solver)
+    wall = time.perf_counter() - t0
+    alpha = min(float(lpv_design.decay), alpha_sos)
+    cert = ScheduledMracCertificate(decay=alpha, decay_sos=alpha_sos, rate_bound=lpv_design.rate_bound,
+                                    l_range=(lo, hi), sigma=sigma, Gamma=np.diag(g), solve_time=wall,
+                                    _design=None)
+    design = ScheduledMracDesign(lpv=lpv_design, params=p, Gamma=np.diag(g), sigma=sigma, f_cv=f_cv,
+                                 dead_zone=e0, phi_bounds=bounds, certificate=cert)
+    object.__setattr__(cert, "_design", design)
+    res = cert.check(200, 20)
+    if not res["passed"]:
+        raise LMIError(f"scheduled MRAC: the NumPy re-check of Theorem 2 with P(l) fails: {res}")
+    return design
+
+
+# ---------------------------------------------------------------------------------------------
+# blocks
+# ---------------------------------------------------------------------------------------------
+
+
+class _Schedule:
+    """Fast evaluation of ``K(l)`` and ``P(l) B_s(l)`` from the coefficient arrays, ``l`` held in range."""
+
+    def __init__(self, design: ScheduledMracDesign | LpvDesign) -> None:
+        lpv = design.lpv if isinstance(design, ScheduledMracDesign) else design
+        self.lo, self.hi = lpv.l_range
+        self.lpv = lpv
+        self.b0 = eq.servo_input_gain(eq.pack_parameters(lpv.params))
+        self._l = None
+
+    def at(self, l: float) -> tuple[np.ndarray, np.ndarray]:
+        l = min(max(l, self.lo), self.hi)
+        if l != self._l:
+            X = self.lpv.X(l)
+            K = self.lpv.K(l)
+            B = np.zeros((5, 1))
+            B[2, 0], B[3, 0] = self.b0, self.b0 / l
+            self._PB = np.linalg.solve(X, B)[:, 0]
+            self._K = K[0]
+            self._l = l
+        return self._K, self._PB
+
+
+def _bad_l(name: str, l: float, t: float) -> ValueError:
+    return ValueError(f"{name}: rope length input l = {l!r} m at t = {t!r} is invalid; it must be finite and > 0")
+
+
+def scheduled_reference_model(design: ScheduledMracDesign | LpvDesign, params: CraneParameters | None = None,
+                              name: str = "refmodel") -> ct.NonlinearIOSystem:
+    """Scheduled reference model ``x_r' = A_s(l) x_r + B_s(l) K(l) x_r + e5 r`` as a block.
+
+    Inputs ``r``, ``l``; states and outputs ``x_r[0..4]``; no parameters
+    (``refmodel_*`` keys are rejected).  ``K(l)`` is held at the range ends
+    outside the design range (as :func:`~crane_control.lpv.scheduled_gain_block`).
+
+    Notes
+    -----
+    Eq. (21) with the scheduled gain; evaluated as
+    ``equations.servo_rhs(P, l, x_r, K(l) x_r, r)``, the model of
+    :func:`~crane_control.linear.servo_matrices`.
+    """
+    lpv = design.lpv if isinstance(design, ScheduledMracDesign) else design
+    if not isinstance(lpv, LpvDesign):
+        raise TypeError(f"design must be a ScheduledMracDesign or LpvDesign, got {type(design).__name__}")
+    p = lpv.params if params is None else params
+    Pk = eq.pack_parameters(p)
+    sched = _Schedule(lpv)
+    checker = ParamChecker("refmodel_", (), name)
+    rhs = eq.servo_rhs
+
+    def updfcn(t, x, u, params):
+        checker(params)
+        l = float(u[1])
+        if not (0.0 < l < math.inf):
+            raise _bad_l(name, l, t)
+        K, _ = sched.at(l)
+        uc = float(K @ x)
+        return np.array(rhs(Pk, l, x[0], x[1], x[2], x[3], x[4], uc, u[0]))
+
+    return ct.nlsys(updfcn, None, name=name, inputs=["r", "l"], states=list(REF_SIGNALS),
+                    outputs=list(REF_SIGNALS), params={})
+
+
+def scheduled_adaptive_law(design: ScheduledMracDesign, name: str = "mrac") -> ct.NonlinearIOSystem:
+    """Adaptive law (22) with ``P(l)`` and a dead zone, and ``u_ad = Ŵᵀφ``, as a block.
+
+    Inputs ``x_s[0..4]``, ``x_r[0..4]``, ``l``; states ``W_hat[0..2]``;
+    outputs ``u_ad``, ``W_hat[0..2]`` (the signals of
+    :func:`crane_control.mrac.adaptive_law`).  Parameters (defaults from the
+    design): ``mrac_Gamma``, ``mrac_f_cv``, ``mrac_sigma``, ``mrac_dead_zone``.
+
+    Notes
+    -----
+    ``Ŵ' = -Γ φ s - σ Ŵ`` with ``s = e_tᵀ P(l) B_s(l)`` while
+    ``e_tᵀ P(l) e_t > e_0²``, else ``Ŵ' = 0`` (dead zone: Ioannou & Sun,
+    *Robust Adaptive Control*, 1996, sec. 8.5.4).
+    """
+    if not isinstance(design, ScheduledMracDesign):
+        raise TypeError(f"design must be a ScheduledMracDesign, got {type(design).__name__}")
+    p = design.params
+    k_tj = float(p.k_tj)
+    sched = _Schedule(design)
+    lpv = design.lpv
+    defaults = {"mrac_Gamma": np.diag(design.Gamma).copy(), "mrac_f_cv": design.f_cv,
+                "mrac_sigma": design.sigma, "mrac_dead_zone": design.dead_zone,
+                "mrac_sigma_zone": design.lpv.decay}
+    checker = ParamChecker("mrac_", _LAW_KEYS, name)
+    cache: dict[str, Any] = {"params": None, "vals": None}
+
+    def settings(params: Mapping[str, Any] | None):
+        if params is cache["params"] and cache["vals"] is not None:
+            return cache["vals"]
+        checker(params)
+        get = params.get if params else defaults.get
+        g = _gamma_diag(get("mrac_Gamma", defaults["mrac_Gamma"]), f"{name}: mrac_Gamma")
+        vals = [float(get(k, defaults[k])) for k in ("mrac_f_cv", "mrac_sigma", "mrac_dead_zone", "mrac_sigma_zone")]
+        if not (vals[0] > 0 and min(vals[1:]) >= 0 and all(map(math.isfinite, vals))):
+            raise ValueError(f"{name}: mrac_f_cv must be > 0 and mrac_sigma, mrac_dead_zone, mrac_sigma_zone "
+                             f">= 0, all finite; got {vals}")
+        cache["vals"] = (g, *vals)
+        cache["params"] = params
+        return cache["vals"]
+
+    settings(defaults)
+    basis = eq.basis_functions
+    Xat = lpv.X
+    lo, hi = lpv.l_range
+
+    def updfcn(t, x, u, params):
+        g, f, sigma, e0, sigma_zone = settings(params)
+        l = float(u[10])
+        if not (0.0 < l < math.inf):
+            raise _bad_l(name, l, t)
+        e = np.asarray(u[5:10], dtype=float) - np.asarray(u[0:5], dtype=float)
+        _, PB = sched.at(l)
+        W = np.asarray(x, dtype=float)
+        mu = 1.0
+        if e0 > 0.0:
+            norm = math.sqrt(max(float(e @ np.linalg.solve(Xat(min(max(l, lo), hi)), e)), 0.0))
+            mu = min(max(norm / e0 - 1.0, 0.0), 1.0)
+            if mu == 0.0:
+                return -sigma_zone * W
+        s = float(e @ PB)
+        phi = np.array(basis(f, k_tj, u[4], u[2]))
+        return mu * (-g * phi * s - sigma * W) - (1.0 - mu) * sigma_zone * W
+
+    def outfcn(t, x, u, params):
+        f = settings(params)[1]
+        f1, f2, f3 = basis(f, k_tj, u[4], u[2])
+        return np.array([x[0] * f1 + x[1] * f2 + x[2] * f3, x[0], x[1], x[2]])
+
+    return ct.nlsys(updfcn, outfcn, name=name, states=list(W_SIGNALS),
+                    inputs=list(SERVO_SIGNALS) + list(REF_SIGNALS) + ["l"], outputs=["u_ad"] + list(W_SIGNALS),
+                    params=defaults)

@@ -1,0 +1,129 @@
+"""Tests of the MRAC around the scheduled gain (scheduled_mrac.py).
+
+Checked against: eigenvalues of the printed rate-bounded inequality on a dense
+grid (and its failure for a larger decay), the explicit 8x8 Theorem 2 matrix,
+the LpvDesign's own K(l) and X(l), finite differences, and the paper-scenario
+targets with exact stick-slip friction (slow).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from crane_control.linear import servo_matrices
+from crane_control.lpv import design_lpv
+from crane_control.scheduled_mrac import (
+    ScheduledMracDesign,
+    design_scheduled_mrac,
+    scheduled_adaptive_law,
+    scheduled_reference_model,
+)
+
+
+@pytest.fixture(scope="module")
+def lpv_design():
+    return design_lpv(certify=False)
+
+
+@pytest.fixture(scope="module")
+def smrac(lpv_design):
+    return design_scheduled_mrac(lpv_design)
+
+
+def test_certificate_rechecks_and_can_fail(smrac):
+    cert = smrac.certificate
+    assert cert.decay == pytest.approx(smrac.lpv.decay)
+    assert cert.decay_sos >= cert.decay * (1 - 1e-6)
+    res = cert.check(800, 100, seed=3)
+    assert res["passed"], res
+    # a decay rate above the SOS maximum is refuted by the grid
+    too_fast = dataclasses.replace(cert, decay=1.2 * cert.decay_sos)
+    assert not too_fast.check(400, 5)["passed"]
+
+
+def test_rate_term_is_the_derivative_of_P(smrac):
+    for l in (0.12, 0.41, 0.68):
+        h = 1e-6
+        fd = (smrac.P(l + h) - smrac.P(l - h)) / (2 * h)
+        np.testing.assert_allclose(smrac.dP(l), fd, rtol=1e-5, atol=1e-6 * np.abs(smrac.P(l)).max())
+
+
+def test_no_common_P_is_needed_but_P_varies(smrac):
+    # P(l) is genuinely rope-length dependent (a common P is what eq. (23) would need)
+    assert np.linalg.norm(smrac.P(0.1) - smrac.P(0.7)) > 0.1 * np.linalg.norm(smrac.P(0.4))
+
+
+def test_coefficient_arrays_reproduce_K_and_PB(smrac, rng):
+    c = smrac.coefficients()
+    for l in rng.uniform(0.1, 0.7, 5):
+        X = sum(Xk * l**k for k, Xk in zip(c["powers"], c["X"], strict=True))
+        Y = sum(Yk * l**k for k, Yk in zip(c["powers"], c["Y"], strict=True))
+        np.testing.assert_allclose(X, smrac.lpv.X(l), rtol=1e-10, atol=1e-12 * np.abs(X).max())
+        np.testing.assert_allclose(np.linalg.solve(X.T, Y.T).T, smrac.K(l), rtol=1e-8)
+        B = np.array([[0.0], [0.0], [c["b0"]], [c["b0"] / l], [0.0]])
+        np.testing.assert_allclose(B, servo_matrices(smrac.params, l)[1], rtol=1e-12)
+        np.testing.assert_allclose(np.linalg.solve(X, B), smrac.PB(l), rtol=1e-8)
+
+
+def test_reference_model_block_is_A_rm(smrac, rng):
+    blk = scheduled_reference_model(smrac)
+    assert list(blk.input_labels) == ["r", "l"]
+    assert list(blk.state_labels) == [f"x_r[{i}]" for i in range(5)]
+    for l in (0.15, 0.55):
+        x, r = rng.normal(size=5), 0.3
+        dx = blk.dynamics(0.0, x, [r, l])
+        e5 = np.zeros(5)
+        e5[4] = r
+        np.testing.assert_allclose(dx, smrac.A_rm(l) @ x + e5, rtol=1e-9, atol=1e-9)
+    with pytest.raises(KeyError, match="refmodel_"):
+        blk.dynamics(0.0, np.zeros(5), [0.0, 0.3], {"refmodel_x": 1.0})
+
+
+def test_adaptive_law_block_is_eq_22_with_P_of_l_and_the_dead_zone(smrac, rng):
+    blk = scheduled_adaptive_law(smrac)
+    assert list(blk.output_labels) == ["u_ad", "W_hat[0]", "W_hat[1]", "W_hat[2]"]
+    g = np.diag(smrac.Gamma)
+    l = 0.33
+    x_s = rng.normal(size=5) * 1e-2
+    e = rng.normal(size=5)
+    x_r = x_s + e
+    W = rng.normal(size=3)
+    f = smrac.f_cv
+    phi = np.array([-abs(x_s[4]) * np.tanh(f * smrac.params.k_tj * x_s[4]), -np.tanh(f * x_s[2]), -x_s[2]])
+    s = float((e @ smrac.P(l) @ servo_matrices(smrac.params, l)[1])[0])
+    u = np.concatenate([x_s, x_r, [l]])
+    np.testing.assert_allclose(blk.dynamics(0.0, W, u), -g * phi * s - smrac.sigma * W, rtol=1e-8)  # ||e|| >> e_0
+    np.testing.assert_allclose(blk.output(0.0, W, u)[0], W @ phi, rtol=1e-12)
+    full = -g * phi * s - smrac.sigma * W
+    # inside the dead zone adaptation stops and the weights leak at the certified decay rate
+    unit = e / np.sqrt(e @ smrac.P(l) @ e)
+    u_in = np.concatenate([x_s, x_s + 0.5 * smrac.dead_zone * unit, [l]])
+    np.testing.assert_allclose(blk.dynamics(0.0, W, u_in), -smrac.lpv.decay * W, rtol=1e-12)
+    # between e_0 and 2 e_0 the law blends linearly in ||e_t||_P
+    e_mid = 1.5 * smrac.dead_zone * unit
+    s_mid = float((e_mid @ smrac.P(l) @ servo_matrices(smrac.params, l)[1])[0])
+    blend = 0.5 * (-g * phi * s_mid - smrac.sigma * W) - 0.5 * smrac.lpv.decay * W
+    np.testing.assert_allclose(blk.dynamics(0.0, W, np.concatenate([x_s, x_s + e_mid, [l]])), blend, rtol=1e-8)
+    # and with the dead zone switched off it is eq. (22) everywhere
+    np.testing.assert_allclose(blk.dynamics(0.0, W, u, {"mrac_dead_zone": 0.0}), full, rtol=1e-8)
+    with pytest.raises(KeyError, match="mrac_"):
+        blk.dynamics(0.0, W, u, {"mrac_gamma": 1.0})
+
+
+def test_bad_input_is_refused(lpv_design):
+    with pytest.raises(TypeError, match="LpvDesign"):
+        design_scheduled_mrac(object())
+    with pytest.raises(ValueError, match="decay"):
+        design_scheduled_mrac(dataclasses.replace(lpv_design, decay=None))
+    with pytest.raises(ValueError, match="dead_zone"):
+        design_scheduled_mrac(lpv_design, dead_zone=-1.0)
+    with pytest.raises(ValueError, match="sigma"):
+        design_scheduled_mrac(lpv_design, sigma=-0.1)
+
+
+def test_design_type(smrac):
+    assert isinstance(smrac, ScheduledMracDesign)
+    assert "Gamma" in smrac.summary() and "alpha" in str(smrac.certificate)
