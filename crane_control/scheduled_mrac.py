@@ -14,8 +14,10 @@ The adaptive law is eq. (22) with ``P(l)``::
 
     Ŵ' = -Γ φ(x_s) s - σ Ŵ,   s = e_tᵀ P(l) B_s(l),   e_t = x_r - x_s,
 
-adapted only while the tracking error is outside a dead zone,
-``‖e_t‖_P = sqrt(e_tᵀ P(l) e_t) > e_0`` (see :func:`design_scheduled_mrac`).
+adapted only while the tracking error is outside a dead zone
+``‖e_t‖_P = sqrt(e_tᵀ P(l) e_t) ≤ e_0``; inside it the weights leak to zero
+at the certified decay rate (see :func:`design_scheduled_mrac`: this removes
+the stick-slip hunting of the plain law).
 """
 
 from __future__ import annotations
@@ -33,11 +35,23 @@ import numpy as np
 
 from . import equations as eq
 from ._params import ParamChecker
+from .blocks import CLOSED_LOOP_OUTPUTS, current_summer, hoist_servo, reference_generator, servo_augmentation
 from .linear import servo_matrices
 from .lmi import LMIError, resolve_solver, sym
-from .lpv import LpvDesign, _scaled_model, _ScaledProblem, _scaling, _solve, affine_servo_model
+from .lpv import (
+    LpvDesign,
+    _scaled_model,
+    _ScaledProblem,
+    _scaling,
+    _solve,
+    affine_servo_model,
+    design_lpv,
+    scheduled_gain_block,
+)
 from .mrac import DEFAULT_ADAPTATION_TIME, DEFAULT_F_CV, DEFAULT_SIGMA, PhiBounds, _gamma_diag
 from .parameters import CraneParameters
+from .plant import jib_crane
+from .scenario import paper_scenario
 from .sos import nonnegative_on_interval
 
 __all__ = [
@@ -46,6 +60,8 @@ __all__ = [
     "design_scheduled_mrac",
     "scheduled_reference_model",
     "scheduled_adaptive_law",
+    "scheduled_loop",
+    "SCHEDULED_LOOP_OUTPUTS",
 ]
 
 SERVO_SIGNALS = [f"x_s[{i}]" for i in range(5)]
@@ -78,14 +94,19 @@ class ScheduledMracCertificate:
        rate term is covered by (*).  :meth:`check` evaluates
        ``He{blkdiag(P, Γ⁻¹) Ā(l, φ)} + blkdiag(l̇ dP/dl, 0)`` at random
        points and compares it with ``blkdiag(He{P A_rm} + l̇ dP/dl, -2σΓ⁻¹)``.
-    3. Dead zone: where ``‖e_t‖_P ≤ e_0`` adaptation stops (``Ŵ' = 0``), so
-       ``W̃`` is constant there; outside it the bound of 2 holds.  Hence
-       ``V`` decreases whenever ``α ‖e_t‖_P² > σ W̃ᵀΓ⁻¹W̃`` … (uniform
-       ultimate boundedness of ``(e_t, W̃)``, Ioannou & Sun 1996, sec. 8.5),
-       and ``Ŵ`` cannot drift while the error stays in the zone (the
-       stick-slip hunting it removes).  Unmatched or non-parametric friction
-       (stick) enters as a bounded input and is not covered.
-    """
+    3. Dead zone.  The law is ``Ŵ' = μ (-Γ φ s - σ Ŵ) - (1 - μ) σ_z Ŵ``
+       with ``μ = clip(‖e_t‖_P / e_0 - 1, 0, 1)``.  Where ``‖e_t‖_P ≥ 2 e_0``
+       (``μ = 1``) it is the law of 2 and ``V' ≤ -2α‖e_t‖_P² - σ W̃ᵀΓ⁻¹W̃
+       + σ WᵀΓ⁻¹W``: ``V`` decreases outside a bounded set.  Where
+       ``‖e_t‖_P < 2 e_0`` the uncancelled cross term is bounded by
+       ``2 (1-μ) ‖e_t‖_P ‖P^{1/2} B_s‖ |W̃ᵀφ| ≤ 4 e_0 ‖P^{1/2} B_s‖ |W̃ᵀφ|``
+       and the leakage ``-2(1-μ)σ_z W̃ᵀΓ⁻¹Ŵ`` keeps ``Ŵ`` bounded, so
+       ``(e_t, W̃)`` is uniformly ultimately bounded with a residual set of
+       size ``O(e_0)`` (Ioannou & Sun, *Robust Adaptive Control*, 1996,
+       sec. 8.5).  It does NOT prove ``e_t → 0``, nor anything about the
+       stick phase, whose friction is not ``Wᵀφ`` for a constant ``W``
+       (it enters as a bounded unmatched-in-φ input).
+        """
 
     decay: float
     decay_sos: float
@@ -195,6 +216,7 @@ class ScheduledMracDesign:
     sigma: float
     f_cv: float
     dead_zone: float
+    sigma_zone: float
     phi_bounds: PhiBounds
     certificate: ScheduledMracCertificate = field(repr=False)
 
@@ -246,7 +268,8 @@ class ScheduledMracDesign:
     def summary(self) -> str:
         g = ", ".join(f"{v:.4g}" for v in np.diag(self.Gamma))
         return (f"ScheduledMracDesign: Gamma = diag({g}), sigma = {self.sigma:g} 1/s, f_cv = {self.f_cv:g}, "
-                f"dead zone ||e_t||_P <= {self.dead_zone:.3g}\n" + self.certificate.summary())
+                f"dead zone ||e_t||_P <= {self.dead_zone:.3g} (leakage {self.sigma_zone:g} 1/s inside)\n"
+                + self.certificate.summary())
 
     def __str__(self) -> str:
         return self.summary()
@@ -281,14 +304,18 @@ def design_scheduled_mrac(
         ``B_sᵀ P (-A_rm)⁻¹ B_s`` at the mid length), which does not depend on
         the scale of ``P``.
     sigma : float, optional
-        σ-modification [1/s] (default 0.05).
+        σ-modification [1/s] outside the dead zone (default 0.05); inside it
+        the weights leak at the design's decay rate (block parameter
+        ``mrac_sigma_zone``).
     f_cv : float
         Coefficient of the tanh basis functions (eq. (20)).
     dead_zone : float, None or "default"
-        ``e_0``: adaptation only while ``‖e_t‖_P > e_0`` (``sqrt(e_tᵀ P(l) e_t)``).
-        ``"default"``: the size of ``e_t`` made by one breakaway of static
-        friction held for the certified decay time, ``e_0 = ‖P^{1/2}(l_mid)
-        A_rm⁻¹ B_s‖ f_s / k_tj`` … see Notes.  None or 0: no dead zone.
+        ``e_0`` (in the units of ``sqrt(e_tᵀ P(l) e_t)``): full adaptation
+        for ``‖e_t‖_P ≥ 2 e_0``, none (weights leaking at the design's decay
+        rate) for ``‖e_t‖_P ≤ e_0``, linear in between.  ``"default"``:
+        ``e_0 = ‖A_rm⁻¹ B_s f_s / k_tj‖_P`` at the mid length — the steady
+        tracking error a constant matched input of the static friction
+        ``f_s`` would leave (see Notes).  None or 0: no dead zone (plain eq. (22)).
     adaptation_time : float
     phi_bounds : PhiBounds, optional
     solver : str, optional
@@ -304,14 +331,30 @@ def design_scheduled_mrac(
     certificate keeps ``V = e_tᵀ P(l) e_t + W̃ᵀΓ⁻¹W̃`` with the rate term
     ``l̇ dP/dl`` covered by the rate-bounded inequality of the design.
 
-    The dead zone removes the stick-slip hunting of the plain law: with the
-    trolley stuck the integral state grows, φ1 and Ŵ respond, the current
-    crosses the breakaway value, the trolley slips, and the cycle repeats
-    (the basis functions switch with the sign of ``ξ'`` and ``x_e``).  The
-    default ``e_0`` is the equilibrium size of ``‖e_t‖_P`` for a constant
-    matched input of ``f_s / k_tj`` [A] (the friction the law cannot learn
-    because stick is not parametric in φ): ``e = A_rm⁻¹ B_s f_s/k_tj``.
-    """
+    *The remedy for hunting, and why.*  With the plain law (no dead zone,
+    the default Γ) the paper scenario with exact stick-slip friction settles
+    in 2.27 s but then hunts: 165 friction switches between settling and
+    10 s, current spikes of 2.17 A (above the transfer's 2.08 A): once the
+    trolley sticks, ``e_t`` is tiny but Γ is large, ``Ŵ_1`` (the stick
+    regressor ``φ1 = -|x_e| tanh(f_cv k_tj x_e)``, which has no ideal
+    constant weight) and ``Ŵ_2`` (the Coulomb relay ``-tanh(f_cv ξ')``)
+    keep moving, the current crosses the breakaway value, the trolley
+    slips, over-compensated Coulomb friction kicks it back, and so on.
+    Tried (10 s, exact friction): Γ/10 and Γ/100 only slow the cycle (still
+    about 40 switches); ``Γ_1 → 0`` leaves ``Ŵ_2`` over-compensating (7
+    switches but residual swing 0.0035 rad); a hard dead zone that freezes
+    ``Ŵ`` (no leakage) keeps the over-compensation (``e_0`` = 0.004 to
+    0.02: 7-14 switches, final error up to 1.2 mm) or, for ``e_0`` above
+    the transfer's largest ``‖e_t‖_P`` (0.023), never adapts at all.  The
+    dead zone with leakage inside it hands the loop back to the scheduled
+    gain once the transfer is over (the gain alone settles without
+    hunting), while adaptation acts during the transfer.
+
+    The structural certificate (cancellation, rate term) is
+    :class:`ScheduledMracCertificate`; ``P(l)``'s inequality is re-proved
+    exactly in ``l`` (SOS maximum of α with the design's ``X``, ``Y``) and
+    re-checked with NumPy on a grid.
+        """
     if not isinstance(lpv_design, LpvDesign):
         raise TypeError(f"lpv_design must be an LpvDesign (crane_control.lpv.design_lpv), got "
                         f"{type(lpv_design).__name__}")
@@ -360,7 +403,8 @@ def design_scheduled_mrac(
                                     l_range=(lo, hi), sigma=sigma, Gamma=np.diag(g), solve_time=wall,
                                     _design=None)
     design = ScheduledMracDesign(lpv=lpv_design, params=p, Gamma=np.diag(g), sigma=sigma, f_cv=f_cv,
-                                 dead_zone=e0, phi_bounds=bounds, certificate=cert)
+                                 dead_zone=e0, sigma_zone=float(lpv_design.decay), phi_bounds=bounds,
+                                 certificate=cert)
     object.__setattr__(cert, "_design", design)
     res = cert.check(200, 20)
     if not res["passed"]:
@@ -458,7 +502,7 @@ def scheduled_adaptive_law(design: ScheduledMracDesign, name: str = "mrac") -> c
     lpv = design.lpv
     defaults = {"mrac_Gamma": np.diag(design.Gamma).copy(), "mrac_f_cv": design.f_cv,
                 "mrac_sigma": design.sigma, "mrac_dead_zone": design.dead_zone,
-                "mrac_sigma_zone": design.lpv.decay}
+                "mrac_sigma_zone": design.sigma_zone}
     checker = ParamChecker("mrac_", _LAW_KEYS, name)
     cache: dict[str, Any] = {"params": None, "vals": None}
 
@@ -507,3 +551,64 @@ def scheduled_adaptive_law(design: ScheduledMracDesign, name: str = "mrac") -> c
     return ct.nlsys(updfcn, outfcn, name=name, states=list(W_SIGNALS),
                     inputs=list(SERVO_SIGNALS) + list(REF_SIGNALS) + ["l"], outputs=["u_ad"] + list(W_SIGNALS),
                     params=defaults)
+
+
+# ---------------------------------------------------------------------------------------------
+# the closed loop
+# ---------------------------------------------------------------------------------------------
+
+#: Outputs of :func:`scheduled_loop`: those of ``blocks.closed_loop`` plus the adaptive signals.
+SCHEDULED_LOOP_OUTPUTS = list(CLOSED_LOOP_OUTPUTS) + ["u_ad"] + list(W_SIGNALS)
+
+
+def scheduled_loop(scenario=None, lpv_design: LpvDesign | None = None, mrac: ScheduledMracDesign | None = None,
+                   friction: str | None = None, name: str = "scheduled_loop") -> ct.InterconnectedSystem:
+    """The "scheduled" method's loop: scheduled gain ``K(l)`` plus MRAC with ``P(l)``, by ``ct.interconnect``.
+
+    Wired as :func:`crane_control.blocks.closed_loop` wires the proposed
+    method, with :func:`~crane_control.lpv.scheduled_gain_block` (named
+    ``hinf``), :func:`scheduled_reference_model` (``refmodel``) and
+    :func:`scheduled_adaptive_law` (``mrac``) in place of the constant-gain
+    blocks.  The exact friction law needs :func:`~crane_control.hybrid.simulate_hybrid`.
+
+    Parameters
+    ----------
+    scenario : Scenario, optional
+        Default :func:`~crane_control.paper_scenario`.
+    lpv_design : LpvDesign, optional
+        Default ``design_lpv(scenario.nominal_params)`` (about 1 s).
+    mrac : ScheduledMracDesign, optional
+        Default ``design_scheduled_mrac(lpv_design)``.
+    friction : str, optional
+        The plant's friction law (default the scenario's).
+    name : str
+
+    Returns
+    -------
+    control.InterconnectedSystem
+        Outputs :data:`SCHEDULED_LOOP_OUTPUTS`; attributes ``scenario``,
+        ``lpv`` and ``mrac``.
+    """
+    scenario = paper_scenario() if scenario is None else scenario
+    nominal = scenario.nominal_params
+    lpv_design = design_lpv(nominal, certify=False) if lpv_design is None else lpv_design
+    mrac = design_scheduled_mrac(lpv_design, nominal) if mrac is None else mrac
+    friction = scenario.friction if friction is None else friction
+    blocks = [
+        jib_crane(scenario.params, friction=friction, name="crane", v_band=scenario.v_band,
+                  v_smooth=scenario.v_smooth),
+        servo_augmentation(),
+        scheduled_gain_block(lpv_design, name="hinf"),
+        hoist_servo(nominal, omega=scenario.hoist_omega, zeta=scenario.hoist_zeta),
+        reference_generator(scenario.position_reference, scenario.rope),
+        scheduled_reference_model(mrac, nominal, name="refmodel"),
+        scheduled_adaptive_law(mrac, name="mrac"),
+        current_summer(adaptive=True),
+    ]
+    outlist = ["servo.x_s[4]" if s == "x_e" else s for s in SCHEDULED_LOOP_OUTPUTS]
+    sys = ct.interconnect(blocks, inplist=[], outlist=outlist, outputs=list(SCHEDULED_LOOP_OUTPUTS), name=name,
+                          warn_duplicate=False)
+    sys.scenario = scenario
+    sys.lpv = lpv_design
+    sys.mrac = mrac
+    return sys

@@ -10,17 +10,23 @@ from __future__ import annotations
 
 import dataclasses
 
+import cvxpy as cp
 import numpy as np
 import pytest
 
+from crane_control.hybrid import simulate_hybrid
 from crane_control.linear import servo_matrices
 from crane_control.lpv import design_lpv
+from crane_control.metrics import metrics
+from crane_control.scenario import paper_scenario
 from crane_control.scheduled_mrac import (
     ScheduledMracDesign,
     design_scheduled_mrac,
     scheduled_adaptive_law,
+    scheduled_loop,
     scheduled_reference_model,
 )
+from crane_control.simulate import initial_state
 
 
 @pytest.fixture(scope="module")
@@ -51,8 +57,18 @@ def test_rate_term_is_the_derivative_of_P(smrac):
         np.testing.assert_allclose(smrac.dP(l), fd, rtol=1e-5, atol=1e-6 * np.abs(smrac.P(l)).max())
 
 
-def test_no_common_P_is_needed_but_P_varies(smrac):
-    # P(l) is genuinely rope-length dependent (a common P is what eq. (23) would need)
+def test_no_common_P_exists_for_the_scheduled_family(smrac):
+    # eq. (23) on a grid of frozen A_rm(l) (a relaxation of "for every l") is already infeasible
+    P = cp.Variable((5, 5), symmetric=True)
+    S = np.diag([0.26, 1.0, 1.6, 6.1, 0.043])  # units, for conditioning
+    cons = [P >> np.eye(5)]
+    for l in np.linspace(*smrac.l_range, 30):
+        A = np.linalg.solve(S, smrac.A_rm(l) @ S)
+        cons.append((P @ A + A.T @ P) / 2 << -1e-6 * np.eye(5))
+    prob = cp.Problem(cp.Minimize(0), cons)
+    prob.solve(solver="CLARABEL")
+    assert prob.status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE)
+    # while P(l) is genuinely rope-length dependent
     assert np.linalg.norm(smrac.P(0.1) - smrac.P(0.7)) > 0.1 * np.linalg.norm(smrac.P(0.4))
 
 
@@ -127,3 +143,48 @@ def test_bad_input_is_refused(lpv_design):
 def test_design_type(smrac):
     assert isinstance(smrac, ScheduledMracDesign)
     assert "Gamma" in smrac.summary() and "alpha" in str(smrac.certificate)
+
+
+def _after_settling(resp, scenario, m):
+    t = resp.time
+    current = np.asarray(resp.outputs[list(resp.output_labels).index("I_t")])
+    after = t >= m["settling_time"]
+    switches = int(np.sum(np.asarray(resp.switch_times) > m["settling_time"]))
+    return switches, float(np.abs(current[after]).max()), float(np.abs(current[~after]).max())
+
+
+@pytest.mark.slow
+def test_paper_scenario_targets_of_the_scheduled_method(lpv_design, smrac):
+    # scheduled H-inf + MRAC, exact stick-slip friction, 10 s: the "must hold"
+    scenario = paper_scenario()
+    loop = scheduled_loop(scenario, lpv_design, smrac)
+    assert scenario.friction == "exact" and scenario.horizon == 10.0
+    resp = simulate_hybrid(loop, scenario.timepts, None, initial_state(loop, scenario), method=scenario.method,
+                           rtol=scenario.rtol, atol=scenario.atol, max_step=scenario.max_step)
+    m = metrics(resp, scenario)
+    assert m["settling_time"] <= 2.5
+    assert m["overshoot"] <= 0.010
+    assert m["residual_swing"] <= 0.0021
+    assert m["final_error"] <= 1e-4
+    assert m["peak_current"] <= 3.0
+    l_dot = np.asarray(resp.outputs[list(resp.output_labels).index("l_dot")])
+    assert np.abs(l_dot).max() <= smrac.rate_bound
+    switches, peak_after, peak_transfer = _after_settling(resp, scenario, m)
+    assert switches <= 10
+    assert peak_after <= peak_transfer
+    # the adaptation did act during the transfer (the dead zone is not simply "off")
+    W = np.array([resp.outputs[list(resp.output_labels).index(f"W_hat[{i}]")] for i in range(3)])
+    assert np.abs(W).max() > 0.1
+
+
+@pytest.mark.slow
+def test_without_the_dead_zone_the_loop_hunts(lpv_design):
+    # the measured problem the dead zone removes: many switches after settling with plain eq. (22)
+    scenario = paper_scenario()
+    plain = design_scheduled_mrac(lpv_design, dead_zone=None)
+    loop = scheduled_loop(scenario, lpv_design, plain)
+    resp = simulate_hybrid(loop, scenario.timepts, None, initial_state(loop, scenario), method=scenario.method,
+                           rtol=scenario.rtol, atol=scenario.atol, max_step=scenario.max_step)
+    m = metrics(resp, scenario)
+    switches, peak_after, peak_transfer = _after_settling(resp, scenario, m)
+    assert switches > 50
