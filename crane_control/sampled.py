@@ -30,7 +30,7 @@ import numpy as np
 
 from . import equations as eq
 from .blocks import hoist_servo, reference_generator
-from .hybrid import simulate_hybrid
+from .hybrid import hybrid_spec, simulate_hybrid
 from .linear import servo_matrices
 from .lpv import LpvDesign
 from .plant import jib_crane
@@ -38,7 +38,7 @@ from .scheduled_mrac import ScheduledMracDesign
 
 __all__ = ["SampledRun", "encoder_resolution", "simulate_sampled"]
 
-_PLANT_OUTPUTS = ["xi", "gamma", "l", "xi_dot", "gamma_dot", "l_dot", "x_p", "r", "l_ref"]
+_PLANT_OUTPUTS = ["xi", "gamma", "l", "xi_dot", "gamma_dot", "l_dot", "x_p", "r", "l_ref", "F_total"]
 
 
 def encoder_resolution(params, counts: int = 4096) -> tuple[float, float]:
@@ -155,6 +155,7 @@ def simulate_sampled(scenario, method: str, design, mrac, *, Ts: float = 1e-3, c
         return d * math.floor(v / d + 1e-9) if d > 0 else v
 
     plant = _plant(scenario)
+    spec = hybrid_spec(plant)
     x = np.zeros(plant.nstates)
     x[plant.find_state("crane_l")] = scenario.rope.value(0.0)[0]
     T_end = float(scenario.timepts[-1])
@@ -189,12 +190,12 @@ def simulate_sampled(scenario, method: str, design, mrac, *, Ts: float = 1e-3, c
         x_r, W = ctrl.step(x_s, x_r, W, r, l, Ts)
         x_e += Ts * (r - x_p)
         seg = simulate_hybrid(plant, [t, t + Ts], np.array([I_t]), x, method=scenario.method, rtol=scenario.rtol,
-                              atol=scenario.atol, max_step=Ts)
+                              atol=scenario.atol, max_step=Ts, spec=spec)
         switches += [float(s) for s in np.atleast_1d(getattr(seg, "switch_times", []))]
         x = np.asarray(seg.states)[:, -1]
         y = np.asarray(seg.outputs)[:, -1]
     wall = time.perf_counter() - t0
     labels = list(rows)
-    resp = ct.TimeResponseData(t_axis, np.array([rows[k] for k in labels]), output_labels=labels,
+    resp = ct.TimeResponseData(t_axis, np.array([rows[k] for k in labels]), output_labels=labels, issiso=False,
                                title=f"sampled {method}, Ts = {Ts:g} s, counts = {counts}")
     return SampledRun(response=resp, switch_times=np.array(switches), wall_time=wall)
