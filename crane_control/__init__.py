@@ -70,7 +70,16 @@ from .parameters import CraneParameters
 from .plant import jib_crane
 from .plotting import plot_load_position, plot_rope_length, plot_swing_angle
 from .references import PositionReference, RopeProfile
+from .sampled import simulate_sampled
 from .scenario import PolytopeExitWarning, Scenario, paper_scenario
+from .scheduled_mrac import (
+    ScheduledMracCertificate,
+    ScheduledMracDesign,
+    design_scheduled_mrac,
+    scheduled_adaptive_law,
+    scheduled_loop,
+    scheduled_reference_model,
+)
 from .simulate import simulate
 
 __version__ = "0.1.0"
@@ -87,6 +96,8 @@ __all__ = [
     "LMIError", "LMIInfeasibleError",
     # gain scheduling in the rope length (rate-bounded, l-dependent Lyapunov function)
     "design_lpv", "LpvDesign", "certify_lpv", "LpvCertificate", "scheduled_gain_block",
+    "design_scheduled_mrac", "ScheduledMracDesign", "ScheduledMracCertificate", "scheduled_reference_model",
+    "scheduled_adaptive_law", "scheduled_loop", "simulate_sampled",
     # MRAC (eqs. (17)-(28), Theorem 2)
     "design_mrac", "MracDesign", "MracCertificate", "PhiBounds", "check_mrac_certificate",
     "reference_model", "adaptive_law", "basis_functions", "adaptive_signal", "ideal_weights",
