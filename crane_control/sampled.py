@@ -38,7 +38,7 @@ from .scheduled_mrac import ScheduledMracDesign
 
 __all__ = ["SampledRun", "encoder_resolution", "simulate_sampled"]
 
-_PLANT_OUTPUTS = ["xi", "gamma", "l", "xi_dot", "gamma_dot", "l_dot", "x_p", "r", "l_ref", "F_total"]
+_PLANT_OUTPUTS = ["xi", "gamma", "l", "xi_dot", "gamma_dot", "l_dot", "x_p", "r", "l_ref", "F_total", "F_n"]
 
 
 def encoder_resolution(params, counts: int = 4096) -> tuple[float, float]:
