@@ -67,6 +67,8 @@ __all__ = [
 SERVO_SIGNALS = [f"x_s[{i}]" for i in range(5)]
 REF_SIGNALS = [f"x_r[{i}]" for i in range(5)]
 W_SIGNALS = [f"W_hat[{i}]" for i in range(3)]
+#: The certified decay is this fraction of the design's (strict inequality with a margin a grid can see).
+CERTIFIED_DECAY_FRACTION = 0.999
 _LAW_KEYS = ("mrac_Gamma", "mrac_f_cv", "mrac_sigma", "mrac_dead_zone", "mrac_sigma_zone")
 
 
@@ -123,22 +125,24 @@ class ScheduledMracCertificate:
         Returns
         -------
         dict
-            ``max_eig`` (largest eigenvalue of ``He{P A_rm} ± ρ dP/dl + 2αP``),
-            ``p_min_eig``, ``cancellation_error`` (largest relative deviation
-            in 2) and ``passed``.
+            ``decay_grid``: the smallest, over the grid and ``l̇ = ±ρ``, of
+            ``-λ_max(He{P A_rm} + l̇ dP/dl, P) / 2`` (generalised eigenvalue: the
+            decay rate of ``V = e_tᵀ P e_t`` the inequality proves there, 1/s);
+            ``p_min_eig``; ``cancellation_error`` (largest relative deviation
+            in 2); ``passed`` (``decay_grid > decay``, ``P ≻ 0``, cancellation
+            to 1e-9).
         """
         d = self._design
         ls = np.linspace(*self.l_range, int(n))
-        mats, ps = [], []
+        worst, pmin = math.inf, math.inf
         for l in ls:
             P, dP, A = d.P(l), d.dP(l), d.A_rm(l)
-            base = P @ A + A.T @ P + 2.0 * self.decay * P
-            mats += [sym(base + self.rate_bound * dP), sym(base - self.rate_bound * dP)]
-            ps.append(P)
-        ev = np.linalg.eigvalsh(np.array(mats))
-        scale = np.abs(ev).max(axis=1)
-        mx = float((ev.max(axis=1) / scale).max())
-        pmin = float(np.linalg.eigvalsh(np.array(ps)).min())
+            He = P @ A + A.T @ P
+            Lc = np.linalg.cholesky(P)  # P = L Lᵀ: the eigenvalues of L⁻¹ M L⁻ᵀ are those of M relative to P
+            for rate in (self.rate_bound, -self.rate_bound):
+                Mt = np.linalg.solve(Lc, np.linalg.solve(Lc, sym(He + rate * dP)).T)
+                worst = min(worst, -0.5 * float(np.linalg.eigvalsh(sym(Mt)).max()))
+            pmin = min(pmin, float(np.linalg.eigvalsh(P).min()))
         rng = np.random.default_rng(seed)
         err = 0.0
         Gi = np.linalg.inv(self.Gamma)
@@ -158,8 +162,8 @@ class ScheduledMracCertificate:
             rhs[:5, :5] = P @ A + A.T @ P + ld * d.dP(l)
             rhs[5:, 5:] = -2.0 * self.sigma * Gi
             err = max(err, float(np.abs(lhs - rhs).max() / np.abs(lhs).max()))
-        return {"max_eig_relative": mx, "p_min_eig": pmin, "cancellation_error": err,
-                "passed": bool(mx < 0 and pmin > 0 and err < 1e-9)}
+        return {"decay_grid": worst, "p_min_eig": pmin, "cancellation_error": err,
+                "passed": bool(worst > self.decay and pmin > 0 and err < 1e-9)}
 
     def summary(self) -> str:
         return (f"ScheduledMracCertificate: V = e'P(l)e + W~'Gamma^-1 W~, P(l) = X(l)^-1 of the scheduled design\n"
@@ -398,7 +402,8 @@ def design_scheduled_mrac(
     t0 = time.perf_counter()
     alpha_sos, _ = _sos_decay(lpv_design, solver)
     wall = time.perf_counter() - t0
-    alpha = min(float(lpv_design.decay), alpha_sos)
+    # the design's decay constraint is active at its optimum; 0.1 % below it the NumPy re-check has a clear margin
+    alpha = CERTIFIED_DECAY_FRACTION * min(float(lpv_design.decay), alpha_sos)
     cert = ScheduledMracCertificate(decay=alpha, decay_sos=alpha_sos, rate_bound=lpv_design.rate_bound,
                                     l_range=(lo, hi), sigma=sigma, Gamma=np.diag(g), solve_time=wall,
                                     _design=None)

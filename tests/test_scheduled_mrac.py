@@ -41,10 +41,11 @@ def smrac(lpv_design):
 
 def test_certificate_rechecks_and_can_fail(smrac):
     cert = smrac.certificate
-    assert cert.decay == pytest.approx(smrac.lpv.decay)
+    assert cert.decay == pytest.approx(smrac.lpv.decay, rel=2e-3)
     assert cert.decay_sos >= cert.decay * (1 - 1e-6)
     res = cert.check(800, 100, seed=3)
     assert res["passed"], res
+    assert cert.decay < res["decay_grid"] <= cert.decay_sos * (1 + 1e-3)  # a grid cannot beat the exact proof
     # a decay rate above the SOS maximum is refuted by the grid
     too_fast = dataclasses.replace(cert, decay=1.2 * cert.decay_sos)
     assert not too_fast.check(400, 5)["passed"]
