@@ -84,11 +84,11 @@ def _after_settling(t, current, switch_times, ts):
             "peak_current_transfer": float(np.abs(current[~after]).max())}
 
 
-def run_method(sys, scenario):
-    """One block-path run with exact friction: metrics, after-settling figures, wall time (best of REPEAT)."""
+def run_method(sys, scenario, repeat=2):
+    """One block-path run with exact friction: metrics, after-settling figures, wall time (best of ``repeat``)."""
     x0 = initial_state(sys, scenario)
     walls = []
-    for _ in range(REPEAT):
+    for _ in range(repeat):
         t0 = time.perf_counter()
         resp = simulate_hybrid(sys, scenario.timepts, None, x0, method=scenario.method, rtol=scenario.rtol,
                                atol=scenario.atol, max_step=scenario.max_step)
@@ -111,9 +111,9 @@ def scheduled_method(lpv_design=None):
     print(f"design_scheduled_mrac: {time.perf_counter() - t0:.3f} s; dead zone {smrac.dead_zone:.4g}, "
           f"certified decay {smrac.certificate.decay:g} 1/s (SOS max {smrac.certificate.decay_sos:.4g}), "
           f"re-check {smrac.certificate.check()}")
-    for label, mrac in (("scheduled (dead zone)", smrac),
-                        ("scheduled, plain eq. (22)", design_scheduled_mrac(lpv_design, dead_zone=None))):
-        m = run_method(scheduled_loop(scenario, lpv_design, mrac), scenario)
+    for label, mrac, repeat in (("scheduled (dead zone)", smrac, 2),
+                                ("scheduled, plain eq. (22)", design_scheduled_mrac(lpv_design, dead_zone=None), 1)):
+        m = run_method(scheduled_loop(scenario, lpv_design, mrac), scenario, repeat)
         print(f"paper scenario, {label}: " + ", ".join(f"{k} {v:.4g}" for k, v in m.items()))
     m = run_method(closed_loop(scenario, method="proposed", friction="exact"), scenario)
     print("paper scenario, proposed (block path): " + ", ".join(f"{k} {v:.4g}" for k, v in m.items()))

@@ -51,7 +51,13 @@ def encoder_resolution(params, counts: int = 4096) -> tuple[float, float]:
 
 @dataclass
 class SampledRun:
-    """Result of :func:`simulate_sampled`: ``response`` (outputs at the samples) and the friction switches."""
+    """Result of :func:`simulate_sampled`: ``response`` (outputs at the samples) and the friction switches.
+
+    ``switch_times`` holds the stick/slip switches inside the hold intervals
+    (events of :func:`~crane_control.hybrid.simulate_hybrid`) and those at
+    the samples (the mode decided from the state differs from the one the
+    previous interval ended in).
+    """
 
     response: ct.TimeResponseData
     switch_times: np.ndarray
@@ -166,6 +172,8 @@ def simulate_sampled(scenario, method: str, design, mrac, *, Ts: float = 1e-3, c
     v = np.zeros(2)
     prev = None
     switches: list[float] = []
+    mode_row = len(_PLANT_OUTPUTS)  # simulate_hybrid appends friction_mode to the outputs
+    prev_mode = None
     a_v = Ts / (tau_v + Ts) if tau_v > 0 else 1.0
     y = plant.output(0.0, x, [0.0])
     t0 = time.perf_counter()
@@ -191,7 +199,11 @@ def simulate_sampled(scenario, method: str, design, mrac, *, Ts: float = 1e-3, c
         x_e += Ts * (r - x_p)
         seg = simulate_hybrid(plant, [t, t + Ts], np.array([I_t]), x, method=scenario.method, rtol=scenario.rtol,
                               atol=scenario.atol, max_step=Ts, spec=spec)
+        modes = np.asarray(seg.outputs)[mode_row]
+        if prev_mode is not None and modes[0] != prev_mode:
+            switches.append(t)  # decided from the state at the sample (equations.mode_from_state)
         switches += [float(s) for s in np.atleast_1d(getattr(seg, "switch_times", []))]
+        prev_mode = modes[-1]
         x = np.asarray(seg.states)[:, -1]
         y = np.asarray(seg.outputs)[:, -1]
     wall = time.perf_counter() - t0
