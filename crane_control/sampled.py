@@ -16,6 +16,19 @@ are backward differences of the quantised positions through a first-order
 low-pass of time constant ``tau_v``.  The controller's own states (servo
 integrator, reference model, adaptive weights) are integrated once per
 sample (forward Euler; the reference model by one RK4 step).
+
+Measured (paper scenario, exact stick-slip, 10 s, Ts = 1 ms; ``bench_lpv.py
+--sampled``): the scheduled method with exact measurements and
+``adaptation_time = 0.1`` s (Γ ten times below the continuous default)
+settles in 2.29 s, overshoot 1.5 mm, residual swing 0.0017 rad, final
+error 0.04 mm, peak 2.10 A, 7 switches after settling; with the default
+Γ (0.01 s) the discrete adaptive law chatters (peak 208 A).  With
+4096-count encoders the differentiated angle (1.5e-3 rad per count, 1.5
+rad/s per count and sample) times the scheduled gains (|K_γ'| up to 72 A
+per rad/s) gives currents of hundreds of amperes or an integration
+failure; the proposed method's MRAC at 1 kHz chatters even with exact
+measurements (peak 121 A).  A velocity observer, not a finite
+difference, is needed before these loops can run on encoders.
 """
 
 from __future__ import annotations

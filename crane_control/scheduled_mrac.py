@@ -354,6 +354,10 @@ def design_scheduled_mrac(
     gain once the transfer is over (the gain alone settles without
     hunting), while adaptation acts during the transfer.
 
+    Sampled at 1 kHz (:func:`crane_control.sampled.simulate_sampled`) the
+    default Γ (``adaptation_time = 0.01`` s) makes the discrete law chatter;
+    ``adaptation_time = 0.1`` s meets the targets there (see that module).
+
     The structural certificate (cancellation, rate term) is
     :class:`ScheduledMracCertificate`; ``P(l)``'s inequality is re-proved
     exactly in ``l`` (SOS maximum of α with the design's ``X``, ``Y``) and
