@@ -23,82 +23,50 @@ import numpy as np
 
 import crane_control as cc
 from crane_control import lpv
-from crane_control.blocks import (
-    CLOSED_LOOP_OUTPUTS,
-    closed_loop,
-    current_summer,
-    hoist_servo,
-    reference_generator,
-    servo_augmentation,
-)
-from crane_control.hybrid import simulate_hybrid
+from crane_control.hybrid import StateBounds, simulate_hybrid
 from crane_control.metrics import metrics
 from crane_control.mrac import design_mrac
-from crane_control.plant import jib_crane
 from crane_control.sampled import simulate_sampled
 from crane_control.scheduled_mrac import design_scheduled_mrac, scheduled_loop
-from crane_control.simulate import initial_state
+from crane_control.simulate import closed_loop, initial_state
 
 REPEAT = 3
 
 
 def gain_only_loop(scenario, design, friction="exact"):
-    """The paper loop with the scheduled gain alone (no MRAC), wired as blocks.closed_loop does."""
-    nominal = scenario.nominal_params
-    blocks = [
-        jib_crane(scenario.params, friction=friction, name="crane", v_band=scenario.v_band,
-                  v_smooth=scenario.v_smooth),
-        servo_augmentation(),
-        lpv.scheduled_gain_block(design, name="hinf"),
-        hoist_servo(nominal, omega=scenario.hoist_omega, zeta=scenario.hoist_zeta),
-        reference_generator(scenario.position_reference, scenario.rope),
-        current_summer(adaptive=False),
-    ]
-    outputs = list(CLOSED_LOOP_OUTPUTS)
-    outlist = ["servo.x_s[4]" if s == "x_e" else s for s in outputs]
-    return ct.interconnect(blocks, inplist=[], outlist=outlist, outputs=outputs, name="lpv_loop",
-                           warn_duplicate=False)
+    """The paper loop with a gain alone (no MRAC): scheduled (LpvDesign) or constant."""
+    if isinstance(design, lpv.LpvDesign):
+        return scheduled_loop(scenario, design, friction=friction, adaptive=False)
+    return closed_loop(scenario, method="conventional", friction=friction, hinf=design)
+
+
+def _hybrid(sys, scenario):
+    return simulate_hybrid(sys, scenario.timepts, None, initial_state(sys, scenario), method=scenario.method,
+                           rtol=scenario.rtol, atol=scenario.atol, max_step=scenario.max_step,
+                           bounds=StateBounds.from_scenario(scenario))
 
 
 def run_scenario(design, scenario=None):
     scenario = scenario or cc.paper_scenario()
     sys = gain_only_loop(scenario, design)
-    x0 = initial_state(sys, scenario)
     t0 = time.perf_counter()
-    resp = simulate_hybrid(sys, scenario.timepts, None, x0, method=scenario.method, rtol=scenario.rtol,
-                           atol=scenario.atol, max_step=scenario.max_step)
+    resp = _hybrid(sys, scenario)
     wall = time.perf_counter() - t0
-    resp.scenario = scenario
     m = metrics(resp, scenario)
-    l_dot = np.asarray(resp.outputs[list(resp.output_labels).index("l_dot")])
-    m["peak_l_dot"] = float(np.max(np.abs(l_dot)))
+    m["peak_l_dot"] = float(np.max(np.abs(resp.outputs["l_dot"])))
     m["wall_time"] = wall
     return m
 
 
-def _after_settling(t, current, switch_times, ts):
-    after = t >= ts
-    return {"switches_after_settling": int(np.sum(np.asarray(switch_times) > ts)),
-            "peak_current_after_settling": float(np.abs(current[after]).max()) if after.any() else float("nan"),
-            "rms_current_after_settling": float(np.sqrt(np.mean(current[after] ** 2))) if after.any() else float("nan"),
-            "peak_current_transfer": float(np.abs(current[~after]).max())}
-
-
 def run_method(sys, scenario, repeat=2):
-    """One block-path run with exact friction: metrics, after-settling figures, wall time (best of ``repeat``)."""
-    x0 = initial_state(sys, scenario)
+    """One block-path run with exact friction: metrics (hunting ones included), wall time (best of ``repeat``)."""
     walls = []
     for _ in range(repeat):
         t0 = time.perf_counter()
-        resp = simulate_hybrid(sys, scenario.timepts, None, x0, method=scenario.method, rtol=scenario.rtol,
-                               atol=scenario.atol, max_step=scenario.max_step)
+        resp = _hybrid(sys, scenario)
         walls.append(time.perf_counter() - t0)
-    resp.scenario = scenario
     m = metrics(resp, scenario)
-    labels = list(resp.output_labels)
-    m.update(_after_settling(resp.time, np.asarray(resp.outputs[labels.index("I_t")]), resp.switch_times,
-                             m["settling_time"]))
-    m["peak_l_dot"] = float(np.max(np.abs(resp.outputs[labels.index("l_dot")])))
+    m["peak_l_dot"] = float(np.max(np.abs(resp.outputs["l_dot"])))
     m["wall_time"] = min(walls)
     return m
 
@@ -128,18 +96,14 @@ def sampled_methods():
             for method, design, mrac in (
                     ("scheduled", lpv_design, design_scheduled_mrac(lpv_design, adaptation_time=tau)),
                     ("proposed", hinf, design_mrac(hinf, scenario.nominal_params, adaptation_time=tau))):
-                try:
-                    run = simulate_sampled(scenario, method, design, mrac, counts=counts,
-                                           tau_v=0.0 if counts is None else 2e-3)
-                except Exception as exc:  # a diverging loop is a figure too
-                    print(f"sampled 1 kHz, {method}, counts {counts}, adaptation_time {tau}: FAILED ({exc})"[:300])
+                run = simulate_sampled(scenario, method, design, mrac, counts=counts,
+                                       tau_v=0.0 if counts is None else 2e-3)
+                head = f"sampled 1 kHz, {method}, counts {counts}, adaptation_time {tau}: "
+                if not run.success:  # a diverging loop is a figure too
+                    print(head + f"FAILED ({run.message})"[:300])
                     continue
-                m = metrics(run.response, scenario)
-                r = run.response
-                m.update(_after_settling(r.time, np.asarray(r.outputs[list(r.output_labels).index("I_t")]),
-                                         run.switch_times, m["settling_time"]))
-                print(f"sampled 1 kHz, {method}, counts {counts}, adaptation_time {tau}: "
-                      + ", ".join(f"{k} {v:.4g}" for k, v in m.items()) + f", wall {run.wall_time:.1f} s")
+                m = metrics(run, scenario)
+                print(head + ", ".join(f"{k} {v:.4g}" for k, v in m.items()) + f", wall {run.wall_time:.1f} s")
 
 
 def main() -> None:

@@ -5,7 +5,7 @@ well-posed limits (a gain bound and a Chilali–Gahinet pole region), re-checks
 the solution with NumPy eigenvalues independently of the solver and checks the
 closed loop on a dense grid of frozen rope lengths with python-control.
 
-Two polytopes are offered (DESIGN.md section 1):
+Three polytopes are offered (vertices from :func:`crane_control.linear.polytope_vertices`):
 
 ``"affine"``
     The entries of ``A_s``, ``B_s`` and ``B_ef`` are affine in
@@ -13,6 +13,10 @@ Two polytopes are offered (DESIGN.md section 1):
     ``[l_min, l_max] × [1/l_max, 1/l_min]`` contains the curve
     ``θ2 = 1/θ1``, so the LMIs at its four corners certify every frozen
     ``l`` in the range.
+``"tangent"``
+    The triangle between the chord of ``θ2 = 1/θ1`` and its two end
+    tangents: it also contains the curve (three vertices, a proof for every
+    frozen ``l``) and is smaller than the box, so it is less conservative.
 ``"paper"``
     The paper's two vertices ``l ∈ {l_min, l_max}``.  The matrices are not
     affine in ``l`` alone, so this certifies the two vertices only; the
@@ -29,23 +33,34 @@ from dataclasses import dataclass, field
 import control as ct
 import cvxpy as cp
 import numpy as np
-import scipy.linalg as sla
 
-from .linear import SERVO_STATES, check_rope_length, servo_matrices
+from .certificates import HinfCertificate, frozen_hinf_norms, hinf_vertex_eigenvalues
+from .linear import (
+    POLYTOPES,
+    check_l_range,
+    check_rope_length,
+    closed_loop_zw,
+    polytope_vertices,
+    servo_matrices,
+    servo_matrices_theta,
+)
 from .lmi import (
+    AffineLMIProgram,
     LMIError,
     LMIInfeasibleError,
+    LMIScaling,
     SolveInfo,
+    bounded_real_matrix,
     gain_bound_blocks,
-    he,
     max_eig,
     min_eig,
     pole_region_blocks,
     resolve_solver,
     solve_problem,
-    sym,
+    sym_from_vec,
 )
 from .parameters import CraneParameters
+from .riccati import RiccatiInfimum, hinf_riccati_infimum
 
 __all__ = [
     "HinfLimits",
@@ -63,7 +78,6 @@ __all__ = [
     "polytope_vertices",
 ]
 
-POLYTOPES = ("affine", "paper")
 DEFAULT_MARGIN = 1e-7
 DEFAULT_GRID = 200
 # Clarabel stalls at a relative gap of ~1e-7 on the near-degenerate optima of these problems
@@ -79,9 +93,7 @@ _SOLVER_ATTEMPTS: dict[str, list[dict]] = {
          "equilibrate_enable": False},
         {"chordal_decomposition_enable": False},
     ],
-    "SCS": [{"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iters": 20000}],
 }
-GRID_RTOL = 1e-6
 
 
 # ---------------------------------------------------------------------------------------------
@@ -112,7 +124,9 @@ class HinfLimits:
     gain bound) are about the most demanding region for which a common ``X``
     exists over the whole default range ``l ∈ [0.1, 0.7]`` m; see
     :func:`design_hinf`.  ``HinfLimits.none()`` removes every limit: the
-    matched friction then drives ``||K|| → ∞`` (DESIGN.md section 2).
+    matched friction then drives ``||K|| → ∞`` (see :func:`design_hinf`, "Why limits").
+    :meth:`for_crane` scales the rates to another crane; it is what
+    ``design_hinf(limits="default")`` uses.
 
     The pole-region LMIs are Chilali & Gahinet (1996); the gain bound is the
     Schur-complement pair of :func:`crane_control.lmi.gain_bound_blocks`.
@@ -140,6 +154,45 @@ class HinfLimits:
             if not math.isfinite(value) or not ok(value):
                 raise ValueError(f"HinfLimits.{name} = {value!r} is invalid: it must be {valid} or None")
             object.__setattr__(self, name, value)
+
+    @classmethod
+    def for_crane(cls, params: CraneParameters | None = None,
+                  l_range: tuple[float, float] = (0.1, 0.7)) -> HinfLimits:
+        """The default limits scaled to a crane: rates in units of its pendulum frequency.
+
+        Parameters
+        ----------
+        params : CraneParameters or None
+            The crane (defaults when None).
+        l_range : (float, float)
+            Rope-length range [m]; its geometric mean ``L = sqrt(l_min l_max)``
+            sets the pendulum frequency ``sqrt(g / L)``.
+
+        Returns
+        -------
+        HinfLimits
+            ``decay_rate = 0.8 s``, ``max_pole_speed = 30 s`` [1/s, rad/s],
+            ``cone_angle = 60°``, no gain bound, with
+            ``s = sqrt(g / L) / sqrt(9.81 / L_lab)``, ``L_lab = sqrt(0.1 · 0.7)`` m.
+
+        Notes
+        -----
+        The factor is the mid-range pendulum frequency ``sqrt(g / L)`` (the
+        inverse of the time unit in which the LMIs are solved) measured in
+        that of the laboratory crane with its default range, which therefore
+        gets exactly ``HinfLimits()`` (``s = 1``): its design is unchanged.  A crane of tens of metres of
+        rope swings slower; absolute rates would ask for a pole region its
+        common Lyapunov function cannot reach (the LMIs are infeasible).
+        The cone angle (a damping ratio) has no unit and is kept.
+        """
+        p = CraneParameters() if params is None else params
+        if not isinstance(p, CraneParameters):
+            raise TypeError(f"params must be a CraneParameters or None, got {type(p).__name__}")
+        lo, hi = check_l_range(l_range)
+        s = math.sqrt((p.g / math.sqrt(lo * hi)) / (_LAB_G / math.sqrt(_LAB_L_RANGE[0] * _LAB_L_RANGE[1])))
+        base = cls()
+        return cls(decay_rate=base.decay_rate * s, cone_angle=base.cone_angle,
+                   max_pole_speed=base.max_pole_speed * s, max_gain=None)
 
     @classmethod
     def none(cls) -> HinfLimits:
@@ -186,11 +239,17 @@ class HinfLimits:
         return ", ".join(parts)
 
 
-def _limits(limits: HinfLimits | None | str) -> HinfLimits:
+# The laboratory crane the absolute HinfLimits() values were chosen for (g [m/s²], l_range [m]).
+_LAB_G = 9.81
+_LAB_L_RANGE = (0.1, 0.7)
+
+
+def _limits(limits: HinfLimits | None | str, params: CraneParameters | None = None,
+            l_range: tuple[float, float] = (0.1, 0.7)) -> HinfLimits:
     if limits is None or (isinstance(limits, str) and limits == "none"):
         return HinfLimits.none()
     if isinstance(limits, str) and limits == "default":
-        return HinfLimits()
+        return HinfLimits.for_crane(params, l_range)
     if not isinstance(limits, HinfLimits):
         raise TypeError(f"limits must be a HinfLimits, None, 'default' or 'none'; got {limits!r}")
     return limits
@@ -199,65 +258,6 @@ def _limits(limits: HinfLimits | None | str) -> HinfLimits:
 # ---------------------------------------------------------------------------------------------
 # scaling and the generic LMI
 # ---------------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class LMIScaling:
-    """Change of units under which the LMIs are solved.
-
-    ``x = diag(state) x̃``, ``u = input ũ``, ``w = disturbance w̃``,
-    ``z = output z̃`` and ``t = time t̃``.  The LMIs are solved for the
-    tilde system, whose entries are O(1) for any crane size; the gain, γ and
-    ``X``, ``Y`` are mapped back exactly:
-    ``K = input K̃ diag(state)⁻¹``, ``γ = γ̃ output / disturbance``,
-    ``X = time disturbance² S X̃ S``, ``Y = time disturbance² input Ỹ S``.
-    """
-
-    state: np.ndarray
-    input: float = 1.0
-    disturbance: float = 1.0
-    output: float = 1.0
-    time: float = 1.0
-
-    @classmethod
-    def identity(cls, n: int) -> LMIScaling:
-        return cls(state=np.ones(n))
-
-    @property
-    def S(self) -> np.ndarray:
-        return np.diag(self.state)
-
-    def system(self, A, B2, B1):
-        Si = 1.0 / self.state
-        At = self.time * (Si[:, None] * A * self.state[None, :])
-        B2t = self.time * self.input * (Si[:, None] * B2)
-        B1t = self.time * self.disturbance * (Si[:, None] * B1)
-        return At, B2t, B1t
-
-    def output_map(self, C1, D12):
-        return C1 * self.state[None, :] / self.output, D12 * self.input / self.output
-
-    def gain_to_physical(self, Kt):
-        return self.input * Kt / self.state[None, :]
-
-    def gain_to_scaled(self, K):
-        return K * self.state[None, :] / self.input
-
-    def x_factor(self) -> float:
-        return self.time * self.disturbance**2
-
-    def X_to_physical(self, Xt):
-        return self.x_factor() * (self.state[:, None] * Xt * self.state[None, :])
-
-    def X_to_scaled(self, X):
-        Si = 1.0 / self.state
-        return (Si[:, None] * X * Si[None, :]) / self.x_factor()
-
-    def gamma_to_physical(self, gt: float) -> float:
-        return gt * self.output / self.disturbance
-
-    def gamma_to_scaled(self, g: float) -> float:
-        return g * self.disturbance / self.output
 
 
 def _as_matrix(M, name: str, shape: tuple[int | None, int | None]) -> np.ndarray:
@@ -296,24 +296,6 @@ def _region_scaled(limits: HinfLimits, tau: float) -> dict[str, float | None]:
     }
 
 
-def _hinf_block(AXBY, B1, M, gamma2):
-    """The matrix of eq. (15) for given (scaled) data; NumPy or cvxpy."""
-    nw = B1.shape[1]
-    nz = M.shape[0]
-    n = AXBY.shape[0]
-    if isinstance(gamma2, cp.Expression) or isinstance(AXBY, cp.Expression):
-        return sym(cp.bmat([
-            [he(AXBY), B1, M.T],
-            [B1.T, -np.eye(nw), np.zeros((nw, nz))],
-            [M, np.zeros((nz, nw)), -gamma2 * np.eye(nz)],
-        ]))
-    return sym(np.block([
-        [he(AXBY), B1, M.T],
-        [B1.T, -np.eye(nw), np.zeros((nw, nz))],
-        [M, np.zeros((nz, nw)), -gamma2 * np.eye(nz)],
-    ])) if n else None
-
-
 def _build_problem(svertices, C1t, D12t, limits: HinfLimits, scaling: LMIScaling, margin: float):
     n = svertices[0][0].shape[0]
     m = svertices[0][1].shape[1]
@@ -325,7 +307,7 @@ def _build_problem(svertices, C1t, D12t, limits: HinfLimits, scaling: LMIScaling
     M = C1t @ X + D12t @ Y
     for At, B2t, B1t in svertices:
         AXBY = At @ X + B2t @ Y
-        blk = _hinf_block(AXBY, B1t, M, g2)
+        blk = bounded_real_matrix(AXBY, B1t, M, g2)
         cons.append(blk << -margin * np.eye(blk.shape[0]))
         for _, R in pole_region_blocks(AXBY, X, **region):
             cons.append(R << -margin * np.eye(R.shape[0]))
@@ -336,6 +318,66 @@ def _build_problem(svertices, C1t, D12t, limits: HinfLimits, scaling: LMIScaling
         for _, G in gain_bound_blocks(X, Y, limits.max_gain / scaling.input, nu, weight=W):
             cons.append(G >> 0)
     return cp.Problem(cp.Minimize(g2), cons), X, Y, g2
+
+
+def _build_program(svertices, C1t, D12t, limits: HinfLimits, scaling: LMIScaling, margin: float):
+    """The problem of :func:`_build_problem` compiled directly for Clarabel (no cvxpy).
+
+    Variables ``x = [upper triangle of X (by columns), vec(Y) (row-major), γ², ν?]``.
+    Returns the program and a function mapping ``x`` to ``(X, Y, γ²)``.
+    """
+    n = svertices[0][0].shape[0]
+    m = svertices[0][1].shape[1]
+    nx = n * (n + 1) // 2
+    ny = m * n
+    gain = limits.max_gain is not None
+    nvar = nx + ny + 1 + (1 if gain else 0)
+    region = _region_scaled(limits, scaling.time)
+    W = np.diag(1.0 / scaling.state**2)
+    eye_n = np.eye(n)
+
+    def unpack(x):
+        return sym_from_vec(x[:nx], n), x[nx:nx + ny].reshape(m, n), float(x[nx + ny])
+
+    def blocks(x):
+        X, Y, g2 = unpack(x)
+        out = [np.array([[g2]]), X - margin * eye_n]
+        M = C1t @ X + D12t @ Y
+        for At, B2t, B1t in svertices:
+            AXBY = At @ X + B2t @ Y
+            blk = bounded_real_matrix(AXBY, B1t, M, g2)
+            out.append(-blk - margin * np.eye(blk.shape[0]))
+            out += [-R - margin * np.eye(R.shape[0]) for _, R in pole_region_blocks(AXBY, X, **region)]
+        if gain:
+            nu = float(x[-1])
+            out.append(np.array([[nu - margin]]))
+            out += [G for _, G in gain_bound_blocks(X, Y, limits.max_gain / scaling.input, nu, weight=W)]
+        return out
+
+    c = np.zeros(nvar)
+    c[nx + ny] = 1.0
+    return AffineLMIProgram.from_blocks(nvar, blocks, c), unpack
+
+
+def _solve_attempt(backend: str, svertices, C1t, D12t, lim, sc, margin, name, what, opts, compiled=None):
+    """One solve of the Theorem 1 LMIs: ``(X̃, Ỹ, γ̃², info, max residual)`` or an LMIError.
+
+    ``compiled``: a dict in which the direct backend keeps its program between attempts.
+    """
+    if backend == "direct":
+        compiled = {} if compiled is None else compiled
+        if "program" not in compiled:
+            compiled["program"] = _build_program(svertices, C1t, D12t, lim, sc, margin)
+        prog, unpack = compiled["program"]
+        x, info = prog.solve(what, **opts)
+        Xv, Yv, g2 = unpack(x)
+        return Xv, Yv, g2, info, prog.violation(x)
+    prob, Xv, Yv, g2 = _build_problem(svertices, C1t, D12t, lim, sc, margin)
+    info = solve_problem(prob, name, what, **opts)
+    if Xv.value is None or Yv.value is None or g2.value is None:
+        raise LMIError(f"{what}: solver {name} returned no values", problem=what, status=info.status, solver=name)
+    viol = max(float(np.max(np.atleast_1d(c.violation()))) for c in prob.constraints)
+    return np.asarray(Xv.value), np.asarray(Yv.value), float(g2.value), info, viol
 
 
 def hinf_lmi_state_feedback(
@@ -349,6 +391,7 @@ def hinf_lmi_state_feedback(
     scaling: LMIScaling | None = None,
     what: str = "H-infinity state-feedback LMI",
     solver_options: dict | None = None,
+    backend: str = "cvxpy",
 ) -> HinfLMIResult:
     """Polytopic H∞ state feedback by LMIs: minimise γ² over a common ``X``.
 
@@ -367,6 +410,15 @@ def hinf_lmi_state_feedback(
         cvxpy solver name (Clarabel when None).
     scaling : LMIScaling or None
         Units in which to solve (identity when None).
+    solver_options : dict or None
+        Solver settings (replace the default attempts).
+    backend : {"cvxpy", "direct"}
+        ``"cvxpy"`` (default) builds a cvxpy problem (any supported solver);
+        ``"direct"`` compiles the same LMIs straight into Clarabel's matrices
+        (:class:`crane_control.lmi.AffineLMIProgram`), several times faster
+        (no cvxpy canonicalisation).  Both give the same γ (to ~1e-9); ``K``
+        agrees to ~2e-5 relative, the level at which the optimum itself is
+        flat (switching Clarabel's equilibration moves ``K`` by ~1e-4).
 
     Returns
     -------
@@ -413,12 +465,17 @@ def hinf_lmi_state_feedback(
         attempts = [dict(solver_options)]
     else:
         attempts = [dict(o) for o in _SOLVER_ATTEMPTS.get(name, [{}])]
+    if backend not in ("direct", "cvxpy"):
+        raise ValueError(f"backend = {backend!r} is unknown; valid: 'cvxpy', 'direct'")
+    if backend == "direct" and name != "CLARABEL":
+        raise ValueError(f"backend 'direct' compiles for Clarabel only, not for solver {name!r}")
     region = _region_scaled(lim, sc.time)
     last: LMIError | None = None
+    compiled: dict = {}
     for opts in attempts:
-        prob, Xv, Yv, g2 = _build_problem(svertices, C1t, D12t, lim, sc, float(margin))
         try:
-            info = solve_problem(prob, name, what, **opts)
+            Xv, Yv, g2v, info, viol = _solve_attempt(backend, svertices, C1t, D12t, lim, sc, float(margin),
+                                                     name, what, opts, compiled)
         except LMIInfeasibleError as exc:
             if exc.status == cp.INFEASIBLE:
                 raise
@@ -427,22 +484,18 @@ def hinf_lmi_state_feedback(
         except LMIError as exc:
             last = exc
             continue
-        if Xv.value is None or Yv.value is None or g2.value is None:
-            last = LMIError(f"{what}: solver {name} returned no values", problem=what,
-                            status=info.status, solver=name)
-            continue
-        Xt = (Xv.value + Xv.value.T) / 2
+        Xt = (Xv + Xv.T) / 2
         if not min_eig(Xt) > 0:
             last = LMIError(f"{what}: solver {name} returned X with min eigenvalue {min_eig(Xt):.3g} <= 0",
                             problem=what, status="check failed", solver=name)
             continue
-        Kt = np.linalg.solve(Xt.T, Yv.value.T).T
+        Kt = np.linalg.solve(Xt.T, Yv.T).T
         Yt = Kt @ Xt
-        gt2 = float(g2.value)
+        gt2 = g2v
         bad = None
         for i, (At, B2t, B1t) in enumerate(svertices):
             AXBY = At @ Xt + B2t @ Yt
-            vals = [max_eig(_hinf_block(AXBY, B1t, C1t @ Xt + D12t @ Yt, gt2))]
+            vals = [max_eig(bounded_real_matrix(AXBY, B1t, C1t @ Xt + D12t @ Yt, gt2))]
             vals += [max_eig(R) for _, R in pole_region_blocks(AXBY, Xt, **region)]
             if not max(vals) < 0:
                 bad = (i, max(vals))
@@ -456,12 +509,11 @@ def hinf_lmi_state_feedback(
     else:
         assert last is not None
         raise last
-    viol = max(float(np.max(np.atleast_1d(c.violation()))) for c in prob.constraints)
     return HinfLMIResult(
         K=sc.gain_to_physical(Kt),
-        gamma=sc.gamma_to_physical(math.sqrt(max(float(g2.value), 0.0))),
+        gamma=sc.gamma_to_physical(math.sqrt(max(gt2, 0.0))),
         X=sc.X_to_physical(Xt),
-        Y=sc.x_factor() * sc.input * (Yv.value * sc.state[None, :]),
+        Y=sc.Y_to_physical(Yt),
         info=info,
         scaling=sc,
         max_violation=viol,
@@ -473,49 +525,8 @@ def hinf_lmi_state_feedback(
 # ---------------------------------------------------------------------------------------------
 
 
-def _servo_matrices_theta(params: CraneParameters, theta1: float, theta2: float):
-    """``(A_s, B_s, B_ef)`` as the affine map of ``(θ1, θ2)``; equals eq. (10) at ``θ2 = 1/θ1``.
-
-    ``θ1 = l`` enters ``A_s[4, 1]`` (through ``-C_p = [-1, l, 0, 0]``),
-    ``θ2 = 1/l`` enters ``A_s[3, 1]``, ``B_s[3]`` and ``B_ef[3]``.
-    """
-    p = params
-    dm = p.m_j - p.m_p
-    A = np.zeros((5, 5))
-    A[0, 2] = A[1, 3] = 1.0
-    A[2, 1] = -p.m_p * p.g / dm
-    A[3, 1] = -p.m_j * p.g / dm * theta2
-    A[4, 0] = -1.0
-    A[4, 1] = theta1
-    B = (p.k_tj / dm) * np.array([[0.0], [0.0], [1.0], [theta2], [0.0]])
-    B_ef = B / p.k_tj
-    return A, B, B_ef
-
-
-def _check_l_range(l_range) -> tuple[float, float]:
-    try:
-        lo, hi = (float(v) for v in l_range)
-    except (TypeError, ValueError):
-        raise ValueError(f"l_range must be a pair (l_min, l_max) of rope lengths [m], got {l_range!r}") from None
-    if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi):
-        raise ValueError(
-            f"l_range = {tuple(l_range)!r} is invalid: it must be (l_min, l_max) with 0 < l_min < l_max, finite [m]"
-        )
-    return lo, hi
-
-
-def polytope_vertices(l_range: tuple[float, float], polytope: str = "affine") -> list[tuple[float, float]]:
-    """Vertices ``(θ1, θ2) = (l, 1/l)``-coordinates of the rope-length polytope.
-
-    ``"affine"``: the four corners of ``[l_min, l_max] × [1/l_max, 1/l_min]``;
-    ``"paper"``: ``(l_min, 1/l_min)`` and ``(l_max, 1/l_max)``.
-    """
-    lo, hi = _check_l_range(l_range)
-    if polytope == "affine":
-        return [(lo, 1 / hi), (lo, 1 / lo), (hi, 1 / hi), (hi, 1 / lo)]
-    if polytope == "paper":
-        return [(lo, 1 / lo), (hi, 1 / hi)]
-    raise ValueError(f"polytope = {polytope!r} is unknown; valid polytopes: {list(POLYTOPES)}")
+# kept for existing notebooks; the one home is crane_control.linear.servo_matrices_theta
+_servo_matrices_theta = servo_matrices_theta
 
 
 def _crane_scaling(p: CraneParameters, l_range: tuple[float, float], Cz, Dz) -> LMIScaling:
@@ -558,7 +569,7 @@ def default_weights(params: CraneParameters | None = None,
     ``D_z`` (no cross term).
     """
     p = CraneParameters() if params is None else params
-    lo, hi = _check_l_range(l_range)
+    lo, hi = check_l_range(l_range)
     ref = CraneParameters()
     s = hi / 0.7
     cur = (p.m_j / p.k_tj) / (ref.m_j / ref.k_tj) * s  # same acceleration per unit of length
@@ -576,189 +587,16 @@ def default_weights(params: CraneParameters | None = None,
 # ---------------------------------------------------------------------------------------------
 
 
-@dataclass(frozen=True, eq=False)
-class HinfCertificate:
-    """What the H∞ design proves, re-checked with NumPy independently of the solver.
-
-    Attributes
-    ----------
-    polytope : str
-    vertices : tuple of (float, float)
-        ``(θ1, θ2) = (l, 1/l)``-coordinates of the vertices.
-    gamma : float
-        The bound γ∞ being certified.
-    vertex_max_eig : tuple of float
-        Largest eigenvalue of the eq. (15) matrix at each vertex, evaluated
-        from ``K``, ``X`` and ``γ`` (scaled coordinates; negative proves it).
-    region_max_eig : tuple of dict
-        Largest eigenvalue of each pole-region block at each vertex.
-    x_min_eig : float
-        Smallest eigenvalue of ``X`` (scaled coordinates; positive proves it).
-    gain_norm, max_gain : float, float or None
-        ``||K||_2`` and the bound asked for.
-    margin : float
-        Strictness margin used in the solve.
-    solver, status : str
-    solve_time : float or None
-    max_violation : float
-        Largest constraint residual that cvxpy reports for the solution.
-    grid_l, grid_norm, grid_max_real : ndarray
-        Dense-grid check: frozen rope lengths, ``||G_zw||∞`` (python-control
-        ``linfnorm``, ``inf`` when unstable) and the largest real part of the
-        closed-loop poles.
-    """
-
-    polytope: str
-    vertices: tuple
-    gamma: float
-    vertex_max_eig: tuple
-    region_max_eig: tuple
-    x_min_eig: float
-    gain_norm: float
-    max_gain: float | None
-    margin: float
-    solver: str
-    status: str
-    solve_time: float | None
-    max_violation: float
-    grid_l: np.ndarray = field(repr=False)
-    grid_norm: np.ndarray = field(repr=False)
-    grid_max_real: np.ndarray = field(repr=False)
-    grid_rtol: float = GRID_RTOL
-
-    # -- verdicts -----------------------------------------------------------------------------
-    @property
-    def vertices_ok(self) -> bool:
-        """Every vertex LMI (H∞ and pole region) is negative definite and ``X ≻ 0``."""
-        regions = all(v < 0 for d in self.region_max_eig for v in d.values())
-        return bool(all(v < 0 for v in self.vertex_max_eig) and regions and self.x_min_eig > 0)
-
-    @property
-    def gain_ok(self) -> bool:
-        return self.max_gain is None or self.gain_norm <= self.max_gain * (1 + 1e-6)
-
-    @property
-    def grid_stable(self) -> bool:
-        return bool(self.grid_l.size == 0 or np.all(self.grid_max_real < 0))
-
-    @property
-    def grid_ok(self) -> bool:
-        """All frozen closed loops on the grid are stable with ``||G_zw||∞ ≤ γ (1 + rtol)``."""
-        return bool(self.grid_stable and (self.grid_l.size == 0 or
-                                          np.all(self.grid_norm <= self.gamma * (1 + self.grid_rtol))))
-
-    @property
-    def worst_index(self) -> int | None:
-        return None if self.grid_l.size == 0 else int(np.argmax(self.grid_norm))
-
-    @property
-    def worst_l(self) -> float:
-        i = self.worst_index
-        return math.nan if i is None else float(self.grid_l[i])
-
-    @property
-    def worst_norm(self) -> float:
-        i = self.worst_index
-        return math.nan if i is None else float(self.grid_norm[i])
-
-    @property
-    def passed(self) -> bool:
-        """The vertex proof holds (and the gain bound, when one was asked)."""
-        return self.vertices_ok and self.gain_ok
-
-    @property
-    def proves(self) -> str:
-        """Plain statement of what is proven."""
-        lo, hi = self.vertices[0][0], self.vertices[-1][0]
-        if not self.passed:
-            return "NOTHING: the vertex LMIs do not hold for this K, X and gamma."
-        if self.polytope == "affine":
-            return (f"||G_zw||_inf < {self.gamma:.6g} and the pole region for EVERY frozen rope length "
-                    f"l in [{lo:g}, {hi:g}] m (the (l, 1/l) box contains the curve; the matrices are "
-                    "affine in (l, 1/l)). Time variation of l is not covered.")
-        return (f"||G_zw||_inf < {self.gamma:.6g} at the two vertices l = {lo:g} and l = {hi:g} m ONLY "
-                "(the matrices are not affine in l); the interior is checked on the grid below, "
-                "not proven.")
-
-    # -- reports ------------------------------------------------------------------------------
-    def _rows(self) -> list[tuple[str, str]]:
-        rows = [
-            ("polytope", f"{self.polytope} ({len(self.vertices)} vertices)"),
-            ("gamma_inf", f"{self.gamma:.6g}"),
-            ("proves", self.proves),
-            ("solver", f"{self.solver}: {self.status}"
-             + (f", {self.solve_time:.3g} s" if self.solve_time is not None else "")),
-            ("max constraint residual", f"{self.max_violation:.2e}"),
-            ("margin", f"{self.margin:.1e} (scaled units)"),
-            ("min eig X", f"{self.x_min_eig:.3e}"),
-        ]
-        for (t1, t2), v, r in zip(self.vertices, self.vertex_max_eig, self.region_max_eig, strict=True):
-            reg = ", ".join(f"{k} {x:.2e}" for k, x in r.items())
-            rows.append((f"vertex (l={t1:.4g}, 1/l={t2:.4g})",
-                         f"max eig H-inf LMI {v:.3e}" + (f"; {reg}" if reg else "")))
-        rows.append(("gain ||K||", f"{self.gain_norm:.4g}" +
-                     (f" (bound {self.max_gain:g}: {'ok' if self.gain_ok else 'VIOLATED'})"
-                      if self.max_gain is not None else "")))
-        if self.grid_l.size:
-            rows.append(("grid", f"{self.grid_l.size} frozen l in [{self.grid_l[0]:g}, {self.grid_l[-1]:g}] m"))
-            rows.append(("grid worst ||G_zw||_inf", f"{self.worst_norm:.6g} at l = {self.worst_l:.4g} m "
-                         f"({self.worst_norm / self.gamma:.6f} gamma)"))
-            rows.append(("grid max Re(pole)", f"{float(np.max(self.grid_max_real)):.4g} 1/s"))
-            rows.append(("grid verdict", "OK: stable and <= gamma" if self.grid_ok else
-                         ("UNSTABLE somewhere" if not self.grid_stable else "EXCEEDS gamma somewhere")))
-        rows.append(("verdict", "PASSED" if self.passed else "FAILED"))
-        return rows
-
-    def summary(self) -> str:
-        """Terminal-readable report."""
-        rows = self._rows()
-        w = max(len(k) for k, _ in rows)
-        return "H-infinity certificate\n" + "\n".join(f"  {k:<{w}}  {v}" for k, v in rows)
-
-    def __str__(self) -> str:
-        return self.summary()
-
-    def _repr_html_(self) -> str:
-        body = "".join(f"<tr><th style='text-align:left'>{html.escape(k)}</th>"
-                       f"<td style='text-align:left'>{html.escape(v)}</td></tr>" for k, v in self._rows())
-        return f"<table><caption>H&infin; certificate</caption>{body}</table>"
-
-
-def _grid_check(params, K, Cz, Dz, ls: np.ndarray):
-    norms = np.empty(ls.size)
-    maxre = np.empty(ls.size)
-    Ccl = Cz + Dz @ K
-    for i, l in enumerate(ls):
-        A_s, B_s, B_ef, _ = servo_matrices(params, l)
-        Acl = A_s + B_s @ K
-        maxre[i] = float(np.max(np.linalg.eigvals(Acl).real))
-        if maxre[i] >= 0:
-            norms[i] = math.inf
-        else:
-            norms[i] = float(ct.linfnorm(ct.ss(Acl, B_ef, Ccl, np.zeros((Ccl.shape[0], 1))), tol=1e-10)[0])
-    return norms, maxre
-
-
-def _vertex_values(params, vertices, Cz, Dz, K, X, gamma, limits, scaling):
-    Xt = scaling.X_to_scaled(np.asarray(X, dtype=float))
-    Kt = scaling.gain_to_scaled(np.asarray(K, dtype=float))
-    Yt = Kt @ Xt
-    g2 = scaling.gamma_to_scaled(gamma) ** 2
-    C1t, D12t = scaling.output_map(Cz, Dz)
-    region = _region_scaled(limits, scaling.time)
-    vmax, rmax = [], []
-    for t1, t2 in vertices:
-        At, B2t, B1t = scaling.system(*_servo_matrices_theta(params, t1, t2))
-        AXBY = At @ Xt + B2t @ Yt
-        vmax.append(max_eig(_hinf_block(AXBY, B1t, C1t @ Xt + D12t @ Yt, g2)))
-        rmax.append({name: max_eig(R) for name, R in pole_region_blocks(AXBY, Xt, **region)})
-    return tuple(vmax), tuple(rmax), min_eig(Xt)
+def _vertex_values(params, vertices, Cz, Dz, K, X, gamma, limits):
+    region = _region_scaled(limits, 1.0)
+    return hinf_vertex_eigenvalues(params, vertices, Cz, Dz, K, X, gamma, decay_rate=region["decay_rate"],
+                                   cone_angle=region["cone_angle"], max_speed=region["max_speed"])
 
 
 def _certificate(design_like, K, X, gamma, info_solver, info_status, solve_time, max_violation,
                  grid) -> HinfCertificate:
     d = design_like
-    vmax, rmax, xmin = _vertex_values(d.params, d.vertices, d.Cz, d.Dz, K, X, gamma, d.limits, d.scaling)
+    vmax, vrel, rmax, xmin = _vertex_values(d.params, d.vertices, d.Cz, d.Dz, K, X, gamma, d.limits)
     if grid is None or grid is False:
         ls = np.empty(0)
     elif grid is True:
@@ -769,9 +607,11 @@ def _certificate(design_like, K, X, gamma, info_solver, info_status, solve_time,
         ls = np.linspace(d.l_range[0], d.l_range[1], int(grid))
     else:
         ls = np.asarray(grid, dtype=float).ravel()
-    norms, maxre = _grid_check(d.params, K, d.Cz, d.Dz, ls)
+    fn = frozen_hinf_norms(d.params, K, d.Cz, d.Dz, ls)
+    norms, maxre = fn.norm, fn.max_real_pole
     return HinfCertificate(
         polytope=d.polytope, vertices=tuple(d.vertices), gamma=float(gamma), vertex_max_eig=vmax,
+        vertex_rel_max_eig=vrel,
         region_max_eig=rmax, x_min_eig=xmin, gain_norm=float(np.linalg.norm(K, 2)),
         max_gain=d.limits.max_gain, margin=d.margin, solver=info_solver, status=info_status,
         solve_time=solve_time, max_violation=max_violation, grid_l=ls, grid_norm=norms, grid_max_real=maxre,
@@ -841,15 +681,11 @@ class HinfDesign:
     def closed_loop(self, l: float, name: str | None = None) -> ct.StateSpace:
         """Frozen-l closed loop ``G_zw`` from ``w = -F_n`` to ``z[0..nz-1]``.
 
-        States ``xi, gamma, xi_dot, gamma_dot, x_e``; input ``w``.
+        States ``xi, gamma, xi_dot, gamma_dot, x_e``; input ``w``.  Its
+        ``control.linfnorm`` is the frozen norm of the certificate's grid
+        (:func:`crane_control.linear.closed_loop_zw`).
         """
-        l = check_rope_length(l)
-        _, _, B_ef, _ = servo_matrices(self.params, l)
-        C = self.Cz + self.Dz @ self.K
-        nz = C.shape[0]
-        return ct.ss(self.A_cl(l), B_ef, C, np.zeros((nz, 1)), inputs=["w"],
-                     outputs=[f"z[{i}]" for i in range(nz)], states=list(SERVO_STATES),
-                     name=name or f"G_zw_l{l * 1000:.0f}mm")
+        return closed_loop_zw(self.params, l, self.K, self.Cz, self.Dz, name=name)
 
     def check(self, K=None, X=None, gamma=None, grid=True) -> HinfCertificate:
         """Re-run the certificate (see :func:`check_certificate`)."""
@@ -949,6 +785,7 @@ def design_hinf(
     margin: float = DEFAULT_MARGIN,
     grid: bool | int | np.ndarray = True,
     solver_options: dict | None = None,
+    backend: str = "cvxpy",
 ) -> HinfDesign:
     """Robust H∞ state-feedback servo gain over the rope-length polytope (Theorem 1).
 
@@ -961,20 +798,30 @@ def design_hinf(
     Cz, Dz : ndarray or None
         Weights of ``z = C_z x_s + D_z u_rc``, shapes ``(nz, 5)`` and
         ``(nz, 1)``; :func:`default_weights` when both are None.
-    polytope : {"affine", "paper"}
+    polytope : {"affine", "paper", "tangent"}
         ``"affine"``: four vertices of the ``(l, 1/l)`` box, a proof for
-        every frozen ``l`` in range.  ``"paper"``: the two vertices in ``l``.
+        every frozen ``l`` in range.  ``"tangent"``: the three vertices of
+        the triangle between the chord of ``1/l`` and its end tangents, also
+        a proof for every frozen ``l`` and less conservative (default crane:
+        γ∞ 61.1 instead of 64.6).  ``"paper"``: the two vertices in ``l``.
     solver : str or None
-        ``"CLARABEL"`` (default), ``"SCS"``, ``"MOSEK"`` when installed.
+        ``"CLARABEL"`` (default) or ``"MOSEK"`` when installed (see
+        :data:`crane_control.lmi.SUPPORTED_SOLVERS`; SCS is refused: it ends
+        ``optimal_inaccurate`` on these LMIs).
     limits : HinfLimits, None, "default" or "none"
-        Pole region and gain bound; ``"default"`` is ``HinfLimits()``,
+        Pole region and gain bound; ``"default"`` is
+        :meth:`HinfLimits.for_crane` (``HinfLimits()`` for the laboratory
+        crane, rates scaled by its pendulum frequency for another crane),
         None or ``"none"`` the unlimited Theorem 1.
     margin : float
         Strictness margin (scaled units): ``≺ 0`` is imposed as ``⪯ -ε I``.
     grid : bool, int or array_like
         Dense-grid check of the certificate (200 points when True).
     solver_options : dict or None
-        Passed to ``cvxpy.Problem.solve``.
+        Solver settings (passed to ``cvxpy.Problem.solve`` or to Clarabel).
+    backend : {"cvxpy", "direct"}
+        How the LMIs reach the solver, see :func:`hinf_lmi_state_feedback`;
+        ``"direct"`` (Clarabel only) skips cvxpy and is several times faster.
 
     Returns
     -------
@@ -1025,14 +872,28 @@ def design_hinf(
     parameter-dependent Lyapunov function.  The frozen poles have
     ``Re s ≤ -1.06`` and ζ > 0.5 on the whole range.
     """
+    spec = _design_spec(params, l_range, Cz, Dz, polytope, limits, margin)
+    solver_name = resolve_solver(solver)
+    what = f"design_hinf(polytope={spec.polytope!r}, l_range={spec.l_range})"
+    res = _solve_theorem1(spec, solver_name, what, solver_options, backend)
+    cert = _certificate(spec, res.K, res.X, res.gamma, res.info.solver, res.info.status,
+                        res.info.solve_time, res.max_violation, grid)
+    _raise_unless_certified(spec, cert, res, what)
+    return HinfDesign(K=res.K, gamma=res.gamma, X=res.X, Y=res.Y, Cz=spec.Cz, Dz=spec.Dz,
+                      vertices=spec.vertices, certificate=cert, params=spec.params, l_range=spec.l_range,
+                      polytope=spec.polytope, limits=spec.limits, solve_info=res.info, margin=spec.margin,
+                      scaling=spec.scaling)
+
+
+def _design_spec(params, l_range, Cz, Dz, polytope, limits, margin) -> _Spec:
+    """Validate the inputs of :func:`design_hinf` and collect the problem data (weights, vertices, units)."""
     p = CraneParameters() if params is None else params
     if not isinstance(p, CraneParameters):
         raise TypeError(f"params must be a CraneParameters or None, got {type(p).__name__}")
-    l_range = _check_l_range(l_range)
+    l_range = check_l_range(l_range)
     if polytope not in POLYTOPES:
         raise ValueError(f"polytope = {polytope!r} is unknown; valid polytopes: {list(POLYTOPES)}")
-    solver_name = resolve_solver(solver)
-    lim = _limits(limits)
+    lim = _limits(limits, p, l_range)
     if (Cz is None) != (Dz is None):
         raise ValueError("give both Cz and Dz, or neither (the defaults of default_weights())")
     if Cz is None:
@@ -1044,19 +905,25 @@ def design_hinf(
                          "is singular")
     vertices = polytope_vertices(l_range, polytope)
     scaling = _crane_scaling(p, l_range, Cz, Dz)
-    spec = _Spec(p, vertices, Cz, Dz, lim, scaling, l_range, polytope, float(margin))
-    what = f"design_hinf(polytope={polytope!r}, l_range={l_range})"
+    return _Spec(p, vertices, Cz, Dz, lim, scaling, l_range, polytope, float(margin))
+
+
+def _solve_theorem1(spec: _Spec, solver_name: str, what: str, solver_options, backend: str) -> HinfLMIResult:
+    """Solve the vertex LMIs; an infeasible problem names the vertices infeasible on their own."""
     try:
-        res = hinf_lmi_state_feedback([_servo_matrices_theta(p, t1, t2) for t1, t2 in vertices], Cz, Dz,
-                                      limits=lim, margin=margin, solver=solver_name, scaling=scaling,
-                                      what=what, solver_options=solver_options)
+        return hinf_lmi_state_feedback([servo_matrices_theta(spec.params, t1, t2) for t1, t2 in spec.vertices],
+                                       spec.Cz, spec.Dz, limits=spec.limits, margin=spec.margin,
+                                       solver=solver_name, scaling=spec.scaling, what=what,
+                                       solver_options=solver_options, backend=backend)
     except LMIInfeasibleError as exc:
         diag = _diagnose_infeasible(spec, solver_name)
         raise LMIInfeasibleError(f"{exc}; {diag}", problem=what, status=exc.status, solver=exc.solver,
                                  vertex=None) from exc
-    cert = _certificate(spec, res.K, res.X, res.gamma, res.info.solver, res.info.status,
-                        res.info.solve_time, res.max_violation, grid)
-    for (t1, t2), v, r in zip(vertices, cert.vertex_max_eig, cert.region_max_eig, strict=True):
+
+
+def _raise_unless_certified(spec: _Spec, cert: HinfCertificate, res: HinfLMIResult, what: str) -> None:
+    """Turn a failed NumPy re-check (vertex, X, gain bound, grid) into an LMIError naming the culprit."""
+    for (t1, t2), v, r in zip(spec.vertices, cert.vertex_rel_max_eig, cert.region_max_eig, strict=True):
         bad = {k: x for k, x in r.items() if not x < 0}
         if not v < 0 or bad:
             raise LMIError(
@@ -1068,132 +935,10 @@ def design_hinf(
         raise LMIError(f"{what}: NumPy re-check: X is not positive definite (min eig {cert.x_min_eig:.3e})",
                        problem=what, status="check failed", solver=res.info.solver)
     if not cert.gain_ok:
-        raise LMIError(f"{what}: ||K|| = {cert.gain_norm:.6g} exceeds max_gain = {lim.max_gain:g}",
+        raise LMIError(f"{what}: ||K|| = {cert.gain_norm:.6g} exceeds max_gain = {spec.limits.max_gain:g}",
                        problem=what, status="check failed", solver=res.info.solver)
-    if polytope == "affine" and cert.grid_l.size and not cert.grid_ok:
+    if spec.polytope != "paper" and cert.grid_l.size and not cert.grid_ok:
         raise LMIError(
             f"{what}: the vertex proof holds but the grid check contradicts it: worst ||G_zw|| "
             f"{cert.worst_norm:.6g} > gamma {res.gamma:.6g} at l = {cert.worst_l:.4g} m (numerically unreliable)",
             problem=what, status="check failed", solver=res.info.solver, vertex=(cert.worst_l, 1 / cert.worst_l))
-    return HinfDesign(K=res.K, gamma=res.gamma, X=res.X, Y=res.Y, Cz=Cz, Dz=Dz, vertices=vertices,
-                      certificate=cert, params=p, l_range=l_range, polytope=polytope, limits=lim,
-                      solve_info=res.info, margin=float(margin), scaling=scaling)
-
-
-# ---------------------------------------------------------------------------------------------
-# Riccati cross-check
-# ---------------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True, eq=False)
-class RiccatiInfimum:
-    """Result of :func:`hinf_riccati_infimum`.
-
-    ``gamma`` is the smallest feasible γ found (upper end of the final
-    bracket), ``gamma_low`` the largest infeasible one; ``P`` and ``K``
-    (``u = K x``) belong to ``gamma``.
-    """
-
-    gamma: float
-    gamma_low: float
-    P: np.ndarray
-    K: np.ndarray
-    iterations: int
-
-
-def _riccati_at(gamma: float, A, B1, B2, C1, D12, tol: float):
-    n = A.shape[0]
-    R = D12.T @ D12
-    Ri = np.linalg.inv(R)
-    At = A - B2 @ Ri @ D12.T @ C1
-    Q = C1.T @ (np.eye(C1.shape[0]) - D12 @ Ri @ D12.T) @ C1
-    G = B2 @ Ri @ B2.T - B1 @ B1.T / gamma**2
-    H = np.block([[At, -G], [-sym(Q), -At.T]])
-    scale = max(np.linalg.norm(H, 1), 1.0)
-    ev = np.linalg.eigvals(H)
-    if np.min(np.abs(ev.real)) < tol * scale:
-        return None
-    T, U, sdim = sla.schur(H, output="real", sort="lhp")
-    if sdim != n:
-        return None
-    U11, U21 = U[:n, :n], U[n:, :n]
-    if np.linalg.cond(U11) > 1.0 / (tol * 1e-3):
-        return None
-    P = sym(np.linalg.solve(U11.T, U21.T).T)
-    if min_eig(P) < -tol * max(1.0, np.linalg.norm(P, 2)):
-        return None
-    K = -Ri @ (B2.T @ P + D12.T @ C1)
-    if np.max(np.linalg.eigvals(A + B2 @ K).real) >= 0:
-        return None
-    return P, K
-
-
-def hinf_riccati_infimum(
-    A: np.ndarray,
-    B1: np.ndarray,
-    B2: np.ndarray,
-    C1: np.ndarray,
-    D12: np.ndarray,
-    *,
-    rtol: float = 1e-7,
-    gamma_max: float | None = None,
-    tol: float = 1e-10,
-    max_iter: int = 200,
-) -> RiccatiInfimum:
-    """State-feedback H∞ infimum of γ by bisection on the Riccati equation (one frozen system).
-
-    Parameters
-    ----------
-    A, B1, B2, C1, D12 : ndarray
-        ``x' = A x + B1 w + B2 u``, ``z = C1 x + D12 u`` (``D11 = 0``);
-        ``D12ᵀ D12`` must be nonsingular; cross terms ``C1ᵀ D12 ≠ 0`` are handled.
-    rtol : float
-        Relative width of the final bracket.
-    gamma_max : float or None
-        Starting upper bound (found by doubling when None).
-    tol : float
-        Tolerance of the Hamiltonian tests.
-
-    Returns
-    -------
-    RiccatiInfimum
-
-    Notes
-    -----
-    γ is feasible iff the ARE
-    ``AᵀP + PA + C1ᵀC1 − (PB2 + C1ᵀD12) R⁻¹ (B2ᵀP + D12ᵀC1) + γ⁻² P B1 B1ᵀ P = 0``,
-    ``R = D12ᵀD12``, has a stabilising solution ``P ⪰ 0`` (Doyle, Glover,
-    Khargonekar & Francis 1989; Zhou, Doyle & Glover 1996, ch. 16).  It is
-    solved through the stable invariant subspace of the Hamiltonian
-    ``[[Ã, −(B2 R⁻¹ B2ᵀ − γ⁻² B1 B1ᵀ)], [−Q̃, −Ãᵀ]]``, ``Ã = A − B2 R⁻¹ D12ᵀ C1``,
-    ``Q̃ = C1ᵀ (I − D12 R⁻¹ D12ᵀ) C1`` (ordered real Schur form).  The
-    infimum is bracketed by doubling and then bisected (geometric midpoint).
-    """
-    A = _as_matrix(A, "A", (None, None))
-    n = A.shape[0]
-    B1 = _as_matrix(B1, "B1", (n, None))
-    B2 = _as_matrix(B2, "B2", (n, None))
-    C1 = _as_matrix(C1, "C1", (None, n))
-    D12 = _as_matrix(D12, "D12", (C1.shape[0], B2.shape[1]))
-    if np.linalg.matrix_rank(D12.T @ D12) < B2.shape[1]:
-        raise ValueError("D12ᵀ D12 is singular: every input must be weighted (D12 full column rank)")
-    hi = 1.0 if gamma_max is None else float(gamma_max)
-    it = 0
-    sol = _riccati_at(hi, A, B1, B2, C1, D12, tol)
-    while sol is None:
-        hi *= 2.0
-        it += 1
-        if it > 80:
-            raise ValueError("no feasible gamma found up to 2^80: is (A, B2) stabilisable and are the "
-                             "imaginary-axis modes observable through C1?")
-        sol = _riccati_at(hi, A, B1, B2, C1, D12, tol)
-    lo = 0.0
-    while it < max_iter and (hi - lo) > rtol * hi:
-        mid = math.sqrt(lo * hi) if lo > 0 else hi / 2
-        s = _riccati_at(mid, A, B1, B2, C1, D12, tol)
-        if s is None:
-            lo = mid
-        else:
-            hi, sol = mid, s
-        it += 1
-    return RiccatiInfimum(gamma=hi, gamma_low=lo, P=sol[0], K=sol[1], iterations=it)

@@ -38,9 +38,11 @@ import control as ct
 import cvxpy as cp
 import numpy as np
 
+from ._params import BlockParams
+from .blocks import SERVO_SIGNALS
 from .gains import servo_gain
 from .hinf import LMIScaling, default_weights
-from .linear import SERVO_STATES, servo_matrices
+from .linear import SERVO_STATES, servo_affine_terms, servo_matrices
 from .lmi import LMIError, LMIInfeasibleError, resolve_solver, solve_problem, sym
 from .parameters import CraneParameters
 from .sos import MatrixPolynomial as Poly
@@ -65,7 +67,6 @@ BASIS_FUNCTIONS: dict[str, int] = {"1/l^2": -2, "1/l": -1, "1": 0, "l": 1, "l^2"
 DEFAULT_BASIS = ("1/l", "1", "l")
 DEFAULT_MARGIN = 1e-5
 DEFAULT_GRID = 400
-SERVO_SIGNALS = [f"x_s[{i}]" for i in range(5)]
 # Clarabel stalls near a relative gap of 3e-8 on these Gram problems ("AlmostSolved"); 1e-7 is ample
 # because every certificate is re-checked with NumPy on a dense grid.  Tried in order.
 _SOLVER_ATTEMPTS: dict[str, list[dict]] = {
@@ -184,28 +185,29 @@ class AffineServoModel:
 
 
 def affine_servo_model(params: CraneParameters | None = None) -> AffineServoModel:
-    """The affine terms of the servo model, from :func:`servo_matrices` at three lengths.
+    """The affine terms of the servo model in ``{1, l, 1/l}``, with the friction input.
+
+    Parameters
+    ----------
+    params : CraneParameters or None
+        Crane parameters (defaults when None).
+
+    Returns
+    -------
+    AffineServoModel
+        ``A_s(l) = A0 + l A1 + A2 / l``, ``B_s(l) = b0 + b2 / l`` and
+        ``B_ef(l) = e0 + e2 / l = B_s(l) / k_tj``.
 
     Notes
     -----
-    Every entry of eq. (10) is ``c0 + c1 l + c2 / l``; three distinct lengths
-    determine ``(c0, c1, c2)`` through a 3x3 Vandermonde-like solve, exactly
-    up to round-off (the lengths 0.5, 1, 2 keep the system well conditioned).
+    The terms are those of :func:`crane_control.linear.servo_affine_terms`
+    (eq. (10), derived analytically there; the one home of the servo model),
+    evaluated at ``θ = (l, 1/l)``; the friction enters matched,
+    ``B_ef = B_s / k_tj``.
     """
-    p = _check_params(params)
-    ls = (0.5, 1.0, 2.0)
-    V = np.array([[1.0, l, 1.0 / l] for l in ls])
-    mats = [servo_matrices(p, l) for l in ls]
-    out = []
-    for idx in range(3):
-        stack = np.stack([m[idx] for m in mats])
-        coef = np.linalg.solve(V, stack.reshape(3, -1)).reshape((3,) + stack.shape[1:])
-        coef[np.abs(coef) < 1e-13 * max(1.0, float(np.max(np.abs(coef))))] = 0.0
-        out.append(coef)
-    (A0, A1, A2), (b0, b1, b2), (e0, e1, e2) = out
-    if np.any(b1) or np.any(e1):
-        raise RuntimeError("servo_matrices: B_s is not of the form b0 + b2 / l")
-    return AffineServoModel(A0, A1, A2, b0, b2, e0, e2)
+    terms = servo_affine_terms(_check_params(params))
+    return AffineServoModel(terms.A0, terms.A1, terms.A2, terms.b0, terms.b2,
+                            terms.b0 / terms.k_tj, terms.b2 / terms.k_tj)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -1010,7 +1012,10 @@ def scheduled_gain_block(design, name: str = "hinf") -> ct.NonlinearIOSystem:
     Returns
     -------
     control.NonlinearIOSystem
-        No states; inputs ``x_s[0..4]``, ``l``; output ``u_rc``.
+        No states; inputs ``x_s[0..4]``, ``l``; output ``u_rc`` [A].  It
+        reads no block parameters: a key with the block's prefix (``hinf_``
+        for the default name) raises ``KeyError``, other blocks' keys are
+        ignored.
 
     Notes
     -----
@@ -1030,10 +1035,13 @@ def scheduled_gain_block(design, name: str = "hinf") -> ct.NonlinearIOSystem:
         def gain_at(l):
             return g.K
 
+    check = BlockParams("hinf_", {}, name, lambda values: None)
+
     def outfcn(t, x, u, params):
+        check(params)
         l = float(u[5])
         if not math.isfinite(l):
             raise ValueError(f"{name}: rope length l = {l!r} is not finite; the scheduled gain needs a real l")
         return (gain_at(min(max(l, lo), hi)) @ np.asarray(u[:5], dtype=float)).reshape(1)
 
-    return ct.nlsys(None, outfcn, name=name, inputs=SERVO_SIGNALS + ["l"], outputs=["u_rc"])
+    return ct.nlsys(None, outfcn, name=name, inputs=list(SERVO_SIGNALS) + ["l"], outputs=["u_rc"])

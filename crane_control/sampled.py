@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
 from typing import Any
 
 import control as ct
@@ -43,15 +42,18 @@ import numpy as np
 
 from . import equations as eq
 from .blocks import hoist_servo, reference_generator
-from .hybrid import hybrid_spec, simulate_hybrid
+from .hybrid import StateBounds, hybrid_spec, simulate_hybrid
 from .linear import servo_matrices
 from .lpv import LpvDesign
 from .plant import jib_crane
+from .response import CraneResponse
 from .scheduled_mrac import ScheduledMracDesign
 
-__all__ = ["SampledRun", "encoder_resolution", "simulate_sampled"]
+__all__ = ["encoder_resolution", "simulate_sampled", "SAMPLED_OUTPUTS"]
 
 _PLANT_OUTPUTS = ["xi", "gamma", "l", "xi_dot", "gamma_dot", "l_dot", "x_p", "r", "l_ref", "F_total", "F_n"]
+#: Outputs of :func:`simulate_sampled`, at the sample times.
+SAMPLED_OUTPUTS = ("x_p", "xi", "gamma", "l", "xi_dot", "gamma_dot", "l_dot", "I_t", "r", "l_ref")
 
 
 def encoder_resolution(params, counts: int = 4096) -> tuple[float, float]:
@@ -60,21 +62,6 @@ def encoder_resolution(params, counts: int = 4096) -> tuple[float, float]:
     if counts < 2:
         raise ValueError(f"counts = {counts} is invalid: an encoder needs at least 2 counts per revolution")
     return 2.0 * math.pi * params.r_jp / counts, 2.0 * math.pi / counts
-
-
-@dataclass
-class SampledRun:
-    """Result of :func:`simulate_sampled`: ``response`` (outputs at the samples) and the friction switches.
-
-    ``switch_times`` holds the stick/slip switches inside the hold intervals
-    (events of :func:`~crane_control.hybrid.simulate_hybrid`) and those at
-    the samples (the mode decided from the state differs from the one the
-    previous interval ended in).
-    """
-
-    response: ct.TimeResponseData
-    switch_times: np.ndarray
-    wall_time: float
 
 
 def _plant(scenario) -> ct.InterconnectedSystem:
@@ -140,7 +127,7 @@ class _Controller:
 
 
 def simulate_sampled(scenario, method: str, design, mrac, *, Ts: float = 1e-3, counts: int | None = 4096,
-                     tau_v: float = 2e-3) -> SampledRun:
+                     tau_v: float = 2e-3) -> CraneResponse:
     """Simulate the loop with the controller sampled every ``Ts`` (zero-order hold) and quantised encoders.
 
     Parameters
@@ -160,13 +147,33 @@ def simulate_sampled(scenario, method: str, design, mrac, *, Ts: float = 1e-3, c
 
     Returns
     -------
-    SampledRun
-        ``response`` has outputs ``x_p, gamma, I_t, r, l, l_ref, xi, xi_dot`` at
-        the sample times (ready for :func:`~crane_control.metrics.metrics`).
+    CraneResponse
+        Outputs :data:`SAMPLED_OUTPUTS` (the true plant signals, and the
+        held current ``I_t``) at the sample times, ready for
+        :func:`~crane_control.metrics.metrics`; ``friction_mode`` at the
+        samples (NaN for a regularised friction law, which has no modes);
+        ``switch_times`` holds the stick/slip switches inside the
+        hold intervals (events of :func:`~crane_control.simulate_hybrid`)
+        and those at the samples (the mode decided from the state differs
+        from the one the previous interval ended in); ``engine`` is
+        ``"sampled"``.  A run that leaves the physical bounds of the
+        scenario (:class:`~crane_control.hybrid.StateBounds`) or whose
+        controller state stops being finite ends with ``success=False``, a
+        ``message`` saying when and why, and NaN after that sample.
+
+    Raises
+    ------
+    ValueError
+        For a bad ``Ts``, ``counts`` or ``method``.
+    TypeError
+        For designs that do not fit ``method``.
     """
     Ts = float(Ts)
     if not (math.isfinite(Ts) and Ts > 0):
         raise ValueError(f"Ts = {Ts!r} is invalid: it must be finite and > 0")
+    tau_v = float(tau_v)
+    if not (math.isfinite(tau_v) and tau_v >= 0):
+        raise ValueError(f"tau_v = {tau_v!r} is invalid: it must be finite and >= 0")
     ctrl = _Controller(method, design, mrac, scenario.nominal_params)
     dxi, dgam = encoder_resolution(scenario.params, counts) if counts is not None else (0.0, 0.0)
 
@@ -175,20 +182,25 @@ def simulate_sampled(scenario, method: str, design, mrac, *, Ts: float = 1e-3, c
 
     plant = _plant(scenario)
     spec = hybrid_spec(plant)
+    bounds = StateBounds.from_scenario(scenario)
     x = np.zeros(plant.nstates)
     x[plant.find_state("crane_l")] = scenario.rope.value(0.0)[0]
     T_end = float(scenario.timepts[-1])
     n = int(round(T_end / Ts))
-    rows = {k: np.zeros(n + 1) for k in ("x_p", "gamma", "I_t", "r", "l", "l_ref", "xi", "xi_dot")}
+    rows = {k: np.full(n + 1, np.nan) for k in SAMPLED_OUTPUTS}
+    plant_row = {k: _PLANT_OUTPUTS.index(k) for k in SAMPLED_OUTPUTS if k != "I_t"}
+    mode = np.full(n + 1, np.nan)
     t_axis = np.arange(n + 1) * Ts
     x_e, x_r, W = 0.0, np.zeros(5), np.zeros(3)
     v = np.zeros(2)
     prev = None
     switches: list[float] = []
-    mode_row = len(_PLANT_OUTPUTS)  # simulate_hybrid appends friction_mode to the outputs
+    switch_modes: list[int] = []
     prev_mode = None
+    success, message = True, ""
     a_v = Ts / (tau_v + Ts) if tau_v > 0 else 1.0
     y = plant.output(0.0, x, [0.0])
+    nfev = 0
     t0 = time.perf_counter()
     for k in range(n + 1):
         t = k * Ts
@@ -203,24 +215,43 @@ def simulate_sampled(scenario, method: str, design, mrac, *, Ts: float = 1e-3, c
         r = float(y[7])
         x_s = np.array([q[0], q[1], v[0], v[1], x_e])
         I_t = ctrl.current(x_s, W, l)
-        for key, val in (("x_p", float(y[6])), ("gamma", gam), ("I_t", I_t), ("r", r), ("l", l),
-                         ("l_ref", float(y[8])), ("xi", xi), ("xi_dot", float(y[3]))):
-            rows[key][k] = val
+        for key, row in plant_row.items():
+            rows[key][k] = float(y[row])
+        rows["I_t"][k] = I_t
         if k == n:
+            mode[k] = prev_mode if prev_mode is not None else np.nan
+            break
+        if not (math.isfinite(I_t) and np.all(np.isfinite(W)) and np.all(np.isfinite(x_r))):
+            success = False
+            message = (f"sampled {method}: the controller's state is not finite at t = {t:.6g} s "
+                       f"(I_t = {I_t!r} A, W_hat = {W}); run stopped")
             break
         x_r, W = ctrl.step(x_s, x_r, W, r, l, Ts)
         x_e += Ts * (r - x_p)
         seg = simulate_hybrid(plant, [t, t + Ts], np.array([I_t]), x, method=scenario.method, rtol=scenario.rtol,
-                              atol=scenario.atol, max_step=Ts, spec=spec)
-        modes = np.asarray(seg.outputs)[mode_row]
-        if prev_mode is not None and modes[0] != prev_mode:
+                              atol=scenario.atol, max_step=Ts, spec=spec, bounds=bounds)
+        nfev += int(seg.nfev or 0)
+        if not seg.success:
+            success = False
+            message = f"sampled {method}: {seg.message}"
+            break
+        modes = np.asarray(seg.friction_mode)
+        mode[k] = modes[0]
+        if prev_mode is not None and math.isfinite(modes[0]) and modes[0] != prev_mode:
             switches.append(t)  # decided from the state at the sample (equations.mode_from_state)
-        switches += [float(s) for s in np.atleast_1d(getattr(seg, "switch_times", []))]
+            switch_modes.append(int(modes[0]))
+        switches += [float(s) for s in seg.switch_times]
+        switch_modes += [int(m) for m in seg.switch_modes]
         prev_mode = modes[-1]
         x = np.asarray(seg.states)[:, -1]
         y = np.asarray(seg.outputs)[:, -1]
     wall = time.perf_counter() - t0
-    labels = list(rows)
-    resp = ct.TimeResponseData(t_axis, np.array([rows[k] for k in labels]), output_labels=labels, issiso=False,
-                               title=f"sampled {method}, Ts = {Ts:g} s, counts = {counts}")
-    return SampledRun(response=resp, switch_times=np.array(switches), wall_time=wall)
+    labels = list(SAMPLED_OUTPUTS)
+    friction = scenario.friction
+    return CraneResponse(
+        t_axis, np.array([rows[k] for k in labels]), output_labels=labels, friction_mode=mode,
+        switch_times=switches, switch_modes=switch_modes, nfev=nfev, wall_time=wall, engine="sampled",
+        scenario=scenario, method=method, friction=friction, hinf=design, mrac=mrac,
+        l_bounds=(float(np.nanmin(rows["l"])), float(np.nanmax(rows["l"]))), success=success, message=message,
+        title=f"sampled {method}, Ts = {Ts:g} s, counts = {counts}", sysname="sampled_" + str(method),
+    )

@@ -34,8 +34,18 @@ import cvxpy as cp
 import numpy as np
 
 from . import equations as eq
-from ._params import ParamChecker
-from .blocks import CLOSED_LOOP_OUTPUTS, current_summer, hoist_servo, reference_generator, servo_augmentation
+from ._params import BlockParams
+from .blocks import (
+    REFMODEL_SIGNALS,
+    SERVO_SIGNALS,
+    WEIGHT_SIGNALS,
+    closed_loop_outputs,
+    current_summer,
+    hoist_servo,
+    reference_generator,
+    servo_augmentation,
+)
+from .friction import FRICTION_VARIANTS
 from .linear import servo_matrices
 from .lmi import LMIError, resolve_solver, sym
 from .lpv import (
@@ -48,7 +58,7 @@ from .lpv import (
     design_lpv,
     scheduled_gain_block,
 )
-from .mrac import DEFAULT_ADAPTATION_TIME, DEFAULT_F_CV, DEFAULT_SIGMA, PhiBounds, _gamma_diag
+from .mrac import DEFAULT_ADAPTATION_TIME, DEFAULT_F_CV, DEFAULT_SIGMA, PhiBounds, _gamma_diag, _positive
 from .parameters import CraneParameters
 from .plant import jib_crane
 from .scenario import paper_scenario
@@ -64,12 +74,8 @@ __all__ = [
     "SCHEDULED_LOOP_OUTPUTS",
 ]
 
-SERVO_SIGNALS = [f"x_s[{i}]" for i in range(5)]
-REF_SIGNALS = [f"x_r[{i}]" for i in range(5)]
-W_SIGNALS = [f"W_hat[{i}]" for i in range(3)]
 #: The certified decay is this fraction of the design's (strict inequality with a margin a grid can see).
 CERTIFIED_DECAY_FRACTION = 0.999
-_LAW_KEYS = ("mrac_Gamma", "mrac_f_cv", "mrac_sigma", "mrac_dead_zone", "mrac_sigma_zone")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -473,11 +479,11 @@ def scheduled_reference_model(design: ScheduledMracDesign | LpvDesign, params: C
     p = lpv.params if params is None else params
     Pk = eq.pack_parameters(p)
     sched = _Schedule(lpv)
-    checker = ParamChecker("refmodel_", (), name)
+    check = BlockParams("refmodel_", {}, name, lambda values: None)
     rhs = eq.servo_rhs
 
     def updfcn(t, x, u, params):
-        checker(params)
+        check(params)
         l = float(u[1])
         if not (0.0 < l < math.inf):
             raise _bad_l(name, l, t)
@@ -485,23 +491,37 @@ def scheduled_reference_model(design: ScheduledMracDesign | LpvDesign, params: C
         uc = float(K @ x)
         return np.array(rhs(Pk, l, x[0], x[1], x[2], x[3], x[4], uc, u[0]))
 
-    return ct.nlsys(updfcn, None, name=name, inputs=["r", "l"], states=list(REF_SIGNALS),
-                    outputs=list(REF_SIGNALS), params={})
+    return ct.nlsys(updfcn, None, name=name, inputs=["r", "l"], states=list(REFMODEL_SIGNALS),
+                    outputs=list(REFMODEL_SIGNALS), params={})
 
 
 def scheduled_adaptive_law(design: ScheduledMracDesign, name: str = "mrac") -> ct.NonlinearIOSystem:
     """Adaptive law (22) with ``P(l)`` and a dead zone, and ``u_ad = Ŵᵀφ``, as a block.
 
-    Inputs ``x_s[0..4]``, ``x_r[0..4]``, ``l``; states ``W_hat[0..2]``;
-    outputs ``u_ad``, ``W_hat[0..2]`` (the signals of
-    :func:`crane_control.mrac.adaptive_law`).  Parameters (defaults from the
-    design): ``mrac_Gamma``, ``mrac_f_cv``, ``mrac_sigma``, ``mrac_dead_zone``.
+    Parameters
+    ----------
+    design : ScheduledMracDesign
+    name : str
+        System name.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        Inputs ``x_s[0..4]``, ``x_r[0..4]``, ``l``; states ``W_hat[0..2]``;
+        outputs ``u_ad`` [A], ``W_hat[0..2]`` (the signals of
+        :func:`crane_control.blocks.adaptive_law`).  Block parameters
+        (defaults from the design, declared in ``sys.params``):
+        ``mrac_Gamma`` (scalar, 3-vector or diagonal 3x3, > 0), ``mrac_f_cv``
+        (> 0), ``mrac_sigma``, ``mrac_dead_zone`` and ``mrac_sigma_zone``
+        (>= 0).  Another ``mrac_*`` key raises ``KeyError``; keys of other
+        blocks are ignored.
 
     Notes
     -----
-    ``Ŵ' = -Γ φ s - σ Ŵ`` with ``s = e_tᵀ P(l) B_s(l)`` while
-    ``e_tᵀ P(l) e_t > e_0²``, else ``Ŵ' = 0`` (dead zone: Ioannou & Sun,
-    *Robust Adaptive Control*, 1996, sec. 8.5.4).
+    ``Ŵ' = μ (-Γ φ s - σ Ŵ) - (1 - μ) σ_z Ŵ`` with ``s = e_tᵀ P(l) B_s(l)``
+    and ``μ = clip(‖e_t‖_P / e_0 - 1, 0, 1)``: eq. (22) outside ``2 e_0``,
+    leakage at ``σ_z`` inside ``e_0`` (dead zone: Ioannou & Sun, *Robust
+    Adaptive Control*, 1996, sec. 8.5.4; see :class:`ScheduledMracCertificate`).
     """
     if not isinstance(design, ScheduledMracDesign):
         raise TypeError(f"design must be a ScheduledMracDesign, got {type(design).__name__}")
@@ -512,24 +532,14 @@ def scheduled_adaptive_law(design: ScheduledMracDesign, name: str = "mrac") -> c
     defaults = {"mrac_Gamma": np.diag(design.Gamma).copy(), "mrac_f_cv": design.f_cv,
                 "mrac_sigma": design.sigma, "mrac_dead_zone": design.dead_zone,
                 "mrac_sigma_zone": design.sigma_zone}
-    checker = ParamChecker("mrac_", _LAW_KEYS, name)
-    cache: dict[str, Any] = {"params": None, "vals": None}
 
-    def settings(params: Mapping[str, Any] | None):
-        if params is cache["params"] and cache["vals"] is not None:
-            return cache["vals"]
-        checker(params)
-        get = params.get if params else defaults.get
-        g = _gamma_diag(get("mrac_Gamma", defaults["mrac_Gamma"]), f"{name}: mrac_Gamma")
-        vals = [float(get(k, defaults[k])) for k in ("mrac_f_cv", "mrac_sigma", "mrac_dead_zone", "mrac_sigma_zone")]
-        if not (vals[0] > 0 and min(vals[1:]) >= 0 and all(map(math.isfinite, vals))):
-            raise ValueError(f"{name}: mrac_f_cv must be > 0 and mrac_sigma, mrac_dead_zone, mrac_sigma_zone "
-                             f">= 0, all finite; got {vals}")
-        cache["vals"] = (g, *vals)
-        cache["params"] = params
-        return cache["vals"]
+    def parse(values: Mapping[str, Any]) -> tuple[Any, ...]:
+        g = _gamma_diag(values["mrac_Gamma"], f"{name}: mrac_Gamma")
+        return (g, _positive(values["mrac_f_cv"], f"{name}: mrac_f_cv"),
+                *(_positive(values[k], f"{name}: {k}", allow_zero=True)
+                  for k in ("mrac_sigma", "mrac_dead_zone", "mrac_sigma_zone")))
 
-    settings(defaults)
+    settings = BlockParams("mrac_", defaults, name, parse)
     basis = eq.basis_functions
     Xat = lpv.X
     lo, hi = lpv.l_range
@@ -557,52 +567,77 @@ def scheduled_adaptive_law(design: ScheduledMracDesign, name: str = "mrac") -> c
         f1, f2, f3 = basis(f, k_tj, u[4], u[2])
         return np.array([x[0] * f1 + x[1] * f2 + x[2] * f3, x[0], x[1], x[2]])
 
-    return ct.nlsys(updfcn, outfcn, name=name, states=list(W_SIGNALS),
-                    inputs=list(SERVO_SIGNALS) + list(REF_SIGNALS) + ["l"], outputs=["u_ad"] + list(W_SIGNALS),
-                    params=defaults)
+    return ct.nlsys(updfcn, outfcn, name=name, states=list(WEIGHT_SIGNALS),
+                    inputs=list(SERVO_SIGNALS) + list(REFMODEL_SIGNALS) + ["l"],
+                    outputs=["u_ad"] + list(WEIGHT_SIGNALS), params=dict(settings.defaults))
 
 
 # ---------------------------------------------------------------------------------------------
 # the closed loop
 # ---------------------------------------------------------------------------------------------
 
-#: Outputs of :func:`scheduled_loop`: those of ``blocks.closed_loop`` plus the adaptive signals.
-SCHEDULED_LOOP_OUTPUTS = list(CLOSED_LOOP_OUTPUTS) + ["u_ad"] + list(W_SIGNALS)
+#: Outputs of :func:`scheduled_loop`: those of the proposed method's closed loop (``u_ad`` and ``W_hat`` included).
+SCHEDULED_LOOP_OUTPUTS = list(closed_loop_outputs("proposed"))
 
 
 def scheduled_loop(scenario=None, lpv_design: LpvDesign | None = None, mrac: ScheduledMracDesign | None = None,
-                   friction: str | None = None, name: str = "scheduled_loop") -> ct.InterconnectedSystem:
+                   friction: str | None = None, name: str | None = None, *,
+                   adaptive: bool = True) -> ct.InterconnectedSystem:
     """The "scheduled" method's loop: scheduled gain ``K(l)`` plus MRAC with ``P(l)``, by ``ct.interconnect``.
 
-    Wired as :func:`crane_control.blocks.closed_loop` wires the proposed
-    method, with :func:`~crane_control.lpv.scheduled_gain_block` (named
-    ``hinf``), :func:`scheduled_reference_model` (``refmodel``) and
+    Wired as :func:`crane_control.closed_loop` wires the proposed method,
+    with :func:`~crane_control.lpv.scheduled_gain_block` (named ``hinf``),
+    :func:`scheduled_reference_model` (``refmodel``) and
     :func:`scheduled_adaptive_law` (``mrac``) in place of the constant-gain
-    blocks.  The exact friction law needs :func:`~crane_control.hybrid.simulate_hybrid`.
+    blocks; with ``adaptive=False`` it is the conventional method's loop
+    with the scheduled gain alone.  The exact friction law needs
+    :func:`~crane_control.simulate_hybrid`; the regularised laws run in
+    ``ct.input_output_response``.
 
     Parameters
     ----------
     scenario : Scenario, optional
         Default :func:`~crane_control.paper_scenario`.
     lpv_design : LpvDesign, optional
-        Default ``design_lpv(scenario.nominal_params)`` (about 1 s).
+        Default ``design_lpv(scenario.nominal_params, certify=False)`` (about 1 s).
     mrac : ScheduledMracDesign, optional
-        Default ``design_scheduled_mrac(lpv_design)``.
-    friction : str, optional
+        Default ``design_scheduled_mrac(lpv_design)`` (ignored when
+        ``adaptive`` is False).
+    friction : {"exact", "karnopp", "smooth", "none"}, optional
         The plant's friction law (default the scenario's).
-    name : str
+    name : str, optional
+        System name (default ``"scheduled_loop"``, or
+        ``"scheduled_gain_loop"`` without adaptation).
+    adaptive : bool
+        Include the reference model and the adaptive law (default True).
 
     Returns
     -------
     control.InterconnectedSystem
-        Outputs :data:`SCHEDULED_LOOP_OUTPUTS`; attributes ``scenario``,
-        ``lpv`` and ``mrac``.
+        Outputs :data:`SCHEDULED_LOOP_OUTPUTS` (without adaptation
+        :data:`~crane_control.blocks.CLOSED_LOOP_OUTPUTS`), states and
+        ``sys.params`` named as in :func:`crane_control.closed_loop`;
+        attributes ``scenario``, ``friction``, ``lpv`` and ``mrac`` (None
+        without adaptation).
+
+    Raises
+    ------
+    ValueError
+        For an unknown friction law.
+    TypeError
+        For designs of the wrong type.
     """
     scenario = paper_scenario() if scenario is None else scenario
+    friction = scenario.friction if friction is None else friction
+    if not isinstance(friction, str) or friction not in FRICTION_VARIANTS:
+        raise ValueError(f"unknown friction {friction!r}; valid: {list(FRICTION_VARIANTS)}")
+    if lpv_design is not None and not isinstance(lpv_design, LpvDesign):
+        raise TypeError(f"lpv_design must be an LpvDesign (crane_control.design_lpv), got {type(lpv_design).__name__}")
+    if adaptive and mrac is not None and not isinstance(mrac, ScheduledMracDesign):
+        raise TypeError(f"mrac must be a ScheduledMracDesign (crane_control.design_scheduled_mrac), got "
+                        f"{type(mrac).__name__}")
     nominal = scenario.nominal_params
     lpv_design = design_lpv(nominal, certify=False) if lpv_design is None else lpv_design
-    mrac = design_scheduled_mrac(lpv_design, nominal) if mrac is None else mrac
-    friction = scenario.friction if friction is None else friction
     blocks = [
         jib_crane(scenario.params, friction=friction, name="crane", v_band=scenario.v_band,
                   v_smooth=scenario.v_smooth),
@@ -610,14 +645,23 @@ def scheduled_loop(scenario=None, lpv_design: LpvDesign | None = None, mrac: Sch
         scheduled_gain_block(lpv_design, name="hinf"),
         hoist_servo(nominal, omega=scenario.hoist_omega, zeta=scenario.hoist_zeta),
         reference_generator(scenario.position_reference, scenario.rope),
-        scheduled_reference_model(mrac, nominal, name="refmodel"),
-        scheduled_adaptive_law(mrac, name="mrac"),
-        current_summer(adaptive=True),
     ]
-    outlist = ["servo.x_s[4]" if s == "x_e" else s for s in SCHEDULED_LOOP_OUTPUTS]
-    sys = ct.interconnect(blocks, inplist=[], outlist=outlist, outputs=list(SCHEDULED_LOOP_OUTPUTS), name=name,
+    if adaptive:
+        mrac = design_scheduled_mrac(lpv_design, nominal) if mrac is None else mrac
+        blocks += [scheduled_reference_model(mrac, nominal, name="refmodel"),
+                   scheduled_adaptive_law(mrac, name="mrac"),
+                   current_summer(adaptive=True)]
+        outputs = list(SCHEDULED_LOOP_OUTPUTS)
+    else:
+        mrac = None
+        blocks.append(current_summer(adaptive=False))
+        outputs = list(closed_loop_outputs("conventional"))
+    outlist = ["servo.x_s[4]" if s == "x_e" else s for s in outputs]
+    sys = ct.interconnect(blocks, inplist=[], outlist=outlist, outputs=outputs,
+                          name=name or ("scheduled_loop" if adaptive else "scheduled_gain_loop"),
                           warn_duplicate=False)
     sys.scenario = scenario
+    sys.friction = friction
     sys.lpv = lpv_design
     sys.mrac = mrac
     return sys

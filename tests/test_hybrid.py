@@ -2,6 +2,7 @@
 along trajectories, energy, and the simulator's input handling and errors."""
 
 import math
+import re
 
 import control as ct
 import numpy as np
@@ -9,8 +10,9 @@ import pytest
 from conftest import holding_current
 
 from crane_control import equations as eq
-from crane_control.hybrid import HybridSimulationError, hybrid_spec, simulate_hybrid
+from crane_control.hybrid import StateBounds, hybrid_spec, simulate_hybrid
 from crane_control.plant import jib_crane
+from crane_control.response import MODE_LABELS, CraneResponse
 
 L0 = 0.5
 REST = np.array([0.0, 0.0, L0, 0.0, 0.0, 0.0])
@@ -18,8 +20,8 @@ TIGHT = dict(rtol=1e-11, atol=1e-12)
 
 
 def sigs(resp, *names):
-    labels = list(resp.output_labels)
-    return [resp.outputs[labels.index(n)] for n in names]
+    """Signals by name; ``friction_mode`` is an attribute of the response, not an output."""
+    return [resp.friction_mode if n == "friction_mode" else resp.outputs[n] for n in names]
 
 
 def hoist_energy(p, resp, I_h):
@@ -320,12 +322,14 @@ def test_response_layout(params):
     sys = jib_crane(params, "exact")
     T = np.linspace(0.0, 1.0, 11)
     resp = simulate_hybrid(sys, T, [0.0, holding_current(params)], REST)
-    assert isinstance(resp, ct.TimeResponseData)
-    assert list(resp.output_labels) == list(sys.output_labels) + ["friction_mode"]
+    assert isinstance(resp, CraneResponse) and isinstance(resp, ct.TimeResponseData)
+    assert list(resp.output_labels) == list(sys.output_labels)
     assert list(resp.state_labels) == list(sys.state_labels)
-    assert resp.outputs.shape == (10, 11) and resp.states.shape == (6, 11) and resp.inputs.shape == (2, 11)
+    assert resp.outputs.shape == (9, 11) and resp.states.shape == (6, 11) and resp.inputs.shape == (2, 11)
+    assert resp.friction_mode.shape == (11,) and resp.success and resp.friction == "exact"
     np.testing.assert_array_equal(resp.time, T)
-    assert resp.mode_names[eq.MODE_STICK] == "stick"
+    assert MODE_LABELS[int(resp.friction_mode[0])] == "stick"
+    assert resp.nfev > 0 and resp.wall_time > 0
 
 
 def test_input_errors(params):
@@ -397,13 +401,79 @@ def test_bad_params(params):
         simulate_hybrid(sys, T, None, REST, params={"crane_mode": "stick"})
     with pytest.raises(KeyError, match="unknown parameter 'crane_foo'"):
         simulate_hybrid(sys, T, None, REST, params={"crane_foo": 1})
-    with pytest.raises(KeyError, match="unknown parameter 'foo'"):
+    # a key that no block of the system declares is a misspelling the simulator catches
+    with pytest.raises(KeyError, match=r"unknown parameter 'foo'; no block declares it"):
         simulate_hybrid(sys, T, None, REST, params={"foo": 1})
+    with pytest.raises(ValueError, match=r"CraneParameters.f_s = 1.0 N is below f_c"):
+        simulate_hybrid(sys, T, None, REST, params={"crane_f_s": 1.0})
 
 
 def test_too_many_switches(params):
     amp = 1.5 * params.f_s / params.k_tj
     I_h = holding_current(params)
-    with pytest.raises(HybridSimulationError, match=r"more than 3 friction switches"):
-        simulate_hybrid(jib_crane(params, "exact"), np.linspace(0, 6, 61),
-                        lambda t: [amp * math.sin(math.pi * t), I_h], REST, max_switches=3)
+    resp = simulate_hybrid(jib_crane(params, "exact"), np.linspace(0, 6, 61),
+                           lambda t: [amp * math.sin(math.pi * t), I_h], REST, max_switches=3)
+    assert not resp.success
+    assert re.search(r"run stopped at t = [0-9.]+ s: more than 3 friction switches", resp.message)
+    assert resp.switch_times.size == 4
+    # the run is recorded up to the failure and NaN after it
+    t_fail = resp.switch_times[-1]
+    assert np.all(np.isfinite(resp.states[:, resp.time < t_fail]))
+    assert np.all(np.isnan(resp.states[:, resp.time > t_fail]))
+
+
+# --- physical bounds: a failed run says where and why -----------------------------------------
+
+
+def test_leaving_the_trolley_bound_ends_the_run(params):
+    u = [3.0 * params.f_s / params.k_tj, holding_current(params)]
+    T = np.linspace(0.0, 5.0, 501)
+    resp = simulate_hybrid(jib_crane(params, "exact"), T, u, REST, bounds=StateBounds(xi_max=0.5))
+    assert not resp.success
+    m = re.search(r"run stopped at t = ([0-9.]+) s: the trolley reached \|xi\| = 0.5 m", resp.message)
+    assert m, resp.message
+    t_fail = float(m.group(1))
+    before = resp.time <= t_fail
+    assert np.all(np.abs(resp.states[0, before]) <= 0.5 + 1e-9)
+    assert np.all(np.isnan(resp.states[:, ~before])) and np.all(np.isnan(resp.friction_mode[~before]))
+    # the same run without the bound passes the point where it stopped, on the same trajectory
+    free = simulate_hybrid(jib_crane(params, "exact"), T, u, REST)
+    assert free.success and free.states[0, -1] > 0.5
+    np.testing.assert_allclose(resp.states[:, before], free.states[:, before], rtol=0, atol=1e-12)
+
+
+def test_rope_bound_ends_the_run(params):
+    u = [0.0, 2.0 * holding_current(params)]  # the hoist pulls the load up: l decreases
+    resp = simulate_hybrid(jib_crane(params, "exact"), np.linspace(0.0, 3.0, 301), u, REST,
+                           bounds=StateBounds(l_min=0.3))
+    assert not resp.success and "the rope length fell to l = 0.3 m (bound l_min)" in resp.message
+    assert np.nanmin(resp.states[2]) >= 0.3 - 1e-9
+
+
+def test_state_bounds_validation_and_initial_state_outside():
+    with pytest.raises(ValueError, match=r"gamma_max = 2.0 rad must lie in \(0, pi/2\]"):
+        StateBounds(gamma_max=2.0)
+    with pytest.raises(ValueError, match="l_min"):
+        StateBounds(l_min=-1.0)
+    with pytest.raises(ValueError, match="xi_max"):
+        StateBounds(xi_max=0.0)
+    with pytest.raises(ValueError, match="initial_state is outside the physical bounds"):
+        simulate_hybrid(jib_crane(), [0.0, 1.0], None, REST, bounds=StateBounds(l_min=0.6))
+
+
+def test_physical_parameters_at_simulation_time_are_a_crane_built_with_them(params):
+    amp = 1.5 * 3.0 / params.k_tj
+    I_h = holding_current(params.replace(m_p=1.0))
+    T = np.linspace(0.0, 3.0, 301)
+
+    def u(t):
+        return [amp * math.sin(math.pi * t), I_h]
+
+    given = {"crane_m_p": 1.0, "crane_f_s": 3.0, "crane_f_c": 2.5}
+    a = simulate_hybrid(jib_crane(params, "exact"), T, u, REST, params=given)
+    b = simulate_hybrid(jib_crane(params.replace(m_p=1.0, f_s=3.0, f_c=2.5), "exact"), T, u, REST)
+    assert a.switch_times.size > 2 and a.success and b.success
+    np.testing.assert_allclose(a.states, b.states, rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(a.friction_mode, b.friction_mode)
+    np.testing.assert_allclose(a.switch_times, b.switch_times, rtol=0, atol=1e-9)
+    assert a.params == given

@@ -10,13 +10,16 @@ from __future__ import annotations
 
 import dataclasses
 
+import control as ct
 import cvxpy as cp
 import numpy as np
 import pytest
 
+from crane_control.blocks import closed_loop_outputs
+from crane_control.gains import ServoGain
 from crane_control.hybrid import simulate_hybrid
 from crane_control.linear import servo_matrices
-from crane_control.lpv import design_lpv
+from crane_control.lpv import design_lpv, scheduled_gain_block
 from crane_control.metrics import metrics
 from crane_control.scenario import paper_scenario
 from crane_control.scheduled_mrac import (
@@ -26,7 +29,7 @@ from crane_control.scheduled_mrac import (
     scheduled_loop,
     scheduled_reference_model,
 )
-from crane_control.simulate import initial_state
+from crane_control.simulate import closed_loop, initial_state
 
 
 @pytest.fixture(scope="module")
@@ -130,6 +133,45 @@ def test_adaptive_law_block_is_eq_22_with_P_of_l_and_the_dead_zone(smrac, rng):
         blk.dynamics(0.0, W, u, {"mrac_gamma": 1.0})
 
 
+def test_gain_only_loop_is_the_conventional_loop_with_the_scheduled_block(lpv_design, rng):
+    # scheduled_loop(adaptive=False) pinned to crane_control.closed_loop with its gain block replaced
+    scenario = paper_scenario()
+    ref = closed_loop(scenario, method="conventional", friction="smooth", hinf=ServoGain(lpv_design.K(0.4)))
+    outputs = list(ref.output_labels)
+    blocks = [b for b in ref.syslist if b.name != "hinf"] + [scheduled_gain_block(lpv_design)]
+    pinned = ct.interconnect(blocks, inplist=[], outlist=["servo.x_s[4]" if s == "x_e" else s for s in outputs],
+                             outputs=outputs, warn_duplicate=False)
+    loop = scheduled_loop(scenario, lpv_design, friction="smooth", adaptive=False)
+    assert list(loop.output_labels) == outputs and list(loop.state_labels) == list(pinned.state_labels)
+    assert loop.mrac is None and loop.name == "scheduled_gain_loop"
+    for _ in range(3):
+        x = initial_state(loop, scenario) + 1e-2 * rng.normal(size=loop.nstates)
+        np.testing.assert_allclose(loop.dynamics(0.3, x, []), pinned.dynamics(0.3, x, []), rtol=1e-12)
+        np.testing.assert_allclose(loop.output(0.3, x, []), pinned.output(0.3, x, []), rtol=1e-12)
+
+
+def test_scheduled_loop_declares_and_checks_block_parameters(lpv_design, smrac, rng):
+    scenario = paper_scenario()
+    loop = scheduled_loop(scenario, lpv_design, smrac, friction="smooth")
+    assert list(loop.output_labels) == list(closed_loop_outputs("proposed"))
+    assert {"mrac_Gamma", "mrac_dead_zone", "mrac_sigma_zone", "hoist_omega", "crane_m_p"} <= set(loop.params)
+    x = initial_state(loop, scenario) + 1e-3 * rng.normal(size=loop.nstates)
+    base = loop.dynamics(0.2, x, [])
+    # another block's key and a user's own key are ignored by the adaptive law (and read by their owner)
+    np.testing.assert_allclose(loop.dynamics(0.2, x, [], {"gain": 3.0}), base, rtol=1e-12)
+    w = [loop.find_state(f"mrac_W_hat[{i}]") for i in range(3)]
+    no_zone = loop.dynamics(0.2, x, [], {"mrac_dead_zone": 0.0, "mrac_sigma": 0.0})
+    assert not np.allclose(no_zone[w], base[w])
+    with pytest.raises(KeyError, match="mrac_gamma"):
+        loop.dynamics(0.2, x, [], {"mrac_gamma": 1.0})
+    with pytest.raises(ValueError, match="mrac_sigma_zone"):
+        loop.dynamics(0.2, x, [], {"mrac_sigma_zone": -1.0})
+    with pytest.raises(ValueError, match="friction"):
+        scheduled_loop(scenario, lpv_design, smrac, friction="coulomb")
+    with pytest.raises(TypeError, match="ScheduledMracDesign"):
+        scheduled_loop(scenario, lpv_design, object())
+
+
 def test_bad_input_is_refused(lpv_design):
     with pytest.raises(TypeError, match="LpvDesign"):
         design_scheduled_mrac(object())
@@ -146,12 +188,12 @@ def test_design_type(smrac):
     assert "Gamma" in smrac.summary() and "alpha" in str(smrac.certificate)
 
 
-def _after_settling(resp, scenario, m):
-    t = resp.time
-    current = np.asarray(resp.outputs[list(resp.output_labels).index("I_t")])
-    after = t >= m["settling_time"]
-    switches = int(np.sum(np.asarray(resp.switch_times) > m["settling_time"]))
-    return switches, float(np.abs(current[after]).max()), float(np.abs(current[~after]).max())
+def _after_settling(resp, m):
+    """Switches and peak current after settling (crane_control.metrics) and the transfer's peak, recomputed."""
+    current = np.asarray(resp.outputs["I_t"])
+    during = resp.time < m["settling_time"]
+    assert m["switches_after_settling"] == np.sum(resp.switch_times > m["settling_time"])
+    return m["switches_after_settling"], m["peak_current_after_settling"], float(np.abs(current[during]).max())
 
 
 @pytest.mark.slow
@@ -168,13 +210,14 @@ def test_paper_scenario_targets_of_the_scheduled_method(lpv_design, smrac):
     assert m["residual_swing"] <= 0.0021
     assert m["final_error"] <= 1e-4
     assert m["peak_current"] <= 3.0
-    l_dot = np.asarray(resp.outputs[list(resp.output_labels).index("l_dot")])
+    assert resp.success, resp.message
+    l_dot = np.asarray(resp.outputs["l_dot"])
     assert np.abs(l_dot).max() <= smrac.rate_bound
-    switches, peak_after, peak_transfer = _after_settling(resp, scenario, m)
+    switches, peak_after, peak_transfer = _after_settling(resp, m)
     assert switches <= 10
     assert peak_after <= peak_transfer
     # the adaptation did act during the transfer (the dead zone is not simply "off")
-    W = np.array([resp.outputs[list(resp.output_labels).index(f"W_hat[{i}]")] for i in range(3)])
+    W = np.array([resp.outputs[f"W_hat[{i}]"] for i in range(3)])
     assert np.abs(W).max() > 0.1
 
 
@@ -187,5 +230,5 @@ def test_without_the_dead_zone_the_loop_hunts(lpv_design):
     resp = simulate_hybrid(loop, scenario.timepts, None, initial_state(loop, scenario), method=scenario.method,
                            rtol=scenario.rtol, atol=scenario.atol, max_step=scenario.max_step)
     m = metrics(resp, scenario)
-    switches, peak_after, peak_transfer = _after_settling(resp, scenario, m)
+    switches, peak_after, peak_transfer = _after_settling(resp, m)
     assert switches > 50
