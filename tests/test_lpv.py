@@ -269,10 +269,15 @@ def test_scheduled_gain_block_output(scheduled, rng):
     np.testing.assert_allclose(blk.output(0.0, [], np.concatenate([x, [0.9]])), scheduled.K(0.7) @ x)
     with pytest.raises(ValueError, match="not finite"):
         blk.output(0.0, [], np.concatenate([x, [np.nan]]))
+    # it reads no parameters: its own prefix is refused, other blocks' keys are ignored
+    u = np.concatenate([x, [0.3]])
+    np.testing.assert_allclose(blk.output(0.0, [], u, {"crane_m_p": 2.0, "gain": 1.0}), scheduled.K(0.3) @ x)
+    with pytest.raises(KeyError, match="hinf_k"):
+        blk.output(0.0, [], u, {"hinf_k": 1.0})
 
 
 def test_constant_gain_through_the_scheduled_block_is_the_conventional_loop(hinf):
-    # the loop assembled with the scheduled block reproduces blocks.closed_loop (conventional)
+    # the loop assembled with the scheduled block reproduces crane_control.closed_loop (conventional)
     scenario = paper_scenario()
     ref = closed_loop(scenario, method="conventional", friction="smooth", hinf=hinf)
     blocks = [b for b in ref.syslist if b.name != "hinf"]
@@ -294,7 +299,7 @@ def test_constant_gain_through_the_scheduled_block_is_the_conventional_loop(hinf
 
 
 def _with_gain_block(loop, block):
-    """The closed loop of ``blocks.closed_loop`` with its gain block replaced."""
+    """The closed loop of ``crane_control.closed_loop`` with its gain block replaced."""
     outputs = list(loop.output_labels)
     blocks = [b for b in loop.syslist if b.name != "hinf"] + [block]
     return ct.interconnect(blocks, inplist=[], outlist=["servo.x_s[4]" if s == "x_e" else s for s in outputs],
@@ -313,7 +318,8 @@ def test_paper_scenario_with_the_scheduled_gain_alone(scheduled, hinf):
         resp = simulate_hybrid(_with_gain_block(loop, block), scenario.timepts, None, x0, method=scenario.method,
                                rtol=scenario.rtol, atol=scenario.atol, max_step=scenario.max_step)
         out[name] = metrics(resp, scenario)
-        l_dot = resp.outputs[list(resp.output_labels).index("l_dot")]
+        assert resp.success, resp.message
+        l_dot = resp.outputs["l_dot"]
         out[name]["peak_l_dot"] = float(np.max(np.abs(l_dot)))
     s, c = out["scheduled"], out["constant"]
     assert s["settling_time"] < 3.0 < c["settling_time"]

@@ -1,0 +1,234 @@
+"""Tests of the MRAC around the scheduled gain (scheduled_mrac.py).
+
+Checked against: eigenvalues of the printed rate-bounded inequality on a dense
+grid (and its failure for a larger decay), the explicit 8x8 Theorem 2 matrix,
+the LpvDesign's own K(l) and X(l), finite differences, and the paper-scenario
+targets with exact stick-slip friction (slow).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import control as ct
+import cvxpy as cp
+import numpy as np
+import pytest
+
+from crane_control.blocks import closed_loop_outputs
+from crane_control.gains import ServoGain
+from crane_control.hybrid import simulate_hybrid
+from crane_control.linear import servo_matrices
+from crane_control.lpv import design_lpv, scheduled_gain_block
+from crane_control.metrics import metrics
+from crane_control.scenario import paper_scenario
+from crane_control.scheduled_mrac import (
+    ScheduledMracDesign,
+    design_scheduled_mrac,
+    scheduled_adaptive_law,
+    scheduled_loop,
+    scheduled_reference_model,
+)
+from crane_control.simulate import closed_loop, initial_state
+
+
+@pytest.fixture(scope="module")
+def lpv_design():
+    return design_lpv(certify=False)
+
+
+@pytest.fixture(scope="module")
+def smrac(lpv_design):
+    return design_scheduled_mrac(lpv_design)
+
+
+def test_certificate_rechecks_and_can_fail(smrac):
+    cert = smrac.certificate
+    assert cert.decay == pytest.approx(smrac.lpv.decay, rel=2e-3)
+    assert cert.decay_sos >= cert.decay * (1 - 1e-6)
+    res = cert.check(800, 100, seed=3)
+    assert res["passed"], res
+    assert cert.decay < res["decay_grid"] <= cert.decay_sos * (1 + 1e-3)  # a grid cannot beat the exact proof
+    # a decay rate above the SOS maximum is refuted by the grid
+    too_fast = dataclasses.replace(cert, decay=1.2 * cert.decay_sos)
+    assert not too_fast.check(400, 5)["passed"]
+
+
+def test_rate_term_is_the_derivative_of_P(smrac):
+    for l in (0.12, 0.41, 0.68):
+        h = 1e-6
+        fd = (smrac.P(l + h) - smrac.P(l - h)) / (2 * h)
+        np.testing.assert_allclose(smrac.dP(l), fd, rtol=1e-5, atol=1e-6 * np.abs(smrac.P(l)).max())
+
+
+def test_no_common_P_exists_for_the_scheduled_family(smrac):
+    # eq. (23) on a grid of frozen A_rm(l) (a relaxation of "for every l") is already infeasible
+    P = cp.Variable((5, 5), symmetric=True)
+    S = np.diag([0.26, 1.0, 1.6, 6.1, 0.043])  # units, for conditioning
+    cons = [P >> np.eye(5)]
+    for l in np.linspace(*smrac.l_range, 30):
+        A = np.linalg.solve(S, smrac.A_rm(l) @ S)
+        cons.append((P @ A + A.T @ P) / 2 << -1e-6 * np.eye(5))
+    prob = cp.Problem(cp.Minimize(0), cons)
+    prob.solve(solver="CLARABEL")
+    assert prob.status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE)
+    # while P(l) is genuinely rope-length dependent
+    assert np.linalg.norm(smrac.P(0.1) - smrac.P(0.7)) > 0.1 * np.linalg.norm(smrac.P(0.4))
+
+
+def test_coefficient_arrays_reproduce_K_and_PB(smrac, rng):
+    c = smrac.coefficients()
+    for l in rng.uniform(0.1, 0.7, 5):
+        X = sum(Xk * l**k for k, Xk in zip(c["powers"], c["X"], strict=True))
+        Y = sum(Yk * l**k for k, Yk in zip(c["powers"], c["Y"], strict=True))
+        np.testing.assert_allclose(X, smrac.lpv.X(l), rtol=1e-10, atol=1e-12 * np.abs(X).max())
+        np.testing.assert_allclose(np.linalg.solve(X.T, Y.T).T, smrac.K(l), rtol=1e-8)
+        B = np.array([[0.0], [0.0], [c["b0"]], [c["b0"] / l], [0.0]])
+        np.testing.assert_allclose(B, servo_matrices(smrac.params, l)[1], rtol=1e-12)
+        np.testing.assert_allclose(np.linalg.solve(X, B), smrac.PB(l), rtol=1e-8)
+
+
+def test_reference_model_block_is_A_rm(smrac, rng):
+    blk = scheduled_reference_model(smrac)
+    assert list(blk.input_labels) == ["r", "l"]
+    assert list(blk.state_labels) == [f"x_r[{i}]" for i in range(5)]
+    for l in (0.15, 0.55):
+        x, r = rng.normal(size=5), 0.3
+        dx = blk.dynamics(0.0, x, [r, l])
+        e5 = np.zeros(5)
+        e5[4] = r
+        np.testing.assert_allclose(dx, smrac.A_rm(l) @ x + e5, rtol=1e-9, atol=1e-9)
+    with pytest.raises(KeyError, match="refmodel_"):
+        blk.dynamics(0.0, np.zeros(5), [0.0, 0.3], {"refmodel_x": 1.0})
+
+
+def test_adaptive_law_block_is_eq_22_with_P_of_l_and_the_dead_zone(smrac, rng):
+    blk = scheduled_adaptive_law(smrac)
+    assert list(blk.output_labels) == ["u_ad", "W_hat[0]", "W_hat[1]", "W_hat[2]"]
+    g = np.diag(smrac.Gamma)
+    l = 0.33
+    x_s = rng.normal(size=5) * 1e-2
+    e = rng.normal(size=5)
+    x_r = x_s + e
+    W = rng.normal(size=3)
+    f = smrac.f_cv
+    phi = np.array([-abs(x_s[4]) * np.tanh(f * smrac.params.k_tj * x_s[4]), -np.tanh(f * x_s[2]), -x_s[2]])
+    s = float((e @ smrac.P(l) @ servo_matrices(smrac.params, l)[1])[0])
+    u = np.concatenate([x_s, x_r, [l]])
+    np.testing.assert_allclose(blk.dynamics(0.0, W, u), -g * phi * s - smrac.sigma * W, rtol=1e-8)  # ||e|| >> e_0
+    np.testing.assert_allclose(blk.output(0.0, W, u)[0], W @ phi, rtol=1e-12)
+    full = -g * phi * s - smrac.sigma * W
+    # inside the dead zone adaptation stops and the weights leak at the certified decay rate
+    unit = e / np.sqrt(e @ smrac.P(l) @ e)
+    u_in = np.concatenate([x_s, x_s + 0.5 * smrac.dead_zone * unit, [l]])
+    np.testing.assert_allclose(blk.dynamics(0.0, W, u_in), -smrac.lpv.decay * W, rtol=1e-12)
+    # between e_0 and 2 e_0 the law blends linearly in ||e_t||_P
+    e_mid = 1.5 * smrac.dead_zone * unit
+    s_mid = float((e_mid @ smrac.P(l) @ servo_matrices(smrac.params, l)[1])[0])
+    blend = 0.5 * (-g * phi * s_mid - smrac.sigma * W) - 0.5 * smrac.lpv.decay * W
+    np.testing.assert_allclose(blk.dynamics(0.0, W, np.concatenate([x_s, x_s + e_mid, [l]])), blend, rtol=1e-8)
+    # and with the dead zone switched off it is eq. (22) everywhere
+    np.testing.assert_allclose(blk.dynamics(0.0, W, u, {"mrac_dead_zone": 0.0}), full, rtol=1e-8)
+    with pytest.raises(KeyError, match="mrac_"):
+        blk.dynamics(0.0, W, u, {"mrac_gamma": 1.0})
+
+
+def test_gain_only_loop_is_the_conventional_loop_with_the_scheduled_block(lpv_design, rng):
+    # scheduled_loop(adaptive=False) pinned to crane_control.closed_loop with its gain block replaced
+    scenario = paper_scenario()
+    ref = closed_loop(scenario, method="conventional", friction="smooth", hinf=ServoGain(lpv_design.K(0.4)))
+    outputs = list(ref.output_labels)
+    blocks = [b for b in ref.syslist if b.name != "hinf"] + [scheduled_gain_block(lpv_design)]
+    pinned = ct.interconnect(blocks, inplist=[], outlist=["servo.x_s[4]" if s == "x_e" else s for s in outputs],
+                             outputs=outputs, warn_duplicate=False)
+    loop = scheduled_loop(scenario, lpv_design, friction="smooth", adaptive=False)
+    assert list(loop.output_labels) == outputs and list(loop.state_labels) == list(pinned.state_labels)
+    assert loop.mrac is None and loop.name == "scheduled_gain_loop"
+    for _ in range(3):
+        x = initial_state(loop, scenario) + 1e-2 * rng.normal(size=loop.nstates)
+        np.testing.assert_allclose(loop.dynamics(0.3, x, []), pinned.dynamics(0.3, x, []), rtol=1e-12)
+        np.testing.assert_allclose(loop.output(0.3, x, []), pinned.output(0.3, x, []), rtol=1e-12)
+
+
+def test_scheduled_loop_declares_and_checks_block_parameters(lpv_design, smrac, rng):
+    scenario = paper_scenario()
+    loop = scheduled_loop(scenario, lpv_design, smrac, friction="smooth")
+    assert list(loop.output_labels) == list(closed_loop_outputs("proposed"))
+    assert {"mrac_Gamma", "mrac_dead_zone", "mrac_sigma_zone", "hoist_omega", "crane_m_p"} <= set(loop.params)
+    x = initial_state(loop, scenario) + 1e-3 * rng.normal(size=loop.nstates)
+    base = loop.dynamics(0.2, x, [])
+    # another block's key and a user's own key are ignored by the adaptive law (and read by their owner)
+    np.testing.assert_allclose(loop.dynamics(0.2, x, [], {"gain": 3.0}), base, rtol=1e-12)
+    w = [loop.find_state(f"mrac_W_hat[{i}]") for i in range(3)]
+    no_zone = loop.dynamics(0.2, x, [], {"mrac_dead_zone": 0.0, "mrac_sigma": 0.0})
+    assert not np.allclose(no_zone[w], base[w])
+    with pytest.raises(KeyError, match="mrac_gamma"):
+        loop.dynamics(0.2, x, [], {"mrac_gamma": 1.0})
+    with pytest.raises(ValueError, match="mrac_sigma_zone"):
+        loop.dynamics(0.2, x, [], {"mrac_sigma_zone": -1.0})
+    with pytest.raises(ValueError, match="friction"):
+        scheduled_loop(scenario, lpv_design, smrac, friction="coulomb")
+    with pytest.raises(TypeError, match="ScheduledMracDesign"):
+        scheduled_loop(scenario, lpv_design, object())
+
+
+def test_bad_input_is_refused(lpv_design):
+    with pytest.raises(TypeError, match="LpvDesign"):
+        design_scheduled_mrac(object())
+    with pytest.raises(ValueError, match="decay"):
+        design_scheduled_mrac(dataclasses.replace(lpv_design, decay=None))
+    with pytest.raises(ValueError, match="dead_zone"):
+        design_scheduled_mrac(lpv_design, dead_zone=-1.0)
+    with pytest.raises(ValueError, match="sigma"):
+        design_scheduled_mrac(lpv_design, sigma=-0.1)
+
+
+def test_design_type(smrac):
+    assert isinstance(smrac, ScheduledMracDesign)
+    assert "Gamma" in smrac.summary() and "alpha" in str(smrac.certificate)
+
+
+def _after_settling(resp, m):
+    """Switches and peak current after settling (crane_control.metrics) and the transfer's peak, recomputed."""
+    current = np.asarray(resp.outputs["I_t"])
+    during = resp.time < m["settling_time"]
+    assert m["switches_after_settling"] == np.sum(resp.switch_times > m["settling_time"])
+    return m["switches_after_settling"], m["peak_current_after_settling"], float(np.abs(current[during]).max())
+
+
+@pytest.mark.slow
+def test_paper_scenario_targets_of_the_scheduled_method(lpv_design, smrac):
+    # scheduled H-inf + MRAC, exact stick-slip friction, 10 s: the issue's "must hold"
+    scenario = paper_scenario()
+    loop = scheduled_loop(scenario, lpv_design, smrac)
+    assert scenario.friction == "exact" and scenario.horizon == 10.0
+    resp = simulate_hybrid(loop, scenario.timepts, None, initial_state(loop, scenario), method=scenario.method,
+                           rtol=scenario.rtol, atol=scenario.atol, max_step=scenario.max_step)
+    m = metrics(resp, scenario)
+    assert m["settling_time"] <= 2.5
+    assert m["overshoot"] <= 0.010
+    assert m["residual_swing"] <= 0.0021
+    assert m["final_error"] <= 1e-4
+    assert m["peak_current"] <= 3.0
+    assert resp.success, resp.message
+    l_dot = np.asarray(resp.outputs["l_dot"])
+    assert np.abs(l_dot).max() <= smrac.rate_bound
+    switches, peak_after, peak_transfer = _after_settling(resp, m)
+    assert switches <= 10
+    assert peak_after <= peak_transfer
+    # the adaptation did act during the transfer (the dead zone is not simply "off")
+    W = np.array([resp.outputs[f"W_hat[{i}]"] for i in range(3)])
+    assert np.abs(W).max() > 0.1
+
+
+@pytest.mark.slow
+def test_without_the_dead_zone_the_loop_hunts(lpv_design):
+    # the measured problem the dead zone removes: many switches after settling with plain eq. (22)
+    scenario = paper_scenario()
+    plain = design_scheduled_mrac(lpv_design, dead_zone=None)
+    loop = scheduled_loop(scenario, lpv_design, plain)
+    resp = simulate_hybrid(loop, scenario.timepts, None, initial_state(loop, scenario), method=scenario.method,
+                           rtol=scenario.rtol, atol=scenario.atol, max_step=scenario.max_step)
+    m = metrics(resp, scenario)
+    switches, peak_after, peak_transfer = _after_settling(resp, m)
+    assert switches > 50
