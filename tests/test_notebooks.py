@@ -17,6 +17,7 @@ EXPECTED = {
                            "worst samples for the proposed method",
                            "the pair's rows are the pair campaign's: PASSED",
                            "baselines beating proposed on ise (win_rate < 0.5): ['lqr', 'scheduled_hinf']"], 3),
+    "04_gain_scheduling.ipynb": (["certified gamma, common X", "passed", "switches_after_settling"], 6),
 }
 
 
