@@ -49,7 +49,7 @@ from . import equations as eq
 from ._params import check_system_params
 from .equations import MODE_SLIP_NEG, MODE_SLIP_POS, MODE_STICK
 from .friction import parse_mode
-from .response import CraneResponse
+from .response import CraneResponse, signal_labels
 
 __all__ = ["simulate_hybrid", "HybridSpec", "hybrid_spec", "HybridSimulationError", "StateBounds", "XI_BOUND_FACTOR"]
 
@@ -238,6 +238,256 @@ class _RunFailed(Exception):
         self.why = why
 
 
+_EXACT_MODES = (MODE_STICK, MODE_SLIP_POS, MODE_SLIP_NEG)
+
+
+def _check_timepts(timepts) -> np.ndarray:
+    T = np.asarray(timepts, dtype=float).reshape(-1)
+    if T.size < 2 or not np.all(np.diff(T) > 0) or not np.all(np.isfinite(T)):
+        raise ValueError("timepts must be at least two finite, strictly increasing times")
+    return T
+
+
+def _check_initial_state(sys, initial_state) -> np.ndarray:
+    x0 = np.zeros(sys.nstates) if initial_state is None else np.array(initial_state, dtype=float).reshape(-1)
+    if x0.shape != (sys.nstates,):
+        raise ValueError(f"initial_state must have {sys.nstates} entries ({sys.state_labels}); got {x0.shape}")
+    if not np.all(np.isfinite(x0)):
+        raise ValueError(f"initial_state must be finite, got {x0}")
+    return x0
+
+
+def _check_run_params(sys, params: dict | None) -> dict:
+    """The run's block parameters, checked against the blocks of ``sys``; ``crane_mode`` is the simulator's."""
+    base_params = dict(params or {})
+    if "crane_mode" in base_params:
+        raise ValueError("crane_mode is set by the hybrid simulator; pass initial_mode instead")
+    check_system_params(sys, base_params)
+    return base_params
+
+
+def _bound_events(bounds: StateBounds, spec: HybridSpec) -> list[Callable[[float, np.ndarray], float]]:
+    """Terminal events, one per physical bound; each carries ``why``, the message of the failure."""
+    if spec.gamma_state < 0:
+        return []
+    ixi, ig, il = spec.xi_state, spec.gamma_state, spec.l_state
+    events = []
+
+    def ev_gamma(tt, xx):
+        return bounds.gamma_max - abs(xx[ig])
+    ev_gamma.terminal, ev_gamma.direction = True, -1.0
+    ev_gamma.why = f"the swing angle reached |gamma| = {bounds.gamma_max:g} rad (bound gamma_max)"
+    events.append(ev_gamma)
+
+    def ev_l(tt, xx):
+        return xx[il] - bounds.l_min
+    ev_l.terminal, ev_l.direction = True, -1.0
+    ev_l.why = f"the rope length fell to l = {bounds.l_min:g} m (bound l_min)"
+    events.append(ev_l)
+    if math.isfinite(bounds.xi_max):
+        def ev_xi(tt, xx):
+            return bounds.xi_max - abs(xx[ixi])
+        ev_xi.terminal, ev_xi.direction = True, -1.0
+        ev_xi.why = f"the trolley reached |xi| = {bounds.xi_max:g} m (bound xi_max)"
+        events.append(ev_xi)
+    return events
+
+
+def _check_inside_bounds(bounds: StateBounds, spec: HybridSpec, x0: np.ndarray) -> None:
+    ixi, ig, il = spec.xi_state, spec.gamma_state, spec.l_state
+    if ig >= 0 and (abs(x0[ig]) >= bounds.gamma_max or x0[il] <= bounds.l_min or abs(x0[ixi]) >= bounds.xi_max):
+        raise ValueError(f"initial_state is outside the physical bounds {bounds}: xi = {x0[ixi]!r}, "
+                         f"gamma = {x0[ig]!r}, l = {x0[il]!r}")
+
+
+class _HybridRun:
+    """One event-driven run of :func:`simulate_hybrid`: its per-mode parameters, counters and output buffers.
+
+    The steps of a run are methods: :meth:`initial_mode` (choose the mode
+    the run starts in), :meth:`start` (let the blocks check the initial
+    state), :meth:`run` (integrate mode after mode: :meth:`_integrate_segment`
+    then :meth:`_switch`, recording the output points as they are passed) and
+    :meth:`response` (the :class:`CraneResponse`).
+    """
+
+    def __init__(self, sys, spec: HybridSpec, T: np.ndarray, ufun: Callable[[float], np.ndarray],
+                 base_params: dict, bounds: StateBounds, solver_options: dict, max_switches: int) -> None:
+        self.sys, self.spec, self.T, self.ufun = sys, spec, T, ufun
+        self.base_params = base_params
+        self.solver_options = solver_options
+        self.max_switches = max_switches
+        if spec.crane is not None:
+            self.f_s = float(spec.crane.block_params(base_params)[0][eq.P_FS])  # validates the crane_* keys
+        else:
+            self.f_s = spec.f_s
+        # One dict per mode, built once: the blocks validate a dict's values once.
+        if spec.exact:
+            self.mode_params = {m: {**base_params, "crane_mode": m} for m in _EXACT_MODES}
+        else:
+            self.mode_params = {None: base_params}
+        self.params = self.mode_params[MODE_STICK] if spec.exact else base_params  # those rhs() uses
+        self.bounds = bounds
+        self.limits = _bound_events(bounds, spec)
+        self.nfev = 0
+        self.last_t = float(T[0])
+        self.Y = np.full((sys.noutputs, T.size), np.nan)
+        self.X = np.full((sys.nstates, T.size), np.nan)
+        self.U = np.full((sys.ninputs, T.size), np.nan)
+        self.modes = np.full(T.size, np.nan)
+        self.k = 0  # next output index to fill
+        self.switch_times: list[float] = []
+        self.switch_modes: list[int] = []
+        self.nsegments = 0
+
+    # --- the system in the current mode ----------------------------------------------------------
+
+    def rhs(self, t: float, x: np.ndarray) -> np.ndarray:
+        self.nfev += 1
+        self.last_t = t
+        return self.sys.dynamics(t, x, self.ufun(t), self.params)
+
+    def output(self, t: float, x: np.ndarray, mode) -> np.ndarray:
+        return self.sys.output(t, x, self.ufun(t), self.mode_params[mode])
+
+    def F_total(self, t: float, x: np.ndarray) -> float:
+        return float(self.output(t, x, MODE_STICK)[self.spec.F_total_output])
+
+    # --- the steps of a run ------------------------------------------------------------------------
+
+    def initial_mode(self, x0: np.ndarray, requested) -> int | None:
+        """The mode the run starts in: ``requested`` (checked) or, by default, the one the state implies."""
+        spec = self.spec
+        if not spec.exact:
+            if requested is not None:
+                raise ValueError(f"initial_mode applies to exact friction only; the crane's friction is "
+                                 f"{spec.crane.friction.name if spec.crane is not None else 'not exact'!r}")
+            return None
+        iv = spec.xi_dot_state
+        if requested is None:
+            return int(eq.mode_from_state(self.f_s, x0[iv], self.F_total(self.T[0], x0)))
+        mode = parse_mode(requested)
+        if mode not in _EXACT_MODES:
+            raise ValueError(f"initial_mode must be 'stick', 'slip+' or 'slip-', got {requested!r}")
+        if mode == MODE_STICK and x0[iv] != 0.0:
+            raise ValueError(f"initial_mode 'stick' needs xi_dot = 0, got {x0[iv]!r}")
+        return mode
+
+    def start(self, x0: np.ndarray, mode) -> None:
+        """Evaluate the blocks once at the initial state: their misuse raises here, not deep in the solver."""
+        self.params = self.mode_params[mode]
+        self.sys.dynamics(self.T[0], x0, self.ufun(self.T[0]), self.params)
+        self.output(self.T[0], x0, mode)
+        _check_inside_bounds(self.bounds, self.spec, x0)
+
+    def record(self, ts: np.ndarray, xs: np.ndarray, mode) -> None:
+        """Fill the next output points with the states ``xs`` at the times ``ts`` of a segment in ``mode``."""
+        for j in range(ts.size):
+            u = self.ufun(ts[j])
+            self.X[:, self.k] = xs[:, j]
+            self.U[:, self.k] = u
+            self.Y[:, self.k] = self.sys.output(ts[j], xs[:, j], u, self.mode_params[mode])
+            self.modes[self.k] = np.nan if mode is None else mode
+            self.k += 1
+
+    def run(self, x0: np.ndarray, mode) -> tuple[bool, str]:
+        """Integrate segment after segment to the last output time; ``(success, message)``."""
+        t, x = float(self.T[0]), x0.copy()
+        try:
+            while True:
+                self.nsegments += 1
+                self.params = self.mode_params[mode]
+                if t >= self.T[-1]:
+                    if self.k < self.T.size:
+                        self.record(np.array([t]), x.reshape(-1, 1), mode)
+                    break
+                mode_events = self._mode_events(mode)
+                events = mode_events + self.limits
+                sol = self._integrate_segment(t, x, mode, events)
+                if sol.status == 0:
+                    break
+                t, x, mode = self._switch(sol, mode, events, len(mode_events))
+        except _RunFailed as fail:
+            return False, f"{self.sys.name}: run stopped at t = {fail.t:.6g} s: {fail.why}"
+        if self.k != self.T.size:
+            raise HybridSimulationError(f"{self.sys.name}: filled {self.k} of {self.T.size} output points")
+        return True, f"{len(self.switch_times)} friction switches"
+
+    def _mode_events(self, mode) -> list[Callable[[float, np.ndarray], float]]:
+        """The terminal event that ends a segment in ``mode``: breakaway in stick, rest in slip."""
+        if mode == MODE_STICK:
+            f_s = self.f_s
+
+            def breakaway(tt, xx):
+                return abs(self.F_total(tt, xx)) - f_s
+            breakaway.terminal, breakaway.direction = True, 1.0
+            return [breakaway]
+        if mode in (MODE_SLIP_POS, MODE_SLIP_NEG):
+            iv = self.spec.xi_dot_state
+
+            def rest(tt, xx):
+                return xx[iv]
+            rest.terminal = True
+            rest.direction = -1.0 if mode == MODE_SLIP_POS else 1.0
+            return [rest]
+        return []
+
+    def _integrate_segment(self, t: float, x: np.ndarray, mode, events: list):
+        """Integrate from ``(t, x)`` in ``mode`` until an event or the last output time; record the points passed."""
+        t_eval = self.T[self.k:]
+        t_eval = t_eval[t_eval >= t]
+        try:
+            sol = solve_ivp(self.rhs, (t, self.T[-1]), x, t_eval=t_eval, events=events or None,
+                            dense_output=mode == MODE_STICK, **self.solver_options)
+        except ValueError as exc:  # a block refused the state (non-finite, l <= 0, ...)
+            raise _RunFailed(self.last_t, str(exc)) from exc
+        seg_t = np.asarray(sol.t, dtype=float)
+        seg_y = np.asarray(sol.y, dtype=float).reshape(self.sys.nstates, -1)
+        if seg_t.size:
+            finite = np.all(np.isfinite(seg_y), axis=0)
+            if not finite.all():
+                bad = int(np.argmin(finite))
+                self.record(seg_t[:bad], seg_y[:, :bad], mode)
+                raise _RunFailed(float(seg_t[bad]), "the state became non-finite")
+            self.record(seg_t, seg_y, mode)
+        if sol.status == -1:
+            raise _RunFailed(self.last_t, f"the solver failed: {sol.message}")
+        return sol
+
+    def _switch(self, sol, mode, events: list, n_mode_events: int) -> tuple[float, np.ndarray, int]:
+        """The event that ended the segment: a bound ends the run, a friction event switches the mode."""
+        fired = [(float(te[0]), i) for i, te in enumerate(sol.t_events) if len(te)]
+        te, which = min(fired)  # the earliest terminal event
+        xe = np.array(sol.y_events[which][0], dtype=float)
+        if which >= n_mode_events:
+            if self.k < self.T.size and self.T[self.k] == te:
+                self.record(np.array([te]), xe.reshape(-1, 1), mode)
+            raise _RunFailed(te, events[which].why)
+        if mode == MODE_STICK:
+            # |F_total| = f_s at the located root: only the direction is left to decide
+            new_mode = eq.mode_at_breakaway(self.F_total(te, xe))
+        else:
+            xe[self.spec.xi_dot_state] = 0.0
+            new_mode = eq.mode_at_rest(self.f_s, self.F_total(te, xe))
+        new_mode = int(new_mode)
+        self.switch_times.append(te)
+        self.switch_modes.append(new_mode)
+        if len(self.switch_times) > self.max_switches:
+            raise _RunFailed(te, f"more than {self.max_switches} friction switches (chattering); "
+                                 "raise max_switches or check the controller")
+        return te, xe, new_mode
+
+    def response(self, success: bool, message: str, wall_start: float) -> CraneResponse:
+        sys, spec = self.sys, self.spec
+        resp = CraneResponse(
+            self.T, self.Y, self.X, self.U, **signal_labels(sys), friction_mode=self.modes,
+            switch_times=self.switch_times, switch_modes=self.switch_modes, nfev=self.nfev,
+            wall_time=time.perf_counter() - wall_start,
+            friction=spec.crane.friction.name if spec.crane is not None else None,
+            success=success, message=message, sysname=sys.name, params=self.base_params,
+            title=f"Hybrid simulation of {sys.name}",
+        )
+        resp.nsegments = self.nsegments
+        return resp
 
 
 def simulate_hybrid(
@@ -323,196 +573,14 @@ def simulate_hybrid(
     """
     wall_start = time.perf_counter()
     spec = spec or hybrid_spec(sys)
-    T = np.asarray(timepts, dtype=float).reshape(-1)
-    if T.size < 2 or not np.all(np.diff(T) > 0) or not np.all(np.isfinite(T)):
-        raise ValueError("timepts must be at least two finite, strictly increasing times")
-    x0 = np.zeros(sys.nstates) if initial_state is None else np.array(initial_state, dtype=float).reshape(-1)
-    if x0.shape != (sys.nstates,):
-        raise ValueError(f"initial_state must have {sys.nstates} entries ({sys.state_labels}); got {x0.shape}")
-    if not np.all(np.isfinite(x0)):
-        raise ValueError(f"initial_state must be finite, got {x0}")
+    T = _check_timepts(timepts)
+    x0 = _check_initial_state(sys, initial_state)
     ufun = _input_function(sys, T, inputs)
     ufun(T[0])  # a callable input of the wrong shape is misuse: raise now
-    base_params = dict(params or {})
-    if "crane_mode" in base_params:
-        raise ValueError("crane_mode is set by the hybrid simulator; pass initial_mode instead")
-    check_system_params(sys, base_params)
-    bounds = bounds if bounds is not None else StateBounds()
-    if spec.crane is not None:
-        f_s = float(spec.crane.block_params(base_params)[0][eq.P_FS])  # validates the crane_* keys
-    else:
-        f_s = spec.f_s
-    iv, ixi, ig, il = spec.xi_dot_state, spec.xi_state, spec.gamma_state, spec.l_state
-
-    # One dict per mode, built once: the blocks validate a dict's values once.
-    if spec.exact:
-        mode_params = {m: {**base_params, "crane_mode": m} for m in (MODE_STICK, MODE_SLIP_POS, MODE_SLIP_NEG)}
-    else:
-        mode_params = {None: base_params}
-    current = {"params": mode_params[MODE_STICK] if spec.exact else base_params}
-    nfev = 0
-    last_t = float(T[0])
-
-    def rhs(t, x):
-        nonlocal nfev, last_t
-        nfev += 1
-        last_t = t
-        return sys.dynamics(t, x, ufun(t), current["params"])
-
-    def output(t, x, mode):
-        return sys.output(t, x, ufun(t), mode_params[mode])
-
-    def F_total(t, x) -> float:
-        return float(output(t, x, MODE_STICK)[spec.F_total_output])
-
-    # misuse of the initial state or of a block's parameters raises here, not deep in the solver
-    if spec.exact:
-        mode = None
-        if initial_mode is not None:
-            mode = parse_mode(initial_mode)
-            if mode not in (MODE_STICK, MODE_SLIP_POS, MODE_SLIP_NEG):
-                raise ValueError(f"initial_mode must be 'stick', 'slip+' or 'slip-', got {initial_mode!r}")
-            if mode == MODE_STICK and x0[iv] != 0.0:
-                raise ValueError(f"initial_mode 'stick' needs xi_dot = 0, got {x0[iv]!r}")
-        else:
-            mode = int(eq.mode_from_state(f_s, x0[iv], F_total(T[0], x0)))
-    else:
-        mode = None
-        if initial_mode is not None:
-            raise ValueError(f"initial_mode applies to exact friction only; the crane's friction is "
-                             f"{spec.crane.friction.name if spec.crane is not None else 'not exact'!r}")
-    current["params"] = mode_params[mode]
-    sys.dynamics(T[0], x0, ufun(T[0]), current["params"])
-    output(T[0], x0, mode)
-
-    def bound_events():
-        evs = []
-
-        def ev_gamma(tt, xx):
-            return bounds.gamma_max - abs(xx[ig])
-        ev_gamma.terminal, ev_gamma.direction = True, -1.0
-        ev_gamma.why = f"the swing angle reached |gamma| = {bounds.gamma_max:g} rad (bound gamma_max)"
-        evs.append(ev_gamma)
-
-        def ev_l(tt, xx):
-            return xx[il] - bounds.l_min
-        ev_l.terminal, ev_l.direction = True, -1.0
-        ev_l.why = f"the rope length fell to l = {bounds.l_min:g} m (bound l_min)"
-        evs.append(ev_l)
-        if math.isfinite(bounds.xi_max):
-            def ev_xi(tt, xx):
-                return bounds.xi_max - abs(xx[ixi])
-            ev_xi.terminal, ev_xi.direction = True, -1.0
-            ev_xi.why = f"the trolley reached |xi| = {bounds.xi_max:g} m (bound xi_max)"
-            evs.append(ev_xi)
-        return evs
-
-    limits = bound_events() if ig >= 0 else []
-    if ig >= 0 and (abs(x0[ig]) >= bounds.gamma_max or x0[il] <= bounds.l_min or abs(x0[ixi]) >= bounds.xi_max):
-        raise ValueError(f"initial_state is outside the physical bounds {bounds}: xi = {x0[ixi]!r}, "
-                         f"gamma = {x0[ig]!r}, l = {x0[il]!r}")
-
-    nout, nx, nu = sys.noutputs, sys.nstates, sys.ninputs
-    Y = np.full((nout, T.size), np.nan)
-    X = np.full((nx, T.size), np.nan)
-    U = np.full((nu, T.size), np.nan)
-    modes = np.full(T.size, np.nan)
-    switch_times: list[float] = []
-    switch_modes: list[int] = []
-    nseg = 0
-    t, x = float(T[0]), x0.copy()
-    k = 0  # next output index to fill
-
-    def record(ts, xs, seg_mode):
-        nonlocal k
-        for j in range(ts.size):
-            u = ufun(ts[j])
-            X[:, k] = xs[:, j]
-            U[:, k] = u
-            Y[:, k] = sys.output(ts[j], xs[:, j], u, mode_params[seg_mode])
-            modes[k] = np.nan if seg_mode is None else seg_mode
-            k += 1
-
-    success, message = True, ""
-    try:
-        while True:
-            nseg += 1
-            current["params"] = mode_params[mode]
-            events = []
-            if mode == MODE_STICK:
-                def ev(tt, xx):
-                    return abs(F_total(tt, xx)) - f_s
-                ev.terminal, ev.direction = True, 1.0
-                events.append(ev)
-            elif mode in (MODE_SLIP_POS, MODE_SLIP_NEG):
-                def ev(tt, xx):
-                    return xx[iv]
-                ev.terminal = True
-                ev.direction = -1.0 if mode == MODE_SLIP_POS else 1.0
-                events.append(ev)
-            n_mode_events = len(events)
-            events += limits
-            t_eval = T[k:]
-            t_eval = t_eval[t_eval >= t]
-            if t >= T[-1]:
-                if k < T.size:
-                    record(np.array([t]), x.reshape(-1, 1), mode)
-                break
-            try:
-                sol = solve_ivp(rhs, (t, T[-1]), x, method=method, t_eval=t_eval, events=events or None,
-                                rtol=rtol, atol=atol, max_step=max_step, dense_output=mode == MODE_STICK)
-            except ValueError as exc:  # a block refused the state (non-finite, l <= 0, ...)
-                raise _RunFailed(last_t, str(exc)) from exc
-            seg_t = np.asarray(sol.t, dtype=float)
-            seg_y = np.asarray(sol.y, dtype=float).reshape(nx, -1)
-            if seg_t.size:
-                finite = np.all(np.isfinite(seg_y), axis=0)
-                if not finite.all():
-                    bad = int(np.argmin(finite))
-                    record(seg_t[:bad], seg_y[:, :bad], mode)
-                    raise _RunFailed(float(seg_t[bad]), "the state became non-finite")
-                record(seg_t, seg_y, mode)
-            if sol.status == -1:
-                raise _RunFailed(last_t, f"the solver failed: {sol.message}")
-            if sol.status == 0:
-                break
-            # which terminal event ended the segment (the earliest)
-            fired = [(float(te[0]), i) for i, te in enumerate(sol.t_events) if len(te)]
-            te, which = min(fired)
-            xe = np.array(sol.y_events[which][0], dtype=float)
-            if which >= n_mode_events:
-                if k < T.size and T[k] == te:
-                    record(np.array([te]), xe.reshape(-1, 1), mode)
-                raise _RunFailed(te, events[which].why)
-            if mode == MODE_STICK:
-                # |F_total| = f_s at the located root: only the direction is left to decide
-                new_mode = eq.mode_at_breakaway(F_total(te, xe))
-            else:
-                xe[iv] = 0.0
-                new_mode = eq.mode_at_rest(f_s, F_total(te, xe))
-            new_mode = int(new_mode)
-            switch_times.append(te)
-            switch_modes.append(new_mode)
-            if len(switch_times) > max_switches:
-                raise _RunFailed(te, f"more than {max_switches} friction switches (chattering); "
-                                     "raise max_switches or check the controller")
-            t, x, mode = te, xe, new_mode
-    except _RunFailed as fail:
-        success = False
-        message = f"{sys.name}: run stopped at t = {fail.t:.6g} s: {fail.why}"
-    else:
-        if k != T.size:
-            raise HybridSimulationError(f"{sys.name}: filled {k} of {T.size} output points")
-        message = f"{len(switch_times)} friction switches"
-    resp = CraneResponse(
-        T, Y, X, U,
-        output_labels=list(sys.output_labels), state_labels=list(sys.state_labels),
-        input_labels=list(sys.input_labels), friction_mode=modes,
-        switch_times=switch_times, switch_modes=switch_modes, nfev=nfev,
-        wall_time=time.perf_counter() - wall_start,
-        friction=spec.crane.friction.name if spec.crane is not None else None,
-        success=success, message=message, sysname=sys.name, params=base_params,
-        title=f"Hybrid simulation of {sys.name}",
-    )
-    resp.nsegments = nseg
-    return resp
+    base_params = _check_run_params(sys, params)
+    run = _HybridRun(sys, spec, T, ufun, base_params, bounds if bounds is not None else StateBounds(),
+                     dict(method=method, rtol=rtol, atol=atol, max_step=max_step), max_switches)
+    mode = run.initial_mode(x0, initial_mode)
+    run.start(x0, mode)
+    success, message = run.run(x0, mode)
+    return run.response(success, message, wall_start)

@@ -7,10 +7,29 @@ from typing import Any
 import control as ct
 import numpy as np
 
-__all__ = ["CraneResponse", "MODE_LABELS"]
+__all__ = ["CraneResponse", "MODE_LABELS", "signal_labels"]
 
 #: Friction mode codes of :attr:`CraneResponse.friction_mode`.
 MODE_LABELS = {0: "stick", 1: "slip+", -1: "slip-"}
+
+
+def signal_labels(sys: Any) -> dict[str, list[str]]:
+    """The signal names of a system as :class:`CraneResponse` keywords.
+
+    Parameters
+    ----------
+    sys : control.InputOutputSystem
+        The simulated system (anything with ``output_labels``,
+        ``state_labels`` and ``input_labels``).
+
+    Returns
+    -------
+    dict
+        ``output_labels``, ``state_labels`` and ``input_labels``, each a
+        list of str, e.g. ``CraneResponse(T, Y, X, U, **signal_labels(sys))``.
+    """
+    return dict(output_labels=list(sys.output_labels), state_labels=list(sys.state_labels),
+                input_labels=list(sys.input_labels))
 
 
 class CraneResponse(ct.TimeResponseData):
@@ -102,13 +121,28 @@ class CraneResponse(ct.TimeResponseData):
         self.nfev = nfev
         self.nsteps = nsteps
         self.wall_time = wall_time
+        self.l_bounds = l_bounds
+        self.set_provenance(engine=engine, scenario=scenario, method=method, friction=friction, hinf=hinf,
+                            mrac=mrac)
+
+    def set_provenance(self, *, engine: str | None, scenario: Any, method: str | None, friction: str | None,
+                       hinf: Any, mrac: Any) -> None:
+        """Record what the run was built from (all six, so that none is left from an earlier run).
+
+        Parameters
+        ----------
+        engine : str or None
+            ``"fast"`` or ``"blocks"``.
+        scenario, method, friction, hinf, mrac :
+            The scenario, the control method, the friction variant and the
+            designs of the run (None for a user-built system).
+        """
         self.engine = engine
         self.scenario = scenario
         self.method = method
         self.friction = friction
         self.hinf = hinf
         self.mrac = mrac
-        self.l_bounds = l_bounds
 
     @property
     def nswitches(self) -> int:
