@@ -14,7 +14,7 @@ matplotlib's ``Axes.plot`` and override them.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -171,15 +171,13 @@ def plot_figure(data: FigureData, ax: Any = None, *, title: str | None = None, l
     return ct.ControlPlot(line_array, axes=np.array([[ax]]), figure=fig, legend=legend)
 
 
-def plot_rope_length(conventional: Any = None, proposed: Any = None, ax: Any = None, **kwargs: Any) -> ct.ControlPlot:
-    """Fig. 2: rope length ``l`` (dashed conventional, solid proposed).
-
+_PLOT_PARAMETERS = """
     Parameters
     ----------
     conventional, proposed : TimeResponseData, optional
-        Responses to draw (at least one).
+        Responses to draw (at least one){reference}.
     ax : matplotlib.axes.Axes, optional
-        Axes to draw into.
+        Axes to draw into.{extra}
     **kwargs
         ``responses=``, ``title=``, ``legend_loc=`` or matplotlib line
         properties (see :func:`plot_figure`).
@@ -187,53 +185,40 @@ def plot_rope_length(conventional: Any = None, proposed: Any = None, ax: Any = N
     Returns
     -------
     control.ControlPlot
-    """
+"""
+
+
+def _plot_parameters(reference: str = "", extra: str = "") -> Callable[[Callable], Callable]:
+    """Append the Parameters and Returns sections the figure functions share to a function's docstring."""
+    def decorate(func: Callable) -> Callable:
+        func.__doc__ = (func.__doc__ or "").rstrip() + "\n" + _PLOT_PARAMETERS.format(reference=reference,
+                                                                                        extra=extra)
+        return func
+    return decorate
+
+
+def _plot_paper_figure(figure: str, conventional: Any, proposed: Any, ax: Any, kwargs: dict[str, Any],
+                       **options: Any) -> ct.ControlPlot:
+    """:func:`figure_data` then :func:`plot_figure`; ``responses=`` of ``kwargs`` goes to the former."""
     responses = kwargs.pop("responses", None)
-    return plot_figure(figure_data("rope_length", conventional, proposed, responses=responses), ax, **kwargs)
+    return plot_figure(figure_data(figure, conventional, proposed, responses=responses, **options), ax, **kwargs)
 
 
+@_plot_parameters()
+def plot_rope_length(conventional: Any = None, proposed: Any = None, ax: Any = None, **kwargs: Any) -> ct.ControlPlot:
+    """Fig. 2: rope length ``l`` (dashed conventional, solid proposed)."""
+    return _plot_paper_figure("rope_length", conventional, proposed, ax, kwargs)
+
+
+@_plot_parameters(reference="; the reference is the first one's ``r``")
 def plot_load_position(conventional: Any = None, proposed: Any = None, ax: Any = None,
                        **kwargs: Any) -> ct.ControlPlot:
-    """Fig. 3: load position ``x_p`` with the reference (dotted) of eq. (29).
-
-    Parameters
-    ----------
-    conventional, proposed : TimeResponseData, optional
-        Responses to draw (at least one); the reference is the first one's ``r``.
-    ax : matplotlib.axes.Axes, optional
-        Axes to draw into.
-    **kwargs
-        ``responses=``, ``title=``, ``legend_loc=`` or matplotlib line
-        properties (see :func:`plot_figure`).
-
-    Returns
-    -------
-    control.ControlPlot
-    """
-    responses = kwargs.pop("responses", None)
-    return plot_figure(figure_data("load_position", conventional, proposed, responses=responses), ax, **kwargs)
+    """Fig. 3: load position ``x_p`` with the reference (dotted) of eq. (29)."""
+    return _plot_paper_figure("load_position", conventional, proposed, ax, kwargs)
 
 
+@_plot_parameters(extra="\n    degrees : bool\n        Plot in degrees instead of radians.")
 def plot_swing_angle(conventional: Any = None, proposed: Any = None, ax: Any = None, degrees: bool = False,
                      **kwargs: Any) -> ct.ControlPlot:
-    """Fig. 4: swing angle ``gamma`` (dashed conventional, solid proposed).
-
-    Parameters
-    ----------
-    conventional, proposed : TimeResponseData, optional
-        Responses to draw (at least one).
-    ax : matplotlib.axes.Axes, optional
-        Axes to draw into.
-    degrees : bool
-        Plot in degrees instead of radians.
-    **kwargs
-        ``responses=``, ``title=``, ``legend_loc=`` or matplotlib line
-        properties (see :func:`plot_figure`).
-
-    Returns
-    -------
-    control.ControlPlot
-    """
-    responses = kwargs.pop("responses", None)
-    return plot_figure(figure_data("swing_angle", conventional, proposed, responses=responses, degrees=degrees),
-                       ax, **kwargs)
+    """Fig. 4: swing angle ``gamma`` (dashed conventional, solid proposed)."""
+    return _plot_paper_figure("swing_angle", conventional, proposed, ax, kwargs, degrees=degrees)
