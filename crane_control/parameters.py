@@ -42,28 +42,23 @@ class CraneParameters:
         Trolley mass [kg].  Assumption (1.0 kg), IP02 cart with jib carriage.
     g : float
         Gravitational acceleration [m/s^2].
-    r_jp : float
-        Radius of the trolley motor pinion [m].  IP02 motor pinion, 6.35e-3 m.
-    K_gj : float
-        Trolley gearbox ratio [-].  IP02, 3.71.
-    eta_gj : float
-        Trolley gearbox efficiency [-].  IP02, 0.90.
-    eta_mj : float
-        Trolley motor efficiency [-].  IP02, 0.69.
-    K_tj : float
-        Trolley motor torque constant [N m/A].  IP02, 7.68e-3.
+    r_jp, r_r : float
+        Radius of the trolley motor pinion (IP02, 6.35e-3 m) and of the
+        hoist reel (assumption, 0.01 m) [m].
+    K_gj, K_gz : float
+        Gearbox ratio of the trolley (IP02, 3.71) and of the hoist (SRV02
+        low gear, 14) [-].
+    eta_gj, eta_gz : float
+        Gearbox efficiency of the trolley (IP02) and of the hoist (SRV02),
+        both 0.90 [-].
+    eta_mj, eta_mz : float
+        Motor efficiency of the trolley (IP02) and of the hoist (SRV02),
+        both 0.69 [-].
+    K_tj, K_tz : float
+        Motor torque constant of the trolley (IP02) and of the hoist (SRV02),
+        both 7.68e-3 N m/A.
     J_psi : float
         Trolley motor rotor inertia [kg m^2].  IP02 rotor, 3.90e-7.
-    r_r : float
-        Hoist reel radius [m].  Assumption, 0.01 m.
-    K_gz : float
-        Hoist gearbox ratio [-].  SRV02 low gear, 14.
-    eta_gz : float
-        Hoist gearbox efficiency [-].  SRV02, 0.90.
-    eta_mz : float
-        Hoist motor efficiency [-].  SRV02, 0.69.
-    K_tz : float
-        Hoist motor torque constant [N m/A].  SRV02, 7.68e-3.
     J_phi : float
         Hoist inertia referred to the reel shaft [kg m^2].  SRV02 rotor and
         tachometer through the 14:1 gear, 9.0e-5.
