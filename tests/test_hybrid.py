@@ -32,6 +32,29 @@ def hoist_energy(p, resp, I_h):
     return E - p.k_tl * I_h * X[2]
 
 
+def regularised_creep(p, u, x0, T):
+    """Largest trolley excursion of the karnopp and smooth variants under the constant input ``u``."""
+    U = np.tile(u[:, None], T.size)
+    creep = {}
+    for friction in ("karnopp", "smooth"):
+        resp = ct.input_output_response(jib_crane(p, friction), T, U, x0,
+                                        solve_ivp_kwargs=dict(rtol=1e-9, atol=1e-12))
+        creep[friction] = float(np.max(np.abs(resp.states[0])))
+    assert all(math.isfinite(c) for c in creep.values())
+    return creep
+
+
+def held_load_run(p, friction, x0, T, method):
+    """The crane with I_t = 0 and the holding hoist current in ct.input_output_response.
+
+    Returns the response, its ``hoist_energy`` and the energy scale ``m_p g l0``.
+    """
+    I_h = holding_current(p)
+    U = np.tile(np.array([[0.0], [I_h]]), T.size)
+    resp = ct.input_output_response(jib_crane(p, friction), T, U, x0, solve_ivp_kwargs=dict(method=method, **TIGHT))
+    return resp, hoist_energy(p, resp, I_h), p.m_p * p.g * L0
+
+
 # --- exact sticking against the regularised variants --------------------------------------
 
 
@@ -50,15 +73,9 @@ def test_exact_stick_from_rest_and_creep_of_regularised_variants(params, level):
     np.testing.assert_allclose(F_n, F, rtol=1e-14)
     np.testing.assert_array_equal(F_n, F_total)
 
-    U = np.tile(u[:, None], T.size)
-    creep = {}
-    for friction in ("karnopp", "smooth"):
-        resp = ct.input_output_response(jib_crane(params, friction), T, U, REST,
-                                        solve_ivp_kwargs=dict(rtol=1e-9, atol=1e-12))
-        creep[friction] = float(np.max(np.abs(resp.states[0])))
+    creep = regularised_creep(params, u, REST, T)
     print(f"\ncreep over 10 s at F_total = {F:.3f} N ({level}): exact 0 m, "
           f"karnopp {creep['karnopp']:.3e} m, smooth {creep['smooth']:.3e} m")
-    assert all(math.isfinite(c) for c in creep.values())
     assert creep["karnopp"] < 1e-6  # the band holds a trolley that starts at rest and gamma = 0
     if level == "below_coulomb":
         # tanh friction holds F only at the velocity v = v_s atanh(F / f_c): a steady creep
@@ -147,15 +164,9 @@ def test_exact_stick_with_swinging_load_and_creep(params):
     assert np.all(exact.states[0] == 0.0) and np.all(exact.states[3] == 0.0)
     # stuck trolley: the load is a pendulum of length l on a fixed pivot
     assert np.max(np.abs(exact.states[1])) == pytest.approx(0.1, rel=1e-3)
-    U = np.tile(u[:, None], T.size)
-    creep = {}
-    for friction in ("karnopp", "smooth"):
-        resp = ct.input_output_response(jib_crane(params, friction), T, U, x0,
-                                        solve_ivp_kwargs=dict(rtol=1e-9, atol=1e-12))
-        creep[friction] = float(np.max(np.abs(resp.states[0])))
+    creep = regularised_creep(params, u, x0, T)
     print(f"\ncreep over 10 s, swinging load (0.1 rad), F = {F} N: exact 0 m, "
           f"karnopp {creep['karnopp']:.3e} m, smooth {creep['smooth']:.3e} m")
-    assert all(math.isfinite(c) for c in creep.values())
     assert creep["karnopp"] < 1e-6
     assert creep["smooth"] > 1e-3
 
@@ -168,14 +179,10 @@ def test_energy_conserved_without_friction(params):
     I_h = holding_current(params)
     x0 = np.array([0.0, 0.3, L0, 0.0, 0.0, 0.0])
     T = np.linspace(0.0, 5.0, 1001)
-    sys = jib_crane(params, "none")
-    U = np.tile(np.array([[0.0], [I_h]]), T.size)
-    resp = ct.input_output_response(sys, T, U, x0, solve_ivp_kwargs=dict(method="DOP853", **TIGHT))
-    H = hoist_energy(params, resp, I_h)
-    scale = params.m_p * params.g * L0
+    resp, H, scale = held_load_run(params, "none", x0, T, "DOP853")
     drift = np.max(np.abs(H - H[0])) / scale
     # the same through the hybrid simulator's single-segment path
-    resp_h = simulate_hybrid(sys, T, [0.0, I_h], x0, **TIGHT)
+    resp_h = simulate_hybrid(jib_crane(params, "none"), T, [0.0, I_h], x0, **TIGHT)
     drift_h = np.max(np.abs(hoist_energy(params, resp_h, I_h) - H[0])) / scale
     # without the hoist term the energy is not conserved: the test can tell
     E = H + params.k_tl * I_h * resp.states[2]
@@ -210,14 +217,9 @@ def test_energy_never_increases_with_exact_friction(params):
 
 
 def test_energy_never_increases_with_smooth_friction(params):
-    I_h = holding_current(params)
     x0 = np.array([0.0, 0.8, L0, 0.4, 0.0, 0.0])
     T = np.linspace(0.0, 5.0, 1001)
-    sys = jib_crane(params, "smooth")
-    U = np.tile(np.array([[0.0], [I_h]]), T.size)
-    resp = ct.input_output_response(sys, T, U, x0, solve_ivp_kwargs=dict(method="LSODA", **TIGHT))
-    H = hoist_energy(params, resp, I_h)
-    scale = params.m_p * params.g * L0
+    resp, H, scale = held_load_run(params, "smooth", x0, T, "LSODA")
     rise = np.max(np.diff(H)) / scale
     print(f"\nsmooth friction: largest energy rise between samples {rise:.2e} (rel.), "
           f"loss {(H[0] - H[-1]) / scale:.3f}")
