@@ -38,7 +38,7 @@ from .hybrid import StateBounds, simulate_hybrid
 from .kernel import simulate_fast
 from .methods import check_method, method_setup
 from .plant import jib_crane
-from .response import CraneResponse
+from .response import CraneResponse, signal_labels
 from .scenario import PolytopeExitWarning, Scenario, paper_scenario
 
 __all__ = ["simulate", "closed_loop", "initial_state", "ENGINES"]
@@ -274,12 +274,7 @@ def simulate(
         resp = _regularised_response(sys, scenario, friction, T, x0, params, solver_method, rtol, atol, max_step)
     resp.wall_time = time.perf_counter() - start
     resp.title = f"{method} ({friction} friction)"
-    resp.scenario = scenario
-    resp.method = method
-    resp.engine = engine
-    resp.friction = friction
-    resp.hinf = hinf
-    resp.mrac = mrac
+    resp.set_provenance(engine=engine, scenario=scenario, method=method, friction=friction, hinf=hinf, mrac=mrac)
     _check_polytope(resp, scenario, exit_policy)
     return resp
 
@@ -288,8 +283,7 @@ def _regularised_response(sys, scenario, friction, T, x0, params, solver_method,
                           max_step) -> CraneResponse:
     """Run a regularised-friction loop in ``ct.input_output_response`` and wrap it as a CraneResponse."""
     T = np.asarray(T, dtype=float)
-    labels = dict(output_labels=list(sys.output_labels), state_labels=list(sys.state_labels),
-                  input_labels=list(sys.input_labels))
+    labels = signal_labels(sys)
     try:
         base = ct.input_output_response(
             sys, T, 0.0, x0, params=params or {}, solve_ivp_method=solver_method,
