@@ -50,6 +50,7 @@ from .lmi import (
     LMIInfeasibleError,
     LMIScaling,
     SolveInfo,
+    as_matrix,
     bounded_real_matrix,
     gain_bound_blocks,
     max_eig,
@@ -77,6 +78,7 @@ __all__ = [
     "hinf_lmi_state_feedback",
     "hinf_riccati_infimum",
     "polytope_vertices",
+    "crane_scaling",
 ]
 
 DEFAULT_MARGIN = 1e-7
@@ -264,21 +266,6 @@ def _limits(limits: HinfLimits | None | str, params: CraneParameters | None = No
 # ---------------------------------------------------------------------------------------------
 
 
-def _as_matrix(M, name: str, shape: tuple[int | None, int | None]) -> np.ndarray:
-    try:
-        arr = np.asarray(M, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real matrix, got {M!r}") from None
-    if arr.ndim == 1:
-        arr = arr.reshape(-1, 1) if shape[1] == 1 else arr.reshape(1, -1)
-    if arr.ndim != 2 or any(s is not None and a != s for a, s in zip(arr.shape, shape, strict=True)):
-        want = "x".join("n" if s is None else str(s) for s in shape)
-        raise ValueError(f"{name} has shape {arr.shape}; it must be ({want})")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite, got {arr!r}")
-    return arr
-
-
 @dataclass(frozen=True, eq=False)
 class HinfLMIResult:
     """Result of :func:`hinf_lmi_state_feedback` (physical units)."""
@@ -462,7 +449,7 @@ def hinf_lmi_state_feedback(
         raise ValueError(f"margin = {margin!r} is invalid: it must be a float in [0, 1e-2)")
     if len(vertices) == 0:
         raise ValueError("vertices is empty: give at least one (A, B2, B1)")
-    A0 = _as_matrix(vertices[0][0], "A", (None, None))
+    A0 = as_matrix(vertices[0][0], "A", (None, None))
     n = A0.shape[0]
     if A0.shape != (n, n):
         raise ValueError(f"A has shape {A0.shape}; it must be square")
@@ -470,13 +457,13 @@ def hinf_lmi_state_feedback(
     for i, v in enumerate(vertices):
         if len(v) != 3:
             raise ValueError(f"vertex {i} must be a tuple (A, B2, B1), got {len(v)} items")
-        A = _as_matrix(v[0], f"A (vertex {i})", (n, n))
-        B2 = _as_matrix(v[1], f"B2 (vertex {i})", (n, None))
-        B1 = _as_matrix(v[2], f"B1 (vertex {i})", (n, None))
+        A = as_matrix(v[0], f"A (vertex {i})", (n, n))
+        B2 = as_matrix(v[1], f"B2 (vertex {i})", (n, None))
+        B1 = as_matrix(v[2], f"B1 (vertex {i})", (n, None))
         phys.append((A, B2, B1))
     m = phys[0][1].shape[1]
-    C1 = _as_matrix(C1, "C1", (None, n))
-    D12 = _as_matrix(D12, "D12", (C1.shape[0], m))
+    C1 = as_matrix(C1, "C1", (None, n))
+    D12 = as_matrix(D12, "D12", (C1.shape[0], m))
     sc = LMIScaling.identity(n) if scaling is None else scaling
     svertices = [sc.system(*v) for v in phys]
     C1t, D12t = sc.output_map(C1, D12)
@@ -542,11 +529,8 @@ def hinf_lmi_state_feedback(
 # ---------------------------------------------------------------------------------------------
 
 
-# kept for existing notebooks; the one home is crane_control.linear.servo_matrices_theta
-_servo_matrices_theta = servo_matrices_theta
 
-
-def _crane_scaling(p: CraneParameters, l_range: tuple[float, float], Cz, Dz) -> LMIScaling:
+def crane_scaling(p: CraneParameters, l_range: tuple[float, float], Cz, Dz) -> LMIScaling:
     """Units from the crane's own size: length L, time sqrt(L/g), current m_j g / k_tj."""
     L = math.sqrt(l_range[0] * l_range[1])
     tau = math.sqrt(L / p.g)
@@ -754,8 +738,8 @@ def check_certificate(design: HinfDesign, K: np.ndarray | None = None, X: np.nda
     """
     if not isinstance(design, HinfDesign):
         raise TypeError(f"design must be a HinfDesign, got {type(design).__name__}")
-    K = design.K if K is None else _as_matrix(K, "K", design.K.shape)
-    X = design.X if X is None else _as_matrix(X, "X", design.X.shape)
+    K = design.K if K is None else as_matrix(K, "K", design.K.shape)
+    X = design.X if X is None else as_matrix(X, "X", design.X.shape)
     g = design.gamma if gamma is None else float(gamma)
     info = design.solve_info
     return _certificate(design, K, X, g, info.solver, info.status, info.solve_time,
@@ -780,7 +764,7 @@ def _diagnose_infeasible(spec: _Spec, solver: str) -> str:
     bad = []
     for t1, t2 in spec.vertices:
         try:
-            hinf_lmi_state_feedback([_servo_matrices_theta(spec.params, t1, t2)], spec.Cz, spec.Dz,
+            hinf_lmi_state_feedback([servo_matrices_theta(spec.params, t1, t2)], spec.Cz, spec.Dz,
                                     limits=spec.limits, margin=spec.margin, solver=solver,
                                     scaling=spec.scaling)
         except LMIError as exc:
@@ -917,13 +901,13 @@ def _design_spec(params, l_range, Cz, Dz, polytope, limits, margin) -> _Spec:
         raise ValueError("give both Cz and Dz, or neither (the defaults of default_weights())")
     if Cz is None:
         Cz, Dz = default_weights(p, l_range)
-    Cz = _as_matrix(Cz, "Cz", (None, 5))
-    Dz = _as_matrix(Dz, "Dz", (Cz.shape[0], 1))
+    Cz = as_matrix(Cz, "Cz", (None, 5))
+    Dz = as_matrix(Dz, "Dz", (Cz.shape[0], 1))
     if not np.any(Dz):
         raise ValueError("Dz is zero: the input must be weighted (Dz != 0), else the H-infinity problem "
                          "is singular")
     vertices = polytope_vertices(l_range, polytope)
-    scaling = _crane_scaling(p, l_range, Cz, Dz)
+    scaling = crane_scaling(p, l_range, Cz, Dz)
     return _Spec(p, vertices, Cz, Dz, lim, scaling, l_range, polytope, float(margin))
 
 

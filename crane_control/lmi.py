@@ -19,6 +19,7 @@ import numpy as np
 import scipy.sparse as sp
 
 __all__ = [
+    "as_matrix",
     "LMIError",
     "LMIInfeasibleError",
     "he",
@@ -671,3 +672,19 @@ class AffineLMIProgram:
                 worst = max(worst, -min_eig(S))
                 k += m
         return worst
+
+
+def as_matrix(M, name: str, shape: tuple[int | None, int | None]) -> np.ndarray:
+    """``M`` as a finite real 2-D array of the given shape (``None``: any size); ``ValueError`` naming ``name``."""
+    try:
+        arr = np.asarray(M, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a real matrix, got {M!r}") from None
+    if arr.ndim == 1:
+        arr = arr.reshape(-1, 1) if shape[1] == 1 else arr.reshape(1, -1)
+    if arr.ndim != 2 or any(s is not None and a != s for a, s in zip(arr.shape, shape, strict=True)):
+        want = "x".join("n" if s is None else str(s) for s in shape)
+        raise ValueError(f"{name} has shape {arr.shape}; it must be ({want})")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {arr!r}")
+    return arr

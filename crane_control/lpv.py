@@ -41,7 +41,7 @@ import numpy as np
 from ._params import BlockParams
 from .blocks import SERVO_SIGNALS
 from .gains import servo_gain
-from .hinf import LMIScaling, default_weights
+from .hinf import LMIScaling, crane_scaling, default_weights
 from .linear import SERVO_STATES, servo_affine_terms, servo_matrices
 from .lmi import LMIError, LMIInfeasibleError, resolve_solver, solve_problem, sym
 from .parameters import CraneParameters
@@ -216,14 +216,8 @@ def affine_servo_model(params: CraneParameters | None = None) -> AffineServoMode
 
 
 def _scaling(p: CraneParameters, l_range, Cz, Dz) -> tuple[LMIScaling, float]:
-    """Units from the crane: length ``L = sqrt(l_min l_max)``, time ``sqrt(L/g)``, current ``m_j g / k_tj``."""
-    L = math.sqrt(l_range[0] * l_range[1])
-    tau = math.sqrt(L / p.g)
-    state = np.array([L, 1.0, L / tau, 1.0 / tau, L * tau])
-    su = p.m_j * p.g / p.k_tj
-    sw = su * p.k_tj
-    sz = max(float(np.linalg.norm(Cz * state[None, :], 2)), float(np.linalg.norm(Dz * su, 2)), 1e-300)
-    return LMIScaling(state=state, input=su, disturbance=sw, output=sz, time=tau), L
+    """The H∞ design's crane-derived units (:func:`~crane_control.hinf.crane_scaling`) and their length ``L``."""
+    return crane_scaling(p, l_range, Cz, Dz), math.sqrt(l_range[0] * l_range[1])
 
 
 def _scaled_model(model: AffineServoModel, sc: LMIScaling, L: float):

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-from .lmi import min_eig, sym
+from .lmi import as_matrix, min_eig, sym
 
 __all__ = ["RiccatiInfimum", "hinf_riccati_infimum", "hinf_riccati_solution"]
 
@@ -27,21 +27,6 @@ class RiccatiInfimum:
     P: np.ndarray
     K: np.ndarray
     iterations: int
-
-
-def _as_matrix(M, name: str, shape: tuple[int | None, int | None]) -> np.ndarray:
-    try:
-        arr = np.asarray(M, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real matrix, got {M!r}") from None
-    if arr.ndim == 1:
-        arr = arr.reshape(-1, 1) if shape[1] == 1 else arr.reshape(1, -1)
-    if arr.ndim != 2 or any(s is not None and a != s for a, s in zip(arr.shape, shape, strict=True)):
-        want = "x".join("n" if s is None else str(s) for s in shape)
-        raise ValueError(f"{name} has shape {arr.shape}; it must be ({want})")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite, got {arr!r}")
-    return arr
 
 
 def hinf_riccati_solution(gamma: float, A, B1, B2, C1, D12, tol: float = 1e-10):
@@ -114,12 +99,12 @@ def hinf_riccati_infimum(
     (``scipy.linalg.solve_continuous_are`` with an indefinite ``R``).  The
     infimum is bracketed by doubling and then bisected (geometric midpoint).
     """
-    A = _as_matrix(A, "A", (None, None))
+    A = as_matrix(A, "A", (None, None))
     n = A.shape[0]
-    B1 = _as_matrix(B1, "B1", (n, None))
-    B2 = _as_matrix(B2, "B2", (n, None))
-    C1 = _as_matrix(C1, "C1", (None, n))
-    D12 = _as_matrix(D12, "D12", (C1.shape[0], B2.shape[1]))
+    B1 = as_matrix(B1, "B1", (n, None))
+    B2 = as_matrix(B2, "B2", (n, None))
+    C1 = as_matrix(C1, "C1", (None, n))
+    D12 = as_matrix(D12, "D12", (C1.shape[0], B2.shape[1]))
     if np.linalg.matrix_rank(D12.T @ D12) < B2.shape[1]:
         raise ValueError("D12ᵀ D12 is singular: every input must be weighted (D12 full column rank)")
     hi = 1.0 if gamma_max is None else float(gamma_max)

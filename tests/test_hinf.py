@@ -12,16 +12,15 @@ import pytest
 from crane_control.hinf import (
     HinfDesign,
     HinfLimits,
-    _crane_scaling,
-    _servo_matrices_theta,
     check_certificate,
+    crane_scaling,
     default_weights,
     design_hinf,
     hinf_lmi_state_feedback,
     hinf_riccati_infimum,
     polytope_vertices,
 )
-from crane_control.linear import servo_matrices
+from crane_control.linear import servo_matrices, servo_matrices_theta
 from crane_control.lmi import LMIInfeasibleError
 from crane_control.mrac import design_mrac
 from crane_control.parameters import CraneParameters
@@ -48,7 +47,7 @@ def runaway() -> HinfDesign:
 @pytest.mark.parametrize("l", [0.05, 0.1, 0.37, 0.7, 3.0])
 def test_affine_map_equals_servo_matrices_on_curve(l):
     p = CraneParameters().replace(m_p=0.7)
-    A, B, Be = _servo_matrices_theta(p, l, 1.0 / l)
+    A, B, Be = servo_matrices_theta(p, l, 1.0 / l)
     A0, B0, Be0, _ = servo_matrices(p, l)
     np.testing.assert_allclose(A, A0, rtol=1e-14, atol=1e-14)
     np.testing.assert_allclose(B, B0, rtol=1e-14)
@@ -63,9 +62,9 @@ def test_affine_map_is_affine_and_box_contains_curve():
     a = np.array(verts[0])
     b = np.array(verts[3])
     m = 0.5 * (a + b)
-    mid = [0.5 * (x + y) for x, y in zip(_servo_matrices_theta(p, *a), _servo_matrices_theta(p, *b),
+    mid = [0.5 * (x + y) for x, y in zip(servo_matrices_theta(p, *a), servo_matrices_theta(p, *b),
                                          strict=True)]
-    for x, y in zip(mid, _servo_matrices_theta(p, *m), strict=True):
+    for x, y in zip(mid, servo_matrices_theta(p, *m), strict=True):
         np.testing.assert_allclose(x, y, rtol=1e-13, atol=1e-13)
     t1 = [v[0] for v in verts]
     t2 = [v[1] for v in verts]
@@ -109,9 +108,9 @@ def test_lmi_equals_riccati_textbook_and_limits_never_below():
 def test_lmi_equals_riccati_on_the_crane_single_vertex(l):
     p = CraneParameters()
     Cz, Dz = default_weights(p)
-    A, B, Be = _servo_matrices_theta(p, l, 1 / l)
+    A, B, Be = servo_matrices_theta(p, l, 1 / l)
     r = hinf_riccati_infimum(A, Be, B, Cz, Dz)
-    sc = _crane_scaling(p, (0.1, 0.7), Cz, Dz)
+    sc = crane_scaling(p, (0.1, 0.7), Cz, Dz)
     lmi = hinf_lmi_state_feedback([(A, B, Be)], Cz, Dz, scaling=sc, margin=1e-9)
     # matched friction: the infimum is ||Dz|| / k_tj (= 0.35888 for the default weights)
     analytic = np.linalg.norm(Dz) / p.k_tj
