@@ -39,8 +39,10 @@ attributes ``K`` (1x5, ``u_rc = K x_s``), ``params``
 
 from __future__ import annotations
 
+import dataclasses
 import html
 import math
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -884,8 +886,6 @@ def _raise_if_failed(cert: MracCertificate, polytope: str) -> None:
                f"l = {cert.l_grid[i]:.4g} m")
         if polytope != "paper":
             raise LMIError(msg, problem="MRAC eq. (23)", status="check failed", vertex=float(cert.l_grid[i]))
-        import warnings
-
         warnings.warn(msg + " (the 'paper' polytope does not cover the interior; use polytope='affine')",
                       UserWarning, stacklevel=3)
     if cert.struct_max_eig > cert.tol or (cert.strict and cert.struct_max_eig >= 0.0):
@@ -978,6 +978,4 @@ def check_certificate(
 
 
 def _replace(cert: MracCertificate, **changes: Any) -> MracCertificate:
-    import dataclasses
-
     return dataclasses.replace(cert, **changes)
