@@ -83,9 +83,13 @@ def test_the_scan_finds_a_private_use():
     assert len(_private_uses(tree, "example")) == 2
 
 
-def test_no_docstring_points_outside_the_repository():
+def test_nothing_points_outside_the_repository():
+    # The package, its docs and notebooks explain themselves from the repository's own files.
+    root = PACKAGE.parent
+    files = _sources() + sorted((root / "docs").glob("*.md")) + sorted((root / "notebooks").glob("*.ipynb"))
+    files += [root / "README.md"]
     pattern = re.compile(r"DESIGN\.md|\.\./shared|/work/")
-    offences = [f"{p.relative_to(PACKAGE.parent)}:{i}" for p in _sources()
+    offences = [f"{p.relative_to(root)}:{i}" for p in files if p.exists()
                 for i, line in enumerate(p.read_text().splitlines(), 1) if pattern.search(line)]
     assert not offences, offences
 
