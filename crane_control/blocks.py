@@ -425,6 +425,37 @@ def _law(law: str) -> str:
     return law
 
 
+def _tracking_error_signal(PB: np.ndarray, b0: float, tracking_weights: BasisMatrix | None,
+                           name: str) -> Callable[[float, Any], float]:
+    """``s = e_tᵀ P B_s(l)`` of eq. (22) from the adaptive law's inputs, for a constant P or a P(l)."""
+    track = eq.tracking_signal
+    inf = math.inf
+    if tracking_weights is None:
+        def error_signal(t, u):
+            l = u[10]
+            if not (0.0 < l < inf):
+                raise _bad_l(name, l, t)
+            return track(PB, l, u[5] - u[0], u[6] - u[1], u[7] - u[2], u[8] - u[3], u[9] - u[4])
+
+        return error_signal
+    if not isinstance(tracking_weights, BasisMatrix) or tracking_weights.coeffs.shape[1:] != (5, 5):
+        raise TypeError(f"{name}: tracking_weights must be a 5x5 BasisMatrix P(l), got {tracking_weights!r}")
+    PBk = [np.ascontiguousarray(b0 * C[:, 2:4].T) for C in tracking_weights.coeffs]
+    powers = tracking_weights.powers
+
+    def scheduled_error_signal(t, u):
+        l = u[10]
+        if not (0.0 < l < inf):
+            raise _bad_l(name, l, t)
+        e = (u[5] - u[0], u[6] - u[1], u[7] - u[2], u[8] - u[3], u[9] - u[4])
+        s = 0.0
+        for p_k, PB_k in zip(powers, PBk, strict=True):
+            s += l ** p_k * track(PB_k, l, *e)
+        return s
+
+    return scheduled_error_signal
+
+
 def adaptive_law(mrac: Any, law: str = "sigma", name: str = "mrac", tracking_weights: BasisMatrix | None = None
                  ) -> ct.NonlinearIOSystem:
     """Adaptive law (22) and the adaptive signal (19) as a ``NonlinearIOSystem``.
@@ -516,55 +547,16 @@ def adaptive_law(mrac: Any, law: str = "sigma", name: str = "mrac", tracking_wei
 
     settings = BlockParams("mrac_", defaults, name, parse)
     basis = eq.basis_functions
-    track = eq.tracking_signal
-    inf = math.inf
+    error_signal = _tracking_error_signal(PB, b0, tracking_weights, name)
 
-    if tracking_weights is None:
-        def error_signal(t, u):
-            l = u[10]
-            if not (0.0 < l < inf):
-                raise _bad_l(name, l, t)
-            return track(PB, l, u[5] - u[0], u[6] - u[1], u[7] - u[2], u[8] - u[3], u[9] - u[4])
-    else:
-        if not isinstance(tracking_weights, BasisMatrix) or tracking_weights.coeffs.shape[1:] != (5, 5):
-            raise TypeError(f"{name}: tracking_weights must be a 5x5 BasisMatrix P(l), got {tracking_weights!r}")
-        PBk = [np.ascontiguousarray(b0 * C[:, 2:4].T) for C in tracking_weights.coeffs]
-        powers = tracking_weights.powers
+    # The three laws share one signature: (Γ diagonal, the law's own gains, φ, s, Ŵ).
+    rate = {"sigma": eq.adaptive_rate, "emod": eq.emod_rate, "projection": eq.projection_rate}[law]
 
-        def error_signal(t, u):
-            l = u[10]
-            if not (0.0 < l < inf):
-                raise _bad_l(name, l, t)
-            e = (u[5] - u[0], u[6] - u[1], u[7] - u[2], u[8] - u[3], u[9] - u[4])
-            s = 0.0
-            for p_k, PB_k in zip(powers, PBk, strict=True):
-                s += l ** p_k * track(PB_k, l, *e)
-            return s
-
-    if law == "sigma":
-        rate = eq.adaptive_rate
-
-        def updfcn(t, x, u, params):
-            g1, g2, g3, f, a = settings(params)
-            s = error_signal(t, u)
-            f1, f2, f3 = basis(f, k_tj, u[4], u[2])
-            return np.array(rate(g1, g2, g3, a, f1, f2, f3, s, x[0], x[1], x[2]))
-    elif law == "emod":
-        rate = eq.emod_rate
-
-        def updfcn(t, x, u, params):
-            g1, g2, g3, f, a = settings(params)
-            s = error_signal(t, u)
-            f1, f2, f3 = basis(f, k_tj, u[4], u[2])
-            return np.array(rate(g1, g2, g3, a, f1, f2, f3, s, x[0], x[1], x[2]))
-    else:
-        rate = eq.projection_rate
-
-        def updfcn(t, x, u, params):
-            g1, g2, g3, f, wm, ep = settings(params)
-            s = error_signal(t, u)
-            f1, f2, f3 = basis(f, k_tj, u[4], u[2])
-            return np.array(rate(g1, g2, g3, wm, ep, f1, f2, f3, s, x[0], x[1], x[2]))
+    def updfcn(t, x, u, params):
+        g1, g2, g3, f, *gains = settings(params)
+        s = error_signal(t, u)
+        f1, f2, f3 = basis(f, k_tj, u[4], u[2])
+        return np.array(rate(g1, g2, g3, *gains, f1, f2, f3, s, x[0], x[1], x[2]))
 
     def outfcn(t, x, u, params):
         f = settings(params)[3]
