@@ -39,7 +39,10 @@ def test_every_notebook_is_tested():
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(EXPECTED))
-def test_notebook_executes(name):
+def test_notebook_executes(name, monkeypatch):
+    # CI exports MPLBACKEND=Agg for the package's own figures; a notebook kernel shows its figures
+    # inline, as for a reader, so that the figures it makes are counted.
+    monkeypatch.setenv("MPLBACKEND", "module://matplotlib_inline.backend_inline")
     text, images = _execute(NOTEBOOKS / name)
     strings, min_images = EXPECTED[name]
     for s in strings:
