@@ -29,7 +29,10 @@ GAIN_CONVENTION = (
 
 
 def _as_row(K: Any, what: str) -> np.ndarray:
-    arr = np.array(K, dtype=float)
+    try:
+        arr = np.array(K, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"{what} must be {N_SERVO} real numbers (a 1x{N_SERVO} gain on x_s), got {K!r}") from None
     if arr.size != N_SERVO:
         raise ValueError(f"{what} must have {N_SERVO} entries (a 1x{N_SERVO} gain on x_s), got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):

@@ -99,11 +99,11 @@ def test_gains_work_or_name_the_convention(value, wrapped):
     try:
         gain = cc.ServoGain(value) if wrapped else cc.servo_gain(value)
     except TypeError as exc:
-        assert "u = K x_s" in str(exc) or "real number" in str(exc) or "could not convert" in str(exc) \
-            or "float()" in str(exc) or "K" in str(exc)
+        # servo_gain names the convention; ServoGain names the argument and what it must be
+        assert ("u = K x_s" in str(exc)) if not wrapped else str(exc).startswith("K must be"), str(exc)
         return
     except ValueError as exc:
-        assert "K must" in str(exc)
+        assert wrapped and str(exc).startswith("K must"), str(exc)
         return
     assert wrapped, "servo_gain accepted a bare value"
     assert gain.K.shape == (1, 5) and np.all(np.isfinite(gain.K))
