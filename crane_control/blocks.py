@@ -71,10 +71,11 @@ __all__ = [
 #: Control methods of the closed loop.  ``"proposed"``: H∞ + MRAC; ``"conventional"``: H∞ only
 #: (the same gain K); the standard baselines ``"lqr"`` (LQR servo gain), ``"zvd"`` (H∞ gain,
 #: ZVD-shaped reference) and ``"coulomb_ff"`` (H∞ gain plus static Coulomb feedforward); and
-#: ``"scheduled_hinf"`` (the rope-length-scheduled gain K(l) alone, no MRAC).
-METHODS = ("proposed", "conventional", "lqr", "zvd", "coulomb_ff", "scheduled_hinf")
+#: ``"scheduled_hinf"`` (the rope-length-scheduled gain K(l) alone, no MRAC); ``"scheduled"``: K(l)
+#: plus MRAC with P(l) = X(l)⁻¹ and a dead zone (:mod:`crane_control.scheduled_mrac`).
+METHODS = ("proposed", "conventional", "lqr", "zvd", "coulomb_ff", "scheduled_hinf", "scheduled")
 #: Methods with the adaptive loop (reference model and adaptive law).
-ADAPTIVE_METHODS = ("proposed",)
+ADAPTIVE_METHODS = ("proposed", "scheduled")
 #: Default velocity band [m/s] inside which the feedforward follows the reference direction.
 DEFAULT_FF_V_BAND = 1e-3
 

@@ -15,6 +15,8 @@ method             parts
 ``zvd``            H∞ gain K, ZVD-shaped eq. (29) (:func:`~crane_control.baselines.zvd_reference`)
 ``coulomb_ff``     H∞ gain K plus ``I_ff = (f_c/k_tj) sign(·)`` with the nominal ``f_c``
 ``scheduled_hinf`` scheduled gain ``K(l) = Y(l) X(l)⁻¹`` (:func:`~crane_control.lpv.design_lpv`)
+``scheduled``      ``K(l)`` plus MRAC with ``P(l) = X(l)⁻¹`` and a dead zone
+                   (:func:`~crane_control.scheduled_mrac.design_scheduled_mrac`)
 =================  ==========================================================
 
 Every baseline is designed on the scenario's design crane
@@ -34,8 +36,9 @@ from .gains import servo_gain
 from .lpv import LpvDesign, design_lpv
 from .references import PositionReference
 from .scenario import Scenario
+from .scheduled_mrac import ScheduledMracDesign, design_scheduled_mrac
 
-__all__ = ["MethodSetup", "method_setup", "check_method", "scheduled_design"]
+__all__ = ["MethodSetup", "method_setup", "check_method", "scheduled_design", "scheduled_mrac_design"]
 
 _CACHE: OrderedDict[tuple, Any] = OrderedDict()
 _CACHE_SIZE = 32
@@ -71,6 +74,16 @@ def scheduled_design(scenario: Scenario) -> tuple[LpvDesign, ScheduledGain]:
     return _cached("lpv", scenario, make)
 
 
+def scheduled_mrac_design(scenario: Scenario) -> ScheduledMracDesign:
+    """The scenario's scheduled MRAC around :func:`scheduled_design`'s gain, designed once (cached).
+
+    ``design_scheduled_mrac(lpv, scenario.nominal_params)`` with its
+    documented defaults (Γ from the adaptation time, σ, the dead zone).
+    """
+    return _cached("scheduled_mrac", scenario,
+                   lambda: design_scheduled_mrac(scheduled_design(scenario)[0], scenario.nominal_params))
+
+
 @dataclass(frozen=True, eq=False)
 class MethodSetup:
     """The parts of one method's closed loop.
@@ -82,8 +95,9 @@ class MethodSetup:
         The feedback design as given or designed (recorded on responses).
     gain : ServoGain or ScheduledGain
         The feedback in the package's convention ``u_rc = K x_s`` (or ``K(l) x_s``).
-    mrac : MracDesign or None
-        The adaptive design (adaptive methods only).
+    mrac : MracDesign, ScheduledMracDesign or None
+        The adaptive design (adaptive methods only; a
+        ``ScheduledMracDesign`` for ``"scheduled"``).
     position : PositionReference or ShapedReference
         The position reference the servo tracks.
     ff_f_c : float or None
@@ -126,8 +140,10 @@ def method_setup(scenario: Scenario, method: str, hinf: Any = None, mrac: Any = 
         A feedback to use instead of the method's own (a bare array is
         refused); for ``"scheduled_hinf"`` an ``LpvDesign`` or a
         :class:`~crane_control.blocks.ScheduledGain`.
-    mrac : MracDesign, optional
-        Adaptive design instead of the scenario's (adaptive methods only).
+    mrac : MracDesign or ScheduledMracDesign, optional
+        Adaptive design instead of the scenario's (adaptive methods only;
+        ``"scheduled"`` takes a ``ScheduledMracDesign``, whose ``lpv`` is
+        then the gain unless ``hinf`` is given).
 
     Notes
     -----
@@ -137,6 +153,9 @@ def method_setup(scenario: Scenario, method: str, hinf: Any = None, mrac: Any = 
     scenario's eq. (29) at the pendulum frequency ``sqrt(g/l)`` of the
     middle rope length, undamped.  ``"coulomb_ff"``: the design crane's
     ``f_c`` (the paper's 2.2 N by default) and a 1 mm/s band.
+    ``"scheduled"``: :func:`scheduled_design` and
+    :func:`scheduled_mrac_design` (its dead-zone σ law, whatever
+    ``scenario.adaptive_law`` says: that choice is the constant-gain MRAC's).
     """
     method = check_method(method)
     if hinf is not None and not isinstance(hinf, (LpvDesign, ScheduledGain)):
@@ -150,9 +169,29 @@ def method_setup(scenario: Scenario, method: str, hinf: Any = None, mrac: Any = 
         else:
             gain = hinf if isinstance(hinf, ScheduledGain) else ScheduledGain.from_design(hinf)
         return MethodSetup(method, hinf, gain, None, position)
+    if method == "scheduled":
+        if mrac is not None and not isinstance(mrac, ScheduledMracDesign):
+            raise TypeError(f"method 'scheduled' takes a ScheduledMracDesign (design_scheduled_mrac), "
+                            f"got {type(mrac).__name__}")
+        if hinf is None:
+            if mrac is None:
+                hinf, gain = scheduled_design(scenario)
+                mrac = scheduled_mrac_design(scenario)
+            else:
+                hinf = mrac.lpv
+                gain = ScheduledGain.from_design(hinf)
+        else:
+            if not isinstance(hinf, LpvDesign):
+                raise TypeError(f"method 'scheduled' takes an LpvDesign as hinf, got {type(hinf).__name__}")
+            if mrac is not None and mrac.lpv is not hinf:
+                raise ValueError("method 'scheduled': the ScheduledMracDesign was designed around another "
+                                 "LpvDesign than hinf (its P(l) = X(l)^-1 belongs to its own mrac.lpv)")
+            gain = ScheduledGain.from_design(hinf)
+            mrac = mrac if mrac is not None else design_scheduled_mrac(hinf, scenario.nominal_params)
+        return MethodSetup(method, hinf, gain, mrac, position)
     if isinstance(hinf, (LpvDesign, ScheduledGain)):
         raise TypeError(f"method {method!r} takes a constant gain (HinfDesign or ServoGain), "
-                        f"got {type(hinf).__name__}; the scheduled gain is method 'scheduled_hinf'")
+                        f"got {type(hinf).__name__}; the scheduled gain is method 'scheduled_hinf' or 'scheduled'")
     if method == "lqr" and hinf is None:
         hinf = _cached("lqr", scenario, lambda: lqr_integral_gain(scenario.nominal_params,
                                                                   l_range=scenario.l_range))

@@ -40,6 +40,7 @@ from .methods import check_method, method_setup
 from .plant import jib_crane
 from .response import CraneResponse, signal_labels
 from .scenario import PolytopeExitWarning, Scenario, paper_scenario
+from .scheduled_mrac import scheduled_adaptive_law, scheduled_reference_model
 
 __all__ = ["simulate", "closed_loop", "initial_state", "ENGINES"]
 
@@ -74,7 +75,10 @@ def closed_loop(scenario: Scenario | None = None, method: str = "proposed", fric
         tracking the ZVD-shaped reference; ``"coulomb_ff"``: the H∞ gain plus
         the static Coulomb feedforward ``I_t = u_rc + u_ff`` (the reference
         block then also gives ``r_dot``); ``"scheduled_hinf"``: the
-        scheduled gain ``u_rc = K(l) x_s`` alone.
+        scheduled gain ``u_rc = K(l) x_s`` alone; ``"scheduled"``: ``K(l)``
+        plus the MRAC of :mod:`crane_control.scheduled_mrac` (the loop of
+        :func:`~crane_control.scheduled_mrac.scheduled_loop`: its reference
+        model and dead-zone law with ``P(l) = X(l)⁻¹``).
     friction : {"exact", "karnopp", "smooth", "none"}, optional
         Friction law of the plant (default: the scenario's).  The exact law
         needs the event-driven :func:`~crane_control.simulate_hybrid` (or
@@ -85,8 +89,9 @@ def closed_loop(scenario: Scenario | None = None, method: str = "proposed", fric
         Gain to use instead of the method's design, in the package's
         convention ``u_rc = K x_s``; a python-control gain enters as
         ``ServoGain.from_python_control(K)``.  A bare array is refused.
-        ``"scheduled_hinf"`` takes an ``LpvDesign`` or ``ScheduledGain``.
-    mrac : MracDesign, optional
+        ``"scheduled_hinf"`` takes an ``LpvDesign`` or ``ScheduledGain``,
+        ``"scheduled"`` an ``LpvDesign``.
+    mrac : MracDesign or ScheduledMracDesign, optional
         Adaptive design instead of the scenario's (ignored for the
         non-adaptive methods).
 
@@ -95,7 +100,7 @@ def closed_loop(scenario: Scenario | None = None, method: str = "proposed", fric
     control.InterconnectedSystem
         No external inputs; outputs ``closed_loop_outputs(method)``
         (:data:`~crane_control.blocks.CLOSED_LOOP_OUTPUTS`, plus ``u_ad`` and
-        ``W_hat[0..2]`` for the proposed method, ``u_ff`` for ``"coulomb_ff"``).  States are named
+        ``W_hat[0..2]`` for the adaptive methods, ``u_ff`` for ``"coulomb_ff"``).  States are named
         ``<block>_<state>`` (``crane_xi``, ``servo_x_e``, ``refmodel_x_r[0]``,
         ``mrac_W_hat[0]``, ...).  ``sys.params`` lists every block parameter
         with its default (``crane_m_p``, ..., ``hoist_omega``, ``mrac_Gamma``,
@@ -130,7 +135,12 @@ def closed_loop(scenario: Scenario | None = None, method: str = "proposed", fric
     ]
     if feedforward:
         blocks.append(coulomb_feedforward(nominal, setup.ff_f_c, v_band=setup.ff_v_band))
-    if setup.adaptive:
+    if method == "scheduled":
+        # the loop of scheduled_mrac.scheduled_loop: P(l) = X(l)^-1 and the dead-zone law
+        blocks += [scheduled_reference_model(mrac, nominal, name="refmodel"),
+                   scheduled_adaptive_law(mrac, name="mrac"),
+                   current_summer(adaptive=True)]
+    elif setup.adaptive:
         blocks += [reference_model(setup.gain, nominal, name="refmodel"),
                    adaptive_law(mrac, law=scenario.adaptive_law, name="mrac",
                                 tracking_weights=setup.tracking_weights),

@@ -11,6 +11,7 @@ import crane_control as cc
 import crane_control.scenario as scenario_module
 from crane_control import CraneParameters, ServoGain, closed_loop, mrac
 from crane_control.blocks import (
+    ADAPTIVE_METHODS,
     ADAPTIVE_OUTPUTS,
     CLOSED_LOOP_OUTPUTS,
     METHODS,
@@ -413,10 +414,15 @@ def test_feedforward_summer_and_reference_rate():
     assert ff.output(0.0, [], [0.2, 0.0])[0] == P0.f_c / P0.k_tj
 
 
+def test_adaptive_methods():
+    assert ADAPTIVE_METHODS == ("proposed", "scheduled")
+    assert set(ADAPTIVE_METHODS) <= set(METHODS)
+
+
 @pytest.mark.parametrize("method", METHODS)
 def test_every_method_builds_an_interconnect_with_its_outputs(method):
     sys = closed_loop(method=method, friction="smooth")
     assert tuple(sys.output_labels) == closed_loop_outputs(method)
     names = {s.name for s in sys.syslist}
     assert ("ff" in names) == (method == "coulomb_ff")
-    assert ("mrac" in names) == (method == "proposed")
+    assert ("mrac" in names) == (method in ADAPTIVE_METHODS)

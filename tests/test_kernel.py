@@ -20,14 +20,15 @@ import numpy as np
 import pytest
 
 from crane_control import kernel as kn
+from crane_control import scheduled_mrac
 from crane_control.baselines import lqr_integral_gain, zvd_reference, zvd_shaper
 from crane_control.blocks import BasisMatrix, adaptive_law, reference_model
 from crane_control.equations import pack_parameters
 from crane_control.friction import ExactFrictionWarning
 from crane_control.gains import ServoGain
-from crane_control.kernel.loop import laurent_tracking_signal, scheduled_gain_at
+from crane_control.kernel.loop import dead_zone_rate, laurent_tracking_signal, scheduled_gain_at
 from crane_control.linear import servo_matrices
-from crane_control.methods import scheduled_design
+from crane_control.methods import scheduled_design, scheduled_mrac_design
 from crane_control.parameters import CraneParameters
 from crane_control.references import PositionReference, RopeProfile
 from crane_control.response import CraneResponse
@@ -341,6 +342,7 @@ _PLAIN_SCRIPT = textwrap.dedent("""
     import json, sys
     import numpy as np
     from crane_control import kernel as kn
+from crane_control import scheduled_mrac
     from crane_control.scenario import paper_scenario
     assert not kn.NUMBA_ENABLED
     sc = paper_scenario(horizon=2.0, n_points=401)
@@ -385,7 +387,7 @@ def test_simulate_dispatches_fast(scenario):
 # ---------------------------------------------------------------------------
 # the baselines and the scheduled gain on the fused path
 # ---------------------------------------------------------------------------
-NEW_METHODS = ("lqr", "zvd", "coulomb_ff", "scheduled_hinf")
+NEW_METHODS = ("lqr", "zvd", "coulomb_ff", "scheduled_hinf", "scheduled")
 
 
 @pytest.mark.parametrize("friction", ["exact", "karnopp"])
@@ -398,7 +400,7 @@ def test_baseline_rhs_matches_block_rhs(off_nominal, rng, method, friction):
     assert packed.output_labels == list(sys_.output_labels)
     modes = ["stick", "slip+", "slip-"] if friction == "exact" else [None]
     # the 5x5 solve of K(l) = Y X^-1 rounds differently from LAPACK's: a few ulps of the solve's conditioning
-    rtol = 1e-11 if method == "scheduled_hinf" else 1e-12
+    rtol = 1e-11 if method.startswith("scheduled") else 1e-12
     for mode in modes:
         params = {"crane_mode": mode} if friction == "exact" else {}
         for _ in range(15):
@@ -424,7 +426,8 @@ def test_baseline_runs_match_blocks(scenario, method):
     blocks = simulate(scenario, method, engine="blocks")
     assert fast.success and blocks.success
     assert fast.method == blocks.method == method
-    _compare(fast, blocks, tol_x=1e-11, tol_t=1e-7)
+    # the scheduled MRAC's two in-kernel 5x5 solves per step round differently from LAPACK's
+    _compare(fast, blocks, tol_x=1e-10 if method == "scheduled" else 1e-11, tol_t=1e-7)
     np.testing.assert_allclose(fast.states, blocks.states, rtol=0, atol=1e-8)
 
 
@@ -530,3 +533,51 @@ def test_block_side_of_the_scheduled_mrac_hook(scenario, rng):
         k = scheduled_gain_at(packed.GX, packed.GY, packed.GP, *gain.l_range, l, packed.W)
         ref = kn.packing.eq.servo_rhs(Pn, l, *xr, float(np.dot(k, xr)), r)
         np.testing.assert_allclose(refmodel.dynamics(0.0, xr, [r, l]), ref, rtol=1e-11, atol=1e-12)
+
+
+def test_scheduled_mrac_parts_are_the_design(scenario):
+    """The packed scheduled MRAC is design_scheduled_mrac's: Γ, f_cv, σ, e_0, σ_z, b0 and law code 3."""
+    design = scheduled_mrac_design(scenario)
+    packed = kn.pack_loop(scenario, "scheduled")
+    S, pk = packed.S, kn.packing
+    assert packed.law == pk.LAW_SCHEDULED and packed.adaptive == 1 and packed.scheduled == 1
+    np.testing.assert_array_equal(S[[pk.S_G1, pk.S_G2, pk.S_G3]], np.diag(design.Gamma))
+    assert (S[pk.S_FCV], S[pk.S_LAWA]) == (design.f_cv, design.sigma)
+    assert (S[pk.S_E0], S[pk.S_SIGZ]) == (design.dead_zone, design.sigma_zone)
+    assert S[pk.S_E0] > 0
+    l = 0.37
+    B_s = servo_matrices(design.params, l)[1][:, 0]
+    assert S[pk.S_B0] * np.array([0, 0, 1, 1 / l, 0]) == pytest.approx(B_s, rel=1e-14)
+    with pytest.raises(ValueError, match="tracking_weights"):
+        kn.pack_loop(scenario, "scheduled", tracking_weights=BasisMatrix.constant(np.eye(5)))
+
+
+# not at the zone's edges 1 and 2: there an ulp of ‖e_t‖_P moves μ off 0 (or 1) and Γφs (large) magnifies it
+@pytest.mark.parametrize("ratio", [0.5, 0.99, 1.3, 1.7, 2.01, 3.0])
+def test_dead_zone_rate_is_the_block_law(scenario, rng, ratio):
+    """Inside, across and outside the dead zone (‖e_t‖_P = ratio·e_0) the kernel's law is the block's.
+
+    The block evaluates ``P(l)`` with LAPACK (``np.linalg.solve``); the kernel
+    by its own elimination; the reference value of μ is computed here from ``design.P(l)``.
+    """
+    design = scheduled_mrac_design(scenario)
+    law = scheduled_mrac.scheduled_adaptive_law(design)
+    packed = kn.pack_loop(scenario, "scheduled")
+    lo, hi = design.l_range
+    for l in np.concatenate([rng.uniform(lo, hi, 6), [0.5 * lo, 2 * hi]]):
+        e = rng.normal(size=5)
+        lc = min(max(l, lo), hi)
+        e *= ratio * design.dead_zone / np.sqrt(e @ design.P(lc) @ e)
+        x_s = 0.3 * rng.normal(size=5)
+        w = rng.normal(size=3)
+        u = np.concatenate([x_s, x_s + e, [l]])
+        phi = kn.packing.eq.basis_functions(design.f_cv, design.params.k_tj, x_s[4], x_s[2])
+        got = dead_zone_rate(packed.S, packed.GX, packed.GP, l, *phi, *e, *w, packed.W)
+        block = law.dynamics(0.0, w, u)
+        np.testing.assert_allclose(got, block, rtol=1e-10, atol=1e-13 * np.max(np.abs(block)))
+        # independent: μ from the ratio the error was scaled to, s from design.PB (servo_matrices' B_s)
+        mu = min(max(ratio - 1.0, 0.0), 1.0)
+        s = float(e @ design.PB(lc)[:, 0])
+        G = np.diag(design.Gamma)
+        expected = mu * (-G * np.array(phi) * s - design.sigma * w) - (1 - mu) * design.sigma_zone * w
+        np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-12 * np.max(np.abs(expected)))

@@ -22,8 +22,10 @@ from crane_control import (
 )
 from crane_control.gains import GAIN_CONVENTION
 from crane_control.hybrid import StateBounds
-from crane_control.methods import scheduled_design
+from crane_control.lpv import design_lpv
+from crane_control.methods import method_setup, scheduled_design, scheduled_mrac_design
 from crane_control.references import RopeProfile
+from crane_control.scheduled_mrac import ScheduledMracDesign, design_scheduled_mrac
 from crane_control.simulate import initial_state
 
 
@@ -262,3 +264,42 @@ def test_methods_refuse_the_wrong_kind_of_gain():
     a = simulate(s, method="lqr", hinf=hinf)
     b = simulate(s, method="conventional")
     np.testing.assert_array_equal(a.outputs["x_p"], b.outputs["x_p"])
+
+
+# --------------------------------------------------------------------------- the scheduled H-inf + MRAC method
+def test_scheduled_method_setup_and_loop():
+    """"scheduled": the cached designs, the blocks of scheduled_loop under closed_loop's names, checked inputs."""
+    s = paper_scenario()
+    setup = method_setup(s, "scheduled")
+    lpv, gain = scheduled_design(s)
+    assert setup.hinf is lpv and setup.mrac is scheduled_mrac_design(s) and setup.mrac.lpv is lpv
+    assert isinstance(setup.mrac, ScheduledMracDesign) and setup.adaptive and setup.scheduled
+    np.testing.assert_array_equal(setup.gain.X.coeffs, gain.X.coeffs)
+    sys = closed_loop(s, "scheduled", friction="smooth")
+    assert {b.name for b in sys.syslist} >= {"crane", "hinf", "refmodel", "mrac"}
+    assert sys.params["mrac_dead_zone"] == setup.mrac.dead_zone
+    assert sys.mrac is setup.mrac
+    with pytest.raises(TypeError, match="ScheduledMracDesign"):
+        method_setup(s, "scheduled", mrac=s.designs()[1])
+    other = design_scheduled_mrac(lpv, s.nominal_params, dead_zone=None)
+    assert method_setup(s, "scheduled", mrac=other).hinf is lpv
+    with pytest.raises(ValueError, match="another LpvDesign"):
+        method_setup(s, "scheduled", hinf=design_lpv(s.nominal_params, s.l_range), mrac=other)
+
+
+@pytest.mark.slow
+def test_scheduled_method_meets_the_paper_targets_on_the_fast_engine():
+    """simulate(method="scheduled") in the paper scenario (exact stick-slip, 10 s) meets the method's targets."""
+    s = paper_scenario()
+    resp = simulate(s, method="scheduled")
+    assert resp.engine == "fast" and resp.success, resp.message
+    m = metrics(resp, s)
+    assert m["settling_time"] <= 2.5
+    assert m["overshoot"] <= 0.010
+    assert m["residual_swing"] <= 0.0021
+    assert m["final_error"] <= 1e-4
+    assert m["peak_current"] <= 3.0
+    assert m["switches_after_settling"] <= 10
+    assert m["switches_after_settling"] == np.sum(resp.switch_times > m["settling_time"])
+    W = np.array([resp.outputs[f"W_hat[{i}]"] for i in range(3)])
+    assert np.abs(W).max() > 0.1  # the adaptation acted

@@ -13,7 +13,9 @@ import math
 from .. import equations as eq
 from .._jit import njit
 from .packing import (
+    S_B0,
     S_DUR,
+    S_E0,
     S_FCV,
     S_FFBAND,
     S_FFIC,
@@ -31,12 +33,13 @@ from .packing import (
     S_RATE,
     S_REG,
     S_RFINAL,
+    S_SIGZ,
     S_T0,
     S_ZETA,
 )
 
 __all__ = ["loop_rhs", "loop_outputs", "model_rhs", "model_outputs", "shaped_reference", "shaped_reference_rate",
-           "scheduled_gain_at", "laurent_tracking_signal"]
+           "scheduled_gain_at", "laurent_tracking_signal", "dead_zone_rate"]
 
 
 @njit
@@ -68,27 +71,8 @@ def _int_power(l, p):
 
 
 @njit
-def scheduled_gain_at(GX, GY, GP, l_min, l_max, l, W):
-    """``K(l) = Y(l) X(l)⁻¹`` as five scalars, held at the range's ends, by an in-place 5x5 solve.
-
-    ``W`` (5, 6) is the scratch: ``[X(l)ᵀ | Y(l)ᵀ]`` is assembled into it and
-    reduced by Gaussian elimination with partial pivoting (no allocation, as
-    the kernel is compiled without numba's runtime), giving ``k`` with
-    ``X(l)ᵀ kᵀ = Y(l)ᵀ``, i.e. ``k = Y X⁻¹``.
-    """
-    lc = min(max(l, l_min), l_max)
-    for k in range(GP.shape[0]):
-        w = _int_power(lc, GP[k])
-        if k == 0:
-            for i in range(5):
-                for j in range(5):
-                    W[j, i] = w * GX[k, i, j]
-                W[i, 5] = w * GY[k, i]
-        else:
-            for i in range(5):
-                for j in range(5):
-                    W[j, i] += w * GX[k, i, j]
-                W[i, 5] += w * GY[k, i]
+def _solve5(W):
+    """Solve ``W[:, :5] v = W[:, 5]`` in place (Gaussian elimination, partial pivoting); ``v`` in ``W[:, 5]``."""
     for c in range(5):
         piv = c
         big = abs(W[c, c])
@@ -110,6 +94,31 @@ def scheduled_gain_at(GX, GY, GP, l_min, l_max, l, W):
         for j in range(i + 1, 5):
             acc -= W[i, j] * W[j, 5]
         W[i, 5] = acc / W[i, i]
+
+
+@njit
+def scheduled_gain_at(GX, GY, GP, l_min, l_max, l, W):
+    """``K(l) = Y(l) X(l)⁻¹`` as five scalars, held at the range's ends, by an in-place 5x5 solve.
+
+    ``W`` (5, 6) is the scratch: ``[X(l)ᵀ | Y(l)ᵀ]`` is assembled into it and
+    reduced by Gaussian elimination with partial pivoting (no allocation, as
+    the kernel is compiled without numba's runtime), giving ``k`` with
+    ``X(l)ᵀ kᵀ = Y(l)ᵀ``, i.e. ``k = Y X⁻¹``.
+    """
+    lc = min(max(l, l_min), l_max)
+    for k in range(GP.shape[0]):
+        w = _int_power(lc, GP[k])
+        if k == 0:
+            for i in range(5):
+                for j in range(5):
+                    W[j, i] = w * GX[k, i, j]
+                W[i, 5] = w * GY[k, i]
+        else:
+            for i in range(5):
+                for j in range(5):
+                    W[j, i] += w * GX[k, i, j]
+                W[i, 5] += w * GY[k, i]
+    _solve5(W)
     return W[0, 5], W[1, 5], W[2, 5], W[3, 5], W[4, 5]
 
 
@@ -126,6 +135,51 @@ def laurent_tracking_signal(PBC, PBP, l, e0, e1, e2, e3, e4):
     for k in range(PBP.shape[0]):
         s += _int_power(l, PBP[k]) * eq.tracking_signal(PBC[k], l, e0, e1, e2, e3, e4)
     return s
+
+
+@njit
+def dead_zone_rate(S, GX, GP, l, p1, p2, p3, e0, e1, e2, e3, e4, w1, w2, w3, W):
+    """The scheduled MRAC's dead-zone law ``Ŵ'`` with ``P(l) = X(l)⁻¹``, by one in-place 5x5 solve.
+
+    ``v = X(l_c)⁻¹ e_t`` (``l_c`` held in the schedule's range, ``X`` the
+    scheduled gain's ``GX``, ``GP``; ``W`` the scratch of
+    :func:`scheduled_gain_at`) gives ``‖e_t‖²_P = e_t·v`` and
+    ``s = e_tᵀ P B_s = b0 (v[2] + v[3] / l_c)`` (``X`` symmetric).  With
+    ``μ = clip(‖e_t‖_P / e_0 - 1, 0, 1)`` (1 when ``e_0 = 0``):
+    ``Ŵ' = μ (-Γ φ s - σ Ŵ) - (1 - μ) σ_z Ŵ``, as
+    :func:`crane_control.scheduled_mrac.scheduled_adaptive_law`.
+    """
+    lc = min(max(l, S[S_LMIN]), S[S_LMAX])
+    for k in range(GP.shape[0]):
+        w = _int_power(lc, GP[k])
+        if k == 0:
+            for i in range(5):
+                for j in range(5):
+                    W[i, j] = w * GX[k, i, j]
+        else:
+            for i in range(5):
+                for j in range(5):
+                    W[i, j] += w * GX[k, i, j]
+    W[0, 5] = e0
+    W[1, 5] = e1
+    W[2, 5] = e2
+    W[3, 5] = e3
+    W[4, 5] = e4
+    _solve5(W)
+    sz = S[S_SIGZ]
+    dz = S[S_E0]
+    mu = 1.0
+    if dz > 0.0:
+        norm2 = e0 * W[0, 5] + e1 * W[1, 5] + e2 * W[2, 5] + e3 * W[3, 5] + e4 * W[4, 5]
+        mu = min(max(math.sqrt(max(norm2, 0.0)) / dz - 1.0, 0.0), 1.0)
+        if mu == 0.0:
+            return -sz * w1, -sz * w2, -sz * w3
+    s = S[S_B0] * (W[2, 5] + W[3, 5] / lc)
+    sigma = S[S_LAWA]
+    a = 1.0 - mu
+    return (mu * (-S[S_G1] * p1 * s - sigma * w1) - a * sz * w1,
+            mu * (-S[S_G2] * p2 * s - sigma * w2) - a * sz * w2,
+            mu * (-S[S_G3] * p3 * s - sigma * w3) - a * sz * w3)
 
 
 @njit
@@ -200,7 +254,9 @@ def loop_rhs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, GX, 
     Coulomb feedforward ``I_t = u_rc + u_ff`` (``feedforward``), the
     scheduled gain ``K(l) = Y(l) X(l)⁻¹`` (``scheduled``, also used by the
     reference model when adaptive) and the adaptive law's ``P(l) B_s(l)``
-    from Laurent coefficients (``PBC``, ``PBP``).
+    from Laurent coefficients (``PBC``, ``PBP``); law code 3 is the
+    scheduled MRAC's dead-zone law with ``P(l) = X(l)⁻¹``
+    (:func:`dead_zone_rate`).
     """
     ok, r, _lr, _u_rc, _u_ad, _u_ff, _I_t, _I_h, p1, p2, p3, crane, gain = _loop_signals(
         t, x, mode, Pc, Ph, K, S, friction, adaptive, SH, GX, GY, GP, W, feedforward, scheduled)
@@ -225,6 +281,13 @@ def loop_rhs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, GX, 
         dx[9] = e2
         dx[10] = e3
         dx[11] = e4
+        if law == 3:
+            w1, w2, w3 = dead_zone_rate(S, GX, GP, l, p1, p2, p3, r0 - xi, r1 - ga, r2 - x[3], r3 - x[4],
+                                        r4 - x[6], x[12], x[13], x[14], W)
+            dx[12] = w1
+            dx[13] = w2
+            dx[14] = w3
+            return crane[7], True
         s = laurent_tracking_signal(PBC, PBP, l, r0 - xi, r1 - ga, r2 - x[3], r3 - x[4], r4 - x[6])
         if law == 0:
             w1, w2, w3 = eq.adaptive_rate(S[S_G1], S[S_G2], S[S_G3], S[S_LAWA], p1, p2, p3, s,

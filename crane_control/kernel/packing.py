@@ -12,21 +12,26 @@ from ..friction import friction_model
 from ..methods import check_method, method_setup, shaped_impulses
 from ..mrac import DEFAULT_PROJ_EPS, DEFAULT_SIGMA_E, _gamma_diag
 from ..scenario import Scenario, paper_scenario
+from ..scheduled_mrac import ScheduledMracDesign
 
 __all__ = ["PackedLoop", "pack_loop", "resolve_designs", "pack_tracking_weights", "LAW_CODES", "N_SCALARS",
            "S_REG", "S_RFINAL", "S_RATE", "S_L0", "S_L1", "S_T0", "S_DUR", "S_OMEGA", "S_ZETA",
            "S_G1", "S_G2", "S_G3", "S_FCV", "S_KTJ", "S_LAWA", "S_LAWB", "S_FFIC", "S_FFBAND",
-           "S_LMIN", "S_LMAX"]
+           "S_LMIN", "S_LMAX", "S_E0", "S_SIGZ", "S_B0", "LAW_SCHEDULED"]
 
 # --- layout of the scalar configuration vector S -----------------------------
 S_REG, S_RFINAL, S_RATE, S_L0, S_L1, S_T0, S_DUR, S_OMEGA, S_ZETA = range(9)
 S_G1, S_G2, S_G3, S_FCV, S_KTJ, S_LAWA, S_LAWB = range(9, 16)
 # feedforward current f_c/k_tj and band; the scheduled gain's range (held at its ends)
 S_FFIC, S_FFBAND, S_LMIN, S_LMAX = range(16, 20)
-N_SCALARS = 20
+# the scheduled MRAC's dead zone e_0, its leakage sigma_z inside, and b0 of B_s(l) = b0 [0, 0, 1, 1/l, 0]^T
+S_E0, S_SIGZ, S_B0 = range(20, 23)
+N_SCALARS = 23
 
-#: Adaptive-law codes of the kernel.
+#: Adaptive-law codes of the kernel (``scenario.adaptive_law`` of the constant-gain MRAC).
 LAW_CODES = {"sigma": 0, "emod": 1, "projection": 2}
+#: Kernel law code of the scheduled MRAC (method ``"scheduled"``): the dead-zone law with ``P(l) = X(l)⁻¹``.
+LAW_SCHEDULED = 3
 
 _STATE_LABELS_CONV = ["crane_xi", "crane_gamma", "crane_l", "crane_xi_dot", "crane_gamma_dot",
                       "crane_l_dot", "servo_x_e"]
@@ -68,13 +73,16 @@ class PackedLoop:
         Scalars: friction regularisation, position reference ``r_final``,
         ``rate``, rope profile ``l_start, l_end, t_start, duration``, hoist
         ``omega, zeta``, the diagonal of Γ, ``f_cv``, ``k_tj`` of the MRAC
-        design and the law's constants (σ; σ_e; or W_max and ε).
+        design and the law's constants (σ; σ_e; or W_max and ε), the
+        feedforward's current and band, the schedule's range and, for the
+        scheduled MRAC, ``e_0``, ``σ_z`` and ``b0`` (layout ``S_*``).
     PB : ndarray (2, 5)
         ``[b0 P[:, 2], b0 P[:, 3]]`` of the adaptive law (zeros for the
         non-adaptive methods); ``PBC[0]`` of a constant ``P``.
     friction, adaptive, law : int
         Friction code (``equations.FRICTION_*``), 1 for the adaptive methods
-        (MRAC on), adaptive-law code (:data:`LAW_CODES`).
+        (MRAC on), adaptive-law code (:data:`LAW_CODES`, or
+        :data:`LAW_SCHEDULED` for ``"scheduled"``).
     SH : ndarray (n, 2)
         The position reference's impulses ``(a_i, t_i)``:
         ``r(t) = Σ a_i y_ref(t - t_i)`` (one unit impulse at 0 unshaped).
@@ -231,7 +239,18 @@ def pack_loop(scenario: Scenario | None = None, method: str = "proposed", *, hin
         tracking_weights = setup.tracking_weights
     if tracking_weights is not None and not adaptive:
         raise ValueError(f"tracking_weights apply to an adaptive method, not {method!r}")
-    if adaptive:
+    if adaptive and isinstance(mrac, ScheduledMracDesign):
+        if tracking_weights is not None:
+            raise ValueError("method 'scheduled' has its own P(l) = X(l)^-1; tracking_weights do not apply")
+        # as scheduled_adaptive_law reads it: k_tj of the design's crane, b0 of the schedule's (lpv) crane
+        law = LAW_SCHEDULED
+        S[S_G1], S[S_G2], S[S_G3] = np.diag(np.asarray(mrac.Gamma, dtype=float)).copy()
+        S[S_FCV] = float(mrac.f_cv)
+        S[S_KTJ] = eq.pack_parameters(mrac.params)[eq.P_KTJ]
+        S[S_LAWA] = float(mrac.sigma)
+        S[S_E0], S[S_SIGZ] = float(mrac.dead_zone), float(mrac.sigma_zone)
+        S[S_B0] = eq.servo_input_gain(eq.pack_parameters(mrac.lpv.params))
+    elif adaptive:
         Pm = eq.pack_parameters(mrac.params)
         G = np.asarray(mrac.Gamma, dtype=float)
         S[S_G1], S[S_G2], S[S_G3] = np.diag(G).copy() if G.ndim == 2 else _gamma_diag(G)
