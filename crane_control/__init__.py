@@ -87,7 +87,7 @@ from .plotting import figure_data, plot_figure, plot_load_position, plot_rope_le
 from .references import PositionReference, RopeProfile
 from .response import CraneResponse
 from .sampled import simulate_sampled
-from .scenario import PolytopeExitWarning, Scenario, paper_scenario
+from .scenario import PolytopeExitWarning, RateBoundWarning, Scenario, paper_scenario
 from .scheduled_mrac import (
     ScheduledMracCertificate,
     ScheduledMracDesign,
@@ -124,7 +124,7 @@ __all__ = [
     "closed_loop", "closed_loop_outputs", "CLOSED_LOOP_OUTPUTS", "METHODS", "ServoGain", "servo_gain",
     "CraneResponse", "StateBounds", "ExactFrictionWarning",
     "PositionReference", "RopeProfile", "Scenario", "paper_scenario",
-    "PolytopeExitWarning", "simulate", "simulate_hybrid", "HybridSimulationError",
+    "PolytopeExitWarning", "RateBoundWarning", "simulate", "simulate_hybrid", "HybridSimulationError",
     "metrics", "METRIC_NAMES",
     "plot_rope_length", "plot_load_position", "plot_swing_angle", "figure_data", "plot_figure",
     # standard baselines (LQR servo, ZVD shaping, Coulomb feedforward)

@@ -26,11 +26,20 @@ SOLVER_METHODS = ("DOP853", "RK45", "RK23", "Radau", "BDF", "LSODA")
 #: What a simulation may do when the rope leaves the design range.
 EXIT_POLICIES = ("warn", "raise", "ignore")
 
-__all__ = ["Scenario", "paper_scenario", "PolytopeExitWarning", "HINF_OPTIONS", "MRAC_OPTIONS"]
+__all__ = ["Scenario", "paper_scenario", "PolytopeExitWarning", "RateBoundWarning", "HINF_OPTIONS", "MRAC_OPTIONS"]
 
 
 class PolytopeExitWarning(UserWarning):
     """The rope length left the polytope the controller was designed for."""
+
+
+class RateBoundWarning(PolytopeExitWarning):
+    """The hoisting rate ``|l̇|`` exceeded the rate bound a scheduled design is certified for.
+
+    A subclass of :class:`PolytopeExitWarning`: both say that the run left
+    what the controller's certificate covers, and both follow the
+    scenario's ``on_polytope_exit`` policy.
+    """
 
 
 def _option_names(func: Any, set_by_scenario: tuple[str, ...]) -> tuple[str, ...]:

@@ -39,7 +39,7 @@ from .kernel import simulate_fast
 from .methods import check_method, method_setup
 from .plant import jib_crane
 from .response import CraneResponse, signal_labels
-from .scenario import PolytopeExitWarning, Scenario, paper_scenario
+from .scenario import PolytopeExitWarning, RateBoundWarning, Scenario, paper_scenario
 from .scheduled_mrac import scheduled_adaptive_law, scheduled_reference_model
 
 __all__ = ["simulate", "closed_loop", "initial_state", "ENGINES"]
@@ -218,7 +218,10 @@ def simulate(
         Block parameters of the run (engine "blocks" only), e.g.
         ``{"crane_m_p": 1.0, "hoist_omega": 15.0}``.
     on_polytope_exit : {"warn", "raise", "ignore"}, optional
-        Override the scenario's reaction when the rope leaves ``l_range``.
+        Override the scenario's reaction when the rope leaves ``l_range``
+        (:class:`~crane_control.PolytopeExitWarning`) or, for the scheduled
+        methods, when ``|l̇|`` exceeds the design's certified ``rate_bound``
+        (:class:`~crane_control.RateBoundWarning`).
 
     Returns
     -------
@@ -238,7 +241,7 @@ def simulate(
     ------
     ValueError
         For an unknown method, engine or friction, or a rope leaving the
-        polytope with ``on_polytope_exit="raise"``.
+        polytope or the certified rate bound with ``on_polytope_exit="raise"``.
     TypeError
         For a bare-array gain.
 
@@ -271,6 +274,7 @@ def simulate(
         resp = simulate_fast(scenario, method, hinf=hinf, mrac=mrac, friction=friction, timepts=T,
                              rtol=rtol, atol=atol, max_step=max_step, solver_method=solver_method)
         _check_polytope(resp, scenario, exit_policy)
+        _check_rate_bound(resp, hinf, exit_policy)
         return resp
 
     sys = closed_loop(scenario, method=method, friction=friction, hinf=hinf, mrac=mrac)
@@ -286,6 +290,7 @@ def simulate(
     resp.title = f"{method} ({friction} friction)"
     resp.set_provenance(engine=engine, scenario=scenario, method=method, friction=friction, hinf=hinf, mrac=mrac)
     _check_polytope(resp, scenario, exit_policy)
+    _check_rate_bound(resp, hinf, exit_policy)
     return resp
 
 
@@ -346,3 +351,28 @@ def _check_polytope(resp: ct.TimeResponseData, scenario: Scenario, policy: str) 
     if policy == "raise":
         raise ValueError(msg)
     warnings.warn(msg, PolytopeExitWarning, stacklevel=3)
+
+
+def _check_rate_bound(resp: ct.TimeResponseData, design: Any, policy: str) -> None:
+    """Warn (or raise) when ``|l̇|`` exceeded the rate bound of a scheduled design's certificate.
+
+    Only designs that carry a ``rate_bound`` (an :class:`~crane_control.lpv.LpvDesign`)
+    are checked: a constant gain's certificate holds for any rate.
+    """
+    rho = getattr(design, "rate_bound", None)
+    if rho is None or policy == "ignore" or not getattr(resp, "success", True):
+        return
+    l_dot = np.asarray(resp.outputs[resp.output_labels.index("l_dot")])
+    finite = np.abs(l_dot[np.isfinite(l_dot)])
+    if finite.size == 0:
+        return
+    i = int(np.argmax(finite))
+    peak = float(finite[i])
+    if peak <= rho * (1.0 + 1e-9):
+        return
+    t = float(np.asarray(resp.time)[np.isfinite(l_dot)][i])
+    msg = (f"the hoisting rate left the certified rate bound: peak |l_dot| = {peak:.4g} m/s at t = {t:.4g} s, "
+           f"rate_bound = {rho:g} m/s; the scheduled design's certificate does not cover this run")
+    if policy == "raise":
+        raise ValueError(msg)
+    warnings.warn(msg, RateBoundWarning, stacklevel=3)

@@ -14,6 +14,7 @@ from crane_control import (
     CraneResponse,
     ExactFrictionWarning,
     PolytopeExitWarning,
+    RateBoundWarning,
     ServoGain,
     closed_loop,
     metrics,
@@ -136,6 +137,37 @@ def test_polytope_exit_warns_or_raises():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         simulate(s, method="conventional", engine="blocks", on_polytope_exit="ignore")
+
+
+@pytest.mark.parametrize("engine", ["fast", "blocks"])
+def test_rate_bound_exit_warns_or_raises(engine):
+    # the cycloid's peak rate is 2 |l_end - l_start| / duration: 0.8 m/s here, twice the certified 0.4 m/s
+    s = paper_scenario(horizon=1.5, n_points=151, rope=RopeProfile(0.6, 0.2, 0.0, 1.0))
+    design, _ = scheduled_design(s)
+    with pytest.warns(RateBoundWarning, match=r"rate_bound = 0\.4 m/s") as record:
+        r = simulate(s, method="scheduled_hinf", engine=engine)
+    peak = float(np.max(np.abs(r.outputs["l_dot"])))
+    assert peak > 1.9 * design.rate_bound
+    assert f"{peak:.4g}" in str(record[0].message)
+    assert issubclass(RateBoundWarning, PolytopeExitWarning)
+    with pytest.raises(ValueError, match="certified rate bound"):
+        simulate(s, method="scheduled_hinf", engine=engine, on_polytope_exit="raise")
+
+
+def test_rate_bound_holds_in_paper_scenario():
+    # the paper's hoisting peaks at 0.4 m/s: inside the default rate bound, so no warning
+    s = paper_scenario(horizon=3.0, n_points=301)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        r = simulate(s, method="scheduled_hinf")
+    assert float(np.max(np.abs(r.outputs["l_dot"]))) <= r.hinf.rate_bound
+
+
+def test_constant_gain_has_no_rate_bound():
+    s = paper_scenario(horizon=1.5, n_points=151, rope=RopeProfile(0.6, 0.2, 0.0, 1.0))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        simulate(s, method="conventional")
 
 
 def test_scenario_refuses_rope_profile_outside_polytope():
