@@ -22,6 +22,8 @@ import numpy as np
 from ._params import check_system_params
 from .baselines import reference_rate
 from .blocks import (
+    FEEDFORWARD_OUTPUTS,
+    REFMODEL_SIGNALS,
     adaptive_law,
     closed_loop_outputs,
     coulomb_feedforward,
@@ -33,6 +35,7 @@ from .blocks import (
     scheduled_gain,
     servo_augmentation,
 )
+from .feedforward import check_feedforward, reference_feedforward
 from .friction import FRICTION_VARIANTS, mode_trace
 from .hybrid import StateBounds, simulate_hybrid
 from .kernel import simulate_fast
@@ -57,7 +60,8 @@ def _check_friction(friction: Any) -> str:
 
 
 def closed_loop(scenario: Scenario | None = None, method: str = "proposed", friction: str | None = None,
-                name: str | None = None, *, hinf: Any = None, mrac: Any = None) -> ct.InterconnectedSystem:
+                name: str | None = None, *, hinf: Any = None, mrac: Any = None,
+                feedforward: Any = None) -> ct.InterconnectedSystem:
     """The crane's closed loop, assembled with ``ct.interconnect``.
 
     Parameters
@@ -94,6 +98,14 @@ def closed_loop(scenario: Scenario | None = None, method: str = "proposed", fric
     mrac : MracDesign or ScheduledMracDesign, optional
         Adaptive design instead of the scenario's (ignored for the
         non-adaptive methods).
+    feedforward : None, bool or dict, optional
+        The two-degree-of-freedom reference feedforward of
+        :mod:`crane_control.feedforward`: ``True`` (its defaults) or a dict
+        of :func:`~crane_control.feedforward.reference_feedforward` keywords
+        (``omega``, ``f_c``, ``f_v``, ``v_band``) adds the block ``nominal``
+        (output ``u_ff``, ``I_t = u_rc (- u_ad) + u_ff``); for the adaptive
+        methods its nominal state ``x_s*`` replaces the reference model
+        (``x_r = x_s*``).  Not with ``"coulomb_ff"`` (its own ``u_ff``).
 
     Returns
     -------
@@ -119,6 +131,7 @@ def closed_loop(scenario: Scenario | None = None, method: str = "proposed", fric
         _check_friction(friction)
     scenario = scenario if scenario is not None else paper_scenario()
     friction = _check_friction(friction if friction is not None else scenario.friction)
+    two_dof = check_feedforward(feedforward, method)
     setup = method_setup(scenario, method, hinf, mrac)
     hinf, mrac = setup.hinf, setup.mrac
     # The crane is the true plant; the controller blocks only know the nominal crane.
@@ -135,7 +148,19 @@ def closed_loop(scenario: Scenario | None = None, method: str = "proposed", fric
     ]
     if feedforward:
         blocks.append(coulomb_feedforward(nominal, setup.ff_f_c, v_band=setup.ff_v_band))
-    if method == "scheduled":
+    if two_dof is not None:
+        # the nominal x_s* is the adaptive law's reference trajectory x_r (feedforward module notes)
+        blocks.append(reference_feedforward(setup.gain, nominal, scenario.rope, l_range=scenario.l_range,
+                                            **two_dof))
+        if method == "scheduled":
+            blocks += [scheduled_adaptive_law(mrac, name="mrac"), current_summer(adaptive=True, feedforward=True)]
+        elif setup.adaptive:
+            blocks += [adaptive_law(mrac, law=scenario.adaptive_law, name="mrac",
+                                    tracking_weights=setup.tracking_weights),
+                       current_summer(adaptive=True, feedforward=True)]
+        else:
+            blocks.append(current_summer(adaptive=False, feedforward=True))
+    elif method == "scheduled":
         # the loop of scheduled_mrac.scheduled_loop: P(l) = X(l)^-1 and the dead-zone law
         blocks += [scheduled_reference_model(mrac, nominal, name="refmodel"),
                    scheduled_adaptive_law(mrac, name="mrac"),
@@ -148,15 +173,21 @@ def closed_loop(scenario: Scenario | None = None, method: str = "proposed", fric
     else:
         blocks.append(current_summer(adaptive=False, feedforward=feedforward))
     outputs = list(closed_loop_outputs(method))
+    if two_dof is not None:
+        outputs += list(FEEDFORWARD_OUTPUTS)
     outlist = ["servo.x_s[4]" if s == "x_e" else s for s in outputs]
+    # u* is a diagnostic; without adaptation nothing reads the nominal state x_s* (x_r for the adaptive law)
+    unread = None if two_dof is None else ["nominal.u_star"] + (
+        [] if setup.adaptive else [f"nominal.{s}" for s in REFMODEL_SIGNALS])
     sys = ct.interconnect(blocks, inplist=[], outlist=outlist, outputs=outputs,
-                          name=name or f"{method}_loop", warn_duplicate=False)
+                          name=name or f"{method}_loop", warn_duplicate=False, ignore_outputs=unread)
     sys.scenario = scenario
     sys.method = method
     sys.friction = friction
     sys.hinf = hinf
     sys.mrac = mrac
     sys.setup = setup
+    sys.feedforward = two_dof
     return sys
 
 
@@ -186,6 +217,7 @@ def simulate(
     mrac: Any = None,
     params: dict | None = None,
     on_polytope_exit: str | None = None,
+    feedforward: Any = None,
 ) -> CraneResponse:
     """Simulate the closed loop of a scenario.
 
@@ -219,6 +251,10 @@ def simulate(
         ``{"crane_m_p": 1.0, "hoist_omega": 15.0}``.
     on_polytope_exit : {"warn", "raise", "ignore"}, optional
         Override the scenario's reaction when the rope leaves ``l_range``.
+    feedforward : None, bool or dict, optional
+        The two-degree-of-freedom reference feedforward (see
+        :func:`closed_loop`); engine "blocks" only (the fast kernel does not
+        have it: ``ValueError``).  Adds the output ``u_ff``.
 
     Returns
     -------
@@ -257,6 +293,9 @@ def simulate(
     exit_policy = on_polytope_exit or scenario.on_polytope_exit
     if exit_policy not in _EXIT_POLICIES:
         raise ValueError(f"on_polytope_exit = {exit_policy!r}; valid: {list(_EXIT_POLICIES)}")
+    if check_feedforward(feedforward, method) is not None and engine != "blocks":
+        raise ValueError("feedforward (the two-degree-of-freedom reference feedforward) runs on engine='blocks' "
+                         "only; the fast kernel does not implement it")
     if params and engine != "blocks":
         raise ValueError("params (block parameters) apply to engine='blocks'; the fast kernel reads the scenario")
     T = scenario.timepts if timepts is None else np.asarray(timepts, dtype=float)
@@ -273,7 +312,7 @@ def simulate(
         _check_polytope(resp, scenario, exit_policy)
         return resp
 
-    sys = closed_loop(scenario, method=method, friction=friction, hinf=hinf, mrac=mrac)
+    sys = closed_loop(scenario, method=method, friction=friction, hinf=hinf, mrac=mrac, feedforward=feedforward)
     check_system_params(sys, params)
     x0 = initial_state(sys, scenario)
     start = time.perf_counter()

@@ -1,0 +1,475 @@
+"""Two-degree-of-freedom reference feedforward: a model-consistent nominal trajectory.
+
+Without feedforward the reference enters the servo loop only through the
+integrator, ``x_e' = r - x_p`` (eq. (10)), so the load lags it.  This module
+adds the second degree of freedom: a nominal trajectory ``(x_s*(t), u*(t))``
+that the crane's equations of motion admit, along which the load follows a
+smoothed reference exactly, and the control law
+
+    u = u* + K(l) (x_s - x_s*)        (package sign convention, eq. (14))
+
+written as ``I_t = K(l) x_s + u_ff`` with ``u_ff = u* - K(l) x_s*`` so that the
+existing gain block stays as it is.
+
+The nominal trajectory
+----------------------
+Linearised in the swing angle but exact in the prescribed rope length
+``l(t)`` (the hoist reference), the first two rows of the equations of motion
+(``docs/model.md``) read
+
+    (m_j - m_p) ξ'' + m_p x_p'' = k_tj u - F_n,     x_p'' = (g - l'') γ,
+
+with ``x_p = ξ - l γ``.  The load position is a flat output: given
+``x_p*(t)`` and ``l(t)``,
+
+    γ* = x_p*'' / (g - l''),   ξ* = x_p* + l γ*,   u* = (m_j x_p*'' + (m_j - m_p) (l γ*)'') / k_tj,
+
+and ``ξ'*``, ``γ'*`` are their time derivatives (:func:`nominal_point`).  At
+``l' = l'' = 0`` this is the frozen-l model (9) (``A_p(l)``, ``B_p(l)``) the
+gains are designed on; during hoisting it keeps the Coriolis term
+``2 l' γ'`` and the ``l'' γ`` term that (9) omits.  ``u*`` needs four
+derivatives of ``x_p*`` and of ``l``.
+
+The smoothed reference
+----------------------
+The paper's reference (29), ``r = r_f (1 - exp(-a t³))``, is only C² at
+``t = 0``: ``r'''`` jumps from 0 to ``6 a r_f`` (30 m/s³ for the paper's
+numbers), so ``r⁽⁴⁾`` has an impulse and the nominal ``γ'*``, ``ξ'*`` would
+jump at ``t = 0`` (3 rad/s and 1.8 m/s) away from the crane's state at rest.
+The load therefore follows ``x_p* = r_s``, the reference through the
+critically damped prefilter ``(ω/(s + ω))⁴`` (:func:`reference_filter_rhs`):
+its four states are ``r_s, r_s', r_s'', r_s'''`` and
+``r_s⁽⁴⁾ = ω⁴ (r - r_s) - 4ω³ r_s' - 6ω² r_s'' - 4ω r_s'''`` needs no
+derivative of ``r``, so any reference with ``value(t)`` works (eq. (29), a
+ZVD-shaped one).  It has unit DC gain; ``ω`` sets how hard the nominal
+transfer is (peak current and swing grow with ``ω``; its mean delay is
+``4/ω``).  The cycloidal rope profile has continuous ``l, l', l''`` and
+piecewise analytic ``l''', l⁽⁴⁾`` (:func:`rope_derivatives`), which jump at the
+ramp's ends; those jumps enter ``u*`` only multiplied by ``x_p*''``, which is
+zero at the start and negligible (``< 1e-6`` m/s² in the paper scenario) at
+the end of the ramp.
+
+Why the integrator does not wind up
+-----------------------------------
+Along the nominal path the servo integrator receives ``r - x_p* = r - r_s``;
+its nominal state is ``x_e* = ∫ (r - r_s) dt``, a state of the block.  With
+``e = x_s - x_s*`` the feedback is ``K(l) e``, and since ``(x_s*, u*)``
+satisfies the model, ``e`` obeys the homogeneous closed loop
+``e' = (A_s(l) + B_s(l) K(l)) e`` (plus friction and the model's neglected
+terms): ``e(0) = 0`` and nothing drives it, in particular not the integrator
+(``e_5' = -(x_p - x_p*)``).  A naive feedforward ``x_s* = [r, 0, r', 0, 0]``,
+``u* = 0`` violates the model's third row by ``-r''`` (and ignores that the
+trolley must lead the load by ``l γ``): that residual is a persistent input
+of the error dynamics whose integral the servo integrator stores, which is the
+184–240 mm overshoot the prototype in the issue measured.
+
+Friction
+--------
+By default ``u*`` contains no friction (block parameters ``nominal_f_c`` and
+``nominal_f_v`` are 0): the design model treats friction as the unknown
+matched disturbance ``w`` (section 4 of the paper), and the loop (integrator,
+and MRAC in method ``"scheduled"``) rejects it.  Setting them adds the
+nominal ``(f_c tanh(ξ'*/v) + f_v ξ'*)/k_tj``, the friction along the nominal
+velocity; it is an option because the nominal trolley reverses during the
+paper's transfer, where a Coulomb term adds a 2 f_c/k_tj current step.
+
+With MRAC
+---------
+The reference model of eq. (21) is replaced by the nominal itself:
+``x_r = x_s*``.  It is the trajectory of ``x_r' = A_rm(l) x_r + B_s(l) u_ff
++ e_5 r`` from ``x_r(0) = 0``, i.e. the reference model driven by the same
+feedforward, so the tracking error obeys ``e_t' = A_rm(l) e_t + B_s(l)
+(W̃ᵀφ ...)``: the error dynamics of Theorem 2, on which
+:class:`~crane_control.scheduled_mrac.ScheduledMracCertificate` is stated
+(it involves ``A_rm(l)``, ``P(l)``, the rate bound and the regressor, never
+the reference input).  The certificate therefore holds unchanged.  As
+without feedforward it is a statement about the design model; the hoisting
+terms the design model omits now act on ``e_t`` only, not on the whole state.
+
+Measured (paper scenario, exact stick-slip, 10 s, ``engine="blocks"``)
+-----------------------------------------------------------------------
+See the table in :func:`compare_feedforward`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import control as ct
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from ._params import BlockParams
+from .blocks import REFMODEL_SIGNALS, ScheduledGain
+from .gains import ServoGain
+from .parameters import CraneParameters
+from .references import RopeProfile
+
+__all__ = [
+    "reference_feedforward",
+    "check_feedforward",
+    "FEEDFORWARD_OPTIONS",
+    "nominal_point",
+    "nominal_trajectory",
+    "NominalTrajectory",
+    "rope_derivatives",
+    "reference_filter_rhs",
+    "default_filter_bandwidth",
+    "FEEDFORWARD_STATES",
+    "FEEDFORWARD_PREFIX",
+    "FILTER_BANDWIDTH_FACTOR",
+]
+
+#: Prefix of the feedforward block's parameters.
+FEEDFORWARD_PREFIX = "nominal_"
+#: States of the feedforward block: the prefilter ``r_s .. r_s'''`` and the nominal integrator ``x_e*``.
+FEEDFORWARD_STATES = ("r_s", "r_s_dot", "r_s_ddot", "r_s_dddot", "x_e_star")
+#: Default prefilter bandwidth in units of the fastest pendulum frequency ``sqrt(g / l_min)``.
+FILTER_BANDWIDTH_FACTOR = 1.0
+#: Default velocity scale [m/s] of the optional nominal Coulomb term ``f_c tanh(ξ'*/v)``.
+DEFAULT_NOMINAL_V_BAND = 1e-2
+
+
+def default_filter_bandwidth(params: CraneParameters | None = None, l_range=(0.1, 0.7)) -> float:
+    """Default prefilter bandwidth ω [rad/s]: ``FILTER_BANDWIDTH_FACTOR · sqrt(g / l_min)``.
+
+    Scaled by the fastest swing mode of the design range, so that a crane of
+    tens of metres gets a proportionally slower nominal transfer.
+    """
+    p = params if params is not None else CraneParameters()
+    lo = float(l_range[0])
+    if not (math.isfinite(lo) and lo > 0):
+        raise ValueError(f"l_range = {tuple(l_range)!r}: l_min must be finite and > 0 [m]")
+    return FILTER_BANDWIDTH_FACTOR * math.sqrt(p.g / lo)
+
+
+def reference_filter_rhs(omega: float, z, r: float) -> np.ndarray:
+    """Right-hand side of the prefilter ``(ω/(s+ω))⁴`` in the states ``z = [r_s, r_s', r_s'', r_s''']``.
+
+    Returns ``[r_s', r_s'', r_s''', r_s⁽⁴⁾]``; the last entry is the fourth
+    derivative the nominal current needs.
+    """
+    w = float(omega)
+    z0, z1, z2, z3 = (float(v) for v in z)
+    z4 = w**4 * (r - z0) - 4.0 * w**3 * z1 - 6.0 * w**2 * z2 - 4.0 * w * z3
+    return np.array([z1, z2, z3, z4])
+
+
+def rope_derivatives(rope: RopeProfile, t: float) -> tuple[float, float, float, float, float]:
+    """``(l, l', l'', l''', l⁽⁴⁾)`` of the cycloidal rope profile at time ``t``.
+
+    Notes
+    -----
+    ``l = l_0 + Δ(τ - sin(2πτ)/(2π))``, ``τ = (t - t_0)/T``: inside the ramp
+    ``l''' = Δ (2π)² cos(2πτ) / T³`` and ``l⁽⁴⁾ = -Δ (2π)³ sin(2πτ) / T⁴``;
+    outside it both are zero (``l'''`` jumps at the ends, see the module notes).
+    """
+    if not isinstance(rope, RopeProfile):
+        raise TypeError(f"rope must be a RopeProfile, got {type(rope).__name__}")
+    l, ld, ldd = rope.value(t)
+    tau = (float(t) - rope.t_start) / rope.duration
+    if tau <= 0.0 or tau >= 1.0:
+        return l, ld, ldd, 0.0, 0.0
+    dl = rope.l_end - rope.l_start
+    w = 2.0 * math.pi
+    T = rope.duration
+    return l, ld, ldd, dl * w * w * math.cos(w * tau) / T**3, -dl * w**3 * math.sin(w * tau) / T**4
+
+
+def nominal_point(params: CraneParameters, xp, rope) -> tuple[np.ndarray, float]:
+    """The nominal trolley state and current for given load and rope derivatives.
+
+    Parameters
+    ----------
+    params : CraneParameters
+        The nominal crane.
+    xp : sequence of 5 floats
+        ``(x_p, x_p', x_p'', x_p''', x_p⁽⁴⁾)`` of the load's nominal position.
+    rope : sequence of 5 floats
+        ``(l, l', l'', l''', l⁽⁴⁾)`` of the rope length.
+
+    Returns
+    -------
+    x : ndarray (4,)
+        ``[ξ*, γ*, ξ'*, γ'*]``.
+    u : float
+        ``u*`` [A], friction-free.
+
+    Notes
+    -----
+    ``γ = N/D`` with ``N = x_p''``, ``D = g - l''`` (see the module notes);
+    ``γ' = N'/D - N D'/D²``, ``γ'' = N''/D - 2N'D'/D² - N D''/D² + 2N D'²/D³``,
+    ``ξ = x_p + lγ``, ``ξ' = x_p' + l'γ + lγ'``,
+    ``u = (m_j N + (m_j - m_p)(l''γ + 2l'γ' + lγ''))/k_tj``.
+    """
+    x0, x1, x2, x3, x4 = (float(v) for v in xp)
+    l, l1, l2, l3, l4 = (float(v) for v in rope)
+    if not (math.isfinite(l) and l > 0):
+        raise ValueError(f"rope length l = {l!r} m is invalid: it must be finite and > 0")
+    g = params.g
+    D, D1, D2 = g - l2, -l3, -l4
+    if not D > 0:
+        raise ValueError(f"rope acceleration l'' = {l2!r} m/s^2 >= g: the load is in free fall, no nominal swing "
+                         "exists")
+    gam = x2 / D
+    gd = x3 / D - x2 * D1 / D**2
+    gdd = x4 / D - 2.0 * x3 * D1 / D**2 - x2 * D2 / D**2 + 2.0 * x2 * D1 * D1 / D**3
+    xi = x0 + l * gam
+    xid = x1 + l1 * gam + l * gd
+    u = (params.m_j * x2 + (params.m_j - params.m_p) * (l2 * gam + 2.0 * l1 * gd + l * gdd)) / params.k_tj
+    return np.array([xi, gam, xid, gd]), float(u)
+
+
+def _check_positive(value: Any, what: str, allow_zero: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise ValueError(f"{what} must be a real number, got {value!r}")
+    v = float(value)
+    if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
+        raise ValueError(f"{what} = {value!r} is invalid: it must be finite and {'>= 0' if allow_zero else '> 0'}")
+    return v
+
+
+#: Keywords of :func:`reference_feedforward` a ``feedforward=`` dict of :func:`~crane_control.simulate` may set.
+FEEDFORWARD_OPTIONS = ("omega", "f_c", "f_v", "v_band")
+#: Methods whose loop cannot take the reference feedforward (their own ``u_ff``).
+_NO_FEEDFORWARD = ("coulomb_ff",)
+
+
+def check_feedforward(feedforward: Any, method: str) -> dict[str, Any] | None:
+    """Normalise the ``feedforward=`` argument of the simulators: None (off) or the block's keywords.
+
+    Parameters
+    ----------
+    feedforward : None, bool or mapping
+        None or False: no feedforward; True: the defaults of
+        :func:`reference_feedforward`; a mapping: some of
+        :data:`FEEDFORWARD_OPTIONS`.
+    method : str
+        The loop's method (``"coulomb_ff"`` is refused: it has its own ``u_ff``).
+
+    Raises
+    ------
+    ValueError
+        For an unknown option, a method that cannot take it, or a value of another kind.
+    """
+    if feedforward is None or feedforward is False:
+        return None
+    if method in _NO_FEEDFORWARD:
+        raise ValueError(f"feedforward is not available for method {method!r} (it has its own u_ff); use it with "
+                         "a state-feedback method such as 'scheduled_hinf' or 'scheduled'")
+    if feedforward is True:
+        return {}
+    if isinstance(feedforward, Mapping):
+        unknown = sorted(set(feedforward) - set(FEEDFORWARD_OPTIONS))
+        if unknown:
+            raise ValueError(f"feedforward has unknown option(s) {unknown}; valid: {list(FEEDFORWARD_OPTIONS)}")
+        return dict(feedforward)
+    raise ValueError(f"feedforward = {feedforward!r} is invalid: give None/False (off), True (defaults) or a dict "
+                     f"of {list(FEEDFORWARD_OPTIONS)}")
+
+
+def _gain_at(gain: Any):
+    if isinstance(gain, ScheduledGain):
+        return gain.K
+    if isinstance(gain, ServoGain):
+        return gain.K_at
+    raise TypeError(f"gain must be a ServoGain or ScheduledGain (package convention u = K x_s), got "
+                    f"{type(gain).__name__}")
+
+
+def reference_feedforward(
+    gain: Any,
+    params: CraneParameters | None = None,
+    rope: RopeProfile | None = None,
+    omega: float | None = None,
+    *,
+    f_c: float = 0.0,
+    f_v: float = 0.0,
+    v_band: float = DEFAULT_NOMINAL_V_BAND,
+    l_range=(0.1, 0.7),
+    name: str = "nominal",
+) -> ct.NonlinearIOSystem:
+    """The two-degree-of-freedom feedforward block: nominal trajectory and ``u_ff = u* - K(l) x_s*``.
+
+    Parameters
+    ----------
+    gain : ServoGain or ScheduledGain
+        The feedback of the loop, package convention ``u_rc = K(l) x_s``.
+    params : CraneParameters, optional
+        The nominal crane (default: the default crane).
+    rope : RopeProfile, optional
+        The hoist reference ``l(t)`` the nominal swing is computed along
+        (default :class:`~crane_control.RopeProfile`).
+    omega : float, optional
+        Prefilter bandwidth [rad/s] (default :func:`default_filter_bandwidth`
+        of ``params`` and ``l_range``).  Block parameter ``nominal_omega``.
+    f_c, f_v : float
+        Nominal Coulomb [N] and viscous [N s/m] friction added to ``u*`` along
+        the nominal velocity (default 0: friction is left to the loop).
+        Block parameters ``nominal_f_c``, ``nominal_f_v``.
+    v_band : float
+        Velocity scale [m/s] of ``tanh(ξ'*/v)`` in the Coulomb term.  Block
+        parameter ``nominal_v_band``.
+    l_range : (float, float)
+        Design range, only for the default ``omega``.
+    name : str
+        System name.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        States :data:`FEEDFORWARD_STATES` (all zero at rest); inputs ``r``
+        (the position reference) and ``l`` (measured rope length, for
+        ``K(l)``); outputs ``u_ff`` [A] (to be added to ``u_rc``),
+        ``x_r[0..4]`` (the nominal servo state ``x_s*``: the reference
+        trajectory of an adaptive law) and ``u_star`` [A].  Block
+        parameters with prefix ``nominal_`` (declared in ``sys.params``);
+        another ``nominal_*`` key raises ``KeyError``.
+
+    Raises
+    ------
+    TypeError
+        For a gain that is not a ServoGain or ScheduledGain (a bare array is
+        ambiguous about its sign), or a wrong params/rope type.
+    ValueError
+        For a non-finite or non-positive ``omega`` or ``v_band``, or negative
+        friction coefficients.
+
+    Notes
+    -----
+    The nominal is :func:`nominal_point` of the prefiltered reference
+    (:func:`reference_filter_rhs`) along ``rope`` (:func:`rope_derivatives`);
+    ``x_e*' = r - r_s``.  See the module notes for why this does not wind
+    up the integrator, and for the MRAC reference model.
+    """
+    K_at = _gain_at(gain)
+    p = params if params is not None else CraneParameters()
+    if not isinstance(p, CraneParameters):
+        raise TypeError(f"params must be a CraneParameters, got {type(p).__name__}")
+    rope = rope if rope is not None else RopeProfile()
+    if not isinstance(rope, RopeProfile):
+        raise TypeError(f"rope must be a RopeProfile, got {type(rope).__name__}")
+    omega = default_filter_bandwidth(p, l_range) if omega is None else omega
+    defaults = {"nominal_omega": omega, "nominal_f_c": f_c, "nominal_f_v": f_v, "nominal_v_band": v_band}
+
+    def parse(values: Mapping[str, Any]) -> tuple[float, float, float, float]:
+        return (_check_positive(values["nominal_omega"], f"{name}: nominal_omega [rad/s]"),
+                _check_positive(values["nominal_f_c"], f"{name}: nominal_f_c [N]", allow_zero=True),
+                _check_positive(values["nominal_f_v"], f"{name}: nominal_f_v [N s/m]", allow_zero=True),
+                _check_positive(values["nominal_v_band"], f"{name}: nominal_v_band [m/s]"))
+
+    try:
+        settings = BlockParams(FEEDFORWARD_PREFIX, defaults, name, parse)
+    except ValueError as exc:
+        raise ValueError(f"reference_feedforward: {exc}") from None
+    k_tj = float(p.k_tj)
+
+    def updfcn(t, x, u, params):
+        w = settings(params)[0]
+        dz = reference_filter_rhs(w, x[:4], float(u[0]))
+        return np.array([dz[0], dz[1], dz[2], dz[3], float(u[0]) - float(x[0])])
+
+    def outfcn(t, x, u, params):
+        w, fc, fv, band = settings(params)
+        dz = reference_filter_rhs(w, x[:4], float(u[0]))
+        xs4, ustar = nominal_point(p, (x[0], x[1], x[2], x[3], dz[3]), rope_derivatives(rope, float(t)))
+        if fc or fv:
+            ustar += (fc * math.tanh(xs4[2] / band) + fv * xs4[2]) / k_tj
+        l = float(u[1])
+        if not math.isfinite(l):
+            raise ValueError(f"{name}: rope length l = {l!r} is not finite; K(l) needs a real l")
+        xs = np.array([xs4[0], xs4[1], xs4[2], xs4[3], float(x[4])])
+        uff = ustar - float((K_at(l) @ xs)[0])
+        return np.concatenate([[uff], xs, [ustar]])
+
+    sys = ct.nlsys(updfcn, outfcn, name=name, states=list(FEEDFORWARD_STATES), inputs=["r", "l"],
+                   outputs=["u_ff"] + list(REFMODEL_SIGNALS) + ["u_star"], params=dict(settings.defaults))
+    sys.gain = gain
+    sys.crane_params = p
+    sys.rope_profile = rope
+    return sys
+
+
+@dataclass(frozen=True, eq=False)
+class NominalTrajectory:
+    """The nominal trajectory of a reference, sampled: ``x_s*(t)``, ``u*(t)`` and the filtered reference.
+
+    Attributes
+    ----------
+    time : ndarray (n,)
+    states : ndarray (5, n)
+        ``x_s* = [ξ*, γ*, ξ'*, γ'*, x_e*]``.
+    current : ndarray (n,)
+        ``u*`` [A] (friction-free).
+    load : ndarray (5, n)
+        ``x_p*`` and its first four derivatives (the filtered reference).
+    rope : ndarray (5, n)
+        ``l`` and its first four derivatives.
+    reference : ndarray (n,)
+        The unfiltered reference ``r``.
+    omega : float
+        The prefilter bandwidth [rad/s].
+    """
+
+    time: np.ndarray
+    states: np.ndarray
+    current: np.ndarray
+    load: np.ndarray
+    rope: np.ndarray
+    reference: np.ndarray
+    omega: float
+
+
+def nominal_trajectory(position: Any, rope: RopeProfile | None = None, params: CraneParameters | None = None,
+                       timepts=None, omega: float | None = None, *, l_range=(0.1, 0.7), rtol: float = 1e-10,
+                       atol: float = 1e-12, max_step: float = 1e-3) -> NominalTrajectory:
+    """The nominal trajectory of :func:`reference_feedforward`, computed offline.
+
+    Parameters
+    ----------
+    position : PositionReference or any object with ``value(t)``
+    rope : RopeProfile, optional
+    params : CraneParameters, optional
+    timepts : array_like, optional
+        Output times (default 0 to 10 s, 2001 points); must start at 0 and increase.
+    omega : float, optional
+        Prefilter bandwidth (default :func:`default_filter_bandwidth`).
+    l_range, rtol, atol, max_step
+        Design range for the default ``omega``; integration settings of the prefilter.
+
+    Returns
+    -------
+    NominalTrajectory
+    """
+    if not callable(getattr(position, "value", None)):
+        raise TypeError(f"position must have a value(t) method, got {position!r}")
+    p = params if params is not None else CraneParameters()
+    if not isinstance(p, CraneParameters):
+        raise TypeError(f"params must be a CraneParameters, got {type(p).__name__}")
+    rope = rope if rope is not None else RopeProfile()
+    w = default_filter_bandwidth(p, l_range) if omega is None else _check_positive(omega, "omega [rad/s]")
+    T = np.linspace(0.0, 10.0, 2001) if timepts is None else np.asarray(timepts, dtype=float)
+    if T.ndim != 1 or T.size < 2 or T[0] != 0.0 or not np.all(np.diff(T) > 0):
+        raise ValueError("timepts must be increasing times starting at 0 s")
+
+    def rhs(t, z):
+        dz = reference_filter_rhs(w, z[:4], position.value(t))
+        return [dz[0], dz[1], dz[2], dz[3], position.value(t) - z[0]]
+
+    sol = solve_ivp(rhs, (0.0, float(T[-1])), np.zeros(5), t_eval=T, rtol=rtol, atol=atol, max_step=max_step,
+                    method="DOP853")
+    if not sol.success:
+        raise RuntimeError(f"nominal_trajectory: the prefilter integration failed: {sol.message}")
+    Z = sol.y
+    r = np.array([position.value(t) for t in T])
+    load = np.vstack([Z[:4], [reference_filter_rhs(w, Z[:4, i], r[i])[3] for i in range(T.size)]])
+    ropes = np.array([rope_derivatives(rope, t) for t in T]).T
+    states = np.zeros((5, T.size))
+    cur = np.zeros(T.size)
+    for i in range(T.size):
+        states[:4, i], cur[i] = nominal_point(p, load[:, i], ropes[:, i])
+    states[4] = Z[4]
+    return NominalTrajectory(T, states, cur, load, ropes, r, w)
