@@ -1,0 +1,302 @@
+"""Tests of the two-degree-of-freedom reference feedforward (feedforward.py).
+
+Checked against: the Euler-Lagrange equations derived with sympy (linearised
+in the swing angle) along symbolic load and rope trajectories, the frozen-l
+linear model (9) by finite differences, the prefilter against
+``scipy.signal.lsim`` of ``(ω/(s+ω))⁴``, the rope profile by finite
+differences, the exact tracking of the linear servo model (10) in closed loop,
+and, with exact stick-slip friction (slow), the lag without feedforward and
+the overshoot of a naive feedforward.
+"""
+
+from __future__ import annotations
+
+import math
+
+import control as ct
+import numpy as np
+import pytest
+import scipy.signal
+from scipy.integrate import trapezoid
+
+from crane_control.blocks import current_summer, hinf_gain, reference_generator, servo_augmentation
+from crane_control.feedforward import (
+    FEEDFORWARD_STATES,
+    check_feedforward,
+    default_filter_bandwidth,
+    nominal_point,
+    nominal_trajectory,
+    reference_feedforward,
+    reference_filter_rhs,
+    rope_derivatives,
+)
+from crane_control.gains import ServoGain
+from crane_control.linear import servo_ss, trolley_matrices
+from crane_control.metrics import metrics
+from crane_control.parameters import CraneParameters
+from crane_control.references import PositionReference, RopeProfile
+from crane_control.scenario import paper_scenario
+from crane_control.simulate import closed_loop, simulate
+
+
+def lqr_gain(l: float = 0.4) -> ServoGain:
+    """An LQR servo gain at rope length l, independent of the package's designs."""
+    sys = servo_ss(l=l)
+    K, _, _ = ct.lqr(sys.A, sys.B[:, :1], np.diag([100.0, 10.0, 1.0, 1.0, 1000.0]), np.eye(1))
+    return ServoGain.from_python_control(K)
+
+
+# ------------------------------------------------------------------ the nominal trajectory
+
+
+def test_nominal_point_satisfies_the_linearised_euler_lagrange_equations(lagrange, params):
+    """Along symbolic x_p(t), l(t) the nominal (γ*, ξ*, u*) solves rows 1-2 of the sympy EOM to first order in γ."""
+    sp = lagrange.sp
+    t, eps = sp.symbols("t epsilon")
+    subs = {sym: getattr(params, name) for name, sym in lagrange.par.items()}
+    x_p = sp.Rational(3, 10) * (1 - sp.cos(2 * t)) + sp.Rational(1, 20) * t**3
+    l = sp.Rational(2, 5) + sp.Rational(1, 10) * sp.sin(sp.Rational(13, 10) * t)
+    g = params.g
+    gam = x_p.diff(t, 2) / (g - l.diff(t, 2))
+    xi = x_p + l * gam
+    (xs, gs, ls), (xd, gd, ld), (xdd, gdd, ldd) = lagrange.q, lagrange.qd, lagrange.qdd
+    # first order in the swing angle: γ -> ε γ, keep O(ε)
+    rows = []
+    for i in range(2):
+        e = lagrange.EL[i].subs(subs).subs({gs: eps * gs, gd: eps * gd, gdd: eps * gdd})
+        rows.append(sp.series(e, eps, 0, 2).removeO().subs(eps, 1))
+    for t0 in (0.3, 1.1, 2.4):
+        vals = {xs: xi, gs: gam, ls: l, xd: xi.diff(t), gd: gam.diff(t), ld: l.diff(t),
+                xdd: xi.diff(t, 2), gdd: gam.diff(t, 2), ldd: l.diff(t, 2)}
+        num = {k: float(v.subs(t, t0)) for k, v in vals.items()}
+        xp_d = [float(x_p.diff(t, k).subs(t, t0)) for k in range(5)]
+        l_d = [float(l.diff(t, k).subs(t, t0)) for k in range(5)]
+        x, u = nominal_point(params, xp_d, l_d)
+        np.testing.assert_allclose(x, [num[xs], num[gs], num[xd], num[gd]], rtol=1e-12, atol=1e-12)
+        assert x[0] - l_d[0] * x[1] == pytest.approx(xp_d[0], abs=1e-14)  # x_p* = ξ* - l γ* exactly
+        row1 = float(rows[0].subs(num))  # EL_ξ = k_tj I_t - F_n, with F_n = 0
+        row2 = float(rows[1].subs(num))  # EL_γ = 0
+        assert row1 == pytest.approx(params.k_tj * u, rel=1e-10, abs=1e-10)
+        assert abs(row2) < 1e-10 * params.m_p * g * num[ls]
+
+
+def test_constant_rope_nominal_solves_the_frozen_linear_model_by_finite_differences(params):
+    """With l constant the nominal is a trajectory of ẋ = A_p(l) x + B_p(l) u (model (9))."""
+    l = 0.35
+    T = np.linspace(0.0, 3.0, 6001)
+    nt = nominal_trajectory(PositionReference(), RopeProfile(l, l), params, T, omega=12.0)
+    A, B, _, C = trolley_matrices(params, l)
+    x = nt.states[:4]
+    dx = np.gradient(x, T, axis=1, edge_order=2)
+    res = dx - (A @ x + B * nt.current)
+    scale = np.abs(dx).max(axis=1, keepdims=True)
+    assert np.abs(res[:, 5:-5]).max(axis=1).max() < 1e-4 * scale.max()
+    np.testing.assert_allclose(C @ x, nt.load[:1], atol=1e-14)  # design output = filtered reference
+
+
+def test_integrator_input_along_the_nominal_is_the_filter_error(params):
+    """x_e*' = r - C_s x_s*: the feedback's integrator error (x_e - x_e*)' vanishes on the nominal path."""
+    sc = paper_scenario()
+    T = np.linspace(0.0, 6.0, 3001)
+    nt = nominal_trajectory(sc.position_reference, sc.rope, params, T)
+    x_p_lin = nt.states[0] - nt.rope[0] * nt.states[1]
+    np.testing.assert_allclose(x_p_lin, nt.load[0], atol=1e-13)
+    dxe = np.gradient(nt.states[4], T, edge_order=2)
+    np.testing.assert_allclose(dxe[2:-2], (nt.reference - x_p_lin)[2:-2], atol=1e-5)
+    # the nominal integrator stores the prefilter's delay: x_e*(∞) = ∫(r - r_s) dt = r_final · 4/ω
+    assert nt.states[4, -1] == pytest.approx(sc.r_final * 4.0 / nt.omega, rel=1e-6)
+
+
+def test_prefilter_matches_lsim_and_has_unit_dc_gain():
+    w = 11.0
+    ref = PositionReference()
+    T = np.linspace(0.0, 3.0, 3001)
+    nt = nominal_trajectory(ref, RopeProfile(0.4, 0.4), timepts=T, omega=w)
+    F = scipy.signal.lti([w**4], np.poly([-w] * 4))
+    _, y, _ = scipy.signal.lsim(F, ref(T), T)
+    np.testing.assert_allclose(nt.load[0], y, atol=2e-5)
+    np.testing.assert_allclose(np.gradient(nt.load[3], T)[5:-5], nt.load[4][5:-5], atol=2e-2 * np.abs(nt.load[4]).max())
+    assert nt.load[0, -1] == pytest.approx(ref.r_final, abs=1e-6)
+    z = np.array([0.2, 0.0, 0.0, 0.0])
+    np.testing.assert_array_equal(reference_filter_rhs(w, z, 0.2), 0.0)  # at rest on a constant r
+
+
+def test_rope_derivatives_by_finite_differences():
+    rope = RopeProfile()
+    h = 1e-5
+    for t in (0.1, 0.7, 1.3, 1.9):
+        l, l1, l2, l3, l4 = rope_derivatives(rope, t)
+        assert rope.value(t) == (l, l1, l2)
+        d3 = (rope_derivatives(rope, t + h)[2] - rope_derivatives(rope, t - h)[2]) / (2 * h)
+        d4 = (rope_derivatives(rope, t + h)[3] - rope_derivatives(rope, t - h)[3]) / (2 * h)
+        assert l3 == pytest.approx(d3, rel=1e-6, abs=1e-9)
+        assert l4 == pytest.approx(d4, rel=1e-5, abs=1e-8)
+    assert rope_derivatives(rope, 3.0)[3:] == (0.0, 0.0)
+    with pytest.raises(TypeError, match="RopeProfile"):
+        rope_derivatives((0.4, 0.0, 0.0), 1.0)
+
+
+def test_constant_reference_gives_the_static_equilibrium(params):
+    gain = lqr_gain()
+    ff = reference_feedforward(gain, params, RopeProfile(0.3, 0.3))
+    r_c, x_e = 0.45, 0.07
+    x = np.array([r_c, 0.0, 0.0, 0.0, x_e])
+    assert np.all(ff.dynamics(5.0, x, [r_c, 0.3], {}) == 0.0)  # the block is at rest
+    y = ff.output(5.0, x, [r_c, 0.3])
+    np.testing.assert_allclose(y[1:6], [r_c, 0.0, 0.0, 0.0, x_e], atol=1e-15)
+    assert y[6] == 0.0  # u* = 0: no current holds a load at rest (friction-free nominal)
+    assert y[0] == pytest.approx(-float((gain.K @ x)[0]), rel=1e-14)
+    ffc = reference_feedforward(gain, params, RopeProfile(0.3, 0.3), f_c=2.2, f_v=6.2)
+    assert ffc.output(5.0, x, [r_c, 0.3])[6] == 0.0  # nominal friction along a zero velocity
+
+
+# ------------------------------------------------------------------ closed loop on the linear model
+
+
+def _linear_loop(gain, l, feedforward, omega=10.0):
+    """Model (10) at a constant rope, closed by u = K x_s (+ u_ff); signals connected by name."""
+    lin = servo_ss(l=l)
+    plant = ct.ss(lin.A, lin.B, lin.C, lin.D, inputs=["I_t", "w", "r"], outputs=lin.output_labels,
+                  states=lin.state_labels, name="plant")
+    rope = ct.nlsys(None, lambda t, x, u, p: np.array([l, 0.0]), inputs=[], outputs=["l", "w"], name="rope")
+    blocks = [plant, rope, hinf_gain(gain), reference_generator(PositionReference(), RopeProfile(l, l))]
+    ignore = ["ref.l_ref", "ref.l_ref_dot", "ref.l_ref_ddot"]
+    if feedforward:
+        blocks += [reference_feedforward(gain, rope=RopeProfile(l, l), omega=omega),
+                   current_summer(adaptive=False, feedforward=True)]
+        ignore += ["nominal.u_star"] + [f"nominal.x_r[{i}]" for i in range(5)]
+    else:
+        blocks.append(current_summer(adaptive=False))
+        ignore += ["rope.l"]
+    return ct.interconnect(blocks, inplist=[], outputs=["y"] + [f"x_s[{i}]" for i in range(5)] + ["r"],
+                           ignore_outputs=ignore, name="linear_loop")
+
+
+def test_linear_servo_model_tracks_the_nominal_exactly_and_with_less_lag(params):
+    """On its own model (10) the 2-DOF loop follows x_s* to integration accuracy; without it the load lags."""
+    l = 0.4
+    gain = lqr_gain(l)
+    T = np.linspace(0.0, 3.0, 301)
+    opts = {"solve_ivp_method": "DOP853", "solve_ivp_kwargs": {"rtol": 1e-9, "atol": 1e-11, "max_step": 0.01}}
+    with_ff = ct.input_output_response(_linear_loop(gain, l, True), T, 0.0, **opts)
+    without = ct.input_output_response(_linear_loop(gain, l, False), T, 0.0, **opts)
+    nt = nominal_trajectory(PositionReference(), RopeProfile(l, l), params, T, omega=10.0)
+    xs = np.array([with_ff.outputs[f"x_s[{i}]"] for i in range(5)])
+    np.testing.assert_allclose(xs, nt.states, atol=1e-6 * np.abs(nt.states).max())
+    r = with_ff.outputs["r"]
+    lag_ff = trapezoid(np.abs(r - with_ff.outputs["y"]), T)
+    lag_fb = trapezoid(np.abs(r - without.outputs["y"]), T)
+    assert lag_ff < lag_fb, (lag_ff, lag_fb)
+    # what is left is the prefilter's own delay: ∫(r - r_s) dt -> r_final · 4/ω (unit DC gain, four poles at -ω)
+    assert lag_ff == pytest.approx(PositionReference().r_final * 4.0 / 10.0, rel=1e-3)
+
+
+# ------------------------------------------------------------------ bad input and hooks
+
+
+def test_bad_input_is_refused(params):
+    with pytest.raises(TypeError, match="ServoGain or ScheduledGain"):
+        reference_feedforward(np.ones(5))
+    for bad in (0.0, -1.0, math.nan, math.inf, True):
+        with pytest.raises(ValueError, match="nominal_omega"):
+            reference_feedforward(lqr_gain(), omega=bad)
+    with pytest.raises(ValueError, match="nominal_f_c"):
+        reference_feedforward(lqr_gain(), f_c=-1.0)
+    with pytest.raises(TypeError, match="CraneParameters"):
+        reference_feedforward(lqr_gain(), params={"m_p": 1})
+    ff = reference_feedforward(lqr_gain())
+    x = np.zeros(len(FEEDFORWARD_STATES))
+    with pytest.raises(KeyError, match="nominal_omga"):
+        ff.dynamics(0.0, x, [0.0, 0.4], {"nominal_omga": 3.0})
+    ff.dynamics(0.0, x, [0.0, 0.4], {"hoist_omega": 3.0, "gain": 1.0})  # other blocks' keys are ignored
+    with pytest.raises(ValueError, match="nominal_omega"):
+        ff.dynamics(0.0, x, [0.0, 0.4], {"nominal_omega": -3.0})
+    with pytest.raises(ValueError, match="not finite"):
+        ff.output(0.0, x, [0.0, math.nan])
+    with pytest.raises(ValueError, match="rope length"):
+        nominal_point(params, [0.0] * 5, [0.0, 0, 0, 0, 0])
+    with pytest.raises(ValueError, match="free fall"):
+        nominal_point(params, [0.0] * 5, [0.4, 0, 2 * params.g, 0, 0])
+    with pytest.raises(ValueError, match="starting at 0"):
+        nominal_trajectory(PositionReference(), timepts=[0.5, 1.0])
+    with pytest.raises(ValueError, match="l_min"):
+        default_filter_bandwidth(params, (0.0, 0.7))
+
+
+def test_check_feedforward_and_the_simulate_hooks():
+    assert check_feedforward(None, "scheduled") is None and check_feedforward(False, "scheduled") is None
+    assert check_feedforward(True, "scheduled") == {}
+    assert check_feedforward({"omega": 8.0}, "scheduled_hinf") == {"omega": 8.0}
+    with pytest.raises(ValueError, match=r"unknown option\(s\) \['omga'\]"):
+        check_feedforward({"omga": 8.0}, "scheduled")
+    with pytest.raises(ValueError, match="coulomb_ff"):
+        check_feedforward(True, "coulomb_ff")
+    with pytest.raises(ValueError, match="invalid"):
+        check_feedforward("yes", "scheduled")
+    with pytest.raises(ValueError, match="engine='blocks'"):
+        simulate(paper_scenario(), "scheduled_hinf", engine="fast", feedforward=True)
+
+
+def test_default_bandwidth_scales_with_the_crane(params):
+    big = CraneParameters(g=params.g)
+    assert default_filter_bandwidth(big, (10.0, 70.0)) == pytest.approx(
+        default_filter_bandwidth(params, (0.1, 0.7)) / 10.0)
+
+
+# ------------------------------------------------------------------ exact stick-slip (slow)
+
+
+def _naive_loop(sc, gain):
+    """The naive feedforward x_s* = [r, 0, r', 0, 0], u* = 0 of the issue's prototype."""
+    from crane_control import blocks as B
+    from crane_control.baselines import reference_rate
+    from crane_control.plant import jib_crane
+
+    rate = reference_rate(sc.position_reference)
+
+    def out(t, x, u, params):
+        xs = np.array([u[0], 0.0, rate(float(t)), 0.0, 0.0])
+        return np.array([-float((gain.K(float(u[1])) @ xs)[0])])
+
+    naive = ct.nlsys(None, out, name="naive", inputs=["r", "l"], outputs=["u_ff"])
+    blocks = [jib_crane(sc.params, friction="exact", name="crane"), servo_augmentation(), B.scheduled_gain(gain),
+              B.hoist_servo(sc.nominal_params), reference_generator(sc.position_reference, sc.rope), naive,
+              current_summer(adaptive=False, feedforward=True)]
+    outs = list(B.closed_loop_outputs("scheduled_hinf"))
+    return ct.interconnect(blocks, inplist=[], outlist=["servo.x_s[4]" if s == "x_e" else s for s in outs],
+                           outputs=outs, name="naive_loop", warn_duplicate=False)
+
+
+@pytest.mark.slow
+def test_exact_stick_slip_feedforward_arrives_earlier_and_does_not_wind_up():
+    from crane_control.hybrid import StateBounds, simulate_hybrid
+    from crane_control.simulate import initial_state
+
+    sc = paper_scenario(horizon=4.0, n_points=801)
+    base = metrics(simulate(sc, "scheduled_hinf", engine="blocks"), sc)
+    two = simulate(sc, "scheduled_hinf", engine="blocks", feedforward=True)
+    m = metrics(two, sc)
+    assert two.success and "u_ff" in two.output_labels
+    assert m["settling_time"] < base["settling_time"]
+    sys = closed_loop(sc, "scheduled_hinf", feedforward=True)
+    naive_sys = _naive_loop(sc, sys.setup.gain)
+    naive = simulate_hybrid(naive_sys, sc.timepts, None, initial_state(naive_sys, sc), rtol=sc.rtol, atol=sc.atol,
+                            max_step=sc.max_step, bounds=StateBounds.from_scenario(sc))
+    m_naive = metrics(naive, sc)
+    # the naive feedforward's residual -r'' is stored by the integrator: a large overshoot; the nominal one has none
+    assert m_naive["overshoot"] > 10 * max(m["overshoot"], base["overshoot"])
+
+
+@pytest.mark.slow
+def test_scheduled_mrac_tracks_the_nominal_instead_of_a_reference_model():
+    sys = closed_loop(paper_scenario(), "scheduled", feedforward={"omega": 9.0})
+    names = [s.name for s in sys.syslist]
+    assert "refmodel" not in names and "nominal" in names and "mrac" in names
+    # the adaptive law's x_r inputs are the nominal block's x_s* outputs
+    i_mrac, i_nom = names.index("mrac"), names.index("nominal")
+    mrac, nominal = sys.syslist[i_mrac], sys.syslist[i_nom]
+    for k in range(5):  # connect_map[input, output] = 1: the law's x_r[k] input reads the nominal's x_r[k] = x_s*[k]
+        row = sys.input_offset[i_mrac] + mrac.find_input(f"x_r[{k}]")
+        col = sys.output_offset[i_nom] + nominal.find_output(f"x_r[{k}]")
+        assert sys.connect_map[row, col] == 1 and np.count_nonzero(sys.connect_map[row]) == 1
+    assert sys.params["nominal_omega"] == 9.0
