@@ -65,6 +65,7 @@ from .hinf import (
     polytope_vertices,
 )
 from .hinf import check_certificate as check_hinf_certificate
+from .feedforward import NominalTrajectory, nominal_trajectory, reference_feedforward
 from .hybrid import HybridSimulationError, StateBounds, simulate_hybrid
 from .linear import generalized_plant, servo_matrices, servo_ss, trolley_matrices, trolley_ss
 from .lmi import LMIError, LMIInfeasibleError
@@ -129,6 +130,8 @@ __all__ = [
     "plot_rope_length", "plot_load_position", "plot_swing_angle", "figure_data", "plot_figure",
     # standard baselines (LQR servo, ZVD shaping, Coulomb feedforward)
     "lqr_integral_gain", "zvd_shaper", "zvd_reference", "ShapedReference", "coulomb_feedforward",
+    # two-degree-of-freedom reference feedforward (model-consistent nominal trajectory)
+    "reference_feedforward", "nominal_trajectory", "NominalTrajectory",
     # robustness campaigns
     "UncertaintyRanges", "latin_hypercube", "sample_scenario", "run_campaign", "paired_table",
     "paired_statistics", "compare_methods", "plot_distributions", "plot_paired", "plot_worst_cases",

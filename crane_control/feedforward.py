@@ -88,7 +88,41 @@ terms the design model omits now act on ``e_t`` only, not on the whole state.
 
 Measured (paper scenario, exact stick-slip, 10 s, ``engine="blocks"``)
 -----------------------------------------------------------------------
-See the table in :func:`compare_feedforward`.
+``simulate(paper_scenario(), method, engine="blocks", feedforward=ff)`` and
+:func:`~crane_control.metrics.metrics`; ω in rad/s (default ω = sqrt(g/l_min)
+= 9.90); "naive" is ``x_s* = [r, 0, r', 0, 0]``, ``u* = 0`` (the issue's
+prototype, built in ``tests/test_feedforward.py``); "switches" and "peak
+after" are counted after settling::
+
+    method          feedforward          settle  overshoot  res. swing  final err  peak I  switches  peak after
+                                          [s]      [mm]       [rad]       [mm]      [A]               [A]
+    scheduled_hinf  none                 2.265    3.90      0.00032     0.005     2.13      3        0.83
+    scheduled_hinf  naive r, r'          2.755  189.3       0.00002     0.02      8.37      1          -
+    scheduled_hinf  naive r only         2.845  153.8       0.00021     0.23      4.68      1          -
+    scheduled_hinf  nominal, ω = 8       1.670    1.77      0.00111     0.002     2.77      3        0.82
+    scheduled_hinf  nominal, ω = 9.90    1.475    2.01      0.00058     0.003     3.35      5        0.83
+    scheduled_hinf  nominal, ω = 15      1.145    1.67      0.00094     0.002     4.61      3        0.82
+    scheduled_hinf  nominal, ω = 20      1.010    5.31      0.00006     0.003     5.57      9        1.55
+    scheduled_hinf  nominal + friction   1.440    0.20      0.00161     0.131     3.34     13        0.82
+    scheduled       none                 2.290    1.41      0.00160     0.0005    2.09      3        0.82
+    scheduled       nominal, ω = 8       1.655    0.09      0.00048     0.045     2.76      7        0.83
+    scheduled       nominal, ω = 9.90    1.450    0.26      0.00103     0.136     3.35      1        0.78
+    scheduled       nominal, ω = 15      1.135    1.70      0.00032     0.0001    4.68      7        0.83
+    scheduled       nominal + friction   1.440    0.22      0.00161     0.131     3.34     13        0.83
+
+("nominal + friction": ω = 9.90 with ``f_c = 2.2`` N, ``f_v = 6.2`` N s/m.)
+The feedforward takes 0.6–1.3 s off the settling time and the naive
+overshoot of 150–190 mm does not occur.  The price is current: the nominal
+transfer of the prefiltered eq. (29) needs 1.0/1.4/2.4/3.2 A (ω = 8/9.9/15/20)
+and swings the load by 0.22/0.27/0.35/0.40 rad, and the friction the nominal
+leaves out (up to 6.8 N at the transfer's speed, 2.4 A) comes on top; the
+issue's 3 A budget holds for ω up to about 8.5.  With ω = 9.9 and MRAC
+the final error is 0.14 mm (the trolley sticks before the dead-zone law has
+removed it).  Adding the nominal friction removes the overshoot but leaves
+the load stuck 0.13 mm short and hunts more (13 switches), so it stays off
+by default.  The prefilter's delay is not free either: ``∫(r - r_s) dt =
+4 r_f/ω`` (0.24 m s at ω = 10), which is what the load's lag behind ``r``
+reduces to on the design model.
 """
 
 from __future__ import annotations
