@@ -53,6 +53,7 @@ from .campaign import (
     run_campaign,
     sample_scenario,
 )
+from .feedforward import NominalTrajectory, nominal_trajectory, reference_feedforward
 from .friction import ExactFrictionWarning, FrictionModel, friction_model
 from .gains import ServoGain, servo_gain
 from .hinf import (
@@ -65,7 +66,6 @@ from .hinf import (
     polytope_vertices,
 )
 from .hinf import check_certificate as check_hinf_certificate
-from .feedforward import NominalTrajectory, nominal_trajectory, reference_feedforward
 from .hybrid import HybridSimulationError, StateBounds, simulate_hybrid
 from .linear import generalized_plant, servo_matrices, servo_ss, trolley_matrices, trolley_ss
 from .lmi import LMIError, LMIInfeasibleError
