@@ -322,8 +322,9 @@ def simulate(
     else:
         resp = _regularised_response(sys, scenario, friction, T, x0, params, solver_method, rtol, atol, max_step)
     resp.wall_time = time.perf_counter() - start
-    resp.title = f"{method} ({friction} friction)"
+    resp.title = f"{method} ({friction} friction)" + ("" if sys.feedforward is None else ", 2-DOF feedforward")
     resp.set_provenance(engine=engine, scenario=scenario, method=method, friction=friction, hinf=hinf, mrac=mrac)
+    resp.feedforward = sys.feedforward  # None, or the reference_feedforward keywords of the run
     _check_polytope(resp, scenario, exit_policy)
     return resp
 

@@ -19,6 +19,7 @@ import pytest
 import scipy.signal
 from scipy.integrate import trapezoid
 
+from crane_control._params import check_system_params
 from crane_control.blocks import current_summer, hinf_gain, reference_generator, servo_augmentation
 from crane_control.feedforward import (
     FEEDFORWARD_STATES,
@@ -276,7 +277,7 @@ def test_exact_stick_slip_feedforward_arrives_earlier_and_does_not_wind_up():
     base = metrics(simulate(sc, "scheduled_hinf", engine="blocks"), sc)
     two = simulate(sc, "scheduled_hinf", engine="blocks", feedforward=True)
     m = metrics(two, sc)
-    assert two.success and "u_ff" in two.output_labels
+    assert two.success and "u_ff" in two.output_labels and two.feedforward == {}
     assert m["settling_time"] < base["settling_time"]
     sys = closed_loop(sc, "scheduled_hinf", feedforward=True)
     naive_sys = _naive_loop(sc, sys.setup.gain)
@@ -300,3 +301,6 @@ def test_scheduled_mrac_tracks_the_nominal_instead_of_a_reference_model():
         col = sys.output_offset[i_nom] + nominal.find_output(f"x_r[{k}]")
         assert sys.connect_map[row, col] == 1 and np.count_nonzero(sys.connect_map[row]) == 1
     assert sys.params["nominal_omega"] == 9.0
+    check_system_params(sys, {"nominal_omega": 8.0, "mrac_sigma": 0.1})  # the run's params reach the block
+    with pytest.raises(KeyError, match="nominal_omga"):
+        check_system_params(sys, {"nominal_omga": 8.0})
