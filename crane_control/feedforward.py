@@ -44,47 +44,63 @@ derivative of ``r``, so any reference with ``value(t)`` works (eq. (29), a
 ZVD-shaped one).  It has unit DC gain; ``ω`` sets how hard the nominal
 transfer is (peak current and swing grow with ``ω``; its mean delay is
 ``4/ω``).  The cycloidal rope profile has continuous ``l, l', l''`` and
-piecewise analytic ``l''', l⁽⁴⁾`` (:func:`rope_derivatives`), which jump at the
-ramp's ends; those jumps enter ``u*`` only multiplied by ``x_p*''``, which is
-zero at the start and negligible (``< 1e-6`` m/s² in the paper scenario) at
-the end of the ramp.
+piecewise analytic ``l''', l⁽⁴⁾`` (:func:`rope_derivatives`); ``l'''`` jumps at
+the ramp's ends.  Those jumps enter the nominal only multiplied by
+``x_p*''``: zero at the start, and at the end of the paper's ramp (2 s,
+``x_p*'' = -0.012`` m/s² at the default ω) a jump of ``γ'*`` by 2.5e-4 rad/s
+and an impulse of 2e-5 A s that ``u*`` omits and the feedback absorbs.  At
+the default ω the nominal trolley never reverses (``ξ'* ≥ 0``); from about
+ω = 11 rad/s on it must run back to catch the load.
 
 Why the integrator does not wind up
 -----------------------------------
-Along the nominal path the servo integrator receives ``r - x_p* = r - r_s``;
-its nominal state is ``x_e* = ∫ (r - r_s) dt``, a state of the block.  With
-``e = x_s - x_s*`` the feedback is ``K(l) e``, and since ``(x_s*, u*)``
-satisfies the model, ``e`` obeys the homogeneous closed loop
-``e' = (A_s(l) + B_s(l) K(l)) e`` (plus friction and the model's neglected
-terms): ``e(0) = 0`` and nothing drives it, in particular not the integrator
-(``e_5' = -(x_p - x_p*)``).  A naive feedforward ``x_s* = [r, 0, r', 0, 0]``,
-``u* = 0`` violates the model's third row by ``-r''`` (and ignores that the
-trolley must lead the load by ``l γ``): that residual is a persistent input
-of the error dynamics whose integral the servo integrator stores, which is the
-184–240 mm overshoot the prototype in the issue measured.
+Once the crane is at rest the integrator holds ``x_e(∞) = ∫₀^∞ (r - x_p) dt``,
+whatever happened on the way, and the feedback's equilibrium fixes that
+value.  Without feedforward it is ``-K_ξ(l) r_f / K_e(l)`` (``u = K x_s = 0``).
+With a naive feedforward ``u_ff = -K(l) [r, 0, r', 0, 0]`` it is 0, so the lag
+the load accumulates during the transfer (the naive ``u_ff`` supplies
+neither the trolley's acceleration nor its lead ``l γ`` over the load) must
+be paid back by an overshoot of equal area: the 184–240 mm of the issue's
+prototype, 189 mm here.  With the nominal it is ``x_e*(∞) = ∫ (r - r_s) dt =
+4 r_f / ω``, exactly the lag of the nominal itself.  Since ``(x_s*, u*)``
+satisfies the model, ``e = x_s - x_s*`` obeys the homogeneous closed loop
+``e' = (A(l, l', l'') + B_s(l) K(l)) e`` (``A`` the model above in servo
+form; ``A_s(l)`` at ``l' = l'' = 0``), driven only by friction and the
+``O(γ³)`` the linearisation drops; ``e(0) = 0``, so on the model the load
+follows ``r_s`` with no lag to pay back and the integrator error
+``e_5' = -(x_p - x_p*)`` stays zero.
 
 Friction
 --------
 By default ``u*`` contains no friction (block parameters ``nominal_f_c`` and
 ``nominal_f_v`` are 0): the design model treats friction as the unknown
 matched disturbance ``w`` (section 4 of the paper), and the loop (integrator,
-and MRAC in method ``"scheduled"``) rejects it.  Setting them adds the
-nominal ``(f_c tanh(ξ'*/v) + f_v ξ'*)/k_tj``, the friction along the nominal
-velocity; it is an option because the nominal trolley reverses during the
-paper's transfer, where a Coulomb term adds a 2 f_c/k_tj current step.
+and MRAC in method ``"scheduled"``) rejects it.  Setting them adds
+``(f_c tanh(ξ'*/v) + f_v ξ'*)/k_tj``, the friction along the nominal
+velocity.  Measured (table below) it removes the overshoot but leaves the
+trolley stuck 0.13 mm short with more hunting, so it is off by default; at
+a high ω, where the nominal trolley reverses, its Coulomb term also adds a
+``2 f_c/k_tj`` current step.
 
 With MRAC
 ---------
-The reference model of eq. (21) is replaced by the nominal itself:
-``x_r = x_s*``.  It is the trajectory of ``x_r' = A_rm(l) x_r + B_s(l) u_ff
-+ e_5 r`` from ``x_r(0) = 0``, i.e. the reference model driven by the same
-feedforward, so the tracking error obeys ``e_t' = A_rm(l) e_t + B_s(l)
-(W̃ᵀφ ...)``: the error dynamics of Theorem 2, on which
-:class:`~crane_control.scheduled_mrac.ScheduledMracCertificate` is stated
-(it involves ``A_rm(l)``, ``P(l)``, the rate bound and the regressor, never
-the reference input).  The certificate therefore holds unchanged.  As
-without feedforward it is a statement about the design model; the hoisting
-terms the design model omits now act on ``e_t`` only, not on the whole state.
+The reference model of eq. (21) is replaced by the nominal itself,
+``x_r = x_s*`` (the block's outputs ``x_r[0..4]``).  On a constant rope it
+is the solution of ``x_r' = A_rm(l) x_r + B_s(l) u_ff + e_5 r`` from
+``x_r(0) = 0``: the reference model driven by the same feedforward.  With
+``u = u* + K(l)(x_s - x_s*) - u_ad`` and a matched friction ``Wᵀφ`` the
+tracking error ``e_t = x_r - x_s`` then obeys
+
+    e_t' = A_rm(l) e_t + B_s(l) (Ŵ - W)ᵀ φ(x_s) + (A(l, l', l'') - A_s(l)) e_t,
+
+whose first two terms are exactly the error dynamics on which Theorem 2 and
+:class:`~crane_control.scheduled_mrac.ScheduledMracCertificate` are stated.
+That certificate involves ``A_rm(l)``, ``P(l)``, the rate bound, Γ, σ and the
+regressor, never the reference input, so it holds unchanged and
+``design_scheduled_mrac`` is reused as it is.  The last term (the hoisting
+terms ``2 l' γ'``, ``l'' γ`` that the design model omits) is outside the
+certificate, as it is without feedforward; there it acts on the whole state
+(``x_r`` of eq. (21) omits it, the plant does not), here on ``e_t`` only.
 
 Measured (paper scenario, exact stick-slip, 10 s, ``engine="blocks"``)
 -----------------------------------------------------------------------
