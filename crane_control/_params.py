@@ -29,7 +29,7 @@ from typing import Any
 
 __all__ = ["ROLE_PREFIXES", "check_block_params", "check_system_params", "BlockParams"]
 
-ROLE_PREFIXES = ("crane_", "servo_", "hinf_", "refmodel_", "mrac_", "hoist_", "ref_", "ff_")
+ROLE_PREFIXES = ("crane_", "servo_", "hinf_", "refmodel_", "mrac_", "hoist_", "ref_", "ff_", "nominal_")
 
 
 def check_block_params(params: Mapping[str, Any] | None, prefix: str, allowed: Iterable[str], block: str) -> None:
