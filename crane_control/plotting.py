@@ -9,7 +9,8 @@ of a figure from responses (plain arrays, usable without matplotlib); and
 plotting functions.  :func:`plot_rope_length`, :func:`plot_load_position`
 and :func:`plot_swing_angle` do both.  Line styles follow the paper: dotted
 reference, dashed conventional, solid proposed; keyword arguments reach
-matplotlib's ``Axes.plot`` and override them.
+matplotlib's ``Axes.plot`` and override them.  A third method,
+``scheduled=`` (the gain-scheduled H∞ + MRAC), is drawn dash-dotted.
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ STYLES = {
     "reference": {"linestyle": ":", "color": "k", "label": "reference"},
     "conventional": {"linestyle": "--", "color": "tab:blue", "label": "conventional"},
     "proposed": {"linestyle": "-", "color": "tab:red", "label": "proposed"},
+    "scheduled": {"linestyle": "-.", "color": "tab:green", "label": "scheduled"},
 }
 
 #: The paper's figures: (output signal, reference signal or None, y label, title).
@@ -81,7 +83,7 @@ def _signal(resp: Any, name: str) -> np.ndarray:
     return np.asarray(resp.outputs[labels.index(name)], dtype=float)
 
 
-def figure_data(figure: str, conventional: Any = None, proposed: Any = None, *,
+def figure_data(figure: str, conventional: Any = None, proposed: Any = None, *, scheduled: Any = None,
                 responses: Mapping[str, Any] | None = None, degrees: bool = False) -> FigureData:
     """The traces of one of the paper's figures, from simulation responses.
 
@@ -90,9 +92,13 @@ def figure_data(figure: str, conventional: Any = None, proposed: Any = None, *,
     figure : {"rope_length", "load_position", "swing_angle"}
         Fig. 2, 3 or 4 (:data:`FIGURES`).
     conventional, proposed : TimeResponseData, optional
-        Responses of the two methods (either may be omitted).
+        Responses of the paper's two methods (either may be omitted).
+    scheduled : TimeResponseData, optional
+        Response of the ``"scheduled"`` method (keyword only), drawn after
+        the two.
     responses : mapping of str to TimeResponseData, optional
-        Further responses by label (e.g. ``{"scheduled": resp}``).
+        Further responses by label (e.g. ``{"lqr": resp}``), after the
+        named ones.
     degrees : bool
         Swing angle in degrees (Fig. 4 only).
 
@@ -103,18 +109,25 @@ def figure_data(figure: str, conventional: Any = None, proposed: Any = None, *,
     Raises
     ------
     ValueError
-        For an unknown figure, or when no response is given.
+        For an unknown figure, when no response is given, or when
+        ``responses`` repeats a label given by name.
     KeyError
         When a response lacks the figure's signal.
     """
     if figure not in FIGURES:
         raise ValueError(f"unknown figure {figure!r}; valid: {list(FIGURES)}")
     signal, reference, ylabel, title = FIGURES[figure]
-    given = {"conventional": conventional, "proposed": proposed, **dict(responses or {})}
-    given = {k: v for k, v in given.items() if v is not None}
+    named = {"conventional": conventional, "proposed": proposed, "scheduled": scheduled}
+    named = {k: v for k, v in named.items() if v is not None}
+    extra = dict(responses or {})
+    repeated = sorted(set(named) & set(extra))
+    if repeated:
+        raise ValueError(f"figure_data({figure!r}): {repeated} given both by name and in responses=; give each "
+                         "response once")
+    given = {**named, **{k: v for k, v in extra.items() if v is not None}}
     if not given:
-        raise ValueError(f"figure_data({figure!r}) needs at least one response (conventional=, proposed= or "
-                         "responses=)")
+        raise ValueError(f"figure_data({figure!r}) needs at least one response (conventional=, proposed=, "
+                         "scheduled= or responses=)")
     scale = 180.0 / np.pi if degrees and figure == "swing_angle" else 1.0
     if scale != 1.0:
         ylabel = "swing angle γ [deg]"
@@ -175,9 +188,11 @@ _PLOT_PARAMETERS = """
     Parameters
     ----------
     conventional, proposed : TimeResponseData, optional
-        Responses to draw (at least one){reference}.
+        Responses to draw (at least one response in all){reference}.
     ax : matplotlib.axes.Axes, optional
-        Axes to draw into.{extra}
+        Axes to draw into.
+    scheduled : TimeResponseData, optional
+        Response of the ``"scheduled"`` method (keyword only; dash-dotted).{extra}
     **kwargs
         ``responses=``, ``title=``, ``legend_loc=`` or matplotlib line
         properties (see :func:`plot_figure`).
@@ -197,28 +212,30 @@ def _plot_parameters(reference: str = "", extra: str = "") -> Callable[[Callable
     return decorate
 
 
-def _plot_paper_figure(figure: str, conventional: Any, proposed: Any, ax: Any, kwargs: dict[str, Any],
-                       **options: Any) -> ct.ControlPlot:
+def _plot_paper_figure(figure: str, conventional: Any, proposed: Any, scheduled: Any, ax: Any,
+                       kwargs: dict[str, Any], **options: Any) -> ct.ControlPlot:
     """:func:`figure_data` then :func:`plot_figure`; ``responses=`` of ``kwargs`` goes to the former."""
     responses = kwargs.pop("responses", None)
-    return plot_figure(figure_data(figure, conventional, proposed, responses=responses, **options), ax, **kwargs)
+    data = figure_data(figure, conventional, proposed, scheduled=scheduled, responses=responses, **options)
+    return plot_figure(data, ax, **kwargs)
 
 
 @_plot_parameters()
-def plot_rope_length(conventional: Any = None, proposed: Any = None, ax: Any = None, **kwargs: Any) -> ct.ControlPlot:
-    """Fig. 2: rope length ``l`` (dashed conventional, solid proposed)."""
-    return _plot_paper_figure("rope_length", conventional, proposed, ax, kwargs)
+def plot_rope_length(conventional: Any = None, proposed: Any = None, ax: Any = None, *, scheduled: Any = None,
+                     **kwargs: Any) -> ct.ControlPlot:
+    """Fig. 2: rope length ``l`` (dashed conventional, solid proposed, dash-dotted scheduled)."""
+    return _plot_paper_figure("rope_length", conventional, proposed, scheduled, ax, kwargs)
 
 
 @_plot_parameters(reference="; the reference is the first one's ``r``")
-def plot_load_position(conventional: Any = None, proposed: Any = None, ax: Any = None,
+def plot_load_position(conventional: Any = None, proposed: Any = None, ax: Any = None, *, scheduled: Any = None,
                        **kwargs: Any) -> ct.ControlPlot:
     """Fig. 3: load position ``x_p`` with the reference (dotted) of eq. (29)."""
-    return _plot_paper_figure("load_position", conventional, proposed, ax, kwargs)
+    return _plot_paper_figure("load_position", conventional, proposed, scheduled, ax, kwargs)
 
 
 @_plot_parameters(extra="\n    degrees : bool\n        Plot in degrees instead of radians.")
-def plot_swing_angle(conventional: Any = None, proposed: Any = None, ax: Any = None, degrees: bool = False,
-                     **kwargs: Any) -> ct.ControlPlot:
-    """Fig. 4: swing angle ``gamma`` (dashed conventional, solid proposed)."""
-    return _plot_paper_figure("swing_angle", conventional, proposed, ax, kwargs, degrees=degrees)
+def plot_swing_angle(conventional: Any = None, proposed: Any = None, ax: Any = None, degrees: bool = False, *,
+                     scheduled: Any = None, **kwargs: Any) -> ct.ControlPlot:
+    """Fig. 4: swing angle ``gamma`` (dashed conventional, solid proposed, dash-dotted scheduled)."""
+    return _plot_paper_figure("swing_angle", conventional, proposed, scheduled, ax, kwargs, degrees=degrees)
