@@ -22,12 +22,13 @@ import numpy as np
 
 from .blocks import METHODS
 from .campaign import CONNECT_TIMEOUT, METHOD_ORDER, CampaignInterrupted, campaign_report, check_methods
+from .methods import scheduled_design, scheduled_mrac_design
 from .metrics import METRIC_NAMES, METRIC_UNITS, metrics
 from .plotting import plot_load_position, plot_rope_length, plot_swing_angle
 from .scenario import paper_scenario
 from .simulate import simulate
 
-__all__ = ["main", "reproduce"]
+__all__ = ["main", "reproduce", "REPRODUCE_METHODS"]
 
 
 def _jsonable(obj: Any, depth: int = 0) -> Any:
@@ -85,15 +86,58 @@ def _progress(what: str, quiet: bool, after: float = PROGRESS_AFTER) -> Iterator
                   file=sys.stderr, flush=True)
 
 
+#: The methods ``reproduce`` simulates, in the order of the table's columns and the figures' lines.
+REPRODUCE_METHODS = ("conventional", "proposed", "scheduled")
+
+
+def _scheduled_json(lpv: Any, smrac: Any, lpv_check: Any, mrac_check: dict[str, Any]) -> dict[str, Any]:
+    """What design.json records of the scheduled method: the LPV gain and its MRAC, certificates, re-checks."""
+    lo, hi = lpv.l_range
+    return {
+        "lpv": {"gamma": lpv.gamma, "rate_bound": lpv.rate_bound, "decay": lpv.decay,
+                "effort_weight": lpv.effort_weight, "reference_weight": lpv.reference_weight, "k_max": lpv.k_max,
+                "basis": list(lpv.basis), "l_range": lpv.l_range, "h2_bound": lpv.h2_bound,
+                "max_gain_norm": lpv.max_gain_norm(), "K_at_l_min": lpv.K(lo), "K_at_l_max": lpv.K(hi),
+                "certificate": str(lpv.certificate), "grid_check": str(lpv_check)},
+        "mrac": {"Gamma": smrac.Gamma, "sigma": smrac.sigma, "f_cv": smrac.f_cv, "dead_zone": smrac.dead_zone,
+                 "sigma_zone": smrac.sigma_zone, "decay": smrac.certificate.decay,
+                 "certificate": str(smrac.certificate), "grid_check": mrac_check},
+    }
+
+
 def reproduce(out: str | Path, *, polytope: str = "affine", quiet: bool = False,
               engine: str = "fast") -> dict[str, dict[str, float]]:
-    """Reproduce the paper's section 4: designs, both simulations, figures and tables.
+    """Reproduce the paper's section 4, with the scheduled method next to the paper's two.
 
-    Writes into ``out``: ``fig2_rope_length.png``, ``fig3_load_position.png``,
-    ``fig4_swing_angle.png``, ``metrics.csv``, ``metrics.md`` and
-    ``design.json``.  Simulates on the fast engine by default.  Every step
-    running longer than :data:`PROGRESS_AFTER` seconds prints a progress
-    line on stderr (unless ``quiet``).  Returns the metrics of both methods.
+    Designs the H∞ controller (Theorem 1) and the MRAC law (Theorem 2) of
+    the paper, and the gain-scheduled H∞ ``K(l)`` with its MRAC (method
+    ``"scheduled"``, :func:`~crane_control.methods.scheduled_design`),
+    simulates :data:`REPRODUCE_METHODS` on the paper scenario and writes
+    into ``out``: ``fig2_rope_length.png``, ``fig3_load_position.png``,
+    ``fig4_swing_angle.png`` (one line per method), ``metrics.csv`` and
+    ``metrics.md`` (one column per method, in that order) and
+    ``design.json`` (keys ``hinf``, ``mrac``, ``scheduled``, ``scenario``).
+    Simulates on the fast engine by default.  Every step running longer
+    than :data:`PROGRESS_AFTER` seconds prints a progress line on stderr
+    (unless ``quiet``).
+
+    Parameters
+    ----------
+    out : str or Path
+        Output folder (created if missing).
+    polytope : {"affine", "paper"}
+        Rope-length polytope of the constant-gain designs; the scheduled
+        design is exact in ``l`` and does not use one.
+    quiet : bool
+        Print nothing.
+    engine : {"fast", "blocks"}
+        Simulation engine.
+
+    Returns
+    -------
+    dict
+        ``{method: metrics}`` for each of :data:`REPRODUCE_METHODS`
+        (:func:`~crane_control.metrics.metrics`).
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -105,39 +149,51 @@ def reproduce(out: str | Path, *, polytope: str = "affine", quiet: bool = False,
     say(f"designs in {time.perf_counter() - t0:.2f} s")
     say(str(hinf.certificate))
     say(str(mrac.certificate))
+    t0 = time.perf_counter()
+    with _progress("designing the scheduled H∞ gain K(l) and its MRAC with P(l)", quiet):
+        lpv, _ = scheduled_design(scenario)  # cached per scenario: simulate(method="scheduled") reuses them
+        smrac = scheduled_mrac_design(scenario)
+        lpv_check, mrac_check = lpv.certificate.check(), smrac.certificate.check()  # NumPy, dense grid
+    say(f"scheduled designs in {time.perf_counter() - t0:.2f} s")
+    say(str(lpv))
+    say(f"  {lpv_check}")
+    say(str(smrac))
+    say(f"  NumPy re-check: {mrac_check}")
     responses = {}
-    for method in ("conventional", "proposed"):
+    for method in REPRODUCE_METHODS:
         t1 = time.perf_counter()
         with _progress(f"simulating the {method} method ({engine} engine)", quiet):
             responses[method] = simulate(scenario, method=method, engine=engine)
         say(f"simulated {method} on the {responses[method].engine} engine in {time.perf_counter() - t1:.2f} s "
             f"({len(responses[method].switch_times)} friction switches)")
-    conv, prop = responses["conventional"], responses["proposed"]
+    conv, prop, sched = (responses[m] for m in REPRODUCE_METHODS)
     figs = {
-        "fig2_rope_length.png": plot_rope_length(conv, prop),
-        "fig3_load_position.png": plot_load_position(conv, prop),
-        "fig4_swing_angle.png": plot_swing_angle(conv, prop),
+        "fig2_rope_length.png": plot_rope_length(conv, prop, scheduled=sched),
+        "fig3_load_position.png": plot_load_position(conv, prop, scheduled=sched),
+        "fig4_swing_angle.png": plot_swing_angle(conv, prop, scheduled=sched),
     }
     with _progress("writing the figures", quiet):
         for fname, cplt in figs.items():
             cplt.figure.savefig(out / fname, dpi=130)
             plt.close(cplt.figure)
-    table = {m: metrics(r, scenario) for m, r in responses.items()}
+    table = {m: metrics(responses[m], scenario) for m in REPRODUCE_METHODS}
     with open(out / "metrics.csv", "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["metric", "unit", "conventional", "proposed"])
+        w.writerow(["metric", "unit", *REPRODUCE_METHODS])
         for name in METRIC_NAMES:
-            w.writerow([name, METRIC_UNITS[name], repr(table["conventional"][name]), repr(table["proposed"][name])])
-    lines = ["| metric | unit | conventional | proposed |", "|---|---|---:|---:|"]
+            w.writerow([name, METRIC_UNITS[name], *(repr(table[m][name]) for m in REPRODUCE_METHODS)])
+    lines = ["| metric | unit | " + " | ".join(REPRODUCE_METHODS) + " |",
+             "|---|---|" + "---:|" * len(REPRODUCE_METHODS)]
     for name in METRIC_NAMES:
-        lines.append(f"| {name} | {METRIC_UNITS[name]} | {_fmt(table['conventional'][name])} | "
-                     f"{_fmt(table['proposed'][name])} |")
+        lines.append(f"| {name} | {METRIC_UNITS[name]} | "
+                     + " | ".join(_fmt(table[m][name]) for m in REPRODUCE_METHODS) + " |")
     (out / "metrics.md").write_text("\n".join(lines) + "\n")
     design = {
         "hinf": {"K": hinf.K, "gamma": hinf.gamma, "polytope": hinf.polytope, "l_range": hinf.l_range,
                  "vertices": hinf.vertices, "certificate": str(hinf.certificate)},
         "mrac": {"P": mrac.P, "Gamma": mrac.Gamma, "sigma": mrac.sigma, "f_cv": mrac.f_cv,
                  "certificate": str(mrac.certificate)},
+        "scheduled": _scheduled_json(lpv, smrac, lpv_check, mrac_check),
         "scenario": scenario.describe(),
     }
     (out / "design.json").write_text(json.dumps(_jsonable(design), indent=2))
@@ -156,15 +212,17 @@ def _build_parser() -> argparse.ArgumentParser:
         "reproduce",
         help="reproduce the paper's load transfer: designs, figures 2-4, metrics",
         description=(
-            "Design the robust H∞ controller (Theorem 1) and the MRAC law (Theorem 2), print their "
-            "certificates, simulate the paper's load transfer with exact stick-slip friction for the "
-            "conventional (H∞ only) and proposed (H∞ + MRAC) methods, and write fig2/fig3/fig4 as PNG, "
-            "the metrics as CSV and Markdown, and the design as JSON into --out."
+            "Design the robust H∞ controller (Theorem 1), the MRAC law (Theorem 2) and the gain-scheduled "
+            "H∞ K(l) with its MRAC, print their certificates, simulate the paper's load transfer with exact "
+            "stick-slip friction for the conventional (H∞ only), proposed (H∞ + MRAC) and scheduled "
+            "(K(l) + MRAC with P(l)) methods, and write fig2/fig3/fig4 as PNG, the metrics as CSV and "
+            "Markdown (one column per method) and the designs as JSON into --out."
         ),
     )
     rep.add_argument("--out", required=True, help="output folder (created if missing)")
     rep.add_argument("--polytope", choices=("affine", "paper"), default="affine",
-                     help="rope-length polytope of the designs (default: affine, a sound proof over l)")
+                     help=("rope-length polytope of the constant-gain designs (default: affine, a sound proof "
+                           "over l); the scheduled design is exact in l"))
     rep.add_argument("--engine", choices=("fast", "blocks"), default="fast",
                      help="simulation engine (default: fast, the fused kernel pinned to the blocks)")
     rep.add_argument("--quiet", action="store_true", help="print nothing but errors")

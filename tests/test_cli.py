@@ -1,6 +1,8 @@
 """End-to-end test of the ``crane-control`` command line."""
 
+import contextlib
 import csv
+import io
 import json
 import os
 import shutil
@@ -9,34 +11,113 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
-from crane_control.cli import main
-from crane_control.metrics import METRIC_NAMES
+from crane_control import cli, paper_scenario, simulate
+from crane_control.cli import _fmt, main, reproduce
+from crane_control.methods import scheduled_design, scheduled_mrac_design
+from crane_control.metrics import METRIC_NAMES, metrics
+
+
+@pytest.fixture(scope="module")
+def reproduced(tmp_path_factory):
+    """One ``crane-control reproduce`` for the module: its folder, its stdout and what ``reproduce`` returned."""
+    out = tmp_path_factory.mktemp("reproduce") / "run"
+    printed = io.StringIO()
+    returned = []
+
+    def recording(*args, **kwargs):
+        returned.append(reproduce(*args, **kwargs))
+        return returned[-1]
+
+    with pytest.MonkeyPatch.context() as mp, contextlib.redirect_stdout(printed):
+        mp.setattr(cli, "reproduce", recording)
+        status = main(["reproduce", "--out", str(out)])
+    assert status == 0 and len(returned) == 1
+    return out, printed.getvalue(), returned[0]
+
+
+@pytest.fixture(scope="module")
+def independent_metrics():
+    """The three methods' metrics from ``simulate`` itself, not through the command line."""
+    scenario = paper_scenario()
+    return {m: metrics(simulate(scenario, method=m), scenario) for m in ("conventional", "proposed", "scheduled")}
+
+
+def _csv_table(out):
+    with open(out / "metrics.csv") as fh:
+        return list(csv.DictReader(fh))
 
 
 @pytest.mark.slow
-def test_reproduce_end_to_end(tmp_path, capsys):
-    out = tmp_path / "run"
-    assert main(["reproduce", "--out", str(out)]) == 0
-    captured = capsys.readouterr()
-    printed = captured.out
+def test_reproduce_end_to_end(reproduced):
+    out, printed, _ = reproduced
     assert "H-infinity certificate" in printed and "| final_error |" in printed
-    assert printed.count("on the fast engine") == 2  # reproduce simulates on the fast engine
+    assert "LpvCertificate: gamma" in printed and "ScheduledMracCertificate" in printed
+    assert printed.count("on the fast engine") == 3  # reproduce simulates its three methods on the fast engine
     for name in ("fig2_rope_length.png", "fig3_load_position.png", "fig4_swing_angle.png"):
         data = (out / name).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
     with open(out / "metrics.csv") as fh:
-        rows = list(csv.DictReader(fh))
+        assert next(csv.reader(fh)) == ["metric", "unit", "conventional", "proposed", "scheduled"]
+    rows = _csv_table(out)
     assert [r["metric"] for r in rows] == list(METRIC_NAMES)
     table = {r["metric"]: (float(r["conventional"]), float(r["proposed"])) for r in rows}
     assert table["final_error"][1] < table["final_error"][0]
-    md = (out / "metrics.md").read_text()
-    assert md.startswith("| metric |") and md.count("\n") == len(METRIC_NAMES) + 2
+    md = (out / "metrics.md").read_text().splitlines()
+    assert md[0] == "| metric | unit | conventional | proposed | scheduled |" and md[1] == "|---|---|---:|---:|---:|"
+    assert len(md) == len(METRIC_NAMES) + 2 and all(line.count("|") == 6 for line in md)
     design = json.loads((out / "design.json").read_text())
     assert len(design["hinf"]["K"][0]) == 5 and design["hinf"]["gamma"] > 0
     assert len(design["mrac"]["P"]) == 5
     assert design["scenario"]["horizon"] == 10.0
+
+
+@pytest.mark.slow
+def test_reproduce_scheduled_column_is_the_scheduled_simulation(reproduced, independent_metrics):
+    """Every column of metrics.csv / metrics.md is ``metrics(simulate(paper_scenario(), method=m))``."""
+    out, _, _ = reproduced
+    rows = {r["metric"]: r for r in _csv_table(out)}
+    md = {line.split("|")[1].strip(): [c.strip() for c in line.split("|")[3:6]]
+          for line in (out / "metrics.md").read_text().splitlines()[2:]}
+    for k, method in enumerate(("conventional", "proposed", "scheduled")):
+        expected = independent_metrics[method]
+        # repr() in the CSV round-trips the float; the simulation is deterministic
+        np.testing.assert_array_equal([float(rows[n][method]) for n in METRIC_NAMES],
+                                      [expected[n] for n in METRIC_NAMES], err_msg=method)
+        assert [md[n][k] for n in METRIC_NAMES] == [_fmt(expected[n]) for n in METRIC_NAMES], method
+    # the columns differ: the scheduled one is not a copy of another method's
+    assert rows["settling_time"]["scheduled"] != rows["settling_time"]["proposed"]
+
+
+@pytest.mark.slow
+def test_reproduce_returns_three_methods_and_describes_the_scheduled_design(reproduced, independent_metrics):
+    out, _, table = reproduced
+    scenario = paper_scenario()
+    lpv, _ = scheduled_design(scenario)
+    smrac = scheduled_mrac_design(scenario)
+    assert list(table) == ["conventional", "proposed", "scheduled"]
+    for method, values in table.items():
+        np.testing.assert_array_equal([values[n] for n in METRIC_NAMES],
+                                      [independent_metrics[method][n] for n in METRIC_NAMES], err_msg=method)
+    sched = json.loads((out / "design.json").read_text())["scheduled"]
+    # what the design objects say, computed here from them (not from the command line)
+    assert sched["lpv"]["gamma"] == lpv.certificate.gamma and sched["lpv"]["rate_bound"] == lpv.rate_bound
+    assert sched["lpv"]["decay"] == lpv.decay and sched["lpv"]["effort_weight"] == lpv.effort_weight
+    ls = np.linspace(*lpv.l_range, 1001)
+    worst = max(np.linalg.norm(lpv.K(l)) for l in ls)
+    assert sched["lpv"]["max_gain_norm"] == pytest.approx(worst, rel=1e-3)
+    np.testing.assert_allclose(sched["lpv"]["K_at_l_min"], lpv.K(lpv.l_range[0]), rtol=1e-12)
+    assert sched["lpv"]["certificate"].startswith("LpvCertificate: gamma")
+    assert "passed" in sched["lpv"]["grid_check"] and sched["mrac"]["grid_check"]["passed"] is True
+    assert sched["mrac"]["certificate"] == str(smrac.certificate)
+    assert sched["mrac"]["dead_zone"] == smrac.dead_zone and sched["mrac"]["sigma"] == smrac.sigma
+    # the paper scenario's hoisting stays inside the certified rate bound
+    rope = scenario.rope
+    peak_rate = 2.0 * abs(rope.l_end - rope.l_start) / rope.duration  # the cycloid's peak |l'|, analytically
+    assert np.max(np.abs(rope(np.linspace(0.0, scenario.horizon, 2001))[1])) == pytest.approx(peak_rate, rel=1e-6)
+    assert peak_rate <= sched["lpv"]["rate_bound"] * (1 + 1e-12)
 
 
 def test_help_and_bad_arguments(tmp_path, capsys):
