@@ -611,3 +611,75 @@ def test_cli_campaign_with_methods(tmp_path, capsys):
     with pytest.raises(SystemExit) as exit_info:
         cli_main([*args[:-1], "proposed,pid"])
     assert exit_info.value.code == 2 and "distinct names" in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------------- the scheduled method in a campaign
+THREE_METHODS = ("conventional", "proposed", "scheduled")
+N_SCHEDULED = 3
+
+
+@pytest.fixture(scope="module")
+def with_scheduled(base):
+    """A tiny campaign of the three methods on the first samples of the ``serial`` fixture's design."""
+    samples = latin_hypercube(N, SEED).head(N_SCHEDULED)
+    return run_campaign(N_SCHEDULED, SEED, samples=samples, scenario=base, engine="fast", chunk_size=CHUNK,
+                        progress=False, methods=("scheduled", "proposed", "conventional"))
+
+
+def test_campaign_runs_the_scheduled_method_as_a_plain_simulation_of_each_sample(base, serial, with_scheduled):
+    table = with_scheduled
+    assert table["method"].tolist() == list(THREE_METHODS) * N_SCHEDULED  # table order, whatever the order asked
+    assert (table["status"] == "ok").all(), table["error"].tolist()
+    assert table.attrs["methods"] == list(THREE_METHODS)
+    for col in FACTOR_COLUMNS:
+        assert (table.groupby("sample")[col].nunique() == 1).all()
+    # the pair's rows are the pair campaign's, bit for bit
+    pair = table[table["method"].isin(["conventional", "proposed"])].reset_index(drop=True)
+    assert_same(pair, serial.head(2 * N_SCHEDULED))
+    # every scheduled row is a plain simulate(method="scheduled") of that sample's scenario, all metrics
+    rows = table[table["method"] == "scheduled"]
+    for _, rec in rows.iterrows():
+        sc = sample_scenario(base, rec)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # the campaign records warnings; here only the numbers matter
+            resp = crane_control.simulate(sc, method="scheduled", engine="fast", on_polytope_exit="ignore")
+        assert resp.method == "scheduled"
+        expected = metrics(resp, sc)
+        np.testing.assert_array_equal(rec[list(METRIC_NAMES)].to_numpy(float),
+                                      [expected[m] for m in METRIC_NAMES], err_msg=f"sample {rec['sample']}")
+    # not a copy of another method's rows
+    assert not np.array_equal(rows["ise"].to_numpy(float),
+                              table.loc[table["method"] == "proposed", "ise"].to_numpy(float))
+
+
+def test_statistics_and_report_of_three_methods(with_scheduled, tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    table = with_scheduled
+    stats = cmp.compare_methods(table, ["ise", "overshoot"], n_boot=200, seed=1)
+    assert list(stats.columns) == list(cmp.COMPARISON_COLUMNS)
+    assert stats["method"].tolist() == ["conventional", "conventional", "scheduled", "scheduled"]
+    wide = cmp.paired_table(table)
+    for method in ("conventional", "scheduled"):
+        row = stats[(stats["method"] == method) & (stats["metric"] == "ise")].iloc[0]
+        d = wide["ise_proposed"].to_numpy() - wide[f"ise_{method}"].to_numpy()
+        assert row["median_diff"] == pytest.approx(np.median(d))
+        assert row["median_method"] == pytest.approx(np.median(wide[f"ise_{method}"]))
+        assert row["win_rate"] == pytest.approx(np.mean(d < 0))
+        direct = paired_statistics(table, ["ise", "overshoot"], n_boot=200, seed=1, method=method)
+        mine = stats[stats["method"] == method].drop(columns="method").reset_index(drop=True)
+        assert mine.to_numpy().tolist() == direct.to_numpy().tolist()
+    assert "scheduled" in cmp.statistics_markdown(stats)
+    # the report: the written statistics are those, and the distributions show a box per method
+    paths = cmp.save_campaign(table, tmp_path / "rep", stats=stats, plots=False)
+    written = pd.read_csv(paths["statistics_csv"])
+    assert written["method"].tolist() == stats["method"].tolist()
+    np.testing.assert_allclose(written["median_diff"], stats["median_diff"], rtol=1e-12)
+    assert paths["statistics_md"].read_text() == cmp.statistics_markdown(stats)
+    cplt = cmp.plot_distributions(table, ["ise", "overshoot"])
+    for ax in cplt.axes.flat[:2]:
+        assert [t.get_text() for t in ax.get_xticklabels()] == list(THREE_METHODS)
+    plt.close(cplt.figure)
