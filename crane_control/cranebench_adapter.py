@@ -46,6 +46,18 @@ factors and the hoisting of the manoeuvres; each realisation's true
 parameters are not given to our controllers (cranebench's LQR baseline
 re-linearises on each realisation's true plant, our methods do not).
 
+The scheduled method (``"scheduled"``: the gain ``K(l) = Y(l) X(l)⁻¹`` of
+:func:`~crane_control.lpv.design_lpv` with the MRAC of
+:func:`~crane_control.scheduled_mrac.design_scheduled_mrac`, ``P(l) = X(l)⁻¹``
+and its dead zone) is designed over the same rope range with the package's
+defaults, which scale with the crane: rate bound
+:func:`~crane_control.lpv.default_rate_bound`, decay rate
+:func:`~crane_control.lpv.default_decay`, the weights of
+:func:`~crane_control.default_weights`, effort weight 1.  The dead zone's
+default ``e_0`` is the tracking error a constant static friction ``f_s``
+would leave; the bench's drive has no static friction (``f_s = 0``), so on
+the bench ``e_0 = 0`` and the law is eq. (22) with ``P(l)``.
+
 Controller states
 -----------------
 The controller keeps the servo integrator ``x_e = ∫(r - y)``, the MRAC
@@ -74,8 +86,10 @@ from cranebench.uncertainty import DEFAULT_FACTORS
 from . import equations as eq
 from .gains import servo_gain
 from .hinf import HinfDesign, HinfLimits, design_hinf
-from .mrac import ADAPTIVE_LAWS, MracDesign, design_mrac
+from .lpv import LpvDesign, default_rate_bound, design_lpv
+from .mrac import ADAPTIVE_LAWS, MracDesign, PhiBounds, design_mrac
 from .parameters import CraneParameters
+from .scheduled_mrac import ScheduledMracDesign, design_scheduled_mrac
 
 __all__ = [
     "crane_parameters",
@@ -88,6 +102,7 @@ __all__ = [
     "package_controllers",
     "all_controllers",
     "hoisting_manoeuvre",
+    "peak_hoist_rate",
     "REFERENCE_LENGTH",
     "BENCH_ADAPTATION_TIME",
 ]
@@ -180,6 +195,22 @@ def rope_range(manoeuvres: Iterable[Manoeuvre] | Manoeuvre | None = None,
     return float(math.floor(lo * (1.0 - margin))), float(math.ceil(hi * (1.0 + margin)))
 
 
+def peak_hoist_rate(manoeuvres: Iterable[Manoeuvre] | Manoeuvre, n: int = 4001) -> float:
+    """Largest ``|l'|`` [m/s] of the manoeuvres' rope references, on ``n`` instants of each.
+
+    The instants span ``[0, t_total]``; cranebench's hoisting reference is a
+    quintic in time, so a dense grid finds its peak to the grid's
+    resolution.
+    """
+    if isinstance(manoeuvres, Manoeuvre):
+        manoeuvres = [manoeuvres]
+    peak = 0.0
+    for man in manoeuvres:
+        ts = np.linspace(0.0, float(man.t_total), int(n))
+        peak = max(peak, max(abs(float(man.rope_rate(t))) for t in ts))
+    return peak
+
+
 def bench_scale(l_range: tuple[float, float]) -> float:
     """Time-scale ratio ``κ = sqrt(L_ref / L)``, ``L = sqrt(l_min l_max)``.
 
@@ -215,21 +246,29 @@ def scaled_limits(l_range: tuple[float, float], base: HinfLimits | None = None) 
 
 @dataclass(frozen=True)
 class BenchDesigns:
-    """The designs used on the bench: crane, rope range, H∞ and MRAC."""
+    """The designs used on the bench: crane, rope range, H∞ and MRAC, and the scheduled method's.
+
+    ``lpv`` (the scheduled gain) and ``scheduled_mrac`` (its MRAC with
+    ``P(l)``) are None when :func:`design_for_bench` was asked for no
+    scheduled design.
+    """
 
     params: CraneParameters
     l_range: tuple[float, float]
     hinf: HinfDesign
     mrac: MracDesign
     scale: float
+    lpv: LpvDesign | None = None
+    scheduled_mrac: ScheduledMracDesign | None = None
 
 
 def design_for_bench(plant_params: PlanarParams | None = None,
                      manoeuvres: Iterable[Manoeuvre] | Manoeuvre | None = None,
                      l_range: tuple[float, float] | None = None,
                      limits: HinfLimits | None = None,
-                     adaptation_time: float = BENCH_ADAPTATION_TIME) -> BenchDesigns:
-    """Design H∞ (Theorem 1) and MRAC for the nominal cranebench crane.
+                     adaptation_time: float = BENCH_ADAPTATION_TIME, *,
+                     scheduled: bool = True) -> BenchDesigns:
+    """Design H∞ (Theorem 1), MRAC and the scheduled method for the nominal cranebench crane.
 
     Parameters
     ----------
@@ -243,7 +282,17 @@ def design_for_bench(plant_params: PlanarParams | None = None,
     limits : HinfLimits, optional
         Overrides :func:`scaled_limits`.
     adaptation_time : float
-        τ_ad [s] sizing the MRAC's Γ (see :data:`BENCH_ADAPTATION_TIME`).
+        τ_ad [s] sizing the MRAC's Γ (see :data:`BENCH_ADAPTATION_TIME`),
+        of both adaptive methods.
+    scheduled : bool
+        Also design the scheduled method (``lpv``, ``scheduled_mrac``;
+        about 3 s of LMI solves).
+
+    Raises
+    ------
+    ValueError
+        With ``scheduled``, when a manoeuvre hoists faster than the scheduled
+        design's certified rate bound (:func:`peak_hoist_rate`).
 
     Notes
     -----
@@ -253,15 +302,32 @@ def design_for_bench(plant_params: PlanarParams | None = None,
     2 m/s) carried over by the time scale ``1/κ`` (:func:`bench_scale`) and
     the length scale ``1/κ²``: ``x_e_max = 0.5/κ³`` m s, ``v_max = 2/κ``
     m/s, and the adaptation time ``adaptation_time``.
+
+    The scheduled method: ``design_lpv(params, l_range)`` with its defaults
+    (they scale with ``l_max``: rate bound ``0.4 sqrt(l_max/0.7)`` m/s, decay
+    ``2 sqrt(0.7/l_max)`` 1/s, effort weight 1), then
+    ``design_scheduled_mrac(lpv, params)`` with the same Φ box and
+    adaptation time as the proposed method's and its default dead zone
+    (``e_0 = 0`` on the bench, which has no static friction).
     """
     p = crane_parameters(plant_params)
     if manoeuvres is None:
         manoeuvres = [Manoeuvre(), hoisting_manoeuvre(plant_params=plant_params)]
     lr = rope_range(manoeuvres, plant_params) if l_range is None else (float(l_range[0]), float(l_range[1]))
+    if scheduled:  # before any solve: the scheduled design's certificate holds only up to its rate bound
+        rate, bound = peak_hoist_rate(manoeuvres), default_rate_bound(lr)
+        if rate > bound:
+            raise ValueError(f"a manoeuvre hoists at up to {rate:.4g} m/s, above the scheduled design's certified "
+                             f"rate bound {bound:.4g} m/s; hoist slower or pass scheduled=False")
     k = bench_scale(lr)
     hinf = design_hinf(p, l_range=lr, limits=scaled_limits(lr) if limits is None else limits)
-    mrac = design_mrac(hinf, p, adaptation_time=adaptation_time, phi_bounds=(0.5 / k**3, 2.0 / k))
-    return BenchDesigns(params=p, l_range=lr, hinf=hinf, mrac=mrac, scale=k)
+    box = PhiBounds(x_e_max=0.5 / k**3, v_max=2.0 / k)
+    mrac = design_mrac(hinf, p, adaptation_time=adaptation_time, phi_bounds=box)
+    if not scheduled:
+        return BenchDesigns(params=p, l_range=lr, hinf=hinf, mrac=mrac, scale=k)
+    lpv = design_lpv(p, l_range=lr)  # its default rate bound is default_rate_bound(lr), checked above
+    smrac = design_scheduled_mrac(lpv, p, adaptation_time=adaptation_time, phi_bounds=box)
+    return BenchDesigns(params=p, l_range=lr, hinf=hinf, mrac=mrac, scale=k, lpv=lpv, scheduled_mrac=smrac)
 
 
 class PackageController(Controller):
@@ -269,19 +335,27 @@ class PackageController(Controller):
 
     Parameters
     ----------
-    gain : HinfDesign, ServoGain or any object with ``K_at(l)``
+    gain : HinfDesign, ServoGain, LpvDesign or any object with ``K_at(l)``
         The servo gain, ``u_rc = K x_s`` (the package's convention, eq. (14)),
         ``x_s = [ξ, γ, ξ', γ', x_e]``.  An object with ``K_at(l)`` (a
-        rope-scheduled gain) is evaluated at the measured rope length.
+        rope-scheduled gain) is evaluated at the measured rope length, held
+        at the ends of its ``l_range`` when it has one (as
+        :func:`~crane_control.lpv.scheduled_gain_block` does).
     params : CraneParameters
         The crane the controller is designed for (:func:`crane_parameters`):
         its nominal payload for the hoist's gravity compensation and its
         model for the MRAC reference model.
-    mrac : MracDesign, optional
-        With it, the proposed method ``I_t = K x_s - Ŵ^T φ(x_s)`` (eqs.
-        (18)-(22)); without it the conventional method ``I_t = K x_s``.
+    mrac : MracDesign or ScheduledMracDesign, optional
+        With an ``MracDesign``, the proposed method ``I_t = K x_s - Ŵ^T φ(x_s)``
+        (eqs. (18)-(22)); with a ``ScheduledMracDesign`` (then ``gain`` must
+        be its ``lpv``), the scheduled method: reference model
+        ``A_s(l) + B_s(l) K(l)``, ``s = e_tᵀ P(l) B_s(l)`` and the dead-zone
+        σ law of :func:`~crane_control.scheduled_mrac.scheduled_adaptive_law`;
+        without it the conventional method ``I_t = K x_s``.
     law : {"sigma", "emod", "projection"}
-        Adaptive law (the paper's is "sigma").
+        Adaptive law of an ``MracDesign`` (the paper's is "sigma"); a
+        ``ScheduledMracDesign`` has its own dead-zone σ law and takes "sigma"
+        only.
     hoist_omega, hoist_zeta : float
         Rope-length servo (the package's ``hoist_servo`` law, gravity
         compensation + acceleration feedforward + PD): natural frequency
@@ -312,7 +386,20 @@ class PackageController(Controller):
             raise ValueError(f"unknown adaptive law {law!r}; valid laws are {list(ADAPTIVE_LAWS)}")
         if int(substeps) < 1:
             raise ValueError(f"substeps = {substeps!r} is invalid: it must be an integer >= 1")
+        self._scheduled = isinstance(mrac, ScheduledMracDesign)
+        if self._scheduled:
+            if gain is not mrac.lpv:
+                raise ValueError("a ScheduledMracDesign adapts around its own gain: pass gain=mrac.lpv "
+                                 "(its P(l) = X(l)^-1 belongs to that LpvDesign)")
+            if law != "sigma":
+                raise ValueError(f"law = {law!r} is invalid with a ScheduledMracDesign: its adaptive law is the "
+                                 "dead-zone sigma law ('sigma')")
+        elif mrac is not None and not isinstance(mrac, MracDesign):
+            raise TypeError(f"mrac must be an MracDesign, a ScheduledMracDesign or None, got {type(mrac).__name__}")
         self._gain = gain if callable(getattr(gain, "K_at", None)) else servo_gain(gain, "gain")
+        ends = getattr(gain, "l_range", None) if callable(getattr(gain, "K_at", None)) else None
+        self._gain_range = None if ends is None else (float(ends[0]), float(ends[1]))
+        self._sched_l: float | None = None
         self.params = params
         self.mrac = mrac
         self.law = law
@@ -324,9 +411,12 @@ class PackageController(Controller):
         self.hoist_omega = float(hoist_omega)
         self.hoist_zeta = float(hoist_zeta)
         self.substeps = int(substeps)
-        self.name = name or ("proposed" if mrac is not None else "conventional")
+        self.name = name or ("scheduled" if self._scheduled else "proposed" if mrac is not None else "conventional")
         self._P = eq.pack_parameters(params)
-        if mrac is not None:
+        if self._scheduled:
+            self._Gamma = np.diag(np.asarray(mrac.Gamma, dtype=float)).copy()
+            self._b0 = eq.servo_input_gain(self._P)
+        elif mrac is not None:
             self._PB = np.ascontiguousarray(mrac.PB)
             self._Gamma = np.diag(np.asarray(mrac.Gamma, dtype=float)).copy()
             self._Kr = np.asarray(mrac.K, dtype=float).reshape(5)
@@ -356,7 +446,45 @@ class PackageController(Controller):
         return xi, gamma, float(x[nq + ix]), -float(x[nq + ith]), l, float(x[nq + il])
 
     def _K(self, l: float) -> np.ndarray:
+        if self._scheduled:
+            return self._schedule(l)[0]
+        if self._gain_range is not None:
+            l = min(max(l, self._gain_range[0]), self._gain_range[1])
         return np.asarray(self._gain.K_at(l), dtype=float).reshape(5)
+
+    def _schedule(self, l: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``K(l)``, ``P(l) B_s(l)`` and ``P(l)`` of the scheduled design, ``l`` held in range (cached per ``l``)."""
+        lo, hi = self.mrac.l_range
+        l = min(max(l, lo), hi)
+        if l != self._sched_l:
+            lpv = self.mrac.lpv
+            X = lpv.X(l)
+            B = np.zeros(5)
+            B[2], B[3] = self._b0, self._b0 / l
+            self._sched = (np.asarray(lpv.K(l), dtype=float).reshape(5), np.linalg.solve(X, B),
+                           np.linalg.inv(X))
+            self._sched_l = l
+        return self._sched
+
+    def _scheduled_rates(self, z: np.ndarray, meas, r: float, dz: np.ndarray) -> None:
+        """Reference model and dead-zone law of the scheduled MRAC (see the class Notes) into ``dz[1:9]``."""
+        xi, gamma, xi_dot, gamma_dot, l, _ = meas
+        K, PB, P = self._schedule(l)
+        xr = z[1:6]
+        dz[1:6] = eq.servo_rhs(self._P, l, xr[0], xr[1], xr[2], xr[3], xr[4], float(K @ xr), r)
+        e = xr - np.array([xi, gamma, xi_dot, gamma_dot, z[0]])
+        W = z[6:9]
+        d = self.mrac
+        mu = 1.0
+        if d.dead_zone > 0.0:
+            norm = math.sqrt(max(float(e @ P @ e), 0.0))
+            mu = min(max(norm / d.dead_zone - 1.0, 0.0), 1.0)
+            if mu == 0.0:
+                dz[6:9] = -d.sigma_zone * W
+                return
+        s = float(e @ PB)
+        phi = np.array(eq.basis_functions(d.f_cv, self._P[eq.P_KTJ], z[0], xi_dot))
+        dz[6:9] = mu * (-self._Gamma * phi * s - d.sigma * W) - (1.0 - mu) * d.sigma_zone * W
 
     def _rates(self, tau: float, z: np.ndarray, meas) -> np.ndarray:
         xi, gamma, xi_dot, gamma_dot, l, _ = meas
@@ -364,7 +492,9 @@ class PackageController(Controller):
         y = xi - l * math.sin(gamma)
         dz = np.zeros(9)
         dz[0] = r - y
-        if self.mrac is not None:
+        if self._scheduled:
+            self._scheduled_rates(z, meas, r, dz)
+        elif self.mrac is not None:
             P = self._P
             xr = z[1:6]
             Kr = self._Kr
@@ -435,13 +565,22 @@ class PackageController(Controller):
 
 def package_controllers(designs: BenchDesigns | None = None, law: str = "sigma",
                         substeps: int = 4) -> dict[str, PackageController]:
-    """The package's methods for the bench: ``{"conventional": H∞, "proposed": H∞ + MRAC}``."""
+    """The package's methods for the bench.
+
+    ``{"conventional": H∞, "proposed": H∞ + MRAC, "scheduled": K(l) + MRAC with P(l)}``; the last only
+    when ``designs`` holds the scheduled design (:func:`design_for_bench`'s default).  ``law`` is the
+    proposed method's adaptive law.
+    """
     d = design_for_bench() if designs is None else designs
-    return {
+    out = {
         "conventional": PackageController(d.hinf, d.params, substeps=substeps, name="conventional"),
         "proposed": PackageController(d.hinf, d.params, mrac=d.mrac, law=law, substeps=substeps,
                                       name="proposed"),
     }
+    if d.scheduled_mrac is not None:
+        out["scheduled"] = PackageController(d.scheduled_mrac.lpv, d.params, mrac=d.scheduled_mrac,
+                                             substeps=substeps, name="scheduled")
+    return out
 
 
 def all_controllers(designs: BenchDesigns | None = None, **kwargs: Any) -> dict[str, Controller]:

@@ -26,11 +26,14 @@ from crane_control.cranebench_adapter import (
     crane_parameters,
     design_for_bench,
     hoisting_manoeuvre,
+    package_controllers,
+    peak_hoist_rate,
     rope_range,
     scaled_limits,
 )
 from crane_control.gains import ServoGain
 from crane_control.hinf import HinfLimits
+from crane_control.scheduled_mrac import design_scheduled_mrac, scheduled_adaptive_law, scheduled_reference_model
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -152,11 +155,118 @@ def test_bare_array_gain_is_refused_and_scheduled_gain_is_used(designs):
     assert PackageController(ServoGain(designs.hinf.K), designs.params).name == "conventional"
 
 
+# --------------------------------------------------------------------------- the scheduled method
+def test_scheduled_design_has_the_package_defaults_scaled_to_the_bench_rope_range(designs):
+    lpv, smrac = designs.lpv, designs.scheduled_mrac
+    assert lpv.l_range == designs.l_range == (8.0, 20.0) and smrac.lpv is lpv
+    # the package's defaults for a crane of l_max = 20 m, computed here from their documented rules
+    assert lpv.rate_bound == pytest.approx(0.4 * math.sqrt(20.0 / 0.7), rel=1e-12)
+    assert lpv.decay == pytest.approx(2.0 * math.sqrt(0.7 / 20.0), rel=1e-12)
+    assert lpv.effort_weight == 1.0 and lpv.k_max is None
+    assert lpv.certificate.check().passed and lpv.check_decay().passed
+    assert smrac.certificate.check()["passed"]
+    # the bench's hoisting (a quintic: peak rate 1.875 hoist / t_ramp) is inside the certified rate bound
+    man = hoisting_manoeuvre()
+    assert peak_hoist_rate([Manoeuvre(), man]) == pytest.approx(1.875 * man.hoist / man.t_ramp, rel=1e-6)
+    assert peak_hoist_rate(man) < lpv.rate_bound
+    # the default dead zone is sized by the static friction, which the bench's drive does not have
+    assert designs.params.f_s == 0.0 and smrac.dead_zone == 0.0
+    # the same Φ box and adaptation time as the proposed method's
+    assert smrac.phi_bounds == designs.mrac.phi_bounds
+    plain = design_for_bench(scheduled=False)
+    assert plain.lpv is None and plain.scheduled_mrac is None
+    assert list(package_controllers(plain)) == ["conventional", "proposed"]
+
+
+def test_scheduled_design_refuses_a_manoeuvre_faster_than_its_rate_bound():
+    fast = Manoeuvre(hoist=4.0, t_ramp=2.0)  # 3.75 m/s peak, bound about 2.1 m/s
+    with pytest.raises(ValueError, match=r"hoists at up to 3\.75 m/s, above the scheduled design's certified"):
+        design_for_bench(manoeuvres=[Manoeuvre(), fast], l_range=(8.0, 20.0))
+
+
+@pytest.fixture(scope="module")
+def dead_zone_design(designs):
+    """The bench's scheduled design with a dead zone, to exercise the law's zone branches."""
+    d = designs.scheduled_mrac
+    return design_scheduled_mrac(d.lpv, designs.params, Gamma=d.Gamma, sigma=0.2, dead_zone=0.05,
+                                 phi_bounds=d.phi_bounds)
+
+
+def test_scheduled_rates_and_command_are_the_package_blocks(designs, dead_zone_design):
+    """The controller's ODEs and current equal the scheduled reference-model and adaptive-law blocks."""
+    rng = np.random.default_rng(5)
+    for smrac in (designs.scheduled_mrac, dead_zone_design):
+        ctrl = PackageController(smrac.lpv, designs.params, mrac=smrac)
+        assert ctrl.name == "scheduled"
+        ctrl.reset(PlanarCrane(), Manoeuvre())
+        refmodel = scheduled_reference_model(smrac)
+        law = scheduled_adaptive_law(smrac)
+        mus = set()
+        # tracking errors of P(l)-norm 0.5, 1.5 and 3 dead zones (inside, on the ramp, outside), and large ones
+        for size in (0.5, 1.5, 3.0, 30.0, 300.0):
+            x = np.array([rng.normal(), rng.uniform(8.5, 19.5), 0.02 * rng.normal(),
+                          rng.normal(), rng.normal(), 0.02 * rng.normal()])
+            meas = ctrl._measure(x)
+            xs = np.array([meas[0], meas[1], meas[2], meas[3], rng.normal()])
+            direction = rng.normal(size=5)
+            unit = math.sqrt(direction @ np.linalg.inv(smrac.lpv.X(meas[4])) @ direction)
+            xr = xs + direction * (size * (smrac.dead_zone or 0.05) / unit)
+            W = rng.normal(size=3)
+            z = np.concatenate([[xs[4]], xr, W])
+            t = rng.uniform(0.0, 20.0)
+            dz = ctrl._rates(t, z, meas)
+            l = meas[4]
+            r = ctrl.man.position(t)
+            np.testing.assert_allclose(dz[1:6], refmodel.dynamics(t, xr, [r, l]), rtol=1e-10, atol=1e-12)
+            u_law = np.concatenate([xs, xr, [l]])
+            np.testing.assert_allclose(dz[6:9], law.dynamics(t, W, u_law), rtol=1e-10,
+                                       atol=1e-12 * np.abs(dz[6:9]).max())
+            if smrac.dead_zone > 0:
+                e = xr - xs
+                mu = np.clip(math.sqrt(e @ np.linalg.inv(smrac.lpv.X(l)) @ e) / smrac.dead_zone - 1.0, 0.0, 1.0)
+                mus.add("inside" if mu == 0.0 else "outside" if mu == 1.0 else "ramp")
+            # the current: K(l) x_s - u_ad, with u_ad the block's output
+            ctrl._z = z.copy()
+            ctrl._t_prev = None
+            I_t = ctrl(t, x)[0]
+            feedback = float((smrac.lpv.K(l) @ xs)[0])
+            expected = feedback - float(law.output(t, W, u_law)[0])
+            assert I_t == pytest.approx(expected, rel=1e-10, abs=1e-10 * abs(feedback))
+        if smrac.dead_zone > 0:
+            assert mus == {"inside", "ramp", "outside"}
+
+
+def test_scheduled_gain_is_held_at_the_ends_of_its_range(designs):
+    ctrl = package_controllers(designs)["scheduled"]
+    ctrl.reset(PlanarCrane(), Manoeuvre())
+    np.testing.assert_array_equal(ctrl._K(30.0), designs.lpv.K(20.0).ravel())
+    np.testing.assert_array_equal(ctrl._K(2.0), designs.lpv.K(8.0).ravel())
+    np.testing.assert_allclose(ctrl._K(12.5), designs.lpv.K(12.5).ravel(), rtol=1e-12)
+    with pytest.raises(ValueError, match="pass gain=mrac.lpv"):
+        PackageController(designs.hinf, designs.params, mrac=designs.scheduled_mrac)
+    with pytest.raises(ValueError, match="dead-zone sigma law"):
+        PackageController(designs.lpv, designs.params, mrac=designs.scheduled_mrac, law="emod")
+
+
+def test_scheduled_states_match_a_tight_ode_solution(designs):
+    """x_e, x_r and W_hat after 2 s of held measurement equal solve_ivp at rtol 1e-11."""
+    man = hoisting_manoeuvre()
+    ctrl = PackageController(designs.lpv, designs.params, mrac=designs.scheduled_mrac, substeps=8)
+    x = np.array([0.3, 14.0, -0.01, 0.2, 0.0, 0.05])
+    _frozen_run(ctrl, man, x, np.arange(0.0, 2.0 + 1e-9, 0.01))
+    meas = ctrl._measure(x)
+    sol = solve_ivp(lambda t, z: ctrl._rates(t, z, meas), (0.0, 2.0), np.zeros(9), rtol=1e-11, atol=1e-12,
+                    method="DOP853")
+    z = np.concatenate([ctrl.states["x_e"], ctrl.states["x_r"], ctrl.states["W_hat"]])
+    np.testing.assert_allclose(z, sol.y[:, -1], rtol=1e-6, atol=1e-9 * np.abs(sol.y[:, -1]).max())
+    assert np.any(ctrl.states["W_hat"] != 0.0)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("man", [Manoeuvre(), hoisting_manoeuvre()], ids=["default", "hoisting"])
 def test_short_paired_campaign_every_controller(designs, man, tmp_path):
     ctrls = all_controllers(designs)
-    assert list(ctrls) == list(BASELINES) + ["conventional", "proposed"]
+    assert list(ctrls) == list(BASELINES) + ["conventional", "proposed", "scheduled"]
     camp = Campaign(name="short", manoeuvre=man, controllers=ctrls)
     packed = run_campaign(camp, lhs_design(n=2), outdir=tmp_path, progress=False)
     ledger = (tmp_path / "short_ledger.json").read_text(encoding="utf-8")
@@ -164,7 +274,7 @@ def test_short_paired_campaign_every_controller(designs, man, tmp_path):
     for name, metrics in packed.items():
         for key, values in metrics.items():
             assert values.shape == (2,) and np.all(np.isfinite(values)), (name, key, values)
-    for name in ("conventional", "proposed"):
+    for name in ("conventional", "proposed", "scheduled"):
         assert np.all(packed[name]["peak_swing"] <= camp.swing_bound_deg), packed[name]["peak_swing"]
         assert np.all(packed[name]["bound_ok"] == 1.0)
         # the load arrives (within 0.5 m of 20 m over the last 5 s) even though the servo lags
