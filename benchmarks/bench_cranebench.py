@@ -81,19 +81,24 @@ def manoeuvres(hoist_fraction: float) -> dict[str, Manoeuvre]:
 @functools.lru_cache(maxsize=1)
 def _controllers(hoist_fraction: float):
     designs = design_for_bench(manoeuvres=list(manoeuvres(hoist_fraction).values()))
-    return designs, all_controllers(designs)
+    # a diverging controller is recorded (its run stopped as cranebench stops a diverging plant), not fatal
+    return designs, all_controllers(designs, on_divergence="record")
 
 
 def _campaign_job(tag: str, cname: str, n: int, seed: int, hoist_fraction: float, outdir: str):
     """One controller on one manoeuvre over the whole design, by cranebench's runner."""
     _, ctrls = _controllers(hoist_fraction)
+    ctrl = ctrls[cname]
     camp = Campaign(name=f"{tag}_{cname}", manoeuvre=manoeuvres(hoist_fraction)[tag],
-                    controllers={cname: ctrls[cname]})
+                    controllers={cname: ctrl})
+    seen, first_run = len(getattr(ctrl, "divergences", ())), getattr(ctrl, "_run", -1) + 1
     t0 = time.perf_counter()
     packed = run_campaign(camp, lhs_design(n=n, seed=seed), outdir=outdir, progress=False)
     wall = time.perf_counter() - t0
     ledger = json.loads((Path(outdir) / f"{tag}_{cname}_ledger.json").read_text(encoding="utf-8"))
-    return tag, cname, packed[cname], wall, ledger
+    # (realisation, time) of the runs in which our controller's own state became non-finite
+    diverged = [(run - first_run, t) for run, t in getattr(ctrl, "divergences", [])[seen:]]
+    return tag, cname, packed[cname], wall, ledger, diverged
 
 
 def _trajectory_job(tag: str, cname: str, seed: int, hoist_fraction: float):
@@ -135,10 +140,11 @@ def _scheduled_line(designs, hoist_fraction: float) -> list[str]:
         return []
     ls = np.linspace(*lpv.l_range, 61)
     slowest = float(max(lpv.poles(l).real.max() for l in ls))
+    peak_rate = peak_hoist_rate(list(manoeuvres(hoist_fraction).values()))
     return [
         f"  `scheduled` = K(l) = Y(l) X(l)^-1 of `design_lpv` with the package's defaults scaled to l_max = "
         f"{lpv.l_range[1]:g} m: rate bound {lpv.rate_bound:.4g} m/s (the hoisting manoeuvre's peak is "
-        f"{peak_hoist_rate(list(manoeuvres(hoist_fraction).values())):.3g} m/s), decay {lpv.decay:.4g} 1/s, effort weight "
+        f"{peak_rate:.3g} m/s), decay {lpv.decay:.4g} 1/s, effort weight "
         f"{lpv.effort_weight:g}; γ∞ = {lpv.gamma:.4g}, max ‖K(l)‖ = {lpv.max_gain_norm():.3g} N per SI unit "
         f"(‖K‖ of the constant H∞ gain: {np.linalg.norm(designs.hinf.K):.3g}), slowest frozen pole Re s = "
         f"{slowest:.3f} 1/s; plus MRAC with P(l) = X(l)^-1 (σ-modification, τ_ad = {BENCH_ADAPTATION_TIME:g} s, "
@@ -147,7 +153,9 @@ def _scheduled_line(designs, hoist_fraction: float) -> list[str]:
     ]
 
 
-def report(results, walls, ledgers, n, seed, hoist_fraction, total_wall, designs, reused=()) -> str:
+def report(results, walls, ledgers, n, seed, hoist_fraction, total_wall, designs, reused=(),
+           divergences=None) -> str:
+    divergences = divergences or {}
     ours_all = [c for c in OURS if c in next(iter(results.values()))]
     run_note = (f"this run simulated {', '.join(f'`{c}`' for c in _run_names(results, reused))} in {total_wall:.0f} s; "
                 f"the metrics of {', '.join(f'`{c}`' for c in reused)} are reused from the earlier run's "
@@ -214,6 +222,11 @@ def report(results, walls, ledgers, n, seed, hoist_fraction, total_wall, designs
             lo, hi = clopper_pearson(k, nn) if nn else (float("nan"), float("nan"))
             diverged = int(np.sum(~np.isfinite(per[c]["ise_pos"])))
             note = f" ({diverged} diverged)" if diverged else ""
+            stopped = divergences.get((tag, c), [])
+            if stopped:
+                note += (f" ({len(stopped)} stopped: controller state non-finite at "
+                         + ", ".join(f"t = {t:.2f} s in #{i}" for i, t in stopped)
+                         + "; cranebench scores a run up to the instant it diverges)")
             cells.append(f"{k}/{nn} [{lo:.2f}, {hi:.2f}]{note}")
             wall = walls.get((tag, c), float("nan"))
             cells.append(f"{wall:.0f}" if np.isfinite(wall) else "–")
@@ -353,12 +366,13 @@ def main(argv=None) -> int:
                 for tag in tags for c in run]
         traj = [pool.submit(_trajectory_job, tag, c, args.seed, args.hoist_fraction) for tag in tags
                 for c in everyone]
-        fresh = {}
+        fresh, divergences = {}, {}
         for f in jobs:
-            tag, c, packed, wall, ledger = f.result()
+            tag, c, packed, wall, ledger, diverged = f.result()
             fresh[(tag, c)] = packed
             walls[(tag, c)] = wall
             ledgers[(tag, c)] = ledger
+            divergences[(tag, c)] = diverged
             print(f"{tag:9s} {c:13s} {wall:6.1f} s", flush=True)
         for f in traj:
             tag, c, t, sw = f.result()
@@ -368,7 +382,8 @@ def main(argv=None) -> int:
             results[tag][c] = fresh[(tag, c)] if c in run else old[tag][c]
     total = time.perf_counter() - t0
     args.out.mkdir(parents=True, exist_ok=True)
-    md = report(results, walls, ledgers, args.n, args.seed, args.hoist_fraction, total, designs, reused)
+    md = report(results, walls, ledgers, args.n, args.seed, args.hoist_fraction, total, designs, reused,
+                divergences)
     (args.out / "cranebench_results.md").write_text(md, encoding="utf-8")
     figure(results, trajectories, args.out / "cranebench.png")
     raw = {"metric_hash": METRIC_HASH, "n": args.n, "seed": args.seed, "hoist_fraction": args.hoist_fraction,
@@ -377,6 +392,7 @@ def main(argv=None) -> int:
                        for tag, by_ctrl in results.items()},
            "walls": {tag: {c: (None if not np.isfinite(walls.get((tag, c), math.nan)) else walls[(tag, c)])
                            for c in everyone} for tag in tags},
+           "divergences": {tag: {c: divergences.get((tag, c), []) for c in run} for tag in tags},
            "simulated": run, "reused": reused}
     (args.out / "cranebench_metrics.json").write_text(json.dumps(raw, indent=1), encoding="utf-8")
     print(md)

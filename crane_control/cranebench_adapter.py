@@ -72,6 +72,7 @@ continuously.  The command is then computed from the new measurement.
 
 from __future__ import annotations
 
+import contextlib
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
@@ -364,6 +365,13 @@ class PackageController(Controller):
     substeps : int
         RK4 substeps of the controller ODEs per control period.
     name : str, optional
+    on_divergence : {"raise", "record"}
+        When the controller's own state becomes non-finite: raise
+        ``FloatingPointError`` (default), or record ``(run, t)`` in
+        :attr:`divergences` (``run`` counts the ``reset`` calls from 0) and
+        command NaN forces for the rest of the run, so that cranebench's
+        integrator stops the run as it does for a diverging plant (a
+        benchmark then records the divergence instead of aborting).
 
     Notes
     -----
@@ -379,13 +387,19 @@ class PackageController(Controller):
 
     def __init__(self, gain: Any, params: CraneParameters, mrac: MracDesign | None = None,
                  law: str = "sigma", hoist_omega: float | None = None, hoist_zeta: float = 1.0,
-                 substeps: int = 4, name: str | None = None) -> None:
+                 substeps: int = 4, name: str | None = None, on_divergence: str = "raise") -> None:
         if not isinstance(params, CraneParameters):
             raise TypeError(f"params must be a CraneParameters, got {type(params).__name__}")
         if law not in ADAPTIVE_LAWS:
             raise ValueError(f"unknown adaptive law {law!r}; valid laws are {list(ADAPTIVE_LAWS)}")
         if int(substeps) < 1:
             raise ValueError(f"substeps = {substeps!r} is invalid: it must be an integer >= 1")
+        if on_divergence not in ("raise", "record"):
+            raise ValueError(f"on_divergence = {on_divergence!r} is invalid; valid: 'raise', 'record'")
+        self.on_divergence = on_divergence
+        #: ``(run, t)`` of every run whose controller state became non-finite (``on_divergence="record"``).
+        self.divergences: list[tuple[int, float]] = []
+        self._run = -1
         self._scheduled = isinstance(mrac, ScheduledMracDesign)
         if self._scheduled:
             if gain is not mrac.lpv:
@@ -434,6 +448,7 @@ class PackageController(Controller):
         self._idx = tuple(names.index(s) for s in ("x", "l", "theta"))
         self._nq = nq
         self._z = np.zeros(9)  # x_e, x_r[0..4], W_hat[0..2]
+        self._run += 1
         self._t_prev: float | None = None
         self._meas_prev: tuple[float, ...] | None = None
 
@@ -516,18 +531,30 @@ class PackageController(Controller):
         return dz
 
     def _advance(self, t0: float, t1: float, meas) -> None:
+        if not np.all(np.isfinite(self._z)):  # diverged earlier in this run (on_divergence="record")
+            return
         h = (t1 - t0) / self.substeps
         z = self._z
         t = t0
-        for _ in range(self.substeps):
-            k1 = self._rates(t, z, meas)
-            k2 = self._rates(t + 0.5 * h, z + 0.5 * h * k1, meas)
-            k3 = self._rates(t + 0.5 * h, z + 0.5 * h * k2, meas)
-            k4 = self._rates(t + h, z + h * k3, meas)
-            z = z + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-            t += h
-        if not np.all(np.isfinite(z)):
-            raise FloatingPointError(f"{self.name}: controller state became non-finite at t = {t1:g} s: {z}")
+        finite = True
+        # recording: a diverging state overflows on its way to inf; that is what is recorded, not warned about
+        quiet = np.errstate(all="ignore") if self.on_divergence == "record" else contextlib.nullcontext()
+        with quiet:
+            for _ in range(self.substeps):
+                k1 = self._rates(t, z, meas)
+                k2 = self._rates(t + 0.5 * h, z + 0.5 * h * k1, meas)
+                k3 = self._rates(t + 0.5 * h, z + 0.5 * h * k2, meas)
+                k4 = self._rates(t + h, z + h * k3, meas)
+                z = z + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+                t += h
+                finite = bool(np.all(np.isfinite(z)))
+                if not finite:
+                    break
+        if not finite:
+            if self.on_divergence == "raise":
+                raise FloatingPointError(f"{self.name}: controller state became non-finite at t = {t1:g} s: {z}")
+            self.divergences.append((self._run, float(t1)))
+            z = np.full(9, np.nan)
         self._z = z
 
     def _rope_reference(self, t: float) -> tuple[float, float, float]:
@@ -543,6 +570,8 @@ class PackageController(Controller):
             self._advance(self._t_prev, t, self._meas_prev)
         meas = self._measure(x)
         self._t_prev, self._meas_prev = t, meas
+        if not np.all(np.isfinite(self._z)):  # diverged (on_divergence="record"): no command any more
+            return np.full(2, np.nan)
         xi, gamma, xi_dot, gamma_dot, l, l_dot = meas
         x_e = float(self._z[0])
         K = self._K(l)
@@ -564,22 +593,23 @@ class PackageController(Controller):
 
 
 def package_controllers(designs: BenchDesigns | None = None, law: str = "sigma",
-                        substeps: int = 4) -> dict[str, PackageController]:
+                        substeps: int = 4, on_divergence: str = "raise") -> dict[str, PackageController]:
     """The package's methods for the bench.
 
     ``{"conventional": H∞, "proposed": H∞ + MRAC, "scheduled": K(l) + MRAC with P(l)}``; the last only
     when ``designs`` holds the scheduled design (:func:`design_for_bench`'s default).  ``law`` is the
-    proposed method's adaptive law.
+    proposed method's adaptive law; ``substeps`` and ``on_divergence`` go to every
+    :class:`PackageController`.
     """
     d = design_for_bench() if designs is None else designs
+    common = {"substeps": substeps, "on_divergence": on_divergence}
     out = {
-        "conventional": PackageController(d.hinf, d.params, substeps=substeps, name="conventional"),
-        "proposed": PackageController(d.hinf, d.params, mrac=d.mrac, law=law, substeps=substeps,
-                                      name="proposed"),
+        "conventional": PackageController(d.hinf, d.params, name="conventional", **common),
+        "proposed": PackageController(d.hinf, d.params, mrac=d.mrac, law=law, name="proposed", **common),
     }
     if d.scheduled_mrac is not None:
         out["scheduled"] = PackageController(d.scheduled_mrac.lpv, d.params, mrac=d.scheduled_mrac,
-                                             substeps=substeps, name="scheduled")
+                                             name="scheduled", **common)
     return out
 
 
