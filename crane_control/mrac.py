@@ -484,13 +484,18 @@ def _P_problem(A_rms, decay: float):
 
 
 def _theorem2_problem(ahats, kappa: float):
-    """Theorem 2 vertex LMI in the scaled coordinates as a cvxpy problem: ``(problem, X̂, m)``."""
-    Xh = cp.Variable((8, 8), symmetric=True)
+    """Theorem 2 vertex LMI (scaled coordinates, block-diagonal X̂) as a cvxpy problem: ``(problem, X̂, m)``.
+
+    ``ahats``: one ``Â`` of every pair ``(φ, -φ)`` (see :func:`_theorem2_lmi`).
+    """
+    X1 = cp.Variable((5, 5), symmetric=True)
+    X2 = cp.Variable((3, 3), symmetric=True)
     m = cp.Variable()
-    cons = [Xh >> np.eye(8), Xh << kappa * np.eye(8)]
+    Xh = cp.bmat([[X1, np.zeros((5, 3))], [np.zeros((3, 5)), X2]])
+    cons = [X1 >> np.eye(5), X2 >> np.eye(3), X1 << kappa * np.eye(5), X2 << kappa * np.eye(3)]
     for Ah in ahats:
         cons.append(sym(Xh @ Ah + Ah.T @ Xh) + m * np.eye(8) << 0)
-    return cp.Problem(cp.Maximize(m), cons), Xh, m
+    return cp.Problem(cp.Maximize(m), cons), (X1, X2), m
 
 
 def _P_program(A_rms, decay: float) -> AffineLMIProgram:
@@ -508,16 +513,40 @@ def _P_program(A_rms, decay: float) -> AffineLMIProgram:
 
 
 def _theorem2_program(ahats, kappa: float) -> AffineLMIProgram:
-    """Theorem 2 vertex LMI compiled for Clarabel, variables in cvxpy's order ``[m, X̂]``."""
+    """:func:`_theorem2_problem` compiled for Clarabel, variables in cvxpy's order ``[m, X̂11, X̂22]``."""
     eye = np.eye(8)
 
     def blocks(x):
-        Xh, m = sym_stack(x[:, 1:], 8), x[:, :1, None]
-        return [Xh - eye, kappa * eye - Xh] + [-(sym(Xh @ Ah + Ah.T @ Xh) + m * eye) for Ah in ahats]
+        X1, X2, m = sym_stack(x[:, 1:16], 5), sym_stack(x[:, 16:22], 3), x[:, :1, None]
+        Xh = np.zeros((x.shape[0], 8, 8))
+        Xh[:, :5, :5] = X1
+        Xh[:, 5:, 5:] = X2
+        return ([X1 - eye[:5, :5], X2 - eye[:3, :3], kappa * eye[:5, :5] - X1, kappa * eye[:3, :3] - X2]
+                + [-(sym(Xh @ Ah + Ah.T @ Xh) + m * eye) for Ah in ahats])
 
-    c = np.zeros(1 + 36)
+    c = np.zeros(1 + 15 + 6)
     c[0] = -1.0
     return AffineLMIProgram.from_blocks(c.size, blocks, c, batched=True)
+
+
+def _blkdiag_x(X1: np.ndarray, X2: np.ndarray) -> np.ndarray:
+    X = np.zeros((8, 8))
+    X[:5, :5] = (X1 + X1.T) / 2
+    X[5:, 5:] = (X2 + X2.T) / 2
+    return X
+
+
+def _phi_pairs(phis: np.ndarray) -> np.ndarray:
+    """One ``φ`` of every pair ``(φ, -φ)`` of the vertex set (which must be symmetric: Φ is a centred box)."""
+    phis = np.asarray(phis, dtype=float)
+    keep: list[np.ndarray] = []
+    for phi in phis:
+        if not any(np.array_equal(-phi, q) or np.array_equal(phi, q) for q in keep):
+            keep.append(phi)
+    for phi in phis:
+        if not any(np.array_equal(-phi, q) for q in phis):
+            raise ValueError(f"the Φ vertices are not symmetric: -φ of φ = {phi} is missing")
+    return np.array(keep)
 
 
 def _theorem2_direct(ahats, kappa: float, attempts):
@@ -526,7 +555,7 @@ def _theorem2_direct(ahats, kappa: float, attempts):
     for i, opts in enumerate(attempts):
         try:
             x, info = prog.solve("MRAC Theorem 2 vertex LMI (28)", **opts)
-            return sym_stack(x[1:], 8), float(x[0]), info
+            return _blkdiag_x(sym_stack(x[1:16], 5), sym_stack(x[16:22], 3)), float(x[0]), info
         except LMIInfeasibleError:
             raise
         except LMIError:
@@ -540,7 +569,25 @@ def _theorem2_lmi(models, P, g, sigma, phis, kappa, solver, backend: str = "cvxp
 
     Solved in the coordinates ``ζ̂ = T ζ``, ``T = blkdiag(P^{1/2}, Γ^{-1/2})``
     (well conditioned), with ``I <= X̂ <= κ I`` and ``He{X̂ Â_v} <= -m I``;
-    returns ``X = T X̂ T`` in the original coordinates.
+    returns ``X = T X̂ T`` in the original coordinates, and ``Ā`` at EVERY
+    θ x Φ vertex (the certificate re-checks ``X`` at all of them).
+
+    Notes
+    -----
+    The problem is solved on half the Φ vertices with ``X̂`` block diagonal,
+    which gives the same optimal margin exactly.  With ``D = blkdiag(I_5, -I_3)``,
+    ``Ā(θ, -φ) = D Ā(θ, φ) D`` (eq. (26): only the off-diagonal blocks are
+    linear in φ), Φ is a centred box and ``T`` commutes with ``D``.  So if
+    ``X̂`` is feasible with margin m, so is ``D X̂ D`` (the vertex set is
+    mapped onto itself), and by convexity so is the average
+    ``(X̂ + D X̂ D)/2 = blkdiag(X̂11, X̂22)``: restricting ``X̂`` to block
+    diagonal loses nothing.  For such ``X̂``,
+    ``He{X̂ Â(θ, -φ)} = D He{X̂ Â(θ, φ)} D`` is congruent to the inequality at
+    ``φ``, so one vertex of each pair ``(φ, -φ)`` suffices: 16 blocks of
+    8x8 and 21 entries of X̂ instead of 32 and 36.  The solver may return a
+    different point of the optimal face than the full problem would (the
+    printed X and its decay bound can differ in the last digits; the margin
+    agrees to the solver's tolerance).
     """
     w, V = np.linalg.eigh(P)
     Ph = V @ np.diag(np.sqrt(w)) @ V.T
@@ -551,17 +598,18 @@ def _theorem2_lmi(models, P, g, sigma, phis, kappa, solver, backend: str = "cvxp
     Tinv = np.zeros((8, 8))
     Tinv[:5, :5] = Phi
     Tinv[5:, 5:] = np.diag(np.sqrt(g))
+    abars = [_abar(A, B, P, g, sigma, phi) for A, B in models for phi in phis]
+    ahats = [T @ _abar(A, B, P, g, sigma, phi) @ Tinv for A, B in models for phi in _phi_pairs(phis)]
     if backend == "direct":
         _direct_only(solver)
-        abars = [_abar(A, B, P, g, sigma, phi) for A, B in models for phi in phis]
-        Xv, mv, info = _theorem2_direct([T @ Ab @ Tinv for Ab in abars], kappa,
-                                        _THEOREM2_ATTEMPTS.get("CLARABEL", [{}]))
+        Xv, mv, info = _theorem2_direct(ahats, kappa, _THEOREM2_ATTEMPTS.get("CLARABEL", [{}]))
         X = T @ Xv @ T
         return (X + X.T) / 2, abars, mv, float(np.linalg.eigvalsh(Xv).max()), info
-    abars = [_abar(A, B, P, g, sigma, phi) for A, B in models for phi in phis]
-    prob, Xh, m = _theorem2_problem([T @ Ab @ Tinv for Ab in abars], kappa)
     attempts = _THEOREM2_ATTEMPTS.get(resolve_solver(solver), [{}])
     for i, opts in enumerate(attempts):
+        # a fresh problem per attempt: cvxpy would otherwise hand the retry to its cached Clarabel
+        # solver (``update``), whose iterates differ in the last digits from a fresh solve's
+        prob, (X1, X2), m = _theorem2_problem(ahats, kappa)
         try:
             info = solve_problem(prob, solver, "MRAC Theorem 2 vertex LMI (28)", **opts)
             break
@@ -570,8 +618,7 @@ def _theorem2_lmi(models, P, g, sigma, phis, kappa, solver, backend: str = "cvxp
         except LMIError:
             if i == len(attempts) - 1:
                 raise
-    Xv = np.asarray(Xh.value)
-    Xv = (Xv + Xv.T) / 2
+    Xv = _blkdiag_x(np.asarray(X1.value), np.asarray(X2.value))
     X = T @ Xv @ T
     return (X + X.T) / 2, abars, float(m.value), float(np.linalg.eigvalsh(Xv).max()), info
 

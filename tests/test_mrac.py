@@ -317,3 +317,32 @@ def test_with_hinf_design():
     d = mrac.design_mrac(h)
     assert d.certificate.ok
     np.testing.assert_allclose(d.K, np.asarray(h.K).reshape(1, 5))
+
+
+def test_theorem2_symmetry_reduction_keeps_the_margin(design):
+    """The vertex LMI solved on half the Φ vertices with X̂ block diagonal (φ ↔ -φ) has the full problem's margin.
+
+    Reference: the full problem (X̂ a free 8x8 matrix, all 32 θ x Φ vertices) written here with cvxpy.
+    """
+    import cvxpy as cp
+
+    cert = design.certificate
+    P, g = np.asarray(design.P), design.gamma_s
+    w, V = np.linalg.eigh(P)
+    T = np.block([[V @ np.diag(np.sqrt(w)) @ V.T, np.zeros((5, 3))], [np.zeros((3, 5)), np.diag(1 / np.sqrt(g))]])
+    Tinv = np.linalg.inv(T)
+    X = cp.Variable((8, 8), symmetric=True)
+    m = cp.Variable()
+    cons = [X >> np.eye(8), X << 2.0 * np.eye(8)]
+    K = np.asarray(design.K)
+    for l, rho in cert.theta_vertices:
+        A, B = _manual_servo(P0, l, rho)
+        for phi in design.phi_bounds.vertices():
+            Ah = T @ _abar_np(A + B @ K, B, P, g, design.sigma, phi) @ Tinv
+            cons.append((X @ Ah + Ah.T @ X + (X @ Ah + Ah.T @ X).T) / 2 + m * np.eye(8) << 0)
+    cp.Problem(cp.Maximize(m), cons).solve(solver="CLARABEL", tol_gap_abs=1e-6, tol_gap_rel=1e-6, tol_feas=1e-6)
+    # to the gap tolerances (this gain needs the looser second attempt, 1e-6, in both)
+    assert cert.lmi_margin == pytest.approx(float(m.value), abs=2e-6)
+    # the reduced solution is block diagonal in the scaled coordinates, as the symmetry allows
+    Xh = Tinv @ cert.lmi_X @ Tinv
+    np.testing.assert_allclose(Xh[:5, 5:], 0.0, atol=1e-9 * np.abs(Xh).max())
