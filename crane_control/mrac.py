@@ -484,18 +484,19 @@ def _P_problem(A_rms, decay: float):
 
 
 def _theorem2_problem(ahats, kappa: float):
-    """Theorem 2 vertex LMI (scaled coordinates, block-diagonal X̂) as a cvxpy problem: ``(problem, X̂, m)``.
+    """Theorem 2 vertex LMI (scaled coordinates, ``X̂ = blkdiag(X̂1, diag(d))``) as a cvxpy problem.
 
-    ``ahats``: one ``Â`` of every pair ``(φ, -φ)`` (see :func:`_theorem2_lmi`).
+    ``ahats``: ``Â`` at one Φ vertex of every sign orbit (see :func:`_theorem2_lmi`).  Returns
+    ``(problem, (X̂1, d), m)``.
     """
     X1 = cp.Variable((5, 5), symmetric=True)
-    X2 = cp.Variable((3, 3), symmetric=True)
+    d = cp.Variable(3)
     m = cp.Variable()
-    Xh = cp.bmat([[X1, np.zeros((5, 3))], [np.zeros((3, 5)), X2]])
-    cons = [X1 >> np.eye(5), X2 >> np.eye(3), X1 << kappa * np.eye(5), X2 << kappa * np.eye(3)]
+    Xh = cp.bmat([[X1, np.zeros((5, 3))], [np.zeros((3, 5)), cp.diag(d)]])
+    cons = [X1 >> np.eye(5), d >= 1.0, X1 << kappa * np.eye(5), d <= kappa]
     for Ah in ahats:
         cons.append(sym(Xh @ Ah + Ah.T @ Xh) + m * np.eye(8) << 0)
-    return cp.Problem(cp.Maximize(m), cons), (X1, X2), m
+    return cp.Problem(cp.Maximize(m), cons), (X1, d), m
 
 
 def _P_program(A_rms, decay: float) -> AffineLMIProgram:
@@ -513,40 +514,49 @@ def _P_program(A_rms, decay: float) -> AffineLMIProgram:
 
 
 def _theorem2_program(ahats, kappa: float) -> AffineLMIProgram:
-    """:func:`_theorem2_problem` compiled for Clarabel, variables in cvxpy's order ``[m, X̂11, X̂22]``."""
+    """:func:`_theorem2_problem` compiled for Clarabel, variables in cvxpy's order ``[m, X̂1, d]``."""
     eye = np.eye(8)
 
     def blocks(x):
-        X1, X2, m = sym_stack(x[:, 1:16], 5), sym_stack(x[:, 16:22], 3), x[:, :1, None]
+        X1, d, m = sym_stack(x[:, 1:16], 5), x[:, 16:19], x[:, :1, None]
         Xh = np.zeros((x.shape[0], 8, 8))
         Xh[:, :5, :5] = X1
-        Xh[:, 5:, 5:] = X2
-        return ([X1 - eye[:5, :5], X2 - eye[:3, :3], kappa * eye[:5, :5] - X1, kappa * eye[:3, :3] - X2]
+        Xh[:, 5:, 5:] = d[:, :, None] * eye[:3, :3]
+        scalars_lo = [d[:, i:i + 1, None] - 1.0 for i in range(3)]
+        scalars_hi = [kappa - d[:, i:i + 1, None] for i in range(3)]
+        return ([X1 - eye[:5, :5]] + scalars_lo + [kappa * eye[:5, :5] - X1] + scalars_hi
                 + [-(sym(Xh @ Ah + Ah.T @ Xh) + m * eye) for Ah in ahats])
 
-    c = np.zeros(1 + 15 + 6)
+    c = np.zeros(1 + 15 + 3)
     c[0] = -1.0
     return AffineLMIProgram.from_blocks(c.size, blocks, c, batched=True)
 
 
-def _blkdiag_x(X1: np.ndarray, X2: np.ndarray) -> np.ndarray:
+def _blkdiag_x(X1: np.ndarray, d: np.ndarray) -> np.ndarray:
     X = np.zeros((8, 8))
     X[:5, :5] = (X1 + X1.T) / 2
-    X[5:, 5:] = (X2 + X2.T) / 2
+    X[5:, 5:] = np.diag(np.ravel(d))
     return X
 
 
-def _phi_pairs(phis: np.ndarray) -> np.ndarray:
-    """One ``φ`` of every pair ``(φ, -φ)`` of the vertex set (which must be symmetric: Φ is a centred box)."""
+def _phi_orbits(phis: np.ndarray) -> np.ndarray:
+    """One vertex of every orbit of the Φ vertices under sign flips of single components.
+
+    The vertex set must be closed under them (it is: Φ is a box centred at 0), else ``ValueError``.
+    """
     phis = np.asarray(phis, dtype=float)
-    keep: list[np.ndarray] = []
+    members = {tuple(p) for p in phis}
     for phi in phis:
-        if not any(np.array_equal(-phi, q) or np.array_equal(phi, q) for q in keep):
-            keep.append(phi)
+        for j in range(phi.size):
+            flipped = phi.copy()
+            flipped[j] = -flipped[j]
+            if tuple(flipped) not in members:
+                raise ValueError(f"the Φ vertices are not symmetric: {flipped} (φ = {phi} with component {j} "
+                                 "negated) is missing")
+    keep: dict[tuple, np.ndarray] = {}
     for phi in phis:
-        if not any(np.array_equal(-phi, q) for q in phis):
-            raise ValueError(f"the Φ vertices are not symmetric: -φ of φ = {phi} is missing")
-    return np.array(keep)
+        keep.setdefault(tuple(np.abs(phi)), phi)
+    return np.array(list(keep.values()))
 
 
 def _theorem2_direct(ahats, kappa: float, attempts):
@@ -555,7 +565,7 @@ def _theorem2_direct(ahats, kappa: float, attempts):
     for i, opts in enumerate(attempts):
         try:
             x, info = prog.solve("MRAC Theorem 2 vertex LMI (28)", **opts)
-            return _blkdiag_x(sym_stack(x[1:16], 5), sym_stack(x[16:22], 3)), float(x[0]), info
+            return _blkdiag_x(sym_stack(x[1:16], 5), x[16:19]), float(x[0]), info
         except LMIInfeasibleError:
             raise
         except LMIError:
@@ -574,20 +584,23 @@ def _theorem2_lmi(models, P, g, sigma, phis, kappa, solver, backend: str = "cvxp
 
     Notes
     -----
-    The problem is solved on half the Φ vertices with ``X̂`` block diagonal,
-    which gives the same optimal margin exactly.  With ``D = blkdiag(I_5, -I_3)``,
-    ``Ā(θ, -φ) = D Ā(θ, φ) D`` (eq. (26): only the off-diagonal blocks are
-    linear in φ), Φ is a centred box and ``T`` commutes with ``D``.  So if
-    ``X̂`` is feasible with margin m, so is ``D X̂ D`` (the vertex set is
-    mapped onto itself), and by convexity so is the average
-    ``(X̂ + D X̂ D)/2 = blkdiag(X̂11, X̂22)``: restricting ``X̂`` to block
-    diagonal loses nothing.  For such ``X̂``,
-    ``He{X̂ Â(θ, -φ)} = D He{X̂ Â(θ, φ)} D`` is congruent to the inequality at
-    ``φ``, so one vertex of each pair ``(φ, -φ)`` suffices: 16 blocks of
-    8x8 and 21 entries of X̂ instead of 32 and 36.  The solver may return a
-    different point of the optimal face than the full problem would (the
-    printed X and its decay bound can differ in the last digits; the margin
-    agrees to the solver's tolerance).
+    The problem is solved at one Φ vertex per θ vertex with ``X̂ = blkdiag(X̂1, diag(d))``,
+    which gives the same optimal margin exactly.  For every sign matrix
+    ``S = diag(±1, ±1, ±1)`` and ``D = blkdiag(I_5, S)``,
+    ``D Ā(θ, φ) D = Ā(θ, S φ)`` (eq. (26): ``B_s φᵀ S = B_s (Sφ)ᵀ`` and
+    ``S Γ φ = Γ S φ`` with Γ diagonal); Φ is a box centred at 0, so ``S``
+    maps its vertices onto themselves, and ``T`` commutes with ``D``.  Hence
+    if ``X̂`` is feasible with margin m, so is every ``D X̂ D``, and by
+    convexity so is their average over the eight ``S``, which is
+    ``blkdiag(X̂11, diag(X̂22))``: restricting ``X̂`` to that form loses
+    nothing.  For such ``X̂``, ``D X̂ D = X̂`` and
+    ``He{X̂ Â(θ, Sφ)} = D He{X̂ Â(θ, φ)} D`` is congruent to the inequality at
+    ``φ``, so one vertex of each sign orbit of Φ (one for the box) suffices:
+    4 blocks of 8x8 and 18 entries of X̂ instead of 32 blocks and 36
+    entries.  The solver may return another point of the optimal face than
+    the full problem would (the printed X and its decay bound can differ in
+    the last digits; the margin agrees to the solver's tolerance); the
+    returned ``X`` is re-checked at all θ x Φ vertices.
     """
     w, V = np.linalg.eigh(P)
     Ph = V @ np.diag(np.sqrt(w)) @ V.T
@@ -599,7 +612,7 @@ def _theorem2_lmi(models, P, g, sigma, phis, kappa, solver, backend: str = "cvxp
     Tinv[:5, :5] = Phi
     Tinv[5:, 5:] = np.diag(np.sqrt(g))
     abars = [_abar(A, B, P, g, sigma, phi) for A, B in models for phi in phis]
-    ahats = [T @ _abar(A, B, P, g, sigma, phi) @ Tinv for A, B in models for phi in _phi_pairs(phis)]
+    ahats = [T @ _abar(A, B, P, g, sigma, phi) @ Tinv for A, B in models for phi in _phi_orbits(phis)]
     if backend == "direct":
         _direct_only(solver)
         Xv, mv, info = _theorem2_direct(ahats, kappa, _THEOREM2_ATTEMPTS.get("CLARABEL", [{}]))
@@ -609,7 +622,7 @@ def _theorem2_lmi(models, P, g, sigma, phis, kappa, solver, backend: str = "cvxp
     for i, opts in enumerate(attempts):
         # a fresh problem per attempt: cvxpy would otherwise hand the retry to its cached Clarabel
         # solver (``update``), whose iterates differ in the last digits from a fresh solve's
-        prob, (X1, X2), m = _theorem2_problem(ahats, kappa)
+        prob, (X1, d), m = _theorem2_problem(ahats, kappa)
         try:
             info = solve_problem(prob, solver, "MRAC Theorem 2 vertex LMI (28)", **opts)
             break
@@ -618,7 +631,7 @@ def _theorem2_lmi(models, P, g, sigma, phis, kappa, solver, backend: str = "cvxp
         except LMIError:
             if i == len(attempts) - 1:
                 raise
-    Xv = _blkdiag_x(np.asarray(X1.value), np.asarray(X2.value))
+    Xv = _blkdiag_x(np.asarray(X1.value), np.asarray(d.value))
     X = T @ Xv @ T
     return (X + X.T) / 2, abars, float(m.value), float(np.linalg.eigvalsh(Xv).max()), info
 

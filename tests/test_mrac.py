@@ -343,6 +343,8 @@ def test_theorem2_symmetry_reduction_keeps_the_margin(design):
     cp.Problem(cp.Maximize(m), cons).solve(solver="CLARABEL", tol_gap_abs=1e-6, tol_gap_rel=1e-6, tol_feas=1e-6)
     # to the gap tolerances (this gain needs the looser second attempt, 1e-6, in both)
     assert cert.lmi_margin == pytest.approx(float(m.value), abs=2e-6)
-    # the reduced solution is block diagonal in the scaled coordinates, as the symmetry allows
+    # the reduced solution is blkdiag(X̂1, diagonal) in the scaled coordinates, as the symmetry allows
     Xh = Tinv @ cert.lmi_X @ Tinv
     np.testing.assert_allclose(Xh[:5, 5:], 0.0, atol=1e-9 * np.abs(Xh).max())
+    np.testing.assert_array_equal(Xh[5:, 5:][~np.eye(3, dtype=bool)] == 0.0, np.abs(Xh[5:, 5:][~np.eye(3, dtype=bool)])
+                                  <= 1e-9 * np.abs(Xh).max())
