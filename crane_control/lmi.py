@@ -38,6 +38,8 @@ __all__ = [
     "LMIScaling",
     "bounded_real_matrix",
     "AffineLMIProgram",
+    "VariableStack",
+    "bmat",
     "sym_from_vec",
     "sym_variable_index",
     "sym_stack",
@@ -336,6 +338,15 @@ def _bmat(blocks):
     return np.block(arrs)
 
 
+def bmat(blocks):
+    """Block matrix of NumPy arrays (or stacks of them, broadcast) or cvxpy expressions.
+
+    ``cvxpy.bmat`` when a cvxpy expression is among the blocks, else
+    ``numpy.block`` with constant blocks broadcast to the stack.
+    """
+    return _bmat(blocks)
+
+
 def pole_region_blocks(
     AX,
     X,
@@ -537,6 +548,64 @@ def _layout(sizes: tuple[int, ...]) -> _Layout:
                    nrows=int(sum(g.size for g in gather)))
 
 
+def _assemble(F: list[np.ndarray], shifts, nvar: int):
+    """``(A, b, cones)`` of ``F_k(x) - shifts[k] I ⪰ 0`` from the evaluations ``F[k]`` at 0, e_1, ..., e_nvar."""
+    sizes = tuple(int(Fk.shape[-1]) for Fk in F)
+    lay = _layout(sizes)
+    rows = []
+    for i, g, sc in zip(lay.order, lay.gather, lay.scale, strict=True):
+        n = sizes[i]
+        rows.append(sc * F[i].reshape(nvar + 1, n * n)[:, g])
+    V = np.hstack(rows)                # (nvar + 1, nrows): F(0), F(e_1), ..., F(e_nvar)
+    b = V[0].copy()
+    if shifts is not None:
+        if len(shifts) != len(sizes):
+            raise ValueError(f"shifts has {len(shifts)} entries for {len(sizes)} blocks")
+        s = np.repeat(np.asarray([float(shifts[i]) for i in lay.order]), [g.size for g in lay.gather])
+        b -= s * lay.eye
+    A = sp.csc_matrix(-(V[1:] - V[0]).T)
+    A.eliminate_zeros()
+    return A, b, lay.cones
+
+
+class VariableStack:
+    """Decision variables handed out as slices of a stack of points ``x`` (shape ``(k, nvar)``).
+
+    With ``points=None`` it only counts: every request returns zeros of the
+    right shape (a stack of one).  :meth:`AffineLMIProgram.from_builder`
+    uses it to evaluate an LMI-building function at the origin and the unit
+    vectors; evaluated at a single solution ``x[None, :]`` it returns the
+    solved variables (``[0]`` of each).  Layouts are cvxpy's: symmetric
+    matrices by :func:`sym_variable_index`, matrices column-major.
+    """
+
+    def __init__(self, points: np.ndarray | None = None) -> None:
+        self.points = None if points is None else np.asarray(points, dtype=float)
+        self.size = 0
+
+    def take(self, k: int) -> np.ndarray:
+        """The next ``k`` variables: ``(len(points), k)``."""
+        i = self.size
+        self.size += int(k)
+        if self.points is None:
+            return np.zeros((1, int(k)))
+        if self.size > self.points.shape[1]:
+            raise ValueError(f"the stack has {self.points.shape[1]} variables; {self.size} were requested")
+        return self.points[:, i:self.size]
+
+    def scalar(self) -> np.ndarray:
+        """One variable as a stack of 1x1 matrices ``(k, 1, 1)``."""
+        return self.take(1)[:, :, None]
+
+    def symmetric(self, n: int) -> np.ndarray:
+        """A symmetric ``(n, n)`` variable: ``(k, n, n)``."""
+        return sym_stack(self.take(n * (n + 1) // 2), n)
+
+    def matrix(self, rows: int, cols: int) -> np.ndarray:
+        """A ``(rows, cols)`` variable (column-major, as cvxpy): ``(k, rows, cols)``."""
+        return self.take(rows * cols).reshape(-1, cols, rows).swapaxes(-1, -2)
+
+
 _CLARABEL_STATUS = {
     "Solved": "optimal",
     "AlmostSolved": "optimal_inaccurate",
@@ -608,22 +677,55 @@ class AffineLMIProgram:
             evals = [[np.asarray(Fk, dtype=float) for Fk in blocks(x)]
                      for x in np.vstack([np.zeros((1, nvar)), np.eye(nvar)])]
             F = [np.stack([e[k] for e in evals]) for k in range(len(evals[0]))]
-        sizes = tuple(int(Fk.shape[-1]) for Fk in F)
-        lay = _layout(sizes)
-        rows = []
-        for i, g, sc in zip(lay.order, lay.gather, lay.scale, strict=True):
-            n = sizes[i]
-            rows.append(sc * F[i].reshape(nvar + 1, n * n)[:, g])
-        V = np.hstack(rows)                # (nvar + 1, nrows): F(0), F(e_1), ..., F(e_nvar)
-        b = V[0].copy()
-        if shifts is not None:
-            if len(shifts) != len(sizes):
-                raise ValueError(f"shifts has {len(shifts)} entries for {len(sizes)} blocks")
-            s = np.repeat(np.asarray([float(shifts[i]) for i in lay.order]), [g.size for g in lay.gather])
-            b -= s * lay.eye
-        A = sp.csc_matrix(-(V[1:] - V[0]).T)
-        A.eliminate_zeros()
-        return cls(c=np.asarray(c, dtype=float), A=A, b=b, cones=lay.cones, nvar=nvar)
+        A, b, cones = _assemble(F, shifts, nvar)
+        return cls(c=np.asarray(c, dtype=float), A=A, b=b, cones=cones, nvar=nvar)
+
+    @classmethod
+    def from_builder(cls, build) -> AffineLMIProgram:
+        """Compile a program whose variables are handed out by a :class:`VariableStack`.
+
+        Parameters
+        ----------
+        build : callable
+            ``build(v) -> (objective, blocks, equalities)`` for a
+            :class:`VariableStack` ``v``: it takes its variables from ``v``
+            (in a fixed order) and returns the objective (a stack ``(k,)``,
+            ``(k, 1, 1)`` or a number), the blocks ``[(F, s), ...]`` meaning
+            ``F - s I ⪰ 0`` (stacks ``(k, n, n)``; 1x1 blocks go to the
+            nonnegative cone) and the equalities ``[E, ...]`` meaning ``E = 0``
+            (stacks ``(k, r)``).  Everything must be affine in the variables.
+
+        Notes
+        -----
+        ``build`` is called twice: once on an empty stack to count the
+        variables, then on the stack of the origin and the unit vectors, from
+        which the affine coefficients are read off exactly (as in
+        :meth:`from_blocks`).  Cones: the equalities (zero cone) first, then
+        the nonnegative and the PSD-triangle ones.
+        """
+        probe = VariableStack()
+        build(probe)
+        nvar = probe.size
+        v = VariableStack(np.vstack([np.zeros((1, nvar)), np.eye(nvar)]))
+        obj, blocks, equalities = build(v)
+        if v.size != nvar:
+            raise ValueError(f"build took {v.size} variables on the second call and {nvar} on the first")
+        obj = np.broadcast_to(np.asarray(obj, dtype=float).reshape(-1), (nvar + 1,))
+        F = [np.broadcast_to(np.asarray(Fk, dtype=float), (nvar + 1,) + np.shape(Fk)[-2:]) for Fk, _ in blocks]
+        A, b, cones = _assemble(F, [float(sk) for _, sk in blocks], nvar)
+        if equalities:
+            E = np.hstack([np.broadcast_to(np.asarray(e, dtype=float), (nvar + 1,) + np.shape(e)[-1:])
+                           for e in equalities])
+            Ae = -(E[1:] - E[0]).T
+            empty = ~np.any(Ae != 0.0, axis=1) & (E[0] != 0.0)
+            if np.any(empty):
+                raise LMIError(f"internal: {int(empty.sum())} equality constraint(s) have no variable but a "
+                               f"nonzero constant (the first: {E[0][empty][0]:.3g})", status="build error")
+            A = sp.vstack([sp.csc_matrix(Ae), A], format="csc")
+            A.eliminate_zeros()
+            b = np.concatenate([E[0], b])
+            cones = (("zero", E.shape[1]),) + cones
+        return cls(c=obj[1:] - obj[0], A=A, b=b, cones=cones, nvar=nvar)
 
     def solve(self, what: str, **settings) -> tuple[np.ndarray, SolveInfo]:
         """Solve with Clarabel; raise :class:`LMIError` unless the status is ``Solved``."""
@@ -633,8 +735,8 @@ class AffineLMIProgram:
             if not hasattr(opts, key):
                 raise ValueError(f"{what}: unknown Clarabel setting {key!r}")
             setattr(opts, key, value)
-        cones = [clarabel.NonnegativeConeT(n) if kind == "nonneg" else clarabel.PSDTriangleConeT(n)
-                 for kind, n in self.cones]
+        kinds = {"zero": clarabel.ZeroConeT, "nonneg": clarabel.NonnegativeConeT, "psd": clarabel.PSDTriangleConeT}
+        cones = [kinds[kind](n) for kind, n in self.cones]
         P = sp.csc_matrix((self.nvar, self.nvar))
         try:
             sol = clarabel.DefaultSolver(P, self.c, self.A, self.b, cones, opts).solve()
@@ -655,11 +757,14 @@ class AffineLMIProgram:
         return x, info
 
     def violation(self, x: np.ndarray) -> float:
-        """Largest cone residual of ``s = b - A x`` (negative eigenvalue or negative entry), >= 0."""
+        """Largest cone residual of ``s = b - A x`` (negative eigenvalue, negative entry, |equality|), >= 0."""
         s = self.b - self.A @ x
         worst, k = 0.0, 0
         for kind, n in self.cones:
-            if kind == "nonneg":
+            if kind == "zero":
+                worst = max(worst, float(np.max(np.abs(s[k:k + n]), initial=0.0)))
+                k += n
+            elif kind == "nonneg":
                 worst = max(worst, float(np.max(-s[k:k + n], initial=0.0)))
                 k += n
             else:

@@ -43,10 +43,20 @@ from .blocks import SERVO_SIGNALS
 from .gains import servo_gain
 from .hinf import LMIScaling, crane_scaling, default_weights
 from .linear import SERVO_STATES, servo_affine_terms, servo_matrices
-from .lmi import LMIError, LMIInfeasibleError, resolve_solver, solve_problem, sym
+from .lmi import (
+    AffineLMIProgram,
+    LMIError,
+    LMIInfeasibleError,
+    SolveInfo,
+    VariableStack,
+    resolve_backend,
+    resolve_solver,
+    solve_problem,
+    sym,
+)
 from .parameters import CraneParameters
 from .sos import MatrixPolynomial as Poly
-from .sos import block_matrix, nonnegative_on_interval
+from .sos import block_matrix, interval_gram_conditions, nonnegative_on_interval
 
 __all__ = [
     "BASIS_FUNCTIONS",
@@ -423,6 +433,113 @@ def _solve(prob: cp.Problem, solver: str, what: str):
     return info, time.perf_counter() - t0
 
 
+class _CvxpySpace:
+    """Decision variables and constraints as cvxpy objects (the reference path, any solver)."""
+
+    def __init__(self) -> None:
+        self.constraints: list = []
+
+    def symmetric(self, n: int):
+        return cp.Variable((n, n), symmetric=True)
+
+    def matrix(self, rows: int, cols: int):
+        return cp.Variable((rows, cols))
+
+    def scalar(self, nonneg: bool = True):
+        return cp.Variable(nonneg=True) if nonneg else cp.Variable()
+
+    def at_least(self, v, bound: float) -> None:
+        self.constraints.append(v >= bound)
+
+    def nonnegative_on(self, F: Poly, a: float, b: float, margin: float) -> None:
+        self.constraints += nonnegative_on_interval(F, a, b, margin)
+
+    def value(self, v) -> np.ndarray:
+        return np.asarray(v.value, dtype=float)
+
+
+class _StackSpace:
+    """The same LMIs as NumPy stacks for :meth:`~crane_control.lmi.AffineLMIProgram.from_builder` (Clarabel).
+
+    Mirrors :class:`_CvxpySpace` call for call (variables in the same order,
+    ``nonneg`` attributes as ``≥ 0`` rows, the Gram conditions of
+    :func:`~crane_control.sos.interval_gram_conditions`), so the two paths
+    state the same problem; tests pin their solutions together.
+    """
+
+    def __init__(self, stack: VariableStack) -> None:
+        self.stack = stack
+        self.blocks: list[tuple[np.ndarray, float]] = []
+        self.equalities: list[np.ndarray] = []
+
+    def symmetric(self, n: int) -> np.ndarray:
+        return self.stack.symmetric(n)
+
+    def matrix(self, rows: int, cols: int) -> np.ndarray:
+        return self.stack.matrix(rows, cols)
+
+    def scalar(self, nonneg: bool = True) -> np.ndarray:
+        v = self.stack.scalar()
+        if nonneg:
+            self.blocks.append((v, 0.0))
+        return v
+
+    def at_least(self, v, bound: float) -> None:
+        self.blocks.append((v, float(bound)))
+
+    def nonnegative_on(self, F: Poly, a: float, b: float, margin: float) -> None:
+        grams, eqs = interval_gram_conditions(F, a, b, margin, self.stack.symmetric)
+        self.blocks += [(Q, 0.0) for Q in grams]
+        self.equalities += eqs
+
+    def value(self, v) -> np.ndarray:
+        return np.asarray(v, dtype=float)[0]
+
+
+def _scalar(v) -> float:
+    return float(np.asarray(v, dtype=float).reshape(-1)[0])
+
+
+def _solve_built(build, objective, sense: float, backend: str, solver: str, what: str):
+    """Build the LMIs with ``build(space)`` and solve them: ``(values at the optimum, info, wall time)``.
+
+    ``build(space) -> variables`` (any structure of the space's variables);
+    ``objective(variables)`` is minimised when ``sense = 1`` and maximised
+    when ``sense = -1``.  ``values`` is ``(space, variables)`` at the optimum,
+    to be read with ``space.value``.  ``backend``: ``"direct"`` compiles
+    into Clarabel's matrices (:class:`_StackSpace`), ``"cvxpy"`` builds a
+    cvxpy problem (:class:`_CvxpySpace`); the attempts, retries and error
+    messages are those of :func:`_solve`.
+    """
+    if backend == "cvxpy":
+        space = _CvxpySpace()
+        variables = build(space)
+        goal = cp.Minimize(objective(variables)) if sense > 0 else cp.Maximize(objective(variables))
+        info, wall = _solve(cp.Problem(goal, space.constraints), solver, what)
+        return (space, variables), info, wall
+    t0 = time.perf_counter()
+
+    def program(stack: VariableStack):
+        space = _StackSpace(stack)
+        variables = build(space)
+        return sense * np.asarray(objective(variables), dtype=float).reshape(-1), space.blocks, space.equalities
+
+    prog = AffineLMIProgram.from_builder(program)
+    attempts = _SOLVER_ATTEMPTS.get("CLARABEL", [{}])
+    for i, opts in enumerate(attempts):
+        try:
+            x, info = prog.solve(what, **opts)
+            break
+        except LMIError as exc:
+            if isinstance(exc, LMIInfeasibleError) and exc.status == cp.INFEASIBLE or i == len(attempts) - 1:
+                raise
+    info = SolveInfo(solver=info.solver, status=info.status, optimal_value=sense * info.optimal_value,
+                     solve_time=info.solve_time, iterations=info.iterations)
+    space = _StackSpace(VariableStack(x[None, :]))
+    variables = build(space)
+    return (space, variables), info, time.perf_counter() - t0
+
+
 @dataclass(frozen=True)
 class _ScaledProblem:
     """The affine model and weights in scaled units, as polynomials in ``s = l / L``."""
@@ -449,16 +566,15 @@ class _ScaledProblem:
         return self.sc.time * self.sc.output**2 * (Si[:, None] * Pt * Si[None, :])
 
 
-def _constant_gain_lmis(ctx: _ScaledProblem, gain, names, g2, margin: float):
-    """Bounded-real SOS constraints with ``P(l) = Σ P_k b_k(l)`` free, constant ``K``."""
+def _constant_gain_lmis(ctx: _ScaledProblem, gain, names, g2, margin: float, space):
+    """Bounded-real SOS constraints with ``P(l) = Σ P_k b_k(l)`` free, constant ``K`` (into ``space``)."""
     n = 5
     Kt = ctx.sc.gain_to_scaled(gain.K)
     Acl = ctx.A + ctx.B @ Poly.const(Kt)
     Ccl = ctx.Czt + ctx.Dzt @ Kt
-    Pvars = {BASIS_FUNCTIONS[nm]: cp.Variable((n, n), symmetric=True) for nm in names}
+    Pvars = {BASIS_FUNCTIONS[nm]: space.symmetric(n) for nm in names}
     P = Poly(dict(Pvars), (n, n))
     dP = P.deriv()
-    cons = []
     for r in ctx.rates:
         top = P @ Acl
         top = top + top.T + Poly.const(Ccl.T @ Ccl)
@@ -466,11 +582,11 @@ def _constant_gain_lmis(ctx: _ScaledProblem, gain, names, g2, margin: float):
             top = top + dP.scale(r)
         PE = P @ ctx.E
         Mx = block_matrix([[top, PE], [PE.T, Poly({0: -g2 * np.eye(1)}, (1, 1))]])
-        cons += nonnegative_on_interval(-Mx, ctx.a, ctx.b, margin)
-    cons += nonnegative_on_interval(P, ctx.a, ctx.b, margin)
+        space.nonnegative_on(-Mx, ctx.a, ctx.b, margin)
+    space.nonnegative_on(P, ctx.a, ctx.b, margin)
 
-    def physical():
-        Pnum = Poly({k: sym(v.value) for k, v in Pvars.items()}, (n, n))
+    def physical(values):
+        Pnum = Poly({k: sym(values(v)) for k, v in Pvars.items()}, (n, n))
         dPnum = Pnum.deriv()
 
         def P_phys(l):
@@ -480,15 +596,15 @@ def _constant_gain_lmis(ctx: _ScaledProblem, gain, names, g2, margin: float):
             return ctx.to_physical(dPnum(l / ctx.L)) / ctx.L if dPnum.c else np.zeros((n, n))
         return P_phys, dP_phys
 
-    return cons, physical
+    return physical
 
 
-def _scheduled_gain_lmis(ctx: _ScaledProblem, gain, g2, margin: float):
+def _scheduled_gain_lmis(ctx: _ScaledProblem, gain, g2, margin: float, space):
     """Bounded-real SOS constraints in synthesis form with the design's ``X(l)``, ``Y(l)`` and a free scale."""
     n, nz = 5, ctx.Czt.shape[0]
     Xd, Yd = gain._X_scaled, gain._Y_scaled
-    c = cp.Variable(nonneg=True)
-    cons = [c >= 1e-6]
+    c = space.scalar()
+    space.at_least(c, 1e-6)
     AXBY = ctx.A @ Xd + ctx.B @ Yd
     He = AXBY + AXBY.T
     EE = ctx.E @ ctx.E.T
@@ -498,10 +614,10 @@ def _scheduled_gain_lmis(ctx: _ScaledProblem, gain, g2, margin: float):
         top = (He - dX.scale(r) if (r != 0.0 and dX.c) else He).scale(c)
         # the -I block is eliminated (Schur complement), which keeps the Gram matrices smaller
         Mx = block_matrix([[top + EE, Mz.T.scale(c)], [Mz.scale(c), Poly({0: -g2 * np.eye(nz)}, (nz, nz))]])
-        cons += nonnegative_on_interval(-Mx, ctx.a, ctx.b, margin)
+        space.nonnegative_on(-Mx, ctx.a, ctx.b, margin)
 
-    def physical():
-        cval, g2val = float(c.value), float(g2.value)
+    def physical(values):
+        cval, g2val = _scalar(values(c)), _scalar(values(g2))
 
         def Pt(l):
             return g2val * np.linalg.inv(cval * Xd(l / ctx.L))
@@ -515,8 +631,7 @@ def _scheduled_gain_lmis(ctx: _ScaledProblem, gain, g2, margin: float):
             return sym(ctx.to_physical(dPt) / ctx.L)
         return P_phys, dP_phys
 
-    return cons, physical
-
+    return physical
 
 
 def certify_lpv(
@@ -531,6 +646,7 @@ def certify_lpv(
     solver: str | None = None,
     margin: float = DEFAULT_MARGIN,
     check: int | bool = DEFAULT_GRID,
+    backend: str = "auto",
 ) -> LpvCertificate:
     """Minimise γ of a rate-bounded, rope-length-dependent H∞ certificate, exact in ``l``.
 
@@ -564,6 +680,13 @@ def certify_lpv(
     check : int or bool
         Grid re-check with this many points (``LMIError`` when it fails for
         every margin); False to skip it and the retries.
+    backend : {"auto", "direct", "cvxpy"}
+        ``"direct"`` compiles the Gram/SOS LMIs straight into Clarabel's
+        matrices (:meth:`~crane_control.lmi.AffineLMIProgram.from_builder`),
+        ``"cvxpy"`` builds a cvxpy problem (any supported solver); ``"auto"``
+        (default): direct for Clarabel (:func:`~crane_control.lmi.resolve_backend`).
+        Both state the same problem; their solutions agree to the solver's
+        tolerance.
 
     Returns
     -------
@@ -625,17 +748,21 @@ def certify_lpv(
     rho_t = rho * sc.time / L  # ds/dt~ for s = l / L, t~ = t / tau
     what = f"certify_lpv(l_range={(lo, hi)}, rate_bound={rho:g}, basis={names})"
     ctx = _ScaledProblem(A=A, B=B, E=E, Czt=Czt, Dzt=Dzt, a=a, b=b, rho_t=rho_t, sc=sc, L=L)
+    backend = resolve_backend(backend, solver_name)
+    margin_now = margin
+
+    def build(space):
+        g2 = space.scalar()
+        if kind == "constant":
+            return g2, _constant_gain_lmis(ctx, gain, names, g2, margin_now, space)
+        return g2, _scheduled_gain_lmis(ctx, gain, g2, margin_now, space)
 
     def attempt(margin: float) -> LpvCertificate:
-        g2 = cp.Variable(nonneg=True)
-        if kind == "constant":
-            cons, physical = _constant_gain_lmis(ctx, gain, names, g2, margin)
-        else:
-            cons, physical = _scheduled_gain_lmis(ctx, gain, g2, margin)
-        prob = cp.Problem(cp.Minimize(g2), cons)
-        info, wall = _solve(prob, solver_name, what)
-        gamma = sc.gamma_to_physical(math.sqrt(max(float(g2.value), 0.0)))
-        P_phys, dP_phys = physical()
+        nonlocal margin_now
+        margin_now = margin
+        (space, (g2, physical)), info, wall = _solve_built(build, lambda v: v[0], 1.0, backend, solver_name, what)
+        gamma = sc.gamma_to_physical(math.sqrt(max(_scalar(space.value(g2)), 0.0)))
+        P_phys, dP_phys = physical(space.value)
         return LpvCertificate(gamma=gamma, rate_bound=rho, l_range=(lo, hi), basis=names,
                               form="P" if kind == "constant" else "X", Cz=Cz, Dz=Dz, gain=gain, params=p,
                               solve_time=wall, solver_time=info.solve_time, solver=info.solver,
@@ -811,37 +938,37 @@ class LpvDesign:
 
 
 def _synthesis_lmis(ctx: _ScaledProblem, Bw: Poly, names, alpha: float | None, kmax: float | None,
-                    margin: float):
+                    margin: float, space):
     """SOS constraints of :func:`design_lpv` (scaled units): H2 bound, decay rate, optional gain bound.
 
-    Returns ``(X, Y, W, constraints)`` with ``X(s)``, ``Y(s)`` polynomials of cvxpy variables.
+    Returns ``(X, Y, W)`` with ``X(s)``, ``Y(s)`` polynomials of the space's variables; the constraints go
+    into ``space``.
     """
     n, nz = 5, ctx.Czt.shape[0]
     a, b = ctx.a, ctx.b
-    X = Poly({BASIS_FUNCTIONS[nm]: cp.Variable((n, n), symmetric=True) for nm in names}, (n, n))
-    Y = Poly({BASIS_FUNCTIONS[nm]: cp.Variable((1, n)) for nm in names}, (1, n))
-    W = cp.Variable((nz, nz), symmetric=True)
+    X = Poly({BASIS_FUNCTIONS[nm]: space.symmetric(n) for nm in names}, (n, n))
+    Y = Poly({BASIS_FUNCTIONS[nm]: space.matrix(1, n) for nm in names}, (1, n))
+    W = space.symmetric(nz)
     AXBY = ctx.A @ X + ctx.B @ Y
     He = AXBY + AXBY.T
     dX = X.deriv()
     BB = Bw @ Bw.T
-    cons = []
     for r in ctx.rates:
         lyap = He - dX.scale(r) if (r != 0.0 and dX.c) else He
-        cons += nonnegative_on_interval(-(lyap + BB), a, b, margin)
+        space.nonnegative_on(-(lyap + BB), a, b, margin)
         if alpha is not None and alpha > 0:
-            cons += nonnegative_on_interval(-(lyap + X.scale(2.0 * alpha * ctx.sc.time)), a, b, margin)
+            space.nonnegative_on(-(lyap + X.scale(2.0 * alpha * ctx.sc.time)), a, b, margin)
     Mz = Poly.const(ctx.Czt) @ X + Poly.const(ctx.Dzt) @ Y
     # with the margin this also makes X(l) positive definite
-    cons += nonnegative_on_interval(block_matrix([[Poly({0: W}, (nz, nz)), Mz], [Mz.T, X]]), a, b, margin)
+    space.nonnegative_on(block_matrix([[Poly({0: W}, (nz, nz)), Mz], [Mz.T, X]]), a, b, margin)
     if kmax is not None:
         # ||K(l)|| <= k_max from X >= nu S^-2 and [[X, Y^T], [Y, k_max^2 nu]] >= 0 (scaled units)
-        nu = cp.Variable(nonneg=True)
-        cons += nonnegative_on_interval(X - Poly.const(np.diag(1.0 / ctx.sc.state**2)).scale(nu), a, b, 0.0)
+        nu = space.scalar()
+        space.nonnegative_on(X - Poly.const(np.diag(1.0 / ctx.sc.state**2)).scale(nu), a, b, 0.0)
         k_blk = Poly({0: (kmax / ctx.sc.input) ** 2 * nu * np.eye(1)}, (1, 1))
-        cons += nonnegative_on_interval(block_matrix([[X, Y.T], [Y, k_blk]]), a, b, 0.0)
-        cons.append(nu >= margin)
-    return X, Y, W, cons
+        space.nonnegative_on(block_matrix([[X, Y.T], [Y, k_blk]]), a, b, 0.0)
+        space.at_least(nu, margin)
+    return X, Y, W
 
 
 def design_lpv(
@@ -859,6 +986,7 @@ def design_lpv(
     solver: str | None = None,
     margin: float = DEFAULT_MARGIN,
     certify: bool = True,
+    backend: str = "auto",
 ) -> LpvDesign:
     """Scheduled servo gain ``K(l) = Y(l) X(l)⁻¹`` with a rate-bounded, ``l``-dependent Lyapunov function.
 
@@ -896,6 +1024,10 @@ def design_lpv(
     margin : float
     certify : bool
         Compute :attr:`LpvDesign.certificate` (``certify_lpv``).
+    backend : {"auto", "direct", "cvxpy"}
+        How the LMIs reach the solver (as in :func:`certify_lpv`, which the
+        certificate uses too): ``"auto"`` (default) compiles them straight
+        into Clarabel's matrices, ``"cvxpy"`` builds a cvxpy problem.
 
     Returns
     -------
@@ -970,12 +1102,18 @@ def design_lpv(
         Bw = block_matrix([[E, Poly.const(e5)]])
     ctx = _ScaledProblem(A=A, B=B, E=E, Czt=Czt, Dzt=Dzt, a=a, b=b, rho_t=rho_t, sc=sc, L=L)
     what = f"design_lpv(l_range={(lo, hi)}, rate_bound={rho:g}, effort_weight={ew:g}, decay={alpha})"
-    X, Y, W, cons = _synthesis_lmis(ctx, Bw, names, alpha, kmax, margin)
-    prob = cp.Problem(cp.Minimize(cp.trace(W)), cons)
-    info, wall = _solve(prob, solver_name, what)
-    Xs = Poly({k: sym(v.value) for k, v in X.c.items()}, (n, n))
-    Ys = Poly({k: np.asarray(v.value) for k, v in Y.c.items()}, (1, n))
-    h2 = math.sqrt(max(float(np.trace(W.value)), 0.0)) * sc.output * math.sqrt(1.0 / sc.time)
+    backend = resolve_backend(backend, solver_name)
+
+    def trace(v):
+        W = v[2]
+        return cp.trace(W) if isinstance(W, cp.Expression) else np.trace(W, axis1=-2, axis2=-1)
+
+    (space, (X, Y, W)), info, wall = _solve_built(
+        lambda space: _synthesis_lmis(ctx, Bw, names, alpha, kmax, margin, space), trace, 1.0, backend,
+        solver_name, what)
+    Xs = Poly({k: sym(space.value(v)) for k, v in X.c.items()}, (n, n))
+    Ys = Poly({k: space.value(v) for k, v in Y.c.items()}, (1, n))
+    h2 = math.sqrt(max(float(np.trace(space.value(W))), 0.0)) * sc.output * math.sqrt(1.0 / sc.time)
     design = LpvDesign(l_range=(lo, hi), rate_bound=rho, basis=names, params=p, Cz=Cz, Dz=Dz,
                        effort_weight=ew, reference_weight=rw, decay=alpha, k_max=kmax, h2_bound=h2, solve_time=wall,
                        solver=info.solver, _X_scaled=Xs, _Y_scaled=Ys, _scaling=sc, _L=L)
@@ -984,7 +1122,7 @@ def design_lpv(
             raise LMIError(f"{what}: solver {info.solver} reported {info.status!r} but the frozen loop at "
                            f"l = {l:.4g} m is unstable", problem=what, status="check failed", solver=info.solver)
     if certify:
-        cert = certify_lpv(design, solver=solver_name, margin=margin)
+        cert = certify_lpv(design, solver=solver_name, margin=margin, backend=backend)
         object.__setattr__(design, "certificate", cert)
     return design
 

@@ -30,7 +30,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import control as ct
-import cvxpy as cp
 import numpy as np
 
 from . import equations as eq
@@ -47,13 +46,14 @@ from .blocks import (
 )
 from .friction import FRICTION_VARIANTS
 from .linear import servo_matrices
-from .lmi import LMIError, resolve_solver, sym
+from .lmi import LMIError, resolve_backend, resolve_solver, sym
 from .lpv import (
     LpvDesign,
+    _scalar,
     _scaled_model,
     _ScaledProblem,
     _scaling,
-    _solve,
+    _solve_built,
     affine_servo_model,
     design_lpv,
     scheduled_gain_block,
@@ -62,7 +62,6 @@ from .mrac import DEFAULT_ADAPTATION_TIME, DEFAULT_F_CV, DEFAULT_SIGMA, PhiBound
 from .parameters import CraneParameters
 from .plant import jib_crane
 from .scenario import paper_scenario
-from .sos import nonnegative_on_interval
 
 __all__ = [
     "ScheduledMracCertificate",
@@ -182,7 +181,7 @@ class ScheduledMracCertificate:
         return self.summary()
 
 
-def _sos_decay(lpv: LpvDesign, solver: str | None) -> tuple[float, float]:
+def _sos_decay(lpv: LpvDesign, solver: str | None, backend: str = "auto") -> tuple[float, float]:
     """Largest α with ``He{A_s X + B_s Y} - l̇ dX/dl + 2αX ≼ 0`` exactly in ``l`` (the design's X, Y fixed).
 
     That matrix is ``X (He{P A_rm} + l̇ dP/dl + 2αP) X`` with ``P = X⁻¹`` (a congruence), so the α is (*)'s.
@@ -197,14 +196,18 @@ def _sos_decay(lpv: LpvDesign, solver: str | None) -> tuple[float, float]:
     AXBY = A @ X + B @ Y
     He = AXBY + AXBY.T
     dX = X.deriv()
-    a2 = cp.Variable()
-    cons = []
-    for r in ctx.rates:
-        lyap = He - dX.scale(r) if (r != 0.0 and dX.c) else He
-        cons += nonnegative_on_interval(-(lyap + X.scale(a2)), ctx.a, ctx.b, 0.0)
-    prob = cp.Problem(cp.Maximize(a2), cons)
-    info, wall = _solve(prob, resolve_solver(solver), "scheduled MRAC: SOS decay of P(l)")
-    return float(a2.value) / (2.0 * sc.time), wall
+
+    def build(space):
+        a2 = space.scalar(nonneg=False)
+        for r in ctx.rates:
+            lyap = He - dX.scale(r) if (r != 0.0 and dX.c) else He
+            space.nonnegative_on(-(lyap + X.scale(a2)), ctx.a, ctx.b, 0.0)
+        return a2
+
+    name = resolve_solver(solver)
+    (space, a2), info, wall = _solve_built(build, lambda v: v, -1.0, resolve_backend(backend, name), name,
+                                           "scheduled MRAC: SOS decay of P(l)")
+    return _scalar(space.value(a2)) / (2.0 * sc.time), wall
 
 
 # ---------------------------------------------------------------------------------------------
@@ -299,6 +302,7 @@ def design_scheduled_mrac(
     adaptation_time: float = DEFAULT_ADAPTATION_TIME,
     phi_bounds: PhiBounds | None = None,
     solver: str | None = None,
+    backend: str = "auto",
 ) -> ScheduledMracDesign:
     """MRAC for a scheduled gain with the rate-bounded ``P(l)`` of the scheduled design.
 
@@ -329,6 +333,11 @@ def design_scheduled_mrac(
     adaptation_time : float
     phi_bounds : PhiBounds, optional
     solver : str, optional
+    backend : {"auto", "direct", "cvxpy"}
+        How the SOS decay LMI reaches the solver (as in
+        :func:`~crane_control.lpv.certify_lpv`): ``"auto"`` (default)
+        compiles it straight into Clarabel's matrices, ``"cvxpy"`` builds a
+        cvxpy problem.
 
     Returns
     -------
@@ -410,7 +419,7 @@ def design_scheduled_mrac(
         if not (math.isfinite(e0) and e0 >= 0):
             raise ValueError(f"dead_zone = {dead_zone!r} is invalid: it must be finite and >= 0")
     t0 = time.perf_counter()
-    alpha_sos, _ = _sos_decay(lpv_design, solver)
+    alpha_sos, _ = _sos_decay(lpv_design, solver, backend)
     wall = time.perf_counter() - t0
     # the design's decay constraint is active at its optimum; 0.1 % below it the NumPy re-check has a clear margin
     alpha = CERTIFIED_DECAY_FRACTION * min(float(lpv_design.decay), alpha_sos)

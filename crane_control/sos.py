@@ -25,13 +25,27 @@ from typing import Any
 import cvxpy as cp
 import numpy as np
 
-from .lmi import LMIError
+from .lmi import LMIError, bmat
 
-__all__ = ["MatrixPolynomial", "block_matrix", "nonnegative_on_interval"]
+__all__ = ["MatrixPolynomial", "block_matrix", "nonnegative_on_interval", "interval_gram_conditions"]
+
+
+def _is_stack(v) -> bool:
+    return isinstance(v, np.ndarray) and v.ndim > 2
+
+
+def _t(v):
+    """Transpose of a coefficient: the last two axes of a NumPy stack, else ``.T``."""
+    return np.swapaxes(v, -1, -2) if _is_stack(v) else v.T
 
 
 class MatrixPolynomial:
     """``F(s) = Σ_k c_k s^k`` with matrix coefficients (ndarray or cvxpy expressions) of one shape.
+
+    A coefficient may also be a stack of matrices ``(k, r, c)`` (an affine
+    function evaluated at ``k`` points, see
+    :class:`~crane_control.lmi.VariableStack`); the arithmetic broadcasts
+    over the stack, and ``shape`` is that of one matrix.
 
     Parameters
     ----------
@@ -85,7 +99,7 @@ class MatrixPolynomial:
 
     @property
     def T(self) -> MatrixPolynomial:
-        return MatrixPolynomial({k: v.T for k, v in self.c.items()}, (self.shape[1], self.shape[0]))
+        return MatrixPolynomial({k: _t(v) for k, v in self.c.items()}, (self.shape[1], self.shape[0]))
 
     def deriv(self) -> MatrixPolynomial:
         """``dF/ds``."""
@@ -113,13 +127,16 @@ class MatrixPolynomial:
 
 
 def block_matrix(rows: list[list[MatrixPolynomial]]) -> MatrixPolynomial:
-    """Block matrix of polynomials, coefficient by coefficient (cvxpy ``bmat`` of each power)."""
+    """Block matrix of polynomials, coefficient by coefficient (:func:`~crane_control.lmi.bmat` of each power).
+
+    ``cvxpy.bmat`` where a cvxpy expression is among the blocks, else ``numpy.block`` (broadcast over stacks).
+    """
     ks = sorted({k for row in rows for b in row for k in b.c})
     heights = [row[0].shape[0] for row in rows]
     widths = [b.shape[1] for b in rows[0]]
     out = {}
     for k in ks:
-        out[k] = cp.bmat([[b.c.get(k, np.zeros(b.shape)) for b in row] for row in rows])
+        out[k] = bmat([[b.c.get(k, np.zeros(b.shape)) for b in row] for row in rows])
     return MatrixPolynomial(out, (sum(heights), sum(widths)))
 
 
@@ -152,6 +169,50 @@ def nonnegative_on_interval(F: MatrixPolynomial, a: float, b: float, margin: flo
     proof for every ``s`` in the interval; for matrix polynomials on an
     interval the representation is also necessary (Genin et al. 2003).
     """
+    grams, diffs = _gram_identity(F, a, b, margin, lambda size: cp.Variable((size, size), PSD=True))
+    m = F.shape[0]
+    iu = np.triu_indices(m)
+    cons = []
+    for diff in diffs:
+        if isinstance(diff, cp.Expression):
+            cons.append(diff[iu] == 0)
+        elif np.any(np.abs(diff) > 0):
+            raise LMIError("internal: a constant coefficient has no Gram term to match")
+    return cons
+
+
+def interval_gram_conditions(F: MatrixPolynomial, a: float, b: float, margin: float, new_gram):
+    """:func:`nonnegative_on_interval` for coefficients that are NumPy stacks (a compiled program).
+
+    Parameters
+    ----------
+    F : MatrixPolynomial
+        Square, symmetric coefficients: arrays or stacks ``(k, m, m)``.
+    a, b, margin : float
+        As in :func:`nonnegative_on_interval`.
+    new_gram : callable
+        ``new_gram(size)``: a fresh symmetric ``(size, size)`` variable (a
+        stack, e.g. :meth:`~crane_control.lmi.VariableStack.symmetric`).
+
+    Returns
+    -------
+    grams : list of ndarray
+        The Gram matrices, each to be made ``⪰ 0``.
+    equalities : list of ndarray
+        Upper triangles ``(k, m(m+1)/2)`` of the coefficient identities, each ``= 0``.
+
+    Notes
+    -----
+    The same representation, Gram matrices and identities in the same order
+    as :func:`nonnegative_on_interval` builds with cvxpy.
+    """
+    grams, diffs = _gram_identity(F, a, b, margin, new_gram)
+    r, c = np.triu_indices(F.shape[0])
+    return grams, [np.asarray(d)[..., r, c] for d in diffs]
+
+
+def _gram_identity(F: MatrixPolynomial, a: float, b: float, margin: float, new_gram):
+    """Gram matrices and the per-power differences ``G_k - (Gram terms)_k`` (zero when the identity holds)."""
     if not 0.0 < a < b:
         raise ValueError(f"the interval [{a!r}, {b!r}] is invalid: it needs 0 < a < b")
     if F.shape[0] != F.shape[1]:
@@ -161,17 +222,19 @@ def nonnegative_on_interval(F: MatrixPolynomial, a: float, b: float, margin: flo
     D = hi - lo
     G = {k - lo: v for k, v in F.c.items()}
     G[0] = G.get(0, 0) - margin * np.eye(m)
-    cons = []
+    grams = []
     terms: dict[int, Any] = {}
 
     def add(k, expr):
         terms[k] = terms[k] + expr if k in terms else expr
 
     def gram(deg_half: int, multiplier: dict[int, float]):
-        Q = cp.Variable((m * (deg_half + 1), m * (deg_half + 1)), PSD=True)
+        Q = new_gram(m * (deg_half + 1))
+        grams.append(Q)
         for i in range(deg_half + 1):
             for j in range(deg_half + 1):
-                blk = Q[i * m:(i + 1) * m, j * m:(j + 1) * m]
+                rows, cols = slice(i * m, (i + 1) * m), slice(j * m, (j + 1) * m)
+                blk = Q[..., rows, cols] if _is_stack(Q) else Q[rows, cols]
                 for p, c in multiplier.items():
                     add(i + j + p, c * blk)
 
@@ -184,13 +247,5 @@ def nonnegative_on_interval(F: MatrixPolynomial, a: float, b: float, margin: flo
         d = (D - 1) // 2
         gram(d, {0: -a, 1: 1.0})
         gram(d, {0: b, 1: -1.0})
-    iu = np.triu_indices(m)
-    for k in range(D + 1):
-        lhs = G.get(k, np.zeros((m, m)))
-        rhs = terms.get(k, np.zeros((m, m)))
-        diff = lhs - rhs
-        if isinstance(diff, cp.Expression):
-            cons.append(diff[iu] == 0)
-        elif np.any(np.abs(diff) > 0):
-            raise LMIError("internal: a constant coefficient has no Gram term to match")
-    return cons
+    diffs = [G.get(k, np.zeros((m, m))) - terms.get(k, np.zeros((m, m))) for k in range(D + 1)]
+    return grams, diffs
