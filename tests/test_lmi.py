@@ -202,3 +202,42 @@ def test_resolve_backend():
     assert resolve_backend("direct", "clarabel") == "direct"
     with pytest.raises(ValueError, match="'auto', 'direct', 'cvxpy'"):
         resolve_backend("fast", None)
+
+
+def test_from_builder_with_equalities_solves_the_cvxpy_problem():
+    """A program with a zero cone (equalities), nonnegative and PSD blocks: the cvxpy problem's optimum."""
+    from crane_control.lmi import AffineLMIProgram, LMIError, VariableStack
+
+    rng = np.random.default_rng(11)
+    G = rng.normal(size=(3, 3))
+    A0 = G @ G.T
+    X = cp.Variable((3, 3), symmetric=True)
+    Y = cp.Variable((2, 3))
+    t = cp.Variable(nonneg=True)
+    cons = [X >> A0, t * np.eye(3) - X >> 0, X[0, 1] == 0.25, cp.sum(Y) == 1.0,
+            cp.bmat([[X, Y.T], [Y, np.eye(2)]]) >> 0]
+    cp.Problem(cp.Minimize(t + 0.1 * cp.sum(Y[:, 0])), cons).solve(solver="CLARABEL")
+
+    def build(v: VariableStack):
+        Xs, Ys, ts = v.symmetric(3), v.matrix(2, 3), v.scalar()
+        blocks = [(ts, 0.0), (Xs - A0, 0.0), (ts * np.eye(3) - Xs, 0.0),
+                  (np.block([[Xs, Ys.swapaxes(-1, -2)], [Ys, np.broadcast_to(np.eye(2), Ys.shape[:1] + (2, 2))]]),
+                   0.0)]
+        eqs = [Xs[:, 0, 1:2] - 0.25, Ys.sum(axis=(1, 2))[:, None] - 1.0]
+        return ts[:, 0, 0] + 0.1 * Ys[:, :, 0].sum(axis=1), blocks, eqs
+
+    prog = AffineLMIProgram.from_builder(build)
+    assert prog.nvar == 6 + 6 + 1 and prog.cones[0] == ("zero", 2) and prog.cones[1] == ("nonneg", 1)
+    x, info = prog.solve("test")
+    s = VariableStack(x[None, :])
+    Xv, Yv, tv = s.symmetric(3)[0], s.matrix(2, 3)[0], s.scalar()[0, 0, 0]
+    assert info.optimal_value == pytest.approx(float(t.value) + 0.1 * float(np.sum(Y.value[:, 0])), rel=1e-6)
+    assert tv == pytest.approx(float(t.value), rel=1e-6)
+    # (X, Y) need not be unique; they satisfy the constraints, checked here with NumPy
+    assert Xv[0, 1] == pytest.approx(0.25, abs=1e-8) and Yv.sum() == pytest.approx(1.0, abs=1e-8)
+    assert min_eig(Xv - A0) > -1e-7 and min_eig(tv * np.eye(3) - Xv) > -1e-7
+    assert min_eig(np.block([[Xv, Yv.T], [Yv, np.eye(2)]])) > -1e-7 and prog.violation(x) < 1e-7
+    # an equality with no variable and a nonzero constant is a bug in the builder, not an infeasible LMI
+    with pytest.raises(LMIError, match="no variable"):
+        AffineLMIProgram.from_builder(lambda v: (v.scalar()[:, 0, 0], [(v.scalar(), 0.0)],
+                                                 [np.ones((1, 1))]))

@@ -369,3 +369,42 @@ def test_a_crane_of_tonnes_designs_and_certifies(params):
     assert d.certificate.check(600).passed
     for l in np.linspace(*l_range, 15):
         assert np.max(d.poles(l).real) < -d.decay
+
+
+# ---------------------------------------------------------------------------------------------
+# the direct compilation (default) is pinned to the cvxpy path (the reference)
+# ---------------------------------------------------------------------------------------------
+
+
+def _k_grid(design, n=15):
+    return np.array([design.K(l).ravel() for l in np.linspace(*design.l_range, n)])
+
+
+def test_direct_design_is_pinned_to_cvxpy(scheduled):
+    """design_lpv with backend='direct' (the default) returns what the cvxpy reference returns, to solver tolerance."""
+    ref = design_lpv(backend="cvxpy")
+    assert scheduled.h2_bound == pytest.approx(ref.h2_bound, rel=1e-6)
+    assert scheduled.certificate.gamma == pytest.approx(ref.certificate.gamma, rel=1e-6)
+    Kd, Kr = _k_grid(scheduled), _k_grid(ref)
+    np.testing.assert_allclose(Kd, Kr, rtol=0, atol=1e-5 * np.abs(Kr).max())
+    for k, Xr in ref._X_scaled.c.items():
+        np.testing.assert_allclose(scheduled._X_scaled.c[k], Xr, rtol=0, atol=1e-5 * np.abs(Xr).max())
+    with pytest.raises(ValueError, match="backend"):
+        design_lpv(backend="nope", certify=False)
+
+
+@pytest.mark.parametrize("basis", [("1",), ("1/l", "1", "l")])
+def test_direct_certificate_is_pinned_to_cvxpy(hinf, basis):
+    """certify_lpv of a constant gain: the direct and the cvxpy paths give the same γ (P(l) is not unique at it)."""
+    a = certify_lpv(hinf, rate_bound=0.4, basis=basis, backend="direct")
+    b = certify_lpv(hinf, rate_bound=0.4, basis=basis, backend="cvxpy")
+    assert a.gamma == pytest.approx(b.gamma, rel=1e-6)
+    assert a.check(400).passed and b.check(400).passed
+
+
+def test_direct_gain_bounded_design_is_pinned_to_cvxpy():
+    """The gain-bound branch (a nonnegative scalar and a lower bound on it) states the same problem on both paths."""
+    a = design_lpv(k_max=800.0, certify=False, backend="direct")
+    b = design_lpv(k_max=800.0, certify=False, backend="cvxpy")
+    assert a.h2_bound == pytest.approx(b.h2_bound, rel=1e-6)
+    np.testing.assert_allclose(_k_grid(a), _k_grid(b), rtol=0, atol=1e-5 * np.abs(_k_grid(b)).max())

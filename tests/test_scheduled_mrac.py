@@ -232,3 +232,10 @@ def test_without_the_dead_zone_the_loop_hunts(lpv_design):
     m = metrics(resp, scenario)
     switches, peak_after, peak_transfer = _after_settling(resp, m)
     assert switches > 50
+
+
+def test_direct_sos_decay_is_pinned_to_cvxpy(lpv_design, smrac):
+    """The SOS decay LMI compiled for Clarabel (default) and built by cvxpy (reference) give the same decay."""
+    ref = design_scheduled_mrac(lpv_design, backend="cvxpy")
+    assert smrac.certificate.decay_sos == pytest.approx(ref.certificate.decay_sos, rel=1e-5)
+    assert smrac.certificate.decay == ref.certificate.decay
