@@ -1,9 +1,13 @@
 """LMI helpers shared by the H∞ and MRAC designs.
 
-The designs are solved with cvxpy (Clarabel by default).  The helpers here
-run a solve so that nothing fails silently: a status other than optimal, a
-solver exception or a solver warning becomes :class:`LMIError`; and they
-re-check the result with NumPy eigenvalues, independently of the solver.
+The designs are solved with Clarabel by default, their LMIs compiled straight
+into Clarabel's matrices (:class:`AffineLMIProgram`, built from NumPy functions
+that are affine in the decision variables, e.g. through a
+:class:`VariableStack`), or through cvxpy (any supported solver; the reference
+the direct compilation is pinned to).  The helpers here run a solve so that
+nothing fails silently: a status other than optimal, a solver exception or a
+solver warning becomes :class:`LMIError`; and they re-check the result with
+NumPy eigenvalues, independently of the solver.
 """
 
 from __future__ import annotations

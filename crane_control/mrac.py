@@ -798,6 +798,13 @@ def design_mrac(
     then skipped and (ii) holds only as ``<= 0`` (stability of e_t, not
     exponential stability of ζ).
 
+    The vertex LMI (i) is solved on a reduced but equivalent problem: the
+    sign flips ``φ_j → -φ_j`` map Φ onto itself and ``Ā`` to a congruent
+    matrix, so ``X̂ = blkdiag(X̂11, diagonal)`` and one Φ vertex per θ vertex
+    reach the same optimal margin (4 matrix inequalities instead of 32; see
+    ``_theorem2_lmi``).  Its solution is then re-checked with NumPy
+    eigenvalues at all θ x Φ vertices, as the full problem's would be.
+
     *Default Γ.*  With Ŵ frozen, ``s = e_t^T P B_s`` responds to a mismatch
     ``W̃^T φ`` through ``G(s) = B_s^T P (sI - A_rm)^{-1} B_s``, which is
     positive real because ``He{P A_rm} < 0``; its DC gain
