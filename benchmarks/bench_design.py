@@ -142,6 +142,47 @@ print(json.dumps({"hinf": times_h, "mrac": times_m, "floor": floor, "wasted": wa
 """
 
 
+#: Measured once by profiling the stored Clarabel problems (not by this script); appended to the results.
+NOTES = """### Where Clarabel's time goes (profiled separately on this machine, default crane)
+
+| problem | variables | cones | rows | iterations | Clarabel CPU |
+|---|---|---|---|---|---|
+| Theorem 1: 4 vertices × (bounded-real 10×10, decay 5×5, cone 10×10, speed 10×10), X ⪰ εI | 21 | 1 nonneg, 17 PSD (5 of 5×5, 12 of 10×10) | 736 | 20 | 43–47 ms (≈ 2.2 ms an iteration) |
+| eq. (23) P | 16 | 6 PSD 5×5 | 90 | 15 | ≈ 3 ms |
+| Theorem 2 vertex LMI, before (X̂ free, 32 vertices) | 37 | 34 PSD 8×8 | 1224 | 10 | 45–55 ms (≈ 5 ms an iteration) |
+| Theorem 2 vertex LMI, after (sign symmetry: X̂ = blkdiag(X̂11, diag), 4 vertices) | 19 | 6 nonneg, 2 PSD 5×5, 4 PSD 8×8 | 180 | 11 | 6–7 ms |
+| design_lpv synthesis (Gram/SOS) | 986 | zero 435; PSD 4 of 15×15, 4 of 10×10, 18×18, 9×9 | 1351 | 21 | 0.30–0.35 s |
+| certify_lpv of the scheduled gain | 1100 | zero 450; nonneg 3; PSD 2 of 27×27, 2 of 18×18 | 1551 | 17 | 0.35–0.42 s |
+
+`perf record` over 40 solves of each stored problem: QDLDL's factorisation takes 21–31 % of the process,
+its triangular solves 10–11 % and the KKT matrix–vector products 9–13 % (both from iterative refinement),
+the PSD cone scalings 2–3 %: an iteration costs the LDL factorisation of the KKT matrix with the dense
+Hessian block of every PSD cone. The direct compilation gives Clarabel the same problem as cvxpy (Theorem 1,
+eq. (23) and Theorem 2: the same matrices bit for bit; the LPV problems: the same sizes and nonzeros, in
+another variable order), so Clarabel's time is the floor of each path.
+
+Clarabel settings measured on the stored problems (CPU time, best of 5–9; change of the solution against the
+default):
+
+- Theorem 1: `presolve_enable=False`, `max_threads=1`: identical iterates, no gain. `direct_solve_method="faer"`:
+  K moves 5e-8, no gain. `iterative_refinement_enable=False`: 35 % faster but K moves 3.2e-6 (> 1e-6,
+  rejected); refinement tolerances 1e-10: K moves 6.5e-5 (rejected); `equilibrate_enable=False`: the solution
+  moves 3e-5 (rejected; it is the third attempt of the retry chain). The optimum is flat: any last-bit change
+  of the data moves K by 1e-6–1e-4, so no reformulation of Theorem 1 (which would change its data) was made.
+- Theorem 2 (reduced): `chordal_decomposition_enable=False`, `presolve_enable=False`, faer: no gain;
+  equilibration off moves X by 5e-2.
+- LPV: faer, chordal decomposition off: no gain beyond the noise; iterative refinement off halves the time
+  but moves the solution by 1e-2 (rejected).
+
+Theorem 2's reduction is exact: with `D = blkdiag(I_5, S)`, `S = diag(±1, ±1, ±1)`, `D Ā(θ, φ) D = Ā(θ, Sφ)`,
+so the block-diagonal average of any feasible X̂ is feasible with the same margin, and for it the
+inequalities at `Sφ` are congruent to the one at `φ`. The margin agrees with the full problem to the solver's
+tolerance (test `test_theorem2_symmetry_reduction_keeps_the_margin`), the returned X is re-checked with NumPy
+at all 32 θ × Φ vertices, K and P do not change; of the printed certificate only cond(X) moves (6.21e+05 →
+6.2e+05).
+"""  # noqa: E501
+
+
 def _pinned() -> list[str]:
     if hasattr(os, "sched_setaffinity") and subprocess.run(["which", "taskset"], capture_output=True).returncode == 0:
         return ["taskset", "-c", "0"]
@@ -319,6 +360,7 @@ def main() -> None:
         "Clarabel calls of the default design_lpv (last run): " + calls_text(fast["lpv_calls"]),
         "",
     ]
+    lines.append(NOTES)
     (HERE / "RESULTS_design.md").write_text("\n".join(lines))
     print("\n".join(lines))
 
