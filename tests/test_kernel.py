@@ -399,7 +399,8 @@ def test_baseline_rhs_matches_block_rhs(off_nominal, rng, method, friction):
     assert packed.output_labels == list(sys_.output_labels)
     modes = ["stick", "slip+", "slip-"] if friction == "exact" else [None]
     # the 5x5 solve of K(l) = Y X^-1 rounds differently from LAPACK's: a few ulps of the solve's conditioning
-    rtol = 1e-11 if method.startswith("scheduled") else 1e-12
+    # (observed up to 1.5e-11 relative for the default design's X(l))
+    rtol = 3e-11 if method.startswith("scheduled") else 1e-12
     for mode in modes:
         params = {"crane_mode": mode} if friction == "exact" else {}
         for _ in range(15):
@@ -431,8 +432,9 @@ def test_baseline_runs_match_blocks(scenario, method):
         return
     # The scheduled MRAC's in-kernel solves round differently from LAPACK's; at the dead zone's edges an
     # ulp of ||e_t||_P moves mu and the large Gamma magnifies it into W_hat (observed 9.4e-7 on W_hat[0], the
-    # last stick at 9.6 s then 5.5e-7 s apart), while x_p agrees to 2.9e-11 m and gamma to 1.2e-10 rad.
-    _compare(fast, blocks, tol_x=3e-10, tol_t=1e-6)
+    # last stick at 9.6 s then 5.5e-7 to 1.1e-6 s apart, depending on the design's last digits), while x_p
+    # and gamma agree to a few 1e-10 (observed 4.2e-10 rad on gamma for the design of the direct Clarabel path).
+    _compare(fast, blocks, tol_x=1e-9, tol_t=3e-6)
     peak = np.maximum(1.0, np.abs(np.asarray(blocks.states)).max(axis=1, keepdims=True))
     np.testing.assert_allclose(np.asarray(fast.states) / peak, np.asarray(blocks.states) / peak, rtol=0, atol=1e-6)
 
