@@ -6,6 +6,8 @@ Run from the repository root::
     python benchmarks/bench_lpv.py --scenario  # plus the paper scenario with the scheduled gain alone
     python benchmarks/bench_lpv.py --scheduled # the "scheduled" method (K(l) + MRAC with P(l)) vs "proposed"
     python benchmarks/bench_lpv.py --sampled   # both methods sampled at 1 kHz with 4096-count encoders
+                                               # (writes benchmarks/RESULTS_sampled.md)
+    python benchmarks/bench_lpv.py --sampled-eig  # why the explicit adaptive step chatters (linearised)
 
 Prints the certified γ of the default constant gain (rate-bounded, frozen,
 constant P), the wall times, the scheduled designs' γ, max ||K(l)||, frozen
@@ -16,16 +18,19 @@ stick-slip friction.
 from __future__ import annotations
 
 import argparse
+import concurrent.futures
+import os
+import platform
 import time
 
 import control as ct
 import numpy as np
+import scipy.linalg
 
 import crane_control as cc
 from crane_control import lpv
 from crane_control.hybrid import StateBounds, simulate_hybrid
 from crane_control.metrics import metrics
-from crane_control.mrac import design_mrac
 from crane_control.sampled import simulate_sampled
 from crane_control.scheduled_mrac import design_scheduled_mrac, scheduled_loop
 from crane_control.simulate import closed_loop, initial_state
@@ -87,23 +92,139 @@ def scheduled_method(lpv_design=None):
     print("paper scenario, proposed (block path): " + ", ".join(f"{k} {v:.4g}" for k, v in m.items()))
 
 
-def sampled_methods():
+SAMPLED_CASES = (
+    # (label, method, k_max, counts, velocity, adaptation_step, horizon)
+    ("scheduled", "scheduled", None, None, "exact", "semi-implicit", 10.0),
+    ("scheduled", "scheduled", None, 4096, "observer", "semi-implicit", 10.0),
+    ("proposed", "proposed", None, None, "exact", "semi-implicit", 10.0),
+    ("proposed", "proposed", None, 4096, "observer", "semi-implicit", 10.0),
+    ("scheduled, k_max 300", "scheduled", 300.0, None, "exact", "semi-implicit", 10.0),
+    ("scheduled, k_max 300", "scheduled", 300.0, 4096, "observer", "semi-implicit", 10.0),
+    ("scheduled, k_max 200", "scheduled", 200.0, None, "exact", "semi-implicit", 10.0),
+    ("scheduled, k_max 200", "scheduled", 200.0, 4096, "observer", "semi-implicit", 10.0),
+    # the old discretisation and the naive velocity, for comparison (short: they fail early)
+    ("scheduled, explicit step", "scheduled", None, None, "exact", "explicit", 3.0),
+    ("proposed, explicit step", "proposed", None, None, "exact", "explicit", 3.0),
+    ("scheduled, finite difference", "scheduled", None, 4096, "difference", "semi-implicit", 3.0),
+)
+SAMPLED_COLUMNS = ("settling_time", "overshoot", "residual_swing", "final_error", "peak_current",
+                   "switches_after_settling", "peak_current_after_settling")
+
+
+def sampled_case(case):
+    """One sampled run of :data:`SAMPLED_CASES` (in a worker process): its metrics, max ||K(l)||, wall time."""
+    label, method, k_max, counts, velocity, step, horizon = case
+    scenario = cc.paper_scenario(horizon=horizon)
+    if method == "scheduled":
+        lpv_design = lpv.design_lpv(scenario.nominal_params, scenario.l_range, certify=False, k_max=k_max)
+        design, mrac = lpv_design, design_scheduled_mrac(lpv_design, scenario.nominal_params)
+        gain = lpv_design.max_gain_norm()
+    else:
+        design, mrac = scenario.designs()
+        gain = float(np.linalg.norm(design.K))
+    run = simulate_sampled(scenario, method, design, mrac, counts=counts, velocity=velocity, adaptation_step=step)
+    m = metrics(run, scenario)
+    if not run.success:  # a diverging loop is a figure too: its peak current before it stopped
+        m["peak_current"] = float(np.nanmax(np.abs(run.outputs["I_t"])))
+    return {"case": case, "metrics": m, "gain": gain, "success": run.success, "message": run.message,
+            "wall": run.wall_time, "peak_I_first_3s": float(np.nanmax(np.abs(run.outputs["I_t"][run.time <= 3.0])))}
+
+
+def sampled_eigenvalues(Ts_list=(2.5e-4, 5e-4, 1e-3, 2e-3)):
+    """Growth rates of the sampled loop linearised at frozen l and φ, explicit vs semi-implicit adaptive step.
+
+    State ``[x_s, x_r, Ŵ]``; plant ZOH, reference model exact, ``Ŵ`` stepped
+    with the error of the sample (semi-implicit: the current uses the updated
+    weights; explicit: the previous ones).  ``φ = (x_e², 1, 0.3)`` frozen.
+    Prints ``max Re(ln z) / Ts`` over the modes that move (the two weight
+    directions orthogonal to φ stay at z = 1) and the continuous loop's.
+    """
     scenario = cc.paper_scenario()
-    lpv_design = lpv.design_lpv(scenario.nominal_params, certify=False)
-    hinf, _ = scenario.designs()
-    for tau in (0.01, 0.1):
-        for counts in (None, 4096):
-            for method, design, mrac in (
-                    ("scheduled", lpv_design, design_scheduled_mrac(lpv_design, adaptation_time=tau)),
-                    ("proposed", hinf, design_mrac(hinf, scenario.nominal_params, adaptation_time=tau))):
-                run = simulate_sampled(scenario, method, design, mrac, counts=counts,
-                                       tau_v=0.0 if counts is None else 2e-3)
-                head = f"sampled 1 kHz, {method}, counts {counts}, adaptation_time {tau}: "
-                if not run.success:  # a diverging loop is a figure too
-                    print(head + f"FAILED ({run.message})"[:300])
-                    continue
-                m = metrics(run, scenario)
-                print(head + ", ".join(f"{k} {v:.4g}" for k, v in m.items()) + f", wall {run.wall_time:.1f} s")
+    p = scenario.nominal_params
+    hinf, mrac = scenario.designs()
+    d = lpv.design_lpv(p, scenario.l_range, certify=False)
+    smrac = design_scheduled_mrac(d, p)
+    cases = (("proposed", lambda l: hinf.K, lambda l: mrac.P, mrac.Gamma),
+             ("scheduled", lambda l: d.K(l), smrac.P, smrac.Gamma))
+    for name, K_of, P_of, G in cases:
+        for l in (0.1, 0.4, 0.7):
+            A, B, _, _ = cc.servo_matrices(p, l)
+            K, P = K_of(l), P_of(l)
+            for x_e in (0.05, 0.3, 0.5):
+                phi = np.array([x_e * x_e, 1.0, 0.3])
+                q = (G @ phi)[:, None] @ (B.T @ P)
+                Ac = np.zeros((13, 13))
+                Ac[:5, :5] = A + B @ K
+                Ac[:5, 10:] = -B @ phi[None, :]
+                Ac[5:10, 5:10] = A + B @ K
+                Ac[10:, :5], Ac[10:, 5:10] = q, -q
+                ev = np.linalg.eigvals(Ac)
+                cont = ev[np.abs(ev) > 1e-7].real.max()
+                rates = {}
+                for step in ("explicit", "semi-implicit"):
+                    out = []
+                    for Ts in Ts_list:
+                        F = scipy.linalg.expm(np.block([[A, B], [np.zeros((1, 6))]]) * Ts)
+                        Phi, Gam = F[:5, :5], F[:5, 5:]
+                        Ad = np.zeros((13, 13))
+                        Ad[5:10, 5:10] = scipy.linalg.expm((A + B @ K) * Ts)
+                        Ad[10:, 10:] = np.eye(3)
+                        Ad[10:, :5], Ad[10:, 5:10] = Ts * q, -Ts * q
+                        Ad[:5, :5] = Phi + Gam @ K
+                        if step == "explicit":
+                            Ad[:5, 10:] = -Gam @ phi[None, :]
+                        else:
+                            Ad[:5, :] += -Gam @ phi[None, :] @ Ad[10:, :]
+                        z = np.linalg.eigvals(Ad)
+                        z = z[np.abs(z - 1) > 1e-7]
+                        out.append(float((np.log(z.astype(complex)) / Ts).real.max()))
+                    rates[step] = out
+                print(f"{name:9s} l={l:.1f} x_e={x_e:.2f}: continuous {cont:6.2f} 1/s | Ts {list(Ts_list)} s: "
+                      f"explicit {np.round(rates['explicit'], 1)}, semi-implicit {np.round(rates['semi-implicit'], 1)}")
+
+
+def sampled_methods(out="benchmarks/RESULTS_sampled.md", workers=2):
+    """The paper scenario sampled at 1 kHz: exact measurements vs 4096-count encoders, the k_max sweep."""
+    load0 = os.getloadavg()
+    with concurrent.futures.ProcessPoolExecutor(max_workers=workers) as pool:
+        results = list(pool.map(sampled_case, SAMPLED_CASES))
+    load1 = os.getloadavg()
+    rows = []
+    for res in results:
+        label, method, k_max, counts, velocity, step, horizon = res["case"]
+        m = res["metrics"]
+        sensing = "exact" if counts is None else f"{counts} counts, {velocity}"
+        status = "ok" if res["success"] else "FAILED: " + res["message"][:120].replace("|", "/")
+        cells = [f"{m[c]:.4g}" if c != "switches_after_settling" else f"{m[c]:.0f}" for c in SAMPLED_COLUMNS]
+        rows.append(f"| {label} | {sensing} | {step} | {horizon:g} | {res['gain']:.0f} | " + " | ".join(cells)
+                    + f" | {res['wall']:.0f} | {status} |")
+        print(rows[-1])
+    machine = (f"{platform.processor() or platform.machine()}, {os.cpu_count()} logical cores, {platform.platform()}, "
+               f"Python {platform.python_version()}, NumPy {np.__version__}, python-control {ct.__version__}")
+    head = ("| method | measurements | adaptive step | horizon [s] | max ‖K‖ | settling [s] | overshoot [m] | "
+            "residual swing [rad] | final error [m] | peak current [A] | switches after settling | "
+            "peak current after settling [A] | wall [s] | run |")
+    text = "\n".join([
+        "## Sampled at 1 kHz with encoders: the paper scenario, exact stick-slip friction",
+        "",
+        f"Machine: {machine}; {workers} runs at a time, load average {load0[0]:.2f} before and "
+        f"{load1[0]:.2f} after (shared machine: wall times are indicative).",
+        "Command: `python benchmarks/bench_lpv.py --sampled` (metrics from `crane_control.metrics`).",
+        "",
+        "Ts = 1 ms, zero-order hold, 10 s unless stated.  Encoders: 4096 counts per revolution on the trolley "
+        "pinion and the swing axis, floored to the count.  'observer': the velocity observer "
+        "(`design_velocity_observer` defaults); 'difference': backward differences through a 2 ms low-pass; "
+        "'exact': the plant's own velocities.  A run that stops early is NaN with the peak current before it "
+        "stopped.",
+        "",
+        head,
+        "|" + "---|" * 16,
+        *rows,
+        "",
+    ])
+    with open(out, "w", encoding="utf-8") as f:
+        f.write(text)
+    print(f"written {out}")
 
 
 def main() -> None:
@@ -111,10 +232,13 @@ def main() -> None:
     ap.add_argument("--scenario", action="store_true")
     ap.add_argument("--scheduled", action="store_true")
     ap.add_argument("--sampled", action="store_true")
+    ap.add_argument("--sampled-eig", action="store_true")
     args = ap.parse_args()
-    if args.scheduled or args.sampled:
+    if args.scheduled or args.sampled or args.sampled_eig:
         if args.scheduled:
             scheduled_method()
+        if args.sampled_eig:
+            sampled_eigenvalues()
         if args.sampled:
             sampled_methods()
         if not args.scenario:

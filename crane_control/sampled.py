@@ -7,61 +7,310 @@ between, while the crane with exact stick-slip friction (and its continuous
 hoist drive) is integrated by :func:`~crane_control.hybrid.simulate_hybrid`
 from sample to sample.
 
-Measurements: trolley position from an optical encoder on the trolley
-pinion (radius ``r_jp``), ``counts`` per revolution, so ``Δξ = 2π r_jp /
-counts``; swing angle from an encoder of ``counts`` per revolution,
-``Δγ = 2π / counts``; both truncated to the count below.  The rope length is
-taken as measured exactly (the hoist drive is not the subject).  Velocities
-are backward differences of the quantised positions through a first-order
-low-pass of time constant ``tau_v``.  The controller's own states (servo
-integrator, reference model, adaptive weights) are integrated once per
-sample (forward Euler; the reference model by one RK4 step).
+Measurements
+    Trolley position from an optical encoder on the trolley pinion (radius
+    ``r_jp``), ``counts`` per revolution, so ``Δξ = 2π r_jp / counts``; swing
+    angle from an encoder of ``counts`` per revolution, ``Δγ = 2π / counts``;
+    both floored to the count (:func:`encoder_reading`).  The rope length is
+    taken as measured exactly (the hoist drive is not the subject).
 
-Measured (paper scenario, exact stick-slip, 10 s, Ts = 1 ms; ``bench_lpv.py
---sampled``): the scheduled method with exact measurements and
-``adaptation_time = 0.1`` s (Γ ten times below the continuous default)
-settles in 2.29 s, overshoot 1.5 mm, residual swing 0.0017 rad, final
-error 0.04 mm, peak 2.10 A, 7 switches after settling; with the default
-Γ (0.01 s) the discrete adaptive law chatters (peak 208 A).  With
-4096-count encoders the differentiated angle (1.5e-3 rad per count, 1.5
-rad/s per count and sample) times the scheduled gains (|K_γ'| up to 72 A
-per rad/s) gives currents of hundreds of amperes or an integration
-failure; the proposed method's MRAC at 1 kHz chatters even with exact
-measurements (peak 121 A).  A velocity observer, not a finite
-difference, is needed before these loops can run on encoders.
+Velocities (``velocity=``)
+    ``"observer"`` (default): :class:`VelocityObserver`, a steady-state
+    discrete Kalman filter of the frozen-``l`` trolley/swing model (eq. (9))
+    augmented with a matched disturbance current (the friction, which enters
+    where the motor current does), driven by the applied current, scheduled
+    on the measured ``l``, with the quantisation as measurement noise of
+    variance ``Δ²/12``.  ``"difference"``: backward differences of the
+    readings through a first-order low-pass of time constant ``tau_v`` (the
+    naive choice, kept for comparison).  ``"exact"``: the plant's true
+    velocities (an ideal sensor, the reference case).
+
+The controller's own states, per sample
+    The reference model ``x_r' = A_rm(l) x_r + e5 r`` is advanced by its exact
+    zero-order-hold discretisation at the frozen ``l`` of the sample
+    (``expm``), the servo integrator ``x_e`` exactly for the held ``r - x_p``.
+    The adaptive law is stepped *semi-implicitly*: the weights are updated
+    with the tracking error of the current sample first and the current is
+    computed with the updated weights (``adaptation_step="semi-implicit"``);
+    the leakage terms are taken implicitly.  ``"explicit"`` is the old
+    order (the current uses the weights of the previous step, forward Euler).
+
+Why the explicit adaptive step chatters (evidence)
+    The weight/error exchange of MRAC (``Ŵ → I_t → e_t → s → Ŵ'``) is a
+    lightly damped oscillation (its Lyapunov cross terms cancel: it is
+    nearly lossless), whose frequency grows with the regressor: ``φ1 =
+    -|x_e| tanh(f_cv k_tj x_e)`` is quadratic in the servo integrator, and Γ
+    is sized for ``|x_e| = x_e_max/10 = 0.05``, while the paper transfer
+    drives ``x_e`` to about 0.3.  Linearised at frozen ``φ = (x_e², 1,
+    0.3)`` (ZOH plant, frozen ``l``; ``benchmarks/bench_lpv.py
+    --sampled-eig``), the fastest growth rate ``max Re(ln z)/Ts`` of the
+    explicit step at ``Ts`` = 0.25 / 0.5 / 1 / 2 ms is, for the scheduled
+    method at ``l = 0.1``: ``x_e = 0.3``: -2.3 / -2.3 / -0.7 / +25.7 1/s,
+    ``x_e = 0.5``: +11 / +49 / +115 / +192 1/s (proposed at ``l = 0.1``,
+    ``x_e = 0.5``: +17 / +46 / +98 / +164 1/s), while the continuous loop
+    decays at 2.3 (0.7) 1/s everywhere.  The oscillation is at 60-400
+    rad/s, far below the 2/Ts = 2000 1/s stiffness bound of forward Euler
+    and the 3142 rad/s Nyquist frequency: it is the extra sample of delay
+    in the loop (the current uses weights computed from the previous
+    error), which adds phase lag ``ω Ts`` to an oscillation with damping
+    ratio 0.06-0.2.  With the semi-implicit step the same linearisation
+    gives the continuous rates (-2.3 and -0.7 1/s) at every ``Ts`` up to 2
+    ms: the paper's Γ is usable at 1 kHz; it needs no bandwidth above the
+    sample rate, only a step without the extra delay.
+
+Measured (paper scenario, exact stick-slip, 10 s, Ts = 1 ms; see
+``benchmarks/RESULTS_sampled.md``, ``python benchmarks/bench_lpv.py --sampled``):
+filled in by the benchmark run.
 """
 
 from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass, field
 from typing import Any
 
 import control as ct
 import numpy as np
+import scipy.linalg as sla
+import scipy.signal as sig
 
 from . import equations as eq
 from .blocks import hoist_servo, reference_generator
 from .hybrid import StateBounds, hybrid_spec, simulate_hybrid
-from .linear import servo_matrices
+from .linear import check_l_range, servo_matrices
 from .lpv import LpvDesign
+from .parameters import CraneParameters
 from .plant import jib_crane
 from .response import CraneResponse
 from .scheduled_mrac import ScheduledMracDesign
 
-__all__ = ["encoder_resolution", "simulate_sampled", "SAMPLED_OUTPUTS"]
+__all__ = ["encoder_resolution", "encoder_reading", "VelocityObserver", "design_velocity_observer",
+           "simulate_sampled", "SAMPLED_OUTPUTS", "VELOCITY_ESTIMATES", "ADAPTATION_STEPS"]
 
 _PLANT_OUTPUTS = ["xi", "gamma", "l", "xi_dot", "gamma_dot", "l_dot", "x_p", "r", "l_ref", "F_total", "F_n"]
-#: Outputs of :func:`simulate_sampled`, at the sample times.
-SAMPLED_OUTPUTS = ("x_p", "xi", "gamma", "l", "xi_dot", "gamma_dot", "l_dot", "I_t", "r", "l_ref")
+#: Outputs of :func:`simulate_sampled`, at the sample times: the true plant signals, the held current,
+#: the controller's velocity estimates and its adaptive weights.
+SAMPLED_OUTPUTS = ("x_p", "xi", "gamma", "l", "xi_dot", "gamma_dot", "l_dot", "I_t", "r", "l_ref",
+                   "xi_dot_hat", "gamma_dot_hat", "W_hat1", "W_hat2", "W_hat3")
+#: The velocity estimates :func:`simulate_sampled` offers.
+VELOCITY_ESTIMATES = ("observer", "difference", "exact")
+#: The steps of the discrete adaptive law :func:`simulate_sampled` offers.
+ADAPTATION_STEPS = ("semi-implicit", "explicit")
+
+#: Default time [s] in which the friction may change by its static value (sizes the observer's force noise).
+DEFAULT_FORCE_TIME = 0.01
+#: Default swing-acceleration noise of the observer, as a multiple of ``(g / l_mid)^{3/2}`` [rad²/s³].
+DEFAULT_SWING_NOISE_FACTOR = 1e-4
 
 
-def encoder_resolution(params, counts: int = 4096) -> tuple[float, float]:
-    """``(Δξ [m], Δγ [rad])`` of encoders with ``counts`` per revolution (trolley on the pinion of radius r_jp)."""
+def encoder_resolution(params: CraneParameters, counts: int = 4096) -> tuple[float, float]:
+    """``(Δξ [m], Δγ [rad])`` of encoders with ``counts`` per revolution (trolley on the pinion of radius r_jp).
+
+    Raises
+    ------
+    ValueError
+        When ``counts`` is not an integer >= 2.
+    """
+    if isinstance(counts, bool) or not float(counts).is_integer() or int(counts) < 2:
+        raise ValueError(f"counts = {counts!r} is invalid: an encoder needs an integer >= 2 counts per revolution")
     counts = int(counts)
-    if counts < 2:
-        raise ValueError(f"counts = {counts} is invalid: an encoder needs at least 2 counts per revolution")
     return 2.0 * math.pi * params.r_jp / counts, 2.0 * math.pi / counts
+
+
+def encoder_reading(value: float, resolution: float) -> float:
+    """The reading of an incremental encoder: ``value`` floored to the count, ``Δ floor(value / Δ)``.
+
+    ``resolution`` 0 reads exactly.  The reading lies in ``(value - Δ, value]``:
+    a mean bias of ``-Δ/2`` and, for a moving axis, an error of variance
+    ``Δ²/12`` (uniform), the measurement noise the observer assumes.
+    """
+    if resolution < 0 or not math.isfinite(resolution):
+        raise ValueError(f"resolution = {resolution!r} is invalid: it must be finite and >= 0")
+    if resolution == 0:
+        return float(value)
+    n = math.floor(value / resolution)
+    # guard the floor against the rounding of value / resolution at an exact multiple
+    if (n + 1) * resolution <= value:
+        n += 1
+    elif n * resolution > value:
+        n -= 1
+    return n * resolution
+
+
+# ---------------------------------------------------------------------------------------------
+# the velocity observer
+# ---------------------------------------------------------------------------------------------
+
+
+def _observer_model(params: CraneParameters, l: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Continuous ``(A, B, C)`` of ``[ξ, γ, ξ', γ', d]``: eq. (9) at frozen ``l`` plus a constant current ``d``."""
+    A_s, B_s, _, _ = servo_matrices(params, l)
+    A = np.zeros((5, 5))
+    A[:4, :4] = A_s[:4, :4]
+    A[:4, 4] = B_s[:4, 0]
+    B = np.zeros((5, 1))
+    B[:4, 0] = B_s[:4, 0]
+    C = np.zeros((2, 5))
+    C[0, 0] = C[1, 1] = 1.0
+    return A, B, C
+
+
+@dataclass(frozen=True, eq=False)
+class VelocityObserver:
+    """Steady-state Kalman filter of the trolley and swing, scheduled on the rope length.
+
+    State ``z = [ξ, γ, ξ', γ', d]``: eq. (9)'s trolley/pendulum at frozen
+    ``l`` with a matched disturbance current ``d`` [A] (the friction force
+    over ``k_tj``, which enters where the motor current does), discretised
+    with a zero-order hold of the applied current: ``z⁺ = Φ(l) z + Γ(l) u``.
+    Measurement ``y = [ξ, γ]`` (encoder readings).  Per sample
+    :meth:`correct` gives the filtered estimate
+    ``ẑ_k|k = ẑ_k|k-1 + M(l)(y_k - C ẑ_k|k-1)`` and :meth:`predict`
+    ``ẑ_k+1|k = Φ(l) ẑ_k|k + Γ(l) u_k``.
+
+    Attributes
+    ----------
+    Ts : float
+        Sampling period [s].
+    lengths : ndarray
+        Rope lengths [m] of the grid the matrices were designed on; between
+        them they are interpolated linearly, outside it held at the ends.
+    Phi, Gam, M, P : ndarray
+        Stacks over ``lengths``: ``Φ`` (5x5), ``Γ`` (5x1), the filter gain
+        ``M = P Cᵀ (C P Cᵀ + R)⁻¹`` (5x2) and the prediction covariance ``P``
+        (the DARE solution, ``ct.dlqe``).
+    QN, RN : ndarray
+        Process noise covariance per sample (2x2, on ``d`` and on ``γ''``) and
+        measurement noise covariance (2x2, ``diag(Δξ², Δγ²)/12``).
+    resolution : tuple of float
+        ``(Δξ, Δγ)`` the measurement noise was sized for.
+    """
+
+    Ts: float
+    lengths: np.ndarray
+    Phi: np.ndarray
+    Gam: np.ndarray
+    M: np.ndarray
+    P: np.ndarray
+    QN: np.ndarray
+    RN: np.ndarray
+    resolution: tuple[float, float]
+    C: np.ndarray = field(repr=False)
+
+    def _weights(self, l: float) -> tuple[int, float]:
+        ls = self.lengths
+        x = min(max(float(l), ls[0]), ls[-1])
+        i = min(int(np.searchsorted(ls, x, side="right")) - 1, ls.size - 2)
+        return i, (x - ls[i]) / (ls[i + 1] - ls[i])
+
+    def matrices(self, l: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(Φ, Γ, M)`` at rope length ``l`` (interpolated on :attr:`lengths`)."""
+        i, w = self._weights(l)
+        return tuple((1.0 - w) * a[i] + w * a[i + 1] for a in (self.Phi, self.Gam, self.M))
+
+    def poles(self, l: float) -> np.ndarray:
+        """Eigenvalues of the estimation error dynamics ``(I - M C) Φ`` at ``l`` (z-plane)."""
+        Phi, _, M = self.matrices(l)
+        return np.linalg.eigvals((np.eye(5) - M @ self.C) @ Phi)
+
+    def correct(self, z_pred: np.ndarray, y: np.ndarray, l: float) -> np.ndarray:
+        """``ẑ_k|k`` from the prediction and the readings ``y = [ξ, γ]``."""
+        M = self.matrices(l)[2]
+        return z_pred + M @ (np.asarray(y, dtype=float) - self.C @ z_pred)
+
+    def predict(self, z: np.ndarray, u: float, l: float) -> np.ndarray:
+        """``ẑ_k+1|k`` from ``ẑ_k|k`` and the current ``u`` held over the sample."""
+        Phi, Gam, _ = self.matrices(l)
+        return Phi @ z + Gam[:, 0] * float(u)
+
+
+def design_velocity_observer(params: CraneParameters | None = None, l_range=(0.1, 0.7), Ts: float = 1e-3,
+                             resolution: tuple[float, float] | None = None, *, force_noise: float | None = None,
+                             swing_noise: float | None = None, n_lengths: int = 31) -> VelocityObserver:
+    """Design the :class:`VelocityObserver` on a grid of rope lengths.
+
+    Parameters
+    ----------
+    params : CraneParameters, optional
+        The design crane (defaults).
+    l_range : (float, float)
+        Rope lengths [m] to schedule over.
+    Ts : float
+        Sampling period [s].
+    resolution : (float, float), optional
+        ``(Δξ [m], Δγ [rad])``; default a 4096-count encoder
+        (:func:`encoder_resolution`).
+    force_noise : float, optional
+        Intensity [A²/s] of the random walk of the disturbance current.
+        Default ``(f_s / k_tj)² / 0.01 s``: the friction may change by its
+        static value within 10 ms (stick/slip transitions and reversals do).
+    swing_noise : float, optional
+        Intensity [rad²/s³] of a white angular acceleration on the swing (the
+        hoisting coupling the frozen-``l`` model leaves out).  Default
+        ``1e-4 (g / l_mid)^{3/2}``.
+    n_lengths : int
+        Grid size (>= 2).
+
+    Returns
+    -------
+    VelocityObserver
+
+    Notes
+    -----
+    The gain is the stationary Kalman filter of the ZOH model
+    (``scipy.signal.cont2discrete``) with process noise ``QN = Ts diag(q_d,
+    q_γ)`` and measurement noise ``RN = diag(Δξ², Δγ²) / 12`` (the variance
+    of a uniform quantisation error): ``P`` from ``ct.dlqe`` (the discrete
+    algebraic Riccati equation), ``M = P Cᵀ (C P Cᵀ + R)⁻¹``.  On the default
+    crane at 1 kHz with 4096 counts the trolley/disturbance poles are at
+    about 610 rad/s and the swing's at about 85 rad/s, damping ratio >= 0.5;
+    the stationary standard deviations of the filtered velocity errors are
+    about 2 mm/s and 13-23 mrad/s (against 9.7 mm/s and 1.5 rad/s per count
+    of a backward difference).
+    """
+    p = CraneParameters() if params is None else params
+    if not isinstance(p, CraneParameters):
+        raise TypeError(f"params must be a CraneParameters or None, got {type(p).__name__}")
+    lo, hi = check_l_range(l_range)
+    Ts = float(Ts)
+    if not (math.isfinite(Ts) and Ts > 0):
+        raise ValueError(f"Ts = {Ts!r} is invalid: it must be finite and > 0")
+    dxi, dgam = encoder_resolution(p, 4096) if resolution is None else (float(v) for v in resolution)
+    if not (math.isfinite(dxi) and math.isfinite(dgam) and dxi > 0 and dgam > 0):
+        raise ValueError(f"resolution = {resolution!r} is invalid: (Δξ, Δγ) must be finite and > 0 "
+                         "(an exact measurement has no quantisation noise to filter; use velocity='exact')")
+    q_d = (p.f_s / p.k_tj) ** 2 / DEFAULT_FORCE_TIME if force_noise is None else float(force_noise)
+    l_mid = 0.5 * (lo + hi)
+    q_g = DEFAULT_SWING_NOISE_FACTOR * (p.g / l_mid) ** 1.5 if swing_noise is None else float(swing_noise)
+    for name, v in (("force_noise", q_d), ("swing_noise", q_g)):
+        if not (math.isfinite(v) and v > 0):
+            raise ValueError(f"{name} = {v!r} is invalid: it must be finite and > 0")
+    n = int(n_lengths)
+    if n < 2:
+        raise ValueError(f"n_lengths = {n_lengths!r} is invalid: it must be >= 2")
+    lengths = np.linspace(lo, hi, n)
+    G = np.zeros((5, 2))
+    G[4, 0] = 1.0
+    G[3, 1] = 1.0
+    QN = Ts * np.diag([q_d, q_g])
+    RN = np.diag([dxi**2, dgam**2]) / 12.0
+    Phis, Gams, Ms, Ps = [], [], [], []
+    for l in lengths:
+        A, B, C = _observer_model(p, l)
+        Phi, Gam, *_ = sig.cont2discrete((A, B, C, np.zeros((2, 1))), Ts, method="zoh")
+        _, P, _ = ct.dlqe(Phi, G, C, QN, RN)
+        Ms.append(P @ C.T @ np.linalg.inv(C @ P @ C.T + RN))
+        Phis.append(Phi)
+        Gams.append(Gam)
+        Ps.append(P)
+    return VelocityObserver(Ts=Ts, lengths=lengths, Phi=np.array(Phis), Gam=np.array(Gams), M=np.array(Ms),
+                            P=np.array(Ps), QN=QN, RN=RN, resolution=(dxi, dgam), C=C)
+
+
+# ---------------------------------------------------------------------------------------------
+# the discrete controller
+# ---------------------------------------------------------------------------------------------
 
 
 def _plant(scenario) -> ct.InterconnectedSystem:
@@ -74,13 +323,13 @@ def _plant(scenario) -> ct.InterconnectedSystem:
 
 
 class _Controller:
-    """The discrete controller: gain, reference model and σ-modified adaptive law (with the dead zone)."""
+    """The discrete controller: gain, reference model (exact ZOH) and σ-modified adaptive law (dead zone)."""
 
-    def __init__(self, method: str, design: Any, mrac: Any, params) -> None:
+    def __init__(self, method: str, design: Any, mrac: Any, params, Ts: float) -> None:
         self.method = method
         self.p = params
+        self.Ts = Ts
         self.k_tj = float(params.k_tj)
-        self.Pk = eq.pack_parameters(params)
         if method == "scheduled":
             if not isinstance(mrac, ScheduledMracDesign) or not isinstance(design, LpvDesign):
                 raise TypeError("method 'scheduled' needs an LpvDesign and a ScheduledMracDesign")
@@ -89,6 +338,8 @@ class _Controller:
             self.P = lambda l: mrac.P(min(max(l, lo), hi))
             self.dead_zone, self.sigma_zone = mrac.dead_zone, mrac.sigma_zone
         elif method == "proposed":
+            if mrac is None or isinstance(mrac, ScheduledMracDesign) or isinstance(design, LpvDesign):
+                raise TypeError("method 'proposed' needs a constant-gain design (HinfDesign) and its MracDesign")
             K = np.asarray(design.K, dtype=float).reshape(5)
             P = np.asarray(mrac.P, dtype=float)
             self.K = lambda l: K
@@ -98,22 +349,16 @@ class _Controller:
             raise ValueError(f"method = {method!r} is invalid: 'proposed' or 'scheduled'")
         self.g = np.diag(np.asarray(mrac.Gamma, dtype=float)).copy()
         self.sigma, self.f_cv = float(mrac.sigma), float(mrac.f_cv)
+        self._ref_l, self._ref_F = math.nan, np.eye(6)
+
+    def phi(self, x_s: np.ndarray) -> np.ndarray:
+        return np.array(eq.basis_functions(self.f_cv, self.k_tj, x_s[4], x_s[2]))
 
     def current(self, x_s: np.ndarray, W: np.ndarray, l: float) -> float:
-        phi = np.array(eq.basis_functions(self.f_cv, self.k_tj, x_s[4], x_s[2]))
-        return float(self.K(l) @ x_s) - float(W @ phi)
+        return float(self.K(l) @ x_s) - float(W @ self.phi(x_s))
 
-    def step(self, x_s, x_r, W, r: float, l: float, Ts: float):
-        """``(x_r, W)`` one sample later."""
-        K = self.K(l)
-
-        def f(x):
-            return np.array(eq.servo_rhs(self.Pk, l, *x, float(K @ x), r))
-        k1 = f(x_r)
-        k2 = f(x_r + 0.5 * Ts * k1)
-        k3 = f(x_r + 0.5 * Ts * k2)
-        k4 = f(x_r + Ts * k3)
-        x_r_next = x_r + Ts / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+    def adapt(self, x_s: np.ndarray, x_r: np.ndarray, W: np.ndarray, l: float) -> np.ndarray:
+        """The weights one sample later: the gradient term explicit in ``e_t``, the leakage implicit."""
         e = x_r - x_s
         P = self.P(l)
         mu = 1.0
@@ -121,13 +366,24 @@ class _Controller:
             mu = min(max(math.sqrt(max(float(e @ P @ e), 0.0)) / self.dead_zone - 1.0, 0.0), 1.0)
         B = servo_matrices(self.p, l)[1][:, 0]
         s = float(e @ P @ B)
-        phi = np.array(eq.basis_functions(self.f_cv, self.k_tj, x_s[4], x_s[2]))
-        dW = mu * (-self.g * phi * s - self.sigma * W) - (1.0 - mu) * self.sigma_zone * W
-        return x_r_next, W + Ts * dW
+        leak = mu * self.sigma + (1.0 - mu) * self.sigma_zone
+        return (W - self.Ts * mu * self.g * self.phi(x_s) * s) / (1.0 + self.Ts * leak)
+
+    def reference_step(self, x_r: np.ndarray, r: float, l: float) -> np.ndarray:
+        """Exact ZOH step of ``x_r' = A_rm(l) x_r + e5 r`` with ``l`` and ``r`` held over the sample."""
+        if l != self._ref_l:  # the rope is still most of the time: one expm per new length
+            A_s, B_s, _, _ = servo_matrices(self.p, l)
+            aug = np.zeros((6, 6))
+            aug[:5, :5] = A_s + np.outer(B_s[:, 0], self.K(l))
+            aug[4, 5] = 1.0
+            self._ref_l, self._ref_F = l, sla.expm(aug * self.Ts)
+        F = self._ref_F
+        return F[:5, :5] @ x_r + F[:5, 5] * r
 
 
 def simulate_sampled(scenario, method: str, design, mrac, *, Ts: float = 1e-3, counts: int | None = 4096,
-                     tau_v: float = 2e-3) -> CraneResponse:
+                     velocity: str = "observer", tau_v: float = 2e-3, observer: VelocityObserver | None = None,
+                     adaptation_step: str = "semi-implicit") -> CraneResponse:
     """Simulate the loop with the controller sampled every ``Ts`` (zero-order hold) and quantised encoders.
 
     Parameters
@@ -139,17 +395,26 @@ def simulate_sampled(scenario, method: str, design, mrac, *, Ts: float = 1e-3, c
         The gain (constant or scheduled).
     mrac : MracDesign or ScheduledMracDesign
     Ts : float
-        Sampling period [s].
+        Sampling period [s], > 0.
     counts : int or None
-        Encoder counts per revolution; None for exact position and angle.
+        Encoder counts per revolution (>= 2); None for exact position and angle.
+    velocity : {"observer", "difference", "exact"}
+        How the controller gets the velocities (module docstring).
     tau_v : float
-        Time constant [s] of the velocity estimate's low-pass (0: plain backward difference).
+        Time constant [s] of the backward difference's low-pass (``velocity="difference"``; 0: none).
+    observer : VelocityObserver, optional
+        For ``velocity="observer"``; default :func:`design_velocity_observer`
+        on the scenario's design crane and ``l_range`` at ``Ts`` for the
+        encoders' resolution (for ``counts=None`` that of 4096 counts).
+    adaptation_step : {"semi-implicit", "explicit"}
+        Order of the adaptive law's step (module docstring).
 
     Returns
     -------
     CraneResponse
-        Outputs :data:`SAMPLED_OUTPUTS` (the true plant signals, and the
-        held current ``I_t``) at the sample times, ready for
+        Outputs :data:`SAMPLED_OUTPUTS` (the true plant signals, the held
+        current ``I_t``, the controller's velocity estimates and weights
+        ``Ŵ`` used for that sample's current) at the sample times, ready for
         :func:`~crane_control.metrics.metrics`; ``friction_mode`` at the
         samples (NaN for a regularised friction law, which has no modes);
         ``switch_times`` holds the stick/slip switches inside the
@@ -164,7 +429,8 @@ def simulate_sampled(scenario, method: str, design, mrac, *, Ts: float = 1e-3, c
     Raises
     ------
     ValueError
-        For a bad ``Ts``, ``counts`` or ``method``.
+        For a bad ``Ts``, ``counts``, ``velocity``, ``tau_v``,
+        ``adaptation_step`` or ``method``, or an observer designed for another ``Ts``.
     TypeError
         For designs that do not fit ``method``.
     """
@@ -174,11 +440,22 @@ def simulate_sampled(scenario, method: str, design, mrac, *, Ts: float = 1e-3, c
     tau_v = float(tau_v)
     if not (math.isfinite(tau_v) and tau_v >= 0):
         raise ValueError(f"tau_v = {tau_v!r} is invalid: it must be finite and >= 0")
-    ctrl = _Controller(method, design, mrac, scenario.nominal_params)
+    if velocity not in VELOCITY_ESTIMATES:
+        raise ValueError(f"velocity = {velocity!r} is invalid: one of {VELOCITY_ESTIMATES}")
+    if adaptation_step not in ADAPTATION_STEPS:
+        raise ValueError(f"adaptation_step = {adaptation_step!r} is invalid: one of {ADAPTATION_STEPS}")
+    ctrl = _Controller(method, design, mrac, scenario.nominal_params, Ts)
     dxi, dgam = encoder_resolution(scenario.params, counts) if counts is not None else (0.0, 0.0)
-
-    def quant(v, d):
-        return d * math.floor(v / d + 1e-9) if d > 0 else v
+    if velocity == "observer":
+        if observer is None:
+            res = (dxi, dgam) if counts is not None else encoder_resolution(scenario.nominal_params, 4096)
+            observer = design_velocity_observer(scenario.nominal_params, scenario.l_range, Ts, res)
+        elif not isinstance(observer, VelocityObserver):
+            raise TypeError(f"observer must be a VelocityObserver (design_velocity_observer), "
+                            f"got {type(observer).__name__}")
+        if not math.isclose(observer.Ts, Ts, rel_tol=1e-12):
+            raise ValueError(f"the observer was designed for Ts = {observer.Ts:g} s, the loop samples at {Ts:g} s")
+    semi_implicit = adaptation_step == "semi-implicit"
 
     plant = _plant(scenario)
     spec = hybrid_spec(plant)
@@ -188,12 +465,13 @@ def simulate_sampled(scenario, method: str, design, mrac, *, Ts: float = 1e-3, c
     T_end = float(scenario.timepts[-1])
     n = int(round(T_end / Ts))
     rows = {k: np.full(n + 1, np.nan) for k in SAMPLED_OUTPUTS}
-    plant_row = {k: _PLANT_OUTPUTS.index(k) for k in SAMPLED_OUTPUTS if k != "I_t"}
+    plant_row = {k: _PLANT_OUTPUTS.index(k) for k in SAMPLED_OUTPUTS if k in _PLANT_OUTPUTS}
     mode = np.full(n + 1, np.nan)
     t_axis = np.arange(n + 1) * Ts
     x_e, x_r, W = 0.0, np.zeros(5), np.zeros(3)
     v = np.zeros(2)
     prev = None
+    z = None  # the observer's prediction ẑ_k|k-1
     switches: list[float] = []
     switch_modes: list[int] = []
     prev_mode = None
@@ -205,19 +483,28 @@ def simulate_sampled(scenario, method: str, design, mrac, *, Ts: float = 1e-3, c
     for k in range(n + 1):
         t = k * Ts
         xi, gam, l = float(y[0]), float(y[1]), float(y[2])
-        q = np.array([quant(xi, dxi), quant(gam, dgam)])
-        if counts is None and tau_v == 0:
-            v = np.array([float(y[3]), float(y[4])])
-        elif prev is not None:
-            v = v + a_v * ((q - prev) / Ts - v)
-        prev = q
-        x_p = q[0] - l * math.sin(q[1])
-        r = float(y[7])
-        x_s = np.array([q[0], q[1], v[0], v[1], x_e])
+        q = np.array([encoder_reading(xi, dxi), encoder_reading(gam, dgam)])
+        if velocity == "exact":
+            pos, v = q, np.array([float(y[3]), float(y[4])])
+        elif velocity == "difference":
+            if prev is not None:
+                v = v + a_v * ((q - prev) / Ts - v)
+            prev = q
+            pos = q
+        else:
+            if z is None:  # at rest at the first reading
+                z = np.array([q[0], q[1], 0.0, 0.0, 0.0])
+            zf = observer.correct(z, q, l)
+            pos, v = zf[:2], zf[2:4]
+        x_s = np.array([pos[0], pos[1], v[0], v[1], x_e])
+        if semi_implicit:
+            W = ctrl.adapt(x_s, x_r, W, l)
         I_t = ctrl.current(x_s, W, l)
         for key, row in plant_row.items():
             rows[key][k] = float(y[row])
         rows["I_t"][k] = I_t
+        rows["xi_dot_hat"][k], rows["gamma_dot_hat"][k] = v
+        rows["W_hat1"][k], rows["W_hat2"][k], rows["W_hat3"][k] = W
         if k == n:
             mode[k] = prev_mode if prev_mode is not None else np.nan
             break
@@ -226,8 +513,13 @@ def simulate_sampled(scenario, method: str, design, mrac, *, Ts: float = 1e-3, c
             message = (f"sampled {method}: the controller's state is not finite at t = {t:.6g} s "
                        f"(I_t = {I_t!r} A, W_hat = {W}); run stopped")
             break
-        x_r, W = ctrl.step(x_s, x_r, W, r, l, Ts)
-        x_e += Ts * (r - x_p)
+        r = float(y[7])
+        if not semi_implicit:
+            W = ctrl.adapt(x_s, x_r, W, l)
+        x_r = ctrl.reference_step(x_r, r, l)
+        x_e += Ts * (r - (pos[0] - l * math.sin(pos[1])))
+        if velocity == "observer":
+            z = observer.predict(zf, I_t, l)
         seg = simulate_hybrid(plant, [t, t + Ts], np.array([I_t]), x, method=scenario.method, rtol=scenario.rtol,
                               atol=scenario.atol, max_step=Ts, spec=spec, bounds=bounds)
         nfev += int(seg.nfev or 0)
@@ -247,11 +539,11 @@ def simulate_sampled(scenario, method: str, design, mrac, *, Ts: float = 1e-3, c
         y = np.asarray(seg.outputs)[:, -1]
     wall = time.perf_counter() - t0
     labels = list(SAMPLED_OUTPUTS)
-    friction = scenario.friction
     return CraneResponse(
         t_axis, np.array([rows[k] for k in labels]), output_labels=labels, friction_mode=mode,
         switch_times=switches, switch_modes=switch_modes, nfev=nfev, wall_time=wall, engine="sampled",
-        scenario=scenario, method=method, friction=friction, hinf=design, mrac=mrac,
+        scenario=scenario, method=method, friction=scenario.friction, hinf=design, mrac=mrac,
         l_bounds=(float(np.nanmin(rows["l"])), float(np.nanmax(rows["l"]))), success=success, message=message,
-        title=f"sampled {method}, Ts = {Ts:g} s, counts = {counts}", sysname="sampled_" + str(method),
+        title=f"sampled {method}, Ts = {Ts:g} s, counts = {counts}, velocity = {velocity}",
+        sysname="sampled_" + str(method),
     )
