@@ -174,12 +174,14 @@ class VelocityObserver:
     Ts : float
         Sampling period [s].
     lengths : ndarray
-        Rope lengths [m] of the grid the matrices were designed on; between
-        them they are interpolated linearly, outside it held at the ends.
+        Rope lengths [m] of the grid the matrices were designed on (uniform
+        in ``1/l``, increasing); between them they are interpolated linearly
+        in ``1/l`` (the model's entries are affine in ``1/l``), outside it
+        held at the ends.
     Phi, Gam, M, P : ndarray
         Stacks over ``lengths``: ``Φ`` (5x5), ``Γ`` (5x1), the filter gain
         ``M = P Cᵀ (C P Cᵀ + R)⁻¹`` (5x2) and the prediction covariance ``P``
-        (the DARE solution, ``ct.dlqe``).
+        (the DARE solution, ``scipy.linalg.solve_discrete_are``).
     QN, RN : ndarray
         Process noise covariance per sample (2x2, on ``d`` and on ``γ''``) and
         measurement noise covariance (2x2, ``diag(Δξ², Δγ²)/12``).
@@ -202,7 +204,8 @@ class VelocityObserver:
         ls = self.lengths
         x = min(max(float(l), ls[0]), ls[-1])
         i = min(int(np.searchsorted(ls, x, side="right")) - 1, ls.size - 2)
-        return i, (x - ls[i]) / (ls[i + 1] - ls[i])
+        # linear in 1/l, in which the model (eq. (9)) is affine
+        return i, (1.0 / x - 1.0 / ls[i]) / (1.0 / ls[i + 1] - 1.0 / ls[i])
 
     def matrices(self, l: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(Φ, Γ, M)`` at rope length ``l`` (interpolated on :attr:`lengths`)."""
@@ -261,8 +264,11 @@ def design_velocity_observer(params: CraneParameters | None = None, l_range=(0.1
     The gain is the stationary Kalman filter of the ZOH model
     (``scipy.signal.cont2discrete``) with process noise ``QN = Ts diag(q_d,
     q_γ)`` and measurement noise ``RN = diag(Δξ², Δγ²) / 12`` (the variance
-    of a uniform quantisation error): ``P`` from ``ct.dlqe`` (the discrete
-    algebraic Riccati equation), ``M = P Cᵀ (C P Cᵀ + R)⁻¹``.  On the default
+    of a uniform quantisation error): ``P`` solves the discrete algebraic
+    Riccati equation of the filter (``scipy.linalg.solve_discrete_are``,
+    whose residual on this badly scaled problem — metres, radians and
+    amperes, ``R`` of order 1e-11 — is 1e-11 relative, against 1e-6 for
+    ``control.dlqe``'s SLICOT solver), ``M = P Cᵀ (C P Cᵀ + R)⁻¹``.  On the default
     crane at 1 kHz with 4096 counts the trolley/disturbance poles are at
     about 610 rad/s and the swing's at about 85 rad/s, damping ratio >= 0.5;
     the stationary standard deviations of the filtered velocity errors are
@@ -289,7 +295,8 @@ def design_velocity_observer(params: CraneParameters | None = None, l_range=(0.1
     n = int(n_lengths)
     if n < 2:
         raise ValueError(f"n_lengths = {n_lengths!r} is invalid: it must be >= 2")
-    lengths = np.linspace(lo, hi, n)
+    lengths = 1.0 / np.linspace(1.0 / lo, 1.0 / hi, n)  # increasing, uniform in 1/l
+    lengths[0], lengths[-1] = lo, hi
     G = np.zeros((5, 2))
     G[4, 0] = 1.0
     G[3, 1] = 1.0
@@ -299,7 +306,7 @@ def design_velocity_observer(params: CraneParameters | None = None, l_range=(0.1
     for l in lengths:
         A, B, C = _observer_model(p, l)
         Phi, Gam, *_ = sig.cont2discrete((A, B, C, np.zeros((2, 1))), Ts, method="zoh")
-        _, P, _ = ct.dlqe(Phi, G, C, QN, RN)
+        P = sla.solve_discrete_are(Phi.T, C.T, G @ QN @ G.T, RN)  # the filter DARE (dual of the LQR one)
         Ms.append(P @ C.T @ np.linalg.inv(C @ P @ C.T + RN))
         Phis.append(Phi)
         Gams.append(Gam)

@@ -1,15 +1,19 @@
 """Tests of the sampled controller with quantised encoders (sampled.py).
 
-The sampled loop with exact measurements is pinned to the continuous-time
-interconnection of the same blocks (scheduled_mrac.scheduled_loop): the
-difference must shrink with the sampling period (a zero-order hold is a
-first-order approximation).
+Checked against something independent: the encoder reading against the
+floor of exact rational arithmetic; the velocity observer against
+``scipy.linalg.solve_discrete_are`` and against the analytic error
+dynamics ``e_k = ((I - M C) Φ)^k e_0`` on the noiseless linear model; the
+sampled loop with exact measurements against the continuous-time loop of
+the same blocks (a zero-order hold is a first-order approximation: the
+difference must shrink with ``Ts``).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+from fractions import Fraction
 
 import control as ct
 import numpy as np
@@ -18,10 +22,32 @@ import pytest
 from crane_control.lpv import design_lpv
 from crane_control.parameters import CraneParameters
 from crane_control.response import CraneResponse
-from crane_control.sampled import encoder_resolution, simulate_sampled
+from crane_control.sampled import (
+    VelocityObserver,
+    design_velocity_observer,
+    encoder_reading,
+    encoder_resolution,
+    simulate_sampled,
+)
 from crane_control.scenario import paper_scenario
 from crane_control.scheduled_mrac import design_scheduled_mrac, scheduled_loop
-from crane_control.simulate import initial_state
+from crane_control.simulate import initial_state, simulate
+
+
+@pytest.fixture(scope="module")
+def scheduled():
+    d = design_lpv(certify=False)
+    return d, design_scheduled_mrac(d)
+
+
+@pytest.fixture(scope="module")
+def observer():
+    return design_velocity_observer(CraneParameters(), (0.1, 0.7), 1e-3)
+
+
+# ---------------------------------------------------------------------------------------------
+# encoders
+# ---------------------------------------------------------------------------------------------
 
 
 def test_encoder_resolution():
@@ -29,22 +55,131 @@ def test_encoder_resolution():
     dxi, dgam = encoder_resolution(p, 4096)
     assert dxi == pytest.approx(2 * math.pi * p.r_jp / 4096)
     assert dgam == pytest.approx(2 * math.pi / 4096)
-    with pytest.raises(ValueError, match="counts"):
-        encoder_resolution(p, 1)
+    for bad in (1, 0, -4096, 4096.5, True):
+        with pytest.raises(ValueError, match="counts"):
+            encoder_resolution(p, bad)
+
+
+def test_encoder_reading_is_the_floor_to_the_count(rng):
+    # a power-of-two count size: every product and quotient is exact, so the count is the rational floor
+    delta = 2.0**-10
+    values = np.concatenate([rng.uniform(-0.5, 0.5, 1000), np.arange(-50, 51) * delta,
+                             np.arange(-50, 51) * delta - 2.0**-40])
+    for v in values:
+        count = math.floor(Fraction(float(v)) / Fraction(delta))
+        assert encoder_reading(float(v), delta) == count * delta
+    # the encoder's count size: an integer number of counts, never above the value, less than a count below
+    delta = 2 * math.pi / 4096
+    for v in np.concatenate([rng.uniform(-0.5, 0.5, 1000), np.arange(-50, 51) * delta]):
+        reading = encoder_reading(float(v), delta)
+        n = round(reading / delta)
+        assert reading == n * delta and reading <= v < reading + delta
+    assert encoder_reading(0.123, 0.0) == 0.123  # resolution 0: exact
+    with pytest.raises(ValueError, match="resolution"):
+        encoder_reading(0.1, -1e-3)
+
+
+# ---------------------------------------------------------------------------------------------
+# the velocity observer
+# ---------------------------------------------------------------------------------------------
+
+
+def test_observer_gain_is_the_stationary_kalman_filter(observer):
+    G = np.zeros((5, 2))
+    G[4, 0] = G[3, 1] = 1.0
+    C = observer.C
+    for i in (0, observer.lengths.size // 2, observer.lengths.size - 1):
+        Phi, P = observer.Phi[i], observer.P[i]
+        # the prediction covariance solves the filter DARE (its residual, relative to P)
+        Q = G @ observer.QN @ G.T
+        S = C @ P @ C.T + observer.RN
+        residual = Phi @ P @ Phi.T - Phi @ P @ C.T @ np.linalg.solve(S, C @ P @ Phi.T) + Q - P
+        assert np.abs(residual).max() < 1e-9 * np.abs(P).max()
+        # and agrees with python-control's Kalman design (another Riccati solver, SLICOT's)
+        _, P_ct, _ = ct.dlqe(Phi, G, C, observer.QN, observer.RN)
+        np.testing.assert_allclose(P, P_ct, rtol=0, atol=1e-5 * np.abs(P).max())
+        P_ref = P
+        M_ref = P_ref @ C.T @ np.linalg.inv(C @ P_ref @ C.T + observer.RN)
+        np.testing.assert_allclose(observer.M[i], M_ref, rtol=1e-9, atol=0)
+        # its error dynamics are those of the Kalman predictor, eig(Φ - Φ M C), and stable
+        z = observer.poles(observer.lengths[i])
+        z_ref = np.linalg.eigvals(Phi - Phi @ M_ref @ C)
+        np.testing.assert_allclose(np.sort_complex(z), np.sort_complex(z_ref), rtol=1e-6, atol=1e-9)
+        assert np.abs(z).max() < 1.0
+    # the measurement noise is the variance of a uniform quantisation error
+    np.testing.assert_allclose(np.diag(observer.RN), np.square(observer.resolution) / 12.0)
+
+
+def test_observer_error_converges_on_the_noiseless_linear_model(observer, rng):
+    l = float(observer.lengths[7])  # a grid length: the model and the observer's matrices coincide there
+    Phi, Gam, M = observer.matrices(l)
+    np.testing.assert_array_equal(Phi, observer.Phi[7])
+    z = np.array([0.01, 0.02, 0.1, -0.3, 0.5])  # true state: position, angle, velocities, disturbance [A]
+    z_pred = np.zeros(5)                        # the observer starts at rest, knowing nothing
+    E = (np.eye(5) - M @ observer.C) @ Phi
+    e0 = None
+    for k in range(400):
+        z_filt = observer.correct(z_pred, observer.C @ z, l)
+        e = z - z_filt
+        if e0 is None:
+            e0 = e
+        else:  # filtered error e_k|k = ((I - M C) Φ)^k e_0|0, exactly (linear, noiseless)
+            np.testing.assert_allclose(e, np.linalg.matrix_power(E, k) @ e0, atol=1e-12 + 1e-9 * np.abs(e0).max())
+        u = rng.normal()
+        z = Phi @ z + Gam[:, 0] * u
+        z_pred = observer.predict(z_filt, u, l)
+    assert np.abs(e).max() < 1e-8 * np.abs(e0).max()
+    # the slowest error mode decays as the largest pole says
+    rho = np.abs(observer.poles(l)).max()
+    assert rho**400 < 1e-8
+
+
+def test_observer_is_scheduled_on_the_rope_length(observer):
+    # between grid lengths the interpolated gain is close to the design at that length, and stable
+    for l in (0.113, 0.39, 0.687):
+        exact = design_velocity_observer(CraneParameters(), (l, l + 1e-3), 1e-3, n_lengths=2,
+                                         swing_noise=observer.QN[1, 1] / observer.Ts)
+        Phi, Gam, M = observer.matrices(l)
+        np.testing.assert_allclose(Phi, exact.Phi[0], rtol=0, atol=2e-5)
+        np.testing.assert_allclose(M, exact.M[0], rtol=0.02, atol=1e-6 * np.abs(exact.M[0]).max())
+        assert np.abs(observer.poles(l)).max() < 1.0
+    # outside the grid it holds the end matrices
+    np.testing.assert_array_equal(observer.matrices(0.01)[0], observer.Phi[0])
+    np.testing.assert_array_equal(observer.matrices(5.0)[2], observer.M[-1])
+
+
+def test_observer_bad_input():
+    p = CraneParameters()
+    with pytest.raises(ValueError, match="Ts"):
+        design_velocity_observer(p, (0.1, 0.7), 0.0)
+    with pytest.raises(ValueError, match="resolution"):
+        design_velocity_observer(p, (0.1, 0.7), 1e-3, (0.0, 1e-3))
+    with pytest.raises(ValueError, match="force_noise"):
+        design_velocity_observer(p, (0.1, 0.7), 1e-3, force_noise=-1.0)
+    with pytest.raises(ValueError, match="n_lengths"):
+        design_velocity_observer(p, (0.1, 0.7), 1e-3, n_lengths=1)
+    with pytest.raises(ValueError, match="l_range"):
+        design_velocity_observer(p, (0.7, 0.1), 1e-3)
+
+
+# ---------------------------------------------------------------------------------------------
+# the sampled loop
+# ---------------------------------------------------------------------------------------------
 
 
 @pytest.mark.slow
-def test_sampled_loop_converges_to_the_continuous_loop():
+@pytest.mark.parametrize("step", ["semi-implicit", "explicit"])
+def test_sampled_scheduled_loop_converges_to_the_continuous_loop(scheduled, step):
     scenario = paper_scenario(horizon=0.8, friction="smooth", n_points=161)
-    d = design_lpv(certify=False)
-    m = design_scheduled_mrac(d, adaptation_time=0.1)
+    d, m = scheduled
     loop = scheduled_loop(scenario, d, m)
     ref = ct.input_output_response(loop, scenario.timepts, 0.0, initial_state(loop, scenario),
                                    solve_ivp_kwargs={"rtol": 1e-9, "atol": 1e-11, "max_step": 1e-3})
     x_ref = np.asarray(ref.outputs["x_p"])
     errors = []
     for Ts in (2e-3, 1e-3):
-        r = simulate_sampled(scenario, "scheduled", d, m, Ts=Ts, counts=None, tau_v=0.0)
+        r = simulate_sampled(scenario, "scheduled", d, m, Ts=Ts, counts=None, velocity="exact",
+                             adaptation_step=step)
         assert isinstance(r, CraneResponse) and r.success, r.message
         assert r.engine == "sampled" and r.method == "scheduled"
         assert np.all(np.isnan(r.friction_mode)) and r.switch_times.size == 0  # smooth friction has no modes
@@ -54,36 +189,78 @@ def test_sampled_loop_converges_to_the_continuous_loop():
     assert errors[1] < 0.01 * np.abs(x_ref).max()
 
 
-def test_bad_input_is_refused():
+@pytest.mark.slow
+def test_sampled_proposed_loop_approaches_simulate_blocks():
+    scenario = paper_scenario(horizon=0.8, friction="smooth", n_points=161)
+    ref = simulate(scenario, "proposed", engine="blocks")
+    hinf, mrac = scenario.designs()
+    x_ref = np.asarray(ref.outputs["x_p"])
+    errors = []
+    for Ts in (2e-3, 1e-3):
+        r = simulate_sampled(scenario, "proposed", hinf, mrac, Ts=Ts, counts=None, velocity="exact")
+        assert r.success, r.message
+        errors.append(float(np.abs(np.interp(ref.time, r.time, r.outputs["x_p"]) - x_ref).max()))
+    assert errors[1] < 0.7 * errors[0]
+    assert errors[1] < 0.01 * np.abs(x_ref).max()
+
+
+@pytest.mark.slow
+def test_semi_implicit_step_removes_the_chatter_of_the_explicit_one(scheduled):
+    # the paper's Γ at 1 kHz with exact measurements: the explicit step's weight/error loop grows (tens of
+    # amperes by 1.2 s), the semi-implicit one stays at the continuous loop's 2.1 A
+    scenario = paper_scenario(horizon=1.2)
+    d, m = scheduled
+    peaks = {step: np.nanmax(np.abs(simulate_sampled(scenario, "scheduled", d, m, counts=None, velocity="exact",
+                                                     adaptation_step=step).outputs["I_t"]))
+             for step in ("semi-implicit", "explicit")}
+    assert peaks["semi-implicit"] < 2.5
+    assert peaks["explicit"] > 10.0
+
+
+def test_bad_input_is_refused(scheduled, observer):
     scenario = paper_scenario(horizon=0.01)
-    d = design_lpv(certify=False)
-    m = design_scheduled_mrac(d)
-    with pytest.raises(ValueError, match="Ts"):
-        simulate_sampled(scenario, "scheduled", d, m, Ts=0.0)
+    d, m = scheduled
+    for Ts in (0.0, -1e-3, math.nan):
+        with pytest.raises(ValueError, match="Ts"):
+            simulate_sampled(scenario, "scheduled", d, m, Ts=Ts)
+    for counts in (0, -1, 1, 10.5):
+        with pytest.raises(ValueError, match="counts"):
+            simulate_sampled(scenario, "scheduled", d, m, counts=counts)
+    with pytest.raises(ValueError, match="velocity"):
+        simulate_sampled(scenario, "scheduled", d, m, velocity="kalman")
+    with pytest.raises(ValueError, match="adaptation_step"):
+        simulate_sampled(scenario, "scheduled", d, m, adaptation_step="implicit")
     with pytest.raises(ValueError, match="tau_v"):
-        simulate_sampled(scenario, "scheduled", d, m, tau_v=-1.0)
+        simulate_sampled(scenario, "scheduled", d, m, velocity="difference", tau_v=-1.0)
     with pytest.raises(ValueError, match="method"):
         simulate_sampled(scenario, "conventional", d, m)
     with pytest.raises(TypeError, match="scheduled"):
         simulate_sampled(scenario, "scheduled", d, None)
+    with pytest.raises(TypeError, match="proposed"):
+        simulate_sampled(scenario, "proposed", d, m)
+    with pytest.raises(TypeError, match="VelocityObserver"):
+        simulate_sampled(scenario, "scheduled", d, m, observer="kalman")
+    with pytest.raises(ValueError, match="designed for Ts"):
+        simulate_sampled(scenario, "scheduled", d, m, Ts=2e-3, observer=observer)
+    assert isinstance(observer, VelocityObserver)
 
 
-def test_a_diverging_sampled_loop_reports_failure():
+@pytest.mark.slow
+def test_a_diverging_sampled_loop_reports_failure(scheduled):
     # a gain of the wrong sign drives the trolley away: success=False with the reason, not an exception
     scenario = paper_scenario(horizon=3.0)
-    d = design_lpv(certify=False)
-    m = design_scheduled_mrac(d)
+    d, m = scheduled
     bad = dataclasses.replace(d, _Y_scaled=d._Y_scaled.scale(-1.0))
-    r = simulate_sampled(scenario, "scheduled", bad, m, counts=None, tau_v=0.0)
+    r = simulate_sampled(scenario, "scheduled", bad, m, counts=None, velocity="exact")
     assert not r.success and "sampled scheduled" in r.message
     assert np.isnan(r.outputs["x_p"][-1])
 
 
-def test_exact_friction_modes_and_switches_are_recorded():
+@pytest.mark.slow
+def test_exact_friction_modes_switches_and_estimates_are_recorded(scheduled):
     scenario = paper_scenario(horizon=0.6)
-    d = design_lpv(certify=False)
-    m = design_scheduled_mrac(d, adaptation_time=0.1)
-    r = simulate_sampled(scenario, "scheduled", d, m, counts=None, tau_v=0.0)
+    d, m = scheduled
+    r = simulate_sampled(scenario, "scheduled", d, m, counts=4096)  # encoders, the observer
     assert r.success, r.message
     assert set(np.unique(r.friction_mode)) <= {-1.0, 0.0, 1.0}
     assert r.friction_mode[0] == 0.0 and np.any(r.friction_mode != 0.0)  # starts stuck, breaks away
@@ -92,3 +269,7 @@ def test_exact_friction_modes_and_switches_are_recorded():
     assert 1 <= changes <= r.switch_times.size == r.switch_modes.size
     assert np.all(np.diff(r.switch_times) >= 0)
     assert set(r.switch_modes) <= {-1, 0, 1}
+    # the observer's trolley velocity follows the true one to well below a count per sample (9.7 mm/s)
+    moving = r.time > 0.2
+    err = r.outputs["xi_dot_hat"][moving] - r.outputs["xi_dot"][moving]
+    assert np.sqrt(np.mean(err**2)) < 0.01 * np.abs(r.outputs["xi_dot"][moving]).max()
