@@ -93,19 +93,18 @@ def scheduled_method(lpv_design=None):
 
 
 SAMPLED_CASES = (
-    # (label, method, k_max, counts, velocity, adaptation_step, horizon)
+    # (label, method, k_max, counts, velocity, adaptation_step, horizon), in the order they are run
     ("scheduled", "scheduled", None, None, "exact", "semi-implicit", 10.0),
     ("scheduled", "scheduled", None, 4096, "observer", "semi-implicit", 10.0),
     ("proposed", "proposed", None, None, "exact", "semi-implicit", 10.0),
     ("proposed", "proposed", None, 4096, "observer", "semi-implicit", 10.0),
-    ("scheduled, k_max 300", "scheduled", 300.0, None, "exact", "semi-implicit", 10.0),
-    ("scheduled, k_max 300", "scheduled", 300.0, 4096, "observer", "semi-implicit", 10.0),
-    ("scheduled, k_max 200", "scheduled", 200.0, None, "exact", "semi-implicit", 10.0),
     ("scheduled, k_max 200", "scheduled", 200.0, 4096, "observer", "semi-implicit", 10.0),
-    # the old discretisation and the naive velocity, for comparison (short: they fail early)
-    ("scheduled, explicit step", "scheduled", None, None, "exact", "explicit", 3.0),
-    ("proposed, explicit step", "proposed", None, None, "exact", "explicit", 3.0),
-    ("scheduled, finite difference", "scheduled", None, 4096, "difference", "semi-implicit", 3.0),
+    ("scheduled, k_max 200", "scheduled", 200.0, None, "exact", "semi-implicit", 10.0),
+    ("scheduled, k_max 300", "scheduled", 300.0, 4096, "observer", "semi-implicit", 10.0),
+    ("scheduled, k_max 300", "scheduled", 300.0, None, "exact", "semi-implicit", 10.0),
+    # the old discretisation and the naive velocity, for comparison (short: they break early)
+    ("scheduled, explicit step", "scheduled", None, None, "exact", "explicit", 1.2),
+    ("scheduled, finite difference", "scheduled", None, 4096, "difference", "semi-implicit", 1.2),
 )
 SAMPLED_COLUMNS = ("settling_time", "overshoot", "residual_swing", "final_error", "peak_current",
                    "switches_after_settling", "peak_current_after_settling")
@@ -183,47 +182,62 @@ def sampled_eigenvalues(Ts_list=(2.5e-4, 5e-4, 1e-3, 2e-3)):
                       f"explicit {np.round(rates['explicit'], 1)}, semi-implicit {np.round(rates['semi-implicit'], 1)}")
 
 
-def sampled_methods(out="benchmarks/RESULTS_sampled.md", workers=2):
-    """The paper scenario sampled at 1 kHz: exact measurements vs 4096-count encoders, the k_max sweep."""
-    load0 = os.getloadavg()
-    with concurrent.futures.ProcessPoolExecutor(max_workers=workers) as pool:
-        results = list(pool.map(sampled_case, SAMPLED_CASES))
-    load1 = os.getloadavg()
-    rows = []
-    for res in results:
-        label, method, k_max, counts, velocity, step, horizon = res["case"]
-        m = res["metrics"]
-        sensing = "exact" if counts is None else f"{counts} counts, {velocity}"
-        status = "ok" if res["success"] else "FAILED: " + res["message"][:120].replace("|", "/")
-        cells = [f"{m[c]:.4g}" if c != "switches_after_settling" else f"{m[c]:.0f}" for c in SAMPLED_COLUMNS]
-        rows.append(f"| {label} | {sensing} | {step} | {horizon:g} | {res['gain']:.0f} | " + " | ".join(cells)
-                    + f" | {res['wall']:.0f} | {status} |")
-        print(rows[-1])
+def _sampled_row(res):
+    label, method, k_max, counts, velocity, step, horizon = res["case"]
+    m = res["metrics"]
+    sensing = "exact" if counts is None else f"{counts} counts, {velocity}"
+    status = "ok" if res["success"] else "FAILED: " + res["message"][:100].replace("|", "/")
+    cells = [f"{m[c]:.4g}" if c != "switches_after_settling" else f"{m[c]:.0f}" for c in SAMPLED_COLUMNS]
+    return (f"| {label} | {sensing} | {step} | {horizon:g} | {res['gain']:.0f} | " + " | ".join(cells)
+            + f" | {res['wall']:.0f} | {status} |")
+
+
+def _write_sampled_table(out, results, workers, load0, load1):
     machine = (f"{platform.processor() or platform.machine()}, {os.cpu_count()} logical cores, {platform.platform()}, "
                f"Python {platform.python_version()}, NumPy {np.__version__}, python-control {ct.__version__}")
     head = ("| method | measurements | adaptive step | horizon [s] | max ‖K‖ | settling [s] | overshoot [m] | "
             "residual swing [rad] | final error [m] | peak current [A] | switches after settling | "
             "peak current after settling [A] | wall [s] | run |")
+    rows = [_sampled_row(results[c]) for c in SAMPLED_CASES if c in results]
     text = "\n".join([
         "## Sampled at 1 kHz with encoders: the paper scenario, exact stick-slip friction",
         "",
         f"Machine: {machine}; {workers} runs at a time, load average {load0[0]:.2f} before and "
-        f"{load1[0]:.2f} after (shared machine: wall times are indicative).",
-        "Command: `python benchmarks/bench_lpv.py --sampled` (metrics from `crane_control.metrics`).",
+        f"{load1[0]:.2f} after (a shared machine: wall times are indicative only).",
+        "Command: `python benchmarks/bench_lpv.py --sampled` (metrics from `crane_control.metrics`; "
+        f"{len(rows)} of {len(SAMPLED_CASES)} cases).",
         "",
-        "Ts = 1 ms, zero-order hold, 10 s unless stated.  Encoders: 4096 counts per revolution on the trolley "
-        "pinion and the swing axis, floored to the count.  'observer': the velocity observer "
-        "(`design_velocity_observer` defaults); 'difference': backward differences through a 2 ms low-pass; "
-        "'exact': the plant's own velocities.  A run that stops early is NaN with the peak current before it "
-        "stopped.",
+        "Ts = 1 ms, zero-order hold.  Encoders: 4096 counts per revolution on the trolley pinion and the swing "
+        "axis, floored to the count.  'observer': the velocity observer (`design_velocity_observer` defaults); "
+        "'difference': backward differences through a 2 ms low-pass; 'exact': the plant's own velocities.  "
+        "'semi-implicit': the weights are updated with the sample's error before the current is computed; "
+        "'explicit': the current uses the previous weights.  The paper's adaptive gain (adaptation_time "
+        "0.01 s) everywhere.  max ‖K‖: of K(l) over the rope range (constant K for proposed).  A run that stops "
+        "early has NaN metrics and the peak current before it stopped.",
         "",
         head,
-        "|" + "---|" * 16,
+        "|" + "---|" * 14,
         *rows,
         "",
     ])
     with open(out, "w", encoding="utf-8") as f:
         f.write(text)
+
+
+def sampled_methods(out="benchmarks/RESULTS_sampled.md", workers=2):
+    """The paper scenario sampled at 1 kHz: exact measurements vs 4096-count encoders, the k_max sweep.
+
+    The table is rewritten after every finished run, so an interrupted benchmark leaves what it measured.
+    """
+    load0 = os.getloadavg()
+    results = {}
+    with concurrent.futures.ProcessPoolExecutor(max_workers=workers) as pool:
+        futures = {pool.submit(sampled_case, case): case for case in SAMPLED_CASES}
+        for fut in concurrent.futures.as_completed(futures):
+            res = fut.result()
+            results[futures[fut]] = res
+            print(_sampled_row(res), flush=True)
+            _write_sampled_table(out, results, workers, load0, os.getloadavg())
     print(f"written {out}")
 
 
@@ -233,6 +247,7 @@ def main() -> None:
     ap.add_argument("--scheduled", action="store_true")
     ap.add_argument("--sampled", action="store_true")
     ap.add_argument("--sampled-eig", action="store_true")
+    ap.add_argument("--workers", type=int, default=2, help="parallel runs of --sampled")
     args = ap.parse_args()
     if args.scheduled or args.sampled or args.sampled_eig:
         if args.scheduled:
@@ -240,7 +255,7 @@ def main() -> None:
         if args.sampled_eig:
             sampled_eigenvalues()
         if args.sampled:
-            sampled_methods()
+            sampled_methods(workers=args.workers)
         if not args.scenario:
             return
     d = cc.design_hinf()

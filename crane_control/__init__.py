@@ -86,7 +86,7 @@ from .plant import jib_crane
 from .plotting import figure_data, plot_figure, plot_load_position, plot_rope_length, plot_swing_angle
 from .references import PositionReference, RopeProfile
 from .response import CraneResponse
-from .sampled import simulate_sampled
+from .sampled import VelocityObserver, design_velocity_observer, simulate_sampled
 from .scenario import PolytopeExitWarning, Scenario, paper_scenario
 from .scheduled_mrac import (
     ScheduledMracCertificate,
@@ -113,7 +113,7 @@ __all__ = [
     # gain scheduling in the rope length (rate-bounded, l-dependent Lyapunov function)
     "design_lpv", "LpvDesign", "certify_lpv", "LpvCertificate", "scheduled_gain_block",
     "design_scheduled_mrac", "ScheduledMracDesign", "ScheduledMracCertificate", "scheduled_reference_model",
-    "scheduled_adaptive_law", "scheduled_loop", "simulate_sampled",
+    "scheduled_adaptive_law", "scheduled_loop", "simulate_sampled", "design_velocity_observer", "VelocityObserver",
     # MRAC (eqs. (17)-(28), Theorem 2)
     "design_mrac", "MracDesign", "MracCertificate", "PhiBounds", "check_mrac_certificate",
     "reference_model", "adaptive_law", "basis_functions", "adaptive_signal", "ideal_weights",

@@ -56,11 +56,42 @@ Why the explicit adaptive step chatters (evidence)
     ratio 0.06-0.2.  With the semi-implicit step the same linearisation
     gives the continuous rates (-2.3 and -0.7 1/s) at every ``Ts`` up to 2
     ms: the paper's Γ is usable at 1 kHz; it needs no bandwidth above the
-    sample rate, only a step without the extra delay.
+    sample rate, only a step without the extra delay.  The semi-implicit
+    step is itself stable while the weight/error frequency ``ω`` stays below
+    about ``2/Ts`` (symplectic Euler): ``ω`` grows like ``|x_e|``, and at
+    1 ms the limit is ``|x_e|`` ≈ 0.9 (scheduled, ``l = 0.1``) to 1.5
+    (proposed, ``l = 0.4``), three to five times what the transfer reaches.
 
-Measured (paper scenario, exact stick-slip, 10 s, Ts = 1 ms; see
-``benchmarks/RESULTS_sampled.md``, ``python benchmarks/bench_lpv.py --sampled``):
-filled in by the benchmark run.
+Measured (paper scenario, exact stick-slip, 10 s, Ts = 1 ms, the paper's Γ;
+``python benchmarks/bench_lpv.py --sampled``, table in
+``benchmarks/RESULTS_sampled.md``; the continuous loop for reference:
+scheduled 2.29 s, 1.4 mm, 0.0016 rad, 2.09 A, 3 switches after settling;
+proposed 4.14 s, 5.3 mm, 0.0021 rad, 1.47 A, 4 switches)::
+
+    method, measurements            settling  overshoot  resid. swing  final err.  peak I  switches
+    scheduled, exact                2.287 s   1.5 mm     0.0017 rad    3e-7 m      2.09 A    5
+    scheduled, 4096 counts, obs.    2.275 s   2.3 mm     0.0084 rad    3.2e-4 m   18.6 A   129
+    scheduled k_max 200, exact      2.436 s   3.9 mm     0.0026 rad    1.6e-3 m    2.27 A    2
+    scheduled k_max 200, 4096, obs. 2.454 s   8.2 mm     0.027 rad     2.0e-3 m    3.27 A   13
+    proposed, exact                 4.136 s   5.3 mm     0.0021 rad    1.1e-4 m    1.47 A  1195
+    proposed, 4096 counts, obs.     diverges at 6.6 s (swing angle 1.5 rad)
+
+With exact measurements the scheduled method meets the targets of the
+continuous design at 1 kHz.  The proposed method's transfer is the
+continuous one, but it hunts after settling: the Coulomb regressor
+``φ2 = -tanh(f_cv ξ')`` (``f_cv = 10⁴`` s/m, a relay) reverses one
+sample after the friction does; ``f_cv = 10³`` gives 92 switches.  With
+4096-count encoders and the observer the default scheduled gains (up to
+``‖K(l)‖`` = 612) turn the observer's estimation error into 0.5-1.0 A rms
+of current at ``l`` = 0.4-0.7 m (``K Σ Kᵀ`` with the filter's stationary
+covariance), and the tracking error's noise (``‖e_t‖_P`` 0.26-0.48 rms)
+reaches the dead zone (0.44), so the law adapts on noise: 18.6 A peaks and
+129 switches.  Bounding the gain (``design_lpv(k_max=200)``, ``‖K(l)‖`` ≤
+117) brings the peak to 3.3 A and costs 0.15-0.18 s of settling, but leaves
+a residual swing of 0.027 rad and 2 mm of final error: not yet a design on
+encoders.  The proposed MRAC (no dead zone) drifts on the quantisation
+noise and diverges.  Backward differences of the readings (1.5 rad/s per
+count and sample) break the scheduled loop within 1.1 s.
 """
 
 from __future__ import annotations
