@@ -71,6 +71,8 @@ proposed 4.14 s, 5.3 mm, 0.0021 rad, 1.47 A, 4 switches)::
     method, measurements            settling  overshoot  resid. swing  final err.  peak I  switches
     scheduled, exact                2.287 s   1.5 mm     0.0017 rad    3e-7 m      2.09 A    5
     scheduled, 4096 counts, obs.    2.275 s   2.3 mm     0.0084 rad    3.2e-4 m   18.6 A   129
+    scheduled k_max 300, exact      2.308 s   4.8 mm     0.0034 rad    2.5e-5 m    2.17 A    5
+    scheduled k_max 300, 4096, obs. 2.259 s   3.2 mm     0.0085 rad    1.6e-3 m    5.60 A   13
     scheduled k_max 200, exact      2.436 s   3.9 mm     0.0026 rad    1.6e-3 m    2.27 A    2
     scheduled k_max 200, 4096, obs. 2.454 s   8.2 mm     0.027 rad     2.0e-3 m    3.27 A   13
     proposed, exact                 4.136 s   5.3 mm     0.0021 rad    1.1e-4 m    1.47 A  1195
@@ -86,10 +88,13 @@ sample after the friction does; ``f_cv = 10³`` gives 92 switches.  With
 of current at ``l`` = 0.4-0.7 m (``K Σ Kᵀ`` with the filter's stationary
 covariance), and the tracking error's noise (``‖e_t‖_P`` 0.26-0.48 rms)
 reaches the dead zone (0.44), so the law adapts on noise: 18.6 A peaks and
-129 switches.  Bounding the gain (``design_lpv(k_max=200)``, ``‖K(l)‖`` ≤
-117) brings the peak to 3.3 A and costs 0.15-0.18 s of settling, but leaves
-a residual swing of 0.027 rad and 2 mm of final error: not yet a design on
-encoders.  The proposed MRAC (no dead zone) drifts on the quantisation
+129 switches; the scheduled gain alone on encoders (adaptation off) peaks
+at 3.7 A with residual swing 0.0019 rad and 0.8 mm final error, so the
+adaptive law on noise is most of the damage.  Bounding the gain
+(``design_lpv(k_max=300 / 200)``, ``‖K(l)‖`` ≤ 184 / 117) brings the peak to
+5.6 / 3.3 A and costs +0.02 / +0.15 s of settling with exact measurements,
+but leaves a residual swing of 0.0085 / 0.027 rad and 1.6-2 mm of final
+error on encoders: not yet a design on encoders.  The proposed MRAC (no dead zone) drifts on the quantisation
 noise and diverges.  Backward differences of the readings (1.5 rad/s per
 count and sample) break the scheduled loop within 1.1 s.
 """
