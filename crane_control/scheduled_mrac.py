@@ -370,8 +370,12 @@ def design_scheduled_mrac(
     hunting), while adaptation acts during the transfer.
 
     Sampled at 1 kHz (:func:`crane_control.sampled.simulate_sampled`) the
-    default Γ (``adaptation_time = 0.01`` s) makes the discrete law chatter;
-    ``adaptation_time = 0.1`` s meets the targets there (see that module).
+    default Γ (``adaptation_time = 0.01`` s) meets the targets with exact
+    measurements, provided the weights are updated with the current
+    sample's error before the current is computed (its default
+    semi-implicit step; the explicit step adds a sample of delay to the
+    lightly damped weight/error loop and chatters).  With 4,096-count
+    encoders it does not yet (see that module).
 
     The structural certificate (cancellation, rate term) is
     :class:`ScheduledMracCertificate`; ``P(l)``'s inequality is re-proved
