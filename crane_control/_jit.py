@@ -43,8 +43,16 @@ def _compile_options() -> dict[str, Any]:
 _OPTIONS = _compile_options() if NUMBA_ENABLED else {}
 
 
-def njit(func: Callable[..., Any]) -> Callable[..., Any]:
+def njit(func: Callable[..., Any] | None = None, *, inline: bool = False) -> Any:
     """Compile ``func`` with ``numba.njit(cache=True)`` when enabled.
+
+    With ``inline=True`` (used as ``@njit(inline=True)``) numba inlines the
+    function's body into every compiled caller (``inline="always"``, at the
+    level of numba's IR) instead of calling it: a call between two compiled
+    functions passes every array as seven or more machine words, which for
+    the closed loop's right-hand side (a dozen arrays) cost more than its
+    arithmetic.  Called from Python, such a function still compiles and
+    runs on its own.
 
     The compiler keeps IEEE semantics (no fastmath), and division by zero follows IEEE (NumPy's error model)
     instead of raising, so the compiled arithmetic is that of the
@@ -66,7 +74,9 @@ def njit(func: Callable[..., Any]) -> Callable[..., Any]:
     The original Python function stays reachable as ``func.py_func`` in both
     cases, so tests can pin the compiled and the plain path to each other.
     """
+    if func is None:
+        return lambda f: njit(f, inline=inline)
     if NUMBA_ENABLED:
-        return _numba.njit(**_OPTIONS)(func)
+        return _numba.njit(inline="always" if inline else "never", **_OPTIONS)(func)
     func.py_func = func  # type: ignore[attr-defined]
     return func

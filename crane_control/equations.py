@@ -247,7 +247,7 @@ def friction_force(P, friction, mode, reg, xi_dot, F_total):
     return -f_c + f_v * xi_dot, False
 
 
-@njit
+@njit(inline=True)
 def crane_rhs(P, friction, mode, reg, xi, gamma, l, xi_dot, gamma_dot, l_dot, I_t, I_h):
     """Right-hand side of the crane, eqs. (1)-(4) as corrected.
 

@@ -38,11 +38,11 @@ from .packing import (
     S_ZETA,
 )
 
-__all__ = ["loop_rhs", "loop_outputs", "model_rhs", "model_outputs", "shaped_reference", "shaped_reference_rate",
-           "scheduled_gain_at", "laurent_tracking_signal", "dead_zone_rate"]
+__all__ = ["loop_rhs", "loop_outputs", "model_rhs", "model_rhs_inline", "model_outputs", "shaped_reference",
+           "shaped_reference_rate", "scheduled_gain_at", "laurent_tracking_signal", "dead_zone_rate"]
 
 
-@njit
+@njit(inline=True)
 def shaped_reference(S, SH, t):
     """``r(t) = Σ a_i y_ref(t - t_i)`` of eq. (29) with the impulses ``SH[i] = (a_i, t_i)``."""
     r = 0.0
@@ -122,7 +122,7 @@ def scheduled_gain_at(GX, GY, GP, l_min, l_max, l, W):
     return W[0, 5], W[1, 5], W[2, 5], W[3, 5], W[4, 5]
 
 
-@njit
+@njit(inline=True)
 def laurent_tracking_signal(PBC, PBP, l, e0, e1, e2, e3, e4):
     """``s = e_tᵀ P(l) B_s(l) = Σ_k l^{p_k} (e_t·PBC[k, 0] + e_t·PBC[k, 1] / l)``.
 
@@ -182,7 +182,7 @@ def dead_zone_rate(S, GX, GP, l, p1, p2, p3, e0, e1, e2, e3, e4, w1, w2, w3, W):
             mu * (-S[S_G3] * p3 * s - sigma * w3) - a * sz * w3)
 
 
-@njit
+@njit(inline=True)
 def _loop_signals(t, x, mode, Pc, Ph, K, S, friction, adaptive, SH, GX, GY, GP, W, feedforward, scheduled):
     """The static signals of the loop and the crane's derivatives, shared by rhs and outputs.
 
@@ -226,7 +226,7 @@ def _loop_signals(t, x, mode, Pc, Ph, K, S, friction, adaptive, SH, GX, GY, GP, 
     return True, r, lr, u_rc, u_ad, u_ff, I_t, I_h, p1, p2, p3, crane, gain
 
 
-@njit
+@njit(inline=True)
 def loop_rhs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, GX, GY, GP, PBC, PBP, W,
              feedforward, scheduled, dx):
     """Fused closed-loop right-hand side; writes ``x'`` into ``dx``.
@@ -339,13 +339,28 @@ def loop_outputs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, 
     return True
 
 
-@njit
-def model_rhs(t, x, mode, args, dx):
-    """:func:`loop_rhs` with the packed loop as one tuple (:meth:`PackedLoop.args`)."""
+@njit(inline=True)
+def model_rhs_inline(t, x, mode, args, dx):
+    """:func:`loop_rhs` with the packed loop as one tuple (:meth:`PackedLoop.args`), inlined into its caller.
+
+    The integrator's stage loop calls this one: its body is compiled into
+    the loop, so a stage pays no call that passes the dozen arrays of
+    ``args``.
+    """
     (Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, GX, GY, GP, PBC, PBP, W, feedforward,
      scheduled) = args
     return loop_rhs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, GX, GY, GP, PBC, PBP, W,
                     feedforward, scheduled, dx)
+
+
+@njit
+def model_rhs(t, x, mode, args, dx):
+    """:func:`loop_rhs` with the packed loop as one tuple (:meth:`PackedLoop.args`), as a called function.
+
+    For the integrator's rare evaluations (segment starts, events, mode
+    decisions), so that the right-hand side is compiled once for them.
+    """
+    return model_rhs_inline(t, x, mode, args, dx)
 
 
 @njit

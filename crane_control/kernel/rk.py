@@ -29,7 +29,7 @@ from scipy.integrate import DOP853, RK45
 
 from .. import equations as eq
 from .._jit import njit
-from .loop import model_rhs
+from .loop import model_rhs, model_rhs_inline
 
 __all__ = [
     "SOLVERS", "ERROR_MESSAGES", "PAUSED", "tableau", "new_work", "new_state",
@@ -77,9 +77,22 @@ _EPS = float(np.finfo(float).eps)
 _HALF_PI = 0.5 * math.pi
 
 
-def tableau(name: str) -> tuple:
-    """``(meth, n_stages, err_order, A, B, C, E, E3, E5, P, A_extra, C_extra, D)`` of scipy's solver ``name``.
+# Rows of the stage table (``Kst``): DOP853's 12 stages, the derivative at the step's end and the 3 extra
+# stages of its dense output.
+N_STAGE_ROWS = 16
+# Stage vectors are padded to a multiple of this many entries (zeros), so the compiled combination of
+# stages runs whole SIMD vectors and no remainder loop.
+_PAD = 8
 
+
+def tableau(name: str) -> tuple:
+    """``(meth, n_stages, err_order, AX, CX, E, E3, E5, PT, D)`` of scipy's solver ``name``.
+
+    ``AX`` (16, 16) and ``CX`` (16,) are the stages in one table: row ``s <
+    n_stages`` is ``A[s]`` at ``C[s]``, row ``n_stages`` is ``B`` at 1 (the
+    new state, whose derivative is the next step's first stage), and the
+    rows after it are DOP853's extra dense-output stages ``A_EXTRA`` at
+    ``C_EXTRA``; ``PT`` is RK45's dense-output matrix ``P`` transposed.
     Unused entries are dummies, so both methods pass the same tuple type.
     """
     z1 = np.zeros(1)
@@ -88,17 +101,37 @@ def tableau(name: str) -> tuple:
     def c(a):
         return np.ascontiguousarray(a, dtype=float)
 
+    def stages(A, B, C, A_extra=z2[:0], C_extra=z1[:0]):
+        n_stages = B.size
+        AX = np.zeros((N_STAGE_ROWS, N_STAGE_ROWS))
+        CX = np.zeros(N_STAGE_ROWS)
+        AX[:n_stages, :A.shape[1]] = A
+        CX[:n_stages] = C
+        AX[n_stages, :n_stages] = B
+        CX[n_stages] = 1.0
+        AX[n_stages + 1:n_stages + 1 + A_extra.shape[0], :A_extra.shape[1]] = A_extra
+        CX[n_stages + 1:n_stages + 1 + C_extra.size] = C_extra
+        return AX, CX
+
     if name == "RK45":
-        return (0, 6, 4.0, c(RK45.A), c(RK45.B), c(RK45.C), c(RK45.E), z1, z1, c(RK45.P), z2, z1, z2)
+        AX, CX = stages(RK45.A, RK45.B, RK45.C)
+        return (0, 6, 4.0, AX, CX, c(RK45.E), z1, z1, c(RK45.P.T), z2)
     if name == "DOP853":
-        return (1, 12, 7.0, c(DOP853.A), c(DOP853.B), c(DOP853.C), z1, c(DOP853.E3), c(DOP853.E5), z2,
-                c(DOP853.A_EXTRA), c(DOP853.C_EXTRA), c(DOP853.D))
+        AX, CX = stages(DOP853.A, DOP853.B, DOP853.C, DOP853.A_EXTRA, DOP853.C_EXTRA)
+        return (1, 12, 7.0, AX, CX, z1, c(DOP853.E3), c(DOP853.E5), z2, c(DOP853.D))
     raise ValueError(f"engine 'fast' supports solver_method {sorted(SOLVERS)}, got {name!r}")
 
 
 def new_work(n: int) -> tuple:
-    """Scratch arrays ``(Kst, Fd, y_new, y_old, ytmp, f_new, scale, err, ye, scratch)`` for ``n`` states."""
-    return (np.empty((16, n)), np.empty((7, n)), *(np.empty(n) for _ in range(8)))
+    """Scratch ``(Kst, Fd, y_new, y_old, ytmp, f_new, scale, err, ye, scratch, acc, acc3)`` for ``n`` states.
+
+    The stage table ``Kst``, the dense coefficients ``Fd`` and the stage
+    combinations ``acc``, ``acc3`` have ``n`` padded to a multiple of 8;
+    their padding stays zero.
+    """
+    npad = -(-n // _PAD) * _PAD
+    return (np.zeros((N_STAGE_ROWS, npad)), np.zeros((7, npad)), *(np.zeros(n) for _ in range(8)),
+            np.zeros(npad), np.zeros(npad))
 
 
 def new_state(t0: float, mode: int) -> tuple[np.ndarray, np.ndarray]:
@@ -125,8 +158,9 @@ def _combine(Kst, w, m, out):
     """``out[i] = sum_j Kst[j, i] w[j]`` over ``j < m``, summed in ``j`` order, zero weights skipped.
 
     Row by row so the inner loop runs over the contiguous state index (the
-    compiler vectorises it); every ``out[i]`` is still accumulated in
-    ascending ``j``, as a scalar loop would.
+    compiler vectorises it, and the rows' padding to a multiple of 8 leaves
+    no remainder loop); every ``out[i]`` is still accumulated in ascending
+    ``j``, as a scalar loop would.
     """
     n = out.size
     for i in range(n):
@@ -188,35 +222,54 @@ def start_segment(t, y, f, mode, args, tab, t_end, rtol, atol, max_step, work):
 
 
 @njit
+def _stages(t0, base, h, mode, args, tab, s_first, s_last, y_end, stop_on_failure, work):
+    """Stages ``s_first <= s < s_last`` of the stage table from ``(t0, base)``, each into ``Kst[s]``.
+
+    Stage ``s`` evaluates the right-hand side at ``t0 + CX[s] h`` and
+    ``base + h sum_j AX[s, j] Kst[j]`` (``j < s``, scipy's ``rk_step``); the
+    state of row ``n_stages`` (``B``: the step's new state) is left in
+    ``y_end``.  The right-hand side is compiled into this loop, its one hot
+    call site.  Returns ``(ok, F_total of the last stage, nfev)``, stopping
+    at a failed evaluation when ``stop_on_failure``.
+    """
+    n_stages = tab[1]
+    AX = tab[3]
+    CX = tab[4]
+    Kst = work[0]
+    ytmp = work[4]
+    acc = work[10]
+    n = base.size
+    F = 0.0
+    ok = True
+    nfev = 0
+    for s in range(s_first, s_last):
+        _combine(Kst, AX[s], s, acc)
+        out = y_end if s == n_stages else ytmp
+        for i in range(n):
+            out[i] = base[i] + acc[i] * h
+        F, ok = model_rhs_inline(t0 + CX[s] * h, out, mode, args, Kst[s])
+        nfev += 1
+        if stop_on_failure and not ok:
+            break
+    return ok, F, nfev
+
+
+@njit
 def _rk_stages(t, y, f, h, mode, args, tab, work):
     """Stages and the new state of one step of size ``h`` (scipy's ``rk_step``).
 
     Fills ``Kst``, ``y_new``, ``f_new``; returns ``(ok, F_total(t + h), nfev)``.
     """
     n_stages = tab[1]
-    A = tab[3]
-    B = tab[4]
-    Cn = tab[5]
-    Kst, _, y_new, _, ytmp, f_new, _, acc, _, scratch = work
+    Kst = work[0]
+    y_new = work[2]
+    f_new = work[5]
     n = y.size
     for i in range(n):
         Kst[0, i] = f[i]
-    nfev = 0
-    for s in range(1, n_stages):
-        _combine(Kst, A[s], s, acc)
-        for i in range(n):
-            ytmp[i] = y[i] + acc[i] * h
-        _, ok = model_rhs(t + Cn[s] * h, ytmp, mode, args, scratch)
-        nfev += 1
-        if not ok:
-            return False, 0.0, nfev
-        for i in range(n):
-            Kst[s, i] = scratch[i]
-    _combine(Kst, B, n_stages, acc)
+    ok, F_new, nfev = _stages(t, y, h, mode, args, tab, 1, n_stages + 1, y_new, True, work)
     for i in range(n):
-        y_new[i] = y[i] + h * acc[i]
-    F_new, ok = model_rhs(t + h, y_new, mode, args, f_new)
-    nfev += 1
+        f_new[i] = Kst[n_stages, i]
     return ok, F_new, nfev
 
 
@@ -225,19 +278,24 @@ def _error_norm(h, y, tab, rtol, atol, work):
     """scipy's error norm of the step just computed by :func:`_rk_stages` (NaN becomes inf)."""
     meth = tab[0]
     n_stages = tab[1]
-    E = tab[6]
-    E3 = tab[7]
-    E5 = tab[8]
-    Kst, _, y_new, _, _, f_new, scale, err, a3, _ = work
+    E = tab[5]
+    E3 = tab[6]
+    E5 = tab[7]
+    Kst = work[0]
+    y_new = work[2]
+    scale = work[6]
+    err = work[10]
+    a3 = work[11]
     n = y.size
     for i in range(n):
-        Kst[n_stages, i] = f_new[i]
         scale[i] = atol + max(abs(y[i]), abs(y_new[i])) * rtol
     if meth == 0:
         _combine(Kst, E, n_stages + 1, err)
+        acc = 0.0
         for i in range(n):
-            err[i] *= h
-        error_norm = _rms_scaled(err, scale)
+            q = (err[i] * h) / scale[i]
+            acc += q * q
+        error_norm = math.sqrt(acc / n)
     else:
         _combine(Kst, E5, n_stages + 1, err)
         _combine(Kst, E3, n_stages + 1, a3)
@@ -316,31 +374,24 @@ def build_dense(t_old, h, y_old, y, f, mode, args, tab, work):
     """
     meth = tab[0]
     n_stages = tab[1]
-    Pdense = tab[9]
-    A_ex = tab[10]
-    C_ex = tab[11]
-    D = tab[12]
-    Kst, Fd, _, _, ytmp, _, _, acc, _, scratch = work
+    PT = tab[8]
+    D = tab[9]
+    Kst = work[0]
+    Fd = work[1]
+    acc = work[10]
     n = y.size
     if meth == 0:
         for m in range(4):
-            _combine(Kst, Pdense[:, m], n_stages + 1, Fd[m])
+            _combine(Kst, PT[m], n_stages + 1, Fd[m])
         return 0
-    for e in range(3):
-        s = n_stages + 1 + e
-        _combine(Kst, A_ex[e], s, acc)
-        for i in range(n):
-            ytmp[i] = y_old[i] + acc[i] * h
-        model_rhs(t_old + C_ex[e] * h, ytmp, mode, args, scratch)
-        for i in range(n):
-            Kst[s, i] = scratch[i]
+    _stages(t_old, y_old, h, mode, args, tab, n_stages + 1, n_stages + 4, work[4], False, work)
     for i in range(n):
         dy = y[i] - y_old[i]
         Fd[0, i] = dy
         Fd[1, i] = h * Kst[0, i] - dy
         Fd[2, i] = 2.0 * dy - h * (f[i] + Kst[0, i])
     for m in range(4):
-        _combine(Kst, D[m], 16, acc)
+        _combine(Kst, D[m], N_STAGE_ROWS, acc)
         for i in range(n):
             Fd[3 + m, i] = h * acc[i]
     return 3
