@@ -37,7 +37,7 @@ __all__ = [
     "MODE_STICK", "MODE_SLIP_POS", "MODE_SLIP_NEG", "MODE_AUTO",
     "mode_at_rest", "mode_from_state", "mode_at_breakaway",
     "pack_parameters", "accelerations", "stuck_accelerations", "total_force",
-    "friction_force", "crane_rhs", "mechanical_energy", "basis_functions",
+    "friction_force", "crane_rhs", "crane_rhs_sc", "mechanical_energy", "basis_functions",
     "adaptive_rate", "servo_input_gain", "servo_rhs", "position_reference", "rope_profile",
     "hoist_current",
     "emod_rate", "projection_rate", "tracking_signal",
@@ -255,8 +255,19 @@ def crane_rhs(P, friction, mode, reg, xi, gamma, l, xi_dot, gamma_dot, l_dot, I_
     stick the trolley is held: ``xi' = xi'' = 0`` are returned exactly, and
     ``F_n = F_total``.
     """
-    s = math.sin(gamma)  # once for both the held and the free accelerations
-    c = math.cos(gamma)
+    # once for both the held and the free accelerations
+    return crane_rhs_sc(P, friction, mode, reg, math.sin(gamma), math.cos(gamma), l, xi_dot, gamma_dot, l_dot,
+                        I_t, I_h)
+
+
+@njit(inline=True)
+def crane_rhs_sc(P, friction, mode, reg, s, c, l, xi_dot, gamma_dot, l_dot, I_t, I_h):
+    """:func:`crane_rhs` with ``s = sin(gamma)`` and ``c = cos(gamma)`` given (the position ``xi`` does not enter).
+
+    For a caller that needs ``sin(gamma)`` itself (the load position
+    ``x_p = xi - l sin(gamma)`` of the closed loop), so that it is computed
+    once.
+    """
     gdd_s, ldd_s, F_total = _stuck_accelerations_sc(P, s, c, l, gamma_dot, l_dot, I_t, I_h)
     F_n, held = friction_force(P, friction, mode, reg, xi_dot, F_total)
     if held:

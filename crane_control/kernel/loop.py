@@ -186,10 +186,11 @@ def dead_zone_rate(S, GX, GP, l, p1, p2, p3, e0, e1, e2, e3, e4, w1, w2, w3, W):
 def _loop_signals(t, x, mode, Pc, Ph, K, S, friction, adaptive, SH, GX, GY, GP, W, feedforward, scheduled):
     """The static signals of the loop and the crane's derivatives, shared by rhs and outputs.
 
-    Returns ``(ok, r, l_ref, u_rc, u_ad, u_ff, I_t, I_h, phi1, phi2, phi3, crane, gain)``
-    with ``crane`` the tuple of :func:`crane_control.equations.crane_rhs`
-    and ``gain`` the five gains used at this ``l``; ``ok`` is False when
-    ``l <= 0`` or non-finite (the rest is then zeros).
+    Returns ``(ok, r, l_ref, u_rc, u_ad, u_ff, I_t, I_h, phi1, phi2, phi3, crane, gain, sin_gamma)``
+    with ``crane`` the tuple of :func:`crane_control.equations.crane_rhs`,
+    ``gain`` the five gains used at this ``l`` and ``sin(gamma)`` (computed
+    once, for the crane and for ``x_p``); ``ok`` is False when ``l <= 0``
+    or non-finite (the rest is then zeros).
     """
     xi = x[0]
     ga = x[1]
@@ -200,7 +201,7 @@ def _loop_signals(t, x, mode, Pc, Ph, K, S, friction, adaptive, SH, GX, GY, GP, 
     xe = x[6]
     if not (0.0 < l < math.inf):
         zero = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, zero, (0.0, 0.0, 0.0, 0.0, 0.0)
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, zero, (0.0, 0.0, 0.0, 0.0, 0.0), 0.0
     r = shaped_reference(S, SH, t)
     lr, lrd, lrdd = eq.rope_profile(S[S_L0], S[S_L1], S[S_T0], S[S_DUR], t)
     if scheduled:
@@ -222,8 +223,9 @@ def _loop_signals(t, x, mode, Pc, Ph, K, S, friction, adaptive, SH, GX, GY, GP, 
     if feedforward:
         u_ff = eq.coulomb_ff_current(S[S_FFIC], S[S_FFBAND], xd, shaped_reference_rate(S, SH, t))
         I_t = I_t + u_ff
-    crane = eq.crane_rhs(Pc, friction, mode, S[S_REG], xi, ga, l, xd, gd, ld, I_t, I_h)
-    return True, r, lr, u_rc, u_ad, u_ff, I_t, I_h, p1, p2, p3, crane, gain
+    sg = math.sin(ga)
+    crane = eq.crane_rhs_sc(Pc, friction, mode, S[S_REG], sg, math.cos(ga), l, xd, gd, ld, I_t, I_h)
+    return True, r, lr, u_rc, u_ad, u_ff, I_t, I_h, p1, p2, p3, crane, gain, sg
 
 
 @njit(inline=True)
@@ -258,7 +260,7 @@ def loop_rhs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, GX, 
     scheduled MRAC's dead-zone law with ``P(l) = X(l)⁻¹``
     (:func:`dead_zone_rate`).
     """
-    ok, r, _lr, _u_rc, _u_ad, _u_ff, _I_t, _I_h, p1, p2, p3, crane, gain = _loop_signals(
+    ok, r, _lr, _u_rc, _u_ad, _u_ff, _I_t, _I_h, p1, p2, p3, crane, gain, sg = _loop_signals(
         t, x, mode, Pc, Ph, K, S, friction, adaptive, SH, GX, GY, GP, W, feedforward, scheduled)
     if not ok:
         return math.nan, False
@@ -267,7 +269,7 @@ def loop_rhs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, GX, 
     xi = x[0]
     ga = x[1]
     l = x[2]
-    dx[6] = r - (xi - l * math.sin(ga))
+    dx[6] = r - (xi - l * sg)
     if adaptive:
         r0 = x[7]
         r1 = x[8]
@@ -314,11 +316,11 @@ def loop_outputs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, 
     and, when ``adaptive``, ``u_ad, W_hat[0..2]``, else when
     ``feedforward``, ``u_ff``.  Returns False when ``l <= 0`` or non-finite.
     """
-    ok, r, lr, u_rc, u_ad, u_ff, I_t, I_h, _p1, _p2, _p3, crane, _gain = _loop_signals(
+    ok, r, lr, u_rc, u_ad, u_ff, I_t, I_h, _p1, _p2, _p3, crane, _gain, sg = _loop_signals(
         t, x, mode, Pc, Ph, K, S, friction, adaptive, SH, GX, GY, GP, W, feedforward, scheduled)
     if not ok:
         return False
-    y[0] = x[0] - x[2] * math.sin(x[1])
+    y[0] = x[0] - x[2] * sg
     for i in range(6):
         y[1 + i] = x[i]
     y[7] = I_t

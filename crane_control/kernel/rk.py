@@ -86,22 +86,22 @@ _PAD = 8
 
 
 def tableau(name: str) -> tuple:
-    """``(meth, n_stages, err_order, AX, CX, E, E3, E5, PT, D)`` of scipy's solver ``name``.
+    """``(meth, n_stages, err_order, AX, CX, EM, DM, ROWS)`` of scipy's solver ``name``.
 
     ``AX`` (16, 16) and ``CX`` (16,) are the stages in one table: row ``s <
     n_stages`` is ``A[s]`` at ``C[s]``, row ``n_stages`` is ``B`` at 1 (the
     new state, whose derivative is the next step's first stage), and the
     rows after it are DOP853's extra dense-output stages ``A_EXTRA`` at
-    ``C_EXTRA``; ``PT`` is RK45's dense-output matrix ``P`` transposed.
-    Unused entries are dummies, so both methods pass the same tuple type.
+    ``C_EXTRA``; ``ROWS = [1, n_stages + 1, n_stages + 1 + n_extra]``
+    delimits the rows of a step and of the dense output.  ``EM`` holds the
+    error estimate's weights (RK45 ``[E]``, DOP853 ``[E5, E3]``) and ``DM``
+    the dense output's (RK45 ``P`` transposed, DOP853 ``D``), one row per
+    combination.  Both methods pass the same tuple type.
     """
-    z1 = np.zeros(1)
-    z2 = np.zeros((1, 1))
-
     def c(a):
         return np.ascontiguousarray(a, dtype=float)
 
-    def stages(A, B, C, A_extra=z2[:0], C_extra=z1[:0]):
+    def stages(A, B, C, A_extra, C_extra):
         n_stages = B.size
         AX = np.zeros((N_STAGE_ROWS, N_STAGE_ROWS))
         CX = np.zeros(N_STAGE_ROWS)
@@ -111,27 +111,28 @@ def tableau(name: str) -> tuple:
         CX[n_stages] = 1.0
         AX[n_stages + 1:n_stages + 1 + A_extra.shape[0], :A_extra.shape[1]] = A_extra
         CX[n_stages + 1:n_stages + 1 + C_extra.size] = C_extra
-        return AX, CX
+        rows = np.array([1, n_stages + 1, n_stages + 1 + A_extra.shape[0]], dtype=np.int64)
+        return AX, CX, rows
 
     if name == "RK45":
-        AX, CX = stages(RK45.A, RK45.B, RK45.C)
-        return (0, 6, 4.0, AX, CX, c(RK45.E), z1, z1, c(RK45.P.T), z2)
+        AX, CX, rows = stages(RK45.A, RK45.B, RK45.C, np.zeros((0, 1)), np.zeros(0))
+        return (0, 6, 4.0, AX, CX, c(RK45.E[None, :]), c(RK45.P.T), rows)
     if name == "DOP853":
-        AX, CX = stages(DOP853.A, DOP853.B, DOP853.C, DOP853.A_EXTRA, DOP853.C_EXTRA)
-        return (1, 12, 7.0, AX, CX, z1, c(DOP853.E3), c(DOP853.E5), z2, c(DOP853.D))
+        AX, CX, rows = stages(DOP853.A, DOP853.B, DOP853.C, DOP853.A_EXTRA, DOP853.C_EXTRA)
+        return (1, 12, 7.0, AX, CX, c(np.vstack([DOP853.E5, DOP853.E3])), c(DOP853.D), rows)
     raise ValueError(f"engine 'fast' supports solver_method {sorted(SOLVERS)}, got {name!r}")
 
 
 def new_work(n: int) -> tuple:
-    """Scratch ``(Kst, Fd, y_new, y_old, ytmp, f_new, scale, err, ye, scratch, acc, acc3)`` for ``n`` states.
+    """Scratch ``(Kst, Fd, y_new, y_old, ytmp, f_new, scale, err, ye, scratch, acc, acc2)`` for ``n`` states.
 
     The stage table ``Kst``, the dense coefficients ``Fd`` and the stage
-    combinations ``acc``, ``acc3`` have ``n`` padded to a multiple of 8;
-    their padding stays zero.
+    combinations ``acc`` and ``acc2`` (two rows, the error estimates) have
+    ``n`` padded to a multiple of 8; their padding stays zero.
     """
     npad = -(-n // _PAD) * _PAD
     return (np.zeros((N_STAGE_ROWS, npad)), np.zeros((7, npad)), *(np.zeros(n) for _ in range(8)),
-            np.zeros(npad), np.zeros(npad))
+            np.zeros(npad), np.zeros((2, npad)))
 
 
 def new_state(t0: float, mode: int) -> tuple[np.ndarray, np.ndarray]:
@@ -170,6 +171,30 @@ def _combine(Kst, w, m, out):
         if wj != 0.0:
             for i in range(n):
                 out[i] += Kst[j, i] * wj
+
+
+@njit
+def _combine_rows(Kst, Wm, m, out, o0):
+    """``out[o0 + r, i] = sum_j Kst[j, i] Wm[r, j]`` over ``j < m`` for every row ``r`` of ``Wm``.
+
+    :func:`_combine` for several weight rows at once (the error estimates,
+    the dense output): each stage row is read once, and the rows' sums, each
+    still accumulated in ascending ``j`` with zero weights skipped, run side
+    by side.
+    """
+    nr = Wm.shape[0]
+    n = out.shape[1]
+    for r in range(nr):
+        for i in range(n):
+            out[o0 + r, i] = 0.0
+    for j in range(m):
+        Kj = Kst[j]
+        for r in range(nr):
+            w = Wm[r, j]
+            if w != 0.0:
+                o = out[o0 + r]
+                for i in range(n):
+                    o[i] += Kj[i] * w
 
 
 @njit
@@ -222,15 +247,17 @@ def start_segment(t, y, f, mode, args, tab, t_end, rtol, atol, max_step, work):
 
 
 @njit
-def _stages(t0, base, h, mode, args, tab, s_first, s_last, y_end, stop_on_failure, work):
+def _stages(t0, base, h, mode, args, tab, s_first, s_last, y_end, work):
     """Stages ``s_first <= s < s_last`` of the stage table from ``(t0, base)``, each into ``Kst[s]``.
 
     Stage ``s`` evaluates the right-hand side at ``t0 + CX[s] h`` and
     ``base + h sum_j AX[s, j] Kst[j]`` (``j < s``, scipy's ``rk_step``); the
     state of row ``n_stages`` (``B``: the step's new state) is left in
     ``y_end``.  The right-hand side is compiled into this loop, its one hot
-    call site.  Returns ``(ok, F_total of the last stage, nfev)``, stopping
-    at a failed evaluation when ``stop_on_failure``.
+    call site (so every argument is a run-time value: a literal would
+    compile a second copy).  Returns ``(ok, F_total of the last stage,
+    nfev)``; a failed evaluation ends a step's stages (the dense output's
+    are completed, as scipy's are).
     """
     n_stages = tab[1]
     AX = tab[3]
@@ -249,7 +276,7 @@ def _stages(t0, base, h, mode, args, tab, s_first, s_last, y_end, stop_on_failur
             out[i] = base[i] + acc[i] * h
         F, ok = model_rhs_inline(t0 + CX[s] * h, out, mode, args, Kst[s])
         nfev += 1
-        if stop_on_failure and not ok:
+        if not ok and s <= n_stages:
             break
     return ok, F, nfev
 
@@ -267,7 +294,8 @@ def _rk_stages(t, y, f, h, mode, args, tab, work):
     n = y.size
     for i in range(n):
         Kst[0, i] = f[i]
-    ok, F_new, nfev = _stages(t, y, h, mode, args, tab, 1, n_stages + 1, y_new, True, work)
+    rows = tab[7]
+    ok, F_new, nfev = _stages(t, y, h, mode, args, tab, rows[0], rows[1], y_new, work)
     for i in range(n):
         f_new[i] = Kst[n_stages, i]
     return ok, F_new, nfev
@@ -278,27 +306,24 @@ def _error_norm(h, y, tab, rtol, atol, work):
     """scipy's error norm of the step just computed by :func:`_rk_stages` (NaN becomes inf)."""
     meth = tab[0]
     n_stages = tab[1]
-    E = tab[5]
-    E3 = tab[6]
-    E5 = tab[7]
+    EM = tab[5]
     Kst = work[0]
     y_new = work[2]
     scale = work[6]
-    err = work[10]
-    a3 = work[11]
+    acc2 = work[11]
+    err = acc2[0]
+    a3 = acc2[1]
     n = y.size
     for i in range(n):
         scale[i] = atol + max(abs(y[i]), abs(y_new[i])) * rtol
+    _combine_rows(Kst, EM, n_stages + 1, acc2, 0)
     if meth == 0:
-        _combine(Kst, E, n_stages + 1, err)
         acc = 0.0
         for i in range(n):
             q = (err[i] * h) / scale[i]
             acc += q * q
         error_norm = math.sqrt(acc / n)
     else:
-        _combine(Kst, E5, n_stages + 1, err)
-        _combine(Kst, E3, n_stages + 1, a3)
         e5 = 0.0
         e3 = 0.0
         for i in range(n):
@@ -374,26 +399,24 @@ def build_dense(t_old, h, y_old, y, f, mode, args, tab, work):
     """
     meth = tab[0]
     n_stages = tab[1]
-    PT = tab[8]
-    D = tab[9]
+    DM = tab[6]
     Kst = work[0]
     Fd = work[1]
-    acc = work[10]
     n = y.size
     if meth == 0:
-        for m in range(4):
-            _combine(Kst, PT[m], n_stages + 1, Fd[m])
+        _combine_rows(Kst, DM, n_stages + 1, Fd, 0)
         return 0
-    _stages(t_old, y_old, h, mode, args, tab, n_stages + 1, n_stages + 4, work[4], False, work)
+    rows = tab[7]
+    _stages(t_old, y_old, h, mode, args, tab, rows[1], rows[2], work[4], work)
     for i in range(n):
         dy = y[i] - y_old[i]
         Fd[0, i] = dy
         Fd[1, i] = h * Kst[0, i] - dy
         Fd[2, i] = 2.0 * dy - h * (f[i] + Kst[0, i])
-    for m in range(4):
-        _combine(Kst, D[m], N_STAGE_ROWS, acc)
+    _combine_rows(Kst, DM, Kst.shape[0], Fd, 3)
+    for m in range(3, 7):
         for i in range(n):
-            Fd[3 + m, i] = h * acc[i]
+            Fd[m, i] = h * Fd[m, i]
     return 3
 
 
