@@ -381,22 +381,22 @@ def rhs_cost(sc, method: str, reps: int = 200) -> float:
     import numba
 
     from crane_control import kernel as kn
+    from crane_control.kernel.loop import model_rhs_inline
 
     r = kn.simulate_fast(sc, method)
     X = np.ascontiguousarray(r.states)
     modes = r.friction_mode.astype(np.int64)
     args = kn.pack_loop(sc, method).args()
 
-    @numba.njit(_nrt=False)  # as the kernel is compiled (crane_control._jit)
+    @numba.njit(_nrt=False)  # as the kernel is compiled (crane_control._jit), the rhs inlined as in its stages
     def sweep(T, X, modes, args, dx, x, reps):
         acc = 0.0
         for _ in range(reps):
             for k in range(T.size):
                 for i in range(x.size):
                     x[i] = X[i, k]
-                Pc, Ph, Pr, K, S, PB, fr, ad, law = args
-                F, ok = kn.loop_rhs(T[k], x, modes[k], Pc, Ph, Pr, K, S, PB, fr, ad, law, dx)
-                acc += dx[3]
+                F, ok = model_rhs_inline(T[k], x, modes[k], args, dx)
+                acc += dx[3] + F
         return acc
 
     n = X.shape[0]
@@ -578,7 +578,8 @@ def _before_after(res: dict[str, Any]) -> list[str]:
         lines.append(f"- {method}: {f[method]['nfev']} rhs evaluations × {c * 1e9:.0f} ns (one compiled fused rhs "
                      f"evaluation at the run's states, CPU time) = **{_ms(f[method]['nfev'] * c)}** floor, against "
                      f"{_ms(f[method]['cpu_median'])} CPU for the whole run ({f[method]['nsteps']} steps, "
-                     f"{f[method]['nrejected']} rejected)")
+                     f"{f[method]['nrejected']} rejected): "
+                     f"{f[method]['cpu_median'] / (f[method]['nfev'] * c):.2f}× the floor")
     st = res.get("steps")
     if st:
         p, c = st["proposed"], st["conventional"]
@@ -790,8 +791,10 @@ def main(argv: list[str] | None = None) -> int:
     text = report(res)
     out = Path(args.out)
     old = out.read_text() if out.exists() else ""
+    # the targets table above this benchmark's section and the campaign sections below it are kept
+    head = old.find("# Simulation benchmark")
     keep = old.find("\n## Campaign throughput")
-    out.write_text(text + (old[keep:] if keep >= 0 else ""))
+    out.write_text((old[:head] if head > 0 else "") + text + (old[keep:] if keep >= 0 else ""))
     if args.json:
         Path(args.json).write_text(json.dumps(res, indent=2, default=float))
     print(text)
