@@ -96,7 +96,7 @@ _KARNOPP_CHILD = r"""
 import json, sys, time, warnings
 import numpy as np
 import control as ct
-from crane_control.blocks import closed_loop
+from crane_control.simulate import closed_loop
 from crane_control.scenario import paper_scenario
 from crane_control.simulate import initial_state
 warnings.simplefilter("ignore")
@@ -410,9 +410,8 @@ def run(quick: bool = False, baseline: str | None = None) -> dict[str, Any]:
     import control as ct
 
     from crane_control import kernel as kn
-    from crane_control.blocks import closed_loop
     from crane_control.scenario import PolytopeExitWarning, paper_scenario
-    from crane_control.simulate import initial_state, simulate
+    from crane_control.simulate import closed_loop, initial_state, simulate
 
     warnings.simplefilter("ignore", PolytopeExitWarning)
     reps_fast = 5 if quick else 21
