@@ -26,7 +26,12 @@ from crane_control.blocks import BasisMatrix, adaptive_law, reference_model
 from crane_control.equations import pack_parameters
 from crane_control.friction import ExactFrictionWarning
 from crane_control.gains import ServoGain
-from crane_control.kernel.loop import dead_zone_rate, laurent_tracking_signal, scheduled_gain_at
+from crane_control.kernel.loop import (
+    dead_zone_rate,
+    dead_zone_rate_factored,
+    laurent_tracking_signal,
+    scheduled_gain_at,
+)
 from crane_control.linear import servo_matrices
 from crane_control.methods import scheduled_design, scheduled_mrac_design
 from crane_control.parameters import CraneParameters
@@ -581,6 +586,11 @@ def test_dead_zone_rate_is_the_block_law(scenario, rng, ratio):
         u = np.concatenate([x_s, x_s + e, [l]])
         phi = kn.packing.eq.basis_functions(design.f_cv, design.params.k_tj, x_s[4], x_s[2])
         got = dead_zone_rate(packed.S, packed.GX, packed.GP, l, *phi, *e, *w, packed.W)
+        # the fused rhs's path: X(l)^T factorised by the gain's solve at the same l, then re-solved for e_t
+        k = scheduled_gain_at(packed.GX, packed.GY, packed.GP, lo, hi, l, packed.W)
+        np.testing.assert_allclose(k, design.lpv.K(lc).ravel(), rtol=1e-10)
+        reused = dead_zone_rate_factored(packed.S, l, *phi, *e, *w, packed.W)
+        np.testing.assert_allclose(reused, got, rtol=1e-12, atol=1e-14 * np.max(np.abs(got)))
         block = law.dynamics(0.0, w, u)
         np.testing.assert_allclose(got, block, rtol=1e-10, atol=1e-13 * np.max(np.abs(block)))
         # independent: μ from the ratio the error was scaled to, s from design.PB (servo_matrices' B_s)

@@ -39,7 +39,8 @@ from .packing import (
 )
 
 __all__ = ["loop_rhs", "loop_outputs", "model_rhs", "model_rhs_inline", "model_outputs", "shaped_reference",
-           "shaped_reference_rate", "scheduled_gain_at", "laurent_tracking_signal", "dead_zone_rate"]
+           "shaped_reference_rate", "scheduled_gain_at", "laurent_tracking_signal", "dead_zone_rate",
+           "dead_zone_rate_factored"]
 
 
 @njit(inline=True)
@@ -72,7 +73,12 @@ def _int_power(l, p):
 
 @njit
 def _solve5(W):
-    """Solve ``W[:, :5] v = W[:, 5]`` in place (Gaussian elimination, partial pivoting); ``v`` in ``W[:, 5]``."""
+    """Solve ``W[:, :5] v = W[:, 5]`` in place (Gaussian elimination, partial pivoting); ``v`` in ``W[:, 5]``.
+
+    The factorisation stays in ``W`` for :func:`_resolve5`: the multiplier of
+    row ``i`` at step ``c`` in ``W[i, c]`` (below the diagonal, never read
+    again by the elimination) and the pivot row of step ``c`` in ``W[c, 6]``.
+    """
     for c in range(5):
         piv = c
         big = abs(W[c, c])
@@ -80,6 +86,7 @@ def _solve5(W):
             if abs(W[i, c]) > big:
                 big = abs(W[i, c])
                 piv = i
+        W[c, 6] = piv
         if piv != c:
             for j in range(c, 6):
                 tmp = W[c, j]
@@ -89,6 +96,7 @@ def _solve5(W):
             f = W[i, c] / W[c, c]
             for j in range(c + 1, 6):
                 W[i, j] -= f * W[c, j]
+            W[i, c] = f
     for i in range(4, -1, -1):
         acc = W[i, 5]
         for j in range(i + 1, 5):
@@ -97,10 +105,38 @@ def _solve5(W):
 
 
 @njit
+def _resolve5(W, b0, b1, b2, b3, b4):
+    """Solve the system :func:`_solve5` factorised in ``W`` for another right-hand side; ``v`` in ``W[:, 7]``.
+
+    The same row swaps and multipliers, in the same order, as if ``b`` had
+    been a second column of the elimination, so the result is bit for bit
+    what a fresh solve of the same matrix gives.
+    """
+    W[0, 7] = b0
+    W[1, 7] = b1
+    W[2, 7] = b2
+    W[3, 7] = b3
+    W[4, 7] = b4
+    for c in range(5):
+        piv = int(W[c, 6])
+        if piv != c:
+            tmp = W[c, 7]
+            W[c, 7] = W[piv, 7]
+            W[piv, 7] = tmp
+        for i in range(c + 1, 5):
+            W[i, 7] -= W[i, c] * W[c, 7]
+    for i in range(4, -1, -1):
+        acc = W[i, 7]
+        for j in range(i + 1, 5):
+            acc -= W[i, j] * W[j, 7]
+        W[i, 7] = acc / W[i, i]
+
+
+@njit
 def scheduled_gain_at(GX, GY, GP, l_min, l_max, l, W):
     """``K(l) = Y(l) X(l)⁻¹`` as five scalars, held at the range's ends, by an in-place 5x5 solve.
 
-    ``W`` (5, 6) is the scratch: ``[X(l)ᵀ | Y(l)ᵀ]`` is assembled into it and
+    ``W`` (5, 8) is the scratch: ``[X(l)ᵀ | Y(l)ᵀ]`` is assembled into it and
     reduced by Gaussian elimination with partial pivoting (no allocation, as
     the kernel is compiled without numba's runtime), giving ``k`` with
     ``X(l)ᵀ kᵀ = Y(l)ᵀ``, i.e. ``k = Y X⁻¹``.
@@ -166,15 +202,39 @@ def dead_zone_rate(S, GX, GP, l, p1, p2, p3, e0, e1, e2, e3, e4, w1, w2, w3, W):
     W[3, 5] = e3
     W[4, 5] = e4
     _solve5(W)
+    return _dead_zone_law(S, lc, p1, p2, p3, e0, e1, e2, e3, e4, w1, w2, w3,
+                          W[0, 5], W[1, 5], W[2, 5], W[3, 5], W[4, 5])
+
+
+@njit
+def dead_zone_rate_factored(S, l, p1, p2, p3, e0, e1, e2, e3, e4, w1, w2, w3, W):
+    """:func:`dead_zone_rate` reusing the factorisation of ``X(l_c)ᵀ`` that :func:`scheduled_gain_at` left in ``W``.
+
+    Call it right after ``scheduled_gain_at`` at the same ``l`` (as the
+    fused rhs does): the rhs then factorises ``X(l)`` once per evaluation
+    instead of twice.  ``X`` is symmetric, so solving with ``X(l)ᵀ`` gives
+    ``X(l)⁻¹ e_t``; its coefficients are symmetric to rounding (2.5e-18 for
+    the default design), so the result agrees with :func:`dead_zone_rate` to
+    a few ulps of the solve (pinned by a test).
+    """
+    lc = min(max(l, S[S_LMIN]), S[S_LMAX])
+    _resolve5(W, e0, e1, e2, e3, e4)
+    return _dead_zone_law(S, lc, p1, p2, p3, e0, e1, e2, e3, e4, w1, w2, w3,
+                          W[0, 7], W[1, 7], W[2, 7], W[3, 7], W[4, 7])
+
+
+@njit(inline=True)
+def _dead_zone_law(S, lc, p1, p2, p3, e0, e1, e2, e3, e4, w1, w2, w3, v0, v1, v2, v3, v4):
+    """The dead-zone law of :func:`dead_zone_rate` given ``v = X(l_c)⁻¹ e_t``."""
     sz = S[S_SIGZ]
     dz = S[S_E0]
     mu = 1.0
     if dz > 0.0:
-        norm2 = e0 * W[0, 5] + e1 * W[1, 5] + e2 * W[2, 5] + e3 * W[3, 5] + e4 * W[4, 5]
+        norm2 = e0 * v0 + e1 * v1 + e2 * v2 + e3 * v3 + e4 * v4
         mu = min(max(math.sqrt(max(norm2, 0.0)) / dz - 1.0, 0.0), 1.0)
         if mu == 0.0:
             return -sz * w1, -sz * w2, -sz * w3
-    s = S[S_B0] * (W[2, 5] + W[3, 5] / lc)
+    s = S[S_B0] * (v2 + v3 / lc)
     sigma = S[S_LAWA]
     a = 1.0 - mu
     return (mu * (-S[S_G1] * p1 * s - sigma * w1) - a * sz * w1,
@@ -284,8 +344,12 @@ def loop_rhs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, GX, 
         dx[10] = e3
         dx[11] = e4
         if law == 3:
-            w1, w2, w3 = dead_zone_rate(S, GX, GP, l, p1, p2, p3, r0 - xi, r1 - ga, r2 - x[3], r3 - x[4],
-                                        r4 - x[6], x[12], x[13], x[14], W)
+            if scheduled:  # X(l) is factorised already, by the gain's solve
+                w1, w2, w3 = dead_zone_rate_factored(S, l, p1, p2, p3, r0 - xi, r1 - ga, r2 - x[3], r3 - x[4],
+                                                     r4 - x[6], x[12], x[13], x[14], W)
+            else:
+                w1, w2, w3 = dead_zone_rate(S, GX, GP, l, p1, p2, p3, r0 - xi, r1 - ga, r2 - x[3], r3 - x[4],
+                                            r4 - x[6], x[12], x[13], x[14], W)
             dx[12] = w1
             dx[13] = w2
             dx[14] = w3

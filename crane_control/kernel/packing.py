@@ -93,7 +93,7 @@ class PackedLoop:
         ``P(l) B_s(l)`` of the adaptive law as Laurent coefficients
         (:func:`pack_tracking_weights`); ``PBC[0] = PB``, ``PBP = [0]`` for
         a constant ``P``.
-    W : ndarray (5, 6)
+    W : ndarray (5, 8)
         Scratch of the in-kernel 5x5 solve (the kernel allocates nothing).
     feedforward, scheduled : int
         1 when the Coulomb feedforward is on / the gain is scheduled.
@@ -266,6 +266,6 @@ def pack_loop(scenario: Scenario | None = None, method: str = "proposed", *, hin
         Pc=Pc, Ph=Pn.copy(), Pr=Pn.copy(), K=K, S=S, PB=PB,
         friction=int(fm.code), adaptive=adaptive, law=law, method=method, friction_name=friction,
         state_labels=list(_STATE_LABELS_PROP if adaptive else _STATE_LABELS_CONV),
-        output_labels=outputs, SH=SH, GX=GX, GY=GY, GP=GP, PBC=PBC, PBP=PBP, W=np.zeros((5, 6)),
+        output_labels=outputs, SH=SH, GX=GX, GY=GY, GP=GP, PBC=PBC, PBP=PBP, W=np.zeros((5, 8)),
         feedforward=feedforward, scheduled=1 if setup.scheduled else 0,
     )
