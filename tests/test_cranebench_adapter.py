@@ -122,10 +122,14 @@ def test_servo_integrator_is_the_exact_integral_of_the_error(designs):
     assert out[0] == pytest.approx(float((designs.hinf.K @ xs)[0]), rel=1e-9)
 
 
-def test_mrac_states_match_a_tight_ode_solution(designs):
+@pytest.mark.parametrize("method", ["proposed", "scheduled"])
+def test_adaptive_states_match_a_tight_ode_solution(designs, method):
     """x_e, x_r and W_hat after 2 s of held measurement equal solve_ivp at rtol 1e-11."""
-    man = Manoeuvre()
-    ctrl = PackageController(designs.hinf, designs.params, mrac=designs.mrac, substeps=8)
+    if method == "proposed":
+        man, gain, mrac = Manoeuvre(), designs.hinf, designs.mrac
+    else:
+        man, gain, mrac = hoisting_manoeuvre(), designs.lpv, designs.scheduled_mrac
+    ctrl = PackageController(gain, designs.params, mrac=mrac, substeps=8)
     x = np.array([0.3, 14.0, -0.01, 0.2, 0.0, 0.05])
     _frozen_run(ctrl, man, x, np.arange(0.0, 2.0 + 1e-9, 0.01))
     meas = ctrl._measure(x)
@@ -273,20 +277,6 @@ def test_a_diverging_controller_state_raises_or_is_recorded(designs):
     assert np.all(np.isfinite(quiet(0.0, x)))
     with pytest.raises(ValueError, match="on_divergence = 'ignore' is invalid"):
         PackageController(designs.hinf, designs.params, on_divergence="ignore")
-
-
-def test_scheduled_states_match_a_tight_ode_solution(designs):
-    """x_e, x_r and W_hat after 2 s of held measurement equal solve_ivp at rtol 1e-11."""
-    man = hoisting_manoeuvre()
-    ctrl = PackageController(designs.lpv, designs.params, mrac=designs.scheduled_mrac, substeps=8)
-    x = np.array([0.3, 14.0, -0.01, 0.2, 0.0, 0.05])
-    _frozen_run(ctrl, man, x, np.arange(0.0, 2.0 + 1e-9, 0.01))
-    meas = ctrl._measure(x)
-    sol = solve_ivp(lambda t, z: ctrl._rates(t, z, meas), (0.0, 2.0), np.zeros(9), rtol=1e-11, atol=1e-12,
-                    method="DOP853")
-    z = np.concatenate([ctrl.states["x_e"], ctrl.states["x_r"], ctrl.states["W_hat"]])
-    np.testing.assert_allclose(z, sol.y[:, -1], rtol=1e-6, atol=1e-9 * np.abs(sol.y[:, -1]).max())
-    assert np.any(ctrl.states["W_hat"] != 0.0)
 
 
 @pytest.mark.slow

@@ -302,5 +302,9 @@ def test_scheduled_mrac_tracks_the_nominal_instead_of_a_reference_model():
         assert sys.connect_map[row, col] == 1 and np.count_nonzero(sys.connect_map[row]) == 1
     assert sys.params["nominal_omega"] == 9.0
     check_system_params(sys, {"nominal_omega": 8.0, "mrac_sigma": 0.1})  # the run's params reach the block
-    with pytest.raises(KeyError, match="nominal_omga"):
-        check_system_params(sys, {"nominal_omga": 8.0})
+    # nominal_ is a block role prefix: the loop lets the key through and the nominal block itself refuses a
+    # misspelt one, naming its valid keys
+    check_system_params(sys, {"nominal_omga": 8.0})
+    short = paper_scenario(horizon=0.02, n_points=3)
+    with pytest.raises(KeyError, match=r"nominal_omga.*nominal_omega"):
+        simulate(short, "scheduled", engine="blocks", feedforward=True, params={"nominal_omga": 8.0})

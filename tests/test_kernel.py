@@ -9,6 +9,7 @@ to ``simulate(engine="blocks")`` (same switching sequence, same trajectories).
 import _thread
 import json
 import os
+import signal
 import subprocess
 import sys
 import textwrap
@@ -316,6 +317,9 @@ def test_keyboard_interrupt_stops_a_run(scenario):
         fired.append(time.perf_counter())
         _thread.interrupt_main()
 
+    # The interpreter's own Ctrl-C behaviour: interrupt_main does nothing while SIGINT is ignored, and a library
+    # used by an earlier test in this worker process may have left it so (seen once in CI).
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer = threading.Timer(0.3, interrupt)
     timer.start()
     try:
@@ -324,7 +328,8 @@ def test_keyboard_interrupt_stops_a_run(scenario):
         stopped = time.perf_counter()
     finally:
         timer.cancel()
-    assert fired and stopped - fired[0] < 2.0  # the whole run would take minutes
+        signal.signal(signal.SIGINT, previous)
+    assert fired and stopped - fired[0] < 2.0  # the whole run takes about 1.5 s here, minutes on the plain path
 
 
 def test_errors(scenario):
