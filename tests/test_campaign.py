@@ -271,7 +271,10 @@ def _alive(pid: int) -> bool:
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
 def test_killed_campaign_leaves_no_worker_and_consistent_checkpoints(tmp_path, signum):
     out = tmp_path / "killed"
-    cmd = [sys.executable, "-m", "crane_control.cli", "campaign", "--n", "12", "--workers", "2", "--chunk-size",
+    # long enough (about 2 s on two workers) that the signal lands mid-campaign: with 12 samples of 2 s the
+    # whole campaign once ended between two polls of this loop
+    n = 200
+    cmd = [sys.executable, "-m", "crane_control.cli", "campaign", "--n", str(n), "--workers", "2", "--chunk-size",
            "1", "--horizon", "2", "--out", str(out), "--no-progress"]
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
@@ -291,10 +294,10 @@ def test_killed_campaign_leaves_no_worker_and_consistent_checkpoints(tmp_path, s
     assert not [w for w in workers if _alive(w)], "a worker process outlived the campaign"
     assert not list(out.rglob("*.tmp*")), "a half-written checkpoint was left behind"
     saved = sorted(out.glob("chunks/chunk_*.pkl"))
-    assert 1 <= len(saved) < 12
+    assert 1 <= len(saved) < n
     with warnings.catch_warnings():
         warnings.simplefilter("error", cmp.CheckpointWarning)  # every saved chunk is intact
-        table = run_campaign(12, 0, scenario=paper_scenario(horizon=2.0, n_points=401), chunk_size=1,
+        table = run_campaign(n, 0, scenario=paper_scenario(horizon=2.0, n_points=401), chunk_size=1,
                              out_dir=out, resume=True, max_chunks=0, progress=False)
     assert len(table) == 2 * len(saved) and table.attrs["recomputed_chunks"] == 0
 
