@@ -17,12 +17,14 @@ import threading
 import time
 import warnings
 
+import numba
 import numpy as np
 import pytest
 
 from crane_control import kernel as kn
 from crane_control import scheduled_mrac
 from crane_control.baselines import lqr_integral_gain, zvd_reference, zvd_shaper
+from crane_control.blocks import METHODS as ALL_METHODS
 from crane_control.blocks import BasisMatrix, adaptive_law, reference_model
 from crane_control.equations import pack_parameters
 from crane_control.friction import ExactFrictionWarning
@@ -604,3 +606,19 @@ def test_dead_zone_rate_is_the_block_law(scenario, rng, ratio):
         G = np.diag(design.Gamma)
         expected = mu * (-G * np.array(phi) * s - design.sigma * w) - (1 - mu) * design.sigma_zone * w
         np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-12 * np.max(np.abs(expected)))
+
+
+def test_every_method_packs_to_one_compiled_signature(scenario):
+    """All methods and friction laws share the kernel's argument types, so it compiles once, not once per method.
+
+    A read-only gain array (a frozen ServoGain's K) is another numba type than the zeros of the scheduled
+    methods: it once made a first ``reproduce`` compile the whole kernel twice (40 s instead of 25 s).
+    """
+    def types(method, friction=None):
+        return tuple(numba.typeof(a) for a in kn.pack_loop(scenario, method, friction=friction).args())
+
+    ref = types("proposed")
+    for method in ALL_METHODS:
+        assert types(method) == ref, method
+    for friction in ("karnopp", "smooth", "none"):
+        assert types("scheduled", friction) == ref, friction

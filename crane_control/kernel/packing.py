@@ -226,7 +226,9 @@ def pack_loop(scenario: Scenario | None = None, method: str = "proposed", *, hin
         GP = np.array(g.X.powers, dtype=float)
         S[S_LMIN], S[S_LMAX] = g.l_range
     else:
-        K = np.ascontiguousarray(setup.gain.K.reshape(-1), dtype=float)
+        # a writable copy: a read-only array (a frozen ServoGain's K) is another numba type, and would compile the
+        # whole kernel a second time for the methods whose K is the zeros above
+        K = np.array(setup.gain.K.reshape(-1), dtype=float, order="C", copy=True)
     feedforward = 1 if setup.ff_f_c is not None else 0
     if feedforward:
         S[S_FFIC] = setup.ff_f_c / float(Pn[eq.P_KTJ])
