@@ -424,6 +424,60 @@ class _Controller:
         return F[:5, :5] @ x_r + F[:5, 5] * r
 
 
+class _VelocityEstimate:
+    """The controller's positions and velocities from the encoder readings, by one of :data:`VELOCITY_ESTIMATES`.
+
+    ``"exact"``: the quantised positions and the plant's own velocities;
+    ``"difference"``: backward differences of the readings through a
+    first-order low-pass of time constant ``tau_v``; ``"observer"``: the
+    filtered estimate of a :class:`VelocityObserver` (corrected by each
+    reading, predicted with the applied current to the next sample).
+    """
+
+    def __init__(self, kind: str, Ts: float, tau_v: float, observer: VelocityObserver | None) -> None:
+        self.kind = kind
+        self.Ts = Ts
+        self.a_v = Ts / (tau_v + Ts) if tau_v > 0 else 1.0
+        self.observer = observer
+        self.prev: np.ndarray | None = None
+        self.v = np.zeros(2)
+        self.z: np.ndarray | None = None  # the observer's prediction ẑ_k|k-1
+        self.zf: np.ndarray | None = None  # its filtered estimate ẑ_k|k
+
+    def read(self, q: np.ndarray, y: np.ndarray, l: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(positions, velocities)`` at a sample from the readings ``q`` (``y``: the plant's outputs)."""
+        if self.kind == "exact":
+            return q, np.array([float(y[3]), float(y[4])])
+        if self.kind == "difference":
+            if self.prev is not None:
+                self.v = self.v + self.a_v * ((q - self.prev) / self.Ts - self.v)
+            self.prev = q
+            return q, self.v
+        if self.z is None:  # at rest at the first reading
+            self.z = np.array([q[0], q[1], 0.0, 0.0, 0.0])
+        self.zf = self.observer.correct(self.z, q, l)
+        return self.zf[:2], self.zf[2:4]
+
+    def advance(self, I_t: float, l: float) -> None:
+        """Carry the estimate to the next sample under the held current ``I_t``."""
+        if self.kind == "observer":
+            self.z = self.observer.predict(self.zf, I_t, l)
+
+
+def _sampling_observer(scenario, Ts: float, counts: int | None, resolution: tuple[float, float],
+                       observer: VelocityObserver | None) -> VelocityObserver:
+    """The given observer (checked against ``Ts``) or the default one for the scenario's encoders."""
+    if observer is None:
+        res = resolution if counts is not None else encoder_resolution(scenario.nominal_params, 4096)
+        return design_velocity_observer(scenario.nominal_params, scenario.l_range, Ts, res)
+    if not isinstance(observer, VelocityObserver):
+        raise TypeError(f"observer must be a VelocityObserver (design_velocity_observer), "
+                        f"got {type(observer).__name__}")
+    if not math.isclose(observer.Ts, Ts, rel_tol=1e-12):
+        raise ValueError(f"the observer was designed for Ts = {observer.Ts:g} s, the loop samples at {Ts:g} s")
+    return observer
+
+
 def simulate_sampled(scenario, method: str, design, mrac, *, Ts: float = 1e-3, counts: int | None = 4096,
                      velocity: str = "observer", tau_v: float = 2e-3, observer: VelocityObserver | None = None,
                      adaptation_step: str = "semi-implicit") -> CraneResponse:
@@ -490,14 +544,8 @@ def simulate_sampled(scenario, method: str, design, mrac, *, Ts: float = 1e-3, c
     ctrl = _Controller(method, design, mrac, scenario.nominal_params, Ts)
     dxi, dgam = encoder_resolution(scenario.params, counts) if counts is not None else (0.0, 0.0)
     if velocity == "observer":
-        if observer is None:
-            res = (dxi, dgam) if counts is not None else encoder_resolution(scenario.nominal_params, 4096)
-            observer = design_velocity_observer(scenario.nominal_params, scenario.l_range, Ts, res)
-        elif not isinstance(observer, VelocityObserver):
-            raise TypeError(f"observer must be a VelocityObserver (design_velocity_observer), "
-                            f"got {type(observer).__name__}")
-        if not math.isclose(observer.Ts, Ts, rel_tol=1e-12):
-            raise ValueError(f"the observer was designed for Ts = {observer.Ts:g} s, the loop samples at {Ts:g} s")
+        observer = _sampling_observer(scenario, Ts, counts, (dxi, dgam), observer)
+    estimate = _VelocityEstimate(velocity, Ts, tau_v, observer)
     semi_implicit = adaptation_step == "semi-implicit"
 
     plant = _plant(scenario)
@@ -512,14 +560,10 @@ def simulate_sampled(scenario, method: str, design, mrac, *, Ts: float = 1e-3, c
     mode = np.full(n + 1, np.nan)
     t_axis = np.arange(n + 1) * Ts
     x_e, x_r, W = 0.0, np.zeros(5), np.zeros(3)
-    v = np.zeros(2)
-    prev = None
-    z = None  # the observer's prediction ẑ_k|k-1
     switches: list[float] = []
     switch_modes: list[int] = []
     prev_mode = None
     success, message = True, ""
-    a_v = Ts / (tau_v + Ts) if tau_v > 0 else 1.0
     y = plant.output(0.0, x, [0.0])
     nfev = 0
     t0 = time.perf_counter()
@@ -527,18 +571,7 @@ def simulate_sampled(scenario, method: str, design, mrac, *, Ts: float = 1e-3, c
         t = k * Ts
         xi, gam, l = float(y[0]), float(y[1]), float(y[2])
         q = np.array([encoder_reading(xi, dxi), encoder_reading(gam, dgam)])
-        if velocity == "exact":
-            pos, v = q, np.array([float(y[3]), float(y[4])])
-        elif velocity == "difference":
-            if prev is not None:
-                v = v + a_v * ((q - prev) / Ts - v)
-            prev = q
-            pos = q
-        else:
-            if z is None:  # at rest at the first reading
-                z = np.array([q[0], q[1], 0.0, 0.0, 0.0])
-            zf = observer.correct(z, q, l)
-            pos, v = zf[:2], zf[2:4]
+        pos, v = estimate.read(q, y, l)
         x_s = np.array([pos[0], pos[1], v[0], v[1], x_e])
         if semi_implicit:
             W = ctrl.adapt(x_s, x_r, W, l)
@@ -561,8 +594,7 @@ def simulate_sampled(scenario, method: str, design, mrac, *, Ts: float = 1e-3, c
             W = ctrl.adapt(x_s, x_r, W, l)
         x_r = ctrl.reference_step(x_r, r, l)
         x_e += Ts * (r - (pos[0] - l * math.sin(pos[1])))
-        if velocity == "observer":
-            z = observer.predict(zf, I_t, l)
+        estimate.advance(I_t, l)
         seg = simulate_hybrid(plant, [t, t + Ts], np.array([I_t]), x, method=scenario.method, rtol=scenario.rtol,
                               atol=scenario.atol, max_step=Ts, spec=spec, bounds=bounds)
         nfev += int(seg.nfev or 0)
