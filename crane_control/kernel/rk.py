@@ -6,8 +6,10 @@ error norm, dense output) with the event logic of
 :func:`~crane_control.simulate_hybrid`, split into its named steps:
 
 * :func:`start_segment` - derivative and initial step at a segment start;
-* :func:`attempt_step` - one accepted step (rejecting and shrinking as needed);
-* :func:`build_dense` / :func:`dense_eval` - the step's continuous extension;
+* :func:`take_step` - one accepted step (rejecting and shrinking as needed),
+  its physical bounds (:func:`check_bounds`), its event check
+  (:func:`crossed`) and, when an output time or an event falls in it, its
+  continuous extension (evaluated by :func:`dense_eval`);
 * :func:`locate_event` - Illinois regula falsi on the dense output;
 * :func:`emit_outputs` - the states at the output times inside the step;
 * :func:`switch_mode` - the friction mode entered at an event;
@@ -33,7 +35,7 @@ from .loop import model_rhs, model_rhs_inline
 
 __all__ = [
     "SOLVERS", "ERROR_MESSAGES", "PAUSED", "tableau", "new_work", "new_state",
-    "start_segment", "attempt_step", "build_dense", "dense_eval", "event_value", "locate_event",
+    "start_segment", "take_step", "crossed", "dense_eval", "event_value", "locate_event",
     "emit_outputs", "switch_mode", "check_bounds", "run_chunk",
 ]
 
@@ -154,7 +156,7 @@ def _rms_scaled(v, scale):
     return math.sqrt(acc / v.size)
 
 
-@njit
+@njit(inline=True)
 def _combine(Kst, w, m, out):
     """``out[i] = sum_j Kst[j, i] w[j]`` over ``j < m``, summed in ``j`` order, zero weights skipped.
 
@@ -173,7 +175,7 @@ def _combine(Kst, w, m, out):
                 out[i] += Kst[j, i] * wj
 
 
-@njit
+@njit(inline=True)
 def _combine_rows(Kst, Wm, m, out, o0):
     """``out[o0 + r, i] = sum_j Kst[j, i] Wm[r, j]`` over ``j < m`` for every row ``r`` of ``Wm``.
 
@@ -246,18 +248,22 @@ def start_segment(t, y, f, mode, args, tab, t_end, rtol, atol, max_step, work):
     return True, min(100.0 * h0, h1, interval, max_step), F_cur
 
 
-@njit
+@njit(inline=True)
 def _stages(t0, base, h, mode, args, tab, s_first, s_last, y_end, work):
     """Stages ``s_first <= s < s_last`` of the stage table from ``(t0, base)``, each into ``Kst[s]``.
 
     Stage ``s`` evaluates the right-hand side at ``t0 + CX[s] h`` and
     ``base + h sum_j AX[s, j] Kst[j]`` (``j < s``, scipy's ``rk_step``); the
     state of row ``n_stages`` (``B``: the step's new state) is left in
-    ``y_end``.  The right-hand side is compiled into this loop, its one hot
-    call site (so every argument is a run-time value: a literal would
-    compile a second copy).  Returns ``(ok, F_total of the last stage,
-    nfev)``; a failed evaluation ends a step's stages (the dense output's
-    are completed, as scipy's are).
+    ``y_end``.  The right-hand side is compiled into this loop, and this
+    loop is compiled into :func:`take_step`'s one call site, so that every
+    stage of the run (a step's and its dense output's) runs the same
+    machine code with no call in between (a call passes every array of
+    ``args``, ``tab`` and ``work`` as seven or more machine words: about a
+    fifth of the kernel's time).  Every argument is a run-time value (a
+    literal would compile a second copy).  Returns ``(ok, F_total of the
+    last stage, nfev)``; a failed evaluation ends a step's stages (the
+    dense output's are completed, as scipy's are).
     """
     n_stages = tab[1]
     AX = tab[3]
@@ -281,29 +287,9 @@ def _stages(t0, base, h, mode, args, tab, s_first, s_last, y_end, work):
     return ok, F, nfev
 
 
-@njit
-def _rk_stages(t, y, f, h, mode, args, tab, work):
-    """Stages and the new state of one step of size ``h`` (scipy's ``rk_step``).
-
-    Fills ``Kst``, ``y_new``, ``f_new``; returns ``(ok, F_total(t + h), nfev)``.
-    """
-    n_stages = tab[1]
-    Kst = work[0]
-    y_new = work[2]
-    f_new = work[5]
-    n = y.size
-    for i in range(n):
-        Kst[0, i] = f[i]
-    rows = tab[7]
-    ok, F_new, nfev = _stages(t, y, h, mode, args, tab, rows[0], rows[1], y_new, work)
-    for i in range(n):
-        f_new[i] = Kst[n_stages, i]
-    return ok, F_new, nfev
-
-
-@njit
+@njit(inline=True)
 def _error_norm(h, y, tab, rtol, atol, work):
-    """scipy's error norm of the step just computed by :func:`_rk_stages` (NaN becomes inf)."""
+    """scipy's error norm of the step whose stages are in ``Kst`` (NaN becomes inf)."""
     meth = tab[0]
     n_stages = tab[1]
     EM = tab[5]
@@ -340,13 +326,79 @@ def _error_norm(h, y, tab, rtol, atol, work):
     return error_norm
 
 
-@njit
-def attempt_step(t, y, f, h_abs, mode, args, tab, t_end, rtol, atol, max_step, work):
-    """Take one accepted step from ``(t, y)``, rejecting and shrinking as scipy's ``RungeKutta._step_impl``.
+@njit(inline=True)
+def _dense_coefficients(h, y_old, tab, work):
+    """The dense output of the accepted step into ``Fd`` (scipy's ``_dense_output_impl``).
 
-    Returns ``(code, t_new, h, h_abs_next, F_new, nfev, nrej)``; on success
-    the new state and derivative are in ``work`` (``y_new``, ``f_new``).
+    RK45: ``Q = K^T P`` (Shampine 1986 quartic); DOP853: ``F`` of
+    Hairer-Nørsett-Wanner's continuous extension, from the step's stages
+    and its three extra stages (already in ``Kst``).  The new state and
+    derivative are ``y_new`` and ``f_new`` of ``work``.
     """
+    meth = tab[0]
+    n_stages = tab[1]
+    DM = tab[6]
+    Kst = work[0]
+    Fd = work[1]
+    y = work[2]
+    f = work[5]
+    n = y_old.size
+    if meth == 0:
+        _combine_rows(Kst, DM, n_stages + 1, Fd, 0)
+        return
+    for i in range(n):
+        dy = y[i] - y_old[i]
+        Fd[0, i] = dy
+        Fd[1, i] = h * Kst[0, i] - dy
+        Fd[2, i] = 2.0 * dy - h * (f[i] + Kst[0, i])
+    _combine_rows(Kst, DM, Kst.shape[0], Fd, 3)
+    for m in range(3, 7):
+        for i in range(n):
+            Fd[m, i] = h * Fd[m, i]
+
+
+@njit(inline=True)
+def crossed(mode, g_old, g_new):
+    """Whether the event of ``mode`` happened between the event values ``g_old`` and ``g_new``.
+
+    ``solve_ivp``'s ``find_active_events`` with the mode's direction: in
+    stick and in slip- the event value rises through zero, in slip+ it
+    falls.
+    """
+    if mode == eq.MODE_STICK or mode == eq.MODE_SLIP_NEG:
+        return g_old <= 0.0 and g_new >= 0.0
+    return g_old >= 0.0 and g_new <= 0.0
+
+
+@njit(inline=True)
+def take_step(t, y, f, h_abs, mode, args, tab, t_end, rtol, atol, max_step, xi_max, exact, f_s, g_old,
+              t_next_output, work):
+    """One accepted step from ``(t, y)``, its checks, and its dense output when the step needs one.
+
+    The attempts reject and shrink as scipy's ``RungeKutta._step_impl``;
+    the accepted state must pass :func:`check_bounds`; its event value
+    ``g_new`` (exact friction) decides whether the mode's event happened
+    (:func:`crossed`).  When it did, or when the step reaches the next
+    output time ``t_next_output``, the step's dense output is built
+    (:func:`_dense_coefficients`; DOP853's three extra stages first).  The
+    trial stages and the extra stages start from the same ``(t, y)`` with
+    the same ``h``, so they share one evaluation loop (:func:`_stages`).
+
+    Returns ``(code, accepted, t_new, h, h_abs_next, g_new, hit, nfev,
+    nrej)``: ``code`` is ``ERR_OK``, a failure of the attempts
+    (``accepted`` False) or the bound the accepted state breaks.  The new
+    state and derivative are ``y_new`` and ``f_new`` of ``work`` (``y`` and
+    ``f`` are not changed); ``Fd`` holds the step's dense output whenever
+    ``hit`` or the step reaches ``t_next_output``.
+    """
+    meth = tab[0]
+    n_stages = tab[1]
+    rows = tab[7]
+    Kst = work[0]
+    y_new = work[2]
+    ytmp = work[4]
+    f_new = work[5]
+    n = y.size
     err_exp = -1.0 / (tab[2] + 1.0)
     min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
     if h_abs > max_step:
@@ -357,17 +409,37 @@ def attempt_step(t, y, f, h_abs, mode, args, tab, t_end, rtol, atol, max_step, w
     nonfinite = False
     nfev = 0
     nrej = 0
+    t_new = t
+    h = 0.0
+    h_next = h_abs
+    F_new = 0.0
+    g_new = 0.0
+    hit = False
+    extra = False  # False: the trial stages of a step; True: the accepted step's extra dense stages
     while True:
-        if h_abs < min_step:
-            code = ERR_NONFINITE if nonfinite else ERR_STEP_TOO_SMALL
-            return code, t, 0.0, h_abs, 0.0, nfev, nrej
-        t_new = t + h_abs
-        if t_new - t_end > 0.0:
-            t_new = t_end
-        h = t_new - t
-        h_abs = abs(h)
-        ok, F_new, nf = _rk_stages(t, y, f, h, mode, args, tab, work)
+        if extra:
+            s_first = rows[1]
+            s_last = rows[2]
+            out = ytmp
+        else:
+            if h_abs < min_step:
+                code = ERR_NONFINITE if nonfinite else ERR_STEP_TOO_SMALL
+                return code, False, t, 0.0, h_abs, 0.0, False, nfev, nrej
+            t_new = t + h_abs
+            if t_new - t_end > 0.0:
+                t_new = t_end
+            h = t_new - t
+            h_abs = abs(h)
+            for i in range(n):
+                Kst[0, i] = f[i]
+            s_first = rows[0]
+            s_last = rows[1]
+            out = y_new
+        ok, F, nf = _stages(t, y, h, mode, args, tab, s_first, s_last, out, work)
         nfev += nf
+        if extra:
+            _dense_coefficients(h, y, tab, work)
+            return ERR_OK, True, t_new, h, h_next, g_new, hit, nfev, nrej
         if ok:
             error_norm = _error_norm(h, y, tab, rtol, atol, work)
             if error_norm == math.inf:
@@ -375,49 +447,35 @@ def attempt_step(t, y, f, h_abs, mode, args, tab, t_end, rtol, atol, max_step, w
         else:
             error_norm = math.inf
             nonfinite = True
-        if error_norm < 1.0:
-            if error_norm == 0.0:
-                factor = _MAX_FACTOR
-            else:
-                factor = min(_MAX_FACTOR, _SAFETY * error_norm ** err_exp)
-            if rejected:
-                factor = min(1.0, factor)
-            return ERR_OK, t_new, h, h_abs * factor, F_new, nfev, nrej
-        fac = _SAFETY * error_norm ** err_exp if error_norm < math.inf else 0.0
-        h_abs *= max(_MIN_FACTOR, fac)
-        rejected = True
-        nrej += 1
-
-
-@njit
-def build_dense(t_old, h, y_old, y, f, mode, args, tab, work):
-    """Dense-output coefficients of the last step into ``Fd`` (scipy's ``_dense_output_impl``).
-
-    RK45: ``Q = K^T P`` (Shampine 1986 quartic); DOP853: the three extra
-    stages and ``F`` of Hairer-Nørsett-Wanner's continuous extension.
-    Returns the number of right-hand-side evaluations (3 for DOP853).
-    """
-    meth = tab[0]
-    n_stages = tab[1]
-    DM = tab[6]
-    Kst = work[0]
-    Fd = work[1]
-    n = y.size
-    if meth == 0:
-        _combine_rows(Kst, DM, n_stages + 1, Fd, 0)
-        return 0
-    rows = tab[7]
-    _stages(t_old, y_old, h, mode, args, tab, rows[1], rows[2], work[4], work)
-    for i in range(n):
-        dy = y[i] - y_old[i]
-        Fd[0, i] = dy
-        Fd[1, i] = h * Kst[0, i] - dy
-        Fd[2, i] = 2.0 * dy - h * (f[i] + Kst[0, i])
-    _combine_rows(Kst, DM, Kst.shape[0], Fd, 3)
-    for m in range(3, 7):
+        if error_norm >= 1.0:
+            fac = _SAFETY * error_norm ** err_exp if error_norm < math.inf else 0.0
+            h_abs *= max(_MIN_FACTOR, fac)
+            rejected = True
+            nrej += 1
+            continue
+        # --- accepted
+        if error_norm == 0.0:
+            factor = _MAX_FACTOR
+        else:
+            factor = min(_MAX_FACTOR, _SAFETY * error_norm ** err_exp)
+        if rejected:
+            factor = min(1.0, factor)
+        h_next = h_abs * factor
+        F_new = F
         for i in range(n):
-            Fd[m, i] = h * Fd[m, i]
-    return 3
+            f_new[i] = Kst[n_stages, i]
+        code = check_bounds(y_new, xi_max)
+        if code != ERR_OK:
+            return code, True, t_new, h, h_next, 0.0, False, nfev, nrej
+        if exact:
+            g_new = abs(F_new) - f_s if mode == eq.MODE_STICK else y_new[3]
+            hit = crossed(mode, g_old, g_new)
+        if not (hit or t_next_output <= t_new):
+            return ERR_OK, True, t_new, h, h_next, g_new, hit, nfev, nrej
+        if meth == 0:
+            _dense_coefficients(h, y, tab, work)
+            return ERR_OK, True, t_new, h, h_next, g_new, hit, nfev, nrej
+        extra = True
 
 
 @njit
@@ -650,13 +708,14 @@ def run_chunk(T, y, f, ist, fst, args, tab, work, rtol, atol, max_step, max_swit
         if ist[I_NSTEPS] + ist[I_NREJ] >= max_steps:
             code = ERR_BUDGET
             break
-        # --- attempt step
-        code, t_new, h, h_abs, F_new, nf, nr = attempt_step(t, y, f, h_abs, mode, args, tab, t_end, rtol, atol,
-                                                            max_step, work)
+        # --- one accepted step, its bounds, its event check and (when needed) its dense output
+        t_next = T[k] if k < N else math.inf
+        code, accepted, t_new, h, h_abs, g_new, hit, nf, nr = take_step(
+            t, y, f, h_abs, mode, args, tab, t_end, rtol, atol, max_step, xi_max, exact, f_s, g_old, t_next, work)
         ist[I_NFEV] += nf
         ist[I_NREJ] += nr
         steps += 1 + nr
-        if code != ERR_OK:
+        if not accepted:
             break
         ist[I_NSTEPS] += 1
         t_old = t
@@ -665,20 +724,10 @@ def run_chunk(T, y, f, ist, fst, args, tab, work, rtol, atol, max_step, max_swit
             y[i] = y_new[i]
             f[i] = f_new[i]
         t = t_new
-        code = check_bounds(y, xi_max)
         if code != ERR_OK:
             break
-        # --- event detection (solve_ivp's find_active_events with the mode's direction)
-        hit = False
         te = t
-        g_new = 0.0
-        if exact:
-            g_new = abs(F_new) - f_s if mode == eq.MODE_STICK else y[3]
-            rising = mode == eq.MODE_STICK or mode == eq.MODE_SLIP_NEG
-            hit = (g_old <= 0.0 and g_new >= 0.0) if rising else (g_old >= 0.0 and g_new <= 0.0)
         t_lim = t
-        if hit or (k < N and T[k] <= t):
-            ist[I_NFEV] += build_dense(t_old, h, y_old, y, f, mode, args, tab, work)
         if hit:
             # --- locate event
             te, nevt = locate_event(t_old, t, g_old, g_new, h, y_old, mode, f_s, args, tab, work)
