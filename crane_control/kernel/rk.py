@@ -163,16 +163,24 @@ def _combine(Kst, w, m, out):
     Row by row so the inner loop runs over the contiguous state index (the
     compiler vectorises it, and the rows' padding to a multiple of 8 leaves
     no remainder loop); every ``out[i]`` is still accumulated in ascending
-    ``j``, as a scalar loop would.
+    ``j`` from ``0.0``, as a scalar loop would (the first row is added to an
+    explicit ``0.0``, which is the zeroing pass folded into it).
     """
     n = out.size
-    for i in range(n):
-        out[i] = 0.0
+    first = True
     for j in range(m):
         wj = w[j]
         if wj != 0.0:
-            for i in range(n):
-                out[i] += Kst[j, i] * wj
+            if first:
+                for i in range(n):
+                    out[i] = 0.0 + Kst[j, i] * wj
+                first = False
+            else:
+                for i in range(n):
+                    out[i] += Kst[j, i] * wj
+    if first:
+        for i in range(n):
+            out[i] = 0.0
 
 
 @njit(inline=True)
@@ -312,11 +320,12 @@ def _error_norm(h, y, tab, rtol, atol, work):
     else:
         e5 = 0.0
         e3 = 0.0
+        for i in range(n):  # the divisions first, in a loop the compiler vectorises
+            err[i] = err[i] / scale[i]
+            a3[i] = a3[i] / scale[i]
         for i in range(n):
-            q5 = err[i] / scale[i]
-            q3 = a3[i] / scale[i]
-            e5 += q5 * q5
-            e3 += q3 * q3
+            e5 += err[i] * err[i]
+            e3 += a3[i] * a3[i]
         if e5 == 0.0 and e3 == 0.0:
             error_norm = 0.0
         else:
