@@ -32,7 +32,7 @@ import numpy as np
 from ._jit import njit
 
 __all__ = [
-    "P_MJ", "P_MP", "P_ML", "P_G", "P_KTJ", "P_KTL", "P_FS", "P_FC", "P_FV",
+    "P_MJ", "P_MP", "P_ML", "P_G", "P_KTJ", "P_KTL", "P_FS", "P_FC", "P_FV", "P_DM", "P_B0", "P_SW2", "P_SW3",
     "FRICTION_NONE", "FRICTION_EXACT", "FRICTION_KARNOPP", "FRICTION_SMOOTH",
     "MODE_STICK", "MODE_SLIP_POS", "MODE_SLIP_NEG", "MODE_AUTO",
     "mode_at_rest", "mode_from_state", "mode_at_breakaway",
@@ -46,6 +46,9 @@ __all__ = [
 
 # Layout of the packed parameter vector.
 P_MJ, P_MP, P_ML, P_G, P_KTJ, P_KTL, P_FS, P_FC, P_FV = range(9)
+# Derived entries: the parameter-only subexpressions of servo_rhs, evaluated once by pack_parameters in the
+# order servo_rhs would evaluate them (so the same floats), instead of at every right-hand-side evaluation.
+P_DM, P_B0, P_SW2, P_SW3 = range(9, 13)
 
 # Friction variants (integer codes for the compiled paths).
 FRICTION_NONE = 0
@@ -68,11 +71,17 @@ def pack_parameters(params) -> np.ndarray:
     """Pack a :class:`~crane_control.CraneParameters` into a float64 vector.
 
     Layout: ``[m_j, m_p, m_l, g, k_tj, k_tl, f_s, f_c, f_v]`` (indices
-    ``P_MJ`` ... ``P_FV``).
+    ``P_MJ`` ... ``P_FV``), then four derived entries that :func:`servo_rhs`
+    would otherwise compute at every evaluation: ``m_j - m_p`` (``P_DM``),
+    ``b0 = k_tj / (m_j - m_p)`` (``P_B0``), ``-m_p g / (m_j - m_p)``
+    (``P_SW2``) and ``-m_j g`` (``P_SW3``), each evaluated in the order of
+    the expression it replaces, so the results are the same floats.
     """
+    dm = params.m_j - params.m_p
     return np.array(
         [params.m_j, params.m_p, params.m_l, params.g, params.k_tj, params.k_tl,
-         params.f_s, params.f_c, params.f_v],
+         params.f_s, params.f_c, params.f_v,
+         dm, params.k_tj / dm, -params.m_p * params.g / dm, -params.m_j * params.g],
         dtype=np.float64,
     )
 
@@ -390,13 +399,10 @@ def servo_rhs(P, l, x0, x1, x2, x3, x4, u, r):
     Returns the five derivatives.  Used by the reference model (with
     ``u = K x_r``) so that it is the same linear model as ``servo_matrices``.
     """
-    m_j = P[P_MJ]
-    m_p = P[P_MP]
-    g = P[P_G]
-    dm = m_j - m_p
-    b0 = P[P_KTJ] / dm
-    d2 = -m_p * g / dm * x1 + b0 * u
-    d3 = -m_j * g / (dm * l) * x1 + b0 / l * u
+    dm = P[P_DM]
+    b0 = P[P_B0]
+    d2 = P[P_SW2] * x1 + b0 * u  # P_SW2 = -m_p g / dm
+    d3 = P[P_SW3] / (dm * l) * x1 + b0 / l * u  # P_SW3 = -m_j g
     d4 = -(x0 - l * x1) + r
     return x2, x3, d2, d3, d4
 

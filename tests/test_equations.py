@@ -228,6 +228,22 @@ def test_compiled_and_python_helpers_agree(rng, params, func, nargs):
         np.testing.assert_allclose(func(P, *args), func.py_func(P, *args), rtol=1e-13, atol=1e-13)
 
 
+@pytest.mark.parametrize("mass,length", SCALES)
+def test_servo_rhs_with_derived_entries_is_the_unfolded_expression_bit_for_bit(rng, mass, length):
+    """pack_parameters' derived entries give servo_rhs exactly the floats of its expression in the nine fields."""
+    p = CraneParameters().scaled(mass, length)
+    P = eq.pack_parameters(p)
+    m_j, m_p, g, k_tj = p.m_j, p.m_p, p.g, p.k_tj
+    for _ in range(200):
+        l = rng.uniform(0.1, 0.7) * length
+        x0, x1, x2, x3, x4, u, r = rng.uniform(-1.0, 1.0, size=7)
+        dm = m_j - m_p
+        b0 = k_tj / dm
+        want = (x2, x3, -m_p * g / dm * x1 + b0 * u, -m_j * g / (dm * l) * x1 + b0 / l * u, -(x0 - l * x1) + r)
+        assert eq.servo_rhs(P, l, x0, x1, x2, x3, x4, u, r) == want
+        assert eq.servo_rhs.py_func(P, l, x0, x1, x2, x3, x4, u, r) == want
+
+
 # --- errata: the equations as printed in the paper --------------------------------------
 
 
