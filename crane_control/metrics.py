@@ -10,7 +10,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.integrate import trapezoid
 
 __all__ = ["metrics", "METRIC_NAMES", "METRIC_UNITS", "final_error", "overshoot", "settling_time",
            "residual_swing", "swing_rms", "peak_current", "effort", "ise", "stuck_fraction", "rope_rms",
@@ -34,6 +33,18 @@ METRIC_UNITS = {
 }
 #: The metric names, in report order.
 METRIC_NAMES = tuple(METRIC_UNITS)
+
+
+def _trapezoid(y, t) -> float:
+    """The trapezoidal rule ``sum((t[1:] - t[:-1]) (y[1:] + y[:-1]) / 2)``, for 1-D ``y`` and ``t``.
+
+    The arithmetic of :func:`scipy.integrate.trapezoid` for this case, so
+    the same float (pinned by a test), without its array-namespace
+    dispatch, which costs more than the sum on a campaign's runs.
+    """
+    y = np.asarray(y, dtype=float)
+    t = np.asarray(t, dtype=float)
+    return float(np.sum((t[1:] - t[:-1]) * (y[1:] + y[:-1]) / 2.0))
 
 
 def _window(t: np.ndarray, last: float) -> np.ndarray:
@@ -81,13 +92,13 @@ def peak_current(I_t) -> float:
 
 
 def effort(t, I_t) -> float:
-    """``int I_t^2 dt`` [A^2 s] (trapezoidal rule, :func:`scipy.integrate.trapezoid`)."""
-    return float(trapezoid(np.asarray(I_t) ** 2, t))
+    """``int I_t^2 dt`` [A^2 s] (trapezoidal rule on the samples)."""
+    return _trapezoid(np.asarray(I_t) ** 2, t)
 
 
 def ise(t, y_ref, x_p) -> float:
-    """``int (y_ref - x_p)^2 dt`` [m^2 s] (trapezoidal rule, :func:`scipy.integrate.trapezoid`)."""
-    return float(trapezoid((np.asarray(y_ref) - x_p) ** 2, t))
+    """``int (y_ref - x_p)^2 dt`` [m^2 s] (trapezoidal rule on the samples)."""
+    return _trapezoid((np.asarray(y_ref) - x_p) ** 2, t)
 
 
 def stuck_fraction(t, mode) -> float:
@@ -96,7 +107,7 @@ def stuck_fraction(t, mode) -> float:
     if np.all(np.isnan(mode)):
         return math.nan
     stuck = (mode == 0).astype(float)
-    return float(trapezoid(stuck, t)) / float(t[-1] - t[0])
+    return _trapezoid(stuck, t) / float(t[-1] - t[0])
 
 
 def rope_rms(l, l_ref) -> float:
@@ -139,7 +150,7 @@ def current_rms_after(t, I_t, t_settle: float) -> float:
     tw, iw = t[w], np.asarray(I_t, dtype=float)[w]
     if tw.size < 2 or tw[-1] <= tw[0]:
         return float(np.abs(iw[-1]))
-    return float(np.sqrt(trapezoid(iw**2, tw) / (tw[-1] - tw[0])))
+    return float(np.sqrt(_trapezoid(iw**2, tw) / (tw[-1] - tw[0])))
 
 
 def peak_current_after(t, I_t, t_settle: float) -> float:
@@ -205,11 +216,12 @@ def metrics(response, scenario=None) -> dict[str, float]:
     if getattr(response, "success", True) is False:
         return {name: math.nan for name in METRIC_NAMES}
     labels = list(response.output_labels)
+    outputs = response.outputs  # a property that builds a NamedSignal: read it once
 
     def sig(name: str) -> np.ndarray:
         if name not in labels:
             raise KeyError(f"the response has no output {name!r}; it has {labels}")
-        return np.asarray(response.outputs[name], dtype=float)
+        return np.asarray(outputs[name], dtype=float)
 
     t = np.asarray(response.time, dtype=float)
     scenario = scenario if scenario is not None else getattr(response, "scenario", None)

@@ -105,3 +105,16 @@ def test_integrals_are_the_trapezoidal_rule():
     t = np.array([0.0, 1.0, 3.0])
     assert effort(t, np.array([1.0, 2.0, 0.0])) == pytest.approx(0.5 * (1 + 4) * 1 + 0.5 * (4 + 0) * 2)
     assert ise(t, np.array([1.0, 1.0, 1.0]), np.array([0.0, 1.0, 2.0])) == pytest.approx(0.5 + 1.0)
+
+
+def test_trapezoid_is_scipys_float_for_float():
+    """The metrics' own trapezoidal rule gives scipy.integrate.trapezoid's float exactly (uneven steps too)."""
+    from scipy.integrate import trapezoid
+
+    from crane_control.metrics import _trapezoid
+
+    rng = np.random.default_rng(7)
+    for n in (2, 3, 17, 2001, 4096):
+        t = np.cumsum(rng.uniform(1e-4, 1e-2, n))
+        y = rng.normal(size=n) * 10.0 ** rng.uniform(-6, 3)
+        assert _trapezoid(y, t) == float(trapezoid(y, t))
