@@ -183,7 +183,7 @@ def _combine(Kst, w, m, out):
             out[i] = 0.0
 
 
-@njit(inline=True)
+@njit
 def _combine_rows(Kst, Wm, m, out, o0):
     """``out[o0 + r, i] = sum_j Kst[j, i] Wm[r, j]`` over ``j < m`` for every row ``r`` of ``Wm``.
 
@@ -421,7 +421,6 @@ def take_step(t, y, f, h_abs, mode, args, tab, t_end, rtol, atol, max_step, xi_m
     t_new = t
     h = 0.0
     h_next = h_abs
-    F_new = 0.0
     g_new = 0.0
     hit = False
     extra = False  # False: the trial stages of a step; True: the accepted step's extra dense stages
@@ -446,45 +445,43 @@ def take_step(t, y, f, h_abs, mode, args, tab, t_end, rtol, atol, max_step, xi_m
             out = y_new
         ok, F, nf = _stages(t, y, h, mode, args, tab, s_first, s_last, out, work)
         nfev += nf
-        if extra:
-            _dense_coefficients(h, y, tab, work)
-            return ERR_OK, True, t_new, h, h_next, g_new, hit, nfev, nrej
-        if ok:
-            error_norm = _error_norm(h, y, tab, rtol, atol, work)
-            if error_norm == math.inf:
+        if not extra:
+            if ok:
+                error_norm = _error_norm(h, y, tab, rtol, atol, work)
+                if error_norm == math.inf:
+                    nonfinite = True
+            else:
+                error_norm = math.inf
                 nonfinite = True
-        else:
-            error_norm = math.inf
-            nonfinite = True
-        if error_norm >= 1.0:
-            fac = _SAFETY * error_norm ** err_exp if error_norm < math.inf else 0.0
-            h_abs *= max(_MIN_FACTOR, fac)
-            rejected = True
-            nrej += 1
-            continue
-        # --- accepted
-        if error_norm == 0.0:
-            factor = _MAX_FACTOR
-        else:
-            factor = min(_MAX_FACTOR, _SAFETY * error_norm ** err_exp)
-        if rejected:
-            factor = min(1.0, factor)
-        h_next = h_abs * factor
-        F_new = F
-        for i in range(n):
-            f_new[i] = Kst[n_stages, i]
-        code = check_bounds(y_new, xi_max)
-        if code != ERR_OK:
-            return code, True, t_new, h, h_next, 0.0, False, nfev, nrej
-        if exact:
-            g_new = abs(F_new) - f_s if mode == eq.MODE_STICK else y_new[3]
-            hit = crossed(mode, g_old, g_new)
-        if not (hit or t_next_output <= t_new):
-            return ERR_OK, True, t_new, h, h_next, g_new, hit, nfev, nrej
-        if meth == 0:
-            _dense_coefficients(h, y, tab, work)
-            return ERR_OK, True, t_new, h, h_next, g_new, hit, nfev, nrej
-        extra = True
+            if error_norm >= 1.0:
+                fac = _SAFETY * error_norm ** err_exp if error_norm < math.inf else 0.0
+                h_abs *= max(_MIN_FACTOR, fac)
+                rejected = True
+                nrej += 1
+                continue
+            # --- accepted
+            if error_norm == 0.0:
+                factor = _MAX_FACTOR
+            else:
+                factor = min(_MAX_FACTOR, _SAFETY * error_norm ** err_exp)
+            if rejected:
+                factor = min(1.0, factor)
+            h_next = h_abs * factor
+            for i in range(n):
+                f_new[i] = Kst[n_stages, i]
+            code = check_bounds(y_new, xi_max)
+            if code != ERR_OK:
+                return code, True, t_new, h, h_next, 0.0, False, nfev, nrej
+            if exact:
+                g_new = abs(F) - f_s if mode == eq.MODE_STICK else y_new[3]
+                hit = crossed(mode, g_old, g_new)
+            if not (hit or t_next_output <= t_new):
+                return ERR_OK, True, t_new, h, h_next, g_new, hit, nfev, nrej
+            if meth == 1:  # DOP853's continuous extension needs three extra stages first
+                extra = True
+                continue
+        _dense_coefficients(h, y, tab, work)
+        return ERR_OK, True, t_new, h, h_next, g_new, hit, nfev, nrej
 
 
 @njit
