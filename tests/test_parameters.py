@@ -45,7 +45,7 @@ def test_as_dict_and_packed(params):
         assert d[name] == getattr(params, name)
     assert d["m_j"] == params.m_j and d["k_tl"] == params.k_tl
     P = params.packed()
-    assert P.dtype == np.float64 and P.shape == (9,)
+    assert P.dtype == np.float64 and P.shape == (13,)  # nine fields, then servo_rhs's four derived entries
     assert P[eq.P_MJ] == params.m_j
     assert P[eq.P_MP] == params.m_p
     assert P[eq.P_ML] == params.m_l
@@ -53,6 +53,7 @@ def test_as_dict_and_packed(params):
     assert P[eq.P_KTJ] == params.k_tj
     assert P[eq.P_KTL] == params.k_tl
     assert (P[eq.P_FS], P[eq.P_FC], P[eq.P_FV]) == (params.f_s, params.f_c, params.f_v)
+    assert P[eq.P_DM] == params.m_j - params.m_p and P[eq.P_B0] == params.k_tj / (params.m_j - params.m_p)
 
 
 def test_frozen(params):
