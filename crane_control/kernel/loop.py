@@ -370,7 +370,7 @@ def loop_rhs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, GX, 
     return crane[7], True
 
 
-@njit
+@njit(inline=True)
 def loop_outputs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, GX, GY, GP, PBC, PBP, W,
                  feedforward, scheduled, y):
     """Fused closed-loop outputs; writes them into ``y``.
@@ -429,9 +429,13 @@ def model_rhs(t, x, mode, args, dx):
     return model_rhs_inline(t, x, mode, args, dx)
 
 
-@njit
+@njit(inline=True)
 def model_outputs(t, x, mode, args, y):
-    """:func:`loop_outputs` with the packed loop as one tuple (:meth:`PackedLoop.args`)."""
+    """:func:`loop_outputs` with the packed loop as one tuple (:meth:`PackedLoop.args`), inlined into its caller.
+
+    Its one compiled caller fills a run's outputs sample by sample: inlined,
+    a sample pays no call that passes the dozen arrays of ``args``.
+    """
     (Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, GX, GY, GP, PBC, PBP, W, feedforward,
      scheduled) = args
     return loop_outputs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, GX, GY, GP, PBC, PBP, W,
