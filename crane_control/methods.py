@@ -26,6 +26,7 @@ tuning its design function documents; none is detuned.
 
 from __future__ import annotations
 
+import weakref
 from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Any
@@ -42,6 +43,22 @@ __all__ = ["MethodSetup", "method_setup", "check_method", "scheduled_design", "s
 
 _CACHE: OrderedDict[tuple, Any] = OrderedDict()
 _CACHE_SIZE = 32
+
+
+# The packed schedule of each LpvDesign, fitted once: a design is immutable, and simulate, the kernel's
+# packing and the blocks each ask for it (fitting it is about a millisecond, a fifth of a scheduled run).
+_SCHEDULES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _schedule_of(design: Any) -> ScheduledGain:
+    """``ScheduledGain.from_design(design)``, computed once per design object."""
+    try:
+        gain = _SCHEDULES.get(design)
+    except TypeError:  # not weak-referenceable: nothing to remember it by
+        return ScheduledGain.from_design(design)
+    if gain is None:
+        gain = _SCHEDULES[design] = ScheduledGain.from_design(design)
+    return gain
 
 
 def _cached(kind: str, scenario: Scenario, make):
@@ -70,7 +87,7 @@ def scheduled_design(scenario: Scenario) -> tuple[LpvDesign, ScheduledGain]:
     """
     def make():
         design = design_lpv(scenario.nominal_params, scenario.l_range)
-        return design, ScheduledGain.from_design(design)
+        return design, _schedule_of(design)
     return _cached("lpv", scenario, make)
 
 
@@ -167,7 +184,7 @@ def method_setup(scenario: Scenario, method: str, hinf: Any = None, mrac: Any = 
         if hinf is None:
             hinf, gain = scheduled_design(scenario)
         else:
-            gain = hinf if isinstance(hinf, ScheduledGain) else ScheduledGain.from_design(hinf)
+            gain = hinf if isinstance(hinf, ScheduledGain) else _schedule_of(hinf)
         return MethodSetup(method, hinf, gain, None, position)
     if method == "scheduled":
         if mrac is not None and not isinstance(mrac, ScheduledMracDesign):
@@ -179,14 +196,14 @@ def method_setup(scenario: Scenario, method: str, hinf: Any = None, mrac: Any = 
                 mrac = scheduled_mrac_design(scenario)
             else:
                 hinf = mrac.lpv
-                gain = ScheduledGain.from_design(hinf)
+                gain = _schedule_of(hinf)
         else:
             if not isinstance(hinf, LpvDesign):
                 raise TypeError(f"method 'scheduled' takes an LpvDesign as hinf, got {type(hinf).__name__}")
             if mrac is not None and mrac.lpv is not hinf:
                 raise ValueError("method 'scheduled': the ScheduledMracDesign was designed around another "
                                  "LpvDesign than hinf (its P(l) = X(l)^-1 belongs to its own mrac.lpv)")
-            gain = ScheduledGain.from_design(hinf)
+            gain = _schedule_of(hinf)
             mrac = mrac if mrac is not None else design_scheduled_mrac(hinf, scenario.nominal_params)
         return MethodSetup(method, hinf, gain, mrac, position)
     if isinstance(hinf, (LpvDesign, ScheduledGain)):

@@ -21,6 +21,7 @@ from crane_control import (
     paper_scenario,
     simulate,
 )
+from crane_control.blocks import ScheduledGain
 from crane_control.gains import GAIN_CONVENTION
 from crane_control.hybrid import StateBounds
 from crane_control.lpv import design_lpv
@@ -317,6 +318,19 @@ def test_scheduled_method_setup_and_loop():
     assert method_setup(s, "scheduled", mrac=other).hinf is lpv
     with pytest.raises(ValueError, match="another LpvDesign"):
         method_setup(s, "scheduled", hinf=design_lpv(s.nominal_params, s.l_range), mrac=other)
+
+
+def test_an_lpv_designs_schedule_is_fitted_once_and_is_the_fresh_fit():
+    """method_setup reuses the packed schedule of a design object; it equals ScheduledGain.from_design of it."""
+    s = paper_scenario()
+    lpv, _ = scheduled_design(s)
+    first = method_setup(s, "scheduled_hinf", hinf=lpv).gain
+    assert method_setup(s, "scheduled_hinf", hinf=lpv).gain is first
+    assert method_setup(s, "scheduled", hinf=lpv, mrac=scheduled_mrac_design(s)).gain is first
+    fresh = ScheduledGain.from_design(lpv)
+    np.testing.assert_array_equal(first.X.coeffs, fresh.X.coeffs)
+    np.testing.assert_array_equal(first.Y.coeffs, fresh.Y.coeffs)
+    assert first.l_range == fresh.l_range
 
 
 @pytest.mark.slow
