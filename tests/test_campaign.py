@@ -686,3 +686,22 @@ def test_statistics_and_report_of_three_methods(with_scheduled, tmp_path):
     for ax in cplt.axes.flat[:2]:
         assert [t.get_text() for t in ax.get_xticklabels()] == list(THREE_METHODS)
     plt.close(cplt.figure)
+
+
+def test_table_frame_equals_the_frame_of_its_row_dicts():
+    """table_frame (column arrays) equals pandas' frame of the same row dicts cast to the declared dtypes."""
+    from crane_control.campaign.table import TABLE_COLUMNS, empty_row, table_frame
+
+    rows = [empty_row({"sample": k, **{c: 0.1 * k + i for i, c in enumerate(cmp.FACTOR_COLUMNS)}}, m)
+            for k in range(3) for m in ("conventional", "proposed")]
+    rows[1].update(status="error", error="SimulationFailed: x", warning="w | v")
+    rows[2]["settling_time"] = math.inf
+    rows[3]["overshoot"] = 1e-3
+    for got_rows in (rows, []):
+        want = pd.DataFrame(got_rows, columns=list(TABLE_COLUMNS))
+        want["sample"] = want["sample"].astype(np.int64)
+        for col in ("method", "status", "error", "warning"):
+            want[col] = want[col].astype(object)
+        for col in TABLE_COLUMNS[5:]:
+            want[col] = want[col].astype(np.float64)
+        pd_testing.assert_frame_equal(table_frame(got_rows), want)
