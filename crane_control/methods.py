@@ -175,8 +175,9 @@ def method_setup(scenario: Scenario, method: str, hinf: Any = None, mrac: Any = 
     ``scenario.adaptive_law`` says: that choice is the constant-gain MRAC's).
     """
     method = check_method(method)
+    given_gain = None
     if hinf is not None and not isinstance(hinf, (LpvDesign, ScheduledGain)):
-        servo_gain(hinf, "hinf")  # refuses a bare array before any design is computed
+        given_gain = servo_gain(hinf, "hinf")  # refuses a bare array before any design is computed
     position: Any = scenario.position_reference
     ff_f_c = None
     d_mrac = None
@@ -224,7 +225,8 @@ def method_setup(scenario: Scenario, method: str, hinf: Any = None, mrac: Any = 
                                  l_range=scenario.l_range)
     if method == "coulomb_ff":
         ff_f_c = float(scenario.nominal_params.f_c)
-    return MethodSetup(method, hinf, servo_gain(hinf, "hinf"), mrac, position, ff_f_c)
+    gain = given_gain if given_gain is not None else servo_gain(hinf, "hinf")  # a given hinf is never replaced
+    return MethodSetup(method, hinf, gain, mrac, position, ff_f_c)
 
 
 def shaped_impulses(position: Any) -> tuple[PositionReference, tuple[float, ...], tuple[float, ...]]:

@@ -16,7 +16,7 @@ from ..hybrid import StateBounds
 from ..response import CraneResponse
 from ..scenario import Scenario, paper_scenario
 from .loop import loop_outputs, loop_rhs, model_outputs, model_rhs
-from .packing import PackedLoop, pack_loop, resolve_designs
+from .packing import PackedLoop, pack_loop
 from .rk import (
     ERR_BUDGET,
     ERR_OK,
@@ -310,8 +310,8 @@ def simulate_fast(
     """
     start = time.perf_counter()
     scenario = scenario if scenario is not None else paper_scenario()
-    hinf, mrac = resolve_designs(scenario, method, hinf, mrac)
     packed = pack_loop(scenario, method, hinf=hinf, mrac=mrac, friction=friction)
+    hinf, mrac = packed.hinf, packed.mrac  # the designs the method resolved to (its own when not given)
     T = _check_timepts(timepts, scenario)
     rtol = float(scenario.rtol if rtol is None else rtol)
     atol = float(scenario.atol if atol is None else atol)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -62,7 +63,7 @@ class PackedLoop:
 
     Attributes
     ----------
-    Pc, Ph, Pr : ndarray (9,)
+    Pc, Ph, Pr : ndarray (13,)
         Packed :class:`~crane_control.CraneParameters`
         (:func:`~crane_control.equations.pack_parameters`) of the simulated
         crane, of the hoist servo and of the reference model, as
@@ -100,6 +101,9 @@ class PackedLoop:
     method, friction_name : str
     state_labels, output_labels : list of str
         Those of ``closed_loop(scenario, method)``.
+    hinf, mrac : object
+        The designs the loop was packed from (``MethodSetup.hinf`` and
+        ``.mrac`` of :func:`~crane_control.methods.method_setup`).
     """
 
     Pc: np.ndarray
@@ -124,6 +128,8 @@ class PackedLoop:
     W: np.ndarray
     feedforward: int = 0
     scheduled: int = 0
+    hinf: Any = None
+    mrac: Any = None
 
     @property
     def nstates(self) -> int:
@@ -269,5 +275,5 @@ def pack_loop(scenario: Scenario | None = None, method: str = "proposed", *, hin
         friction=int(fm.code), adaptive=adaptive, law=law, method=method, friction_name=friction,
         state_labels=list(_STATE_LABELS_PROP if adaptive else _STATE_LABELS_CONV),
         output_labels=outputs, SH=SH, GX=GX, GY=GY, GP=GP, PBC=PBC, PBP=PBP, W=np.zeros((5, 8)),
-        feedforward=feedforward, scheduled=1 if setup.scheduled else 0,
+        feedforward=feedforward, scheduled=1 if setup.scheduled else 0, hinf=setup.hinf, mrac=mrac,
     )
