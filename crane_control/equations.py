@@ -266,18 +266,24 @@ def crane_rhs(P, friction, mode, reg, xi, gamma, l, xi_dot, gamma_dot, l_dot, I_
     """
     # once for both the held and the free accelerations
     return crane_rhs_sc(P, friction, mode, reg, math.sin(gamma), math.cos(gamma), l, xi_dot, gamma_dot, l_dot,
-                        I_t, I_h)
+                        I_t, I_h, True)
 
 
 @njit(inline=True)
-def crane_rhs_sc(P, friction, mode, reg, s, c, l, xi_dot, gamma_dot, l_dot, I_t, I_h):
+def crane_rhs_sc(P, friction, mode, reg, s, c, l, xi_dot, gamma_dot, l_dot, I_t, I_h, total):
     """:func:`crane_rhs` with ``s = sin(gamma)`` and ``c = cos(gamma)`` given (the position ``xi`` does not enter).
 
     For a caller that needs ``sin(gamma)`` itself (the load position
     ``x_p = xi - l sin(gamma)`` of the closed loop), so that it is computed
-    once.
+    once.  With ``total`` False, ``F_total`` is returned as NaN in the
+    exact law's slip modes, where neither the motion nor the held
+    accelerations need it (the integrator's stages, whose event value in
+    slip is ``xi'``); the motion is the same floats either way.
     """
-    gdd_s, ldd_s, F_total = _stuck_accelerations_sc(P, s, c, l, gamma_dot, l_dot, I_t, I_h)
+    if total or mode == MODE_STICK or mode == MODE_AUTO or friction == FRICTION_KARNOPP:
+        gdd_s, ldd_s, F_total = _stuck_accelerations_sc(P, s, c, l, gamma_dot, l_dot, I_t, I_h)
+    else:
+        gdd_s, ldd_s, F_total = 0.0, 0.0, math.nan
     F_n, held = friction_force(P, friction, mode, reg, xi_dot, F_total)
     if held:
         return 0.0, gamma_dot, l_dot, 0.0, gdd_s, ldd_s, F_n, F_total

@@ -120,6 +120,31 @@ def test_fused_rhs_matches_block_rhs(off_nominal, rng, method, friction, law):
             assert F == pytest.approx(ref_out[sys_.find_output("F_total")], rel=1e-12, abs=1e-12)
 
 
+@pytest.mark.parametrize("friction", ["exact", "karnopp", "smooth", "none"])
+@pytest.mark.parametrize("method", ["proposed", "conventional", "scheduled"])
+def test_stage_rhs_is_the_full_rhs_and_skips_F_total_only_in_slip(off_nominal, rng, method, friction):
+    """The integrator's rhs (model_rhs) gives fused_rhs's derivatives bit for bit; F_total too, except in slip."""
+    packed = kn.pack_loop(off_nominal, method, friction=friction)
+    args = packed.args()
+    modes = {"stick": 0, "slip+": 1, "slip-": -1} if friction == "exact" else {None: 2}
+    for name, code in modes.items():
+        for _ in range(20):
+            x = 0.3 * rng.normal(size=packed.nstates)
+            x[2] = rng.uniform(0.12, 0.7)
+            if name == "stick":
+                x[3] = 0.0
+            t = rng.uniform(0.0, 3.0)
+            dx_full, F_full = kn.fused_rhs(packed, t, x, name)
+            dx = np.empty(packed.nstates)
+            F, ok = kn.loop.model_rhs(t, x, code, args, dx)
+            assert ok
+            np.testing.assert_array_equal(dx, dx_full)
+            if name in ("slip+", "slip-"):
+                assert np.isnan(F)
+            else:
+                assert F == F_full
+
+
 def test_packing_follows_closed_loop_blocks(off_nominal):
     """The parameters the kernel hands each block are the ones closed_loop hands them."""
     sys_ = closed_loop(off_nominal, "proposed")

@@ -365,7 +365,7 @@ def fused_rhs(packed: PackedLoop, t: float, x: Sequence[float], mode: Any = "aut
     """
     x = _state_vector(packed, x)
     dx = np.zeros(packed.nstates)
-    F, ok = loop_rhs(float(t), x, parse_mode(mode), *packed.args(), dx)
+    F, ok = loop_rhs(float(t), x, parse_mode(mode), *packed.args(), dx, True)
     if not ok:
         raise ValueError(f"rope length l = {x[2]!r} m is invalid; the model needs l > 0")
     return dx, float(F)

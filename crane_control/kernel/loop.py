@@ -243,14 +243,15 @@ def _dead_zone_law(S, lc, p1, p2, p3, e0, e1, e2, e3, e4, w1, w2, w3, v0, v1, v2
 
 
 @njit(inline=True)
-def _loop_signals(t, x, mode, Pc, Ph, K, S, friction, adaptive, SH, GX, GY, GP, W, feedforward, scheduled):
+def _loop_signals(t, x, mode, Pc, Ph, K, S, friction, adaptive, SH, GX, GY, GP, W, feedforward, scheduled, total):
     """The static signals of the loop and the crane's derivatives, shared by rhs and outputs.
 
     Returns ``(ok, r, l_ref, u_rc, u_ad, u_ff, I_t, I_h, phi1, phi2, phi3, crane, gain, sin_gamma)``
     with ``crane`` the tuple of :func:`crane_control.equations.crane_rhs`,
     ``gain`` the five gains used at this ``l`` and ``sin(gamma)`` (computed
     once, for the crane and for ``x_p``); ``ok`` is False when ``l <= 0``
-    or non-finite (the rest is then zeros).
+    or non-finite (the rest is then zeros).  ``total``: as for
+    :func:`~crane_control.equations.crane_rhs_sc`.
     """
     xi = x[0]
     ga = x[1]
@@ -284,13 +285,13 @@ def _loop_signals(t, x, mode, Pc, Ph, K, S, friction, adaptive, SH, GX, GY, GP, 
         u_ff = eq.coulomb_ff_current(S[S_FFIC], S[S_FFBAND], xd, shaped_reference_rate(S, SH, t))
         I_t = I_t + u_ff
     sg = math.sin(ga)
-    crane = eq.crane_rhs_sc(Pc, friction, mode, S[S_REG], sg, math.cos(ga), l, xd, gd, ld, I_t, I_h)
+    crane = eq.crane_rhs_sc(Pc, friction, mode, S[S_REG], sg, math.cos(ga), l, xd, gd, ld, I_t, I_h, total)
     return True, r, lr, u_rc, u_ad, u_ff, I_t, I_h, p1, p2, p3, crane, gain, sg
 
 
 @njit(inline=True)
 def loop_rhs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, GX, GY, GP, PBC, PBP, W,
-             feedforward, scheduled, dx):
+             feedforward, scheduled, dx, total):
     """Fused closed-loop right-hand side; writes ``x'`` into ``dx``.
 
     State order (as ``closed_loop(...).state_labels``): ``xi, gamma, l,
@@ -300,7 +301,9 @@ def loop_rhs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, GX, 
     Returns
     -------
     F_total : float
-        The force a held trolley joint would carry (event function of stick).
+        The force a held trolley joint would carry (event function of stick);
+        with ``total`` False it is NaN in the exact law's slip modes, where
+        neither the motion nor the event (``xi'``) needs it.
     ok : bool
         False when ``l <= 0`` or non-finite (``dx`` is then not written).
 
@@ -321,7 +324,7 @@ def loop_rhs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, GX, 
     (:func:`dead_zone_rate`).
     """
     ok, r, _lr, _u_rc, _u_ad, _u_ff, _I_t, _I_h, p1, p2, p3, crane, gain, sg = _loop_signals(
-        t, x, mode, Pc, Ph, K, S, friction, adaptive, SH, GX, GY, GP, W, feedforward, scheduled)
+        t, x, mode, Pc, Ph, K, S, friction, adaptive, SH, GX, GY, GP, W, feedforward, scheduled, total)
     if not ok:
         return math.nan, False
     for i in range(6):
@@ -381,7 +384,7 @@ def loop_outputs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, 
     ``feedforward``, ``u_ff``.  Returns False when ``l <= 0`` or non-finite.
     """
     ok, r, lr, u_rc, u_ad, u_ff, I_t, I_h, _p1, _p2, _p3, crane, _gain, sg = _loop_signals(
-        t, x, mode, Pc, Ph, K, S, friction, adaptive, SH, GX, GY, GP, W, feedforward, scheduled)
+        t, x, mode, Pc, Ph, K, S, friction, adaptive, SH, GX, GY, GP, W, feedforward, scheduled, True)
     if not ok:
         return False
     y[0] = x[0] - x[2] * sg
@@ -411,12 +414,13 @@ def model_rhs_inline(t, x, mode, args, dx):
 
     The integrator's stage loop calls this one: its body is compiled into
     the loop, so a stage pays no call that passes the dozen arrays of
-    ``args``.
+    ``args``.  ``F_total`` only where the integrator needs it (``total``
+    False: NaN in the exact law's slip modes).
     """
     (Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, GX, GY, GP, PBC, PBP, W, feedforward,
      scheduled) = args
     return loop_rhs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, GX, GY, GP, PBC, PBP, W,
-                    feedforward, scheduled, dx)
+                    feedforward, scheduled, dx, False)
 
 
 @njit
