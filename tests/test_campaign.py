@@ -705,3 +705,17 @@ def test_table_frame_equals_the_frame_of_its_row_dicts():
         for col in TABLE_COLUMNS[5:]:
             want[col] = want[col].astype(np.float64)
         pd_testing.assert_frame_equal(table_frame(got_rows), want)
+
+
+def test_sample_records_are_pandas_records():
+    """The runner's records of a chunk are exactly pandas' to_dict("records") (values and Python types)."""
+    from crane_control.campaign.runner import _records
+
+    drawn = latin_hypercube(37, 5)
+    odd = drawn.assign(sample=drawn["sample"].astype(object))  # not a numeric frame: pandas' own path
+    big = drawn.assign(sample=drawn["sample"] + 2**60)  # integers beyond float64's exact range
+    for frame in (drawn, drawn.iloc[4:8].reset_index(drop=True), drawn.iloc[:0], odd, big):
+        want = frame.to_dict("records")
+        got = _records(frame)
+        assert got == want
+        assert [[type(v) for v in r.values()] for r in got] == [[type(v) for v in r.values()] for r in want]

@@ -116,6 +116,25 @@ def _run_method(scenario: Scenario, method: str, engine: str, hinf: Any, mrac: A
     row.update(metrics(resp, scenario))
 
 
+def _records(samples: pd.DataFrame) -> list[dict[str, Any]]:
+    """``samples.to_dict("records")``, the same Python scalars, without pandas' per-row boxing.
+
+    For the numeric frames of 64-bit columns a campaign draws (an eighth of
+    the cost for a chunk of four samples); any other frame goes through
+    pandas.
+    """
+    dtypes = list(samples.dtypes)
+    if not all(isinstance(dt, np.dtype) and dt.kind in "iuf" and dt.itemsize == 8 for dt in dtypes):
+        return samples.to_dict("records")
+    columns = list(samples.columns)
+    records = [dict(zip(columns, row, strict=True)) for row in samples.to_numpy(dtype=np.float64).tolist()]
+    for col, dt in zip(columns, dtypes, strict=True):
+        if dt.kind in "iu":  # integers exactly, not through float64
+            for rec, v in zip(records, samples[col].to_numpy().tolist(), strict=True):
+                rec[col] = v
+    return records
+
+
 def run_samples(samples: pd.DataFrame, scenario_state: dict[str, Any], design: str, engine: str,
                 methods: tuple[str, ...] = METHOD_ORDER) -> pd.DataFrame:
     """Run ``methods`` (default conventional and proposed) on every sample of ``samples``; one chunk's task.
@@ -139,7 +158,7 @@ def run_samples(samples: pd.DataFrame, scenario_state: dict[str, Any], design: s
     """
     base = Scenario(**scenario_state)
     rows: list[dict[str, Any]] = []
-    for rec in samples.to_dict("records"):
+    for rec in _records(samples):
         pair = {m: empty_row(rec, m) for m in methods}
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
