@@ -273,7 +273,7 @@ def solve_ivp_events(sc, method: str) -> dict[str, Any]:
     x[2] = sc.rope.l_start
     nfev = [0]
     t0 = time.perf_counter()
-    F0, _ = kn.loop_rhs(0.0, x, eq.MODE_STICK, *args, scratch)
+    F0, _ = kn.loop_rhs(0.0, x, eq.MODE_STICK, *args, scratch, True)
     mode = eq.mode_from_state(f_s, x[3], F0)
     X = np.empty((n, T.size))
     modes = np.empty(T.size, dtype=np.int64)
@@ -284,12 +284,12 @@ def solve_ivp_events(sc, method: str) -> dict[str, Any]:
         def rhs(tt, yy, m=m):
             nfev[0] += 1
             dx = np.empty(n)
-            kn.loop_rhs(tt, yy, m, *args, dx)
+            kn.loop_rhs(tt, yy, m, *args, dx, True)
             return dx
 
         if m == eq.MODE_STICK:
             def ev(tt, yy):
-                return abs(kn.loop_rhs(tt, yy, eq.MODE_STICK, *args, scratch)[0]) - f_s
+                return abs(kn.loop_rhs(tt, yy, eq.MODE_STICK, *args, scratch, True)[0]) - f_s
             ev.direction = 1.0
         else:
             def ev(tt, yy):
@@ -307,10 +307,10 @@ def solve_ivp_events(sc, method: str) -> dict[str, Any]:
         te = float(sol.t_events[0][0])
         xe = np.array(sol.y_events[0][0])
         if m == eq.MODE_STICK:
-            mode = eq.mode_at_breakaway(kn.loop_rhs(te, xe, eq.MODE_STICK, *args, scratch)[0])
+            mode = eq.mode_at_breakaway(kn.loop_rhs(te, xe, eq.MODE_STICK, *args, scratch, True)[0])
         else:
             xe[3] = 0.0
-            mode = eq.mode_at_rest(f_s, kn.loop_rhs(te, xe, eq.MODE_STICK, *args, scratch)[0])
+            mode = eq.mode_at_rest(f_s, kn.loop_rhs(te, xe, eq.MODE_STICK, *args, scratch, True)[0])
         switches.append(te)
         t, x = te, xe
     Y = np.empty((packed.noutputs, T.size))
