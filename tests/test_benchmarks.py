@@ -1,0 +1,39 @@
+"""The benchmark scripts still run against the package (a smoke test; their figures are in benchmarks/).
+
+The scripts reach into the kernel's compiled functions, so a change of a signature there breaks them without any
+other test noticing; this imports every script and runs the baseline that calls the kernel's rhs directly.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from crane_control.kernel import simulate_fast
+from crane_control.scenario import paper_scenario
+
+BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"
+
+
+def _load(name: str):
+    spec = importlib.util.spec_from_file_location(f"_benchmark_{name}", BENCHMARKS / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.parametrize("name", sorted(p.stem for p in BENCHMARKS.glob("bench_*.py")))
+def test_benchmark_script_imports(name):
+    assert callable(_load(name).main)
+
+
+def test_solve_ivp_baseline_runs_on_the_kernels_rhs_and_matches_the_kernel():
+    """bench_simulation's solve_ivp-with-events baseline over the compiled rhs gives the kernel's trajectory."""
+    sc = paper_scenario(horizon=1.5, n_points=301)
+    out = _load("bench_simulation").solve_ivp_events(sc, "proposed")
+    ref = simulate_fast(sc, "proposed")
+    assert out["complete"] and ref.success
+    np.testing.assert_allclose(out["x_p"], np.asarray(ref.outputs["x_p"]), rtol=0, atol=1e-9)
