@@ -443,6 +443,7 @@ def take_step(t, y, f, h_abs, mode, args, tab, t_end, rtol, atol, max_step, xi_m
             s_first = rows[0]
             s_last = rows[1]
             out = y_new
+        # the step loop's one call site of the inlined rhs: a second one would compile (and cache) it again
         ok, F, nf = _stages(t, y, h, mode, args, tab, s_first, s_last, out, work)
         nfev += nf
         if not extra:
