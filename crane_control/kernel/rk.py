@@ -207,13 +207,19 @@ def _combine_rows(Kst, Wm, m, out, o0):
                     o[i] += Kj[i] * w
 
 
+@njit(inline=True)
+def _event_of(mode, F_total, xi_dot, f_s):
+    """The event value of ``mode`` given the state's ``F_total`` and ``xi_dot`` (see :func:`event_value`)."""
+    return abs(F_total) - f_s if mode == eq.MODE_STICK else xi_dot
+
+
 @njit
 def event_value(mode, t, y, f_s, args, scratch):
     """Event function of ``mode``: stick ``|F_total| - f_s`` (breakaway); slip ``xi_dot`` (velocity zero)."""
     if mode != eq.MODE_STICK:
         return y[3]
     F, ok = model_rhs(t, y, mode, args, scratch)
-    return abs(F) - f_s
+    return _event_of(mode, F, y[3], f_s)
 
 
 @njit
@@ -474,7 +480,7 @@ def take_step(t, y, f, h_abs, mode, args, tab, t_end, rtol, atol, max_step, xi_m
             if code != ERR_OK:
                 return code, True, t_new, h, h_next, 0.0, False, nfev, nrej
             if exact:
-                g_new = abs(F) - f_s if mode == eq.MODE_STICK else y_new[3]
+                g_new = _event_of(mode, F, y_new[3], f_s)
                 hit = crossed(mode, g_old, g_new)
             if not (hit or t_next_output <= t_new):
                 return ERR_OK, True, t_new, h, h_next, g_new, hit, nfev, nrej
@@ -708,7 +714,7 @@ def run_chunk(T, y, f, ist, fst, args, tab, work, rtol, atol, max_step, max_swit
             if not ok:
                 code = ERR_ROPE
                 break
-            g_old = (abs(F_cur) - f_s if mode == eq.MODE_STICK else y[3]) if exact else 0.0
+            g_old = _event_of(mode, F_cur, y[3], f_s) if exact else 0.0
             ist[I_FRESH] = 0
         if steps >= chunk_steps:
             break
