@@ -15,7 +15,7 @@ from ..mrac import DEFAULT_PROJ_EPS, DEFAULT_SIGMA_E, _gamma_diag
 from ..scenario import Scenario, paper_scenario
 from ..scheduled_mrac import ScheduledMracDesign
 
-__all__ = ["PackedLoop", "pack_loop", "resolve_designs", "pack_tracking_weights", "LAW_CODES", "N_SCALARS",
+__all__ = ["PackedLoop", "pack_loop", "pack_tracking_weights", "LAW_CODES", "N_SCALARS",
            "S_REG", "S_RFINAL", "S_RATE", "S_L0", "S_L1", "S_T0", "S_DUR", "S_OMEGA", "S_ZETA",
            "S_G1", "S_G2", "S_G3", "S_FCV", "S_KTJ", "S_LAWA", "S_LAWB", "S_FFIC", "S_FFBAND",
            "S_LMIN", "S_LMAX", "S_E0", "S_SIGZ", "S_B0", "LAW_SCHEDULED"]
@@ -149,12 +149,6 @@ class PackedLoop:
         PBP, W, feedforward, scheduled)``."""
         return (self.Pc, self.Ph, self.Pr, self.K, self.S, self.PB, self.friction, self.adaptive, self.law,
                 self.SH, self.GX, self.GY, self.GP, self.PBC, self.PBP, self.W, self.feedforward, self.scheduled)
-
-
-def resolve_designs(scenario: Scenario, method: str, hinf, mrac):
-    """The designs a run uses: the given ones, else the method's (``mrac`` only for adaptive methods)."""
-    setup = method_setup(scenario, method, hinf, mrac)
-    return setup.hinf, setup.mrac
 
 
 def _law_constants(S: np.ndarray, law: int, mrac) -> None:
