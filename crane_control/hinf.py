@@ -31,7 +31,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import control as ct
-import cvxpy as cp
 import numpy as np
 
 from .certificates import HinfCertificate, frozen_hinf_norms, hinf_vertex_eigenvalues
@@ -45,7 +44,7 @@ from .linear import (
     servo_matrices_theta,
 )
 from .lmi import (
-    AffineLMIProgram,
+    DEFAULT_BACKOFF,
     LMIError,
     LMIInfeasibleError,
     LMIScaling,
@@ -56,10 +55,8 @@ from .lmi import (
     max_eig,
     min_eig,
     pole_region_blocks,
-    resolve_backend,
     resolve_solver,
-    solve_problem,
-    sym_stack,
+    solve_lmi,
 )
 from .parameters import CraneParameters
 from .riccati import RiccatiInfimum, hinf_riccati_infimum
@@ -83,23 +80,6 @@ __all__ = [
 
 DEFAULT_MARGIN = 1e-7
 DEFAULT_GRID = 200
-# Clarabel stalls at a relative gap of ~1e-7 on the near-degenerate optima of these problems
-# ("AlmostSolved" -> optimal_inaccurate); 1e-7 is ample because every solution is re-checked
-# with NumPy against the explicit margins.
-# The first attempt whose solution the solver calls optimal (no warning) AND that passes the NumPy
-# re-check is kept; if none does, the last error is raised.  Chordal decomposition is off in the
-# first attempt: with it the default design (and the "tangent" one) ends "AlmostSolved" after its 20
-# iterations, a whole wasted solve; some problems need it (a 1000x crane on l in [1, 7] m solves only
-# with it), so it is the second attempt.
-_SOLVER_ATTEMPTS: dict[str, list[dict]] = {
-    "CLARABEL": [
-        {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "chordal_decomposition_enable": False},
-        {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7},
-        {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "chordal_decomposition_enable": False,
-         "equilibrate_enable": False},
-        {"chordal_decomposition_enable": False},
-    ],
-}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -268,7 +248,13 @@ def _limits(limits: HinfLimits | None | str, params: CraneParameters | None = No
 
 @dataclass(frozen=True, eq=False)
 class HinfLMIResult:
-    """Result of :func:`hinf_lmi_state_feedback` (physical units)."""
+    """Result of :func:`hinf_lmi_state_feedback` (physical units).
+
+    ``gamma`` is the certified bound of the returned ``K`` and ``X``;
+    ``gamma_optimum`` the optimum of the LMIs, ``gamma <= (1 + backoff) gamma_optimum``;
+    ``attempts`` every solve tried and its outcome; ``max_violation`` the largest
+    violation of a strict inequality by the NumPy re-check (0 when none).
+    """
 
     K: np.ndarray
     gamma: float
@@ -277,6 +263,9 @@ class HinfLMIResult:
     info: SolveInfo
     scaling: LMIScaling
     max_violation: float
+    gamma_optimum: float = math.nan
+    backoff: float | None = None
+    attempts: tuple[str, ...] = ()
 
 
 def _region_scaled(limits: HinfLimits, tau: float) -> dict[str, float | None]:
@@ -287,102 +276,52 @@ def _region_scaled(limits: HinfLimits, tau: float) -> dict[str, float | None]:
     }
 
 
-def _build_problem(svertices, C1t, D12t, limits: HinfLimits, scaling: LMIScaling, margin: float):
+def _theorem1_lmis(space, svertices, C1t, D12t, limits: HinfLimits, scaling: LMIScaling, margin: float):
+    """The Theorem 1 LMIs in scaled units, into ``space``: ``(γ², (X, Y, γ²))``.
+
+    ``X ⪰ ε I``, every vertex's bounded-real and pole-region matrices ``⪯ -ε I``, and the gain bound's
+    pair ``⪰ 0`` with ``ν ≥ ε`` (:func:`crane_control.lmi.gain_bound_blocks`).
+    """
     n = svertices[0][0].shape[0]
     m = svertices[0][1].shape[1]
-    X = cp.Variable((n, n), symmetric=True)
-    Y = cp.Variable((m, n))
-    g2 = cp.Variable(nonneg=True)
+    g2 = space.scalar()
+    nu = space.scalar() if limits.max_gain is not None else None
+    X = space.symmetric(n)
+    Y = space.matrix(m, n)
     region = _region_scaled(limits, scaling.time)
-    cons = [X >> margin * np.eye(n)]
+    if nu is not None:
+        space.at_least(nu, margin)
+    space.psd(X, margin)
     M = C1t @ X + D12t @ Y
     for At, B2t, B1t in svertices:
         AXBY = At @ X + B2t @ Y
-        blk = bounded_real_matrix(AXBY, B1t, M, g2)
-        cons.append(blk << -margin * np.eye(blk.shape[0]))
+        space.psd(-bounded_real_matrix(AXBY, B1t, M, g2), margin)
         for _, R in pole_region_blocks(AXBY, X, **region):
-            cons.append(R << -margin * np.eye(R.shape[0]))
-    if limits.max_gain is not None:
-        nu = cp.Variable(nonneg=True)
-        cons.append(nu >= margin)
+            space.psd(-R, margin)
+    if nu is not None:
         W = np.diag(1.0 / scaling.state**2)
         for _, G in gain_bound_blocks(X, Y, limits.max_gain / scaling.input, nu, weight=W):
-            cons.append(G >> 0)
-    return cp.Problem(cp.Minimize(g2), cons), X, Y, g2
+            space.psd(G, 0.0)
+    return g2, (X, Y, g2)
 
 
-def _build_program(svertices, C1t, D12t, limits: HinfLimits, scaling: LMIScaling, margin: float):
-    """The problem of :func:`_build_problem` compiled directly for Clarabel (no cvxpy).
+def _theorem1_slack(svertices, C1t, D12t, limits: HinfLimits, scaling: LMIScaling, Xt, Kt, g2) -> tuple[float, str]:
+    """Smallest slack of the Theorem 1 inequalities at ``(X̃, K̃ X̃, γ̃²)`` (scaled units) and where it is.
 
-    Variables in cvxpy's order, ``x = [γ², ν?, X (upper triangle row by row), vec(Y) (column-major)]``,
-    and the constraints in its order (nonnegative ones first), so that Clarabel receives the same
-    matrices as from :func:`_build_problem`.  Returns the program and a function mapping ``x`` to
-    ``(X, Y, γ²)``.
+    The slack of ``F ≺ 0`` is ``-λ_max(F)`` and of ``X ≻ 0`` ``λ_min(X)``, by NumPy eigenvalues; ``Y``
+    is rebuilt from the gain, so this checks the gain that is returned, not the solver's ``Y``.
     """
-    n = svertices[0][0].shape[0]
-    m = svertices[0][1].shape[1]
-    nx = n * (n + 1) // 2
-    ny = m * n
-    gain = limits.max_gain is not None
-    nvar = 1 + nx + ny + (1 if gain else 0)
     region = _region_scaled(limits, scaling.time)
-    W = np.diag(1.0 / scaling.state**2)
-
-    k = 2 if gain else 1  # first entry of X
-
-    def unpack_stack(x):
-        X = sym_stack(x[:, k:k + nx], n)
-        Y = x[:, k + nx:k + nx + ny].reshape(-1, n, m).swapaxes(-1, -2)
-        return X, Y, x[:, :1, None]
-
-    def unpack(x):
-        X, Y, g2 = unpack_stack(np.asarray(x, dtype=float)[None, :])
-        return X[0], Y[0], float(g2[0, 0, 0])
-
-    # (block, shift) in cvxpy's order: γ² >= 0 (attribute), [ν >= 0 (attribute), ν >= ε,] X >= ε I,
-    # the vertex blocks <= -ε I, then the gain-bound blocks >= 0
-    def blocks(x):
-        X, Y, g2 = unpack_stack(x)
-        out = [(g2, 0.0)]
-        if gain:
-            nu = x[:, 1:2, None]
-            out += [(nu, 0.0), (nu, margin)]
-        out.append((X, margin))
-        M = C1t @ X + D12t @ Y
-        for At, B2t, B1t in svertices:
-            AXBY = At @ X + B2t @ Y
-            out.append((-bounded_real_matrix(AXBY, B1t, M, g2), margin))
-            out += [(-R, margin) for _, R in pole_region_blocks(AXBY, X, **region)]
-        if gain:
-            out += [(G, 0.0) for _, G in gain_bound_blocks(X, Y, limits.max_gain / scaling.input, nu, weight=W)]
-        return out
-
-    shifts = [s for _, s in blocks(np.zeros((1, nvar)))]
-    c = np.zeros(nvar)
-    c[0] = 1.0
-    prog = AffineLMIProgram.from_blocks(nvar, lambda x: [F for F, _ in blocks(x)], c, shifts=shifts, batched=True)
-    return prog, unpack
-
-
-def _solve_attempt(backend: str, svertices, C1t, D12t, lim, sc, margin, name, what, opts, compiled=None):
-    """One solve of the Theorem 1 LMIs: ``(X̃, Ỹ, γ̃², info, max residual)`` or an LMIError.
-
-    ``compiled``: a dict in which the direct backend keeps its program between attempts.
-    """
-    if backend == "direct":
-        compiled = {} if compiled is None else compiled
-        if "program" not in compiled:
-            compiled["program"] = _build_program(svertices, C1t, D12t, lim, sc, margin)
-        prog, unpack = compiled["program"]
-        x, info = prog.solve(what, **opts)
-        Xv, Yv, g2 = unpack(x)
-        return Xv, Yv, g2, info, prog.violation(x)
-    prob, Xv, Yv, g2 = _build_problem(svertices, C1t, D12t, lim, sc, margin)
-    info = solve_problem(prob, name, what, **opts)
-    if Xv.value is None or Yv.value is None or g2.value is None:
-        raise LMIError(f"{what}: solver {name} returned no values", problem=what, status=info.status, solver=name)
-    viol = max(float(np.max(np.atleast_1d(c.violation()))) for c in prob.constraints)
-    return np.asarray(Xv.value), np.asarray(Yv.value), float(g2.value), info, viol
+    Yt = Kt @ Xt
+    worst, where = min_eig(Xt), "X"
+    for i, (At, B2t, B1t) in enumerate(svertices):
+        AXBY = At @ Xt + B2t @ Yt
+        blocks = [("bounded-real", bounded_real_matrix(AXBY, B1t, C1t @ Xt + D12t @ Yt, g2))]
+        for label, R in blocks + pole_region_blocks(AXBY, Xt, **region):
+            slack = -max_eig(R)
+            if not slack >= worst:
+                worst, where = slack, f"vertex {i} {label}"
+    return worst, where
 
 
 def hinf_lmi_state_feedback(
@@ -397,6 +336,7 @@ def hinf_lmi_state_feedback(
     what: str = "H-infinity state-feedback LMI",
     solver_options: dict | None = None,
     backend: str = "auto",
+    backoff: float | None = DEFAULT_BACKOFF,
 ) -> HinfLMIResult:
     """Polytopic H∞ state feedback by LMIs: minimise γ² over a common ``X``.
 
@@ -416,16 +356,22 @@ def hinf_lmi_state_feedback(
     scaling : LMIScaling or None
         Units in which to solve (identity when None).
     solver_options : dict or None
-        Solver settings (replace the default attempts).
+        Solver settings (replace the default attempts,
+        :data:`crane_control.lmi.DEFAULT_ATTEMPTS`).
     backend : {"auto", "direct", "cvxpy"}
         ``"direct"`` compiles the LMIs straight into Clarabel's matrices
         (:class:`crane_control.lmi.AffineLMIProgram`), several times faster
         than ``"cvxpy"``, which builds a cvxpy problem (any supported
         solver).  ``"auto"`` (default): direct for Clarabel, cvxpy otherwise
-        (:func:`crane_control.lmi.resolve_backend`).  Both hand Clarabel the
-        very same matrices, so they return the same ``K`` and γ; this matters
-        because the optimum is flat: a last-bit change of the data (or
-        switching Clarabel's equilibration) moves ``K`` by 1e-6 to 1e-4.
+        (:func:`crane_control.lmi.resolve_backend`).  Both describe the same
+        problem (:func:`_theorem1_lmis`); their solutions agree to within
+        what the certificate allows.
+    backoff : float or None
+        Relative back-off δ of γ (default ``1e-3``): after the optimum γ*,
+        a feasibility problem with ``γ ≤ (1 + δ) γ*`` gives a strictly
+        feasible certificate (:func:`crane_control.lmi.solve_lmi`).  None
+        returns the optimum itself, which lies on the boundary of
+        feasibility.
 
     Returns
     -------
@@ -434,15 +380,28 @@ def hinf_lmi_state_feedback(
 
     Raises
     ------
-    LMIInfeasibleError, LMIError
-        When the solver does not report an optimal solution, or warns.
+    LMIInfeasibleError
+        The LMIs are infeasible.
+    LMIError
+        No solver attempt gave a solution that passes the NumPy re-check
+        (the message names every attempt).
+
+    Warns
+    -----
+    crane_control.lmi.LMISolverWarning
+        The solution kept has status ``optimal_inaccurate`` (and passed the
+        re-check).
 
     Notes
     -----
     Theorem 1, eqs. (14)–(16): minimise ``γ²`` subject to ``X ≻ 0`` and
     ``[[He{A X + B2 Y}, B1, Mᵀ], [B1ᵀ, -I, 0], [M, 0, -γ² I]] ≺ 0``,
     ``M = C1 X + D12 Y`` at every vertex; ``K = Y X⁻¹``.  The pole region
-    adds the Chilali–Gahinet (1996) blocks with the same ``X``.
+    adds the Chilali–Gahinet (1996) blocks with the same ``X``.  A solution
+    is kept when, with ``Y`` rebuilt as ``K X``, every strict inequality
+    holds by NumPy eigenvalues: the optimum's with any slack > 0, the
+    back-off's with slack > ε/2 (the solver's feasibility tolerance is far
+    below ε).
     """
     lim = HinfLimits.none() if limits is None else _limits(limits)
     if not (isinstance(margin, (int, float)) and math.isfinite(margin) and 0.0 <= margin < 1e-2):
@@ -468,60 +427,51 @@ def hinf_lmi_state_feedback(
     svertices = [sc.system(*v) for v in phys]
     C1t, D12t = sc.output_map(C1, D12)
     name = resolve_solver(solver)
-    if solver_options is not None:
-        attempts = [dict(solver_options)]
-    else:
-        attempts = [dict(o) for o in _SOLVER_ATTEMPTS.get(name, [{}])]
-    backend = resolve_backend(backend, name)
-    region = _region_scaled(lim, sc.time)
-    last: LMIError | None = None
-    compiled: dict = {}
-    for opts in attempts:
-        try:
-            Xv, Yv, g2v, info, viol = _solve_attempt(backend, svertices, C1t, D12t, lim, sc, float(margin),
-                                                     name, what, opts, compiled)
-        except LMIInfeasibleError as exc:
-            if exc.status == cp.INFEASIBLE:
-                raise
-            last = exc
-            continue
-        except LMIError as exc:
-            last = exc
-            continue
+    attempts = None if solver_options is None else [dict(solver_options)]
+    margin = float(margin)
+
+    def recheck(value, variables, final):
+        Xv, Yv, g2v = (value(v) for v in variables)
         Xt = (Xv + Xv.T) / 2
         if not min_eig(Xt) > 0:
-            last = LMIError(f"{what}: solver {name} returned X with min eigenvalue {min_eig(Xt):.3g} <= 0",
-                            problem=what, status="check failed", solver=name)
-            continue
+            return f"X has min eigenvalue {min_eig(Xt):.3g} <= 0"
         Kt = np.linalg.solve(Xt.T, Yv.T).T
-        Yt = Kt @ Xt
-        gt2 = g2v
-        bad = None
-        for i, (At, B2t, B1t) in enumerate(svertices):
-            AXBY = At @ Xt + B2t @ Yt
-            vals = [max_eig(bounded_real_matrix(AXBY, B1t, C1t @ Xt + D12t @ Yt, gt2))]
-            vals += [max_eig(R) for _, R in pole_region_blocks(AXBY, Xt, **region)]
-            if not max(vals) < 0:
-                bad = (i, max(vals))
-                break
-        if bad is not None:
-            last = LMIError(f"{what}: solver {name} reported {info.status!r} but the NumPy re-check fails at "
-                            f"vertex {bad[0]} (max eig {bad[1]:.3e})", problem=what, status="check failed",
-                            solver=name, vertex=bad[0])
-            continue
-        break
-    else:
-        assert last is not None
-        raise last
+        slack, where = _theorem1_slack(svertices, C1t, D12t, lim, sc, Xt, Kt, float(g2v.reshape(-1)[0]))
+        # the optimum only sets the back-off's bound: it may miss its own margin by the solver's tolerance
+        need = 0.5 * margin if final else -margin
+        if not slack > need:
+            return f"slack {slack:.3e} at {where}, needs > {need:.3g}"
+        if lim.max_gain is not None and not np.linalg.norm(sc.gain_to_physical(Kt), 2) <= lim.max_gain * (1 + 1e-9):
+            return f"||K|| = {np.linalg.norm(sc.gain_to_physical(Kt), 2):.6g} exceeds max_gain = {lim.max_gain:g}"
+        return None
+
+    sol = solve_lmi(lambda space: _theorem1_lmis(space, svertices, C1t, D12t, lim, sc, margin),
+                    recheck=recheck, what=what, solver=name, backend=backend, attempts=attempts,
+                    backoff=None if backoff is None else (1.0 + _positive_backoff(backoff)) ** 2 - 1.0)
+    Xv, Yv, g2v = (sol.value(v) for v in sol.variables)
+    Xt = (Xv + Xv.T) / 2
+    Kt = np.linalg.solve(Xt.T, Yv.T).T
+    gt2 = float(g2v.reshape(-1)[0])
     return HinfLMIResult(
         K=sc.gain_to_physical(Kt),
         gamma=sc.gamma_to_physical(math.sqrt(max(gt2, 0.0))),
         X=sc.X_to_physical(Xt),
-        Y=sc.Y_to_physical(Yt),
-        info=info,
+        Y=sc.Y_to_physical(Kt @ Xt),
+        info=sol.info,
         scaling=sc,
-        max_violation=viol,
+        max_violation=max(0.0, -_theorem1_slack(svertices, C1t, D12t, lim, sc, Xt, Kt, gt2)[0]),
+        gamma_optimum=sc.gamma_to_physical(math.sqrt(max(sol.optimum, 0.0))),
+        backoff=None if sol.backoff is None else float(backoff),
+        attempts=sol.attempts,
     )
+
+
+def _positive_backoff(backoff) -> float:
+    if isinstance(backoff, bool) or not isinstance(backoff, (int, float)) or not (math.isfinite(backoff)
+                                                                                 and 0.0 < backoff < 1.0):
+        raise ValueError(f"backoff = {backoff!r} is invalid: give a relative back-off δ in (0, 1) of γ "
+                         "(e.g. 1e-3), or None for the optimum itself")
+    return float(backoff)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -646,8 +596,15 @@ class HinfDesign:
     polytope : str
     limits : HinfLimits
     solve_info : SolveInfo
+        The solve whose solution was kept (the back-off's).
     margin : float
     scaling : LMIScaling
+    gamma_optimum : float
+        The LMI optimum γ*; ``gamma <= (1 + backoff) gamma_optimum``.
+    backoff : float or None
+        The relative back-off δ of γ (None: ``gamma`` is the optimum itself).
+    solve_attempts : tuple of str
+        Every solver attempt and its outcome.
     """
 
     K: np.ndarray
@@ -665,6 +622,9 @@ class HinfDesign:
     solve_info: SolveInfo
     margin: float
     scaling: LMIScaling = field(repr=False)
+    gamma_optimum: float = math.nan
+    backoff: float | None = None
+    solve_attempts: tuple[str, ...] = field(default=(), repr=False)
 
     @property
     def solver(self) -> str:
@@ -696,8 +656,13 @@ class HinfDesign:
         k = ", ".join(f"{v:.4g}" for v in self.K.ravel())
         head = (f"HinfDesign: polytope {self.polytope!r}, l in [{self.l_range[0]:g}, {self.l_range[1]:g}] m, "
                 f"limits: {self.limits.describe()}\n  K = [{k}]  (u_rc = K x_s, A per SI unit)\n"
-                f"  gamma_inf = {self.gamma:.6g}\n")
+                f"  gamma_inf = {self.gamma:.6g}" + self._backoff_text() + "\n")
         return head + self.certificate.summary()
+
+    def _backoff_text(self) -> str:
+        if self.backoff is None:
+            return " (the LMI optimum)"
+        return f" (LMI optimum {self.gamma_optimum:.6g}, backed off by delta = {self.backoff:g})"
 
     def __str__(self) -> str:
         return self.summary()
@@ -761,16 +726,20 @@ class _Spec:
 
 def _diagnose_infeasible(spec: _Spec, solver: str) -> str:
     """Which vertices are infeasible on their own (a quick feasibility solve per vertex)."""
-    bad = []
+    bad, unresolved = [], []
     for t1, t2 in spec.vertices:
         try:
             hinf_lmi_state_feedback([servo_matrices_theta(spec.params, t1, t2)], spec.Cz, spec.Dz,
                                     limits=spec.limits, margin=spec.margin, solver=solver,
-                                    scaling=spec.scaling)
-        except LMIError as exc:
+                                    scaling=spec.scaling, backoff=None)
+        except LMIInfeasibleError as exc:
             bad.append(f"(l={t1:.4g}, 1/l={t2:.4g}): {exc.status}")
+        except LMIError as exc:
+            unresolved.append(f"(l={t1:.4g}, 1/l={t2:.4g}): {exc.status}")
     if bad:
         return "infeasible on its own at vertex " + "; ".join(bad)
+    if unresolved:
+        return "no vertex is infeasible on its own; unresolved alone: " + "; ".join(unresolved)
     return "each vertex is feasible alone; no common X exists for all vertices together"
 
 
@@ -787,6 +756,7 @@ def design_hinf(
     grid: bool | int | np.ndarray = True,
     solver_options: dict | None = None,
     backend: str = "auto",
+    backoff: float | None = DEFAULT_BACKOFF,
 ) -> HinfDesign:
     """Robust H∞ state-feedback servo gain over the rope-length polytope (Theorem 1).
 
@@ -825,6 +795,12 @@ def design_hinf(
         ``"auto"`` (default) compiles them directly for Clarabel, skipping
         cvxpy (same matrices, same answer, several times faster), and uses
         cvxpy for any other solver.
+    backoff : float or None
+        Relative back-off δ of γ∞ (default ``1e-3``): the gain returned is
+        that of a strictly feasible certificate with ``γ∞ ≤ (1 + δ) γ*``,
+        γ* the LMI optimum (:attr:`HinfDesign.gamma_optimum`), solved as a
+        feasibility problem after the optimisation; None returns the optimum
+        itself, whose inequalities hold only to the solver's last digits.
 
     Returns
     -------
@@ -878,14 +854,15 @@ def design_hinf(
     spec = _design_spec(params, l_range, Cz, Dz, polytope, limits, margin)
     solver_name = resolve_solver(solver)
     what = f"design_hinf(polytope={spec.polytope!r}, l_range={spec.l_range})"
-    res = _solve_theorem1(spec, solver_name, what, solver_options, backend)
+    res = _solve_theorem1(spec, solver_name, what, solver_options, backend, backoff)
     cert = _certificate(spec, res.K, res.X, res.gamma, res.info.solver, res.info.status,
                         res.info.solve_time, res.max_violation, grid)
     _raise_unless_certified(spec, cert, res, what)
     return HinfDesign(K=res.K, gamma=res.gamma, X=res.X, Y=res.Y, Cz=spec.Cz, Dz=spec.Dz,
                       vertices=spec.vertices, certificate=cert, params=spec.params, l_range=spec.l_range,
                       polytope=spec.polytope, limits=spec.limits, solve_info=res.info, margin=spec.margin,
-                      scaling=spec.scaling)
+                      scaling=spec.scaling, gamma_optimum=res.gamma_optimum, backoff=res.backoff,
+                      solve_attempts=res.attempts)
 
 
 def _design_spec(params, l_range, Cz, Dz, polytope, limits, margin) -> _Spec:
@@ -911,13 +888,14 @@ def _design_spec(params, l_range, Cz, Dz, polytope, limits, margin) -> _Spec:
     return _Spec(p, vertices, Cz, Dz, lim, scaling, l_range, polytope, float(margin))
 
 
-def _solve_theorem1(spec: _Spec, solver_name: str, what: str, solver_options, backend: str) -> HinfLMIResult:
+def _solve_theorem1(spec: _Spec, solver_name: str, what: str, solver_options, backend: str,
+                    backoff: float | None) -> HinfLMIResult:
     """Solve the vertex LMIs; an infeasible problem names the vertices infeasible on their own."""
     try:
         return hinf_lmi_state_feedback([servo_matrices_theta(spec.params, t1, t2) for t1, t2 in spec.vertices],
                                        spec.Cz, spec.Dz, limits=spec.limits, margin=spec.margin,
                                        solver=solver_name, scaling=spec.scaling, what=what,
-                                       solver_options=solver_options, backend=backend)
+                                       solver_options=solver_options, backend=backend, backoff=backoff)
     except LMIInfeasibleError as exc:
         diag = _diagnose_infeasible(spec, solver_name)
         raise LMIInfeasibleError(f"{exc}; {diag}", problem=what, status=exc.status, solver=exc.solver,

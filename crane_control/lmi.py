@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import functools
 import math
+import time
 import warnings
 from dataclasses import dataclass
 
@@ -49,6 +50,13 @@ __all__ = [
     "sym_stack",
     "pole_region_blocks",
     "gain_bound_blocks",
+    "CvxpySpace",
+    "StackSpace",
+    "LMISolution",
+    "LMISolverWarning",
+    "DEFAULT_BACKOFF",
+    "DEFAULT_ATTEMPTS",
+    "solve_lmi",
 ]
 
 
@@ -203,11 +211,37 @@ class SolveInfo:
     iterations: int | None
 
 
-def solve_problem(problem: cp.Problem, solver: str | None, what: str, **solver_options) -> SolveInfo:
-    """Solve ``problem`` and raise :class:`LMIError` unless it is solved to optimality.
+def solve_problem(problem: cp.Problem, solver: str | None, what: str, *, accept_inaccurate: bool = False,
+                  **solver_options) -> SolveInfo:
+    """Solve ``problem`` with cvxpy; raise :class:`LMIError` unless it returns a solution.
 
-    Solver warnings (e.g. "solution may be inaccurate") are turned into
-    errors: ``optimal_inaccurate`` is not accepted.
+    Parameters
+    ----------
+    problem : cvxpy.Problem
+    solver : str or None
+        Solver name (:func:`resolve_solver`).
+    what : str
+        The problem's name, for messages.
+    accept_inaccurate : bool
+        Return an ``optimal_inaccurate`` solution (and its status) instead of
+        raising: the caller re-checks it (:func:`solve_lmi` does).
+    **solver_options
+        Passed to ``cvxpy.Problem.solve``.
+
+    Returns
+    -------
+    SolveInfo
+        ``status`` is ``"optimal"`` or, with ``accept_inaccurate``,
+        ``"optimal_inaccurate"``.
+
+    Raises
+    ------
+    LMIInfeasibleError
+        The solver reports the problem infeasible or unbounded (``.status``
+        says whether it was sure).
+    LMIError
+        Any other status, a solver exception, or (without
+        ``accept_inaccurate``) an inaccurate solution or a solver warning.
     """
     name = resolve_solver(solver)
     with warnings.catch_warnings(record=True) as caught:
@@ -222,12 +256,12 @@ def solve_problem(problem: cp.Problem, solver: str | None, what: str, **solver_o
     if status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE, cp.UNBOUNDED, cp.UNBOUNDED_INACCURATE):
         raise LMIInfeasibleError(f"{what}: the LMIs are infeasible (solver {name}: {status})",
                                  problem=what, status=status, solver=name)
-    if status != cp.OPTIMAL:
-        msg = "; ".join(str(w.message) for w in relevant)
+    accepted = (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) if accept_inaccurate else (cp.OPTIMAL,)
+    msg = "; ".join(str(w.message) for w in relevant)
+    if status not in accepted:
         raise LMIError(f"{what}: solver {name} returned status {status!r}{': ' + msg if msg else ''}",
                        problem=what, status=status, solver=name)
-    if relevant:
-        msg = "; ".join(str(w.message) for w in relevant)
+    if relevant and status == cp.OPTIMAL:
         raise LMIError(f"{what}: solver {name} warned: {msg}", problem=what, status=status, solver=name)
     stats = problem.solver_stats
     return SolveInfo(
@@ -731,8 +765,12 @@ class AffineLMIProgram:
             cones = (("zero", E.shape[1]),) + cones
         return cls(c=obj[1:] - obj[0], A=A, b=b, cones=cones, nvar=nvar)
 
-    def solve(self, what: str, **settings) -> tuple[np.ndarray, SolveInfo]:
-        """Solve with Clarabel; raise :class:`LMIError` unless the status is ``Solved``."""
+    def solve(self, what: str, *, accept_inaccurate: bool = False, **settings) -> tuple[np.ndarray, SolveInfo]:
+        """Solve with Clarabel; raise :class:`LMIError` unless the status is ``Solved``.
+
+        With ``accept_inaccurate`` an ``AlmostSolved`` solution is returned
+        too (status ``"optimal_inaccurate"``), for the caller to re-check.
+        """
         opts = clarabel.DefaultSettings()
         opts.verbose = False
         for key, value in settings.items():
@@ -752,10 +790,13 @@ class AffineLMIProgram:
         if status in ("infeasible", "infeasible_inaccurate", "unbounded", "unbounded_inaccurate"):
             raise LMIInfeasibleError(f"{what}: the LMIs are infeasible (solver CLARABEL: {status})",
                                      problem=what, status=status, solver="CLARABEL")
-        if status != "optimal":
+        if status not in (("optimal", "optimal_inaccurate") if accept_inaccurate else ("optimal",)):
             raise LMIError(f"{what}: solver CLARABEL returned status {status!r} (Clarabel: {raw})",
                            problem=what, status=status, solver="CLARABEL")
         x = np.asarray(sol.x, dtype=float)
+        if not np.all(np.isfinite(x)):
+            raise LMIError(f"{what}: solver CLARABEL returned a non-finite solution (status {status!r})",
+                           problem=what, status="solver error", solver="CLARABEL")
         info = SolveInfo(solver="CLARABEL", status=status, optimal_value=float(self.c @ x),
                          solve_time=float(sol.solve_time), iterations=int(sol.iterations))
         return x, info
@@ -797,3 +838,349 @@ def as_matrix(M, name: str, shape: tuple[int | None, int | None]) -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite, got {arr!r}")
     return arr
+
+
+# -- one description of an LMI problem, two backends, one solve-and-re-check loop -----------------
+
+
+class CvxpySpace:
+    """Decision variables and constraints as cvxpy objects (any supported solver).
+
+    The LMI-building functions of the designs take a *space* and ask it for
+    variables (:meth:`symmetric`, :meth:`matrix`, :meth:`scalar`) and
+    constraints (:meth:`psd`, :meth:`at_least`, :meth:`at_most`,
+    :meth:`nonnegative_on`); :class:`StackSpace` answers the same calls with
+    NumPy stacks for :meth:`AffineLMIProgram.from_builder`.  So each problem
+    is written once and reaches the solver through either backend.
+    """
+
+    def __init__(self) -> None:
+        self.constraints: list = []
+
+    def symmetric(self, n: int):
+        """A symmetric ``(n, n)`` variable."""
+        return cp.Variable((n, n), symmetric=True)
+
+    def matrix(self, rows: int, cols: int):
+        """A ``(rows, cols)`` variable."""
+        return cp.Variable((rows, cols))
+
+    def scalar(self, nonneg: bool = True):
+        """A scalar variable, ``≥ 0`` unless ``nonneg=False``."""
+        return cp.Variable(nonneg=True) if nonneg else cp.Variable()
+
+    def psd(self, F, shift=0.0) -> None:
+        """``F - shift I ⪰ 0`` for a symmetric ``F`` (``shift`` a number or a scalar variable)."""
+        n = F.shape[-1]
+        if n == 1:
+            self.constraints.append(F >= shift)
+        else:
+            self.constraints.append(F - shift * np.eye(n) >> 0)
+
+    def at_least(self, v, bound) -> None:
+        """``v ≥ bound`` for a scalar ``v``."""
+        self.constraints.append(v >= bound)
+
+    def at_most(self, v, bound) -> None:
+        """``v ≤ bound`` for a scalar ``v``."""
+        self.constraints.append(v <= bound)
+
+    def nonnegative_on(self, F, a: float, b: float, margin: float) -> None:
+        """``F(s) ⪰ margin s^{p_min} I`` on ``[a, b]`` (:func:`crane_control.sos.nonnegative_on_interval`)."""
+        from .sos import nonnegative_on_interval  # sos builds on this module
+
+        self.constraints += nonnegative_on_interval(F, a, b, margin)
+
+    def value(self, v) -> np.ndarray:
+        """The solved value of a variable or expression."""
+        return np.asarray(v.value, dtype=float)
+
+
+class StackSpace:
+    """The calls of :class:`CvxpySpace` answered with NumPy stacks of a :class:`VariableStack`.
+
+    Constraints become ``(F, shift)`` blocks (``F - shift I ⪰ 0``; 1x1 blocks
+    go to Clarabel's nonnegative cone) and equalities, as
+    :meth:`AffineLMIProgram.from_builder` takes them.
+    """
+
+    def __init__(self, stack: VariableStack) -> None:
+        self.stack = stack
+        self.blocks: list[tuple[np.ndarray, float]] = []
+        self.equalities: list[np.ndarray] = []
+
+    def symmetric(self, n: int) -> np.ndarray:
+        return self.stack.symmetric(n)
+
+    def matrix(self, rows: int, cols: int) -> np.ndarray:
+        return self.stack.matrix(rows, cols)
+
+    def scalar(self, nonneg: bool = True) -> np.ndarray:
+        v = self.stack.scalar()
+        if nonneg:
+            self.blocks.append((v, 0.0))
+        return v
+
+    def psd(self, F, shift=0.0) -> None:
+        if isinstance(shift, np.ndarray):  # a variable: it goes into the block, the shift stays 0
+            F = F - shift * np.eye(F.shape[-1])
+            shift = 0.0
+        self.blocks.append((F, float(shift)))
+
+    def at_least(self, v, bound) -> None:
+        self.psd(np.reshape(v, (-1, 1, 1)), bound)
+
+    def at_most(self, v, bound) -> None:
+        self.psd(np.reshape(bound - np.asarray(v), (-1, 1, 1)), 0.0)
+
+    def nonnegative_on(self, F, a: float, b: float, margin: float) -> None:
+        from .sos import interval_gram_conditions  # sos builds on this module
+
+        grams, eqs = interval_gram_conditions(F, a, b, margin, self.stack.symmetric)
+        self.blocks += [(Q, 0.0) for Q in grams]
+        self.equalities += eqs
+
+    def value(self, v) -> np.ndarray:
+        return np.asarray(v, dtype=float)[0]
+
+
+class LMISolverWarning(UserWarning):
+    """A solver did not call its solution optimal, but the NumPy re-check passed and the solution is kept."""
+
+
+#: Relative back-off of the optimum, δ: after the optimising solve a feasibility problem is solved with the
+#: objective bounded by its optimum relaxed by δ (for γ: ``γ ≤ (1 + δ) γ*``), see :func:`solve_lmi`.
+DEFAULT_BACKOFF = 1e-3
+
+#: Clarabel settings tried in order by :func:`solve_lmi` when a design names none (each stops at a relative
+#: gap of 1e-7, enough because every solution is re-checked).  Chordal decomposition is off first: on the
+#: H∞ vertex LMIs it ends "AlmostSolved", and on the back-off problem it has returned a point violating the
+#: constraints with status "Solved"; some problems (a crane of tonnes) solve only with it.
+DEFAULT_ATTEMPTS: tuple[dict, ...] = (
+    {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "chordal_decomposition_enable": False},
+    {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7},
+    {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "chordal_decomposition_enable": False, "equilibrate_enable": False},
+    {"tol_gap_abs": 1e-6, "tol_gap_rel": 1e-6, "static_regularization_constant": 1e-7},
+)
+
+
+@dataclass(frozen=True, eq=False)
+class LMISolution:
+    """The accepted solution of :func:`solve_lmi`.
+
+    Attributes
+    ----------
+    variables : object
+        What the build function returned besides the objective, evaluated
+        with :meth:`value`.
+    space : CvxpySpace or StackSpace
+        The space that holds the solved values.
+    info : SolveInfo
+        The solve whose solution was kept (the back-off solve, when there is one).
+    optimum : float
+        The objective at the optimising solve (the problem's own units and sense).
+    bound : float or None
+        The objective bound of the back-off solve (None without back-off).
+    backoff : float or None
+        The relative back-off δ of the objective used (None when none was done).
+    attempts : tuple of str
+        Every attempt and its outcome, in order.
+    wall_time : float
+        Wall time of all solves [s].
+    """
+
+    variables: object
+    space: object
+    info: SolveInfo
+    optimum: float
+    bound: float | None
+    backoff: float | None
+    attempts: tuple[str, ...]
+    wall_time: float
+
+    def value(self, v) -> np.ndarray:
+        """The solved value of a variable or expression of the build."""
+        return self.space.value(v)
+
+
+def _settings_text(opts: dict) -> str:
+    return "{" + ", ".join(f"{k}={v!r}" for k, v in opts.items()) + "}"
+
+
+def _solve_once(build, bound, sense: float, backend: str, solver: str, what: str, opts: dict, compiled: dict):
+    """One solve: ``(space, variables, info)``; with ``bound``, the objective is a constraint and 0 is minimised."""
+    if backend == "cvxpy":
+        # a fresh problem per attempt: cvxpy would hand a retry to its cached solver, whose iterates differ
+        space = CvxpySpace()
+        objective, variables = build(space)
+        if bound is None:
+            goal = cp.Minimize(objective) if sense > 0 else cp.Maximize(objective)
+        else:
+            (space.at_most if sense > 0 else space.at_least)(objective, bound)
+            goal = cp.Minimize(0)
+        problem = cp.Problem(goal, space.constraints)
+        info = solve_problem(problem, solver, what, accept_inaccurate=True, **opts)
+        if any(v.value is None for v in problem.variables()):
+            raise LMIError(f"{what}: solver {solver} returned no values", problem=what, status=info.status,
+                           solver=solver)
+        return space, variables, info
+    if "program" not in compiled:
+        def program(stack: VariableStack):
+            space = StackSpace(stack)
+            objective, _ = build(space)
+            if bound is None:
+                return sense * np.asarray(objective, dtype=float).reshape(-1), space.blocks, space.equalities
+            (space.at_most if sense > 0 else space.at_least)(objective, bound)
+            return 0.0, space.blocks, space.equalities
+
+        compiled["program"] = AffineLMIProgram.from_builder(program)
+    x, info = compiled["program"].solve(what, accept_inaccurate=True, **opts)
+    space = StackSpace(VariableStack(x[None, :]))
+    objective, variables = build(space)
+    value = float(np.asarray(objective, dtype=float).reshape(-1)[0])
+    info = SolveInfo(solver=info.solver, status=info.status, optimal_value=value, solve_time=info.solve_time,
+                     iterations=info.iterations)
+    return space, variables, info
+
+
+def _solve_phase(build, bound, sense, backend, solver, what, attempts, recheck, log):
+    """Try the attempts in order until one's solution passes ``recheck``; raise naming every attempt."""
+    phase = "optimum" if bound is None else f"back-off (objective bound {bound:.9g})"
+    compiled: dict = {}
+    infeasible = 0
+    for opts in attempts:
+        head = f"{phase}, {solver} {_settings_text(opts)}"
+        try:
+            space, variables, info = _solve_once(build, bound, sense, backend, solver, what, opts, compiled)
+        except LMIInfeasibleError as exc:
+            log.append(f"{head}: {exc.status}")
+            if exc.status == cp.INFEASIBLE:  # a certain verdict; another setting cannot change it
+                raise LMIInfeasibleError(f"{what}: the LMIs are infeasible (solver {solver}: {exc.status}; "
+                                         + "; ".join(log) + ")", problem=what, status=exc.status,
+                                         solver=solver) from exc
+            infeasible += 1
+            continue
+        except LMIError as exc:
+            log.append(f"{head}: {exc.status or 'error'} ({exc})")
+            continue
+        why = recheck(lambda v, _s=space: _s.value(v), variables, final=bound is not None)
+        if why is None:
+            log.append(f"{head}: {info.status}, re-check passed")
+            return space, variables, info
+        log.append(f"{head}: {info.status}, re-check failed: {why}")
+    if infeasible:
+        raise LMIInfeasibleError(
+            f"{what}: the LMIs are infeasible: the solver reported infeasibility and no attempt gave a solution "
+            "that passes the NumPy re-check (" + "; ".join(log) + ")",
+            problem=what, status=cp.INFEASIBLE_INACCURATE, solver=solver)
+    raise LMIError(f"{what}: no attempt gave a solution that passes the NumPy re-check (" + "; ".join(log) + ")",
+                   problem=what, status="check failed", solver=solver)
+
+
+def solve_lmi(build, *, recheck, what: str, solver: str | None = None, backend: str = "auto",
+              maximise: bool = False, backoff: float | None = DEFAULT_BACKOFF,
+              attempts=None) -> LMISolution:
+    """Solve an LMI problem so that its NumPy re-check, not the solver's status, decides.
+
+    Parameters
+    ----------
+    build : callable
+        ``build(space) -> (objective, variables)``: takes its variables from
+        ``space`` (:class:`CvxpySpace` or :class:`StackSpace`, always in the
+        same order) and adds its constraints there; ``objective`` is a scalar
+        expression, affine in the variables.
+    recheck : callable
+        ``recheck(value, variables, final) -> str | None``: ``None`` when the
+        solution ``value(v)`` passes the caller's NumPy re-check (``final``
+        is True for the solution to be kept, which should pass with the
+        problem's margins; False for the optimising solve, whose solution
+        only has to be a valid certificate), else the reason it fails.
+    what : str
+        The problem's name, for messages.
+    solver : str or None
+        Solver (:func:`resolve_solver`).
+    backend : {"auto", "direct", "cvxpy"}
+        :func:`resolve_backend`.
+    maximise : bool
+        Maximise the objective instead of minimising it.
+    backoff : float or None
+        Relative back-off δ > 0 of the objective: after the optimum ``f*``,
+        a feasibility problem with the objective bounded by
+        ``f* + δ |f*|`` (``f* - δ |f*|`` when maximising) is solved and its
+        solution kept.  None keeps the optimising solution.
+    attempts : sequence of dict or None
+        Solver settings tried in order (:data:`DEFAULT_ATTEMPTS` for
+        Clarabel; ``[{}]`` for another solver).
+
+    Returns
+    -------
+    LMISolution
+
+    Raises
+    ------
+    LMIInfeasibleError
+        The solver reports the problem infeasible with certainty, or reports
+        infeasibility and no attempt gave a solution that passes the re-check.
+    LMIError
+        No attempt gave a solution that passes the re-check; the message
+        names every attempt and why it failed.
+
+    Warns
+    -----
+    LMISolverWarning
+        The kept solution's status is ``optimal_inaccurate`` (it passed the
+        re-check).
+
+    Notes
+    -----
+    An optimum of an LMI problem lies on the boundary of the feasible set,
+    where the solver's last digits decide whether a strict inequality holds:
+    a minor solver release can turn a design into an error.  So the status
+    does not decide: every solution with status optimal or
+    ``optimal_inaccurate`` is re-checked, a failed attempt is followed by the
+    next setting, and only when every attempt fails is an error raised.
+    The back-off then moves away from the boundary: with the objective fixed
+    within δ of its optimum and nothing to optimise, an interior-point solver
+    ends near the analytic centre of what remains, a strictly feasible point
+    whose constraints all hold with slack (boundedness permitting), so the
+    re-check passes whatever the solver's last digits.  The certificate is
+    the optimum's up to δ.
+    """
+    name = resolve_solver(solver)
+    backend = resolve_backend(backend, name)
+    if attempts is None:
+        attempts = DEFAULT_ATTEMPTS if name == "CLARABEL" else ({},)
+    attempts = [dict(o) for o in attempts]
+    if not attempts:
+        raise ValueError("attempts is empty: give at least one dict of solver settings")
+    if backoff is not None and not (isinstance(backoff, (int, float)) and math.isfinite(backoff) and backoff > 0):
+        raise ValueError(f"backoff = {backoff!r} is invalid: give a relative back-off > 0 (e.g. 1e-3) or None")
+    sense = -1.0 if maximise else 1.0
+    log: list[str] = []
+    t0 = time.perf_counter()
+    space, variables, info = _solve_phase(build, None, sense, backend, name, what, attempts, recheck, log)
+    optimum = info.optimal_value
+    if backoff is None:
+        why = recheck(space.value, variables, final=True)
+        if why is not None:
+            raise LMIError(f"{what}: the optimum fails the final NumPy re-check: {why} (" + "; ".join(log) + ")",
+                           problem=what, status="check failed", solver=name)
+        bound = None
+    else:
+        bound = optimum + sense * float(backoff) * abs(optimum)
+        try:
+            space, variables, info = _solve_phase(build, bound, sense, backend, name, what, attempts, recheck, log)
+        except LMIError as exc:
+            # the optimum's own solution may still be a certificate (on the boundary): keep it, and say so
+            why = recheck(space.value, variables, final=True)
+            if isinstance(exc, LMIInfeasibleError) and exc.status == cp.INFEASIBLE or why is not None:
+                raise
+            warnings.warn(f"{what}: the back-off by {backoff:g} failed ({exc}); the optimum passes the NumPy "
+                          "re-check and is kept, on the boundary of feasibility", LMISolverWarning, stacklevel=2)
+            bound, backoff = None, None
+    if info.status != cp.OPTIMAL:
+        warnings.warn(f"{what}: solver {name} returned status {info.status!r}; the solution passed the NumPy "
+                      "re-check and is kept", LMISolverWarning, stacklevel=2)
+    return LMISolution(variables=variables, space=space, info=info, optimum=optimum, bound=bound,
+                       backoff=None if backoff is None else float(backoff), attempts=tuple(log),
+                       wall_time=time.perf_counter() - t0)

@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import html
 import math
-import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -44,19 +43,17 @@ from .gains import servo_gain
 from .hinf import LMIScaling, crane_scaling, default_weights
 from .linear import SERVO_STATES, servo_affine_terms, servo_matrices
 from .lmi import (
-    AffineLMIProgram,
+    DEFAULT_BACKOFF,
     LMIError,
     LMIInfeasibleError,
-    SolveInfo,
-    VariableStack,
     resolve_backend,
     resolve_solver,
-    solve_problem,
+    solve_lmi,
     sym,
 )
 from .parameters import CraneParameters
 from .sos import MatrixPolynomial as Poly
-from .sos import block_matrix, interval_gram_conditions, nonnegative_on_interval
+from .sos import block_matrix
 
 __all__ = [
     "BASIS_FUNCTIONS",
@@ -79,12 +76,12 @@ DEFAULT_MARGIN = 1e-5
 DEFAULT_GRID = 400
 # Clarabel stalls near a relative gap of 3e-8 on these Gram problems ("AlmostSolved"); 1e-7 is ample
 # because every certificate is re-checked with NumPy on a dense grid.  Tried in order.
-_SOLVER_ATTEMPTS: dict[str, list[dict]] = {
-    "CLARABEL": [{"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7},
-                 {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "static_regularization_constant": 1e-7},
-                 {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "max_step_fraction": 0.9},
-                 {"tol_gap_abs": 1e-6, "tol_gap_rel": 1e-6, "static_regularization_constant": 1e-7}],
-}
+_SOLVER_ATTEMPTS = (
+    {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7},
+    {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "static_regularization_constant": 1e-7},
+    {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "max_step_fraction": 0.9},
+    {"tol_gap_abs": 1e-6, "tol_gap_rel": 1e-6, "static_regularization_constant": 1e-7},
+)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -314,6 +311,10 @@ class LpvCertificate:
         Time reported by the solver [s].
     margin : float
         Strictness margin of the Gram representation (scaled units).
+    gamma_optimum : float
+        The optimum γ* of the LMIs; ``gamma <= (1 + backoff) gamma_optimum``.
+    backoff : float or None
+        Relative back-off δ of γ (None: ``gamma`` is the optimum itself).
     """
 
     gamma: float
@@ -332,6 +333,8 @@ class LpvCertificate:
     margin: float
     _P: Callable[[float], np.ndarray] = field(repr=False)
     _dP: Callable[[float], np.ndarray] = field(repr=False)
+    gamma_optimum: float = math.nan
+    backoff: float | None = None
 
     def P(self, l: float) -> np.ndarray:
         """``P(l)`` (physical units, symmetric positive definite)."""
@@ -398,7 +401,9 @@ class LpvCertificate:
                 f"|l_dot| <= {self.rate_bound:g} m/s\n"
                 f"  {what} in basis {{{', '.join(self.basis)}}}, exact in l (Gram/SOS on the interval, "
                 f"margin {self.margin:g})\n"
-                f"  solver {self.solver} ({self.status}), {self.solve_time:.3f} s")
+                + (f"  LMI optimum gamma* = {self.gamma_optimum:.6g}, backed off by delta = {self.backoff:g}\n"
+                   if self.backoff is not None else "  gamma is the LMI optimum (no back-off)\n")
+                + f"  solver {self.solver} ({self.status}), {self.solve_time:.3f} s")
 
     def __str__(self) -> str:
         return self.summary()
@@ -420,124 +425,37 @@ def _gain_source(design_or_gain):
     return "constant", servo_gain(design_or_gain, "design_or_gain")
 
 
-def _solve(prob: cp.Problem, solver: str, what: str):
-    t0 = time.perf_counter()
-    attempts = _SOLVER_ATTEMPTS.get(solver, [{}])
-    for i, opts in enumerate(attempts):
-        try:
-            info = solve_problem(prob, solver, what, **opts)
-            break
-        except LMIError as exc:
-            if isinstance(exc, LMIInfeasibleError) and exc.status == cp.INFEASIBLE or i == len(attempts) - 1:
-                raise
-    return info, time.perf_counter() - t0
-
-
-class _CvxpySpace:
-    """Decision variables and constraints as cvxpy objects (the reference path, any solver)."""
-
-    def __init__(self) -> None:
-        self.constraints: list = []
-
-    def symmetric(self, n: int):
-        return cp.Variable((n, n), symmetric=True)
-
-    def matrix(self, rows: int, cols: int):
-        return cp.Variable((rows, cols))
-
-    def scalar(self, nonneg: bool = True):
-        return cp.Variable(nonneg=True) if nonneg else cp.Variable()
-
-    def at_least(self, v, bound: float) -> None:
-        self.constraints.append(v >= bound)
-
-    def nonnegative_on(self, F: Poly, a: float, b: float, margin: float) -> None:
-        self.constraints += nonnegative_on_interval(F, a, b, margin)
-
-    def value(self, v) -> np.ndarray:
-        return np.asarray(v.value, dtype=float)
-
-
-class _StackSpace:
-    """The same LMIs as NumPy stacks for :meth:`~crane_control.lmi.AffineLMIProgram.from_builder` (Clarabel).
-
-    Mirrors :class:`_CvxpySpace` call for call (variables in the same order,
-    ``nonneg`` attributes as ``≥ 0`` rows, the Gram conditions of
-    :func:`~crane_control.sos.interval_gram_conditions`), so the two paths
-    state the same problem; tests pin their solutions together.
-    """
-
-    def __init__(self, stack: VariableStack) -> None:
-        self.stack = stack
-        self.blocks: list[tuple[np.ndarray, float]] = []
-        self.equalities: list[np.ndarray] = []
-
-    def symmetric(self, n: int) -> np.ndarray:
-        return self.stack.symmetric(n)
-
-    def matrix(self, rows: int, cols: int) -> np.ndarray:
-        return self.stack.matrix(rows, cols)
-
-    def scalar(self, nonneg: bool = True) -> np.ndarray:
-        v = self.stack.scalar()
-        if nonneg:
-            self.blocks.append((v, 0.0))
-        return v
-
-    def at_least(self, v, bound: float) -> None:
-        self.blocks.append((v, float(bound)))
-
-    def nonnegative_on(self, F: Poly, a: float, b: float, margin: float) -> None:
-        grams, eqs = interval_gram_conditions(F, a, b, margin, self.stack.symmetric)
-        self.blocks += [(Q, 0.0) for Q in grams]
-        self.equalities += eqs
-
-    def value(self, v) -> np.ndarray:
-        return np.asarray(v, dtype=float)[0]
-
-
 def _scalar(v) -> float:
     return float(np.asarray(v, dtype=float).reshape(-1)[0])
 
 
-def _solve_built(build, objective, sense: float, backend: str, solver: str, what: str):
-    """Build the LMIs with ``build(space)`` and solve them: ``(values at the optimum, info, wall time)``.
+def _check_backoff(backoff) -> float | None:
+    if backoff is None:
+        return None
+    if isinstance(backoff, bool) or not isinstance(backoff, (int, float)) or not (math.isfinite(backoff)
+                                                                                 and 0.0 < backoff < 1.0):
+        raise ValueError(f"backoff = {backoff!r} is invalid: give a relative back-off δ in (0, 1) (e.g. 1e-3), "
+                         "or None for the optimum itself")
+    return float(backoff)
 
-    ``build(space) -> variables`` (any structure of the space's variables);
-    ``objective(variables)`` is minimised when ``sense = 1`` and maximised
-    when ``sense = -1``.  ``values`` is ``(space, variables)`` at the optimum,
-    to be read with ``space.value``.  ``backend``: ``"direct"`` compiles
-    into Clarabel's matrices (:class:`_StackSpace`), ``"cvxpy"`` builds a
-    cvxpy problem (:class:`_CvxpySpace`); the attempts, retries and error
-    messages are those of :func:`_solve`.
+
+def _solve_built(build, objective, sense: float, backend: str, solver: str, what: str, recheck=None,
+                 backoff: float | None = None):
+    """Build the LMIs with ``build(space)`` and solve them by :func:`~crane_control.lmi.solve_lmi`.
+
+    ``build(space) -> variables``; ``objective(variables)`` is minimised when ``sense = 1`` and maximised
+    when ``sense = -1``; ``recheck(value, variables, final) -> str | None`` is the NumPy re-check that
+    decides acceptance (None accepts any solution the solver returns, with a warning when inaccurate);
+    ``backoff`` the relative back-off of the objective.  Returns ``(solution, wall time)``.
     """
-    if backend == "cvxpy":
-        space = _CvxpySpace()
+    def described(space):
         variables = build(space)
-        goal = cp.Minimize(objective(variables)) if sense > 0 else cp.Maximize(objective(variables))
-        info, wall = _solve(cp.Problem(goal, space.constraints), solver, what)
-        return (space, variables), info, wall
-    t0 = time.perf_counter()
+        return objective(variables), variables
 
-    def program(stack: VariableStack):
-        space = _StackSpace(stack)
-        variables = build(space)
-        return sense * np.asarray(objective(variables), dtype=float).reshape(-1), space.blocks, space.equalities
-
-    prog = AffineLMIProgram.from_builder(program)
-    attempts = _SOLVER_ATTEMPTS.get("CLARABEL", [{}])
-    for i, opts in enumerate(attempts):
-        try:
-            x, info = prog.solve(what, **opts)
-            break
-        except LMIError as exc:
-            if isinstance(exc, LMIInfeasibleError) and exc.status == cp.INFEASIBLE or i == len(attempts) - 1:
-                raise
-    info = SolveInfo(solver=info.solver, status=info.status, optimal_value=sense * info.optimal_value,
-                     solve_time=info.solve_time, iterations=info.iterations)
-    space = _StackSpace(VariableStack(x[None, :]))
-    variables = build(space)
-    return (space, variables), info, time.perf_counter() - t0
+    sol = solve_lmi(described, recheck=recheck or (lambda value, variables, final: None), what=what,
+                    solver=solver, backend=backend, maximise=sense < 0, backoff=backoff,
+                    attempts=_SOLVER_ATTEMPTS if solver == "CLARABEL" else None)
+    return sol, sol.wall_time
 
 
 @dataclass(frozen=True)
@@ -647,6 +565,7 @@ def certify_lpv(
     margin: float = DEFAULT_MARGIN,
     check: int | bool = DEFAULT_GRID,
     backend: str = "auto",
+    backoff: float | None = DEFAULT_BACKOFF,
 ) -> LpvCertificate:
     """Minimise γ of a rate-bounded, rope-length-dependent H∞ certificate, exact in ``l``.
 
@@ -687,6 +606,12 @@ def certify_lpv(
         (default): direct for Clarabel (:func:`~crane_control.lmi.resolve_backend`).
         Both state the same problem; their solutions agree to the solver's
         tolerance.
+
+    backoff : float or None
+        Relative back-off δ of γ (default ``1e-3``): the certificate returned
+        is a strictly feasible one with ``γ ≤ (1 + δ) γ*``, solved after the
+        optimum γ* (:attr:`LpvCertificate.gamma_optimum`); None returns the
+        optimum itself (:func:`~crane_control.lmi.solve_lmi`).
 
     Returns
     -------
@@ -739,6 +664,7 @@ def certify_lpv(
     Cz, Dz = _check_weights(p, (lo, hi), Cz, Dz)
     names = _check_basis(basis) if kind == "constant" else gain.basis
     margin = _check_positive(margin, "margin", allow_zero=True)
+    backoff = _check_backoff(backoff)
     solver_name = resolve_solver(solver)
     sc, L = _scaling(p, (lo, hi), Cz, Dz)
     model = affine_servo_model(p)
@@ -757,30 +683,40 @@ def certify_lpv(
             return g2, _constant_gain_lmis(ctx, gain, names, g2, margin_now, space)
         return g2, _scheduled_gain_lmis(ctx, gain, g2, margin_now, space)
 
-    def attempt(margin: float) -> LpvCertificate:
-        nonlocal margin_now
-        margin_now = margin
-        (space, (g2, physical)), info, wall = _solve_built(build, lambda v: v[0], 1.0, backend, solver_name, what)
-        gamma = sc.gamma_to_physical(math.sqrt(max(_scalar(space.value(g2)), 0.0)))
-        P_phys, dP_phys = physical(space.value)
+    grid = DEFAULT_GRID if check is True else int(check)
+
+    def certificate(value, variables, info, wall, sol=None) -> LpvCertificate:
+        g2, physical = variables
+        gamma = sc.gamma_to_physical(math.sqrt(max(_scalar(value(g2)), 0.0)))
+        P_phys, dP_phys = physical(value)
         return LpvCertificate(gamma=gamma, rate_bound=rho, l_range=(lo, hi), basis=names,
                               form="P" if kind == "constant" else "X", Cz=Cz, Dz=Dz, gain=gain, params=p,
-                              solve_time=wall, solver_time=info.solve_time, solver=info.solver,
-                              status=info.status, margin=float(margin), _P=P_phys, _dP=dP_phys)
+                              solve_time=wall, solver_time=info.solve_time if info else None,
+                              solver=info.solver if info else solver_name, status=info.status if info else "",
+                              margin=float(margin_now), _P=P_phys, _dP=dP_phys,
+                              gamma_optimum=(sc.gamma_to_physical(math.sqrt(max(sol.optimum, 0.0)))
+                                             if sol is not None else math.nan),
+                              backoff=None if sol is None or sol.backoff is None else float(backoff))
 
-    grid = DEFAULT_GRID if check is True else int(check)
+    def recheck(value, variables, final):
+        res = certificate(value, variables, None, 0.0).check(grid)
+        return None if res.passed else str(res)
+
     tried = []
     for factor in (1.0, 10.0, 100.0) if check else (1.0,):
-        cert = attempt(margin * factor)
-        if not check:
-            return cert
-        res = cert.check(grid)
-        if res.passed:
-            return cert
-        tried.append(f"margin {margin * factor:g}: {res}")
-    raise LMIError(f"{what}: solver {cert.solver} reported {cert.status!r} but the NumPy grid re-check fails "
-                   f"even with a larger margin: " + "; ".join(tried), problem=what, status="check failed",
-                   solver=cert.solver)
+        margin_now = margin * factor
+        try:
+            sol, wall = _solve_built(build, lambda v: v[0], 1.0, backend, solver_name, what,
+                                     recheck=recheck if check else None,
+                                     backoff=None if backoff is None else (1.0 + backoff) ** 2 - 1.0)
+        except LMIInfeasibleError:
+            raise
+        except LMIError as exc:
+            tried.append(f"margin {margin_now:g}: {exc}")
+            continue
+        return certificate(sol.value, sol.variables, sol.info, wall, sol)
+    raise LMIError(f"{what}: no solution passes the NumPy grid re-check, even with a larger margin: "
+                   + "; ".join(tried), problem=what, status="check failed", solver=solver_name)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -810,6 +746,10 @@ class LpvDesign:
         The H∞ certificate (:func:`certify_lpv` of this design).
     solve_time : float
         Wall time of the synthesis solve [s].
+    h2_optimum : float
+        The optimum of the H2 bound; ``h2_bound <= (1 + backoff) h2_optimum``.
+    backoff : float or None
+        Relative back-off δ of the H2 bound (and of the certificate's γ); None: the optima themselves.
     """
 
     l_range: tuple[float, float]
@@ -830,6 +770,8 @@ class LpvDesign:
     _scaling: LMIScaling = field(repr=False)
     _L: float = field(repr=False)
     certificate: LpvCertificate | None = field(default=None, repr=False)
+    h2_optimum: float = math.nan
+    backoff: float | None = None
 
     def X(self, l: float) -> np.ndarray:
         """``X(l)`` in physical units (``K = Y X⁻¹``)."""
@@ -987,6 +929,7 @@ def design_lpv(
     margin: float = DEFAULT_MARGIN,
     certify: bool = True,
     backend: str = "auto",
+    backoff: float | None = DEFAULT_BACKOFF,
 ) -> LpvDesign:
     """Scheduled servo gain ``K(l) = Y(l) X(l)⁻¹`` with a rate-bounded, ``l``-dependent Lyapunov function.
 
@@ -1028,6 +971,12 @@ def design_lpv(
         How the LMIs reach the solver (as in :func:`certify_lpv`, which the
         certificate uses too): ``"auto"`` (default) compiles them straight
         into Clarabel's matrices, ``"cvxpy"`` builds a cvxpy problem.
+
+    backoff : float or None
+        Relative back-off δ (default ``1e-3``) of the H2 bound, and of γ in
+        the certificate: the design kept is a strictly feasible point with
+        ``sqrt(trace W) ≤ (1 + δ)`` times its optimum
+        (:func:`~crane_control.lmi.solve_lmi`); None keeps the optimum.
 
     Returns
     -------
@@ -1087,6 +1036,7 @@ def design_lpv(
     Cz, Dz = _check_weights(p, (lo, hi), Cz, Dz)
     names = _check_basis(basis)
     margin = _check_positive(margin, "margin", allow_zero=True)
+    backoff = _check_backoff(backoff)
     solver_name = resolve_solver(solver)
     sc, L = _scaling(p, (lo, hi), Cz, Dz)
     model = affine_servo_model(p)
@@ -1108,23 +1058,49 @@ def design_lpv(
         W = v[2]
         return cp.trace(W) if isinstance(W, cp.Expression) else np.trace(W, axis1=-2, axis2=-1)
 
-    (space, (X, Y, W)), info, wall = _solve_built(
-        lambda space: _synthesis_lmis(ctx, Bw, names, alpha, kmax, margin, space), trace, 1.0, backend,
-        solver_name, what)
-    Xs = Poly({k: sym(space.value(v)) for k, v in X.c.items()}, (n, n))
-    Ys = Poly({k: space.value(v) for k, v in Y.c.items()}, (1, n))
-    h2 = math.sqrt(max(float(np.trace(space.value(W))), 0.0)) * sc.output * math.sqrt(1.0 / sc.time)
-    design = LpvDesign(l_range=(lo, hi), rate_bound=rho, basis=names, params=p, Cz=Cz, Dz=Dz,
-                       effort_weight=ew, reference_weight=rw, decay=alpha, k_max=kmax, h2_bound=h2, solve_time=wall,
-                       solver=info.solver, _X_scaled=Xs, _Y_scaled=Ys, _scaling=sc, _L=L)
-    for l in np.linspace(lo, hi, 50):
-        if not np.all(np.linalg.eigvals(design.A_cl(l)).real < 0):
-            raise LMIError(f"{what}: solver {info.solver} reported {info.status!r} but the frozen loop at "
-                           f"l = {l:.4g} m is unstable", problem=what, status="check failed", solver=info.solver)
+    def design_of(value, variables, solve_time=0.0, solver_used=solver_name, h2_optimum=math.nan):
+        X, Y, W = variables
+        Xs = Poly({k: sym(value(v)) for k, v in X.c.items()}, (n, n))
+        Ys = Poly({k: value(v) for k, v in Y.c.items()}, (1, n))
+        h2 = math.sqrt(max(float(np.trace(value(W))), 0.0)) * sc.output * math.sqrt(1.0 / sc.time)
+        return LpvDesign(l_range=(lo, hi), rate_bound=rho, basis=names, params=p, Cz=Cz, Dz=Dz,
+                         effort_weight=ew, reference_weight=rw, decay=alpha, k_max=kmax, h2_bound=h2,
+                         solve_time=solve_time, solver=solver_used, _X_scaled=Xs, _Y_scaled=Ys, _scaling=sc, _L=L,
+                         h2_optimum=h2_optimum, backoff=backoff)
+
+    def recheck(value, variables, final):
+        return _recheck_design(design_of(value, variables))
+
+    sol, wall = _solve_built(lambda space: _synthesis_lmis(ctx, Bw, names, alpha, kmax, margin, space), trace, 1.0,
+                             backend, solver_name, what, recheck=recheck,
+                             backoff=None if backoff is None else (1.0 + backoff) ** 2 - 1.0)
+    h2_opt = math.sqrt(max(sol.optimum, 0.0)) * sc.output * math.sqrt(1.0 / sc.time)
+    if sol.backoff is None:
+        backoff = None
+    design = design_of(sol.value, sol.variables, wall, sol.info.solver, h2_opt)
     if certify:
-        cert = certify_lpv(design, solver=solver_name, margin=margin, backend=backend)
+        cert = certify_lpv(design, solver=solver_name, margin=margin, backend=backend, backoff=backoff or None)
         object.__setattr__(design, "certificate", cert)
     return design
+
+
+def _recheck_design(design: LpvDesign, n: int = 50) -> str | None:
+    """Why a synthesised design is not acceptable (None when it is): NumPy checks on ``n`` rope lengths.
+
+    Every frozen loop stable; ``X(l) ≻ 0`` and the certified decay rate at ``l̇ = ±ρ``
+    (:meth:`LpvDesign.check_decay`); ``||K(l)|| ≤ k_max`` when bounded.
+    """
+    lo, hi = design.l_range
+    for l in np.linspace(lo, hi, n):
+        if not np.all(np.linalg.eigvals(design.A_cl(l)).real < 0):
+            return f"the frozen loop at l = {l:.4g} m is unstable"
+    if design.decay is not None and design.decay > 0:
+        res = design.check_decay(n)
+        if not res.passed:
+            return f"the decay-rate re-check fails: {res}"
+    if design.k_max is not None and not design.max_gain_norm(n) <= design.k_max * (1 + 1e-6):
+        return f"max ||K(l)|| = {design.max_gain_norm(n):.6g} exceeds k_max = {design.k_max:g}"
+    return None
 
 
 # ---------------------------------------------------------------------------------------------

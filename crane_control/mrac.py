@@ -47,7 +47,6 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-import cvxpy as cp
 import numpy as np
 
 from . import equations as eq
@@ -62,7 +61,6 @@ from .linear import (
     servo_matrices_stack,
 )
 from .lmi import (
-    AffineLMIProgram,
     LMIError,
     LMIInfeasibleError,
     he,
@@ -71,9 +69,8 @@ from .lmi import (
     min_eig,
     resolve_backend,
     resolve_solver,
-    solve_problem,
+    solve_lmi,
     sym,
-    sym_stack,
 )
 from .parameters import CraneParameters
 
@@ -441,95 +438,74 @@ class MracDesign:
         return "<pre>" + html.escape(self.summary()) + "</pre>"
 
 
+def _P_lmis(space, A_rms, decay: float):
+    """Eq. (23) into ``space``: minimise ``t`` s.t. ``I ⪯ P ⪯ t I``, ``He{P A_rm} + 2αP ⪯ 0``: ``(t, P)``."""
+    n = A_rms[0].shape[-1]
+    eye = np.eye(n)
+    t = space.scalar(nonneg=False)
+    P = space.symmetric(n)
+    space.psd(P - eye)
+    space.psd(t * eye - P)
+    for A in A_rms:
+        space.psd(-sym(P @ A + A.T @ P + 2 * decay * P))
+    return t, P
+
+
 def _solve_P(models, decay: float, solver: str | None, polytope: str, verts: np.ndarray,
              backend: str = "cvxpy"):
-    n = 5
+    """Eq. (23) by :func:`~crane_control.lmi.solve_lmi`: ``(P, info)``, ``P`` re-checked with NumPy.
+
+    Kept: ``P ⪰ I/2`` and ``He{P A_rm} + α P ≺ 0`` at every vertex (half the imposed decay margin) for
+    the back-off's solution; ``P ≻ 0`` and ``He{P A_rm} ≺ 0`` for the optimum, which only sets its bound.
+    """
+    A_rms = tuple(A for A, _ in models)
     what = f"MRAC eq. (23) P (polytope {polytope!r}, decay {decay:g})"
-    if backend == "direct":
-        _direct_only(solver)
-        x, info = _P_program(tuple(A for A, _ in models), float(decay)).solve(what)
-        return sym_stack(x[1:], n), info
-    prob, P = _P_problem(tuple(A for A, _ in models), float(decay))
-    info = solve_problem(prob, solver, what)
-    Pv = np.asarray(P.value)
-    return (Pv + Pv.T) / 2, info
+
+    def recheck(value, P, final):
+        Pv = sym(value(P))
+        floor, alpha = (0.5, 0.5 * decay) if final else (0.0, 0.0)
+        if not min_eig(Pv) > floor:
+            return f"λmin(P) = {min_eig(Pv):.4g} <= {floor:g}"
+        worst = float(max_eigs(he(Pv @ np.stack(A_rms)) + 2 * alpha * Pv).max())
+        if not worst < 0.0:
+            return f"max λmax(He{{P A_rm}} + {2 * alpha:g} P) = {worst:.4g} >= 0 at a vertex"
+        return None
+
+    sol = solve_lmi(lambda space: _P_lmis(space, A_rms, float(decay)), recheck=recheck, what=what,
+                    solver=solver, backend=backend)
+    return sym(sol.value(sol.variables)), sol.info
 
 
 # The vertex LMI has large skew-symmetric entries (Γ^{1/2} φ B_s) against a small
 # margin; Clarabel's default tolerances then end "optimal_inaccurate".  The attempts are tried
-# in order; the first accurate one is kept (its X is then re-checked with NumPy eigenvalues,
-# so the looser second attempt cannot pass a wrong certificate).
-_THEOREM2_ATTEMPTS = {
-    "CLARABEL": [
-        {"max_iter": 500, "tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "tol_feas": 1e-7},
-        {"max_iter": 500, "tol_gap_abs": 1e-6, "tol_gap_rel": 1e-6, "tol_feas": 1e-6},
-    ],
-}
+# in order (every solution is re-checked with NumPy eigenvalues at all θ x Φ vertices).
+_THEOREM2_ATTEMPTS = (
+    {"max_iter": 500, "tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "tol_feas": 1e-7},
+    {"max_iter": 500, "tol_gap_abs": 1e-6, "tol_gap_rel": 1e-6, "tol_feas": 1e-6},
+)
 
 
-def _direct_only(solver) -> None:
-    if resolve_solver(solver) != "CLARABEL":
-        raise ValueError(f"backend 'direct' compiles for Clarabel only, not for solver {solver!r}")
+def _theorem2_lmis(space, ahats, kappa: float):
+    """Theorem 2 vertex LMI (scaled coordinates, ``X̂ = blkdiag(X̂1, diag(d))``) into ``space``.
 
-
-def _P_problem(A_rms, decay: float):
-    """Eq. (23) as a cvxpy problem: ``(problem, P)``."""
-    n = A_rms[0].shape[0]
-    P = cp.Variable((n, n), symmetric=True)
-    t = cp.Variable()
-    cons = [P >> np.eye(n), P << t * np.eye(n)]
-    for A in A_rms:
-        cons.append(sym(P @ A + A.T @ P + 2 * decay * P) << 0)
-    return cp.Problem(cp.Minimize(t), cons), P
-
-
-def _theorem2_problem(ahats, kappa: float):
-    """Theorem 2 vertex LMI (scaled coordinates, ``X̂ = blkdiag(X̂1, diag(d))``) as a cvxpy problem.
-
-    ``ahats``: ``Â`` at one Φ vertex of every sign orbit (see :func:`_theorem2_lmi`).  Returns
-    ``(problem, (X̂1, d), m)``.
+    Maximise ``m`` s.t. ``I ⪯ X̂ ⪯ κ I`` and ``He{X̂ Â} + m I ⪯ 0`` for every ``Â`` of ``ahats`` (one Φ
+    vertex of every sign orbit, see :func:`_theorem2_lmi`).  Returns ``(m, (X̂1, d, m))``.
     """
-    X1 = cp.Variable((5, 5), symmetric=True)
-    d = cp.Variable(3)
-    m = cp.Variable()
-    Xh = cp.bmat([[X1, np.zeros((5, 3))], [np.zeros((3, 5)), cp.diag(d)]])
-    cons = [X1 >> np.eye(5), d >= 1.0, X1 << kappa * np.eye(5), d <= kappa]
-    for Ah in ahats:
-        cons.append(sym(Xh @ Ah + Ah.T @ Xh) + m * np.eye(8) << 0)
-    return cp.Problem(cp.Maximize(m), cons), (X1, d), m
-
-
-def _P_program(A_rms, decay: float) -> AffineLMIProgram:
-    """Eq. (23) compiled for Clarabel, variables in cvxpy's order ``[t, P]`` (see :func:`_solve_P`)."""
-    n = A_rms[0].shape[0]
-    eye = np.eye(n)
-
-    def blocks(x):
-        Pm, t = sym_stack(x[:, 1:], n), x[:, :1, None]
-        return [Pm - eye, t * eye - Pm] + [-sym(Pm @ A + A.T @ Pm + 2 * decay * Pm) for A in A_rms]
-
-    c = np.zeros(1 + n * (n + 1) // 2)
-    c[0] = 1.0
-    return AffineLMIProgram.from_blocks(c.size, blocks, c, batched=True)
-
-
-def _theorem2_program(ahats, kappa: float) -> AffineLMIProgram:
-    """:func:`_theorem2_problem` compiled for Clarabel, variables in cvxpy's order ``[m, X̂1, d]``."""
+    m = space.scalar(nonneg=False)
+    X1 = space.symmetric(5)
+    d = [space.scalar(nonneg=False) for _ in range(3)]
     eye = np.eye(8)
-
-    def blocks(x):
-        X1, d, m = sym_stack(x[:, 1:16], 5), x[:, 16:19], x[:, :1, None]
-        Xh = np.zeros((x.shape[0], 8, 8))
-        Xh[:, :5, :5] = X1
-        Xh[:, 5:, 5:] = d[:, :, None] * eye[:3, :3]
-        scalars_lo = [d[:, i:i + 1, None] - 1.0 for i in range(3)]
-        scalars_hi = [kappa - d[:, i:i + 1, None] for i in range(3)]
-        return ([X1 - eye[:5, :5]] + scalars_lo + [kappa * eye[:5, :5] - X1] + scalars_hi
-                + [-(sym(Xh @ Ah + Ah.T @ Xh) + m * eye) for Ah in ahats])
-
-    c = np.zeros(1 + 15 + 3)
-    c[0] = -1.0
-    return AffineLMIProgram.from_blocks(c.size, blocks, c, batched=True)
+    space.psd(X1 - eye[:5, :5])
+    for di in d:
+        space.at_least(di, 1.0)
+    space.psd(kappa * eye[:5, :5] - X1)
+    for di in d:
+        space.at_most(di, kappa)
+    E1 = eye[:, :5]
+    Xh = E1 @ X1 @ E1.T + sum(di * np.outer(eye[5 + i], eye[5 + i]) for i, di in enumerate(d))
+    for Ah in ahats:
+        space.psd(-(sym(Xh @ Ah + Ah.T @ Xh) + m * eye))
+    return m, (X1, d, m)
 
 
 def _blkdiag_x(X1: np.ndarray, d: np.ndarray) -> np.ndarray:
@@ -557,21 +533,6 @@ def _phi_orbits(phis: np.ndarray) -> np.ndarray:
     for phi in phis:
         keep.setdefault(tuple(np.abs(phi)), phi)
     return np.array(list(keep.values()))
-
-
-def _theorem2_direct(ahats, kappa: float, attempts):
-    """Theorem 2 vertex LMI compiled for Clarabel: ``(X̂, m, info)``."""
-    prog = _theorem2_program(ahats, kappa)
-    for i, opts in enumerate(attempts):
-        try:
-            x, info = prog.solve("MRAC Theorem 2 vertex LMI (28)", **opts)
-            return _blkdiag_x(sym_stack(x[1:16], 5), x[16:19]), float(x[0]), info
-        except LMIInfeasibleError:
-            raise
-        except LMIError:
-            if i == len(attempts) - 1:
-                raise
-    raise AssertionError("unreachable")
 
 
 def _theorem2_lmi(models, P, g, sigma, phis, kappa, solver, backend: str = "cvxpy"):
@@ -613,27 +574,26 @@ def _theorem2_lmi(models, P, g, sigma, phis, kappa, solver, backend: str = "cvxp
     Tinv[5:, 5:] = np.diag(np.sqrt(g))
     abars = [_abar(A, B, P, g, sigma, phi) for A, B in models for phi in phis]
     ahats = [T @ _abar(A, B, P, g, sigma, phi) @ Tinv for A, B in models for phi in _phi_orbits(phis)]
-    if backend == "direct":
-        _direct_only(solver)
-        Xv, mv, info = _theorem2_direct(ahats, kappa, _THEOREM2_ATTEMPTS.get("CLARABEL", [{}]))
+
+    def physical(value, variables):
+        X1, d, _ = variables
+        Xv = _blkdiag_x(value(X1), np.array([value(di).reshape(-1)[0] for di in d]))
         X = T @ Xv @ T
-        return (X + X.T) / 2, abars, mv, float(np.linalg.eigvalsh(Xv).max()), info
-    attempts = _THEOREM2_ATTEMPTS.get(resolve_solver(solver), [{}])
-    for i, opts in enumerate(attempts):
-        # a fresh problem per attempt: cvxpy would otherwise hand the retry to its cached Clarabel
-        # solver (``update``), whose iterates differ in the last digits from a fresh solve's
-        prob, (X1, d), m = _theorem2_problem(ahats, kappa)
-        try:
-            info = solve_problem(prob, solver, "MRAC Theorem 2 vertex LMI (28)", **opts)
-            break
-        except LMIInfeasibleError:
-            raise
-        except LMIError:
-            if i == len(attempts) - 1:
-                raise
-    Xv = _blkdiag_x(np.asarray(X1.value), np.asarray(d.value))
-    X = T @ Xv @ T
-    return (X + X.T) / 2, abars, float(m.value), float(np.linalg.eigvalsh(Xv).max()), info
+        return (X + X.T) / 2, Xv
+
+    def recheck(value, variables, final):
+        X, Xv = physical(value, variables)
+        worst = _lmi_max(X, abars)  # at EVERY θ x Φ vertex, in the original coordinates
+        if not (worst < 0.0 and min_eig(X) > 0.0):
+            return f"max λmax(He{{X Ā}}) = {worst:.4g}, λmin(X) = {min_eig(X):.4g}"
+        return None
+
+    sol = solve_lmi(lambda space: _theorem2_lmis(space, ahats, kappa), recheck=recheck,
+                    what="MRAC Theorem 2 vertex LMI (28)", solver=solver, backend=backend, maximise=True,
+                    attempts=_THEOREM2_ATTEMPTS if resolve_solver(solver) == "CLARABEL" else None)
+    X, Xv = physical(sol.value, sol.variables)
+    margin = float(sol.value(sol.variables[2]).reshape(-1)[0])
+    return X, abars, margin, float(np.linalg.eigvalsh(Xv).max()), sol.info
 
 
 def _lmi_max(X: np.ndarray, abars) -> float:

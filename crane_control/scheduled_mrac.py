@@ -22,6 +22,7 @@ the stick-slip hunting of the plain law).
 
 from __future__ import annotations
 
+import dataclasses
 import html
 import math
 import time
@@ -46,14 +47,13 @@ from .blocks import (
 )
 from .friction import FRICTION_VARIANTS
 from .linear import servo_matrices
-from .lmi import LMIError, resolve_backend, resolve_solver, sym
+from .lmi import LMIError, solve_lmi, sym
 from .lpv import (
     LpvDesign,
     _scalar,
     _scaled_model,
     _ScaledProblem,
     _scaling,
-    _solve_built,
     affine_servo_model,
     design_lpv,
     scheduled_gain_block,
@@ -202,12 +202,20 @@ def _sos_decay(lpv: LpvDesign, solver: str | None, backend: str = "auto") -> tup
         for r in ctx.rates:
             lyap = He - dX.scale(r) if (r != 0.0 and dX.c) else He
             space.nonnegative_on(-(lyap + X.scale(a2)), ctx.a, ctx.b, 0.0)
-        return a2
+        return a2, a2
 
-    name = resolve_solver(solver)
-    (space, a2), info, wall = _solve_built(build, lambda v: v, -1.0, resolve_backend(backend, name), name,
-                                           "scheduled MRAC: SOS decay of P(l)")
-    return _scalar(space.value(a2)) / (2.0 * sc.time), wall
+    def recheck(value, a2, final):
+        # the maximum is on the boundary; the certificate claims CERTIFIED_DECAY_FRACTION of it, so check that
+        alpha = CERTIFIED_DECAY_FRACTION * _scalar(value(a2)) / (2.0 * sc.time)
+        if not alpha > 0:
+            return f"decay {alpha:.4g} <= 0"
+        res = dataclasses.replace(lpv, decay=alpha).check_decay(200)
+        return None if res.passed else f"the decay-rate re-check at {alpha:.6g} 1/s fails: {res}"
+
+    # a number, not a certificate's variables: no back-off (the claim is CERTIFIED_DECAY_FRACTION of it)
+    sol = solve_lmi(build, recheck=recheck, what="scheduled MRAC: SOS decay of P(l)", solver=solver,
+                    backend=backend, maximise=True, backoff=None)
+    return _scalar(sol.value(sol.variables)) / (2.0 * sc.time), sol.wall_time
 
 
 # ---------------------------------------------------------------------------------------------

@@ -38,7 +38,8 @@ def paper_design() -> HinfDesign:
 
 @pytest.fixture(scope="module")
 def runaway() -> HinfDesign:
-    return design_hinf(limits=None, polytope="paper", grid=40)
+    # the optimum itself: backed off, the interior point of a set unbounded towards ||K|| -> inf is moderate
+    return design_hinf(limits=None, polytope="paper", grid=40, backoff=None)
 
 
 # -- the affine map -------------------------------------------------------------------------
@@ -115,8 +116,10 @@ def test_lmi_equals_riccati_on_the_crane_single_vertex(l):
     # matched friction: the infimum is ||Dz|| / k_tj (= 0.35888 for the default weights)
     analytic = np.linalg.norm(Dz) / p.k_tj
     assert r.gamma == pytest.approx(analytic, rel=1e-6)
-    assert lmi.gamma == pytest.approx(r.gamma, rel=1e-6)
-    assert lmi.gamma >= r.gamma_low
+    assert lmi.gamma_optimum == pytest.approx(r.gamma, rel=1e-6)
+    assert lmi.gamma_optimum >= r.gamma_low
+    # the certificate returned is the optimum's backed off by δ
+    assert lmi.gamma_optimum <= lmi.gamma <= (1 + lmi.backoff) * lmi.gamma_optimum
     lim = hinf_lmi_state_feedback([(A, B, Be)], Cz, Dz, scaling=sc, limits=HinfLimits())
     assert lim.gamma >= r.gamma * (1 - 1e-6)
 
@@ -322,10 +325,18 @@ def test_direct_backend_is_pinned_to_cvxpy_off_default(kw):
     assert a.gamma == pytest.approx(b.gamma, rel=1e-9)
 
 
-def test_default_gain_unchanged(design):
-    ref = np.array([[-4.686, -6.070, -3.660, -0.945, 2.510]])
-    np.testing.assert_allclose(design.K, ref, rtol=2e-3)
-    assert design.gamma == pytest.approx(64.6, rel=2e-3)
+def test_default_gain_is_the_backed_off_optimum(design):
+    """γ* is the LMI optimum (a value, robust to the solver); γ lies within the back-off δ above it.
+
+    K is the back-off's interior point: it is certified by the re-check, and it moves with the solver's
+    path by about 1e-3 (an interior-point solver stops near, not at, the analytic centre), so it is
+    pinned to 2 % of the value documented in the README, not to digits.
+    """
+    assert design.gamma_optimum == pytest.approx(64.5689, rel=1e-5)
+    assert design.gamma_optimum <= design.gamma <= (1 + design.backoff) * design.gamma_optimum
+    assert design.backoff == 1e-3
+    ref = np.array([[-4.74, -6.17, -3.70, -0.946, 2.54]])
+    np.testing.assert_allclose(design.K, ref, rtol=2e-2)
 
 
 # -- far-away cranes ---------------------------------------------------------------------------
@@ -453,3 +464,4 @@ def test_frozen_norms_equal_the_per_point_python_control_computation(design):
     # an unstable loop is reported as inf
     bad = frozen_hinf_norms(design.params, -design.K, design.Cz, design.Dz, [0.3])
     assert bad.norm[0] == math.inf and bad.max_real_pole[0] > 0
+

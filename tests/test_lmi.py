@@ -105,62 +105,53 @@ def test_affine_lmi_program_infeasible_and_symmetric_variables():
         prog.solve("test")
 
 
-# -- the direct compilation is cvxpy's problem, bit for bit --------------------------------------
+# -- one description, two backends: the same problem -----------------------------------------------
 
 
-def _hinf_data(**kw):
+def _theorem1(backend, **kw):
     from crane_control import hinf
     from crane_control.linear import servo_matrices_theta
 
     spec = hinf._design_spec(kw.get("params"), kw.get("l_range", (0.1, 0.7)), None, None,
                              kw.get("polytope", "affine"), kw.get("limits", "default"), 1e-7)
-    sc = spec.scaling
-    sv = [sc.system(*servo_matrices_theta(spec.params, t1, t2)) for t1, t2 in spec.vertices]
-    C1t, D12t = sc.output_map(spec.Cz, spec.Dz)
-    prob, *_ = hinf._build_problem(sv, C1t, D12t, spec.limits, sc, spec.margin)
-    prog, _ = hinf._build_program(sv, C1t, D12t, spec.limits, sc, spec.margin)
-    return prob, prog
-
-
-def _assert_same_clarabel_data(prob, prog):
-    """cvxpy's own matrices for Clarabel (``get_problem_data``) equal the compiled program's exactly."""
-    import scipy.sparse as sp
-
-    data, _, _ = prob.get_problem_data(cp.CLARABEL)
-    A = sp.csc_matrix(data["A"])
-    assert A.shape == prog.A.shape
-    assert (A != prog.A).nnz == 0
-    assert A.nnz == prog.A.nnz  # the same sparsity pattern (Clarabel keeps explicit zeros)
-    np.testing.assert_array_equal(data["b"], prog.b)
-    np.testing.assert_array_equal(data["c"], prog.c)
-    dims = data["dims"]
-    want = [("nonneg", dims.nonneg)] if dims.nonneg else []
-    assert list(prog.cones) == want + [("psd", n) for n in dims.psd]
+    vertices = [servo_matrices_theta(spec.params, t1, t2) for t1, t2 in spec.vertices]
+    return hinf.hinf_lmi_state_feedback(vertices, spec.Cz, spec.Dz, limits=spec.limits, margin=spec.margin,
+                                        scaling=spec.scaling, backend=backend)
 
 
 @pytest.mark.parametrize("kw", [{}, {"polytope": "tangent"}, {"polytope": "paper"}, {"limits": "none"},
                                 {"limits": "gain"}])
-def test_hinf_program_is_cvxpy_problem_bit_for_bit(kw):
+def test_hinf_backends_solve_the_same_problem(kw):
+    """Theorem 1 through Clarabel directly and through cvxpy: the same optimum, certificates within δ.
+
+    The optimal value of one problem does not depend on the path (to the solvers' gap, 1e-7); the
+    argument does (the optimum is flat), so each path's γ is only pinned to lie in [γ*, (1 + δ) γ*], the
+    band the back-off certifies, and each K is re-checked by NumPy inside the solve.
+    """
     from crane_control.hinf import HinfLimits
 
     if kw.get("limits") == "gain":
-        kw = {"limits": HinfLimits(max_gain=20.0)}
-    _assert_same_clarabel_data(*_hinf_data(**kw))
+        kw = {"limits": HinfLimits(max_gain=50.0)}  # 20 is infeasible with the default region
+    a, b = _theorem1("direct", **kw), _theorem1("cvxpy", **kw)
+    assert a.gamma_optimum == pytest.approx(b.gamma_optimum, rel=1e-6)
+    for r in (a, b):
+        assert r.gamma_optimum * (1 - 1e-6) <= r.gamma <= (1 + r.backoff) * r.gamma_optimum * (1 + 1e-9)
+        assert r.max_violation == 0.0
 
 
-def test_mrac_programs_are_cvxpy_problems_bit_for_bit():
+def test_mrac_backends_solve_the_same_problem():
+    """Eq. (23) and Theorem 2 through both backends: the same optima; both solutions pass the re-check."""
     from crane_control import mrac
     from crane_control.hinf import design_hinf
 
     d = design_hinf(grid=False)
-    models = mrac._vertex_models(mrac.servo_affine_terms(d.params), d.K, mrac.theta_vertices(d.l_range, "affine"))
-    A_rms = tuple(A for A, _ in models)
-    prob, _ = mrac._P_problem(A_rms, 0.1)
-    _assert_same_clarabel_data(prob, mrac._P_program(A_rms, 0.1))
-    rng = np.random.default_rng(5)
-    ahats = [rng.normal(size=(8, 8)) for _ in range(6)]
-    prob, _, _ = mrac._theorem2_problem(ahats, 2.0)
-    _assert_same_clarabel_data(prob, mrac._theorem2_program(ahats, 2.0))
+    a, b = mrac.design_mrac(d, backend="direct"), mrac.design_mrac(d, backend="cvxpy")
+    for m in (a, b):
+        assert m.certificate.ok and m.certificate.lmi_ok
+    # the Theorem 2 margin is the optimum backed off by δ on both paths: equal to within δ
+    ma, mb = a.certificate.lmi_margin, b.certificate.lmi_margin
+    assert abs(ma - mb) <= 2e-3 * max(ma, mb)
+    assert a.certificate.P_cond == pytest.approx(b.certificate.P_cond, rel=2e-3)
 
 
 def test_batched_compilation_equals_one_point_at_a_time():
@@ -241,3 +232,96 @@ def test_from_builder_with_equalities_solves_the_cvxpy_problem():
     with pytest.raises(LMIError, match="no variable"):
         AffineLMIProgram.from_builder(lambda v: (v.scalar()[:, 0, 0], [(v.scalar(), 0.0)],
                                                  [np.ones((1, 1))]))
+
+
+# -- the re-check decides, not the solver's status -------------------------------------------------
+
+
+def _inject(monkeypatch, corrupt_first: int):
+    """Make every Clarabel solve report ``optimal_inaccurate``; negate the solution of the first ``corrupt_first``.
+
+    A negated solution has ``X ≺ 0``, which no re-check accepts.  Returns the list of calls.
+    """
+    import dataclasses
+
+    from crane_control.lmi import AffineLMIProgram
+
+    original = AffineLMIProgram.solve
+    calls = []
+
+    def solve(self, what, **kw):
+        x, info = original(self, what, **kw)
+        calls.append(what)
+        if len(calls) <= corrupt_first:
+            x = -x
+        return x, dataclasses.replace(info, status="optimal_inaccurate")
+
+    monkeypatch.setattr(AffineLMIProgram, "solve", solve)
+    return calls
+
+
+def test_an_inaccurate_status_whose_solution_passes_the_recheck_is_kept_with_a_warning(monkeypatch):
+    from crane_control.hinf import design_hinf
+    from crane_control.lmi import LMISolverWarning
+
+    calls = _inject(monkeypatch, corrupt_first=0)
+    with pytest.warns(LMISolverWarning, match="optimal_inaccurate"):
+        d = design_hinf(grid=20)
+    assert len(calls) == 2  # the optimum and the back-off, each accepted at its first attempt
+    assert d.solve_info.status == "optimal_inaccurate"
+    assert d.certificate.passed and d.certificate.status == "optimal_inaccurate"
+    assert all("re-check passed" in a for a in d.solve_attempts)
+
+
+def test_an_inaccurate_status_whose_solution_fails_the_recheck_runs_the_next_attempt(monkeypatch):
+    from crane_control.hinf import design_hinf
+    from crane_control.lmi import LMISolverWarning
+
+    calls = _inject(monkeypatch, corrupt_first=1)
+    with pytest.warns(LMISolverWarning):
+        d = design_hinf(grid=20)
+    assert len(calls) == 3
+    assert "re-check failed" in d.solve_attempts[0] and "X has min eigenvalue" in d.solve_attempts[0]
+    assert "re-check passed" in d.solve_attempts[1]
+    assert d.certificate.passed
+
+
+def test_when_every_attempt_fails_the_recheck_the_error_names_each(monkeypatch):
+    from crane_control.hinf import design_hinf
+    from crane_control.lmi import DEFAULT_ATTEMPTS, LMIError, LMIInfeasibleError
+
+    calls = _inject(monkeypatch, corrupt_first=10**6)
+    with pytest.raises(LMIError, match="no attempt gave a solution that passes the NumPy re-check") as info:
+        design_hinf(grid=20)
+    assert not isinstance(info.value, LMIInfeasibleError)
+    assert len(calls) == len(DEFAULT_ATTEMPTS)
+    assert str(info.value).count("re-check failed") == len(DEFAULT_ATTEMPTS)
+
+
+def test_solve_lmi_backoff_is_interior_and_within_delta():
+    """min t s.t. t ≥ 1 and t ≤ 3: the optimum 1; backed off by δ, t lies in (1, 1 + δ], strictly inside."""
+    from crane_control.lmi import solve_lmi
+
+    def build(space):
+        t = space.scalar(nonneg=False)
+        space.at_least(t, 1.0)
+        space.at_most(t, 3.0)
+        return t, t
+
+    for backend in ("direct", "cvxpy"):
+        sol = solve_lmi(build, recheck=lambda value, t, final: None if value(t) >= 1.0 else "t < 1",
+                        what="toy", backend=backend, backoff=1e-2)
+        t = float(sol.value(sol.variables).reshape(-1)[0])
+        assert sol.optimum == pytest.approx(1.0, abs=1e-7)
+        assert sol.bound == pytest.approx(1.01)
+        assert 1.0 + 1e-4 < t <= 1.01 + 1e-9  # the analytic centre of [1, 1.01] is 1.005
+        assert len(sol.attempts) == 2
+
+
+def test_solve_lmi_refuses_bad_settings():
+    from crane_control.lmi import solve_lmi
+
+    with pytest.raises(ValueError, match="backoff"):
+        solve_lmi(lambda s: (s.scalar(), None), recheck=lambda *a, **k: None, what="toy", backoff=-1.0)
+    with pytest.raises(ValueError, match="attempts is empty"):
+        solve_lmi(lambda s: (s.scalar(), None), recheck=lambda *a, **k: None, what="toy", attempts=[])

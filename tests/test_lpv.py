@@ -233,12 +233,17 @@ def test_frozen_h2_norm_between_riccati_optimum_and_certified_bound(scheduled):
 @pytest.mark.parametrize("basis", [("1",), ("1/l", "1", "l")])
 def test_point_design_is_the_h2_riccati_gain(basis):
     l_mid = 0.40005
-    d = design_lpv(l_range=(0.4, 0.4001), rate_bound=0.0, decay=None, basis=basis, certify=False)
+    # the optimum itself (backoff=None) is the Riccati gain; backed off, the bound is within δ of it
+    d = design_lpv(l_range=(0.4, 0.4001), rate_bound=0.0, decay=None, basis=basis, certify=False, backoff=None)
     A, B, Bw, Cz, Dz = d.h2_plant(l_mid)
     P = sla.solve_continuous_are(A, B, Cz.T @ Cz, Dz.T @ Dz)
     K_riccati = -np.linalg.solve(Dz.T @ Dz, B.T @ P)  # u = K x (package convention)
+    h2_riccati = np.sqrt(np.trace(Bw.T @ P @ Bw))
     np.testing.assert_allclose(d.K(l_mid), K_riccati, rtol=2e-3, atol=2e-3 * np.abs(K_riccati).max())
-    np.testing.assert_allclose(d.h2_bound, np.sqrt(np.trace(Bw.T @ P @ Bw)), rtol=1e-3)
+    np.testing.assert_allclose(d.h2_bound, h2_riccati, rtol=1e-3)
+    b = design_lpv(l_range=(0.4, 0.4001), rate_bound=0.0, decay=None, basis=basis, certify=False)
+    np.testing.assert_allclose(b.h2_optimum, h2_riccati, rtol=1e-3)
+    assert b.h2_optimum <= b.h2_bound <= (1 + b.backoff) * b.h2_optimum
 
 
 def test_effort_weight_trades_gain_for_speed():
@@ -398,7 +403,11 @@ def test_direct_certificate_is_pinned_to_cvxpy(hinf, basis):
     """certify_lpv of a constant gain: the direct and the cvxpy paths give the same γ (P(l) is not unique at it)."""
     a = certify_lpv(hinf, rate_bound=0.4, basis=basis, backend="direct")
     b = certify_lpv(hinf, rate_bound=0.4, basis=basis, backend="cvxpy")
-    assert a.gamma == pytest.approx(b.gamma, rel=1e-6)
+    # the optimum is a value of the problem, the same on both paths to the solver's gap; the certificate
+    # kept is an interior point backed off by δ, so each γ is pinned to [γ*, (1 + δ) γ*]
+    assert a.gamma_optimum == pytest.approx(b.gamma_optimum, rel=1e-6)
+    for c in (a, b):
+        assert c.gamma_optimum * (1 - 1e-6) <= c.gamma <= (1 + c.backoff) * c.gamma_optimum
     assert a.check(400).passed and b.check(400).passed
 
 

@@ -146,14 +146,20 @@ def test_theorem2_certificates(design):
 
 
 def test_direct_backend_is_pinned_to_cvxpy(design, hinf_like):
-    """The default (direct Clarabel compilation) and the cvxpy path: same P, Γ and Theorem 2 solution."""
+    """The direct Clarabel compilation and the cvxpy path of the one description: the same solutions.
+
+    The two paths give Clarabel the same problem assembled in different orders, so its iterates differ in
+    the last digits; what is pinned is the band the back-off allows: P, Γ (linear in P) and the Theorem 2
+    margin and X to δ = 1e-3 of their size, and both solutions pass the NumPy re-check.
+    """
     d = mrac.design_mrac(hinf_like, backend="cvxpy")
+    delta = 1e-3
     assert d.certificate.ok and d.certificate.lmi_ok
-    np.testing.assert_allclose(design.P, d.P, rtol=1e-9, atol=1e-12 * np.abs(d.P).max())
-    np.testing.assert_allclose(design.gamma_s, d.gamma_s, rtol=1e-9)
-    assert design.certificate.lmi_margin == pytest.approx(d.certificate.lmi_margin, rel=1e-9)
-    np.testing.assert_allclose(design.certificate.lmi_X, d.certificate.lmi_X, rtol=1e-9,
-                               atol=1e-12 * np.abs(d.certificate.lmi_X).max())
+    np.testing.assert_allclose(design.P, d.P, rtol=0, atol=delta * np.abs(d.P).max())
+    np.testing.assert_allclose(design.gamma_s, d.gamma_s, rtol=delta)
+    assert design.certificate.lmi_margin == pytest.approx(d.certificate.lmi_margin, rel=delta)
+    np.testing.assert_allclose(design.certificate.lmi_X, d.certificate.lmi_X, rtol=0,
+                               atol=delta * np.abs(d.certificate.lmi_X).max())
     with pytest.raises(ValueError, match="backend"):
         mrac.design_mrac(hinf_like, backend="nope")
 
@@ -341,8 +347,10 @@ def test_theorem2_symmetry_reduction_keeps_the_margin(design):
             Ah = T @ _abar_np(A + B @ K, B, P, g, design.sigma, phi) @ Tinv
             cons.append((X @ Ah + Ah.T @ X + (X @ Ah + Ah.T @ X).T) / 2 + m * np.eye(8) << 0)
     cp.Problem(cp.Maximize(m), cons).solve(solver="CLARABEL", tol_gap_abs=1e-6, tol_gap_rel=1e-6, tol_feas=1e-6)
-    # to the gap tolerances (this gain needs the looser second attempt, 1e-6, in both)
-    assert cert.lmi_margin == pytest.approx(float(m.value), abs=2e-6)
+    # the design's margin is the reduced problem's optimum backed off by δ = 1e-3: it lies in
+    # [(1 - δ) m*, m*] to the gap tolerances (this gain needs the looser second attempt, 1e-6)
+    m_star = float(m.value)
+    assert (1 - 1e-3) * m_star - 2e-6 <= cert.lmi_margin <= m_star + 2e-6
     # the reduced solution is blkdiag(X̂1, diagonal) in the scaled coordinates, as the symmetry allows
     Xh = Tinv @ cert.lmi_X @ Tinv
     np.testing.assert_allclose(Xh[:5, 5:], 0.0, atol=1e-9 * np.abs(Xh).max())
