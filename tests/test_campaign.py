@@ -10,6 +10,7 @@ import subprocess
 import sys
 import time
 import warnings
+from concurrent.futures import Executor, Future
 from pathlib import Path
 
 import numpy as np
@@ -152,6 +153,53 @@ def test_dask_local_cluster_matches_serial(base, serial):
         table = run_campaign(N, SEED, scenario=base, chunk_size=1, client=client, progress=False)
     # chunk_size does not change the table either
     assert_same(table, serial)
+
+
+class _Lost(Exception):
+    """Stands for Dask's KilledWorker in the executor below."""
+
+
+class _LosingExecutor(Executor):
+    """Fails the first ``losses[sample]`` submissions of a chunk with ``_Lost``, else returns its first sample."""
+
+    def __init__(self, losses: dict[int, int], error: type[Exception] = _Lost) -> None:
+        self.losses, self.error, self.submitted = dict(losses), error, []
+
+    def submit(self, fn, samples, *args):
+        k = int(samples["sample"].iloc[0])
+        self.submitted.append(k)
+        fut: Future = Future()
+        if self.losses.get(k, 0) > 0:
+            self.losses[k] -= 1
+            fut.set_exception(self.error(f"worker running chunk {k} died"))
+        else:
+            fut.set_result(k)
+        return fut
+
+
+def test_lost_chunks_are_resubmitted_a_bounded_number_of_times_then_named():
+    chunks = [pd.DataFrame({"sample": [2 * k, 2 * k + 1]}) for k in range(3)]
+
+    def run(executor, retries):
+        finished: dict[int, object] = {}
+        runner._execute(executor, 3, chunks, [0, 1, 2], (), finished.__setitem__, runner._Interrupts(),
+                        (_Lost,), retries)
+        return finished
+
+    # chunk 1 (samples 2, 3) lost twice: submitted again each time, finished once
+    executor = _LosingExecutor({2: 2})
+    assert run(executor, 2) == {0: 0, 1: 2, 2: 4}
+    assert sorted(executor.submitted) == [0, 2, 2, 2, 4]
+    # lost once more than the retries allow: the error names the chunk, its samples and the cause
+    with pytest.raises(RuntimeError, match=r"chunk 1 \(samples 2\.\.3\) was lost 3 times \(_Lost: worker running "
+                                           r"chunk 2 died\).*resume=True") as info:
+        run(_LosingExecutor({2: 3}), 2)
+    assert isinstance(info.value.__cause__, _Lost)
+    # a chunk that fails for another reason is not run again: its error propagates as it is
+    executor = _LosingExecutor({2: 1}, error=KeyError)
+    with pytest.raises(KeyError, match="chunk 2 died"):
+        run(executor, 2)
+    assert executor.submitted.count(2) == 1
 
 
 # --------------------------------------------------------------------------- checkpoints

@@ -28,7 +28,7 @@ import signal
 import threading
 import warnings
 from collections.abc import Callable, Iterator
-from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, CancelledError, Executor, Future, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Any
 
@@ -65,6 +65,11 @@ RECORDED_ERRORS: tuple[type[BaseException], ...] = (
 
 #: Seconds to wait for a Dask scheduler given by address before giving up.
 CONNECT_TIMEOUT = 10.0
+
+#: Times a chunk is submitted again when its Dask task is lost (``KilledWorker``: the workers running it
+#: died more often than ``distributed.scheduler.allowed-failures``; or the task was cancelled) before the
+#: campaign stops with an error naming the chunk.
+LOST_CHUNK_RETRIES = 2
 
 
 class CheckpointWarning(UserWarning):
@@ -440,10 +445,16 @@ def _terminate(processes: list[multiprocessing.Process]) -> None:
 
 def _execute(executor: Executor, window: int, chunks: list[pd.DataFrame], pending: list[int],
              task: tuple[Any, ...], finish: Callable[[int, pd.DataFrame], None],
-             interrupts: _Interrupts) -> None:
-    """Submit the pending chunks, at most ``window`` at a time, and finish each as it completes."""
+             interrupts: _Interrupts, lost: tuple[type[BaseException], ...] = (), retries: int = 0) -> None:
+    """Submit the pending chunks, at most ``window`` at a time, and finish each as it completes.
+
+    A chunk whose future raises one of ``lost`` (the executor lost the task,
+    not the chunk failing) is submitted again, at most ``retries`` times;
+    then a ``RuntimeError`` names it.  Any other exception propagates.
+    """
     queue = list(pending)
     running: dict[Future, int] = {}
+    losses: dict[int, int] = {}
     while queue or running:
         while queue and len(running) < window:
             k = queue.pop(0)
@@ -451,7 +462,19 @@ def _execute(executor: Executor, window: int, chunks: list[pd.DataFrame], pendin
         done, _ = wait(running, return_when=FIRST_COMPLETED)
         for fut in sorted(done, key=running.get):
             k = running.pop(fut)
-            table = fut.result()
+            try:
+                table = fut.result()
+            except lost as exc:
+                # every chunk is a pure function of its samples: running it again gives the same rows
+                losses[k] = losses.get(k, 0) + 1
+                if losses[k] > retries:
+                    samples = chunks[k]["sample"]
+                    raise RuntimeError(
+                        f"chunk {k} (samples {samples.iloc[0]}..{samples.iloc[-1]}) was lost {losses[k]} times "
+                        f"({_describe_error(exc)}); the chunks finished so far are in out_dir, if given, and "
+                        "resume=True continues") from exc
+                queue.insert(0, k)
+                continue
             with interrupts.critical():
                 finish(k, table)
 
@@ -548,7 +571,11 @@ def run_campaign(
         Processes of a local ``ProcessPoolExecutor``; 1 runs in-process.
     client : distributed.Client, optional
         Run the chunks on this Dask client (through its
-        ``concurrent.futures`` executor, ``client.get_executor()``).
+        ``concurrent.futures`` executor, ``client.get_executor()``).  A
+        worker that dies is survived: Dask runs its tasks elsewhere, and a
+        chunk whose task Dask gives up on (``KilledWorker``) or cancels is
+        submitted again, up to
+        :data:`~crane_control.campaign.runner.LOST_CHUNK_RETRIES` times.
     scheduler : str, optional
         Address of a Dask scheduler to connect to (a client is opened and
         closed here).  Exclusive with ``client`` and ``workers > 1``.
@@ -604,6 +631,11 @@ def run_campaign(
     LMIError
         With ``design="nominal"``, when the nominal design is infeasible
         (designed once, up front; per-sample design failures are recorded).
+    RuntimeError
+        On Dask, a chunk whose task was lost more than
+        :data:`~crane_control.campaign.runner.LOST_CHUNK_RETRIES` times (the
+        message names the chunk and its samples); the chunks finished before
+        are in ``out_dir``.
     CampaignInterrupted
         On SIGINT or SIGTERM: the pool's workers (or the Dask tasks) are
         stopped, the finished chunks are on disk, and ``resume=True``
@@ -695,9 +727,17 @@ def _run_pending(chunks, pending, results, checkpoint, task, workers, dask_clien
             bar.update(len(chunks[k]))
 
     before = set(multiprocessing.active_children())
+    lost: tuple[type[BaseException], ...] = ()
     if dask_client is not None:
+        from distributed import KilledWorker
+
         executor: Executor = dask_client.get_executor(pure=False)
         window = len(pending)
+        # distributed moves the tasks of a dead worker to the others by itself, but only up to
+        # distributed.scheduler.allowed-failures deaths per task; past that (KilledWorker), or when a task is
+        # cancelled, the chunk is most likely fine (something else killed its workers) and is submitted
+        # again, a bounded number of times so that a chunk that kills its workers itself cannot loop forever
+        lost = (KilledWorker, CancelledError)
     elif workers == 1:
         executor, window = _InProcessExecutor(), 1
     else:
@@ -708,7 +748,7 @@ def _run_pending(chunks, pending, results, checkpoint, task, workers, dask_clien
     try:
         with _Interrupts() as interrupts:
             try:
-                _execute(executor, window, chunks, pending, task, finish, interrupts)
+                _execute(executor, window, chunks, pending, task, finish, interrupts, lost, LOST_CHUNK_RETRIES)
             except BaseException:
                 interrupted = True
                 raise
