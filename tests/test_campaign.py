@@ -8,6 +8,7 @@ import pickle
 import signal
 import subprocess
 import sys
+import threading
 import time
 import warnings
 from concurrent.futures import Executor, Future
@@ -153,6 +154,111 @@ def test_dask_local_cluster_matches_serial(base, serial):
         table = run_campaign(N, SEED, scenario=base, chunk_size=1, client=client, progress=False)
     # chunk_size does not change the table either
     assert_same(table, serial)
+
+
+def _hold_chunks():
+    """A function for ``client.run(f, gate)``: on a worker, every chunk but the first waits (up to 60 s) for ``gate``.
+
+    Made inside a function so that cloudpickle sends it by value (the workers need not import the tests).
+    The task is pickled by name, so the worker runs the wrapper in place of ``run_samples``.
+    """
+
+    def hold(gate: str) -> int:
+        import os
+        import time
+        from pathlib import Path
+
+        from crane_control.campaign import runner as worker_runner
+
+        real = worker_runner.run_samples
+
+        def gated(samples, *args):
+            deadline = time.monotonic() + 60
+            while samples["sample"].iloc[0] != 0 and not Path(gate).exists() and time.monotonic() < deadline:
+                time.sleep(0.01)
+            return real(samples, *args)
+
+        worker_runner.run_samples = gated
+        return os.getpid()
+
+    return hold
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("allowed_failures", [3, 0], ids=["dask_reschedules", "runner_resubmits"])
+def test_campaign_survives_a_killed_dask_worker(base, serial, tmp_path, allowed_failures):
+    """SIGKILL of one of two LocalCluster workers while chunks run on it: the campaign ends with the serial table.
+
+    Every chunk after the first waits at a gate that opens only once the scheduler has dropped the killed
+    worker, so the kill lands mid-campaign however fast the machine is.  With Dask's default allowed-failures
+    (3) the scheduler moves the dead worker's chunks itself; with 0 it gives up on them (``KilledWorker``)
+    and the runner submits them again.
+    """
+    import distributed
+
+    out, gate = tmp_path / "camp", tmp_path / "gate"
+    seen: dict = {}
+    submitted: list[int] = []
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address=None, scheduler_kwargs={"allowed_failures": allowed_failures},
+                                  ) as cluster, distributed.Client(cluster) as client:
+        pids = client.run(_hold_chunks(), str(gate))
+        real_get_executor = client.get_executor
+
+        def counting_executor(**kwargs):  # which chunks the runner submits, resubmissions included
+            executor = real_get_executor(**kwargs)
+            real_submit = executor.submit
+
+            def submit(fn, samples, *args, **kw):
+                submitted.append(int(samples["sample"].iloc[0]))
+                return real_submit(fn, samples, *args, **kw)
+
+            executor.submit = submit
+            return executor
+
+        client.get_executor = counting_executor
+
+        def kill_a_busy_worker() -> None:
+            try:
+                deadline = time.monotonic() + 120
+                while not (out / "chunks" / "chunk_000000.pkl").exists():
+                    assert time.monotonic() < deadline, "the first chunk never finished"
+                    time.sleep(0.01)
+                busy = {w: keys for w, keys in client.processing().items() if keys}
+                victim = min(busy)
+                seen.update(saved=len(list((out / "chunks").glob("chunk_*.pkl"))), in_flight=len(busy[victim]))
+                os.kill(pids[victim], signal.SIGKILL)
+                while victim in client.scheduler_info()["workers"]:
+                    assert time.monotonic() < deadline, "the scheduler never noticed the killed worker"
+                    time.sleep(0.01)
+                seen["lost"] = victim
+            except BaseException as exc:  # reported by the test's thread below
+                seen["error"] = exc
+            finally:
+                gate.write_text("open")
+
+        killer = threading.Thread(target=kill_a_busy_worker, daemon=True)
+        killer.start()
+        try:
+            table = run_campaign(N, SEED, scenario=base, chunk_size=1, client=client, out_dir=out, progress=False)
+        finally:
+            gate.write_text("open")
+            killer.join(timeout=30)
+    assert "error" not in seen, seen["error"]
+    # the kill landed mid-campaign: one chunk saved of N, a chunk in flight on the worker the scheduler lost
+    assert seen["saved"] == 1 and seen["in_flight"] >= 1 and seen["lost"] in pids, seen
+    assert_same(table, serial)
+    if allowed_failures:
+        assert sorted(submitted) == list(range(N)), "Dask moves the chunks; the runner submits each once"
+    else:
+        assert len(submitted) > N and sorted(set(submitted)) == list(range(N)), submitted
+    # the checkpoints are whole and intact: a resume reads every chunk and computes nothing
+    assert not list(out.rglob("*.tmp*"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", cmp.CheckpointWarning)
+        resumed = run_campaign(N, SEED, scenario=base, chunk_size=1, out_dir=out, resume=True, max_chunks=0,
+                               progress=False)
+    assert_same(resumed, serial)
 
 
 class _Lost(Exception):
