@@ -837,7 +837,7 @@ def design_hinf(
     pole region ``Re s < -0.8 s⁻¹``, 60° cone (ζ > 0.5), ``|s| < 30 rad/s``.
     The H∞ optimum is then set by the region, not by the weights (the
     low-frequency ``w → x_e`` gain dominates ``||G_zw||∞``), giving
-    ``K ≈ [-4.69, -6.07, -3.66, -0.94, 2.51]`` and ``γ∞ ≈ 64.6``.  Reason:
+    ``K ≈ [-4.74, -6.17, -3.70, -0.95, 2.54]`` and ``γ∞ ≈ 64.6`` (the optimum backed off by δ).  Reason:
     with one common ``X`` over the four vertices, quadratic D-stability is
     infeasible for a decay rate above about 1.1 s⁻¹ or a 45° cone with a
     useful decay rate; 0.8 s⁻¹ / 60° / 30 rad/s keeps a margin.  The
