@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 
 import control as ct
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from crane_control.hinf import (
     HinfDesign,
@@ -465,3 +468,66 @@ def test_frozen_norms_equal_the_per_point_python_control_computation(design):
     bad = frozen_hinf_norms(design.params, -design.K, design.Cz, design.Dz, [0.3])
     assert bad.norm[0] == math.inf and bad.max_real_pole[0] > 0
 
+
+# -- robust across a sweep: a certified design or "infeasible", never a solver status ---------------
+
+SWEEP_CRANES = {"lab": (CraneParameters(), 1.0), "big": (CraneParameters().scaled(mass=1000, length=10), 10.0)}
+
+
+@st.composite
+def sweep_cases(draw):
+    crane = draw(st.sampled_from(sorted(SWEEP_CRANES)))
+    polytope = draw(st.sampled_from(["affine", "tangent", "paper"]))
+    decay = draw(st.floats(min_value=0.2, max_value=1.2))
+    lo = draw(st.floats(min_value=0.05, max_value=0.5))  # l_min over a factor of 10
+    ratio = draw(st.floats(min_value=2.0, max_value=10.0))
+    return crane, polytope, decay, lo, ratio
+
+
+def _sweep_design(crane, polytope, decay, lo, ratio):
+    params, length = SWEEP_CRANES[crane]
+    l_range = (lo * length, lo * ratio * length)
+    base = HinfLimits.for_crane(params, l_range)
+    # the decay rate in the laboratory crane's units: the crane's pendulum frequency scales it
+    limits = dataclasses.replace(base, decay_rate=decay * base.decay_rate / HinfLimits().decay_rate)
+    return design_hinf(params, l_range, polytope=polytope, limits=limits, grid=20)
+
+
+@pytest.mark.slow
+@settings(max_examples=200, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(sweep_cases())
+def test_design_sweep_is_certified_or_infeasible(case):
+    """Decay rates 0.2-1.2 1/s (lab units), three polytopes, l_range over a factor of 10, two crane sizes.
+
+    Feasible: the design re-checks (vertex proof, X > 0, and for the sound polytopes the dense grid), and
+    γ lies in [γ*, (1 + δ) γ*].  Infeasible: LMIInfeasibleError saying so.  Any other LMIError — a solver
+    status — fails the test.
+    """
+    try:
+        d = _sweep_design(*case)
+    except LMIInfeasibleError as exc:
+        assert "infeasible" in str(exc)
+        return
+    c = d.certificate
+    assert c.passed and c.x_min_eig > 0
+    if d.polytope != "paper":
+        assert c.grid_ok
+    assert d.gamma_optimum * (1 - 1e-6) <= d.gamma <= (1 + d.backoff) * d.gamma_optimum * (1 + 1e-9)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("polytope", ["affine", "tangent"])
+def test_feasibility_is_monotone_in_the_decay_rate(polytope):
+    """A design feasible at α is feasible at every smaller α (the region only shrinks): an independent
+    check of the infeasibility verdicts, which a solver failure mislabelled as infeasible would break."""
+    verdicts = []
+    for decay in np.arange(0.2, 1.45, 0.1):
+        try:
+            _sweep_design("lab", polytope, float(decay), 0.1, 7.0)
+            verdicts.append(True)
+        except LMIInfeasibleError:
+            verdicts.append(False)
+    assert verdicts[0] and not verdicts[-1]
+    first_bad = verdicts.index(False)
+    assert not any(verdicts[first_bad:]), verdicts
