@@ -179,13 +179,24 @@ def _compare(fast, blocks, tol_x=1e-6, tol_t=1e-6):
 def test_fast_matches_blocks_paper_scenario(scenario, method):
     """Paper scenario, exact stick-slip: same switches and trajectories as simulate(engine="blocks").
 
-    Both paths run solve_ivp's DOP853 at the scenario's tolerances (the kernel
-    ports its step-size control), so they take the same steps and agree far
-    below their truncation error; a tighter tolerance would only slow the
-    block path down.
+    Both paths run DOP853 with solve_ivp's step-size control (the kernel ports
+    it) on bit-identical right-hand sides and the same design objects, but they
+    do not take bit-identical steps: solve_ivp forms its stage sums with
+    ``np.dot`` (OpenBLAS, whose rounding depends on the CPU kernel it picks),
+    the kernel with ordered scalar sums.  The last-digit differences in the
+    error norm drift the step sizes apart until an accept/reject decision
+    differs (proposed, default tolerances: at t = 3.81 s), and from there the
+    two runs agree only to their truncation error (~1e-9 m/s in xi').  The
+    proposed loop's slip- -> stick event at 8.73 s has xi'' = 2.6e-4 m/s^2, so
+    that velocity error moves the switch by microseconds (1 ulp of P[2, 2]
+    moves it 5.5e-6 s on the kernel alone).  At rtol 1e-10 both engines'
+    switch times are converged far below ``tol_t`` (observed 2e-9 to 3e-8 s
+    on three OpenBLAS kernels), so the pin tests the port, not the rounding.
     """
+    scenario = scenario.replace(rtol=1e-10, atol=1e-12)  # the same designs (the design key has no tolerances)
     fast = kn.simulate_fast(scenario, method)
     blocks = simulate(scenario, method, engine="blocks")
+    assert fast.hinf is blocks.hinf and fast.mrac is blocks.mrac
     assert fast.switch_modes.size >= 2
     _compare(fast, blocks)
     assert abs(fast.nfev - blocks.nfev) <= 0.02 * blocks.nfev
