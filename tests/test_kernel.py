@@ -446,9 +446,13 @@ def test_baseline_rhs_matches_block_rhs(off_nominal, rng, method, friction):
     assert packed.state_labels == list(sys_.state_labels)
     assert packed.output_labels == list(sys_.output_labels)
     modes = ["stick", "slip+", "slip-"] if friction == "exact" else [None]
-    # the 5x5 solve of K(l) = Y X^-1 rounds differently from LAPACK's: a few ulps of the solve's conditioning
-    # (observed up to 1.5e-11 relative for the default design's X(l))
-    rtol = 3e-11 if method.startswith("scheduled") else 1e-12
+    # the 5x5 solve of K(l) = Y X^-1 rounds differently from LAPACK's: its forward error is bounded by about
+    # n cond(X) eps (observed 8e-11 relative for cond(X(l)) up to 7e4, n = 5); pinned at twice that bound
+    rtol = 1e-12
+    if method.startswith("scheduled"):
+        design, _ = scheduled_design(off_nominal)
+        cond = max(np.linalg.cond(design.X(l)) for l in np.linspace(*design.l_range, 50))
+        rtol = 2 * 5 * cond * np.finfo(float).eps
     for mode in modes:
         params = {"crane_mode": mode} if friction == "exact" else {}
         for _ in range(15):
@@ -470,6 +474,10 @@ def test_baseline_runs_match_blocks(scenario, method):
     A stick event where the trolley velocity crosses zero slowly amplifies rounding: the switch
     times agree to 1e-7 s (observed 1.6e-9 s for the scheduled gain's last stick at 6.9 s).
     """
+    # at the scenario's rtol 1e-8 the engines' step sequences part by rounding (solve_ivp's np.dot stage sums
+    # against the kernel's ordered sums, see test_fast_matches_blocks_paper_scenario) and then agree only to
+    # their truncation error; at 1e-10 the switch times are converged and the pins test the port
+    scenario = scenario.replace(rtol=1e-10, atol=1e-12)
     fast = simulate(scenario, method, engine="fast")
     blocks = simulate(scenario, method, engine="blocks")
     assert fast.success and blocks.success
