@@ -288,12 +288,19 @@ def test_short_paired_campaign_every_controller(designs, man, tmp_path):
     packed = run_campaign(camp, lhs_design(n=2), outdir=tmp_path, progress=False)
     ledger = (tmp_path / "short_ledger.json").read_text(encoding="utf-8")
     assert METRIC_HASH in ledger
+    # The scheduled method's gains reach ~3e7 on the bench's crane (~500x the constant H∞ gain's); against
+    # cranebench's force slew limit it leaves the swing bound and can diverge on a realisation
+    # (benchmarks/cranebench_results.md). What must hold for it too: nothing is lost silently, so a
+    # non-finite metric belongs to a realisation whose divergence the controller recorded.
+    diverged = {run for run, _ in ctrls["scheduled"].divergences}
     for name, metrics in packed.items():
         for key, values in metrics.items():
-            assert values.shape == (2,) and np.all(np.isfinite(values)), (name, key, values)
-    # The scheduled method is not asserted to stay inside the swing bound: with the package's defaults its
-    # gains are ~500x the constant H∞ gain's and, against cranebench's force slew limit, it leaves the bound
-    # on realisation 1 (benchmarks/cranebench_results.md); it runs through the bench's runner like any other.
+            assert values.shape == (2,), (name, key, values)
+            bad = set(np.flatnonzero(~np.isfinite(values)).tolist())
+            if name == "scheduled":
+                assert bad <= diverged, (name, key, values, ctrls[name].divergences)
+            else:
+                assert not bad, (name, key, values)
     for name in ("conventional", "proposed"):
         assert ctrls[name].divergences == []
         assert np.all(packed[name]["peak_swing"] <= camp.swing_bound_deg), packed[name]["peak_swing"]
