@@ -865,8 +865,10 @@ class LpvDesign:
     def summary(self) -> str:
         lines = [f"LpvDesign: K(l) = Y(l) X(l)^-1, basis {{{', '.join(self.basis)}}}, l in "
                  f"[{self.l_range[0]:g}, {self.l_range[1]:g}] m, |l_dot| <= {self.rate_bound:g} m/s",
-                 f"  effort_weight {self.effort_weight:g}, decay {self.decay} 1/s, H2 bound {self.h2_bound:.6g}, "
-                 f"max ||K(l)|| {self.max_gain_norm():.4g}",
+                 f"  effort_weight {self.effort_weight:g}, decay {self.decay} 1/s, H2 bound {self.h2_bound:.6g}"
+                 + (f" (optimum {self.h2_optimum:.6g}, backed off by delta = {self.backoff:g})"
+                    if self.backoff is not None else " (the optimum)")
+                 + f", max ||K(l)|| {self.max_gain_norm():.4g}",
                  f"  synthesis {self.solve_time:.3f} s ({self.solver})"]
         if self.certificate is not None:
             lines.append("  " + self.certificate.summary().replace("\n", "\n  "))

@@ -61,6 +61,7 @@ from .linear import (
     servo_matrices_stack,
 )
 from .lmi import (
+    DEFAULT_BACKOFF,
     LMIError,
     LMIInfeasibleError,
     he,
@@ -428,7 +429,9 @@ class MracDesign:
         g = ", ".join(f"{v:.4g}" for v in self.gamma_s)
         head = (f"MracDesign: Γ = diag({g}), σ = {self.sigma:g}, f_cv = {self.f_cv:g}, "
                 f"σ_e = {self.sigma_e:g}, W_max = {self.W_max:.3g}, ε = {self.proj_eps:g}\n"
-                f"  Φ bounds: |x_e| <= {self.phi_bounds.x_e_max:g} m s, |ξ'| <= {self.phi_bounds.v_max:g} m/s")
+                f"  Φ bounds: |x_e| <= {self.phi_bounds.x_e_max:g} m s, |ξ'| <= {self.phi_bounds.v_max:g} m/s\n"
+                f"  eq. (23) and the Theorem 2 LMI: their optima backed off by δ = {DEFAULT_BACKOFF:g} "
+                "(cond(P) <= (1 + δ) optimum, margin >= (1 - δ) optimum)")
         return head + "\n" + self.certificate.summary()
 
     def __str__(self) -> str:
