@@ -284,6 +284,11 @@ def test_a_diverging_controller_state_raises_or_is_recorded(designs):
 def test_short_paired_campaign_every_controller(designs, man, tmp_path):
     ctrls = all_controllers(designs, on_divergence="record")
     assert list(ctrls) == list(BASELINES) + ["conventional", "proposed", "scheduled"]
+    # the package's controllers and one of cranebench's own on the same realisations: the other baselines
+    # are cranebench's code run through the same runner (each controller costs the bench's plant about 7 s
+    # a realisation), and benchmarks/bench_cranebench.py runs them all
+    first = next(iter(BASELINES))
+    ctrls = {name: c for name, c in ctrls.items() if name not in BASELINES or name == first}
     camp = Campaign(name="short", manoeuvre=man, controllers=ctrls)
     packed = run_campaign(camp, lhs_design(n=2), outdir=tmp_path, progress=False)
     ledger = (tmp_path / "short_ledger.json").read_text(encoding="utf-8")
