@@ -185,7 +185,10 @@ def _hold_chunks():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("allowed_failures", [3, 0], ids=["dask_reschedules", "runner_resubmits"])
+# Dask's default allowed-failures (3): the scheduler moves the dead worker's chunks. The runner's own
+# resubmission of a chunk Dask gives up on (allowed-failures 0 here) is the fake-executor test's above; the
+# same LocalCluster run with 0 passes too, at another 20-30 s of the suite.
+@pytest.mark.parametrize("allowed_failures", [3], ids=["dask_reschedules"])
 def test_campaign_survives_a_killed_dask_worker(base, serial, tmp_path, allowed_failures):
     """SIGKILL of one of two LocalCluster workers while chunks run on it: the campaign ends with the serial table.
 

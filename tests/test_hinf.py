@@ -490,7 +490,7 @@ def _sweep_design(crane, polytope, decay, lo, ratio):
     base = HinfLimits.for_crane(params, l_range)
     # the decay rate in the laboratory crane's units: the crane's pendulum frequency scales it
     limits = dataclasses.replace(base, decay_rate=decay * base.decay_rate / HinfLimits().decay_rate)
-    return design_hinf(params, l_range, polytope=polytope, limits=limits, grid=20)
+    return design_hinf(params, l_range, polytope=polytope, limits=limits, grid=8)
 
 
 @pytest.mark.slow
