@@ -4,10 +4,13 @@ The designs are solved with Clarabel by default, their LMIs compiled straight
 into Clarabel's matrices (:class:`AffineLMIProgram`, built from NumPy functions
 that are affine in the decision variables, e.g. through a
 :class:`VariableStack`), or through cvxpy (any supported solver; the reference
-the direct compilation is pinned to).  The helpers here run a solve so that
-nothing fails silently: a status other than optimal, a solver exception or a
-solver warning becomes :class:`LMIError`; and they re-check the result with
-NumPy eigenvalues, independently of the solver.
+the direct compilation is pinned to).  Each problem is written once against
+a small space protocol (:class:`CvxpySpace`, :class:`StackSpace`) that either
+backend answers, and solved by :func:`solve_lmi`: the caller's NumPy re-check,
+not the solver's status, decides whether a solution is kept; a failed attempt
+is followed by the next solver setting; only when every attempt fails is an
+:class:`LMIError` raised, naming them all; and after the optimum a back-off
+solve returns a strictly feasible certificate within δ of it.
 """
 
 from __future__ import annotations
