@@ -51,6 +51,7 @@ from .lmi import (
     SolveInfo,
     as_matrix,
     bounded_real_matrix,
+    check_backoff,
     gain_bound_blocks,
     max_eig,
     min_eig,
@@ -447,7 +448,7 @@ def hinf_lmi_state_feedback(
 
     sol = solve_lmi(lambda space: _theorem1_lmis(space, svertices, C1t, D12t, lim, sc, margin),
                     recheck=recheck, what=what, solver=name, backend=backend, attempts=attempts,
-                    backoff=None if backoff is None else (1.0 + _positive_backoff(backoff)) ** 2 - 1.0)
+                    backoff=None if backoff is None else (1.0 + check_backoff(backoff)) ** 2 - 1.0)
     Xv, Yv, g2v = (sol.value(v) for v in sol.variables)
     Xt = (Xv + Xv.T) / 2
     Kt = np.linalg.solve(Xt.T, Yv.T).T
@@ -464,14 +465,6 @@ def hinf_lmi_state_feedback(
         backoff=None if sol.backoff is None else float(backoff),
         attempts=sol.attempts,
     )
-
-
-def _positive_backoff(backoff) -> float:
-    if isinstance(backoff, bool) or not isinstance(backoff, (int, float)) or not (math.isfinite(backoff)
-                                                                                 and 0.0 < backoff < 1.0):
-        raise ValueError(f"backoff = {backoff!r} is invalid: give a relative back-off δ in (0, 1) of γ "
-                         "(e.g. 1e-3), or None for the optimum itself")
-    return float(backoff)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -60,6 +60,7 @@ __all__ = [
     "DEFAULT_BACKOFF",
     "DEFAULT_ATTEMPTS",
     "solve_lmi",
+    "check_backoff",
 ]
 
 
@@ -1080,6 +1081,21 @@ def _solve_phase(build, bound, sense, backend, solver, what, attempts, recheck, 
                    problem=what, status="check failed", solver=solver)
 
 
+def check_backoff(backoff) -> float | None:
+    """A design's ``backoff=`` as a float in (0, 1), or None; ``ValueError`` naming the value and what is valid.
+
+    The relative back-off δ of γ (or of an H2 bound) that ``design_hinf``, ``certify_lpv`` and ``design_lpv``
+    take; :func:`solve_lmi` receives the objective's relaxation derived from it.
+    """
+    if backoff is None:
+        return None
+    if isinstance(backoff, bool) or not isinstance(backoff, (int, float)) or not (math.isfinite(backoff)
+                                                                                 and 0.0 < backoff < 1.0):
+        raise ValueError(f"backoff = {backoff!r} is invalid: give a relative back-off δ in (0, 1) (e.g. 1e-3), "
+                         "or None for the optimum itself")
+    return float(backoff)
+
+
 def solve_lmi(build, *, recheck, what: str, solver: str | None = None, backend: str = "auto",
               maximise: bool = False, backoff: float | None = DEFAULT_BACKOFF,
               attempts=None) -> LMISolution:
@@ -1156,7 +1172,9 @@ def solve_lmi(build, *, recheck, what: str, solver: str | None = None, backend: 
     attempts = [dict(o) for o in attempts]
     if not attempts:
         raise ValueError("attempts is empty: give at least one dict of solver settings")
-    if backoff is not None and not (isinstance(backoff, (int, float)) and math.isfinite(backoff) and backoff > 0):
+    # the objective's relaxation (a design's δ of γ arrives as (1 + δ)² - 1, which may exceed 1): any value > 0
+    if backoff is not None and (isinstance(backoff, bool) or not isinstance(backoff, (int, float))
+                                or not (math.isfinite(backoff) and backoff > 0)):
         raise ValueError(f"backoff = {backoff!r} is invalid: give a relative back-off > 0 (e.g. 1e-3) or None")
     sense = -1.0 if maximise else 1.0
     log: list[str] = []

@@ -46,6 +46,7 @@ from .lmi import (
     DEFAULT_BACKOFF,
     LMIError,
     LMIInfeasibleError,
+    check_backoff,
     resolve_backend,
     resolve_solver,
     solve_lmi,
@@ -429,16 +430,6 @@ def _scalar(v) -> float:
     return float(np.asarray(v, dtype=float).reshape(-1)[0])
 
 
-def _check_backoff(backoff) -> float | None:
-    if backoff is None:
-        return None
-    if isinstance(backoff, bool) or not isinstance(backoff, (int, float)) or not (math.isfinite(backoff)
-                                                                                 and 0.0 < backoff < 1.0):
-        raise ValueError(f"backoff = {backoff!r} is invalid: give a relative back-off δ in (0, 1) (e.g. 1e-3), "
-                         "or None for the optimum itself")
-    return float(backoff)
-
-
 def _solve_built(build, objective, sense: float, backend: str, solver: str, what: str, recheck=None,
                  backoff: float | None = None):
     """Build the LMIs with ``build(space)`` and solve them by :func:`~crane_control.lmi.solve_lmi`.
@@ -664,7 +655,7 @@ def certify_lpv(
     Cz, Dz = _check_weights(p, (lo, hi), Cz, Dz)
     names = _check_basis(basis) if kind == "constant" else gain.basis
     margin = _check_positive(margin, "margin", allow_zero=True)
-    backoff = _check_backoff(backoff)
+    backoff = check_backoff(backoff)
     solver_name = resolve_solver(solver)
     sc, L = _scaling(p, (lo, hi), Cz, Dz)
     model = affine_servo_model(p)
@@ -1038,7 +1029,7 @@ def design_lpv(
     Cz, Dz = _check_weights(p, (lo, hi), Cz, Dz)
     names = _check_basis(basis)
     margin = _check_positive(margin, "margin", allow_zero=True)
-    backoff = _check_backoff(backoff)
+    backoff = check_backoff(backoff)
     solver_name = resolve_solver(solver)
     sc, L = _scaling(p, (lo, hi), Cz, Dz)
     model = affine_servo_model(p)

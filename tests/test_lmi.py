@@ -325,3 +325,18 @@ def test_solve_lmi_refuses_bad_settings():
         solve_lmi(lambda s: (s.scalar(), None), recheck=lambda *a, **k: None, what="toy", backoff=-1.0)
     with pytest.raises(ValueError, match="attempts is empty"):
         solve_lmi(lambda s: (s.scalar(), None), recheck=lambda *a, **k: None, what="toy", attempts=[])
+
+
+@pytest.mark.parametrize("bad", [-1.0, 0.0, 1.0, 1.5, math.nan, True, "1e-3"])
+def test_a_designs_backoff_is_checked_once_by_name(bad):
+    from crane_control.hinf import design_hinf
+    from crane_control.lmi import check_backoff
+    from crane_control.lpv import certify_lpv
+
+    with pytest.raises(ValueError, match=r"backoff = .* is invalid: give a relative back-off δ in \(0, 1\)"):
+        check_backoff(bad)
+    with pytest.raises(ValueError, match="backoff"):
+        design_hinf(grid=False, backoff=bad)
+    with pytest.raises(ValueError, match="backoff"):
+        certify_lpv(design_hinf(grid=False), backoff=bad)
+    assert check_backoff(None) is None and check_backoff(1e-3) == 1e-3
