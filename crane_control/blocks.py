@@ -38,8 +38,9 @@ import numpy as np
 
 from . import equations as eq
 from ._params import BlockParams
+from ._validation import gamma_diagonal, positive_real
 from .gains import servo_gain
-from .mrac import ADAPTIVE_LAWS, DEFAULT_PROJ_EPS, DEFAULT_SIGMA_E, _gamma_diag, _positive
+from .mrac import ADAPTIVE_LAWS, DEFAULT_PROJ_EPS, DEFAULT_SIGMA_E
 from .parameters import CraneParameters
 from .references import PositionReference, RopeProfile
 
@@ -523,7 +524,7 @@ def adaptive_law(mrac: Any, law: str = "sigma", name: str = "mrac", tracking_wei
     PB = np.ascontiguousarray(b0 * Pm[:, 2:4].T)
     defaults: dict[str, Any] = {
         "mrac_Gamma": np.diag(np.asarray(mrac.Gamma, dtype=float)).copy()
-        if np.ndim(mrac.Gamma) == 2 else _gamma_diag(mrac.Gamma),
+        if np.ndim(mrac.Gamma) == 2 else gamma_diagonal(mrac.Gamma),
         "mrac_f_cv": float(mrac.f_cv),
     }
     if law == "sigma":
@@ -535,15 +536,15 @@ def adaptive_law(mrac: Any, law: str = "sigma", name: str = "mrac", tracking_wei
         defaults["mrac_eps"] = float(getattr(mrac, "proj_eps", DEFAULT_PROJ_EPS))
 
     def parse(values: Mapping[str, Any]) -> tuple[float, ...]:
-        g = _gamma_diag(values["mrac_Gamma"], f"{name}: mrac_Gamma")
-        f = _positive(values["mrac_f_cv"], f"{name}: mrac_f_cv")
+        g = gamma_diagonal(values["mrac_Gamma"], f"{name}: mrac_Gamma")
+        f = positive_real(values["mrac_f_cv"], f"{name}: mrac_f_cv")
         if law == "sigma":
-            extra = (_positive(values["mrac_sigma"], f"{name}: mrac_sigma", allow_zero=True),)
+            extra = (positive_real(values["mrac_sigma"], f"{name}: mrac_sigma", allow_zero=True),)
         elif law == "emod":
-            extra = (_positive(values["mrac_sigma_e"], f"{name}: mrac_sigma_e", allow_zero=True),)
+            extra = (positive_real(values["mrac_sigma_e"], f"{name}: mrac_sigma_e", allow_zero=True),)
         else:
-            extra = (_positive(values["mrac_W_max"], f"{name}: mrac_W_max"),
-                     _positive(values["mrac_eps"], f"{name}: mrac_eps"))
+            extra = (positive_real(values["mrac_W_max"], f"{name}: mrac_W_max"),
+                     positive_real(values["mrac_eps"], f"{name}: mrac_eps"))
         return (float(g[0]), float(g[1]), float(g[2]), f) + extra
 
     settings = BlockParams("mrac_", defaults, name, parse)

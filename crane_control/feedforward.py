@@ -153,6 +153,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from ._params import BlockParams
+from ._validation import positive_real
 from .blocks import REFMODEL_SIGNALS, ScheduledGain
 from .gains import ServoGain
 from .parameters import CraneParameters
@@ -271,15 +272,6 @@ def nominal_point(params: CraneParameters, xp, rope) -> tuple[np.ndarray, float]
     xid = x1 + l1 * gam + l * gd
     u = (params.m_j * x2 + (params.m_j - params.m_p) * (l2 * gam + 2.0 * l1 * gd + l * gdd)) / params.k_tj
     return np.array([xi, gam, xid, gd]), float(u)
-
-
-def _check_positive(value: Any, what: str, allow_zero: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise ValueError(f"{what} must be a real number, got {value!r}")
-    v = float(value)
-    if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
-        raise ValueError(f"{what} = {value!r} is invalid: it must be finite and {'>= 0' if allow_zero else '> 0'}")
-    return v
 
 
 #: Keywords of :func:`reference_feedforward` a ``feedforward=`` dict of :func:`~crane_control.simulate` may set.
@@ -406,10 +398,10 @@ def reference_feedforward(
     defaults = {"nominal_omega": omega, "nominal_f_c": f_c, "nominal_f_v": f_v, "nominal_v_band": v_band}
 
     def parse(values: Mapping[str, Any]) -> tuple[float, float, float, float]:
-        return (_check_positive(values["nominal_omega"], f"{name}: nominal_omega [rad/s]"),
-                _check_positive(values["nominal_f_c"], f"{name}: nominal_f_c [N]", allow_zero=True),
-                _check_positive(values["nominal_f_v"], f"{name}: nominal_f_v [N s/m]", allow_zero=True),
-                _check_positive(values["nominal_v_band"], f"{name}: nominal_v_band [m/s]"))
+        return (positive_real(values["nominal_omega"], f"{name}: nominal_omega [rad/s]"),
+                positive_real(values["nominal_f_c"], f"{name}: nominal_f_c [N]", allow_zero=True),
+                positive_real(values["nominal_f_v"], f"{name}: nominal_f_v [N s/m]", allow_zero=True),
+                positive_real(values["nominal_v_band"], f"{name}: nominal_v_band [m/s]"))
 
     try:
         settings = BlockParams(FEEDFORWARD_PREFIX, defaults, name, parse)
@@ -500,7 +492,7 @@ def nominal_trajectory(position: Any, rope: RopeProfile | None = None, params: C
     if not isinstance(p, CraneParameters):
         raise TypeError(f"params must be a CraneParameters, got {type(p).__name__}")
     rope = rope if rope is not None else RopeProfile()
-    w = default_filter_bandwidth(p, l_range) if omega is None else _check_positive(omega, "omega [rad/s]")
+    w = default_filter_bandwidth(p, l_range) if omega is None else positive_real(omega, "omega [rad/s]")
     T = np.linspace(0.0, 10.0, 2001) if timepts is None else np.asarray(timepts, dtype=float)
     if T.ndim != 1 or T.size < 2 or T[0] != 0.0 or not np.all(np.diff(T) > 0):
         raise ValueError("timepts must be increasing times starting at 0 s")

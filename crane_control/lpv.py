@@ -38,6 +38,7 @@ import cvxpy as cp
 import numpy as np
 
 from ._params import BlockParams
+from ._validation import positive_real
 from .blocks import SERVO_SIGNALS
 from .gains import servo_gain
 from .hinf import LMIScaling, crane_scaling, default_weights
@@ -119,18 +120,6 @@ def default_rate_bound(l_range=(0.1, 0.7)) -> float:
 def default_decay(l_range=(0.1, 0.7)) -> float:
     """Default certified decay rate [1/s]: 2 s⁻¹ for the laboratory crane, scaled with ``sqrt(0.7 / l_max)``."""
     return 2.0 / math.sqrt(_crane_size(_check_l_range(l_range)))
-
-
-def _check_positive(value, name: str, *, allow_zero: bool = False, allow_none: bool = False) -> float | None:
-    if value is None and allow_none:
-        return None
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise TypeError(f"{name} must be a real number, got {value!r}")
-    v = float(value)
-    ok = v >= 0.0 if allow_zero else v > 0.0
-    if not (math.isfinite(v) and ok):
-        raise ValueError(f"{name} = {value!r} is invalid: it must be finite and {'>= 0' if allow_zero else '> 0'}")
-    return v
 
 
 def _check_basis(basis) -> tuple[str, ...]:
@@ -649,12 +638,12 @@ def certify_lpv(
     lo, hi = _check_l_range(l_range)
     if rate_bound is None:
         rate_bound = source.rate_bound if kind == "scheduled" else default_rate_bound((lo, hi))
-    rho = _check_positive(rate_bound, "rate_bound", allow_zero=True)
+    rho = positive_real(rate_bound, "rate_bound", allow_zero=True)
     if Cz is None and Dz is None and hasattr(source, "Cz"):
         Cz, Dz = source.Cz, source.Dz
     Cz, Dz = _check_weights(p, (lo, hi), Cz, Dz)
     names = _check_basis(basis) if kind == "constant" else gain.basis
-    margin = _check_positive(margin, "margin", allow_zero=True)
+    margin = positive_real(margin, "margin", allow_zero=True)
     backoff = check_backoff(backoff)
     solver_name = resolve_solver(solver)
     sc, L = _scaling(p, (lo, hi), Cz, Dz)
@@ -1017,18 +1006,18 @@ def design_lpv(
     lo, hi = _check_l_range(l_range)
     if rate_bound is None:
         rate_bound = default_rate_bound((lo, hi))
-    rho = _check_positive(rate_bound, "rate_bound", allow_zero=True)
+    rho = positive_real(rate_bound, "rate_bound", allow_zero=True)
     if isinstance(decay, str):
         if decay != "default":
             raise ValueError(f"decay = {decay!r} is invalid: give a rate [1/s] >= 0, None or 'default'")
         decay = default_decay((lo, hi))
-    ew = _check_positive(effort_weight, "effort_weight")
-    alpha = _check_positive(decay, "decay", allow_zero=True, allow_none=True)
-    kmax = _check_positive(k_max, "k_max", allow_none=True)
-    rw = _check_positive(reference_weight, "reference_weight", allow_zero=True)
+    ew = positive_real(effort_weight, "effort_weight")
+    alpha = positive_real(decay, "decay", allow_zero=True, allow_none=True)
+    kmax = positive_real(k_max, "k_max", allow_none=True)
+    rw = positive_real(reference_weight, "reference_weight", allow_zero=True)
     Cz, Dz = _check_weights(p, (lo, hi), Cz, Dz)
     names = _check_basis(basis)
-    margin = _check_positive(margin, "margin", allow_zero=True)
+    margin = positive_real(margin, "margin", allow_zero=True)
     backoff = check_backoff(backoff)
     solver_name = resolve_solver(solver)
     sc, L = _scaling(p, (lo, hi), Cz, Dz)

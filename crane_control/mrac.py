@@ -50,6 +50,7 @@ from typing import Any
 import numpy as np
 
 from . import equations as eq
+from ._validation import gamma_diagonal, positive_real
 from .certificates import MracCertificate
 from .linear import (
     POLYTOPES,
@@ -119,44 +120,6 @@ _W_NAMES = [f"W_hat[{i}]" for i in range(3)]
 # ---------------------------------------------------------------------------
 # validation helpers
 # ---------------------------------------------------------------------------
-def _positive(value: Any, what: str, *, allow_zero: bool = False) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise TypeError(f"{what} must be a real number, got {value!r}") from None
-    if not math.isfinite(v) or v < 0.0 or (v == 0.0 and not allow_zero):
-        bound = ">= 0" if allow_zero else "> 0"
-        raise ValueError(f"{what} = {value!r} is invalid: it must be finite and {bound}")
-    return v
-
-
-def _gamma_diag(Gamma: Any, what: str = "Gamma") -> np.ndarray:
-    """Return the diagonal (3,) of a positive-definite diagonal adaptive gain."""
-    arr = np.asarray(Gamma, dtype=float)
-    if arr.ndim == 0:
-        d = np.full(3, float(arr))
-    elif arr.shape == (3,):
-        d = arr.copy()
-    elif arr.shape == (3, 3):
-        off = arr - np.diag(np.diag(arr))
-        if np.any(off != 0.0):
-            raise ValueError(
-                f"{what} must be diagonal (Γ = diag(γ_s1, γ_s2, γ_s3), eq. (22)); got off-diagonal "
-                f"entries {arr.tolist()}"
-            )
-        d = np.diag(arr).copy()
-    else:
-        raise ValueError(
-            f"{what} must be a scalar, a 3-vector (the diagonal) or a diagonal 3x3 matrix; "
-            f"got shape {arr.shape}"
-        )
-    if not np.all(np.isfinite(d)) or np.any(d <= 0.0):
-        raise ValueError(
-            f"{what} = {d.tolist()} is not positive definite: every γ_si must be finite and > 0"
-        )
-    return d
-
-
 def _check_K(K: Any) -> np.ndarray:
     try:
         arr = np.asarray(K, dtype=float)
@@ -217,7 +180,7 @@ def basis_functions(
     that the blocks and the fused kernel use.
     """
     p = _check_params(params)
-    f_cv = _positive(f_cv, "f_cv")
+    f_cv = positive_real(f_cv, "f_cv")
     x = np.asarray(x_s, dtype=float)
     if x.shape[:1] != (5,):
         raise ValueError(f"x_s must have 5 rows [xi, gamma, xi_dot, gamma_dot, x_e]; got shape {x.shape}")
@@ -308,8 +271,8 @@ class PhiBounds:
     v_max: float = 2.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "x_e_max", _positive(self.x_e_max, "PhiBounds.x_e_max"))
-        object.__setattr__(self, "v_max", _positive(self.v_max, "PhiBounds.v_max"))
+        object.__setattr__(self, "x_e_max", positive_real(self.x_e_max, "PhiBounds.x_e_max"))
+        object.__setattr__(self, "v_max", positive_real(self.v_max, "PhiBounds.v_max"))
 
     def box(self) -> np.ndarray:
         """``[[φ1_min, φ1_max], [φ2_min, φ2_max], [φ3_min, φ3_max]]``."""
@@ -625,7 +588,7 @@ def _solve_P_decay(models, absc, decay, solver, polytope: str, verts: np.ndarray
         alphas = [min(0.1, 0.2 * min(absc))]
         alphas += [alphas[0] / 10, alphas[0] / 100]
     else:
-        alphas = [_positive(decay, "decay", allow_zero=True)]
+        alphas = [positive_real(decay, "decay", allow_zero=True)]
     last: LMIError | None = None
     for alpha in alphas:
         try:
@@ -797,15 +760,15 @@ def design_mrac(
     polytope = hinf.polytope
     if polytope not in POLYTOPES:
         raise ValueError(f"hinf.polytope = {polytope!r} is unknown; valid polytopes: {list(POLYTOPES)}")
-    sigma = DEFAULT_SIGMA if sigma is None else _positive(sigma, "sigma", allow_zero=True)
-    f_cv = _positive(f_cv, "f_cv")
-    sigma_e = _positive(sigma_e, "sigma_e", allow_zero=True)
-    proj_eps = _positive(proj_eps, "proj_eps")
+    sigma = DEFAULT_SIGMA if sigma is None else positive_real(sigma, "sigma", allow_zero=True)
+    f_cv = positive_real(f_cv, "f_cv")
+    sigma_e = positive_real(sigma_e, "sigma_e", allow_zero=True)
+    proj_eps = positive_real(proj_eps, "proj_eps")
     bounds = _phi_bounds(phi_bounds)
     n_grid = int(n_grid)
     if n_grid < 2:
         raise ValueError(f"n_grid must be >= 2, got {n_grid}")
-    W_max = 2.0 * float(np.linalg.norm(ideal_weights(p))) if W_max is None else _positive(W_max, "W_max")
+    W_max = 2.0 * float(np.linalg.norm(ideal_weights(p))) if W_max is None else positive_real(W_max, "W_max")
 
     terms = servo_affine_terms(p)
     verts = theta_vertices(l_range, polytope)
@@ -814,11 +777,11 @@ def design_mrac(
     backend = resolve_backend(backend, solver)
     P, alpha, info = _solve_P_decay(models, absc, decay, solver, polytope, verts, backend)
     if Gamma is None:
-        tau = _positive(adaptation_time, "adaptation_time")
+        tau = positive_real(adaptation_time, "adaptation_time")
         g = _default_gamma(p, K, P, l_range, bounds, tau)
         adaptation = tau
     else:
-        g = _gamma_diag(Gamma)
+        g = gamma_diagonal(Gamma)
         adaptation = None
 
     cert = _certify(K, p, l_range, polytope, P, g, sigma, bounds, alpha, n_grid, solver, theorem2_lmi,
@@ -980,8 +943,8 @@ def check_certificate(
     if min_eig(Pm) <= 0.0:
         raise LMIError(f"MRAC check failed: P is not positive definite (λmin = {min_eig(Pm):.4g})",
                        problem="MRAC eq. (23)", status="check failed")
-    g = design.gamma_s if Gamma is None else _gamma_diag(Gamma)
-    s = design.sigma if sigma is None else _positive(sigma, "sigma", allow_zero=True)
+    g = design.gamma_s if Gamma is None else gamma_diagonal(Gamma)
+    s = design.sigma if sigma is None else positive_real(sigma, "sigma", allow_zero=True)
     grid_n = design.certificate.l_grid.size if n_grid is None else int(n_grid)
     cert = _certify(design.K, design.params, design.l_range, design.polytope, Pm, g, s, design.phi_bounds,
                     design.certificate.decay, grid_n, None, False, info_solver="numpy")

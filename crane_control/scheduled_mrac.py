@@ -35,6 +35,7 @@ import numpy as np
 
 from . import equations as eq
 from ._params import BlockParams
+from ._validation import gamma_diagonal, positive_real
 from .blocks import (
     REFMODEL_SIGNALS,
     SERVO_SIGNALS,
@@ -58,7 +59,7 @@ from .lpv import (
     design_lpv,
     scheduled_gain_block,
 )
-from .mrac import DEFAULT_ADAPTATION_TIME, DEFAULT_F_CV, DEFAULT_SIGMA, PhiBounds, _gamma_diag, _positive
+from .mrac import DEFAULT_ADAPTATION_TIME, DEFAULT_F_CV, DEFAULT_SIGMA, PhiBounds
 from .parameters import CraneParameters
 from .plant import jib_crane
 from .scenario import paper_scenario
@@ -420,7 +421,7 @@ def design_scheduled_mrac(
         c = np.array([bounds.x_e_max / 10.0, 1.0, bounds.v_max / 4.0])
         g = 1.0 / (tau * g0 * c**2)
     else:
-        g = _gamma_diag(Gamma)
+        g = gamma_diagonal(Gamma)
     if isinstance(dead_zone, str):
         if dead_zone != "default":
             raise ValueError(f"dead_zone = {dead_zone!r} is invalid: give e_0 >= 0, None or 'default'")
@@ -555,9 +556,9 @@ def scheduled_adaptive_law(design: ScheduledMracDesign, name: str = "mrac") -> c
                 "mrac_sigma_zone": design.sigma_zone}
 
     def parse(values: Mapping[str, Any]) -> tuple[Any, ...]:
-        g = _gamma_diag(values["mrac_Gamma"], f"{name}: mrac_Gamma")
-        return (g, _positive(values["mrac_f_cv"], f"{name}: mrac_f_cv"),
-                *(_positive(values[k], f"{name}: {k}", allow_zero=True)
+        g = gamma_diagonal(values["mrac_Gamma"], f"{name}: mrac_Gamma")
+        return (g, positive_real(values["mrac_f_cv"], f"{name}: mrac_f_cv"),
+                *(positive_real(values[k], f"{name}: {k}", allow_zero=True)
                   for k in ("mrac_sigma", "mrac_dead_zone", "mrac_sigma_zone")))
 
     settings = BlockParams("mrac_", defaults, name, parse)

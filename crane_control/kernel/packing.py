@@ -8,10 +8,11 @@ from typing import Any
 import numpy as np
 
 from .. import equations as eq
+from .._validation import gamma_diagonal
 from ..blocks import BasisMatrix, closed_loop_outputs
 from ..friction import friction_model
 from ..methods import check_method, method_setup, shaped_impulses
-from ..mrac import DEFAULT_PROJ_EPS, DEFAULT_SIGMA_E, _gamma_diag
+from ..mrac import DEFAULT_PROJ_EPS, DEFAULT_SIGMA_E
 from ..scenario import Scenario, paper_scenario
 from ..scheduled_mrac import ScheduledMracDesign
 
@@ -255,7 +256,7 @@ def pack_loop(scenario: Scenario | None = None, method: str = "proposed", *, hin
     elif adaptive:
         Pm = eq.pack_parameters(mrac.params)
         G = np.asarray(mrac.Gamma, dtype=float)
-        S[S_G1], S[S_G2], S[S_G3] = np.diag(G).copy() if G.ndim == 2 else _gamma_diag(G)
+        S[S_G1], S[S_G2], S[S_G3] = np.diag(G).copy() if G.ndim == 2 else gamma_diagonal(G)
         S[S_FCV] = float(mrac.f_cv)
         S[S_KTJ] = Pm[eq.P_KTJ]
         _law_constants(S, law, mrac)
