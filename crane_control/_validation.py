@@ -38,6 +38,18 @@ def positive_real(value: Any, what: str, *, allow_zero: bool = False, allow_none
         ``value`` is not a real number.
     ValueError
         It is not finite, or negative, or zero without ``allow_zero``.
+
+    Examples
+    --------
+    >>> from crane_control._validation import positive_real
+    >>> positive_real(0.05, "sigma [1/s]")
+    0.05
+    >>> positive_real(0, "sigma [1/s]", allow_zero=True)
+    0.0
+    >>> positive_real(-1.0, "decay [1/s]")
+    Traceback (most recent call last):
+        ...
+    ValueError: decay [1/s] = -1.0 is invalid: it must be finite and > 0
     """
     if value is None and allow_none:
         return None
@@ -65,6 +77,19 @@ def gamma_diagonal(Gamma: Any, what: str = "Gamma") -> np.ndarray:
     Notes
     -----
     The adaptive gain of the paper's eq. (22) is ``Γ = diag(γ_s1, γ_s2, γ_s3)``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from crane_control._validation import gamma_diagonal
+    >>> gamma_diagonal(2.0).tolist()
+    [2.0, 2.0, 2.0]
+    >>> gamma_diagonal(np.diag([1.0, 20.0, 300.0])).tolist()
+    [1.0, 20.0, 300.0]
+    >>> gamma_diagonal([1.0, -1.0, 1.0])
+    Traceback (most recent call last):
+        ...
+    ValueError: Gamma = [1.0, -1.0, 1.0] is not positive definite: every γ_si must be finite and > 0
     """
     arr = np.asarray(Gamma, dtype=float)
     if arr.ndim == 0:
@@ -98,6 +123,19 @@ def crane_parameters(value: Any, what: str = "crane") -> CraneParameters:
     ------
     TypeError
         ``value`` is neither ``None`` nor a ``CraneParameters``.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control._validation import crane_parameters
+    >>> crane_parameters(None) == cc.CraneParameters()
+    True
+    >>> crane_parameters(cc.CraneParameters(m_p=2.0)).m_p
+    2.0
+    >>> crane_parameters({"m_p": 2.0})
+    Traceback (most recent call last):
+        ...
+    TypeError: crane must be a CraneParameters or None, got dict
     """
     if value is None:
         return CraneParameters()

@@ -53,6 +53,19 @@ class ExactFrictionWarning(UserWarning):
     :func:`crane_control.simulate`) integrates the law mode by mode with
     events; ``"karnopp"`` and ``"smooth"`` friction suit
     ``ct.input_output_response``.
+
+    Examples
+    --------
+    Evaluating an exact-friction crane outside the event-driven simulator warns once:
+
+    >>> import warnings
+    >>> import crane_control as cc
+    >>> crane = cc.jib_crane(friction="exact")
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter("always")
+    ...     dx = crane.dynamics(0.0, [0.0, 0.0, 0.4, 0.0, 0.0, 0.0], [0.0, -1.0])
+    >>> [w.category.__name__ for w in caught]
+    ['ExactFrictionWarning']
     """
 
 
@@ -83,6 +96,15 @@ class FrictionModel:
     friction at ``sat(F_total, f_s)`` inside ``|xi'| < v_band`` and runs in
     ``ct.input_output_response``; ``"smooth"`` is
     ``f_c tanh(xi'/v_smooth) + f_v xi'`` and never truly sticks.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> fm = cc.friction_model("karnopp", v_band=1e-3)
+    >>> fm.name, fm.reg, fm.hybrid
+    ('karnopp', 0.001, False)
+    >>> cc.friction_model("exact").hybrid
+    True
     """
 
     name: str
@@ -102,6 +124,16 @@ def friction_model(friction: str, v_band: float = DEFAULT_V_BAND, v_smooth: floa
     ------
     ValueError
         For an unknown name or a non-positive regularisation.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> cc.friction_model("smooth").reg
+    0.001
+    >>> cc.friction_model("coulomb")
+    Traceback (most recent call last):
+        ...
+    ValueError: unknown friction 'coulomb'; valid: ['exact', 'karnopp', 'smooth', 'none']
     """
     if not isinstance(friction, str) or friction not in FRICTION_VARIANTS:
         raise ValueError(f"unknown friction {friction!r}; valid: {list(FRICTION_VARIANTS)}")
@@ -118,6 +150,14 @@ def parse_mode(mode) -> int:
 
     Accepts ``None`` or ``"auto"`` (infer from the state), ``"stick"``,
     ``"slip+"``, ``"slip-"`` or the integer codes 0, 1, -1, 2.
+
+    Examples
+    --------
+    >>> from crane_control.friction import MODE_NAMES, parse_mode
+    >>> parse_mode("slip+"), parse_mode(None)
+    (1, 2)
+    >>> MODE_NAMES[parse_mode(0)]
+    'stick'
     """
     if mode is None:
         return MODE_AUTO
@@ -157,6 +197,16 @@ def mode_trace(f_s: float, xi_dot, F_total, band: float = 0.0) -> np.ndarray:
         :func:`crane_control.equations.mode_from_state`, the one stick/slip
         decision of the package: slip along a non-zero velocity, and at rest
         stick while ``|F_total| <= f_s``.
+
+    Examples
+    --------
+    At rest the trolley sticks while ``|F_total| <= f_s`` (2.3 N for the default crane):
+
+    >>> import crane_control as cc
+    >>> from crane_control.friction import mode_trace
+    >>> f_s = cc.CraneParameters().f_s
+    >>> mode_trace(f_s, [0.0, 0.0, 0.1, -0.2], [1.0, 3.0, 0.0, 0.0]).tolist()
+    [0.0, 1.0, 1.0, -1.0]
     """
     v = np.asarray(xi_dot, dtype=float).reshape(-1)
     F = np.asarray(F_total, dtype=float).reshape(-1)

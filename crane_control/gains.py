@@ -53,21 +53,24 @@ class ServoGain:
     name : str, optional
         What the gain is (shown in reprs and error messages).
 
-    Examples
-    --------
-    >>> import control as ct
-    >>> import numpy as np
-    >>> from crane_control import servo_ss
-    >>> sys = servo_ss(l=0.4)
-    >>> K_ct, _, _ = ct.lqr(sys.A, sys.B, np.eye(5), np.eye(1))
-    >>> gain = ServoGain.from_python_control(K_ct)
-    >>> bool(np.allclose(gain.K, -K_ct))
-    True
-
     Notes
     -----
     The closed loop is ``A_s + B_s K`` (eq. (14)).  A python-control gain
     ``K_ct`` gives the same loop as ``ServoGain(-K_ct)``.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> sys = cc.servo_ss(l=0.4)
+    >>> B = sys.B[:, [sys.input_index["u_rc"]]]
+    >>> K_ct, _, _ = ct.lqr(sys.A, B, np.eye(5), np.eye(1))
+    >>> gain = cc.ServoGain.from_python_control(K_ct)
+    >>> bool(np.allclose(gain.K, -K_ct))
+    True
+    >>> bool(np.allclose(sys.A + B @ gain.K, sys.A - B @ K_ct))    # the same closed loop
+    True
     """
 
     def __init__(self, K: Any, name: str = "gain") -> None:
@@ -106,6 +109,23 @@ def servo_gain(obj: Any, what: str = "gain") -> ServoGain:
     ------
     TypeError
         For a bare array or list (ambiguous sign), naming the convention.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> lqr = cc.lqr_integral_gain()          # a ServoGain, u_rc = K x_s
+    >>> cc.servo_gain(lqr) is lqr
+    True
+    >>> sys = cc.servo_ss(l=0.4)
+    >>> K_ct, _, _ = ct.lqr(sys.A, sys.B[:, :1], np.eye(5), np.eye(1))
+    >>> cc.servo_gain(K_ct)
+    Traceback (most recent call last):
+        ...
+    TypeError: gain: a bare array is ambiguous about its sign; ...
+    >>> cc.servo_gain(cc.ServoGain.from_python_control(K_ct)).K.shape
+    (1, 5)
     """
     if isinstance(obj, ServoGain):
         return obj

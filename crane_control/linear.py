@@ -48,7 +48,18 @@ POLYTOPES = ("affine", "paper", "tangent")
 
 
 def check_rope_length(l: float, where: str = "l") -> float:
-    """Return ``float(l)`` or raise ``ValueError`` when it is not finite and > 0."""
+    """Return ``float(l)`` or raise ``ValueError`` when it is not finite and > 0.
+
+    Examples
+    --------
+    >>> from crane_control.linear import check_rope_length
+    >>> check_rope_length(0.4)
+    0.4
+    >>> check_rope_length(-0.1)
+    Traceback (most recent call last):
+        ...
+    ValueError: l = -0.1 m is invalid: the rope length must be finite and > 0
+    """
     try:
         value = float(l)
     except (TypeError, ValueError):
@@ -59,7 +70,18 @@ def check_rope_length(l: float, where: str = "l") -> float:
 
 
 def check_l_range(l_range, where: str = "l_range") -> tuple[float, float]:
-    """Return ``(l_min, l_max)`` as floats; ``ValueError`` unless ``0 < l_min < l_max``, finite [m]."""
+    """Return ``(l_min, l_max)`` as floats; ``ValueError`` unless ``0 < l_min < l_max``, finite [m].
+
+    Examples
+    --------
+    >>> from crane_control.linear import check_l_range
+    >>> check_l_range([0.1, 0.7])
+    (0.1, 0.7)
+    >>> check_l_range((0.7, 0.1))
+    Traceback (most recent call last):
+        ...
+    ValueError: l_range = (0.7, 0.1) is invalid: ...
+    """
     try:
         lo, hi = (float(v) for v in l_range)
     except (TypeError, ValueError):
@@ -89,6 +111,17 @@ class ServoAffineTerms(NamedTuple):
     b0, b2 : (5, 1) ndarray
     k_tj : float
         Force per ampere [N/A]: ``B_ef = B_s / k_tj`` (matched friction).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from crane_control.linear import servo_affine_terms, servo_matrices
+    >>> terms = servo_affine_terms()
+    >>> terms.A0.shape, terms.b2.shape, round(terms.k_tj, 3)
+    ((5, 5), (5, 1), 2.786)
+    >>> A_s, B_s, B_ef = terms.matrices(0.4, 1 / 0.4)
+    >>> bool(np.array_equal(A_s, servo_matrices(None, 0.4)[0]))
+    True
     """
 
     A0: np.ndarray
@@ -136,6 +169,22 @@ def servo_affine_terms(params: CraneParameters | None = None) -> ServoAffineTerm
     the servo row ``x_e' = r - C_p x = r - ξ + l γ`` (eq. (10)) carries the
     only term in ``l``.  Friction is matched (``B_f = B_p / k_tj``, see
     ``docs/errata.md``).
+
+    Examples
+    --------
+    The model is affine in ``(l, 1/l)``: its matrices at any rope length follow
+    from the five terms.
+
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control.linear import servo_affine_terms
+    >>> terms = servo_affine_terms(cc.CraneParameters())
+    >>> l = 0.4
+    >>> A_s = terms.A0 + l * terms.A1 + terms.A2 / l
+    >>> bool(np.allclose(A_s, cc.servo_ss(l=l).A))
+    True
+    >>> bool(np.allclose(terms.B_ef(1 / l) * terms.k_tj, terms.B(1 / l)))   # matched friction
+    True
     """
     p = _params(params)
     dm = p.m_j - p.m_p
@@ -161,6 +210,19 @@ def servo_matrices_theta(
 
     Equals :func:`servo_matrices` at ``θ2 = 1/θ1``; off the curve it gives
     the vertices of a polytope (:func:`polytope_vertices`).
+
+    Examples
+    --------
+    On the curve ``θ2 = 1/θ1`` it is the frozen model; off it, a polytope vertex:
+
+    >>> import numpy as np
+    >>> from crane_control.linear import servo_matrices, servo_matrices_theta
+    >>> A_v, B_v, B_ef_v = servo_matrices_theta(None, 0.4, 1 / 0.4)
+    >>> bool(np.array_equal(A_v, servo_matrices(None, 0.4)[0]))
+    True
+    >>> A_corner, _, _ = servo_matrices_theta(None, 0.1, 1 / 0.7)   # a corner of the (l, 1/l) box
+    >>> A_corner.shape
+    (5, 5)
     """
     return servo_affine_terms(params).matrices(float(theta1), float(theta2))
 
@@ -177,6 +239,17 @@ def servo_matrices(
     ``A_s = [[A_p, 0], [-C_p, 0]]``, ``B_s = [B_p; 0]``, ``B_ef = [B_f; 0]``,
     ``C_s = [C_p, 0]``, evaluated from :func:`servo_affine_terms` at
     ``(l, 1/l)``.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> import numpy as np
+    >>> from crane_control.linear import servo_matrices
+    >>> A_s, B_s, B_ef, C_s = servo_matrices(None, 0.4)
+    >>> A_s.shape, B_s.shape, B_ef.shape, C_s.shape
+    ((5, 5), (5, 1), (5, 1), (1, 5))
+    >>> int(np.linalg.matrix_rank(ct.ctrb(A_s, B_s)))       # the servo model is controllable
+    5
     """
     l = check_rope_length(l)
     A_s, B_s, B_ef = servo_affine_terms(params).matrices(l, 1.0 / l)
@@ -192,6 +265,16 @@ def servo_matrices_stack(params: CraneParameters | None, ls) -> tuple[np.ndarray
     The same arithmetic as :func:`servo_matrices` at each length (the affine
     map of :func:`servo_affine_terms` at ``(l, 1/l)``), entry by entry, so the
     matrices are identical; used by the dense-grid checks of the certificates.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from crane_control.linear import servo_matrices, servo_matrices_stack
+    >>> A, B, B_ef = servo_matrices_stack(None, [0.2, 0.4, 0.6])
+    >>> A.shape, B.shape
+    ((3, 5, 5), (3, 5, 1))
+    >>> bool(np.array_equal(A[1], servo_matrices(None, 0.4)[0]))
+    True
     """
     L = np.asarray(ls, dtype=float).ravel()
     bad = ~(np.isfinite(L) & (L > 0.0))
@@ -235,6 +318,17 @@ def trolley_matrices(
     ``E_m^{-1} F_m``, ``E_m^{-1} G_m`` and, corrected (``docs/errata.md``),
     ``B_f = [0; E_m^{-1} H_m] = B_p / k_tj``: the friction is matched.  These
     are the trolley blocks of :func:`servo_matrices`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> crane = cc.CraneParameters()
+    >>> A_p, B_p, B_f, C_p = cc.trolley_matrices(crane, 0.4)
+    >>> A_p.shape, C_p.tolist()
+    ((4, 4), [[1.0, -0.4, 0.0, 0.0]])
+    >>> bool(np.allclose(B_f * crane.k_tj, B_p))        # the friction is matched
+    True
     """
     A_s, B_s, B_ef, C_s = servo_matrices(params, l)
     return A_s[:4, :4].copy(), B_s[:4].copy(), B_ef[:4].copy(), C_s[:, :4].copy()
@@ -270,6 +364,14 @@ def polytope_vertices(l_range: tuple[float, float], polytope: str = "affine") ->
     curve ``θ2 = 1/θ1`` on the range (``1/l`` is convex: above its tangents,
     below its chord), so they certify every frozen ``l``; the triangle is the
     smaller of the two (a less conservative common ``X``).
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> cc.polytope_vertices((0.1, 0.7), "tangent").round(3).tolist()
+    [[0.1, 10.0], [0.175, 2.5], [0.7, 1.429]]
+    >>> cc.polytope_vertices((0.1, 0.7)).shape             # the "affine" box
+    (4, 2)
     """
     lo, hi = check_l_range(l_range)
     if polytope == "affine":
@@ -291,6 +393,19 @@ def trolley_ss(params: CraneParameters | None = None, l: float = 0.4, name: str 
 
     Inputs ``I_t``, ``F_n`` (friction, entering with a minus sign); output
     ``x_p``; states ``xi, gamma, xi_dot, gamma_dot``.
+
+    Examples
+    --------
+    The frozen trolley is a double integrator and an undamped pendulum:
+
+    >>> import control as ct
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> sys = cc.trolley_ss(l=0.4)
+    >>> sys.input_labels, sys.output_labels
+    (['I_t', 'F_n'], ['x_p'])
+    >>> round(float(np.max(ct.poles(sys).imag)), 3)        # swing frequency [rad/s]
+    5.945
     """
     A, B, B_f, C = trolley_matrices(params, l)
     return ct.ss(
@@ -305,6 +420,19 @@ def servo_ss(params: CraneParameters | None = None, l: float = 0.4, name: str | 
 
     Inputs ``u_rc`` (trolley current), ``w`` (= -F_n) and ``r``; outputs
     ``y`` (load position) and the five servo states ``x_s[0..4]``.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> import crane_control as cc
+    >>> sys = cc.servo_ss(l=0.4)
+    >>> sys.input_labels
+    ['u_rc', 'w', 'r']
+    >>> sys.output_labels
+    ['y', 'x_s[0]', 'x_s[1]', 'x_s[2]', 'x_s[3]', 'x_s[4]']
+    >>> step = ct.step_response(sys[0, 2], 1.0)            # r -> y, open loop
+    >>> step.outputs.shape
+    (100,)
     """
     A_s, B_s, B_ef, C_s = servo_matrices(params, l)
     e5 = np.zeros((5, 1))
@@ -328,6 +456,16 @@ def generalized_plant(
 
     Inputs ``w`` (disturbance, ``-F_n``) and ``u_rc``; outputs ``z[0..nz-1]``
     (``C_z x_s + D_z u_rc``) and the measured state ``x_s[0..4]``.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> Cz, Dz = cc.default_weights()
+    >>> P = cc.generalized_plant(None, 0.4, Cz, Dz)
+    >>> P.input_labels
+    ['w', 'u_rc']
+    >>> P.output_labels[:4], P.nstates
+    (['z[0]', 'z[1]', 'z[2]', 'z[3]'], 5)
     """
     A_s, B_s, B_ef, _ = servo_matrices(params, l)
     Cz = np.atleast_2d(np.asarray(Cz, dtype=float))
@@ -378,6 +516,23 @@ def closed_loop_zw(
     -----
     ``A_cl = A_s + B_s K``, ``B_cl = B_ef``, ``C_cl = C_z + D_z K``, ``D = 0``
     (eq. (12) closed by eq. (14)).
+
+    Examples
+    --------
+    The frozen loop of an LQR servo gain, and its H∞ norm by python-control:
+
+    >>> import control as ct
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control.linear import closed_loop_zw
+    >>> Cz, Dz = cc.default_weights()
+    >>> G = closed_loop_zw(None, 0.4, cc.lqr_integral_gain().K, Cz, Dz)
+    >>> G.input_labels, G.noutputs
+    (['w'], 4)
+    >>> bool(np.all(G.poles().real < 0))
+    True
+    >>> round(float(ct.linfnorm(G)[0]), 3)
+    0.508
     """
     l = check_rope_length(l)
     A_s, B_s, B_ef, _ = servo_matrices(params, l)

@@ -22,6 +22,16 @@ class PositionReference:
         Final target position of the load [m] (paper: 0.6).
     rate : float
         The coefficient ``a`` [1/s^3] (paper: 8.33).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> ref = cc.PositionReference()          # the paper's eq. (29): 0.6 m, a = 8.33
+    >>> np.round(ref([0.0, 0.5, 2.0]), 3).tolist()
+    [0.0, 0.388, 0.6]
+    >>> round(ref.value(0.5), 3)
+    0.388
     """
 
     r_final: float = 0.6
@@ -60,6 +70,16 @@ class RopeProfile:
         Start and length of the ramp [s] (defaults 0 s and 2 s: the hoisting
         spans the trolley transfer, which is over by about 1.2 s, and the
         settling after it).
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> rope = cc.RopeProfile()               # 0.6 m to 0.2 m in 2 s
+    >>> l, l_dot, l_ddot = rope.value(1.0)    # half way
+    >>> round(l, 3), round(l_dot, 3)
+    (0.4, -0.4)
+    >>> rope.bounds
+    (0.2, 0.6)
     """
 
     l_start: float = 0.6

@@ -20,6 +20,17 @@ class RiccatiInfimum:
     ``gamma`` is the smallest feasible γ found (upper end of the final
     bracket), ``gamma_low`` the largest infeasible one; ``P`` and ``K``
     (``u = K x``) belong to ``gamma``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from crane_control.riccati import hinf_riccati_infimum
+    >>> A = np.array([[0.0, 1.0], [0.0, 0.0]])
+    >>> B1, B2 = np.array([[1.0], [0.0]]), np.array([[0.0], [1.0]])
+    >>> C1, D12 = np.array([[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [0.0], [1.0]])
+    >>> res = hinf_riccati_infimum(A, B1, B2, C1, D12, rtol=1e-4)
+    >>> round(res.gamma, 3), bool(res.gamma_low < res.gamma), res.P.shape, res.K.shape
+    (1.272, True, (2, 2), (1, 2))
     """
 
     gamma: float
@@ -40,6 +51,24 @@ def hinf_riccati_solution(gamma: float, A, B1, B2, C1, D12, tol: float = 1e-10):
     term ``s = [C1ᵀD12, 0]``.  γ is feasible iff the solution exists, is
     stabilising and ``P ⪰ 0`` (Doyle, Glover, Khargonekar & Francis 1989;
     Zhou, Doyle & Glover 1996, ch. 16); ``K = −R⁻¹(B2ᵀP + D12ᵀC1)``.
+
+    Examples
+    --------
+    At a γ above the infimum the gain's closed loop meets the bound, checked with
+    python-control; below it there is no stabilising solution:
+
+    >>> import control as ct
+    >>> import numpy as np
+    >>> from crane_control.riccati import hinf_riccati_solution
+    >>> A = np.array([[0.0, 1.0], [0.0, 0.0]])
+    >>> B1, B2 = np.array([[1.0], [0.0]]), np.array([[0.0], [1.0]])
+    >>> C1, D12 = np.array([[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [0.0], [1.0]])
+    >>> P, K = hinf_riccati_solution(1.5, A, B1, B2, C1, D12)
+    >>> norm, _ = ct.linfnorm(ct.ss(A + B2 @ K, B1, C1 + D12 @ K, np.zeros((3, 1))))
+    >>> bool(norm < 1.5)
+    True
+    >>> hinf_riccati_solution(1.0, A, B1, B2, C1, D12) is None
+    True
     """
     n, m, nw = A.shape[0], B2.shape[1], B1.shape[1]
     R = D12.T @ D12
@@ -98,6 +127,19 @@ def hinf_riccati_infimum(
     Feasibility at a given γ is :func:`hinf_riccati_solution`
     (``scipy.linalg.solve_continuous_are`` with an indefinite ``R``).  The
     infimum is bracketed by doubling and then bisected (geometric midpoint).
+
+    Examples
+    --------
+    A double integrator with a disturbance on the position, ``z = [x1, x2, u]``:
+
+    >>> import numpy as np
+    >>> from crane_control.riccati import hinf_riccati_infimum
+    >>> A = np.array([[0.0, 1.0], [0.0, 0.0]])
+    >>> B1, B2 = np.array([[1.0], [0.0]]), np.array([[0.0], [1.0]])
+    >>> C1, D12 = np.array([[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [0.0], [1.0]])
+    >>> res = hinf_riccati_infimum(A, B1, B2, C1, D12, rtol=1e-4)
+    >>> round(res.gamma, 3)
+    1.272
     """
     A = as_matrix(A, "A", (None, None))
     n = A.shape[0]
