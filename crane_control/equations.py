@@ -76,6 +76,16 @@ def pack_parameters(params) -> np.ndarray:
     ``b0 = k_tj / (m_j - m_p)`` (``P_B0``), ``-m_p g / (m_j - m_p)``
     (``P_SW2``) and ``-m_j g`` (``P_SW3``), each evaluated in the order of
     the expression it replaces, so the results are the same floats.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control import equations as eq
+    >>> P = eq.pack_parameters(cc.CraneParameters())
+    >>> P.shape, round(float(P[eq.P_MJ]), 3), round(float(P[eq.P_KTJ]), 3)
+    ((13,), 1.633, 2.786)
+    >>> bool(P[eq.P_B0] == eq.servo_input_gain(P))
+    True
     """
     dm = params.m_j - params.m_p
     return np.array(
@@ -96,6 +106,20 @@ def accelerations(P, gamma, l, gamma_dot, l_dot, I_t, I_h, F_n):
     ``l'' = (f3 - M31 xi'')/M33``; substituting into row 1 leaves the scalar
     ``(m_j - m_p cos^2 g - m_p^2 sin^2 g / m_l) xi'' = f1 - M21 f2/M22 - M31 f3/M33``,
     whose coefficient is positive because ``m_j > m_p`` and ``m_l > m_p``.
+
+    Examples
+    --------
+    A current of 1 A on a free trolley (no friction) under a hanging load held by
+    the hoist accelerates it by ``b0 = k_tj / (m_j - m_p)``, the input gain of the
+    servo model (9):
+
+    >>> import crane_control as cc
+    >>> from crane_control import equations as eq
+    >>> P = eq.pack_parameters(cc.CraneParameters())
+    >>> I_h = -P[eq.P_MP] * P[eq.P_G] / P[eq.P_KTL]      # the hoist current that holds the load
+    >>> xi_dd, gamma_dd, l_dd = eq.accelerations(P, 0.0, 0.4, 0.0, 0.0, 1.0, I_h, 0.0)
+    >>> round(xi_dd, 3), round(eq.servo_input_gain(P), 3), abs(l_dd) < 1e-12
+    (2.459, 2.459, True)
     """
     return _accelerations_sc(P, math.sin(gamma), math.cos(gamma), l, gamma_dot, l_dot, I_t, I_h, F_n)
 
@@ -134,6 +158,18 @@ def stuck_accelerations(P, gamma, l, gamma_dot, l_dot, I_t, I_h):
     Row 1 with ``xi'' = 0`` gives ``F_total = k_tj I_t - m_p g sin g cos g
     - m_p l g'^2 sin g + m_p l'' sin g`` (paper, text under eq. (4)); the
     ``2 m_p l' g' cos g`` terms of rows 1 and 2 cancel.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control import equations as eq
+    >>> P = eq.pack_parameters(cc.CraneParameters())
+    >>> I_h = -P[eq.P_MP] * P[eq.P_G] / P[eq.P_KTL]      # the hoist current that holds the load
+    >>> gamma_dd, l_dd, F_total = eq.stuck_accelerations(P, 0.1, 0.4, 0.0, 0.0, 0.0, I_h)
+    >>> round(gamma_dd, 3)                 # -g sin(gamma) / l: the pendulum on a held trolley
+    -2.448
+    >>> F_total == eq.total_force(P, 0.1, 0.4, 0.0, 0.0, 0.0, I_h)
+    True
     """
     return _stuck_accelerations_sc(P, math.sin(gamma), math.cos(gamma), l, gamma_dot, l_dot, I_t, I_h)
 
@@ -151,7 +187,20 @@ def _stuck_accelerations_sc(P, s, c, l, gamma_dot, l_dot, I_t, I_h):
 
 @njit
 def total_force(P, gamma, l, gamma_dot, l_dot, I_t, I_h):
-    """``F_total``: the force a stuck trolley joint must carry (eq. (4))."""
+    """``F_total``: the force a stuck trolley joint must carry (eq. (4)).
+
+    Examples
+    --------
+    Half an ampere on a trolley at rest does not break it away (``f_s = 2.3`` N):
+
+    >>> import crane_control as cc
+    >>> from crane_control import equations as eq
+    >>> P = eq.pack_parameters(cc.CraneParameters())
+    >>> I_h = -P[eq.P_MP] * P[eq.P_G] / P[eq.P_KTL]      # the hoist current that holds the load
+    >>> F = eq.total_force(P, 0.0, 0.4, 0.0, 0.0, 0.5, I_h)
+    >>> round(F, 3), eq.mode_at_rest(P[eq.P_FS], F) == eq.MODE_STICK
+    (1.393, True)
+    """
     return stuck_accelerations(P, gamma, l, gamma_dot, l_dot, I_t, I_h)[2]
 
 
@@ -164,6 +213,13 @@ def mode_at_rest(f_s, F_total):
     ``F_total`` (breakaway).  Every simulator (the blocks, the event-driven
     simulator and the fused kernel) decides with this function: at a
     velocity zero during slip, and at breakaway from stick.
+
+    Examples
+    --------
+    >>> from crane_control import equations as eq
+    >>> from crane_control.friction import MODE_NAMES
+    >>> [MODE_NAMES[eq.mode_at_rest(2.3, F_total)] for F_total in (1.0, 3.0, -3.0)]
+    ['stick', 'slip+', 'slip-']
     """
     if abs(F_total) <= f_s:
         return MODE_STICK
@@ -180,6 +236,13 @@ def mode_at_breakaway(F_total):
     located event time ``|F_total|`` equals ``f_s`` to the event tolerance and
     :func:`mode_at_rest` could still answer "stick"; the direction is all
     that is left to decide.
+
+    Examples
+    --------
+    >>> from crane_control import equations as eq
+    >>> from crane_control.friction import MODE_NAMES
+    >>> [MODE_NAMES[eq.mode_at_breakaway(F_total)] for F_total in (2.3, -2.3)]
+    ['slip+', 'slip-']
     """
     if F_total > 0.0:
         return MODE_SLIP_POS
@@ -188,7 +251,15 @@ def mode_at_breakaway(F_total):
 
 @njit
 def mode_from_state(f_s, xi_dot, F_total):
-    """Friction mode from the state: slip along a non-zero velocity, else :func:`mode_at_rest`."""
+    """Friction mode from the state: slip along a non-zero velocity, else :func:`mode_at_rest`.
+
+    Examples
+    --------
+    >>> from crane_control import equations as eq
+    >>> from crane_control.friction import MODE_NAMES
+    >>> [MODE_NAMES[eq.mode_from_state(2.3, xi_dot, 1.0)] for xi_dot in (0.1, 0.0, -0.1)]
+    ['slip+', 'stick', 'slip-']
+    """
     if xi_dot > 0.0:
         return MODE_SLIP_POS
     if xi_dot < 0.0:
@@ -230,6 +301,20 @@ def friction_force(P, friction, mode, reg, xi_dot, F_total):
     while ``|F_total| <= f_s``, breakaway in the direction of ``F_total``.
     Karnopp: inside ``|xi'| < v_band`` the friction is ``sat(F_total, f_s)``.
     Smooth: ``f_c tanh(xi'/reg) + f_v xi'``.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control import equations as eq
+    >>> P = eq.pack_parameters(cc.CraneParameters())
+    >>> F_n, held = eq.friction_force(P, eq.FRICTION_EXACT, eq.MODE_AUTO, 1.0, 0.1, 0.0)
+    >>> round(F_n, 3), held                # slip: f_c + f_v xi'
+    (2.82, False)
+    >>> eq.friction_force(P, eq.FRICTION_EXACT, eq.MODE_AUTO, 1.0, 0.0, 1.5)    # stick: F_n = F_total
+    (1.5, True)
+    >>> F_n, _ = eq.friction_force(P, eq.FRICTION_SMOOTH, eq.MODE_AUTO, 1e-3, 0.1, 0.0)
+    >>> round(F_n, 3)
+    2.82
     """
     f_s = P[P_FS]
     f_c = P[P_FC]
@@ -263,6 +348,21 @@ def crane_rhs(P, friction, mode, reg, xi, gamma, l, xi_dot, gamma_dot, l_dot, I_
     Returns ``(xi', gamma', l', xi'', gamma'', l'', F_n, F_total)``.  In exact
     stick the trolley is held: ``xi' = xi'' = 0`` are returned exactly, and
     ``F_n = F_total``.
+
+    Examples
+    --------
+    The right-hand side of the :func:`~crane_control.jib_crane` block is this function:
+
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control import equations as eq
+    >>> P = eq.pack_parameters(cc.CraneParameters())
+    >>> I_h = -P[eq.P_MP] * P[eq.P_G] / P[eq.P_KTL]      # the hoist current that holds the load
+    >>> crane = cc.jib_crane(friction="smooth")
+    >>> x, u = [0.0, 0.1, 0.4, 0.05, 0.0, 0.0], [1.0, I_h]
+    >>> rhs = eq.crane_rhs(P, eq.FRICTION_SMOOTH, eq.MODE_AUTO, 1e-3, *x, *u)
+    >>> len(rhs), bool(np.allclose(rhs[:6], crane.dynamics(0.0, x, u)))
+    (8, True)
     """
     # once for both the held and the free accelerations
     return crane_rhs_sc(P, friction, mode, reg, math.sin(gamma), math.cos(gamma), l, xi_dot, gamma_dot, l_dot,
@@ -279,6 +379,19 @@ def crane_rhs_sc(P, friction, mode, reg, s, c, l, xi_dot, gamma_dot, l_dot, I_t,
     exact law's slip modes, where neither the motion nor the held
     accelerations need it (the integrator's stages, whose event value in
     slip is ``xi'``); the motion is the same floats either way.
+
+    Examples
+    --------
+    >>> import math
+    >>> import crane_control as cc
+    >>> from crane_control import equations as eq
+    >>> P = eq.pack_parameters(cc.CraneParameters())
+    >>> I_h = -P[eq.P_MP] * P[eq.P_G] / P[eq.P_KTL]      # the hoist current that holds the load
+    >>> args = (P, eq.FRICTION_SMOOTH, eq.MODE_AUTO, 1e-3)
+    >>> rhs = eq.crane_rhs(*args, 0.0, 0.1, 0.4, 0.05, 0.0, 0.0, 1.0, I_h)
+    >>> rhs_sc = eq.crane_rhs_sc(*args, math.sin(0.1), math.cos(0.1), 0.4, 0.05, 0.0, 0.0, 1.0, I_h, True)
+    >>> rhs_sc == rhs
+    True
     """
     if total or mode == MODE_STICK or mode == MODE_AUTO or friction == FRICTION_KARNOPP:
         gdd_s, ldd_s, F_total = _stuck_accelerations_sc(P, s, c, l, gamma_dot, l_dot, I_t, I_h)
@@ -300,6 +413,16 @@ def mechanical_energy(P, gamma, l, xi_dot, gamma_dot, l_dot):
     ``T = 1/2 m_j' xi'^2 + 1/2 m_p (x_p'^2 + z_p'^2) + 1/2 (J_phi/r_r^2) l'^2``
     with ``m_j' = m_j - m_p`` and ``(m_l - m_p) = J_phi / r_r^2``;
     ``V = -m_p g l cos g`` (height measured downward from the jib).
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control import equations as eq
+    >>> P = eq.pack_parameters(cc.CraneParameters())
+    >>> round(eq.mechanical_energy(P, 0.0, 0.4, 0.0, 0.0, 0.0), 3)       # -m_p g l, at rest
+    -1.962
+    >>> round(eq.mechanical_energy(P, 0.0, 0.4, 1.0, 0.0, 0.0), 3)       # plus m_j / 2 at 1 m/s
+    -1.146
     """
     m_j = P[P_MJ]
     m_p = P[P_MP]
@@ -315,7 +438,17 @@ def mechanical_energy(P, gamma, l, xi_dot, gamma_dot, l_dot):
 
 @njit
 def position_reference(r_final, rate, t):
-    """Load-position reference ``r (1 - exp(-a t^3))``, eq. (29) (zero for ``t <= 0``)."""
+    """Load-position reference ``r (1 - exp(-a t^3))``, eq. (29) (zero for ``t <= 0``).
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control import equations as eq
+    >>> round(eq.position_reference(0.6, 8.33, 0.5), 3)
+    0.388
+    >>> eq.position_reference(0.6, 8.33, 0.5) == cc.PositionReference().value(0.5)
+    True
+    """
     if t <= 0.0:
         return 0.0
     a = rate * t * t * t
@@ -326,7 +459,16 @@ def position_reference(r_final, rate, t):
 
 @njit
 def position_reference_rate(r_final, rate, t):
-    """Rate ``r' = 3 a r t² exp(-a t³)`` of the reference (29) [m/s] (zero for ``t <= 0``)."""
+    """Rate ``r' = 3 a r t² exp(-a t³)`` of the reference (29) [m/s] (zero for ``t <= 0``).
+
+    Examples
+    --------
+    >>> from crane_control import equations as eq
+    >>> h = 1e-6
+    >>> fd = (eq.position_reference(0.6, 8.33, 0.5 + h) - eq.position_reference(0.6, 8.33, 0.5 - h)) / (2 * h)
+    >>> round(eq.position_reference_rate(0.6, 8.33, 0.5), 3), round(fd, 3)
+    (1.323, 1.323)
+    """
     if t <= 0.0:
         return 0.0
     a = rate * t * t * t
@@ -344,6 +486,13 @@ def coulomb_ff_current(i_c, v_band, xi_dot, r_dot):
     undefined at 0) it follows the direction the trolley is commanded to
     move, ``sign(r')`` when ``|r'| > v_band``, and is 0 when both are inside
     the band (at rest with nothing commanded, no force is fed forward).
+
+    Examples
+    --------
+    >>> from crane_control import equations as eq
+    >>> i_c = 0.79                         # f_c / k_tj [A]
+    >>> [eq.coulomb_ff_current(i_c, 1e-3, xi_dot, r_dot) for xi_dot, r_dot in ((0.1, 0.0), (0.0, -0.2), (0.0, 0.0))]
+    [0.79, -0.79, 0.0]
     """
     if xi_dot > v_band:
         return i_c
@@ -362,6 +511,16 @@ def rope_profile(l_start, l_end, t_start, duration, t):
 
     ``l = l_start + (l_end - l_start)(tau - sin(2 pi tau)/(2 pi))``,
     ``tau = (t - t_start)/duration`` clipped to [0, 1].
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control import equations as eq
+    >>> l, l_dot, l_ddot = eq.rope_profile(0.6, 0.2, 0.0, 2.0, 0.5)
+    >>> round(l, 3), round(l_dot, 3), round(l_ddot, 3)
+    (0.564, -0.2, -0.628)
+    >>> (l, l_dot, l_ddot) == cc.RopeProfile().value(0.5)
+    True
     """
     tau = (t - t_start) / duration
     if tau <= 0.0:
@@ -377,7 +536,17 @@ def rope_profile(l_start, l_end, t_start, duration, t):
 
 @njit
 def hoist_current(P, omega, zeta, l, l_dot, l_ref, l_ref_dot, l_ref_ddot):
-    """Hoist servo: ``(m_l (l_ref'' + 2 zeta omega (l_ref' - l') + omega^2 (l_ref - l)) - m_p g) / k_tl``."""
+    """Hoist servo: ``(m_l (l_ref'' + 2 zeta omega (l_ref' - l') + omega^2 (l_ref - l)) - m_p g) / k_tl``.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control import equations as eq
+    >>> P = eq.pack_parameters(cc.CraneParameters())
+    >>> I_h = eq.hoist_current(P, 20.0, 1.0, 0.4, 0.0, 0.4, 0.0, 0.0)    # on the reference, at rest
+    >>> round(I_h, 3), bool(I_h == -P[eq.P_MP] * P[eq.P_G] / P[eq.P_KTL])
+    (-0.735, True)
+    """
     a = l_ref_ddot + 2.0 * zeta * omega * (l_ref_dot - l_dot) + omega * omega * (l_ref - l)
     return (P[P_ML] * a - P[P_MP] * P[P_G]) / P[P_KTL]
 
@@ -388,13 +557,33 @@ def basis_functions(f_cv, k_tj, x_e, xi_dot):
 
     ``phi1 = -|x_e| tanh(f_cv k_tj x_e)``, ``phi2 = -tanh(f_cv xi')``,
     ``phi3 = -xi'``.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control import equations as eq
+    >>> P = eq.pack_parameters(cc.CraneParameters())
+    >>> phi = eq.basis_functions(1e4, P[eq.P_KTJ], 0.01, 0.2)
+    >>> tuple(round(v, 3) for v in phi)
+    (-0.01, -1.0, -0.2)
     """
     return (-abs(x_e) * math.tanh(f_cv * k_tj * x_e), -math.tanh(f_cv * xi_dot), -xi_dot)
 
 
 @njit
 def servo_input_gain(P):
-    """``b0 = k_tj / (m_j - m_p)``: ``B_s(l) = b0 [0, 0, 1, 1/l, 0]^T`` (eq. (9))."""
+    """``b0 = k_tj / (m_j - m_p)``: ``B_s(l) = b0 [0, 0, 1, 1/l, 0]^T`` (eq. (9)).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control import equations as eq
+    >>> P = eq.pack_parameters(cc.CraneParameters())
+    >>> b0 = eq.servo_input_gain(P)
+    >>> round(b0, 3), bool(np.isclose(b0, cc.servo_ss(l=0.4).B[2, 0]))
+    (2.459, True)
+    """
     return P[P_KTJ] / (P[P_MJ] - P[P_MP])
 
 
@@ -404,6 +593,21 @@ def servo_rhs(P, l, x0, x1, x2, x3, x4, u, r):
 
     Returns the five derivatives.  Used by the reference model (with
     ``u = K x_r``) so that it is the same linear model as ``servo_matrices``.
+
+    Examples
+    --------
+    The same linear model as :func:`~crane_control.linear.servo_matrices`:
+
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control import equations as eq
+    >>> P = eq.pack_parameters(cc.CraneParameters())
+    >>> from crane_control.linear import servo_matrices
+    >>> x, u, r = np.array([0.1, 0.05, 0.2, -0.1, 0.01]), 0.5, 0.6
+    >>> A_s, B_s = servo_matrices(None, 0.4)[:2]
+    >>> dx = eq.servo_rhs(P, 0.4, *x, u, r)
+    >>> bool(np.allclose(dx, A_s @ x + B_s[:, 0] * u + np.array([0, 0, 0, 0, r])))
+    True
     """
     dm = P[P_DM]
     b0 = P[P_B0]
@@ -418,6 +622,14 @@ def adaptive_rate(g1, g2, g3, sigma, phi1, phi2, phi3, s, W1, W2, W3):
     """σ-modified adaptive law, eq. (22): ``W' = -Γ φ s - σ W``.
 
     ``s = e_t^T P B_s(l)`` is the scalar projection of the tracking error.
+
+    Examples
+    --------
+    >>> from crane_control import equations as eq
+    >>> gammas, sigma = (1.0, 2.0, 3.0), 0.05
+    >>> phi, s, W = (-0.01, -1.0, -0.2), 0.5, (0.0, 0.8, 2.2)
+    >>> tuple(round(v, 3) for v in eq.adaptive_rate(*gammas, sigma, *phi, s, *W))
+    (0.005, 0.96, 0.19)
     """
     return (-g1 * phi1 * s - sigma * W1, -g2 * phi2 * s - sigma * W2, -g3 * phi3 * s - sigma * W3)
 
@@ -436,6 +648,14 @@ def emod_rate(g1, g2, g3, sigma_e, phi1, phi2, phi3, s, W1, W2, W3):
     Narendra & Annaswamy (1987), "A new adaptive law for robust adaptation
     without persistent excitation", IEEE TAC 32(2): the leakage is scaled by
     the size of the error, so it vanishes when the tracking error does.
+
+    Examples
+    --------
+    >>> from crane_control import equations as eq
+    >>> gammas, sigma_e = (1.0, 2.0, 3.0), 0.05
+    >>> phi, s, W = (-0.01, -1.0, -0.2), 0.5, (0.0, 0.8, 2.2)
+    >>> tuple(round(v, 3) for v in eq.emod_rate(*gammas, sigma_e, *phi, s, *W))
+    (0.005, 0.96, 0.135)
     """
     a = sigma_e * abs(s)
     return (-g1 * (phi1 * s + a * W1), -g2 * (phi2 * s + a * W2), -g3 * (phi3 * s + a * W3))
@@ -458,6 +678,18 @@ def projection_rate(g1, g2, g3, W_max, eps, phi1, phi2, phi3, s, W1, W2, W3):
     along the boundary ``W^T W' = (1 - f) W^T Γ y <= 0`` so the ball
     ``||W|| <= W_max`` is invariant, and the Lyapunov term
     ``(W - W*)^T Γ^{-1} (W' - Γ y) <= 0`` whenever ``||W*|| <= W_max/sqrt(1+eps)``.
+
+    Examples
+    --------
+    Inside the ball the law is ``Γ y``; on its boundary the outward rate vanishes:
+
+    >>> from crane_control import equations as eq
+    >>> gammas, W_max, eps = (1.0, 2.0, 3.0), 2.0, 0.1
+    >>> tuple(round(v, 3) for v in eq.projection_rate(*gammas, W_max, eps, -0.01, -1.0, -0.2, 0.5, 0.0, 0.0, 0.0))
+    (0.005, 1.0, 0.3)
+    >>> rate = eq.projection_rate(*gammas, W_max, eps, 0.0, -1.0, 0.0, 0.5, 0.0, W_max, 0.0)
+    >>> abs(rate[1]) < 1e-12
+    True
     """
     y1 = -phi1 * s
     y2 = -phi2 * s
@@ -483,6 +715,20 @@ def tracking_signal(PB, l, e0, e1, e2, e3, e4):
     ``PB`` is the (2, 5) array ``[b0 P[:, 2], b0 P[:, 3]]`` (precomputed once
     per design), so that with ``B_s(l) = b0 [0, 0, 1, 1/l, 0]^T`` (eq. (9))
     ``s = e_t . PB[0] + (e_t . PB[1]) / l``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control import equations as eq
+    >>> P = eq.pack_parameters(cc.CraneParameters())
+    >>> from crane_control.linear import servo_matrices
+    >>> P_lyap = np.diag([1.0, 2.0, 3.0, 4.0, 5.0])
+    >>> PB = np.ascontiguousarray(eq.servo_input_gain(P) * P_lyap[:, 2:4].T)
+    >>> e, l = np.array([0.01, 0.02, 0.03, 0.04, 0.05]), 0.4
+    >>> s = eq.tracking_signal(PB, l, *e)
+    >>> bool(np.isclose(s, e @ P_lyap @ servo_matrices(None, l)[1][:, 0]))
+    True
     """
     a = PB[0, 0] * e0 + PB[0, 1] * e1 + PB[0, 2] * e2 + PB[0, 3] * e3 + PB[0, 4] * e4
     b = PB[1, 0] * e0 + PB[1, 1] * e1 + PB[1, 2] * e2 + PB[1, 3] * e3 + PB[1, 4] * e4

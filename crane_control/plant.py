@@ -40,6 +40,16 @@ def crane_param_defaults(params: CraneParameters, friction: FrictionModel) -> di
     ``crane_v_smooth`` (smooth): each variant declares only the key it reads,
     so e.g. a ``crane_mode`` given to a smooth-friction crane is an error
     rather than silently ignored.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control.plant import crane_param_defaults
+    >>> defaults = crane_param_defaults(cc.CraneParameters(), cc.friction_model("karnopp"))
+    >>> defaults["crane_f_c"], defaults["crane_v_band"], "crane_mode" in defaults
+    (2.2, 0.0001, False)
+    >>> defaults == cc.jib_crane(friction="karnopp").params
+    True
     """
     d: dict[str, object] = {PREFIX + f: getattr(params, f) for f in CraneParameters.field_names()}
     if friction.hybrid:
