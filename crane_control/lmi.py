@@ -77,6 +77,23 @@ class LMIError(RuntimeError):
     solver : str
     vertex : object or None
         The vertex whose condition failed, when known.
+
+    Examples
+    --------
+    A re-check that rejects every solution ends in an error naming the attempts:
+
+    >>> import numpy as np
+    >>> J = np.array([[0.0, 1.0], [1.0, 0.0]])
+    >>> def build(space):                    # minimise x subject to x I + J ⪰ 0, i.e. x >= 1
+    ...     x = space.scalar()
+    ...     space.psd(x * np.eye(2) + J)
+    ...     return x, x
+    >>> from crane_control.lmi import LMIError, solve_lmi
+    >>> try:
+    ...     solve_lmi(build, recheck=lambda value, x, final: "rejected", what="demo")
+    ... except LMIError as exc:
+    ...     print(exc.problem, exc.status, exc.solver)
+    demo check failed CLARABEL
     """
 
     def __init__(self, message: str, *, problem: str = "", status: str = "", solver: str = "",
@@ -89,7 +106,25 @@ class LMIError(RuntimeError):
 
 
 class LMIInfeasibleError(LMIError):
-    """The solver reports the LMI infeasible (or the re-check shows it is)."""
+    """The solver reports the LMI infeasible (or the re-check shows it is).
+
+    Examples
+    --------
+    >>> from crane_control.lmi import LMIError, LMIInfeasibleError, solve_lmi, sym
+    >>> import numpy as np
+    >>> A = np.diag([1.0, -1.0])             # unstable: it has no Lyapunov matrix
+    >>> def build(space):                    # I ⪯ P ⪯ t I, AᵀP + PA ⪯ 0, minimise t
+    ...     t, P = space.scalar(nonneg=False), space.symmetric(2)
+    ...     space.psd(P - np.eye(2))
+    ...     space.psd(t * np.eye(2) - P)
+    ...     space.psd(-sym(P @ A + A.T @ P))
+    ...     return t, P
+    >>> try:
+    ...     solve_lmi(build, recheck=lambda value, P, final: None, what="Lyapunov")
+    ... except LMIInfeasibleError as exc:
+    ...     print(exc.problem, isinstance(exc, LMIError))
+    Lyapunov True
+    """
 
 
 def _t(M):
@@ -100,17 +135,44 @@ def _t(M):
 
 
 def he(M):
-    """``He{M} = M + M^T`` (paper notation); works on NumPy arrays (or stacks) and cvxpy expressions."""
+    """``He{M} = M + M^T`` (paper notation); works on NumPy arrays (or stacks) and cvxpy expressions.
+
+    Examples
+    --------
+    >>> import cvxpy as cp
+    >>> import numpy as np
+    >>> from crane_control.lmi import he
+    >>> he(np.array([[1.0, 2.0], [0.0, 3.0]])).tolist()
+    [[2.0, 2.0], [2.0, 6.0]]
+    >>> he(cp.Variable((2, 2))).shape
+    (2, 2)
+    """
     return M + _t(M)
 
 
 def sym(M):
-    """Symmetric part ``(M + M^T)/2`` of a cvxpy expression or array (removes round-off asymmetry)."""
+    """Symmetric part ``(M + M^T)/2`` of a cvxpy expression or array (removes round-off asymmetry).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from crane_control.lmi import sym
+    >>> sym(np.array([[1.0, 2.0], [0.0, 3.0]])).tolist()
+    [[1.0, 1.0], [1.0, 3.0]]
+    """
     return (M + _t(M)) / 2
 
 
 def max_eig(M: np.ndarray) -> float:
-    """Largest eigenvalue of the symmetric part of ``M``."""
+    """Largest eigenvalue of the symmetric part of ``M``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from crane_control.lmi import max_eig
+    >>> round(max_eig(np.array([[1.0, 2.0], [0.0, 3.0]])), 3)     # of [[1, 1], [1, 3]]: 2 + sqrt(2)
+    3.414
+    """
     M = np.asarray(M, dtype=float)
     return float(np.linalg.eigvalsh((M + M.T) / 2).max())
 
@@ -119,13 +181,28 @@ def max_eigs(M: np.ndarray) -> np.ndarray:
     """Largest eigenvalue of the symmetric part of every matrix of a stack ``(k, n, n)``: shape ``(k,)``.
 
     The batched form of :func:`max_eig` (one LAPACK call per matrix, as there).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from crane_control.lmi import max_eigs
+    >>> max_eigs(np.stack([np.eye(2), np.diag([-1.0, -2.0])])).tolist()
+    [1.0, -1.0]
     """
     M = np.asarray(M, dtype=float)
     return np.linalg.eigvalsh((M + np.swapaxes(M, -1, -2)) / 2)[..., -1]
 
 
 def min_eig(M: np.ndarray) -> float:
-    """Smallest eigenvalue of the symmetric part of ``M``."""
+    """Smallest eigenvalue of the symmetric part of ``M``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from crane_control.lmi import min_eig
+    >>> round(min_eig(np.array([[1.0, 2.0], [0.0, 3.0]])), 3)     # of [[1, 1], [1, 3]]: 2 - sqrt(2)
+    0.586
+    """
     M = np.asarray(M, dtype=float)
     return float(np.linalg.eigvalsh((M + M.T) / 2).min())
 
@@ -138,6 +215,17 @@ def equilibrated_max_eig(M: np.ndarray) -> float:
     ``±1``, so its eigenvalues are O(1) whatever the units of ``M``, and their
     sign is not lost in round-off as it can be for a matrix whose blocks
     differ by many orders of magnitude (a crane of tonnes in SI units).
+
+    Examples
+    --------
+    Blocks of very different size leave the sign of ``λ_max`` to round-off; the
+    equilibrated matrix has the same sign and an O(1) value:
+
+    >>> import numpy as np
+    >>> from crane_control.lmi import equilibrated_max_eig, max_eig
+    >>> M = np.array([[-1e8, 1.0], [1.0, -1e-6]])
+    >>> bool(max_eig(M) < 0), round(equilibrated_max_eig(M), 3)
+    (True, -0.9)
     """
     M = np.asarray(M, dtype=float)
     M = (M + M.T) / 2
@@ -153,7 +241,14 @@ SUPPORTED_SOLVERS = ("CLARABEL", "MOSEK")
 
 
 def available_solvers() -> list[str]:
-    """The supported SDP solvers installed here, in order of preference (see ``SUPPORTED_SOLVERS``)."""
+    """The supported SDP solvers installed here, in order of preference (see ``SUPPORTED_SOLVERS``).
+
+    Examples
+    --------
+    >>> from crane_control.lmi import available_solvers
+    >>> "CLARABEL" in available_solvers()
+    True
+    """
     return list(_available_solvers())
 
 
@@ -166,7 +261,18 @@ def _available_solvers() -> tuple[str, ...]:
 
 
 def resolve_solver(solver: str | None) -> str:
-    """Return the solver name to use; ``None`` means Clarabel (or the first supported solver present)."""
+    """Return the solver name to use; ``None`` means Clarabel (or the first supported solver present).
+
+    Examples
+    --------
+    >>> from crane_control.lmi import resolve_solver
+    >>> resolve_solver(None)
+    'CLARABEL'
+    >>> resolve_solver("scs")
+    Traceback (most recent call last):
+        ...
+    ValueError: solver 'scs' is not available (SCS stops at 'optimal_inaccurate' on these LMIs); ...
+    """
     avail = available_solvers()
     if not avail:
         raise LMIError(f"no supported SDP solver is installed for cvxpy (install clarabel); supported: "
@@ -192,6 +298,12 @@ def resolve_backend(backend: str, solver: str | None) -> str:
     supported solver).  ``"auto"`` (the designs' default) is ``"direct"``
     when the solver is Clarabel and ``"cvxpy"`` otherwise.  Both give
     Clarabel the same matrices, hence the same solution.
+
+    Examples
+    --------
+    >>> from crane_control.lmi import resolve_backend
+    >>> resolve_backend("auto", None), resolve_backend("cvxpy", None)
+    ('direct', 'cvxpy')
     """
     if backend not in BACKENDS:
         raise ValueError(f"backend = {backend!r} is unknown; valid: {', '.join(map(repr, BACKENDS))}")
@@ -206,7 +318,17 @@ def resolve_backend(backend: str, solver: str | None) -> str:
 
 @dataclass(frozen=True)
 class SolveInfo:
-    """What the solver reported."""
+    """What the solver reported.
+
+    Examples
+    --------
+    >>> import cvxpy as cp
+    >>> from crane_control.lmi import solve_problem
+    >>> x = cp.Variable()
+    >>> info = solve_problem(cp.Problem(cp.Minimize(x), [x >= 2]), None, "demo")
+    >>> info.solver, info.status, round(info.optimal_value, 3)
+    ('CLARABEL', 'optimal', 2.0)
+    """
 
     solver: str
     status: str
@@ -246,6 +368,17 @@ def solve_problem(problem: cp.Problem, solver: str | None, what: str, *, accept_
     LMIError
         Any other status, a solver exception, or (without
         ``accept_inaccurate``) an inaccurate solution or a solver warning.
+
+    Examples
+    --------
+    >>> import cvxpy as cp
+    >>> import numpy as np
+    >>> from crane_control.lmi import solve_problem
+    >>> X = cp.Variable((2, 2), symmetric=True)
+    >>> problem = cp.Problem(cp.Minimize(cp.trace(X)), [X - np.eye(2) >> 0])
+    >>> info = solve_problem(problem, None, "trace of X >= I")
+    >>> info.status, round(info.optimal_value, 3)
+    ('optimal', 2.0)
     """
     name = resolve_solver(solver)
     with warnings.catch_warnings(record=True) as caught:
@@ -299,6 +432,22 @@ class LMIScaling:
     times a positive number, so it is negative definite exactly when the
     scaled one is (Sylvester's law of inertia), and ``(X, Y, γ)`` satisfy the
     printed inequality in physical units.
+
+    Examples
+    --------
+    The maps to and from the scaled units are inverse to each other:
+
+    >>> import numpy as np
+    >>> from crane_control.lmi import LMIScaling
+    >>> sc = LMIScaling(state=np.array([0.5, 2.0]), input=3.0, disturbance=2.0, output=4.0, time=0.1)
+    >>> K = np.array([[1.0, -3.0]])
+    >>> bool(np.allclose(sc.gain_to_physical(sc.gain_to_scaled(K)), K))
+    True
+    >>> X = np.array([[2.0, 0.5], [0.5, 1.0]])
+    >>> bool(np.allclose(sc.X_to_physical(sc.X_to_scaled(X)), X))
+    True
+    >>> round(sc.gamma_to_physical(sc.gamma_to_scaled(1.5)), 3)
+    1.5
     """
 
     state: np.ndarray
@@ -385,6 +534,20 @@ def bmat(blocks):
 
     ``cvxpy.bmat`` when a cvxpy expression is among the blocks, else
     ``numpy.block`` with constant blocks broadcast to the stack.
+
+    Examples
+    --------
+    >>> import cvxpy as cp
+    >>> import numpy as np
+    >>> from crane_control.lmi import bmat
+    >>> blocks = [[np.eye(2), np.zeros((2, 1))], [np.zeros((1, 2)), np.ones((1, 1))]]
+    >>> bmat(blocks).shape
+    (3, 3)
+    >>> stack = np.stack([np.eye(2)] * 4)                   # four matrices at once
+    >>> bmat([[stack, np.zeros((2, 1))], [np.zeros((1, 2)), np.ones((1, 1))]]).shape
+    (4, 3, 3)
+    >>> isinstance(bmat([[cp.Variable((2, 2)), np.zeros((2, 1))]]), cp.Expression)
+    True
     """
     return _bmat(blocks)
 
@@ -437,6 +600,18 @@ def pole_region_blocks(
 
     The conditions are affine in ``(A, B)`` for fixed ``X``, so they hold on a
     polytope when they hold at its vertices.
+
+    Examples
+    --------
+    With ``X = I`` and the normal matrix ``A`` (poles ``-1 ± 1j``: decay rate 1,
+    damping 0.707, speed 1.414):
+
+    >>> import numpy as np
+    >>> from crane_control.lmi import max_eig, pole_region_blocks
+    >>> A = np.array([[-1.0, 1.0], [-1.0, -1.0]])
+    >>> blocks = pole_region_blocks(A, np.eye(2), decay_rate=0.5, cone_angle=np.radians(30.0), max_speed=2.0)
+    >>> [(name, bool(max_eig(R) < 0)) for name, R in blocks]     # the 30° cone asks for damping > 0.866
+    [('decay', True), ('cone', False), ('speed', True)]
     """
     out: list[tuple[str, object]] = []
     if decay_rate is not None:
@@ -478,6 +653,18 @@ def gain_bound_blocks(X, Y, k_max: float, nu, weight=None) -> list[tuple[str, ob
     ``K X K^T ⪯ k^2 nu I``, and ``X ⪰ nu W`` then gives
     ``K W K^T ⪯ k^2 I`` (cf. Boyd et al., *LMIs in System and Control
     Theory*, 1994, §7.2.3).  The bound is sufficient, not necessary.
+
+    Examples
+    --------
+    ``K = Y X⁻¹ = [2, 0]`` meets the bound 3 but not the bound 1:
+
+    >>> import numpy as np
+    >>> from crane_control.lmi import gain_bound_blocks, min_eig
+    >>> X, Y = np.eye(2), np.array([[2.0, 0.0]])
+    >>> [(name, bool(min_eig(G) >= 0)) for name, G in gain_bound_blocks(X, Y, 3.0, 1.0)]
+    [('gain_x', True), ('gain', True)]
+    >>> [(name, bool(min_eig(G) >= 0)) for name, G in gain_bound_blocks(X, Y, 1.0, 1.0)]
+    [('gain_x', True), ('gain', False)]
     """
     n = X.shape[-1]
     m = Y.shape[-2]
@@ -492,6 +679,22 @@ def bounded_real_matrix(AXBY, B1, M, gamma2):
 
     Works on NumPy arrays and on cvxpy expressions (``≺ 0`` is the condition).
     ``AXBY = A X + B2 Y``, ``M = C1 X + D12 Y``, ``gamma2 = γ²``.
+
+    Examples
+    --------
+    The bounded-real lemma for ``G(s) = 1/(s + 1)``, whose H∞ norm is 1: with
+    ``X = 1`` (and no feedback, ``Y = 0``) the matrix is negative definite for
+    ``γ = 1.5`` but not for ``γ = 0.9``:
+
+    >>> import control as ct
+    >>> import numpy as np
+    >>> from crane_control.lmi import bounded_real_matrix, max_eig
+    >>> A, B1, C1 = np.array([[-1.0]]), np.array([[1.0]]), np.array([[1.0]])
+    >>> round(float(ct.linfnorm(ct.ss(A, B1, C1, 0))[0]), 3)
+    1.0
+    >>> X = np.array([[1.0]])
+    >>> [bool(max_eig(bounded_real_matrix(A @ X, B1, C1 @ X, gamma**2)) < 0) for gamma in (0.9, 1.5)]
+    [False, True]
     """
     nw = B1.shape[-1]
     nz = M.shape[-2]
@@ -506,7 +709,15 @@ def bounded_real_matrix(AXBY, B1, M, gamma2):
 
 
 def sym_from_vec(v: np.ndarray, n: int) -> np.ndarray:
-    """Symmetric ``(n, n)`` matrix from its ``n(n+1)/2`` upper-triangle entries, column by column."""
+    """Symmetric ``(n, n)`` matrix from its ``n(n+1)/2`` upper-triangle entries, column by column.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from crane_control.lmi import sym_from_vec
+    >>> sym_from_vec(np.arange(6.0), 3).tolist()          # upper triangle, column by column
+    [[0.0, 1.0, 3.0], [1.0, 2.0, 4.0], [3.0, 4.0, 5.0]]
+    """
     S = np.zeros((n, n))
     S[_triu_index(n)] = v
     return S + np.triu(S, 1).T
@@ -519,6 +730,13 @@ def sym_variable_index(n: int) -> tuple[np.ndarray, np.ndarray]:
     out as its upper triangle row by row, i.e. ``numpy.triu_indices(n)``.
     :class:`AffineLMIProgram` programs use the same order so that Clarabel
     receives the very same matrices from both paths (see its Notes).
+
+    Examples
+    --------
+    >>> from crane_control.lmi import sym_variable_index
+    >>> rows, cols = sym_variable_index(3)
+    >>> list(zip(rows.tolist(), cols.tolist()))
+    [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)]
     """
     return _cvxpy_sym_index(n)
 
@@ -532,7 +750,16 @@ def _cvxpy_sym_index(n: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def sym_stack(v: np.ndarray, n: int) -> np.ndarray:
-    """Stack of symmetric matrices ``(k, n, n)`` from ``(k, n(n+1)/2)`` entries in cvxpy's order."""
+    """Stack of symmetric matrices ``(k, n, n)`` from ``(k, n(n+1)/2)`` entries in cvxpy's order.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from crane_control.lmi import sym_stack
+    >>> S = sym_stack(np.array([[0.0, 1.0, 2.0], [3.0, 4.0, 5.0]]), 2)
+    >>> S.shape, S[1].tolist()
+    ((2, 2, 2), [[3.0, 4.0], [4.0, 5.0]])
+    """
     v = np.asarray(v, dtype=float)
     r, c = _cvxpy_sym_index(n)
     S = np.zeros(v.shape[:-1] + (n, n))
@@ -619,6 +846,16 @@ class VariableStack:
     vectors; evaluated at a single solution ``x[None, :]`` it returns the
     solved variables (``[0]`` of each).  Layouts are cvxpy's: symmetric
     matrices by :func:`sym_variable_index`, matrices column-major.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from crane_control.lmi import VariableStack
+    >>> counting = VariableStack()
+    >>> counting.symmetric(3).shape, counting.matrix(1, 3).shape, counting.size
+    ((1, 3, 3), (1, 1, 3), 9)
+    >>> VariableStack(np.arange(6.0)[None, :]).symmetric(3)[0].tolist()   # cvxpy's order
+    [[0.0, 1.0, 2.0], [1.0, 3.0, 4.0], [2.0, 4.0, 5.0]]
     """
 
     def __init__(self, points: np.ndarray | None = None) -> None:
@@ -682,6 +919,16 @@ class AffineLMIProgram:
     integers or sit where no variable does (a margin ``1e-7`` added to a
     coefficient ``2`` would round).  Clarabel then takes the same steps from
     both paths; tests pin the matrices to cvxpy's.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from crane_control.lmi import AffineLMIProgram
+    >>> J = np.array([[0.0, 1.0], [1.0, 0.0]])
+    >>> prog = AffineLMIProgram.from_blocks(1, lambda x: [x[0] * np.eye(2) + J], np.array([1.0]))
+    >>> x, info = prog.solve("min x s.t. x I + J >= 0")
+    >>> round(float(x[0]), 3), info.status, bool(prog.violation(x) < 1e-6)
+    (1.0, 'optimal', True)
     """
 
     c: np.ndarray
@@ -829,7 +1076,19 @@ class AffineLMIProgram:
 
 
 def as_matrix(M, name: str, shape: tuple[int | None, int | None]) -> np.ndarray:
-    """``M`` as a finite real 2-D array of the given shape (``None``: any size); ``ValueError`` naming ``name``."""
+    """``M`` as a finite real 2-D array of the given shape (``None``: any size); ``ValueError`` naming ``name``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from crane_control.lmi import as_matrix
+    >>> as_matrix([1.0, 2.0], "B", (2, 1)).shape
+    (2, 1)
+    >>> as_matrix(np.eye(3), "A", (2, 2))
+    Traceback (most recent call last):
+        ...
+    ValueError: A has shape (3, 3); it must be (2x2)
+    """
     try:
         arr = np.asarray(M, dtype=float)
     except (TypeError, ValueError):
@@ -856,6 +1115,20 @@ class CvxpySpace:
     :meth:`nonnegative_on`); :class:`StackSpace` answers the same calls with
     NumPy stacks for :meth:`AffineLMIProgram.from_builder`.  So each problem
     is written once and reaches the solver through either backend.
+
+    Examples
+    --------
+    >>> import cvxpy as cp
+    >>> import numpy as np
+    >>> from crane_control.lmi import CvxpySpace
+    >>> space = CvxpySpace()
+    >>> X = space.symmetric(2)
+    >>> space.psd(X, 1.0)                                   # X ⪰ I
+    >>> problem = cp.Problem(cp.Minimize(cp.trace(X)), space.constraints)
+    >>> round(problem.solve(solver="CLARABEL"), 3)
+    2.0
+    >>> space.value(X).shape
+    (2, 2)
     """
 
     def __init__(self) -> None:
@@ -906,6 +1179,22 @@ class StackSpace:
     Constraints become ``(F, shift)`` blocks (``F - shift I ⪰ 0``; 1x1 blocks
     go to Clarabel's nonnegative cone) and equalities, as
     :meth:`AffineLMIProgram.from_builder` takes them.
+
+    Examples
+    --------
+    The same problem as in :class:`CvxpySpace`, compiled for Clarabel without cvxpy:
+
+    >>> import numpy as np
+    >>> from crane_control.lmi import AffineLMIProgram, StackSpace
+    >>> def program(stack):
+    ...     space = StackSpace(stack)
+    ...     X = space.symmetric(2)
+    ...     space.psd(X, 1.0)                               # X ⪰ I
+    ...     return np.trace(X, axis1=-2, axis2=-1), space.blocks, space.equalities
+    >>> prog = AffineLMIProgram.from_builder(program)
+    >>> x, info = prog.solve("trace of X >= I")
+    >>> prog.nvar, round(info.optimal_value, 3)
+    (3, 2.0)
     """
 
     def __init__(self, stack: VariableStack) -> None:
@@ -949,7 +1238,29 @@ class StackSpace:
 
 
 class LMISolverWarning(UserWarning):
-    """A solver did not call its solution optimal, but the NumPy re-check passed and the solution is kept."""
+    """A solver did not call its solution optimal, but the NumPy re-check passed and the solution is kept.
+
+    Examples
+    --------
+    To refuse a solution that is kept only because it passed the re-check, make
+    the warning an error:
+
+    >>> import warnings
+    >>> import numpy as np
+    >>> J = np.array([[0.0, 1.0], [1.0, 0.0]])
+    >>> def build(space):                    # minimise x subject to x I + J ⪰ 0, i.e. x >= 1
+    ...     x = space.scalar()
+    ...     space.psd(x * np.eye(2) + J)
+    ...     return x, x
+    >>> from crane_control.lmi import LMISolverWarning, solve_lmi
+    >>> issubclass(LMISolverWarning, UserWarning)
+    True
+    >>> with warnings.catch_warnings():
+    ...     warnings.simplefilter("error", LMISolverWarning)
+    ...     sol = solve_lmi(build, recheck=lambda value, x, final: None, what="demo")
+    >>> sol.info.status
+    'optimal'
+    """
 
 
 #: Relative back-off of the optimum, δ: after the optimising solve a feasibility problem is solved with the
@@ -991,6 +1302,23 @@ class LMISolution:
         Every attempt and its outcome, in order.
     wall_time : float
         Wall time of all solves [s].
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> J = np.array([[0.0, 1.0], [1.0, 0.0]])
+    >>> def build(space):                    # minimise x subject to x I + J ⪰ 0, i.e. x >= 1
+    ...     x = space.scalar()
+    ...     space.psd(x * np.eye(2) + J)
+    ...     return x, x
+    >>> from crane_control.lmi import solve_lmi
+    >>> sol = solve_lmi(build, recheck=lambda value, x, final: None, what="demo")
+    >>> round(sol.optimum, 3), round(sol.bound, 4), sol.backoff
+    (1.0, 1.001, 0.001)
+    >>> f"{sol.value(sol.variables).item():.2f}"
+    '1.00'
+    >>> [attempt.split(",")[0] for attempt in sol.attempts]
+    ['optimum', 'back-off (objective bound ...)']
     """
 
     variables: object
@@ -1086,6 +1414,16 @@ def check_backoff(backoff) -> float | None:
 
     The relative back-off δ of γ (or of an H2 bound) that ``design_hinf``, ``certify_lpv`` and ``design_lpv``
     take; :func:`solve_lmi` receives the objective's relaxation derived from it.
+
+    Examples
+    --------
+    >>> from crane_control.lmi import check_backoff
+    >>> check_backoff(1e-3), check_backoff(None)
+    (0.001, None)
+    >>> check_backoff(2.0)
+    Traceback (most recent call last):
+        ...
+    ValueError: backoff = 2.0 is invalid: give a relative back-off δ in (0, 1) (e.g. 1e-3), ...
     """
     if backoff is None:
         return None
@@ -1164,6 +1502,31 @@ def solve_lmi(build, *, recheck, what: str, solver: str | None = None, backend: 
     whose constraints all hold with slack (boundedness permitting), so the
     re-check passes whatever the solver's last digits.  The certificate is
     the optimum's up to δ.
+
+    Examples
+    --------
+    The Lyapunov matrix of smallest condition number for the LQR servo loop at
+    ``l = 0.4`` m, written once and solved by either backend; the re-check with
+    NumPy eigenvalues decides whether a solution is kept:
+
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control.lmi import max_eig, min_eig, solve_lmi, sym
+    >>> A_s, B_s = cc.servo_matrices(None, 0.4)[:2]
+    >>> A_cl = A_s + B_s @ cc.lqr_integral_gain().K
+    >>> def build(space):                    # I ⪯ P ⪯ t I, A_clᵀP + P A_cl ⪯ -1e-6 I, minimise t
+    ...     t, P = space.scalar(nonneg=False), space.symmetric(5)
+    ...     space.psd(P - np.eye(5))
+    ...     space.psd(t * np.eye(5) - P)
+    ...     space.psd(-sym(P @ A_cl + A_cl.T @ P), 1e-6)
+    ...     return t, P
+    >>> def recheck(value, P, final):
+    ...     Pv = value(P)
+    ...     return None if min_eig(Pv) > 0 and max_eig(Pv @ A_cl + A_cl.T @ Pv) < 0 else "not a Lyapunov matrix"
+    >>> direct = solve_lmi(build, recheck=recheck, what="Lyapunov")
+    >>> viacvx = solve_lmi(build, recheck=recheck, what="Lyapunov", backend="cvxpy")
+    >>> direct.info.solver, bool(np.isclose(direct.optimum, viacvx.optimum, rtol=1e-5))
+    ('CLARABEL', True)
     """
     name = resolve_solver(solver)
     backend = resolve_backend(backend, name)

@@ -53,6 +53,19 @@ class MatrixPolynomial:
         Coefficient of each power ``k`` (negative powers allowed: a Laurent polynomial).
     shape : (int, int)
         Shape of every coefficient.
+
+    Examples
+    --------
+    ``F(s) = I/s + I + s J`` with ``J = [[0, 1], [1, 0]]``:
+
+    >>> import numpy as np
+    >>> from crane_control.sos import MatrixPolynomial
+    >>> I, J = np.eye(2), np.array([[0.0, 1.0], [1.0, 0.0]])
+    >>> F = MatrixPolynomial({-1: I, 0: I, 1: J}, (2, 2))
+    >>> F.powers, F(2.0).tolist()
+    ((-1, 1), [[1.5, 2.0], [2.0, 1.5]])
+    >>> F.deriv()(2.0).tolist()                             # J - I / s^2
+    [[-0.25, 1.0], [1.0, -0.25]]
     """
 
     def __init__(self, coeffs: dict[int, Any], shape: tuple[int, int]) -> None:
@@ -130,6 +143,18 @@ def block_matrix(rows: list[list[MatrixPolynomial]]) -> MatrixPolynomial:
     """Block matrix of polynomials, coefficient by coefficient (:func:`~crane_control.lmi.bmat` of each power).
 
     ``cvxpy.bmat`` where a cvxpy expression is among the blocks, else ``numpy.block`` (broadcast over stacks).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from crane_control.sos import MatrixPolynomial, block_matrix
+    >>> A = MatrixPolynomial({0: np.eye(2), 1: np.eye(2)}, (2, 2))     # (1 + s) I
+    >>> b = MatrixPolynomial({-1: np.ones((2, 1))}, (2, 1))            # [1, 1]ᵀ / s
+    >>> M = block_matrix([[A, b], [b.T, MatrixPolynomial.const(np.array([[4.0]]))]])
+    >>> M.shape, M.powers
+    ((3, 3), (-1, 1))
+    >>> M(2.0).tolist()
+    [[3.0, 0.0, 0.5], [0.0, 3.0, 0.5], [0.5, 0.5, 4.0]]
     """
     ks = sorted({k for row in rows for b in row for k in b.c})
     heights = [row[0].shape[0] for row in rows]
@@ -168,6 +193,21 @@ def nonnegative_on_interval(F: MatrixPolynomial, a: float, b: float, margin: flo
     (Gram matrix).  Every term is ``⪰ 0`` on ``[a, b]``, so feasibility is a
     proof for every ``s`` in the interval; for matrix polynomials on an
     interval the representation is also necessary (Genin et al. 2003).
+
+    Examples
+    --------
+    The largest ``c`` with ``[[s, 1], [1, s]] ⪰ c I`` for every ``s`` in [2, 3] is
+    1 (the smallest eigenvalue is ``s - 1``), proved exactly in ``s``:
+
+    >>> import cvxpy as cp
+    >>> import numpy as np
+    >>> from crane_control.sos import MatrixPolynomial, nonnegative_on_interval
+    >>> c = cp.Variable()
+    >>> J = np.array([[0.0, 1.0], [1.0, 0.0]])
+    >>> F = MatrixPolynomial({0: J - c * np.eye(2), 1: np.eye(2)}, (2, 2))
+    >>> problem = cp.Problem(cp.Maximize(c), nonnegative_on_interval(F, 2.0, 3.0, 0.0))
+    >>> round(problem.solve(solver="CLARABEL"), 3)
+    1.0
     """
     grams, diffs = _gram_identity(F, a, b, margin, lambda size: cp.Variable((size, size), PSD=True))
     m = F.shape[0]
@@ -205,6 +245,24 @@ def interval_gram_conditions(F: MatrixPolynomial, a: float, b: float, margin: fl
     -----
     The same representation, Gram matrices and identities in the same order
     as :func:`nonnegative_on_interval` builds with cvxpy.
+
+    Examples
+    --------
+    The problem of :func:`nonnegative_on_interval`, compiled for Clarabel from
+    NumPy stacks:
+
+    >>> import numpy as np
+    >>> from crane_control.lmi import AffineLMIProgram
+    >>> from crane_control.sos import MatrixPolynomial, interval_gram_conditions
+    >>> J = np.array([[0.0, 1.0], [1.0, 0.0]])
+    >>> def program(stack):
+    ...     c = stack.scalar()
+    ...     F = MatrixPolynomial({0: J - c * np.eye(2), 1: np.eye(2)}, (2, 2))
+    ...     grams, equalities = interval_gram_conditions(F, 2.0, 3.0, 0.0, stack.symmetric)
+    ...     return -c, [(Q, 0.0) for Q in grams], equalities
+    >>> x, info = AffineLMIProgram.from_builder(program).solve("margin")
+    >>> round(float(x[0]), 3)
+    1.0
     """
     grams, diffs = _gram_identity(F, a, b, margin, new_gram)
     r, c = np.triu_indices(F.shape[0])
