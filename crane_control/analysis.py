@@ -41,7 +41,15 @@ def _design(design) -> HinfDesign:
 
 
 def vertex_lengths(design: HinfDesign) -> list[float]:
-    """The rope lengths of the polytope: ``[l_min, l_max]``."""
+    """The rope lengths of the polytope: ``[l_min, l_max]``.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control.analysis import vertex_lengths
+    >>> vertex_lengths(cc.design_hinf(grid=False))
+    [0.1, 0.7]
+    """
     return [float(design.l_range[0]), float(design.l_range[1])]
 
 
@@ -49,6 +57,20 @@ def open_loop(design: HinfDesign, l: float, name: str | None = None) -> ct.State
     """Frozen-l generalized plant (12) with the design's weights.
 
     Inputs ``w, u_rc``; outputs ``z[0..nz-1], x_s[0..4]``.
+
+    Examples
+    --------
+    Closing the generalized plant with ``u_rc = K x_s`` gives the design's loop:
+
+    >>> import control as ct
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> design = cc.design_hinf(grid=False)
+    >>> P = cc.open_loop(design, 0.4)
+    >>> P.input_labels, P.noutputs
+    (['w', 'u_rc'], 9)
+    >>> bool(np.allclose(P.A + P.B[:, 1:] @ design.K, design.A_cl(0.4)))
+    True
     """
     d = _design(design)
     l = check_rope_length(l)
@@ -68,6 +90,18 @@ def servo_closed_loop(design: HinfDesign, l: float, name: str | None = None) -> 
     -----
     ``x_s' = (A_s + B_s K) x_s + B_ef w``, ``z = (C_z + D_z K) x_s``, eqs. (10),
     (12) and (14).
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> design = cc.design_hinf(grid=False)
+    >>> G_zw = cc.servo_closed_loop(design, 0.4)
+    >>> G_zw.input_labels, G_zw.output_labels
+    (['w'], ['z[0]', 'z[1]', 'z[2]', 'z[3]'])
+    >>> bool(ct.linfnorm(G_zw)[0] <= design.gamma)
+    True
     """
     d = _design(design)
     return closed_loop_zw(d.params, l, d.K, d.Cz, d.Dz, name=name or f"G_zw_l{check_rope_length(l) * 1000:.0f}mm")
@@ -84,6 +118,20 @@ def servo_tracking_loop(design: HinfDesign, l: float, name: str | None = None) -
     -----
     ``x_s' = (A_s + B_s K) x_s + e_5 r + B_ef w``, eqs. (10) and (12).  The
     ``w -> z`` channel is :func:`servo_closed_loop`.
+
+    Examples
+    --------
+    The integral action tracks a constant reference without error:
+
+    >>> import control as ct
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> design = cc.design_hinf(grid=False)
+    >>> T = cc.servo_tracking_loop(design, 0.4)
+    >>> T.input_labels, T.output_labels[:2]
+    (['r', 'w'], ['y', 'I_t'])
+    >>> round(float(ct.dcgain(T[0, 0])), 3)                   # r -> y
+    1.0
     """
     d = _design(design)
     l = check_rope_length(l)
@@ -128,6 +176,16 @@ def frequency_responses(design: HinfDesign, ls=None, omega: np.ndarray | None = 
     -------
     list of control.FrequencyResponseData
         One per length, labelled ``l=...``.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> design = cc.design_hinf(grid=False)
+    >>> responses = cc.frequency_responses(design, omega=np.logspace(-1, 2, 50))
+    >>> [r.sysname for r in responses], responses[0].magnitude.shape
+    (['l=100mm', 'l=700mm'], (4, 1, 50))
     """
     d = _design(design)
     if which not in ("closed", "open"):
@@ -153,6 +211,18 @@ def bode_vertices(design: HinfDesign, ls=None, omega: np.ndarray | None = None, 
 
     Returns the ``control.ControlPlot`` of ``control.bode_plot``;
     extra keywords are passed to it.
+
+    Examples
+    --------
+    >>> import matplotlib.pyplot as plt
+    >>> import control as ct
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> design = cc.design_hinf(grid=False)
+    >>> cplt = cc.bode_vertices(design, omega=np.logspace(-1, 2, 50))
+    >>> type(cplt).__name__, cplt.axes.shape                  # one magnitude axis per output z
+    ('ControlPlot', (4, 1))
+    >>> plt.close(cplt.figure)
     """
     kwargs.setdefault("plot_phase", False)
     return ct.bode_plot(frequency_responses(design, ls, omega, which), **kwargs)
@@ -172,6 +242,18 @@ class HinfNormResult:
         Frequency [rad/s] of the peak.
     gamma : float
         The design's bound γ∞.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> design = cc.design_hinf(grid=False)
+    >>> res = cc.hinf_norms(design, ls=20)
+    >>> res.l.size, res.stable, res.within_bound
+    (20, True, True)
+    >>> bool(res.worst_norm == res.norm.max())
+    True
     """
 
     l: np.ndarray
@@ -209,6 +291,20 @@ def hinf_norms(design: HinfDesign, ls=200) -> HinfNormResult:
     Notes
     -----
     ``control.linfnorm`` (SLICOT AB13DD, tolerance 1e-10).
+
+    Examples
+    --------
+    The certified γ bounds the frozen norms on the whole range:
+
+    >>> import control as ct
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> design = cc.design_hinf(grid=False)
+    >>> res = cc.hinf_norms(design, ls=[0.1, 0.4, 0.7])
+    >>> res.l.tolist(), bool(np.all(res.norm <= design.gamma))
+    ([0.1, 0.4, 0.7], True)
+    >>> bool(np.isclose(res.norm[1], ct.linfnorm(design.closed_loop(0.4))[0]))
+    True
     """
     d = _design(design)
     fn = frozen_hinf_norms(d.params, d.K, d.Cz, d.Dz, _lengths(d, ls))
@@ -243,6 +339,18 @@ def pole_map(design: HinfDesign, ls=60, ax=None, show_region: bool = True, **kwa
     Notes
     -----
     Frozen-l eigenvalues of ``A_s(l) + B_s(l) K``.
+
+    Examples
+    --------
+    >>> import matplotlib.pyplot as plt
+    >>> import control as ct
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> design = cc.design_hinf(grid=False)
+    >>> cplt = cc.pole_map(design, ls=10)
+    >>> cplt.poles.shape, bool(np.all(cplt.poles.real < -design.limits.decay_rate))
+    ((10, 5), True)
+    >>> plt.close(cplt.figure)
     """
     d = _design(design)
     L = np.asarray(_lengths(d, ls), dtype=float)
@@ -291,7 +399,15 @@ def pole_map(design: HinfDesign, ls=60, ax=None, show_region: bool = True, **kwa
 
 
 def paper_reference(t: np.ndarray, r: float = 0.6, a: float = 8.33) -> np.ndarray:
-    """The paper's reference ``y_ref = r (1 - exp(-a t^3))`` [m], eq. (29)."""
+    """The paper's reference ``y_ref = r (1 - exp(-a t^3))`` [m], eq. (29).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from crane_control.analysis import paper_reference
+    >>> np.round(paper_reference(np.array([0.0, 0.5, 2.0])), 3).tolist()
+    [0.0, 0.388, 0.6]
+    """
     t = np.asarray(t, dtype=float)
     return r * (1.0 - np.exp(-a * t**3))
 
@@ -316,6 +432,20 @@ def frozen_tracking(design: HinfDesign, l: float, t: np.ndarray | None = None,
         Outputs ``y``, ``I_t`` and ``z[...]``.  ``max |I_t|`` is an estimate
         of the trolley current the design asks for (add ``f_c / k_tj`` for
         the Coulomb friction the real loop must overcome).
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> design = cc.design_hinf(grid=False)
+    >>> resp = cc.frozen_tracking(design, 0.4)
+    >>> resp.output_labels[:2], resp.outputs.shape
+    (['y', 'I_t'], (6, 2001))
+    >>> round(float(resp.outputs[0, -1]), 3)                  # the load reaches 0.6 m
+    0.6
+    >>> round(float(np.abs(resp.outputs[1]).max()), 2)        # peak current [A], friction not included
+    0.16
     """
     d = _design(design)
     T = np.linspace(0.0, 10.0, 2001) if t is None else np.asarray(t, dtype=float)

@@ -37,7 +37,18 @@ GRID_RTOL = 1e-6
 
 @dataclass(frozen=True, eq=False)
 class FrozenNorms:
-    """``||G_zw(l)||∞`` on a set of frozen rope lengths (``inf`` where unstable)."""
+    """``||G_zw(l)||∞`` on a set of frozen rope lengths (``inf`` where unstable).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control.certificates import frozen_hinf_norms
+    >>> Cz, Dz = cc.default_weights()
+    >>> norms = frozen_hinf_norms(cc.CraneParameters(), cc.lqr_integral_gain().K, Cz, Dz, [0.2, 0.4, 0.6])
+    >>> norms.l.tolist(), norms.norm.shape, bool(np.all(norms.max_real_pole < 0))
+    ([0.2, 0.4, 0.6], (3,), True)
+    """
 
     l: np.ndarray
     norm: np.ndarray
@@ -57,6 +68,20 @@ def frozen_hinf_norms(params: CraneParameters, K: np.ndarray, Cz: np.ndarray, Dz
     and their eigenvalues are computed for all lengths at once (the same
     arithmetic as :func:`~crane_control.linear.closed_loop_zw`, entry by
     entry); only the norm itself is one call per length.
+
+    Examples
+    --------
+    The norm at each length is python-control's ``linfnorm`` of the frozen loop:
+
+    >>> import control as ct
+    >>> import crane_control as cc
+    >>> from crane_control.certificates import frozen_hinf_norms
+    >>> from crane_control.linear import closed_loop_zw
+    >>> crane, K = cc.CraneParameters(), cc.lqr_integral_gain().K
+    >>> Cz, Dz = cc.default_weights()
+    >>> norms = frozen_hinf_norms(crane, K, Cz, Dz, [0.2, 0.4, 0.6])
+    >>> round(float(norms.norm[1]), 3), round(float(ct.linfnorm(closed_loop_zw(crane, 0.4, K, Cz, Dz))[0]), 3)
+    (0.508, 0.508)
     """
     L = np.asarray(ls, dtype=float).ravel()
     norm = np.full(L.size, math.inf)
@@ -109,6 +134,22 @@ def hinf_vertex_eigenvalues(params: CraneParameters, vertices, Cz, Dz, K, X, gam
     Eq. (15): ``[[He{A_s X + B_s Y}, B_ef, Mᵀ], [B_efᵀ, -I, 0], [M, 0, -γ² I]]``,
     ``M = C_z X + D_z Y``, with ``numpy.linalg.eigvalsh``; nothing from the
     solver or its units is used.
+
+    Examples
+    --------
+    Eq. (15) holds at every vertex for the design's ``K``, ``X`` and γ, and fails
+    for half the γ:
+
+    >>> import crane_control as cc
+    >>> from crane_control.certificates import hinf_vertex_eigenvalues
+    >>> d = cc.design_hinf(grid=False)
+    >>> crane = cc.CraneParameters()
+    >>> vmax, vrel, regions, x_min = hinf_vertex_eigenvalues(crane, d.vertices, d.Cz, d.Dz, d.K, d.X, d.gamma)
+    >>> len(vrel), all(v < 0 for v in vrel), x_min > 0
+    (4, True, True)
+    >>> _, vrel_half, _, _ = hinf_vertex_eigenvalues(crane, d.vertices, d.Cz, d.Dz, d.K, d.X, d.gamma / 2)
+    >>> any(v >= 0 for v in vrel_half)
+    True
     """
     X = sym(np.asarray(X, dtype=float))
     Y = np.asarray(K, dtype=float) @ X
@@ -159,6 +200,18 @@ class HinfCertificate:
         Dense-grid check: frozen rope lengths, ``||G_zw||∞`` (python-control
         ``linfnorm``, ``inf`` when unstable) and the largest real part of the
         closed-loop poles.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> cert = cc.design_hinf().certificate
+    >>> cert.polytope, len(cert.vertices), cert.grid_l.size
+    ('affine', 4, 200)
+    >>> all(v < 0 for v in cert.vertex_rel_max_eig), cert.x_min_eig > 0
+    (True, True)
+    >>> bool(np.all(cert.grid_max_real < 0) and np.max(cert.grid_norm) <= cert.gamma)
+    True
     """
 
     polytope: str
@@ -334,6 +387,16 @@ class MracCertificate:
     tol : float
         Round-off tolerance used for the semidefinite (σ = 0) check.
     solver : str
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> cert = cc.design_mrac(cc.design_hinf(grid=False)).certificate
+    >>> cert.polytope, cert.theta_vertices.shape, cert.phi_vertices.shape, cert.X.shape
+    ('affine', (4, 2), (8, 3), (8, 8))
+    >>> bool(np.all(cert.P_vertex_max_eig < 0) and np.all(cert.P_grid_max_eig < 0)), cert.lmi_status
+    (True, 'solved')
     """
 
     polytope: str

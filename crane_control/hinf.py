@@ -117,6 +117,23 @@ class HinfLimits:
 
     The pole-region LMIs are Chilali & Gahinet (1996); the gain bound is the
     Schur-complement pair of :func:`crane_control.lmi.gain_bound_blocks`.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> limits = cc.HinfLimits()
+    >>> limits.describe()
+    'Re s < -0.8 1/s, cone 60 deg (zeta > 0.500), |s| < 30 rad/s'
+    >>> limits.region_contains([-1.0 + 1.0j, -2.0]), limits.region_contains([-0.5])
+    (True, False)
+    >>> cc.HinfLimits.for_crane(cc.CraneParameters(), (0.1, 0.7)) == limits      # the laboratory crane
+    True
+    >>> round(cc.HinfLimits.for_crane(None, (1.0, 7.0)).decay_rate, 3)             # ten times larger: slower
+    0.253
+    >>> cc.HinfLimits(cone_angle=95.0)
+    Traceback (most recent call last):
+        ...
+    ValueError: HinfLimits.cone_angle = 95.0 is invalid: it must be in (0, 90) degrees or None
     """
 
     decay_rate: float | None = 0.8
@@ -255,6 +272,20 @@ class HinfLMIResult:
     ``gamma_optimum`` the optimum of the LMIs, ``gamma <= (1 + backoff) gamma_optimum``;
     ``attempts`` every solve tried and its outcome; ``max_violation`` the largest
     violation of a strict inequality by the NumPy re-check (0 when none).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control.hinf import hinf_lmi_state_feedback
+    >>> A = np.array([[0.0, 1.0], [0.0, 0.0]])      # a double integrator, w on the position
+    >>> B1, B2 = np.array([[1.0], [0.0]]), np.array([[0.0], [1.0]])
+    >>> C1, D12 = np.array([[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [0.0], [1.0]])
+    >>> res = hinf_lmi_state_feedback([(A, B2, B1)], C1, D12, limits=cc.HinfLimits.none())
+    >>> res.K.shape, res.X.shape, res.info.status
+    ((1, 2), (2, 2), 'optimal')
+    >>> bool(res.gamma_optimum <= res.gamma <= (1 + res.backoff) * res.gamma_optimum)
+    True
     """
 
     K: np.ndarray
@@ -403,6 +434,29 @@ def hinf_lmi_state_feedback(
     holds by NumPy eigenvalues: the optimum's with any slack > 0, the
     back-off's with slack > ε/2 (the solver's feasibility tolerance is far
     below ε).
+
+    Examples
+    --------
+    With a gain bound the problem is well posed; python-control confirms the bound
+    on the closed loop, and the Riccati infimum without the bound is lower:
+
+    >>> import control as ct
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control.hinf import hinf_lmi_state_feedback
+    >>> from crane_control.riccati import hinf_riccati_infimum
+    >>> A = np.array([[0.0, 1.0], [0.0, 0.0]])      # a double integrator, w on the position
+    >>> B1, B2 = np.array([[1.0], [0.0]]), np.array([[0.0], [1.0]])
+    >>> C1, D12 = np.array([[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [0.0], [1.0]])
+    >>> limits = cc.HinfLimits(decay_rate=None, cone_angle=None, max_pole_speed=None, max_gain=10.0)
+    >>> res = hinf_lmi_state_feedback([(A, B2, B1)], C1, D12, limits=limits)
+    >>> round(res.gamma, 2), bool(np.linalg.norm(res.K, 2) <= 10.0)
+    (1.35, True)
+    >>> G = ct.ss(A + B2 @ res.K, B1, C1 + D12 @ res.K, np.zeros((3, 1)))
+    >>> bool(ct.linfnorm(G)[0] <= res.gamma)
+    True
+    >>> round(hinf_riccati_infimum(A, B1, B2, C1, D12, rtol=1e-4).gamma, 2)
+    1.27
     """
     lim = HinfLimits.none() if limits is None else _limits(limits)
     if not (isinstance(margin, (int, float)) and math.isfinite(margin) and 0.0 <= margin < 1e-2):
@@ -474,7 +528,25 @@ def hinf_lmi_state_feedback(
 
 
 def crane_scaling(p: CraneParameters, l_range: tuple[float, float], Cz, Dz) -> LMIScaling:
-    """Units from the crane's own size: length L, time sqrt(L/g), current m_j g / k_tj."""
+    """Units from the crane's own size: length L, time sqrt(L/g), current m_j g / k_tj.
+
+    Examples
+    --------
+    The units make the servo model's entries O(1) whatever the crane's size:
+
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control.hinf import crane_scaling
+    >>> crane = cc.CraneParameters()
+    >>> Cz, Dz = cc.default_weights(crane)
+    >>> sc = crane_scaling(crane, (0.1, 0.7), Cz, Dz)
+    >>> round(sc.time, 3)                                   # sqrt(L / g) [s]
+    0.164
+    >>> A_s, B_s, B_ef, _ = cc.servo_matrices(crane, 0.4)
+    >>> A_t, B_t, _ = sc.system(A_s, B_s, B_ef)
+    >>> round(float(np.abs(A_s).max()), 1), round(float(np.abs(A_t).max()), 2)
+    (35.3, 1.51)
+    """
     L = math.sqrt(l_range[0] * l_range[1])
     tau = math.sqrt(L / p.g)
     state = np.array([L, 1.0, L / tau, 1.0 / tau, L * tau])
@@ -511,6 +583,18 @@ def default_weights(params: CraneParameters | None = None,
     needed to accelerate the trolley as the default one, so that a scaled
     crane receives the scaled controller.  ``C_z`` rows are orthogonal to
     ``D_z`` (no cross term).
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> Cz, Dz = cc.default_weights()
+    >>> Cz.shape, Dz.shape
+    ((4, 5), (4, 1))
+    >>> [round(1 / float(v), 3) for v in (Cz[0, 0], Cz[1, 1], Cz[2, 4], Dz[3, 0])]   # acceptable sizes
+    [0.05, 0.05, 0.02, 1.0]
+    >>> Cz_big, _ = cc.default_weights(None, (1.0, 7.0))                           # a crane ten times larger
+    >>> round(1 / float(Cz_big[0, 0]), 3)
+    0.5
     """
     p = CraneParameters() if params is None else params
     lo, hi = check_l_range(l_range)
@@ -598,6 +682,20 @@ class HinfDesign:
         The relative back-off δ of γ (None: ``gamma`` is the optimum itself).
     solve_attempts : tuple of str
         Every solver attempt and its outcome.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> design = cc.design_hinf(grid=False)
+    >>> design.K.shape, design.polytope, design.l_range
+    ((1, 5), 'affine', (0.1, 0.7))
+    >>> design.limits.region_contains(design.poles(0.4))     # the frozen poles of A_s + B_s K
+    True
+    >>> G_zw = design.closed_loop(0.4)
+    >>> G_zw.input_labels, bool(ct.linfnorm(G_zw)[0] <= design.gamma)
+    (['w'], True)
     """
 
     K: np.ndarray
@@ -843,6 +941,19 @@ def design_hinf(
     Faster robust designs need a narrower rope range, a feedforward or a
     parameter-dependent Lyapunov function.  The frozen poles have
     ``Re s ≤ -1.06`` and ζ > 0.5 on the whole range.
+
+    Examples
+    --------
+    The default design, a proof for every frozen rope length in [0.1, 0.7] m, and
+    a python-control check of its bound at some lengths:
+
+    >>> import control as ct
+    >>> import crane_control as cc
+    >>> design = cc.design_hinf()
+    >>> len(design.vertices), round(design.gamma)
+    (4, 65)
+    >>> all(ct.linfnorm(design.closed_loop(l))[0] <= design.gamma for l in (0.1, 0.4, 0.7))
+    True
     """
     spec = _design_spec(params, l_range, Cz, Dz, polytope, limits, margin)
     solver_name = resolve_solver(solver)
