@@ -96,6 +96,20 @@ def lqr_weights(params: CraneParameters | None = None,
     paper's hoisting from 0.6 to 0.2 m), whatever ``R``; weighting the
     swing rate as strictly as the swing angle makes it stable over the
     whole range 0.1-0.7 m (slowest frozen pole real part about -0.58 1/s).
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control.baselines import lqr_weights
+    >>> Q, R = lqr_weights()
+    >>> np.diag(Q).tolist(), R.tolist()
+    ([400.0, 400.0, 100.0, 400.0, 2500.0], [[1.0]])
+    >>> sys = cc.servo_ss(l=0.4)
+    >>> K, _, _ = ct.lqr(sys.A, sys.B[:, :1], Q, R)
+    >>> K.shape
+    (1, 5)
     """
     p = _params(params)
     lr = tuple(float(v) for v in l_range)
@@ -136,6 +150,21 @@ def lqr_integral_gain(params: CraneParameters | None = None, l: float | None = N
     ``x_e' = r - y``).  The gain is designed at one rope length and is not
     robustified over the range; its frozen-l stability elsewhere must be
     checked (the tests do so over the default range).
+
+    Examples
+    --------
+    Designed at 0.4 m, the gain keeps the frozen loops stable over the range:
+
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> gain = cc.lqr_integral_gain()
+    >>> gain.name
+    'LQR servo at l = 0.4 m'
+    >>> def max_real_pole(l):
+    ...     A_s, B_s = cc.servo_matrices(None, l)[:2]
+    ...     return float(np.linalg.eigvals(A_s + B_s @ gain.K).real.max())
+    >>> [round(max_real_pole(l), 2) for l in (0.1, 0.4, 0.7)]
+    [-1.26, -1.17, -0.58]
     """
     p = _params(params)
     l_design = _mid(l_range) if l is None else check_rope_length(l, "l")
@@ -178,6 +207,19 @@ def zvd_shaper(omega: float, zeta: float = 0.0) -> tuple[np.ndarray, np.ndarray]
     Singer & Seering (1990), "Preshaping command inputs to reduce system
     vibration", ASME J. Dyn. Syst. Meas. Control 112(1): the residual
     vibration of the mode and its derivative with respect to ω vanish.
+
+    Examples
+    --------
+    Tuned to the pendulum at 0.4 m, the three impulses leave no residual swing:
+
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> omega = np.sqrt(9.81 / 0.4)
+    >>> amplitudes, times = cc.zvd_shaper(omega)
+    >>> amplitudes.tolist(), round(float(times[-1]), 3)
+    ([0.25, 0.5, 0.25], 1.269)
+    >>> bool(abs(np.sum(amplitudes * np.exp(1j * omega * times))) < 1e-12)
+    True
     """
     omega = float(omega)
     zeta = float(zeta)
@@ -207,6 +249,13 @@ class ShapedReference:
     amplitudes, times : tuple of float
         The shaper's impulses (e.g. :func:`zvd_shaper`); amplitudes summing
         to 1 keep the final value.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> ref = cc.ShapedReference(cc.PositionReference(), (0.5, 0.5), (0.0, 1.0))
+    >>> ref.r_final, round(ref.value(0.5), 3), round(ref.value(5.0), 3)
+    (0.6, 0.194, 0.6)
     """
 
     base: Any
@@ -253,6 +302,16 @@ def zvd_reference(base: PositionReference | None = None, params: CraneParameters
     (default the middle of ``l_range``, 0.4 m for the paper's range) with
     ``zeta`` (default 0: the model has no swing damping).  ``base`` defaults
     to the paper's eq. (29).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> ref = cc.zvd_reference()                     # eq. (29) shaped at sqrt(g / 0.4 m)
+    >>> ref.amplitudes, round(ref.r_final, 3)
+    ((0.25, 0.5, 0.25), 0.6)
+    >>> np.round(ref([0.5, 3.0]), 3).tolist()
+    [0.097, 0.6]
     """
     p = _params(params)
     l_design = _mid(l_range) if l is None else check_rope_length(l, "l")
@@ -269,6 +328,15 @@ def reference_rate(reference: Any, h: float | None = None) -> Callable[[float], 
     rate is the same combination of shifted rates) the rate is exact when
     every component is eq. (29), else a central difference with step ``h``
     (default 1e-4 s).
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control.baselines import reference_rate
+    >>> round(reference_rate(cc.PositionReference())(0.6), 3)
+    0.893
+    >>> round(reference_rate(cc.zvd_reference())(0.6), 3)   # only the first impulse has started
+    0.223
     """
     if isinstance(reference, PositionReference):
         r, a = reference.r_final, reference.rate

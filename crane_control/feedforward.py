@@ -189,6 +189,15 @@ def default_filter_bandwidth(params: CraneParameters | None = None, l_range=(0.1
 
     Scaled by the fastest swing mode of the design range, so that a crane of
     tens of metres gets a proportionally slower nominal transfer.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control.feedforward import default_filter_bandwidth
+    >>> round(default_filter_bandwidth(), 3)                 # sqrt(g / 0.1 m) [rad/s]
+    9.905
+    >>> round(default_filter_bandwidth(None, (1.0, 7.0)), 3)
+    3.132
     """
     p = params if params is not None else CraneParameters()
     lo = float(l_range[0])
@@ -202,6 +211,14 @@ def reference_filter_rhs(omega: float, z, r: float) -> np.ndarray:
 
     Returns ``[r_s', r_s'', r_s''', r_s⁽⁴⁾]``; the last entry is the fourth
     derivative the nominal current needs.
+
+    Examples
+    --------
+    >>> from crane_control.feedforward import reference_filter_rhs
+    >>> reference_filter_rhs(2.0, [0.0, 0.0, 0.0, 0.0], 1.0).tolist()   # r_s⁽⁴⁾ = ω⁴ r at rest
+    [0.0, 0.0, 0.0, 16.0]
+    >>> reference_filter_rhs(2.0, [1.0, 0.0, 0.0, 0.0], 1.0).tolist()   # settled on r
+    [0.0, 0.0, 0.0, 0.0]
     """
     w = float(omega)
     z0, z1, z2, z3 = (float(v) for v in z)
@@ -217,6 +234,18 @@ def rope_derivatives(rope: RopeProfile, t: float) -> tuple[float, float, float, 
     ``l = l_0 + Δ(τ - sin(2πτ)/(2π))``, ``τ = (t - t_0)/T``: inside the ramp
     ``l''' = Δ (2π)² cos(2πτ) / T³`` and ``l⁽⁴⁾ = -Δ (2π)³ sin(2πτ) / T⁴``;
     outside it both are zero (``l'''`` jumps at the ends, see the module notes).
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control.feedforward import rope_derivatives
+    >>> rope = cc.RopeProfile()
+    >>> l, l1, l2, l3, l4 = rope_derivatives(rope, 0.25)
+    >>> round(l, 3), round(l3, 3), round(l4, 3)
+    (0.595, -1.396, 4.385)
+    >>> h = 1e-5
+    >>> round((rope.value(0.25 + h)[2] - rope.value(0.25 - h)[2]) / (2 * h), 3)   # the third derivative by differences
+    -1.396
     """
     if not isinstance(rope, RopeProfile):
         raise TypeError(f"rope must be a RopeProfile, got {type(rope).__name__}")
@@ -255,6 +284,20 @@ def nominal_point(params: CraneParameters, xp, rope) -> tuple[np.ndarray, float]
     ``γ' = N'/D - N D'/D²``, ``γ'' = N''/D - 2N'D'/D² - N D''/D² + 2N D'²/D³``,
     ``ξ = x_p + lγ``, ``ξ' = x_p' + l'γ + lγ'``,
     ``u = (m_j N + (m_j - m_p)(l''γ + 2l'γ' + lγ''))/k_tj``.
+
+    Examples
+    --------
+    Accelerating the load at 1 m/s² with a fixed rope needs the swing
+    ``γ = x_p'' / g`` and the current ``m_j x_p'' / k_tj``:
+
+    >>> import crane_control as cc
+    >>> from crane_control.feedforward import nominal_point
+    >>> crane = cc.CraneParameters()
+    >>> x, u = nominal_point(crane, (0.6, 0.0, 1.0, 0.0, 0.0), (0.4, 0.0, 0.0, 0.0, 0.0))
+    >>> round(float(x[1]), 4), round(1 / crane.g, 4)
+    (0.1019, 0.1019)
+    >>> round(u, 3), round(crane.m_j / crane.k_tj, 3)
+    (0.586, 0.586)
     """
     x0, x1, x2, x3, x4 = (float(v) for v in xp)
     l, l1, l2, l3, l4 = (float(v) for v in rope)
@@ -296,6 +339,18 @@ def check_feedforward(feedforward: Any, method: str) -> dict[str, Any] | None:
     ------
     ValueError
         For an unknown option, a method that cannot take it, or a value of another kind.
+
+    Examples
+    --------
+    >>> from crane_control.feedforward import check_feedforward
+    >>> check_feedforward(None, "scheduled") is None, check_feedforward(True, "scheduled")
+    (True, {})
+    >>> check_feedforward({"omega": 5.0}, "scheduled")
+    {'omega': 5.0}
+    >>> check_feedforward({"bandwidth": 5.0}, "scheduled")
+    Traceback (most recent call last):
+        ...
+    ValueError: feedforward has unknown option(s) ['bandwidth']; valid: ['omega', 'f_c', 'f_v', 'v_band']
     """
     if feedforward is None or feedforward is False:
         return None
@@ -386,6 +441,22 @@ def reference_feedforward(
     (:func:`reference_filter_rhs`) along ``rope`` (:func:`rope_derivatives`);
     ``x_e*' = r - r_s``.  See the module notes for why this does not wind
     up the integrator, and for the MRAC reference model.
+
+    Examples
+    --------
+    The block on its own, driven by python-control: its nominal trolley position
+    follows the filtered reference.
+
+    >>> import control as ct
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> ff = cc.reference_feedforward(cc.lqr_integral_gain())
+    >>> ff.input_labels, ff.output_labels[:2], ff.nstates
+    (['r', 'l'], ['u_ff', 'x_r[0]'], 5)
+    >>> T = np.linspace(0.0, 2.0, 101)
+    >>> resp = ct.input_output_response(ff, T, [0.6 * np.ones_like(T), 0.4 * np.ones_like(T)])
+    >>> round(float(resp.outputs[1, -1]), 2)                  # xi* [m]
+    0.6
     """
     K_at = _gain_at(gain)
     p = params if params is not None else CraneParameters()
@@ -454,6 +525,16 @@ class NominalTrajectory:
         The unfiltered reference ``r``.
     omega : float
         The prefilter bandwidth [rad/s].
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> traj = cc.nominal_trajectory(cc.PositionReference(), timepts=np.linspace(0.0, 2.0, 201), max_step=1e-2)
+    >>> traj.time.shape, traj.states.shape, traj.load.shape, traj.rope.shape
+    ((201,), (5, 201), (5, 201), (5, 201))
+    >>> round(traj.omega, 3)
+    9.905
     """
 
     time: np.ndarray
@@ -485,6 +566,18 @@ def nominal_trajectory(position: Any, rope: RopeProfile | None = None, params: C
     Returns
     -------
     NominalTrajectory
+
+    Examples
+    --------
+    The nominal transfer of the paper's reference along the default hoisting:
+
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> traj = cc.nominal_trajectory(cc.PositionReference(), timepts=np.linspace(0.0, 2.0, 201), max_step=1e-2)
+    >>> round(float(traj.states[0, -1]), 2)                  # trolley position at 2 s [m]
+    0.6
+    >>> round(float(np.abs(traj.current).max()), 2)           # peak friction-free current [A]
+    1.41
     """
     if not callable(getattr(position, "value", None)):
         raise TypeError(f"position must have a value(t) method, got {position!r}")

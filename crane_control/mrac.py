@@ -178,6 +178,16 @@ def basis_functions(
     φ2 replaces ``-sgn(ξ')`` and φ3 is the viscous regressor in slip.  The
     values come from the scalar :func:`crane_control.equations.basis_functions`
     that the blocks and the fused kernel use.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> x_s = np.array([0.1, 0.0, 0.2, 0.0, 0.01])      # [xi, gamma, xi_dot, gamma_dot, x_e]
+    >>> np.round(cc.basis_functions(x_s), 3).tolist()
+    [-0.01, -1.0, -0.2]
+    >>> cc.basis_functions(np.zeros((5, 4))).shape            # a trajectory, one column per time
+    (3, 4)
     """
     p = _check_params(params)
     f_cv = positive_real(f_cv, "f_cv")
@@ -193,6 +203,19 @@ def adaptive_signal(
     """Adaptive signal ``u_ad = Ŵ^T φ(x_s)`` [A], eq. (19).
 
     ``W_hat`` is (3,) or (3, N) (one column per time, matching ``x_s``).
+
+    Examples
+    --------
+    With the ideal weights the adaptive signal cancels the slip friction
+    ``f_c + f_v ξ'`` (in amperes):
+
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> crane = cc.CraneParameters()
+    >>> x_s = np.array([0.1, 0.0, 0.2, 0.0, 0.01])      # sliding at 0.2 m/s
+    >>> u_ad = cc.adaptive_signal(cc.ideal_weights(crane), x_s, 1e4, crane)
+    >>> round(u_ad, 3), round(-(crane.f_c + crane.f_v * 0.2) / crane.k_tj, 3)
+    (-1.235, -1.235)
     """
     phi = basis_functions(x_s, f_cv, params)
     W = np.asarray(W_hat, dtype=float)
@@ -217,6 +240,13 @@ def ideal_weights(params: CraneParameters | None = None) -> np.ndarray:
     current, not a multiple of ``φ1 = -|x_e| tanh(f_cv k_tj x_e)``; φ1 only
     gives the adaptive law a regressor that grows with the integrated error
     while the trolley is stuck.  ``W_1* = 0`` is reported for analysis.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> np.round(cc.ideal_weights(), 3).tolist()           # [0, f_c / k_tj, f_v / k_tj] [A]
+    [0.0, 0.79, 2.225]
     """
     p = _check_params(params)
     return np.array([0.0, p.f_c / p.k_tj, p.f_v / p.k_tj])
@@ -265,6 +295,22 @@ class PhiBounds:
     with :meth:`contains`.  The structural certificate
     ``X = blkdiag(P, Γ^{-1})`` does not need them (it holds for every φ);
     the vertex LMI with ``X`` free does.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> bounds = cc.PhiBounds()
+    >>> bounds.box().tolist()
+    [[-0.5, 0.5], [-1.0, 1.0], [-2.0, 2.0]]
+    >>> bounds.vertices().shape
+    (8, 3)
+    >>> bounds.contains(np.array([0.3, 0.0, 1.2, 0.0, 0.2]))
+    True
+    >>> cc.PhiBounds(v_max=-1.0)
+    Traceback (most recent call last):
+        ...
+    ValueError: PhiBounds.v_max = -1.0 is invalid: it must be finite and > 0
     """
 
     x_e_max: float = 0.5
@@ -347,6 +393,18 @@ class MracDesign:
     adaptation_time : float or None
         τ_ad used to size the default Γ (None when Γ was given).
     certificate : MracCertificate
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> mrac = cc.design_mrac(cc.design_hinf(grid=False))
+    >>> mrac.P.shape, mrac.Gamma.shape, mrac.PB.shape
+    ((5, 5), (3, 3), (2, 5))
+    >>> bool(np.all(np.linalg.eigvals(mrac.A_rm(0.4)).real < 0))    # the reference model (21)
+    True
+    >>> np.round(mrac.ideal_weights(), 3).tolist()
+    [0.0, 0.79, 2.225]
     """
 
     K: np.ndarray
@@ -747,6 +805,19 @@ def design_mrac(
     at velocity reversals (τ_ad = 0.1 s: Ŵ_2 only reaches 0.13 A).
     Being normalised by g0, the rule does not depend on the scaling of P or
     on K.  σ = 0.05 1/s is small against 1/τ_ad (relative bias ≈ σ τ_ad).
+
+    Examples
+    --------
+    The MRAC law for the default H∞ servo; eq. (23) is re-checked with NumPy:
+
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> mrac = cc.design_mrac(cc.design_hinf(grid=False))
+    >>> mrac.sigma, mrac.polytope, mrac.certificate.lmi_status
+    (0.05, 'affine', 'solved')
+    >>> P, A_rm = mrac.P, mrac.A_rm(0.4)
+    >>> bool(np.linalg.eigvalsh(P @ A_rm + A_rm.T @ P).max() < 0)
+    True
     """
     for attr in ("K", "params", "l_range", "polytope"):
         if not hasattr(hinf, attr):
