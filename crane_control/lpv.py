@@ -113,12 +113,25 @@ def default_rate_bound(l_range=(0.1, 0.7)) -> float:
     The paper scenario hoists from 0.6 m to 0.2 m along a 2 s cycloid, peak
     rate 0.4 m/s; a crane ``s`` times larger moves ``s`` times as far in
     ``sqrt(s)`` times the time (the pendulum's time scale).
+
+    Examples
+    --------
+    >>> from crane_control.lpv import default_rate_bound
+    >>> default_rate_bound(), round(default_rate_bound((1.0, 7.0)), 3)   # [m/s]
+    (0.4, 1.265)
     """
     return 0.4 * math.sqrt(_crane_size(_check_l_range(l_range)))
 
 
 def default_decay(l_range=(0.1, 0.7)) -> float:
-    """Default certified decay rate [1/s]: 2 s⁻¹ for the laboratory crane, scaled with ``sqrt(0.7 / l_max)``."""
+    """Default certified decay rate [1/s]: 2 s⁻¹ for the laboratory crane, scaled with ``sqrt(0.7 / l_max)``.
+
+    Examples
+    --------
+    >>> from crane_control.lpv import default_decay
+    >>> default_decay(), round(default_decay((1.0, 7.0)), 3)            # [1/s]
+    (2.0, 0.632)
+    """
     return 2.0 / math.sqrt(_crane_size(_check_l_range(l_range)))
 
 
@@ -166,7 +179,20 @@ def _check_weights(p: CraneParameters, l_range, Cz, Dz) -> tuple[np.ndarray, np.
 
 @dataclass(frozen=True, eq=False)
 class AffineServoModel:
-    """``A_s(l) = A0 + l A1 + A2 / l``, ``B_s(l) = b0 + b2 / l``, ``B_ef(l) = B_s(l) / k_tj``."""
+    """``A_s(l) = A0 + l A1 + A2 / l``, ``B_s(l) = b0 + b2 / l``, ``B_ef(l) = B_s(l) / k_tj``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control.lpv import affine_servo_model
+    >>> model = affine_servo_model()
+    >>> model.A0.shape, model.b2.shape, model.e2.shape
+    ((5, 5), (5, 1), (5, 1))
+    >>> A_s, B_s, B_ef = model.matrices(0.4)
+    >>> bool(np.allclose(A_s, cc.servo_ss(l=0.4).A))
+    True
+    """
 
     A0: np.ndarray
     A1: np.ndarray
@@ -201,6 +227,18 @@ def affine_servo_model(params: CraneParameters | None = None) -> AffineServoMode
     (eq. (10), derived analytically there; the one home of the servo model),
     evaluated at ``θ = (l, 1/l)``; the friction enters matched,
     ``B_ef = B_s / k_tj``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control.lpv import affine_servo_model
+    >>> crane = cc.CraneParameters()
+    >>> A_s, B_s, B_ef = affine_servo_model(crane).matrices(0.25)
+    >>> [bool(np.allclose(a, b)) for a, b in zip((A_s, B_s, B_ef), cc.servo_matrices(crane, 0.25))]
+    [True, True, True]
+    >>> bool(np.allclose(B_ef * crane.k_tj, B_s))            # matched friction
+    True
     """
     terms = servo_affine_terms(_check_params(params))
     return AffineServoModel(terms.A0, terms.A1, terms.A2, terms.b0, terms.b2,
@@ -730,6 +768,21 @@ class LpvDesign:
         The optimum of the H2 bound; ``h2_bound <= (1 + backoff) h2_optimum``.
     backoff : float or None
         Relative back-off δ of the H2 bound (and of the certificate's γ); None: the optima themselves.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> design = cc.design_lpv(decay=None, reference_weight=0.0, certify=False)   # a quick design
+    >>> design.basis, design.rate_bound, design.decay
+    (('1/l', '1', 'l'), 0.4, None)
+    >>> bool(np.allclose(design.K(0.1), design.K(0.7)))      # the gain is scheduled
+    False
+    >>> [bool(design.poles(l).real.max() < 0) for l in (0.1, 0.4, 0.7)]
+    [True, True, True]
+    >>> design.closed_loop(0.4).input_labels
+    ['w']
     """
 
     l_range: tuple[float, float]
@@ -1001,6 +1054,23 @@ def design_lpv(
     LMIError
         The solver failed, a frozen loop of the result is unstable, or the
         certificate's re-check fails.
+
+    Examples
+    --------
+    The scheduled gain for the default crane and hoisting rate; its H2 bound holds
+    for the frozen loops, as python-control's ``norm`` confirms:
+
+    >>> import control as ct
+    >>> import crane_control as cc
+    >>> design = cc.design_lpv(certify=False)
+    >>> round(design.h2_bound)
+    62
+    >>> def frozen_h2(l):
+    ...     A_s, B_s, B_w, C_z, D_z = design.h2_plant(l)
+    ...     K = design.K(l)
+    ...     return ct.norm(ct.ss(A_s + B_s @ K, B_w, C_z + D_z @ K, 0), p=2)
+    >>> all(frozen_h2(l) <= design.h2_bound for l in (0.1, 0.4, 0.7))
+    True
     """
     p = _check_params(params)
     lo, hi = _check_l_range(l_range)
@@ -1114,6 +1184,20 @@ def scheduled_gain_block(design, name: str = "hinf") -> ct.NonlinearIOSystem:
     simulation reports a rope leaving it), and python-control evaluates
     static blocks with provisional zero inputs while it resolves an
     interconnection.  A non-finite ``l`` raises ``ValueError``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> design = cc.design_lpv(decay=None, reference_weight=0.0, certify=False)   # a quick design
+    >>> block = cc.scheduled_gain_block(design)
+    >>> block.input_labels[-1], block.output_labels
+    ('l', ['u_rc'])
+    >>> x_s = np.array([0.1, 0.0, 0.0, 0.0, 0.01])
+    >>> bool(np.allclose(block.output(0.0, [], np.r_[x_s, 0.4]), design.K(0.4) @ x_s))
+    True
+    >>> bool(np.allclose(block.output(0.0, [], np.r_[x_s, 0.9]), design.K(0.7) @ x_s))   # held at l_max
+    True
     """
     if isinstance(design, LpvDesign):
         lo, hi = design.l_range

@@ -114,7 +114,22 @@ class ScheduledMracCertificate:
        sec. 8.5).  It does NOT prove ``e_t → 0``, nor anything about the
        stick phase, whose friction is not ``Wᵀφ`` for a constant ``W``
        (it enters as a bounded unmatched-in-φ input).
-        """
+
+    Examples
+    --------
+    The inequality (*) at ``l = 0.4`` m and both rate extremes, re-evaluated with NumPy:
+
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> mrac = cc.design_scheduled_mrac(cc.design_lpv(certify=False))
+    >>> cert = mrac.certificate
+    >>> round(cert.decay, 3), cert.rate_bound, cert.l_range
+    (1.998, 0.4, (0.1, 0.7))
+    >>> P, dP, A_rm = mrac.P(0.4), mrac.dP(0.4), mrac.A_rm(0.4)
+    >>> [bool(np.linalg.eigvalsh(P @ A_rm + A_rm.T @ P + r * dP + 2 * cert.decay * P).max() < 0)
+    ...  for r in (-cert.rate_bound, cert.rate_bound)]
+    [True, True]
+    """
 
     decay: float
     decay_sos: float
@@ -230,6 +245,19 @@ class ScheduledMracDesign:
 
     ``P(l) = X(l)⁻¹`` in physical units (``X`` of :attr:`lpv`, a matrix
     polynomial in the basis of :attr:`LpvDesign.basis`); ``K(l) = Y(l) X(l)⁻¹``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> lpv = cc.design_lpv(certify=False)
+    >>> mrac = cc.design_scheduled_mrac(lpv)
+    >>> mrac.l_range, mrac.rate_bound, mrac.Gamma.shape
+    ((0.1, 0.7), 0.4, (3, 3))
+    >>> bool(np.allclose(mrac.P(0.4) @ lpv.X(0.4), np.eye(5)))       # P(l) = X(l)⁻¹
+    True
+    >>> mrac.PB(0.4).shape
+    (5, 1)
     """
 
     lpv: LpvDesign
@@ -390,7 +418,19 @@ def design_scheduled_mrac(
     :class:`ScheduledMracCertificate`; ``P(l)``'s inequality is re-proved
     exactly in ``l`` (SOS maximum of α with the design's ``X``, ``Y``) and
     re-checked with NumPy on a grid.
-        """
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> lpv = cc.design_lpv(certify=False)
+    >>> mrac = cc.design_scheduled_mrac(lpv)
+    >>> mrac.sigma, mrac.sigma_zone == lpv.decay            # leakage inside the dead zone
+    (0.05, True)
+    >>> round(mrac.dead_zone, 2)                           # e_0 of the default dead zone
+    0.44
+    >>> cc.design_scheduled_mrac(lpv, dead_zone=None).dead_zone   # the plain law (22)
+    0.0
+    """
     if not isinstance(lpv_design, LpvDesign):
         raise TypeError(f"lpv_design must be an LpvDesign (crane_control.lpv.design_lpv), got "
                         f"{type(lpv_design).__name__}")
