@@ -118,7 +118,7 @@ def accelerations(P, gamma, l, gamma_dot, l_dot, I_t, I_h, F_n):
     >>> P = eq.pack_parameters(cc.CraneParameters())
     >>> I_h = -P[eq.P_MP] * P[eq.P_G] / P[eq.P_KTL]      # the hoist current that holds the load
     >>> xi_dd, gamma_dd, l_dd = eq.accelerations(P, 0.0, 0.4, 0.0, 0.0, 1.0, I_h, 0.0)
-    >>> round(xi_dd, 3), round(eq.servo_input_gain(P), 3), abs(l_dd) < 1e-12
+    >>> round(float(xi_dd), 3), round(float(eq.servo_input_gain(P)), 3), bool(abs(l_dd) < 1e-12)
     (2.459, 2.459, True)
     """
     return _accelerations_sc(P, math.sin(gamma), math.cos(gamma), l, gamma_dot, l_dot, I_t, I_h, F_n)
@@ -166,9 +166,9 @@ def stuck_accelerations(P, gamma, l, gamma_dot, l_dot, I_t, I_h):
     >>> P = eq.pack_parameters(cc.CraneParameters())
     >>> I_h = -P[eq.P_MP] * P[eq.P_G] / P[eq.P_KTL]      # the hoist current that holds the load
     >>> gamma_dd, l_dd, F_total = eq.stuck_accelerations(P, 0.1, 0.4, 0.0, 0.0, 0.0, I_h)
-    >>> round(gamma_dd, 3)                 # -g sin(gamma) / l: the pendulum on a held trolley
+    >>> round(float(gamma_dd), 3)         # -g sin(gamma) / l: the pendulum on a held trolley
     -2.448
-    >>> F_total == eq.total_force(P, 0.1, 0.4, 0.0, 0.0, 0.0, I_h)
+    >>> bool(F_total == eq.total_force(P, 0.1, 0.4, 0.0, 0.0, 0.0, I_h))
     True
     """
     return _stuck_accelerations_sc(P, math.sin(gamma), math.cos(gamma), l, gamma_dot, l_dot, I_t, I_h)
@@ -198,7 +198,7 @@ def total_force(P, gamma, l, gamma_dot, l_dot, I_t, I_h):
     >>> P = eq.pack_parameters(cc.CraneParameters())
     >>> I_h = -P[eq.P_MP] * P[eq.P_G] / P[eq.P_KTL]      # the hoist current that holds the load
     >>> F = eq.total_force(P, 0.0, 0.4, 0.0, 0.0, 0.5, I_h)
-    >>> round(F, 3), eq.mode_at_rest(P[eq.P_FS], F) == eq.MODE_STICK
+    >>> round(float(F), 3), eq.mode_at_rest(P[eq.P_FS], F) == eq.MODE_STICK
     (1.393, True)
     """
     return stuck_accelerations(P, gamma, l, gamma_dot, l_dot, I_t, I_h)[2]
@@ -308,12 +308,12 @@ def friction_force(P, friction, mode, reg, xi_dot, F_total):
     >>> from crane_control import equations as eq
     >>> P = eq.pack_parameters(cc.CraneParameters())
     >>> F_n, held = eq.friction_force(P, eq.FRICTION_EXACT, eq.MODE_AUTO, 1.0, 0.1, 0.0)
-    >>> round(F_n, 3), held                # slip: f_c + f_v xi'
+    >>> round(float(F_n), 3), held         # slip: f_c + f_v xi'
     (2.82, False)
     >>> eq.friction_force(P, eq.FRICTION_EXACT, eq.MODE_AUTO, 1.0, 0.0, 1.5)    # stick: F_n = F_total
     (1.5, True)
     >>> F_n, _ = eq.friction_force(P, eq.FRICTION_SMOOTH, eq.MODE_AUTO, 1e-3, 0.1, 0.0)
-    >>> round(F_n, 3)
+    >>> round(float(F_n), 3)
     2.82
     """
     f_s = P[P_FS]
@@ -419,9 +419,9 @@ def mechanical_energy(P, gamma, l, xi_dot, gamma_dot, l_dot):
     >>> import crane_control as cc
     >>> from crane_control import equations as eq
     >>> P = eq.pack_parameters(cc.CraneParameters())
-    >>> round(eq.mechanical_energy(P, 0.0, 0.4, 0.0, 0.0, 0.0), 3)       # -m_p g l, at rest
+    >>> round(float(eq.mechanical_energy(P, 0.0, 0.4, 0.0, 0.0, 0.0)), 3)     # -m_p g l, at rest
     -1.962
-    >>> round(eq.mechanical_energy(P, 0.0, 0.4, 1.0, 0.0, 0.0), 3)       # plus m_j / 2 at 1 m/s
+    >>> round(float(eq.mechanical_energy(P, 0.0, 0.4, 1.0, 0.0, 0.0)), 3)     # plus m_j / 2 at 1 m/s
     -1.146
     """
     m_j = P[P_MJ]
@@ -544,7 +544,7 @@ def hoist_current(P, omega, zeta, l, l_dot, l_ref, l_ref_dot, l_ref_ddot):
     >>> from crane_control import equations as eq
     >>> P = eq.pack_parameters(cc.CraneParameters())
     >>> I_h = eq.hoist_current(P, 20.0, 1.0, 0.4, 0.0, 0.4, 0.0, 0.0)    # on the reference, at rest
-    >>> round(I_h, 3), bool(I_h == -P[eq.P_MP] * P[eq.P_G] / P[eq.P_KTL])
+    >>> round(float(I_h), 3), bool(I_h == -P[eq.P_MP] * P[eq.P_G] / P[eq.P_KTL])
     (-0.735, True)
     """
     a = l_ref_ddot + 2.0 * zeta * omega * (l_ref_dot - l_dot) + omega * omega * (l_ref - l)
@@ -564,7 +564,7 @@ def basis_functions(f_cv, k_tj, x_e, xi_dot):
     >>> from crane_control import equations as eq
     >>> P = eq.pack_parameters(cc.CraneParameters())
     >>> phi = eq.basis_functions(1e4, P[eq.P_KTJ], 0.01, 0.2)
-    >>> tuple(round(v, 3) for v in phi)
+    >>> tuple(round(float(v), 3) for v in phi)
     (-0.01, -1.0, -0.2)
     """
     return (-abs(x_e) * math.tanh(f_cv * k_tj * x_e), -math.tanh(f_cv * xi_dot), -xi_dot)
@@ -581,7 +581,7 @@ def servo_input_gain(P):
     >>> from crane_control import equations as eq
     >>> P = eq.pack_parameters(cc.CraneParameters())
     >>> b0 = eq.servo_input_gain(P)
-    >>> round(b0, 3), bool(np.isclose(b0, cc.servo_ss(l=0.4).B[2, 0]))
+    >>> round(float(b0), 3), bool(np.isclose(b0, cc.servo_ss(l=0.4).B[2, 0]))
     (2.459, True)
     """
     return P[P_KTJ] / (P[P_MJ] - P[P_MP])
@@ -688,7 +688,7 @@ def projection_rate(g1, g2, g3, W_max, eps, phi1, phi2, phi3, s, W1, W2, W3):
     >>> tuple(round(v, 3) for v in eq.projection_rate(*gammas, W_max, eps, -0.01, -1.0, -0.2, 0.5, 0.0, 0.0, 0.0))
     (0.005, 1.0, 0.3)
     >>> rate = eq.projection_rate(*gammas, W_max, eps, 0.0, -1.0, 0.0, 0.5, 0.0, W_max, 0.0)
-    >>> abs(rate[1]) < 1e-12
+    >>> bool(abs(rate[1]) < 1e-12)
     True
     """
     y1 = -phi1 * s
