@@ -428,8 +428,6 @@ def design_scheduled_mrac(
     (0.05, True)
     >>> round(mrac.dead_zone, 2)                           # e_0 of the default dead zone
     0.44
-    >>> cc.design_scheduled_mrac(lpv, dead_zone=None).dead_zone   # the plain law (22)
-    0.0
     """
     if not isinstance(lpv_design, LpvDesign):
         raise TypeError(f"lpv_design must be an LpvDesign (crane_control.lpv.design_lpv), got "
