@@ -176,7 +176,7 @@ __all__ = [
 
 #: Prefix of the feedforward block's parameters.
 FEEDFORWARD_PREFIX = "nominal_"
-#: States of the feedforward block: the prefilter ``r_s .. r_s'''`` and the nominal integrator ``x_e*``.
+#: States of the feedforward block: the prefilter ``r_s`` to ``r_s'''`` and the nominal integrator ``x_e*``.
 FEEDFORWARD_STATES = ("r_s", "r_s_dot", "r_s_ddot", "r_s_dddot", "x_e_star")
 #: Default prefilter bandwidth in units of the fastest pendulum frequency ``sqrt(g / l_min)``.
 FILTER_BANDWIDTH_FACTOR = 1.0

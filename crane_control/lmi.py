@@ -1053,7 +1053,7 @@ class AffineLMIProgram:
         return x, info
 
     def violation(self, x: np.ndarray) -> float:
-        """Largest cone residual of ``s = b - A x`` (negative eigenvalue, negative entry, |equality|), >= 0."""
+        """Largest cone residual of ``s = b - A x`` (negative eigenvalue, negative entry, ``|equality|``), >= 0."""
         s = self.b - self.A @ x
         worst, k = 0.0, 0
         for kind, n in self.cones:

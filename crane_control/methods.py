@@ -6,18 +6,18 @@ position reference the servo tracks and the feedforward — so that the block
 path (:func:`~crane_control.closed_loop`) and the fused kernel
 (:func:`~crane_control.kernel.pack_loop`) build the same loop from one place.
 
-=================  ==========================================================
-method             parts
-=================  ==========================================================
-``proposed``       H∞ gain K, MRAC (eqs. (18)-(22))
-``conventional``   H∞ gain K
-``lqr``            LQR servo gain (:func:`~crane_control.baselines.lqr_integral_gain`)
-``zvd``            H∞ gain K, ZVD-shaped eq. (29) (:func:`~crane_control.baselines.zvd_reference`)
-``coulomb_ff``     H∞ gain K plus ``I_ff = (f_c/k_tj) sign(·)`` with the nominal ``f_c``
-``scheduled_hinf`` scheduled gain ``K(l) = Y(l) X(l)⁻¹`` (:func:`~crane_control.lpv.design_lpv`)
-``scheduled``      ``K(l)`` plus MRAC with ``P(l) = X(l)⁻¹`` and a dead zone
-                   (:func:`~crane_control.scheduled_mrac.design_scheduled_mrac`)
-=================  ==========================================================
+==================  =================================================================================
+method              parts
+==================  =================================================================================
+``proposed``        H∞ gain K, MRAC (eqs. (18)-(22))
+``conventional``    H∞ gain K
+``lqr``             LQR servo gain (:func:`~crane_control.baselines.lqr_integral_gain`)
+``zvd``             H∞ gain K, ZVD-shaped eq. (29) (:func:`~crane_control.baselines.zvd_reference`)
+``coulomb_ff``      H∞ gain K plus ``I_ff = (f_c/k_tj) sign(·)`` with the nominal ``f_c``
+``scheduled_hinf``  scheduled gain ``K(l) = Y(l) X(l)⁻¹`` (:func:`~crane_control.lpv.design_lpv`)
+``scheduled``       ``K(l)`` plus MRAC with ``P(l) = X(l)⁻¹`` and a dead zone
+                    (:func:`~crane_control.scheduled_mrac.design_scheduled_mrac`)
+==================  =================================================================================
 
 Every baseline is designed on the scenario's design crane
 (``scenario.nominal_params``) and rope range ``scenario.l_range`` with the

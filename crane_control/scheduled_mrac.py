@@ -5,7 +5,7 @@ the reference model of eq. (21) becomes ``x_r' = A_rm(l) x_r + e5 r``,
 ``A_rm(l) = A_s(l) + B_s(l) K(l)``.  A common ``P`` (eq. (23)) does not exist
 for these families (the gains differ too much across the range), so the
 certificate uses the rope-length-dependent ``P(l) = X(l)⁻¹`` of the
-scheduled design, for which
+scheduled design, for which::
 
     He{P(l) A_rm(l)} + l̇ dP/dl ≺ -2α P(l)     for all l ∈ [l_min, l_max], |l̇| ≤ ρ      (*)
 
