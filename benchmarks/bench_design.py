@@ -136,7 +136,7 @@ print(json.dumps({"hinf": times_h, "mrac": times_m, "floor": floor, "wasted": wa
                   "sm": sm_t, "sm_cpu": sm_cpu, "sm_floor": sm_floor, "sm_decay_sos": sd.certificate.decay_sos,
                   "sm_decay": sd.certificate.decay,
                   "with_grid": times_g, "gamma": d.gamma, "K": d.K.ravel().tolist(),
-                  "vertex_max_eig": eig, "mrac_ok": bool(m.certificate.ok),
+                  "vertex_max_eig": eig, "mrac_ok": bool(m.certificate.check().passed),
                   "lmi_margin": float(m.certificate.lmi_margin), "P": np.asarray(m.P).ravel().tolist(),
                   "cert_text": str(m.certificate)}))
 """

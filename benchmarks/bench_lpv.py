@@ -264,7 +264,7 @@ def main() -> None:
         walls = []
         for _ in range(REPEAT):
             t = time.perf_counter()
-            c = lpv.certify_lpv(d, rate_bound=rho, basis=basis)
+            c = lpv.certify_lpv(d, rate_bound=rho, basis=basis).certificate
             walls.append(time.perf_counter() - t)
         print(f"certify_lpv(rate_bound={rho:g}, basis={basis}): gamma = {c.gamma:.5g}  "
               f"(best of {REPEAT}: solve {c.solve_time:.3f} s, total with 400-point re-check {min(walls):.3f} s)")

@@ -53,6 +53,7 @@ from .campaign import (
     run_campaign,
     sample_scenario,
 )
+from .certificates import Check
 from .feedforward import NominalTrajectory, nominal_trajectory, reference_feedforward
 from .friction import ExactFrictionWarning, FrictionModel, friction_model
 from .gains import ServoGain, servo_gain
@@ -65,7 +66,6 @@ from .hinf import (
     hinf_riccati_infimum,
     polytope_vertices,
 )
-from .hinf import check_certificate as check_hinf_certificate
 from .hybrid import HybridSimulationError, StateBounds, simulate_hybrid
 from .linear import generalized_plant, servo_matrices, servo_ss, trolley_matrices, trolley_ss
 from .lmi import LMIError, LMIInfeasibleError
@@ -81,7 +81,6 @@ from .mrac import (
     design_mrac,
     ideal_weights,
 )
-from .mrac import check_certificate as check_mrac_certificate
 from .parameters import CraneParameters
 from .plant import jib_crane
 from .plotting import figure_data, plot_figure, plot_load_position, plot_rope_length, plot_swing_angle
@@ -102,11 +101,13 @@ from .simulate import closed_loop, simulate
 __version__ = "0.1.0"
 
 __all__ = [
+    # verification: the one result type of every check
+    "Check",
     # parameters and models
     "CraneParameters", "jib_crane", "FrictionModel", "friction_model",
     "trolley_matrices", "servo_matrices", "trolley_ss", "servo_ss", "generalized_plant",
     # H∞ design (Theorem 1) and analysis
-    "design_hinf", "HinfDesign", "HinfLimits", "HinfCertificate", "check_hinf_certificate",
+    "design_hinf", "HinfDesign", "HinfLimits", "HinfCertificate",
     "default_weights", "hinf_riccati_infimum", "polytope_vertices",
     "servo_closed_loop", "servo_tracking_loop", "open_loop", "frequency_responses", "bode_vertices", "hinf_norms",
     "HinfNormResult", "pole_map", "frozen_tracking",
@@ -116,7 +117,7 @@ __all__ = [
     "design_scheduled_mrac", "ScheduledMracDesign", "ScheduledMracCertificate", "scheduled_reference_model",
     "scheduled_adaptive_law", "scheduled_loop", "simulate_sampled", "design_velocity_observer", "VelocityObserver",
     # MRAC (eqs. (17)-(28), Theorem 2)
-    "design_mrac", "MracDesign", "MracCertificate", "PhiBounds", "check_mrac_certificate",
+    "design_mrac", "MracDesign", "MracCertificate", "PhiBounds",
     "reference_model", "adaptive_law", "basis_functions", "adaptive_signal", "ideal_weights",
     "ADAPTIVE_LAWS",
     # closed loop and simulation

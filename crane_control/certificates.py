@@ -1,10 +1,14 @@
 """Certificates of the designs and what proves them, re-checkable with NumPy in physical units.
 
-:class:`HinfCertificate` (Theorem 1) and :class:`MracCertificate` (eq. (23)
-and Theorem 2) hold the numbers a reader can re-check: the largest
-eigenvalue of every printed inequality at every vertex, evaluated with
-``numpy.linalg.eigvalsh`` from the physical matrices, and the dense-grid
-frozen-l checks.  :func:`hinf_vertex_eigenvalues` and
+Every verification of the package returns one type, :class:`Check`: whether
+it passed, the worst value of the checked quantity and where it occurs, the
+points checked, a readable summary and the certificate whose matrices a
+reader re-checks.  :class:`HinfCertificate` (Theorem 1) and
+:class:`MracCertificate` (eq. (23) and Theorem 2) hold the numbers: the
+largest eigenvalue of every printed inequality at every vertex, evaluated
+with ``numpy.linalg.eigvalsh`` from the physical matrices, and the
+dense-grid frozen-l checks; their ``check()`` turns them into a
+:class:`Check`.  :func:`hinf_vertex_eigenvalues` and
 :func:`frozen_hinf_norms` compute them.
 """
 
@@ -14,6 +18,7 @@ import html
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import control as ct
 import numpy as np
@@ -23,6 +28,7 @@ from .lmi import bounded_real_matrix, equilibrated_max_eig, max_eig, min_eig, po
 from .parameters import CraneParameters
 
 __all__ = [
+    "Check",
     "HinfCertificate",
     "MracCertificate",
     "FrozenNorms",
@@ -33,6 +39,145 @@ __all__ = [
 
 #: Relative tolerance of the grid verdict ``||G_zw(l)||∞ <= γ (1 + rtol)``.
 GRID_RTOL = 1e-6
+
+
+def _fmt_value(v: Any) -> str:
+    if isinstance(v, (float, np.floating)):
+        return f"{float(v):.5g}"
+    if isinstance(v, (tuple, list, np.ndarray)):
+        return "(" + ", ".join(_fmt_value(x) for x in v) + ")"
+    return str(v)
+
+
+@dataclass(frozen=True, eq=False)
+class Check:
+    """The result of a verification: the verdict, the worst value, where it is, and what was checked.
+
+    Every ``check()`` of the package and :func:`~crane_control.certify_lpv`
+    return this type.
+
+    Attributes
+    ----------
+    what : str
+        The inequality checked, citing the paper's equation (or the reference
+        it comes from), with the condition the worst value must meet.
+    passed : bool
+        The inequality holds at every point checked (and every part passed).
+    worst : float
+        The worst value of the checked quantity: the largest (relative)
+        eigenvalue of an inequality that must be negative, the smallest of one
+        that must be positive, the largest norm of a bound (``nan`` when
+        nothing was evaluated).
+    where : dict or None
+        Where the worst value occurs, by coordinate name (e.g.
+        ``{"l": 0.14, "l_dot": -0.4}`` or a vertex ``{"l": 0.1, "1/l": 10}``);
+        None when the value is not tied to a point.
+    grid : ndarray
+        The points checked: shape ``(n,)`` or ``(n, k)`` with one row of
+        coordinates per point (empty when the check is not on points).
+    values : ndarray
+        The checked quantity at each point of :attr:`grid` (empty when the
+        check is not on points).
+    parts : tuple of Check
+        Sub-checks (e.g. the vertex LMIs, ``X ≻ 0``, the dense grid); a check
+        with parts passes when every part passes, and reports the worst value
+        of the first part that fails (of the first part when all pass).
+    certificate : object or None
+        The object holding the matrices a reader re-checks with NumPy.
+
+    Notes
+    -----
+    ``str(check)`` is :attr:`summary`.
+
+    Examples
+    --------
+    >>> from crane_control import Check
+    >>> c = Check.on_grid("x^2 - 1 < 0 on [-0.5, 0.5]", [x**2 - 1 for x in (-0.5, 0.0, 0.5)],
+    ...                   [-0.5, 0.0, 0.5], upper=0.0, names=("x",))
+    >>> c.passed, c.worst, c.where
+    (True, -0.75, {'x': -0.5})
+    """
+
+    what: str
+    passed: bool
+    worst: float
+    where: dict[str, Any] | None = None
+    grid: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
+    values: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
+    parts: tuple[Check, ...] = ()
+    certificate: Any = field(default=None, repr=False)
+
+    @classmethod
+    def on_grid(cls, what: str, values: Any, points: Any, *, upper: float | None = None,
+                lower: float | None = None, strict: bool = True, names: Sequence[str] = ("l",),
+                certificate: Any = None) -> Check:
+        """Check ``values < upper`` (or ``values > lower``) at every point; the worst is the extreme value.
+
+        Parameters
+        ----------
+        what : str
+            The inequality, as for :attr:`what`.
+        values : array_like, shape (n,)
+            The checked quantity at each point (``nan`` fails).
+        points : array_like, shape (n,) or (n, k)
+            The points, one row of ``k`` coordinates each.
+        upper, lower : float or None
+            The bound; give exactly one.
+        strict : bool
+            ``<`` (``>``) when True, ``<=`` (``>=``) when False.
+        names : sequence of str
+            The coordinates' names, for :attr:`where`.
+        certificate : object or None
+            See :attr:`certificate`.
+        """
+        if (upper is None) == (lower is None):
+            raise ValueError("give exactly one of upper= and lower=")
+        v = np.asarray(values, dtype=float).ravel()
+        pts = np.asarray(points, dtype=float)
+        if pts.shape[:1] != v.shape:
+            raise ValueError(f"values has {v.size} entries but points has shape {pts.shape}")
+        if v.size == 0:
+            return cls(what=what, passed=True, worst=math.nan, where=None, grid=pts, values=v,
+                       certificate=certificate)
+        # argmax/argmin return the first nan, so a nan is reported, and fails, where it is
+        i = int(np.argmax(v)) if upper is not None else int(np.argmin(v))
+        worst = float(v[i])
+        if upper is not None:
+            passed = worst < upper if strict else worst <= upper
+        else:
+            passed = worst > lower if strict else worst >= lower
+        row = np.atleast_1d(pts[i])
+        where = {n: float(x) for n, x in zip(names, row, strict=True)}
+        return cls(what=what, passed=bool(passed), worst=worst, where=where, grid=pts, values=v,
+                   certificate=certificate)
+
+    @classmethod
+    def all_of(cls, what: str, parts: Sequence[Check], certificate: Any = None) -> Check:
+        """A check that passes when every part passes; it reports the first failing part's worst value."""
+        parts = tuple(parts)
+        if not parts:
+            raise ValueError("a check needs at least one part")
+        decisive = next((c for c in parts if not c.passed), parts[0])
+        return cls(what=what, passed=all(c.passed for c in parts), worst=decisive.worst,
+                   where=decisive.where, grid=decisive.grid, values=decisive.values, parts=parts,
+                   certificate=certificate)
+
+    @property
+    def summary(self) -> str:
+        """One paragraph: the inequality, the worst value and where, the points checked, the verdict."""
+        verdict = "passed" if self.passed else "FAILED"
+        at = "" if not self.where else " at " + ", ".join(f"{k} = {_fmt_value(v)}" for k, v in self.where.items())
+        on = f" on {self.grid.shape[0]} points" if self.grid.size else ""
+        head = f"{self.what}: worst {_fmt_value(self.worst)}{at}{on} -> {verdict}"
+        if not self.parts:
+            return head
+        return head + "".join("\n  - " + p.summary.replace("\n", "\n    ") for p in self.parts)
+
+    def __str__(self) -> str:
+        return self.summary
+
+    def _repr_html_(self) -> str:
+        return "<pre>" + html.escape(self.summary) + "</pre>"
 
 
 @dataclass(frozen=True, eq=False)
@@ -233,53 +378,71 @@ class HinfCertificate:
     grid_max_real: np.ndarray = field(repr=False)
     grid_rtol: float = GRID_RTOL
 
-    # -- verdicts -----------------------------------------------------------------------------
-    @property
-    def vertices_ok(self) -> bool:
-        """Every vertex LMI (H∞ and pole region) is negative definite and ``X ≻ 0``."""
-        regions = all(v < 0 for d in self.region_max_eig for v in d.values())
-        return bool(all(v < 0 for v in self.vertex_rel_max_eig) and regions and self.x_min_eig > 0)
-
-    @property
-    def gain_ok(self) -> bool:
-        return self.max_gain is None or self.gain_norm <= self.max_gain * (1 + 1e-6)
-
-    @property
-    def grid_stable(self) -> bool:
-        return bool(self.grid_l.size == 0 or np.all(self.grid_max_real < 0))
-
-    @property
-    def grid_ok(self) -> bool:
-        """All frozen closed loops on the grid are stable with ``||G_zw||∞ ≤ γ (1 + rtol)``."""
-        return bool(self.grid_stable and (self.grid_l.size == 0 or
-                                          np.all(self.grid_norm <= self.gamma * (1 + self.grid_rtol))))
-
+    # -- the verification ---------------------------------------------------------------------
     @property
     def worst_index(self) -> int | None:
+        """Index of the largest grid norm (None without a grid)."""
         return None if self.grid_l.size == 0 else int(np.argmax(self.grid_norm))
 
     @property
     def worst_l(self) -> float:
+        """Rope length [m] of the largest grid norm (nan without a grid)."""
         i = self.worst_index
         return math.nan if i is None else float(self.grid_l[i])
 
     @property
     def worst_norm(self) -> float:
+        """The largest grid norm ``max_l ||G_zw(l)||∞`` (nan without a grid)."""
         i = self.worst_index
         return math.nan if i is None else float(self.grid_norm[i])
 
-    @property
-    def passed(self) -> bool:
-        """The vertex proof holds (and the gain bound, when one was asked)."""
-        return self.vertices_ok and self.gain_ok
+    def check(self) -> Check:
+        """The verdict on these numbers: Theorem 1 at every vertex, ``X ≻ 0``, the gain bound and the grid.
+
+        Returns
+        -------
+        Check
+            Parts: eq. (15) at the vertices (equilibrated ``λ_max < 0``), each
+            pole-region block, ``λ_min(X) > 0``, ``||K||_2 ≤ max_gain`` when
+            bounded, and ``||G_zw(l)||∞ ≤ γ (1 + grid_rtol)`` with a stable loop
+            on the dense grid when there is one.
+
+        Notes
+        -----
+        Nothing is recomputed: the eigenvalues are those stored, evaluated
+        with ``numpy.linalg.eigvalsh`` from the physical ``K``, ``X`` and ``γ``
+        (:func:`hinf_vertex_eigenvalues`); for a re-evaluation with other
+        matrices see :meth:`crane_control.hinf.HinfDesign.check`.
+        """
+        verts = np.array(self.vertices, dtype=float).reshape(-1, 2)
+        names = ("l", "1/l")
+        parts = [Check.on_grid("Theorem 1, eq. (15), at every vertex: equilibrated λ_max < 0",
+                               self.vertex_rel_max_eig, verts, upper=0.0, names=names, certificate=self)]
+        for block in (self.region_max_eig[0] if self.region_max_eig else {}):
+            parts.append(Check.on_grid(f"pole region (Chilali-Gahinet {block} block) at every vertex: "
+                                       "equilibrated λ_max < 0", [r[block] for r in self.region_max_eig],
+                                       verts, upper=0.0, names=names, certificate=self))
+        parts.append(Check("Theorem 1: X ≻ 0, λ_min(X) > 0", passed=bool(self.x_min_eig > 0),
+                           worst=float(self.x_min_eig), certificate=self))
+        if self.max_gain is not None:
+            parts.append(Check(f"gain bound ||K||_2 <= {self.max_gain:g} (1 + 1e-6)",
+                               passed=bool(self.gain_norm <= self.max_gain * (1 + 1e-6)),
+                               worst=float(self.gain_norm), certificate=self))
+        if self.grid_l.size:
+            parts.append(Check.on_grid(f"frozen-l grid: stable and ||G_zw(l)||_inf <= gamma (1 + {self.grid_rtol:g}),"
+                                       f" gamma = {self.gamma:.6g} (inf where unstable)", self.grid_norm,
+                                       self.grid_l, upper=self.gamma * (1 + self.grid_rtol), strict=False,
+                                       certificate=self))
+        lo = min(float(v[0]) for v in self.vertices)
+        hi = max(float(v[0]) for v in self.vertices)
+        return Check.all_of(f"H-infinity certificate, Theorem 1 (eqs. (14)-(16)): gamma = {self.gamma:.6g}, "
+                            f"{self.polytope} polytope on l in [{lo:g}, {hi:g}] m", parts, certificate=self)
 
     @property
     def proves(self) -> str:
-        """Plain statement of what is proven."""
+        """Plain statement of what the vertex inequalities prove when they hold."""
         lo = min(float(v[0]) for v in self.vertices)
         hi = max(float(v[0]) for v in self.vertices)
-        if not self.passed:
-            return "NOTHING: the vertex LMIs do not hold for this K, X and gamma."
         if self.polytope != "paper":
             shape = "box" if self.polytope == "affine" else "tangent triangle"
             return (f"||G_zw||_inf < {self.gamma:.6g} and the pole region for EVERY frozen rope length "
@@ -307,17 +470,20 @@ class HinfCertificate:
             rows.append((f"vertex (l={t1:.4g}, 1/l={t2:.4g})",
                          f"max eig H-inf LMI {v:.3e} (equilibrated {vr:.3e})"
                          + (f"; region (equilibrated) {reg}" if reg else "")))
+        check = self.check()
+        gain_ok = self.max_gain is None or self.gain_norm <= self.max_gain * (1 + 1e-6)
         rows.append(("gain ||K||", f"{self.gain_norm:.4g}" +
-                     (f" (bound {self.max_gain:g}: {'ok' if self.gain_ok else 'VIOLATED'})"
+                     (f" (bound {self.max_gain:g}: {'ok' if gain_ok else 'VIOLATED'})"
                       if self.max_gain is not None else "")))
         if self.grid_l.size:
+            grid = check.parts[-1]
             rows.append(("grid", f"{self.grid_l.size} frozen l in [{self.grid_l[0]:g}, {self.grid_l[-1]:g}] m"))
             rows.append(("grid worst ||G_zw||_inf", f"{self.worst_norm:.6g} at l = {self.worst_l:.4g} m "
                          f"({self.worst_norm / self.gamma:.6f} gamma)"))
             rows.append(("grid max Re(pole)", f"{float(np.max(self.grid_max_real)):.4g} 1/s"))
-            rows.append(("grid verdict", "OK: stable and <= gamma" if self.grid_ok else
-                         ("UNSTABLE somewhere" if not self.grid_stable else "EXCEEDS gamma somewhere")))
-        rows.append(("verdict", "PASSED" if self.passed else "FAILED"))
+            rows.append(("grid verdict", "OK: stable and <= gamma" if grid.passed else
+                         ("UNSTABLE somewhere" if not np.all(self.grid_max_real < 0) else "EXCEEDS gamma somewhere")))
+        rows.append(("verdict", "PASSED" if check.passed else "FAILED"))
         return rows
 
     def summary(self) -> str:
@@ -426,21 +592,45 @@ class MracCertificate:
         """The Theorem 2 ``X``: the vertex-LMI solution if solved, else the structural one."""
         return self.lmi_X if self.lmi_X is not None else self.struct_X
 
-    @property
-    def grid_ok(self) -> bool:
-        """``He{P A_rm(l)} < 0`` at every grid point."""
-        return bool(np.all(self.P_grid_max_eig < 0.0))
+    def check(self) -> Check:
+        """The verdict on these numbers: eq. (23) at the vertices and on the grid, and Theorem 2.
 
-    @property
-    def ok(self) -> bool:
-        """Eq. (23) at the vertices and on the grid, and the strict structural Theorem 2 certificate."""
-        p_ok = bool(np.all(self.P_vertex_max_eig < 0.0)) and self.grid_ok
-        return p_ok and self.strict and self.struct_max_eig < 0.0
+        Returns
+        -------
+        Check
+            Parts: ``λ_min(P) > 0``; ``λ_max(He{P A_rm}) < 0`` at every
+            vertex and at every grid length (eq. (23)); the structural
+            Theorem 2 certificate ``X = blkdiag(P, Γ⁻¹)``, strict (σ > 0) with
+            ``max λ_max(He{X Ā}) < 0`` over the θ x Φ vertices (eq. (28)); and,
+            when it was solved, the vertex LMI's ``X``.
 
-    @property
-    def lmi_ok(self) -> bool:
-        """The vertex LMI with X free was solved and passes the NumPy re-check."""
-        return self.lmi_X is not None and self.lmi_max_eig < 0.0
+        Notes
+        -----
+        Nothing is recomputed: the eigenvalues are those stored, evaluated
+        with ``numpy.linalg.eigvalsh``; for a re-evaluation with other
+        matrices see :meth:`crane_control.mrac.MracDesign.check`.
+        """
+        names = ("l", "1/l")
+        parts = [
+            Check("P ≻ 0: λ_min(P) > 0", passed=bool(min_eig(self.struct_X[:5, :5]) > 0),
+                  worst=min_eig(self.struct_X[:5, :5]), certificate=self),
+            Check.on_grid("eq. (23) at every vertex: λ_max(He{P A_rm}) < 0", self.P_vertex_max_eig,
+                          self.theta_vertices, upper=0.0, names=names, certificate=self),
+            Check.on_grid("eq. (23) on the rope-length grid: λ_max(He{P A_rm(l)}) < 0", self.P_grid_max_eig,
+                          self.l_grid, upper=0.0, certificate=self),
+            Check("Theorem 2, eq. (28), structural X = blkdiag(P, Γ^-1) at every θ x Φ vertex: "
+                  "max λ_max(He{X Ā}) < 0" + ("" if self.strict else " (σ = 0: only negative SEMIdefinite)"),
+                  passed=bool(self.strict and self.struct_max_eig < 0.0), worst=float(self.struct_max_eig),
+                  certificate=self),
+        ]
+        if self.lmi_X is not None:
+            parts.append(Check(f"Theorem 2, eq. (28), vertex-LMI X ({self.lmi_status}) at every θ x Φ vertex: "
+                               "max λ_max(He{X Ā}) < 0 and X ≻ 0",
+                               passed=bool(self.lmi_max_eig < 0.0 and min_eig(self.lmi_X) > 0.0),
+                               worst=float(self.lmi_max_eig), certificate=self))
+        sound = "the whole interval" if self.polytope != "paper" else "the two l vertices only"
+        return Check.all_of(f"MRAC certificate, eq. (23) and Theorem 2 ({self.polytope} polytope, {sound})",
+                            parts, certificate=self)
 
     def summary(self) -> str:
         """Plain-text report of what is certified and the margins."""
@@ -453,7 +643,7 @@ class MracCertificate:
             f"  eq. (23) P: cond(P) = {self.P_cond:.3g}, decay margin α = {self.decay:.3g} 1/s",
             f"    max_v λmax(He{{P A_rm}}) = {self.P_vertex_max_eig.max():.4g} at the vertices",
             f"    max λmax(He{{P A_rm(l)}}) = {self.P_grid_max_eig.max():.4g} on {self.l_grid.size} grid points"
-            f" ({'ok' if self.grid_ok else 'FAILS'})",
+            f" ({'ok' if np.all(self.P_grid_max_eig < 0.0) else 'FAILS'})",
             f"  Theorem 2 over {nv} θ x {len(self.phi_vertices)} Φ vertices:",
         ]
         if self.lmi_X is not None:
@@ -469,8 +659,10 @@ class MracCertificate:
             f"    structural X = blkdiag(P, Γ^-1): max λmax(He{{X Ā}}) = {self.struct_max_eig:.4g} ({kind}),"
             f" decay of V >= {self.struct_decay:.4g} 1/s, cross-term residual {self.struct_cross_residual:.2g}"
         )
-        lines.append(f"  overall: {'CERTIFIED' if self.ok else 'NOT certified'}"
-                     f" (vertex LMI {'passes' if self.lmi_ok else 'not available'})")
+        check = self.check()
+        lmi = ("not available" if self.lmi_X is None else
+               "passes" if check.parts[-1].passed else "FAILS")
+        lines.append(f"  overall: {'CERTIFIED' if check.passed else 'NOT certified'} (vertex LMI {lmi})")
         return "\n".join(lines)
 
     def __str__(self) -> str:

@@ -90,7 +90,12 @@ def _progress(what: str, quiet: bool, after: float = PROGRESS_AFTER) -> Iterator
 REPRODUCE_METHODS = ("conventional", "proposed", "scheduled")
 
 
-def _scheduled_json(lpv: Any, smrac: Any, lpv_check: Any, mrac_check: dict[str, Any]) -> dict[str, Any]:
+def _check_json(check: Any) -> dict[str, Any]:
+    """A :class:`~crane_control.Check` as design.json records it: the verdict, the worst value and where."""
+    return {"passed": check.passed, "worst": check.worst, "where": check.where, "summary": check.summary}
+
+
+def _scheduled_json(lpv: Any, smrac: Any, lpv_check: Any, mrac_check: Any) -> dict[str, Any]:
     """What design.json records of the scheduled method: the LPV gain and its MRAC, certificates, re-checks."""
     lo, hi = lpv.l_range
     return {
@@ -98,10 +103,10 @@ def _scheduled_json(lpv: Any, smrac: Any, lpv_check: Any, mrac_check: dict[str, 
                 "effort_weight": lpv.effort_weight, "reference_weight": lpv.reference_weight, "k_max": lpv.k_max,
                 "basis": list(lpv.basis), "l_range": lpv.l_range, "h2_bound": lpv.h2_bound,
                 "max_gain_norm": lpv.max_gain_norm(), "K_at_l_min": lpv.K(lo), "K_at_l_max": lpv.K(hi),
-                "certificate": str(lpv.certificate), "grid_check": str(lpv_check)},
+                "certificate": str(lpv.certificate), "grid_check": _check_json(lpv_check)},
         "mrac": {"Gamma": smrac.Gamma, "sigma": smrac.sigma, "f_cv": smrac.f_cv, "dead_zone": smrac.dead_zone,
                  "sigma_zone": smrac.sigma_zone, "decay": smrac.certificate.decay,
-                 "certificate": str(smrac.certificate), "grid_check": mrac_check},
+                 "certificate": str(smrac.certificate), "grid_check": _check_json(mrac_check)},
     }
 
 

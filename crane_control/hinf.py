@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 import control as ct
 import numpy as np
 
-from .certificates import HinfCertificate, frozen_hinf_norms, hinf_vertex_eigenvalues
+from .certificates import Check, HinfCertificate, frozen_hinf_norms, hinf_vertex_eigenvalues
 from .linear import (
     POLYTOPES,
     check_l_range,
@@ -72,7 +72,6 @@ __all__ = [
     "POLYTOPES",
     "default_weights",
     "design_hinf",
-    "check_certificate",
     "hinf_lmi_state_feedback",
     "hinf_riccati_infimum",
     "polytope_vertices",
@@ -739,9 +738,39 @@ class HinfDesign:
         """
         return closed_loop_zw(self.params, l, self.K, self.Cz, self.Dz, name=name)
 
-    def check(self, K=None, X=None, gamma=None, grid=True) -> HinfCertificate:
-        """Re-run the certificate (see :func:`check_certificate`)."""
-        return check_certificate(self, K=K, X=X, gamma=gamma, grid=grid)
+    def check(self, K: np.ndarray | None = None, X: np.ndarray | None = None, gamma: float | None = None,
+              grid: bool | int | np.ndarray = True) -> Check:
+        """Re-check the certificate with NumPy eigenvalues, optionally for another K, X or γ.
+
+        Parameters
+        ----------
+        K, X, gamma : optional
+            Replace the design's gain, Lyapunov variable or bound (``Y = K X``).
+            A perturbed ``K`` or ``X`` normally makes the check fail.
+        grid : bool, int or array_like
+            Dense-grid check: True (200 points), a number of points, explicit
+            rope lengths, or False to skip.
+
+        Returns
+        -------
+        Check
+            See :meth:`HinfCertificate.check`; its ``certificate`` is the
+            re-evaluated :class:`HinfCertificate`.
+
+        Notes
+        -----
+        Evaluates the matrix of eq. (15) at every vertex with ``Y = K X`` and
+        takes its largest eigenvalue (``numpy.linalg.eigvalsh``), plus the
+        Chilali–Gahinet blocks and ``λ_min(X)``, and the frozen-l norms
+        (``control.linfnorm``) on the grid.  Nothing from the solver is
+        reused except the numbers passed in.
+        """
+        K = self.K if K is None else as_matrix(K, "K", self.K.shape)
+        X = self.X if X is None else as_matrix(X, "X", self.X.shape)
+        g = self.gamma if gamma is None else float(gamma)
+        info = self.solve_info
+        return _certificate(self, K, X, g, info.solver, info.status, info.solve_time,
+                            self.certificate.max_violation, grid).check()
 
     def summary(self) -> str:
         k = ", ".join(f"{v:.4g}" for v in self.K.ravel())
@@ -764,42 +793,6 @@ class HinfDesign:
                 f"[{self.l_range[0]:g}, {self.l_range[1]:g}] m, limits: {html.escape(self.limits.describe())}"
                 f"<br>K = [{k}]<br>&gamma;<sub>&infin;</sub> = {self.gamma:.6g}</p>"
                 + self.certificate._repr_html_())
-
-
-def check_certificate(design: HinfDesign, K: np.ndarray | None = None, X: np.ndarray | None = None,
-                      gamma: float | None = None, grid=True) -> HinfCertificate:
-    """Re-check a design's certificate with NumPy eigenvalues, optionally for another K, X or γ.
-
-    Parameters
-    ----------
-    design : HinfDesign
-    K, X, gamma : optional
-        Replace the design's gain, Lyapunov variable or bound (``Y = K X``).
-        A perturbed ``K`` or ``X`` normally makes the check fail.
-    grid : bool, int or array_like
-        Dense-grid check: True (200 points), a number of points, explicit
-        rope lengths, or False to skip.
-
-    Returns
-    -------
-    HinfCertificate
-        Look at ``.passed`` (vertex proof) and ``.grid_ok``.
-
-    Notes
-    -----
-    Evaluates the matrix of eq. (15) at every vertex with ``Y = K X`` and
-    takes its largest eigenvalue (``numpy.linalg.eigvalsh``), plus the
-    Chilali–Gahinet blocks and ``λ_min(X)``.  Nothing from the solver is
-    reused except the numbers passed in.
-    """
-    if not isinstance(design, HinfDesign):
-        raise TypeError(f"design must be a HinfDesign, got {type(design).__name__}")
-    K = design.K if K is None else as_matrix(K, "K", design.K.shape)
-    X = design.X if X is None else as_matrix(X, "X", design.X.shape)
-    g = design.gamma if gamma is None else float(gamma)
-    info = design.solve_info
-    return _certificate(design, K, X, g, info.solver, info.status, info.solve_time,
-                        design.certificate.max_violation, grid)
 
 
 @dataclass(frozen=True)
@@ -1019,10 +1012,10 @@ def _raise_unless_certified(spec: _Spec, cert: HinfCertificate, res: HinfLMIResu
     if not cert.x_min_eig > 0:
         raise LMIError(f"{what}: NumPy re-check: X is not positive definite (min eig {cert.x_min_eig:.3e})",
                        problem=what, status="check failed", solver=res.info.solver)
-    if not cert.gain_ok:
+    if not (spec.limits.max_gain is None or cert.gain_norm <= spec.limits.max_gain * (1 + 1e-6)):
         raise LMIError(f"{what}: ||K|| = {cert.gain_norm:.6g} exceeds max_gain = {spec.limits.max_gain:g}",
                        problem=what, status="check failed", solver=res.info.solver)
-    if spec.polytope != "paper" and cert.grid_l.size and not cert.grid_ok:
+    if spec.polytope != "paper" and cert.grid_l.size and not cert.check().passed:  # only the grid is left
         raise LMIError(
             f"{what}: the vertex proof holds but the grid check contradicts it: worst ||G_zw|| "
             f"{cert.worst_norm:.6g} > gamma {res.gamma:.6g} at l = {cert.worst_l:.4g} m (numerically unreliable)",

@@ -27,6 +27,7 @@ pseudopolynomial matrices", SIAM J. Matrix Anal. Appl. 25 (2003).
 
 from __future__ import annotations
 
+import dataclasses
 import html
 import math
 from collections.abc import Callable, Sequence
@@ -40,6 +41,7 @@ import numpy as np
 from ._params import BlockParams
 from ._validation import positive_real
 from .blocks import SERVO_SIGNALS
+from .certificates import Check
 from .gains import servo_gain
 from .hinf import LMIScaling, crane_scaling, default_weights
 from .linear import SERVO_STATES, servo_affine_terms, servo_matrices
@@ -60,7 +62,6 @@ from .sos import block_matrix
 __all__ = [
     "BASIS_FUNCTIONS",
     "AffineServoModel",
-    "LpvCheck",
     "LpvCertificate",
     "LpvDesign",
     "affine_servo_model",
@@ -274,37 +275,6 @@ def _scaled_model(model: AffineServoModel, sc: LMIScaling, L: float):
 
 
 @dataclass(frozen=True, eq=False)
-class LpvCheck:
-    """NumPy re-check of an :class:`LpvCertificate` on a dense grid at both rate extremes.
-
-    Attributes
-    ----------
-    l : ndarray
-        Rope lengths checked [m].
-    max_eig : ndarray, shape (n, 2)
-        Largest eigenvalue of the certificate's matrix at ``(l, -ρ)`` and
-        ``(l, +ρ)`` (physical units).
-    max_eig_relative : ndarray, shape (n, 2)
-        The same divided by the matrix's spectral norm.
-    p_min_eig : ndarray
-        Smallest eigenvalue of ``P(l)``.
-    passed : bool
-        ``max_eig < 0`` and ``p_min_eig > 0`` everywhere.
-    """
-
-    l: np.ndarray
-    max_eig: np.ndarray
-    max_eig_relative: np.ndarray
-    p_min_eig: np.ndarray
-    passed: bool
-
-    def __str__(self) -> str:
-        return (f"LpvCheck on {self.l.size} lengths x 2 rate extremes: "
-                f"max eig {float(self.max_eig.max()):.3e} (relative {float(self.max_eig_relative.max()):.3e}), "
-                f"min eig P {float(self.p_min_eig.min()):.3e} -> {'passed' if self.passed else 'FAILED'}")
-
-
-@dataclass(frozen=True, eq=False)
 class LpvCertificate:
     """A rate-bounded, rope-length-dependent H∞ certificate, re-checkable with NumPy.
 
@@ -398,13 +368,16 @@ class LpvCertificate:
         M0, D, _ = self._parts(float(l))
         return sym(M0 + float(l_dot) * D)
 
-    def check(self, n: int = DEFAULT_GRID) -> LpvCheck:
+    def check(self, n: int = DEFAULT_GRID) -> Check:
         """Re-check on ``n`` rope lengths (uniform, ends included) at ``l̇ = ±ρ`` with NumPy.
 
         Returns
         -------
-        LpvCheck
-            ``.passed`` when the matrix is negative definite and ``P ≻ 0`` at every point.
+        Check
+            Parts: the certificate's matrix (:meth:`matrix`) negative definite
+            at every ``(l, l̇)`` (worst: its largest eigenvalue relative to its
+            spectral norm) and ``P(l) ≻ 0`` (worst: the smallest eigenvalue of
+            ``P``); ``certificate`` is this certificate.
         """
         n = int(n)
         if n < 2:
@@ -416,11 +389,16 @@ class LpvCertificate:
             mats += [sym(M0 - self.rate_bound * D), sym(M0 + self.rate_bound * D)]
             ps.append(sym(P))
         ev = np.linalg.eigvalsh(np.array(mats)).reshape(n, 2, -1)
-        mx = ev.max(axis=2)
-        rel = mx / np.abs(ev).max(axis=2)
+        rel = ev.max(axis=2) / np.abs(ev).max(axis=2)
         pmin = np.linalg.eigvalsh(np.array(ps)).min(axis=1)
-        passed = bool(np.all(mx < 0) and np.all(pmin > 0))
-        return LpvCheck(l=ls, max_eig=mx, max_eig_relative=rel, p_min_eig=pmin, passed=passed)
+        points = np.column_stack([np.repeat(ls, 2), np.tile([-self.rate_bound, self.rate_bound], n)])
+        parts = (Check.on_grid("[[A_cl^T P + P A_cl + l_dot dP/dl + C_cl^T C_cl, P B_ef], [B_ef^T P, -gamma^2 I]]"
+                               " < 0: relative λ_max < 0", rel.ravel(), points, upper=0.0, names=("l", "l_dot"),
+                               certificate=self),
+                 Check.on_grid("P(l) ≻ 0: λ_min(P) > 0", pmin, ls, lower=0.0, certificate=self))
+        return Check.all_of(f"rate-bounded H-infinity certificate (Wu et al. 1996): ||z||_2 <= "
+                            f"{self.gamma:.6g} ||w||_2 for l in [{self.l_range[0]:g}, {self.l_range[1]:g}] m, "
+                            f"|l_dot| <= {self.rate_bound:g} m/s", parts, certificate=self)
 
     def summary(self) -> str:
         """Plain-text summary."""
@@ -584,8 +562,8 @@ def certify_lpv(
     check: int | bool = DEFAULT_GRID,
     backend: str = "auto",
     backoff: float | None = DEFAULT_BACKOFF,
-) -> LpvCertificate:
-    """Minimise γ of a rate-bounded, rope-length-dependent H∞ certificate, exact in ``l``.
+) -> Check:
+    """Minimise γ of a rate-bounded, rope-length-dependent H∞ certificate, exact in ``l``, and re-check it.
 
     Parameters
     ----------
@@ -616,7 +594,8 @@ def certify_lpv(
         100 ε; :attr:`LpvCertificate.margin` is the one used.
     check : int or bool
         Grid re-check with this many points (``LMIError`` when it fails for
-        every margin); False to skip it and the retries.
+        every margin); False to skip the retries (the returned check is then
+        made on the default grid of 400 points and may fail).
     backend : {"auto", "direct", "cvxpy"}
         ``"direct"`` compiles the Gram/SOS LMIs straight into Clarabel's
         matrices (:meth:`~crane_control.lmi.AffineLMIProgram.from_builder`),
@@ -633,7 +612,10 @@ def certify_lpv(
 
     Returns
     -------
-    LpvCertificate
+    Check
+        The NumPy re-check of the certificate (:meth:`LpvCertificate.check`);
+        ``.certificate`` is the :class:`LpvCertificate` (``.gamma``,
+        ``.P(l)``, ``.dP(l)``).
 
     Raises
     ------
@@ -732,7 +714,7 @@ def certify_lpv(
         except LMIError as exc:
             tried.append(f"margin {margin_now:g}: {exc}")
             continue
-        return certificate(sol.value, sol.variables, sol.info, wall, sol)
+        return certificate(sol.value, sol.variables, sol.info, wall, sol).check(grid if check else DEFAULT_GRID)
     raise LMIError(f"{what}: no solution passes the NumPy grid re-check, even with a larger margin: "
                    + "; ".join(tried), problem=what, status="check failed", solver=solver_name)
 
@@ -815,16 +797,32 @@ class LpvDesign:
         """``dX/dl`` in physical units [per m]."""
         return self._scaling.X_to_physical(sym(self._X_scaled.deriv()(float(l) / self._L))) / self._L
 
-    def check_decay(self, n: int = DEFAULT_GRID) -> LpvCheck:
-        """NumPy re-check of the certified decay rate on ``n`` lengths at ``l̇ = ±ρ``.
+    def check(self, n: int = DEFAULT_GRID, *, decay: float | None = None) -> Check:
+        """NumPy re-check of the certified decay rate and of ``X(l) ≻ 0`` on ``n`` lengths at ``l̇ = ±ρ``.
 
+        Parameters
+        ----------
+        n : int
+            Rope lengths (uniform, ends included).
+        decay : float or None
+            The rate ``α`` [1/s] to check (default the design's own; without
+            one only ``X(l) ≻ 0`` is checked).
+
+        Returns
+        -------
+        Check
+            Parts: the decay inequality negative definite at every
+            ``(l, l̇)`` (worst: its largest eigenvalue, physical units) and
+            ``X(l) ≻ 0`` (worst: ``λ_min(X)``).  The H∞ certificate is checked
+            by ``design.certificate.check()``.
+
+        Notes
+        -----
         The matrix is ``He{A_cl X} - l̇ dX/dl + 2α X`` (physical units), which
         is ``X (A_clᵀP + P A_cl + l̇ dP/dl + 2α P) X`` with ``P = X⁻¹``: negative
-        definite means ``V̇ < -2αV`` for ``V = x_sᵀ X(l)⁻¹ x_s``.  ``p_min_eig``
-        holds ``λ_min(X)``.
+        definite means ``V̇ < -2αV`` for ``V = x_sᵀ X(l)⁻¹ x_s``.
         """
-        if self.decay is None:
-            raise ValueError("this design has no decay-rate constraint (decay=None)")
+        alpha = self.decay if decay is None else positive_real(decay, "decay")
         n = int(n)
         if n < 2:
             raise ValueError(f"n = {n} is invalid: the grid needs at least 2 points")
@@ -833,15 +831,20 @@ class LpvDesign:
         for l in ls:
             X = self.X(l)
             AX = self.A_cl(l) @ X
-            base = AX + AX.T + 2.0 * self.decay * X
+            base = AX + AX.T + 2.0 * (alpha or 0.0) * X
             dX = self.dX(l)
             mats += [sym(base + self.rate_bound * dX), sym(base - self.rate_bound * dX)]
             xs.append(X)
-        ev = np.linalg.eigvalsh(np.array(mats)).reshape(n, 2, -1)
-        mx = ev.max(axis=2)
         xmin = np.linalg.eigvalsh(np.array(xs)).min(axis=1)
-        return LpvCheck(l=ls, max_eig=mx, max_eig_relative=mx / np.abs(ev).max(axis=2), p_min_eig=xmin,
-                        passed=bool(np.all(mx < 0) and np.all(xmin > 0)))
+        parts = [Check.on_grid("X(l) ≻ 0: λ_min(X) > 0", xmin, ls, lower=0.0, certificate=self)]
+        if alpha is not None:
+            mx = np.linalg.eigvalsh(np.array(mats)).reshape(n, 2, -1).max(axis=2)
+            # mats holds l_dot = -rho (the +rho dX/dl term) first at each length
+            points = np.column_stack([np.repeat(ls, 2), np.tile([-self.rate_bound, self.rate_bound], n)])
+            parts.insert(0, Check.on_grid(f"decay rate {alpha:.6g} 1/s: He{{A_cl X}} - l_dot dX/dl + 2 alpha X < 0",
+                                          mx.ravel(), points, upper=0.0, names=("l", "l_dot"), certificate=self))
+        return Check.all_of(f"scheduled gain K(l) = Y(l) X(l)^-1 on l in [{self.l_range[0]:g}, "
+                            f"{self.l_range[1]:g}] m, |l_dot| <= {self.rate_bound:g} m/s", parts, certificate=self)
 
     def K(self, l: float) -> np.ndarray:
         """The gain at rope length ``l`` [m], 1x5, ``u_rc = K(l) x_s``."""
@@ -1130,24 +1133,24 @@ def design_lpv(
     if sol.backoff is None:
         backoff = None
     design = design_of(sol.value, sol.variables, wall, sol.info.solver, h2_opt)
-    if certify:
-        cert = certify_lpv(design, solver=solver_name, margin=margin, backend=backend, backoff=backoff or None)
-        object.__setattr__(design, "certificate", cert)
-    return design
+    if not certify:
+        return design
+    cert = certify_lpv(design, solver=solver_name, margin=margin, backend=backend, backoff=backoff or None)
+    return dataclasses.replace(design, certificate=cert.certificate)
 
 
 def _recheck_design(design: LpvDesign, n: int = 50) -> str | None:
     """Why a synthesised design is not acceptable (None when it is): NumPy checks on ``n`` rope lengths.
 
     Every frozen loop stable; ``X(l) ≻ 0`` and the certified decay rate at ``l̇ = ±ρ``
-    (:meth:`LpvDesign.check_decay`); ``||K(l)|| ≤ k_max`` when bounded.
+    (:meth:`LpvDesign.check`); ``||K(l)|| ≤ k_max`` when bounded.
     """
     lo, hi = design.l_range
     for l in np.linspace(lo, hi, n):
         if not np.all(np.linalg.eigvals(design.A_cl(l)).real < 0):
             return f"the frozen loop at l = {l:.4g} m is unstable"
     if design.decay is not None and design.decay > 0:
-        res = design.check_decay(n)
+        res = design.check(n)
         if not res.passed:
             return f"the decay-rate re-check fails: {res}"
     if design.k_max is not None and not design.max_gain_norm(n) <= design.k_max * (1 + 1e-6):

@@ -51,7 +51,7 @@ import numpy as np
 
 from . import equations as eq
 from ._validation import gamma_diagonal, positive_real
-from .certificates import MracCertificate
+from .certificates import Check, MracCertificate
 from .linear import (
     POLYTOPES,
     ServoAffineTerms,
@@ -90,7 +90,6 @@ __all__ = [
     "servo_affine_terms",
     "theta_vertices",
     "design_mrac",
-    "check_certificate",
 ]
 
 #: Names accepted by ``adaptive_law(law=...)``.
@@ -442,9 +441,39 @@ class MracDesign:
         """``W* = [0, f_c/k_tj, f_v/k_tj]`` for ``params`` (default the design's); see :func:`ideal_weights`."""
         return ideal_weights(self.params if params is None else params)
 
-    def check_certificate(self, **kwargs: Any) -> MracCertificate:
-        """Re-run the NumPy checks; see :func:`check_certificate`."""
-        return check_certificate(self, **kwargs)
+    def check(self, *, P: Any = None, Gamma: Any = None, sigma: float | None = None, X: Any = None,
+              n_grid: int | None = None) -> Check:
+        """Re-run the NumPy eigenvalue checks of the design, optionally with replaced matrices.
+
+        Parameters
+        ----------
+        P, Gamma, sigma : optional
+            Replace the design's values (e.g. a perturbed P) before checking.
+        X : (8, 8) array, optional
+            A Theorem 2 matrix to check at the θ x Φ vertices instead of the
+            design's vertex-LMI solution.
+        n_grid : int, optional
+            Grid size (default the design's).
+
+        Returns
+        -------
+        Check
+            See :meth:`MracCertificate.check`; its ``certificate`` is the
+            recomputed :class:`MracCertificate` (no LMI is solved).  A ``P``
+            that is not positive definite, or an inequality that fails at a
+            vertex or grid length, gives ``passed`` False and names where.
+
+        Raises
+        ------
+        ValueError
+            ``P`` is not a symmetric 5x5 matrix, or ``X`` not 8x8.
+
+        Notes
+        -----
+        Independent of the solver: plain ``numpy.linalg.eigvalsh`` on
+        ``He{P A_rm}`` (eq. (23)) and ``He{X Ā(θ, φ)}`` (eq. (28)).
+        """
+        return _recheck(self, P=P, Gamma=Gamma, sigma=sigma, X=X, n_grid=n_grid).check()
 
     def summary(self) -> str:
         g = ", ".join(f"{v:.4g}" for v in self.gamma_s)
@@ -944,7 +973,7 @@ def _raise_if_failed(cert: MracCertificate, polytope: str) -> None:
             f"MRAC eq. (23) check failed: λmax(He{{P A_rm}}) = {cert.P_vertex_max_eig[bad[0]]:.4g} >= 0 at the "
             f"vertex (l, 1/l) = {v}", problem="MRAC eq. (23)", status="check failed", vertex=v,
         )
-    if not cert.grid_ok:
+    if not np.all(cert.P_grid_max_eig < 0.0):
         i = int(np.argmax(cert.P_grid_max_eig))
         msg = (f"MRAC eq. (23) grid check failed: λmax(He{{P A_rm(l)}}) = {cert.P_grid_max_eig[i]:.4g} >= 0 at "
                f"l = {cert.l_grid[i]:.4g} m")
@@ -966,54 +995,14 @@ def _raise_if_failed(cert: MracCertificate, polytope: str) -> None:
             )
 
 
-def check_certificate(
-    design: MracDesign,
-    *,
-    P: Any = None,
-    Gamma: Any = None,
-    sigma: float | None = None,
-    X: Any = None,
-    n_grid: int | None = None,
-) -> MracCertificate:
-    """Re-run the NumPy eigenvalue checks of a design, optionally with replaced matrices.
-
-    Parameters
-    ----------
-    design : MracDesign
-    P, Gamma, sigma : optional
-        Replace the design's values (e.g. a perturbed P) before checking.
-    X : (8, 8) array, optional
-        A Theorem 2 matrix to check at the θ x Φ vertices instead of the
-        design's vertex-LMI solution.
-    n_grid : int, optional
-        Grid size (default the design's).
-
-    Returns
-    -------
-    MracCertificate
-        The recomputed certificate (no LMI is solved).
-
-    Raises
-    ------
-    LMIError
-        With ``status="check failed"`` when ``P`` is not positive definite,
-        ``He{P A_rm} < 0`` fails at a vertex or on the grid, or the
-        Theorem 2 matrix fails at a θ x Φ vertex; the message names the
-        vertex or rope length.
-
-    Notes
-    -----
-    Independent of the solver: plain ``numpy.linalg.eigvalsh`` on
-    ``He{P A_rm}`` (eq. (23)) and ``He{X Ā(θ, φ)}`` (eq. (28)).
-    """
+def _recheck(design: MracDesign, *, P: Any, Gamma: Any, sigma: float | None, X: Any,
+             n_grid: int | None) -> MracCertificate:
+    """The certificate of :meth:`MracDesign.check`, recomputed with NumPy for the given matrices."""
     Pm = np.asarray(design.P if P is None else P, dtype=float)
     if Pm.shape != (5, 5):
         raise ValueError(f"P must be 5x5, got shape {Pm.shape}")
     if not np.allclose(Pm, Pm.T, rtol=1e-10, atol=1e-12):
-        raise LMIError("MRAC check failed: P is not symmetric", problem="MRAC eq. (23)", status="check failed")
-    if min_eig(Pm) <= 0.0:
-        raise LMIError(f"MRAC check failed: P is not positive definite (λmin = {min_eig(Pm):.4g})",
-                       problem="MRAC eq. (23)", status="check failed")
+        raise ValueError(f"P must be symmetric (eq. (23)); got P - P^T up to {np.abs(Pm - Pm.T).max():.3g}")
     g = design.gamma_s if Gamma is None else gamma_diagonal(Gamma)
     s = design.sigma if sigma is None else positive_real(sigma, "sigma", allow_zero=True)
     grid_n = design.certificate.l_grid.size if n_grid is None else int(n_grid)
@@ -1021,24 +1010,13 @@ def check_certificate(
                     design.certificate.decay, grid_n, None, False, info_solver="numpy")
     # keep the design's vertex-LMI solution (or the given X) in the recheck
     Xc = design.certificate.lmi_X if X is None else np.asarray(X, dtype=float)
-    if Xc is not None and (P is None or X is not None):
-        if Xc.shape != (8, 8):
-            raise ValueError(f"X must be 8x8, got shape {Xc.shape}")
-        models = _vertex_models(servo_affine_terms(design.params), design.K, cert.theta_vertices)
-        worst, where = -math.inf, None
-        for (l, rho), (A, B) in zip(cert.theta_vertices, models, strict=True):
-            for phi in cert.phi_vertices:
-                m = max_eig(he(Xc @ _abar(A, B, Pm, g, s, phi)))
-                if m > worst:
-                    worst, where = m, (float(l), float(rho), tuple(float(v) for v in phi))
-        if not (worst < 0.0 and min_eig(Xc) > 0.0):
-            raise LMIError(
-                f"MRAC Theorem 2 check failed: λmax(He{{X Ā}}) = {worst:.4g} at (l, ρ, φ) = {where}",
-                problem="MRAC Theorem 2", status="check failed", vertex=where,
-            )
-        cert = _replace(cert, lmi_X=_readonly(Xc), lmi_max_eig=float(worst), lmi_status="re-checked")
-    _raise_if_failed(cert, design.polytope)
-    return cert
+    if Xc is None or not (P is None or X is not None):
+        return cert
+    if Xc.shape != (8, 8):
+        raise ValueError(f"X must be 8x8, got shape {Xc.shape}")
+    models = _vertex_models(servo_affine_terms(design.params), design.K, cert.theta_vertices)
+    abars = [_abar(A, B, Pm, g, s, phi) for A, B in models for phi in cert.phi_vertices]
+    return _replace(cert, lmi_X=_readonly(Xc), lmi_max_eig=_lmi_max(Xc, abars), lmi_status="re-checked")
 
 
 def _replace(cert: MracCertificate, **changes: Any) -> MracCertificate:

@@ -22,7 +22,6 @@ the stick-slip hunting of the plain law).
 
 from __future__ import annotations
 
-import dataclasses
 import html
 import math
 import time
@@ -46,6 +45,7 @@ from .blocks import (
     reference_generator,
     servo_augmentation,
 )
+from .certificates import Check
 from .friction import FRICTION_VARIANTS
 from .linear import servo_matrices
 from .lmi import LMIError, solve_lmi, sym
@@ -140,32 +140,31 @@ class ScheduledMracCertificate:
     solve_time: float
     _design: Any = field(repr=False)
 
-    def check(self, n: int = 400, n_random: int = 50, seed: int = 0) -> dict[str, float | bool]:
+    def check(self, n: int = 400, n_random: int = 50, seed: int = 0) -> Check:
         """NumPy re-check of 1 on ``n`` lengths at ``l̇ = ±ρ`` and of the cancellation 2 at random points.
 
         Returns
         -------
-        dict
-            ``decay_grid``: the smallest, over the grid and ``l̇ = ±ρ``, of
-            ``-λ_max(He{P A_rm} + l̇ dP/dl, P) / 2`` (generalised eigenvalue: the
-            decay rate of ``V = e_tᵀ P e_t`` the inequality proves there, 1/s);
-            ``p_min_eig``; ``cancellation_error`` (largest relative deviation
-            in 2); ``passed`` (``decay_grid > decay``, ``P ≻ 0``, cancellation
-            to 1e-9).
+        Check
+            Parts: the decay rate of ``V = e_tᵀ P e_t`` that (*) proves at each
+            ``(l, l̇)``, ``-λ_max(He{P A_rm} + l̇ dP/dl, P) / 2`` (generalised
+            eigenvalue, 1/s), above :attr:`decay`; ``P(l) ≻ 0``; and the largest
+            relative deviation from the cancellation of 2 at ``n_random`` random
+            ``(l, l̇, φ)``, below 1e-9.
         """
         d = self._design
         ls = np.linspace(*self.l_range, int(n))
-        worst, pmin = math.inf, math.inf
+        decay, pmin = [], []
         for l in ls:
             P, dP, A = d.P(l), d.dP(l), d.A_rm(l)
             He = P @ A + A.T @ P
             Lc = np.linalg.cholesky(P)  # P = L Lᵀ: the eigenvalues of L⁻¹ M L⁻ᵀ are those of M relative to P
             for rate in (self.rate_bound, -self.rate_bound):
                 Mt = np.linalg.solve(Lc, np.linalg.solve(Lc, sym(He + rate * dP)).T)
-                worst = min(worst, -0.5 * float(np.linalg.eigvalsh(sym(Mt)).max()))
-            pmin = min(pmin, float(np.linalg.eigvalsh(P).min()))
+                decay.append(-0.5 * float(np.linalg.eigvalsh(sym(Mt)).max()))
+            pmin.append(float(np.linalg.eigvalsh(P).min()))
         rng = np.random.default_rng(seed)
-        err = 0.0
+        errors, samples = [], []
         Gi = np.linalg.inv(self.Gamma)
         for _ in range(int(n_random)):
             l = rng.uniform(*self.l_range)
@@ -182,9 +181,18 @@ class ScheduledMracCertificate:
             rhs = np.zeros((8, 8))
             rhs[:5, :5] = P @ A + A.T @ P + ld * d.dP(l)
             rhs[5:, 5:] = -2.0 * self.sigma * Gi
-            err = max(err, float(np.abs(lhs - rhs).max() / np.abs(lhs).max()))
-        return {"decay_grid": worst, "p_min_eig": pmin, "cancellation_error": err,
-                "passed": bool(worst > self.decay and pmin > 0 and err < 1e-9)}
+            errors.append(float(np.abs(lhs - rhs).max() / np.abs(lhs).max()))
+            samples.append((l, ld))
+        points = np.column_stack([np.repeat(ls, 2), np.tile([self.rate_bound, -self.rate_bound], ls.size)])
+        parts = (
+            Check.on_grid(f"(*) He{{P A_rm}} + l_dot dP/dl < -2 alpha P: proved decay > alpha = {self.decay:.6g} 1/s",
+                          decay, points, lower=self.decay, names=("l", "l_dot"), certificate=self),
+            Check.on_grid("P(l) ≻ 0: λ_min(P) > 0", pmin, ls, lower=0.0, certificate=self),
+            Check.on_grid("Theorem 2 cross terms cancel: relative deviation < 1e-9", errors,
+                          np.array(samples).reshape(-1, 2), upper=1e-9, names=("l", "l_dot"), certificate=self),
+        )
+        return Check.all_of(f"scheduled MRAC, Theorem 2 with P(l) = X(l)^-1 on l in [{self.l_range[0]:g}, "
+                            f"{self.l_range[1]:g}] m, |l_dot| <= {self.rate_bound:g} m/s", parts, certificate=self)
 
     def summary(self) -> str:
         return (f"ScheduledMracCertificate: V = e'P(l)e + W~'Gamma^-1 W~, P(l) = X(l)^-1 of the scheduled design\n"
@@ -225,7 +233,7 @@ def _sos_decay(lpv: LpvDesign, solver: str | None, backend: str = "auto") -> tup
         alpha = CERTIFIED_DECAY_FRACTION * _scalar(value(a2)) / (2.0 * sc.time)
         if not alpha > 0:
             return f"decay {alpha:.4g} <= 0"
-        res = dataclasses.replace(lpv, decay=alpha).check_decay(200)
+        res = lpv.check(200, decay=alpha)
         return None if res.passed else f"the decay-rate re-check at {alpha:.6g} 1/s fails: {res}"
 
     # a number, not a certificate's variables: no back-off (the claim is CERTIFIED_DECAY_FRACTION of it)
@@ -314,6 +322,10 @@ class ScheduledMracDesign:
         X = np.array([f * (S[:, None] * d._X_scaled.c[k] * S[None, :]) / L**k for k in powers])
         Y = np.array([f * sc.input * d._Y_scaled.c[k] * S[None, :] / L**k for k in powers])
         return {"powers": np.array(powers), "X": X, "Y": Y, "b0": eq.servo_input_gain(eq.pack_parameters(self.params))}
+
+    def check(self, n: int = 400, n_random: int = 50, seed: int = 0) -> Check:
+        """NumPy re-check of Theorem 2 with ``P(l)``: :meth:`ScheduledMracCertificate.check`."""
+        return self.certificate.check(n, n_random, seed)
 
     def summary(self) -> str:
         g = ", ".join(f"{v:.4g}" for v in np.diag(self.Gamma))
@@ -482,7 +494,7 @@ def design_scheduled_mrac(
                                  certificate=cert)
     object.__setattr__(cert, "_design", design)
     res = cert.check(200, 20)
-    if not res["passed"]:
+    if not res.passed:
         raise LMIError(f"scheduled MRAC: the NumPy re-check of Theorem 2 with P(l) fails: {res}")
     return design
 

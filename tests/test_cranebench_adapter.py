@@ -94,7 +94,7 @@ def test_designs_are_certified_over_the_bench_rope_range(designs):
     assert designs.l_range == (8.0, 20.0)
     for l in np.linspace(*designs.l_range, 25):
         assert designs.hinf.limits.region_contains(designs.hinf.poles(l))
-    assert designs.mrac.certificate.ok
+    assert designs.mrac.certificate.check().passed
 
 
 def _frozen_run(ctrl, man, x, times):
@@ -167,8 +167,8 @@ def test_scheduled_design_has_the_package_defaults_scaled_to_the_bench_rope_rang
     assert lpv.rate_bound == pytest.approx(0.4 * math.sqrt(20.0 / 0.7), rel=1e-12)
     assert lpv.decay == pytest.approx(2.0 * math.sqrt(0.7 / 20.0), rel=1e-12)
     assert lpv.effort_weight == 1.0 and lpv.k_max is None
-    assert lpv.certificate.check().passed and lpv.check_decay().passed
-    assert smrac.certificate.check()["passed"]
+    assert lpv.certificate.check().passed and lpv.check().passed
+    assert smrac.certificate.check().passed
     # the bench's hoisting (a quintic: peak rate 1.875 hoist / t_ramp) is inside the certified rate bound
     man = hoisting_manoeuvre()
     assert peak_hoist_rate([Manoeuvre(), man]) == pytest.approx(1.875 * man.hoist / man.t_ramp, rel=1e-6)

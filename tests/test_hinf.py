@@ -9,13 +9,12 @@ import warnings
 import control as ct
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, given, seed, settings
 from hypothesis import strategies as st
 
 from crane_control.hinf import (
     HinfDesign,
     HinfLimits,
-    check_certificate,
     crane_scaling,
     default_weights,
     design_hinf,
@@ -160,9 +159,10 @@ def test_riccati_handles_cross_terms():
 def test_default_design_is_certified(design):
     c = design.certificate
     assert design.K.shape == (1, 5) and np.isfinite(design.gamma)
-    assert c.passed and c.vertices_ok and c.x_min_eig > 0
+    check = c.check()
+    assert check.passed and check.certificate is c and c.x_min_eig > 0
     assert all(v < 0 for v in c.vertex_max_eig)
-    assert c.grid_l.size == 200 and c.grid_ok
+    assert c.grid_l.size == 200 and check.parts[-1].passed and check.parts[-1].grid is c.grid_l
     assert "EVERY frozen rope length" in c.proves
 
 
@@ -193,10 +193,9 @@ def test_default_design_is_moderate(design):
 
 def test_paper_polytope_grid_pinned(paper_design):
     c = paper_design.certificate
-    assert c.passed
-    assert "ONLY" in c.proves
     # pinned for the defaults: the grid stays below the two-vertex bound, by a wide margin
-    assert c.grid_ok
+    assert c.check().passed
+    assert "ONLY" in c.proves
     assert 0.05 < c.worst_norm / paper_design.gamma < 0.5
     assert paper_design.gamma == pytest.approx(61.1, rel=0.05)
     # the frozen norm is the DC gain w -> x_e, the same for every l: flat on the grid (so where the
@@ -208,7 +207,7 @@ def test_runaway_without_limits(runaway, design):
     """Matched friction: gamma's infimum ||Dz||/k_tj is approached only with a huge gain."""
     p = runaway.params
     assert np.linalg.norm(runaway.K) > 1e5
-    assert runaway.certificate.passed
+    assert runaway.certificate.check().passed
     # the frozen norms approach ||Dz|| / k_tj, far below the moderate design's
     assert runaway.certificate.worst_norm == pytest.approx(np.linalg.norm(runaway.Dz) / p.k_tj, rel=0.05)
     assert runaway.gamma < design.gamma
@@ -217,25 +216,26 @@ def test_runaway_without_limits(runaway, design):
 # -- certificate checking ---------------------------------------------------------------------
 
 
-def test_check_certificate_reproduces(design):
-    c = check_certificate(design, grid=False)
-    assert c.passed
+def test_check_reproduces(design):
+    check = design.check(grid=False)
+    assert check.passed
+    c = check.certificate
     np.testing.assert_allclose(c.vertex_max_eig, design.certificate.vertex_max_eig, rtol=1e-6, atol=1e-12)
 
 
 @pytest.mark.parametrize("factor", [1.02, 0.98])
-def test_check_certificate_fails_for_perturbed_K(design, factor):
+def test_check_fails_for_perturbed_K(design, factor):
     K = design.K.copy()
     K[0, 4] *= factor
-    assert not check_certificate(design, K=K, grid=False).passed
+    assert not design.check(K=K, grid=False).passed
 
 
-def test_check_certificate_fails_for_perturbed_X(design):
+def test_check_fails_for_perturbed_X(design):
     rng = np.random.default_rng(0)
     E = rng.standard_normal((5, 5))
     X = design.X + 0.02 * np.linalg.norm(design.X) * (E + E.T) / 2
-    assert not check_certificate(design, X=X, grid=False).passed
-    assert not check_certificate(design, gamma=0.9 * design.gamma, grid=False).passed
+    assert not design.check(X=X, grid=False).passed
+    assert not design.check(gamma=0.9 * design.gamma, grid=False).passed
 
 
 def test_reports(design):
@@ -243,8 +243,8 @@ def test_reports(design):
     assert "PASSED" in s and "gamma_inf" in s
     h = design._repr_html_()
     assert "<table>" in h
-    bad = check_certificate(design, K=1.1 * design.K, grid=False)
-    assert "FAILED" in str(bad) and "NOTHING" in bad.proves
+    bad = design.check(K=1.1 * design.K, grid=False)
+    assert "FAILED" in str(bad) and "FAILED" in bad.certificate.summary()
 
 
 def test_closed_loop_signals(design):
@@ -305,7 +305,7 @@ def test_direct_backend_is_pinned_to_cvxpy(design):
     """The default (direct Clarabel compilation) returns what the cvxpy path returns: the same K and γ."""
     ref = design_hinf(grid=20, backend="cvxpy")
     assert design.solve_info.solver == ref.solve_info.solver == "CLARABEL"
-    assert ref.certificate.passed and ref.certificate.grid_ok
+    assert ref.certificate.check().passed
     # the same matrices reach Clarabel (test_lmi pins them bit for bit), so the same iterates
     np.testing.assert_allclose(design.K, ref.K, rtol=1e-9)
     assert design.gamma == pytest.approx(ref.gamma, rel=1e-12)
@@ -370,7 +370,7 @@ def test_far_cranes(name, params, l_range, outcome, limits):
             return
         d = design_hinf(params, l_range, limits=limits, grid=40)
     c = d.certificate
-    assert c.passed and c.grid_ok
+    assert c.check().passed
     assert np.all(np.isfinite(d.K))
     assert all(e < 0 for e in _printed_lmi_max_eig(d))
 
@@ -382,7 +382,7 @@ def test_industrial_crane_designs_with_the_defaults():
     with pytest.raises(LMIInfeasibleError):
         design_hinf(p, l_range, limits=HinfLimits(), grid=False)  # the laboratory's absolute rates
     d = design_hinf(p, l_range, grid=40)
-    assert d.certificate.passed and d.certificate.grid_ok
+    assert d.certificate.check().passed
     s = math.sqrt(p.g / math.sqrt(l_range[0] * l_range[1])) / math.sqrt(9.81 / math.sqrt(0.07))
     assert d.limits.decay_rate == pytest.approx(0.8 * s) and d.limits.max_pole_speed == pytest.approx(30 * s)
     poles = np.concatenate([d.poles(l) for l in np.linspace(*l_range, 30)])
@@ -391,7 +391,7 @@ def test_industrial_crane_designs_with_the_defaults():
     assert all(e < 0 for e in _printed_lmi_max_eig(d))
     assert all(e < 0 for e in _printed_lmi_max_eig(d, equilibrate=True))
     m = design_mrac(d)
-    assert m.certificate.ok
+    assert m.certificate.check().passed
 
 
 def test_default_limits_are_the_laboratory_limits():
@@ -402,7 +402,7 @@ def test_default_limits_are_the_laboratory_limits():
 def test_big_crane_without_limits_scales():
     """A 1000x heavier, 10x larger crane: the unlimited design still solves and certifies."""
     d = design_hinf(CraneParameters().scaled(mass=1000, length=10), (1.0, 7.0), limits=None, grid=20)
-    assert d.certificate.passed and d.certificate.grid_ok
+    assert d.certificate.check().passed
 
 
 def test_scs_is_not_offered():
@@ -493,7 +493,15 @@ def _sweep_design(crane, polytope, decay, lo, ratio):
     return design_hinf(params, l_range, polytope=polytope, limits=limits, grid=8)
 
 
+# The cases this sweep has always drawn: derandomize seeds by the test's source, so the seed of its earlier
+# body is pinned (a new body would otherwise draw other cases).
+SWEEP_SEED = int(
+    "9380937406430608469197099660786012936183661151084699493412411005358278595237389997791631577532411646510483661022201"
+)
+
+
 @pytest.mark.slow
+@seed(SWEEP_SEED)
 @settings(max_examples=200, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.too_slow])
 @given(sweep_cases())
@@ -510,9 +518,11 @@ def test_design_sweep_is_certified_or_infeasible(case):
         assert "infeasible" in str(exc)
         return
     c = d.certificate
-    assert c.passed and c.x_min_eig > 0
+    check = c.check()
+    # the vertex proof holds; the grid (the last part) is a proof only off the paper's two vertices
+    assert all(part.passed for part in check.parts[:-1]) and c.x_min_eig > 0
     if d.polytope != "paper":
-        assert c.grid_ok
+        assert check.passed
     assert d.gamma_optimum * (1 - 1e-6) <= d.gamma <= (1 + d.backoff) * d.gamma_optimum * (1 + 1e-9)
 
 

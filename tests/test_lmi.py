@@ -147,7 +147,7 @@ def test_mrac_backends_solve_the_same_problem():
     d = design_hinf(grid=False)
     a, b = mrac.design_mrac(d, backend="direct"), mrac.design_mrac(d, backend="cvxpy")
     for m in (a, b):
-        assert m.certificate.ok and m.certificate.lmi_ok
+        assert m.certificate.check().passed and m.certificate.lmi_X is not None
     # the Theorem 2 margin is the optimum backed off by δ on both paths: equal to within δ
     ma, mb = a.certificate.lmi_margin, b.certificate.lmi_margin
     assert abs(ma - mb) <= 2e-3 * max(ma, mb)
@@ -269,7 +269,7 @@ def test_an_inaccurate_status_whose_solution_passes_the_recheck_is_kept_with_a_w
         d = design_hinf(grid=20)
     assert len(calls) == 2  # the optimum and the back-off, each accepted at its first attempt
     assert d.solve_info.status == "optimal_inaccurate"
-    assert d.certificate.passed and d.certificate.status == "optimal_inaccurate"
+    assert d.certificate.check().passed and d.certificate.status == "optimal_inaccurate"
     assert all("re-check passed" in a for a in d.solve_attempts)
 
 
@@ -283,7 +283,7 @@ def test_an_inaccurate_status_whose_solution_fails_the_recheck_runs_the_next_att
     assert len(calls) == 3
     assert "re-check failed" in d.solve_attempts[0] and "X has min eigenvalue" in d.solve_attempts[0]
     assert "re-check passed" in d.solve_attempts[1]
-    assert d.certificate.passed
+    assert d.certificate.check().passed
 
 
 def test_when_every_attempt_fails_the_recheck_the_error_names_each(monkeypatch):

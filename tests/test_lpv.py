@@ -43,18 +43,23 @@ def hinf():
 
 
 @pytest.fixture(scope="module")
-def cert(hinf):
+def certified(hinf):
     return certify_lpv(hinf, rate_bound=0.4)
 
 
 @pytest.fixture(scope="module")
+def cert(certified):
+    return certified.certificate
+
+
+@pytest.fixture(scope="module")
 def frozen_cert(hinf):
-    return certify_lpv(hinf, rate_bound=1e-6)
+    return certify_lpv(hinf, rate_bound=1e-6).certificate
 
 
 @pytest.fixture(scope="module")
 def constant_cert(hinf):
-    return certify_lpv(hinf, rate_bound=0.4, basis=("1",))
+    return certify_lpv(hinf, rate_bound=0.4, basis=("1",)).certificate
 
 
 @pytest.fixture(scope="module")
@@ -90,7 +95,11 @@ def test_affine_model_equals_servo_matrices_at_other_lengths(params, rng):
 # ---------------------------------------------------------------------------------------------
 
 
-def test_default_gain_rate_bounded_certificate(cert, hinf):
+def test_default_gain_rate_bounded_certificate(certified, cert, hinf):
+    # certify_lpv returns its NumPy re-check (400 lengths x both rate extremes); the evidence is .certificate
+    assert certified.passed and certified.grid.shape == (800, 2) and certified.certificate is cert
+    assert certified.worst < 0 and set(certified.where) == {"l", "l_dot"}
+    assert abs(certified.where["l_dot"]) == cert.rate_bound
     assert cert.gamma <= 7.6
     assert cert.rate_bound == 0.4 and cert.l_range == L_RANGE and cert.basis == ("1/l", "1", "l")
     np.testing.assert_allclose(cert.K(0.3), hinf.K)
@@ -175,14 +184,14 @@ def test_constant_basis_is_the_common_quadratic_certificate(constant_cert, hinf,
 
 
 def test_constant_basis_does_not_depend_on_the_rate(constant_cert, hinf):
-    fast = certify_lpv(hinf, rate_bound=50.0, basis=("1",))
+    fast = certify_lpv(hinf, rate_bound=50.0, basis=("1",)).certificate
     np.testing.assert_allclose(fast.gamma, constant_cert.gamma, rtol=1e-3)
     # and a rope-dependent P can only do better than the constant one at any rate
-    assert certify_lpv(hinf, rate_bound=50.0).gamma <= constant_cert.gamma * (1 + 1e-4)
+    assert certify_lpv(hinf, rate_bound=50.0).certificate.gamma <= constant_cert.gamma * (1 + 1e-4)
 
 
 def test_python_control_gain_gives_the_same_certificate(cert, hinf):
-    other = certify_lpv(ServoGain.from_python_control(-hinf.K), rate_bound=0.4)
+    other = certify_lpv(ServoGain.from_python_control(-hinf.K), rate_bound=0.4).certificate
     np.testing.assert_allclose(other.gamma, cert.gamma, rtol=1e-4)
 
 
@@ -212,11 +221,14 @@ def test_scheduled_design_decay_and_gain_shape(scheduled):
 
 
 def test_decay_certificate_rechecks(scheduled):
-    assert scheduled.check_decay(800).passed
+    check = scheduled.check(800)
+    assert check.passed and check.certificate is scheduled and check.grid.shape == (1600, 2)
     # and it can fail: a decay rate well above the slowest frozen pole is refuted
     slowest = min(-np.max(scheduled.poles(l).real) for l in np.linspace(*L_RANGE, 61))
     faster = dataclasses.replace(scheduled, decay=1.05 * slowest)
-    assert not faster.check_decay(200).passed
+    refuted = faster.check(200)
+    assert not refuted.passed and refuted.worst >= 0 and refuted.where["l"] in refuted.grid[:, 0]
+    assert not scheduled.check(200, decay=1.05 * slowest).passed  # the same, asked of the design
 
 
 def test_frozen_h2_norm_between_riccati_optimum_and_certified_bound(scheduled):
@@ -401,8 +413,8 @@ def test_direct_design_is_pinned_to_cvxpy(scheduled):
 @pytest.mark.parametrize("basis", [("1",), ("1/l", "1", "l")])
 def test_direct_certificate_is_pinned_to_cvxpy(hinf, basis):
     """certify_lpv of a constant gain: the direct and the cvxpy paths give the same γ (P(l) is not unique at it)."""
-    a = certify_lpv(hinf, rate_bound=0.4, basis=basis, backend="direct")
-    b = certify_lpv(hinf, rate_bound=0.4, basis=basis, backend="cvxpy")
+    a = certify_lpv(hinf, rate_bound=0.4, basis=basis, backend="direct").certificate
+    b = certify_lpv(hinf, rate_bound=0.4, basis=basis, backend="cvxpy").certificate
     # the optimum is a value of the problem, the same on both paths to the solver's gap; the certificate
     # kept is an interior point backed off by δ, so each γ is pinned to [γ*, (1 + δ) γ*]
     assert a.gamma_optimum == pytest.approx(b.gamma_optimum, rel=1e-6)

@@ -11,7 +11,7 @@ import pytest
 from crane_control import blocks, mrac
 from crane_control import equations as eq
 from crane_control.linear import servo_matrices
-from crane_control.lmi import LMIError, LMIInfeasibleError
+from crane_control.lmi import LMIInfeasibleError
 from crane_control.parameters import CraneParameters
 
 P0 = CraneParameters()
@@ -102,7 +102,7 @@ def test_P_lmi_vertices_and_dense_grid(design):
         M = P @ (A + B @ K)
         assert np.linalg.eigvalsh(M + M.T).max() < 0
     cert = design.certificate
-    assert cert.ok and cert.grid_ok
+    assert cert.check().passed
     print(f"\ncond(P) = {cert.P_cond:.3g}, decay α = {cert.decay:.3g}, "
           f"max vertex λ = {cert.P_vertex_max_eig.max():.3g}, grid λ = {cert.P_grid_max_eig.max():.3g}")
 
@@ -154,7 +154,8 @@ def test_direct_backend_is_pinned_to_cvxpy(design, hinf_like):
     """
     d = mrac.design_mrac(hinf_like, backend="cvxpy")
     delta = 1e-3
-    assert d.certificate.ok and d.certificate.lmi_ok
+    check = d.certificate.check()
+    assert check.passed and "vertex-LMI" in check.parts[-1].what
     np.testing.assert_allclose(design.P, d.P, rtol=0, atol=delta * np.abs(d.P).max())
     np.testing.assert_allclose(design.gamma_s, d.gamma_s, rtol=delta)
     assert design.certificate.lmi_margin == pytest.approx(d.certificate.lmi_margin, rel=delta)
@@ -185,25 +186,33 @@ def test_batched_checks_equal_the_per_point_computation(design):
     assert cert.struct_max_eig == pytest.approx(worst, rel=1e-10)
 
 
-def test_check_certificate_fails_for_perturbed_P(design):
-    design.check_certificate()  # passes as designed
+def test_check_fails_for_perturbed_P(design):
+    assert design.check().passed  # passes as designed
     P = np.asarray(design.P)
     bad = P.copy()
     bad[2, 4] = bad[4, 2] = P[2, 4] + 0.5 * np.sqrt(P[2, 2] * P[4, 4])
-    with pytest.raises(LMIError, match="check failed"):
-        mrac.check_certificate(design, P=bad)
-    with pytest.raises(LMIError, match="positive definite"):
-        mrac.check_certificate(design, P=P - 2 * np.eye(5) * np.linalg.eigvalsh(P).min())
+    check = design.check(P=bad)
+    failed = [part for part in check.parts if not part.passed]
+    assert not check.passed and check.worst == failed[0].worst and "FAILED" in check.summary
+    # eq. (23) fails, and the check says at which vertex and at which grid length
+    vertex, grid = (part for part in check.parts if "eq. (23)" in part.what)
+    assert not vertex.passed and vertex.worst >= 0 and set(vertex.where) == {"l", "1/l"}
+    assert not grid.passed and grid.worst >= 0 and grid.where["l"] in design.certificate.l_grid
+    not_pd = design.check(P=P - 2 * np.eye(5) * np.linalg.eigvalsh(P).min())
+    assert not not_pd.passed and not not_pd.parts[0].passed and not_pd.parts[0].worst < 0
+    with pytest.raises(ValueError, match="symmetric"):
+        design.check(P=P + 1e-3 * np.triu(np.ones((5, 5)), 1))
     X = np.array(design.certificate.lmi_X)
     X[0, 5] = X[5, 0] = X[0, 5] + 0.2 * np.sqrt(X[0, 0] * X[5, 5])
-    with pytest.raises(LMIError, match="Theorem 2"):
-        mrac.check_certificate(design, X=X)
+    check = design.check(X=X)
+    assert not check.passed and not check.parts[-1].passed and "vertex-LMI" in check.parts[-1].what
+    assert check.certificate.lmi_max_eig == check.worst >= 0
 
 
 def test_sigma_zero_only_semidefinite(hinf_like):
     d = mrac.design_mrac(hinf_like, sigma=0.0)
     c = d.certificate
-    assert not c.strict and not c.ok and c.lmi_X is None and "σ = 0" in c.lmi_status
+    assert not c.strict and not c.check().passed and c.lmi_X is None and "σ = 0" in c.lmi_status
     assert abs(c.struct_max_eig) <= c.tol
     assert "SEMIdefinite" in c.summary()
 
@@ -321,7 +330,7 @@ def test_with_hinf_design():
 
     h = design_hinf()
     d = mrac.design_mrac(h)
-    assert d.certificate.ok
+    assert d.certificate.check().passed
     np.testing.assert_allclose(d.K, np.asarray(h.K).reshape(1, 5))
 
 

@@ -47,11 +47,16 @@ def test_certificate_rechecks_and_can_fail(smrac):
     assert cert.decay == pytest.approx(smrac.lpv.decay, rel=2e-3)
     assert cert.decay_sos >= cert.decay * (1 - 1e-6)
     res = cert.check(800, 100, seed=3)
-    assert res["passed"], res
-    assert cert.decay < res["decay_grid"] <= cert.decay_sos * (1 + 1e-3)  # a grid cannot beat the exact proof
+    assert res.passed, res
+    decay = res.parts[0]
+    assert cert.decay < decay.worst <= cert.decay_sos * (1 + 1e-3)  # a grid cannot beat the exact proof
+    assert decay.grid.shape == (1600, 2) and abs(decay.where["l_dot"]) == cert.rate_bound
+    assert res.parts[2].grid.shape == (100, 2) and res.parts[2].worst < 1e-9  # the cancellation
+    assert smrac.check(800, 100, seed=3).worst == res.worst  # the design's check is its certificate's
     # a decay rate above the SOS maximum is refuted by the grid
     too_fast = dataclasses.replace(cert, decay=1.2 * cert.decay_sos)
-    assert not too_fast.check(400, 5)["passed"]
+    refuted = too_fast.check(400, 5)
+    assert not refuted.passed and refuted.worst < too_fast.decay and "FAILED" in str(refuted)
 
 
 def test_rate_term_is_the_derivative_of_P(smrac):
