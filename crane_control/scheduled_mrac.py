@@ -138,7 +138,21 @@ class ScheduledMracCertificate:
     sigma: float
     Gamma: np.ndarray
     solve_time: float
-    _design: Any = field(repr=False)
+    lpv: LpvDesign = field(repr=False)
+    params: CraneParameters = field(repr=False)
+
+    def P(self, l: float) -> np.ndarray:
+        """``P(l) = X(l)⁻¹`` (physical units), ``X`` of the scheduled design :attr:`lpv`."""
+        return sym(np.linalg.inv(self.lpv.X(l)))
+
+    def dP(self, l: float) -> np.ndarray:
+        """``dP/dl = -P dX/dl P`` [per m]."""
+        P = self.P(l)
+        return sym(-P @ self.lpv.dX(l) @ P)
+
+    def A_rm(self, l: float) -> np.ndarray:
+        """``A_rm(l) = A_s(l) + B_s(l) K(l)``, the scheduled reference model (eq. (21))."""
+        return self.lpv.A_cl(l)
 
     def check(self, n: int = 400, n_random: int = 50, seed: int = 0) -> Check:
         """NumPy re-check of 1 on ``n`` lengths at ``l̇ = ±ρ`` and of the cancellation 2 at random points.
@@ -152,11 +166,10 @@ class ScheduledMracCertificate:
             relative deviation from the cancellation of 2 at ``n_random`` random
             ``(l, l̇, φ)``, below 1e-9.
         """
-        d = self._design
         ls = np.linspace(*self.l_range, int(n))
         decay, pmin = [], []
         for l in ls:
-            P, dP, A = d.P(l), d.dP(l), d.A_rm(l)
+            P, dP, A = self.P(l), self.dP(l), self.A_rm(l)
             He = P @ A + A.T @ P
             Lc = np.linalg.cholesky(P)  # P = L Lᵀ: the eigenvalues of L⁻¹ M L⁻ᵀ are those of M relative to P
             for rate in (self.rate_bound, -self.rate_bound):
@@ -170,16 +183,16 @@ class ScheduledMracCertificate:
             l = rng.uniform(*self.l_range)
             ld = rng.uniform(-self.rate_bound, self.rate_bound)
             phi = rng.normal(size=(3, 1))
-            P, A = d.P(l), d.A_rm(l)
-            B = servo_matrices(d.params, l)[1]
+            P, A = self.P(l), self.A_rm(l)
+            B = servo_matrices(self.params, l)[1]
             Abar = np.block([[A, B @ phi.T], [-self.Gamma @ phi @ B.T @ P, -self.sigma * np.eye(3)]])
             Xm = np.zeros((8, 8))
             Xm[:5, :5], Xm[5:, 5:] = P, Gi
             rate = np.zeros((8, 8))
-            rate[:5, :5] = ld * d.dP(l)
+            rate[:5, :5] = ld * self.dP(l)
             lhs = Xm @ Abar + Abar.T @ Xm + rate
             rhs = np.zeros((8, 8))
-            rhs[:5, :5] = P @ A + A.T @ P + ld * d.dP(l)
+            rhs[:5, :5] = P @ A + A.T @ P + ld * self.dP(l)
             rhs[5:, 5:] = -2.0 * self.sigma * Gi
             errors.append(float(np.abs(lhs - rhs).max() / np.abs(lhs).max()))
             samples.append((l, ld))
@@ -290,13 +303,12 @@ class ScheduledMracDesign:
         return self.lpv.K(l)
 
     def P(self, l: float) -> np.ndarray:
-        """``P(l) = X(l)⁻¹`` (physical units)."""
-        return sym(np.linalg.inv(self.lpv.X(l)))
+        """``P(l) = X(l)⁻¹`` (physical units), :meth:`ScheduledMracCertificate.P`."""
+        return self.certificate.P(l)
 
     def dP(self, l: float) -> np.ndarray:
-        """``dP/dl = -P dX/dl P`` [per m]."""
-        P = self.P(l)
-        return sym(-P @ self.lpv.dX(l) @ P)
+        """``dP/dl = -P dX/dl P`` [per m], :meth:`ScheduledMracCertificate.dP`."""
+        return self.certificate.dP(l)
 
     def A_rm(self, l: float) -> np.ndarray:
         """``A_s(l) + B_s(l) K(l)``."""
@@ -488,15 +500,13 @@ def design_scheduled_mrac(
     alpha = CERTIFIED_DECAY_FRACTION * min(float(lpv_design.decay), alpha_sos)
     cert = ScheduledMracCertificate(decay=alpha, decay_sos=alpha_sos, rate_bound=lpv_design.rate_bound,
                                     l_range=(lo, hi), sigma=sigma, Gamma=np.diag(g), solve_time=wall,
-                                    _design=None)
-    design = ScheduledMracDesign(lpv=lpv_design, params=p, Gamma=np.diag(g), sigma=sigma, f_cv=f_cv,
-                                 dead_zone=e0, sigma_zone=float(lpv_design.decay), phi_bounds=bounds,
-                                 certificate=cert)
-    object.__setattr__(cert, "_design", design)
+                                    lpv=lpv_design, params=p)
     res = cert.check(200, 20)
     if not res.passed:
         raise LMIError(f"scheduled MRAC: the NumPy re-check of Theorem 2 with P(l) fails: {res}")
-    return design
+    return ScheduledMracDesign(lpv=lpv_design, params=p, Gamma=np.diag(g), sigma=sigma, f_cv=f_cv,
+                               dead_zone=e0, sigma_zone=float(lpv_design.decay), phi_bounds=bounds,
+                               certificate=cert)
 
 
 # ---------------------------------------------------------------------------------------------

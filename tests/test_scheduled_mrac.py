@@ -252,3 +252,13 @@ def test_direct_sos_decay_is_pinned_to_cvxpy(lpv_design, smrac):
     ref = design_scheduled_mrac(lpv_design, backend="cvxpy")
     assert smrac.certificate.decay_sos == pytest.approx(ref.certificate.decay_sos, rel=1e-5)
     assert smrac.certificate.decay == ref.certificate.decay
+
+
+def test_the_certificate_is_built_before_the_design_and_does_not_refer_to_it(smrac):
+    cert = smrac.certificate
+    # it holds the scheduled gain and the nominal crane it proves Theorem 2 for, not the design (no cycle)
+    assert cert.lpv is smrac.lpv and cert.params is smrac.params
+    assert not any(value is smrac for value in vars(cert).values())
+    for l in (0.15, 0.5):
+        np.testing.assert_array_equal(smrac.P(l), cert.P(l))
+        np.testing.assert_array_equal(smrac.dP(l), cert.dP(l))
