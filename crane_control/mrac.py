@@ -89,6 +89,7 @@ __all__ = [
     "ideal_weights",
     "servo_affine_terms",
     "theta_vertices",
+    "default_adaptive_gain",
     "design_mrac",
 ]
 
@@ -692,16 +693,62 @@ def _solve_P_decay(models, absc, decay, solver, polytope: str, verts: np.ndarray
     ) from last
 
 
-def _default_gamma(p: CraneParameters, K: np.ndarray, P: np.ndarray, l_range, bounds: PhiBounds,
-                   tau: float) -> np.ndarray:
-    """``γ_j = 1 / (τ_ad g0 c_j²)`` with the DC gain ``g0 = B_sᵀ P (-A_rm)⁻¹ B_s`` at mid range (see design_mrac)."""
-    l_mid = 0.5 * (l_range[0] + l_range[1])
-    A_s, B_s = servo_matrices(p, l_mid)[:2]
-    A_mid = A_s + B_s @ K
-    g0 = float((B_s.T @ P @ np.linalg.solve(-A_mid, B_s))[0, 0])
+def default_adaptive_gain(A_rm: np.ndarray, B_s: np.ndarray, P: np.ndarray, phi_bounds: PhiBounds,
+                          adaptation_time: float = DEFAULT_ADAPTATION_TIME, what: str = "MRAC") -> np.ndarray:
+    """The default adaptive gain: ``γ_j = 1 / (τ_ad g0 c_j²)`` with the DC gain ``g0 = B_sᵀ P (-A_rm)⁻¹ B_s``.
+
+    Parameters
+    ----------
+    A_rm : (5, 5) ndarray
+        Reference-model matrix at the rope length the gain is sized for (the
+        designs use the middle of the range).
+    B_s : (5, 1) ndarray
+        Servo input matrix there.
+    P : (5, 5) ndarray
+        Lyapunov matrix of eq. (23) (or ``P(l)``) there.
+    phi_bounds : PhiBounds
+        Sizes of the basis functions: ``c = (x_e_max / 10, 1, v_max / 4)``.
+    adaptation_time : float
+        τ_ad [s], > 0.
+    what : str
+        The design, named in the error message.
+
+    Returns
+    -------
+    ndarray (3,)
+        The diagonal ``(γ_s1, γ_s2, γ_s3)`` of Γ (eq. (22)).
+
+    Raises
+    ------
+    ValueError
+        ``adaptation_time`` is not finite and > 0.
+    LMIError
+        ``g0 <= 0`` (``A_rm`` and ``P`` do not satisfy eq. (23)).
+
+    Notes
+    -----
+    With Ŵ frozen, ``s = e_tᵀ P B_s`` responds to a mismatch ``W̃ᵀ φ``
+    through ``G(s) = B_sᵀ P (sI - A_rm)⁻¹ B_s``, which is positive real
+    because ``He{P A_rm} < 0``; its DC gain ``g0 > 0`` sets the quasi-static
+    adaptation rate ``γ_j g0 c_j²`` of a weight whose regressor has size
+    ``c_j`` (typical, not peak, sizes of φ in the paper scenario).  The rule
+    makes each weight adapt with time constant τ_ad if ``e_t`` were
+    quasi-static.  Being normalised by ``g0`` it does not depend on the
+    scale of ``P`` or on ``K``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from crane_control.mrac import PhiBounds, default_adaptive_gain
+    >>> A, B, P = -np.eye(5), np.ones((5, 1)), np.eye(5)
+    >>> default_adaptive_gain(A, B, P, PhiBounds(), 0.01).round(3)
+    array([8000.,   20.,   80.])
+    """
+    tau = positive_real(adaptation_time, "adaptation_time")
+    g0 = float((B_s.T @ P @ np.linalg.solve(-A_rm, B_s))[0, 0])
     if not g0 > 0.0:
-        raise LMIError(f"MRAC: DC gain B_s^T P (-A_rm)^-1 B_s = {g0:g} is not > 0; cannot size Γ")
-    c = np.array([bounds.x_e_max / 10.0, 1.0, bounds.v_max / 4.0])
+        raise LMIError(f"{what}: DC gain B_s^T P (-A_rm)^-1 B_s = {g0:g} is not > 0; cannot size Gamma")
+    c = np.array([phi_bounds.x_e_max / 10.0, 1.0, phi_bounds.v_max / 4.0])
     return 1.0 / (tau * g0 * c**2)
 
 
@@ -818,22 +865,11 @@ def design_mrac(
     ``_theorem2_lmi``).  Its solution is then re-checked with NumPy
     eigenvalues at all θ x Φ vertices, as the full problem's would be.
 
-    *Default Γ.*  With Ŵ frozen, ``s = e_t^T P B_s`` responds to a mismatch
-    ``W̃^T φ`` through ``G(s) = B_s^T P (sI - A_rm)^{-1} B_s``, which is
-    positive real because ``He{P A_rm} < 0``; its DC gain
-    ``g0 = B_s^T P (-A_rm)^{-1} B_s > 0`` (at mid l) sets the quasi-static
-    adaptation rate ``γ_j g0 c_j^2`` of a weight whose regressor has size
-    ``c_j``.  The default is ``γ_j = 1 / (τ_ad g0 c_j^2)`` with
-    ``c = (x_e_max/10, 1, v_max/4)`` — typical, not peak, sizes of φ in the
-    scenario — so that each weight would adapt with time constant τ_ad if
-    e_t were quasi-static.  It is not (the transfer is short, and the
-    integral action of K absorbs part of the friction), so τ_ad = 0.01 s was
-    calibrated with a linear-servo simulation (l = 0.4 m, smooth friction,
-    eq. (29) reference, LQR gain): Ŵ_2 then reaches 90 % of f_c/k_tj
-    0.16 s after slip onset, with no chattering beyond the φ2 sign switch
-    at velocity reversals (τ_ad = 0.1 s: Ŵ_2 only reaches 0.13 A).
-    Being normalised by g0, the rule does not depend on the scaling of P or
-    on K.  σ = 0.05 1/s is small against 1/τ_ad (relative bias ≈ σ τ_ad).
+    *Default Γ.*  :func:`default_adaptive_gain` at the middle rope length:
+    ``γ_j = 1 / (τ_ad g0 c_j²)``, ``g0 = B_sᵀ P (-A_rm)⁻¹ B_s``, so that each
+    weight would adapt with time constant τ_ad if ``e_t`` were quasi-static
+    (the choice of τ_ad is in ``docs/design.md``).  σ = 0.05 1/s is small
+    against 1/τ_ad (relative bias ≈ σ τ_ad).
 
     Examples
     --------
@@ -877,9 +913,10 @@ def design_mrac(
     backend = resolve_backend(backend, solver)
     P, alpha, info = _solve_P_decay(models, absc, decay, solver, polytope, verts, backend)
     if Gamma is None:
-        tau = positive_real(adaptation_time, "adaptation_time")
-        g = _default_gamma(p, K, P, l_range, bounds, tau)
-        adaptation = tau
+        l_mid = 0.5 * (l_range[0] + l_range[1])
+        A_s, B_s = servo_matrices(p, l_mid)[:2]
+        g = default_adaptive_gain(A_s + B_s @ K, B_s, P, bounds, adaptation_time)
+        adaptation = positive_real(adaptation_time, "adaptation_time")
     else:
         g = gamma_diagonal(Gamma)
         adaptation = None

@@ -59,7 +59,7 @@ from .lpv import (
     design_lpv,
     scheduled_gain_block,
 )
-from .mrac import DEFAULT_ADAPTATION_TIME, DEFAULT_F_CV, DEFAULT_SIGMA, PhiBounds
+from .mrac import DEFAULT_ADAPTATION_TIME, DEFAULT_F_CV, DEFAULT_SIGMA, PhiBounds, default_adaptive_gain
 from .parameters import CraneParameters
 from .plant import jib_crane
 from .scenario import paper_scenario
@@ -374,8 +374,8 @@ def design_scheduled_mrac(
     params : CraneParameters, optional
         The nominal crane of the reference model (default the design's).
     Gamma : scalar, 3-vector or diagonal 3x3, optional
-        Adaptive gain; default sized from ``adaptation_time`` by the rule of
-        :func:`crane_control.mrac.design_mrac` (DC gain of
+        Adaptive gain; default sized from ``adaptation_time`` by
+        :func:`crane_control.mrac.default_adaptive_gain` (DC gain of
         ``B_sᵀ P (-A_rm)⁻¹ B_s`` at the mid length), which does not depend on
         the scale of ``P``.
     sigma : float, optional
@@ -474,14 +474,7 @@ def design_scheduled_mrac(
     A_mid = lpv_design.A_cl(l_mid)
     B_mid = servo_matrices(p, l_mid)[1]
     if Gamma is None:
-        tau = float(adaptation_time)
-        if not (math.isfinite(tau) and tau > 0):
-            raise ValueError(f"adaptation_time = {adaptation_time!r} is invalid: it must be finite and > 0")
-        g0 = float((B_mid.T @ P_mid @ np.linalg.solve(-A_mid, B_mid))[0, 0])
-        if not g0 > 0:
-            raise LMIError(f"scheduled MRAC: DC gain B_s^T P (-A_rm)^-1 B_s = {g0:g} is not > 0; cannot size Gamma")
-        c = np.array([bounds.x_e_max / 10.0, 1.0, bounds.v_max / 4.0])
-        g = 1.0 / (tau * g0 * c**2)
+        g = default_adaptive_gain(A_mid, B_mid, P_mid, bounds, adaptation_time, "scheduled MRAC")
     else:
         g = gamma_diagonal(Gamma)
     if isinstance(dead_zone, str):

@@ -11,7 +11,7 @@ import pytest
 from crane_control import blocks, mrac
 from crane_control import equations as eq
 from crane_control.linear import servo_matrices
-from crane_control.lmi import LMIInfeasibleError
+from crane_control.lmi import LMIError, LMIInfeasibleError
 from crane_control.parameters import CraneParameters
 
 P0 = CraneParameters()
@@ -365,3 +365,19 @@ def test_theorem2_symmetry_reduction_keeps_the_margin(design):
     np.testing.assert_allclose(Xh[:5, 5:], 0.0, atol=1e-9 * np.abs(Xh).max())
     np.testing.assert_array_equal(Xh[5:, 5:][~np.eye(3, dtype=bool)] == 0.0, np.abs(Xh[5:, 5:][~np.eye(3, dtype=bool)])
                                   <= 1e-9 * np.abs(Xh).max())
+
+
+def test_default_gamma_is_the_documented_rule(design):
+    """Γ = diag(1 / (τ_ad g0 c_j²)), g0 = B_sᵀ P (-A_rm)⁻¹ B_s at the mid rope length, c = (x_e/10, 1, v/4)."""
+    lo, hi = design.l_range
+    A, B = servo_matrices(P0, 0.5 * (lo + hi))[:2]
+    A_rm = A + B @ design.K
+    g0 = (B.T @ design.P @ np.linalg.inv(-A_rm) @ B).item()
+    c = np.array([design.phi_bounds.x_e_max / 10, 1.0, design.phi_bounds.v_max / 4])
+    np.testing.assert_allclose(design.gamma_s, 1.0 / (mrac.DEFAULT_ADAPTATION_TIME * g0 * c**2), rtol=1e-12)
+    np.testing.assert_array_equal(
+        design.gamma_s, mrac.default_adaptive_gain(A_rm, B, design.P, design.phi_bounds, design.adaptation_time))
+    with pytest.raises(ValueError, match="adaptation_time"):
+        mrac.default_adaptive_gain(A_rm, B, design.P, design.phi_bounds, 0.0)
+    with pytest.raises(LMIError, match="scheduled MRAC: DC gain .* cannot size Gamma"):
+        mrac.default_adaptive_gain(A_rm, B, -design.P, design.phi_bounds, 0.01, "scheduled MRAC")
