@@ -913,27 +913,11 @@ def design_hinf(
 
     Why limits.  The friction is matched (``B_ef = B_s / k_tj``), so a large
     gain cancels it: without limits the frozen-l infimum of γ∞ is
-    ``||D_z|| / k_tj`` and is approached only as ``||K|| → ∞`` (the
-    unlimited solve returns ``||K|| ≈ 3e7``).
-
-    Default choice.  Weights :func:`default_weights` (Bryson-style: 5 cm
-    position, 0.05 rad swing, 2 cm s integrated error, 1 A current) and the
-    pole region ``Re s < -0.8 s⁻¹``, 60° cone (ζ > 0.5), ``|s| < 30 rad/s``.
-    The H∞ optimum is then set by the region, not by the weights (the
-    low-frequency ``w → x_e`` gain dominates ``||G_zw||∞``), giving
-    ``K ≈ [-4.74, -6.17, -3.70, -0.95, 2.54]`` and ``γ∞ ≈ 64.6`` (the optimum backed off by δ).  Reason:
-    with one common ``X`` over the four vertices, quadratic D-stability is
-    infeasible for a decay rate above about 1.1 s⁻¹ or a 45° cone with a
-    useful decay rate; 0.8 s⁻¹ / 60° / 30 rad/s keeps a margin.  The
-    resulting loop is slow: in frozen-l linear simulations of the paper's
-    reference (eq. (29), 0.6 m) the load lags the reference by about 1-2 s
-    and the peak current is only about 0.15-0.17 A for ``l ∈ [0.2, 0.6]``
-    m, plus ``f_c / k_tj ≈ 0.8`` A for the Coulomb friction — well inside
-    the IP02 drive's rating but below the 2-4 A a tight tracking of eq.
-    (29) would need (its peak acceleration, about 5 m/s², needs about 3 A).
-    Faster robust designs need a narrower rope range, a feedforward or a
-    parameter-dependent Lyapunov function.  The frozen poles have
-    ``Re s ≤ -1.06`` and ζ > 0.5 on the whole range.
+    ``||D_z|| / k_tj`` and is approached only as ``||K|| → ∞``.  The
+    default weights are :func:`default_weights` (Bryson-style) and the
+    default pole region ``Re s < -0.8 s⁻¹``, 60° cone (ζ > 0.5),
+    ``|s| < 30 rad/s`` (:meth:`HinfLimits.for_crane`); why, and what the
+    resulting loop does, is in ``docs/design.md``.
 
     Examples
     --------

@@ -1041,13 +1041,9 @@ def design_lpv(
     with a current weight is attained.  The returned certificate is the H∞
     analysis of the resulting ``K(l)`` in physical units.
 
-    Measured on the default crane (``ρ = 0.4`` m/s, ``α = 2``), paper
-    scenario with exact stick-slip friction and the scheduled gain alone
-    (no MRAC): ``effort_weight = 1``: ``max ||K(l)|| ≈ 615``, γ∞ ≈ 1.01,
-    settling 2.27 s, overshoot 3.9 mm, residual swing 3e-4 rad, peak
-    current 2.13 A; ``0.3``: ``||K|| ≈ 1290``, 2.18 s; ``0.1``:
-    ``||K|| ≈ 3150``, 2.16 s (peak current about 2.1 A in all three: it
-    is set by the reference's acceleration and the friction).
+    What ``effort_weight`` buys on the paper scenario is in
+    ``docs/design.md`` (``python benchmarks/bench_lpv.py --scenario``
+    regenerates it).
 
     Raises
     ------

@@ -411,32 +411,10 @@ def design_scheduled_mrac(
     certificate keeps ``V = e_tᵀ P(l) e_t + W̃ᵀΓ⁻¹W̃`` with the rate term
     ``l̇ dP/dl`` covered by the rate-bounded inequality of the design.
 
-    *The remedy for hunting, and why.*  With the plain law (no dead zone,
-    the default Γ) the paper scenario with exact stick-slip friction settles
-    in 2.27 s but then hunts: 165 friction switches between settling and
-    10 s, current spikes of 2.17 A (above the transfer's 2.08 A): once the
-    trolley sticks, ``e_t`` is tiny but Γ is large, ``Ŵ_1`` (the stick
-    regressor ``φ1 = -|x_e| tanh(f_cv k_tj x_e)``, which has no ideal
-    constant weight) and ``Ŵ_2`` (the Coulomb relay ``-tanh(f_cv ξ')``)
-    keep moving, the current crosses the breakaway value, the trolley
-    slips, over-compensated Coulomb friction kicks it back, and so on.
-    Tried (10 s, exact friction): Γ/10 and Γ/100 only slow the cycle (still
-    about 40 switches); ``Γ_1 → 0`` leaves ``Ŵ_2`` over-compensating (7
-    switches but residual swing 0.0035 rad); a hard dead zone that freezes
-    ``Ŵ`` (no leakage) keeps the over-compensation (``e_0`` = 0.004 to
-    0.02: 7-14 switches, final error up to 1.2 mm) or, for ``e_0`` above
-    the transfer's largest ``‖e_t‖_P`` (0.023), never adapts at all.  The
-    dead zone with leakage inside it hands the loop back to the scheduled
-    gain once the transfer is over (the gain alone settles without
-    hunting), while adaptation acts during the transfer.
-
-    Sampled at 1 kHz (:func:`crane_control.sampled.simulate_sampled`) the
-    default Γ (``adaptation_time = 0.01`` s) meets the targets with exact
-    measurements, provided the weights are updated with the current
-    sample's error before the current is computed (its default
-    semi-implicit step; the explicit step adds a sample of delay to the
-    lightly damped weight/error loop and chatters).  With 4,096-count
-    encoders it does not yet (see that module).
+    The dead zone with leakage inside it hands the loop back to the
+    scheduled gain once the transfer is over, while adaptation acts during
+    the transfer; the plain law hunts in stick-slip (why, and what else
+    does not cure it, is in ``docs/design.md``).
 
     The structural certificate (cancellation, rate term) is
     :class:`ScheduledMracCertificate`; ``P(l)``'s inequality is re-proved
