@@ -111,6 +111,16 @@ def closed_loop_outputs(method: str) -> tuple[str, ...]:
         :data:`CLOSED_LOOP_OUTPUTS`, followed by :data:`ADAPTIVE_OUTPUTS`
         for the adaptive methods and by ``u_ff`` for ``"coulomb_ff"``.
         Every simulator's response uses this order.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> cc.closed_loop_outputs("conventional")[:4]
+    ('x_p', 'xi', 'gamma', 'l')
+    >>> cc.closed_loop_outputs("proposed")[-4:]
+    ('u_ad', 'W_hat[0]', 'W_hat[1]', 'W_hat[2]')
+    >>> cc.closed_loop_outputs("coulomb_ff")[-1]
+    'u_ff'
     """
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; valid: {list(METHODS)}")
@@ -147,6 +157,25 @@ def servo_augmentation(name: str = "servo") -> ct.NonlinearIOSystem:
     Section 3.1: ``e = r - y``, ``x_e = int e dt``.  The block integrates the
     error of the true load position ``x_p = xi - l sin(gamma)``; the linear
     design model (10) uses its linearisation ``xi - l gamma``.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> import crane_control as cc
+    >>> servo = cc.servo_augmentation()
+    >>> servo.input_labels
+    ['r', 'xi', 'gamma', 'xi_dot', 'gamma_dot', 'x_p']
+    >>> servo.state_labels, servo.output_labels
+    (['x_e'], ['x_s[0]', 'x_s[1]', 'x_s[2]', 'x_s[3]', 'x_s[4]'])
+
+    With the static gain it is the servo controller of Theorem 1, from the
+    measurements to the current (connected by signal name):
+
+    >>> hinf, _ = cc.paper_scenario().designs()
+    >>> ctrl = ct.interconnect([servo, cc.hinf_gain(hinf)], inplist=servo.input_labels,
+    ...                        inputs=servo.input_labels, outlist=["u_rc"], outputs=["u_rc"])
+    >>> ctrl.ninputs, ctrl.nstates, ctrl.output_labels
+    (6, 1, ['u_rc'])
     """
     check = _no_params("servo_", name)
 
@@ -183,6 +212,26 @@ def hinf_gain(gain: Any, name: str = "hinf") -> ct.StateSpace:
     ------
     TypeError
         For a bare array, naming the gain convention.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> hinf, _ = cc.paper_scenario().designs()
+    >>> K = cc.hinf_gain(hinf)
+    >>> K.input_labels, K.output_labels, K.nstates
+    (['x_s[0]', 'x_s[1]', 'x_s[2]', 'x_s[3]', 'x_s[4]'], ['u_rc'], 0)
+
+    A ``ct.lqr``/``ct.place`` gain (``u = -K x``) enters through
+    :class:`~crane_control.ServoGain`; a bare array is refused:
+
+    >>> gain = cc.ServoGain.from_python_control(np.array([[1.0, 2.0, 3.0, 4.0, 5.0]]))
+    >>> cc.hinf_gain(gain).D
+    array([[-1., -2., -3., -4., -5.]])
+    >>> cc.hinf_gain(np.ones((1, 5)))
+    Traceback (most recent call last):
+        ...
+    TypeError: hinf_gain: a bare array is ambiguous about its sign; ...
     """
     K = servo_gain(gain, "hinf_gain").K
     return ct.ss(np.zeros((0, 0)), np.zeros((0, 5)), np.zeros((1, 0)), np.array(K),
@@ -209,6 +258,17 @@ def current_summer(adaptive: bool = True, name: str = "current", feedforward: bo
         A ``ct.summing_junction`` with inputs ``u_rc`` (and ``u_ad``, ``u_ff``)
         [A] and output ``I_t`` [A] (positive drives the trolley towards
         positive xi).
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> summer = cc.current_summer()
+    >>> summer.input_labels, summer.output_labels
+    (['u_rc', 'u_ad'], ['I_t'])
+    >>> summer.output(0.0, [], [1.0, 0.25])  # I_t = u_rc - u_ad
+    array([0.75])
+    >>> cc.current_summer(adaptive=False, feedforward=True).input_labels
+    ['u_rc', 'u_ff']
     """
     inputs = ["u_rc", "-u_ad"] if adaptive else ["u_rc"]
     if feedforward:
@@ -257,6 +317,24 @@ def hoist_servo(
     and omits its design.  With ``gamma = 0`` and a held trolley, row 3 of the
     equations gives ``m_l l'' = k_tl I_h + m_p g``, so this law makes the
     rope-length error obey ``e'' + 2 zeta omega e' + omega^2 e = 0``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> crane = cc.CraneParameters()
+    >>> hoist = cc.hoist_servo(crane)
+    >>> hoist.input_labels, hoist.output_labels
+    (['l', 'l_dot', 'l_ref', 'l_ref_dot', 'l_ref_ddot'], ['I_h'])
+    >>> hoist.params
+    {'hoist_omega': 20.0, 'hoist_zeta': 1.0}
+
+    On its profile and at rest the servo holds the load against gravity,
+    ``I_h = -m_p g / k_tl``, whatever the PD tuning (a block parameter):
+
+    >>> I_h = hoist.output(0.0, [], [0.6, 0.0, 0.6, 0.0, 0.0], params={"hoist_omega": 15.0})
+    >>> bool(np.isclose(I_h[0], -crane.m_p * crane.g / crane.k_tl))
+    True
     """
     p = params if params is not None else CraneParameters()
     if not isinstance(p, CraneParameters):
@@ -315,6 +393,16 @@ def reference_generator(
         ``r_dot``).  It reads no block parameters (a ``ref_*`` key raises
         ``KeyError``).  The references are kept as ``position_reference`` and
         ``rope_profile``.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> ref = cc.reference_generator()
+    >>> ref.ninputs, ref.output_labels
+    (0, ['r', 'l_ref', 'l_ref_dot', 'l_ref_ddot'])
+    >>> r, l_ref, l_ref_dot, _ = ref.output(1.0, [], [])
+    >>> print(f"r = {r:.3f} m, l_ref = {l_ref:.2f} m, l_ref_dot = {l_ref_dot:.2f} m/s")
+    r = 0.600 m, l_ref = 0.40 m, l_ref_dot = -0.40 m/s
     """
     position = position if position is not None else PositionReference()
     if not callable(getattr(position, "value", None)):
@@ -391,6 +479,25 @@ def reference_model(design: Any, params: CraneParameters | None = None, name: st
     (the same scalar model as :func:`~crane_control.linear.servo_matrices`
     and the fused kernel).  ``l`` is an input so the model follows the
     hoisting rope (frozen-l model evaluated at the current l).
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> hinf, _ = cc.paper_scenario().designs()
+    >>> refmodel = cc.reference_model(hinf)
+    >>> refmodel.input_labels, refmodel.state_labels[0]
+    (['r', 'l'], 'x_r[0]')
+
+    The model's load position ``x_r[0] - l x_r[1]`` follows a step of the
+    servo reference at a fixed rope length:
+
+    >>> T = np.linspace(0.0, 10.0, 101)
+    >>> resp = ct.input_output_response(refmodel, T, [0.6 * np.ones_like(T), 0.5 * np.ones_like(T)])
+    >>> x_r = resp.states[:, -1]
+    >>> print(f"{x_r[0] - 0.5 * x_r[1]:.2f} m")
+    0.60 m
     """
     scheduled = design if isinstance(design, ScheduledGain) else None
     K = servo_gain(design, "reference_model").K if scheduled is None else None
@@ -509,6 +616,30 @@ def adaptive_law(mrac: Any, law: str = "sigma", name: str = "mrac", tracking_wei
     (``basis_functions``, ``tracking_signal``, ``adaptive_rate``,
     ``emod_rate``, ``projection_rate``); ``P B_s`` is precomputed as
     ``[b0 P[:,2], b0 P[:,3]]`` so that ``s`` costs ten multiplications.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> _, mrac = cc.paper_scenario().designs()
+    >>> law = cc.adaptive_law(mrac)
+    >>> law.state_labels, law.output_labels[0]
+    (['W_hat[0]', 'W_hat[1]', 'W_hat[2]'], 'u_ad')
+    >>> law.input_labels[-1], law.ninputs
+    ('l', 11)
+    >>> sorted(law.params)
+    ['mrac_Gamma', 'mrac_f_cv', 'mrac_sigma']
+
+    A misspelt parameter of this block is refused by name (keys of other
+    blocks are ignored):
+
+    >>> u = np.r_[np.zeros(10), 0.5]  # x_s = x_r = 0, l = 0.5 m
+    >>> law.dynamics(0.0, np.zeros(3), u, params={"mrac_gamma": 1.0})
+    Traceback (most recent call last):
+        ...
+    KeyError: "mrac: unknown parameter 'mrac_gamma'; this block accepts ['mrac_Gamma', 'mrac_f_cv', 'mrac_sigma']"
+    >>> law.dynamics(0.0, np.zeros(3), u, params={"hoist_omega": 15.0})
+    array([0., 0., 0.])
     """
     law = _law(law)
     for attr in ("P", "Gamma", "f_cv", "params"):
@@ -596,6 +727,17 @@ class BasisMatrix:
         ``("1/l", "1", "l")``).
     coeffs : ndarray (len(powers), rows, cols)
         The coefficient matrices ``C_k`` in physical units.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> M = cc.BasisMatrix((-1, 0, 1), [[[1.0]], [[2.0]], [[3.0]]])  # 1/l + 2 + 3 l
+    >>> M(0.5)
+    array([[5.5]])
+    >>> fitted = cc.BasisMatrix.fit(lambda l: [[1 / l + 2 + 3 * l]], (-1, 0, 1), (0.1, 0.7))
+    >>> np.round(fitted.coeffs.ravel(), 6)
+    array([1., 2., 3.])
     """
 
     powers: tuple[int, ...]
@@ -677,6 +819,18 @@ class ScheduledGain:
         Where the schedule is defined; outside it the gain is held at the
         nearest end (``K(clip(l, l_min, l_max))``).
     name : str
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> X = cc.BasisMatrix((0, 1), np.stack([np.eye(5), np.zeros((5, 5))]))
+    >>> Y = cc.BasisMatrix((0, 1), [[[-5.0, -6.0, -4.0, -1.0, 2.5]], [[1.0, 0.0, 0.0, 0.0, 0.0]]])
+    >>> gain = cc.ScheduledGain(X, Y, (0.1, 0.7))
+    >>> gain.K(0.5)
+    array([[-4.5, -6. , -4. , -1. ,  2.5]])
+    >>> print(f"{gain.K(2.0)[0, 0]:.2f}")  # held at l_max = 0.7 m
+    -4.30
     """
 
     X: BasisMatrix
@@ -761,6 +915,18 @@ def scheduled_gain(gain: Any, name: str = "hinf") -> ct.NonlinearIOSystem:
     inputs while it resolves an interconnection.  A non-finite ``l`` raises
     ``ValueError``.  The fused kernel evaluates the same coefficients with
     an allocation-free 5x5 solve.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> X = cc.BasisMatrix((0, 1), np.stack([np.eye(5), np.zeros((5, 5))]))
+    >>> Y = cc.BasisMatrix((0, 1), [[[-5.0, -6.0, -4.0, -1.0, 2.5]], [[1.0, 0.0, 0.0, 0.0, 0.0]]])
+    >>> block = cc.scheduled_gain(cc.ScheduledGain(X, Y, (0.1, 0.7)))
+    >>> block.input_labels[-1], block.output_labels
+    ('l', ['u_rc'])
+    >>> block.output(0.0, [], [1.0, 0.0, 0.0, 0.0, 0.0, 0.5])  # u_rc = K(0.5) x_s
+    array([-4.5])
     """
     g = gain if isinstance(gain, ScheduledGain) else ScheduledGain.from_design(gain)
     check = _no_params("hinf_", name)
@@ -812,6 +978,26 @@ def coulomb_feedforward(params_nominal: CraneParameters | None = None, f_c_nomin
     -----
     ``I_ff = (f_c / k_tj) sign(ξ')``, following ``sign(r')`` inside the
     velocity band (:func:`~crane_control.equations.coulomb_ff_current`).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> ff = cc.coulomb_feedforward()
+    >>> ff.input_labels, ff.output_labels
+    (['xi_dot', 'r_dot'], ['u_ff'])
+    >>> ff.params
+    {'ff_f_c': 2.2, 'ff_v_band': 0.001}
+
+    A moving trolley gets ``f_c / k_tj`` in its direction of motion; the
+    estimate ``f_c`` is a block parameter:
+
+    >>> crane = cc.CraneParameters()
+    >>> u_ff = ff.output(0.0, [], [0.1, 0.0])
+    >>> bool(np.isclose(u_ff[0], crane.f_c / crane.k_tj))
+    True
+    >>> ff.output(0.0, [], [-0.1, 0.0], params={"ff_f_c": 0.0})
+    array([0.])
     """
     p = _crane_params(params_nominal, "coulomb_feedforward params_nominal")
     f_c = p.f_c if f_c_nominal is None else float(f_c_nominal)
