@@ -73,7 +73,18 @@ def _cached(kind: str, scenario: Scenario, make):
 
 
 def check_method(method: Any) -> str:
-    """``method`` if it is one of :data:`~crane_control.blocks.METHODS`, else ``ValueError``."""
+    """``method`` if it is one of :data:`~crane_control.blocks.METHODS`, else ``ValueError``.
+
+    Examples
+    --------
+    >>> from crane_control.methods import check_method
+    >>> check_method("lqr")
+    'lqr'
+    >>> check_method("pid")
+    Traceback (most recent call last):
+        ...
+    ValueError: unknown method 'pid'; valid: ['proposed', 'conventional', ...]
+    """
     if not isinstance(method, str) or method not in METHODS:
         raise ValueError(f"unknown method {method!r}; valid: {list(METHODS)}")
     return method
@@ -84,6 +95,22 @@ def scheduled_design(scenario: Scenario) -> tuple[LpvDesign, ScheduledGain]:
 
     ``design_lpv(scenario.nominal_params, scenario.l_range)`` with its
     documented defaults (rate bound, decay, basis ``("1/l", "1", "l")``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control.methods import scheduled_design
+    >>> scenario = cc.paper_scenario()
+    >>> lpv, gain = scheduled_design(scenario)
+    >>> type(lpv).__name__, gain.l_range
+    ('LpvDesign', (0.1, 0.7))
+    >>> bool(np.allclose(gain.K(0.4), lpv.K(0.4)))
+    True
+    >>> cc.scheduled_gain(gain).input_labels[-1]  # the block reads the rope length
+    'l'
+    >>> scheduled_design(scenario)[0] is lpv  # designed once
+    True
     """
     def make():
         design = design_lpv(scenario.nominal_params, scenario.l_range)
@@ -96,6 +123,17 @@ def scheduled_mrac_design(scenario: Scenario) -> ScheduledMracDesign:
 
     ``design_scheduled_mrac(lpv, scenario.nominal_params)`` with its
     documented defaults (Γ from the adaptation time, σ, the dead zone).
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control.methods import scheduled_design, scheduled_mrac_design
+    >>> scenario = cc.paper_scenario()
+    >>> design = scheduled_mrac_design(scenario)
+    >>> type(design).__name__
+    'ScheduledMracDesign'
+    >>> design.lpv is scheduled_design(scenario)[0]  # around the cached scheduled gain
+    True
     """
     return _cached("scheduled_mrac", scenario,
                    lambda: design_scheduled_mrac(scheduled_design(scenario)[0], scenario.nominal_params))
@@ -125,6 +163,16 @@ class MethodSetup:
         A rope-length-dependent ``P(l)`` of the adaptive law (a scheduled
         MRAC), packed by the kernel as Laurent coefficients; None: the
         constant ``mrac.P``.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control.methods import method_setup
+    >>> setup = method_setup(cc.paper_scenario(), "proposed")
+    >>> type(setup.gain).__name__, type(setup.mrac).__name__
+    ('ServoGain', 'MracDesign')
+    >>> setup.adaptive, setup.scheduled
+    (True, False)
     """
 
     method: str
@@ -173,6 +221,23 @@ def method_setup(scenario: Scenario, method: str, hinf: Any = None, mrac: Any = 
     ``"scheduled"``: :func:`scheduled_design` and
     :func:`scheduled_mrac_design` (its dead-zone σ law, whatever
     ``scenario.adaptive_law`` says: that choice is the constant-gain MRAC's).
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control.methods import method_setup
+    >>> scenario = cc.paper_scenario()
+    >>> zvd = method_setup(scenario, "zvd")
+    >>> type(zvd.position).__name__, zvd.adaptive
+    ('ShapedReference', False)
+    >>> method_setup(scenario, "coulomb_ff").ff_f_c  # the design crane's f_c [N]
+    2.2
+
+    A given gain replaces the method's design (a bare array is refused):
+
+    >>> hinf, _ = scenario.designs()
+    >>> method_setup(scenario, "conventional", hinf=hinf).hinf is hinf
+    True
     """
     method = check_method(method)
     given_gain = None

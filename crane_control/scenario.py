@@ -30,7 +30,29 @@ __all__ = ["Scenario", "paper_scenario", "PolytopeExitWarning", "RateBoundWarnin
 
 
 class PolytopeExitWarning(UserWarning):
-    """The rope length left the polytope the controller was designed for."""
+    """The rope length left the polytope the controller was designed for.
+
+    Examples
+    --------
+    A heavier load than designed for, on a slow hoist servo, sags the rope
+    beyond the polytope:
+
+    >>> import warnings
+    >>> import crane_control as cc
+    >>> sagging = cc.paper_scenario(params=cc.CraneParameters(m_p=1.0), design_params=cc.CraneParameters(),
+    ...                             hoist_omega=2.0, horizon=3.0, n_points=301)
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter("always")
+    ...     resp = cc.simulate(sagging, "conventional")
+    >>> [w.category.__name__ for w in caught]
+    ['PolytopeExitWarning']
+    >>> print(f"l_max = {resp.l_bounds[1]:.2f} m")
+    l_max = 1.07 m
+    >>> cc.simulate(sagging, "conventional", on_polytope_exit="raise")
+    Traceback (most recent call last):
+        ...
+    ValueError: the rope length left the design polytope: l in [0.6, 1.067] m, l_range = [0.1, 0.7] m; ...
+    """
 
 
 class RateBoundWarning(PolytopeExitWarning):
@@ -39,6 +61,21 @@ class RateBoundWarning(PolytopeExitWarning):
     A subclass of :class:`PolytopeExitWarning`: both say that the run left
     what the controller's certificate covers, and both follow the
     scenario's ``on_polytope_exit`` policy.
+
+    Examples
+    --------
+    Hoisting in 0.5 s is faster than the scheduled gain's certified rate:
+
+    >>> import warnings
+    >>> import crane_control as cc
+    >>> fast_hoist = cc.paper_scenario(rope=cc.RopeProfile(duration=0.5), horizon=1.0, n_points=101)
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter("always")
+    ...     resp = cc.simulate(fast_hoist, "scheduled_hinf")
+    >>> [w.category.__name__ for w in caught]
+    ['RateBoundWarning']
+    >>> issubclass(cc.RateBoundWarning, cc.PolytopeExitWarning)
+    True
     """
 
 
@@ -130,6 +167,29 @@ class Scenario:
         inside one step).
     on_polytope_exit : {"warn", "raise", "ignore"}
         What a simulation does when the rope leaves ``l_range``.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> scenario = cc.Scenario(horizon=2.0, n_points=201, friction="smooth")
+    >>> scenario.timepts[:3]
+    array([0.  , 0.01, 0.02])
+    >>> scenario.r_final, scenario.l_range
+    (0.6, (0.1, 0.7))
+    >>> scenario.replace(friction="exact").friction
+    'exact'
+    >>> cc.Scenario(friction="coulomb")
+    Traceback (most recent call last):
+        ...
+    ValueError: Scenario.friction = 'coulomb'; valid: ['exact', 'karnopp', 'smooth', 'none']
+
+    The designs are computed once per crane, polytope and options:
+
+    >>> hinf, mrac = scenario.designs()
+    >>> type(hinf).__name__, type(mrac).__name__
+    ('HinfDesign', 'MracDesign')
+    >>> scenario.replace(horizon=10.0).designs()[0] is hinf
+    True
     """
 
     params: CraneParameters = field(default_factory=CraneParameters)
@@ -280,5 +340,16 @@ def paper_scenario(**changes: Any) -> Scenario:
     (:class:`CraneParameters`), the rope profile, the H∞ weights and limits,
     the adaptive gains, the hoist servo and the solver settings; each is
     documented on :class:`Scenario` and the design functions.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> scenario = cc.paper_scenario()
+    >>> scenario.horizon, scenario.friction, scenario.r_final
+    (10.0, 'exact', 0.6)
+    >>> short = cc.paper_scenario(horizon=1.0, n_points=101)
+    >>> resp = cc.simulate(short, "conventional")
+    >>> print(resp.time[-1], resp.outputs.shape)
+    1.0 (15, 101)
     """
     return Scenario(**changes) if changes else Scenario()
