@@ -65,6 +65,23 @@ class HybridSimulationError(RuntimeError):
     :class:`StateBounds`, solver failure, too many switches) does not raise:
     it returns a :class:`~crane_control.CraneResponse` with
     ``success=False`` and a message.
+
+    Examples
+    --------
+    A run that fails returns with ``success=False``; this error is for an
+    inconsistency of the simulator itself:
+
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> issubclass(cc.HybridSimulationError, RuntimeError)
+    True
+    >>> p = cc.CraneParameters()
+    >>> resp = cc.simulate_hybrid(cc.jib_crane(), np.linspace(0.0, 1.0, 11), [1.5, -p.m_p * p.g / p.k_tl],
+    ...                           [0, 0, 0.5, 0, 0, 0], bounds=cc.StateBounds(xi_max=0.05))
+    >>> resp.success
+    False
+    >>> print(resp.message)
+    crane: run stopped at t = 0.316... s: the trolley reached |xi| = 0.05 m (bound xi_max)
     """
 
 
@@ -83,6 +100,17 @@ class StateBounds:
         Largest trolley position magnitude [m] (default inf).
         :meth:`from_scenario` uses :data:`XI_BOUND_FACTOR` times the sum of
         the target distance and the longest rope of the scenario.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> bounds = cc.StateBounds.from_scenario(cc.paper_scenario())
+    >>> print(f"xi_max = {bounds.xi_max:.1f} m, gamma_max = {bounds.gamma_max:.4f} rad")
+    xi_max = 13.0 m, gamma_max = 1.5708 rad
+    >>> cc.StateBounds(gamma_max=2.0)
+    Traceback (most recent call last):
+        ...
+    ValueError: StateBounds.gamma_max = 2.0 rad must lie in (0, pi/2]
     """
 
     gamma_max: float = math.pi / 2
@@ -131,6 +159,16 @@ class HybridSpec:
         Indices of ``xi``, ``gamma`` and ``l`` in the state vector.
     crane : control.NonlinearIOSystem or None
         The crane block itself.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control.hybrid import hybrid_spec
+    >>> spec = hybrid_spec(cc.closed_loop(method="conventional"))
+    >>> spec.crane_name, spec.exact, spec.f_s
+    ('crane', True, 2.3)
+    >>> spec.xi_dot_state, spec.F_total_output  # indices in the loop's states and outputs
+    (3, 10)
     """
 
     xi_dot_state: int
@@ -156,6 +194,18 @@ def hybrid_spec(sys: ct.InputOutputSystem) -> HybridSpec:
     ValueError
         When ``sys`` holds no crane block or several, or does not output
         ``F_total``.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control.hybrid import hybrid_spec
+    >>> spec = hybrid_spec(cc.jib_crane())
+    >>> spec.xi_dot_state, spec.F_total_output, spec.exact
+    (3, 8, True)
+    >>> hybrid_spec(cc.servo_augmentation())
+    Traceback (most recent call last):
+        ...
+    ValueError: system 'servo' is neither a jib_crane() block nor an interconnection containing one
     """
     if _is_crane(sys):
         crane, offset = sys, 0
@@ -570,6 +620,23 @@ def simulate_hybrid(
     to the event tolerance).  For a non-exact friction variant the system is
     integrated in one segment without friction events, with the same solver
     and bounds.
+
+    Examples
+    --------
+    The crane alone, its load held by the hoist, driven by a current pulse
+    above breakaway: the trolley slips, then sticks again (mode 0).
+
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> crane = cc.jib_crane()
+    >>> p = cc.CraneParameters()
+    >>> hold = -p.m_p * p.g / p.k_tl  # hoist current that holds the load [A]
+    >>> T = np.linspace(0.0, 1.0, 101)
+    >>> resp = cc.simulate_hybrid(crane, T, lambda t: [1.5 if t < 0.3 else 0.0, hold], [0, 0, 0.5, 0, 0, 0])
+    >>> resp.success, resp.nswitches, resp.switch_modes
+    (True, 1, array([0]))
+    >>> print(f"stuck at t = {resp.switch_times[0]:.2f} s, xi = {resp.outputs[0, -1]:.3f} m")
+    stuck at t = 0.38 s, xi = 0.055 m
     """
     wall_start = time.perf_counter()
     spec = spec or hybrid_spec(sys)
