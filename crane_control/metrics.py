@@ -52,20 +52,50 @@ def _window(t: np.ndarray, last: float) -> np.ndarray:
 
 
 def final_error(t, x_p, r: float, window: float = 1.0) -> float:
-    """Mean ``|r - x_p|`` over the last ``window`` seconds [m]."""
+    """Mean ``|r - x_p|`` over the last ``window`` seconds [m].
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from crane_control.metrics import final_error
+    >>> t = np.linspace(0.0, 10.0, 101)
+    >>> x_p = np.where(t < 5.0, 0.0, 0.55)  # stuck 5 cm short of the 0.6 m target
+    >>> print(f"{final_error(t, x_p, 0.6):.3f} m")
+    0.050 m
+    """
     w = _window(t, window)
     return float(np.mean(np.abs(r - x_p[w])))
 
 
 def overshoot(x_p, r: float) -> float:
-    """``max(0, max x_p - r)`` [m] (for a positive target; mirrored for a negative one)."""
+    """``max(0, max x_p - r)`` [m] (for a positive target; mirrored for a negative one).
+
+    Examples
+    --------
+    >>> from crane_control.metrics import overshoot
+    >>> print(f"{overshoot([0.0, 0.65, 0.6], 0.6):.2f} m")
+    0.05 m
+    >>> overshoot([0.0, -0.2, -0.3], -0.25)  # a negative target: mirrored
+    0.05...
+    """
     if r >= 0:
         return float(max(0.0, np.max(x_p) - r))
     return float(max(0.0, r - np.min(x_p)))
 
 
 def settling_time(t, x_p, r: float, band: float = 0.02) -> float:
-    """First time after which ``|r - x_p| <= band |r|`` holds for good [s]; ``inf`` if never."""
+    """First time after which ``|r - x_p| <= band |r|`` holds for good [s]; ``inf`` if never.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from crane_control.metrics import settling_time
+    >>> t = np.linspace(0.0, 10.0, 101)
+    >>> settling_time(t, 0.6 * (1.0 - np.exp(-t)), 0.6)  # inside the 2 % band from t = ln 50 s
+    4.0
+    >>> settling_time(t, np.full_like(t, 0.5), 0.6)
+    inf
+    """
     tol = band * abs(r)
     outside = np.abs(r - x_p) > tol
     if outside[-1]:
@@ -77,32 +107,83 @@ def settling_time(t, x_p, r: float, band: float = 0.02) -> float:
 
 
 def residual_swing(t, gamma, window: float = 5.0) -> float:
-    """``max |gamma|`` over the last ``window`` seconds [rad]."""
+    """``max |gamma|`` over the last ``window`` seconds [rad].
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from crane_control.metrics import residual_swing
+    >>> t = np.linspace(0.0, 10.0, 101)
+    >>> gamma = 0.01 * np.exp(-0.2 * t) * np.cos(2 * np.pi * t)
+    >>> print(f"{1e3 * residual_swing(t, gamma):.2f} mrad")  # its peak at t = 5 s
+    3.68 mrad
+    """
     return float(np.max(np.abs(gamma[_window(t, window)])))
 
 
 def swing_rms(t, gamma, window: float = 5.0) -> float:
-    """RMS of ``gamma`` over the last ``window`` seconds [rad]."""
+    """RMS of ``gamma`` over the last ``window`` seconds [rad].
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from crane_control.metrics import swing_rms
+    >>> t = np.linspace(0.0, 10.0, 101)
+    >>> print(f"{1e3 * swing_rms(t, 0.01 * np.sin(2 * np.pi * t)):.2f} mrad")
+    7.00 mrad
+    """
     return float(np.sqrt(np.mean(gamma[_window(t, window)] ** 2)))
 
 
 def peak_current(I_t) -> float:
-    """``max |I_t|`` [A]."""
+    """``max |I_t|`` [A].
+
+    Examples
+    --------
+    >>> from crane_control.metrics import peak_current
+    >>> peak_current([0.2, -1.3, 0.9])
+    1.3
+    """
     return float(np.max(np.abs(I_t)))
 
 
 def effort(t, I_t) -> float:
-    """``int I_t^2 dt`` [A^2 s] (trapezoidal rule on the samples)."""
+    """``int I_t^2 dt`` [A^2 s] (trapezoidal rule on the samples).
+
+    Examples
+    --------
+    >>> from crane_control.metrics import effort
+    >>> effort([0.0, 1.0, 2.0], [1.0, -1.0, 1.0])  # 1 A for 2 s
+    2.0
+    """
     return _trapezoid(np.asarray(I_t) ** 2, t)
 
 
 def ise(t, y_ref, x_p) -> float:
-    """``int (y_ref - x_p)^2 dt`` [m^2 s] (trapezoidal rule on the samples)."""
+    """``int (y_ref - x_p)^2 dt`` [m^2 s] (trapezoidal rule on the samples).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from crane_control.metrics import ise
+    >>> t = np.linspace(0.0, 1.0, 11)
+    >>> print(f"{ise(t, np.full_like(t, 0.6), np.zeros_like(t)):.2f} m^2 s")
+    0.36 m^2 s
+    """
     return _trapezoid((np.asarray(y_ref) - x_p) ** 2, t)
 
 
 def stuck_fraction(t, mode) -> float:
-    """Share of the horizon spent in stick mode (``friction_mode == 0``) [-]; NaN without modes."""
+    """Share of the horizon spent in stick mode (``friction_mode == 0``) [-]; NaN without modes.
+
+    Examples
+    --------
+    >>> from crane_control.metrics import stuck_fraction
+    >>> stuck_fraction([0.0, 1.0, 2.0, 3.0, 4.0], [1, 1, 0, 0, 0])  # slip, then stick
+    0.625
+    >>> stuck_fraction([0.0, 1.0], [float("nan")] * 2)
+    nan
+    """
     mode = np.asarray(mode, dtype=float)
     if np.all(np.isnan(mode)):
         return math.nan
@@ -122,6 +203,14 @@ def rope_rms(l, l_ref) -> float:
     design crane the RMS is well below a micrometre; with a heavier or
     lighter load it is millimetres, which is what a campaign with
     ``design="nominal"`` reports.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from crane_control.metrics import rope_rms
+    >>> l_ref = np.array([0.6, 0.5, 0.4])
+    >>> print(f"{1e3 * rope_rms(l_ref + 0.002, l_ref):.1f} mm")  # a 2 mm sag
+    2.0 mm
     """
     return float(np.sqrt(np.mean((np.asarray(l) - l_ref) ** 2)))
 
@@ -131,6 +220,14 @@ def switches_after(switch_times, t_settle: float) -> float:
 
     A settled trolley that keeps switching between stick and slip is
     *hunting* (the integrator against static friction).
+
+    Examples
+    --------
+    >>> from crane_control.metrics import switches_after
+    >>> switches_after([0.3, 1.2, 5.0, 6.5], 4.0)  # two switches after settling: hunting
+    2.0
+    >>> switches_after([0.3], float("inf"))
+    nan
     """
     if not math.isfinite(t_settle):
         return math.nan
@@ -142,6 +239,15 @@ def current_rms_after(t, I_t, t_settle: float) -> float:
 
     A time-weighted RMS, ``sqrt(int I_t^2 dt / (t_end - t_settle))``
     (trapezoidal rule); ``|I_t(t_end)|`` when it settles at the last sample.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from crane_control.metrics import current_rms_after
+    >>> t = np.linspace(0.0, 10.0, 101)
+    >>> I_t = np.where(t < 4.0, 1.0, 0.3)
+    >>> print(f"{current_rms_after(t, I_t, 4.0):.2f} A")
+    0.30 A
     """
     t = np.asarray(t, dtype=float)
     if not math.isfinite(t_settle):
@@ -154,7 +260,17 @@ def current_rms_after(t, I_t, t_settle: float) -> float:
 
 
 def peak_current_after(t, I_t, t_settle: float) -> float:
-    """``max |I_t|`` over ``[t_settle, t_end]`` [A]; NaN if it never settles."""
+    """``max |I_t|`` over ``[t_settle, t_end]`` [A]; NaN if it never settles.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from crane_control.metrics import peak_current_after
+    >>> t = np.linspace(0.0, 10.0, 101)
+    >>> I_t = np.where(t < 4.0, 1.5, 0.3 * np.exp(4.0 - t))
+    >>> print(f"{peak_current_after(t, I_t, 4.0):.2f} A")
+    0.30 A
+    """
     if not math.isfinite(t_settle):
         return math.nan
     w = np.asarray(t, dtype=float) >= t_settle
@@ -212,6 +328,21 @@ def metrics(response, scenario=None) -> dict[str, float]:
     ``x_p`` is the load position and ``r`` the final target; ``ise`` is
     taken against the time-varying reference ``y_ref`` of eq. (29).
     Integrals use the trapezoidal rule on the output times.
+
+    Examples
+    --------
+    The paper's comparison: friction stops the conventional servo short of
+    the target, the adaptive loop settles on it.
+
+    >>> import crane_control as cc
+    >>> scenario = cc.paper_scenario()
+    >>> for method in ("conventional", "proposed"):
+    ...     m = cc.metrics(cc.simulate(scenario, method))
+    ...     print(f"{method:12s} final error {1e3 * m['final_error']:4.1f} mm, settles at {m['settling_time']:.2f} s")
+    conventional final error 60.4 mm, settles at inf s
+    proposed     final error  0.1 mm, settles at 4.13 s
+    >>> sorted(m)[:3]
+    ['current_rms_after_settling', 'effort', 'final_error']
     """
     if getattr(response, "success", True) is False:
         return {name: math.nan for name in METRIC_NAMES}

@@ -27,6 +27,14 @@ def signal_labels(sys: Any) -> dict[str, list[str]]:
     dict
         ``output_labels``, ``state_labels`` and ``input_labels``, each a
         list of str, e.g. ``CraneResponse(T, Y, X, U, **signal_labels(sys))``.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control.response import signal_labels
+    >>> labels = signal_labels(cc.jib_crane())
+    >>> labels["input_labels"], labels["state_labels"][:3]
+    (['I_t', 'I_h'], ['xi', 'gamma', 'l'])
     """
     return dict(output_labels=list(sys.output_labels), state_labels=list(sys.state_labels),
                 input_labels=list(sys.input_labels))
@@ -75,6 +83,25 @@ class CraneResponse(ct.TimeResponseData):
         What happened.
     sysname, title, params : optional
         As for :class:`control.TimeResponseData`.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> import crane_control as cc
+    >>> resp = cc.simulate(cc.paper_scenario(horizon=1.0, n_points=101), "conventional")
+    >>> isinstance(resp, ct.TimeResponseData), resp.engine, resp.method
+    (True, 'fast', 'conventional')
+    >>> resp.outputs["x_p"].shape, resp.friction_mode.shape
+    ((101,), (101,))
+    >>> print(f"stuck until t = {resp.switch_times[0]:.2f} s, then mode {resp.switch_modes[0]:+d}")
+    stuck until t = 0.98 s, then mode +1
+
+    A response built by hand, e.g. from measurements:
+
+    >>> meas = cc.CraneResponse([0.0, 0.5, 1.0], [[0.0, 0.3, 0.6]], output_labels=["x_p"],
+    ...                         friction_mode=[0, 1, 0], switch_times=[0.1, 0.9], switch_modes=[1, 0])
+    >>> meas.nswitches, meas.success
+    (2, True)
     """
 
     def __init__(
