@@ -125,6 +125,30 @@ def closed_loop(scenario: Scenario | None = None, method: str = "proposed", fric
         For an unknown method or friction (before any design is computed).
     TypeError
         For a bare-array gain.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control.simulate import initial_state
+    >>> scenario = cc.paper_scenario(friction="none")
+    >>> loop = cc.closed_loop(scenario, "conventional")
+    >>> loop.ninputs, loop.state_labels[-1]
+    (0, 'servo_x_e')
+    >>> loop.output_labels == list(cc.closed_loop_outputs("conventional"))
+    True
+    >>> loop.params["hoist_omega"], loop.params["crane_f_s"]
+    (20.0, 2.3)
+
+    Without stick-slip the loop runs in ``ct.input_output_response``, with
+    block parameters in the shared ``params`` dict:
+
+    >>> T = np.linspace(0.0, 1.0, 101)
+    >>> resp = ct.input_output_response(loop, T, 0.0, initial_state(loop, scenario),
+    ...                                 params={"hoist_omega": 15.0})
+    >>> print(f"x_p(1 s) = {resp.outputs[loop.find_output('x_p'), -1]:.3f} m")
+    x_p(1 s) = 0.014 m
     """
     method = check_method(method)
     if friction is not None:
@@ -196,6 +220,18 @@ def initial_state(sys: ct.InterconnectedSystem, scenario: Scenario) -> np.ndarra
 
     Every other state (servo integrator, reference model, adaptive weights)
     starts at zero.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control.simulate import initial_state
+    >>> scenario = cc.paper_scenario()
+    >>> loop = cc.closed_loop(scenario, "proposed")
+    >>> x0 = initial_state(loop, scenario)
+    >>> x0.size, loop.state_labels[2]
+    (15, 'crane_l')
+    >>> x0[:3].tolist(), bool(x0.sum() == x0[2])  # only the rope length is not zero
+    ([0.0, 0.0, 0.6], True)
     """
     x0 = np.zeros(sys.nstates)
     x0[sys.find_state("crane_l")] = scenario.rope.value(0.0)[0]
@@ -285,6 +321,26 @@ def simulate(
     -----
     Section 4 of the paper; the exact friction law (4) is integrated mode by
     mode with events at every switch (see :mod:`crane_control.hybrid`).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> scenario = cc.paper_scenario()
+    >>> resp = cc.simulate(scenario)  # the proposed method on the fused kernel
+    >>> resp.engine, resp.output_labels[-4:]
+    ('fast', ['u_ad', 'W_hat[0]', 'W_hat[1]', 'W_hat[2]'])
+    >>> print(f"x_p(10 s) = {resp.outputs['x_p'][-1]:.3f} m, peak |I_t| = {cc.metrics(resp)['peak_current']:.2f} A")
+    x_p(10 s) = 0.600 m, peak |I_t| = 1.47 A
+
+    The block engine runs the ``ct.interconnect`` loop of :func:`closed_loop`
+    (block parameters in ``params``); both engines give the same trajectory:
+
+    >>> short = cc.paper_scenario(horizon=1.0, n_points=101, friction="none")
+    >>> blocks = cc.simulate(short, "conventional", engine="blocks")
+    >>> fast = cc.simulate(short, "conventional")
+    >>> bool(np.allclose(blocks.outputs["x_p"], fast.outputs["x_p"], atol=1e-9))
+    True
     """
     method = check_method(method)
     if engine not in ENGINES:
