@@ -51,7 +51,18 @@ _TABLEAUS: dict[str, tuple] = {}
 
 
 class FastSimulationError(RuntimeError):
-    """A fast-path run failed (raised by :func:`simulate_fast` only with ``raise_on_failure=True``)."""
+    """A fast-path run failed (raised by :func:`simulate_fast` only with ``raise_on_failure=True``).
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control.kernel import FastSimulationError, simulate_fast
+    >>> try:
+    ...     simulate_fast(cc.paper_scenario(), "conventional", max_steps=10, raise_on_failure=True)
+    ... except FastSimulationError as exc:
+    ...     print(exc)
+    conventional_loop (engine 'fast') failed at t = ... s: step budget exhausted (max_steps = 10 ...
+    """
 
 
 def _tableau(name: str) -> tuple:
@@ -65,6 +76,13 @@ def travel_bound(scenario: Scenario) -> float:
 
     The same bound as the block path's (:class:`~crane_control.hybrid.StateBounds`),
     so both engines call the same run a failure.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control.kernel import travel_bound
+    >>> print(f"{travel_bound(cc.paper_scenario()):.1f} m")  # 10 (r_final + l_max) = 10 (0.6 + 0.7)
+    13.0 m
     """
     return StateBounds.from_scenario(scenario).xi_max
 
@@ -74,6 +92,12 @@ def default_max_steps(span: float, max_step: float) -> int:
 
     The paper scenario takes about 3,300 (proposed) and 530 (conventional);
     the budget stops a run whose steps collapse within about a second.
+
+    Examples
+    --------
+    >>> from crane_control.kernel import default_max_steps
+    >>> default_max_steps(10.0, 0.02), default_max_steps(100.0, 0.001)
+    (100000, 10000000)
     """
     return int(max(100_000, 100.0 * span / max_step))
 
@@ -100,6 +124,19 @@ class KernelRun:
         Time the integration reached (where it failed).
     y_stop : ndarray (n,)
         State there.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control.kernel import pack_loop, run_packed
+    >>> scenario = cc.paper_scenario()
+    >>> packed = pack_loop(scenario, "conventional")
+    >>> x0 = [0.0, 0.0, 0.6, 0.0, 0.0, 0.0, 0.0]
+    >>> run = run_packed(packed, scenario.timepts, x0, rtol=1e-8, atol=1e-10, max_step=0.02)
+    >>> run.success, run.X.shape, run.filled
+    (True, (7, 2001), 2001)
+    >>> print(f"breakaway at {run.switch_times[0]:.2f} s into mode {run.switch_modes[0]:+d}")
+    breakaway at 0.98 s into mode +1
     """
 
     X: np.ndarray
@@ -139,6 +176,24 @@ def run_packed(packed: PackedLoop, T: np.ndarray, x0: np.ndarray, *, rtol: float
     and the switch log grows; the integrator resumes from its saved state,
     so the result does not depend on ``chunk_steps``.  See
     :func:`~crane_control.kernel.rk.run_chunk`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control.kernel import pack_loop, run_packed
+    >>> scenario = cc.paper_scenario()
+    >>> packed = pack_loop(scenario, "conventional")
+    >>> x0 = [0.0, 0.0, 0.6, 0.0, 0.0, 0.0, 0.0]
+    >>> run = run_packed(packed, scenario.timepts, x0, rtol=1e-8, atol=1e-10, max_step=0.02)
+    >>> run.success, run.nsteps > 0
+    (True, True)
+
+    The chunking does not change the result:
+
+    >>> small = run_packed(packed, scenario.timepts, x0, rtol=1e-8, atol=1e-10, max_step=0.02, chunk_steps=50)
+    >>> np.array_equal(small.X, run.X)
+    True
     """
     tab = _tableau(solver_method)
     n = packed.nstates
@@ -307,6 +362,16 @@ def simulate_fast(
     budget is spent.  The integrator is
     :func:`~crane_control.kernel.rk.run_chunk`; the polytope-exit check of
     :func:`~crane_control.simulate` is not done here.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control.kernel import simulate_fast
+    >>> resp = simulate_fast(cc.paper_scenario(), "lqr", friction="karnopp")
+    >>> resp.engine, resp.method, resp.friction, resp.success
+    ('fast', 'lqr', 'karnopp', True)
+    >>> print(f"x_p(10 s) = {resp.outputs['x_p'][-1]:.3f} m")
+    x_p(10 s) = 0.599 m
     """
     start = time.perf_counter()
     scenario = scenario if scenario is not None else paper_scenario()
@@ -362,6 +427,24 @@ def fused_rhs(packed: PackedLoop, t: float, x: Sequence[float], mode: Any = "aut
 
     ``mode`` is ``"stick"``, ``"slip+"``, ``"slip-"``, ``"auto"``/None or
     the integer codes (ignored for non-exact friction).
+
+    Examples
+    --------
+    The fused right-hand side is the block loop's (here with smooth friction,
+    whose loop python-control evaluates directly):
+
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control.kernel import fused_rhs, pack_loop
+    >>> scenario = cc.paper_scenario(friction="smooth")
+    >>> packed = pack_loop(scenario, "conventional")
+    >>> loop = cc.closed_loop(scenario, "conventional")
+    >>> x = np.array([0.1, 0.02, 0.5, 0.05, -0.1, -0.2, 0.01])
+    >>> dx, F_total = fused_rhs(packed, 0.3, x)
+    >>> bool(np.allclose(dx, loop.dynamics(0.3, x, [])))
+    True
+    >>> print(f"F_total = {F_total:.2f} N")
+    F_total = -1.54 N
     """
     x = _state_vector(packed, x)
     dx = np.zeros(packed.nstates)
@@ -372,7 +455,23 @@ def fused_rhs(packed: PackedLoop, t: float, x: Sequence[float], mode: Any = "aut
 
 
 def fused_outputs(packed: PackedLoop, t: float, x: Sequence[float], mode: Any = "auto") -> np.ndarray:
-    """Evaluate the fused outputs (``packed.output_labels``) at ``(t, x)`` in friction ``mode``."""
+    """Evaluate the fused outputs (``packed.output_labels``) at ``(t, x)`` in friction ``mode``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control.kernel import fused_outputs, pack_loop
+    >>> scenario = cc.paper_scenario(friction="smooth")
+    >>> packed = pack_loop(scenario, "conventional")
+    >>> loop = cc.closed_loop(scenario, "conventional")
+    >>> x = np.array([0.1, 0.02, 0.5, 0.05, -0.1, -0.2, 0.01])
+    >>> y = fused_outputs(packed, 0.3, x)
+    >>> packed.output_labels == loop.output_labels, bool(np.allclose(y, loop.output(0.3, x, [])))
+    (True, True)
+    >>> print(f"x_p = {y[packed.output_labels.index('x_p')]:.3f} m")  # xi - l sin(gamma)
+    x_p = 0.090 m
+    """
     x = _state_vector(packed, x)
     y = np.zeros(packed.noutputs)
     if not loop_outputs(float(t), x, parse_mode(mode), *packed.args(), y):

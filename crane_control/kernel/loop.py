@@ -45,7 +45,21 @@ __all__ = ["loop_rhs", "loop_outputs", "model_rhs", "model_rhs_inline", "model_o
 
 @njit(inline=True)
 def shaped_reference(S, SH, t):
-    """``r(t) = Σ a_i y_ref(t - t_i)`` of eq. (29) with the impulses ``SH[i] = (a_i, t_i)``."""
+    """``r(t) = Σ a_i y_ref(t - t_i)`` of eq. (29) with the impulses ``SH[i] = (a_i, t_i)``.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control.kernel import pack_loop
+    >>> from crane_control.kernel.loop import shaped_reference
+    >>> scenario = cc.paper_scenario()
+    >>> plain, zvd = pack_loop(scenario, "conventional"), pack_loop(scenario, "zvd")
+    >>> r, r_zvd = shaped_reference(plain.S, plain.SH, 1.0), shaped_reference(zvd.S, zvd.SH, 1.0)
+    >>> print(f"eq. (29): {r:.3f} m, ZVD-shaped: {r_zvd:.3f} m")
+    eq. (29): 0.600 m, ZVD-shaped: 0.250 m
+    >>> shaped_reference(plain.S, plain.SH, 1.0) == scenario.position_reference.value(1.0)
+    True
+    """
     r = 0.0
     for i in range(SH.shape[0]):
         r += SH[i, 0] * eq.position_reference(S[S_RFINAL], S[S_RATE], t - SH[i, 1])
@@ -54,7 +68,21 @@ def shaped_reference(S, SH, t):
 
 @njit
 def shaped_reference_rate(S, SH, t):
-    """``r'(t) = Σ a_i y_ref'(t - t_i)``."""
+    """``r'(t) = Σ a_i y_ref'(t - t_i)``.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control.kernel import pack_loop
+    >>> from crane_control.kernel.loop import shaped_reference, shaped_reference_rate
+    >>> packed = pack_loop(cc.paper_scenario(), "conventional")
+    >>> rate = shaped_reference_rate(packed.S, packed.SH, 0.5)
+    >>> h = 1e-6
+    >>> ahead, behind = shaped_reference(packed.S, packed.SH, 0.5 + h), shaped_reference(packed.S, packed.SH, 0.5 - h)
+    >>> slope = (ahead - behind) / (2 * h)
+    >>> print(f"r'(0.5 s) = {rate:.3f} m/s, finite difference {slope:.3f} m/s")
+    r'(0.5 s) = 1.323 m/s, finite difference 1.323 m/s
+    """
     r = 0.0
     for i in range(SH.shape[0]):
         r += SH[i, 0] * eq.position_reference_rate(S[S_RFINAL], S[S_RATE], t - SH[i, 1])
@@ -140,6 +168,18 @@ def scheduled_gain_at(GX, GY, GP, l_min, l_max, l, W):
     reduced by Gaussian elimination with partial pivoting (no allocation, as
     the kernel is compiled without numba's runtime), giving ``k`` with
     ``X(l)ᵀ kᵀ = Y(l)ᵀ``, i.e. ``k = Y X⁻¹``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control.kernel import pack_loop
+    >>> from crane_control.kernel.loop import scheduled_gain_at
+    >>> from crane_control.kernel.packing import S_LMAX, S_LMIN
+    >>> packed = pack_loop(cc.paper_scenario(), "scheduled_hinf")
+    >>> k = scheduled_gain_at(packed.GX, packed.GY, packed.GP, packed.S[S_LMIN], packed.S[S_LMAX], 0.4, packed.W)
+    >>> len(k), bool(np.allclose(k, packed.hinf.K(0.4)[0]))  # the LpvDesign's K(l)
+    (5, True)
     """
     lc = min(max(l, l_min), l_max)
     for k in range(GP.shape[0]):
@@ -164,6 +204,21 @@ def laurent_tracking_signal(PBC, PBP, l, e0, e1, e2, e3, e4):
 
     The constant ``P`` (one power 0) is exactly
     :func:`~crane_control.equations.tracking_signal`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control import equations as eq
+    >>> from crane_control.kernel import pack_loop
+    >>> from crane_control.kernel.loop import laurent_tracking_signal
+    >>> packed = pack_loop(cc.paper_scenario(), "proposed")
+    >>> e, l = np.array([0.01, 0.0, 0.02, -0.01, 0.005]), 0.5
+    >>> s = laurent_tracking_signal(packed.PBC, packed.PBP, l, *e)
+    >>> b0 = eq.servo_input_gain(eq.pack_parameters(packed.mrac.params))
+    >>> B_s = b0 * np.array([0.0, 0.0, 1.0, 1.0 / l, 0.0])
+    >>> bool(np.isclose(s, e @ packed.mrac.P @ B_s))  # s = e_t^T P B_s(l), eq. (22)
+    True
     """
     if PBP.shape[0] == 1 and PBP[0] == 0.0:
         return eq.tracking_signal(PBC[0], l, e0, e1, e2, e3, e4)
@@ -184,6 +239,22 @@ def dead_zone_rate(S, GX, GP, l, p1, p2, p3, e0, e1, e2, e3, e4, w1, w2, w3, W):
     ``μ = clip(‖e_t‖_P / e_0 - 1, 0, 1)`` (1 when ``e_0 = 0``):
     ``Ŵ' = μ (-Γ φ s - σ Ŵ) - (1 - μ) σ_z Ŵ``, as
     :func:`crane_control.scheduled_mrac.scheduled_adaptive_law`.
+
+    Examples
+    --------
+    Inside the dead zone (a tiny tracking error) only the leakage ``-σ_z Ŵ`` acts:
+
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control.kernel import pack_loop
+    >>> from crane_control.kernel.loop import dead_zone_rate
+    >>> from crane_control.kernel.packing import S_SIGZ
+    >>> packed = pack_loop(cc.paper_scenario(), "scheduled")
+    >>> w = (0.1, 0.2, 0.3)
+    >>> rate = dead_zone_rate(packed.S, packed.GX, packed.GP, 0.5, 1.0, 1.0, 1.0, 1e-9, 0.0, 0.0, 0.0, 0.0, *w,
+    ...                       packed.W)
+    >>> bool(np.allclose(rate, -packed.S[S_SIGZ] * np.array(w)))
+    True
     """
     lc = min(max(l, S[S_LMIN]), S[S_LMAX])
     for k in range(GP.shape[0]):
@@ -216,6 +287,22 @@ def dead_zone_rate_factored(S, l, p1, p2, p3, e0, e1, e2, e3, e4, w1, w2, w3, W)
     ``X(l)⁻¹ e_t``; its coefficients are symmetric to rounding (2.5e-18 for
     the default design), so the result agrees with :func:`dead_zone_rate` to
     a few ulps of the solve (pinned by a test).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control.kernel import pack_loop
+    >>> from crane_control.kernel.loop import dead_zone_rate, dead_zone_rate_factored, scheduled_gain_at
+    >>> from crane_control.kernel.packing import S_LMAX, S_LMIN
+    >>> packed = pack_loop(cc.paper_scenario(), "scheduled")
+    >>> S, W, l = packed.S, packed.W, 0.5
+    >>> e, w = (0.0, 0.0, 0.05, 0.0, 0.0), (0.1, 0.2, 0.3)
+    >>> k = scheduled_gain_at(packed.GX, packed.GY, packed.GP, S[S_LMIN], S[S_LMAX], l, W)  # factorises X(l)
+    >>> reused = dead_zone_rate_factored(S, l, 1.0, 1.0, 1.0, *e, *w, W)
+    >>> fresh = dead_zone_rate(S, packed.GX, packed.GP, l, 1.0, 1.0, 1.0, *e, *w, W)
+    >>> bool(np.allclose(reused, fresh, rtol=1e-12, atol=0.0))
+    True
     """
     lc = min(max(l, S[S_LMIN]), S[S_LMAX])
     _resolve5(W, e0, e1, e2, e3, e4)
@@ -322,6 +409,22 @@ def loop_rhs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, GX, 
     from Laurent coefficients (``PBC``, ``PBP``); law code 3 is the
     scheduled MRAC's dead-zone law with ``P(l) = X(l)⁻¹``
     (:func:`dead_zone_rate`).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control import equations as eq
+    >>> from crane_control.kernel import pack_loop
+    >>> from crane_control.kernel.loop import loop_rhs
+    >>> packed = pack_loop(cc.paper_scenario(), "conventional")
+    >>> x = np.array([0.0, 0.02, 0.5, 0.0, -0.1, -0.2, 0.01])  # the trolley at rest
+    >>> dx = np.zeros(packed.nstates)
+    >>> F_total, ok = loop_rhs(0.3, x, eq.MODE_STICK, *packed.args(), dx, True)
+    >>> ok, float(dx[3])  # stuck: the trolley does not accelerate
+    (True, 0.0)
+    >>> print(f"x_e' = r - x_p = {dx[6]:.3f} m")
+    x_e' = r - x_p = 0.131 m
     """
     ok, r, _lr, _u_rc, _u_ad, _u_ff, _I_t, _I_h, p1, p2, p3, crane, gain, sg = _loop_signals(
         t, x, mode, Pc, Ph, K, S, friction, adaptive, SH, GX, GY, GP, W, feedforward, scheduled, total)
@@ -382,6 +485,21 @@ def loop_outputs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, 
     xi_dot, gamma_dot, l_dot, I_t, I_h, F_n, F_total, r, l_ref, x_e, u_rc``
     and, when ``adaptive``, ``u_ad, W_hat[0..2]``, else when
     ``feedforward``, ``u_ff``.  Returns False when ``l <= 0`` or non-finite.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control import equations as eq
+    >>> from crane_control.kernel import pack_loop
+    >>> from crane_control.kernel.loop import loop_outputs
+    >>> packed = pack_loop(cc.paper_scenario(), "conventional")
+    >>> x = np.array([0.1, 0.02, 0.5, 0.0, -0.1, -0.2, 0.01])
+    >>> y = np.zeros(packed.noutputs)
+    >>> loop_outputs(0.3, x, eq.MODE_STICK, *packed.args(), y)
+    True
+    >>> print(f"x_p = {y[packed.output_labels.index('x_p')]:.3f} m")  # xi - l sin(gamma)
+    x_p = 0.090 m
     """
     ok, r, lr, u_rc, u_ad, u_ff, I_t, I_h, _p1, _p2, _p3, crane, _gain, sg = _loop_signals(
         t, x, mode, Pc, Ph, K, S, friction, adaptive, SH, GX, GY, GP, W, feedforward, scheduled, True)
@@ -416,6 +534,20 @@ def model_rhs_inline(t, x, mode, args, dx):
     the loop, so a stage pays no call that passes the dozen arrays of
     ``args``.  ``F_total`` only where the integrator needs it (``total``
     False: NaN in the exact law's slip modes).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control import equations as eq
+    >>> from crane_control.kernel import pack_loop
+    >>> from crane_control.kernel.loop import model_rhs, model_rhs_inline
+    >>> packed = pack_loop(cc.paper_scenario(), "conventional")
+    >>> x = np.array([0.0, 0.02, 0.5, 0.0, -0.1, -0.2, 0.01])
+    >>> dx, dx_called = np.zeros(packed.nstates), np.zeros(packed.nstates)
+    >>> F, ok = model_rhs_inline(0.3, x, eq.MODE_STICK, packed.args(), dx)
+    >>> model_rhs(0.3, x, eq.MODE_STICK, packed.args(), dx_called) == (F, ok), np.array_equal(dx, dx_called)
+    (True, True)
     """
     (Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, GX, GY, GP, PBC, PBP, W, feedforward,
      scheduled) = args
@@ -429,6 +561,20 @@ def model_rhs(t, x, mode, args, dx):
 
     For the integrator's rare evaluations (segment starts, events, mode
     decisions), so that the right-hand side is compiled once for them.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control import equations as eq
+    >>> from crane_control.kernel import fused_rhs, pack_loop
+    >>> from crane_control.kernel.loop import model_rhs
+    >>> packed = pack_loop(cc.paper_scenario(), "conventional")
+    >>> x = np.array([0.0, 0.02, 0.5, 0.0, -0.1, -0.2, 0.01])
+    >>> dx = np.zeros(packed.nstates)
+    >>> F, ok = model_rhs(0.3, x, eq.MODE_STICK, packed.args(), dx)
+    >>> ok, np.array_equal(dx, fused_rhs(packed, 0.3, x, "stick")[0])
+    (True, True)
     """
     return model_rhs_inline(t, x, mode, args, dx)
 
@@ -439,6 +585,21 @@ def model_outputs(t, x, mode, args, y):
 
     Its one compiled caller fills a run's outputs sample by sample: inlined,
     a sample pays no call that passes the dozen arrays of ``args``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control import equations as eq
+    >>> from crane_control.kernel import fused_outputs, pack_loop
+    >>> from crane_control.kernel.loop import model_outputs
+    >>> packed = pack_loop(cc.paper_scenario(), "conventional")
+    >>> x = np.array([0.1, 0.02, 0.5, 0.0, -0.1, -0.2, 0.01])
+    >>> y = np.zeros(packed.noutputs)
+    >>> model_outputs(0.3, x, eq.MODE_STICK, packed.args(), y)
+    True
+    >>> np.array_equal(y, fused_outputs(packed, 0.3, x, "stick"))
+    True
     """
     (Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, GX, GY, GP, PBC, PBP, W, feedforward,
      scheduled) = args

@@ -50,6 +50,19 @@ def pack_tracking_weights(P: BasisMatrix, b0: float) -> tuple[np.ndarray, np.nda
     e_t·PBC[k, 1] / l)`` with ``PBC[k] = [b0 P_k[:, 2], b0 P_k[:, 3]]`` and
     ``PBP[k] = p_k``.  A constant ``P`` is the single power 0, where this is
     :func:`~crane_control.equations.tracking_signal` of ``PBC[0]``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control.kernel.packing import pack_tracking_weights
+    >>> P = cc.BasisMatrix((-1, 0, 1), np.stack([np.eye(5)] * 3))  # P(l) = (1/l + 1 + l) I
+    >>> PBC, PBP = pack_tracking_weights(P, 2.0)
+    >>> PBC.shape, PBP
+    ((3, 2, 5), array([-1.,  0.,  1.]))
+    >>> PBC[0]  # [b0 P_k[:, 2], b0 P_k[:, 3]]
+    array([[0., 0., 2., 0., 0.],
+           [0., 0., 0., 2., 0.]])
     """
     C = P.coeffs
     if C.shape[1:] != (5, 5):
@@ -105,6 +118,16 @@ class PackedLoop:
     hinf, mrac : object
         The designs the loop was packed from (``MethodSetup.hinf`` and
         ``.mrac`` of :func:`~crane_control.methods.method_setup`).
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control.kernel import pack_loop
+    >>> packed = pack_loop(cc.paper_scenario(), "proposed")
+    >>> packed.nstates, packed.noutputs, packed.adaptive, packed.friction_name
+    (15, 19, 1, 'exact')
+    >>> packed.state_labels[-1], len(packed.args())
+    ('mrac_W_hat[2]', 18)
     """
 
     Pc: np.ndarray
@@ -200,6 +223,24 @@ def pack_loop(scenario: Scenario | None = None, method: str = "proposed", *, hin
     W_max, ε) exactly as :func:`~crane_control.mrac.adaptive_law` reads
     them.  ``tests/test_kernel.py`` pins the fused right-hand side to the
     block closed loop at random states.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control.kernel import pack_loop
+    >>> scenario = cc.paper_scenario()
+    >>> packed = pack_loop(scenario, "conventional")
+    >>> packed.state_labels == cc.closed_loop(scenario, "conventional").state_labels
+    True
+
+    The ZVD baseline's shaped reference is packed as three impulses ``(a_i, t_i)``:
+
+    >>> pack_loop(scenario, "zvd").SH.round(3)
+    array([[0.25 , 0.   ],
+           [0.5  , 0.634],
+           [0.25 , 1.269]])
+    >>> pack_loop(scenario, "coulomb_ff").feedforward
+    1
     """
     method = check_method(method)
     scenario = scenario if scenario is not None else paper_scenario()
