@@ -99,6 +99,19 @@ def tableau(name: str) -> tuple:
     error estimate's weights (RK45 ``[E]``, DOP853 ``[E5, E3]``) and ``DM``
     the dense output's (RK45 ``P`` transposed, DOP853 ``D``), one row per
     combination.  Both methods pass the same tuple type.
+
+    Examples
+    --------
+    >>> from crane_control.kernel.rk import tableau
+    >>> meth, n_stages, err_order, AX, CX, EM, DM, ROWS = tableau("DOP853")
+    >>> meth, n_stages, err_order, AX.shape, ROWS
+    (1, 12, 7.0, (16, 16), array([ 1, 13, 16]))
+    >>> tableau("RK45")[:3]
+    (0, 6, 4.0)
+    >>> tableau("LSODA")
+    Traceback (most recent call last):
+        ...
+    ValueError: engine 'fast' supports solver_method ['DOP853', 'RK45'], got 'LSODA'
     """
     def c(a):
         return np.ascontiguousarray(a, dtype=float)
@@ -131,6 +144,13 @@ def new_work(n: int) -> tuple:
     The stage table ``Kst``, the dense coefficients ``Fd`` and the stage
     combinations ``acc`` and ``acc2`` (two rows, the error estimates) have
     ``n`` padded to a multiple of 8; their padding stays zero.
+
+    Examples
+    --------
+    >>> from crane_control.kernel.rk import new_work
+    >>> work = new_work(7)
+    >>> len(work), work[0].shape, work[2].shape  # stage table padded to 8 states; y_new
+    (12, (16, 8), (7,))
     """
     npad = -(-n // _PAD) * _PAD
     return (np.zeros((N_STAGE_ROWS, npad)), np.zeros((7, npad)), *(np.zeros(n) for _ in range(8)),
@@ -138,7 +158,16 @@ def new_work(n: int) -> tuple:
 
 
 def new_state(t0: float, mode: int) -> tuple[np.ndarray, np.ndarray]:
-    """Fresh saved state ``(ist, fst)``: at ``t0`` in ``mode``, a segment to start."""
+    """Fresh saved state ``(ist, fst)``: at ``t0`` in ``mode``, a segment to start.
+
+    Examples
+    --------
+    >>> from crane_control import equations as eq
+    >>> from crane_control.kernel.rk import new_state
+    >>> ist, fst = new_state(0.0, eq.MODE_STICK)
+    >>> ist.dtype, fst.tolist()
+    (dtype('int64'), [0.0, 0.0, 0.0])
+    """
     ist = np.zeros(N_ISTATE, dtype=np.int64)
     fst = np.zeros(N_FSTATE)
     ist[I_MODE] = mode
@@ -215,7 +244,23 @@ def _event_of(mode, F_total, xi_dot, f_s):
 
 @njit
 def event_value(mode, t, y, f_s, args, scratch):
-    """Event function of ``mode``: stick ``|F_total| - f_s`` (breakaway); slip ``xi_dot`` (velocity zero)."""
+    """Event function of ``mode``: stick ``|F_total| - f_s`` (breakaway); slip ``xi_dot`` (velocity zero).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control import equations as eq
+    >>> from crane_control.kernel import pack_loop
+    >>> from crane_control.kernel.rk import event_value
+    >>> packed = pack_loop(cc.paper_scenario(), "conventional")
+    >>> y, scratch = np.array([0.0, 0.0, 0.6, 0.0, 0.0, 0.0, 0.0]), np.zeros(7)
+    >>> event_value(eq.MODE_STICK, 0.0, y, packed.f_s, packed.args(), scratch)  # |F_total| - f_s, at rest
+    -2.3
+    >>> y[3] = 0.03
+    >>> event_value(eq.MODE_SLIP_POS, 0.0, y, packed.f_s, packed.args(), scratch)  # xi_dot
+    0.03
+    """
     if mode != eq.MODE_STICK:
         return y[3]
     F, ok = model_rhs(t, y, mode, args, scratch)
@@ -227,6 +272,22 @@ def start_segment(t, y, f, mode, args, tab, t_end, rtol, atol, max_step, work):
     """Derivative ``f(t, y)`` (into ``f``) and the initial step of a segment (scipy's ``select_initial_step``).
 
     Returns ``(ok, h_abs, F_total)``; two right-hand-side evaluations.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control import equations as eq
+    >>> from crane_control.kernel import pack_loop
+    >>> from crane_control.kernel.rk import new_work, start_segment, tableau
+    >>> packed = pack_loop(cc.paper_scenario(), "conventional")
+    >>> y, f = np.array([0.0, 0.0, 0.6, 0.0, 0.0, 0.0, 0.0]), np.zeros(7)
+    >>> ok, h0, F_total = start_segment(0.0, y, f, eq.MODE_STICK, packed.args(), tableau("DOP853"), 10.0,
+    ...                                 1e-8, 1e-10, 0.02, new_work(7))
+    >>> ok, F_total
+    (True, 0.0)
+    >>> print(f"first step {h0:.1e} s")
+    first step 1.0e-04 s
     """
     err_order = tab[2]
     ytmp = work[4]
@@ -379,6 +440,15 @@ def crossed(mode, g_old, g_new):
     ``solve_ivp``'s ``find_active_events`` with the mode's direction: in
     stick and in slip- the event value rises through zero, in slip+ it
     falls.
+
+    Examples
+    --------
+    >>> from crane_control import equations as eq
+    >>> from crane_control.kernel.rk import crossed
+    >>> crossed(eq.MODE_STICK, -0.1, 0.2)  # |F_total| - f_s rose through zero: breakaway
+    True
+    >>> crossed(eq.MODE_SLIP_POS, 0.02, -0.01), crossed(eq.MODE_SLIP_POS, 0.02, 0.01)  # xi_dot falls through zero
+    (True, False)
     """
     if mode == eq.MODE_STICK or mode == eq.MODE_SLIP_NEG:
         return g_old <= 0.0 and g_new >= 0.0
@@ -405,6 +475,26 @@ def take_step(t, y, f, h_abs, mode, args, tab, t_end, rtol, atol, max_step, xi_m
     state and derivative are ``y_new`` and ``f_new`` of ``work`` (``y`` and
     ``f`` are not changed); ``Fd`` holds the step's dense output whenever
     ``hit`` or the step reaches ``t_next_output``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control import equations as eq
+    >>> from crane_control.kernel import pack_loop
+    >>> from crane_control.kernel.rk import new_work, start_segment, tableau, take_step
+    >>> packed = pack_loop(cc.paper_scenario(), "conventional")
+    >>> args, tab, work = packed.args(), tableau("DOP853"), new_work(7)
+    >>> y, f = np.array([0.0, 0.0, 0.6, 0.0, 0.0, 0.0, 0.0]), np.zeros(7)
+    >>> ok, h, F = start_segment(0.0, y, f, eq.MODE_STICK, args, tab, 10.0, 1e-8, 1e-10, 0.02, work)
+    >>> g_old = abs(F) - packed.f_s  # the stick event value at the start
+    >>> code, accepted, t_new, h_used, h_next, g_new, hit, nfev, nrej = take_step(
+    ...     0.0, y, f, h, eq.MODE_STICK, args, tab, 10.0, 1e-8, 1e-10, 0.02, np.inf, True, packed.f_s, g_old,
+    ...     0.005, work)
+    >>> code, accepted, hit, nfev, nrej  # ERR_OK, no breakaway, DOP853's 12 stages
+    (0, True, False, 12, 0)
+    >>> bool(t_new == h_used == h and h_next > h)
+    True
     """
     meth = tab[0]
     n_stages = tab[1]
@@ -493,7 +583,27 @@ def take_step(t, y, f, h_abs, mode, args, tab, t_end, rtol, atol, max_step, xi_m
 
 @njit
 def dense_eval(meth, t, t_old, h, y_old, Fd, out):
-    """Dense output at ``t`` of the last step (scipy's RkDenseOutput / Dop853DenseOutput)."""
+    """Dense output at ``t`` of the last step (scipy's RkDenseOutput / Dop853DenseOutput).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control import equations as eq
+    >>> from crane_control.kernel import pack_loop
+    >>> from crane_control.kernel.rk import dense_eval, new_work, start_segment, tableau, take_step
+    >>> packed = pack_loop(cc.paper_scenario(), "conventional")
+    >>> args, tab, work = packed.args(), tableau("DOP853"), new_work(7)
+    >>> y, f = np.array([0.0, 0.0, 0.6, 0.0, 0.0, 0.0, 0.0]), np.zeros(7)
+    >>> ok, h, F = start_segment(0.0, y, f, eq.MODE_STICK, args, tab, 10.0, 1e-8, 1e-10, 0.02, work)
+    >>> step = take_step(0.0, y, f, h, eq.MODE_STICK, args, tab, 10.0, 1e-8, 1e-10, 0.02, np.inf, True,
+    ...                  packed.f_s, abs(F) - packed.f_s, 0.0, work)  # an output time is due: dense output
+    >>> t_new, h_used = step[2], step[3]
+    >>> out = np.zeros(7)
+    >>> dense_eval(tab[0], t_new, 0.0, h_used, y, work[1], out)
+    >>> bool(np.allclose(out, work[2], rtol=1e-14, atol=0.0))  # at the step's end: its new state
+    True
+    """
     n = y_old.size
     x = (t - t_old) / h
     if meth == 0:
@@ -525,6 +635,31 @@ def locate_event(t_old, t, g_old, g_new, h, y_old, mode, f_s, args, tab, work):
     there), to ``4 eps`` absolute plus relative tolerance as ``solve_ivp``'s
     ``brentq``.  Returns ``(te, nevt)``; the state at ``te`` is left in
     ``ye``.
+
+    Examples
+    --------
+    A trolley sliding at 1 cm/s with no current stops within a few
+    milliseconds: step until the slip event happens, then locate it.
+
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control import equations as eq
+    >>> from crane_control.kernel import pack_loop
+    >>> from crane_control.kernel.rk import locate_event, new_work, start_segment, tableau, take_step
+    >>> packed = pack_loop(cc.paper_scenario(), "conventional")
+    >>> args, tab, work, mode = packed.args(), tableau("DOP853"), new_work(7), eq.MODE_SLIP_POS
+    >>> y, f = np.array([0.0, 0.0, 0.6, 0.01, 0.0, 0.0, 0.0]), np.zeros(7)
+    >>> ok, h, _ = start_segment(0.0, y, f, mode, args, tab, 1.0, 1e-8, 1e-10, 0.02, work)
+    >>> t, g_old = 0.0, y[3]
+    >>> while True:
+    ...     _, _, t_new, h_used, h, g_new, hit, _, _ = take_step(
+    ...         t, y, f, h, mode, args, tab, 1.0, 1e-8, 1e-10, 0.02, np.inf, True, packed.f_s, g_old, 1.0, work)
+    ...     if hit:
+    ...         break
+    ...     t, g_old, y[:], f[:] = t_new, g_new, work[2], work[5]
+    >>> te, nevt = locate_event(t, t_new, g_old, g_new, h_used, y, mode, packed.f_s, args, tab, work)
+    >>> print(f"stops at t = {1e3 * te:.2f} ms, xi_dot = {abs(work[8][3]):.0e} m/s")
+    stops at t = 5.02 ms, xi_dot = 0e+00 m/s
     """
     meth = tab[0]
     Fd = work[1]
@@ -577,7 +712,29 @@ def locate_event(t_old, t, g_old, g_new, h, y_old, mode, f_s, args, tab, work):
 
 @njit
 def emit_outputs(T, k, t_lim, t_old, h, y_old, mode, meth, Fd, X, modes, ye):
-    """States at the output times ``T[k] <= t_lim`` of the step from ``t_old``; returns the next ``k``."""
+    """States at the output times ``T[k] <= t_lim`` of the step from ``t_old``; returns the next ``k``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control import equations as eq
+    >>> from crane_control.kernel import pack_loop
+    >>> from crane_control.kernel.rk import emit_outputs, new_work, start_segment, tableau, take_step
+    >>> packed = pack_loop(cc.paper_scenario(), "conventional")
+    >>> args, tab, work = packed.args(), tableau("DOP853"), new_work(7)
+    >>> y, f = np.array([0.0, 0.0, 0.6, 0.0, 0.0, 0.0, 0.0]), np.zeros(7)
+    >>> ok, h, F = start_segment(0.0, y, f, eq.MODE_STICK, args, tab, 10.0, 1e-8, 1e-10, 0.02, work)
+    >>> step = take_step(0.0, y, f, h, eq.MODE_STICK, args, tab, 10.0, 1e-8, 1e-10, 0.02, np.inf, True,
+    ...                  packed.f_s, abs(F) - packed.f_s, 0.0, work)
+    >>> t_new, h_used = step[2], step[3]
+    >>> T = np.array([0.0, 0.5 * t_new, t_new, 1.0])  # T[0] was emitted before the step
+    >>> X, modes = np.full((7, T.size), np.nan), np.zeros(T.size, dtype=np.int64)
+    >>> emit_outputs(T, 1, t_new, 0.0, h_used, y, eq.MODE_STICK, tab[0], work[1], X, modes, work[9])
+    3
+    >>> bool(np.all(np.isfinite(X[:, 1:3]))), bool(np.isnan(X[0, 3]))  # T[3] = 1 s lies beyond the step
+    (True, True)
+    """
     n = y_old.size
     while k < T.size and T[k] <= t_lim:
         dense_eval(meth, T[k], t_old, h, y_old, Fd, ye)
@@ -596,6 +753,22 @@ def switch_mode(te, ye, mode, f_s, args, scratch):
     (:func:`~crane_control.equations.mode_at_breakaway`); at a velocity zero
     ``xi_dot := 0`` and :func:`~crane_control.equations.mode_at_rest`.
     Returns ``(new_mode, ok)``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control import equations as eq
+    >>> from crane_control.kernel import pack_loop
+    >>> from crane_control.kernel.rk import switch_mode
+    >>> packed = pack_loop(cc.paper_scenario(), "conventional")
+    >>> args, scratch = packed.args(), np.zeros(7)
+    >>> at_rest = np.array([0.0, 0.0, 0.6, 0.0, 0.0, 0.0, 0.0])
+    >>> switch_mode(0.1, at_rest.copy(), eq.MODE_SLIP_POS, packed.f_s, args, scratch)  # no force: it sticks
+    (0, True)
+    >>> pushed = np.array([0.0, 0.0, 0.6, 0.0, 0.0, 0.0, 1.0])  # a large integrated error: the servo pushes
+    >>> switch_mode(0.1, pushed, eq.MODE_STICK, packed.f_s, args, scratch)  # breakaway towards +xi
+    (1, True)
     """
     if mode == eq.MODE_STICK:
         F, ok = model_rhs(te, ye, eq.MODE_STICK, args, scratch)
@@ -611,6 +784,17 @@ def check_bounds(y, xi_max):
 
     Bounds: every state finite; rope length ``l > 0``; swing angle
     ``|gamma| < pi/2`` (the load below the jib); trolley ``|xi| <= xi_max``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from crane_control.kernel.rk import ERROR_MESSAGES, check_bounds
+    >>> y = np.array([0.0, 0.0, 0.6, 0.0, 0.0, 0.0, 0.0])
+    >>> ERROR_MESSAGES[check_bounds(y, np.inf)]
+    'ok'
+    >>> y[1] = 2.0  # the load above the jib
+    >>> ERROR_MESSAGES[check_bounds(y, np.inf)]
+    'swing angle |gamma| >= pi/2 (the load is at or above the jib: the loop is unstable)'
     """
     for i in range(y.size):
         if not math.isfinite(y[i]):
@@ -676,6 +860,32 @@ def run_chunk(T, y, f, ist, fst, args, tab, work, rtol, atol, max_step, max_swit
     event is ``xi'`` reaching zero (falling in slip+, rising in slip-), in
     stick ``|F_total| - f_s`` rising through zero.  Each segment restarts the
     solver as ``solve_ivp`` does (fresh initial step).
+
+    Examples
+    --------
+    The loop of :func:`~crane_control.kernel.run_packed`, written out:
+
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control import equations as eq
+    >>> from crane_control.kernel import pack_loop
+    >>> from crane_control.kernel.rk import ERROR_MESSAGES, PAUSED, new_state, new_work, run_chunk, tableau
+    >>> scenario = cc.paper_scenario()
+    >>> packed, T = pack_loop(scenario, "conventional"), scenario.timepts
+    >>> y, f = np.array([0.0, 0.0, 0.6, 0.0, 0.0, 0.0, 0.0]), np.zeros(7)
+    >>> ist, fst = new_state(0.0, eq.MODE_STICK)
+    >>> X, modes = np.full((7, T.size), np.nan), np.zeros(T.size, dtype=np.int64)
+    >>> sw_t, sw_m = np.zeros(64), np.zeros(64, dtype=np.int64)
+    >>> work, tab = new_work(7), tableau("DOP853")
+    >>> code, chunks = PAUSED, 0
+    >>> while code == PAUSED:  # at most 200 steps per call, resumed from the saved state
+    ...     code = run_chunk(T, y, f, ist, fst, packed.args(), tab, work, 1e-8, 1e-10, 0.02, 100000, 100000, 200,
+    ...                      np.inf, X, modes, sw_t, sw_m)
+    ...     chunks += 1
+    >>> ERROR_MESSAGES[code], chunks > 1
+    ('ok', True)
+    >>> print(f"breakaway at {sw_t[0]:.2f} s into mode {sw_m[0]:+d}")
+    breakaway at 0.98 s into mode +1
     """
     N = T.size
     t_end = T[N - 1]
