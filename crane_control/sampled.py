@@ -147,6 +147,18 @@ def encoder_resolution(params: CraneParameters, counts: int = 4096) -> tuple[flo
     ------
     ValueError
         When ``counts`` is not an integer >= 2.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control.sampled import encoder_resolution
+    >>> d_xi, d_gamma = encoder_resolution(cc.CraneParameters(), counts=4096)
+    >>> print(f"{1e6 * d_xi:.2f} um per count, {1e3 * d_gamma:.3f} mrad per count")
+    9.74 um per count, 1.534 mrad per count
+    >>> encoder_resolution(cc.CraneParameters(), counts=1)
+    Traceback (most recent call last):
+        ...
+    ValueError: counts = 1 is invalid: an encoder needs an integer >= 2 counts per revolution
     """
     if isinstance(counts, bool) or not float(counts).is_integer() or int(counts) < 2:
         raise ValueError(f"counts = {counts!r} is invalid: an encoder needs an integer >= 2 counts per revolution")
@@ -160,6 +172,14 @@ def encoder_reading(value: float, resolution: float) -> float:
     ``resolution`` 0 reads exactly.  The reading lies in ``(value - Δ, value]``:
     a mean bias of ``-Δ/2`` and, for a moving axis, an error of variance
     ``Δ²/12`` (uniform), the measurement noise the observer assumes.
+
+    Examples
+    --------
+    >>> from crane_control.sampled import encoder_reading
+    >>> encoder_reading(0.0123, 0.001)  # floored to the count
+    0.012
+    >>> encoder_reading(-1e-4, 0.001), encoder_reading(0.0123, 0.0)  # (value - Δ, value]; Δ = 0 reads exactly
+    (-0.001, 0.0123)
     """
     if resolution < 0 or not math.isfinite(resolution):
         raise ValueError(f"resolution = {resolution!r} is invalid: it must be finite and >= 0")
@@ -223,6 +243,25 @@ class VelocityObserver:
         measurement noise covariance (2x2, ``diag(Δξ², Δγ²)/12``).
     resolution : tuple of float
         ``(Δξ, Δγ)`` the measurement noise was sized for.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from crane_control.sampled import design_velocity_observer
+    >>> observer = design_velocity_observer(n_lengths=5)
+    >>> observer.Ts, observer.M.shape  # one 5x2 filter gain per rope length of the grid
+    (0.001, (5, 5, 2))
+
+    One sample: correct the prediction with the readings ``[xi, gamma]``,
+    then predict with the current held over the sample:
+
+    >>> z = observer.correct(np.zeros(5), [0.001, 0.0], 0.4)
+    >>> z_next = observer.predict(z, 0.5, 0.4)
+    >>> z_next.shape
+    (5,)
+    >>> rates = np.sort(np.abs(np.log(observer.poles(0.4)))) / observer.Ts  # [rad/s]
+    >>> np.round(rates, -1)
+    array([ 90.,  90., 610., 610., 610.])
     """
 
     Ts: float
@@ -310,6 +349,18 @@ def design_velocity_observer(params: CraneParameters | None = None, l_range=(0.1
     the stationary standard deviations of the filtered velocity errors are
     about 2 mm/s and 13-23 mrad/s (against 9.7 mm/s and 1.5 rad/s per count
     of a backward difference).
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control.sampled import design_velocity_observer, encoder_resolution
+    >>> crane = cc.CraneParameters()
+    >>> observer = design_velocity_observer(crane, (0.1, 0.7), Ts=1e-3, resolution=encoder_resolution(crane, 2048),
+    ...                                     n_lengths=5)
+    >>> observer.lengths.round(3)  # uniform in 1/l
+    array([0.1  , 0.127, 0.175, 0.28 , 0.7  ])
+    >>> bool(max(abs(observer.poles(0.3))) < 1.0)  # a stable estimation error
+    True
     """
     p = CraneParameters() if params is None else params
     if not isinstance(p, CraneParameters):
@@ -530,6 +581,21 @@ def simulate_sampled(scenario, method: str, design, mrac, *, Ts: float = 1e-3, c
         ``adaptation_step`` or ``method``, or an observer designed for another ``Ts``.
     TypeError
         For designs that do not fit ``method``.
+
+    Examples
+    --------
+    A short run of the proposed controller at 100 Hz on 4096-count encoders,
+    its velocities from a filtered backward difference:
+
+    >>> import crane_control as cc
+    >>> from crane_control.sampled import simulate_sampled
+    >>> scenario = cc.paper_scenario(horizon=0.2, n_points=11)
+    >>> hinf, mrac = scenario.designs()
+    >>> resp = simulate_sampled(scenario, "proposed", hinf, mrac, Ts=0.01, velocity="difference")
+    >>> resp.engine, resp.success, resp.outputs.shape
+    ('sampled', True, (15, 21))
+    >>> resp.output_labels[-5:]
+    ['xi_dot_hat', 'gamma_dot_hat', 'W_hat1', 'W_hat2', 'W_hat3']
     """
     Ts = float(Ts)
     if not (math.isfinite(Ts) and Ts > 0):
