@@ -52,7 +52,17 @@ FIGURES = {
 
 @dataclass(frozen=True)
 class Trace:
-    """One line of a figure: its name (a key of :data:`STYLES` or free text), times and values."""
+    """One line of a figure: its name (a key of :data:`STYLES` or free text), times and values.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from crane_control.plotting import Trace
+    >>> t = np.linspace(0.0, 1.0, 11)
+    >>> trace = Trace("measured", t, 0.6 * t)
+    >>> trace.name, trace.values.shape
+    ('measured', (11,))
+    """
 
     name: str
     time: np.ndarray
@@ -69,6 +79,22 @@ class FigureData:
         The reference first (when the figure has one), then one per response.
     ylabel, title : str
         Axis label and title.
+
+    Examples
+    --------
+    Data of one's own, drawn in the paper's style (a trace named after a
+    :data:`STYLES` key takes its style):
+
+    >>> import matplotlib.pyplot as plt
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control.plotting import FigureData, Trace
+    >>> t = np.linspace(0.0, 1.0, 11)
+    >>> data = FigureData((Trace("reference", t, 0.6 * t), Trace("measured", t, 0.5 * t)), "x_p [m]", "A test run")
+    >>> cplt = cc.plot_figure(data)
+    >>> [line.get_linestyle() for line in cplt.lines[0, 0]]
+    [':', '-']
+    >>> plt.close(cplt.figure)
     """
 
     traces: tuple[Trace, ...]
@@ -113,6 +139,17 @@ def figure_data(figure: str, conventional: Any = None, proposed: Any = None, *, 
         ``responses`` repeats a label given by name.
     KeyError
         When a response lacks the figure's signal.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> scenario = cc.paper_scenario()
+    >>> conventional, proposed = cc.simulate(scenario, "conventional"), cc.simulate(scenario, "proposed")
+    >>> data = cc.figure_data("swing_angle", conventional, proposed, degrees=True)
+    >>> [trace.name for trace in data.traces], data.ylabel
+    (['conventional', 'proposed'], 'swing angle γ [deg]')
+    >>> [trace.name for trace in cc.figure_data("load_position", conventional, proposed).traces]
+    ['reference', 'conventional', 'proposed']
     """
     if figure not in FIGURES:
         raise ValueError(f"unknown figure {figure!r}; valid: {list(FIGURES)}")
@@ -163,6 +200,16 @@ def plot_figure(data: FigureData, ax: Any = None, *, title: str | None = None, l
     control.ControlPlot
         ``lines`` (a 1x1 array holding the list of lines), ``axes`` (1x1),
         ``figure`` and ``legend``.
+
+    Examples
+    --------
+    >>> import matplotlib.pyplot as plt
+    >>> import crane_control as cc
+    >>> resp = cc.simulate(cc.paper_scenario(), "proposed")
+    >>> cplt = cc.plot_figure(cc.figure_data("rope_length", proposed=resp), title="Hoisting", linewidth=2)
+    >>> type(cplt).__name__, cplt.axes.shape, cplt.axes[0, 0].get_title()
+    ('ControlPlot', (1, 1), 'Hoisting')
+    >>> plt.close(cplt.figure)
     """
     if ax is None:
         fig, ax = plt.subplots(figsize=(6.4, 3.6))
@@ -204,10 +251,14 @@ _PLOT_PARAMETERS = """
 
 
 def _plot_parameters(reference: str = "", extra: str = "") -> Callable[[Callable], Callable]:
-    """Append the Parameters and Returns sections the figure functions share to a function's docstring."""
+    """Insert the Parameters and Returns sections the figure functions share into a function's docstring.
+
+    They go after the summary and before an Examples section (numpydoc's order).
+    """
     def decorate(func: Callable) -> Callable:
-        func.__doc__ = (func.__doc__ or "").rstrip() + "\n" + _PLOT_PARAMETERS.format(reference=reference,
-                                                                                        extra=extra)
+        summary, heading, examples = (func.__doc__ or "").rstrip().partition("\n\n    Examples\n")
+        shared = _PLOT_PARAMETERS.format(reference=reference, extra=extra)
+        func.__doc__ = summary + "\n" + shared + ("\n    Examples\n" + examples if heading else "")
         return func
     return decorate
 
@@ -223,19 +274,57 @@ def _plot_paper_figure(figure: str, conventional: Any, proposed: Any, scheduled:
 @_plot_parameters()
 def plot_rope_length(conventional: Any = None, proposed: Any = None, ax: Any = None, *, scheduled: Any = None,
                      **kwargs: Any) -> ct.ControlPlot:
-    """Fig. 2: rope length ``l`` (dashed conventional, solid proposed, dash-dotted scheduled)."""
+    """Fig. 2: rope length ``l`` (dashed conventional, solid proposed, dash-dotted scheduled).
+
+    Examples
+    --------
+    >>> import matplotlib.pyplot as plt
+    >>> import crane_control as cc
+    >>> scenario = cc.paper_scenario()
+    >>> cplt = cc.plot_rope_length(cc.simulate(scenario, "conventional"), cc.simulate(scenario, "proposed"))
+    >>> [line.get_label() for line in cplt.lines[0, 0]], cplt.axes[0, 0].get_ylabel()
+    (['conventional', 'proposed'], 'rope length l [m]')
+    >>> plt.close(cplt.figure)
+    """
     return _plot_paper_figure("rope_length", conventional, proposed, scheduled, ax, kwargs)
 
 
 @_plot_parameters(reference="; the reference is the first one's ``r``")
 def plot_load_position(conventional: Any = None, proposed: Any = None, ax: Any = None, *, scheduled: Any = None,
                        **kwargs: Any) -> ct.ControlPlot:
-    """Fig. 3: load position ``x_p`` with the reference (dotted) of eq. (29)."""
+    """Fig. 3: load position ``x_p`` with the reference (dotted) of eq. (29).
+
+    Examples
+    --------
+    >>> import matplotlib.pyplot as plt
+    >>> import crane_control as cc
+    >>> scenario = cc.paper_scenario()
+    >>> conventional, proposed = cc.simulate(scenario, "conventional"), cc.simulate(scenario, "proposed")
+    >>> cplt = cc.plot_load_position(conventional, proposed, responses={"lqr": cc.simulate(scenario, "lqr")})
+    >>> type(cplt).__name__, cplt.axes.shape
+    ('ControlPlot', (1, 1))
+    >>> [line.get_label() for line in cplt.lines[0, 0]]
+    ['reference', 'conventional', 'proposed', 'lqr']
+    >>> plt.close(cplt.figure)
+    """
     return _plot_paper_figure("load_position", conventional, proposed, scheduled, ax, kwargs)
 
 
 @_plot_parameters(extra="\n    degrees : bool\n        Plot in degrees instead of radians.")
 def plot_swing_angle(conventional: Any = None, proposed: Any = None, ax: Any = None, degrees: bool = False, *,
                      scheduled: Any = None, **kwargs: Any) -> ct.ControlPlot:
-    """Fig. 4: swing angle ``gamma`` (dashed conventional, solid proposed, dash-dotted scheduled)."""
+    """Fig. 4: swing angle ``gamma`` (dashed conventional, solid proposed, dash-dotted scheduled).
+
+    Examples
+    --------
+    Into axes of one's own, e.g. one panel of a figure:
+
+    >>> import matplotlib.pyplot as plt
+    >>> import crane_control as cc
+    >>> fig, (top, bottom) = plt.subplots(2, 1)
+    >>> cplt = cc.plot_swing_angle(proposed=cc.simulate(cc.paper_scenario()), ax=bottom, degrees=True)
+    >>> cplt.axes[0, 0] is bottom, cplt.figure is fig
+    (True, True)
+    >>> plt.close(fig)
+    """
     return _plot_paper_figure("swing_angle", conventional, proposed, scheduled, ax, kwargs, degrees=degrees)
