@@ -67,6 +67,18 @@ def plot_distributions(table: pd.DataFrame, metrics: Iterable[str] | None = None
     is written in the panel.  ``kwargs`` go to
     :meth:`matplotlib.axes.Axes.boxplot`.  Returns a ``control.ControlPlot``
     (one panel per metric; ``.lines`` holds each panel's box lines).
+
+    Examples
+    --------
+    >>> import matplotlib.pyplot as plt
+    >>> import crane_control as cc
+    >>> table = cc.run_campaign(2, seed=0, scenario=cc.paper_scenario(horizon=2.0, n_points=201), progress=False)
+    >>> cplt = cc.plot_distributions(table, ["ise", "final_error"])
+    >>> type(cplt).__name__, cplt.axes.shape
+    ('ControlPlot', (1, 2))
+    >>> cplt.axes[0, 0].get_title()
+    'ise [m^2 s]'
+    >>> plt.close(cplt.figure)
     """
     names = _names(metrics)
     fig, axes = _grid(len(names))
@@ -100,6 +112,16 @@ def plot_paired(table: pd.DataFrame, metrics: Iterable[str] | None = None, **kwa
     better.  Pairs with a censored value are counted in the panel.
     ``kwargs`` go to :meth:`matplotlib.axes.Axes.scatter`.  Returns a
     ``control.ControlPlot``.
+
+    Examples
+    --------
+    >>> import matplotlib.pyplot as plt
+    >>> import crane_control as cc
+    >>> table = cc.run_campaign(2, seed=0, scenario=cc.paper_scenario(horizon=2.0, n_points=201), progress=False)
+    >>> cplt = cc.plot_paired(table, ["ise"])
+    >>> cplt.axes.shape, cplt.axes[0, 0].get_xlabel(), cplt.axes[0, 0].get_ylabel()
+    ((1, 1), 'conventional', 'proposed')
+    >>> plt.close(cplt.figure)
     """
     names = _names(metrics)
     style = {"s": 12, "color": "tab:purple", "alpha": 0.8, **kwargs}
@@ -131,6 +153,15 @@ def worst_cases(table: pd.DataFrame, metric: str = "ise", k: int = 3) -> pd.Data
     Returns the paired-table rows with the column ``change`` (proposed −
     conventional; negative: even these samples improved), sorted by
     decreasing change, ties by sample.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control.campaign import worst_cases
+    >>> table = cc.run_campaign(2, seed=0, scenario=cc.paper_scenario(horizon=2.0, n_points=201), progress=False)
+    >>> worst = worst_cases(table, "ise", k=1)
+    >>> len(worst), "change" in worst.columns
+    (1, True)
     """
     _names([metric])
     samples, _, _, d = paired_differences(table, metric)
@@ -160,6 +191,16 @@ def plot_worst_cases(
     Returns a ``control.ControlPlot``; its ``worst_samples`` lists the
     sample indices and ``worst_changes`` their differences proposed −
     conventional.
+
+    Examples
+    --------
+    >>> import matplotlib.pyplot as plt
+    >>> import crane_control as cc
+    >>> table = cc.run_campaign(2, seed=0, scenario=cc.paper_scenario(horizon=2.0, n_points=201), progress=False)
+    >>> cplt = cc.plot_worst_cases(table, "ise", k=1)
+    >>> type(cplt).__name__, cplt.axes.shape, len(cplt.worst_samples)
+    ('ControlPlot', (1, 1), 1)
+    >>> plt.close(cplt.figure)
     """
     worst = worst_cases(table, metric, k)
     ncols = 2 if resimulate else 1
@@ -206,6 +247,18 @@ def save_campaign(table: pd.DataFrame, out_dir: str | Path, *, stats: pd.DataFra
     Files in ``out_dir``: ``campaign.csv``, ``campaign.parquet``,
     ``statistics.csv``, ``statistics.md``, ``distributions.png``,
     ``paired.png``, ``worst_cases.png``.  Returns their paths by name.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import crane_control as cc
+    >>> from crane_control.campaign import save_campaign
+    >>> table = cc.run_campaign(2, seed=0, scenario=cc.paper_scenario(horizon=2.0, n_points=201), progress=False)
+    >>> out = tempfile.TemporaryDirectory()
+    >>> paths = save_campaign(table, out.name, plots=False)
+    >>> sorted(p.name for p in paths.values() if p.suffix != ".parquet")
+    ['campaign.csv', 'statistics.csv', 'statistics.md']
+    >>> out.cleanup()
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -262,6 +315,18 @@ def campaign_report(
     methods beyond the paper's pair the statistics are
     :func:`~crane_control.campaign.compare_methods` (every method against
     "proposed").  Returns ``(table, stats)``.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from crane_control.campaign import campaign_report
+    >>> out = tempfile.TemporaryDirectory()
+    >>> table, stats = campaign_report(out.name, 2, seed=0, horizon=2.0, quiet=True)
+    >>> sorted(p.name for p in Path(out.name).iterdir() if p.suffix != ".parquet")
+    ['campaign.csv', 'campaign.json', 'chunks', 'distributions.png', 'paired.png', 'statistics.csv',
+     'statistics.md', 'worst_cases.png']
+    >>> out.cleanup()
     """
     say = (lambda *a: None) if quiet else print
     base = paper_scenario()

@@ -73,11 +73,43 @@ LOST_CHUNK_RETRIES = 2
 
 
 class CheckpointWarning(UserWarning):
-    """A checkpoint on disk could not be read and its chunk is recomputed."""
+    """A checkpoint on disk could not be read and its chunk is recomputed.
+
+    Examples
+    --------
+    A damaged checkpoint is recomputed on resume, with this warning:
+
+    >>> import tempfile
+    >>> import warnings
+    >>> from pathlib import Path
+    >>> import crane_control as cc
+    >>> from crane_control.campaign import CheckpointWarning
+    >>> scenario = cc.paper_scenario(horizon=2.0, n_points=201)
+    >>> out = tempfile.TemporaryDirectory()
+    >>> table = cc.run_campaign(2, seed=0, scenario=scenario, out_dir=out.name, progress=False)
+    >>> _ = (Path(out.name) / "chunks" / "chunk_000000.pkl").write_bytes(b"damaged")
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter("always")
+    ...     again = cc.run_campaign(2, seed=0, scenario=scenario, out_dir=out.name, resume=True, progress=False)
+    >>> [w.category.__name__ for w in caught], again.attrs["recomputed_chunks"]
+    (['CheckpointWarning'], 1)
+    >>> again.equals(table)
+    True
+    >>> out.cleanup()
+    """
 
 
 class CampaignInterrupted(KeyboardInterrupt):
-    """SIGINT or SIGTERM stopped a campaign; the finished chunks are on disk (``signum`` says which)."""
+    """SIGINT or SIGTERM stopped a campaign; the finished chunks are on disk (``signum`` says which).
+
+    Examples
+    --------
+    >>> import signal
+    >>> from crane_control.campaign import CampaignInterrupted
+    >>> exc = CampaignInterrupted(signal.SIGTERM, saved=3, total=5)
+    >>> str(exc), exc.saved, isinstance(exc, KeyboardInterrupt)
+    ('campaign interrupted by SIGTERM', 3, True)
+    """
 
     def __init__(self, signum: int, saved: int = 0, total: int = 0) -> None:
         super().__init__(f"campaign interrupted by {signal.Signals(signum).name}")
@@ -87,7 +119,14 @@ class CampaignInterrupted(KeyboardInterrupt):
 
 
 def default_engine() -> str:
-    """``"fast"`` when :data:`crane_control.simulate.ENGINES` has it, else ``"blocks"``."""
+    """``"fast"`` when :data:`crane_control.simulate.ENGINES` has it, else ``"blocks"``.
+
+    Examples
+    --------
+    >>> from crane_control.campaign import default_engine
+    >>> default_engine()
+    'fast'
+    """
     return "fast" if "fast" in ENGINES else "blocks"
 
 
@@ -160,6 +199,19 @@ def run_samples(samples: pd.DataFrame, scenario_state: dict[str, Any], design: s
     -------
     pandas.DataFrame
         Rows in the layout of :data:`~crane_control.campaign.TABLE_COLUMNS`.
+
+    Examples
+    --------
+    One chunk's task, as an executor runs it:
+
+    >>> import dataclasses
+    >>> import crane_control as cc
+    >>> from crane_control.campaign import run_samples
+    >>> base = cc.paper_scenario(horizon=2.0, n_points=201)
+    >>> state = {f.name: getattr(base, f.name) for f in dataclasses.fields(base)}
+    >>> chunk = run_samples(cc.latin_hypercube(2, seed=0), state, "nominal", "fast")
+    >>> chunk[["sample", "method", "status"]].values.tolist()
+    [[0, 'conventional', 'ok'], [0, 'proposed', 'ok'], [1, 'conventional', 'ok'], [1, 'proposed', 'ok']]
     """
     base = Scenario(**scenario_state)
     rows: list[dict[str, Any]] = []
@@ -266,6 +318,20 @@ class CampaignCheckpoint:
     target); an unreadable chunk is recomputed with a
     :class:`CheckpointWarning` and counted in :attr:`recomputed`; a chunk of
     another campaign (fingerprint mismatch) is refused with ``ValueError``.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from crane_control.campaign import CampaignCheckpoint
+    >>> out = tempfile.TemporaryDirectory()
+    >>> checkpoint = CampaignCheckpoint(out.name, "0123abcd", {"n": 2, "seed": 0}, resume=False)
+    >>> checkpoint.manifest.name, checkpoint.path(3).relative_to(out.name).as_posix()
+    ('campaign.json', 'chunks/chunk_000003.pkl')
+    >>> CampaignCheckpoint(out.name, "0123abcd", {"n": 2, "seed": 0}, resume=False)
+    Traceback (most recent call last):
+        ...
+    ValueError: ... already holds a campaign (campaign.json or chunks/); pass resume=True (--resume) to continue it, ...
+    >>> out.cleanup()
     """
 
     MANIFEST = "campaign.json"
@@ -648,6 +714,22 @@ def run_campaign(
     is recorded with its error.  Give Dask workers one thread each
     (``threads_per_worker=1``): the runs hold the GIL, and the warnings a run
     records are process-global state.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> scenario = cc.paper_scenario(horizon=2.0, n_points=201)  # a short horizon keeps the example quick
+    >>> methods = ("conventional", "proposed", "lqr")
+    >>> table = cc.run_campaign(2, seed=0, scenario=scenario, progress=False, methods=methods)
+    >>> table[["sample", "method", "status"]].values.tolist()[:3]
+    [[0, 'conventional', 'ok'], [0, 'proposed', 'ok'], [0, 'lqr', 'ok']]
+    >>> table.attrs["seed"], table.attrs["engine"], table.attrs["complete"]
+    (0, 'fast', True)
+
+    The same seed gives the same table:
+
+    >>> table.equals(cc.run_campaign(2, seed=0, scenario=scenario, progress=False, methods=methods))
+    True
     """
     # --- options and samples (nothing is touched on disk or on a cluster before they are valid)
     scenario = scenario if scenario is not None else paper_scenario()

@@ -47,6 +47,17 @@ def check_sample_count(n: Any) -> int:
     ValueError
         ``n`` not an integer >= 1, or a campaign of ``n`` samples would need
         more memory (estimated with :data:`BYTES_PER_SAMPLE`) than the machine has.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from crane_control.campaign import check_sample_count
+    >>> check_sample_count(np.int64(200))
+    200
+    >>> check_sample_count(0)
+    Traceback (most recent call last):
+        ...
+    ValueError: n = 0 must be an integer >= 1
     """
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise ValueError(f"n = {n!r} must be an integer >= 1")
@@ -117,6 +128,18 @@ class UncertaintyRanges:
         ``f_s_ratio`` below 1 (``f_s < f_c`` possible), non-positive friction,
         masses or durations, a negative ``t_start``, or rope ranges outside
         the polytope with its margin.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> ranges = cc.UncertaintyRanges(m_p=(0.5, 0.5), r_final=(0.6, 0.6))  # fix the load and the target
+    >>> low, high = ranges.bounds()
+    >>> ranges.m_p, ranges.f_c
+    ((0.5, 0.5), (1.5, 3.0))
+    >>> cc.UncertaintyRanges(f_s_ratio=(0.9, 1.2))
+    Traceback (most recent call last):
+        ...
+    ValueError: UncertaintyRanges.f_s_ratio = (0.9, 1.2): a ratio below 1 makes f_s < f_c possible; ...
     """
 
     f_c: tuple[float, float] = (1.5, 3.0)
@@ -206,6 +229,23 @@ def latin_hypercube(n: int, seed: int, ranges: UncertaintyRanges | None = None) 
     factor's range is cut into ``n`` equal strata and every stratum holds
     exactly one sample; the strata are paired at random across factors.
     Points are scrambled inside their strata (scipy's default).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> samples = cc.latin_hypercube(8, seed=0)
+    >>> samples.shape, list(samples.columns[:4])
+    ((8, 12), ['sample', 'f_s', 'f_c', 'f_s_ratio'])
+
+    Each of the 8 strata of every factor's range holds exactly one sample,
+    and the seed fixes them:
+
+    >>> low, high = cc.UncertaintyRanges().m_p
+    >>> np.sort(np.floor(8 * (samples["m_p"] - low) / (high - low))).astype(int).tolist()
+    [0, 1, 2, 3, 4, 5, 6, 7]
+    >>> samples.equals(cc.latin_hypercube(8, seed=0))
+    True
     """
     n = check_sample_count(n)
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
@@ -239,6 +279,19 @@ def sample_scenario(base: Scenario, sample: dict[str, Any] | pd.Series, design: 
     ------
     ValueError
         An invalid realisation (e.g. a rope outside the polytope) or design option.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> base = cc.paper_scenario()
+    >>> sample = cc.latin_hypercube(4, seed=0).iloc[2]
+    >>> scenario = cc.sample_scenario(base, sample)
+    >>> bool(scenario.params.m_p == sample["m_p"]), bool(scenario.rope.l_end == sample["l_end"])
+    (True, True)
+    >>> scenario.nominal_params == base.params  # designed for the nominal crane
+    True
+    >>> cc.sample_scenario(base, sample, design="per_sample").nominal_params == scenario.params
+    True
     """
     if design not in ("nominal", "per_sample"):
         raise ValueError(f"design = {design!r}; valid: 'nominal', 'per_sample'")

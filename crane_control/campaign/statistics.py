@@ -37,7 +37,18 @@ COMPARISON_COLUMNS = ("method",) + tuple(c.replace("_conventional", "_method") f
 
 
 def paired_table(table: pd.DataFrame) -> pd.DataFrame:
-    """One row per sample: the factors, ``status_<method>``, ``error_<method>`` and ``<metric>_<method>``."""
+    """One row per sample: the factors, ``status_<method>``, ``error_<method>`` and ``<metric>_<method>``.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> table = cc.run_campaign(2, seed=0, scenario=cc.paper_scenario(horizon=2.0, n_points=201), progress=False)
+    >>> table.shape
+    (4, 29)
+    >>> wide = cc.paired_table(table)
+    >>> len(wide), [c for c in wide.columns if c.startswith("ise")]
+    (2, ['ise_conventional', 'ise_proposed'])
+    """
     factors = table.drop_duplicates("sample").set_index("sample")[list(FACTOR_COLUMNS)]
     parts = [factors]
     for method in table_methods(table):
@@ -67,6 +78,16 @@ def paired_differences(table: pd.DataFrame, metric: str, method: str = "conventi
         ``method``, default "conventional"), except that two equal values
         (including ``inf`` and ``inf``: both censored) give 0, never
         ``inf - inf = NaN``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control.campaign import paired_differences
+    >>> table = cc.run_campaign(2, seed=0, scenario=cc.paper_scenario(horizon=2.0, n_points=201), progress=False)
+    >>> samples, conventional, proposed, difference = paired_differences(table, "ise")
+    >>> samples.tolist(), bool(np.all(difference == proposed - conventional))
+    ([0, 1], True)
     """
     _check_pair(table, method)
     wide = paired_table(table)
@@ -225,6 +246,21 @@ def paired_statistics(
     test of :func:`scipy.stats.wilcoxon` (zero differences dropped); a
     censored difference is ranked above every finite one, which is what
     its order says.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> table = cc.run_campaign(2, seed=0, scenario=cc.paper_scenario(horizon=2.0, n_points=201), progress=False)
+    >>> stats = cc.paired_statistics(table, ["ise", "settling_time"], n_boot=200)
+    >>> stats["metric"].tolist(), stats["n_pairs"].tolist()
+    (['ise', 'settling_time'], [2, 2])
+
+    Within 2 s neither method settles: the settling times are censored
+    (``inf``), and tie:
+
+    >>> censored = stats.set_index("metric").loc["settling_time"]
+    >>> print(censored["n_censored_conventional"], censored["n_censored_proposed"], censored["tie_rate"])
+    2 2 1.0
     """
     if not 0 < confidence < 1:
         raise ValueError(f"confidence = {confidence!r} must lie in (0, 1)")
@@ -277,6 +313,17 @@ def compare_methods(
         ``*_conventional`` named ``*_method``; differences are proposed −
         method and ``win_rate`` is the share of samples where proposed is
         better, so a ``win_rate`` below 0.5 says the method beats proposed.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> table = cc.run_campaign(2, seed=0, scenario=cc.paper_scenario(horizon=2.0, n_points=201), progress=False,
+    ...                         methods=("conventional", "proposed", "lqr"))
+    >>> comparison = cc.compare_methods(table, ["ise"], n_boot=200)
+    >>> comparison["method"].tolist(), comparison["n_pairs"].tolist()
+    (['conventional', 'lqr'], [2, 2])
+    >>> list(comparison.columns[:3])
+    ['method', 'metric', 'unit']
     """
     present = table_methods(table)
     others = [m for m in present if m != "proposed"] if methods is None else list(methods)
@@ -298,7 +345,19 @@ def _fmt(v: Any) -> str:
 
 
 def statistics_markdown(stats: pd.DataFrame) -> str:
-    """The statistics of :func:`paired_statistics` (or :func:`compare_methods`) as Markdown, notes below it."""
+    """The statistics of :func:`paired_statistics` (or :func:`compare_methods`) as Markdown, notes below it.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control.campaign import statistics_markdown
+    >>> table = cc.run_campaign(2, seed=0, scenario=cc.paper_scenario(horizon=2.0, n_points=201), progress=False)
+    >>> text = statistics_markdown(cc.paired_statistics(table, ["ise"], n_boot=200))
+    >>> print(text.splitlines()[0])
+    | metric | unit | n_pairs | censored conventional | censored proposed | median_conventional | ...
+    >>> text.splitlines()[2].startswith("| ise | m^2 s | 2 |")
+    True
+    """
     cols = ["metric", "unit", "n_pairs", "n_censored_conventional", "n_censored_proposed", "median_conventional",
             "median_proposed", "median_diff", "ci_low", "ci_high", "win_rate", "wilcoxon_p"]
     if "method" in stats.columns:

@@ -32,7 +32,18 @@ TABLE_METHOD_ORDER = METHOD_ORDER + tuple(m for m in METHODS if m not in METHOD_
 
 
 def check_methods(methods: Any) -> tuple[str, ...]:
-    """The methods of a campaign, validated, in table order (each of :data:`~crane_control.blocks.METHODS`)."""
+    """The methods of a campaign, validated, in table order (each of :data:`~crane_control.blocks.METHODS`).
+
+    Examples
+    --------
+    >>> from crane_control.campaign import check_methods
+    >>> check_methods(["lqr", "proposed", "conventional"])  # in table order
+    ('conventional', 'proposed', 'lqr')
+    >>> check_methods(["proposed", "pid"])
+    Traceback (most recent call last):
+        ...
+    ValueError: methods = ('proposed', 'pid') is invalid: give distinct names from [...]
+    """
     if isinstance(methods, str):
         methods = (methods,)
     try:
@@ -46,7 +57,16 @@ def check_methods(methods: Any) -> tuple[str, ...]:
 
 
 def table_methods(table: pd.DataFrame) -> tuple[str, ...]:
-    """The methods a campaign table holds, in table order."""
+    """The methods a campaign table holds, in table order.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control.campaign.table import table_methods
+    >>> table = cc.run_campaign(2, seed=0, scenario=cc.paper_scenario(horizon=2.0, n_points=201), progress=False)
+    >>> table_methods(table)
+    ('conventional', 'proposed')
+    """
     present = set(table["method"].unique()) if len(table) else set(METHOD_ORDER)
     return tuple(m for m in TABLE_METHOD_ORDER if m in present)
 #: Columns of the campaign table, in order.
@@ -54,7 +74,16 @@ TABLE_COLUMNS = ("sample", "method", "status", "error", "warning", *FACTOR_COLUM
 
 
 def empty_row(sample_row: dict[str, Any], method: str) -> dict[str, Any]:
-    """The row of one (sample, method) before it runs: status ok, metrics NaN."""
+    """The row of one (sample, method) before it runs: status ok, metrics NaN.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control.campaign.table import empty_row
+    >>> row = empty_row(cc.latin_hypercube(1, seed=0).iloc[0], "proposed")
+    >>> row["sample"], row["method"], row["status"], row["ise"]
+    (0, 'proposed', 'ok', nan)
+    """
     row: dict[str, Any] = {"sample": int(sample_row["sample"]), "method": method, "status": "ok",
                            "error": "", "warning": ""}
     row.update({k: float(sample_row[k]) for k in FACTOR_COLUMNS})
@@ -71,6 +100,18 @@ def table_frame(rows: list[dict[str, Any]]) -> pd.DataFrame:
     Built column by column from arrays of the final dtypes (a missing entry
     is NaN, an empty label), which for a chunk of a few rows costs a tenth
     of building the frame from the row dicts and converting each column.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control.campaign import TABLE_COLUMNS
+    >>> from crane_control.campaign.table import empty_row, table_frame
+    >>> sample = cc.latin_hypercube(1, seed=0).iloc[0]
+    >>> table = table_frame([empty_row(sample, "conventional"), empty_row(sample, "proposed")])
+    >>> table.shape, tuple(table.columns) == TABLE_COLUMNS
+    ((2, 29), True)
+    >>> str(table["sample"].dtype), str(table["ise"].dtype)
+    ('int64', 'float64')
     """
     columns: dict[str, Any] = {"sample": np.array([r["sample"] for r in rows], dtype=np.int64)}
     for col in _LABEL_COLUMNS:
@@ -81,7 +122,17 @@ def table_frame(rows: list[dict[str, Any]]) -> pd.DataFrame:
 
 
 def sort_table(table: pd.DataFrame) -> pd.DataFrame:
-    """Sort by sample, then by method in :data:`TABLE_METHOD_ORDER`."""
+    """Sort by sample, then by method in :data:`TABLE_METHOD_ORDER`.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control.campaign.table import empty_row, sort_table, table_frame
+    >>> samples = cc.latin_hypercube(2, seed=0)
+    >>> rows = [empty_row(samples.iloc[i], m) for m in ("lqr", "proposed", "conventional") for i in (1, 0)]
+    >>> sort_table(table_frame(rows))[["sample", "method"]].values.tolist()
+    [[0, 'conventional'], [0, 'proposed'], [0, 'lqr'], [1, 'conventional'], [1, 'proposed'], [1, 'lqr']]
+    """
     order = table["method"].map({m: i for i, m in enumerate(TABLE_METHOD_ORDER)})
     idx = np.lexsort((order.to_numpy(), table["sample"].to_numpy()))
     return table.iloc[idx].reset_index(drop=True)
