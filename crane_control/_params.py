@@ -50,6 +50,16 @@ def check_block_params(params: Mapping[str, Any] | None, prefix: str, allowed: I
     -----
     Keys with another prefix, or none, belong to other blocks and are
     ignored, as python-control's own blocks ignore them.
+
+    Examples
+    --------
+    >>> from crane_control._params import check_block_params
+    >>> keys = ["hoist_omega", "hoist_zeta"]
+    >>> check_block_params({"hoist_omega": 15.0, "gain": 2.0}, "hoist_", keys, "hoist")  # "gain" is another block's
+    >>> check_block_params({"hoist_omga": 15.0}, "hoist_", keys, "hoist")
+    Traceback (most recent call last):
+        ...
+    KeyError: "hoist: unknown parameter 'hoist_omga'; this block accepts ['hoist_omega', 'hoist_zeta']"
     """
     if not params:
         return
@@ -75,6 +85,18 @@ def check_system_params(sys: Any, params: Mapping[str, Any] | None) -> None:
     Keys with one of the package's role prefixes are left to the blocks
     (which name their valid keys); this check catches what no block would:
     a misspelt key of a user's block.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from crane_control._params import check_system_params
+    >>> user = ct.nlsys(None, lambda t, x, u, params: params["gain"] * u, inputs=["u"], outputs=["y"],
+    ...                 params={"gain": 1.0}, name="user")
+    >>> check_system_params(user, {"gain": 2.0, "hoist_omega": 15.0})  # prefixed keys are the blocks' to check
+    >>> check_system_params(user, {"gian": 2.0})
+    Traceback (most recent call last):
+        ...
+    KeyError: "user: unknown parameter 'gian'; no block declares it (declared: ['gain'])"
     """
     if not params:
         return
@@ -108,6 +130,27 @@ class BlockParams:
 
     Calling the object with the params dict of a right-hand-side call returns
     the parsed settings.
+
+    Examples
+    --------
+    A block of one's own that reads the shared params dict as the package's
+    blocks do:
+
+    >>> import control as ct
+    >>> from crane_control._params import BlockParams
+    >>> def parse(values):
+    ...     if not values["gain_k"] > 0:
+    ...         raise ValueError(f"gain: gain_k must be > 0, got {values['gain_k']!r}")
+    ...     return float(values["gain_k"])
+    >>> settings = BlockParams("gain_", {"gain_k": 2.0}, "gain", parse)
+    >>> block = ct.nlsys(None, lambda t, x, u, params: settings(params) * u, inputs=["u"], outputs=["y"],
+    ...                  params=settings.defaults, name="gain")
+    >>> block.params, block.output(0.0, [], [1.0]), block.output(0.0, [], [1.0], params={"gain_k": 4.0})
+    ({'gain_k': 2.0}, array([2.]), array([4.]))
+    >>> settings({"gain_kk": 4.0})
+    Traceback (most recent call last):
+        ...
+    KeyError: "gain: unknown parameter 'gain_kk'; this block accepts ['gain_k']"
     """
 
     def __init__(self, prefix: str, defaults: Mapping[str, Any], block: str,

@@ -143,6 +143,31 @@ def reproduce(out: str | Path, *, polytope: str = "affine", quiet: bool = False,
     dict
         ``{method: metrics}`` for each of :data:`REPRODUCE_METHODS`
         (:func:`~crane_control.metrics.metrics`).
+
+    Examples
+    --------
+    The whole reproduction takes a while (designs, three simulations, three
+    figures); its command line is ``crane-control reproduce --out OUT``:
+
+    >>> from pathlib import Path
+    >>> from crane_control.cli import REPRODUCE_METHODS, reproduce
+    >>> REPRODUCE_METHODS
+    ('conventional', 'proposed', 'scheduled')
+    >>> table = reproduce("paper_reproduction", quiet=True)  # doctest: +SKIP
+    >>> sorted(p.name for p in Path("paper_reproduction").iterdir())  # doctest: +SKIP
+    ['design.json', 'fig2_rope_length.png', 'fig3_load_position.png', 'fig4_swing_angle.png', 'metrics.csv',
+     'metrics.md']
+    >>> print(f"{1e3 * table['proposed']['final_error']:.1f} mm")  # doctest: +SKIP
+    0.1 mm
+
+    A bad choice is refused before anything is designed:
+
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as out:
+    ...     reproduce(out, polytope="square", quiet=True)
+    Traceback (most recent call last):
+        ...
+    ValueError: Scenario.polytope = 'square'; valid: [...]
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -303,7 +328,28 @@ def _add_campaign_parser(sub) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``crane-control`` console script; returns the exit status."""
+    """Entry point of the ``crane-control`` console script; returns the exit status.
+
+    Examples
+    --------
+    >>> from crane_control.cli import main
+    >>> try:
+    ...     main(["campaign", "--help"])
+    ... except SystemExit as exc:
+    ...     print("exit status", exc.code)
+    usage: crane-control campaign ...
+    ...
+    exit status 0
+
+    Failures are a message on stderr and a non-zero status, not a traceback:
+
+    >>> import tempfile
+    >>> with tempfile.NamedTemporaryFile() as not_a_folder:
+    ...     main(["reproduce", "--out", not_a_folder.name, "--quiet"])
+    1
+    >>> main([])  # no command: the usage on stderr
+    2
+    """
     parser = _build_parser()
     args = parser.parse_args(argv)
     matplotlib.use("Agg")  # a command line writes files; it never opens windows

@@ -142,6 +142,13 @@ def crane_parameters(plant_params: PlanarParams | None = None) -> CraneParameter
         9.80665 m/s², unit drives (``k_tj = k_tl = 1`` N/A, so the currents
         are forces in N), ``m_l = m_p + m_winch``, ``f_v = b_x``,
         ``f_s = f_c = 0``.  See the module notes for what is not mapped.
+
+    Examples
+    --------
+    >>> from crane_control.cranebench_adapter import crane_parameters
+    >>> crane = crane_parameters()  # cranebench's nominal crane
+    >>> crane.m_p, crane.m_t, crane.k_tj, crane.f_s  # force drives: the "currents" are newtons
+    (4000.0, 1500.0, 1.0, 0.0)
     """
     pp = PlanarParams() if plant_params is None else plant_params
     if not isinstance(pp, PlanarParams):
@@ -160,6 +167,13 @@ def hoisting_manoeuvre(fraction: float = 1.0 / 3.0, plant_params: PlanarParams |
 
     ``Manoeuvre(hoist=fraction * l0, **kwargs)``; the hoisting follows the
     same quintic profile as the transfer (cranebench's convention).
+
+    Examples
+    --------
+    >>> from crane_control.cranebench_adapter import hoisting_manoeuvre
+    >>> manoeuvre = hoisting_manoeuvre()  # lower the payload by a third of the 12 m rope
+    >>> manoeuvre.hoist
+    4.0
     """
     if not (math.isfinite(fraction) and -1.0 < fraction):
         raise ValueError(f"fraction = {fraction!r} is invalid: it must be finite and > -1 (rope stays > 0)")
@@ -177,6 +191,15 @@ def rope_range(manoeuvres: Iterable[Manoeuvre] | Manoeuvre | None = None,
     cranebench's (0.75, 1.25)); each manoeuvre changes it by ``hoist``.  The
     range is widened by ``margin`` (relative) on both sides and rounded
     outward to whole metres.
+
+    Examples
+    --------
+    >>> from cranebench.reference import Manoeuvre
+    >>> from crane_control.cranebench_adapter import hoisting_manoeuvre, rope_range
+    >>> rope_range()  # the design's rope factor (0.75, 1.25) of 12 m, widened by 5 %
+    (8.0, 16.0)
+    >>> rope_range([Manoeuvre(), hoisting_manoeuvre()])
+    (8.0, 20.0)
     """
     pp = PlanarParams() if plant_params is None else plant_params
     if manoeuvres is None:
@@ -202,6 +225,13 @@ def peak_hoist_rate(manoeuvres: Iterable[Manoeuvre] | Manoeuvre, n: int = 4001) 
     The instants span ``[0, t_total]``; cranebench's hoisting reference is a
     quintic in time, so a dense grid finds its peak to the grid's
     resolution.
+
+    Examples
+    --------
+    >>> from cranebench.reference import Manoeuvre
+    >>> from crane_control.cranebench_adapter import hoisting_manoeuvre, peak_hoist_rate
+    >>> peak_hoist_rate([Manoeuvre(), hoisting_manoeuvre()])  # [m/s]
+    0.375
     """
     if isinstance(manoeuvres, Manoeuvre):
         manoeuvres = [manoeuvres]
@@ -219,6 +249,14 @@ def bench_scale(l_range: tuple[float, float]) -> float:
     chosen for the package's laboratory range (``L_ref`` =
     :data:`REFERENCE_LENGTH`) to the same multiple of the pendulum
     frequency on a crane of rope length ``L``.
+
+    Examples
+    --------
+    >>> from crane_control.cranebench_adapter import bench_scale
+    >>> print(f"{bench_scale((8.0, 20.0)):.4f}")  # sqrt(sqrt(0.1 * 0.7) / sqrt(8 * 20))
+    0.1446
+    >>> bench_scale((0.1, 0.7))  # the package's own range
+    1.0
     """
     lo, hi = float(l_range[0]), float(l_range[1])
     if not (0 < lo < hi and math.isfinite(hi)):
@@ -234,6 +272,14 @@ def scaled_limits(l_range: tuple[float, float], base: HinfLimits | None = None) 
     default limits are absolute (0.8 1/s, 30 rad/s, chosen for ropes of
     0.1-0.7 m) and are infeasible for a 12 m rope, hence the explicit
     scaling.
+
+    Examples
+    --------
+    >>> from crane_control.cranebench_adapter import scaled_limits
+    >>> limits = scaled_limits((8.0, 20.0))
+    >>> print(f"decay rate {limits.decay_rate:.3f} 1/s, pole speed {limits.max_pole_speed:.2f} rad/s, "
+    ...       f"cone {limits.cone_angle:g} deg")
+    decay rate 0.116 1/s, pole speed 4.34 rad/s, cone 60 deg
     """
     b = HinfLimits() if base is None else base
     k = bench_scale(l_range)
@@ -252,6 +298,15 @@ class BenchDesigns:
     ``lpv`` (the scheduled gain) and ``scheduled_mrac`` (its MRAC with
     ``P(l)``) are None when :func:`design_for_bench` was asked for no
     scheduled design.
+
+    Examples
+    --------
+    >>> from crane_control.cranebench_adapter import design_for_bench
+    >>> designs = design_for_bench(scheduled=False)
+    >>> type(designs).__name__, designs.l_range, designs.lpv is None
+    ('BenchDesigns', (8.0, 20.0), True)
+    >>> type(designs.hinf).__name__, type(designs.mrac).__name__
+    ('HinfDesign', 'MracDesign')
     """
 
     params: CraneParameters
@@ -310,6 +365,15 @@ def design_for_bench(plant_params: PlanarParams | None = None,
     ``design_scheduled_mrac(lpv, params)`` with the same Φ box and
     adaptation time as the proposed method's and its default dead zone
     (``e_0 = 0`` on the bench, which has no static friction).
+
+    Examples
+    --------
+    >>> from crane_control.cranebench_adapter import design_for_bench
+    >>> designs = design_for_bench(scheduled=False)  # the scheduled design adds a few seconds of LMI solves
+    >>> designs.params.m_p, designs.l_range
+    (4000.0, (8.0, 20.0))
+    >>> print(f"time scale {designs.scale:.4f}")
+    time scale 0.1446
     """
     p = crane_parameters(plant_params)
     if manoeuvres is None:
@@ -383,6 +447,24 @@ class PackageController(Controller):
     a central difference of ``rope_rate`` (h = 1 ms).  The servo reference is
     ``r = x0 + position(t)`` of the manoeuvre, the output the true payload
     position ``y = ξ - l sin γ``.
+
+    Examples
+    --------
+    One call on cranebench's nominal crane at rest: no trolley force, and the
+    hoist holds the 4 t payload (``-m_p g``):
+
+    >>> from cranebench.plants.planar import PlanarCrane
+    >>> from cranebench.reference import Manoeuvre
+    >>> from crane_control.cranebench_adapter import PackageController, design_for_bench
+    >>> designs = design_for_bench(scheduled=False)
+    >>> controller = PackageController(designs.hinf, designs.params, mrac=designs.mrac)
+    >>> plant = PlanarCrane()
+    >>> controller.reset(plant, Manoeuvre())
+    >>> F_x, F_l = controller(0.0, plant.initial_state())
+    >>> print(f"F_x = {F_x:.1f} N, F_l = {F_l:.1f} N")
+    F_x = 0.0 N, F_l = -39226.6 N
+    >>> controller.name, sorted(controller.states)
+    ('proposed', ['W_hat', 'x_e', 'x_r'])
     """
 
     def __init__(self, gain: Any, params: CraneParameters, mrac: MracDesign | None = None,
@@ -600,6 +682,13 @@ def package_controllers(designs: BenchDesigns | None = None, law: str = "sigma",
     when ``designs`` holds the scheduled design (:func:`design_for_bench`'s default).  ``law`` is the
     proposed method's adaptive law; ``substeps`` and ``on_divergence`` go to every
     :class:`PackageController`.
+
+    Examples
+    --------
+    >>> from crane_control.cranebench_adapter import design_for_bench, package_controllers
+    >>> controllers = package_controllers(design_for_bench(scheduled=False))
+    >>> list(controllers)  # with the scheduled design also "scheduled"
+    ['conventional', 'proposed']
     """
     d = design_for_bench() if designs is None else designs
     common = {"substeps": substeps, "on_divergence": on_divergence}
@@ -614,7 +703,14 @@ def package_controllers(designs: BenchDesigns | None = None, law: str = "sigma",
 
 
 def all_controllers(designs: BenchDesigns | None = None, **kwargs: Any) -> dict[str, Controller]:
-    """cranebench's five baselines (default tuning) followed by :func:`package_controllers`."""
+    """cranebench's five baselines (default tuning) followed by :func:`package_controllers`.
+
+    Examples
+    --------
+    >>> from crane_control.cranebench_adapter import all_controllers, design_for_bench
+    >>> list(all_controllers(design_for_bench(scheduled=False)))
+    ['PD', 'LQR', 'ZVD', 'SMC', 'HSMC', 'conventional', 'proposed']
+    """
     out: dict[str, Controller] = {k: cls() for k, cls in BASELINES.items()}
     out.update(package_controllers(designs, **kwargs))
     return out
