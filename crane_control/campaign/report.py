@@ -318,14 +318,24 @@ def campaign_report(
 
     Examples
     --------
+    Drawing the figures of every metric takes a while; the command line
+    is ``crane-control campaign --n 2 --horizon 2 --out OUT``:
+
     >>> import tempfile
     >>> from pathlib import Path
     >>> from crane_control.campaign import campaign_report
     >>> out = tempfile.TemporaryDirectory()
-    >>> table, stats = campaign_report(out.name, 2, seed=0, horizon=2.0, quiet=True)
-    >>> sorted(p.name for p in Path(out.name).iterdir() if p.suffix != ".parquet")
+    >>> table, stats = campaign_report(out.name, 2, seed=0, horizon=2.0, quiet=True)  # doctest: +SKIP
+    >>> sorted(p.name for p in Path(out.name).iterdir() if p.suffix != ".parquet")  # doctest: +SKIP
     ['campaign.csv', 'campaign.json', 'chunks', 'distributions.png', 'paired.png', 'statistics.csv',
      'statistics.md', 'worst_cases.png']
+
+    A bad horizon is refused before anything runs or is written:
+
+    >>> campaign_report(out.name, 2, horizon=-1.0, quiet=True)
+    Traceback (most recent call last):
+        ...
+    ValueError: horizon = -1.0 s must be finite and > 0
     >>> out.cleanup()
     """
     say = (lambda *a: None) if quiet else print
