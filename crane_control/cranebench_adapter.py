@@ -370,8 +370,8 @@ def design_for_bench(plant_params: PlanarParams | None = None,
     --------
     >>> from crane_control.cranebench_adapter import design_for_bench
     >>> designs = design_for_bench(scheduled=False)  # the scheduled design adds a few seconds of LMI solves
-    >>> designs.params.m_p, designs.l_range
-    (4000.0, (8.0, 20.0))
+    >>> designs.hinf.l_range == designs.l_range == (8.0, 20.0)  # the rope range of the bench's manoeuvres
+    True
     >>> print(f"time scale {designs.scale:.4f}")
     time scale 0.1446
     """
@@ -455,9 +455,9 @@ class PackageController(Controller):
 
     >>> from cranebench.plants.planar import PlanarCrane
     >>> from cranebench.reference import Manoeuvre
-    >>> from crane_control.cranebench_adapter import PackageController, design_for_bench
+    >>> from crane_control.cranebench_adapter import PackageController, crane_parameters, design_for_bench
     >>> designs = design_for_bench(scheduled=False)
-    >>> controller = PackageController(designs.hinf, designs.params, mrac=designs.mrac)
+    >>> controller = PackageController(designs.hinf, crane_parameters(), mrac=designs.mrac)
     >>> plant = PlanarCrane()
     >>> controller.reset(plant, Manoeuvre())
     >>> F_x, F_l = controller(0.0, plant.initial_state())

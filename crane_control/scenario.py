@@ -39,8 +39,8 @@ class PolytopeExitWarning(UserWarning):
 
     >>> import warnings
     >>> import crane_control as cc
-    >>> sagging = cc.paper_scenario(params=cc.CraneParameters(m_p=1.0), design_params=cc.CraneParameters(),
-    ...                             hoist_omega=2.0, horizon=3.0, n_points=301)
+    >>> heavy, designed_for = cc.CraneParameters(m_p=1.0), cc.CraneParameters()
+    >>> sagging = cc.Scenario(heavy, designed_for, hoist_omega=2.0, horizon=3.0, n_points=301)
     >>> with warnings.catch_warnings(record=True) as caught:
     ...     warnings.simplefilter("always")
     ...     resp = cc.simulate(sagging, "conventional")

@@ -286,11 +286,9 @@ def sample_scenario(base: Scenario, sample: dict[str, Any] | pd.Series, design: 
     >>> base = cc.paper_scenario()
     >>> sample = cc.latin_hypercube(4, seed=0).iloc[2]
     >>> scenario = cc.sample_scenario(base, sample)
-    >>> bool(scenario.params.m_p == sample["m_p"]), bool(scenario.rope.l_end == sample["l_end"])
+    >>> bool(scenario.rope.l_end == sample["l_end"]), bool(scenario.r_final == sample["r_final"])
     (True, True)
-    >>> scenario.nominal_params == base.params  # designed for the nominal crane
-    True
-    >>> cc.sample_scenario(base, sample, design="per_sample").nominal_params == scenario.params
+    >>> scenario.designs() is base.designs()  # every sample runs the nominal crane's designs
     True
     """
     if design not in ("nominal", "per_sample"):

@@ -215,7 +215,7 @@ def laurent_tracking_signal(PBC, PBP, l, e0, e1, e2, e3, e4):
     >>> packed = pack_loop(cc.paper_scenario(), "proposed")
     >>> e, l = np.array([0.01, 0.0, 0.02, -0.01, 0.005]), 0.5
     >>> s = laurent_tracking_signal(packed.PBC, packed.PBP, l, *e)
-    >>> b0 = eq.servo_input_gain(eq.pack_parameters(packed.mrac.params))
+    >>> b0 = eq.servo_input_gain(eq.pack_parameters(cc.CraneParameters()))  # the design crane's
     >>> B_s = b0 * np.array([0.0, 0.0, 1.0, 1.0 / l, 0.0])
     >>> bool(np.isclose(s, e @ packed.mrac.P @ B_s))  # s = e_t^T P B_s(l), eq. (22)
     True
