@@ -44,7 +44,7 @@ from .blocks import SERVO_SIGNALS
 from .certificates import Check
 from .gains import servo_gain
 from .hinf import LMIScaling, crane_scaling, default_weights
-from .linear import SERVO_STATES, servo_affine_terms, servo_matrices
+from .linear import SERVO_STATES, ServoAffineTerms, servo_affine_terms, servo_matrices
 from .lmi import (
     DEFAULT_BACKOFF,
     LMIError,
@@ -61,10 +61,8 @@ from .sos import block_matrix
 
 __all__ = [
     "BASIS_FUNCTIONS",
-    "AffineServoModel",
     "LpvCertificate",
     "LpvDesign",
-    "affine_servo_model",
     "certify_lpv",
     "default_decay",
     "default_rate_bound",
@@ -178,74 +176,6 @@ def _check_weights(p: CraneParameters, l_range, Cz, Dz) -> tuple[np.ndarray, np.
 # ---------------------------------------------------------------------------------------------
 
 
-@dataclass(frozen=True, eq=False)
-class AffineServoModel:
-    """``A_s(l) = A0 + l A1 + A2 / l``, ``B_s(l) = b0 + b2 / l``, ``B_ef(l) = B_s(l) / k_tj``.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> import crane_control as cc
-    >>> from crane_control.lpv import affine_servo_model
-    >>> model = affine_servo_model()
-    >>> model.A0.shape, model.b2.shape, model.e2.shape
-    ((5, 5), (5, 1), (5, 1))
-    >>> A_s, B_s, B_ef = model.matrices(0.4)
-    >>> bool(np.allclose(A_s, cc.servo_ss(l=0.4).A))
-    True
-    """
-
-    A0: np.ndarray
-    A1: np.ndarray
-    A2: np.ndarray
-    b0: np.ndarray
-    b2: np.ndarray
-    e0: np.ndarray
-    e2: np.ndarray
-
-    def matrices(self, l: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(A_s, B_s, B_ef)`` at rope length ``l``."""
-        return (self.A0 + l * self.A1 + self.A2 / l, self.b0 + self.b2 / l, self.e0 + self.e2 / l)
-
-
-def affine_servo_model(params: CraneParameters | None = None) -> AffineServoModel:
-    """The affine terms of the servo model in ``{1, l, 1/l}``, with the friction input.
-
-    Parameters
-    ----------
-    params : CraneParameters or None
-        Crane parameters (defaults when None).
-
-    Returns
-    -------
-    AffineServoModel
-        ``A_s(l) = A0 + l A1 + A2 / l``, ``B_s(l) = b0 + b2 / l`` and
-        ``B_ef(l) = e0 + e2 / l = B_s(l) / k_tj``.
-
-    Notes
-    -----
-    The terms are those of :func:`crane_control.linear.servo_affine_terms`
-    (eq. (10), derived analytically there; the one home of the servo model),
-    evaluated at ``θ = (l, 1/l)``; the friction enters matched,
-    ``B_ef = B_s / k_tj``.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> import crane_control as cc
-    >>> from crane_control.lpv import affine_servo_model
-    >>> crane = cc.CraneParameters()
-    >>> A_s, B_s, B_ef = affine_servo_model(crane).matrices(0.25)
-    >>> [bool(np.allclose(a, b)) for a, b in zip((A_s, B_s, B_ef), cc.servo_matrices(crane, 0.25))]
-    [True, True, True]
-    >>> bool(np.allclose(B_ef * crane.k_tj, B_s))            # matched friction
-    True
-    """
-    terms = servo_affine_terms(_check_params(params))
-    return AffineServoModel(terms.A0, terms.A1, terms.A2, terms.b0, terms.b2,
-                            terms.b0 / terms.k_tj, terms.b2 / terms.k_tj)
-
-
 # ---------------------------------------------------------------------------------------------
 # scaling
 # ---------------------------------------------------------------------------------------------
@@ -256,13 +186,17 @@ def _scaling(p: CraneParameters, l_range, Cz, Dz) -> tuple[LMIScaling, float]:
     return crane_scaling(p, l_range, Cz, Dz), math.sqrt(l_range[0] * l_range[1])
 
 
-def _scaled_model(model: AffineServoModel, sc: LMIScaling, L: float):
-    """``(A(s), B(s), E(s))`` in scaled units as polynomials in ``s = l / L``."""
+def _scaled_model(terms: ServoAffineTerms, sc: LMIScaling, L: float):
+    """``(A(s), B(s), E(s))`` in scaled units as polynomials in ``s = l / L``.
+
+    The friction input is matched, ``B_ef(l) = B_s(l) / k_tj`` (eq. (10)).
+    """
     def sys(A, B, E):
         return sc.system(A, B, E)
-    A0, b0, e0 = sys(model.A0, model.b0, model.e0)
-    A1, _, _ = sys(model.A1, model.b0 * 0, model.e0 * 0)
-    A2, b2, e2 = sys(model.A2, model.b2, model.e2)
+    ef0, ef2 = terms.b0 / terms.k_tj, terms.b2 / terms.k_tj
+    A0, b0, e0 = sys(terms.A0, terms.b0, ef0)
+    A1, _, _ = sys(terms.A1, terms.b0 * 0, ef0 * 0)
+    A2, b2, e2 = sys(terms.A2, terms.b2, ef2)
     A = Poly({0: A0, 1: L * A1, -1: A2 / L}, A0.shape)
     B = Poly({0: b0, -1: b2 / L}, b0.shape)
     E = Poly({0: e0, -1: e2 / L}, e0.shape)
@@ -667,7 +601,7 @@ def certify_lpv(
     backoff = check_backoff(backoff)
     solver_name = resolve_solver(solver)
     sc, L = _scaling(p, (lo, hi), Cz, Dz)
-    model = affine_servo_model(p)
+    model = servo_affine_terms(p)
     A, B, E = _scaled_model(model, sc, L)
     Czt, Dzt = sc.output_map(Cz, Dz)
     a, b = lo / L, hi / L
@@ -1090,7 +1024,7 @@ def design_lpv(
     backoff = check_backoff(backoff)
     solver_name = resolve_solver(solver)
     sc, L = _scaling(p, (lo, hi), Cz, Dz)
-    model = affine_servo_model(p)
+    model = servo_affine_terms(p)
     A, B, E = _scaled_model(model, sc, L)
     Czt, Dzt = sc.output_map(Cz, Dz * ew)
     a, b = lo / L, hi / L

@@ -47,7 +47,7 @@ from .blocks import (
 )
 from .certificates import Check
 from .friction import FRICTION_VARIANTS
-from .linear import servo_matrices
+from .linear import servo_affine_terms, servo_matrices
 from .lmi import LMIError, solve_lmi, sym
 from .lpv import (
     LpvDesign,
@@ -55,7 +55,6 @@ from .lpv import (
     _scaled_model,
     _ScaledProblem,
     _scaling,
-    affine_servo_model,
     design_lpv,
     scheduled_gain_block,
 )
@@ -226,7 +225,7 @@ def _sos_decay(lpv: LpvDesign, solver: str | None, backend: str = "auto") -> tup
     p = lpv.params
     lo, hi = lpv.l_range
     sc, L = _scaling(p, (lo, hi), lpv.Cz, lpv.Dz)
-    A, B, E = _scaled_model(affine_servo_model(p), sc, L)
+    A, B, E = _scaled_model(servo_affine_terms(p), sc, L)
     ctx = _ScaledProblem(A=A, B=B, E=E, Czt=np.zeros((1, 5)), Dzt=np.zeros((1, 1)), a=lo / L, b=hi / L,
                          rho_t=lpv.rate_bound * sc.time / L, sc=sc, L=L)
     X, Y = lpv._X_scaled, lpv._Y_scaled

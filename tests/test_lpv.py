@@ -19,11 +19,10 @@ import scipy.linalg as sla
 from crane_control.gains import ServoGain
 from crane_control.hinf import design_hinf
 from crane_control.hybrid import simulate_hybrid
-from crane_control.linear import servo_matrices
+from crane_control.linear import servo_affine_terms, servo_matrices
 from crane_control.lmi import LMIError
 from crane_control.lpv import (
     LpvDesign,
-    affine_servo_model,
     certify_lpv,
     default_decay,
     default_rate_bound,
@@ -80,14 +79,14 @@ def frozen_hinf_norm(params, K_of_l, Cz, Dz, l):
 
 
 def test_affine_model_equals_servo_matrices_at_other_lengths(params, rng):
-    model = affine_servo_model(params)
+    model = servo_affine_terms(params)
     for l in rng.uniform(0.05, 3.0, 7):
         A_s, B_s, B_ef, _ = servo_matrices(params, l)
-        A, B, E = model.matrices(l)
+        A, B, E = model.matrices(l, 1.0 / l)
         np.testing.assert_allclose(A, A_s, rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(B, B_s, rtol=1e-12, atol=1e-14)
         np.testing.assert_allclose(E, B_ef, rtol=1e-12, atol=1e-14)
-    np.testing.assert_allclose(model.e0 * params.k_tj, model.b0, rtol=1e-12)  # matched friction
+    np.testing.assert_allclose(model.B_ef(2.0) * params.k_tj, model.B(2.0), rtol=1e-12)  # matched friction
 
 
 # ---------------------------------------------------------------------------------------------
@@ -153,10 +152,9 @@ def _common_p_gamma(params, K, Cz, Dz, ls=None, thetas=None):
     if ls is not None:
         systems = [servo_matrices(params, l)[:3] for l in ls]
     else:
-        model = affine_servo_model(params)
+        model = servo_affine_terms(params)
         for t1, t2 in thetas:
-            A = model.A0 + t1 * model.A1 + t2 * model.A2
-            systems.append((A, model.b0 + t2 * model.b2, model.e0 + t2 * model.e2))
+            systems.append(model.matrices(t1, t2))
     S = np.diag([0.26, 1.0, 1.6, 6.1, 0.043])  # units, so that the LMI is well conditioned
     Pt = cp.Variable((5, 5), symmetric=True)
     g2 = cp.Variable(nonneg=True)
