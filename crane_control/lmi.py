@@ -20,11 +20,17 @@ import math
 import time
 import warnings
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import clarabel
-import cvxpy as cp
 import numpy as np
 import scipy.sparse as sp
+
+if TYPE_CHECKING:
+    import clarabel
+    import cvxpy as cp
+else:  # imported on first use: a design solve, not `import crane_control`
+    from ._lazy import clarabel
+    from ._lazy import cvxpy as cp
 
 __all__ = [
     "as_matrix",

@@ -35,9 +35,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import control as ct
-import cvxpy as cp
 import numpy as np
 
+from ._lazy import cvxpy as cp  # imported on first use: a design solve
 from ._params import BlockParams
 from ._validation import positive_real
 from .blocks import SERVO_SIGNALS

@@ -20,12 +20,16 @@ for robust semi-definite programs", Math. Program. 107 (2006).
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import cvxpy as cp
 import numpy as np
 
 from .lmi import LMIError, bmat
+
+if TYPE_CHECKING:
+    import cvxpy as cp
+else:  # imported on first use: a certificate solve, not `import crane_control`
+    from ._lazy import cvxpy as cp
 
 __all__ = ["MatrixPolynomial", "block_matrix", "nonnegative_on_interval", "interval_gram_conditions"]
 
