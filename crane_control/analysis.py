@@ -12,7 +12,6 @@ import math
 from dataclasses import dataclass
 
 import control as ct
-import matplotlib.pyplot as plt
 import numpy as np
 
 from .certificates import frozen_hinf_norms
@@ -356,6 +355,8 @@ def pole_map(design: HinfDesign, ls=60, ax=None, show_region: bool = True, **kwa
     L = np.asarray(_lengths(d, ls), dtype=float)
     P = np.array([np.sort_complex(d.poles(l)) for l in L])
     if ax is None:
+        import matplotlib.pyplot as plt  # on first use: a figure is drawn
+
         fig, ax = plt.subplots(figsize=(6, 4.5))
     else:
         fig = ax.figure

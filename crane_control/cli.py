@@ -1,4 +1,10 @@
-"""Command-line interface: ``crane-control reproduce`` (and more subcommands later)."""
+"""Command-line interface ``crane-control``: ``reproduce`` and ``campaign``.
+
+``crane-control reproduce --out DIR`` designs the paper's controllers and the
+gain-scheduled one, simulates the load transfer and writes figures 2-4, the
+metrics and the designs; ``crane-control campaign --n N --out DIR`` runs a
+seeded robustness campaign and writes its table, statistics and plots.
+"""
 
 from __future__ import annotations
 
@@ -16,8 +22,6 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
-import matplotlib
-import matplotlib.pyplot as plt
 import numpy as np
 
 from .blocks import METHODS
@@ -202,6 +206,8 @@ def reproduce(out: str | Path, *, polytope: str = "affine", quiet: bool = False,
         "fig3_load_position.png": plot_load_position(conv, prop, scheduled=sched),
         "fig4_swing_angle.png": plot_swing_angle(conv, prop, scheduled=sched),
     }
+    import matplotlib.pyplot as plt  # on first use: the figures are written
+
     with _progress("writing the figures", quiet):
         for fname, cplt in figs.items():
             cplt.figure.savefig(out / fname, dpi=130)
@@ -352,6 +358,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     parser = _build_parser()
     args = parser.parse_args(argv)
+    import matplotlib
+
     matplotlib.use("Agg")  # a command line writes files; it never opens windows
     if args.command is None:
         parser.print_help(sys.stderr)

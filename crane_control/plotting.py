@@ -20,7 +20,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import control as ct
-import matplotlib.pyplot as plt
 import numpy as np
 
 __all__ = [
@@ -212,6 +211,8 @@ def plot_figure(data: FigureData, ax: Any = None, *, title: str | None = None, l
     >>> plt.close(cplt.figure)
     """
     if ax is None:
+        import matplotlib.pyplot as plt  # on first use: a figure is drawn
+
         fig, ax = plt.subplots(figsize=(6.4, 3.6))
     else:
         fig = ax.figure
