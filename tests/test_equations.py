@@ -191,7 +191,9 @@ def test_numba_is_active():
     if os.environ.get("CRANE_CONTROL_NO_NUMBA", "") in ("", "0"):
         assert _jit.NUMBA_AVAILABLE and _jit.NUMBA_ENABLED
         assert eq.crane_rhs.py_func is not eq.crane_rhs
-        assert type(eq.crane_rhs).__name__ == "CPUDispatcher"
+        # compiled on first use: asking for the dispatcher imports numba and puts it into the module
+        dispatcher = eq.crane_rhs.dispatcher if isinstance(eq.crane_rhs, _jit.LazyDispatcher) else eq.crane_rhs
+        assert type(dispatcher).__name__ == "CPUDispatcher" and eq.crane_rhs is dispatcher
     else:
         assert not _jit.NUMBA_ENABLED and eq.crane_rhs.py_func is eq.crane_rhs
 
