@@ -6,7 +6,21 @@ crane with exact stick-slip friction, a robust H∞ state-feedback servo
 designed by LMIs over the rope-length polytope (Theorem 1), an MRAC law with
 σ-modification and its LMI certificate (Theorem 2), and the paper's
 load-transfer simulation.
+
+The top-level namespace holds what a user composes with: the designs and
+their certificates, the blocks a loop is interconnected from, the closed
+loop and its simulation, the scenario, the results and the figures.  The
+building blocks behind them stay in their modules (e.g.
+:mod:`crane_control.blocks`, :mod:`crane_control.lmi`), and the robustness
+campaigns are the subpackage :mod:`crane_control.campaign`.
+
+``import crane_control`` loads neither cvxpy, Clarabel, numba, dask nor
+pandas: each is imported when first needed (a design or certificate solve,
+a compiled kernel run, a campaign), and matplotlib when a figure is drawn.
 """
+
+import importlib
+from types import ModuleType
 
 from .analysis import (
     HinfNormResult,
@@ -27,31 +41,14 @@ from .baselines import (
     zvd_shaper,
 )
 from .blocks import (
-    CLOSED_LOOP_OUTPUTS,
     METHODS,
-    BasisMatrix,
     ScheduledGain,
     adaptive_law,
-    closed_loop_outputs,
-    current_summer,
     hinf_gain,
     hoist_servo,
     reference_generator,
     reference_model,
     scheduled_gain,
-    servo_augmentation,
-)
-from .campaign import (
-    UncertaintyRanges,
-    compare_methods,
-    latin_hypercube,
-    paired_statistics,
-    paired_table,
-    plot_distributions,
-    plot_paired,
-    plot_worst_cases,
-    run_campaign,
-    sample_scenario,
 )
 from .certificates import Check
 from .feedforward import NominalTrajectory, nominal_trajectory, reference_feedforward
@@ -120,10 +117,9 @@ __all__ = [
     "design_mrac", "MracDesign", "MracCertificate", "PhiBounds",
     "reference_model", "adaptive_law", "basis_functions", "adaptive_signal", "ideal_weights",
     "ADAPTIVE_LAWS",
-    # closed loop and simulation
-    "servo_augmentation", "hinf_gain", "scheduled_gain", "ScheduledGain", "BasisMatrix",
-    "hoist_servo", "reference_generator", "current_summer",
-    "closed_loop", "closed_loop_outputs", "CLOSED_LOOP_OUTPUTS", "METHODS", "ServoGain", "servo_gain",
+    # blocks a loop is interconnected from, the closed loop and its simulation
+    "hinf_gain", "scheduled_gain", "ScheduledGain", "hoist_servo", "reference_generator",
+    "closed_loop", "METHODS", "ServoGain", "servo_gain",
     "CraneResponse", "StateBounds", "ExactFrictionWarning",
     "PositionReference", "RopeProfile", "Scenario", "paper_scenario",
     "PolytopeExitWarning", "RateBoundWarning", "simulate", "simulate_hybrid", "HybridSimulationError",
@@ -133,7 +129,18 @@ __all__ = [
     "lqr_integral_gain", "zvd_shaper", "zvd_reference", "ShapedReference", "coulomb_feedforward",
     # two-degree-of-freedom reference feedforward (model-consistent nominal trajectory)
     "reference_feedforward", "nominal_trajectory", "NominalTrajectory",
-    # robustness campaigns
-    "UncertaintyRanges", "latin_hypercube", "sample_scenario", "run_campaign", "paired_table",
-    "paired_statistics", "compare_methods", "plot_distributions", "plot_paired", "plot_worst_cases",
 ]
+
+#: Subpackages and modules that ``import crane_control`` does not load (pandas, dask, cranebench), imported
+#: on first attribute access, e.g. ``crane_control.campaign.run_campaign`` (PEP 562).
+_LAZY_SUBMODULES = ("campaign", "cli", "cranebench_adapter")
+
+
+def __getattr__(name: str) -> ModuleType:
+    if name in _LAZY_SUBMODULES:
+        return importlib.import_module(f".{name}", __name__)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY_SUBMODULES))
