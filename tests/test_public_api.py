@@ -3,10 +3,16 @@
 from __future__ import annotations
 
 import ast
+import json
+import os
 import re
+import subprocess
+import sys
+import textwrap
 from pathlib import Path
 
 import control as ct
+import pytest
 
 import crane_control as cc
 
@@ -98,3 +104,106 @@ def test_every_exported_name_exists():
     missing = [name for name in cc.__all__ if not hasattr(cc, name)]
     assert not missing
     assert len(set(cc.__all__)) == len(cc.__all__)
+
+
+# --- the top-level namespace and the cost of `import crane_control` ---------------------------------------
+
+#: Internals that are not top-level names; each stays importable from its module.
+INTERNALS = {
+    "blocks": ("BasisMatrix", "current_summer", "servo_augmentation", "CLOSED_LOOP_OUTPUTS", "closed_loop_outputs"),
+    "campaign": ("UncertaintyRanges", "latin_hypercube", "sample_scenario", "run_campaign", "paired_table",
+                 "paired_statistics", "compare_methods", "plot_distributions", "plot_paired", "plot_worst_cases"),
+}
+
+#: Imported only when first needed: a design or certificate solve (cvxpy, Clarabel), a compiled kernel run
+#: (numba), a campaign (pandas, dask), the cranebench adapter.
+DEFERRED = ("cvxpy", "clarabel", "numba", "llvmlite", "pandas", "dask", "distributed", "cranebench")
+
+
+def test_internals_are_not_top_level_names():
+    import importlib
+
+    for module, names in INTERNALS.items():
+        mod = importlib.import_module(f"crane_control.{module}")
+        for name in names:
+            assert name not in cc.__all__ and name not in vars(cc), name
+            assert callable(getattr(mod, name)) or getattr(mod, name) is not None
+
+
+def test_campaign_is_a_lazy_subpackage():
+    assert cc.campaign.run_campaign is __import__("crane_control.campaign", fromlist=["x"]).run_campaign
+    assert "campaign" in dir(cc)
+    with pytest.raises(AttributeError, match="no attribute 'run_campaign'"):
+        cc.run_campaign  # noqa: B018
+
+
+def _fresh_python(code: str) -> dict:
+    """Run ``code`` in a fresh interpreter with this checkout first on the path; its last line is JSON."""
+    env = dict(os.environ, PYTHONPATH=str(PACKAGE.parent) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    out = subprocess.run([sys.executable, "-c", textwrap.dedent(code)], env=env, capture_output=True, text=True,
+                         check=True, timeout=600)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def test_import_loads_no_heavy_dependency():
+    # A behaviour test, not a timing one: what `import crane_control` pulls into sys.modules.
+    seen = _fresh_python("""
+        import json, sys
+        import control
+        by_control = set(sys.modules)
+        import crane_control
+        print(json.dumps({"file": crane_control.__file__, "by_control": sorted(by_control),
+                          "added": sorted(set(sys.modules) - by_control)}))
+    """)
+    assert seen["file"] == cc.__file__
+    added = {m.split(".")[0] for m in seen["added"]} - set(sys.stdlib_module_names) - {"crane_control"}
+    added = {m for m in added if not m.startswith("_")}  # CPython's own extension modules
+    loaded = [m for m in DEFERRED if m in added or m in seen["by_control"]]
+    assert not loaded, f"`import crane_control` loaded {loaded}"
+    # python-control 0.10 imports matplotlib.pyplot itself; the package adds no plotting module of its own
+    assert not any(m.split(".")[0] in ("matplotlib", "mpl_toolkits") for m in seen["added"]), seen["added"]
+    assert not added, f"`import crane_control` adds third-party modules {sorted(added)}"
+
+
+def test_eager_modules_import_no_heavy_module_at_module_level():
+    # matplotlib is loaded by python-control today, so the test above cannot see it: this one reads the
+    # sources of every module that `import crane_control` runs, for a module-level import of a heavy
+    # dependency (one under `if TYPE_CHECKING:` is for type checkers only).
+    eager = _fresh_python("""
+        import json, sys
+        import crane_control
+        print(json.dumps(sorted(m for m in sys.modules if m == "crane_control" or m.startswith("crane_control."))))
+    """)
+    heavy = set(DEFERRED) | {"matplotlib", "mpl_toolkits"}
+    paths = {".".join(p.relative_to(PACKAGE.parent).with_suffix("").parts).removesuffix(".__init__"): p
+             for p in PACKAGE.rglob("*.py")}
+    offences = []
+    for name in eager:
+        tree = ast.parse(paths[name].read_text())
+        for node in tree.body:  # module level only: imports in function bodies run on first use
+            mods = [a.name for a in node.names] if isinstance(node, ast.Import) else \
+                [node.module] if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module else []
+            offences += [f"{name}:{node.lineno}: {m}" for m in mods if m.split(".")[0] in heavy]
+    assert "crane_control.equations" in eager and "crane_control.plotting" in eager
+    assert not offences, offences
+
+
+@pytest.mark.skipif(os.environ.get("CRANE_CONTROL_NO_NUMBA", "") not in ("", "0"), reason="numba disabled")
+def test_numba_is_imported_and_compiles_on_first_call():
+    pytest.importorskip("numba")
+    seen = _fresh_python("""
+        import json, sys
+        import numpy as np
+        import crane_control
+        from crane_control import equations as eq
+        from crane_control.kernel import loop
+        before = "numba" in sys.modules
+        lazy = type(eq.position_reference).__name__
+        value = eq.position_reference(0.6, 8.33, 1.5)
+        plain = eq.position_reference.py_func(0.6, 8.33, 1.5)
+        print(json.dumps({"before": before, "lazy": lazy, "after": "numba" in sys.modules,
+                          "equations": type(eq.position_reference).__name__,
+                          "kernel": type(loop.loop_rhs).__name__, "same": bool(np.array_equal(value, plain))}))
+    """)
+    assert seen == {"before": False, "lazy": "LazyDispatcher", "after": True, "equations": "CPUDispatcher",
+                    "kernel": "CPUDispatcher", "same": True}
