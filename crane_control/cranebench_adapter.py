@@ -574,8 +574,7 @@ class PackageController(Controller):
         d = self.mrac
         mu = 1.0
         if d.dead_zone > 0.0:
-            norm = math.sqrt(max(float(e @ P @ e), 0.0))
-            mu = min(max(norm / d.dead_zone - 1.0, 0.0), 1.0)
+            mu = eq.dead_zone_weight(float(e @ P @ e), d.dead_zone)
             if mu == 0.0:
                 dz[6:9] = -d.sigma_zone * W
                 return

@@ -40,7 +40,7 @@ __all__ = [
     "friction_force", "crane_rhs", "crane_rhs_sc", "mechanical_energy", "basis_functions",
     "adaptive_rate", "servo_input_gain", "servo_rhs", "position_reference", "rope_profile",
     "hoist_current",
-    "emod_rate", "projection_rate", "tracking_signal",
+    "emod_rate", "projection_rate", "dead_zone_weight", "tracking_signal",
     "position_reference_rate", "coulomb_ff_current",
 ]
 
@@ -706,6 +706,25 @@ def projection_rate(g1, g2, g3, W_max, eps, phi1, phi2, phi3, s, W1, W2, W3):
         c = f * wgy / den
         return (gy1 - c * g1 * W1, gy2 - c * g2 * W2, gy3 - c * g3 * W3)
     return (gy1, gy2, gy3)
+
+
+@njit(inline=True)
+def dead_zone_weight(norm2, e0):
+    """Adaptation weight ``μ = clip(‖e_t‖_P / e_0 - 1, 0, 1)`` of the dead-zone law (1 when ``e_0 <= 0``).
+
+    ``norm2 = e_tᵀ P e_t`` (clipped at 0 against rounding).  The law is
+    ``Ŵ' = μ (-Γ φ s - σ Ŵ) - (1 - μ) σ_z Ŵ``: eq. (22) for
+    ``‖e_t‖_P ≥ 2 e_0``, pure leakage at ``σ_z`` for ``‖e_t‖_P ≤ e_0``,
+    linear in between.
+
+    Notes
+    -----
+    Ioannou & Sun, *Robust Adaptive Control*, 1996, sec. 8.5.4 (dead zone);
+    the scheduled MRAC of :mod:`crane_control.scheduled_mrac`.
+    """
+    if e0 > 0.0:
+        return min(max(math.sqrt(max(norm2, 0.0)) / e0 - 1.0, 0.0), 1.0)
+    return 1.0
 
 
 @njit

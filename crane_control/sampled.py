@@ -455,9 +455,7 @@ class _Controller:
         """The weights one sample later: the gradient term explicit in ``e_t``, the leakage implicit."""
         e = x_r - x_s
         P = self.P(l)
-        mu = 1.0
-        if self.dead_zone > 0:
-            mu = min(max(math.sqrt(max(float(e @ P @ e), 0.0)) / self.dead_zone - 1.0, 0.0), 1.0)
+        mu = eq.dead_zone_weight(float(e @ P @ e), self.dead_zone) if self.dead_zone > 0 else 1.0
         B = servo_matrices(self.p, l)[1][:, 0]
         s = float(e @ P @ B)
         leak = mu * self.sigma + (1.0 - mu) * self.sigma_zone

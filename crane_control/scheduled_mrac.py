@@ -606,8 +606,7 @@ def scheduled_adaptive_law(design: ScheduledMracDesign, name: str = "mrac") -> c
         W = np.asarray(x, dtype=float)
         mu = 1.0
         if e0 > 0.0:
-            norm = math.sqrt(max(float(e @ np.linalg.solve(Xat(min(max(l, lo), hi)), e)), 0.0))
-            mu = min(max(norm / e0 - 1.0, 0.0), 1.0)
+            mu = eq.dead_zone_weight(float(e @ np.linalg.solve(Xat(min(max(l, lo), hi)), e)), e0)
             if mu == 0.0:
                 return -sigma_zone * W
         s = float(e @ PB)

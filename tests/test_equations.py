@@ -323,3 +323,15 @@ def test_stick_slip_decisions():
     # at a located breakaway |F_total| = f_s to rounding: only the direction is decided
     assert eq.mode_at_breakaway(f_s) == eq.MODE_SLIP_POS
     assert eq.mode_at_breakaway(-f_s) == eq.MODE_SLIP_NEG
+
+
+@pytest.mark.parametrize("dead_zone_weight", [eq.dead_zone_weight, eq.dead_zone_weight.py_func])
+def test_dead_zone_weight_is_the_clipped_ramp(dead_zone_weight):
+    # independent: numpy's clip of the ramp ‖e‖/e0 - 1, written from the law's definition
+    e0 = 0.3
+    for norm in (0.0, 0.1, 0.3, 0.45, 0.6, 0.9, 5.0):
+        assert dead_zone_weight(norm * norm, e0) == pytest.approx(float(np.clip(norm / e0 - 1.0, 0.0, 1.0)),
+                                                                  abs=1e-15)
+    assert dead_zone_weight(-1e-18, e0) == 0.0  # a rounding-negative square is the zero error
+    assert dead_zone_weight(4.0, 0.0) == 1.0  # no dead zone: full adaptation
+    assert dead_zone_weight(0.0, -1.0) == 1.0

@@ -317,8 +317,7 @@ def _dead_zone_law(S, lc, p1, p2, p3, e0, e1, e2, e3, e4, w1, w2, w3, v0, v1, v2
     dz = S[S_E0]
     mu = 1.0
     if dz > 0.0:
-        norm2 = e0 * v0 + e1 * v1 + e2 * v2 + e3 * v3 + e4 * v4
-        mu = min(max(math.sqrt(max(norm2, 0.0)) / dz - 1.0, 0.0), 1.0)
+        mu = eq.dead_zone_weight(e0 * v0 + e1 * v1 + e2 * v2 + e3 * v3 + e4 * v4, dz)
         if mu == 0.0:
             return -sz * w1, -sz * w2, -sz * w3
     s = S[S_B0] * (v2 + v3 / lc)
