@@ -41,7 +41,6 @@ from .baselines import (
     zvd_shaper,
 )
 from .blocks import (
-    METHODS,
     ScheduledGain,
     adaptive_law,
     hinf_gain,
@@ -67,6 +66,7 @@ from .hybrid import HybridSimulationError, StateBounds, simulate_hybrid
 from .linear import generalized_plant, servo_matrices, servo_ss, trolley_matrices, trolley_ss
 from .lmi import LMIError, LMIInfeasibleError
 from .lpv import LpvCertificate, LpvDesign, certify_lpv, design_lpv, scheduled_gain_block
+from .methods import METHODS
 from .metrics import METRIC_NAMES, metrics
 from .mrac import (
     ADAPTIVE_LAWS,

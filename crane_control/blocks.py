@@ -40,7 +40,7 @@ from . import equations as eq
 from ._params import BlockParams
 from ._validation import gamma_diagonal, positive_real
 from .gains import servo_gain
-from .mrac import ADAPTIVE_LAWS, DEFAULT_PROJ_EPS, DEFAULT_SIGMA_E
+from .mrac import DEFAULT_PROJ_EPS, DEFAULT_SIGMA_E
 from .parameters import CraneParameters
 from .references import PositionReference, RopeProfile
 
@@ -57,26 +57,12 @@ __all__ = [
     "reference_model",
     "adaptive_law",
     "current_summer",
-    "closed_loop_outputs",
-    "CLOSED_LOOP_OUTPUTS",
-    "ADAPTIVE_OUTPUTS",
-    "FEEDFORWARD_OUTPUTS",
     "BASIS_POWERS",
-    "METHODS",
-    "ADAPTIVE_METHODS",
     "SERVO_SIGNALS",
     "REFMODEL_SIGNALS",
     "WEIGHT_SIGNALS",
 ]
 
-#: Control methods of the closed loop.  ``"proposed"``: H∞ + MRAC; ``"conventional"``: H∞ only
-#: (the same gain K); the standard baselines ``"lqr"`` (LQR servo gain), ``"zvd"`` (H∞ gain,
-#: ZVD-shaped reference) and ``"coulomb_ff"`` (H∞ gain plus static Coulomb feedforward); and
-#: ``"scheduled_hinf"`` (the rope-length-scheduled gain K(l) alone, no MRAC); ``"scheduled"``: K(l)
-#: plus MRAC with P(l) = X(l)⁻¹ and a dead zone (:mod:`crane_control.scheduled_mrac`).
-METHODS = ("proposed", "conventional", "lqr", "zvd", "coulomb_ff", "scheduled_hinf", "scheduled")
-#: Methods with the adaptive loop (reference model and adaptive law).
-ADAPTIVE_METHODS = ("proposed", "scheduled")
 #: Default velocity band [m/s] inside which the feedforward follows the reference direction.
 DEFAULT_FF_V_BAND = 1e-3
 
@@ -86,49 +72,6 @@ SERVO_SIGNALS = tuple(f"x_s[{i}]" for i in range(5))
 REFMODEL_SIGNALS = tuple(f"x_r[{i}]" for i in range(5))
 #: The adaptive weights Ŵ as signals.
 WEIGHT_SIGNALS = tuple(f"W_hat[{i}]" for i in range(3))
-
-#: Outputs of every closed loop (:func:`closed_loop_outputs` adds the adaptive ones).
-CLOSED_LOOP_OUTPUTS = (
-    "x_p", "xi", "gamma", "l", "xi_dot", "gamma_dot", "l_dot", "I_t", "I_h", "F_n", "F_total",
-    "r", "l_ref", "x_e", "u_rc",
-)
-#: Outputs the proposed method adds.
-ADAPTIVE_OUTPUTS = ("u_ad",) + WEIGHT_SIGNALS
-#: Output the feedforward method adds.
-FEEDFORWARD_OUTPUTS = ("u_ff",)
-
-def closed_loop_outputs(method: str) -> tuple[str, ...]:
-    """The output labels of the closed loop of ``method``, in order.
-
-    Parameters
-    ----------
-    method : str
-        One of :data:`METHODS`.
-
-    Returns
-    -------
-    tuple of str
-        :data:`CLOSED_LOOP_OUTPUTS`, followed by :data:`ADAPTIVE_OUTPUTS`
-        for the adaptive methods and by ``u_ff`` for ``"coulomb_ff"``.
-        Every simulator's response uses this order.
-
-    Examples
-    --------
-    >>> import crane_control as cc
-    >>> cc.closed_loop_outputs("conventional")[:4]
-    ('x_p', 'xi', 'gamma', 'l')
-    >>> cc.closed_loop_outputs("proposed")[-4:]
-    ('u_ad', 'W_hat[0]', 'W_hat[1]', 'W_hat[2]')
-    >>> cc.closed_loop_outputs("coulomb_ff")[-1]
-    'u_ff'
-    """
-    if method not in METHODS:
-        raise ValueError(f"unknown method {method!r}; valid: {list(METHODS)}")
-    if method in ADAPTIVE_METHODS:
-        return CLOSED_LOOP_OUTPUTS + ADAPTIVE_OUTPUTS
-    if method == "coulomb_ff":
-        return CLOSED_LOOP_OUTPUTS + FEEDFORWARD_OUTPUTS
-    return CLOSED_LOOP_OUTPUTS
 
 
 def _no_params(prefix: str, name: str) -> BlockParams:
@@ -529,8 +472,8 @@ def reference_model(design: Any, params: CraneParameters | None = None, name: st
 
 
 def _law(law: str) -> str:
-    if law not in ADAPTIVE_LAWS:
-        raise ValueError(f"unknown adaptive law {law!r}; valid laws are {list(ADAPTIVE_LAWS)}")
+    if law not in eq.ADAPTIVE_LAWS:
+        raise ValueError(f"unknown adaptive law {law!r}; valid laws are {list(eq.ADAPTIVE_LAWS)}")
     return law
 
 

@@ -24,9 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from .blocks import METHODS
 from .campaign import CONNECT_TIMEOUT, METHOD_ORDER, CampaignInterrupted, campaign_report, check_methods
-from .methods import scheduled_design, scheduled_mrac_design
+from .methods import METHODS, scheduled_design, scheduled_mrac_design
 from .metrics import METRIC_NAMES, METRIC_UNITS, metrics
 from .plotting import plot_load_position, plot_rope_length, plot_swing_angle
 from .scenario import paper_scenario

@@ -38,7 +38,7 @@ __all__ = [
     "mode_at_rest", "mode_from_state", "mode_at_breakaway",
     "pack_parameters", "accelerations", "stuck_accelerations", "total_force",
     "friction_force", "crane_rhs", "crane_rhs_sc", "mechanical_energy", "basis_functions",
-    "adaptive_rate", "servo_input_gain", "servo_rhs", "position_reference", "rope_profile",
+    "ADAPTIVE_LAWS", "adaptive_rate", "servo_input_gain", "servo_rhs", "position_reference", "rope_profile",
     "hoist_current",
     "emod_rate", "projection_rate", "dead_zone_weight", "tracking_signal",
     "position_reference_rate", "coulomb_ff_current",
@@ -615,6 +615,11 @@ def servo_rhs(P, l, x0, x1, x2, x3, x4, u, r):
     d3 = P[P_SW3] / (dm * l) * x1 + b0 / l * u  # P_SW3 = -m_j g
     d4 = -(x0 - l * x1) + r
     return x2, x3, d2, d3, d4
+
+
+#: Adaptive-law variants of the constant-gain MRAC: :func:`adaptive_rate` (``"sigma"``, eq. (22)),
+#: :func:`emod_rate` (``"emod"``) and :func:`projection_rate` (``"projection"``).
+ADAPTIVE_LAWS = ("sigma", "emod", "projection")
 
 
 @njit

@@ -1,6 +1,6 @@
 """What each control method of the closed loop is made of, designed once per scenario.
 
-:func:`method_setup` resolves a method of :data:`~crane_control.blocks.METHODS`
+:func:`method_setup` resolves a method of :data:`METHODS`
 on a scenario into its parts — the feedback gain, the adaptive design, the
 position reference the servo tracks and the feedforward — so that the block
 path (:func:`~crane_control.closed_loop`) and the fused kernel
@@ -26,21 +26,116 @@ tuning its design function documents; none is detuned.
 
 from __future__ import annotations
 
+import inspect
 import weakref
 from collections import OrderedDict
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .baselines import ShapedReference, lqr_integral_gain, zvd_reference
-from .blocks import ADAPTIVE_METHODS, DEFAULT_FF_V_BAND, METHODS, BasisMatrix, ScheduledGain
+from .blocks import DEFAULT_FF_V_BAND, WEIGHT_SIGNALS, ScheduledGain
 from .gains import servo_gain
+from .hinf import design_hinf
 from .lpv import LpvDesign, design_lpv
+from .mrac import design_mrac
 from .references import PositionReference
-from .scenario import Scenario
 from .scheduled_mrac import ScheduledMracDesign, design_scheduled_mrac
 
-__all__ = ["MethodSetup", "method_setup", "check_method", "scheduled_design", "scheduled_mrac_design"]
+if TYPE_CHECKING:
+    from .scenario import Scenario
 
+__all__ = ["METHODS", "ADAPTIVE_METHODS", "CLOSED_LOOP_OUTPUTS", "ADAPTIVE_OUTPUTS", "FEEDFORWARD_OUTPUTS",
+           "closed_loop_outputs", "MethodSetup", "method_setup", "check_method", "scenario_designs",
+           "scheduled_design", "scheduled_mrac_design", "HINF_OPTIONS", "MRAC_OPTIONS", "check_design_options"]
+
+#: Control methods of the closed loop.  ``"proposed"``: H∞ + MRAC; ``"conventional"``: H∞ only
+#: (the same gain K); the standard baselines ``"lqr"`` (LQR servo gain), ``"zvd"`` (H∞ gain,
+#: ZVD-shaped reference) and ``"coulomb_ff"`` (H∞ gain plus static Coulomb feedforward); and
+#: ``"scheduled_hinf"`` (the rope-length-scheduled gain K(l) alone, no MRAC); ``"scheduled"``: K(l)
+#: plus MRAC with P(l) = X(l)⁻¹ and a dead zone (:mod:`crane_control.scheduled_mrac`).
+METHODS = ("proposed", "conventional", "lqr", "zvd", "coulomb_ff", "scheduled_hinf", "scheduled")
+#: Methods with the adaptive loop (reference model and adaptive law).
+ADAPTIVE_METHODS = ("proposed", "scheduled")
+
+#: Outputs of every closed loop (:func:`closed_loop_outputs` adds the adaptive ones).
+CLOSED_LOOP_OUTPUTS = (
+    "x_p", "xi", "gamma", "l", "xi_dot", "gamma_dot", "l_dot", "I_t", "I_h", "F_n", "F_total",
+    "r", "l_ref", "x_e", "u_rc",
+)
+#: Outputs the adaptive methods add.
+ADAPTIVE_OUTPUTS = ("u_ad",) + WEIGHT_SIGNALS
+#: Output the feedforward method adds.
+FEEDFORWARD_OUTPUTS = ("u_ff",)
+
+
+def closed_loop_outputs(method: str) -> tuple[str, ...]:
+    """The output labels of the closed loop of ``method``, in order.
+
+    Parameters
+    ----------
+    method : str
+        One of :data:`METHODS`.
+
+    Returns
+    -------
+    tuple of str
+        :data:`CLOSED_LOOP_OUTPUTS`, followed by :data:`ADAPTIVE_OUTPUTS`
+        for the adaptive methods and by ``u_ff`` for ``"coulomb_ff"``.
+        Every simulator's response uses this order.
+
+    Examples
+    --------
+    >>> from crane_control.methods import closed_loop_outputs
+    >>> closed_loop_outputs("conventional")[:4]
+    ('x_p', 'xi', 'gamma', 'l')
+    >>> closed_loop_outputs("proposed")[-4:]
+    ('u_ad', 'W_hat[0]', 'W_hat[1]', 'W_hat[2]')
+    >>> closed_loop_outputs("coulomb_ff")[-1]
+    'u_ff'
+    """
+    method = check_method(method)
+    if method in ADAPTIVE_METHODS:
+        return CLOSED_LOOP_OUTPUTS + ADAPTIVE_OUTPUTS
+    if method == "coulomb_ff":
+        return CLOSED_LOOP_OUTPUTS + FEEDFORWARD_OUTPUTS
+    return CLOSED_LOOP_OUTPUTS
+
+
+def _option_names(func: Any, set_by_scenario: tuple[str, ...]) -> tuple[str, ...]:
+    """Keyword names of a design function that a scenario's options may set."""
+    sig = inspect.signature(func)
+    return tuple(n for n, par in sig.parameters.items()
+                 if n not in set_by_scenario and par.kind in (par.POSITIONAL_OR_KEYWORD, par.KEYWORD_ONLY))
+
+
+#: Names :attr:`~crane_control.Scenario.hinf_options` accepts: the keywords of
+#: :func:`~crane_control.design_hinf` the scenario does not set itself.
+HINF_OPTIONS = _option_names(design_hinf, ("params", "l_range", "polytope"))
+#: Names :attr:`~crane_control.Scenario.mrac_options` accepts: the keywords of
+#: :func:`~crane_control.design_mrac` the scenario does not set itself.
+MRAC_OPTIONS = _option_names(design_mrac, ("hinf", "params"))
+
+
+def check_design_options(hinf_options: Mapping[str, Any], mrac_options: Mapping[str, Any]) -> None:
+    """Refuse option names that :func:`~crane_control.design_hinf` or :func:`~crane_control.design_mrac` lack.
+
+    Raises
+    ------
+    ValueError
+        Naming the unknown options and the valid keyword arguments
+        (:data:`HINF_OPTIONS`, :data:`MRAC_OPTIONS`).
+    """
+    for what, options, valid, func in (("hinf_options", hinf_options, HINF_OPTIONS, "design_hinf"),
+                                       ("mrac_options", mrac_options, MRAC_OPTIONS, "design_mrac")):
+        unknown = sorted(set(options) - set(valid))
+        if unknown:
+            raise ValueError(f"Scenario.{what} has unknown option(s) {unknown}; valid keyword arguments of "
+                             f"{func}: {list(valid)}")
+
+
+# Designs per kind and distinct (crane, rope range[, polytope, options]), least recently used dropped first,
+# so a per-sample campaign does not keep every design in memory.
 _CACHE: OrderedDict[tuple, Any] = OrderedDict()
 _CACHE_SIZE = 32
 
@@ -61,8 +156,12 @@ def _schedule_of(design: Any) -> ScheduledGain:
     return gain
 
 
-def _cached(kind: str, scenario: Scenario, make):
-    key = (kind, repr((scenario.nominal_params, scenario.l_range)))
+def _cached(kind: str, scenario: Scenario, make: Callable[[], Any], *, options: bool = False) -> Any:
+    """``make()`` once per ``kind`` and design crane and rope range (and polytope and options, with ``options``)."""
+    what: tuple = (scenario.nominal_params, scenario.l_range)
+    if options:
+        what += (scenario.polytope, sorted(scenario.hinf_options.items()), sorted(scenario.mrac_options.items()))
+    key = (kind, repr(what))
     if key in _CACHE:
         _CACHE.move_to_end(key)
     else:
@@ -72,8 +171,25 @@ def _cached(kind: str, scenario: Scenario, make):
     return _CACHE[key]
 
 
+def scenario_designs(scenario: Scenario) -> tuple[Any, Any]:
+    """The scenario's H∞ and MRAC designs, ``(HinfDesign, MracDesign)``, designed once (cached).
+
+    ``design_hinf(scenario.nominal_params, l_range=scenario.l_range,
+    polytope=scenario.polytope, **scenario.hinf_options)`` and
+    ``design_mrac(hinf, scenario.nominal_params, **scenario.mrac_options)``,
+    kept per distinct (crane, polytope, options) in a small
+    least-recently-used cache (32 entries, shared with the other designs of
+    this module).  :meth:`~crane_control.Scenario.designs` calls it.
+    """
+    def make():
+        p = scenario.nominal_params
+        hinf = design_hinf(p, l_range=scenario.l_range, polytope=scenario.polytope, **dict(scenario.hinf_options))
+        return hinf, design_mrac(hinf, p, **dict(scenario.mrac_options))
+    return _cached("hinf_mrac", scenario, make, options=True)
+
+
 def check_method(method: Any) -> str:
-    """``method`` if it is one of :data:`~crane_control.blocks.METHODS`, else ``ValueError``.
+    """``method`` if it is one of :data:`METHODS`, else ``ValueError``.
 
     Examples
     --------
@@ -159,10 +275,6 @@ class MethodSetup:
         Nominal Coulomb friction of the feedforward [N] (``"coulomb_ff"`` only).
     ff_v_band : float
         Its velocity band [m/s].
-    tracking_weights : BasisMatrix or None
-        A rope-length-dependent ``P(l)`` of the adaptive law (a scheduled
-        MRAC), packed by the kernel as Laurent coefficients; None: the
-        constant ``mrac.P``.
 
     Examples
     --------
@@ -182,7 +294,6 @@ class MethodSetup:
     position: Any
     ff_f_c: float | None = None
     ff_v_band: float = DEFAULT_FF_V_BAND
-    tracking_weights: BasisMatrix | None = None
 
     @property
     def adaptive(self) -> bool:
@@ -200,7 +311,7 @@ def method_setup(scenario: Scenario, method: str, hinf: Any = None, mrac: Any = 
     ----------
     scenario : Scenario
     method : str
-        One of :data:`~crane_control.blocks.METHODS`.
+        One of :data:`METHODS`.
     hinf : HinfDesign, ServoGain or LpvDesign, optional
         A feedback to use instead of the method's own (a bare array is
         refused); for ``"scheduled_hinf"`` an ``LpvDesign`` or a
@@ -279,7 +390,7 @@ def method_setup(scenario: Scenario, method: str, hinf: Any = None, mrac: Any = 
         hinf = _cached("lqr", scenario, lambda: lqr_integral_gain(scenario.nominal_params,
                                                                   l_range=scenario.l_range))
     if hinf is None or (method in ADAPTIVE_METHODS and mrac is None):
-        d_hinf, d_mrac = scenario.designs()
+        d_hinf, d_mrac = scenario_designs(scenario)
         hinf = hinf if hinf is not None else d_hinf
     if method in ADAPTIVE_METHODS:
         mrac = mrac if mrac is not None else d_mrac

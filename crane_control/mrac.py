@@ -93,8 +93,8 @@ __all__ = [
     "design_mrac",
 ]
 
-#: Names accepted by ``adaptive_law(law=...)``.
-ADAPTIVE_LAWS = ("sigma", "emod", "projection")
+#: Names accepted by ``adaptive_law(law=...)`` (defined with the laws, in :mod:`crane_control.equations`).
+ADAPTIVE_LAWS = eq.ADAPTIVE_LAWS
 
 #: Coefficient of the tanh basis functions (paper, section 4).
 DEFAULT_F_CV = 1e4

@@ -3,9 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
-import inspect
 import math
-from collections import OrderedDict
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -13,10 +11,10 @@ from typing import Any
 
 import numpy as np
 
+from ._validation import crane_parameters
+from .equations import ADAPTIVE_LAWS
 from .friction import DEFAULT_V_BAND, DEFAULT_V_SMOOTH, FRICTION_VARIANTS
-from .hinf import design_hinf
 from .linear import POLYTOPES, check_l_range
-from .mrac import ADAPTIVE_LAWS, design_mrac
 from .parameters import CraneParameters
 from .references import PositionReference, RopeProfile
 
@@ -26,7 +24,8 @@ SOLVER_METHODS = ("DOP853", "RK45", "RK23", "Radau", "BDF", "LSODA")
 #: What a simulation may do when the rope leaves the design range.
 EXIT_POLICIES = ("warn", "raise", "ignore")
 
-__all__ = ["Scenario", "paper_scenario", "PolytopeExitWarning", "RateBoundWarning", "HINF_OPTIONS", "MRAC_OPTIONS"]
+__all__ = ["Scenario", "paper_scenario", "PolytopeExitWarning", "RateBoundWarning", "EXIT_POLICIES",
+           "SOLVER_METHODS"]
 
 
 class PolytopeExitWarning(UserWarning):
@@ -79,37 +78,8 @@ class RateBoundWarning(PolytopeExitWarning):
     """
 
 
-def _option_names(func: Any, set_by_scenario: tuple[str, ...]) -> tuple[str, ...]:
-    """Keyword names of a design function that a scenario's options may set."""
-    sig = inspect.signature(func)
-    return tuple(n for n, par in sig.parameters.items()
-                 if n not in set_by_scenario and par.kind in (par.POSITIONAL_OR_KEYWORD, par.KEYWORD_ONLY))
-
-
-#: Names :attr:`Scenario.hinf_options` accepts: the keywords of
-#: :func:`~crane_control.design_hinf` the scenario does not set itself.
-HINF_OPTIONS = _option_names(design_hinf, ("params", "l_range", "polytope"))
-#: Names :attr:`Scenario.mrac_options` accepts: the keywords of
-#: :func:`~crane_control.design_mrac` the scenario does not set itself.
-MRAC_OPTIONS = _option_names(design_mrac, ("hinf", "params"))
-
-
-def _check_options(what: str, options: Mapping[str, Any], valid: tuple[str, ...], func: str) -> None:
-    unknown = sorted(set(options) - set(valid))
-    if unknown:
-        raise ValueError(
-            f"Scenario.{what} has unknown option(s) {unknown}; valid keyword arguments of {func}: {list(valid)}"
-        )
-
-
 def _frozen(mapping: Mapping[str, Any] | None) -> Mapping[str, Any]:
     return MappingProxyType(dict(mapping or {}))
-
-
-# Designs per distinct (crane, polytope, options), least recently used dropped
-# first, so a per-sample campaign does not keep every design in memory.
-_DESIGN_CACHE: OrderedDict[str, tuple[Any, Any]] = OrderedDict()
-_DESIGN_CACHE_SIZE = 32
 
 
 @dataclass(frozen=True)
@@ -141,11 +111,13 @@ class Scenario:
     hinf_options : mapping
         Extra keyword arguments of :func:`~crane_control.design_hinf`
         (weights, limits, solver); empty means its documented defaults.
-        Names are checked at construction against :data:`HINF_OPTIONS`.
+        Names are checked at construction against
+        :data:`~crane_control.methods.HINF_OPTIONS`.
     mrac_options : mapping
         Extra keyword arguments of :func:`~crane_control.design_mrac`
         (Gamma, sigma, f_cv); empty means its documented defaults.
-        Names are checked at construction against :data:`MRAC_OPTIONS`.
+        Names are checked at construction against
+        :data:`~crane_control.methods.MRAC_OPTIONS`.
     adaptive_law : {"sigma", "emod", "projection"}
         Adaptive-law variant (the paper's σ-modification by default).
     hoist_omega, hoist_zeta : float
@@ -224,19 +196,20 @@ class Scenario:
         for name, kind in (("position_reference", PositionReference), ("rope", RopeProfile)):
             if not isinstance(getattr(self, name), kind):
                 raise TypeError(f"Scenario.{name} must be a {kind.__name__}, got {getattr(self, name)!r}")
-        if self.design_params is not None and not isinstance(self.design_params, CraneParameters):
-            raise TypeError(
-                f"Scenario.design_params must be a CraneParameters or None, got {type(self.design_params).__name__}"
-            )
+        if self.design_params is not None:
+            crane_parameters(self.design_params, "Scenario.design_params")
         for name, valid in (("method", SOLVER_METHODS), ("polytope", POLYTOPES), ("friction", FRICTION_VARIANTS),
                             ("adaptive_law", ADAPTIVE_LAWS), ("on_polytope_exit", EXIT_POLICIES)):
             value = getattr(self, name)
             if not isinstance(value, str) or value not in valid:
                 raise ValueError(f"Scenario.{name} = {value!r}; valid: {list(valid)}")
-        _check_options("hinf_options", self.hinf_options, HINF_OPTIONS, "design_hinf")
-        _check_options("mrac_options", self.mrac_options, MRAC_OPTIONS, "design_mrac")
-        if not isinstance(self.params, CraneParameters):
-            raise TypeError(f"Scenario.params must be a CraneParameters, got {type(self.params).__name__}")
+        # the design layer knows its functions' keywords; imported here, when a scenario is first made
+        from .methods import check_design_options
+
+        check_design_options(self.hinf_options, self.mrac_options)
+        if self.params is None:
+            raise TypeError("Scenario.params must be a CraneParameters, got NoneType")
+        crane_parameters(self.params, "Scenario.params")
         lo, hi = self.l_range
         rlo, rhi = self.rope.bounds
         if rlo < lo or rhi > hi:
@@ -275,31 +248,19 @@ class Scenario:
         """The crane the controllers are designed for."""
         return self.design_params if self.design_params is not None else self.params
 
-    def _design_key(self) -> str:
-        return repr((self.nominal_params, self.l_range, self.polytope,
-                     sorted(self.hinf_options.items()), sorted(self.mrac_options.items())))
-
     def designs(self):
         """The H∞ and MRAC designs of this scenario, ``(HinfDesign, MracDesign)``.
 
         Designed once per distinct (crane, polytope, options) and kept in a
-        small least-recently-used cache (32 entries).  The gains K, P, Γ, σ
-        do not depend on friction; only the default projection bound
-        ``W_max`` of :func:`~crane_control.design_mrac` is sized from the
-        nominal crane's friction (set ``design_params`` to keep the
-        simulated friction out of the design).
+        small least-recently-used cache (:func:`crane_control.methods.scenario_designs`).
+        The gains K, P, Γ, σ do not depend on friction; only the default
+        projection bound ``W_max`` of :func:`~crane_control.design_mrac` is
+        sized from the nominal crane's friction (set ``design_params`` to
+        keep the simulated friction out of the design).
         """
-        key = self._design_key()
-        if key in _DESIGN_CACHE:
-            _DESIGN_CACHE.move_to_end(key)
-        else:
-            p = self.nominal_params
-            hinf = design_hinf(p, l_range=self.l_range, polytope=self.polytope, **dict(self.hinf_options))
-            mrac = design_mrac(hinf, p, **dict(self.mrac_options))
-            _DESIGN_CACHE[key] = (hinf, mrac)
-            while len(_DESIGN_CACHE) > _DESIGN_CACHE_SIZE:
-                _DESIGN_CACHE.popitem(last=False)
-        return _DESIGN_CACHE[key]
+        from .methods import scenario_designs  # the design layer, imported when a design is first asked for
+
+        return scenario_designs(self)
 
     def describe(self) -> dict[str, Any]:
         """The scenario's choices as plain data (for JSON reports)."""

@@ -39,7 +39,6 @@ from .blocks import (
     REFMODEL_SIGNALS,
     SERVO_SIGNALS,
     WEIGHT_SIGNALS,
-    closed_loop_outputs,
     current_summer,
     hoist_servo,
     reference_generator,
@@ -628,7 +627,8 @@ def scheduled_adaptive_law(design: ScheduledMracDesign, name: str = "mrac") -> c
 # ---------------------------------------------------------------------------------------------
 
 #: Outputs of :func:`scheduled_loop`: those of the proposed method's closed loop (``u_ad`` and ``W_hat`` included).
-SCHEDULED_LOOP_OUTPUTS = list(closed_loop_outputs("proposed"))
+SCHEDULED_LOOP_OUTPUTS = ["x_p", "xi", "gamma", "l", "xi_dot", "gamma_dot", "l_dot", "I_t", "I_h", "F_n", "F_total",
+                          "r", "l_ref", "x_e", "u_rc", "u_ad", *WEIGHT_SIGNALS]
 
 
 def scheduled_loop(scenario=None, lpv_design: LpvDesign | None = None, mrac: ScheduledMracDesign | None = None,
@@ -666,7 +666,7 @@ def scheduled_loop(scenario=None, lpv_design: LpvDesign | None = None, mrac: Sch
     -------
     control.InterconnectedSystem
         Outputs :data:`SCHEDULED_LOOP_OUTPUTS` (without adaptation
-        :data:`~crane_control.blocks.CLOSED_LOOP_OUTPUTS`), states and
+        :data:`~crane_control.methods.CLOSED_LOOP_OUTPUTS`), states and
         ``sys.params`` named as in :func:`crane_control.closed_loop`;
         attributes ``scenario``, ``friction``, ``lpv`` and ``mrac`` (None
         without adaptation).
@@ -706,7 +706,7 @@ def scheduled_loop(scenario=None, lpv_design: LpvDesign | None = None, mrac: Sch
     else:
         mrac = None
         blocks.append(current_summer(adaptive=False))
-        outputs = list(closed_loop_outputs("conventional"))
+        outputs = SCHEDULED_LOOP_OUTPUTS[:-4]
     outlist = ["servo.x_s[4]" if s == "x_e" else s for s in outputs]
     sys = ct.interconnect(blocks, inplist=[], outlist=outlist, outputs=outputs,
                           name=name or ("scheduled_loop" if adaptive else "scheduled_gain_loop"),

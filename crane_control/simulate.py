@@ -22,10 +22,8 @@ import numpy as np
 from ._params import check_system_params
 from .baselines import reference_rate
 from .blocks import (
-    FEEDFORWARD_OUTPUTS,
     REFMODEL_SIGNALS,
     adaptive_law,
-    closed_loop_outputs,
     coulomb_feedforward,
     current_summer,
     hinf_gain,
@@ -39,19 +37,16 @@ from .feedforward import check_feedforward, reference_feedforward
 from .friction import FRICTION_VARIANTS, mode_trace
 from .hybrid import StateBounds, simulate_hybrid
 from .kernel import simulate_fast
-from .methods import check_method, method_setup
+from .methods import FEEDFORWARD_OUTPUTS, check_method, closed_loop_outputs, method_setup
 from .plant import jib_crane
 from .response import CraneResponse, signal_labels
-from .scenario import PolytopeExitWarning, RateBoundWarning, Scenario, paper_scenario
+from .scenario import EXIT_POLICIES, PolytopeExitWarning, RateBoundWarning, Scenario, paper_scenario
 from .scheduled_mrac import scheduled_adaptive_law, scheduled_reference_model
 
 __all__ = ["simulate", "closed_loop", "initial_state", "ENGINES"]
 
 #: Simulation engines of :func:`simulate`.
 ENGINES = ("fast", "blocks")
-
-_EXIT_POLICIES = ("warn", "raise", "ignore")
-
 
 def _check_friction(friction: Any) -> str:
     if not isinstance(friction, str) or friction not in FRICTION_VARIANTS:
@@ -72,7 +67,7 @@ def closed_loop(scenario: Scenario | None = None, method: str = "proposed", fric
         ``v_band``, ``v_smooth``, ``hoist_omega``, ``hoist_zeta``,
         ``position_reference``, ``rope``, ``adaptive_law`` and ``designs()``.
     method : str
-        One of :data:`~crane_control.blocks.METHODS` (parts in
+        One of :data:`~crane_control.methods.METHODS` (parts in
         :mod:`crane_control.methods`).  ``"proposed"``: H∞ feedback plus
         MRAC (eqs. (18)-(22)); ``"conventional"``: H∞ feedback only (the
         same gain K); ``"lqr"``: the LQR servo gain; ``"zvd"``: the H∞ gain
@@ -111,7 +106,7 @@ def closed_loop(scenario: Scenario | None = None, method: str = "proposed", fric
     -------
     control.InterconnectedSystem
         No external inputs; outputs ``closed_loop_outputs(method)``
-        (:data:`~crane_control.blocks.CLOSED_LOOP_OUTPUTS`, plus ``u_ad`` and
+        (:data:`~crane_control.methods.CLOSED_LOOP_OUTPUTS`, plus ``u_ad`` and
         ``W_hat[0..2]`` for the adaptive methods, ``u_ff`` for ``"coulomb_ff"``).  States are named
         ``<block>_<state>`` (``crane_xi``, ``servo_x_e``, ``refmodel_x_r[0]``,
         ``mrac_W_hat[0]``, ...).  ``sys.params`` lists every block parameter
@@ -179,8 +174,7 @@ def closed_loop(scenario: Scenario | None = None, method: str = "proposed", fric
         if method == "scheduled":
             blocks += [scheduled_adaptive_law(mrac, name="mrac"), current_summer(adaptive=True, feedforward=True)]
         elif setup.adaptive:
-            blocks += [adaptive_law(mrac, law=scenario.adaptive_law, name="mrac",
-                                    tracking_weights=setup.tracking_weights),
+            blocks += [adaptive_law(mrac, law=scenario.adaptive_law, name="mrac"),
                        current_summer(adaptive=True, feedforward=True)]
         else:
             blocks.append(current_summer(adaptive=False, feedforward=True))
@@ -191,8 +185,7 @@ def closed_loop(scenario: Scenario | None = None, method: str = "proposed", fric
                    current_summer(adaptive=True)]
     elif setup.adaptive:
         blocks += [reference_model(setup.gain, nominal, name="refmodel"),
-                   adaptive_law(mrac, law=scenario.adaptive_law, name="mrac",
-                                tracking_weights=setup.tracking_weights),
+                   adaptive_law(mrac, law=scenario.adaptive_law, name="mrac"),
                    current_summer(adaptive=True)]
     else:
         blocks.append(current_summer(adaptive=False, feedforward=feedforward))
@@ -262,7 +255,7 @@ def simulate(
     scenario : Scenario, optional
         Default :func:`~crane_control.paper_scenario`.
     method : str
-        One of :data:`~crane_control.blocks.METHODS` (see :func:`closed_loop`).
+        One of :data:`~crane_control.methods.METHODS` (see :func:`closed_loop`).
     engine : {"fast", "blocks"}
         ``"fast"`` (default) runs the fused kernel of
         :mod:`crane_control.kernel` (the same shared equations, compiled with
@@ -350,8 +343,8 @@ def simulate(
     scenario = scenario if scenario is not None else paper_scenario()
     friction = _check_friction(friction if friction is not None else scenario.friction)
     exit_policy = on_polytope_exit or scenario.on_polytope_exit
-    if exit_policy not in _EXIT_POLICIES:
-        raise ValueError(f"on_polytope_exit = {exit_policy!r}; valid: {list(_EXIT_POLICIES)}")
+    if exit_policy not in EXIT_POLICIES:
+        raise ValueError(f"on_polytope_exit = {exit_policy!r}; valid: {list(EXIT_POLICIES)}")
     if check_feedforward(feedforward, method) is not None and engine != "blocks":
         raise ValueError("feedforward (the two-degree-of-freedom reference feedforward) runs on engine='blocks' "
                          "only; the fast kernel does not implement it")

@@ -8,17 +8,12 @@ import numpy as np
 import pytest
 
 import crane_control as cc
-import crane_control.scenario as scenario_module
+import crane_control.methods as methods_module
 from crane_control import CraneParameters, ServoGain, closed_loop, mrac
 from crane_control.blocks import (
-    ADAPTIVE_METHODS,
-    ADAPTIVE_OUTPUTS,
-    CLOSED_LOOP_OUTPUTS,
-    METHODS,
     BasisMatrix,
     ScheduledGain,
     adaptive_law,
-    closed_loop_outputs,
     coulomb_feedforward,
     current_summer,
     hinf_gain,
@@ -30,6 +25,7 @@ from crane_control.blocks import (
 )
 from crane_control.gains import GAIN_CONVENTION
 from crane_control.linear import servo_matrices, servo_ss
+from crane_control.methods import ADAPTIVE_METHODS, ADAPTIVE_OUTPUTS, CLOSED_LOOP_OUTPUTS, METHODS, closed_loop_outputs
 from crane_control.references import PositionReference, RopeProfile
 
 P0 = CraneParameters()
@@ -338,10 +334,10 @@ def test_closed_loop_rejects_unknown_method():
 
 
 def test_closed_loop_fails_at_once_for_a_misspelt_friction(monkeypatch):
-    def no_design(self):
+    def no_design(scenario):
         raise AssertionError("the design ran before the friction was checked")
 
-    monkeypatch.setattr(scenario_module.Scenario, "designs", no_design)
+    monkeypatch.setattr(methods_module, "scenario_designs", no_design)
     with pytest.raises(ValueError, match=r"unknown friction 'smoth'; valid: \['exact', 'karnopp', 'smooth', 'none'\]"):
         closed_loop(friction="smoth")
     with pytest.raises(ValueError, match=r"unknown friction 'smoth'"):
@@ -349,7 +345,7 @@ def test_closed_loop_fails_at_once_for_a_misspelt_friction(monkeypatch):
 
 
 def test_closed_loop_refuses_a_bare_array_gain(monkeypatch):
-    monkeypatch.setattr(scenario_module.Scenario, "designs", lambda self: (_ for _ in ()).throw(AssertionError))
+    monkeypatch.setattr(methods_module, "scenario_designs", lambda scenario: (_ for _ in ()).throw(AssertionError))
     with pytest.raises(TypeError, match="bare array is ambiguous"):
         closed_loop(method="conventional", friction="smooth", hinf=np.ones((1, 5)))
 

@@ -24,7 +24,6 @@ import pytest
 from crane_control import kernel as kn
 from crane_control import scheduled_mrac
 from crane_control.baselines import lqr_integral_gain, zvd_reference, zvd_shaper
-from crane_control.blocks import METHODS as ALL_METHODS
 from crane_control.blocks import BasisMatrix, adaptive_law, reference_model
 from crane_control.equations import pack_parameters
 from crane_control.friction import ExactFrictionWarning
@@ -36,6 +35,7 @@ from crane_control.kernel.loop import (
     scheduled_gain_at,
 )
 from crane_control.linear import servo_matrices
+from crane_control.methods import METHODS as ALL_METHODS
 from crane_control.methods import scheduled_design, scheduled_mrac_design
 from crane_control.parameters import CraneParameters
 from crane_control.references import PositionReference, RopeProfile

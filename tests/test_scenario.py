@@ -2,7 +2,7 @@ import inspect
 
 import pytest
 
-import crane_control.scenario as sc
+import crane_control.methods as methods
 from crane_control import CraneParameters, design_hinf, design_mrac, paper_scenario
 
 
@@ -12,10 +12,10 @@ def test_designs_are_cached_and_the_cache_is_bounded(monkeypatch):
     # with a nominal design crane, the simulated crane's friction does not reach the design
     plant = CraneParameters(f_c=1.0, f_s=1.2)
     assert s.replace(params=plant, design_params=CraneParameters()).designs() is s.designs()
-    monkeypatch.setattr(sc, "_DESIGN_CACHE_SIZE", 2)
+    monkeypatch.setattr(methods, "_CACHE_SIZE", 2)
     for m_p in (0.45, 0.5, 0.55):
         paper_scenario(params=CraneParameters(m_p=m_p)).designs()
-    assert len(sc._DESIGN_CACHE) <= 2
+    assert len(methods._CACHE) <= 2
 
 
 def test_describe_is_plain_data():
@@ -23,7 +23,8 @@ def test_describe_is_plain_data():
     assert d["horizon"] == 10.0 and d["rope"]["l_end"] == 0.2 and d["l_range"] == [0.1, 0.7]
 
 
-@pytest.mark.parametrize("field,valid", [("hinf_options", sc.HINF_OPTIONS), ("mrac_options", sc.MRAC_OPTIONS)])
+@pytest.mark.parametrize("field,valid",
+                         [("hinf_options", methods.HINF_OPTIONS), ("mrac_options", methods.MRAC_OPTIONS)])
 def test_unknown_design_options_are_refused_at_construction(field, valid):
     with pytest.raises(ValueError, match=rf"Scenario.{field} has unknown option\(s\) \['foo'\]; valid") as info:
         paper_scenario(**{field: {"foo": 1}})
@@ -36,8 +37,8 @@ def test_unknown_design_options_are_refused_at_construction(field, valid):
 def test_option_names_are_the_design_functions_keywords():
     hinf_kw = set(inspect.signature(design_hinf).parameters) - {"params", "l_range", "polytope"}
     mrac_kw = set(inspect.signature(design_mrac).parameters) - {"hinf", "params"}
-    assert set(sc.HINF_OPTIONS) == hinf_kw and {"Cz", "Dz", "limits", "solver"} <= hinf_kw
-    assert set(sc.MRAC_OPTIONS) == mrac_kw and {"Gamma", "sigma", "f_cv"} <= mrac_kw
+    assert set(methods.HINF_OPTIONS) == hinf_kw and {"Cz", "Dz", "limits", "solver"} <= hinf_kw
+    assert set(methods.MRAC_OPTIONS) == mrac_kw and {"Gamma", "sigma", "f_cv"} <= mrac_kw
     paper_scenario(hinf_options={"margin": 1e-6}, mrac_options={"sigma": 0.1})  # valid names pass
 
 

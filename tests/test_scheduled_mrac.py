@@ -15,11 +15,11 @@ import cvxpy as cp
 import numpy as np
 import pytest
 
-from crane_control.blocks import closed_loop_outputs
 from crane_control.gains import ServoGain
 from crane_control.hybrid import simulate_hybrid
 from crane_control.linear import servo_matrices
 from crane_control.lpv import design_lpv, scheduled_gain_block
+from crane_control.methods import closed_loop_outputs
 from crane_control.metrics import metrics
 from crane_control.scenario import paper_scenario
 from crane_control.scheduled_mrac import (

@@ -8,7 +8,7 @@ import control as ct
 import numpy as np
 import pytest
 
-import crane_control.scenario as scenario_module
+import crane_control.methods as methods_module
 from crane_control import (
     CraneParameters,
     CraneResponse,
@@ -259,7 +259,7 @@ def test_state_bounds_come_from_the_scenario():
 
 @pytest.mark.parametrize("engine", ["fast", "blocks"])
 def test_bare_array_gain_is_refused(engine, monkeypatch):
-    monkeypatch.setattr(scenario_module.Scenario, "designs", lambda self: (_ for _ in ()).throw(AssertionError))
+    monkeypatch.setattr(methods_module, "scenario_designs", lambda scenario: (_ for _ in ()).throw(AssertionError))
     with pytest.raises(TypeError, match="bare array is ambiguous") as info:
         simulate(method="conventional", engine=engine, hinf=np.array([[1.0, 2.0, 3.0, 4.0, 5.0]]))
     assert GAIN_CONVENTION in str(info.value)

@@ -668,7 +668,7 @@ def run_campaign(
     connect_timeout : float
         Seconds to wait for ``scheduler`` (default :data:`CONNECT_TIMEOUT`).
     methods : sequence of str
-        Methods of :data:`~crane_control.blocks.METHODS` to run on every
+        Methods of :data:`~crane_control.methods.METHODS` to run on every
         sample (default :data:`~crane_control.campaign.METHOD_ORDER`, the
         paper's pair; e.g. add ``"lqr", "zvd", "coulomb_ff",
         "scheduled_hinf"``).  The default keeps the pair's campaigns as they

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..blocks import METHODS
+from ..methods import METHODS
 from ..metrics import METRIC_NAMES
 from .sampling import FACTOR_COLUMNS
 
@@ -32,7 +32,7 @@ TABLE_METHOD_ORDER = METHOD_ORDER + tuple(m for m in METHODS if m not in METHOD_
 
 
 def check_methods(methods: Any) -> tuple[str, ...]:
-    """The methods of a campaign, validated, in table order (each of :data:`~crane_control.blocks.METHODS`).
+    """The methods of a campaign, validated, in table order (each of :data:`~crane_control.methods.METHODS`).
 
     Examples
     --------

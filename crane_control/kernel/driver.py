@@ -307,7 +307,7 @@ def simulate_fast(
     scenario : Scenario, optional
         Default :func:`~crane_control.paper_scenario`.
     method : str
-        One of :data:`~crane_control.blocks.METHODS`.
+        One of :data:`~crane_control.methods.METHODS`.
     hinf : HinfDesign, ServoGain or LpvDesign, optional
         The H∞ gain (default the scenario's design); a bare array is refused
         (:func:`~crane_control.gains.servo_gain`).

@@ -9,9 +9,9 @@ import numpy as np
 
 from .. import equations as eq
 from .._validation import gamma_diagonal
-from ..blocks import BasisMatrix, closed_loop_outputs
+from ..blocks import BasisMatrix
 from ..friction import friction_model
-from ..methods import check_method, method_setup, shaped_impulses
+from ..methods import check_method, closed_loop_outputs, method_setup, shaped_impulses
 from ..mrac import DEFAULT_PROJ_EPS, DEFAULT_SIGMA_E
 from ..scenario import Scenario, paper_scenario
 from ..scheduled_mrac import ScheduledMracDesign
@@ -194,7 +194,7 @@ def pack_loop(scenario: Scenario | None = None, method: str = "proposed", *, hin
     scenario : Scenario, optional
         Default :func:`~crane_control.paper_scenario`.
     method : str
-        One of :data:`~crane_control.blocks.METHODS`; its parts come from
+        One of :data:`~crane_control.methods.METHODS`; its parts come from
         :func:`~crane_control.methods.method_setup`, as on the block path.
     hinf : HinfDesign, ServoGain or LpvDesign, optional
         The gain (default the method's design), read through
@@ -207,8 +207,7 @@ def pack_loop(scenario: Scenario | None = None, method: str = "proposed", *, hin
     tracking_weights : BasisMatrix, optional
         A rope-length-dependent ``P(l)`` of the adaptive law (the hook of a
         scheduled MRAC; adaptive methods only): ``s = e_tᵀ P(l) B_s(l)``
-        (:func:`pack_tracking_weights`).  Default the method's
-        (``MethodSetup.tracking_weights``), else the constant ``mrac.P``.
+        (:func:`pack_tracking_weights`).  Default the constant ``mrac.P``.
 
     Returns
     -------
@@ -279,8 +278,6 @@ def pack_loop(scenario: Scenario | None = None, method: str = "proposed", *, hin
     PBC, PBP = np.zeros((1, 2, 5)), np.zeros(1)
     law = LAW_CODES.get(scenario.adaptive_law, 0)
     adaptive = 1 if setup.adaptive else 0
-    if tracking_weights is None:
-        tracking_weights = setup.tracking_weights
     if tracking_weights is not None and not adaptive:
         raise ValueError(f"tracking_weights apply to an adaptive method, not {method!r}")
     if adaptive and isinstance(mrac, ScheduledMracDesign):
