@@ -32,7 +32,7 @@ from crane_control import lpv
 from crane_control.hybrid import StateBounds, simulate_hybrid
 from crane_control.metrics import metrics
 from crane_control.sampled import simulate_sampled
-from crane_control.scheduled_mrac import design_scheduled_mrac, scheduled_loop
+from crane_control.scheduled_mrac import design_scheduled_mrac
 from crane_control.simulate import closed_loop, initial_state
 
 REPEAT = 3
@@ -41,7 +41,7 @@ REPEAT = 3
 def gain_only_loop(scenario, design, friction="exact"):
     """The paper loop with a gain alone (no MRAC): scheduled (LpvDesign) or constant."""
     if isinstance(design, lpv.LpvDesign):
-        return scheduled_loop(scenario, design, friction=friction, adaptive=False)
+        return closed_loop(scenario, "scheduled_hinf", friction=friction, hinf=design)
     return closed_loop(scenario, method="conventional", friction=friction, hinf=design)
 
 
@@ -86,7 +86,7 @@ def scheduled_method(lpv_design=None):
           f"re-check {smrac.certificate.check()}")
     for label, mrac, repeat in (("scheduled (dead zone)", smrac, 2),
                                 ("scheduled, plain eq. (22)", design_scheduled_mrac(lpv_design, dead_zone=None), 1)):
-        m = run_method(scheduled_loop(scenario, lpv_design, mrac), scenario, repeat)
+        m = run_method(closed_loop(scenario, "scheduled", hinf=lpv_design, mrac=mrac), scenario, repeat)
         print(f"paper scenario, {label}: " + ", ".join(f"{k} {v:.4g}" for k, v in m.items()))
     m = run_method(closed_loop(scenario, method="proposed", friction="exact"), scenario)
     print("paper scenario, proposed (block path): " + ", ".join(f"{k} {v:.4g}" for k, v in m.items()))

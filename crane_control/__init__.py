@@ -47,7 +47,9 @@ from .blocks import (
     hoist_servo,
     reference_generator,
     reference_model,
+    scheduled_adaptive_law,
     scheduled_gain,
+    scheduled_reference_model,
 )
 from .certificates import Check
 from .feedforward import NominalTrajectory, nominal_trajectory, reference_feedforward
@@ -65,7 +67,7 @@ from .hinf import (
 from .hybrid import HybridSimulationError, StateBounds, simulate_hybrid
 from .linear import generalized_plant, servo_matrices, servo_ss, trolley_matrices, trolley_ss
 from .lmi import LMIError, LMIInfeasibleError
-from .lpv import LpvCertificate, LpvDesign, certify_lpv, design_lpv, scheduled_gain_block
+from .lpv import LpvCertificate, LpvDesign, certify_lpv, design_lpv
 from .methods import METHODS
 from .metrics import METRIC_NAMES, metrics
 from .mrac import (
@@ -85,14 +87,7 @@ from .references import PositionReference, RopeProfile
 from .response import CraneResponse
 from .sampled import VelocityObserver, design_velocity_observer, simulate_sampled
 from .scenario import PolytopeExitWarning, RateBoundWarning, Scenario, paper_scenario
-from .scheduled_mrac import (
-    ScheduledMracCertificate,
-    ScheduledMracDesign,
-    design_scheduled_mrac,
-    scheduled_adaptive_law,
-    scheduled_loop,
-    scheduled_reference_model,
-)
+from .scheduled_mrac import ScheduledMracCertificate, ScheduledMracDesign, design_scheduled_mrac
 from .simulate import closed_loop, simulate
 
 __version__ = "0.1.0"
@@ -110,9 +105,9 @@ __all__ = [
     "HinfNormResult", "pole_map", "frozen_tracking",
     "LMIError", "LMIInfeasibleError",
     # gain scheduling in the rope length (rate-bounded, l-dependent Lyapunov function)
-    "design_lpv", "LpvDesign", "certify_lpv", "LpvCertificate", "scheduled_gain_block",
+    "design_lpv", "LpvDesign", "certify_lpv", "LpvCertificate",
     "design_scheduled_mrac", "ScheduledMracDesign", "ScheduledMracCertificate", "scheduled_reference_model",
-    "scheduled_adaptive_law", "scheduled_loop", "simulate_sampled", "design_velocity_observer", "VelocityObserver",
+    "scheduled_adaptive_law", "simulate_sampled", "design_velocity_observer", "VelocityObserver",
     # MRAC (eqs. (17)-(28), Theorem 2)
     "design_mrac", "MracDesign", "MracCertificate", "PhiBounds",
     "reference_model", "adaptive_law", "basis_functions", "adaptive_signal", "ideal_weights",

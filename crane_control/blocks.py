@@ -38,7 +38,7 @@ import numpy as np
 
 from . import equations as eq
 from ._params import BlockParams
-from ._validation import gamma_diagonal, positive_real
+from ._validation import crane_parameters, gamma_diagonal, positive_real
 from .gains import servo_gain
 from .mrac import DEFAULT_PROJ_EPS, DEFAULT_SIGMA_E
 from .parameters import CraneParameters
@@ -56,6 +56,8 @@ __all__ = [
     "reference_generator",
     "reference_model",
     "adaptive_law",
+    "scheduled_reference_model",
+    "scheduled_adaptive_law",
     "current_summer",
     "BASIS_POWERS",
     "SERVO_SIGNALS",
@@ -884,6 +886,166 @@ def scheduled_gain(gain: Any, name: str = "hinf") -> ct.NonlinearIOSystem:
     sys = ct.nlsys(None, outfcn, name=name, inputs=list(SERVO_SIGNALS) + ["l"], outputs=["u_rc"], params={})
     sys.gain = g
     return sys
+
+
+# ---------------------------------------------------------------------------------------------
+# the scheduled MRAC's reference model and adaptive law (crane_control.scheduled_mrac designs them)
+# ---------------------------------------------------------------------------------------------
+
+
+def _scheduled_design(design: Any, what: str = "design") -> Any:
+    """The ``LpvDesign`` of a ``ScheduledMracDesign`` (its ``lpv``) or the ``LpvDesign`` itself, checked."""
+    lpv = getattr(design, "lpv", design)
+    for attr in ("X", "K", "l_range", "params"):
+        if not hasattr(lpv, attr):
+            raise TypeError(f"{what} must be a ScheduledMracDesign or LpvDesign, got {type(design).__name__}")
+    return lpv
+
+
+class _Schedule:
+    """Fast evaluation of ``K(l)`` and ``P(l) B_s(l)`` from the design's ``X(l)``, ``K(l)``, ``l`` held in range."""
+
+    def __init__(self, lpv: Any) -> None:
+        self.lo, self.hi = lpv.l_range
+        self.lpv = lpv
+        self.b0 = eq.servo_input_gain(eq.pack_parameters(lpv.params))
+        self._l = None
+
+    def at(self, l: float) -> tuple[np.ndarray, np.ndarray]:
+        l = min(max(l, self.lo), self.hi)
+        if l != self._l:
+            X = self.lpv.X(l)
+            K = self.lpv.K(l)
+            B = np.zeros((5, 1))
+            B[2, 0], B[3, 0] = self.b0, self.b0 / l
+            self._PB = np.linalg.solve(X, B)[:, 0]
+            self._K = K[0]
+            self._l = l
+        return self._K, self._PB
+
+
+def scheduled_reference_model(design: Any, params: CraneParameters | None = None,
+                              name: str = "refmodel") -> ct.NonlinearIOSystem:
+    """Scheduled reference model ``x_r' = A_s(l) x_r + B_s(l) K(l) x_r + e5 r`` as a block.
+
+    Parameters
+    ----------
+    design : ScheduledMracDesign or LpvDesign
+        Supplies ``K(l)`` (the design's own evaluation, held at the range
+        ends outside its ``l_range``).
+    params : CraneParameters, optional
+        The nominal crane of the model (default the scheduled design's).
+    name : str
+        System name.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        Inputs ``r``, ``l``; states and outputs ``x_r[0..4]``; no parameters
+        (``refmodel_*`` keys are rejected).
+
+    Notes
+    -----
+    Eq. (21) with the scheduled gain; evaluated as
+    ``equations.servo_rhs(P, l, x_r, K(l) x_r, r)``, the model of
+    :func:`~crane_control.linear.servo_matrices`.
+    """
+    lpv = _scheduled_design(design)
+    p = lpv.params if params is None else crane_parameters(params, "scheduled_reference_model params")
+    Pk = eq.pack_parameters(p)
+    sched = _Schedule(lpv)
+    check = _no_params("refmodel_", name)
+    rhs = eq.servo_rhs
+
+    def updfcn(t, x, u, params):
+        check(params)
+        l = float(u[1])
+        if not (0.0 < l < math.inf):
+            raise _bad_l(name, l, t)
+        K, _ = sched.at(l)
+        uc = float(K @ x)
+        return np.array(rhs(Pk, l, x[0], x[1], x[2], x[3], x[4], uc, u[0]))
+
+    return ct.nlsys(updfcn, None, name=name, inputs=["r", "l"], states=list(REFMODEL_SIGNALS),
+                    outputs=list(REFMODEL_SIGNALS), params={})
+
+
+def scheduled_adaptive_law(design: Any, name: str = "mrac") -> ct.NonlinearIOSystem:
+    """Adaptive law (22) with ``P(l)`` and a dead zone, and ``u_ad = Ŵᵀφ``, as a block.
+
+    Parameters
+    ----------
+    design : ScheduledMracDesign
+        Supplies ``P(l) = X(l)⁻¹``, Γ, σ, f_cv, the dead zone ``e_0`` and
+        the leakage ``σ_z`` inside it.
+    name : str
+        System name.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        Inputs ``x_s[0..4]``, ``x_r[0..4]``, ``l``; states ``W_hat[0..2]``;
+        outputs ``u_ad`` [A], ``W_hat[0..2]`` (the signals of
+        :func:`adaptive_law`).  Block parameters (defaults from the design,
+        declared in ``sys.params``): ``mrac_Gamma`` (scalar, 3-vector or
+        diagonal 3x3, > 0), ``mrac_f_cv`` (> 0), ``mrac_sigma``,
+        ``mrac_dead_zone`` and ``mrac_sigma_zone`` (>= 0).  Another
+        ``mrac_*`` key raises ``KeyError``; keys of other blocks are ignored.
+
+    Notes
+    -----
+    ``Ŵ' = μ (-Γ φ s - σ Ŵ) - (1 - μ) σ_z Ŵ`` with ``s = e_tᵀ P(l) B_s(l)``
+    and ``μ`` of :func:`~crane_control.equations.dead_zone_weight`: eq. (22)
+    outside ``2 e_0``, leakage at ``σ_z`` inside ``e_0`` (Ioannou & Sun,
+    *Robust Adaptive Control*, 1996, sec. 8.5.4; the certificate is
+    :class:`~crane_control.scheduled_mrac.ScheduledMracCertificate`).
+    """
+    for attr in ("lpv", "Gamma", "sigma", "f_cv", "dead_zone", "sigma_zone", "params"):
+        if not hasattr(design, attr):
+            raise TypeError(f"design must be a ScheduledMracDesign, got {type(design).__name__}")
+    lpv = _scheduled_design(design)
+    k_tj = float(design.params.k_tj)
+    sched = _Schedule(lpv)
+    defaults = {"mrac_Gamma": np.diag(design.Gamma).copy(), "mrac_f_cv": design.f_cv,
+                "mrac_sigma": design.sigma, "mrac_dead_zone": design.dead_zone,
+                "mrac_sigma_zone": design.sigma_zone}
+
+    def parse(values: Mapping[str, Any]) -> tuple[Any, ...]:
+        g = gamma_diagonal(values["mrac_Gamma"], f"{name}: mrac_Gamma")
+        return (g, positive_real(values["mrac_f_cv"], f"{name}: mrac_f_cv"),
+                *(positive_real(values[k], f"{name}: {k}", allow_zero=True)
+                  for k in ("mrac_sigma", "mrac_dead_zone", "mrac_sigma_zone")))
+
+    settings = BlockParams("mrac_", defaults, name, parse)
+    basis = eq.basis_functions
+    Xat = lpv.X
+    lo, hi = lpv.l_range
+
+    def updfcn(t, x, u, params):
+        g, f, sigma, e0, sigma_zone = settings(params)
+        l = float(u[10])
+        if not (0.0 < l < math.inf):
+            raise _bad_l(name, l, t)
+        e = np.asarray(u[5:10], dtype=float) - np.asarray(u[0:5], dtype=float)
+        _, PB = sched.at(l)
+        W = np.asarray(x, dtype=float)
+        mu = 1.0
+        if e0 > 0.0:
+            mu = eq.dead_zone_weight(float(e @ np.linalg.solve(Xat(min(max(l, lo), hi)), e)), e0)
+            if mu == 0.0:
+                return -sigma_zone * W
+        s = float(e @ PB)
+        phi = np.array(basis(f, k_tj, u[4], u[2]))
+        return mu * (-g * phi * s - sigma * W) - (1.0 - mu) * sigma_zone * W
+
+    def outfcn(t, x, u, params):
+        f = settings(params)[1]
+        f1, f2, f3 = basis(f, k_tj, u[4], u[2])
+        return np.array([x[0] * f1 + x[1] * f2 + x[2] * f3, x[0], x[1], x[2]])
+
+    return ct.nlsys(updfcn, outfcn, name=name, states=list(WEIGHT_SIGNALS),
+                    inputs=list(SERVO_SIGNALS) + list(REFMODEL_SIGNALS) + ["l"],
+                    outputs=["u_ad"] + list(WEIGHT_SIGNALS), params=dict(settings.defaults))
 
 
 # ---------------------------------------------------------------------------------------------

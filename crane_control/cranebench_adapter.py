@@ -405,7 +405,7 @@ class PackageController(Controller):
         ``x_s = [ξ, γ, ξ', γ', x_e]``.  An object with ``K_at(l)`` (a
         rope-scheduled gain) is evaluated at the measured rope length, held
         at the ends of its ``l_range`` when it has one (as
-        :func:`~crane_control.lpv.scheduled_gain_block` does).
+        :func:`~crane_control.blocks.scheduled_gain` does).
     params : CraneParameters
         The crane the controller is designed for (:func:`crane_parameters`):
         its nominal payload for the hoist's gravity compensation and its
@@ -415,7 +415,7 @@ class PackageController(Controller):
         (eqs. (18)-(22)); with a ``ScheduledMracDesign`` (then ``gain`` must
         be its ``lpv``), the scheduled method: reference model
         ``A_s(l) + B_s(l) K(l)``, ``s = e_tᵀ P(l) B_s(l)`` and the dead-zone
-        σ law of :func:`~crane_control.scheduled_mrac.scheduled_adaptive_law`;
+        σ law of :func:`~crane_control.blocks.scheduled_adaptive_law`;
         without it the conventional method ``I_t = K x_s``.
     law : {"sigma", "emod", "projection"}
         Adaptive law of an ``MracDesign`` (the paper's is "sigma"); a

@@ -38,9 +38,7 @@ import control as ct
 import numpy as np
 
 from ._lazy import cvxpy as cp  # imported on first use: a design solve
-from ._params import BlockParams
 from ._validation import positive_real
-from .blocks import SERVO_SIGNALS
 from .certificates import Check
 from .gains import servo_gain
 from .hinf import LMIScaling, crane_scaling, default_weights
@@ -67,7 +65,6 @@ __all__ = [
     "default_decay",
     "default_rate_bound",
     "design_lpv",
-    "scheduled_gain_block",
 ]
 
 #: Basis functions of the parameter-dependent matrices, by name, and their power of ``l``.
@@ -1086,69 +1083,3 @@ def _recheck_design(design: LpvDesign, n: int = 50) -> str | None:
     if design.k_max is not None and not design.max_gain_norm(n) <= design.k_max * (1 + 1e-6):
         return f"max ||K(l)|| = {design.max_gain_norm(n):.6g} exceeds k_max = {design.k_max:g}"
     return None
-
-
-# ---------------------------------------------------------------------------------------------
-# simulation block
-# ---------------------------------------------------------------------------------------------
-
-
-def scheduled_gain_block(design, name: str = "hinf") -> ct.NonlinearIOSystem:
-    """Scheduled state feedback ``u_rc = K(l) x_s`` as a python-control block.
-
-    Parameters
-    ----------
-    design : LpvDesign, HinfDesign or ServoGain
-        The gain (a constant gain gives ``u_rc = K x_s`` for every ``l``).
-    name : str
-
-    Returns
-    -------
-    control.NonlinearIOSystem
-        No states; inputs ``x_s[0..4]``, ``l``; output ``u_rc`` [A].  It
-        reads no block parameters: a key with the block's prefix (``hinf_``
-        for the default name) raises ``KeyError``, other blocks' keys are
-        ignored.
-
-    Notes
-    -----
-    Outside the design range the schedule is held at the nearest end,
-    ``K(clip(l, l_min, l_max))``: the certificate covers only the range (a
-    simulation reports a rope leaving it), and python-control evaluates
-    static blocks with provisional zero inputs while it resolves an
-    interconnection.  A non-finite ``l`` raises ``ValueError``.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> import crane_control as cc
-    >>> design = cc.design_lpv(decay=None, reference_weight=0.0, certify=False)   # a quick design
-    >>> block = cc.scheduled_gain_block(design)
-    >>> block.input_labels[-1], block.output_labels
-    ('l', ['u_rc'])
-    >>> x_s = np.array([0.1, 0.0, 0.0, 0.0, 0.01])
-    >>> bool(np.allclose(block.output(0.0, [], np.r_[x_s, 0.4]), design.K(0.4) @ x_s))
-    True
-    >>> bool(np.allclose(block.output(0.0, [], np.r_[x_s, 0.9]), design.K(0.7) @ x_s))   # held at l_max
-    True
-    """
-    if isinstance(design, LpvDesign):
-        lo, hi = design.l_range
-        gain_at = design.K
-    else:
-        g = servo_gain(design, "design")
-        lo, hi = 0.0, math.inf
-
-        def gain_at(l):
-            return g.K
-
-    check = BlockParams("hinf_", {}, name, lambda values: None)
-
-    def outfcn(t, x, u, params):
-        check(params)
-        l = float(u[5])
-        if not math.isfinite(l):
-            raise ValueError(f"{name}: rope length l = {l!r} is not finite; the scheduled gain needs a real l")
-        return (gain_at(min(max(l, lo), hi)) @ np.asarray(u[:5], dtype=float)).reshape(1)
-
-    return ct.nlsys(None, outfcn, name=name, inputs=list(SERVO_SIGNALS) + ["l"], outputs=["u_rc"])

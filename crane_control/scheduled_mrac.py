@@ -18,6 +18,11 @@ adapted only while the tracking error is outside a dead zone
 ``‖e_t‖_P = sqrt(e_tᵀ P(l) e_t) ≤ e_0``; inside it the weights leak to zero
 at the certified decay rate (see :func:`design_scheduled_mrac`: this removes
 the stick-slip hunting of the plain law).
+
+This module designs and certifies; the simulation blocks of the scheduled
+MRAC are :func:`crane_control.blocks.scheduled_reference_model` and
+:func:`crane_control.blocks.scheduled_adaptive_law`, and its closed loop is
+``crane_control.closed_loop(scenario, "scheduled")``.
 """
 
 from __future__ import annotations
@@ -25,27 +30,14 @@ from __future__ import annotations
 import html
 import math
 import time
-from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-import control as ct
 import numpy as np
 
 from . import equations as eq
-from ._params import BlockParams
-from ._validation import gamma_diagonal, positive_real
-from .blocks import (
-    REFMODEL_SIGNALS,
-    SERVO_SIGNALS,
-    WEIGHT_SIGNALS,
-    current_summer,
-    hoist_servo,
-    reference_generator,
-    servo_augmentation,
-)
+from ._validation import gamma_diagonal
 from .certificates import Check
-from .friction import FRICTION_VARIANTS
 from .linear import servo_affine_terms, servo_matrices
 from .lmi import LMIError, solve_lmi, sym
 from .lpv import (
@@ -54,22 +46,14 @@ from .lpv import (
     _scaled_model,
     _ScaledProblem,
     _scaling,
-    design_lpv,
-    scheduled_gain_block,
 )
 from .mrac import DEFAULT_ADAPTATION_TIME, DEFAULT_F_CV, DEFAULT_SIGMA, PhiBounds, default_adaptive_gain
 from .parameters import CraneParameters
-from .plant import jib_crane
-from .scenario import paper_scenario
 
 __all__ = [
     "ScheduledMracCertificate",
     "ScheduledMracDesign",
     "design_scheduled_mrac",
-    "scheduled_reference_model",
-    "scheduled_adaptive_law",
-    "scheduled_loop",
-    "SCHEDULED_LOOP_OUTPUTS",
 ]
 
 #: The certified decay is this fraction of the design's (strict inequality with a margin a grid can see).
@@ -476,243 +460,3 @@ def design_scheduled_mrac(
     return ScheduledMracDesign(lpv=lpv_design, params=p, Gamma=np.diag(g), sigma=sigma, f_cv=f_cv,
                                dead_zone=e0, sigma_zone=float(lpv_design.decay), phi_bounds=bounds,
                                certificate=cert)
-
-
-# ---------------------------------------------------------------------------------------------
-# blocks
-# ---------------------------------------------------------------------------------------------
-
-
-class _Schedule:
-    """Fast evaluation of ``K(l)`` and ``P(l) B_s(l)`` from the coefficient arrays, ``l`` held in range."""
-
-    def __init__(self, design: ScheduledMracDesign | LpvDesign) -> None:
-        lpv = design.lpv if isinstance(design, ScheduledMracDesign) else design
-        self.lo, self.hi = lpv.l_range
-        self.lpv = lpv
-        self.b0 = eq.servo_input_gain(eq.pack_parameters(lpv.params))
-        self._l = None
-
-    def at(self, l: float) -> tuple[np.ndarray, np.ndarray]:
-        l = min(max(l, self.lo), self.hi)
-        if l != self._l:
-            X = self.lpv.X(l)
-            K = self.lpv.K(l)
-            B = np.zeros((5, 1))
-            B[2, 0], B[3, 0] = self.b0, self.b0 / l
-            self._PB = np.linalg.solve(X, B)[:, 0]
-            self._K = K[0]
-            self._l = l
-        return self._K, self._PB
-
-
-def _bad_l(name: str, l: float, t: float) -> ValueError:
-    return ValueError(f"{name}: rope length input l = {l!r} m at t = {t!r} is invalid; it must be finite and > 0")
-
-
-def scheduled_reference_model(design: ScheduledMracDesign | LpvDesign, params: CraneParameters | None = None,
-                              name: str = "refmodel") -> ct.NonlinearIOSystem:
-    """Scheduled reference model ``x_r' = A_s(l) x_r + B_s(l) K(l) x_r + e5 r`` as a block.
-
-    Inputs ``r``, ``l``; states and outputs ``x_r[0..4]``; no parameters
-    (``refmodel_*`` keys are rejected).  ``K(l)`` is held at the range ends
-    outside the design range (as :func:`~crane_control.lpv.scheduled_gain_block`).
-
-    Notes
-    -----
-    Eq. (21) with the scheduled gain; evaluated as
-    ``equations.servo_rhs(P, l, x_r, K(l) x_r, r)``, the model of
-    :func:`~crane_control.linear.servo_matrices`.
-    """
-    lpv = design.lpv if isinstance(design, ScheduledMracDesign) else design
-    if not isinstance(lpv, LpvDesign):
-        raise TypeError(f"design must be a ScheduledMracDesign or LpvDesign, got {type(design).__name__}")
-    p = lpv.params if params is None else params
-    Pk = eq.pack_parameters(p)
-    sched = _Schedule(lpv)
-    check = BlockParams("refmodel_", {}, name, lambda values: None)
-    rhs = eq.servo_rhs
-
-    def updfcn(t, x, u, params):
-        check(params)
-        l = float(u[1])
-        if not (0.0 < l < math.inf):
-            raise _bad_l(name, l, t)
-        K, _ = sched.at(l)
-        uc = float(K @ x)
-        return np.array(rhs(Pk, l, x[0], x[1], x[2], x[3], x[4], uc, u[0]))
-
-    return ct.nlsys(updfcn, None, name=name, inputs=["r", "l"], states=list(REFMODEL_SIGNALS),
-                    outputs=list(REFMODEL_SIGNALS), params={})
-
-
-def scheduled_adaptive_law(design: ScheduledMracDesign, name: str = "mrac") -> ct.NonlinearIOSystem:
-    """Adaptive law (22) with ``P(l)`` and a dead zone, and ``u_ad = Ŵᵀφ``, as a block.
-
-    Parameters
-    ----------
-    design : ScheduledMracDesign
-    name : str
-        System name.
-
-    Returns
-    -------
-    control.NonlinearIOSystem
-        Inputs ``x_s[0..4]``, ``x_r[0..4]``, ``l``; states ``W_hat[0..2]``;
-        outputs ``u_ad`` [A], ``W_hat[0..2]`` (the signals of
-        :func:`crane_control.blocks.adaptive_law`).  Block parameters
-        (defaults from the design, declared in ``sys.params``):
-        ``mrac_Gamma`` (scalar, 3-vector or diagonal 3x3, > 0), ``mrac_f_cv``
-        (> 0), ``mrac_sigma``, ``mrac_dead_zone`` and ``mrac_sigma_zone``
-        (>= 0).  Another ``mrac_*`` key raises ``KeyError``; keys of other
-        blocks are ignored.
-
-    Notes
-    -----
-    ``Ŵ' = μ (-Γ φ s - σ Ŵ) - (1 - μ) σ_z Ŵ`` with ``s = e_tᵀ P(l) B_s(l)``
-    and ``μ = clip(‖e_t‖_P / e_0 - 1, 0, 1)``: eq. (22) outside ``2 e_0``,
-    leakage at ``σ_z`` inside ``e_0`` (dead zone: Ioannou & Sun, *Robust
-    Adaptive Control*, 1996, sec. 8.5.4; see :class:`ScheduledMracCertificate`).
-    """
-    if not isinstance(design, ScheduledMracDesign):
-        raise TypeError(f"design must be a ScheduledMracDesign, got {type(design).__name__}")
-    p = design.params
-    k_tj = float(p.k_tj)
-    sched = _Schedule(design)
-    lpv = design.lpv
-    defaults = {"mrac_Gamma": np.diag(design.Gamma).copy(), "mrac_f_cv": design.f_cv,
-                "mrac_sigma": design.sigma, "mrac_dead_zone": design.dead_zone,
-                "mrac_sigma_zone": design.sigma_zone}
-
-    def parse(values: Mapping[str, Any]) -> tuple[Any, ...]:
-        g = gamma_diagonal(values["mrac_Gamma"], f"{name}: mrac_Gamma")
-        return (g, positive_real(values["mrac_f_cv"], f"{name}: mrac_f_cv"),
-                *(positive_real(values[k], f"{name}: {k}", allow_zero=True)
-                  for k in ("mrac_sigma", "mrac_dead_zone", "mrac_sigma_zone")))
-
-    settings = BlockParams("mrac_", defaults, name, parse)
-    basis = eq.basis_functions
-    Xat = lpv.X
-    lo, hi = lpv.l_range
-
-    def updfcn(t, x, u, params):
-        g, f, sigma, e0, sigma_zone = settings(params)
-        l = float(u[10])
-        if not (0.0 < l < math.inf):
-            raise _bad_l(name, l, t)
-        e = np.asarray(u[5:10], dtype=float) - np.asarray(u[0:5], dtype=float)
-        _, PB = sched.at(l)
-        W = np.asarray(x, dtype=float)
-        mu = 1.0
-        if e0 > 0.0:
-            mu = eq.dead_zone_weight(float(e @ np.linalg.solve(Xat(min(max(l, lo), hi)), e)), e0)
-            if mu == 0.0:
-                return -sigma_zone * W
-        s = float(e @ PB)
-        phi = np.array(basis(f, k_tj, u[4], u[2]))
-        return mu * (-g * phi * s - sigma * W) - (1.0 - mu) * sigma_zone * W
-
-    def outfcn(t, x, u, params):
-        f = settings(params)[1]
-        f1, f2, f3 = basis(f, k_tj, u[4], u[2])
-        return np.array([x[0] * f1 + x[1] * f2 + x[2] * f3, x[0], x[1], x[2]])
-
-    return ct.nlsys(updfcn, outfcn, name=name, states=list(WEIGHT_SIGNALS),
-                    inputs=list(SERVO_SIGNALS) + list(REFMODEL_SIGNALS) + ["l"],
-                    outputs=["u_ad"] + list(WEIGHT_SIGNALS), params=dict(settings.defaults))
-
-
-# ---------------------------------------------------------------------------------------------
-# the closed loop
-# ---------------------------------------------------------------------------------------------
-
-#: Outputs of :func:`scheduled_loop`: those of the proposed method's closed loop (``u_ad`` and ``W_hat`` included).
-SCHEDULED_LOOP_OUTPUTS = ["x_p", "xi", "gamma", "l", "xi_dot", "gamma_dot", "l_dot", "I_t", "I_h", "F_n", "F_total",
-                          "r", "l_ref", "x_e", "u_rc", "u_ad", *WEIGHT_SIGNALS]
-
-
-def scheduled_loop(scenario=None, lpv_design: LpvDesign | None = None, mrac: ScheduledMracDesign | None = None,
-                   friction: str | None = None, name: str | None = None, *,
-                   adaptive: bool = True) -> ct.InterconnectedSystem:
-    """The "scheduled" method's loop: scheduled gain ``K(l)`` plus MRAC with ``P(l)``, by ``ct.interconnect``.
-
-    Wired as :func:`crane_control.closed_loop` wires the proposed method,
-    with :func:`~crane_control.lpv.scheduled_gain_block` (named ``hinf``),
-    :func:`scheduled_reference_model` (``refmodel``) and
-    :func:`scheduled_adaptive_law` (``mrac``) in place of the constant-gain
-    blocks; with ``adaptive=False`` it is the conventional method's loop
-    with the scheduled gain alone.  The exact friction law needs
-    :func:`~crane_control.simulate_hybrid`; the regularised laws run in
-    ``ct.input_output_response``.
-
-    Parameters
-    ----------
-    scenario : Scenario, optional
-        Default :func:`~crane_control.paper_scenario`.
-    lpv_design : LpvDesign, optional
-        Default ``design_lpv(scenario.nominal_params, certify=False)`` (about 1 s).
-    mrac : ScheduledMracDesign, optional
-        Default ``design_scheduled_mrac(lpv_design)`` (ignored when
-        ``adaptive`` is False).
-    friction : {"exact", "karnopp", "smooth", "none"}, optional
-        The plant's friction law (default the scenario's).
-    name : str, optional
-        System name (default ``"scheduled_loop"``, or
-        ``"scheduled_gain_loop"`` without adaptation).
-    adaptive : bool
-        Include the reference model and the adaptive law (default True).
-
-    Returns
-    -------
-    control.InterconnectedSystem
-        Outputs :data:`SCHEDULED_LOOP_OUTPUTS` (without adaptation
-        :data:`~crane_control.methods.CLOSED_LOOP_OUTPUTS`), states and
-        ``sys.params`` named as in :func:`crane_control.closed_loop`;
-        attributes ``scenario``, ``friction``, ``lpv`` and ``mrac`` (None
-        without adaptation).
-
-    Raises
-    ------
-    ValueError
-        For an unknown friction law.
-    TypeError
-        For designs of the wrong type.
-    """
-    scenario = paper_scenario() if scenario is None else scenario
-    friction = scenario.friction if friction is None else friction
-    if not isinstance(friction, str) or friction not in FRICTION_VARIANTS:
-        raise ValueError(f"unknown friction {friction!r}; valid: {list(FRICTION_VARIANTS)}")
-    if lpv_design is not None and not isinstance(lpv_design, LpvDesign):
-        raise TypeError(f"lpv_design must be an LpvDesign (crane_control.design_lpv), got {type(lpv_design).__name__}")
-    if adaptive and mrac is not None and not isinstance(mrac, ScheduledMracDesign):
-        raise TypeError(f"mrac must be a ScheduledMracDesign (crane_control.design_scheduled_mrac), got "
-                        f"{type(mrac).__name__}")
-    nominal = scenario.nominal_params
-    lpv_design = design_lpv(nominal, certify=False) if lpv_design is None else lpv_design
-    blocks = [
-        jib_crane(scenario.params, friction=friction, name="crane", v_band=scenario.v_band,
-                  v_smooth=scenario.v_smooth),
-        servo_augmentation(),
-        scheduled_gain_block(lpv_design, name="hinf"),
-        hoist_servo(nominal, omega=scenario.hoist_omega, zeta=scenario.hoist_zeta),
-        reference_generator(scenario.position_reference, scenario.rope),
-    ]
-    if adaptive:
-        mrac = design_scheduled_mrac(lpv_design, nominal) if mrac is None else mrac
-        blocks += [scheduled_reference_model(mrac, nominal, name="refmodel"),
-                   scheduled_adaptive_law(mrac, name="mrac"),
-                   current_summer(adaptive=True)]
-        outputs = list(SCHEDULED_LOOP_OUTPUTS)
-    else:
-        mrac = None
-        blocks.append(current_summer(adaptive=False))
-        outputs = SCHEDULED_LOOP_OUTPUTS[:-4]
-    outlist = ["servo.x_s[4]" if s == "x_e" else s for s in outputs]
-    sys = ct.interconnect(blocks, inplist=[], outlist=outlist, outputs=outputs,
-                          name=name or ("scheduled_loop" if adaptive else "scheduled_gain_loop"),
-                          warn_duplicate=False)
-    sys.scenario = scenario
-    sys.friction = friction
-    sys.lpv = lpv_design
-    sys.mrac = mrac
-    return sys

@@ -30,7 +30,9 @@ from .blocks import (
     hoist_servo,
     reference_generator,
     reference_model,
+    scheduled_adaptive_law,
     scheduled_gain,
+    scheduled_reference_model,
     servo_augmentation,
 )
 from .feedforward import check_feedforward, reference_feedforward
@@ -41,7 +43,6 @@ from .methods import FEEDFORWARD_OUTPUTS, check_method, closed_loop_outputs, met
 from .plant import jib_crane
 from .response import CraneResponse, signal_labels
 from .scenario import EXIT_POLICIES, PolytopeExitWarning, RateBoundWarning, Scenario, paper_scenario
-from .scheduled_mrac import scheduled_adaptive_law, scheduled_reference_model
 
 __all__ = ["simulate", "closed_loop", "initial_state", "ENGINES"]
 
@@ -75,9 +76,10 @@ def closed_loop(scenario: Scenario | None = None, method: str = "proposed", fric
         the static Coulomb feedforward ``I_t = u_rc + u_ff`` (the reference
         block then also gives ``r_dot``); ``"scheduled_hinf"``: the
         scheduled gain ``u_rc = K(l) x_s`` alone; ``"scheduled"``: ``K(l)``
-        plus the MRAC of :mod:`crane_control.scheduled_mrac` (the loop of
-        :func:`~crane_control.scheduled_mrac.scheduled_loop`: its reference
-        model and dead-zone law with ``P(l) = X(l)⁻¹``).
+        plus the MRAC of :mod:`crane_control.scheduled_mrac`
+        (:func:`~crane_control.blocks.scheduled_reference_model` and the
+        dead-zone law :func:`~crane_control.blocks.scheduled_adaptive_law`
+        with ``P(l) = X(l)⁻¹``).
     friction : {"exact", "karnopp", "smooth", "none"}, optional
         Friction law of the plant (default: the scenario's).  The exact law
         needs the event-driven :func:`~crane_control.simulate_hybrid` (or
@@ -179,7 +181,7 @@ def closed_loop(scenario: Scenario | None = None, method: str = "proposed", fric
         else:
             blocks.append(current_summer(adaptive=False, feedforward=True))
     elif method == "scheduled":
-        # the loop of scheduled_mrac.scheduled_loop: P(l) = X(l)^-1 and the dead-zone law
+        # P(l) = X(l)^-1 and the dead-zone law
         blocks += [scheduled_reference_model(mrac, nominal, name="refmodel"),
                    scheduled_adaptive_law(mrac, name="mrac"),
                    current_summer(adaptive=True)]

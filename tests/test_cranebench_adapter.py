@@ -19,6 +19,7 @@ from cranebench.runner import Campaign
 from scipy.integrate import solve_ivp
 
 from crane_control import equations as eq
+from crane_control.blocks import scheduled_adaptive_law, scheduled_reference_model
 from crane_control.cranebench_adapter import (
     PackageController,
     all_controllers,
@@ -33,7 +34,7 @@ from crane_control.cranebench_adapter import (
 )
 from crane_control.gains import ServoGain
 from crane_control.hinf import HinfLimits
-from crane_control.scheduled_mrac import design_scheduled_mrac, scheduled_adaptive_law, scheduled_reference_model
+from crane_control.scheduled_mrac import design_scheduled_mrac
 
 ROOT = Path(__file__).resolve().parents[1]
 

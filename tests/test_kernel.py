@@ -22,9 +22,8 @@ import numpy as np
 import pytest
 
 from crane_control import kernel as kn
-from crane_control import scheduled_mrac
 from crane_control.baselines import lqr_integral_gain, zvd_reference, zvd_shaper
-from crane_control.blocks import BasisMatrix, adaptive_law, reference_model
+from crane_control.blocks import BasisMatrix, adaptive_law, reference_model, scheduled_adaptive_law
 from crane_control.equations import pack_parameters
 from crane_control.friction import ExactFrictionWarning
 from crane_control.gains import ServoGain
@@ -625,7 +624,7 @@ def test_dead_zone_rate_is_the_block_law(scenario, rng, ratio):
     by its own elimination; the reference value of μ is computed here from ``design.P(l)``.
     """
     design = scheduled_mrac_design(scenario)
-    law = scheduled_mrac.scheduled_adaptive_law(design)
+    law = scheduled_adaptive_law(design)
     packed = kn.pack_loop(scenario, "scheduled")
     lo, hi = design.l_range
     for l in np.concatenate([rng.uniform(lo, hi, 6), [0.5 * lo, 2 * hi]]):

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
+from crane_control.blocks import BasisMatrix, ScheduledGain, hinf_gain, scheduled_gain
 from crane_control.gains import ServoGain
 from crane_control.hinf import design_hinf
 from crane_control.hybrid import simulate_hybrid
@@ -27,7 +28,6 @@ from crane_control.lpv import (
     default_decay,
     default_rate_bound,
     design_lpv,
-    scheduled_gain_block,
 )
 from crane_control.metrics import metrics
 from crane_control.scenario import paper_scenario
@@ -273,20 +273,21 @@ def test_gain_bound_is_respected():
 
 
 def test_scheduled_gain_block_output(scheduled, rng):
-    blk = scheduled_gain_block(scheduled)
+    blk = scheduled_gain(scheduled)  # the design's schedule, packed as coefficients
     assert list(blk.input_labels) == [f"x_s[{i}]" for i in range(5)] + ["l"]
     assert list(blk.output_labels) == ["u_rc"]
     for l in (0.15, 0.5):
         x = rng.normal(size=5)
         y = blk.output(0.0, [], np.concatenate([x, [l]]))
-        np.testing.assert_allclose(y, scheduled.K(l) @ x, rtol=1e-12)
+        np.testing.assert_allclose(y, scheduled.K(l) @ x, rtol=1e-9)
     x = rng.normal(size=5)
-    np.testing.assert_allclose(blk.output(0.0, [], np.concatenate([x, [0.9]])), scheduled.K(0.7) @ x)
+    np.testing.assert_allclose(blk.output(0.0, [], np.concatenate([x, [0.9]])), scheduled.K(0.7) @ x, rtol=1e-9)
     with pytest.raises(ValueError, match="not finite"):
         blk.output(0.0, [], np.concatenate([x, [np.nan]]))
     # it reads no parameters: its own prefix is refused, other blocks' keys are ignored
     u = np.concatenate([x, [0.3]])
-    np.testing.assert_allclose(blk.output(0.0, [], u, {"crane_m_p": 2.0, "gain": 1.0}), scheduled.K(0.3) @ x)
+    np.testing.assert_allclose(blk.output(0.0, [], u, {"crane_m_p": 2.0, "gain": 1.0}), scheduled.K(0.3) @ x,
+                               rtol=1e-9)
     with pytest.raises(KeyError, match="hinf_k"):
         blk.output(0.0, [], u, {"hinf_k": 1.0})
 
@@ -298,7 +299,8 @@ def test_constant_gain_through_the_scheduled_block_is_the_conventional_loop(hinf
     blocks = [b for b in ref.syslist if b.name != "hinf"]
     assert len(blocks) == len(ref.syslist) - 1
     outputs = list(ref.output_labels)
-    sched = ct.interconnect(blocks + [scheduled_gain_block(ServoGain(hinf.K))], inplist=[],
+    constant = ScheduledGain(BasisMatrix.constant(np.eye(5)), BasisMatrix.constant(hinf.K), L_RANGE)
+    sched = ct.interconnect(blocks + [scheduled_gain(constant)], inplist=[],
                             outlist=["servo.x_s[4]" if s == "x_e" else s for s in outputs],
                             outputs=outputs, warn_duplicate=False)
     T = np.linspace(0.0, 1.5, 151)
@@ -329,7 +331,7 @@ def test_paper_scenario_with_the_scheduled_gain_alone(scheduled, hinf):
     x0 = np.zeros(loop.nstates)
     x0[loop.find_state("crane_l")] = scenario.rope.value(0.0)[0]
     out = {}
-    for name, block in (("scheduled", scheduled_gain_block(scheduled)), ("constant", scheduled_gain_block(hinf))):
+    for name, block in (("scheduled", scheduled_gain(scheduled)), ("constant", hinf_gain(hinf))):
         resp = simulate_hybrid(_with_gain_block(loop, block), scenario.timepts, None, x0, method=scenario.method,
                                rtol=scenario.rtol, atol=scenario.atol, max_step=scenario.max_step)
         out[name] = metrics(resp, scenario)

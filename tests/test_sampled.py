@@ -30,8 +30,8 @@ from crane_control.sampled import (
     simulate_sampled,
 )
 from crane_control.scenario import paper_scenario
-from crane_control.scheduled_mrac import design_scheduled_mrac, scheduled_loop
-from crane_control.simulate import initial_state, simulate
+from crane_control.scheduled_mrac import design_scheduled_mrac
+from crane_control.simulate import closed_loop, initial_state, simulate
 
 
 @pytest.fixture(scope="module")
@@ -172,7 +172,7 @@ def test_observer_bad_input():
 def test_sampled_scheduled_loop_converges_to_the_continuous_loop(scheduled, step):
     scenario = paper_scenario(horizon=0.8, friction="smooth", n_points=161)
     d, m = scheduled
-    loop = scheduled_loop(scenario, d, m)
+    loop = closed_loop(scenario, "scheduled", hinf=d, mrac=m)
     ref = ct.input_output_response(loop, scenario.timepts, 0.0, initial_state(loop, scenario),
                                    solve_ivp_kwargs={"rtol": 1e-9, "atol": 1e-11, "max_step": 1e-3})
     x_ref = np.asarray(ref.outputs["x_p"])

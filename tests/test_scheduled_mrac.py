@@ -15,20 +15,15 @@ import cvxpy as cp
 import numpy as np
 import pytest
 
+from crane_control.blocks import scheduled_adaptive_law, scheduled_gain, scheduled_reference_model
 from crane_control.gains import ServoGain
 from crane_control.hybrid import simulate_hybrid
 from crane_control.linear import servo_matrices
-from crane_control.lpv import design_lpv, scheduled_gain_block
+from crane_control.lpv import design_lpv
 from crane_control.methods import closed_loop_outputs
 from crane_control.metrics import metrics
 from crane_control.scenario import paper_scenario
-from crane_control.scheduled_mrac import (
-    ScheduledMracDesign,
-    design_scheduled_mrac,
-    scheduled_adaptive_law,
-    scheduled_loop,
-    scheduled_reference_model,
-)
+from crane_control.scheduled_mrac import ScheduledMracDesign, design_scheduled_mrac
 from crane_control.simulate import closed_loop, initial_state, simulate
 
 
@@ -139,25 +134,30 @@ def test_adaptive_law_block_is_eq_22_with_P_of_l_and_the_dead_zone(smrac, rng):
 
 
 def test_gain_only_loop_is_the_conventional_loop_with_the_scheduled_block(lpv_design, rng):
-    # scheduled_loop(adaptive=False) pinned to crane_control.closed_loop with its gain block replaced
+    # closed_loop("scheduled_hinf") pinned to the conventional loop with its gain block replaced, and its
+    # u_rc to the design's own K(l) x_s
     scenario = paper_scenario()
     ref = closed_loop(scenario, method="conventional", friction="smooth", hinf=ServoGain(lpv_design.K(0.4)))
     outputs = list(ref.output_labels)
-    blocks = [b for b in ref.syslist if b.name != "hinf"] + [scheduled_gain_block(lpv_design)]
+    blocks = [b for b in ref.syslist if b.name != "hinf"] + [scheduled_gain(lpv_design)]
     pinned = ct.interconnect(blocks, inplist=[], outlist=["servo.x_s[4]" if s == "x_e" else s for s in outputs],
                              outputs=outputs, warn_duplicate=False)
-    loop = scheduled_loop(scenario, lpv_design, friction="smooth", adaptive=False)
+    loop = closed_loop(scenario, "scheduled_hinf", friction="smooth", hinf=lpv_design)
     assert list(loop.output_labels) == outputs and list(loop.state_labels) == list(pinned.state_labels)
-    assert loop.mrac is None and loop.name == "scheduled_gain_loop"
+    assert loop.mrac is None
+    states = ["crane_xi", "crane_gamma", "crane_xi_dot", "crane_gamma_dot", "servo_x_e"]
     for _ in range(3):
         x = initial_state(loop, scenario) + 1e-2 * rng.normal(size=loop.nstates)
         np.testing.assert_allclose(loop.dynamics(0.3, x, []), pinned.dynamics(0.3, x, []), rtol=1e-12)
         np.testing.assert_allclose(loop.output(0.3, x, []), pinned.output(0.3, x, []), rtol=1e-12)
+        x_s = np.array([x[loop.find_state(s)] for s in states])
+        u_rc = loop.output(0.3, x, [])[loop.find_output("u_rc")]
+        np.testing.assert_allclose(u_rc, lpv_design.K(x[loop.find_state("crane_l")]) @ x_s, rtol=1e-8)
 
 
 def test_scheduled_loop_declares_and_checks_block_parameters(lpv_design, smrac, rng):
     scenario = paper_scenario()
-    loop = scheduled_loop(scenario, lpv_design, smrac, friction="smooth")
+    loop = closed_loop(scenario, "scheduled", friction="smooth", mrac=smrac)
     assert list(loop.output_labels) == list(closed_loop_outputs("proposed"))
     assert {"mrac_Gamma", "mrac_dead_zone", "mrac_sigma_zone", "hoist_omega", "crane_m_p"} <= set(loop.params)
     x = initial_state(loop, scenario) + 1e-3 * rng.normal(size=loop.nstates)
@@ -172,9 +172,13 @@ def test_scheduled_loop_declares_and_checks_block_parameters(lpv_design, smrac, 
     with pytest.raises(ValueError, match="mrac_sigma_zone"):
         loop.dynamics(0.2, x, [], {"mrac_sigma_zone": -1.0})
     with pytest.raises(ValueError, match="friction"):
-        scheduled_loop(scenario, lpv_design, smrac, friction="coulomb")
+        closed_loop(scenario, "scheduled", friction="coulomb", mrac=smrac)
     with pytest.raises(TypeError, match="ScheduledMracDesign"):
-        scheduled_loop(scenario, lpv_design, object())
+        closed_loop(scenario, "scheduled", hinf=lpv_design, mrac=object())
+    with pytest.raises(TypeError, match="ScheduledMracDesign"):
+        scheduled_adaptive_law(lpv_design)
+    with pytest.raises(TypeError, match="ScheduledMracDesign or LpvDesign"):
+        scheduled_reference_model(object())
 
 
 def test_bad_input_is_refused(lpv_design):
@@ -205,7 +209,7 @@ def _after_settling(resp, m):
 def test_paper_scenario_targets_of_the_scheduled_method(lpv_design, smrac):
     # scheduled H-inf + MRAC, exact stick-slip friction, 10 s: the "must hold"
     scenario = paper_scenario()
-    loop = scheduled_loop(scenario, lpv_design, smrac)
+    loop = closed_loop(scenario, "scheduled", mrac=smrac)
     assert scenario.friction == "exact" and scenario.horizon == 10.0
     resp = simulate_hybrid(loop, scenario.timepts, None, initial_state(loop, scenario), method=scenario.method,
                            rtol=scenario.rtol, atol=scenario.atol, max_step=scenario.max_step)
@@ -238,7 +242,7 @@ def test_without_the_dead_zone_the_loop_hunts(lpv_design):
     switches, peak_after, peak_transfer = _after_settling(resp, m)
     assert switches > 50
     short = scenario.replace(horizon=2.97, n_points=595)
-    loop = scheduled_loop(short, lpv_design, plain)
+    loop = closed_loop(short, "scheduled", mrac=plain)
     blocks = simulate_hybrid(loop, short.timepts, None, initial_state(loop, short), method=short.method,
                              rtol=short.rtol, atol=short.atol, max_step=short.max_step)
     early = resp.switch_times[resp.switch_times < 2.97]

@@ -301,7 +301,7 @@ def test_methods_refuse_the_wrong_kind_of_gain():
 
 # --------------------------------------------------------------------------- the scheduled H-inf + MRAC method
 def test_scheduled_method_setup_and_loop():
-    """"scheduled": the cached designs, the blocks of scheduled_loop under closed_loop's names, checked inputs."""
+    """"scheduled": the cached designs, the scheduled MRAC's blocks under closed_loop's names, checked inputs."""
     s = paper_scenario()
     setup = method_setup(s, "scheduled")
     lpv, gain = scheduled_design(s)

@@ -238,7 +238,7 @@ def dead_zone_rate(S, GX, GP, l, p1, p2, p3, e0, e1, e2, e3, e4, w1, w2, w3, W):
     ``s = e_tᵀ P B_s = b0 (v[2] + v[3] / l_c)`` (``X`` symmetric).  With
     ``μ = clip(‖e_t‖_P / e_0 - 1, 0, 1)`` (1 when ``e_0 = 0``):
     ``Ŵ' = μ (-Γ φ s - σ Ŵ) - (1 - μ) σ_z Ŵ``, as
-    :func:`crane_control.scheduled_mrac.scheduled_adaptive_law`.
+    :func:`crane_control.blocks.scheduled_adaptive_law`.
 
     Examples
     --------
