@@ -40,6 +40,7 @@ from . import equations as eq
 from ._params import BlockParams
 from ._validation import crane_parameters, gamma_diagonal, positive_real
 from .gains import servo_gain
+from .linear import BASIS_POWERS
 from .mrac import DEFAULT_PROJ_EPS, DEFAULT_SIGMA_E
 from .parameters import CraneParameters
 from .references import PositionReference, RopeProfile
@@ -657,8 +658,6 @@ def adaptive_law(mrac: Any, law: str = "sigma", name: str = "mrac", tracking_wei
 # the rope-length-scheduled gain
 # ---------------------------------------------------------------------------------------------
 
-#: Basis functions of a scheduled matrix, by name, and their power of ``l``.
-BASIS_POWERS: dict[str, int] = {"1/l^2": -2, "1/l": -1, "1": 0, "l": 1, "l^2": 2}
 
 
 @dataclass(frozen=True, eq=False)

@@ -34,6 +34,7 @@ __all__ = [
     "closed_loop_zw",
     "check_rope_length",
     "check_l_range",
+    "BASIS_POWERS",
     "polytope_vertices",
     "POLYTOPES",
     "TROLLEY_STATES",
@@ -45,6 +46,11 @@ SERVO_STATES = ("xi", "gamma", "xi_dot", "gamma_dot", "x_e")
 
 #: Rope-length polytopes in the ``(θ1, θ2) = (l, 1/l)`` plane, see :func:`polytope_vertices`.
 POLYTOPES = ("affine", "paper", "tangent")
+
+#: Basis functions of a matrix scheduled in the rope length (a Laurent polynomial in ``l``), by name, and
+#: their power of ``l``: the bases of :func:`~crane_control.design_lpv` and of
+#: :class:`~crane_control.ScheduledGain`.
+BASIS_POWERS: dict[str, int] = {"1/l^2": -2, "1/l": -1, "1": 0, "l": 1, "l^2": 2}
 
 
 def check_rope_length(l: float, where: str = "l") -> float:

@@ -42,6 +42,7 @@ from ._validation import positive_real
 from .certificates import Check
 from .gains import servo_gain
 from .hinf import LMIScaling, crane_scaling, default_weights
+from .linear import BASIS_POWERS as BASIS_FUNCTIONS  # one definition: linear.BASIS_POWERS
 from .linear import SERVO_STATES, ServoAffineTerms, servo_affine_terms, servo_matrices
 from .lmi import (
     DEFAULT_BACKOFF,
@@ -67,8 +68,6 @@ __all__ = [
     "design_lpv",
 ]
 
-#: Basis functions of the parameter-dependent matrices, by name, and their power of ``l``.
-BASIS_FUNCTIONS: dict[str, int] = {"1/l^2": -2, "1/l": -1, "1": 0, "l": 1, "l^2": 2}
 DEFAULT_BASIS = ("1/l", "1", "l")
 DEFAULT_MARGIN = 1e-5
 DEFAULT_GRID = 400

@@ -422,3 +422,14 @@ def test_every_method_builds_an_interconnect_with_its_outputs(method):
     names = {s.name for s in sys.syslist}
     assert ("ff" in names) == (method == "coulomb_ff")
     assert ("mrac" in names) == (method in ADAPTIVE_METHODS)
+
+
+def test_the_basis_of_a_schedule_has_one_definition():
+    from crane_control import linear, lpv
+
+    assert lpv.BASIS_FUNCTIONS is linear.BASIS_POWERS
+    from crane_control import blocks
+
+    assert blocks.BASIS_POWERS is linear.BASIS_POWERS
+    assert {name: power for name, power in linear.BASIS_POWERS.items()} == {
+        "1/l^2": -2, "1/l": -1, "1": 0, "l": 1, "l^2": 2}
