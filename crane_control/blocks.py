@@ -282,10 +282,7 @@ def hoist_servo(
     >>> bool(np.isclose(I_h[0], -crane.m_p * crane.g / crane.k_tl))
     True
     """
-    p = params if params is not None else CraneParameters()
-    if not isinstance(p, CraneParameters):
-        raise TypeError(f"hoist_servo: params must be a CraneParameters, got {type(p).__name__}")
-    P = eq.pack_parameters(p)
+    P = eq.pack_parameters(crane_parameters(params, "hoist_servo: params"))
 
     def parse(values):
         w, z = values["hoist_omega"], values["hoist_zeta"]
@@ -382,14 +379,6 @@ def _bad_l(name: str, l: float, t: float) -> ValueError:
     )
 
 
-def _crane_params(params: Any, what: str) -> CraneParameters:
-    if params is None:
-        return CraneParameters()
-    if not isinstance(params, CraneParameters):
-        raise TypeError(f"{what} must be a CraneParameters, got {type(params).__name__}")
-    return params
-
-
 def reference_model(design: Any, params: CraneParameters | None = None, name: str = "refmodel"
                     ) -> ct.NonlinearIOSystem:
     """Reference model (21) as a ``NonlinearIOSystem``.
@@ -447,7 +436,7 @@ def reference_model(design: Any, params: CraneParameters | None = None, name: st
     """
     scheduled = design if isinstance(design, ScheduledGain) else None
     K = servo_gain(design, "reference_model").K if scheduled is None else None
-    p = _crane_params(params if params is not None else getattr(design, "params", None), "reference_model params")
+    p = crane_parameters(params if params is not None else getattr(design, "params", None), "reference_model params")
     Pk = eq.pack_parameters(p)
     k0, k1, k2, k3, k4 = (float(v) for v in K[0]) if K is not None else (0.0,) * 5
     check = _no_params("refmodel_", name)
@@ -591,7 +580,7 @@ def adaptive_law(mrac: Any, law: str = "sigma", name: str = "mrac", tracking_wei
     for attr in ("P", "Gamma", "f_cv", "params"):
         if not hasattr(mrac, attr):
             raise TypeError(f"mrac must be a MracDesign; {type(mrac).__name__} has no attribute {attr!r}")
-    p = _crane_params(mrac.params, "mrac.params")
+    p = crane_parameters(mrac.params, "mrac.params")
     Pm = np.asarray(mrac.P, dtype=float)
     if Pm.shape != (5, 5):
         raise ValueError(f"mrac.P must be 5x5, got shape {Pm.shape}")
@@ -1103,7 +1092,7 @@ def coulomb_feedforward(params_nominal: CraneParameters | None = None, f_c_nomin
     >>> ff.output(0.0, [], [-0.1, 0.0], params={"ff_f_c": 0.0})
     array([0.])
     """
-    p = _crane_params(params_nominal, "coulomb_feedforward params_nominal")
+    p = crane_parameters(params_nominal, "coulomb_feedforward params_nominal")
     f_c = p.f_c if f_c_nominal is None else float(f_c_nominal)
     for label, v, ok in (("f_c_nominal", f_c, f_c >= 0), ("v_band", float(v_band), v_band > 0)):
         if not (math.isfinite(v) and ok):

@@ -85,6 +85,7 @@ from cranebench.reference import Manoeuvre
 from cranebench.uncertainty import DEFAULT_FACTORS
 
 from . import equations as eq
+from ._validation import crane_parameters as check_crane
 from .gains import servo_gain
 from .hinf import HinfDesign, HinfLimits, design_hinf
 from .lpv import LpvDesign, default_rate_bound, design_lpv
@@ -470,8 +471,9 @@ class PackageController(Controller):
     def __init__(self, gain: Any, params: CraneParameters, mrac: MracDesign | None = None,
                  law: str = "sigma", hoist_omega: float | None = None, hoist_zeta: float = 1.0,
                  substeps: int = 4, name: str | None = None, on_divergence: str = "raise") -> None:
-        if not isinstance(params, CraneParameters):
-            raise TypeError(f"params must be a CraneParameters, got {type(params).__name__}")
+        if params is None:  # the crane the controller is designed for has no default here
+            raise TypeError("params must be a CraneParameters, got NoneType")
+        check_crane(params, "params")
         if law not in ADAPTIVE_LAWS:
             raise ValueError(f"unknown adaptive law {law!r}; valid laws are {list(ADAPTIVE_LAWS)}")
         if int(substeps) < 1:

@@ -153,7 +153,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from ._params import BlockParams
-from ._validation import positive_real
+from ._validation import crane_parameters, positive_real
 from .blocks import REFMODEL_SIGNALS, ScheduledGain
 from .gains import ServoGain
 from .parameters import CraneParameters
@@ -199,7 +199,7 @@ def default_filter_bandwidth(params: CraneParameters | None = None, l_range=(0.1
     >>> round(default_filter_bandwidth(None, (1.0, 7.0)), 3)
     3.132
     """
-    p = params if params is not None else CraneParameters()
+    p = crane_parameters(params, "params")
     lo = float(l_range[0])
     if not (math.isfinite(lo) and lo > 0):
         raise ValueError(f"l_range = {tuple(l_range)!r}: l_min must be finite and > 0 [m]")
@@ -459,9 +459,7 @@ def reference_feedforward(
     0.6
     """
     K_at = _gain_at(gain)
-    p = params if params is not None else CraneParameters()
-    if not isinstance(p, CraneParameters):
-        raise TypeError(f"params must be a CraneParameters, got {type(p).__name__}")
+    p = crane_parameters(params, "params")
     rope = rope if rope is not None else RopeProfile()
     if not isinstance(rope, RopeProfile):
         raise TypeError(f"rope must be a RopeProfile, got {type(rope).__name__}")
@@ -581,9 +579,7 @@ def nominal_trajectory(position: Any, rope: RopeProfile | None = None, params: C
     """
     if not callable(getattr(position, "value", None)):
         raise TypeError(f"position must have a value(t) method, got {position!r}")
-    p = params if params is not None else CraneParameters()
-    if not isinstance(p, CraneParameters):
-        raise TypeError(f"params must be a CraneParameters, got {type(p).__name__}")
+    p = crane_parameters(params, "params")
     rope = rope if rope is not None else RopeProfile()
     w = default_filter_bandwidth(p, l_range) if omega is None else positive_real(omega, "omega [rad/s]")
     T = np.linspace(0.0, 10.0, 2001) if timepts is None else np.asarray(timepts, dtype=float)

@@ -112,6 +112,7 @@ import scipy.linalg as sla
 import scipy.signal as sig
 
 from . import equations as eq
+from ._validation import crane_parameters
 from .blocks import hoist_servo, reference_generator
 from .hybrid import StateBounds, hybrid_spec, simulate_hybrid
 from .linear import check_l_range, servo_matrices
@@ -362,9 +363,7 @@ def design_velocity_observer(params: CraneParameters | None = None, l_range=(0.1
     >>> bool(max(abs(observer.poles(0.3))) < 1.0)  # a stable estimation error
     True
     """
-    p = CraneParameters() if params is None else params
-    if not isinstance(p, CraneParameters):
-        raise TypeError(f"params must be a CraneParameters or None, got {type(p).__name__}")
+    p = crane_parameters(params, "params")
     lo, hi = check_l_range(l_range)
     Ts = float(Ts)
     if not (math.isfinite(Ts) and Ts > 0):

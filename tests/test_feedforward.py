@@ -198,9 +198,11 @@ def test_linear_servo_model_tracks_the_nominal_exactly_and_with_less_lag(params)
 def test_bad_input_is_refused(params):
     with pytest.raises(TypeError, match="ServoGain or ScheduledGain"):
         reference_feedforward(np.ones(5))
-    for bad in (0.0, -1.0, math.nan, math.inf, True):
+    for bad in (0.0, -1.0, math.nan, math.inf):
         with pytest.raises(ValueError, match="nominal_omega"):
             reference_feedforward(lqr_gain(), omega=bad)
+    with pytest.raises(TypeError, match="nominal_omega .* must be a real number, got True"):
+        reference_feedforward(lqr_gain(), omega=True)  # a bool is not a number (_validation.positive_real)
     with pytest.raises(ValueError, match="nominal_f_c"):
         reference_feedforward(lqr_gain(), f_c=-1.0)
     with pytest.raises(TypeError, match="CraneParameters"):
