@@ -1,144 +1,39 @@
 """Two-degree-of-freedom reference feedforward: a model-consistent nominal trajectory.
 
 Without feedforward the reference enters the servo loop only through the
-integrator, ``x_e' = r - x_p`` (eq. (10)), so the load lags it.  This module
-adds the second degree of freedom: a nominal trajectory ``(x_s*(t), u*(t))``
-that the crane's equations of motion admit, along which the load follows a
-smoothed reference exactly, and the control law
+integrator ``x_e' = r - x_p`` (eq. (10)), so the load lags it.  This module
+builds a nominal trajectory ``(x_s*(t), u*(t))`` that the crane's equations
+of motion admit, along which the load follows a smoothed reference exactly,
+and the control law
 
     u = u* + K(l) (x_s - x_s*)        (package sign convention, eq. (14))
 
-written as ``I_t = K(l) x_s + u_ff`` with ``u_ff = u* - K(l) x_s*`` so that the
-existing gain block stays as it is.
+written as ``I_t = K(l) x_s + u_ff`` with ``u_ff = u* - K(l) x_s*``, so that
+the gain block stays as it is (:func:`reference_feedforward`, the block
+``nominal`` of ``closed_loop(..., feedforward=...)``).
 
-The nominal trajectory
-----------------------
-Linearised in the swing angle but exact in the prescribed rope length
-``l(t)`` (the hoist reference), the first two rows of the equations of motion
-(``docs/model.md``) read
+Notes
+-----
+The load position is a flat output of the first two rows of the equations
+of motion (``docs/model.md``), linearised in the swing angle but exact in
+the prescribed rope length ``l(t)``:
+``(m_j - m_p) ξ'' + m_p x_p'' = k_tj u - F_n``, ``x_p'' = (g - l'') γ``, so
 
-    (m_j - m_p) ξ'' + m_p x_p'' = k_tj u - F_n,     x_p'' = (g - l'') γ,
+    γ* = x_p*'' / (g - l''),   ξ* = x_p* + l γ*,   u* = (m_j x_p*'' + (m_j - m_p) (l γ*)'') / k_tj
 
-with ``x_p = ξ - l γ``.  The load position is a flat output: given
-``x_p*(t)`` and ``l(t)``,
-
-    γ* = x_p*'' / (g - l''),   ξ* = x_p* + l γ*,   u* = (m_j x_p*'' + (m_j - m_p) (l γ*)'') / k_tj,
-
-and ``ξ'*``, ``γ'*`` are their time derivatives (:func:`nominal_point`).  At
-``l' = l'' = 0`` this is the frozen-l model (9) (``A_p(l)``, ``B_p(l)``) the
-gains are designed on; during hoisting it keeps the Coriolis term
-``2 l' γ'`` and the ``l'' γ`` term that (9) omits.  ``u*`` needs four
-derivatives of ``x_p*`` and of ``l``.
-
-The smoothed reference
-----------------------
-The paper's reference (29), ``r = r_f (1 - exp(-a t³))``, is only C² at
-``t = 0``: ``r'''`` jumps from 0 to ``6 a r_f`` (30 m/s³ for the paper's
-numbers), so ``r⁽⁴⁾`` has an impulse and the nominal ``γ'*``, ``ξ'*`` would
-jump at ``t = 0`` (3 rad/s and 1.8 m/s) away from the crane's state at rest.
-The load therefore follows ``x_p* = r_s``, the reference through the
-critically damped prefilter ``(ω/(s + ω))⁴`` (:func:`reference_filter_rhs`):
-its four states are ``r_s, r_s', r_s'', r_s'''`` and
-``r_s⁽⁴⁾ = ω⁴ (r - r_s) - 4ω³ r_s' - 6ω² r_s'' - 4ω r_s'''`` needs no
-derivative of ``r``, so any reference with ``value(t)`` works (eq. (29), a
-ZVD-shaped one).  It has unit DC gain; ``ω`` sets how hard the nominal
-transfer is (peak current and swing grow with ``ω``; its mean delay is
-``4/ω``).  The cycloidal rope profile has continuous ``l, l', l''`` and
-piecewise analytic ``l''', l⁽⁴⁾`` (:func:`rope_derivatives`); ``l'''`` jumps at
-the ramp's ends.  Those jumps enter the nominal only multiplied by
-``x_p*''``: zero at the start, and at the end of the paper's ramp (2 s,
-``x_p*'' = -0.012`` m/s² at the default ω) a jump of ``γ'*`` by 2.5e-4 rad/s
-and an impulse of 2e-5 A s that ``u*`` omits and the feedback absorbs.  At
-the default ω the nominal trolley never reverses (``ξ'* ≥ 0``); from about
-ω = 11 rad/s on it must run back to catch the load.
-
-Why the integrator does not wind up
------------------------------------
-Once the crane is at rest the integrator holds ``x_e(∞) = ∫₀^∞ (r - x_p) dt``,
-whatever happened on the way, and the feedback's equilibrium fixes that
-value.  Without feedforward it is ``-K_ξ(l) r_f / K_e(l)`` (``u = K x_s = 0``).
-With a naive feedforward ``u_ff = -K(l) [r, 0, r', 0, 0]`` it is 0, so the lag
-the load accumulates during the transfer (the naive ``u_ff`` supplies
-neither the trolley's acceleration nor its lead ``l γ`` over the load) must
-be paid back by an overshoot of equal area: the 184–240 mm of the issue's
-prototype, 189 mm here.  With the nominal it is ``x_e*(∞) = ∫ (r - r_s) dt =
-4 r_f / ω``, exactly the lag of the nominal itself.  Since ``(x_s*, u*)``
-satisfies the model, ``e = x_s - x_s*`` obeys the homogeneous closed loop
-``e' = (A(l, l', l'') + B_s(l) K(l)) e`` (``A`` the model above in servo
-form; ``A_s(l)`` at ``l' = l'' = 0``), driven only by friction and the
-``O(γ³)`` the linearisation drops; ``e(0) = 0``, so on the model the load
-follows ``r_s`` with no lag to pay back and the integrator error
-``e_5' = -(x_p - x_p*)`` stays zero.
-
-Friction
---------
-By default ``u*`` contains no friction (block parameters ``nominal_f_c`` and
-``nominal_f_v`` are 0): the design model treats friction as the unknown
-matched disturbance ``w`` (section 4 of the paper), and the loop (integrator,
-and MRAC in method ``"scheduled"``) rejects it.  Setting them adds
-``(f_c tanh(ξ'*/v) + f_v ξ'*)/k_tj``, the friction along the nominal
-velocity.  Measured (table below) it removes the overshoot but leaves the
-trolley stuck 0.13 mm short with more hunting, so it is off by default; at
-a high ω, where the nominal trolley reverses, its Coulomb term also adds a
-``2 f_c/k_tj`` current step.
-
-With MRAC
----------
-The reference model of eq. (21) is replaced by the nominal itself,
-``x_r = x_s*`` (the block's outputs ``x_r[0..4]``).  On a constant rope it
-is the solution of ``x_r' = A_rm(l) x_r + B_s(l) u_ff + e_5 r`` from
-``x_r(0) = 0``: the reference model driven by the same feedforward.  With
-``u = u* + K(l)(x_s - x_s*) - u_ad`` and a matched friction ``Wᵀφ`` the
-tracking error ``e_t = x_r - x_s`` then obeys
-
-    e_t' = A_rm(l) e_t + B_s(l) (Ŵ - W)ᵀ φ(x_s) + (A(l, l', l'') - A_s(l)) e_t,
-
-whose first two terms are exactly the error dynamics on which Theorem 2 and
-:class:`~crane_control.scheduled_mrac.ScheduledMracCertificate` are stated.
-That certificate involves ``A_rm(l)``, ``P(l)``, the rate bound, Γ, σ and the
-regressor, never the reference input, so it holds unchanged and
-``design_scheduled_mrac`` is reused as it is.  The last term (the hoisting
-terms ``2 l' γ'``, ``l'' γ`` that the design model omits) is outside the
-certificate, as it is without feedforward; there it acts on the whole state
-(``x_r`` of eq. (21) omits it, the plant does not), here on ``e_t`` only.
-
-Measured (paper scenario, exact stick-slip, 10 s, ``engine="blocks"``)
------------------------------------------------------------------------
-``simulate(paper_scenario(), method, engine="blocks", feedforward=ff)`` and
-:func:`~crane_control.metrics.metrics`; ω in rad/s (default ω = sqrt(g/l_min)
-= 9.90); "naive" is ``x_s* = [r, 0, r', 0, 0]``, ``u* = 0`` (the issue's
-prototype, built in ``tests/test_feedforward.py``); "switches" and "peak
-after" are counted after settling::
-
-    method          feedforward          settle  overshoot  res. swing  final err  peak I  switches  peak after
-                                          [s]      [mm]       [rad]       [mm]      [A]               [A]
-    scheduled_hinf  none                 2.265    3.90      0.00032     0.005     2.13      3        0.83
-    scheduled_hinf  naive r, r'          2.755  189.3       0.00002     0.02      8.37      1          -
-    scheduled_hinf  naive r only         2.845  153.8       0.00021     0.23      4.68      1          -
-    scheduled_hinf  nominal, ω = 8       1.670    1.77      0.00111     0.002     2.77      3        0.82
-    scheduled_hinf  nominal, ω = 9.90    1.475    2.01      0.00058     0.003     3.35      5        0.83
-    scheduled_hinf  nominal, ω = 15      1.145    1.67      0.00094     0.002     4.61      3        0.82
-    scheduled_hinf  nominal, ω = 20      1.010    5.31      0.00006     0.003     5.57      9        1.55
-    scheduled_hinf  nominal + friction   1.440    0.20      0.00161     0.131     3.34     13        0.82
-    scheduled       none                 2.290    1.41      0.00160     0.0005    2.09      3        0.82
-    scheduled       nominal, ω = 8       1.655    0.09      0.00048     0.045     2.76      7        0.83
-    scheduled       nominal, ω = 9.90    1.450    0.26      0.00103     0.136     3.35      1        0.78
-    scheduled       nominal, ω = 15      1.135    1.70      0.00032     0.0001    4.68      7        0.83
-    scheduled       nominal + friction   1.440    0.22      0.00161     0.131     3.34     13        0.83
-
-("nominal + friction": ω = 9.90 with ``f_c = 2.2`` N, ``f_v = 6.2`` N s/m.)
-The feedforward takes 0.6–1.3 s off the settling time and the naive
-overshoot of 150–190 mm does not occur.  The price is current: the nominal
-transfer of the prefiltered eq. (29) needs 1.0/1.4/2.4/3.2 A (ω = 8/9.9/15/20)
-and swings the load by 0.22/0.27/0.35/0.40 rad, and the friction the nominal
-leaves out (up to 6.8 N at the transfer's speed, 2.4 A) comes on top; the
-issue's 3 A budget holds for ω up to about 8.5.  With ω = 9.9 and MRAC
-the final error is 0.14 mm (the trolley sticks before the dead-zone law has
-removed it).  Adding the nominal friction removes the overshoot but leaves
-the load stuck 0.13 mm short and hunts more (13 switches), so it stays off
-by default.  The prefilter's delay is not free either: ``∫(r - r_s) dt =
-4 r_f/ω`` (0.24 m s at ω = 10), which is what the load's lag behind ``r``
-reduces to on the design model.
+(:func:`nominal_point`; at ``l' = l'' = 0`` the frozen-l model (9)).  ``u*``
+needs four derivatives of ``x_p*``, so the load follows ``x_p* = r_s``, the
+reference (eq. (29), only C² at ``t = 0``) through the critically damped
+prefilter ``(ω/(s + ω))⁴`` (:func:`reference_filter_rhs`), and the rope's
+derivatives come from :func:`rope_derivatives`.  Friction is left out of
+``u*`` by default (block parameters ``nominal_f_c``, ``nominal_f_v``): the
+design treats it as the matched disturbance the loop rejects.  With MRAC the
+nominal replaces the reference model of eq. (21), ``x_r = x_s*``; the error
+dynamics are those of Theorem 2, so the certificate of
+:class:`~crane_control.scheduled_mrac.ScheduledMracCertificate` holds
+unchanged.  The derivation (why the integrator does not wind up, the
+prefilter's delay ``4 r_f/ω``) and the measured runs are in
+``docs/implementation.md``.
 """
 
 from __future__ import annotations

@@ -1,102 +1,29 @@
 """A sampled (zero-order-hold) controller with quantised encoders around the hybrid crane.
 
-Implementation realism for the "proposed" (constant H∞ gain + MRAC) and the
-"scheduled" (``K(l)`` + MRAC with ``P(l)``) methods: the trolley current is
-computed every ``Ts`` seconds from encoder readings and held constant in
-between, while the crane with exact stick-slip friction (and its continuous
-hoist drive) is integrated by :func:`~crane_control.hybrid.simulate_hybrid`
-from sample to sample.
+:func:`simulate_sampled` runs the "proposed" (constant H∞ gain + MRAC) and
+the "scheduled" (``K(l)`` + MRAC with ``P(l)``) methods as a digital
+controller: the trolley current is computed every ``Ts`` seconds from
+encoder readings and held constant in between, while the crane with exact
+stick-slip friction (and its continuous hoist drive) is integrated by
+:func:`~crane_control.hybrid.simulate_hybrid` from sample to sample.
 
-Measurements
-    Trolley position from an optical encoder on the trolley pinion (radius
-    ``r_jp``), ``counts`` per revolution, so ``Δξ = 2π r_jp / counts``; swing
-    angle from an encoder of ``counts`` per revolution, ``Δγ = 2π / counts``;
-    both floored to the count (:func:`encoder_reading`).  The rope length is
-    taken as measured exactly (the hoist drive is not the subject).
-
-Velocities (``velocity=``)
-    ``"observer"`` (default): :class:`VelocityObserver`, a steady-state
-    discrete Kalman filter of the frozen-``l`` trolley/swing model (eq. (9))
-    augmented with a matched disturbance current (the friction, which enters
-    where the motor current does), driven by the applied current, scheduled
-    on the measured ``l``, with the quantisation as measurement noise of
-    variance ``Δ²/12``.  ``"difference"``: backward differences of the
-    readings through a first-order low-pass of time constant ``tau_v`` (the
-    naive choice, kept for comparison).  ``"exact"``: the plant's true
-    velocities (an ideal sensor, the reference case).
-
-The controller's own states, per sample
-    The reference model ``x_r' = A_rm(l) x_r + e5 r`` is advanced by its exact
-    zero-order-hold discretisation at the frozen ``l`` of the sample
-    (``expm``), the servo integrator ``x_e`` exactly for the held ``r - x_p``.
-    The adaptive law is stepped *semi-implicitly*: the weights are updated
-    with the tracking error of the current sample first and the current is
-    computed with the updated weights (``adaptation_step="semi-implicit"``);
-    the leakage terms are taken implicitly.  ``"explicit"`` is the old
-    order (the current uses the weights of the previous step, forward Euler).
-
-Why the explicit adaptive step chatters (evidence)
-    The weight/error exchange of MRAC (``Ŵ → I_t → e_t → s → Ŵ'``) is a
-    lightly damped oscillation (its Lyapunov cross terms cancel: it is
-    nearly lossless), whose frequency grows with the regressor: ``φ1 =
-    -|x_e| tanh(f_cv k_tj x_e)`` is quadratic in the servo integrator, and Γ
-    is sized for ``|x_e| = x_e_max/10 = 0.05``, while the paper transfer
-    drives ``x_e`` to about 0.3.  Linearised at frozen ``φ = (x_e², 1,
-    0.3)`` (ZOH plant, frozen ``l``; ``benchmarks/bench_lpv.py
-    --sampled-eig``), the fastest growth rate ``max Re(ln z)/Ts`` of the
-    explicit step at ``Ts`` = 0.25 / 0.5 / 1 / 2 ms is, for the scheduled
-    method at ``l = 0.1``: ``x_e = 0.3``: -2.3 / -2.3 / -0.7 / +25.7 1/s,
-    ``x_e = 0.5``: +11 / +49 / +115 / +192 1/s (proposed at ``l = 0.1``,
-    ``x_e = 0.5``: +17 / +46 / +98 / +164 1/s), while the continuous loop
-    decays at 2.3 (0.7) 1/s everywhere.  The oscillation is at 60-400
-    rad/s, far below the 2/Ts = 2000 1/s stiffness bound of forward Euler
-    and the 3142 rad/s Nyquist frequency: it is the extra sample of delay
-    in the loop (the current uses weights computed from the previous
-    error), which adds phase lag ``ω Ts`` to an oscillation with damping
-    ratio 0.06-0.2.  With the semi-implicit step the same linearisation
-    gives the continuous rates (-2.3 and -0.7 1/s) at every ``Ts`` up to 2
-    ms: the paper's Γ is usable at 1 kHz; it needs no bandwidth above the
-    sample rate, only a step without the extra delay.  The semi-implicit
-    step is itself stable while the weight/error frequency ``ω`` stays below
-    about ``2/Ts`` (symplectic Euler): ``ω`` grows like ``|x_e|``, and at
-    1 ms the limit is ``|x_e|`` ≈ 0.9 (scheduled, ``l = 0.1``) to 1.5
-    (proposed, ``l = 0.4``), three to five times what the transfer reaches.
-
-Measured (paper scenario, exact stick-slip, 10 s, Ts = 1 ms, the paper's Γ;
-``python benchmarks/bench_lpv.py --sampled``, table in
-``benchmarks/RESULTS_sampled.md``; the continuous loop for reference:
-scheduled 2.29 s, 1.4 mm, 0.0016 rad, 2.09 A, 3 switches after settling;
-proposed 4.14 s, 5.3 mm, 0.0021 rad, 1.47 A, 4 switches)::
-
-    method, measurements            settling  overshoot  resid. swing  final err.  peak I  switches
-    scheduled, exact                2.287 s   1.5 mm     0.0017 rad    3e-7 m      2.09 A    5
-    scheduled, 4096 counts, obs.    2.275 s   2.3 mm     0.0084 rad    3.2e-4 m   18.6 A   129
-    scheduled k_max 300, exact      2.308 s   4.8 mm     0.0034 rad    2.5e-5 m    2.17 A    5
-    scheduled k_max 300, 4096, obs. 2.259 s   3.2 mm     0.0085 rad    1.6e-3 m    5.60 A   13
-    scheduled k_max 200, exact      2.436 s   3.9 mm     0.0026 rad    1.6e-3 m    2.27 A    2
-    scheduled k_max 200, 4096, obs. 2.454 s   8.2 mm     0.027 rad     2.0e-3 m    3.27 A   13
-    proposed, exact                 4.136 s   5.3 mm     0.0021 rad    1.1e-4 m    1.47 A  1195
-    proposed, 4096 counts, obs.     diverges at 6.6 s (swing angle 1.5 rad)
-
-With exact measurements the scheduled method meets the targets of the
-continuous design at 1 kHz.  The proposed method's transfer is the
-continuous one, but it hunts after settling: the Coulomb regressor
-``φ2 = -tanh(f_cv ξ')`` (``f_cv = 10⁴`` s/m, a relay) reverses one
-sample after the friction does; ``f_cv = 10³`` gives 92 switches.  With
-4096-count encoders and the observer the default scheduled gains (up to
-``‖K(l)‖`` = 612) turn the observer's estimation error into 0.5-1.0 A rms
-of current at ``l`` = 0.4-0.7 m (``K Σ Kᵀ`` with the filter's stationary
-covariance), and the tracking error's noise (``‖e_t‖_P`` 0.26-0.48 rms)
-reaches the dead zone (0.44), so the law adapts on noise: 18.6 A peaks and
-129 switches; the scheduled gain alone on encoders (adaptation off) peaks
-at 3.7 A with residual swing 0.0019 rad and 0.8 mm final error, so the
-adaptive law on noise is most of the damage.  Bounding the gain
-(``design_lpv(k_max=300 / 200)``, ``‖K(l)‖`` ≤ 184 / 117) brings the peak to
-5.6 / 3.3 A and costs +0.02 / +0.15 s of settling with exact measurements,
-but leaves a residual swing of 0.0085 / 0.027 rad and 1.6-2 mm of final
-error on encoders: not yet a design on encoders.  The proposed MRAC (no dead zone) drifts on the quantisation
-noise and diverges.  Backward differences of the readings (1.5 rad/s per
-count and sample) break the scheduled loop within 1.1 s.
+Notes
+-----
+Measurements: trolley position and swing angle from encoders of ``counts``
+per revolution, floored to the count (:func:`encoder_reading`); the rope
+length exactly.  Velocities: the steady-state Kalman filter
+:class:`VelocityObserver` of the frozen-``l`` model (eq. (9)) with a matched
+disturbance current, backward differences through a low-pass, or the
+plant's own (``velocity=``).  Per sample the reference model (eq. (21)) is
+advanced by its exact zero-order hold at the sample's ``l``, the servo
+integrator (eq. (10)) exactly for the held error, and the adaptive law
+(eq. (22), with the dead zone of
+:func:`~crane_control.equations.dead_zone_weight` for "scheduled") by a
+semi-implicit step: the weights are updated with the current sample's error
+before the current is computed (``adaptation_step="semi-implicit"``), the
+leakage implicitly; ``"explicit"`` uses the previous weights.  The study of
+these choices (why the explicit step chatters, the runs on encoders) is in
+``docs/implementation.md``.
 """
 
 from __future__ import annotations
@@ -594,16 +521,7 @@ def simulate_sampled(scenario, method: str, design, mrac, *, Ts: float = 1e-3, c
     >>> resp.output_labels[-5:]
     ['xi_dot_hat', 'gamma_dot_hat', 'W_hat1', 'W_hat2', 'W_hat3']
     """
-    Ts = float(Ts)
-    if not (math.isfinite(Ts) and Ts > 0):
-        raise ValueError(f"Ts = {Ts!r} is invalid: it must be finite and > 0")
-    tau_v = float(tau_v)
-    if not (math.isfinite(tau_v) and tau_v >= 0):
-        raise ValueError(f"tau_v = {tau_v!r} is invalid: it must be finite and >= 0")
-    if velocity not in VELOCITY_ESTIMATES:
-        raise ValueError(f"velocity = {velocity!r} is invalid: one of {VELOCITY_ESTIMATES}")
-    if adaptation_step not in ADAPTATION_STEPS:
-        raise ValueError(f"adaptation_step = {adaptation_step!r} is invalid: one of {ADAPTATION_STEPS}")
+    Ts, tau_v = _check_sampling(Ts, tau_v, velocity, adaptation_step)
     ctrl = _Controller(method, design, mrac, scenario.nominal_params, Ts)
     dxi, dgam = encoder_resolution(scenario.params, counts) if counts is not None else (0.0, 0.0)
     if velocity == "observer":
@@ -616,19 +534,11 @@ def simulate_sampled(scenario, method: str, design, mrac, *, Ts: float = 1e-3, c
     bounds = StateBounds.from_scenario(scenario)
     x = np.zeros(plant.nstates)
     x[plant.find_state("crane_l")] = scenario.rope.value(0.0)[0]
-    T_end = float(scenario.timepts[-1])
-    n = int(round(T_end / Ts))
-    rows = {k: np.full(n + 1, np.nan) for k in SAMPLED_OUTPUTS}
-    plant_row = {k: _PLANT_OUTPUTS.index(k) for k in SAMPLED_OUTPUTS if k in _PLANT_OUTPUTS}
-    mode = np.full(n + 1, np.nan)
-    t_axis = np.arange(n + 1) * Ts
+    n = int(round(float(scenario.timepts[-1]) / Ts))
+    trace = _SampledTrace(n, Ts)
     x_e, x_r, W = 0.0, np.zeros(5), np.zeros(3)
-    switches: list[float] = []
-    switch_modes: list[int] = []
-    prev_mode = None
     success, message = True, ""
     y = plant.output(0.0, x, [0.0])
-    nfev = 0
     t0 = time.perf_counter()
     for k in range(n + 1):
         t = k * Ts
@@ -639,13 +549,9 @@ def simulate_sampled(scenario, method: str, design, mrac, *, Ts: float = 1e-3, c
         if semi_implicit:
             W = ctrl.adapt(x_s, x_r, W, l)
         I_t = ctrl.current(x_s, W, l)
-        for key, row in plant_row.items():
-            rows[key][k] = float(y[row])
-        rows["I_t"][k] = I_t
-        rows["xi_dot_hat"][k], rows["gamma_dot_hat"][k] = v
-        rows["W_hat1"][k], rows["W_hat2"][k], rows["W_hat3"][k] = W
+        trace.record(k, y, I_t, v, W)
         if k == n:
-            mode[k] = prev_mode if prev_mode is not None else np.nan
+            trace.close(k)
             break
         if not (math.isfinite(I_t) and np.all(np.isfinite(W)) and np.all(np.isfinite(x_r))):
             success = False
@@ -660,28 +566,81 @@ def simulate_sampled(scenario, method: str, design, mrac, *, Ts: float = 1e-3, c
         estimate.advance(I_t, l)
         seg = simulate_hybrid(plant, [t, t + Ts], np.array([I_t]), x, method=scenario.method, rtol=scenario.rtol,
                               atol=scenario.atol, max_step=Ts, spec=spec, bounds=bounds)
-        nfev += int(seg.nfev or 0)
         if not seg.success:
+            trace.nfev += int(seg.nfev or 0)
             success = False
             message = f"sampled {method}: {seg.message}"
             break
-        modes = np.asarray(seg.friction_mode)
-        mode[k] = modes[0]
-        if prev_mode is not None and math.isfinite(modes[0]) and modes[0] != prev_mode:
-            switches.append(t)  # decided from the state at the sample (equations.mode_from_state)
-            switch_modes.append(int(modes[0]))
-        switches += [float(s) for s in seg.switch_times]
-        switch_modes += [int(m) for m in seg.switch_modes]
-        prev_mode = modes[-1]
-        x = np.asarray(seg.states)[:, -1]
-        y = np.asarray(seg.outputs)[:, -1]
+        x, y = trace.hold_interval(k, t, seg)
     wall = time.perf_counter() - t0
-    labels = list(SAMPLED_OUTPUTS)
-    return CraneResponse(
-        t_axis, np.array([rows[k] for k in labels]), output_labels=labels, friction_mode=mode,
-        switch_times=switches, switch_modes=switch_modes, nfev=nfev, wall_time=wall, engine="sampled",
-        scenario=scenario, method=method, friction=scenario.friction, hinf=design, mrac=mrac,
-        l_bounds=(float(np.nanmin(rows["l"])), float(np.nanmax(rows["l"]))), success=success, message=message,
+    return trace.response(
+        wall_time=wall, engine="sampled", scenario=scenario, method=method, friction=scenario.friction,
+        hinf=design, mrac=mrac, success=success, message=message,
         title=f"sampled {method}, Ts = {Ts:g} s, counts = {counts}, velocity = {velocity}",
         sysname="sampled_" + str(method),
     )
+
+
+def _check_sampling(Ts: float, tau_v: float, velocity: str, adaptation_step: str) -> tuple[float, float]:
+    """``(Ts, tau_v)`` as floats, after checking the sampling options of :func:`simulate_sampled`."""
+    Ts = float(Ts)
+    if not (math.isfinite(Ts) and Ts > 0):
+        raise ValueError(f"Ts = {Ts!r} is invalid: it must be finite and > 0")
+    tau_v = float(tau_v)
+    if not (math.isfinite(tau_v) and tau_v >= 0):
+        raise ValueError(f"tau_v = {tau_v!r} is invalid: it must be finite and >= 0")
+    if velocity not in VELOCITY_ESTIMATES:
+        raise ValueError(f"velocity = {velocity!r} is invalid: one of {VELOCITY_ESTIMATES}")
+    if adaptation_step not in ADAPTATION_STEPS:
+        raise ValueError(f"adaptation_step = {adaptation_step!r} is invalid: one of {ADAPTATION_STEPS}")
+    return Ts, tau_v
+
+
+class _SampledTrace:
+    """What a sampled run records: outputs and friction mode at each sample, the switches, the evaluations."""
+
+    def __init__(self, n: int, Ts: float) -> None:
+        self.rows = {k: np.full(n + 1, np.nan) for k in SAMPLED_OUTPUTS}
+        self.plant_row = {k: _PLANT_OUTPUTS.index(k) for k in SAMPLED_OUTPUTS if k in _PLANT_OUTPUTS}
+        self.mode = np.full(n + 1, np.nan)
+        self.t_axis = np.arange(n + 1) * Ts
+        self.switches: list[float] = []
+        self.switch_modes: list[int] = []
+        self.prev_mode = None
+        self.nfev = 0
+
+    def record(self, k: int, y: np.ndarray, I_t: float, v, W: np.ndarray) -> None:
+        """The plant's outputs at sample ``k``, the current held from it, the velocity estimates and weights."""
+        rows = self.rows
+        for key, row in self.plant_row.items():
+            rows[key][k] = float(y[row])
+        rows["I_t"][k] = I_t
+        rows["xi_dot_hat"][k], rows["gamma_dot_hat"][k] = v
+        rows["W_hat1"][k], rows["W_hat2"][k], rows["W_hat3"][k] = W
+
+    def close(self, k: int) -> None:
+        """The last sample: its mode is the one the last hold interval ended in."""
+        self.mode[k] = self.prev_mode if self.prev_mode is not None else np.nan
+
+    def hold_interval(self, k: int, t: float, seg: CraneResponse) -> tuple[np.ndarray, np.ndarray]:
+        """Record the hold interval from sample ``k`` (modes, switches); the plant's state and outputs at its end."""
+        self.nfev += int(seg.nfev or 0)
+        modes = np.asarray(seg.friction_mode)
+        self.mode[k] = modes[0]
+        if self.prev_mode is not None and math.isfinite(modes[0]) and modes[0] != self.prev_mode:
+            self.switches.append(t)  # decided from the state at the sample (equations.mode_from_state)
+            self.switch_modes.append(int(modes[0]))
+        self.switches += [float(s) for s in seg.switch_times]
+        self.switch_modes += [int(m) for m in seg.switch_modes]
+        self.prev_mode = modes[-1]
+        return np.asarray(seg.states)[:, -1], np.asarray(seg.outputs)[:, -1]
+
+    def response(self, **provenance: Any) -> CraneResponse:
+        """The run as a :class:`~crane_control.CraneResponse` at the sample times."""
+        labels = list(SAMPLED_OUTPUTS)
+        rows = self.rows
+        return CraneResponse(
+            self.t_axis, np.array([rows[k] for k in labels]), output_labels=labels, friction_mode=self.mode,
+            switch_times=self.switches, switch_modes=self.switch_modes, nfev=self.nfev,
+            l_bounds=(float(np.nanmin(rows["l"])), float(np.nanmax(rows["l"]))), **provenance,
+        )

@@ -219,7 +219,7 @@ def pack_loop(scenario: Scenario | None = None, method: str = "proposed", *, hin
     the crane gets ``scenario.params``, the hoist servo and the reference
     model the nominal crane; the adaptive law gets ``mrac.params`` (``k_tj``
     of φ1 and ``b0`` of ``P B_s``) and its defaults (Γ, f_cv, σ / σ_e /
-    W_max, ε) exactly as :func:`~crane_control.mrac.adaptive_law` reads
+    W_max, ε) exactly as :func:`~crane_control.blocks.adaptive_law` reads
     them.  ``tests/test_kernel.py`` pins the fused right-hand side to the
     block closed loop at random states.
 
