@@ -177,12 +177,12 @@ def _check_weights(p: CraneParameters, l_range, Cz, Dz) -> tuple[np.ndarray, np.
 # ---------------------------------------------------------------------------------------------
 
 
-def _scaling(p: CraneParameters, l_range, Cz, Dz) -> tuple[LMIScaling, float]:
+def lmi_units(p: CraneParameters, l_range, Cz, Dz) -> tuple[LMIScaling, float]:
     """The H∞ design's crane-derived units (:func:`~crane_control.hinf.crane_scaling`) and their length ``L``."""
     return crane_scaling(p, l_range, Cz, Dz), math.sqrt(l_range[0] * l_range[1])
 
 
-def _scaled_model(terms: ServoAffineTerms, sc: LMIScaling, L: float):
+def scaled_model(terms: ServoAffineTerms, sc: LMIScaling, L: float):
     """``(A(s), B(s), E(s))`` in scaled units as polynomials in ``s = l / L``.
 
     The friction input is matched, ``B_ef(l) = B_s(l) / k_tj`` (eq. (10)).
@@ -361,7 +361,7 @@ def _gain_source(design_or_gain):
     return "constant", servo_gain(design_or_gain, "design_or_gain")
 
 
-def _scalar(v) -> float:
+def as_float(v) -> float:
     return float(np.asarray(v, dtype=float).reshape(-1)[0])
 
 
@@ -385,7 +385,7 @@ def _solve_built(build, objective, sense: float, backend: str, solver: str, what
 
 
 @dataclass(frozen=True)
-class _ScaledProblem:
+class ScaledProblem:
     """The affine model and weights in scaled units, as polynomials in ``s = l / L``."""
 
     A: Poly
@@ -410,7 +410,7 @@ class _ScaledProblem:
         return self.sc.time * self.sc.output**2 * (Si[:, None] * Pt * Si[None, :])
 
 
-def _constant_gain_lmis(ctx: _ScaledProblem, gain, names, g2, margin: float, space):
+def _constant_gain_lmis(ctx: ScaledProblem, gain, names, g2, margin: float, space):
     """Bounded-real SOS constraints with ``P(l) = Σ P_k b_k(l)`` free, constant ``K`` (into ``space``)."""
     n = 5
     Kt = ctx.sc.gain_to_scaled(gain.K)
@@ -443,10 +443,10 @@ def _constant_gain_lmis(ctx: _ScaledProblem, gain, names, g2, margin: float, spa
     return physical
 
 
-def _scheduled_gain_lmis(ctx: _ScaledProblem, gain, g2, margin: float, space):
+def _scheduled_gain_lmis(ctx: ScaledProblem, gain, g2, margin: float, space):
     """Bounded-real SOS constraints in synthesis form with the design's ``X(l)``, ``Y(l)`` and a free scale."""
     n, nz = 5, ctx.Czt.shape[0]
-    Xd, Yd = gain._X_scaled, gain._Y_scaled
+    Xd, Yd = gain.X_scaled, gain.Y_scaled
     c = space.scalar()
     space.at_least(c, 1e-6)
     AXBY = ctx.A @ Xd + ctx.B @ Yd
@@ -461,7 +461,7 @@ def _scheduled_gain_lmis(ctx: _ScaledProblem, gain, g2, margin: float, space):
         space.nonnegative_on(-Mx, ctx.a, ctx.b, margin)
 
     def physical(values):
-        cval, g2val = _scalar(values(c)), _scalar(values(g2))
+        cval, g2val = as_float(values(c)), as_float(values(g2))
 
         def Pt(l):
             return g2val * np.linalg.inv(cval * Xd(l / ctx.L))
@@ -596,14 +596,14 @@ def certify_lpv(
     margin = positive_real(margin, "margin", allow_zero=True)
     backoff = check_backoff(backoff)
     solver_name = resolve_solver(solver)
-    sc, L = _scaling(p, (lo, hi), Cz, Dz)
+    sc, L = lmi_units(p, (lo, hi), Cz, Dz)
     model = servo_affine_terms(p)
-    A, B, E = _scaled_model(model, sc, L)
+    A, B, E = scaled_model(model, sc, L)
     Czt, Dzt = sc.output_map(Cz, Dz)
     a, b = lo / L, hi / L
     rho_t = rho * sc.time / L  # ds/dt~ for s = l / L, t~ = t / tau
     what = f"certify_lpv(l_range={(lo, hi)}, rate_bound={rho:g}, basis={names})"
-    ctx = _ScaledProblem(A=A, B=B, E=E, Czt=Czt, Dzt=Dzt, a=a, b=b, rho_t=rho_t, sc=sc, L=L)
+    ctx = ScaledProblem(A=A, B=B, E=E, Czt=Czt, Dzt=Dzt, a=a, b=b, rho_t=rho_t, sc=sc, L=L)
     backend = resolve_backend(backend, solver_name)
     margin_now = margin
 
@@ -617,7 +617,7 @@ def certify_lpv(
 
     def certificate(value, variables, info, wall, sol=None) -> LpvCertificate:
         g2, physical = variables
-        gamma = sc.gamma_to_physical(math.sqrt(max(_scalar(value(g2)), 0.0)))
+        gamma = sc.gamma_to_physical(math.sqrt(max(as_float(value(g2)), 0.0)))
         P_phys, dP_phys = physical(value)
         return LpvCertificate(gamma=gamma, rate_bound=rho, l_range=(lo, hi), basis=names,
                               form="P" if kind == "constant" else "X", Cz=Cz, Dz=Dz, gain=gain, params=p,
@@ -680,6 +680,13 @@ class LpvDesign:
         The optimum of the H2 bound; ``h2_bound <= (1 + backoff) h2_optimum``.
     backoff : float or None
         Relative back-off δ of the H2 bound (and of the certificate's γ); None: the optima themselves.
+    X_scaled, Y_scaled : MatrixPolynomial
+        The decision matrices ``X(s)``, ``Y(s)`` as solved, polynomials in
+        ``s = l / length_unit`` in the LMI units ``scaling``.
+    scaling : LMIScaling
+        The crane-derived units of the solve (:func:`~crane_control.hinf.crane_scaling`).
+    length_unit : float
+        ``sqrt(l_min l_max)`` [m], the unit of ``s``.
 
     Examples
     --------
@@ -710,22 +717,22 @@ class LpvDesign:
     h2_bound: float
     solve_time: float
     solver: str
-    _X_scaled: Poly = field(repr=False)
-    _Y_scaled: Poly = field(repr=False)
-    _scaling: LMIScaling = field(repr=False)
-    _L: float = field(repr=False)
+    X_scaled: Poly = field(repr=False)
+    Y_scaled: Poly = field(repr=False)
+    scaling: LMIScaling = field(repr=False)
+    length_unit: float = field(repr=False)
     certificate: LpvCertificate | None = field(default=None, repr=False)
     h2_optimum: float = math.nan
     backoff: float | None = None
 
     def X(self, l: float) -> np.ndarray:
         """``X(l)`` in physical units (``K = Y X⁻¹``)."""
-        sc = self._scaling
-        return sc.X_to_physical(sym(self._X_scaled(float(l) / self._L)))
+        sc = self.scaling
+        return sc.X_to_physical(sym(self.X_scaled(float(l) / self.length_unit)))
 
     def dX(self, l: float) -> np.ndarray:
         """``dX/dl`` in physical units [per m]."""
-        return self._scaling.X_to_physical(sym(self._X_scaled.deriv()(float(l) / self._L))) / self._L
+        return self.scaling.X_to_physical(sym(self.X_scaled.deriv()(float(l) / self.length_unit))) / self.length_unit
 
     def check(self, n: int = DEFAULT_GRID, *, decay: float | None = None) -> Check:
         """NumPy re-check of the certified decay rate and of ``X(l) ≻ 0`` on ``n`` lengths at ``l̇ = ±ρ``.
@@ -778,10 +785,10 @@ class LpvDesign:
 
     def K(self, l: float) -> np.ndarray:
         """The gain at rope length ``l`` [m], 1x5, ``u_rc = K(l) x_s``."""
-        s = float(l) / self._L
-        Xt = self._X_scaled(s)
-        Kt = np.linalg.solve(Xt.T, self._Y_scaled(s).T).T
-        return self._scaling.gain_to_physical(Kt)
+        s = float(l) / self.length_unit
+        Xt = self.X_scaled(s)
+        Kt = np.linalg.solve(Xt.T, self.Y_scaled(s).T).T
+        return self.scaling.gain_to_physical(Kt)
 
     def K_at(self, l: float) -> np.ndarray:
         """Alias of :meth:`K` (the name :class:`~crane_control.ServoGain` uses)."""
@@ -815,8 +822,8 @@ class LpvDesign:
         """
         A_s, B_s, B_ef, _ = servo_matrices(self.params, l)
         e5 = np.zeros((5, 1))
-        e5[4, 0] = self.reference_weight * self._L
-        B_w = np.hstack([B_ef * self._scaling.disturbance] + ([e5] if self.reference_weight > 0 else []))
+        e5[4, 0] = self.reference_weight * self.length_unit
+        B_w = np.hstack([B_ef * self.scaling.disturbance] + ([e5] if self.reference_weight > 0 else []))
         return A_s, B_s, B_w, self.Cz, self.Dz * self.effort_weight
 
     def max_gain_norm(self, n: int = 200) -> float:
@@ -847,7 +854,7 @@ class LpvDesign:
         return "<pre>" + html.escape(self.summary()) + "</pre>"
 
 
-def _synthesis_lmis(ctx: _ScaledProblem, Bw: Poly, names, alpha: float | None, kmax: float | None,
+def _synthesis_lmis(ctx: ScaledProblem, Bw: Poly, names, alpha: float | None, kmax: float | None,
                     margin: float, space):
     """SOS constraints of :func:`design_lpv` (scaled units): H2 bound, decay rate, optional gain bound.
 
@@ -1019,9 +1026,9 @@ def design_lpv(
     margin = positive_real(margin, "margin", allow_zero=True)
     backoff = check_backoff(backoff)
     solver_name = resolve_solver(solver)
-    sc, L = _scaling(p, (lo, hi), Cz, Dz)
+    sc, L = lmi_units(p, (lo, hi), Cz, Dz)
     model = servo_affine_terms(p)
-    A, B, E = _scaled_model(model, sc, L)
+    A, B, E = scaled_model(model, sc, L)
     Czt, Dzt = sc.output_map(Cz, Dz * ew)
     a, b = lo / L, hi / L
     rho_t = rho * sc.time / L
@@ -1031,7 +1038,7 @@ def design_lpv(
         e5 = np.zeros((n, 1))
         e5[4, 0] = rw * sc.time * L / sc.state[4]  # r in units of L
         Bw = block_matrix([[E, Poly.const(e5)]])
-    ctx = _ScaledProblem(A=A, B=B, E=E, Czt=Czt, Dzt=Dzt, a=a, b=b, rho_t=rho_t, sc=sc, L=L)
+    ctx = ScaledProblem(A=A, B=B, E=E, Czt=Czt, Dzt=Dzt, a=a, b=b, rho_t=rho_t, sc=sc, L=L)
     what = f"design_lpv(l_range={(lo, hi)}, rate_bound={rho:g}, effort_weight={ew:g}, decay={alpha})"
     backend = resolve_backend(backend, solver_name)
 
@@ -1046,7 +1053,7 @@ def design_lpv(
         h2 = math.sqrt(max(float(np.trace(value(W))), 0.0)) * sc.output * math.sqrt(1.0 / sc.time)
         return LpvDesign(l_range=(lo, hi), rate_bound=rho, basis=names, params=p, Cz=Cz, Dz=Dz,
                          effort_weight=ew, reference_weight=rw, decay=alpha, k_max=kmax, h2_bound=h2,
-                         solve_time=solve_time, solver=solver_used, _X_scaled=Xs, _Y_scaled=Ys, _scaling=sc, _L=L,
+                         solve_time=solve_time, solver=solver_used, X_scaled=Xs, Y_scaled=Ys, scaling=sc, length_unit=L,
                          h2_optimum=h2_optimum, backoff=backoff)
 
     def recheck(value, variables, final):

@@ -42,10 +42,10 @@ from .linear import servo_affine_terms, servo_matrices
 from .lmi import LMIError, solve_lmi, sym
 from .lpv import (
     LpvDesign,
-    _scalar,
-    _scaled_model,
-    _ScaledProblem,
-    _scaling,
+    ScaledProblem,
+    as_float,
+    lmi_units,
+    scaled_model,
 )
 from .mrac import DEFAULT_ADAPTATION_TIME, DEFAULT_F_CV, DEFAULT_SIGMA, PhiBounds, default_adaptive_gain
 from .parameters import CraneParameters
@@ -207,11 +207,11 @@ def _sos_decay(lpv: LpvDesign, solver: str | None, backend: str = "auto") -> tup
     """
     p = lpv.params
     lo, hi = lpv.l_range
-    sc, L = _scaling(p, (lo, hi), lpv.Cz, lpv.Dz)
-    A, B, E = _scaled_model(servo_affine_terms(p), sc, L)
-    ctx = _ScaledProblem(A=A, B=B, E=E, Czt=np.zeros((1, 5)), Dzt=np.zeros((1, 1)), a=lo / L, b=hi / L,
+    sc, L = lmi_units(p, (lo, hi), lpv.Cz, lpv.Dz)
+    A, B, E = scaled_model(servo_affine_terms(p), sc, L)
+    ctx = ScaledProblem(A=A, B=B, E=E, Czt=np.zeros((1, 5)), Dzt=np.zeros((1, 1)), a=lo / L, b=hi / L,
                          rho_t=lpv.rate_bound * sc.time / L, sc=sc, L=L)
-    X, Y = lpv._X_scaled, lpv._Y_scaled
+    X, Y = lpv.X_scaled, lpv.Y_scaled
     AXBY = A @ X + B @ Y
     He = AXBY + AXBY.T
     dX = X.deriv()
@@ -225,7 +225,7 @@ def _sos_decay(lpv: LpvDesign, solver: str | None, backend: str = "auto") -> tup
 
     def recheck(value, a2, final):
         # the maximum is on the boundary; the certificate claims CERTIFIED_DECAY_FRACTION of it, so check that
-        alpha = CERTIFIED_DECAY_FRACTION * _scalar(value(a2)) / (2.0 * sc.time)
+        alpha = CERTIFIED_DECAY_FRACTION * as_float(value(a2)) / (2.0 * sc.time)
         if not alpha > 0:
             return f"decay {alpha:.4g} <= 0"
         res = lpv.check(200, decay=alpha)
@@ -234,7 +234,7 @@ def _sos_decay(lpv: LpvDesign, solver: str | None, backend: str = "auto") -> tup
     # a number, not a certificate's variables: no back-off (the claim is CERTIFIED_DECAY_FRACTION of it)
     sol = solve_lmi(build, recheck=recheck, what="scheduled MRAC: SOS decay of P(l)", solver=solver,
                     backend=backend, maximise=True, backoff=None)
-    return _scalar(sol.value(sol.variables)) / (2.0 * sc.time), sol.wall_time
+    return as_float(sol.value(sol.variables)) / (2.0 * sc.time), sol.wall_time
 
 
 # ---------------------------------------------------------------------------------------------
@@ -309,12 +309,12 @@ class ScheduledMracDesign:
         ``B_s(l) = b0 [0, 0, 1, 1/l, 0]ᵀ``.
         """
         d = self.lpv
-        sc, L = d._scaling, d._L
-        powers = sorted(d._X_scaled.c)
+        sc, L = d.scaling, d.length_unit
+        powers = sorted(d.X_scaled.c)
         S, f = sc.state, sc.x_factor()
         # X_phys = f S X~ S and K = s_u Y~ X~^-1 S^-1 = Y_phys X_phys^-1 with Y_phys = f s_u Y~ S
-        X = np.array([f * (S[:, None] * d._X_scaled.c[k] * S[None, :]) / L**k for k in powers])
-        Y = np.array([f * sc.input * d._Y_scaled.c[k] * S[None, :] / L**k for k in powers])
+        X = np.array([f * (S[:, None] * d.X_scaled.c[k] * S[None, :]) / L**k for k in powers])
+        Y = np.array([f * sc.input * d.Y_scaled.c[k] * S[None, :] / L**k for k in powers])
         return {"powers": np.array(powers), "X": X, "Y": Y, "b0": eq.servo_input_gain(eq.pack_parameters(self.params))}
 
     def check(self, n: int = 400, n_random: int = 50, seed: int = 0) -> Check:

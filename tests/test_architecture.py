@@ -193,17 +193,12 @@ def _module_of(node: ast.expr, aliases: dict[str, str]) -> str | None:
 
 # --- known violations, fixed by the restructuring of the modules --------------------------------------------
 
-#: module -> what it imports today against the layering (each case flips to a failure once fixed).
-LAYERING_XFAIL = {
-    "crane_control.lpv": "design imports simulation: blocks (SERVO_SIGNALS)",
-    "crane_control.scheduled_mrac": ("design imports simulation: blocks (the loop's blocks and signal names, "
-                                     "closed_loop_outputs) and scenario (paper_scenario), to build a loop"),
-}
+#: module -> a known layering violation (empty: every module imports downwards). A case listed here is
+#: xfail(strict=True), so it turns into a failure once fixed and its entry must go.
+LAYERING_XFAIL: dict[str, str] = {}
 
-#: module -> the private names of another module it reads today.
-PRIVATE_XFAIL = {
-    "crane_control.scheduled_mrac": "imports lpv's _scalar, _scaled_model, _ScaledProblem, _scaling",
-}
+#: module -> a known private name of another module that it reads (empty: none does).
+PRIVATE_XFAIL: dict[str, str] = {}
 
 
 def _cases(modules, known: dict[str, str]):

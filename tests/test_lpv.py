@@ -404,8 +404,8 @@ def test_direct_design_is_pinned_to_cvxpy(scheduled):
     assert scheduled.certificate.gamma == pytest.approx(ref.certificate.gamma, rel=1e-6)
     Kd, Kr = _k_grid(scheduled), _k_grid(ref)
     np.testing.assert_allclose(Kd, Kr, rtol=0, atol=1e-5 * np.abs(Kr).max())
-    for k, Xr in ref._X_scaled.c.items():
-        np.testing.assert_allclose(scheduled._X_scaled.c[k], Xr, rtol=0, atol=1e-5 * np.abs(Xr).max())
+    for k, Xr in ref.X_scaled.c.items():
+        np.testing.assert_allclose(scheduled.X_scaled.c[k], Xr, rtol=0, atol=1e-5 * np.abs(Xr).max())
     with pytest.raises(ValueError, match="backend"):
         design_lpv(backend="nope", certify=False)
 
