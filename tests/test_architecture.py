@@ -272,3 +272,39 @@ def test_the_layering_scan_finds_an_upward_import(tmp_path, monkeypatch):
     violations = layering_violations(module)
     assert [v.split(" module ")[-1] for v in violations] == [
         "crane_control.simulate (simulate)", "crane_control.blocks", "crane_control.lmi"], violations
+
+
+# --- function size ----------------------------------------------------------------------------------------------
+
+#: The compiled step loop of the fast kernel: one numba function each, kept whole so that the compiler sees the
+#: step's data flow (a call between compiled functions passes every array as several machine words).
+LONG_FUNCTIONS_ALLOWED = {("crane_control.kernel.rk", "run_chunk"), ("crane_control.kernel.rk", "take_step")}
+MAX_CODE_LINES = 80
+
+
+def code_lines(source_lines: list[str], node: ast.FunctionDef | ast.AsyncFunctionDef) -> int:
+    """Lines of code of a function: its lines less the docstring, blank lines and comment lines."""
+    skip: set[int] = set()
+    first = node.body[0]
+    if isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant) and isinstance(first.value.value, str):
+        skip = set(range(first.lineno, first.end_lineno + 1))
+    return sum(1 for n in range(node.lineno, node.end_lineno + 1)
+               if n not in skip and source_lines[n - 1].strip() and not source_lines[n - 1].strip().startswith("#"))
+
+
+def test_code_lines_counts_code_only():
+    src = 'def f(x):\n    """Doc.\n\n    More.\n    """\n    # why\n\n    y = x\n    return y\n'
+    node = ast.parse(src).body[0]
+    assert code_lines(src.splitlines(), node) == 3
+
+
+@pytest.mark.parametrize("module", sorted(SOURCES), ids=lambda m: m.removeprefix(ROOT_NAME + "."))
+def test_no_function_body_over_80_lines_of_code(module):
+    text = SOURCES[module].read_text()
+    lines = text.splitlines()
+    too_long = [f"{node.name} (line {node.lineno}): {code_lines(lines, node)} lines of code"
+                for node in ast.walk(ast.parse(text))
+                if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
+                and (module, node.name) not in LONG_FUNCTIONS_ALLOWED
+                and code_lines(lines, node) > MAX_CODE_LINES]
+    assert not too_long, f"{module}: split these functions: {too_long}"
