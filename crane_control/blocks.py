@@ -108,7 +108,7 @@ def servo_augmentation(name: str = "servo") -> ct.NonlinearIOSystem:
     --------
     >>> import control as ct
     >>> import crane_control as cc
-    >>> servo = cc.servo_augmentation()
+    >>> servo = cc.blocks.servo_augmentation()
     >>> servo.input_labels
     ['r', 'xi', 'gamma', 'xi_dot', 'gamma_dot', 'x_p']
     >>> servo.state_labels, servo.output_labels
@@ -208,12 +208,12 @@ def current_summer(adaptive: bool = True, name: str = "current", feedforward: bo
     Examples
     --------
     >>> import crane_control as cc
-    >>> summer = cc.current_summer()
+    >>> summer = cc.blocks.current_summer()
     >>> summer.input_labels, summer.output_labels
     (['u_rc', 'u_ad'], ['I_t'])
     >>> summer.output(0.0, [], [1.0, 0.25])  # I_t = u_rc - u_ad
     array([0.75])
-    >>> cc.current_summer(adaptive=False, feedforward=True).input_labels
+    >>> cc.blocks.current_summer(adaptive=False, feedforward=True).input_labels
     ['u_rc', 'u_ff']
     """
     inputs = ["u_rc", "-u_ad"] if adaptive else ["u_rc"]
@@ -665,10 +665,10 @@ class BasisMatrix:
     --------
     >>> import numpy as np
     >>> import crane_control as cc
-    >>> M = cc.BasisMatrix((-1, 0, 1), [[[1.0]], [[2.0]], [[3.0]]])  # 1/l + 2 + 3 l
+    >>> M = cc.blocks.BasisMatrix((-1, 0, 1), [[[1.0]], [[2.0]], [[3.0]]])  # 1/l + 2 + 3 l
     >>> M(0.5)
     array([[5.5]])
-    >>> fitted = cc.BasisMatrix.fit(lambda l: [[1 / l + 2 + 3 * l]], (-1, 0, 1), (0.1, 0.7))
+    >>> fitted = cc.blocks.BasisMatrix.fit(lambda l: [[1 / l + 2 + 3 * l]], (-1, 0, 1), (0.1, 0.7))
     >>> np.round(fitted.coeffs.ravel(), 6)
     array([1., 2., 3.])
     """
@@ -757,8 +757,8 @@ class ScheduledGain:
     --------
     >>> import numpy as np
     >>> import crane_control as cc
-    >>> X = cc.BasisMatrix((0, 1), np.stack([np.eye(5), np.zeros((5, 5))]))
-    >>> Y = cc.BasisMatrix((0, 1), [[[-5.0, -6.0, -4.0, -1.0, 2.5]], [[1.0, 0.0, 0.0, 0.0, 0.0]]])
+    >>> X = cc.blocks.BasisMatrix((0, 1), np.stack([np.eye(5), np.zeros((5, 5))]))
+    >>> Y = cc.blocks.BasisMatrix((0, 1), [[[-5.0, -6.0, -4.0, -1.0, 2.5]], [[1.0, 0.0, 0.0, 0.0, 0.0]]])
     >>> gain = cc.ScheduledGain(X, Y, (0.1, 0.7))
     >>> gain.K(0.5)
     array([[-4.5, -6. , -4. , -1. ,  2.5]])
@@ -853,8 +853,8 @@ def scheduled_gain(gain: Any, name: str = "hinf") -> ct.NonlinearIOSystem:
     --------
     >>> import numpy as np
     >>> import crane_control as cc
-    >>> X = cc.BasisMatrix((0, 1), np.stack([np.eye(5), np.zeros((5, 5))]))
-    >>> Y = cc.BasisMatrix((0, 1), [[[-5.0, -6.0, -4.0, -1.0, 2.5]], [[1.0, 0.0, 0.0, 0.0, 0.0]]])
+    >>> X = cc.blocks.BasisMatrix((0, 1), np.stack([np.eye(5), np.zeros((5, 5))]))
+    >>> Y = cc.blocks.BasisMatrix((0, 1), [[[-5.0, -6.0, -4.0, -1.0, 2.5]], [[1.0, 0.0, 0.0, 0.0, 0.0]]])
     >>> block = cc.scheduled_gain(cc.ScheduledGain(X, Y, (0.1, 0.7)))
     >>> block.input_labels[-1], block.output_labels
     ('l', ['u_rc'])

@@ -202,7 +202,7 @@ def hybrid_spec(sys: ct.InputOutputSystem) -> HybridSpec:
     >>> spec = hybrid_spec(cc.jib_crane())
     >>> spec.xi_dot_state, spec.F_total_output, spec.exact
     (3, 8, True)
-    >>> hybrid_spec(cc.servo_augmentation())
+    >>> hybrid_spec(cc.blocks.servo_augmentation())
     Traceback (most recent call last):
         ...
     ValueError: system 'servo' is neither a jib_crane() block nor an interconnection containing one

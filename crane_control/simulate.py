@@ -133,7 +133,7 @@ def closed_loop(scenario: Scenario | None = None, method: str = "proposed", fric
     >>> loop = cc.closed_loop(scenario, "conventional")
     >>> loop.ninputs, loop.state_labels[-1]
     (0, 'servo_x_e')
-    >>> loop.output_labels == list(cc.closed_loop_outputs("conventional"))
+    >>> loop.output_labels == list(cc.methods.closed_loop_outputs("conventional"))
     True
     >>> loop.params["hoist_omega"], loop.params["crane_f_s"]
     (20.0, 2.3)

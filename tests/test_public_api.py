@@ -110,7 +110,8 @@ def test_every_exported_name_exists():
 
 #: Internals that are not top-level names; each stays importable from its module.
 INTERNALS = {
-    "blocks": ("BasisMatrix", "current_summer", "servo_augmentation", "CLOSED_LOOP_OUTPUTS", "closed_loop_outputs"),
+    "blocks": ("BasisMatrix", "current_summer", "servo_augmentation"),
+    "methods": ("CLOSED_LOOP_OUTPUTS", "closed_loop_outputs"),
     "campaign": ("UncertaintyRanges", "latin_hypercube", "sample_scenario", "run_campaign", "paired_table",
                  "paired_statistics", "compare_methods", "plot_distributions", "plot_paired", "plot_worst_cases"),
 }

@@ -86,11 +86,11 @@ class CheckpointWarning(UserWarning):
     >>> from crane_control.campaign import CheckpointWarning
     >>> scenario = cc.paper_scenario(horizon=2.0, n_points=201)
     >>> out = tempfile.TemporaryDirectory()
-    >>> table = cc.run_campaign(2, seed=0, scenario=scenario, out_dir=out.name, progress=False)
+    >>> table = cc.campaign.run_campaign(2, seed=0, scenario=scenario, out_dir=out.name, progress=False)
     >>> _ = (Path(out.name) / "chunks" / "chunk_000000.pkl").write_bytes(b"damaged")
     >>> with warnings.catch_warnings(record=True) as caught:
     ...     warnings.simplefilter("always")
-    ...     again = cc.run_campaign(2, seed=0, scenario=scenario, out_dir=out.name, resume=True, progress=False)
+    ...     again = cc.campaign.run_campaign(2, seed=0, scenario=scenario, out_dir=out.name, resume=True, progress=False)
     >>> [w.category.__name__ for w in caught], again.attrs["recomputed_chunks"]
     (['CheckpointWarning'], 1)
     >>> again.equals(table)
@@ -209,7 +209,7 @@ def run_samples(samples: pd.DataFrame, scenario_state: dict[str, Any], design: s
     >>> from crane_control.campaign import run_samples
     >>> base = cc.paper_scenario(horizon=2.0, n_points=201)
     >>> state = {f.name: getattr(base, f.name) for f in dataclasses.fields(base)}
-    >>> chunk = run_samples(cc.latin_hypercube(2, seed=0), state, "nominal", "fast")
+    >>> chunk = run_samples(cc.campaign.latin_hypercube(2, seed=0), state, "nominal", "fast")
     >>> chunk[["sample", "method", "status"]].values.tolist()
     [[0, 'conventional', 'ok'], [0, 'proposed', 'ok'], [1, 'conventional', 'ok'], [1, 'proposed', 'ok']]
     """
@@ -720,7 +720,7 @@ def run_campaign(
     >>> import crane_control as cc
     >>> scenario = cc.paper_scenario(horizon=2.0, n_points=201)  # a short horizon keeps the example quick
     >>> methods = ("conventional", "proposed", "lqr")
-    >>> table = cc.run_campaign(2, seed=0, scenario=scenario, progress=False, methods=methods)
+    >>> table = cc.campaign.run_campaign(2, seed=0, scenario=scenario, progress=False, methods=methods)
     >>> table[["sample", "method", "status"]].values.tolist()[:3]
     [[0, 'conventional', 'ok'], [0, 'proposed', 'ok'], [0, 'lqr', 'ok']]
     >>> table.attrs["seed"], table.attrs["engine"], table.attrs["complete"]
@@ -728,7 +728,7 @@ def run_campaign(
 
     The same seed gives the same table:
 
-    >>> table.equals(cc.run_campaign(2, seed=0, scenario=scenario, progress=False, methods=methods))
+    >>> table.equals(cc.campaign.run_campaign(2, seed=0, scenario=scenario, progress=False, methods=methods))
     True
     """
     # --- options and samples (nothing is touched on disk or on a cluster before they are valid)

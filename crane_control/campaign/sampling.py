@@ -132,11 +132,11 @@ class UncertaintyRanges:
     Examples
     --------
     >>> import crane_control as cc
-    >>> ranges = cc.UncertaintyRanges(m_p=(0.5, 0.5), r_final=(0.6, 0.6))  # fix the load and the target
+    >>> ranges = cc.campaign.UncertaintyRanges(m_p=(0.5, 0.5), r_final=(0.6, 0.6))  # fix the load and the target
     >>> low, high = ranges.bounds()
     >>> ranges.m_p, ranges.f_c
     ((0.5, 0.5), (1.5, 3.0))
-    >>> cc.UncertaintyRanges(f_s_ratio=(0.9, 1.2))
+    >>> cc.campaign.UncertaintyRanges(f_s_ratio=(0.9, 1.2))
     Traceback (most recent call last):
         ...
     ValueError: UncertaintyRanges.f_s_ratio = (0.9, 1.2): a ratio below 1 makes f_s < f_c possible; ...
@@ -234,17 +234,17 @@ def latin_hypercube(n: int, seed: int, ranges: UncertaintyRanges | None = None) 
     --------
     >>> import numpy as np
     >>> import crane_control as cc
-    >>> samples = cc.latin_hypercube(8, seed=0)
+    >>> samples = cc.campaign.latin_hypercube(8, seed=0)
     >>> samples.shape, list(samples.columns[:4])
     ((8, 12), ['sample', 'f_s', 'f_c', 'f_s_ratio'])
 
     Each of the 8 strata of every factor's range holds exactly one sample,
     and the seed fixes them:
 
-    >>> low, high = cc.UncertaintyRanges().m_p
+    >>> low, high = cc.campaign.UncertaintyRanges().m_p
     >>> np.sort(np.floor(8 * (samples["m_p"] - low) / (high - low))).astype(int).tolist()
     [0, 1, 2, 3, 4, 5, 6, 7]
-    >>> samples.equals(cc.latin_hypercube(8, seed=0))
+    >>> samples.equals(cc.campaign.latin_hypercube(8, seed=0))
     True
     """
     n = check_sample_count(n)
@@ -284,8 +284,8 @@ def sample_scenario(base: Scenario, sample: dict[str, Any] | pd.Series, design: 
     --------
     >>> import crane_control as cc
     >>> base = cc.paper_scenario()
-    >>> sample = cc.latin_hypercube(4, seed=0).iloc[2]
-    >>> scenario = cc.sample_scenario(base, sample)
+    >>> sample = cc.campaign.latin_hypercube(4, seed=0).iloc[2]
+    >>> scenario = cc.campaign.sample_scenario(base, sample)
     >>> bool(scenario.rope.l_end == sample["l_end"]), bool(scenario.r_final == sample["r_final"])
     (True, True)
     >>> scenario.designs() is base.designs()  # every sample runs the nominal crane's designs

@@ -42,10 +42,10 @@ def paired_table(table: pd.DataFrame) -> pd.DataFrame:
     Examples
     --------
     >>> import crane_control as cc
-    >>> table = cc.run_campaign(2, seed=0, scenario=cc.paper_scenario(horizon=2.0, n_points=201), progress=False)
+    >>> table = cc.campaign.run_campaign(2, seed=0, scenario=cc.paper_scenario(horizon=2.0, n_points=201), progress=False)
     >>> table.shape
     (4, 29)
-    >>> wide = cc.paired_table(table)
+    >>> wide = cc.campaign.paired_table(table)
     >>> len(wide), [c for c in wide.columns if c.startswith("ise")]
     (2, ['ise_conventional', 'ise_proposed'])
     """
@@ -84,7 +84,7 @@ def paired_differences(table: pd.DataFrame, metric: str, method: str = "conventi
     >>> import numpy as np
     >>> import crane_control as cc
     >>> from crane_control.campaign import paired_differences
-    >>> table = cc.run_campaign(2, seed=0, scenario=cc.paper_scenario(horizon=2.0, n_points=201), progress=False)
+    >>> table = cc.campaign.run_campaign(2, seed=0, scenario=cc.paper_scenario(horizon=2.0, n_points=201), progress=False)
     >>> samples, conventional, proposed, difference = paired_differences(table, "ise")
     >>> samples.tolist(), bool(np.all(difference == proposed - conventional))
     ([0, 1], True)
@@ -250,8 +250,8 @@ def paired_statistics(
     Examples
     --------
     >>> import crane_control as cc
-    >>> table = cc.run_campaign(2, seed=0, scenario=cc.paper_scenario(horizon=2.0, n_points=201), progress=False)
-    >>> stats = cc.paired_statistics(table, ["ise", "settling_time"], n_boot=200)
+    >>> table = cc.campaign.run_campaign(2, seed=0, scenario=cc.paper_scenario(horizon=2.0, n_points=201), progress=False)
+    >>> stats = cc.campaign.paired_statistics(table, ["ise", "settling_time"], n_boot=200)
     >>> stats["metric"].tolist(), stats["n_pairs"].tolist()
     (['ise', 'settling_time'], [2, 2])
 
@@ -317,9 +317,9 @@ def compare_methods(
     Examples
     --------
     >>> import crane_control as cc
-    >>> table = cc.run_campaign(2, seed=0, scenario=cc.paper_scenario(horizon=2.0, n_points=201), progress=False,
+    >>> table = cc.campaign.run_campaign(2, seed=0, scenario=cc.paper_scenario(horizon=2.0, n_points=201), progress=False,
     ...                         methods=("conventional", "proposed", "lqr"))
-    >>> comparison = cc.compare_methods(table, ["ise"], n_boot=200)
+    >>> comparison = cc.campaign.compare_methods(table, ["ise"], n_boot=200)
     >>> comparison["method"].tolist(), comparison["n_pairs"].tolist()
     (['conventional', 'lqr'], [2, 2])
     >>> list(comparison.columns[:3])
@@ -351,8 +351,8 @@ def statistics_markdown(stats: pd.DataFrame) -> str:
     --------
     >>> import crane_control as cc
     >>> from crane_control.campaign import statistics_markdown
-    >>> table = cc.run_campaign(2, seed=0, scenario=cc.paper_scenario(horizon=2.0, n_points=201), progress=False)
-    >>> text = statistics_markdown(cc.paired_statistics(table, ["ise"], n_boot=200))
+    >>> table = cc.campaign.run_campaign(2, seed=0, scenario=cc.paper_scenario(horizon=2.0, n_points=201), progress=False)
+    >>> text = statistics_markdown(cc.campaign.paired_statistics(table, ["ise"], n_boot=200))
     >>> print(text.splitlines()[0])
     | metric | unit | n_pairs | censored conventional | censored proposed | median_conventional | ...
     >>> text.splitlines()[2].startswith("| ise | m^2 s | 2 |")

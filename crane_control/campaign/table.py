@@ -63,7 +63,7 @@ def table_methods(table: pd.DataFrame) -> tuple[str, ...]:
     --------
     >>> import crane_control as cc
     >>> from crane_control.campaign.table import table_methods
-    >>> table = cc.run_campaign(2, seed=0, scenario=cc.paper_scenario(horizon=2.0, n_points=201), progress=False)
+    >>> table = cc.campaign.run_campaign(2, seed=0, scenario=cc.paper_scenario(horizon=2.0, n_points=201), progress=False)
     >>> table_methods(table)
     ('conventional', 'proposed')
     """
@@ -80,7 +80,7 @@ def empty_row(sample_row: dict[str, Any], method: str) -> dict[str, Any]:
     --------
     >>> import crane_control as cc
     >>> from crane_control.campaign.table import empty_row
-    >>> row = empty_row(cc.latin_hypercube(1, seed=0).iloc[0], "proposed")
+    >>> row = empty_row(cc.campaign.latin_hypercube(1, seed=0).iloc[0], "proposed")
     >>> row["sample"], row["method"], row["status"], row["ise"]
     (0, 'proposed', 'ok', nan)
     """
@@ -106,7 +106,7 @@ def table_frame(rows: list[dict[str, Any]]) -> pd.DataFrame:
     >>> import crane_control as cc
     >>> from crane_control.campaign import TABLE_COLUMNS
     >>> from crane_control.campaign.table import empty_row, table_frame
-    >>> sample = cc.latin_hypercube(1, seed=0).iloc[0]
+    >>> sample = cc.campaign.latin_hypercube(1, seed=0).iloc[0]
     >>> table = table_frame([empty_row(sample, "conventional"), empty_row(sample, "proposed")])
     >>> table.shape, tuple(table.columns) == TABLE_COLUMNS
     ((2, 29), True)
@@ -128,7 +128,7 @@ def sort_table(table: pd.DataFrame) -> pd.DataFrame:
     --------
     >>> import crane_control as cc
     >>> from crane_control.campaign.table import empty_row, sort_table, table_frame
-    >>> samples = cc.latin_hypercube(2, seed=0)
+    >>> samples = cc.campaign.latin_hypercube(2, seed=0)
     >>> rows = [empty_row(samples.iloc[i], m) for m in ("lqr", "proposed", "conventional") for i in (1, 0)]
     >>> sort_table(table_frame(rows))[["sample", "method"]].values.tolist()
     [[0, 'conventional'], [0, 'proposed'], [0, 'lqr'], [1, 'conventional'], [1, 'proposed'], [1, 'lqr']]

@@ -56,7 +56,7 @@ def pack_tracking_weights(P: BasisMatrix, b0: float) -> tuple[np.ndarray, np.nda
     >>> import numpy as np
     >>> import crane_control as cc
     >>> from crane_control.kernel.packing import pack_tracking_weights
-    >>> P = cc.BasisMatrix((-1, 0, 1), np.stack([np.eye(5)] * 3))  # P(l) = (1/l + 1 + l) I
+    >>> P = cc.blocks.BasisMatrix((-1, 0, 1), np.stack([np.eye(5)] * 3))  # P(l) = (1/l + 1 + l) I
     >>> PBC, PBP = pack_tracking_weights(P, 2.0)
     >>> PBC.shape, PBP
     ((3, 2, 5), array([-1.,  0.,  1.]))
