@@ -72,7 +72,8 @@ def plot_distributions(table: pd.DataFrame, metrics: Iterable[str] | None = None
     --------
     >>> import matplotlib.pyplot as plt
     >>> import crane_control as cc
-    >>> table = cc.campaign.run_campaign(2, seed=0, scenario=cc.paper_scenario(horizon=2.0, n_points=201), progress=False)
+    >>> scenario = cc.paper_scenario(horizon=2.0, n_points=201)
+    >>> table = cc.campaign.run_campaign(2, seed=0, scenario=scenario, progress=False)
     >>> cplt = cc.campaign.plot_distributions(table, ["ise", "final_error"])
     >>> type(cplt).__name__, cplt.axes.shape
     ('ControlPlot', (1, 2))
@@ -117,7 +118,8 @@ def plot_paired(table: pd.DataFrame, metrics: Iterable[str] | None = None, **kwa
     --------
     >>> import matplotlib.pyplot as plt
     >>> import crane_control as cc
-    >>> table = cc.campaign.run_campaign(2, seed=0, scenario=cc.paper_scenario(horizon=2.0, n_points=201), progress=False)
+    >>> scenario = cc.paper_scenario(horizon=2.0, n_points=201)
+    >>> table = cc.campaign.run_campaign(2, seed=0, scenario=scenario, progress=False)
     >>> cplt = cc.campaign.plot_paired(table, ["ise"])
     >>> cplt.axes.shape, cplt.axes[0, 0].get_xlabel(), cplt.axes[0, 0].get_ylabel()
     ((1, 1), 'conventional', 'proposed')
@@ -158,7 +160,8 @@ def worst_cases(table: pd.DataFrame, metric: str = "ise", k: int = 3) -> pd.Data
     --------
     >>> import crane_control as cc
     >>> from crane_control.campaign import worst_cases
-    >>> table = cc.campaign.run_campaign(2, seed=0, scenario=cc.paper_scenario(horizon=2.0, n_points=201), progress=False)
+    >>> scenario = cc.paper_scenario(horizon=2.0, n_points=201)
+    >>> table = cc.campaign.run_campaign(2, seed=0, scenario=scenario, progress=False)
     >>> worst = worst_cases(table, "ise", k=1)
     >>> len(worst), "change" in worst.columns
     (1, True)
@@ -196,7 +199,8 @@ def plot_worst_cases(
     --------
     >>> import matplotlib.pyplot as plt
     >>> import crane_control as cc
-    >>> table = cc.campaign.run_campaign(2, seed=0, scenario=cc.paper_scenario(horizon=2.0, n_points=201), progress=False)
+    >>> scenario = cc.paper_scenario(horizon=2.0, n_points=201)
+    >>> table = cc.campaign.run_campaign(2, seed=0, scenario=scenario, progress=False)
     >>> cplt = cc.campaign.plot_worst_cases(table, "ise", k=1)
     >>> type(cplt).__name__, cplt.axes.shape, len(cplt.worst_samples)
     ('ControlPlot', (1, 1), 1)
@@ -253,7 +257,8 @@ def save_campaign(table: pd.DataFrame, out_dir: str | Path, *, stats: pd.DataFra
     >>> import tempfile
     >>> import crane_control as cc
     >>> from crane_control.campaign import save_campaign
-    >>> table = cc.campaign.run_campaign(2, seed=0, scenario=cc.paper_scenario(horizon=2.0, n_points=201), progress=False)
+    >>> scenario = cc.paper_scenario(horizon=2.0, n_points=201)
+    >>> table = cc.campaign.run_campaign(2, seed=0, scenario=scenario, progress=False)
     >>> out = tempfile.TemporaryDirectory()
     >>> paths = save_campaign(table, out.name, plots=False)
     >>> sorted(p.name for p in paths.values() if p.suffix != ".parquet")

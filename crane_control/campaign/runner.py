@@ -90,7 +90,8 @@ class CheckpointWarning(UserWarning):
     >>> _ = (Path(out.name) / "chunks" / "chunk_000000.pkl").write_bytes(b"damaged")
     >>> with warnings.catch_warnings(record=True) as caught:
     ...     warnings.simplefilter("always")
-    ...     again = cc.campaign.run_campaign(2, seed=0, scenario=scenario, out_dir=out.name, resume=True, progress=False)
+    ...     again = cc.campaign.run_campaign(2, seed=0, scenario=scenario,
+    ...                                    out_dir=out.name, resume=True, progress=False)
     >>> [w.category.__name__ for w in caught], again.attrs["recomputed_chunks"]
     (['CheckpointWarning'], 1)
     >>> again.equals(table)

@@ -42,7 +42,8 @@ def paired_table(table: pd.DataFrame) -> pd.DataFrame:
     Examples
     --------
     >>> import crane_control as cc
-    >>> table = cc.campaign.run_campaign(2, seed=0, scenario=cc.paper_scenario(horizon=2.0, n_points=201), progress=False)
+    >>> scenario = cc.paper_scenario(horizon=2.0, n_points=201)
+    >>> table = cc.campaign.run_campaign(2, seed=0, scenario=scenario, progress=False)
     >>> table.shape
     (4, 29)
     >>> wide = cc.campaign.paired_table(table)
@@ -84,7 +85,8 @@ def paired_differences(table: pd.DataFrame, metric: str, method: str = "conventi
     >>> import numpy as np
     >>> import crane_control as cc
     >>> from crane_control.campaign import paired_differences
-    >>> table = cc.campaign.run_campaign(2, seed=0, scenario=cc.paper_scenario(horizon=2.0, n_points=201), progress=False)
+    >>> scenario = cc.paper_scenario(horizon=2.0, n_points=201)
+    >>> table = cc.campaign.run_campaign(2, seed=0, scenario=scenario, progress=False)
     >>> samples, conventional, proposed, difference = paired_differences(table, "ise")
     >>> samples.tolist(), bool(np.all(difference == proposed - conventional))
     ([0, 1], True)
@@ -250,7 +252,8 @@ def paired_statistics(
     Examples
     --------
     >>> import crane_control as cc
-    >>> table = cc.campaign.run_campaign(2, seed=0, scenario=cc.paper_scenario(horizon=2.0, n_points=201), progress=False)
+    >>> scenario = cc.paper_scenario(horizon=2.0, n_points=201)
+    >>> table = cc.campaign.run_campaign(2, seed=0, scenario=scenario, progress=False)
     >>> stats = cc.campaign.paired_statistics(table, ["ise", "settling_time"], n_boot=200)
     >>> stats["metric"].tolist(), stats["n_pairs"].tolist()
     (['ise', 'settling_time'], [2, 2])
@@ -317,7 +320,8 @@ def compare_methods(
     Examples
     --------
     >>> import crane_control as cc
-    >>> table = cc.campaign.run_campaign(2, seed=0, scenario=cc.paper_scenario(horizon=2.0, n_points=201), progress=False,
+    >>> scenario = cc.paper_scenario(horizon=2.0, n_points=201)
+    >>> table = cc.campaign.run_campaign(2, seed=0, scenario=scenario, progress=False,
     ...                         methods=("conventional", "proposed", "lqr"))
     >>> comparison = cc.campaign.compare_methods(table, ["ise"], n_boot=200)
     >>> comparison["method"].tolist(), comparison["n_pairs"].tolist()
@@ -351,7 +355,8 @@ def statistics_markdown(stats: pd.DataFrame) -> str:
     --------
     >>> import crane_control as cc
     >>> from crane_control.campaign import statistics_markdown
-    >>> table = cc.campaign.run_campaign(2, seed=0, scenario=cc.paper_scenario(horizon=2.0, n_points=201), progress=False)
+    >>> scenario = cc.paper_scenario(horizon=2.0, n_points=201)
+    >>> table = cc.campaign.run_campaign(2, seed=0, scenario=scenario, progress=False)
     >>> text = statistics_markdown(cc.campaign.paired_statistics(table, ["ise"], n_boot=200))
     >>> print(text.splitlines()[0])
     | metric | unit | n_pairs | censored conventional | censored proposed | median_conventional | ...

@@ -63,7 +63,8 @@ def table_methods(table: pd.DataFrame) -> tuple[str, ...]:
     --------
     >>> import crane_control as cc
     >>> from crane_control.campaign.table import table_methods
-    >>> table = cc.campaign.run_campaign(2, seed=0, scenario=cc.paper_scenario(horizon=2.0, n_points=201), progress=False)
+    >>> scenario = cc.paper_scenario(horizon=2.0, n_points=201)
+    >>> table = cc.campaign.run_campaign(2, seed=0, scenario=scenario, progress=False)
     >>> table_methods(table)
     ('conventional', 'proposed')
     """
