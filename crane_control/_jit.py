@@ -102,6 +102,13 @@ class LazyDispatcher:
         The plain-Python function.
     inline : bool
         Inline the function into its compiled callers (``inline="always"``).
+
+    Examples
+    --------
+    >>> from crane_control import equations as eq
+    >>> law = eq.coulomb_ff_current
+    >>> callable(law), callable(law.py_func)
+    (True, True)
     """
 
     def __init__(self, func: Callable[..., Any], inline: bool) -> None:
@@ -166,6 +173,15 @@ def njit(func: Callable[..., Any] | None = None, *, inline: bool = False) -> Any
 
     The original Python function stays reachable as ``func.py_func`` in every
     case, so tests can pin the compiled and the plain path to each other.
+
+    Examples
+    --------
+    The package's scalar laws are compiled this way; each keeps its plain source as ``py_func``:
+
+    >>> from crane_control import equations as eq
+    >>> mu = eq.dead_zone_weight(4.0, 1.0)                 # compiled on this first call (numba installed)
+    >>> float(mu), float(eq.dead_zone_weight.py_func(4.0, 1.0))
+    (1.0, 1.0)
     """
     if func is None:
         return lambda f: njit(f, inline=inline)

@@ -30,6 +30,13 @@ class LazyModule:
     :data:`sys.modules` before the first use, so ``"cvxpy" in sys.modules``
     says whether cvxpy was really loaded.  An ``ImportError`` (the module is
     not installed) is raised at that first use.
+
+    Examples
+    --------
+    >>> from crane_control._lazy import LazyModule
+    >>> colorsys = LazyModule("colorsys")           # nothing imported yet
+    >>> colorsys.rgb_to_hsv(1.0, 0.0, 0.0)          # imported here
+    (0.0, 1.0, 1.0)
     """
 
     __slots__ = ("_name", "_module")

@@ -937,6 +937,14 @@ def scheduled_reference_model(design: Any, params: CraneParameters | None = None
     Eq. (21) with the scheduled gain; evaluated as
     ``equations.servo_rhs(P, l, x_r, K(l) x_r, r)``, the model of
     :func:`~crane_control.linear.servo_matrices`.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> lpv = cc.methods.scheduled_design(cc.paper_scenario())[0]
+    >>> block = cc.blocks.scheduled_reference_model(lpv)
+    >>> block.input_labels, block.nstates
+    (['r', 'l'], 5)
     """
     lpv = _scheduled_design(design)
     p = lpv.params if params is None else crane_parameters(params, "scheduled_reference_model params")
@@ -987,6 +995,16 @@ def scheduled_adaptive_law(design: Any, name: str = "mrac") -> ct.NonlinearIOSys
     outside ``2 e_0``, leakage at ``σ_z`` inside ``e_0`` (Ioannou & Sun,
     *Robust Adaptive Control*, 1996, sec. 8.5.4; the certificate is
     :class:`~crane_control.scheduled_mrac.ScheduledMracCertificate`).
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> design = cc.methods.scheduled_mrac_design(cc.paper_scenario())
+    >>> law = cc.blocks.scheduled_adaptive_law(design)
+    >>> law.input_labels[-1], law.state_labels
+    ('l', ['W_hat[0]', 'W_hat[1]', 'W_hat[2]'])
+    >>> law.output_labels
+    ['u_ad', 'W_hat[0]', 'W_hat[1]', 'W_hat[2]']
     """
     for attr in ("lpv", "Gamma", "sigma", "f_cv", "dead_zone", "sigma_zone", "params"):
         if not hasattr(design, attr):

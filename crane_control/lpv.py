@@ -243,6 +243,16 @@ class LpvCertificate:
         The optimum γ* of the LMIs; ``gamma <= (1 + backoff) gamma_optimum``.
     backoff : float or None
         Relative back-off δ of γ (None: ``gamma`` is the optimum itself).
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> certificate = cc.certify_lpv(cc.design_hinf(grid=False), check=20).certificate
+    >>> certificate.rate_bound, certificate.l_range
+    (0.4, (0.1, 0.7))
+    >>> again = certificate.check(20)             # the inequality at both rate extremes, with NumPy
+    >>> again.passed, again.grid.shape
+    (True, (40, 2))
     """
 
     gamma: float
@@ -578,6 +588,17 @@ def certify_lpv(
     ``[[c He{A_s X + B_s Y} - c l̇ dX/dl, B_ef, c Mᵀ], [B_efᵀ, -I, 0], [c M, 0, -γ² I]] ≺ 0``,
     ``M = C_z X + D_z Y``, polynomial in ``l`` with the design's ``X(l)``,
     ``Y(l)`` and a free scale ``c > 0``; then ``P = γ² (c X)⁻¹``.
+
+    Examples
+    --------
+    The rate-bounded certificate of the default constant H∞ gain, re-checked on a 20-point grid:
+
+    >>> import crane_control as cc
+    >>> check = cc.certify_lpv(cc.design_hinf(grid=False), check=20)
+    >>> check.passed, type(check.certificate).__name__
+    (True, 'LpvCertificate')
+    >>> round(check.certificate.gamma, 1), check.where
+    (7.4, {'l': 0.7, 'l_dot': 0.4})
     """
     kind, gain = _gain_source(design_or_gain)
     source = design_or_gain

@@ -125,6 +125,15 @@ def check_design_options(hinf_options: Mapping[str, Any], mrac_options: Mapping[
     ValueError
         Naming the unknown options and the valid keyword arguments
         (:data:`HINF_OPTIONS`, :data:`MRAC_OPTIONS`).
+
+    Examples
+    --------
+    >>> from crane_control.methods import check_design_options
+    >>> check_design_options({"margin": 1e-7}, {})
+    >>> check_design_options({"decay": 1.0}, {})
+    Traceback (most recent call last):
+        ...
+    ValueError: Scenario.hinf_options has unknown option(s) ['decay']; valid keyword arguments of design_hinf: [...]
     """
     for what, options, valid, func in (("hinf_options", hinf_options, HINF_OPTIONS, "design_hinf"),
                                        ("mrac_options", mrac_options, MRAC_OPTIONS, "design_mrac")):
@@ -180,6 +189,17 @@ def scenario_designs(scenario: Scenario) -> tuple[Any, Any]:
     kept per distinct (crane, polytope, options) in a small
     least-recently-used cache (32 entries, shared with the other designs of
     this module).  :meth:`~crane_control.Scenario.designs` calls it.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control.methods import scenario_designs
+    >>> scenario = cc.paper_scenario()
+    >>> hinf, mrac = scenario_designs(scenario)
+    >>> type(hinf).__name__, type(mrac).__name__
+    ('HinfDesign', 'MracDesign')
+    >>> scenario_designs(scenario)[0] is hinf       # designed once
+    True
     """
     def make():
         p = scenario.nominal_params
