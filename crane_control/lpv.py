@@ -43,7 +43,7 @@ from .certificates import Check
 from .gains import servo_gain
 from .hinf import LMIScaling, crane_scaling, default_weights
 from .linear import BASIS_POWERS as BASIS_FUNCTIONS  # one definition: linear.BASIS_POWERS
-from .linear import SERVO_STATES, ServoAffineTerms, servo_affine_terms, servo_matrices
+from .linear import SERVO_STATES, ServoAffineTerms, check_l_range, servo_affine_terms, servo_matrices
 from .lmi import (
     DEFAULT_BACKOFF,
     LMIError,
@@ -86,17 +86,6 @@ _SOLVER_ATTEMPTS = (
 # ---------------------------------------------------------------------------------------------
 
 
-def _check_l_range(l_range) -> tuple[float, float]:
-    try:
-        lo, hi = (float(v) for v in l_range)
-    except (TypeError, ValueError):
-        raise ValueError(f"l_range must be a pair (l_min, l_max) of rope lengths [m], got {l_range!r}") from None
-    if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi):
-        raise ValueError(f"l_range = {tuple(l_range)!r} is invalid: it must be (l_min, l_max) with "
-                         "0 < l_min < l_max, finite [m]")
-    return lo, hi
-
-
 def _crane_size(l_range) -> float:
     """``l_max / 0.7``: the crane's size relative to the laboratory crane (as in ``default_weights``)."""
     return l_range[1] / 0.7
@@ -115,7 +104,7 @@ def default_rate_bound(l_range=(0.1, 0.7)) -> float:
     >>> default_rate_bound(), round(default_rate_bound((1.0, 7.0)), 3)   # [m/s]
     (0.4, 1.265)
     """
-    return 0.4 * math.sqrt(_crane_size(_check_l_range(l_range)))
+    return 0.4 * math.sqrt(_crane_size(check_l_range(l_range)))
 
 
 def default_decay(l_range=(0.1, 0.7)) -> float:
@@ -127,7 +116,7 @@ def default_decay(l_range=(0.1, 0.7)) -> float:
     >>> default_decay(), round(default_decay((1.0, 7.0)), 3)            # [1/s]
     (2.0, 0.632)
     """
-    return 2.0 / math.sqrt(_crane_size(_check_l_range(l_range)))
+    return 2.0 / math.sqrt(_crane_size(check_l_range(l_range)))
 
 
 def _check_basis(basis) -> tuple[str, ...]:
@@ -606,7 +595,7 @@ def certify_lpv(
     p = _check_params(p)
     if l_range is None:
         l_range = getattr(source, "l_range", (0.1, 0.7))
-    lo, hi = _check_l_range(l_range)
+    lo, hi = check_l_range(l_range)
     if rate_bound is None:
         rate_bound = source.rate_bound if kind == "scheduled" else default_rate_bound((lo, hi))
     rho = positive_real(rate_bound, "rate_bound", allow_zero=True)
@@ -1030,7 +1019,7 @@ def design_lpv(
     True
     """
     p = _check_params(params)
-    lo, hi = _check_l_range(l_range)
+    lo, hi = check_l_range(l_range)
     if rate_bound is None:
         rate_bound = default_rate_bound((lo, hi))
     rho = positive_real(rate_bound, "rate_bound", allow_zero=True)
