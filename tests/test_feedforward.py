@@ -252,6 +252,7 @@ def test_default_bandwidth_scales_with_the_crane(params):
 def _naive_loop(sc, gain):
     """The naive feedforward x_s* = [r, 0, r', 0, 0], u* = 0 of the issue's prototype."""
     from crane_control import blocks as B
+    from crane_control.methods import closed_loop_outputs
     from crane_control.baselines import reference_rate
     from crane_control.plant import jib_crane
 
@@ -265,7 +266,7 @@ def _naive_loop(sc, gain):
     blocks = [jib_crane(sc.params, friction="exact", name="crane"), servo_augmentation(), B.scheduled_gain(gain),
               B.hoist_servo(sc.nominal_params), reference_generator(sc.position_reference, sc.rope), naive,
               current_summer(adaptive=False, feedforward=True)]
-    outs = list(B.closed_loop_outputs("scheduled_hinf"))
+    outs = list(closed_loop_outputs("scheduled_hinf"))
     return ct.interconnect(blocks, inplist=[], outlist=["servo.x_s[4]" if s == "x_e" else s for s in outs],
                            outputs=outs, name="naive_loop", warn_duplicate=False)
 
