@@ -252,8 +252,8 @@ def test_default_bandwidth_scales_with_the_crane(params):
 def _naive_loop(sc, gain):
     """The naive feedforward x_s* = [r, 0, r', 0, 0], u* = 0 of the issue's prototype."""
     from crane_control import blocks as B
-    from crane_control.methods import closed_loop_outputs
     from crane_control.baselines import reference_rate
+    from crane_control.methods import closed_loop_outputs
     from crane_control.plant import jib_crane
 
     rate = reference_rate(sc.position_reference)
