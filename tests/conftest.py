@@ -97,3 +97,22 @@ def lambdify_for(lagrange, p, exprs):
     subs = {sym: getattr(p, name) for name, sym in lagrange.par.items()}
     args = [*lagrange.q, *lagrange.qd, lagrange.I_t, lagrange.I_h, lagrange.F_n]
     return sp.lambdify(args, [sp.sympify(e).subs(subs) for e in exprs], modules="numpy")
+
+
+# The paper scenario on the block path at rtol 1e-10 is the costliest simulation of the suite (about a minute
+# for "proposed"). The kernel's whole-transfer pin needs it at that tolerance (see
+# test_kernel.test_fast_matches_blocks_paper_scenario), and the paper's claims and the block path's
+# self-convergence in test_simulate read the same runs. Tests that use it are marked
+# ``xdist_group(PAPER_BLOCKS)`` so that ``--dist loadgroup`` simulates it in one worker only.
+PAPER_BLOCKS = "paper_blocks"
+
+
+@pytest.fixture(scope="session")
+def paper_blocks():
+    """``(scenario, {method: response})``: the paper scenario (exact stick-slip, 10 s) at rtol 1e-10, atol 1e-12,
+    simulated once with ``engine="blocks"`` for "conventional" and "proposed"."""
+    from crane_control.scenario import paper_scenario
+    from crane_control.simulate import simulate
+
+    scenario = paper_scenario().replace(rtol=1e-10, atol=1e-12)
+    return scenario, {m: simulate(scenario, m, engine="blocks") for m in ("conventional", "proposed")}

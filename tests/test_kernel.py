@@ -20,6 +20,7 @@ import warnings
 import numba
 import numpy as np
 import pytest
+from conftest import PAPER_BLOCKS
 
 from crane_control import kernel as kn
 from crane_control.baselines import lqr_integral_gain, zvd_reference, zvd_shaper
@@ -174,8 +175,9 @@ def _compare(fast, blocks, tol_x=1e-6, tol_t=1e-6):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group(PAPER_BLOCKS)
 @pytest.mark.parametrize("method", METHODS)
-def test_fast_matches_blocks_paper_scenario(scenario, method):
+def test_fast_matches_blocks_paper_scenario(paper_blocks, method):
     """Paper scenario, exact stick-slip: same switches and trajectories as simulate(engine="blocks").
 
     Both paths run DOP853 with solve_ivp's step-size control (the kernel ports
@@ -192,9 +194,9 @@ def test_fast_matches_blocks_paper_scenario(scenario, method):
     switch times are converged far below ``tol_t`` (observed 2e-9 to 3e-8 s
     on three OpenBLAS kernels), so the pin tests the port, not the rounding.
     """
-    scenario = scenario.replace(rtol=1e-10, atol=1e-12)  # the same designs (the design key has no tolerances)
+    scenario, runs = paper_blocks  # rtol 1e-10, atol 1e-12: the same designs (the design key has no tolerances)
     fast = kn.simulate_fast(scenario, method)
-    blocks = simulate(scenario, method, engine="blocks")
+    blocks = runs[method]
     assert fast.hinf is blocks.hinf and fast.mrac is blocks.mrac
     assert fast.switch_modes.size >= 2
     _compare(fast, blocks)

@@ -7,6 +7,7 @@ import warnings
 import control as ct
 import numpy as np
 import pytest
+from conftest import PAPER_BLOCKS
 
 import crane_control.methods as methods_module
 from crane_control import (
@@ -38,12 +39,16 @@ def _sig(resp, name):
 
 
 @pytest.fixture(scope="module")
-def paper_runs():
-    s = paper_scenario()
-    return s, {m: simulate(s, method=m, engine="blocks") for m in ("conventional", "proposed")}
+def paper_runs(paper_blocks):
+    """The paper scenario on the block path, both methods: the session's runs at rtol 1e-10 (conftest.py),
+    shared with the kernel's whole-transfer pin. The claims below are properties of the physics and the
+    controllers, not of the tolerance; the default tolerances are pinned to these runs by
+    test_self_convergence_at_tighter_tolerances."""
+    return paper_blocks
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group(PAPER_BLOCKS)
 def test_paper_qualitative_claims(paper_runs):
     """Section 4: with MRAC the final error, the overshoot and the residual swing are smaller."""
     s, runs = paper_runs
@@ -60,6 +65,7 @@ def test_paper_qualitative_claims(paper_runs):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group(PAPER_BLOCKS)
 def test_exact_trajectories_obey_the_friction_law(paper_runs):
     s, runs = paper_runs
     p = s.params
@@ -82,6 +88,7 @@ def test_exact_trajectories_obey_the_friction_law(paper_runs):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group(PAPER_BLOCKS)
 def test_proposed_outputs_and_adaptation(paper_runs):
     _, runs = paper_runs
     prop = runs["proposed"]
@@ -92,17 +99,28 @@ def test_proposed_outputs_and_adaptation(paper_runs):
     assert "W_hat[0]" not in runs["conventional"].output_labels
 
 
-def test_self_convergence_at_tighter_tolerances():
+@pytest.mark.xdist_group(PAPER_BLOCKS)
+def test_self_convergence_at_tighter_tolerances(paper_blocks):
+    """The first 3 s at the default tolerances (rtol 1e-8) against the session's tight runs (rtol 1e-10).
+
+    The reference's own error (about 1e-10 m) is a thousandth of the bound asserted, so it serves as a tight
+    run of this horizon; its samples every 5 ms include this run's every 10 ms.
+    """
     s = paper_scenario(horizon=3.0, n_points=301)
+    tight_scenario, tight_runs = paper_blocks
+    assert (tight_scenario.rtol, tight_scenario.atol) == (1e-10, 1e-12) and s.rtol == 1e-8
     for method in ("conventional", "proposed"):
         base = simulate(s, method=method, engine="blocks")
-        tight = simulate(s, method=method, engine="blocks", rtol=1e-11, atol=1e-13)
-        dx = np.abs(_sig(base, "x_p") - _sig(tight, "x_p")).max()
-        dg = np.abs(_sig(base, "gamma") - _sig(tight, "gamma")).max()
+        tight = tight_runs[method]
+        first = np.searchsorted(tight.time, s.horizon + 1e-9)
+        np.testing.assert_allclose(tight.time[:first:2], base.time, rtol=0, atol=1e-12)
+        dx = np.abs(_sig(base, "x_p") - _sig(tight, "x_p")[:first:2]).max()
+        dg = np.abs(_sig(base, "gamma") - _sig(tight, "gamma")[:first:2]).max()
         print(method, "self-convergence: max|dx_p| =", dx, "max|dgamma| =", dg)
         assert dx < 1e-7 and dg < 1e-6
-        np.testing.assert_array_equal(base.switch_modes, tight.switch_modes)
-        np.testing.assert_allclose(base.switch_times, tight.switch_times, atol=1e-6)
+        early = tight.switch_times < s.horizon
+        np.testing.assert_array_equal(base.switch_modes, tight.switch_modes[early])
+        np.testing.assert_allclose(base.switch_times, tight.switch_times[early], atol=1e-6)
 
 
 def test_karnopp_approaches_exact_as_band_shrinks():
