@@ -467,30 +467,40 @@ def test_baseline_rhs_matches_block_rhs(off_nominal, rng, method, friction):
             np.testing.assert_allclose(y, sys_.output(t, x, [], params), rtol=rtol, atol=1e-12)
 
 
+# The scheduled gains' block runs are the costliest of these pins (the scheduled MRAC's over 10 s about three
+# times its run over 3.5 s): they are pinned over the first 3.5 s, which hold the transfer, the settling
+# (2.3 s), the dead zone's onset and the first return to stick (2.93 s, 2.99 s), far from the next switch
+# (4.05 s, 5.99 s). The other methods return to stick only at 3.7 s to 7.2 s and keep the whole 10 s.
+PIN_HORIZON = {"scheduled_hinf": 3.5, "scheduled": 3.5}
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("method", NEW_METHODS)
 def test_baseline_runs_match_blocks(scenario, method):
     """Whole runs: the same switching sequence and x_p to ~1e-12 on both engines.
 
     A stick event where the trolley velocity crosses zero slowly amplifies rounding: the switch
-    times agree to 1e-7 s (observed 1.6e-9 s for the scheduled gain's last stick at 6.9 s).
+    times agree to 1e-7 s (observed 1.6e-9 s for the scheduled gain's stick at 6.8 s, over 10 s).
     """
     # at the scenario's rtol 1e-8 the engines' step sequences part by rounding (solve_ivp's np.dot stage sums
     # against the kernel's ordered sums, see test_fast_matches_blocks_paper_scenario) and then agree only to
     # their truncation error; at 1e-10 the switch times are converged and the pins test the port
-    scenario = scenario.replace(rtol=1e-10, atol=1e-12)
+    horizon = PIN_HORIZON.get(method, scenario.horizon)
+    scenario = scenario.replace(rtol=1e-10, atol=1e-12, horizon=horizon, n_points=round(200 * horizon) + 1)
     fast = simulate(scenario, method, engine="fast")
     blocks = simulate(scenario, method, engine="blocks")
     assert fast.success and blocks.success
     assert fast.method == blocks.method == method
+    assert 0 in fast.switch_modes, "the pin covers a return to stick, not only the breakaway"
     if method != "scheduled":
         _compare(fast, blocks, tol_x=1e-11, tol_t=1e-7)
         np.testing.assert_allclose(fast.states, blocks.states, rtol=0, atol=1e-8)
         return
     # The scheduled MRAC's in-kernel solves round differently from LAPACK's; at the dead zone's edges an
     # ulp of ||e_t||_P moves mu and the large Gamma magnifies it into W_hat (observed 9.4e-7 on W_hat[0], the
-    # last stick at 9.6 s then 5.5e-7 to 1.1e-6 s apart, depending on the design's last digits), while x_p
-    # and gamma agree to a few 1e-10 (observed 4.2e-10 rad on gamma for the design of the direct Clarabel path).
+    # last stick at 9.5 s of a 10 s run then 5.5e-7 to 1.1e-6 s apart, depending on the design's last digits),
+    # while x_p and gamma agree to a few 1e-10 (observed 4.2e-10 rad on gamma for the design of the direct
+    # Clarabel path).
     _compare(fast, blocks, tol_x=1e-9, tol_t=3e-6)
     peak = np.maximum(1.0, np.abs(np.asarray(blocks.states)).max(axis=1, keepdims=True))
     np.testing.assert_allclose(np.asarray(fast.states) / peak, np.asarray(blocks.states) / peak, rtol=0, atol=1e-6)
