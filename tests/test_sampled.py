@@ -167,17 +167,30 @@ def test_observer_bad_input():
 # ---------------------------------------------------------------------------------------------
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("step", ["semi-implicit", "explicit"])
-def test_sampled_scheduled_loop_converges_to_the_continuous_loop(scheduled, step):
+@pytest.fixture(scope="module")
+def continuous_scheduled(scheduled):
+    """The continuous-time scheduled loop of the same blocks, smooth friction, 0.8 s: ``(scenario, x_p)``.
+
+    One tight run, the reference of both adaptation steps.
+    """
     scenario = paper_scenario(horizon=0.8, friction="smooth", n_points=161)
     d, m = scheduled
     loop = closed_loop(scenario, "scheduled", hinf=d, mrac=m)
     ref = ct.input_output_response(loop, scenario.timepts, 0.0, initial_state(loop, scenario),
                                    solve_ivp_kwargs={"rtol": 1e-9, "atol": 1e-11, "max_step": 1e-3})
-    x_ref = np.asarray(ref.outputs["x_p"])
+    return scenario, np.asarray(ref.outputs["x_p"])
+
+
+@pytest.mark.slow
+@pytest.mark.xdist_group("sampled_scheduled")
+@pytest.mark.parametrize("step", ["semi-implicit", "explicit"])
+def test_sampled_scheduled_loop_converges_to_the_continuous_loop(scheduled, continuous_scheduled, step):
+    scenario, x_ref = continuous_scheduled
+    d, m = scheduled
     errors = []
-    for Ts in (2e-3, 1e-3):
+    # Ts = 4 ms and 2 ms rather than 2 ms and 1 ms (half the samples): the ZOH error halves with Ts on either
+    # pair (ratio 0.50 on both), and at 2 ms it is already half the 1 % bound
+    for Ts in (4e-3, 2e-3):
         r = simulate_sampled(scenario, "scheduled", d, m, Ts=Ts, counts=None, velocity="exact",
                              adaptation_step=step)
         assert isinstance(r, CraneResponse) and r.success, r.message
