@@ -276,7 +276,9 @@ def test_exact_stick_slip_feedforward_arrives_earlier_and_does_not_wind_up():
     from crane_control.hybrid import StateBounds, simulate_hybrid
     from crane_control.simulate import initial_state
 
-    sc = paper_scenario(horizon=4.0, n_points=801)
+    # 3 s: both loops have settled by 2.3 s (feedforward 1.5 s) and stay settled, and the naive overshoot
+    # peaks within the transfer (the settling times and that overshoot are the 4 s run's)
+    sc = paper_scenario(horizon=3.0, n_points=601)
     base = metrics(simulate(sc, "scheduled_hinf", engine="blocks"), sc)
     two = simulate(sc, "scheduled_hinf", engine="blocks", feedforward=True)
     m = metrics(two, sc)
