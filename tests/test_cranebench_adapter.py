@@ -287,8 +287,10 @@ def test_short_paired_campaign_every_controller(designs, man, tmp_path):
     assert list(ctrls) == list(BASELINES) + ["conventional", "proposed", "scheduled"]
     # the package's controllers and one of cranebench's own on the same realisations: the other baselines
     # are cranebench's code run through the same runner (each controller costs the bench's plant about 7 s
-    # a realisation), and benchmarks/bench_cranebench.py runs them all
-    first = next(iter(BASELINES))
+    # a realisation), and benchmarks/bench_cranebench.py runs them all. The hoisting campaign runs the
+    # package's three alone: what it adds is the package's gains under hoisting, and the bench's own
+    # controller in a paired campaign with them is the default manoeuvre's.
+    first = next(iter(BASELINES)) if man.hoist == 0.0 else None
     ctrls = {name: c for name, c in ctrls.items() if name not in BASELINES or name == first}
     camp = Campaign(name="short", manoeuvre=man, controllers=ctrls)
     packed = run_campaign(camp, lhs_design(n=2), outdir=tmp_path, progress=False)
