@@ -219,9 +219,10 @@ def test_sampled_proposed_loop_approaches_simulate_blocks():
 
 @pytest.mark.slow
 def test_semi_implicit_step_removes_the_chatter_of_the_explicit_one(scheduled):
-    # the paper's Γ at 1 kHz with exact measurements: the explicit step's weight/error loop grows (tens of
-    # amperes by 1.2 s), the semi-implicit one stays at the continuous loop's 2.1 A
-    scenario = paper_scenario(horizon=1.2)
+    # the paper's Γ at 1 kHz with exact measurements: the explicit step's weight/error loop grows from about
+    # 0.9 s on (39 A by 1.0 s, 205 A by 1.2 s), the semi-implicit one stays at the continuous loop's 2.1 A;
+    # 1.0 s holds the onset with a factor 4 over the 10 A bound
+    scenario = paper_scenario(horizon=1.0)
     d, m = scheduled
     peaks = {step: np.nanmax(np.abs(simulate_sampled(scenario, "scheduled", d, m, counts=None, velocity="exact",
                                                      adaptation_step=step).outputs["I_t"]))
