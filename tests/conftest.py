@@ -8,6 +8,25 @@ import pytest
 from crane_control.parameters import CraneParameters
 
 
+def pytest_collection_modifyitems(config, items):
+    """Under pytest-xdist, hand out the longest tests first: the notebook executions, then the slow tests.
+
+    The workers take tests in collection order as they become free, so a test of minutes collected late
+    ends the run on one worker while the other waits; started first, it overlaps the short tests.  A
+    plain run (no workers) keeps the file order: each module's tests stay together and its module-scoped
+    fixtures are made once.
+    """
+    if not hasattr(config, "workerinput"):
+        return
+
+    def rank(item):
+        if item.nodeid.startswith("tests/test_notebooks.py::test_notebook_executes"):
+            return 0
+        return 1 if item.get_closest_marker("slow") is not None else 2
+
+    items.sort(key=rank)  # stable: the collection order within each rank
+
+
 @pytest.fixture
 def params():
     """The default crane (the Table 1 defaults of CraneParameters)."""

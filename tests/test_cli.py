@@ -51,6 +51,7 @@ def _csv_table(out):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("reproduce")  # one reproduce run for the three
 def test_reproduce_end_to_end(reproduced):
     out, printed, _ = reproduced
     assert "H-infinity certificate" in printed and "| final_error |" in printed
@@ -75,6 +76,7 @@ def test_reproduce_end_to_end(reproduced):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("reproduce")  # one reproduce run for the three
 def test_reproduce_scheduled_column_is_the_scheduled_simulation(reproduced, independent_metrics):
     """Every column of metrics.csv / metrics.md is ``metrics(simulate(paper_scenario(), method=m))``."""
     out, _, _ = reproduced
@@ -92,6 +94,7 @@ def test_reproduce_scheduled_column_is_the_scheduled_simulation(reproduced, inde
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("reproduce")  # one reproduce run for the three
 def test_reproduce_returns_three_methods_and_describes_the_scheduled_design(reproduced, independent_metrics):
     out, _, table = reproduced
     scenario = paper_scenario()

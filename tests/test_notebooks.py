@@ -33,12 +33,18 @@ def _execute(path: Path):
     return text, images
 
 
+# longest first (minutes for 04, about a minute for 01): under pytest-xdist the first ones start at once
+EXECUTION_ORDER = ["04_gain_scheduling.ipynb", "01_reproduce_paper.ipynb", "03_campaign.ipynb",
+                   "02_hinf_design.ipynb"]
+
+
 def test_every_notebook_is_tested():
     assert sorted(p.name for p in NOTEBOOKS.glob("*.ipynb")) == sorted(EXPECTED)
+    assert sorted(EXECUTION_ORDER) == sorted(EXPECTED)  # and executed
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", sorted(EXPECTED))
+@pytest.mark.parametrize("name", EXECUTION_ORDER)
 def test_notebook_executes(name, monkeypatch):
     # CI exports MPLBACKEND=Agg for the package's own figures; a notebook kernel shows its figures
     # inline, as for a reader, so that the figures it makes are counted.
