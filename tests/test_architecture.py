@@ -4,12 +4,11 @@ The layers (see ``docs/design.md``): the model (parameters, equations with every
 linear models), the designs (the LMI tools and every design with its certificate) and the simulation (blocks,
 closed loops, engines, campaigns, the command line, plots). A model module imports no design or simulation
 module; a design module imports no simulation module. Only imports that run count: one under
-``if TYPE_CHECKING:`` is for type checkers and does not couple the modules at run time. Modules in no list
-(``analysis``, ``baselines``, ``feedforward``, ``metrics``, ``response``, ...) are not constrained.
+``if TYPE_CHECKING:`` is for type checkers and does not couple the modules at run time. The simulation layer,
+the top, is not constrained.
 
 Both scans read the sources with :mod:`ast`; the tests are parametrized per module, so a report names every
-module that breaks a rule and every offending line. A case that is known to fail today is marked
-``xfail(strict=True)``: it turns into a failure once it is fixed, so that its mark is removed.
+module that breaks a rule and every offending line.
 """
 
 from __future__ import annotations
@@ -192,20 +191,8 @@ def _module_of(node: ast.expr, aliases: dict[str, str]) -> str | None:
     return name if name in SOURCES else None
 
 
-# --- known violations, fixed by the restructuring of the modules --------------------------------------------
-
-#: module -> a known layering violation (empty: every module imports downwards). A case listed here is
-#: xfail(strict=True), so it turns into a failure once fixed and its entry must go.
-LAYERING_XFAIL: dict[str, str] = {}
-
-#: module -> a known private name of another module that it reads (empty: none does).
-PRIVATE_XFAIL: dict[str, str] = {}
-
-
-def _cases(modules, known: dict[str, str]):
-    return [pytest.param(m, id=m.removeprefix(ROOT_NAME + ".") or ROOT_NAME,
-                         marks=[pytest.mark.xfail(strict=True, reason=known[m])] if m in known else [])
-            for m in modules]
+def _cases(modules):
+    return [pytest.param(m, id=m.removeprefix(ROOT_NAME + ".") or ROOT_NAME) for m in modules]
 
 
 LAYERED = [m for m in SOURCES if _layer_of(m) in FORBIDDEN]
@@ -215,16 +202,15 @@ def test_every_module_is_scanned():
     # Guards the parametrized tests below against passing vacuously (a moved package, a renamed layer).
     layered = {m.split(".")[1] for m in LAYERED}
     assert set(MODEL) <= layered and set(DESIGN) <= layered
-    assert set(LAYERING_XFAIL) <= set(SOURCES) and set(PRIVATE_XFAIL) <= set(SOURCES)
 
 
-@pytest.mark.parametrize("module", _cases(LAYERED, LAYERING_XFAIL))
+@pytest.mark.parametrize("module", _cases(LAYERED))
 def test_layers_import_downwards(module):
     violations = layering_violations(module)
     assert not violations, "imports against the layering:\n" + "\n".join(violations)
 
 
-@pytest.mark.parametrize("module", _cases(list(SOURCES), PRIVATE_XFAIL))
+@pytest.mark.parametrize("module", _cases(list(SOURCES)))
 def test_no_private_cross_module_imports(module):
     offences = private_imports(module)
     assert not offences, "private names used across modules:\n" + "\n".join(offences)
