@@ -30,6 +30,7 @@ import control as ct
 import numpy as np
 
 from . import equations as eq
+from ._validation import crane_parameters
 from .blocks import DEFAULT_FF_V_BAND, coulomb_feedforward
 from .equations import coulomb_ff_current
 from .gains import ServoGain
@@ -54,14 +55,6 @@ __all__ = [
 #: The package's default design range of the rope length [m] (the paper's section 4).
 DEFAULT_L_RANGE = (0.1, 0.7)
 
-
-
-def _params(params: CraneParameters | None) -> CraneParameters:
-    if params is None:
-        return CraneParameters()
-    if not isinstance(params, CraneParameters):
-        raise TypeError(f"params must be a CraneParameters or None, got {type(params).__name__}")
-    return params
 
 
 def _mid(l_range: Sequence[float]) -> float:
@@ -111,7 +104,7 @@ def lqr_weights(params: CraneParameters | None = None,
     >>> K.shape
     (1, 5)
     """
-    p = _params(params)
+    p = crane_parameters(params, "params")
     lr = tuple(float(v) for v in l_range)
     Cz, Dz = default_weights(p, lr)
     s = lr[1] / 0.7
@@ -166,7 +159,7 @@ def lqr_integral_gain(params: CraneParameters | None = None, l: float | None = N
     >>> [round(max_real_pole(l), 2) for l in (0.1, 0.4, 0.7)]
     [-1.26, -1.17, -0.58]
     """
-    p = _params(params)
+    p = crane_parameters(params, "params")
     l_design = _mid(l_range) if l is None else check_rope_length(l, "l")
     Qd, Rd = lqr_weights(p, l_range)
     Q = Qd if Q is None else np.atleast_2d(np.asarray(Q, dtype=float))
@@ -313,7 +306,7 @@ def zvd_reference(base: PositionReference | None = None, params: CraneParameters
     >>> np.round(ref([0.5, 3.0]), 3).tolist()
     [0.097, 0.6]
     """
-    p = _params(params)
+    p = crane_parameters(params, "params")
     l_design = _mid(l_range) if l is None else check_rope_length(l, "l")
     amps, times = zvd_shaper(math.sqrt(p.g / l_design), zeta)
     return ShapedReference(PositionReference() if base is None else base, tuple(amps), tuple(times))

@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 import control as ct
 import numpy as np
 
+from ._validation import crane_parameters
 from .certificates import Check, HinfCertificate, frozen_hinf_norms, hinf_vertex_eigenvalues
 from .linear import (
     POLYTOPES,
@@ -188,9 +189,7 @@ class HinfLimits:
         common Lyapunov function cannot reach (the LMIs are infeasible).
         The cone angle (a damping ratio) has no unit and is kept.
         """
-        p = CraneParameters() if params is None else params
-        if not isinstance(p, CraneParameters):
-            raise TypeError(f"params must be a CraneParameters or None, got {type(p).__name__}")
+        p = crane_parameters(params, "params")
         lo, hi = check_l_range(l_range)
         s = math.sqrt((p.g / math.sqrt(lo * hi)) / (_LAB_G / math.sqrt(_LAB_L_RANGE[0] * _LAB_L_RANGE[1])))
         base = cls()
@@ -948,9 +947,7 @@ def design_hinf(
 
 def _design_spec(params, l_range, Cz, Dz, polytope, limits, margin) -> _Spec:
     """Validate the inputs of :func:`design_hinf` and collect the problem data (weights, vertices, units)."""
-    p = CraneParameters() if params is None else params
-    if not isinstance(p, CraneParameters):
-        raise TypeError(f"params must be a CraneParameters or None, got {type(p).__name__}")
+    p = crane_parameters(params, "params")
     l_range = check_l_range(l_range)
     if polytope not in POLYTOPES:
         raise ValueError(f"polytope = {polytope!r} is unknown; valid polytopes: {list(POLYTOPES)}")

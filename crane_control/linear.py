@@ -19,6 +19,7 @@ from typing import NamedTuple
 import control as ct
 import numpy as np
 
+from ._validation import crane_parameters
 from .parameters import CraneParameters
 
 __all__ = [
@@ -98,14 +99,6 @@ def check_l_range(l_range, where: str = "l_range") -> tuple[float, float]:
             "finite [m]"
         )
     return lo, hi
-
-
-def _params(params: CraneParameters | None) -> CraneParameters:
-    if params is None:
-        return CraneParameters()
-    if not isinstance(params, CraneParameters):
-        raise TypeError(f"params must be a CraneParameters, got {type(params).__name__}")
-    return params
 
 
 class ServoAffineTerms(NamedTuple):
@@ -192,7 +185,7 @@ def servo_affine_terms(params: CraneParameters | None = None) -> ServoAffineTerm
     >>> bool(np.allclose(terms.B_ef(1 / l) * terms.k_tj, terms.B(1 / l)))   # matched friction
     True
     """
-    p = _params(params)
+    p = crane_parameters(params, "params")
     dm = p.m_j - p.m_p
     A0 = np.zeros((5, 5))
     A0[0, 2] = A0[1, 3] = 1.0

@@ -38,7 +38,7 @@ import control as ct
 import numpy as np
 
 from ._lazy import cvxpy as cp  # imported on first use: a design solve
-from ._validation import positive_real
+from ._validation import crane_parameters, positive_real
 from .certificates import Check
 from .gains import servo_gain
 from .hinf import LMIScaling, crane_scaling, default_weights
@@ -133,13 +133,6 @@ def _check_basis(basis) -> tuple[str, ...]:
     if len(set(names)) != len(names):
         raise ValueError(f"basis = {basis!r} repeats a function")
     return tuple(sorted(names, key=BASIS_FUNCTIONS.__getitem__))
-
-
-def _check_params(params) -> CraneParameters:
-    p = CraneParameters() if params is None else params
-    if not isinstance(p, CraneParameters):
-        raise TypeError(f"params must be a CraneParameters or None, got {type(p).__name__}")
-    return p
 
 
 def _check_weights(p: CraneParameters, l_range, Cz, Dz) -> tuple[np.ndarray, np.ndarray]:
@@ -592,7 +585,7 @@ def certify_lpv(
     kind, gain = _gain_source(design_or_gain)
     source = design_or_gain
     p = params if params is not None else getattr(source, "params", None)
-    p = _check_params(p)
+    p = crane_parameters(p, "params")
     if l_range is None:
         l_range = getattr(source, "l_range", (0.1, 0.7))
     lo, hi = check_l_range(l_range)
@@ -1018,7 +1011,7 @@ def design_lpv(
     >>> all(frozen_h2(l) <= design.h2_bound for l in (0.1, 0.4, 0.7))
     True
     """
-    p = _check_params(params)
+    p = crane_parameters(params, "params")
     lo, hi = check_l_range(l_range)
     if rate_bound is None:
         rate_bound = default_rate_bound((lo, hi))

@@ -50,7 +50,7 @@ from typing import Any
 import numpy as np
 
 from . import equations as eq
-from ._validation import gamma_diagonal, positive_real
+from ._validation import crane_parameters, gamma_diagonal, positive_real
 from .certificates import Check, MracCertificate
 from .linear import (
     POLYTOPES,
@@ -132,14 +132,6 @@ def _check_K(K: Any) -> np.ndarray:
     return arr.reshape(1, 5)
 
 
-def _check_params(params: Any) -> CraneParameters:
-    if params is None:
-        return CraneParameters()
-    if not isinstance(params, CraneParameters):
-        raise TypeError(f"params must be a CraneParameters, got {type(params).__name__}")
-    return params
-
-
 def _readonly(a: np.ndarray) -> np.ndarray:
     a = np.array(a, dtype=float)
     a.setflags(write=False)
@@ -189,7 +181,7 @@ def basis_functions(
     >>> cc.basis_functions(np.zeros((5, 4))).shape            # a trajectory, one column per time
     (3, 4)
     """
-    p = _check_params(params)
+    p = crane_parameters(params, "params")
     f_cv = positive_real(f_cv, "f_cv")
     x = np.asarray(x_s, dtype=float)
     if x.shape[:1] != (5,):
@@ -248,7 +240,7 @@ def ideal_weights(params: CraneParameters | None = None) -> np.ndarray:
     >>> np.round(cc.ideal_weights(), 3).tolist()           # [0, f_c / k_tj, f_v / k_tj] [A]
     [0.0, 0.79, 2.225]
     """
-    p = _check_params(params)
+    p = crane_parameters(params, "params")
     return np.array([0.0, p.f_c / p.k_tj, p.f_v / p.k_tj])
 
 
@@ -891,7 +883,7 @@ def design_mrac(
                 f"{type(hinf).__name__} has no attribute {attr!r}"
             )
     K = _check_K(hinf.K)
-    p = _check_params(params if params is not None else hinf.params)
+    p = crane_parameters(params if params is not None else hinf.params, "params")
     l_range = check_l_range(hinf.l_range)
     polytope = hinf.polytope
     if polytope not in POLYTOPES:

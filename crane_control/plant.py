@@ -10,6 +10,7 @@ import numpy as np
 
 from . import equations as eq
 from ._params import BlockParams
+from ._validation import crane_parameters
 from .friction import (
     DEFAULT_V_BAND,
     DEFAULT_V_SMOOTH,
@@ -147,9 +148,7 @@ def jib_crane(
     >>> crane.input_labels
     ['I_t', 'I_h']
     """
-    p = params if params is not None else CraneParameters()
-    if not isinstance(p, CraneParameters):
-        raise TypeError(f"params must be a CraneParameters, got {type(p).__name__}")
+    p = crane_parameters(params, "params")
     fm = friction_model(friction, v_band=v_band, v_smooth=v_smooth)
     code = fm.code
     defaults = crane_param_defaults(p, fm)

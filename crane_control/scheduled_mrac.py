@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 
 from . import equations as eq
-from ._validation import gamma_diagonal
+from ._validation import crane_parameters, gamma_diagonal
 from .certificates import Check
 from .linear import servo_affine_terms, servo_matrices
 from .lmi import LMIError, solve_lmi, sym
@@ -418,9 +418,7 @@ def design_scheduled_mrac(
                         f"{type(lpv_design).__name__}")
     if lpv_design.decay is None or lpv_design.decay <= 0:
         raise ValueError("lpv_design has no certified decay rate (decay=None); P(l) needs design_lpv(decay > 0)")
-    p = lpv_design.params if params is None else params
-    if not isinstance(p, CraneParameters):
-        raise TypeError(f"params must be a CraneParameters or None, got {type(p).__name__}")
+    p = crane_parameters(lpv_design.params if params is None else params, "params")
     sigma = DEFAULT_SIGMA if sigma is None else float(sigma)
     if not (math.isfinite(sigma) and sigma >= 0):
         raise ValueError(f"sigma = {sigma!r} is invalid: it must be finite and >= 0")

@@ -184,7 +184,7 @@ def test_unknown_friction_rejected(params):
 
 
 def test_bad_params_type_rejected():
-    with pytest.raises(TypeError, match="params must be a CraneParameters, got dict"):
+    with pytest.raises(TypeError, match="params must be a CraneParameters or None, got dict"):
         jib_crane({"m_p": 1.0})
 
 
