@@ -207,12 +207,12 @@ def _after_settling(resp, m):
 
 @pytest.mark.slow
 def test_paper_scenario_targets_of_the_scheduled_method(lpv_design, smrac):
-    # scheduled H-inf + MRAC, exact stick-slip friction, 10 s: the "must hold"
+    # scheduled H-inf + MRAC, exact stick-slip friction, 10 s: the "must hold". The run is the fast
+    # engine's; the block path is pinned to it (same switches, x_p to 1e-9 m) over the transfer, the settling and
+    # the first returns to stick by tests/test_kernel.py::test_baseline_runs_match_blocks[scheduled].
     scenario = paper_scenario()
-    loop = closed_loop(scenario, "scheduled", mrac=smrac)
     assert scenario.friction == "exact" and scenario.horizon == 10.0
-    resp = simulate_hybrid(loop, scenario.timepts, None, initial_state(loop, scenario), method=scenario.method,
-                           rtol=scenario.rtol, atol=scenario.atol, max_step=scenario.max_step)
+    resp = simulate(scenario, "scheduled", mrac=smrac, engine="fast")
     m = metrics(resp, scenario)
     assert m["settling_time"] <= 2.5
     assert m["overshoot"] <= 0.010
