@@ -23,7 +23,6 @@ import importlib
 from types import ModuleType
 
 from .analysis import (
-    HinfNormResult,
     bode_vertices,
     frequency_responses,
     frozen_tracking,
@@ -51,7 +50,7 @@ from .blocks import (
     scheduled_gain,
     scheduled_reference_model,
 )
-from .certificates import Check
+from .certificates import Check, FrozenNorms
 from .feedforward import NominalTrajectory, nominal_trajectory, reference_feedforward
 from .friction import ExactFrictionWarning, FrictionModel, friction_model
 from .gains import ServoGain, servo_gain
@@ -102,7 +101,7 @@ __all__ = [
     "design_hinf", "HinfDesign", "HinfLimits", "HinfCertificate",
     "default_weights", "hinf_riccati_infimum", "polytope_vertices",
     "servo_closed_loop", "servo_tracking_loop", "open_loop", "frequency_responses", "bode_vertices", "hinf_norms",
-    "HinfNormResult", "pole_map", "frozen_tracking",
+    "FrozenNorms", "pole_map", "frozen_tracking",
     "LMIError", "LMIInfeasibleError",
     # gain scheduling in the rope length (rate-bounded, l-dependent Lyapunov function)
     "design_lpv", "LpvDesign", "certify_lpv", "LpvCertificate",

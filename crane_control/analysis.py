@@ -8,13 +8,13 @@ covered.  The results are python-control objects (``StateSpace``,
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from dataclasses import dataclass
 
 import control as ct
 import numpy as np
 
-from .certificates import frozen_hinf_norms
+from .certificates import FrozenNorms, frozen_hinf_norms
 from .hinf import HinfDesign
 from .linear import SERVO_STATES, check_rope_length, closed_loop_zw, generalized_plant, servo_matrices
 
@@ -25,7 +25,6 @@ __all__ = [
     "vertex_lengths",
     "frequency_responses",
     "bode_vertices",
-    "HinfNormResult",
     "hinf_norms",
     "pole_map",
     "paper_reference",
@@ -227,64 +226,7 @@ def bode_vertices(design: HinfDesign, ls=None, omega: np.ndarray | None = None, 
     return ct.bode_plot(frequency_responses(design, ls, omega, which), **kwargs)
 
 
-@dataclass(frozen=True, eq=False)
-class HinfNormResult:
-    """Frozen-l closed-loop H∞ norms on a set of rope lengths.
-
-    Attributes
-    ----------
-    l : ndarray
-    norm : ndarray
-        ``||G_zw(l)||∞`` (``inf`` where unstable).
-    max_real_pole : ndarray
-    peak_frequency : ndarray
-        Frequency [rad/s] of the peak.
-    gamma : float
-        The design's bound γ∞.
-
-    Examples
-    --------
-    >>> import control as ct
-    >>> import numpy as np
-    >>> import crane_control as cc
-    >>> design = cc.design_hinf(grid=False)
-    >>> res = cc.hinf_norms(design, ls=20)
-    >>> res.l.size, res.stable, res.within_bound
-    (20, True, True)
-    >>> bool(res.worst_norm == res.norm.max())
-    True
-    """
-
-    l: np.ndarray
-    norm: np.ndarray
-    max_real_pole: np.ndarray
-    peak_frequency: np.ndarray
-    gamma: float
-
-    @property
-    def worst_l(self) -> float:
-        return float(self.l[int(np.argmax(self.norm))])
-
-    @property
-    def worst_norm(self) -> float:
-        return float(np.max(self.norm))
-
-    @property
-    def stable(self) -> bool:
-        return bool(np.all(self.max_real_pole < 0))
-
-    @property
-    def within_bound(self) -> bool:
-        """Stable everywhere and ``norm <= gamma (1 + 1e-6)``."""
-        return self.stable and bool(np.all(self.norm <= self.gamma * (1 + 1e-6)))
-
-    def __str__(self) -> str:
-        return (f"HinfNormResult: {self.l.size} lengths in [{self.l.min():g}, {self.l.max():g}] m, worst "
-                f"||G_zw|| = {self.worst_norm:.6g} at l = {self.worst_l:.4g} m, gamma = {self.gamma:.6g}, "
-                f"{'within' if self.within_bound else 'NOT within'} the bound")
-
-
-def hinf_norms(design: HinfDesign, ls=200) -> HinfNormResult:
+def hinf_norms(design: HinfDesign, ls=200) -> FrozenNorms:
     """``||G_zw||∞`` of the frozen closed loop on a grid (default 200 points) or at given lengths.
 
     Notes
@@ -307,8 +249,7 @@ def hinf_norms(design: HinfDesign, ls=200) -> HinfNormResult:
     """
     d = _design(design)
     fn = frozen_hinf_norms(d.params, d.K, d.Cz, d.Dz, _lengths(d, ls))
-    return HinfNormResult(l=fn.l, norm=fn.norm, max_real_pole=fn.max_real_pole, peak_frequency=fn.peak_frequency,
-                          gamma=float(d.gamma))
+    return dataclasses.replace(fn, gamma=float(d.gamma))
 
 
 def pole_map(design: HinfDesign, ls=60, ax=None, show_region: bool = True, **kwargs) -> ct.ControlPlot:

@@ -184,6 +184,22 @@ class Check:
 class FrozenNorms:
     """``||G_zw(l)||∞`` on a set of frozen rope lengths (``inf`` where unstable).
 
+    Returned by :func:`frozen_hinf_norms` (no bound) and by
+    :func:`crane_control.hinf_norms` (with the design's ``gamma``).
+
+    Attributes
+    ----------
+    l : ndarray
+        Rope lengths [m].
+    norm : ndarray
+        ``||G_zw(l)||∞`` (``inf`` where the frozen loop is unstable).
+    max_real_pole : ndarray
+        Largest real part of the frozen closed-loop poles [1/s].
+    peak_frequency : ndarray
+        Frequency [rad/s] of the peak (nan where unstable).
+    gamma : float or None
+        The bound the norms are compared with (a design's γ∞), if any.
+
     Examples
     --------
     >>> import numpy as np
@@ -191,14 +207,47 @@ class FrozenNorms:
     >>> from crane_control.certificates import frozen_hinf_norms
     >>> Cz, Dz = cc.default_weights()
     >>> norms = frozen_hinf_norms(cc.CraneParameters(), cc.lqr_integral_gain().K, Cz, Dz, [0.2, 0.4, 0.6])
-    >>> norms.l.tolist(), norms.norm.shape, bool(np.all(norms.max_real_pole < 0))
+    >>> norms.l.tolist(), norms.norm.shape, norms.stable
     ([0.2, 0.4, 0.6], (3,), True)
+    >>> bool(norms.worst_norm == norms.norm.max()), norms.gamma is None
+    (True, True)
     """
 
     l: np.ndarray
     norm: np.ndarray
     max_real_pole: np.ndarray
     peak_frequency: np.ndarray
+    gamma: float | None = None
+
+    @property
+    def worst_l(self) -> float:
+        """The length of the largest norm [m]."""
+        return float(self.l[int(np.argmax(self.norm))])
+
+    @property
+    def worst_norm(self) -> float:
+        """The largest norm on the lengths."""
+        return float(np.max(self.norm))
+
+    @property
+    def stable(self) -> bool:
+        """Every frozen loop is stable."""
+        return bool(np.all(self.max_real_pole < 0))
+
+    @property
+    def within_bound(self) -> bool:
+        """Stable everywhere and ``norm <= gamma (1 + 1e-6)``; ValueError without a ``gamma``."""
+        if self.gamma is None:
+            raise ValueError("within_bound needs a bound: these FrozenNorms have gamma = None "
+                             "(crane_control.hinf_norms sets the design's gamma)")
+        return self.stable and bool(np.all(self.norm <= self.gamma * (1 + 1e-6)))
+
+    def __str__(self) -> str:
+        head = (f"FrozenNorms: {self.l.size} lengths in [{self.l.min():g}, {self.l.max():g}] m, worst "
+                f"||G_zw|| = {self.worst_norm:.6g} at l = {self.worst_l:.4g} m")
+        if self.gamma is None:
+            return head
+        return f"{head}, gamma = {self.gamma:.6g}, {'within' if self.within_bound else 'NOT within'} the bound"
 
 
 def frozen_hinf_norms(params: CraneParameters, K: np.ndarray, Cz: np.ndarray, Dz: np.ndarray,

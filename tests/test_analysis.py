@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -21,6 +23,7 @@ from crane_control.analysis import (  # noqa: E402
     servo_closed_loop,
     servo_tracking_loop,
 )
+from crane_control.certificates import frozen_hinf_norms  # noqa: E402
 from crane_control.hinf import design_hinf  # noqa: E402
 from crane_control.linear import servo_matrices  # noqa: E402
 
@@ -79,6 +82,20 @@ def test_hinf_norms_grid_matches_certificate():
     d = design_hinf(grid=25)
     res = hinf_norms(d, ls=25)
     np.testing.assert_allclose(res.norm, d.certificate.grid_norm, rtol=1e-9)
+
+
+def test_hinf_norms_are_the_frozen_norms_with_the_design_bound(design):
+    ls = [0.1, 0.4, 0.7]
+    res = hinf_norms(design, ls=ls)
+    bare = frozen_hinf_norms(design.params, design.K, design.Cz, design.Dz, ls)
+    for field in ("l", "norm", "max_real_pole", "peak_frequency"):
+        np.testing.assert_array_equal(getattr(res, field), getattr(bare, field))
+    assert res.gamma == design.gamma and bare.gamma is None
+    assert "gamma" not in str(bare) and str(bare) in str(res)
+    with pytest.raises(ValueError, match="gamma = None"):
+        _ = bare.within_bound
+    tight = dataclasses.replace(res, gamma=0.5 * res.worst_norm)
+    assert not tight.within_bound and "NOT within" in str(tight)
 
 
 def test_frequency_responses_and_bode(design):
