@@ -25,7 +25,6 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
-import platform
 import shutil
 import statistics
 import sys
@@ -34,6 +33,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from machine_info import describe
 
 from crane_control.campaign import default_engine, run_campaign
 from crane_control.scenario import paper_scenario
@@ -118,11 +118,9 @@ def main() -> None:
         rows.append((w, runs, wall, runs / wall, int((table["status"] != "ok").sum())))
     for t in tables[1:]:
         assert t.equals(tables[0]), "tables differ between worker counts"
-    cpu = os.cpu_count()
     print(f"Campaign throughput (`benchmarks/bench_campaign.py --n {args.n} --horizon {args.horizon:g}`), "
           f"engine `{engine}`, paper scenario with a {args.horizon:g} s horizon, nominal design, "
-          f"chunk size {args.chunk_size}; {platform.processor() or platform.machine()}, {cpu} CPU(s), "
-          f"Python {platform.python_version()}:\n")
+          f"chunk size {args.chunk_size}; {describe(('control', 'numpy', 'numba', 'dask'))}:\n")
     print("| workers | runs | wall time [s] | runs/s | failed runs |")
     print("|---:|---:|---:|---:|---:|")
     for w, runs, wall, rate, bad in rows:

@@ -39,7 +39,6 @@ import argparse
 import functools
 import json
 import math
-import platform
 import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -56,6 +55,7 @@ from cranebench.controllers import BASELINES  # noqa: E402
 from cranebench.reference import Manoeuvre  # noqa: E402
 from cranebench.runner import Campaign  # noqa: E402
 from cranebench.stats import BOOTSTRAP, bound_sensitivity, clopper_pearson, paired_summary  # noqa: E402
+from machine_info import describe  # noqa: E402
 from scipy import stats as sps  # noqa: E402
 
 from crane_control.cranebench_adapter import (  # noqa: E402
@@ -185,7 +185,7 @@ def report(results, walls, ledgers, n, seed, hoist_fraction, total_wall, designs
         "(the pole region's decay bound scaled from the laboratory crane); the servo acts on the "
         "integrated load-position error only, with no reference feedforward, so it lags the 20 s transfer.",
         *_scheduled_line(designs, hoist_fraction),
-        f"* Machine: {platform.machine()}, {platform.python_implementation()} {platform.python_version()}; "
+        f"* Machine: {describe(('cranebench', 'control', 'numpy', 'scipy'))}; "
         f"{run_note}.",
         "",
     ]

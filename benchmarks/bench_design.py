@@ -32,12 +32,13 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import statistics
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
+
+from machine_info import describe
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -217,23 +218,6 @@ def _merge(runs: list[dict]) -> dict:
     return out
 
 
-def _machine() -> str:
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    import clarabel
-    import cvxpy
-    import numpy
-
-    return (f"{cpu}, {os.cpu_count()} logical cores, {platform.platform()}, Python {platform.python_version()}, "
-            f"NumPy {numpy.__version__}, cvxpy {cvxpy.__version__}, Clarabel {clarabel.__version__}")
-
-
 def _load() -> str:
     try:
         return " ".join(Path("/proc/loadavg").read_text().split()[:3])
@@ -278,7 +262,7 @@ def main() -> None:
     lines = [
         "## Designs, uncached: Theorem 1 + eq. (23) P + Theorem 2; design_lpv; the scheduled MRAC",
         "",
-        f"Machine: {_machine()}.",
+        f"Machine: {describe(('numpy', 'cvxpy', 'clarabel'))}.",
         f"One core (`taskset -c 0`, single-threaded BLAS); {args.rounds} fresh processes per configuration, "
         f"interleaved, {args.repeat} timed runs each (design_lpv and the scheduled MRAC: {args.lpv_repeat}) after "
         "one warm-up: medians (and minima) over the processes; wall time, and the process's CPU time, which the "

@@ -22,16 +22,18 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import importlib.metadata
 import json
 import os
-import platform
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+from machine_info import describe
+
+DISTS = ("control", "numpy", "scipy", "matplotlib", "cvxpy", "clarabel", "numba", "pandas", "dask")
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -98,24 +100,6 @@ def _pool(rounds: list[dict[str, list]]) -> dict:
     return out
 
 
-def _machine() -> str:
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    versions = []
-    for dist in ("control", "numpy", "scipy", "matplotlib", "cvxpy", "clarabel", "numba", "pandas", "dask"):
-        try:
-            versions.append(f"{dist} {importlib.metadata.version(dist)}")
-        except importlib.metadata.PackageNotFoundError:
-            versions.append(f"{dist} not installed")
-    return f"{cpu}, {os.cpu_count()} logical cores, Python {platform.python_version()}; " + ", ".join(versions)
-
-
 def _load() -> str:
     try:
         return " ".join(Path("/proc/loadavg").read_text().split()[:3])
@@ -140,7 +124,7 @@ def _section(rows: dict[str, dict], repeat: int, loads: tuple[str, str], command
     lines = [
         SECTION,
         "",
-        f"Machine: {_machine()}. Load average {loads[0]} before and {loads[1]} after (2 cores shared with "
+        f"Machine: {describe(DISTS)}. Load average {loads[0]} before and {loads[1]} after (2 cores shared with "
         "other jobs: compare the rows of one run, and CPU times rather than wall times).",
         f"Command: `{command}`; {repeat} rounds, the configurations interleaved in each, every measurement "
         "in a fresh process. Times are minimum / median [s].",

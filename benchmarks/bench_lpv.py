@@ -20,12 +20,12 @@ from __future__ import annotations
 import argparse
 import concurrent.futures
 import os
-import platform
 import time
 
 import control as ct
 import numpy as np
 import scipy.linalg
+from machine_info import describe
 
 import crane_control as cc
 from crane_control import lpv
@@ -193,8 +193,7 @@ def _sampled_row(res):
 
 
 def _write_sampled_table(out, results, workers, load0, load1):
-    machine = (f"{platform.processor() or platform.machine()}, {os.cpu_count()} logical cores, {platform.platform()}, "
-               f"Python {platform.python_version()}, NumPy {np.__version__}, python-control {ct.__version__}")
+    machine = describe(("control", "numpy", "scipy"))
     head = ("| method | measurements | adaptive step | horizon [s] | max ‖K‖ | settling [s] | overshoot [m] | "
             "residual swing [rad] | final error [m] | peak current [A] | switches after settling | "
             "peak current after settling [A] | wall [s] | run |")

@@ -1,0 +1,37 @@
+"""The machine line every benchmark writes next to its figures: CPU model, cores, platform, versions.
+
+Imported by the ``bench_*.py`` scripts, which run as ``python benchmarks/bench_<name>.py`` (this directory is
+then first on ``sys.path``).
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import os
+import platform
+from pathlib import Path
+
+__all__ = ["cpu_model", "describe"]
+
+
+def cpu_model() -> str:
+    """The CPU's model name (``/proc/cpuinfo``), else what ``platform`` knows."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine() or "unknown"
+
+
+def describe(dists: tuple[str, ...] = ("control", "numpy", "scipy", "cvxpy", "clarabel")) -> str:
+    """``"<cpu>, <n> logical cores, <platform>, Python <v>; <dist> <v>, ..."`` for the given distributions."""
+    versions = []
+    for dist in dists:
+        try:
+            versions.append(f"{dist} {importlib.metadata.version(dist)}")
+        except importlib.metadata.PackageNotFoundError:
+            versions.append(f"{dist} not installed")
+    return (f"{cpu_model()}, {os.cpu_count()} logical cores, {platform.platform()}, "
+            f"Python {platform.python_version()}; " + ", ".join(versions))
