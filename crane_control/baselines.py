@@ -69,7 +69,7 @@ def _mid(l_range: Sequence[float]) -> float:
 # ---------------------------------------------------------------------------------------------
 
 
-def lqr_weights(params: CraneParameters | None = None,
+def lqr_weights(crane: CraneParameters | None = None,
                 l_range: Sequence[float] = DEFAULT_L_RANGE) -> tuple[np.ndarray, np.ndarray]:
     """Default LQR weights ``(Q, R)``: Bryson's rule on the H∞ design's scales plus the velocities.
 
@@ -104,7 +104,7 @@ def lqr_weights(params: CraneParameters | None = None,
     >>> K.shape
     (1, 5)
     """
-    p = crane_parameters(params, "params")
+    p = crane_parameters(crane, "crane")
     lr = tuple(float(v) for v in l_range)
     Cz, Dz = default_weights(p, lr)
     s = lr[1] / 0.7
@@ -114,14 +114,14 @@ def lqr_weights(params: CraneParameters | None = None,
     return Q, Dz.T @ Dz
 
 
-def lqr_integral_gain(params: CraneParameters | None = None, l: float | None = None,
+def lqr_integral_gain(crane: CraneParameters | None = None, l: float | None = None,
                       Q: np.ndarray | None = None, R: np.ndarray | None = None,
                       l_range: Sequence[float] = DEFAULT_L_RANGE) -> ServoGain:
     """LQR servo gain with integral action, by :func:`control.lqr` on the servo model (10).
 
     Parameters
     ----------
-    params : CraneParameters, optional
+    crane : CraneParameters, optional
         Design crane (defaults when None).
     l : float, optional
         Rope length of the design model [m]; default the middle of ``l_range``.
@@ -159,7 +159,7 @@ def lqr_integral_gain(params: CraneParameters | None = None, l: float | None = N
     >>> [round(max_real_pole(l), 2) for l in (0.1, 0.4, 0.7)]
     [-1.26, -1.17, -0.58]
     """
-    p = crane_parameters(params, "params")
+    p = crane_parameters(crane, "crane")
     l_design = _mid(l_range) if l is None else check_rope_length(l, "l")
     Qd, Rd = lqr_weights(p, l_range)
     Q = Qd if Q is None else np.atleast_2d(np.asarray(Q, dtype=float))
@@ -286,7 +286,7 @@ class ShapedReference:
         return out
 
 
-def zvd_reference(base: PositionReference | None = None, params: CraneParameters | None = None,
+def zvd_reference(base: PositionReference | None = None, crane: CraneParameters | None = None,
                   l: float | None = None, zeta: float = 0.0,
                   l_range: Sequence[float] = DEFAULT_L_RANGE) -> ShapedReference:
     """The ZVD-shaped position reference for the conventional servo.
@@ -306,7 +306,7 @@ def zvd_reference(base: PositionReference | None = None, params: CraneParameters
     >>> np.round(ref([0.5, 3.0]), 3).tolist()
     [0.097, 0.6]
     """
-    p = crane_parameters(params, "params")
+    p = crane_parameters(crane, "crane")
     l_design = _mid(l_range) if l is None else check_rope_length(l, "l")
     amps, times = zvd_shaper(math.sqrt(p.g / l_design), zeta)
     return ShapedReference(PositionReference() if base is None else base, tuple(amps), tuple(times))

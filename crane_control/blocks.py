@@ -223,7 +223,7 @@ def current_summer(adaptive: bool = True, name: str = "current", feedforward: bo
 
 
 def hoist_servo(
-    params: CraneParameters | None = None,
+    crane: CraneParameters | None = None,
     omega: float = 20.0,
     zeta: float = 1.0,
     name: str = "hoist",
@@ -235,7 +235,7 @@ def hoist_servo(
 
     Parameters
     ----------
-    params : CraneParameters, optional
+    crane : CraneParameters, optional
         Nominal crane parameters the servo is designed with.
     omega : float
         Natural frequency of the rope-length error dynamics [rad/s]
@@ -282,7 +282,7 @@ def hoist_servo(
     >>> bool(np.isclose(I_h[0], -crane.m_p * crane.g / crane.k_tl))
     True
     """
-    P = eq.pack_parameters(crane_parameters(params, "hoist_servo: params"))
+    P = eq.pack_parameters(crane_parameters(crane, "hoist_servo: crane"))
 
     def parse(values):
         w, z = values["hoist_omega"], values["hoist_zeta"]
@@ -379,7 +379,7 @@ def _bad_l(name: str, l: float, t: float) -> ValueError:
     )
 
 
-def reference_model(design: Any, params: CraneParameters | None = None, name: str = "refmodel"
+def reference_model(design: Any, crane: CraneParameters | None = None, name: str = "refmodel"
                     ) -> ct.NonlinearIOSystem:
     """Reference model (21) as a ``NonlinearIOSystem``.
 
@@ -389,8 +389,8 @@ def reference_model(design: Any, params: CraneParameters | None = None, name: st
         Supplies the gain K of ``A_rm = A_s + B_s K`` in the package's
         convention ``u_rc = K x_s`` (a bare array is refused); a
         :class:`ScheduledGain` gives ``A_rm(l) = A_s(l) + B_s(l) K(l)``.
-    params : CraneParameters, optional
-        The nominal crane of the model (default ``design.params``, else the
+    crane : CraneParameters, optional
+        The nominal crane of the model (default ``design.crane``, else the
         default crane).
     name : str
         System name.
@@ -436,7 +436,7 @@ def reference_model(design: Any, params: CraneParameters | None = None, name: st
     """
     scheduled = design if isinstance(design, ScheduledGain) else None
     K = servo_gain(design, "reference_model").K if scheduled is None else None
-    p = crane_parameters(params if params is not None else getattr(design, "params", None), "reference_model params")
+    p = crane_parameters(crane if crane is not None else getattr(design, "crane", None), "reference_model crane")
     Pk = eq.pack_parameters(p)
     k0, k1, k2, k3, k4 = (float(v) for v in K[0]) if K is not None else (0.0,) * 5
     check = _no_params("refmodel_", name)
@@ -577,10 +577,10 @@ def adaptive_law(mrac: Any, law: str = "sigma", name: str = "mrac", tracking_wei
     array([0., 0., 0.])
     """
     law = _law(law)
-    for attr in ("P", "Gamma", "f_cv", "params"):
+    for attr in ("P", "Gamma", "f_cv", "crane"):
         if not hasattr(mrac, attr):
             raise TypeError(f"mrac must be a MracDesign; {type(mrac).__name__} has no attribute {attr!r}")
-    p = crane_parameters(mrac.params, "mrac.params")
+    p = crane_parameters(mrac.crane, "mrac.crane")
     Pm = np.asarray(mrac.P, dtype=float)
     if Pm.shape != (5, 5):
         raise ValueError(f"mrac.P must be 5x5, got shape {Pm.shape}")
@@ -884,7 +884,7 @@ def scheduled_gain(gain: Any, name: str = "hinf") -> ct.NonlinearIOSystem:
 def _scheduled_design(design: Any, what: str = "design") -> Any:
     """The ``LpvDesign`` of a ``ScheduledMracDesign`` (its ``lpv``) or the ``LpvDesign`` itself, checked."""
     lpv = getattr(design, "lpv", design)
-    for attr in ("X", "K", "l_range", "params"):
+    for attr in ("X", "K", "l_range", "crane"):
         if not hasattr(lpv, attr):
             raise TypeError(f"{what} must be a ScheduledMracDesign or LpvDesign, got {type(design).__name__}")
     return lpv
@@ -896,7 +896,7 @@ class _Schedule:
     def __init__(self, lpv: Any) -> None:
         self.lo, self.hi = lpv.l_range
         self.lpv = lpv
-        self.b0 = eq.servo_input_gain(eq.pack_parameters(lpv.params))
+        self.b0 = eq.servo_input_gain(eq.pack_parameters(lpv.crane))
         self._l = None
 
     def at(self, l: float) -> tuple[np.ndarray, np.ndarray]:
@@ -912,7 +912,7 @@ class _Schedule:
         return self._K, self._PB
 
 
-def scheduled_reference_model(design: Any, params: CraneParameters | None = None,
+def scheduled_reference_model(design: Any, crane: CraneParameters | None = None,
                               name: str = "refmodel") -> ct.NonlinearIOSystem:
     """Scheduled reference model ``x_r' = A_s(l) x_r + B_s(l) K(l) x_r + e5 r`` as a block.
 
@@ -921,7 +921,7 @@ def scheduled_reference_model(design: Any, params: CraneParameters | None = None
     design : ScheduledMracDesign or LpvDesign
         Supplies ``K(l)`` (the design's own evaluation, held at the range
         ends outside its ``l_range``).
-    params : CraneParameters, optional
+    crane : CraneParameters, optional
         The nominal crane of the model (default the scheduled design's).
     name : str
         System name.
@@ -947,7 +947,7 @@ def scheduled_reference_model(design: Any, params: CraneParameters | None = None
     (['r', 'l'], 5)
     """
     lpv = _scheduled_design(design)
-    p = lpv.params if params is None else crane_parameters(params, "scheduled_reference_model params")
+    p = lpv.crane if crane is None else crane_parameters(crane, "scheduled_reference_model crane")
     Pk = eq.pack_parameters(p)
     sched = _Schedule(lpv)
     check = _no_params("refmodel_", name)
@@ -1006,11 +1006,11 @@ def scheduled_adaptive_law(design: Any, name: str = "mrac") -> ct.NonlinearIOSys
     >>> law.output_labels
     ['u_ad', 'W_hat[0]', 'W_hat[1]', 'W_hat[2]']
     """
-    for attr in ("lpv", "Gamma", "sigma", "f_cv", "dead_zone", "sigma_zone", "params"):
+    for attr in ("lpv", "Gamma", "sigma", "f_cv", "dead_zone", "sigma_zone", "crane"):
         if not hasattr(design, attr):
             raise TypeError(f"design must be a ScheduledMracDesign, got {type(design).__name__}")
     lpv = _scheduled_design(design)
-    k_tj = float(design.params.k_tj)
+    k_tj = float(design.crane.k_tj)
     sched = _Schedule(lpv)
     defaults = {"mrac_Gamma": np.diag(design.Gamma).copy(), "mrac_f_cv": design.f_cv,
                 "mrac_sigma": design.sigma, "mrac_dead_zone": design.dead_zone,
@@ -1059,13 +1059,13 @@ def scheduled_adaptive_law(design: Any, name: str = "mrac") -> ct.NonlinearIOSys
 # ---------------------------------------------------------------------------------------------
 
 
-def coulomb_feedforward(params_nominal: CraneParameters | None = None, f_c_nominal: float | None = None,
+def coulomb_feedforward(nominal_crane: CraneParameters | None = None, f_c_nominal: float | None = None,
                         v_band: float = DEFAULT_FF_V_BAND, name: str = "ff") -> ct.NonlinearIOSystem:
     """Static Coulomb friction feedforward as a python-control block.
 
     Parameters
     ----------
-    params_nominal : CraneParameters, optional
+    nominal_crane : CraneParameters, optional
         Supplies the force constant ``k_tj`` (and ``f_c`` when
         ``f_c_nominal`` is None).
     f_c_nominal : float, optional
@@ -1110,7 +1110,7 @@ def coulomb_feedforward(params_nominal: CraneParameters | None = None, f_c_nomin
     >>> ff.output(0.0, [], [-0.1, 0.0], params={"ff_f_c": 0.0})
     array([0.])
     """
-    p = crane_parameters(params_nominal, "coulomb_feedforward params_nominal")
+    p = crane_parameters(nominal_crane, "coulomb_feedforward nominal_crane")
     f_c = p.f_c if f_c_nominal is None else float(f_c_nominal)
     for label, v, ok in (("f_c_nominal", f_c, f_c >= 0), ("v_band", float(v_band), v_band > 0)):
         if not (math.isfinite(v) and ok):

@@ -250,7 +250,7 @@ class FrozenNorms:
         return f"{head}, gamma = {self.gamma:.6g}, {'within' if self.within_bound else 'NOT within'} the bound"
 
 
-def frozen_hinf_norms(params: CraneParameters, K: np.ndarray, Cz: np.ndarray, Dz: np.ndarray,
+def frozen_hinf_norms(crane: CraneParameters, K: np.ndarray, Cz: np.ndarray, Dz: np.ndarray,
                       ls: Sequence[float] | np.ndarray, tol: float = 1e-10) -> FrozenNorms:
     """Frozen-l closed-loop ``||G_zw||∞`` with python-control on the rope lengths ``ls``.
 
@@ -283,7 +283,7 @@ def frozen_hinf_norms(params: CraneParameters, K: np.ndarray, Cz: np.ndarray, Dz
     if L.size == 0:
         return FrozenNorms(l=L, norm=norm, max_real_pole=np.empty(0), peak_frequency=fpk)
     K = np.atleast_2d(np.asarray(K, dtype=float))
-    A_s, B_s, B_ef = servo_matrices_stack(params, L)
+    A_s, B_s, B_ef = servo_matrices_stack(crane, L)
     A_cl = A_s + B_s @ K
     C = np.asarray(Cz, dtype=float) + np.asarray(Dz, dtype=float).reshape(-1, 1) @ K
     D = np.zeros((C.shape[0], 1))
@@ -294,14 +294,14 @@ def frozen_hinf_norms(params: CraneParameters, K: np.ndarray, Cz: np.ndarray, Dz
     return FrozenNorms(l=L, norm=norm, max_real_pole=mr, peak_frequency=fpk)
 
 
-def hinf_vertex_eigenvalues(params: CraneParameters, vertices, Cz, Dz, K, X, gamma, *,
+def hinf_vertex_eigenvalues(crane: CraneParameters, vertices, Cz, Dz, K, X, gamma, *,
                             decay_rate: float | None = None, cone_angle: float | None = None,
                             max_speed: float | None = None):
     """The printed LMIs of Theorem 1 in physical units at every vertex: largest eigenvalues.
 
     Parameters
     ----------
-    params : CraneParameters
+    crane : CraneParameters
     vertices : sequence of (θ1, θ2)
         ``(l, 1/l)``-coordinates.
     Cz, Dz, K, X : ndarray
@@ -351,7 +351,7 @@ def hinf_vertex_eigenvalues(params: CraneParameters, vertices, Cz, Dz, K, X, gam
     region = {"decay_rate": decay_rate, "cone_angle": cone_angle, "max_speed": max_speed}
     vmax, vrel, rmax = [], [], []
     for t1, t2 in vertices:
-        A, B, B_ef = servo_matrices_theta(params, t1, t2)
+        A, B, B_ef = servo_matrices_theta(crane, t1, t2)
         AXBY = A @ X + B @ Y
         L = bounded_real_matrix(AXBY, B_ef, M, float(gamma) ** 2)
         vmax.append(max_eig(L))

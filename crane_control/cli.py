@@ -52,7 +52,7 @@ def _jsonable(obj: Any, depth: int = 0) -> Any:
         return [_jsonable(v, depth + 1) for v in obj]
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
         return {f.name: _jsonable(getattr(obj, f.name), depth + 1) for f in dataclasses.fields(obj)
-                if f.name not in ("hinf", "params")}
+                if f.name not in ("hinf", "crane")}
     return repr(obj)
 
 

@@ -310,7 +310,7 @@ class BenchDesigns:
     ('HinfDesign', 'MracDesign')
     """
 
-    params: CraneParameters
+    crane: CraneParameters
     l_range: tuple[float, float]
     hinf: HinfDesign
     mrac: MracDesign
@@ -353,17 +353,17 @@ def design_for_bench(plant_params: PlanarParams | None = None,
 
     Notes
     -----
-    ``design_hinf(params, l_range, limits=scaled_limits(l_range))`` with the
+    ``design_hinf(crane, l_range, limits=scaled_limits(l_range))`` with the
     package's default weights (which scale with the crane), then
-    ``design_mrac(hinf, params)`` with the laboratory's box Φ (0.5 m s,
+    ``design_mrac(hinf, crane)`` with the laboratory's box Φ (0.5 m s,
     2 m/s) carried over by the time scale ``1/κ`` (:func:`bench_scale`) and
     the length scale ``1/κ²``: ``x_e_max = 0.5/κ³`` m s, ``v_max = 2/κ``
     m/s, and the adaptation time ``adaptation_time``.
 
-    The scheduled method: ``design_lpv(params, l_range)`` with its defaults
+    The scheduled method: ``design_lpv(crane, l_range)`` with its defaults
     (they scale with ``l_max``: rate bound ``0.4 sqrt(l_max/0.7)`` m/s, decay
     ``2 sqrt(0.7/l_max)`` 1/s, effort weight 1), then
-    ``design_scheduled_mrac(lpv, params)`` with the same Φ box and
+    ``design_scheduled_mrac(lpv, crane)`` with the same Φ box and
     adaptation time as the proposed method's and its default dead zone
     (``e_0 = 0`` on the bench, which has no static friction).
 
@@ -390,10 +390,10 @@ def design_for_bench(plant_params: PlanarParams | None = None,
     box = PhiBounds(x_e_max=0.5 / k**3, v_max=2.0 / k)
     mrac = design_mrac(hinf, p, adaptation_time=adaptation_time, phi_bounds=box)
     if not scheduled:
-        return BenchDesigns(params=p, l_range=lr, hinf=hinf, mrac=mrac, scale=k)
+        return BenchDesigns(crane=p, l_range=lr, hinf=hinf, mrac=mrac, scale=k)
     lpv = design_lpv(p, l_range=lr)  # its default rate bound is default_rate_bound(lr), checked above
     smrac = design_scheduled_mrac(lpv, p, adaptation_time=adaptation_time, phi_bounds=box)
-    return BenchDesigns(params=p, l_range=lr, hinf=hinf, mrac=mrac, scale=k, lpv=lpv, scheduled_mrac=smrac)
+    return BenchDesigns(crane=p, l_range=lr, hinf=hinf, mrac=mrac, scale=k, lpv=lpv, scheduled_mrac=smrac)
 
 
 class PackageController(Controller):
@@ -407,7 +407,7 @@ class PackageController(Controller):
         rope-scheduled gain) is evaluated at the measured rope length, held
         at the ends of its ``l_range`` when it has one (as
         :func:`~crane_control.blocks.scheduled_gain` does).
-    params : CraneParameters
+    crane : CraneParameters
         The crane the controller is designed for (:func:`crane_parameters`):
         its nominal payload for the hoist's gravity compensation and its
         model for the MRAC reference model.
@@ -468,12 +468,12 @@ class PackageController(Controller):
     ('proposed', ['W_hat', 'x_e', 'x_r'])
     """
 
-    def __init__(self, gain: Any, params: CraneParameters, mrac: MracDesign | None = None,
+    def __init__(self, gain: Any, crane: CraneParameters, mrac: MracDesign | None = None,
                  law: str = "sigma", hoist_omega: float | None = None, hoist_zeta: float = 1.0,
                  substeps: int = 4, name: str | None = None, on_divergence: str = "raise") -> None:
-        if params is None:  # the crane the controller is designed for has no default here
-            raise TypeError("params must be a CraneParameters, got NoneType")
-        check_crane(params, "params")
+        if crane is None:  # the crane the controller is designed for has no default here
+            raise TypeError("crane must be a CraneParameters, got NoneType")
+        check_crane(crane, "crane")
         if law not in ADAPTIVE_LAWS:
             raise ValueError(f"unknown adaptive law {law!r}; valid laws are {list(ADAPTIVE_LAWS)}")
         if int(substeps) < 1:
@@ -498,7 +498,7 @@ class PackageController(Controller):
         ends = getattr(gain, "l_range", None) if callable(getattr(gain, "K_at", None)) else None
         self._gain_range = None if ends is None else (float(ends[0]), float(ends[1]))
         self._sched_l: float | None = None
-        self.params = params
+        self.crane = crane
         self.mrac = mrac
         self.law = law
         l_range = getattr(gain, "l_range", None) or (mrac.l_range if mrac is not None else None)
@@ -510,7 +510,7 @@ class PackageController(Controller):
         self.hoist_zeta = float(hoist_zeta)
         self.substeps = int(substeps)
         self.name = name or ("scheduled" if self._scheduled else "proposed" if mrac is not None else "conventional")
-        self._P = eq.pack_parameters(params)
+        self._P = eq.pack_parameters(crane)
         if self._scheduled:
             self._Gamma = np.diag(np.asarray(mrac.Gamma, dtype=float)).copy()
             self._b0 = eq.servo_input_gain(self._P)
@@ -694,11 +694,11 @@ def package_controllers(designs: BenchDesigns | None = None, law: str = "sigma",
     d = design_for_bench() if designs is None else designs
     common = {"substeps": substeps, "on_divergence": on_divergence}
     out = {
-        "conventional": PackageController(d.hinf, d.params, name="conventional", **common),
-        "proposed": PackageController(d.hinf, d.params, mrac=d.mrac, law=law, name="proposed", **common),
+        "conventional": PackageController(d.hinf, d.crane, name="conventional", **common),
+        "proposed": PackageController(d.hinf, d.crane, mrac=d.mrac, law=law, name="proposed", **common),
     }
     if d.scheduled_mrac is not None:
-        out["scheduled"] = PackageController(d.scheduled_mrac.lpv, d.params, mrac=d.scheduled_mrac,
+        out["scheduled"] = PackageController(d.scheduled_mrac.lpv, d.crane, mrac=d.scheduled_mrac,
                                              name="scheduled", **common)
     return out
 

@@ -67,7 +67,7 @@ MODE_AUTO = 2
 _EXP_UNDERFLOW = 746.0
 
 
-def pack_parameters(params) -> np.ndarray:
+def pack_parameters(crane) -> np.ndarray:
     """Pack a :class:`~crane_control.CraneParameters` into a float64 vector.
 
     Layout: ``[m_j, m_p, m_l, g, k_tj, k_tl, f_s, f_c, f_v]`` (indices
@@ -87,11 +87,11 @@ def pack_parameters(params) -> np.ndarray:
     >>> bool(P[eq.P_B0] == eq.servo_input_gain(P))
     True
     """
-    dm = params.m_j - params.m_p
+    dm = crane.m_j - crane.m_p
     return np.array(
-        [params.m_j, params.m_p, params.m_l, params.g, params.k_tj, params.k_tl,
-         params.f_s, params.f_c, params.f_v,
-         dm, params.k_tj / dm, -params.m_p * params.g / dm, -params.m_j * params.g],
+        [crane.m_j, crane.m_p, crane.m_l, crane.g, crane.k_tj, crane.k_tl,
+         crane.f_s, crane.f_c, crane.f_v,
+         dm, crane.k_tj / dm, -crane.m_p * crane.g / dm, -crane.m_j * crane.g],
         dtype=np.float64,
     )
 

@@ -79,7 +79,7 @@ FILTER_BANDWIDTH_FACTOR = 1.0
 DEFAULT_NOMINAL_V_BAND = 1e-2
 
 
-def default_filter_bandwidth(params: CraneParameters | None = None, l_range=(0.1, 0.7)) -> float:
+def default_filter_bandwidth(crane: CraneParameters | None = None, l_range=(0.1, 0.7)) -> float:
     """Default prefilter bandwidth ω [rad/s]: ``FILTER_BANDWIDTH_FACTOR · sqrt(g / l_min)``.
 
     Scaled by the fastest swing mode of the design range, so that a crane of
@@ -94,7 +94,7 @@ def default_filter_bandwidth(params: CraneParameters | None = None, l_range=(0.1
     >>> round(default_filter_bandwidth(None, (1.0, 7.0)), 3)
     3.132
     """
-    p = crane_parameters(params, "params")
+    p = crane_parameters(crane, "crane")
     lo = float(l_range[0])
     if not (math.isfinite(lo) and lo > 0):
         raise ValueError(f"l_range = {tuple(l_range)!r}: l_min must be finite and > 0 [m]")
@@ -154,12 +154,12 @@ def rope_derivatives(rope: RopeProfile, t: float) -> tuple[float, float, float, 
     return l, ld, ldd, dl * w * w * math.cos(w * tau) / T**3, -dl * w**3 * math.sin(w * tau) / T**4
 
 
-def nominal_point(params: CraneParameters, xp, rope) -> tuple[np.ndarray, float]:
+def nominal_point(crane: CraneParameters, xp, rope) -> tuple[np.ndarray, float]:
     """The nominal trolley state and current for given load and rope derivatives.
 
     Parameters
     ----------
-    params : CraneParameters
+    crane : CraneParameters
         The nominal crane.
     xp : sequence of 5 floats
         ``(x_p, x_p', x_p'', x_p''', x_p⁽⁴⁾)`` of the load's nominal position.
@@ -198,7 +198,7 @@ def nominal_point(params: CraneParameters, xp, rope) -> tuple[np.ndarray, float]
     l, l1, l2, l3, l4 = (float(v) for v in rope)
     if not (math.isfinite(l) and l > 0):
         raise ValueError(f"rope length l = {l!r} m is invalid: it must be finite and > 0")
-    g = params.g
+    g = crane.g
     D, D1, D2 = g - l2, -l3, -l4
     if not D > 0:
         raise ValueError(f"rope acceleration l'' = {l2!r} m/s^2 >= g: the load is in free fall, no nominal swing "
@@ -208,7 +208,7 @@ def nominal_point(params: CraneParameters, xp, rope) -> tuple[np.ndarray, float]
     gdd = x4 / D - 2.0 * x3 * D1 / D**2 - x2 * D2 / D**2 + 2.0 * x2 * D1 * D1 / D**3
     xi = x0 + l * gam
     xid = x1 + l1 * gam + l * gd
-    u = (params.m_j * x2 + (params.m_j - params.m_p) * (l2 * gam + 2.0 * l1 * gd + l * gdd)) / params.k_tj
+    u = (crane.m_j * x2 + (crane.m_j - crane.m_p) * (l2 * gam + 2.0 * l1 * gd + l * gdd)) / crane.k_tj
     return np.array([xi, gam, xid, gd]), float(u)
 
 
@@ -274,7 +274,7 @@ def _gain_at(gain: Any):
 
 def reference_feedforward(
     gain: Any,
-    params: CraneParameters | None = None,
+    crane: CraneParameters | None = None,
     rope: RopeProfile | None = None,
     omega: float | None = None,
     *,
@@ -290,14 +290,14 @@ def reference_feedforward(
     ----------
     gain : ServoGain or ScheduledGain
         The feedback of the loop, package convention ``u_rc = K(l) x_s``.
-    params : CraneParameters, optional
+    crane : CraneParameters, optional
         The nominal crane (default: the default crane).
     rope : RopeProfile, optional
         The hoist reference ``l(t)`` the nominal swing is computed along
         (default :class:`~crane_control.RopeProfile`).
     omega : float, optional
         Prefilter bandwidth [rad/s] (default :func:`default_filter_bandwidth`
-        of ``params`` and ``l_range``).  Block parameter ``nominal_omega``.
+        of ``crane`` and ``l_range``).  Block parameter ``nominal_omega``.
     f_c, f_v : float
         Nominal Coulomb [N] and viscous [N s/m] friction added to ``u*`` along
         the nominal velocity (default 0: friction is left to the loop).
@@ -325,7 +325,7 @@ def reference_feedforward(
     ------
     TypeError
         For a gain that is not a ServoGain or ScheduledGain (a bare array is
-        ambiguous about its sign), or a wrong params/rope type.
+        ambiguous about its sign), or a wrong crane/rope type.
     ValueError
         For a non-finite or non-positive ``omega`` or ``v_band``, or negative
         friction coefficients.
@@ -354,7 +354,7 @@ def reference_feedforward(
     0.6
     """
     K_at = _gain_at(gain)
-    p = crane_parameters(params, "params")
+    p = crane_parameters(crane, "crane")
     rope = rope if rope is not None else RopeProfile()
     if not isinstance(rope, RopeProfile):
         raise TypeError(f"rope must be a RopeProfile, got {type(rope).__name__}")
@@ -439,7 +439,7 @@ class NominalTrajectory:
     omega: float
 
 
-def nominal_trajectory(position: Any, rope: RopeProfile | None = None, params: CraneParameters | None = None,
+def nominal_trajectory(position: Any, rope: RopeProfile | None = None, crane: CraneParameters | None = None,
                        timepts=None, omega: float | None = None, *, l_range=(0.1, 0.7), rtol: float = 1e-10,
                        atol: float = 1e-12, max_step: float = 1e-3) -> NominalTrajectory:
     """The nominal trajectory of :func:`reference_feedforward`, computed offline.
@@ -448,7 +448,7 @@ def nominal_trajectory(position: Any, rope: RopeProfile | None = None, params: C
     ----------
     position : PositionReference or any object with ``value(t)``
     rope : RopeProfile, optional
-    params : CraneParameters, optional
+    crane : CraneParameters, optional
     timepts : array_like, optional
         Output times (default 0 to 10 s, 2001 points); must start at 0 and increase.
     omega : float, optional
@@ -474,7 +474,7 @@ def nominal_trajectory(position: Any, rope: RopeProfile | None = None, params: C
     """
     if not callable(getattr(position, "value", None)):
         raise TypeError(f"position must have a value(t) method, got {position!r}")
-    p = crane_parameters(params, "params")
+    p = crane_parameters(crane, "crane")
     rope = rope if rope is not None else RopeProfile()
     w = default_filter_bandwidth(p, l_range) if omega is None else positive_real(omega, "omega [rad/s]")
     T = np.linspace(0.0, 10.0, 2001) if timepts is None else np.asarray(timepts, dtype=float)

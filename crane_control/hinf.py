@@ -160,13 +160,13 @@ class HinfLimits:
             object.__setattr__(self, name, value)
 
     @classmethod
-    def for_crane(cls, params: CraneParameters | None = None,
+    def for_crane(cls, crane: CraneParameters | None = None,
                   l_range: tuple[float, float] = (0.1, 0.7)) -> HinfLimits:
         """The default limits scaled to a crane: rates in units of its pendulum frequency.
 
         Parameters
         ----------
-        params : CraneParameters or None
+        crane : CraneParameters or None
             The crane (defaults when None).
         l_range : (float, float)
             Rope-length range [m]; its geometric mean ``L = sqrt(l_min l_max)``
@@ -189,7 +189,7 @@ class HinfLimits:
         common Lyapunov function cannot reach (the LMIs are infeasible).
         The cone angle (a damping ratio) has no unit and is kept.
         """
-        p = crane_parameters(params, "params")
+        p = crane_parameters(crane, "crane")
         lo, hi = check_l_range(l_range)
         s = math.sqrt((p.g / math.sqrt(lo * hi)) / (_LAB_G / math.sqrt(_LAB_L_RANGE[0] * _LAB_L_RANGE[1])))
         base = cls()
@@ -246,12 +246,12 @@ _LAB_G = 9.81
 _LAB_L_RANGE = (0.1, 0.7)
 
 
-def _limits(limits: HinfLimits | None | str, params: CraneParameters | None = None,
+def _limits(limits: HinfLimits | None | str, crane: CraneParameters | None = None,
             l_range: tuple[float, float] = (0.1, 0.7)) -> HinfLimits:
     if limits is None or (isinstance(limits, str) and limits == "none"):
         return HinfLimits.none()
     if isinstance(limits, str) and limits == "default":
-        return HinfLimits.for_crane(params, l_range)
+        return HinfLimits.for_crane(crane, l_range)
     if not isinstance(limits, HinfLimits):
         raise TypeError(f"limits must be a HinfLimits, None, 'default' or 'none'; got {limits!r}")
     return limits
@@ -554,13 +554,13 @@ def crane_scaling(p: CraneParameters, l_range: tuple[float, float], Cz, Dz) -> L
     return LMIScaling(state=state, input=su, disturbance=sw, output=sz, time=tau)
 
 
-def default_weights(params: CraneParameters | None = None,
+def default_weights(crane: CraneParameters | None = None,
                     l_range: tuple[float, float] = (0.1, 0.7)) -> tuple[np.ndarray, np.ndarray]:
     """Default H∞ weights ``(C_z, D_z)``: ``z = [ξ/0.05 m, γ/0.05 rad, x_e/0.02 m s, I_t/1 A]``.
 
     Parameters
     ----------
-    params : CraneParameters or None
+    crane : CraneParameters or None
         Crane (the scales follow its size, see Notes).
     l_range : (float, float)
         Rope-length range; its upper end sets the length scale.
@@ -594,7 +594,7 @@ def default_weights(params: CraneParameters | None = None,
     >>> round(1 / float(Cz_big[0, 0]), 3)
     0.5
     """
-    p = CraneParameters() if params is None else params
+    p = CraneParameters() if crane is None else crane
     lo, hi = check_l_range(l_range)
     ref = CraneParameters()
     s = hi / 0.7
@@ -613,16 +613,16 @@ def default_weights(params: CraneParameters | None = None,
 # ---------------------------------------------------------------------------------------------
 
 
-def _vertex_values(params, vertices, Cz, Dz, K, X, gamma, limits):
+def _vertex_values(crane, vertices, Cz, Dz, K, X, gamma, limits):
     region = _region_scaled(limits, 1.0)
-    return hinf_vertex_eigenvalues(params, vertices, Cz, Dz, K, X, gamma, decay_rate=region["decay_rate"],
+    return hinf_vertex_eigenvalues(crane, vertices, Cz, Dz, K, X, gamma, decay_rate=region["decay_rate"],
                                    cone_angle=region["cone_angle"], max_speed=region["max_speed"])
 
 
 def _certificate(design_like, K, X, gamma, info_solver, info_status, solve_time, max_violation,
                  grid) -> HinfCertificate:
     d = design_like
-    vmax, vrel, rmax, xmin = _vertex_values(d.params, d.vertices, d.Cz, d.Dz, K, X, gamma, d.limits)
+    vmax, vrel, rmax, xmin = _vertex_values(d.crane, d.vertices, d.Cz, d.Dz, K, X, gamma, d.limits)
     if grid is None or grid is False:
         ls = np.empty(0)
     elif grid is True:
@@ -633,7 +633,7 @@ def _certificate(design_like, K, X, gamma, info_solver, info_status, solve_time,
         ls = np.linspace(d.l_range[0], d.l_range[1], int(grid))
     else:
         ls = np.asarray(grid, dtype=float).ravel()
-    fn = frozen_hinf_norms(d.params, K, d.Cz, d.Dz, ls)
+    fn = frozen_hinf_norms(d.crane, K, d.Cz, d.Dz, ls)
     norms, maxre = fn.norm, fn.max_real_pole
     return HinfCertificate(
         polytope=d.polytope, vertices=tuple(d.vertices), gamma=float(gamma), vertex_max_eig=vmax,
@@ -666,7 +666,7 @@ class HinfDesign:
     vertices : list of (float, float)
         ``(l, 1/l)``-coordinates of the polytope vertices.
     certificate : HinfCertificate
-    params : CraneParameters
+    crane : CraneParameters
     l_range : (float, float)
     polytope : str
     limits : HinfLimits
@@ -704,7 +704,7 @@ class HinfDesign:
     Dz: np.ndarray
     vertices: list
     certificate: HinfCertificate
-    params: CraneParameters
+    crane: CraneParameters
     l_range: tuple[float, float]
     polytope: str
     limits: HinfLimits
@@ -721,7 +721,7 @@ class HinfDesign:
 
     def A_cl(self, l: float) -> np.ndarray:
         """Frozen-l closed-loop matrix ``A_s(l) + B_s(l) K``."""
-        A_s, B_s, _, _ = servo_matrices(self.params, check_rope_length(l))
+        A_s, B_s, _, _ = servo_matrices(self.crane, check_rope_length(l))
         return A_s + B_s @ self.K
 
     def poles(self, l: float) -> np.ndarray:
@@ -735,7 +735,7 @@ class HinfDesign:
         ``control.linfnorm`` is the frozen norm of the certificate's grid
         (:func:`crane_control.linear.closed_loop_zw`).
         """
-        return closed_loop_zw(self.params, l, self.K, self.Cz, self.Dz, name=name)
+        return closed_loop_zw(self.crane, l, self.K, self.Cz, self.Dz, name=name)
 
     def check(self, K: np.ndarray | None = None, X: np.ndarray | None = None, gamma: float | None = None,
               grid: bool | int | np.ndarray = True) -> Check:
@@ -796,7 +796,7 @@ class HinfDesign:
 
 @dataclass(frozen=True)
 class _Spec:
-    params: CraneParameters
+    crane: CraneParameters
     vertices: list
     Cz: np.ndarray
     Dz: np.ndarray
@@ -812,7 +812,7 @@ def _diagnose_infeasible(spec: _Spec, solver: str) -> str:
     bad, unresolved = [], []
     for t1, t2 in spec.vertices:
         try:
-            hinf_lmi_state_feedback([servo_matrices_theta(spec.params, t1, t2)], spec.Cz, spec.Dz,
+            hinf_lmi_state_feedback([servo_matrices_theta(spec.crane, t1, t2)], spec.Cz, spec.Dz,
                                     limits=spec.limits, margin=spec.margin, solver=solver,
                                     scaling=spec.scaling, backoff=None)
         except LMIInfeasibleError as exc:
@@ -827,7 +827,7 @@ def _diagnose_infeasible(spec: _Spec, solver: str) -> str:
 
 
 def design_hinf(
-    params: CraneParameters | None = None,
+    crane: CraneParameters | None = None,
     l_range: tuple[float, float] = (0.1, 0.7),
     Cz: np.ndarray | None = None,
     Dz: np.ndarray | None = None,
@@ -845,7 +845,7 @@ def design_hinf(
 
     Parameters
     ----------
-    params : CraneParameters or None
+    crane : CraneParameters or None
         Crane (defaults when None).
     l_range : (float, float)
         Rope-length range ``(l_min, l_max)`` [m], ``0 < l_min < l_max``.
@@ -931,7 +931,7 @@ def design_hinf(
     >>> all(ct.linfnorm(design.closed_loop(l))[0] <= design.gamma for l in (0.1, 0.4, 0.7))
     True
     """
-    spec = _design_spec(params, l_range, Cz, Dz, polytope, limits, margin)
+    spec = _design_spec(crane, l_range, Cz, Dz, polytope, limits, margin)
     solver_name = resolve_solver(solver)
     what = f"design_hinf(polytope={spec.polytope!r}, l_range={spec.l_range})"
     res = _solve_theorem1(spec, solver_name, what, solver_options, backend, backoff)
@@ -939,15 +939,15 @@ def design_hinf(
                         res.info.solve_time, res.max_violation, grid)
     _raise_unless_certified(spec, cert, res, what)
     return HinfDesign(K=res.K, gamma=res.gamma, X=res.X, Y=res.Y, Cz=spec.Cz, Dz=spec.Dz,
-                      vertices=spec.vertices, certificate=cert, params=spec.params, l_range=spec.l_range,
+                      vertices=spec.vertices, certificate=cert, crane=spec.crane, l_range=spec.l_range,
                       polytope=spec.polytope, limits=spec.limits, solve_info=res.info, margin=spec.margin,
                       scaling=spec.scaling, gamma_optimum=res.gamma_optimum, backoff=res.backoff,
                       solve_attempts=res.attempts)
 
 
-def _design_spec(params, l_range, Cz, Dz, polytope, limits, margin) -> _Spec:
+def _design_spec(crane, l_range, Cz, Dz, polytope, limits, margin) -> _Spec:
     """Validate the inputs of :func:`design_hinf` and collect the problem data (weights, vertices, units)."""
-    p = crane_parameters(params, "params")
+    p = crane_parameters(crane, "crane")
     l_range = check_l_range(l_range)
     if polytope not in POLYTOPES:
         raise ValueError(f"polytope = {polytope!r} is unknown; valid polytopes: {list(POLYTOPES)}")
@@ -970,7 +970,7 @@ def _solve_theorem1(spec: _Spec, solver_name: str, what: str, solver_options, ba
                     backoff: float | None) -> HinfLMIResult:
     """Solve the vertex LMIs; an infeasible problem names the vertices infeasible on their own."""
     try:
-        return hinf_lmi_state_feedback([servo_matrices_theta(spec.params, t1, t2) for t1, t2 in spec.vertices],
+        return hinf_lmi_state_feedback([servo_matrices_theta(spec.crane, t1, t2) for t1, t2 in spec.vertices],
                                        spec.Cz, spec.Dz, limits=spec.limits, margin=spec.margin,
                                        solver=solver_name, scaling=spec.scaling, what=what,
                                        solver_options=solver_options, backend=backend, backoff=backoff)

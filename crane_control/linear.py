@@ -147,12 +147,12 @@ class ServoAffineTerms(NamedTuple):
         return self.A(theta1, theta2), self.B(theta2), self.B_ef(theta2)
 
 
-def servo_affine_terms(params: CraneParameters | None = None) -> ServoAffineTerms:
+def servo_affine_terms(crane: CraneParameters | None = None) -> ServoAffineTerms:
     """Analytic affine terms of the servo model (10) in ``θ = (l, 1/l)``.
 
     Parameters
     ----------
-    params : CraneParameters or None
+    crane : CraneParameters or None
         Crane parameters (defaults when None).
 
     Returns
@@ -185,7 +185,7 @@ def servo_affine_terms(params: CraneParameters | None = None) -> ServoAffineTerm
     >>> bool(np.allclose(terms.B_ef(1 / l) * terms.k_tj, terms.B(1 / l)))   # matched friction
     True
     """
-    p = crane_parameters(params, "params")
+    p = crane_parameters(crane, "crane")
     dm = p.m_j - p.m_p
     A0 = np.zeros((5, 5))
     A0[0, 2] = A0[1, 3] = 1.0
@@ -203,7 +203,7 @@ def servo_affine_terms(params: CraneParameters | None = None) -> ServoAffineTerm
 
 
 def servo_matrices_theta(
-    params: CraneParameters | None, theta1: float, theta2: float
+    crane: CraneParameters | None, theta1: float, theta2: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(A_s, B_s, B_ef)`` at a point ``(θ1, θ2)`` of the ``(l, 1/l)`` plane (the affine map).
 
@@ -223,11 +223,11 @@ def servo_matrices_theta(
     >>> A_corner.shape
     (5, 5)
     """
-    return servo_affine_terms(params).matrices(float(theta1), float(theta2))
+    return servo_affine_terms(crane).matrices(float(theta1), float(theta2))
 
 
 def servo_matrices(
-    params: CraneParameters | None, l: float
+    crane: CraneParameters | None, l: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Servo-augmented model ``(A_s, B_s, B_ef, C_s)``, eq. (10).
 
@@ -251,12 +251,12 @@ def servo_matrices(
     5
     """
     l = check_rope_length(l)
-    A_s, B_s, B_ef = servo_affine_terms(params).matrices(l, 1.0 / l)
+    A_s, B_s, B_ef = servo_affine_terms(crane).matrices(l, 1.0 / l)
     C_s = np.array([[1.0, -l, 0.0, 0.0, 0.0]])
     return A_s, B_s, B_ef, C_s
 
 
-def servo_matrices_stack(params: CraneParameters | None, ls) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def servo_matrices_stack(crane: CraneParameters | None, ls) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`servo_matrices` at many rope lengths at once: stacks ``(A_s, B_s, B_ef)`` of shape ``(k, 5, ·)``.
 
     Notes
@@ -279,7 +279,7 @@ def servo_matrices_stack(params: CraneParameters | None, ls) -> tuple[np.ndarray
     bad = ~(np.isfinite(L) & (L > 0.0))
     if bad.any():
         check_rope_length(L[np.argmax(bad)])
-    t = servo_affine_terms(params)
+    t = servo_affine_terms(crane)
     l3 = L[:, None, None]
     r3 = (1.0 / L)[:, None, None]
     A = t.A0 + l3 * t.A1 + r3 * t.A2
@@ -288,13 +288,13 @@ def servo_matrices_stack(params: CraneParameters | None, ls) -> tuple[np.ndarray
 
 
 def trolley_matrices(
-    params: CraneParameters | None, l: float
+    crane: CraneParameters | None, l: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Frozen-l trolley model ``(A_p, B_p, B_f, C_p)``, eq. (9).
 
     Parameters
     ----------
-    params : CraneParameters or None
+    crane : CraneParameters or None
         Crane parameters (defaults when None).
     l : float
         Rope length [m], > 0.
@@ -329,7 +329,7 @@ def trolley_matrices(
     >>> bool(np.allclose(B_f * crane.k_tj, B_p))        # the friction is matched
     True
     """
-    A_s, B_s, B_ef, C_s = servo_matrices(params, l)
+    A_s, B_s, B_ef, C_s = servo_matrices(crane, l)
     return A_s[:4, :4].copy(), B_s[:4].copy(), B_ef[:4].copy(), C_s[:, :4].copy()
 
 
@@ -387,7 +387,7 @@ def polytope_vertices(l_range: tuple[float, float], polytope: str = "affine") ->
     return out
 
 
-def trolley_ss(params: CraneParameters | None = None, l: float = 0.4, name: str | None = None) -> ct.StateSpace:
+def trolley_ss(crane: CraneParameters | None = None, l: float = 0.4, name: str | None = None) -> ct.StateSpace:
     """Frozen-l trolley model (9) as ``ct.StateSpace``.
 
     Inputs ``I_t``, ``F_n`` (friction, entering with a minus sign); output
@@ -406,7 +406,7 @@ def trolley_ss(params: CraneParameters | None = None, l: float = 0.4, name: str 
     >>> round(float(np.max(ct.poles(sys).imag)), 3)        # swing frequency [rad/s]
     5.945
     """
-    A, B, B_f, C = trolley_matrices(params, l)
+    A, B, B_f, C = trolley_matrices(crane, l)
     return ct.ss(
         A, np.hstack([B, -B_f]), C, np.zeros((1, 2)),
         inputs=["I_t", "F_n"], outputs=["x_p"], states=list(TROLLEY_STATES),
@@ -414,7 +414,7 @@ def trolley_ss(params: CraneParameters | None = None, l: float = 0.4, name: str 
     )
 
 
-def servo_ss(params: CraneParameters | None = None, l: float = 0.4, name: str | None = None) -> ct.StateSpace:
+def servo_ss(crane: CraneParameters | None = None, l: float = 0.4, name: str | None = None) -> ct.StateSpace:
     """Servo-augmented model (10) as ``ct.StateSpace``.
 
     Inputs ``u_rc`` (trolley current), ``w`` (= -F_n) and ``r``; outputs
@@ -433,7 +433,7 @@ def servo_ss(params: CraneParameters | None = None, l: float = 0.4, name: str | 
     >>> step.outputs.shape
     (100,)
     """
-    A_s, B_s, B_ef, C_s = servo_matrices(params, l)
+    A_s, B_s, B_ef, C_s = servo_matrices(crane, l)
     e5 = np.zeros((5, 1))
     e5[4, 0] = 1.0
     C = np.vstack([C_s, np.eye(5)])
@@ -445,7 +445,7 @@ def servo_ss(params: CraneParameters | None = None, l: float = 0.4, name: str | 
 
 
 def generalized_plant(
-    params: CraneParameters | None,
+    crane: CraneParameters | None,
     l: float,
     Cz: np.ndarray,
     Dz: np.ndarray,
@@ -466,7 +466,7 @@ def generalized_plant(
     >>> P.output_labels[:4], P.nstates
     (['z[0]', 'z[1]', 'z[2]', 'z[3]'], 5)
     """
-    A_s, B_s, B_ef, _ = servo_matrices(params, l)
+    A_s, B_s, B_ef, _ = servo_matrices(crane, l)
     Cz = np.atleast_2d(np.asarray(Cz, dtype=float))
     Dz = np.asarray(Dz, dtype=float).reshape(-1, 1)
     if Cz.shape[1] != 5 or Dz.shape[0] != Cz.shape[0]:
@@ -484,7 +484,7 @@ def generalized_plant(
 
 
 def closed_loop_zw(
-    params: CraneParameters | None,
+    crane: CraneParameters | None,
     l: float,
     K: np.ndarray,
     Cz: np.ndarray,
@@ -495,7 +495,7 @@ def closed_loop_zw(
 
     Parameters
     ----------
-    params : CraneParameters or None
+    crane : CraneParameters or None
     l : float
         Frozen rope length [m].
     K : (1, 5) ndarray
@@ -534,7 +534,7 @@ def closed_loop_zw(
     0.508
     """
     l = check_rope_length(l)
-    A_s, B_s, B_ef, _ = servo_matrices(params, l)
+    A_s, B_s, B_ef, _ = servo_matrices(crane, l)
     K = np.atleast_2d(np.asarray(K, dtype=float))
     C = np.asarray(Cz, dtype=float) + np.asarray(Dz, dtype=float).reshape(-1, 1) @ K
     nz = C.shape[0]

@@ -245,7 +245,7 @@ class LpvCertificate:
     Cz: np.ndarray
     Dz: np.ndarray
     gain: Any
-    params: CraneParameters
+    crane: CraneParameters
     solve_time: float
     solver_time: float | None
     solver: str
@@ -270,7 +270,7 @@ class LpvCertificate:
 
     def _parts(self, l: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(M(l, 0), blkdiag(dP/dl, 0), P(l))``: the matrix is ``M(l, 0) + l̇ blkdiag(dP/dl, 0)``."""
-        A_s, B_s, B_ef, _ = servo_matrices(self.params, l)
+        A_s, B_s, B_ef, _ = servo_matrices(self.crane, l)
         K = self.K(l)
         A_cl = A_s + B_s @ K
         C_cl = self.Cz + self.Dz @ K
@@ -473,7 +473,7 @@ def _scheduled_gain_lmis(ctx: ScaledProblem, gain, g2, margin: float, space):
 def certify_lpv(
     design_or_gain,
     *,
-    params: CraneParameters | None = None,
+    crane: CraneParameters | None = None,
     l_range: tuple[float, float] | None = None,
     rate_bound: float | None = None,
     Cz: np.ndarray | None = None,
@@ -492,7 +492,7 @@ def certify_lpv(
     design_or_gain : HinfDesign, ServoGain or LpvDesign
         The gain: constant (``u_rc = K x_s``) or scheduled (``K(l)``).  A bare
         array is refused (its sign convention is ambiguous).
-    params : CraneParameters or None
+    crane : CraneParameters or None
         Crane (the design's, else the defaults).
     l_range : (float, float) or None
         Rope-length range [m] (the design's, else ``(0.1, 0.7)``).
@@ -584,8 +584,8 @@ def certify_lpv(
     """
     kind, gain = _gain_source(design_or_gain)
     source = design_or_gain
-    p = params if params is not None else getattr(source, "params", None)
-    p = crane_parameters(p, "params")
+    p = crane if crane is not None else getattr(source, "crane", None)
+    p = crane_parameters(p, "crane")
     if l_range is None:
         l_range = getattr(source, "l_range", (0.1, 0.7))
     lo, hi = check_l_range(l_range)
@@ -623,7 +623,7 @@ def certify_lpv(
         gamma = sc.gamma_to_physical(math.sqrt(max(as_float(value(g2)), 0.0)))
         P_phys, dP_phys = physical(value)
         return LpvCertificate(gamma=gamma, rate_bound=rho, l_range=(lo, hi), basis=names,
-                              form="P" if kind == "constant" else "X", Cz=Cz, Dz=Dz, gain=gain, params=p,
+                              form="P" if kind == "constant" else "X", Cz=Cz, Dz=Dz, gain=gain, crane=p,
                               solve_time=wall, solver_time=info.solve_time if info else None,
                               solver=info.solver if info else solver_name, status=info.status if info else "",
                               margin=float(margin_now), _P=P_phys, _dP=dP_phys,
@@ -663,7 +663,7 @@ class LpvDesign:
 
     Attributes
     ----------
-    l_range, rate_bound, basis, params, Cz, Dz
+    l_range, rate_bound, basis, crane, Cz, Dz
         What it was designed for.
     effort_weight : float
         The speed-versus-current knob used (see :func:`design_lpv`).
@@ -710,7 +710,7 @@ class LpvDesign:
     l_range: tuple[float, float]
     rate_bound: float
     basis: tuple[str, ...]
-    params: CraneParameters
+    crane: CraneParameters
     Cz: np.ndarray
     Dz: np.ndarray
     effort_weight: float
@@ -799,12 +799,12 @@ class LpvDesign:
 
     def A_cl(self, l: float) -> np.ndarray:
         """Frozen closed-loop matrix ``A_s(l) + B_s(l) K(l)``."""
-        A_s, B_s, _, _ = servo_matrices(self.params, l)
+        A_s, B_s, _, _ = servo_matrices(self.crane, l)
         return A_s + B_s @ self.K(l)
 
     def closed_loop(self, l: float, name: str | None = None) -> ct.StateSpace:
         """Frozen-``l`` closed loop ``w -> z`` (``A_cl, B_ef, C_z + D_z K(l)``) as ``ct.StateSpace``."""
-        _, _, B_ef, _ = servo_matrices(self.params, l)
+        _, _, B_ef, _ = servo_matrices(self.crane, l)
         K = self.K(l)
         nz = self.Cz.shape[0]
         return ct.ss(self.A_cl(l), B_ef, self.Cz + self.Dz @ K, np.zeros((nz, 1)), inputs=["w"],
@@ -823,7 +823,7 @@ class LpvDesign:
         and ``D_z' = effort_weight D_z``; :attr:`h2_bound` bounds the H2 norm of
         ``(A_s + B_s K, B_w, C_z + D_z' K)`` at every ``l`` in range.
         """
-        A_s, B_s, B_ef, _ = servo_matrices(self.params, l)
+        A_s, B_s, B_ef, _ = servo_matrices(self.crane, l)
         e5 = np.zeros((5, 1))
         e5[4, 0] = self.reference_weight * self.length_unit
         B_w = np.hstack([B_ef * self.scaling.disturbance] + ([e5] if self.reference_weight > 0 else []))
@@ -892,7 +892,7 @@ def _synthesis_lmis(ctx: ScaledProblem, Bw: Poly, names, alpha: float | None, km
 
 
 def design_lpv(
-    params: CraneParameters | None = None,
+    crane: CraneParameters | None = None,
     l_range: tuple[float, float] = (0.1, 0.7),
     rate_bound: float | None = None,
     *,
@@ -913,7 +913,7 @@ def design_lpv(
 
     Parameters
     ----------
-    params : CraneParameters or None
+    crane : CraneParameters or None
     l_range : (float, float)
         Rope-length range [m].
     rate_bound : float
@@ -1011,7 +1011,7 @@ def design_lpv(
     >>> all(frozen_h2(l) <= design.h2_bound for l in (0.1, 0.4, 0.7))
     True
     """
-    p = crane_parameters(params, "params")
+    p = crane_parameters(crane, "crane")
     lo, hi = check_l_range(l_range)
     if rate_bound is None:
         rate_bound = default_rate_bound((lo, hi))
@@ -1054,7 +1054,7 @@ def design_lpv(
         Xs = Poly({k: sym(value(v)) for k, v in X.c.items()}, (n, n))
         Ys = Poly({k: value(v) for k, v in Y.c.items()}, (1, n))
         h2 = math.sqrt(max(float(np.trace(value(W))), 0.0)) * sc.output * math.sqrt(1.0 / sc.time)
-        return LpvDesign(l_range=(lo, hi), rate_bound=rho, basis=names, params=p, Cz=Cz, Dz=Dz,
+        return LpvDesign(l_range=(lo, hi), rate_bound=rho, basis=names, crane=p, Cz=Cz, Dz=Dz,
                          effort_weight=ew, reference_weight=rw, decay=alpha, k_max=kmax, h2_bound=h2,
                          solve_time=solve_time, solver=solver_used, X_scaled=Xs, Y_scaled=Ys, scaling=sc, length_unit=L,
                          h2_optimum=h2_optimum, backoff=backoff)

@@ -20,7 +20,7 @@ method              parts
 ==================  =================================================================================
 
 Every baseline is designed on the scenario's design crane
-(``scenario.nominal_params``) and rope range ``scenario.l_range`` with the
+(``scenario.nominal_crane``) and rope range ``scenario.l_range`` with the
 tuning its design function documents; none is detuned.
 """
 
@@ -111,10 +111,10 @@ def _option_names(func: Any, set_by_scenario: tuple[str, ...]) -> tuple[str, ...
 
 #: Names :attr:`~crane_control.Scenario.hinf_options` accepts: the keywords of
 #: :func:`~crane_control.design_hinf` the scenario does not set itself.
-HINF_OPTIONS = _option_names(design_hinf, ("params", "l_range", "polytope"))
+HINF_OPTIONS = _option_names(design_hinf, ("crane", "l_range", "polytope"))
 #: Names :attr:`~crane_control.Scenario.mrac_options` accepts: the keywords of
 #: :func:`~crane_control.design_mrac` the scenario does not set itself.
-MRAC_OPTIONS = _option_names(design_mrac, ("hinf", "params"))
+MRAC_OPTIONS = _option_names(design_mrac, ("hinf", "crane"))
 
 
 def check_design_options(hinf_options: Mapping[str, Any], mrac_options: Mapping[str, Any]) -> None:
@@ -167,7 +167,7 @@ def _schedule_of(design: Any) -> ScheduledGain:
 
 def _cached(kind: str, scenario: Scenario, make: Callable[[], Any], *, options: bool = False) -> Any:
     """``make()`` once per ``kind`` and design crane and rope range (and polytope and options, with ``options``)."""
-    what: tuple = (scenario.nominal_params, scenario.l_range)
+    what: tuple = (scenario.nominal_crane, scenario.l_range)
     if options:
         what += (scenario.polytope, sorted(scenario.hinf_options.items()), sorted(scenario.mrac_options.items()))
     key = (kind, repr(what))
@@ -183,9 +183,9 @@ def _cached(kind: str, scenario: Scenario, make: Callable[[], Any], *, options: 
 def scenario_designs(scenario: Scenario) -> tuple[Any, Any]:
     """The scenario's H∞ and MRAC designs, ``(HinfDesign, MracDesign)``, designed once (cached).
 
-    ``design_hinf(scenario.nominal_params, l_range=scenario.l_range,
+    ``design_hinf(scenario.nominal_crane, l_range=scenario.l_range,
     polytope=scenario.polytope, **scenario.hinf_options)`` and
-    ``design_mrac(hinf, scenario.nominal_params, **scenario.mrac_options)``,
+    ``design_mrac(hinf, scenario.nominal_crane, **scenario.mrac_options)``,
     kept per distinct (crane, polytope, options) in a small
     least-recently-used cache (32 entries, shared with the other designs of
     this module).  :meth:`~crane_control.Scenario.designs` calls it.
@@ -202,7 +202,7 @@ def scenario_designs(scenario: Scenario) -> tuple[Any, Any]:
     True
     """
     def make():
-        p = scenario.nominal_params
+        p = scenario.nominal_crane
         hinf = design_hinf(p, l_range=scenario.l_range, polytope=scenario.polytope, **dict(scenario.hinf_options))
         return hinf, design_mrac(hinf, p, **dict(scenario.mrac_options))
     return _cached("hinf_mrac", scenario, make, options=True)
@@ -229,7 +229,7 @@ def check_method(method: Any) -> str:
 def scheduled_design(scenario: Scenario) -> tuple[LpvDesign, ScheduledGain]:
     """The scenario's scheduled H∞ design and its packed schedule, designed once (cached).
 
-    ``design_lpv(scenario.nominal_params, scenario.l_range)`` with its
+    ``design_lpv(scenario.nominal_crane, scenario.l_range)`` with its
     documented defaults (rate bound, decay, basis ``("1/l", "1", "l")``).
 
     Examples
@@ -249,7 +249,7 @@ def scheduled_design(scenario: Scenario) -> tuple[LpvDesign, ScheduledGain]:
     True
     """
     def make():
-        design = design_lpv(scenario.nominal_params, scenario.l_range)
+        design = design_lpv(scenario.nominal_crane, scenario.l_range)
         return design, _schedule_of(design)
     return _cached("lpv", scenario, make)
 
@@ -257,7 +257,7 @@ def scheduled_design(scenario: Scenario) -> tuple[LpvDesign, ScheduledGain]:
 def scheduled_mrac_design(scenario: Scenario) -> ScheduledMracDesign:
     """The scenario's scheduled MRAC around :func:`scheduled_design`'s gain, designed once (cached).
 
-    ``design_scheduled_mrac(lpv, scenario.nominal_params)`` with its
+    ``design_scheduled_mrac(lpv, scenario.nominal_crane)`` with its
     documented defaults (Γ from the adaptation time, σ, the dead zone).
 
     Examples
@@ -272,7 +272,7 @@ def scheduled_mrac_design(scenario: Scenario) -> ScheduledMracDesign:
     True
     """
     return _cached("scheduled_mrac", scenario,
-                   lambda: design_scheduled_mrac(scheduled_design(scenario)[0], scenario.nominal_params))
+                   lambda: design_scheduled_mrac(scheduled_design(scenario)[0], scenario.nominal_crane))
 
 
 @dataclass(frozen=True, eq=False)
@@ -401,13 +401,13 @@ def method_setup(scenario: Scenario, method: str, hinf: Any = None, mrac: Any = 
                 raise ValueError("method 'scheduled': the ScheduledMracDesign was designed around another "
                                  "LpvDesign than hinf (its P(l) = X(l)^-1 belongs to its own mrac.lpv)")
             gain = _schedule_of(hinf)
-            mrac = mrac if mrac is not None else design_scheduled_mrac(hinf, scenario.nominal_params)
+            mrac = mrac if mrac is not None else design_scheduled_mrac(hinf, scenario.nominal_crane)
         return MethodSetup(method, hinf, gain, mrac, position)
     if isinstance(hinf, (LpvDesign, ScheduledGain)):
         raise TypeError(f"method {method!r} takes a constant gain (HinfDesign or ServoGain), "
                         f"got {type(hinf).__name__}; the scheduled gain is method 'scheduled_hinf' or 'scheduled'")
     if method == "lqr" and hinf is None:
-        hinf = _cached("lqr", scenario, lambda: lqr_integral_gain(scenario.nominal_params,
+        hinf = _cached("lqr", scenario, lambda: lqr_integral_gain(scenario.nominal_crane,
                                                                   l_range=scenario.l_range))
     if hinf is None or (method in ADAPTIVE_METHODS and mrac is None):
         d_hinf, d_mrac = scenario_designs(scenario)
@@ -417,10 +417,10 @@ def method_setup(scenario: Scenario, method: str, hinf: Any = None, mrac: Any = 
     else:
         mrac = None
     if method == "zvd":
-        position = zvd_reference(scenario.position_reference, scenario.nominal_params,
+        position = zvd_reference(scenario.position_reference, scenario.nominal_crane,
                                  l_range=scenario.l_range)
     if method == "coulomb_ff":
-        ff_f_c = float(scenario.nominal_params.f_c)
+        ff_f_c = float(scenario.nominal_crane.f_c)
     gain = given_gain if given_gain is not None else servo_gain(hinf, "hinf")  # a given hinf is never replaced
     return MethodSetup(method, hinf, gain, mrac, position, ff_f_c)
 

@@ -31,7 +31,7 @@ What this module provides:
   with the other controller blocks.
 
 The H∞ design is duck-typed: :func:`design_mrac` needs only an object with
-attributes ``K`` (1x5, ``u_rc = K x_s``), ``params``
+attributes ``K`` (1x5, ``u_rc = K x_s``), ``crane``
 (:class:`~crane_control.CraneParameters`), ``l_range`` (``(l_min, l_max)``
 [m]) and ``polytope`` (``"affine"`` or ``"paper"``), such as
 :class:`crane_control.hinf.HinfDesign`.
@@ -145,7 +145,7 @@ _basis_vec = np.vectorize(eq.basis_functions, otypes=[float, float, float])
 
 
 def basis_functions(
-    x_s: Any, f_cv: float = DEFAULT_F_CV, params: CraneParameters | None = None
+    x_s: Any, f_cv: float = DEFAULT_F_CV, crane: CraneParameters | None = None
 ) -> np.ndarray:
     """Basis functions φ(x_s) of the adaptive law, eq. (20).
 
@@ -156,7 +156,7 @@ def basis_functions(
         column per time, as in ``TimeResponseData.states``).
     f_cv : float
         Coefficient of the tanh approximations of the signum functions.
-    params : CraneParameters, optional
+    crane : CraneParameters, optional
         Supplies ``k_tj`` (defaults when None).
 
     Returns
@@ -181,7 +181,7 @@ def basis_functions(
     >>> cc.basis_functions(np.zeros((5, 4))).shape            # a trajectory, one column per time
     (3, 4)
     """
-    p = crane_parameters(params, "params")
+    p = crane_parameters(crane, "crane")
     f_cv = positive_real(f_cv, "f_cv")
     x = np.asarray(x_s, dtype=float)
     if x.shape[:1] != (5,):
@@ -190,7 +190,7 @@ def basis_functions(
 
 
 def adaptive_signal(
-    W_hat: Any, x_s: Any, f_cv: float = DEFAULT_F_CV, params: CraneParameters | None = None
+    W_hat: Any, x_s: Any, f_cv: float = DEFAULT_F_CV, crane: CraneParameters | None = None
 ) -> np.ndarray:
     """Adaptive signal ``u_ad = Ŵ^T φ(x_s)`` [A], eq. (19).
 
@@ -209,7 +209,7 @@ def adaptive_signal(
     >>> round(u_ad, 3), round(-(crane.f_c + crane.f_v * 0.2) / crane.k_tj, 3)
     (-1.235, -1.235)
     """
-    phi = basis_functions(x_s, f_cv, params)
+    phi = basis_functions(x_s, f_cv, crane)
     W = np.asarray(W_hat, dtype=float)
     if W.shape[:1] != (3,):
         raise ValueError(f"W_hat must have 3 rows; got shape {W.shape}")
@@ -220,7 +220,7 @@ def adaptive_signal(
     return np.sum(W * phi, axis=0)
 
 
-def ideal_weights(params: CraneParameters | None = None) -> np.ndarray:
+def ideal_weights(crane: CraneParameters | None = None) -> np.ndarray:
     """Ideal weights ``W*`` that represent slip friction exactly: ``[0, f_c/k_tj, f_v/k_tj]``.
 
     Notes
@@ -240,7 +240,7 @@ def ideal_weights(params: CraneParameters | None = None) -> np.ndarray:
     >>> np.round(cc.ideal_weights(), 3).tolist()           # [0, f_c / k_tj, f_v / k_tj] [A]
     [0.0, 0.79, 2.225]
     """
-    p = crane_parameters(params, "params")
+    p = crane_parameters(crane, "crane")
     return np.array([0.0, p.f_c / p.k_tj, p.f_v / p.k_tj])
 
 
@@ -365,7 +365,7 @@ class MracDesign:
     ----------
     K : ndarray (1, 5)
         State-feedback gain of the reference model, ``A_rm = A_s + B_s K``.
-    params : CraneParameters
+    crane : CraneParameters
     l_range : tuple of float
     polytope : {"affine", "paper", "tangent"}
     P : ndarray (5, 5)
@@ -400,7 +400,7 @@ class MracDesign:
     """
 
     K: np.ndarray
-    params: CraneParameters
+    crane: CraneParameters
     l_range: tuple[float, float]
     polytope: str
     P: np.ndarray
@@ -422,17 +422,17 @@ class MracDesign:
     @property
     def PB(self) -> np.ndarray:
         """``[b0 P[:, 2], b0 P[:, 3]]`` (2, 5): ``P B_s(l) = PB[0] + PB[1]/l``."""
-        b0 = eq.servo_input_gain(eq.pack_parameters(self.params))
+        b0 = eq.servo_input_gain(eq.pack_parameters(self.crane))
         return np.ascontiguousarray(b0 * self.P[:, 2:4].T)
 
     def A_rm(self, l: float) -> np.ndarray:
         """Reference-model matrix ``A_s(l) + B_s(l) K`` (eq. (21))."""
-        A, B = servo_matrices(self.params, l)[:2]
+        A, B = servo_matrices(self.crane, l)[:2]
         return A + B @ self.K
 
-    def ideal_weights(self, params: CraneParameters | None = None) -> np.ndarray:
-        """``W* = [0, f_c/k_tj, f_v/k_tj]`` for ``params`` (default the design's); see :func:`ideal_weights`."""
-        return ideal_weights(self.params if params is None else params)
+    def ideal_weights(self, crane: CraneParameters | None = None) -> np.ndarray:
+        """``W* = [0, f_c/k_tj, f_v/k_tj]`` for ``crane`` (default the design's); see :func:`ideal_weights`."""
+        return ideal_weights(self.crane if crane is None else crane)
 
     def check(self, *, P: Any = None, Gamma: Any = None, sigma: float | None = None, X: Any = None,
               n_grid: int | None = None) -> Check:
@@ -746,7 +746,7 @@ def default_adaptive_gain(A_rm: np.ndarray, B_s: np.ndarray, P: np.ndarray, phi_
 
 def design_mrac(
     hinf: Any,
-    params: CraneParameters | None = None,
+    crane: CraneParameters | None = None,
     Gamma: Any = None,
     sigma: float | None = None,
     f_cv: float = DEFAULT_F_CV,
@@ -767,12 +767,12 @@ def design_mrac(
     Parameters
     ----------
     hinf : object
-        Anything with attributes ``K`` (1x5, ``u_rc = K x_s``), ``params``
+        Anything with attributes ``K`` (1x5, ``u_rc = K x_s``), ``crane``
         (CraneParameters), ``l_range`` (``(l_min, l_max)`` [m]) and
         ``polytope`` (``"affine"`` or ``"paper"``), e.g. a
         :class:`crane_control.hinf.HinfDesign`.
-    params : CraneParameters, optional
-        Crane parameters of the reference model; default ``hinf.params``.
+    crane : CraneParameters, optional
+        Crane parameters of the reference model; default ``hinf.crane``.
     Gamma : scalar, 3-vector or diagonal 3x3, optional
         Adaptive gain Γ.  Default: sized from ``adaptation_time`` (Notes).
     sigma : float, optional
@@ -787,7 +787,7 @@ def design_mrac(
         e-modification gain (``law="emod"``).
     W_max : float, optional
         Projection radius (``law="projection"``); default
-        ``2 ||W*(params)||`` (prior knowledge: friction at most twice its
+        ``2 ||W*(crane)||`` (prior knowledge: friction at most twice its
         nominal value).
     proj_eps : float
         Projection tolerance ε > 0.
@@ -876,14 +876,14 @@ def design_mrac(
     >>> bool(np.linalg.eigvalsh(P @ A_rm + A_rm.T @ P).max() < 0)
     True
     """
-    for attr in ("K", "params", "l_range", "polytope"):
+    for attr in ("K", "crane", "l_range", "polytope"):
         if not hasattr(hinf, attr):
             raise TypeError(
-                f"hinf must provide K, params, l_range and polytope (e.g. a HinfDesign); "
+                f"hinf must provide K, crane, l_range and polytope (e.g. a HinfDesign); "
                 f"{type(hinf).__name__} has no attribute {attr!r}"
             )
     K = _check_K(hinf.K)
-    p = crane_parameters(params if params is not None else hinf.params, "params")
+    p = crane_parameters(crane if crane is not None else hinf.crane, "crane")
     l_range = check_l_range(hinf.l_range)
     polytope = hinf.polytope
     if polytope not in POLYTOPES:
@@ -916,7 +916,7 @@ def design_mrac(
     cert = _certify(K, p, l_range, polytope, P, g, sigma, bounds, alpha, n_grid, solver, theorem2_lmi,
                     terms=terms, info_solver=info.solver, backend=backend)
     design = MracDesign(
-        K=_readonly(K), params=p, l_range=l_range, polytope=polytope, P=_readonly(P),
+        K=_readonly(K), crane=p, l_range=l_range, polytope=polytope, P=_readonly(P),
         Gamma=_readonly(np.diag(g)), sigma=sigma, f_cv=f_cv, sigma_e=sigma_e, W_max=W_max,
         proj_eps=proj_eps, phi_bounds=bounds, adaptation_time=adaptation, certificate=cert,
     )
@@ -1035,7 +1035,7 @@ def _recheck(design: MracDesign, *, P: Any, Gamma: Any, sigma: float | None, X: 
     g = design.gamma_s if Gamma is None else gamma_diagonal(Gamma)
     s = design.sigma if sigma is None else positive_real(sigma, "sigma", allow_zero=True)
     grid_n = design.certificate.l_grid.size if n_grid is None else int(n_grid)
-    cert = _certify(design.K, design.params, design.l_range, design.polytope, Pm, g, s, design.phi_bounds,
+    cert = _certify(design.K, design.crane, design.l_range, design.polytope, Pm, g, s, design.phi_bounds,
                     design.certificate.decay, grid_n, None, False, info_solver="numpy")
     # keep the design's vertex-LMI solution (or the given X) in the recheck
     Xc = design.certificate.lmi_X if X is None else np.asarray(X, dtype=float)
@@ -1043,7 +1043,7 @@ def _recheck(design: MracDesign, *, P: Any, Gamma: Any, sigma: float | None, X: 
         return cert
     if Xc.shape != (8, 8):
         raise ValueError(f"X must be 8x8, got shape {Xc.shape}")
-    models = _vertex_models(servo_affine_terms(design.params), design.K, cert.theta_vertices)
+    models = _vertex_models(servo_affine_terms(design.crane), design.K, cert.theta_vertices)
     abars = [_abar(A, B, Pm, g, s, phi) for A, B in models for phi in cert.phi_vertices]
     return _replace(cert, lmi_X=_readonly(Xc), lmi_max_eig=_lmi_max(Xc, abars), lmi_status="re-checked")
 

@@ -33,7 +33,7 @@ PREFIX = "crane_"
 _REG_KEY = {"karnopp": "crane_v_band", "smooth": "crane_v_smooth"}
 
 
-def crane_param_defaults(params: CraneParameters, friction: FrictionModel) -> dict[str, object]:
+def crane_param_defaults(crane: CraneParameters, friction: FrictionModel) -> dict[str, object]:
     """The block parameters of a crane and their defaults.
 
     ``crane_<field>`` for every :class:`CraneParameters` field, plus
@@ -52,7 +52,7 @@ def crane_param_defaults(params: CraneParameters, friction: FrictionModel) -> di
     >>> defaults == cc.jib_crane(friction="karnopp").params
     True
     """
-    d: dict[str, object] = {PREFIX + f: getattr(params, f) for f in CraneParameters.field_names()}
+    d: dict[str, object] = {PREFIX + f: getattr(crane, f) for f in CraneParameters.field_names()}
     if friction.hybrid:
         d["crane_mode"] = None
     if friction.name in _REG_KEY:
@@ -74,7 +74,7 @@ def _check_state(x, u, name: str, t: float) -> None:
 
 
 def jib_crane(
-    params: CraneParameters | None = None,
+    crane: CraneParameters | None = None,
     friction: str = "exact",
     name: str = "crane",
     *,
@@ -85,7 +85,7 @@ def jib_crane(
 
     Parameters
     ----------
-    params : CraneParameters, optional
+    crane : CraneParameters, optional
         Physical and friction parameters (defaults when None).
     friction : {"exact", "karnopp", "smooth", "none"}
         Friction law of the trolley joint.
@@ -148,7 +148,7 @@ def jib_crane(
     >>> crane.input_labels
     ['I_t', 'I_h']
     """
-    p = crane_parameters(params, "params")
+    p = crane_parameters(crane, "crane")
     fm = friction_model(friction, v_band=v_band, v_smooth=v_smooth)
     code = fm.code
     defaults = crane_param_defaults(p, fm)

@@ -68,7 +68,7 @@ DEFAULT_FORCE_TIME = 0.01
 DEFAULT_SWING_NOISE_FACTOR = 1e-4
 
 
-def encoder_resolution(params: CraneParameters, counts: int = 4096) -> tuple[float, float]:
+def encoder_resolution(crane: CraneParameters, counts: int = 4096) -> tuple[float, float]:
     """``(Δξ [m], Δγ [rad])`` of encoders with ``counts`` per revolution (trolley on the pinion of radius r_jp).
 
     Raises
@@ -91,7 +91,7 @@ def encoder_resolution(params: CraneParameters, counts: int = 4096) -> tuple[flo
     if isinstance(counts, bool) or not float(counts).is_integer() or int(counts) < 2:
         raise ValueError(f"counts = {counts!r} is invalid: an encoder needs an integer >= 2 counts per revolution")
     counts = int(counts)
-    return 2.0 * math.pi * params.r_jp / counts, 2.0 * math.pi / counts
+    return 2.0 * math.pi * crane.r_jp / counts, 2.0 * math.pi / counts
 
 
 def encoder_reading(value: float, resolution: float) -> float:
@@ -127,9 +127,9 @@ def encoder_reading(value: float, resolution: float) -> float:
 # ---------------------------------------------------------------------------------------------
 
 
-def _observer_model(params: CraneParameters, l: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _observer_model(crane: CraneParameters, l: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Continuous ``(A, B, C)`` of ``[ξ, γ, ξ', γ', d]``: eq. (9) at frozen ``l`` plus a constant current ``d``."""
-    A_s, B_s, _, _ = servo_matrices(params, l)
+    A_s, B_s, _, _ = servo_matrices(crane, l)
     A = np.zeros((5, 5))
     A[:4, :4] = A_s[:4, :4]
     A[:4, 4] = B_s[:4, 0]
@@ -231,14 +231,14 @@ class VelocityObserver:
         return Phi @ z + Gam[:, 0] * float(u)
 
 
-def design_velocity_observer(params: CraneParameters | None = None, l_range=(0.1, 0.7), Ts: float = 1e-3,
+def design_velocity_observer(crane: CraneParameters | None = None, l_range=(0.1, 0.7), Ts: float = 1e-3,
                              resolution: tuple[float, float] | None = None, *, force_noise: float | None = None,
                              swing_noise: float | None = None, n_lengths: int = 31) -> VelocityObserver:
     """Design the :class:`VelocityObserver` on a grid of rope lengths.
 
     Parameters
     ----------
-    params : CraneParameters, optional
+    crane : CraneParameters, optional
         The design crane (defaults).
     l_range : (float, float)
         Rope lengths [m] to schedule over.
@@ -290,7 +290,7 @@ def design_velocity_observer(params: CraneParameters | None = None, l_range=(0.1
     >>> bool(max(abs(observer.poles(0.3))) < 1.0)  # a stable estimation error
     True
     """
-    p = crane_parameters(params, "params")
+    p = crane_parameters(crane, "crane")
     lo, hi = check_l_range(l_range)
     Ts = float(Ts)
     if not (math.isfinite(Ts) and Ts > 0):
@@ -334,9 +334,9 @@ def design_velocity_observer(params: CraneParameters | None = None, l_range=(0.1
 
 
 def _plant(scenario) -> ct.InterconnectedSystem:
-    blocks = [jib_crane(scenario.params, friction=scenario.friction, name="crane", v_band=scenario.v_band,
+    blocks = [jib_crane(scenario.crane, friction=scenario.friction, name="crane", v_band=scenario.v_band,
                         v_smooth=scenario.v_smooth),
-              hoist_servo(scenario.nominal_params, omega=scenario.hoist_omega, zeta=scenario.hoist_zeta),
+              hoist_servo(scenario.nominal_crane, omega=scenario.hoist_omega, zeta=scenario.hoist_zeta),
               reference_generator(scenario.position_reference, scenario.rope)]
     return ct.interconnect(blocks, inplist=["crane.I_t"], inputs=["I_t"], outlist=list(_PLANT_OUTPUTS),
                            outputs=list(_PLANT_OUTPUTS), name="sampled_plant", warn_duplicate=False)
@@ -345,11 +345,11 @@ def _plant(scenario) -> ct.InterconnectedSystem:
 class _Controller:
     """The discrete controller: gain, reference model (exact ZOH) and σ-modified adaptive law (dead zone)."""
 
-    def __init__(self, method: str, design: Any, mrac: Any, params, Ts: float) -> None:
+    def __init__(self, method: str, design: Any, mrac: Any, crane, Ts: float) -> None:
         self.method = method
-        self.p = params
+        self.p = crane
         self.Ts = Ts
-        self.k_tj = float(params.k_tj)
+        self.k_tj = float(crane.k_tj)
         if method == "scheduled":
             if not isinstance(mrac, ScheduledMracDesign) or not isinstance(design, LpvDesign):
                 raise TypeError("method 'scheduled' needs an LpvDesign and a ScheduledMracDesign")
@@ -443,8 +443,8 @@ def _sampling_observer(scenario, Ts: float, counts: int | None, resolution: tupl
                        observer: VelocityObserver | None) -> VelocityObserver:
     """The given observer (checked against ``Ts``) or the default one for the scenario's encoders."""
     if observer is None:
-        res = resolution if counts is not None else encoder_resolution(scenario.nominal_params, 4096)
-        return design_velocity_observer(scenario.nominal_params, scenario.l_range, Ts, res)
+        res = resolution if counts is not None else encoder_resolution(scenario.nominal_crane, 4096)
+        return design_velocity_observer(scenario.nominal_crane, scenario.l_range, Ts, res)
     if not isinstance(observer, VelocityObserver):
         raise TypeError(f"observer must be a VelocityObserver (design_velocity_observer), "
                         f"got {type(observer).__name__}")
@@ -522,8 +522,8 @@ def simulate_sampled(scenario, method: str, design, mrac, *, Ts: float = 1e-3, c
     ['xi_dot_hat', 'gamma_dot_hat', 'W_hat1', 'W_hat2', 'W_hat3']
     """
     Ts, tau_v = _check_sampling(Ts, tau_v, velocity, adaptation_step)
-    ctrl = _Controller(method, design, mrac, scenario.nominal_params, Ts)
-    dxi, dgam = encoder_resolution(scenario.params, counts) if counts is not None else (0.0, 0.0)
+    ctrl = _Controller(method, design, mrac, scenario.nominal_crane, Ts)
+    dxi, dgam = encoder_resolution(scenario.crane, counts) if counts is not None else (0.0, 0.0)
     if velocity == "observer":
         observer = _sampling_observer(scenario, Ts, counts, (dxi, dgam), observer)
     estimate = _VelocityEstimate(velocity, Ts, tau_v, observer)

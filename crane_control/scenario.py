@@ -88,10 +88,10 @@ class Scenario:
 
     Attributes
     ----------
-    params : CraneParameters
+    crane : CraneParameters
         The simulated crane (Table 1 defaults; friction of section 4).
-    design_params : CraneParameters or None
-        The crane the controllers are designed for (None: ``params``).  The
+    design_crane : CraneParameters or None
+        The crane the controllers are designed for (None: ``crane``).  The
         gains never depend on friction ("unknown in controller design",
         section 4); only the default projection bound W_max is sized from
         the design crane's friction.
@@ -164,8 +164,8 @@ class Scenario:
     True
     """
 
-    params: CraneParameters = field(default_factory=CraneParameters)
-    design_params: CraneParameters | None = None
+    crane: CraneParameters = field(default_factory=CraneParameters)
+    design_crane: CraneParameters | None = None
     horizon: float = 10.0
     position_reference: PositionReference = field(default_factory=PositionReference)
     rope: RopeProfile = field(default_factory=RopeProfile)
@@ -196,8 +196,8 @@ class Scenario:
         for name, kind in (("position_reference", PositionReference), ("rope", RopeProfile)):
             if not isinstance(getattr(self, name), kind):
                 raise TypeError(f"Scenario.{name} must be a {kind.__name__}, got {getattr(self, name)!r}")
-        if self.design_params is not None:
-            crane_parameters(self.design_params, "Scenario.design_params")
+        if self.design_crane is not None:
+            crane_parameters(self.design_crane, "Scenario.design_crane")
         for name, valid in (("method", SOLVER_METHODS), ("polytope", POLYTOPES), ("friction", FRICTION_VARIANTS),
                             ("adaptive_law", ADAPTIVE_LAWS), ("on_polytope_exit", EXIT_POLICIES)):
             value = getattr(self, name)
@@ -207,9 +207,9 @@ class Scenario:
         from .methods import check_design_options
 
         check_design_options(self.hinf_options, self.mrac_options)
-        if self.params is None:
-            raise TypeError("Scenario.params must be a CraneParameters, got NoneType")
-        crane_parameters(self.params, "Scenario.params")
+        if self.crane is None:
+            raise TypeError("Scenario.crane must be a CraneParameters, got NoneType")
+        crane_parameters(self.crane, "Scenario.crane")
         lo, hi = self.l_range
         rlo, rhi = self.rope.bounds
         if rlo < lo or rhi > hi:
@@ -244,9 +244,9 @@ class Scenario:
         return self.position_reference.r_final
 
     @property
-    def nominal_params(self) -> CraneParameters:
+    def nominal_crane(self) -> CraneParameters:
         """The crane the controllers are designed for."""
-        return self.design_params if self.design_params is not None else self.params
+        return self.design_crane if self.design_crane is not None else self.crane
 
     def designs(self):
         """The H∞ and MRAC designs of this scenario, ``(HinfDesign, MracDesign)``.
@@ -255,7 +255,7 @@ class Scenario:
         small least-recently-used cache (:func:`crane_control.methods.scenario_designs`).
         The gains K, P, Γ, σ do not depend on friction; only the default
         projection bound ``W_max`` of :func:`~crane_control.design_mrac` is
-        sized from the nominal crane's friction (set ``design_params`` to
+        sized from the nominal crane's friction (set ``design_crane`` to
         keep the simulated friction out of the design).
         """
         from .methods import scenario_designs  # the design layer, imported when a design is first asked for
@@ -265,8 +265,8 @@ class Scenario:
     def describe(self) -> dict[str, Any]:
         """The scenario's choices as plain data (for JSON reports)."""
         return {
-            "params": self.params.as_dict(),
-            "design_params": None if self.design_params is None else self.design_params.as_dict(),
+            "crane": self.crane.as_dict(),
+            "design_crane": None if self.design_crane is None else self.design_crane.as_dict(),
             "horizon": self.horizon,
             "position_reference": dataclasses.asdict(self.position_reference),
             "rope": dataclasses.asdict(self.rope),

@@ -121,7 +121,7 @@ class ScheduledMracCertificate:
     Gamma: np.ndarray
     solve_time: float
     lpv: LpvDesign = field(repr=False)
-    params: CraneParameters = field(repr=False)
+    crane: CraneParameters = field(repr=False)
 
     def P(self, l: float) -> np.ndarray:
         """``P(l) = X(l)⁻¹`` (physical units), ``X`` of the scheduled design :attr:`lpv`."""
@@ -166,7 +166,7 @@ class ScheduledMracCertificate:
             ld = rng.uniform(-self.rate_bound, self.rate_bound)
             phi = rng.normal(size=(3, 1))
             P, A = self.P(l), self.A_rm(l)
-            B = servo_matrices(self.params, l)[1]
+            B = servo_matrices(self.crane, l)[1]
             Abar = np.block([[A, B @ phi.T], [-self.Gamma @ phi @ B.T @ P, -self.sigma * np.eye(3)]])
             Xm = np.zeros((8, 8))
             Xm[:5, :5], Xm[5:, 5:] = P, Gi
@@ -205,7 +205,7 @@ def _sos_decay(lpv: LpvDesign, solver: str | None, backend: str = "auto") -> tup
 
     That matrix is ``X (He{P A_rm} + l̇ dP/dl + 2αP) X`` with ``P = X⁻¹`` (a congruence), so the α is (*)'s.
     """
-    p = lpv.params
+    p = lpv.crane
     lo, hi = lpv.l_range
     sc, L = lmi_units(p, (lo, hi), lpv.Cz, lpv.Dz)
     A, B, E = scaled_model(servo_affine_terms(p), sc, L)
@@ -264,7 +264,7 @@ class ScheduledMracDesign:
     """
 
     lpv: LpvDesign
-    params: CraneParameters
+    crane: CraneParameters
     Gamma: np.ndarray
     sigma: float
     f_cv: float
@@ -298,7 +298,7 @@ class ScheduledMracDesign:
 
     def PB(self, l: float) -> np.ndarray:
         """``P(l) B_s(l)`` (5x1): ``s = e_tᵀ P(l) B_s(l)``."""
-        B = servo_matrices(self.params, l)[1]
+        B = servo_matrices(self.crane, l)[1]
         return np.linalg.solve(self.lpv.X(l), B)
 
     def coefficients(self) -> dict[str, Any]:
@@ -315,7 +315,7 @@ class ScheduledMracDesign:
         # X_phys = f S X~ S and K = s_u Y~ X~^-1 S^-1 = Y_phys X_phys^-1 with Y_phys = f s_u Y~ S
         X = np.array([f * (S[:, None] * d.X_scaled.c[k] * S[None, :]) / L**k for k in powers])
         Y = np.array([f * sc.input * d.Y_scaled.c[k] * S[None, :] / L**k for k in powers])
-        return {"powers": np.array(powers), "X": X, "Y": Y, "b0": eq.servo_input_gain(eq.pack_parameters(self.params))}
+        return {"powers": np.array(powers), "X": X, "Y": Y, "b0": eq.servo_input_gain(eq.pack_parameters(self.crane))}
 
     def check(self, n: int = 400, n_random: int = 50, seed: int = 0) -> Check:
         """NumPy re-check of Theorem 2 with ``P(l)``: :meth:`ScheduledMracCertificate.check`."""
@@ -336,7 +336,7 @@ class ScheduledMracDesign:
 
 def design_scheduled_mrac(
     lpv_design: LpvDesign,
-    params: CraneParameters | None = None,
+    crane: CraneParameters | None = None,
     Gamma: Any = None,
     sigma: float | None = None,
     f_cv: float = DEFAULT_F_CV,
@@ -353,7 +353,7 @@ def design_scheduled_mrac(
     ----------
     lpv_design : LpvDesign
         The scheduled gain, designed with a decay rate (its ``X(l)`` gives ``P(l) = X(l)⁻¹``).
-    params : CraneParameters, optional
+    crane : CraneParameters, optional
         The nominal crane of the reference model (default the design's).
     Gamma : scalar, 3-vector or diagonal 3x3, optional
         Adaptive gain; default sized from ``adaptation_time`` by
@@ -418,7 +418,7 @@ def design_scheduled_mrac(
                         f"{type(lpv_design).__name__}")
     if lpv_design.decay is None or lpv_design.decay <= 0:
         raise ValueError("lpv_design has no certified decay rate (decay=None); P(l) needs design_lpv(decay > 0)")
-    p = crane_parameters(lpv_design.params if params is None else params, "params")
+    p = crane_parameters(lpv_design.crane if crane is None else crane, "crane")
     sigma = DEFAULT_SIGMA if sigma is None else float(sigma)
     if not (math.isfinite(sigma) and sigma >= 0):
         raise ValueError(f"sigma = {sigma!r} is invalid: it must be finite and >= 0")
@@ -451,10 +451,10 @@ def design_scheduled_mrac(
     alpha = CERTIFIED_DECAY_FRACTION * min(float(lpv_design.decay), alpha_sos)
     cert = ScheduledMracCertificate(decay=alpha, decay_sos=alpha_sos, rate_bound=lpv_design.rate_bound,
                                     l_range=(lo, hi), sigma=sigma, Gamma=np.diag(g), solve_time=wall,
-                                    lpv=lpv_design, params=p)
+                                    lpv=lpv_design, crane=p)
     res = cert.check(200, 20)
     if not res.passed:
         raise LMIError(f"scheduled MRAC: the NumPy re-check of Theorem 2 with P(l) fails: {res}")
-    return ScheduledMracDesign(lpv=lpv_design, params=p, Gamma=np.diag(g), sigma=sigma, f_cv=f_cv,
+    return ScheduledMracDesign(lpv=lpv_design, crane=p, Gamma=np.diag(g), sigma=sigma, f_cv=f_cv,
                                dead_zone=e0, sigma_zone=float(lpv_design.decay), phi_bounds=bounds,
                                certificate=cert)

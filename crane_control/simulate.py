@@ -64,7 +64,7 @@ def closed_loop(scenario: Scenario | None = None, method: str = "proposed", fric
     ----------
     scenario : Scenario, optional
         The choices of the run (default :func:`~crane_control.paper_scenario`).
-        Read duck-typed: ``params``, ``nominal_params``, ``friction``,
+        Read duck-typed: ``crane``, ``nominal_crane``, ``friction``,
         ``v_band``, ``v_smooth``, ``hoist_omega``, ``hoist_zeta``,
         ``position_reference``, ``rope``, ``adaptive_law`` and ``designs()``.
     method : str
@@ -156,10 +156,10 @@ def closed_loop(scenario: Scenario | None = None, method: str = "proposed", fric
     setup = method_setup(scenario, method, hinf, mrac)
     hinf, mrac = setup.hinf, setup.mrac
     # The crane is the true plant; the controller blocks only know the nominal crane.
-    nominal = scenario.nominal_params
+    nominal = scenario.nominal_crane
     feedforward = setup.ff_f_c is not None
     blocks = [
-        jib_crane(scenario.params, friction=friction, name="crane", v_band=scenario.v_band,
+        jib_crane(scenario.crane, friction=friction, name="crane", v_band=scenario.v_band,
                   v_smooth=scenario.v_smooth),
         servo_augmentation(),
         scheduled_gain(setup.gain) if setup.scheduled else hinf_gain(setup.gain),
@@ -403,7 +403,7 @@ def _regularised_response(sys, scenario, friction, T, x0, params, solver_method,
     Y = np.asarray(base.outputs).reshape(sys.noutputs, -1)
     xi_dot = Y[sys.find_output("xi_dot")]
     F_total = Y[sys.find_output("F_total")]
-    f_s = float((params or {}).get("crane_f_s", scenario.params.f_s))
+    f_s = float((params or {}).get("crane_f_s", scenario.crane.f_s))
     band = scenario.v_band if friction == "karnopp" else 0.0
     success, message = bool(base.success), str(base.message or "")
     bounds = StateBounds.from_scenario(scenario)

@@ -28,7 +28,7 @@ def pytest_collection_modifyitems(config, items):
 
 
 @pytest.fixture
-def params():
+def crane():
     """The default crane (the Table 1 defaults of CraneParameters)."""
     return CraneParameters()
 

@@ -41,7 +41,7 @@ def test_servo_closed_loop_is_exactly_G_zw():
         assert sys.output_labels == [f"z[{i}]" for i in range(d.Cz.shape[0])]
         assert ct.linfnorm(sys)[0] == pytest.approx(n, rel=1e-6)
         # independent: the G_zw matrices written out from eq. (12) closed with u = K x_s
-        A_s, B_s, B_ef, _ = servo_matrices(d.params, l)
+        A_s, B_s, B_ef, _ = servo_matrices(d.crane, l)
         np.testing.assert_allclose(sys.A, A_s + B_s @ d.K)
         np.testing.assert_allclose(sys.B, B_ef)
         np.testing.assert_allclose(sys.C, d.Cz + d.Dz @ d.K)
@@ -56,7 +56,7 @@ def test_servo_tracking_loop_signals_and_integral_action(design):
     dc = ct.dcgain(sys)
     assert dc[0, 0] == pytest.approx(1.0, rel=1e-9)  # x_e integrator: no steady error
     # constant friction: the steady current cancels it, -w/k_tj (w = -F_n)
-    assert dc[1, 1] == pytest.approx(-1.0 / design.params.k_tj, rel=1e-9)
+    assert dc[1, 1] == pytest.approx(-1.0 / design.crane.k_tj, rel=1e-9)
 
 
 def test_open_loop_is_generalized_plant(design):
@@ -87,7 +87,7 @@ def test_hinf_norms_grid_matches_certificate():
 def test_hinf_norms_are_the_frozen_norms_with_the_design_bound(design):
     ls = [0.1, 0.4, 0.7]
     res = hinf_norms(design, ls=ls)
-    bare = frozen_hinf_norms(design.params, design.K, design.Cz, design.Dz, ls)
+    bare = frozen_hinf_norms(design.crane, design.K, design.Cz, design.Dz, ls)
     for field in ("l", "norm", "max_real_pole", "peak_frequency"):
         np.testing.assert_array_equal(getattr(res, field), getattr(bare, field))
     assert res.gamma == design.gamma and bare.gamma is None

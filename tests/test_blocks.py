@@ -37,7 +37,7 @@ SERVO = [f"x_s[{i}]" for i in range(5)]
 def hinf_like():
     A, B, _, _ = servo_matrices(P0, 0.1)
     K, _, _ = ct.lqr(A, B, np.diag([10.0, 10.0, 1.0, 1.0, 100.0]), 1.0)
-    return SimpleNamespace(K=-np.asarray(K), params=P0, l_range=L_RANGE, polytope="affine")
+    return SimpleNamespace(K=-np.asarray(K), crane=P0, l_range=L_RANGE, polytope="affine")
 
 
 @pytest.fixture(scope="module")
@@ -325,7 +325,7 @@ def test_closed_loop_declares_every_block_parameter():
     sys = closed_loop(method="proposed", friction="karnopp")
     for key in ("crane_m_p", "crane_f_s", "crane_v_band", "hoist_omega", "hoist_zeta", "mrac_Gamma", "mrac_sigma"):
         assert key in sys.params, key
-    assert sys.params["crane_m_p"] == sys.scenario.params.m_p
+    assert sys.params["crane_m_p"] == sys.scenario.crane.m_p
 
 
 def test_closed_loop_rejects_unknown_method():

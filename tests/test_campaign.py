@@ -117,11 +117,11 @@ def test_ranges_checked_against_the_scenario_polytope(base):
 def test_sample_scenario_realisation(base):
     row = latin_hypercube(3, 1).iloc[2]
     nominal = sample_scenario(base, row, "nominal")
-    assert nominal.params.f_s == row["f_s"] and nominal.params.m_p == row["m_p"]
+    assert nominal.crane.f_s == row["f_s"] and nominal.crane.m_p == row["m_p"]
     assert nominal.rope.l_end == row["l_end"] and nominal.r_final == row["r_final"]
-    assert nominal.nominal_params == base.nominal_params
+    assert nominal.nominal_crane == base.nominal_crane
     per = sample_scenario(base, row, "per_sample")
-    assert per.nominal_params == per.params
+    assert per.nominal_crane == per.crane
 
 
 # --------------------------------------------------------------------------- executors
@@ -516,7 +516,7 @@ def test_infeasible_per_sample_design_is_recorded(base, monkeypatch):
     original = type(base).designs
 
     def designs(self):
-        if self.nominal_params.m_p == samples.loc[0, "m_p"]:
+        if self.nominal_crane.m_p == samples.loc[0, "m_p"]:
             raise LMIError("injected infeasible design")
         return original(self)
 
@@ -615,7 +615,7 @@ def test_campaign_rope_rms_is_the_hoist_servos_offset_for_an_off_design_load(pap
     m_p leaves the steady offset l - l_ref = (m_p - m_p,design) g / (m_l,design omega^2): millimetres,
     against well under a micrometre on the design crane."""
     table, _ = paper_campaign
-    p = paper_scenario().nominal_params
+    p = paper_scenario().nominal_crane
     omega = 20.0  # the hoist servo's default natural frequency [rad/s]
     offset = np.abs(table["m_p"] - p.m_p) * p.g / (p.m_l * omega**2)
     np.testing.assert_allclose(table["rope_rms"], offset, rtol=0.05)

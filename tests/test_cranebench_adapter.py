@@ -109,7 +109,7 @@ def _frozen_run(ctrl, man, x, times):
 def test_servo_integrator_is_the_exact_integral_of_the_error(designs):
     """With the plant held still, x_e(T) = ∫ r dt - y T (quintic r: RK4 substeps are exact)."""
     man = Manoeuvre()
-    ctrl = PackageController(designs.hinf, designs.params)
+    ctrl = PackageController(designs.hinf, designs.crane)
     x = np.array([0.7, 12.0, 0.02, 0.0, 0.0, 0.0])
     T = 10.0
     _frozen_run(ctrl, man, x, np.arange(0.0, T + 1e-9, 0.01))
@@ -130,7 +130,7 @@ def test_adaptive_states_match_a_tight_ode_solution(designs, method):
         man, gain, mrac = Manoeuvre(), designs.hinf, designs.mrac
     else:
         man, gain, mrac = hoisting_manoeuvre(), designs.lpv, designs.scheduled_mrac
-    ctrl = PackageController(gain, designs.params, mrac=mrac, substeps=8)
+    ctrl = PackageController(gain, designs.crane, mrac=mrac, substeps=8)
     x = np.array([0.3, 14.0, -0.01, 0.2, 0.0, 0.05])
     _frozen_run(ctrl, man, x, np.arange(0.0, 2.0 + 1e-9, 0.01))
     meas = ctrl._measure(x)
@@ -144,20 +144,20 @@ def test_adaptive_states_match_a_tight_ode_solution(designs, method):
 
 def test_bare_array_gain_is_refused_and_scheduled_gain_is_used(designs):
     with pytest.raises(TypeError, match="ambiguous"):
-        PackageController(np.asarray(designs.hinf.K), designs.params)
+        PackageController(np.asarray(designs.hinf.K), designs.crane)
 
     class Scheduled:
         def K_at(self, l):
             return designs.hinf.K * (l / 12.0)
 
-    ctrl = PackageController(Scheduled(), designs.params)
+    ctrl = PackageController(Scheduled(), designs.crane)
     x = np.array([1.0, 12.0, 0.0, 0.0, 0.0, 0.0])
     ctrl.reset(PlanarCrane(), Manoeuvre())
     u12 = ctrl(0.0, x)[0]
     x[1] = 24.0
     ctrl.reset(PlanarCrane(), Manoeuvre())
     assert ctrl(0.0, x)[0] == pytest.approx(2.0 * u12)
-    assert PackageController(ServoGain(designs.hinf.K), designs.params).name == "conventional"
+    assert PackageController(ServoGain(designs.hinf.K), designs.crane).name == "conventional"
 
 
 # --------------------------------------------------------------------------- the scheduled method
@@ -175,7 +175,7 @@ def test_scheduled_design_has_the_package_defaults_scaled_to_the_bench_rope_rang
     assert peak_hoist_rate([Manoeuvre(), man]) == pytest.approx(1.875 * man.hoist / man.t_ramp, rel=1e-6)
     assert peak_hoist_rate(man) < lpv.rate_bound
     # the default dead zone is sized by the static friction, which the bench's drive does not have
-    assert designs.params.f_s == 0.0 and smrac.dead_zone == 0.0
+    assert designs.crane.f_s == 0.0 and smrac.dead_zone == 0.0
     # the same Φ box and adaptation time as the proposed method's
     assert smrac.phi_bounds == designs.mrac.phi_bounds
     plain = design_for_bench(scheduled=False)
@@ -193,7 +193,7 @@ def test_scheduled_design_refuses_a_manoeuvre_faster_than_its_rate_bound():
 def dead_zone_design(designs):
     """The bench's scheduled design with a dead zone, to exercise the law's zone branches."""
     d = designs.scheduled_mrac
-    return design_scheduled_mrac(d.lpv, designs.params, Gamma=d.Gamma, sigma=0.2, dead_zone=0.05,
+    return design_scheduled_mrac(d.lpv, designs.crane, Gamma=d.Gamma, sigma=0.2, dead_zone=0.05,
                                  phi_bounds=d.phi_bounds)
 
 
@@ -201,7 +201,7 @@ def test_scheduled_rates_and_command_are_the_package_blocks(designs, dead_zone_d
     """The controller's ODEs and current equal the scheduled reference-model and adaptive-law blocks."""
     rng = np.random.default_rng(5)
     for smrac in (designs.scheduled_mrac, dead_zone_design):
-        ctrl = PackageController(smrac.lpv, designs.params, mrac=smrac)
+        ctrl = PackageController(smrac.lpv, designs.crane, mrac=smrac)
         assert ctrl.name == "scheduled"
         ctrl.reset(PlanarCrane(), Manoeuvre())
         refmodel = scheduled_reference_model(smrac)
@@ -248,9 +248,9 @@ def test_scheduled_gain_is_held_at_the_ends_of_its_range(designs):
     np.testing.assert_array_equal(ctrl._K(2.0), designs.lpv.K(8.0).ravel())
     np.testing.assert_allclose(ctrl._K(12.5), designs.lpv.K(12.5).ravel(), rtol=1e-12)
     with pytest.raises(ValueError, match="pass gain=mrac.lpv"):
-        PackageController(designs.hinf, designs.params, mrac=designs.scheduled_mrac)
+        PackageController(designs.hinf, designs.crane, mrac=designs.scheduled_mrac)
     with pytest.raises(ValueError, match="dead-zone sigma law"):
-        PackageController(designs.lpv, designs.params, mrac=designs.scheduled_mrac, law="emod")
+        PackageController(designs.lpv, designs.crane, mrac=designs.scheduled_mrac, law="emod")
 
 
 def test_a_diverging_controller_state_raises_or_is_recorded(designs):
@@ -258,14 +258,14 @@ def test_a_diverging_controller_state_raises_or_is_recorded(designs):
     x = np.array([0.0, 12.0, 0.0, 0.0, 0.0, 0.0])
     bad = x.copy()
     bad[3] = np.inf  # an infinite trolley speed makes the reference model's error, hence Ŵ', non-finite
-    loud = PackageController(designs.lpv, designs.params, mrac=designs.scheduled_mrac)
+    loud = PackageController(designs.lpv, designs.crane, mrac=designs.scheduled_mrac)
     loud.reset(PlanarCrane(), Manoeuvre())
     with np.errstate(all="ignore"):  # the command from the infinite measurement itself is not finite either
         loud(0.0, bad)
     with np.errstate(all="ignore"), pytest.raises(FloatingPointError, match="scheduled: controller state became "
                                                                             "non-finite at t = 0.01 s"):
         loud(0.01, x)
-    quiet = PackageController(designs.lpv, designs.params, mrac=designs.scheduled_mrac, on_divergence="record")
+    quiet = PackageController(designs.lpv, designs.crane, mrac=designs.scheduled_mrac, on_divergence="record")
     for run in range(2):
         quiet.reset(PlanarCrane(), Manoeuvre())
         assert np.all(np.isfinite(quiet(0.0, x)))
@@ -277,7 +277,7 @@ def test_a_diverging_controller_state_raises_or_is_recorded(designs):
     quiet.reset(PlanarCrane(), Manoeuvre())  # a new run starts from a finite state again
     assert np.all(np.isfinite(quiet(0.0, x)))
     with pytest.raises(ValueError, match="on_divergence = 'ignore' is invalid"):
-        PackageController(designs.hinf, designs.params, on_divergence="ignore")
+        PackageController(designs.hinf, designs.crane, on_divergence="ignore")
 
 
 @pytest.mark.slow

@@ -83,18 +83,18 @@ def test_accelerations_with_friction_force_equal_lagrangian(lagrange, rng, mass,
 
 
 @pytest.mark.parametrize("friction,mode", [("smooth", None), ("exact", "slip+"), ("exact", "slip-")])
-def test_plant_slip_friction_enters_as_in_lagrangian(lagrange, rng, params, friction, mode):
+def test_plant_slip_friction_enters_as_in_lagrangian(lagrange, rng, crane, friction, mode):
     """The friction force of eq. (4) enters row 1 as -F_n (generalised force on xi)."""
-    acc = symbolic_rhs(lagrange, params)
-    sys = jib_crane(params, friction=friction)
+    acc = symbolic_rhs(lagrange, crane)
+    sys = jib_crane(crane, friction=friction)
     prm = {} if mode is None else {"crane_mode": mode}
     X, U = random_states(rng, 50)
     for x, u in zip(X, U, strict=True):
         xd = x[3]
         if friction == "smooth":
-            F_n = params.f_c * math.tanh(xd / 1e-3) + params.f_v * xd
+            F_n = crane.f_c * math.tanh(xd / 1e-3) + crane.f_v * xd
         else:
-            F_n = (params.f_c if mode == "slip+" else -params.f_c) + params.f_v * xd
+            F_n = (crane.f_c if mode == "slip+" else -crane.f_c) + crane.f_v * xd
         dx = sys.dynamics(0.0, x, u[:2], params=prm)
         y = sys.output(0.0, x, u[:2], params=prm)
         assert y[7] == pytest.approx(F_n, rel=1e-14, abs=1e-15)
@@ -122,14 +122,14 @@ def test_mass_matrix_and_forces_as_in_design(lagrange):
 # --- stick: xi'' = 0 and the joint force ------------------------------------------------
 
 
-def test_stuck_accelerations_and_total_force(lagrange, rng, params):
+def test_stuck_accelerations_and_total_force(lagrange, rng, crane):
     """With xi'' = 0 imposed, rows 1-3 give gamma'', l'' and the joint force F_n = F_total."""
     sp = lagrange.sp
     xdd, gdd, ldd = lagrange.qdd
     rows = [sp.Eq(lagrange.EL[i], lagrange.Q[i]) for i in range(3)]
     sol = sp.solve([r.subs(xdd, 0) for r in rows], [gdd, ldd, lagrange.F_n], dict=True)[0]
-    f = lambdify_for(lagrange, params, [sol[gdd], sol[ldd], sol[lagrange.F_n]])
-    P = params.packed()
+    f = lambdify_for(lagrange, crane, [sol[gdd], sol[ldd], sol[lagrange.F_n]])
+    P = crane.packed()
     X, U = random_states(rng, 100)
     for x, u in zip(X, U, strict=True):
         got = eq.stuck_accelerations(P, x[1], x[2], x[4], x[5], u[0], u[1])
@@ -199,8 +199,8 @@ def test_numba_is_active():
 
 
 @pytest.mark.parametrize("code,mode,reg", CASES)
-def test_compiled_and_python_crane_rhs_agree(rng, params, code, mode, reg):
-    P = params.packed()
+def test_compiled_and_python_crane_rhs_agree(rng, crane, code, mode, reg):
+    P = crane.packed()
     X, U = random_states(rng, 300)
     # exercise the stick branches: exact zero velocity, and velocities inside the Karnopp band
     X[::3, 3] = 0.0
@@ -222,8 +222,8 @@ def test_compiled_and_python_crane_rhs_agree(rng, params, code, mode, reg):
     "func,nargs",
     [(eq.accelerations, 7), (eq.stuck_accelerations, 6), (eq.total_force, 6), (eq.mechanical_energy, 5)],
 )
-def test_compiled_and_python_helpers_agree(rng, params, func, nargs):
-    P = params.packed()
+def test_compiled_and_python_helpers_agree(rng, crane, func, nargs):
+    P = crane.packed()
     for _ in range(100):
         args = rng.uniform(-1.0, 1.0, size=nargs)
         args[1] = rng.uniform(0.1, 0.7)  # l

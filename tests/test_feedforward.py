@@ -50,14 +50,14 @@ def lqr_gain(l: float = 0.4) -> ServoGain:
 # ------------------------------------------------------------------ the nominal trajectory
 
 
-def test_nominal_point_satisfies_the_linearised_euler_lagrange_equations(lagrange, params):
+def test_nominal_point_satisfies_the_linearised_euler_lagrange_equations(lagrange, crane):
     """Along symbolic x_p(t), l(t) the nominal (γ*, ξ*, u*) solves rows 1-2 of the sympy EOM to first order in γ."""
     sp = lagrange.sp
     t, eps = sp.symbols("t epsilon")
-    subs = {sym: getattr(params, name) for name, sym in lagrange.par.items()}
+    subs = {sym: getattr(crane, name) for name, sym in lagrange.par.items()}
     x_p = sp.Rational(3, 10) * (1 - sp.cos(2 * t)) + sp.Rational(1, 20) * t**3
     l = sp.Rational(2, 5) + sp.Rational(1, 10) * sp.sin(sp.Rational(13, 10) * t)
-    g = params.g
+    g = crane.g
     gam = x_p.diff(t, 2) / (g - l.diff(t, 2))
     xi = x_p + l * gam
     (xs, gs, ls), (xd, gd, ld), (xdd, gdd, ldd) = lagrange.q, lagrange.qd, lagrange.qdd
@@ -72,21 +72,21 @@ def test_nominal_point_satisfies_the_linearised_euler_lagrange_equations(lagrang
         num = {k: float(v.subs(t, t0)) for k, v in vals.items()}
         xp_d = [float(x_p.diff(t, k).subs(t, t0)) for k in range(5)]
         l_d = [float(l.diff(t, k).subs(t, t0)) for k in range(5)]
-        x, u = nominal_point(params, xp_d, l_d)
+        x, u = nominal_point(crane, xp_d, l_d)
         np.testing.assert_allclose(x, [num[xs], num[gs], num[xd], num[gd]], rtol=1e-12, atol=1e-12)
         assert x[0] - l_d[0] * x[1] == pytest.approx(xp_d[0], abs=1e-14)  # x_p* = ξ* - l γ* exactly
         row1 = float(rows[0].subs(num))  # EL_ξ = k_tj I_t - F_n, with F_n = 0
         row2 = float(rows[1].subs(num))  # EL_γ = 0
-        assert row1 == pytest.approx(params.k_tj * u, rel=1e-10, abs=1e-10)
-        assert abs(row2) < 1e-10 * params.m_p * g * num[ls]
+        assert row1 == pytest.approx(crane.k_tj * u, rel=1e-10, abs=1e-10)
+        assert abs(row2) < 1e-10 * crane.m_p * g * num[ls]
 
 
-def test_constant_rope_nominal_solves_the_frozen_linear_model_by_finite_differences(params):
+def test_constant_rope_nominal_solves_the_frozen_linear_model_by_finite_differences(crane):
     """With l constant the nominal is a trajectory of ẋ = A_p(l) x + B_p(l) u (model (9))."""
     l = 0.35
     T = np.linspace(0.0, 3.0, 6001)
-    nt = nominal_trajectory(PositionReference(), RopeProfile(l, l), params, T, omega=12.0)
-    A, B, _, C = trolley_matrices(params, l)
+    nt = nominal_trajectory(PositionReference(), RopeProfile(l, l), crane, T, omega=12.0)
+    A, B, _, C = trolley_matrices(crane, l)
     x = nt.states[:4]
     dx = np.gradient(x, T, axis=1, edge_order=2)
     res = dx - (A @ x + B * nt.current)
@@ -95,11 +95,11 @@ def test_constant_rope_nominal_solves_the_frozen_linear_model_by_finite_differen
     np.testing.assert_allclose(C @ x, nt.load[:1], atol=1e-14)  # design output = filtered reference
 
 
-def test_integrator_input_along_the_nominal_is_the_filter_error(params):
+def test_integrator_input_along_the_nominal_is_the_filter_error(crane):
     """x_e*' = r - C_s x_s*: the feedback's integrator error (x_e - x_e*)' vanishes on the nominal path."""
     sc = paper_scenario()
     T = np.linspace(0.0, 6.0, 3001)
-    nt = nominal_trajectory(sc.position_reference, sc.rope, params, T)
+    nt = nominal_trajectory(sc.position_reference, sc.rope, crane, T)
     x_p_lin = nt.states[0] - nt.rope[0] * nt.states[1]
     np.testing.assert_allclose(x_p_lin, nt.load[0], atol=1e-13)
     dxe = np.gradient(nt.states[4], T, edge_order=2)
@@ -137,9 +137,9 @@ def test_rope_derivatives_by_finite_differences():
         rope_derivatives((0.4, 0.0, 0.0), 1.0)
 
 
-def test_constant_reference_gives_the_static_equilibrium(params):
+def test_constant_reference_gives_the_static_equilibrium(crane):
     gain = lqr_gain()
-    ff = reference_feedforward(gain, params, RopeProfile(0.3, 0.3))
+    ff = reference_feedforward(gain, crane, RopeProfile(0.3, 0.3))
     r_c, x_e = 0.45, 0.07
     x = np.array([r_c, 0.0, 0.0, 0.0, x_e])
     assert np.all(ff.dynamics(5.0, x, [r_c, 0.3], {}) == 0.0)  # the block is at rest
@@ -147,7 +147,7 @@ def test_constant_reference_gives_the_static_equilibrium(params):
     np.testing.assert_allclose(y[1:6], [r_c, 0.0, 0.0, 0.0, x_e], atol=1e-15)
     assert y[6] == 0.0  # u* = 0: no current holds a load at rest (friction-free nominal)
     assert y[0] == pytest.approx(-float((gain.K @ x)[0]), rel=1e-14)
-    ffc = reference_feedforward(gain, params, RopeProfile(0.3, 0.3), f_c=2.2, f_v=6.2)
+    ffc = reference_feedforward(gain, crane, RopeProfile(0.3, 0.3), f_c=2.2, f_v=6.2)
     assert ffc.output(5.0, x, [r_c, 0.3])[6] == 0.0  # nominal friction along a zero velocity
 
 
@@ -173,7 +173,7 @@ def _linear_loop(gain, l, feedforward, omega=10.0):
                            ignore_outputs=ignore, name="linear_loop")
 
 
-def test_linear_servo_model_tracks_the_nominal_exactly_and_with_less_lag(params):
+def test_linear_servo_model_tracks_the_nominal_exactly_and_with_less_lag(crane):
     """On its own model (10) the 2-DOF loop follows x_s* to integration accuracy; without it the load lags."""
     l = 0.4
     gain = lqr_gain(l)
@@ -181,7 +181,7 @@ def test_linear_servo_model_tracks_the_nominal_exactly_and_with_less_lag(params)
     opts = {"solve_ivp_method": "DOP853", "solve_ivp_kwargs": {"rtol": 1e-9, "atol": 1e-11, "max_step": 0.01}}
     with_ff = ct.input_output_response(_linear_loop(gain, l, True), T, 0.0, **opts)
     without = ct.input_output_response(_linear_loop(gain, l, False), T, 0.0, **opts)
-    nt = nominal_trajectory(PositionReference(), RopeProfile(l, l), params, T, omega=10.0)
+    nt = nominal_trajectory(PositionReference(), RopeProfile(l, l), crane, T, omega=10.0)
     xs = np.array([with_ff.outputs[f"x_s[{i}]"] for i in range(5)])
     np.testing.assert_allclose(xs, nt.states, atol=1e-6 * np.abs(nt.states).max())
     r = with_ff.outputs["r"]
@@ -195,7 +195,7 @@ def test_linear_servo_model_tracks_the_nominal_exactly_and_with_less_lag(params)
 # ------------------------------------------------------------------ bad input and hooks
 
 
-def test_bad_input_is_refused(params):
+def test_bad_input_is_refused(crane):
     with pytest.raises(TypeError, match="ServoGain or ScheduledGain"):
         reference_feedforward(np.ones(5))
     for bad in (0.0, -1.0, math.nan, math.inf):
@@ -206,7 +206,7 @@ def test_bad_input_is_refused(params):
     with pytest.raises(ValueError, match="nominal_f_c"):
         reference_feedforward(lqr_gain(), f_c=-1.0)
     with pytest.raises(TypeError, match="CraneParameters"):
-        reference_feedforward(lqr_gain(), params={"m_p": 1})
+        reference_feedforward(lqr_gain(), crane={"m_p": 1})
     ff = reference_feedforward(lqr_gain())
     x = np.zeros(len(FEEDFORWARD_STATES))
     with pytest.raises(KeyError, match="nominal_omga"):
@@ -217,13 +217,13 @@ def test_bad_input_is_refused(params):
     with pytest.raises(ValueError, match="not finite"):
         ff.output(0.0, x, [0.0, math.nan])
     with pytest.raises(ValueError, match="rope length"):
-        nominal_point(params, [0.0] * 5, [0.0, 0, 0, 0, 0])
+        nominal_point(crane, [0.0] * 5, [0.0, 0, 0, 0, 0])
     with pytest.raises(ValueError, match="free fall"):
-        nominal_point(params, [0.0] * 5, [0.4, 0, 2 * params.g, 0, 0])
+        nominal_point(crane, [0.0] * 5, [0.4, 0, 2 * crane.g, 0, 0])
     with pytest.raises(ValueError, match="starting at 0"):
         nominal_trajectory(PositionReference(), timepts=[0.5, 1.0])
     with pytest.raises(ValueError, match="l_min"):
-        default_filter_bandwidth(params, (0.0, 0.7))
+        default_filter_bandwidth(crane, (0.0, 0.7))
 
 
 def test_check_feedforward_and_the_simulate_hooks():
@@ -240,10 +240,10 @@ def test_check_feedforward_and_the_simulate_hooks():
         simulate(paper_scenario(), "scheduled_hinf", engine="fast", feedforward=True)
 
 
-def test_default_bandwidth_scales_with_the_crane(params):
-    big = CraneParameters(g=params.g)
+def test_default_bandwidth_scales_with_the_crane(crane):
+    big = CraneParameters(g=crane.g)
     assert default_filter_bandwidth(big, (10.0, 70.0)) == pytest.approx(
-        default_filter_bandwidth(params, (0.1, 0.7)) / 10.0)
+        default_filter_bandwidth(crane, (0.1, 0.7)) / 10.0)
 
 
 # ------------------------------------------------------------------ exact stick-slip (slow)
@@ -263,8 +263,8 @@ def _naive_loop(sc, gain):
         return np.array([-float((gain.K(float(u[1])) @ xs)[0])])
 
     naive = ct.nlsys(None, out, name="naive", inputs=["r", "l"], outputs=["u_ff"])
-    blocks = [jib_crane(sc.params, friction="exact", name="crane"), servo_augmentation(), B.scheduled_gain(gain),
-              B.hoist_servo(sc.nominal_params), reference_generator(sc.position_reference, sc.rope), naive,
+    blocks = [jib_crane(sc.crane, friction="exact", name="crane"), servo_augmentation(), B.scheduled_gain(gain),
+              B.hoist_servo(sc.nominal_crane), reference_generator(sc.position_reference, sc.rope), naive,
               current_summer(adaptive=False, feedforward=True)]
     outs = list(closed_loop_outputs("scheduled_hinf"))
     return ct.interconnect(blocks, inplist=[], outlist=["servo.x_s[4]" if s == "x_e" else s for s in outs],

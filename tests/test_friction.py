@@ -25,8 +25,8 @@ def ff(request):
 
 
 @pytest.fixture
-def P(params):
-    return params.packed()
+def P(crane):
+    return crane.packed()
 
 
 def slip(v):
@@ -127,22 +127,22 @@ def test_exact_slip_law_is_dissipative(ff, P):
 # --- stick through crane_rhs: the trolley is held exactly ---------------------------------
 
 
-def test_crane_rhs_holds_in_stick(params):
-    P = params.packed()
-    I_t = 0.5 / params.k_tj
+def test_crane_rhs_holds_in_stick(crane):
+    P = crane.packed()
+    I_t = 0.5 / crane.k_tj
     r = eq.crane_rhs(P, eq.FRICTION_EXACT, eq.MODE_AUTO, 1.0, 0.1, 0.2, 0.4, 0.0, 0.3, 0.05, I_t, -0.7)
     gdd, ldd, F_total = eq.stuck_accelerations(P, 0.2, 0.4, 0.3, 0.05, I_t, -0.7)
-    assert abs(F_total) <= params.f_s
+    assert abs(F_total) <= crane.f_s
     assert r == (0.0, 0.3, 0.05, 0.0, gdd, ldd, F_total, F_total)
     # the same state with a velocity slips, and the accelerations solve the full M q'' = f
     r = eq.crane_rhs(P, eq.FRICTION_EXACT, eq.MODE_AUTO, 1.0, 0.1, 0.2, 0.4, 1e-9, 0.3, 0.05, I_t, -0.7)
     acc = eq.accelerations(P, 0.2, 0.4, 0.3, 0.05, I_t, -0.7, r[6])
-    assert r[0] == 1e-9 and r[3:6] == acc and r[6] == pytest.approx(params.f_c, rel=1e-8)
+    assert r[0] == 1e-9 and r[3:6] == acc and r[6] == pytest.approx(crane.f_c, rel=1e-8)
 
 
-def test_stick_force_is_consistent_with_full_equations(params, rng):
+def test_stick_force_is_consistent_with_full_equations(crane, rng):
     """Feeding F_n = F_total into the full equations gives xi'' = 0 (what 'held' means)."""
-    P = params.packed()
+    P = crane.packed()
     for _ in range(50):
         g, l, gd, ld = rng.uniform([-1, 0.1, -2, -0.5], [1, 0.7, 2, 0.5])
         I_t, I_h = rng.uniform(-1, 1, 2)

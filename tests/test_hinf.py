@@ -170,7 +170,7 @@ def test_default_grid_independently(design):
     """python-control norms and poles at lengths off the certificate grid."""
     for l in np.linspace(0.1, 0.7, 23) + 0.0013 * np.sin(np.arange(23)):
         l = float(np.clip(l, 0.1, 0.7))
-        A, B, Be, _ = servo_matrices(design.params, l)
+        A, B, Be, _ = servo_matrices(design.crane, l)
         Acl = A + B @ design.K
         ev = np.linalg.eigvals(Acl)
         assert design.limits.region_contains(ev)
@@ -205,7 +205,7 @@ def test_paper_polytope_grid_pinned(paper_design):
 
 def test_runaway_without_limits(runaway, design):
     """Matched friction: gamma's infimum ||Dz||/k_tj is approached only with a huge gain."""
-    p = runaway.params
+    p = runaway.crane
     assert np.linalg.norm(runaway.K) > 1e5
     assert runaway.certificate.check().passed
     # the frozen norms approach ||Dz|| / k_tj, far below the moderate design's
@@ -261,7 +261,7 @@ def _printed_lmi_max_eig(d: HinfDesign, equilibrate: bool = False) -> list[float
     Independent of the package's helpers: the vertex matrices are written out from eq. (9)-(10).
     ``equilibrate``: of D L D with D = diag(|L_ii|)^-1/2 (congruent: the same sign).
     """
-    p = d.params
+    p = d.crane
     dm = p.m_j - p.m_p
     out = []
     X, Y, g = d.X, d.Y, d.gamma
@@ -319,7 +319,7 @@ def test_direct_backend_is_pinned_to_cvxpy(design):
 @pytest.mark.slow
 @pytest.mark.parametrize("kw", [{"polytope": "tangent"}, {"polytope": "paper"}, {"limits": None},
                                 {"limits": HinfLimits(max_gain=40.0)},
-                                {"params": CraneParameters().scaled(mass=1000, length=10), "l_range": (1.0, 7.0)}])
+                                {"crane": CraneParameters().scaled(mass=1000, length=10), "l_range": (1.0, 7.0)}])
 def test_direct_backend_is_pinned_to_cvxpy_off_default(kw):
     """Other polytopes, no limits, a gain bound and a crane that needs the second solver attempt."""
     a = design_hinf(grid=False, backend="direct", **kw)
@@ -346,7 +346,7 @@ def test_default_gain_is_the_backed_off_optimum(design):
 
 INDUSTRIAL = (CraneParameters().scaled(mass=1000, length=10), (2.0, 14.0))
 
-# (name, params, l_range, expected outcome with the default limits)
+# (name, crane, l_range, expected outcome with the default limits)
 FAR = [
     ("big", CraneParameters().scaled(mass=1000, length=10), (1.0, 7.0), "certified"),
     ("industrial", *INDUSTRIAL, "certified"),
@@ -357,18 +357,18 @@ FAR = [
 
 
 @pytest.mark.parametrize("limits", ["default", None])
-@pytest.mark.parametrize(("name", "params", "l_range", "outcome"), FAR, ids=[f[0] for f in FAR])
-def test_far_cranes(name, params, l_range, outcome, limits):
+@pytest.mark.parametrize(("name", "crane", "l_range", "outcome"), FAR, ids=[f[0] for f in FAR])
+def test_far_cranes(name, crane, l_range, outcome, limits):
     if limits is None:
         outcome = "certified"  # without limits every range is feasible (gain runaway, see runaway)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         if outcome == "infeasible":
             with pytest.raises(LMIInfeasibleError, match="no common X exists") as info:
-                design_hinf(params, l_range, limits=limits, grid=40)
+                design_hinf(crane, l_range, limits=limits, grid=40)
             assert info.value.status == "infeasible"
             return
-        d = design_hinf(params, l_range, limits=limits, grid=40)
+        d = design_hinf(crane, l_range, limits=limits, grid=40)
     c = d.certificate
     assert c.check().passed
     assert np.all(np.isfinite(d.K))
@@ -458,14 +458,14 @@ def test_frozen_norms_equal_the_per_point_python_control_computation(design):
     from crane_control.linear import closed_loop_zw
 
     ls = np.linspace(0.1, 0.7, 13)
-    fn = frozen_hinf_norms(design.params, design.K, design.Cz, design.Dz, ls)
+    fn = frozen_hinf_norms(design.crane, design.K, design.Cz, design.Dz, ls)
     for i, l in enumerate(ls):
-        sys = closed_loop_zw(design.params, l, design.K, design.Cz, design.Dz)
+        sys = closed_loop_zw(design.crane, l, design.K, design.Cz, design.Dz)
         g, f = ct.linfnorm(sys, tol=1e-10)
         assert fn.norm[i] == g and fn.peak_frequency[i] == f
         assert fn.max_real_pole[i] == np.max(np.linalg.eigvals(sys.A).real)
     # an unstable loop is reported as inf
-    bad = frozen_hinf_norms(design.params, -design.K, design.Cz, design.Dz, [0.3])
+    bad = frozen_hinf_norms(design.crane, -design.K, design.Cz, design.Dz, [0.3])
     assert bad.norm[0] == math.inf and bad.max_real_pole[0] > 0
 
 
@@ -476,21 +476,21 @@ SWEEP_CRANES = {"lab": (CraneParameters(), 1.0), "big": (CraneParameters().scale
 
 @st.composite
 def sweep_cases(draw):
-    crane = draw(st.sampled_from(sorted(SWEEP_CRANES)))
+    name = draw(st.sampled_from(sorted(SWEEP_CRANES)))
     polytope = draw(st.sampled_from(["affine", "tangent", "paper"]))
     decay = draw(st.floats(min_value=0.2, max_value=1.2))
     lo = draw(st.floats(min_value=0.05, max_value=0.5))  # l_min over a factor of 10
     ratio = draw(st.floats(min_value=2.0, max_value=10.0))
-    return crane, polytope, decay, lo, ratio
+    return name, polytope, decay, lo, ratio
 
 
-def _sweep_design(crane, polytope, decay, lo, ratio):
-    params, length = SWEEP_CRANES[crane]
+def _sweep_design(name, polytope, decay, lo, ratio):
+    crane, length = SWEEP_CRANES[name]
     l_range = (lo * length, lo * ratio * length)
-    base = HinfLimits.for_crane(params, l_range)
+    base = HinfLimits.for_crane(crane, l_range)
     # the decay rate in the laboratory crane's units: the crane's pendulum frequency scales it
     limits = dataclasses.replace(base, decay_rate=decay * base.decay_rate / HinfLimits().decay_rate)
-    return design_hinf(params, l_range, polytope=polytope, limits=limits, grid=8)
+    return design_hinf(crane, l_range, polytope=polytope, limits=limits, grid=8)
 
 
 # The cases this sweep has always drawn: derandomize seeds by the test's source, so the seed of its earlier

@@ -59,13 +59,13 @@ def held_load_run(p, friction, x0, T, method):
 
 
 @pytest.mark.parametrize("level", ["below_coulomb", "between_coulomb_and_static"])
-def test_exact_stick_from_rest_and_creep_of_regularised_variants(params, level):
+def test_exact_stick_from_rest_and_creep_of_regularised_variants(crane, level):
     """Below breakaway the exact law does not move the trolley at all; the others may creep."""
-    F = 0.9 * params.f_c if level == "below_coulomb" else 0.5 * (params.f_c + params.f_s)
-    assert F < params.f_s
-    u = np.array([F / params.k_tj, holding_current(params)])
+    F = 0.9 * crane.f_c if level == "below_coulomb" else 0.5 * (crane.f_c + crane.f_s)
+    assert F < crane.f_s
+    u = np.array([F / crane.k_tj, holding_current(crane)])
     T = np.linspace(0.0, 10.0, 501)
-    exact = simulate_hybrid(jib_crane(params, "exact"), T, u, REST)
+    exact = simulate_hybrid(jib_crane(crane, "exact"), T, u, REST)
     assert np.all(exact.states[0] == 0.0) and np.all(exact.states[3] == 0.0)  # exactly
     assert np.all(sigs(exact, "friction_mode")[0] == eq.MODE_STICK)
     assert exact.switch_times.size == 0
@@ -73,57 +73,57 @@ def test_exact_stick_from_rest_and_creep_of_regularised_variants(params, level):
     np.testing.assert_allclose(F_n, F, rtol=1e-14)
     np.testing.assert_array_equal(F_n, F_total)
 
-    creep = regularised_creep(params, u, REST, T)
+    creep = regularised_creep(crane, u, REST, T)
     print(f"\ncreep over 10 s at F_total = {F:.3f} N ({level}): exact 0 m, "
           f"karnopp {creep['karnopp']:.3e} m, smooth {creep['smooth']:.3e} m")
     assert creep["karnopp"] < 1e-6  # the band holds a trolley that starts at rest and gamma = 0
     if level == "below_coulomb":
         # tanh friction holds F only at the velocity v = v_s atanh(F / f_c): a steady creep
-        v = 1e-3 * math.atanh(F / params.f_c)
+        v = 1e-3 * math.atanh(F / crane.f_c)
         assert creep["smooth"] == pytest.approx(v * 10.0, rel=0.05)
     else:
         # above f_c the smooth law cannot hold at all: it slides towards (F - f_c) / f_v
-        assert creep["smooth"] > 0.5 * (F - params.f_c) / params.f_v * 10.0
+        assert creep["smooth"] > 0.5 * (F - crane.f_c) / crane.f_v * 10.0
     assert creep["smooth"] > 1e-3
 
 
 @pytest.mark.parametrize("sign", [1.0, -1.0])
-def test_breakaway_at_once_with_the_equations_acceleration(params, sign):
-    I_t = sign * 1.2 * params.f_s / params.k_tj
-    u = np.array([I_t, holding_current(params)])
+def test_breakaway_at_once_with_the_equations_acceleration(crane, sign):
+    I_t = sign * 1.2 * crane.f_s / crane.k_tj
+    u = np.array([I_t, holding_current(crane)])
     h = 1e-5
     T = np.concatenate([[0.0, h, 2 * h], np.linspace(1e-3, 0.5, 50)])
-    resp = simulate_hybrid(jib_crane(params, "exact"), T, u, REST, rtol=1e-12, atol=1e-15)
+    resp = simulate_hybrid(jib_crane(crane, "exact"), T, u, REST, rtol=1e-12, atol=1e-15)
     mode = sigs(resp, "friction_mode")[0]
     assert mode[0] == (eq.MODE_SLIP_POS if sign > 0 else eq.MODE_SLIP_NEG)  # slip from t = 0
     assert np.all(mode == mode[0]) and resp.switch_times.size == 0
     v = resp.states[3]
     assert np.all(sign * v[1:] > 0.0)
     a0 = (-3 * v[0] + 4 * v[1] - v[2]) / (2 * h)  # second-order one-sided difference
-    analytic = (params.k_tj * I_t - sign * params.f_c) / (params.m_j - params.m_p)
-    P = params.packed()
-    from_eqs = eq.accelerations(P, 0.0, L0, 0.0, 0.0, I_t, u[1], sign * params.f_c)[0]
+    analytic = (crane.k_tj * I_t - sign * crane.f_c) / (crane.m_j - crane.m_p)
+    P = crane.packed()
+    from_eqs = eq.accelerations(P, 0.0, L0, 0.0, 0.0, I_t, u[1], sign * crane.f_c)[0]
     assert from_eqs == pytest.approx(analytic, rel=1e-12)
     assert a0 == pytest.approx(analytic, rel=1e-6)
 
 
-def test_breakaway_just_above_static_level(params):
-    u = np.array([1.001 * params.f_s / params.k_tj, holding_current(params)])
-    resp = simulate_hybrid(jib_crane(params, "exact"), np.linspace(0, 0.2, 21), u, REST)
+def test_breakaway_just_above_static_level(crane):
+    u = np.array([1.001 * crane.f_s / crane.k_tj, holding_current(crane)])
+    resp = simulate_hybrid(jib_crane(crane, "exact"), np.linspace(0, 0.2, 21), u, REST)
     assert sigs(resp, "friction_mode")[0][0] == eq.MODE_SLIP_POS
     assert resp.states[0, -1] > 0.0
 
 
-def test_sinusoidal_current_stick_and_slip_phases(params):
+def test_sinusoidal_current_stick_and_slip_phases(crane):
     """Stick: xi' = 0 exactly, xi constant, |F_n| <= f_s. Slip: F_n = f_c sgn(xi') + f_v xi'."""
-    amp = 1.5 * params.f_s / params.k_tj
-    I_h = holding_current(params)
+    amp = 1.5 * crane.f_s / crane.k_tj
+    I_h = holding_current(crane)
 
     def u(t):
         return [amp * math.sin(math.pi * t), I_h]
 
     T = np.linspace(0.0, 6.0, 3001)
-    resp = simulate_hybrid(jib_crane(params, "exact"), T, u, REST)
+    resp = simulate_hybrid(jib_crane(crane, "exact"), T, u, REST)
     mode, F_n, F_total, xi_dot, xi = sigs(resp, "friction_mode", "F_n", "F_total", "xi_dot", "xi")
     stick = mode == eq.MODE_STICK
     slip = ~stick
@@ -131,14 +131,14 @@ def test_sinusoidal_current_stick_and_slip_phases(params):
     assert np.all(np.isin(mode, [-1, 0, 1]))
     # stick phases
     assert np.all(xi_dot[stick] == 0.0)
-    assert np.all(np.abs(F_n[stick]) <= params.f_s * (1 + 1e-9))
+    assert np.all(np.abs(F_n[stick]) <= crane.f_s * (1 + 1e-9))
     np.testing.assert_array_equal(F_n[stick], F_total[stick])
     runs = np.split(np.arange(T.size), np.flatnonzero(np.diff(stick.astype(int))) + 1)
     for run in runs:
         if stick[run[0]]:
             assert np.all(xi[run] == xi[run[0]])
     # slip phases
-    np.testing.assert_allclose(F_n[slip], mode[slip] * params.f_c + params.f_v * xi_dot[slip], rtol=1e-13)
+    np.testing.assert_allclose(F_n[slip], mode[slip] * crane.f_c + crane.f_v * xi_dot[slip], rtol=1e-13)
     moving = slip & (np.abs(xi_dot) > 1e-8)
     assert np.all(np.sign(xi_dot[moving]) == mode[moving])
     # the first breakaway: the load hangs at rest while stuck, so F_total = k_tj I_t exactly
@@ -151,20 +151,20 @@ def test_sinusoidal_current_stick_and_slip_phases(params):
     assert resp.nfev > 0 and resp.success
 
 
-def test_exact_stick_with_swinging_load_and_creep(params):
+def test_exact_stick_with_swinging_load_and_creep(crane):
     """A swinging load pulls the stuck trolley back and forth, |F_total| < f_s throughout."""
     F = 1.0
-    u = np.array([F / params.k_tj, holding_current(params)])
+    u = np.array([F / crane.k_tj, holding_current(crane)])
     x0 = np.array([0.0, 0.1, L0, 0.0, 0.0, 0.0])
     T = np.linspace(0.0, 10.0, 1001)
-    exact = simulate_hybrid(jib_crane(params, "exact"), T, u, x0)
+    exact = simulate_hybrid(jib_crane(crane, "exact"), T, u, x0)
     F_total, mode = sigs(exact, "F_total", "friction_mode")
-    assert np.ptp(F_total) > 0.5 and np.max(np.abs(F_total)) < params.f_s
+    assert np.ptp(F_total) > 0.5 and np.max(np.abs(F_total)) < crane.f_s
     assert np.all(mode == eq.MODE_STICK)
     assert np.all(exact.states[0] == 0.0) and np.all(exact.states[3] == 0.0)
     # stuck trolley: the load is a pendulum of length l on a fixed pivot
     assert np.max(np.abs(exact.states[1])) == pytest.approx(0.1, rel=1e-3)
-    creep = regularised_creep(params, u, x0, T)
+    creep = regularised_creep(crane, u, x0, T)
     print(f"\ncreep over 10 s, swinging load (0.1 rad), F = {F} N: exact 0 m, "
           f"karnopp {creep['karnopp']:.3e} m, smooth {creep['smooth']:.3e} m")
     assert creep["karnopp"] < 1e-6
@@ -174,18 +174,18 @@ def test_exact_stick_with_swinging_load_and_creep(params):
 # --- energy ----------------------------------------------------------------------------------
 
 
-def test_energy_conserved_without_friction(params):
+def test_energy_conserved_without_friction(crane):
     """I_t = 0, F_n = 0, F_h constant: E - F_h l is a first integral."""
-    I_h = holding_current(params)
+    I_h = holding_current(crane)
     x0 = np.array([0.0, 0.3, L0, 0.0, 0.0, 0.0])
     T = np.linspace(0.0, 5.0, 1001)
-    resp, H, scale = held_load_run(params, "none", x0, T, "DOP853")
+    resp, H, scale = held_load_run(crane, "none", x0, T, "DOP853")
     drift = np.max(np.abs(H - H[0])) / scale
     # the same through the hybrid simulator's single-segment path
-    resp_h = simulate_hybrid(jib_crane(params, "none"), T, [0.0, I_h], x0, **TIGHT)
-    drift_h = np.max(np.abs(hoist_energy(params, resp_h, I_h) - H[0])) / scale
+    resp_h = simulate_hybrid(jib_crane(crane, "none"), T, [0.0, I_h], x0, **TIGHT)
+    drift_h = np.max(np.abs(hoist_energy(crane, resp_h, I_h) - H[0])) / scale
     # without the hoist term the energy is not conserved: the test can tell
-    E = H + params.k_tl * I_h * resp.states[2]
+    E = H + crane.k_tl * I_h * resp.states[2]
     drift_E = np.max(np.abs(E - E[0])) / scale
     print(f"\nenergy drift (friction none, 5 s, rel. to m_p g l0): ct {drift:.2e}, hybrid {drift_h:.2e}; "
           f"E alone varies by {drift_E:.2e}")
@@ -194,14 +194,14 @@ def test_energy_conserved_without_friction(params):
     assert drift_E > 1e-4
 
 
-def test_energy_never_increases_with_exact_friction(params):
+def test_energy_never_increases_with_exact_friction(crane):
     """A large swing (the load's pull exceeds f_s) makes the trolley stick and slip repeatedly."""
-    I_h = holding_current(params)
+    I_h = holding_current(crane)
     x0 = np.array([0.0, 0.8, L0, 0.4, 0.0, 0.0])
     T = np.linspace(0.0, 5.0, 2001)
-    resp = simulate_hybrid(jib_crane(params, "exact"), T, [0.0, I_h], x0, **TIGHT)
-    H = hoist_energy(params, resp, I_h)
-    scale = params.m_p * params.g * L0
+    resp = simulate_hybrid(jib_crane(crane, "exact"), T, [0.0, I_h], x0, **TIGHT)
+    H = hoist_energy(crane, resp, I_h)
+    scale = crane.m_p * crane.g * L0
     rise = np.max(np.diff(H)) / scale
     mode = sigs(resp, "friction_mode")[0]
     stick = mode == eq.MODE_STICK
@@ -216,10 +216,10 @@ def test_energy_never_increases_with_exact_friction(params):
     assert stick_drift < 1e-9  # a held trolley does no work
 
 
-def test_energy_never_increases_with_smooth_friction(params):
+def test_energy_never_increases_with_smooth_friction(crane):
     x0 = np.array([0.0, 0.8, L0, 0.4, 0.0, 0.0])
     T = np.linspace(0.0, 5.0, 1001)
-    resp, H, scale = held_load_run(params, "smooth", x0, T, "LSODA")
+    resp, H, scale = held_load_run(crane, "smooth", x0, T, "LSODA")
     rise = np.max(np.diff(H)) / scale
     print(f"\nsmooth friction: largest energy rise between samples {rise:.2e} (rel.), "
           f"loss {(H[0] - H[-1]) / scale:.3f}")
@@ -230,40 +230,40 @@ def test_energy_never_increases_with_smooth_friction(params):
 # --- interconnections and non-exact variants --------------------------------------------------
 
 
-def _shifted_crane(params):
+def _shifted_crane(crane):
     """The crane behind a one-state block, so that its states are not first in the vector."""
     pre = ct.nlsys(lambda t, x, u, p: np.array([-x[0]]), lambda t, x, u, p: np.array([u[0], u[1]]),
                    inputs=["a", "b"], outputs=["I_t", "I_h"], states=["z"], name="pre")
-    crane = jib_crane(params, "exact", name="crane")
-    return ct.interconnect([pre, crane], inplist=["pre.a", "pre.b"], inputs=["a", "b"],
+    block = jib_crane(crane, "exact", name="crane")
+    return ct.interconnect([pre, block], inplist=["pre.a", "pre.b"], inputs=["a", "b"],
                            outlist=["crane.xi", "crane.xi_dot", "crane.F_n", "crane.F_total"],
                            outputs=["xi", "xi_dot", "F_n", "F_total"], name="loop")
 
 
 @pytest.mark.filterwarnings("ignore:Unused output")
-def test_interconnection_runs_the_same_law(params):
-    loop = _shifted_crane(params)
+def test_interconnection_runs_the_same_law(crane):
+    loop = _shifted_crane(crane)
     spec = hybrid_spec(loop)
     assert spec.xi_dot_state == 1 + 3 and spec.exact and spec.crane_name == "crane"
-    assert spec.F_total_output == 3 and spec.f_s == params.f_s
-    amp = 1.5 * params.f_s / params.k_tj
-    I_h = holding_current(params)
+    assert spec.F_total_output == 3 and spec.f_s == crane.f_s
+    amp = 1.5 * crane.f_s / crane.k_tj
+    I_h = holding_current(crane)
 
     def u(t):
         return [amp * math.sin(math.pi * t), I_h]
 
     T = np.linspace(0.0, 3.0, 301)
     a = simulate_hybrid(loop, T, u, np.concatenate([[0.0], REST]))
-    b = simulate_hybrid(jib_crane(params, "exact"), T, u, REST)
+    b = simulate_hybrid(jib_crane(crane, "exact"), T, u, REST)
     np.testing.assert_allclose(a.switch_times, b.switch_times, rtol=1e-7)
     np.testing.assert_allclose(a.states[1:], b.states, rtol=1e-6, atol=1e-9)
     np.testing.assert_array_equal(sigs(a, "friction_mode")[0], sigs(b, "friction_mode")[0])
 
 
-def test_non_exact_variant_runs_without_events(params):
-    sys = jib_crane(params, "smooth")
+def test_non_exact_variant_runs_without_events(crane):
+    sys = jib_crane(crane, "smooth")
     T = np.linspace(0, 1, 101)
-    u = [1.0, holding_current(params)]
+    u = [1.0, holding_current(crane)]
     resp = simulate_hybrid(sys, T, u, REST, **TIGHT)
     assert np.all(np.isnan(sigs(resp, "friction_mode")[0]))
     assert resp.switch_times.size == 0 and resp.nsegments == 1
@@ -272,9 +272,9 @@ def test_non_exact_variant_runs_without_events(params):
     np.testing.assert_allclose(resp.states, ref.states, rtol=1e-7, atol=1e-10)
 
 
-def test_initial_mode(params):
-    sys = jib_crane(params, "exact")
-    u = [0.0, holding_current(params)]
+def test_initial_mode(crane):
+    sys = jib_crane(crane, "exact")
+    u = [0.0, holding_current(crane)]
     T = np.linspace(0, 0.5, 11)
     x0 = REST.copy()
     x0[3] = 0.2
@@ -283,7 +283,7 @@ def test_initial_mode(params):
     x0[3] = -0.2
     assert sigs(simulate_hybrid(sys, T, u, x0), "friction_mode")[0][0] == eq.MODE_SLIP_NEG
     # an imposed stick at rest holds even a force above breakaway until the event fires at once
-    held = simulate_hybrid(sys, T, [0.5 / params.k_tj, u[1]], REST, initial_mode="stick")
+    held = simulate_hybrid(sys, T, [0.5 / crane.k_tj, u[1]], REST, initial_mode="stick")
     assert np.all(held.states[0] == 0.0)
     with pytest.raises(ValueError, match="initial_mode 'stick' needs xi_dot = 0"):
         simulate_hybrid(sys, T, u, x0, initial_mode="stick")
@@ -296,10 +296,10 @@ def test_initial_mode(params):
 # --- input handling ---------------------------------------------------------------------------
 
 
-def test_input_forms_agree(params):
-    sys = jib_crane(params, "exact")
+def test_input_forms_agree(crane):
+    sys = jib_crane(crane, "exact")
     T = np.linspace(0.0, 2.0, 201)
-    I_h = holding_current(params)
+    I_h = holding_current(crane)
     u = np.array([1.2, I_h])
     const = simulate_hybrid(sys, T, u, REST)
     array = simulate_hybrid(sys, T, np.tile(u[:, None], T.size), REST)
@@ -320,10 +320,10 @@ def test_input_forms_agree(params):
     np.testing.assert_array_equal(s.inputs, 0.1)
 
 
-def test_response_layout(params):
-    sys = jib_crane(params, "exact")
+def test_response_layout(crane):
+    sys = jib_crane(crane, "exact")
     T = np.linspace(0.0, 1.0, 11)
-    resp = simulate_hybrid(sys, T, [0.0, holding_current(params)], REST)
+    resp = simulate_hybrid(sys, T, [0.0, holding_current(crane)], REST)
     assert isinstance(resp, CraneResponse) and isinstance(resp, ct.TimeResponseData)
     assert list(resp.output_labels) == list(sys.output_labels)
     assert list(resp.state_labels) == list(sys.state_labels)
@@ -334,8 +334,8 @@ def test_response_layout(params):
     assert resp.nfev > 0 and resp.wall_time > 0
 
 
-def test_input_errors(params):
-    sys = jib_crane(params, "exact")
+def test_input_errors(crane):
+    sys = jib_crane(crane, "exact")
     T = np.linspace(0.0, 1.0, 11)
     with pytest.raises(ValueError, match=r"inputs must be None, a callable, a constant of 2 values"):
         simulate_hybrid(sys, T, np.zeros((2, 5)), REST)
@@ -347,29 +347,29 @@ def test_input_errors(params):
         simulate_hybrid(sys, T, [math.nan, 0.0], REST)
 
 
-def test_wrong_length_vector_input_is_refused_clearly(params):
+def test_wrong_length_vector_input_is_refused_clearly(crane):
     """A 1-D input of the wrong length gets the simulator's message, not numpy's reshape error."""
-    sys = jib_crane(params, "exact")
+    sys = jib_crane(crane, "exact")
     with pytest.raises(ValueError, match=r"inputs must be None, a callable, a constant of 2 values"):
         simulate_hybrid(sys, np.linspace(0.0, 1.0, 11), np.zeros(3), REST)
 
 
-def test_constant_input_with_two_timepts(params):
+def test_constant_input_with_two_timepts(crane):
     """A constant of ninputs values is a constant, also when len(timepts) == ninputs."""
-    sys = jib_crane(params, "exact")
-    u = [0.1, holding_current(params)]
+    sys = jib_crane(crane, "exact")
+    u = [0.1, holding_current(crane)]
     resp = simulate_hybrid(sys, [0.0, 1.0], u, REST)
     np.testing.assert_array_equal(resp.inputs, np.tile(np.array(u)[:, None], 2))
 
 
 @pytest.mark.parametrize("T", [[0.0], [0.0, 0.0, 1.0], [1.0, 0.0], [0.0, math.nan, 1.0], [0.0, math.inf]])
-def test_bad_timepts(params, T):
+def test_bad_timepts(crane, T):
     with pytest.raises(ValueError, match="timepts must be at least two finite, strictly increasing times"):
-        simulate_hybrid(jib_crane(params, "exact"), T, None, REST)
+        simulate_hybrid(jib_crane(crane, "exact"), T, None, REST)
 
 
-def test_bad_initial_state(params):
-    sys = jib_crane(params, "exact")
+def test_bad_initial_state(crane):
+    sys = jib_crane(crane, "exact")
     T = [0.0, 1.0]
     with pytest.raises(ValueError, match=r"initial_state must have 6 entries"):
         simulate_hybrid(sys, T, None, REST[:5])
@@ -380,24 +380,24 @@ def test_bad_initial_state(params):
 
 
 @pytest.mark.filterwarnings("ignore:Unused output")
-def test_bad_systems(params):
-    crane = jib_crane(params, "exact", name="crane")
+def test_bad_systems(crane):
+    block = jib_crane(crane, "exact", name="crane")
     T = [0.0, 1.0]
-    no_F = ct.interconnect([crane], inplist=["crane.I_t", "crane.I_h"], outlist=["crane.xi"],
+    no_F = ct.interconnect([block], inplist=["crane.I_t", "crane.I_h"], outlist=["crane.xi"],
                            inputs=["I_t", "I_h"], outputs=["xi"], name="noF")
     with pytest.raises(ValueError, match=r"must have an output named 'F_total'"):
         simulate_hybrid(no_F, T, None, REST)
     with pytest.raises(ValueError, match=r"neither a jib_crane\(\) block nor an interconnection"):
         simulate_hybrid(ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]], name="lin"), T)
-    two = ct.interconnect([crane, jib_crane(params, "exact", name="crane2")],
+    two = ct.interconnect([block, jib_crane(crane, "exact", name="crane2")],
                           inplist=["crane.I_t", "crane.I_h", "crane2.I_t", "crane2.I_h"],
                           outlist=["crane.F_total", "crane2.F_total"], name="two")
     with pytest.raises(ValueError, match=r"exactly one crane block from jib_crane\(\); found 2"):
         simulate_hybrid(two, T)
 
 
-def test_bad_params(params):
-    sys = jib_crane(params, "exact")
+def test_bad_params(crane):
+    sys = jib_crane(crane, "exact")
     T = [0.0, 0.1]
     with pytest.raises(ValueError, match="crane_mode is set by the hybrid simulator"):
         simulate_hybrid(sys, T, None, REST, params={"crane_mode": "stick"})
@@ -410,10 +410,10 @@ def test_bad_params(params):
         simulate_hybrid(sys, T, None, REST, params={"crane_f_s": 1.0})
 
 
-def test_too_many_switches(params):
-    amp = 1.5 * params.f_s / params.k_tj
-    I_h = holding_current(params)
-    resp = simulate_hybrid(jib_crane(params, "exact"), np.linspace(0, 6, 61),
+def test_too_many_switches(crane):
+    amp = 1.5 * crane.f_s / crane.k_tj
+    I_h = holding_current(crane)
+    resp = simulate_hybrid(jib_crane(crane, "exact"), np.linspace(0, 6, 61),
                            lambda t: [amp * math.sin(math.pi * t), I_h], REST, max_switches=3)
     assert not resp.success
     assert re.search(r"run stopped at t = [0-9.]+ s: more than 3 friction switches", resp.message)
@@ -427,10 +427,10 @@ def test_too_many_switches(params):
 # --- physical bounds: a failed run says where and why -----------------------------------------
 
 
-def test_leaving_the_trolley_bound_ends_the_run(params):
-    u = [3.0 * params.f_s / params.k_tj, holding_current(params)]
+def test_leaving_the_trolley_bound_ends_the_run(crane):
+    u = [3.0 * crane.f_s / crane.k_tj, holding_current(crane)]
     T = np.linspace(0.0, 5.0, 501)
-    resp = simulate_hybrid(jib_crane(params, "exact"), T, u, REST, bounds=StateBounds(xi_max=0.5))
+    resp = simulate_hybrid(jib_crane(crane, "exact"), T, u, REST, bounds=StateBounds(xi_max=0.5))
     assert not resp.success
     m = re.search(r"run stopped at t = ([0-9.]+) s: the trolley reached \|xi\| = 0.5 m", resp.message)
     assert m, resp.message
@@ -439,14 +439,14 @@ def test_leaving_the_trolley_bound_ends_the_run(params):
     assert np.all(np.abs(resp.states[0, before]) <= 0.5 + 1e-9)
     assert np.all(np.isnan(resp.states[:, ~before])) and np.all(np.isnan(resp.friction_mode[~before]))
     # the same run without the bound passes the point where it stopped, on the same trajectory
-    free = simulate_hybrid(jib_crane(params, "exact"), T, u, REST)
+    free = simulate_hybrid(jib_crane(crane, "exact"), T, u, REST)
     assert free.success and free.states[0, -1] > 0.5
     np.testing.assert_allclose(resp.states[:, before], free.states[:, before], rtol=0, atol=1e-12)
 
 
-def test_rope_bound_ends_the_run(params):
-    u = [0.0, 2.0 * holding_current(params)]  # the hoist pulls the load up: l decreases
-    resp = simulate_hybrid(jib_crane(params, "exact"), np.linspace(0.0, 3.0, 301), u, REST,
+def test_rope_bound_ends_the_run(crane):
+    u = [0.0, 2.0 * holding_current(crane)]  # the hoist pulls the load up: l decreases
+    resp = simulate_hybrid(jib_crane(crane, "exact"), np.linspace(0.0, 3.0, 301), u, REST,
                            bounds=StateBounds(l_min=0.3))
     assert not resp.success and "the rope length fell to l = 0.3 m (bound l_min)" in resp.message
     assert np.nanmin(resp.states[2]) >= 0.3 - 1e-9
@@ -463,17 +463,17 @@ def test_state_bounds_validation_and_initial_state_outside():
         simulate_hybrid(jib_crane(), [0.0, 1.0], None, REST, bounds=StateBounds(l_min=0.6))
 
 
-def test_physical_parameters_at_simulation_time_are_a_crane_built_with_them(params):
-    amp = 1.5 * 3.0 / params.k_tj
-    I_h = holding_current(params.replace(m_p=1.0))
+def test_physical_parameters_at_simulation_time_are_a_crane_built_with_them(crane):
+    amp = 1.5 * 3.0 / crane.k_tj
+    I_h = holding_current(crane.replace(m_p=1.0))
     T = np.linspace(0.0, 3.0, 301)
 
     def u(t):
         return [amp * math.sin(math.pi * t), I_h]
 
     given = {"crane_m_p": 1.0, "crane_f_s": 3.0, "crane_f_c": 2.5}
-    a = simulate_hybrid(jib_crane(params, "exact"), T, u, REST, params=given)
-    b = simulate_hybrid(jib_crane(params.replace(m_p=1.0, f_s=3.0, f_c=2.5), "exact"), T, u, REST)
+    a = simulate_hybrid(jib_crane(crane, "exact"), T, u, REST, params=given)
+    b = simulate_hybrid(jib_crane(crane.replace(m_p=1.0, f_s=3.0, f_c=2.5), "exact"), T, u, REST)
     assert a.switch_times.size > 2 and a.success and b.success
     np.testing.assert_allclose(a.states, b.states, rtol=0, atol=1e-9)
     np.testing.assert_array_equal(a.friction_mode, b.friction_mode)

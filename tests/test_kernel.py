@@ -55,7 +55,7 @@ def scenario():
 def off_nominal():
     """A plant that differs from the design crane (masses and friction), with a perturbed reference."""
     p = CraneParameters().replace(m_p=0.55, m_t=0.93, f_s=2.6, f_c=2.0, f_v=5.1)
-    return paper_scenario(params=p, design_params=CraneParameters(),
+    return paper_scenario(crane=p, design_crane=CraneParameters(),
                           position_reference=PositionReference(r_final=0.45, rate=6.0),
                           rope=RopeProfile(l_start=0.5, l_end=0.3, t_start=0.2, duration=1.5))
 
@@ -214,7 +214,7 @@ def _random_scenarios(n):
         start, end = (lo, hi) if rng.random() < 0.5 else (hi, lo)
         rope = RopeProfile(l_start=start, l_end=end, t_start=rng.uniform(0.0, 0.5),
                            duration=rng.uniform(1.0, 2.0))
-        out.append(paper_scenario(params=p, design_params=CraneParameters(), horizon=3.0, n_points=601,
+        out.append(paper_scenario(crane=p, design_crane=CraneParameters(), horizon=3.0, n_points=601,
                                   rope=rope, position_reference=PositionReference(r_final=rng.uniform(0.3, 0.8))))
     return out
 
@@ -267,7 +267,7 @@ def test_response_attributes(scenario):
     assert set(np.unique(r.friction_mode)) <= {-1.0, 0.0, 1.0}
     stuck = r.friction_mode == 0
     assert np.all(r.outputs["xi_dot"][stuck] == 0.0)
-    assert np.all(np.abs(r.outputs["F_total"][stuck]) <= scenario.params.f_s + 1e-9)
+    assert np.all(np.abs(r.outputs["F_total"][stuck]) <= scenario.crane.f_s + 1e-9)
     run = kn.run_packed(kn.pack_loop(scenario, "proposed"), scenario.timepts, r.states[:, 0],
                         rtol=scenario.rtol, atol=scenario.atol, max_step=scenario.max_step)
     assert run.nsegments == r.switch_times.size + 1 and run.nfev == r.nfev
@@ -508,7 +508,7 @@ def test_baseline_runs_match_blocks(scenario, method):
 
 def test_baseline_parts_are_the_designs(scenario):
     """The packed parts are the baselines' own designs, checked against the design functions."""
-    p = scenario.nominal_params
+    p = scenario.nominal_crane
     lqr = kn.pack_loop(scenario, "lqr")
     np.testing.assert_array_equal(lqr.K, lqr_integral_gain(p, l_range=scenario.l_range).K.ravel())
     zvd = kn.pack_loop(scenario, "zvd")
@@ -524,10 +524,10 @@ def test_baseline_parts_are_the_designs(scenario):
 def test_shaped_reference_and_feedforward_signals(scenario):
     """r is Σ a_i y_ref(t - t_i) and I_t = u_rc + (f_c/k_tj) sign(ξ') outside the band, from the outputs."""
     zvd = simulate(scenario, "zvd")
-    shaped = zvd_reference(scenario.position_reference, scenario.nominal_params, l_range=scenario.l_range)
+    shaped = zvd_reference(scenario.position_reference, scenario.nominal_crane, l_range=scenario.l_range)
     np.testing.assert_allclose(_y(zvd, "r"), shaped(zvd.time), rtol=0, atol=1e-15)
     ff = simulate(scenario, "coulomb_ff")
-    p = scenario.nominal_params
+    p = scenario.nominal_crane
     xd, u_ff = _y(ff, "xi_dot"), _y(ff, "u_ff")
     out = np.abs(xd) > 1e-3
     np.testing.assert_array_equal(u_ff[out], np.sign(xd[out]) * p.f_c / p.k_tj)
@@ -559,12 +559,12 @@ def test_tracking_weights_hook(scenario, rng):
     P0 = np.asarray(mrac.P)
     A = rng.normal(size=(5, 5))
     Pl = BasisMatrix((-2, 0, 1), np.array([0.01 * (A + A.T), P0, 0.5 * P0]))
-    b0 = kn.packing.eq.servo_input_gain(pack_parameters(mrac.params))
+    b0 = kn.packing.eq.servo_input_gain(pack_parameters(mrac.crane))
     PBC, PBP = kn.packing.pack_tracking_weights(Pl, b0)
     for _ in range(10):
         l = rng.uniform(0.1, 0.7)
         e = rng.normal(size=5)
-        B_s = servo_matrices(mrac.params, l)[1][:, 0]
+        B_s = servo_matrices(mrac.crane, l)[1][:, 0]
         expected = e @ Pl(l) @ B_s
         assert laurent_tracking_signal(PBC, PBP, l, *e) == pytest.approx(expected, rel=1e-12)
     with pytest.raises(ValueError, match="adaptive method"):
@@ -585,13 +585,13 @@ def test_block_side_of_the_scheduled_mrac_hook(scenario, rng):
     P0 = np.asarray(mrac.P)
     A = rng.normal(size=(5, 5))
     Pl = BasisMatrix((-1, 0, 1), np.array([0.01 * (A + A.T), P0, 0.5 * P0]))
-    b0 = kn.packing.eq.servo_input_gain(pack_parameters(mrac.params))
+    b0 = kn.packing.eq.servo_input_gain(pack_parameters(mrac.crane))
     PBC, PBP = kn.packing.pack_tracking_weights(Pl, b0)
     plain = adaptive_law(mrac)
     const = adaptive_law(mrac, tracking_weights=BasisMatrix.constant(P0))
     varying = adaptive_law(mrac, tracking_weights=Pl)
-    refmodel = reference_model(gain, scenario.nominal_params)
-    Pn = pack_parameters(scenario.nominal_params)
+    refmodel = reference_model(gain, scenario.nominal_crane)
+    Pn = pack_parameters(scenario.nominal_crane)
     packed = kn.pack_loop(scenario, "scheduled_hinf")
     for _ in range(10):
         w, u = 0.3 * rng.normal(size=3), 0.3 * rng.normal(size=11)
@@ -599,7 +599,7 @@ def test_block_side_of_the_scheduled_mrac_hook(scenario, rng):
         np.testing.assert_array_equal(const.dynamics(0.0, w, u), plain.dynamics(0.0, w, u))
         e = u[5:10] - u[0:5]
         s = laurent_tracking_signal(PBC, PBP, u[10], *e)
-        phi = kn.packing.eq.basis_functions(mrac.f_cv, mrac.params.k_tj, u[4], u[2])
+        phi = kn.packing.eq.basis_functions(mrac.f_cv, mrac.crane.k_tj, u[4], u[2])
         G = np.asarray(mrac.Gamma, dtype=float)
         g = np.diag(G) if G.ndim == 2 else np.broadcast_to(G, 3)
         expected = kn.packing.eq.adaptive_rate(*g, mrac.sigma, *phi, s, *w)
@@ -621,7 +621,7 @@ def test_scheduled_mrac_parts_are_the_design(scenario):
     assert (S[pk.S_E0], S[pk.S_SIGZ]) == (design.dead_zone, design.sigma_zone)
     assert S[pk.S_E0] > 0
     l = 0.37
-    B_s = servo_matrices(design.params, l)[1][:, 0]
+    B_s = servo_matrices(design.crane, l)[1][:, 0]
     assert S[pk.S_B0] * np.array([0, 0, 1, 1 / l, 0]) == pytest.approx(B_s, rel=1e-14)
     with pytest.raises(ValueError, match="tracking_weights"):
         kn.pack_loop(scenario, "scheduled", tracking_weights=BasisMatrix.constant(np.eye(5)))
@@ -646,7 +646,7 @@ def test_dead_zone_rate_is_the_block_law(scenario, rng, ratio):
         x_s = 0.3 * rng.normal(size=5)
         w = rng.normal(size=3)
         u = np.concatenate([x_s, x_s + e, [l]])
-        phi = kn.packing.eq.basis_functions(design.f_cv, design.params.k_tj, x_s[4], x_s[2])
+        phi = kn.packing.eq.basis_functions(design.f_cv, design.crane.k_tj, x_s[4], x_s[2])
         got = dead_zone_rate(packed.S, packed.GX, packed.GP, l, *phi, *e, *w, packed.W)
         # the fused rhs's path: X(l)^T factorised by the gain's solve at the same l, then re-solved for e_t
         k = scheduled_gain_at(packed.GX, packed.GY, packed.GP, lo, hi, l, packed.W)

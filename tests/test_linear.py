@@ -71,27 +71,27 @@ def test_trolley_matrices_equal_plant_linearisation(l, scale):
 
 
 @pytest.mark.parametrize("l", L_GRID)
-def test_friction_input_matrix_is_matched(params, l):
+def test_friction_input_matrix_is_matched(crane, l):
     """B_f is the plant's sensitivity to F_n: d(q'')/dF_n = -B_f (friction enters as -F_n)."""
     from crane_control import equations as eq
 
-    P = params.packed()
-    u_h = holding_current(params)
+    P = crane.packed()
+    u_h = holding_current(crane)
     J = central_jacobian(lambda F: np.array(eq.accelerations(P, 0.0, l, 0.0, 0.0, 0.0, u_h, F[0])),
                          [0.0], 1e-4)
-    _, B_p, B_f, _ = trolley_matrices(params, l)
+    _, B_p, B_f, _ = trolley_matrices(crane, l)
     np.testing.assert_allclose(-J[:2, 0], B_f[2:, 0], rtol=1e-9)
-    np.testing.assert_allclose(B_f, B_p / params.k_tj, rtol=1e-15)
+    np.testing.assert_allclose(B_f, B_p / crane.k_tj, rtol=1e-15)
     np.testing.assert_array_equal(B_f[:2], 0.0)
 
 
 @pytest.mark.parametrize("l", [0.1, 0.4, 0.7])
-def test_ct_linearize_agrees(params, l):
+def test_ct_linearize_agrees(crane, l):
     """The same with python-control's (forward-difference) linearize: error ~ eps |f''|."""
-    sys = jib_crane(params, friction="none")
+    sys = jib_crane(crane, friction="none")
     x0 = [0.0, 0.0, l, 0.0, 0.0, 0.0]
-    lin = ct.linearize(sys, x0, [0.0, holding_current(params)], eps=1e-7)
-    A_p, B_p, _, C_p = trolley_matrices(params, l)
+    lin = ct.linearize(sys, x0, [0.0, holding_current(crane)], eps=1e-7)
+    A_p, B_p, _, C_p = trolley_matrices(crane, l)
     ix = np.ix_(TROLLEY_IDX, TROLLEY_IDX)
     np.testing.assert_allclose(lin.A[ix], A_p, rtol=1e-5, atol=1e-5 * np.abs(A_p).max())
     np.testing.assert_allclose(lin.B[TROLLEY_IDX, :1], B_p, rtol=1e-5)
@@ -169,15 +169,15 @@ def test_erratum_eq8_from_eqs5_6(lagrange):
     assert residual == [0, 0]
 
 
-def test_erratum_eq9_friction_input(lagrange, params):
+def test_erratum_eq9_friction_input(lagrange, crane):
     """A_p, B_p as printed; B_f must be [0; E_m^-1 H_m] = B_p / k_tj, not [0; H_m]."""
     l = lagrange.q[2]
     E_m, F_m, G_m, H_m = _paper_matrices(lagrange)
     Einv = E_m.inv()
-    subs = {sym: getattr(params, name) for name, sym in lagrange.par.items()}
+    subs = {sym: getattr(crane, name) for name, sym in lagrange.par.items()}
     for lv in L_GRID:
         s = {**subs, l: float(lv)}
-        A_p, B_p, B_f, C_p = trolley_matrices(params, lv)
+        A_p, B_p, B_f, C_p = trolley_matrices(crane, lv)
         np.testing.assert_allclose(A_p[2:, :2], np.array((-Einv * F_m).subs(s), dtype=float), rtol=1e-13)
         np.testing.assert_allclose(B_p[2:], np.array((Einv * G_m).subs(s), dtype=float), rtol=1e-13)
         np.testing.assert_allclose(B_f[2:], np.array((Einv * H_m).subs(s), dtype=float), rtol=1e-13)
@@ -187,9 +187,9 @@ def test_erratum_eq9_friction_input(lagrange, params):
         np.testing.assert_array_equal(C_p, [[1.0, -lv, 0.0, 0.0]])
 
 
-def test_design_formulas(params):
+def test_design_formulas(crane):
     """DESIGN.md section 1 closed forms, entry by entry."""
-    p = params
+    p = crane
     dm = p.m_j - p.m_p
     for l in L_GRID:
         A_p, B_p, B_f, C_p = trolley_matrices(p, l)
@@ -208,11 +208,11 @@ def test_design_formulas(params):
         np.testing.assert_array_equal(C_s, np.hstack([C_p, [[0]]]))
 
 
-def test_trolley_model_poles(params):
+def test_trolley_model_poles(crane):
     """The frozen-l pendulum: double integrator and swing at omega^2 = m_j g / ((m_j - m_p) l)."""
     for l in L_GRID:
-        A_p = trolley_matrices(params, l)[0]
-        w2 = params.m_j * params.g / ((params.m_j - params.m_p) * l)
+        A_p = trolley_matrices(crane, l)[0]
+        w2 = crane.m_j * crane.g / ((crane.m_j - crane.m_p) * l)
         ev = np.sort_complex(np.linalg.eigvals(A_p))
         np.testing.assert_allclose(np.sort(np.abs(ev.imag)), [0, 0, math.sqrt(w2), math.sqrt(w2)], atol=1e-6)
         np.testing.assert_allclose(ev.real, 0.0, atol=1e-6)
@@ -221,29 +221,29 @@ def test_trolley_model_poles(params):
 # --- state-space objects: names and shapes --------------------------------------------------
 
 
-def test_trolley_ss(params):
-    sys = trolley_ss(params, l=0.3, name="tr")
+def test_trolley_ss(crane):
+    sys = trolley_ss(crane, l=0.3, name="tr")
     assert sys.name == "tr"
     assert sys.input_labels == ["I_t", "F_n"] and sys.output_labels == ["x_p"]
     assert sys.state_labels == list(TROLLEY_STATES)
     assert (sys.nstates, sys.ninputs, sys.noutputs) == (4, 2, 1)
-    A_p, B_p, B_f, C_p = trolley_matrices(params, 0.3)
+    A_p, B_p, B_f, C_p = trolley_matrices(crane, 0.3)
     np.testing.assert_array_equal(sys.B, np.hstack([B_p, -B_f]))  # F_n enters with a minus sign
     np.testing.assert_array_equal(sys.C, C_p)
     np.testing.assert_array_equal(sys.D, 0.0)
     # DC path from F_n to I_t: a friction force cancels k_tj times the current
     s = 1j * 0.7
     G = sys(s)
-    assert G[0, 1] == pytest.approx(-G[0, 0] / params.k_tj, rel=1e-12)
+    assert G[0, 1] == pytest.approx(-G[0, 0] / crane.k_tj, rel=1e-12)
 
 
-def test_servo_ss(params):
-    sys = servo_ss(params, l=0.3, name="sv")
+def test_servo_ss(crane):
+    sys = servo_ss(crane, l=0.3, name="sv")
     assert sys.input_labels == ["u_rc", "w", "r"]
     assert sys.output_labels == ["y"] + [f"x_s[{i}]" for i in range(5)]
     assert sys.state_labels == list(SERVO_STATES)
     assert sys.A.shape == (5, 5) and sys.B.shape == (5, 3) and sys.C.shape == (6, 5)
-    A_s, B_s, B_ef, C_s = servo_matrices(params, 0.3)
+    A_s, B_s, B_ef, C_s = servo_matrices(crane, 0.3)
     np.testing.assert_array_equal(sys.B[:, 0:1], B_s)
     np.testing.assert_array_equal(sys.B[:, 1:2], B_ef)  # w = -F_n
     np.testing.assert_array_equal(sys.B[:, 2], [0, 0, 0, 0, 1])  # x_e' = r - y (missing from eq. 10)
@@ -251,22 +251,22 @@ def test_servo_ss(params):
     np.testing.assert_array_equal(sys.C[1:], np.eye(5))
 
 
-def test_servo_integrator_integrates_error(params):
+def test_servo_integrator_integrates_error(crane):
     """From rest, a constant r makes x_e grow as r t at first (x_e' = r - C_p x)."""
-    sys = servo_ss(params, l=0.4, name="sv")
+    sys = servo_ss(crane, l=0.4, name="sv")
     T = np.linspace(0, 0.01, 11)
     resp = ct.forced_response(sys, T, np.vstack([np.zeros(11), np.zeros(11), 0.5 * np.ones(11)]))
     np.testing.assert_allclose(resp.states[4], 0.5 * T, rtol=1e-6, atol=1e-12)
 
 
-def test_generalized_plant(params):
+def test_generalized_plant(crane):
     Cz = np.array([[1, 0, 0, 0, 0], [0, 1, 0, 0, 0], [0, 0, 0, 0, 2.0]])
     Dz = [0.0, 0.0, 0.3]
-    sys = generalized_plant(params, 0.3, Cz, Dz, name="gp")
+    sys = generalized_plant(crane, 0.3, Cz, Dz, name="gp")
     assert sys.input_labels == ["w", "u_rc"]
     assert sys.output_labels == ["z[0]", "z[1]", "z[2]"] + [f"x_s[{i}]" for i in range(5)]
     assert sys.state_labels == list(SERVO_STATES)
-    A_s, B_s, B_ef, _ = servo_matrices(params, 0.3)
+    A_s, B_s, B_ef, _ = servo_matrices(crane, 0.3)
     np.testing.assert_array_equal(sys.A, A_s)
     np.testing.assert_array_equal(sys.B, np.hstack([B_ef, B_s]))
     np.testing.assert_array_equal(sys.C[:3], Cz)
@@ -274,32 +274,32 @@ def test_generalized_plant(params):
     np.testing.assert_array_equal(sys.D[:3, 1], Dz)
     np.testing.assert_array_equal(sys.D[:3, 0], 0.0)
     np.testing.assert_array_equal(sys.D[3:], 0.0)
-    one = generalized_plant(params, 0.3, [1, 0, 0, 0, 0], 0.1, name="gp1")  # a single row, 1-D input
+    one = generalized_plant(crane, 0.3, [1, 0, 0, 0, 0], 0.1, name="gp1")  # a single row, 1-D input
     assert one.noutputs == 6
     with pytest.raises(ValueError, match=r"Cz must be \(nz, 5\) and Dz \(nz, 1\)"):
-        generalized_plant(params, 0.3, np.eye(4), [0, 0, 0, 0], name="bad")
+        generalized_plant(crane, 0.3, np.eye(4), [0, 0, 0, 0], name="bad")
     with pytest.raises(ValueError, match=r"Cz must be \(nz, 5\)"):
-        generalized_plant(params, 0.3, Cz, [0.0, 1.0], name="bad")
+        generalized_plant(crane, 0.3, Cz, [0.0, 1.0], name="bad")
 
 
 @pytest.mark.parametrize("factory", [trolley_ss, servo_ss])
 @pytest.mark.parametrize("l", [0.1, 0.4, 0.7, 1.0])
-def test_default_names_are_valid(params, factory, l):
+def test_default_names_are_valid(crane, factory, l):
     """Every frozen-l model gets a default name, whatever l is (python-control forbids '.')."""
-    sys = factory(params, l=l)
+    sys = factory(crane, l=l)
     assert isinstance(sys.name, str) and sys.name
-    assert factory(params, l=l).name == sys.name  # deterministic
+    assert factory(crane, l=l).name == sys.name  # deterministic
 
 
-def test_generalized_plant_default_name(params):
-    sys = generalized_plant(params, 0.4, np.eye(5), np.zeros(5))
+def test_generalized_plant_default_name(crane):
+    sys = generalized_plant(crane, 0.4, np.eye(5), np.zeros(5))
     assert isinstance(sys.name, str) and sys.name
 
 
 def test_defaults_and_parameter_type():
     A, *_ = trolley_matrices(None, 0.4)
     np.testing.assert_array_equal(A, trolley_matrices(CraneParameters(), 0.4)[0])
-    with pytest.raises(TypeError, match="params must be a CraneParameters"):
+    with pytest.raises(TypeError, match="crane must be a CraneParameters"):
         trolley_matrices({"m_p": 1}, 0.4)
 
 
@@ -320,9 +320,9 @@ def test_check_rope_length():
 
 @pytest.mark.parametrize("func", [trolley_matrices, servo_matrices])
 @pytest.mark.parametrize("l", [0.0, -0.4, math.nan])
-def test_matrices_reject_bad_rope_length(params, func, l):
+def test_matrices_reject_bad_rope_length(crane, func, l):
     with pytest.raises(ValueError, match="rope length must be finite and > 0"):
-        func(params, l)
+        func(crane, l)
 
 
 @pytest.mark.parametrize("scale", [1.0, 10.0])
@@ -341,15 +341,15 @@ def test_servo_rhs_scalar_kernel_is_servo_matrices(scale, rng):
         np.testing.assert_allclose(eq.servo_rhs(P, l, *x, u, r), want, rtol=1e-12, atol=1e-12)
 
 
-def test_affine_terms_are_the_servo_model(params, rng):
+def test_affine_terms_are_the_servo_model(crane, rng):
     from crane_control.linear import servo_affine_terms
 
-    t = servo_affine_terms(params)
+    t = servo_affine_terms(crane)
     for l in rng.uniform(0.05, 3.0, size=10):
-        A_s, B_s, B_ef, _ = servo_matrices(params, l)
+        A_s, B_s, B_ef, _ = servo_matrices(crane, l)
         np.testing.assert_allclose(t.A0 + l * t.A1 + t.A2 / l, A_s, rtol=1e-14, atol=1e-14)
         np.testing.assert_allclose(t.b0 + t.b2 / l, B_s, rtol=1e-14)
-        np.testing.assert_allclose(B_s / params.k_tj, B_ef, rtol=1e-14)
+        np.testing.assert_allclose(B_s / crane.k_tj, B_ef, rtol=1e-14)
 
 
 def test_tangent_polytope_contains_the_curve():

@@ -112,9 +112,9 @@ def _theorem1(backend, **kw):
     from crane_control import hinf
     from crane_control.linear import servo_matrices_theta
 
-    spec = hinf._design_spec(kw.get("params"), kw.get("l_range", (0.1, 0.7)), None, None,
+    spec = hinf._design_spec(kw.get("crane"), kw.get("l_range", (0.1, 0.7)), None, None,
                              kw.get("polytope", "affine"), kw.get("limits", "default"), 1e-7)
-    vertices = [servo_matrices_theta(spec.params, t1, t2) for t1, t2 in spec.vertices]
+    vertices = [servo_matrices_theta(spec.crane, t1, t2) for t1, t2 in spec.vertices]
     return hinf.hinf_lmi_state_feedback(vertices, spec.Cz, spec.Dz, limits=spec.limits, margin=spec.margin,
                                         scaling=spec.scaling, backend=backend)
 

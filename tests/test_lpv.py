@@ -66,8 +66,8 @@ def scheduled():
     return design_lpv()
 
 
-def frozen_hinf_norm(params, K_of_l, Cz, Dz, l):
-    A_s, B_s, B_ef, _ = servo_matrices(params, l)
+def frozen_hinf_norm(crane, K_of_l, Cz, Dz, l):
+    A_s, B_s, B_ef, _ = servo_matrices(crane, l)
     K = K_of_l(l)
     sys = ct.ss(A_s + B_s @ K, B_ef, Cz + Dz @ K, np.zeros((Cz.shape[0], 1)))
     return float(ct.linfnorm(sys)[0])
@@ -78,15 +78,15 @@ def frozen_hinf_norm(params, K_of_l, Cz, Dz, l):
 # ---------------------------------------------------------------------------------------------
 
 
-def test_affine_model_equals_servo_matrices_at_other_lengths(params, rng):
-    model = servo_affine_terms(params)
+def test_affine_model_equals_servo_matrices_at_other_lengths(crane, rng):
+    model = servo_affine_terms(crane)
     for l in rng.uniform(0.05, 3.0, 7):
-        A_s, B_s, B_ef, _ = servo_matrices(params, l)
+        A_s, B_s, B_ef, _ = servo_matrices(crane, l)
         A, B, E = model.matrices(l, 1.0 / l)
         np.testing.assert_allclose(A, A_s, rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(B, B_s, rtol=1e-12, atol=1e-14)
         np.testing.assert_allclose(E, B_ef, rtol=1e-12, atol=1e-14)
-    np.testing.assert_allclose(model.B_ef(2.0) * params.k_tj, model.B(2.0), rtol=1e-12)  # matched friction
+    np.testing.assert_allclose(model.B_ef(2.0) * crane.k_tj, model.B(2.0), rtol=1e-12)  # matched friction
 
 
 # ---------------------------------------------------------------------------------------------
@@ -114,9 +114,9 @@ def test_certificate_passes_a_denser_grid_and_interior_rates(cert, rng):
         assert np.linalg.eigvalsh(cert.P(l)).min() > 0
 
 
-def test_certificate_matrix_is_the_printed_inequality(cert, params):
+def test_certificate_matrix_is_the_printed_inequality(cert, crane):
     l, ld = 0.37, -0.21
-    A_s, B_s, B_ef, _ = servo_matrices(params, l)
+    A_s, B_s, B_ef, _ = servo_matrices(crane, l)
     K = cert.K(l)
     Acl, Ccl, P = A_s + B_s @ K, cert.Cz + cert.Dz @ K, cert.P(l)
     M = np.block([[Acl.T @ P + P @ Acl + ld * cert.dP(l) + Ccl.T @ Ccl, P @ B_ef],
@@ -137,22 +137,22 @@ def test_a_smaller_gamma_fails_the_check(cert):
     assert not dataclasses.replace(cert, gamma=0.9 * cert.gamma).check(400).passed
 
 
-def test_vanishing_rate_approaches_the_frozen_grid_worst_norm(frozen_cert, cert, hinf, params):
+def test_vanishing_rate_approaches_the_frozen_grid_worst_norm(frozen_cert, cert, hinf, crane):
     ls = np.linspace(*L_RANGE, 301)
-    worst = max(frozen_hinf_norm(params, lambda l: hinf.K, hinf.Cz, hinf.Dz, l) for l in ls)
+    worst = max(frozen_hinf_norm(crane, lambda l: hinf.K, hinf.Cz, hinf.Dz, l) for l in ls)
     # a proof for every frozen l cannot be below the worst frozen norm, and is tight
     assert worst * (1 - 1e-6) <= frozen_cert.gamma <= worst * 1.005
     assert frozen_cert.check(800).passed
     assert frozen_cert.gamma < cert.gamma  # the rate costs something
 
 
-def _common_p_gamma(params, K, Cz, Dz, ls=None, thetas=None):
+def _common_p_gamma(crane, K, Cz, Dz, ls=None, thetas=None):
     """Independent common-P bounded-real LMI on explicit systems (a grid or the (l, 1/l) box)."""
     systems = []
     if ls is not None:
-        systems = [servo_matrices(params, l)[:3] for l in ls]
+        systems = [servo_matrices(crane, l)[:3] for l in ls]
     else:
-        model = servo_affine_terms(params)
+        model = servo_affine_terms(crane)
         for t1, t2 in thetas:
             systems.append(model.matrices(t1, t2))
     S = np.diag([0.26, 1.0, 1.6, 6.1, 0.043])  # units, so that the LMI is well conditioned
@@ -169,10 +169,10 @@ def _common_p_gamma(params, K, Cz, Dz, ls=None, thetas=None):
     return float(np.sqrt(g2.value))
 
 
-def test_constant_basis_is_the_common_quadratic_certificate(constant_cert, hinf, params):
+def test_constant_basis_is_the_common_quadratic_certificate(constant_cert, hinf, crane):
     lo, hi = L_RANGE
-    on_grid = _common_p_gamma(params, hinf.K, hinf.Cz, hinf.Dz, ls=np.linspace(lo, hi, 40))
-    on_box = _common_p_gamma(params, hinf.K, hinf.Cz, hinf.Dz,
+    on_grid = _common_p_gamma(crane, hinf.K, hinf.Cz, hinf.Dz, ls=np.linspace(lo, hi, 40))
+    on_box = _common_p_gamma(crane, hinf.K, hinf.Cz, hinf.Dz,
                              thetas=[(lo, 1 / hi), (lo, 1 / lo), (hi, 1 / hi), (hi, 1 / lo)])
     # grid (a relaxation) <= exact in l <= the affine box (which contains the curve (l, 1/l))
     assert on_grid * (1 - 1e-3) <= constant_cert.gamma <= on_box * (1 + 1e-3)
@@ -198,15 +198,15 @@ def test_python_control_gain_gives_the_same_certificate(cert, hinf):
 # ---------------------------------------------------------------------------------------------
 
 
-def test_scheduled_design_certificate_rechecks(scheduled, params):
+def test_scheduled_design_certificate_rechecks(scheduled, crane):
     c = scheduled.certificate
     assert c.form == "X" and c.rate_bound == scheduled.rate_bound == 0.4
     assert c.check(1200).passed
     ls = np.linspace(*L_RANGE, 101)
-    worst = max(frozen_hinf_norm(params, scheduled.K, c.Cz, c.Dz, l) for l in ls)
+    worst = max(frozen_hinf_norm(crane, scheduled.K, c.Cz, c.Dz, l) for l in ls)
     assert worst <= c.gamma * (1 + 1e-6)
     np.testing.assert_allclose(ct.linfnorm(scheduled.closed_loop(0.3))[0],
-                               frozen_hinf_norm(params, scheduled.K, c.Cz, c.Dz, 0.3), rtol=1e-9)
+                               frozen_hinf_norm(crane, scheduled.K, c.Cz, c.Dz, 0.3), rtol=1e-9)
     assert scheduled.gamma == c.gamma
 
 
@@ -363,8 +363,8 @@ def test_bad_input_is_refused(hinf):
         design_lpv(l_range=(0.7, 0.1))
     with pytest.raises(ValueError, match="effort_weight"):
         design_lpv(effort_weight=0.0)
-    with pytest.raises(TypeError, match="params"):
-        design_lpv(params={"m_p": 1.0})
+    with pytest.raises(TypeError, match="crane"):
+        design_lpv(crane={"m_p": 1.0})
 
 
 def test_unstable_gain_cannot_be_certified(hinf):
@@ -377,8 +377,8 @@ def test_lpv_design_type(scheduled):
     assert "LpvDesign" in scheduled.summary() and "gamma" in str(scheduled.certificate)
 
 
-def test_a_crane_of_tonnes_designs_and_certifies(params):
-    big = params.scaled(mass=1000, length=10)
+def test_a_crane_of_tonnes_designs_and_certifies(crane):
+    big = crane.scaled(mass=1000, length=10)
     l_range = (1.0, 7.0)
     d = design_lpv(big, l_range)
     assert d.rate_bound == pytest.approx(default_rate_bound(l_range)) == pytest.approx(0.4 * np.sqrt(10))

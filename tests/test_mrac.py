@@ -44,7 +44,7 @@ def hinf_like():
     for l in np.linspace(*L_RANGE, 61):
         A, B, _, _ = servo_matrices(P0, l)
         assert np.linalg.eigvals(A + B @ K).real.max() < 0
-    return SimpleNamespace(K=K, params=P0, l_range=L_RANGE, polytope="affine")
+    return SimpleNamespace(K=K, crane=P0, l_range=L_RANGE, polytope="affine")
 
 
 @pytest.fixture(scope="module")
@@ -232,7 +232,7 @@ def test_design_errors(hinf_like):
     with pytest.raises(ValueError, match=r"shape \(1, 5\)"):
         mrac.design_mrac(SimpleNamespace(**{**vars(hinf_like), "K": np.ones((1, 4))}))
     with pytest.raises(TypeError, match="l_range"):
-        mrac.design_mrac(SimpleNamespace(K=hinf_like.K, params=P0, polytope="affine"))
+        mrac.design_mrac(SimpleNamespace(K=hinf_like.K, crane=P0, polytope="affine"))
     bad = np.asarray(hinf_like.K).copy()
     bad[0, 4] = -bad[0, 4]  # positive feedback of the integrator: unstable at the vertices
     with pytest.raises(LMIInfeasibleError, match=r"not Hurwitz at the vertex \(l, 1/l\)") as info:

@@ -10,7 +10,7 @@ from crane_control import equations as eq
 from crane_control.parameters import CraneParameters
 
 
-def test_defaults_match_design_table(params):
+def test_defaults_match_design_table(crane):
     # DESIGN.md section 5, value by value.
     expected = dict(
         m_p=0.5, m_t=1.0, g=9.81, r_jp=6.35e-3, K_gj=3.71, eta_gj=0.90, eta_mj=0.69,
@@ -19,46 +19,46 @@ def test_defaults_match_design_table(params):
     )
     assert set(expected) == set(CraneParameters.field_names())
     for key, value in expected.items():
-        assert getattr(params, key) == value, key
+        assert getattr(crane, key) == value, key
 
 
-def test_derived_quantities(params):
+def test_derived_quantities(crane):
     # The paper's formulas under eqs. (1)-(3), evaluated by hand.
     m_j = 0.5 + 1.0 + 3.90e-7 * 3.71**2 / 6.35e-3**2
     k_tj = 0.90 * 3.71 * 0.69 * 7.68e-3 / 6.35e-3
     m_l = 0.5 + 9.0e-5 / 0.01**2
     k_tl = 0.90 * 14.0 * 0.69 * 7.68e-3 / 0.01
-    assert params.m_j == pytest.approx(m_j, rel=1e-14)
-    assert params.k_tj == pytest.approx(k_tj, rel=1e-14)
-    assert params.m_l == pytest.approx(m_l, rel=1e-14)
-    assert params.k_tl == pytest.approx(k_tl, rel=1e-14)
+    assert crane.m_j == pytest.approx(m_j, rel=1e-14)
+    assert crane.k_tj == pytest.approx(k_tj, rel=1e-14)
+    assert crane.m_l == pytest.approx(m_l, rel=1e-14)
+    assert crane.k_tl == pytest.approx(k_tl, rel=1e-14)
     # The rounded figures quoted in DESIGN.md.
-    assert round(params.m_j, 3) == 1.633
-    assert round(params.k_tj, 3) == 2.786
-    assert round(params.m_l, 2) == 1.40
-    assert round(params.k_tl, 2) == 6.68
+    assert round(crane.m_j, 3) == 1.633
+    assert round(crane.k_tj, 3) == 2.786
+    assert round(crane.m_l, 2) == 1.40
+    assert round(crane.k_tl, 2) == 6.68
 
 
-def test_as_dict_and_packed(params):
-    d = params.as_dict()
+def test_as_dict_and_packed(crane):
+    d = crane.as_dict()
     for name in CraneParameters.field_names():
-        assert d[name] == getattr(params, name)
-    assert d["m_j"] == params.m_j and d["k_tl"] == params.k_tl
-    P = params.packed()
+        assert d[name] == getattr(crane, name)
+    assert d["m_j"] == crane.m_j and d["k_tl"] == crane.k_tl
+    P = crane.packed()
     assert P.dtype == np.float64 and P.shape == (13,)  # nine fields, then servo_rhs's four derived entries
-    assert P[eq.P_MJ] == params.m_j
-    assert P[eq.P_MP] == params.m_p
-    assert P[eq.P_ML] == params.m_l
-    assert P[eq.P_G] == params.g
-    assert P[eq.P_KTJ] == params.k_tj
-    assert P[eq.P_KTL] == params.k_tl
-    assert (P[eq.P_FS], P[eq.P_FC], P[eq.P_FV]) == (params.f_s, params.f_c, params.f_v)
-    assert P[eq.P_DM] == params.m_j - params.m_p and P[eq.P_B0] == params.k_tj / (params.m_j - params.m_p)
+    assert P[eq.P_MJ] == crane.m_j
+    assert P[eq.P_MP] == crane.m_p
+    assert P[eq.P_ML] == crane.m_l
+    assert P[eq.P_G] == crane.g
+    assert P[eq.P_KTJ] == crane.k_tj
+    assert P[eq.P_KTL] == crane.k_tl
+    assert (P[eq.P_FS], P[eq.P_FC], P[eq.P_FV]) == (crane.f_s, crane.f_c, crane.f_v)
+    assert P[eq.P_DM] == crane.m_j - crane.m_p and P[eq.P_B0] == crane.k_tj / (crane.m_j - crane.m_p)
 
 
-def test_frozen(params):
+def test_frozen(crane):
     with pytest.raises(dataclasses.FrozenInstanceError):
-        params.m_p = 1.0
+        crane.m_p = 1.0
 
 
 def test_ints_are_converted_to_float():
@@ -118,43 +118,43 @@ def test_non_real_rejected(bad):
         CraneParameters(m_p=bad)
 
 
-def test_replace(params):
-    q = params.replace(m_p=2.0, f_v=1.0)
-    assert q.m_p == 2.0 and q.f_v == 1.0 and q.m_t == params.m_t
-    assert params.m_p == 0.5  # the original is untouched
+def test_replace(crane):
+    q = crane.replace(m_p=2.0, f_v=1.0)
+    assert q.m_p == 2.0 and q.f_v == 1.0 and q.m_t == crane.m_t
+    assert crane.m_p == 0.5  # the original is untouched
     with pytest.raises(KeyError, match=r"unknown CraneParameters field\(s\) \['m_load'\]"):
-        params.replace(m_load=2.0)
+        crane.replace(m_load=2.0)
     with pytest.raises(ValueError, match=r"CraneParameters\.m_p"):
-        params.replace(m_p=-2.0)  # replace validates, too
+        crane.replace(m_p=-2.0)  # replace validates, too
 
 
-def test_scaled_parameters(params):
+def test_scaled_parameters(crane):
     M, L = 1000.0, 10.0
-    s = params.scaled(mass=M, length=L)
+    s = crane.scaled(mass=M, length=L)
     # Masses and forces per ampere scale with M, so all accelerations in m/s^2 agree.
     for name in ("m_j", "m_l", "k_tj", "k_tl", "m_p", "f_s", "f_c", "f_v"):
-        assert getattr(s, name) == pytest.approx(M * getattr(params, name), rel=1e-13), name
-    assert s.r_jp == pytest.approx(L * params.r_jp) and s.r_r == pytest.approx(L * params.r_r)
-    assert s.g == params.g
+        assert getattr(s, name) == pytest.approx(M * getattr(crane, name), rel=1e-13), name
+    assert s.r_jp == pytest.approx(L * crane.r_jp) and s.r_r == pytest.approx(L * crane.r_r)
+    assert s.g == crane.g
     for name in ("eta_gj", "eta_mj", "eta_gz", "eta_mz", "K_gj", "K_gz"):
-        assert getattr(s, name) == getattr(params, name)
-    assert params.scaled() == params
+        assert getattr(s, name) == getattr(crane, name)
+    assert crane.scaled() == crane
     for bad in (0.0, -1.0, math.nan, math.inf):
         with pytest.raises(ValueError, match="scale factors"):
-            params.scaled(mass=bad)
+            crane.scaled(mass=bad)
         with pytest.raises(ValueError, match="scale factors"):
-            params.scaled(length=bad)
+            crane.scaled(length=bad)
 
 
-def test_scaled_crane_is_dynamically_similar(params, rng):
+def test_scaled_crane_is_dynamically_similar(crane, rng):
     """Lengths x L, masses x M, same g: time scales with sqrt(L).
 
     With x' = (L xi, gamma, L l, sqrt(L) xi', gamma'/sqrt(L), sqrt(L) l') and the
     same currents, xi'' and l'' [m/s^2] are unchanged and gamma'' is divided by L.
     """
     M, L = 1000.0, 10.0
-    P0 = params.packed()
-    P1 = params.scaled(mass=M, length=L).packed()
+    P0 = crane.packed()
+    P1 = crane.scaled(mass=M, length=L).packed()
     rL = math.sqrt(L)
     for _ in range(20):
         g, l, gd, ld = rng.uniform([-0.5, 0.1, -2, -0.5], [0.5, 0.7, 2, 0.5])

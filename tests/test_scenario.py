@@ -11,10 +11,10 @@ def test_designs_are_cached_and_the_cache_is_bounded(monkeypatch):
     assert s.designs() is s.designs()
     # with a nominal design crane, the simulated crane's friction does not reach the design
     plant = CraneParameters(f_c=1.0, f_s=1.2)
-    assert s.replace(params=plant, design_params=CraneParameters()).designs() is s.designs()
+    assert s.replace(crane=plant, design_crane=CraneParameters()).designs() is s.designs()
     monkeypatch.setattr(methods, "_CACHE_SIZE", 2)
     for m_p in (0.45, 0.5, 0.55):
-        paper_scenario(params=CraneParameters(m_p=m_p)).designs()
+        paper_scenario(crane=CraneParameters(m_p=m_p)).designs()
     assert len(methods._CACHE) <= 2
 
 
@@ -31,12 +31,12 @@ def test_unknown_design_options_are_refused_at_construction(field, valid):
     assert str(list(valid)) in str(info.value)
     # the scenario sets these itself, so they are not options
     with pytest.raises(ValueError, match="unknown option"):
-        paper_scenario(**{field: {"params": CraneParameters()}})
+        paper_scenario(**{field: {"crane": CraneParameters()}})
 
 
 def test_option_names_are_the_design_functions_keywords():
-    hinf_kw = set(inspect.signature(design_hinf).parameters) - {"params", "l_range", "polytope"}
-    mrac_kw = set(inspect.signature(design_mrac).parameters) - {"hinf", "params"}
+    hinf_kw = set(inspect.signature(design_hinf).parameters) - {"crane", "l_range", "polytope"}
+    mrac_kw = set(inspect.signature(design_mrac).parameters) - {"hinf", "crane"}
     assert set(methods.HINF_OPTIONS) == hinf_kw and {"Cz", "Dz", "limits", "solver"} <= hinf_kw
     assert set(methods.MRAC_OPTIONS) == mrac_kw and {"Gamma", "sigma", "f_cv"} <= mrac_kw
     paper_scenario(hinf_options={"margin": 1e-6}, mrac_options={"sigma": 0.1})  # valid names pass

@@ -84,7 +84,7 @@ def test_coefficient_arrays_reproduce_K_and_PB(smrac, rng):
         np.testing.assert_allclose(X, smrac.lpv.X(l), rtol=1e-10, atol=1e-12 * np.abs(X).max())
         np.testing.assert_allclose(np.linalg.solve(X.T, Y.T).T, smrac.K(l), rtol=1e-8)
         B = np.array([[0.0], [0.0], [c["b0"]], [c["b0"] / l], [0.0]])
-        np.testing.assert_allclose(B, servo_matrices(smrac.params, l)[1], rtol=1e-12)
+        np.testing.assert_allclose(B, servo_matrices(smrac.crane, l)[1], rtol=1e-12)
         np.testing.assert_allclose(np.linalg.solve(X, B), smrac.PB(l), rtol=1e-8)
 
 
@@ -112,8 +112,8 @@ def test_adaptive_law_block_is_eq_22_with_P_of_l_and_the_dead_zone(smrac, rng):
     x_r = x_s + e
     W = rng.normal(size=3)
     f = smrac.f_cv
-    phi = np.array([-abs(x_s[4]) * np.tanh(f * smrac.params.k_tj * x_s[4]), -np.tanh(f * x_s[2]), -x_s[2]])
-    s = float((e @ smrac.P(l) @ servo_matrices(smrac.params, l)[1])[0])
+    phi = np.array([-abs(x_s[4]) * np.tanh(f * smrac.crane.k_tj * x_s[4]), -np.tanh(f * x_s[2]), -x_s[2]])
+    s = float((e @ smrac.P(l) @ servo_matrices(smrac.crane, l)[1])[0])
     u = np.concatenate([x_s, x_r, [l]])
     np.testing.assert_allclose(blk.dynamics(0.0, W, u), -g * phi * s - smrac.sigma * W, rtol=1e-8)  # ||e|| >> e_0
     np.testing.assert_allclose(blk.output(0.0, W, u)[0], W @ phi, rtol=1e-12)
@@ -124,7 +124,7 @@ def test_adaptive_law_block_is_eq_22_with_P_of_l_and_the_dead_zone(smrac, rng):
     np.testing.assert_allclose(blk.dynamics(0.0, W, u_in), -smrac.lpv.decay * W, rtol=1e-12)
     # between e_0 and 2 e_0 the law blends linearly in ||e_t||_P
     e_mid = 1.5 * smrac.dead_zone * unit
-    s_mid = float((e_mid @ smrac.P(l) @ servo_matrices(smrac.params, l)[1])[0])
+    s_mid = float((e_mid @ smrac.P(l) @ servo_matrices(smrac.crane, l)[1])[0])
     blend = 0.5 * (-g * phi * s_mid - smrac.sigma * W) - 0.5 * smrac.lpv.decay * W
     np.testing.assert_allclose(blk.dynamics(0.0, W, np.concatenate([x_s, x_s + e_mid, [l]])), blend, rtol=1e-8)
     # and with the dead zone switched off it is eq. (22) everywhere
@@ -261,7 +261,7 @@ def test_direct_sos_decay_is_pinned_to_cvxpy(lpv_design, smrac):
 def test_the_certificate_is_built_before_the_design_and_does_not_refer_to_it(smrac):
     cert = smrac.certificate
     # it holds the scheduled gain and the nominal crane it proves Theorem 2 for, not the design (no cycle)
-    assert cert.lpv is smrac.lpv and cert.params is smrac.params
+    assert cert.lpv is smrac.lpv and cert.crane is smrac.crane
     assert not any(value is smrac for value in vars(cert).values())
     for l in (0.15, 0.5):
         np.testing.assert_array_equal(smrac.P(l), cert.P(l))

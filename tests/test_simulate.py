@@ -68,7 +68,7 @@ def test_paper_qualitative_claims(paper_runs):
 @pytest.mark.xdist_group(PAPER_BLOCKS)
 def test_exact_trajectories_obey_the_friction_law(paper_runs):
     s, runs = paper_runs
-    p = s.params
+    p = s.crane
     for resp in runs.values():
         mode = _sig(resp, "friction_mode")
         xi_dot, F_n = _sig(resp, "xi_dot"), _sig(resp, "F_n")
@@ -228,9 +228,9 @@ def test_physical_parameters_at_simulation_time_equal_a_loop_built_with_them(fri
     """params={"crane_m_p": 1.0, "crane_f_s": 3.0, "hoist_omega": 15} is the crane built with those values."""
     nominal = CraneParameters()
     s = paper_scenario(horizon=1.5, n_points=151, friction=friction, v_band=1e-3, v_smooth=1e-2,
-                       design_params=nominal)
+                       design_crane=nominal)
     given = {"crane_m_p": 1.0, "crane_f_s": 3.0, "hoist_omega": 15.0, "mrac_sigma": 0.1}
-    built = s.replace(params=nominal.replace(m_p=1.0, f_s=3.0), hoist_omega=15.0,
+    built = s.replace(crane=nominal.replace(m_p=1.0, f_s=3.0), hoist_omega=15.0,
                       mrac_options={"sigma": 0.1})
     kw = dict(method="proposed", engine="blocks", solver_method="LSODA" if friction == "karnopp" else None)
     a = simulate(s, params=given, **kw)
@@ -332,10 +332,10 @@ def test_scheduled_method_setup_and_loop():
     assert sys.mrac is setup.mrac
     with pytest.raises(TypeError, match="ScheduledMracDesign"):
         method_setup(s, "scheduled", mrac=s.designs()[1])
-    other = design_scheduled_mrac(lpv, s.nominal_params, dead_zone=None)
+    other = design_scheduled_mrac(lpv, s.nominal_crane, dead_zone=None)
     assert method_setup(s, "scheduled", mrac=other).hinf is lpv
     with pytest.raises(ValueError, match="another LpvDesign"):
-        method_setup(s, "scheduled", hinf=design_lpv(s.nominal_params, s.l_range), mrac=other)
+        method_setup(s, "scheduled", hinf=design_lpv(s.nominal_crane, s.l_range), mrac=other)
 
 
 def test_an_lpv_designs_schedule_is_fitted_once_and_is_the_fresh_fit():

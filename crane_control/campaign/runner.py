@@ -629,7 +629,7 @@ def run_campaign(
         its non-sampled fields hold for every sample.
     design : {"nominal", "per_sample"}
         Design the controllers once for the nominal crane
-        (``scenario.nominal_params``), or for each sampled crane.
+        (``scenario.nominal_crane``), or for each sampled crane.
     engine : {"fast", "blocks"}, optional
         Simulation engine (default :func:`default_engine`).
     chunk_size : int

@@ -271,7 +271,7 @@ def sample_scenario(base: Scenario, sample: dict[str, Any] | pd.Series, design: 
     sample : mapping
         Values of :data:`FACTOR_COLUMNS` (``f_s`` is used as given).
     design : {"nominal", "per_sample"}
-        ``"nominal"``: the controllers are designed for ``base.nominal_params``
+        ``"nominal"``: the controllers are designed for ``base.nominal_crane``
         (one design for the whole campaign, the robustness question);
         ``"per_sample"``: for the sampled crane.
 
@@ -295,10 +295,10 @@ def sample_scenario(base: Scenario, sample: dict[str, Any] | pd.Series, design: 
         raise ValueError(f"design = {design!r}; valid: 'nominal', 'per_sample'")
     s = {k: float(sample[k]) for k in ("f_s", "f_c", "f_v", "m_p", "m_t", "l_start", "l_end", "t_start",
                                         "duration", "r_final")}
-    params = base.params.replace(f_s=s["f_s"], f_c=s["f_c"], f_v=s["f_v"], m_p=s["m_p"], m_t=s["m_t"])
+    crane = base.crane.replace(f_s=s["f_s"], f_c=s["f_c"], f_v=s["f_v"], m_p=s["m_p"], m_t=s["m_t"])
     return base.replace(
-        params=params,
-        design_params=base.nominal_params if design == "nominal" else None,
+        crane=crane,
+        design_crane=base.nominal_crane if design == "nominal" else None,
         rope=RopeProfile(s["l_start"], s["l_end"], s["t_start"], s["duration"]),
         position_reference=PositionReference(s["r_final"], base.position_reference.rate),
     )

@@ -216,8 +216,8 @@ def pack_loop(scenario: Scenario | None = None, method: str = "proposed", *, hin
     Notes
     -----
     Replicates what :func:`~crane_control.closed_loop` hands to each block:
-    the crane gets ``scenario.params``, the hoist servo and the reference
-    model the nominal crane; the adaptive law gets ``mrac.params`` (``k_tj``
+    the crane gets ``scenario.crane``, the hoist servo and the reference
+    model the nominal crane; the adaptive law gets ``mrac.crane`` (``k_tj``
     of φ1 and ``b0`` of ``P B_s``) and its defaults (Γ, f_cv, σ / σ_e /
     W_max, ε) exactly as :func:`~crane_control.blocks.adaptive_law` reads
     them.  ``tests/test_kernel.py`` pins the fused right-hand side to the
@@ -247,9 +247,9 @@ def pack_loop(scenario: Scenario | None = None, method: str = "proposed", *, hin
     fm = friction_model(friction, v_band=scenario.v_band, v_smooth=scenario.v_smooth)
     setup = method_setup(scenario, method, hinf, mrac)
     mrac = setup.mrac
-    Pc = eq.pack_parameters(scenario.params)
+    Pc = eq.pack_parameters(scenario.crane)
     # controller blocks (hoist servo, reference model) know only the nominal crane, as in closed_loop
-    Pn = eq.pack_parameters(scenario.nominal_params)
+    Pn = eq.pack_parameters(scenario.nominal_crane)
     S = np.zeros(N_SCALARS)
     S[S_REG] = fm.reg
     base, amps, times = shaped_impulses(setup.position)
@@ -287,12 +287,12 @@ def pack_loop(scenario: Scenario | None = None, method: str = "proposed", *, hin
         law = LAW_SCHEDULED
         S[S_G1], S[S_G2], S[S_G3] = np.diag(np.asarray(mrac.Gamma, dtype=float)).copy()
         S[S_FCV] = float(mrac.f_cv)
-        S[S_KTJ] = eq.pack_parameters(mrac.params)[eq.P_KTJ]
+        S[S_KTJ] = eq.pack_parameters(mrac.crane)[eq.P_KTJ]
         S[S_LAWA] = float(mrac.sigma)
         S[S_E0], S[S_SIGZ] = float(mrac.dead_zone), float(mrac.sigma_zone)
-        S[S_B0] = eq.servo_input_gain(eq.pack_parameters(mrac.lpv.params))
+        S[S_B0] = eq.servo_input_gain(eq.pack_parameters(mrac.lpv.crane))
     elif adaptive:
-        Pm = eq.pack_parameters(mrac.params)
+        Pm = eq.pack_parameters(mrac.crane)
         G = np.asarray(mrac.Gamma, dtype=float)
         S[S_G1], S[S_G2], S[S_G3] = np.diag(G).copy() if G.ndim == 2 else gamma_diagonal(G)
         S[S_FCV] = float(mrac.f_cv)
