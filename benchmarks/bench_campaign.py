@@ -73,7 +73,7 @@ def interleaved(other: str, runs: int) -> None:
                 f_c = base.f_c * d[2]
                 p = base.replace(m_p=base.m_p * d[0], m_t=base.m_t * d[1], f_c=f_c,
                                  f_s=max(f_c, base.f_s * d[3]), f_v=base.f_v * d[4])
-                s_ = sc.replace(params=p, design_params=base)
+                s_ = sc.replace(crane=p, design_crane=base)
                 rows[lab].append(met(sim(s_, "proposed", engine="fast"), s_))
                 cpu[lab].append(time.process_time() - c0)
     print(f"Campaign path, {runs} proposed runs on ±10 % plants, before = {other}, after = this checkout, "

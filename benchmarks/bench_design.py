@@ -5,8 +5,8 @@ Measures, in fresh processes pinned to one core (``taskset -c 0``, single-thread
 
 * ``design_hinf(grid=False)`` followed by ``design_mrac(design)``;
 * ``design_lpv()`` with its certificate (``certify_lpv``);
-* the scheduled MRAC design as ``methods.scheduled_mrac_design`` makes it: ``design_lpv(params, l_range)``
-  (certificate included) then ``design_scheduled_mrac(lpv, params)``;
+* the scheduled MRAC design as ``methods.scheduled_mrac_design`` makes it: ``design_lpv(crane, l_range)``
+  (certificate included) then ``design_scheduled_mrac(lpv, crane)``;
 
 for
 
@@ -93,7 +93,7 @@ for _ in range(repeat):
     cc.design_mrac(cc.design_hinf(**kw), **kw)  # the default 200-point grid check included
     times_g.append(time.perf_counter() - t0)
 # the printed LMI (15) at every vertex from the physical X, Y, gamma (matrices written out here)
-p = d.params
+p = d.crane
 dm = p.m_j - p.m_p
 eig = []
 for l, rho in d.vertices:
@@ -110,21 +110,21 @@ from crane_control import lpv as _lpv
 from crane_control import scheduled_mrac as _sm
 lrep = int(sys.argv[3])
 lkw = {} if backend == "none" else {"backend": backend}
-params, l_range = cc.CraneParameters(), (0.1, 0.7)
-_lpv.design_lpv(params, l_range, **lkw)  # warm-up
+crane, l_range = cc.CraneParameters(), (0.1, 0.7)
+_lpv.design_lpv(crane, l_range, **lkw)  # warm-up
 lpv_t, lpv_cpu, lpv_floor, sm_t, sm_cpu, sm_floor = [], [], [], [], [], []
 lpv_floor_cpu, sm_floor_cpu = [], []
 for _ in range(lrep):
     calls.clear()
     t0, c0 = time.perf_counter(), time.process_time()
-    ld = _lpv.design_lpv(params, l_range, **lkw)
+    ld = _lpv.design_lpv(crane, l_range, **lkw)
     lpv_t.append(time.perf_counter() - t0); lpv_cpu.append(time.process_time() - c0)
     lpv_floor.append(sum(c["setup"] + c["solve"] for c in calls if c["status"] == "Solved"))
     lpv_floor_cpu.append(_floor_cpu())
     lpv_calls = list(calls)
     calls.clear()
     t0, c0 = time.perf_counter(), time.process_time()
-    sd = _sm.design_scheduled_mrac(_lpv.design_lpv(params, l_range, **lkw), params, **lkw)
+    sd = _sm.design_scheduled_mrac(_lpv.design_lpv(crane, l_range, **lkw), crane, **lkw)
     sm_t.append(time.perf_counter() - t0); sm_cpu.append(time.process_time() - c0)
     sm_floor.append(sum(c["setup"] + c["solve"] for c in calls if c["status"] == "Solved"))
     sm_floor_cpu.append(_floor_cpu())
@@ -315,8 +315,8 @@ def main() -> None:
         "",
         "### design_lpv with its certificate; the scheduled MRAC design",
         "",
-        "`design_lpv(params, (0.1, 0.7))` (synthesis + `certify_lpv`); scheduled MRAC: that again followed by "
-        "`design_scheduled_mrac(lpv, params)` (its SOS decay LMI), as `methods.scheduled_mrac_design` makes it "
+        "`design_lpv(crane, (0.1, 0.7))` (synthesis + `certify_lpv`); scheduled MRAC: that again followed by "
+        "`design_scheduled_mrac(lpv, crane)` (its SOS decay LMI), as `methods.scheduled_mrac_design` makes it "
         "uncached. Floor: Clarabel's setup + solve of the solves that succeed. K(l) change: largest "
         "|ΔK| on 15 rope lengths over the largest |K| there.",
         "",

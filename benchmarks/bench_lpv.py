@@ -78,9 +78,9 @@ def run_method(sys, scenario, repeat=2):
 
 def scheduled_method(lpv_design=None):
     scenario = cc.paper_scenario()
-    lpv_design = lpv_design or lpv.design_lpv(scenario.nominal_params)
+    lpv_design = lpv_design or lpv.design_lpv(scenario.nominal_crane)
     t0 = time.perf_counter()
-    smrac = design_scheduled_mrac(lpv_design, scenario.nominal_params)
+    smrac = design_scheduled_mrac(lpv_design, scenario.nominal_crane)
     print(f"design_scheduled_mrac: {time.perf_counter() - t0:.3f} s; dead zone {smrac.dead_zone:.4g}, "
           f"certified decay {smrac.certificate.decay:g} 1/s (SOS max {smrac.certificate.decay_sos:.4g}), "
           f"re-check {smrac.certificate.check()}")
@@ -115,8 +115,8 @@ def sampled_case(case):
     label, method, k_max, counts, velocity, step, horizon = case
     scenario = cc.paper_scenario(horizon=horizon)
     if method == "scheduled":
-        lpv_design = lpv.design_lpv(scenario.nominal_params, scenario.l_range, certify=False, k_max=k_max)
-        design, mrac = lpv_design, design_scheduled_mrac(lpv_design, scenario.nominal_params)
+        lpv_design = lpv.design_lpv(scenario.nominal_crane, scenario.l_range, certify=False, k_max=k_max)
+        design, mrac = lpv_design, design_scheduled_mrac(lpv_design, scenario.nominal_crane)
         gain = lpv_design.max_gain_norm()
     else:
         design, mrac = scenario.designs()
@@ -139,7 +139,7 @@ def sampled_eigenvalues(Ts_list=(2.5e-4, 5e-4, 1e-3, 2e-3)):
     directions orthogonal to φ stay at z = 1) and the continuous loop's.
     """
     scenario = cc.paper_scenario()
-    p = scenario.nominal_params
+    p = scenario.nominal_crane
     hinf, mrac = scenario.designs()
     d = lpv.design_lpv(p, scenario.l_range, certify=False)
     smrac = design_scheduled_mrac(d, p)
@@ -295,7 +295,7 @@ def main() -> None:
 
 
 def _gzw(d, l):
-    A_s, B_s, B_ef, _ = cc.servo_matrices(d.params, l)
+    A_s, B_s, B_ef, _ = cc.servo_matrices(d.crane, l)
     return A_s + B_s @ d.K, B_ef, d.Cz + d.Dz @ d.K, np.zeros((d.Cz.shape[0], 1))
 
 

@@ -85,7 +85,7 @@ if n_mc:
                          f_c=f_c, f_s=max(f_c, base.f_s * rng.uniform(0.9, 1.1)),
                          f_v=base.f_v * rng.uniform(0.9, 1.1))
         c0 = time.process_time(); t0 = time.perf_counter()
-        s_ = sc.replace(params=p, design_params=base)
+        s_ = sc.replace(crane=p, design_crane=base)
         metrics(simulate(s_, "proposed", engine="fast"), s_)
         ts.append(time.perf_counter() - t0); cs.append(time.process_time() - c0)
     out["campaign_path"] = {"n": n_mc, "wall_mean": float(np.mean(ts)), "cpu_mean": float(np.mean(cs))}
@@ -229,7 +229,7 @@ def monte_carlo(n: int, seed: int = 1) -> dict[str, float]:
                          f_v=base.f_v * rng.uniform(0.9, 1.1))
         c0 = time.process_time()
         t0 = time.perf_counter()
-        sc = nominal.replace(params=p, design_params=base)
+        sc = nominal.replace(crane=p, design_crane=base)
         r = kn.simulate_fast(sc, "proposed")
         times.append(time.perf_counter() - t0)
         cpus.append(time.process_time() - c0)
