@@ -525,7 +525,7 @@ def hinf_lmi_state_feedback(
 
 
 
-def crane_scaling(p: CraneParameters, l_range: tuple[float, float], Cz, Dz) -> LMIScaling:
+def crane_scaling(crane: CraneParameters, l_range: tuple[float, float], Cz, Dz) -> LMIScaling:
     """Units from the crane's own size: length L, time sqrt(L/g), current m_j g / k_tj.
 
     Examples
@@ -546,10 +546,10 @@ def crane_scaling(p: CraneParameters, l_range: tuple[float, float], Cz, Dz) -> L
     (35.3, 1.51)
     """
     L = math.sqrt(l_range[0] * l_range[1])
-    tau = math.sqrt(L / p.g)
+    tau = math.sqrt(L / crane.g)
     state = np.array([L, 1.0, L / tau, 1.0 / tau, L * tau])
-    su = p.m_j * p.g / p.k_tj
-    sw = su * p.k_tj
+    su = crane.m_j * crane.g / crane.k_tj
+    sw = su * crane.k_tj
     sz = max(float(np.linalg.norm(Cz * state[None, :], 2)), float(np.linalg.norm(Dz * su, 2)), 1e-300)
     return LMIScaling(state=state, input=su, disturbance=sw, output=sz, time=tau)
 

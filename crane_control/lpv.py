@@ -135,11 +135,11 @@ def _check_basis(basis) -> tuple[str, ...]:
     return tuple(sorted(names, key=BASIS_FUNCTIONS.__getitem__))
 
 
-def _check_weights(p: CraneParameters, l_range, Cz, Dz) -> tuple[np.ndarray, np.ndarray]:
+def _check_weights(crane: CraneParameters, l_range, Cz, Dz) -> tuple[np.ndarray, np.ndarray]:
     if (Cz is None) != (Dz is None):
         raise ValueError("give both Cz and Dz, or neither (the defaults of default_weights())")
     if Cz is None:
-        Cz, Dz = default_weights(p, l_range)
+        Cz, Dz = default_weights(crane, l_range)
     Cz = np.atleast_2d(np.asarray(Cz, dtype=float))
     Dz = np.asarray(Dz, dtype=float).reshape(-1, 1)
     if Cz.shape[1] != 5 or Dz.shape[0] != Cz.shape[0]:
@@ -159,9 +159,9 @@ def _check_weights(p: CraneParameters, l_range, Cz, Dz) -> tuple[np.ndarray, np.
 # ---------------------------------------------------------------------------------------------
 
 
-def lmi_units(p: CraneParameters, l_range, Cz, Dz) -> tuple[LMIScaling, float]:
+def lmi_units(crane: CraneParameters, l_range, Cz, Dz) -> tuple[LMIScaling, float]:
     """The H∞ design's crane-derived units (:func:`~crane_control.hinf.crane_scaling`) and their length ``L``."""
-    return crane_scaling(p, l_range, Cz, Dz), math.sqrt(l_range[0] * l_range[1])
+    return crane_scaling(crane, l_range, Cz, Dz), math.sqrt(l_range[0] * l_range[1])
 
 
 def scaled_model(terms: ServoAffineTerms, sc: LMIScaling, L: float):
