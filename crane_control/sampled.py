@@ -44,10 +44,15 @@ from .blocks import hoist_servo, reference_generator
 from .hybrid import StateBounds, hybrid_spec, simulate_hybrid
 from .linear import check_l_range, servo_matrices
 from .lpv import LpvDesign
+from .methods import method_setup
 from .parameters import CraneParameters
 from .plant import jib_crane
 from .response import CraneResponse
+from .scenario import Scenario, paper_scenario
 from .scheduled_mrac import ScheduledMracDesign
+
+#: Encoder counts per revolution: one for both axes, None (exact), or ``(trolley, swing)``.
+Counts = int | None | tuple[int | None, int | None]
 
 __all__ = ["encoder_resolution", "encoder_reading", "VelocityObserver", "design_velocity_observer",
            "simulate_sampled", "SAMPLED_OUTPUTS", "VELOCITY_ESTIMATES", "ADAPTATION_STEPS"]
@@ -68,13 +73,22 @@ DEFAULT_FORCE_TIME = 0.01
 DEFAULT_SWING_NOISE_FACTOR = 1e-4
 
 
-def encoder_resolution(crane: CraneParameters, counts: int = 4096) -> tuple[float, float]:
+def encoder_resolution(crane: CraneParameters, counts: Counts = 4096) -> tuple[float, float]:
     """``(Δξ [m], Δγ [rad])`` of encoders with ``counts`` per revolution (trolley on the pinion of radius r_jp).
+
+    Parameters
+    ----------
+    crane : CraneParameters
+        The crane (its pinion radius ``r_jp``).
+    counts : int, None or (int or None, int or None)
+        Counts per revolution of both encoders, or ``(trolley, swing)``
+        per axis; None reads that axis exactly (resolution 0).
 
     Raises
     ------
     ValueError
-        When ``counts`` is not an integer >= 2.
+        When a count is not an integer >= 2 (or None), or ``counts`` is a
+        sequence of other than two entries.
 
     Examples
     --------
@@ -83,15 +97,34 @@ def encoder_resolution(crane: CraneParameters, counts: int = 4096) -> tuple[floa
     >>> d_xi, d_gamma = encoder_resolution(cc.CraneParameters(), counts=4096)
     >>> print(f"{1e6 * d_xi:.2f} um per count, {1e3 * d_gamma:.3f} mrad per count")
     9.74 um per count, 1.534 mrad per count
+    >>> d_xi, d_gamma = encoder_resolution(cc.CraneParameters(), counts=(65536, None))  # per axis
+    >>> print(f"{1e6 * d_xi:.3f} um per count, swing {d_gamma}")
+    0.609 um per count, swing 0.0
     >>> encoder_resolution(cc.CraneParameters(), counts=1)
     Traceback (most recent call last):
         ...
-    ValueError: counts = 1 is invalid: an encoder needs an integer >= 2 counts per revolution
+    ValueError: counts = 1 is invalid: an encoder needs an integer >= 2 counts per revolution (or None: exact)
     """
-    if isinstance(counts, bool) or not float(counts).is_integer() or int(counts) < 2:
-        raise ValueError(f"counts = {counts!r} is invalid: an encoder needs an integer >= 2 counts per revolution")
-    counts = int(counts)
-    return 2.0 * math.pi * crane.r_jp / counts, 2.0 * math.pi / counts
+    trolley, swing = _axis_counts(counts)
+    d_xi = 0.0 if trolley is None else 2.0 * math.pi * crane.r_jp / trolley
+    d_gamma = 0.0 if swing is None else 2.0 * math.pi / swing
+    return d_xi, d_gamma
+
+
+def _axis_counts(counts: Counts) -> tuple[int | None, int | None]:
+    """``(trolley, swing)`` counts per revolution from one count, None, or a pair (each checked)."""
+    if counts is None or not isinstance(counts, (tuple, list, np.ndarray)):
+        counts = (counts, counts)
+    elif len(counts) != 2:
+        raise ValueError(f"counts = {counts!r} is invalid: one count, None, or a (trolley, swing) pair")
+    out = []
+    for c in counts:
+        if c is not None and (isinstance(c, bool) or not isinstance(c, (int, float, np.integer, np.floating))
+                              or not float(c).is_integer() or int(c) < 2):
+            raise ValueError(f"counts = {c!r} is invalid: an encoder needs an integer >= 2 counts per revolution "
+                             "(or None: exact)")
+        out.append(None if c is None else int(c))
+    return out[0], out[1]
 
 
 def encoder_reading(value: float, resolution: float) -> float:
@@ -439,11 +472,16 @@ class _VelocityEstimate:
             self.z = self.observer.predict(self.zf, I_t, l)
 
 
-def _sampling_observer(scenario, Ts: float, counts: int | None, resolution: tuple[float, float],
+def _sampling_observer(scenario, Ts: float, resolution: tuple[float, float],
                        observer: VelocityObserver | None) -> VelocityObserver:
-    """The given observer (checked against ``Ts``) or the default one for the scenario's encoders."""
+    """The given observer (checked against ``Ts``) or the default one for the scenario's encoders.
+
+    An axis read exactly (resolution 0) gets the measurement noise of a 4096-count encoder, which keeps the
+    Kalman filter's measurement covariance positive definite.
+    """
     if observer is None:
-        res = resolution if counts is not None else encoder_resolution(scenario.nominal_crane, 4096)
+        default = encoder_resolution(scenario.nominal_crane, 4096)
+        res = tuple(r if r > 0 else d for r, d in zip(resolution, default, strict=True))
         return design_velocity_observer(scenario.nominal_crane, scenario.l_range, Ts, res)
     if not isinstance(observer, VelocityObserver):
         raise TypeError(f"observer must be a VelocityObserver (design_velocity_observer), "
@@ -453,23 +491,29 @@ def _sampling_observer(scenario, Ts: float, counts: int | None, resolution: tupl
     return observer
 
 
-def simulate_sampled(scenario, method: str, design, mrac, *, Ts: float = 1e-3, counts: int | None = 4096,
-                     velocity: str = "observer", tau_v: float = 2e-3, observer: VelocityObserver | None = None,
+def simulate_sampled(scenario: Scenario | None = None, method: str = "scheduled", design: Any = None,
+                     mrac: Any = None, *, Ts: float = 1e-3, counts: Counts = 4096, velocity: str = "observer",
+                     tau_v: float = 2e-3, observer: VelocityObserver | None = None,
                      adaptation_step: str = "semi-implicit") -> CraneResponse:
     """Simulate the loop with the controller sampled every ``Ts`` (zero-order hold) and quantised encoders.
 
     Parameters
     ----------
-    scenario : Scenario
-        Plant, references, friction law and horizon.
-    method : {"proposed", "scheduled"}
-    design : HinfDesign or LpvDesign
-        The gain (constant or scheduled).
-    mrac : MracDesign or ScheduledMracDesign
+    scenario : Scenario, optional
+        Plant, references, friction law and horizon (default
+        :func:`~crane_control.paper_scenario`).
+    method : {"scheduled", "proposed"}
+    design : HinfDesign or LpvDesign, optional
+        The gain (constant or scheduled); default the scenario's, as in
+        :func:`~crane_control.simulate` (:func:`~crane_control.methods.method_setup`).
+    mrac : MracDesign or ScheduledMracDesign, optional
+        Default the scenario's, or for a given scheduled ``design`` the
+        scheduled MRAC around it.
     Ts : float
         Sampling period [s], > 0.
-    counts : int or None
-        Encoder counts per revolution (>= 2); None for exact position and angle.
+    counts : int, None or (int or None, int or None)
+        Encoder counts per revolution (>= 2) of both axes, or ``(trolley,
+        swing)`` per axis; None reads an axis exactly.
     velocity : {"observer", "difference", "exact"}
         How the controller gets the velocities (module docstring).
     tau_v : float
@@ -477,7 +521,7 @@ def simulate_sampled(scenario, method: str, design, mrac, *, Ts: float = 1e-3, c
     observer : VelocityObserver, optional
         For ``velocity="observer"``; default :func:`design_velocity_observer`
         on the scenario's design crane and ``l_range`` at ``Ts`` for the
-        encoders' resolution (for ``counts=None`` that of 4096 counts).
+        encoders' resolution (an axis read exactly: that of 4096 counts).
     adaptation_step : {"semi-implicit", "explicit"}
         Order of the adaptive law's step (module docstring).
 
@@ -520,12 +564,24 @@ def simulate_sampled(scenario, method: str, design, mrac, *, Ts: float = 1e-3, c
     ('sampled', True, (15, 21))
     >>> resp.output_labels[-5:]
     ['xi_dot_hat', 'gamma_dot_hat', 'W_hat1', 'W_hat2', 'W_hat3']
+
+    The scenario's own designs by default, here the scheduled method with a
+    finer trolley encoder than the swing's:
+
+    >>> resp = simulate_sampled(scenario, Ts=0.01, counts=(65536, 4096))
+    >>> resp.method, type(resp.hinf).__name__, type(resp.mrac).__name__
+    ('scheduled', 'LpvDesign', 'ScheduledMracDesign')
     """
     Ts, tau_v = _check_sampling(Ts, tau_v, velocity, adaptation_step)
+    scenario = paper_scenario() if scenario is None else scenario
+    if method not in ("proposed", "scheduled"):
+        raise ValueError(f"method = {method!r} is invalid: 'proposed' or 'scheduled'")
+    setup = method_setup(scenario, method, hinf=design, mrac=mrac)
+    design, mrac = setup.hinf, setup.mrac
     ctrl = _Controller(method, design, mrac, scenario.nominal_crane, Ts)
-    dxi, dgam = encoder_resolution(scenario.crane, counts) if counts is not None else (0.0, 0.0)
+    dxi, dgam = encoder_resolution(scenario.crane, counts)
     if velocity == "observer":
-        observer = _sampling_observer(scenario, Ts, counts, (dxi, dgam), observer)
+        observer = _sampling_observer(scenario, Ts, (dxi, dgam), observer)
     estimate = _VelocityEstimate(velocity, Ts, tau_v, observer)
     semi_implicit = adaptation_step == "semi-implicit"
 

@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 
 from crane_control.lpv import design_lpv
+from crane_control.methods import scheduled_design, scheduled_mrac_design
 from crane_control.parameters import CraneParameters
 from crane_control.response import CraneResponse
 from crane_control.sampled import (
@@ -55,9 +56,48 @@ def test_encoder_resolution():
     dxi, dgam = encoder_resolution(p, 4096)
     assert dxi == pytest.approx(2 * math.pi * p.r_jp / 4096)
     assert dgam == pytest.approx(2 * math.pi / 4096)
-    for bad in (1, 0, -4096, 4096.5, True):
+    for bad in (1, 0, -4096, 4096.5, True, (4096,), (4096, 1), "4096"):
         with pytest.raises(ValueError, match="counts"):
             encoder_resolution(p, bad)
+    # per axis, (trolley, swing); None reads an axis exactly
+    assert encoder_resolution(p, (65536, None)) == (2 * math.pi * p.r_jp / 65536, 0.0)
+    assert encoder_resolution(p, (None, 16384)) == (0.0, 2 * math.pi / 16384)
+    assert encoder_resolution(p, None) == (0.0, 0.0)
+    assert encoder_resolution(p, (4096, 4096)) == encoder_resolution(p, 4096)
+
+
+def test_defaults_are_the_scenario_designs_and_counts_go_per_axis():
+    scenario = paper_scenario(horizon=0.05, n_points=11)
+    lpv, _ = scheduled_design(scenario)
+    smrac = scheduled_mrac_design(scenario)
+    explicit = simulate_sampled(scenario, "scheduled", lpv, smrac, counts=(4096, 4096))
+    default = simulate_sampled(scenario)
+    assert default.hinf is lpv and default.mrac is smrac
+    np.testing.assert_array_equal(default.outputs, explicit.outputs)
+    exact = simulate_sampled(scenario, counts=None, velocity="exact")
+    np.testing.assert_array_equal(simulate_sampled(scenario, counts=(None, None), velocity="exact").outputs,
+                                  exact.outputs)
+
+
+
+def test_per_axis_counts_reach_each_axis_reading(monkeypatch):
+    # (trolley, swing): each reading gets its own axis' resolution, None reads exactly (resolution 0)
+    import crane_control.sampled as sampled_module
+
+    seen = []
+
+    def reading(value, resolution):
+        seen.append(resolution)
+        return encoder_reading(value, resolution)
+
+    monkeypatch.setattr(sampled_module, "encoder_reading", reading)
+    scenario = paper_scenario(horizon=0.005, n_points=2)
+    crane = scenario.crane
+    for counts, expected in (((None, 4096), (0.0, 2 * math.pi / 4096)),
+                             ((65536, None), (2 * math.pi * crane.r_jp / 65536, 0.0))):
+        seen.clear()
+        simulate_sampled(scenario, counts=counts, velocity="exact")
+        assert len(seen) == 2 * 6 and set(zip(seen[::2], seen[1::2], strict=True)) == {expected}
 
 
 def test_encoder_reading_is_the_floor_to_the_count(rng):
@@ -248,8 +288,11 @@ def test_bad_input_is_refused(scheduled, observer):
         simulate_sampled(scenario, "scheduled", d, m, velocity="difference", tau_v=-1.0)
     with pytest.raises(ValueError, match="method"):
         simulate_sampled(scenario, "conventional", d, m)
-    with pytest.raises(TypeError, match="scheduled"):
-        simulate_sampled(scenario, "scheduled", d, None)
+    with pytest.raises(TypeError, match="ScheduledMracDesign"):
+        simulate_sampled(scenario, "scheduled", d, scenario.designs()[1])  # the constant-gain MRAC
+    for counts in ((4096,), (4096, 4096, 4096), (4096, 1), (None, 2.5), "4096"):
+        with pytest.raises(ValueError, match="counts"):
+            simulate_sampled(scenario, "scheduled", d, m, counts=counts)
     with pytest.raises(TypeError, match="proposed"):
         simulate_sampled(scenario, "proposed", d, m)
     with pytest.raises(TypeError, match="VelocityObserver"):
