@@ -38,7 +38,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from machine_info import describe
+from machine_info import describe, load_average
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -218,13 +218,6 @@ def _merge(runs: list[dict]) -> dict:
     return out
 
 
-def _load() -> str:
-    try:
-        return " ".join(Path("/proc/loadavg").read_text().split()[:3])
-    except OSError:
-        return "n/a"
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--before", default="d235b8d", help="git revision measured as 'before'")
@@ -232,7 +225,7 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=3, help="processes per configuration, interleaved")
     ap.add_argument("--lpv-repeat", type=int, default=2, help="timed design_lpv / scheduled MRAC runs per process")
     args = ap.parse_args()
-    load0 = _load()
+    load0 = load_average()
     names = [f"before ({args.before}), its default", "after, default (backend='auto': direct)",
              "after, backend='cvxpy'"]
     runs: dict[str, list[dict]] = {n: [] for n in names}
@@ -250,7 +243,7 @@ def main() -> None:
             subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(before_tree)],
                            check=False, capture_output=True)
     rows = {n: _merge(runs[n]) for n in names}
-    load1 = _load()
+    load1 = load_average()
     ref = next(iter(rows.values()))
     target = 0.1
     fast = rows["after, default (backend='auto': direct)"]

@@ -31,7 +31,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from machine_info import describe
+from machine_info import describe, load_average
 
 DISTS = ("control", "numpy", "scipy", "matplotlib", "cvxpy", "clarabel", "numba", "pandas", "dask")
 
@@ -100,13 +100,6 @@ def _pool(rounds: list[dict[str, list]]) -> dict:
     return out
 
 
-def _load() -> str:
-    try:
-        return " ".join(Path("/proc/loadavg").read_text().split()[:3])
-    except OSError:
-        return "n/a"
-
-
 def _commit(rev: str = "HEAD") -> str:
     out = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", rev], capture_output=True, text=True)
     if out.returncode != 0:
@@ -168,7 +161,7 @@ def main() -> None:
     args = ap.parse_args()
     if args.repeat < 1:
         ap.error(f"--repeat must be a positive integer, got {args.repeat}")
-    load0 = _load()
+    load0 = load_average()
     trees = {f"{_commit()} (this tree)": ROOT}
     with tempfile.TemporaryDirectory() as tmp:
         if args.before:
@@ -190,7 +183,7 @@ def main() -> None:
     rows = {name: _pool(r) for name, r in rounds.items()}
     command = "python benchmarks/bench_import.py" + (f" --repeat {args.repeat}" if args.repeat != 9 else "")
     command += f" --before {args.before}" if args.before else ""
-    section = _section(rows, args.repeat, (load0, _load()), command)
+    section = _section(rows, args.repeat, (load0, load_average()), command)
     print(section)
     if not args.no_write:
         _write(section)

@@ -11,7 +11,7 @@ import os
 import platform
 from pathlib import Path
 
-__all__ = ["cpu_model", "describe"]
+__all__ = ["cpu_model", "describe", "load_average"]
 
 
 def cpu_model() -> str:
@@ -35,3 +35,11 @@ def describe(dists: tuple[str, ...] = ("control", "numpy", "scipy", "cvxpy", "cl
             versions.append(f"{dist} not installed")
     return (f"{cpu_model()}, {os.cpu_count()} logical cores, {platform.platform()}, "
             f"Python {platform.python_version()}; " + ", ".join(versions))
+
+
+def load_average() -> str:
+    """The 1, 5 and 15 minute load averages, as ``/proc/loadavg`` gives them (``"n/a"`` elsewhere)."""
+    try:
+        return " ".join(Path("/proc/loadavg").read_text().split()[:3])
+    except OSError:
+        return "n/a"
