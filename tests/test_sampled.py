@@ -307,8 +307,8 @@ def test_a_diverging_sampled_loop_reports_failure(scheduled):
     # a gain of the wrong sign drives the trolley away: success=False with the reason, not an exception
     scenario = paper_scenario(horizon=3.0)
     d, m = scheduled
-    bad = dataclasses.replace(d, Y_scaled=d.Y_scaled.scale(-1.0))
-    r = simulate_sampled(scenario, "scheduled", bad, m, counts=None, velocity="exact")
+    bad = dataclasses.replace(d, Y_scaled=d.Y_scaled.scale(-1.0))  # X(l), and so P(l) = X(l)^-1, unchanged
+    r = simulate_sampled(scenario, "scheduled", bad, dataclasses.replace(m, lpv=bad), counts=None, velocity="exact")
     assert not r.success and "sampled scheduled" in r.message
     assert np.isnan(r.outputs["x_p"][-1])
 
