@@ -1117,8 +1117,9 @@ class CvxpySpace:
 
     The LMI-building functions of the designs take a *space* and ask it for
     variables (:meth:`symmetric`, :meth:`matrix`, :meth:`scalar`) and
-    constraints (:meth:`psd`, :meth:`at_least`, :meth:`at_most`,
-    :meth:`nonnegative_on`); :class:`StackSpace` answers the same calls with
+    constraints (:meth:`psd`, :meth:`at_least`, :meth:`at_most`; a matrix
+    polynomial nonnegative on an interval is
+    :func:`crane_control.sos.nonnegative_on`); :class:`StackSpace` answers the same calls with
     NumPy stacks for :meth:`AffineLMIProgram.from_builder`.  So each problem
     is written once and reaches the solver through either backend.
 
@@ -1167,12 +1168,6 @@ class CvxpySpace:
     def at_most(self, v, bound) -> None:
         """``v ≤ bound`` for a scalar ``v``."""
         self.constraints.append(v <= bound)
-
-    def nonnegative_on(self, F, a: float, b: float, margin: float) -> None:
-        """``F(s) ⪰ margin s^{p_min} I`` on ``[a, b]`` (:func:`crane_control.sos.nonnegative_on_interval`)."""
-        from .sos import nonnegative_on_interval  # sos builds on this module
-
-        self.constraints += nonnegative_on_interval(F, a, b, margin)
 
     def value(self, v) -> np.ndarray:
         """The solved value of a variable or expression."""
@@ -1231,13 +1226,6 @@ class StackSpace:
 
     def at_most(self, v, bound) -> None:
         self.psd(np.reshape(bound - np.asarray(v), (-1, 1, 1)), 0.0)
-
-    def nonnegative_on(self, F, a: float, b: float, margin: float) -> None:
-        from .sos import interval_gram_conditions  # sos builds on this module
-
-        grams, eqs = interval_gram_conditions(F, a, b, margin, self.stack.symmetric)
-        self.blocks += [(Q, 0.0) for Q in grams]
-        self.equalities += eqs
 
     def value(self, v) -> np.ndarray:
         return np.asarray(v, dtype=float)[0]

@@ -56,7 +56,7 @@ from .lmi import (
 )
 from .parameters import CraneParameters
 from .sos import MatrixPolynomial as Poly
-from .sos import block_matrix
+from .sos import block_matrix, nonnegative_on
 
 __all__ = [
     "BASIS_FUNCTIONS",
@@ -418,8 +418,8 @@ def _constant_gain_lmis(ctx: ScaledProblem, gain, names, g2, margin: float, spac
             top = top + dP.scale(r)
         PE = P @ ctx.E
         Mx = block_matrix([[top, PE], [PE.T, Poly({0: -g2 * np.eye(1)}, (1, 1))]])
-        space.nonnegative_on(-Mx, ctx.a, ctx.b, margin)
-    space.nonnegative_on(P, ctx.a, ctx.b, margin)
+        nonnegative_on(space, -Mx, ctx.a, ctx.b, margin)
+    nonnegative_on(space, P, ctx.a, ctx.b, margin)
 
     def physical(values):
         Pnum = Poly({k: sym(values(v)) for k, v in Pvars.items()}, (n, n))
@@ -450,7 +450,7 @@ def _scheduled_gain_lmis(ctx: ScaledProblem, gain, g2, margin: float, space):
         top = (He - dX.scale(r) if (r != 0.0 and dX.c) else He).scale(c)
         # the -I block is eliminated (Schur complement), which keeps the Gram matrices smaller
         Mx = block_matrix([[top + EE, Mz.T.scale(c)], [Mz.scale(c), Poly({0: -g2 * np.eye(nz)}, (nz, nz))]])
-        space.nonnegative_on(-Mx, ctx.a, ctx.b, margin)
+        nonnegative_on(space, -Mx, ctx.a, ctx.b, margin)
 
     def physical(values):
         cval, g2val = as_float(values(c)), as_float(values(g2))
@@ -875,18 +875,18 @@ def _synthesis_lmis(ctx: ScaledProblem, Bw: Poly, names, alpha: float | None, km
     BB = Bw @ Bw.T
     for r in ctx.rates:
         lyap = He - dX.scale(r) if (r != 0.0 and dX.c) else He
-        space.nonnegative_on(-(lyap + BB), a, b, margin)
+        nonnegative_on(space, -(lyap + BB), a, b, margin)
         if alpha is not None and alpha > 0:
-            space.nonnegative_on(-(lyap + X.scale(2.0 * alpha * ctx.sc.time)), a, b, margin)
+            nonnegative_on(space, -(lyap + X.scale(2.0 * alpha * ctx.sc.time)), a, b, margin)
     Mz = Poly.const(ctx.Czt) @ X + Poly.const(ctx.Dzt) @ Y
     # with the margin this also makes X(l) positive definite
-    space.nonnegative_on(block_matrix([[Poly({0: W}, (nz, nz)), Mz], [Mz.T, X]]), a, b, margin)
+    nonnegative_on(space, block_matrix([[Poly({0: W}, (nz, nz)), Mz], [Mz.T, X]]), a, b, margin)
     if kmax is not None:
         # ||K(l)|| <= k_max from X >= nu S^-2 and [[X, Y^T], [Y, k_max^2 nu]] >= 0 (scaled units)
         nu = space.scalar()
-        space.nonnegative_on(X - Poly.const(np.diag(1.0 / ctx.sc.state**2)).scale(nu), a, b, 0.0)
+        nonnegative_on(space, X - Poly.const(np.diag(1.0 / ctx.sc.state**2)).scale(nu), a, b, 0.0)
         k_blk = Poly({0: (kmax / ctx.sc.input) ** 2 * nu * np.eye(1)}, (1, 1))
-        space.nonnegative_on(block_matrix([[X, Y.T], [Y, k_blk]]), a, b, 0.0)
+        nonnegative_on(space, block_matrix([[X, Y.T], [Y, k_blk]]), a, b, 0.0)
         space.at_least(nu, margin)
     return X, Y, W
 

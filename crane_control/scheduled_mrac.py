@@ -49,6 +49,7 @@ from .lpv import (
 )
 from .mrac import DEFAULT_ADAPTATION_TIME, DEFAULT_F_CV, DEFAULT_SIGMA, PhiBounds, default_adaptive_gain
 from .parameters import CraneParameters
+from .sos import nonnegative_on
 
 __all__ = [
     "ScheduledMracCertificate",
@@ -220,7 +221,7 @@ def _sos_decay(lpv: LpvDesign, solver: str | None, backend: str = "auto") -> tup
         a2 = space.scalar(nonneg=False)
         for r in ctx.rates:
             lyap = He - dX.scale(r) if (r != 0.0 and dX.c) else He
-            space.nonnegative_on(-(lyap + X.scale(a2)), ctx.a, ctx.b, 0.0)
+            nonnegative_on(space, -(lyap + X.scale(a2)), ctx.a, ctx.b, 0.0)
         return a2, a2
 
     def recheck(value, a2, final):

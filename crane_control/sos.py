@@ -24,14 +24,14 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .lmi import LMIError, bmat
+from .lmi import CvxpySpace, LMIError, StackSpace, bmat
 
 if TYPE_CHECKING:
     import cvxpy as cp
 else:  # imported on first use: a certificate solve, not `import crane_control`
     from ._lazy import cvxpy as cp
 
-__all__ = ["MatrixPolynomial", "block_matrix", "nonnegative_on_interval", "interval_gram_conditions"]
+__all__ = ["MatrixPolynomial", "block_matrix", "nonnegative_on_interval", "interval_gram_conditions", "nonnegative_on"]
 
 
 def _is_stack(v) -> bool:
@@ -311,3 +311,50 @@ def _gram_identity(F: MatrixPolynomial, a: float, b: float, margin: float, new_g
         gram(d, {0: b, 1: -1.0})
     diffs = [G.get(k, np.zeros((m, m))) - terms.get(k, np.zeros((m, m))) for k in range(D + 1)]
     return grams, diffs
+
+
+def nonnegative_on(space: CvxpySpace | StackSpace, F: MatrixPolynomial, a: float, b: float, margin: float) -> None:
+    """Add ``F(s) ⪰ margin s^{p_min} I`` for every ``s`` in ``[a, b]`` to an LMI space of :mod:`crane_control.lmi`.
+
+    Parameters
+    ----------
+    space : CvxpySpace or StackSpace
+        The backend the problem is written against.
+    F : MatrixPolynomial
+        Symmetric, its coefficients the space's variables or constants.
+    a, b : float
+        The interval, ``0 < a < b``.
+    margin : float
+        ``ε >= 0``.
+
+    Notes
+    -----
+    A :class:`~crane_control.lmi.CvxpySpace` gets the cvxpy constraints of
+    :func:`nonnegative_on_interval`; a :class:`~crane_control.lmi.StackSpace`
+    the Gram blocks and coefficient equalities of
+    :func:`interval_gram_conditions`, with its own symmetric variables.  Both
+    are the same sum-of-squares certificate (Genin et al. 2003).
+
+    Examples
+    --------
+    ``s + 0.04/s - t ⪰ 0`` on ``[0.1, 0.7]`` is largest at ``t = 0.4`` (at ``s = 0.2``):
+
+    >>> import cvxpy as cp
+    >>> import numpy as np
+    >>> from crane_control.lmi import CvxpySpace
+    >>> from crane_control.sos import MatrixPolynomial, nonnegative_on
+    >>> space = CvxpySpace()
+    >>> t = space.scalar(nonneg=False)
+    >>> F = MatrixPolynomial({-1: np.array([[0.04]]), 0: cp.reshape(-t, (1, 1)), 1: np.array([[1.0]])}, (1, 1))
+    >>> nonnegative_on(space, F, 0.1, 0.7, 0.0)
+    >>> round(cp.Problem(cp.Maximize(t), space.constraints).solve(solver="CLARABEL"), 4)
+    0.4
+    """
+    if isinstance(space, CvxpySpace):
+        space.constraints += nonnegative_on_interval(F, a, b, margin)
+    elif isinstance(space, StackSpace):
+        grams, eqs = interval_gram_conditions(F, a, b, margin, space.stack.symmetric)
+        space.blocks += [(Q, 0.0) for Q in grams]
+        space.equalities += eqs
+    else:
+        raise TypeError(f"space must be a crane_control.lmi CvxpySpace or StackSpace, got {type(space).__name__}")
