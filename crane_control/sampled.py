@@ -10,8 +10,8 @@ stick-slip friction (and its continuous hoist drive) is integrated by
 Notes
 -----
 Measurements: trolley position and swing angle from encoders of ``counts``
-per revolution, floored to the count (:func:`encoder_reading`); the rope
-length exactly.  Velocities: the steady-state Kalman filter
+per revolution (one count for both, or ``(trolley, swing)``), floored to the
+count (:func:`encoder_reading`); the rope length exactly.  Velocities: the steady-state Kalman filter
 :class:`VelocityObserver` of the frozen-``l`` model (eq. (9)) with a matched
 disturbance current, backward differences through a low-pass, or the
 plant's own (``velocity=``).  Per sample the reference model (eq. (21)) is
