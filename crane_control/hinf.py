@@ -77,9 +77,13 @@ __all__ = [
     "hinf_riccati_infimum",
     "polytope_vertices",
     "crane_scaling",
+    "OPTIMUM_RECHECK_TOLERANCE",
 ]
 
 DEFAULT_MARGIN = 1e-7
+#: Relative slack the optimum of Theorem 1 may miss when no attempt's optimum meets the absolute margin
+#: (the optimum only bounds the back-off; the design returned always meets it).
+OPTIMUM_RECHECK_TOLERANCE = 1e-6
 DEFAULT_GRID = 200
 
 
@@ -335,23 +339,56 @@ def _theorem1_lmis(space, svertices, C1t, D12t, limits: HinfLimits, scaling: LMI
     return g2, (X, Y, g2)
 
 
-def _theorem1_slack(svertices, C1t, D12t, limits: HinfLimits, scaling: LMIScaling, Xt, Kt, g2) -> tuple[float, str]:
+def _theorem1_slack(svertices, C1t, D12t, limits: HinfLimits, scaling: LMIScaling, Xt, Kt, g2,
+                    relative: bool = False) -> tuple[float, str]:
     """Smallest slack of the Theorem 1 inequalities at ``(X̃, K̃ X̃, γ̃²)`` (scaled units) and where it is.
 
     The slack of ``F ≺ 0`` is ``-λ_max(F)`` and of ``X ≻ 0`` ``λ_min(X)``, by NumPy eigenvalues; ``Y``
-    is rebuilt from the gain, so this checks the gain that is returned, not the solver's ``Y``.
+    is rebuilt from the gain, so this checks the gain that is returned, not the solver's ``Y``.  With
+    ``relative`` each slack is divided by ``max(1, ||F||_2)``, the scale a solver's tolerance refers to.
     """
     region = _region_scaled(limits, scaling.time)
     Yt = Kt @ Xt
-    worst, where = min_eig(Xt), "X"
+
+    def scale(F):
+        return max(1.0, float(np.linalg.norm(F, 2))) if relative else 1.0
+
+    worst, where = min_eig(Xt) / scale(Xt), "X"
     for i, (At, B2t, B1t) in enumerate(svertices):
         AXBY = At @ Xt + B2t @ Yt
         blocks = [("bounded-real", bounded_real_matrix(AXBY, B1t, C1t @ Xt + D12t @ Yt, g2))]
         for label, R in blocks + pole_region_blocks(AXBY, Xt, **region):
-            slack = -max_eig(R)
+            slack = -max_eig(R) / scale(R)
             if not slack >= worst:
                 worst, where = slack, f"vertex {i} {label}"
     return worst, where
+
+
+def _theorem1_recheck(svertices, C1t, D12t, lim: HinfLimits, sc: LMIScaling, margin: float, relaxed: bool):
+    """The NumPy re-check of a Theorem 1 solution for :func:`~crane_control.lmi.solve_lmi`.
+
+    A solution that is returned (``final``) needs every absolute slack ``> ε/2``.  The optimum, which only
+    bounds the back-off, needs ``> -ε``, or with ``relaxed`` a relative slack (:func:`_theorem1_slack`)
+    ``> -OPTIMUM_RECHECK_TOLERANCE``.
+    """
+
+    def recheck(value, variables, final):
+        Xv, Yv, g2v = (value(v) for v in variables)
+        Xt = (Xv + Xv.T) / 2
+        if not min_eig(Xt) > 0:
+            return f"X has min eigenvalue {min_eig(Xt):.3g} <= 0"
+        Kt = np.linalg.solve(Xt.T, Yv.T).T
+        relative = relaxed and not final
+        slack, where = _theorem1_slack(svertices, C1t, D12t, lim, sc, Xt, Kt, float(g2v.reshape(-1)[0]),
+                                       relative=relative)
+        need = 0.5 * margin if final else (-OPTIMUM_RECHECK_TOLERANCE if relative else -margin)
+        if not slack > need:
+            return f"{'relative ' if relative else ''}slack {slack:.3e} at {where}, needs > {need:.3g}"
+        if lim.max_gain is not None and not np.linalg.norm(sc.gain_to_physical(Kt), 2) <= lim.max_gain * (1 + 1e-9):
+            return f"||K|| = {np.linalg.norm(sc.gain_to_physical(Kt), 2):.6g} exceeds max_gain = {lim.max_gain:g}"
+        return None
+
+    return recheck
 
 
 def hinf_lmi_state_feedback(
@@ -482,25 +519,25 @@ def hinf_lmi_state_feedback(
     name = resolve_solver(solver)
     attempts = None if solver_options is None else [dict(solver_options)]
     margin = float(margin)
-
-    def recheck(value, variables, final):
-        Xv, Yv, g2v = (value(v) for v in variables)
-        Xt = (Xv + Xv.T) / 2
-        if not min_eig(Xt) > 0:
-            return f"X has min eigenvalue {min_eig(Xt):.3g} <= 0"
-        Kt = np.linalg.solve(Xt.T, Yv.T).T
-        slack, where = _theorem1_slack(svertices, C1t, D12t, lim, sc, Xt, Kt, float(g2v.reshape(-1)[0]))
-        # the optimum only sets the back-off's bound: it may miss its own margin by the solver's tolerance
-        need = 0.5 * margin if final else -margin
-        if not slack > need:
-            return f"slack {slack:.3e} at {where}, needs > {need:.3g}"
-        if lim.max_gain is not None and not np.linalg.norm(sc.gain_to_physical(Kt), 2) <= lim.max_gain * (1 + 1e-9):
-            return f"||K|| = {np.linalg.norm(sc.gain_to_physical(Kt), 2):.6g} exceeds max_gain = {lim.max_gain:g}"
-        return None
-
-    sol = solve_lmi(lambda space: _theorem1_lmis(space, svertices, C1t, D12t, lim, sc, margin),
-                    recheck=recheck, what=what, solver=name, backend=backend, attempts=attempts,
-                    backoff=None if backoff is None else (1.0 + check_backoff(backoff)) ** 2 - 1.0)
+    problem = (svertices, C1t, D12t, lim, sc, margin)
+    kwargs = {"what": what, "solver": name, "backend": backend, "attempts": attempts,
+              "backoff": None if backoff is None else (1.0 + check_backoff(backoff)) ** 2 - 1.0}
+    strict_log: tuple[str, ...] = ()
+    try:
+        sol = solve_lmi(lambda space: _theorem1_lmis(space, *problem), recheck=_theorem1_recheck(*problem, False),
+                        **kwargs)
+    except LMIInfeasibleError:
+        raise
+    except LMIError as strict:
+        # The optimum only sets γ*, the bound of the back-off; every attempt's optimum missed its absolute margin
+        # (an active pole-region block of a large crane does, by ~1e-6). Accept it at the solver's relative
+        # accuracy; what is returned still passes the absolute re-check (final).
+        try:
+            sol = solve_lmi(lambda space: _theorem1_lmis(space, *problem),
+                            recheck=_theorem1_recheck(*problem, True), **kwargs)
+        except LMIError as relaxed:
+            raise relaxed from strict  # both logs: the absolute re-check's as the cause
+        strict_log = (f"absolute re-check of the optimum: {strict}",)
     Xv, Yv, g2v = (sol.value(v) for v in sol.variables)
     Xt = (Xv + Xv.T) / 2
     Kt = np.linalg.solve(Xt.T, Yv.T).T
@@ -515,7 +552,7 @@ def hinf_lmi_state_feedback(
         max_violation=max(0.0, -_theorem1_slack(svertices, C1t, D12t, lim, sc, Xt, Kt, gt2)[0]),
         gamma_optimum=sc.gamma_to_physical(math.sqrt(max(sol.optimum, 0.0))),
         backoff=None if sol.backoff is None else float(backoff),
-        attempts=sol.attempts,
+        attempts=strict_log + sol.attempts,
     )
 
 

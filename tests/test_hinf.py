@@ -527,6 +527,20 @@ def test_design_sweep_is_certified_or_infeasible(case):
 
 
 @pytest.mark.slow
+def test_an_optimum_that_misses_its_margin_by_the_solver_accuracy_still_designs():
+    """The big crane on l in (3.66, 35.6) m: every attempt's optimum misses the pole-region speed margin by
+    1e-6 to 3e-5 (absolute, scaled units) at an active vertex. The optimum only bounds the back-off, so it is
+    then accepted at the solver's relative accuracy; the back-off's solution, which is returned, passes the
+    absolute re-check (an LMIError here before)."""
+    d = _sweep_design("big", "affine", 0.639898802266532, 0.36618667162792007, 9.7130363004712)
+    assert d.check().passed and d.certificate.x_min_eig > 0
+    assert d.solve_attempts[0].startswith("absolute re-check of the optimum") and "speed" in d.solve_attempts[0]
+    assert d.solve_attempts[1].startswith("optimum") and d.solve_attempts[1].endswith("re-check passed")
+    assert d.solve_attempts[-1].startswith("back-off") and d.backoff is not None
+    assert d.gamma_optimum * (1 - 1e-6) <= d.gamma <= (1 + d.backoff) * d.gamma_optimum * (1 + 1e-9)
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("polytope", ["affine", "tangent"])
 def test_feasibility_is_monotone_in_the_decay_rate(polytope):
     """A design feasible at α is feasible at every smaller α (the region only shrinks): an independent

@@ -294,8 +294,11 @@ def test_when_every_attempt_fails_the_recheck_the_error_names_each(monkeypatch):
     with pytest.raises(LMIError, match="no attempt gave a solution that passes the NumPy re-check") as info:
         design_hinf(grid=20)
     assert not isinstance(info.value, LMIInfeasibleError)
-    assert len(calls) == len(DEFAULT_ATTEMPTS)
+    # every attempt with the optimum re-checked absolutely, then again relative to the solver's accuracy
+    assert len(calls) == 2 * len(DEFAULT_ATTEMPTS)
     assert str(info.value).count("re-check failed") == len(DEFAULT_ATTEMPTS)
+    strict = info.value.__cause__  # the first pass's failures are kept as the cause
+    assert isinstance(strict, LMIError) and str(strict).count("re-check failed") == len(DEFAULT_ATTEMPTS)
 
 
 def test_solve_lmi_backoff_is_interior_and_within_delta():
