@@ -28,6 +28,7 @@ these choices (why the explicit step chatters, the runs on encoders) is in
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import dataclass, field
@@ -55,7 +56,7 @@ from .scheduled_mrac import ScheduledMracDesign
 Counts = int | None | tuple[int | None, int | None]
 
 __all__ = ["encoder_resolution", "encoder_reading", "VelocityObserver", "design_velocity_observer",
-           "simulate_sampled", "SAMPLED_OUTPUTS", "VELOCITY_ESTIMATES", "ADAPTATION_STEPS"]
+           "simulate_sampled", "SAMPLED_OUTPUTS", "VELOCITY_ESTIMATES", "ADAPTATION_STEPS", "SAMPLED_ENGINES"]
 
 _PLANT_OUTPUTS = ["xi", "gamma", "l", "xi_dot", "gamma_dot", "l_dot", "x_p", "r", "l_ref", "F_total", "F_n"]
 #: Outputs of :func:`simulate_sampled`, at the sample times: the true plant signals, the held current,
@@ -66,6 +67,8 @@ SAMPLED_OUTPUTS = ("x_p", "xi", "gamma", "l", "xi_dot", "gamma_dot", "l_dot", "I
 VELOCITY_ESTIMATES = ("observer", "difference", "exact")
 #: The steps of the discrete adaptive law :func:`simulate_sampled` offers.
 ADAPTATION_STEPS = ("semi-implicit", "explicit")
+#: The engines of :func:`simulate_sampled`: the compiled loop and the Python one.
+SAMPLED_ENGINES = ("fast", "python")
 
 #: Default time [s] in which the friction may change by its static value (sizes the observer's force noise).
 DEFAULT_FORCE_TIME = 0.01
@@ -472,6 +475,13 @@ class _VelocityEstimate:
             self.z = self.observer.predict(self.zf, I_t, l)
 
 
+@functools.lru_cache(maxsize=32)
+def _default_observer(crane: CraneParameters, l_range: tuple[float, float], Ts: float,
+                      resolution: tuple[float, float]) -> VelocityObserver:
+    """:func:`design_velocity_observer` remembered by its (immutable) arguments: a campaign designs it once."""
+    return design_velocity_observer(crane, l_range, Ts, resolution)
+
+
 def _sampling_observer(scenario, Ts: float, resolution: tuple[float, float],
                        observer: VelocityObserver | None) -> VelocityObserver:
     """The given observer (checked against ``Ts``) or the default one for the scenario's encoders.
@@ -482,7 +492,7 @@ def _sampling_observer(scenario, Ts: float, resolution: tuple[float, float],
     if observer is None:
         default = encoder_resolution(scenario.nominal_crane, 4096)
         res = tuple(r if r > 0 else d for r, d in zip(resolution, default, strict=True))
-        return design_velocity_observer(scenario.nominal_crane, scenario.l_range, Ts, res)
+        return _default_observer(scenario.nominal_crane, tuple(float(v) for v in scenario.l_range), Ts, res)
     if not isinstance(observer, VelocityObserver):
         raise TypeError(f"observer must be a VelocityObserver (design_velocity_observer), "
                         f"got {type(observer).__name__}")
@@ -494,7 +504,7 @@ def _sampling_observer(scenario, Ts: float, resolution: tuple[float, float],
 def simulate_sampled(scenario: Scenario | None = None, method: str = "scheduled", design: Any = None,
                      mrac: Any = None, *, Ts: float = 1e-3, counts: Counts = 4096, velocity: str = "observer",
                      tau_v: float = 2e-3, observer: VelocityObserver | None = None,
-                     adaptation_step: str = "semi-implicit") -> CraneResponse:
+                     adaptation_step: str = "semi-implicit", engine: str = "fast") -> CraneResponse:
     """Simulate the loop with the controller sampled every ``Ts`` (zero-order hold) and quantised encoders.
 
     Parameters
@@ -524,6 +534,16 @@ def simulate_sampled(scenario: Scenario | None = None, method: str = "scheduled"
         encoders' resolution (an axis read exactly: that of 4096 counts).
     adaptation_step : {"semi-implicit", "explicit"}
         Order of the adaptive law's step (module docstring).
+    engine : {"fast", "python"}
+        ``"fast"`` runs the whole loop compiled
+        (:func:`~crane_control.kernel.sampled_loop.run_sampled`: the
+        controller, and the plant's hold intervals on the fused kernel's
+        event-driven integrator); ``"python"`` steps the controller in
+        Python and integrates each hold interval with
+        :func:`~crane_control.simulate_hybrid` on the ``ct.interconnect``
+        plant.  The two give the same samples and switches (pinned by the
+        tests to ``|Δx_p| <= 1e-9`` m); the fast engine needs the
+        scenario's solver to be ``"RK45"`` or ``"DOP853"``.
 
     Returns
     -------
@@ -536,17 +556,17 @@ def simulate_sampled(scenario: Scenario | None = None, method: str = "scheduled"
         ``switch_times`` holds the stick/slip switches inside the
         hold intervals (events of :func:`~crane_control.simulate_hybrid`)
         and those at the samples (the mode decided from the state differs
-        from the one the previous interval ended in); ``engine`` is
-        ``"sampled"``.  A run that leaves the physical bounds of the
+        from the one the previous interval ended in).  A run that leaves the physical bounds of the
         scenario (:class:`~crane_control.hybrid.StateBounds`) or whose
         controller state stops being finite ends with ``success=False``, a
-        ``message`` saying when and why, and NaN after that sample.
+        ``message`` saying when and why, and NaN after that sample.  ``engine``
+        is ``"sampled"`` (the Python path) or ``"sampled_fast"``.
 
     Raises
     ------
     ValueError
         For a bad ``Ts``, ``counts``, ``velocity``, ``tau_v``,
-        ``adaptation_step`` or ``method``, or an observer designed for another ``Ts``.
+        ``adaptation_step``, ``engine`` or ``method``, or an observer designed for another ``Ts``.
     TypeError
         For designs that do not fit ``method``.
 
@@ -561,7 +581,7 @@ def simulate_sampled(scenario: Scenario | None = None, method: str = "scheduled"
     >>> hinf, mrac = scenario.designs()
     >>> resp = simulate_sampled(scenario, "proposed", hinf, mrac, Ts=0.01, velocity="difference")
     >>> resp.engine, resp.success, resp.outputs.shape
-    ('sampled', True, (15, 21))
+    ('sampled_fast', True, (15, 21))
     >>> resp.output_labels[-5:]
     ['xi_dot_hat', 'gamma_dot_hat', 'W_hat1', 'W_hat2', 'W_hat3']
 
@@ -571,8 +591,17 @@ def simulate_sampled(scenario: Scenario | None = None, method: str = "scheduled"
     >>> resp = simulate_sampled(scenario, Ts=0.01, counts=(65536, 4096))
     >>> resp.method, type(resp.hinf).__name__, type(resp.mrac).__name__
     ('scheduled', 'LpvDesign', 'ScheduledMracDesign')
+
+    The Python path gives the same run:
+
+    >>> slow = simulate_sampled(scenario, Ts=0.01, counts=(65536, 4096), engine="python")
+    >>> x_p = resp.output_labels.index("x_p")
+    >>> bool(abs(slow.outputs[x_p] - resp.outputs[x_p]).max() < 1e-9)
+    True
     """
     Ts, tau_v = _check_sampling(Ts, tau_v, velocity, adaptation_step)
+    if engine not in SAMPLED_ENGINES:
+        raise ValueError(f"engine = {engine!r} is invalid: one of {SAMPLED_ENGINES}")
     scenario = paper_scenario() if scenario is None else scenario
     if method not in ("proposed", "scheduled"):
         raise ValueError(f"method = {method!r} is invalid: 'proposed' or 'scheduled'")
@@ -582,8 +611,12 @@ def simulate_sampled(scenario: Scenario | None = None, method: str = "scheduled"
     dxi, dgam = encoder_resolution(scenario.crane, counts)
     if velocity == "observer":
         observer = _sampling_observer(scenario, Ts, (dxi, dgam), observer)
-    estimate = _VelocityEstimate(velocity, Ts, tau_v, observer)
     semi_implicit = adaptation_step == "semi-implicit"
+    title = f"sampled {method}, Ts = {Ts:g} s, counts = {counts}, velocity = {velocity}"
+    if engine == "fast":
+        return _simulate_sampled_fast(scenario, method, setup, ctrl, Ts, (dxi, dgam), velocity, tau_v, observer,
+                                      semi_implicit, title)
+    estimate = _VelocityEstimate(velocity, Ts, tau_v, observer)
 
     plant = _plant(scenario)
     spec = hybrid_spec(plant)
@@ -632,8 +665,7 @@ def simulate_sampled(scenario: Scenario | None = None, method: str = "scheduled"
     return trace.response(
         wall_time=wall, engine="sampled", scenario=scenario, method=method, friction=scenario.friction,
         hinf=design, mrac=mrac, success=success, message=message,
-        title=f"sampled {method}, Ts = {Ts:g} s, counts = {counts}, velocity = {velocity}",
-        sysname="sampled_" + str(method),
+        title=title, sysname="sampled_" + str(method),
     )
 
 
@@ -700,3 +732,106 @@ class _SampledTrace:
             switch_times=self.switches, switch_modes=self.switch_modes, nfev=self.nfev,
             l_bounds=(float(np.nanmin(rows["l"])), float(np.nanmax(rows["l"]))), **provenance,
         )
+
+
+def _controller_arrays(method: str, setup, ctrl: _Controller) -> dict[str, Any]:
+    """The controller of :class:`_Controller` as the flat arrays of the compiled loop (``run_sampled``)."""
+    from .blocks import ScheduledGain
+    from .kernel.packing import pack_schedule
+
+    mrac = setup.mrac
+    p = ctrl.p
+    C = np.zeros(11)
+    C[0], C[1], C[2] = ctrl.sigma, ctrl.sigma_zone, ctrl.dead_zone
+    C[3], C[4] = ctrl.f_cv, ctrl.k_tj
+    C[5] = eq.servo_input_gain(eq.pack_parameters(p))  # b0 of B_s(l) = b0 [0, 0, 1, 1/l, 0], nominal crane
+    C[6:9] = ctrl.g
+    K, P = np.zeros(5), np.zeros((5, 5))
+    GX, GY, GP = np.zeros((1, 5, 5)), np.zeros((1, 5)), np.zeros(1)
+    PX, PP = np.zeros((1, 5, 5)), np.zeros(1)
+    if method == "scheduled":
+        GX, GY, GP, (C[9], C[10]) = pack_schedule(setup.gain)
+        # P(l) = X(l)^-1 of the design the MRAC was built around (method_setup: the same LpvDesign)
+        schedule = setup.gain if mrac.lpv is setup.hinf else ScheduledGain.from_design(mrac.lpv)
+        PX, _, PP, _ = pack_schedule(schedule)
+    else:
+        K = np.array(ctrl.K(0.0), dtype=float, copy=True)
+        P = np.array(ctrl.P(0.0), dtype=float, copy=True)
+    return {"K": K, "GX": GX, "GY": GY, "GP": GP, "PX": PX, "PP": PP, "P": P, "C": C,
+            "Pn": eq.pack_parameters(p)}
+
+
+def _simulate_sampled_fast(scenario, method: str, setup, ctrl: _Controller, Ts: float,
+                           resolution: tuple[float, float], velocity: str, tau_v: float,
+                           observer: VelocityObserver | None, semi_implicit: bool, title: str) -> CraneResponse:
+    """:func:`simulate_sampled` on the compiled loop (``engine="fast"``)."""
+    from .kernel import ERROR_MESSAGES, SOLVERS, default_max_steps, sampled_loop
+    from .kernel.loop import model_outputs
+    from .kernel.packing import S_IHOLD, pack_held_plant
+    from .kernel.rk import new_work, tableau
+
+    solver = scenario.method
+    if solver not in SOLVERS:
+        raise ValueError(f"engine 'fast' integrates with {sorted(SOLVERS)}; the scenario's solver is "
+                         f"{solver!r} (use engine='python')")
+    plant = pack_held_plant(scenario)
+    args = plant.args()
+    n = int(round(float(scenario.timepts[-1]) / Ts))
+    st = sampled_loop.new_sampled_state(plant.nstates, n, plant.noutputs)
+    x, y = st["x"], st["y"]
+    x[2] = scenario.rope.value(0.0)[0]
+    plant.S[S_IHOLD] = 0.0
+    if not model_outputs(0.0, x, eq.MODE_STICK, args, y):
+        raise ValueError(f"the rope length at t = 0 is {x[2]!r} m: the model needs l > 0")
+    c = _controller_arrays(method, setup, ctrl)
+    if velocity == "observer":
+        lengths, Phi, Gam, M = observer.lengths, observer.Phi, observer.Gam, observer.M
+    else:
+        lengths, Phi, Gam, M = np.array([1.0, 2.0]), np.zeros((2, 5, 5)), np.zeros((2, 5, 1)), np.zeros((2, 5, 2))
+    a_v = Ts / (tau_v + Ts) if tau_v > 0 else 1.0
+    exact = plant.friction == eq.FRICTION_EXACT
+    xi_max = float(StateBounds.from_scenario(scenario).xi_max)
+    tab = tableau(solver)
+    work = new_work(plant.nstates)
+    max_steps = default_max_steps(Ts, Ts)
+    t0 = time.perf_counter()
+    k = 0
+    while True:
+        code, k = sampled_loop.run_sampled(
+            k, n, Ts, args, tab, work, scenario.rtol, scenario.atol, xi_max, max_steps, exact, plant.f_s,
+            sampled_loop.METHOD_CODES[method], sampled_loop.VELOCITY_CODES[velocity], semi_implicit,
+            c["K"], c["GX"], c["GY"], c["GP"], c["PX"], c["PP"], c["P"], c["C"], c["Pn"], a_v,
+            np.ascontiguousarray(lengths), np.ascontiguousarray(Phi), np.ascontiguousarray(Gam),
+            np.ascontiguousarray(M), float(resolution[0]), float(resolution[1]), st["cs"], x, st["f"], y,
+            st["rows"], st["mode"], st["sw_t"], st["sw_m"], st["seg_t"], st["seg_m"], st["T2"], st["X2"],
+            st["modes2"], st["ist"], st["fst"], st["W58"], st["F"], st["expm"], st["xs"], st["info"],
+            st["scratch"])
+        if code != sampled_loop.SAMPLED_PAUSED:
+            break
+        st["sw_t"] = np.concatenate([st["sw_t"], np.zeros(st["sw_t"].size)])
+        st["sw_m"] = np.concatenate([st["sw_m"], np.zeros(st["sw_m"].size, dtype=np.int64)])
+    wall = time.perf_counter() - t0
+    success, message = True, ""
+    cs = st["cs"]
+    if code == sampled_loop.SAMPLED_CONTROLLER_NONFINITE:
+        success = False
+        W = cs[sampled_loop.C_W:sampled_loop.C_W + 3]
+        message = (f"sampled {method}: the controller's state is not finite at t = {k * Ts:.6g} s "
+                   f"(I_t = {float(cs[sampled_loop.C_IT])!r} A, W_hat = {W}); run stopped")
+    elif code == sampled_loop.SAMPLED_PLANT_FAILED:
+        success = False
+        why = ERROR_MESSAGES.get(int(st["info"][2]), f"error {int(st['info'][2])}")
+        message = (f"sampled {method}: run stopped in the hold interval from t = {k * Ts:.6g} s: {why} "
+                   f"(xi = {x[0]:.4g} m, gamma = {x[1]:.4g} rad, l = {x[2]:.4g} m)")
+    nsw = int(st["info"][0])
+    rows = st["rows"]
+    labels = list(SAMPLED_OUTPUTS)
+    l_row = rows[labels.index("l")]
+    return CraneResponse(
+        np.arange(n + 1) * Ts, rows, output_labels=labels, friction_mode=st["mode"],
+        switch_times=st["sw_t"][:nsw].copy(), switch_modes=st["sw_m"][:nsw].astype(int).tolist(),
+        nfev=int(st["info"][1]), l_bounds=(float(np.nanmin(l_row)), float(np.nanmax(l_row))),
+        wall_time=wall, engine="sampled_fast", scenario=scenario, method=method, friction=scenario.friction,
+        hinf=setup.hinf, mrac=setup.mrac, success=success, message=message, title=title,
+        sysname="sampled_" + str(method),
+    )

@@ -19,11 +19,13 @@ import control as ct
 import numpy as np
 import pytest
 
+from crane_control.kernel.sampled_loop import encoder_count_reading, expm_pade13
 from crane_control.lpv import design_lpv
 from crane_control.methods import scheduled_design, scheduled_mrac_design
 from crane_control.parameters import CraneParameters
 from crane_control.response import CraneResponse
 from crane_control.sampled import (
+    SAMPLED_OUTPUTS,
     VelocityObserver,
     design_velocity_observer,
     encoder_reading,
@@ -96,8 +98,28 @@ def test_per_axis_counts_reach_each_axis_reading(monkeypatch):
     for counts, expected in (((None, 4096), (0.0, 2 * math.pi / 4096)),
                              ((65536, None), (2 * math.pi * crane.r_jp / 65536, 0.0))):
         seen.clear()
-        simulate_sampled(scenario, counts=counts, velocity="exact")
+        simulate_sampled(scenario, counts=counts, velocity="exact", engine="python")
         assert len(seen) == 2 * 6 and set(zip(seen[::2], seen[1::2], strict=True)) == {expected}
+
+
+def test_per_axis_counts_reach_the_compiled_loop(monkeypatch):
+    import crane_control.kernel.sampled_loop as loop_module
+
+    seen = []
+    run = loop_module.run_sampled
+
+    def spy(*args):
+        seen.append(args[29:31])  # res_xi, res_gamma
+        return run(*args)
+
+    monkeypatch.setattr(loop_module, "run_sampled", spy)
+    scenario = paper_scenario(horizon=0.005, n_points=2)
+    crane = scenario.crane
+    for counts, expected in (((None, 4096), (0.0, 2 * math.pi / 4096)),
+                             ((65536, None), (2 * math.pi * crane.r_jp / 65536, 0.0))):
+        seen.clear()
+        simulate_sampled(scenario, counts=counts, velocity="exact")
+        assert seen == [expected]
 
 
 def test_encoder_reading_is_the_floor_to_the_count(rng):
@@ -234,7 +256,7 @@ def test_sampled_scheduled_loop_converges_to_the_continuous_loop(scheduled, cont
         r = simulate_sampled(scenario, "scheduled", d, m, Ts=Ts, counts=None, velocity="exact",
                              adaptation_step=step)
         assert isinstance(r, CraneResponse) and r.success, r.message
-        assert r.engine == "sampled" and r.method == "scheduled"
+        assert r.engine == "sampled_fast" and r.method == "scheduled"
         assert np.all(np.isnan(r.friction_mode)) and r.switch_times.size == 0  # smooth friction has no modes
         x = np.interp(scenario.timepts, r.time, r.outputs["x_p"])
         errors.append(float(np.abs(x - x_ref).max()))
@@ -300,6 +322,10 @@ def test_bad_input_is_refused(scheduled, observer):
     with pytest.raises(ValueError, match="designed for Ts"):
         simulate_sampled(scenario, "scheduled", d, m, Ts=2e-3, observer=observer)
     assert isinstance(observer, VelocityObserver)
+    with pytest.raises(ValueError, match="engine"):
+        simulate_sampled(scenario, "scheduled", d, m, engine="blocks")
+    with pytest.raises(ValueError, match="LSODA"):
+        simulate_sampled(dataclasses.replace(scenario, method="LSODA"), "scheduled", d, m)
 
 
 @pytest.mark.slow
@@ -330,3 +356,89 @@ def test_exact_friction_modes_switches_and_estimates_are_recorded(scheduled):
     moving = r.time > 0.2
     err = r.outputs["xi_dot_hat"][moving] - r.outputs["xi_dot"][moving]
     assert np.sqrt(np.mean(err**2)) < 0.01 * np.abs(r.outputs["xi_dot"][moving]).max()
+
+
+# ---------------------------------------------------------------------------------------------
+# the compiled loop (engine="fast") against the Python one
+# ---------------------------------------------------------------------------------------------
+
+
+def test_compiled_matrix_exponential_is_scipys(rng):
+    import scipy.linalg as sla
+
+    E, out = np.zeros((9, 6, 6)), np.zeros((6, 6))
+    for scale in (1e-3, 0.3, 3.0, 10.0):  # no scaling, and up to 4 squarings
+        A = rng.standard_normal((6, 6)) * scale
+        expm_pade13(A, E, out)
+        ref = sla.expm(A)
+        # both are backward stable; exp's conditioning grows with ‖A‖ (3e-16 relative at 0.3, 1e-13 at 10)
+        assert np.abs(out - ref).max() <= 1e-12 * np.abs(ref).max()
+
+
+def test_compiled_encoder_reading_is_the_python_one(rng):
+    for res in (0.0, 1e-3, 2.0 * math.pi / 4096):
+        for v in np.concatenate([rng.standard_normal(200) * 0.1, np.arange(-5, 6) * res]):
+            assert encoder_count_reading(float(v), res) == encoder_reading(float(v), res)
+
+
+def _first_reading_flip(fast, slow, resolution):
+    """The first sample at which the two runs' encoder readings differ (None: never), from their true positions."""
+    flips = []
+    for name, res in zip(("xi", "gamma"), resolution, strict=True):
+        a, b = fast.outputs[name], slow.outputs[name]
+        if res == 0:
+            continue
+        ra = np.array([encoder_reading(v, res) if np.isfinite(v) else np.nan for v in a])
+        rb = np.array([encoder_reading(v, res) if np.isfinite(v) else np.nan for v in b])
+        differ = np.flatnonzero(ra != rb)
+        if differ.size:
+            k = int(differ[0])
+            # a flip of one count from a sub-nanometre difference: the position sat on a count boundary
+            assert abs(a[k] - b[k]) < 1e-9
+            assert min(abs(a[k] - round(a[k] / res) * res), abs(b[k] - round(b[k] / res) * res)) < 1e-9
+            flips.append(k)
+    return min(flips) if flips else None
+
+
+PIN_CASES = {
+    # the observer on 4096-count encoders, exact stick-slip (breakaway, hoisting), semi-implicit step
+    "scheduled_encoders": (dict(horizon=1.2), dict(method="scheduled", counts=4096)),
+    # the paper's method, exact velocities, the explicit step (25 friction switches in 1.2 s)
+    "proposed_explicit": (dict(horizon=1.2),
+                          dict(method="proposed", counts=None, velocity="exact", adaptation_step="explicit")),
+    # a regularised friction law (no modes), the backward difference of exact readings (on quantised ones the
+    # difference's loop amplifies a 1e-15 discrepancy by 1e7 in 0.6 s: no two implementations stay within 1e-9)
+    "smooth_difference": (dict(horizon=0.6, friction="smooth"),
+                          dict(method="scheduled", counts=None, velocity="difference")),
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", sorted(PIN_CASES))
+def test_fast_engine_is_pinned_to_the_python_path(case):
+    scenario_kw, kw = PIN_CASES[case]
+    scenario = paper_scenario(**scenario_kw)
+    fast = simulate_sampled(scenario, engine="fast", **kw)
+    slow = simulate_sampled(scenario, engine="python", **kw)
+    assert fast.success and slow.success, (fast.message, slow.message)
+    assert (fast.engine, slow.engine) == ("sampled_fast", "sampled")
+    assert fast.output_labels == slow.output_labels == list(SAMPLED_OUTPUTS)
+    np.testing.assert_array_equal(fast.time, slow.time)
+    dxi, dgam = encoder_resolution(scenario.crane, kw["counts"])
+    # quantised readings are discontinuous: the runs agree until one lands on the other side of a count boundary
+    # from a sub-nanometre difference (asserted), and from then on only statistically
+    k = _first_reading_flip(fast, slow, (dxi, dgam))
+    upto = slice(None) if k is None else slice(0, k + 1)
+    assert np.abs(fast.outputs["x_p"][upto] - slow.outputs["x_p"][upto]).max() <= 1e-9
+    for name in SAMPLED_OUTPUTS:
+        a, b = fast.outputs[name][upto], slow.outputs[name][upto]
+        np.testing.assert_allclose(a, b, rtol=1e-6, atol=1e-9 * max(1.0, np.abs(b).max()), err_msg=name)
+    np.testing.assert_array_equal(np.isnan(fast.friction_mode), np.isnan(slow.friction_mode))
+    if k is None:
+        np.testing.assert_array_equal(fast.friction_mode, slow.friction_mode)
+        assert list(fast.switch_modes) == list(slow.switch_modes)
+        np.testing.assert_allclose(fast.switch_times, slow.switch_times, rtol=0.0, atol=1e-9)
+    assert k is None  # these runs meet no count boundary: every sample and switch is pinned
+    if scenario.friction == "exact":
+        assert fast.switch_times.size >= 1
+

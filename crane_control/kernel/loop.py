@@ -22,6 +22,7 @@ from .packing import (
     S_G1,
     S_G2,
     S_G3,
+    S_IHOLD,
     S_KTJ,
     S_L0,
     S_L1,
@@ -38,9 +39,9 @@ from .packing import (
     S_ZETA,
 )
 
-__all__ = ["loop_rhs", "loop_outputs", "model_rhs", "model_rhs_inline", "model_outputs", "shaped_reference",
-           "shaped_reference_rate", "scheduled_gain_at", "laurent_tracking_signal", "dead_zone_rate",
-           "dead_zone_rate_factored"]
+__all__ = ["loop_rhs", "loop_outputs", "int_power", "solve5", "model_rhs", "model_rhs_inline", "model_outputs",
+           "shaped_reference", "shaped_reference_rate", "scheduled_gain_at", "laurent_tracking_signal",
+           "dead_zone_rate", "dead_zone_rate_factored"]
 
 
 @njit(inline=True)
@@ -90,8 +91,15 @@ def shaped_reference_rate(S, SH, t):
 
 
 @njit
-def _int_power(l, p):
-    """``l**p`` for an integral ``p`` (stored as float) by multiplications: no libm ``pow`` in the rhs."""
+def int_power(l, p):
+    """``l**p`` for an integral ``p`` (stored as float) by multiplications: no libm ``pow`` in the rhs.
+
+    Examples
+    --------
+    >>> from crane_control.kernel.loop import int_power
+    >>> int_power(0.5, 3.0), int_power(0.5, -2.0), int_power(0.5, 0.0)
+    (0.125, 4.0, 1.0)
+    """
     n = int(p)
     w = 1.0
     for _ in range(abs(n)):
@@ -100,12 +108,23 @@ def _int_power(l, p):
 
 
 @njit
-def _solve5(W):
+def solve5(W):
     """Solve ``W[:, :5] v = W[:, 5]`` in place (Gaussian elimination, partial pivoting); ``v`` in ``W[:, 5]``.
 
     The factorisation stays in ``W`` for :func:`_resolve5`: the multiplier of
     row ``i`` at step ``c`` in ``W[i, c]`` (below the diagonal, never read
     again by the elimination) and the pivot row of step ``c`` in ``W[c, 6]``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from crane_control.kernel.loop import solve5
+    >>> A, b = np.diag([1.0, 2.0, 4.0, 5.0, 8.0]) + 0.1, np.ones(5)
+    >>> W = np.zeros((5, 8))
+    >>> W[:, :5], W[:, 5] = A, b
+    >>> solve5(W)
+    >>> bool(np.allclose(W[:, 5], np.linalg.solve(A, b)))
+    True
     """
     for c in range(5):
         piv = c
@@ -134,7 +153,7 @@ def _solve5(W):
 
 @njit
 def _resolve5(W, b0, b1, b2, b3, b4):
-    """Solve the system :func:`_solve5` factorised in ``W`` for another right-hand side; ``v`` in ``W[:, 7]``.
+    """Solve the system :func:`solve5` factorised in ``W`` for another right-hand side; ``v`` in ``W[:, 7]``.
 
     The same row swaps and multipliers, in the same order, as if ``b`` had
     been a second column of the elimination, so the result is bit for bit
@@ -183,7 +202,7 @@ def scheduled_gain_at(GX, GY, GP, l_min, l_max, l, W):
     """
     lc = min(max(l, l_min), l_max)
     for k in range(GP.shape[0]):
-        w = _int_power(lc, GP[k])
+        w = int_power(lc, GP[k])
         if k == 0:
             for i in range(5):
                 for j in range(5):
@@ -194,7 +213,7 @@ def scheduled_gain_at(GX, GY, GP, l_min, l_max, l, W):
                 for j in range(5):
                     W[j, i] += w * GX[k, i, j]
                 W[i, 5] += w * GY[k, i]
-    _solve5(W)
+    solve5(W)
     return W[0, 5], W[1, 5], W[2, 5], W[3, 5], W[4, 5]
 
 
@@ -224,7 +243,7 @@ def laurent_tracking_signal(PBC, PBP, l, e0, e1, e2, e3, e4):
         return eq.tracking_signal(PBC[0], l, e0, e1, e2, e3, e4)
     s = 0.0
     for k in range(PBP.shape[0]):
-        s += _int_power(l, PBP[k]) * eq.tracking_signal(PBC[k], l, e0, e1, e2, e3, e4)
+        s += int_power(l, PBP[k]) * eq.tracking_signal(PBC[k], l, e0, e1, e2, e3, e4)
     return s
 
 
@@ -258,7 +277,7 @@ def dead_zone_rate(S, GX, GP, l, p1, p2, p3, e0, e1, e2, e3, e4, w1, w2, w3, W):
     """
     lc = min(max(l, S[S_LMIN]), S[S_LMAX])
     for k in range(GP.shape[0]):
-        w = _int_power(lc, GP[k])
+        w = int_power(lc, GP[k])
         if k == 0:
             for i in range(5):
                 for j in range(5):
@@ -272,7 +291,7 @@ def dead_zone_rate(S, GX, GP, l, p1, p2, p3, e0, e1, e2, e3, e4, w1, w2, w3, W):
     W[2, 5] = e2
     W[3, 5] = e3
     W[4, 5] = e4
-    _solve5(W)
+    solve5(W)
     return _dead_zone_law(S, lc, p1, p2, p3, e0, e1, e2, e3, e4, w1, w2, w3,
                           W[0, 5], W[1, 5], W[2, 5], W[3, 5], W[4, 5])
 
@@ -345,7 +364,8 @@ def _loop_signals(t, x, mode, Pc, Ph, K, S, friction, adaptive, SH, GX, GY, GP, 
     xd = x[3]
     gd = x[4]
     ld = x[5]
-    xe = x[6]
+    # the held-current plant of the sampled loop has the crane's six states only (no servo integrator)
+    xe = x[6] if x.size > 6 else 0.0
     if not (0.0 < l < math.inf):
         zero = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, zero, (0.0, 0.0, 0.0, 0.0, 0.0), 0.0
@@ -362,7 +382,7 @@ def _loop_signals(t, x, mode, Pc, Ph, K, S, friction, adaptive, SH, GX, GY, GP, 
     p3 = 0.0
     u_ad = 0.0
     u_ff = 0.0
-    I_t = u_rc
+    I_t = u_rc + S[S_IHOLD]  # the held current of a sampled controller (0 in a continuous loop)
     if adaptive:
         p1, p2, p3 = eq.basis_functions(S[S_FCV], S[S_KTJ], xe, xd)
         u_ad = x[12] * p1 + x[13] * p2 + x[14] * p3
@@ -434,7 +454,8 @@ def loop_rhs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, GX, 
     xi = x[0]
     ga = x[1]
     l = x[2]
-    dx[6] = r - (xi - l * sg)
+    if dx.size > 6:
+        dx[6] = r - (xi - l * sg)
     if adaptive:
         r0 = x[7]
         r1 = x[8]
@@ -513,7 +534,7 @@ def loop_outputs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, 
     y[10] = crane[7]
     y[11] = r
     y[12] = lr
-    y[13] = x[6]
+    y[13] = x[6] if x.size > 6 else 0.0
     y[14] = u_rc
     if adaptive:
         y[15] = u_ad

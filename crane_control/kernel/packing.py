@@ -2,15 +2,16 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
 from .. import equations as eq
 from .._validation import gamma_diagonal
-from ..blocks import BasisMatrix
+from ..blocks import BasisMatrix, ScheduledGain
 from ..friction import friction_model
+from ..gains import ServoGain
 from ..methods import check_method, closed_loop_outputs, method_setup, shaped_impulses
 from ..mrac import DEFAULT_PROJ_EPS, DEFAULT_SIGMA_E
 from ..scenario import Scenario, paper_scenario
@@ -19,7 +20,8 @@ from ..scheduled_mrac import ScheduledMracDesign
 __all__ = ["PackedLoop", "pack_loop", "pack_tracking_weights", "LAW_CODES", "N_SCALARS",
            "S_REG", "S_RFINAL", "S_RATE", "S_L0", "S_L1", "S_T0", "S_DUR", "S_OMEGA", "S_ZETA",
            "S_G1", "S_G2", "S_G3", "S_FCV", "S_KTJ", "S_LAWA", "S_LAWB", "S_FFIC", "S_FFBAND",
-           "S_LMIN", "S_LMAX", "S_E0", "S_SIGZ", "S_B0", "LAW_SCHEDULED"]
+           "S_LMIN", "S_LMAX", "S_E0", "S_SIGZ", "S_B0", "S_IHOLD", "LAW_SCHEDULED", "pack_held_plant",
+           "pack_schedule"]
 
 # --- layout of the scalar configuration vector S -----------------------------
 S_REG, S_RFINAL, S_RATE, S_L0, S_L1, S_T0, S_DUR, S_OMEGA, S_ZETA = range(9)
@@ -28,7 +30,9 @@ S_G1, S_G2, S_G3, S_FCV, S_KTJ, S_LAWA, S_LAWB = range(9, 16)
 S_FFIC, S_FFBAND, S_LMIN, S_LMAX = range(16, 20)
 # the scheduled MRAC's dead zone e_0, its leakage sigma_z inside, and b0 of B_s(l) = b0 [0, 0, 1, 1/l, 0]^T
 S_E0, S_SIGZ, S_B0 = range(20, 23)
-N_SCALARS = 23
+# a current added to the loop's I_t: the held output of a sampled controller (pack_held_plant), else 0
+S_IHOLD = 23
+N_SCALARS = 24
 
 #: Adaptive-law codes of the kernel (``scenario.adaptive_law`` of the constant-gain MRAC).
 LAW_CODES = {"sigma": 0, "emod": 1, "projection": 2}
@@ -185,6 +189,32 @@ def _law_constants(S: np.ndarray, law: int, mrac) -> None:
         S[S_LAWB] = float(getattr(mrac, "proj_eps", DEFAULT_PROJ_EPS))
 
 
+def pack_schedule(gain: ScheduledGain) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[float, float]]:
+    """``(GX, GY, GP, l_range)`` of a scheduled gain ``K(l) = Y(l) X(l)⁻¹``, as the kernel reads it.
+
+    ``X(l) = Σ_k l^{GP[k]} GX[k]`` (5x5) and ``Y(l)ᵀ = Σ_k l^{GP[k]} GY[k]``
+    in physical units (:func:`~crane_control.kernel.loop.scheduled_gain_at`),
+    and the range the gain is held at the ends of.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control.kernel.packing import pack_schedule
+    >>> from crane_control.methods import method_setup
+    >>> gain = method_setup(cc.paper_scenario(), "scheduled_hinf").gain
+    >>> GX, GY, GP, l_range = pack_schedule(gain)
+    >>> X = sum(l_pow * Xk for l_pow, Xk in zip(0.4 ** GP, GX))
+    >>> bool(np.allclose(GY.T @ (0.4 ** GP) @ np.linalg.inv(X), gain.K(0.4)))
+    True
+    """
+    GX = np.ascontiguousarray(gain.X.coeffs, dtype=float)
+    GY = np.ascontiguousarray(gain.Y.coeffs[:, 0, :], dtype=float)
+    GP = np.array(gain.X.powers, dtype=float)
+    lo, hi = gain.l_range
+    return GX, GY, GP, (float(lo), float(hi))
+
+
 def pack_loop(scenario: Scenario | None = None, method: str = "proposed", *, hinf=None, mrac=None,
               friction: str | None = None, tracking_weights: BasisMatrix | None = None) -> PackedLoop:
     """Pack the closed loop of ``scenario`` into flat float64 arrays.
@@ -260,12 +290,8 @@ def pack_loop(scenario: Scenario | None = None, method: str = "proposed", *, hin
     S[S_OMEGA], S[S_ZETA] = scenario.hoist_omega, scenario.hoist_zeta
     GX, GY, GP = np.zeros((1, 5, 5)), np.zeros((1, 5)), np.zeros(1)
     if setup.scheduled:
-        g = setup.gain
         K = np.zeros(5)
-        GX = np.ascontiguousarray(g.X.coeffs)
-        GY = np.ascontiguousarray(g.Y.coeffs[:, 0, :])
-        GP = np.array(g.X.powers, dtype=float)
-        S[S_LMIN], S[S_LMAX] = g.l_range
+        GX, GY, GP, (S[S_LMIN], S[S_LMAX]) = pack_schedule(setup.gain)
     else:
         # a writable copy: a read-only array (a frozen ServoGain's K) is another numba type, and would compile the
         # whole kernel a second time for the methods whose K is the zeros above
@@ -310,3 +336,50 @@ def pack_loop(scenario: Scenario | None = None, method: str = "proposed", *, hin
         output_labels=outputs, SH=SH, GX=GX, GY=GY, GP=GP, PBC=PBC, PBP=PBP, W=np.zeros((5, 8)),
         feedforward=feedforward, scheduled=1 if setup.scheduled else 0, hinf=setup.hinf, mrac=mrac,
     )
+
+
+def pack_held_plant(scenario: Scenario | None = None) -> PackedLoop:
+    """Pack the crane, its hoist servo and the references under a held trolley current, for a sampled loop.
+
+    The plant between two samples of a digital controller: the crane of
+    ``scenario`` (its friction law), the continuous hoist servo on the
+    nominal crane and the position and rope references, with the trolley
+    current ``I_t = S[S_IHOLD]`` held (set it before each hold interval).
+    Its six states are the crane's, ``xi, gamma, l, xi_dot, gamma_dot,
+    l_dot`` (a sampled controller keeps its own integrator), and its outputs
+    those of the "conventional" loop, with ``x_e`` and ``u_rc`` zero.
+
+    Parameters
+    ----------
+    scenario : Scenario, optional
+        Default :func:`~crane_control.paper_scenario`.
+
+    Returns
+    -------
+    PackedLoop
+
+    Notes
+    -----
+    The interconnection :func:`crane_control.sampled.simulate_sampled`
+    integrates on its Python path (``jib_crane``, ``hoist_servo`` and
+    ``reference_generator`` joined by ``ct.interconnect``), as the fused
+    right-hand side of :func:`~crane_control.kernel.loop.loop_rhs` with a
+    zero gain: ``u_rc = 0 x_s`` and ``I_t = u_rc + S[S_IHOLD]``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control import equations as eq
+    >>> from crane_control.kernel import fused_outputs
+    >>> from crane_control.kernel.packing import S_IHOLD, pack_held_plant
+    >>> plant = pack_held_plant(cc.paper_scenario())
+    >>> plant.nstates, plant.state_labels[-1]
+    (6, 'crane_l_dot')
+    >>> plant.S[S_IHOLD] = 0.5  # the held current [A]
+    >>> y = fused_outputs(plant, 0.0, [0.0, 0.0, 0.6, 0.0, 0.0, 0.0], "stick")
+    >>> float(y[plant.output_labels.index("I_t")])
+    0.5
+    """
+    packed = pack_loop(scenario, "conventional", hinf=ServoGain(np.zeros(5)))
+    return replace(packed, state_labels=list(_STATE_LABELS_CONV[:6]), method="held_plant", hinf=None)
