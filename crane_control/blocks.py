@@ -40,7 +40,7 @@ from . import equations as eq
 from ._params import BlockParams
 from ._validation import crane_parameters, gamma_diagonal, positive_real
 from .gains import servo_gain
-from .linear import BASIS_POWERS
+from .linear import BASIS_POWERS, check_tracked, tracked_of, tracked_swing_weight
 from .mrac import DEFAULT_PROJ_EPS, DEFAULT_SIGMA_E
 from .parameters import CraneParameters
 from .references import PositionReference, RopeProfile
@@ -82,13 +82,19 @@ def _no_params(prefix: str, name: str) -> BlockParams:
     return BlockParams(prefix, {}, name, lambda values: None)
 
 
-def servo_augmentation(name: str = "servo") -> ct.NonlinearIOSystem:
-    """Servo augmentation: the integrator ``x_e' = r - x_p`` and the servo state vector.
+def servo_augmentation(name: str = "servo", *, tracked: str = "load") -> ct.NonlinearIOSystem:
+    """Servo augmentation: the integrator ``x_e' = r - x_p`` (or ``r - xi``) and the servo state vector.
 
     Parameters
     ----------
     name : str
         System name.
+    tracked : {"load", "trolley"}
+        The position whose error is integrated: ``"load"`` (default, the
+        paper), ``x_e' = r - x_p``, or ``"trolley"``, ``x_e' = r - xi``; the
+        servo model of the design (:func:`~crane_control.linear.servo_matrices`).
+        The inputs are the same either way (``x_p`` is then unused), so the
+        loop is connected alike.
 
     Returns
     -------
@@ -102,7 +108,9 @@ def servo_augmentation(name: str = "servo") -> ct.NonlinearIOSystem:
     -----
     Section 3.1: ``e = r - y``, ``x_e = int e dt``.  The block integrates the
     error of the true load position ``x_p = xi - l sin(gamma)``; the linear
-    design model (10) uses its linearisation ``xi - l gamma``.
+    design model (10) uses its linearisation ``xi - l gamma``.  With
+    ``tracked="trolley"`` it integrates ``r - xi``, which the linear model
+    has exactly.
 
     Examples
     --------
@@ -122,18 +130,28 @@ def servo_augmentation(name: str = "servo") -> ct.NonlinearIOSystem:
     ...                        inputs=servo.input_labels, outlist=["u_rc"], outputs=["u_rc"])
     >>> ctrl.ninputs, ctrl.nstates, ctrl.output_labels
     (6, 1, ['u_rc'])
+
+    The trolley integrator ignores the load position:
+
+    >>> trolley = cc.blocks.servo_augmentation(tracked="trolley")
+    >>> float(trolley.dynamics(0.0, [0.0], [0.6, 0.5, 0.1, 0.0, 0.0, 0.45])[0])   # r - xi
+    0.1
     """
     check = _no_params("servo_", name)
+    # the input index of the tracked position: x_p (the paper) or xi
+    pos = 5 if check_tracked(tracked) == "load" else 1
 
     def updfcn(t, x, u, params):
         check(params)
-        return np.array([u[0] - u[5]])
+        return np.array([u[0] - u[pos]])
 
     def outfcn(t, x, u, params):
         return np.array([u[1], u[2], u[3], u[4], x[0]])
 
-    return ct.nlsys(updfcn, outfcn, name=name, states=["x_e"],
-                    inputs=["r", "xi", "gamma", "xi_dot", "gamma_dot", "x_p"], outputs=list(SERVO_SIGNALS))
+    sys = ct.nlsys(updfcn, outfcn, name=name, states=["x_e"],
+                   inputs=["r", "xi", "gamma", "xi_dot", "gamma_dot", "x_p"], outputs=list(SERVO_SIGNALS))
+    sys.tracked = tracked
+    return sys
 
 
 def hinf_gain(gain: Any, name: str = "hinf") -> ct.StateSpace:
@@ -379,8 +397,8 @@ def _bad_l(name: str, l: float, t: float) -> ValueError:
     )
 
 
-def reference_model(design: Any, crane: CraneParameters | None = None, name: str = "refmodel"
-                    ) -> ct.NonlinearIOSystem:
+def reference_model(design: Any, crane: CraneParameters | None = None, name: str = "refmodel", *,
+                    tracked: str | None = None) -> ct.NonlinearIOSystem:
     """Reference model (21) as a ``NonlinearIOSystem``.
 
     Parameters
@@ -394,6 +412,10 @@ def reference_model(design: Any, crane: CraneParameters | None = None, name: str
         default crane).
     name : str
         System name.
+    tracked : {"load", "trolley"} or None
+        The servo integrator's position of the model (row 5 of ``A_s``):
+        None follows ``design.tracked`` (``"load"`` when it has none); a
+        value that differs from the design's is refused (``ValueError``).
 
     Returns
     -------
@@ -412,8 +434,10 @@ def reference_model(design: Any, crane: CraneParameters | None = None, name: str
     Eq. (21): ``x_r' = A_rm(l) x_r + B_rm r``, ``A_rm = A_s(l) + B_s(l) K``,
     ``B_rm = e_5``, evaluated as ``equations.servo_rhs(P, l, x_r, K x_r, r)``
     (the same scalar model as :func:`~crane_control.linear.servo_matrices`
-    and the fused kernel).  ``l`` is an input so the model follows the
-    hoisting rope (frozen-l model evaluated at the current l).
+    and the fused kernel); with ``tracked="trolley"`` as
+    ``equations.servo_rhs_weighted(..., 0.0)``, whose row 5 is ``r - x_r[0]``.
+    ``l`` is an input so the model follows the hoisting rope (frozen-l
+    model evaluated at the current l).
 
     Examples
     --------
@@ -436,11 +460,12 @@ def reference_model(design: Any, crane: CraneParameters | None = None, name: str
     """
     scheduled = design if isinstance(design, ScheduledGain) else None
     K = servo_gain(design, "reference_model").K if scheduled is None else None
+    tracked = tracked_of(design, tracked, "reference_model")
     p = crane_parameters(crane if crane is not None else getattr(design, "crane", None), "reference_model crane")
     Pk = eq.pack_parameters(p)
     k0, k1, k2, k3, k4 = (float(v) for v in K[0]) if K is not None else (0.0,) * 5
     check = _no_params("refmodel_", name)
-    rhs = eq.servo_rhs
+    rhs = _servo_rhs_of(tracked)
     inf = math.inf
 
     def updfcn(t, x, u, params):
@@ -460,7 +485,19 @@ def reference_model(design: Any, crane: CraneParameters | None = None, name: str
                    outputs=list(REFMODEL_SIGNALS), params={})
     sys.K = K if scheduled is None else scheduled
     sys.crane_params = p
+    sys.tracked = tracked
     return sys
+
+
+def _servo_rhs_of(tracked: str) -> Callable:
+    """The scalar servo model of the tracked position: ``equations.servo_rhs`` for the load (the paper's floats)."""
+    if tracked == "load":
+        return eq.servo_rhs
+    weight = tracked_swing_weight(tracked)
+
+    def rhs(P, l, x0, x1, x2, x3, x4, u, r):
+        return eq.servo_rhs_weighted(P, l, x0, x1, x2, x3, x4, u, r, weight)
+    return rhs
 
 
 def _law(law: str) -> str:
@@ -752,6 +789,9 @@ class ScheduledGain:
         Where the schedule is defined; outside it the gain is held at the
         nearest end (``K(clip(l, l_min, l_max))``).
     name : str
+    tracked : {"load", "trolley"}
+        The servo integrator the schedule was designed for (an
+        ``LpvDesign``'s :attr:`~crane_control.lpv.LpvDesign.tracked`).
 
     Examples
     --------
@@ -770,8 +810,10 @@ class ScheduledGain:
     Y: BasisMatrix
     l_range: tuple[float, float]
     name: str = "scheduled gain"
+    tracked: str = "load"
 
     def __post_init__(self) -> None:
+        check_tracked(self.tracked, "ScheduledGain.tracked")
         if self.X.coeffs.shape[1:] != (5, 5) or self.Y.coeffs.shape[1:] != (1, 5):
             raise ValueError(f"ScheduledGain needs X(l) 5x5 and Y(l) 1x5, got {self.X.coeffs.shape[1:]} and "
                              f"{self.Y.coeffs.shape[1:]}")
@@ -803,7 +845,8 @@ class ScheduledGain:
         X = BasisMatrix.fit(design.X, powers, design.l_range, rtol, "design's X(l)")
         Y = BasisMatrix.fit(lambda l: design.K(l) @ design.X(l), powers, design.l_range, rtol,
                             "design's Y(l) = K(l) X(l)")
-        gain = cls(X, Y, tuple(design.l_range), name=f"scheduled K(l), basis {tuple(design.basis)}")
+        gain = cls(X, Y, tuple(design.l_range), name=f"scheduled K(l), basis {tuple(design.basis)}",
+                   tracked=getattr(design, "tracked", "load"))
         for l in np.linspace(*gain.l_range, 7):
             ref = np.asarray(design.K(l), dtype=float)
             err = float(np.max(np.abs(gain.K(l) - ref)))
@@ -913,7 +956,7 @@ class _Schedule:
 
 
 def scheduled_reference_model(design: Any, crane: CraneParameters | None = None,
-                              name: str = "refmodel") -> ct.NonlinearIOSystem:
+                              name: str = "refmodel", *, tracked: str | None = None) -> ct.NonlinearIOSystem:
     """Scheduled reference model ``x_r' = A_s(l) x_r + B_s(l) K(l) x_r + e5 r`` as a block.
 
     Parameters
@@ -925,6 +968,9 @@ def scheduled_reference_model(design: Any, crane: CraneParameters | None = None,
         The nominal crane of the model (default the scheduled design's).
     name : str
         System name.
+    tracked : {"load", "trolley"} or None
+        The servo integrator's position of the model: None follows the
+        scheduled design's; a different value is refused (``ValueError``).
 
     Returns
     -------
@@ -947,11 +993,12 @@ def scheduled_reference_model(design: Any, crane: CraneParameters | None = None,
     (['r', 'l'], 5)
     """
     lpv = _scheduled_design(design)
+    tracked = tracked_of(lpv, tracked, "scheduled_reference_model")
     p = lpv.crane if crane is None else crane_parameters(crane, "scheduled_reference_model crane")
     Pk = eq.pack_parameters(p)
     sched = _Schedule(lpv)
     check = _no_params("refmodel_", name)
-    rhs = eq.servo_rhs
+    rhs = _servo_rhs_of(tracked)
 
     def updfcn(t, x, u, params):
         check(params)
@@ -962,8 +1009,10 @@ def scheduled_reference_model(design: Any, crane: CraneParameters | None = None,
         uc = float(K @ x)
         return np.array(rhs(Pk, l, x[0], x[1], x[2], x[3], x[4], uc, u[0]))
 
-    return ct.nlsys(updfcn, None, name=name, inputs=["r", "l"], states=list(REFMODEL_SIGNALS),
-                    outputs=list(REFMODEL_SIGNALS), params={})
+    sys = ct.nlsys(updfcn, None, name=name, inputs=["r", "l"], states=list(REFMODEL_SIGNALS),
+                   outputs=list(REFMODEL_SIGNALS), params={})
+    sys.tracked = tracked
+    return sys
 
 
 def scheduled_adaptive_law(design: Any, name: str = "mrac") -> ct.NonlinearIOSystem:

@@ -251,8 +251,12 @@ class FrozenNorms:
 
 
 def frozen_hinf_norms(crane: CraneParameters, K: np.ndarray, Cz: np.ndarray, Dz: np.ndarray,
-                      ls: Sequence[float] | np.ndarray, tol: float = 1e-10) -> FrozenNorms:
+                      ls: Sequence[float] | np.ndarray, tol: float = 1e-10, *,
+                      tracked: str = "load") -> FrozenNorms:
     """Frozen-l closed-loop ``||G_zw||∞`` with python-control on the rope lengths ``ls``.
+
+    ``tracked`` is the servo integrator's position
+    (:func:`~crane_control.linear.servo_matrices`).
 
     Notes
     -----
@@ -283,7 +287,7 @@ def frozen_hinf_norms(crane: CraneParameters, K: np.ndarray, Cz: np.ndarray, Dz:
     if L.size == 0:
         return FrozenNorms(l=L, norm=norm, max_real_pole=np.empty(0), peak_frequency=fpk)
     K = np.atleast_2d(np.asarray(K, dtype=float))
-    A_s, B_s, B_ef = servo_matrices_stack(crane, L)
+    A_s, B_s, B_ef = servo_matrices_stack(crane, L, tracked)
     A_cl = A_s + B_s @ K
     C = np.asarray(Cz, dtype=float) + np.asarray(Dz, dtype=float).reshape(-1, 1) @ K
     D = np.zeros((C.shape[0], 1))
@@ -296,7 +300,7 @@ def frozen_hinf_norms(crane: CraneParameters, K: np.ndarray, Cz: np.ndarray, Dz:
 
 def hinf_vertex_eigenvalues(crane: CraneParameters, vertices, Cz, Dz, K, X, gamma, *,
                             decay_rate: float | None = None, cone_angle: float | None = None,
-                            max_speed: float | None = None):
+                            max_speed: float | None = None, tracked: str = "load"):
     """The printed LMIs of Theorem 1 in physical units at every vertex: largest eigenvalues.
 
     Parameters
@@ -310,6 +314,9 @@ def hinf_vertex_eigenvalues(crane: CraneParameters, vertices, Cz, Dz, K, X, gamm
         The bound γ∞ (not squared).
     decay_rate, cone_angle, max_speed : float or None
         The pole region: ``α`` [1/s], ``θ`` [rad], ``ρ`` [rad/s].
+    tracked : {"load", "trolley"}
+        The servo integrator's position of the model
+        (:func:`~crane_control.linear.servo_matrices`).
 
     Returns
     -------
@@ -351,7 +358,7 @@ def hinf_vertex_eigenvalues(crane: CraneParameters, vertices, Cz, Dz, K, X, gamm
     region = {"decay_rate": decay_rate, "cone_angle": cone_angle, "max_speed": max_speed}
     vmax, vrel, rmax = [], [], []
     for t1, t2 in vertices:
-        A, B, B_ef = servo_matrices_theta(crane, t1, t2)
+        A, B, B_ef = servo_matrices_theta(crane, t1, t2, tracked)
         AXBY = A @ X + B @ Y
         L = bounded_real_matrix(AXBY, B_ef, M, float(gamma) ** 2)
         vmax.append(max_eig(L))
@@ -394,6 +401,11 @@ class HinfCertificate:
         Dense-grid check: frozen rope lengths, ``||G_zw||∞`` (python-control
         ``linfnorm``, ``inf`` when unstable) and the largest real part of the
         closed-loop poles.
+    grid_rtol : float
+        Relative tolerance of the grid verdict.
+    tracked : {"load", "trolley"}
+        The servo integrator's position of the model the numbers were
+        evaluated with (:func:`~crane_control.linear.servo_matrices`).
 
     Examples
     --------
@@ -426,6 +438,7 @@ class HinfCertificate:
     grid_norm: np.ndarray = field(repr=False)
     grid_max_real: np.ndarray = field(repr=False)
     grid_rtol: float = GRID_RTOL
+    tracked: str = "load"
 
     # -- the verification ---------------------------------------------------------------------
     @property
@@ -497,6 +510,11 @@ class HinfCertificate:
             return (f"||G_zw||_inf < {self.gamma:.6g} and the pole region for EVERY frozen rope length "
                     f"l in [{lo:g}, {hi:g}] m (the (l, 1/l) {shape} contains the curve; the matrices are "
                     "affine in (l, 1/l)). Time variation of l is not covered.")
+        if self.tracked == "trolley":
+            # with x_e' = r - xi the l-term of row 5 is gone: the matrices are affine in 1/l alone
+            return (f"||G_zw||_inf < {self.gamma:.6g} and the pole region for EVERY frozen rope length "
+                    f"l in [{lo:g}, {hi:g}] m (with the trolley integrator the matrices are affine in 1/l "
+                    "alone, so the two vertices bound the segment). Time variation of l is not covered.")
         return (f"||G_zw||_inf < {self.gamma:.6g} at the two vertices l = {lo:g} and l = {hi:g} m ONLY "
                 "(the matrices are not affine in l); the interior is checked on the grid below, "
                 "not proven.")
@@ -505,6 +523,10 @@ class HinfCertificate:
     def _rows(self) -> list[tuple[str, str]]:
         rows = [
             ("polytope", f"{self.polytope} ({len(self.vertices)} vertices)"),
+        ]
+        if self.tracked != "load":  # the paper's load integrator goes without saying
+            rows.append(("servo integrator", f"x_e' = r - xi (tracked = {self.tracked!r})"))
+        rows += [
             ("gamma_inf", f"{self.gamma:.6g}"),
             ("proves", self.proves),
             ("solver", f"{self.solver}: {self.status}"

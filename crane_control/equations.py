@@ -38,8 +38,8 @@ __all__ = [
     "mode_at_rest", "mode_from_state", "mode_at_breakaway",
     "pack_parameters", "accelerations", "stuck_accelerations", "total_force",
     "friction_force", "crane_rhs", "crane_rhs_sc", "mechanical_energy", "basis_functions",
-    "ADAPTIVE_LAWS", "adaptive_rate", "servo_input_gain", "servo_rhs", "position_reference", "rope_profile",
-    "hoist_current",
+    "ADAPTIVE_LAWS", "adaptive_rate", "servo_input_gain", "servo_rhs", "servo_rhs_weighted", "position_reference",
+    "rope_profile", "hoist_current",
     "emod_rate", "projection_rate", "dead_zone_weight", "tracking_signal",
     "position_reference_rate", "coulomb_ff_current",
 ]
@@ -614,6 +614,41 @@ def servo_rhs(P, l, x0, x1, x2, x3, x4, u, r):
     d2 = P[P_SW2] * x1 + b0 * u  # P_SW2 = -m_p g / dm
     d3 = P[P_SW3] / (dm * l) * x1 + b0 / l * u  # P_SW3 = -m_j g
     d4 = -(x0 - l * x1) + r
+    return x2, x3, d2, d3, d4
+
+
+@njit
+def servo_rhs_weighted(P, l, x0, x1, x2, x3, x4, u, r, swing_weight):
+    """:func:`servo_rhs` with the tracked position ``xi - swing_weight l gamma`` in the integrator row.
+
+    ``x_e' = r - (x0 - swing_weight l x1)``: ``swing_weight = 1`` is the load
+    position of eq. (10) (the same floats as :func:`servo_rhs`),
+    ``swing_weight = 0`` the trolley's (``tracked="trolley"`` of
+    :func:`~crane_control.linear.servo_matrices`).  The other rows are those
+    of :func:`servo_rhs`.
+
+    Examples
+    --------
+    The trolley row against :func:`~crane_control.linear.servo_matrices`:
+
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control import equations as eq
+    >>> from crane_control.linear import servo_matrices
+    >>> P = eq.pack_parameters(cc.CraneParameters())
+    >>> x, u, r = np.array([0.1, 0.05, 0.2, -0.1, 0.01]), 0.5, 0.6
+    >>> A_s, B_s = servo_matrices(None, 0.4, tracked="trolley")[:2]
+    >>> dx = eq.servo_rhs_weighted(P, 0.4, *x, u, r, 0.0)
+    >>> bool(np.allclose(dx, A_s @ x + B_s[:, 0] * u + np.array([0, 0, 0, 0, r])))
+    True
+    >>> eq.servo_rhs_weighted(P, 0.4, *x, u, r, 1.0) == eq.servo_rhs(P, 0.4, *x, u, r)   # the load: identical
+    True
+    """
+    dm = P[P_DM]
+    b0 = P[P_B0]
+    d2 = P[P_SW2] * x1 + b0 * u  # P_SW2 = -m_p g / dm
+    d3 = P[P_SW3] / (dm * l) * x1 + b0 / l * u  # P_SW3 = -m_j g
+    d4 = -(x0 - swing_weight * l * x1) + r
     return x2, x3, d2, d3, d4
 
 

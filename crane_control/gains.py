@@ -15,6 +15,8 @@ from typing import Any
 
 import numpy as np
 
+from .linear import check_tracked
+
 __all__ = ["ServoGain", "servo_gain", "GAIN_CONVENTION"]
 
 N_SERVO = 5
@@ -52,6 +54,11 @@ class ServoGain:
         ``u_rc = K x_s``.
     name : str, optional
         What the gain is (shown in reprs and error messages).
+    tracked : {"load", "trolley"}, optional
+        The servo integrator the gain was designed for
+        (:func:`~crane_control.linear.servo_matrices`): ``"load"`` (default,
+        the paper) or ``"trolley"``.  The closed loop and the reference model
+        built around the gain use it.
 
     Notes
     -----
@@ -73,14 +80,15 @@ class ServoGain:
     True
     """
 
-    def __init__(self, K: Any, name: str = "gain") -> None:
+    def __init__(self, K: Any, name: str = "gain", *, tracked: str = "load") -> None:
         self.K = _as_row(K, "K")
         self.name = str(name)
+        self.tracked = check_tracked(tracked)
 
     @classmethod
-    def from_python_control(cls, K: Any, name: str = "python-control gain") -> ServoGain:
+    def from_python_control(cls, K: Any, name: str = "python-control gain", *, tracked: str = "load") -> ServoGain:
         """A gain from :func:`control.lqr` or :func:`control.place` (``u = -K x``)."""
-        return cls(-np.asarray(K, dtype=float), name=name)
+        return cls(-np.asarray(K, dtype=float), name=name, tracked=tracked)
 
     @property
     def python_control(self) -> np.ndarray:
@@ -92,7 +100,8 @@ class ServoGain:
         return self.K
 
     def __repr__(self) -> str:
-        return f"ServoGain({np.array2string(self.K.reshape(-1), precision=4)}, name={self.name!r})"
+        tracked = "" if self.tracked == "load" else f", tracked={self.tracked!r}"
+        return f"ServoGain({np.array2string(self.K.reshape(-1), precision=4)}, name={self.name!r}{tracked})"
 
 
 def servo_gain(obj: Any, what: str = "gain") -> ServoGain:
@@ -101,7 +110,8 @@ def servo_gain(obj: Any, what: str = "gain") -> ServoGain:
     Parameters
     ----------
     obj : HinfDesign, ServoGain, or any object with a ``K`` attribute of 5 entries
-        The gain's source.
+        The gain's source; its ``tracked`` (the servo integrator it was
+        designed for, ``"load"`` when it has none) is kept.
     what : str
         The argument's name, for the message.
 
@@ -134,4 +144,4 @@ def servo_gain(obj: Any, what: str = "gain") -> ServoGain:
     K = getattr(obj, "K", None)
     if K is None or callable(K):
         raise TypeError(f"{what}: expected a design or ServoGain, got {type(obj).__name__}; {GAIN_CONVENTION}")
-    return ServoGain(K, name=type(obj).__name__)
+    return ServoGain(K, name=type(obj).__name__, tracked=getattr(obj, "tracked", "load"))

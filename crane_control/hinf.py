@@ -39,6 +39,7 @@ from .linear import (
     POLYTOPES,
     check_l_range,
     check_rope_length,
+    check_tracked,
     closed_loop_zw,
     polytope_vertices,
     servo_matrices,
@@ -650,16 +651,18 @@ def default_weights(crane: CraneParameters | None = None,
 # ---------------------------------------------------------------------------------------------
 
 
-def _vertex_values(crane, vertices, Cz, Dz, K, X, gamma, limits):
+def _vertex_values(crane, vertices, Cz, Dz, K, X, gamma, limits, tracked):
     region = _region_scaled(limits, 1.0)
     return hinf_vertex_eigenvalues(crane, vertices, Cz, Dz, K, X, gamma, decay_rate=region["decay_rate"],
-                                   cone_angle=region["cone_angle"], max_speed=region["max_speed"])
+                                   cone_angle=region["cone_angle"], max_speed=region["max_speed"],
+                                   tracked=tracked)
 
 
 def _certificate(design_like, K, X, gamma, info_solver, info_status, solve_time, max_violation,
                  grid) -> HinfCertificate:
     d = design_like
-    vmax, vrel, rmax, xmin = _vertex_values(d.crane, d.vertices, d.Cz, d.Dz, K, X, gamma, d.limits)
+    # the design's own servo model (its tracked position), so the re-check proves the loop that was designed
+    vmax, vrel, rmax, xmin = _vertex_values(d.crane, d.vertices, d.Cz, d.Dz, K, X, gamma, d.limits, d.tracked)
     if grid is None or grid is False:
         ls = np.empty(0)
     elif grid is True:
@@ -670,7 +673,7 @@ def _certificate(design_like, K, X, gamma, info_solver, info_status, solve_time,
         ls = np.linspace(d.l_range[0], d.l_range[1], int(grid))
     else:
         ls = np.asarray(grid, dtype=float).ravel()
-    fn = frozen_hinf_norms(d.crane, K, d.Cz, d.Dz, ls)
+    fn = frozen_hinf_norms(d.crane, K, d.Cz, d.Dz, ls, tracked=d.tracked)
     norms, maxre = fn.norm, fn.max_real_pole
     return HinfCertificate(
         polytope=d.polytope, vertices=tuple(d.vertices), gamma=float(gamma), vertex_max_eig=vmax,
@@ -678,6 +681,7 @@ def _certificate(design_like, K, X, gamma, info_solver, info_status, solve_time,
         region_max_eig=rmax, x_min_eig=xmin, gain_norm=float(np.linalg.norm(K, 2)),
         max_gain=d.limits.max_gain, margin=d.margin, solver=info_solver, status=info_status,
         solve_time=solve_time, max_violation=max_violation, grid_l=ls, grid_norm=norms, grid_max_real=maxre,
+        tracked=d.tracked,
     )
 
 
@@ -717,6 +721,10 @@ class HinfDesign:
         The relative back-off δ of γ (None: ``gamma`` is the optimum itself).
     solve_attempts : tuple of str
         Every solver attempt and its outcome.
+    tracked : {"load", "trolley"}
+        The position whose error the servo integrator integrates, the model
+        the design and its certificate use (:func:`crane_control.linear.servo_matrices`):
+        ``"load"`` (the paper) or ``"trolley"``.
 
     Examples
     --------
@@ -751,6 +759,7 @@ class HinfDesign:
     gamma_optimum: float = math.nan
     backoff: float | None = None
     solve_attempts: tuple[str, ...] = field(default=(), repr=False)
+    tracked: str = "load"
 
     @property
     def solver(self) -> str:
@@ -758,7 +767,7 @@ class HinfDesign:
 
     def A_cl(self, l: float) -> np.ndarray:
         """Frozen-l closed-loop matrix ``A_s(l) + B_s(l) K``."""
-        A_s, B_s, _, _ = servo_matrices(self.crane, check_rope_length(l))
+        A_s, B_s, _, _ = servo_matrices(self.crane, check_rope_length(l), self.tracked)
         return A_s + B_s @ self.K
 
     def poles(self, l: float) -> np.ndarray:
@@ -772,7 +781,7 @@ class HinfDesign:
         ``control.linfnorm`` is the frozen norm of the certificate's grid
         (:func:`crane_control.linear.closed_loop_zw`).
         """
-        return closed_loop_zw(self.crane, l, self.K, self.Cz, self.Dz, name=name)
+        return closed_loop_zw(self.crane, l, self.K, self.Cz, self.Dz, name=name, tracked=self.tracked)
 
     def check(self, K: np.ndarray | None = None, X: np.ndarray | None = None, gamma: float | None = None,
               grid: bool | int | np.ndarray = True) -> Check:
@@ -810,8 +819,9 @@ class HinfDesign:
 
     def summary(self) -> str:
         k = ", ".join(f"{v:.4g}" for v in self.K.ravel())
-        head = (f"HinfDesign: polytope {self.polytope!r}, l in [{self.l_range[0]:g}, {self.l_range[1]:g}] m, "
-                f"limits: {self.limits.describe()}\n  K = [{k}]  (u_rc = K x_s, A per SI unit)\n"
+        tracking = "" if self.tracked == "load" else f", tracked {self.tracked!r} (x_e' = r - xi)"
+        head = (f"HinfDesign: polytope {self.polytope!r}, l in [{self.l_range[0]:g}, {self.l_range[1]:g}] m"
+                f"{tracking}, limits: {self.limits.describe()}\n  K = [{k}]  (u_rc = K x_s, A per SI unit)\n"
                 f"  gamma_inf = {self.gamma:.6g}" + self._backoff_text() + "\n")
         return head + self.certificate.summary()
 
@@ -842,6 +852,7 @@ class _Spec:
     l_range: tuple
     polytope: str
     margin: float
+    tracked: str = "load"
 
 
 def _diagnose_infeasible(spec: _Spec, solver: str) -> str:
@@ -849,7 +860,7 @@ def _diagnose_infeasible(spec: _Spec, solver: str) -> str:
     bad, unresolved = [], []
     for t1, t2 in spec.vertices:
         try:
-            hinf_lmi_state_feedback([servo_matrices_theta(spec.crane, t1, t2)], spec.Cz, spec.Dz,
+            hinf_lmi_state_feedback([servo_matrices_theta(spec.crane, t1, t2, spec.tracked)], spec.Cz, spec.Dz,
                                     limits=spec.limits, margin=spec.margin, solver=solver,
                                     scaling=spec.scaling, backoff=None)
         except LMIInfeasibleError as exc:
@@ -877,6 +888,7 @@ def design_hinf(
     solver_options: dict | None = None,
     backend: str = "auto",
     backoff: float | None = DEFAULT_BACKOFF,
+    tracked: str = "load",
 ) -> HinfDesign:
     """Robust H∞ state-feedback servo gain over the rope-length polytope (Theorem 1).
 
@@ -921,6 +933,13 @@ def design_hinf(
         γ* the LMI optimum (:attr:`HinfDesign.gamma_optimum`), solved as a
         feasibility problem after the optimisation; None returns the optimum
         itself, whose inequalities hold only to the solver's last digits.
+    tracked : {"load", "trolley"}
+        The position whose error the servo integrator integrates:
+        ``"load"`` (default, the paper's eq. (10), ``x_e' = r - x_p``) or
+        ``"trolley"`` (``x_e' = r - ξ``); see
+        :func:`crane_control.linear.servo_matrices`.  Recorded as
+        :attr:`HinfDesign.tracked`, so the certificate's re-check and the
+        closed loop use the same model.
 
     Returns
     -------
@@ -967,10 +986,17 @@ def design_hinf(
     (4, 65)
     >>> all(ct.linfnorm(design.closed_loop(l))[0] <= design.gamma for l in (0.1, 0.4, 0.7))
     True
+
+    The servo integrator may integrate the trolley's position error instead:
+
+    >>> trolley = cc.design_hinf(tracked="trolley", grid=False)
+    >>> trolley.tracked, trolley.check(grid=20).passed
+    ('trolley', True)
     """
-    spec = _design_spec(crane, l_range, Cz, Dz, polytope, limits, margin)
+    spec = _design_spec(crane, l_range, Cz, Dz, polytope, limits, margin, tracked)
     solver_name = resolve_solver(solver)
-    what = f"design_hinf(polytope={spec.polytope!r}, l_range={spec.l_range})"
+    what = f"design_hinf(polytope={spec.polytope!r}, l_range={spec.l_range}" + (
+        ")" if spec.tracked == "load" else f", tracked={spec.tracked!r})")
     res = _solve_theorem1(spec, solver_name, what, solver_options, backend, backoff)
     cert = _certificate(spec, res.K, res.X, res.gamma, res.info.solver, res.info.status,
                         res.info.solve_time, res.max_violation, grid)
@@ -979,11 +1005,12 @@ def design_hinf(
                       vertices=spec.vertices, certificate=cert, crane=spec.crane, l_range=spec.l_range,
                       polytope=spec.polytope, limits=spec.limits, solve_info=res.info, margin=spec.margin,
                       scaling=spec.scaling, gamma_optimum=res.gamma_optimum, backoff=res.backoff,
-                      solve_attempts=res.attempts)
+                      solve_attempts=res.attempts, tracked=spec.tracked)
 
 
-def _design_spec(crane, l_range, Cz, Dz, polytope, limits, margin) -> _Spec:
+def _design_spec(crane, l_range, Cz, Dz, polytope, limits, margin, tracked="load") -> _Spec:
     """Validate the inputs of :func:`design_hinf` and collect the problem data (weights, vertices, units)."""
+    tracked = check_tracked(tracked)
     p = crane_parameters(crane, "crane")
     l_range = check_l_range(l_range)
     if polytope not in POLYTOPES:
@@ -1000,14 +1027,15 @@ def _design_spec(crane, l_range, Cz, Dz, polytope, limits, margin) -> _Spec:
                          "is singular")
     vertices = polytope_vertices(l_range, polytope)
     scaling = crane_scaling(p, l_range, Cz, Dz)
-    return _Spec(p, vertices, Cz, Dz, lim, scaling, l_range, polytope, float(margin))
+    return _Spec(p, vertices, Cz, Dz, lim, scaling, l_range, polytope, float(margin), tracked)
 
 
 def _solve_theorem1(spec: _Spec, solver_name: str, what: str, solver_options, backend: str,
                     backoff: float | None) -> HinfLMIResult:
     """Solve the vertex LMIs; an infeasible problem names the vertices infeasible on their own."""
     try:
-        return hinf_lmi_state_feedback([servo_matrices_theta(spec.crane, t1, t2) for t1, t2 in spec.vertices],
+        return hinf_lmi_state_feedback([servo_matrices_theta(spec.crane, t1, t2, spec.tracked)
+                                        for t1, t2 in spec.vertices],
                                        spec.Cz, spec.Dz, limits=spec.limits, margin=spec.margin,
                                        solver=solver_name, scaling=spec.scaling, what=what,
                                        solver_options=solver_options, backend=backend, backoff=backoff)
@@ -1033,7 +1061,9 @@ def _raise_unless_certified(spec: _Spec, cert: HinfCertificate, res: HinfLMIResu
     if not (spec.limits.max_gain is None or cert.gain_norm <= spec.limits.max_gain * (1 + 1e-6)):
         raise LMIError(f"{what}: ||K|| = {cert.gain_norm:.6g} exceeds max_gain = {spec.limits.max_gain:g}",
                        problem=what, status="check failed", solver=res.info.solver)
-    if spec.polytope != "paper" and cert.grid_l.size and not cert.check().passed:  # only the grid is left
+    # the paper's two vertices prove the interior only when the model is affine in 1/l alone (trolley integrator)
+    proves_interior = spec.polytope != "paper" or spec.tracked == "trolley"
+    if proves_interior and cert.grid_l.size and not cert.check().passed:  # only the grid is left
         raise LMIError(
             f"{what}: the vertex proof holds but the grid check contradicts it: worst ||G_zw|| "
             f"{cert.worst_norm:.6g} > gamma {res.gamma:.6g} at l = {cert.worst_l:.4g} m (numerically unreliable)",

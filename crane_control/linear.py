@@ -40,10 +40,19 @@ __all__ = [
     "POLYTOPES",
     "TROLLEY_STATES",
     "SERVO_STATES",
+    "TRACKED_POSITIONS",
+    "check_tracked",
+    "tracked_of",
+    "tracked_output_row",
+    "tracked_swing_weight",
 ]
 
 TROLLEY_STATES = ("xi", "gamma", "xi_dot", "gamma_dot")
 SERVO_STATES = ("xi", "gamma", "xi_dot", "gamma_dot", "x_e")
+
+#: What the servo integrator of eq. (10) integrates the error of: ``"load"`` (the paper,
+#: ``x_e' = r - x_p`` with the linearised ``x_p = xi - l gamma``) or ``"trolley"`` (``x_e' = r - xi``).
+TRACKED_POSITIONS = ("load", "trolley")
 
 #: Rope-length polytopes in the ``(θ1, θ2) = (l, 1/l)`` plane, see :func:`polytope_vertices`.
 POLYTOPES = ("affine", "paper", "tangent")
@@ -101,6 +110,102 @@ def check_l_range(l_range, where: str = "l_range") -> tuple[float, float]:
     return lo, hi
 
 
+def check_tracked(tracked, where: str = "tracked") -> str:
+    """Return ``tracked`` if it is one of :data:`TRACKED_POSITIONS`, else raise a clear error.
+
+    Examples
+    --------
+    >>> from crane_control.linear import check_tracked
+    >>> check_tracked("trolley")
+    'trolley'
+    >>> check_tracked("hook")
+    Traceback (most recent call last):
+        ...
+    ValueError: tracked = 'hook' is invalid: the servo integrator tracks one of ['load', 'trolley']
+    """
+    if not isinstance(tracked, str):
+        raise TypeError(f"{where} must be one of {list(TRACKED_POSITIONS)} (a str), got {tracked!r}")
+    if tracked not in TRACKED_POSITIONS:
+        raise ValueError(f"{where} = {tracked!r} is invalid: the servo integrator tracks one of "
+                         f"{list(TRACKED_POSITIONS)}")
+    return tracked
+
+
+def tracked_of(design, tracked: str | None = None, what: str = "design") -> str:
+    """The tracked position of ``design`` (``"load"`` when it has none); a different ``tracked`` is refused.
+
+    A design built around another (an MRAC around its H∞ gain, a scheduled
+    MRAC around its scheduled gain, a reference model around its gain)
+    follows that design's servo model: its certificate is about that loop.
+
+    Parameters
+    ----------
+    design : object
+        Anything with an optional ``tracked`` attribute (a design or gain).
+    tracked : {"load", "trolley"} or None
+        What the caller asked for; None follows the design.
+    what : str
+        The caller's name, for the message.
+
+    Raises
+    ------
+    ValueError
+        ``tracked`` is given and differs from ``design.tracked``.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace
+    >>> from crane_control.linear import tracked_of
+    >>> tracked_of(SimpleNamespace(tracked="trolley"))
+    'trolley'
+    >>> tracked_of(SimpleNamespace(), None)                  # a gain that says nothing: the paper's load
+    'load'
+    >>> tracked_of(SimpleNamespace(tracked="trolley"), "load", "design_mrac")
+    Traceback (most recent call last):
+        ...
+    ValueError: design_mrac: tracked = 'load' does not match the design it is built around, ...
+    """
+    own = check_tracked(getattr(design, "tracked", "load"), f"{type(design).__name__}.tracked")
+    if tracked is not None and check_tracked(tracked) != own:
+        raise ValueError(f"{what}: tracked = {tracked!r} does not match the design it is built around, which "
+                         f"tracks the {own} position (tracked = {own!r}); leave tracked=None to follow it, or "
+                         f"design that one with tracked={tracked!r}")
+    return own
+
+
+def tracked_swing_weight(tracked: str = "load") -> float:
+    """``c`` of the tracked position ``xi - c l gamma``: 1.0 for ``"load"``, 0.0 for ``"trolley"``.
+
+    The scalar form of :func:`tracked_output_row`, for the compiled right-hand
+    sides (:func:`crane_control.equations.servo_rhs_weighted`).
+
+    Examples
+    --------
+    >>> from crane_control.linear import tracked_swing_weight
+    >>> tracked_swing_weight("load"), tracked_swing_weight("trolley")
+    (1.0, 0.0)
+    """
+    return 1.0 if check_tracked(tracked) == "load" else 0.0
+
+
+def tracked_output_row(l: float, tracked: str = "load") -> np.ndarray:
+    """The tracked position ``y = C x`` on the trolley state ``[xi, gamma, xi', gamma']``, shape ``(1, 4)``.
+
+    ``"load"``: ``C = [1, -l, 0, 0]`` (``x_p ≈ xi - l gamma``, eq. (9));
+    ``"trolley"``: ``C = [1, 0, 0, 0]``.  The servo integrator of eq. (10)
+    is ``x_e' = r - C x``.
+
+    Examples
+    --------
+    >>> from crane_control.linear import tracked_output_row
+    >>> tracked_output_row(0.4).tolist(), tracked_output_row(0.4, "trolley").tolist()
+    ([[1.0, -0.4, 0.0, 0.0]], [[1.0, 0.0, 0.0, 0.0]])
+    """
+    l = check_rope_length(l)
+    swing = -l if check_tracked(tracked) == "load" else 0.0
+    return np.array([[1.0, swing, 0.0, 0.0]])
+
+
 class ServoAffineTerms(NamedTuple):
     """Affine terms of the servo model: ``A_s = A0 + θ1 A1 + θ2 A2``, ``B_s = b0 + θ2 b2``, ``θ = (l, 1/l)``.
 
@@ -147,13 +252,17 @@ class ServoAffineTerms(NamedTuple):
         return self.A(theta1, theta2), self.B(theta2), self.B_ef(theta2)
 
 
-def servo_affine_terms(crane: CraneParameters | None = None) -> ServoAffineTerms:
+def servo_affine_terms(crane: CraneParameters | None = None, tracked: str = "load") -> ServoAffineTerms:
     """Analytic affine terms of the servo model (10) in ``θ = (l, 1/l)``.
 
     Parameters
     ----------
     crane : CraneParameters or None
         Crane parameters (defaults when None).
+    tracked : {"load", "trolley"}
+        The position whose error the servo integrator integrates (row 5 of
+        ``A_s``): ``"load"`` (the paper), ``x_e' = r - ξ + l γ``, or
+        ``"trolley"``, ``x_e' = r - ξ`` (then ``A1 = 0``).
 
     Returns
     -------
@@ -166,7 +275,8 @@ def servo_affine_terms(crane: CraneParameters | None = None) -> ServoAffineTerms
     From eq. (9) with ``dm = m_j - m_p``: ``A_p[2, 1] = -m_p g / dm``,
     ``A_p[3, 1] = -(m_j g / dm) / l``, ``B_p = (k_tj / dm) [0, 0, 1, 1/l]``;
     the servo row ``x_e' = r - C_p x = r - ξ + l γ`` (eq. (10)) carries the
-    only term in ``l``.  Friction is matched (``B_f = B_p / k_tj``, see
+    only term in ``l``; with ``tracked="trolley"`` it is ``x_e' = r - ξ`` and
+    ``A1 = 0`` (still exact in ``l``).  Friction is matched (``B_f = B_p / k_tj``, see
     ``docs/errata.md``).
 
     Examples
@@ -184,15 +294,19 @@ def servo_affine_terms(crane: CraneParameters | None = None) -> ServoAffineTerms
     True
     >>> bool(np.allclose(terms.B_ef(1 / l) * terms.k_tj, terms.B(1 / l)))   # matched friction
     True
+    >>> servo_affine_terms(tracked="trolley").A1.any()      # x_e' = r - xi has no term in l
+    False
     """
     p = crane_parameters(crane, "crane")
+    tracked = check_tracked(tracked)
     dm = p.m_j - p.m_p
     A0 = np.zeros((5, 5))
     A0[0, 2] = A0[1, 3] = 1.0
     A0[2, 1] = -p.m_p * p.g / dm
     A0[4, 0] = -1.0
     A1 = np.zeros((5, 5))
-    A1[4, 1] = 1.0
+    if tracked == "load":
+        A1[4, 1] = 1.0  # x_e' = r - (xi - l gamma): the swing term of the linearised load position
     A2 = np.zeros((5, 5))
     A2[3, 1] = -p.m_j * p.g / dm
     b0 = np.zeros((5, 1))
@@ -203,12 +317,13 @@ def servo_affine_terms(crane: CraneParameters | None = None) -> ServoAffineTerms
 
 
 def servo_matrices_theta(
-    crane: CraneParameters | None, theta1: float, theta2: float
+    crane: CraneParameters | None, theta1: float, theta2: float, tracked: str = "load"
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(A_s, B_s, B_ef)`` at a point ``(θ1, θ2)`` of the ``(l, 1/l)`` plane (the affine map).
 
     Equals :func:`servo_matrices` at ``θ2 = 1/θ1``; off the curve it gives
-    the vertices of a polytope (:func:`polytope_vertices`).
+    the vertices of a polytope (:func:`polytope_vertices`).  ``tracked`` as
+    in :func:`servo_affine_terms`.
 
     Examples
     --------
@@ -223,21 +338,33 @@ def servo_matrices_theta(
     >>> A_corner.shape
     (5, 5)
     """
-    return servo_affine_terms(crane).matrices(float(theta1), float(theta2))
+    return servo_affine_terms(crane, tracked).matrices(float(theta1), float(theta2))
 
 
 def servo_matrices(
-    crane: CraneParameters | None, l: float
+    crane: CraneParameters | None, l: float, tracked: str = "load"
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Servo-augmented model ``(A_s, B_s, B_ef, C_s)``, eq. (10).
 
-    State ``x_s = [xi, gamma, xi', gamma', x_e]`` with ``x_e' = r - C_p x``.
+    State ``x_s = [xi, gamma, xi', gamma', x_e]`` with ``x_e' = r - C x``,
+    ``C`` the tracked position (:func:`tracked_output_row`).
+
+    Parameters
+    ----------
+    crane : CraneParameters or None
+        Crane parameters (defaults when None).
+    l : float
+        Rope length [m], > 0.
+    tracked : {"load", "trolley"}
+        What the servo integrator tracks: ``"load"`` (default, the paper:
+        ``C = C_p = [1, -l, 0, 0]``) or ``"trolley"`` (``C = [1, 0, 0, 0]``,
+        ``x_e' = r - xi``).
 
     Notes
     -----
-    ``A_s = [[A_p, 0], [-C_p, 0]]``, ``B_s = [B_p; 0]``, ``B_ef = [B_f; 0]``,
-    ``C_s = [C_p, 0]``, evaluated from :func:`servo_affine_terms` at
-    ``(l, 1/l)``.
+    ``A_s = [[A_p, 0], [-C, 0]]``, ``B_s = [B_p; 0]``, ``B_ef = [B_f; 0]``,
+    ``C_s = [C, 0]`` (the tracked output), evaluated from
+    :func:`servo_affine_terms` at ``(l, 1/l)``.
 
     Examples
     --------
@@ -249,14 +376,18 @@ def servo_matrices(
     ((5, 5), (5, 1), (5, 1), (1, 5))
     >>> int(np.linalg.matrix_rank(ct.ctrb(A_s, B_s)))       # the servo model is controllable
     5
+    >>> A_t, _, _, C_t = servo_matrices(None, 0.4, tracked="trolley")
+    >>> A_t[4].tolist(), C_t.tolist()                       # x_e' = r - xi
+    ([-1.0, 0.0, 0.0, 0.0, 0.0], [[1.0, 0.0, 0.0, 0.0, 0.0]])
     """
     l = check_rope_length(l)
-    A_s, B_s, B_ef = servo_affine_terms(crane).matrices(l, 1.0 / l)
-    C_s = np.array([[1.0, -l, 0.0, 0.0, 0.0]])
+    A_s, B_s, B_ef = servo_affine_terms(crane, tracked).matrices(l, 1.0 / l)
+    C_s = np.hstack([tracked_output_row(l, tracked), np.zeros((1, 1))])
     return A_s, B_s, B_ef, C_s
 
 
-def servo_matrices_stack(crane: CraneParameters | None, ls) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def servo_matrices_stack(crane: CraneParameters | None, ls, tracked: str = "load"
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`servo_matrices` at many rope lengths at once: stacks ``(A_s, B_s, B_ef)`` of shape ``(k, 5, ·)``.
 
     Notes
@@ -264,6 +395,7 @@ def servo_matrices_stack(crane: CraneParameters | None, ls) -> tuple[np.ndarray,
     The same arithmetic as :func:`servo_matrices` at each length (the affine
     map of :func:`servo_affine_terms` at ``(l, 1/l)``), entry by entry, so the
     matrices are identical; used by the dense-grid checks of the certificates.
+    ``tracked`` as in :func:`servo_matrices`.
 
     Examples
     --------
@@ -279,7 +411,7 @@ def servo_matrices_stack(crane: CraneParameters | None, ls) -> tuple[np.ndarray,
     bad = ~(np.isfinite(L) & (L > 0.0))
     if bad.any():
         check_rope_length(L[np.argmax(bad)])
-    t = servo_affine_terms(crane)
+    t = servo_affine_terms(crane, tracked)
     l3 = L[:, None, None]
     r3 = (1.0 / L)[:, None, None]
     A = t.A0 + l3 * t.A1 + r3 * t.A2
@@ -414,11 +546,14 @@ def trolley_ss(crane: CraneParameters | None = None, l: float = 0.4, name: str |
     )
 
 
-def servo_ss(crane: CraneParameters | None = None, l: float = 0.4, name: str | None = None) -> ct.StateSpace:
+def servo_ss(crane: CraneParameters | None = None, l: float = 0.4, name: str | None = None, *,
+             tracked: str = "load") -> ct.StateSpace:
     """Servo-augmented model (10) as ``ct.StateSpace``.
 
     Inputs ``u_rc`` (trolley current), ``w`` (= -F_n) and ``r``; outputs
-    ``y`` (load position) and the five servo states ``x_s[0..4]``.
+    ``y`` (the tracked position: the load's, or the trolley's with
+    ``tracked="trolley"``, see :func:`servo_matrices`) and the five servo
+    states ``x_s[0..4]``.
 
     Examples
     --------
@@ -432,8 +567,10 @@ def servo_ss(crane: CraneParameters | None = None, l: float = 0.4, name: str | N
     >>> step = ct.step_response(sys[0, 2], 1.0)            # r -> y, open loop
     >>> step.outputs.shape
     (100,)
+    >>> cc.servo_ss(l=0.4, tracked="trolley").C[0].tolist()   # y = xi
+    [1.0, 0.0, 0.0, 0.0, 0.0]
     """
-    A_s, B_s, B_ef, C_s = servo_matrices(crane, l)
+    A_s, B_s, B_ef, C_s = servo_matrices(crane, l, tracked)
     e5 = np.zeros((5, 1))
     e5[4, 0] = 1.0
     C = np.vstack([C_s, np.eye(5)])
@@ -450,11 +587,14 @@ def generalized_plant(
     Cz: np.ndarray,
     Dz: np.ndarray,
     name: str | None = None,
+    *,
+    tracked: str = "load",
 ) -> ct.StateSpace:
     """Generalized plant (12) as ``ct.StateSpace``.
 
     Inputs ``w`` (disturbance, ``-F_n``) and ``u_rc``; outputs ``z[0..nz-1]``
     (``C_z x_s + D_z u_rc``) and the measured state ``x_s[0..4]``.
+    ``tracked`` is the servo integrator's position (:func:`servo_matrices`).
 
     Examples
     --------
@@ -466,7 +606,7 @@ def generalized_plant(
     >>> P.output_labels[:4], P.nstates
     (['z[0]', 'z[1]', 'z[2]', 'z[3]'], 5)
     """
-    A_s, B_s, B_ef, _ = servo_matrices(crane, l)
+    A_s, B_s, B_ef, _ = servo_matrices(crane, l, tracked)
     Cz = np.atleast_2d(np.asarray(Cz, dtype=float))
     Dz = np.asarray(Dz, dtype=float).reshape(-1, 1)
     if Cz.shape[1] != 5 or Dz.shape[0] != Cz.shape[0]:
@@ -490,6 +630,8 @@ def closed_loop_zw(
     Cz: np.ndarray,
     Dz: np.ndarray,
     name: str | None = None,
+    *,
+    tracked: str = "load",
 ) -> ct.StateSpace:
     """Frozen-l closed loop ``G_zw`` of the servo with ``u_rc = K x_s``: input ``w``, outputs ``z``.
 
@@ -503,6 +645,8 @@ def closed_loop_zw(
     Cz, Dz : ndarray
         Weights of ``z = C_z x_s + D_z u_rc``.
     name : str or None
+    tracked : {"load", "trolley"}
+        The servo integrator's position (:func:`servo_matrices`).
 
     Returns
     -------
@@ -534,7 +678,7 @@ def closed_loop_zw(
     0.508
     """
     l = check_rope_length(l)
-    A_s, B_s, B_ef, _ = servo_matrices(crane, l)
+    A_s, B_s, B_ef, _ = servo_matrices(crane, l, tracked)
     K = np.atleast_2d(np.asarray(K, dtype=float))
     C = np.asarray(Cz, dtype=float) + np.asarray(Dz, dtype=float).reshape(-1, 1) @ K
     nz = C.shape[0]

@@ -43,7 +43,14 @@ from .certificates import Check
 from .gains import servo_gain
 from .hinf import LMIScaling, crane_scaling, default_weights
 from .linear import BASIS_POWERS as BASIS_FUNCTIONS  # one definition: linear.BASIS_POWERS
-from .linear import SERVO_STATES, ServoAffineTerms, check_l_range, servo_affine_terms, servo_matrices
+from .linear import (
+    SERVO_STATES,
+    ServoAffineTerms,
+    check_l_range,
+    check_tracked,
+    servo_affine_terms,
+    servo_matrices,
+)
 from .lmi import (
     DEFAULT_BACKOFF,
     LMIError,
@@ -168,6 +175,9 @@ def scaled_model(terms: ServoAffineTerms, sc: LMIScaling, L: float):
     """``(A(s), B(s), E(s))`` in scaled units as polynomials in ``s = l / L``.
 
     The friction input is matched, ``B_ef(l) = B_s(l) / k_tj`` (eq. (10)).
+    Without a term in ``l`` (the trolley integrator, ``A1 = 0``) ``A(s)``
+    has none either, so the Gram certificates are not padded with a zero
+    coefficient.
     """
     def sys(A, B, E):
         return sc.system(A, B, E)
@@ -175,7 +185,10 @@ def scaled_model(terms: ServoAffineTerms, sc: LMIScaling, L: float):
     A0, b0, e0 = sys(terms.A0, terms.b0, ef0)
     A1, _, _ = sys(terms.A1, terms.b0 * 0, ef0 * 0)
     A2, b2, e2 = sys(terms.A2, terms.b2, ef2)
-    A = Poly({0: A0, 1: L * A1, -1: A2 / L}, A0.shape)
+    coeffs = {0: A0, 1: L * A1, -1: A2 / L}
+    if not terms.A1.any():
+        del coeffs[1]
+    A = Poly(coeffs, A0.shape)
     B = Poly({0: b0, -1: b2 / L}, b0.shape)
     E = Poly({0: e0, -1: e2 / L}, e0.shape)
     return A, B, E
@@ -225,6 +238,9 @@ class LpvCertificate:
         The optimum γ* of the LMIs; ``gamma <= (1 + backoff) gamma_optimum``.
     backoff : float or None
         Relative back-off δ of γ (None: ``gamma`` is the optimum itself).
+    tracked : {"load", "trolley"}
+        The servo integrator's position of the model certified
+        (:func:`~crane_control.linear.servo_matrices`).
 
     Examples
     --------
@@ -255,6 +271,7 @@ class LpvCertificate:
     _dP: Callable[[float], np.ndarray] = field(repr=False)
     gamma_optimum: float = math.nan
     backoff: float | None = None
+    tracked: str = "load"
 
     def P(self, l: float) -> np.ndarray:
         """``P(l)`` (physical units, symmetric positive definite)."""
@@ -270,7 +287,7 @@ class LpvCertificate:
 
     def _parts(self, l: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(M(l, 0), blkdiag(dP/dl, 0), P(l))``: the matrix is ``M(l, 0) + l̇ blkdiag(dP/dl, 0)``."""
-        A_s, B_s, B_ef, _ = servo_matrices(self.crane, l)
+        A_s, B_s, B_ef, _ = servo_matrices(self.crane, l, self.tracked)
         K = self.K(l)
         A_cl = A_s + B_s @ K
         C_cl = self.Cz + self.Dz @ K
@@ -326,7 +343,8 @@ class LpvCertificate:
         """Plain-text summary."""
         what = "P(l)" if self.form == "P" else "X(l) = gamma^2 P(l)^-1 (up to scale)"
         return (f"LpvCertificate: gamma = {self.gamma:.6g} for l in [{self.l_range[0]:g}, {self.l_range[1]:g}] m, "
-                f"|l_dot| <= {self.rate_bound:g} m/s\n"
+                f"|l_dot| <= {self.rate_bound:g} m/s"
+                + ("" if self.tracked == "load" else f", tracked {self.tracked!r} (x_e' = r - xi)") + "\n"
                 f"  {what} in basis {{{', '.join(self.basis)}}}, exact in l (Gram/SOS on the interval, "
                 f"margin {self.margin:g})\n"
                 + (f"  LMI optimum gamma* = {self.gamma_optimum:.6g}, backed off by delta = {self.backoff:g}\n"
@@ -484,6 +502,7 @@ def certify_lpv(
     check: int | bool = DEFAULT_GRID,
     backend: str = "auto",
     backoff: float | None = DEFAULT_BACKOFF,
+    tracked: str | None = None,
 ) -> Check:
     """Minimise γ of a rate-bounded, rope-length-dependent H∞ certificate, exact in ``l``, and re-check it.
 
@@ -531,6 +550,12 @@ def certify_lpv(
         is a strictly feasible one with ``γ ≤ (1 + δ) γ*``, solved after the
         optimum γ* (:attr:`LpvCertificate.gamma_optimum`); None returns the
         optimum itself (:func:`~crane_control.lmi.solve_lmi`).
+    tracked : {"load", "trolley"} or None
+        The servo integrator's position of the loop certified
+        (:func:`~crane_control.linear.servo_matrices`); None: the design's
+        own (``design_or_gain.tracked``), ``"load"`` for a gain without one.
+        Like ``crane`` and ``l_range`` it may be given to certify the gain in
+        another loop than it was designed for.
 
     Returns
     -------
@@ -584,6 +609,7 @@ def certify_lpv(
     """
     kind, gain = _gain_source(design_or_gain)
     source = design_or_gain
+    tracked = check_tracked(getattr(source, "tracked", "load") if tracked is None else tracked)
     p = crane if crane is not None else getattr(source, "crane", None)
     p = crane_parameters(p, "crane")
     if l_range is None:
@@ -600,12 +626,13 @@ def certify_lpv(
     backoff = check_backoff(backoff)
     solver_name = resolve_solver(solver)
     sc, L = lmi_units(p, (lo, hi), Cz, Dz)
-    model = servo_affine_terms(p)
+    model = servo_affine_terms(p, tracked)
     A, B, E = scaled_model(model, sc, L)
     Czt, Dzt = sc.output_map(Cz, Dz)
     a, b = lo / L, hi / L
     rho_t = rho * sc.time / L  # ds/dt~ for s = l / L, t~ = t / tau
-    what = f"certify_lpv(l_range={(lo, hi)}, rate_bound={rho:g}, basis={names})"
+    what = f"certify_lpv(l_range={(lo, hi)}, rate_bound={rho:g}, basis={names}" + (
+        ")" if tracked == "load" else f", tracked={tracked!r})")
     ctx = ScaledProblem(A=A, B=B, E=E, Czt=Czt, Dzt=Dzt, a=a, b=b, rho_t=rho_t, sc=sc, L=L)
     backend = resolve_backend(backend, solver_name)
     margin_now = margin
@@ -629,7 +656,8 @@ def certify_lpv(
                               margin=float(margin_now), _P=P_phys, _dP=dP_phys,
                               gamma_optimum=(sc.gamma_to_physical(math.sqrt(max(sol.optimum, 0.0)))
                                              if sol is not None else math.nan),
-                              backoff=None if sol is None or sol.backoff is None else float(backoff))
+                              backoff=None if sol is None or sol.backoff is None else float(backoff),
+                              tracked=tracked)
 
     def recheck(value, variables, final):
         res = certificate(value, variables, None, 0.0).check(grid)
@@ -690,6 +718,10 @@ class LpvDesign:
         The crane-derived units of the solve (:func:`~crane_control.hinf.crane_scaling`).
     length_unit : float
         ``sqrt(l_min l_max)`` [m], the unit of ``s``.
+    tracked : {"load", "trolley"}
+        The position whose error the servo integrator integrates, the model of
+        the synthesis, of :meth:`check` and of the certificate
+        (:func:`~crane_control.linear.servo_matrices`).
 
     Examples
     --------
@@ -727,6 +759,7 @@ class LpvDesign:
     certificate: LpvCertificate | None = field(default=None, repr=False)
     h2_optimum: float = math.nan
     backoff: float | None = None
+    tracked: str = "load"
 
     def X(self, l: float) -> np.ndarray:
         """``X(l)`` in physical units (``K = Y X⁻¹``)."""
@@ -799,7 +832,7 @@ class LpvDesign:
 
     def A_cl(self, l: float) -> np.ndarray:
         """Frozen closed-loop matrix ``A_s(l) + B_s(l) K(l)``."""
-        A_s, B_s, _, _ = servo_matrices(self.crane, l)
+        A_s, B_s, _, _ = servo_matrices(self.crane, l, self.tracked)
         return A_s + B_s @ self.K(l)
 
     def closed_loop(self, l: float, name: str | None = None) -> ct.StateSpace:
@@ -823,7 +856,7 @@ class LpvDesign:
         and ``D_z' = effort_weight D_z``; :attr:`h2_bound` bounds the H2 norm of
         ``(A_s + B_s K, B_w, C_z + D_z' K)`` at every ``l`` in range.
         """
-        A_s, B_s, B_ef, _ = servo_matrices(self.crane, l)
+        A_s, B_s, B_ef, _ = servo_matrices(self.crane, l, self.tracked)
         e5 = np.zeros((5, 1))
         e5[4, 0] = self.reference_weight * self.length_unit
         B_w = np.hstack([B_ef * self.scaling.disturbance] + ([e5] if self.reference_weight > 0 else []))
@@ -840,7 +873,8 @@ class LpvDesign:
 
     def summary(self) -> str:
         lines = [f"LpvDesign: K(l) = Y(l) X(l)^-1, basis {{{', '.join(self.basis)}}}, l in "
-                 f"[{self.l_range[0]:g}, {self.l_range[1]:g}] m, |l_dot| <= {self.rate_bound:g} m/s",
+                 f"[{self.l_range[0]:g}, {self.l_range[1]:g}] m, |l_dot| <= {self.rate_bound:g} m/s"
+                 + ("" if self.tracked == "load" else f", tracked {self.tracked!r} (x_e' = r - xi)"),
                  f"  effort_weight {self.effort_weight:g}, decay {self.decay} 1/s, H2 bound {self.h2_bound:.6g}"
                  + (f" (optimum {self.h2_optimum:.6g}, backed off by delta = {self.backoff:g})"
                     if self.backoff is not None else " (the optimum)")
@@ -908,6 +942,7 @@ def design_lpv(
     certify: bool = True,
     backend: str = "auto",
     backoff: float | None = DEFAULT_BACKOFF,
+    tracked: str = "load",
 ) -> LpvDesign:
     """Scheduled servo gain ``K(l) = Y(l) X(l)⁻¹`` with a rate-bounded, ``l``-dependent Lyapunov function.
 
@@ -955,6 +990,11 @@ def design_lpv(
         the certificate: the design kept is a strictly feasible point with
         ``sqrt(trace W) ≤ (1 + δ)`` times its optimum
         (:func:`~crane_control.lmi.solve_lmi`); None keeps the optimum.
+    tracked : {"load", "trolley"}
+        The position whose error the servo integrator integrates: ``"load"``
+        (default, the paper's eq. (10)) or ``"trolley"`` (``x_e' = r - ξ``),
+        see :func:`~crane_control.linear.servo_matrices`; recorded as
+        :attr:`LpvDesign.tracked`.
 
     Returns
     -------
@@ -1011,6 +1051,7 @@ def design_lpv(
     >>> all(frozen_h2(l) <= design.h2_bound for l in (0.1, 0.4, 0.7))
     True
     """
+    tracked = check_tracked(tracked)
     p = crane_parameters(crane, "crane")
     lo, hi = check_l_range(l_range)
     if rate_bound is None:
@@ -1030,7 +1071,7 @@ def design_lpv(
     backoff = check_backoff(backoff)
     solver_name = resolve_solver(solver)
     sc, L = lmi_units(p, (lo, hi), Cz, Dz)
-    model = servo_affine_terms(p)
+    model = servo_affine_terms(p, tracked)
     A, B, E = scaled_model(model, sc, L)
     Czt, Dzt = sc.output_map(Cz, Dz * ew)
     a, b = lo / L, hi / L
@@ -1042,7 +1083,8 @@ def design_lpv(
         e5[4, 0] = rw * sc.time * L / sc.state[4]  # r in units of L
         Bw = block_matrix([[E, Poly.const(e5)]])
     ctx = ScaledProblem(A=A, B=B, E=E, Czt=Czt, Dzt=Dzt, a=a, b=b, rho_t=rho_t, sc=sc, L=L)
-    what = f"design_lpv(l_range={(lo, hi)}, rate_bound={rho:g}, effort_weight={ew:g}, decay={alpha})"
+    what = f"design_lpv(l_range={(lo, hi)}, rate_bound={rho:g}, effort_weight={ew:g}, decay={alpha}" + (
+        ")" if tracked == "load" else f", tracked={tracked!r})")
     backend = resolve_backend(backend, solver_name)
 
     def trace(v):
@@ -1057,7 +1099,7 @@ def design_lpv(
         return LpvDesign(l_range=(lo, hi), rate_bound=rho, basis=names, crane=p, Cz=Cz, Dz=Dz,
                          effort_weight=ew, reference_weight=rw, decay=alpha, k_max=kmax, h2_bound=h2,
                          solve_time=solve_time, solver=solver_used, X_scaled=Xs, Y_scaled=Ys, scaling=sc, length_unit=L,
-                         h2_optimum=h2_optimum, backoff=backoff)
+                         h2_optimum=h2_optimum, backoff=backoff, tracked=tracked)
 
     def recheck(value, variables, final):
         return _recheck_design(design_of(value, variables))

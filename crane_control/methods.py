@@ -37,6 +37,7 @@ from .baselines import ShapedReference, lqr_integral_gain, zvd_reference
 from .blocks import DEFAULT_FF_V_BAND, WEIGHT_SIGNALS, ScheduledGain
 from .gains import servo_gain
 from .hinf import design_hinf
+from .linear import tracked_of
 from .lpv import LpvDesign, design_lpv
 from .mrac import design_mrac
 from .references import PositionReference
@@ -295,6 +296,11 @@ class MethodSetup:
         Nominal Coulomb friction of the feedforward [N] (``"coulomb_ff"`` only).
     ff_v_band : float
         Its velocity band [m/s].
+    tracked : {"load", "trolley"}
+        The servo integrator of the loop, the feedback design's
+        (:attr:`HinfDesign.tracked <crane_control.HinfDesign>`,
+        :attr:`LpvDesign.tracked <crane_control.LpvDesign>`, or a gain's):
+        ``x_e' = r - x_p`` (``"load"``, the paper) or ``x_e' = r - xi``.
 
     Examples
     --------
@@ -314,6 +320,7 @@ class MethodSetup:
     position: Any
     ff_f_c: float | None = None
     ff_v_band: float = DEFAULT_FF_V_BAND
+    tracked: str = "load"
 
     @property
     def adaptive(self) -> bool:
@@ -353,6 +360,11 @@ def method_setup(scenario: Scenario, method: str, hinf: Any = None, mrac: Any = 
     :func:`scheduled_mrac_design` (its dead-zone σ law, whatever
     ``scenario.adaptive_law`` says: that choice is the constant-gain MRAC's).
 
+    The loop's servo integrator is the feedback design's
+    (:attr:`MethodSetup.tracked`); an adaptive design built around a
+    design of another tracked position is refused (``ValueError``): its
+    reference model and certificate are about another loop.
+
     Examples
     --------
     >>> import crane_control as cc
@@ -382,7 +394,7 @@ def method_setup(scenario: Scenario, method: str, hinf: Any = None, mrac: Any = 
             hinf, gain = scheduled_design(scenario)
         else:
             gain = hinf if isinstance(hinf, ScheduledGain) else _schedule_of(hinf)
-        return MethodSetup(method, hinf, gain, None, position)
+        return MethodSetup(method, hinf, gain, None, position, tracked=_tracked(gain, None))
     if method == "scheduled":
         if mrac is not None and not isinstance(mrac, ScheduledMracDesign):
             raise TypeError(f"method 'scheduled' takes a ScheduledMracDesign (design_scheduled_mrac), "
@@ -402,7 +414,7 @@ def method_setup(scenario: Scenario, method: str, hinf: Any = None, mrac: Any = 
                                  "LpvDesign than hinf (its P(l) = X(l)^-1 belongs to its own mrac.lpv)")
             gain = _schedule_of(hinf)
             mrac = mrac if mrac is not None else design_scheduled_mrac(hinf, scenario.nominal_crane)
-        return MethodSetup(method, hinf, gain, mrac, position)
+        return MethodSetup(method, hinf, gain, mrac, position, tracked=_tracked(gain, mrac))
     if isinstance(hinf, (LpvDesign, ScheduledGain)):
         raise TypeError(f"method {method!r} takes a constant gain (HinfDesign or ServoGain), "
                         f"got {type(hinf).__name__}; the scheduled gain is method 'scheduled_hinf' or 'scheduled'")
@@ -422,7 +434,19 @@ def method_setup(scenario: Scenario, method: str, hinf: Any = None, mrac: Any = 
     if method == "coulomb_ff":
         ff_f_c = float(scenario.nominal_crane.f_c)
     gain = given_gain if given_gain is not None else servo_gain(hinf, "hinf")  # a given hinf is never replaced
-    return MethodSetup(method, hinf, gain, mrac, position, ff_f_c)
+    return MethodSetup(method, hinf, gain, mrac, position, ff_f_c, tracked=_tracked(gain, mrac))
+
+
+def _tracked(gain: Any, mrac: Any) -> str:
+    """The loop's tracked position: the gain's; an adaptive design of another one is refused."""
+    tracked = tracked_of(gain, None, "method_setup")
+    if mrac is not None and tracked_of(mrac, None, "method_setup") != tracked:
+        raise ValueError(
+            f"the feedback tracks the {tracked} position (tracked = {tracked!r}) but the adaptive design was built "
+            f"around a gain that tracks the {mrac.tracked} position (tracked = {mrac.tracked!r}): its reference "
+            f"model belongs to another loop; pass mrac= designed around this feedback (design_mrac(hinf) or "
+            f"design_scheduled_mrac(lpv))")
+    return tracked
 
 
 def shaped_impulses(position: Any) -> tuple[PositionReference, tuple[float, ...], tuple[float, ...]]:

@@ -60,6 +60,7 @@ from .linear import (
     servo_affine_terms,
     servo_matrices,
     servo_matrices_stack,
+    tracked_of,
 )
 from .lmi import (
     DEFAULT_BACKOFF,
@@ -385,6 +386,10 @@ class MracDesign:
     adaptation_time : float or None
         τ_ad used to size the default Γ (None when Γ was given).
     certificate : MracCertificate
+    tracked : {"load", "trolley"}
+        The servo integrator's position of the reference model (21), that of
+        the H∞ design it is built around
+        (:func:`~crane_control.linear.servo_matrices`).
 
     Examples
     --------
@@ -413,6 +418,7 @@ class MracDesign:
     phi_bounds: PhiBounds
     adaptation_time: float | None
     certificate: MracCertificate = field(repr=False)
+    tracked: str = "load"
 
     @property
     def gamma_s(self) -> np.ndarray:
@@ -427,7 +433,7 @@ class MracDesign:
 
     def A_rm(self, l: float) -> np.ndarray:
         """Reference-model matrix ``A_s(l) + B_s(l) K`` (eq. (21))."""
-        A, B = servo_matrices(self.crane, l)[:2]
+        A, B = servo_matrices(self.crane, l, self.tracked)[:2]
         return A + B @ self.K
 
     def ideal_weights(self, crane: CraneParameters | None = None) -> np.ndarray:
@@ -761,6 +767,7 @@ def design_mrac(
     n_grid: int = 401,
     theorem2_lmi: bool = True,
     backend: str = "auto",
+    tracked: str | None = None,
 ) -> MracDesign:
     """Design the MRAC law for a robust servo gain: P (23), Γ, σ and Theorem 2.
 
@@ -809,6 +816,11 @@ def design_mrac(
         skipping cvxpy: the same matrices as ``"cvxpy"`` builds, so the same
         answer, several times faster.  ``"auto"`` (default): direct for
         Clarabel, cvxpy for any other solver.
+    tracked : {"load", "trolley"} or None
+        The servo integrator's position of the reference model: always that
+        of ``hinf`` (``hinf.tracked``, ``"load"`` when it has none).  None
+        follows it; a value that differs is refused (``ValueError``), since
+        eq. (23) and Theorem 2 hold for the loop ``hinf`` was designed for.
 
     Returns
     -------
@@ -883,6 +895,7 @@ def design_mrac(
                 f"{type(hinf).__name__} has no attribute {attr!r}"
             )
     K = _check_K(hinf.K)
+    tracked = tracked_of(hinf, tracked, "design_mrac")
     p = crane_parameters(crane if crane is not None else hinf.crane, "crane")
     l_range = check_l_range(hinf.l_range)
     polytope = hinf.polytope
@@ -898,7 +911,7 @@ def design_mrac(
         raise ValueError(f"n_grid must be >= 2, got {n_grid}")
     W_max = 2.0 * float(np.linalg.norm(ideal_weights(p))) if W_max is None else positive_real(W_max, "W_max")
 
-    terms = servo_affine_terms(p)
+    terms = servo_affine_terms(p, tracked)
     verts = theta_vertices(l_range, polytope)
     models = _vertex_models(terms, K, verts)
     absc = _vertex_abscissae(models, verts, polytope)
@@ -906,7 +919,7 @@ def design_mrac(
     P, alpha, info = _solve_P_decay(models, absc, decay, solver, polytope, verts, backend)
     if Gamma is None:
         l_mid = 0.5 * (l_range[0] + l_range[1])
-        A_s, B_s = servo_matrices(p, l_mid)[:2]
+        A_s, B_s = servo_matrices(p, l_mid, tracked)[:2]
         g = default_adaptive_gain(A_s + B_s @ K, B_s, P, bounds, adaptation_time)
         adaptation = positive_real(adaptation_time, "adaptation_time")
     else:
@@ -914,25 +927,25 @@ def design_mrac(
         adaptation = None
 
     cert = _certify(K, p, l_range, polytope, P, g, sigma, bounds, alpha, n_grid, solver, theorem2_lmi,
-                    terms=terms, info_solver=info.solver, backend=backend)
+                    terms=terms, info_solver=info.solver, backend=backend, tracked=tracked)
     design = MracDesign(
         K=_readonly(K), crane=p, l_range=l_range, polytope=polytope, P=_readonly(P),
         Gamma=_readonly(np.diag(g)), sigma=sigma, f_cv=f_cv, sigma_e=sigma_e, W_max=W_max,
-        proj_eps=proj_eps, phi_bounds=bounds, adaptation_time=adaptation, certificate=cert,
+        proj_eps=proj_eps, phi_bounds=bounds, adaptation_time=adaptation, certificate=cert, tracked=tracked,
     )
     _raise_if_failed(cert, polytope)
     return design
 
 
 def _certify(K, p, l_range, polytope, P, g, sigma, bounds, alpha, n_grid, solver, theorem2_lmi, *,
-             terms=None, info_solver="", backend: str = "cvxpy") -> MracCertificate:
-    terms = servo_affine_terms(p) if terms is None else terms
+             terms=None, info_solver="", backend: str = "cvxpy", tracked: str = "load") -> MracCertificate:
+    terms = servo_affine_terms(p, tracked) if terms is None else terms
     verts = theta_vertices(l_range, polytope)
     models = _vertex_models(terms, K, verts)
     P = (np.asarray(P, dtype=float) + np.asarray(P, dtype=float).T) / 2
     pv = np.array([max_eig(he(P @ A)) for A, _ in models])
     grid = np.linspace(l_range[0], l_range[1], n_grid)
-    A_g, B_g, _ = servo_matrices_stack(p, grid)
+    A_g, B_g, _ = servo_matrices_stack(p, grid, tracked)
     pg = max_eigs(he(P @ (A_g + B_g @ K)))  # eigenvalues of the whole grid in one batched call
     lam = np.linalg.eigvalsh(P)
     p_cond = float(lam[-1] / lam[0]) if lam[0] > 0 else math.inf
@@ -1036,14 +1049,14 @@ def _recheck(design: MracDesign, *, P: Any, Gamma: Any, sigma: float | None, X: 
     s = design.sigma if sigma is None else positive_real(sigma, "sigma", allow_zero=True)
     grid_n = design.certificate.l_grid.size if n_grid is None else int(n_grid)
     cert = _certify(design.K, design.crane, design.l_range, design.polytope, Pm, g, s, design.phi_bounds,
-                    design.certificate.decay, grid_n, None, False, info_solver="numpy")
+                    design.certificate.decay, grid_n, None, False, info_solver="numpy", tracked=design.tracked)
     # keep the design's vertex-LMI solution (or the given X) in the recheck
     Xc = design.certificate.lmi_X if X is None else np.asarray(X, dtype=float)
     if Xc is None or not (P is None or X is not None):
         return cert
     if Xc.shape != (8, 8):
         raise ValueError(f"X must be 8x8, got shape {Xc.shape}")
-    models = _vertex_models(servo_affine_terms(design.crane), design.K, cert.theta_vertices)
+    models = _vertex_models(servo_affine_terms(design.crane, design.tracked), design.K, cert.theta_vertices)
     abars = [_abar(A, B, Pm, g, s, phi) for A, B in models for phi in cert.phi_vertices]
     return _replace(cert, lmi_X=_readonly(Xc), lmi_max_eig=_lmi_max(Xc, abars), lmi_status="re-checked")
 

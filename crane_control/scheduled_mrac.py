@@ -38,7 +38,7 @@ import numpy as np
 from . import equations as eq
 from ._validation import crane_parameters, gamma_diagonal
 from .certificates import Check
-from .linear import servo_affine_terms, servo_matrices
+from .linear import servo_affine_terms, servo_matrices, tracked_of
 from .lmi import LMIError, solve_lmi, sym
 from .lpv import (
     LpvDesign,
@@ -209,7 +209,7 @@ def _sos_decay(lpv: LpvDesign, solver: str | None, backend: str = "auto") -> tup
     p = lpv.crane
     lo, hi = lpv.l_range
     sc, L = lmi_units(p, (lo, hi), lpv.Cz, lpv.Dz)
-    A, B, E = scaled_model(servo_affine_terms(p), sc, L)
+    A, B, E = scaled_model(servo_affine_terms(p, lpv.tracked), sc, L)
     ctx = ScaledProblem(A=A, B=B, E=E, Czt=np.zeros((1, 5)), Dzt=np.zeros((1, 1)), a=lo / L, b=hi / L,
                          rho_t=lpv.rate_bound * sc.time / L, sc=sc, L=L)
     X, Y = lpv.X_scaled, lpv.Y_scaled
@@ -282,6 +282,11 @@ class ScheduledMracDesign:
     def rate_bound(self) -> float:
         return self.lpv.rate_bound
 
+    @property
+    def tracked(self) -> str:
+        """The servo integrator's position of the reference model: the scheduled design's (``lpv.tracked``)."""
+        return self.lpv.tracked
+
     def K(self, l: float) -> np.ndarray:
         return self.lpv.K(l)
 
@@ -347,6 +352,7 @@ def design_scheduled_mrac(
     phi_bounds: PhiBounds | None = None,
     solver: str | None = None,
     backend: str = "auto",
+    tracked: str | None = None,
 ) -> ScheduledMracDesign:
     """MRAC for a scheduled gain with the rate-bounded ``P(l)`` of the scheduled design.
 
@@ -382,6 +388,10 @@ def design_scheduled_mrac(
         :func:`~crane_control.lpv.certify_lpv`): ``"auto"`` (default)
         compiles it straight into Clarabel's matrices, ``"cvxpy"`` builds a
         cvxpy problem.
+    tracked : {"load", "trolley"} or None
+        The servo integrator's position of the reference model: always the
+        scheduled design's (:attr:`LpvDesign.tracked`); None follows it, a
+        different value is refused (``ValueError``).
 
     Returns
     -------
@@ -417,6 +427,7 @@ def design_scheduled_mrac(
     if not isinstance(lpv_design, LpvDesign):
         raise TypeError(f"lpv_design must be an LpvDesign (crane_control.lpv.design_lpv), got "
                         f"{type(lpv_design).__name__}")
+    tracked_of(lpv_design, tracked, "design_scheduled_mrac")
     if lpv_design.decay is None or lpv_design.decay <= 0:
         raise ValueError("lpv_design has no certified decay rate (decay=None); P(l) needs design_lpv(decay > 0)")
     p = crane_parameters(lpv_design.crane if crane is None else crane, "crane")

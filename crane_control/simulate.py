@@ -155,13 +155,17 @@ def closed_loop(scenario: Scenario | None = None, method: str = "proposed", fric
     two_dof = check_feedforward(feedforward, method)
     setup = method_setup(scenario, method, hinf, mrac)
     hinf, mrac = setup.hinf, setup.mrac
+    if two_dof is not None and setup.tracked != "load":
+        raise ValueError(f"feedforward (the two-degree-of-freedom reference feedforward) builds the nominal "
+                         f"integrator of the load position; the feedback tracks the {setup.tracked} position "
+                         f"(tracked = {setup.tracked!r}): run it without feedforward")
     # The crane is the true plant; the controller blocks only know the nominal crane.
     nominal = scenario.nominal_crane
     feedforward = setup.ff_f_c is not None
     blocks = [
         jib_crane(scenario.crane, friction=friction, name="crane", v_band=scenario.v_band,
                   v_smooth=scenario.v_smooth),
-        servo_augmentation(),
+        servo_augmentation(tracked=setup.tracked),  # the design's servo integrator
         scheduled_gain(setup.gain) if setup.scheduled else hinf_gain(setup.gain),
         hoist_servo(nominal, omega=scenario.hoist_omega, zeta=scenario.hoist_zeta),
         reference_generator(setup.position, scenario.rope,
@@ -182,11 +186,11 @@ def closed_loop(scenario: Scenario | None = None, method: str = "proposed", fric
             blocks.append(current_summer(adaptive=False, feedforward=True))
     elif method == "scheduled":
         # P(l) = X(l)^-1 and the dead-zone law
-        blocks += [scheduled_reference_model(mrac, nominal, name="refmodel"),
+        blocks += [scheduled_reference_model(mrac, nominal, name="refmodel", tracked=setup.tracked),
                    scheduled_adaptive_law(mrac, name="mrac"),
                    current_summer(adaptive=True)]
     elif setup.adaptive:
-        blocks += [reference_model(setup.gain, nominal, name="refmodel"),
+        blocks += [reference_model(setup.gain, nominal, name="refmodel", tracked=setup.tracked),
                    adaptive_law(mrac, law=scenario.adaptive_law, name="mrac"),
                    current_summer(adaptive=True)]
     else:
@@ -274,7 +278,9 @@ def simulate(
         Integration settings (defaults from the scenario).
     hinf : HinfDesign or ServoGain, optional
         Gain instead of the scenario's design (a bare array is refused:
-        see :mod:`crane_control.gains`).
+        see :mod:`crane_control.gains`).  Its ``tracked`` sets the servo
+        integrator of the loop (a ``tracked="trolley"`` design runs on
+        ``engine="blocks"`` only, for now: ``ValueError`` on the fast kernel).
     mrac : MracDesign, optional
         Adaptive design instead of the scenario's.
     params : dict, optional
@@ -360,6 +366,10 @@ def simulate(
     setup = method_setup(scenario, method, hinf, mrac)
     hinf, mrac = setup.hinf, setup.mrac
 
+    if engine == "fast" and setup.tracked != "load":
+        # the fused kernel integrates x_e' = r - x_p: it would run another loop than the design's
+        raise ValueError(f"engine='fast' implements the servo integrator of the load position only; this feedback "
+                         f"tracks the {setup.tracked} position (tracked = {setup.tracked!r}): use engine='blocks'")
     if engine == "fast":
         resp = simulate_fast(scenario, method, hinf=hinf, mrac=mrac, friction=friction, timepts=T,
                              rtol=rtol, atol=atol, max_step=max_step, solver_method=solver_method)
