@@ -72,7 +72,7 @@ def open_loop(design: HinfDesign, l: float, name: str | None = None) -> ct.State
     """
     d = _design(design)
     l = check_rope_length(l)
-    return generalized_plant(d.crane, l, d.Cz, d.Dz, name=name or f"P_l{l * 1000:.0f}mm")
+    return generalized_plant(d.crane, l, d.Cz, d.Dz, name=name or f"P_l{l * 1000:.0f}mm", tracked=d.tracked)
 
 
 def servo_closed_loop(design: HinfDesign, l: float, name: str | None = None) -> ct.StateSpace:
@@ -102,7 +102,8 @@ def servo_closed_loop(design: HinfDesign, l: float, name: str | None = None) -> 
     True
     """
     d = _design(design)
-    return closed_loop_zw(d.crane, l, d.K, d.Cz, d.Dz, name=name or f"G_zw_l{check_rope_length(l) * 1000:.0f}mm")
+    return closed_loop_zw(d.crane, l, d.K, d.Cz, d.Dz, name=name or f"G_zw_l{check_rope_length(l) * 1000:.0f}mm",
+                          tracked=d.tracked)
 
 
 def servo_tracking_loop(design: HinfDesign, l: float, name: str | None = None) -> ct.StateSpace:
@@ -114,8 +115,10 @@ def servo_tracking_loop(design: HinfDesign, l: float, name: str | None = None) -
 
     Notes
     -----
-    ``x_s' = (A_s + B_s K) x_s + e_5 r + B_ef w``, eqs. (10) and (12).  The
-    ``w -> z`` channel is :func:`servo_closed_loop`.
+    ``x_s' = (A_s + B_s K) x_s + e_5 r + B_ef w``, eqs. (10) and (12), with
+    the design's servo integrator (``design.tracked``); ``y`` is the load
+    position whichever position the integrator tracks.  The ``w -> z``
+    channel is :func:`servo_closed_loop`.
 
     Examples
     --------
@@ -133,7 +136,8 @@ def servo_tracking_loop(design: HinfDesign, l: float, name: str | None = None) -
     """
     d = _design(design)
     l = check_rope_length(l)
-    A_s, B_s, B_ef, C_s = servo_matrices(d.crane, l)
+    A_s, B_s, B_ef, _ = servo_matrices(d.crane, l, d.tracked)
+    C_s = servo_matrices(d.crane, l)[3]  # y = x_p (the load), the output of the default model
     e5 = np.zeros((5, 1))
     e5[4, 0] = 1.0
     Cz = d.Cz + d.Dz @ d.K
@@ -248,7 +252,7 @@ def hinf_norms(design: HinfDesign, ls=200) -> FrozenNorms:
     True
     """
     d = _design(design)
-    fn = frozen_hinf_norms(d.crane, d.K, d.Cz, d.Dz, _lengths(d, ls))
+    fn = frozen_hinf_norms(d.crane, d.K, d.Cz, d.Dz, _lengths(d, ls), tracked=d.tracked)
     return dataclasses.replace(fn, gamma=float(d.gamma))
 
 

@@ -116,7 +116,7 @@ def lqr_weights(crane: CraneParameters | None = None,
 
 def lqr_integral_gain(crane: CraneParameters | None = None, l: float | None = None,
                       Q: np.ndarray | None = None, R: np.ndarray | None = None,
-                      l_range: Sequence[float] = DEFAULT_L_RANGE) -> ServoGain:
+                      l_range: Sequence[float] = DEFAULT_L_RANGE, *, tracked: str = "load") -> ServoGain:
     """LQR servo gain with integral action, by :func:`control.lqr` on the servo model (10).
 
     Parameters
@@ -130,6 +130,9 @@ def lqr_integral_gain(crane: CraneParameters | None = None, l: float | None = No
         ``x_s = [ξ, γ, ξ', γ', x_e]``; default :func:`lqr_weights`.
     l_range : (float, float)
         Rope range the default ``l`` and weights are taken from.
+    tracked : {"load", "trolley"}
+        The servo integrator of the design model
+        (:func:`~crane_control.linear.servo_matrices`), recorded on the gain.
 
     Returns
     -------
@@ -166,11 +169,11 @@ def lqr_integral_gain(crane: CraneParameters | None = None, l: float | None = No
     R = Rd if R is None else np.atleast_2d(np.asarray(R, dtype=float))
     if Q.shape != (5, 5) or R.shape != (1, 1):
         raise ValueError(f"Q must be 5x5 and R 1x1 (one input u_rc); got Q {Q.shape} and R {R.shape}")
-    sys = servo_ss(p, l_design)
+    sys = servo_ss(p, l_design, tracked=tracked)
     A = sys.A
     B = sys.B[:, [sys.input_index["u_rc"]]]
     K, _, _ = ct.lqr(A, B, Q, R)
-    return ServoGain.from_python_control(K, name=f"LQR servo at l = {l_design:g} m")
+    return ServoGain.from_python_control(K, name=f"LQR servo at l = {l_design:g} m", tracked=tracked)
 
 
 # ---------------------------------------------------------------------------------------------

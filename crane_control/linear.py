@@ -294,7 +294,7 @@ def servo_affine_terms(crane: CraneParameters | None = None, tracked: str = "loa
     True
     >>> bool(np.allclose(terms.B_ef(1 / l) * terms.k_tj, terms.B(1 / l)))   # matched friction
     True
-    >>> servo_affine_terms(tracked="trolley").A1.any()      # x_e' = r - xi has no term in l
+    >>> bool(servo_affine_terms(tracked="trolley").A1.any())      # x_e' = r - xi has no term in l
     False
     """
     p = crane_parameters(crane, "crane")

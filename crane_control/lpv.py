@@ -358,6 +358,11 @@ class LpvCertificate:
         return "<pre>" + html.escape(self.summary()) + "</pre>"
 
 
+def _tracked_text(tracked: str) -> str:
+    """``", tracked='trolley'"`` for a problem's name; nothing for the paper's load integrator."""
+    return "" if tracked == "load" else f", tracked={tracked!r}"
+
+
 def _gain_at(gain, l: float) -> np.ndarray:
     if isinstance(gain, LpvDesign):
         return gain.K(l)
@@ -626,13 +631,11 @@ def certify_lpv(
     backoff = check_backoff(backoff)
     solver_name = resolve_solver(solver)
     sc, L = lmi_units(p, (lo, hi), Cz, Dz)
-    model = servo_affine_terms(p, tracked)
-    A, B, E = scaled_model(model, sc, L)
+    A, B, E = scaled_model(servo_affine_terms(p, tracked), sc, L)
     Czt, Dzt = sc.output_map(Cz, Dz)
     a, b = lo / L, hi / L
     rho_t = rho * sc.time / L  # ds/dt~ for s = l / L, t~ = t / tau
-    what = f"certify_lpv(l_range={(lo, hi)}, rate_bound={rho:g}, basis={names}" + (
-        ")" if tracked == "load" else f", tracked={tracked!r})")
+    what = f"certify_lpv(l_range={(lo, hi)}, rate_bound={rho:g}, basis={names}{_tracked_text(tracked)})"
     ctx = ScaledProblem(A=A, B=B, E=E, Czt=Czt, Dzt=Dzt, a=a, b=b, rho_t=rho_t, sc=sc, L=L)
     backend = resolve_backend(backend, solver_name)
     margin_now = margin
@@ -653,11 +656,10 @@ def certify_lpv(
                               form="P" if kind == "constant" else "X", Cz=Cz, Dz=Dz, gain=gain, crane=p,
                               solve_time=wall, solver_time=info.solve_time if info else None,
                               solver=info.solver if info else solver_name, status=info.status if info else "",
-                              margin=float(margin_now), _P=P_phys, _dP=dP_phys,
+                              margin=float(margin_now), _P=P_phys, _dP=dP_phys, tracked=tracked,
                               gamma_optimum=(sc.gamma_to_physical(math.sqrt(max(sol.optimum, 0.0)))
                                              if sol is not None else math.nan),
-                              backoff=None if sol is None or sol.backoff is None else float(backoff),
-                              tracked=tracked)
+                              backoff=None if sol is None or sol.backoff is None else float(backoff))
 
     def recheck(value, variables, final):
         res = certificate(value, variables, None, 0.0).check(grid)
@@ -1083,8 +1085,8 @@ def design_lpv(
         e5[4, 0] = rw * sc.time * L / sc.state[4]  # r in units of L
         Bw = block_matrix([[E, Poly.const(e5)]])
     ctx = ScaledProblem(A=A, B=B, E=E, Czt=Czt, Dzt=Dzt, a=a, b=b, rho_t=rho_t, sc=sc, L=L)
-    what = f"design_lpv(l_range={(lo, hi)}, rate_bound={rho:g}, effort_weight={ew:g}, decay={alpha}" + (
-        ")" if tracked == "load" else f", tracked={tracked!r})")
+    what = f"design_lpv(l_range={(lo, hi)}, rate_bound={rho:g}, effort_weight={ew:g}, decay={alpha}" \
+        f"{_tracked_text(tracked)})"
     backend = resolve_backend(backend, solver_name)
 
     def trace(v):

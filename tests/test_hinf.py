@@ -555,3 +555,86 @@ def test_feasibility_is_monotone_in_the_decay_rate(polytope):
     assert verdicts[0] and not verdicts[-1]
     first_bad = verdicts.index(False)
     assert not any(verdicts[first_bad:]), verdicts
+
+
+# --- the trolley integrator (issue #21) -----------------------------------------------------------
+
+
+def _trolley_servo_plant(crane, l):
+    """The servo plant with x_e' = r - xi, built independently: trolley model (9) and an integrator, by name."""
+    from crane_control.linear import TROLLEY_STATES, trolley_matrices
+
+    A_p, B_p, B_f, _ = trolley_matrices(crane, l)
+    trolley = ct.ss(A_p, np.hstack([B_p, -B_f]), np.eye(4), np.zeros((4, 2)), inputs=["u_rc", "F_n"],
+                    outputs=list(TROLLEY_STATES), states=list(TROLLEY_STATES), name="trolley")
+    error = ct.summing_junction(["r", "-xi"], "e", name="error")
+    integrator = ct.ss(0.0, 1.0, 1.0, 0.0, inputs="e", outputs="x_e", states="x_e", name="integrator")
+    return ct.interconnect([trolley, error, integrator], inputs=["u_rc", "F_n", "r"],
+                           outputs=list(TROLLEY_STATES) + ["x_e"])
+
+
+@pytest.fixture(scope="module")
+def trolley_design() -> HinfDesign:
+    return design_hinf(tracked="trolley")
+
+
+def test_trolley_design_is_certified_on_the_paper_crane(trolley_design):
+    d = trolley_design
+    assert d.tracked == "trolley" and d.certificate.tracked == "trolley"
+    assert d.check().passed and d.certificate.check().passed
+    assert d.gamma_optimum <= d.gamma <= (1 + d.backoff) * d.gamma_optimum
+    assert "x_e' = r - xi" in d.summary()
+
+
+def test_trolley_design_frozen_loops_against_an_independent_plant(trolley_design):
+    """Poles in the pole region and ||G_zw|| <= gamma, with the plant built by ct.interconnect, not servo_matrices."""
+    d = trolley_design
+    crane = CraneParameters()
+    for l in np.linspace(*d.l_range, 25):
+        plant = _trolley_servo_plant(crane, l)
+        A_cl = plant.A + plant.B[:, :1] @ d.K
+        poles = np.linalg.eigvals(A_cl)
+        assert d.limits.region_contains(poles), (l, poles)
+        G_zw = ct.ss(A_cl, -plant.B[:, 1:2], d.Cz + d.Dz @ d.K, 0)  # w = -F_n
+        assert ct.linfnorm(G_zw)[0] <= d.gamma
+        np.testing.assert_allclose(np.sort_complex(poles), np.sort_complex(d.poles(l)), rtol=1e-9)
+
+
+def test_trolley_design_re_check_uses_its_own_model(trolley_design):
+    """The trolley gain with the load model's integrator row is not what the certificate proves."""
+    d = trolley_design
+    as_load = dataclasses.replace(d, tracked="load")
+    assert not as_load.check(grid=50).passed
+    # and the load design is not the trolley design: the LMIs see the row
+    load = design_hinf(grid=False)
+    assert not np.allclose(load.K, d.K, rtol=1e-2)
+
+
+def test_trolley_paper_polytope_proves_the_interior():
+    """With x_e' = r - xi the matrices are affine in 1/l alone: the paper's two vertices cover the segment."""
+    d = design_hinf(polytope="paper", tracked="trolley", grid=60)
+    assert "EVERY frozen rope length" in d.certificate.proves
+    assert d.certificate.check().passed
+
+
+def test_default_tracked_is_the_paper_design(design):
+    again = design_hinf(tracked="load")
+    assert again.tracked == design.tracked == "load"
+    np.testing.assert_array_equal(again.K, design.K)
+    np.testing.assert_array_equal(again.X, design.X)
+
+
+@pytest.mark.parametrize("bad", ["hook", "LOAD", None])
+def test_design_hinf_rejects_bad_tracked(bad):
+    with pytest.raises((ValueError, TypeError), match="load.*trolley"):
+        design_hinf(tracked=bad)
+
+
+def test_mrac_follows_the_trolley_design(trolley_design):
+    m = design_mrac(trolley_design)
+    assert m.tracked == "trolley"
+    assert m.check().passed
+    A_s, B_s, _, _ = servo_matrices(CraneParameters(), 0.4, tracked="trolley")
+    np.testing.assert_allclose(m.A_rm(0.4), A_s + B_s @ trolley_design.K, rtol=1e-14)
+    with pytest.raises(ValueError, match="does not match the design"):
+        design_mrac(trolley_design, tracked="load")

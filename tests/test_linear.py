@@ -379,3 +379,80 @@ def test_servo_matrices_stack_equals_servo_matrices():
         np.testing.assert_array_equal(Be[i], Be0)
     with pytest.raises(ValueError, match="rope length"):
         servo_matrices_stack(p, [0.3, -1.0])
+
+
+# --- the tracked position of the servo integrator (issue #21) ------------------------------------
+
+
+@pytest.mark.parametrize("l", L_GRID)
+def test_trolley_tracking_servo_model_is_trolley_model_plus_integrator(crane, l):
+    """tracked='trolley': eq. (10) rebuilt with ct.interconnect from the trolley model and x_e' = r - xi."""
+    A_p, B_p, B_f, _ = trolley_matrices(crane, l)
+    trolley = ct.ss(A_p, np.hstack([B_p, -B_f]), [[1.0, 0.0, 0.0, 0.0]], np.zeros((1, 2)), inputs=["u_rc", "F_n"],
+                    outputs=["xi"], states=list(TROLLEY_STATES), name="trolley")
+    error = ct.summing_junction(["r", "-xi"], "e", name="error")
+    integrator = ct.ss(0.0, 1.0, 1.0, 0.0, inputs="e", outputs="x_e", states="x_e", name="integrator")
+    loop = ct.interconnect([trolley, error, integrator], inputs=["u_rc", "F_n", "r"], outputs=["xi", "x_e"])
+    A_s, B_s, B_ef, C_s = servo_matrices(crane, l, tracked="trolley")
+    np.testing.assert_allclose(loop.A, A_s, rtol=1e-14, atol=1e-14)
+    np.testing.assert_allclose(loop.B[:, :1], B_s, rtol=1e-14)
+    np.testing.assert_allclose(-loop.B[:, 1:2], B_ef, rtol=1e-14)  # w = -F_n
+    np.testing.assert_array_equal(loop.B[:, 2], [0, 0, 0, 0, 1])
+    np.testing.assert_array_equal(C_s, [[1.0, 0.0, 0.0, 0.0, 0.0]])
+    # the trolley blocks are the load model's: only the integrator row differs
+    A_load = servo_matrices(crane, l)[0]
+    np.testing.assert_array_equal(A_s[:4], A_load[:4])
+    np.testing.assert_array_equal(A_load[4], [-1.0, l, 0.0, 0.0, 0.0])
+    np.testing.assert_array_equal(A_s[4], [-1.0, 0.0, 0.0, 0.0, 0.0])
+
+
+@pytest.mark.filterwarnings("ignore:Unused output")  # only the states are compared
+@pytest.mark.parametrize("tracked", ["load", "trolley"])
+def test_servo_model_is_the_linearised_plant_with_its_servo_block(crane, tracked):
+    """ct.linearize of the nonlinear crane and the servo augmentation block equals A_s, B_s of that tracking."""
+    from crane_control.blocks import servo_augmentation
+
+    l = 0.35
+    loop = ct.interconnect([jib_crane(crane, friction="none"), servo_augmentation(tracked=tracked)],
+                           inputs=["I_t", "I_h", "r"], outputs=["x_s[4]"])
+    x0 = np.zeros(loop.nstates)
+    x0[loop.find_state("crane_l")] = l
+    lin = ct.linearize(loop, x0, [0.0, holding_current(crane), 0.0])
+    idx = [loop.find_state(s) for s in ("crane_xi", "crane_gamma", "crane_xi_dot", "crane_gamma_dot", "servo_x_e")]
+    A_s, B_s, _, _ = servo_matrices(crane, l, tracked=tracked)
+    np.testing.assert_allclose(lin.A[np.ix_(idx, idx)], A_s, rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(lin.B[idx, :1], B_s, rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(lin.B[idx, 2], [0, 0, 0, 0, 1], atol=1e-9)
+
+
+def test_tracked_reaches_every_linear_model(crane, rng):
+    from crane_control.linear import closed_loop_zw, servo_affine_terms, servo_matrices_stack, servo_matrices_theta
+
+    t = servo_affine_terms(crane, "trolley")
+    assert not t.A1.any()  # x_e' = r - xi: nothing in l
+    ls = rng.uniform(0.05, 3.0, size=7)
+    A, B, Be = servo_matrices_stack(crane, ls, tracked="trolley")
+    K = np.array([[-5.0, -6.0, -4.0, -1.0, 3.0]])
+    for i, l in enumerate(ls):
+        A_s, B_s, B_ef, _ = servo_matrices(crane, l, tracked="trolley")
+        np.testing.assert_array_equal(A[i], A_s)
+        np.testing.assert_array_equal(servo_matrices_theta(crane, l, 1 / l, "trolley")[0], A_s)
+        np.testing.assert_allclose(t.A0 + t.A2 / l, A_s, rtol=1e-14, atol=1e-14)
+        sys = servo_ss(crane, l, tracked="trolley")
+        np.testing.assert_array_equal(sys.A, A_s)
+        np.testing.assert_array_equal(sys.C[0], [1.0, 0.0, 0.0, 0.0, 0.0])  # y: the tracked position
+        Cz, Dz = np.eye(5)[:2], np.array([[0.0], [1.0]])
+        np.testing.assert_array_equal(generalized_plant(crane, l, Cz, Dz, tracked="trolley").A, A_s)
+        np.testing.assert_allclose(closed_loop_zw(crane, l, K, Cz, Dz, tracked="trolley").A, A_s + B_s @ K,
+                                   rtol=1e-15)
+
+
+@pytest.mark.parametrize("bad, error", [("hook", ValueError), ("Load", ValueError), (None, TypeError),
+                                        (1, TypeError)])
+def test_tracked_is_validated(crane, bad, error):
+    from crane_control.linear import servo_affine_terms
+
+    for call in (lambda: servo_matrices(crane, 0.4, tracked=bad), lambda: servo_affine_terms(crane, bad),
+                 lambda: servo_ss(crane, 0.4, tracked=bad)):
+        with pytest.raises(error, match="load.*trolley"):
+            call()
