@@ -433,3 +433,100 @@ def test_the_basis_of_a_schedule_has_one_definition():
     assert blocks.BASIS_POWERS is linear.BASIS_POWERS
     assert {name: power for name, power in linear.BASIS_POWERS.items()} == {
         "1/l^2": -2, "1/l": -1, "1": 0, "l": 1, "l^2": 2}
+
+
+# --- the trolley integrator (issue #21) -----------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def trolley_hinf():
+    return cc.design_hinf(tracked="trolley", grid=False)
+
+
+def test_servo_augmentation_integrates_the_tracked_position():
+    u = [0.6, 0.5, 0.1, 0.0, 0.0, 0.45]  # r, xi, gamma, xi_dot, gamma_dot, x_p
+    load = servo_augmentation()
+    trolley = servo_augmentation(tracked="trolley")
+    assert load.input_labels == trolley.input_labels  # connected alike
+    assert load.dynamics(0.0, [0.0], u)[0] == pytest.approx(0.6 - 0.45)
+    assert trolley.dynamics(0.0, [0.0], u)[0] == pytest.approx(0.6 - 0.5)
+    assert trolley.tracked == "trolley"
+    with pytest.raises(ValueError, match="tracked = 'cart' is invalid"):
+        servo_augmentation(tracked="cart")
+
+
+def test_reference_model_of_a_trolley_design_is_its_linear_model(trolley_hinf, rng):
+    block = cc.reference_model(trolley_hinf)
+    assert block.tracked == "trolley"
+    for _ in range(5):
+        l, r = rng.uniform(0.1, 0.7), rng.normal()
+        x = rng.normal(size=5)
+        A_s, B_s, _, _ = servo_matrices(None, l, tracked="trolley")
+        want = (A_s + B_s @ trolley_hinf.K) @ x + np.array([0, 0, 0, 0, r])
+        np.testing.assert_allclose(block.dynamics(0.0, x, [r, l]), want, rtol=1e-12, atol=1e-12)
+    # a gain that carries its tracked position gives the same block; a contradicting tracked= is refused
+    gain = ServoGain(trolley_hinf.K, tracked="trolley")
+    assert cc.reference_model(gain, tracked="trolley").tracked == "trolley"
+    with pytest.raises(ValueError, match="does not match the design"):
+        cc.reference_model(trolley_hinf, tracked="load")
+
+
+def test_blocks_run_with_the_trolley_integrator_drives_the_trolley_to_the_reference(trolley_hinf):
+    """Step of eq. (29) on engine='blocks': the trolley reaches r, and x_e is the integral of r - xi."""
+    scenario = cc.paper_scenario(friction="none", horizon=8.0, n_points=1601)
+    resp = cc.simulate(scenario, "conventional", hinf=trolley_hinf, engine="blocks")
+    assert resp.success
+    t, y = resp.time, resp.outputs
+    assert abs(y["xi"][-1] - scenario.r_final) < 2e-3
+    assert abs(y["gamma"][-1]) < 1e-3
+    # the integrator state is the trolley's error integral, not the load's
+    trolley_integral = np.trapezoid(y["r"] - y["xi"], t)
+    load_integral = np.trapezoid(y["r"] - y["x_p"], t)
+    assert y["x_e"][-1] == pytest.approx(trolley_integral, abs=1e-6)  # measured 5e-10
+    assert abs(load_integral - trolley_integral) > 1e-3  # measured 5e-3: the load lags the trolley
+    # the loop and the record say which integrator ran
+    loop = cc.closed_loop(scenario, "conventional", hinf=trolley_hinf)
+    assert loop.setup.tracked == "trolley"
+
+
+def test_trolley_loop_refuses_what_would_run_another_loop(trolley_hinf):
+    scenario = cc.paper_scenario(friction="none", horizon=1.0, n_points=11)
+    with pytest.raises(ValueError, match="engine='fast'.*use engine='blocks'"):
+        cc.simulate(scenario, "conventional", hinf=trolley_hinf)
+    with pytest.raises(ValueError, match="adaptive design was built around a gain that tracks the load"):
+        cc.closed_loop(scenario, "proposed", hinf=trolley_hinf)
+    with pytest.raises(ValueError, match="feedforward"):
+        cc.closed_loop(scenario, "conventional", hinf=trolley_hinf, feedforward=True)
+
+
+def test_proposed_loop_with_the_trolley_mrac(trolley_hinf):
+    scenario = cc.paper_scenario(friction="none", horizon=1.0, n_points=101)
+    mrac_t = cc.design_mrac(trolley_hinf)
+    loop = cc.closed_loop(scenario, "proposed", hinf=trolley_hinf, mrac=mrac_t)
+    assert loop.setup.tracked == "trolley"
+    resp = cc.simulate(scenario, "proposed", hinf=trolley_hinf, mrac=mrac_t, engine="blocks")
+    assert resp.success
+    # without friction the reference model follows the loop's own integrator: x_r[4] stays on x_e = int(r - xi)
+    # (measured 1e-3 of |x_e|; a reference model of the load's integrator drifts from it by int(l gamma))
+    x_e = resp.states[resp.state_labels.index("servo_x_e")]
+    x_r4 = resp.states[resp.state_labels.index("refmodel_x_r[4]")]
+    assert np.abs(x_r4 - x_e).max() < 3e-3 * np.abs(x_e).max()
+
+
+def test_method_setup_takes_the_tracked_position_from_the_feedback():
+    from crane_control.methods import method_setup
+
+    scenario = cc.paper_scenario(hinf_options={"tracked": "trolley"})
+    setup = method_setup(scenario, "proposed")
+    assert setup.tracked == setup.gain.tracked == setup.hinf.tracked == setup.mrac.tracked == "trolley"
+    assert method_setup(cc.paper_scenario(), "proposed").tracked == "load"
+    lpv = cc.design_lpv(tracked="trolley", certify=False)
+    sched = method_setup(cc.paper_scenario(), "scheduled_hinf", hinf=lpv)
+    assert sched.tracked == sched.gain.tracked == "trolley"
+    loop = cc.closed_loop(cc.paper_scenario(friction="none"), "scheduled_hinf", hinf=lpv)
+    servo = next(s for s in loop.syslist if s.name == "servo")
+    assert servo.tracked == "trolley"
+    with pytest.raises(ValueError, match="does not match the design"):
+        cc.blocks.scheduled_reference_model(lpv, tracked="load")
+    with pytest.raises(ValueError, match="tracked = 'x' is invalid"):
+        ScheduledGain(sched.gain.X, sched.gain.Y, (0.1, 0.7), tracked="x")

@@ -456,3 +456,23 @@ def test_tracked_is_validated(crane, bad, error):
                  lambda: servo_ss(crane, 0.4, tracked=bad)):
         with pytest.raises(error, match="load.*trolley"):
             call()
+
+
+@pytest.mark.parametrize("tracked", ["load", "trolley"])
+def test_servo_rhs_weighted_is_servo_matrices(tracked, rng):
+    """equations.servo_rhs_weighted (the reference model's scalar model) equals A_s x + B_s u + e5 r."""
+    from crane_control import equations as eq
+    from crane_control.linear import tracked_swing_weight
+
+    crane = CraneParameters()
+    P = eq.pack_parameters(crane)
+    w = tracked_swing_weight(tracked)
+    for _ in range(10):
+        l = rng.uniform(0.05, 2.0)
+        x = rng.normal(size=5)
+        u, r = rng.normal(size=2)
+        A_s, B_s, _, _ = servo_matrices(crane, l, tracked=tracked)
+        want = A_s @ x + B_s[:, 0] * u + np.array([0, 0, 0, 0, r])
+        np.testing.assert_allclose(eq.servo_rhs_weighted(P, l, *x, u, r, w), want, rtol=1e-12, atol=1e-12)
+        if tracked == "load":  # the same floats as the kernel's servo_rhs
+            assert eq.servo_rhs_weighted(P, l, *x, u, r, w) == eq.servo_rhs(P, l, *x, u, r)

@@ -429,3 +429,61 @@ def test_direct_gain_bounded_design_is_pinned_to_cvxpy():
     b = design_lpv(k_max=800.0, certify=False, backend="cvxpy")
     assert a.h2_bound == pytest.approx(b.h2_bound, rel=1e-6)
     np.testing.assert_allclose(_k_grid(a), _k_grid(b), rtol=0, atol=1e-5 * np.abs(_k_grid(b)).max())
+
+
+# --- the trolley integrator (issue #21) -----------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def trolley_lpv():
+    return design_lpv(tracked="trolley")
+
+
+def test_trolley_lpv_design_is_certified(trolley_lpv):
+    d = trolley_lpv
+    assert d.tracked == "trolley" and d.certificate.tracked == "trolley"
+    assert d.check().passed and d.certificate.check().passed
+    assert "x_e' = r - xi" in d.summary()
+
+
+def test_trolley_lpv_frozen_loops_by_hand(trolley_lpv):
+    """Frozen loops with the integrator row written by hand: stable at the certified decay, norm <= gamma."""
+    d = trolley_lpv
+    for l in np.linspace(*L_RANGE, 15):
+        A_s, B_s, B_ef, _ = servo_matrices(d.crane, l)  # the paper's model, then its row 5 replaced
+        A_s[4] = [-1.0, 0.0, 0.0, 0.0, 0.0]  # x_e' = r - xi
+        K = d.K(l)
+        A_cl = A_s + B_s @ K
+        np.testing.assert_allclose(A_cl, d.A_cl(l), rtol=1e-13, atol=1e-12)
+        # V = x' X(l)^-1 x decays at 2 alpha for frozen l, so every pole has Re s <= -alpha
+        assert np.linalg.eigvals(A_cl).real.max() <= -d.decay * (1 - 1e-6)
+        G = ct.ss(A_cl, B_ef, d.Cz + d.Dz @ K, 0)
+        assert ct.linfnorm(G)[0] <= d.certificate.gamma * (1 + 1e-6)  # l_dot = 0 is in the certified set
+
+
+def test_certify_lpv_follows_the_design_tracked():
+    trolley = design_hinf(tracked="trolley", grid=False)
+    cert = certify_lpv(trolley, check=40).certificate
+    assert cert.tracked == "trolley"
+    # the same gain as a bare ServoGain (tracked 'load' unless told) is certified in the load loop
+    as_gain = certify_lpv(ServoGain(trolley.K), check=40).certificate
+    assert as_gain.tracked == "load" and as_gain.gamma != pytest.approx(cert.gamma, rel=1e-3)
+    told = certify_lpv(ServoGain(trolley.K, tracked="trolley"), check=40).certificate
+    assert told.tracked == "trolley" and told.gamma == pytest.approx(cert.gamma, rel=1e-2)
+    with pytest.raises(ValueError, match="load.*trolley"):
+        certify_lpv(trolley, tracked="cart")
+
+
+def test_design_lpv_rejects_bad_tracked():
+    with pytest.raises(ValueError, match="tracked = 'cart' is invalid"):
+        design_lpv(tracked="cart")
+
+
+def test_scheduled_mrac_follows_the_trolley_lpv(trolley_lpv):
+    from crane_control.scheduled_mrac import design_scheduled_mrac
+
+    mrac = design_scheduled_mrac(trolley_lpv)
+    assert mrac.tracked == "trolley"
+    assert mrac.check(100, 10).passed
+    with pytest.raises(ValueError, match="does not match the design"):
+        design_scheduled_mrac(trolley_lpv, tracked="load")
