@@ -88,6 +88,7 @@ from . import equations as eq
 from ._validation import crane_parameters as check_crane
 from .gains import servo_gain
 from .hinf import HinfDesign, HinfLimits, design_hinf
+from .linear import tracked_of
 from .lpv import LpvDesign, default_rate_bound, design_lpv
 from .mrac import ADAPTIVE_LAWS, MracDesign, PhiBounds, design_mrac
 from .parameters import CraneParameters
@@ -495,6 +496,10 @@ class PackageController(Controller):
         elif mrac is not None and not isinstance(mrac, MracDesign):
             raise TypeError(f"mrac must be an MracDesign, a ScheduledMracDesign or None, got {type(mrac).__name__}")
         self._gain = gain if callable(getattr(gain, "K_at", None)) else servo_gain(gain, "gain")
+        tracked = tracked_of(self._gain, None, "PackageController")
+        if tracked != "load":  # its integrator and reference model are the paper's x_e' = r - x_p
+            raise ValueError(f"PackageController integrates the load position error (x_e' = r - x_p); the gain "
+                             f"tracks the {tracked} position (tracked = {tracked!r}), whose loop it does not run")
         ends = getattr(gain, "l_range", None) if callable(getattr(gain, "K_at", None)) else None
         self._gain_range = None if ends is None else (float(ends[0]), float(ends[1]))
         self._sched_l: float | None = None

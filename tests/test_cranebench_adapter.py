@@ -321,3 +321,13 @@ def test_the_package_does_not_import_cranebench():
     """cranebench is an optional extra: ``import crane_control`` must not pull it in."""
     code = "import sys, crane_control; assert 'cranebench' not in sys.modules, 'cranebench imported'"
     subprocess.run([sys.executable, "-c", code], check=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
+
+
+def test_package_controller_refuses_a_trolley_integrator_gain():
+    """Its integrator is the paper's x_e' = r - x_p: a trolley-tracked gain would run another loop."""
+    from crane_control.cranebench_adapter import PackageController, crane_parameters
+    from crane_control.gains import ServoGain
+
+    gain = ServoGain([-5.0, -6.0, -4.0, -1.0, 3.0], tracked="trolley")
+    with pytest.raises(ValueError, match="tracks the trolley position"):
+        PackageController(gain, crane_parameters())
