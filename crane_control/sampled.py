@@ -43,7 +43,7 @@ from . import equations as eq
 from ._validation import crane_parameters
 from .blocks import hoist_servo, reference_generator
 from .hybrid import StateBounds, hybrid_spec, simulate_hybrid
-from .linear import check_l_range, servo_matrices
+from .linear import check_l_range, servo_matrices, tracked_swing_weight
 from .lpv import LpvDesign
 from .methods import method_setup
 from .parameters import CraneParameters
@@ -403,6 +403,9 @@ class _Controller:
             self.dead_zone, self.sigma_zone = 0.0, 0.0
         else:
             raise ValueError(f"method = {method!r} is invalid: 'proposed' or 'scheduled'")
+        # the position the servo integrator integrates, xi - w l gamma (w = 1: the load, eq. (10); 0: the trolley)
+        self.tracked = design.tracked if hasattr(design, "tracked") else "load"
+        self.swing_weight = tracked_swing_weight(self.tracked)
         self.g = np.diag(np.asarray(mrac.Gamma, dtype=float)).copy()
         self.sigma, self.f_cv = float(mrac.sigma), float(mrac.f_cv)
         self._ref_l, self._ref_F = math.nan, np.eye(6)
@@ -426,7 +429,7 @@ class _Controller:
     def reference_step(self, x_r: np.ndarray, r: float, l: float) -> np.ndarray:
         """Exact ZOH step of ``x_r' = A_rm(l) x_r + e5 r`` with ``l`` and ``r`` held over the sample."""
         if l != self._ref_l:  # the rope is still most of the time: one expm per new length
-            A_s, B_s, _, _ = servo_matrices(self.p, l)
+            A_s, B_s, _, _ = servo_matrices(self.p, l, self.tracked)
             aug = np.zeros((6, 6))
             aug[:5, :5] = A_s + np.outer(B_s[:, 0], self.K(l))
             aug[4, 5] = 1.0
@@ -651,7 +654,7 @@ def simulate_sampled(scenario: Scenario | None = None, method: str = "scheduled"
         if not semi_implicit:
             W = ctrl.adapt(x_s, x_r, W, l)
         x_r = ctrl.reference_step(x_r, r, l)
-        x_e += Ts * (r - (pos[0] - l * math.sin(pos[1])))
+        x_e += Ts * (r - (pos[0] - ctrl.swing_weight * l * math.sin(pos[1])))
         estimate.advance(I_t, l)
         seg = simulate_hybrid(plant, [t, t + Ts], np.array([I_t]), x, method=scenario.method, rtol=scenario.rtol,
                               atol=scenario.atol, max_step=Ts, spec=spec, bounds=bounds)
@@ -741,11 +744,12 @@ def _controller_arrays(method: str, setup, ctrl: _Controller) -> dict[str, Any]:
 
     mrac = setup.mrac
     p = ctrl.p
-    C = np.zeros(11)
+    C = np.zeros(12)
     C[0], C[1], C[2] = ctrl.sigma, ctrl.sigma_zone, ctrl.dead_zone
     C[3], C[4] = ctrl.f_cv, ctrl.k_tj
     C[5] = eq.servo_input_gain(eq.pack_parameters(p))  # b0 of B_s(l) = b0 [0, 0, 1, 1/l, 0], nominal crane
     C[6:9] = ctrl.g
+    C[11] = ctrl.swing_weight
     K, P = np.zeros(5), np.zeros((5, 5))
     GX, GY, GP = np.zeros((1, 5, 5)), np.zeros((1, 5)), np.zeros(1)
     PX, PP = np.zeros((1, 5, 5)), np.zeros(1)

@@ -279,8 +279,7 @@ def simulate(
     hinf : HinfDesign or ServoGain, optional
         Gain instead of the scenario's design (a bare array is refused:
         see :mod:`crane_control.gains`).  Its ``tracked`` sets the servo
-        integrator of the loop (a ``tracked="trolley"`` design runs on
-        ``engine="blocks"`` only, for now: ``ValueError`` on the fast kernel).
+        integrator of the loop (the load or the trolley position), on both engines.
     mrac : MracDesign, optional
         Adaptive design instead of the scenario's.
     params : dict, optional
@@ -366,10 +365,6 @@ def simulate(
     setup = method_setup(scenario, method, hinf, mrac)
     hinf, mrac = setup.hinf, setup.mrac
 
-    if engine == "fast" and setup.tracked != "load":
-        # the fused kernel integrates x_e' = r - x_p: it would run another loop than the design's
-        raise ValueError(f"engine='fast' implements the servo integrator of the load position only; this feedback "
-                         f"tracks the {setup.tracked} position (tracked = {setup.tracked!r}): use engine='blocks'")
     if engine == "fast":
         resp = simulate_fast(scenario, method, hinf=hinf, mrac=mrac, friction=friction, timepts=T,
                              rtol=rtol, atol=atol, max_step=max_step, solver_method=solver_method)

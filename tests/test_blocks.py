@@ -491,8 +491,6 @@ def test_blocks_run_with_the_trolley_integrator_drives_the_trolley_to_the_refere
 
 def test_trolley_loop_refuses_what_would_run_another_loop(trolley_hinf):
     scenario = cc.paper_scenario(friction="none", horizon=1.0, n_points=11)
-    with pytest.raises(ValueError, match="engine='fast'.*use engine='blocks'"):
-        cc.simulate(scenario, "conventional", hinf=trolley_hinf)
     with pytest.raises(ValueError, match="adaptive design was built around a gain that tracks the load"):
         cc.closed_loop(scenario, "proposed", hinf=trolley_hinf)
     with pytest.raises(ValueError, match="feedforward"):

@@ -28,6 +28,7 @@ from crane_control.blocks import BasisMatrix, adaptive_law, reference_model, sch
 from crane_control.equations import pack_parameters
 from crane_control.friction import ExactFrictionWarning
 from crane_control.gains import ServoGain
+from crane_control.hinf import design_hinf
 from crane_control.kernel.loop import (
     dead_zone_rate,
     dead_zone_rate_factored,
@@ -37,6 +38,7 @@ from crane_control.kernel.loop import (
 from crane_control.linear import servo_matrices
 from crane_control.methods import METHODS as ALL_METHODS
 from crane_control.methods import scheduled_design, scheduled_mrac_design
+from crane_control.mrac import design_mrac
 from crane_control.parameters import CraneParameters
 from crane_control.references import PositionReference, RopeProfile
 from crane_control.response import CraneResponse
@@ -677,3 +679,48 @@ def test_every_method_packs_to_one_compiled_signature(scenario):
         assert types(method) == ref, method
     for friction in ("karnopp", "smooth", "none"):
         assert types("scheduled", friction) == ref, friction
+
+
+# ---------------------------------------------------------------------------
+# the trolley integrator (tracked="trolley")
+# ---------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def trolley_designs():
+    hinf = design_hinf(tracked="trolley", grid=False)
+    return hinf, design_mrac(hinf)
+
+
+@pytest.mark.parametrize("method", ["conventional", "proposed"])
+def test_fused_rhs_of_a_trolley_integrator_matches_block_rhs(off_nominal, rng, trolley_designs, method):
+    hinf, mrac = trolley_designs
+    sys_ = closed_loop(off_nominal, method, hinf=hinf, mrac=mrac)
+    packed = kn.pack_loop(off_nominal, method, hinf=hinf, mrac=mrac)
+    assert packed.S[kn.packing.S_TRACKW] == 0.0
+    for mode in ("stick", "slip+", "slip-"):
+        for _ in range(10):
+            x = 0.3 * rng.normal(size=sys_.nstates)
+            x[2] = rng.uniform(0.12, 0.7)
+            if mode == "stick":
+                x[3] = 0.0
+            t = rng.uniform(0.0, 3.0)
+            dx, _ = kn.fused_rhs(packed, t, x, mode)
+            ref_dx = sys_.dynamics(t, x, np.zeros(0), {"crane_mode": mode})
+            np.testing.assert_allclose(dx, ref_dx, rtol=1e-12, atol=1e-12)
+            assert dx[6] == pytest.approx(_y_of(sys_, t, x, mode, "r") - x[0], abs=1e-12)  # r - xi
+
+
+def _y_of(sys_, t, x, mode, label):
+    return sys_.output(t, x, np.zeros(0), {"crane_mode": mode})[sys_.find_output(label)]
+
+
+@pytest.mark.slow
+def test_fast_matches_blocks_with_a_trolley_integrator(trolley_designs):
+    hinf, mrac = trolley_designs
+    scenario = paper_scenario(horizon=3.0, n_points=601)
+    fast = simulate(scenario, "proposed", hinf=hinf, mrac=mrac, engine="fast")
+    blocks = simulate(scenario, "proposed", hinf=hinf, mrac=mrac, engine="blocks")
+    assert fast.success and blocks.success
+    assert np.abs(_y(fast, "x_p") - _y(blocks, "x_p")).max() <= 1e-9
+    assert np.abs(_y(fast, "x_e") - _y(blocks, "x_e")).max() <= 1e-9
+    assert list(fast.switch_modes) == list(blocks.switch_modes)
+    np.testing.assert_allclose(fast.switch_times, blocks.switch_times, rtol=0.0, atol=1e-9)

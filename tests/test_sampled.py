@@ -406,6 +406,9 @@ PIN_CASES = {
     # the paper's method, exact velocities, the explicit step (25 friction switches in 1.2 s)
     "proposed_explicit": (dict(horizon=1.2),
                           dict(method="proposed", counts=None, velocity="exact", adaptation_step="explicit")),
+    # a design that integrates the trolley's error (tracked="trolley"): the integrator and the reference model
+    "proposed_trolley": (dict(horizon=1.2, hinf_options={"tracked": "trolley"}),
+                         dict(method="proposed", counts=4096)),
     # a regularised friction law (no modes), the backward difference of exact readings (on quantised ones the
     # difference's loop amplifies a 1e-15 discrepancy by 1e7 in 0.6 s: no two implementations stay within 1e-9)
     "smooth_difference": (dict(horizon=0.6, friction="smooth"),

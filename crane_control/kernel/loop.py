@@ -36,6 +36,7 @@ from .packing import (
     S_RFINAL,
     S_SIGZ,
     S_T0,
+    S_TRACKW,
     S_ZETA,
 )
 
@@ -455,7 +456,7 @@ def loop_rhs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, GX, 
     ga = x[1]
     l = x[2]
     if dx.size > 6:
-        dx[6] = r - (xi - l * sg)
+        dx[6] = r - (xi - S[S_TRACKW] * l * sg)  # the tracked position: the load (weight 1) or the trolley (0)
     if adaptive:
         r0 = x[7]
         r1 = x[8]
@@ -463,7 +464,7 @@ def loop_rhs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, GX, 
         r3 = x[10]
         r4 = x[11]
         uc = gain[0] * r0 + gain[1] * r1 + gain[2] * r2 + gain[3] * r3 + gain[4] * r4
-        e0, e1, e2, e3, e4 = eq.servo_rhs(Pr, l, r0, r1, r2, r3, r4, uc, r)
+        e0, e1, e2, e3, e4 = eq.servo_rhs_weighted(Pr, l, r0, r1, r2, r3, r4, uc, r, S[S_TRACKW])
         dx[7] = e0
         dx[8] = e1
         dx[9] = e2

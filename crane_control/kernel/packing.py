@@ -12,6 +12,7 @@ from .._validation import gamma_diagonal
 from ..blocks import BasisMatrix, ScheduledGain
 from ..friction import friction_model
 from ..gains import ServoGain
+from ..linear import tracked_swing_weight
 from ..methods import check_method, closed_loop_outputs, method_setup, shaped_impulses
 from ..mrac import DEFAULT_PROJ_EPS, DEFAULT_SIGMA_E
 from ..scenario import Scenario, paper_scenario
@@ -20,7 +21,7 @@ from ..scheduled_mrac import ScheduledMracDesign
 __all__ = ["PackedLoop", "pack_loop", "pack_tracking_weights", "LAW_CODES", "N_SCALARS",
            "S_REG", "S_RFINAL", "S_RATE", "S_L0", "S_L1", "S_T0", "S_DUR", "S_OMEGA", "S_ZETA",
            "S_G1", "S_G2", "S_G3", "S_FCV", "S_KTJ", "S_LAWA", "S_LAWB", "S_FFIC", "S_FFBAND",
-           "S_LMIN", "S_LMAX", "S_E0", "S_SIGZ", "S_B0", "S_IHOLD", "LAW_SCHEDULED", "pack_held_plant",
+           "S_LMIN", "S_LMAX", "S_E0", "S_SIGZ", "S_B0", "S_IHOLD", "S_TRACKW", "LAW_SCHEDULED", "pack_held_plant",
            "pack_schedule"]
 
 # --- layout of the scalar configuration vector S -----------------------------
@@ -32,7 +33,9 @@ S_FFIC, S_FFBAND, S_LMIN, S_LMAX = range(16, 20)
 S_E0, S_SIGZ, S_B0 = range(20, 23)
 # a current added to the loop's I_t: the held output of a sampled controller (pack_held_plant), else 0
 S_IHOLD = 23
-N_SCALARS = 24
+# the weight of l gamma in the servo integrator's position xi - w l gamma: 1 the load (eq. (10)), 0 the trolley
+S_TRACKW = 24
+N_SCALARS = 25
 
 #: Adaptive-law codes of the kernel (``scenario.adaptive_law`` of the constant-gain MRAC).
 LAW_CODES = {"sigma": 0, "emod": 1, "projection": 2}
@@ -288,6 +291,7 @@ def pack_loop(scenario: Scenario | None = None, method: str = "proposed", *, hin
     S[S_RFINAL], S[S_RATE] = base.r_final, base.rate
     S[S_L0], S[S_L1], S[S_T0], S[S_DUR] = rope.l_start, rope.l_end, rope.t_start, rope.duration
     S[S_OMEGA], S[S_ZETA] = scenario.hoist_omega, scenario.hoist_zeta
+    S[S_TRACKW] = tracked_swing_weight(setup.tracked)
     GX, GY, GP = np.zeros((1, 5, 5)), np.zeros((1, 5)), np.zeros(1)
     if setup.scheduled:
         K = np.zeros(5)

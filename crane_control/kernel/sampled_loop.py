@@ -353,14 +353,18 @@ def _adapt(method, cs, xs, l, phi1, phi2, phi3, C, P, PX, PP, l_min, l_max, Ts, 
 
 
 @njit
-def _reference_step(cs, r, l, kgain, Pn, Ts, F, E, A):
-    """Exact ZOH step of the reference model ``x_r' = (A_s(l) + B_s(l) K(l)) x_r + e5 r`` (eq. (21))."""
+def _reference_step(cs, r, l, kgain, Pn, w, Ts, F, E, A):
+    """Exact ZOH step of the reference model ``x_r' = (A_s(l) + B_s(l) K(l)) x_r + e5 r`` (eq. (21)).
+
+    ``w``: the weight of ``l γ`` in the tracked position ``ξ - w l γ`` (1 the load, 0 the trolley).
+    """
     if l != cs[C_REFL]:  # the rope is still most of the time: one exponential per new length
         # A_s(l) and B_s(l) column by column from the one servo model, eqs. (9)-(10)
-        b = eq.servo_rhs(Pn, l, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0)
+        b = eq.servo_rhs_weighted(Pn, l, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, w)
         for j in range(5):
-            col = eq.servo_rhs(Pn, l, 1.0 if j == 0 else 0.0, 1.0 if j == 1 else 0.0, 1.0 if j == 2 else 0.0,
-                               1.0 if j == 3 else 0.0, 1.0 if j == 4 else 0.0, 0.0, 0.0)
+            col = eq.servo_rhs_weighted(Pn, l, 1.0 if j == 0 else 0.0, 1.0 if j == 1 else 0.0,
+                                        1.0 if j == 2 else 0.0, 1.0 if j == 3 else 0.0, 1.0 if j == 4 else 0.0,
+                                        0.0, 0.0, w)
             for i in range(5):
                 A[i, j] = (col[i] + b[i] * kgain[j]) * Ts
             A[5, j] = 0.0
@@ -403,8 +407,10 @@ def run_sampled(k0, n, Ts, args, tab, work, rtol, atol, xi_max, max_steps, exact
     K, GX, GY, GP, PX, PP, P
         The constant gain, the schedule ``K(l) = Y(l) X(l)⁻¹``, the scheduled
         MRAC's ``X(l)`` (``P(l) = X(l)⁻¹``) and the constant-gain MRAC's ``P``.
-    C : ndarray (9,)
-        ``σ, σ_z, e_0, f_cv, k_tj, b0, Γ11, Γ22, Γ33`` (``k_tj``, ``b0`` of the nominal crane).
+    C : ndarray (12,)
+        ``σ, σ_z, e_0, f_cv, k_tj, b0, Γ11, Γ22, Γ33, l_min, l_max, w``
+        (``k_tj``, ``b0`` of the nominal crane; the schedule's range; ``w``
+        the weight of ``l γ`` in the tracked position ``ξ - w l γ``).
     Pn : ndarray
         The nominal crane packed (:func:`~crane_control.equations.pack_parameters`).
     a_v, lengths, Phi, Gam, M
@@ -464,8 +470,8 @@ def run_sampled(k0, n, Ts, args, tab, work, rtol, atol, xi_max, max_steps, exact
         r = y[11]
         if not semi_implicit:
             _adapt(method, cs, xs[0], l, phi1, phi2, phi3, C, P, PX, PP, C[9], C[10], Ts, W58, xs[2])
-        _reference_step(cs, r, l, xs[1], Pn, Ts, F, E, E[9])
-        cs[C_XE] += Ts * (r - (p0 - l * math.sin(p1)))
+        _reference_step(cs, r, l, xs[1], Pn, C[11], Ts, F, E, E[9])
+        cs[C_XE] += Ts * (r - (p0 - C[11] * l * math.sin(p1)))
         if velocity == 0:
             _observer_predict(cs, I_t, l, lengths, Phi, Gam)
         S[S_IHOLD] = I_t
