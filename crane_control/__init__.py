@@ -85,6 +85,7 @@ from .plotting import figure_data, plot_figure, plot_load_position, plot_rope_le
 from .references import PositionReference, RopeProfile
 from .response import CraneResponse
 from .sampled import VelocityObserver, design_velocity_observer, simulate_sampled
+from .sampled_certificate import SampledCertificate, certify_sampled, max_certified_period, sampled_loop_matrix
 from .scenario import PolytopeExitWarning, RateBoundWarning, Scenario, paper_scenario
 from .scheduled_mrac import ScheduledMracCertificate, ScheduledMracDesign, design_scheduled_mrac
 from .simulate import closed_loop, simulate
@@ -107,6 +108,8 @@ __all__ = [
     "design_lpv", "LpvDesign", "certify_lpv", "LpvCertificate",
     "design_scheduled_mrac", "ScheduledMracDesign", "ScheduledMracCertificate", "scheduled_reference_model",
     "scheduled_adaptive_law", "simulate_sampled", "design_velocity_observer", "VelocityObserver",
+    # the discrete-time certificate of the sampled (ZOH) servo loop
+    "certify_sampled", "SampledCertificate", "max_certified_period", "sampled_loop_matrix",
     # MRAC (eqs. (17)-(28), Theorem 2)
     "design_mrac", "MracDesign", "MracCertificate", "PhiBounds",
     "reference_model", "adaptive_law", "basis_functions", "adaptive_signal", "ideal_weights",

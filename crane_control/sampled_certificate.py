@@ -394,7 +394,7 @@ class SampledCertificate:
         return np.array([L, 1.0, L / tau, 1.0 / tau, L * tau]), self.crane.m_j * self.crane.g / self.crane.k_tj
 
     def _points(self, ls: np.ndarray) -> dict[str, np.ndarray]:
-        """Everything the check needs at each length; matrices in the coordinates ``x = T_j x̃``, ``T_j = P(l_j)^{-1/2}``."""
+        """What the check needs at each length, matrices in the coordinates ``x = T_j x̃``, ``T_j = P(l_j)^-1/2``."""
         terms = servo_affine_terms(self.crane)
         K = _gains(self._kind(), self.gain, ls)
         A, G = _loop_stack(terms, K, ls, self.Ts)
@@ -480,7 +480,7 @@ class SampledCertificate:
         return bounds
 
     def _gain_variation(self, a, b, h) -> np.ndarray | None:
-        """Bounds of ``||K̃(s) - K̃(s_j)||`` (the design's units) on each half-cell, per end, ``(n-1, 2)``; None: constant."""
+        """Bounds of ``||K̃(s) - K̃(s_j)||`` (design units) on each half-cell, per end, ``(n-1, 2)``; None: constant."""
         if self._kind() == "constant":
             return None
         design = self.gain
@@ -544,11 +544,13 @@ class SampledCertificate:
         parts = (
             Check.on_grid("frozen sampled loops Schur stable: spectral radius of A_d(l) < 1", pts["rho"], ls,
                           upper=1.0, certificate=self),
-            Check.on_grid("P(l) ≻ 0: λ_min(S P S) > 0 in the crane's units S (affine in l: the ends decide)", pts["pmin"], ls,
-                          lower=0.0, certificate=self),
-            Check.on_grid("A_d(l)^T P(l + Δ) A_d(l) - P(l) < 0 at the grid's lengths, Δ = ±ρTs: λ_max(T Q T) < 0, T = P(l)^-1/2",
+            Check.on_grid("P(l) ≻ 0: λ_min(S P S) > 0 in the crane's units S (affine in l: the ends decide)",
+                          pts["pmin"], ls, lower=0.0, certificate=self),
+            Check.on_grid("A_d(l)^T P(l + Δ) A_d(l) - P(l) < 0 at the grid's lengths, Δ = ±ρTs: "
+                          "λ_max(T Q T) < 0, T = P(l)^-1/2",
                           pts["qmax"].ravel(), point_grid, upper=0.0, names=("l", "l_next - l"), certificate=self),
-            Check.on_grid("... on every cell between them (Weyl bound, class Notes): bound of λ_max(T Q T) < 0, T = P(l)^-1/2",
+            Check.on_grid("... on every cell between them (Weyl bound, class Notes): "
+                          "bound of λ_max(T_j Q T_j) < 0",
                           cells.ravel(), cell_grid, upper=0.0, names=("l_from", "l_to", "l_next - l"),
                           certificate=self),
         )
@@ -605,8 +607,9 @@ def _check_range(design, kind: str, l_range) -> tuple[float, float]:
     if own is not None:
         dlo, dhi = (float(v) for v in own)
         if lo < dlo * (1 - 1e-12) or hi > dhi * (1 + 1e-12):
+            why = "the scheduled gain is held there" if kind == "scheduled" else "the design proves nothing there"
             raise ValueError(f"l_range = {(lo, hi)!r} is invalid: it must lie inside the design's rope-length range "
-                             f"{(dlo, dhi)!r} (outside it the {'scheduled gain is held' if kind == 'scheduled' else 'design proves nothing'})")
+                             f"{(dlo, dhi)!r} ({why})")
     return lo, hi
 
 
@@ -813,17 +816,8 @@ def certify_sampled(
         total_time += spent
         decay = decay_fraction * best
 
-        def recheck(value, variables, final, grid=grid):
-            # the solution's own LMIs, re-evaluated with NumPy at the LMI grid
-            pts = problem.certificate(value, variables, grid)._points(grid)
-            if not np.all(pts["pmin"] > 0):
-                return f"P(l) is not positive definite (λ_min {np.nanmin(pts['pmin']):.3g})"
-            if not np.all(pts["qmax"] < 0):
-                return f"A_d^T P+ A_d - P is not negative definite on the LMI grid (λ_max {pts['qmax'].max():.3g})"
-            return None
-
-        sol = solve_lmi(problem.build(grid, decay), recheck=recheck, what=what, solver=solver, backend=backend,
-                        backoff=backoff)
+        sol = solve_lmi(problem.build(grid, decay), recheck=_grid_recheck(problem, grid), what=what, solver=solver,
+                        backend=backend, backoff=backoff)
         total_time += sol.wall_time
         cert = problem.certificate(sol.value, sol.variables, grid, decay=decay, decay_optimum=best,
                                    condition_optimum=float(sol.optimum), backoff=sol.backoff, solve_time=total_time,
@@ -843,6 +837,18 @@ def certify_sampled(
         ls = np.sort(np.concatenate([ls, new]))
     raise LMIError(f"{what}: no solution passes the interval re-check, even on an enlarged LMI grid: "
                    + "; ".join(tried), problem=what, status="check failed", solver=solver or "CLARABEL")
+
+
+def _grid_recheck(problem: _Problem, grid: np.ndarray):
+    """The re-check :func:`~crane_control.lmi.solve_lmi` keeps a solution by: its own LMIs, with NumPy, on ``grid``."""
+    def recheck(value, variables, final):
+        pts = problem.certificate(value, variables, grid)._points(grid)
+        if not np.all(pts["pmin"] > 0):
+            return f"P(l) is not positive definite (λ_min {np.nanmin(pts['pmin']):.3g})"
+        if not np.all(pts["qmax"] < 0):
+            return f"A_d^T P+ A_d - P is not negative definite on the LMI grid (λ_max {pts['qmax'].max():.3g})"
+        return None
+    return recheck
 
 
 def _best_decay(problem: _Problem, grid: np.ndarray, limit: float, what: str, solver, backend,

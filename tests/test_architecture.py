@@ -27,7 +27,8 @@ ROOT_NAME = "crane_control"
 #: The layers by module (the first component below ``crane_control``; ``kernel`` and ``campaign`` are packages).
 MODEL = ("parameters", "equations", "friction", "plant", "linear", "references", "_params", "_validation", "gains",
          "_jit", "_lazy")
-DESIGN = ("lmi", "sos", "riccati", "hinf", "mrac", "lpv", "scheduled_mrac", "certificates", "analysis")
+DESIGN = ("lmi", "sos", "riccati", "hinf", "mrac", "lpv", "scheduled_mrac", "certificates", "analysis",
+          "sampled_certificate")
 SIMULATION = ("blocks", "methods", "scenario", "hybrid", "kernel", "sampled", "simulate", "baselines", "feedforward",
               "response", "metrics", "plotting", "campaign", "cli", "cranebench_adapter")
 #: What each constrained layer must not import.

@@ -1,0 +1,150 @@
+"""The sampled-data certificate against an independent discretisation of the frozen loops."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import control as ct
+import numpy as np
+import pytest
+import scipy.linalg as sla
+import scipy.signal as sig
+
+import crane_control as cc
+from crane_control.sampled_certificate import (
+    SampledCertificate,
+    certify_sampled,
+    expm_stack,
+    max_certified_period,
+    sampled_loop_matrix,
+)
+
+
+@pytest.fixture(scope="module")
+def design():
+    return cc.design_hinf(grid=False)
+
+
+@pytest.fixture(scope="module")
+def certified(design):
+    return certify_sampled(design, 0.01)
+
+
+def independent_loop(design, l: float, Ts: float) -> np.ndarray:
+    """A_d(l) built from scipy's ZOH of servo_ss and the controller's integrator line, x_e += Ts (r - x_p)."""
+    servo = cc.servo_ss(design.crane, l)
+    Phi, Gam, *_ = sig.cont2discrete((servo.A, servo.B[:, :1], servo.C, np.zeros((servo.C.shape[0], 1))), Ts,
+                                     method="zoh")
+    A = np.zeros((5, 5))
+    A[:4, :4] = Phi[:4, :4]  # the plant does not see x_e: its ZOH block is the plant's
+    A[4, :4] = Ts * np.array([-1.0, l, 0.0, 0.0])  # x_p = xi - l gamma, linearised
+    A[4, 4] = 1.0
+    return A + np.vstack([Gam[:4, :1], [[0.0]]]) @ np.asarray(design.K).reshape(1, 5)
+
+
+def frozen_radii(design, Ts: float, ls) -> np.ndarray:
+    return np.array([max(abs(np.linalg.eigvals(independent_loop(design, l, Ts)))) for l in ls])
+
+
+def test_loop_matrix_is_the_zoh_loop_of_servo_ss(design):
+    for l in (0.1, 0.33, 0.7):
+        A = sampled_loop_matrix(design, l, 0.01)
+        np.testing.assert_allclose(A, independent_loop(design, l, 0.01), rtol=1e-12, atol=1e-13)
+    # the plant block is python-control's c2d too
+    sysd = ct.c2d(ct.ss(*cc.trolley_matrices(design.crane, 0.4)[:2], np.eye(4), 0), 0.01, "zoh")
+    np.testing.assert_allclose(sampled_loop_matrix(design, 0.4, 0.01)[:4, :4] - sysd.B @ design.K[:, :4],
+                               sysd.A, atol=1e-12)
+
+
+def test_expm_stack_matches_scipy():
+    rng = np.random.default_rng(0)
+    M = rng.normal(size=(20, 5, 5)) * np.logspace(-3, 1.5, 20)[:, None, None]
+    np.testing.assert_allclose(expm_stack(M), sla.expm(M), rtol=1e-11, atol=1e-12)
+
+
+def test_a_passing_certificate_has_every_frozen_loop_stable(design, certified):
+    assert certified.passed
+    cert = certified.certificate
+    assert isinstance(cert, SampledCertificate) and cert.Ts == 0.01 and cert.rate_bound == 0.4
+    ls = np.linspace(*cert.l_range, 300)
+    assert np.all(frozen_radii(design, cert.Ts, ls) < 1.0)
+    # the Lyapunov function decreases along a random rate-bounded trajectory (a direct simulation)
+    rng = np.random.default_rng(1)
+    x, l = rng.normal(size=5), 0.4
+    V = [x @ cert.P(l) @ x]
+    for _ in range(200):
+        x = independent_loop(design, l, cert.Ts) @ x
+        l = float(np.clip(l + rng.uniform(-1, 1) * cert.step_bound, *cert.l_range))
+        V.append(x @ cert.P(l) @ x)
+    assert np.all(np.diff(V) < 0)
+
+
+def test_a_frozen_unstable_period_fails_without_error(design):
+    Ts = 0.08
+    radii = frozen_radii(design, Ts, np.linspace(0.1, 0.7, 61))
+    assert radii.max() > 1.0  # independent: scipy's ZOH of servo_ss
+    check = certify_sampled(design, Ts)
+    assert not check.passed and check.certificate is None
+    assert check.worst > 1.0 and check.where["l"] == pytest.approx(0.1, abs=0.05)
+    assert "Schur" in str(check)
+
+
+def test_the_numpy_recheck_agrees_with_the_solver(certified):
+    again = certified.certificate.check()
+    assert again.passed
+    np.testing.assert_array_equal(again.parts[2].values, certified.parts[2].values)
+    cert = certified.certificate
+    # the LMI's decay rate holds at its own grid, evaluated from the physical matrices
+    lam = np.exp(-2 * cert.decay * cert.Ts)
+    for l in cert.lmi_grid[::5]:
+        A = cert.A_d(l)
+        for step in (-cert.step_bound, cert.step_bound):
+            M = A.T @ cert.P(l + step) @ A - lam * cert.P(l)
+            w, V = np.linalg.eigh(cert.P(l))
+            T = V @ np.diag(w**-0.5) @ V.T
+            assert np.linalg.eigvalsh(T @ M @ T).max() < 1e-9
+    assert "SampledCertificate" in cert.summary() and str(cert) == cert.summary()
+
+
+def test_tampering_with_P_fails_the_check(certified):
+    cert = certified.certificate
+    assert not dataclasses.replace(cert, P0=-cert.P0, P1=-cert.P1).check(60).passed
+    # a P(l) that changes faster with l than the certificate's breaks the rate-bounded inequality
+    steep = dataclasses.replace(cert, P1=cert.P1 + 40.0 * cert.P0)
+    assert not steep.check(60).passed
+    # a certificate moved to a period where it does not hold
+    assert not dataclasses.replace(cert, Ts=0.07).check(60).passed
+
+
+def test_a_constant_P_holds_for_any_rate(design):
+    check = certify_sampled(design, 0.01, basis=("1",), rate_bound=0.0, check=100)
+    assert check.passed and check.certificate.rate_independent
+    fast = dataclasses.replace(check.certificate, rate_bound=50.0).check(100)
+    np.testing.assert_allclose(fast.parts[2].values, check.parts[2].values)
+
+
+def test_bad_input_is_refused(design):
+    with pytest.raises(ValueError, match="Ts"):
+        certify_sampled(design, 0.0)
+    with pytest.raises(ValueError, match="Ts"):
+        certify_sampled(design, -1e-3)
+    with pytest.raises(ValueError, match="inside the design's rope-length range"):
+        certify_sampled(design, 0.01, l_range=(0.05, 0.7))
+    with pytest.raises(TypeError, match="ambiguous"):
+        certify_sampled(np.asarray(design.K), 0.01)
+    with pytest.raises(TypeError, match="HinfDesign, a ServoGain or an LpvDesign"):
+        certify_sampled("proposed", 0.01)
+    with pytest.raises(ValueError, match="basis"):
+        certify_sampled(design, 0.01, basis=("1/l", "1"))
+    with pytest.raises(ValueError, match="n_lmi"):
+        certify_sampled(design, 0.01, n_lmi=1)
+
+
+@pytest.mark.slow
+def test_max_certified_period_is_certified_and_below_the_frozen_limit(design):
+    Ts = max_certified_period(design, rtol=0.05, n_lmi=12, check=150)
+    assert certify_sampled(design, Ts, n_lmi=12, check=150).passed
+    # independent: the largest period with every frozen ZOH loop Schur stable bounds any certificate
+    ls = np.linspace(0.1, 0.7, 61)
+    assert frozen_radii(design, Ts, ls).max() < 1.0
+    assert frozen_radii(design, 1.1 * Ts, ls).max() > 1.0 or Ts > 0.04
