@@ -187,9 +187,8 @@ def sampled_loop_matrix(design, l: float, Ts: float, *, crane: CraneParameters |
     >>> A_d = cc.sampled_loop_matrix(design, 0.4, 1e-3)
     >>> bool(max(abs(np.linalg.eigvals(A_d))) < 1)                 # a stable sampled loop
     True
-    >>> A_cl = design.A_cl(0.4) if hasattr(design, "A_cl") else None
-    >>> bool(np.allclose(A_d, np.eye(5) + 1e-3 * (cc.servo_matrices(None, 0.4)[0]
-    ...      + cc.servo_matrices(None, 0.4)[1] @ design.K), atol=1e-4))   # ≈ I + Ts A_cl
+    >>> A_s, B_s = cc.servo_matrices(None, 0.4)[:2]
+    >>> bool(np.allclose(A_d, np.eye(5) + 1e-3 * (A_s + B_s @ design.K), atol=1e-4))   # ≈ I + Ts A_cl
     True
     """
     kind, gain = _gain_kind(design)
