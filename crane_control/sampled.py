@@ -56,7 +56,8 @@ from .scheduled_mrac import ScheduledMracDesign
 Counts = int | None | tuple[int | None, int | None]
 
 __all__ = ["encoder_resolution", "encoder_reading", "VelocityObserver", "design_velocity_observer",
-           "simulate_sampled", "SAMPLED_OUTPUTS", "VELOCITY_ESTIMATES", "ADAPTATION_STEPS", "SAMPLED_ENGINES"]
+           "simulate_sampled", "SAMPLED_OUTPUTS", "VELOCITY_ESTIMATES", "ADAPTATION_STEPS", "SAMPLED_ENGINES",
+           "check_sampling_options"]
 
 _PLANT_OUTPUTS = ["xi", "gamma", "l", "xi_dot", "gamma_dot", "l_dot", "x_p", "r", "l_ref", "F_total", "F_n"]
 #: Outputs of :func:`simulate_sampled`, at the sample times: the true plant signals, the held current,
@@ -670,6 +671,30 @@ def simulate_sampled(scenario: Scenario | None = None, method: str = "scheduled"
         hinf=design, mrac=mrac, success=success, message=message,
         title=title, sysname="sampled_" + str(method),
     )
+
+
+def check_sampling_options(Ts: float = 1e-3, counts: Counts = 4096, velocity: str = "observer", tau_v: float = 2e-3,
+                           adaptation_step: str = "semi-implicit", engine: str = "fast") -> None:
+    """Check options of :func:`simulate_sampled` without running it (a campaign checks them up front).
+
+    Raises
+    ------
+    ValueError
+        The error :func:`simulate_sampled` would raise for the same options.
+
+    Examples
+    --------
+    >>> from crane_control.sampled import check_sampling_options
+    >>> check_sampling_options(Ts=1e-3, counts=(4096, None))
+    >>> check_sampling_options(engine="blocks")
+    Traceback (most recent call last):
+        ...
+    ValueError: engine = 'blocks' is invalid: one of ('fast', 'python')
+    """
+    _check_sampling(Ts, tau_v, velocity, adaptation_step)
+    _axis_counts(counts)
+    if engine not in SAMPLED_ENGINES:
+        raise ValueError(f"engine = {engine!r} is invalid: one of {SAMPLED_ENGINES}")
 
 
 def _check_sampling(Ts: float, tau_v: float, velocity: str, adaptation_step: str) -> tuple[float, float]:

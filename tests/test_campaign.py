@@ -876,3 +876,38 @@ def test_sample_records_are_pandas_records():
         got = _records(frame)
         assert got == want
         assert [[type(v) for v in r.values()] for r in got] == [[type(v) for v in r.values()] for r in want]
+
+
+# --- campaigns of sampled runs on encoders (run_campaign(sampled=...)) -----------------------------------------
+
+
+def test_a_sampled_campaign_row_is_the_sampled_run_of_its_realisation(tmp_path):
+    from crane_control.sampled import simulate_sampled
+
+    base = paper_scenario(horizon=1.5, n_points=151)
+    options = {"Ts": 2e-3, "counts": (4096, 16384)}
+    table = run_campaign(2, seed=3, scenario=base, methods=("scheduled",), sampled=options, progress=False,
+                         out_dir=tmp_path / "c")
+    assert table.attrs["sampled"] == options and list(table["method"]) == ["scheduled", "scheduled"]
+    samples = cmp.latin_hypercube(2, seed=3, ranges=cmp.UncertaintyRanges(l_range=base.l_range))
+    realisation = cmp.sample_scenario(base, samples.to_dict("records")[1], "nominal")
+    expected = metrics(simulate_sampled(realisation, "scheduled", **options), realisation)
+    row = table[table["sample"] == 1].iloc[0]
+    assert row["status"] == "ok"
+    for name in METRIC_NAMES:
+        assert row[name] == pytest.approx(expected[name], rel=1e-12, abs=1e-15, nan_ok=True), name
+    # the options are part of the campaign's identity: another resolution is another campaign
+    with pytest.raises(ValueError, match="differing"):
+        run_campaign(2, seed=3, scenario=base, methods=("scheduled",), sampled={"Ts": 2e-3}, progress=False,
+                     out_dir=tmp_path / "c", resume=True)
+
+
+def test_a_sampled_campaign_refuses_what_simulate_sampled_cannot_run():
+    with pytest.raises(ValueError, match="not \\['conventional'\\]"):
+        run_campaign(2, sampled=True, progress=False)
+    with pytest.raises(ValueError, match="unknown option"):
+        run_campaign(2, methods=("proposed",), sampled={"Ts": 1e-3, "quantiser": "round"}, progress=False)
+    with pytest.raises(ValueError, match="counts"):
+        run_campaign(2, methods=("proposed",), sampled={"counts": 1}, progress=False)
+    with pytest.raises(TypeError, match="sampled must be"):
+        run_campaign(2, methods=("proposed",), sampled="encoders", progress=False)

@@ -50,6 +50,9 @@ __all__ = [
     "CampaignInterrupted",
     "CheckpointWarning",
     "default_engine",
+    "check_sampled",
+    "SAMPLED_METHODS",
+    "SAMPLED_OPTIONS",
     "run_samples",
     "run_campaign",
 ]
@@ -148,10 +151,57 @@ def _joined(messages: list[str]) -> str:
     return " | ".join(dict.fromkeys(messages))
 
 
-def _run_method(scenario: Scenario, method: str, engine: str, hinf: Any, mrac: Any, row: dict[str, Any]) -> None:
+#: The methods a campaign of sampled runs (``run_campaign(sampled=...)``) may run: those of ``simulate_sampled``.
+SAMPLED_METHODS = ("proposed", "scheduled")
+#: The keywords of :func:`~crane_control.sampled.simulate_sampled` a campaign's ``sampled`` dict may set.
+SAMPLED_OPTIONS = ("Ts", "counts", "velocity", "tau_v", "adaptation_step", "engine")
+
+
+def check_sampled(sampled: Any, methods: tuple[str, ...]) -> dict[str, Any] | None:
+    """The ``sampled`` option of a campaign, checked: None, or keywords of ``simulate_sampled``.
+
+    ``True`` is ``{}`` (its defaults: 1 kHz, 4096-count encoders, the
+    observer, the compiled loop); a dict may set :data:`SAMPLED_OPTIONS`.
+    Every method must be one of :data:`SAMPLED_METHODS`.  The values are
+    checked by a zero-length run's validation, here, before any sample runs.
+
+    Examples
+    --------
+    >>> from crane_control.campaign.runner import check_sampled
+    >>> check_sampled({"counts": (4096, 16384)}, ("proposed", "scheduled"))
+    {'counts': (4096, 16384)}
+    >>> check_sampled(True, ("conventional", "proposed"))
+    Traceback (most recent call last):
+        ...
+    ValueError: a sampled campaign runs ('proposed', 'scheduled'), not ['conventional']
+    """
+    if sampled is None or sampled is False:
+        return None
+    options = {} if sampled is True else sampled
+    if not isinstance(options, dict):
+        raise TypeError(f"sampled must be None, True or a dict of simulate_sampled keywords, got {sampled!r}")
+    unknown = sorted(set(options) - set(SAMPLED_OPTIONS))
+    if unknown:
+        raise ValueError(f"sampled: unknown option(s) {unknown}; valid: {list(SAMPLED_OPTIONS)}")
+    if not set(methods) <= set(SAMPLED_METHODS):
+        others = [m for m in methods if m not in SAMPLED_METHODS]
+        raise ValueError(f"a sampled campaign runs {SAMPLED_METHODS}, not {others}")
+    from ..sampled import check_sampling_options
+
+    check_sampling_options(**options)
+    return dict(options)
+
+
+def _run_method(scenario: Scenario, method: str, engine: str, hinf: Any, mrac: Any, row: dict[str, Any],
+                sampled: dict[str, Any] | None = None) -> None:
     """Simulate one method and fill its row (metrics, or status/error when it fails)."""
     try:
-        resp = simulate(scenario, method=method, engine=engine, hinf=hinf, mrac=mrac)
+        if sampled is not None:
+            from ..sampled import simulate_sampled
+
+            resp = simulate_sampled(scenario, method, hinf, mrac, **sampled)
+        else:
+            resp = simulate(scenario, method=method, engine=engine, hinf=hinf, mrac=mrac)
     except RECORDED_ERRORS as exc:
         row.update(status="error", error=_describe_error(exc))
         return
@@ -181,7 +231,7 @@ def _records(samples: pd.DataFrame) -> list[dict[str, Any]]:
 
 
 def run_samples(samples: pd.DataFrame, scenario_state: dict[str, Any], design: str, engine: str,
-                methods: tuple[str, ...] = METHOD_ORDER) -> pd.DataFrame:
+                methods: tuple[str, ...] = METHOD_ORDER, sampled: dict[str, Any] | None = None) -> pd.DataFrame:
     """Run ``methods`` (default conventional and proposed) on every sample of ``samples``; one chunk's task.
 
     The conventional and proposed methods share the scenario's H∞ and MRAC
@@ -194,7 +244,9 @@ def run_samples(samples: pd.DataFrame, scenario_state: dict[str, Any], design: s
     recorded in that row's ``status`` and ``error`` (metrics NaN); with
     ``design="per_sample"`` or an invalid realisation it marks both methods
     of the sample.  Warnings are recorded in ``warning``.  Deterministic: no
-    random numbers are drawn here.
+    random numbers are drawn here.  With ``sampled`` (keywords of
+    :func:`~crane_control.sampled.simulate_sampled`) each method runs as the
+    digital controller on encoders instead of in continuous time.
 
     Returns
     -------
@@ -235,7 +287,8 @@ def run_samples(samples: pd.DataFrame, scenario_state: dict[str, Any], design: s
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
                 shared = method in METHOD_ORDER  # the baselines design their own gains (method_setup)
-                _run_method(scenario, method, engine, hinf if shared else None, mrac if shared else None, row)
+                _run_method(scenario, method, engine, hinf if shared else None, mrac if shared else None, row,
+                            sampled)
             row["warning"] = _joined(setup_warnings + [str(w.message) for w in caught])
         rows.extend(pair.values())
     return table_frame(rows)
@@ -611,6 +664,7 @@ def run_campaign(
     mp_context: str | None = None,
     connect_timeout: float = CONNECT_TIMEOUT,
     methods: Any = METHOD_ORDER,
+    sampled: Any = None,
 ) -> pd.DataFrame:
     """Run a paired robustness campaign (conventional vs proposed, and any baselines, on the same realisations).
 
@@ -676,6 +730,14 @@ def run_campaign(
         were (tables, checkpoints) and their cost: ``"scheduled_hinf"`` adds
         a semidefinite design per crane, i.e. per sample with
         ``design="per_sample"``.
+    sampled : None, True or dict, optional
+        Run each method as the digital controller of
+        :func:`~crane_control.sampled.simulate_sampled` (zero-order hold,
+        quantised encoders, the velocity observer) instead of in continuous
+        time: ``True`` for its defaults (1 kHz, 4096 counts, the compiled
+        loop) or a dict of :data:`SAMPLED_OPTIONS` (e.g. ``{"counts": (4096,
+        16384)}``).  The methods must be among :data:`SAMPLED_METHODS`; the
+        metrics are those of the true plant state at the samples.
 
     Returns
     -------
@@ -741,6 +803,7 @@ def run_campaign(
     _check_options(n, scenario, ranges, design, engine, chunk_size, workers, max_chunks, client, scheduler,
                    out_dir)
     methods = check_methods(methods)
+    sampled = check_sampled(sampled, methods)
     samples = latin_hypercube(n, seed, ranges) if samples is None else _given_samples(samples, n)
 
     # --- the executor's cluster first: an unreachable scheduler fails before anything is written
@@ -759,6 +822,8 @@ def run_campaign(
                   "chunk_size": int(chunk_size), "ranges": ranges.as_dict(), "scenario": repr(sorted(state.items()))}
         if methods != METHOD_ORDER:  # the pair's checkpoints keep their fingerprint
             config["methods"] = list(methods)
+        if sampled is not None:
+            config["sampled"] = repr(sorted(sampled.items()))
 
         # --- checkpoints: the manifest, and the chunks a resume reuses
         checkpoint = None
@@ -775,8 +840,8 @@ def run_campaign(
             pending = pending[:max_chunks]
 
         # --- run the pending chunks on one executor
-        _run_pending(chunks, pending, results, checkpoint, (state, design, engine, methods), workers, dask_client,
-                     mp_context, progress, len(samples))
+        _run_pending(chunks, pending, results, checkpoint, (state, design, engine, methods, sampled), workers,
+                     dask_client, mp_context, progress, len(samples))
     finally:
         if own_client:
             dask_client.close()
@@ -784,7 +849,7 @@ def run_campaign(
     # --- the table
     parts = [results[k] for k in sorted(results)]
     table = sort_table(pd.concat(parts, ignore_index=True) if parts else table_frame([]))
-    table.attrs.update(seed=int(seed), n=int(n), design=design, engine=engine, methods=list(methods),
+    table.attrs.update(seed=int(seed), n=int(n), design=design, engine=engine, methods=list(methods), sampled=sampled,
                        complete=len(results) == len(chunks),
                        recomputed_chunks=len(checkpoint.recomputed) if checkpoint is not None else 0)
     return table
