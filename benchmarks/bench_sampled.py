@@ -5,6 +5,7 @@ Run from the repository root::
     python benchmarks/bench_sampled.py                 # both parts (the Python engine's run takes minutes)
     python benchmarks/bench_sampled.py --no-python     # without the Python engine's reference run
     python benchmarks/bench_sampled.py --n 200 --workers 2
+    python benchmarks/bench_sampled.py --no-python --observer-sweep 100   # and the observer's noise settings
 
 Part 1 times, on the paper scenario (10 s, exact stick-slip), a continuous fast run (``simulate``), a sampled
 run on the compiled loop (``simulate_sampled(engine="fast")``) and, once, the same sampled run on the Python
@@ -31,10 +32,22 @@ import crane_control as cc
 from crane_control.sampled import simulate_sampled
 
 
-def must_bounds(crane: cc.CraneParameters) -> dict[str, float]:
-    """The bounds a sampled scheduled run on 4096-count encoders must meet; the breakaway current is f_s / k_tj."""
+def must_bounds(crane: cc.CraneParameters, method: str = "scheduled") -> dict[str, float]:
+    """The bounds a sampled run on 4096-count encoders must meet; the breakaway current is f_s / k_tj.
+
+    "scheduled": settling, overshoot, residual swing, final error, peak current, switches and current after
+    settling; "proposed" (the paper's method): settling 4.5 s, peak 3 A, 10 switches, final error 0.5 mm.
+    """
+    if method == "proposed":
+        return {"settling_time": 4.5, "final_error": 5e-4, "peak_current": 3.0, "switches_after_settling": 10}
     return {"settling_time": 2.5, "overshoot": 0.010, "residual_swing": 0.003, "final_error": 3e-4,
             "peak_current": 3.0, "switches_after_settling": 10, "current_rms_after_settling": crane.f_s / crane.k_tj}
+
+
+def _meets(rows, bounds) -> tuple[dict, np.ndarray]:
+    ok = rows["status"] == "ok"
+    meets = {k: ((rows[k] <= v) & ok).to_numpy() for k, v in bounds.items()}
+    return meets, np.logical_and.reduce(list(meets.values()))
 
 
 def _timed(fn, repeat: int) -> tuple[float, float, object]:
@@ -74,25 +87,23 @@ def engine_costs(repeat: int, python: bool) -> list[str]:
 
 def encoder_campaign(n: int, seed: int, workers: int) -> tuple[list[str], float]:
     scenario = cc.paper_scenario()
-    bounds = must_bounds(scenario.nominal_crane)
     c0, w0 = time.perf_counter(), time.process_time()
     table = cc.campaign.run_campaign(n, seed, methods=("proposed", "scheduled"), sampled=True, workers=workers,
                                      progress=False)
     wall = time.perf_counter() - c0
     lines = [f"Campaign: `run_campaign({n}, seed={seed}, methods=('proposed', 'scheduled'), sampled=True, "
              f"workers={workers})`: {wall:.1f} s wall (designs included; {time.process_time() - w0:.1f} s CPU in "
-             "the parent process).", "",
-             "| method | runs ok | meet every bound | " + " | ".join(f"{k} ≤ {v:g}" for k, v in bounds.items())
-             + " |", "|---|---|---|" + "---|" * len(bounds)]
+             "the parent process). Each method's own bounds; a cell counts the samples within that bound.", ""]
     failing = {}
     for method in ("proposed", "scheduled"):
+        bounds = must_bounds(scenario.nominal_crane, method)
         rows = table[table["method"] == method]
-        ok = rows["status"] == "ok"
-        meets = {k: (rows[k] <= v) & ok for k, v in bounds.items()}
-        every = np.logical_and.reduce([m.to_numpy() for m in meets.values()])
+        meets, every = _meets(rows, bounds)
         failing[method] = rows[~every]
-        lines.append(f"| {method} | {int(ok.sum())}/{len(rows)} | {int(every.sum())} ({100 * every.mean():.1f} %) | "
-                     + " | ".join(f"{int(m.sum())}" for m in meets.values()) + " |")
+        lines += ["| method | runs ok | meet every bound | " + " | ".join(f"{k} ≤ {v:g}" for k, v in bounds.items())
+                  + " |", "|---|---|---|" + "---|" * len(bounds),
+                  f"| {method} | {int((rows['status'] == 'ok').sum())}/{len(rows)} | {int(every.sum())} "
+                  f"({100 * every.mean():.1f} %) | " + " | ".join(f"{int(m.sum())}" for m in meets.values()) + " |", ""]
     fail = failing["scheduled"]
     lines += ["", f"Scheduled samples that miss a bound: {len(fail)} of {n}; the first 20 "
               "(masses [kg], friction [N], payload, and the metrics):", "",
@@ -106,6 +117,45 @@ def encoder_campaign(n: int, seed: int, workers: int) -> tuple[list[str], float]
     return lines, wall
 
 
+def observer_sweep(n: int, seed: int) -> list[str]:
+    """The scheduled method on encoders for observer noise settings and adaptation times, on ``n`` realisations."""
+    import pandas as pd
+
+    from crane_control import campaign as cmp
+    from crane_control.methods import method_setup
+    from crane_control.sampled import design_velocity_observer, encoder_resolution
+    from crane_control.scheduled_mrac import design_scheduled_mrac
+
+    base = cc.paper_scenario()
+    p = base.nominal_crane
+    lo, hi = base.l_range
+    lpv = method_setup(base, "scheduled").hinf
+    bounds = must_bounds(p)
+    recs = cmp.latin_hypercube(n, seed, cmp.UncertaintyRanges(l_range=base.l_range)).to_dict("records")
+    scenarios = [cmp.sample_scenario(base, rec, "nominal") for rec in recs]
+    lines = [f"Observer noise and adaptation, the scheduled method on {n} realisations (seed {seed}): the force "
+             "noise `(f_s/k_tj)^2 / force_time`, the swing noise `factor (g/l_mid)^1.5`, the MRAC's adaptation "
+             "time; each cell the share of samples within that bound.", "",
+             "| force_time [s] | swing factor | adaptation [s] | every bound | "
+             + " | ".join(bounds) + " |", "|---|---|---|---|" + "---|" * len(bounds)]
+    for force_time, swing, tau in ((0.01, 1e-4, 0.01), (1.0, 1e-6, 0.01), (1.0, 1e-6, 0.2), (1.0, 1e-7, 0.2),
+                                   (1.0, 1e-8, 0.01), (1.0, 1e-8, 0.2), (1.0, 1e-9, 0.2), (0.1, 1e-8, 0.2),
+                                   (10.0, 1e-8, 0.2)):
+        obs = design_velocity_observer(p, base.l_range, 1e-3, encoder_resolution(p, 4096),
+                                       force_noise=(p.f_s / p.k_tj) ** 2 / force_time,
+                                       swing_noise=swing * (p.g / (0.5 * (lo + hi))) ** 1.5)
+        mrac = design_scheduled_mrac(lpv, adaptation_time=tau)
+        rows = []
+        for sc in scenarios:
+            r = simulate_sampled(sc, "scheduled", lpv, mrac, counts=4096, observer=obs)
+            m = cc.metrics(r, sc) if r.success else {k: np.inf for k in bounds}
+            rows.append({"status": "ok" if r.success else "error", **{k: m[k] for k in bounds}})
+        meets, every = _meets(pd.DataFrame(rows), bounds)
+        lines.append(f"| {force_time:g} | {swing:g} | {tau:g} | {100 * every.mean():.0f} % | "
+                     + " | ".join(f"{100 * v.mean():.0f} %" for v in meets.values()) + " |")
+    return lines
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeat", type=int, default=5)
@@ -114,14 +164,19 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", default="benchmarks/RESULTS_sampled_engine.md")
+    ap.add_argument("--observer-sweep", type=int, default=0, metavar="N",
+                    help="also sweep the observer's noise settings and the adaptation time on N realisations")
     args = ap.parse_args()
     load0 = load_average()
     costs = engine_costs(args.repeat, not args.no_python)
     campaign, _ = encoder_campaign(args.n, args.seed, args.workers)
+    if args.observer_sweep:
+        campaign += ["", *observer_sweep(args.observer_sweep, args.seed)]
     text = ["## The sampled loop on encoders: engine cost and a campaign", "",
             f"Machine: {describe()}; load average {load0} before and {load_average()} after.",
             f"Command: `python benchmarks/bench_sampled.py --repeat {args.repeat} --n {args.n} --seed {args.seed} "
-            f"--workers {args.workers}{' --no-python' if args.no_python else ''}`.", "",
+            f"--workers {args.workers}{' --no-python' if args.no_python else ''}"
+            f"{f' --observer-sweep {args.observer_sweep}' if args.observer_sweep else ''}`.", "",
             "Paper scenario, 10 s, exact stick-slip friction; sampled: Ts = 1 ms, zero-order hold, 4096 counts per "
             "revolution on the trolley pinion and the swing axis, the velocity observer. Medians of "
             f"{args.repeat} warm runs.", "", *costs, "", *campaign, ""]

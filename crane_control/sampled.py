@@ -57,7 +57,8 @@ Counts = int | None | tuple[int | None, int | None]
 
 __all__ = ["encoder_resolution", "encoder_reading", "VelocityObserver", "design_velocity_observer",
            "simulate_sampled", "SAMPLED_OUTPUTS", "VELOCITY_ESTIMATES", "ADAPTATION_STEPS", "SAMPLED_ENGINES",
-           "check_sampling_options"]
+           "ADAPTATIONS", "check_sampling_options", "noise_aware_mrac", "adaptive_error_noise",
+           "sampled_designs"]
 
 _PLANT_OUTPUTS = ["xi", "gamma", "l", "xi_dot", "gamma_dot", "l_dot", "x_p", "r", "l_ref", "F_total", "F_n"]
 #: Outputs of :func:`simulate_sampled`, at the sample times: the true plant signals, the held current,
@@ -72,9 +73,17 @@ ADAPTATION_STEPS = ("semi-implicit", "explicit")
 SAMPLED_ENGINES = ("fast", "python")
 
 #: Default time [s] in which the friction may change by its static value (sizes the observer's force noise).
-DEFAULT_FORCE_TIME = 0.01
-#: Default swing-acceleration noise of the observer, as a multiple of ``(g / l_mid)^{3/2}`` [rad²/s³].
-DEFAULT_SWING_NOISE_FACTOR = 1e-4
+DEFAULT_FORCE_TIME = 1.0
+#: Default swing-acceleration noise of the observer, as a multiple of ``(g / l_mid)^{3/2}`` [rad²/s³]: the
+#: pendulum's model (with the hoisting term) is trusted, the quantisation is the noise.
+DEFAULT_SWING_NOISE_FACTOR = 1e-8
+#: How :func:`simulate_sampled` sizes a default MRAC: for the encoders' noise (:func:`noise_aware_mrac`), or
+#: the scenario's continuous-time design.
+ADAPTATIONS = ("noise-aware", "continuous")
+#: :func:`noise_aware_mrac`: the dead zone is at least this many noise standard deviations of ``‖e_t‖_P``.
+DEFAULT_NOISE_MARGIN = 3.0
+#: :func:`noise_aware_mrac`: the adaptation is at least this many time constants of the observer's slowest mode.
+DEFAULT_OBSERVER_RATIO = 2.0
 
 
 def encoder_resolution(crane: CraneParameters, counts: Counts = 4096) -> tuple[float, float]:
@@ -165,13 +174,18 @@ def encoder_reading(value: float, resolution: float) -> float:
 
 
 def _observer_model(crane: CraneParameters, l: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Continuous ``(A, B, C)`` of ``[ξ, γ, ξ', γ', d]``: eq. (9) at frozen ``l`` plus a constant current ``d``."""
+    """Continuous ``(A, B, C)`` of ``[ξ, γ, ξ', γ', d]``: eq. (9) at frozen ``l`` plus a constant current ``d``.
+
+    Inputs: the motor current and a known angular acceleration of the swing (the hoisting term
+    ``-2 l' γ' / l`` the frozen-``l`` model leaves out, :meth:`VelocityObserver.predict`).
+    """
     A_s, B_s, _, _ = servo_matrices(crane, l)
     A = np.zeros((5, 5))
     A[:4, :4] = A_s[:4, :4]
     A[:4, 4] = B_s[:4, 0]
-    B = np.zeros((5, 1))
+    B = np.zeros((5, 2))
     B[:4, 0] = B_s[:4, 0]
+    B[3, 1] = 1.0
     C = np.zeros((2, 5))
     C[0, 0] = C[1, 1] = 1.0
     return A, B, C
@@ -200,7 +214,8 @@ class VelocityObserver:
         in ``1/l`` (the model's entries are affine in ``1/l``), outside it
         held at the ends.
     Phi, Gam, M, P : ndarray
-        Stacks over ``lengths``: ``Φ`` (5x5), ``Γ`` (5x1), the filter gain
+        Stacks over ``lengths``: ``Φ`` (5x5), ``Γ`` (5x2: the current and
+        a swing acceleration, both held over the sample), the filter gain
         ``M = P Cᵀ (C P Cᵀ + R)⁻¹`` (5x2) and the prediction covariance ``P``
         (the DARE solution, ``scipy.linalg.solve_discrete_are``).
     QN, RN : ndarray
@@ -226,7 +241,7 @@ class VelocityObserver:
     (5,)
     >>> rates = np.sort(np.abs(np.log(observer.poles(0.4)))) / observer.Ts  # [rad/s]
     >>> np.round(rates, -1)
-    array([ 90.,  90., 610., 610., 610.])
+    array([ 10.,  10., 280., 280., 280.])
     """
 
     Ts: float
@@ -252,6 +267,22 @@ class VelocityObserver:
         i, w = self._weights(l)
         return tuple((1.0 - w) * a[i] + w * a[i + 1] for a in (self.Phi, self.Gam, self.M))
 
+    def filtered_covariance(self, l: float) -> np.ndarray:
+        """Stationary covariance of the filtered estimation error at ``l``: ``(I - M C) P`` (5x5).
+
+        ``P`` (the prediction covariance) and ``M`` interpolated on :attr:`lengths` as :meth:`matrices`.
+        """
+        i, w = self._weights(l)
+        P = (1.0 - w) * self.P[i] + w * self.P[i + 1]
+        M = (1.0 - w) * self.M[i] + w * self.M[i + 1]
+        return (np.eye(5) - M @ self.C) @ P
+
+    def slowest_rate(self) -> float:
+        """The slowest decay rate [1/s] of the estimation error over the grid: ``min -ln|z| / Ts``."""
+        rates = [float((-np.log(np.abs(np.linalg.eigvals((np.eye(5) - M @ self.C) @ Phi)))).min()) / self.Ts
+                 for Phi, M in zip(self.Phi, self.M, strict=True)]
+        return min(rates)
+
     def poles(self, l: float) -> np.ndarray:
         """Eigenvalues of the estimation error dynamics ``(I - M C) Φ`` at ``l`` (z-plane)."""
         Phi, _, M = self.matrices(l)
@@ -262,10 +293,17 @@ class VelocityObserver:
         M = self.matrices(l)[2]
         return z_pred + M @ (np.asarray(y, dtype=float) - self.C @ z_pred)
 
-    def predict(self, z: np.ndarray, u: float, l: float) -> np.ndarray:
-        """``ẑ_k+1|k`` from ``ẑ_k|k`` and the current ``u`` held over the sample."""
+    def predict(self, z: np.ndarray, u: float, l: float, l_dot: float = 0.0) -> np.ndarray:
+        """``ẑ_k+1|k`` from ``ẑ_k|k``, the current ``u`` held over the sample and the rope's rate ``l_dot``.
+
+        The hoisting term of the swing, ``γ'' ∋ -2 l' γ' / l`` (eq. (2) with a
+        moving rope), enters as a known angular acceleration held over the
+        sample, from the filtered ``γ'`` and the measured ``l'``: the
+        frozen-``l`` model would otherwise mistake it for noise.
+        """
         Phi, Gam, _ = self.matrices(l)
-        return Phi @ z + Gam[:, 0] * float(u)
+        swing_accel = -2.0 * float(l_dot) * float(z[3]) / float(l)
+        return Phi @ z + Gam[:, 0] * float(u) + Gam[:, 1] * swing_accel
 
 
 def design_velocity_observer(crane: CraneParameters | None = None, l_range=(0.1, 0.7), Ts: float = 1e-3,
@@ -286,12 +324,12 @@ def design_velocity_observer(crane: CraneParameters | None = None, l_range=(0.1,
         (:func:`encoder_resolution`).
     force_noise : float, optional
         Intensity [A²/s] of the random walk of the disturbance current.
-        Default ``(f_s / k_tj)² / 0.01 s``: the friction may change by its
-        static value within 10 ms (stick/slip transitions and reversals do).
+        Default ``(f_s / k_tj)² / 1 s`` (:data:`DEFAULT_FORCE_TIME`).
     swing_noise : float, optional
-        Intensity [rad²/s³] of a white angular acceleration on the swing (the
-        hoisting coupling the frozen-``l`` model leaves out).  Default
-        ``1e-4 (g / l_mid)^{3/2}``.
+        Intensity [rad²/s³] of a white angular acceleration on the swing
+        (what the model of the pendulum leaves out: its prediction carries the
+        hoisting term, :meth:`VelocityObserver.predict`).  Default
+        ``1e-8 (g / l_mid)^{3/2}`` (:data:`DEFAULT_SWING_NOISE_FACTOR`).
     n_lengths : int
         Grid size (>= 2).
 
@@ -308,12 +346,13 @@ def design_velocity_observer(crane: CraneParameters | None = None, l_range=(0.1,
     Riccati equation of the filter (``scipy.linalg.solve_discrete_are``,
     whose residual on this badly scaled problem — metres, radians and
     amperes, ``R`` of order 1e-11 — is 1e-11 relative, against 1e-6 for
-    ``control.dlqe``'s SLICOT solver), ``M = P Cᵀ (C P Cᵀ + R)⁻¹``.  On the default
-    crane at 1 kHz with 4096 counts the trolley/disturbance poles are at
-    about 610 rad/s and the swing's at about 85 rad/s, damping ratio >= 0.5;
-    the stationary standard deviations of the filtered velocity errors are
-    about 2 mm/s and 13-23 mrad/s (against 9.7 mm/s and 1.5 rad/s per count
-    of a backward difference).
+    ``control.dlqe``'s SLICOT solver), ``M = P Cᵀ (C P Cᵀ + R)⁻¹``.
+
+    The default noise intensities were chosen by paired campaigns on
+    encoders (``benchmarks/bench_sampled.py --observer-sweep N``): process noise
+    a hundred times below the former defaults on the friction and ten
+    thousand times below on the swing cut the noise the gain turns into
+    current by an order of magnitude; docs/implementation.md has the table.
 
     Examples
     --------
@@ -355,7 +394,7 @@ def design_velocity_observer(crane: CraneParameters | None = None, l_range=(0.1,
     Phis, Gams, Ms, Ps = [], [], [], []
     for l in lengths:
         A, B, C = _observer_model(p, l)
-        Phi, Gam, *_ = sig.cont2discrete((A, B, C, np.zeros((2, 1))), Ts, method="zoh")
+        Phi, Gam, *_ = sig.cont2discrete((A, B, C, np.zeros((2, 2))), Ts, method="zoh")
         P = sla.solve_discrete_are(Phi.T, C.T, G @ QN @ G.T, RN)  # the filter DARE (dual of the LQR one)
         Ms.append(P @ C.T @ np.linalg.inv(C @ P @ C.T + RN))
         Phis.append(Phi)
@@ -363,6 +402,105 @@ def design_velocity_observer(crane: CraneParameters | None = None, l_range=(0.1,
         Ps.append(P)
     return VelocityObserver(Ts=Ts, lengths=lengths, Phi=np.array(Phis), Gam=np.array(Gams), M=np.array(Ms),
                             P=np.array(Ps), QN=QN, RN=RN, resolution=(dxi, dgam), C=C)
+
+
+def adaptive_error_noise(mrac: Any, observer: VelocityObserver) -> float:
+    """The largest standard deviation over the rope grid of ``‖e_t‖_P`` that the observer's error alone causes.
+
+    ``e_t = x_r - x̂_s`` carries the estimation error of ``x̂_s``; with its
+    stationary covariance ``Σ(l)`` (:meth:`VelocityObserver.filtered_covariance`,
+    the positions and velocities; the integrator's share is negligible)
+    ``E ‖e_t‖²_P = tr(P(l) Σ(l))``, with the adaptive law's ``P`` (constant,
+    or ``P(l)`` of a scheduled MRAC).
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control.sampled import adaptive_error_noise, design_velocity_observer
+    >>> hinf, mrac = cc.paper_scenario().designs()
+    >>> noise = adaptive_error_noise(mrac, design_velocity_observer(n_lengths=5))
+    >>> bool(0.0 < noise < 0.1)
+    True
+    """
+    worst = 0.0
+    for l in observer.lengths:
+        S = np.zeros((5, 5))
+        S[:4, :4] = observer.filtered_covariance(float(l))[:4, :4]
+        P = mrac.P(float(l)) if callable(mrac.P) else np.asarray(mrac.P, dtype=float)
+        worst = max(worst, math.sqrt(max(float(np.trace(P @ S)), 0.0)))
+    return worst
+
+
+def noise_aware_mrac(design: Any, observer: VelocityObserver, *, crane: CraneParameters | None = None,
+                     noise_margin: float = DEFAULT_NOISE_MARGIN, observer_ratio: float = DEFAULT_OBSERVER_RATIO):
+    """The MRAC around ``design`` for a controller on encoders: adaptation slower than the observer, above its noise.
+
+    Parameters
+    ----------
+    design : HinfDesign or LpvDesign
+        The gain: a constant one gets :func:`~crane_control.design_mrac`, a
+        scheduled one :func:`~crane_control.design_scheduled_mrac`.
+    observer : VelocityObserver
+        The velocity observer the controller reads its state from.
+    crane : CraneParameters, optional
+        The design crane (default the design's).
+    noise_margin : float
+        The scheduled law's dead zone ``e_0`` is at least this many standard
+        deviations of the observer's noise in ``‖e_t‖_P``
+        (:func:`adaptive_error_noise`).
+    observer_ratio : float
+        The adaptation time is at least this many time constants
+        ``1 / slowest_rate`` of the observer (:meth:`VelocityObserver.slowest_rate`).
+
+    Returns
+    -------
+    MracDesign or ScheduledMracDesign
+        Designed with the larger of the default adaptation time and
+        ``observer_ratio / observer.slowest_rate()``, and (scheduled) the larger
+        of the default dead zone and ``noise_margin`` times the noise; its
+        certificate (Theorem 2) is that of the law as shipped.
+
+    Notes
+    -----
+    The adaptive law of eq. (22) integrates ``φ s`` with ``s = e_tᵀ P B_s``;
+    on encoders ``e_t`` holds the observer's estimation error, a coloured
+    noise of bandwidth about the observer's slowest rate.  A weight/error loop
+    faster than that adapts on the noise (Ioannou & Sun, *Robust Adaptive
+    Control*, 1996, sec. 8.4: the parameter drift), so its time is bounded by
+    the observer's; a dead zone below the noise level adapts on it at every
+    sample, so it is bounded by the noise (sec. 8.5.4).  Γ enters the
+    certificates of Theorem 2 only through the cancellation of the weight
+    error's terms, and the dead zone's law is the one the scheduled
+    certificate covers, so each design's own certificate holds for what is
+    shipped.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control.sampled import design_velocity_observer, noise_aware_mrac
+    >>> hinf, mrac = cc.paper_scenario().designs()
+    >>> observer = design_velocity_observer(n_lengths=5)
+    >>> sampled = noise_aware_mrac(hinf, observer)
+    >>> bool(sampled.adaptation_time >= 2.0 / observer.slowest_rate()), sampled.check().passed
+    (True, True)
+    """
+    from .mrac import DEFAULT_ADAPTATION_TIME, design_mrac
+    from .scheduled_mrac import design_scheduled_mrac
+
+    if not isinstance(observer, VelocityObserver):
+        raise TypeError(f"observer must be a VelocityObserver (design_velocity_observer), "
+                        f"got {type(observer).__name__}")
+    for name, v in (("noise_margin", noise_margin), ("observer_ratio", observer_ratio)):
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            raise ValueError(f"{name} = {v!r} is invalid: it must be finite and > 0")
+    tau = max(DEFAULT_ADAPTATION_TIME, float(observer_ratio) / observer.slowest_rate())
+    if isinstance(design, LpvDesign):
+        mrac = design_scheduled_mrac(design, crane, adaptation_time=tau)
+        floor = float(noise_margin) * adaptive_error_noise(mrac, observer)
+        if mrac.dead_zone < floor:
+            mrac = design_scheduled_mrac(design, crane, adaptation_time=tau, dead_zone=floor)
+        return mrac
+    return design_mrac(design, crane, adaptation_time=tau)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -473,10 +611,10 @@ class _VelocityEstimate:
         self.zf = self.observer.correct(self.z, q, l)
         return self.zf[:2], self.zf[2:4]
 
-    def advance(self, I_t: float, l: float) -> None:
-        """Carry the estimate to the next sample under the held current ``I_t``."""
+    def advance(self, I_t: float, l: float, l_dot: float) -> None:
+        """Carry the estimate to the next sample under the held current ``I_t`` (the rope at rate ``l_dot``)."""
         if self.kind == "observer":
-            self.z = self.observer.predict(self.zf, I_t, l)
+            self.z = self.observer.predict(self.zf, I_t, l, l_dot)
 
 
 @functools.lru_cache(maxsize=32)
@@ -484,6 +622,57 @@ def _default_observer(crane: CraneParameters, l_range: tuple[float, float], Ts: 
                       resolution: tuple[float, float]) -> VelocityObserver:
     """:func:`design_velocity_observer` remembered by its (immutable) arguments: a campaign designs it once."""
     return design_velocity_observer(crane, l_range, Ts, resolution)
+
+
+def sampled_designs(scenario: Scenario | None = None, method: str = "scheduled", design: Any = None, mrac: Any = None,
+                    *, Ts: float = 1e-3, counts: Counts = 4096, velocity: str = "observer",
+                    observer: VelocityObserver | None = None, adaptation: str = "noise-aware"):
+    """The designs :func:`simulate_sampled` runs with these options: ``(MethodSetup, observer or None)``.
+
+    The gain and MRAC default as in :func:`simulate_sampled` (for the
+    observer and ``adaptation="noise-aware"``, :func:`noise_aware_mrac`), and
+    the observer is the given one or the default for the encoders.  Both are
+    remembered, so calling this once before a campaign's workers start
+    designs them once (a forked worker inherits them).
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control.sampled import sampled_designs
+    >>> setup, observer = sampled_designs(cc.paper_scenario(), "proposed")
+    >>> type(setup.mrac).__name__, observer.Ts
+    ('MracDesign', 0.001)
+    >>> bool(setup.mrac.adaptation_time > cc.paper_scenario().designs()[1].adaptation_time)  # slower than 10 ms
+    True
+    """
+    scenario = paper_scenario() if scenario is None else scenario
+    if method not in ("proposed", "scheduled"):
+        raise ValueError(f"method = {method!r} is invalid: 'proposed' or 'scheduled'")
+    if adaptation not in ADAPTATIONS:
+        raise ValueError(f"adaptation = {adaptation!r} is invalid: one of {ADAPTATIONS}")
+    setup = method_setup(scenario, method, hinf=design, mrac=mrac)
+    if velocity != "observer":
+        return setup, None
+    observer = _sampling_observer(scenario, float(Ts), encoder_resolution(scenario.crane, counts), observer)
+    if mrac is None and adaptation == "noise-aware":
+        setup = method_setup(scenario, method, hinf=setup.hinf, mrac=_noise_aware_default(setup.hinf, observer, None))
+    return setup, observer
+
+
+def _noise_aware_default(design: Any, observer: VelocityObserver, crane: CraneParameters | None):
+    """:func:`noise_aware_mrac`, remembered per design, observer and crane (a campaign sizes it once)."""
+    key = (id(design), id(observer), crane)
+    hit = _NOISE_AWARE.get(key)
+    if hit is not None and hit[0] is design and hit[1] is observer:
+        return hit[2]
+    mrac = noise_aware_mrac(design, observer, crane=crane)
+    if len(_NOISE_AWARE) >= 16:
+        _NOISE_AWARE.pop(next(iter(_NOISE_AWARE)))
+    _NOISE_AWARE[key] = (design, observer, mrac)  # the objects themselves: an id is reused only once freed
+    return mrac
+
+
+_NOISE_AWARE: dict[tuple, tuple] = {}
 
 
 def _sampling_observer(scenario, Ts: float, resolution: tuple[float, float],
@@ -508,7 +697,8 @@ def _sampling_observer(scenario, Ts: float, resolution: tuple[float, float],
 def simulate_sampled(scenario: Scenario | None = None, method: str = "scheduled", design: Any = None,
                      mrac: Any = None, *, Ts: float = 1e-3, counts: Counts = 4096, velocity: str = "observer",
                      tau_v: float = 2e-3, observer: VelocityObserver | None = None,
-                     adaptation_step: str = "semi-implicit", engine: str = "fast") -> CraneResponse:
+                     adaptation_step: str = "semi-implicit", engine: str = "fast",
+                     adaptation: str = "noise-aware") -> CraneResponse:
     """Simulate the loop with the controller sampled every ``Ts`` (zero-order hold) and quantised encoders.
 
     Parameters
@@ -521,8 +711,11 @@ def simulate_sampled(scenario: Scenario | None = None, method: str = "scheduled"
         The gain (constant or scheduled); default the scenario's, as in
         :func:`~crane_control.simulate` (:func:`~crane_control.methods.method_setup`).
     mrac : MracDesign or ScheduledMracDesign, optional
-        Default the scenario's, or for a given scheduled ``design`` the
-        scheduled MRAC around it.
+        Default: with the observer and ``adaptation="noise-aware"``, the MRAC
+        around the gain sized for the encoders' noise
+        (:func:`noise_aware_mrac`); otherwise the scenario's, or for a given
+        scheduled ``design`` the scheduled MRAC around it.  A given ``mrac`` is
+        used as it is.
     Ts : float
         Sampling period [s], > 0.
     counts : int, None or (int or None, int or None)
@@ -538,6 +731,10 @@ def simulate_sampled(scenario: Scenario | None = None, method: str = "scheduled"
         encoders' resolution (an axis read exactly: that of 4096 counts).
     adaptation_step : {"semi-implicit", "explicit"}
         Order of the adaptive law's step (module docstring).
+    adaptation : {"noise-aware", "continuous"}
+        How the default ``mrac`` is sized (:data:`ADAPTATIONS`): for the
+        observer's noise, or the scenario's continuous-time design (its
+        adaptation time of 10 ms adapts on the quantisation noise).
     engine : {"fast", "python"}
         ``"fast"`` runs the whole loop compiled
         (:func:`~crane_control.kernel.sampled_loop.run_sampled`: the
@@ -606,15 +803,16 @@ def simulate_sampled(scenario: Scenario | None = None, method: str = "scheduled"
     Ts, tau_v = _check_sampling(Ts, tau_v, velocity, adaptation_step)
     if engine not in SAMPLED_ENGINES:
         raise ValueError(f"engine = {engine!r} is invalid: one of {SAMPLED_ENGINES}")
+    if adaptation not in ADAPTATIONS:
+        raise ValueError(f"adaptation = {adaptation!r} is invalid: one of {ADAPTATIONS}")
     scenario = paper_scenario() if scenario is None else scenario
     if method not in ("proposed", "scheduled"):
         raise ValueError(f"method = {method!r} is invalid: 'proposed' or 'scheduled'")
-    setup = method_setup(scenario, method, hinf=design, mrac=mrac)
+    setup, observer = sampled_designs(scenario, method, design, mrac, Ts=Ts, counts=counts, velocity=velocity,
+                                      observer=observer, adaptation=adaptation)
+    dxi, dgam = encoder_resolution(scenario.crane, counts)
     design, mrac = setup.hinf, setup.mrac
     ctrl = _Controller(method, design, mrac, scenario.nominal_crane, Ts)
-    dxi, dgam = encoder_resolution(scenario.crane, counts)
-    if velocity == "observer":
-        observer = _sampling_observer(scenario, Ts, (dxi, dgam), observer)
     semi_implicit = adaptation_step == "semi-implicit"
     title = f"sampled {method}, Ts = {Ts:g} s, counts = {counts}, velocity = {velocity}"
     if engine == "fast":
@@ -656,7 +854,7 @@ def simulate_sampled(scenario: Scenario | None = None, method: str = "scheduled"
             W = ctrl.adapt(x_s, x_r, W, l)
         x_r = ctrl.reference_step(x_r, r, l)
         x_e += Ts * (r - (pos[0] - ctrl.swing_weight * l * math.sin(pos[1])))
-        estimate.advance(I_t, l)
+        estimate.advance(I_t, l, float(y[5]))  # the rope's rate, measured with its length
         seg = simulate_hybrid(plant, [t, t + Ts], np.array([I_t]), x, method=scenario.method, rtol=scenario.rtol,
                               atol=scenario.atol, max_step=Ts, spec=spec, bounds=bounds)
         if not seg.success:
@@ -674,7 +872,8 @@ def simulate_sampled(scenario: Scenario | None = None, method: str = "scheduled"
 
 
 def check_sampling_options(Ts: float = 1e-3, counts: Counts = 4096, velocity: str = "observer", tau_v: float = 2e-3,
-                           adaptation_step: str = "semi-implicit", engine: str = "fast") -> None:
+                           adaptation_step: str = "semi-implicit", engine: str = "fast",
+                           adaptation: str = "noise-aware") -> None:
     """Check options of :func:`simulate_sampled` without running it (a campaign checks them up front).
 
     Raises
@@ -695,6 +894,8 @@ def check_sampling_options(Ts: float = 1e-3, counts: Counts = 4096, velocity: st
     _axis_counts(counts)
     if engine not in SAMPLED_ENGINES:
         raise ValueError(f"engine = {engine!r} is invalid: one of {SAMPLED_ENGINES}")
+    if adaptation not in ADAPTATIONS:
+        raise ValueError(f"adaptation = {adaptation!r} is invalid: one of {ADAPTATIONS}")
 
 
 def _check_sampling(Ts: float, tau_v: float, velocity: str, adaptation_step: str) -> tuple[float, float]:
@@ -816,7 +1017,7 @@ def _simulate_sampled_fast(scenario, method: str, setup, ctrl: _Controller, Ts: 
     if velocity == "observer":
         lengths, Phi, Gam, M = observer.lengths, observer.Phi, observer.Gam, observer.M
     else:
-        lengths, Phi, Gam, M = np.array([1.0, 2.0]), np.zeros((2, 5, 5)), np.zeros((2, 5, 1)), np.zeros((2, 5, 2))
+        lengths, Phi, Gam, M = np.array([1.0, 2.0]), np.zeros((2, 5, 5)), np.zeros((2, 5, 2)), np.zeros((2, 5, 2))
     a_v = Ts / (tau_v + Ts) if tau_v > 0 else 1.0
     exact = plant.friction == eq.FRICTION_EXACT
     xi_max = float(StateBounds.from_scenario(scenario).xi_max)

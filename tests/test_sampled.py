@@ -25,11 +25,15 @@ from crane_control.methods import scheduled_design, scheduled_mrac_design
 from crane_control.parameters import CraneParameters
 from crane_control.response import CraneResponse
 from crane_control.sampled import (
+    DEFAULT_NOISE_MARGIN,
     SAMPLED_OUTPUTS,
     VelocityObserver,
+    adaptive_error_noise,
     design_velocity_observer,
     encoder_reading,
     encoder_resolution,
+    noise_aware_mrac,
+    sampled_designs,
     simulate_sampled,
 )
 from crane_control.scenario import paper_scenario
@@ -73,10 +77,17 @@ def test_defaults_are_the_scenario_designs_and_counts_go_per_axis():
     lpv, _ = scheduled_design(scenario)
     smrac = scheduled_mrac_design(scenario)
     explicit = simulate_sampled(scenario, "scheduled", lpv, smrac, counts=(4096, 4096))
+    continuous = simulate_sampled(scenario, adaptation="continuous")
+    assert continuous.hinf is lpv and continuous.mrac is smrac
+    np.testing.assert_array_equal(continuous.outputs, explicit.outputs)
+    # by default the MRAC around the scenario's gain is sized for the observer's noise
     default = simulate_sampled(scenario)
-    assert default.hinf is lpv and default.mrac is smrac
-    np.testing.assert_array_equal(default.outputs, explicit.outputs)
+    setup, observer = sampled_designs(scenario)
+    assert default.hinf is lpv and default.mrac is setup.mrac and default.mrac.lpv is lpv
+    assert np.all(np.diag(default.mrac.Gamma) < np.diag(smrac.Gamma))  # adapts slower than the continuous law
+    assert default.mrac.dead_zone >= DEFAULT_NOISE_MARGIN * adaptive_error_noise(default.mrac, observer)
     exact = simulate_sampled(scenario, counts=None, velocity="exact")
+    assert exact.mrac is smrac  # no observer, no noise model: the scenario's MRAC
     np.testing.assert_array_equal(simulate_sampled(scenario, counts=(None, None), velocity="exact").outputs,
                                   exact.outputs)
 
@@ -179,21 +190,23 @@ def test_observer_error_converges_on_the_noiseless_linear_model(observer, rng):
     z = np.array([0.01, 0.02, 0.1, -0.3, 0.5])  # true state: position, angle, velocities, disturbance [A]
     z_pred = np.zeros(5)                        # the observer starts at rest, knowing nothing
     E = (np.eye(5) - M @ observer.C) @ Phi
+    rho = np.abs(observer.poles(l)).max()
+    n = int(math.ceil(math.log(1e-9) / math.log(rho)))  # samples for the slowest mode to decay by 1e9
     e0 = None
-    for k in range(400):
+    Ek = np.eye(5)
+    for _ in range(n):
         z_filt = observer.correct(z_pred, observer.C @ z, l)
         e = z - z_filt
         if e0 is None:
             e0 = e
         else:  # filtered error e_k|k = ((I - M C) Φ)^k e_0|0, exactly (linear, noiseless)
-            np.testing.assert_allclose(e, np.linalg.matrix_power(E, k) @ e0, atol=1e-12 + 1e-9 * np.abs(e0).max())
+            Ek = E @ Ek
+            np.testing.assert_allclose(e, Ek @ e0, atol=1e-12 + 1e-9 * np.abs(e0).max())
         u = rng.normal()
         z = Phi @ z + Gam[:, 0] * u
         z_pred = observer.predict(z_filt, u, l)
-    assert np.abs(e).max() < 1e-8 * np.abs(e0).max()
     # the slowest error mode decays as the largest pole says
-    rho = np.abs(observer.poles(l)).max()
-    assert rho**400 < 1e-8
+    assert np.abs(e).max() < 1e-7 * np.abs(e0).max()
 
 
 def test_observer_is_scheduled_on_the_rope_length(observer):
@@ -445,3 +458,69 @@ def test_fast_engine_is_pinned_to_the_python_path(case):
     if scenario.friction == "exact":
         assert fast.switch_times.size >= 1
 
+
+
+# ---------------------------------------------------------------------------------------------
+# the observer's noise model and the adaptation sized for it
+# ---------------------------------------------------------------------------------------------
+
+
+def test_observer_gain_is_python_controls_kalman_filter_at_frozen_l(observer):
+    # ct.dlqe's SLICOT solver on the same discrete model (its accuracy on this badly scaled problem is about 1e-6)
+    G = np.zeros((5, 2))
+    G[4, 0] = G[3, 1] = 1.0
+    for i in (0, observer.lengths.size // 2, observer.lengths.size - 1):
+        L, P, _ = ct.dlqe(observer.Phi[i], G, observer.C, observer.QN, observer.RN)
+        np.testing.assert_allclose(P, observer.P[i], rtol=1e-4, atol=1e-4 * np.abs(observer.P[i]).max())
+        # dlqe's gain is the predictor's, x̂⁺ = Φ x̂ + L (y - C x̂): L = Φ M with the filter's M = P Cᵀ (C P Cᵀ + R)⁻¹
+        ref = observer.Phi[i] @ observer.M[i]
+        np.testing.assert_allclose(np.asarray(L), ref, rtol=1e-4, atol=1e-4 * np.abs(ref).max())
+
+
+def test_filtered_covariance_and_slowest_rate(observer):
+    i = 3
+    l = float(observer.lengths[i])
+    Pf = observer.filtered_covariance(l)
+    # the Joseph form of the update gives the same covariance: (I - MC) P (I - MC)ᵀ + M R Mᵀ
+    IMC = np.eye(5) - observer.M[i] @ observer.C
+    joseph = IMC @ observer.P[i] @ IMC.T + observer.M[i] @ observer.RN @ observer.M[i].T
+    np.testing.assert_allclose(Pf, joseph, rtol=1e-6, atol=1e-9 * np.abs(joseph).max())
+    rates = [(-np.log(np.abs(observer.poles(float(x))))).min() / observer.Ts for x in observer.lengths]
+    assert observer.slowest_rate() == pytest.approx(min(rates), rel=1e-12)
+
+
+def test_prediction_carries_the_hoisting_term(observer, rng):
+    z, u, l, l_dot = rng.normal(size=5), 0.3, 0.4, -0.25
+    Phi, Gam, _ = observer.matrices(l)
+    expected = Phi @ z + Gam[:, 0] * u + Gam[:, 1] * (-2.0 * l_dot * z[3] / l)
+    np.testing.assert_allclose(observer.predict(z, u, l, l_dot), expected, rtol=1e-14, atol=1e-15)
+    np.testing.assert_array_equal(observer.predict(z, u, l), Phi @ z + Gam[:, 0] * u + Gam[:, 1] * (-0.0))
+    # the second input is a swing acceleration held over the sample: its ZOH column, against a fine Euler sum
+    A, _, _ = sampled_module_observer_model(l)
+    steps = 2000
+    h = observer.Ts / steps
+    x = np.zeros(5)
+    for _ in range(steps):
+        x = x + h * (A @ x + np.array([0.0, 0.0, 0.0, 1.0, 0.0]))
+    np.testing.assert_allclose(Gam[:, 1], x, rtol=1e-3, atol=1e-12)
+
+
+def sampled_module_observer_model(l):
+    import crane_control.sampled as sampled_module
+
+    return sampled_module._observer_model(CraneParameters(), l)
+
+
+def test_noise_aware_mrac_is_slower_than_the_observer_and_above_its_noise(scheduled, observer):
+    d, _ = scheduled
+    hinf, _ = paper_scenario().designs()
+    constant = noise_aware_mrac(hinf, observer)
+    assert constant.adaptation_time == pytest.approx(2.0 / observer.slowest_rate(), rel=1e-12)
+    assert constant.check().passed
+    smrac = noise_aware_mrac(d, observer)
+    assert smrac.dead_zone >= 3.0 * adaptive_error_noise(smrac, observer)
+    assert smrac.certificate.check().passed
+    with pytest.raises(ValueError, match="noise_margin"):
+        noise_aware_mrac(hinf, observer, noise_margin=0.0)
+    with pytest.raises(TypeError, match="VelocityObserver"):
+        noise_aware_mrac(hinf, "kalman")

@@ -154,7 +154,7 @@ def _joined(messages: list[str]) -> str:
 #: The methods a campaign of sampled runs (``run_campaign(sampled=...)``) may run: those of ``simulate_sampled``.
 SAMPLED_METHODS = ("proposed", "scheduled")
 #: The keywords of :func:`~crane_control.sampled.simulate_sampled` a campaign's ``sampled`` dict may set.
-SAMPLED_OPTIONS = ("Ts", "counts", "velocity", "tau_v", "adaptation_step", "engine")
+SAMPLED_OPTIONS = ("Ts", "counts", "velocity", "tau_v", "adaptation_step", "engine", "adaptation")
 
 
 def check_sampled(sampled: Any, methods: tuple[str, ...]) -> dict[str, Any] | None:
@@ -287,8 +287,9 @@ def run_samples(samples: pd.DataFrame, scenario_state: dict[str, Any], design: s
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
                 shared = method in METHOD_ORDER  # the baselines design their own gains (method_setup)
-                _run_method(scenario, method, engine, hinf if shared else None, mrac if shared else None, row,
-                            sampled)
+                # a sampled run sizes its own MRAC for the encoders' noise (simulate_sampled's default)
+                _run_method(scenario, method, engine, hinf if shared else None,
+                            mrac if shared and sampled is None else None, row, sampled)
             row["warning"] = _joined(setup_warnings + [str(w.message) for w in caught])
         rows.extend(pair.values())
     return table_frame(rows)
@@ -815,6 +816,13 @@ def run_campaign(
             scenario.designs()
             for method in methods:
                 method_setup(scenario, method)
+                if sampled is not None:
+                    # the observer and the noise-aware MRAC too: a forked worker must not start a solver (its
+                    # thread pool was started here, and a fork keeps its locks but not its threads)
+                    from ..sampled import sampled_designs
+
+                    sampled_designs(scenario, method, **{k: v for k, v in sampled.items()
+                                                         if k in ("Ts", "counts", "velocity", "adaptation")})
         state = _scenario_state(scenario)
         chunks = [samples.iloc[i:i + chunk_size].reset_index(drop=True)
                   for i in range(0, len(samples), chunk_size)]

@@ -282,14 +282,16 @@ def _read_velocities(kind, cs, q0, q1, y, l, a_v, Ts, lengths, M):
 
 
 @njit
-def _observer_predict(cs, I_t, l, lengths, Phi, Gam):
-    """``z_k+1|k = Φ(l) z_k|k + Γ(l) I_t`` (``VelocityObserver.predict``)."""
+def _observer_predict(cs, I_t, l, l_dot, lengths, Phi, Gam):
+    """``z_k+1|k = Φ(l) z_k|k + Γ(l) [I_t, -2 l' γ'/l]`` (``VelocityObserver.predict``)."""
     i, w = _observer_at(lengths, l)
+    swing_accel = -2.0 * l_dot * cs[C_ZF + 3] / l
     for r in range(5):
         acc = 0.0
         for c in range(5):
             acc += ((1.0 - w) * Phi[i, r, c] + w * Phi[i + 1, r, c]) * cs[C_ZF + c]
-        cs[C_Z + r] = acc + ((1.0 - w) * Gam[i, r, 0] + w * Gam[i + 1, r, 0]) * I_t
+        cs[C_Z + r] = (acc + ((1.0 - w) * Gam[i, r, 0] + w * Gam[i + 1, r, 0]) * I_t
+                       + ((1.0 - w) * Gam[i, r, 1] + w * Gam[i + 1, r, 1]) * swing_accel)
 
 
 @njit
@@ -473,7 +475,7 @@ def run_sampled(k0, n, Ts, args, tab, work, rtol, atol, xi_max, max_steps, exact
         _reference_step(cs, r, l, xs[1], Pn, C[11], Ts, F, E, E[9])
         cs[C_XE] += Ts * (r - (p0 - C[11] * l * math.sin(p1)))
         if velocity == 0:
-            _observer_predict(cs, I_t, l, lengths, Phi, Gam)
+            _observer_predict(cs, I_t, l, y[6], lengths, Phi, Gam)  # y[6]: the rope's rate, measured
         S[S_IHOLD] = I_t
         code = _hold_interval(t, Ts, x, f, args, tab, work, rtol, atol, xi_max, max_steps, exact, f_s, T2, X2, modes2,
                               ist, fst, seg_t, seg_m, scratch)
