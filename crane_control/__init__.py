@@ -82,7 +82,7 @@ from .mrac import (
 from .parameters import CraneParameters
 from .plant import jib_crane
 from .plotting import figure_data, plot_figure, plot_load_position, plot_rope_length, plot_swing_angle
-from .references import PositionReference, RopeProfile
+from .references import PositionReference, RopeProfile, TransferReference
 from .response import CraneResponse
 from .sampled import VelocityObserver, design_velocity_observer, simulate_sampled
 from .sampled_certificate import SampledCertificate, certify_sampled, max_certified_period, sampled_loop_matrix
@@ -118,7 +118,7 @@ __all__ = [
     "hinf_gain", "scheduled_gain", "ScheduledGain", "hoist_servo", "reference_generator",
     "closed_loop", "METHODS", "ServoGain", "servo_gain",
     "CraneResponse", "StateBounds", "ExactFrictionWarning",
-    "PositionReference", "RopeProfile", "Scenario", "paper_scenario",
+    "PositionReference", "TransferReference", "RopeProfile", "Scenario", "paper_scenario",
     "PolytopeExitWarning", "RateBoundWarning", "simulate", "simulate_hybrid", "HybridSimulationError",
     "metrics", "METRIC_NAMES",
     "plot_rope_length", "plot_load_position", "plot_swing_angle", "figure_data", "plot_figure",

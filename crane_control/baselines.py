@@ -37,7 +37,7 @@ from .gains import ServoGain
 from .hinf import default_weights
 from .linear import check_rope_length, servo_ss
 from .parameters import CraneParameters
-from .references import PositionReference
+from .references import PositionReference, TransferReference
 
 __all__ = [
     "DEFAULT_L_RANGE",
@@ -316,14 +316,15 @@ def zvd_reference(base: PositionReference | None = None, crane: CraneParameters 
 
 
 def reference_rate(reference: Any, h: float | None = None) -> Callable[[float], float]:
-    """``r'(t)`` of a position reference: exact for eq. (29), else a central difference.
+    """``r'(t)`` of a position reference: exact for eq. (29) and a transfer, else a central difference.
 
     For a :class:`PositionReference` ``r(1 - exp(-a t³))``:
     ``r' = 3 a r t² exp(-a t³)`` (0 for ``t <= 0``).  For another reference
     with ``value(t)`` (e.g. a :class:`ShapedReference` of eq. (29), whose
     rate is the same combination of shifted rates) the rate is exact when
     every component is eq. (29), else a central difference with step ``h``
-    (default 1e-4 s).
+    (default 1e-4 s).  A :class:`~crane_control.TransferReference` has its
+    own exact rate (:meth:`~crane_control.TransferReference.rate`).
 
     Examples
     --------
@@ -341,6 +342,8 @@ def reference_rate(reference: Any, h: float | None = None) -> Callable[[float], 
             return eq.position_reference_rate(r, a, float(t))
 
         return rate
+    if isinstance(reference, TransferReference):
+        return reference.rate
     if isinstance(reference, ShapedReference):
         inner = reference_rate(reference.base, h)
         pairs = tuple(zip(reference.amplitudes, reference.times, strict=True))

@@ -42,6 +42,7 @@ __all__ = [
     "rope_profile", "hoist_current",
     "emod_rate", "projection_rate", "dead_zone_weight", "tracking_signal",
     "position_reference_rate", "coulomb_ff_current",
+    "transfer_reference", "transfer_reference_rate", "transfer_reference_derivatives",
 ]
 
 # Layout of the packed parameter vector.
@@ -475,6 +476,86 @@ def position_reference_rate(r_final, rate, t):
     if a > _EXP_UNDERFLOW:
         return 0.0
     return 3.0 * rate * r_final * t * t * math.exp(-a)
+
+
+@njit
+def transfer_reference(distance, duration, t_start, t):
+    """Rest-to-rest transfer ``D s(τ)``, ``τ = (t - t_0)/T`` clipped to [0, 1], ``s`` the 9th-order polynomial.
+
+    ``s(τ) = τ⁵ (126 - 420 τ + 540 τ² - 315 τ³ + 70 τ⁴)``: the polynomial of
+    least degree with ``s(0) = 0``, ``s(1) = 1`` and its first four
+    derivatives zero at both ends, so the reference is C⁴ (the flat-output
+    nominal of the feedforward needs four derivatives of the load position).
+
+    Examples
+    --------
+    >>> from crane_control import equations as eq
+    >>> eq.transfer_reference(0.6, 2.0, 0.0, 1.0), eq.transfer_reference(0.6, 2.0, 0.0, 2.5)
+    (0.3, 0.6)
+    >>> eq.transfer_reference(0.6, 2.0, 0.5, 0.4)      # before the start
+    0.0
+    """
+    tau = (t - t_start) / duration
+    if tau <= 0.0:
+        return 0.0
+    if tau >= 1.0:
+        return distance
+    # tau^5 by multiplications, not pow: the same floats wherever the compiler inlines it (kernel and blocks)
+    tau2 = tau * tau
+    return distance * (tau2 * tau2 * tau) * (126.0 + tau * (-420.0 + tau * (540.0 + tau * (-315.0 + 70.0 * tau))))
+
+
+@njit
+def transfer_reference_rate(distance, duration, t_start, t):
+    """Rate ``D s'(τ)/T = 630 D τ⁴ (1 - τ)⁴ / T`` of :func:`transfer_reference` [m/s] (zero outside the transfer).
+
+    Examples
+    --------
+    >>> from crane_control import equations as eq
+    >>> eq.transfer_reference_rate(0.6, 2.0, 0.0, 1.0) == 630.0 * 0.6 / 2.0 / 2**8   # the peak, at mid-transfer
+    True
+    """
+    tau = (t - t_start) / duration
+    if tau <= 0.0 or tau >= 1.0:
+        return 0.0
+    q = tau * (1.0 - tau)
+    return 630.0 * distance * q * q * q * q / duration
+
+
+@njit
+def transfer_reference_derivatives(distance, duration, t_start, t):
+    """``(r, r', r'', r''', r'''')`` of :func:`transfer_reference` at time ``t``.
+
+    Notes
+    -----
+    With ``q = τ (1 - τ)`` and ``q' = 1 - 2τ`` (so ``q'² = 1 - 4q``):
+    ``s' = 630 q⁴``, ``s'' = 2520 q³ q'``, ``s''' = 2520 q² (3 - 14 q)``,
+    ``s'''' = 15120 q q' (1 - 7 q)``, and the k-th derivative of ``r`` is
+    ``D s⁽ᵏ⁾(τ) / Tᵏ``.  All four vanish at ``τ = 0`` and ``τ = 1``
+    (``q = 0``), so they are continuous across the ends, where they are zero.
+
+    Examples
+    --------
+    >>> from crane_control import equations as eq
+    >>> r, r1, r2, r3, r4 = eq.transfer_reference_derivatives(1.0, 1.0, 0.0, 0.25)
+    >>> h = 1e-5
+    >>> fd = (eq.transfer_reference_rate(1.0, 1.0, 0.0, 0.25 + h) - eq.transfer_reference_rate(1.0, 1.0, 0.0, 0.25 - h))
+    >>> round(r2, 6), round(fd / (2 * h), 6)
+    (3.559571, 3.559571)
+    """
+    tau = (t - t_start) / duration
+    if tau <= 0.0:
+        return 0.0, 0.0, 0.0, 0.0, 0.0
+    if tau >= 1.0:
+        return distance, 0.0, 0.0, 0.0, 0.0
+    q = tau * (1.0 - tau)
+    dq = 1.0 - 2.0 * tau
+    T2 = duration * duration
+    return (transfer_reference(distance, duration, t_start, t),
+            630.0 * distance * q * q * q * q / duration,
+            2520.0 * distance * q * q * q * dq / T2,
+            2520.0 * distance * q * q * (3.0 - 14.0 * q) / (T2 * duration),
+            15120.0 * distance * q * dq * (1.0 - 7.0 * q) / (T2 * T2))
 
 
 @njit

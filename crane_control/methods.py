@@ -40,7 +40,7 @@ from .hinf import design_hinf
 from .linear import tracked_of
 from .lpv import LpvDesign, design_lpv
 from .mrac import design_mrac
-from .references import PositionReference
+from .references import PositionReference, TransferReference
 from .scheduled_mrac import ScheduledMracDesign, design_scheduled_mrac
 
 if TYPE_CHECKING:
@@ -290,7 +290,7 @@ class MethodSetup:
     mrac : MracDesign, ScheduledMracDesign or None
         The adaptive design (adaptive methods only; a
         ``ScheduledMracDesign`` for ``"scheduled"``).
-    position : PositionReference or ShapedReference
+    position : PositionReference, TransferReference or ShapedReference
         The position reference the servo tracks.
     ff_f_c : float or None
         Nominal Coulomb friction of the feedforward [N] (``"coulomb_ff"`` only).
@@ -449,12 +449,32 @@ def _tracked(gain: Any, mrac: Any) -> str:
     return tracked
 
 
-def shaped_impulses(position: Any) -> tuple[PositionReference, tuple[float, ...], tuple[float, ...]]:
-    """``(base, amplitudes, times)`` of a position reference: one unit impulse for an unshaped one."""
+def shaped_impulses(
+    position: Any,
+) -> tuple[PositionReference | TransferReference, tuple[float, ...], tuple[float, ...]]:
+    """``(base, amplitudes, times)`` of a position reference: one unit impulse for an unshaped one.
+
+    The fused kernel evaluates ``Σ a_i base(t - t_i)`` for a base that is
+    eq. (29) (:class:`~crane_control.PositionReference`) or a
+    :class:`~crane_control.TransferReference`; any other base is refused.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control.methods import shaped_impulses
+    >>> shaped_impulses(cc.TransferReference(0.6, 1.5))
+    (TransferReference(distance=0.6, duration=1.5, t_start=0.0), (1.0,), (0.0,))
+    >>> base, amplitudes, times = shaped_impulses(cc.zvd_reference(cc.TransferReference(0.6, 1.5)))
+    >>> type(base).__name__, amplitudes
+    ('TransferReference', (0.25, 0.5, 0.25))
+    """
+    kernel_bases = (PositionReference, TransferReference)
     if isinstance(position, ShapedReference):
-        if not isinstance(position.base, PositionReference):
-            raise TypeError(f"the fused kernel shapes eq. (29) only; the base is {type(position.base).__name__}")
+        if not isinstance(position.base, kernel_bases):
+            raise TypeError(f"the fused kernel shapes eq. (29) or a TransferReference only; the base is "
+                            f"{type(position.base).__name__}")
         return position.base, position.amplitudes, position.times
-    if isinstance(position, PositionReference):
+    if isinstance(position, kernel_bases):
         return position, (1.0,), (0.0,)
-    raise TypeError(f"position reference must be a PositionReference or ShapedReference, got {position!r}")
+    raise TypeError(f"position reference must be a PositionReference, TransferReference or ShapedReference, "
+                    f"got {position!r}")

@@ -16,15 +16,19 @@ from .equations import ADAPTIVE_LAWS
 from .friction import DEFAULT_V_BAND, DEFAULT_V_SMOOTH, FRICTION_VARIANTS
 from .linear import POLYTOPES, check_l_range
 from .parameters import CraneParameters
-from .references import PositionReference, RopeProfile
+from .references import PositionReference, RopeProfile, TransferReference
 
 #: ``solve_ivp`` methods a scenario may name; the fast engine runs ``"DOP853"`` and ``"RK45"``.
 SOLVER_METHODS = ("DOP853", "RK45", "RK23", "Radau", "BDF", "LSODA")
+
+#: The position references a scenario may track (both engines evaluate them).
+POSITION_REFERENCES = (PositionReference, TransferReference)
 
 #: What a simulation may do when the rope leaves the design range.
 EXIT_POLICIES = ("warn", "raise", "ignore")
 
 __all__ = ["Scenario", "paper_scenario", "PolytopeExitWarning", "RateBoundWarning", "EXIT_POLICIES",
+           "POSITION_REFERENCES",
            "SOLVER_METHODS"]
 
 
@@ -78,6 +82,12 @@ class RateBoundWarning(PolytopeExitWarning):
     """
 
 
+def _describe_reference(reference: PositionReference | TransferReference) -> dict[str, Any]:
+    # eq. (29) keeps the fields it always had; another kind names itself, as its fields are not eq. (29)'s
+    fields = dataclasses.asdict(reference)
+    return fields if isinstance(reference, PositionReference) else {"kind": type(reference).__name__, **fields}
+
+
 def _frozen(mapping: Mapping[str, Any] | None) -> Mapping[str, Any]:
     return MappingProxyType(dict(mapping or {}))
 
@@ -97,8 +107,11 @@ class Scenario:
         the design crane's friction.
     horizon : float
         Simulated time [s] (10 s, as the paper's figures).
-    position_reference : PositionReference
-        ``y_ref = 0.6 (1 - exp(-8.33 t^3))`` m, eq. (29).
+    position_reference : PositionReference or TransferReference
+        ``y_ref = 0.6 (1 - exp(-8.33 t^3))`` m, eq. (29), by default; a
+        :class:`~crane_control.TransferReference` (e.g. from
+        :func:`~crane_control.feedforward.plan_transfer`) is a smooth
+        rest-to-rest transfer that both engines evaluate.
     rope : RopeProfile
         Rope-length profile (the paper does not print Fig. 2's data): a
         cycloidal hoist from 0.6 m to 0.2 m over the first 2 s, i.e. during
@@ -167,7 +180,7 @@ class Scenario:
     crane: CraneParameters = field(default_factory=CraneParameters)
     design_crane: CraneParameters | None = None
     horizon: float = 10.0
-    position_reference: PositionReference = field(default_factory=PositionReference)
+    position_reference: PositionReference | TransferReference = field(default_factory=PositionReference)
     rope: RopeProfile = field(default_factory=RopeProfile)
     l_range: tuple[float, float] = (0.1, 0.7)
     polytope: str = "affine"
@@ -193,9 +206,11 @@ class Scenario:
                 raise TypeError(f"Scenario.{name} must be a mapping of keyword arguments, got {value!r}")
             object.__setattr__(self, name, _frozen(value))
         object.__setattr__(self, "l_range", check_l_range(self.l_range, "Scenario.l_range"))
-        for name, kind in (("position_reference", PositionReference), ("rope", RopeProfile)):
-            if not isinstance(getattr(self, name), kind):
-                raise TypeError(f"Scenario.{name} must be a {kind.__name__}, got {getattr(self, name)!r}")
+        if not isinstance(self.position_reference, POSITION_REFERENCES):
+            raise TypeError(f"Scenario.position_reference must be a PositionReference or TransferReference, got "
+                            f"{self.position_reference!r}")
+        if not isinstance(self.rope, RopeProfile):
+            raise TypeError(f"Scenario.rope must be a RopeProfile, got {self.rope!r}")
         if self.design_crane is not None:
             crane_parameters(self.design_crane, "Scenario.design_crane")
         for name, valid in (("method", SOLVER_METHODS), ("polytope", POLYTOPES), ("friction", FRICTION_VARIANTS),
@@ -268,7 +283,7 @@ class Scenario:
             "crane": self.crane.as_dict(),
             "design_crane": None if self.design_crane is None else self.design_crane.as_dict(),
             "horizon": self.horizon,
-            "position_reference": dataclasses.asdict(self.position_reference),
+            "position_reference": _describe_reference(self.position_reference),
             "rope": dataclasses.asdict(self.rope),
             "l_range": list(self.l_range),
             "polytope": self.polytope,

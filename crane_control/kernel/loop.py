@@ -13,6 +13,7 @@ import math
 from .. import equations as eq
 from .._jit import njit
 from .packing import (
+    REF_TRANSFER,
     S_B0,
     S_DUR,
     S_E0,
@@ -32,8 +33,11 @@ from .packing import (
     S_LMIN,
     S_OMEGA,
     S_RATE,
+    S_RDUR,
+    S_REFKIND,
     S_REG,
     S_RFINAL,
+    S_RT0,
     S_SIGZ,
     S_T0,
     S_TRACKW,
@@ -47,7 +51,11 @@ __all__ = ["loop_rhs", "loop_outputs", "int_power", "solve5", "model_rhs", "mode
 
 @njit(inline=True)
 def shaped_reference(S, SH, t):
-    """``r(t) = Σ a_i y_ref(t - t_i)`` of eq. (29) with the impulses ``SH[i] = (a_i, t_i)``.
+    """``r(t) = Σ a_i y_ref(t - t_i)`` with the impulses ``SH[i] = (a_i, t_i)``.
+
+    ``y_ref`` is eq. (29), or the transfer of
+    :func:`~crane_control.equations.transfer_reference` when
+    ``S[S_REFKIND]`` is ``packing.REF_TRANSFER``.
 
     Examples
     --------
@@ -61,8 +69,16 @@ def shaped_reference(S, SH, t):
     eq. (29): 0.600 m, ZVD-shaped: 0.250 m
     >>> shaped_reference(plain.S, plain.SH, 1.0) == scenario.position_reference.value(1.0)
     True
+    >>> transfer = scenario.replace(position_reference=cc.TransferReference(0.6, 1.5))
+    >>> packed = pack_loop(transfer, "conventional")
+    >>> shaped_reference(packed.S, packed.SH, 0.5) == transfer.position_reference.value(0.5)
+    True
     """
     r = 0.0
+    if S[S_REFKIND] == REF_TRANSFER:
+        for i in range(SH.shape[0]):
+            r += SH[i, 0] * eq.transfer_reference(S[S_RFINAL], S[S_RDUR], S[S_RT0], t - SH[i, 1])
+        return r
     for i in range(SH.shape[0]):
         r += SH[i, 0] * eq.position_reference(S[S_RFINAL], S[S_RATE], t - SH[i, 1])
     return r
@@ -70,7 +86,7 @@ def shaped_reference(S, SH, t):
 
 @njit
 def shaped_reference_rate(S, SH, t):
-    """``r'(t) = Σ a_i y_ref'(t - t_i)``.
+    """``r'(t) = Σ a_i y_ref'(t - t_i)`` (eq. (29) or the transfer, as :func:`shaped_reference`).
 
     Examples
     --------
@@ -86,6 +102,10 @@ def shaped_reference_rate(S, SH, t):
     r'(0.5 s) = 1.323 m/s, finite difference 1.323 m/s
     """
     r = 0.0
+    if S[S_REFKIND] == REF_TRANSFER:
+        for i in range(SH.shape[0]):
+            r += SH[i, 0] * eq.transfer_reference_rate(S[S_RFINAL], S[S_RDUR], S[S_RT0], t - SH[i, 1])
+        return r
     for i in range(SH.shape[0]):
         r += SH[i, 0] * eq.position_reference_rate(S[S_RFINAL], S[S_RATE], t - SH[i, 1])
     return r

@@ -15,14 +15,15 @@ from ..gains import ServoGain
 from ..linear import tracked_swing_weight
 from ..methods import check_method, closed_loop_outputs, method_setup, shaped_impulses
 from ..mrac import DEFAULT_PROJ_EPS, DEFAULT_SIGMA_E
+from ..references import TransferReference
 from ..scenario import Scenario, paper_scenario
 from ..scheduled_mrac import ScheduledMracDesign
 
 __all__ = ["PackedLoop", "pack_loop", "pack_tracking_weights", "LAW_CODES", "N_SCALARS",
            "S_REG", "S_RFINAL", "S_RATE", "S_L0", "S_L1", "S_T0", "S_DUR", "S_OMEGA", "S_ZETA",
            "S_G1", "S_G2", "S_G3", "S_FCV", "S_KTJ", "S_LAWA", "S_LAWB", "S_FFIC", "S_FFBAND",
-           "S_LMIN", "S_LMAX", "S_E0", "S_SIGZ", "S_B0", "S_IHOLD", "S_TRACKW", "LAW_SCHEDULED", "pack_held_plant",
-           "pack_schedule"]
+           "S_LMIN", "S_LMAX", "S_E0", "S_SIGZ", "S_B0", "S_IHOLD", "S_TRACKW", "S_REFKIND", "S_RDUR", "S_RT0",
+           "REF_EQ29", "REF_TRANSFER", "LAW_SCHEDULED", "pack_held_plant", "pack_schedule", "pack_position_reference"]
 
 # --- layout of the scalar configuration vector S -----------------------------
 S_REG, S_RFINAL, S_RATE, S_L0, S_L1, S_T0, S_DUR, S_OMEGA, S_ZETA = range(9)
@@ -35,7 +36,14 @@ S_E0, S_SIGZ, S_B0 = range(20, 23)
 S_IHOLD = 23
 # the weight of l gamma in the servo integrator's position xi - w l gamma: 1 the load (eq. (10)), 0 the trolley
 S_TRACKW = 24
-N_SCALARS = 25
+# the position reference's kind (REF_*) and, for a transfer, its duration and start (its distance in S_RFINAL)
+S_REFKIND, S_RDUR, S_RT0 = range(25, 28)
+N_SCALARS = 28
+
+#: Kernel code of the position reference eq. (29), ``r (1 - exp(-a t³))`` (``S_RFINAL``, ``S_RATE``).
+REF_EQ29 = 0
+#: Kernel code of a :class:`~crane_control.TransferReference` (``S_RFINAL`` the distance, ``S_RDUR``, ``S_RT0``).
+REF_TRANSFER = 1
 
 #: Adaptive-law codes of the kernel (``scenario.adaptive_law`` of the constant-gain MRAC).
 LAW_CODES = {"sigma": 0, "emod": 1, "projection": 2}
@@ -91,9 +99,10 @@ class PackedLoop:
         :func:`~crane_control.closed_loop` gives them to its blocks.
     K : ndarray (5,)
         H∞ gain in the package's convention, ``u_rc = K x_s``.
-    S : ndarray (16,)
+    S : ndarray (N_SCALARS,)
         Scalars: friction regularisation, position reference ``r_final``,
-        ``rate``, rope profile ``l_start, l_end, t_start, duration``, hoist
+        ``rate`` (or a transfer's distance, duration and start, with the
+        reference's kind ``S_REFKIND``), rope profile ``l_start, l_end, t_start, duration``, hoist
         ``omega, zeta``, the diagonal of Γ, ``f_cv``, ``k_tj`` of the MRAC
         design and the law's constants (σ; σ_e; or W_max and ε), the
         feedforward's current and band, the schedule's range and, for the
@@ -107,7 +116,8 @@ class PackedLoop:
         :data:`LAW_SCHEDULED` for ``"scheduled"``).
     SH : ndarray (n, 2)
         The position reference's impulses ``(a_i, t_i)``:
-        ``r(t) = Σ a_i y_ref(t - t_i)`` (one unit impulse at 0 unshaped).
+        ``r(t) = Σ a_i y_ref(t - t_i)`` (one unit impulse at 0 unshaped),
+        ``y_ref`` eq. (29) or a transfer (:func:`pack_position_reference`).
     GX, GY, GP : ndarray (m, 5, 5), (m, 5), (m,)
         Scheduled gain ``K(l) = Y(l) X(l)⁻¹`` with ``X(l) = Σ l^{GP[k]} GX[k]``
         and ``Y(l)ᵀ = Σ l^{GP[k]} GY[k]`` (zeros unless ``scheduled``).
@@ -218,6 +228,47 @@ def pack_schedule(gain: ScheduledGain) -> tuple[np.ndarray, np.ndarray, np.ndarr
     return GX, GY, GP, (float(lo), float(hi))
 
 
+def pack_position_reference(S: np.ndarray, position: Any) -> np.ndarray:
+    """Write a position reference into ``S`` and return its impulses ``SH``, as the kernel reads them.
+
+    ``r(t) = Σ a_i base(t - t_i)`` (:func:`~crane_control.kernel.loop.shaped_reference`)
+    with the base eq. (29) (``S[S_REFKIND] = REF_EQ29``, ``S_RFINAL``,
+    ``S_RATE``) or a :class:`~crane_control.TransferReference`
+    (``REF_TRANSFER``, its distance in ``S_RFINAL``, ``S_RDUR``, ``S_RT0``).
+
+    Parameters
+    ----------
+    S : ndarray (N_SCALARS,)
+        The scalar vector, written in place.
+    position : PositionReference, TransferReference or ShapedReference
+        The reference (:func:`~crane_control.methods.shaped_impulses` refuses another).
+
+    Returns
+    -------
+    SH : ndarray (n, 2)
+        The impulses ``(a_i, t_i)``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import crane_control as cc
+    >>> from crane_control.kernel.packing import N_SCALARS, REF_TRANSFER, S_RDUR, S_REFKIND, pack_position_reference
+    >>> S = np.zeros(N_SCALARS)
+    >>> pack_position_reference(S, cc.TransferReference(0.6, 1.5)).tolist()
+    [[1.0, 0.0]]
+    >>> S[S_REFKIND] == REF_TRANSFER, float(S[S_RDUR])
+    (np.True_, 1.5)
+    """
+    base, amps, times = shaped_impulses(position)
+    if isinstance(base, TransferReference):
+        S[S_REFKIND] = REF_TRANSFER
+        S[S_RFINAL], S[S_RDUR], S[S_RT0] = base.distance, base.duration, base.t_start
+    else:
+        S[S_REFKIND] = REF_EQ29
+        S[S_RFINAL], S[S_RATE] = base.r_final, base.rate
+    return np.ascontiguousarray(np.column_stack([amps, times]), dtype=float)
+
+
 def pack_loop(scenario: Scenario | None = None, method: str = "proposed", *, hinf=None, mrac=None,
               friction: str | None = None, tracking_weights: BasisMatrix | None = None) -> PackedLoop:
     """Pack the closed loop of ``scenario`` into flat float64 arrays.
@@ -285,10 +336,8 @@ def pack_loop(scenario: Scenario | None = None, method: str = "proposed", *, hin
     Pn = eq.pack_parameters(scenario.nominal_crane)
     S = np.zeros(N_SCALARS)
     S[S_REG] = fm.reg
-    base, amps, times = shaped_impulses(setup.position)
-    SH = np.ascontiguousarray(np.column_stack([amps, times]), dtype=float)
+    SH = pack_position_reference(S, setup.position)
     rope = scenario.rope
-    S[S_RFINAL], S[S_RATE] = base.r_final, base.rate
     S[S_L0], S[S_L1], S[S_T0], S[S_DUR] = rope.l_start, rope.l_end, rope.t_start, rope.duration
     S[S_OMEGA], S[S_ZETA] = scenario.hoist_omega, scenario.hoist_zeta
     S[S_TRACKW] = tracked_swing_weight(setup.tracked)
