@@ -51,7 +51,7 @@ from .blocks import (
     scheduled_reference_model,
 )
 from .certificates import Check, FrozenNorms
-from .feedforward import NominalTrajectory, nominal_trajectory, reference_feedforward
+from .feedforward import NominalTrajectory, nominal_trajectory, plan_transfer, reference_feedforward, transfer_peaks
 from .friction import ExactFrictionWarning, FrictionModel, friction_model
 from .gains import ServoGain, servo_gain
 from .hinf import (
@@ -125,7 +125,7 @@ __all__ = [
     # standard baselines (LQR servo, ZVD shaping, Coulomb feedforward)
     "lqr_integral_gain", "zvd_shaper", "zvd_reference", "ShapedReference", "coulomb_feedforward",
     # two-degree-of-freedom reference feedforward (model-consistent nominal trajectory)
-    "reference_feedforward", "nominal_trajectory", "NominalTrajectory",
+    "reference_feedforward", "nominal_trajectory", "NominalTrajectory", "plan_transfer", "transfer_peaks",
 ]
 
 #: Subpackages and modules that ``import crane_control`` does not load (pandas, dask, cranebench), imported

@@ -52,7 +52,7 @@ from ._validation import crane_parameters, positive_real
 from .blocks import REFMODEL_SIGNALS, ScheduledGain
 from .gains import ServoGain
 from .parameters import CraneParameters
-from .references import RopeProfile
+from .references import RopeProfile, TransferReference
 
 __all__ = [
     "reference_feedforward",
@@ -67,6 +67,12 @@ __all__ = [
     "FEEDFORWARD_STATES",
     "FEEDFORWARD_PREFIX",
     "FILTER_BANDWIDTH_FACTOR",
+    "nominal_friction_current",
+    "transfer_peaks",
+    "plan_transfer",
+    "DEFAULT_PLAN_MARGIN",
+    "DEFAULT_SWING_LIMIT",
+    "DEFAULT_PLAN_GRID",
 ]
 
 #: Prefix of the feedforward block's parameters.
@@ -383,7 +389,7 @@ def reference_feedforward(
         dz = reference_filter_rhs(w, x[:4], float(u[0]))
         xs4, ustar = nominal_point(p, (x[0], x[1], x[2], x[3], dz[3]), rope_derivatives(rope, float(t)))
         if fc or fv:
-            ustar += (fc * math.tanh(xs4[2] / band) + fv * xs4[2]) / k_tj
+            ustar += nominal_friction_current(xs4[2], fc, fv, band, k_tj)
         l = float(u[1])
         if not math.isfinite(l):
             raise ValueError(f"{name}: rope length l = {l!r} is not finite; K(l) needs a real l")
@@ -499,3 +505,278 @@ def nominal_trajectory(position: Any, rope: RopeProfile | None = None, crane: Cr
         states[:4, i], cur[i] = nominal_point(p, load[:, i], ropes[:, i])
     states[4] = Z[4]
     return NominalTrajectory(T, states, cur, load, ropes, r, w)
+
+
+#: Default fraction of each limit that a planned transfer's nominal leaves to the feedback (:func:`plan_transfer`).
+DEFAULT_PLAN_MARGIN = 0.1
+#: Default swing-angle limit of a planned transfer [rad] (11.5°: sin γ = γ within 0.7 %, as the nominal assumes).
+DEFAULT_SWING_LIMIT = 0.2
+#: Default number of grid points over the transfer on which :func:`transfer_peaks` evaluates the nominal.
+DEFAULT_PLAN_GRID = 801
+
+
+def nominal_friction_current(xi_dot: float, f_c: float, f_v: float, v_band: float, k_tj: float) -> float:
+    """The nominal friction current ``(f_c tanh(ξ'*/v) + f_v ξ'*) / k_tj`` [A] added to ``u*``.
+
+    The Coulomb term is smoothed over the velocity scale ``v`` so that the
+    nominal current stays continuous through rest; the feedforward block
+    (block parameters ``nominal_f_c``, ``nominal_f_v``, ``nominal_v_band``)
+    and :func:`plan_transfer` add the same term.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control.feedforward import nominal_friction_current
+    >>> crane = cc.CraneParameters()
+    >>> moving = nominal_friction_current(0.5, crane.f_c, crane.f_v, 1e-2, crane.k_tj)   # well above the band
+    >>> round(moving, 4), round((crane.f_c + crane.f_v * 0.5) / crane.k_tj, 4)
+    (1.9021, 1.9021)
+    >>> nominal_friction_current(0.0, crane.f_c, crane.f_v, 1e-2, crane.k_tj)
+    0.0
+    """
+    return (f_c * math.tanh(xi_dot / v_band) + f_v * xi_dot) / k_tj
+
+
+def _transfer_of(reference: Any) -> TransferReference:
+    if not isinstance(reference, TransferReference):
+        raise TypeError(f"reference must be a TransferReference, got {type(reference).__name__}")
+    return reference
+
+
+def _nominal_friction(p: CraneParameters, f_c: float | None, f_v: float | None,
+                      v_band: float) -> tuple[float, float, float]:
+    fc = float(p.f_c) if f_c is None else positive_real(f_c, "f_c [N]", allow_zero=True)
+    fv = float(p.f_v) if f_v is None else positive_real(f_v, "f_v [N s/m]", allow_zero=True)
+    return fc, fv, positive_real(v_band, "v_band [m/s]")
+
+
+def _nominal_grid(reference: TransferReference, rope: RopeProfile, n_grid: int) -> np.ndarray:
+    if isinstance(n_grid, bool) or not isinstance(n_grid, (int, np.integer)) or n_grid < 3:
+        raise ValueError(f"n_grid = {n_grid!r} must be an integer >= 3")
+    T = np.linspace(reference.t_start, reference.t_end, int(n_grid))
+    # l''' jumps at the ends of the hoisting ramp (rope_derivatives), and with it gamma*' and u*: both sides
+    nudge = 1e-9 * max(1.0, reference.t_end)
+    ends = [t + s * nudge for t in (rope.t_start, rope.t_start + rope.duration) for s in (-1.0, 1.0)]
+    inside = [t for t in ends if reference.t_start < t < reference.t_end]
+    return np.union1d(T, inside)
+
+
+def _peaks(p: CraneParameters, reference: TransferReference, rope: RopeProfile, friction: tuple[float, float, float],
+           times: np.ndarray) -> tuple[float, float]:
+    fc, fv, band = friction
+    k_tj = float(p.k_tj)
+    peak_u = peak_gamma = 0.0
+    for t in times:
+        x, u = nominal_point(p, reference.derivatives(t), rope_derivatives(rope, float(t)))
+        if fc or fv:
+            u += nominal_friction_current(float(x[2]), fc, fv, band, k_tj)
+        peak_u, peak_gamma = max(peak_u, abs(u)), max(peak_gamma, abs(float(x[1])))
+    return peak_u, peak_gamma
+
+
+def transfer_peaks(reference: TransferReference, *, crane: CraneParameters | None = None,
+                   rope: RopeProfile | None = None, f_c: float | None = None, f_v: float | None = None,
+                   v_band: float = DEFAULT_NOMINAL_V_BAND, n_grid: int = DEFAULT_PLAN_GRID) -> tuple[float, float]:
+    """Peak nominal current ``max |u*|`` [A] and swing ``max |γ*|`` [rad] of a transfer along a rope profile.
+
+    Parameters
+    ----------
+    reference : TransferReference
+        The load's nominal position ``x_p* = r`` (its own four derivatives, no prefilter).
+    crane : CraneParameters, optional
+        The nominal crane (default the laboratory crane).
+    rope : RopeProfile, optional
+        The hoisting the transfer runs along, in absolute time (default :class:`RopeProfile`).
+    f_c, f_v : float, optional
+        Nominal Coulomb [N] and viscous [N s/m] friction added to ``u*``
+        (:func:`nominal_friction_current`); default the crane's.
+    v_band : float
+        Velocity scale [m/s] of the Coulomb term's ``tanh``.
+    n_grid : int
+        Uniform grid points over ``[t_start, t_end]`` (the rope ramp's ends,
+        where ``u*`` jumps with ``l'''``, are added on both sides).
+
+    Returns
+    -------
+    (float, float)
+        ``max |u*|`` and ``max |γ*|`` on the grid; outside the transfer both are zero.
+
+    Notes
+    -----
+    The nominal is the flat-output one of the module notes
+    (:func:`nominal_point`): ``γ* = x_p*'' / (g - l'')``,
+    ``ξ* = x_p* + l γ*``, ``u* = (m_j x_p*'' + (m_j - m_p)(l γ*)'')/k_tj``
+    plus the friction current along ``ξ'*``.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control.feedforward import transfer_peaks
+    >>> current, swing = transfer_peaks(cc.TransferReference(0.6, 2.0))
+    >>> print(f"{current:.2f} A, {swing:.3f} rad")
+    2.08 A, 0.152 rad
+    """
+    ref = _transfer_of(reference)
+    p = crane_parameters(crane, "crane")
+    rope = rope if rope is not None else RopeProfile()
+    if not isinstance(rope, RopeProfile):
+        raise TypeError(f"rope must be a RopeProfile, got {type(rope).__name__}")
+    return _peaks(p, ref, rope, _nominal_friction(p, f_c, f_v, v_band), _nominal_grid(ref, rope, n_grid))
+
+
+def plan_transfer(
+    distance: float,
+    *,
+    crane: CraneParameters | None = None,
+    rope: RopeProfile | None = None,
+    current_limit: float = 3.0,
+    swing_limit: float = DEFAULT_SWING_LIMIT,
+    margin: float = DEFAULT_PLAN_MARGIN,
+    t_start: float = 0.0,
+    f_c: float | None = None,
+    f_v: float | None = None,
+    v_band: float = DEFAULT_NOMINAL_V_BAND,
+    n_grid: int = DEFAULT_PLAN_GRID,
+    rtol: float = 1e-4,
+) -> TransferReference:
+    """The shortest rest-to-rest transfer whose model-consistent nominal respects the drive and the swing limit.
+
+    Parameters
+    ----------
+    distance : float
+        Transfer distance [m], finite and nonzero (negative moves back).
+    crane : CraneParameters, optional
+        The nominal crane (default the laboratory crane).
+    rope : RopeProfile, optional
+        The hoisting the transfer runs along, in absolute time (default :class:`RopeProfile`).
+    current_limit : float
+        Trolley drive current limit [A] (default 3 A), > 0.
+    swing_limit : float
+        Swing-angle limit [rad] of the nominal, in (0, π/2) (default :data:`DEFAULT_SWING_LIMIT`).
+    margin : float
+        Fraction of each limit left to the feedback, in [0, 1) (default
+        :data:`DEFAULT_PLAN_MARGIN`, 10 %): the nominal keeps
+        ``|u*| <= (1 - margin) current_limit`` and
+        ``|γ*| <= (1 - margin) swing_limit``.
+    t_start : float
+        Start of the transfer [s], >= 0.
+    f_c, f_v, v_band : float, optional
+        Nominal friction in ``u*`` (default the crane's ``f_c`` and ``f_v``;
+        see :func:`transfer_peaks`).
+    n_grid : int
+        Grid of :func:`transfer_peaks`.
+    rtol : float
+        Relative width of the final bisection bracket, in (0, 0.1].
+
+    Returns
+    -------
+    TransferReference
+        The shortest feasible duration found, to ``rtol`` (the bracket's feasible end).
+
+    Raises
+    ------
+    TypeError
+        For a crane, rope or number of the wrong kind.
+    ValueError
+        For a zero or non-finite distance, a limit or margin out of range,
+        or no feasible duration below 10⁴ s.
+
+    Notes
+    -----
+    The load position is a flat output of the trolley and swing equations
+    (module notes): along ``x_p* = D s(τ)`` the nominal is
+    ``γ* = x_p*''/(g - l'')``, ``ξ* = x_p* + l γ*`` and
+    ``u* = (m_j x_p*'' + (m_j - m_p)(l γ*)'')/k_tj`` (:func:`nominal_point`),
+    plus the nominal Coulomb and viscous friction current
+    (:func:`nominal_friction_current`), so ``u*`` is the current the
+    equations of motion need for the load to follow the transfer exactly.
+    Its peaks are evaluated by :func:`transfer_peaks` along the rope profile.
+
+    The duration is found by bisection: a starting guess from the frozen
+    rope (``|x_p''| <= 9.372 D/T²``, ``u ≈ m_j x_p''/k_tj``,
+    ``γ ≈ x_p''/g``), doubled or halved until it brackets the boundary of
+    feasibility, then halved to ``rtol``.  For a fixed rope every
+    derivative scales with a power of ``1/T`` and feasibility is monotone
+    in ``T``; along a hoisting in absolute time the bisection finds a
+    boundary, and the returned duration is checked, not every shorter one.
+    The margin leaves the feedback room for what the nominal does not know:
+    breakaway above the Coulomb level (``f_s > f_c``), the model's errors.
+
+    Examples
+    --------
+    A 0.6 m transfer during the default hoisting, 3 A and 0.2 rad (90 % of
+    each for the nominal): the swing limit binds.
+
+    >>> import crane_control as cc
+    >>> from crane_control.feedforward import plan_transfer, transfer_peaks
+    >>> ref = plan_transfer(0.6)
+    >>> print(f"T = {ref.duration:.3f} s")
+    T = 1.828 s
+    >>> current, swing = transfer_peaks(ref)
+    >>> print(f"{current:.2f} A <= 2.7 A, {swing:.3f} rad <= 0.18 rad")
+    2.04 A <= 2.7 A, 0.180 rad <= 0.18 rad
+
+    It is a scenario's reference on both engines:
+
+    >>> scenario = cc.paper_scenario(position_reference=ref, horizon=3.0, n_points=301)
+    >>> resp = cc.simulate(scenario, "conventional")
+    >>> resp.success, float(resp.outputs[resp.output_labels.index("r"), -1])
+    (True, 0.6)
+    >>> plan_transfer(0.0)
+    Traceback (most recent call last):
+        ...
+    ValueError: distance = 0.0 m is invalid: a transfer must move (finite and nonzero)
+    """
+    if isinstance(distance, bool) or not isinstance(distance, (int, float, np.integer, np.floating)):
+        raise TypeError(f"distance must be a real number [m], got {type(distance).__name__} {distance!r}")
+    D = float(distance)
+    if not math.isfinite(D) or D == 0.0:
+        raise ValueError(f"distance = {distance!r} m is invalid: a transfer must move (finite and nonzero)")
+    p = crane_parameters(crane, "crane")
+    rope = rope if rope is not None else RopeProfile()
+    if not isinstance(rope, RopeProfile):
+        raise TypeError(f"rope must be a RopeProfile, got {type(rope).__name__}")
+    i_max = positive_real(current_limit, "current_limit [A]")
+    g_max = positive_real(swing_limit, "swing_limit [rad]")
+    if g_max >= 0.5 * math.pi:
+        raise ValueError(f"swing_limit = {swing_limit!r} rad is invalid: it must lie in (0, pi/2)")
+    share = positive_real(margin, "margin", allow_zero=True)
+    if share >= 1.0:
+        raise ValueError(f"margin = {margin!r} is invalid: it must lie in [0, 1) (the fraction left to the feedback)")
+    rtol = positive_real(rtol, "rtol")
+    if rtol > 0.1:
+        raise ValueError(f"rtol = {rtol!r} is invalid: it must lie in (0, 0.1]")
+    TransferReference(D, 1.0, t_start)  # validates t_start with the reference's own message
+    friction = _nominal_friction(p, f_c, f_v, v_band)
+    i_cap, g_cap = (1.0 - share) * i_max, (1.0 - share) * g_max
+
+    def feasible(duration: float) -> bool:
+        ref = TransferReference(D, duration, t_start)
+        current, swing = _peaks(p, ref, rope, friction, _nominal_grid(ref, rope, n_grid))
+        return current <= i_cap and swing <= g_cap
+
+    # frozen-rope guess: the peak acceleration 9.372 |D| / T^2 against the tighter of the two limits
+    accel = min(i_cap * float(p.k_tj) / float(p.m_j), g_cap * float(p.g))
+    hi = math.sqrt(9.372 * abs(D) / accel)
+    lo = hi
+    longest = 1e4
+    if feasible(hi):
+        lo = 0.5 * hi
+        while feasible(lo):
+            hi, lo = lo, 0.5 * lo
+            if lo < 1e-6:
+                raise ValueError(f"plan_transfer: a {D:g} m transfer is feasible at {hi:g} s and shorter; the limits "
+                                 "do not bound the duration")
+    else:
+        while not feasible(hi):
+            lo, hi = hi, 2.0 * hi
+            if hi > longest:
+                raise ValueError(f"plan_transfer: no transfer of {D:g} m up to {longest:g} s keeps |u*| <= "
+                                 f"{i_cap:g} A and |gamma*| <= {g_cap:g} rad along this rope profile")
+    while hi - lo > rtol * hi:
+        mid = 0.5 * (lo + hi)
+        if feasible(mid):
+            hi = mid
+        else:
+            lo = mid
+    return TransferReference(D, hi, t_start)
