@@ -541,7 +541,7 @@ def transfer_reference_derivatives(distance, duration, t_start, t):
     >>> h = 1e-5
     >>> fd = (eq.transfer_reference_rate(1.0, 1.0, 0.0, 0.25 + h) - eq.transfer_reference_rate(1.0, 1.0, 0.0, 0.25 - h))
     >>> round(r2, 6), round(fd / (2 * h), 6)
-    (3.559571, 3.559571)
+    (8.305664, 8.305664)
     """
     tau = (t - t_start) / duration
     if tau <= 0.0:

@@ -39,6 +39,7 @@ prefilter's delay ``4 r_f/ω``) and the measured runs are in
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -599,7 +600,9 @@ def transfer_peaks(reference: TransferReference, *, crane: CraneParameters | Non
     Returns
     -------
     (float, float)
-        ``max |u*|`` and ``max |γ*|`` on the grid; outside the transfer both are zero.
+        ``max |u*|`` and ``max |γ*|`` on the grid; outside the transfer both
+        are zero.  Where the rope ramp ends inside the transfer ``u*`` has an
+        impulse (see :func:`plan_transfer`); the peak is that of the bounded part.
 
     Notes
     -----
@@ -702,6 +705,13 @@ def plan_transfer(
     The margin leaves the feedback room for what the nominal does not know:
     breakaway above the Coulomb level (``f_s > f_c``), the model's errors.
 
+    The cycloidal rope profile is only C² (its ``l'''`` jumps at the ends of
+    the ramp), so where a ramp end falls inside the transfer ``γ*'`` jumps
+    and the nominal trolley velocity steps by ``l x_p'' [l'''] / g²``
+    (``l'' = 0`` there): ``u*`` then holds an impulse besides the bounded
+    part the limits constrain.  A ``UserWarning`` says so, with the step's
+    size, when the planned transfer has one.
+
     Examples
     --------
     A 0.6 m transfer during the default hoisting, 3 A and 0.2 rad (90 % of
@@ -779,4 +789,23 @@ def plan_transfer(
             hi = mid
         else:
             lo = mid
-    return TransferReference(D, hi, t_start)
+    planned = TransferReference(D, hi, t_start)
+    _warn_rope_kinks(p, planned, rope)
+    return planned
+
+
+def _warn_rope_kinks(p: CraneParameters, reference: TransferReference, rope: RopeProfile) -> None:
+    # gamma*' = x_p'''/D + x_p'' l'''/D^2 jumps where the cycloid's l''' does, so xi*' = x_p' + l' gamma + l gamma'
+    # steps by l x_p'' [l''']/D^2 there (l'' = 0 at the ramp's ends): a current impulse no limit bounds. Said.
+    jump = abs(rope.l_end - rope.l_start) * (2.0 * math.pi) ** 2 / rope.duration**3  # |[l''']| at either end
+    for t_kink in (rope.t_start, rope.t_start + rope.duration):
+        if not reference.t_start < t_kink < reference.t_end:
+            continue
+        l = rope.value(t_kink)[0]
+        step = l * abs(reference.derivatives(t_kink)[2]) * jump / float(p.g) ** 2
+        if step > 1e-6:
+            warnings.warn(f"plan_transfer: the rope ramp ends at t = {t_kink:g} s inside the transfer "
+                          f"[{reference.t_start:g}, {reference.t_end:g}] s, where its l''' jumps: the nominal trolley "
+                          f"velocity steps by {step:.2g} m/s there (an impulse of current the limits do not see); "
+                          "start the transfer after the hoisting or hoist over a longer time", UserWarning,
+                          stacklevel=3)

@@ -12,6 +12,7 @@ the overshoot of a naive feedforward.
 from __future__ import annotations
 
 import math
+import warnings
 
 import control as ct
 import numpy as np
@@ -27,15 +28,17 @@ from crane_control.feedforward import (
     default_filter_bandwidth,
     nominal_point,
     nominal_trajectory,
+    plan_transfer,
     reference_feedforward,
     reference_filter_rhs,
     rope_derivatives,
+    transfer_peaks,
 )
 from crane_control.gains import ServoGain
 from crane_control.linear import servo_ss, trolley_matrices
 from crane_control.metrics import metrics
 from crane_control.parameters import CraneParameters
-from crane_control.references import PositionReference, RopeProfile
+from crane_control.references import PositionReference, RopeProfile, TransferReference
 from crane_control.scenario import paper_scenario
 from crane_control.simulate import closed_loop, simulate
 
@@ -313,3 +316,138 @@ def test_scheduled_mrac_tracks_the_nominal_instead_of_a_reference_model():
     short = paper_scenario(horizon=0.02, n_points=3)
     with pytest.raises(KeyError, match=r"nominal_omga.*nominal_omega"):
         simulate(short, "scheduled", engine="blocks", feedforward=True, params={"nominal_omga": 8.0})
+
+
+# ---------------------------------------------------------------------------
+# planning a transfer that respects the drive
+# ---------------------------------------------------------------------------
+_S9 = np.polynomial.Polynomial([0, 0, 0, 0, 0, 126, -420, 540, -315, 70])  # the transfer's s(tau)
+
+
+def _independent_peaks(crane, ref, rope, f_c, f_v, v_band=1e-2, h=2e-5):
+    """max |u*| and |gamma*| from the equations of motion, with (l gamma)'' and xi' by finite differences.
+
+    Independent of nominal_point's differentiation: x_p'' from numpy's polynomial derivative, l and l'' from
+    RopeProfile.value, gamma = x_p''/(g - l''), u = (m_j x_p'' + (m_j - m_p)(l gamma)'')/k_tj plus the friction.
+    """
+    t = np.arange(ref.t_start, ref.t_end + h / 2, h)
+    tau = (t - ref.t_start) / ref.duration
+    xp = ref.distance * _S9(tau)
+    xpdd = ref.distance * _S9.deriv(2)(tau) / ref.duration**2
+    l, _, ldd = rope(t)
+    gamma = xpdd / (crane.g - ldd)
+    lg = l * gamma
+    lg_dd = np.gradient(np.gradient(lg, h), h)
+    xi_dot = np.gradient(xp + lg, h)
+    u = (crane.m_j * xpdd + (crane.m_j - crane.m_p) * lg_dd) / crane.k_tj
+    u += (f_c * np.tanh(xi_dot / v_band) + f_v * xi_dot) / crane.k_tj
+    # the rope ramp's ends, where l''' jumps, hold an impulse of u* (plan_transfer's notes): the bounded part only
+    kinks = np.zeros(t.size, dtype=bool)
+    for t_kink in (rope.t_start, rope.t_start + rope.duration):
+        kinks |= np.abs(t - t_kink) < 5 * h
+    return np.abs(u[2:-2][~kinks[2:-2]]).max(), np.abs(gamma).max()
+
+
+@pytest.mark.parametrize("rope", [RopeProfile(), RopeProfile(0.4, 0.4), RopeProfile(0.2, 0.65, 0.3, 1.2)],
+                         ids=["hoisting", "fixed", "lowering-late"])
+def test_transfer_peaks_are_the_equations_of_motion(crane, rope):
+    ref = TransferReference(0.6, 1.6, 0.1)
+    current, swing = transfer_peaks(ref, crane=crane, rope=rope, n_grid=4001)
+    ind_current, ind_swing = _independent_peaks(crane, ref, rope, crane.f_c, crane.f_v)
+    assert swing == pytest.approx(ind_swing, rel=1e-6)
+    assert current == pytest.approx(ind_current, rel=2e-3)
+    # friction off: the friction-free nominal of nominal_point, and the static equilibrium gamma = x_p''/g at l'' = 0
+    free, _ = transfer_peaks(ref, crane=crane, rope=rope, f_c=0.0, f_v=0.0, n_grid=4001)
+    assert free == pytest.approx(_independent_peaks(crane, ref, rope, 0.0, 0.0)[0], rel=2e-3)
+
+
+@pytest.mark.parametrize(("kwargs", "binding"), [
+    ({}, "swing"),                                                    # the default 0.2 rad binds
+    ({"swing_limit": 1.0}, "current"),                                # the drive binds
+    ({"swing_limit": 1.0, "rope": RopeProfile(0.4, 0.4), "distance": -1.2, "current_limit": 2.5}, "current"),
+    ({"margin": 0.0, "t_start": 0.5, "distance": 0.3}, "swing"),
+])
+def test_planned_transfer_meets_the_limits_and_a_shorter_one_does_not(crane, kwargs, binding):
+    kwargs = {"distance": 0.6, **kwargs}
+    ref = plan_transfer(kwargs.pop("distance"), crane=crane, **kwargs)
+    rope = kwargs.get("rope", RopeProfile())
+    margin = kwargs.get("margin", 0.1)
+    i_cap = (1 - margin) * kwargs.get("current_limit", 3.0)
+    g_cap = (1 - margin) * kwargs.get("swing_limit", 0.2)
+    assert ref.t_start == kwargs.get("t_start", 0.0)
+    # checked on a grid five times denser than the planner's, and against the equations of motion
+    current, swing = transfer_peaks(ref, crane=crane, rope=rope, n_grid=4001)
+    ind_current, ind_swing = _independent_peaks(crane, ref, rope, crane.f_c, crane.f_v)
+    assert current <= i_cap * (1 + 1e-4) and ind_current <= i_cap * (1 + 3e-3)
+    assert swing <= g_cap * (1 + 1e-4) and ind_swing <= g_cap * (1 + 1e-4)
+    # the binding limit is met to the bisection's tolerance: the transfer is as short as it may be
+    assert (current / i_cap if binding == "current" else swing / g_cap) == pytest.approx(1.0, abs=2e-3)
+    shorter = TransferReference(ref.distance, 0.9 * ref.duration, ref.t_start)
+    s_current, s_swing = transfer_peaks(shorter, crane=crane, rope=rope)
+    assert s_current > i_cap or s_swing > g_cap
+    assert (s_current > i_cap) if binding == "current" else (s_swing > g_cap)
+
+
+def test_plan_transfer_scales_with_the_crane():
+    """Lengths x100 (time x10, same accelerations and currents): the same transfer, ten times longer in time."""
+    lab, big = CraneParameters(), CraneParameters().scaled(length=100.0)
+    kw = {"f_c": 0.0, "f_v": 0.0, "swing_limit": 1.0, "rtol": 1e-6}
+    small = plan_transfer(0.6, crane=lab, rope=RopeProfile(0.4, 0.4), **kw)
+    large = plan_transfer(60.0, crane=big, rope=RopeProfile(40.0, 40.0), **kw)
+    assert large.duration == pytest.approx(10.0 * small.duration, rel=3e-6)
+
+
+def test_plan_transfer_refuses_bad_input(crane):
+    for bad, match in ((0.0, "a transfer must move"), (math.nan, "a transfer must move"),
+                       (math.inf, "a transfer must move")):
+        with pytest.raises(ValueError, match=match):
+            plan_transfer(bad)
+    with pytest.raises(TypeError, match="distance must be a real number"):
+        plan_transfer("0.6")
+    with pytest.raises(TypeError, match="distance must be a real number"):
+        plan_transfer(True)
+    with pytest.raises(ValueError, match="current_limit"):
+        plan_transfer(0.6, current_limit=0.0)
+    with pytest.raises(ValueError, match="swing_limit"):
+        plan_transfer(0.6, swing_limit=-0.1)
+    with pytest.raises(ValueError, match=r"swing_limit = 2.0 rad is invalid: it must lie in \(0, pi/2\)"):
+        plan_transfer(0.6, swing_limit=2.0)
+    with pytest.raises(ValueError, match=r"margin = 1.0 is invalid"):
+        plan_transfer(0.6, margin=1.0)
+    with pytest.raises(ValueError, match="margin"):
+        plan_transfer(0.6, margin=-0.1)
+    with pytest.raises(ValueError, match="rtol"):
+        plan_transfer(0.6, rtol=0.5)
+    with pytest.raises(ValueError, match="t_start = -1.0 s must be >= 0"):
+        plan_transfer(0.6, t_start=-1.0)
+    with pytest.raises(ValueError, match="f_c"):
+        plan_transfer(0.6, f_c=-1.0)
+    with pytest.raises(ValueError, match="v_band"):
+        plan_transfer(0.6, v_band=0.0)
+    with pytest.raises(TypeError, match="RopeProfile"):
+        plan_transfer(0.6, rope=(0.6, 0.2))
+    with pytest.raises(TypeError, match="CraneParameters"):
+        plan_transfer(0.6, crane={"m_p": 1.0})
+    with pytest.raises(ValueError, match="n_grid"):
+        plan_transfer(0.6, n_grid=2)
+    with pytest.raises(TypeError, match="TransferReference"):
+        transfer_peaks(PositionReference())
+    # a drive too weak for the friction it must overcome at any speed worth planning: no feasible duration
+    with pytest.raises(ValueError, match="no transfer of 0.6 m up to"):
+        plan_transfer(0.6, current_limit=1e-6, v_band=1e-9)
+
+
+def test_plan_transfer_says_when_the_rope_ramp_ends_inside_the_transfer(crane):
+    """A ramp end inside the transfer steps the nominal trolley velocity by l x_p'' [l'''] / (g - l'')^2."""
+    rope = RopeProfile(0.6, 0.2, 0.0, 1.0)
+    with pytest.warns(UserWarning, match=r"rope ramp ends at t = 1 s inside the transfer .* steps by"):
+        ref = plan_transfer(0.6, crane=crane, rope=rope)
+    # the step, from the nominal's xi' on both sides of the kink, against the closed form of the warning
+    sides = [nominal_point(crane, ref.derivatives(1.0 + s), rope_derivatives(rope, 1.0 + s))[0][2]
+             for s in (-1e-9, 1e-9)]
+    jump = 0.4 * (2 * np.pi) ** 2
+    assert abs(sides[1] - sides[0]) == pytest.approx(0.2 * abs(ref.derivatives(1.0)[2]) * jump / crane.g**2,
+                                                     rel=1e-5)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        plan_transfer(0.6, crane=crane, rope=rope, t_start=1.0)  # after the hoisting: no kink inside
