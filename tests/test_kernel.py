@@ -40,7 +40,7 @@ from crane_control.methods import METHODS as ALL_METHODS
 from crane_control.methods import scheduled_design, scheduled_mrac_design
 from crane_control.mrac import design_mrac
 from crane_control.parameters import CraneParameters
-from crane_control.references import PositionReference, RopeProfile
+from crane_control.references import PositionReference, RopeProfile, TransferReference
 from crane_control.response import CraneResponse
 from crane_control.scenario import paper_scenario
 from crane_control.simulate import closed_loop, simulate
@@ -724,3 +724,83 @@ def test_fast_matches_blocks_with_a_trolley_integrator(trolley_designs):
     assert np.abs(_y(fast, "x_e") - _y(blocks, "x_e")).max() <= 1e-9
     assert list(fast.switch_modes) == list(blocks.switch_modes)
     np.testing.assert_allclose(fast.switch_times, blocks.switch_times, rtol=0.0, atol=1e-9)
+
+
+# ---------------------------------------------------------------------------
+# a TransferReference as the scenario's position reference
+# ---------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def transfer_scenario(off_nominal):
+    """The off-nominal plant tracking a smooth transfer that starts after t = 0 and ends during the hoisting."""
+    return off_nominal.replace(position_reference=TransferReference(0.45, 1.2, 0.15))
+
+
+# (the scheduled gains are pinned to a tolerance by test_baseline_rhs_matches_block_rhs: their 5x5 solve rounds
+# differently from LAPACK's; the reference they read is this one)
+@pytest.mark.parametrize("method", ["conventional", "proposed", "zvd", "coulomb_ff"])
+def test_fused_rhs_on_a_transfer_matches_block_rhs(transfer_scenario, rng, method):
+    """At random states and times (before, during and after the transfer) the fused rhs is the blocks' bit for bit."""
+    sys_ = closed_loop(transfer_scenario, method)
+    packed = kn.pack_loop(transfer_scenario, method)
+    assert packed.S[kn.packing.S_REFKIND] == kn.packing.REF_TRANSFER
+    r_row = sys_.find_output("r")
+    for mode in ("stick", "slip+", "slip-"):
+        for _ in range(12):
+            x = 0.3 * rng.normal(size=sys_.nstates)
+            x[2] = rng.uniform(0.12, 0.7)
+            if mode == "stick":
+                x[3] = 0.0
+            t = rng.uniform(0.0, 2.5)
+            dx, _ = kn.fused_rhs(packed, t, x, mode)
+            y = kn.fused_outputs(packed, t, x, mode)
+            params = {"crane_mode": mode}
+            np.testing.assert_array_equal(dx, sys_.dynamics(t, x, [], params))
+            np.testing.assert_array_equal(y, sys_.output(t, x, [], params))
+            # and r is the reference itself (ZVD: shaped by the baseline's impulses)
+            expected = (zvd_reference(transfer_scenario.position_reference, transfer_scenario.nominal_crane,
+                                      l_range=transfer_scenario.l_range).value(t) if method == "zvd"
+                        else transfer_scenario.position_reference.value(t))
+            assert y[r_row] == expected
+
+
+def test_transfer_reference_rate_in_the_kernel(transfer_scenario):
+    """The Coulomb feedforward's r' is the transfer's own rate, shaped or not (kernel against the reference)."""
+    from crane_control.kernel.loop import shaped_reference_rate
+
+    ref = transfer_scenario.position_reference
+    plain = kn.pack_loop(transfer_scenario, "conventional")
+    zvd = kn.pack_loop(transfer_scenario, "zvd")
+    shaped = zvd_reference(ref, transfer_scenario.nominal_crane, l_range=transfer_scenario.l_range)
+    for t in np.linspace(0.0, 3.0, 31):
+        assert shaped_reference_rate(plain.S, plain.SH, t) == ref.rate(t)
+        expected = sum(a * ref.rate(t - ti) for a, ti in zip(shaped.amplitudes, shaped.times, strict=True))
+        assert shaped_reference_rate(zvd.S, zvd.SH, t) == pytest.approx(expected, rel=1e-15, abs=1e-18)
+
+
+def test_paper_reference_packs_as_before(scenario):
+    """eq. (29) keeps its kind code (0) and its two scalars: the paper's loop reads what it always read."""
+    packed = kn.pack_loop(scenario, "conventional")
+    assert packed.S[kn.packing.S_REFKIND] == kn.packing.REF_EQ29
+    assert (packed.S[kn.packing.S_RFINAL], packed.S[kn.packing.S_RATE]) == (0.6, 8.33)
+    assert packed.S[kn.packing.S_RDUR] == packed.S[kn.packing.S_RT0] == 0.0
+
+
+# horizons that hold the breakaway and the first return to stick (conventional 6.82 s; proposed 5.67 s, and the
+# slip after it at 5.71 s), at the tolerances at which the engines' switch times are converged (see above)
+TRANSFER_PIN_HORIZON = {"conventional": 7.2, "proposed": 6.0}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("method", sorted(TRANSFER_PIN_HORIZON))
+def test_fast_matches_blocks_on_a_transfer(transfer_scenario, method):
+    """Whole runs on a transfer: the same switching sequence and |Δx_p| <= 1e-9 m on both engines."""
+    horizon = TRANSFER_PIN_HORIZON[method]
+    sc = transfer_scenario.replace(rtol=1e-10, atol=1e-12, horizon=horizon, n_points=round(200 * horizon) + 1)
+    fast = simulate(sc, method, engine="fast", on_polytope_exit="ignore")
+    blocks = simulate(sc, method, engine="blocks", on_polytope_exit="ignore")
+    assert fast.success and blocks.success
+    assert fast.switch_modes.size >= 2, "the pin covers the breakaway and a return to stick"
+    assert list(fast.switch_modes) == list(blocks.switch_modes)
+    np.testing.assert_allclose(fast.switch_times, blocks.switch_times, rtol=0, atol=1e-7)
+    assert np.abs(_y(fast, "x_p") - _y(blocks, "x_p")).max() <= 1e-9
+    np.testing.assert_array_equal(_y(fast, "r"), _y(blocks, "r"))
