@@ -45,3 +45,36 @@ def test_option_names_are_the_design_functions_keywords():
 def test_bad_adaptive_law_names_the_valid_ones():
     with pytest.raises(ValueError, match=r"adaptive_law = 'sigma-mod'; valid: \['sigma', 'emod', 'projection'\]"):
         paper_scenario(adaptive_law="sigma-mod")
+
+
+def test_a_transfer_is_a_scenario_reference():
+    import json
+
+    from crane_control import PositionReference, ShapedReference, TransferReference, zvd_reference
+
+    paper = paper_scenario()
+    # the paper keeps eq. (29) exactly, and its description is the fields it always had
+    assert paper.position_reference == PositionReference(0.6, 8.33)
+    assert paper.describe()["position_reference"] == {"r_final": 0.6, "rate": 8.33}
+    ref = TransferReference(0.5, 1.5, 0.2)
+    s = paper.replace(position_reference=ref)
+    assert s.r_final == 0.5
+    d = s.describe()["position_reference"]
+    assert d == {"kind": "TransferReference", "distance": 0.5, "duration": 1.5, "t_start": 0.2}
+    json.dumps(s.describe())  # plain data
+    assert s.designs() is paper.designs()  # the reference is no part of a design
+    for bad in (zvd_reference(ref), ShapedReference(ref, (1.0,), (0.0,)), 0.6, None):
+        with pytest.raises(TypeError, match="Scenario.position_reference must be a PositionReference or "
+                                            "TransferReference"):
+            paper.replace(position_reference=bad)
+
+
+def test_a_campaign_sample_keeps_the_kind_of_reference():
+    """The sampled target replaces a transfer's distance (its timing kept), as it replaces eq. (29)'s r_final."""
+    from crane_control import TransferReference, campaign
+
+    row = campaign.latin_hypercube(3, seed=1).iloc[1]
+    base = paper_scenario(position_reference=TransferReference(0.6, 1.7, 0.1))
+    sample = campaign.sample_scenario(base, row)
+    assert sample.position_reference == TransferReference(float(row["r_final"]), 1.7, 0.1)
+    assert campaign.sample_scenario(paper_scenario(), row).position_reference.rate == 8.33

@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 from scipy.stats import qmc
 
-from ..references import PositionReference, RopeProfile
+from ..references import PositionReference, RopeProfile, TransferReference
 from ..scenario import Scenario
 
 __all__ = ["FACTORS", "FACTOR_COLUMNS", "UncertaintyRanges", "latin_hypercube", "sample_scenario",
@@ -267,7 +267,10 @@ def sample_scenario(base: Scenario, sample: dict[str, Any] | pd.Series, design: 
     ----------
     base : Scenario
         Everything that is not sampled (other crane fields, polytope,
-        designs' options, solver settings, ``on_polytope_exit``).
+        designs' options, solver settings, ``on_polytope_exit``).  The
+        sampled ``r_final`` replaces eq. (29)'s target (its rate kept) or a
+        :class:`~crane_control.TransferReference`'s distance (its duration
+        and start kept: the sample is then not re-planned against the drive).
     sample : mapping
         Values of :data:`FACTOR_COLUMNS` (``f_s`` is used as given).
     design : {"nominal", "per_sample"}
@@ -296,10 +299,15 @@ def sample_scenario(base: Scenario, sample: dict[str, Any] | pd.Series, design: 
     s = {k: float(sample[k]) for k in ("f_s", "f_c", "f_v", "m_p", "m_t", "l_start", "l_end", "t_start",
                                         "duration", "r_final")}
     crane = base.crane.replace(f_s=s["f_s"], f_c=s["f_c"], f_v=s["f_v"], m_p=s["m_p"], m_t=s["m_t"])
+    ref = base.position_reference
+    if isinstance(ref, TransferReference):
+        position = dataclasses.replace(ref, distance=s["r_final"])
+    else:
+        position = PositionReference(s["r_final"], ref.rate)
     return base.replace(
         crane=crane,
         design_crane=base.nominal_crane if design == "nominal" else None,
         rope=RopeProfile(s["l_start"], s["l_end"], s["t_start"], s["duration"]),
-        position_reference=PositionReference(s["r_final"], base.position_reference.rate),
+        position_reference=position,
     )
 
