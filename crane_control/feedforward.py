@@ -290,6 +290,7 @@ def reference_feedforward(
     v_band: float = DEFAULT_NOMINAL_V_BAND,
     l_range=(0.1, 0.7),
     name: str = "nominal",
+    position: TransferReference | None = None,
 ) -> ct.NonlinearIOSystem:
     """The two-degree-of-freedom feedforward block: nominal trajectory and ``u_ff = u* - K(l) x_s*``.
 
@@ -314,6 +315,13 @@ def reference_feedforward(
         parameter ``nominal_v_band``.
     l_range : (float, float)
         Design range, only for the default ``omega``.
+    position : TransferReference, optional
+        The position reference the block's input ``r`` carries, when it is a
+        :class:`~crane_control.TransferReference`: the nominal load then
+        follows it exactly, ``x_p* = r``, with its own four derivatives
+        (the transfer is C⁴), instead of the prefiltered ``r_s`` (the
+        prefilter exists because eq. (29) is only C²; its states are kept,
+        but unused).  ``x_e*' = r - x_p*``.  Default None: the prefilter.
     name : str
         System name.
 
@@ -365,6 +373,9 @@ def reference_feedforward(
     rope = rope if rope is not None else RopeProfile()
     if not isinstance(rope, RopeProfile):
         raise TypeError(f"rope must be a RopeProfile, got {type(rope).__name__}")
+    if position is not None and not isinstance(position, TransferReference):
+        raise TypeError(f"position must be a TransferReference (or None for the prefilter), got "
+                        f"{type(position).__name__}")
     omega = default_filter_bandwidth(p, l_range) if omega is None else omega
     defaults = {"nominal_omega": omega, "nominal_f_c": f_c, "nominal_f_v": f_v, "nominal_v_band": v_band}
 
@@ -380,15 +391,22 @@ def reference_feedforward(
         raise ValueError(f"reference_feedforward: {exc}") from None
     k_tj = float(p.k_tj)
 
+    def load(t, x, u, w):
+        # the nominal load x_p* and its four derivatives: the transfer's own, or the prefilter's states
+        if position is not None:
+            return position.derivatives(float(t))
+        dz = reference_filter_rhs(w, x[:4], float(u[0]))
+        return (x[0], x[1], x[2], x[3], dz[3])
+
     def updfcn(t, x, u, params):
         w = settings(params)[0]
         dz = reference_filter_rhs(w, x[:4], float(u[0]))
-        return np.array([dz[0], dz[1], dz[2], dz[3], float(u[0]) - float(x[0])])
+        x_p = position.value(float(t)) if position is not None else float(x[0])
+        return np.array([dz[0], dz[1], dz[2], dz[3], float(u[0]) - x_p])
 
     def outfcn(t, x, u, params):
         w, fc, fv, band = settings(params)
-        dz = reference_filter_rhs(w, x[:4], float(u[0]))
-        xs4, ustar = nominal_point(p, (x[0], x[1], x[2], x[3], dz[3]), rope_derivatives(rope, float(t)))
+        xs4, ustar = nominal_point(p, load(t, x, u, w), rope_derivatives(rope, float(t)))
         if fc or fv:
             ustar += nominal_friction_current(xs4[2], fc, fv, band, k_tj)
         l = float(u[1])
@@ -403,6 +421,7 @@ def reference_feedforward(
     sys.gain = gain
     sys.crane_params = p
     sys.rope_profile = rope
+    sys.position_reference = position
     return sys
 
 

@@ -41,6 +41,7 @@ from .hybrid import StateBounds, simulate_hybrid
 from .kernel import simulate_fast
 from .methods import FEEDFORWARD_OUTPUTS, check_method, closed_loop_outputs, method_setup
 from .plant import jib_crane
+from .references import TransferReference
 from .response import CraneResponse, signal_labels
 from .scenario import EXIT_POLICIES, PolytopeExitWarning, RateBoundWarning, Scenario, paper_scenario
 
@@ -175,8 +176,10 @@ def closed_loop(scenario: Scenario | None = None, method: str = "proposed", fric
         blocks.append(coulomb_feedforward(nominal, setup.ff_f_c, v_band=setup.ff_v_band))
     if two_dof is not None:
         # the nominal x_s* is the adaptive law's reference trajectory x_r (feedforward module notes)
+        # a transfer is C^4: the nominal takes its own derivatives; eq. (29) (only C^2) and shaped ones are prefiltered
+        exact = setup.position if isinstance(setup.position, TransferReference) else None
         blocks.append(reference_feedforward(setup.gain, nominal, scenario.rope, l_range=scenario.l_range,
-                                            **two_dof))
+                                            position=exact, **two_dof))
         if method == "scheduled":
             blocks += [scheduled_adaptive_law(mrac, name="mrac"), current_summer(adaptive=True, feedforward=True)]
         elif setup.adaptive:

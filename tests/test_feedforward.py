@@ -451,3 +451,41 @@ def test_plan_transfer_says_when_the_rope_ramp_ends_inside_the_transfer(crane):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         plan_transfer(0.6, crane=crane, rope=rope, t_start=1.0)  # after the hoisting: no kink inside
+
+
+def test_feedforward_takes_a_transfers_own_derivatives(crane):
+    """Given a TransferReference the nominal is nominal_point of its derivatives, not of the prefilter's states."""
+    ref = TransferReference(0.6, 1.8, 0.1)
+    rope = RopeProfile()
+    gain = lqr_gain()
+    ff = reference_feedforward(gain, crane, rope, position=ref, f_c=crane.f_c, f_v=crane.f_v)
+    plain = reference_feedforward(gain, crane, rope, f_c=crane.f_c, f_v=crane.f_v)
+    x = np.array([0.1, 0.2, -0.3, 0.4, 0.05])  # prefilter states that disagree with the transfer: they are unused
+    for t in np.linspace(0.0, 2.5, 11):
+        r, l = ref.value(t), 0.4
+        y = ff.output(t, x, [r, l])
+        xs4, u = nominal_point(crane, ref.derivatives(t), rope_derivatives(rope, t))
+        u += (crane.f_c * math.tanh(xs4[2] / 1e-2) + crane.f_v * xs4[2]) / crane.k_tj
+        assert y[ff.find_output("u_star")] == pytest.approx(u, rel=1e-15, abs=1e-15)
+        np.testing.assert_array_equal(y[1:5], xs4)
+        assert ff.dynamics(t, x, [r, l])[4] == 0.0  # x_e*' = r - x_p* = 0: the nominal load is on the reference
+        # the default block reads its prefilter's states: xi* = r_s + l gamma*, gamma* = r_s''/(g - l'')
+        l_t, _, l_dd = rope.value(t)
+        assert plain.output(t, x, [r, l])[1] == pytest.approx(x[0] + l_t * x[2] / (crane.g - l_dd), rel=1e-12)
+    with pytest.raises(TypeError, match="position must be a TransferReference"):
+        reference_feedforward(gain, crane, rope, position=PositionReference())
+
+
+def test_simulated_transfer_with_feedforward_follows_the_plan():
+    """The planned transfer, its nominal fed forward: the load follows it to millimetres within the drive limit."""
+    ref = plan_transfer(0.6)
+    sc = paper_scenario(position_reference=ref, horizon=4.0, n_points=401)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the scheduled gain's rate bound is met with equality by the hoisting
+        without = simulate(sc, "scheduled_hinf", engine="blocks")
+        resp = simulate(sc, "scheduled_hinf", engine="blocks", feedforward=True)
+    row = resp.output_labels.index("x_p")
+    err = np.abs(resp.outputs[row] - ref(resp.time)).max()
+    lag = np.abs(without.outputs[row] - ref(without.time)).max()
+    assert err < 5e-3 < 0.1 < lag  # observed 3.9 mm against 0.44 m without the feedforward
+    assert np.abs(resp.outputs[resp.output_labels.index("I_t")]).max() <= 3.0
