@@ -39,7 +39,7 @@ from ._validation import crane_parameters, positive_real
 from .certificates import Check
 from .gains import servo_gain
 from .hinf import crane_scaling, default_weights
-from .linear import check_l_range, servo_affine_terms
+from .linear import check_l_range, check_tracked, servo_affine_terms
 from .lmi import DEFAULT_BACKOFF, LMIError, LMIInfeasibleError, LMISolverWarning, check_backoff, solve_lmi, sym
 from .lpv import LpvDesign, default_rate_bound
 from .parameters import CraneParameters
@@ -76,6 +76,11 @@ ROUNDOFF = 1e-12
 # ---------------------------------------------------------------------------------------------
 # the sampled loop
 # ---------------------------------------------------------------------------------------------
+
+
+def _tracked(gain) -> str:
+    """The position the gain's servo integrator tracks (``"load"``, the paper's, when the gain says nothing)."""
+    return check_tracked(getattr(gain, "tracked", "load"), "the design's tracked")
 
 
 def _gain_kind(design) -> tuple[str, Any]:
@@ -197,7 +202,7 @@ def sampled_loop_matrix(design, l: float, Ts: float, *, crane: CraneParameters |
     ls = np.array([float(l)])
     if not (math.isfinite(ls[0]) and ls[0] > 0):
         raise ValueError(f"l = {l!r} m is invalid: the rope length must be finite and > 0")
-    return _loop_stack(servo_affine_terms(p), _gains(kind, gain, ls), ls, Ts)[0][0]
+    return _loop_stack(servo_affine_terms(p, _tracked(gain)), _gains(kind, gain, ls), ls, Ts)[0][0]
 
 
 def _lengths(lo: float, hi: float, n: int) -> np.ndarray:
@@ -366,6 +371,11 @@ class SampledCertificate:
         """``P(l) = P0 + l P1`` (physical units)."""
         return self.P0 + float(l) * self.P1
 
+    @property
+    def tracked(self) -> str:
+        """The position the servo integrator tracks (the gain's ``tracked``): its row of ``A_d``."""
+        return _tracked(self.gain)
+
     def _kind(self) -> str:
         return "scheduled" if isinstance(self.gain, LpvDesign) else "constant"
 
@@ -376,7 +386,8 @@ class SampledCertificate:
     def A_d(self, l: float) -> np.ndarray:
         """The sampled loop matrix at ``l`` (:func:`sampled_loop_matrix`)."""
         ls = np.array([float(l)])
-        return _loop_stack(servo_affine_terms(self.crane), _gains(self._kind(), self.gain, ls), ls, self.Ts)[0][0]
+        terms = servo_affine_terms(self.crane, self.tracked)
+        return _loop_stack(terms, _gains(self._kind(), self.gain, ls), ls, self.Ts)[0][0]
 
     def matrix(self, l: float, l_next: float) -> np.ndarray:
         """``A_d(l)ᵀ P(l_next) A_d(l) - P(l)`` (physical units)."""
@@ -394,7 +405,7 @@ class SampledCertificate:
 
     def _points(self, ls: np.ndarray) -> dict[str, np.ndarray]:
         """What the check needs at each length, matrices in the coordinates ``x = T_j x̃``, ``T_j = P(l_j)^-1/2``."""
-        terms = servo_affine_terms(self.crane)
+        terms = servo_affine_terms(self.crane, self.tracked)
         K = _gains(self._kind(), self.gain, ls)
         A, G = _loop_stack(terms, K, ls, self.Ts)
         P = sym(self.P0[None] + ls[:, None, None] * self.P1[None])
@@ -443,7 +454,7 @@ class SampledCertificate:
 
     def _cell_bounds(self, pts: dict[str, np.ndarray]) -> np.ndarray:
         """Upper bounds of ``λ_max(T_j Q(l, ±ρTs) T_j)`` on each cell between consecutive lengths, ``(n-1, 2)``."""
-        terms = servo_affine_terms(self.crane)
+        terms = servo_affine_terms(self.crane, self.tracked)
         ls = pts["l"]
         a, b = ls[:-1], ls[1:]
         h = 0.5 * (b - a)  # each end covers its half of the cell
@@ -792,7 +803,8 @@ def certify_sampled(
 
     # a frozen loop that is not Schur stable disproves every certificate: say where, do not solve
     ls_check = _lengths(lo, hi, check)
-    rho_frozen = np.abs(np.linalg.eigvals(_loop_stack(servo_affine_terms(p), _gains(kind, gain, ls_check),
+    terms = servo_affine_terms(p, _tracked(gain))  # the integrator row of the design's own servo model
+    rho_frozen = np.abs(np.linalg.eigvals(_loop_stack(terms, _gains(kind, gain, ls_check),
                                                       ls_check, Ts)[0])).max(axis=1)
     if not np.all(rho_frozen < 1.0):
         frozen = Check.on_grid("frozen sampled loops Schur stable: spectral radius of A_d(l) < 1", rho_frozen,
@@ -802,7 +814,7 @@ def certify_sampled(
 
     Cz, Dz = (design.Cz, design.Dz) if hasattr(design, "Cz") else default_weights(p, (lo, hi))
     sc = crane_scaling(p, (lo, hi), Cz, Dz)
-    problem = _Problem(terms=servo_affine_terms(p), kind=kind, gain=gain, crane=p, Ts=Ts, rho=rho, lo=lo, hi=hi,
+    problem = _Problem(terms=terms, kind=kind, gain=gain, crane=p, Ts=Ts, rho=rho, lo=lo, hi=hi,
                        basis=names, margin=margin, S=np.asarray(sc.state, dtype=float), L=math.sqrt(lo * hi))
     what = f"certify_sampled(Ts={Ts:g}, l_range={(lo, hi)}, rate_bound={rho:g}, basis={names})"
     ls = _lengths(lo, hi, n_lmi)

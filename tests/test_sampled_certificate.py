@@ -31,15 +31,18 @@ def certified(design):
 
 
 def independent_loop(design, l: float, Ts: float) -> np.ndarray:
-    """A_d(l) built from scipy's ZOH of servo_ss and the controller's integrator line, x_e += Ts (r - x_p)."""
+    """A_d(l) from scipy's ZOH of servo_ss and the controller's integrator line, x_e += Ts (r - tracked position)."""
     servo = cc.servo_ss(design.crane, l)
     Phi, Gam, *_ = sig.cont2discrete((servo.A, servo.B[:, :1], servo.C, np.zeros((servo.C.shape[0], 1))), Ts,
                                      method="zoh")
     A = np.zeros((5, 5))
     A[:4, :4] = Phi[:4, :4]  # the plant does not see x_e: its ZOH block is the plant's
-    A[4, :4] = Ts * np.array([-1.0, l, 0.0, 0.0])  # x_p = xi - l gamma, linearised
+    # the tracked position, linearised: the load's x_p = xi - l gamma (the paper), or the trolley's xi
+    swing = l if getattr(design, "tracked", "load") == "load" else 0.0
+    A[4, :4] = Ts * np.array([-1.0, swing, 0.0, 0.0])
     A[4, 4] = 1.0
-    return A + np.vstack([Gam[:4, :1], [[0.0]]]) @ np.asarray(design.K).reshape(1, 5)
+    K = design.K(l) if callable(design.K) else design.K
+    return A + np.vstack([Gam[:4, :1], [[0.0]]]) @ np.asarray(K).reshape(1, 5)
 
 
 def frozen_radii(design, Ts: float, ls) -> np.ndarray:
@@ -54,6 +57,30 @@ def test_loop_matrix_is_the_zoh_loop_of_servo_ss(design):
     sysd = ct.c2d(ct.ss(*cc.trolley_matrices(design.crane, 0.4)[:2], np.eye(4), 0), 0.01, "zoh")
     np.testing.assert_allclose(sampled_loop_matrix(design, 0.4, 0.01)[:4, :4] - sysd.B @ design.K[:, :4],
                                sysd.A, atol=1e-12)
+
+
+@pytest.mark.parametrize("kind", ["hinf", "lpv"])
+def test_loop_matrix_follows_the_tracked_position(kind):
+    if kind == "hinf":
+        trolley = cc.design_hinf(grid=False, tracked="trolley")
+    else:
+        trolley = cc.design_lpv(decay=None, reference_weight=0.0, certify=False, tracked="trolley")
+    assert trolley.tracked == "trolley"
+    for l in (0.1, 0.45, 0.7):
+        A = sampled_loop_matrix(trolley, l, 0.02)
+        np.testing.assert_allclose(A, independent_loop(trolley, l, 0.02), rtol=1e-12, atol=1e-13)
+        # the integrator row is x_e += Ts (r - xi): no swing term, whatever the rope length
+        np.testing.assert_array_equal(A[4], [-0.02, 0.0, 0.0, 0.0, 1.0])
+    if kind == "lpv":
+        return
+    # the certificate proves that loop: its A_d, its frozen radii
+    check = certify_sampled(trolley, 0.01, n_lmi=12, check=120)
+    assert check.passed and check.certificate.tracked == "trolley"
+    np.testing.assert_allclose(check.certificate.A_d(0.3), independent_loop(trolley, 0.3, 0.01), rtol=1e-12,
+                               atol=1e-13)
+    ls = check.parts[0].grid
+    radii = np.array([max(abs(np.linalg.eigvals(independent_loop(trolley, l, 0.01)))) for l in ls])
+    np.testing.assert_allclose(check.parts[0].values, radii, rtol=1e-10)
 
 
 def test_expm_stack_matches_scipy():
