@@ -3,8 +3,9 @@
 For the paper scenario's constant H∞ gain (``scenario.designs()``) and the scheduled ``LpvDesign`` of
 ``methods.method_setup(scenario, "scheduled")`` it records
 
-* ``max_certified_period`` with ``P(l) = P0 + l P1`` at the design's rate bound (0.4 m/s) and with a constant
-  ``P`` (any rate), relative resolution 1 %;
+* ``max_certified_period`` with ``P(l) = P0 + l P1`` at the design's rate bound (0.4 m/s), with a constant
+  ``P`` (any rate) and, for the scheduled design, with ``P(l) = Pm1/l + P0 + l P1`` (0.4 m/s), relative
+  resolution 1 %;
 * the frozen limit: the largest period with every frozen ZOH loop Schur stable on 400 lengths (a bound no
   certificate can beat, bisected to 0.1 %);
 * the certificate's own figures at 1 ms (the shipped controller's period), when it exists;
@@ -29,7 +30,12 @@ import numpy as np
 import crane_control as cc
 from crane_control.lmi import LMIError, LMISolverWarning
 from crane_control.methods import method_setup
-from crane_control.sampled_certificate import certify_sampled, max_certified_period, sampled_loop_matrix
+from crane_control.sampled_certificate import (
+    RATIONAL_BASIS,
+    certify_sampled,
+    max_certified_period,
+    sampled_loop_matrix,
+)
 
 OUT = Path(__file__).resolve().parent / "sampled_certificate.md"
 
@@ -63,7 +69,8 @@ def row(name, design, basis, rtol):
         figures = f"decay {at_1ms.decay:.3g} 1/s, cond {at_1ms.condition:.3g}"
     except LMIError as exc:
         figures = f"{type(exc).__name__}"
-    form = "P0 + l P1, 0.4 m/s" if basis == ("1", "l") else "constant P, any rate"
+    form = {("1", "l"): "P0 + l P1, 0.4 m/s", ("1",): "constant P, any rate",
+            RATIONAL_BASIS: "Pm1/l + P0 + l P1, 0.4 m/s"}[tuple(basis)]
     return f"| {name} | {form} | {best} | {figures} | {wall:.1f} s |", Ts
 
 
@@ -79,11 +86,13 @@ def main(argv=None) -> None:
              "`python benchmarks/bench_sampled_certificate.py` (paper scenario, l in [0.1, 0.7] m, ZOH, the "
              f"controller's integrator step; resolution {100 * args.rtol:g} %).", "",
              "| design | P(l) | largest certified Ts | certificate at 1 ms | time |", "|---|---|---|---|---|"]
-    for name, design in (("H∞ (proposed)", hinf), ("scheduled LpvDesign", lpv)):
-        for basis in (("1", "l"), ("1",)):
-            text, _ = row(name, design, basis, args.rtol)
-            lines.append(text)
-            print(text, flush=True)
+    cases = [("H∞ (proposed)", hinf, ("1", "l")), ("H∞ (proposed)", hinf, ("1",)),
+             ("scheduled LpvDesign", lpv, ("1", "l")), ("scheduled LpvDesign", lpv, ("1",)),
+             ("scheduled LpvDesign", lpv, RATIONAL_BASIS)]
+    for name, design, basis in cases:
+        text, _ = row(name, design, basis, args.rtol)
+        lines.append(text)
+        print(text, flush=True)
     lines += ["", "Frozen limit (every frozen ZOH loop Schur stable, 400 lengths, 0.1 %): "
               f"H∞ {1e3 * frozen_limit(hinf, hinf.l_range):.1f} ms, "
               f"scheduled {1e3 * frozen_limit(lpv, lpv.l_range):.1f} ms."]

@@ -53,8 +53,10 @@ __all__ = [
     "expm_stack",
 ]
 
-#: The forms of ``P(l)``: constant (valid for any rate) or affine in ``l`` (rate bounded).
-LYAPUNOV_BASES = (("1",), ("1", "l"))
+#: ``P(l) = Pm1 / l + P0 + l P1``: rich enough for a scheduled ``K(l) = Y(l) X(l)⁻¹`` (the continuous ``X(l)⁻¹``).
+RATIONAL_BASIS = ("1/l", "1", "l")
+#: The forms of ``P(l)``: constant (valid for any rate), affine in ``l`` or with ``1/l`` too (rate bounded).
+LYAPUNOV_BASES = (("1",), ("1", "l"), RATIONAL_BASIS)
 #: Rope lengths of the LMI grid (uniform in ``1/l``), before points are added where the check is tightest.
 DEFAULT_LMI_GRID = 24
 #: Rope lengths of the check's first grid (uniform in ``1/l``); cells are bisected where the bound needs it.
@@ -205,6 +207,23 @@ def sampled_loop_matrix(design, l: float, Ts: float, *, crane: CraneParameters |
     return _loop_stack(servo_affine_terms(p, _tracked(gain)), _gains(kind, gain, ls), ls, Ts)[0][0]
 
 
+def _arc_vertices(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The vertices ``(u, v)`` of a triangle holding the arc ``{(1/x, x) : a <= x <= b}``, each ``(..., 3)``.
+
+    ``1/x`` is convex, so on ``[a, b]`` the arc lies below its chord and above
+    its tangents at ``a`` and ``b``: in the triangle of ``(1/a, a)``,
+    ``(1/b, b)`` and the tangents' intersection ``(2/(a+b), 2ab/(a+b))``.  A
+    matrix affine in ``(1/x, x)`` is then a convex combination of its values
+    at the three vertices, for every ``x`` in ``[a, b]``: ``λ_max`` (convex)
+    is at most, ``λ_min`` (concave) at least, their extreme at the vertices.
+    The enclosure is loose by ``(b - a)² / (4 a b (a + b))`` in ``u`` only.
+    """
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    u = np.stack([1.0 / a, 1.0 / b, 2.0 / (a + b)], axis=-1)
+    v = np.stack([a, b, 2.0 * a * b / (a + b)], axis=-1)
+    return u, v
+
+
 def _lengths(lo: float, hi: float, n: int) -> np.ndarray:
     """``n`` rope lengths uniform in ``1/l`` (denser where the pendulum is fast), ends exact."""
     ls = np.sort(1.0 / np.linspace(1.0 / lo, 1.0 / hi, int(n)))
@@ -229,6 +248,46 @@ def _laurent_slope(poly, sa: float, sb: float) -> float:
         if k != 0:
             total += abs(k) * float(np.linalg.norm(np.asarray(Fk, dtype=float), 2)) * max(sa ** (k - 1), sb ** (k - 1))
     return total
+
+
+def _gain_variation_enclosed(design, sa: np.ndarray, sb: np.ndarray, hs: np.ndarray, Wa: np.ndarray,
+                             Wb: np.ndarray) -> np.ndarray:
+    """``||(K̃(s) - K̃(s_j)) W_j||`` bounds on each half-cell, per end, for ``X, Y`` affine in ``(1/s, s)``.
+
+    ``ΔK = K(s) - K_j`` satisfies ``ΔK X(s) = N(s) = Y(s) - K_j X(s)``, so with
+    ``X(s) = X_j + ΔX(s)``: ``ΔK W = N X_j⁻¹ W - (ΔK W) W⁻¹ ΔX X_j⁻¹ W`` and
+    ``||ΔK W|| <= ||N X_j⁻¹ W|| / (1 - ||W⁻¹ ΔX X_j⁻¹ W||)`` when the
+    denominator is positive (which also makes ``X(s)`` invertible).  Both
+    matrices are affine in ``(1/s, s)`` and vanish at ``s_j``: on a half-cell,
+    whose arc :func:`_arc_vertices` encloses, their norms (convex) are at most
+    their largest at the three vertices.  No slope, ``λ_min(X)`` or product
+    of norms enters, so an ill-conditioned ``X`` (the scheduled designs' has a
+    condition number near 10⁴) or ``W`` costs only what it changes.  Returns
+    ``(n-1, 2)``, ``W_j = Wa`` (left ends) and ``Wb`` (right ends).
+    """
+    X, Y = design.X_scaled, design.Y_scaled
+    Xc = [np.asarray(X.c.get(k, np.zeros((5, 5))), dtype=float) for k in (-1, 0, 1)]
+    Yc = [np.asarray(Y.c.get(k, np.zeros((1, 5))), dtype=float).reshape(1, 5) for k in (-1, 0, 1)]
+    out = np.empty((sa.size, 2))
+    for side, anchor, other, W in ((0, sa, sa + hs, Wa), (1, sb, sb - hs, Wb)):
+        c = anchor[:, None, None]
+        Xj = Xc[0][None] / c + Xc[1][None] + Xc[2][None] * c
+        Yj = Yc[0][None] / c + Yc[1][None] + Yc[2][None] * c
+        Xji = np.linalg.inv(Xj)
+        Kj = Yj @ Xji  # (m, 1, 5), as LpvDesign.K computes it
+        u, v = _arc_vertices(np.minimum(anchor, other), np.maximum(anchor, other))  # (m, 3)
+        du = (u - 1.0 / anchor[:, None])[..., None, None]  # 0 at the anchor's own vertex
+        dv = (v - anchor[:, None])[..., None, None]
+        XjiW = (Xji @ W)[:, None]
+        Wi = np.linalg.inv(W)[:, None]
+        dX = Wi @ (du * Xc[0][None, None] + dv * Xc[2][None, None]) @ XjiW  # W⁻¹ ΔX X_j⁻¹ W at the vertices
+        N = (du * (Yc[0][None, None] - Kj[:, None] @ Xc[0][None, None])
+             + dv * (Yc[2][None, None] - Kj[:, None] @ Xc[2][None, None])) @ XjiW  # N X_j⁻¹ W
+        ratio = _norms(dX).max(axis=1)
+        top = np.linalg.norm(N, axis=(-2, -1)).max(axis=1)
+        with np.errstate(divide="ignore"):
+            out[:, side] = np.where(ratio < 1.0, top / np.maximum(1.0 - ratio, 1e-300), math.inf)
+    return out
 
 
 # ---------------------------------------------------------------------------------------------
@@ -354,22 +413,34 @@ class SampledCertificate:
     solve_time: float = 0.0
     solver: str = ""
     status: str = ""
+    Pm1: np.ndarray = field(default_factory=lambda: np.zeros((5, 5)), repr=False)
 
     # -- the matrices ------------------------------------------------------------------------
 
     @property
     def rate_independent(self) -> bool:
         """``P`` is constant: the certificate holds for any rate of the rope."""
-        return not np.any(self.P1)
+        return not np.any(self.P1) and not np.any(self.Pm1)
 
     @property
     def step_bound(self) -> float:
         """``ρ Ts`` [m]: the largest change of the rope length in one sample."""
         return self.rate_bound * self.Ts
 
+    @property
+    def rational(self) -> bool:
+        """``P(l) = Pm1 / l + P0 + l P1`` (``basis == ("1/l", "1", "l")``), whose check encloses ``(1/l, l)``."""
+        return self.basis == RATIONAL_BASIS
+
     def P(self, l: float) -> np.ndarray:
-        """``P(l) = P0 + l P1`` (physical units)."""
-        return self.P0 + float(l) * self.P1
+        """``P(l) = Pm1 / l + P0 + l P1`` (physical units; ``Pm1 = 0`` unless the basis has ``1/l``)."""
+        if not self.rational:
+            return self.P0 + float(l) * self.P1
+        return self.Pm1 / float(l) + self.P0 + float(l) * self.P1
+
+    def _P_stack(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """``Pm1 u + P0 + P1 v`` for each pair: ``P(l)`` at ``(u, v) = (1/l, l)``, or at a vertex enclosing them."""
+        return sym(self.Pm1[None] * u[:, None, None] + self.P0[None] + self.P1[None] * v[:, None, None])
 
     @property
     def tracked(self) -> str:
@@ -408,11 +479,23 @@ class SampledCertificate:
         terms = servo_affine_terms(self.crane, self.tracked)
         K = _gains(self._kind(), self.gain, ls)
         A, G = _loop_stack(terms, K, ls, self.Ts)
-        P = sym(self.P0[None] + ls[:, None, None] * self.P1[None])
+        if self.rational:
+            P = self._P_stack(1.0 / ls, ls)
+        else:
+            P = sym(self.P0[None] + ls[:, None, None] * self.P1[None])
         state, su = self._units()
         w, V = np.linalg.eigh(P)
+
+        def crane_units(M):
+            return M * state[None, :, None] * state[None, None, :]
+
         out = {"l": ls, "rho": np.abs(np.linalg.eigvals(A)).max(axis=1),
-               "pmin": np.linalg.eigvalsh(P * state[None, :, None] * state[None, None, :])[:, 0]}
+               "pmin": np.linalg.eigvalsh(crane_units(P))[:, 0]}
+        if self.rational:  # not affine in l: P ≻ 0 between the points too, at the vertex enclosing each cell's arc
+            u, v = _arc_vertices(ls[:-1], ls[1:])
+            inner = np.linalg.eigvalsh(crane_units(self._P_stack(u[:, 2], v[:, 2])))[:, 0]
+            out["pmin"][:-1] = np.minimum(out["pmin"][:-1], inner)
+            out["pmin"][1:] = np.minimum(out["pmin"][1:], inner)
         n = ls.size
         if not np.all(w > 0):  # P is not positive definite: only the parts that need no square root
             out["qmax"] = np.full((n, 2), np.nan)
@@ -424,13 +507,16 @@ class SampledCertificate:
         delta = self.step_bound
         AtT = np.swapaxes(At, -1, -2)
         base = AtT @ At - np.eye(5)
-        drift = AtT @ P1t @ At
-        E = At - np.eye(5)
-        ET = np.swapaxes(E, -1, -2)
-        R = sym(ET @ P1t @ E + ET @ P1t + P1t @ E)  # d/dl of E^T P E + E^T P + P E with E held
-        out["Q"] = np.stack([sym(base - delta * drift), sym(base + delta * drift)], axis=1)  # (n, 2, 5, 5)
-        out["R"] = R
-        out["qmax"] = np.linalg.eigvalsh(out["Q"])[..., -1]
+        if self.rational:
+            out.update(self._rational_points(ls, T, At, P1t, base))
+        else:
+            drift = AtT @ P1t @ At
+            E = At - np.eye(5)
+            ET = np.swapaxes(E, -1, -2)
+            R = sym(ET @ P1t @ E + ET @ P1t + P1t @ E)  # d/dl of E^T P E + E^T P + P E with E held
+            out["Q"] = np.stack([sym(base - delta * drift), sym(base + delta * drift)], axis=1)  # (n, 2, 5, 5)
+            out["R"] = R
+            out["qmax"] = np.linalg.eigvalsh(out["Q"])[..., -1]
         # the factors of the variation bound (class Notes), with D_M = diag(state[:4], s_u) on (x_p, u)
         DM = np.concatenate([state[:4], [su]])
         Xi = np.zeros((n, 5, 5))  # x_s -> (x_p, u)
@@ -446,11 +532,39 @@ class SampledCertificate:
             "t5": np.linalg.norm(Ti[:, :, 4], axis=1),  # ||T⁻¹ e5||
             "t2": np.linalg.norm(T[:, 1, :], axis=1),  # ||e2ᵀ T||
         })
+        # the gain's change enters as the rank-one Γ_j ΔK: ||T⁻¹ Γ_j ΔK T|| = ||T⁻¹ Γ_j|| ||ΔK T|| exactly
+        out["gamma_u"] = np.linalg.norm(Ti[:, :, :4] @ G[:, :4, 4:5], axis=(1, 2)) * su
         if self._kind() == "scheduled":
             sc = self.gain.scaling
-            out["tK"] = _norms((1.0 / sc.state)[None, :, None] * T)  # ||diag(1/state_d) T||
-        out["qsize"] = out["anorm"] ** 2 * (1.0 + delta * out["p1norm"]) + 1.0
+            out["W"] = (1.0 / sc.state)[None, :, None] * T  # ΔK_phys T = s_u,d ΔK̃ W
+            out["tK"] = _norms(out["W"])  # ||diag(1/state_d) T||
+        if self.rational:
+            out["qsize"] = out["anorm"] ** 2 * (1.0 + delta * (out["p1norm"] + out["pm1norm"] / ls**2)) + 1.0
+        else:
+            out["qsize"] = out["anorm"] ** 2 * (1.0 + delta * out["p1norm"]) + 1.0
         return out
+
+    def _rational_points(self, ls, T, At, P1t, base) -> dict[str, np.ndarray]:
+        """The grid-point matrices of a rational ``P``: ``T_j Q(l_j, l⁺) T_j`` at the vertices enclosing ``l⁺``.
+
+        For each side of ``l⁺ - l_j`` (``[-ρTs, 0]`` and ``[0, ρTs]``) the
+        arc ``(1/l⁺, l⁺)`` lies in a triangle (:func:`_arc_vertices`), and the
+        matrix is affine in ``(1/l⁺, l⁺)``: its ``λ_max`` over the side is at
+        most the largest at the three vertices, one of which is ``l⁺ = l_j``.
+        """
+        delta = self.step_bound
+        Pm1t = sym(T @ self.Pm1[None] @ T)
+        AtT = np.swapaxes(At, -1, -2)
+        Qv = []
+        for a, b in ((ls - delta, ls), (ls, ls + delta)):
+            u, v = _arc_vertices(a, b)  # (n, 3)
+            # P~(l⁺) - I = T_j (P(l⁺) - P(l_j)) T_j, exactly 0 at the vertex l⁺ = l_j
+            D = ((u - 1.0 / ls[:, None])[..., None, None] * Pm1t[:, None]
+                 + (v - ls[:, None])[..., None, None] * P1t[:, None])
+            Qv.append(sym(base[:, None] + AtT[:, None] @ D @ At[:, None]))
+        Qv = np.stack(Qv, axis=1)  # (n, side, vertex, 5, 5)
+        return {"Qv": Qv, "qmax": np.linalg.eigvalsh(Qv)[..., -1].max(axis=-1), "Pm1t": Pm1t, "P1t": P1t,
+                "At": At, "pm1norm": _norms(Pm1t), "apa": _norms(AtT @ Pm1t @ At)}
 
     def _cell_bounds(self, pts: dict[str, np.ndarray]) -> np.ndarray:
         """Upper bounds of ``λ_max(T_j Q(l, ±ρTs) T_j)`` on each cell between consecutive lengths, ``(n-1, 2)``."""
@@ -470,14 +584,18 @@ class SampledCertificate:
         slope = float(np.linalg.norm(scaled(M1), 2)) + float(np.linalg.norm(scaled(M2), 2)) / a**2  # >= ||dM̃/dl||
         mu_bar = np.maximum(pts["mu"][:-1], pts["mu"][1:]) + h * slope  # μ is 1-Lipschitz in the matrix
         g = h * self.Ts * slope * np.exp(self.Ts * mu_bar)  # >= ||D_M⁻¹ (G(l) - G(l_j)) D_M||
-        dK = self._gain_variation(a, b, h)  # >= ||K̃_d(l) - K̃_d(l_j)|| in the design's units
+        dK = self._gain_variation(a, b, h, pts)  # >= ||D_M⁻¹ ΔΞ T_j|| = ||(K(l) - K(l_j)) T_j|| / s_u
         delta = self.step_bound
         row = self.Ts * abs(float(terms.A1[4, 1]))  # the integrator row Ts (-1, l, 0, 0) moves in its l-entry
         bounds = None
         for side, j in ((0, slice(0, -1)), (1, slice(1, None))):
-            kk = (0.0 if dK is None
-                  else self.gain.scaling.input * dK[:, side] * pts["tK"][j] / su)  # >= ||D_M⁻¹ ΔΞ T||
-            e = pts["alpha"][j] * g * (pts["xi"][j] + kk) + pts["gamma"][j] * kk + pts["t5"][j] * row * h * pts["t2"][j]
+            kk = 0.0 if dK is None else dK[:, side]
+            e = (pts["alpha"][j] * g * (pts["xi"][j] + kk) + pts["gamma_u"][j] * kk
+                 + pts["t5"][j] * row * h * pts["t2"][j])
+            if self.rational:
+                worst = self._rational_cell(pts, side, j, a, b, h, e)
+                bounds = worst if bounds is None else np.maximum(bounds, worst)
+                continue
             en, p1 = pts["enorm"][j], pts["p1norm"][j]
             # P is affine: the change of P over the half-cell, with E held, is exact and convex in the offset
             sign = 1.0 if side == 0 else -1.0
@@ -489,12 +607,47 @@ class SampledCertificate:
             bounds = worst if bounds is None else np.maximum(bounds, worst)
         return bounds
 
-    def _gain_variation(self, a, b, h) -> np.ndarray | None:
-        """Bounds of ``||K̃(s) - K̃(s_j)||`` (design units) on each half-cell, per end, ``(n-1, 2)``; None: constant."""
+    def _rational_cell(self, pts, side: int, j: slice, a, b, h, e) -> np.ndarray:
+        """The bound of ``λ_max(T_j Q(l, l + Δ) T_j)`` on the half-cells of one end, ``(cells, 2)`` (Δ < 0, Δ > 0).
+
+        With ``A(l) = A_j + ΔA`` (``||ΔÃ|| <= e``), ``Q = H + [ΔAᵀP⁺A_j + A_jᵀP⁺ΔA + ΔAᵀP⁺ΔA]`` and
+        ``H = [A_jᵀ P(l) A_j - P(l)] + A_jᵀ [P(l_j + Δ) - P(l_j)] A_j + r A_jᵀ Pm1 A_j``, where
+        ``r = (1/(l+Δ) - 1/l) - (1/(l_j+Δ) - 1/l_j)``.  The first two terms are affine in
+        ``(1/l, l)`` and in ``(1/(l_j+Δ), l_j+Δ)``: over the product of the triangles enclosing
+        both arcs, ``λ_max`` is at most its largest at the nine pairs of vertices.  ``|r|`` is at
+        most ``h δ (2 l_hi + δ) / (l_lo² (l_lo - δ)²)`` (the mean value theorem twice), and the
+        bracket at most ``p (2 e ||Ã_j|| + e²)`` with ``p >= ||T_j P(l⁺) T_j||``.
+        """
+        ls = pts["l"]
+        anchor = ls[j]
+        lo_c, hi_c = (anchor, anchor + h) if side == 0 else (anchor - h, anchor)
+        u, v = _arc_vertices(lo_c, hi_c)  # (cells, 3): the vertex 0 or 1 is the anchor itself
+        Pm1t, P1t, At = pts["Pm1t"][j], pts["P1t"][j], pts["At"][j]
+        D = ((u - 1.0 / anchor[:, None])[..., None, None] * Pm1t[:, None]
+             + (v - anchor[:, None])[..., None, None] * P1t[:, None])  # T_j (P(l) - P(l_j)) T_j at the vertices
+        AtT = np.swapaxes(At, -1, -2)
+        dF = AtT[:, None] @ D @ At[:, None] - D  # (cells, 3, 5, 5): the change of A_jᵀ P A_j - P with A held
+        exact = np.empty((anchor.size, 2))
+        for k in range(2):  # the sides of Δ, each over its 3 x 3 vertex pairs
+            H = sym(pts["Qv"][j][:, k][:, :, None] + dF[:, None, :])
+            exact[:, k] = np.linalg.eigvalsh(H)[..., -1].max(axis=(-1, -2))
+        delta = self.step_bound
+        r = h * delta * (2.0 * hi_c + delta) / (lo_c**2 * (lo_c - delta) ** 2)
+        reach = h + delta  # l⁺ is within h + δ of the anchor
+        p = 1.0 + pts["pm1norm"][j] * reach / (anchor * (anchor - reach)) + pts["p1norm"][j] * reach
+        var = r * pts["apa"][j] + p * (2.0 * e * pts["anorm"][j] + e**2)
+        return exact + var[:, None] + ROUNDOFF * pts["qsize"][j][:, None]
+
+    def _gain_variation(self, a, b, h, pts) -> np.ndarray | None:
+        """Bounds of ``||(K(l) - K(l_j)) T_j|| / s_u`` on each half-cell, per end, ``(n-1, 2)``; None: constant."""
         if self._kind() == "constant":
             return None
         design = self.gain
         L = design.length_unit
+        ratio = design.scaling.input / self._units()[1]
+        if set(design.X_scaled.c) | set(design.Y_scaled.c) <= {-1, 0, 1}:
+            W = pts["W"]
+            return ratio * _gain_variation_enclosed(design, a / L, b / L, h / L, W[:-1], W[1:])
         out = np.empty((a.size, 2))
         for i in range(a.size):
             sa, sb, hs = a[i] / L, b[i] / L, h[i] / L
@@ -506,7 +659,7 @@ class SampledCertificate:
                 Kt = np.linalg.solve(X.T, Y.T).T
                 room = float(np.linalg.eigvalsh(X)[0]) - dX  # K - K_j = (ΔY - K_j ΔX) X(l)⁻¹
                 out[i, side] = (dY + float(np.linalg.norm(Kt, 2)) * dX) / room if room > 0 else math.inf
-        return out
+        return ratio * out * np.stack([pts["tK"][:-1], pts["tK"][1:]], axis=1)  # ||ΔK̃ W|| <= ||ΔK̃|| ||W||
 
     def check(self, n: int = DEFAULT_CHECK_GRID, *, refine: int = DEFAULT_REFINE) -> Check:
         """Re-check the certificate with NumPy on the whole interval (no solver).
@@ -535,6 +688,9 @@ class SampledCertificate:
         refine = int(refine)
         if refine < 0:
             raise ValueError(f"refine = {refine} is invalid: give a number of rounds >= 0")
+        if self.rational and 4.0 * self.step_bound >= self.l_range[0]:
+            raise ValueError(f"rho Ts = {self.step_bound:g} m is invalid for a P(l) with 1/l: the check needs the "
+                             f"rope's step per sample below a quarter of l_min = {self.l_range[0]:g} m")
         ls = _lengths(*self.l_range, n)
         for round_ in range(refine + 1):
             pts = self._points(ls)
@@ -554,10 +710,13 @@ class SampledCertificate:
         parts = (
             Check.on_grid("frozen sampled loops Schur stable: spectral radius of A_d(l) < 1", pts["rho"], ls,
                           upper=1.0, certificate=self),
-            Check.on_grid("P(l) ≻ 0: λ_min(S P S) > 0 in the crane's units S (affine in l: the ends decide)",
+            Check.on_grid("P(l) ≻ 0: λ_min(S P S) > 0 in the crane's units S "
+                          + ("(at each length and the vertices enclosing (1/l, l) on its cells)" if self.rational
+                             else "(affine in l: the ends decide)"),
                           pts["pmin"], ls, lower=0.0, certificate=self),
-            Check.on_grid("A_d(l)^T P(l + Δ) A_d(l) - P(l) < 0 at the grid's lengths, Δ = ±ρTs: "
-                          "λ_max(T Q T) < 0, T = P(l)^-1/2",
+            Check.on_grid("A_d(l)^T P(l + Δ) A_d(l) - P(l) < 0 at the grid's lengths, "
+                          + ("Δ in [-ρTs, 0] and [0, ρTs] (vertices enclosing (1/l+, l+))" if self.rational
+                             else "Δ = ±ρTs") + ": λ_max(T Q T) < 0, T = P(l)^-1/2",
                           pts["qmax"].ravel(), point_grid, upper=0.0, names=("l", "l_next - l"), certificate=self),
             Check.on_grid("... on every cell between them (Weyl bound, class Notes): "
                           "bound of λ_max(T_j Q T_j) < 0",
@@ -602,10 +761,11 @@ def _check_basis(basis) -> tuple[str, ...]:
         names = tuple(str(b).replace(" ", "") for b in basis)
     except TypeError:
         raise TypeError(f"basis must be one of {list(LYAPUNOV_BASES)}, got {basis!r}") from None
-    names = tuple(sorted(set(names), key=("1", "l").index)) if set(names) <= {"1", "l"} else names
+    names = tuple(sorted(set(names), key=RATIONAL_BASIS.index)) if set(names) <= set(RATIONAL_BASIS) else names
     if names not in LYAPUNOV_BASES:
-        raise ValueError(f"basis = {basis!r} is invalid: give ('1',) (a constant P, valid for any rate) or "
-                         "('1', 'l') (P affine in l, rate bounded); only these make the inequality affine in l+")
+        raise ValueError(f"basis = {basis!r} is invalid: give ('1',) (a constant P, valid for any rate), "
+                         "('1', 'l') (P affine in l, rate bounded) or ('1/l', '1', 'l') (P(l) = Pm1/l + P0 + l P1, "
+                         "rate bounded, the form of a scheduled gain's X(l)^-1)")
     return names
 
 
@@ -648,6 +808,8 @@ class _Problem:
             A = _loop_stack(self.terms, _gains(self.kind, self.gain, ls), ls, self.Ts)[0]
             self.loops[key] = A * (1.0 / self.S)[None, :, None] * self.S[None, None, :]
         At = self.loops[key]
+        if self.basis == RATIONAL_BASIS:
+            return self._build_rational(ls, At, decay)
         affine = self.basis == ("1", "l")
         steps = (-self.rho * self.Ts / self.L, self.rho * self.Ts / self.L) if affine else (0.0,)
         lam = math.exp(-2.0 * decay * self.Ts)
@@ -673,16 +835,62 @@ class _Problem:
 
         return described
 
+    def _build_rational(self, ls: np.ndarray, At: np.ndarray, decay: float):
+        """The LMIs of ``P(s) = Pm1 / s + P0 + s P1`` (``s = l / L``), exact in ``l⁺`` by enclosing ``(1/s⁺, s⁺)``.
+
+        At each length the two sides ``s⁺ - s_j`` in ``[-d, 0]`` and ``[0, d]``
+        (``d = ρ Ts / L``) are covered by the vertices of their triangles
+        (:func:`_arc_vertices`): the LMI is affine in ``(1/s⁺, s⁺)``, so it then
+        holds for every ``l⁺``.  ``I ⪯ P ⪯ t I`` at the lengths and at the
+        vertex enclosing each cell's arc holds between them too.
+        """
+        s_grid = np.asarray(ls, dtype=float) / self.L
+        d = self.rho * self.Ts / self.L
+        lam = math.exp(-2.0 * decay * self.Ts)
+        lower = _arc_vertices(s_grid - d, s_grid)
+        upper = _arc_vertices(s_grid, s_grid + d)
+        between = _arc_vertices(s_grid[:-1], s_grid[1:])
+
+        def described(space):
+            t = space.scalar()
+            Pm1, P0, P1 = space.symmetric(5), space.symmetric(5), space.symmetric(5)
+
+            def P(u, v):
+                return Pm1 * float(u) + P0 + P1 * float(v)
+
+            bounded = [(1.0 / s, s) for s in s_grid] + list(zip(between[0][:, 2], between[1][:, 2]))
+            for u, v in bounded:
+                space.psd(P(u, v), 1.0)
+                space.psd(t * np.eye(5) - P(u, v))
+            for j, s in enumerate(s_grid):
+                Aj = At[j]
+                here = P(1.0 / s, s)
+                # the vertex l⁺ = l_j is common to both sides: 5 LMIs per length
+                vertices = [(1.0 / s, s)] + [(side[0][j, k], side[1][j, k])
+                                             for side, ks in ((lower, (0, 2)), (upper, (1, 2))) for k in ks]
+                for u, v in vertices:
+                    space.psd(sym(lam * here - Aj.T @ P(u, v) @ Aj), self.margin)
+            return t, (t, Pm1, P0, P1)
+
+        return described
+
     def certificate(self, value, variables, ls, **info) -> SampledCertificate:
-        t, P0, P1 = variables
+        if len(variables) == 4:
+            t, Pm1, P0, P1 = variables
+        else:
+            (t, P0, P1), Pm1 = variables, None
         Si = 1.0 / self.S
-        P0p = sym(Si[:, None] * np.asarray(value(P0), dtype=float) * Si[None, :])
-        P1p = (np.zeros((5, 5)) if P1 is None
-               else sym(Si[:, None] * np.asarray(value(P1), dtype=float) * Si[None, :]) / self.L)
+
+        def physical(M):
+            return sym(Si[:, None] * np.asarray(value(M), dtype=float) * Si[None, :])
+
+        P0p = physical(P0)
+        P1p = np.zeros((5, 5)) if P1 is None else physical(P1) / self.L
+        extra = {} if Pm1 is None else {"Pm1": physical(Pm1) * self.L}  # Pm1~ / s = (L Pm1~) / l
         return SampledCertificate(Ts=self.Ts, rate_bound=self.rho, l_range=(self.lo, self.hi), basis=self.basis,
                                   P0=P0p, P1=P1p, gain=self.gain, crane=self.crane,
                                   condition=float(np.asarray(value(t)).reshape(-1)[0]), lmi_grid=np.array(ls),
-                                  **info)
+                                  **extra, **info)
 
 
 def certify_sampled(
