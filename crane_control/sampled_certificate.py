@@ -733,7 +733,8 @@ class SampledCertificate:
 
     def summary(self) -> str:
         """Plain-text summary."""
-        form = "constant P (valid for any rate)" if self.basis == ("1",) else "P(l) = P0 + l P1"
+        form = {("1",): "constant P (valid for any rate)", ("1", "l"): "P(l) = P0 + l P1",
+                RATIONAL_BASIS: "P(l) = Pm1 / l + P0 + l P1"}[self.basis]
         return (f"SampledCertificate: Ts = {self.Ts:g} s, l in [{self.l_range[0]:g}, {self.l_range[1]:g}] m, "
                 f"|l_dot| <= {self.rate_bound:g} m/s\n"
                 f"  {form}, LMI on {self.lmi_grid.size} lengths: decay {self.decay:.4g} 1/s (of at most "
@@ -858,7 +859,7 @@ class _Problem:
             def P(u, v):
                 return Pm1 * float(u) + P0 + P1 * float(v)
 
-            bounded = [(1.0 / s, s) for s in s_grid] + list(zip(between[0][:, 2], between[1][:, 2]))
+            bounded = [(1.0 / s, s) for s in s_grid] + list(zip(between[0][:, 2], between[1][:, 2], strict=True))
             for u, v in bounded:
                 space.psd(P(u, v), 1.0)
                 space.psd(t * np.eye(5) - P(u, v))
@@ -1031,7 +1032,14 @@ def certify_sampled(
     total_time, tried = 0.0, []
     for _ in range(DEFAULT_CUTS + 1):
         grid = ls.copy()
-        best, spent = _best_decay(problem, grid, decay_limit, what, solver, backend)
+        try:
+            best, spent = _best_decay(problem, grid, decay_limit, what, solver, backend)
+        except LMIInfeasibleError as exc:
+            if kind != "scheduled" or names == RATIONAL_BASIS:
+                raise
+            # a scheduled K = Y X⁻¹ has the continuous Lyapunov matrix X(l)⁻¹, rational in l: say which form fits
+            raise type(exc)(f"{exc} (a scheduled gain may need basis={RATIONAL_BASIS!r}, the form of its X(l)^-1)",
+                            problem=exc.problem, status=exc.status, solver=exc.solver) from exc
         total_time += spent
         decay = decay_fraction * best
 

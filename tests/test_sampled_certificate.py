@@ -12,7 +12,9 @@ import scipy.signal as sig
 
 import crane_control as cc
 from crane_control.sampled_certificate import (
+    RATIONAL_BASIS,
     SampledCertificate,
+    _arc_vertices,
     certify_sampled,
     expm_stack,
     max_certified_period,
@@ -175,3 +177,100 @@ def test_max_certified_period_is_certified_and_below_the_frozen_limit(design):
     ls = np.linspace(0.1, 0.7, 61)
     assert frozen_radii(design, Ts, ls).max() < 1.0
     assert frozen_radii(design, 1.1 * Ts, ls).max() > 1.0 or Ts > 0.04
+
+
+# ---------------------------------------------------------------------------------------------
+# the scheduled design and P(l) = Pm1 / l + P0 + l P1
+# ---------------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def scheduled():
+    from crane_control.methods import method_setup
+    return method_setup(cc.paper_scenario(), "scheduled").hinf
+
+
+@pytest.fixture(scope="module")
+def scheduled_certified(scheduled):
+    return certify_sampled(scheduled, 1e-3, basis=RATIONAL_BASIS, n_lmi=16, check=150)
+
+
+def test_arc_vertices_enclose_the_arc():
+    a, b = np.array([0.1, 0.3]), np.array([0.12, 0.7])
+    u, v = _arc_vertices(a, b)
+    for i in range(2):
+        x = np.linspace(a[i], b[i], 50)
+        # barycentric coordinates of (1/x, x) in the triangle: all >= 0 (inside), summing to 1
+        M = np.vstack([u[i], v[i], np.ones(3)])
+        lam = np.linalg.solve(M, np.vstack([1.0 / x, x, np.ones_like(x)]))
+        assert np.all(lam >= -1e-12)
+
+
+@pytest.mark.slow  # the scheduled design and its certificate: about 15 s together
+def test_the_scheduled_gain_is_certified_at_1ms_by_a_rational_P(scheduled, scheduled_certified):
+    check = scheduled_certified
+    assert check.passed, str(check)
+    cert = check.certificate
+    assert cert.basis == RATIONAL_BASIS and cert.rational and np.any(cert.Pm1) and not cert.rate_independent
+    # independent: scipy's ZOH of servo_ss with the scheduled K(l), on the check's own lengths
+    ls = check.parts[0].grid
+    radii = frozen_radii(scheduled, 1e-3, ls)
+    np.testing.assert_allclose(check.parts[0].values, radii, rtol=1e-9)
+    # the inequality itself, brute force off every grid, from the independent loop and P(l) alone
+    rng = np.random.default_rng(3)
+    lo, hi = cert.l_range
+    for l in rng.uniform(lo, hi, 300):
+        A = independent_loop(scheduled, l, cert.Ts)
+        w, V = np.linalg.eigh(cert.P(l))
+        assert w.min() > 0
+        T = V @ np.diag(w**-0.5) @ V.T
+        for step in rng.uniform(-1, 1, 3) * cert.step_bound:
+            Q = A.T @ cert.P(l + step) @ A - cert.P(l)
+            assert np.linalg.eigvalsh(T @ Q @ T).max() < 0
+    # V decreases along a random rate-bounded trajectory of the independent loop
+    x, l = rng.normal(size=5), 0.35
+    V = [x @ cert.P(l) @ x]
+    for _ in range(300):
+        x = independent_loop(scheduled, l, cert.Ts) @ x
+        l = float(np.clip(l + rng.uniform(-1, 1) * cert.step_bound, lo, hi))
+        V.append(x @ cert.P(l) @ x)
+    assert np.all(np.diff(V) < 0)
+    assert "Pm1 / l" in cert.summary()
+
+
+@pytest.mark.slow  # the scheduled design and its certificate: about 15 s together
+def test_the_gain_variation_bound_holds(scheduled, scheduled_certified):
+    cert = scheduled_certified.certificate
+    pts = cert._points(np.linspace(0.1, 0.7, 30))
+    ls = pts["l"]
+    a, b = ls[:-1], ls[1:]
+    h = 0.5 * (b - a)
+    bound = cert._gain_variation(a, b, h, pts)
+    state, su = cert._units()
+    for i in range(0, ls.size - 1, 4):
+        w, V = np.linalg.eigh(cert.P(a[i]))
+        T = V @ np.diag(w**-0.5) @ V.T
+        Ka = scheduled.K(a[i])
+        # the quantity bounded: ||(K(l) - K(l_j)) T_j|| / s_u on the half-cell, sampled
+        true = max(np.linalg.norm((scheduled.K(l) - Ka) @ T) / su for l in np.linspace(a[i], a[i] + h[i], 20))
+        assert true <= bound[i, 0] and bound[i, 0] < 5 * true + 1e-12   # sound, and not loose by a product of norms
+
+
+@pytest.mark.slow  # the scheduled design and its certificate: about 15 s together
+def test_the_rational_certificate_fails_where_it_must(scheduled, scheduled_certified):
+    cert = scheduled_certified.certificate
+    assert not dataclasses.replace(cert, Pm1=-cert.Pm1, P0=-cert.P0, P1=-cert.P1).check(60).passed
+    # a 1/l term three times P0 at l_min: P(l) changes too fast for the rate-bounded inequality
+    assert not dataclasses.replace(cert, Pm1=cert.Pm1 + 0.3 * cert.P0).check(60, refine=2).passed
+    # past the frozen limit (26.8 ms): scipy's ZOH loops are not all Schur stable, and no certificate exists
+    Ts = 0.03
+    assert frozen_radii(scheduled, Ts, np.linspace(0.1, 0.7, 61)).max() > 1.0
+    failed = certify_sampled(scheduled, Ts, basis=RATIONAL_BASIS, check=100)
+    assert not failed.passed and failed.certificate is None
+    with pytest.raises(ValueError, match="quarter of l_min"):
+        dataclasses.replace(cert, rate_bound=30.0).check(60)
+
+
+def test_an_affine_P_for_the_scheduled_gain_says_which_form_fits(scheduled):
+    with pytest.raises(cc.LMIInfeasibleError, match="1/l"):
+        certify_sampled(scheduled, 1e-3, n_lmi=12, check=60)
