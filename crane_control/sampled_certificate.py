@@ -4,15 +4,18 @@ The continuous certificates (:class:`~crane_control.HinfCertificate`,
 :func:`~crane_control.certify_lpv`) prove the loop ``x_s' = (A_s + B_s K) x_s``;
 the shipped controller (:func:`~crane_control.simulate_sampled`) is digital.
 Every ``Ts`` it reads ``x_s,k``, applies ``u_k = K(l_k) x_s,k`` through a
-zero-order hold and advances its integrator by the held error,
-``x_e,k+1 = x_e,k + Ts (r - x_p,k)``.  At a frozen rope length the plant is the
-ZOH discretisation of eq. (9), so the linear sampled loop is
+zero-order hold and advances its integrator by the held error of the design's
+tracked position, ``x_e,k+1 = x_e,k + Ts (r - C x_k)`` (``C x = x_p = ξ - l γ``
+for ``tracked="load"``, the paper's; ``C x = ξ`` for ``tracked="trolley"``).
+At a frozen rope length the plant is the ZOH discretisation of eq. (9), so the
+linear sampled loop is
 
-    x_s,k+1 = A_d(l_k) x_s,k,   A_d(l) = [[Φ(l), 0], [-Ts C_p(l), 1]] + [Γ(l); 0] K(l),
+    x_s,k+1 = A_d(l_k) x_s,k,   A_d(l) = [[Φ(l), 0], [-Ts C(l), 1]] + [Γ(l); 0] K(l),
 
 ``(Φ, Γ)`` the ZOH pair of ``(A_p(l), B_p(l))`` over ``Ts``.  The rope moves by
 at most ``ρ Ts`` per sample.  :func:`certify_sampled` finds ``P(l) = P0 + l P1``
-(or a constant ``P``) with ``A_d(l)ᵀ P(l⁺) A_d(l) - P(l) ≺ 0`` for every ``l`` in
+(or a constant ``P``, or ``P(l) = Pm1 / l + P0 + l P1``, the form a scheduled
+``K = Y X⁻¹`` needs) with ``A_d(l)ᵀ P(l⁺) A_d(l) - P(l) ≺ 0`` for every ``l`` in
 the range and ``|l⁺ - l| ≤ ρ Ts`` by an LMI, and proves the inequality on the
 whole interval, not only on grid points, with NumPy (Notes of
 :class:`SampledCertificate`).  :func:`max_certified_period` bisects on ``Ts``.
@@ -50,6 +53,7 @@ __all__ = [
     "max_certified_period",
     "sampled_loop_matrix",
     "LYAPUNOV_BASES",
+    "RATIONAL_BASIS",
     "expm_stack",
 ]
 
@@ -182,9 +186,12 @@ def sampled_loop_matrix(design, l: float, Ts: float, *, crane: CraneParameters |
 
     Notes
     -----
-    ``A_d = [[Φ, 0], [-Ts C_p, 1]] + [Γ; 0] K`` with ``[[Φ, Γ], [0, 1]] =
+    ``A_d = [[Φ, 0], [-Ts C, 1]] + [Γ; 0] K`` with ``[[Φ, Γ], [0, 1]] =
     expm([[A_p, B_p], [0, 0]] Ts)`` (the ZOH of eq. (9)) and the integrator
-    advanced by the error held over the sample, as the controller does.
+    advanced by the error held over the sample, as the controller does:
+    ``C`` is the design's tracked position
+    (:func:`~crane_control.linear.tracked_output_row`; ``[1, -l, 0, 0]``
+    for the paper's load, ``[1, 0, 0, 0]`` for ``tracked="trolley"``).
 
     Examples
     --------
@@ -303,8 +310,9 @@ class SampledCertificate:
 
     ``A_d(l)ᵀ P(l⁺) A_d(l) - P(l) ≺ 0``  and  ``P(l) ≻ 0``,
 
-    with ``A_d`` of :func:`sampled_loop_matrix` and ``P(l) = P0 + l P1`` in
-    physical units (``x_s`` in m, rad, m/s, rad/s, m s).  Then
+    with ``A_d`` of :func:`sampled_loop_matrix` and ``P(l) = P0 + l P1`` (or
+    ``Pm1 / l + P0 + l P1``, ``basis == RATIONAL_BASIS``) in physical units
+    (``x_s`` in m, rad, m/s, rad/s, m s).  Then
     ``V_k = x_s,kᵀ P(l_k) x_s,k`` decreases along every sampled trajectory whose
     rope length stays in range and moves at most ``ρ Ts`` per sample, so the
     sampled loop is exponentially stable.  With ``P1 = 0`` (``basis == ("1",)``)
@@ -319,9 +327,11 @@ class SampledCertificate:
         ``ρ`` [m/s].
     l_range : (float, float)
     basis : tuple of str
-        ``("1",)`` (constant ``P``) or ``("1", "l")``.
+        ``("1",)`` (constant ``P``), ``("1", "l")`` or ``("1/l", "1", "l")``.
     P0, P1 : ndarray
         ``P(l) = P0 + l P1`` [P1 per m].
+    Pm1 : ndarray
+        The ``1/l`` term [m], zero unless the basis has ``"1/l"``.
     gain : ServoGain or LpvDesign
         The gain certified.
     crane : CraneParameters
@@ -382,6 +392,28 @@ class SampledCertificate:
     terms' size) to be negative on every cell for ``Δ = ±ρ Ts``, bisecting
     the cells where it is not yet.  The evaluation is NumPy/SciPy floating
     point (``expm``, ``eigvalsh``), not interval arithmetic.
+
+    **A rational P** (``Pm1 / l + P0 + l P1``).  ``P(l⁺)`` is affine in
+    ``(1/l⁺, l⁺)``, and on ``[l, l + ρTs]`` (and ``[l - ρTs, l]``) that arc lies
+    in the triangle of its ends and of its end tangents' intersection
+    (:func:`_arc_vertices`; ``1/l`` is convex): the matrix's ``λ_max`` over
+    each side is at most its largest at the three vertices, exactly, not
+    from a Lipschitz bound.  ``P ≻ 0`` likewise at the lengths and at the
+    vertex enclosing each cell.  On a half-cell, with ``A = A_j + ΔA``,
+
+        Q = [A_jᵀP(l)A_j - P(l)] + A_jᵀ[P(l_j+Δ) - P(l_j)]A_j + r A_jᵀ Pm1 A_j
+            + ΔAᵀP⁺A_j + A_jᵀP⁺ΔA + ΔAᵀP⁺ΔA,
+
+    ``r = (1/(l+Δ) - 1/l) - (1/(l_j+Δ) - 1/l_j)``: the first two terms are
+    affine in ``(1/l, l)`` and in ``(1/(l_j+Δ), l_j+Δ)``, bounded at the
+    nine pairs of vertices of the two triangles; ``|r| ≤ h ρTs (2 l_hi + ρTs)
+    / (l_lo² (l_lo - ρTs)²)``; the last three at most ``p (2e ||Ã_j|| + e²)``,
+    ``p`` bounding ``||P̃(l⁺)||``.  For a scheduled gain whose ``X, Y`` are
+    affine in ``(1/l, l)`` the gain's change is bounded without products of
+    norms (:func:`_gain_variation_enclosed`): ``ΔK X(l) = Y(l) - K_j X(l)``
+    gives ``||ΔK W|| ≤ max ||N X_j⁻¹ W|| / (1 - max ||W⁻¹ ΔX X_j⁻¹ W||)``
+    at the vertices, ``W = diag(1/state) T_j``, and it enters ``e`` as the
+    rank-one ``Γ_j ΔK``, whose norm is the product of its factors' exactly.
 
     Examples
     --------
@@ -927,8 +959,12 @@ def certify_sampled(
         laboratory crane, the paper scenario's peak hoisting rate).
     crane : CraneParameters, optional
         The plant (default the design's).
-    basis : ("1", "l") or ("1",)
-        ``P(l) = P0 + l P1`` (default) or a constant ``P``, which holds for any rate.
+    basis : ("1", "l"), ("1",) or ("1/l", "1", "l")
+        ``P(l) = P0 + l P1`` (default), a constant ``P``, which holds for
+        any rate, or ``P(l) = Pm1 / l + P0 + l P1`` (:data:`RATIONAL_BASIS`),
+        the form of a scheduled gain's continuous ``X(l)⁻¹``: the default
+        scheduled ``LpvDesign`` admits no affine ``P`` even at 1 ms, and this
+        one at 1 ms (``docs/implementation.md``).  It needs ``ρ Ts < l_min / 4``.
     n_lmi : int
         Rope lengths of the first LMI grid (uniform in ``1/l``); where the
         interval check fails, its worst lengths are added and the LMI solved
@@ -961,7 +997,8 @@ def certify_sampled(
         For a design that is not an HinfDesign, ServoGain or LpvDesign.
     LMIInfeasibleError
         Every frozen loop is stable but no ``P`` of this form exists
-        (a certificate of another form, or none, may).
+        (a certificate of another form, or none, may; for a scheduled gain
+        and an affine ``P`` the message names the rational basis).
     LMIError
         The solver failed, or no solution passes the interval re-check.
 
@@ -971,7 +1008,11 @@ def certify_sampled(
     at each length ``l_j`` of the LMI grid and ``Δ = ±ρ Ts``:
     ``A_d(l_j)ᵀ P(l_j + Δ) A_d(l_j) - P(l_j) ⪯ -ε I``, with ``margin I ⪯ P ⪯ I``
     at both ends (so on the interval, ``P`` being affine), maximising ``ε``.
-    It is linear in ``(P0, P1, ε)``.  Its solution is proved on the whole
+    It is linear in ``(P0, P1, ε)``.  With the rational basis the two sides
+    ``l⁺ - l_j ∈ [-ρTs, 0]`` and ``[0, ρTs]`` are imposed at the vertices of
+    triangles enclosing ``(1/l⁺, l⁺)`` (5 LMIs per length, exact in ``l⁺``) and
+    ``I ⪯ P ⪯ t I`` at the lengths and the vertices between them (exact on the
+    interval).  Its solution is proved on the whole
     interval by :meth:`SampledCertificate.check` (Weyl's inequality with
     bounds on ``dA_d/dl`` from the matrix exponential; see the class Notes
     and ``docs/implementation.md``).
@@ -985,6 +1026,13 @@ def certify_sampled(
     >>> check = cc.certify_sampled(design, 0.01)
     >>> check.passed, check.parts[0].worst < 1
     (True, True)
+
+    The scheduled design needs ``P(l) = Pm1 / l + P0 + l P1`` (the form of its ``X(l)⁻¹``):
+
+    >>> from crane_control.methods import method_setup
+    >>> scheduled = method_setup(cc.paper_scenario(), "scheduled").hinf
+    >>> cc.certify_sampled(scheduled, 1e-3, basis=("1/l", "1", "l"), n_lmi=16, check=150).passed
+    True
 
     At 1 s the frozen loops are unstable: no certificate can exist, and the check says where.
 
