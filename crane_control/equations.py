@@ -849,6 +849,30 @@ def dead_zone_weight(norm2, e0):
 
 
 @njit
+def encoder_floor(value, resolution):
+    """An incremental encoder's reading: ``value`` floored to the count of size ``resolution`` (0: exact).
+
+    ``Δ floor(value / Δ)``, the floor guarded against the rounding of
+    ``value / Δ`` at an exact multiple, so the reading lies in
+    ``(value - Δ, value]``.
+
+    Examples
+    --------
+    >>> from crane_control import equations as eq
+    >>> eq.encoder_floor(0.0123, 0.001), eq.encoder_floor(-1e-4, 0.001), eq.encoder_floor(0.0123, 0.0)
+    (0.012, -0.001, 0.0123)
+    """
+    if resolution == 0.0:
+        return value
+    n = math.floor(value / resolution)
+    if (n + 1) * resolution <= value:
+        n += 1
+    elif n * resolution > value:
+        n -= 1
+    return n * resolution
+
+
+@njit
 def tracking_signal(PB, l, e0, e1, e2, e3, e4):
     """Scalar error signal ``s = e_t^T P B_s(l)`` of the adaptive laws.
 

@@ -157,15 +157,7 @@ def encoder_reading(value: float, resolution: float) -> float:
     """
     if resolution < 0 or not math.isfinite(resolution):
         raise ValueError(f"resolution = {resolution!r} is invalid: it must be finite and >= 0")
-    if resolution == 0:
-        return float(value)
-    n = math.floor(value / resolution)
-    # guard the floor against the rounding of value / resolution at an exact multiple
-    if (n + 1) * resolution <= value:
-        n += 1
-    elif n * resolution > value:
-        n -= 1
-    return n * resolution
+    return float(eq.encoder_floor(float(value), float(resolution)))
 
 
 # ---------------------------------------------------------------------------------------------

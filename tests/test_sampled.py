@@ -19,7 +19,7 @@ import control as ct
 import numpy as np
 import pytest
 
-from crane_control.kernel.sampled_loop import encoder_count_reading, expm_pade13
+from crane_control.kernel.sampled_loop import expm_pade13
 from crane_control.lpv import design_lpv
 from crane_control.methods import scheduled_design, scheduled_mrac_design
 from crane_control.parameters import CraneParameters
@@ -388,10 +388,6 @@ def test_compiled_matrix_exponential_is_scipys(rng):
         assert np.abs(out - ref).max() <= 1e-12 * np.abs(ref).max()
 
 
-def test_compiled_encoder_reading_is_the_python_one(rng):
-    for res in (0.0, 1e-3, 2.0 * math.pi / 4096):
-        for v in np.concatenate([rng.standard_normal(200) * 0.1, np.arange(-5, 6) * res]):
-            assert encoder_count_reading(float(v), res) == encoder_reading(float(v), res)
 
 
 def _first_reading_flip(fast, slow, resolution):

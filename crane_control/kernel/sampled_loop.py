@@ -27,7 +27,7 @@ from .loop import int_power, model_outputs, model_rhs, scheduled_gain_at, solve5
 from .packing import S_IHOLD
 from .rk import ERR_MAX_SWITCHES, F_T, I_FRESH, I_MODE, I_NFEV, I_NSW, N_FSTATE, N_ISTATE, PAUSED, run_chunk
 
-__all__ = ["run_sampled", "expm_pade13", "encoder_count_reading", "new_sampled_state", "METHOD_CODES",
+__all__ = ["run_sampled", "expm_pade13", "new_sampled_state", "METHOD_CODES",
            "VELOCITY_CODES", "SAMPLED_DONE", "SAMPLED_PAUSED", "SAMPLED_PLANT_FAILED",
            "SAMPLED_CONTROLLER_NONFINITE", "SEGMENT_SWITCH_BUFFER", "C_XE", "C_XR", "C_W", "C_Z", "C_ZF",
            "C_PREV", "C_V", "C_REFL", "C_ZINIT", "C_PREVINIT", "C_PREVMODE", "C_IT", "N_CSTATE", "N_ROWS"]
@@ -97,27 +97,6 @@ def new_sampled_state(n_plant: int, n_samples: int, n_outputs: int) -> dict[str,
         "F": np.eye(6), "expm": np.zeros((10, 6, 6)), "xs": np.zeros((3, 5)), "info": np.zeros(4, dtype=np.int64),
         "scratch": np.zeros(n_plant),
     }
-
-
-@njit(inline=True)
-def encoder_count_reading(value, resolution):
-    """:func:`crane_control.sampled.encoder_reading` compiled: ``value`` floored to the count.
-
-    Examples
-    --------
-    >>> from crane_control.kernel.sampled_loop import encoder_count_reading
-    >>> encoder_count_reading(0.0123, 0.001), encoder_count_reading(0.0123, 0.0)
-    (0.012, 0.0123)
-    """
-    if resolution == 0.0:
-        return value
-    n = math.floor(value / resolution)
-    # guard the floor against the rounding of value / resolution at an exact multiple
-    if (n + 1) * resolution <= value:
-        n += 1
-    elif n * resolution > value:
-        n -= 1
-    return n * resolution
 
 
 @njit
@@ -435,7 +414,7 @@ def run_sampled(k0, n, Ts, args, tab, work, rtol, atol, xi_max, max_steps, exact
     Notes
     -----
     The order of a sample is :func:`crane_control.sampled.simulate_sampled`'s:
-    readings (:func:`encoder_count_reading`), velocity estimate (the
+    readings (:func:`~crane_control.equations.encoder_floor`), velocity estimate (the
     observer's correction, or the difference), the adaptive law's
     semi-implicit step (eq. (22) with the dead zone of
     :func:`~crane_control.equations.dead_zone_weight`), the current
@@ -502,8 +481,8 @@ def _control(cs, y, l, Ts, method, velocity, semi_implicit, K, GX, GY, GP, PX, P
 
     Returns ``(I_t, position 0, position 1, φ1, φ2, φ3)``; ``xs`` holds ``x_s``, the gain and the error.
     """
-    q0 = encoder_count_reading(y[1], res_xi)
-    q1 = encoder_count_reading(y[2], res_gamma)
+    q0 = eq.encoder_floor(y[1], res_xi)
+    q1 = eq.encoder_floor(y[2], res_gamma)
     p0, p1, v0, v1 = _read_velocities(velocity, cs, q0, q1, y, l, a_v, Ts, lengths, M)
     x_s = xs[0]
     x_s[0] = p0
