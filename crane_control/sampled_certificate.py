@@ -1048,15 +1048,7 @@ def certify_sampled(
         rate_bound = gain.rate_bound if kind == "scheduled" else default_rate_bound((lo, hi))
     rho = float(positive_real(rate_bound, "rate_bound [m/s]", allow_zero=True))
     names = _check_basis(basis)
-    n_lmi, check = int(n_lmi), int(check)
-    if n_lmi < 2 or check < 2:
-        raise ValueError(f"n_lmi = {n_lmi} and check = {check} are invalid: each grid needs at least 2 points")
-    margin = float(positive_real(margin, "margin"))
-    backoff = check_backoff(backoff)
-    decay_fraction = float(positive_real(decay_fraction, "decay_fraction", allow_zero=True))
-    if decay_fraction >= 1.0:
-        raise ValueError(f"decay_fraction = {decay_fraction!r} is invalid: give a fraction in [0, 1) of the best "
-                         "decay rate (1 leaves the certificate no room)")
+    n_lmi, check, margin, backoff, decay_fraction = _solve_options(n_lmi, check, margin, backoff, decay_fraction)
 
     # a frozen loop that is not Schur stable disproves every certificate: say where, do not solve
     ls_check = _lengths(lo, hi, check)
@@ -1112,6 +1104,20 @@ def certify_sampled(
         ls = np.sort(np.concatenate([ls, new]))
     raise LMIError(f"{what}: no solution passes the interval re-check, even on an enlarged LMI grid: "
                    + "; ".join(tried), problem=what, status="check failed", solver=solver or "CLARABEL")
+
+
+def _solve_options(n_lmi, check, margin, backoff, decay_fraction) -> tuple[int, int, float, float | None, float]:
+    """:func:`certify_sampled`'s grids and solve settings, checked."""
+    n_lmi, check = int(n_lmi), int(check)
+    if n_lmi < 2 or check < 2:
+        raise ValueError(f"n_lmi = {n_lmi} and check = {check} are invalid: each grid needs at least 2 points")
+    margin = float(positive_real(margin, "margin"))
+    backoff = check_backoff(backoff)
+    decay_fraction = float(positive_real(decay_fraction, "decay_fraction", allow_zero=True))
+    if decay_fraction >= 1.0:
+        raise ValueError(f"decay_fraction = {decay_fraction!r} is invalid: give a fraction in [0, 1) of the best "
+                         "decay rate (1 leaves the certificate no room)")
+    return n_lmi, check, margin, backoff, decay_fraction
 
 
 def _grid_recheck(problem: _Problem, grid: np.ndarray):
