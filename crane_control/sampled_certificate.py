@@ -381,7 +381,7 @@ class SampledCertificate:
 
     Writing ``E = A_d - I``, ``Q = EᵀPE + EᵀP + PE + Δ A_dᵀ P1 A_d``, so with
     ``ε_j = ||E_j||``, ``p_j = ||P(l_j)||``, ``π = ||P1||``, Weyl's
-    inequality ``λ_max(Q) ≤ λ_max(Q_j) + ||Q - Q_j||`` gives on the cell
+    inequality ``λ_max(Q) ≤ λ_max(Q_j) + ||Q - Q_j||`` gives on the cell::
 
         λ_max(Q(l, Δ)) ≤ λ_max(Q(l_j, Δ)) + (ε_j+e)²(p_j+q) - ε_j² p_j
                          + 2[(ε_j+e)(p_j+q) - ε_j p_j] + |Δ| π [(1+ε_j+e)² - (1+ε_j)²],

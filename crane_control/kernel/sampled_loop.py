@@ -368,7 +368,7 @@ def run_sampled(k0, n, Ts, args, tab, work, rtol, atol, xi_max, max_steps, exact
                 semi_implicit, K, GX, GY, GP, PX, PP, P, C, Pn, a_v, lengths, Phi, Gam, M, res_xi, res_gamma,
                 cs, x, f, y, rows, mode_out, sw_t, sw_m, seg_t, seg_m, T2, X2, modes2, ist, fst, W58, F, E, xs,
                 info, scratch):
-    """Run samples ``k0 .. n`` of the sampled loop; returns ``(code, k)``, the sample reached.
+    """Run the samples from ``k0`` to ``n`` of the sampled loop; returns ``(code, k)``, the sample reached.
 
     Parameters
     ----------
