@@ -690,7 +690,8 @@ def simulate_sampled(scenario: Scenario | None = None, method: str = "scheduled"
                      mrac: Any = None, *, Ts: float = 1e-3, counts: Counts = 4096, velocity: str = "observer",
                      tau_v: float = 2e-3, observer: VelocityObserver | None = None,
                      adaptation_step: str = "semi-implicit", engine: str = "fast",
-                     adaptation: str = "noise-aware") -> CraneResponse:
+                     adaptation: str = "noise-aware", delay: int = 0, noise: Any = None,
+                     seed: int = 0) -> CraneResponse:
     """Simulate the loop with the controller sampled every ``Ts`` (zero-order hold) and quantised encoders.
 
     Parameters
@@ -727,6 +728,17 @@ def simulate_sampled(scenario: Scenario | None = None, method: str = "scheduled"
         How the default ``mrac`` is sized (:data:`ADAPTATIONS`): for the
         observer's noise, or the scenario's continuous-time design (its
         adaptation time of 10 ms adapts on the quantisation noise).
+    delay : int
+        Samples by which the encoders' readings lag the plant (0: read at
+        the sample; 1: the positions one sample old, as a sensor read at the
+        end of the previous period).  The observer does not know of it.
+    noise : None, float or (float, float)
+        Standard deviations ``(σ_ξ [m], σ_γ [rad])`` of a white Gaussian
+        noise added to the positions before the encoders count them (one
+        value for both); None: none.  Drawn once per run from ``seed``, the
+        same on both engines.
+    seed : int
+        Seed of ``noise`` (``numpy.random.default_rng``).
     engine : {"fast", "python"}
         ``"fast"`` runs the whole loop compiled
         (:func:`~crane_control.kernel.sampled_loop.run_sampled`: the
@@ -802,6 +814,8 @@ def simulate_sampled(scenario: Scenario | None = None, method: str = "scheduled"
         raise ValueError(f"method = {method!r} is invalid: 'proposed' or 'scheduled'")
     setup, observer = sampled_designs(scenario, method, design, mrac, Ts=Ts, counts=counts, velocity=velocity,
                                       observer=observer, adaptation=adaptation)
+    n = int(round(float(scenario.timepts[-1]) / Ts))
+    delay, noise_k = _measurement_model(delay, noise, seed, n)
     dxi, dgam = encoder_resolution(scenario.crane, counts)
     design, mrac = setup.hinf, setup.mrac
     ctrl = _Controller(method, design, mrac, scenario.nominal_crane, Ts)
@@ -809,7 +823,7 @@ def simulate_sampled(scenario: Scenario | None = None, method: str = "scheduled"
     title = f"sampled {method}, Ts = {Ts:g} s, counts = {counts}, velocity = {velocity}"
     if engine == "fast":
         return _simulate_sampled_fast(scenario, method, setup, ctrl, Ts, (dxi, dgam), velocity, tau_v, observer,
-                                      semi_implicit, title)
+                                      semi_implicit, title, delay, noise_k)
     estimate = _VelocityEstimate(velocity, Ts, tau_v, observer)
 
     plant = _plant(scenario)
@@ -817,7 +831,6 @@ def simulate_sampled(scenario: Scenario | None = None, method: str = "scheduled"
     bounds = StateBounds.from_scenario(scenario)
     x = np.zeros(plant.nstates)
     x[plant.find_state("crane_l")] = scenario.rope.value(0.0)[0]
-    n = int(round(float(scenario.timepts[-1]) / Ts))
     trace = _SampledTrace(n, Ts)
     x_e, x_r, W = 0.0, np.zeros(5), np.zeros(3)
     success, message = True, ""
@@ -826,7 +839,10 @@ def simulate_sampled(scenario: Scenario | None = None, method: str = "scheduled"
     for k in range(n + 1):
         t = k * Ts
         xi, gam, l = float(y[0]), float(y[1]), float(y[2])
-        q = np.array([encoder_reading(xi, dxi), encoder_reading(gam, dgam)])
+        j = k - delay if k >= delay else 0
+        if j != k:  # the true positions delay samples ago (their trace; the first sample's until then)
+            xi, gam = float(trace.rows["xi"][j]), float(trace.rows["gamma"][j])
+        q = np.array([encoder_reading(xi + noise_k[k, 0], dxi), encoder_reading(gam + noise_k[k, 1], dgam)])
         pos, v = estimate.read(q, y, l)
         x_s = np.array([pos[0], pos[1], v[0], v[1], x_e])
         if semi_implicit:
@@ -863,9 +879,28 @@ def simulate_sampled(scenario: Scenario | None = None, method: str = "scheduled"
     )
 
 
+def _measurement_model(delay: Any, noise: Any, seed: Any, n: int) -> tuple[int, np.ndarray]:
+    """``(delay, noise)``: the readings' lag in samples and the noise on each sample's positions, ``(n + 1, 2)``."""
+    if isinstance(delay, bool) or not isinstance(delay, (int, np.integer)) or delay < 0:
+        raise ValueError(f"delay = {delay!r} is invalid: a number of samples, an integer >= 0")
+    out = np.zeros((n + 1, 2))
+    if noise is None:
+        return int(delay), out
+    why = f"noise = {noise!r} is invalid: None, a standard deviation >= 0, or (sigma_xi [m], sigma_gamma [rad])"
+    try:
+        sigma = np.asarray(noise, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(why) from None
+    if sigma.ndim > 1 or sigma.size not in (1, 2) or not np.all(np.isfinite(sigma)) or np.any(sigma < 0):
+        raise ValueError(why)
+    sigma = np.broadcast_to(sigma.reshape(-1), (2,))
+    out[:] = np.random.default_rng(seed).standard_normal((n + 1, 2)) * sigma
+    return int(delay), out
+
+
 def check_sampling_options(Ts: float = 1e-3, counts: Counts = 4096, velocity: str = "observer", tau_v: float = 2e-3,
                            adaptation_step: str = "semi-implicit", engine: str = "fast",
-                           adaptation: str = "noise-aware") -> None:
+                           adaptation: str = "noise-aware", delay: int = 0, noise: Any = None, seed: int = 0) -> None:
     """Check options of :func:`simulate_sampled` without running it (a campaign checks them up front).
 
     Raises
@@ -888,6 +923,7 @@ def check_sampling_options(Ts: float = 1e-3, counts: Counts = 4096, velocity: st
         raise ValueError(f"engine = {engine!r} is invalid: one of {SAMPLED_ENGINES}")
     if adaptation not in ADAPTATIONS:
         raise ValueError(f"adaptation = {adaptation!r} is invalid: one of {ADAPTATIONS}")
+    _measurement_model(delay, noise, seed, 0)
 
 
 def _check_sampling(Ts: float, tau_v: float, velocity: str, adaptation_step: str) -> tuple[float, float]:
@@ -985,7 +1021,8 @@ def _controller_arrays(method: str, setup, ctrl: _Controller) -> dict[str, Any]:
 
 def _simulate_sampled_fast(scenario, method: str, setup, ctrl: _Controller, Ts: float,
                            resolution: tuple[float, float], velocity: str, tau_v: float,
-                           observer: VelocityObserver | None, semi_implicit: bool, title: str) -> CraneResponse:
+                           observer: VelocityObserver | None, semi_implicit: bool, title: str, delay: int,
+                           noise_k: np.ndarray) -> CraneResponse:
     """:func:`simulate_sampled` on the compiled loop (``engine="fast"``)."""
     from .kernel import ERROR_MESSAGES, SOLVERS, default_max_steps, sampled_loop
     from .kernel.loop import model_outputs
@@ -1024,7 +1061,8 @@ def _simulate_sampled_fast(scenario, method: str, setup, ctrl: _Controller, Ts: 
             sampled_loop.METHOD_CODES[method], sampled_loop.VELOCITY_CODES[velocity], semi_implicit,
             c["K"], c["GX"], c["GY"], c["GP"], c["PX"], c["PP"], c["P"], c["C"], c["Pn"], a_v,
             np.ascontiguousarray(lengths), np.ascontiguousarray(Phi), np.ascontiguousarray(Gam),
-            np.ascontiguousarray(M), float(resolution[0]), float(resolution[1]), st["cs"], x, st["f"], y,
+            np.ascontiguousarray(M), float(resolution[0]), float(resolution[1]), delay, noise_k, st["cs"], x,
+            st["f"], y,
             st["rows"], st["mode"], st["sw_t"], st["sw_m"], st["seg_t"], st["seg_m"], st["T2"], st["X2"],
             st["modes2"], st["ist"], st["fst"], st["W58"], st["F"], st["expm"], st["xs"], st["info"],
             st["scratch"])

@@ -120,7 +120,7 @@ def test_per_axis_counts_reach_the_compiled_loop(monkeypatch):
     run = loop_module.run_sampled
 
     def spy(*args):
-        seen.append(args[29:31])  # res_xi, res_gamma
+        seen.append(args[29:31])  # res_xi, res_gamma (then delay, noise)
         return run(*args)
 
     monkeypatch.setattr(loop_module, "run_sampled", spy)
@@ -418,6 +418,9 @@ PIN_CASES = {
     # a design that integrates the trolley's error (tracked="trolley"): the integrator and the reference model
     "proposed_trolley": (dict(horizon=1.2, hinf_options={"tracked": "trolley"}),
                          dict(method="proposed", counts=4096)),
+    # a sensor a sample late with noise before its counts: the measurement model on both engines
+    "delayed_noisy": (dict(horizon=0.8),
+                      dict(method="scheduled", counts=(65536, 16384), delay=1, noise=(2e-6, 2e-4), seed=7)),
     # a regularised friction law (no modes), the backward difference of exact readings (on quantised ones the
     # difference's loop amplifies a 1e-15 discrepancy by 1e7 in 0.6 s: no two implementations stay within 1e-9)
     "smooth_difference": (dict(horizon=0.6, friction="smooth"),
@@ -436,7 +439,7 @@ def test_fast_engine_is_pinned_to_the_python_path(case):
     assert (fast.engine, slow.engine) == ("sampled_fast", "sampled")
     assert fast.output_labels == slow.output_labels == list(SAMPLED_OUTPUTS)
     np.testing.assert_array_equal(fast.time, slow.time)
-    dxi, dgam = encoder_resolution(scenario.crane, kw["counts"])
+    dxi, dgam = encoder_resolution(scenario.crane, kw["counts"])  # the flips are judged on the noisy readings too
     # quantised readings are discontinuous: the runs agree until one lands on the other side of a count boundary
     # from a sub-nanometre difference (asserted), and from then on only statistically
     k = _first_reading_flip(fast, slow, (dxi, dgam))
@@ -520,3 +523,31 @@ def test_noise_aware_mrac_is_slower_than_the_observer_and_above_its_noise(schedu
         noise_aware_mrac(hinf, observer, noise_margin=0.0)
     with pytest.raises(TypeError, match="VelocityObserver"):
         noise_aware_mrac(hinf, "kalman")
+
+
+def test_measurement_model_delays_and_perturbs_the_readings(monkeypatch):
+    import crane_control.sampled as sampled_module
+
+    seen = []
+
+    def reading(value, resolution):
+        seen.append(value)
+        return encoder_reading(value, resolution)
+
+    monkeypatch.setattr(sampled_module, "encoder_reading", reading)
+    scenario = paper_scenario(horizon=0.3, n_points=11)
+    r = simulate_sampled(scenario, counts=None, velocity="exact", delay=2, engine="python")
+    xi = np.array(seen[0::2])
+    # the reading at sample k is the position at k - 2 (the first sample's before that)
+    np.testing.assert_array_equal(xi[2:], r.outputs["xi"][:-2])
+    np.testing.assert_array_equal(xi[:2], r.outputs["xi"][:1].repeat(2))
+    seen.clear()
+    noisy = simulate_sampled(scenario, counts=None, velocity="exact", noise=(1e-3, 0.0), seed=3, engine="python")
+    drawn = np.random.default_rng(3).standard_normal((noisy.time.size, 2))[:, 0] * 1e-3
+    np.testing.assert_allclose(np.array(seen[0::2]) - noisy.outputs["xi"], drawn, rtol=0, atol=1e-15)
+    for bad in (-1, 0.5, True):
+        with pytest.raises(ValueError, match="delay"):
+            simulate_sampled(scenario, delay=bad)
+    for bad in (-1.0, (1e-3, 1e-3, 1e-3), math.nan, "x"):
+        with pytest.raises(ValueError, match="noise"):
+            simulate_sampled(scenario, noise=bad)

@@ -154,7 +154,8 @@ def _joined(messages: list[str]) -> str:
 #: The methods a campaign of sampled runs (``run_campaign(sampled=...)``) may run: those of ``simulate_sampled``.
 SAMPLED_METHODS = ("proposed", "scheduled")
 #: The keywords of :func:`~crane_control.sampled.simulate_sampled` a campaign's ``sampled`` dict may set.
-SAMPLED_OPTIONS = ("Ts", "counts", "velocity", "tau_v", "adaptation_step", "engine", "adaptation")
+SAMPLED_OPTIONS = ("Ts", "counts", "velocity", "tau_v", "adaptation_step", "engine", "adaptation", "delay", "noise",
+                   "seed")
 
 
 def check_sampled(sampled: Any, methods: tuple[str, ...]) -> dict[str, Any] | None:

@@ -366,8 +366,8 @@ def _reference_step(cs, r, l, kgain, Pn, w, Ts, F, E, A):
 @njit
 def run_sampled(k0, n, Ts, args, tab, work, rtol, atol, xi_max, max_steps, exact, f_s, method, velocity,
                 semi_implicit, K, GX, GY, GP, PX, PP, P, C, Pn, a_v, lengths, Phi, Gam, M, res_xi, res_gamma,
-                cs, x, f, y, rows, mode_out, sw_t, sw_m, seg_t, seg_m, T2, X2, modes2, ist, fst, W58, F, E, xs,
-                info, scratch):
+                delay, noise, cs, x, f, y, rows, mode_out, sw_t, sw_m, seg_t, seg_m, T2, X2, modes2, ist, fst, W58, F,
+                E, xs, info, scratch):
     """Run the samples from ``k0`` to ``n`` of the sampled loop; returns ``(code, k)``, the sample reached.
 
     Parameters
@@ -398,6 +398,8 @@ def run_sampled(k0, n, Ts, args, tab, work, rtol, atol, xi_max, max_steps, exact
         The backward difference's low-pass factor and the observer's grid and matrices.
     res_xi, res_gamma : float
         Encoder resolutions [m], [rad] (0: exact).
+    delay, noise : int, ndarray (n + 1, 2)
+        The encoders see the positions ``delay`` samples old plus ``noise[k]`` [m, rad] before they count them.
     cs, x, f, y, rows, mode_out, sw_t, sw_m, seg_t, seg_m, T2, X2, modes2, ist, fst, W58, F, E, xs, info, scratch
         State, outputs and scratch of :func:`new_sampled_state`; ``info`` gets
         ``[switches logged, nfev, the hold interval's rk code, 0]``.
@@ -433,9 +435,16 @@ def run_sampled(k0, n, Ts, args, tab, work, rtol, atol, xi_max, max_steps, exact
             return SAMPLED_PAUSED, k
         t = k * Ts
         l = y[3]
+        j = k - delay if k >= delay else 0
+        if j == k:  # no delay (or the first samples of a delayed sensor): the positions now
+            sensed_xi = y[1]
+            sensed_gamma = y[2]
+        else:  # the true positions ``delay`` samples ago, from the trace
+            sensed_xi = rows[1, j]
+            sensed_gamma = rows[2, j]
         I_t, p0, p1, phi1, phi2, phi3 = _control(
-            cs, y, l, Ts, method, velocity, semi_implicit, K, GX, GY, GP, PX, PP, P, C, a_v, lengths, M, res_xi,
-            res_gamma, W58, xs)
+            cs, y, sensed_xi + noise[k, 0], sensed_gamma + noise[k, 1], l, Ts, method, velocity, semi_implicit, K,
+            GX, GY, GP, PX, PP, P, C, a_v, lengths, M, res_xi, res_gamma, W58, xs)
         _record(rows, k, y, I_t, cs)
         if k == n:
             mode_out[k] = cs[C_PREVMODE]
@@ -475,14 +484,15 @@ def run_sampled(k0, n, Ts, args, tab, work, rtol, atol, xi_max, max_steps, exact
 
 
 @njit
-def _control(cs, y, l, Ts, method, velocity, semi_implicit, K, GX, GY, GP, PX, PP, P, C, a_v, lengths, M, res_xi,
-             res_gamma, W58, xs):
+def _control(cs, y, sensed_xi, sensed_gamma, l, Ts, method, velocity, semi_implicit, K, GX, GY, GP, PX, PP, P, C,
+             a_v, lengths, M, res_xi, res_gamma, W58, xs):
     """The controller at a sample: readings, velocities, the semi-implicit adaptive step and the current.
 
+    ``sensed_*``: the positions the encoders see (delayed, with noise) before they count them.
     Returns ``(I_t, position 0, position 1, φ1, φ2, φ3)``; ``xs`` holds ``x_s``, the gain and the error.
     """
-    q0 = eq.encoder_floor(y[1], res_xi)
-    q1 = eq.encoder_floor(y[2], res_gamma)
+    q0 = eq.encoder_floor(sensed_xi, res_xi)
+    q1 = eq.encoder_floor(sensed_gamma, res_gamma)
     p0, p1, v0, v1 = _read_velocities(velocity, cs, q0, q1, y, l, a_v, Ts, lengths, M)
     x_s = xs[0]
     x_s[0] = p0
