@@ -89,6 +89,7 @@ from .sampled_certificate import SampledCertificate, certify_sampled, max_certif
 from .scenario import PolytopeExitWarning, RateBoundWarning, Scenario, paper_scenario
 from .scheduled_mrac import ScheduledMracCertificate, ScheduledMracDesign, design_scheduled_mrac
 from .simulate import closed_loop, simulate
+from .stopping import PulseStopping, design_pulse_stopping
 
 __version__ = "0.1.0"
 
@@ -108,6 +109,8 @@ __all__ = [
     "design_lpv", "LpvDesign", "certify_lpv", "LpvCertificate",
     "design_scheduled_mrac", "ScheduledMracDesign", "ScheduledMracCertificate", "scheduled_reference_model",
     "scheduled_adaptive_law", "simulate_sampled", "design_velocity_observer", "VelocityObserver",
+    # precise stopping under stick-slip on encoders (the terminal mode of simulate_sampled)
+    "design_pulse_stopping", "PulseStopping",
     # the discrete-time certificate of the sampled (ZOH) servo loop
     "certify_sampled", "SampledCertificate", "max_certified_period", "sampled_loop_matrix",
     # MRAC (eqs. (17)-(28), Theorem 2)

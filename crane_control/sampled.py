@@ -51,6 +51,7 @@ from .plant import jib_crane
 from .response import CraneResponse
 from .scenario import Scenario, paper_scenario
 from .scheduled_mrac import ScheduledMracDesign
+from .stopping import PulseStopping, design_pulse_stopping, new_stopping_state, stopping_step
 
 #: Encoder counts per revolution: one for both axes, None (exact), or ``(trolley, swing)``.
 Counts = int | None | tuple[int | None, int | None]
@@ -62,9 +63,12 @@ __all__ = ["encoder_resolution", "encoder_reading", "VelocityObserver", "design_
 
 _PLANT_OUTPUTS = ["xi", "gamma", "l", "xi_dot", "gamma_dot", "l_dot", "x_p", "r", "l_ref", "F_total", "F_n"]
 #: Outputs of :func:`simulate_sampled`, at the sample times: the true plant signals, the held current,
-#: the controller's velocity estimates and its adaptive weights.
+#: the controller's velocity estimates, its adaptive weights and the terminal mode
+#: (:data:`~crane_control.stopping.STOP_MODE_NAMES` by index; NaN without one).
 SAMPLED_OUTPUTS = ("x_p", "xi", "gamma", "l", "xi_dot", "gamma_dot", "l_dot", "I_t", "r", "l_ref",
-                   "xi_dot_hat", "gamma_dot_hat", "W_hat1", "W_hat2", "W_hat3")
+                   "xi_dot_hat", "gamma_dot_hat", "W_hat1", "W_hat2", "W_hat3", "stop_mode")
+#: The terminal modes :func:`simulate_sampled` offers (or a :class:`~crane_control.stopping.PulseStopping`).
+STOPPING_RULES = ("pulse", None)
 #: The velocity estimates :func:`simulate_sampled` offers.
 VELOCITY_ESTIMATES = ("observer", "difference", "exact")
 #: The steps of the discrete adaptive law :func:`simulate_sampled` offers.
@@ -691,7 +695,7 @@ def simulate_sampled(scenario: Scenario | None = None, method: str = "scheduled"
                      tau_v: float = 2e-3, observer: VelocityObserver | None = None,
                      adaptation_step: str = "semi-implicit", engine: str = "fast",
                      adaptation: str = "noise-aware", delay: int = 0, noise: Any = None,
-                     seed: int = 0) -> CraneResponse:
+                     seed: int = 0, stopping: str | PulseStopping | None = "pulse") -> CraneResponse:
     """Simulate the loop with the controller sampled every ``Ts`` (zero-order hold) and quantised encoders.
 
     Parameters
@@ -739,6 +743,12 @@ def simulate_sampled(scenario: Scenario | None = None, method: str = "scheduled"
         same on both engines.
     seed : int
         Seed of ``noise`` (``numpy.random.default_rng``).
+    stopping : {"pulse", None} or PulseStopping
+        The terminal mode for precise stopping under stick-slip
+        (:mod:`crane_control.stopping`): ``"pulse"`` (default) the rule of
+        :func:`~crane_control.stopping.design_pulse_stopping` for the nominal
+        crane and the encoders, or a given rule; None: the servo law
+        throughout (its integrator breaks a stuck trolley free in a burst).
     engine : {"fast", "python"}
         ``"fast"`` runs the whole loop compiled
         (:func:`~crane_control.kernel.sampled_loop.run_sampled`: the
@@ -786,9 +796,9 @@ def simulate_sampled(scenario: Scenario | None = None, method: str = "scheduled"
     >>> hinf, mrac = scenario.designs()
     >>> resp = simulate_sampled(scenario, "proposed", hinf, mrac, Ts=0.01, velocity="difference")
     >>> resp.engine, resp.success, resp.outputs.shape
-    ('sampled_fast', True, (15, 21))
-    >>> resp.output_labels[-5:]
-    ['xi_dot_hat', 'gamma_dot_hat', 'W_hat1', 'W_hat2', 'W_hat3']
+    ('sampled_fast', True, (16, 21))
+    >>> resp.output_labels[-6:]
+    ['xi_dot_hat', 'gamma_dot_hat', 'W_hat1', 'W_hat2', 'W_hat3', 'stop_mode']
 
     The scenario's own designs by default, here the scheduled method with a
     finer trolley encoder than the swing's:
@@ -817,14 +827,29 @@ def simulate_sampled(scenario: Scenario | None = None, method: str = "scheduled"
     n = int(round(float(scenario.timepts[-1]) / Ts))
     delay, noise_k = _measurement_model(delay, noise, seed, n)
     dxi, dgam = encoder_resolution(scenario.crane, counts)
+    stop_sp = _stopping_rule(stopping, scenario.nominal_crane, (dxi, dgam), Ts)
     design, mrac = setup.hinf, setup.mrac
     ctrl = _Controller(method, design, mrac, scenario.nominal_crane, Ts)
     semi_implicit = adaptation_step == "semi-implicit"
     title = f"sampled {method}, Ts = {Ts:g} s, counts = {counts}, velocity = {velocity}"
     if engine == "fast":
         return _simulate_sampled_fast(scenario, method, setup, ctrl, Ts, (dxi, dgam), velocity, tau_v, observer,
-                                      semi_implicit, title, delay, noise_k)
+                                      semi_implicit, title, delay, noise_k, stop_sp)
+    return _simulate_sampled_python(scenario, method, setup, ctrl, Ts, (dxi, dgam), velocity, tau_v, observer,
+                                    semi_implicit, title, delay, noise_k, stop_sp)
+
+
+def _simulate_sampled_python(scenario, method: str, setup, ctrl: _Controller, Ts: float,
+                             resolution: tuple[float, float], velocity: str, tau_v: float,
+                             observer: VelocityObserver | None, semi_implicit: bool, title: str, delay: int,
+                             noise_k: np.ndarray, stop_sp: np.ndarray | None) -> CraneResponse:
+    """:func:`simulate_sampled` with the controller stepped in Python (``engine="python"``)."""
+    dxi, dgam = resolution
+    design, mrac = setup.hinf, setup.mrac
+    n = int(round(float(scenario.timepts[-1]) / Ts))
     estimate = _VelocityEstimate(velocity, Ts, tau_v, observer)
+    stop_ss = new_stopping_state()
+    pos, v = np.zeros(2), np.zeros(2)
 
     plant = _plant(scenario)
     spec = hybrid_spec(plant)
@@ -843,12 +868,17 @@ def simulate_sampled(scenario: Scenario | None = None, method: str = "scheduled"
         if j != k:  # the true positions delay samples ago (their trace; the first sample's until then)
             xi, gam = float(trace.rows["xi"][j]), float(trace.rows["gamma"][j])
         q = np.array([encoder_reading(xi + noise_k[k, 0], dxi), encoder_reading(gam + noise_k[k, 1], dgam)])
+        active, I_stop = False, 0.0
+        if stop_sp is not None:  # the terminal mode (stopping.py) holds the current: the servo stands still
+            # the swing estimate of the previous sample times a shaped pair
+            active, I_stop = stopping_step(stop_ss, stop_sp, k, float(q[0]), float(y[7]), l, float(y[5]),
+                                           float(pos[1]), float(v[1]))
         pos, v = estimate.read(q, y, l)
         x_s = np.array([pos[0], pos[1], v[0], v[1], x_e])
-        if semi_implicit:
+        if semi_implicit and not active:
             W = ctrl.adapt(x_s, x_r, W, l)
-        I_t = ctrl.current(x_s, W, l)
-        trace.record(k, y, I_t, v, W)
+        I_t = float(I_stop) if active else ctrl.current(x_s, W, l)
+        trace.record(k, y, I_t, v, W, stop_ss[0] if stop_sp is not None else math.nan)
         if k == n:
             trace.close(k)
             break
@@ -858,10 +888,11 @@ def simulate_sampled(scenario: Scenario | None = None, method: str = "scheduled"
                        f"(I_t = {I_t!r} A, W_hat = {W}); run stopped")
             break
         r = float(y[7])
-        if not semi_implicit:
+        if not semi_implicit and not active:
             W = ctrl.adapt(x_s, x_r, W, l)
         x_r = ctrl.reference_step(x_r, r, l)
-        x_e += Ts * (r - (pos[0] - ctrl.swing_weight * l * math.sin(pos[1])))
+        if not active:
+            x_e += Ts * (r - (pos[0] - ctrl.swing_weight * l * math.sin(pos[1])))
         estimate.advance(I_t, l, float(y[5]))  # the rope's rate, measured with its length
         seg = simulate_hybrid(plant, [t, t + Ts], np.array([I_t]), x, method=scenario.method, rtol=scenario.rtol,
                               atol=scenario.atol, max_step=Ts, spec=spec, bounds=bounds)
@@ -877,6 +908,21 @@ def simulate_sampled(scenario: Scenario | None = None, method: str = "scheduled"
         hinf=design, mrac=mrac, success=success, message=message,
         title=title, sysname="sampled_" + str(method),
     )
+
+
+def _stopping_rule(stopping: Any, crane: CraneParameters, resolution: tuple[float, float],
+                   Ts: float) -> np.ndarray | None:
+    """The terminal mode's parameter array for ``stopping`` (:data:`STOPPING_RULES` or a rule), or None."""
+    if stopping is None:
+        return None
+    if isinstance(stopping, PulseStopping):
+        return stopping.array(Ts)
+    if stopping == "pulse":
+        # an axis read exactly has no count to wait for: the rule of a 4096-count encoder there
+        default = encoder_resolution(crane, 4096)
+        res = tuple(r if r > 0 else d for r, d in zip(resolution, default, strict=True))
+        return design_pulse_stopping(crane, res, Ts).array(Ts)
+    raise ValueError(f"stopping = {stopping!r} is invalid: 'pulse', None or a PulseStopping")
 
 
 def _measurement_model(delay: Any, noise: Any, seed: Any, n: int) -> tuple[int, np.ndarray]:
@@ -900,7 +946,8 @@ def _measurement_model(delay: Any, noise: Any, seed: Any, n: int) -> tuple[int, 
 
 def check_sampling_options(Ts: float = 1e-3, counts: Counts = 4096, velocity: str = "observer", tau_v: float = 2e-3,
                            adaptation_step: str = "semi-implicit", engine: str = "fast",
-                           adaptation: str = "noise-aware", delay: int = 0, noise: Any = None, seed: int = 0) -> None:
+                           adaptation: str = "noise-aware", delay: int = 0, noise: Any = None, seed: int = 0,
+                           stopping: Any = "pulse") -> None:
     """Check options of :func:`simulate_sampled` without running it (a campaign checks them up front).
 
     Raises
@@ -924,6 +971,8 @@ def check_sampling_options(Ts: float = 1e-3, counts: Counts = 4096, velocity: st
     if adaptation not in ADAPTATIONS:
         raise ValueError(f"adaptation = {adaptation!r} is invalid: one of {ADAPTATIONS}")
     _measurement_model(delay, noise, seed, 0)
+    if not (stopping is None or isinstance(stopping, PulseStopping) or stopping == "pulse"):
+        raise ValueError(f"stopping = {stopping!r} is invalid: 'pulse', None or a PulseStopping")
 
 
 def _check_sampling(Ts: float, tau_v: float, velocity: str, adaptation_step: str) -> tuple[float, float]:
@@ -954,14 +1003,15 @@ class _SampledTrace:
         self.prev_mode = None
         self.nfev = 0
 
-    def record(self, k: int, y: np.ndarray, I_t: float, v, W: np.ndarray) -> None:
-        """The plant's outputs at sample ``k``, the current held from it, the velocity estimates and weights."""
+    def record(self, k: int, y: np.ndarray, I_t: float, v, W: np.ndarray, stop_mode: float) -> None:
+        """The plant's outputs at sample ``k``, the current held from it, the estimates, weights and mode."""
         rows = self.rows
         for key, row in self.plant_row.items():
             rows[key][k] = float(y[row])
         rows["I_t"][k] = I_t
         rows["xi_dot_hat"][k], rows["gamma_dot_hat"][k] = v
         rows["W_hat1"][k], rows["W_hat2"][k], rows["W_hat3"][k] = W
+        rows["stop_mode"][k] = stop_mode
 
     def close(self, k: int) -> None:
         """The last sample: its mode is the one the last hold interval ended in."""
@@ -1022,7 +1072,7 @@ def _controller_arrays(method: str, setup, ctrl: _Controller) -> dict[str, Any]:
 def _simulate_sampled_fast(scenario, method: str, setup, ctrl: _Controller, Ts: float,
                            resolution: tuple[float, float], velocity: str, tau_v: float,
                            observer: VelocityObserver | None, semi_implicit: bool, title: str, delay: int,
-                           noise_k: np.ndarray) -> CraneResponse:
+                           noise_k: np.ndarray, stop_sp: np.ndarray | None) -> CraneResponse:
     """:func:`simulate_sampled` on the compiled loop (``engine="fast"``)."""
     from .kernel import ERROR_MESSAGES, SOLVERS, default_max_steps, sampled_loop
     from .kernel.loop import model_outputs
@@ -1061,7 +1111,8 @@ def _simulate_sampled_fast(scenario, method: str, setup, ctrl: _Controller, Ts: 
             sampled_loop.METHOD_CODES[method], sampled_loop.VELOCITY_CODES[velocity], semi_implicit,
             c["K"], c["GX"], c["GY"], c["GP"], c["PX"], c["PP"], c["P"], c["C"], c["Pn"], a_v,
             np.ascontiguousarray(lengths), np.ascontiguousarray(Phi), np.ascontiguousarray(Gam),
-            np.ascontiguousarray(M), float(resolution[0]), float(resolution[1]), delay, noise_k, st["cs"], x,
+            np.ascontiguousarray(M), float(resolution[0]), float(resolution[1]), delay, noise_k,
+            stop_sp is not None, stop_sp if stop_sp is not None else np.zeros(15), st["ss"], st["cs"], x,
             st["f"], y,
             st["rows"], st["mode"], st["sw_t"], st["sw_m"], st["seg_t"], st["seg_m"], st["T2"], st["X2"],
             st["modes2"], st["ist"], st["fst"], st["W58"], st["F"], st["expm"], st["xs"], st["info"],

@@ -26,7 +26,7 @@ ROOT_NAME = "crane_control"
 
 #: The layers by module (the first component below ``crane_control``; ``kernel`` and ``campaign`` are packages).
 MODEL = ("parameters", "equations", "friction", "plant", "linear", "references", "_params", "_validation", "gains",
-         "_jit", "_lazy")
+         "stopping", "_jit", "_lazy")
 DESIGN = ("lmi", "sos", "riccati", "hinf", "mrac", "lpv", "scheduled_mrac", "certificates", "analysis",
           "sampled_certificate")
 SIMULATION = ("blocks", "methods", "scenario", "hybrid", "kernel", "sampled", "simulate", "baselines", "feedforward",

@@ -421,6 +421,8 @@ PIN_CASES = {
     # a sensor a sample late with noise before its counts: the measurement model on both engines
     "delayed_noisy": (dict(horizon=0.8),
                       dict(method="scheduled", counts=(65536, 16384), delay=1, noise=(2e-6, 2e-4), seed=7)),
+    # the terminal mode (stopping.py): a trolley stuck after the transfer, a shaped pulse pair and a learnt width
+    "terminal_pulses": (dict(horizon=4.0), dict(method="scheduled", counts=4096, Ts=4e-3)),
     # a regularised friction law (no modes), the backward difference of exact readings (on quantised ones the
     # difference's loop amplifies a 1e-15 discrepancy by 1e7 in 0.6 s: no two implementations stay within 1e-9)
     "smooth_difference": (dict(horizon=0.6, friction="smooth"),
@@ -456,6 +458,8 @@ def test_fast_engine_is_pinned_to_the_python_path(case):
     assert k is None  # these runs meet no count boundary: every sample and switch is pinned
     if scenario.friction == "exact":
         assert fast.switch_times.size >= 1
+    if case == "terminal_pulses":  # the mode ran: pulses, waits and holds, at the same samples on both engines
+        assert {1.0, 2.0, 3.0} <= set(np.unique(fast.outputs["stop_mode"]))
 
 
 

@@ -155,7 +155,7 @@ def _joined(messages: list[str]) -> str:
 SAMPLED_METHODS = ("proposed", "scheduled")
 #: The keywords of :func:`~crane_control.sampled.simulate_sampled` a campaign's ``sampled`` dict may set.
 SAMPLED_OPTIONS = ("Ts", "counts", "velocity", "tau_v", "adaptation_step", "engine", "adaptation", "delay", "noise",
-                   "seed")
+                   "seed", "stopping")
 
 
 def check_sampled(sampled: Any, methods: tuple[str, ...]) -> dict[str, Any] | None:

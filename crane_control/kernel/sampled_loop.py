@@ -23,6 +23,7 @@ import numpy as np
 
 from .. import equations as eq
 from .._jit import njit
+from ..stopping import new_stopping_state, stopping_step
 from .loop import int_power, model_outputs, model_rhs, scheduled_gain_at, solve5
 from .packing import S_IHOLD
 from .rk import ERR_MAX_SWITCHES, F_T, I_FRESH, I_MODE, I_NFEV, I_NSW, N_FSTATE, N_ISTATE, PAUSED, run_chunk
@@ -61,7 +62,7 @@ C_PREVMODE = 26  # the mode the last hold interval ended in (nan: none yet)
 C_IT = 27  # the last current computed
 N_CSTATE = 28
 #: Rows of the trace (``crane_control.sampled.SAMPLED_OUTPUTS``).
-N_ROWS = 15
+N_ROWS = 16
 
 # Padé(13) coefficients and the scaling threshold theta_13 (Higham 2005, table 2.3)
 _PADE13 = np.array([64764752532480000.0, 32382376266240000.0, 7771770303897600.0, 1187353796428800.0,
@@ -82,12 +83,13 @@ def new_sampled_state(n_plant: int, n_samples: int, n_outputs: int) -> dict[str,
     >>> from crane_control.kernel.sampled_loop import N_CSTATE, new_sampled_state
     >>> st = new_sampled_state(6, 100, 15)
     >>> st["cs"].shape == (N_CSTATE,), st["rows"].shape, st["expm"].shape
-    (True, (15, 101), (10, 6, 6))
+    (True, (16, 101), (10, 6, 6))
     """
     cs = np.zeros(N_CSTATE)
     cs[C_REFL] = math.nan
     cs[C_PREVMODE] = math.nan
     return {
+        "ss": new_stopping_state(),
         "cs": cs, "x": np.zeros(n_plant), "f": np.zeros(n_plant), "y": np.zeros(n_outputs),
         "rows": np.full((N_ROWS, n_samples + 1), math.nan), "mode": np.full(n_samples + 1, math.nan),
         "sw_t": np.zeros(4096), "sw_m": np.zeros(4096, dtype=np.int64),
@@ -366,8 +368,8 @@ def _reference_step(cs, r, l, kgain, Pn, w, Ts, F, E, A):
 @njit
 def run_sampled(k0, n, Ts, args, tab, work, rtol, atol, xi_max, max_steps, exact, f_s, method, velocity,
                 semi_implicit, K, GX, GY, GP, PX, PP, P, C, Pn, a_v, lengths, Phi, Gam, M, res_xi, res_gamma,
-                delay, noise, cs, x, f, y, rows, mode_out, sw_t, sw_m, seg_t, seg_m, T2, X2, modes2, ist, fst, W58, F,
-                E, xs, info, scratch):
+                delay, noise, stop_on, sp, ss, cs, x, f, y, rows, mode_out, sw_t, sw_m, seg_t, seg_m, T2, X2, modes2,
+                ist, fst, W58, F, E, xs, info, scratch):
     """Run the samples from ``k0`` to ``n`` of the sampled loop; returns ``(code, k)``, the sample reached.
 
     Parameters
@@ -400,6 +402,9 @@ def run_sampled(k0, n, Ts, args, tab, work, rtol, atol, xi_max, max_steps, exact
         Encoder resolutions [m], [rad] (0: exact).
     delay, noise : int, ndarray (n + 1, 2)
         The encoders see the positions ``delay`` samples old plus ``noise[k]`` [m, rad] before they count them.
+    stop_on, sp, ss : bool, ndarray, ndarray
+        Whether the terminal mode of :func:`~crane_control.stopping.stopping_step` runs, its parameters
+        (:meth:`~crane_control.stopping.PulseStopping.array`) and state.
     cs, x, f, y, rows, mode_out, sw_t, sw_m, seg_t, seg_m, T2, X2, modes2, ist, fst, W58, F, E, xs, info, scratch
         State, outputs and scratch of :func:`new_sampled_state`; ``info`` gets
         ``[switches logged, nfev, the hold interval's rk code, 0]``.
@@ -424,7 +429,9 @@ def run_sampled(k0, n, Ts, args, tab, work, rtol, atol, xi_max, max_steps, exact
     reference model's exact ZOH step (eq. (21), :func:`expm_pade13`), the
     integrator ``x_e += Ts (r - x_p)`` (eq. (10)), the observer's
     prediction, and the hold interval integrated with the mode decided from
-    the state (:func:`~crane_control.equations.mode_from_state`).
+    the state (:func:`~crane_control.equations.mode_from_state`).  While the
+    terminal mode holds the current (``stop_on``), the adaptive law and the
+    integrator stand still and the mode's current replaces ``I_t``.
     """
     S = args[4]
     nsw = info[0]
@@ -442,10 +449,22 @@ def run_sampled(k0, n, Ts, args, tab, work, rtol, atol, xi_max, max_steps, exact
         else:  # the true positions ``delay`` samples ago, from the trace
             sensed_xi = rows[1, j]
             sensed_gamma = rows[2, j]
+        sensed_xi += noise[k, 0]
+        sensed_gamma += noise[k, 1]
+        active = False
+        I_stop = 0.0
+        if stop_on:
+            # the swing estimate of the previous sample (xs[0] still holds its x_s) times a shaped pair
+            active, I_stop = stopping_step(ss, sp, k, eq.encoder_floor(sensed_xi, res_xi), y[11], l, y[6],
+                                           xs[0][1], xs[0][3])
         I_t, p0, p1, phi1, phi2, phi3 = _control(
-            cs, y, sensed_xi + noise[k, 0], sensed_gamma + noise[k, 1], l, Ts, method, velocity, semi_implicit, K,
+            cs, y, sensed_xi, sensed_gamma, l, Ts, method, velocity, semi_implicit and not active, K,
             GX, GY, GP, PX, PP, P, C, a_v, lengths, M, res_xi, res_gamma, W58, xs)
+        if active:
+            I_t = I_stop
+            cs[C_IT] = I_t
         _record(rows, k, y, I_t, cs)
+        rows[15, k] = ss[0] if stop_on else math.nan
         if k == n:
             mode_out[k] = cs[C_PREVMODE]
             break
@@ -458,10 +477,11 @@ def run_sampled(k0, n, Ts, args, tab, work, rtol, atol, xi_max, max_steps, exact
             info[0] = nsw
             return SAMPLED_CONTROLLER_NONFINITE, k
         r = y[11]
-        if not semi_implicit:
+        if not semi_implicit and not active:
             _adapt(method, cs, xs[0], l, phi1, phi2, phi3, C, P, PX, PP, C[9], C[10], Ts, W58, xs[2])
         _reference_step(cs, r, l, xs[1], Pn, C[11], Ts, F, E, E[9])
-        cs[C_XE] += Ts * (r - (p0 - C[11] * l * math.sin(p1)))
+        if not active:
+            cs[C_XE] += Ts * (r - (p0 - C[11] * l * math.sin(p1)))
         if velocity == 0:
             _observer_predict(cs, I_t, l, y[6], lengths, Phi, Gam)  # y[6]: the rope's rate, measured
         S[S_IHOLD] = I_t
