@@ -14,7 +14,8 @@ path (``engine="python"``): 1 kHz, 4096-count encoders on both axes, the velocit
 
 Part 2 runs a paired campaign of ``--n`` samples (masses, friction, payload as in the continuous campaigns,
 ``run_campaign(sampled=True)``) and counts, per method, the samples that meet every bound of the "must" column
-below (from the true plant state at the samples).  It writes both parts to ``benchmarks/RESULTS_sampled_engine.md``
+below (from the true plant state at the samples), with the terminal mode for precise stopping (the default) and
+without it.  It writes both parts to ``benchmarks/RESULTS_sampled_engine.md``
 with the failing samples of the scheduled method.
 """
 
@@ -85,15 +86,31 @@ def engine_costs(repeat: int, python: bool) -> list[str]:
     return lines
 
 
-def encoder_campaign(n: int, seed: int, workers: int) -> tuple[list[str], float]:
+PAPER_METRICS = ("settling_time", "overshoot", "residual_swing", "final_error", "peak_current",
+                 "switches_after_settling", "current_rms_after_settling")
+
+
+def paper_runs() -> list[str]:
+    """The paper scenario on encoders, both methods, with and without the terminal mode (``stopping=``)."""
+    lines = ["| method | stopping | " + " | ".join(PAPER_METRICS) + " |", "|---|---|" + "---|" * len(PAPER_METRICS)]
+    for method in ("scheduled", "proposed"):
+        for stopping in ("pulse", None):
+            m = cc.metrics(simulate_sampled(None, method, stopping=stopping))
+            cells = [f"{m[k]:.0f}" if k == "switches_after_settling" else f"{m[k]:.4g}" for k in PAPER_METRICS]
+            lines.append(f"| {method} | {stopping} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def encoder_campaign(n: int, seed: int, workers: int, stopping: str | None = "pulse") -> tuple[list[str], float]:
     scenario = cc.paper_scenario()
     c0, w0 = time.perf_counter(), time.process_time()
-    table = cc.campaign.run_campaign(n, seed, methods=("proposed", "scheduled"), sampled=True, workers=workers,
-                                     progress=False)
+    table = cc.campaign.run_campaign(n, seed, methods=("proposed", "scheduled"), sampled={"stopping": stopping},
+                                     workers=workers, progress=False)
     wall = time.perf_counter() - c0
-    lines = [f"Campaign: `run_campaign({n}, seed={seed}, methods=('proposed', 'scheduled'), sampled=True, "
-             f"workers={workers})`: {wall:.1f} s wall (designs included; {time.process_time() - w0:.1f} s CPU in "
-             "the parent process). Each method's own bounds; a cell counts the samples within that bound.", ""]
+    lines = [f"Campaign: `run_campaign({n}, seed={seed}, methods=('proposed', 'scheduled'), "
+             f"sampled={{'stopping': {stopping!r}}}, workers={workers})`: {wall:.1f} s wall (designs included; "
+             f"{time.process_time() - w0:.1f} s CPU in the parent process). Each method's own bounds; a cell counts "
+             "the samples within that bound.", ""]
     failing = {}
     for method in ("proposed", "scheduled"):
         bounds = must_bounds(scenario.nominal_crane, method)
@@ -115,6 +132,33 @@ def encoder_campaign(n: int, seed: int, workers: int) -> tuple[list[str], float]
                      f"{r['settling_time']:.3f} | {r['residual_swing']:.4f} | {r['final_error']:.2e} | "
                      f"{r['peak_current']:.2f} | {r['switches_after_settling']:.0f} |")
     return lines, wall
+
+
+TRANSFER_BOUNDS = ("settling_time", "overshoot", "peak_current")
+
+
+def continuous_comparison(n: int, seed: int, workers: int) -> list[str]:
+    """The scheduled method's bounds on the same samples, continuous with exact sensors and sampled on encoders.
+
+    Counts the samples that meet every bound, and those that miss a bound of the transfer itself
+    (:data:`TRANSFER_BOUNDS`) in each loop and in both.
+    """
+    bounds = must_bounds(cc.paper_scenario().nominal_crane)
+    runs = {"continuous, exact sensors": {}, "sampled, encoders, terminal mode": {"sampled": True}}
+    lines = [f"The scheduled method on the same {n} samples (seed {seed}), continuous with exact sensors and "
+             "sampled on encoders:", "",
+             "| loop | meet every bound | miss a transfer bound (settling, overshoot, peak) | "
+             + " | ".join(bounds) + " |", "|---|---|---|" + "---|" * len(bounds)]
+    transfer_fail = {}
+    for label, kw in runs.items():
+        table = cc.campaign.run_campaign(n, seed, methods=("scheduled",), workers=workers, progress=False, **kw)
+        meets, every = _meets(table, bounds)
+        transfer_fail[label] = np.logical_or.reduce([~meets[k] for k in TRANSFER_BOUNDS])
+        lines.append(f"| {label} | {int(every.sum())} | {int(transfer_fail[label].sum())} | "
+                     + " | ".join(str(int(m.sum())) for m in meets.values()) + " |")
+    both = np.logical_and.reduce(list(transfer_fail.values()))
+    lines += ["", f"Samples that miss a transfer bound in both loops: {int(both.sum())}."]
+    return lines
 
 
 def observer_sweep(n: int, seed: int) -> list[str]:
@@ -170,6 +214,9 @@ def main() -> None:
     load0 = load_average()
     costs = engine_costs(args.repeat, not args.no_python)
     campaign, _ = encoder_campaign(args.n, args.seed, args.workers)
+    without, _ = encoder_campaign(args.n, args.seed, args.workers, stopping=None)
+    campaign += ["", "Without the terminal mode (the servo law throughout):", "", *without[:10]]
+    campaign += ["", *continuous_comparison(args.n, args.seed, args.workers)]
     if args.observer_sweep:
         campaign += ["", *observer_sweep(args.observer_sweep, args.seed)]
     text = ["## The sampled loop on encoders: engine cost and a campaign", "",
@@ -179,7 +226,9 @@ def main() -> None:
             f"{f' --observer-sweep {args.observer_sweep}' if args.observer_sweep else ''}`.", "",
             "Paper scenario, 10 s, exact stick-slip friction; sampled: Ts = 1 ms, zero-order hold, 4096 counts per "
             "revolution on the trolley pinion and the swing axis, the velocity observer. Medians of "
-            f"{args.repeat} warm runs.", "", *costs, "", *campaign, ""]
+            f"{args.repeat} warm runs.", "", *costs, "",
+            "The paper scenario on encoders, with the terminal mode for precise stopping (`stopping=\"pulse\"`, "
+            "the default) and without it:", "", *paper_runs(), "", *campaign, ""]
     Path(args.out).write_text("\n".join(text), encoding="utf-8")
     print("\n".join(text))
 
