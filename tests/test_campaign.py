@@ -900,6 +900,11 @@ def test_a_sampled_campaign_row_is_the_sampled_run_of_its_realisation(tmp_path):
     with pytest.raises(ValueError, match="differing"):
         run_campaign(2, seed=3, scenario=base, methods=("scheduled",), sampled={"Ts": 2e-3}, progress=False,
                      out_dir=tmp_path / "c", resume=True)
+    # the terminal mode is an option like the others: off, the row is the run without it
+    off = run_campaign(2, seed=3, scenario=base, methods=("scheduled",), sampled={**options, "stopping": None},
+                       progress=False)
+    expected_off = metrics(simulate_sampled(realisation, "scheduled", **options, stopping=None), realisation)
+    assert off[off["sample"] == 1].iloc[0]["final_error"] == pytest.approx(expected_off["final_error"], rel=1e-12)
 
 
 def test_a_sampled_campaign_refuses_what_simulate_sampled_cannot_run():
@@ -909,5 +914,7 @@ def test_a_sampled_campaign_refuses_what_simulate_sampled_cannot_run():
         run_campaign(2, methods=("proposed",), sampled={"Ts": 1e-3, "quantiser": "round"}, progress=False)
     with pytest.raises(ValueError, match="counts"):
         run_campaign(2, methods=("proposed",), sampled={"counts": 1}, progress=False)
+    with pytest.raises(ValueError, match="stopping"):
+        run_campaign(2, methods=("proposed",), sampled={"stopping": "creep"}, progress=False)
     with pytest.raises(TypeError, match="sampled must be"):
         run_campaign(2, methods=("proposed",), sampled="encoders", progress=False)
