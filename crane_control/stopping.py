@@ -96,7 +96,8 @@ class PulseStopping:
     max_pulses : int
         Pulses per stop; then the mode holds.
     shaped : bool
-        Split the first correction into two halves half a pendulum period apart.
+        Plan each step with the load's swing (:func:`pulse_pair`: two steps that leave the load at rest);
+        False: one pulse for the whole error, whatever swing it starts.
     g : float
         Gravity [m/s²].
     """
