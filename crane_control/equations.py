@@ -43,6 +43,7 @@ __all__ = [
     "emod_rate", "projection_rate", "dead_zone_weight", "tracking_signal",
     "position_reference_rate", "coulomb_ff_current",
     "transfer_reference", "transfer_reference_rate", "transfer_reference_derivatives",
+    "rope_schedule_moved", "ROPE_SCHEDULE_RTOL",
 ]
 
 # Layout of the packed parameter vector.
@@ -897,3 +898,31 @@ def tracking_signal(PB, l, e0, e1, e2, e3, e4):
     a = PB[0, 0] * e0 + PB[0, 1] * e1 + PB[0, 2] * e2 + PB[0, 3] * e3 + PB[0, 4] * e4
     b = PB[1, 0] * e0 + PB[1, 1] * e1 + PB[1, 2] * e2 + PB[1, 3] * e3 + PB[1, 4] * e4
     return a + b / l
+
+
+#: Relative change of the rope length after which a sampled controller recomputes what it schedules on it.
+ROPE_SCHEDULE_RTOL = 1e-6
+
+
+@njit
+def rope_schedule_moved(l, l_cached):
+    """Whether the rope length ``l`` has left the one a sampled controller's schedule was computed at.
+
+    True when ``|l - l_cached| > ROPE_SCHEDULE_RTOL l_cached``, or when
+    nothing is cached yet (``l_cached`` NaN).  The rope length couples to the
+    swing, so it moves by micrometres at every sample even while the hoist
+    holds.  The reference model's transition, a matrix exponential, is
+    therefore recomputed once the rope has moved by one part in a million, far
+    below any rope encoder's resolution, instead of at every sample.
+
+    Examples
+    --------
+    >>> import math
+    >>> from crane_control import equations as eq
+    >>> eq.rope_schedule_moved(0.3 + 1e-8, 0.3), eq.rope_schedule_moved(0.301, 0.3)
+    (False, True)
+    >>> eq.rope_schedule_moved(0.3, math.nan)
+    True
+    """
+    return not abs(l - l_cached) <= ROPE_SCHEDULE_RTOL * abs(l_cached)
+

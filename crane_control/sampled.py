@@ -562,8 +562,11 @@ class _Controller:
         return (W - self.Ts * mu * self.g * self.phi(x_s) * s) / (1.0 + self.Ts * leak)
 
     def reference_step(self, x_r: np.ndarray, r: float, l: float) -> np.ndarray:
-        """Exact ZOH step of ``x_r' = A_rm(l) x_r + e5 r`` with ``l`` and ``r`` held over the sample."""
-        if l != self._ref_l:  # the rope is still most of the time: one expm per new length
+        """Exact ZOH step of ``x_r' = A_rm(l) x_r + e5 r`` with ``l`` and ``r`` held over the sample.
+
+        The transition is recomputed when the rope has moved (:func:`~crane_control.equations.rope_schedule_moved`).
+        """
+        if eq.rope_schedule_moved(l, self._ref_l):  # one expm per part-per-million of rope length
             A_s, B_s, _, _ = servo_matrices(self.p, l, self.tracked)
             aug = np.zeros((6, 6))
             aug[:5, :5] = A_s + np.outer(B_s[:, 0], self.K(l))

@@ -339,9 +339,12 @@ def _adapt(method, cs, xs, l, phi1, phi2, phi3, C, P, PX, PP, l_min, l_max, Ts, 
 def _reference_step(cs, r, l, kgain, Pn, w, Ts, F, E, A):
     """Exact ZOH step of the reference model ``x_r' = (A_s(l) + B_s(l) K(l)) x_r + e5 r`` (eq. (21)).
 
+    The transition is that of the last length at which the rope had moved
+    (:func:`~crane_control.equations.rope_schedule_moved`), as on the Python path.
+
     ``w``: the weight of ``l γ`` in the tracked position ``ξ - w l γ`` (1 the load, 0 the trolley).
     """
-    if l != cs[C_REFL]:  # the rope is still most of the time: one exponential per new length
+    if eq.rope_schedule_moved(l, cs[C_REFL]):  # one exponential per part-per-million of rope length
         # A_s(l) and B_s(l) column by column from the one servo model, eqs. (9)-(10)
         b = eq.servo_rhs_weighted(Pn, l, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, w)
         for j in range(5):
