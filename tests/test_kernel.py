@@ -101,11 +101,8 @@ def test_fused_rhs_matches_block_rhs(off_nominal, rng, method, friction, law):
     for mode in modes:
         params = {"crane_mode": mode} if friction == "exact" else {}
         for _ in range(20):
-            x = 0.3 * rng.normal(size=sys_.nstates)
-            x[2] = rng.uniform(0.12, 0.7)
-            if mode == "stick":
-                x[3] = 0.0
-            elif friction == "karnopp" and rng.random() < 0.5:
+            x = _random_state(rng, sys_.nstates, mode)
+            if mode != "stick" and friction == "karnopp" and rng.random() < 0.5:
                 x[3] = 0.5 * sc.v_band * rng.uniform(-1, 1)  # inside the stick band
             if method == "proposed" and law == "projection":
                 x[12:15] *= 0.1  # both sides of the projection boundary
@@ -131,10 +128,7 @@ def test_stage_rhs_is_the_full_rhs_and_skips_F_total_only_in_slip(off_nominal, r
     modes = {"stick": 0, "slip+": 1, "slip-": -1} if friction == "exact" else {None: 2}
     for name, code in modes.items():
         for _ in range(20):
-            x = 0.3 * rng.normal(size=packed.nstates)
-            x[2] = rng.uniform(0.12, 0.7)
-            if name == "stick":
-                x[3] = 0.0
+            x = _random_state(rng, packed.nstates, name)
             t = rng.uniform(0.0, 3.0)
             dx_full, F_full = kn.fused_rhs(packed, t, x, name)
             dx = np.empty(packed.nstates)
@@ -165,6 +159,15 @@ def test_packing_follows_closed_loop_blocks(off_nominal):
 # ---------------------------------------------------------------------------
 # whole runs against the block path
 # ---------------------------------------------------------------------------
+def _random_state(rng, n, mode):
+    """A random loop state: the rope in (0.12, 0.7) m, the trolley at rest in stick."""
+    x = 0.3 * rng.normal(size=n)
+    x[2] = rng.uniform(0.12, 0.7)
+    if mode == "stick":
+        x[3] = 0.0
+    return x
+
+
 def _compare(fast, blocks, tol_x=1e-6, tol_t=1e-6):
     np.testing.assert_array_equal(fast.switch_modes, blocks.switch_modes)
     np.testing.assert_allclose(fast.switch_times, blocks.switch_times, rtol=0, atol=tol_t)
@@ -698,10 +701,7 @@ def test_fused_rhs_of_a_trolley_integrator_matches_block_rhs(off_nominal, rng, t
     assert packed.S[kn.packing.S_TRACKW] == 0.0
     for mode in ("stick", "slip+", "slip-"):
         for _ in range(10):
-            x = 0.3 * rng.normal(size=sys_.nstates)
-            x[2] = rng.uniform(0.12, 0.7)
-            if mode == "stick":
-                x[3] = 0.0
+            x = _random_state(rng, sys_.nstates, mode)
             t = rng.uniform(0.0, 3.0)
             dx, _ = kn.fused_rhs(packed, t, x, mode)
             ref_dx = sys_.dynamics(t, x, np.zeros(0), {"crane_mode": mode})
@@ -746,10 +746,7 @@ def test_fused_rhs_on_a_transfer_matches_block_rhs(transfer_scenario, rng, metho
     r_row = sys_.find_output("r")
     for mode in ("stick", "slip+", "slip-"):
         for _ in range(12):
-            x = 0.3 * rng.normal(size=sys_.nstates)
-            x[2] = rng.uniform(0.12, 0.7)
-            if mode == "stick":
-                x[3] = 0.0
+            x = _random_state(rng, sys_.nstates, mode)
             t = rng.uniform(0.0, 2.5)
             dx, _ = kn.fused_rhs(packed, t, x, mode)
             y = kn.fused_outputs(packed, t, x, mode)
