@@ -7,6 +7,40 @@ import pytest
 
 from crane_control.parameters import CraneParameters
 
+# A short run of each compiled engine, for both kinds of servo law: it compiles every kernel specialisation the
+# suite uses and writes numba's on-disk cache.
+_WARM_UP = """
+import crane_control as cc
+short = cc.paper_scenario().replace(horizon=0.05, n_points=11)
+for method in ("proposed", "scheduled"):
+    getattr(cc, {engine!r})(short, method)
+"""
+
+
+def pytest_sessionstart(session):
+    """Under pytest-xdist, compile the two fast engines once, in parallel, before the workers need them.
+
+    numba compiles a kernel in each process that calls it first and only then writes its on-disk cache, so
+    the workers and every notebook kernel started before that would compile the same two kernels again
+    (about 45 s of CPU each).  Compiled here, one engine per subprocess, they load from the cache in every
+    process of the run.  A plain run (no workers) compiles on first use, as a user's session does.
+    """
+    from crane_control._jit import NUMBA_ENABLED
+
+    config = session.config
+    if hasattr(config, "workerinput") or not config.getoption("numprocesses", None) or not NUMBA_ENABLED:
+        return
+    import subprocess
+    import sys
+
+    runs = [subprocess.Popen([sys.executable, "-c", _WARM_UP.format(engine=engine)], stdout=subprocess.DEVNULL,
+                             stderr=subprocess.PIPE, text=True)
+            for engine in ("simulate", "simulate_sampled")]
+    for run in runs:
+        _, err = run.communicate()
+        if run.returncode:  # the tests that call the engine report it; the warm-up only saves time
+            print(f"compiling the fast engines ahead of the tests failed:\n{err}", file=sys.stderr)
+
 
 def pytest_collection_modifyitems(config, items):
     """Under pytest-xdist, hand out the longest tests first: the notebook executions, then the slow tests.
