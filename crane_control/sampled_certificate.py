@@ -1027,11 +1027,12 @@ def certify_sampled(
     >>> check.passed, check.parts[0].worst < 1
     (True, True)
 
-    The scheduled design needs ``P(l) = Pm1 / l + P0 + l P1`` (the form of its ``X(l)⁻¹``):
+    The scheduled design needs ``P(l) = Pm1 / l + P0 + l P1`` (the form of its ``X(l)⁻¹``). This call takes
+    about 20 s, so it is not run with the examples; the test suite makes the same call and checks it:
 
     >>> from crane_control.methods import method_setup
     >>> scheduled = method_setup(cc.paper_scenario(), "scheduled").hinf
-    >>> cc.certify_sampled(scheduled, 1e-3, basis=("1/l", "1", "l"), n_lmi=16, check=150).passed
+    >>> cc.certify_sampled(scheduled, 1e-3, basis=("1/l", "1", "l"), n_lmi=16, check=150).passed  # doctest: +SKIP
     True
 
     At 1 s the frozen loops are unstable: no certificate can exist, and the check says where.

@@ -206,7 +206,8 @@ def test_arc_vertices_enclose_the_arc():
         assert np.all(lam >= -1e-12)
 
 
-@pytest.mark.slow  # the scheduled design and its certificate: about 15 s together
+@pytest.mark.slow  # the scheduled design and its certificate: about 20 s together
+@pytest.mark.xdist_group("scheduled_certified")  # so that one worker makes the certificate, once
 def test_the_scheduled_gain_is_certified_at_1ms_by_a_rational_P(scheduled, scheduled_certified):
     check = scheduled_certified
     assert check.passed, str(check)
@@ -238,7 +239,8 @@ def test_the_scheduled_gain_is_certified_at_1ms_by_a_rational_P(scheduled, sched
     assert "Pm1 / l" in cert.summary()
 
 
-@pytest.mark.slow  # the scheduled design and its certificate: about 15 s together
+@pytest.mark.slow  # the scheduled design and its certificate: about 20 s together
+@pytest.mark.xdist_group("scheduled_certified")  # so that one worker makes the certificate, once
 def test_the_gain_variation_bound_holds(scheduled, scheduled_certified):
     cert = scheduled_certified.certificate
     pts = cert._points(np.linspace(0.1, 0.7, 30))
@@ -256,7 +258,8 @@ def test_the_gain_variation_bound_holds(scheduled, scheduled_certified):
         assert true <= bound[i, 0] and bound[i, 0] < 5 * true + 1e-12   # sound, and not loose by a product of norms
 
 
-@pytest.mark.slow  # the scheduled design and its certificate: about 15 s together
+@pytest.mark.slow  # the scheduled design and its certificate: about 20 s together
+@pytest.mark.xdist_group("scheduled_certified")  # so that one worker makes the certificate, once
 def test_the_rational_certificate_fails_where_it_must(scheduled, scheduled_certified):
     cert = scheduled_certified.certificate
     assert not dataclasses.replace(cert, Pm1=-cert.Pm1, P0=-cert.P0, P1=-cert.P1).check(60).passed
