@@ -244,12 +244,15 @@ def hoist_servo(
     crane: CraneParameters | None = None,
     omega: float = 20.0,
     zeta: float = 1.0,
+    omega_i: float = 0.0,
     name: str = "hoist",
 ) -> ct.NonlinearIOSystem:
-    """Hoist servo: gravity compensation, acceleration feedforward and PD on the rope length.
+    """Hoist servo: gravity compensation, acceleration feedforward and PD (or PID) on the rope length.
 
-    ``I_h = (m_l (l_ref'' + k_d (l_ref' - l') + k_p (l_ref - l)) - m_p g) / k_tl``
-    with ``k_p = omega^2`` and ``k_d = 2 zeta omega``.
+    ``I_h = (m_l (l_ref'' + k_d e' + k_p e + k_i ∫e) - m_p g) / k_tl`` with
+    ``e = l_ref - l``, ``k_p = omega² + 2 zeta omega omega_i``,
+    ``k_d = 2 zeta omega + omega_i`` and ``k_i = omega² omega_i``
+    (:func:`crane_control.equations.hoist_gains`).
 
     Parameters
     ----------
@@ -262,25 +265,34 @@ def hoist_servo(
         hoist current stays near 1 A).  Block parameter ``hoist_omega``.
     zeta : float
         Damping ratio (default 1, no overshoot).  Block parameter ``hoist_zeta``.
+    omega_i : float
+        Integral action: the third pole ``-omega_i`` [rad/s] of the error
+        dynamics.  0 (the default) is the PD servo, without a state; > 0
+        gives the servo the state ``e_int = ∫(l_ref - l) dt``, so that a load
+        other than the nominal one leaves no rope-length offset.  With the
+        state, block parameter ``hoist_omega_i`` (finite, >= 0).
     name : str
         System name.
 
     Returns
     -------
     control.NonlinearIOSystem
-        No states; inputs ``l``, ``l_dot``, ``l_ref``, ``l_ref_dot``,
-        ``l_ref_ddot``; output ``I_h`` [A].  Sign of ``I_h``: a positive
-        current pays rope out (it adds ``k_tl I_h / m_l`` to ``l''``, row 3
-        of the equations, lowering the load); holding the load at rest needs
-        ``I_h = -m_p g / k_tl < 0``.  Block parameters ``hoist_omega`` and
-        ``hoist_zeta`` (finite, > 0), declared in ``sys.params``.
+        Inputs ``l``, ``l_dot``, ``l_ref``, ``l_ref_dot``, ``l_ref_ddot``;
+        output ``I_h`` [A]; no states, or ``e_int`` when ``omega_i > 0``.
+        Sign of ``I_h``: a positive current pays rope out (it adds
+        ``k_tl I_h / m_l`` to ``l''``, row 3 of the equations, lowering the
+        load); holding the load at rest needs ``I_h = -m_p g / k_tl < 0``.
+        Block parameters ``hoist_omega`` and ``hoist_zeta`` (finite, > 0),
+        declared in ``sys.params``.
 
     Notes
     -----
     The paper controls the rope by "a typical servo controller" (section 2)
     and omits its design.  With ``gamma = 0`` and a held trolley, row 3 of the
     equations gives ``m_l l'' = k_tl I_h + m_p g``, so this law makes the
-    rope-length error obey ``e'' + 2 zeta omega e' + omega^2 e = 0``.
+    rope-length error obey ``e'' + k_d e' + k_p e + k_i ∫e = (m̂_p - m_p) g / m_l``,
+    with ``m̂_p`` the nominal load the servo compensates: the PD servo
+    leaves the offset ``(m̂_p - m_p) g / (m_l omega²)``, the PID servo none.
 
     Examples
     --------
@@ -299,29 +311,60 @@ def hoist_servo(
     >>> I_h = hoist.output(0.0, [], [0.6, 0.0, 0.6, 0.0, 0.0], params={"hoist_omega": 15.0})
     >>> bool(np.isclose(I_h[0], -crane.m_p * crane.g / crane.k_tl))
     True
+
+    With integral action the servo has a state, the integral of the rope-length error:
+
+    >>> pid = cc.hoist_servo(crane, omega_i=5.0)
+    >>> pid.state_labels, pid.params["hoist_omega_i"]
+    (['e_int'], 5.0)
+    >>> pid.dynamics(0.0, [0.0], [0.59, 0.0, 0.6, 0.0, 0.0])  # e_int' = l_ref - l
+    array([0.01])
     """
     P = eq.pack_parameters(crane_parameters(crane, "hoist_servo: crane"))
+    integral = _hoist_integral(omega_i)
+    defaults = {"hoist_omega": omega, "hoist_zeta": zeta}
+    if integral:
+        defaults["hoist_omega_i"] = omega_i
 
     def parse(values):
-        w, z = values["hoist_omega"], values["hoist_zeta"]
-        for label, v in (("hoist_omega", w), ("hoist_zeta", z)):
+        for label, v in values.items():
             if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) \
-                    or not (math.isfinite(v) and v > 0):
-                raise ValueError(f"{name}: {label} must be a finite number > 0, got {v!r}")
-        return float(w), float(z)
+                    or not (math.isfinite(v) and (v >= 0 if label == "hoist_omega_i" else v > 0)):
+                valid = ">= 0" if label == "hoist_omega_i" else "> 0"
+                raise ValueError(f"{name}: {label} must be a finite number {valid}, got {v!r}")
+        return float(values["hoist_omega"]), float(values["hoist_zeta"]), float(values.get("hoist_omega_i", 0.0))
 
     try:
-        settings = BlockParams("hoist_", {"hoist_omega": omega, "hoist_zeta": zeta}, name, parse)
+        settings = BlockParams("hoist_", defaults, name, parse)
     except ValueError as exc:
         raise ValueError(f"hoist_servo: {exc}") from None
 
-    def outfcn(t, x, u, params):
-        w, z = settings(params)
-        return np.array([eq.hoist_current(P, w, z, u[0], u[1], u[2], u[3], u[4])])
+    inputs = ["l", "l_dot", "l_ref", "l_ref_dot", "l_ref_ddot"]
+    if not integral:
+        def outfcn(t, x, u, params):
+            w, z, _ = settings(params)
+            return np.array([eq.hoist_current(P, w, z, u[0], u[1], u[2], u[3], u[4])])
 
-    return ct.nlsys(None, outfcn, name=name,
-                    inputs=["l", "l_dot", "l_ref", "l_ref_dot", "l_ref_ddot"], outputs=["I_h"],
+        return ct.nlsys(None, outfcn, name=name, inputs=inputs, outputs=["I_h"], params=dict(settings.defaults))
+
+    def updfcn(t, x, u, params):
+        return np.array([u[2] - u[0]])
+
+    def outfcn_pid(t, x, u, params):
+        w, z, wi = settings(params)
+        return np.array([eq.hoist_current(P, w, z, u[0], u[1], u[2], u[3], u[4], wi, x[0])])
+
+    return ct.nlsys(updfcn, outfcn_pid, name=name, inputs=inputs, outputs=["I_h"], states=["e_int"],
                     params=dict(settings.defaults))
+
+
+def _hoist_integral(omega_i) -> bool:
+    """True for integral action (``omega_i > 0``); refuses what is not a finite number >= 0."""
+    if isinstance(omega_i, bool) or not isinstance(omega_i, (int, float, np.floating, np.integer)) \
+            or not (math.isfinite(omega_i) and omega_i >= 0):
+        raise ValueError(f"hoist_servo: omega_i must be a finite number >= 0 [rad/s] (0: no integral action), "
+                         f"got {omega_i!r}")
+    return omega_i > 0
 
 
 def reference_generator(

@@ -397,6 +397,10 @@ def design_for_bench(plant_params: PlanarParams | None = None,
     return BenchDesigns(crane=p, l_range=lr, hinf=hinf, mrac=mrac, scale=k, lpv=lpv, scheduled_mrac=smrac)
 
 
+# the controller's states: x_e, x_r[0..4], W_hat[0..2] and the hoist servo's integral e_int
+_N_STATES = 10
+
+
 class PackageController(Controller):
     """A package method (H∞ servo, optionally with MRAC) as a cranebench ``Controller``.
 
@@ -428,6 +432,11 @@ class PackageController(Controller):
         compensation + acceleration feedforward + PD): natural frequency
         [rad/s] (default the laboratory's 20 rad/s times
         :func:`bench_scale` of the design's rope range) and damping ratio.
+    hoist_omega_i : float
+        The rope-length servo's integral action, its third pole [rad/s]
+        (:func:`crane_control.equations.hoist_gains`): 0 (the default) is
+        the PD servo, > 0 integrates ``l_r - l`` as a controller state, so a
+        payload other than the design's leaves no rope-length offset.
     substeps : int
         RK4 substeps of the controller ODEs per control period.
     name : str, optional
@@ -443,8 +452,9 @@ class PackageController(Controller):
     -----
     Trolley force ``F_x = k_tj I_t`` with ``k_tj = 1``: the command is
     ``I_t`` itself.  Hoist force ``F_l = k_tl I_h`` with
-    ``I_h = (m_l (l_r'' + 2 ζ ω (l_r' - l') + ω² (l_r - l)) - m_p g) / k_tl``
-    (:func:`crane_control.equations.hoist_current`); ``l_r`` is the
+    ``I_h = (m_l (l_r'' + k_d (l_r' - l') + k_p (l_r - l) + k_i ∫(l_r - l)) - m_p g) / k_tl``
+    and the gains of :func:`crane_control.equations.hoist_gains` (``k_i = 0``
+    without integral action; :func:`crane_control.equations.hoist_current`); ``l_r`` is the
     manoeuvre's ``rope(t, l0)``, ``l_r'`` its ``rope_rate`` and ``l_r''``
     a central difference of ``rope_rate`` (h = 1 ms).  The servo reference is
     ``r = x0 + position(t)`` of the manoeuvre, the output the true payload
@@ -471,7 +481,8 @@ class PackageController(Controller):
 
     def __init__(self, gain: Any, crane: CraneParameters, mrac: MracDesign | None = None,
                  law: str = "sigma", hoist_omega: float | None = None, hoist_zeta: float = 1.0,
-                 substeps: int = 4, name: str | None = None, on_divergence: str = "raise") -> None:
+                 hoist_omega_i: float = 0.0, substeps: int = 4, name: str | None = None,
+                 on_divergence: str = "raise") -> None:
         if crane is None:  # the crane the controller is designed for has no default here
             raise TypeError("crane must be a CraneParameters, got NoneType")
         check_crane(crane, "crane")
@@ -511,8 +522,13 @@ class PackageController(Controller):
             hoist_omega = _LAB_HOIST_OMEGA * (bench_scale(l_range) if l_range is not None else 1.0)
         if not (math.isfinite(hoist_omega) and hoist_omega > 0 and math.isfinite(hoist_zeta) and hoist_zeta > 0):
             raise ValueError(f"hoist_omega = {hoist_omega!r} and hoist_zeta = {hoist_zeta!r} must be finite and > 0")
+        if isinstance(hoist_omega_i, bool) or not (isinstance(hoist_omega_i, (int, float)) and
+                                                    math.isfinite(hoist_omega_i) and hoist_omega_i >= 0):
+            raise ValueError(f"hoist_omega_i = {hoist_omega_i!r} must be a finite number >= 0 [rad/s] "
+                             "(0: no integral action)")
         self.hoist_omega = float(hoist_omega)
         self.hoist_zeta = float(hoist_zeta)
+        self.hoist_omega_i = float(hoist_omega_i)
         self.substeps = int(substeps)
         self.name = name or ("scheduled" if self._scheduled else "proposed" if mrac is not None else "conventional")
         self._P = eq.pack_parameters(crane)
@@ -523,7 +539,7 @@ class PackageController(Controller):
             self._PB = np.ascontiguousarray(mrac.PB)
             self._Gamma = np.diag(np.asarray(mrac.Gamma, dtype=float)).copy()
             self._Kr = np.asarray(mrac.K, dtype=float).reshape(5)
-        self._z = np.zeros(9)
+        self._z = np.zeros(_N_STATES)
 
     # -- cranebench interface ------------------------------------------------------------
     def reset(self, plant, manoeuvre) -> None:
@@ -536,7 +552,7 @@ class PackageController(Controller):
         nq = len(names) // 2
         self._idx = tuple(names.index(s) for s in ("x", "l", "theta"))
         self._nq = nq
-        self._z = np.zeros(9)  # x_e, x_r[0..4], W_hat[0..2]
+        self._z = np.zeros(_N_STATES)  # x_e, x_r[0..4], W_hat[0..2], the hoist servo's e_int
         self._run += 1
         self._t_prev: float | None = None
         self._meas_prev: tuple[float, ...] | None = None
@@ -593,8 +609,10 @@ class PackageController(Controller):
         xi, gamma, xi_dot, gamma_dot, l, _ = meas
         r = self.man.position(tau)
         y = xi - l * math.sin(gamma)
-        dz = np.zeros(9)
+        dz = np.zeros(_N_STATES)
         dz[0] = r - y
+        if self.hoist_omega_i > 0.0:
+            dz[9] = self._rope_reference(tau)[0] - l
         if self._scheduled:
             self._scheduled_rates(z, meas, r, dz)
         elif self.mrac is not None:
@@ -642,7 +660,7 @@ class PackageController(Controller):
             if self.on_divergence == "raise":
                 raise FloatingPointError(f"{self.name}: controller state became non-finite at t = {t1:g} s: {z}")
             self.divergences.append((self._run, float(t1)))
-            z = np.full(9, np.nan)
+            z = np.full(_N_STATES, np.nan)
         self._z = z
 
     def _rope_reference(self, t: float) -> tuple[float, float, float]:
@@ -670,14 +688,17 @@ class PackageController(Controller):
             I_t -= float(W[0] * f1 + W[1] * f2 + W[2] * f3)
         l_ref, l_ref_dot, l_ref_ddot = self._rope_reference(t)
         I_h = eq.hoist_current(self._P, self.hoist_omega, self.hoist_zeta, l, l_dot, l_ref, l_ref_dot,
-                               l_ref_ddot)
+                               l_ref_ddot, self.hoist_omega_i, float(self._z[9]))
         return np.array([self._P[eq.P_KTJ] * I_t, self._P[eq.P_KTL] * I_h])
 
     # -- introspection --------------------------------------------------------------------
     @property
     def states(self) -> dict[str, np.ndarray]:
-        """The controller's states: ``x_e``, ``x_r`` (5) and ``W_hat`` (3)."""
-        return {"x_e": self._z[:1].copy(), "x_r": self._z[1:6].copy(), "W_hat": self._z[6:9].copy()}
+        """The controller's states: ``x_e``, ``x_r`` (5), ``W_hat`` (3) and, with integral action, ``hoist_e_int``."""
+        states = {"x_e": self._z[:1].copy(), "x_r": self._z[1:6].copy(), "W_hat": self._z[6:9].copy()}
+        if self.hoist_omega_i > 0.0:
+            states["hoist_e_int"] = self._z[9:10].copy()
+        return states
 
 
 def package_controllers(designs: BenchDesigns | None = None, law: str = "sigma",

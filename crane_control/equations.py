@@ -39,7 +39,7 @@ __all__ = [
     "pack_parameters", "accelerations", "stuck_accelerations", "total_force",
     "friction_force", "crane_rhs", "crane_rhs_sc", "mechanical_energy", "basis_functions",
     "ADAPTIVE_LAWS", "adaptive_rate", "servo_input_gain", "servo_rhs", "servo_rhs_weighted", "position_reference",
-    "rope_profile", "hoist_current",
+    "rope_profile", "hoist_current", "hoist_gains",
     "emod_rate", "projection_rate", "dead_zone_weight", "tracking_signal",
     "position_reference_rate", "coulomb_ff_current",
     "transfer_reference", "transfer_reference_rate", "transfer_reference_derivatives",
@@ -617,8 +617,21 @@ def rope_profile(l_start, l_end, t_start, duration, t):
 
 
 @njit
-def hoist_current(P, omega, zeta, l, l_dot, l_ref, l_ref_dot, l_ref_ddot):
-    """Hoist servo: ``(m_l (l_ref'' + 2 zeta omega (l_ref' - l') + omega^2 (l_ref - l)) - m_p g) / k_tl``.
+def hoist_current(P, omega, zeta, l, l_dot, l_ref, l_ref_dot, l_ref_ddot, omega_i=0.0, e_int=0.0):
+    """Hoist servo: ``(m_l (l_ref'' + k_d e' + k_p e + k_i ∫e) - m_p g) / k_tl`` with ``e = l_ref - l``.
+
+    ``omega_i = 0`` (the default) is the PD law ``k_d = 2 zeta omega``,
+    ``k_p = omega²``, ``k_i = 0``; ``omega_i > 0`` adds integral action
+    with the gains of :func:`hoist_gains`.  ``e_int`` is the integral of
+    ``e`` (the servo's state, ``e_int' = l_ref - l``).
+
+    Notes
+    -----
+    With the true load ``m_p`` in row 3 (``m_l l'' = k_tl I_h + m_p g`` at
+    ``gamma = 0``) and the nominal ``m̂_p`` in the law, the error obeys
+    ``e'' + k_d e' + k_p e + k_i ∫e = (m̂_p - m_p) g / m_l``: the PD law
+    leaves the offset ``e = (m̂_p - m_p) g / (m_l omega²)``; with
+    ``k_i > 0`` the constant is taken up by ``∫e`` and ``e -> 0``.
 
     Examples
     --------
@@ -629,8 +642,34 @@ def hoist_current(P, omega, zeta, l, l_dot, l_ref, l_ref_dot, l_ref_ddot):
     >>> round(float(I_h), 3), bool(I_h == -P[eq.P_MP] * P[eq.P_G] / P[eq.P_KTL])
     (-0.735, True)
     """
-    a = l_ref_ddot + 2.0 * zeta * omega * (l_ref_dot - l_dot) + omega * omega * (l_ref - l)
+    if omega_i == 0.0:
+        a = l_ref_ddot + 2.0 * zeta * omega * (l_ref_dot - l_dot) + omega * omega * (l_ref - l)
+    else:
+        k_p, k_d, k_i = hoist_gains(omega, zeta, omega_i)
+        a = l_ref_ddot + k_d * (l_ref_dot - l_dot) + k_p * (l_ref - l) + k_i * e_int
     return (P[P_ML] * a - P[P_MP] * P[P_G]) / P[P_KTL]
+
+
+@njit
+def hoist_gains(omega, zeta, omega_i):
+    """Hoist servo gains ``(k_p, k_d, k_i)``: the rope-length error's poles at ``(s² + 2ζωs + ω²)(s + ω_i)``.
+
+    Notes
+    -----
+    Expanding the polynomial: ``k_d = 2 zeta omega + omega_i``,
+    ``k_p = omega² + 2 zeta omega omega_i``, ``k_i = omega² omega_i``;
+    ``omega_i = 0`` gives the PD gains.
+
+    Examples
+    --------
+    >>> from crane_control import equations as eq
+    >>> eq.hoist_gains(20.0, 1.0, 5.0)
+    (600.0, 45.0, 2000.0)
+    >>> eq.hoist_gains(20.0, 1.0, 0.0)
+    (400.0, 40.0, 0.0)
+    """
+    two_zw = 2.0 * zeta * omega
+    return omega * omega + two_zw * omega_i, two_zw + omega_i, omega * omega * omega_i
 
 
 @njit

@@ -507,8 +507,10 @@ def noise_aware_mrac(design: Any, observer: VelocityObserver, *, crane: CranePar
 def _plant(scenario) -> ct.InterconnectedSystem:
     blocks = [jib_crane(scenario.crane, friction=scenario.friction, name="crane", v_band=scenario.v_band,
                         v_smooth=scenario.v_smooth),
-              hoist_servo(scenario.nominal_crane, omega=scenario.hoist_omega, zeta=scenario.hoist_zeta),
-              reference_generator(scenario.position_reference, scenario.rope)]
+              reference_generator(scenario.position_reference, scenario.rope),
+              # last: its integral state (with integral action) follows the crane's, as in pack_held_plant
+              hoist_servo(scenario.nominal_crane, omega=scenario.hoist_omega, zeta=scenario.hoist_zeta,
+                          omega_i=scenario.hoist_omega_i)]
     return ct.interconnect(blocks, inplist=["crane.I_t"], inputs=["I_t"], outlist=list(_PLANT_OUTPUTS),
                            outputs=list(_PLANT_OUTPUTS), name="sampled_plant", warn_duplicate=False)
 

@@ -135,6 +135,11 @@ class Scenario:
         Adaptive-law variant (the paper's σ-modification by default).
     hoist_omega, hoist_zeta : float
         Hoist servo PD tuning (see :func:`~crane_control.hoist_servo`).
+    hoist_omega_i : float
+        The hoist servo's integral action, its third pole [rad/s]: 0 (the
+        default, the paper scenario's) is the PD servo, which leaves a
+        rope-length offset when the load is not the nominal one; > 0 removes
+        it (see :func:`~crane_control.hoist_servo`).
     friction : {"exact", "karnopp", "smooth", "none"}
         Friction law of the simulated plant (exact stick-slip by default).
     v_band, v_smooth : float
@@ -189,6 +194,7 @@ class Scenario:
     adaptive_law: str = "sigma"
     hoist_omega: float = 20.0
     hoist_zeta: float = 1.0
+    hoist_omega_i: float = 0.0
     friction: str = "exact"
     v_band: float = DEFAULT_V_BAND
     v_smooth: float = DEFAULT_V_SMOOTH
@@ -236,6 +242,9 @@ class Scenario:
             v = getattr(self, name)
             if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ValueError(f"Scenario.{name} = {v!r} must be a finite number > 0")
+        v = self.hoist_omega_i
+        if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+            raise ValueError(f"Scenario.hoist_omega_i = {v!r} must be a finite number >= 0 (0: no integral action)")
         if isinstance(self.n_points, bool) or not (isinstance(self.n_points, int) and self.n_points >= 2):
             raise ValueError(f"Scenario.n_points = {self.n_points!r} must be an integer >= 2")
 
@@ -290,7 +299,9 @@ class Scenario:
             "hinf_options": {k: repr(v) for k, v in self.hinf_options.items()},
             "mrac_options": {k: repr(v) for k, v in self.mrac_options.items()},
             "adaptive_law": self.adaptive_law,
-            "hoist": {"omega": self.hoist_omega, "zeta": self.hoist_zeta},
+            # omega_i only when set, so that a description (a campaign's fingerprint) made before it existed holds
+            "hoist": {"omega": self.hoist_omega, "zeta": self.hoist_zeta,
+                      **({"omega_i": self.hoist_omega_i} if self.hoist_omega_i else {})},
             "friction": self.friction,
             "v_band": self.v_band,
             "v_smooth": self.v_smooth,

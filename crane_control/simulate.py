@@ -168,10 +168,12 @@ def closed_loop(scenario: Scenario | None = None, method: str = "proposed", fric
                   v_smooth=scenario.v_smooth),
         servo_augmentation(tracked=setup.tracked),  # the design's servo integrator
         scheduled_gain(setup.gain) if setup.scheduled else hinf_gain(setup.gain),
-        hoist_servo(nominal, omega=scenario.hoist_omega, zeta=scenario.hoist_zeta),
         reference_generator(setup.position, scenario.rope,
                             rate=reference_rate(setup.position) if feedforward else None),
     ]
+    hoist = hoist_servo(nominal, omega=scenario.hoist_omega, zeta=scenario.hoist_zeta,
+                        omega_i=scenario.hoist_omega_i)
+    blocks.insert(3, hoist)
     if feedforward:
         blocks.append(coulomb_feedforward(nominal, setup.ff_f_c, v_band=setup.ff_v_band))
     if two_dof is not None:
@@ -198,6 +200,8 @@ def closed_loop(scenario: Scenario | None = None, method: str = "proposed", fric
                    current_summer(adaptive=True)]
     else:
         blocks.append(current_summer(adaptive=False, feedforward=feedforward))
+    if hoist.nstates:  # the servo's integral state last, where the fast kernel keeps it
+        blocks = [block for block in blocks if block is not hoist] + [hoist]
     outputs = list(closed_loop_outputs(method))
     if two_dof is not None:
         outputs += list(FEEDFORWARD_OUTPUTS)

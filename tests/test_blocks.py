@@ -116,6 +116,45 @@ def test_hoist_servo_holds_the_load_and_gives_pd_dynamics():
         hoist_servo(p, omega=-1.0)
 
 
+def test_hoist_servo_with_integral_action_places_the_three_error_poles():
+    """The PID servo on row 3 (held trolley, gamma = 0): the poles of the rope-length error are those asked for.
+
+    The error loop ``m_l e'' = -k_tl dI_h`` closed through the block, with its integral state, is linear;
+    its matrix is read off the block by finite differences and compared with the roots of
+    ``(s² + 2 zeta omega s + omega²)(s + omega_i)``.
+    """
+    p = CraneParameters()
+    w, z, wi = 12.0, 0.8, 3.0
+    h = hoist_servo(p, omega=w, zeta=z, omega_i=wi)
+    assert h.state_labels == ["e_int"] and h.params == {"hoist_omega": w, "hoist_zeta": z, "hoist_omega_i": wi}
+
+    def error_rates(v):  # v = (e_int, e, e'): the rope follows l = l_ref - e, with l_ref = 0.4 at rest
+        e_int, e, e_dot = v
+        u = [0.4 - e, -e_dot, 0.4, 0.0, 0.0]
+        I_h = h.output(0, [e_int], u)[0]
+        l_ddot = (p.k_tl * I_h + p.m_p * p.g) / p.m_l
+        return np.array([h.dynamics(0, [e_int], u)[0], e_dot, -l_ddot])
+
+    A = np.column_stack([(error_rates(d) - error_rates(-d)) / 2e-6 for d in 1e-6 * np.eye(3)])
+    expected = np.roots(np.polymul([1.0, 2 * z * w, w * w], [1.0, wi]))
+    np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(A)), np.sort_complex(expected), rtol=1e-6)
+
+
+def test_hoist_servo_integral_action_is_validated():
+    assert hoist_servo(P0).nstates == 0 and hoist_servo(P0, omega_i=0.0).nstates == 0
+    for bad in (-1.0, float("nan"), True, "5"):
+        with pytest.raises(ValueError, match=r"omega_i must be a finite number >= 0 \[rad/s\]"):
+            hoist_servo(P0, omega_i=bad)
+    pid = hoist_servo(P0, omega_i=5.0)
+    u = [0.39, 0.0, 0.4, 0.0, 0.0]
+    # omega_i = 0 at run time keeps the state but reads it with k_i = 0: the PD servo's current
+    assert pid.output(0, [1.0], u, {"hoist_omega_i": 0.0}) == hoist_servo(P0).output(0, [], u)
+    with pytest.raises(ValueError, match=r"hoist: hoist_omega_i must be a finite number >= 0, got -2"):
+        pid.output(0, [0.0], u, {"hoist_omega_i": -2})
+    with pytest.raises(KeyError, match="unknown parameter 'hoist_omega_i'"):  # the PD servo has no integral
+        hoist_servo(P0).output(0, [], u, {"hoist_omega_i": 5.0})
+
+
 def test_hoist_tunables_at_evaluation_equal_a_block_built_with_them():
     built = hoist_servo(P0, omega=15.0, zeta=0.6)
     runtime = hoist_servo(P0)

@@ -16,7 +16,7 @@ from cranebench.controllers import BASELINES
 from cranebench.plants.planar import PlanarCrane, PlanarParams
 from cranebench.reference import Manoeuvre
 from cranebench.runner import Campaign
-from scipy.integrate import solve_ivp
+from scipy.integrate import quad, solve_ivp
 
 from crane_control import equations as eq
 from crane_control.blocks import scheduled_adaptive_law, scheduled_reference_model
@@ -123,6 +123,26 @@ def test_servo_integrator_is_the_exact_integral_of_the_error(designs):
     assert out[0] == pytest.approx(float((designs.hinf.K @ xs)[0]), rel=1e-9)
 
 
+def test_hoist_integral_is_the_exact_integral_of_the_rope_error_and_enters_the_command(designs):
+    """With the plant held still, e_int(T) = ∫ (l_r - l) dt (quadrature), and F_l is k_tl times the PID law."""
+    man = hoisting_manoeuvre()
+    ctrl = PackageController(designs.hinf, designs.crane, hoist_omega_i=0.4, substeps=8)
+    x = np.array([0.7, 12.0, 0.02, 0.0, 0.0, 0.0])
+    T = 6.0
+    _frozen_run(ctrl, man, x, np.arange(0.0, T + 1e-9, 0.01))
+    l0 = float(ctrl.x0[ctrl._idx[1]])
+    expected, _ = quad(lambda t: man.rope(t, l0) - 12.0, 0.0, T, epsabs=1e-12, limit=200)
+    assert ctrl.states["hoist_e_int"][0] == pytest.approx(expected, rel=1e-7)
+    F_l = ctrl(T, x)[1]
+    P = eq.pack_parameters(designs.crane)
+    l_ref, l_ref_dot, l_ref_ddot = ctrl._rope_reference(T)
+    I_h = eq.hoist_current(P, ctrl.hoist_omega, ctrl.hoist_zeta, 12.0, 0.0, l_ref, l_ref_dot, l_ref_ddot, 0.4,
+                           ctrl.states["hoist_e_int"][0])
+    assert F_l == pytest.approx(P[eq.P_KTL] * I_h, rel=1e-12)
+    with pytest.raises(ValueError, match=r"hoist_omega_i = -1.0 must be a finite number >= 0"):
+        PackageController(designs.hinf, designs.crane, hoist_omega_i=-1.0)
+
+
 @pytest.mark.parametrize("method", ["proposed", "scheduled"])
 def test_adaptive_states_match_a_tight_ode_solution(designs, method):
     """x_e, x_r and W_hat after 2 s of held measurement equal solve_ivp at rtol 1e-11."""
@@ -134,10 +154,11 @@ def test_adaptive_states_match_a_tight_ode_solution(designs, method):
     x = np.array([0.3, 14.0, -0.01, 0.2, 0.0, 0.05])
     _frozen_run(ctrl, man, x, np.arange(0.0, 2.0 + 1e-9, 0.01))
     meas = ctrl._measure(x)
-    sol = solve_ivp(lambda t, z: ctrl._rates(t, z, meas), (0.0, 2.0), np.zeros(9), rtol=1e-11, atol=1e-12,
+    sol = solve_ivp(lambda t, z: ctrl._rates(t, z, meas), (0.0, 2.0), np.zeros(10), rtol=1e-11, atol=1e-12,
                     method="DOP853")
+    assert "hoist_e_int" not in ctrl.states and np.all(sol.y[9] == 0.0)  # the PD hoist servo: no integral
     z = np.concatenate([ctrl.states["x_e"], ctrl.states["x_r"], ctrl.states["W_hat"]])
-    np.testing.assert_allclose(z, sol.y[:, -1], rtol=1e-6, atol=1e-9 * np.abs(sol.y[:, -1]).max())
+    np.testing.assert_allclose(z, sol.y[:9, -1], rtol=1e-6, atol=1e-9 * np.abs(sol.y[:9, -1]).max())
     # the adaptive law's own sign: W_hat moved from zero
     assert np.any(ctrl.states["W_hat"] != 0.0)
 
@@ -217,7 +238,7 @@ def test_scheduled_rates_and_command_are_the_package_blocks(designs, dead_zone_d
             unit = math.sqrt(direction @ np.linalg.inv(smrac.lpv.X(meas[4])) @ direction)
             xr = xs + direction * (size * (smrac.dead_zone or 0.05) / unit)
             W = rng.normal(size=3)
-            z = np.concatenate([[xs[4]], xr, W])
+            z = np.concatenate([[xs[4]], xr, W, [0.0]])  # the last: the hoist servo's integral (none here)
             t = rng.uniform(0.0, 20.0)
             dz = ctrl._rates(t, z, meas)
             l = meas[4]

@@ -335,3 +335,34 @@ def test_dead_zone_weight_is_the_clipped_ramp(dead_zone_weight):
     assert dead_zone_weight(-1e-18, e0) == 0.0  # a rounding-negative square is the zero error
     assert dead_zone_weight(4.0, 0.0) == 1.0  # no dead zone: full adaptation
     assert dead_zone_weight(0.0, -1.0) == 1.0
+
+
+@pytest.mark.parametrize("omega, zeta, omega_i", [(20.0, 1.0, 5.0), (3.0, 0.4, 7.5), (20.0, 1.0, 0.0)])
+def test_hoist_gains_are_the_coefficients_of_the_pole_polynomial(omega, zeta, omega_i):
+    k_p, k_d, k_i = eq.hoist_gains(omega, zeta, omega_i)
+    # s³ + k_d s² + k_p s + k_i = (s² + 2 zeta omega s + omega²)(s + omega_i)
+    np.testing.assert_allclose([1.0, k_d, k_p, k_i], np.polymul([1.0, 2 * zeta * omega, omega**2], [1.0, omega_i]),
+                               rtol=1e-14)
+
+
+def test_hoist_current_without_integral_action_is_the_pd_law_bit_for_bit(rng):
+    P = eq.pack_parameters(CraneParameters())
+    for _ in range(50):
+        w, z = rng.uniform(1, 30), rng.uniform(0.3, 2)
+        l, ld, lr, lrd, lrdd = rng.normal(0.4, 0.1), *rng.normal(0, 0.3, 4)
+        a = lrdd + 2.0 * z * w * (lrd - ld) + w * w * (lr - l)
+        pd = (P[eq.P_ML] * a - P[eq.P_MP] * P[eq.P_G]) / P[eq.P_KTL]
+        assert eq.hoist_current(P, w, z, l, ld, lr, lrd, lrdd) == pd
+        assert eq.hoist_current(P, w, z, l, ld, lr, lrd, lrdd, 0.0, 123.0) == eq.hoist_current(
+            P, w, z, l, ld, lr, lrd, lrdd)
+
+
+def test_hoist_current_integral_term_takes_up_a_load_mismatch():
+    """At rest on the profile, the integral that holds a load m_p (not the nominal m̂_p) is (m̂_p - m_p) g / (m̂_l k_i)."""
+    nominal, heavy = CraneParameters(), CraneParameters(m_p=0.779)
+    P = eq.pack_parameters(nominal)
+    w, z, wi = 20.0, 1.0, 5.0
+    k_i = eq.hoist_gains(w, z, wi)[2]
+    e_int = (nominal.m_p - heavy.m_p) * heavy.g / (P[eq.P_ML] * k_i)
+    I_h = eq.hoist_current(P, w, z, 0.4, 0.0, 0.4, 0.0, 0.0, wi, e_int)
+    assert heavy.k_tl * I_h == pytest.approx(-heavy.m_p * heavy.g, rel=1e-12)  # row 3: l'' = 0 with the true load

@@ -801,3 +801,42 @@ def test_fast_matches_blocks_on_a_transfer(transfer_scenario, method):
     np.testing.assert_allclose(fast.switch_times, blocks.switch_times, rtol=0, atol=1e-7)
     assert np.abs(_y(fast, "x_p") - _y(blocks, "x_p")).max() <= 1e-9
     np.testing.assert_array_equal(_y(fast, "r"), _y(blocks, "r"))
+
+
+# ---------------------------------------------------------------------------
+# the hoist servo with integral action: its state last, on both engines
+# ---------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def heavy_load():
+    """A load of 0.779 kg on a servo designed for 0.5 kg, with the hoist servo's integral action."""
+    return paper_scenario(crane=CraneParameters(m_p=0.779), design_crane=CraneParameters(), hoist_omega_i=5.0)
+
+
+@pytest.mark.parametrize("method", ["conventional", "proposed", "scheduled"])
+def test_fused_rhs_with_hoist_integral_matches_block_rhs(heavy_load, rng, method):
+    sys_ = closed_loop(heavy_load, method)
+    packed = kn.pack_loop(heavy_load, method)
+    assert packed.state_labels == sys_.state_labels and packed.state_labels[-1] == "hoist_e_int"
+    atol = 0.0 if method != "scheduled" else 1e-9  # the scheduled 5x5 solve rounds differently from LAPACK's
+    for mode in ("stick", "slip+", "slip-"):
+        for _ in range(8):
+            x = _random_state(rng, sys_.nstates, mode)
+            t = rng.uniform(0.0, 3.0)
+            dx, _ = kn.fused_rhs(packed, t, x, mode)
+            params = {"crane_mode": mode}
+            np.testing.assert_allclose(dx, sys_.dynamics(t, x, [], params), rtol=atol, atol=atol)
+            np.testing.assert_allclose(kn.fused_outputs(packed, t, x, mode), sys_.output(t, x, [], params),
+                                       rtol=atol, atol=atol)
+            assert dx[-1] == heavy_load.rope.value(t)[0] - x[2]  # e_int' = l_ref - l
+
+
+@pytest.mark.slow
+def test_fast_matches_blocks_with_hoist_integral(heavy_load):
+    scenario = heavy_load.replace(horizon=3.0, n_points=601)
+    fast = simulate(scenario, "proposed", engine="fast")
+    blocks = simulate(scenario, "proposed", engine="blocks")
+    assert fast.success and blocks.success and fast.state_labels == blocks.state_labels
+    assert np.abs(_y(fast, "x_p") - _y(blocks, "x_p")).max() <= 1e-9
+    assert np.abs(_y(fast, "l") - _y(blocks, "l")).max() <= 1e-9
+    assert list(fast.switch_modes) == list(blocks.switch_modes)
+    np.testing.assert_allclose(fast.switch_times, blocks.switch_times, rtol=0.0, atol=1e-9)

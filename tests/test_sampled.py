@@ -427,6 +427,10 @@ PIN_CASES = {
     # difference's loop amplifies a 1e-15 discrepancy by 1e7 in 0.6 s: no two implementations stay within 1e-9)
     "smooth_difference": (dict(horizon=0.6, friction="smooth"),
                           dict(method="scheduled", counts=None, velocity="difference")),
+    # a load heavier than the design's and the hoist servo's integral action (its state follows the crane's)
+    "hoist_integral": (dict(horizon=1.2, crane=CraneParameters(m_p=0.779), design_crane=CraneParameters(),
+                            hoist_omega_i=5.0),
+                       dict(method="proposed", counts=4096)),
 }
 
 

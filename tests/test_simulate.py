@@ -367,3 +367,31 @@ def test_scheduled_method_meets_the_paper_targets_on_the_fast_engine():
     assert m["switches_after_settling"] == np.sum(resp.switch_times > m["settling_time"])
     W = np.array([resp.outputs[f"W_hat[{i}]"] for i in range(3)])
     assert np.abs(W).max() > 0.1  # the adaptation acted
+
+
+# ---------------------------------------------------------------------------
+# the hoist servo's integral action: no rope-length offset for a load other than the design's
+# ---------------------------------------------------------------------------
+@pytest.mark.slow
+# the rope profile's peak rate is the certified 0.4 m/s itself, so a servo that lags it (any load but the nominal
+# one, with or without integral action) passes it by up to 3e-3 m/s and warns; the rope error is what is tested
+@pytest.mark.filterwarnings("ignore::crane_control.RateBoundWarning")
+@pytest.mark.parametrize("m_p", [0.3, 0.45, 0.65, 0.8])
+def test_hoist_integral_action_leaves_no_rope_offset_for_any_payload(m_p):
+    designed_for = CraneParameters()
+    base = paper_scenario(crane=CraneParameters(m_p=m_p), design_crane=designed_for)
+    settled = base.timepts >= 4.0  # the rope profile ends at 2 s
+
+    def rope_error(scenario, method):
+        resp = simulate(scenario, method)  # the fast engine
+        assert resp.success, resp.message
+        y = resp.outputs
+        return y[resp.output_labels.index("l_ref")][settled] - y[resp.output_labels.index("l")][settled]
+
+    pd_error = rope_error(base, "proposed")
+    # the PD servo's offset is the steady state of its error equation: e = (m̂_p - m_p) g / (m̂_l omega²)
+    m_l_nominal = designed_for.m_l
+    offset = (designed_for.m_p - m_p) * designed_for.g / (m_l_nominal * base.hoist_omega**2)
+    np.testing.assert_allclose(pd_error[-1], offset, rtol=1e-4)
+    for method in ("proposed", "scheduled"):
+        assert np.abs(rope_error(base.replace(hoist_omega_i=5.0), method)).max() <= 1e-4, method  # 0.1 mm

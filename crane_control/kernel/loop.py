@@ -32,6 +32,7 @@ from .packing import (
     S_LMAX,
     S_LMIN,
     S_OMEGA,
+    S_OMEGAI,
     S_RATE,
     S_RDUR,
     S_REFKIND,
@@ -385,8 +386,11 @@ def _loop_signals(t, x, mode, Pc, Ph, K, S, friction, adaptive, SH, GX, GY, GP, 
     xd = x[3]
     gd = x[4]
     ld = x[5]
-    # the held-current plant of the sampled loop has the crane's six states only (no servo integrator)
-    xe = x[6] if x.size > 6 else 0.0
+    # the held-current plant of the sampled loop has the crane's six states only (no servo integrator); a hoist
+    # servo with integral action adds its state e_int last
+    n_hoist = 1 if S[S_OMEGAI] > 0.0 else 0
+    xe = x[6] if x.size > 6 + n_hoist else 0.0
+    e_int = x[x.size - 1] if n_hoist else 0.0
     if not (0.0 < l < math.inf):
         zero = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, zero, (0.0, 0.0, 0.0, 0.0, 0.0), 0.0
@@ -397,7 +401,7 @@ def _loop_signals(t, x, mode, Pc, Ph, K, S, friction, adaptive, SH, GX, GY, GP, 
     else:
         gain = (K[0], K[1], K[2], K[3], K[4])
     u_rc = gain[0] * xi + gain[1] * ga + gain[2] * xd + gain[3] * gd + gain[4] * xe
-    I_h = eq.hoist_current(Ph, S[S_OMEGA], S[S_ZETA], l, ld, lr, lrd, lrdd)
+    I_h = eq.hoist_current(Ph, S[S_OMEGA], S[S_ZETA], l, ld, lr, lrd, lrdd, S[S_OMEGAI], e_int)
     p1 = 0.0
     p2 = 0.0
     p3 = 0.0
@@ -422,8 +426,9 @@ def loop_rhs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, GX, 
     """Fused closed-loop right-hand side; writes ``x'`` into ``dx``.
 
     State order (as ``closed_loop(...).state_labels``): ``xi, gamma, l,
-    xi_dot, gamma_dot, l_dot, x_e`` and, when ``adaptive``, ``x_r[0..4],
-    W_hat[0..2]``.
+    xi_dot, gamma_dot, l_dot, x_e``, when ``adaptive`` ``x_r[0..4],
+    W_hat[0..2]``, and last, when the hoist servo has integral action
+    (``S[S_OMEGAI] > 0``), its ``e_int``.
 
     Returns
     -------
@@ -466,7 +471,7 @@ def loop_rhs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, GX, 
     >>> print(f"x_e' = r - x_p = {dx[6]:.3f} m")
     x_e' = r - x_p = 0.131 m
     """
-    ok, r, _lr, _u_rc, _u_ad, _u_ff, _I_t, _I_h, p1, p2, p3, crane, gain, sg = _loop_signals(
+    ok, r, lr, _u_rc, _u_ad, _u_ff, _I_t, _I_h, p1, p2, p3, crane, gain, sg = _loop_signals(
         t, x, mode, Pc, Ph, K, S, friction, adaptive, SH, GX, GY, GP, W, feedforward, scheduled, total)
     if not ok:
         return math.nan, False
@@ -475,7 +480,11 @@ def loop_rhs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, GX, 
     xi = x[0]
     ga = x[1]
     l = x[2]
-    if dx.size > 6:
+    # x.size, not dx.size: the integrator's stage rows are padded (rk.new_work)
+    n_hoist = 1 if S[S_OMEGAI] > 0.0 else 0
+    if n_hoist:
+        dx[x.size - 1] = lr - l  # the hoist servo's integral of the rope-length error
+    if x.size > 6 + n_hoist:
         dx[6] = r - (xi - S[S_TRACKW] * l * sg)  # the tracked position: the load (weight 1) or the trolley (0)
     if adaptive:
         r0 = x[7]
@@ -555,7 +564,7 @@ def loop_outputs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, 
     y[10] = crane[7]
     y[11] = r
     y[12] = lr
-    y[13] = x[6] if x.size > 6 else 0.0
+    y[13] = x[6] if x.size > (7 if S[S_OMEGAI] > 0.0 else 6) else 0.0
     y[14] = u_rc
     if adaptive:
         y[15] = u_ad

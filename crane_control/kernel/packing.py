@@ -23,7 +23,8 @@ __all__ = ["PackedLoop", "pack_loop", "pack_tracking_weights", "LAW_CODES", "N_S
            "S_REG", "S_RFINAL", "S_RATE", "S_L0", "S_L1", "S_T0", "S_DUR", "S_OMEGA", "S_ZETA",
            "S_G1", "S_G2", "S_G3", "S_FCV", "S_KTJ", "S_LAWA", "S_LAWB", "S_FFIC", "S_FFBAND",
            "S_LMIN", "S_LMAX", "S_E0", "S_SIGZ", "S_B0", "S_IHOLD", "S_TRACKW", "S_REFKIND", "S_RDUR", "S_RT0",
-           "REF_EQ29", "REF_TRANSFER", "LAW_SCHEDULED", "pack_held_plant", "pack_schedule", "pack_position_reference"]
+           "S_OMEGAI", "REF_EQ29", "REF_TRANSFER", "LAW_SCHEDULED", "pack_held_plant", "pack_schedule",
+           "pack_position_reference", "HOIST_STATE"]
 
 # --- layout of the scalar configuration vector S -----------------------------
 S_REG, S_RFINAL, S_RATE, S_L0, S_L1, S_T0, S_DUR, S_OMEGA, S_ZETA = range(9)
@@ -38,7 +39,9 @@ S_IHOLD = 23
 S_TRACKW = 24
 # the position reference's kind (REF_*) and, for a transfer, its duration and start (its distance in S_RFINAL)
 S_REFKIND, S_RDUR, S_RT0 = range(25, 28)
-N_SCALARS = 28
+# the hoist servo's integral pole omega_i (0: the PD servo; > 0: its state e_int is the loop's last)
+S_OMEGAI = 28
+N_SCALARS = 29
 
 #: Kernel code of the position reference eq. (29), ``r (1 - exp(-a t³))`` (``S_RFINAL``, ``S_RATE``).
 REF_EQ29 = 0
@@ -52,6 +55,8 @@ LAW_SCHEDULED = 3
 
 _STATE_LABELS_CONV = ["crane_xi", "crane_gamma", "crane_l", "crane_xi_dot", "crane_gamma_dot",
                       "crane_l_dot", "servo_x_e"]
+# the hoist servo's integral state, when it has one (Scenario.hoist_omega_i > 0): the loop's last
+HOIST_STATE = "hoist_e_int"
 _STATE_LABELS_PROP = (_STATE_LABELS_CONV + [f"refmodel_x_r[{i}]" for i in range(5)]
                       + [f"mrac_W_hat[{i}]" for i in range(3)])
 
@@ -339,7 +344,7 @@ def pack_loop(scenario: Scenario | None = None, method: str = "proposed", *, hin
     SH = pack_position_reference(S, setup.position)
     rope = scenario.rope
     S[S_L0], S[S_L1], S[S_T0], S[S_DUR] = rope.l_start, rope.l_end, rope.t_start, rope.duration
-    S[S_OMEGA], S[S_ZETA] = scenario.hoist_omega, scenario.hoist_zeta
+    S[S_OMEGA], S[S_ZETA], S[S_OMEGAI] = scenario.hoist_omega, scenario.hoist_zeta, scenario.hoist_omega_i
     S[S_TRACKW] = tracked_swing_weight(setup.tracked)
     GX, GY, GP = np.zeros((1, 5, 5)), np.zeros((1, 5)), np.zeros(1)
     if setup.scheduled:
@@ -382,10 +387,11 @@ def pack_loop(scenario: Scenario | None = None, method: str = "proposed", *, hin
         PBC, PBP = pack_tracking_weights(P, b0)
         PB = np.ascontiguousarray(PBC[0]) if tracking_weights is None else np.zeros((2, 5))
     outputs = list(closed_loop_outputs(method))
+    hoist_states = [HOIST_STATE] if scenario.hoist_omega_i > 0 else []
     return PackedLoop(
         Pc=Pc, Ph=Pn.copy(), Pr=Pn.copy(), K=K, S=S, PB=PB,
         friction=int(fm.code), adaptive=adaptive, law=law, method=method, friction_name=friction,
-        state_labels=list(_STATE_LABELS_PROP if adaptive else _STATE_LABELS_CONV),
+        state_labels=list(_STATE_LABELS_PROP if adaptive else _STATE_LABELS_CONV) + hoist_states,
         output_labels=outputs, SH=SH, GX=GX, GY=GY, GP=GP, PBC=PBC, PBP=PBP, W=np.zeros((5, 8)),
         feedforward=feedforward, scheduled=1 if setup.scheduled else 0, hinf=setup.hinf, mrac=mrac,
     )
@@ -399,7 +405,8 @@ def pack_held_plant(scenario: Scenario | None = None) -> PackedLoop:
     nominal crane and the position and rope references, with the trolley
     current ``I_t = S[S_IHOLD]`` held (set it before each hold interval).
     Its six states are the crane's, ``xi, gamma, l, xi_dot, gamma_dot,
-    l_dot`` (a sampled controller keeps its own integrator), and its outputs
+    l_dot`` (a sampled controller keeps its own integrator), followed by
+    the hoist servo's ``e_int`` when it has integral action, and its outputs
     those of the "conventional" loop, with ``x_e`` and ``u_rc`` zero.
 
     Parameters
@@ -435,4 +442,6 @@ def pack_held_plant(scenario: Scenario | None = None) -> PackedLoop:
     0.5
     """
     packed = pack_loop(scenario, "conventional", hinf=ServoGain(np.zeros(5)))
-    return replace(packed, state_labels=list(_STATE_LABELS_CONV[:6]), method="held_plant", hinf=None)
+    hoist_states = packed.state_labels[len(_STATE_LABELS_CONV):]
+    return replace(packed, state_labels=list(_STATE_LABELS_CONV[:6]) + hoist_states, method="held_plant",
+                   hinf=None)
