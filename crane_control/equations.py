@@ -39,7 +39,8 @@ __all__ = [
     "pack_parameters", "accelerations", "stuck_accelerations", "total_force",
     "friction_force", "crane_rhs", "crane_rhs_sc", "mechanical_energy", "basis_functions",
     "ADAPTIVE_LAWS", "adaptive_rate", "servo_input_gain", "servo_rhs", "servo_rhs_weighted", "position_reference",
-    "rope_profile", "hoist_current", "hoist_gains",
+    "rope_profile", "hoist_current", "hoist_gains", "rope_profile_jerk", "prefilter_fourth_derivative",
+    "nominal_point_sc", "nominal_friction_current",
     "emod_rate", "projection_rate", "dead_zone_weight", "tracking_signal",
     "position_reference_rate", "coulomb_ff_current",
     "transfer_reference", "transfer_reference_rate", "transfer_reference_derivatives",
@@ -614,6 +615,105 @@ def rope_profile(l_start, l_end, t_start, duration, t):
     return (l_start + dl * (tau - math.sin(w * tau) / w),
             dl / duration * (1.0 - math.cos(w * tau)),
             dl / (duration * duration) * w * math.sin(w * tau))
+
+
+@njit
+def rope_profile_jerk(l_start, l_end, t_start, duration, t):
+    """``(l''', l⁽⁴⁾)`` of the cycloidal rope profile :func:`rope_profile` at time ``t``.
+
+    Notes
+    -----
+    Inside the ramp ``l''' = Δ (2π)² cos(2πτ) / T³`` and
+    ``l⁽⁴⁾ = -Δ (2π)³ sin(2πτ) / T⁴``, ``τ = (t - t_0)/T``; outside it both
+    are zero (``l'''`` jumps at the ramp's ends).
+
+    Examples
+    --------
+    >>> from crane_control import equations as eq
+    >>> l3, l4 = eq.rope_profile_jerk(0.6, 0.2, 0.0, 2.0, 0.25)
+    >>> h = 1e-5
+    >>> fd = eq.rope_profile(0.6, 0.2, 0.0, 2.0, 0.25 + h)[2] - eq.rope_profile(0.6, 0.2, 0.0, 2.0, 0.25 - h)[2]
+    >>> round(l3, 4), round(fd / (2 * h), 4)   # against differences of the acceleration
+    (-1.3958, -1.3958)
+    """
+    tau = (t - t_start) / duration
+    if tau <= 0.0 or tau >= 1.0:
+        return 0.0, 0.0
+    dl = l_end - l_start
+    w = 2.0 * math.pi
+    T3 = duration * duration * duration
+    return dl * w * w * math.cos(w * tau) / T3, -dl * w * w * w * math.sin(w * tau) / (T3 * duration)
+
+
+@njit
+def prefilter_fourth_derivative(omega, z0, z1, z2, z3, r):
+    """``r_s⁽⁴⁾`` of the critically damped prefilter ``(ω/(s+ω))⁴`` in its states ``(r_s, r_s', r_s'', r_s''')``.
+
+    ``r_s⁽⁴⁾ = ω⁴ (r - r_s) - 4 ω³ r_s' - 6 ω² r_s'' - 4 ω r_s'''``: the
+    coefficients of ``(s + ω)⁴``.
+
+    Examples
+    --------
+    >>> from crane_control import equations as eq
+    >>> eq.prefilter_fourth_derivative(2.0, 0.0, 0.0, 0.0, 0.0, 1.0)   # ω⁴ r at rest
+    16.0
+    """
+    w2 = omega * omega
+    return w2 * w2 * (r - z0) - 4.0 * w2 * omega * z1 - 6.0 * w2 * z2 - 4.0 * omega * z3
+
+
+@njit
+def nominal_point_sc(P, x0, x1, x2, x3, x4, l, l1, l2, l3, l4):
+    """The nominal trolley state and friction-free current ``(ξ*, γ*, ξ'*, γ'*, u*)`` of a load trajectory.
+
+    ``x0..x4`` are the load's nominal position and its four derivatives,
+    ``l..l4`` the rope length and its four; ``P`` the packed nominal crane.
+
+    Notes
+    -----
+    The first two rows of the equations of motion, linearised in the swing
+    angle and exact in ``l(t)``: ``x_p'' = (g - l'') γ`` and
+    ``(m_j - m_p) ξ'' + m_p x_p'' = k_tj u``.  With ``N = x_p''`` and
+    ``D = g - l''``: ``γ = N/D``,
+    ``γ' = N'/D - N D'/D²``, ``γ'' = N''/D - 2N'D'/D² - N D''/D² + 2N D'²/D³``,
+    ``ξ = x_p + lγ``, ``ξ' = x_p' + l'γ + lγ'`` and
+    ``u = (m_j N + (m_j - m_p)(l''γ + 2l'γ' + lγ''))/k_tj``.  ``D > 0`` is the
+    caller's to check (``l'' < g``: the load is not in free fall).
+
+    Examples
+    --------
+    Accelerating the load at 1 m/s² on a fixed rope needs ``γ = x_p''/g`` and ``u = m_j x_p''/k_tj``:
+
+    >>> import crane_control as cc
+    >>> from crane_control import equations as eq
+    >>> P = eq.pack_parameters(cc.CraneParameters())
+    >>> xi, gam, xid, gd, u = eq.nominal_point_sc(P, 0.6, 0.0, 1.0, 0.0, 0.0, 0.4, 0.0, 0.0, 0.0, 0.0)
+    >>> round(float(gam * P[eq.P_G]), 12), round(float(u * P[eq.P_KTJ] / P[eq.P_MJ]), 12)
+    (1.0, 1.0)
+    """
+    m_j = P[P_MJ]
+    D = P[P_G] - l2
+    D1 = -l3
+    D2 = -l4
+    DD = D * D
+    gam = x2 / D
+    gd = x3 / D - x2 * D1 / DD
+    gdd = x4 / D - 2.0 * x3 * D1 / DD - x2 * D2 / DD + 2.0 * x2 * D1 * D1 / (DD * D)
+    u = (m_j * x2 + (m_j - P[P_MP]) * (l2 * gam + 2.0 * l1 * gd + l * gdd)) / P[P_KTJ]
+    return x0 + l * gam, gam, x1 + l1 * gam + l * gd, gd, u
+
+
+@njit
+def nominal_friction_current(xi_dot, f_c, f_v, v_band, k_tj):
+    """Nominal friction current ``(f_c tanh(ξ'/v) + f_v ξ') / k_tj`` [A] along the nominal velocity.
+
+    Examples
+    --------
+    >>> from crane_control import equations as eq
+    >>> round(eq.nominal_friction_current(1.0, 2.2, 6.2, 1e-2, 2.0), 6)
+    4.2
+    """
+    return (f_c * math.tanh(xi_dot / v_band) + f_v * xi_dot) / k_tj
 
 
 @njit

@@ -48,9 +48,11 @@ import control as ct
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from . import equations as eq
 from ._params import BlockParams
 from ._validation import crane_parameters, positive_real
 from .blocks import REFMODEL_SIGNALS, ScheduledGain
+from .equations import nominal_friction_current
 from .gains import ServoGain
 from .parameters import CraneParameters
 from .references import RopeProfile, TransferReference
@@ -69,6 +71,7 @@ __all__ = [
     "FEEDFORWARD_PREFIX",
     "FILTER_BANDWIDTH_FACTOR",
     "nominal_friction_current",
+    "nominal_settings",
     "transfer_peaks",
     "plan_transfer",
     "DEFAULT_PLAN_MARGIN",
@@ -122,10 +125,8 @@ def reference_filter_rhs(omega: float, z, r: float) -> np.ndarray:
     >>> reference_filter_rhs(2.0, [1.0, 0.0, 0.0, 0.0], 1.0).tolist()   # settled on r
     [0.0, 0.0, 0.0, 0.0]
     """
-    w = float(omega)
     z0, z1, z2, z3 = (float(v) for v in z)
-    z4 = w**4 * (r - z0) - 4.0 * w**3 * z1 - 6.0 * w**2 * z2 - 4.0 * w * z3
-    return np.array([z1, z2, z3, z4])
+    return np.array([z1, z2, z3, eq.prefilter_fourth_derivative(float(omega), z0, z1, z2, z3, float(r))])
 
 
 def rope_derivatives(rope: RopeProfile, t: float) -> tuple[float, float, float, float, float]:
@@ -152,13 +153,7 @@ def rope_derivatives(rope: RopeProfile, t: float) -> tuple[float, float, float, 
     if not isinstance(rope, RopeProfile):
         raise TypeError(f"rope must be a RopeProfile, got {type(rope).__name__}")
     l, ld, ldd = rope.value(t)
-    tau = (float(t) - rope.t_start) / rope.duration
-    if tau <= 0.0 or tau >= 1.0:
-        return l, ld, ldd, 0.0, 0.0
-    dl = rope.l_end - rope.l_start
-    w = 2.0 * math.pi
-    T = rope.duration
-    return l, ld, ldd, dl * w * w * math.cos(w * tau) / T**3, -dl * w**3 * math.sin(w * tau) / T**4
+    return (l, ld, ldd, *eq.rope_profile_jerk(rope.l_start, rope.l_end, rope.t_start, rope.duration, float(t)))
 
 
 def nominal_point(crane: CraneParameters, xp, rope) -> tuple[np.ndarray, float]:
@@ -201,22 +196,19 @@ def nominal_point(crane: CraneParameters, xp, rope) -> tuple[np.ndarray, float]:
     >>> round(u, 3), round(crane.m_j / crane.k_tj, 3)
     (0.586, 0.586)
     """
-    x0, x1, x2, x3, x4 = (float(v) for v in xp)
-    l, l1, l2, l3, l4 = (float(v) for v in rope)
+    return _nominal(eq.pack_parameters(crane_parameters(crane, "crane")), xp, rope)
+
+
+def _nominal(P: np.ndarray, xp, rope) -> tuple[np.ndarray, float]:
+    """:func:`nominal_point` on a packed crane (:func:`crane_control.equations.nominal_point_sc`), validated."""
+    l, l2 = float(rope[0]), float(rope[2])
     if not (math.isfinite(l) and l > 0):
         raise ValueError(f"rope length l = {l!r} m is invalid: it must be finite and > 0")
-    g = crane.g
-    D, D1, D2 = g - l2, -l3, -l4
-    if not D > 0:
+    if not P[eq.P_G] - l2 > 0:
         raise ValueError(f"rope acceleration l'' = {l2!r} m/s^2 >= g: the load is in free fall, no nominal swing "
                          "exists")
-    gam = x2 / D
-    gd = x3 / D - x2 * D1 / D**2
-    gdd = x4 / D - 2.0 * x3 * D1 / D**2 - x2 * D2 / D**2 + 2.0 * x2 * D1 * D1 / D**3
-    xi = x0 + l * gam
-    xid = x1 + l1 * gam + l * gd
-    u = (crane.m_j * x2 + (crane.m_j - crane.m_p) * (l2 * gam + 2.0 * l1 * gd + l * gdd)) / crane.k_tj
-    return np.array([xi, gam, xid, gd]), float(u)
+    *x, u = eq.nominal_point_sc(P, *(float(v) for v in xp), *(float(v) for v in rope))
+    return np.array(x), float(u)
 
 
 #: Keywords of :func:`reference_feedforward` a ``feedforward=`` dict of :func:`~crane_control.simulate` may set.
@@ -268,6 +260,28 @@ def check_feedforward(feedforward: Any, method: str) -> dict[str, Any] | None:
         return dict(feedforward)
     raise ValueError(f"feedforward = {feedforward!r} is invalid: give None/False (off), True (defaults) or a dict "
                      f"of {list(FEEDFORWARD_OPTIONS)}")
+
+
+def nominal_settings(omega: float, f_c: float, f_v: float, v_band: float,
+                     name: str = "nominal") -> tuple[float, float, float, float]:
+    """The feedforward's ``(omega, f_c, f_v, v_band)`` validated: ``omega``, ``v_band`` > 0, the friction >= 0.
+
+    The one check of :func:`reference_feedforward`'s block parameters and of the fast kernel's packing.
+
+    Examples
+    --------
+    >>> from crane_control.feedforward import nominal_settings
+    >>> nominal_settings(9.9, 0.0, 0.0, 1e-2)
+    (9.9, 0.0, 0.0, 0.01)
+    >>> nominal_settings(-1.0, 0.0, 0.0, 1e-2)
+    Traceback (most recent call last):
+        ...
+    ValueError: nominal: nominal_omega [rad/s] = -1.0 is invalid: it must be finite and > 0
+    """
+    return (positive_real(omega, f"{name}: nominal_omega [rad/s]"),
+            positive_real(f_c, f"{name}: nominal_f_c [N]", allow_zero=True),
+            positive_real(f_v, f"{name}: nominal_f_v [N s/m]", allow_zero=True),
+            positive_real(v_band, f"{name}: nominal_v_band [m/s]"))
 
 
 def _gain_at(gain: Any):
@@ -380,16 +394,15 @@ def reference_feedforward(
     defaults = {"nominal_omega": omega, "nominal_f_c": f_c, "nominal_f_v": f_v, "nominal_v_band": v_band}
 
     def parse(values: Mapping[str, Any]) -> tuple[float, float, float, float]:
-        return (positive_real(values["nominal_omega"], f"{name}: nominal_omega [rad/s]"),
-                positive_real(values["nominal_f_c"], f"{name}: nominal_f_c [N]", allow_zero=True),
-                positive_real(values["nominal_f_v"], f"{name}: nominal_f_v [N s/m]", allow_zero=True),
-                positive_real(values["nominal_v_band"], f"{name}: nominal_v_band [m/s]"))
+        return nominal_settings(values["nominal_omega"], values["nominal_f_c"], values["nominal_f_v"],
+                                values["nominal_v_band"], name)
 
     try:
         settings = BlockParams(FEEDFORWARD_PREFIX, defaults, name, parse)
     except ValueError as exc:
         raise ValueError(f"reference_feedforward: {exc}") from None
     k_tj = float(p.k_tj)
+    P = eq.pack_parameters(p)
 
     def load(t, x, u, w):
         # the nominal load x_p* and its four derivatives: the transfer's own, or the prefilter's states
@@ -406,9 +419,9 @@ def reference_feedforward(
 
     def outfcn(t, x, u, params):
         w, fc, fv, band = settings(params)
-        xs4, ustar = nominal_point(p, load(t, x, u, w), rope_derivatives(rope, float(t)))
+        xs4, ustar = _nominal(P, load(t, x, u, w), rope_derivatives(rope, float(t)))
         if fc or fv:
-            ustar += nominal_friction_current(xs4[2], fc, fv, band, k_tj)
+            ustar += nominal_friction_current(float(xs4[2]), fc, fv, band, k_tj)
         l = float(u[1])
         if not math.isfinite(l):
             raise ValueError(f"{name}: rope length l = {l!r} is not finite; K(l) needs a real l")
@@ -533,28 +546,6 @@ DEFAULT_PLAN_MARGIN = 0.1
 DEFAULT_SWING_LIMIT = 0.2
 #: Default number of grid points over the transfer on which :func:`transfer_peaks` evaluates the nominal.
 DEFAULT_PLAN_GRID = 801
-
-
-def nominal_friction_current(xi_dot: float, f_c: float, f_v: float, v_band: float, k_tj: float) -> float:
-    """The nominal friction current ``(f_c tanh(ξ'*/v) + f_v ξ'*) / k_tj`` [A] added to ``u*``.
-
-    The Coulomb term is smoothed over the velocity scale ``v`` so that the
-    nominal current stays continuous through rest; the feedforward block
-    (block parameters ``nominal_f_c``, ``nominal_f_v``, ``nominal_v_band``)
-    and :func:`plan_transfer` add the same term.
-
-    Examples
-    --------
-    >>> import crane_control as cc
-    >>> from crane_control.feedforward import nominal_friction_current
-    >>> crane = cc.CraneParameters()
-    >>> moving = nominal_friction_current(0.5, crane.f_c, crane.f_v, 1e-2, crane.k_tj)   # well above the band
-    >>> round(moving, 4), round((crane.f_c + crane.f_v * 0.5) / crane.k_tj, 4)
-    (1.9021, 1.9021)
-    >>> nominal_friction_current(0.0, crane.f_c, crane.f_v, 1e-2, crane.k_tj)
-    0.0
-    """
-    return (f_c * math.tanh(xi_dot / v_band) + f_v * xi_dot) / k_tj
 
 
 def _transfer_of(reference: Any) -> TransferReference:

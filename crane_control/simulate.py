@@ -299,8 +299,8 @@ def simulate(
         (:class:`~crane_control.RateBoundWarning`).
     feedforward : None, bool or dict, optional
         The two-degree-of-freedom reference feedforward (see
-        :func:`closed_loop`); engine "blocks" only (the fast kernel does not
-        have it: ``ValueError``).  Adds the output ``u_ff``.
+        :func:`closed_loop`), on both engines (the fast kernel is pinned to
+        the blocks).  Adds the output ``u_ff``.
 
     Returns
     -------
@@ -359,9 +359,6 @@ def simulate(
     exit_policy = on_polytope_exit or scenario.on_polytope_exit
     if exit_policy not in EXIT_POLICIES:
         raise ValueError(f"on_polytope_exit = {exit_policy!r}; valid: {list(EXIT_POLICIES)}")
-    if check_feedforward(feedforward, method) is not None and engine != "blocks":
-        raise ValueError("feedforward (the two-degree-of-freedom reference feedforward) runs on engine='blocks' "
-                         "only; the fast kernel does not implement it")
     if params and engine != "blocks":
         raise ValueError("params (block parameters) apply to engine='blocks'; the fast kernel reads the scenario")
     T = scenario.timepts if timepts is None else np.asarray(timepts, dtype=float)
@@ -374,7 +371,8 @@ def simulate(
 
     if engine == "fast":
         resp = simulate_fast(scenario, method, hinf=hinf, mrac=mrac, friction=friction, timepts=T,
-                             rtol=rtol, atol=atol, max_step=max_step, solver_method=solver_method)
+                             rtol=rtol, atol=atol, max_step=max_step, solver_method=solver_method,
+                             feedforward=feedforward)
         _check_polytope(resp, scenario, exit_policy)
         _check_rate_bound(resp, hinf, exit_policy)
         return resp

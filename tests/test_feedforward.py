@@ -239,8 +239,12 @@ def test_check_feedforward_and_the_simulate_hooks():
         check_feedforward(True, "coulomb_ff")
     with pytest.raises(ValueError, match="invalid"):
         check_feedforward("yes", "scheduled")
-    with pytest.raises(ValueError, match="engine='blocks'"):
-        simulate(paper_scenario(), "scheduled_hinf", engine="fast", feedforward=True)
+    # the fast kernel validates the feedforward as the block does
+    with pytest.raises(ValueError, match=r"nominal_omega \[rad/s\] = -1.0 is invalid"):
+        simulate(paper_scenario(), "scheduled_hinf", engine="fast", feedforward={"omega": -1.0})
+    with pytest.raises(ValueError, match="free fall"):
+        simulate(paper_scenario(rope=RopeProfile(l_start=0.7, l_end=0.1, t_start=0.0, duration=0.15)),
+                 "conventional", engine="fast", feedforward=True)
 
 
 def test_default_bandwidth_scales_with_the_crane(crane):

@@ -840,3 +840,58 @@ def test_fast_matches_blocks_with_hoist_integral(heavy_load):
     assert np.abs(_y(fast, "l") - _y(blocks, "l")).max() <= 1e-9
     assert list(fast.switch_modes) == list(blocks.switch_modes)
     np.testing.assert_allclose(fast.switch_times, blocks.switch_times, rtol=0.0, atol=1e-9)
+
+
+# ---------------------------------------------------------------------------
+# the two-degree-of-freedom reference feedforward on the fast kernel
+# ---------------------------------------------------------------------------
+TWO_DOF_CASES = {  # method: the feedforward's keywords (nominal friction on one, the defaults on the others)
+    "conventional": True, "proposed": {"f_c": 2.0, "f_v": 1.5, "v_band": 0.02}, "zvd": True,
+    "scheduled_hinf": True, "scheduled": {"omega": 8.0},
+}
+
+
+@pytest.mark.parametrize("reference", ["eq29", "transfer"])
+@pytest.mark.parametrize("method", sorted(TWO_DOF_CASES))
+def test_fused_rhs_with_feedforward_matches_block_rhs(off_nominal, rng, method, reference):
+    """The nominal's states, u_ff and (adaptive) x_r = x_s*: the blocks' at random states and times.
+
+    Bit for bit with a constant gain; the scheduled gains within rounding (their 5x5 solve is not LAPACK's).
+    """
+    sc = off_nominal if reference == "eq29" else off_nominal.replace(
+        position_reference=TransferReference(0.45, 1.2, 0.15))
+    feedforward = TWO_DOF_CASES[method]
+    sys_ = closed_loop(sc, method, feedforward=feedforward)
+    packed = kn.pack_loop(sc, method, feedforward=feedforward)
+    assert packed.feedforward == kn.packing.FF_TWO_DOF
+    assert packed.state_labels == sys_.state_labels and packed.output_labels == sys_.output_labels
+    tol = 1e-10 if method.startswith("scheduled") else 0.0
+    for mode in ("stick", "slip+", "slip-"):
+        for _ in range(8):
+            x = _random_state(rng, sys_.nstates, mode)
+            t = rng.uniform(0.0, 2.5)
+            dx, _ = kn.fused_rhs(packed, t, x, mode)
+            params = {"crane_mode": mode}
+            np.testing.assert_allclose(dx, sys_.dynamics(t, x, [], params), rtol=tol, atol=tol)
+            np.testing.assert_allclose(kn.fused_outputs(packed, t, x, mode), sys_.output(t, x, [], params),
+                                       rtol=tol, atol=tol)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("method", ["proposed", "scheduled"])
+@pytest.mark.parametrize("reference", ["eq29", "transfer"])
+def test_fast_matches_blocks_with_feedforward(off_nominal, method, reference):
+    """A 2-DOF run on both engines: the same friction switches, |Δx_p| <= 1e-9 m."""
+    sc = off_nominal.replace(horizon=2.5, n_points=501)
+    if reference == "transfer":
+        sc = sc.replace(position_reference=TransferReference(0.45, 1.2, 0.15))
+    fast = simulate(sc, method, engine="fast", feedforward=True)
+    blocks = simulate(sc, method, engine="blocks", feedforward=True)
+    assert fast.success and blocks.success and fast.feedforward == blocks.feedforward == {}
+    assert fast.output_labels == blocks.output_labels and fast.output_labels[-1] == "u_ff"
+    assert np.abs(_y(fast, "x_p") - _y(blocks, "x_p")).max() <= 1e-9
+    assert np.abs(_y(fast, "u_ff") - _y(blocks, "u_ff")).max() <= 1e-6
+    assert list(fast.switch_modes) == list(blocks.switch_modes) and len(fast.switch_modes) >= 1
+    # the switch times to 1e-7 s: the engines' step sequences differ, and a re-stick, where the trolley's velocity
+    # crosses zero slowly, turns the scheduled gain's 1e-13 rounding into 1.4e-8 s
+    np.testing.assert_allclose(fast.switch_times, blocks.switch_times, rtol=0.0, atol=1e-7)

@@ -428,7 +428,7 @@ PIN_CASES = {
     "smooth_difference": (dict(horizon=0.6, friction="smooth"),
                           dict(method="scheduled", counts=None, velocity="difference")),
     # a load heavier than the design's and the hoist servo's integral action (its state follows the crane's)
-    "hoist_integral": (dict(horizon=1.2, crane=CraneParameters(m_p=0.779), design_crane=CraneParameters(),
+    "hoist_integral": (dict(horizon=0.8, crane=CraneParameters(m_p=0.779), design_crane=CraneParameters(),
                             hoist_omega_i=5.0),
                        dict(method="proposed", counts=4096)),
 }

@@ -11,6 +11,7 @@ import numpy as np
 
 from .. import equations as eq
 from .._jit import njit
+from ..feedforward import check_feedforward
 from ..friction import parse_mode
 from ..hybrid import StateBounds
 from ..response import CraneResponse
@@ -298,6 +299,7 @@ def simulate_fast(
     initial_state=None,
     max_switches: int = 100_000,
     max_steps: int | None = None,
+    feedforward=None,
     raise_on_failure: bool = False,
 ) -> CraneResponse:
     """Simulate the closed loop with the fused compiled kernel.
@@ -333,6 +335,9 @@ def simulate_fast(
     raise_on_failure : bool
         Raise :class:`FastSimulationError` instead of returning
         ``success=False``.
+    feedforward : None, bool or dict, optional
+        The two-degree-of-freedom reference feedforward, as
+        ``closed_loop(..., feedforward=)``; adds the output ``u_ff``.
 
     Returns
     -------
@@ -375,7 +380,8 @@ def simulate_fast(
     """
     start = time.perf_counter()
     scenario = scenario if scenario is not None else paper_scenario()
-    packed = pack_loop(scenario, method, hinf=hinf, mrac=mrac, friction=friction)
+    packed = pack_loop(scenario, method, hinf=hinf, mrac=mrac, friction=friction, feedforward=feedforward)
+    two_dof = check_feedforward(feedforward, method)
     hinf, mrac = packed.hinf, packed.mrac  # the designs the method resolved to (its own when not given)
     T = _check_timepts(timepts, scenario)
     rtol = float(scenario.rtol if rtol is None else rtol)
@@ -402,7 +408,7 @@ def simulate_fast(
         if raise_on_failure:
             raise FastSimulationError(message)
     l_seen = run.X[2, :run.filled]
-    return CraneResponse(
+    resp = CraneResponse(
         T, Y, run.X, np.zeros((0, T.size)),
         output_labels=list(packed.output_labels), state_labels=list(packed.state_labels), input_labels=[],
         friction_mode=_friction_mode(packed, run, scenario.v_band),
@@ -410,9 +416,12 @@ def simulate_fast(
         engine="fast", scenario=scenario, method=method, friction=packed.friction_name, hinf=hinf, mrac=mrac,
         l_bounds=(float(l_seen.min()), float(l_seen.max())) if l_seen.size else None,
         success=run.success, message=message, sysname=f"{method}_loop",
-        title=f"{method} ({packed.friction_name} friction, fast kernel)",
+        title=f"{method} ({packed.friction_name} friction, fast kernel"
+              + ("" if two_dof is None else ", 2-DOF feedforward") + ")",
         wall_time=time.perf_counter() - start,
     )
+    resp.feedforward = two_dof  # None, or the reference_feedforward keywords of the run, as on the block path
+    return resp
 
 
 def _state_vector(packed: PackedLoop, x: Sequence[float]) -> np.ndarray:

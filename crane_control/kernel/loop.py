@@ -13,6 +13,7 @@ import math
 from .. import equations as eq
 from .._jit import njit
 from .packing import (
+    FF_TWO_DOF,
     REF_TRANSFER,
     S_B0,
     S_DUR,
@@ -31,6 +32,11 @@ from .packing import (
     S_LAWB,
     S_LMAX,
     S_LMIN,
+    S_NOMEXACT,
+    S_NOMFC,
+    S_NOMFV,
+    S_NOMVB,
+    S_NOMW,
     S_OMEGA,
     S_OMEGAI,
     S_RATE,
@@ -370,13 +376,53 @@ def _dead_zone_law(S, lc, p1, p2, p3, e0, e1, e2, e3, e4, w1, w2, w3, v0, v1, v2
 
 
 @njit(inline=True)
-def _loop_signals(t, x, mode, Pc, Ph, K, S, friction, adaptive, SH, GX, GY, GP, W, feedforward, scheduled, total):
+def _nominal(t, x, S, Pr, r, lr, lrd, lrdd):
+    """The 2-DOF nominal ``(ξ*, γ*, ξ'*, γ'*, u*)`` (``feedforward == FF_TWO_DOF``), as the ``nominal`` block.
+
+    The load's nominal ``x_p*`` is the transfer itself (``S[S_NOMEXACT]``) or the prefilter's states
+    ``x[7..10]`` (:func:`crane_control.feedforward.reference_feedforward`), along the rope profile, with the
+    nominal friction current when ``S[S_NOMFC]`` or ``S[S_NOMFV]`` is set.
+    """
+    if S[S_NOMEXACT] > 0.0:
+        x0, x1, x2, x3, x4 = eq.transfer_reference_derivatives(S[S_RFINAL], S[S_RDUR], S[S_RT0], t)
+    else:
+        x0 = x[7]
+        x1 = x[8]
+        x2 = x[9]
+        x3 = x[10]
+        x4 = eq.prefilter_fourth_derivative(S[S_NOMW], x0, x1, x2, x3, r)
+    l3, l4 = eq.rope_profile_jerk(S[S_L0], S[S_L1], S[S_T0], S[S_DUR], t)
+    xi, gam, xid, gd, u = eq.nominal_point_sc(Pr, x0, x1, x2, x3, x4, lr, lrd, lrdd, l3, l4)
+    if S[S_NOMFC] != 0.0 or S[S_NOMFV] != 0.0:
+        u += eq.nominal_friction_current(xid, S[S_NOMFC], S[S_NOMFV], S[S_NOMVB], Pr[eq.P_KTJ])
+    return xi, gam, xid, gd, u
+
+
+@njit(inline=True)
+def _nominal_rates(t, x, S, r, dx):
+    """The ``nominal`` block's states: the prefilter ``(ω/(s+ω))⁴`` of ``r`` and ``x_e*' = r - x_p*``."""
+    z0 = x[7]
+    z1 = x[8]
+    z2 = x[9]
+    z3 = x[10]
+    dx[7] = z1
+    dx[8] = z2
+    dx[9] = z3
+    dx[10] = eq.prefilter_fourth_derivative(S[S_NOMW], z0, z1, z2, z3, r)
+    x_p = eq.transfer_reference(S[S_RFINAL], S[S_RDUR], S[S_RT0], t) if S[S_NOMEXACT] > 0.0 else z0
+    dx[11] = r - x_p
+
+
+@njit(inline=True)
+def _loop_signals(t, x, mode, Pc, Ph, Pr, K, S, friction, adaptive, SH, GX, GY, GP, W, feedforward, scheduled,
+                  total):
     """The static signals of the loop and the crane's derivatives, shared by rhs and outputs.
 
-    Returns ``(ok, r, l_ref, u_rc, u_ad, u_ff, I_t, I_h, phi1, phi2, phi3, crane, gain, sin_gamma)``
+    Returns ``(ok, r, l_ref, u_rc, u_ad, u_ff, I_t, I_h, phi1, phi2, phi3, crane, gain, sin_gamma, nominal)``
     with ``crane`` the tuple of :func:`crane_control.equations.crane_rhs`,
-    ``gain`` the five gains used at this ``l`` and ``sin(gamma)`` (computed
-    once, for the crane and for ``x_p``); ``ok`` is False when ``l <= 0``
+    ``gain`` the five gains used at this ``l``, ``sin(gamma)`` (computed
+    once, for the crane and for ``x_p``) and ``nominal`` the 2-DOF nominal
+    servo state ``x_s*`` (zeros without it); ``ok`` is False when ``l <= 0``
     or non-finite (the rest is then zeros).  ``total``: as for
     :func:`~crane_control.equations.crane_rhs_sc`.
     """
@@ -393,7 +439,8 @@ def _loop_signals(t, x, mode, Pc, Ph, K, S, friction, adaptive, SH, GX, GY, GP, 
     e_int = x[x.size - 1] if n_hoist else 0.0
     if not (0.0 < l < math.inf):
         zero = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, zero, (0.0, 0.0, 0.0, 0.0, 0.0), 0.0
+        zero5 = (0.0, 0.0, 0.0, 0.0, 0.0)
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, zero, zero5, 0.0, zero5
     r = shaped_reference(S, SH, t)
     lr, lrd, lrdd = eq.rope_profile(S[S_L0], S[S_L1], S[S_T0], S[S_DUR], t)
     if scheduled:
@@ -412,12 +459,18 @@ def _loop_signals(t, x, mode, Pc, Ph, K, S, friction, adaptive, SH, GX, GY, GP, 
         p1, p2, p3 = eq.basis_functions(S[S_FCV], S[S_KTJ], xe, xd)
         u_ad = x[12] * p1 + x[13] * p2 + x[14] * p3
         I_t = u_rc - u_ad
-    if feedforward:
+    nominal = (0.0, 0.0, 0.0, 0.0, 0.0)
+    if feedforward == FF_TWO_DOF:
+        n0, n1, n2, n3, u_star = _nominal(t, x, S, Pr, r, lr, lrd, lrdd)
+        nominal = (n0, n1, n2, n3, x[11])
+        u_ff = u_star - (gain[0] * n0 + gain[1] * n1 + gain[2] * n2 + gain[3] * n3 + gain[4] * x[11])
+        I_t = I_t + u_ff
+    elif feedforward:
         u_ff = eq.coulomb_ff_current(S[S_FFIC], S[S_FFBAND], xd, shaped_reference_rate(S, SH, t))
         I_t = I_t + u_ff
     sg = math.sin(ga)
     crane = eq.crane_rhs_sc(Pc, friction, mode, S[S_REG], sg, math.cos(ga), l, xd, gd, ld, I_t, I_h, total)
-    return True, r, lr, u_rc, u_ad, u_ff, I_t, I_h, p1, p2, p3, crane, gain, sg
+    return True, r, lr, u_rc, u_ad, u_ff, I_t, I_h, p1, p2, p3, crane, gain, sg, nominal
 
 
 @njit(inline=True)
@@ -471,8 +524,8 @@ def loop_rhs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, GX, 
     >>> print(f"x_e' = r - x_p = {dx[6]:.3f} m")
     x_e' = r - x_p = 0.131 m
     """
-    ok, r, lr, _u_rc, _u_ad, _u_ff, _I_t, _I_h, p1, p2, p3, crane, gain, sg = _loop_signals(
-        t, x, mode, Pc, Ph, K, S, friction, adaptive, SH, GX, GY, GP, W, feedforward, scheduled, total)
+    ok, r, lr, _u_rc, _u_ad, _u_ff, _I_t, _I_h, p1, p2, p3, crane, gain, sg, nominal = _loop_signals(
+        t, x, mode, Pc, Ph, Pr, K, S, friction, adaptive, SH, GX, GY, GP, W, feedforward, scheduled, total)
     if not ok:
         return math.nan, False
     for i in range(6):
@@ -486,7 +539,11 @@ def loop_rhs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, GX, 
         dx[x.size - 1] = lr - l  # the hoist servo's integral of the rope-length error
     if x.size > 6 + n_hoist:
         dx[6] = r - (xi - S[S_TRACKW] * l * sg)  # the tracked position: the load (weight 1) or the trolley (0)
-    if adaptive:
+    if feedforward == FF_TWO_DOF:
+        _nominal_rates(t, x, S, r, dx)
+    if adaptive and feedforward == FF_TWO_DOF:  # the nominal is the adaptive law's reference trajectory
+        r0, r1, r2, r3, r4 = nominal
+    elif adaptive:
         r0 = x[7]
         r1 = x[8]
         r2 = x[9]
@@ -499,6 +556,7 @@ def loop_rhs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, GX, 
         dx[9] = e2
         dx[10] = e3
         dx[11] = e4
+    if adaptive:
         if law == 3:
             if scheduled:  # X(l) is factorised already, by the gain's solve
                 w1, w2, w3 = dead_zone_rate_factored(S, l, p1, p2, p3, r0 - xi, r1 - ga, r2 - x[3], r3 - x[4],
@@ -551,8 +609,8 @@ def loop_outputs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, 
     >>> print(f"x_p = {y[packed.output_labels.index('x_p')]:.3f} m")  # xi - l sin(gamma)
     x_p = 0.090 m
     """
-    ok, r, lr, u_rc, u_ad, u_ff, I_t, I_h, _p1, _p2, _p3, crane, _gain, sg = _loop_signals(
-        t, x, mode, Pc, Ph, K, S, friction, adaptive, SH, GX, GY, GP, W, feedforward, scheduled, True)
+    ok, r, lr, u_rc, u_ad, u_ff, I_t, I_h, _p1, _p2, _p3, crane, _gain, sg, _nominal_state = _loop_signals(
+        t, x, mode, Pc, Ph, Pr, K, S, friction, adaptive, SH, GX, GY, GP, W, feedforward, scheduled, True)
     if not ok:
         return False
     y[0] = x[0] - x[2] * sg
@@ -571,6 +629,8 @@ def loop_outputs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, 
         y[16] = x[12]
         y[17] = x[13]
         y[18] = x[14]
+        if feedforward == FF_TWO_DOF:
+            y[19] = u_ff
     elif feedforward:
         y[15] = u_ff
     return True

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -10,10 +11,17 @@ import numpy as np
 from .. import equations as eq
 from .._validation import gamma_diagonal
 from ..blocks import BasisMatrix, ScheduledGain
+from ..feedforward import (
+    DEFAULT_NOMINAL_V_BAND,
+    FEEDFORWARD_STATES,
+    check_feedforward,
+    default_filter_bandwidth,
+    nominal_settings,
+)
 from ..friction import friction_model
 from ..gains import ServoGain
 from ..linear import tracked_swing_weight
-from ..methods import check_method, closed_loop_outputs, method_setup, shaped_impulses
+from ..methods import FEEDFORWARD_OUTPUTS, check_method, closed_loop_outputs, method_setup, shaped_impulses
 from ..mrac import DEFAULT_PROJ_EPS, DEFAULT_SIGMA_E
 from ..references import TransferReference
 from ..scenario import Scenario, paper_scenario
@@ -24,7 +32,8 @@ __all__ = ["PackedLoop", "pack_loop", "pack_tracking_weights", "LAW_CODES", "N_S
            "S_G1", "S_G2", "S_G3", "S_FCV", "S_KTJ", "S_LAWA", "S_LAWB", "S_FFIC", "S_FFBAND",
            "S_LMIN", "S_LMAX", "S_E0", "S_SIGZ", "S_B0", "S_IHOLD", "S_TRACKW", "S_REFKIND", "S_RDUR", "S_RT0",
            "S_OMEGAI", "REF_EQ29", "REF_TRANSFER", "LAW_SCHEDULED", "pack_held_plant", "pack_schedule",
-           "pack_position_reference", "HOIST_STATE"]
+           "pack_position_reference", "HOIST_STATE", "S_NOMW", "S_NOMFC", "S_NOMFV", "S_NOMVB", "S_NOMEXACT",
+           "FF_COULOMB", "FF_TWO_DOF"]
 
 # --- layout of the scalar configuration vector S -----------------------------
 S_REG, S_RFINAL, S_RATE, S_L0, S_L1, S_T0, S_DUR, S_OMEGA, S_ZETA = range(9)
@@ -41,7 +50,15 @@ S_TRACKW = 24
 S_REFKIND, S_RDUR, S_RT0 = range(25, 28)
 # the hoist servo's integral pole omega_i (0: the PD servo; > 0: its state e_int is the loop's last)
 S_OMEGAI = 28
-N_SCALARS = 29
+# the 2-DOF nominal (feedforward == FF_TWO_DOF): prefilter bandwidth, nominal friction f_c, f_v and velocity band,
+# and 1 when the nominal load follows a TransferReference exactly (0: the prefiltered reference)
+S_NOMW, S_NOMFC, S_NOMFV, S_NOMVB, S_NOMEXACT = range(29, 34)
+N_SCALARS = 34
+
+#: ``PackedLoop.feedforward`` of the static Coulomb feedforward (method ``"coulomb_ff"``).
+FF_COULOMB = 1
+#: ``PackedLoop.feedforward`` of the two-degree-of-freedom reference feedforward (``feedforward=`` of simulate).
+FF_TWO_DOF = 2
 
 #: Kernel code of the position reference eq. (29), ``r (1 - exp(-a t³))`` (``S_RFINAL``, ``S_RATE``).
 REF_EQ29 = 0
@@ -57,6 +74,8 @@ _STATE_LABELS_CONV = ["crane_xi", "crane_gamma", "crane_l", "crane_xi_dot", "cra
                       "crane_l_dot", "servo_x_e"]
 # the hoist servo's integral state, when it has one (Scenario.hoist_omega_i > 0): the loop's last
 HOIST_STATE = "hoist_e_int"
+# the nominal block of the 2-DOF feedforward (feedforward.FEEDFORWARD_STATES), after the servo integrator
+_NOMINAL_STATE_LABELS = [f"nominal_{name}" for name in FEEDFORWARD_STATES]
 _STATE_LABELS_PROP = (_STATE_LABELS_CONV + [f"refmodel_x_r[{i}]" for i in range(5)]
                       + [f"mrac_W_hat[{i}]" for i in range(3)])
 
@@ -275,7 +294,8 @@ def pack_position_reference(S: np.ndarray, position: Any) -> np.ndarray:
 
 
 def pack_loop(scenario: Scenario | None = None, method: str = "proposed", *, hinf=None, mrac=None,
-              friction: str | None = None, tracking_weights: BasisMatrix | None = None) -> PackedLoop:
+              friction: str | None = None, tracking_weights: BasisMatrix | None = None,
+              feedforward: Any = None) -> PackedLoop:
     """Pack the closed loop of ``scenario`` into flat float64 arrays.
 
     Parameters
@@ -297,6 +317,11 @@ def pack_loop(scenario: Scenario | None = None, method: str = "proposed", *, hin
         A rope-length-dependent ``P(l)`` of the adaptive law (the hook of a
         scheduled MRAC; adaptive methods only): ``s = e_tᵀ P(l) B_s(l)``
         (:func:`pack_tracking_weights`).  Default the constant ``mrac.P``.
+    feedforward : None, bool or dict, optional
+        The two-degree-of-freedom reference feedforward, as
+        ``closed_loop(..., feedforward=)``: the nominal block's states follow
+        the servo integrator (or take the reference model's place in an
+        adaptive loop, whose reference trajectory they are).
 
     Returns
     -------
@@ -331,6 +356,7 @@ def pack_loop(scenario: Scenario | None = None, method: str = "proposed", *, hin
     1
     """
     method = check_method(method)
+    two_dof = check_feedforward(feedforward, method)
     scenario = scenario if scenario is not None else paper_scenario()
     friction = friction if friction is not None else scenario.friction
     fm = friction_model(friction, v_band=scenario.v_band, v_smooth=scenario.v_smooth)
@@ -354,8 +380,11 @@ def pack_loop(scenario: Scenario | None = None, method: str = "proposed", *, hin
         # a writable copy: a read-only array (a frozen ServoGain's K) is another numba type, and would compile the
         # whole kernel a second time for the methods whose K is the zeros above
         K = np.array(setup.gain.K.reshape(-1), dtype=float, order="C", copy=True)
-    feedforward = 1 if setup.ff_f_c is not None else 0
-    if feedforward:
+    feedforward = FF_COULOMB if setup.ff_f_c is not None else 0
+    if two_dof is not None:
+        feedforward = FF_TWO_DOF
+        _pack_two_dof(S, two_dof, setup, scenario)
+    if feedforward == FF_COULOMB:
         S[S_FFIC] = setup.ff_f_c / float(Pn[eq.P_KTJ])
         S[S_FFBAND] = setup.ff_v_band
     PB = np.zeros((2, 5))
@@ -386,15 +415,38 @@ def pack_loop(scenario: Scenario | None = None, method: str = "proposed", *, hin
         P = tracking_weights if tracking_weights is not None else BasisMatrix.constant(mrac.P)
         PBC, PBP = pack_tracking_weights(P, b0)
         PB = np.ascontiguousarray(PBC[0]) if tracking_weights is None else np.zeros((2, 5))
-    outputs = list(closed_loop_outputs(method))
+    outputs = list(closed_loop_outputs(method)) + (list(FEEDFORWARD_OUTPUTS) if two_dof is not None else [])
     hoist_states = [HOIST_STATE] if scenario.hoist_omega_i > 0 else []
+    if two_dof is not None:
+        controller = _NOMINAL_STATE_LABELS + (_STATE_LABELS_PROP[12:] if adaptive else [])
+    else:
+        controller = _STATE_LABELS_PROP[7:] if adaptive else []
     return PackedLoop(
         Pc=Pc, Ph=Pn.copy(), Pr=Pn.copy(), K=K, S=S, PB=PB,
         friction=int(fm.code), adaptive=adaptive, law=law, method=method, friction_name=friction,
-        state_labels=list(_STATE_LABELS_PROP if adaptive else _STATE_LABELS_CONV) + hoist_states,
+        state_labels=_STATE_LABELS_CONV + controller + hoist_states,
         output_labels=outputs, SH=SH, GX=GX, GY=GY, GP=GP, PBC=PBC, PBP=PBP, W=np.zeros((5, 8)),
         feedforward=feedforward, scheduled=1 if setup.scheduled else 0, hinf=setup.hinf, mrac=mrac,
     )
+
+
+def _pack_two_dof(S: np.ndarray, two_dof: dict, setup, scenario: Scenario) -> None:
+    """The nominal block's settings into ``S``, validated as :func:`~crane_control.reference_feedforward` does."""
+    if setup.tracked != "load":
+        raise ValueError(f"feedforward (the two-degree-of-freedom reference feedforward) builds the nominal "
+                         f"integrator of the load position; the feedback tracks the {setup.tracked} position "
+                         f"(tracked = {setup.tracked!r}): run it without feedforward")
+    nominal = scenario.nominal_crane
+    omega, f_c, f_v, v_band = nominal_settings(
+        two_dof.get("omega", default_filter_bandwidth(nominal, scenario.l_range)), two_dof.get("f_c", 0.0),
+        two_dof.get("f_v", 0.0), two_dof.get("v_band", DEFAULT_NOMINAL_V_BAND), "nominal")
+    rope = scenario.rope
+    peak = abs(rope.l_end - rope.l_start) * 2.0 * math.pi / rope.duration**2  # the cycloid's peak l''
+    if not peak < nominal.g:
+        raise ValueError(f"the rope profile's peak acceleration {peak:g} m/s^2 reaches g = {nominal.g:g} m/s^2: "
+                         "the load would be in free fall, and no nominal swing exists")
+    S[S_NOMW], S[S_NOMFC], S[S_NOMFV], S[S_NOMVB] = omega, f_c, f_v, v_band
+    S[S_NOMEXACT] = 1.0 if isinstance(setup.position, TransferReference) else 0.0
 
 
 def pack_held_plant(scenario: Scenario | None = None) -> PackedLoop:
