@@ -25,13 +25,14 @@ from typing import Any
 import numpy as np
 
 from .campaign import CONNECT_TIMEOUT, METHOD_ORDER, CampaignInterrupted, campaign_report, check_methods
+from .campaign.table import split_method
 from .methods import METHODS, scheduled_design, scheduled_mrac_design
 from .metrics import METRIC_NAMES, METRIC_UNITS, metrics
 from .plotting import plot_load_position, plot_rope_length, plot_swing_angle
 from .scenario import paper_scenario
 from .simulate import simulate
 
-__all__ = ["main", "reproduce", "REPRODUCE_METHODS"]
+__all__ = ["main", "reproduce", "REPRODUCE_METHODS", "REPRODUCE_VARIANTS"]
 
 
 def _jsonable(obj: Any, depth: int = 0) -> Any:
@@ -91,6 +92,9 @@ def _progress(what: str, quiet: bool, after: float = PROGRESS_AFTER) -> Iterator
 
 #: The methods ``reproduce`` simulates, in the order of the table's columns and the figures' lines.
 REPRODUCE_METHODS = ("conventional", "proposed", "scheduled")
+#: The two-degree-of-freedom variants ``reproduce`` adds after them, as extra columns and lines:
+#: ``simulate(..., feedforward=True)`` of the method before the suffix (the campaigns' names).
+REPRODUCE_VARIANTS = ("scheduled_2dof",)
 
 
 def _check_json(check: Any) -> dict[str, Any]:
@@ -120,7 +124,8 @@ def reproduce(out: str | Path, *, polytope: str = "affine", quiet: bool = False,
     Designs the H∞ controller (Theorem 1) and the MRAC law (Theorem 2) of
     the paper, and the gain-scheduled H∞ ``K(l)`` with its MRAC (method
     ``"scheduled"``, :func:`~crane_control.methods.scheduled_design`),
-    simulates :data:`REPRODUCE_METHODS` on the paper scenario and writes
+    simulates :data:`REPRODUCE_METHODS` and the two-degree-of-freedom
+    variants :data:`REPRODUCE_VARIANTS` on the paper scenario and writes
     into ``out``: ``fig2_rope_length.png``, ``fig3_load_position.png``,
     ``fig4_swing_angle.png`` (one line per method), ``metrics.csv`` and
     ``metrics.md`` (one column per method, in that order) and
@@ -144,7 +149,7 @@ def reproduce(out: str | Path, *, polytope: str = "affine", quiet: bool = False,
     Returns
     -------
     dict
-        ``{method: metrics}`` for each of :data:`REPRODUCE_METHODS`
+        ``{method: metrics}`` for each of :data:`REPRODUCE_METHODS` and :data:`REPRODUCE_VARIANTS`
         (:func:`~crane_control.metrics.metrics`).
 
     Examples
@@ -193,35 +198,36 @@ def reproduce(out: str | Path, *, polytope: str = "affine", quiet: bool = False,
     say(str(smrac))
     say(f"  NumPy re-check: {mrac_check}")
     responses = {}
-    for method in REPRODUCE_METHODS:
+    for name in REPRODUCE_METHODS + REPRODUCE_VARIANTS:
+        method, two_dof = split_method(name)
         t1 = time.perf_counter()
-        with _progress(f"simulating the {method} method ({engine} engine)", quiet):
-            responses[method] = simulate(scenario, method=method, engine=engine)
-        say(f"simulated {method} on the {responses[method].engine} engine in {time.perf_counter() - t1:.2f} s "
-            f"({len(responses[method].switch_times)} friction switches)")
+        with _progress(f"simulating the {name} method ({engine} engine)", quiet):
+            responses[name] = simulate(scenario, method=method, engine=engine, feedforward=True if two_dof else None)
+        say(f"simulated {name} on the {responses[name].engine} engine in {time.perf_counter() - t1:.2f} s "
+            f"({len(responses[name].switch_times)} friction switches)")
     conv, prop, sched = (responses[m] for m in REPRODUCE_METHODS)
+    extra = {name: responses[name] for name in REPRODUCE_VARIANTS}
     figs = {
-        "fig2_rope_length.png": plot_rope_length(conv, prop, scheduled=sched),
-        "fig3_load_position.png": plot_load_position(conv, prop, scheduled=sched),
-        "fig4_swing_angle.png": plot_swing_angle(conv, prop, scheduled=sched),
+        "fig2_rope_length.png": plot_rope_length(conv, prop, scheduled=sched, responses=extra),
+        "fig3_load_position.png": plot_load_position(conv, prop, scheduled=sched, responses=extra),
+        "fig4_swing_angle.png": plot_swing_angle(conv, prop, scheduled=sched, responses=extra),
     }
+    columns = REPRODUCE_METHODS + REPRODUCE_VARIANTS
     import matplotlib.pyplot as plt  # on first use: the figures are written
 
     with _progress("writing the figures", quiet):
         for fname, cplt in figs.items():
             cplt.figure.savefig(out / fname, dpi=130)
             plt.close(cplt.figure)
-    table = {m: metrics(responses[m], scenario) for m in REPRODUCE_METHODS}
+    table = {m: metrics(responses[m], scenario) for m in columns}
     with open(out / "metrics.csv", "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["metric", "unit", *REPRODUCE_METHODS])
+        w.writerow(["metric", "unit", *columns])
         for name in METRIC_NAMES:
-            w.writerow([name, METRIC_UNITS[name], *(repr(table[m][name]) for m in REPRODUCE_METHODS)])
-    lines = ["| metric | unit | " + " | ".join(REPRODUCE_METHODS) + " |",
-             "|---|---|" + "---:|" * len(REPRODUCE_METHODS)]
+            w.writerow([name, METRIC_UNITS[name], *(repr(table[m][name]) for m in columns)])
+    lines = ["| metric | unit | " + " | ".join(columns) + " |", "|---|---|" + "---:|" * len(columns)]
     for name in METRIC_NAMES:
-        lines.append(f"| {name} | {METRIC_UNITS[name]} | "
-                     + " | ".join(_fmt(table[m][name]) for m in REPRODUCE_METHODS) + " |")
+        lines.append(f"| {name} | {METRIC_UNITS[name]} | " + " | ".join(_fmt(table[m][name]) for m in columns) + " |")
     (out / "metrics.md").write_text("\n".join(lines) + "\n")
     design = {
         "hinf": {"K": hinf.K, "gamma": hinf.gamma, "polytope": hinf.polytope, "l_range": hinf.l_range,
@@ -250,7 +256,8 @@ def _build_parser() -> argparse.ArgumentParser:
             "Design the robust H∞ controller (Theorem 1), the MRAC law (Theorem 2) and the gain-scheduled "
             "H∞ K(l) with its MRAC, print their certificates, simulate the paper's load transfer with exact "
             "stick-slip friction for the conventional (H∞ only), proposed (H∞ + MRAC) and scheduled "
-            "(K(l) + MRAC with P(l)) methods, and write fig2/fig3/fig4 as PNG, the metrics as CSV and "
+            "(K(l) + MRAC with P(l)) methods and the scheduled one with the two-degree-of-freedom reference "
+            "feedforward (scheduled_2dof), and write fig2/fig3/fig4 as PNG, the metrics as CSV and "
             "Markdown (one column per method) and the designs as JSON into --out."
         ),
     )

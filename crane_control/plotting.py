@@ -39,6 +39,7 @@ STYLES = {
     "conventional": {"linestyle": "--", "color": "tab:blue", "label": "conventional"},
     "proposed": {"linestyle": "-", "color": "tab:red", "label": "proposed"},
     "scheduled": {"linestyle": "-.", "color": "tab:green", "label": "scheduled"},
+    "scheduled_2dof": {"linestyle": "-", "color": "tab:purple", "label": "scheduled, 2-DOF"},
 }
 
 #: The paper's figures: (output signal, reference signal or None, y label, title).

@@ -918,3 +918,26 @@ def test_a_sampled_campaign_refuses_what_simulate_sampled_cannot_run():
         run_campaign(2, methods=("proposed",), sampled={"stopping": "creep"}, progress=False)
     with pytest.raises(TypeError, match="sampled must be"):
         run_campaign(2, methods=("proposed",), sampled="encoders", progress=False)
+
+
+# --------------------------------------------------------------------------- two-degree-of-freedom variants
+def test_a_two_dof_variant_is_its_method_with_the_feedforward(base, serial):
+    table = run_campaign(N, SEED, scenario=base, engine="fast", chunk_size=CHUNK, progress=False,
+                         methods=("proposed_2dof", "conventional", "proposed"))
+    assert table["method"].tolist() == ["conventional", "proposed", "proposed_2dof"] * N
+    assert (table["status"] == "ok").all(), table["error"].tolist()
+    # the paper's pair as it was, bit for bit
+    assert_same(table[table["method"] != "proposed_2dof"].reset_index(drop=True), serial)
+    for _, rec in table[table["method"] == "proposed_2dof"].iterrows():
+        sc = sample_scenario(base, rec)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            resp = crane_control.simulate(sc, "proposed", feedforward=True, on_polytope_exit="ignore")
+        expected = metrics(resp, sc)
+        np.testing.assert_array_equal(rec[list(METRIC_NAMES)].to_numpy(float),
+                                      [expected[m] for m in METRIC_NAMES], err_msg=f"sample {rec['sample']}")
+    assert cmp.check_methods(["scheduled_2dof", "scheduled"]) == ("scheduled", "scheduled_2dof")
+    with pytest.raises(ValueError, match="two-degree-of-freedom variant"):
+        cmp.check_methods(["coulomb_ff_2dof"])
+    with pytest.raises(ValueError, match="a sampled campaign runs"):
+        run_campaign(2, 0, scenario=base, methods=("proposed_2dof",), sampled=True, progress=False)

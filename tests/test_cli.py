@@ -40,9 +40,11 @@ def reproduced(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def independent_metrics():
-    """The three methods' metrics from ``simulate`` itself, not through the command line."""
+    """The four columns' metrics from ``simulate`` itself, not through the command line."""
     scenario = paper_scenario()
-    return {m: metrics(simulate(scenario, method=m), scenario) for m in ("conventional", "proposed", "scheduled")}
+    table = {m: metrics(simulate(scenario, method=m), scenario) for m in ("conventional", "proposed", "scheduled")}
+    table["scheduled_2dof"] = metrics(simulate(scenario, method="scheduled", feedforward=True), scenario)
+    return table
 
 
 def _csv_table(out):
@@ -56,19 +58,20 @@ def test_reproduce_end_to_end(reproduced):
     out, printed, _ = reproduced
     assert "H-infinity certificate" in printed and "| final_error |" in printed
     assert "LpvCertificate: gamma" in printed and "ScheduledMracCertificate" in printed
-    assert printed.count("on the fast engine") == 3  # reproduce simulates its three methods on the fast engine
+    assert printed.count("on the fast engine") == 4  # its three methods and the 2-DOF variant, on the fast engine
     for name in ("fig2_rope_length.png", "fig3_load_position.png", "fig4_swing_angle.png"):
         data = (out / name).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
     with open(out / "metrics.csv") as fh:
-        assert next(csv.reader(fh)) == ["metric", "unit", "conventional", "proposed", "scheduled"]
+        assert next(csv.reader(fh)) == ["metric", "unit", "conventional", "proposed", "scheduled", "scheduled_2dof"]
     rows = _csv_table(out)
     assert [r["metric"] for r in rows] == list(METRIC_NAMES)
     table = {r["metric"]: (float(r["conventional"]), float(r["proposed"])) for r in rows}
     assert table["final_error"][1] < table["final_error"][0]
     md = (out / "metrics.md").read_text().splitlines()
-    assert md[0] == "| metric | unit | conventional | proposed | scheduled |" and md[1] == "|---|---|---:|---:|---:|"
-    assert len(md) == len(METRIC_NAMES) + 2 and all(line.count("|") == 6 for line in md)
+    assert md[0] == "| metric | unit | conventional | proposed | scheduled | scheduled_2dof |"
+    assert md[1] == "|---|---|---:|---:|---:|---:|"
+    assert len(md) == len(METRIC_NAMES) + 2 and all(line.count("|") == 7 for line in md)
     design = json.loads((out / "design.json").read_text())
     assert len(design["hinf"]["K"][0]) == 5 and design["hinf"]["gamma"] > 0
     assert len(design["mrac"]["P"]) == 5
@@ -81,26 +84,27 @@ def test_reproduce_scheduled_column_is_the_scheduled_simulation(reproduced, inde
     """Every column of metrics.csv / metrics.md is ``metrics(simulate(paper_scenario(), method=m))``."""
     out, _, _ = reproduced
     rows = {r["metric"]: r for r in _csv_table(out)}
-    md = {line.split("|")[1].strip(): [c.strip() for c in line.split("|")[3:6]]
+    md = {line.split("|")[1].strip(): [c.strip() for c in line.split("|")[3:7]]
           for line in (out / "metrics.md").read_text().splitlines()[2:]}
-    for k, method in enumerate(("conventional", "proposed", "scheduled")):
+    for k, method in enumerate(("conventional", "proposed", "scheduled", "scheduled_2dof")):
         expected = independent_metrics[method]
         # repr() in the CSV round-trips the float; the simulation is deterministic
         np.testing.assert_array_equal([float(rows[n][method]) for n in METRIC_NAMES],
                                       [expected[n] for n in METRIC_NAMES], err_msg=method)
         assert [md[n][k] for n in METRIC_NAMES] == [_fmt(expected[n]) for n in METRIC_NAMES], method
-    # the columns differ: the scheduled one is not a copy of another method's
+    # the columns differ: the scheduled one is not a copy of another method's, nor its 2-DOF variant
     assert rows["settling_time"]["scheduled"] != rows["settling_time"]["proposed"]
+    assert rows["settling_time"]["scheduled_2dof"] != rows["settling_time"]["scheduled"]
 
 
 @pytest.mark.slow
 @pytest.mark.xdist_group("reproduce")  # one reproduce run for the three
-def test_reproduce_returns_three_methods_and_describes_the_scheduled_design(reproduced, independent_metrics):
+def test_reproduce_returns_its_columns_and_describes_the_scheduled_design(reproduced, independent_metrics):
     out, _, table = reproduced
     scenario = paper_scenario()
     lpv, _ = scheduled_design(scenario)
     smrac = scheduled_mrac_design(scenario)
-    assert list(table) == ["conventional", "proposed", "scheduled"]
+    assert list(table) == ["conventional", "proposed", "scheduled", "scheduled_2dof"]
     for method, values in table.items():
         np.testing.assert_array_equal([values[n] for n in METRIC_NAMES],
                                       [independent_metrics[method][n] for n in METRIC_NAMES], err_msg=method)

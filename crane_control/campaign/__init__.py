@@ -55,7 +55,7 @@ from .statistics import (
     paired_table,
     statistics_markdown,
 )
-from .table import METHOD_ORDER, TABLE_COLUMNS, TABLE_METHOD_ORDER, check_methods
+from .table import METHOD_ORDER, TABLE_COLUMNS, TABLE_METHOD_ORDER, TWO_DOF_SUFFIX, check_methods
 
 __all__ = [
     "UncertaintyRanges",
@@ -64,6 +64,7 @@ __all__ = [
     "TABLE_COLUMNS",
     "METHOD_ORDER",
     "TABLE_METHOD_ORDER",
+    "TWO_DOF_SUFFIX",
     "check_methods",
     "COMPARISON_COLUMNS",
     "compare_methods",

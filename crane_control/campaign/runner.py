@@ -42,7 +42,7 @@ from ..metrics import metrics
 from ..scenario import Scenario, paper_scenario
 from ..simulate import ENGINES, simulate
 from .sampling import FACTOR_COLUMNS, UncertaintyRanges, check_sample_count, latin_hypercube, sample_scenario
-from .table import METHOD_ORDER, TABLE_COLUMNS, check_methods, empty_row, sort_table, table_frame
+from .table import METHOD_ORDER, TABLE_COLUMNS, check_methods, empty_row, sort_table, split_method, table_frame
 
 __all__ = [
     "RECORDED_ERRORS",
@@ -195,14 +195,16 @@ def check_sampled(sampled: Any, methods: tuple[str, ...]) -> dict[str, Any] | No
 
 def _run_method(scenario: Scenario, method: str, engine: str, hinf: Any, mrac: Any, row: dict[str, Any],
                 sampled: dict[str, Any] | None = None) -> None:
-    """Simulate one method and fill its row (metrics, or status/error when it fails)."""
+    """Simulate one method (or its 2-DOF variant, ``split_method``) and fill its row (metrics, or status/error)."""
+    method, two_dof = split_method(method)
     try:
         if sampled is not None:
             from ..sampled import simulate_sampled
 
             resp = simulate_sampled(scenario, method, hinf, mrac, **sampled)
         else:
-            resp = simulate(scenario, method=method, engine=engine, hinf=hinf, mrac=mrac)
+            resp = simulate(scenario, method=method, engine=engine, hinf=hinf, mrac=mrac,
+                            feedforward=True if two_dof else None)
     except RECORDED_ERRORS as exc:
         row.update(status="error", error=_describe_error(exc))
         return
@@ -287,7 +289,7 @@ def run_samples(samples: pd.DataFrame, scenario_state: dict[str, Any], design: s
                 continue
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
-                shared = method in METHOD_ORDER  # the baselines design their own gains (method_setup)
+                shared = split_method(method)[0] in METHOD_ORDER  # the baselines design their own (method_setup)
                 # a sampled run sizes its own MRAC for the encoders' noise (simulate_sampled's default)
                 _run_method(scenario, method, engine, hinf if shared else None,
                             mrac if shared and sampled is None else None, row, sampled)
@@ -728,9 +730,12 @@ def run_campaign(
         Methods of :data:`~crane_control.methods.METHODS` to run on every
         sample (default :data:`~crane_control.campaign.METHOD_ORDER`, the
         paper's pair; e.g. add ``"lqr", "zvd", "coulomb_ff",
-        "scheduled_hinf"``).  The default keeps the pair's campaigns as they
-        were (tables, checkpoints) and their cost: ``"scheduled_hinf"`` adds
-        a semidefinite design per crane, i.e. per sample with
+        "scheduled_hinf"``), or their two-degree-of-freedom variants, the
+        method's name with the suffix ``"_2dof"`` (``"scheduled_2dof"``:
+        ``simulate(..., feedforward=True)``; continuous-time campaigns only).
+        The default keeps the pair's campaigns as they were (tables,
+        checkpoints) and their cost: ``"scheduled_hinf"`` adds a
+        semidefinite design per crane, i.e. per sample with
         ``design="per_sample"``.
     sampled : None, True or dict, optional
         Run each method as the digital controller of
@@ -816,7 +821,7 @@ def run_campaign(
             # campaign at once (instead of failing every sample) and forked workers inherit the cached design
             scenario.designs()
             for method in methods:
-                method_setup(scenario, method)
+                method_setup(scenario, split_method(method)[0])
                 if sampled is not None:
                     # the observer and the noise-aware MRAC too: a forked worker must not start a solver (its
                     # thread pool was started here, and a fork keeps its locks but not its threads)

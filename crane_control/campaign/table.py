@@ -2,7 +2,7 @@
 
 ONE ROW PER (SAMPLE, METHOD), sorted by ``sample`` then ``method`` (in the
 order of :data:`TABLE_METHOD_ORDER`: ``"conventional"`` before
-``"proposed"``, then the baselines), with the columns
+``"proposed"``, then the baselines, then their two-degree-of-freedom variants), with the columns
 :data:`TABLE_COLUMNS`: ``sample``, ``method``, ``status`` (``"ok"`` or
 ``"error"``), ``error`` (``"Type: message"``, empty when ok), ``warning``
 (warnings the run raised, ``" | "``-joined, empty if none), the factors
@@ -23,12 +23,31 @@ from ..metrics import METRIC_NAMES
 from .sampling import FACTOR_COLUMNS
 
 __all__ = ["METHOD_ORDER", "TABLE_METHOD_ORDER", "TABLE_COLUMNS", "empty_row", "table_frame", "sort_table",
-           "check_methods", "table_methods"]
+           "check_methods", "table_methods", "TWO_DOF_SUFFIX", "split_method"]
 
 #: The methods a campaign runs by default (the paper's pair), in table order.
 METHOD_ORDER = ("conventional", "proposed")
-#: Every method, in table order: the paper's pair first, then the others of ``METHODS``.
-TABLE_METHOD_ORDER = METHOD_ORDER + tuple(m for m in METHODS if m not in METHOD_ORDER)
+#: The suffix of a method's two-degree-of-freedom variant in a campaign (``"scheduled_2dof"``): the method run
+#: with ``simulate(..., feedforward=True)``, an extra row beside the method as the paper prints it.
+TWO_DOF_SUFFIX = "_2dof"
+_PLAIN_ORDER = METHOD_ORDER + tuple(m for m in METHODS if m not in METHOD_ORDER)
+#: Every method, in table order: the paper's pair first, then the others of ``METHODS``, then the 2-DOF variants
+#: of those that take the reference feedforward (all but ``"coulomb_ff"``, which has its own).
+TABLE_METHOD_ORDER = _PLAIN_ORDER + tuple(m + TWO_DOF_SUFFIX for m in _PLAIN_ORDER if m != "coulomb_ff")
+
+
+def split_method(name: str) -> tuple[str, bool]:
+    """``(method, two_dof)`` of a campaign's method name: the method of ``METHODS`` and whether it is its 2-DOF variant.
+
+    Examples
+    --------
+    >>> from crane_control.campaign.table import split_method
+    >>> split_method("scheduled_2dof"), split_method("scheduled")
+    (('scheduled', True), ('scheduled', False))
+    """
+    if name.endswith(TWO_DOF_SUFFIX):
+        return name[:-len(TWO_DOF_SUFFIX)], True
+    return name, False
 
 
 def check_methods(methods: Any) -> tuple[str, ...]:
@@ -39,10 +58,13 @@ def check_methods(methods: Any) -> tuple[str, ...]:
     >>> from crane_control.campaign import check_methods
     >>> check_methods(["lqr", "proposed", "conventional"])  # in table order
     ('conventional', 'proposed', 'lqr')
+    >>> check_methods(["scheduled_2dof", "scheduled"])  # a method and its two-degree-of-freedom variant
+    ('scheduled', 'scheduled_2dof')
     >>> check_methods(["proposed", "pid"])
     Traceback (most recent call last):
         ...
-    ValueError: methods = ('proposed', 'pid') is invalid: give distinct names from [...]
+    ValueError: methods = ('proposed', 'pid') is invalid: give distinct names from [...], or a method's
+    two-degree-of-freedom variant (its name + '_2dof', not for 'coulomb_ff')
     """
     if isinstance(methods, str):
         methods = (methods,)
@@ -50,9 +72,11 @@ def check_methods(methods: Any) -> tuple[str, ...]:
         given = tuple(methods)
     except TypeError:
         raise TypeError(f"methods must be a sequence of method names, got {methods!r}") from None
-    unknown = [m for m in given if m not in METHODS]
+    unknown = [m for m in given if m not in TABLE_METHOD_ORDER]
     if unknown or not given or len(set(given)) != len(given):
-        raise ValueError(f"methods = {given!r} is invalid: give distinct names from {list(METHODS)}")
+        raise ValueError(f"methods = {given!r} is invalid: give distinct names from {list(METHODS)}, or a "
+                         f"method's two-degree-of-freedom variant (its name + {TWO_DOF_SUFFIX!r}, not for "
+                         f"'coulomb_ff')")
     return tuple(m for m in TABLE_METHOD_ORDER if m in given)
 
 
