@@ -375,7 +375,9 @@ def _dead_zone_law(S, lc, p1, p2, p3, e0, e1, e2, e3, e4, w1, w2, w3, v0, v1, v2
             mu * (-S[S_G3] * p3 * s - sigma * w3) - a * sz * w3)
 
 
-@njit(inline=True)
+# not inlined (unlike the loop's other parts): a call only in 2-DOF runs, where inlining would grow every
+# compiled kernel by a third and its compile time with it
+@njit
 def _nominal(t, x, S, Pr, r, lr, lrd, lrdd):
     """The 2-DOF nominal ``(ξ*, γ*, ξ'*, γ'*, u*)`` (``feedforward == FF_TWO_DOF``), as the ``nominal`` block.
 
@@ -398,7 +400,14 @@ def _nominal(t, x, S, Pr, r, lr, lrd, lrdd):
     return xi, gam, xid, gd, u
 
 
-@njit(inline=True)
+@njit
+def _two_dof_current(t, x, S, Pr, r, lr, lrd, lrdd, gain):
+    """``(u_ff, ξ*, γ*, ξ'*, γ'*)``: ``u_ff = u* - K(l) x_s*`` of the nominal (:func:`_nominal`), ``x_e* = x[11]``."""
+    n0, n1, n2, n3, u_star = _nominal(t, x, S, Pr, r, lr, lrd, lrdd)
+    return u_star - (gain[0] * n0 + gain[1] * n1 + gain[2] * n2 + gain[3] * n3 + gain[4] * x[11]), n0, n1, n2, n3
+
+
+@njit
 def _nominal_rates(t, x, S, r, dx):
     """The ``nominal`` block's states: the prefilter ``(ω/(s+ω))⁴`` of ``r`` and ``x_e*' = r - x_p*``."""
     z0 = x[7]
@@ -461,9 +470,8 @@ def _loop_signals(t, x, mode, Pc, Ph, Pr, K, S, friction, adaptive, SH, GX, GY, 
         I_t = u_rc - u_ad
     nominal = (0.0, 0.0, 0.0, 0.0, 0.0)
     if feedforward == FF_TWO_DOF:
-        n0, n1, n2, n3, u_star = _nominal(t, x, S, Pr, r, lr, lrd, lrdd)
+        u_ff, n0, n1, n2, n3 = _two_dof_current(t, x, S, Pr, r, lr, lrd, lrdd, gain)
         nominal = (n0, n1, n2, n3, x[11])
-        u_ff = u_star - (gain[0] * n0 + gain[1] * n1 + gain[2] * n2 + gain[3] * n3 + gain[4] * x[11])
         I_t = I_t + u_ff
     elif feedforward:
         u_ff = eq.coulomb_ff_current(S[S_FFIC], S[S_FFBAND], xd, shaped_reference_rate(S, SH, t))
