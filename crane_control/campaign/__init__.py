@@ -55,7 +55,7 @@ from .statistics import (
     paired_table,
     statistics_markdown,
 )
-from .table import METHOD_ORDER, TABLE_COLUMNS, TABLE_METHOD_ORDER, TWO_DOF_SUFFIX, check_methods
+from .table import METHOD_ORDER, TABLE_COLUMNS, TABLE_METHOD_ORDER, TWO_DOF_METHODS, TWO_DOF_SUFFIX, check_methods
 
 __all__ = [
     "UncertaintyRanges",
@@ -65,6 +65,7 @@ __all__ = [
     "METHOD_ORDER",
     "TABLE_METHOD_ORDER",
     "TWO_DOF_SUFFIX",
+    "TWO_DOF_METHODS",
     "check_methods",
     "COMPARISON_COLUMNS",
     "compare_methods",

@@ -23,17 +23,19 @@ from ..metrics import METRIC_NAMES
 from .sampling import FACTOR_COLUMNS
 
 __all__ = ["METHOD_ORDER", "TABLE_METHOD_ORDER", "TABLE_COLUMNS", "empty_row", "table_frame", "sort_table",
-           "check_methods", "table_methods", "TWO_DOF_SUFFIX", "split_method"]
+           "check_methods", "table_methods", "TWO_DOF_SUFFIX", "TWO_DOF_METHODS", "split_method"]
 
 #: The methods a campaign runs by default (the paper's pair), in table order.
 METHOD_ORDER = ("conventional", "proposed")
 #: The suffix of a method's two-degree-of-freedom variant in a campaign (``"scheduled_2dof"``): the method run
 #: with ``simulate(..., feedforward=True)``, an extra row beside the method as the paper prints it.
 TWO_DOF_SUFFIX = "_2dof"
-_PLAIN_ORDER = METHOD_ORDER + tuple(m for m in METHODS if m not in METHOD_ORDER)
-#: Every method, in table order: the paper's pair first, then the others of ``METHODS``, then the 2-DOF variants
-#: of those that take the reference feedforward (all but ``"coulomb_ff"``, which has its own).
-TABLE_METHOD_ORDER = _PLAIN_ORDER + tuple(m + TWO_DOF_SUFFIX for m in _PLAIN_ORDER if m != "coulomb_ff")
+#: Every method, in table order: the paper's pair first, then the others of ``METHODS``.
+TABLE_METHOD_ORDER = METHOD_ORDER + tuple(m for m in METHODS if m not in METHOD_ORDER)
+#: The 2-DOF variants, in table order after every method: those of the methods that take the reference
+#: feedforward (all but ``"coulomb_ff"``, which has its own).
+TWO_DOF_METHODS = tuple(m + TWO_DOF_SUFFIX for m in TABLE_METHOD_ORDER if m != "coulomb_ff")
+_ROW_ORDER = TABLE_METHOD_ORDER + TWO_DOF_METHODS
 
 
 def split_method(name: str) -> tuple[str, bool]:
@@ -72,12 +74,12 @@ def check_methods(methods: Any) -> tuple[str, ...]:
         given = tuple(methods)
     except TypeError:
         raise TypeError(f"methods must be a sequence of method names, got {methods!r}") from None
-    unknown = [m for m in given if m not in TABLE_METHOD_ORDER]
+    unknown = [m for m in given if m not in _ROW_ORDER]
     if unknown or not given or len(set(given)) != len(given):
         raise ValueError(f"methods = {given!r} is invalid: give distinct names from {list(METHODS)}, or a "
                          f"method's two-degree-of-freedom variant (its name + {TWO_DOF_SUFFIX!r}, not for "
                          f"'coulomb_ff')")
-    return tuple(m for m in TABLE_METHOD_ORDER if m in given)
+    return tuple(m for m in _ROW_ORDER if m in given)
 
 
 def table_methods(table: pd.DataFrame) -> tuple[str, ...]:
@@ -93,7 +95,7 @@ def table_methods(table: pd.DataFrame) -> tuple[str, ...]:
     ('conventional', 'proposed')
     """
     present = set(table["method"].unique()) if len(table) else set(METHOD_ORDER)
-    return tuple(m for m in TABLE_METHOD_ORDER if m in present)
+    return tuple(m for m in _ROW_ORDER if m in present)
 #: Columns of the campaign table, in order.
 TABLE_COLUMNS = ("sample", "method", "status", "error", "warning", *FACTOR_COLUMNS, *METRIC_NAMES)
 
@@ -147,7 +149,7 @@ def table_frame(rows: list[dict[str, Any]]) -> pd.DataFrame:
 
 
 def sort_table(table: pd.DataFrame) -> pd.DataFrame:
-    """Sort by sample, then by method in :data:`TABLE_METHOD_ORDER`.
+    """Sort by sample, then by method in :data:`TABLE_METHOD_ORDER`, the 2-DOF variants last (:data:`TWO_DOF_METHODS`).
 
     Examples
     --------
@@ -158,6 +160,6 @@ def sort_table(table: pd.DataFrame) -> pd.DataFrame:
     >>> sort_table(table_frame(rows))[["sample", "method"]].values.tolist()
     [[0, 'conventional'], [0, 'proposed'], [0, 'lqr'], [1, 'conventional'], [1, 'proposed'], [1, 'lqr']]
     """
-    order = table["method"].map({m: i for i, m in enumerate(TABLE_METHOD_ORDER)})
+    order = table["method"].map({m: i for i, m in enumerate(_ROW_ORDER)})
     idx = np.lexsort((order.to_numpy(), table["sample"].to_numpy()))
     return table.iloc[idx].reset_index(drop=True)
