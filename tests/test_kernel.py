@@ -878,8 +878,9 @@ def test_fused_rhs_with_feedforward_matches_block_rhs(off_nominal, rng, method, 
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("method", ["proposed", "scheduled"])
-@pytest.mark.parametrize("reference", ["eq29", "transfer"])
+# the prefiltered eq. (29) with the scheduled gain and its dead-zone law; the exact transfer with the constant
+# gain and the sigma law (the right-hand sides of the other pairs are pinned above)
+@pytest.mark.parametrize("method, reference", [("scheduled", "eq29"), ("proposed", "transfer")])
 def test_fast_matches_blocks_with_feedforward(off_nominal, method, reference):
     """A 2-DOF run on both engines: the same friction switches, |Δx_p| <= 1e-9 m."""
     sc = off_nominal.replace(horizon=2.5, n_points=501)

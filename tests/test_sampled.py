@@ -415,8 +415,10 @@ PIN_CASES = {
     # the paper's method, exact velocities, the explicit step (25 friction switches in 1.2 s)
     "proposed_explicit": (dict(horizon=1.2),
                           dict(method="proposed", counts=None, velocity="exact", adaptation_step="explicit")),
-    # a design that integrates the trolley's error (tracked="trolley"): the integrator and the reference model
-    "proposed_trolley": (dict(horizon=1.2, hinf_options={"tracked": "trolley"}),
+    # a design that integrates the trolley's error (tracked="trolley"): the integrator and the reference model; on
+    # a load heavier than the design's, with the hoist servo's integral action (its state follows the crane's)
+    "proposed_trolley": (dict(horizon=1.2, hinf_options={"tracked": "trolley"}, crane=CraneParameters(m_p=0.779),
+                              design_crane=CraneParameters(), hoist_omega_i=5.0),
                          dict(method="proposed", counts=4096)),
     # a sensor a sample late with noise before its counts: the measurement model on both engines
     "delayed_noisy": (dict(horizon=0.8),
@@ -427,10 +429,6 @@ PIN_CASES = {
     # difference's loop amplifies a 1e-15 discrepancy by 1e7 in 0.6 s: no two implementations stay within 1e-9)
     "smooth_difference": (dict(horizon=0.6, friction="smooth"),
                           dict(method="scheduled", counts=None, velocity="difference")),
-    # a load heavier than the design's and the hoist servo's integral action (its state follows the crane's)
-    "hoist_integral": (dict(horizon=0.8, crane=CraneParameters(m_p=0.779), design_crane=CraneParameters(),
-                            hoist_omega_i=5.0),
-                       dict(method="proposed", counts=4096)),
 }
 
 
