@@ -489,7 +489,11 @@ def loop_rhs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, GX, 
     State order (as ``closed_loop(...).state_labels``): ``xi, gamma, l,
     xi_dot, gamma_dot, l_dot, x_e``, when ``adaptive`` ``x_r[0..4],
     W_hat[0..2]``, and last, when the hoist servo has integral action
-    (``S[S_OMEGAI] > 0``), its ``e_int``.
+    (``S[S_OMEGAI] > 0``), its ``e_int``.  With the 2-DOF feedforward
+    (``feedforward == FF_TWO_DOF``) the nominal block's five states
+    (:data:`~crane_control.feedforward.FEEDFORWARD_STATES`) are
+    ``x[7..11]``: in an adaptive loop in the reference model's place, since
+    the nominal is the adaptive law's reference trajectory.
 
     Returns
     -------
