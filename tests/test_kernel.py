@@ -812,22 +812,31 @@ def heavy_load():
     return paper_scenario(crane=CraneParameters(m_p=0.779), design_crane=CraneParameters(), hoist_omega_i=5.0)
 
 
+def _assert_fused_matches_blocks(sys_, packed, rng, tol, t_max, n=8):
+    """The fused rhs and outputs against the block loop's at ``n`` random states per friction mode, times in
+    ``[0, t_max]``, to ``tol`` (0: bit for bit); returns every ``(t, x, dx)`` for the caller's own checks."""
+    samples = []
+    for mode in ("stick", "slip+", "slip-"):
+        for _ in range(n):
+            x = _random_state(rng, sys_.nstates, mode)
+            t = rng.uniform(0.0, t_max)
+            dx, _ = kn.fused_rhs(packed, t, x, mode)
+            params = {"crane_mode": mode}
+            np.testing.assert_allclose(dx, sys_.dynamics(t, x, [], params), rtol=tol, atol=tol)
+            np.testing.assert_allclose(kn.fused_outputs(packed, t, x, mode), sys_.output(t, x, [], params),
+                                       rtol=tol, atol=tol)
+            samples.append((t, x, dx))
+    return samples
+
+
 @pytest.mark.parametrize("method", ["conventional", "proposed", "scheduled"])
 def test_fused_rhs_with_hoist_integral_matches_block_rhs(heavy_load, rng, method):
     sys_ = closed_loop(heavy_load, method)
     packed = kn.pack_loop(heavy_load, method)
     assert packed.state_labels == sys_.state_labels and packed.state_labels[-1] == "hoist_e_int"
-    atol = 0.0 if method != "scheduled" else 1e-9  # the scheduled 5x5 solve rounds differently from LAPACK's
-    for mode in ("stick", "slip+", "slip-"):
-        for _ in range(8):
-            x = _random_state(rng, sys_.nstates, mode)
-            t = rng.uniform(0.0, 3.0)
-            dx, _ = kn.fused_rhs(packed, t, x, mode)
-            params = {"crane_mode": mode}
-            np.testing.assert_allclose(dx, sys_.dynamics(t, x, [], params), rtol=atol, atol=atol)
-            np.testing.assert_allclose(kn.fused_outputs(packed, t, x, mode), sys_.output(t, x, [], params),
-                                       rtol=atol, atol=atol)
-            assert dx[-1] == heavy_load.rope.value(t)[0] - x[2]  # e_int' = l_ref - l
+    tol = 0.0 if method != "scheduled" else 1e-9  # the scheduled 5x5 solve rounds differently from LAPACK's
+    for t, x, dx in _assert_fused_matches_blocks(sys_, packed, rng, tol, 3.0):
+        assert dx[-1] == heavy_load.rope.value(t)[0] - x[2]  # e_int' = l_ref - l
 
 
 @pytest.mark.slow
@@ -865,16 +874,7 @@ def test_fused_rhs_with_feedforward_matches_block_rhs(off_nominal, rng, method, 
     packed = kn.pack_loop(sc, method, feedforward=feedforward)
     assert packed.feedforward == kn.packing.FF_TWO_DOF
     assert packed.state_labels == sys_.state_labels and packed.output_labels == sys_.output_labels
-    tol = 1e-10 if method.startswith("scheduled") else 0.0
-    for mode in ("stick", "slip+", "slip-"):
-        for _ in range(8):
-            x = _random_state(rng, sys_.nstates, mode)
-            t = rng.uniform(0.0, 2.5)
-            dx, _ = kn.fused_rhs(packed, t, x, mode)
-            params = {"crane_mode": mode}
-            np.testing.assert_allclose(dx, sys_.dynamics(t, x, [], params), rtol=tol, atol=tol)
-            np.testing.assert_allclose(kn.fused_outputs(packed, t, x, mode), sys_.output(t, x, [], params),
-                                       rtol=tol, atol=tol)
+    _assert_fused_matches_blocks(sys_, packed, rng, 1e-10 if method.startswith("scheduled") else 0.0, 2.5)
 
 
 @pytest.mark.slow
