@@ -14,6 +14,26 @@ import crane_control as cc
 short = cc.paper_scenario().replace(horizon=0.05, n_points=11)
 for method in ("proposed", "scheduled"):
     getattr(cc, {engine!r})(short, method)
+{extra}"""
+# With the continuous engine, the integrator's parts that the kernel's tests and Examples call on their own
+# (each a compile of the whole model, about 14 s together): the sampled engine's compile takes as long again,
+# so this fits in its shadow instead of on a worker.
+_WARM_UP_PARTS = """
+import numpy as np
+from crane_control import equations as eq
+from crane_control import kernel as kn
+from crane_control.kernel.loop import model_rhs_inline
+from crane_control.kernel.rk import dense_eval, locate_event, new_work, start_segment, tableau, take_step
+packed = kn.pack_loop(cc.paper_scenario(), "conventional")
+args, tab, work, mode = packed.args(), tableau("DOP853"), new_work(7), eq.MODE_SLIP_POS
+y, f = np.array([0.0, 0.0, 0.6, 0.01, 0.0, 0.0, 0.0]), np.zeros(7)
+ok, h, _ = start_segment(0.0, y, f, mode, args, tab, 1.0, 1e-8, 1e-10, 0.02, work)
+step = take_step(0.0, y, f, h, mode, args, tab, 1.0, 1e-8, 1e-10, 0.02, np.inf, True, packed.f_s, y[3], 1.0, work)
+locate_event(0.0, step[2], y[3], step[5], step[3], y, mode, packed.f_s, args, tab, work)
+dense_eval(tab[0], step[2], 0.0, step[3], y, work[1], np.zeros(7))
+kn.fused_rhs(packed, 0.1, y, "stick")
+kn.fused_outputs(packed, 0.1, y, "stick")
+model_rhs_inline(0.1, y, eq.MODE_STICK, args, np.zeros(7))
 """
 
 
@@ -33,9 +53,10 @@ def pytest_sessionstart(session):
     import subprocess
     import sys
 
-    runs = [subprocess.Popen([sys.executable, "-c", _WARM_UP.format(engine=engine)], stdout=subprocess.DEVNULL,
-                             stderr=subprocess.PIPE, text=True)
-            for engine in ("simulate", "simulate_sampled")]
+    codes = [_WARM_UP.format(engine="simulate", extra=_WARM_UP_PARTS), _WARM_UP.format(engine="simulate_sampled",
+                                                                                      extra="")]
+    runs = [subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                             text=True) for code in codes]
     for run in runs:
         _, err = run.communicate()
         if run.returncode:  # the tests that call the engine report it; the warm-up only saves time
