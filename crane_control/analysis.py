@@ -72,14 +72,16 @@ def open_loop(design: HinfDesign, l: float, name: str | None = None) -> ct.State
     """
     d = _design(design)
     l = check_rope_length(l)
-    return generalized_plant(d.crane, l, d.Cz, d.Dz, name=name or f"P_l{l * 1000:.0f}mm", tracked=d.tracked)
+    return generalized_plant(d.crane, l, d.Cz, d.Dz, name=name or f"P_l{l * 1000:.0f}mm", tracked=d.tracked,
+                             load_disturbance=d.load_disturbance)
 
 
 def servo_closed_loop(design: HinfDesign, l: float, name: str | None = None) -> ct.StateSpace:
     """Frozen-l closed loop ``G_zw`` of the design: exactly the system Theorem 1 bounds.
 
-    Input ``w`` (``= -F_n``, the friction disturbance); outputs
-    ``z[0..nz-1]``; states ``xi, gamma, xi_dot, gamma_dot, x_e``.
+    Input ``w`` (``= -F_n``, the friction disturbance; and ``w_load`` for a
+    design with the load channel); outputs ``z[0..nz-1]``; states
+    ``xi, gamma, xi_dot, gamma_dot, x_e``.
     ``control.linfnorm(servo_closed_loop(design, l))`` is the frozen norm that
     the certificate's grid reports.  For the reference, load position and
     current channels use :func:`servo_tracking_loop`.
@@ -103,7 +105,7 @@ def servo_closed_loop(design: HinfDesign, l: float, name: str | None = None) -> 
     """
     d = _design(design)
     return closed_loop_zw(d.crane, l, d.K, d.Cz, d.Dz, name=name or f"G_zw_l{check_rope_length(l) * 1000:.0f}mm",
-                          tracked=d.tracked)
+                          tracked=d.tracked, load_disturbance=d.load_disturbance)
 
 
 def servo_tracking_loop(design: HinfDesign, l: float, name: str | None = None) -> ct.StateSpace:
@@ -252,7 +254,8 @@ def hinf_norms(design: HinfDesign, ls=200) -> FrozenNorms:
     True
     """
     d = _design(design)
-    fn = frozen_hinf_norms(d.crane, d.K, d.Cz, d.Dz, _lengths(d, ls), tracked=d.tracked)
+    fn = frozen_hinf_norms(d.crane, d.K, d.Cz, d.Dz, _lengths(d, ls), tracked=d.tracked,
+                           load_disturbance=d.load_disturbance)
     return dataclasses.replace(fn, gamma=float(d.gamma))
 
 

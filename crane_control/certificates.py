@@ -252,11 +252,13 @@ class FrozenNorms:
 
 def frozen_hinf_norms(crane: CraneParameters, K: np.ndarray, Cz: np.ndarray, Dz: np.ndarray,
                       ls: Sequence[float] | np.ndarray, tol: float = 1e-10, *,
-                      tracked: str = "load") -> FrozenNorms:
+                      tracked: str = "load", load_disturbance: bool = False) -> FrozenNorms:
     """Frozen-l closed-loop ``||G_zw||∞`` with python-control on the rope lengths ``ls``.
 
     ``tracked`` is the servo integrator's position
-    (:func:`~crane_control.linear.servo_matrices`).
+    (:func:`~crane_control.linear.servo_matrices`); ``load_disturbance``
+    adds the load-force input ``w_load``
+    (:func:`~crane_control.linear.load_force_column`).
 
     Notes
     -----
@@ -287,10 +289,10 @@ def frozen_hinf_norms(crane: CraneParameters, K: np.ndarray, Cz: np.ndarray, Dz:
     if L.size == 0:
         return FrozenNorms(l=L, norm=norm, max_real_pole=np.empty(0), peak_frequency=fpk)
     K = np.atleast_2d(np.asarray(K, dtype=float))
-    A_s, B_s, B_ef = servo_matrices_stack(crane, L, tracked)
+    A_s, B_s, B_ef = servo_matrices_stack(crane, L, tracked, load_disturbance=load_disturbance)
     A_cl = A_s + B_s @ K
     C = np.asarray(Cz, dtype=float) + np.asarray(Dz, dtype=float).reshape(-1, 1) @ K
-    D = np.zeros((C.shape[0], 1))
+    D = np.zeros((C.shape[0], B_ef.shape[2]))
     mr = np.linalg.eigvals(A_cl).real.max(axis=-1)
     for i in np.flatnonzero(mr < 0):
         g, f = ct.linfnorm(ct.ss(A_cl[i], B_ef[i], C, D), tol=tol)
@@ -300,7 +302,8 @@ def frozen_hinf_norms(crane: CraneParameters, K: np.ndarray, Cz: np.ndarray, Dz:
 
 def hinf_vertex_eigenvalues(crane: CraneParameters, vertices, Cz, Dz, K, X, gamma, *,
                             decay_rate: float | None = None, cone_angle: float | None = None,
-                            max_speed: float | None = None, tracked: str = "load"):
+                            max_speed: float | None = None, tracked: str = "load",
+                            load_disturbance: bool = False):
     """The printed LMIs of Theorem 1 in physical units at every vertex: largest eigenvalues.
 
     Parameters
@@ -317,6 +320,9 @@ def hinf_vertex_eigenvalues(crane: CraneParameters, vertices, Cz, Dz, K, X, gamm
     tracked : {"load", "trolley"}
         The servo integrator's position of the model
         (:func:`~crane_control.linear.servo_matrices`).
+    load_disturbance : bool
+        ``B_ef`` with the load-force column
+        (:func:`~crane_control.linear.servo_matrices_theta`).
 
     Returns
     -------
@@ -358,7 +364,7 @@ def hinf_vertex_eigenvalues(crane: CraneParameters, vertices, Cz, Dz, K, X, gamm
     region = {"decay_rate": decay_rate, "cone_angle": cone_angle, "max_speed": max_speed}
     vmax, vrel, rmax = [], [], []
     for t1, t2 in vertices:
-        A, B, B_ef = servo_matrices_theta(crane, t1, t2, tracked)
+        A, B, B_ef = servo_matrices_theta(crane, t1, t2, tracked, load_disturbance=load_disturbance)
         AXBY = A @ X + B @ Y
         L = bounded_real_matrix(AXBY, B_ef, M, float(gamma) ** 2)
         vmax.append(max_eig(L))
@@ -406,6 +412,8 @@ class HinfCertificate:
     tracked : {"load", "trolley"}
         The servo integrator's position of the model the numbers were
         evaluated with (:func:`~crane_control.linear.servo_matrices`).
+    load_disturbance : bool
+        Whether ``w`` includes the load-force channel ``w_load``.
 
     Examples
     --------
@@ -439,6 +447,7 @@ class HinfCertificate:
     grid_max_real: np.ndarray = field(repr=False)
     grid_rtol: float = GRID_RTOL
     tracked: str = "load"
+    load_disturbance: bool = False
 
     # -- the verification ---------------------------------------------------------------------
     @property
@@ -526,6 +535,8 @@ class HinfCertificate:
         ]
         if self.tracked != "load":  # the paper's load integrator goes without saying
             rows.append(("servo integrator", f"x_e' = r - xi (tracked = {self.tracked!r})"))
+        if self.load_disturbance:  # the paper's matched friction alone goes without saying
+            rows.append(("disturbances", "w = -F_n (matched friction) and w_load (a force at the load)"))
         rows += [
             ("gamma_inf", f"{self.gamma:.6g}"),
             ("proves", self.proves),

@@ -651,18 +651,19 @@ def default_weights(crane: CraneParameters | None = None,
 # ---------------------------------------------------------------------------------------------
 
 
-def _vertex_values(crane, vertices, Cz, Dz, K, X, gamma, limits, tracked):
+def _vertex_values(crane, vertices, Cz, Dz, K, X, gamma, limits, tracked, load_disturbance=False):
     region = _region_scaled(limits, 1.0)
     return hinf_vertex_eigenvalues(crane, vertices, Cz, Dz, K, X, gamma, decay_rate=region["decay_rate"],
                                    cone_angle=region["cone_angle"], max_speed=region["max_speed"],
-                                   tracked=tracked)
+                                   tracked=tracked, load_disturbance=load_disturbance)
 
 
 def _certificate(design_like, K, X, gamma, info_solver, info_status, solve_time, max_violation,
                  grid) -> HinfCertificate:
     d = design_like
     # the design's own servo model (its tracked position), so the re-check proves the loop that was designed
-    vmax, vrel, rmax, xmin = _vertex_values(d.crane, d.vertices, d.Cz, d.Dz, K, X, gamma, d.limits, d.tracked)
+    vmax, vrel, rmax, xmin = _vertex_values(d.crane, d.vertices, d.Cz, d.Dz, K, X, gamma, d.limits, d.tracked,
+                                            d.load_disturbance)
     if grid is None or grid is False:
         ls = np.empty(0)
     elif grid is True:
@@ -673,7 +674,7 @@ def _certificate(design_like, K, X, gamma, info_solver, info_status, solve_time,
         ls = np.linspace(d.l_range[0], d.l_range[1], int(grid))
     else:
         ls = np.asarray(grid, dtype=float).ravel()
-    fn = frozen_hinf_norms(d.crane, K, d.Cz, d.Dz, ls, tracked=d.tracked)
+    fn = frozen_hinf_norms(d.crane, K, d.Cz, d.Dz, ls, tracked=d.tracked, load_disturbance=d.load_disturbance)
     norms, maxre = fn.norm, fn.max_real_pole
     return HinfCertificate(
         polytope=d.polytope, vertices=tuple(d.vertices), gamma=float(gamma), vertex_max_eig=vmax,
@@ -681,7 +682,7 @@ def _certificate(design_like, K, X, gamma, info_solver, info_status, solve_time,
         region_max_eig=rmax, x_min_eig=xmin, gain_norm=float(np.linalg.norm(K, 2)),
         max_gain=d.limits.max_gain, margin=d.margin, solver=info_solver, status=info_status,
         solve_time=solve_time, max_violation=max_violation, grid_l=ls, grid_norm=norms, grid_max_real=maxre,
-        tracked=d.tracked,
+        tracked=d.tracked, load_disturbance=d.load_disturbance,
     )
 
 
@@ -725,6 +726,9 @@ class HinfDesign:
         The position whose error the servo integrator integrates, the model
         the design and its certificate use (:func:`crane_control.linear.servo_matrices`):
         ``"load"`` (the paper) or ``"trolley"``.
+    load_disturbance : bool
+        Whether the generalized plant has the load-force channel ``w_load``
+        besides the matched friction (:func:`design_hinf`).
 
     Examples
     --------
@@ -760,6 +764,7 @@ class HinfDesign:
     backoff: float | None = None
     solve_attempts: tuple[str, ...] = field(default=(), repr=False)
     tracked: str = "load"
+    load_disturbance: bool = False
 
     @property
     def solver(self) -> str:
@@ -775,13 +780,15 @@ class HinfDesign:
         return np.linalg.eigvals(self.A_cl(l))
 
     def closed_loop(self, l: float, name: str | None = None) -> ct.StateSpace:
-        """Frozen-l closed loop ``G_zw`` from ``w = -F_n`` to ``z[0..nz-1]``.
+        """Frozen-l closed loop ``G_zw`` from ``w = -F_n`` (and ``w_load``) to ``z[0..nz-1]``.
 
-        States ``xi, gamma, xi_dot, gamma_dot, x_e``; input ``w``.  Its
+        States ``xi, gamma, xi_dot, gamma_dot, x_e``; input ``w``, and
+        ``w_load`` when the design has the load channel.  Its
         ``control.linfnorm`` is the frozen norm of the certificate's grid
         (:func:`crane_control.linear.closed_loop_zw`).
         """
-        return closed_loop_zw(self.crane, l, self.K, self.Cz, self.Dz, name=name, tracked=self.tracked)
+        return closed_loop_zw(self.crane, l, self.K, self.Cz, self.Dz, name=name, tracked=self.tracked,
+                              load_disturbance=self.load_disturbance)
 
     def check(self, K: np.ndarray | None = None, X: np.ndarray | None = None, gamma: float | None = None,
               grid: bool | int | np.ndarray = True) -> Check:
@@ -820,6 +827,7 @@ class HinfDesign:
     def summary(self) -> str:
         k = ", ".join(f"{v:.4g}" for v in self.K.ravel())
         tracking = "" if self.tracked == "load" else f", tracked {self.tracked!r} (x_e' = r - xi)"
+        tracking += ", load disturbance w_load" if self.load_disturbance else ""
         head = (f"HinfDesign: polytope {self.polytope!r}, l in [{self.l_range[0]:g}, {self.l_range[1]:g}] m"
                 f"{tracking}, limits: {self.limits.describe()}\n  K = [{k}]  (u_rc = K x_s, A per SI unit)\n"
                 f"  gamma_inf = {self.gamma:.6g}" + self._backoff_text() + "\n")
@@ -853,6 +861,11 @@ class _Spec:
     polytope: str
     margin: float
     tracked: str = "load"
+    load_disturbance: bool = False
+
+    def vertex_model(self, t1: float, t2: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(A, B2, B1)`` of the design's model at the vertex ``(t1, t2)``."""
+        return servo_matrices_theta(self.crane, t1, t2, self.tracked, load_disturbance=self.load_disturbance)
 
 
 def _diagnose_infeasible(spec: _Spec, solver: str) -> str:
@@ -860,7 +873,7 @@ def _diagnose_infeasible(spec: _Spec, solver: str) -> str:
     bad, unresolved = [], []
     for t1, t2 in spec.vertices:
         try:
-            hinf_lmi_state_feedback([servo_matrices_theta(spec.crane, t1, t2, spec.tracked)], spec.Cz, spec.Dz,
+            hinf_lmi_state_feedback([spec.vertex_model(t1, t2)], spec.Cz, spec.Dz,
                                     limits=spec.limits, margin=spec.margin, solver=solver,
                                     scaling=spec.scaling, backoff=None)
         except LMIInfeasibleError as exc:
@@ -889,6 +902,7 @@ def design_hinf(
     backend: str = "auto",
     backoff: float | None = DEFAULT_BACKOFF,
     tracked: str = "load",
+    load_disturbance: bool = False,
 ) -> HinfDesign:
     """Robust H∞ state-feedback servo gain over the rope-length polytope (Theorem 1).
 
@@ -940,6 +954,12 @@ def design_hinf(
         :func:`crane_control.linear.servo_matrices`.  Recorded as
         :attr:`HinfDesign.tracked`, so the certificate's re-check and the
         closed loop use the same model.
+    load_disturbance : bool
+        Add a horizontal force at the load (wind, a push) as a second
+        disturbance channel ``w_load`` [N] besides the matched friction
+        (:func:`crane_control.linear.load_force_column`), so ``γ∞`` bounds
+        the gain from both forces to ``z``.  Recorded as
+        :attr:`HinfDesign.load_disturbance`.  Default False (the paper).
 
     Returns
     -------
@@ -993,10 +1013,11 @@ def design_hinf(
     >>> trolley.tracked, trolley.check(grid=20).passed
     ('trolley', True)
     """
-    spec = _design_spec(crane, l_range, Cz, Dz, polytope, limits, margin, tracked)
+    spec = _design_spec(crane, l_range, Cz, Dz, polytope, limits, margin, tracked, load_disturbance)
     solver_name = resolve_solver(solver)
-    what = f"design_hinf(polytope={spec.polytope!r}, l_range={spec.l_range}" + (
-        ")" if spec.tracked == "load" else f", tracked={spec.tracked!r})")
+    what = (f"design_hinf(polytope={spec.polytope!r}, l_range={spec.l_range}"
+            + ("" if spec.tracked == "load" else f", tracked={spec.tracked!r}")
+            + (", load_disturbance=True" if spec.load_disturbance else "") + ")")
     res = _solve_theorem1(spec, solver_name, what, solver_options, backend, backoff)
     cert = _certificate(spec, res.K, res.X, res.gamma, res.info.solver, res.info.status,
                         res.info.solve_time, res.max_violation, grid)
@@ -1005,12 +1026,14 @@ def design_hinf(
                       vertices=spec.vertices, certificate=cert, crane=spec.crane, l_range=spec.l_range,
                       polytope=spec.polytope, limits=spec.limits, solve_info=res.info, margin=spec.margin,
                       scaling=spec.scaling, gamma_optimum=res.gamma_optimum, backoff=res.backoff,
-                      solve_attempts=res.attempts, tracked=spec.tracked)
+                      solve_attempts=res.attempts, tracked=spec.tracked, load_disturbance=spec.load_disturbance)
 
 
-def _design_spec(crane, l_range, Cz, Dz, polytope, limits, margin, tracked="load") -> _Spec:
+def _design_spec(crane, l_range, Cz, Dz, polytope, limits, margin, tracked="load", load_disturbance=False) -> _Spec:
     """Validate the inputs of :func:`design_hinf` and collect the problem data (weights, vertices, units)."""
     tracked = check_tracked(tracked)
+    if not isinstance(load_disturbance, (bool, np.bool_)):
+        raise TypeError(f"load_disturbance must be True or False, got {load_disturbance!r}")
     p = crane_parameters(crane, "crane")
     l_range = check_l_range(l_range)
     if polytope not in POLYTOPES:
@@ -1027,15 +1050,15 @@ def _design_spec(crane, l_range, Cz, Dz, polytope, limits, margin, tracked="load
                          "is singular")
     vertices = polytope_vertices(l_range, polytope)
     scaling = crane_scaling(p, l_range, Cz, Dz)
-    return _Spec(p, vertices, Cz, Dz, lim, scaling, l_range, polytope, float(margin), tracked)
+    return _Spec(p, vertices, Cz, Dz, lim, scaling, l_range, polytope, float(margin), tracked,
+                 bool(load_disturbance))
 
 
 def _solve_theorem1(spec: _Spec, solver_name: str, what: str, solver_options, backend: str,
                     backoff: float | None) -> HinfLMIResult:
     """Solve the vertex LMIs; an infeasible problem names the vertices infeasible on their own."""
     try:
-        return hinf_lmi_state_feedback([servo_matrices_theta(spec.crane, t1, t2, spec.tracked)
-                                        for t1, t2 in spec.vertices],
+        return hinf_lmi_state_feedback([spec.vertex_model(t1, t2) for t1, t2 in spec.vertices],
                                        spec.Cz, spec.Dz, limits=spec.limits, margin=spec.margin,
                                        solver=solver_name, scaling=spec.scaling, what=what,
                                        solver_options=solver_options, backend=backend, backoff=backoff)

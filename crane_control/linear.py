@@ -45,7 +45,13 @@ __all__ = [
     "tracked_of",
     "tracked_output_row",
     "tracked_swing_weight",
+    "load_force_column",
+    "DISTURBANCE_INPUTS",
 ]
+
+#: Input names of the disturbance channels of the generalized plant: the matched friction ``w = -F_n``
+#: and, with ``load_disturbance=True``, a horizontal force at the load ``w_load`` [N] (wind, a push).
+DISTURBANCE_INPUTS = ("w", "w_load")
 
 TROLLEY_STATES = ("xi", "gamma", "xi_dot", "gamma_dot")
 SERVO_STATES = ("xi", "gamma", "xi_dot", "gamma_dot", "x_e")
@@ -317,13 +323,16 @@ def servo_affine_terms(crane: CraneParameters | None = None, tracked: str = "loa
 
 
 def servo_matrices_theta(
-    crane: CraneParameters | None, theta1: float, theta2: float, tracked: str = "load"
+    crane: CraneParameters | None, theta1: float, theta2: float, tracked: str = "load", *,
+    load_disturbance: bool = False,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(A_s, B_s, B_ef)`` at a point ``(θ1, θ2)`` of the ``(l, 1/l)`` plane (the affine map).
+    """``(A_s, B_s, B_w)`` at a point ``(θ1, θ2)`` of the ``(l, 1/l)`` plane (the affine map).
 
     Equals :func:`servo_matrices` at ``θ2 = 1/θ1``; off the curve it gives
     the vertices of a polytope (:func:`polytope_vertices`).  ``tracked`` as
-    in :func:`servo_affine_terms`.
+    in :func:`servo_affine_terms`.  ``B_w`` is ``B_ef`` (the matched
+    friction), with ``load_disturbance`` followed by
+    :func:`load_force_column` (a force at the load): ``(5, 2)``.
 
     Examples
     --------
@@ -338,7 +347,38 @@ def servo_matrices_theta(
     >>> A_corner.shape
     (5, 5)
     """
-    return servo_affine_terms(crane, tracked).matrices(float(theta1), float(theta2))
+    A, B, B_ef = servo_affine_terms(crane, tracked).matrices(float(theta1), float(theta2))
+    if load_disturbance:
+        B_ef = np.hstack([B_ef, load_force_column(crane, float(theta2))])
+    return A, B, B_ef
+
+
+def load_force_column(crane: CraneParameters | None, theta2: float) -> np.ndarray:
+    """The input column of a horizontal force at the load [N] in the servo model, at ``θ2 = 1/l``: ``(5, 1)``.
+
+    Notes
+    -----
+    A force ``F`` on the load in the direction of travel enters the load's
+    horizontal balance only: linearised, ``m_p x_p'' = m_p g γ + F`` with
+    ``x_p = ξ - l γ``, while the trolley row ``(m_j - m_p) ξ'' = k_tj I_t
+    - m_p g γ - F_n`` does not see it.  Hence ``l γ'' = ξ'' - x_p''`` gains
+    ``-F / m_p``: the column is ``[0, 0, 0, -θ2 / m_p, 0]`` (affine in
+    ``1/l``, so the polytopes of :func:`polytope_vertices` cover it).
+    ``tests/test_linear.py`` checks it against cranebench's independently
+    written planar crane, which applies its wind force through the
+    payload's Jacobian.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control.linear import load_force_column
+    >>> load_force_column(cc.CraneParameters(), 1 / 0.5).ravel().tolist()   # 0.5 kg load on 0.5 m
+    [0.0, 0.0, 0.0, -4.0, 0.0]
+    """
+    p = crane_parameters(crane, "crane")
+    column = np.zeros((5, 1))
+    column[3, 0] = -float(theta2) / p.m_p
+    return column
 
 
 def servo_matrices(
@@ -386,8 +426,8 @@ def servo_matrices(
     return A_s, B_s, B_ef, C_s
 
 
-def servo_matrices_stack(crane: CraneParameters | None, ls, tracked: str = "load"
-                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def servo_matrices_stack(crane: CraneParameters | None, ls, tracked: str = "load", *,
+                         load_disturbance: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`servo_matrices` at many rope lengths at once: stacks ``(A_s, B_s, B_ef)`` of shape ``(k, 5, ·)``.
 
     Notes
@@ -395,7 +435,8 @@ def servo_matrices_stack(crane: CraneParameters | None, ls, tracked: str = "load
     The same arithmetic as :func:`servo_matrices` at each length (the affine
     map of :func:`servo_affine_terms` at ``(l, 1/l)``), entry by entry, so the
     matrices are identical; used by the dense-grid checks of the certificates.
-    ``tracked`` as in :func:`servo_matrices`.
+    ``tracked`` as in :func:`servo_matrices`; ``load_disturbance`` appends
+    :func:`load_force_column` to ``B_ef`` as in :func:`servo_matrices_theta`.
 
     Examples
     --------
@@ -416,7 +457,10 @@ def servo_matrices_stack(crane: CraneParameters | None, ls, tracked: str = "load
     r3 = (1.0 / L)[:, None, None]
     A = t.A0 + l3 * t.A1 + r3 * t.A2
     B = t.b0 + r3 * t.b2
-    return A, B, B / t.k_tj
+    B_w = B / t.k_tj
+    if load_disturbance:
+        B_w = np.concatenate([B_w, np.stack([load_force_column(crane, 1.0 / li) for li in L])], axis=2)
+    return A, B, B_w
 
 
 def trolley_matrices(
@@ -589,12 +633,15 @@ def generalized_plant(
     name: str | None = None,
     *,
     tracked: str = "load",
+    load_disturbance: bool = False,
 ) -> ct.StateSpace:
     """Generalized plant (12) as ``ct.StateSpace``.
 
-    Inputs ``w`` (disturbance, ``-F_n``) and ``u_rc``; outputs ``z[0..nz-1]``
-    (``C_z x_s + D_z u_rc``) and the measured state ``x_s[0..4]``.
-    ``tracked`` is the servo integrator's position (:func:`servo_matrices`).
+    Inputs ``w`` (disturbance, ``-F_n``), with ``load_disturbance`` also
+    ``w_load`` (a horizontal force at the load [N], :func:`load_force_column`),
+    and ``u_rc``; outputs ``z[0..nz-1]`` (``C_z x_s + D_z u_rc``) and the
+    measured state ``x_s[0..4]``.  ``tracked`` is the servo integrator's
+    position (:func:`servo_matrices`).
 
     Examples
     --------
@@ -606,19 +653,21 @@ def generalized_plant(
     >>> P.output_labels[:4], P.nstates
     (['z[0]', 'z[1]', 'z[2]', 'z[3]'], 5)
     """
-    A_s, B_s, B_ef, _ = servo_matrices(crane, l, tracked)
+    l = check_rope_length(l)
+    A_s, B_s, B_w = servo_matrices_theta(crane, l, 1.0 / l, tracked, load_disturbance=load_disturbance)
     Cz = np.atleast_2d(np.asarray(Cz, dtype=float))
     Dz = np.asarray(Dz, dtype=float).reshape(-1, 1)
     if Cz.shape[1] != 5 or Dz.shape[0] != Cz.shape[0]:
         raise ValueError(
             f"Cz must be (nz, 5) and Dz (nz, 1); got Cz {Cz.shape} and Dz {Dz.shape}"
         )
-    nz = Cz.shape[0]
+    nz, nw = Cz.shape[0], B_w.shape[1]
     C = np.vstack([Cz, np.eye(5)])
-    D = np.vstack([np.hstack([np.zeros((nz, 1)), Dz]), np.zeros((5, 2))])
+    D = np.vstack([np.hstack([np.zeros((nz, nw)), Dz]), np.zeros((5, nw + 1))])
     return ct.ss(
-        A_s, np.hstack([B_ef, B_s]), C, D,
-        inputs=["w", "u_rc"], outputs=[f"z[{i}]" for i in range(nz)] + [f"x_s[{i}]" for i in range(5)],
+        A_s, np.hstack([B_w, B_s]), C, D,
+        inputs=[*DISTURBANCE_INPUTS[:nw], "u_rc"],
+        outputs=[f"z[{i}]" for i in range(nz)] + [f"x_s[{i}]" for i in range(5)],
         states=list(SERVO_STATES), name=name or f"generalized_plant_l{float(l):g}".replace(".", "p"),
     )
 
@@ -632,6 +681,7 @@ def closed_loop_zw(
     name: str | None = None,
     *,
     tracked: str = "load",
+    load_disturbance: bool = False,
 ) -> ct.StateSpace:
     """Frozen-l closed loop ``G_zw`` of the servo with ``u_rc = K x_s``: input ``w``, outputs ``z``.
 
@@ -647,11 +697,14 @@ def closed_loop_zw(
     name : str or None
     tracked : {"load", "trolley"}
         The servo integrator's position (:func:`servo_matrices`).
+    load_disturbance : bool
+        Add the input ``w_load``, a horizontal force at the load
+        (:func:`load_force_column`).
 
     Returns
     -------
     control.StateSpace
-        Input ``w`` (``= -F_n``, the friction disturbance), outputs
+        Input ``w`` (``= -F_n``, the friction disturbance; and ``w_load``), outputs
         ``z[0..nz-1]``, states ``xi, gamma, xi_dot, gamma_dot, x_e``: exactly
         the system whose H∞ norm Theorem 1 bounds.
 
@@ -678,10 +731,10 @@ def closed_loop_zw(
     0.508
     """
     l = check_rope_length(l)
-    A_s, B_s, B_ef, _ = servo_matrices(crane, l, tracked)
+    A_s, B_s, B_w = servo_matrices_theta(crane, l, 1.0 / l, tracked, load_disturbance=load_disturbance)
     K = np.atleast_2d(np.asarray(K, dtype=float))
     C = np.asarray(Cz, dtype=float) + np.asarray(Dz, dtype=float).reshape(-1, 1) @ K
-    nz = C.shape[0]
-    return ct.ss(A_s + B_s @ K, B_ef, C, np.zeros((nz, 1)), inputs=["w"],
+    nz, nw = C.shape[0], B_w.shape[1]
+    return ct.ss(A_s + B_s @ K, B_w, C, np.zeros((nz, nw)), inputs=list(DISTURBANCE_INPUTS[:nw]),
                  outputs=[f"z[{i}]" for i in range(nz)], states=list(SERVO_STATES),
                  name=name or f"G_zw_l{l * 1000:.0f}mm")

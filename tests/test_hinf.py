@@ -638,3 +638,20 @@ def test_mrac_follows_the_trolley_design(trolley_design):
     np.testing.assert_allclose(m.A_rm(0.4), A_s + B_s @ trolley_design.K, rtol=1e-14)
     with pytest.raises(ValueError, match="does not match the design"):
         design_mrac(trolley_design, tracked="load")
+
+
+def test_load_disturbance_channel_is_certified_and_bounds_both_forces(design):
+    """With w_load the same theorem bounds [G_zw, G_zw_load]; its optimum cannot be below the friction-only one."""
+    d = design_hinf(load_disturbance=True)
+    assert d.load_disturbance and d.certificate.load_disturbance and d.check().passed
+    assert d.gamma_optimum >= design.gamma_optimum * (1 - 1e-6)
+    for l in (0.1, 0.4, 0.7):
+        G = d.closed_loop(l)
+        assert G.input_labels == ["w", "w_load"]
+        assert ct.linfnorm(G)[0] <= d.gamma
+        assert ct.linfnorm(G[:, 1])[0] <= d.gamma  # the load force alone
+    assert "w_load" in d.summary()
+    # the re-check sees the second column: the friction-only optimum does not bound it
+    assert not d.check(gamma=design.gamma_optimum, grid=False).passed
+    with pytest.raises(TypeError, match="load_disturbance must be True or False"):
+        design_hinf(load_disturbance="yes")

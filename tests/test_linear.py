@@ -476,3 +476,51 @@ def test_servo_rhs_weighted_is_servo_matrices(tracked, rng):
         np.testing.assert_allclose(eq.servo_rhs_weighted(P, l, *x, u, r, w), want, rtol=1e-12, atol=1e-12)
         if tracked == "load":  # the same floats as the kernel's servo_rhs
             assert eq.servo_rhs_weighted(P, l, *x, u, r, w) == eq.servo_rhs(P, l, *x, u, r)
+
+
+def test_load_force_column_and_servo_model_match_cranebench_planar_crane():
+    """An independent model: cranebench's planar crane linearised at rest, its wind force on the payload.
+
+    With its unmodelled dampings set to zero and the package's mapping (gamma = -theta, unit drives), the
+    frozen-l trolley model (A_p, B_p) and the load-force column equal cranebench's Jacobians.
+    """
+    pytest.importorskip("cranebench")
+    import dataclasses
+
+    from cranebench.plants.planar import PlanarCrane, PlanarParams
+
+    from crane_control.cranebench_adapter import crane_parameters
+    from crane_control.linear import load_force_column, servo_matrices_theta
+
+    pp = dataclasses.replace(PlanarParams(), b_x=0.0, b_l=0.0, c_theta=0.0, u_max=np.array([1e9, 1e9]))
+    plant = PlanarCrane(pp)
+    p = crane_parameters(pp)
+    for l in (8.0, 12.0, 20.0):
+        u0 = np.array([0.0, -pp.m_payload * 9.80665])  # the hoist holds the load: l'' = 0
+        x0 = np.array([0.0, l, 0.0, 0.0, 0.0, 0.0])
+        # cranebench's states [x, l, th, x', l', th'] -> the package's trolley states [xi, gamma, xi', gamma']
+        idx, sign = [0, 2, 3, 5], np.array([1.0, -1.0, 1.0, -1.0])
+        f = lambda x, u, d: plant.dynamics(0.0, x, u, np.array([d, 0.0, 0.0]))  # noqa: E731
+        A_cb = central_jacobian(lambda z: f(np.r_[z[0], l, -z[1], z[2], 0.0, -z[3]], u0, 0.0)[idx] * sign,
+                                np.zeros(4), 1e-6)
+        B_cb = (f(x0, u0 + [1.0, 0.0], 0.0) - f(x0, u0 - [1.0, 0.0], 0.0))[idx] * sign / 2.0
+        W_cb = (f(x0, u0, 100.0) - f(x0, u0, -100.0))[idx] * sign / 200.0
+        A, B, B_w = servo_matrices_theta(p, l, 1.0 / l, "trolley", load_disturbance=True)
+        np.testing.assert_allclose(A[:4, :4], A_cb, rtol=1e-6, atol=1e-9)
+        np.testing.assert_allclose(B[:4, 0], B_cb, rtol=1e-6, atol=1e-12)
+        np.testing.assert_allclose(B_w[:4, 1], W_cb, rtol=1e-6, atol=1e-12)
+        np.testing.assert_array_equal(B_w[:, 1:], load_force_column(p, 1.0 / l))
+        np.testing.assert_array_equal(B_w[:, :1] * p.k_tj, B)  # the matched friction column comes first
+
+
+def test_generalized_plant_with_the_load_channel():
+    from crane_control.linear import closed_loop_zw, servo_matrices_stack
+
+    P = generalized_plant(None, 0.4, np.eye(5)[:2], np.array([[0.0], [1.0]]), load_disturbance=True)
+    assert P.input_labels == ["w", "w_load", "u_rc"]
+    assert P.B[3, 1] == pytest.approx(-1.0 / (0.4 * CraneParameters().m_p))
+    G = closed_loop_zw(None, 0.4, np.zeros((1, 5)), np.eye(5)[:2], np.array([[0.0], [1.0]]), load_disturbance=True)
+    assert G.input_labels == ["w", "w_load"] and G.D.shape == (2, 2)
+    _, _, B_w = servo_matrices_stack(None, [0.2, 0.4], load_disturbance=True)
+    assert B_w.shape == (2, 5, 2)
+    np.testing.assert_array_equal(B_w[1], P.B[:, :2])
