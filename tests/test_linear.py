@@ -495,16 +495,19 @@ def test_load_force_column_and_servo_model_match_cranebench_planar_crane():
     pp = dataclasses.replace(PlanarParams(), b_x=0.0, b_l=0.0, c_theta=0.0, u_max=np.array([1e9, 1e9]))
     plant = PlanarCrane(pp)
     p = crane_parameters(pp)
+    # cranebench's states [x, l, th, x', l', th'] -> the package's trolley states [xi, gamma, xi', gamma']
+    idx, sign = [0, 2, 3, 5], np.array([1.0, -1.0, 1.0, -1.0])
+    u0 = np.array([0.0, -pp.m_payload * 9.80665])  # the hoist holds the load: l'' = 0
+
+    def rates(l, z, u=u0, d=0.0):  # cranebench's trolley-state rates at the package's state z, rope l
+        x = np.r_[z[0], l, -z[1], z[2], 0.0, -z[3]]
+        return plant.dynamics(0.0, x, u, np.array([d, 0.0, 0.0]))[idx] * sign
+
     for l in (8.0, 12.0, 20.0):
-        u0 = np.array([0.0, -pp.m_payload * 9.80665])  # the hoist holds the load: l'' = 0
-        x0 = np.array([0.0, l, 0.0, 0.0, 0.0, 0.0])
-        # cranebench's states [x, l, th, x', l', th'] -> the package's trolley states [xi, gamma, xi', gamma']
-        idx, sign = [0, 2, 3, 5], np.array([1.0, -1.0, 1.0, -1.0])
-        f = lambda x, u, d: plant.dynamics(0.0, x, u, np.array([d, 0.0, 0.0]))  # noqa: E731
-        A_cb = central_jacobian(lambda z: f(np.r_[z[0], l, -z[1], z[2], 0.0, -z[3]], u0, 0.0)[idx] * sign,
-                                np.zeros(4), 1e-6)
-        B_cb = (f(x0, u0 + [1.0, 0.0], 0.0) - f(x0, u0 - [1.0, 0.0], 0.0))[idx] * sign / 2.0
-        W_cb = (f(x0, u0, 100.0) - f(x0, u0, -100.0))[idx] * sign / 200.0
+        z0 = np.zeros(4)
+        A_cb = central_jacobian(lambda z, l=l: rates(l, z), z0, 1e-6)
+        B_cb = (rates(l, z0, u0 + [1.0, 0.0]) - rates(l, z0, u0 - [1.0, 0.0])) / 2.0
+        W_cb = (rates(l, z0, d=100.0) - rates(l, z0, d=-100.0)) / 200.0
         A, B, B_w = servo_matrices_theta(p, l, 1.0 / l, "trolley", load_disturbance=True)
         np.testing.assert_allclose(A[:4, :4], A_cb, rtol=1e-6, atol=1e-9)
         np.testing.assert_allclose(B[:4, 0], B_cb, rtol=1e-6, atol=1e-12)
