@@ -1,8 +1,9 @@
 """The package's methods against cranebench's five baselines, on cranebench's own bench.
 
 Runs cranebench's PD, LQR, ZVD, SMC and HSMC (their published default
-tuning) and the package's conventional (H∞), proposed (H∞ + MRAC) and
-scheduled (K(l) + MRAC with P(l)) methods
+tuning) and the package's conventional (H∞), proposed (H∞ + MRAC),
+scheduled (K(l) + MRAC with P(l)) and tracking (2-DOF trolley tracking, the
+recommended one) methods
 (:mod:`crane_control.cranebench_adapter`) over the SAME paired
 Latin-hypercube realisations with cranebench's runner
 (:func:`cranebench.run_campaign`) and its frozen metric module, on two
@@ -67,7 +68,7 @@ from crane_control.cranebench_adapter import (  # noqa: E402
 )
 
 HERE = Path(__file__).resolve().parent
-OURS = ("conventional", "proposed", "scheduled")
+OURS = ("conventional", "proposed", "scheduled", "tracking")
 METRICS = ("ise_pos", "final_pos_err", "peak_swing", "residual_swing", "effort", "chatter")
 UNITS = {"ise_pos": "m² s", "final_pos_err": "m", "peak_swing": "deg", "residual_swing": "deg",
          "effort": "N² s", "chatter": "N"}
@@ -153,6 +154,23 @@ def _scheduled_line(designs, hoist_fraction: float) -> list[str]:
     ]
 
 
+def _tracking_line(designs) -> list[str]:
+    d = designs.tracking
+    if d is None:
+        return []
+    return [
+        f"  `tracking` (the README's recommendation, `cranebench_adapter.RECOMMENDED`) = 2-DOF "
+        "u = u*(t) + K (x_s − x_s*(t)) with the trolley integrator and the nominal from the bench's trajectory "
+        f"(`TrackingController`); K = {np.array2string(d.gain.K.ravel(), precision=4)} from `design_tracking` "
+        f"(LQR at l = {d.l_design:.4g} m, Bryson's rule on tolerance {d.tolerance:g} m, swing "
+        f"{np.degrees(d.swing_limit):.3g} deg, speed {d.speed:.4g} m/s, force {d.force_limit:.4g} N; no pole "
+        "region); slowest frozen pole Re s = "
+        f"{d.slowest_pole:.4f} 1/s, largest ZOH spectral radius at {d.control_period * 1e3:g} ms "
+        f"{d.sampled_radius:.6f}. The tolerance is the knob of `cranebench_pareto.md`; the design uses the "
+        "nominal crane only (cranebench's LQR is re-linearised on each realisation's true plant).",
+    ]
+
+
 def report(results, walls, ledgers, n, seed, hoist_fraction, total_wall, designs, reused=(),
            divergences=None) -> str:
     divergences = divergences or {}
@@ -185,6 +203,7 @@ def report(results, walls, ledgers, n, seed, hoist_fraction, total_wall, designs
         "(the pole region's decay bound scaled from the laboratory crane); the servo acts on the "
         "integrated load-position error only, with no reference feedforward, so it lags the 20 s transfer.",
         *_scheduled_line(designs, hoist_fraction),
+        *_tracking_line(designs),
         f"* Machine: {describe(('cranebench', 'control', 'numpy', 'scipy'))}; "
         f"{run_note}.",
         "",

@@ -41,3 +41,27 @@ def test_solve_ivp_baseline_runs_on_the_kernels_rhs_and_matches_the_kernel():
     ref = simulate_fast(sc, "proposed")
     assert out["complete"] and ref.success
     np.testing.assert_allclose(out["x_p"], np.asarray(ref.outputs["x_p"]), rtol=0, atol=1e-9)
+
+
+def test_pareto_slew_counter_replays_the_runners_slew_limit():
+    """bench_cranebench_pareto's counter: its applied commands are the runner's, its count the limited steps."""
+    pytest.importorskip("cranebench")
+    from cranebench import run_single
+    from cranebench.controllers import Controller
+    from cranebench.reference import Manoeuvre
+    from cranebench.runner import Campaign
+
+    class Steps(Controller):  # 0 N, then a 5 kN step at 0.1 s: 1.6 kN per 10 ms, so 3 limited commands
+        name = "steps"
+
+        def __call__(self, t, x):
+            return np.array([5000.0 if t >= 0.1 else 0.0, -4000.0 * 9.80665])
+
+    counter = _load("bench_cranebench_pareto").SlewCounter(Steps())
+    camp = Campaign(manoeuvre=Manoeuvre(t_total=0.5, t_ramp=0.5, distance=0.0), wind="none")
+    _, (t, _, U) = run_single(counter, camp, None, 0)
+    assert counter.limited == 3
+    # the runner's applied command: 1.6 kN per 10 ms up to 5 kN, which the counter's replay ends on too
+    steps = np.diff(U[:, 0])
+    np.testing.assert_allclose(steps[steps > 0], [1600.0, 1600.0, 1600.0, 200.0])
+    assert U[-1, 0] == counter._u[0] == 5000.0

@@ -21,16 +21,20 @@ from scipy.integrate import quad, solve_ivp
 from crane_control import equations as eq
 from crane_control.blocks import scheduled_adaptive_law, scheduled_reference_model
 from crane_control.cranebench_adapter import (
+    RECOMMENDED,
     PackageController,
+    TrackingController,
     all_controllers,
     bench_scale,
     crane_parameters,
     design_for_bench,
+    design_tracking,
     hoisting_manoeuvre,
     package_controllers,
     peak_hoist_rate,
     rope_range,
     scaled_limits,
+    unit_profile,
 )
 from crane_control.gains import ServoGain
 from crane_control.hinf import HinfLimits
@@ -201,7 +205,7 @@ def test_scheduled_design_has_the_package_defaults_scaled_to_the_bench_rope_rang
     assert smrac.phi_bounds == designs.mrac.phi_bounds
     plain = design_for_bench(scheduled=False)
     assert plain.lpv is None and plain.scheduled_mrac is None
-    assert list(package_controllers(plain)) == ["conventional", "proposed"]
+    assert list(package_controllers(plain)) == ["conventional", "proposed", "tracking"]
 
 
 def test_scheduled_design_refuses_a_manoeuvre_faster_than_its_rate_bound():
@@ -305,7 +309,7 @@ def test_a_diverging_controller_state_raises_or_is_recorded(designs):
 @pytest.mark.parametrize("man", [Manoeuvre(), hoisting_manoeuvre()], ids=["default", "hoisting"])
 def test_short_paired_campaign_every_controller(designs, man, tmp_path):
     ctrls = all_controllers(designs, on_divergence="record")
-    assert list(ctrls) == list(BASELINES) + ["conventional", "proposed", "scheduled"]
+    assert list(ctrls) == list(BASELINES) + ["conventional", "proposed", "scheduled", "tracking"]
     # the package's controllers and one of cranebench's own on the same realisations: the other baselines
     # are cranebench's code run through the same runner (each controller costs the bench's plant about 7 s
     # a realisation), and benchmarks/bench_cranebench.py runs them all. The hoisting campaign runs the
@@ -336,6 +340,14 @@ def test_short_paired_campaign_every_controller(designs, man, tmp_path):
         assert np.all(packed[name]["bound_ok"] == 1.0)
         # the load arrives (within 0.5 m of 20 m over the last 5 s) even though the servo lags
         assert np.all(packed[name]["final_pos_err"] < 0.5)
+    # the 2-DOF trolley tracking: on the trajectory within centimetres, inside the swing bound
+    assert ctrls["tracking"].divergences == []
+    assert np.all(packed["tracking"]["bound_ok"] == 1.0), packed["tracking"]["peak_swing"]
+    # (cranebench's LQR: median ISE 0.13 m² s and final error 0.028 m on its default design)
+    assert np.all(packed["tracking"]["ise_pos"] < 0.05), packed["tracking"]["ise_pos"]
+    assert np.all(packed["tracking"]["final_pos_err"] < 0.03), packed["tracking"]["final_pos_err"]
+    if first is not None:  # against the bench's PD on the same realisations
+        assert np.all(packed["tracking"]["ise_pos"] < packed[first]["ise_pos"] / 10)
 
 
 def test_the_package_does_not_import_cranebench():
@@ -352,3 +364,126 @@ def test_package_controller_refuses_a_trolley_integrator_gain():
     gain = ServoGain([-5.0, -6.0, -4.0, -1.0, 3.0], tracked="trolley")
     with pytest.raises(ValueError, match="tracks the trolley position"):
         PackageController(gain, crane_parameters())
+
+
+# -- the 2-DOF trolley tracking ---------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("kind", ["quintic", "trapezoid"])
+def test_unit_profile_is_cranebench_position_and_velocity_and_their_derivative(kind):
+    man = Manoeuvre(kind=kind, distance=7.0, t_ramp=9.0)
+    h = 1e-5
+    for t in np.linspace(-1.0, 10.0, 223):
+        s, s_dot, s_ddot = unit_profile(man, float(t))
+        assert s * 7.0 == pytest.approx(man.position(t), abs=1e-12)
+        assert s_dot * 7.0 == pytest.approx(man.velocity(t), abs=1e-12)
+        # s'' against a central difference of cranebench's own velocity, away from the kinks of s''
+        if kind == "quintic" or all(abs(t - k) > 2 * h for k in (1.35, 7.65)):
+            fd = (man.velocity(t + h) - man.velocity(t - h)) / (2 * h * 7.0)
+            assert s_ddot == pytest.approx(fd, abs=1e-7)
+    with pytest.raises(ValueError, match="manoeuvre.kind = 'sine' is unknown"):
+        unit_profile(Manoeuvre(kind="sine"), 1.0)
+
+
+def test_tracking_gain_is_the_lqr_of_its_documented_weights():
+    """Q and R from the bench's sizes (computed here from the docstring's rule) and python-control's lqr."""
+    import control as ct
+
+    from crane_control.linear import servo_matrices
+
+    d = design_tracking()
+    p = crane_parameters()
+    e, g_m, v, F = 0.2, math.radians(4.8), 1.875, 40.0e3  # tolerance, swing bound, 20 m/20 s quintic, u_max
+    l = math.sqrt(8.0 * 20.0)
+    w = math.sqrt(p.g / l)
+    Q = np.diag([1 / e**2, 1 / g_m**2, 1 / v**2, 1 / (g_m * w) ** 2, (w / e) ** 2])
+    A, B, _, _ = servo_matrices(p, l, "trolley")
+    K, _, _ = ct.lqr(A, B, Q, np.array([[1 / F**2]]))
+    np.testing.assert_allclose(d.gain.K, -K, rtol=1e-9)
+    assert d.gain.tracked == "trolley" and d.l_design == pytest.approx(l) and d.speed == pytest.approx(v)
+    # the frozen loops over the rope range, continuous and behind the 10 ms ZOH, as recorded
+    assert d.slowest_pole < 0 and d.sampled_radius < 1
+    with pytest.raises(ValueError, match=r"tolerance = 0.0 is invalid: it must be finite and > 0 \[m\]"):
+        design_tracking(tolerance=0.0)
+    with pytest.raises(ValueError, match=r"swing_limit = 2.0 is invalid: it must be in \(0, 1.5708\) \[rad\]"):
+        design_tracking(swing_limit=2.0)
+    with pytest.raises(ValueError, match=r"does not stabilise the frozen loop at l = 8 m: .* ZOH spectral radius"):
+        design_tracking(tolerance=1e-4)  # a gain too stiff for the 10 ms period
+
+
+def test_tracking_nominal_is_exact_for_the_undamped_linear_model():
+    """With ζ* = 0, the nominal current drives the package's linear model along the trajectory from rest.
+
+    The frozen-l servo model at the bench's 12 m rope (no hoisting), integrated by solve_ivp with u*(t),
+    puts the trolley on cranebench's ``position(t)``: the nominal is the model's own solution.
+    """
+    from crane_control.linear import servo_matrices
+
+    d = design_tracking()
+    p = crane_parameters()
+    ctrl = TrackingController(d, p, swing_damping=0.0, substeps=8)
+    man = Manoeuvre()
+    plant = PlanarCrane()
+    ctrl.reset(plant, man)
+    ts = np.arange(0.0, 25.0 + 1e-9, 0.01)
+    u_star = []
+    for t in ts:  # the plant held at rest: the nominal's states do not depend on the measurement
+        ctrl(float(t), plant.initial_state())
+        u_star.append(ctrl.nominal_current(float(t)))
+    A, B, B_ef, _ = servo_matrices(p, 12.0, "trolley")
+    # the nominal's own current at the sample instants, cubic between (the states are smooth)
+    from scipy.interpolate import CubicSpline
+
+    u_of = CubicSpline(ts, np.array(u_star))
+
+    def trolley(t, x):  # the trolley model: the drive and the viscous friction w = -f_v xi' (matched, B_ef)
+        return A[:4, :4] @ x + B[:4, 0] * u_of(t) - B_ef[:4, 0] * p.f_v * x[2]
+
+    sol = solve_ivp(trolley, (0.0, 25.0), np.zeros(4), t_eval=ts, rtol=1e-10, atol=1e-12)
+    ref = np.array([man.position(t) for t in ts])
+    assert np.abs(sol.y[0] - ref).max() < 1e-4  # [m], on a 20 m transfer
+    assert ctrl.states["gamma_star"][0] == pytest.approx(sol.y[1, -1], abs=1e-6)
+
+
+def test_tracking_states_match_a_tight_ode_solution():
+    """x_e and the nominal swing after 3 s of held measurement equal solve_ivp at rtol 1e-11 (hoisting)."""
+    d = design_tracking()
+    man = hoisting_manoeuvre()
+    ctrl = TrackingController(d, crane_parameters(), substeps=8, hoist_omega_i=0.3)
+    x = np.array([0.3, 14.0, -0.01, 0.2, 0.0, 0.05])
+    _frozen_run(ctrl, man, x, np.arange(0.0, 3.0 + 1e-9, 0.01))
+    meas = ctrl._measure(x)
+    sol = solve_ivp(lambda t, z: ctrl._rates(t, z, meas), (0.0, 3.0), np.zeros(4), rtol=1e-11, atol=1e-13,
+                    method="DOP853")
+    z = np.concatenate([ctrl.states["x_e"], ctrl.states["gamma_star"], ctrl.states["hoist_e_int"]])
+    np.testing.assert_allclose(z, sol.y[:, -1], rtol=1e-6, atol=1e-10)
+    # the command: u* + K (x_s - x_s*) and the hoist's PID law
+    r, v, _, l_r, l_r_dot, l_r_ddot = ctrl._nominal(3.0)
+    xi, gamma, xi_dot, gamma_dot, l, l_dot = meas
+    dev = np.array([xi - r, gamma - z[1], xi_dot - v, gamma_dot - z[2], z[0]])
+    F_x, _ = ctrl(3.0, x)
+    assert F_x == pytest.approx(ctrl.nominal_current(3.0) + float((d.gain.K @ dev)[0]), rel=1e-12)
+
+
+def test_tracking_controller_refuses_a_load_integrator_gain_and_bad_damping(designs):
+    with pytest.raises(ValueError, match="integrates the trolley position error"):
+        TrackingController(designs.hinf, designs.crane)
+    with pytest.raises(ValueError, match="swing_damping = -0.1 is invalid"):
+        TrackingController(designs.tracking, designs.crane, swing_damping=-0.1)
+    assert RECOMMENDED in all_controllers(designs)
+
+
+def test_gain_bounded_designs_with_the_trolley_integrator_are_feasible_on_the_bench_crane():
+    """design_hinf and design_lpv with k_max, x_e' = r - xi and (H∞) the load channel, on the bench's crane."""
+    from crane_control.hinf import design_hinf
+    from crane_control.lpv import design_lpv
+
+    p, lr = crane_parameters(), (8.0, 20.0)
+    base = scaled_limits(lr)
+    limits = HinfLimits(decay_rate=base.decay_rate, cone_angle=base.cone_angle,
+                        max_pole_speed=base.max_pole_speed, max_gain=3e5)
+    hinf = design_hinf(p, lr, limits=limits, tracked="trolley", load_disturbance=True, grid=40)
+    assert hinf.check(grid=40).passed and np.linalg.norm(hinf.K, 2) <= 3e5 * (1 + 1e-6)
+    assert hinf.closed_loop(12.0).input_labels == ["w", "w_load"]
+    lpv = design_lpv(p, lr, tracked="trolley", k_max=1e6)
+    assert lpv.check().passed and lpv.max_gain_norm() <= 1e6 * (1 + 1e-6)
