@@ -512,7 +512,8 @@ class _HeldMeasurementController(Controller):
     """What the package's bench controllers share: the plant mapping, the held-measurement RK4 and the hoist servo.
 
     A subclass sets ``_n_states`` and defines ``_rates(tau, z, meas)``, the
-    rates of its states ``z`` with the measurement ``meas`` held.
+    rates of its states ``z`` with the measurement ``meas`` held, and
+    ``_command(t, meas)``, the forces from the new measurement.
     """
 
     _n_states = 0
@@ -601,7 +602,18 @@ class _HeldMeasurementController(Controller):
             z = np.full(self._n_states, np.nan)
         self._z = z
 
+    def __call__(self, t: float, x: np.ndarray) -> np.ndarray:
+        t = float(t)
+        meas = self._step(t, x)
+        if meas is None:  # diverged (on_divergence="record"): no command any more
+            return np.full(2, np.nan)
+        return self._command(t, meas)
+
     def _rates(self, tau: float, z: np.ndarray, meas) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _command(self, t: float, meas: tuple[float, ...]) -> np.ndarray:  # pragma: no cover - abstract
+        """``[F_x, F_l]`` [N] at ``t`` from the new measurement, the states advanced to ``t``."""
         raise NotImplementedError
 
 
@@ -807,11 +819,7 @@ class PackageController(_HeldMeasurementController):
         acc = (man.rope_rate(t + h) - man.rope_rate(t - h)) / (2 * h)
         return man.rope(t, l0), man.rope_rate(t), acc
 
-    def __call__(self, t: float, x: np.ndarray) -> np.ndarray:
-        t = float(t)
-        meas = self._step(t, x)
-        if meas is None:  # diverged (on_divergence="record"): no command any more
-            return np.full(2, np.nan)
+    def _command(self, t: float, meas: tuple[float, ...]) -> np.ndarray:
         xi, gamma, xi_dot, gamma_dot, l, l_dot = meas
         x_e = float(self._z[0])
         K = self._K(l)
@@ -1125,11 +1133,7 @@ class TrackingController(_HeldMeasurementController):
         return ((P[eq.P_MJ] - P[eq.P_MP]) * a + P[eq.P_MP] * (P[eq.P_G] - l_r_ddot) * float(self._z[1])
                 + self.crane.f_v * v) / P[eq.P_KTJ]
 
-    def __call__(self, t: float, x: np.ndarray) -> np.ndarray:
-        t = float(t)
-        meas = self._step(t, x)
-        if meas is None:  # diverged (on_divergence="record"): no command any more
-            return np.full(2, np.nan)
+    def _command(self, t: float, meas: tuple[float, ...]) -> np.ndarray:
         xi, gamma, xi_dot, gamma_dot, l, l_dot = meas
         r, v, _, l_r, l_r_dot, l_r_ddot = self._nominal(t)
         z = self._z
