@@ -90,6 +90,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+from abc import abstractmethod
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -609,12 +610,13 @@ class _HeldMeasurementController(Controller):
             return np.full(2, np.nan)
         return self._command(t, meas)
 
-    def _rates(self, tau: float, z: np.ndarray, meas) -> np.ndarray:  # pragma: no cover - abstract
-        raise NotImplementedError
+    @abstractmethod
+    def _rates(self, tau: float, z: np.ndarray, meas) -> np.ndarray:
+        """The rates of the states ``z`` at ``tau`` with the measurement ``meas`` held."""
 
-    def _command(self, t: float, meas: tuple[float, ...]) -> np.ndarray:  # pragma: no cover - abstract
+    @abstractmethod
+    def _command(self, t: float, meas: tuple[float, ...]) -> np.ndarray:
         """``[F_x, F_l]`` [N] at ``t`` from the new measurement, the states advanced to ``t``."""
-        raise NotImplementedError
 
 
 class PackageController(_HeldMeasurementController):
