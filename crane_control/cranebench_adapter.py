@@ -105,6 +105,7 @@ from scipy.linalg import expm
 
 from . import equations as eq
 from ._validation import crane_parameters as check_crane
+from ._validation import positive_real
 from .baselines import lqr_integral_gain
 from .gains import ServoGain, servo_gain
 from .hinf import HinfDesign, HinfLimits, design_hinf
@@ -1100,11 +1101,7 @@ class TrackingController(_HeldMeasurementController):
             raise ValueError(f"TrackingController integrates the trolley position error (x_e' = r - xi); the gain "
                              f"tracks the {tracked} position (tracked = {tracked!r})")
         self._K = np.asarray(self._gain.K_at(1.0), dtype=float).reshape(5)  # a constant gain
-        if isinstance(swing_damping, bool) or not (isinstance(swing_damping, (int, float)) and
-                                                    math.isfinite(swing_damping) and swing_damping >= 0):
-            raise ValueError(f"swing_damping = {swing_damping!r} is invalid: it must be a finite number >= 0 "
-                             "(0: the exact nominal of the undamped model)")
-        self.swing_damping = float(swing_damping)
+        self.swing_damping = positive_real(swing_damping, "swing_damping", allow_zero=True)
         self._init_hoist(hoist_omega, hoist_zeta, hoist_omega_i, getattr(design, "l_range", None))
         self.crane = crane
         self.name = name
