@@ -38,6 +38,7 @@ prefilter's delay ``4 r_f/ω``) and the measured runs are in
 
 from __future__ import annotations
 
+import functools
 import math
 import warnings
 from collections.abc import Mapping
@@ -77,6 +78,11 @@ __all__ = [
     "DEFAULT_PLAN_MARGIN",
     "DEFAULT_SWING_LIMIT",
     "DEFAULT_PLAN_GRID",
+    "DEFAULT_CURRENT_LIMIT",
+    "default_current_limit",
+    "nominal_peak_current",
+    "drive_limited_bandwidth",
+    "resolve_feedforward",
 ]
 
 #: Prefix of the feedforward block's parameters.
@@ -211,8 +217,265 @@ def _nominal(P: np.ndarray, xp, rope) -> tuple[np.ndarray, float]:
     return np.array(x), float(u)
 
 
-#: Keywords of :func:`reference_feedforward` a ``feedforward=`` dict of :func:`~crane_control.simulate` may set.
-FEEDFORWARD_OPTIONS = ("omega", "f_c", "f_v", "v_band")
+#: Keys a ``feedforward=`` dict of :func:`~crane_control.simulate` may set: the keywords of
+#: :func:`reference_feedforward`, and ``current_limit`` [A] of :func:`drive_limited_bandwidth`.
+FEEDFORWARD_OPTIONS = ("omega", "f_c", "f_v", "v_band", "current_limit")
+
+#: Trolley drive current limit [A] of the laboratory crane (:func:`default_current_limit` scales it).
+DEFAULT_CURRENT_LIMIT = 3.0
+
+
+def default_current_limit(crane: CraneParameters | None = None) -> float:
+    """Default drive current limit [A]: the laboratory drive's 3 A, scaled to the same trolley acceleration.
+
+    ``I_max = 3 A · (m_j / k_tj) / (m_j / k_tj)_lab``, so that the default
+    drive of any crane accelerates its trolley as hard (``k_tj I_max / m_j``)
+    as the laboratory drive does; exactly 3 A for the laboratory crane.
+    Pass the real drive's limit where it is known.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control.feedforward import default_current_limit
+    >>> default_current_limit()
+    3.0
+    >>> heavy = cc.CraneParameters(m_t=2 * cc.CraneParameters().m_t)   # a heavier trolley on the same motor
+    >>> default_current_limit(heavy) > default_current_limit()
+    True
+    """
+    p = crane_parameters(crane, "crane")
+    lab = CraneParameters()
+    return DEFAULT_CURRENT_LIMIT * (float(p.m_j) / float(p.k_tj)) / (float(lab.m_j) / float(lab.k_tj))
+
+
+def nominal_peak_current(position: Any, omega: float, rope: RopeProfile | None = None,
+                         crane: CraneParameters | None = None, *, f_c: float | None = None,
+                         f_v: float | None = None, v_band: float = DEFAULT_NOMINAL_V_BAND, horizon: float = 10.0,
+                         dt: float = 5e-3) -> float:
+    """Peak current [A] of the nominal of a prefiltered reference, with the crane's friction added.
+
+    Parameters
+    ----------
+    position : PositionReference or any object with ``value(t)``
+        The position reference the prefilter ``(ω/(s+ω))⁴`` smooths (eq. (29) by default in a scenario).
+    omega : float
+        Prefilter bandwidth [rad/s], > 0.
+    rope : RopeProfile, optional
+        The hoisting the nominal swing follows (default :class:`RopeProfile`).
+    crane : CraneParameters, optional
+        The nominal crane (default the laboratory crane).
+    f_c, f_v : float, optional
+        Coulomb [N] and viscous [N s/m] friction added along the nominal
+        trolley velocity (default the crane's own): the loop has to supply
+        that current too, whether the nominal carries it or the feedback.
+    v_band : float
+        Velocity scale [m/s] of the Coulomb term's ``tanh``.
+    horizon : float
+        End [s] of the grid the peak is taken on: ``0, dt, 2 dt, ...`` up to
+        the first point at or after ``horizon``.
+    dt : float
+        Grid step [s], > 0 (a fixed step, so that a longer horizon only adds
+        points after the shorter one's).
+
+    Returns
+    -------
+    float
+        ``max |u* + (f_c tanh(ξ'*/v) + f_v ξ'*) / k_tj|`` on the grid.
+
+    Notes
+    -----
+    The prefilter is linear, so its states on the grid are its exact
+    discretisation with the reference interpolated linearly between grid
+    points (``scipy.signal.lsim``); ``r_s⁽⁴⁾`` and the nominal are then the
+    package's own laws (:func:`~crane_control.equations.prefilter_fourth_derivative`,
+    :func:`nominal_point`, :func:`nominal_friction_current`).  A simulation
+    integrates the same prefilter with the loop, so its nominal agrees to
+    the grid's interpolation error, which falls with the grid step squared:
+    on the default grid (5 ms) the peak of eq. (29)'s nominal is
+    low by about 4e-4 of its value, and the two grid intervals around the
+    largest sample are resolved 50 times finer.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control.feedforward import nominal_peak_current
+    >>> ref = cc.PositionReference()
+    >>> print(f"{nominal_peak_current(ref, 8.0):.2f} A < {nominal_peak_current(ref, 9.905):.2f} A")
+    2.77 A < 3.35 A
+    """
+    import scipy.signal as sig
+
+    p = crane_parameters(crane, "crane")
+    rope = rope if rope is not None else RopeProfile()
+    if not isinstance(rope, RopeProfile):
+        raise TypeError(f"rope must be a RopeProfile, got {type(rope).__name__}")
+    if not callable(getattr(position, "value", None)):
+        raise TypeError(f"position must have a value(t) method, got {position!r}")
+    w = positive_real(omega, "omega [rad/s]")
+    end = positive_real(horizon, "horizon [s]")
+    step = positive_real(dt, "dt [s]")
+    friction = _nominal_friction(p, f_c, f_v, v_band)
+    A = np.zeros((4, 4))
+    A[0, 1] = A[1, 2] = A[2, 3] = 1.0
+    A[3] = [-w**4, -4.0 * w**3, -6.0 * w**2, -4.0 * w]
+    filt = (A, np.array([[0.0], [0.0], [0.0], [w**4]]), np.eye(4), np.zeros((4, 1)))
+    P = eq.pack_parameters(p)
+    T = step * np.arange(max(math.ceil(end / step - 1e-9), 2) + 1)
+    r = np.array([position.value(float(t)) for t in T])
+    _, _, Z = sig.lsim(filt, r, T, interp=True)
+    currents = _nominal_currents(P, w, T, Z, r, rope, friction)
+    # the grid's largest sample misses the peak by O(dt^2): resolve the two intervals around it 50 times finer
+    k = int(np.argmax(currents))
+    a, b = max(k - 1, 0), min(k + 1, T.size - 1)
+    fine = np.linspace(T[a], T[b], 101)
+    r_fine = np.array([position.value(float(t)) for t in fine])
+    _, _, Z_fine = sig.lsim(filt, r_fine, fine - fine[0], X0=Z[a], interp=True)
+    return float(max(currents.max(), _nominal_currents(P, w, fine, Z_fine, r_fine, rope, friction).max()))
+
+
+def _nominal_currents(P: np.ndarray, omega: float, T: np.ndarray, Z: np.ndarray, r: np.ndarray, rope: RopeProfile,
+                      friction: tuple[float, float, float]) -> np.ndarray:
+    """``|u* + friction current|`` at the prefilter states ``Z`` (one row per time of ``T``)."""
+    fc, fv, band = friction
+    k_tj = float(P[eq.P_KTJ])
+    out = np.empty(T.size)
+    for i, t in enumerate(T):
+        z0, z1, z2, z3 = (float(v) for v in Z[i])
+        load = (z0, z1, z2, z3, eq.prefilter_fourth_derivative(omega, z0, z1, z2, z3, float(r[i])))
+        x, u = _nominal(P, load, rope_derivatives(rope, float(t)))
+        out[i] = abs(u + nominal_friction_current(float(x[2]), fc, fv, band, k_tj))
+    return out
+
+
+def drive_limited_bandwidth(position: Any, rope: RopeProfile | None = None, crane: CraneParameters | None = None,
+                            *, l_range=(0.1, 0.7), current_limit: float | None = None, horizon: float = 10.0,
+                            rtol: float = 1e-3) -> float:
+    """The prefilter bandwidth of a 2-DOF run: ``sqrt(g/l_min)``, or less where the drive needs it.
+
+    Parameters
+    ----------
+    position : PositionReference or any object with ``value(t)``
+        The prefiltered position reference.
+    rope : RopeProfile, optional
+        The hoisting (default :class:`RopeProfile`).
+    crane : CraneParameters, optional
+        The nominal crane (default the laboratory crane); its friction is
+        counted (:func:`nominal_peak_current`).
+    l_range : (float, float)
+        Design range (its lower end sets :func:`default_filter_bandwidth`).
+    current_limit : float, optional
+        Drive current limit [A] (default :func:`default_current_limit`).
+    horizon : float
+        Time [s] over which the nominal is evaluated.
+    rtol : float
+        Relative width of the bisection's final bracket, in (0, 0.1].
+
+    Returns
+    -------
+    float
+        ``ω = default_filter_bandwidth(crane, l_range)`` when its nominal
+        current (friction included) stays within ``current_limit``, else the
+        largest ``ω`` found whose nominal does (the bracket's feasible end).
+
+    Raises
+    ------
+    ValueError
+        For a limit or ``rtol`` out of range, or a limit that even a
+        bandwidth 1000 times below the default exceeds (the friction current
+        alone, for instance).
+
+    Notes
+    -----
+    A slower prefilter stretches the nominal transfer, and its current
+    falls with it; the bisection assumes that, as for :func:`plan_transfer`,
+    and checks the bandwidth it returns.  The limit is given to the
+    nominal whole: the feedback's share of the run's current is measured by
+    the run (``metrics(...)["peak_current"]``), not bounded here.  Results
+    are cached per distinct argument set (references, ropes and cranes are
+    frozen dataclasses), so a campaign evaluates it once per nominal.
+
+    Examples
+    --------
+    The paper's eq. (29) on the laboratory crane: ``sqrt(g/0.1) = 9.9`` rad/s
+    would ask for 3.36 A.
+
+    >>> import crane_control as cc
+    >>> from crane_control.feedforward import drive_limited_bandwidth, nominal_peak_current
+    >>> w = drive_limited_bandwidth(cc.PositionReference())
+    >>> print(f"omega = {w:.2f} rad/s: {nominal_peak_current(cc.PositionReference(), w):.2f} A")
+    omega = 8.72 rad/s: 3.00 A
+    """
+    p = crane_parameters(crane, "crane")
+    limit = default_current_limit(p) if current_limit is None else positive_real(current_limit, "current_limit [A]")
+    tol = positive_real(rtol, "rtol")
+    if tol > 0.1:
+        raise ValueError(f"rtol = {rtol!r} is invalid: it must lie in (0, 0.1]")
+    rope = rope if rope is not None else RopeProfile()
+    key = (position, rope, p, (float(l_range[0]), float(l_range[1])), limit, float(horizon), tol)
+    try:
+        return _drive_bandwidth_cached(*key)
+    except TypeError:  # an unhashable reference of the user's: evaluated every time
+        return _drive_bandwidth(*key)
+
+
+def _drive_bandwidth(position: Any, rope: RopeProfile, p: CraneParameters, l_range: tuple[float, float],
+                     limit: float, horizon: float, tol: float) -> float:
+    hi = default_filter_bandwidth(p, l_range)
+
+    def feasible(omega: float) -> bool:
+        return nominal_peak_current(position, omega, rope, p, horizon=horizon) <= limit
+
+    if feasible(hi):
+        return hi
+    lo = 0.5 * hi
+    while not feasible(lo):
+        hi, lo = lo, 0.5 * lo
+        if lo < 1e-3 * default_filter_bandwidth(p, l_range):
+            raise ValueError(f"drive_limited_bandwidth: the nominal of this reference needs more than "
+                             f"current_limit = {limit:g} A even at omega = {lo:g} rad/s; raise the limit or give "
+                             "feedforward={'omega': ...}")
+    while hi - lo > tol * hi:
+        mid = 0.5 * (lo + hi)
+        if feasible(mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+_drive_bandwidth_cached = functools.lru_cache(maxsize=64)(_drive_bandwidth)
+
+
+def resolve_feedforward(two_dof: dict[str, Any] | None, position: Any, rope: RopeProfile,
+                        crane: CraneParameters, l_range, horizon: float) -> dict[str, Any] | None:
+    """The :func:`reference_feedforward` keywords of a run, with the prefilter bandwidth made explicit.
+
+    ``two_dof`` is what :func:`check_feedforward` returned.  Without an
+    ``omega`` a prefiltered reference gets :func:`drive_limited_bandwidth`
+    (with the run's ``current_limit``, if given); a
+    :class:`~crane_control.TransferReference` has no prefilter, so nothing
+    is added.  ``current_limit`` is consumed here.
+
+    Examples
+    --------
+    >>> import crane_control as cc
+    >>> from crane_control.feedforward import resolve_feedforward
+    >>> s = cc.paper_scenario()
+    >>> ff = resolve_feedforward({}, s.position_reference, s.rope, s.crane, s.l_range, s.horizon)
+    >>> round(ff["omega"], 2)
+    8.72
+    >>> resolve_feedforward({"omega": 8.0, "current_limit": 2.0}, s.position_reference, s.rope, s.crane,
+    ...                     s.l_range, s.horizon)
+    {'omega': 8.0}
+    """
+    if two_dof is None:
+        return None
+    out = dict(two_dof)
+    limit = out.pop("current_limit", None)
+    if "omega" not in out and not isinstance(position, TransferReference):
+        out["omega"] = drive_limited_bandwidth(position, rope, crane, l_range=l_range, current_limit=limit,
+                                               horizon=horizon)
+    return out
 #: Methods whose loop cannot take the reference feedforward (their own ``u_ff``).
 _NO_FEEDFORWARD = ("coulomb_ff",)
 
@@ -244,7 +507,7 @@ def check_feedforward(feedforward: Any, method: str) -> dict[str, Any] | None:
     >>> check_feedforward({"bandwidth": 5.0}, "scheduled")
     Traceback (most recent call last):
         ...
-    ValueError: feedforward has unknown option(s) ['bandwidth']; valid: ['omega', 'f_c', 'f_v', 'v_band']
+    ValueError: feedforward has unknown option(s) ['bandwidth']; valid: ['omega', 'f_c', ..., 'current_limit']
     """
     if feedforward is None or feedforward is False:
         return None

@@ -35,7 +35,7 @@ from .blocks import (
     scheduled_reference_model,
     servo_augmentation,
 )
-from .feedforward import check_feedforward, reference_feedforward
+from .feedforward import check_feedforward, reference_feedforward, resolve_feedforward
 from .friction import FRICTION_VARIANTS, mode_trace
 from .hybrid import StateBounds, simulate_hybrid
 from .kernel import simulate_fast
@@ -100,10 +100,18 @@ def closed_loop(scenario: Scenario | None = None, method: str = "proposed", fric
         The two-degree-of-freedom reference feedforward of
         :mod:`crane_control.feedforward`: ``True`` (its defaults) or a dict
         of :func:`~crane_control.feedforward.reference_feedforward` keywords
-        (``omega``, ``f_c``, ``f_v``, ``v_band``) adds the block ``nominal``
-        (output ``u_ff``, ``I_t = u_rc (- u_ad) + u_ff``); for the adaptive
-        methods its nominal state ``x_s*`` replaces the reference model
-        (``x_r = x_s*``).  Not with ``"coulomb_ff"`` (its own ``u_ff``).
+        (``omega``, ``f_c``, ``f_v``, ``v_band``) and ``current_limit`` [A]
+        adds the block ``nominal`` (output ``u_ff``,
+        ``I_t = u_rc (- u_ad) + u_ff``); for the adaptive methods its nominal
+        state ``x_s*`` replaces the reference model (``x_r = x_s*``).  Without
+        ``omega`` a prefiltered reference gets the largest bandwidth up to
+        ``sqrt(g/l_min)`` whose nominal current, friction included, stays
+        within the drive's limit
+        (:func:`~crane_control.feedforward.drive_limited_bandwidth`; default
+        limit :func:`~crane_control.feedforward.default_current_limit`, 3 A on
+        the laboratory crane); the loop's ``feedforward`` attribute and the
+        response's record the bandwidth used.  Not with ``"coulomb_ff"`` (its
+        own ``u_ff``).
 
     Returns
     -------
@@ -162,6 +170,7 @@ def closed_loop(scenario: Scenario | None = None, method: str = "proposed", fric
                          f"(tracked = {setup.tracked!r}): run it without feedforward")
     # The crane is the true plant; the controller blocks only know the nominal crane.
     nominal = scenario.nominal_crane
+    two_dof = resolve_feedforward(two_dof, setup.position, scenario.rope, nominal, scenario.l_range, scenario.horizon)
     feedforward = setup.ff_f_c is not None
     blocks = [
         jib_crane(scenario.crane, friction=friction, name="crane", v_band=scenario.v_band,

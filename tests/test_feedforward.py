@@ -25,7 +25,10 @@ from crane_control.blocks import current_summer, hinf_gain, reference_generator,
 from crane_control.feedforward import (
     FEEDFORWARD_STATES,
     check_feedforward,
+    default_current_limit,
     default_filter_bandwidth,
+    drive_limited_bandwidth,
+    nominal_peak_current,
     nominal_point,
     nominal_trajectory,
     plan_transfer,
@@ -39,7 +42,7 @@ from crane_control.linear import servo_ss, trolley_matrices
 from crane_control.metrics import metrics
 from crane_control.parameters import CraneParameters
 from crane_control.references import PositionReference, RopeProfile, TransferReference
-from crane_control.scenario import paper_scenario
+from crane_control.scenario import RateBoundWarning, paper_scenario
 from crane_control.simulate import closed_loop, simulate
 
 
@@ -289,7 +292,10 @@ def test_exact_stick_slip_feedforward_arrives_earlier_and_does_not_wind_up():
     base = metrics(simulate(sc, "scheduled_hinf", engine="blocks"), sc)
     two = simulate(sc, "scheduled_hinf", engine="blocks", feedforward=True)
     m = metrics(two, sc)
-    assert two.success and "u_ff" in two.output_labels and two.feedforward == {}
+    # the prefilter's bandwidth is the drive's (feedforward.drive_limited_bandwidth), written into the run
+    assert two.success and "u_ff" in two.output_labels
+    assert two.feedforward == {"omega": drive_limited_bandwidth(sc.position_reference, sc.rope, sc.nominal_crane,
+                                                                l_range=sc.l_range, horizon=sc.horizon)}
     assert m["settling_time"] < base["settling_time"]
     sys = closed_loop(sc, "scheduled_hinf", feedforward=True)
     naive_sys = _naive_loop(sc, sys.setup.gain)
@@ -493,3 +499,61 @@ def test_simulated_transfer_with_feedforward_follows_the_plan():
     lag = np.abs(without.outputs[row] - ref(without.time)).max()
     assert err < 5e-3 < 0.1 < lag  # observed 3.9 mm against 0.44 m without the feedforward
     assert np.abs(resp.outputs[resp.output_labels.index("I_t")]).max() <= 3.0
+
+
+# -- the drive's bandwidth ---------------------------------------------------------------------------------
+
+
+def test_nominal_peak_current_is_the_integrated_nominals():
+    """The exactly discretised prefilter against nominal_trajectory's DOP853 at rtol 1e-10, friction added."""
+    crane = CraneParameters()
+    ref, rope = PositionReference(), RopeProfile()
+    T = np.linspace(0.0, 3.0, 30001)
+    for omega in (6.0, 9.0):
+        traj = nominal_trajectory(ref, rope, crane, timepts=T, omega=omega, max_step=1e-3)
+        with_friction = traj.current + (crane.f_c * np.tanh(traj.states[2] / 1e-2) + crane.f_v * traj.states[2]) \
+            / crane.k_tj
+        expected = np.abs(with_friction).max()
+        assert nominal_peak_current(ref, omega, rope, crane, horizon=3.0, dt=1e-3) == pytest.approx(expected,
+                                                                                                     rel=5e-5)
+        # the default 5 ms grid, to its stated accuracy
+        assert nominal_peak_current(ref, omega, rope, crane) == pytest.approx(expected, rel=1e-3)
+
+
+def test_drive_limited_bandwidth_is_the_limits_boundary():
+    ref, rope, crane = PositionReference(), RopeProfile(), CraneParameters()
+    w_max = default_filter_bandwidth(crane, (0.1, 0.7))
+    assert drive_limited_bandwidth(ref, rope, crane, current_limit=10.0) == w_max  # the drive does not bind
+    w = drive_limited_bandwidth(ref, rope, crane, current_limit=3.0, rtol=1e-4)
+    assert w < w_max
+    assert nominal_peak_current(ref, w, rope, crane) <= 3.0 < nominal_peak_current(ref, w * (1 + 2e-4), rope, crane)
+    # the default limit is the laboratory drive's, and the result is cached (one object per argument set)
+    assert default_current_limit(crane) == 3.0
+    assert drive_limited_bandwidth(ref, rope, crane) is drive_limited_bandwidth(ref, rope, crane)
+    # a limit that no bandwidth down to 1/1000 of the default meets is an error, not a crawl
+    with pytest.raises(ValueError, match="needs more than current_limit = 1e-07 A"):
+        drive_limited_bandwidth(ref, rope, crane, current_limit=1e-7)
+    with pytest.raises(ValueError, match="rtol = 0.5 is invalid"):
+        drive_limited_bandwidth(ref, rope, crane, rtol=0.5)
+
+
+def test_default_current_limit_keeps_the_trolley_acceleration():
+    lab, heavy = CraneParameters(), CraneParameters(m_t=5.0, m_p=2.0)
+    accel = [c.k_tj * default_current_limit(c) / c.m_j for c in (lab, heavy)]
+    assert accel[1] == pytest.approx(accel[0], rel=1e-12) and default_current_limit(heavy) > 3.0
+
+
+@pytest.mark.slow
+def test_two_dof_scheduled_paper_run_meets_its_targets():
+    """Paper scenario, exact stick-slip, fast engine, the 2-DOF defaults: the drive bounds the prefilter."""
+    sc = paper_scenario()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RateBoundWarning)  # the rope's rate: reported, asserted below
+        run = simulate(sc, "scheduled", feedforward=True)
+    m = metrics(run, sc)
+    assert run.feedforward["omega"] < default_filter_bandwidth(sc.nominal_crane, sc.l_range)
+    assert m["settling_time"] <= 1.6 and m["overshoot"] <= 0.010 and m["residual_swing"] <= 0.0021
+    assert m["final_error"] <= 1e-4 and m["peak_current"] <= 3.0 and m["switches_after_settling"] <= 10
+    # what is not met: the hoist coupling of the faster transfer takes the rope 1.3 % past the certified rate
+    l_dot = run.outputs["l_dot"]
+    assert 0.4 < np.abs(l_dot).max() < 0.41

@@ -888,7 +888,8 @@ def test_fast_matches_blocks_with_feedforward(off_nominal, method, reference):
         sc = sc.replace(position_reference=TransferReference(0.45, 1.2, 0.15))
     fast = simulate(sc, method, engine="fast", feedforward=True)
     blocks = simulate(sc, method, engine="blocks", feedforward=True)
-    assert fast.success and blocks.success and fast.feedforward == blocks.feedforward == {}
+    assert fast.success and blocks.success and fast.feedforward == blocks.feedforward
+    assert set(fast.feedforward) == (set() if reference == "transfer" else {"omega"})  # eq. (29): the drive's omega
     assert fast.output_labels == blocks.output_labels and fast.output_labels[-1] == "u_ff"
     assert np.abs(_y(fast, "x_p") - _y(blocks, "x_p")).max() <= 1e-9
     assert np.abs(_y(fast, "u_ff") - _y(blocks, "u_ff")).max() <= 1e-6

@@ -11,7 +11,6 @@ import numpy as np
 
 from .. import equations as eq
 from .._jit import njit
-from ..feedforward import check_feedforward
 from ..friction import parse_mode
 from ..hybrid import StateBounds
 from ..response import CraneResponse
@@ -381,7 +380,7 @@ def simulate_fast(
     start = time.perf_counter()
     scenario = scenario if scenario is not None else paper_scenario()
     packed = pack_loop(scenario, method, hinf=hinf, mrac=mrac, friction=friction, feedforward=feedforward)
-    two_dof = check_feedforward(feedforward, method)
+    two_dof = packed.two_dof
     hinf, mrac = packed.hinf, packed.mrac  # the designs the method resolved to (its own when not given)
     T = _check_timepts(timepts, scenario)
     rtol = float(scenario.rtol if rtol is None else rtol)

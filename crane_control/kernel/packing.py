@@ -17,6 +17,7 @@ from ..feedforward import (
     check_feedforward,
     default_filter_bandwidth,
     nominal_settings,
+    resolve_feedforward,
 )
 from ..friction import friction_model
 from ..gains import ServoGain
@@ -159,6 +160,10 @@ class PackedLoop:
     hinf, mrac : object
         The designs the loop was packed from (``MethodSetup.hinf`` and
         ``.mrac`` of :func:`~crane_control.methods.method_setup`).
+    two_dof : dict or None
+        The 2-DOF feedforward's :func:`~crane_control.reference_feedforward`
+        keywords with the prefilter bandwidth made explicit
+        (:func:`~crane_control.feedforward.resolve_feedforward`); None without it.
 
     Examples
     --------
@@ -195,6 +200,7 @@ class PackedLoop:
     scheduled: int = 0
     hinf: Any = None
     mrac: Any = None
+    two_dof: dict | None = None
 
     @property
     def nstates(self) -> int:
@@ -383,7 +389,7 @@ def pack_loop(scenario: Scenario | None = None, method: str = "proposed", *, hin
     feedforward = FF_COULOMB if setup.ff_f_c is not None else 0
     if two_dof is not None:
         feedforward = FF_TWO_DOF
-        _pack_two_dof(S, two_dof, setup, scenario)
+        two_dof = _pack_two_dof(S, two_dof, setup, scenario)
     if feedforward == FF_COULOMB:
         S[S_FFIC] = setup.ff_f_c / float(Pn[eq.P_KTJ])
         S[S_FFBAND] = setup.ff_v_band
@@ -427,16 +433,22 @@ def pack_loop(scenario: Scenario | None = None, method: str = "proposed", *, hin
         state_labels=_STATE_LABELS_CONV + controller + hoist_states,
         output_labels=outputs, SH=SH, GX=GX, GY=GY, GP=GP, PBC=PBC, PBP=PBP, W=np.zeros((5, 8)),
         feedforward=feedforward, scheduled=1 if setup.scheduled else 0, hinf=setup.hinf, mrac=mrac,
+        two_dof=two_dof,
     )
 
 
-def _pack_two_dof(S: np.ndarray, two_dof: dict, setup, scenario: Scenario) -> None:
-    """The nominal block's settings into ``S``, validated as :func:`~crane_control.reference_feedforward` does."""
+def _pack_two_dof(S: np.ndarray, two_dof: dict, setup, scenario: Scenario) -> dict:
+    """The nominal block's settings into ``S``, validated as :func:`~crane_control.reference_feedforward` does.
+
+    Returns the run's :func:`~crane_control.reference_feedforward` keywords
+    (:func:`~crane_control.feedforward.resolve_feedforward`: the bandwidth made explicit), as on the block path.
+    """
     if setup.tracked != "load":
         raise ValueError(f"feedforward (the two-degree-of-freedom reference feedforward) builds the nominal "
                          f"integrator of the load position; the feedback tracks the {setup.tracked} position "
                          f"(tracked = {setup.tracked!r}): run it without feedforward")
     nominal = scenario.nominal_crane
+    two_dof = resolve_feedforward(two_dof, setup.position, scenario.rope, nominal, scenario.l_range, scenario.horizon)
     omega, f_c, f_v, v_band = nominal_settings(
         two_dof.get("omega", default_filter_bandwidth(nominal, scenario.l_range)), two_dof.get("f_c", 0.0),
         two_dof.get("f_v", 0.0), two_dof.get("v_band", DEFAULT_NOMINAL_V_BAND), "nominal")
@@ -447,6 +459,7 @@ def _pack_two_dof(S: np.ndarray, two_dof: dict, setup, scenario: Scenario) -> No
                          "the load would be in free fall, and no nominal swing exists")
     S[S_NOMW], S[S_NOMFC], S[S_NOMFV], S[S_NOMVB] = omega, f_c, f_v, v_band
     S[S_NOMEXACT] = 1.0 if isinstance(setup.position, TransferReference) else 0.0
+    return two_dof
 
 
 def pack_held_plant(scenario: Scenario | None = None) -> PackedLoop:
