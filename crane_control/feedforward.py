@@ -55,6 +55,7 @@ from ._validation import crane_parameters, positive_real
 from .blocks import REFMODEL_SIGNALS, ScheduledGain
 from .equations import nominal_friction_current
 from .gains import ServoGain
+from .linear import check_tracked
 from .parameters import CraneParameters
 from .references import RopeProfile, TransferReference
 
@@ -568,6 +569,7 @@ def reference_feedforward(
     l_range=(0.1, 0.7),
     name: str = "nominal",
     position: TransferReference | None = None,
+    tracked: str = "load",
 ) -> ct.NonlinearIOSystem:
     """The two-degree-of-freedom feedforward block: nominal trajectory and ``u_ff = u* - K(l) x_s*``.
 
@@ -598,7 +600,13 @@ def reference_feedforward(
         follows it exactly, ``x_p* = r``, with its own four derivatives
         (the transfer is C⁴), instead of the prefiltered ``r_s`` (the
         prefilter exists because eq. (29) is only C²; its states are kept,
-        but unused).  ``x_e*' = r - x_p*``.  Default None: the prefilter.
+        but unused).  Default None: the prefilter.
+    tracked : {"load", "trolley"}
+        The position the loop's servo integrator tracks
+        (:func:`~crane_control.linear.servo_matrices`), and so the nominal
+        integrator's: ``x_e*' = r - x_p*`` (the paper's, default) or
+        ``x_e*' = r - ξ*``.  The nominal ``(ξ*, γ*, ξ'*, γ'*, u*)`` is the
+        same; only the integrator that ``x_s*`` carries follows the loop's.
     name : str
         System name.
 
@@ -653,6 +661,7 @@ def reference_feedforward(
     if position is not None and not isinstance(position, TransferReference):
         raise TypeError(f"position must be a TransferReference (or None for the prefilter), got "
                         f"{type(position).__name__}")
+    trolley = check_tracked(tracked) == "trolley"
     omega = default_filter_bandwidth(p, l_range) if omega is None else omega
     defaults = {"nominal_omega": omega, "nominal_f_c": f_c, "nominal_f_v": f_v, "nominal_v_band": v_band}
 
@@ -677,8 +686,11 @@ def reference_feedforward(
     def updfcn(t, x, u, params):
         w = settings(params)[0]
         dz = reference_filter_rhs(w, x[:4], float(u[0]))
-        x_p = position.value(float(t)) if position is not None else float(x[0])
-        return np.array([dz[0], dz[1], dz[2], dz[3], float(u[0]) - x_p])
+        if trolley:  # the trolley's nominal xi*, the first entry of the nominal point
+            tracked_position = float(_nominal(P, load(t, x, u, w), rope_derivatives(rope, float(t)))[0][0])
+        else:
+            tracked_position = position.value(float(t)) if position is not None else float(x[0])
+        return np.array([dz[0], dz[1], dz[2], dz[3], float(u[0]) - tracked_position])
 
     def outfcn(t, x, u, params):
         w, fc, fv, band = settings(params)
@@ -698,6 +710,7 @@ def reference_feedforward(
     sys.crane_params = p
     sys.rope_profile = rope
     sys.position_reference = position
+    sys.tracked = tracked
     return sys
 
 

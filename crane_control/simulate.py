@@ -164,10 +164,6 @@ def closed_loop(scenario: Scenario | None = None, method: str = "proposed", fric
     two_dof = check_feedforward(feedforward, method)
     setup = method_setup(scenario, method, hinf, mrac)
     hinf, mrac = setup.hinf, setup.mrac
-    if two_dof is not None and setup.tracked != "load":
-        raise ValueError(f"feedforward (the two-degree-of-freedom reference feedforward) builds the nominal "
-                         f"integrator of the load position; the feedback tracks the {setup.tracked} position "
-                         f"(tracked = {setup.tracked!r}): run it without feedforward")
     # The crane is the true plant; the controller blocks only know the nominal crane.
     nominal = scenario.nominal_crane
     two_dof = resolve_feedforward(two_dof, setup.position, scenario.rope, nominal, scenario.l_range, scenario.horizon)
@@ -190,7 +186,7 @@ def closed_loop(scenario: Scenario | None = None, method: str = "proposed", fric
         # a transfer is C^4: the nominal takes its own derivatives; eq. (29) (only C^2) and shaped ones are prefiltered
         exact = setup.position if isinstance(setup.position, TransferReference) else None
         blocks.append(reference_feedforward(setup.gain, nominal, scenario.rope, l_range=scenario.l_range,
-                                            position=exact, **two_dof))
+                                            position=exact, tracked=setup.tracked, **two_dof))
         if method == "scheduled":
             blocks += [scheduled_adaptive_law(mrac, name="mrac"), current_summer(adaptive=True, feedforward=True)]
         elif setup.adaptive:

@@ -46,11 +46,11 @@ from crane_control.scenario import RateBoundWarning, paper_scenario
 from crane_control.simulate import closed_loop, simulate
 
 
-def lqr_gain(l: float = 0.4) -> ServoGain:
+def lqr_gain(l: float = 0.4, tracked: str = "load") -> ServoGain:
     """An LQR servo gain at rope length l, independent of the package's designs."""
-    sys = servo_ss(l=l)
+    sys = servo_ss(l=l, tracked=tracked)
     K, _, _ = ct.lqr(sys.A, sys.B[:, :1], np.diag([100.0, 10.0, 1.0, 1.0, 1000.0]), np.eye(1))
-    return ServoGain.from_python_control(K)
+    return ServoGain.from_python_control(K, tracked=tracked)
 
 
 # ------------------------------------------------------------------ the nominal trajectory
@@ -160,16 +160,16 @@ def test_constant_reference_gives_the_static_equilibrium(crane):
 # ------------------------------------------------------------------ closed loop on the linear model
 
 
-def _linear_loop(gain, l, feedforward, omega=10.0):
+def _linear_loop(gain, l, feedforward, omega=10.0, tracked="load"):
     """Model (10) at a constant rope, closed by u = K x_s (+ u_ff); signals connected by name."""
-    lin = servo_ss(l=l)
+    lin = servo_ss(l=l, tracked=tracked)
     plant = ct.ss(lin.A, lin.B, lin.C, lin.D, inputs=["I_t", "w", "r"], outputs=lin.output_labels,
                   states=lin.state_labels, name="plant")
     rope = ct.nlsys(None, lambda t, x, u, p: np.array([l, 0.0]), inputs=[], outputs=["l", "w"], name="rope")
     blocks = [plant, rope, hinf_gain(gain), reference_generator(PositionReference(), RopeProfile(l, l))]
     ignore = ["ref.l_ref", "ref.l_ref_dot", "ref.l_ref_ddot"]
     if feedforward:
-        blocks += [reference_feedforward(gain, rope=RopeProfile(l, l), omega=omega),
+        blocks += [reference_feedforward(gain, rope=RopeProfile(l, l), omega=omega, tracked=tracked),
                    current_summer(adaptive=False, feedforward=True)]
         ignore += ["nominal.u_star"] + [f"nominal.x_r[{i}]" for i in range(5)]
     else:
@@ -196,6 +196,25 @@ def test_linear_servo_model_tracks_the_nominal_exactly_and_with_less_lag(crane):
     assert lag_ff < lag_fb, (lag_ff, lag_fb)
     # what is left is the prefilter's own delay: ∫(r - r_s) dt -> r_final · 4/ω (unit DC gain, four poles at -ω)
     assert lag_ff == pytest.approx(PositionReference().r_final * 4.0 / 10.0, rel=1e-3)
+
+
+def test_trolley_tracked_servo_model_tracks_the_same_nominal_with_its_own_integrator(crane):
+    """tracked="trolley": the loop on its model (10) follows the load's nominal, and x_e* = ∫ (r - ξ*) dt."""
+    l = 0.4
+    gain = lqr_gain(l, tracked="trolley")
+    T = np.linspace(0.0, 3.0, 3001)
+    opts = {"solve_ivp_method": "DOP853", "solve_ivp_kwargs": {"rtol": 1e-10, "atol": 1e-12, "max_step": 0.01}}
+    run = ct.input_output_response(_linear_loop(gain, l, True, tracked="trolley"), T, 0.0, **opts)
+    nt = nominal_trajectory(PositionReference(), RopeProfile(l, l), crane, T, omega=10.0)
+    xs = np.array([run.outputs[f"x_s[{i}]"] for i in range(5)])
+    np.testing.assert_allclose(xs[:4], nt.states[:4], atol=1e-6 * np.abs(nt.states).max())
+    # the integrator, independently: the trapezoid rule on the nominal trolley position
+    x_e = np.concatenate([[0.0], np.cumsum(0.5 * np.diff(T) * ((nt.reference - nt.states[0])[1:]
+                                                                + (nt.reference - nt.states[0])[:-1]))])
+    np.testing.assert_allclose(xs[4], x_e, atol=1e-6)
+    assert np.abs(x_e - nt.states[4]).max() > 1e-3  # it is not the load's integrator
+    with pytest.raises(ValueError, match="tracked"):
+        reference_feedforward(gain, tracked="hook")
 
 
 # ------------------------------------------------------------------ bad input and hooks

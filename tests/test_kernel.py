@@ -878,6 +878,19 @@ def test_fused_rhs_with_feedforward_matches_block_rhs(off_nominal, rng, method, 
 
 
 @pytest.mark.slow
+def test_fast_matches_blocks_with_feedforward_on_a_trolley_integrator(off_nominal):
+    """A 2-DOF run of a trolley-tracked design (x_e*' = r - ξ*) on both engines: same switches, |Δx_p| <= 1e-9 m."""
+    sc = off_nominal.replace(horizon=2.5, n_points=501, hinf_options={"tracked": "trolley"})
+    fast = simulate(sc, "proposed", engine="fast", feedforward=True)
+    blocks = simulate(sc, "proposed", engine="blocks", feedforward=True)
+    assert fast.success and blocks.success and fast.feedforward == blocks.feedforward
+    assert fast.hinf.tracked == "trolley"
+    assert np.abs(_y(fast, "x_p") - _y(blocks, "x_p")).max() <= 1e-9
+    assert np.abs(_y(fast, "x_e") - _y(blocks, "x_e")).max() <= 1e-9
+    assert list(fast.switch_modes) == list(blocks.switch_modes) and len(fast.switch_modes) >= 1
+
+
+@pytest.mark.slow
 # the prefiltered eq. (29) with the scheduled gain and its dead-zone law; the exact transfer with the constant
 # gain and the sigma law (the right-hand sides of the other pairs are pinned above)
 @pytest.mark.parametrize("method, reference", [("scheduled", "eq29"), ("proposed", "transfer")])

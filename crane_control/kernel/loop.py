@@ -409,7 +409,10 @@ def _two_dof_current(t, x, S, Pr, r, lr, lrd, lrdd, gain):
 
 @njit
 def _nominal_rates(t, x, S, r, dx):
-    """The ``nominal`` block's states: the prefilter ``(ω/(s+ω))⁴`` of ``r`` and ``x_e*' = r - x_p*``."""
+    """The ``nominal`` block's states: the prefilter ``(ω/(s+ω))⁴`` of ``r`` and ``x_e*' = r - x_p*``.
+
+    A trolley-tracked loop replaces ``x_e*'`` by ``r - ξ*`` (:func:`loop_rhs`, which has ``ξ*``).
+    """
     z0 = x[7]
     z1 = x[8]
     z2 = x[9]
@@ -553,6 +556,8 @@ def loop_rhs(t, x, mode, Pc, Ph, Pr, K, S, PB, friction, adaptive, law, SH, GX, 
         dx[6] = r - (xi - S[S_TRACKW] * l * sg)  # the tracked position: the load (weight 1) or the trolley (0)
     if feedforward == FF_TWO_DOF:
         _nominal_rates(t, x, S, r, dx)
+        if S[S_TRACKW] == 0.0:  # a trolley-tracked loop: its nominal integrator is x_e*' = r - xi*
+            dx[11] = r - nominal[0]
     if adaptive and feedforward == FF_TWO_DOF:  # the nominal is the adaptive law's reference trajectory
         r0, r1, r2, r3, r4 = nominal
     elif adaptive:

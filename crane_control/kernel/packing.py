@@ -443,10 +443,6 @@ def _pack_two_dof(S: np.ndarray, two_dof: dict, setup, scenario: Scenario) -> di
     Returns the run's :func:`~crane_control.reference_feedforward` keywords
     (:func:`~crane_control.feedforward.resolve_feedforward`: the bandwidth made explicit), as on the block path.
     """
-    if setup.tracked != "load":
-        raise ValueError(f"feedforward (the two-degree-of-freedom reference feedforward) builds the nominal "
-                         f"integrator of the load position; the feedback tracks the {setup.tracked} position "
-                         f"(tracked = {setup.tracked!r}): run it without feedforward")
     nominal = scenario.nominal_crane
     two_dof = resolve_feedforward(two_dof, setup.position, scenario.rope, nominal, scenario.l_range, scenario.horizon)
     omega, f_c, f_v, v_band = nominal_settings(
