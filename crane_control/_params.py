@@ -166,6 +166,10 @@ class BlockParams:
         self._last_dict: Mapping[str, Any] | None = None
         self._last_items: tuple[tuple[str, Any], ...] | None = None
         self._last_value: Any = None
+        # python-control hands each block a fresh copy of the same dict at every call: its key set, and the keys
+        # of it that carry the prefix, are cached, so a call looks up only the block's own keys
+        self._last_keys: frozenset | None = None
+        self._own_keys: tuple[str, ...] = ()
         self.default_settings = self._evaluate(())  # validates the defaults now
 
     def _evaluate(self, items: tuple[tuple[str, Any], ...]) -> Any:
@@ -174,8 +178,12 @@ class BlockParams:
         return self._parse(values)
 
     def _own_items(self, params: Mapping[str, Any]) -> tuple[tuple[str, Any], ...]:
-        prefix = self.prefix
-        return tuple((k, v) for k, v in params.items() if isinstance(k, str) and k.startswith(prefix))
+        keys = params.keys()
+        if self._last_keys is None or keys != self._last_keys:
+            prefix = self.prefix
+            self._last_keys = frozenset(keys)
+            self._own_keys = tuple(k for k in keys if isinstance(k, str) and k.startswith(prefix))
+        return tuple((k, params[k]) for k in self._own_keys)
 
     def __call__(self, params: Mapping[str, Any] | None) -> Any:
         if params is self._last_dict and params is not None:

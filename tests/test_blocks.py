@@ -532,8 +532,9 @@ def test_trolley_loop_refuses_what_would_run_another_loop(trolley_hinf):
     scenario = cc.paper_scenario(friction="none", horizon=1.0, n_points=11)
     with pytest.raises(ValueError, match="adaptive design was built around a gain that tracks the load"):
         cc.closed_loop(scenario, "proposed", hinf=trolley_hinf)
-    with pytest.raises(ValueError, match="feedforward"):
-        cc.closed_loop(scenario, "conventional", hinf=trolley_hinf, feedforward=True)
+    # the 2-DOF feedforward is not another loop: its nominal integrator follows the design's (x_e*' = r - xi*)
+    loop = cc.closed_loop(scenario, "conventional", hinf=trolley_hinf, feedforward=True)
+    assert next(s for s in loop.syslist if s.name == "nominal").tracked == "trolley"
 
 
 def test_proposed_loop_with_the_trolley_mrac(trolley_hinf):
