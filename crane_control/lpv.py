@@ -73,7 +73,15 @@ __all__ = [
     "default_decay",
     "default_rate_bound",
     "design_lpv",
+    "RATE_BOUND_MARGIN",
 ]
+
+#: Fraction by which :func:`default_rate_bound` exceeds the paper scenario's peak hoisting rate (0.4 m/s): room
+#: for the hoist servo's tracking error, which the trolley's swing coupling and a payload other than the design's
+#: drive (0.405 m/s in the paper scenario's 2-DOF run, 0.401 m/s with a 0.8 kg payload on the 0.5 kg design).
+RATE_BOUND_MARGIN = 0.05
+# the laboratory crane's default bound, 0.4 m/s (1 + RATE_BOUND_MARGIN), as the literal it rounds to
+_LAB_RATE_BOUND = 0.42
 
 DEFAULT_BASIS = ("1/l", "1", "l")
 DEFAULT_MARGIN = 1e-5
@@ -99,19 +107,24 @@ def _crane_size(l_range) -> float:
 
 
 def default_rate_bound(l_range=(0.1, 0.7)) -> float:
-    """Default rate bound [m/s]: 0.4 m/s for the laboratory crane, scaled with ``sqrt(l_max / 0.7)``.
+    """Default rate bound [m/s]: 0.42 m/s for the laboratory crane, scaled with ``sqrt(l_max / 0.7)``.
 
     The paper scenario hoists from 0.6 m to 0.2 m along a 2 s cycloid, peak
     rate 0.4 m/s; a crane ``s`` times larger moves ``s`` times as far in
-    ``sqrt(s)`` times the time (the pendulum's time scale).
+    ``sqrt(s)`` times the time (the pendulum's time scale).  The bound is
+    :data:`RATE_BOUND_MARGIN` (5 %) above that peak: the rope follows the
+    hoist servo, not its reference, and the servo's error adds to the rate
+    (the swing's coupling into row 3 of the equations of motion, a payload
+    other than the design's), so a bound at the reference's peak would be
+    left by every run that hoists at full speed.
 
     Examples
     --------
     >>> from crane_control.lpv import default_rate_bound
     >>> default_rate_bound(), round(default_rate_bound((1.0, 7.0)), 3)   # [m/s]
-    (0.4, 1.265)
+    (0.42, 1.328)
     """
-    return 0.4 * math.sqrt(_crane_size(check_l_range(l_range)))
+    return _LAB_RATE_BOUND * math.sqrt(_crane_size(check_l_range(l_range)))
 
 
 def default_decay(l_range=(0.1, 0.7)) -> float:
@@ -247,7 +260,7 @@ class LpvCertificate:
     >>> import crane_control as cc
     >>> certificate = cc.certify_lpv(cc.design_hinf(grid=False), check=20).certificate
     >>> certificate.rate_bound, certificate.l_range
-    (0.4, (0.1, 0.7))
+    (0.42, (0.1, 0.7))
     >>> again = certificate.check(20)             # the inequality at both rate extremes, with NumPy
     >>> again.passed, again.grid.shape
     (True, (40, 2))
@@ -732,7 +745,7 @@ class LpvDesign:
     >>> import crane_control as cc
     >>> design = cc.design_lpv(decay=None, reference_weight=0.0, certify=False)   # a quick design
     >>> design.basis, design.rate_bound, design.decay
-    (('1/l', '1', 'l'), 0.4, None)
+    (('1/l', '1', 'l'), 0.42, None)
     >>> bool(np.allclose(design.K(0.1), design.K(0.7)))      # the gain is scheduled
     False
     >>> [bool(design.poles(l).real.max() < 0) for l in (0.1, 0.4, 0.7)]
@@ -954,8 +967,9 @@ def design_lpv(
     l_range : (float, float)
         Rope-length range [m].
     rate_bound : float
-        ``ρ`` [m/s], ``|l̇| ≤ ρ``; None: :func:`default_rate_bound` (0.4 m/s,
-        the paper scenario's peak hoisting rate, for the laboratory crane).
+        ``ρ`` [m/s], ``|l̇| ≤ ρ``; None: :func:`default_rate_bound` (0.42 m/s
+        for the laboratory crane: the paper scenario's peak hoisting rate
+        and a 5 % margin for the hoist servo's error).
     effort_weight : float
         THE speed-versus-current knob: ``D_z`` (the current's weight) is
         multiplied by it in the H2 cost.  Smaller is faster and stiffer and
@@ -1045,7 +1059,7 @@ def design_lpv(
     >>> import crane_control as cc
     >>> design = cc.design_lpv(certify=False)
     >>> round(design.h2_bound)
-    62
+    63
     >>> def frozen_h2(l):
     ...     A_s, B_s, B_w, C_z, D_z = design.h2_plant(l)
     ...     K = design.K(l)

@@ -955,8 +955,8 @@ def certify_sampled(
         Rope lengths [m] to certify (default the design's; it must lie in the design's range).
     rate_bound : float, optional
         ``ρ`` [m/s], ``|l_k+1 - l_k| ≤ ρ Ts``: an LpvDesign's own bound, else
-        :func:`~crane_control.lpv.default_rate_bound` (0.4 m/s for the
-        laboratory crane, the paper scenario's peak hoisting rate).
+        :func:`~crane_control.lpv.default_rate_bound` (0.42 m/s for the
+        laboratory crane: the paper scenario's peak hoisting rate and a 5 % margin).
     crane : CraneParameters, optional
         The plant (default the design's).
     basis : ("1", "l"), ("1",) or ("1/l", "1", "l")

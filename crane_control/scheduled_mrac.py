@@ -422,7 +422,7 @@ def design_scheduled_mrac(
     >>> mrac.sigma, mrac.sigma_zone == lpv.decay            # leakage inside the dead zone
     (0.05, True)
     >>> round(mrac.dead_zone, 2)                           # e_0 of the default dead zone
-    0.44
+    0.43
     """
     if not isinstance(lpv_design, LpvDesign):
         raise TypeError(f"lpv_design must be an LpvDesign (crane_control.lpv.design_lpv), got "

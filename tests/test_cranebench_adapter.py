@@ -190,7 +190,7 @@ def test_scheduled_design_has_the_package_defaults_scaled_to_the_bench_rope_rang
     lpv, smrac = designs.lpv, designs.scheduled_mrac
     assert lpv.l_range == designs.l_range == (8.0, 20.0) and smrac.lpv is lpv
     # the package's defaults for a crane of l_max = 20 m, computed here from their documented rules
-    assert lpv.rate_bound == pytest.approx(0.4 * math.sqrt(20.0 / 0.7), rel=1e-12)
+    assert lpv.rate_bound == pytest.approx(0.42 * math.sqrt(20.0 / 0.7), rel=1e-12)
     assert lpv.decay == pytest.approx(2.0 * math.sqrt(0.7 / 20.0), rel=1e-12)
     assert lpv.effort_weight == 1.0 and lpv.k_max is None
     assert lpv.certificate.check().passed and lpv.check().passed

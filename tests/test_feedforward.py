@@ -567,12 +567,14 @@ def test_two_dof_scheduled_paper_run_meets_its_targets():
     """Paper scenario, exact stick-slip, fast engine, the 2-DOF defaults: the drive bounds the prefilter."""
     sc = paper_scenario()
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RateBoundWarning)  # the rope's rate: reported, asserted below
+        warnings.simplefilter("error", RateBoundWarning)  # the run stays inside the certified rope rate
         run = simulate(sc, "scheduled", feedforward=True)
     m = metrics(run, sc)
     assert run.feedforward["omega"] < default_filter_bandwidth(sc.nominal_crane, sc.l_range)
     assert m["settling_time"] <= 1.6 and m["overshoot"] <= 0.010 and m["residual_swing"] <= 0.0021
     assert m["final_error"] <= 1e-4 and m["peak_current"] <= 3.0 and m["switches_after_settling"] <= 10
-    # what is not met: the hoist coupling of the faster transfer takes the rope 1.3 % past the certified rate
-    l_dot = run.outputs["l_dot"]
-    assert 0.4 < np.abs(l_dot).max() < 0.41
+    # the hoist coupling of the faster transfer takes the rope 1.3 % past the profile's 0.4 m/s, inside the
+    # design's margin (lpv.RATE_BOUND_MARGIN) and so inside its certificates
+    peak = np.abs(run.outputs["l_dot"]).max()
+    assert 0.4 < peak <= run.hinf.rate_bound == run.mrac.certificate.rate_bound
+    assert run.mrac.check().passed

@@ -200,7 +200,7 @@ def test_python_control_gain_gives_the_same_certificate(cert, hinf):
 
 def test_scheduled_design_certificate_rechecks(scheduled, crane):
     c = scheduled.certificate
-    assert c.form == "X" and c.rate_bound == scheduled.rate_bound == 0.4
+    assert c.form == "X" and c.rate_bound == scheduled.rate_bound == 0.42
     assert c.check(1200).passed
     ls = np.linspace(*L_RANGE, 101)
     worst = max(frozen_hinf_norm(crane, scheduled.K, c.Cz, c.Dz, l) for l in ls)
@@ -377,11 +377,22 @@ def test_lpv_design_type(scheduled):
     assert "LpvDesign" in scheduled.summary() and "gamma" in str(scheduled.certificate)
 
 
+def test_the_default_rate_bound_is_the_paper_profiles_peak_with_the_margin():
+    from crane_control.lpv import RATE_BOUND_MARGIN
+    from crane_control.references import RopeProfile
+
+    rope = RopeProfile()  # the paper scenario's hoisting: its peak rate is 2 |l_end - l_start| / duration
+    T = np.linspace(rope.t_start, rope.t_start + rope.duration, 20001)
+    peak = max(abs(rope.value(t)[1]) for t in T)
+    assert peak == pytest.approx(2 * abs(rope.l_end - rope.l_start) / rope.duration, rel=1e-9)
+    assert default_rate_bound() == pytest.approx((1 + RATE_BOUND_MARGIN) * peak, rel=1e-12)
+
+
 def test_a_crane_of_tonnes_designs_and_certifies(crane):
     big = crane.scaled(mass=1000, length=10)
     l_range = (1.0, 7.0)
     d = design_lpv(big, l_range)
-    assert d.rate_bound == pytest.approx(default_rate_bound(l_range)) == pytest.approx(0.4 * np.sqrt(10))
+    assert d.rate_bound == pytest.approx(default_rate_bound(l_range)) == pytest.approx(0.42 * np.sqrt(10))
     assert d.decay == pytest.approx(default_decay(l_range)) == pytest.approx(2.0 / np.sqrt(10))
     assert d.certificate.check(600).passed
     for l in np.linspace(*l_range, 15):

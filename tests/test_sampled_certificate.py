@@ -94,7 +94,7 @@ def test_expm_stack_matches_scipy():
 def test_a_passing_certificate_has_every_frozen_loop_stable(design, certified):
     assert certified.passed
     cert = certified.certificate
-    assert isinstance(cert, SampledCertificate) and cert.Ts == 0.01 and cert.rate_bound == 0.4
+    assert isinstance(cert, SampledCertificate) and cert.Ts == 0.01 and cert.rate_bound == 0.42
     ls = np.linspace(*cert.l_range, 300)
     assert np.all(frozen_radii(design, cert.Ts, ls) < 1.0)
     # the Lyapunov function decreases along a random rate-bounded trajectory (a direct simulation)

@@ -234,18 +234,18 @@ def test_paper_scenario_targets_of_the_scheduled_method(lpv_design, smrac):
 def test_without_the_dead_zone_the_loop_hunts(lpv_design):
     # the measured problem the dead zone removes: many switches after settling with plain eq. (22). The
     # whole 10 s run is the fast engine's (a block run of a hunting loop stops at every one of its
-    # switches); the block path is pinned to it on the first 2.97 s, settling and the first hunts included.
+    # switches); the block path is pinned to it on the first 3.04 s, settling and the first hunts included.
     scenario = paper_scenario()
     plain = design_scheduled_mrac(lpv_design, dead_zone=None)
     resp = simulate(scenario, "scheduled", hinf=lpv_design, mrac=plain, engine="fast")
     m = metrics(resp, scenario)
     switches, peak_after, peak_transfer = _after_settling(resp, m)
     assert switches > 50
-    short = scenario.replace(horizon=2.97, n_points=595)
+    short = scenario.replace(horizon=3.04, n_points=609)
     loop = closed_loop(short, "scheduled", mrac=plain)
     blocks = simulate_hybrid(loop, short.timepts, None, initial_state(loop, short), method=short.method,
                              rtol=short.rtol, atol=short.atol, max_step=short.max_step)
-    early = resp.switch_times[resp.switch_times < 2.97]
+    early = resp.switch_times[resp.switch_times < 3.04]
     assert early.size > 5 and np.sum(early > m["settling_time"]) > 0
     np.testing.assert_array_equal(blocks.switch_modes, resp.switch_modes[:early.size])
     np.testing.assert_allclose(blocks.switch_times, early, rtol=0, atol=1e-6)

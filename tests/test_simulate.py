@@ -163,7 +163,7 @@ def test_rate_bound_exit_warns_or_raises(engine):
     # the cycloid's peak rate is 2 |l_end - l_start| / duration: 0.8 m/s here, twice the certified 0.4 m/s
     s = paper_scenario(horizon=1.5, n_points=151, rope=RopeProfile(0.6, 0.2, 0.0, 1.0))
     design, _ = scheduled_design(s)
-    with pytest.warns(RateBoundWarning, match=r"rate_bound = 0\.4 m/s") as record:
+    with pytest.warns(RateBoundWarning, match=r"rate_bound = 0\.42 m/s") as record:
         r = simulate(s, method="scheduled_hinf", engine=engine)
     peak = float(np.max(np.abs(r.outputs["l_dot"])))
     assert peak > 1.9 * design.rate_bound
@@ -373,9 +373,10 @@ def test_scheduled_method_meets_the_paper_targets_on_the_fast_engine():
 # the hoist servo's integral action: no rope-length offset for a load other than the design's
 # ---------------------------------------------------------------------------
 @pytest.mark.slow
-# the rope profile's peak rate is the certified 0.4 m/s itself, so a servo that lags it (any load but the nominal
-# one, with or without integral action) passes it by up to 3e-3 m/s and warns; the rope error is what is tested
-@pytest.mark.filterwarnings("ignore::crane_control.RateBoundWarning")
+# the hoist servo lags the rope profile for any load but the nominal one (0.401 m/s against its 0.4 m/s peak at
+# 0.8 kg): inside the scheduled design's rate bound, which has a margin for it (lpv.RATE_BOUND_MARGIN), so no
+# RateBoundWarning (an error here, by the project's warning filters)
+@pytest.mark.filterwarnings("error::crane_control.RateBoundWarning")
 @pytest.mark.parametrize("m_p", [0.3, 0.45, 0.65, 0.8])
 def test_hoist_integral_action_leaves_no_rope_offset_for_any_payload(m_p):
     designed_for = CraneParameters()
