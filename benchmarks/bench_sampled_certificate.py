@@ -3,8 +3,8 @@
 For the paper scenario's constant H∞ gain (``scenario.designs()``) and the scheduled ``LpvDesign`` of
 ``methods.method_setup(scenario, "scheduled")`` it records
 
-* ``max_certified_period`` with ``P(l) = P0 + l P1`` at the design's rate bound (0.4 m/s), with a constant
-  ``P`` (any rate) and, for the scheduled design, with ``P(l) = Pm1/l + P0 + l P1`` (0.4 m/s), relative
+* ``max_certified_period`` with ``P(l) = P0 + l P1`` at the design's rate bound (0.42 m/s), with a constant
+  ``P`` (any rate) and, for the scheduled design, with ``P(l) = Pm1/l + P0 + l P1`` (0.42 m/s), relative
   resolution 1 %;
 * the frozen limit: the largest period with every frozen ZOH loop Schur stable on 400 lengths (a bound no
   certificate can beat, bisected to 0.1 %);
@@ -29,6 +29,7 @@ import numpy as np
 
 import crane_control as cc
 from crane_control.lmi import LMIError, LMISolverWarning
+from crane_control.lpv import default_rate_bound
 from crane_control.methods import method_setup
 from crane_control.sampled_certificate import (
     RATIONAL_BASIS,
@@ -69,8 +70,10 @@ def row(name, design, basis, rtol):
         figures = f"decay {at_1ms.decay:.3g} 1/s, cond {at_1ms.condition:.3g}"
     except LMIError as exc:
         figures = f"{type(exc).__name__}"
-    form = {("1", "l"): "P0 + l P1, 0.4 m/s", ("1",): "constant P, any rate",
-            RATIONAL_BASIS: "Pm1/l + P0 + l P1, 0.4 m/s"}[tuple(basis)]
+    # the rate bound certify_sampled uses by default: a scheduled design's own, else the package default
+    rate = f"{getattr(design, 'rate_bound', default_rate_bound(design.l_range)):g} m/s"
+    form = {("1", "l"): f"P0 + l P1, {rate}", ("1",): "constant P, any rate",
+            RATIONAL_BASIS: f"Pm1/l + P0 + l P1, {rate}"}[tuple(basis)]
     return f"| {name} | {form} | {best} | {figures} | {wall:.1f} s |", Ts
 
 
