@@ -435,13 +435,18 @@ def _drive_bandwidth(position: Any, rope: RopeProfile, p: CraneParameters, l_ran
             raise ValueError(f"drive_limited_bandwidth: the nominal of this reference needs more than "
                              f"current_limit = {limit:g} A even at omega = {lo:g} rad/s; raise the limit or give "
                              "feedforward={'omega': ...}")
-    while hi - lo > tol * hi:
-        mid = 0.5 * (lo + hi)
+    return _bisect_boundary(feasible, lo, hi, tol)
+
+
+def _bisect_boundary(feasible, good: float, bad: float, rtol: float) -> float:
+    """Halve ``[good, bad]`` (either order) until its width is ``rtol`` of its larger end; the feasible end."""
+    while abs(bad - good) > rtol * max(abs(good), abs(bad)):
+        mid = 0.5 * (good + bad)
         if feasible(mid):
-            lo = mid
+            good = mid
         else:
-            hi = mid
-    return lo
+            bad = mid
+    return good
 
 
 _drive_bandwidth_cached = functools.lru_cache(maxsize=64)(_drive_bandwidth)
@@ -1069,13 +1074,7 @@ def plan_transfer(
             if hi > longest:
                 raise ValueError(f"plan_transfer: no transfer of {D:g} m up to {longest:g} s keeps |u*| <= "
                                  f"{i_cap:g} A and |gamma*| <= {g_cap:g} rad along this rope profile")
-    while hi - lo > rtol * hi:
-        mid = 0.5 * (lo + hi)
-        if feasible(mid):
-            hi = mid
-        else:
-            lo = mid
-    planned = TransferReference(D, hi, t_start)
+    planned = TransferReference(D, _bisect_boundary(feasible, hi, lo, rtol), t_start)
     _warn_rope_kinks(p, planned, rope)
     return planned
 
